@@ -1,0 +1,13 @@
+"""Analytic Surfaces core: ray intersection, normals and tessellation in pure NumPy.
+
+Never imports bpy or mathutils. Inside Blender it is reached as ``from .. import core``; tests and
+scripts import it as the top-level package ``core`` with the repository root on ``sys.path``.
+"""
+
+from .affine import Affine
+from .implicit import QUADRIC_KINDS, Cone, Cylinder, ImplicitSurface, Plane, Quadric, Sphere, Torus
+from .rays import Hits, Rays
+from .scene import Instance, Scene
+
+__all__ = ["Rays", "Hits", "Affine", "Scene", "Instance", "ImplicitSurface", "Sphere", "Plane",
+           "Cylinder", "Cone", "Torus", "Quadric", "QUADRIC_KINDS"]

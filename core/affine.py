@@ -1,0 +1,85 @@
+"""Affine maps between frames: points, vectors and normals (covectors)."""
+
+import numpy as np
+
+from .tolerances import AFFINE_MAX_CONDITION
+
+
+class Affine:
+    """A 4×4 affine map, typically ``world_from_local``.
+
+    Points map by the full matrix, vectors (ray directions) by its 3×3 linear part M, and normals
+    by the inverse transpose M⁻ᵀ, because normals are covectors: they must stay orthogonal to
+    tangents, which M carries (Barr 1984; PBRT-v4 §3.10.3). The inverse is computed once here,
+    never per ray.
+
+    Parameters
+    ----------
+    matrix : (4, 4) float
+        Finite, with last row (0, 0, 0, 1) and an invertible linear part (condition number below
+        ``tolerances.AFFINE_MAX_CONDITION``).
+
+    Raises
+    ------
+    ValueError
+        On a wrong shape, NaN/inf entries, a projective last row or a singular linear part.
+    """
+
+    def __init__(self, matrix, _inverse=None):
+        matrix = np.asarray(matrix, dtype=np.float64)
+        if matrix.shape != (4, 4):
+            raise ValueError(f"matrix must have shape (4, 4), got {matrix.shape}")
+        if not np.isfinite(matrix).all():
+            raise ValueError("matrix has NaN or infinite entries")
+        if not np.array_equal(matrix[3], [0.0, 0.0, 0.0, 1.0]):
+            raise ValueError(f"matrix must be affine (last row 0 0 0 1), got last row {matrix[3]}")
+        linear = matrix[:3, :3]
+        if _inverse is None:
+            condition = np.linalg.cond(linear)
+            if not np.isfinite(condition) or condition > AFFINE_MAX_CONDITION:
+                raise ValueError(
+                    f"matrix is singular or nearly so (condition number {condition:.3g} of its "
+                    f"3x3 part exceeds {AFFINE_MAX_CONDITION:.3g}): a zero or degenerate scale "
+                    f"cannot be inverted")
+            _inverse = np.linalg.inv(matrix)
+        self.matrix = matrix
+        self._inverse_matrix = _inverse
+        self.linear = linear
+        self.translation = matrix[:3, 3]
+        #: Inverse transpose of the linear part: the map of normals.
+        self.normal_matrix = _inverse[:3, :3].T
+        self.determinant = float(np.linalg.det(linear))
+
+    @classmethod
+    def identity(cls):
+        return cls(np.eye(4), _inverse=np.eye(4))
+
+    def inverse(self):
+        """The inverse map (``local_from_world`` for a ``world_from_local``)."""
+        return Affine(self._inverse_matrix, _inverse=self.matrix)
+
+    def __matmul__(self, other):
+        """Composition: ``(a @ b).apply_points(p) == a.apply_points(b.apply_points(p))``."""
+        return Affine(self.matrix @ other.matrix,
+                      _inverse=other._inverse_matrix @ self._inverse_matrix)
+
+    def apply_points(self, points):
+        """Map (N, 3) points: M·p + translation."""
+        return points @ self.linear.T + self.translation
+
+    def apply_vectors(self, vectors):
+        """Map (N, 3) vectors (directions, tangents): M·v, lengths not renormalised."""
+        return vectors @ self.linear.T
+
+    def apply_normals(self, normals):
+        """Map (N, 3) normals by M⁻ᵀ and renormalise to unit length.
+
+        Outward normals stay outward, also under mirrors (det < 0): the covector map preserves
+        the sign of n·v for every vector v mapped by M.
+        """
+        mapped = normals @ self.normal_matrix.T
+        return mapped / np.linalg.norm(mapped, axis=1, keepdims=True)
+
+    def scale_bound(self):
+        """Largest stretch factor ‖M‖₂ of the linear part (bounds how far errors grow)."""
+        return float(np.linalg.norm(self.linear, 2))

@@ -1,0 +1,13 @@
+"""The implicit family F(x, y, z) = 0: quadrics and the torus."""
+
+from .base import ImplicitSurface
+from .cone import Cone
+from .cylinder import Cylinder
+from .plane import Plane
+from .quadric import KINDS as QUADRIC_KINDS
+from .quadric import Quadric
+from .sphere import Sphere
+from .torus import Torus
+
+__all__ = ["ImplicitSurface", "Sphere", "Plane", "Cylinder", "Cone", "Torus", "Quadric",
+           "QUADRIC_KINDS"]

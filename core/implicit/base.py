@@ -1,0 +1,127 @@
+"""What every implicit surface shares: nearest-hit selection, the any-hit predicate, hit errors.
+
+A concrete surface supplies the cheap root finding (``_candidates``) and the costlier geometry of
+the hits it keeps (``_normal``, ``_uv``, ``_part_residual``), the split PBRT-v4 makes between
+``Intersect``/``IntersectP`` and ``InteractionFromIntersection``: ``occluded`` never computes
+geometry, ``intersect`` computes it only for the rays that hit.
+"""
+
+import numpy as np
+
+from ..rays import Hits
+from ..tolerances import ERROR_SAFETY, POINT_ROUNDINGS, VALUE_ROUNDINGS, gamma
+
+
+def _norm(vectors):
+    return np.sqrt(np.einsum("ij,ij->i", vectors, vectors))
+
+
+def unit(vectors):
+    """Rows of ``vectors`` scaled to unit length, shape (N, 3)."""
+    return vectors / _norm(vectors)[:, None]
+
+
+class ImplicitSurface:
+    """Base of the implicit family F(x, y, z) = 0 in the surface's local frame.
+
+    Subclasses implement:
+
+    ``_candidates(rays) -> (t, part)``
+        t : (N, k) candidate ray parameters, NaN where there is none or the root lies outside the
+        surface's bounded region; part : (k,) or (N, k) int, the part each column belongs to.
+    ``_normal(points, part) -> (M, 3)`` unit outward normals at hit points.
+    ``_uv(points, part) -> (M, 2)`` surface parameters (NaN where the family has none).
+    ``_part_residual(points, part) -> (F, scale, gradient)``
+        The defining function of each hit's part at the points, a magnitude bounding its rounding
+        error as ``gamma(VALUE_ROUNDINGS) * scale``, and its gradient, for the hit error bound.
+    ``value``, ``gradient``, ``contains``, ``bounds``.
+    """
+
+    #: Names of the parts, index = part id in ``Hits.part``.
+    parts = ("surface",)
+
+    # -- queries -------------------------------------------------------------------------------
+    def _valid_candidates(self, rays):
+        t, part = self._candidates(rays)
+        part = np.broadcast_to(part, t.shape)
+        with np.errstate(invalid="ignore"):
+            valid = (t >= rays.t_min[:, None]) & (t < rays.t_max[:, None])
+        return np.where(valid, t, np.inf), part
+
+    def occluded(self, rays):
+        """(N,) bool: whether any hit lies in [t_min, t_max); no normals or errors are computed."""
+        t, _ = self._valid_candidates(rays)
+        return np.isfinite(t).any(axis=1)
+
+    def intersect(self, rays):
+        """The nearest hit of each ray in [t_min, t_max).
+
+        Parameters
+        ----------
+        rays : Rays
+            N rays in the surface's local frame.
+
+        Returns
+        -------
+        Hits
+            t, point, normal, uv, error and part of the nearest hit; misses hold inf/NaN/−1.
+        """
+        count = len(rays)
+        t, part = self._valid_candidates(rays)
+        nearest = np.argmin(t, axis=1)
+        rows = np.arange(count)
+        t_hit = t[rows, nearest]
+        hits = Hits.misses(count)
+        hit_rows = np.flatnonzero(np.isfinite(t_hit))
+        if hit_rows.size == 0:
+            return hits
+        t_kept = t_hit[hit_rows]
+        part_kept = part[hit_rows, nearest[hit_rows]]
+        origins = rays.origins[hit_rows]
+        directions = rays.directions[hit_rows]
+        points = origins + t_kept[:, None] * directions
+        hits.t[hit_rows] = t_kept
+        hits.point[hit_rows] = points
+        hits.normal[hit_rows] = self._normal(points, part_kept)
+        hits.uv[hit_rows] = self._uv(points, part_kept)
+        hits.error[hit_rows] = self._hit_error(origins, directions, t_kept, points, part_kept)
+        hits.instance[hit_rows] = 0
+        hits.part[hit_rows] = part_kept
+        return hits
+
+    # -- error bound ---------------------------------------------------------------------------
+    def _hit_error(self, origins, directions, t_hit, points, part):
+        """Conservative estimate of |point − exact hit| for each kept hit, shape (M,).
+
+        Two terms (PBRT-v4 §6.8 bounds the same two effects):
+
+        1. rounding of p = o + t·d itself: γ₃·(|o| + |t|·|d|) per coordinate;
+        2. the root's own error, to first order along the ray: the exact hit lies where F = 0,
+           |F(p)| + (its rounding) away in value, i.e. (|F| + γ·scale) / |∇F · d̂| away in
+           distance, times ``ERROR_SAFETY`` for the neglected second-order term.
+
+        Near a grazing contact ∇F · d̂ → 0 and the root is genuinely ill-conditioned, so the
+        estimate grows; it is capped by the size of the surface's bounds (the exact hit lies in
+        them), never reported as a falsely small number.
+        """
+        speed = _norm(directions)
+        rounding = gamma(POINT_ROUNDINGS) * (np.abs(origins).sum(axis=1)
+                                            + np.abs(t_hit) * np.abs(directions).sum(axis=1))
+        value, scale, grad = self._part_residual(points, part)
+        value_error = np.abs(value) + gamma(VALUE_ROUNDINGS) * scale
+        slope = np.abs(np.einsum("ij,ij->i", grad, directions)) / speed
+        with np.errstate(divide="ignore", invalid="ignore"):
+            along_ray = ERROR_SAFETY * value_error / slope
+        along_ray = np.where(np.isfinite(along_ray), along_ray, np.inf)
+        lo, hi = self.bounds()
+        if np.isfinite(lo).all() and np.isfinite(hi).all():
+            outside = np.maximum(np.maximum(lo - points, points - hi), 0.0)
+            cap = _norm(outside) + float(np.linalg.norm(hi - lo))
+            along_ray = np.minimum(along_ray, cap)
+        return rounding + along_ray
+
+    # -- placement -----------------------------------------------------------------------------
+    def transformed(self, matrix):
+        """This surface placed by a world-from-local ``matrix`` (4×4 or ``Affine``)."""
+        from ..scene import Instance
+        return Instance(self, matrix)

@@ -1,0 +1,134 @@
+"""The cone (or frustum) ρ = r(z), linear from radius1 at z = −depth/2 to radius2 at +depth/2."""
+
+import numpy as np
+
+from ..solvers import solve_quadratic
+from ..validation import non_negative, positive
+from .base import ImplicitSurface
+from .caps import cap_candidates, cap_residual, cap_uv
+
+SIDE, BOTTOM, TOP = 0, 1, 2
+
+
+class Cone(ImplicitSurface):
+    """Cone about the local Z axis, like ``mesh.primitive_cone_add``.
+
+    The side is x² + y² = w(z)² with w(z) = k·z + m, k = (r₂ − r₁)/depth, m = (r₁ + r₂)/2,
+    for |z| ≤ depth/2. With ``caps`` the discs of non-zero radius close it.
+
+    Parameters
+    ----------
+    radius1, radius2 : float
+        Non-negative radii at the bottom and the top, not both zero.
+    depth : float
+        Positive height.
+    caps : bool
+        Whether the end discs belong to the surface.
+    """
+
+    parts = ("side", "bottom cap", "top cap")
+
+    def __init__(self, radius1=1.0, radius2=0.0, depth=2.0, caps=True):
+        self.radius1 = non_negative("radius1", radius1)
+        self.radius2 = non_negative("radius2", radius2)
+        if self.radius1 == 0.0 and self.radius2 == 0.0:
+            raise ValueError("radius1 and radius2 cannot both be zero: the cone would be a line")
+        self.depth = positive("depth", depth)
+        self.caps = bool(caps)
+        self.slope = (self.radius2 - self.radius1) / self.depth
+        self.mid_radius = 0.5 * (self.radius1 + self.radius2)
+
+    def __repr__(self):
+        return (f"Cone(radius1={self.radius1!r}, radius2={self.radius2!r}, "
+                f"depth={self.depth!r}, caps={self.caps!r})")
+
+    @property
+    def half_depth(self):
+        return 0.5 * self.depth
+
+    def _radius_at(self, z):
+        return self.slope * z + self.mid_radius
+
+    def value(self, points):
+        """F = x² + y² − w(z)², shape (N,)."""
+        points = np.asarray(points, dtype=np.float64)
+        return points[:, 0] ** 2 + points[:, 1] ** 2 - self._radius_at(points[:, 2]) ** 2
+
+    def gradient(self, points):
+        """∇F = (2x, 2y, −2k·w(z)), shape (N, 3)."""
+        gradient = 2.0 * np.asarray(points, dtype=np.float64)
+        gradient[:, 2] = -2.0 * self.slope * self._radius_at(gradient[:, 2] / 2.0)
+        return gradient
+
+    def contains(self, points):
+        """(N,) bool: inside or on the solid cone."""
+        points = np.asarray(points, dtype=np.float64)
+        return (self.value(points) <= 0.0) & (np.abs(points[:, 2]) <= self.half_depth)
+
+    def bounds(self):
+        r, h = max(self.radius1, self.radius2), self.half_depth
+        return np.array([-r, -r, -h]), np.array([r, r, h])
+
+    def _candidates(self, rays):
+        o, d, k = rays.origins, rays.directions, self.slope
+        w_origin = self._radius_at(o[:, 2])
+        a = d[:, 0] ** 2 + d[:, 1] ** 2 - (k * d[:, 2]) ** 2
+        half_b = o[:, 0] * d[:, 0] + o[:, 1] * d[:, 1] - k * d[:, 2] * w_origin
+        rho = np.hypot(o[:, 0], o[:, 1])
+        c = (rho - w_origin) * (rho + w_origin)
+        # A ray parallel to a generator has a = 0: the stable form returns the linear root
+        # −c/(2b') as t₁ and drops t₀ = ±∞, with no epsilon test (notes: POV-Ray's exact a != 0
+        # test returns a wrong root there).
+        side = solve_quadratic(a, half_b, c)
+        with np.errstate(invalid="ignore"):
+            z = o[:, 2:3] + side * d[:, 2:3]
+            side = np.where(np.abs(z) <= self.half_depth, side, np.nan)
+        columns = [side]
+        parts = [SIDE, SIDE]
+        if self.caps:
+            columns.append(cap_candidates(rays, -self.half_depth, self.radius1)[:, None])
+            columns.append(cap_candidates(rays, self.half_depth, self.radius2)[:, None])
+            parts += [BOTTOM, TOP]
+        return np.concatenate(columns, axis=1), np.array(parts, dtype=np.int64)
+
+    def side_normal(self, points):
+        """Unit outward side normal (cos φ, sin φ, −k)/√(1 + k²), (M, 3).
+
+        It depends only on the azimuth φ, so it stays exact arbitrarily close to the apex; at
+        the apex itself (ρ = 0) it is the limit along the axis, pointing away from the base.
+        """
+        k = self.slope
+        rho = np.hypot(points[:, 0], points[:, 1])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            normal = np.stack([points[:, 0] / rho, points[:, 1] / rho,
+                               np.full_like(rho, -k)], axis=1) / np.sqrt(1.0 + k * k)
+        apex = rho == 0.0
+        normal[apex] = (0.0, 0.0, -np.sign(k) if k != 0.0 else 1.0)
+        return normal
+
+    def _normal(self, points, part):
+        normal = self.side_normal(points)
+        normal[part == BOTTOM] = (0.0, 0.0, -1.0)
+        normal[part == TOP] = (0.0, 0.0, 1.0)
+        return normal
+
+    def _uv(self, points, part):
+        u = np.mod(np.arctan2(points[:, 1], points[:, 0]) / (2.0 * np.pi), 1.0)
+        v = (points[:, 2] + self.half_depth) / self.depth
+        uv = np.stack([u, v], axis=1)
+        for cap, radius in ((BOTTOM, self.radius1), (TOP, self.radius2)):
+            rows = part == cap
+            uv[rows] = cap_uv(points[rows], radius)
+        return uv
+
+    def _part_residual(self, points, part):
+        w = self._radius_at(points[:, 2])
+        squared = points[:, 0] ** 2 + points[:, 1] ** 2
+        value = squared - w * w
+        scale = squared + w * w + (np.abs(self.slope * points[:, 2]) + self.mid_radius) ** 2
+        gradient = self.gradient(points)
+        for cap, sign in ((BOTTOM, -1.0), (TOP, 1.0)):
+            rows = part == cap
+            value[rows], scale[rows], gradient[rows] = cap_residual(
+                points[rows], sign * self.half_depth, sign)
+        return value, scale, gradient

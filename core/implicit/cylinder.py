@@ -1,0 +1,109 @@
+"""The cylinder x² + y² = r², |z| ≤ depth/2, with optional flat caps."""
+
+import numpy as np
+
+from ..solvers import solve_quadratic
+from ..validation import positive
+from .base import ImplicitSurface
+from .caps import cap_candidates, cap_residual, cap_uv
+
+SIDE, BOTTOM, TOP = 0, 1, 2
+
+
+class Cylinder(ImplicitSurface):
+    """Cylinder about the local Z axis, like ``mesh.primitive_cylinder_add``.
+
+    Parameters
+    ----------
+    radius, depth : float
+        Positive; the side spans |z| ≤ depth/2 and the end circles belong to the surface.
+    caps : bool
+        Whether the flat discs at z = ±depth/2 are part of the surface (a closed solid).
+    """
+
+    parts = ("side", "bottom cap", "top cap")
+
+    def __init__(self, radius=1.0, depth=2.0, caps=True):
+        self.radius = positive("radius", radius)
+        self.depth = positive("depth", depth)
+        self.caps = bool(caps)
+
+    def __repr__(self):
+        return f"Cylinder(radius={self.radius!r}, depth={self.depth!r}, caps={self.caps!r})"
+
+    @property
+    def half_depth(self):
+        return 0.5 * self.depth
+
+    def value(self, points):
+        """F = x² + y² − r² (the side's quadric; caps bound it), shape (N,)."""
+        points = np.asarray(points, dtype=np.float64)
+        return points[:, 0] ** 2 + points[:, 1] ** 2 - self.radius ** 2
+
+    def gradient(self, points):
+        """∇F = (2x, 2y, 0), shape (N, 3)."""
+        gradient = 2.0 * np.asarray(points, dtype=np.float64)
+        gradient[:, 2] = 0.0
+        return gradient
+
+    def contains(self, points):
+        """(N,) bool: inside or on the solid ρ ≤ r, |z| ≤ depth/2."""
+        points = np.asarray(points, dtype=np.float64)
+        return (self.value(points) <= 0.0) & (np.abs(points[:, 2]) <= self.half_depth)
+
+    def bounds(self):
+        r, h = self.radius, self.half_depth
+        return np.array([-r, -r, -h]), np.array([r, r, h])
+
+    def _candidates(self, rays):
+        o, d, r = rays.origins, rays.directions, self.radius
+        # Side: a circle in XY, with the sphere's geometric discriminant in 2D. A ray parallel
+        # to the axis has a = 0 and no side roots (the foot is NaN): the caps catch it.
+        o_xy, d_xy = o[:, :2], d[:, :2]
+        a = np.einsum("ij,ij->i", d_xy, d_xy)
+        half_b = np.einsum("ij,ij->i", o_xy, d_xy)
+        rho = np.hypot(o_xy[:, 0], o_xy[:, 1])
+        c = (rho - r) * (rho + r)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            foot = o_xy - (half_b / a)[:, None] * d_xy
+        foot_rho = np.hypot(foot[:, 0], foot[:, 1])
+        discriminant = a * (r - foot_rho) * (r + foot_rho)
+        side = solve_quadratic(a, half_b, c, discriminant=discriminant)
+        with np.errstate(invalid="ignore"):
+            z = o[:, 2:3] + side * d[:, 2:3]
+            side = np.where(np.abs(z) <= self.half_depth, side, np.nan)
+        columns = [side]
+        parts = [SIDE, SIDE]
+        if self.caps:
+            columns.append(cap_candidates(rays, -self.half_depth, r)[:, None])
+            columns.append(cap_candidates(rays, self.half_depth, r)[:, None])
+            parts += [BOTTOM, TOP]
+        return np.concatenate(columns, axis=1), np.array(parts, dtype=np.int64)
+
+    def _normal(self, points, part):
+        normal = np.zeros_like(points)
+        rho = np.hypot(points[:, 0], points[:, 1])
+        normal[:, 0] = points[:, 0] / rho
+        normal[:, 1] = points[:, 1] / rho
+        normal[part == BOTTOM] = (0.0, 0.0, -1.0)
+        normal[part == TOP] = (0.0, 0.0, 1.0)
+        return normal
+
+    def _uv(self, points, part):
+        u = np.mod(np.arctan2(points[:, 1], points[:, 0]) / (2.0 * np.pi), 1.0)
+        v = (points[:, 2] + self.half_depth) / self.depth
+        uv = np.stack([u, v], axis=1)
+        on_cap = part != SIDE
+        uv[on_cap] = cap_uv(points[on_cap], self.radius)
+        return uv
+
+    def _part_residual(self, points, part):
+        squared = points[:, 0] ** 2 + points[:, 1] ** 2
+        value = squared - self.radius ** 2
+        scale = squared + self.radius ** 2
+        gradient = self.gradient(points)
+        for cap, sign in ((BOTTOM, -1.0), (TOP, 1.0)):
+            rows = part == cap
+            value[rows], scale[rows], gradient[rows] = cap_residual(
+                points[rows], sign * self.half_depth, sign)
+        return value, scale, gradient

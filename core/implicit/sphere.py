@@ -1,0 +1,68 @@
+"""The sphere |p|² = r², centred at the local origin."""
+
+import numpy as np
+
+from ..solvers import solve_quadratic
+from ..validation import positive
+from .base import ImplicitSurface, _norm, unit
+
+
+def sphere_uv(points):
+    """(u, v) of points on a sphere: u = azimuth / 2π in [0, 1), v = 0 at −Z to 1 at +Z, (M, 2)."""
+    u = np.mod(np.arctan2(points[:, 1], points[:, 0]) / (2.0 * np.pi), 1.0)
+    rho = np.hypot(points[:, 0], points[:, 1])
+    v = 0.5 + np.arctan2(points[:, 2], rho) / np.pi
+    return np.stack([u, v], axis=1)
+
+
+class Sphere(ImplicitSurface):
+    """Sphere of ``radius`` about the local origin, like ``mesh.primitive_uv_sphere_add``.
+
+    F(p) = |p|² − r²; the normal is p / |p| (outward).
+    """
+
+    def __init__(self, radius=1.0):
+        self.radius = positive("radius", radius)
+
+    def __repr__(self):
+        return f"Sphere(radius={self.radius!r})"
+
+    def value(self, points):
+        """F = |p|² − r² at (N, 3) points, shape (N,)."""
+        return np.einsum("ij,ij->i", points, points) - self.radius ** 2
+
+    def gradient(self, points):
+        """∇F = 2p, shape (N, 3)."""
+        return 2.0 * np.asarray(points, dtype=np.float64)
+
+    def contains(self, points):
+        """(N,) bool: inside or on the sphere (a closed set)."""
+        return self.value(points) <= 0.0
+
+    def bounds(self):
+        r = self.radius
+        return np.full(3, -r), np.full(3, r)
+
+    def _candidates(self, rays):
+        # Compute quadratic coefficients in half-b form: a t² + 2 b' t + c.
+        o, d, r = rays.origins, rays.directions, self.radius
+        a = np.einsum("ij,ij->i", d, d)
+        half_b = np.einsum("ij,ij->i", o, d)
+        distance = _norm(o)
+        c = (distance - r) * (distance + r)            # |o|² − r² without cancellation
+        # Geometric discriminant (Hearn and Baker; Ray Tracing Gems ch. 7): b'² − a·c equals
+        # a·(r² − |l|²) with l the foot of the perpendicular from the centre to the ray line.
+        foot = o - (half_b / a)[:, None] * d
+        foot_distance = _norm(foot)
+        discriminant = a * (r - foot_distance) * (r + foot_distance)
+        return solve_quadratic(a, half_b, c, discriminant=discriminant), np.zeros(2, dtype=np.int64)
+
+    def _normal(self, points, part):
+        return unit(points)
+
+    def _uv(self, points, part):
+        return sphere_uv(points)
+
+    def _part_residual(self, points, part):
+        squared = np.einsum("ij,ij->i", points, points)
+        return squared - self.radius ** 2, squared + self.radius ** 2, 2.0 * points

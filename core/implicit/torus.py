@@ -1,0 +1,113 @@
+"""The torus (ρ − R)² + z² = r² in XY around Z, solved as a quartic in a shifted, scaled frame."""
+
+import numpy as np
+
+from ..solvers import solve_quadratic, solve_quartic
+from ..tolerances import TORUS_NEWTON_STEPS
+from ..validation import positive
+from .base import ImplicitSurface, _norm, unit
+
+
+class Torus(ImplicitSurface):
+    """Torus of ``major_radius`` R and ``minor_radius`` r, like ``mesh.primitive_torus_add``.
+
+    F(p) = (|p|² + R² − r²)² − 4R²(x² + y²). Spindle and horn tori (r ≥ R) are accepted: the
+    surface is then the whole zero set of F, including its inner part.
+
+    The quartic's coefficients are badly conditioned when the ray starts far away, whatever the
+    solver (notes: an eigenvalue solver missed 160 of 296 hits at distance 1e5). So, following
+    POV-Ray's torus.cpp since 3.6 (Lars Hassing's fix), the origin is first moved to where the
+    ray enters the bounding sphere of radius R + r, lengths are scaled by R + r so coefficients
+    are of order one, the quartic is formed and solved there, and the moved distance is added
+    back. Each root is polished by ``TORUS_NEWTON_STEPS`` Newton steps.
+    """
+
+    def __init__(self, major_radius=1.0, minor_radius=0.25, newton_steps=TORUS_NEWTON_STEPS):
+        self.major_radius = positive("major_radius", major_radius)
+        self.minor_radius = positive("minor_radius", minor_radius)
+        self.newton_steps = int(newton_steps)
+        if self.newton_steps < 0:
+            raise ValueError(f"newton_steps must be >= 0, got {newton_steps!r}")
+
+    def __repr__(self):
+        return f"Torus(major_radius={self.major_radius!r}, minor_radius={self.minor_radius!r})"
+
+    def value(self, points):
+        """F at (N, 3) points, shape (N,)."""
+        points = np.asarray(points, dtype=np.float64)
+        R, r = self.major_radius, self.minor_radius
+        squared = np.einsum("ij,ij->i", points, points)
+        return (squared + R * R - r * r) ** 2 - 4.0 * R * R * (points[:, 0] ** 2 + points[:, 1] ** 2)
+
+    def gradient(self, points):
+        """∇F = 4(|p|² + R² − r²)·p − 8R²·(x, y, 0), shape (N, 3)."""
+        points = np.asarray(points, dtype=np.float64)
+        R, r = self.major_radius, self.minor_radius
+        squared = np.einsum("ij,ij->i", points, points)
+        gradient = 4.0 * (squared + R * R - r * r)[:, None] * points
+        gradient[:, :2] -= 8.0 * R * R * points[:, :2]
+        return gradient
+
+    def contains(self, points):
+        """(N,) bool: inside or on the solid torus (F ≤ 0)."""
+        return self.value(points) <= 0.0
+
+    def bounds(self):
+        extent = self.major_radius + self.minor_radius
+        return (np.array([-extent, -extent, -self.minor_radius]),
+                np.array([extent, extent, self.minor_radius]))
+
+    def _candidates(self, rays):
+        R, r = self.major_radius, self.minor_radius
+        scale = R + r
+        speed = _norm(rays.directions)
+        d = rays.directions / speed[:, None]
+        o = rays.origins
+        # Step 1: distance s (along the unit direction) to the bounding sphere of radius R + r.
+        ones = np.ones_like(speed)
+        half_b = np.einsum("ij,ij->i", o, d)
+        distance = _norm(o)
+        c = (distance - scale) * (distance + scale)
+        foot = _norm(o - half_b[:, None] * d)
+        entry = solve_quadratic(ones, half_b, c,
+                                discriminant=(scale - foot) * (scale + foot))
+        misses = np.isnan(entry[:, 0])
+        # Move to the entry point unless the origin is already inside the sphere.
+        inside = (entry[:, 0] <= 0.0) & (entry[:, 1] >= 0.0)
+        shift = np.where(inside | misses, 0.0, entry[:, 0])
+        # Step 2: the quartic in σ = (s − shift)/(R + r), in lengths scaled by R + r.
+        p = (o + shift[:, None] * d) / scale
+        R_s, r_s = R / scale, r / scale
+        h = np.einsum("ij,ij->i", p, d)
+        K = np.einsum("ij,ij->i", p, p) + R_s * R_s - r_s * r_s
+        rho = np.hypot(p[:, 0], p[:, 1])
+        planar_speed = d[:, 0] ** 2 + d[:, 1] ** 2
+        planar_dot = p[:, 0] * d[:, 0] + p[:, 1] * d[:, 1]
+        # c0 = K² − 4R²ρ² = (K − 2Rρ)(K + 2Rρ), and K − 2Rρ = (ρ − R)² + z² − r² factors again
+        # as (tube distance − r)(tube distance + r): exact near the surface.
+        tube = np.hypot(rho - R_s, p[:, 2])
+        c3 = 4.0 * h
+        c2 = 4.0 * h * h + 2.0 * K - 4.0 * R_s * R_s * planar_speed
+        c1 = 4.0 * h * K - 8.0 * R_s * R_s * planar_dot
+        c0 = (tube - r_s) * (tube + r_s) * (K + 2.0 * R_s * rho)
+        sigma = solve_quartic(c3, c2, c1, c0, self.newton_steps)
+        t = (shift[:, None] + sigma * scale) / speed[:, None]
+        t[misses] = np.nan
+        return t, np.zeros(4, dtype=np.int64)
+
+    def _normal(self, points, part):
+        return unit(self.gradient(points))
+
+    def _uv(self, points, part):
+        """u: angle around Z / 2π; v: angle around the tube / 2π, both in [0, 1)."""
+        rho = np.hypot(points[:, 0], points[:, 1])
+        u = np.mod(np.arctan2(points[:, 1], points[:, 0]) / (2.0 * np.pi), 1.0)
+        v = np.mod(np.arctan2(points[:, 2], rho - self.major_radius) / (2.0 * np.pi), 1.0)
+        return np.stack([u, v], axis=1)
+
+    def _part_residual(self, points, part):
+        R, r = self.major_radius, self.minor_radius
+        squared = np.einsum("ij,ij->i", points, points)
+        planar = points[:, 0] ** 2 + points[:, 1] ** 2
+        scale = (squared + R * R + r * r) ** 2 + 4.0 * R * R * planar
+        return self.value(points), scale, self.gradient(points)

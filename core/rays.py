@@ -1,0 +1,115 @@
+"""Batches of rays and the hits found along them."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .validation import _rows, as_ray_bounds, as_vectors
+
+
+class Rays:
+    """N rays o + t·d with a parameter range [t_min, t_max).
+
+    Parameters
+    ----------
+    origins : (N, 3) or (3,) float
+        Ray origins o.
+    directions : (N, 3) or (3,) float
+        Ray directions d. They need not be unit length: t is the ray parameter, so an affine map
+        of the ray leaves t unchanged. Zero-length directions are refused.
+    t_min, t_max : float or (N,) float
+        The half-open range [t_min, t_max) in which hits count. ``t_min`` means exactly what it
+        says: no margin is added to it.
+
+    Raises
+    ------
+    ValueError
+        On NaN or infinite coordinates, zero directions, NaN bounds or mismatched shapes; the
+        message names the argument and the offending rows.
+    """
+
+    def __init__(self, origins, directions, t_min=0.0, t_max=np.inf):
+        self.origins = as_vectors("origins", origins)
+        self.directions = as_vectors("directions", directions)
+        count = self.origins.shape[0]
+        if self.directions.shape[0] != count:
+            raise ValueError(
+                f"origins and directions must have the same number of rows, "
+                f"got {count} and {self.directions.shape[0]}")
+        zero = ~np.any(self.directions != 0.0, axis=1)
+        if zero.any():
+            raise ValueError(f"directions has zero-length vectors in {_rows(zero)}")
+        self.t_min = as_ray_bounds("t_min", t_min, count)
+        self.t_max = as_ray_bounds("t_max", t_max, count)
+
+    def __len__(self):
+        return self.origins.shape[0]
+
+    @classmethod
+    def _trusted(cls, origins, directions, t_min, t_max):
+        """Build rays from arrays already checked (internal: transforms of valid rays)."""
+        rays = cls.__new__(cls)
+        rays.origins, rays.directions, rays.t_min, rays.t_max = origins, directions, t_min, t_max
+        return rays
+
+    def subset(self, mask):
+        """The rays selected by a boolean (N,) mask or an index array."""
+        return Rays._trusted(self.origins[mask], self.directions[mask],
+                             self.t_min[mask], self.t_max[mask])
+
+    def at(self, t):
+        """Points o + t·d for an (N,) array of ray parameters, shape (N, 3)."""
+        return self.origins + t[:, None] * self.directions
+
+
+@dataclass
+class Hits:
+    """The nearest hit of each of N rays.
+
+    Attributes
+    ----------
+    t : (N,) float
+        Ray parameter of the nearest hit in [t_min, t_max); ``np.inf`` where none.
+    point : (N, 3) float
+        o + t·d; NaN where no hit.
+    normal : (N, 3) float
+        Unit geometric normal: outward for closed solids, the surface's own orientation for open
+        ones; never flipped toward the ray. NaN where no hit.
+    uv : (N, 2) float
+        Surface parameters where the family has them, NaN elsewhere.
+    error : (N,) float
+        Conservative bound on |point − exact hit|; ``np.inf`` where no hit.
+    instance : (N,) int
+        Index of the hit instance in a ``Scene``; 0 for a single surface, −1 where no hit.
+    part : (N,) int
+        Which part of a composite surface was hit (e.g. side 0, caps 1 and 2); −1 where no hit.
+    """
+
+    t: np.ndarray
+    point: np.ndarray
+    normal: np.ndarray
+    uv: np.ndarray
+    error: np.ndarray
+    instance: np.ndarray
+    part: np.ndarray
+
+    @property
+    def hit(self):
+        """(N,) bool: whether the ray hit anything in range."""
+        return np.isfinite(self.t)
+
+    def __len__(self):
+        return self.t.shape[0]
+
+    @classmethod
+    def misses(cls, count):
+        """N rays that hit nothing."""
+        return cls(
+            t=np.full(count, np.inf),
+            point=np.full((count, 3), np.nan),
+            normal=np.full((count, 3), np.nan),
+            uv=np.full((count, 2), np.nan),
+            error=np.full(count, np.inf),
+            instance=np.full(count, -1, dtype=np.int64),
+            part=np.full(count, -1, dtype=np.int64),
+        )

@@ -1,0 +1,66 @@
+"""Every numerical tolerance of the core, in one documented place.
+
+Nothing else in ``core`` writes a literal epsilon: algorithms import the names below, so each
+accuracy choice can be found, documented and measured (see ``docs/`` for the measurements).
+
+Floating-point error model
+--------------------------
+``MACHINE_EPSILON`` is the unit roundoff u = 2**-53 of IEEE float64 (half of ``np.finfo.eps``).
+``gamma(n)`` is Higham's bound γₙ = n·u / (1 − n·u) on the relative error of n successive
+roundings (Higham, *Accuracy and Stability of Numerical Algorithms*, §3.1; PBRT-v4 §6.8.1).
+"""
+
+import numpy as np
+
+#: Unit roundoff of float64 (u = eps / 2).
+MACHINE_EPSILON = float(np.finfo(np.float64).eps) / 2.0
+
+
+def gamma(n):
+    """Higham's γₙ = n·u / (1 − n·u): relative error bound of n chained float64 roundings."""
+    return n * MACHINE_EPSILON / (1.0 - n * MACHINE_EPSILON)
+
+
+#: Roundings in forming a hit point p = o + t·d and in mapping it through one affine transform:
+#: one product and one sum per coordinate for the ray, three products and three sums for a
+#: matrix row. Used to bound the point's own rounding error.
+POINT_ROUNDINGS = 3
+TRANSFORM_ROUNDINGS = 7
+
+#: Roundings in evaluating an implicit function F at a point (the polynomials of the built-in
+#: primitives have at most degree 4 with a handful of terms). Scales the bound on |F̃ − F|.
+VALUE_ROUNDINGS = 12
+
+#: Safety factor on the first-order hit error estimate |F| / |∇F·d̂|. The estimate is first order
+#: in the residual; the factor covers the second-order term for all but grazing rays, where the
+#: curvature term (below) takes over.
+ERROR_SAFETY = 2.0
+
+#: Newton polishing steps applied to every torus root on the quartic in the shifted frame
+#: (notes: one step takes closed-form roots from 2e-6 to 2e-9 of a thin tube radius; a second
+#: step costs ~10% and reaches the rounding floor).
+TORUS_NEWTON_STEPS = 2
+
+#: A quartic root's imaginary part, relative to the torus scale R + r, below which a complex
+#: conjugate pair is taken as a (near-)double real root: a ray that grazes the tube. A double
+#: root can only be located to about √u relative accuracy, so pairs closer than that to the real
+#: axis are indistinguishable from a tangent contact in float64 and are kept as grazing hits.
+TORUS_GRAZING_IMAG = 4.0 * np.sqrt(MACHINE_EPSILON)
+
+#: Largest condition number of a 3×3 linear part accepted by ``Affine``: beyond it the inverse
+#: has no correct digits left (1/u ≈ 9e15), so the matrix is treated as singular.
+AFFINE_MAX_CONDITION = 1.0 / (64.0 * MACHINE_EPSILON)
+
+#: Tessellation: largest number of refinement passes when the measured deviation of a
+#: tessellation still exceeds the requested tolerance, and the growth factor of the segment
+#: counts per pass.
+TESSELLATION_MAX_PASSES = 8
+TESSELLATION_GROWTH = 1.25
+
+#: Tessellation: hard limit on the segments of one parameter direction, so a tiny tolerance on
+#: a huge surface fails with a clear error instead of exhausting memory.
+TESSELLATION_MAX_SEGMENTS = 4096
+
+#: Newton projection of sample points onto an implicit surface when the deviation of a
+#: tessellation is measured: iterations and the relative step size at which it stops.
+PROJECTION_STEPS = 8
