@@ -1,0 +1,80 @@
+"""Tessellation of analytic surfaces to a distance tolerance, with exact normals and UVs.
+
+``tessellate(surface, tolerance)`` picks segment counts from the tolerance (the largest allowed
+distance between mesh and surface) instead of raw counts, measures the result and refines until
+the measured deviation is within the tolerance.
+"""
+
+import numpy as np
+
+from ..implicit import Cone, Cylinder, Plane, Quadric, Sphere, Torus
+from ..tolerances import TESSELLATION_GROWTH, TESSELLATION_MAX_PASSES, TESSELLATION_MAX_SEGMENTS
+from ..validation import positive
+from . import implicit
+from .deviation import measure_deviation
+from .mesh import PolyMesh, grid_mesh
+
+_BUILDERS = {
+    Sphere: implicit.sphere,
+    Plane: implicit.plane,
+    Cylinder: implicit.cylinder,
+    Cone: implicit.cone,
+    Torus: implicit.torus,
+    Quadric: implicit.quadric,
+}
+
+__all__ = ["tessellate", "PolyMesh", "measure_deviation"]
+
+
+def _build(patches, add_caps, segments):
+    meshes = [grid_mesh(patch, *segments) for patch in patches]
+    mesh = meshes[0] if len(meshes) == 1 else PolyMesh.concatenate(meshes)
+    if add_caps is not None:
+        mesh = add_caps(mesh, segments[0])
+    return mesh
+
+
+def tessellate(surface, tolerance):
+    """A polygon mesh of ``surface`` whose largest distance to it is at most ``tolerance``.
+
+    Parameters
+    ----------
+    surface : Sphere, Plane, Cylinder, Cone, Torus or Quadric (from ``Quadric.from_kind``)
+    tolerance : float
+        Largest allowed distance between mesh and surface, in the surface's length unit.
+
+    Returns
+    -------
+    PolyMesh
+        With exact corner normals and UVs, ``max_deviation`` (measured) ≤ ``tolerance``, and
+        ``segments`` the (u, v) resolution chosen.
+
+    Raises
+    ------
+    ValueError
+        For a non-positive tolerance, an untessellable surface, or a tolerance so small for the
+        surface's size that more than ``TESSELLATION_MAX_SEGMENTS`` segments would be needed.
+    """
+    tolerance = positive("tolerance", tolerance)
+    builder = _BUILDERS.get(type(surface))
+    if builder is None:
+        raise ValueError(f"cannot tessellate a {type(surface).__name__}")
+    patches, add_caps, segments, curved = builder(surface, tolerance)
+    segments = list(segments)
+    for _ in range(TESSELLATION_MAX_PASSES):
+        if max(segments) > TESSELLATION_MAX_SEGMENTS:
+            raise ValueError(
+                f"tolerance {tolerance:g} is too small for this surface: it needs more than "
+                f"{TESSELLATION_MAX_SEGMENTS} segments per direction")
+        mesh = _build(patches, add_caps, segments)
+        deviation = measure_deviation(surface, mesh)
+        if deviation <= tolerance:
+            mesh.tolerance = tolerance
+            mesh.max_deviation = deviation
+            mesh.segments = {"u": segments[0], "v": segments[1]}
+            return mesh
+        # Chord sag falls as 1/n²: grow the curved directions by √(deviation/tolerance).
+        factor = max(TESSELLATION_GROWTH, float(np.sqrt(deviation / tolerance)) * 1.05)
+        segments = [int(np.ceil(n * factor)) if bent else n for n, bent in zip(segments, curved)]
+    raise ValueError(f"tessellation did not reach tolerance {tolerance:g} in "
+                     f"{TESSELLATION_MAX_PASSES} refinements (last deviation {deviation:g})")
