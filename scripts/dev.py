@@ -190,7 +190,7 @@ def ensure_venv(version, base_python):
     except OSError:
         pass
 
-    pip = [py, "-m", "pip"]
+    pip = [py, "-m", "pip", "--disable-pip-version-check"]
     quiet = [] if sys.stdout.isatty() else ["--progress-bar", "off"]
     os.makedirs(WHEEL_CACHE, exist_ok=True)
     if not _bpy_wheel_cached(version, pyver):
@@ -199,8 +199,13 @@ def ensure_venv(version, base_python):
             raise DevError("pip could not download bpy=={}".format(version))
     say("installing {} into {}".format(os.path.relpath(requirements, REPO),
                                        os.path.relpath(venv, REPO)))
-    cmd = pip + ["install", "--disable-pip-version-check", "--find-links", WHEEL_CACHE,
-                 "-r", requirements] + quiet
+    # bpy first, from the cache only: with --find-links alone pip prefers the index's copy of
+    # the same version and downloads the 400 MB wheel again.
+    cmd = pip + ["install", "--no-deps", "--no-index", "--find-links", WHEEL_CACHE,
+                 "bpy==" + version] + quiet
+    if run(cmd) != 0:
+        raise DevError("pip could not install bpy=={} from .cache/wheels/".format(version))
+    cmd = pip + ["install", "--find-links", WHEEL_CACHE, "-r", requirements] + quiet
     if run(cmd) != 0:
         raise DevError("pip install -r {} failed".format(os.path.relpath(requirements, REPO)))
     with open(stamp, "w", encoding="utf-8") as fh:
