@@ -82,9 +82,10 @@ class Cylinder(ImplicitSurface):
 
     def _normal(self, points, part):
         normal = np.zeros_like(points)
-        rho = np.hypot(points[:, 0], points[:, 1])
-        normal[:, 0] = points[:, 0] / rho
-        normal[:, 1] = points[:, 1] / rho
+        side = part == SIDE                       # ρ = r > 0 there; caps may have ρ = 0
+        rho = np.hypot(points[side, 0], points[side, 1])
+        normal[side, 0] = points[side, 0] / rho
+        normal[side, 1] = points[side, 1] / rho
         normal[part == BOTTOM] = (0.0, 0.0, -1.0)
         normal[part == TOP] = (0.0, 0.0, 1.0)
         return normal

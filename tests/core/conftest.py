@@ -1,0 +1,9 @@
+"""Shared fixtures of the core tests: seeded random generators and ray sets."""
+
+import numpy as np
+import pytest
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(20261214)
