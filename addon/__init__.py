@@ -1,0 +1,32 @@
+"""Blender-facing layer of Analytic Surfaces: everything that imports bpy.
+
+Modules
+-------
+definition     property values ⇄ core surfaces (no bpy)
+mesh_write     NumPy arrays → Blender mesh, exact custom normals, UVs
+preview        keep an object's preview mesh in step with its definition
+properties     ``Object.analytic_surface`` property group
+operators_add  Add operators (``mesh.analytic_<family>_add``)
+panel          Object properties panel
+menu           Add › Analytic Surface submenu
+
+:func:`register` and :func:`unregister` install and fully remove everything (Blender 4.2 crashes
+at exit if a class or menu entry outlives the add-on).
+"""
+
+from . import menu, operators_add, panel, properties
+
+#: Modules in registration order; unregistered in reverse.
+_modules = (properties, operators_add, panel, menu)
+
+
+def register():
+    """Register every class, property and menu entry of the add-on."""
+    for module in _modules:
+        module.register()
+
+
+def unregister():
+    """Remove everything :func:`register` added, in reverse order."""
+    for module in reversed(_modules):
+        module.unregister()

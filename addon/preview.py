@@ -1,0 +1,98 @@
+"""Keep an object's preview mesh in step with its analytic definition.
+
+:func:`regenerate` is what the update callbacks and the Add operators call: read the definition
+from ``obj.analytic_surface``, check and tessellate it through the core, and only then write the
+mesh. An invalid definition leaves the old mesh and records its error as the status.
+"""
+
+from . import definition, mesh_write
+
+#: Status shown while the object is in Edit Mode (the edit mesh would overwrite our write).
+EDIT_MODE_STATUS = "Leave Edit Mode to regenerate the preview"
+
+#: ID-property keys of the property group's read-only display values.
+FACE_COUNT_KEY = "_face_count"
+MAX_DEVIATION_KEY = "_max_deviation"
+STATUS_KEY = "_status"
+
+
+def set_status(props, message):
+    """Set the read-only status string of a property group (``''`` means up to date)."""
+    props[STATUS_KEY] = message
+
+
+def own_mesh(obj):
+    """Return ``obj``'s mesh, first giving ``obj`` a copy if other users share it.
+
+    A linked duplicate shares the mesh but has its own definition; regenerating in place would
+    change the other object's shape without changing its definition.
+
+    Parameters
+    ----------
+    obj : bpy.types.Object
+        A mesh object.
+
+    Returns
+    -------
+    bpy.types.Mesh
+        A mesh used by ``obj`` only.
+    """
+    mesh = obj.data
+    users = mesh.users - (1 if mesh.use_fake_user else 0)
+    if users > 1:
+        mesh = mesh.copy()
+        obj.data = mesh
+    return mesh
+
+
+def record(props, built):
+    """Store a built preview's face count and measured deviation, and clear the status.
+
+    Parameters
+    ----------
+    props : AnalyticSurfaceProperties
+        The object's ``analytic_surface``.
+    built : definition.Preview
+        Result of :func:`definition.build_preview`.
+    """
+    props[FACE_COUNT_KEY] = int(built.mesh.face_count)
+    props[MAX_DEVIATION_KEY] = float(built.mesh.max_deviation)
+    set_status(props, "")
+
+
+def write_preview(obj, built):
+    """Write a built preview into ``obj``'s own mesh and record it (see :func:`record`)."""
+    mesh_write.write_tessellation(own_mesh(obj), built.mesh)
+    record(obj.analytic_surface, built)
+
+
+def regenerate(obj):
+    """Rebuild ``obj``'s preview mesh from its definition.
+
+    Parameters
+    ----------
+    obj : bpy.types.Object
+        Mesh object whose ``analytic_surface.is_analytic`` is set.
+
+    Returns
+    -------
+    bool
+        True if the mesh was rebuilt; False if the definition is invalid or the object is in
+        Edit Mode, in which case the mesh is unchanged and the reason is the status.
+    """
+    props = obj.analytic_surface
+    if obj.type != "MESH":
+        set_status(props, f"Only mesh objects can preview a surface, this is a {obj.type}")
+        return False
+    if obj.mode == "EDIT":
+        set_status(props, EDIT_MODE_STATUS)
+        return False
+    try:
+        built = definition.build_preview(
+            props.family, definition.family_values(props.family, props), props.tolerance
+        )
+    except ValueError as error:
+        set_status(props, str(error))
+        return False
+    write_preview(obj, built)
+    return True

@@ -1,0 +1,216 @@
+"""The analytic definition stored on an Object: ``Object.analytic_surface``.
+
+The property group holds the family, every family's parameters (only the current family's are
+used and shown), the relative tolerance, and read-only display values written by the preview
+(face count, measured deviation, status). Because it is an ID property of the Object, it is saved
+in the .blend, restored by undo, copied by duplicate and carried by append.
+
+Editing a parameter from the UI or from Python calls :func:`preview.regenerate` through the update
+callbacks; :func:`suspended_updates` lets code set several values and regenerate once.
+"""
+
+import contextlib
+import traceback
+
+import bpy
+from bpy.props import (
+    BoolProperty,
+    EnumProperty,
+    FloatProperty,
+    FloatVectorProperty,
+    IntProperty,
+    PointerProperty,
+    StringProperty,
+)
+
+from . import definition, preview
+
+#: Nesting depth of :func:`suspended_updates`; update callbacks do nothing while it is > 0.
+_suspended_depth = 0
+
+
+@contextlib.contextmanager
+def suspended_updates():
+    """Set several definition values without regenerating after each one.
+
+    Examples
+    --------
+    >>> with suspended_updates():
+    ...     obj.analytic_surface.radius1 = 2.0
+    ...     obj.analytic_surface.depth = 3.0
+    >>> preview.regenerate(obj)
+    """
+    global _suspended_depth
+    _suspended_depth += 1
+    try:
+        yield
+    finally:
+        _suspended_depth -= 1
+
+
+def _on_definition_edit(self, context):
+    """Update callback of every definition property: regenerate the owner's preview mesh.
+
+    Never raises: an invalid definition keeps the old mesh and shows its error as the status
+    (done by :func:`preview.regenerate`); an unexpected failure is printed and shown as well.
+    """
+    if _suspended_depth or not self.is_analytic:
+        return
+    obj = self.id_data
+    try:
+        preview.regenerate(obj)
+    except Exception as error:  # an update callback must not raise into Blender's UI code
+        traceback.print_exc()
+        preview.set_status(self, f"Internal error: {error}")
+
+
+# Factories shared with the Add operators, so both use the same names, defaults and limits.
+
+
+def parameter_property(name, update=None):
+    """Return the bpy property declaring definition parameter ``name``.
+
+    Sizes have only a *soft* minimum of 0: a negative, zero or NaN value reaches the core, which
+    refuses it with a message naming the parameter (a hard minimum would silently clamp it).
+
+    Parameters
+    ----------
+    name : str
+        A parameter name of :data:`definition.DEFAULTS`, or ``'tolerance'``.
+    update : callable, optional
+        Update callback (property groups use it; operators do not).
+    """
+    extra = {} if update is None else {"update": update}
+    default = definition.DEFAULTS.get(name)
+    if name == "tolerance":
+        return FloatProperty(
+            name="Tolerance",
+            description=(
+                "Largest allowed distance from the preview mesh to the surface, as a fraction of "
+                "the surface's size (its largest half-extent, e.g. the radius of a sphere)"
+            ),
+            default=definition.DEFAULT_TOLERANCE,
+            soft_min=definition.MIN_TOLERANCE,
+            soft_max=definition.MAX_TOLERANCE,
+            step=0.01,
+            precision=5,
+            **extra,
+        )
+    if name == "caps":
+        return BoolProperty(name="Caps", description="Close the ends with flat disks",
+                            default=default, **extra)
+    if name == "quadric_kind":
+        return EnumProperty(name="Kind", description="Which quadric surface",
+                            items=definition.QUADRIC_KINDS, default=default, **extra)
+    if name in ("semi_axes", "clip_box"):
+        label, description = {
+            "semi_axes": ("Semi Axes", "Semi-axes a, b, c of the quadric along local X, Y, Z"),
+            "clip_box": ("Clip Box", "Half-extents of the local box the quadric is clipped to"),
+        }[name]
+        return FloatVectorProperty(name=label, description=description, size=3, default=default,
+                                   subtype="XYZ_LENGTH", unit="LENGTH", soft_min=0.0, **extra)
+    label, description = {
+        "radius": ("Radius", "Radius"),
+        "size": ("Size", "Edge length of the square plane"),
+        "depth": ("Depth", "Height along local Z"),
+        "radius1": ("Radius 1", "Radius of the base circle (bottom, z = -depth/2)"),
+        "radius2": ("Radius 2", "Radius of the top circle (z = depth/2)"),
+        "major_radius": ("Major Radius", "Distance from the torus center to the tube center"),
+        "minor_radius": ("Minor Radius", "Radius of the torus tube"),
+    }[name]
+    return FloatProperty(name=label, description=description, default=default, soft_min=0.0,
+                         subtype="DISTANCE", unit="LENGTH", **extra)
+
+
+def _stored(key, default):
+    """Getter of a read-only display value kept as an ID property under ``key``."""
+    return lambda self: self.get(key, default)
+
+
+class AnalyticSurfaceProperties(bpy.types.PropertyGroup):
+    """Analytic definition of an Object: family, parameters, tolerance and display values."""
+
+    is_analytic: BoolProperty(
+        name="Analytic Surface",
+        description="This object's mesh is the preview of an analytic surface",
+        default=False,
+        options={"HIDDEN"},
+    )
+    family: EnumProperty(
+        name="Family",
+        description="Kind of analytic surface",
+        items=[(f.identifier, f.label, f"Analytic {f.label.lower()}", f.icon, index)
+               for index, f in enumerate(definition.FAMILIES.values())],
+        default="SPHERE",
+        update=_on_definition_edit,
+    )
+    radius: parameter_property("radius", _on_definition_edit)
+    size: parameter_property("size", _on_definition_edit)
+    depth: parameter_property("depth", _on_definition_edit)
+    caps: parameter_property("caps", _on_definition_edit)
+    radius1: parameter_property("radius1", _on_definition_edit)
+    radius2: parameter_property("radius2", _on_definition_edit)
+    major_radius: parameter_property("major_radius", _on_definition_edit)
+    minor_radius: parameter_property("minor_radius", _on_definition_edit)
+    quadric_kind: parameter_property("quadric_kind", _on_definition_edit)
+    semi_axes: parameter_property("semi_axes", _on_definition_edit)
+    clip_box: parameter_property("clip_box", _on_definition_edit)
+    tolerance: parameter_property("tolerance", _on_definition_edit)
+
+    # Read-only display values (getter only), written by preview.regenerate.
+    face_count: IntProperty(
+        name="Faces", description="Number of faces of the preview mesh",
+        get=_stored(preview.FACE_COUNT_KEY, 0),
+    )
+    max_deviation: FloatProperty(
+        name="Largest Deviation",
+        description="Measured largest distance from the preview mesh to the surface (local units)",
+        get=_stored(preview.MAX_DEVIATION_KEY, 0.0), subtype="DISTANCE", unit="LENGTH", precision=6,
+    )
+    status: StringProperty(
+        name="Status",
+        description="Why the last edit was not applied; empty when the preview is up to date",
+        get=_stored(preview.STATUS_KEY, ""),
+    )
+
+
+def store_definition(props, family, values, tolerance):
+    """Write a definition into a property group without regenerating.
+
+    Parameters
+    ----------
+    props : AnalyticSurfaceProperties
+        Target, e.g. ``obj.analytic_surface``.
+    family : str
+        Family identifier.
+    values : mapping
+        The family's parameter values by name.
+    tolerance : float
+        Relative tolerance.
+    """
+    with suspended_updates():
+        props.is_analytic = True
+        props.family = family
+        for name, value in values.items():
+            setattr(props, name, value)
+        props.tolerance = tolerance
+
+
+classes = (AnalyticSurfaceProperties,)
+
+
+def register():
+    """Register the property group and add ``Object.analytic_surface``."""
+    for cls in classes:
+        bpy.utils.register_class(cls)
+    bpy.types.Object.analytic_surface = PointerProperty(
+        type=AnalyticSurfaceProperties, name="Analytic Surface",
+        description="Analytic definition this object's mesh previews",
+    )
+
+
+def unregister():
+    """Remove ``Object.analytic_surface`` and unregister the property group."""
+    del bpy.types.Object.analytic_surface
+    for cls in reversed(classes):
+        bpy.utils.unregister_class(cls)
