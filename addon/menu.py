@@ -1,0 +1,42 @@
+"""The Add › Analytic Surface submenu of the 3D viewport."""
+
+import bpy
+
+from . import definition, operators_add
+
+
+class VIEW3D_MT_analytic_surface_add(bpy.types.Menu):
+    """Add › Analytic Surface: one entry per family."""
+
+    bl_idname = "VIEW3D_MT_analytic_surface_add"
+    bl_label = "Analytic Surface"
+
+    def draw(self, context):
+        """List the Add operators in family order."""
+        layout = self.layout
+        layout.operator_context = "INVOKE_REGION_WIN"
+        for operator_class in operators_add.classes:
+            family = definition.FAMILIES[operator_class.surface_family]
+            layout.operator(operator_class.bl_idname, text=family.label, icon=family.icon)
+
+
+def draw_add_menu_entry(self, context):
+    """Appended to ``VIEW3D_MT_add``: the entry opening the submenu."""
+    self.layout.menu(VIEW3D_MT_analytic_surface_add.bl_idname, icon="SURFACE_DATA")
+
+
+classes = (VIEW3D_MT_analytic_surface_add,)
+
+
+def register():
+    """Register the submenu and append it to Add."""
+    for cls in classes:
+        bpy.utils.register_class(cls)
+    bpy.types.VIEW3D_MT_add.append(draw_add_menu_entry)
+
+
+def unregister():
+    """Remove the submenu from Add and unregister it."""
+    bpy.types.VIEW3D_MT_add.remove(draw_add_menu_entry)
+    for cls in reversed(classes):
+        bpy.utils.unregister_class(cls)

@@ -1,0 +1,138 @@
+"""Add operators: one per family, behaving like Blender's own mesh primitives.
+
+Each operator has Blender's parameter names and defaults (``mesh.primitive_uv_sphere_add(radius=r)``
+and ``mesh.analytic_sphere_add(radius=r)`` give vertices on the same sphere), a relative
+``tolerance`` instead of segment counts, the usual Align/Location/Rotation options of
+``AddObjectHelper``, and a redo panel (``{'REGISTER', 'UNDO'}``).
+
+The operators are thin: property values → :func:`definition.build_preview` (all checks happen in
+the core, *before* anything is created) → a new mesh written by :mod:`preview` → the object added by
+``object_data_add``. An invalid value cancels with an error report and leaves the file unchanged.
+"""
+
+import bpy
+from bpy_extras.object_utils import AddObjectHelper, object_data_add
+
+from . import definition, mesh_write, preview
+from .properties import parameter_property, store_definition
+
+
+class AnalyticAddBase(AddObjectHelper):
+    """Shared ``poll`` and ``execute`` of the Add operators; subclasses set :attr:`surface_family`."""
+
+    bl_options = {"REGISTER", "UNDO"}
+
+    #: Family identifier of the surface this operator adds (a key of ``definition.FAMILIES``).
+    surface_family = ""
+
+    @classmethod
+    def poll(cls, context):
+        """Object Mode only: in Edit Mode ``object_data_add`` would join the mesh into the edited one."""
+        if not super().poll(context):
+            return False
+        if context.mode != "OBJECT":
+            cls.poll_message_set("Switch to Object Mode to add an analytic surface")
+            return False
+        return True
+
+    def execute(self, context):
+        """Check the definition, then create the mesh and the object carrying the definition."""
+        family = definition.FAMILIES[self.surface_family]
+        values = definition.family_values(family.identifier, self)
+        try:
+            built = definition.build_preview(family.identifier, values, self.tolerance)
+        except ValueError as error:
+            self.report({"ERROR"}, f"Cannot add {family.label}: {error}")
+            return {"CANCELLED"}
+        space_data = context.space_data
+        if self.align == "VIEW" and (space_data is None or space_data.type != "VIEW_3D"):
+            self.report({"ERROR"}, "Align to View needs a 3D Viewport")
+            return {"CANCELLED"}
+
+        # object_data_add replaces `align` by the user preference unless `rotation` is set, so an
+        # explicit align (from Python, or changed in the redo panel) would be ignored. Marking
+        # rotation as set keeps it; object_data_add then computes rotation from align.
+        if self.properties.is_property_set("align") and not self.properties.is_property_set(
+            "rotation"
+        ):
+            self.rotation = self.rotation
+
+        # Write the mesh before adding the object: with the "Enter Edit Mode" preference the new
+        # object is in Edit Mode afterwards, and mesh data written then would be lost.
+        mesh = bpy.data.meshes.new(family.label)
+        try:
+            mesh_write.write_tessellation(mesh, built.mesh)
+        except Exception:
+            bpy.data.meshes.remove(mesh)  # leave nothing behind
+            raise
+        obj = object_data_add(context, mesh, operator=self)
+        store_definition(obj.analytic_surface, family.identifier, values, self.tolerance)
+        preview.record(obj.analytic_surface, built)
+        return {"FINISHED"}
+
+
+def _operator_class(family_identifier, class_name, description):
+    """Make the Add operator class of one family, declaring its parameters as properties."""
+    family = definition.FAMILIES[family_identifier]
+    annotations = {name: parameter_property(name) for name in family.parameters}
+    annotations["tolerance"] = parameter_property("tolerance")
+    return type(
+        class_name,
+        (AnalyticAddBase, bpy.types.Operator),
+        {
+            "bl_idname": f"mesh.analytic_{family_identifier.lower()}_add",
+            "bl_label": f"Analytic {family.label}",
+            "bl_description": description,
+            "surface_family": family_identifier,
+            "__annotations__": annotations,
+            "__doc__": description,
+        },
+    )
+
+
+MESH_OT_analytic_sphere_add = _operator_class(
+    "SPHERE", "MESH_OT_analytic_sphere_add",
+    "Add an analytic sphere (same shape as a UV sphere of the same radius)",
+)
+MESH_OT_analytic_plane_add = _operator_class(
+    "PLANE", "MESH_OT_analytic_plane_add",
+    "Add an analytic square plane in local XY",
+)
+MESH_OT_analytic_cylinder_add = _operator_class(
+    "CYLINDER", "MESH_OT_analytic_cylinder_add",
+    "Add an analytic cylinder along local Z",
+)
+MESH_OT_analytic_cone_add = _operator_class(
+    "CONE", "MESH_OT_analytic_cone_add",
+    "Add an analytic cone (or frustum) along local Z",
+)
+MESH_OT_analytic_torus_add = _operator_class(
+    "TORUS", "MESH_OT_analytic_torus_add",
+    "Add an analytic torus in local XY around Z",
+)
+MESH_OT_analytic_quadric_add = _operator_class(
+    "QUADRIC", "MESH_OT_analytic_quadric_add",
+    "Add an analytic quadric (ellipsoid, hyperboloid, paraboloid) clipped to a box",
+)
+
+#: Add operators in menu order.
+classes = (
+    MESH_OT_analytic_sphere_add,
+    MESH_OT_analytic_plane_add,
+    MESH_OT_analytic_cylinder_add,
+    MESH_OT_analytic_cone_add,
+    MESH_OT_analytic_torus_add,
+    MESH_OT_analytic_quadric_add,
+)
+
+
+def register():
+    """Register the Add operators."""
+    for cls in classes:
+        bpy.utils.register_class(cls)
+
+
+def unregister():
+    """Unregister the Add operators."""
+    for cls in reversed(classes):
+        bpy.utils.unregister_class(cls)

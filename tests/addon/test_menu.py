@@ -1,0 +1,59 @@
+"""addon/menu.py: Add › Analytic Surface lists the six Add operators.
+
+Menus are not drawn in background mode, so ``draw`` is called with a layout stand-in that records
+what it is asked to show (the same calls Blender's UILayout receives).
+"""
+
+from types import SimpleNamespace
+
+EXPECTED_ENTRIES = [
+    ("mesh.analytic_sphere_add", "Sphere"),
+    ("mesh.analytic_plane_add", "Plane"),
+    ("mesh.analytic_cylinder_add", "Cylinder"),
+    ("mesh.analytic_cone_add", "Cone"),
+    ("mesh.analytic_torus_add", "Torus"),
+    ("mesh.analytic_quadric_add", "Quadric"),
+]
+
+
+class RecordingLayout:
+    """Stand-in for bpy.types.UILayout recording operator() and menu() calls."""
+
+    def __init__(self):
+        self.operators = []
+        self.menus = []
+        self.operator_context = "EXEC_REGION_WIN"
+
+    def operator(self, idname, text="", icon="NONE", **_):
+        self.operators.append((idname, text, icon))
+
+    def menu(self, idname, text="", icon="NONE", **_):
+        self.menus.append((idname, icon))
+
+
+def test_submenu_lists_the_six_operators(bpy_module, addon_module):
+    menu_class = bpy_module.types.VIEW3D_MT_analytic_surface_add
+    assert menu_class.bl_label == "Analytic Surface"
+    layout = RecordingLayout()
+    menu_class.draw(SimpleNamespace(layout=layout), bpy_module.context)
+    assert [(idname, text) for idname, text, _ in layout.operators] == EXPECTED_ENTRIES
+    assert all(icon != "NONE" for _, _, icon in layout.operators)
+    # Entries open the redo panel like Blender's own primitives.
+    assert layout.operator_context == "INVOKE_REGION_WIN"
+
+
+def test_listed_operators_exist_and_poll_in_object_mode(bpy_module, addon_module):
+    for idname, _ in EXPECTED_ENTRIES:
+        category, name = idname.split(".")
+        operator = getattr(getattr(bpy_module.ops, category), name)
+        assert operator.poll(), idname
+
+
+def test_add_menu_opens_the_submenu(bpy_module, addon_module):
+    """VIEW3D_MT_add has our entry appended once, and it opens the submenu."""
+    draw_funcs = bpy_module.types.VIEW3D_MT_add.draw._draw_funcs
+    entries = [f for f in draw_funcs if f is addon_module.addon.menu.draw_add_menu_entry]
+    assert len(entries) == 1
+    layout = RecordingLayout()
+    entries[0](SimpleNamespace(layout=layout), bpy_module.context)
+    assert [idname for idname, _ in layout.menus] == ["VIEW3D_MT_analytic_surface_add"]

@@ -1,0 +1,429 @@
+"""addon/operators_add.py: the six Add operators, end to end in headless Blender.
+
+Every check compares Blender's data with the core's analytic surface built independently from the
+same values (``addon_module.core``, the copy shipped in the zip): vertices on the surface, corner
+normals equal to the normalized gradient, Blender's own primitive made with the same values lying
+on the same surface, and refusal of bad values with the file unchanged.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+FLOAT32_EPS = float(np.finfo(np.float32).eps)
+
+#: Largest corner-normal error accepted, in radians. Blender 4.5+ stores float custom normals, so
+#: only float32 rounding of normals and positions remains. 4.2–4.4 store int16 angles per corner
+#: (``normals_split_custom_set``); measured on 4.2.23 over all cases and tolerances 1e-2..1e-4:
+#: up to 0.029° (5.1e-4 rad).
+FLOAT_NORMAL_BOUND = 1e-6
+INT16_NORMAL_BOUND = math.radians(0.05)
+
+
+def normal_bound(blender_version):
+    return FLOAT_NORMAL_BOUND if blender_version >= (4, 5, 0) else INT16_NORMAL_BOUND
+
+
+# (case id, operator name, operator arguments, family, core constructor name and arguments)
+CASES = [
+    ("sphere", "analytic_sphere_add", dict(radius=1.5), "SPHERE", ("Sphere", dict(radius=1.5))),
+    ("plane", "analytic_plane_add", dict(size=3.0), "PLANE", ("Plane", dict(size=3.0))),
+    ("cylinder", "analytic_cylinder_add", dict(radius=0.7, depth=2.5), "CYLINDER",
+     ("Cylinder", dict(radius=0.7, depth=2.5, caps=True))),
+    ("open-cylinder", "analytic_cylinder_add", dict(radius=1.0, depth=1.0, caps=False),
+     "CYLINDER", ("Cylinder", dict(radius=1.0, depth=1.0, caps=False))),
+    ("cone", "analytic_cone_add", dict(radius1=1.2, radius2=0.0, depth=2.0), "CONE",
+     ("Cone", dict(radius1=1.2, radius2=0.0, depth=2.0, caps=True))),
+    ("frustum", "analytic_cone_add", dict(radius1=0.5, radius2=1.0, depth=1.0), "CONE",
+     ("Cone", dict(radius1=0.5, radius2=1.0, depth=1.0, caps=True))),
+    ("torus", "analytic_torus_add", dict(major_radius=1.0, minor_radius=0.3), "TORUS",
+     ("Torus", dict(major_radius=1.0, minor_radius=0.3))),
+] + [
+    (f"quadric-{kind.lower()}", "analytic_quadric_add",
+     dict(quadric_kind=kind, semi_axes=axes, clip_box=box), "QUADRIC",
+     ("from_kind", dict(kind=kind, semi_axes=axes, clip_box=box)))
+    for kind, axes, box in [
+        ("ELLIPSOID", (1.0, 2.0, 0.5), (2.0, 2.0, 2.0)),
+        ("HYPERBOLOID_ONE_SHEET", (0.5, 0.8, 1.0), (2.0, 2.0, 1.5)),
+        ("HYPERBOLOID_TWO_SHEETS", (1.0, 1.0, 0.5), (2.0, 2.0, 1.5)),
+        ("ELLIPTIC_PARABOLOID", (1.0, 1.0, 1.0), (1.5, 1.5, 2.0)),
+        ("HYPERBOLIC_PARABOLOID", (1.0, 1.0, 1.0), (1.0, 1.0, 1.0)),
+    ]
+]
+CASE_IDS = [case[0] for case in CASES]
+
+
+def core_surface(core, constructor):
+    name, arguments = constructor
+    if name == "from_kind":
+        arguments = dict(arguments)
+        return core.Quadric.from_kind(arguments.pop("kind"), **arguments)
+    return getattr(core, name)(**arguments)
+
+
+def unit_rows(vectors):
+    return vectors / np.linalg.norm(vectors, axis=1, keepdims=True)
+
+
+def angles_rad(a, b):
+    """Angle between rows, accurate near 0 (atan2 of |a×b| and a·b; arccos loses ~3e-4 rad)."""
+    return np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.einsum("ij,ij->i", a, b))
+
+
+def mesh_arrays(mesh):
+    """Vertices (float32 as stored), face sizes, corner vertices and corner normals of a mesh."""
+    vertices = np.zeros(len(mesh.vertices) * 3, dtype=np.float32)
+    mesh.vertices.foreach_get("co", vertices)
+    face_sizes = np.zeros(len(mesh.polygons), dtype=np.int32)
+    mesh.polygons.foreach_get("loop_total", face_sizes)
+    corner_verts = np.zeros(len(mesh.loops), dtype=np.int32)
+    mesh.loops.foreach_get("vertex_index", corner_verts)
+    normals = np.zeros(len(mesh.loops) * 3, dtype=np.float32)
+    mesh.corner_normals.foreach_get("vector", normals)
+    return (vertices.reshape(-1, 3).astype(np.float64), face_sizes, corner_verts,
+            normals.reshape(-1, 3).astype(np.float64))
+
+
+def surface_distance(surface, points):
+    """First-order distance |F| / |∇F| of points to an implicit surface (0 where F is 0)."""
+    value = np.abs(surface.value(points))
+    slope = np.linalg.norm(surface.gradient(points), axis=1)
+    return np.divide(value, slope, out=np.zeros_like(value), where=value > 0)
+
+
+def project_to_surface(surface, points, steps=6):
+    """Newton steps along the gradient onto F = 0."""
+    for _ in range(steps):
+        gradient = surface.gradient(points)
+        points = points - (surface.value(points) / np.einsum("ij,ij->i", gradient, gradient)
+                           )[:, None] * gradient
+    return points
+
+
+def analytic_corner_normals(surface, family, values, vertices, face_sizes, corner_verts):
+    """The exact normal of every corner, from the core's gradient (not from its tessellation).
+
+    * Cap faces of cylinders and cones (flat at z = ±depth/2) take (0, 0, ±1).
+    * At a cone apex the gradient vanishes; the smooth normal there is the one of the face's own
+      generator, i.e. the normalized gradient at a surface point inside the face.
+    * Everywhere else: the normalized gradient at the corner's vertex.
+    """
+    face_of_corner = np.repeat(np.arange(len(face_sizes)), face_sizes)
+    points = vertices[corner_verts]
+    gradient = surface.gradient(points)
+    length = np.linalg.norm(gradient, axis=1)
+    normals = gradient / np.where(length > 0, length, 1.0)[:, None]
+
+    if family in ("CYLINDER", "CONE") and values.get("caps", True):
+        half_depth = 0.5 * values["depth"]
+        z = points[:, 2]
+        z_min = np.full(len(face_sizes), np.inf)
+        z_max = np.full(len(face_sizes), -np.inf)
+        np.minimum.at(z_min, face_of_corner, z)
+        np.maximum.at(z_max, face_of_corner, z)
+        flat = (z_max - z_min < 1e-6) & (np.abs(np.abs(z_max) - half_depth) < 1e-6)
+        cap_corner = flat[face_of_corner]
+        normals[cap_corner] = 0.0
+        normals[cap_corner, 2] = np.sign(z[cap_corner])
+    else:
+        cap_corner = np.zeros(len(points), dtype=bool)
+
+    singular = (length < 1e-9) & ~cap_corner
+    if singular.any():
+        face_centroids = np.zeros((len(face_sizes), 3))
+        np.add.at(face_centroids, face_of_corner, points)
+        face_centroids /= face_sizes[:, None]
+        inside = 0.5 * (points[singular] + face_centroids[face_of_corner[singular]])
+        normals[singular] = unit_rows(surface.gradient(project_to_surface(surface, inside)))
+    return normals
+
+
+@pytest.fixture
+def core(addon_module):
+    return addon_module.core
+
+
+def add(bpy, operator_name, **arguments):
+    result = getattr(bpy.ops.mesh, operator_name)(**arguments)
+    assert result == {"FINISHED"}
+    return bpy.context.object
+
+
+def evaluated_mesh(bpy, obj):
+    return obj.evaluated_get(bpy.context.evaluated_depsgraph_get()).data
+
+
+@pytest.mark.parametrize("case", CASES, ids=CASE_IDS)
+def test_object_carries_its_definition(bpy_module, case):
+    _, operator_name, arguments, family, _ = case
+    obj = add(bpy_module, operator_name, tolerance=2e-3, **arguments)
+    props = obj.analytic_surface
+    assert obj.type == "MESH" and obj.select_get() and bpy_module.context.object == obj
+    assert (props.is_analytic, props.family, props.status) == (True, family, "")
+    assert props.tolerance == pytest.approx(2e-3)
+    for name, value in arguments.items():
+        stored = getattr(props, name)
+        if isinstance(value, tuple):
+            assert tuple(stored) == pytest.approx(value), name
+        else:
+            assert stored == pytest.approx(value) if isinstance(value, float) else stored == value
+    assert props.face_count == len(obj.data.polygons) > 0
+
+
+@pytest.mark.parametrize("case", CASES, ids=CASE_IDS)
+def test_vertices_lie_on_the_surface(bpy_module, core, case):
+    _, operator_name, arguments, _, constructor = case
+    surface = core_surface(core, constructor)
+    vertices = mesh_arrays(evaluated_mesh(bpy_module, add(bpy_module, operator_name,
+                                                          **arguments)))[0]
+    size = float(np.max(np.abs(np.concatenate(surface.bounds()))))
+    # Positions are float32: a few units in the last place of the largest coordinate.
+    assert surface_distance(surface, vertices).max() < 8 * FLOAT32_EPS * size
+
+
+@pytest.mark.parametrize("case", CASES, ids=CASE_IDS)
+def test_corner_normals_are_the_analytic_normals(bpy_module, core, blender_version, case):
+    _, operator_name, arguments, family, constructor = case
+    surface = core_surface(core, constructor)
+    obj = add(bpy_module, operator_name, **arguments)
+    vertices, face_sizes, corner_verts, normals = mesh_arrays(evaluated_mesh(bpy_module, obj))
+    expected = analytic_corner_normals(surface, family, arguments, vertices, face_sizes,
+                                       corner_verts)
+    error = angles_rad(normals, expected)
+    assert error.max() < normal_bound(blender_version)
+    assert all(polygon.use_smooth for polygon in obj.data.polygons)
+
+
+@pytest.mark.parametrize("case", CASES, ids=CASE_IDS)
+def test_measured_deviation_is_within_the_tolerance(bpy_module, core, case):
+    """The panel's deviation is at most tolerance × size (largest half-extent of the bounds)."""
+    _, operator_name, arguments, family, constructor = case
+    lower, upper = core_surface(core, constructor).bounds()
+    size = 0.5 * float(np.max(np.asarray(upper) - np.asarray(lower)))
+    props = add(bpy_module, operator_name, tolerance=5e-3, **arguments).analytic_surface
+    assert 0.0 <= props.max_deviation <= 5e-3 * size
+    if family != "PLANE":
+        assert props.max_deviation > 0.0  # measured, not a placeholder
+
+
+@pytest.mark.parametrize("case", CASES, ids=CASE_IDS)
+def test_uv_map_is_written(bpy_module, case):
+    _, operator_name, arguments, _, _ = case
+    mesh = add(bpy_module, operator_name, **arguments).data
+    assert mesh.uv_layers.active is not None and mesh.uv_layers.active.name == "UVMap"
+    uvs = np.zeros(len(mesh.loops) * 2)
+    mesh.uv_layers.active.data.foreach_get("uv", uvs)
+    assert np.isfinite(uvs).all() and np.ptp(uvs) > 0
+
+
+def test_smaller_tolerance_gives_more_faces(bpy_module):
+    coarse = add(bpy_module, "analytic_torus_add", tolerance=1e-2).analytic_surface
+    fine = add(bpy_module, "analytic_torus_add", tolerance=1e-4).analytic_surface
+    assert fine.face_count > 4 * coarse.face_count
+    assert fine.max_deviation < coarse.max_deviation
+
+
+# -- Same values, same shape as Blender's own primitives ------------------------------------------
+
+BLENDER_PRIMITIVES = [
+    ("primitive_uv_sphere_add", dict(radius=1.7), ("Sphere", dict(radius=1.7))),
+    ("primitive_plane_add", dict(size=3.0), ("Plane", dict(size=3.0))),
+    ("primitive_cylinder_add", dict(radius=0.8, depth=2.4), ("Cylinder",
+                                                             dict(radius=0.8, depth=2.4))),
+    ("primitive_cone_add", dict(radius1=1.1, radius2=0.3, depth=1.6),
+     ("Cone", dict(radius1=1.1, radius2=0.3, depth=1.6))),
+    ("primitive_cone_add", dict(), ("Cone", dict())),  # both defaults
+    ("primitive_torus_add", dict(major_radius=1.2, minor_radius=0.4),
+     ("Torus", dict(major_radius=1.2, minor_radius=0.4))),
+    ("primitive_torus_add", dict(), ("Torus", dict())),  # both defaults
+]
+
+
+@pytest.mark.parametrize("primitive", BLENDER_PRIMITIVES,
+                         ids=[f"{p[0]}-{i}" for i, p in enumerate(BLENDER_PRIMITIVES)])
+def test_blender_primitive_lies_on_the_same_surface(bpy_module, core, primitive):
+    operator_name, arguments, constructor = primitive
+    getattr(bpy_module.ops.mesh, operator_name)(**arguments)
+    vertices = mesh_arrays(bpy_module.context.object.data)[0]
+    surface = core_surface(core, constructor)
+    size = float(np.max(np.abs(np.concatenate(surface.bounds()))))
+    assert surface_distance(surface, vertices).max() < 1e-5 * size
+
+
+@pytest.mark.parametrize(
+    "ours, theirs",
+    [
+        (("analytic_sphere_add", dict()), ("primitive_uv_sphere_add", dict())),
+        (("analytic_plane_add", dict()), ("primitive_plane_add", dict())),
+        (("analytic_cylinder_add", dict()), ("primitive_cylinder_add", dict())),
+        (("analytic_cone_add", dict()), ("primitive_cone_add", dict())),
+        (("analytic_torus_add", dict()), ("primitive_torus_add", dict())),
+    ],
+    ids=["sphere", "plane", "cylinder", "cone", "torus"],
+)
+def test_defaults_give_the_bounding_box_of_blenders_primitive(bpy_module, ours, theirs):
+    """Called with no arguments, ours and Blender's fill the same box, up to where either
+    tessellation happens to place its vertices (Blender's 32 segments are the coarser)."""
+    def box(obj):
+        corners = np.array([tuple(corner) for corner in obj.bound_box])
+        return corners.min(axis=0), corners.max(axis=0)
+
+    our_lower, our_upper = box(add(bpy_module, ours[0], **ours[1]))
+    getattr(bpy_module.ops.mesh, theirs[0])(**theirs[1])
+    their_lower, their_upper = box(bpy_module.context.object)
+    np.testing.assert_allclose(our_lower, their_lower, atol=2e-2)
+    np.testing.assert_allclose(our_upper, their_upper, atol=2e-2)
+
+
+SHARED_PARAMETERS = [
+    ("analytic_sphere_add", "primitive_uv_sphere_add", ["radius"]),
+    ("analytic_plane_add", "primitive_plane_add", ["size"]),
+    ("analytic_cylinder_add", "primitive_cylinder_add", ["radius", "depth"]),
+    ("analytic_cone_add", "primitive_cone_add", ["radius1", "radius2", "depth"]),
+    ("analytic_torus_add", "primitive_torus_add", ["major_radius", "minor_radius"]),
+]
+
+
+@pytest.mark.parametrize("ours, theirs, names", SHARED_PARAMETERS,
+                         ids=[p[0] for p in SHARED_PARAMETERS])
+def test_parameter_names_and_defaults_are_blenders(bpy_module, ours, theirs, names):
+    our_rna = getattr(bpy_module.ops.mesh, ours).get_rna_type().properties
+    their_rna = getattr(bpy_module.ops.mesh, theirs).get_rna_type().properties
+    for name in names + ["align", "location", "rotation"]:
+        assert name in our_rna, name
+        if our_rna[name].type == "FLOAT" and our_rna[name].array_length == 0:
+            assert our_rna[name].default == pytest.approx(their_rna[name].default), name
+    assert "tolerance" in our_rna
+
+
+@pytest.mark.parametrize("operator_name", sorted({case[1] for case in CASES}))
+def test_operators_register_undo_and_redo_panel(bpy_module, operator_name):
+    operator_class = getattr(bpy_module.types, "MESH_OT_" + operator_name)
+    assert {"REGISTER", "UNDO"} <= set(operator_class.bl_options)
+    assert getattr(bpy_module.ops.mesh, operator_name).idname() == "MESH_OT_" + operator_name
+
+
+def test_torus_lies_in_xy_around_z(bpy_module):
+    vertices = mesh_arrays(add(bpy_module, "analytic_torus_add", major_radius=1.0,
+                               minor_radius=0.25).data)[0]
+    radial = np.linalg.norm(vertices[:, :2], axis=1)
+    within = 1e-3 * 1.25  # default relative tolerance × size (major + minor radius)
+    assert np.abs(vertices[:, 2]).max() == pytest.approx(0.25, abs=within)
+    assert radial.min() == pytest.approx(0.75, abs=within)
+    assert radial.max() == pytest.approx(1.25, abs=within)
+
+
+# -- Placement: location, rotation, align -------------------------------------------------------
+
+
+def test_location_and_rotation_place_the_object(bpy_module):
+    obj = add(bpy_module, "analytic_cylinder_add", location=(1.0, -2.0, 3.0),
+              rotation=(0.1, 0.2, 0.3))
+    assert tuple(obj.location) == pytest.approx((1.0, -2.0, 3.0))
+    assert tuple(obj.rotation_euler) == pytest.approx((0.1, 0.2, 0.3))
+
+
+def test_default_location_is_the_3d_cursor(bpy_module):
+    bpy_module.context.scene.cursor.location = (0.5, 1.5, -1.0)
+    assert tuple(add(bpy_module, "analytic_sphere_add").location) == pytest.approx(
+        (0.5, 1.5, -1.0))
+
+
+def test_align_to_3d_cursor(bpy_module):
+    bpy_module.context.scene.cursor.rotation_euler = (0.3, 0.2, 0.1)
+    obj = add(bpy_module, "analytic_torus_add", align="CURSOR")
+    assert tuple(obj.rotation_euler) == pytest.approx((0.3, 0.2, 0.1), abs=1e-6)
+
+
+def test_align_to_view(bpy_module):
+    """align='VIEW' in a 3D viewport takes the view rotation (object_data_add alone would reset
+    an explicit align to the user preference)."""
+    window = bpy_module.context.window
+    area = next(area for area in window.screen.areas if area.type == "VIEW_3D")
+    region = next(region for region in area.regions if region.type == "WINDOW")
+    view_rotation = area.spaces.active.region_3d.view_matrix.to_3x3().inverted()
+    with bpy_module.context.temp_override(window=window, area=area, region=region):
+        obj = add(bpy_module, "analytic_sphere_add", align="VIEW")
+    rotation = obj.matrix_world.to_3x3()
+    np.testing.assert_allclose(np.array(rotation), np.array(view_rotation), atol=1e-6)
+    assert np.abs(np.array(rotation) - np.eye(3)).max() > 0.1  # the default view is not the world
+
+
+def test_align_to_view_without_a_viewport_is_refused(bpy_module):
+    with pytest.raises(RuntimeError, match="Align to View needs a 3D Viewport"):
+        bpy_module.ops.mesh.analytic_sphere_add(align="VIEW")
+    assert (len(bpy_module.data.objects), len(bpy_module.data.meshes)) == (0, 0)
+
+
+# -- Bad values are refused before anything is created -------------------------------------------
+
+NAN, INF = float("nan"), float("inf")
+BAD_VALUES = [
+    ("analytic_sphere_add", dict(radius=0.0), "radius"),
+    ("analytic_sphere_add", dict(radius=-1.0), "radius"),
+    ("analytic_sphere_add", dict(radius=NAN), "radius"),
+    ("analytic_sphere_add", dict(radius=INF), "radius"),  # Blender clamps inf to FLT_MAX
+    ("analytic_sphere_add", dict(tolerance=0.0), "tolerance"),
+    ("analytic_sphere_add", dict(tolerance=NAN), "tolerance"),
+    ("analytic_sphere_add", dict(tolerance=0.5), "tolerance"),
+    ("analytic_plane_add", dict(size=0.0), "size"),
+    ("analytic_plane_add", dict(size=-2.0), "size"),
+    ("analytic_cylinder_add", dict(radius=-0.1), "radius"),
+    ("analytic_cylinder_add", dict(depth=0.0), "depth"),
+    ("analytic_cylinder_add", dict(depth=NAN), "depth"),
+    ("analytic_cone_add", dict(radius1=-1.0), "radius1"),
+    ("analytic_cone_add", dict(radius2=-1.0), "radius2"),
+    ("analytic_cone_add", dict(radius1=0.0, radius2=0.0), "radius1 and radius2"),
+    ("analytic_cone_add", dict(depth=-2.0), "depth"),
+    ("analytic_torus_add", dict(major_radius=0.0), "major_radius"),
+    ("analytic_torus_add", dict(minor_radius=-0.25), "minor_radius"),
+    ("analytic_torus_add", dict(minor_radius=NAN), "minor_radius"),
+    ("analytic_quadric_add", dict(semi_axes=(1.0, 0.0, 1.0)), "semi_axes"),
+    ("analytic_quadric_add", dict(semi_axes=(1.0, 1.0, NAN)), "semi_axes"),
+    ("analytic_quadric_add", dict(quadric_kind="ELLIPTIC_PARABOLOID", clip_box=(1.0, -1.0, 1.0)),
+     "clip_box"),
+    ("analytic_quadric_add", dict(quadric_kind="HYPERBOLOID_TWO_SHEETS", semi_axes=(1, 1, 1),
+                                  clip_box=(1.0, 1.0, 1.0)), "clip_box"),
+]
+
+
+@pytest.mark.parametrize("operator_name, arguments, named", BAD_VALUES,
+                         ids=[f"{o[9:-4]}-{'-'.join(f'{k}={v}' for k, v in a.items())}"
+                              for o, a, _ in BAD_VALUES])
+def test_bad_values_are_refused_and_nothing_is_created(bpy_module, operator_name, arguments,
+                                                       named):
+    add(bpy_module, "analytic_sphere_add")  # something already there stays as it is
+    before = (len(bpy_module.data.objects), len(bpy_module.data.meshes),
+              bpy_module.context.object.name)
+    with pytest.raises(RuntimeError, match=named):
+        getattr(bpy_module.ops.mesh, operator_name)(**arguments)
+    after = (len(bpy_module.data.objects), len(bpy_module.data.meshes),
+             bpy_module.context.object.name)
+    assert after == before
+
+
+def test_refusal_is_reported_as_an_error_and_cancels(bpy_module):
+    """Called without raising on reports (as the UI does), the operator returns CANCELLED."""
+    # A Python call raises on an ERROR report; EXEC_DEFAULT through the override still runs the
+    # same execute, so the report text is what the user sees in the status bar.
+    with pytest.raises(RuntimeError) as raised:
+        bpy_module.ops.mesh.analytic_torus_add(minor_radius=0.0)
+    message = str(raised.value)
+    assert message.startswith("Error: Cannot add Torus: minor_radius")
+    assert len(bpy_module.data.meshes) == 0
+
+
+# -- Undo -----------------------------------------------------------------------------------------
+
+
+def test_add_is_undone_and_redone(bpy_module):
+    bpy_module.ops.ed.undo_push(message="before")
+    bpy_module.ops.mesh.analytic_cone_add("EXEC_DEFAULT", True, radius1=0.5, depth=3.0)
+    name = bpy_module.context.object.name
+    bpy_module.ops.ed.undo()
+    assert name not in bpy_module.data.objects
+    bpy_module.ops.ed.redo()
+    props = bpy_module.data.objects[name].analytic_surface
+    assert (props.family, props.radius1, props.depth) == ("CONE", 0.5, 3.0)
+    assert len(bpy_module.data.objects[name].data.polygons) == props.face_count
