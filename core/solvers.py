@@ -79,12 +79,15 @@ def solve_quadratic_textbook(a, half_b, c):
 
 
 def _horner(coefficients, x):
-    """Evaluate a monic polynomial (coefficients (N, k) of x^(k-1)…x^0 after the leading 1)."""
+    """Value and derivative of monic polynomials at x, one polynomial per entry.
+
+    coefficients : (M, k) of x^(k−1) … x^0 after the leading 1; x : (M,).
+    """
     value = np.ones_like(x)
     derivative = np.zeros_like(x)
     for column in range(coefficients.shape[1]):
         derivative = derivative * x + value
-        value = value * x + coefficients[:, column:column + 1]
+        value = value * x + coefficients[:, column]
     return value, derivative
 
 
@@ -96,20 +99,24 @@ def polish_roots(coefficients, roots, steps):
     coefficients : (N, k) float
         The monic polynomial x^k + c[0]·x^(k−1) + … + c[k−1].
     roots : (N, m) float
-        Approximate roots (NaN entries are left alone).
+        Approximate roots (NaN entries are left alone, and cost nothing).
     steps : int
         Newton iterations.
     """
     roots = roots.copy()
+    rows, columns = np.nonzero(np.isfinite(roots))
+    x = roots[rows, columns]
+    polynomial = coefficients[rows]
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        value, derivative = _horner(coefficients, roots)
+        value, derivative = _horner(polynomial, x)
         for _ in range(steps):
-            candidate = roots - value / derivative
-            new_value, new_derivative = _horner(coefficients, candidate)
+            candidate = x - value / derivative
+            new_value, new_derivative = _horner(polynomial, candidate)
             better = np.isfinite(candidate) & (np.abs(new_value) < np.abs(value))
-            roots = np.where(better, candidate, roots)
+            x = np.where(better, candidate, x)
             value = np.where(better, new_value, value)
             derivative = np.where(better, new_derivative, derivative)
+    roots[rows, columns] = x
     return roots
 
 

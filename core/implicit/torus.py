@@ -71,10 +71,13 @@ class Torus(ImplicitSurface):
         foot = _norm(o - half_b[:, None] * d)
         entry = solve_quadratic(ones, half_b, c,
                                 discriminant=(scale - foot) * (scale + foot))
-        misses = np.isnan(entry[:, 0])
+        t = np.full((len(rays), 4), np.nan)
+        # Rays that miss the bounding sphere cannot hit: no quartic is formed for them.
+        rows = np.flatnonzero(np.isfinite(entry[:, 0]))
+        entry, o, d, speed = entry[rows], o[rows], d[rows], speed[rows]
         # Move to the entry point unless the origin is already inside the sphere.
         inside = (entry[:, 0] <= 0.0) & (entry[:, 1] >= 0.0)
-        shift = np.where(inside | misses, 0.0, entry[:, 0])
+        shift = np.where(inside, 0.0, entry[:, 0])
         # Step 2: the quartic in σ = (s − shift)/(R + r), in lengths scaled by R + r.
         p = (o + shift[:, None] * d) / scale
         R_s, r_s = R / scale, r / scale
@@ -91,8 +94,7 @@ class Torus(ImplicitSurface):
         c1 = 4.0 * h * K - 8.0 * R_s * R_s * planar_dot
         c0 = (tube - r_s) * (tube + r_s) * (K + 2.0 * R_s * rho)
         sigma = solve_quartic(c3, c2, c1, c0, self.newton_steps)
-        t = (shift[:, None] + sigma * scale) / speed[:, None]
-        t[misses] = np.nan
+        t[rows] = (shift[:, None] + sigma * scale) / speed[:, None]
         return t, np.zeros(4, dtype=np.int64)
 
     def _normal(self, points, part):
