@@ -21,9 +21,20 @@ _modules = (properties, operators_add, panel, menu)
 
 
 def register():
-    """Register every class, property and menu entry of the add-on."""
-    for module in _modules:
-        module.register()
+    """Register every class, property and menu entry of the add-on.
+
+    If a module fails to register, the ones before it are unregistered again before the error
+    propagates, so a failed enable leaves nothing behind.
+    """
+    registered = []
+    try:
+        for module in _modules:
+            module.register()
+            registered.append(module)
+    except Exception:
+        for module in reversed(registered):
+            module.unregister()
+        raise
 
 
 def unregister():

@@ -24,7 +24,7 @@ class OBJECT_PT_analytic_surface(bpy.types.Panel):
         """Family, the family's parameters, tolerance, then the preview's face count and error."""
         layout = self.layout
         layout.use_property_split = True
-        layout.use_property_decorate = True
+        layout.use_property_decorate = False  # not animatable
         props = context.object.analytic_surface
 
         layout.prop(props, "family")

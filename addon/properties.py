@@ -72,6 +72,8 @@ def parameter_property(name, update=None):
 
     Sizes have only a *soft* minimum of 0: a negative, zero or NaN value reaches the core, which
     refuses it with a message naming the parameter (a hard minimum would silently clamp it).
+    None is animatable: animation playback does not run update callbacks, so a keyframed value
+    would drift from the mesh.
 
     Parameters
     ----------
@@ -80,7 +82,9 @@ def parameter_property(name, update=None):
     update : callable, optional
         Update callback (property groups use it; operators do not).
     """
-    extra = {} if update is None else {"update": update}
+    extra = {"options": set()}
+    if update is not None:
+        extra["update"] = update
     default = definition.DEFAULTS.get(name)
     if name == "tolerance":
         return FloatProperty(
@@ -142,6 +146,7 @@ class AnalyticSurfaceProperties(bpy.types.PropertyGroup):
         items=[(f.identifier, f.label, f"Analytic {f.label.lower()}", f.icon, index)
                for index, f in enumerate(definition.FAMILIES.values())],
         default="SPHERE",
+        options=set(),
         update=_on_definition_edit,
     )
     radius: parameter_property("radius", _on_definition_edit)

@@ -71,9 +71,12 @@ def test_panel_shows_the_family_parameters_and_the_preview_figures(bpy_module, p
                                                                    operator_name, arguments,
                                                                    parameters):
     getattr(bpy_module.ops.mesh, operator_name)(**arguments)
-    log = draw_panel(bpy_module, bpy_module.context.object)
+    obj = bpy_module.context.object
+    log = draw_panel(bpy_module, obj)
     assert shown_properties(log) == (["family"] + parameters
                                      + ["tolerance", "face_count", "max_deviation"])
+    rna_properties = obj.analytic_surface.bl_rna.properties
+    assert all(name in rna_properties for name in shown_properties(log))
     figures = [entry[2] for entry in log if entry[0] == "prop" and entry[1] == "face_count"]
     assert figures[0].enabled is False  # display only
     assert not [entry for entry in log if entry[0] == "label"]  # no error shown

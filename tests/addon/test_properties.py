@@ -363,3 +363,12 @@ def test_every_family_edit_is_undone(bpy_module, addon_module, case):
     restored = bpy_module.data.objects[name]
     assert stored_definition(addon_module, restored) == definition
     np.testing.assert_array_equal(vertex_positions(restored.data), positions)
+
+
+def test_definition_properties_are_not_animatable(bpy_module):
+    """Playback does not run update callbacks: a keyframed radius would drift from the mesh."""
+    props = add_sphere(bpy_module).analytic_surface
+    for name in ("family", "radius", "size", "depth", "caps", "radius1", "radius2",
+                 "major_radius", "minor_radius", "quadric_kind", "semi_axes", "clip_box",
+                 "tolerance"):
+        assert not props.bl_rna.properties[name].is_animatable, name

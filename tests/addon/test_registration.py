@@ -69,3 +69,21 @@ def test_definition_survives_disable_and_enable(bpy_module, module_name):
         addon_utils.enable(module_name, default_set=True)
     props = bpy_module.data.objects[name].analytic_surface
     assert (props.is_analytic, props.family, props.radius) == (True, "SPHERE", 1.5)
+
+
+def test_failed_register_leaves_nothing_behind(bpy_module, addon_module, monkeypatch):
+    """A module failing to register rolls back the ones registered before it."""
+    package = addon_module.addon
+    package.unregister()
+    try:
+        def failing_register():
+            raise RuntimeError("menu failed")
+
+        monkeypatch.setattr(package.menu, "register", failing_register)
+        with pytest.raises(RuntimeError, match="menu failed"):
+            package.register()
+        assert registered_state(bpy_module) == NOTHING
+    finally:
+        monkeypatch.undo()
+        package.register()
+    assert registered_state(bpy_module) == EVERYTHING
