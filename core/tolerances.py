@@ -64,3 +64,9 @@ TESSELLATION_MAX_SEGMENTS = 4096
 #: Newton projection of sample points onto an implicit surface when the deviation of a
 #: tessellation is measured: iterations and the relative step size at which it stops.
 PROJECTION_STEPS = 8
+
+#: Quadric classification: eigenvalues of A below this fraction of the largest count as zero
+#: (a paraboloid's missing square term), and a completed-square constant below it (relative to
+#: the quadric's scale) makes a cone. A float64 eigen-decomposition is accurate to about
+#: 1e-15·‖A‖, so a thousand times that separates rounding from a real, tiny eigenvalue.
+QUADRIC_RELATIVE_ZERO = 1e-12

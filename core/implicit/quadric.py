@@ -90,6 +90,19 @@ class Quadric(ImplicitSurface):
         quadric.semi_axes = np.array([a, b, c])
         return quadric
 
+    @classmethod
+    def from_coefficients(cls, A, b=(0.0, 0.0, 0.0), c=0.0, clip_box=(1.0, 1.0, 1.0)):
+        """A general quadric, classified and placed: an ``Instance`` of a canonical kind.
+
+        The quadric is named by ``classify_quadric``; its clip box (half-extents) is aligned with
+        the quadric's principal axes and centred on its centre (the vertex of a paraboloid), so
+        the result can be tessellated. Raises ``ValueError`` for empty or degenerate quadrics.
+        """
+        from ..scene import Instance
+        kind, semi_axes, local_from_canonical = classify_quadric(A, b, c)
+        canonical = cls.from_kind(kind, semi_axes, None if kind == "ELLIPSOID" else clip_box)
+        return Instance(canonical, local_from_canonical, name=kind.lower())
+
     def value(self, points):
         """F = pᵀAp + b·p + c, shape (N,)."""
         points = np.asarray(points, dtype=np.float64)
@@ -150,3 +163,109 @@ class Quadric(ImplicitSurface):
         scale = (np.einsum("ij,jk,ik->i", magnitude, np.abs(self.A), magnitude)
                  + magnitude @ np.abs(self.b) + abs(self.c))
         return self.value(points), scale, self.gradient(points)
+
+
+def classify_quadric(A, b=(0.0, 0.0, 0.0), c=0.0, relative_zero=None):
+    """Name a general quadric: its canonical kind, semi-axes and the rigid map placing it.
+
+    Diagonalise the symmetric part A = QΛQᵀ, complete the squares of the non-zero eigenvalues
+    and read the kind off the signs (Hilbert and Cohn-Vossen, *Geometry and the Imagination*
+    §1.3 classify the real quadrics this way).
+
+    Parameters
+    ----------
+    A : (3, 3) float
+    b : (3,) float
+    c : float
+    relative_zero : float, optional
+        Eigenvalues below this fraction of the largest one count as zero; defaults to
+        ``tolerances.QUADRIC_RELATIVE_ZERO``.
+
+    Returns
+    -------
+    kind : str
+        A key of ``KINDS``.
+    semi_axes : (3,) float
+    local_from_canonical : (4, 4) float
+        A proper rigid map (rotation and translation) that carries the zero set of
+        ``Quadric.from_kind(kind, semi_axes)`` onto that of ``Quadric(A, b, c)``. The canonical
+        kind keeps its own orientation (F < 0 on the solid side), whatever the overall sign of
+        the given coefficients.
+
+    Raises
+    ------
+    ValueError
+        For empty, degenerate (cones, cylinders, plane pairs) or planar quadrics, naming which.
+    """
+    from ..tolerances import QUADRIC_RELATIVE_ZERO
+    zero = QUADRIC_RELATIVE_ZERO if relative_zero is None else relative_zero
+    A = finite_array("A", A, (3, 3))
+    A = 0.5 * (A + A.T)
+    b = finite_array("b", b, (3,))
+    c = float(finite_array("c", c, ()))
+    eigenvalues, Q = np.linalg.eigh(A)
+    scale = np.abs(eigenvalues).max()
+    if scale == 0.0:
+        raise ValueError("A is zero: the quadric is a plane, not a quadric surface")
+    nonzero = np.abs(eigenvalues) > zero * scale
+    b_eigen = Q.T @ b
+    # Complete the squares: y_i → y_i + b_i / (2 λ_i) for the non-zero eigenvalues.
+    centre_eigen = np.where(nonzero, -b_eigen / np.where(nonzero, 2.0 * eigenvalues, 1.0), 0.0)
+    constant = c + float(np.sum(np.where(nonzero, b_eigen * centre_eigen, 0.0)) / 2.0)
+    linear = np.where(nonzero, 0.0, b_eigen)
+    count = int(nonzero.sum())
+    size = max(1.0, float(np.abs(centre_eigen).max()))
+    if count == 3:
+        if abs(constant) <= zero * scale * size * size:
+            raise ValueError("the quadric is a cone (degenerate, F has a singular point): "
+                             "use the Cone primitive")
+        ratios = eigenvalues / -constant                      # Σ ratios_i · y_i² = 1
+        positive_axes = np.flatnonzero(ratios > 0)
+        negative_axes = np.flatnonzero(ratios < 0)
+        semi = 1.0 / np.sqrt(np.abs(ratios))
+        if len(positive_axes) == 3:
+            kind, order = "ELLIPSOID", [0, 1, 2]
+        elif len(positive_axes) == 2:
+            kind, order = "HYPERBOLOID_ONE_SHEET", [*positive_axes, *negative_axes]
+        elif len(positive_axes) == 1:
+            kind, order = "HYPERBOLOID_TWO_SHEETS", [*negative_axes, *positive_axes]
+        else:
+            raise ValueError("the quadric has no real points (an imaginary ellipsoid)")
+        flip_z = False
+    elif count == 2 and abs(linear).max() > zero * float(np.linalg.norm(b_eigen)) and \
+            abs(linear).max() > 0.0:
+        axis = int(np.flatnonzero(~nonzero)[0])
+        slope = linear[axis]                                  # λ₁y₁² + λ₂y₂² + slope·y₃ + k = 0
+        centre_eigen[axis] = -constant / slope
+        others = [i for i in range(3) if i != axis]
+        curvature = -eigenvalues[others] / slope              # y₃ = Σ curvature_i · y_i²
+        if curvature[0] * curvature[1] > 0:
+            kind = "ELLIPTIC_PARABOLOID"
+            flip_z = curvature[0] < 0
+            semi = np.empty(3)
+            semi[others] = 1.0 / np.sqrt(np.abs(curvature))
+            semi[axis] = 1.0
+            order = [*others, axis]
+        else:
+            kind = "HYPERBOLIC_PARABOLOID"
+            # Canonical z/c = x²/a² − y²/b²: x on the positive-curvature axis.
+            pos, neg = (others if curvature[0] > 0 else others[::-1])
+            semi = np.empty(3)
+            semi[[pos, neg]] = 1.0 / np.sqrt(np.abs(curvature[[others.index(pos), others.index(neg)]]))
+            semi[axis] = 1.0
+            order = [pos, neg, axis]
+            flip_z = False
+    else:
+        raise ValueError("the quadric is degenerate (a cylinder, a plane pair or a parabolic "
+                         "cylinder): only ellipsoids, hyperboloids and paraboloids are supported")
+    # Canonical axes (x, y, z) are the eigenvectors in ``order``; make the frame right-handed.
+    rotation = Q[:, order]
+    if flip_z:
+        rotation[:, 2] *= -1.0
+        rotation[:, 1] *= -1.0
+    if np.linalg.det(rotation) < 0:
+        rotation[:, 0] *= -1.0
+    local_from_canonical = np.eye(4)
+    local_from_canonical[:3, :3] = rotation
+    local_from_canonical[:3, 3] = Q @ centre_eigen
+    return kind, semi[order], local_from_canonical

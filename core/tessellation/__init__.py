@@ -8,6 +8,7 @@ the measured deviation is within the tolerance.
 import numpy as np
 
 from ..implicit import Cone, Cylinder, Plane, Quadric, Sphere, Torus
+from ..scene import Instance
 from ..tolerances import TESSELLATION_GROWTH, TESSELLATION_MAX_PASSES, TESSELLATION_MAX_SEGMENTS
 from ..validation import positive
 from . import implicit
@@ -56,6 +57,8 @@ def tessellate(surface, tolerance):
         surface's size that more than ``TESSELLATION_MAX_SEGMENTS`` segments would be needed.
     """
     tolerance = positive("tolerance", tolerance)
+    if isinstance(surface, Instance):
+        return _tessellate_instance(surface, tolerance)
     builder = _BUILDERS.get(type(surface))
     if builder is None:
         raise ValueError(f"cannot tessellate a {type(surface).__name__}")
@@ -78,3 +81,27 @@ def tessellate(surface, tolerance):
         segments = [int(np.ceil(n * factor)) if bent else n for n, bent in zip(segments, curved)]
     raise ValueError(f"tessellation did not reach tolerance {tolerance:g} in "
                      f"{TESSELLATION_MAX_PASSES} refinements (last deviation {deviation:g})")
+
+
+def _tessellate_instance(instance, tolerance):
+    """Tessellate a placed surface: its local mesh mapped by world_from_local.
+
+    The local tessellation is made to ``tolerance / ‖M‖`` so that, stretched by at most ‖M‖, it
+    stays within ``tolerance``; for a rigid map ‖M‖ = 1 and the deviation is measured exactly.
+    ``max_deviation`` is the local measurement times ‖M‖, a bound.
+    """
+    world_from_local = instance.world_from_local
+    stretch = world_from_local.scale_bound()
+    mesh = tessellate(instance.surface, tolerance / stretch)
+    corners = np.arange(mesh.corner_verts.shape[0])
+    if world_from_local.determinant < 0:
+        # A mirror turns every face's winding inside out: reverse each face's corners.
+        starts = np.repeat(mesh.loop_starts, mesh.face_sizes)
+        sizes = np.repeat(mesh.face_sizes, mesh.face_sizes)
+        corners = starts + (sizes - 1 - (corners - starts))
+    return PolyMesh(
+        vertices=world_from_local.apply_points(mesh.vertices), face_sizes=mesh.face_sizes,
+        corner_verts=mesh.corner_verts[corners],
+        corner_normals=world_from_local.apply_normals(mesh.corner_normals[corners]),
+        corner_uvs=mesh.corner_uvs[corners], face_parts=mesh.face_parts, tolerance=tolerance,
+        max_deviation=mesh.max_deviation * stretch, segments=mesh.segments)

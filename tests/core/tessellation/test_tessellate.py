@@ -124,3 +124,22 @@ def test_sample_points_cover_edges_centroids_and_diagonals():
 def test_untessellable_requests_fail_clearly(surface, tolerance, message):
     with pytest.raises(ValueError, match=message):
         tessellate(surface, tolerance)
+
+
+@pytest.mark.parametrize("mirror", [False, True])
+def test_placed_surfaces_tessellate_within_tolerance_and_wind_outward(mirror):
+    from core import Instance
+    matrix = np.diag([2.0, 0.5, 1.0, 1.0])
+    matrix[:3, 3] = [5.0, -3.0, 1.0]
+    if mirror:
+        matrix[0, 0] *= -1
+    instance = Instance(Torus(1.0, 0.3), matrix)
+    mesh = tessellate(instance, 1e-2)
+    assert mesh.max_deviation <= 1e-2
+    corners = mesh.vertices[mesh.corner_verts]
+    starts = mesh.loop_starts
+    face = np.repeat(np.arange(mesh.face_count), mesh.face_sizes)
+    nxt = starts[face] + (np.arange(len(corners)) - starts[face] + 1) % mesh.face_sizes[face]
+    newell = np.add.reduceat(np.cross(corners, corners[nxt]), starts, axis=0)
+    mean_normal = np.add.reduceat(mesh.corner_normals, starts, axis=0)
+    assert np.all(np.einsum("ij,ij->i", newell, mean_normal) > 0)
