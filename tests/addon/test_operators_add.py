@@ -427,3 +427,27 @@ def test_add_is_undone_and_redone(bpy_module):
     props = bpy_module.data.objects[name].analytic_surface
     assert (props.family, props.radius1, props.depth) == ("CONE", 0.5, 3.0)
     assert len(bpy_module.data.objects[name].data.polygons) == props.face_count
+
+
+def test_enter_edit_mode_preference_keeps_mesh_and_normals(bpy_module, core, blender_version):
+    """With "Enter Edit Mode" on, the object ends in Edit Mode with the mesh already written."""
+    preferences = bpy_module.context.preferences.edit
+    preferences.use_enter_edit_mode = True
+    try:
+        obj = add(bpy_module, "analytic_sphere_add", radius=1.5)
+        assert obj.mode == "EDIT"
+        bpy_module.ops.object.mode_set(mode="OBJECT")
+    finally:
+        preferences.use_enter_edit_mode = False
+    vertices, face_sizes, corner_verts, normals = mesh_arrays(evaluated_mesh(bpy_module, obj))
+    assert len(face_sizes) == obj.analytic_surface.face_count
+    expected = analytic_corner_normals(core.Sphere(radius=1.5), "SPHERE", {}, vertices,
+                                       face_sizes, corner_verts)
+    assert angles_rad(normals, expected).max() < normal_bound(blender_version)
+
+
+def test_operators_do_not_poll_in_edit_mode(bpy_module):
+    """object_data_add would join the new mesh into the edited object, losing its identity."""
+    bpy_module.ops.mesh.primitive_cube_add()
+    bpy_module.ops.object.mode_set(mode="EDIT")
+    assert not bpy_module.ops.mesh.analytic_sphere_add.poll()
