@@ -64,6 +64,8 @@ def tessellate(surface, tolerance):
         raise ValueError(f"cannot tessellate a {type(surface).__name__}")
     patches, add_caps, segments, curved = builder(surface, tolerance)
     segments = list(segments)
+    accepted = None
+    accepted_coarsened = False
     for _ in range(TESSELLATION_MAX_PASSES):
         if max(segments) > TESSELLATION_MAX_SEGMENTS:
             raise ValueError(
@@ -71,16 +73,31 @@ def tessellate(surface, tolerance):
                 f"{TESSELLATION_MAX_SEGMENTS} segments per direction")
         mesh = _build(patches, add_caps, segments)
         deviation = measure_deviation(surface, mesh)
+        # Chord sag scales as 1/n²: the ratio deviation/tolerance says how far off n is.
+        factor = float(np.sqrt(deviation / tolerance))
         if deviation <= tolerance:
-            mesh.tolerance = tolerance
-            mesh.max_deviation = deviation
-            mesh.segments = {"u": segments[0], "v": segments[1]}
-            return mesh
-        # Chord sag falls as 1/n²: grow the curved directions by √(deviation/tolerance).
-        factor = max(TESSELLATION_GROWTH, float(np.sqrt(deviation / tolerance)) * 1.05)
+            accepted = (mesh, deviation, segments)
+            # A starting guess well below the tolerance (the quadrics' is generic) is coarsened
+            # once toward it; the finer mesh stays if the coarser one fails.
+            smaller = [max(3, int(np.ceil(n * factor * 1.05))) if bent else n
+                       for n, bent in zip(segments, curved)]
+            if factor > 0.7 or smaller == segments or accepted_coarsened:
+                break
+            accepted_coarsened = True
+            segments = smaller
+            continue
+        if accepted is not None:
+            break
+        factor = max(TESSELLATION_GROWTH, factor * 1.05)
         segments = [int(np.ceil(n * factor)) if bent else n for n, bent in zip(segments, curved)]
-    raise ValueError(f"tessellation did not reach tolerance {tolerance:g} in "
-                     f"{TESSELLATION_MAX_PASSES} refinements (last deviation {deviation:g})")
+    if accepted is None:
+        raise ValueError(f"tessellation did not reach tolerance {tolerance:g} in "
+                         f"{TESSELLATION_MAX_PASSES} refinements (last deviation {deviation:g})")
+    mesh, deviation, segments = accepted
+    mesh.tolerance = tolerance
+    mesh.max_deviation = deviation
+    mesh.segments = {"u": segments[0], "v": segments[1]}
+    return mesh
 
 
 def _tessellate_instance(instance, tolerance):
