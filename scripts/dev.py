@@ -5,6 +5,7 @@
     python3 scripts/dev.py test [--bpy 5.2.3|4.2.23] [pytest args...]
     python3 scripts/dev.py build [--bpy VERSION]        validate + build dist/<id>-<version>.zip
     python3 scripts/dev.py setup [--bpy VERSION]        only make .venv/bpy-<VERSION>/
+    python3 scripts/dev.py bench [--bpy VERSION]        regenerate docs/benchmarks/ (speed, tessellation)
 
 Each bpy version needs its own Python (the wheels are built for exactly one): bpy 5.2.3 needs
 Python 3.13 (the default, the main target), bpy 4.2.23 needs Python 3.11 (the oldest Blender the
@@ -34,6 +35,8 @@ VENV_ROOT = os.path.join(REPO, ".venv")
 WHEEL_CACHE = os.path.join(REPO, ".cache", "wheels")
 DIST = os.path.join(REPO, "dist")
 STAMP_NAME = ".dev-py-stamp"
+# Report generators run by `dev.py bench`, each writing into docs/benchmarks/.
+BENCHMARKS = ("bench_intersect.py", "report_tessellation.py")
 
 
 class DevError(Exception):
@@ -262,10 +265,10 @@ def main(argv):
         print(__doc__)
         return 0 if argv else 2
     command, args = argv[0], argv[1:]
-    if command not in ("demo", "test", "build", "setup"):
-        raise DevError("unknown command {!r}: use demo, test, build or setup".format(command))
+    if command not in ("demo", "test", "build", "setup", "bench"):
+        raise DevError("unknown command {!r}: use demo, test, build, setup or bench".format(command))
     requested, rest = split_bpy_arg(args)
-    if command in ("build", "setup") and rest:
+    if command in ("build", "setup", "bench") and rest:
         raise DevError("{} takes only --bpy VERSION, not {}".format(command, " ".join(rest)))
     version, base = choose_bpy(requested)
     say("bpy {} on Python {} ({})".format(version, BPY_PYTHON[version], base))
@@ -276,6 +279,12 @@ def main(argv):
         return 0
     if command == "build":
         do_build(py)
+        return 0
+    if command == "bench":
+        for script in BENCHMARKS:
+            code = run([py, os.path.join(REPO, "scripts", script)], cwd=REPO)
+            if code:
+                return code
         return 0
     if command == "test":
         return run([py, "-m", "pytest"] + rest, cwd=REPO, env=env_for_tests(version))
