@@ -62,8 +62,10 @@ TESSELLATION_GROWTH = 1.25
 TESSELLATION_MAX_SEGMENTS = 4096
 
 #: Newton projection of sample points onto an implicit surface when the deviation of a
-#: tessellation is measured: iterations and the relative step size at which it stops.
+#: tessellation is measured: the most iterations, and the largest move (relative to the mesh's
+#: size) at which it stops early — a few ulps, below anything a deviation report resolves.
 PROJECTION_STEPS = 8
+PROJECTION_CONVERGED = 16.0 * MACHINE_EPSILON
 
 #: Quadric classification: eigenvalues of A below this fraction of the largest count as zero
 #: (a paraboloid's missing square term), and a completed-square constant below it (relative to

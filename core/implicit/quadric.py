@@ -106,7 +106,7 @@ class Quadric(ImplicitSurface):
     def value(self, points):
         """F = pᵀAp + b·p + c, shape (N,)."""
         points = np.asarray(points, dtype=np.float64)
-        return np.einsum("ij,jk,ik->i", points, self.A, points) + points @ self.b + self.c
+        return np.einsum("ij,ij->i", points @ self.A, points) + points @ self.b + self.c
 
     def gradient(self, points):
         """∇F = 2Ap + b, shape (N, 3)."""
@@ -160,9 +160,11 @@ class Quadric(ImplicitSurface):
 
     def _part_residual(self, points, part):
         magnitude = np.abs(points)
-        scale = (np.einsum("ij,jk,ik->i", magnitude, np.abs(self.A), magnitude)
+        scale = (np.einsum("ij,ij->i", magnitude @ np.abs(self.A), magnitude)
                  + magnitude @ np.abs(self.b) + abs(self.c))
-        return self.value(points), scale, self.gradient(points)
+        A_points = points @ self.A
+        value = np.einsum("ij,ij->i", A_points, points) + points @ self.b + self.c
+        return value, scale, 2.0 * A_points + self.b
 
 
 def classify_quadric(A, b=(0.0, 0.0, 0.0), c=0.0, relative_zero=None):

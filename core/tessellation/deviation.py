@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from ..tolerances import PROJECTION_STEPS
+from ..tolerances import PROJECTION_CONVERGED, PROJECTION_STEPS
 
 
 def project_to_surface(surface, points, parts):
@@ -13,12 +13,17 @@ def project_to_surface(surface, points, parts):
     the (untrimmed) surface; for spheres, cylinders and planes it is the distance itself.
     """
     projected = points.copy()
+    size = float(np.abs(points).max(initial=0.0)) or 1.0
     for _ in range(PROJECTION_STEPS):
         value, _, gradient = surface._part_residual(projected, parts)
         squared = np.einsum("ij,ij->i", gradient, gradient)
         with np.errstate(divide="ignore", invalid="ignore"):
             step = np.where(squared > 0.0, value / squared, 0.0)
-        projected = projected - step[:, None] * gradient
+        move = step[:, None] * gradient
+        projected = projected - move
+        # Newton converges quadratically: stop once the last move is at the rounding level.
+        if np.abs(move).max(initial=0.0) <= PROJECTION_CONVERGED * size:
+            break
     return projected
 
 
