@@ -6,8 +6,10 @@ scripts import it as the top-level package ``core`` with the repository root on 
 
 from .affine import Affine
 from .implicit import QUADRIC_KINDS, Cone, Cylinder, ImplicitSurface, Plane, Quadric, Sphere, Torus
+from .parametric import ParametricSphere, ParametricSurface
 from .rays import Hits, Rays
 from .scene import Instance, Scene
 
 __all__ = ["Rays", "Hits", "Affine", "Scene", "Instance", "ImplicitSurface", "Sphere", "Plane",
-           "Cylinder", "Cone", "Torus", "Quadric", "QUADRIC_KINDS"]
+           "Cylinder", "Cone", "Torus", "Quadric", "QUADRIC_KINDS",
+           "ParametricSurface", "ParametricSphere"]

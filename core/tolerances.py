@@ -72,3 +72,9 @@ PROJECTION_CONVERGED = 16.0 * MACHINE_EPSILON
 #: the quadric's scale) makes a cone. A float64 eigen-decomposition is accurate to about
 #: 1e-15·‖A‖, so a thousand times that separates rounding from a real, tiny eigenvalue.
 QUADRIC_RELATIVE_ZERO = 1e-12
+
+#: Parametric normals: |∂P/∂u × ∂P/∂v| below this fraction of |∂P/∂u|·|∂P/∂v| is treated as a
+#: singular point (pole, apex, collapsed edge), where the surface's exact limit normal is used.
+#: The cross product of two float64 vectors carries ~1e-16 relative rounding, so 1e-12 is far
+#: above noise and far below any real (sin of) angle between the partials.
+PARAMETRIC_SINGULAR = 1e-12

@@ -1,0 +1,47 @@
+"""The parametric sphere P(u, v) = r (sin v cos u, sin v sin u, −cos v): the example to follow."""
+
+import numpy as np
+
+from ..validation import positive
+from .base import ParametricSurface
+
+
+class ParametricSphere(ParametricSurface):
+    """Sphere of ``radius`` as P(u, v), u ∈ [0, 2π) the azimuth, v ∈ [0, π] from −Z to +Z.
+
+    v runs from the south pole (v = 0) to the north pole (v = π) so that ∂P/∂u × ∂P/∂v points
+    outward, matching the implicit ``Sphere`` (whose uv is (u/2π, v/π)). The poles are
+    singular: ∂P/∂u = 0 there, and the normal's limit is ∓Z.
+    """
+
+    domain = ((0.0, 2.0 * np.pi), (0.0, np.pi))
+    periodic = (True, False)
+
+    def __init__(self, radius=1.0):
+        self.radius = positive("radius", radius)
+
+    def __repr__(self):
+        return f"ParametricSphere(radius={self.radius!r})"
+
+    def point(self, u, v):
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
+        sin_v = np.sin(v)
+        return self.radius * np.stack([sin_v * np.cos(u), sin_v * np.sin(u), -np.cos(v)], axis=-1)
+
+    def partials(self, u, v):
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
+        r = self.radius
+        sin_u, cos_u, sin_v, cos_v = np.sin(u), np.cos(u), np.sin(v), np.cos(v)
+        p_u = r * np.stack([-sin_v * sin_u, sin_v * cos_u, np.zeros_like(u)], axis=-1)
+        p_v = r * np.stack([cos_v * cos_u, cos_v * sin_u, sin_v], axis=-1)
+        return p_u, p_v
+
+    def _singular_normal(self, u, v):
+        # Only the poles are singular: −Z at v = 0, +Z at v = π (v nearer π means north).
+        normal = np.zeros(u.shape + (3,))
+        normal[..., 2] = np.where(v > 0.5 * np.pi, 1.0, -1.0)
+        return normal
+
+    def bounds(self):
+        r = self.radius
+        return np.full(3, -r), np.full(3, r)
