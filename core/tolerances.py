@@ -78,3 +78,24 @@ QUADRIC_RELATIVE_ZERO = 1e-12
 #: The cross product of two float64 vectors carries ~1e-16 relative rounding, so 1e-12 is far
 #: above noise and far below any real (sin of) angle between the partials.
 PARAMETRIC_SINGULAR = 1e-12
+
+#: Adaptive tessellation of parametric surfaces (core/tessellation/adaptive.py):
+#: the base grid per periodic / open parameter, the deepest quadtree level below it (so at most
+#: base·2**level segments per direction), the default largest angle between the normals of one
+#: cell (radians; 0.2 rad ≈ 11°, about Blender's 32-segment sphere), and how many times cells
+#: under failing deviation samples are split again before giving up.
+ADAPTIVE_BASE_PERIODIC = 8
+ADAPTIVE_BASE_OPEN = 4
+ADAPTIVE_MAX_LEVEL = 8
+ADAPTIVE_ANGLE_TOLERANCE = 0.2
+ADAPTIVE_MAX_REPAIRS = 6
+
+#: Seams and poles of a parameterisation are detected by evaluating the surface along its
+#: domain edges: points within this fraction of the surface's size count as the same point.
+SEAM_RELATIVE_DISTANCE = 1e-9
+
+#: Gauss–Newton foot-point projection onto a parametric surface (deviation measurement):
+#: iterations, and the Levenberg damping (relative to the trace of JᵀJ) that keeps the step
+#: defined at poles where JᵀJ is singular.
+FOOT_POINT_STEPS = 12
+FOOT_POINT_DAMPING = 1e-12

@@ -8,10 +8,12 @@ the measured deviation is within the tolerance.
 import numpy as np
 
 from ..implicit import Cone, Cylinder, Plane, Quadric, Sphere, Torus
+from ..parametric import ParametricSurface
 from ..scene import Instance
 from ..tolerances import TESSELLATION_GROWTH, TESSELLATION_MAX_PASSES, TESSELLATION_MAX_SEGMENTS
 from ..validation import positive
 from . import implicit
+from .adaptive import tessellate_parametric
 from .deviation import measure_deviation
 from .mesh import PolyMesh, grid_mesh
 
@@ -35,12 +37,15 @@ def _build(patches, add_caps, segments):
     return mesh
 
 
-def tessellate(surface, tolerance):
+def tessellate(surface, tolerance, **options):
     """A polygon mesh of ``surface`` whose largest distance to it is at most ``tolerance``.
 
     Parameters
     ----------
-    surface : Sphere, Plane, Cylinder, Cone, Torus or Quadric (from ``Quadric.from_kind``)
+    surface : Sphere, Plane, Cylinder, Cone, Torus, Quadric (from ``Quadric.from_kind``), any
+        ``ParametricSurface`` (adaptive quadtree, see ``adaptive.tessellate_parametric``, whose
+        ``angle_tolerance`` and ``max_level`` may be passed as ``options``), or an ``Instance``
+        of one of them.
     tolerance : float
         Largest allowed distance between mesh and surface, in the surface's length unit.
 
@@ -58,7 +63,9 @@ def tessellate(surface, tolerance):
     """
     tolerance = positive("tolerance", tolerance)
     if isinstance(surface, Instance):
-        return _tessellate_instance(surface, tolerance)
+        return _tessellate_instance(surface, tolerance, **options)
+    if isinstance(surface, ParametricSurface):
+        return tessellate_parametric(surface, tolerance, **options)
     builder = _BUILDERS.get(type(surface))
     if builder is None:
         raise ValueError(f"cannot tessellate a {type(surface).__name__}")
@@ -100,7 +107,7 @@ def tessellate(surface, tolerance):
     return mesh
 
 
-def _tessellate_instance(instance, tolerance):
+def _tessellate_instance(instance, tolerance, **options):
     """Tessellate a placed surface: its local mesh mapped by world_from_local.
 
     The local tessellation is made to ``tolerance / ‖M‖`` so that, stretched by at most ‖M‖, it
@@ -109,7 +116,7 @@ def _tessellate_instance(instance, tolerance):
     """
     world_from_local = instance.world_from_local
     stretch = world_from_local.scale_bound()
-    mesh = tessellate(instance.surface, tolerance / stretch)
+    mesh = tessellate(instance.surface, tolerance / stretch, **options)
     corners = np.arange(mesh.corner_verts.shape[0])
     if world_from_local.determinant < 0:
         # A mirror turns every face's winding inside out: reverse each face's corners.
