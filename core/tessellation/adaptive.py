@@ -306,8 +306,19 @@ def _normal_turn(mesh):
     return float(np.arccos(np.clip(cosine, -1.0, 1.0)).max(initial=0.0))
 
 
+def _touches_open_edge(topology, level, i, j):
+    """Cells with an edge on a non-periodic border of the domain (where patches meet)."""
+    size = 1 << (topology.level - level)
+    touch = np.zeros(level.shape, dtype=bool)
+    if not topology.wrap_u:
+        touch |= (i == 0) | ((i + 1) * size == topology.nu)
+    if not topology.wrap_v:
+        touch |= (j == 0) | ((j + 1) * size == topology.nv)
+    return touch
+
+
 def tessellate_parametric(surface, tolerance, angle_tolerance=ADAPTIVE_ANGLE_TOLERANCE,
-                          max_level=ADAPTIVE_MAX_LEVEL):
+                          max_level=ADAPTIVE_MAX_LEVEL, border_level=None):
     """Adaptive watertight mesh of a parametric surface within ``tolerance``.
 
     Parameters
@@ -320,6 +331,10 @@ def tessellate_parametric(surface, tolerance, angle_tolerance=ADAPTIVE_ANGLE_TOL
         Largest turn, in radians, of the exact normal across one quadtree cell.
     max_level : int
         Deepest quadtree level below the base grid.
+    border_level : int, optional
+        Refine every cell on a non-periodic domain border to exactly this level, so the border
+        is cut uniformly; patches that share a border curve then meet vertex for vertex
+        (``tessellate_patches``).
 
     Returns
     -------
@@ -344,6 +359,12 @@ def tessellate_parametric(surface, tolerance, angle_tolerance=ADAPTIVE_ANGLE_TOL
         level, i, j = _split(level, i, j, split)
         active = np.zeros(level.size, dtype=bool)
         active[count:] = True
+    if border_level is not None:
+        while True:
+            split = _touches_open_edge(topology, level, i, j) & (level < border_level)
+            if not split.any():
+                break
+            level, i, j = _split(level, i, j, split)
     # Step 2: balance, mesh, measure; split the cells under failing samples and repeat.
     for _ in range(ADAPTIVE_MAX_REPAIRS + 1):
         level, i, j = _balance(topology, level, i, j)
@@ -352,6 +373,8 @@ def tessellate_parametric(surface, tolerance, angle_tolerance=ADAPTIVE_ANGLE_TOL
         failing = np.zeros(level.size, dtype=bool)
         failing[face_cell[deviation > tolerance]] = True
         failing &= level < max_level
+        if border_level is not None:       # keep the border cut uniform for the neighbours
+            failing &= ~_touches_open_edge(topology, level, i, j)
         if not failing.any():
             break
         level, i, j = _split(level, i, j, failing)
@@ -364,3 +387,36 @@ def tessellate_parametric(surface, tolerance, angle_tolerance=ADAPTIVE_ANGLE_TOL
     mesh.segments = {"leaves": int(level.size), "max_level": int(level.max()),
                      "max_normal_turn": _normal_turn(mesh)}
     return mesh
+
+
+def tessellate_patches(patches, tolerance, angle_tolerance=ADAPTIVE_ANGLE_TOLERANCE,
+                       max_level=ADAPTIVE_MAX_LEVEL):
+    """One watertight mesh of several patches that share border curves (e.g. the teapot).
+
+    Each patch is first tessellated on its own to learn the deepest level it needs; all are then
+    tessellated again with their borders cut uniformly at that common level, so a border curve
+    shared by two patches (the same cubic, in either direction) gets the same vertices from
+    both, and the patches are welded by position. Interiors stay adaptive. ``face_parts`` holds
+    the patch index.
+    """
+    levels = [tessellate_parametric(patch, tolerance, angle_tolerance, max_level)
+              .segments["max_level"] for patch in patches]
+    common = max(levels)
+    meshes = [tessellate_parametric(patch, tolerance, angle_tolerance, max_level,
+                                    border_level=common) for patch in patches]
+    for index, mesh in enumerate(meshes):
+        mesh.face_parts[:] = index
+    merged = PolyMesh.concatenate(meshes)
+    # Weld coincident vertices: positions equal to within the seam tolerance of the size.
+    size = float(np.abs(merged.vertices).max(initial=1.0))
+    quantum = SEAM_RELATIVE_DISTANCE * size
+    keys = np.round(merged.vertices / quantum).astype(np.int64)
+    _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    merged.vertices = merged.vertices[first]
+    merged.corner_verts = inverse.reshape(-1)[merged.corner_verts]
+    merged.tolerance = tolerance
+    merged.max_deviation = max(mesh.max_deviation for mesh in meshes)
+    merged.segments = {"patches": len(patches), "border_level": common,
+                       "max_level": max(m.segments["max_level"] for m in meshes),
+                       "max_normal_turn": max(m.segments["max_normal_turn"] for m in meshes)}
+    return merged

@@ -176,3 +176,42 @@ def test_foot_point_distance_is_exact_on_the_sphere(rng):
 def test_too_small_a_tolerance_fails_clearly():
     with pytest.raises(ValueError, match="too small"):
         tessellate(Bump(), 1e-9, max_level=3)
+
+
+class Half(ParametricSurface):
+    """One half of a height field z = f(x, y) over x ∈ [x0, x1], y ∈ [−1, 1]."""
+
+    def __init__(self, x0, x1):
+        self.domain = ((x0, x1), (-1.0, 1.0))
+
+    def _height(self, x, y):
+        return 0.3 * np.exp(-((x - 0.5) ** 2 + (y - 0.5) ** 2) / 0.02)
+
+    def point(self, u, v):
+        u, v = np.broadcast_arrays(np.asarray(u, float), np.asarray(v, float))
+        return np.stack([u, v, self._height(u, v)], -1)
+
+    def partials(self, u, v):
+        u, v = np.broadcast_arrays(np.asarray(u, float), np.asarray(v, float))
+        h = self._height(u, v)
+        zero, one = np.zeros_like(u), np.ones_like(u)
+        return (np.stack([one, zero, -h * (u - 0.5) / 0.01], -1),
+                np.stack([zero, one, -h * (v - 0.5) / 0.01], -1))
+
+    def bounds(self):
+        return np.array([self.domain[0][0], -1.0, 0.0]), np.array([self.domain[0][1], 1.0, 0.3])
+
+
+def test_patches_sharing_a_border_meet_vertex_for_vertex():
+    from core.tessellation.adaptive import tessellate_patches
+    mesh = tessellate_patches([Half(-1.0, 0.0), Half(0.0, 1.0)], 1e-3)
+    assert mesh.max_deviation <= 1e-3
+    edges, counts = np.unique(np.sort(_directed_edges(mesh), axis=1), axis=0, return_counts=True)
+    ends = mesh.vertices[edges]
+    # The shared border x = 0 is interior now: its edges have a face on each side.
+    shared = np.all(np.abs(ends[:, :, 0]) < 1e-12, axis=1)
+    assert shared.sum() > 4 and np.all(counts[shared] == 2)
+    outer = np.all(np.isclose(np.abs(ends[:, :, 0]), 1.0), axis=1) | \
+        np.all(np.isclose(np.abs(ends[:, :, 1]), 1.0), axis=1)
+    assert np.all(counts[~outer] == 2) and np.all(counts[outer] == 1)
+    assert set(mesh.face_parts.tolist()) == {0, 1}
