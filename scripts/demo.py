@@ -231,6 +231,32 @@ def core_scene(core, definition, objects):
     return core.Scene(instances)
 
 
+def stored_normal_errors(bpy, definition, objects):
+    """Largest angle (rad) between each preview's evaluated corner normals and the exact ones.
+
+    The exact ones are the core tessellation's corner normals for the stored definition; Blender's
+    are ``mesh.corner_normals`` of the evaluated mesh (float ``custom_normal`` on 4.5+, int16 split
+    normals on 4.2). Angles by atan2(|a×b|, a·b), which stays exact for tiny angles.
+    """
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    errors = []
+    for obj in objects:
+        props = obj.analytic_surface
+        built = definition.build_preview(
+            props.family, definition.family_values(props.family, props), props.tolerance)
+        mesh = obj.evaluated_get(depsgraph).data
+        stored = np.empty(len(mesh.corner_normals) * 3, dtype=np.float64)
+        mesh.corner_normals.foreach_get("vector", stored)
+        stored = stored.reshape(-1, 3)
+        exact = built.mesh.corner_normals
+        if stored.shape != exact.shape:
+            raise DemoError("{}: the preview has {} corners, its definition tessellates to {}"
+                            .format(obj.name, len(stored), len(exact)))
+        cross = np.linalg.norm(np.cross(stored, exact), axis=1)
+        errors.append(float(np.arctan2(cross, np.einsum("ij,ij->i", stored, exact)).max()))
+    return errors
+
+
 def blender_ray_cast(bpy, objects, origins, directions):
     """Scene.ray_cast for every ray (a Python loop); returns arrays and the seconds it took."""
     scene = bpy.context.scene
@@ -494,6 +520,16 @@ def report_markdown(info, rows, total):
         "cap rims (up to 90°) and far hits.",
         "- *Core error*: median of the core's bound `Hits.error` on |point − exact hit|.",
         "",
+        "## Stored normals",
+        "",
+        "Largest angle between each preview mesh's evaluated corner normals (`mesh.corner_normals`)"
+        " and the exact analytic corner normals of its tessellation: float `custom_normal` "
+        "attributes on Blender 4.5+, int16 split normals on 4.2–4.4.",
+        "",
+        "| object | largest angle, rad |",
+        "| --- | ---: |",
+    ] + ["| {} | {:.2g} |".format(row["name"], row["stored_normal_error_rad"]) for row in rows] + [
+        "",
         "## Speed",
         "",
         "| method | rays | seconds | rays per second |",
@@ -575,6 +611,9 @@ def run(args, argv):
     bl_normal_it = local_face_normals(bpy, objects, bl_instance, origins, directions)
     rows, total = compare(objects, core_hits, (bl_instance, bl_point, bl_normal, bl_normal_it),
                           args.width, args.height)
+    for row, error in zip(rows, stored_normal_errors(bpy, definition, objects)):
+        row["stored_normal_error_rad"] = error
+    total["stored_normal_error_rad"] = max(row["stored_normal_error_rad"] for row in rows)
     if total["core_hits"] == 0:
         raise DemoError("no camera ray hit any object: the camera misses the scene")
 
@@ -613,6 +652,8 @@ def run(args, argv):
                 row["disagreements_off_edges"], _g(row["distance_median"]),
                 _g(row["normal_angle_median_deg"])))
     say("agreement on hit/miss: {:.2%} of {} rays".format(total["agreement"], total["rays"]))
+    say("stored preview normals vs exact: largest angle {:.2g} rad".format(
+        total["stored_normal_error_rad"]))
     say("speed: core {:,.0f} rays/s (batch), Blender Scene.ray_cast {:,.0f} rays/s (Python loop)"
         .format(total["rays"] / core_seconds, total["rays"] / blender_seconds))
     for path in (report_path, json_path, png_path, blend_path):

@@ -215,3 +215,13 @@ def test_demo_fails_clearly_without_a_zip(tmp_path):
                           universal_newlines=True, timeout=TIMEOUT_S)
     assert proc.returncode == 1
     assert "demo.py: error: no extension zip at " + missing in proc.stdout
+
+
+def test_stored_preview_normals_are_the_exact_ones(report, blender_version):
+    _, data = report
+    # Float custom normals (4.5+) keep the exact normals to float32 rounding; 4.2's int16 split
+    # normals lose up to ~0.03° (measured 5.3e-4 rad).
+    bound = 1e-6 if blender_version >= (4, 5, 0) else 1e-3
+    errors = [row["stored_normal_error_rad"] for row in data["objects"]]
+    assert len(errors) == len(data["objects"]) and max(errors) < bound
+    assert data["total"]["stored_normal_error_rad"] == max(errors)
