@@ -9,10 +9,32 @@ Tolerance
 ---------
 ``tolerance`` is *relative*: the largest allowed distance from the preview mesh to the surface, as
 a fraction of the surface's size, where size is the largest half-extent of its local bounding box
-(the radius of a sphere, ``major_radius + minor_radius`` of a torus, half the size of a plane).
+(the radius of a sphere, ``major_radius + minor_radius`` of a torus, half the size of a plane;
+for a coefficient quadric, of the axis-aligned box around its placed clip box or ellipsoid).
 The default 1e-3 gives a mesh within 1 mm of a 1 m sphere, and the same face count at any scale,
 as Blender's segment counts do. The absolute tolerance passed to the core is
 ``tolerance * size``; the measured deviation shown in the panel is absolute (local units).
+
+Coefficient quadrics
+--------------------
+The quadric kind ``COEFFICIENTS`` takes F(x) = xᵀAx + b·x + c directly: the symmetric A as its
+diagonal (``quadric_diagonal``: A_xx, A_yy, A_zz) and off-diagonal entries
+(``quadric_off_diagonal``: A_xy, A_xz, A_yz, each appearing twice in xᵀAx, so F's x·y term is
+2·A_xy·x·y), b as ``quadric_linear`` and c as ``quadric_constant``. The core classifies it
+(``core.implicit.quadric.classify_quadric``) into one of the canonical kinds placed by a rigid
+map, so :func:`surface_from_values` returns a ``core.Instance`` (canonical quadric,
+local_from_canonical) rather than a bare surface; it tessellates, intersects, occludes and has
+bounds like one. The clip box is aligned with the quadric's principal axes and centred on its
+centre (a paraboloid's vertex), with Z along a hyperboloid's or paraboloid's axis and X along
+the longer transverse semi-axis. The mesh and hit normals keep the *canonical* orientation
+(F_kind < 0 on the solid side), whatever the overall sign of the given coefficients; only the
+hyperbolic paraboloid, which has no solid side, takes its orientation from them (normal
++∇F/|∇F|). See :func:`classify_coefficients`.
+
+Blender stores the coefficients as float32, and rounding them moves A's eigenvalues by about
+1e-7·‖A‖: a rotated paraboloid's zero eigenvalue comes back as a tiny non-zero one, which the
+core's float64 default threshold would read as a hyperboloid with semi-axes of 10⁷. The
+classification here therefore uses :data:`COEFFICIENT_RELATIVE_ZERO`.
 """
 
 from dataclasses import dataclass
@@ -20,6 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import core
+from ..core.implicit.quadric import classify_quadric
 from ..core.tessellation import tessellate
 
 #: Default relative tolerance (fraction of the surface's size, see the module docstring).
@@ -35,12 +58,36 @@ MAX_TOLERANCE = 0.1
 #: spacing at 1e6 is already 0.06, so anything larger cannot be previewed meaningfully.
 MAX_LENGTH = 1e6
 
-#: Quadric kinds of ``core.Quadric.from_kind`` as enum items (identifier, label, description);
-#: the descriptions are the core's implicit functions in the semi-axes (a, b, c).
+#: Largest float32, to which Blender clamps an infinite property value.
+_FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+#: Quadric kind whose surface is given by its coefficients (see the module docstring).
+COEFFICIENTS = "COEFFICIENTS"
+
+#: Quadric kinds as enum items (identifier, label, description): the canonical kinds of
+#: ``core.Quadric.from_kind``, described by the core's implicit functions in the semi-axes
+#: (a, b, c), then :data:`COEFFICIENTS`.
 QUADRIC_KINDS = tuple(
     (kind, kind.replace("_", " ").title(), f"F = {formula}")
     for kind, formula in core.QUADRIC_KINDS.items()
-)
+) + ((
+    COEFFICIENTS, "Coefficients",
+    "F = xᵀAx + b·x + c with a symmetric A: classified as one of the kinds above, placed by a "
+    "rotation and translation; the clip box is aligned with its principal axes and centred on "
+    "its centre (a paraboloid's vertex)",
+),)
+
+#: Parameters of a :data:`COEFFICIENTS` quadric (they are coefficients, not lengths).
+COEFFICIENT_PARAMETERS = ("quadric_diagonal", "quadric_off_diagonal", "quadric_linear",
+                          "quadric_constant")
+
+#: Eigenvalues of A below this fraction of the largest count as zero when a coefficient quadric
+#: is classified (and a completed-square constant below it makes a cone). Blender stores the
+#: coefficients as float32 (unit roundoff u = 2⁻²⁴ ≈ 6e-8), which moves the eigenvalues by up to
+#: about √3·u·‖A‖ (measured: 1e-8..1e-7·‖A‖ for rotated paraboloids); 32·u ≈ 1.9e-6 stays above
+#: that rounding. An eigenvalue ratio below it (a semi-axis ratio above about 700) cannot be told
+#: from rounding in float32 input anyway. The core's own default (1e-12) is meant for float64.
+COEFFICIENT_RELATIVE_ZERO = 32.0 * 2.0 ** -24
 
 
 @dataclass(frozen=True)
@@ -74,7 +121,8 @@ FAMILIES = {
         Family("CYLINDER", "Cylinder", "MESH_CYLINDER", ("radius", "depth", "caps")),
         Family("CONE", "Cone", "MESH_CONE", ("radius1", "radius2", "depth", "caps")),
         Family("TORUS", "Torus", "MESH_TORUS", ("major_radius", "minor_radius")),
-        Family("QUADRIC", "Quadric", "SPHERE", ("quadric_kind", "semi_axes", "clip_box")),
+        Family("QUADRIC", "Quadric", "SPHERE",
+               ("quadric_kind", "semi_axes", *COEFFICIENT_PARAMETERS, "clip_box")),
     )
 }
 
@@ -91,7 +139,16 @@ DEFAULTS = {
     "quadric_kind": "ELLIPSOID",
     "semi_axes": (1.0, 1.0, 1.0),
     "clip_box": (2.0, 2.0, 2.0),
+    # The unit sphere x² + y² + z² − 1 = 0.
+    "quadric_diagonal": (1.0, 1.0, 1.0),
+    "quadric_off_diagonal": (0.0, 0.0, 0.0),
+    "quadric_linear": (0.0, 0.0, 0.0),
+    "quadric_constant": -1.0,
 }
+
+#: Parameters holding 3-vectors (read as tuples of float).
+VECTOR_PARAMETERS = frozenset(
+    name for name, value in DEFAULTS.items() if isinstance(value, tuple))
 
 
 def family_values(family, source):
@@ -112,14 +169,19 @@ def family_values(family, source):
     values = {}
     for name in _family(family).parameters:
         value = getattr(source, name)
-        if name in ("semi_axes", "clip_box"):
+        if name in VECTOR_PARAMETERS:
             value = tuple(float(component) for component in value)
+        elif name == "quadric_constant":
+            value = float(value)
         values[name] = value
     return values
 
 
 def surface_from_values(family, values):
     """Build the core surface of a definition, in the object's local frame.
+
+    This is what anything that intersects an object's analytic surface should use (wrapped in
+    ``core.Instance(surface, matrix_world)`` for world-space rays).
 
     Parameters
     ----------
@@ -130,16 +192,22 @@ def surface_from_values(family, values):
 
     Returns
     -------
-    core surface
-        ``core.Sphere``, ``core.Plane``, ... built from the values.
+    core surface or core.Instance
+        ``core.Sphere``, ``core.Plane``, ... built from the values; for a :data:`COEFFICIENTS`
+        quadric a ``core.Instance`` of its canonical quadric (see :func:`coefficient_quadric`),
+        which has the same ``intersect``, ``occluded`` and ``bounds`` and tessellates the same way.
 
     Raises
     ------
     ValueError
-        If a value is invalid; the message names the parameter (raised by the core constructors).
+        If a value is invalid; the message names the parameter (raised by the core constructors),
+        or, for coefficients that are not an ellipsoid, hyperboloid or paraboloid, what they are.
     """
     family = _family(family).identifier
-    _check_lengths(values)
+    coefficients = family == "QUADRIC" and values["quadric_kind"] == COEFFICIENTS
+    _check_lengths({name: value for name, value in values.items()
+                    if name not in COEFFICIENT_PARAMETERS
+                    and not (coefficients and name == "semi_axes")})
     if family == "SPHERE":
         return core.Sphere(radius=values["radius"])
     if family == "PLANE":
@@ -155,6 +223,8 @@ def surface_from_values(family, values):
         )
     if family == "TORUS":
         return core.Torus(major_radius=values["major_radius"], minor_radius=values["minor_radius"])
+    if coefficients:
+        return coefficient_quadric(values)
     try:
         return core.Quadric.from_kind(
             values["quadric_kind"], semi_axes=values["semi_axes"], clip_box=values["clip_box"]
@@ -164,6 +234,159 @@ def surface_from_values(family, values):
         if message[:2] in ("a ", "b ", "c "):  # the core names the semi-axes a, b, c
             raise ValueError(f"semi_axes: {message}") from None
         raise
+
+
+def quadric_coefficients(values):
+    """The (A, b, c) of a coefficient quadric's values, checked to be finite.
+
+    Parameters
+    ----------
+    values : mapping
+        With ``quadric_diagonal`` (A_xx, A_yy, A_zz), ``quadric_off_diagonal`` (A_xy, A_xz,
+        A_yz), ``quadric_linear`` (b) and ``quadric_constant`` (c).
+
+    Returns
+    -------
+    A : (3, 3) float64, symmetric
+    b : (3,) float64
+    c : float
+
+    Raises
+    ------
+    ValueError
+        Naming the parameter holding a NaN or infinite value. Blender clamps an infinite property
+        value to the float32 maximum, so that magnitude counts as infinite too.
+    """
+    for name in COEFFICIENT_PARAMETERS:
+        components = np.atleast_1d(np.asarray(values[name], dtype=np.float64))
+        if not (np.abs(components) < _FLOAT32_MAX).all():  # NaN fails the comparison
+            shown = values[name] if components.size > 1 else float(components[0])
+            raise ValueError(f"{name} must be finite, got {shown!r}")
+    xx, yy, zz = values["quadric_diagonal"]
+    xy, xz, yz = values["quadric_off_diagonal"]
+    A = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]], dtype=np.float64)
+    return A, np.array(values["quadric_linear"], dtype=np.float64), float(values["quadric_constant"])
+
+
+def classify_coefficients(values):
+    """Classify a coefficient quadric and fix the frame choices the classification leaves open.
+
+    ``classify_quadric`` at :data:`COEFFICIENT_RELATIVE_ZERO`, then two rigid re-framings of the
+    same canonical kind, so that the clip box and the normals do not depend on the overall sign of
+    the coefficients or on the signs of the eigenvectors LAPACK returns:
+
+    * hyperboloids and the elliptic paraboloid: canonical x is the longer transverse semi-axis
+      (a ≥ b), so the clip box's X lies along it (a quarter turn about z swaps a and b);
+    * the hyperbolic paraboloid has no solid side, and −F_kind is again a saddle (with a and b
+      swapped, turned half a turn about the line x = y): it is oriented so that its normal is
+      +∇F/|∇F| of the given coefficients; canonical x is then the principal axis along which it
+      curves toward its normal.
+
+    The other kinds keep the canonical orientation whatever the sign of F: the normal leaves the
+    solid side, where F_kind < 0 (inside an ellipsoid or paraboloid, around a one-sheet
+    hyperboloid's axis, inside each sheet of a two-sheet one).
+
+    Returns
+    -------
+    kind : str
+        A canonical kind, a key of ``core.QUADRIC_KINDS``.
+    semi_axes : (3,) float
+    local_from_canonical : (4, 4) float
+        Proper rigid map placing ``core.Quadric.from_kind(kind, semi_axes)`` on F = 0.
+
+    Raises
+    ------
+    ValueError
+        For non-finite coefficients (naming the parameter) and for empty or degenerate quadrics
+        (cones, cylinders, plane pairs, imaginary ellipsoids), naming what they are.
+    """
+    A, b, c = quadric_coefficients(values)
+    kind, semi_axes, local_from_canonical = classify_quadric(
+        A, b, c, relative_zero=COEFFICIENT_RELATIVE_ZERO)
+    semi_axes = np.array(semi_axes, dtype=np.float64)
+    turn = None
+    if kind in ("HYPERBOLOID_ONE_SHEET", "HYPERBOLOID_TWO_SHEETS", "ELLIPTIC_PARABOLOID"):
+        if semi_axes[0] < semi_axes[1]:
+            turn = _QUARTER_TURN_Z
+    elif kind == "HYPERBOLIC_PARABOLOID":
+        vertex = local_from_canonical[:3, 3]
+        canonical_normal = local_from_canonical[:3, 2]  # ∇F_kind at the vertex is +z/c
+        if (2.0 * A @ vertex + b) @ canonical_normal < 0.0:
+            turn = _HALF_TURN_XY
+    if turn is not None:
+        local_from_canonical = local_from_canonical @ turn
+        semi_axes = semi_axes[[1, 0, 2]]
+    return kind, semi_axes, local_from_canonical
+
+
+#: Canonical frame changes of :func:`classify_coefficients` (old canonical from new, both
+#: proper rotations). A quarter turn about z, p = (y', −x', z'), maps F_kind with semi-axes
+#: (b, a, c) onto F_kind with (a, b, c). A half turn about the line x = y, p = (y', x', −z'),
+#: maps the saddle z/c − x²/b² + y²/a² onto minus the saddle z/c − x²/a² + y²/b².
+_QUARTER_TURN_Z = np.array([[0.0, 1.0, 0.0, 0.0], [-1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0],
+                            [0.0, 0.0, 0.0, 1.0]])
+_HALF_TURN_XY = np.array([[0.0, 1.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0],
+                          [0.0, 0.0, 0.0, 1.0]])
+
+
+def coefficient_quadric(values):
+    """The placed canonical quadric of a :data:`COEFFICIENTS` definition.
+
+    Like ``core.Quadric.from_coefficients(A, b, c, clip_box)``, but classified at
+    :data:`COEFFICIENT_RELATIVE_ZERO` because the coefficients come from float32 properties
+    (see the module docstring), and framed by :func:`classify_coefficients`.
+
+    Returns
+    -------
+    core.Instance
+        ``Instance(canonical_quadric, local_from_canonical)``: the canonical quadric clipped to
+        ``clip_box`` half-extents along its principal axes (Z along the axis of a hyperboloid or
+        paraboloid, X along the longer transverse semi-axis), centred on its centre (the vertex
+        of a paraboloid; an ellipsoid ignores the clip box), placed by a rigid map.
+
+    Raises
+    ------
+    ValueError
+        See :func:`classify_coefficients`; also for an invalid clip box and for a surface reaching
+        farther than :data:`MAX_LENGTH` from the origin.
+    """
+    kind, semi_axes, local_from_canonical = classify_coefficients(values)
+    canonical = core.Quadric.from_kind(
+        kind, semi_axes, None if kind == "ELLIPSOID" else values["clip_box"])
+    instance = core.Instance(canonical, local_from_canonical, name=kind.lower())
+    reach = float(np.max(np.abs(np.concatenate(instance.bounds()))))
+    if not reach <= MAX_LENGTH:
+        raise ValueError(
+            f"the quadric ({kind_label(kind)}) reaches {reach:g} from the origin, more than "
+            f"{MAX_LENGTH:g}: its centre or size is too large for a preview mesh")
+    return instance
+
+
+def kind_label(kind):
+    """Display name of a quadric kind: ``'HYPERBOLOID_ONE_SHEET'`` → ``'Hyperboloid One Sheet'``."""
+    return next(label for identifier, label, _ in QUADRIC_KINDS if identifier == kind)
+
+
+def shown_parameters(family, quadric_kind=None):
+    """Names of the parameters that shape the surface, in panel order.
+
+    Parameters
+    ----------
+    family : str
+        Family identifier.
+    quadric_kind : str, optional
+        The quadric kind, for ``'QUADRIC'``: the ellipsoid has no clip box, the coefficient
+        kind shows its coefficients instead of semi-axes.
+    """
+    names = list(_family(family).parameters)
+    if family != "QUADRIC":
+        return names
+    if quadric_kind == COEFFICIENTS:
+        return ["quadric_kind", *COEFFICIENT_PARAMETERS, "clip_box"]
+    names = ["quadric_kind", "semi_axes"]
+    if quadric_kind != "ELLIPSOID":  # bounded: the core ignores its clip box
+        names.append("clip_box")
+    return names
 
 
 def check_tolerance(tolerance):
@@ -206,8 +429,8 @@ class Preview:
 
     Attributes
     ----------
-    surface : core surface
-        The analytic surface, local frame.
+    surface : core surface or core.Instance
+        The analytic surface, local frame (see :func:`surface_from_values`).
     mesh : core tessellation
         Result of ``core.tessellation.tessellate``.
     absolute_tolerance : float

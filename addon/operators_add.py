@@ -8,12 +8,15 @@ and ``mesh.analytic_sphere_add(radius=r)`` give vertices on the same sphere), a 
 The operators are thin: property values → :func:`definition.build_preview` (all checks happen in
 the core, *before* anything is created) → a new mesh written by :mod:`preview` → the object added by
 ``object_data_add``. An invalid value cancels with an error report and leaves the file unchanged.
+The redo panel lays out the parameters as the Object panel does (:func:`panel.draw_parameters`):
+only those of the chosen quadric kind, a coefficient quadric's matrix entries by name, and the
+kind its coefficients are classified as.
 """
 
 import bpy
 from bpy_extras.object_utils import AddObjectHelper, object_data_add
 
-from . import definition, mesh_write, preview
+from . import definition, mesh_write, panel, preview
 from .properties import parameter_property, store_definition
 
 
@@ -34,6 +37,16 @@ class AnalyticAddBase(AddObjectHelper):
             cls.poll_message_set("Switch to Object Mode to add an analytic surface")
             return False
         return True
+
+    def draw(self, context):
+        """Redo panel: the family's parameters as in the Object panel, tolerance, placement."""
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        panel.draw_parameters(layout, self, self.surface_family)
+        layout.prop(self, "tolerance")
+        for name in ("align", "location", "rotation"):
+            layout.prop(self, name)
 
     def execute(self, context):
         """Check the definition, then create the mesh and the object carrying the definition."""
@@ -112,7 +125,8 @@ MESH_OT_analytic_torus_add = _operator_class(
 )
 MESH_OT_analytic_quadric_add = _operator_class(
     "QUADRIC", "MESH_OT_analytic_quadric_add",
-    "Add an analytic quadric (ellipsoid, hyperboloid, paraboloid) clipped to a box",
+    "Add an analytic quadric (ellipsoid, hyperboloid, paraboloid, or given by its coefficients) "
+    "clipped to a box",
 )
 
 #: Add operators in menu order.

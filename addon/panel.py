@@ -1,8 +1,68 @@
-"""Object properties panel showing and editing an object's analytic definition."""
+"""Object properties panel showing and editing an object's analytic definition.
+
+:func:`draw_parameters` lays out a family's parameters; the panel and the Add operators' redo
+panels both use it, so the two look the same.
+"""
 
 import bpy
 
 from . import definition
+
+#: Component labels of the coefficient vectors, drawn one field per row (Blender's own vectors
+#: label their rows "Location X", "Y", "Z"; A's entries need two letters).
+_COMPONENT_LABELS = {
+    "quadric_diagonal": ("xx", "yy", "zz"),
+    "quadric_off_diagonal": ("xy", "xz", "yz"),
+}
+
+
+def draw_parameters(layout, data, family):
+    """Draw the parameters of ``family`` that shape the surface, reading them from ``data``.
+
+    For a coefficient quadric, A is drawn as one aligned block of its six entries (xx, yy, zz,
+    then xy, xz, yz), followed by b, c, the clip box, and "Classified as: <kind>" (or nothing if
+    the coefficients cannot be classified: the error is then the status or the report).
+
+    Parameters
+    ----------
+    layout : bpy.types.UILayout
+    data : AnalyticSurfaceProperties or Add operator
+        Anything with the definition properties.
+    family : str
+        Family identifier.
+    """
+    quadric_kind = data.quadric_kind if family == "QUADRIC" else None
+    coefficients = quadric_kind == definition.COEFFICIENTS
+    classified = _classified_kind(data) if coefficients else None
+    column = layout.column()
+    matrix = None
+    for name in definition.shown_parameters(family, quadric_kind):
+        if name in _COMPONENT_LABELS:
+            if matrix is None:
+                matrix = column.column(align=True)
+            for index, component in enumerate(_COMPONENT_LABELS[name]):
+                first = name == "quadric_diagonal" and index == 0
+                matrix.prop(data, name, index=index,
+                            text=f"Quadratic A {component}" if first else component)
+        elif name == "clip_box" and coefficients:
+            box = column.column()
+            box.active = classified != "ELLIPSOID"  # an ellipsoid is not clipped
+            box.prop(data, name)
+        else:
+            column.prop(data, name)
+        if name == "quadric_kind" and classified is not None:
+            column.label(text=f"Classified as: {definition.kind_label(classified)}", icon="INFO")
+
+
+def _classified_kind(data):
+    """The canonical kind the coefficients of ``data`` describe, or None if they are invalid."""
+    values = {name: getattr(data, name) for name in definition.COEFFICIENT_PARAMETERS}
+    values = {name: tuple(value) if name in definition.VECTOR_PARAMETERS else value
+              for name, value in values.items()}
+    try:
+        return definition.classify_coefficients(values)[0]
+    except ValueError:
+        return None
 
 
 class OBJECT_PT_analytic_surface(bpy.types.Panel):
@@ -28,11 +88,7 @@ class OBJECT_PT_analytic_surface(bpy.types.Panel):
         props = context.object.analytic_surface
 
         layout.prop(props, "family")
-        column = layout.column()
-        for name in definition.FAMILIES[props.family].parameters:
-            if name == "clip_box" and props.quadric_kind == "ELLIPSOID":
-                continue  # the ellipsoid is bounded: the core ignores its clip box
-            column.prop(props, name)
+        draw_parameters(layout, props, props.family)
         layout.prop(props, "tolerance")
 
         info = layout.column(align=True)

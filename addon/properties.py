@@ -104,15 +104,39 @@ def parameter_property(name, update=None):
         return BoolProperty(name="Caps", description="Close the ends with flat disks",
                             default=default, **extra)
     if name == "quadric_kind":
-        return EnumProperty(name="Kind", description="Which quadric surface",
+        return EnumProperty(name="Kind",
+                            description="Which quadric surface, or Coefficients of a general one",
                             items=definition.QUADRIC_KINDS, default=default, **extra)
     if name in ("semi_axes", "clip_box"):
         label, description = {
             "semi_axes": ("Semi Axes", "Semi-axes a, b, c of the quadric along local X, Y, Z"),
-            "clip_box": ("Clip Box", "Half-extents of the local box the quadric is clipped to"),
+            "clip_box": ("Clip Box", (
+                "Half-extents of the box the quadric is clipped to: the local box for a named "
+                "kind; for Coefficients, a box along the quadric's principal axes centred on its "
+                "centre (a paraboloid's vertex), Z along a hyperboloid's or paraboloid's axis, X "
+                "along the longer transverse semi-axis (for a saddle, the one curving toward its "
+                "normal). An ellipsoid is not clipped")),
         }[name]
         return FloatVectorProperty(name=label, description=description, size=3, default=default,
                                    subtype="XYZ_LENGTH", unit="LENGTH", soft_min=0.0, **extra)
+    if name in definition.COEFFICIENT_PARAMETERS:
+        # Coefficients, not lengths: any sign, no unit. Blender stores them as float32.
+        label, description = {
+            "quadric_diagonal": ("Quadratic A", (
+                "Diagonal entries A_xx, A_yy, A_zz of the symmetric matrix A in "
+                "F = xᵀAx + b·x + c (the coefficients of x², y², z²)")),
+            "quadric_off_diagonal": ("Quadratic A (Mixed)", (
+                "Off-diagonal entries A_xy, A_xz, A_yz of the symmetric matrix A in "
+                "F = xᵀAx + b·x + c; each appears twice, so the x·y term of F is 2·A_xy·x·y")),
+            "quadric_linear": ("Linear b", "Linear coefficients b in F = xᵀAx + b·x + c"),
+            "quadric_constant": ("Constant c", "Constant c in F = xᵀAx + b·x + c"),
+        }[name]
+        if name == "quadric_constant":
+            return FloatProperty(name=label, description=description, default=default,
+                                 step=10, precision=4, **extra)
+        return FloatVectorProperty(name=label, description=description, size=3, default=default,
+                                   subtype="XYZ" if name == "quadric_linear" else "NONE",
+                                   step=10, precision=4, **extra)
     label, description = {
         "radius": ("Radius", "Radius"),
         "size": ("Size", "Edge length of the square plane"),
@@ -159,6 +183,10 @@ class AnalyticSurfaceProperties(bpy.types.PropertyGroup):
     minor_radius: parameter_property("minor_radius", _on_definition_edit)
     quadric_kind: parameter_property("quadric_kind", _on_definition_edit)
     semi_axes: parameter_property("semi_axes", _on_definition_edit)
+    quadric_diagonal: parameter_property("quadric_diagonal", _on_definition_edit)
+    quadric_off_diagonal: parameter_property("quadric_off_diagonal", _on_definition_edit)
+    quadric_linear: parameter_property("quadric_linear", _on_definition_edit)
+    quadric_constant: parameter_property("quadric_constant", _on_definition_edit)
     clip_box: parameter_property("clip_box", _on_definition_edit)
     tolerance: parameter_property("tolerance", _on_definition_edit)
 

@@ -21,8 +21,8 @@ def test_six_families_in_menu_order(definition):
                                          "QUADRIC"]
 
 
-def test_quadric_kinds_are_the_cores(definition, core):
-    assert [item[0] for item in definition.QUADRIC_KINDS] == list(core.QUADRIC_KINDS)
+def test_quadric_kinds_are_the_cores_then_coefficients(definition, core):
+    assert [item[0] for item in definition.QUADRIC_KINDS] == [*core.QUADRIC_KINDS, "COEFFICIENTS"]
 
 
 def test_family_values_reads_only_the_family_parameters(definition):
@@ -31,6 +31,8 @@ def test_family_values_reads_only_the_family_parameters(definition):
                                                             caps=True)
     quadric = definition.family_values("QUADRIC", source)
     assert quadric == dict(quadric_kind="ELLIPSOID", semi_axes=(1.0, 1.0, 1.0),
+                           quadric_diagonal=(1.0, 1.0, 1.0), quadric_off_diagonal=(0.0, 0.0, 0.0),
+                           quadric_linear=(0.0, 0.0, 0.0), quadric_constant=-1.0,
                            clip_box=(2.0, 2.0, 2.0))
 
 
@@ -104,3 +106,219 @@ def test_same_relative_tolerance_gives_the_same_mesh_at_any_scale(definition):
     large = definition.build_preview("SPHERE", dict(radius=100.0), 1e-3).mesh
     assert small.face_count == large.face_count
     np.testing.assert_allclose(large.vertices, 1e4 * small.vertices, rtol=1e-12, atol=1e-12)
+
+
+# -- Coefficient quadrics -------------------------------------------------------------------------
+
+
+def rotation_matrix(axis, angle):
+    """Rotation by ``angle`` about ``axis`` (Rodrigues)."""
+    axis = np.asarray(axis, dtype=np.float64) / np.linalg.norm(axis)
+    cross = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + np.sin(angle) * cross + (1.0 - np.cos(angle)) * cross @ cross
+
+
+def placed_coefficients(core, kind, semi_axes, rotation, translation, scale=1.0):
+    """(A, b, c) of scale · F_canonical(Rᵀ(x − t)): the canonical kind moved by a rigid map."""
+    canonical = core.Quadric.from_kind(kind, semi_axes, None if kind == "ELLIPSOID" else (1, 1, 1))
+    translation = np.asarray(translation, dtype=np.float64)
+    A = rotation @ canonical.A @ rotation.T
+    b = rotation @ canonical.b - 2.0 * A @ translation
+    c = translation @ A @ translation - (rotation @ canonical.b) @ translation + canonical.c
+    return scale * A, scale * b, scale * c
+
+
+def coefficient_values(A, b, c, clip_box=(1.0, 1.0, 1.0), float32=True):
+    """Definition values of a coefficient quadric, rounded to float32 as Blender stores them."""
+    rounded = (lambda v: tuple(float(x) for x in np.float32(v))) if float32 else (
+        lambda v: tuple(float(x) for x in v))
+    return dict(quadric_kind="COEFFICIENTS", semi_axes=(1.0, 1.0, 1.0),
+                quadric_diagonal=rounded(np.diag(A)),
+                quadric_off_diagonal=rounded([A[0, 1], A[0, 2], A[1, 2]]),
+                quadric_linear=rounded(b), quadric_constant=rounded([c])[0], clip_box=clip_box)
+
+
+def general_quadric(core, values):
+    """core.Quadric(A, b, c) of the values: F and ∇F exactly as the definition states them."""
+    xx, yy, zz = values["quadric_diagonal"]
+    xy, xz, yz = values["quadric_off_diagonal"]
+    A = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+    return core.Quadric(A, values["quadric_linear"], values["quadric_constant"])
+
+
+ROTATION = rotation_matrix((1.0, 2.0, 3.0), 0.7)
+SHIFT = (0.5, -1.0, 2.0)
+
+
+@pytest.mark.parametrize("kind, semi_axes", [
+    ("HYPERBOLOID_ONE_SHEET", (0.5, 0.8, 1.0)),
+    ("ELLIPTIC_PARABOLOID", (1.0, 0.7, 1.0)),
+    ("HYPERBOLIC_PARABOLOID", (1.0, 0.6, 1.5)),
+])
+def test_float32_coefficients_of_a_moved_quadric_keep_their_kind(definition, core, kind,
+                                                                  semi_axes):
+    """Rounded to float32, a rotated paraboloid's zero eigenvalue becomes ~1e-8·‖A‖; it must
+    still be a paraboloid (the core's float64 default threshold reads it as a hyperboloid)."""
+    values = coefficient_values(*placed_coefficients(core, kind, semi_axes, ROTATION, SHIFT))
+    instance = definition.surface_from_values("QUADRIC", values)
+    assert isinstance(instance, core.Instance) and instance.surface.kind == kind
+    rigid = instance.world_from_local.matrix
+    np.testing.assert_allclose(rigid[:3, :3] @ rigid[:3, :3].T, np.eye(3), atol=1e-12)
+    assert np.linalg.det(rigid[:3, :3]) == pytest.approx(1.0)
+    assert definition.classify_coefficients(values)[0] == kind
+
+
+def test_coefficients_default_to_the_unit_sphere(definition, core):
+    values = {name: definition.DEFAULTS[name]
+              for name in definition.FAMILIES["QUADRIC"].parameters}
+    values["quadric_kind"] = "COEFFICIENTS"
+    instance = definition.surface_from_values("QUADRIC", values)
+    assert instance.surface.kind == "ELLIPSOID"
+    np.testing.assert_allclose(instance.surface.semi_axes, 1.0)
+    lower, upper = instance.bounds()
+    np.testing.assert_allclose(lower, -1.0, atol=1e-12)
+    np.testing.assert_allclose(upper, 1.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("scale", [1.0, -2.0], ids=["as-is", "negated"])
+def test_coefficient_quadric_is_what_ray_casts_intersect(definition, core, scale):
+    """The surface built for ray casting, placed by a matrix_world, is hit on the general F = 0;
+    its normals keep the canonical orientation: +∇F/|∇F| when F is a positive multiple of the
+    canonical function, −∇F/|∇F| for the negated coefficients."""
+    values = coefficient_values(*placed_coefficients(core, "HYPERBOLOID_TWO_SHEETS",
+                                                     (0.6, 0.9, 0.4), ROTATION, SHIFT, scale),
+                                clip_box=(1.5, 1.5, 1.5))
+    surface = definition.surface_from_values("QUADRIC", values)
+    world_from_local = np.eye(4)
+    world_from_local[:3, :3] = rotation_matrix((0.0, 1.0, 1.0), 0.4) * 2.0  # scaled, rotated
+    world_from_local[:3, 3] = (3.0, 0.0, -1.0)
+    scene = core.Scene([core.Instance(surface, world_from_local, "placed")])
+    # Rays from far away toward points of the quadric's bounding box.
+    rng = np.random.default_rng(7)
+    lower, upper = surface.bounds()
+    targets_local = rng.uniform(lower, upper, size=(400, 3))
+    targets = targets_local @ world_from_local[:3, :3].T + world_from_local[:3, 3]
+    origins = targets + 40.0 * rng.normal(size=(400, 3))
+    hits = scene.intersect(core.Rays(origins, targets - origins))
+    assert hits.hit.mean() > 0.2 and (hits.instance[hits.hit] == 0).all()
+
+    local_from_world = np.linalg.inv(world_from_local)
+    points = hits.point[hits.hit] @ local_from_world[:3, :3].T + local_from_world[:3, 3]
+    general = general_quadric(core, values)
+    gradient = general.gradient(points)
+    distance = np.abs(general.value(points)) / np.linalg.norm(gradient, axis=1)
+    assert distance.max() < 1e-9
+    world_gradient = gradient @ local_from_world[:3, :3]  # normals map by the inverse transpose
+    expected = np.sign(scale) * world_gradient / np.linalg.norm(world_gradient, axis=1)[:, None]
+    np.testing.assert_allclose(hits.normal[hits.hit], expected, atol=1e-9)
+
+
+@pytest.mark.parametrize("diagonal, constant, named", [
+    ((1.0, 1.0, -1.0), 0.0, "cone"),
+    ((1.0, 1.0, 0.0), -1.0, "cylinder"),
+    ((1.0, 1.0, 1.0), 1.0, "imaginary ellipsoid"),
+    ((0.0, 0.0, 0.0), 1.0, "plane"),
+])
+def test_degenerate_coefficients_are_refused_naming_what_they_are(definition, diagonal, constant,
+                                                                  named):
+    values = coefficient_values(np.diag(diagonal), np.zeros(3), constant)
+    with pytest.raises(ValueError, match=named):
+        definition.surface_from_values("QUADRIC", values)
+    with pytest.raises(ValueError, match=named):
+        definition.classify_coefficients(values)
+
+
+def test_a_rotated_float32_cone_is_still_a_cone(definition, core):
+    A, b, c = placed_coefficients(core, "HYPERBOLOID_ONE_SHEET", (1.0, 1.0, 1.0), ROTATION, SHIFT)
+    c += 1.0  # the hyperboloid's constant −1 removed: the asymptotic cone
+    with pytest.raises(ValueError, match="cone"):
+        definition.surface_from_values("QUADRIC", coefficient_values(A, b, c))
+
+
+@pytest.mark.parametrize("name, value", [
+    ("quadric_linear", (0.0, float("nan"), 0.0)),
+    ("quadric_off_diagonal", (float(np.finfo(np.float32).max), 0.0, 0.0)),  # Blender's inf
+    ("quadric_constant", float("nan")),
+])
+def test_non_finite_coefficients_are_refused_by_name(definition, name, value):
+    values = coefficient_values(np.eye(3), np.zeros(3), -1.0)
+    values[name] = value
+    with pytest.raises(ValueError, match=f"^{name} must be finite"):
+        definition.surface_from_values("QUADRIC", values)
+
+
+def test_coefficient_quadrics_beyond_float32_meshes_are_refused(definition):
+    huge_sphere = coefficient_values(np.eye(3) * 1e-14, np.zeros(3), -1.0)  # radius 1e7
+    with pytest.raises(ValueError, match=r"reaches 1e\+07 from the origin"):
+        definition.surface_from_values("QUADRIC", huge_sphere)
+
+
+def test_coefficients_are_not_checked_as_lengths(definition):
+    """Coefficients scale F, not the surface: 1e7·(x² + y² + z² − 1) is the unit sphere."""
+    values = coefficient_values(np.eye(3) * 1e7, np.zeros(3), -1e7)
+    values["semi_axes"] = (2e6, 1.0, 1.0)  # unused by the coefficient kind
+    assert definition.surface_from_values("QUADRIC", values).surface.kind == "ELLIPSOID"
+
+
+def test_shown_parameters_follow_the_quadric_kind(definition):
+    assert definition.shown_parameters("QUADRIC", "ELLIPSOID") == ["quadric_kind", "semi_axes"]
+    assert definition.shown_parameters("QUADRIC", "HYPERBOLIC_PARABOLOID") == [
+        "quadric_kind", "semi_axes", "clip_box"]
+    assert definition.shown_parameters("QUADRIC", "COEFFICIENTS") == [
+        "quadric_kind", "quadric_diagonal", "quadric_off_diagonal", "quadric_linear",
+        "quadric_constant", "clip_box"]
+    assert definition.shown_parameters("CONE") == ["radius1", "radius2", "depth", "caps"]
+
+
+@pytest.mark.parametrize("kind, semi_axes", [
+    ("HYPERBOLOID_ONE_SHEET", (0.5, 0.8, 1.0)),
+    ("HYPERBOLOID_TWO_SHEETS", (0.9, 0.6, 0.4)),
+    ("ELLIPTIC_PARABOLOID", (0.7, 1.0, 1.0)),
+])
+def test_clip_box_x_is_the_longer_transverse_semi_axis_whatever_the_sign(definition, core, kind,
+                                                                         semi_axes):
+    """F and −F clip the same region: X along the longer transverse semi-axis, Z the axis."""
+    box = (1.6, 0.5, 1.2)
+    A, b, c = placed_coefficients(core, kind, semi_axes, ROTATION, SHIFT)
+    bounds = []
+    for sign in (1.0, -1.0):
+        instance = definition.surface_from_values(
+            "QUADRIC", coefficient_values(sign * A, sign * b, sign * c, clip_box=box))
+        semi = instance.surface.semi_axes
+        assert instance.surface.kind == kind and semi[0] >= semi[1]
+        np.testing.assert_allclose(sorted(semi[:2]), sorted(semi_axes[:2]), rtol=1e-5)
+        bounds.append(np.concatenate(instance.bounds()))
+    np.testing.assert_allclose(bounds[0], bounds[1], atol=1e-6)
+    # The same region as the canonical kind with a ≥ b moved by the known map (axis = local z).
+    swap = semi_axes[0] < semi_axes[1]
+    rotation = ROTATION @ (np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+                           if swap else np.eye(3))
+    matrix = np.eye(4)
+    matrix[:3, :3], matrix[:3, 3] = rotation, SHIFT
+    ordered = (semi_axes[1], semi_axes[0], semi_axes[2]) if swap else semi_axes
+    expected = core.Instance(core.Quadric.from_kind(kind, ordered, box), matrix).bounds()
+    np.testing.assert_allclose(bounds[0], np.concatenate(expected), atol=1e-5)
+
+
+def test_saddle_is_oriented_by_the_coefficients_sign(definition, core):
+    """A hyperbolic paraboloid has no solid side: its normals are +∇F/|∇F| of the coefficients,
+    so negating them all flips the mesh normals (for the other kinds nothing changes)."""
+    A, b, c = placed_coefficients(core, "HYPERBOLIC_PARABOLOID", (1.0, 0.8, 0.5), ROTATION, SHIFT)
+    for sign in (1.0, -1.0):
+        values = coefficient_values(sign * A, sign * b, sign * c)
+        mesh = definition.build_preview("QUADRIC", values, 1e-2).mesh
+        general = general_quadric(core, values)
+        corners = mesh.vertices[mesh.corner_verts]
+        gradient = general.gradient(corners)
+        along = np.einsum("ij,ij->i", mesh.corner_normals, gradient)
+        cosine = along / np.linalg.norm(gradient, axis=1)
+        assert cosine.min() > 1.0 - 1e-9
+
+
+def test_other_kinds_keep_the_solid_side_whatever_the_sign(definition, core):
+    A, b, c = placed_coefficients(core, "ELLIPSOID", (1.0, 2.0, 0.5), ROTATION, SHIFT)
+    for sign in (1.0, -1.0):
+        mesh = definition.build_preview(
+            "QUADRIC", coefficient_values(sign * A, sign * b, sign * c), 1e-2).mesh
+        outward = mesh.vertices[mesh.corner_verts] - np.asarray(SHIFT)
+        assert (np.einsum("ij,ij->i", mesh.corner_normals, outward) > 0).all()

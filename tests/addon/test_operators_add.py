@@ -4,6 +4,14 @@ Every check compares Blender's data with the core's analytic surface built indep
 same values (``addon_module.core``, the copy shipped in the zip): vertices on the surface, corner
 normals equal to the normalized gradient, Blender's own primitive made with the same values lying
 on the same surface, and refusal of bad values with the file unchanged.
+
+Coefficient quadrics (``quadric_kind='COEFFICIENTS'``) are generated here from a canonical kind
+moved by a rigid map and multiplied by a non-zero factor k: F(x) = k·F_kind(Rᵀ(x − t)). They are
+checked against that general F (with the coefficients rounded to float32, as Blender stores them),
+not against the add-on's classification. Orientation convention: the mesh keeps the *canonical*
+orientation (∇F_kind outward, F_kind < 0 on the solid side), so its normals are
+sign(k)·∇F/|∇F| at every corner; the hyperbolic paraboloid has no solid side and follows the
+coefficients' own sign instead: +∇F/|∇F| whatever k.
 """
 
 import math
@@ -51,11 +59,104 @@ CASES = [
         ("HYPERBOLIC_PARABOLOID", (1.0, 1.0, 1.0), (1.0, 1.0, 1.0)),
     ]
 ]
+
+
+def rotation_matrix(axis, angle):
+    """Rotation by ``angle`` about ``axis`` (Rodrigues)."""
+    axis = np.asarray(axis, dtype=np.float64) / np.linalg.norm(axis)
+    cross = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + np.sin(angle) * cross + (1.0 - np.cos(angle)) * cross @ cross
+
+
+def canonical_coefficients(kind, semi_axes):
+    """(A, b, c) of the canonical kinds, written out from their formulas (not from the core)."""
+    a, b, c = (1.0 / np.asarray(semi_axes, dtype=np.float64) ** 2)
+    linear_z = 1.0 / semi_axes[2]
+    return {
+        "ELLIPSOID": (np.diag([a, b, c]), np.zeros(3), -1.0),
+        "HYPERBOLOID_ONE_SHEET": (np.diag([a, b, -c]), np.zeros(3), -1.0),
+        "HYPERBOLOID_TWO_SHEETS": (np.diag([a, b, -c]), np.zeros(3), 1.0),
+        "ELLIPTIC_PARABOLOID": (np.diag([a, b, 0.0]), np.array([0.0, 0.0, -linear_z]), 0.0),
+        "HYPERBOLIC_PARABOLOID": (np.diag([-a, b, 0.0]), np.array([0.0, 0.0, linear_z]), 0.0),
+    }[kind]
+
+
+def placed_coefficients(kind, semi_axes, rotation, shift, factor):
+    """(A, b, c) of factor · F_kind(Rᵀ(x − t))."""
+    A, b, c = canonical_coefficients(kind, semi_axes)
+    shift = np.asarray(shift, dtype=np.float64)
+    A_placed = rotation @ A @ rotation.T
+    b_rotated = rotation @ b
+    return (factor * A_placed, factor * (b_rotated - 2.0 * A_placed @ shift),
+            factor * (shift @ A_placed @ shift - b_rotated @ shift + c))
+
+
+def coefficient_arguments(A, b, c):
+    """Operator arguments of the coefficients (A symmetric)."""
+    return dict(quadric_kind="COEFFICIENTS", quadric_diagonal=tuple(np.diag(A)),
+                quadric_off_diagonal=(A[0, 1], A[0, 2], A[1, 2]), quadric_linear=tuple(b),
+                quadric_constant=float(c))
+
+
+ROTATIONS = (rotation_matrix((1.0, 2.0, 3.0), 0.7), rotation_matrix((-2.0, 0.5, 1.0), 2.2))
+
+# (kind, semi-axes, clip box, rotation, shift t, factor k). The clip boxes have X = Y so that they
+# do not depend on which of the two transverse principal axes the classification calls x.
+COEFFICIENT_CASES = [
+    ("HYPERBOLOID_ONE_SHEET", (0.5, 0.8, 1.0), (1.5, 1.5, 1.5), 0, (0.5, -1.0, 2.0), 1.0),
+    ("HYPERBOLOID_TWO_SHEETS", (0.6, 0.9, 0.4), (1.5, 1.5, 1.2), 1, (-1.0, 0.5, 0.3), -0.5),
+    ("ELLIPTIC_PARABOLOID", (1.0, 0.7, 1.0), (1.2, 1.2, 1.5), 0, (1.0, 2.0, -0.5), 2.0),
+    ("HYPERBOLIC_PARABOLOID", (1.0, 0.8, 0.5), (1.0, 1.0, 1.0), 1, (0.5, -1.0, 2.0), -1.0),
+    ("ELLIPSOID", (1.0, 2.0, 0.5), (2.0, 2.0, 2.0), 0, (-0.5, 1.5, 1.0), 3.0),
+]
+CASES += [
+    (f"coefficients-{kind.lower()}{'-negated' if factor < 0 else ''}", "analytic_quadric_add",
+     dict(**coefficient_arguments(*placed_coefficients(kind, axes, ROTATIONS[rotation], shift,
+                                                       factor)), clip_box=box), "QUADRIC",
+     ("coefficients", dict(kind=kind, semi_axes=axes, clip_box=box, rotation=ROTATIONS[rotation],
+                           shift=shift, factor=factor)))
+    for kind, axes, box, rotation, shift, factor in COEFFICIENT_CASES
+]
 CASE_IDS = [case[0] for case in CASES]
+
+
+class PlacedQuadric:
+    """The general F of a coefficient case, as stored (float32), with the placed bounds.
+
+    ``value`` and ``gradient`` are those of F = xᵀAx + b·x + c from the float32-rounded
+    coefficients; ``bounds`` are the axis-aligned bounds of the canonical clipped quadric moved by
+    the case's rigid map; ``orientation`` is the sign of ∇F·n on the mesh: sign(k), or +1 for
+    the hyperbolic paraboloid.
+    """
+
+    def __init__(self, core, kind, semi_axes, clip_box, rotation, shift, factor):
+        A, b, c = placed_coefficients(kind, semi_axes, rotation, shift, factor)
+        stored = lambda v: np.asarray(v, dtype=np.float32).astype(np.float64)  # noqa: E731
+        xx, yy, zz = stored(np.diag(A))
+        xy, xz, yz = stored([A[0, 1], A[0, 2], A[1, 2]])
+        self.general = core.Quadric(np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]),
+                                    stored(b), float(stored(c)))
+        local_from_canonical = np.eye(4)
+        local_from_canonical[:3, :3], local_from_canonical[:3, 3] = rotation, shift
+        canonical = core.Quadric.from_kind(kind, semi_axes,
+                                           None if kind == "ELLIPSOID" else clip_box)
+        self.placed = core.Instance(canonical, local_from_canonical)
+        self.orientation = 1.0 if kind == "HYPERBOLIC_PARABOLOID" else float(np.sign(factor))
+
+    def value(self, points):
+        return self.general.value(points)
+
+    def gradient(self, points):
+        return self.general.gradient(points)
+
+    def bounds(self):
+        return self.placed.bounds()
 
 
 def core_surface(core, constructor):
     name, arguments = constructor
+    if name == "coefficients":
+        return PlacedQuadric(core, **arguments)
     if name == "from_kind":
         arguments = dict(arguments)
         return core.Quadric.from_kind(arguments.pop("kind"), **arguments)
@@ -190,9 +291,15 @@ def test_corner_normals_are_the_analytic_normals(bpy_module, core, blender_versi
     vertices, face_sizes, corner_verts, normals = mesh_arrays(evaluated_mesh(bpy_module, obj))
     expected = analytic_corner_normals(surface, family, arguments, vertices, face_sizes,
                                        corner_verts)
-    error = angles_rad(normals, expected)
+    # Coefficient quadrics keep the canonical orientation: sign(k)·∇F/|∇F| (module docstring).
+    orientation = getattr(surface, "orientation", 1.0)
+    error = angles_rad(normals, orientation * expected)
     assert error.max() < normal_bound(blender_version)
     assert all(polygon.use_smooth for polygon in obj.data.polygons)
+    if orientation != 1.0 or arguments.get("quadric_kind") == "COEFFICIENTS":
+        # The same side at every corner, across sheets and clip-box cuts alike.
+        signs = np.sign(np.einsum("ij,ij->i", normals, expected))
+        assert (signs == orientation).all()
 
 
 @pytest.mark.parametrize("case", CASES, ids=CASE_IDS)
@@ -385,6 +492,24 @@ BAD_VALUES = [
      "clip_box"),
     ("analytic_quadric_add", dict(quadric_kind="HYPERBOLOID_TWO_SHEETS", semi_axes=(1, 1, 1),
                                   clip_box=(1.0, 1.0, 1.0)), "clip_box"),
+    # Coefficients that are not an ellipsoid, hyperboloid or paraboloid, named in the report.
+    ("analytic_quadric_add", dict(quadric_kind="COEFFICIENTS", quadric_diagonal=(1, 1, -1),
+                                  quadric_constant=0.0), "is a cone"),
+    ("analytic_quadric_add", dict(quadric_kind="COEFFICIENTS", quadric_diagonal=(1, 1, 0),
+                                  quadric_constant=-1.0), "cylinder"),
+    ("analytic_quadric_add", dict(quadric_kind="COEFFICIENTS", quadric_diagonal=(1, 1, 1),
+                                  quadric_constant=1.0), "imaginary ellipsoid"),
+    # The cone x² + y² = z² rotated and shifted: float32 rounding must not make it a hyperboloid.
+    ("analytic_quadric_add",
+     dict(**coefficient_arguments(*(lambda A, b, c: (A, b, c + 1.0))(*placed_coefficients(
+         "HYPERBOLOID_ONE_SHEET", (1.0, 1.0, 1.0), ROTATIONS[0], (0.5, -1.0, 2.0), 1.0)))),
+     "is a cone"),
+    ("analytic_quadric_add", dict(quadric_kind="COEFFICIENTS", quadric_linear=(0, NAN, 0)),
+     "quadric_linear must be finite"),
+    ("analytic_quadric_add", dict(quadric_kind="COEFFICIENTS", quadric_off_diagonal=(INF, 0, 0)),
+     "quadric_off_diagonal must be finite"),
+    ("analytic_quadric_add", dict(quadric_kind="COEFFICIENTS", quadric_diagonal=(1, 1, -1),
+                                  quadric_constant=-1.0, clip_box=(1.0, 0.0, 1.0)), "clip_box"),
 ]
 
 

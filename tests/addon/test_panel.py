@@ -10,19 +10,23 @@ import pytest
 
 
 class RecordingLayout:
-    """Stand-in for bpy.types.UILayout: records prop() and label() calls of it and its columns."""
+    """Stand-in for bpy.types.UILayout: records prop() and label() calls of it and its columns.
+
+    A prop entry is ("prop", name, layout, keyword arguments such as index and text).
+    """
 
     def __init__(self, log=None, enabled=True):
         self.log = [] if log is None else log
         self.enabled = enabled
+        self.active = True
         self.use_property_split = False
         self.use_property_decorate = False
 
     def column(self, **_):
         return RecordingLayout(self.log)
 
-    def prop(self, data, name, **_):
-        self.log.append(("prop", name, self))
+    def prop(self, data, name, **options):
+        self.log.append(("prop", name, self, options))
 
     def label(self, text="", icon="NONE"):
         self.log.append(("label", text, icon))
@@ -36,7 +40,13 @@ def draw_panel(bpy, obj):
 
 
 def shown_properties(log):
-    return [entry[1] for entry in log if entry[0] == "prop"]
+    """Property names in drawing order, a vector drawn field by field counted once."""
+    names = [entry[1] for entry in log if entry[0] == "prop"]
+    return [name for index, name in enumerate(names) if index == 0 or names[index - 1] != name]
+
+
+def labels(log, icon=None):
+    return [entry[1] for entry in log if entry[0] == "label" and icon in (None, entry[2])]
 
 
 @pytest.fixture
@@ -66,6 +76,9 @@ def test_panel_polls_only_for_analytic_objects(bpy_module, panel):
     ("analytic_quadric_add", dict(quadric_kind="HYPERBOLOID_ONE_SHEET"),
      ["quadric_kind", "semi_axes", "clip_box"]),
     ("analytic_quadric_add", dict(quadric_kind="ELLIPSOID"), ["quadric_kind", "semi_axes"]),
+    ("analytic_quadric_add", dict(quadric_kind="COEFFICIENTS"),
+     ["quadric_kind", "quadric_diagonal", "quadric_off_diagonal", "quadric_linear",
+      "quadric_constant", "clip_box"]),
 ])
 def test_panel_shows_the_family_parameters_and_the_preview_figures(bpy_module, panel,
                                                                    operator_name, arguments,
@@ -79,7 +92,7 @@ def test_panel_shows_the_family_parameters_and_the_preview_figures(bpy_module, p
     assert all(name in rna_properties for name in shown_properties(log))
     figures = [entry[2] for entry in log if entry[0] == "prop" and entry[1] == "face_count"]
     assert figures[0].enabled is False  # display only
-    assert not [entry for entry in log if entry[0] == "label"]  # no error shown
+    assert not labels(log, "ERROR")  # no error shown
 
 
 def test_panel_shows_the_status_of_an_invalid_edit(bpy_module, panel):
@@ -90,3 +103,92 @@ def test_panel_shows_the_status_of_an_invalid_edit(bpy_module, panel):
     assert len(labels) == 1
     _, text, icon = labels[0]
     assert icon == "ERROR" and "minor_radius" in text
+
+
+# -- Coefficient quadrics -------------------------------------------------------------------------
+
+# z = x² − y² turned 30° about z and raised by 0.5: a hyperbolic paraboloid.
+SADDLE = dict(quadric_kind="COEFFICIENTS", quadric_diagonal=(0.5, -0.5, 0.0),
+              quadric_off_diagonal=(-0.8660254, 0.0, 0.0), quadric_linear=(0.0, 0.0, -1.0),
+              quadric_constant=0.5, clip_box=(1.0, 1.0, 1.0))
+
+
+def coefficient_rows(log):
+    """(name, index, text) of the coefficient fields drawn one by one."""
+    return [(entry[1], entry[3].get("index"), entry[3].get("text")) for entry in log
+            if entry[0] == "prop" and "index" in entry[3]]
+
+
+def test_coefficients_are_drawn_by_name_with_their_classification(bpy_module, panel):
+    assert bpy_module.ops.mesh.analytic_quadric_add(**SADDLE) == {"FINISHED"}
+    log = draw_panel(bpy_module, bpy_module.context.object)
+    assert coefficient_rows(log) == [
+        ("quadric_diagonal", 0, "Quadratic A xx"), ("quadric_diagonal", 1, "yy"),
+        ("quadric_diagonal", 2, "zz"), ("quadric_off_diagonal", 0, "xy"),
+        ("quadric_off_diagonal", 1, "xz"), ("quadric_off_diagonal", 2, "yz")]
+    # The six entries of A share one aligned column.
+    assert len({id(entry[2]) for entry in log if entry[0] == "prop" and "index" in entry[3]}) == 1
+    assert labels(log) == ["Classified as: Hyperbolic Paraboloid"]
+    assert labels(log, "INFO") == labels(log)
+    # Read-only info directly under the kind.
+    names = [entry[1] if entry[0] == "prop" else entry[0] for entry in log]
+    assert names.index("label") == names.index("quadric_kind") + 1
+
+
+def test_clip_box_is_inactive_when_the_coefficients_are_an_ellipsoid(bpy_module, panel):
+    bpy_module.ops.mesh.analytic_quadric_add(quadric_kind="COEFFICIENTS")  # the unit sphere
+    obj = bpy_module.context.object
+    log = draw_panel(bpy_module, obj)
+    assert labels(log) == ["Classified as: Ellipsoid"]
+    clip_box = next(entry for entry in log if entry[0] == "prop" and entry[1] == "clip_box")
+    assert clip_box[2].active is False
+    obj.analytic_surface.quadric_diagonal = (1.0, 1.0, -1.0)
+    log = draw_panel(bpy_module, obj)
+    assert labels(log) == ["Classified as: Hyperboloid One Sheet"]
+    clip_box = next(entry for entry in log if entry[0] == "prop" and entry[1] == "clip_box")
+    assert clip_box[2].active is True
+
+
+def test_degenerate_coefficients_show_the_error_and_no_classification(bpy_module, panel):
+    bpy_module.ops.mesh.analytic_quadric_add(quadric_kind="COEFFICIENTS")
+    obj = bpy_module.context.object
+    obj.analytic_surface.quadric_diagonal = (1.0, 1.0, 0.0)  # x² + y² − 1: a cylinder
+    log = draw_panel(bpy_module, obj)
+    assert not labels(log, "INFO")
+    (error,) = labels(log, "ERROR")
+    assert "cylinder" in error
+
+
+def test_redo_panel_draws_like_the_object_panel(bpy_module, addon_module):
+    """The Add operator's redo panel shows the kind's parameters (the same layout), then the
+    tolerance and placement; the parameters of other kinds are left out."""
+    operator = bpy_module.types.MESH_OT_analytic_quadric_add
+    definition = addon_module.addon.definition
+    stand_in = SimpleNamespace(layout=RecordingLayout(), surface_family="QUADRIC",
+                               **{name: definition.DEFAULTS[name]
+                                  for name in definition.FAMILIES["QUADRIC"].parameters})
+    stand_in.__dict__.update(SADDLE)
+    operator.draw(stand_in, SimpleNamespace())
+    log = stand_in.layout.log
+    assert shown_properties(log) == [
+        "quadric_kind", "quadric_diagonal", "quadric_off_diagonal", "quadric_linear",
+        "quadric_constant", "clip_box", "tolerance", "align", "location", "rotation"]
+    assert labels(log) == ["Classified as: Hyperbolic Paraboloid"]
+    stand_in.layout = RecordingLayout()
+    stand_in.quadric_kind = "HYPERBOLOID_TWO_SHEETS"
+    operator.draw(stand_in, SimpleNamespace())
+    assert shown_properties(stand_in.layout.log) == [
+        "quadric_kind", "semi_axes", "clip_box", "tolerance", "align", "location", "rotation"]
+    assert not labels(stand_in.layout.log)
+
+
+@pytest.mark.parametrize("operator_name", ["analytic_sphere_add", "analytic_cone_add"])
+def test_redo_panel_of_the_other_families(bpy_module, addon_module, operator_name):
+    operator = getattr(bpy_module.types, "MESH_OT_" + operator_name)
+    definition = addon_module.addon.definition
+    stand_in = SimpleNamespace(layout=RecordingLayout(), surface_family=operator.surface_family,
+                               **definition.DEFAULTS)
+    operator.draw(stand_in, SimpleNamespace())
+    assert shown_properties(stand_in.layout.log) == (
+        list(definition.FAMILIES[operator.surface_family].parameters)
+        + ["tolerance", "align", "location", "rotation"])

@@ -101,6 +101,28 @@ def test_invalid_edit_keeps_the_mesh_and_shows_the_error(bpy_module, name, bad_v
     assert props.face_count == len(obj.data.polygons)
 
 
+@pytest.mark.parametrize("edits, named", [
+    ([("quadric_constant", 1.0)], "imaginary ellipsoid"),
+    ([("quadric_diagonal", (1.0, 1.0, 0.0))], "cylinder"),
+    ([("quadric_diagonal", (1.0, 1.0, -1.0)), ("quadric_constant", 0.0)], "is a cone"),
+], ids=["imaginary", "cylinder", "cone"])
+def test_degenerate_coefficient_edit_keeps_the_mesh_and_names_it(bpy_module, edits, named):
+    """Editing coefficients (from the unit sphere) into a degenerate quadric is refused like
+    any invalid value: the previous mesh stays and the status says what the quadric is."""
+    assert bpy_module.ops.mesh.analytic_quadric_add(quadric_kind="COEFFICIENTS") == {"FINISHED"}
+    obj = bpy_module.context.object
+    props = obj.analytic_surface
+    np.testing.assert_allclose(radii(obj.data), 1.0, rtol=1e-6)  # the default is the unit sphere
+    for name, value in edits[:-1]:
+        setattr(props, name, value)
+        assert props.status == ""
+    positions_before, faces_before = vertex_positions(obj.data), props.face_count
+    setattr(props, *edits[-1])  # must not raise
+    assert named in props.status
+    np.testing.assert_array_equal(vertex_positions(obj.data), positions_before)
+    assert props.face_count == faces_before == len(obj.data.polygons)
+
+
 def test_unexpected_failure_in_a_callback_is_shown_not_raised(bpy_module, addon_module,
                                                               monkeypatch):
     obj = add_sphere(bpy_module)
@@ -267,8 +289,16 @@ LIFECYCLE = [
      ("semi_axes", (0.5, 1.0, 2.0)),
      ("from_kind", dict(kind="ELLIPTIC_PARABOLOID", semi_axes=(0.5, 1.0, 2.0),
                         clip_box=(1.0, 1.0, 1.0)))),
+    # z = x² + y², then A_xy = 0.5: an elliptic paraboloid turned 45° about z.
+    ("analytic_quadric_add",
+     dict(quadric_kind="COEFFICIENTS", quadric_diagonal=(1.0, 1.0, 0.0),
+          quadric_linear=(0.0, 0.0, -1.0), quadric_constant=0.0, clip_box=(1.0, 1.0, 1.0)),
+     ("quadric_off_diagonal", (0.5, 0.0, 0.0)),
+     ("coefficients", dict(A=[[1.0, 0.5, 0.0], [0.5, 1.0, 0.0], [0.0, 0.0, 0.0]],
+                           b=(0.0, 0.0, -1.0), c=0.0, clip_box=(1.0, 1.0, 1.0)))),
 ]
-LIFECYCLE_IDS = [case[0][9:-4] for case in LIFECYCLE]
+LIFECYCLE_IDS = [case[0][9:-4] + ("-" + case[1]["quadric_kind"].lower()
+                                  if "quadric_kind" in case[1] else "") for case in LIFECYCLE]
 
 
 def stored_definition(addon_module, obj):
@@ -296,10 +326,17 @@ def matches_surface(addon_module, constructor, obj):
     from importlib import import_module
 
     tessellate = import_module(addon_module.__name__ + ".core.tessellation").tessellate
-    surface = core_surface(addon_module, constructor)
-    lower, upper = surface.bounds()
+    name, arguments = constructor
+    if name == "coefficients":
+        # F from the coefficients themselves; the mesh from the core's placed canonical quadric.
+        core = addon_module.core
+        surface = core.Quadric(arguments["A"], arguments["b"], arguments["c"])
+        tessellated = core.Quadric.from_coefficients(**arguments)
+    else:
+        surface = tessellated = core_surface(addon_module, constructor)
+    lower, upper = tessellated.bounds()
     size = 0.5 * float(np.max(np.asarray(upper) - np.asarray(lower)))
-    expected = tessellate(surface, obj.analytic_surface.tolerance * size)
+    expected = tessellate(tessellated, obj.analytic_surface.tolerance * size)
     vertices = vertex_positions(obj.data)
     if vertices.shape != expected.vertices.shape:
         return False
@@ -370,5 +407,6 @@ def test_definition_properties_are_not_animatable(bpy_module):
     props = add_sphere(bpy_module).analytic_surface
     for name in ("family", "radius", "size", "depth", "caps", "radius1", "radius2",
                  "major_radius", "minor_radius", "quadric_kind", "semi_axes", "clip_box",
+                 "quadric_diagonal", "quadric_off_diagonal", "quadric_linear", "quadric_constant",
                  "tolerance"):
         assert not props.bl_rna.properties[name].is_animatable, name
