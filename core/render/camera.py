@@ -1,0 +1,181 @@
+"""Blender's camera model as plain arrays: one ray per pixel centre.
+
+The view plane follows Blender's ``BKE_camera_params_compute_viewplane`` (the same numbers
+``Camera.view_frame`` returns and Cycles renders with):
+
+- the sensor size is ``sensor_height`` for ``sensor_fit='VERTICAL'``, else ``sensor_width``;
+- the fit is horizontal for ``'HORIZONTAL'``, vertical for ``'VERTICAL'``, and for ``'AUTO'``
+  horizontal when ``pixel_aspect_x · width >= pixel_aspect_y · height``;
+- the sensor size (perspective: ``sensor / lens`` at distance 1; orthographic: ``ortho_scale``)
+  spans the fitted dimension, the other one follows the pixel aspect ratio
+  ``pixel_aspect_y / pixel_aspect_x``;
+- ``shift_x``/``shift_y`` move the plane by that fraction of the fitted span;
+- the frame has ``resolution · resolution_percentage // 100`` pixels (Blender's integer rule).
+
+Rays are written in the camera's frame with direction (x, y, −1) (perspective) or (0, 0, −1) from
+(x, y, 0) (orthographic), then mapped by the camera's ``matrix_world`` with its scale removed, as
+Cycles does. So a ray's parameter t *is* the camera-space depth (the distance along the camera's
+−Z axis), the quantity of Cycles' Z pass, and the clipping range is simply
+``t_min = clip_start``, ``t_max = clip_end``.
+
+Images are (height, width) arrays in reading order: row 0 is the *top* row (Blender's own image
+buffers start at the bottom; the add-on flips when it writes them).
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..rays import Rays
+
+SENSOR_FITS = ("AUTO", "HORIZONTAL", "VERTICAL")
+CAMERA_TYPES = ("PERSP", "ORTHO")
+
+
+@dataclass(frozen=True)
+class Camera:
+    """The parameters of a Blender camera and render size that decide its rays.
+
+    Attribute names and defaults are Blender's (``bpy.types.Camera`` and ``RenderSettings``);
+    ``kind`` is ``Camera.type`` (``'PERSP'`` or ``'ORTHO'``; panoramic cameras are refused).
+    ``matrix_world`` is the camera object's 4×4 world matrix (scale is ignored).
+    """
+
+    kind: str = "PERSP"
+    lens: float = 50.0
+    sensor_width: float = 36.0
+    sensor_height: float = 24.0
+    sensor_fit: str = "AUTO"
+    ortho_scale: float = 6.0
+    shift_x: float = 0.0
+    shift_y: float = 0.0
+    clip_start: float = 0.1
+    clip_end: float = 1000.0
+    resolution_x: int = 1920
+    resolution_y: int = 1080
+    resolution_percentage: int = 100
+    pixel_aspect_x: float = 1.0
+    pixel_aspect_y: float = 1.0
+    matrix_world: tuple = field(default_factory=lambda: tuple(map(tuple, np.eye(4))))
+
+    def __post_init__(self):
+        if self.kind not in CAMERA_TYPES:
+            raise ValueError(f"kind must be one of {CAMERA_TYPES} (panoramic cameras are not "
+                             f"supported), got {self.kind!r}")
+        if self.sensor_fit not in SENSOR_FITS:
+            raise ValueError(f"sensor_fit must be one of {SENSOR_FITS}, got {self.sensor_fit!r}")
+        for name in ("lens", "sensor_width", "sensor_height", "ortho_scale", "pixel_aspect_x",
+                     "pixel_aspect_y"):
+            value = float(getattr(self, name))
+            if not (np.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name} must be positive and finite, got {value!r}")
+        if not (0.0 <= self.clip_start < self.clip_end):
+            raise ValueError(f"clip_start and clip_end must satisfy 0 <= clip_start < clip_end, "
+                             f"got {self.clip_start!r}, {self.clip_end!r}")
+        width, height = self.size
+        if width < 1 or height < 1:
+            raise ValueError(f"the frame must have at least one pixel, got {width}×{height} "
+                             f"(resolution {self.resolution_x}×{self.resolution_y} at "
+                             f"{self.resolution_percentage}%)")
+        matrix = np.asarray(self.matrix_world, dtype=np.float64)
+        if matrix.shape != (4, 4) or not np.isfinite(matrix).all():
+            raise ValueError(f"matrix_world must be a finite 4×4 matrix, got shape {matrix.shape}")
+
+    # -- frame ---------------------------------------------------------------------------------
+    @property
+    def size(self):
+        """(width, height) in pixels: ``resolution · percentage // 100`` (Blender's rule)."""
+        return (int(self.resolution_x) * int(self.resolution_percentage) // 100,
+                int(self.resolution_y) * int(self.resolution_percentage) // 100)
+
+    @property
+    def is_perspective(self):
+        return self.kind == "PERSP"
+
+    def fit(self):
+        """``'HORIZONTAL'`` or ``'VERTICAL'``: which frame dimension the sensor spans."""
+        width, height = self.size
+        if self.sensor_fit == "AUTO":
+            return ("HORIZONTAL" if self.pixel_aspect_x * width >= self.pixel_aspect_y * height
+                    else "VERTICAL")
+        return self.sensor_fit
+
+    def view_plane(self):
+        """(x_min, x_max, y_min, y_max) of the frame in camera space.
+
+        At distance 1 in front of a perspective camera (z = −1), or in the camera's own plane
+        (z = 0) for an orthographic one.
+        """
+        width, height = self.size
+        y_scale = self.pixel_aspect_y / self.pixel_aspect_x
+        if self.is_perspective:
+            sensor = self.sensor_height if self.sensor_fit == "VERTICAL" else self.sensor_width
+            span = sensor / self.lens
+        else:
+            span = self.ortho_scale
+        fitted = width if self.fit() == "HORIZONTAL" else y_scale * height
+        pixel = span / fitted
+        dx, dy = self.shift_x * fitted, self.shift_y * fitted
+        return ((-0.5 * width + dx) * pixel, (0.5 * width + dx) * pixel,
+                (-0.5 * y_scale * height + dy) * pixel, (0.5 * y_scale * height + dy) * pixel)
+
+    def world_from_camera(self):
+        """The camera's matrix_world with the scale removed from its columns, (4, 4)."""
+        matrix = np.array(self.matrix_world, dtype=np.float64)
+        linear = matrix[:3, :3]
+        lengths = np.linalg.norm(linear, axis=0)
+        if not (lengths > 0.0).all():
+            raise ValueError("matrix_world has a zero scale: the camera has no orientation")
+        matrix[:3, :3] = linear / lengths
+        return matrix
+
+    def pixel_coordinates(self, rows=None):
+        """Camera-space (x, y) of the pixel centres of ``rows`` (image rows, 0 = top).
+
+        Returns
+        -------
+        x, y : (len(rows) · width,) float
+            Row-major: pixel (r, c) is entry ``r_index · width + c``.
+        """
+        width, height = self.size
+        rows = np.arange(height) if rows is None else np.asarray(rows)
+        x_min, x_max, y_min, y_max = self.view_plane()
+        x = x_min + (np.arange(width) + 0.5) * ((x_max - x_min) / width)
+        y = y_max - (rows + 0.5) * ((y_max - y_min) / height)
+        xx, yy = np.meshgrid(x, y)
+        return xx.ravel(), yy.ravel()
+
+    def rays(self, rows=None):
+        """World-space camera rays through the pixel centres of ``rows`` (default: all).
+
+        t is the camera-space depth of a point (see the module docstring); rays are clipped to
+        [clip_start, clip_end).
+
+        Returns
+        -------
+        Rays
+            ``len(rows) · width`` rays, row-major from the top-left pixel.
+        """
+        x, y = self.pixel_coordinates(rows)
+        world_from_camera = self.world_from_camera()
+        rotation, position = world_from_camera[:3, :3], world_from_camera[:3, 3]
+        count = x.shape[0]
+        if self.is_perspective:
+            local = np.column_stack([x, y, -np.ones(count)])
+            origins = np.broadcast_to(position, (count, 3)).copy()
+            directions = local @ rotation.T
+        else:
+            local = np.column_stack([x, y, np.zeros(count)])
+            origins = local @ rotation.T + position
+            directions = np.broadcast_to(-rotation[:, 2], (count, 3)).copy()
+        return Rays(origins, directions, t_min=float(self.clip_start), t_max=float(self.clip_end))
+
+    def frame_corners(self):
+        """Camera-space corners of the frame in ``Camera.view_frame`` order.
+
+        (top-right, bottom-right, bottom-left, top-left), at z = −1 (perspective) or 0.
+        """
+        x_min, x_max, y_min, y_max = self.view_plane()
+        z = -1.0 if self.is_perspective else 0.0
+        return np.array([[x_max, y_max, z], [x_max, y_min, z], [x_min, y_min, z],
+                         [x_min, y_max, z]])

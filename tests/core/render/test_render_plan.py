@@ -1,0 +1,172 @@
+"""core.render plans: only what is asked for is traced, and skipping changes no pixel."""
+
+import os
+
+import numpy as np
+import pytest
+
+import core
+from core.render import (Camera, Light, Render, RenderCancelled, make_plan, render, visualize,
+                         write_png)
+from core.render.images import read_png
+
+
+def look_at(position, target=(0.0, 0.0, 0.0), up=(0.0, 0.0, 1.0)):
+    position = np.asarray(position, float)
+    forward = np.asarray(target, float) - position
+    forward /= np.linalg.norm(forward)
+    right = np.cross(forward, up)
+    right /= np.linalg.norm(right)
+    matrix = np.eye(4)
+    matrix[:3, 0], matrix[:3, 1], matrix[:3, 2] = right, np.cross(right, forward), -forward
+    matrix[:3, 3] = position
+    return tuple(map(tuple, matrix))
+
+
+def translation(x, y, z):
+    matrix = np.eye(4)
+    matrix[:3, 3] = x, y, z
+    return matrix
+
+
+def scene_and_camera(width=64, height=48):
+    scene = core.Scene([
+        core.Instance(core.Torus(1.0, 0.3), translation(0, 0, 0), "torus"),
+        core.Instance(core.Sphere(0.6), translation(2.2, 0.5, 0), "sphere"),
+        core.Instance(core.Plane(size=20.0), translation(0, 0, -0.6), "floor"),
+        core.Instance(core.Sphere(0.5), translation(0, 0, 30.0), "behind"),  # above the view
+    ])
+    camera = Camera(matrix_world=look_at((0.0, -7.0, 3.0)), resolution_x=width,
+                    resolution_y=height)
+    return scene, camera
+
+
+LIGHTS = (Light("SUN", 2.0, direction=(-0.3, 0.4, -1.0), name="sun"),
+          Light("POINT", 800.0, location=(3.0, -3.0, 5.0), name="point"))
+
+
+def test_no_pass_traces_nothing():
+    scene, camera = scene_and_camera()
+    result = render(make_plan(scene, camera, []))
+    assert result.passes == {} and result.stats["camera_rays"] == 0
+
+
+def test_unknown_pass_is_refused():
+    scene, camera = scene_and_camera()
+    with pytest.raises(ValueError, match="passes"):
+        make_plan(scene, camera, ["depth", "beauty"])
+
+
+def test_depth_alone_computes_no_geometry_and_equals_the_full_render():
+    scene, camera = scene_and_camera()
+    depth = render(make_plan(scene, camera, ["depth", "index"]))
+    assert depth.stats["geometry_evaluations"] == 0 and depth.stats["shadow_rays"] == 0
+    full = render(make_plan(scene, camera, [], LIGHTS, everything=True))
+    assert np.array_equal(depth.passes["depth"], full.passes["depth"])
+    assert np.array_equal(depth.passes["index"], full.passes["index"])
+    assert full.stats["geometry_evaluations"] >= full.stats["pixels_hit"] > 0
+
+
+def test_plan_and_everything_give_the_same_shaded_image_with_fewer_rays():
+    scene, camera = scene_and_camera()
+    lights = LIGHTS + (Light("POINT", 500.0, location=(0, 0, 4), visible=False, name="hidden"),
+                       Light("SPOT", 900.0, location=(0, -3, 4), direction=(0, 0.6, -1),
+                             spot_size=0.6, cast_shadow=False, name="spot"))
+    plan = make_plan(scene, camera, ["shaded"], lights)
+    assert plan.shadowed == [0, 1] and plan.unshadowed == [3]
+    assert plan.skipped_lights == [(2, "hidden from the render")]
+    assert [scene.instances[i].name for i in plan.culled] == ["behind"]
+    text = "\n".join(plan.describe())
+    assert "culled" in text and "hidden" in text and "without shadows" in text
+    lean = render(plan)
+    naive = render(make_plan(scene, camera, ["shaded"], lights, everything=True))
+    assert np.allclose(lean.passes["shaded"], naive.passes["shaded"], rtol=0, atol=1e-12)
+    assert lean.stats["shadow_rays"] < naive.stats["shadow_rays"]
+    assert lean.stats["instance_tests"] < naive.stats["instance_tests"]
+    # A light that is hidden or casts no shadow gets no shadow ray.
+    hit = lean.stats["pixels_hit"]
+    assert lean.stats["shadow_rays"] + lean.stats["shadow_rays_skipped"] == 2 * hit
+    assert naive.stats["shadow_rays"] == len(lights) * hit
+
+
+def test_an_instance_outside_the_view_still_casts_its_shadow():
+    floor = core.Instance(core.Plane(size=None), np.eye(4), "floor")
+    blocker = core.Instance(core.Sphere(1.0), translation(0, 0, 50), "blocker")  # out of view
+    camera = Camera(matrix_world=look_at((0.0, -6.0, 6.0)), resolution_x=32, resolution_y=32)
+    plan = make_plan(core.Scene([floor, blocker]), camera, ["shaded"],
+                     [Light("POINT", 1000.0, location=(0, 0, 100))])
+    assert plan.culled == [1]
+    shaded = render(plan).passes["shaded"]
+    centre = shaded[16, 16]
+    assert np.allclose(centre, 0.8 * plan.world_color)  # only the world: in the shadow
+
+
+def test_shadow_rays_offset_by_the_error_bound_never_self_shadow_a_convex_surface():
+    rng = np.random.default_rng(6)
+    for trial in range(5):
+        centre = rng.uniform(-1, 1, 3)
+        sphere = core.Instance(core.Sphere(rng.uniform(0.3, 2.0)), translation(*centre), "s")
+        direction = rng.normal(size=3)
+        camera = Camera(matrix_world=look_at(centre + rng.normal(size=3) * 6, target=centre),
+                        resolution_x=40, resolution_y=40)
+        sun = Light("SUN", 1.0, direction=tuple(direction))
+        plan = make_plan(core.Scene([sphere]), camera, ["shaded", "normal"], [sun],
+                         world_color=(0, 0, 0))
+        result = render(plan)
+        normal = result.passes["normal"]
+        hit = np.isfinite(normal).all(axis=-1)
+        facing = hit & (normal @ (-direction / np.linalg.norm(direction)) > 0)
+        assert facing.any()
+        assert (result.passes["shaded"][facing].max(axis=-1) > 0).all(), trial
+
+
+def test_lambert_sun_on_a_plane_is_albedo_over_pi_times_strength_cosine():
+    plane = core.Instance(core.Plane(size=None), np.eye(4), "floor")
+    camera = Camera(matrix_world=look_at((0.0, 0.0, 5.0), up=(0, 1, 0)), resolution_x=4,
+                    resolution_y=4)
+    tilt = np.radians(30.0)
+    sun = Light("SUN", 3.0, color=(1.0, 0.5, 0.25), direction=(0.0, np.sin(tilt), -np.cos(tilt)))
+    result = render(make_plan(core.Scene([plane]), camera, ["shaded"], [sun],
+                              world_color=(0.1, 0.1, 0.1), albedo=[(0.5, 0.5, 0.5)]))
+    expected = 0.5 / np.pi * 3.0 * np.cos(tilt) * np.array([1.0, 0.5, 0.25]) + 0.05
+    assert np.allclose(result.passes["shaded"], expected)
+
+
+def test_point_light_falls_off_with_the_square_of_distance_and_spot_cone_cuts():
+    plane = core.Instance(core.Plane(size=None), np.eye(4), "floor")
+    camera = Camera(matrix_world=look_at((0.0, 0.0, 5.0), up=(0, 1, 0)), resolution_x=3,
+                    resolution_y=3, kind="ORTHO", ortho_scale=3.0)
+    for height in (1.0, 2.0):
+        point = Light("POINT", 100.0, location=(0, 0, height))
+        centre = render(make_plan(core.Scene([plane]), camera, ["shaded"], [point],
+                                  world_color=(0, 0, 0), albedo=[(1, 1, 1)])).passes["shaded"][1, 1]
+        assert centre[0] == pytest.approx(100 / (4 * np.pi) / height ** 2 / np.pi)
+    spot = Light("SPOT", 100.0, location=(0, 0, 1), direction=(0, 0, -1), spot_size=0.5,
+                 spot_blend=0.0)
+    shaded = render(make_plan(core.Scene([plane]), camera, ["shaded"], [spot],
+                              world_color=(0, 0, 0))).passes["shaded"]
+    assert shaded[1, 1, 0] > 0 and shaded[0, 0, 0] == 0  # corner lies outside the cone
+
+
+def test_progress_is_reported_and_cancelling_returns_nothing():
+    scene, camera = scene_and_camera(32, 100)
+    seen = []
+    render(make_plan(scene, camera, ["depth"], tile_rows=10), progress=seen.append)
+    assert seen == pytest.approx([i / 10 for i in range(1, 11)])
+    job = Render(make_plan(scene, camera, ["depth"], tile_rows=10))
+    with pytest.raises(RenderCancelled):
+        job.run(progress=lambda fraction: fraction < 0.3)
+    with pytest.raises(RenderCancelled):
+        job.result()
+
+
+def test_png_round_trip_and_no_partial_file(tmp_path):
+    scene, camera = scene_and_camera(20, 10)
+    result = render(make_plan(scene, camera, ["normal", "index", "depth", "uv"]))
+    for name, image in result.passes.items():
+        rgba = visualize(name, image)
+        path = write_png(str(tmp_path / f"{name}.png"), rgba)
+        back = read_png(path)
+        assert back.shape == (10, 20, 4)
+        assert np.array_equal(back, np.round(rgba * 255).astype(np.uint8))
+    assert not [name for name in os.listdir(tmp_path) if name.endswith(".partial")]
