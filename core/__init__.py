@@ -8,8 +8,9 @@ from .affine import Affine
 from .implicit import QUADRIC_KINDS, Cone, Cylinder, ImplicitSurface, Plane, Quadric, Sphere, Torus
 from .parametric import ParametricSphere, ParametricSurface
 from .rays import Hits, Rays
+from .offset import offset_origins
 from .scene import Instance, Scene
 
-__all__ = ["Rays", "Hits", "Affine", "Scene", "Instance", "ImplicitSurface", "Sphere", "Plane",
+__all__ = ["Rays", "Hits", "Affine", "Scene", "Instance", "offset_origins", "ImplicitSurface", "Sphere", "Plane",
            "Cylinder", "Cone", "Torus", "Quadric", "QUADRIC_KINDS",
            "ParametricSurface", "ParametricSphere"]

@@ -6,19 +6,26 @@ NaN for "no root", so callers can mask with ``np.isfinite``.
 
 import numpy as np
 
-from .tolerances import TORUS_GRAZING_IMAG
+from .tolerances import (STURM_MAX_BISECTIONS, STURM_MAX_REGULA_FALSI, STURM_RELATIVE_ZERO,
+                         TORUS_GRAZING_IMAG, gamma)
 
-# Veltkamp's splitting constant 2**27 + 1 for float64 (Dekker 1971).
+# Veltkamp's splitting constant 2**s + 1, s = ceil(precision / 2): 2**27 + 1 for float64's 53
+# bits, 2**12 + 1 for float32's 24 (Dekker 1971).
 _SPLITTER = 134217729.0
+_SPLITTER_32 = np.float32(4097.0)
 
 
 def two_product(a, b):
-    """Exact product: ``a*b == p + e`` with p the rounded product (Dekker 1971, no FMA needed)."""
+    """Exact product: ``a*b == p + e`` with p the rounded product (Dekker 1971, no FMA needed).
+
+    Works in the precision of its arguments (float64, or float32 with its own splitter).
+    """
     p = a * b
-    a_big = _SPLITTER * a
+    splitter = _SPLITTER_32 if np.asarray(p).dtype == np.float32 else _SPLITTER
+    a_big = splitter * a
     a_hi = a_big - (a_big - a)
     a_lo = a - a_hi
-    b_big = _SPLITTER * b
+    b_big = splitter * b
     b_hi = b_big - (b_big - b)
     b_lo = b - b_hi
     e = ((a_hi * b_hi - p) + a_hi * b_lo + a_lo * b_hi) + a_lo * b_lo
@@ -188,3 +195,199 @@ def solve_quartic(c3, c2, c1, c0, newton_steps):
     coefficients = np.stack([c3, c2, c1, c0], axis=-1)
     x = polish_roots(coefficients, x, newton_steps)
     return np.sort(x, axis=-1)
+
+
+# -- certified real roots: Sturm sequence, bisection and regula falsi ---------------------------
+
+def _polynomial_values(coefficients, x):
+    """Values of polynomials at x: coefficients (M, ..., k) highest degree first, x (M,)."""
+    value = np.zeros(coefficients.shape[:-1])
+    x = x.reshape(x.shape + (1,) * (value.ndim - 1))
+    for column in range(coefficients.shape[-1]):
+        value = value * x + coefficients[..., column]
+    return value
+
+
+def _normalised(polynomial):
+    """Rows scaled by their largest |coefficient| (a positive factor: signs are unchanged),
+    with coefficients below ``STURM_RELATIVE_ZERO`` of it set to zero; all-zero rows stay zero."""
+    scale = np.abs(polynomial).max(axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        scaled = np.where(scale > 0.0, polynomial / scale, 0.0)
+    scaled[np.abs(scaled) <= STURM_RELATIVE_ZERO] = 0.0
+    return scaled
+
+
+def _negated_remainder(numerator, denominator):
+    """−(numerator mod denominator) per row, both (M, k) highest degree first (same width).
+
+    The denominator's degree is per row (its leading zeros are skipped); a zero denominator
+    gives a zero remainder, which ends that row's Sturm chain.
+    """
+    numerator = numerator.copy()
+    width = numerator.shape[1]
+    nonzero = denominator != 0.0
+    lead_index = np.where(nonzero.any(axis=1), np.argmax(nonzero, axis=1), width)
+    degree_den = width - 1 - lead_index                   # −1 for the zero polynomial
+    rows = np.arange(numerator.shape[0])
+    lead = denominator[rows, np.minimum(lead_index, width - 1)]
+    for shift in range(width - 1, -1, -1):
+        # Eliminate the numerator's term of degree (shift + degree_den) where it exists.
+        column = width - 1 - (shift + degree_den)
+        active = (degree_den >= 0) & (column >= 0) & (column < width)
+        if not active.any():
+            continue
+        col = np.clip(column, 0, width - 1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            factor = np.where(active, numerator[rows, col] / lead, 0.0)
+        # numerator −= factor · x^shift · denominator
+        for j in range(width):
+            source = j + shift                            # denominator column moved left
+            if source < width:
+                numerator[:, j] -= factor * denominator[:, source]
+        numerator[rows[active], col[active]] = 0.0        # exactly eliminated
+    remainder = np.where((degree_den >= 0)[:, None], numerator, 0.0)
+    remainder[degree_den == 0] = 0.0                      # division by a constant: exact
+    return -remainder
+
+
+def sturm_sequence(coefficients):
+    """The Sturm chain p₀ = p, p₁ = p′, pₖ₊₁ = −(pₖ₋₁ mod pₖ) of polynomials, per row.
+
+    Parameters
+    ----------
+    coefficients : (M, n + 1) float
+        p highest degree first.
+
+    Returns
+    -------
+    chain : (M, n + 1, n + 1) float
+        Chain members (each scaled by a positive factor, which leaves sign counts unchanged;
+        coefficients below ``STURM_RELATIVE_ZERO`` of a member's largest are taken as zero, as
+        POV-Ray's ``buildsturm``/``modp`` do with their SMALL_ENOUGH); absent members are zero.
+    """
+    count, width = coefficients.shape
+    degree = width - 1
+    chain = np.zeros((count, width, width))
+    chain[:, 0] = _normalised(coefficients)
+    derivative = np.zeros_like(coefficients)
+    derivative[:, 1:] = coefficients[:, :-1] * np.arange(degree, 0, -1)
+    chain[:, 1] = _normalised(derivative)
+    for k in range(2, width):
+        chain[:, k] = _normalised(_negated_remainder(chain[:, k - 2], chain[:, k - 1]))
+    return chain
+
+
+def sign_changes(chain, x):
+    """Sign changes of a Sturm chain at x, zeros skipped, shape (M,)."""
+    values = _polynomial_values(chain, x)
+    signs = np.sign(values)
+    changes = np.zeros(x.shape, dtype=np.int64)
+    last = np.zeros(x.shape)
+    for k in range(signs.shape[1]):
+        current = signs[:, k]
+        changes += (current * last < 0.0)
+        last = np.where(current != 0.0, current, last)
+    return changes
+
+
+def solve_polynomial_sturm(coefficients, lo, hi):
+    """Every distinct real root of each polynomial in (lo, hi], certified by a Sturm sequence.
+
+    Sturm's theorem counts the distinct real roots in (a, b] as V(a) − V(b), the sign changes
+    of the chain at the ends. Each root k is isolated by bisection on that count (vectorised
+    over rays and roots: the loop is over iterations, never rays), then refined in its isolating
+    bracket by the Illinois variant of regula falsi (Dowell and Jarratt 1971) until its estimate
+    stops moving — POV-Ray's ``sturm`` option does the same
+    (polysolve: sbisect, then regula falsi). A multiple or clustered root that no bracket
+    separates from its neighbours is bisected down to the rounding level.
+
+    Parameters
+    ----------
+    coefficients : (M, n + 1) float
+        Highest degree first.
+    lo, hi : (M,) float
+        The search interval; roots outside it are not reported.
+
+    Returns
+    -------
+    roots : (M, n) float
+        Ascending, NaN for missing ones; a multiple root appears once.
+    """
+    count, width = coefficients.shape
+    degree = width - 1
+    roots = np.full((count, degree), np.nan)
+    if count == 0:
+        return roots
+    chain = sturm_sequence(coefficients)
+    v_lo = sign_changes(chain, lo)
+    number = np.clip(v_lo - sign_changes(chain, hi), 0, degree)
+    ray, index = np.nonzero(np.arange(degree)[None, :] < number[:, None])
+    if ray.size == 0:
+        return roots
+    members = chain[ray]
+    a, b = lo[ray].copy(), hi[ray].copy()
+    target = index + 1                                    # root k is where the count reaches k+1
+    base = v_lo[ray]
+
+    # Bisection on the count until the bracket (a, b] holds root k and no other, with a sign
+    # change of p across it (a simple root). Counts and values at the ends are carried along.
+    count_a = base - sign_changes(members, a)             # roots in (lo, a]: < target
+    count_b = base - sign_changes(members, b)             # roots in (lo, b]: ≥ target
+    f_a = _polynomial_values(members[:, 0], a)
+    f_b = _polynomial_values(members[:, 0], b)
+    isolated = np.zeros(ray.size, dtype=bool)
+    rows = np.arange(ray.size)
+    for _ in range(STURM_MAX_BISECTIONS):
+        simple = ((count_a[rows] == target[rows] - 1) & (count_b[rows] == target[rows])
+                  & (f_a[rows] * f_b[rows] < 0.0))
+        isolated[rows[simple]] = True
+        mid = 0.5 * (a[rows] + b[rows])
+        tiny = ~((mid > a[rows]) & (mid < b[rows]))       # bracket at the rounding level
+        go = ~(simple | tiny)
+        rows, mid = rows[go], mid[go]
+        if rows.size == 0:
+            break
+        count_mid = base[rows] - sign_changes(members[rows], mid)
+        f_mid = _polynomial_values(members[rows, 0], mid)
+        reached = count_mid >= target[rows]
+        right, left = rows[reached], rows[~reached]
+        b[right], count_b[right], f_b[right] = mid[reached], count_mid[reached], f_mid[reached]
+        a[left], count_a[left], f_a[left] = mid[~reached], count_mid[~reached], f_mid[~reached]
+    x = 0.5 * (a + b)
+    # Illinois regula falsi in each isolating bracket: it keeps the bracket, converges
+    # superlinearly (order 1.44) and stops once its estimate stops moving.
+    rows = np.flatnonzero(isolated)
+    p, ra, rb, fa, fb = members[rows, 0], a[rows], b[rows], f_a[rows], f_b[rows]
+    side = np.zeros(rows.size, dtype=np.int64)
+    previous = np.full(rows.size, np.nan)
+    live = np.arange(rows.size)
+    for _ in range(STURM_MAX_REGULA_FALSI):
+        if live.size == 0:
+            break
+        la, lb, lfa, lfb = ra[live], rb[live], fa[live], fb[live]
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+            c = (la * lfb - lb * lfa) / (lfb - lfa)
+        c = np.where((c > la) & (c < lb), c, 0.5 * (la + lb))
+        fc = _polynomial_values(p[live], c)
+        move_a = np.sign(fc) == np.sign(lfa)              # root in (c, b]
+        lfb = np.where(move_a & (side[live] == 1), 0.5 * lfb, lfb)    # Illinois halving
+        lfa = np.where(~move_a & (side[live] == -1), 0.5 * lfa, lfa)
+        la, lfa = np.where(move_a, c, la), np.where(move_a, fc, lfa)
+        lb, lfb = np.where(move_a, lb, c), np.where(move_a, lfb, fc)
+        side[live] = np.where(move_a, 1, -1)
+        # Converged: p(c) is exactly zero, or c repeats the previous estimate to within an ulp
+        # (Illinois converges superlinearly; below the rounding level of p its sign is noise
+        # and the estimate stops moving).
+        exact = (fc == 0.0) | (np.abs(c - previous[live]) <= np.spacing(np.abs(c)))
+        previous[live] = c
+        la, lb = np.where(exact, c, la), np.where(exact, c, lb)
+        lfa, lfb = np.where(exact, fc, lfa), np.where(exact, fc, lfb)
+        ra[live], rb[live], fa[live], fb[live] = la, lb, lfa, lfb
+        mid = 0.5 * (la + lb)
+        live = live[(mid > la) & (mid < lb)]
+    # The root is the end of the final bracket with the smaller |p|.
+    x[rows] = np.where(np.abs(fa) <= np.abs(fb), ra, rb)
+    roots[ray, index] = x
+    # A multiple root counted once; clustered roots bisected to one point appear once each.
+    return np.sort(roots, axis=1)

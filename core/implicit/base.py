@@ -12,6 +12,13 @@ from ..rays import Hits
 from ..tolerances import ERROR_SAFETY, POINT_ROUNDINGS, VALUE_ROUNDINGS, gamma
 
 
+def choice(name, value, choices):
+    """Return ``value`` if it is one of ``choices`` (an accuracy option), else raise naming it."""
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {', '.join(map(repr, choices))}, got {value!r}")
+    return value
+
+
 def _norm(vectors):
     return np.sqrt(np.einsum("ij,ij->i", vectors, vectors))
 

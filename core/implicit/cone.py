@@ -2,9 +2,10 @@
 
 import numpy as np
 
-from ..solvers import solve_quadratic
+from ..solvers import solve_quadratic, solve_quadratic_textbook
+from ..tolerances import QUADRATIC_FORMULAS
 from ..validation import non_negative, positive
-from .base import ImplicitSurface
+from .base import ImplicitSurface, choice
 from .caps import cap_candidates, cap_residual, cap_uv
 
 SIDE, BOTTOM, TOP = 0, 1, 2
@@ -24,11 +25,18 @@ class Cone(ImplicitSurface):
         Positive height.
     caps : bool
         Whether the end discs belong to the surface.
+    formula : {"stable", "textbook"}
+        Accuracy choice for the side's quadratic (docs/accuracy.md): ``"stable"`` (default)
+        factors c as (ρ − w)(ρ + w) and takes the Numerical-Recipes roots (a ray along a
+        generator gets its linear root); ``"textbook"`` the plain (−b' ± √(b'² − ac))/a, which
+        has no root there.
     """
 
     parts = ("side", "bottom cap", "top cap")
 
-    def __init__(self, radius1=1.0, radius2=0.0, depth=2.0, caps=True):
+    def __init__(self, radius1=1.0, radius2=0.0, depth=2.0, caps=True, *,
+                 formula=QUADRATIC_FORMULAS[0]):
+        self.formula = choice("formula", formula, QUADRATIC_FORMULAS)
         self.radius1 = non_negative("radius1", radius1)
         self.radius2 = non_negative("radius2", radius2)
         if self.radius1 == 0.0 and self.radius2 == 0.0:
@@ -79,7 +87,10 @@ class Cone(ImplicitSurface):
         # A ray parallel to a generator has a = 0: the stable form returns the linear root
         # −c/(2b') as t₁ and drops t₀ = ±∞, with no epsilon test (notes: POV-Ray's exact a != 0
         # test returns a wrong root there).
-        side = solve_quadratic(a, half_b, c)
+        if self.formula == "textbook":
+            side = solve_quadratic_textbook(a, half_b, rho * rho - w_origin * w_origin)
+        else:
+            side = solve_quadratic(a, half_b, c)
         with np.errstate(invalid="ignore"):
             z = o[:, 2:3] + side * d[:, 2:3]
             side = np.where(np.abs(z) <= self.half_depth, side, np.nan)

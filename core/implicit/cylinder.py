@@ -2,9 +2,10 @@
 
 import numpy as np
 
-from ..solvers import solve_quadratic
+from ..solvers import solve_quadratic, solve_quadratic_textbook
+from ..tolerances import QUADRATIC_FORMULAS
 from ..validation import positive
-from .base import ImplicitSurface
+from .base import ImplicitSurface, choice
 from .caps import cap_candidates, cap_residual, cap_uv
 
 SIDE, BOTTOM, TOP = 0, 1, 2
@@ -19,11 +20,16 @@ class Cylinder(ImplicitSurface):
         Positive; the side spans |z| ≤ depth/2 and the end circles belong to the surface.
     caps : bool
         Whether the flat discs at z = ±depth/2 are part of the surface (a closed solid).
+    formula : {"stable", "textbook"}
+        Accuracy choice for the side's quadratic (docs/accuracy.md): ``"stable"`` (default)
+        uses the geometric discriminant and the Numerical-Recipes roots; ``"textbook"`` the
+        plain (−b' ± √(b'² − ac))/a.
     """
 
     parts = ("side", "bottom cap", "top cap")
 
-    def __init__(self, radius=1.0, depth=2.0, caps=True):
+    def __init__(self, radius=1.0, depth=2.0, caps=True, *, formula=QUADRATIC_FORMULAS[0]):
+        self.formula = choice("formula", formula, QUADRATIC_FORMULAS)
         self.radius = positive("radius", radius)
         self.depth = positive("depth", depth)
         self.caps = bool(caps)
@@ -68,7 +74,10 @@ class Cylinder(ImplicitSurface):
             foot = o_xy - (half_b / a)[:, None] * d_xy
         foot_rho = np.hypot(foot[:, 0], foot[:, 1])
         discriminant = a * (r - foot_rho) * (r + foot_rho)
-        side = solve_quadratic(a, half_b, c, discriminant=discriminant)
+        if self.formula == "textbook":
+            side = solve_quadratic_textbook(a, half_b, np.einsum("ij,ij->i", o_xy, o_xy) - r * r)
+        else:
+            side = solve_quadratic(a, half_b, c, discriminant=discriminant)
         with np.errstate(invalid="ignore"):
             z = o[:, 2:3] + side * d[:, 2:3]
             side = np.where(np.abs(z) <= self.half_depth, side, np.nan)

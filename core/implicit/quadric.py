@@ -2,9 +2,10 @@
 
 import numpy as np
 
-from ..solvers import difference_of_products, solve_quadratic
+from ..solvers import difference_of_products, solve_quadratic, solve_quadratic_textbook
+from ..tolerances import KERNEL_PRECISIONS, QUADRATIC_FORMULAS
 from ..validation import finite_array, positive
-from .base import ImplicitSurface, unit
+from .base import ImplicitSurface, choice, unit
 
 #: The canonical kinds ``Quadric.from_kind`` builds, with their implicit functions in the
 #: semi-axes (a, b, c). Each is oriented so that F < 0 is the solid side and ∇F points out.
@@ -30,6 +31,11 @@ class Quadric(ImplicitSurface):
     clip_box : (3,) float or None
         Half-extents (X, Y, Z) of the local box |x| ≤ X, |y| ≤ Y, |z| ≤ Z that keeps the part
         of the surface inside it (box faces included); ``None`` keeps the whole quadric.
+    formula : {"stable", "textbook"}
+        Accuracy choice (docs/accuracy.md): ``"stable"`` (default) is described below;
+        ``"textbook"`` forms b'² − a·c plainly and the roots as (−b' ± √Δ')/a.
+    precision : {"float64", "float32"}
+        The precision the roots are found in (points, normals and error bounds are float64).
 
     Notes
     -----
@@ -38,7 +44,10 @@ class Quadric(ImplicitSurface):
     form. The normal is ∇F/|∇F| = (2Ap + b)/|2Ap + b|.
     """
 
-    def __init__(self, A, b=(0.0, 0.0, 0.0), c=0.0, clip_box=None):
+    def __init__(self, A, b=(0.0, 0.0, 0.0), c=0.0, clip_box=None, *,
+                 formula=QUADRATIC_FORMULAS[0], precision=KERNEL_PRECISIONS[0]):
+        self.formula = choice("formula", formula, QUADRATIC_FORMULAS)
+        self.precision = choice("precision", precision, KERNEL_PRECISIONS)
         A = finite_array("A", A, (3, 3))
         self.A = 0.5 * (A + A.T)
         self.b = finite_array("b", b, (3,))
@@ -60,11 +69,12 @@ class Quadric(ImplicitSurface):
         return f"Quadric(A={self.A.tolist()!r}, b={self.b.tolist()!r}, c={self.c!r})"
 
     @classmethod
-    def from_kind(cls, kind, semi_axes=(1.0, 1.0, 1.0), clip_box=(1.0, 1.0, 1.0)):
+    def from_kind(cls, kind, semi_axes=(1.0, 1.0, 1.0), clip_box=(1.0, 1.0, 1.0), **options):
         """A canonical quadric (see ``KINDS``) with positive semi-axes (a, b, c).
 
         The ellipsoid is bounded and ignores ``clip_box`` (pass None); the other kinds are
-        unbounded and are clipped to ``clip_box`` half-extents.
+        unbounded and are clipped to ``clip_box`` half-extents. ``options`` are the accuracy
+        choices of the constructor (``formula``, ``precision``).
         """
         if kind not in KINDS:
             raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
@@ -85,7 +95,7 @@ class Quadric(ImplicitSurface):
         box = None if kind == "ELLIPSOID" else clip_box
         if kind != "ELLIPSOID" and clip_box is None:
             raise ValueError(f"clip_box is required for the unbounded kind {kind}")
-        quadric = cls(np.diag(diagonal), linear, constant, clip_box=box)
+        quadric = cls(np.diag(diagonal), linear, constant, clip_box=box, **options)
         quadric.kind = kind
         quadric.semi_axes = np.array([a, b, c])
         return quadric
@@ -139,12 +149,22 @@ class Quadric(ImplicitSurface):
 
     def _candidates(self, rays):
         o, d = rays.origins, rays.directions
-        Ad = d @ self.A
-        a = np.einsum("ij,ij->i", Ad, d)
-        half_b = np.einsum("ij,ij->i", Ad, o) + 0.5 * (d @ self.b)
-        c = self.value(o)
-        discriminant = difference_of_products(half_b, half_b, a, c)
-        roots = solve_quadratic(a, half_b, c, discriminant=discriminant)
+        A, b, c0 = self.A, self.b, self.c
+        if self.precision == "float32":
+            o32, d32 = o.astype(np.float32), d.astype(np.float32)
+            A, b, c0 = A.astype(np.float32), b.astype(np.float32), np.float32(c0)
+        else:
+            o32, d32 = o, d
+        Ad = d32 @ A
+        a = np.einsum("ij,ij->i", Ad, d32)
+        half_b = np.einsum("ij,ij->i", Ad, o32) + 0.5 * (d32 @ b)
+        c = np.einsum("ij,ij->i", o32 @ A, o32) + o32 @ b + c0
+        if self.formula == "textbook":
+            roots = solve_quadratic_textbook(a, half_b, c)
+        else:
+            discriminant = difference_of_products(half_b, half_b, a, c)
+            roots = solve_quadratic(a, half_b, c, discriminant=discriminant)
+        roots = roots.astype(np.float64)
         if self.clip_box is not None:
             with np.errstate(invalid="ignore"):
                 for column in range(2):

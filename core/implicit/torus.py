@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from ..solvers import solve_quadratic, solve_quartic
-from ..tolerances import TORUS_NEWTON_STEPS
+from ..solvers import solve_polynomial_sturm, solve_quadratic, solve_quartic
+from ..tolerances import STURM_BRACKET_MARGIN, TORUS_NEWTON_STEPS, TORUS_SOLVERS
 from ..validation import positive
 from .base import ImplicitSurface, _norm, unit
 
@@ -19,18 +19,39 @@ class Torus(ImplicitSurface):
     POV-Ray's torus.cpp since 3.6 (Lars Hassing's fix), the origin is first moved to where the
     ray enters the bounding sphere of radius R + r, lengths are scaled by R + r so coefficients
     are of order one, the quartic is formed and solved there, and the moved distance is added
-    back. Each root is polished by ``TORUS_NEWTON_STEPS`` Newton steps.
+    back.
+
+    Parameters
+    ----------
+    major_radius, minor_radius : float
+        Positive R and r.
+    newton_steps : int
+        Newton steps polishing every closed-form root (``solver="closed_form_newton"``).
+    solver : {"closed_form_newton", "closed_form", "sturm"}
+        The accuracy choice for the quartic (measured in docs/accuracy.md):
+        ``"closed_form_newton"`` (default) Ferrari's closed form then ``newton_steps`` Newton
+        steps; ``"closed_form"`` Ferrari only (faster, loses digits on thin tori);
+        ``"sturm"`` a Sturm sequence isolating every real root in the bounding sphere's chord,
+        refined by bisection and Illinois regula falsi (POV-Ray's ``sturm`` option): the root
+        count is certified by Sturm's theorem, slower, and it never keeps a complex pair as a
+        grazing double root (a ray within ~√ε of tangency may then be a miss).
     """
 
-    def __init__(self, major_radius=1.0, minor_radius=0.25, newton_steps=TORUS_NEWTON_STEPS):
+    def __init__(self, major_radius=1.0, minor_radius=0.25, newton_steps=TORUS_NEWTON_STEPS,
+                 *, solver=TORUS_SOLVERS[0]):
         self.major_radius = positive("major_radius", major_radius)
         self.minor_radius = positive("minor_radius", minor_radius)
         self.newton_steps = int(newton_steps)
         if self.newton_steps < 0:
             raise ValueError(f"newton_steps must be >= 0, got {newton_steps!r}")
+        if solver not in TORUS_SOLVERS:
+            raise ValueError(f"solver must be one of {', '.join(TORUS_SOLVERS)}, got {solver!r}")
+        self.solver = solver
 
     def __repr__(self):
-        return f"Torus(major_radius={self.major_radius!r}, minor_radius={self.minor_radius!r})"
+        options = "" if self.solver == TORUS_SOLVERS[0] else f", solver={self.solver!r}"
+        return (f"Torus(major_radius={self.major_radius!r}, "
+                f"minor_radius={self.minor_radius!r}{options})")
 
     def value(self, points):
         """F at (N, 3) points, shape (N,)."""
@@ -93,7 +114,15 @@ class Torus(ImplicitSurface):
         c2 = 4.0 * h * h + 2.0 * K - 4.0 * R_s * R_s * planar_speed
         c1 = 4.0 * h * K - 8.0 * R_s * R_s * planar_dot
         c0 = (tube - r_s) * (tube + r_s) * (K + 2.0 * R_s * rho)
-        sigma = solve_quartic(c3, c2, c1, c0, self.newton_steps)
+        if self.solver == "sturm":
+            # Every real root lies on the bounding sphere's chord [entry₀, entry₁].
+            lo = (entry[:, 0] - shift) / scale - STURM_BRACKET_MARGIN
+            hi = (entry[:, 1] - shift) / scale + STURM_BRACKET_MARGIN
+            monic = np.stack([np.ones_like(c3), c3, c2, c1, c0], axis=1)
+            sigma = solve_polynomial_sturm(monic, lo, hi)
+        else:
+            steps = self.newton_steps if self.solver == "closed_form_newton" else 0
+            sigma = solve_quartic(c3, c2, c1, c0, steps)
         t[rows] = (shift[:, None] + sigma * scale) / speed[:, None]
         return t, np.zeros(4, dtype=np.int64)
 
