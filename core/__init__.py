@@ -6,11 +6,15 @@ scripts import it as the top-level package ``core`` with the repository root on 
 
 from .affine import Affine
 from .implicit import QUADRIC_KINDS, Cone, Cylinder, ImplicitSurface, Plane, Quadric, Sphere, Torus
-from .parametric import ParametricSphere, ParametricSurface
+from .parametric import (BezierPatch, BezierPatches, KleinBottle, Mobius, NewtonStats,
+                         ParametricCone, ParametricCylinder, ParametricSphere, ParametricSurface,
+                         ParametricTorus, Revolution)
 from .rays import Hits, Rays
 from .offset import offset_origins
 from .scene import Instance, Scene
 
 __all__ = ["Rays", "Hits", "Affine", "Scene", "Instance", "offset_origins", "ImplicitSurface", "Sphere", "Plane",
            "Cylinder", "Cone", "Torus", "Quadric", "QUADRIC_KINDS",
-           "ParametricSurface", "ParametricSphere"]
+           "ParametricSurface", "ParametricSphere",
+           "ParametricTorus", "ParametricCylinder", "ParametricCone", "Revolution", "BezierPatch",
+           "BezierPatches", "Mobius", "KleinBottle", "NewtonStats"]

@@ -100,6 +100,71 @@ SEAM_RELATIVE_DISTANCE = 1e-9
 FOOT_POINT_STEPS = 12
 FOOT_POINT_DAMPING = 1e-12
 
+#: Parametric intersection (``core.parametric``): Newton on P(u, v) − (o + t·d) = 0 for
+#: (u, v, t), seeded from a coarse tessellation. The defaults below are the accuracy choices a
+#: surface gets unless its constructor or ``intersect`` is given others; every one is measured
+#: for speed and failures in docs/benchmarks/parametric_intersect.md.
+#:
+#: A Newton root is accepted when |P(u, v) − (o + t·d)| ≤ PARAMETRIC_RESIDUAL · scale, with
+#: scale = (the surface's bounds size) + |o| + |t|·|d|: the rounding floor of that residual is a
+#: few ulps of the same scale, so 1e-13 (≈ 450 ulps) sits safely above it while leaving t good
+#: to ~1e-13 relative for any ray not grazing the surface.
+PARAMETRIC_RESIDUAL = 1e-13
+
+#: Most Newton iterations per seed. Seeds from the coarse grid converge quadratically in 3–6;
+#: a ray grazing the surface has a double root where Newton converges only linearly (halving
+#: the error per step), which the remaining iterations allow for. A seed still above the
+#: residual after this many is a failure: its ray is a miss unless another seed converged.
+PARAMETRIC_MAX_ITERATIONS = 24
+
+#: Largest Newton step in a parameter, as a fraction of that parameter's domain span: a step
+#: near a singular Jacobian (a pole, a grazing ray) is scaled down to it instead of throwing the
+#: iterate across the surface.
+PARAMETRIC_MAX_STEP = 0.25
+
+#: Seeding: ray–triangle candidates are accepted with barycentric coordinates down to
+#: −PARAMETRIC_SEED_WIDENING (and their sum up to 1 + it), i.e. every seed triangle is widened
+#: by half its size. The chords of a coarse grid lie inside a convex surface, so a ray that grazes
+#: the exact surface near a silhouette can pass outside every triangle; it passes within about a
+#: quarter of a triangle of the nearest one (the chord sag s ≈ h²κ/8 over the triangle's tilt
+#: ≈ hκ/2 is h/4), which the widening covers. Widened candidates in the same grid cell as an
+#: unwidened candidate of the same ray are dropped as duplicates.
+PARAMETRIC_SEED_WIDENING = 0.5
+
+#: Seeding: the seed grid's cells are grouped into tiles with bounding boxes, about this many
+#: tiles per surface; a ray is tested against a tile's triangles only if it meets the tile's
+#: box (widened like the triangles), so the cost is N × tiles + N × (triangles of the tiles hit).
+PARAMETRIC_SEED_TILES = 128
+
+#: Seeding: the coarse (u, v) grid of each surface kind, (u segments, v segments) per patch or
+#: surface. Finer grids cost more ray–triangle tests but start Newton closer to the root (fewer
+#: iterations, fewer seeds converging to the wrong preimage on folded surfaces).
+PARAMETRIC_SEED_RESOLUTION = {
+    "sphere": (32, 16),
+    "torus": (32, 16),
+    "cylinder": (32, 2),
+    "cone": (32, 2),
+    "revolution": (32, 4),          # v segments per profile span
+    "bezier": (8, 8),               # per patch
+    "mobius": (64, 4),
+    "klein": (64, 32),
+}
+
+#: A converged root's non-periodic parameter may lie outside the domain by this fraction of
+#: the span and still count (it is then clamped): the parameters of a converged root carry an
+#: error of about PARAMETRIC_RESIDUAL relative, so a ray through a rim (finite surfaces are
+#: closed sets) is not lost to rounding. The over-reach is at most ~1e-10 of the span.
+PARAMETRIC_DOMAIN_SLACK = 1e-10
+
+#: Roundings in evaluating P(u, v) (trigonometric terms, a 4×4 Bernstein sum, a cubic spline):
+#: scales the bound on the rounding part of the final residual in the hit error.
+PARAMETRIC_EVAL_ROUNDINGS = 32
+
+#: Limit normal at a cusp of a parametrisation (both the first partial and the second-order
+#: term of the cross product vanish): the normal this fraction of the span into the domain is
+#: used instead, an approximation of the limit to about this relative step.
+PARAMETRIC_CUSP_STEP = 1e-6
+
 # -- accuracy choices of the implicit family and secondary rays (docs/accuracy.md) -----------
 
 #: The named accuracy choices, each measured for error and time in docs/accuracy.md; the first

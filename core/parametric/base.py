@@ -8,6 +8,16 @@ apexes, collapsed patch edges), supplied by ``_singular_normal``.
 
 import numpy as np
 
+from ..rays import Hits
+from ..tolerances import (ERROR_SAFETY, PARAMETRIC_EVAL_ROUNDINGS, PARAMETRIC_MAX_ITERATIONS,
+                          PARAMETRIC_RESIDUAL, PARAMETRIC_SEED_RESOLUTION, POINT_ROUNDINGS, gamma)
+
+
+def _unit_rows(vectors):
+    length = np.linalg.norm(vectors, axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return vectors / length[..., None], length
+
 
 class ParametricSurface:
     """Base of the parametric family P(u, v), (u, v) in ``domain``.
@@ -25,6 +35,79 @@ class ParametricSurface:
     periodic = (False, False)
     parts = ("surface",)
 
+    #: Key of ``PARAMETRIC_SEED_RESOLUTION`` giving the default seed grid of this kind.
+    seed_kind = None
+    #: Number of parts evaluated by ``_evaluate(u, v, part)`` (patches of a patch set).
+    _part_count = 1
+
+    # -- accuracy ------------------------------------------------------------------------------
+    def _set_accuracy(self, residual_tolerance=None, max_iterations=None, seed_resolution=None):
+        """Store the intersection accuracy choices (defaults from ``core.tolerances``).
+
+        Parameters
+        ----------
+        residual_tolerance : float, optional
+            Newton stops when |P(u, v) − (o + t·d)| ≤ it × (size + |o| + |t|·|d|).
+        max_iterations : int, optional
+            Most Newton iterations per seed.
+        seed_resolution : (int, int), optional
+            Coarse seed grid cells in u and v (per patch).
+        """
+        from ..validation import positive
+        self.residual_tolerance = positive(
+            "residual_tolerance",
+            PARAMETRIC_RESIDUAL if residual_tolerance is None else residual_tolerance)
+        iterations = PARAMETRIC_MAX_ITERATIONS if max_iterations is None else max_iterations
+        if int(iterations) != iterations or iterations < 1:
+            raise ValueError(f"max_iterations must be a positive integer, got {max_iterations!r}")
+        self.max_iterations = int(iterations)
+        resolution = (PARAMETRIC_SEED_RESOLUTION[self.seed_kind] if seed_resolution is None
+                      else seed_resolution)
+        resolution = tuple(resolution)
+        if (len(resolution) != 2 or any(int(n) != n or n < 1 for n in resolution)):
+            raise ValueError(f"seed_resolution must be two positive integers, got "
+                             f"{seed_resolution!r}")
+        self.seed_resolution = (int(resolution[0]), int(resolution[1]))
+        self._seed_cache = None
+        self.last_stats = None
+
+    def _seed_mesh(self):
+        from .newton import SeedMesh
+        if not hasattr(self, "seed_resolution"):
+            self._set_accuracy()
+        if self._seed_cache is None or self._seed_cache.resolution != self.seed_resolution:
+            self._seed_cache = SeedMesh(self, self.seed_resolution)
+        return self._seed_cache
+
+    # -- evaluation hooks of the intersector ---------------------------------------------------
+    def _evaluate(self, u, v, part):
+        """(P, ∂P/∂u, ∂P/∂v), each (M, 3), at (M,) parameters of the given (M,) parts."""
+        p_u, p_v = self.partials(u, v)
+        return self.point(u, v), p_u, p_v
+
+    def _partials_at(self, u, v, part):
+        return self.partials(u, v)
+
+    def mixed_partial(self, u, v):
+        """∂²P/∂u∂v, shape (..., 3): used for the limit normal on collapsed edges."""
+        raise NotImplementedError(f"{type(self).__name__} has no mixed partial")
+
+    def _mixed_at(self, u, v, part):
+        return self.mixed_partial(u, v)
+
+    def wrap(self, u, v):
+        """Canonical parameters of the same points: periodic parameters into [lo, hi).
+
+        Surfaces with a twisted seam (Möbius strip, Klein bottle), where P(u + period, v) is
+        P(u, σ(v)) for a reflection σ, override this. Non-periodic parameters pass unchanged.
+        """
+        u = np.array(u, dtype=np.float64, copy=True)
+        v = np.array(v, dtype=np.float64, copy=True)
+        for value, (lo, hi), periodic in zip((u, v), self.domain, self.periodic):
+            if periodic:
+                value[...] = lo + np.mod(value - lo, hi - lo)
+        return u, v
+
     def point(self, u, v):
         """P(u, v) for broadcastable parameter arrays, shape (..., 3)."""
         raise NotImplementedError
@@ -39,9 +122,12 @@ class ParametricSurface:
         Never NaN and never a zero vector: where the cross product is zero or below the
         rounding level of the partials, ``_singular_normal`` gives the limit.
         """
+        return self._normal_at(u, v, None)
+
+    def _normal_at(self, u, v, part):
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64),
                                    np.asarray(v, dtype=np.float64))
-        p_u, p_v = self.partials(u, v)
+        p_u, p_v = self._partials_at(u, v, part)
         cross = np.cross(p_u, p_v)
         length = np.linalg.norm(cross, axis=-1)
         scale = np.linalg.norm(p_u, axis=-1) * np.linalg.norm(p_v, axis=-1)
@@ -50,12 +136,146 @@ class ParametricSurface:
         with np.errstate(invalid="ignore", divide="ignore"):
             normal = cross / length[..., None]
         if singular.any():
-            normal[singular] = self._singular_normal(u[singular], v[singular])
+            if part is None:
+                normal[singular] = self._singular_normal(u[singular], v[singular])
+            else:
+                part = np.broadcast_to(part, u.shape)
+                normal[singular] = self._singular_normal_at(u[singular], v[singular],
+                                                            part[singular])
         return normal
 
     def _singular_normal(self, u, v):
         """Limit of the unit normal at parameters where ∂P/∂u × ∂P/∂v vanishes, (M, 3)."""
-        raise NotImplementedError(f"{type(self).__name__} has no singular points")
+        return self._edge_limit_normal(u, v, None)
+
+    def _singular_normal_at(self, u, v, part):
+        return self._singular_normal(u, v)
+
+    def _edge_limit_normal(self, u, v, part):
+        """The normal's limit where one partial vanishes (a collapsed edge, a pole, an apex).
+
+        If ∂P/∂u = 0 at (u, v) — the edge v = v₀ collapsed to a point — then
+        ∂P/∂u(u, v₀ + h) = h·∂²P/∂u∂v + O(h²), so ∂P/∂u × ∂P/∂v → h·(∂²P/∂u∂v × ∂P/∂v) and the
+        unit normal tends to sign(h)·(∂²P/∂u∂v × ∂P/∂v) normalised, h the side of approach:
+        from inside the domain, i.e. h < 0 on the upper half of the v range, h > 0 on the lower.
+        Likewise with u and v exchanged when ∂P/∂v = 0. Where that second-order term vanishes
+        too (a cusp), the normal a step of 1e-6 of the span into the domain is the fallback.
+        """
+        u = np.asarray(u, dtype=np.float64)
+        v = np.asarray(v, dtype=np.float64)
+        p_u, p_v = self._partials_at(u, v, part)
+        p_uv = self._mixed_at(u, v, part)
+        (u_lo, u_hi), (v_lo, v_hi) = self.domain
+        side_v = np.where(v > 0.5 * (v_lo + v_hi), -1.0, 1.0)
+        side_u = np.where(u > 0.5 * (u_lo + u_hi), -1.0, 1.0)
+        u_vanishes = (np.linalg.norm(p_u, axis=-1) <= np.linalg.norm(p_v, axis=-1))[..., None]
+        limit = np.where(u_vanishes, side_v[..., None] * np.cross(p_uv, p_v),
+                         side_u[..., None] * np.cross(p_u, p_uv))
+        normal, length = _unit_rows(limit)
+        scale = np.linalg.norm(p_uv, axis=-1) * np.maximum(np.linalg.norm(p_u, axis=-1),
+                                                          np.linalg.norm(p_v, axis=-1))
+        from ..tolerances import PARAMETRIC_CUSP_STEP, PARAMETRIC_SINGULAR
+        cusp = ~(length > PARAMETRIC_SINGULAR * scale)
+        if np.any(cusp):
+            step = PARAMETRIC_CUSP_STEP
+            u_in = np.where(u_vanishes[..., 0], u, u + side_u * step * (u_hi - u_lo))
+            v_in = np.where(u_vanishes[..., 0], v + side_v * step * (v_hi - v_lo), v)
+            q_u, q_v = self._partials_at(u_in[cusp], v_in[cusp],
+                                         None if part is None else np.asarray(part)[cusp])
+            normal[cusp] = _unit_rows(np.cross(q_u, q_v))[0]
+        return normal
+
+    # -- queries -------------------------------------------------------------------------------
+    def _accuracy(self, residual_tolerance, max_iterations):
+        if not hasattr(self, "seed_resolution"):
+            self._set_accuracy()
+        from ..validation import positive
+        tol = (self.residual_tolerance if residual_tolerance is None
+               else positive("residual_tolerance", residual_tolerance))
+        iterations = self.max_iterations if max_iterations is None else int(max_iterations)
+        if iterations < 1:
+            raise ValueError(f"max_iterations must be a positive integer, got {max_iterations!r}")
+        return tol, iterations
+
+    def occluded(self, rays, residual_tolerance=None, max_iterations=None):
+        """(N,) bool: whether a converged root lies in [t_min, t_max); no normals or errors."""
+        from .newton import find_roots
+        tol, iterations = self._accuracy(residual_tolerance, max_iterations)
+        found, self.last_stats = find_roots(self, rays, tol, iterations)
+        blocked = np.zeros(len(rays), dtype=bool)
+        blocked[found["ray"]] = True
+        return blocked
+
+    def intersect(self, rays, residual_tolerance=None, max_iterations=None, return_stats=False):
+        """The nearest hit of each ray in [t_min, t_max), by seeded Newton (see ``newton``).
+
+        Parameters
+        ----------
+        rays : Rays
+            N rays in the surface's local frame.
+        residual_tolerance, max_iterations : optional
+            Override the surface's accuracy choices for this call.
+        return_stats : bool
+            Also return the ``NewtonStats`` of the call (always kept as ``last_stats``).
+
+        Returns
+        -------
+        Hits
+            t, point (o + t·d), normal (``normal(u, v)`` of the root), uv = (u, v) in
+            ``domain``, error, part. Rays whose seeds all failed to converge are misses,
+            counted in ``last_stats.failures``.
+        """
+        from .newton import find_roots
+        tol, iterations = self._accuracy(residual_tolerance, max_iterations)
+        found, stats = find_roots(self, rays, tol, iterations)
+        self.last_stats = stats
+        hits = Hits.misses(len(rays))
+        rows = found["ray"]
+        if rows.size:
+            t = found["t"]
+            origins, directions = rays.origins[rows], rays.directions[rows]
+            points = origins + t[:, None] * directions
+            normal = self._normal_at(found["u"], found["v"],
+                                     None if self._part_count == 1 else found["part"])
+            hits.t[rows] = t
+            hits.point[rows] = points
+            hits.normal[rows] = normal
+            hits.uv[rows] = np.stack([found["u"], found["v"]], axis=1)
+            hits.error[rows] = self._hit_error(origins, directions, t, points, normal,
+                                               found["residual"])
+            hits.instance[rows] = 0
+            hits.part[rows] = found["part"]
+        return (hits, stats) if return_stats else hits
+
+    def _hit_error(self, origins, directions, t, points, normal, residual):
+        """Conservative bound on |point − exact hit| for converged roots, shape (M,).
+
+        The exact hit lies on the ray at some t*, so |point − exact| = |t − t*|·|d|. Linearising
+        P(u + δu, v + δv) = o + (t + δt)·d at the root and dotting with the unit normal n (which
+        is orthogonal to ∂P/∂u and ∂P/∂v) gives (n·d)·δt = n·F, F = P(u, v) − (o + t·d) the final
+        residual, so |δt|·|d| ≤ |F| / |n·d̂|: the implicit family's |F|/|∇F·d̂| with the
+        residual distance as F. Terms:
+
+        1. rounding of p = o + t·d: γ₃·(|o|₁ + |t|·|d|₁);
+        2. ``ERROR_SAFETY`` × (|F| + rounding of F) / |n·d̂|, the rounding of F being
+           γ(PARAMETRIC_EVAL_ROUNDINGS)·(size + |o|₁ + |t|·|d|₁); the safety factor covers the
+           neglected second-order term (curvature) except for grazing rays, where |n·d̂| → 0
+           makes the term large anyway; it is capped by the bounds' size (the exact hit lies in
+           them). The normal is the limit normal at singular points, so poles are no exception.
+        """
+        speed = np.linalg.norm(directions, axis=1)
+        extent = np.abs(origins).sum(axis=1) + np.abs(t) * np.abs(directions).sum(axis=1)
+        rounding = gamma(POINT_ROUNDINGS) * extent
+        size = self._seed_mesh().size
+        value_error = residual + gamma(PARAMETRIC_EVAL_ROUNDINGS) * (size + extent)
+        slope = np.abs(np.einsum("ij,ij->i", normal, directions)) / speed
+        with np.errstate(divide="ignore", invalid="ignore"):
+            along_ray = ERROR_SAFETY * value_error / slope
+        along_ray = np.where(np.isfinite(along_ray), along_ray, np.inf)
+        lo, hi = self.bounds()
+        outside = np.maximum(np.maximum(lo - points, points - hi), 0.0)
+        cap = np.linalg.norm(outside, axis=1) + float(np.linalg.norm(hi - lo))
+        return rounding + np.minimum(along_ray, cap)
 
     def bounds(self):
         """Axis-aligned (lo (3,), hi (3,)) containing the whole surface."""

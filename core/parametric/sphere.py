@@ -12,13 +12,19 @@ class ParametricSphere(ParametricSurface):
     v runs from the south pole (v = 0) to the north pole (v = π) so that ∂P/∂u × ∂P/∂v points
     outward, matching the implicit ``Sphere`` (whose uv is (u/2π, v/π)). The poles are
     singular: ∂P/∂u = 0 there, and the normal's limit is ∓Z.
+
+    ``residual_tolerance``, ``max_iterations`` and ``seed_resolution`` are the intersection's
+    accuracy choices (see ``ParametricSurface._set_accuracy``; defaults in ``core.tolerances``).
     """
 
     domain = ((0.0, 2.0 * np.pi), (0.0, np.pi))
     periodic = (True, False)
+    seed_kind = "sphere"
 
-    def __init__(self, radius=1.0):
+    def __init__(self, radius=1.0, *, residual_tolerance=None, max_iterations=None,
+                 seed_resolution=None):
         self.radius = positive("radius", radius)
+        self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
 
     def __repr__(self):
         return f"ParametricSphere(radius={self.radius!r})"
@@ -35,6 +41,20 @@ class ParametricSphere(ParametricSurface):
         p_u = r * np.stack([-sin_v * sin_u, sin_v * cos_u, np.zeros_like(u)], axis=-1)
         p_v = r * np.stack([cos_v * cos_u, cos_v * sin_u, sin_v], axis=-1)
         return p_u, p_v
+
+    def mixed_partial(self, u, v):
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
+        cos_v = np.cos(v)
+        return self.radius * np.stack([-cos_v * np.sin(u), cos_v * np.cos(u), np.zeros_like(u)],
+                                      axis=-1)
+
+    def _evaluate(self, u, v, part):
+        r = self.radius
+        sin_u, cos_u, sin_v, cos_v = np.sin(u), np.cos(u), np.sin(v), np.cos(v)
+        point = r * np.stack([sin_v * cos_u, sin_v * sin_u, -cos_v], axis=-1)
+        p_u = r * np.stack([-sin_v * sin_u, sin_v * cos_u, np.zeros_like(u)], axis=-1)
+        p_v = r * np.stack([cos_v * cos_u, cos_v * sin_u, sin_v], axis=-1)
+        return point, p_u, p_v
 
     def _singular_normal(self, u, v):
         # Only the poles are singular: −Z at v = 0, +Z at v = π (v nearer π means north).

@@ -1,0 +1,70 @@
+"""The parametric cone side P(u, v) = (w(v) cos u, w(v) sin u, v), w linear in the height v."""
+
+import numpy as np
+
+from ..validation import non_negative, positive
+from .base import ParametricSurface
+
+
+class ParametricCone(ParametricSurface):
+    """Side of the cone (or frustum) about Z from ``radius1`` at z = −depth/2 to ``radius2``.
+
+    u ∈ [0, 2π) the azimuth (periodic), v ∈ [−depth/2, depth/2] the height z, w(v) = k·v + m with
+    k = (r₂ − r₁)/depth and m = (r₁ + r₂)/2, as the implicit ``Cone``. ∂P/∂u × ∂P/∂v =
+    w·(cos u, sin u, −k) is outward. At an apex (a zero radius) ∂P/∂u = 0: the normal's limit
+    along the generator of azimuth u is (cos u, sin u, −k)/√(1 + k²), the side normal there,
+    from ``_edge_limit_normal`` (∂²P/∂u∂v = k·(−sin u, cos u, 0)). The implicit cone returns the
+    axis at the apex instead (its normal is a function of the point, and the apex has no
+    azimuth); the parametric one knows the azimuth of the generator hit.
+
+    The open side only: ``caps=True`` is refused (the implicit ``Cone`` has caps).
+    """
+
+    periodic = (True, False)
+    seed_kind = "cone"
+
+    def __init__(self, radius1=1.0, radius2=0.0, depth=2.0, caps=False, *,
+                 residual_tolerance=None, max_iterations=None, seed_resolution=None):
+        self.radius1 = non_negative("radius1", radius1)
+        self.radius2 = non_negative("radius2", radius2)
+        if self.radius1 == 0.0 and self.radius2 == 0.0:
+            raise ValueError("radius1 and radius2 cannot both be zero: the cone would be a line")
+        self.depth = positive("depth", depth)
+        if caps:
+            raise ValueError("caps must be False: the parametric cone is the open side; "
+                             "use the implicit Cone for a capped one")
+        self.caps = False
+        self.slope = (self.radius2 - self.radius1) / self.depth
+        self.mid_radius = 0.5 * (self.radius1 + self.radius2)
+        half = 0.5 * self.depth
+        self.domain = ((0.0, 2.0 * np.pi), (-half, half))
+        self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
+
+    def __repr__(self):
+        return (f"ParametricCone(radius1={self.radius1!r}, radius2={self.radius2!r}, "
+                f"depth={self.depth!r})")
+
+    def _evaluate(self, u, v, part=None):
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
+        k = self.slope
+        w = k * v + self.mid_radius
+        cos_u, sin_u = np.cos(u), np.sin(u)
+        point = np.stack([w * cos_u, w * sin_u, v], axis=-1)
+        p_u = np.stack([-w * sin_u, w * cos_u, np.zeros_like(u)], axis=-1)
+        p_v = np.stack([k * cos_u, k * sin_u, np.ones_like(u)], axis=-1)
+        return point, p_u, p_v
+
+    def point(self, u, v):
+        return self._evaluate(u, v)[0]
+
+    def partials(self, u, v):
+        return self._evaluate(u, v)[1:]
+
+    def mixed_partial(self, u, v):
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
+        k = self.slope
+        return np.stack([-k * np.sin(u), k * np.cos(u), np.zeros_like(u)], axis=-1)
+
+    def bounds(self):
+        r, h = max(self.radius1, self.radius2), 0.5 * self.depth
+        return np.array([-r, -r, -h]), np.array([r, r, h])

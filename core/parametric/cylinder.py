@@ -1,0 +1,60 @@
+"""The parametric cylinder side P(u, v) = (r cos u, r sin u, v), |v| ≤ depth/2."""
+
+import numpy as np
+
+from ..validation import positive
+from .base import ParametricSurface
+
+
+class ParametricCylinder(ParametricSurface):
+    """Side of the cylinder of ``radius`` and ``depth`` about Z, as P(u, v).
+
+    u ∈ [0, 2π) is the azimuth (periodic), v ∈ [−depth/2, depth/2] the height z itself (the
+    implicit ``Cylinder``'s side uv is (u/2π, (z + depth/2)/depth)). ∂P/∂u × ∂P/∂v =
+    r·(cos u, sin u, 0) is outward and never vanishes.
+
+    The parametric cylinder is the open side only: ``caps=True`` is refused. (A closed one is
+    the side plus two discs, which the implicit ``Cylinder`` provides.)
+    """
+
+    periodic = (True, False)
+    seed_kind = "cylinder"
+
+    def __init__(self, radius=1.0, depth=2.0, caps=False, *, residual_tolerance=None,
+                 max_iterations=None, seed_resolution=None):
+        self.radius = positive("radius", radius)
+        self.depth = positive("depth", depth)
+        if caps:
+            raise ValueError("caps must be False: the parametric cylinder is the open side; "
+                             "use the implicit Cylinder for a capped one")
+        self.caps = False
+        half = 0.5 * self.depth
+        self.domain = ((0.0, 2.0 * np.pi), (-half, half))
+        self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
+
+    def __repr__(self):
+        return f"ParametricCylinder(radius={self.radius!r}, depth={self.depth!r})"
+
+    def _evaluate(self, u, v, part=None):
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
+        r = self.radius
+        cos_u, sin_u = np.cos(u), np.sin(u)
+        zero, one = np.zeros_like(u), np.ones_like(u)
+        point = np.stack([r * cos_u, r * sin_u, v], axis=-1)
+        p_u = np.stack([-r * sin_u, r * cos_u, zero], axis=-1)
+        p_v = np.stack([zero, zero, one], axis=-1)
+        return point, p_u, p_v
+
+    def point(self, u, v):
+        return self._evaluate(u, v)[0]
+
+    def partials(self, u, v):
+        return self._evaluate(u, v)[1:]
+
+    def mixed_partial(self, u, v):
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
+        return np.zeros(u.shape + (3,))
+
+    def bounds(self):
+        r, h = self.radius, 0.5 * self.depth
+        return np.array([-r, -r, -h]), np.array([r, r, h])

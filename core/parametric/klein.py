@@ -1,0 +1,83 @@
+"""The figure-8 Klein bottle: a figure-8 tube swept around Z, turning half a turn per sweep."""
+
+import numpy as np
+
+from ..validation import positive
+from .base import ParametricSurface
+from .mobius import TWO_PI, twisted_wrap
+
+#: Largest distance of the figure-8 cross-section from its centre along any direction:
+#: max over v of √(sin²v + sin²2v) = 5/4 (at sin²v = 5/8).
+FIGURE8_REACH = 1.25
+
+
+class KleinBottle(ParametricSurface):
+    """The figure-8 immersion of the Klein bottle with ring ``radius`` r.
+
+    With c = cos ½u, s = sin ½u and q = c sin v − s sin 2v:
+    P(u, v) = ((r + q) cos u, (r + q) sin u, s sin v + c sin 2v), u, v ∈ [0, 2π).
+
+    v is periodic. u has a twisted seam, P(u + 2π, v) = P(u, −v) (= P(u, 2π − v)): ``wrap``
+    maps u into [0, 2π) reflecting v per turn, ``periodic`` is (False, True) and
+    ``twisted = (True, False)``. The surface passes through itself along a circle (an
+    immersion, not an embedding), so a ray can meet it at several (u, v) with one point; it is
+    non-orientable, so ``normal(u, v)`` is that of the parameters found. ``radius`` must exceed
+    the figure-8's reach 5/4 so the tube stays off the axis (then ∂P/∂u × ∂P/∂v never
+    vanishes).
+    """
+
+    domain = ((0.0, TWO_PI), (0.0, TWO_PI))
+    periodic = (False, True)
+    twisted = (True, False)
+    seed_kind = "klein"
+
+    def __init__(self, radius=2.0, *, residual_tolerance=None, max_iterations=None,
+                 seed_resolution=None):
+        self.radius = positive("radius", radius)
+        if not self.radius > FIGURE8_REACH:
+            raise ValueError(f"radius must exceed {FIGURE8_REACH} (the figure-8's reach), "
+                             f"got {radius!r}")
+        self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
+
+    def __repr__(self):
+        return f"KleinBottle(radius={self.radius!r})"
+
+    def _terms(self, u, v):
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
+        c, s = np.cos(0.5 * u), np.sin(0.5 * u)
+        sin_v, sin_2v, cos_v, cos_2v = np.sin(v), np.sin(2.0 * v), np.cos(v), np.cos(2.0 * v)
+        q = c * sin_v - s * sin_2v
+        z = s * sin_v + c * sin_2v
+        q_v = c * cos_v - 2.0 * s * cos_2v
+        z_v = s * cos_v + 2.0 * c * cos_2v
+        # ∂q/∂u = −z/2 and ∂z/∂u = q/2: the cross-section turns at half the sweep rate.
+        return u, np.cos(u), np.sin(u), q, z, q_v, z_v
+
+    def _evaluate(self, u, v, part=None):
+        u, cos_u, sin_u, q, z, q_v, z_v = self._terms(u, v)
+        rho = self.radius + q
+        q_u, z_u = -0.5 * z, 0.5 * q
+        point = np.stack([rho * cos_u, rho * sin_u, z], axis=-1)
+        p_u = np.stack([q_u * cos_u - rho * sin_u, q_u * sin_u + rho * cos_u, z_u], axis=-1)
+        p_v = np.stack([q_v * cos_u, q_v * sin_u, z_v], axis=-1)
+        return point, p_u, p_v
+
+    def point(self, u, v):
+        return self._evaluate(u, v)[0]
+
+    def partials(self, u, v):
+        return self._evaluate(u, v)[1:]
+
+    def mixed_partial(self, u, v):
+        u, cos_u, sin_u, q, z, q_v, z_v = self._terms(u, v)
+        q_uv, z_uv = -0.5 * z_v, 0.5 * q_v
+        return np.stack([q_uv * cos_u - q_v * sin_u, q_uv * sin_u + q_v * cos_u, z_uv], axis=-1)
+
+    def wrap(self, u, v):
+        u, v = twisted_wrap(u, v, np.negative)
+        return u, np.mod(v, TWO_PI)
+
+    def bounds(self):
+        extent = self.radius + FIGURE8_REACH
+        return (np.array([-extent, -extent, -FIGURE8_REACH]),
+                np.array([extent, extent, FIGURE8_REACH]))

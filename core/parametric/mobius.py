@@ -1,0 +1,80 @@
+"""The Möbius strip P(u, v) = ((R + v cos ½u) cos u, (R + v cos ½u) sin u, v sin ½u)."""
+
+import numpy as np
+
+from ..validation import positive
+from .base import ParametricSurface
+
+TWO_PI = 2.0 * np.pi
+
+
+def twisted_wrap(u, v, reflect):
+    """Map u into [0, 2π) across a twisted seam: each turn of u applies ``reflect`` to v once."""
+    u = np.asarray(u, dtype=np.float64)
+    v = np.array(v, dtype=np.float64, copy=True)
+    turns = np.floor(u / TWO_PI)
+    odd = np.mod(turns, 2.0) == 1.0
+    v[odd] = reflect(v[odd])
+    return u - turns * TWO_PI, v
+
+
+class Mobius(ParametricSurface):
+    """Möbius strip of ``radius`` R (centre circle in XY around Z) and ``half_width`` w.
+
+    u ∈ [0, 2π) around the centre circle, v ∈ [−w, w] across the strip; the strip turns half a
+    turn about its centre line per revolution. The seam is twisted: P(u + 2π, v) = P(u, −v),
+    so u is not periodic in the contract's sense (``periodic`` is (False, False)); ``wrap``
+    maps any u into [0, 2π) with v ↦ −v per turn, and ``twisted = (True, False)`` records it.
+    The strip is non-orientable: ``normal(u, v)`` is ∂P/∂u × ∂P/∂v of these parameters, and
+    the two sides of the seam carry opposite normals. Regular for w < R.
+    """
+
+    domain = ((0.0, TWO_PI), (-1.0, 1.0))
+    periodic = (False, False)
+    twisted = (True, False)
+    seed_kind = "mobius"
+
+    def __init__(self, radius=1.0, half_width=0.4, *, residual_tolerance=None,
+                 max_iterations=None, seed_resolution=None):
+        self.radius = positive("radius", radius)
+        self.half_width = positive("half_width", half_width)
+        if not self.half_width < self.radius:
+            raise ValueError(f"half_width must be less than radius, got {half_width!r} >= "
+                             f"{radius!r}")
+        self.domain = ((0.0, TWO_PI), (-self.half_width, self.half_width))
+        self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
+
+    def __repr__(self):
+        return f"Mobius(radius={self.radius!r}, half_width={self.half_width!r})"
+
+    def _evaluate(self, u, v, part=None):
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
+        cos_u, sin_u = np.cos(u), np.sin(u)
+        cos_h, sin_h = np.cos(0.5 * u), np.sin(0.5 * u)
+        rho = self.radius + v * cos_h
+        rho_u = -0.5 * v * sin_h
+        point = np.stack([rho * cos_u, rho * sin_u, v * sin_h], axis=-1)
+        p_u = np.stack([rho_u * cos_u - rho * sin_u, rho_u * sin_u + rho * cos_u,
+                        0.5 * v * cos_h], axis=-1)
+        p_v = np.stack([cos_h * cos_u, cos_h * sin_u, sin_h], axis=-1)
+        return point, p_u, p_v
+
+    def point(self, u, v):
+        return self._evaluate(u, v)[0]
+
+    def partials(self, u, v):
+        return self._evaluate(u, v)[1:]
+
+    def mixed_partial(self, u, v):
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
+        cos_u, sin_u = np.cos(u), np.sin(u)
+        cos_h, sin_h = np.cos(0.5 * u), np.sin(0.5 * u)
+        return np.stack([-0.5 * sin_h * cos_u - cos_h * sin_u,
+                         -0.5 * sin_h * sin_u + cos_h * cos_u, 0.5 * cos_h], axis=-1)
+
+    def wrap(self, u, v):
+        return twisted_wrap(u, v, np.negative)
+
+    def bounds(self):
+        extent, w = self.radius + self.half_width, self.half_width
+        return np.array([-extent, -extent, -w]), np.array([extent, extent, w])

@@ -1,0 +1,63 @@
+"""The parametric torus P(u, v) = ((R + r cos v) cos u, (R + r cos v) sin u, r sin v)."""
+
+import numpy as np
+
+from ..validation import positive
+from .base import ParametricSurface
+
+
+class ParametricTorus(ParametricSurface):
+    """Ring torus of ``major_radius`` R and ``minor_radius`` r in XY around Z, as P(u, v).
+
+    u ∈ [0, 2π) is the angle around Z, v ∈ [0, 2π) the angle around the tube measured from the
+    outer equator towards +Z, both periodic: the same (u, v) as the implicit ``Torus``'s uv
+    (which divides them by 2π). ∂P/∂u × ∂P/∂v = r(R + r cos v)·(cos v cos u, cos v sin u, sin v)
+    is the outward normal, as the implicit torus's gradient, and never vanishes for r < R.
+
+    Spindle and horn tori (r ≥ R) are refused: their parametrisation covers the inner lemon
+    with R + r cos v < 0, where the cross product points inward, so they are not the implicit
+    torus's zero set with its outward normal.
+    """
+
+    domain = ((0.0, 2.0 * np.pi), (0.0, 2.0 * np.pi))
+    periodic = (True, True)
+    seed_kind = "torus"
+
+    def __init__(self, major_radius=1.0, minor_radius=0.25, *, residual_tolerance=None,
+                 max_iterations=None, seed_resolution=None):
+        self.major_radius = positive("major_radius", major_radius)
+        self.minor_radius = positive("minor_radius", minor_radius)
+        if not self.minor_radius < self.major_radius:
+            raise ValueError(f"minor_radius must be less than major_radius for the parametric "
+                             f"torus, got {minor_radius!r} >= {major_radius!r}")
+        self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
+
+    def __repr__(self):
+        return (f"ParametricTorus(major_radius={self.major_radius!r}, "
+                f"minor_radius={self.minor_radius!r})")
+
+    def _evaluate(self, u, v, part=None):
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
+        R, r = self.major_radius, self.minor_radius
+        sin_u, cos_u, sin_v, cos_v = np.sin(u), np.cos(u), np.sin(v), np.cos(v)
+        rho = R + r * cos_v
+        point = np.stack([rho * cos_u, rho * sin_u, r * sin_v], axis=-1)
+        p_u = np.stack([-rho * sin_u, rho * cos_u, np.zeros_like(u)], axis=-1)
+        p_v = r * np.stack([-sin_v * cos_u, -sin_v * sin_u, cos_v], axis=-1)
+        return point, p_u, p_v
+
+    def point(self, u, v):
+        return self._evaluate(u, v)[0]
+
+    def partials(self, u, v):
+        return self._evaluate(u, v)[1:]
+
+    def mixed_partial(self, u, v):
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
+        scale = -self.minor_radius * np.sin(v)
+        return np.stack([-scale * np.sin(u), scale * np.cos(u), np.zeros_like(u)], axis=-1)
+
+    def bounds(self):
+        extent = self.major_radius + self.minor_radius
+        return (np.array([-extent, -extent, -self.minor_radius]),
+                np.array([extent, extent, self.minor_radius]))
