@@ -269,22 +269,13 @@ def quadric_coefficients(values):
 
 
 def classify_coefficients(values):
-    """Classify a coefficient quadric and fix the frame choices the classification leaves open.
+    """Classify a coefficient quadric: ``classify_quadric`` at :data:`COEFFICIENT_RELATIVE_ZERO`.
 
-    ``classify_quadric`` at :data:`COEFFICIENT_RELATIVE_ZERO`, then two rigid re-framings of the
-    same canonical kind, so that the clip box and the normals do not depend on the overall sign of
-    the coefficients or on the signs of the eigenvectors LAPACK returns:
-
-    * hyperboloids and the elliptic paraboloid: canonical x is the longer transverse semi-axis
-      (a ≥ b), so the clip box's X lies along it (a quarter turn about z swaps a and b);
-    * the hyperbolic paraboloid has no solid side, and −F_kind is again a saddle (with a and b
-      swapped, turned half a turn about the line x = y): it is oriented so that its normal is
-      +∇F/|∇F| of the given coefficients; canonical x is then the principal axis along which it
-      curves toward its normal.
-
-    The other kinds keep the canonical orientation whatever the sign of F: the normal leaves the
-    solid side, where F_kind < 0 (inside an ellipsoid or paraboloid, around a one-sheet
-    hyperboloid's axis, inside each sheet of a two-sheet one).
+    The core fixes the frame choices the eigen-decomposition leaves open (canonical x along the
+    longer transverse semi-axis; the saddle oriented by +∇F of the given coefficients), so the
+    clip box and the normals do not depend on the overall sign of the coefficients or on the
+    signs of the eigenvectors LAPACK returns. The other kinds keep the canonical orientation
+    whatever the sign of F: the normal leaves the solid side, where F_kind < 0.
 
     Returns
     -------
@@ -301,40 +292,15 @@ def classify_coefficients(values):
         (cones, cylinders, plane pairs, imaginary ellipsoids), naming what they are.
     """
     A, b, c = quadric_coefficients(values)
-    kind, semi_axes, local_from_canonical = classify_quadric(
-        A, b, c, relative_zero=COEFFICIENT_RELATIVE_ZERO)
-    semi_axes = np.array(semi_axes, dtype=np.float64)
-    turn = None
-    if kind in ("HYPERBOLOID_ONE_SHEET", "HYPERBOLOID_TWO_SHEETS", "ELLIPTIC_PARABOLOID"):
-        if semi_axes[0] < semi_axes[1]:
-            turn = _QUARTER_TURN_Z
-    elif kind == "HYPERBOLIC_PARABOLOID":
-        vertex = local_from_canonical[:3, 3]
-        canonical_normal = local_from_canonical[:3, 2]  # ∇F_kind at the vertex is +z/c
-        if (2.0 * A @ vertex + b) @ canonical_normal < 0.0:
-            turn = _HALF_TURN_XY
-    if turn is not None:
-        local_from_canonical = local_from_canonical @ turn
-        semi_axes = semi_axes[[1, 0, 2]]
-    return kind, semi_axes, local_from_canonical
-
-
-#: Canonical frame changes of :func:`classify_coefficients` (old canonical from new, both
-#: proper rotations). A quarter turn about z, p = (y', −x', z'), maps F_kind with semi-axes
-#: (b, a, c) onto F_kind with (a, b, c). A half turn about the line x = y, p = (y', x', −z'),
-#: maps the saddle z/c − x²/b² + y²/a² onto minus the saddle z/c − x²/a² + y²/b².
-_QUARTER_TURN_Z = np.array([[0.0, 1.0, 0.0, 0.0], [-1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0],
-                            [0.0, 0.0, 0.0, 1.0]])
-_HALF_TURN_XY = np.array([[0.0, 1.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0],
-                          [0.0, 0.0, 0.0, 1.0]])
+    return classify_quadric(A, b, c, relative_zero=COEFFICIENT_RELATIVE_ZERO)
 
 
 def coefficient_quadric(values):
     """The placed canonical quadric of a :data:`COEFFICIENTS` definition.
 
-    Like ``core.Quadric.from_coefficients(A, b, c, clip_box)``, but classified at
-    :data:`COEFFICIENT_RELATIVE_ZERO` because the coefficients come from float32 properties
-    (see the module docstring), and framed by :func:`classify_coefficients`.
+    ``core.Quadric.from_coefficients(A, b, c, clip_box)`` classified at
+    :data:`COEFFICIENT_RELATIVE_ZERO`, because the coefficients come from float32 properties
+    (see the module docstring).
 
     Returns
     -------
@@ -350,10 +316,10 @@ def coefficient_quadric(values):
         See :func:`classify_coefficients`; also for an invalid clip box and for a surface reaching
         farther than :data:`MAX_LENGTH` from the origin.
     """
-    kind, semi_axes, local_from_canonical = classify_coefficients(values)
-    canonical = core.Quadric.from_kind(
-        kind, semi_axes, None if kind == "ELLIPSOID" else values["clip_box"])
-    instance = core.Instance(canonical, local_from_canonical, name=kind.lower())
+    A, b, c = quadric_coefficients(values)
+    instance = core.Quadric.from_coefficients(A, b, c, clip_box=values["clip_box"],
+                                              relative_zero=COEFFICIENT_RELATIVE_ZERO)
+    kind = instance.surface.kind
     reach = float(np.max(np.abs(np.concatenate(instance.bounds()))))
     if not reach <= MAX_LENGTH:
         raise ValueError(

@@ -18,6 +18,13 @@ KINDS = {
 }
 UNBOUNDED_KINDS = frozenset(KINDS) - {"ELLIPSOID"}
 
+# Proper rotations re-framing a canonical quadric (old canonical coordinates from new ones).
+# A quarter turn about z, p = (y', −x', z'), maps the kind with semi-axes (b, a, c) onto the kind
+# with (a, b, c); a half turn about the line x = y, p = (y', x', −z'), maps the saddle
+# z/c − x²/b² + y²/a² onto minus the saddle z/c − x²/a² + y²/b².
+_QUARTER_TURN_Z = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+_HALF_TURN_XY = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+
 
 class Quadric(ImplicitSurface):
     """The quadric F(p) = pᵀAp + b·p + c = 0, kept inside an optional clip box.
@@ -101,15 +108,18 @@ class Quadric(ImplicitSurface):
         return quadric
 
     @classmethod
-    def from_coefficients(cls, A, b=(0.0, 0.0, 0.0), c=0.0, clip_box=(1.0, 1.0, 1.0)):
+    def from_coefficients(cls, A, b=(0.0, 0.0, 0.0), c=0.0, clip_box=(1.0, 1.0, 1.0),
+                          relative_zero=None):
         """A general quadric, classified and placed: an ``Instance`` of a canonical kind.
 
         The quadric is named by ``classify_quadric``; its clip box (half-extents) is aligned with
         the quadric's principal axes and centred on its centre (the vertex of a paraboloid), so
-        the result can be tessellated. Raises ``ValueError`` for empty or degenerate quadrics.
+        the result can be tessellated. ``relative_zero`` is passed to ``classify_quadric`` (raise
+        it for coefficients that went through float32, e.g. Blender properties). Raises
+        ``ValueError`` for empty or degenerate quadrics.
         """
         from ..scene import Instance
-        kind, semi_axes, local_from_canonical = classify_quadric(A, b, c)
+        kind, semi_axes, local_from_canonical = classify_quadric(A, b, c, relative_zero)
         canonical = cls.from_kind(kind, semi_axes, None if kind == "ELLIPSOID" else clip_box)
         return Instance(canonical, local_from_canonical, name=kind.lower())
 
@@ -210,9 +220,11 @@ def classify_quadric(A, b=(0.0, 0.0, 0.0), c=0.0, relative_zero=None):
     semi_axes : (3,) float
     local_from_canonical : (4, 4) float
         A proper rigid map (rotation and translation) that carries the zero set of
-        ``Quadric.from_kind(kind, semi_axes)`` onto that of ``Quadric(A, b, c)``. The canonical
-        kind keeps its own orientation (F < 0 on the solid side), whatever the overall sign of
-        the given coefficients.
+        ``Quadric.from_kind(kind, semi_axes)`` onto that of ``Quadric(A, b, c)``. Canonical z is
+        the axis of a hyperboloid or paraboloid and x its longer transverse semi-axis. The kind
+        keeps its own orientation (F < 0 on the solid side), whatever the overall sign of the
+        given coefficients; the saddle, which has no solid side, is oriented by them (its normal
+        is +∇F/|∇F|).
 
     Raises
     ------
@@ -287,7 +299,22 @@ def classify_quadric(A, b=(0.0, 0.0, 0.0), c=0.0, relative_zero=None):
         rotation[:, 1] *= -1.0
     if np.linalg.det(rotation) < 0:
         rotation[:, 0] *= -1.0
+    semi = semi[order]
+    centre = Q @ centre_eigen
+    # Fix the choices the eigen-decomposition leaves to chance (eigenvector order and signs,
+    # the overall sign of F), so the clip box and the normals depend on the surface alone:
+    if kind in ("HYPERBOLOID_ONE_SHEET", "HYPERBOLOID_TWO_SHEETS", "ELLIPTIC_PARABOLOID"):
+        # canonical x along the longer transverse semi-axis (a quarter turn about z swaps them);
+        if semi[0] < semi[1]:
+            rotation = rotation @ _QUARTER_TURN_Z
+            semi = semi[[1, 0, 2]]
+    elif kind == "HYPERBOLIC_PARABOLOID":
+        # the saddle has no solid side: its normal is +∇F of the given coefficients. −F_kind is
+        # again a saddle, with a and b swapped, turned half a turn about the line x = y.
+        if (2.0 * A @ centre + b) @ rotation[:, 2] < 0.0:
+            rotation = rotation @ _HALF_TURN_XY
+            semi = semi[[1, 0, 2]]
     local_from_canonical = np.eye(4)
     local_from_canonical[:3, :3] = rotation
-    local_from_canonical[:3, 3] = Q @ centre_eigen
-    return kind, semi[order], local_from_canonical
+    local_from_canonical[:3, 3] = centre
+    return kind, semi, local_from_canonical

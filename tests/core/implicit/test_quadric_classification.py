@@ -60,3 +60,33 @@ def test_classification_recovers_kind_and_surface(kind, sign, rng):
 def test_degenerate_and_empty_quadrics_are_named(A, b, c, message):
     with pytest.raises(ValueError, match=message):
         classify_quadric(A, b, c)
+
+
+@pytest.mark.parametrize("kind", ["HYPERBOLOID_ONE_SHEET", "HYPERBOLOID_TWO_SHEETS",
+                                  "ELLIPTIC_PARABOLOID", "HYPERBOLIC_PARABOLOID"])
+def test_frame_does_not_depend_on_the_sign_of_the_coefficients(kind, rng):
+    canonical = Quadric.from_kind(kind, (0.6, 1.4, 0.9), (2.0, 2.0, 2.0))
+    A, b, c = _placed_coefficients(canonical, rng, 1.0)
+    plus = classify_quadric(A, b, c)
+    minus = classify_quadric(-A, -b, -c)
+    assert plus[0] == minus[0] == kind
+    semi = plus[1]
+    if kind != "HYPERBOLIC_PARABOLOID":
+        # x along the longer transverse semi-axis, and the same placed region either way.
+        assert semi[0] >= semi[1]
+        assert np.allclose(plus[1], minus[1]) and np.allclose(plus[2], minus[2])
+    else:
+        # The saddle is oriented by the given F: its canonical z is +∇F at the vertex.
+        for (A_s, b_s), (_, _, frame) in (((A, b), plus), ((-A, -b), minus)):
+            gradient = 2.0 * A_s @ frame[:3, 3] + b_s
+            assert gradient @ frame[:3, 2] > 0
+
+
+def test_float32_rounded_paraboloid_needs_the_raised_zero_threshold(rng):
+    canonical = Quadric.from_kind("ELLIPTIC_PARABOLOID", (1.0, 0.7, 1.0), (2.0, 2.0, 2.0))
+    A, b, c = (np.float32(x).astype(np.float64) if np.ndim(x) == 0 else
+               np.asarray(x, np.float32).astype(np.float64)
+               for x in _placed_coefficients(canonical, rng, 1.0))
+    assert classify_quadric(A, b, c, relative_zero=2e-6)[0] == "ELLIPTIC_PARABOLOID"
+    placed = Quadric.from_coefficients(A, b, c, relative_zero=2e-6)
+    assert placed.surface.kind == "ELLIPTIC_PARABOLOID"
