@@ -9,15 +9,16 @@ properties     ``Object.analytic_surface`` property group
 operators_add  Add operators (``mesh.analytic_<family>_add``)
 panel          Object properties panel
 menu           Add › Analytic Surface submenu
+operators_pick / operators_render  pick on the exact surfaces, camera render (analytic_scene)
 
 :func:`register` and :func:`unregister` install and fully remove everything (Blender 4.2 crashes
 at exit if a class or menu entry outlives the add-on).
 """
 
-from . import menu, operators_add, panel, properties
+from . import menu, operators_add, operators_pick, operators_render, panel, properties
 
 #: Modules in registration order; unregistered in reverse.
-_modules = (properties, operators_add, panel, menu)
+_modules = (properties, operators_add, operators_pick, operators_render, panel, menu)
 
 
 def register():

@@ -18,6 +18,9 @@ class VIEW3D_MT_analytic_surface_add(bpy.types.Menu):
         for operator_class in operators_add.classes:
             family = definition.FAMILIES[operator_class.surface_family]
             layout.operator(operator_class.bl_idname, text=family.label, icon=family.icon)
+        layout.separator()
+        layout.operator("view3d.analytic_pick", icon="RESTRICT_SELECT_OFF")
+        layout.operator("render.analytic_camera", icon="RENDER_STILL")
 
 
 def draw_add_menu_entry(self, context):

@@ -1,0 +1,215 @@
+"""What the pick and render operators see: the analytic objects, the camera, lights and world.
+
+Turns Blender data into plain core inputs (``core.Scene``, ``core.render.Camera``,
+``core.render.Light``), the thin layer between bpy and the pure core. Each analytic object's
+world-space surface comes from :func:`world_surface.world_surface` (its definition, evaluated
+``matrix_world`` and Simple Deform modifiers) when that module is present; otherwise from its
+definition placed by its evaluated ``matrix_world``.
+"""
+
+import json
+
+import numpy as np
+
+from .. import core
+from ..core import render as core_render
+from . import definition
+
+#: Passes as Blender enum items (identifier, label, description).
+PASS_ITEMS = (
+    ("DEPTH", "Depth", "Camera-space depth (Cycles' Z pass)"),
+    ("NORMAL", "Normal", "World-space geometric normal"),
+    ("INDEX", "Object Index", "Index of the analytic object hit (−1: none)"),
+    ("UV", "UV", "Surface parameters"),
+    ("SHADED", "Shaded", "Lambert shading from the scene's lights, with shadows, over the world"),
+)
+
+#: Default albedo of objects without a material.
+DEFAULT_ALBEDO = (0.8, 0.8, 0.8)
+
+#: Depth written to Blender Images where nothing is hit (Cycles' Z pass writes 1e10 there).
+DEPTH_BACKGROUND = 1.0e10
+
+#: Window-manager ID property holding the last render's report (JSON), read by tests and the UI.
+REPORT_KEY = "analytic_surfaces_last_render"
+
+
+def _matrix(matrix):
+    return np.array([list(row) for row in matrix], dtype=np.float64)
+
+
+def _world_surface_module():
+    try:
+        from . import world_surface
+    except ImportError:
+        return None
+    return world_surface
+
+
+def analytic_objects(context, for_render):
+    """The analytic objects of the view layer that are shown (viewport) or rendered."""
+    objects = []
+    for obj in context.view_layer.objects:
+        if obj.type != "MESH" or not obj.analytic_surface.is_analytic:
+            continue
+        shown = (not obj.hide_render) if for_render else obj.visible_get()
+        if shown:
+            objects.append(obj)
+    return objects
+
+
+def instance_of(obj, depsgraph):
+    """The world-space ``core.Instance`` of one analytic object, named after it.
+
+    Raises
+    ------
+    ValueError
+        If its definition is invalid or cannot be reproduced; the message names the object.
+    """
+    module = _world_surface_module()
+    if module is not None:
+        surface = module.world_surface(obj, depsgraph)
+        if isinstance(surface, core.Instance):
+            return surface
+        return core.Instance(surface, None, obj.name)
+    props = obj.analytic_surface
+    try:
+        surface = definition.surface_from_values(
+            props.family, definition.family_values(props.family, props))
+        return core.Instance(surface, _matrix(obj.evaluated_get(depsgraph).matrix_world),
+                             obj.name)
+    except ValueError as error:
+        raise ValueError(f"'{obj.name}': {error}") from None
+
+
+def build_scene(context, for_render):
+    """(core.Scene, objects, problems): every shown analytic object that can be built.
+
+    Objects whose surface cannot be built are left out and described in ``problems``.
+    """
+    depsgraph = context.evaluated_depsgraph_get()
+    instances, objects, problems = [], [], []
+    for obj in analytic_objects(context, for_render):
+        try:
+            instances.append(instance_of(obj, depsgraph))
+            objects.append(obj)
+        except ValueError as error:
+            problems.append(str(error))
+    return core.Scene(instances), objects, problems
+
+
+def camera_model(scene, camera_object, depsgraph):
+    """``core.render.Camera`` of a camera object and the scene's render size."""
+    data = camera_object.data
+    if data.type not in core_render.camera.CAMERA_TYPES:
+        raise ValueError(f"camera '{camera_object.name}' is {data.type}: only perspective and "
+                         f"orthographic cameras are supported")
+    settings = scene.render
+    return core_render.Camera(
+        kind=data.type, lens=data.lens, sensor_width=data.sensor_width,
+        sensor_height=data.sensor_height, sensor_fit=data.sensor_fit,
+        ortho_scale=data.ortho_scale, shift_x=data.shift_x, shift_y=data.shift_y,
+        clip_start=data.clip_start, clip_end=data.clip_end,
+        resolution_x=settings.resolution_x, resolution_y=settings.resolution_y,
+        resolution_percentage=settings.resolution_percentage,
+        pixel_aspect_x=settings.pixel_aspect_x, pixel_aspect_y=settings.pixel_aspect_y,
+        matrix_world=tuple(map(tuple, _matrix(camera_object.evaluated_get(depsgraph).matrix_world))))
+
+
+def scene_lights(context, depsgraph):
+    """Every light object of the view layer as a ``core.render.Light`` (hidden ones marked)."""
+    lights = []
+    for obj in context.view_layer.objects:
+        if obj.type != "LIGHT":
+            continue
+        data = obj.data
+        matrix = _matrix(obj.evaluated_get(depsgraph).matrix_world)
+        axis = -matrix[:3, 2]
+        lights.append(core_render.Light(
+            kind=data.type, energy=float(data.energy), color=tuple(data.color),
+            location=tuple(matrix[:3, 3]),
+            direction=tuple(axis / np.linalg.norm(axis)) if np.any(axis) else (0.0, 0.0, -1.0),
+            spot_size=float(getattr(data, "spot_size", np.pi / 4)),
+            spot_blend=float(getattr(data, "spot_blend", 0.15)),
+            cast_shadow=bool(data.use_shadow), visible=not obj.hide_render, name=obj.name))
+    return lights
+
+
+def world_color(scene):
+    """Linear RGB of the world: its Background node's colour × strength, else ``World.color``."""
+    world = scene.world
+    if world is None:
+        return (0.0, 0.0, 0.0)
+    tree = world.node_tree if getattr(world, "use_nodes", True) else None
+    if tree is not None:
+        for node in tree.nodes:
+            if node.type == "BACKGROUND" and not node.inputs["Color"].is_linked:
+                strength = node.inputs["Strength"].default_value
+                return tuple(float(c) * strength for c in node.inputs["Color"].default_value[:3])
+    return tuple(float(c) for c in world.color)
+
+
+def albedo_of(obj):
+    """Diffuse colour: the active material's viewport colour, else :data:`DEFAULT_ALBEDO`."""
+    material = obj.active_material
+    return tuple(material.diffuse_color[:3]) if material is not None else DEFAULT_ALBEDO
+
+
+def plan_camera_render(context, passes, everything=False):
+    """Make the render plan of the scene camera for ``passes`` (lower-case core pass names).
+
+    Returns
+    -------
+    plan : core.render.RenderPlan
+    objects : list of bpy.types.Object, in instance order
+    problems : list of str (objects left out)
+
+    Raises
+    ------
+    ValueError
+        Without a scene camera, or for a panoramic one.
+    """
+    scene = context.scene
+    if scene.camera is None:
+        raise ValueError("the scene has no camera")
+    depsgraph = context.evaluated_depsgraph_get()
+    core_scene, objects, problems = build_scene(context, for_render=True)
+    plan = core_render.make_plan(
+        core_scene, camera_model(scene, scene.camera, depsgraph), passes,
+        scene_lights(context, depsgraph), world_color(scene),
+        albedo=[albedo_of(obj) for obj in objects] or None, everything=everything)
+    return plan, objects, problems
+
+
+def pass_pixels(name, image):
+    """Blender Image pixels (bottom row first, RGBA float, flat) of a pass's raw values."""
+    height, width = image.shape[:2]
+    rgba = np.zeros((height, width, 4), dtype=np.float32)
+    rgba[..., 3] = 1.0
+    if name == "depth":
+        rgba[..., :3] = np.where(np.isfinite(image), image, DEPTH_BACKGROUND)[..., None]
+    elif name == "index":
+        rgba[..., :3] = image[..., None]
+    elif name in ("normal", "uv"):
+        channels = image.shape[2]
+        rgba[..., :channels] = np.nan_to_num(image, nan=0.0)
+    else:
+        rgba[..., :3] = image
+    return rgba[::-1].ravel()
+
+
+def report_dict(plan, result, objects, problems, files):
+    """JSON-friendly summary of a render: plan lines, ray counts, objects and files written."""
+    return {"plan": plan.describe(), "stats": result.stats, "size": list(plan.size),
+            "passes": list(plan.passes), "objects": [obj.name for obj in objects],
+            "problems": problems, "files": files}
+
+
+def store_report(window_manager, report):
+    window_manager[REPORT_KEY] = json.dumps(report)
+
+
+def last_report(window_manager):
+    """The last render's report (dict), or None."""
+    text = window_manager.get(REPORT_KEY)
+    return None if text is None else json.loads(text)

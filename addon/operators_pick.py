@@ -1,0 +1,230 @@
+"""Pick points on the exact analytic surfaces from the 3D viewport: ``view3d.analytic_pick``.
+
+A modal operator. The ray through the mouse is built by ``bpy_extras.view3d_utils``
+(``region_2d_to_origin_3d`` / ``region_2d_to_vector_3d``: perspective, orthographic and camera
+views) and intersected with the world-space surfaces of every visible analytic object (their
+definitions, not their preview meshes). Hovering shows the object, point, normal and distance of
+the hit and the gap to Blender's own ``Scene.ray_cast`` on the preview mesh in the header and the
+status bar; a left click places the 3D cursor at the exact hit (optionally aligned to the normal)
+or adds an Empty there; Esc or a right click cancels.
+
+The event handling lives in :class:`PickSession`, plain Python driven by the operator, so it can
+be exercised with stand-in event and region objects where Blender has no window (the headless
+module never calls ``modal``).
+"""
+
+from dataclasses import dataclass
+
+import bpy
+import numpy as np
+from bpy.props import BoolProperty, EnumProperty
+from bpy_extras import view3d_utils
+from mathutils import Vector
+
+from .. import core
+from . import analytic_scene
+
+#: Window-manager ID property with the last hit placed (a dict), read by tests.
+LAST_PICK_KEY = "analytic_surfaces_last_pick"
+
+
+@dataclass
+class PickHit:
+    """An exact hit under the mouse (world space)."""
+
+    name: str
+    point: np.ndarray
+    normal: np.ndarray
+    distance: float
+    error: float
+    blender_gap: object  # float, or a str saying what Blender's ray cast found instead
+
+
+def view_ray(region, rv3d, coord):
+    """World-space (origin, unit direction) of the view ray through region pixel ``coord``.
+
+    Exactly ``view3d_utils.region_2d_to_origin_3d`` and ``region_2d_to_vector_3d``, which read
+    only ``region.width/height`` and ``rv3d.view_matrix``, ``perspective_matrix``,
+    ``is_perspective`` (and ``view_perspective`` for the camera view).
+    """
+    origin = view3d_utils.region_2d_to_origin_3d(region, rv3d, coord)
+    direction = view3d_utils.region_2d_to_vector_3d(region, rv3d, coord)
+    return np.array(origin, dtype=np.float64), np.array(direction, dtype=np.float64)
+
+
+def pick(scene, origin, direction):
+    """The nearest exact hit of one ray on a ``core.Scene``: (instance index, Hits) or None."""
+    hits = scene.intersect(core.Rays(origin, direction))
+    if not hits.hit[0]:
+        return None
+    return int(hits.instance[0]), hits
+
+
+def format_hit(hit):
+    if hit is None:
+        return "Analytic pick: no analytic surface under the mouse (Esc/right click: cancel)"
+    p, n = hit.point, hit.normal
+    gap = (f"{hit.blender_gap:.3g}" if isinstance(hit.blender_gap, float) else hit.blender_gap)
+    return (f"Analytic pick: {hit.name}  point ({p[0]:.4f}, {p[1]:.4f}, {p[2]:.4f})  "
+            f"normal ({n[0]:.3f}, {n[1]:.3f}, {n[2]:.3f})  distance {hit.distance:.4f}  "
+            f"gap to mesh ray cast {gap}  (click: place, Esc: cancel)")
+
+
+class PickSession:
+    """State of one pick: the scene built once at the start, the last hit, the outcome.
+
+    Parameters
+    ----------
+    context : bpy.types.Context
+        For the scene, depsgraph and view layer (the objects are built once here).
+    action : ``'CURSOR'`` or ``'EMPTY'``
+    align_to_normal : bool
+    """
+
+    def __init__(self, context, action="CURSOR", align_to_normal=False):
+        self.scene, self.objects, self.problems = analytic_scene.build_scene(context,
+                                                                             for_render=False)
+        self.action = action
+        self.align_to_normal = align_to_normal
+        self.hit = None
+        self.text = format_hit(None)
+
+    def hover(self, context, region, rv3d, coord):
+        """Intersect the ray through ``coord``; update :attr:`hit` and :attr:`text`."""
+        origin, direction = view_ray(region, rv3d, coord)
+        found = pick(self.scene, origin, direction)
+        if found is None:
+            self.hit = None
+        else:
+            index, hits = found
+            name = self.scene.instances[index].name
+            point = hits.point[0]
+            self.hit = PickHit(name=name, point=point, normal=hits.normal[0],
+                               distance=float(hits.t[0] * np.linalg.norm(direction)),
+                               error=float(hits.error[0]),
+                               blender_gap=self._blender_gap(context, origin, direction, name,
+                                                             point))
+        self.text = format_hit(self.hit)
+        return self.hit
+
+    @staticmethod
+    def _blender_gap(context, origin, direction, name, point):
+        """Distance to ``Scene.ray_cast``'s hit on the preview mesh, or what it hit instead."""
+        depsgraph = context.evaluated_depsgraph_get()
+        found, location, _, _, obj, _ = context.scene.ray_cast(
+            depsgraph, Vector(origin), Vector(direction))
+        if not found:
+            return "(mesh: miss)"
+        if obj is None or obj.name != name:
+            return f"(mesh: hit {obj.name if obj else '?'})"
+        return float(np.linalg.norm(np.array(location) - point))
+
+    def modal(self, context, event, region, rv3d):
+        """Handle one event; returns the operator's result set."""
+        if event.type in {"ESC", "RIGHTMOUSE"} and event.value == "PRESS":
+            return {"CANCELLED"}
+        coord = (event.mouse_region_x, event.mouse_region_y)
+        if event.type == "MOUSEMOVE":
+            self.hover(context, region, rv3d, coord)
+            return {"RUNNING_MODAL"}
+        if event.type == "LEFTMOUSE" and event.value == "PRESS":
+            if self.hover(context, region, rv3d, coord) is None:
+                return {"RUNNING_MODAL"}
+            self.place(context)
+            return {"FINISHED"}
+        return {"PASS_THROUGH"}  # navigation keeps working
+
+    def place(self, context):
+        """Put the 3D cursor (or a new Empty) at the exact hit, optionally Z along the normal."""
+        hit = self.hit
+        rotation = Vector(hit.normal).to_track_quat("Z", "Y").to_euler() if self.align_to_normal \
+            else None
+        if self.action == "EMPTY":
+            empty = bpy.data.objects.new(f"Hit {hit.name}", None)
+            context.collection.objects.link(empty)
+            empty.location = Vector(hit.point)
+            if rotation is not None:
+                empty.rotation_euler = rotation
+            target = empty.name
+        else:
+            cursor = context.scene.cursor
+            cursor.location = Vector(hit.point)
+            if rotation is not None:
+                cursor.rotation_mode = "XYZ"
+                cursor.rotation_euler = rotation
+            target = "3D cursor"
+        context.window_manager[LAST_PICK_KEY] = {
+            "object": hit.name, "point": [float(x) for x in hit.point],
+            "normal": [float(x) for x in hit.normal], "distance": hit.distance,
+            "error": hit.error, "target": target,
+            "blender_gap": hit.blender_gap if isinstance(hit.blender_gap, float) else -1.0}
+
+
+def _status(context, text):
+    if context.area is not None:
+        context.area.header_text_set(text)
+    workspace = getattr(context, "workspace", None)
+    if workspace is not None and context.window is not None:
+        workspace.status_text_set(text)
+
+
+class VIEW3D_OT_analytic_pick(bpy.types.Operator):
+    """Pick a point on the exact analytic surfaces under the mouse; click to place the 3D cursor"""
+
+    bl_idname = "view3d.analytic_pick"
+    bl_label = "Pick on Analytic Surface"
+    bl_options = {"REGISTER", "UNDO"}
+
+    action: EnumProperty(
+        name="Action", items=(("CURSOR", "Place 3D Cursor", "Move the 3D cursor to the hit"),
+                              ("EMPTY", "Add Empty", "Add an Empty at the hit")),
+        default="CURSOR")
+    align_to_normal: BoolProperty(
+        name="Align to Normal", description="Point the cursor's (or Empty's) Z axis along the "
+        "surface normal", default=False)
+
+    _session = None
+
+    @classmethod
+    def poll(cls, context):
+        if context.area is None or context.area.type != "VIEW_3D":
+            cls.poll_message_set("Run it from a 3D Viewport")
+            return False
+        return True
+
+    def invoke(self, context, event):
+        if context.region is None or context.region_data is None:
+            self.report({"ERROR"}, "Analytic pick needs the 3D Viewport's main region")
+            return {"CANCELLED"}
+        self._session = PickSession(context, self.action, self.align_to_normal)
+        for problem in self._session.problems:
+            self.report({"WARNING"}, f"Left out: {problem}")
+        self._session.hover(context, context.region, context.region_data,
+                            (event.mouse_region_x, event.mouse_region_y))
+        _status(context, self._session.text)
+        context.window_manager.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        result = self._session.modal(context, event, context.region, context.region_data)
+        if result & {"FINISHED", "CANCELLED"}:
+            _status(context, None)
+            if "FINISHED" in result:
+                self.report({"INFO"}, self._session.text.replace(
+                    "  (click: place, Esc: cancel)", ""))
+        else:
+            _status(context, self._session.text)
+        return result
+
+
+classes = (VIEW3D_OT_analytic_pick,)
+
+
+def register():
+    for cls in classes:
+        bpy.utils.register_class(cls)
+
+
+def unregister():
+    for cls in reversed(classes):
+        bpy.utils.unregister_class(cls)

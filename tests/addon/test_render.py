@@ -1,0 +1,264 @@
+"""render.analytic_camera against Blender: camera rays vs view_frame, coverage vs Cycles, images."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+
+def _core_render(addon_module):
+    import importlib
+    return importlib.import_module(addon_module.__name__ + ".core.render")
+
+
+def _scene_module(addon_module):
+    import importlib
+    return importlib.import_module(addon_module.__name__ + ".addon.analytic_scene")
+
+
+def add_camera(bpy, location=(0.0, -7.0, 3.0), target=(0.0, 0.0, 0.0), **data):
+    from mathutils import Vector
+    cam_data = bpy.data.cameras.new("Camera")
+    for name, value in data.items():
+        setattr(cam_data, name, value)
+    camera = bpy.data.objects.new("Camera", cam_data)
+    bpy.context.scene.collection.objects.link(camera)
+    camera.location = location
+    camera.rotation_euler = (Vector(target) - Vector(location)).to_track_quat("-Z", "Y").to_euler()
+    bpy.context.scene.camera = camera
+    bpy.context.view_layer.update()
+    return camera
+
+
+def frame_rays(bpy, scene, camera):
+    """Blender's own pixel-centre rays: bilinear over view_frame corners, mapped by matrix_world."""
+    frame = np.array([tuple(corner) for corner in camera.data.view_frame(scene=scene)])
+    top_right, bottom_right, bottom_left, top_left = frame
+    render = scene.render
+    width = render.resolution_x * render.resolution_percentage // 100
+    height = render.resolution_y * render.resolution_percentage // 100
+    u = (np.arange(width) + 0.5) / width
+    v = (np.arange(height) + 0.5) / height
+    uu, vv = np.meshgrid(u, v)
+    top = top_left + (top_right - top_left) * uu[..., None]
+    bottom = bottom_left + (bottom_right - bottom_left) * uu[..., None]
+    local = top + (bottom - top) * vv[..., None]
+    matrix = np.array(camera.matrix_world)
+    world = local.reshape(-1, 3) @ matrix[:3, :3].T + matrix[:3, 3]
+    return world, matrix[:3, 3]
+
+
+@pytest.mark.parametrize("settings", [
+    dict(resolution_x=64, resolution_y=36),
+    dict(resolution_x=36, resolution_y=64, shift_x=0.2, shift_y=-0.1),
+    dict(resolution_x=50, resolution_y=40, sensor_fit="VERTICAL", lens=35.0),
+    dict(resolution_x=50, resolution_y=40, sensor_fit="HORIZONTAL", resolution_percentage=50),
+    dict(resolution_x=40, resolution_y=40, pixel_aspect_x=1.0, pixel_aspect_y=2.0),
+    dict(resolution_x=48, resolution_y=30, type="ORTHO", ortho_scale=5.0, shift_x=0.1),
+    dict(resolution_x=30, resolution_y=48, type="ORTHO", ortho_scale=3.0, pixel_aspect_x=2.0),
+])
+def test_camera_rays_match_view_frame(clean_scene, addon_module, settings):
+    bpy = clean_scene
+    scene = bpy.context.scene
+    camera_keys = {"shift_x", "shift_y", "sensor_fit", "lens", "type", "ortho_scale"}
+    camera = add_camera(bpy, **{k: v for k, v in settings.items() if k in camera_keys})
+    for key, value in settings.items():
+        if key not in camera_keys:
+            setattr(scene.render, key, value)
+    model = _scene_module(addon_module).camera_model(scene, camera,
+                                                     bpy.context.evaluated_depsgraph_get())
+    rays = model.rays()
+    points, position = frame_rays(bpy, scene, camera)
+    if camera.data.type == "PERSP":
+        assert np.allclose(rays.origins, position)
+        expected = (points - position) / np.linalg.norm(points - position, axis=1)[:, None]
+        got = rays.directions / np.linalg.norm(rays.directions, axis=1)[:, None]
+        assert np.abs(got - expected).max() < 1e-6
+    else:
+        axis = -np.array(camera.matrix_world)[:3, 2]
+        offset = points - rays.origins
+        off_axis = offset - (offset @ axis)[:, None] * axis
+        assert np.abs(off_axis).max() < 1e-5
+        assert np.allclose(rays.directions, axis, atol=1e-6)
+
+
+def _analytic_scene(bpy, segments_scale=1.0):
+    bpy.ops.mesh.analytic_torus_add(major_radius=1.0, minor_radius=0.35, location=(-0.6, 0, 0),
+                                    rotation=(0.5, 0.0, 0.0))
+    bpy.ops.mesh.analytic_sphere_add(radius=0.7, location=(1.4, 0.6, 0.2))
+    bpy.ops.mesh.analytic_cylinder_add(radius=0.4, depth=1.2, location=(0.4, -1.2, -0.3),
+                                       rotation=(0.0, 1.2, 0.3))
+    return [obj for obj in bpy.context.scene.objects if obj.type == "MESH"]
+
+
+def _set_tolerance(objects, tolerance):
+    for obj in objects:
+        obj.analytic_surface.tolerance = tolerance  # regenerates the preview mesh
+
+
+def _emission_material(bpy, name, mode, color=(1.0, 1.0, 1.0)):
+    """A material emitting, unlit: a flat colour, the shading normal (n/2 + 1/2) or the depth."""
+    material = bpy.data.materials.new(name)
+    if bpy.app.version < (5, 0, 0):  # always on (and deprecated) since 5.0
+        material.use_nodes = True
+    tree = material.node_tree
+    tree.nodes.clear()
+    output = tree.nodes.new("ShaderNodeOutputMaterial")
+    emission = tree.nodes.new("ShaderNodeEmission")
+    tree.links.new(emission.outputs["Emission"], output.inputs["Surface"])
+    emission.inputs["Strength"].default_value = 1.0
+    if mode == "color":
+        emission.inputs["Color"].default_value = (*color, 1.0)
+    elif mode == "normal":
+        geometry = tree.nodes.new("ShaderNodeNewGeometry")
+        half = tree.nodes.new("ShaderNodeVectorMath")
+        half.operation = "MULTIPLY_ADD"
+        half.inputs[1].default_value = (0.5, 0.5, 0.5)
+        half.inputs[2].default_value = (0.5, 0.5, 0.5)
+        tree.links.new(geometry.outputs["True Normal"], half.inputs[0])
+        tree.links.new(half.outputs["Vector"], emission.inputs["Color"])
+    else:
+        camera = tree.nodes.new("ShaderNodeCameraData")
+        tree.links.new(camera.outputs["View Z Depth"], emission.inputs["Color"])
+    return material
+
+
+def cycles_image(bpy, scene, objects, mode, path):
+    """One-sample CPU Cycles render through pixel centres of emission-only materials.
+
+    Returns (H, W, 4) float, rows top-first: RGB is the emitted value, alpha the coverage.
+    """
+    scene.render.engine = "CYCLES"
+    scene.cycles.device = "CPU"
+    scene.cycles.samples = 1
+    scene.cycles.use_denoising = False
+    scene.cycles.pixel_filter_type = "BOX"
+    scene.cycles.filter_width = 0.01  # every pixel's one ray goes through its centre
+    scene.cycles.max_bounces = 0
+    scene.render.film_transparent = True
+    scene.view_settings.view_transform = "Raw" if "Raw" in [
+        item.identifier for item in scene.view_settings.bl_rna.properties["view_transform"]
+        .enum_items] else "Standard"
+    scene.view_settings.look = "None"
+    for index, obj in enumerate(objects):
+        color = ((index + 1) / 8.0, 0.5, 0.25)
+        obj.data.materials.clear()
+        obj.data.materials.append(_emission_material(bpy, f"{mode}{index}", mode, color))
+    scene.render.image_settings.file_format = "OPEN_EXR"
+    scene.render.image_settings.color_depth = "32"
+    scene.render.filepath = path
+    bpy.ops.render.render(write_still=True)
+    image = bpy.data.images.load(path)
+    image.colorspace_settings.name = "Non-Color"
+    width, height = image.size
+    pixels = np.empty(width * height * 4, dtype=np.float32)
+    image.pixels.foreach_get(pixels)
+    bpy.data.images.remove(image)
+    return pixels.reshape(height, width, 4)[::-1].astype(np.float64)
+
+
+def silhouette_mask(index):
+    """Pixels whose 4-neighbourhood holds another object (or the background)."""
+    padded = np.pad(index, 1, mode="edge")
+    edge = np.zeros(index.shape, bool)
+    for dy, dx in ((0, 1), (2, 1), (1, 0), (1, 2)):
+        edge |= padded[dy:dy + index.shape[0], dx:dx + index.shape[1]] != index
+    return edge
+
+
+def test_coverage_depth_and_normals_converge_to_cycles(clean_scene, addon_module, tmp_path):
+    bpy = clean_scene
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = 96, 72
+    objects = _analytic_scene(bpy)
+    add_camera(bpy)
+    plan, built, _ = _scene_module(addon_module).plan_camera_render(
+        bpy.context, ["index", "depth", "normal"])
+    analytic = _core_render(addon_module).render(plan).passes
+    order = [built.index(obj) for obj in objects]
+    rows = []
+    for tolerance in (3e-2, 3e-3, 3e-4):
+        _set_tolerance(objects, tolerance)
+        bpy.context.view_layer.update()
+        colour = cycles_image(bpy, scene, objects, "color", str(tmp_path / f"c{tolerance}.exr"))
+        covered = colour[..., 3] > 0.5
+        cycles_index = np.where(covered, np.rint(colour[..., 0] * 8.0).astype(int) - 1, -1)
+        cycles_index = np.where(cycles_index >= 0, np.take(order, np.clip(cycles_index, 0, 2)), -1)
+        mismatch = cycles_index != analytic["index"]
+        edges = silhouette_mask(analytic["index"])
+        depth = cycles_image(bpy, scene, objects, "depth", str(tmp_path / f"d{tolerance}.exr"))
+        normal = cycles_image(bpy, scene, objects, "normal", str(tmp_path / f"n{tolerance}.exr"))
+        same = ~mismatch & (analytic["index"] >= 0) & ~edges
+        depth_error = np.abs(depth[..., 0] - analytic["depth"])[same]
+        cycles_normal = normal[..., :3] * 2.0 - 1.0
+        cycles_normal /= np.linalg.norm(cycles_normal, axis=-1, keepdims=True)
+        # Cycles' true normal faces the camera; compare up to sign (two-sided shading).
+        cosine = np.abs(np.einsum("ijk,ijk->ij", cycles_normal, analytic["normal"]))[same]
+        angle = np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0)))
+        rows.append(dict(tolerance=tolerance, mismatches=int(mismatch.sum()),
+                         off_silhouette=int((mismatch & ~edges).sum()),
+                         depth_max=float(depth_error.max()), normal_mean=float(angle.mean())))
+    print(json.dumps(rows, indent=1))
+    assert all(row["off_silhouette"] == 0 for row in rows), rows
+    assert rows[-1]["mismatches"] <= rows[0]["mismatches"]
+    assert rows[-1]["mismatches"] <= 0.01 * analytic["index"].size
+    assert rows[-1]["depth_max"] < rows[0]["depth_max"] and rows[-1]["depth_max"] < 2e-3
+    assert rows[-1]["normal_mean"] < rows[0]["normal_mean"] and rows[-1]["normal_mean"] < 1.0
+
+
+def test_render_operator_writes_images_pngs_and_a_report(clean_scene, addon_module, tmp_path):
+    bpy = clean_scene
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = 40, 30
+    _analytic_scene(bpy)
+    add_camera(bpy)
+    light = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", "SUN"))
+    scene.collection.objects.link(light)
+    hidden = bpy.data.objects.new("Hidden", bpy.data.lights.new("Hidden", "POINT"))
+    scene.collection.objects.link(hidden)
+    hidden.hide_render = True
+    result = bpy.ops.render.analytic_camera(passes={"DEPTH", "NORMAL", "INDEX", "UV", "SHADED"},
+                                            output_dir=str(tmp_path))
+    assert result == {"FINISHED"}
+    report = _scene_module(addon_module).last_report(bpy.context.window_manager)
+    assert report["size"] == [40, 30] and len(report["objects"]) == 3
+    assert any("Hidden skipped: hidden from the render" in line for line in report["plan"])
+    assert report["stats"]["camera_rays"] == 1200
+    for name in ("depth", "normal", "index", "uv", "shaded"):
+        assert os.path.isfile(tmp_path / f"analytic_{name}.png")
+        image = bpy.data.images[f"Analytic {dict(depth='Depth', normal='Normal', index='Object Index', uv='UV', shaded='Shaded')[name]}"]
+        assert tuple(image.size) == (40, 30)
+    pixels = np.empty(40 * 30 * 4, np.float32)
+    bpy.data.images["Analytic Object Index"].pixels.foreach_get(pixels)
+    assert set(np.unique(pixels.reshape(-1, 4)[:, 0])) <= {-1.0, 0.0, 1.0, 2.0}
+
+
+def test_render_without_camera_is_refused(clean_scene, addon_module):
+    bpy = clean_scene
+    assert not bpy.ops.render.analytic_camera.poll()
+
+
+def test_depth_only_plan_skips_geometry_and_lights(clean_scene, addon_module):
+    bpy = clean_scene
+    bpy.context.scene.render.resolution_x, bpy.context.scene.render.resolution_y = 20, 20
+    _analytic_scene(bpy)
+    add_camera(bpy)
+    sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", "SUN"))
+    bpy.context.scene.collection.objects.link(sun)
+    assert bpy.ops.render.analytic_camera(passes={"DEPTH"}) == {"FINISHED"}
+    stats = _scene_module(addon_module).last_report(bpy.context.window_manager)["stats"]
+    assert stats["geometry_evaluations"] == 0 and stats["shadow_rays"] == 0
+
+
+def test_cancelled_render_writes_nothing(clean_scene, addon_module, tmp_path):
+    bpy = clean_scene
+    bpy.context.scene.render.resolution_x, bpy.context.scene.render.resolution_y = 20, 200
+    _analytic_scene(bpy)
+    add_camera(bpy)
+    operators = __import__(addon_module.__name__ + ".addon.operators_render",
+                           fromlist=["render_camera"])
+    with pytest.raises(_core_render(addon_module).RenderCancelled):
+        operators.render_camera(bpy.context, ["depth"], str(tmp_path),
+                                progress=lambda fraction: fraction < 0.5)
+    assert os.listdir(tmp_path) == [] and "Analytic Depth" not in bpy.data.images
