@@ -15,10 +15,10 @@ operators_pick / operators_render  pick on the exact surfaces, camera render (an
 at exit if a class or menu entry outlives the add-on).
 """
 
-from . import menu, operators_add, operators_pick, operators_render, panel, properties
+from . import menu, operators_add, operators_pick, operators_render, operators_normal_check, panel, properties
 
 #: Modules in registration order; unregistered in reverse.
-_modules = (properties, operators_add, operators_pick, operators_render, panel, menu)
+_modules = (properties, operators_add, operators_pick, operators_render, operators_normal_check, panel, menu)
 
 
 def register():

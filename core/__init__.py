@@ -5,6 +5,7 @@ scripts import it as the top-level package ``core`` with the repository root on 
 """
 
 from .affine import Affine
+from .deformed import DeformedSurface, SimpleDeform
 from .implicit import QUADRIC_KINDS, Cone, Cylinder, ImplicitSurface, Plane, Quadric, Sphere, Torus
 from .parametric import (BezierPatch, BezierPatches, KleinBottle, Mobius, NewtonStats,
                          ParametricCone, ParametricCylinder, ParametricSphere, ParametricSurface,
@@ -17,4 +18,5 @@ __all__ = ["Rays", "Hits", "Affine", "Scene", "Instance", "offset_origins", "Imp
            "Cylinder", "Cone", "Torus", "Quadric", "QUADRIC_KINDS",
            "ParametricSurface", "ParametricSphere",
            "ParametricTorus", "ParametricCylinder", "ParametricCone", "Revolution", "BezierPatch",
-           "BezierPatches", "Mobius", "KleinBottle", "NewtonStats"]
+           "BezierPatches", "Mobius", "KleinBottle", "NewtonStats",
+           "DeformedSurface", "SimpleDeform"]

@@ -104,8 +104,9 @@ class ImplicitSurface:
 
         1. rounding of p = o + t·d itself: γ₃·(|o| + |t|·|d|) per coordinate;
         2. the root's own error, to first order along the ray: the exact hit lies where F = 0,
-           |F(p)| + (its rounding) away in value, i.e. (|F| + γ·scale) / |∇F · d̂| away in
-           distance, times ``ERROR_SAFETY`` for the neglected second-order term.
+           |F(p)| + (its rounding) + |∇F|·(term 1) away in value at the exact ray point, i.e.
+           (|F| + γ·scale + |∇F|·rounding) / |∇F · d̂| away in distance, times
+           ``ERROR_SAFETY`` for the neglected second-order term.
 
         Near a grazing contact ∇F · d̂ → 0 and the root is genuinely ill-conditioned, so the
         estimate grows; it is capped by the size of the surface's bounds (the exact hit lies in
@@ -115,7 +116,12 @@ class ImplicitSurface:
         rounding = gamma(POINT_ROUNDINGS) * (np.abs(origins).sum(axis=1)
                                             + np.abs(t_hit) * np.abs(directions).sum(axis=1))
         value, scale, grad = self._part_residual(points, part)
-        value_error = np.abs(value) + gamma(VALUE_ROUNDINGS) * scale
+        # F at the exact ray point o + t·d, not at its rounded image p: they differ by at most
+        # |∇F|·rounding, which matters for grazing rays, where a tiny residual still means a
+        # long way along the ray (found by the stability suite: a 1e-3 sphere grazed at 1e-12
+        # reported 3.5e-12 for a true error of 5.5e-12).
+        value_error = (np.abs(value) + gamma(VALUE_ROUNDINGS) * scale
+                       + _norm(grad) * rounding)
         slope = np.abs(np.einsum("ij,ij->i", grad, directions)) / speed
         with np.errstate(divide="ignore", invalid="ignore"):
             along_ray = ERROR_SAFETY * value_error / slope

@@ -1,0 +1,258 @@
+"""Compare an analytic object's exact world normals with what Blender reports.
+
+For sample points on the surface as the user sees it (definition, Simple Deform stack, evaluated
+``matrix_world``; see :mod:`.world_surface`), the exact world normal J⁻ᵀ·n is compared with
+
+1. ``mesh``: Blender's corner normals of the evaluated (depsgraph) mesh, taken to world space by
+   the inverse transpose of ``matrix_world``;
+2. ``ray_cast``: the normal ``Scene.ray_cast`` returns for a ray aimed at the sample point along
+   the exact normal (Blender 4.2 maps it by the plain matrix: wrong under non-uniform scale);
+3. ``naive``: the local normal mapped like a vector, J·n — the error the inverse transpose
+   avoids; shown for reference, never flagged.
+
+Sample points: random points inside random preview faces, each projected exactly onto the
+analytic surface by a short local ray along the interpolated preview normal.
+
+Expected error: per sample, the angle between the exact normal and the normal of the facet
+involved (the sample's own face for ``mesh``, the face hit for ``ray_cast``), computed here from
+the evaluated world positions; a method is *flagged* when any sample exceeds its expected error
+plus ``ANGLE_FLOOR_DEGREES`` (float32 storage and int16 custom normals). The report shows the
+largest expected error beside each method's mean and largest angle.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import core
+from . import world_surface
+
+#: Added to the expected tessellation error before flagging: float32 positions and Blender
+#: 4.2's int16 custom normals (about 0.02°) stay below it.
+ANGLE_FLOOR_DEGREES = 0.05
+
+#: Sample projection: the local ray through a face's interior point starts this fraction of the
+#: surface's size off the preview and runs twice as far (the preview is within its tolerance
+#: of the surface, 1e-3 of the size by default). Ray casts start RAY_OFFSET of the (world-scaled) size off the
+#: exact point.
+SAMPLE_OFFSET = 0.05
+RAY_OFFSET = 1e-2
+
+#: Default number of sample points per object.
+DEFAULT_SAMPLES = 200
+
+#: Methods in report order; the last is informational.
+METHODS = ("mesh", "ray_cast", "naive")
+FLAGGED_METHODS = ("mesh", "ray_cast")
+
+
+@dataclass
+class MethodResult:
+    """Angles (degrees) between one method's normals and the exact ones."""
+
+    count: int
+    mean: float
+    max: float
+    flagged: bool
+
+
+@dataclass
+class ObjectResult:
+    name: str
+    expected: float = float("nan")
+    methods: dict = field(default_factory=dict)
+    error: str = ""
+
+    @property
+    def flagged(self):
+        return bool(self.error) or any(r.flagged for r in self.methods.values())
+
+    def lines(self):
+        if self.error:
+            return [f"{self.name}: not checked: {self.error}"]
+        out = [f"{self.name}: expected tessellation error {self.expected:.3f}°"]
+        for method in METHODS:
+            r = self.methods.get(method)
+            if r is None:
+                continue
+            if r.count == 0:
+                out.append(f"  {method:8s} no samples")
+                continue
+            verdict = ("FLAGGED" if r.flagged else "ok") if method in FLAGGED_METHODS else "reference"
+            out.append(f"  {method:8s} mean {r.mean:8.3f}°  max {r.max:8.3f}°  ({r.count} samples)"
+                       f"  {verdict}")
+        return out
+
+
+def _angles(a, b):
+    a = a / np.linalg.norm(a, axis=1, keepdims=True)
+    b = b / np.linalg.norm(b, axis=1, keepdims=True)
+    cross = np.linalg.norm(np.cross(a, b), axis=1)
+    return np.degrees(np.arctan2(cross, np.einsum("ij,ij->i", a, b)))
+
+
+def _array(collection, attribute, width, dtype):
+    flat = np.empty(len(collection) * width, dtype=dtype)
+    collection.foreach_get(attribute, flat)
+    return flat.reshape(-1, width) if width > 1 else flat
+
+
+def _maps(surface):
+    """(points, normals, naive) maps local → world for an Instance or a DeformedSurface."""
+    if isinstance(surface, core.Instance):
+        affine = surface.world_from_local
+        return (affine.apply_points, lambda p, n: affine.apply_normals(n),
+                lambda p, n: affine.apply_vectors(n))
+    return (surface.apply, surface.map_normals,
+            lambda p, n: np.einsum("nij,nj->ni", surface.jacobian(p), n))
+
+
+def _face_normals(positions, corner_vert, loop_start, loop_total, faces):
+    """Newell normals (unnormalised) of the given faces from (V, 3) positions, (F, 3)."""
+    normals = np.zeros((faces.size, 3))
+    for total in np.unique(loop_total[faces]):
+        rows = np.flatnonzero(loop_total[faces] == total)
+        corners = loop_start[faces[rows]][:, None] + np.arange(total)[None, :]
+        p = positions[corner_vert[corners]]
+        q = np.roll(p, -1, axis=1)
+        normals[rows] = np.stack([((p[..., 1] - q[..., 1]) * (p[..., 2] + q[..., 2])).sum(1),
+                                  ((p[..., 2] - q[..., 2]) * (p[..., 0] + q[..., 0])).sum(1),
+                                  ((p[..., 0] - q[..., 0]) * (p[..., 1] + q[..., 1])).sum(1)], 1)
+    return normals
+
+
+def _triangle_error(positions, corner_vert, loop_start, loop_total, faces, exact):
+    """Largest angle to ``exact`` of the triangles (i, i+1, i+2) of each face, (F,) degrees.
+
+    Blender ray casts triangles, so a non-planar quad answers with one of its two triangle
+    splits' normals, not the face normal; these triangles cover both splits.
+    """
+    worst = np.zeros(faces.size)
+    for total in np.unique(loop_total[faces]):
+        rows = np.flatnonzero(loop_total[faces] == total)
+        corners = loop_start[faces[rows]][:, None] + np.arange(total)[None, :]
+        p = positions[corner_vert[corners]]
+        a, b, c = p, np.roll(p, -1, axis=1), np.roll(p, -2, axis=1)
+        normals = np.cross(b - a, c - b)
+        for i in range(total):
+            worst[rows] = np.maximum(worst[rows], _angles(normals[:, i], exact[rows]))
+    return worst
+
+
+def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
+    """Check one analytic object; never changes anything in Blender.
+
+    Samples are points inside random faces of the preview (barycentric weights of the face's
+    first, middle and last corner), projected exactly onto the analytic surface by a short
+    local ray along the interpolated preview normal.
+
+    Returns
+    -------
+    ObjectResult
+        With ``error`` set (and nothing compared) when the surface cannot be built.
+    """
+    result = ObjectResult(obj.name)
+    try:
+        surface = world_surface.world_surface(obj, depsgraph)
+    except ValueError as error:
+        result.error = str(error)
+        return result
+    local_surface = surface.surface
+    to_world, normals_to_world, naive_to_world = _maps(surface)
+    evaluated = obj.evaluated_get(depsgraph)
+    mesh = evaluated.to_mesh()
+    try:
+        world = np.array([list(row) for row in evaluated.matrix_world], dtype=np.float64)
+        positions = _array(mesh.vertices, "co", 3, np.float32).astype(np.float64)
+        corner_vert = _array(mesh.loops, "vertex_index", 1, np.int32)
+        corner_normals = _array(mesh.corner_normals, "vector", 3, np.float32).astype(np.float64)
+        loop_start = _array(mesh.polygons, "loop_start", 1, np.int32)
+        loop_total = _array(mesh.polygons, "loop_total", 1, np.int32)
+    finally:
+        evaluated.to_mesh_clear()
+    normal_matrix = np.linalg.inv(world[:3, :3]).T
+    preview = world_surface.mesh_vertices(obj.data)
+    preview_normals = _array(obj.data.corner_normals, "vector", 3, np.float32).astype(np.float64)
+    lo, hi = (np.asarray(v) for v in local_surface.bounds())
+    size = 0.5 * float(np.max(hi - lo))
+
+    rng = np.random.default_rng(seed)
+    faces = rng.choice(len(loop_start), size=min(samples, len(loop_start)), replace=False)
+    # Three corners per face (first, middle, last) and random interior barycentric weights.
+    corners = np.stack([loop_start[faces], loop_start[faces] + loop_total[faces] // 2,
+                        loop_start[faces] + loop_total[faces] - 1], axis=1)
+    weights = rng.dirichlet(np.full(3, 4.0), size=faces.size)
+    guess_p = np.einsum("fk,fki->fi", weights, preview[corner_vert[corners]])
+    guess_n = np.einsum("fk,fki->fi", weights, preview_normals[corners])
+    guess_n /= np.linalg.norm(guess_n, axis=1, keepdims=True)
+    offset_local = SAMPLE_OFFSET * size
+    hits = local_surface.intersect(core.Rays(guess_p + offset_local * guess_n, -guess_n,
+                                             t_max=2.0 * offset_local))
+    keep = hits.hit
+    faces, corners, weights = faces[keep], corners[keep], weights[keep]
+    local_p, local_n = hits.point[keep], hits.normal[keep]
+    exact_points = to_world(local_p)
+    exact = normals_to_world(local_p, local_n)
+
+    # Expected error per sample: the angle of its own facet (world normal computed here from
+    # the evaluated positions) to the exact normal.
+    world_positions = positions @ world[:3, :3].T + world[:3, 3]
+    facet = _face_normals(world_positions, corner_vert, loop_start, loop_total, faces)
+    expected = _angles(facet, exact)
+    result.expected = float(expected.max()) if expected.size else float("nan")
+
+    # 1. Blender's evaluated corner normals interpolated in the face, to world by M⁻ᵀ.
+    mesh_normals = np.einsum("fk,fki->fi", weights, corner_normals[corners]) @ normal_matrix.T
+    angles = _angles(mesh_normals, exact)
+    result.methods["mesh"] = _verdict(angles, expected)
+
+    # 2. Scene.ray_cast aimed at the exact points along the exact normal; its expected error is
+    # that of the facet it hit.
+    offset = RAY_OFFSET * size * float(np.linalg.norm(world[:3, :3], 2))
+    got, want, hit_faces = [], [], []
+    for point, normal in zip(exact_points, exact):
+        found, _location, hit_normal, index, hit_object, _m = scene.ray_cast(
+            depsgraph, tuple(point + offset * normal), tuple(-normal))
+        if found and hit_object is not None and hit_object.name == obj.name:
+            got.append(hit_normal)
+            want.append(normal)
+            hit_faces.append(index)
+    if got:
+        got, want = np.array(got, dtype=np.float64), np.array(want)
+        hit_facet = _face_normals(world_positions, corner_vert, loop_start, loop_total,
+                                  np.array(hit_faces))
+        hit_faces = np.array(hit_faces)
+        facet_error = np.maximum(_angles(hit_facet, want),
+                                 _triangle_error(world_positions, corner_vert, loop_start,
+                                                 loop_total, hit_faces, want))
+        result.methods["ray_cast"] = _verdict(_angles(got, want), facet_error)
+    else:
+        result.methods["ray_cast"] = _verdict(np.array([]), np.array([]))
+
+    # 3. The naive map J·n (reference).
+    naive = _angles(naive_to_world(local_p, local_n), exact)
+    result.methods["naive"] = _verdict(naive, expected, flag=False)
+    return result
+
+
+def _verdict(angles, expected, flag=True):
+    """Mean/max of the angles; flagged where one exceeds its own expected error + the floor."""
+    if angles.size == 0:
+        return MethodResult(0, float("nan"), float("nan"), False)
+    beyond = angles > np.maximum(expected, 0.0) + ANGLE_FLOOR_DEGREES
+    return MethodResult(int(angles.size), float(angles.mean()), float(angles.max()),
+                        bool(flag and beyond.any()))
+
+
+def check_objects(objects, depsgraph, scene, samples=DEFAULT_SAMPLES):
+    """Check several objects; returns the list of :class:`ObjectResult`."""
+    return [check_object(obj, depsgraph, scene, samples) for obj in objects]
+
+
+def analytic_objects(context, selected_only=True):
+    """Selected analytic objects, or all analytic objects of the scene when none is selected."""
+    pool = context.selected_objects if selected_only else []
+    chosen = [obj for obj in pool if obj.analytic_surface.is_analytic]
+    if not chosen:
+        chosen = [obj for obj in context.scene.objects if obj.analytic_surface.is_analytic]
+    return chosen

@@ -1,0 +1,318 @@
+"""Blender's Simple Deform modifier (Twist, Bend, Taper, Stretch) as an analytic map D(p).
+
+The formulas follow Blender's MOD_simpledeform.cc (read, not copied), so that D applied to the
+undeformed preview mesh's vertices gives Blender's evaluated vertices to float32 precision:
+
+1. Points are taken into the *deform frame*: the origin object's local frame when an origin is
+   set (q = origin⁻¹ · object · p), else the object's local frame.
+2. Lock axes (Twist, Taper, Stretch only; never the deform axis) clamp the coordinate to 0 and
+   keep the clamped amount ``dcut``, which is added back after the deformation.
+3. The limit axis (the deform axis; for Bend the axis the angle runs along: Z for deform axis X
+   and Y, X for Z) is clamped to [L0, L1] = lower + (upper − lower)·limits, with lower/upper
+   the extent of the *input mesh's vertices* along it; the clamped amount is ``dcut`` again.
+   The factor (angle or factor) is divided by max(FLT_EPSILON, L1 − L0).
+4. Twist/Taper/Stretch work in a cyclic relabelling (x', y', z') with z' the deform axis:
+   Twist rotates (x', y') by θ = k·z'; Taper scales them by 1 + k·z'; Stretch by
+   k·z'² − k + 1 and z' by 1 + k. Bend rotates the (a, r) plane (a the limit axis, r the
+   remaining one) about the centre (a, r) = (0, 1/k) by θ = k·a; beyond the limits it continues
+   along the tangent.
+
+``preimages`` inverts D in closed form: Twist/Taper/Stretch have one preimage (where the 2×2
+cross-section map and the stretch slope are regular); Bend has several candidates (both tails,
+and the bent part at each angle θ + nπ within the limits), each exact where valid, NaN elsewhere.
+D is not injective where a bend's tails overlap or its angle exceeds 2π, or where taper/stretch
+scale the cross-section through zero; there the candidates list every preimage.
+"""
+
+import numpy as np
+
+from ..affine import Affine
+from ..tolerances import BLENDER_BEND_EPS, BLENDER_FLT_EPSILON, DEFORM_SINGULAR
+
+MODES = ("TWIST", "BEND", "TAPER", "STRETCH")
+AXES = ("X", "Y", "Z")
+
+#: Bend's (a, r, w) axis indices per deform axis: a carries the angle (and the limits), r is
+#: bent around the centre, w (the deform axis) is unchanged.
+_BEND_AXES = {0: (2, 1, 0), 1: (2, 0, 1), 2: (0, 1, 2)}
+
+
+def _cyclic(axis):
+    """(x', y', z') indices of the relabelling with z' the deform axis."""
+    return ((axis + 1) % 3, (axis + 2) % 3, axis)
+
+
+class SimpleDeform:
+    """One Simple Deform modifier, as a map of object-local points.
+
+    Parameters
+    ----------
+    mode : {'TWIST', 'BEND', 'TAPER', 'STRETCH'}
+    axis : {'X', 'Y', 'Z'}
+        Blender's ``deform_axis``.
+    factor : float
+        ``angle`` (radians) for Twist and Bend, ``factor`` for Taper and Stretch.
+    extent : (float, float)
+        (lower, upper): the extent of the modifier's input vertices along the limit axis in
+        the deform frame; see :meth:`extent_of`.
+    limits : (float, float)
+        Blender's ``limits``, fractions of the extent (lower is clamped to [0, 1] and to at most
+        upper, as Blender does).
+    lock : (bool, bool, bool)
+        ``lock_x``, ``lock_y``, ``lock_z`` (ignored for Bend and for the deform axis).
+    origin : (4, 4) float or Affine, optional
+        deform_frame_from_local, i.e. ``origin.matrix_world⁻¹ @ object.matrix_world``.
+
+    Raises
+    ------
+    ValueError
+        On an unknown mode or axis, non-finite numbers or an extent with lower > upper.
+    """
+
+    def __init__(self, mode, axis, factor, extent, limits=(0.0, 1.0), lock=(False, False, False),
+                 origin=None):
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+        if axis not in AXES:
+            raise ValueError(f"axis must be one of X, Y, Z, got {axis!r}")
+        self.mode, self.axis = mode, axis
+        self.factor = float(factor)
+        if not np.isfinite(self.factor):
+            raise ValueError(f"factor must be finite, got {factor!r}")
+        lower, upper = (float(value) for value in extent)
+        if not (np.isfinite(lower) and np.isfinite(upper)) or lower > upper:
+            raise ValueError(f"extent must be finite with lower <= upper, got {extent!r}")
+        limit_lo, limit_hi = (float(value) for value in limits)
+        if not (np.isfinite(limit_lo) and np.isfinite(limit_hi)):
+            raise ValueError(f"limits must be finite, got {limits!r}")
+        limit_lo = min(max(limit_lo, 0.0), 1.0)
+        limit_lo = min(limit_lo, limit_hi)
+        self.limits = (limit_lo, limit_hi)
+        self.extent = (lower, upper)
+        self.lock = tuple(bool(flag) for flag in lock)
+        if len(self.lock) != 3:
+            raise ValueError(f"lock must have 3 flags, got {lock!r}")
+        self.frame = (None if origin is None
+                      else origin if isinstance(origin, Affine) else Affine(origin))
+
+        axis_index = AXES.index(axis)
+        if mode == "BEND":
+            self._a, self._r, self._w = _BEND_AXES[axis_index]
+            self.limit_axis = self._a
+            self._locked = np.zeros(3, dtype=bool)
+        else:
+            self._perm = _cyclic(axis_index)
+            self.limit_axis = axis_index
+            locked = [self.lock[i] and i != axis_index for i in range(3)]
+            self._locked = np.array([locked[i] for i in self._perm])  # in (x', y', z') order
+        self.bounds_lo = lower + (upper - lower) * limit_lo
+        self.bounds_hi = lower + (upper - lower) * limit_hi
+        self.k = self.factor / max(BLENDER_FLT_EPSILON, self.bounds_hi - self.bounds_lo)
+        #: Blender leaves the mesh unchanged for a bend of (normalised) factor below BEND_EPS.
+        self.is_identity = mode == "BEND" and abs(self.k) < BLENDER_BEND_EPS
+
+    def __repr__(self):
+        return (f"SimpleDeform({self.mode!r}, {self.axis!r}, factor={self.factor!r}, "
+                f"extent={self.extent!r}, limits={self.limits!r}, lock={self.lock!r})")
+
+    # -- frames --------------------------------------------------------------------------------
+    @staticmethod
+    def extent_of(vertices, limit_axis, origin=None):
+        """(lower, upper) of input ``vertices`` (N, 3) along ``limit_axis`` in the deform frame."""
+        vertices = np.asarray(vertices, dtype=np.float64)
+        if origin is not None:
+            origin = origin if isinstance(origin, Affine) else Affine(origin)
+            vertices = origin.apply_points(vertices)
+        values = vertices[:, limit_axis]
+        return float(values.min()), float(values.max())
+
+    @staticmethod
+    def limit_axis_of(mode, axis):
+        """Index of the axis Blender measures the limits along."""
+        index = AXES.index(axis)
+        if mode == "BEND":
+            return _BEND_AXES[index][0]
+        return index
+
+    def _to_frame(self, points):
+        return points if self.frame is None else self.frame.apply_points(points)
+
+    def _from_frame(self, points):
+        return points if self.frame is None else self.frame.inverse().apply_points(points)
+
+    def _frame_linear(self):
+        return np.eye(3) if self.frame is None else self.frame.linear
+
+    # -- the map -------------------------------------------------------------------------------
+    def apply(self, points):
+        """D(p) for (N, 3) object-local points, shape (N, 3)."""
+        points = np.asarray(points, dtype=np.float64)
+        if self.is_identity:
+            return points.copy()
+        q = self._to_frame(points)
+        out = self._bend(q)[0] if self.mode == "BEND" else self._cyclic_map(q)[0]
+        return self._from_frame(out)
+
+    def jacobian(self, points):
+        """∂D/∂p at (N, 3) object-local points, shape (N, 3, 3) (one-sided at the limits)."""
+        points = np.asarray(points, dtype=np.float64)
+        if self.is_identity:
+            return np.broadcast_to(np.eye(3), (points.shape[0], 3, 3)).copy()
+        q = self._to_frame(points)
+        jac = self._bend(q)[1] if self.mode == "BEND" else self._cyclic_map(q)[1]
+        linear = self._frame_linear()
+        return np.linalg.inv(linear) @ jac @ linear
+
+    def preimages(self, points):
+        """Every p with D(p) = x for (N, 3) points x: (N, K, 3), NaN rows where a candidate fails."""
+        points = np.asarray(points, dtype=np.float64)
+        if self.is_identity:
+            return points[:, None, :].copy()
+        q = self._to_frame(points)
+        cands = self._bend_inverse(q) if self.mode == "BEND" else self._cyclic_inverse(q)[:, None]
+        count, k = cands.shape[:2]
+        flat = self._from_frame(cands.reshape(-1, 3))
+        return flat.reshape(count, k, 3)
+
+    def region(self, points):
+        """Which side of the limits (N, 3) local points lie: −1 below, 0 within, 1 above, (N,).
+
+        D is smooth inside each region; its Jacobian jumps across the limit planes, so a chord of
+        the curved ray must not straddle them (the march inserts the crossing point).
+        """
+        points = np.asarray(points, dtype=np.float64)
+        if self.is_identity:
+            return np.zeros(points.shape[0], dtype=np.int64)
+        a = self._to_frame(points)[:, self.limit_axis]
+        return np.where(a < self.bounds_lo, -1, np.where(a > self.bounds_hi, 1, 0))
+
+    # -- Twist, Taper, Stretch -----------------------------------------------------------------
+    def _cross_section(self, cz):
+        """(2, 2) linear map A(c_z) of (x', y') and dA/dc_z, both (N, 2, 2)."""
+        k = self.k
+        n = cz.shape[0]
+        a = np.zeros((n, 2, 2))
+        da = np.zeros((n, 2, 2))
+        if self.mode == "TWIST":
+            cos, sin = np.cos(k * cz), np.sin(k * cz)
+            a[:, 0, 0], a[:, 0, 1], a[:, 1, 0], a[:, 1, 1] = cos, -sin, sin, cos
+            da[:, 0, 0], da[:, 0, 1], da[:, 1, 0], da[:, 1, 1] = -k * sin, -k * cos, k * cos, -k * sin
+        else:
+            if self.mode == "TAPER":
+                scale, slope = 1.0 + k * cz, np.full_like(cz, k)
+            else:
+                scale, slope = k * cz * cz - k + 1.0, 2.0 * k * cz
+            a[:, 0, 0] = a[:, 1, 1] = scale
+            da[:, 0, 0] = da[:, 1, 1] = slope
+        return a, da
+
+    def _z_scale(self):
+        return 1.0 + self.k if self.mode == "STRETCH" else 1.0
+
+    def _cyclic_map(self, q):
+        perm = list(self._perm)
+        r = q[:, perm]
+        locked = self._locked
+        c = r.copy()
+        c[:, locked] = 0.0
+        c[:, 2] = np.clip(r[:, 2], self.bounds_lo, self.bounds_hi)
+        cut = r - c
+        a, da = self._cross_section(c[:, 2])
+        out = np.empty_like(r)
+        out[:, :2] = np.einsum("nij,nj->ni", a, c[:, :2]) + cut[:, :2]
+        out[:, 2] = c[:, 2] * self._z_scale() + cut[:, 2]
+        # Jacobian in (x', y', z'): J_f · diag(m) + diag(1 − m), m = 1 where not clamped.
+        inside = np.ones_like(r)
+        inside[:, locked] = 0.0
+        inside[:, 2] = (r[:, 2] >= self.bounds_lo) & (r[:, 2] <= self.bounds_hi)
+        jf = np.zeros((r.shape[0], 3, 3))
+        jf[:, :2, :2] = a
+        jf[:, :2, 2] = np.einsum("nij,nj->ni", da, c[:, :2])
+        jf[:, 2, 2] = self._z_scale()
+        jac = jf * inside[:, None, :] + np.eye(3) * (1.0 - inside)[:, None, :]
+        back = np.empty_like(out)
+        back[:, perm] = out
+        # Undo the relabelling: J_q = Pᵀ J P with P the permutation matrix.
+        perm_matrix = np.eye(3)[perm]
+        return back, perm_matrix.T @ jac @ perm_matrix
+
+    def _cyclic_inverse(self, x):
+        perm = list(self._perm)
+        r = x[:, perm]
+        lo, hi, s = self.bounds_lo, self.bounds_hi, self._z_scale()
+        z = r[:, 2].copy()
+        if s <= DEFORM_SINGULAR:
+            z[:] = np.nan                                        # stretch folds z: no inverse
+        elif s != 1.0:
+            below, above = r[:, 2] < lo * s, r[:, 2] > hi * s
+            z = np.where(below, r[:, 2] - lo * s + lo,
+                         np.where(above, r[:, 2] - hi * s + hi, r[:, 2] / s))
+        cz = np.clip(z, lo, hi)
+        a, _ = self._cross_section(cz)
+        m = a.copy()
+        for column in (0, 1):
+            if self._locked[column]:
+                m[:, :, column] = np.eye(2)[:, column]
+        det = m[:, 0, 0] * m[:, 1, 1] - m[:, 0, 1] * m[:, 1, 0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x0 = (m[:, 1, 1] * r[:, 0] - m[:, 0, 1] * r[:, 1]) / det
+            x1 = (m[:, 0, 0] * r[:, 1] - m[:, 1, 0] * r[:, 0]) / det
+        singular = ~(np.abs(det) > DEFORM_SINGULAR)
+        result = np.stack([x0, x1, z], axis=1)
+        result[singular] = np.nan
+        back = np.empty_like(result)
+        back[:, perm] = result
+        return back
+
+    # -- Bend ----------------------------------------------------------------------------------
+    def _bend(self, q):
+        ia, ir, iw = self._a, self._r, self._w
+        k = self.k
+        a, r = q[:, ia], q[:, ir]
+        ca = np.clip(a, self.bounds_lo, self.bounds_hi)
+        cut = a - ca
+        theta = k * ca
+        cos, sin = np.cos(theta), np.sin(theta)
+        out = q.copy()
+        out[:, ir] = r * cos + (1.0 - cos) / k + sin * cut
+        out[:, ia] = -(r - 1.0 / k) * sin + cos * cut
+        inside = (a >= self.bounds_lo) & (a <= self.bounds_hi)
+        along = np.where(inside, 1.0 - k * r, 1.0)
+        jac = np.zeros((q.shape[0], 3, 3))
+        jac[:, ia, ia], jac[:, ir, ia] = cos * along, sin * along
+        jac[:, ia, ir], jac[:, ir, ir] = -sin, cos
+        jac[:, iw, iw] = 1.0
+        return out, jac
+
+    def _bend_inverse(self, x):
+        """Candidates (N, K, 3) in the deform frame: lower tail, upper tail, bent part θ + nπ."""
+        ia, ir = self._a, self._r
+        k, lo, hi = self.k, self.bounds_lo, self.bounds_hi
+        va, vr = x[:, ia], x[:, ir] - 1.0 / k                  # relative to the bend centre
+        cands = []
+
+        def candidate(a_value, radial, valid):
+            p = x.copy()
+            p[:, ia] = a_value
+            p[:, ir] = radial + 1.0 / k
+            p[~valid] = np.nan
+            cands.append(p)
+
+        # Tails: v = R·e_r(θ_L) + cut·e_a(θ_L), e_r = (−sin, cos), e_a = (cos, sin) in (a, r).
+        for limit, sign in ((lo, -1.0), (hi, 1.0)):
+            theta = k * limit
+            cos, sin = np.cos(theta), np.sin(theta)
+            radial = -va * sin + vr * cos
+            cut = va * cos + vr * sin
+            candidate(limit + cut, radial, sign * cut > 0.0)
+        # Bent part: v = R·e_r(θ) with R = ±|v| and θ = k·a within the limits.
+        rho = np.hypot(va, vr)
+        theta_lo, theta_hi = sorted((k * lo, k * hi))
+        for radial_sign in (1.0, -1.0):
+            base = np.arctan2(-radial_sign * va, radial_sign * vr)
+            first = int(np.ceil((theta_lo - np.pi) / (2.0 * np.pi)))
+            last = int(np.floor((theta_hi + np.pi) / (2.0 * np.pi)))
+            for turn in range(first, last + 1):
+                theta = base + 2.0 * np.pi * turn
+                candidate(theta / k, radial_sign * rho, (theta >= theta_lo) & (theta <= theta_hi))
+        return np.stack(cands, axis=1)
