@@ -262,3 +262,25 @@ def test_cancelled_render_writes_nothing(clean_scene, addon_module, tmp_path):
         operators.render_camera(bpy.context, ["depth"], str(tmp_path),
                                 progress=lambda fraction: fraction < 0.5)
     assert os.listdir(tmp_path) == [] and "Analytic Depth" not in bpy.data.images
+
+
+def test_render_camera_script_renders_a_saved_file(clean_scene, addon_module, extension_zip,
+                                                   tmp_path):
+    import subprocess
+    import sys
+    bpy = clean_scene
+    bpy.context.scene.render.resolution_x, bpy.context.scene.render.resolution_y = 32, 24
+    _analytic_scene(bpy)
+    add_camera(bpy)
+    blend = str(tmp_path / "scene.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=blend, copy=True)
+    script = os.path.join(os.path.dirname(__file__), "..", "..", "scripts", "render_camera.py")
+    out = tmp_path / "out"
+    done = subprocess.run([sys.executable, script, blend, "--passes", "depth,index",
+                           "--out", str(out), "--zip", extension_zip],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "[render] plan: geometry (normal, uv, error) at hits: no" in done.stdout
+    assert sorted(os.listdir(out)) == ["analytic_depth.png", "analytic_index.png", "report.json"]
+    report = json.loads((out / "report.json").read_text())
+    assert report["stats"]["camera_rays"] == 32 * 24 and len(report["objects"]) == 3

@@ -1,0 +1,115 @@
+"""Render a .blend file's scene camera onto its analytic surfaces: Blender Images and PNG files.
+
+With the headless Blender module (the venv of ``scripts/dev.py``)::
+
+    .venv/bpy-5.2.3/bin/python scripts/render_camera.py scene.blend --passes depth,normal,shaded \
+        --out build/render [--zip dist/analytic_surfaces-0.1.0.zip] [--everything] [--save]
+
+or inside Blender, with the extension installed::
+
+    blender -b scene.blend --python scripts/render_camera.py -- --passes shaded --out /tmp/r
+
+Outside Blender the extension zip is installed like a user would (``--zip``, or built from this
+checkout with Blender's builder) into a temporary Blender user folder, so the user's own
+configuration is never touched. It prints the plan (what is traced and what is skipped) and the
+ray counts, writes ``analytic_<pass>.png`` per pass into ``--out`` and ``report.json``; with
+``--save`` it also saves the .blend holding the Blender Images (``Analytic <Pass>``, raw float
+values) as ``--out/render.blend``. Exit status 0 on success, 1 on an error (said on stderr).
+"""
+
+import argparse
+import importlib
+import importlib.util
+import json
+import os
+import sys
+import tempfile
+
+EXTENSION_ID = "analytic_surfaces"
+MODULE = f"bl_ext.user_default.{EXTENSION_ID}"
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PASSES = ("depth", "normal", "index", "uv", "shaded")
+
+
+def parse_args(argv):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("blend", nargs="?", help="the .blend file (inside Blender: the open one)")
+    parser.add_argument("--passes", default="shaded",
+                        help=f"comma-separated, of {','.join(PASSES)} (default shaded)")
+    parser.add_argument("--out", required=True, help="folder for the PNGs and report.json")
+    parser.add_argument("--zip", help="extension zip to install (default: build this checkout)")
+    parser.add_argument("--everything", action="store_true",
+                        help="compute every pass and effect, no culling (benchmark baseline)")
+    parser.add_argument("--save", action="store_true", help="also save OUT/render.blend")
+    args = parser.parse_args(argv)
+    args.passes = [name.strip() for name in args.passes.split(",") if name.strip()]
+    unknown = sorted(set(args.passes) - set(PASSES))
+    if unknown:
+        parser.error(f"unknown passes {unknown}; known: {','.join(PASSES)}")
+    return args
+
+
+def _install(bpy, zip_path):
+    if zip_path is None:
+        spec = importlib.util.spec_from_file_location(
+            "_extension_build", os.path.join(REPO, "scripts", "extension_build.py"))
+        build = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(build)
+        blender_ext = build.find_blender_ext(None)
+        zip_path = build.build(REPO, tempfile.mkdtemp(prefix="analytic-render-dist-"),
+                               blender_ext, sys.executable)
+    result = bpy.ops.extensions.package_install_files(filepath=zip_path, repo="user_default",
+                                                      enable_on_install=True)
+    if result != {"FINISHED"} or MODULE not in sys.modules:
+        raise RuntimeError(f"installing {zip_path} failed ({result})")
+
+
+def main(argv):
+    inside_blender = "bpy" in sys.modules
+    if inside_blender:
+        argv = argv[argv.index("--") + 1:] if "--" in argv else []
+    args = parse_args(argv)
+    if not inside_blender:
+        if not args.blend:
+            print("render_camera.py: error: give the .blend file", file=sys.stderr)
+            return 1
+        os.environ["BLENDER_USER_RESOURCES"] = tempfile.mkdtemp(prefix="analytic-render-user-")
+    import bpy
+    import addon_utils
+    try:
+        if not inside_blender:
+            _install(bpy, args.zip)
+            bpy.ops.wm.open_mainfile(filepath=os.path.abspath(args.blend), load_ui=False)
+        if MODULE not in bpy.context.preferences.addons:
+            addon_utils.enable(MODULE, default_set=True)
+        operators = importlib.import_module(MODULE + ".addon.operators_render")
+        os.makedirs(args.out, exist_ok=True)
+        report = operators.render_camera(bpy.context, args.passes, os.path.abspath(args.out),
+                                         everything=args.everything)
+        for line in report["plan"]:
+            print("[render] plan: " + line, flush=True)
+        for problem in report["problems"]:
+            print("[render] left out: " + problem, flush=True)
+        print("[render] " + operators.summary(report), flush=True)
+        print("[render] counts: " + json.dumps(report["stats"]), flush=True)
+        with open(os.path.join(args.out, "report.json"), "w") as handle:
+            json.dump(report, handle, indent=1)
+        if args.save:
+            for image in bpy.data.images:
+                if image.name.startswith("Analytic "):
+                    image.pack()
+            bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(
+                os.path.join(args.out, "render.blend")), copy=True)
+        return 0
+    except Exception as error:  # say what failed, exit 1
+        import traceback
+        traceback.print_exc()
+        print(f"render_camera.py: error: {error}", file=sys.stderr, flush=True)
+        return 1
+    finally:
+        if not inside_blender and MODULE in bpy.context.preferences.addons:
+            addon_utils.disable(MODULE, default_set=True)  # bpy 4.2 crashes at exit otherwise
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
