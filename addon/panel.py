@@ -97,7 +97,6 @@ class OBJECT_PT_analytic_surface(bpy.types.Panel):
         info.prop(props, "max_deviation")
         if props.status:
             layout.label(text=props.status, icon="ERROR")
-        layout.operator("object.analytic_check_normals", icon="NORMALS_FACE")
 
 
 classes = (OBJECT_PT_analytic_surface,)
