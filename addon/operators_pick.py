@@ -38,6 +38,7 @@ class PickHit:
     distance: float
     error: float
     blender_gap: object  # float, or a str saying what Blender's ray cast found instead
+    coord: tuple = (0, 0)  # the region pixel of the ray
 
 
 def view_ray(region, rv3d, coord):
@@ -103,7 +104,8 @@ class PickSession:
                                distance=float(hits.t[0] * np.linalg.norm(direction)),
                                error=float(hits.error[0]),
                                blender_gap=self._blender_gap(context, origin, direction, name,
-                                                             point))
+                                                             point),
+                               coord=tuple(int(c) for c in coord))
         self.text = format_hit(self.hit)
         return self.hit
 
@@ -156,7 +158,7 @@ class PickSession:
         context.window_manager[LAST_PICK_KEY] = {
             "object": hit.name, "point": [float(x) for x in hit.point],
             "normal": [float(x) for x in hit.normal], "distance": hit.distance,
-            "error": hit.error, "target": target,
+            "error": hit.error, "target": target, "coord": list(hit.coord),
             "blender_gap": hit.blender_gap if isinstance(hit.blender_gap, float) else -1.0}
 
 
