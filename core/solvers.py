@@ -32,6 +32,29 @@ def two_product(a, b):
     return p, e
 
 
+def two_sum(a, b):
+    """Exact sum: ``a + b == s + e`` with s the rounded sum (Knuth's TwoSum, no branch)."""
+    s = a + b
+    b_virtual = s - a
+    e = (a - (s - b_virtual)) + (b - b_virtual)
+    return s, e
+
+
+def dot2(*pairs):
+    """Σ aᵢ·bᵢ as accurately as if computed in twice the working precision (Ogita, Rump and
+    Oishi 2005, ``Dot2``): every product and partial sum is kept as value plus error term.
+
+    ``pairs`` are (a, b) array pairs of one shape; returns that shape.
+    """
+    (a, b), rest = pairs[0], pairs[1:]
+    total, error = two_product(a, b)
+    for a, b in rest:
+        product, product_error = two_product(a, b)
+        total, sum_error = two_sum(total, product)
+        error = error + (sum_error + product_error)
+    return total + error
+
+
 def difference_of_products(a, b, c, d):
     """a·b − c·d without catastrophic cancellation.
 

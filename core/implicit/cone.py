@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from ..solvers import solve_quadratic, solve_quadratic_textbook
+from ..solvers import dot2, solve_quadratic, solve_quadratic_textbook
 from ..tolerances import QUADRATIC_FORMULAS
 from ..validation import non_negative, positive
 from .base import ImplicitSurface, choice
@@ -83,7 +83,10 @@ class Cone(ImplicitSurface):
         a = d[:, 0] ** 2 + d[:, 1] ** 2 - (k * d[:, 2]) ** 2
         half_b = o[:, 0] * d[:, 0] + o[:, 1] * d[:, 1] - k * d[:, 2] * w_origin
         rho = np.hypot(o[:, 0], o[:, 1])
-        c = (rho - w_origin) * (rho + w_origin)
+        # c = x² + y² − w² in doubled precision (Dot2): it cancels near the surface, and at the
+        # apex the double root needs c exact (a hypot-based (ρ − w)(ρ + w) missed 30% of the
+        # rays through the apex in the stability suite, and had t only to √u).
+        c = dot2((o[:, 0], o[:, 0]), (o[:, 1], o[:, 1]), (-w_origin, w_origin))
         # A ray parallel to a generator has a = 0: the stable form returns the linear root
         # −c/(2b') as t₁ and drops t₀ = ±∞, with no epsilon test (notes: POV-Ray's exact a != 0
         # test returns a wrong root there).
