@@ -13,7 +13,7 @@ from ..scene import Instance
 from ..tolerances import TESSELLATION_GROWTH, TESSELLATION_MAX_PASSES, TESSELLATION_MAX_SEGMENTS
 from ..validation import positive
 from . import implicit
-from .adaptive import tessellate_parametric
+from .adaptive import tessellate_parametric, tessellate_patches
 from .deviation import measure_deviation
 from .mesh import PolyMesh, grid_mesh
 
@@ -44,8 +44,9 @@ def tessellate(surface, tolerance, **options):
     ----------
     surface : Sphere, Plane, Cylinder, Cone, Torus, Quadric (from ``Quadric.from_kind``), any
         ``ParametricSurface`` (adaptive quadtree, see ``adaptive.tessellate_parametric``, whose
-        ``angle_tolerance`` and ``max_level`` may be passed as ``options``), or an ``Instance``
-        of one of them.
+        ``angle_tolerance`` and ``max_level`` may be passed as ``options``; a surface with
+        ``patches``, such as ``BezierPatches``, goes through ``adaptive.tessellate_patches``),
+        or an ``Instance`` of one of them.
     tolerance : float
         Largest allowed distance between mesh and surface, in the surface's length unit.
 
@@ -65,6 +66,9 @@ def tessellate(surface, tolerance, **options):
     if isinstance(surface, Instance):
         return _tessellate_instance(surface, tolerance, **options)
     if isinstance(surface, ParametricSurface):
+        patches = getattr(surface, "patches", None)       # a patch set, e.g. BezierPatches
+        if patches is not None:
+            return tessellate_patches(patches, tolerance, **options)
         return tessellate_parametric(surface, tolerance, **options)
     builder = _BUILDERS.get(type(surface))
     if builder is None:

@@ -306,47 +306,11 @@ def _normal_turn(mesh):
     return float(np.arccos(np.clip(cosine, -1.0, 1.0)).max(initial=0.0))
 
 
-def _touches_open_edge(topology, level, i, j):
-    """Cells with an edge on a non-periodic border of the domain (where patches meet)."""
-    size = 1 << (topology.level - level)
-    touch = np.zeros(level.shape, dtype=bool)
-    if not topology.wrap_u:
-        touch |= (i == 0) | ((i + 1) * size == topology.nu)
-    if not topology.wrap_v:
-        touch |= (j == 0) | ((j + 1) * size == topology.nv)
-    return touch
-
-
-def tessellate_parametric(surface, tolerance, angle_tolerance=ADAPTIVE_ANGLE_TOLERANCE,
-                          max_level=ADAPTIVE_MAX_LEVEL, border_level=None):
-    """Adaptive watertight mesh of a parametric surface within ``tolerance``.
-
-    Parameters
-    ----------
-    surface : ParametricSurface
-    tolerance : float
-        Largest allowed distance between mesh and surface (measured at every edge midpoint and
-        face centroid after meshing).
-    angle_tolerance : float
-        Largest turn, in radians, of the exact normal across one quadtree cell.
-    max_level : int
-        Deepest quadtree level below the base grid.
-    border_level : int, optional
-        Refine every cell on a non-periodic domain border to exactly this level, so the border
-        is cut uniformly; patches that share a border curve then meet vertex for vertex
-        (``tessellate_patches``).
-
-    Returns
-    -------
-    PolyMesh
-        ``segments`` holds the leaf count, the deepest level used and ``max_normal_turn``, the
-        largest angle between the corner normals of the two ends of any mesh edge.
-    """
-    topology = _Topology(surface, max_level)
+def _initial_leaves(surface, topology, tolerance, angle_tolerance, max_level):
+    """Quadtree leaves (level, i, j) split by the chord and angle criteria, level by level."""
     base_u, base_v = topology.base
     j, i = np.meshgrid(np.arange(base_v), np.arange(base_u))
     level, i, j = np.zeros(i.size, dtype=np.int64), i.ravel(), j.ravel()
-    # Step 1: split by the chord and angle criteria, level by level.
     active = np.ones(level.size, dtype=bool)
     while active.any():
         rows = np.flatnonzero(active)
@@ -359,55 +323,180 @@ def tessellate_parametric(surface, tolerance, angle_tolerance=ADAPTIVE_ANGLE_TOL
         level, i, j = _split(level, i, j, split)
         active = np.zeros(level.size, dtype=bool)
         active[count:] = True
-    if border_level is not None:
-        while True:
-            split = _touches_open_edge(topology, level, i, j) & (level < border_level)
-            if not split.any():
-                break
-            level, i, j = _split(level, i, j, split)
-    # Step 2: balance, mesh, measure; split the cells under failing samples and repeat.
-    for _ in range(ADAPTIVE_MAX_REPAIRS + 1):
-        level, i, j = _balance(topology, level, i, j)
-        mesh, face_cell, corner_params = _build_mesh(surface, topology, level, i, j)
-        deviation = _measure(surface, topology, mesh, corner_params)
-        failing = np.zeros(level.size, dtype=bool)
-        failing[face_cell[deviation > tolerance]] = True
-        failing &= level < max_level
-        if border_level is not None:       # keep the border cut uniform for the neighbours
-            failing &= ~_touches_open_edge(topology, level, i, j)
-        if not failing.any():
-            break
-        level, i, j = _split(level, i, j, failing)
+    return level, i, j
+
+
+def _failing_cells(deviation, face_cell, level, tolerance, max_level):
+    failing = np.zeros(level.size, dtype=bool)
+    failing[face_cell[deviation > tolerance]] = True
+    return failing & (level < max_level)
+
+
+def _finish(mesh, tolerance, deviation, leaves, max_level, surface_name):
     measured = float(deviation.max(initial=0.0))
     if measured > tolerance:
-        raise ValueError(f"tolerance {tolerance:g} is too small for {type(surface).__name__}: "
+        raise ValueError(f"tolerance {tolerance:g} is too small for {surface_name}: "
                          f"the deepest level ({max_level}) reaches {measured:g}")
     mesh.tolerance = tolerance
     mesh.max_deviation = measured
+    level = leaves[0]
     mesh.segments = {"leaves": int(level.size), "max_level": int(level.max()),
                      "max_normal_turn": _normal_turn(mesh)}
     return mesh
+
+
+def tessellate_parametric(surface, tolerance, angle_tolerance=ADAPTIVE_ANGLE_TOLERANCE,
+                          max_level=ADAPTIVE_MAX_LEVEL):
+    """Adaptive watertight mesh of a parametric surface within ``tolerance``.
+
+    Parameters
+    ----------
+    surface : ParametricSurface
+    tolerance : float
+        Largest allowed distance between mesh and surface (measured at every edge midpoint and
+        face centroid after meshing).
+    angle_tolerance : float
+        Largest turn, in radians, of the exact normal across one quadtree cell.
+    max_level : int
+        Deepest quadtree level below the base grid.
+
+    Returns
+    -------
+    PolyMesh
+        ``segments`` holds the leaf count, the deepest level used and ``max_normal_turn``, the
+        largest angle between the corner normals of the two ends of any mesh edge.
+    """
+    topology = _Topology(surface, max_level)
+    leaves = _initial_leaves(surface, topology, tolerance, angle_tolerance, max_level)
+    # Balance, mesh, measure; split the cells under failing samples and repeat.
+    for _ in range(ADAPTIVE_MAX_REPAIRS + 1):
+        leaves = _balance(topology, *leaves)
+        mesh, face_cell, corner_params = _build_mesh(surface, topology, *leaves)
+        deviation = _measure(surface, topology, mesh, corner_params)
+        failing = _failing_cells(deviation, face_cell, leaves[0], tolerance, max_level)
+        if not failing.any():
+            break
+        leaves = _split(*leaves, failing)
+    return _finish(mesh, tolerance, deviation, leaves, max_level, type(surface).__name__)
+
+
+# -- patch sets -----------------------------------------------------------------------------------
+#: Domain sides of a patch: (fixed parameter, at its max?) — u = u0, u = u1, v = v0, v = v1.
+_SIDES = ((0, False), (0, True), (1, False), (1, True))
+
+
+def _side_curve(surface, topology, side, t):
+    """Points of one domain side at fractions t along it, (len(t), 3)."""
+    fixed, at_max = _SIDES[side]
+    if fixed == 0:
+        u = topology.u1 if at_max else topology.u0
+        return surface.point(np.full_like(t, u), topology.v0 + (topology.v1 - topology.v0) * t)
+    v = topology.v1 if at_max else topology.v0
+    return surface.point(topology.u0 + (topology.u1 - topology.u0) * t, np.full_like(t, v))
+
+
+def _shared_sides(patches, topologies):
+    """Pairs of patch sides lying on the same curve: (a, side_a, b, side_b, reversed)."""
+    t = np.linspace(0.0, 1.0, 5)
+    curves = []
+    for index, (patch, topology) in enumerate(zip(patches, topologies)):
+        lo, hi = patch.bounds()
+        same = SEAM_RELATIVE_DISTANCE * max(float(np.max(np.abs(np.concatenate([lo, hi])))), 1.0)
+        for side in range(4):
+            fixed, _ = _SIDES[side]
+            periodic = topology.wrap_u if fixed == 0 else topology.wrap_v
+            points = _side_curve(patch, topology, side, t)
+            if periodic or np.all(np.linalg.norm(points - points[0], axis=1) <= same):
+                continue                                       # a seam or a collapsed side
+            curves.append((index, side, points, same))
+    links = []
+    for x in range(len(curves)):
+        for y in range(x + 1, len(curves)):
+            a, side_a, pa, same = curves[x]
+            b, side_b, pb, _ = curves[y]
+            if a == b:
+                continue
+            if np.all(np.linalg.norm(pa - pb, axis=1) <= same):
+                links.append((a, side_a, b, side_b, False))
+            elif np.all(np.linalg.norm(pa - pb[::-1], axis=1) <= same):
+                links.append((a, side_a, b, side_b, True))
+    return links
+
+
+def _side_cells(topology, leaves, side):
+    """Leaves touching a domain side, with their span [k0, k1] along it in finest units."""
+    level, i, j = leaves
+    size = 1 << (topology.level - level)
+    fixed, at_max = _SIDES[side]
+    if fixed == 0:
+        touch = ((i + 1) * size == topology.nu) if at_max else (i == 0)
+        start = j * size
+        length = topology.nv
+    else:
+        touch = ((j + 1) * size == topology.nv) if at_max else (j == 0)
+        start = i * size
+        length = topology.nu
+    rows = np.flatnonzero(touch)
+    return rows, start[rows], start[rows] + size[rows], length
+
+
+def _conform(topologies, leaves, links):
+    """Split border cells until every shared side has the same vertices from both patches."""
+    leaves = list(leaves)
+    while True:
+        leaves = [_balance(topology, *cells) for topology, cells in zip(topologies, leaves)]
+        changed = False
+        for a, side_a, b, side_b, reverse in links:
+            for x, side_x, y, side_y in ((a, side_a, b, side_b), (b, side_b, a, side_a)):
+                _, y0, y1, length = _side_cells(topologies[y], leaves[y], side_y)
+                points = np.unique(np.concatenate([y0, y1]))
+                if reverse:
+                    points = np.sort(length - points)
+                rows, x0, x1, x_length = _side_cells(topologies[x], leaves[x], side_x)
+                if x_length != length:
+                    raise ValueError("patches sharing a side must have the same base grid")
+                inside = (np.searchsorted(points, x1, "left")
+                          - np.searchsorted(points, x0, "right")) > 0
+                if inside.any():
+                    split = np.zeros(leaves[x][0].size, dtype=bool)
+                    split[rows[inside]] = True
+                    leaves[x] = _split(*leaves[x], split)
+                    changed = True
+        if not changed:
+            return leaves
 
 
 def tessellate_patches(patches, tolerance, angle_tolerance=ADAPTIVE_ANGLE_TOLERANCE,
                        max_level=ADAPTIVE_MAX_LEVEL):
     """One watertight mesh of several patches that share border curves (e.g. the teapot).
 
-    Each patch is first tessellated on its own to learn the deepest level it needs; all are then
-    tessellated again with their borders cut uniformly at that common level, so a border curve
-    shared by two patches (the same cubic, in either direction) gets the same vertices from
-    both, and the patches are welded by position. Interiors stay adaptive. ``face_parts`` holds
-    the patch index.
+    Each patch gets its own adaptive quadtree. Sides lying on the same curve (found by
+    evaluating the patches, in either direction) are then conformed: a border cell is split
+    wherever the patch across has a vertex inside its side, and balance and conformance are
+    repeated until both sides of every shared curve carry the same vertices, which are welded by
+    position. Interiors stay adaptive; ``face_parts`` holds the patch index.
     """
-    levels = [tessellate_parametric(patch, tolerance, angle_tolerance, max_level)
-              .segments["max_level"] for patch in patches]
-    common = max(levels)
-    meshes = [tessellate_parametric(patch, tolerance, angle_tolerance, max_level,
-                                    border_level=common) for patch in patches]
-    for index, mesh in enumerate(meshes):
+    topologies = [_Topology(patch, max_level) for patch in patches]
+    leaves = [_initial_leaves(patch, topology, tolerance, angle_tolerance, max_level)
+              for patch, topology in zip(patches, topologies)]
+    links = _shared_sides(patches, topologies)
+    for _ in range(ADAPTIVE_MAX_REPAIRS + 1):
+        leaves = _conform(topologies, leaves, links)
+        built = [_build_mesh(patch, topology, *cells)
+                 for patch, topology, cells in zip(patches, topologies, leaves)]
+        deviations = [_measure(patch, topology, mesh, params)
+                      for patch, topology, (mesh, _, params) in zip(patches, topologies, built)]
+        failing = [_failing_cells(deviation, face_cell, cells[0], tolerance, max_level)
+                   for deviation, (_, face_cell, _), cells in zip(deviations, built, leaves)]
+        if not any(f.any() for f in failing):
+            break
+        leaves = [_split(*cells, f) if f.any() else cells for cells, f in zip(leaves, failing)]
+    meshes = []
+    for index, ((mesh, _, _), deviation, cells) in enumerate(zip(built, deviations, leaves)):
         mesh.face_parts[:] = index
+        meshes.append(_finish(mesh, tolerance, deviation, cells, max_level, f"patch {index}"))
     merged = PolyMesh.concatenate(meshes)
-    # Weld coincident vertices: positions equal to within the seam tolerance of the size.
+    # Weld the shared sides' vertices, which are the same points evaluated on both patches.
     size = float(np.abs(merged.vertices).max(initial=1.0))
     quantum = SEAM_RELATIVE_DISTANCE * size
     keys = np.round(merged.vertices / quantum).astype(np.int64)
@@ -416,7 +505,8 @@ def tessellate_patches(patches, tolerance, angle_tolerance=ADAPTIVE_ANGLE_TOLERA
     merged.corner_verts = inverse.reshape(-1)[merged.corner_verts]
     merged.tolerance = tolerance
     merged.max_deviation = max(mesh.max_deviation for mesh in meshes)
-    merged.segments = {"patches": len(patches), "border_level": common,
+    merged.segments = {"patches": len(patches), "shared_sides": len(links),
+                       "leaves": sum(cells[0].size for cells in leaves),
                        "max_level": max(m.segments["max_level"] for m in meshes),
                        "max_normal_turn": max(m.segments["max_normal_turn"] for m in meshes)}
     return merged
