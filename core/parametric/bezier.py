@@ -19,9 +19,16 @@ def _patch_sums(control, u, v):
     """P, P_u, P_v, P_uv for (M,) parameters; control (4, 4, 3) or (M, 4, 4, 3)."""
     bu, du = bernstein(u)
     bv, dv = bernstein(v)
-    spec = "mi,mj,ijk->mk" if control.ndim == 3 else "mi,mj,mijk->mk"
-    return (np.einsum(spec, bu, bv, control), np.einsum(spec, du, bv, control),
-            np.einsum(spec, bu, dv, control), np.einsum(spec, du, dv, control))
+    # Contract u first (a matrix product for a single patch), then v: two-operand sums only,
+    # many times faster than a three-operand einsum.
+    if control.ndim == 3:
+        along_u = (bu @ control.reshape(4, 12)).reshape(-1, 4, 3)
+        along_du = (du @ control.reshape(4, 12)).reshape(-1, 4, 3)
+    else:
+        along_u = np.einsum("mi,mijk->mjk", bu, control)
+        along_du = np.einsum("mi,mijk->mjk", du, control)
+    return (np.einsum("mj,mjk->mk", bv, along_u), np.einsum("mj,mjk->mk", bv, along_du),
+            np.einsum("mj,mjk->mk", dv, along_u), np.einsum("mj,mjk->mk", dv, along_du))
 
 
 def _flat(u, v):

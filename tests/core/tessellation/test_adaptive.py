@@ -215,3 +215,31 @@ def test_patches_sharing_a_border_meet_vertex_for_vertex():
         np.all(np.isclose(np.abs(ends[:, :, 1]), 1.0), axis=1)
     assert np.all(counts[~outer] == 2) and np.all(counts[outer] == 1)
     assert set(mesh.face_parts.tolist()) == {0, 1}
+
+
+def test_teapot_patches_leave_no_crack_along_shared_sides():
+    from core.parametric import BezierPatches
+    from core.tessellation.adaptive import _SIDES, _shared_sides, _side_curve
+    teapot = BezierPatches.teapot()
+    patches = teapot.patches
+    mesh = tessellate(teapot, 2e-2)
+    assert mesh.max_deviation <= 2e-2 and mesh.segments["shared_sides"] > 30
+    edges, counts = np.unique(np.sort(_directed_edges(mesh), axis=1), axis=0, return_counts=True)
+    assert counts.max() == 2
+    # Every edge used by one face only lies on a side no other patch shares (the teapot's open
+    # rims). A crack along a shared side would be such an edge with both ends on that side's
+    # curve; the samples below include every grid point a side can have (t = k / 1024).
+    topologies = [_Topology(p, 8) for p in patches]
+    links = _shared_sides(patches, topologies)
+    t = np.linspace(0.0, 1.0, 4 * 256 + 1)
+    shared = np.concatenate([_side_curve(patches[a], topologies[a], side, t)
+                             for a, side, _, _, _ in links] +
+                            [_side_curve(patches[b], topologies[b], side, t)
+                             for _, _, b, side, _ in links])
+    ends = mesh.vertices[edges[counts == 1]]                  # (E, 2, 3)
+    on_shared = np.zeros(ends.shape[:2], dtype=bool)
+    for k in range(2):
+        distance = np.min(np.linalg.norm(ends[:, k, None, :] - shared[None], axis=2), axis=1)
+        on_shared[:, k] = distance < 1e-9
+    assert not np.any(on_shared.all(axis=1))
+    assert len(_SIDES) == 4 and on_shared.any()              # corners do touch shared sides
