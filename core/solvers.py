@@ -231,13 +231,15 @@ def _polynomial_values(coefficients, x):
     return value
 
 
-def _normalised(polynomial):
+def _normalised(polynomial, drop_small=True):
     """Rows scaled by their largest |coefficient| (a positive factor: signs are unchanged),
-    with coefficients below ``STURM_RELATIVE_ZERO`` of it set to zero; all-zero rows stay zero."""
+    with coefficients below ``STURM_RELATIVE_ZERO`` of it set to zero when ``drop_small``;
+    all-zero rows stay zero."""
     scale = np.abs(polynomial).max(axis=1, keepdims=True)
     with np.errstate(invalid="ignore", divide="ignore"):
         scaled = np.where(scale > 0.0, polynomial / scale, 0.0)
-    scaled[np.abs(scaled) <= STURM_RELATIVE_ZERO] = 0.0
+    if drop_small:
+        scaled[np.abs(scaled) <= STURM_RELATIVE_ZERO] = 0.0
     return scaled
 
 
@@ -286,16 +288,19 @@ def sturm_sequence(coefficients):
     -------
     chain : (M, n + 1, n + 1) float
         Chain members (each scaled by a positive factor, which leaves sign counts unchanged;
-        coefficients below ``STURM_RELATIVE_ZERO`` of a member's largest are taken as zero, as
+        from p₂ on, coefficients below ``STURM_RELATIVE_ZERO`` of a member's largest are zero, as
         POV-Ray's ``buildsturm``/``modp`` do with their SMALL_ENOUGH); absent members are zero.
     """
     count, width = coefficients.shape
     degree = width - 1
     chain = np.zeros((count, width, width))
-    chain[:, 0] = _normalised(coefficients)
+    # p itself and p′ keep every coefficient (the roots are refined on p: dropping a small
+    # coefficient would move them); only the derived members, whose leading terms may be pure
+    # rounding noise, drop negligible terms.
+    chain[:, 0] = _normalised(coefficients, drop_small=False)
     derivative = np.zeros_like(coefficients)
     derivative[:, 1:] = coefficients[:, :-1] * np.arange(degree, 0, -1)
-    chain[:, 1] = _normalised(derivative)
+    chain[:, 1] = _normalised(derivative, drop_small=False)
     for k in range(2, width):
         chain[:, k] = _normalised(_negated_remainder(chain[:, k - 2], chain[:, k - 1]))
     return chain
