@@ -366,7 +366,11 @@ def solve_polynomial_sturm(coefficients, lo, hi):
     f_b = _polynomial_values(members[:, 0], b)
     isolated = np.zeros(ray.size, dtype=bool)
     rows = np.arange(ray.size)
-    for _ in range(STURM_MAX_BISECTIONS):
+    # Each bisection halves the bracket: STURM_MAX_BISECTIONS for a bracket of order one, and
+    # one more per doubling of the widest bracket beyond that (a wide Cauchy bound).
+    widest = float(np.max(hi[ray] - lo[ray]))
+    extra = int(np.ceil(np.log2(widest))) if np.isfinite(widest) and widest > 1.0 else 0
+    for _ in range(STURM_MAX_BISECTIONS + extra):
         simple = ((count_a[rows] == target[rows] - 1) & (count_b[rows] == target[rows])
                   & (f_a[rows] * f_b[rows] < 0.0))
         isolated[rows[simple]] = True
