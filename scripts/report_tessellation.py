@@ -20,6 +20,8 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from core import Cone, Cylinder, Plane, Quadric, Sphere, Torus  # noqa: E402
+from core.parametric import (BezierPatches, KleinBottle, Mobius, ParametricSphere,  # noqa: E402
+                             ParametricTorus, Revolution)
 from core.tessellation import tessellate  # noqa: E402
 from core.tessellation.deviation import measure_deviation  # noqa: E402
 from core.tessellation.implicit import _ellipsoid_patch, torus as torus_builder  # noqa: E402
@@ -35,6 +37,18 @@ SURFACES = {
     "Hyperboloid, 1 sheet": Quadric.from_kind("HYPERBOLOID_ONE_SHEET", (1, 1, 1), (2, 2, 1)),
 }
 TOLERANCES = [1e-1, 3e-2, 1e-2, 3e-3, 1e-3, 3e-4, 1e-4]
+
+#: The parametric family, tessellated adaptively (core/tessellation/adaptive.py).
+PARAMETRIC = {
+    "ParametricSphere(1)": ParametricSphere(1.0),
+    "ParametricTorus(1, 0.25)": ParametricTorus(1.0, 0.25),
+    "Revolution (vase profile)": Revolution([(0.0, 0.0), (0.6, 0.05), (0.8, 0.5), (0.35, 1.2),
+                                             (0.5, 1.6), (0.45, 1.7)]),
+    "Mobius(1, 0.4)": Mobius(1.0, 0.4),
+    "KleinBottle(2)": KleinBottle(2.0),
+    "Teapot (32 Bezier patches)": BezierPatches.teapot(),
+}
+PARAMETRIC_TOLERANCES = [1e-1, 3e-2, 1e-2, 3e-3, 1e-3]
 
 
 def blender_defaults():
@@ -67,6 +81,17 @@ def main(argv=None):
         results[name] = rows
         print(name, [(r[0], r[1], f"{r[2]:.2e}") for r in rows], flush=True)
     defaults = blender_defaults()
+    parametric = {}
+    for name, surface in PARAMETRIC.items():
+        rows = []
+        for tolerance in PARAMETRIC_TOLERANCES:
+            start = time.perf_counter()
+            mesh = tessellate(surface, tolerance)
+            elapsed = time.perf_counter() - start
+            assert mesh.max_deviation <= tolerance, (name, tolerance, mesh.max_deviation)
+            rows.append((tolerance, mesh.face_count, mesh.max_deviation, elapsed, mesh.segments))
+        parametric[name] = rows
+        print(name, [(r[0], r[1], f"{r[2]:.2e}") for r in rows], flush=True)
 
     lines = [
         "# Tessellation: faces and measured deviation versus tolerance",
@@ -88,18 +113,35 @@ def main(argv=None):
               "", "| primitive | segments | faces | measured deviation |", "|---|---|---:|---:|"]
     for name, (faces, deviation, label) in defaults.items():
         lines.append(f"| {name} | {label} | {faces} | {deviation:.3g} |")
+    lines += [
+        "", "## Parametric surfaces (adaptive quadtree)", "",
+        "Cells split where the chord error exceeds the tolerance or the normal turns by more than "
+        "the angle tolerance (default 0.2 rad), 2:1 balanced and fanned at hanging vertices, so "
+        "the meshes are watertight; patch sets conform their shared sides. The deviation is "
+        "measured at every edge midpoint and face centroid by Gauss–Newton foot points on the "
+        "exact surface. At loose tolerances the angle tolerance, not the distance, sets the size.",
+        "",
+        "| surface | tolerance | faces | quadtree leaves | deepest level | measured deviation | "
+        "deviation / tolerance | largest normal turn along an edge, rad | time, s |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for name, rows in parametric.items():
+        for tolerance, faces, deviation, elapsed, segments in rows:
+            lines.append(f"| {name} | {tolerance:g} | {faces:,} | {segments['leaves']:,} | "
+                         f"{segments['max_level']} | {deviation:.3g} | {deviation / tolerance:.2f} "
+                         f"| {segments['max_normal_turn']:.3f} | {elapsed:.2f} |")
     lines += ["", "![faces versus tolerance](tessellation.png)", ""]
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "tessellation.md").write_text("\n".join(lines))
-    _chart(results, defaults, args.out / "tessellation.png")
+    _chart(results, defaults, parametric, args.out / "tessellation.png")
     print(f"wrote {args.out / 'tessellation.md'}")
 
 
-def _chart(results, defaults, path):
+def _chart(results, defaults, parametric, path):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    figure, (left, right) = plt.subplots(1, 2, figsize=(10, 4), dpi=120)
+    figure, (left, right) = plt.subplots(1, 2, figsize=(12, 5), dpi=120)
     for name, rows in results.items():
         tolerance = [r[0] for r in rows]
         line, = left.loglog(tolerance, [r[1] for r in rows], marker="o", label=name)
@@ -107,6 +149,12 @@ def _chart(results, defaults, path):
         if name in defaults:
             faces, deviation, _ = defaults[name]
             left.scatter([deviation], [faces], marker="x", s=60, color=line.get_color())
+    for name, rows in parametric.items():
+        tolerance = [r[0] for r in rows]
+        line, = left.loglog(tolerance, [r[1] for r in rows], marker="s", linestyle=":",
+                            label=name + " (adaptive)")
+        right.loglog(tolerance, [r[2] for r in rows], marker="s", linestyle=":",
+                     color=line.get_color())
     span = [TOLERANCES[-1], TOLERANCES[0]]
     right.loglog(span, span, "k--", linewidth=1, label="deviation = tolerance")
     left.set_xlabel("tolerance (largest allowed distance)")
