@@ -98,6 +98,13 @@ def _coefficients(case):
 _REFERENCES = {}
 
 
+def _horner(coefficients, x):
+    value = mp.mpf(0)
+    for c in coefficients:
+        value = value * x + c
+    return value
+
+
 def _reference(coefficients):
     """Distinct real roots of the float64 polynomial with their bound (cached per case)."""
     key = tuple(coefficients)
@@ -109,7 +116,7 @@ def _reference(coefficients):
 def _compute_reference(coefficients):
     with mp.workdps(80):
         c = [mp.mpf(x) for x in coefficients]
-        roots = mp.polyroots(c, maxsteps=1000, extraprec=1000)
+        roots = mp.polyroots(c[::-1], maxsteps=1000, extraprec=1000, asc=True)
         real = sorted(mp.re(r) for r in roots if abs(mp.im(r)) <= mp.mpf(10) ** -50 * abs(r))
         groups = []
         for r in real:
@@ -124,7 +131,7 @@ def _compute_reference(coefficients):
                 derivative = [derivative[i] * (len(derivative) - 1 - i)
                               for i in range(len(derivative) - 1)]
             size = sum(abs(ci) * abs(root) ** (4 - i) for i, ci in enumerate(c))
-            height = abs(mp.polyval(derivative, root)) / mp.factorial(multiplicity) \
+            height = abs(_horner(derivative, root)) / mp.factorial(multiplicity) \
                 * abs(root) ** multiplicity
             kappa = size / height
             bound = 8 * (kappa * U) ** (mp.mpf(1) / multiplicity) * abs(root)
