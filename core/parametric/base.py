@@ -19,6 +19,25 @@ def _unit_rows(vectors):
         return vectors / length[..., None], length
 
 
+def singular_mask(p_u, p_v, cross_length=None):
+    """(...,) bool: where ∂P/∂u × ∂P/∂v is too small to give a direction.
+
+    Two tests, both relative (``PARAMETRIC_SINGULAR``): the sine of the angle between the
+    partials, |P_u × P_v| / (|P_u|·|P_v|), is tiny (parallel partials, or an exact zero); or one
+    partial is tiny beside the other. The second catches collapsed Bézier edges, where ∂P/∂u is
+    the rounding residue of Σ Bᵢ′(u)·C with four equal C — about 1e-16 long and pointing anywhere,
+    so its cross product with ∂P/∂v has a random direction although its sine is not small — and
+    the sphere's pole at v = π, where sin v ≈ 1.2e-16.
+    """
+    from ..tolerances import PARAMETRIC_SINGULAR
+    size_u = np.linalg.norm(p_u, axis=-1)
+    size_v = np.linalg.norm(p_v, axis=-1)
+    if cross_length is None:
+        cross_length = np.linalg.norm(np.cross(p_u, p_v), axis=-1)
+    return (~(cross_length > PARAMETRIC_SINGULAR * size_u * size_v)
+            | ~(np.minimum(size_u, size_v) > PARAMETRIC_SINGULAR * np.maximum(size_u, size_v)))
+
+
 class ParametricSurface:
     """Base of the parametric family P(u, v), (u, v) in ``domain``.
 
@@ -105,7 +124,9 @@ class ParametricSurface:
         v = np.array(v, dtype=np.float64, copy=True)
         for value, (lo, hi), periodic in zip((u, v), self.domain, self.periodic):
             if periodic:
-                value[...] = lo + np.mod(value - lo, hi - lo)
+                wrapped = lo + np.mod(value - lo, hi - lo)
+                # mod of a tiny negative number rounds to the period itself: that is lo.
+                value[...] = np.where(wrapped >= hi, lo, wrapped)
         return u, v
 
     def point(self, u, v):
@@ -130,9 +151,7 @@ class ParametricSurface:
         p_u, p_v = self._partials_at(u, v, part)
         cross = np.cross(p_u, p_v)
         length = np.linalg.norm(cross, axis=-1)
-        scale = np.linalg.norm(p_u, axis=-1) * np.linalg.norm(p_v, axis=-1)
-        from ..tolerances import PARAMETRIC_SINGULAR
-        singular = ~(length > PARAMETRIC_SINGULAR * scale)
+        singular = singular_mask(p_u, p_v, length)
         with np.errstate(invalid="ignore", divide="ignore"):
             normal = cross / length[..., None]
         if singular.any():

@@ -75,7 +75,8 @@ class KleinBottle(ParametricSurface):
 
     def wrap(self, u, v):
         u, v = twisted_wrap(u, v, np.negative)
-        return u, np.mod(v, TWO_PI)
+        v = np.mod(v, TWO_PI)
+        return u, np.where(v >= TWO_PI, 0.0, v)
 
     def bounds(self):
         extent = self.radius + FIGURE8_REACH

@@ -15,7 +15,9 @@ def twisted_wrap(u, v, reflect):
     turns = np.floor(u / TWO_PI)
     odd = np.mod(turns, 2.0) == 1.0
     v[odd] = reflect(v[odd])
-    return u - turns * TWO_PI, v
+    u = u - turns * TWO_PI
+    # mod of a tiny negative number rounds to the period itself: that is 0.
+    return np.where(u >= TWO_PI, 0.0, u), v
 
 
 class Mobius(ParametricSurface):

@@ -322,8 +322,6 @@ def find_roots(surface, rays, residual_tolerance, max_iterations, nearest=True):
         done = norm_f <= residual_tolerance * (base_scale[active] + np.abs(ta) * speed[active])
         converged[active[done]] = True
         residual[active[done]] = norm_f[done]
-        go = ~done
-        active, f, d, p_u, p_v = active[go], f[go], d[go], p_u[go], p_v[go]
         # Cramer's rule for J·Δ = −F with J = [P_u, P_v, −d]: rows of J⁻¹ are
         # (P_v × −d, −d × P_u, P_u × P_v) / det J.
         minus_d = -d
@@ -332,12 +330,19 @@ def find_roots(surface, rays, residual_tolerance, max_iterations, nearest=True):
             inv = -1.0 / _dot(p_u, row_u)
             du, dv, dt = _dot(f, row_u) * inv, _dot(f, row_v) * inv, _dot(f, row_t) * inv
             limit = np.minimum(1.0, np.minimum(max_du / np.abs(du), max_dv / np.abs(dv)))
-        ok = np.isfinite(du) & np.isfinite(dv) & np.isfinite(dt)
         limit = np.where(np.isnan(limit), 1.0, limit)
-        active, du, dv, dt, limit = active[ok], du[ok], dv[ok], dt[ok], limit[ok]
-        u[active] += limit * du
-        v[active] += limit * dv
-        t[active] += limit * dt
+        ok = np.isfinite(du) & np.isfinite(dv) & np.isfinite(dt)
+        # Seeds that just converged take this step too, as a polish: Newton's quadratic
+        # convergence takes a residual below the tolerance to the rounding floor, so t is good
+        # to a few ulps over |n·d̂| rather than to the tolerance. Their recorded residual is the
+        # pre-step one, which bounds the polished error from above (see ``_hit_error``).
+        polish = done & ok & (limit == 1.0)
+        step = ok & (polish | ~done)
+        moved = active[step]
+        u[moved] += limit[step] * du[step]
+        v[moved] += limit[step] * dv[step]
+        t[moved] += limit[step] * dt[step]
+        active = active[~done & ok]
     stats.converged_seeds = int(converged.sum())
     stats.failed_seeds = int(seeds - stats.converged_seeds)
 
