@@ -139,3 +139,35 @@ def exact_distance_to_hit(surface, origins, directions, t, t_min=0.0):
     _, exact_points, _ = exact_nearest(surface, origins, directions, t_min)
     computed = origins + t[:, None] * directions
     return np.linalg.norm(computed - exact_points, axis=1)
+
+
+def exact_nearest_placed(surface, world_from_local, origins, directions, t_min=0.0):
+    """Reference nearest hits of world rays on ``surface`` placed by a 4×4 ``world_from_local``.
+
+    The matrix entries (float64) are the exact map; the world rays are taken into the local
+    frame with its exact inverse at DIGITS precision, so t is the exact world answer.
+    Returns t (N,), world points (N, 3), part (N,).
+    """
+    count = origins.shape[0]
+    t_out = np.full(count, np.inf)
+    points = np.full((count, 3), np.nan)
+    parts = np.full(count, -1)
+    with mp.workdps(DIGITS):
+        matrix = mp.matrix([[mp.mpf(float(x)) for x in row[:3]] for row in world_from_local[:3]])
+        translation = [mp.mpf(float(x)) for x in world_from_local[:3, 3]]
+        inverse = matrix ** -1
+        lo = mp.mpf(float(t_min))
+        for i in range(count):
+            o, d = _mpf_vector(origins[i]), _mpf_vector(directions[i])
+            shifted = [o[k] - translation[k] for k in range(3)]
+            o_local = [sum(inverse[r, k] * shifted[k] for k in range(3)) for r in range(3)]
+            d_local = [sum(inverse[r, k] * d[k] for k in range(3)) for r in range(3)]
+            best = None
+            for t, part, _ in _candidates(surface, o_local, d_local):
+                if lo <= t and (best is None or t < best[0]):
+                    best = (t, part)
+            if best is not None:
+                t_out[i] = float(best[0])
+                points[i] = [float(o[k] + best[0] * d[k]) for k in range(3)]
+                parts[i] = best[1]
+    return t_out, points, parts
