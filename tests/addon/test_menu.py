@@ -15,6 +15,9 @@ EXPECTED_ENTRIES = [
     ("mesh.analytic_quadric_add", "Quadric"),
 ]
 
+#: After a separator: pick on the exact surfaces and the camera render (their labels are their own).
+TOOL_ENTRIES = [("view3d.analytic_pick", ""), ("render.analytic_camera", "")]
+
 
 class RecordingLayout:
     """Stand-in for bpy.types.UILayout recording operator() and menu() calls."""
@@ -30,13 +33,17 @@ class RecordingLayout:
     def menu(self, idname, text="", icon="NONE", **_):
         self.menus.append((idname, icon))
 
+    def separator(self, **_):
+        pass
+
 
 def test_submenu_lists_the_six_operators(bpy_module, addon_module):
     menu_class = bpy_module.types.VIEW3D_MT_analytic_surface_add
     assert menu_class.bl_label == "Analytic Surface"
     layout = RecordingLayout()
     menu_class.draw(SimpleNamespace(layout=layout), bpy_module.context)
-    assert [(idname, text) for idname, text, _ in layout.operators] == EXPECTED_ENTRIES
+    assert [(idname, text) for idname, text, _ in layout.operators] == (EXPECTED_ENTRIES
+                                                                        + TOOL_ENTRIES)
     assert all(icon != "NONE" for _, _, icon in layout.operators)
     # Entries open the redo panel like Blender's own primitives.
     assert layout.operator_context == "INVOKE_REGION_WIN"
