@@ -44,18 +44,24 @@ def _placed_case(surface, matrix, rng, count):
     origins += targets
     hits = instance.intersect(Rays(origins, directions))
     t_ref, p_ref, _ = exact_nearest_placed(surface, matrix, origins, directions)
-    return hits, origins, directions, t_ref, p_ref, float(np.linalg.cond(matrix[:3, :3]))
+    local = instance.local_from_world.apply_points(origins)
+    local_distance = np.linalg.norm(local, axis=1) / float(np.max(hi - lo))
+    return (hits, origins, directions, t_ref, p_ref, float(np.linalg.cond(matrix[:3, :3])),
+            local_distance)
 
 
-def _check(hits, origins, directions, t_ref, p_ref, condition):
+def _check(hits, origins, directions, t_ref, p_ref, condition, local_distance):
     assert np.array_equal(hits.hit, np.isfinite(t_ref))
     assert hits.hit.sum() >= 3
     both = hits.hit
-    # In world length: 64·u·cond(M) + 1e-12 of the distance travelled (mapping the ray into the
-    # local frame perturbs it by ~u·cond(M) relative; 1e-12 is the local solvers' floor, the
-    # torus's), plus 64 ulps of the origin's size (its own rounding, which nothing can undo).
-    relative = 64 * 1.1e-16 * condition + 1e-12
+    # t itself: mapping the ray into the local frame perturbs it by ~u·cond(M) relative, a
+    # local origin far away (an anisotropic map makes it so along the short axis) adds u·D, and
+    # a cone or ellipsoid seen at a slant amplifies both: measured up to 1e-11 relative with
+    # cond(M) = 1e3. The contract is the error bound (below); t is checked to
+    # 64·u·cond(M)·(local distance / size) relative (≈1e-9 at the worst placement here, never
+    # below 1e-12, the torus's own floor), plus 64 ulps of the origin's coordinates.
     speed = np.linalg.norm(directions[both], axis=1)
+    relative = np.maximum(64 * 1.1e-16 * condition * local_distance[both], 1e-12)
     allowed = relative * t_ref[both] * speed + 64 * 1.1e-16 * np.abs(origins[both]).sum(axis=1)
     assert np.all(np.abs(hits.t[both] - t_ref[both]) * speed <= allowed)
     assert np.all(np.linalg.norm(hits.point[both] - p_ref[both], axis=1) <= hits.error[both])
