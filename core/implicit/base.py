@@ -49,7 +49,10 @@ class ImplicitSurface:
 
     # -- queries -------------------------------------------------------------------------------
     def _valid_candidates(self, rays):
-        t, part = self._candidates(rays)
+        # Overflow, underflow and 0/0 inside a kernel (subnormal directions, 1e200 origins) end
+        # as NaN or inf candidates, which are misses: numerical trouble is not an error.
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+            t, part = self._candidates(rays)
         part = np.broadcast_to(part, t.shape)
         with np.errstate(invalid="ignore"):
             valid = (t >= rays.t_min[:, None]) & (t < rays.t_max[:, None])
