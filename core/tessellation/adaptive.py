@@ -28,6 +28,12 @@ class _Topology:
     def __init__(self, surface, level):
         (self.u0, self.u1), (self.v0, self.v1) = surface.domain
         periodic_u, periodic_v = surface.periodic
+        # A twisted seam (Möbius, Klein bottle: P(u_max, v) = P(u_min, v_min + v_max − v)) is
+        # not "periodic" in the contract's sense, but it is glued all the same.
+        twisted_u, twisted_v = getattr(surface, "twisted", (False, False))
+        if twisted_v:
+            raise ValueError(f"{type(surface).__name__}: a twisted v seam is not supported")
+        periodic_u = periodic_u or twisted_u
         self.base = (ADAPTIVE_BASE_PERIODIC if periodic_u else ADAPTIVE_BASE_OPEN,
                      ADAPTIVE_BASE_PERIODIC if periodic_v else ADAPTIVE_BASE_OPEN)
         self.level = level

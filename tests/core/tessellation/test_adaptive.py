@@ -243,3 +243,25 @@ def test_teapot_patches_leave_no_crack_along_shared_sides():
         on_shared[:, k] = distance < 1e-9
     assert not np.any(on_shared.all(axis=1))
     assert len(_SIDES) == 4 and on_shared.any()              # corners do touch shared sides
+
+
+def test_core_klein_bottle_closes_and_mobius_has_one_boundary_loop():
+    from core.parametric import KleinBottle, Mobius
+    klein = tessellate(KleinBottle(2.0), 1e-2)
+    assert klein.max_deviation <= 1e-2
+    assert set(_undirected_counts(klein).tolist()) == {2}      # closed, no crack at the seam
+    band = tessellate(Mobius(1.0, 0.4), 1e-2)
+    edges, counts = np.unique(np.sort(_directed_edges(band), axis=1), axis=0, return_counts=True)
+    boundary = edges[counts == 1]
+    # One loop: walk it from any vertex and come back having used every boundary edge.
+    neighbours = {}
+    for a, b in boundary:
+        neighbours.setdefault(a, []).append(b)
+        neighbours.setdefault(b, []).append(a)
+    assert all(len(n) == 2 for n in neighbours.values())
+    start = previous = boundary[0][0]
+    current, steps = neighbours[start][0], 1
+    while current != start:
+        previous, current = current, [n for n in neighbours[current] if n != previous][0]
+        steps += 1
+    assert steps == len(boundary)
