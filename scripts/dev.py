@@ -36,7 +36,7 @@ WHEEL_CACHE = os.path.join(REPO, ".cache", "wheels")
 DIST = os.path.join(REPO, "dist")
 STAMP_NAME = ".dev-py-stamp"
 # Report generators run by `dev.py bench`, each writing into docs/benchmarks/.
-BENCHMARKS = ("bench_intersect.py", "report_tessellation.py")
+BENCHMARKS = ("bench_intersect.py", "report_tessellation.py", "bench_parametric.py")
 
 
 class DevError(Exception):
