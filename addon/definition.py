@@ -35,14 +35,41 @@ Blender stores the coefficients as float32, and rounding them moves A's eigenval
 1e-7·‖A‖: a rotated paraboloid's zero eigenvalue comes back as a tiny non-zero one, which the
 core's float64 default threshold would read as a hyperboloid with semi-axes of 10⁷. The
 classification here therefore uses :data:`COEFFICIENT_RELATIVE_ZERO`.
+
+Parametric families
+-------------------
+The parametric surfaces P(u, v) of ``core.parametric`` are families too (``Family.parametric``):
+the parametric sphere and torus (the same shapes as the implicit ones, parameterised), a surface
+of revolution, Newell's Utah teapot, a Möbius strip and a figure-8 Klein bottle. They share the
+parameter names of the others where the meaning is the same (``radius``, ``major_radius``,
+``minor_radius``) and tessellate adaptively (``core.tessellation.tessellate``), with the exact
+∂P/∂u × ∂P/∂v normals at the corners and (u, v) normalised to the domain as UVs.
+
+- Revolution: the profile is at most :data:`MAX_PROFILE_POINTS` points (ρ, z) — radius from
+  the Z axis and height — stored flat in ``profile`` (ρ₁, z₁, ρ₂, z₂, …); only the first
+  ``profile_points`` are used, the rest are kept (raising the count brings them back). The core
+  passes a Catmull–Rom spline through them (``core.Revolution``), bottom to top for an outward
+  normal; a point with ρ = 0 at an end closes the surface there (a pole). A fixed small number
+  of editable points is the simplest honest UI: every value the surface depends on is a visible
+  property, checked like any other (radii ≥ 0, finite, consecutive points distinct, named by
+  their 1-based number as the panel shows them).
+- Teapot: ``height`` scales Newell's control points (3.15 tall, standing on z = 0) uniformly.
+- The Möbius strip and the Klein bottle are non-orientable (the Klein bottle also passes
+  through itself): their corner normals are those of the (u, v) each face was made from, so
+  the two sides of the twisted seam carry opposite normals.
+
+Adaptive tessellation costs more than the implicit families' grids, so each family has its own
+default tolerance (``Family.default_tolerance``) chosen to keep an Add under about 2 s on two
+cores, and the teapot a larger angle tolerance (:data:`ANGLE_TOLERANCES`).
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .. import core
 from ..core.implicit.quadric import classify_quadric
+from ..core.parametric.teapot import teapot_control_points
 from ..core.tessellation import tessellate
 
 #: Default relative tolerance (fraction of the surface's size, see the module docstring).
@@ -104,15 +131,47 @@ class Family:
         Blender icon of the matching built-in primitive.
     parameters : tuple of str
         Property names of the family's parameters, in panel order.
+    parametric : bool
+        A parametric surface P(u, v) (listed under "Parametric" in the Add menu).
+    defaults : mapping
+        Defaults of this family's Add operator that differ from :data:`DEFAULTS` (the Klein
+        bottle's radius must exceed 1.25).
+    default_tolerance : float
+        Default relative tolerance of its Add operator (see the module docstring).
     """
 
     identifier: str
     label: str
     icon: str
     parameters: tuple
+    parametric: bool = False
+    defaults: dict = field(default_factory=dict)
+    default_tolerance: float = DEFAULT_TOLERANCE
+
+    def default(self, name):
+        """Default of parameter ``name`` for this family's Add operator."""
+        if name == "tolerance":
+            return self.default_tolerance
+        return self.defaults.get(name, DEFAULTS.get(name))
 
 
-#: The six families, in menu order.
+#: Largest number of profile points of a surface of revolution (``profile`` holds twice as many
+#: values).
+MAX_PROFILE_POINTS = 8
+
+#: Height of Newell's teapot as given (z from 0 to 3.15): ``height`` scales it by height / this.
+TEAPOT_HEIGHT = 3.15
+
+#: Angle tolerance (radians of normal turn across one quadtree cell) passed to the core's
+#: adaptive tessellation, where it differs from the core's default (0.2). The teapot's collapsed
+#: patch edges (lid knob, bottom centre) turn the normal through a full circle around a point, so
+#: 0.2 rad refines them to level 6: 41k faces and about 3.5 s of CPU at the default tolerance.
+#: 0.5 rad gives 13k faces in about 1.4 s; the chord tolerance still holds (the deviation is
+#: measured), and the corner normals are exact either way, so the angle criterion only decides
+#: how far apart the exact normals that shading interpolates between may be.
+ANGLE_TOLERANCES = {"TEAPOT": 0.5}
+
+#: The families, in menu order: the implicit ones, then the parametric ones.
 FAMILIES = {
     family.identifier: family
     for family in (
@@ -123,6 +182,18 @@ FAMILIES = {
         Family("TORUS", "Torus", "MESH_TORUS", ("major_radius", "minor_radius")),
         Family("QUADRIC", "Quadric", "SPHERE",
                ("quadric_kind", "semi_axes", *COEFFICIENT_PARAMETERS, "clip_box")),
+        Family("PARAMETRIC_SPHERE", "Parametric Sphere", "SURFACE_NSPHERE", ("radius",),
+               parametric=True),
+        Family("PARAMETRIC_TORUS", "Parametric Torus", "SURFACE_NTORUS",
+               ("major_radius", "minor_radius"), parametric=True),
+        Family("REVOLUTION", "Revolution", "MOD_SCREW", ("profile_points", "profile"),
+               parametric=True),
+        Family("TEAPOT", "Teapot", "SURFACE_NSURFACE", ("height",), parametric=True,
+               default_tolerance=2e-3),
+        Family("MOBIUS", "Möbius Strip", "SURFACE_NCURVE", ("radius", "half_width"),
+               parametric=True),
+        Family("KLEIN_BOTTLE", "Klein Bottle", "SURFACE_NCYLINDER", ("radius",),
+               parametric=True, defaults={"radius": 2.0}, default_tolerance=2e-3),
     )
 }
 
@@ -144,9 +215,16 @@ DEFAULTS = {
     "quadric_off_diagonal": (0.0, 0.0, 0.0),
     "quadric_linear": (0.0, 0.0, 0.0),
     "quadric_constant": -1.0,
+    "half_width": 0.4,
+    "height": 2.0,  # the teapot, about as tall as Blender's default objects are wide
+    # A vase standing on z = 0: closed bottom (ρ = 0), bulge, neck, lip; the last two points are
+    # kept for a larger profile_points.
+    "profile_points": 6,
+    "profile": (0.0, 0.0, 0.5, 0.0, 0.6, 0.4, 0.35, 1.1, 0.3, 1.5, 0.45, 1.8,
+                0.5, 1.9, 0.55, 2.0),
 }
 
-#: Parameters holding 3-vectors (read as tuples of float).
+#: Parameters holding vectors (read as tuples of float): 3-vectors and the flat ``profile``.
 VECTOR_PARAMETERS = frozenset(
     name for name, value in DEFAULTS.items() if isinstance(value, tuple))
 
@@ -204,6 +282,8 @@ def surface_from_values(family, values):
         or, for coefficients that are not an ellipsoid, hyperboloid or paraboloid, what they are.
     """
     family = _family(family).identifier
+    if _family(family).parametric:
+        return _parametric_surface(family, values)
     coefficients = family == "QUADRIC" and values["quadric_kind"] == COEFFICIENTS
     _check_lengths({name: value for name, value in values.items()
                     if name not in COEFFICIENT_PARAMETERS
@@ -234,6 +314,67 @@ def surface_from_values(family, values):
         if message[:2] in ("a ", "b ", "c "):  # the core names the semi-axes a, b, c
             raise ValueError(f"semi_axes: {message}") from None
         raise
+
+
+def _parametric_surface(family, values):
+    """The ``core.parametric`` surface of a parametric family's values (see the module docstring)."""
+    if family == "REVOLUTION":
+        return core.Revolution(profile_from_values(values))
+    _check_lengths(values)
+    if family == "PARAMETRIC_SPHERE":
+        return core.ParametricSphere(radius=values["radius"])
+    if family == "PARAMETRIC_TORUS":
+        return core.ParametricTorus(major_radius=values["major_radius"],
+                                    minor_radius=values["minor_radius"])
+    if family == "TEAPOT":
+        height = float(values["height"])
+        if not height > 0.0:  # NaN too
+            raise ValueError(f"height must be positive, got {values['height']!r}")
+        return core.BezierPatches(teapot_control_points() * (height / TEAPOT_HEIGHT))
+    if family == "MOBIUS":
+        return core.Mobius(radius=values["radius"], half_width=values["half_width"])
+    return core.KleinBottle(radius=values["radius"])
+
+
+def profile_from_values(values):
+    """The (k, 2) profile (ρ, z) of a surface of revolution's values, checked.
+
+    Parameters
+    ----------
+    values : mapping
+        With ``profile_points`` k (2 ≤ k ≤ :data:`MAX_PROFILE_POINTS`) and ``profile``, the flat
+        (ρ₁, z₁, ρ₂, z₂, …) of which the first 2k values are used.
+
+    Returns
+    -------
+    (k, 2) float64
+
+    Raises
+    ------
+    ValueError
+        For a count out of range, and naming the point (numbered from 1, as the panel shows
+        them) that is not finite, too large, has a negative radius or repeats the previous one.
+    """
+    count = values["profile_points"]
+    if not (isinstance(count, int) and 2 <= count <= MAX_PROFILE_POINTS):
+        raise ValueError(f"profile_points must be between 2 and {MAX_PROFILE_POINTS}, "
+                         f"got {count!r}")
+    flat = np.asarray(values["profile"], dtype=np.float64)
+    if flat.shape != (2 * MAX_PROFILE_POINTS,):
+        raise ValueError(f"profile must hold {2 * MAX_PROFILE_POINTS} values, got {flat.shape}")
+    points = flat[:2 * count].reshape(count, 2)
+    for number, (rho, z) in enumerate(points, start=1):
+        if not (np.isfinite(rho) and np.isfinite(z)):
+            raise ValueError(f"profile point {number} must be finite, got ({rho:g}, {z:g})")
+        if max(abs(rho), abs(z)) > MAX_LENGTH:
+            raise ValueError(f"profile point {number} must be at most {MAX_LENGTH:g} in size, "
+                             f"got ({rho:g}, {z:g})")
+        if rho < 0.0:
+            raise ValueError(f"profile point {number}: the radius (ρ) must not be negative, "
+                             f"got {rho:g}")
+        if number > 1 and (rho, z) == tuple(points[number - 2]):
+            raise ValueError(f"profile points {number - 1} and {number} are the same point")
+    return points
 
 
 def quadric_coefficients(values):
@@ -433,7 +574,10 @@ def build_preview(family, values, tolerance):
     surface = surface_from_values(family, values)
     relative_tolerance = check_tolerance(tolerance)
     absolute_tolerance = relative_tolerance * surface_size(surface)
-    return Preview(surface, tessellate(surface, absolute_tolerance), absolute_tolerance)
+    options = {}
+    if family in ANGLE_TOLERANCES:
+        options["angle_tolerance"] = ANGLE_TOLERANCES[family]
+    return Preview(surface, tessellate(surface, absolute_tolerance, **options), absolute_tolerance)
 
 
 def _check_lengths(values):

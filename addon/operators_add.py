@@ -1,5 +1,8 @@
 """Add operators: one per family, behaving like Blender's own mesh primitives.
 
+The parametric families (``Family.parametric``) have Add operators of the same kind; their
+defaults, including the relative tolerance, are the family's own (``Family.default``).
+
 Each operator has Blender's parameter names and defaults (``mesh.primitive_uv_sphere_add(radius=r)``
 and ``mesh.analytic_sphere_add(radius=r)`` give vertices on the same sphere), a relative
 ``tolerance`` instead of segment counts, the usual Align/Location/Rotation options of
@@ -87,8 +90,8 @@ class AnalyticAddBase(AddObjectHelper):
 def _operator_class(family_identifier, class_name, description):
     """Make the Add operator class of one family, declaring its parameters as properties."""
     family = definition.FAMILIES[family_identifier]
-    annotations = {name: parameter_property(name) for name in family.parameters}
-    annotations["tolerance"] = parameter_property("tolerance")
+    annotations = {name: parameter_property(name, family=family) for name in family.parameters}
+    annotations["tolerance"] = parameter_property("tolerance", family=family)
     return type(
         class_name,
         (AnalyticAddBase, bpy.types.Operator),
@@ -128,6 +131,30 @@ MESH_OT_analytic_quadric_add = _operator_class(
     "Add an analytic quadric (ellipsoid, hyperboloid, paraboloid, or given by its coefficients) "
     "clipped to a box",
 )
+MESH_OT_analytic_parametric_sphere_add = _operator_class(
+    "PARAMETRIC_SPHERE", "MESH_OT_analytic_parametric_sphere_add",
+    "Add a parametric sphere P(u, v), adaptively tessellated (same shape as the analytic sphere)",
+)
+MESH_OT_analytic_parametric_torus_add = _operator_class(
+    "PARAMETRIC_TORUS", "MESH_OT_analytic_parametric_torus_add",
+    "Add a parametric torus P(u, v) in local XY around Z, adaptively tessellated",
+)
+MESH_OT_analytic_revolution_add = _operator_class(
+    "REVOLUTION", "MESH_OT_analytic_revolution_add",
+    "Add a surface of revolution: a smooth profile through up to 8 points (ρ, z) revolved about Z",
+)
+MESH_OT_analytic_teapot_add = _operator_class(
+    "TEAPOT", "MESH_OT_analytic_teapot_add",
+    "Add the Utah teapot: Newell's 32 bicubic Bézier patches, standing on local XY",
+)
+MESH_OT_analytic_mobius_add = _operator_class(
+    "MOBIUS", "MESH_OT_analytic_mobius_add",
+    "Add a Möbius strip around local Z (one-sided: normals flip across its twisted seam)",
+)
+MESH_OT_analytic_klein_bottle_add = _operator_class(
+    "KLEIN_BOTTLE", "MESH_OT_analytic_klein_bottle_add",
+    "Add a figure-8 Klein bottle around local Z (one-sided, passes through itself)",
+)
 
 #: Add operators in menu order.
 classes = (
@@ -137,6 +164,12 @@ classes = (
     MESH_OT_analytic_cone_add,
     MESH_OT_analytic_torus_add,
     MESH_OT_analytic_quadric_add,
+    MESH_OT_analytic_parametric_sphere_add,
+    MESH_OT_analytic_parametric_torus_add,
+    MESH_OT_analytic_revolution_add,
+    MESH_OT_analytic_teapot_add,
+    MESH_OT_analytic_mobius_add,
+    MESH_OT_analytic_klein_bottle_add,
 )
 
 

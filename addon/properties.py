@@ -67,13 +67,13 @@ def _on_definition_edit(self, context):
 # Factories shared with the Add operators, so both use the same names, defaults and limits.
 
 
-def parameter_property(name, update=None):
+def parameter_property(name, update=None, family=None):
     """Return the bpy property declaring definition parameter ``name``.
 
-    Sizes have only a *soft* minimum of 0: a negative, zero or NaN value reaches the core, which
-    refuses it with a message naming the parameter (a hard minimum would silently clamp it).
-    None is animatable: animation playback does not run update callbacks, so a keyframed value
-    would drift from the mesh.
+    Sizes have only a *soft* minimum of 0 (the profile count soft limits 2..8): a negative, zero
+    or NaN value reaches the checks, which refuse it with a message naming the parameter (a hard
+    minimum would silently clamp it). None is animatable: animation playback does not run update
+    callbacks, so a keyframed value would drift from the mesh.
 
     Parameters
     ----------
@@ -81,19 +81,24 @@ def parameter_property(name, update=None):
         A parameter name of :data:`definition.DEFAULTS`, or ``'tolerance'``.
     update : callable, optional
         Update callback (property groups use it; operators do not).
+    family : definition.Family, optional
+        Whose defaults to use (``Family.default``); the Add operators pass theirs, the property
+        group uses :data:`definition.DEFAULTS` (its values are always written by the operator).
     """
     extra = {"options": set()}
     if update is not None:
         extra["update"] = update
-    default = definition.DEFAULTS.get(name)
+    default = definition.DEFAULTS.get(name) if family is None else family.default(name)
     if name == "tolerance":
         return FloatProperty(
             name="Tolerance",
             description=(
                 "Largest allowed distance from the preview mesh to the surface, as a fraction of "
-                "the surface's size (its largest half-extent, e.g. the radius of a sphere)"
+                "the surface's size (its largest half-extent, e.g. the radius of a sphere). "
+                "Smaller values cost time and faces: each halving roughly doubles them (a teapot "
+                "or Klein bottle at 1e-4 takes many seconds)"
             ),
-            default=definition.DEFAULT_TOLERANCE,
+            default=definition.DEFAULT_TOLERANCE if family is None else default,
             soft_min=definition.MIN_TOLERANCE,
             soft_max=definition.MAX_TOLERANCE,
             step=0.01,
@@ -137,8 +142,29 @@ def parameter_property(name, update=None):
         return FloatVectorProperty(name=label, description=description, size=3, default=default,
                                    subtype="XYZ" if name == "quadric_linear" else "NONE",
                                    step=10, precision=4, **extra)
+    if name == "profile_points":
+        return IntProperty(
+            name="Profile Points",
+            description=(f"Number of profile points (ρ, z) used, 2 to "
+                         f"{definition.MAX_PROFILE_POINTS}; the others are kept"),
+            default=default, soft_min=2, soft_max=definition.MAX_PROFILE_POINTS, **extra)
+    if name == "profile":
+        return FloatVectorProperty(
+            name="Profile",
+            description=(
+                "Profile points (ρ, z), bottom to top: distance from the Z axis and height. A "
+                "smooth (Catmull-Rom) curve through them is revolved about Z; ρ = 0 at an end "
+                "closes the surface there"),
+            size=2 * definition.MAX_PROFILE_POINTS, default=default, subtype="NONE",
+            unit="LENGTH", **extra)
     label, description = {
         "radius": ("Radius", "Radius"),
+        "half_width": ("Half Width", (
+            "Half the width of the Möbius strip, across its centre circle (less than the "
+            "radius)")),
+        "height": ("Height", (
+            f"Height of the teapot along local Z (Newell's Utah teapot, {definition.TEAPOT_HEIGHT}"
+            " tall as given, scaled uniformly; it stands on z = 0)")),
         "size": ("Size", "Edge length of the square plane"),
         "depth": ("Depth", "Height along local Z"),
         "radius1": ("Radius 1", "Radius of the base circle (bottom, z = -depth/2)"),
@@ -188,6 +214,10 @@ class AnalyticSurfaceProperties(bpy.types.PropertyGroup):
     quadric_linear: parameter_property("quadric_linear", _on_definition_edit)
     quadric_constant: parameter_property("quadric_constant", _on_definition_edit)
     clip_box: parameter_property("clip_box", _on_definition_edit)
+    half_width: parameter_property("half_width", _on_definition_edit)
+    height: parameter_property("height", _on_definition_edit)
+    profile_points: parameter_property("profile_points", _on_definition_edit)
+    profile: parameter_property("profile", _on_definition_edit)
     tolerance: parameter_property("tolerance", _on_definition_edit)
 
     # Read-only display values (getter only), written by preview.regenerate.

@@ -16,9 +16,15 @@ def core(addon_module):
     return addon_module.core
 
 
-def test_six_families_in_menu_order(definition):
+def test_families_in_menu_order_implicit_then_parametric(definition):
     assert list(definition.FAMILIES) == ["SPHERE", "PLANE", "CYLINDER", "CONE", "TORUS",
-                                         "QUADRIC"]
+                                         "QUADRIC", *PARAMETRIC_FAMILIES]
+    assert [f.identifier for f in definition.FAMILIES.values() if f.parametric] == (
+        PARAMETRIC_FAMILIES)
+
+
+PARAMETRIC_FAMILIES = ["PARAMETRIC_SPHERE", "PARAMETRIC_TORUS", "REVOLUTION", "TEAPOT", "MOBIUS",
+                       "KLEIN_BOTTLE"]
 
 
 def test_quadric_kinds_are_the_cores_then_coefficients(definition, core):
@@ -322,3 +328,143 @@ def test_other_kinds_keep_the_solid_side_whatever_the_sign(definition, core):
             "QUADRIC", coefficient_values(sign * A, sign * b, sign * c), 1e-2).mesh
         outward = mesh.vertices[mesh.corner_verts] - np.asarray(SHIFT)
         assert (np.einsum("ij,ij->i", mesh.corner_normals, outward) > 0).all()
+
+
+# -- Parametric families --------------------------------------------------------------------------
+
+VASE = (0.0, 0.0, 0.5, 0.0, 0.6, 0.4, 0.35, 1.1, 0.3, 1.5, 0.45, 1.8, 0.5, 1.9, 0.55, 2.0)
+
+
+def profile_values(count=6, profile=VASE, **changes):
+    flat = list(profile)
+    for index, value in changes.items():  # p3_rho=..., p2_z=...
+        number, component = index[1:].split("_")
+        flat[2 * (int(number) - 1) + (component == "z")] = value
+    return dict(profile_points=count, profile=tuple(flat))
+
+
+@pytest.mark.parametrize("family, values, expected", [
+    ("PARAMETRIC_SPHERE", dict(radius=2.0), "ParametricSphere(radius=2.0)"),
+    ("PARAMETRIC_TORUS", dict(major_radius=1.0, minor_radius=0.25),
+     "ParametricTorus(major_radius=1.0, minor_radius=0.25)"),
+    ("MOBIUS", dict(radius=1.0, half_width=0.4), "Mobius(radius=1.0, half_width=0.4)"),
+    ("KLEIN_BOTTLE", dict(radius=2.0), "KleinBottle(radius=2.0)"),
+    ("TEAPOT", dict(height=2.0), "BezierPatches(<32 patches>)"),
+])
+def test_surface_from_values_builds_the_core_parametric_surface(definition, family, values,
+                                                                expected):
+    assert repr(definition.surface_from_values(family, values)) == expected
+
+
+def test_revolution_uses_the_first_profile_points_only(definition, core):
+    surface = definition.surface_from_values("REVOLUTION", profile_values(4))
+    assert isinstance(surface, core.Revolution)
+    np.testing.assert_array_equal(surface.profile, np.reshape(VASE[:8], (4, 2)))
+    assert surface.domain[1] == (0.0, 3.0)
+    # Unused points may hold anything, even values that would be refused.
+    surface = definition.surface_from_values("REVOLUTION", profile_values(2, p3_rho=-1.0,
+                                                                          p8_z=float("nan")))
+    np.testing.assert_array_equal(surface.profile, [[0.0, 0.0], [0.5, 0.0]])
+
+
+@pytest.mark.parametrize("values, named", [
+    (profile_values(1), "profile_points must be between 2 and 8, got 1"),
+    (profile_values(9), "profile_points must be between 2 and 8, got 9"),
+    (profile_values(6, p3_rho=-0.1), r"profile point 3: the radius \(ρ\) must not be negative"),
+    (profile_values(6, p2_z=float("nan")), "profile point 2 must be finite"),
+    (profile_values(6, p6_z=2e6), "profile point 6 must be at most 1e\\+06"),
+    (profile_values(6, p4_rho=0.6, p4_z=0.4), "profile points 3 and 4 are the same point"),
+])
+def test_bad_profiles_are_refused_naming_the_point(definition, values, named):
+    with pytest.raises(ValueError, match=named):
+        definition.surface_from_values("REVOLUTION", values)
+
+
+@pytest.mark.parametrize("family, values, named", [
+    ("PARAMETRIC_SPHERE", dict(radius=0.0), "radius"),
+    ("PARAMETRIC_SPHERE", dict(radius=3.4e38), "radius must be at most"),
+    ("PARAMETRIC_TORUS", dict(major_radius=1.0, minor_radius=1.0), "minor_radius must be less"),
+    ("MOBIUS", dict(radius=1.0, half_width=1.0), "half_width must be less than radius"),
+    ("MOBIUS", dict(radius=1.0, half_width=-0.2), "half_width"),
+    ("KLEIN_BOTTLE", dict(radius=1.0), "radius must exceed 1.25"),
+    ("TEAPOT", dict(height=0.0), "height must be positive"),
+    ("TEAPOT", dict(height=float("nan")), "height must be positive"),
+    ("TEAPOT", dict(height=2e6), "height must be at most"),
+])
+def test_bad_parametric_values_are_refused_by_name(definition, family, values, named):
+    with pytest.raises(ValueError, match=named):
+        definition.surface_from_values(family, values)
+
+
+def test_teapot_height_scales_newells_control_points(definition):
+    from importlib import import_module
+
+    module = import_module(definition.__name__.rsplit(".", 2)[0] + ".core.parametric.teapot")
+    newell = module.teapot_control_points()
+    assert np.ptp(newell[..., 2]) == definition.TEAPOT_HEIGHT
+    surface = definition.surface_from_values("TEAPOT", dict(height=1.0))
+    np.testing.assert_allclose(surface.control_points, newell / 3.15, rtol=1e-15)
+    lower, upper = surface.bounds()
+    assert (lower[2], upper[2]) == pytest.approx((0.0, 1.0))
+
+
+@pytest.mark.parametrize("family, values, size", [
+    ("PARAMETRIC_SPHERE", dict(radius=2.0), 2.0),
+    ("PARAMETRIC_TORUS", dict(major_radius=1.0, minor_radius=0.25), 1.25),
+    ("MOBIUS", dict(radius=1.0, half_width=0.4), 1.4),
+    ("KLEIN_BOTTLE", dict(radius=2.0), 3.25),
+    ("TEAPOT", dict(height=3.15), 3.2625),  # spout tip x = 3.525 to handle x = −3
+])
+def test_parametric_size_is_the_largest_half_extent(definition, family, values, size):
+    assert definition.surface_size(definition.surface_from_values(family, values)) == (
+        pytest.approx(size))
+
+
+def test_parametric_defaults_are_valid_and_the_family_own(definition):
+    """Every family's defaults build; the Klein bottle's radius and the slow families'
+    tolerances are their own."""
+    for family in definition.FAMILIES.values():
+        values = {name: family.default(name) for name in family.parameters}
+        definition.surface_from_values(family.identifier, values)
+        assert definition.MIN_TOLERANCE <= family.default("tolerance") <= (
+            definition.MAX_TOLERANCE)
+    klein = definition.FAMILIES["KLEIN_BOTTLE"]
+    assert (klein.default("radius"), definition.DEFAULTS["radius"]) == (2.0, 1.0)
+    assert definition.FAMILIES["SPHERE"].default("tolerance") == definition.DEFAULT_TOLERANCE
+    assert definition.FAMILIES["TEAPOT"].default("tolerance") > definition.DEFAULT_TOLERANCE
+
+
+@pytest.mark.parametrize("family, values", [
+    ("PARAMETRIC_TORUS", dict(major_radius=2.0, minor_radius=0.5)),
+    ("MOBIUS", dict(radius=1.0, half_width=0.4)),
+    ("REVOLUTION", profile_values(6)),
+])
+def test_parametric_preview_stays_within_the_tolerance(definition, family, values):
+    built = definition.build_preview(family, values, 5e-3)
+    size = definition.surface_size(built.surface)
+    assert built.absolute_tolerance == pytest.approx(5e-3 * size)
+    assert 0.0 < built.mesh.max_deviation <= built.absolute_tolerance
+
+
+def test_same_relative_tolerance_gives_the_same_parametric_mesh_at_any_scale(definition):
+    small = definition.build_preview("MOBIUS", dict(radius=0.01, half_width=0.004), 5e-3).mesh
+    large = definition.build_preview("MOBIUS", dict(radius=100.0, half_width=40.0), 5e-3).mesh
+    assert small.face_count == large.face_count
+    np.testing.assert_allclose(large.vertices, 1e4 * small.vertices, rtol=1e-9, atol=1e-9)
+
+
+def test_teapot_preview_uses_its_angle_tolerance(definition, monkeypatch):
+    calls = []
+    real = definition.tessellate
+    monkeypatch.setattr(definition, "tessellate",
+                        lambda surface, tolerance, **options: calls.append(options) or real(
+                            surface, tolerance, **options))
+    definition.build_preview("TEAPOT", dict(height=2.0), 2e-2)
+    definition.build_preview("MOBIUS", dict(radius=1.0, half_width=0.4), 2e-2)
+    assert calls == [dict(angle_tolerance=definition.ANGLE_TOLERANCES["TEAPOT"]), {}]
+
+
+def test_shown_parameters_of_the_parametric_families(definition):
+    assert definition.shown_parameters("REVOLUTION") == ["profile_points", "profile"]
+    assert definition.shown_parameters("MOBIUS") == ["radius", "half_width"]
+    assert definition.shown_parameters("TEAPOT") == ["height"]

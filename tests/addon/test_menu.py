@@ -1,4 +1,4 @@
-"""addon/menu.py: Add › Analytic Surface lists the six Add operators.
+"""addon/menu.py: Add › Analytic Surface lists the Add operators, implicit then parametric.
 
 Menus are not drawn in background mode, so ``draw`` is called with a layout stand-in that records
 what it is asked to show (the same calls Blender's UILayout receives).
@@ -15,42 +15,66 @@ EXPECTED_ENTRIES = [
     ("mesh.analytic_quadric_add", "Quadric"),
 ]
 
+#: After a separator and a "Parametric" heading: the parametric families.
+PARAMETRIC_ENTRIES = [
+    ("mesh.analytic_parametric_sphere_add", "Parametric Sphere"),
+    ("mesh.analytic_parametric_torus_add", "Parametric Torus"),
+    ("mesh.analytic_revolution_add", "Revolution"),
+    ("mesh.analytic_teapot_add", "Teapot"),
+    ("mesh.analytic_mobius_add", "Möbius Strip"),
+    ("mesh.analytic_klein_bottle_add", "Klein Bottle"),
+]
+
 #: After a separator: pick on the exact surfaces and the camera render (their labels are their own).
 TOOL_ENTRIES = [("view3d.analytic_pick", ""), ("render.analytic_camera", "")]
 
 
 class RecordingLayout:
-    """Stand-in for bpy.types.UILayout recording operator() and menu() calls."""
+    """Stand-in for bpy.types.UILayout recording operator() and menu() calls.
+
+    ``items`` records everything in drawing order: ("operator", idname), ("separator",) and
+    ("label", text).
+    """
 
     def __init__(self):
         self.operators = []
         self.menus = []
+        self.items = []
         self.operator_context = "EXEC_REGION_WIN"
 
     def operator(self, idname, text="", icon="NONE", **_):
         self.operators.append((idname, text, icon))
+        self.items.append(("operator", idname))
 
     def menu(self, idname, text="", icon="NONE", **_):
         self.menus.append((idname, icon))
 
     def separator(self, **_):
-        pass
+        self.items.append(("separator",))
+
+    def label(self, text="", icon="NONE", **_):
+        self.items.append(("label", text))
 
 
-def test_submenu_lists_the_six_operators(bpy_module, addon_module):
+def test_submenu_lists_the_operators(bpy_module, addon_module):
     menu_class = bpy_module.types.VIEW3D_MT_analytic_surface_add
     assert menu_class.bl_label == "Analytic Surface"
     layout = RecordingLayout()
     menu_class.draw(SimpleNamespace(layout=layout), bpy_module.context)
-    assert [(idname, text) for idname, text, _ in layout.operators] == (EXPECTED_ENTRIES
-                                                                        + TOOL_ENTRIES)
+    assert [(idname, text) for idname, text, _ in layout.operators] == (
+        EXPECTED_ENTRIES + PARAMETRIC_ENTRIES + TOOL_ENTRIES)
+    # Implicit entries, separator, "Parametric" heading, parametric entries, separator, tools.
+    operator = lambda entries: [("operator", idname) for idname, _ in entries]  # noqa: E731
+    assert layout.items == (operator(EXPECTED_ENTRIES) + [("separator",), ("label", "Parametric")]
+                            + operator(PARAMETRIC_ENTRIES) + [("separator",)]
+                            + operator(TOOL_ENTRIES))
     assert all(icon != "NONE" for _, _, icon in layout.operators)
     # Entries open the redo panel like Blender's own primitives.
     assert layout.operator_context == "INVOKE_REGION_WIN"
 
 
 def test_listed_operators_exist_and_poll_in_object_mode(bpy_module, addon_module):
-    for idname, _ in EXPECTED_ENTRIES:
+    for idname, _ in EXPECTED_ENTRIES + PARAMETRIC_ENTRIES:
         category, name = idname.split(".")
         operator = getattr(getattr(bpy_module.ops, category), name)
         assert operator.poll(), idname

@@ -1,4 +1,8 @@
-"""addon/operators_add.py: the six Add operators, end to end in headless Blender.
+"""addon/operators_add.py: the Add operators, end to end in headless Blender.
+
+The parametric families (``PARAMETRIC_CASES``, at the end of the case lists) are checked against
+``surface.point`` / ``surface.normal`` at each corner's (u, v) instead of an implicit F; see
+the section "Parametric surfaces" below.
 
 Every check compares Blender's data with the core's analytic surface built independently from the
 same values (``addon_module.core``, the copy shipped in the zip): vertices on the surface, corner
@@ -119,6 +123,33 @@ CASES += [
 ]
 CASE_IDS = [case[0] for case in CASES]
 
+VASE = (0.0, 0.0, 0.5, 0.0, 0.6, 0.4, 0.35, 1.1, 0.3, 1.5, 0.45, 1.8, 0.5, 1.9, 0.55, 2.0)
+
+# Parametric families: (case id, operator name, operator arguments, family, core constructor).
+# The tolerances keep the slow surfaces (teapot, Klein bottle) to about a second per Add.
+PARAMETRIC_CASES = [
+    ("parametric-sphere", "analytic_parametric_sphere_add", dict(radius=1.5),
+     "PARAMETRIC_SPHERE", ("ParametricSphere", dict(radius=1.5))),
+    ("parametric-torus", "analytic_parametric_torus_add",
+     dict(major_radius=1.0, minor_radius=0.3), "PARAMETRIC_TORUS",
+     ("ParametricTorus", dict(major_radius=1.0, minor_radius=0.3))),
+    ("revolution-vase", "analytic_revolution_add", dict(profile_points=6, profile=VASE),
+     "REVOLUTION", ("Revolution", dict(profile=np.reshape(VASE[:12], (6, 2))))),
+    ("revolution-capsule", "analytic_revolution_add",
+     dict(profile_points=4, profile=(0.0, -1.0, 0.8, -0.5, 0.8, 0.5, 0.0, 1.0) + VASE[8:]),
+     "REVOLUTION", ("Revolution", dict(profile=[[0.0, -1.0], [0.8, -0.5], [0.8, 0.5],
+                                                [0.0, 1.0]]))),
+    ("teapot", "analytic_teapot_add", dict(height=1.5, tolerance=5e-3), "TEAPOT",
+     ("teapot", dict(height=1.5))),
+    ("mobius", "analytic_mobius_add", dict(radius=1.2, half_width=0.5), "MOBIUS",
+     ("Mobius", dict(radius=1.2, half_width=0.5))),
+    ("klein-bottle", "analytic_klein_bottle_add", dict(radius=2.5, tolerance=5e-3),
+     "KLEIN_BOTTLE", ("KleinBottle", dict(radius=2.5))),
+]
+PARAMETRIC_IDS = [case[0] for case in PARAMETRIC_CASES]
+ALL_CASES = CASES + PARAMETRIC_CASES
+ALL_IDS = CASE_IDS + PARAMETRIC_IDS
+
 
 class PlacedQuadric:
     """The general F of a coefficient case, as stored (float32), with the placed bounds.
@@ -155,6 +186,10 @@ class PlacedQuadric:
 
 def core_surface(core, constructor):
     name, arguments = constructor
+    if name == "teapot":
+        # Newell's control points (the core's copy), scaled to the height: 3.15 tall as given.
+        control = core.BezierPatches.teapot().control_points
+        return core.BezierPatches(control * (arguments["height"] / 3.15))
     if name == "coefficients":
         return PlacedQuadric(core, **arguments)
     if name == "from_kind":
@@ -255,9 +290,10 @@ def evaluated_mesh(bpy, obj):
     return obj.evaluated_get(bpy.context.evaluated_depsgraph_get()).data
 
 
-@pytest.mark.parametrize("case", CASES, ids=CASE_IDS)
+@pytest.mark.parametrize("case", ALL_CASES, ids=ALL_IDS)
 def test_object_carries_its_definition(bpy_module, case):
     _, operator_name, arguments, family, _ = case
+    arguments = {name: value for name, value in arguments.items() if name != "tolerance"}
     obj = add(bpy_module, operator_name, tolerance=2e-3, **arguments)
     props = obj.analytic_surface
     assert obj.type == "MESH" and obj.select_get() and bpy_module.context.object == obj
@@ -302,19 +338,20 @@ def test_corner_normals_are_the_analytic_normals(bpy_module, core, blender_versi
         assert (signs == orientation).all()
 
 
-@pytest.mark.parametrize("case", CASES, ids=CASE_IDS)
+@pytest.mark.parametrize("case", ALL_CASES, ids=ALL_IDS)
 def test_measured_deviation_is_within_the_tolerance(bpy_module, core, case):
     """The panel's deviation is at most tolerance × size (largest half-extent of the bounds)."""
     _, operator_name, arguments, family, constructor = case
     lower, upper = core_surface(core, constructor).bounds()
     size = 0.5 * float(np.max(np.asarray(upper) - np.asarray(lower)))
+    arguments = {name: value for name, value in arguments.items() if name != "tolerance"}
     props = add(bpy_module, operator_name, tolerance=5e-3, **arguments).analytic_surface
     assert 0.0 <= props.max_deviation <= 5e-3 * size
     if family != "PLANE":
         assert props.max_deviation > 0.0  # measured, not a placeholder
 
 
-@pytest.mark.parametrize("case", CASES, ids=CASE_IDS)
+@pytest.mark.parametrize("case", ALL_CASES, ids=ALL_IDS)
 def test_uv_map_is_written(bpy_module, case):
     _, operator_name, arguments, _, _ = case
     mesh = add(bpy_module, operator_name, **arguments).data
@@ -404,7 +441,7 @@ def test_parameter_names_and_defaults_are_blenders(bpy_module, ours, theirs, nam
     assert "tolerance" in our_rna
 
 
-@pytest.mark.parametrize("operator_name", sorted({case[1] for case in CASES}))
+@pytest.mark.parametrize("operator_name", sorted({case[1] for case in ALL_CASES}))
 def test_operators_register_undo_and_redo_panel(bpy_module, operator_name):
     operator_class = getattr(bpy_module.types, "MESH_OT_" + operator_name)
     assert {"REGISTER", "UNDO"} <= set(operator_class.bl_options)
@@ -510,6 +547,21 @@ BAD_VALUES = [
      "quadric_off_diagonal must be finite"),
     ("analytic_quadric_add", dict(quadric_kind="COEFFICIENTS", quadric_diagonal=(1, 1, -1),
                                   quadric_constant=-1.0, clip_box=(1.0, 0.0, 1.0)), "clip_box"),
+    # Parametric families.
+    ("analytic_parametric_sphere_add", dict(radius=0.0), "radius"),
+    ("analytic_parametric_sphere_add", dict(radius=NAN), "radius"),
+    ("analytic_parametric_torus_add", dict(major_radius=0.5, minor_radius=0.5), "minor_radius"),
+    ("analytic_parametric_torus_add", dict(tolerance=0.0), "tolerance"),
+    ("analytic_revolution_add", dict(profile_points=1), "profile_points"),
+    ("analytic_revolution_add", dict(profile_points=9), "profile_points"),
+    ("analytic_revolution_add", dict(profile=(0.0, 0.0, -0.5) + VASE[3:]), "profile point 2"),
+    ("analytic_revolution_add", dict(profile=(0.0, 0.0, 0.0, 0.0) + VASE[4:]),
+     "profile points 1 and 2 are the same"),
+    ("analytic_teapot_add", dict(height=0.0), "height"),
+    ("analytic_teapot_add", dict(height=-1.0), "height"),
+    ("analytic_mobius_add", dict(radius=1.0, half_width=1.0), "half_width"),
+    ("analytic_mobius_add", dict(half_width=NAN), "half_width"),
+    ("analytic_klein_bottle_add", dict(radius=1.0), "radius must exceed 1.25"),
 ]
 
 
@@ -576,3 +628,170 @@ def test_operators_do_not_poll_in_edit_mode(bpy_module):
     bpy_module.ops.mesh.primitive_cube_add()
     bpy_module.ops.object.mode_set(mode="EDIT")
     assert not bpy_module.ops.mesh.analytic_sphere_add.poll()
+
+
+# -- Parametric surfaces --------------------------------------------------------------------------
+# The mesh Blender holds is compared with the core's tessellation of the same surface (built here
+# from the core, at the same absolute tolerance): the same faces and vertices, and through its
+# corner (u, v) every vertex is checked to be P(u, v) and every corner normal to be the exact
+# ∂P/∂u × ∂P/∂v normal there. The Möbius strip and the Klein bottle are one-sided (and the
+# bottle passes through itself), so there is no outside to check, only these per-corner facts.
+
+
+def corner_parameters(surface, mesh):
+    """(u, v) of every corner from the tessellation's UVs (normalised to the domain), and the
+    patch index of every corner (0 for single surfaces)."""
+    (u0, u1), (v0, v1) = surface.domain
+    uv = mesh.corner_uvs
+    part = np.repeat(mesh.face_parts, mesh.face_sizes)
+    return u0 + (u1 - u0) * uv[:, 0], v0 + (v1 - v0) * uv[:, 1], part
+
+
+def evaluate(surface, what, u, v, part):
+    if isinstance(surface, surface_types(surface)):
+        return getattr(surface, what)(u, v, part)
+    return getattr(surface, what)(u, v)
+
+
+def surface_types(surface):
+    return type(surface) if hasattr(surface, "patches") else ()
+
+
+def exact_corner_normals(surface, mesh, u, v, part, size):
+    """surface.normal at each corner's (u, v); on a pole (a collapsed domain edge, where the
+    partial along it vanishes) the limit normal of the corner's own face: the face's mean u
+    (or v) with the corner's v (or u), as the normal's limit along that face."""
+    p_u, p_v = evaluate(surface, "partials", u, v, part)
+    on_v_pole = np.linalg.norm(p_u, axis=1) < 1e-9 * size
+    on_u_pole = np.linalg.norm(p_v, axis=1) < 1e-9 * size
+    starts = mesh.loop_starts
+    face_of = np.repeat(np.arange(mesh.face_count), mesh.face_sizes)
+    mean_u = (np.add.reduceat(u, starts) / mesh.face_sizes)[face_of]
+    mean_v = (np.add.reduceat(v, starts) / mesh.face_sizes)[face_of]
+    return evaluate(surface, "normal", np.where(on_v_pole, mean_u, u),
+                    np.where(on_u_pole, mean_v, v), part)
+
+
+def blender_uvs(mesh):
+    uvs = np.zeros(len(mesh.loops) * 2, dtype=np.float32)
+    mesh.uv_layers.active.data.foreach_get("uv", uvs)
+    return uvs.reshape(-1, 2).astype(np.float64)
+
+
+def core_tessellation(bpy, addon_module, surface, family, obj):
+    """The core's own tessellation at the object's absolute tolerance (and the add-on's
+    documented angle tolerance for the family, if any)."""
+    from importlib import import_module
+
+    tessellate = import_module(addon_module.__name__ + ".core.tessellation").tessellate
+    lower, upper = surface.bounds()
+    size = 0.5 * float(np.max(np.asarray(upper) - np.asarray(lower)))
+    options = {}
+    angle = addon_module.addon.definition.ANGLE_TOLERANCES.get(family)
+    if angle is not None:
+        options["angle_tolerance"] = angle
+    return tessellate(surface, obj.analytic_surface.tolerance * size, **options), size
+
+
+@pytest.mark.parametrize("case", PARAMETRIC_CASES, ids=PARAMETRIC_IDS)
+def test_parametric_mesh_lies_on_the_surface_with_exact_normals(bpy_module, addon_module, core,
+                                                                blender_version, case):
+    _, operator_name, arguments, family, constructor = case
+    surface = core_surface(core, constructor)
+    obj = add(bpy_module, operator_name, **arguments)
+    vertices, face_sizes, corner_verts, normals = mesh_arrays(evaluated_mesh(bpy_module, obj))
+    expected, size = core_tessellation(bpy_module, addon_module, surface, family, obj)
+
+    # Blender holds the core's tessellation: same faces, vertices to float32.
+    np.testing.assert_array_equal(face_sizes, expected.face_sizes)
+    np.testing.assert_array_equal(corner_verts, expected.corner_verts)
+    np.testing.assert_allclose(vertices, expected.vertices, rtol=0, atol=4 * FLOAT32_EPS * size)
+    np.testing.assert_allclose(blender_uvs(obj.data), expected.corner_uvs, rtol=0, atol=1e-7)
+
+    # Every corner's vertex is P(u, v) at the corner's parameters.
+    u, v, part = corner_parameters(surface, expected)
+    on_surface = evaluate(surface, "point", u, v, part)
+    assert np.abs(vertices[corner_verts] - on_surface).max() < 8 * FLOAT32_EPS * size
+
+    # Every corner normal is the exact ∂P/∂u × ∂P/∂v normal there (or its limit at a pole).
+    exact = exact_corner_normals(surface, expected, u, v, part, size)
+    assert angles_rad(normals, exact).max() < normal_bound(blender_version)
+    assert angles_rad(normals, expected.corner_normals).max() < normal_bound(blender_version)
+    assert all(polygon.use_smooth for polygon in obj.data.polygons)
+
+    # The measured deviation is within the tolerance.
+    props = obj.analytic_surface
+    assert 0.0 < props.max_deviation <= props.tolerance * size
+    assert props.face_count == expected.face_count
+
+
+def edge_use_counts(face_sizes, corner_verts):
+    """How many faces use each undirected edge."""
+    starts = np.zeros(len(face_sizes), dtype=np.int64)
+    np.cumsum(face_sizes[:-1], out=starts[1:])
+    face_of = np.repeat(np.arange(len(face_sizes)), face_sizes)
+    following = starts[face_of] + (np.arange(len(corner_verts)) - starts[face_of] + 1) % (
+        face_sizes[face_of])
+    edges = np.sort(np.stack([corner_verts, corner_verts[following]], axis=1), axis=1)
+    return np.unique(edges, axis=0, return_counts=True)[1]
+
+
+@pytest.mark.parametrize("operator_name, arguments, implicit", [
+    ("analytic_parametric_sphere_add", dict(radius=1.5), ("Sphere", dict(radius=1.5))),
+    ("analytic_parametric_torus_add", dict(major_radius=1.0, minor_radius=0.3),
+     ("Torus", dict(major_radius=1.0, minor_radius=0.3))),
+], ids=["sphere", "torus"])
+def test_parametric_sphere_and_torus_are_the_implicit_ones_closed_and_outward(
+        bpy_module, core, blender_version, operator_name, arguments, implicit):
+    """The same shapes as the implicit primitives: vertices on F = 0, normals ∇F/|∇F| (outward),
+    and a closed mesh (every edge shared by two faces: seams welded, poles collapsed)."""
+    surface = core_surface(core, implicit)
+    obj = add(bpy_module, operator_name, **arguments)
+    vertices, face_sizes, corner_verts, normals = mesh_arrays(evaluated_mesh(bpy_module, obj))
+    size = float(np.max(np.abs(np.concatenate(surface.bounds()))))
+    assert surface_distance(surface, vertices).max() < 8 * FLOAT32_EPS * size
+    gradient = unit_rows(surface.gradient(vertices[corner_verts]))
+    assert angles_rad(normals, gradient).max() < normal_bound(blender_version) + 1e-6
+    assert (edge_use_counts(face_sizes, corner_verts) == 2).all()
+
+
+@pytest.mark.parametrize("family", ["PARAMETRIC_SPHERE", "PARAMETRIC_TORUS", "REVOLUTION",
+                                    "TEAPOT", "MOBIUS", "KLEIN_BOTTLE"])
+def test_parametric_defaults_are_the_familys_own_and_add(bpy_module, addon_module, family):
+    """Called with no arguments every parametric Add works; its defaults are the family's
+    (the Klein bottle's radius 2, the teapot's and bottle's larger tolerance)."""
+    definition = addon_module.addon.definition
+    entry = definition.FAMILIES[family]
+    operator = getattr(bpy_module.ops.mesh, f"analytic_{family.lower()}_add")
+    rna = operator.get_rna_type().properties
+    for name in (*entry.parameters, "tolerance"):
+        default = entry.default(name)
+        if isinstance(default, tuple):
+            assert tuple(rna[name].default_array) == pytest.approx(default), name
+        else:
+            assert rna[name].default == pytest.approx(default), name
+    obj = add(bpy_module, f"analytic_{family.lower()}_add")
+    props = obj.analytic_surface
+    assert (props.family, props.status) == (family, "")
+    assert props.tolerance == pytest.approx(entry.default("tolerance"))
+    assert props.face_count == len(obj.data.polygons) > 0
+
+
+def test_mobius_normals_flip_across_the_twisted_seam(bpy_module, core):
+    """One-sided: where the strip's two ends meet (u = 0 and u = 2π, v ↦ −v) the corners of the
+    two sides lie at the same points with opposite normals. (The core's tessellation does not
+    weld this twisted seam today, Mobius.periodic being (False, False): the points coincide as
+    separate vertices, so this is checked by position.)"""
+    obj = add(bpy_module, "analytic_mobius_add", radius=1.0, half_width=0.4, tolerance=1e-2)
+    vertices, face_sizes, corner_verts, normals = mesh_arrays(evaluated_mesh(bpy_module, obj))
+    uvs = blender_uvs(obj.data)
+    start = np.flatnonzero(uvs[:, 0] == 0.0)
+    end = np.flatnonzero(uvs[:, 0] == 1.0)
+    assert start.size > 2 and end.size > 2
+    gap = np.linalg.norm(vertices[corner_verts[start]][:, None]
+                         - vertices[corner_verts[end]][None], axis=2)
+    nearest = gap.argmin(axis=1)
+    assert gap[np.arange(start.size), nearest].max() < 1e-6
+    np.testing.assert_allclose(uvs[end[nearest], 1], 1.0 - uvs[start, 1], atol=1e-6)
+    cosine = np.einsum("ij,ij->i", normals[start], normals[end[nearest]])
+    assert cosine.max() < -0.999

@@ -297,6 +297,23 @@ LIFECYCLE = [
      ("coefficients", dict(A=[[1.0, 0.5, 0.0], [0.5, 1.0, 0.0], [0.0, 0.0, 0.0]],
                            b=(0.0, 0.0, -1.0), c=0.0, clip_box=(1.0, 1.0, 1.0)))),
 ]
+VASE = (0.0, 0.0, 0.5, 0.0, 0.6, 0.4, 0.35, 1.1, 0.3, 1.5, 0.45, 1.8, 0.5, 1.9, 0.55, 2.0)
+# The parametric families, at tolerances that keep each Add to a fraction of a second.
+LIFECYCLE += [
+    ("analytic_parametric_sphere_add", dict(radius=1.2, tolerance=5e-3), ("radius", 0.8),
+     ("ParametricSphere", dict(radius=0.8))),
+    ("analytic_parametric_torus_add", dict(minor_radius=0.3, tolerance=5e-3),
+     ("major_radius", 2.0), ("ParametricTorus", dict(major_radius=2.0, minor_radius=0.3))),
+    # Raising the count brings back the stored seventh point.
+    ("analytic_revolution_add", dict(profile_points=6, profile=VASE, tolerance=5e-3),
+     ("profile_points", 7), ("Revolution", dict(profile=np.reshape(VASE[:14], (7, 2))))),
+    ("analytic_teapot_add", dict(height=2.0, tolerance=2e-2), ("height", 3.0),
+     ("teapot", dict(height=3.0))),
+    ("analytic_mobius_add", dict(radius=1.0, tolerance=5e-3), ("half_width", 0.2),
+     ("Mobius", dict(radius=1.0, half_width=0.2))),
+    ("analytic_klein_bottle_add", dict(radius=2.0, tolerance=1e-2), ("radius", 3.0),
+     ("KleinBottle", dict(radius=3.0))),
+]
 LIFECYCLE_IDS = [case[0][9:-4] + ("-" + case[1]["quadric_kind"].lower()
                                   if "quadric_kind" in case[1] else "") for case in LIFECYCLE]
 
@@ -312,6 +329,9 @@ def core_surface(addon_module, constructor):
     name, arguments = constructor
     core = addon_module.core
     arguments = dict(arguments)
+    if name == "teapot":  # Newell's control points, 3.15 tall, scaled to the height
+        control = core.BezierPatches.teapot().control_points
+        return core.BezierPatches(control * (arguments["height"] / 3.15))
     if name == "from_kind":
         return core.Quadric.from_kind(arguments.pop("kind"), **arguments)
     return getattr(core, name)(**arguments)
@@ -336,10 +356,23 @@ def matches_surface(addon_module, constructor, obj):
         surface = tessellated = core_surface(addon_module, constructor)
     lower, upper = tessellated.bounds()
     size = 0.5 * float(np.max(np.asarray(upper) - np.asarray(lower)))
-    expected = tessellate(tessellated, obj.analytic_surface.tolerance * size)
+    angle = addon_module.addon.definition.ANGLE_TOLERANCES.get(obj.analytic_surface.family)
+    options = {} if angle is None else dict(angle_tolerance=angle)
+    expected = tessellate(tessellated, obj.analytic_surface.tolerance * size, **options)
     vertices = vertex_positions(obj.data)
     if vertices.shape != expected.vertices.shape:
         return False
+    if hasattr(surface, "domain"):  # parametric: each corner's vertex is P at its (u, v)
+        (u0, u1), (v0, v1) = surface.domain
+        u = u0 + (u1 - u0) * expected.corner_uvs[:, 0]
+        v = v0 + (v1 - v0) * expected.corner_uvs[:, 1]
+        if hasattr(surface, "patches"):
+            points = surface.point(u, v, np.repeat(expected.face_parts, expected.face_sizes))
+        else:
+            points = surface.point(u, v)
+        distance = np.linalg.norm(vertices[expected.corner_verts] - points, axis=1)
+        return (distance.max() < 1e-6 * size
+                and np.allclose(vertices, expected.vertices, rtol=0.0, atol=1e-6 * size))
     value = np.abs(surface.value(vertices))
     slope = np.linalg.norm(surface.gradient(vertices), axis=1)
     distance = np.divide(value, slope, out=np.zeros_like(value), where=value > 0)
@@ -402,11 +435,37 @@ def test_every_family_edit_is_undone(bpy_module, addon_module, case):
     np.testing.assert_array_equal(vertex_positions(restored.data), positions)
 
 
+@pytest.mark.parametrize("edits, named", [
+    (dict(profile=(0.0, 0.0, 0.5, 0.0, -0.6) + VASE[5:]), "profile point 3"),
+    (dict(profile_points=9), "profile_points must be between 2 and 8"),
+], ids=["negative-rho", "too-many-points"])
+def test_invalid_profile_edit_keeps_the_mesh_and_names_the_point(bpy_module, edits, named):
+    assert bpy_module.ops.mesh.analytic_revolution_add(tolerance=1e-2) == {"FINISHED"}
+    obj = bpy_module.context.object
+    before = vertex_positions(obj.data)
+    for name, value in edits.items():
+        setattr(obj.analytic_surface, name, value)
+    assert named in obj.analytic_surface.status
+    np.testing.assert_array_equal(vertex_positions(obj.data), before)
+
+
+def test_switching_to_a_parametric_family_checks_its_own_rules(bpy_module):
+    """A sphere's radius 1 is no Klein bottle (radius > 1.25): refused, mesh kept; radius 2 is."""
+    obj = add_sphere(bpy_module, tolerance=1e-2)
+    before = vertex_positions(obj.data)
+    obj.analytic_surface.family = "KLEIN_BOTTLE"
+    assert "radius must exceed 1.25" in obj.analytic_surface.status
+    np.testing.assert_array_equal(vertex_positions(obj.data), before)
+    obj.analytic_surface.radius = 2.0
+    assert obj.analytic_surface.status == ""
+    assert obj.analytic_surface.face_count == len(obj.data.polygons) != len(before)
+
+
 def test_definition_properties_are_not_animatable(bpy_module):
     """Playback does not run update callbacks: a keyframed radius would drift from the mesh."""
     props = add_sphere(bpy_module).analytic_surface
     for name in ("family", "radius", "size", "depth", "caps", "radius1", "radius2",
                  "major_radius", "minor_radius", "quadric_kind", "semi_axes", "clip_box",
                  "quadric_diagonal", "quadric_off_diagonal", "quadric_linear", "quadric_constant",
-                 "tolerance"):
+                 "half_width", "height", "profile_points", "profile", "tolerance"):
         assert not props.bl_rna.properties[name].is_animatable, name
