@@ -21,7 +21,8 @@ def draw_parameters(layout, data, family):
 
     For a coefficient quadric, A is drawn as one aligned block of its six entries (xx, yy, zz,
     then xy, xz, yz), followed by b, c, the clip box, and "Classified as: <kind>" (or nothing if
-    the coefficients cannot be classified: the error is then the status or the report).
+    the coefficients cannot be classified: the error is then the status or the report). A
+    surface of revolution shows its used profile points as "Point k ρ" and "z" pairs.
 
     Parameters
     ----------
@@ -44,6 +45,8 @@ def draw_parameters(layout, data, family):
                 first = name == "quadric_diagonal" and index == 0
                 matrix.prop(data, name, index=index,
                             text=f"Quadratic A {component}" if first else component)
+        elif name == "profile":
+            _draw_profile(column, data)
         elif name == "clip_box" and coefficients:
             box = column.column()
             box.active = classified != "ELLIPSOID"  # an ellipsoid is not clipped
@@ -52,6 +55,21 @@ def draw_parameters(layout, data, family):
             column.prop(data, name)
         if name == "quadric_kind" and classified is not None:
             column.label(text=f"Classified as: {definition.kind_label(classified)}", icon="INFO")
+
+
+def _draw_profile(layout, data):
+    """The used profile points of a surface of revolution, one aligned block per point (ρ, z).
+
+    Only the first ``profile_points`` are drawn (the rest are kept but do not shape the
+    surface); an out-of-range count draws none, and the status says why.
+    """
+    count = data.profile_points
+    if not 2 <= count <= definition.MAX_PROFILE_POINTS:
+        return
+    for number in range(1, count + 1):
+        point = layout.column(align=True)
+        point.prop(data, "profile", index=2 * number - 2, text=f"Point {number} ρ")
+        point.prop(data, "profile", index=2 * number - 1, text="z")
 
 
 def _classified_kind(data):

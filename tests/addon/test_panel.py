@@ -192,3 +192,38 @@ def test_redo_panel_of_the_other_families(bpy_module, addon_module, operator_nam
     assert shown_properties(stand_in.layout.log) == (
         list(definition.FAMILIES[operator.surface_family].parameters)
         + ["tolerance", "align", "location", "rotation"])
+
+
+# -- Parametric families --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("operator_name, arguments, parameters", [
+    ("analytic_parametric_sphere_add", dict(tolerance=1e-2), ["radius"]),
+    ("analytic_parametric_torus_add", dict(tolerance=1e-2), ["major_radius", "minor_radius"]),
+    ("analytic_revolution_add", dict(tolerance=1e-2), ["profile_points", "profile"]),
+    ("analytic_teapot_add", dict(tolerance=2e-2), ["height"]),
+    ("analytic_mobius_add", dict(tolerance=1e-2), ["radius", "half_width"]),
+    ("analytic_klein_bottle_add", dict(tolerance=1e-2), ["radius"]),
+])
+def test_panel_shows_the_parametric_parameters_and_the_preview_figures(
+        bpy_module, panel, operator_name, arguments, parameters):
+    getattr(bpy_module.ops.mesh, operator_name)(**arguments)
+    obj = bpy_module.context.object
+    log = draw_panel(bpy_module, obj)
+    shown = [name for name in shown_properties(log) if name in obj.analytic_surface.bl_rna.properties]
+    assert shown[:len(parameters) + 4] == (["family"] + parameters
+                                          + ["tolerance", "face_count", "max_deviation"])
+    assert obj.analytic_surface.face_count > 0 and obj.analytic_surface.max_deviation > 0.0
+    assert not labels(log, "ERROR")
+
+
+def test_profile_shows_only_the_used_points_as_rho_and_z(bpy_module, panel):
+    bpy_module.ops.mesh.analytic_revolution_add(profile_points=3, tolerance=1e-2)
+    obj = bpy_module.context.object
+    fields = [(entry[3]["index"], entry[3]["text"]) for entry in draw_panel(bpy_module, obj)
+              if entry[0] == "prop" and entry[1] == "profile"]
+    assert fields == [(0, "Point 1 ρ"), (1, "z"), (2, "Point 2 ρ"), (3, "z"), (4, "Point 3 ρ"),
+                      (5, "z")]
+    obj.analytic_surface.profile_points = 5
+    assert len([entry for entry in draw_panel(bpy_module, obj)
+                if entry[0] == "prop" and entry[1] == "profile"]) == 10
