@@ -179,7 +179,7 @@ class RENDER_OT_analytic_camera(bpy.types.Operator):
             self._finish(context)
             self.report({"WARNING"}, "Analytic render cancelled: nothing was written")
             return {"CANCELLED"}
-        if event.type != "TIMER" or event.timer is not self._timer:
+        if event.type != "TIMER":  # any timer tick advances the render by one tile
             return {"PASS_THROUGH"}
         fraction = self._job.step()
         if not self._job.done:

@@ -12,8 +12,9 @@ Steps, each from a ``bpy.app.timers`` callback so that Blender's event loop runs
    operator places the 3D cursor at its exact hit;
 5. the reported hit is compared with the core's hit of the ray through that pixel
    (``view3d_utils`` on this window's region and view), exactly;
-6. the camera render runs (``render.analytic_camera``), its shaded image is shown in an Image
-   Editor, and the screen is captured with ImageMagick's ``import -window root``.
+6. Shift+A, type "analytic camera render", Enter: the camera render runs modally (a tile per
+   timer tick) until it stores its report; its shaded image is shown in an Image Editor, and the
+   screen is captured with ImageMagick's ``import -window root``.
 
 Writes /ci/out/result.json ({"passed": ..., "checks": ...}), screenshots and a log; any failure
 prints the traceback and exits with status 2 so the test fails loudly instead of hanging.
@@ -211,18 +212,47 @@ def step_check_pick():
     return 0.5
 
 
+def step_render_menu():
+    wm = bpy.context.window_manager
+    scene_module = importlib_module("addon.analytic_scene")
+    if scene_module.REPORT_KEY in wm:
+        del wm[scene_module.REPORT_KEY]
+    xdotool("key", "shift+a")
+    return 0.8
+
+
+def step_type_render():
+    xdotool("type", "--delay", "60", "analytic camera render")
+    return 1.0
+
+
+def step_enter_render():
+    shot("render_menu_search.png")
+    xdotool("key", "Return")  # invoke: modal, one tile per timer tick, progress in the header
+    state["render_started"] = time.time()
+    return 0.5
+
+
+def step_wait_render():
+    """Repeat until the modal render has finished (it stores its report), at most 60 s."""
+    report = importlib_module("addon.analytic_scene").last_report(bpy.context.window_manager)
+    if report is None:
+        if time.time() - state["render_started"] > 60:
+            fail("the camera render started from the menu did not finish within 60 s")
+        state["next"] -= 1  # run this step again
+        return 0.5
+    state["report"] = report
+    return 0.1
+
+
 def step_render():
     window, area, region, rv3d = viewport()
-    with bpy.context.temp_override(window=window, area=area, region=region):
-        result = bpy.ops.render.analytic_camera(
-            "EXEC_DEFAULT", passes={"SHADED", "DEPTH", "NORMAL"},
-            output_dir=os.path.join(OUT, "render"))
-    report = importlib_module("addon.analytic_scene").last_report(bpy.context.window_manager)
-    checks["render_result"] = sorted(result)
-    checks["render_plan"] = report["plan"] if report else None
-    checks["render_stats"] = report["stats"] if report else None
-    if result != {"FINISHED"} or report is None:
-        fail(f"the camera render returned {result}")
+    report = state["report"]
+    checks["render_from_menu_seconds"] = round(time.time() - state["render_started"], 2)
+    checks["render_plan"] = report["plan"]
+    checks["render_stats"] = report["stats"]
+    if report["passes"] != ["shaded"] or report["stats"]["camera_rays"] == 0:
+        fail(f"unexpected render report {report}")
     say("render: " + "; ".join(report["plan"]))
     # Show the shaded render where the Properties editor was.
     screen = window.screen
@@ -260,7 +290,8 @@ def importlib_module(name):
 
 STEPS = [step_setup, step_add_menu, step_type_torus, step_enter_torus, step_check_torus,
          step_pick_menu, step_type_pick, step_enter_pick, step_move_to_torus, step_hover_shot,
-         step_check_pick, step_render, step_screenshot, step_quit]
+         step_check_pick, step_render_menu, step_type_render, step_enter_render,
+         step_wait_render, step_render, step_screenshot, step_quit]
 
 
 def run_next():
