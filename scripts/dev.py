@@ -5,7 +5,7 @@
     python3 scripts/dev.py test [--bpy 5.2.3|4.2.23] [pytest args...]
     python3 scripts/dev.py build [--bpy VERSION]        validate + build dist/<id>-<version>.zip
     python3 scripts/dev.py setup [--bpy VERSION]        only make .venv/bpy-<VERSION>/
-    python3 scripts/dev.py bench [--bpy VERSION]        regenerate docs/benchmarks/ (speed, tessellation)
+    python3 scripts/dev.py bench [--bpy VERSION]        regenerate docs/benchmarks/ and docs/accuracy.*
 
 Each bpy version needs its own Python (the wheels are built for exactly one): bpy 5.2.3 needs
 Python 3.13 (the default, the main target), bpy 4.2.23 needs Python 3.11 (the oldest Blender the
@@ -35,8 +35,10 @@ VENV_ROOT = os.path.join(REPO, ".venv")
 WHEEL_CACHE = os.path.join(REPO, ".cache", "wheels")
 DIST = os.path.join(REPO, "dist")
 STAMP_NAME = ".dev-py-stamp"
-# Report generators run by `dev.py bench`, each writing into docs/benchmarks/.
-BENCHMARKS = ("bench_intersect.py", "report_tessellation.py", "bench_parametric.py")
+# Report generators run by `dev.py bench`, each writing into docs/benchmarks/ (except
+# accuracy_report.py: docs/accuracy.md and docs/accuracy.png).
+BENCHMARKS = ("bench_intersect.py", "report_tessellation.py", "bench_parametric.py",
+              "accuracy_report.py")
 
 
 class DevError(Exception):
