@@ -165,53 +165,6 @@ PARAMETRIC_EVAL_ROUNDINGS = 32
 #: used instead, an approximation of the limit to about this relative step.
 PARAMETRIC_CUSP_STEP = 1e-6
 
-# -- accuracy choices of the implicit family and secondary rays (docs/accuracy.md) -----------
-
-#: The named accuracy choices, each measured for error and time in docs/accuracy.md; the first
-#: of each tuple is the default (today's behaviour, chosen from those measurements).
-#: ``formula``: the quadratic of spheres, cylinders, cones and general quadrics — "stable"
-#: (geometric or difference-of-products discriminant, Numerical-Recipes roots) or "textbook"
-#: ((−b ± √(b² − 4ac))/2a, kept as the report's baseline: it loses hit/miss decisions on small
-#: far spheres and the linear root of a cone ray along a generator).
-#: ``precision``: the sphere and quadric kernels in "float64" or "float32" (the hit point, its
-#: normal and its error bound are always formed in float64 from the float32 root, so the bound
-#: stays honest: it measures the residual of the point actually returned).
-#: ``solver``: the torus quartic — "closed_form_newton" (Ferrari + TORUS_NEWTON_STEPS Newton
-#: steps), "closed_form" (Ferrari only) or "sturm" (a Sturm sequence with bisection and Illinois
-#: regula falsi, POV-Ray's ``sturm`` option: slower, certified root counts, no grazing guess).
-QUADRATIC_FORMULAS = ("stable", "textbook")
-KERNEL_PRECISIONS = ("float64", "float32")
-TORUS_SOLVERS = ("closed_form_newton", "closed_form", "sturm")
-
-#: Sturm chain: a coefficient below this fraction of its chain member's largest one is taken
-#: as zero, so a member whose leading term is rounding noise drops a degree instead of
-#: dividing by noise (POV-Ray's polysolve uses an absolute SMALL_ENOUGH of 1e-10 after
-#: normalising; relative to order-one coefficients of the torus's scaled frame this is the same
-#: idea with a bound far below any real coefficient and above the ~1e-16 rounding of a member).
-STURM_RELATIVE_ZERO = 1e-13
-
-#: Sturm root isolation: at most this many bisections on the root count (each halves a bracket
-#: of width ≤ 2 in the torus's scaled frame, so 64 reach the rounding level of any root), then
-#: at most this many Illinois regula-falsi steps in each isolating bracket (superlinear; a
-#: bisection follows any step that fails to halve the bracket, so 64 also bound the worst case).
-STURM_MAX_BISECTIONS = 64
-STURM_MAX_REGULA_FALSI = 64
-
-#: The torus's Sturm search interval is the chord of its bounding sphere (scaled frame, length
-#: ≤ 2) widened by this much at both ends: a root on the sphere itself (the outer equator, hit
-#: tangentially) must not fall on the interval's open end because of the chord's own rounding
-#: (~1e-16). Roots in the margin are discarded by nothing else: the true surface has none there.
-STURM_BRACKET_MARGIN = 1e-9
-
-#: Secondary rays (``core.offset.offset_origins``): the origin moves along the normal by
-#: OFFSET_SAFETY × the hit's error bound, plus the rounding of that addition
-#: (gamma(OFFSET_ROUNDINGS) × |p|₁). The exact hit lies within ``error`` of p, so the moved
-#: origin is at least (OFFSET_SAFETY − 1)·error beyond the tangent plane at the exact hit: a
-#: convex surface lies behind that plane and is never re-hit by a ray leaving on the normal's
-#: side; a surface farther than OFFSET_SAFETY·error + rounding away is still found.
-OFFSET_SAFETY = 2.0
-OFFSET_ROUNDINGS = 2
-
 # -- deformed surfaces (core/deformed) --------------------------------------------------------
 
 #: Constants of Blender's Simple Deform modifier (MOD_simpledeform.cc), reproduced, not chosen:
