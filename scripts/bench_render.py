@@ -1,0 +1,243 @@
+"""Benchmark the analytic camera render against Cycles and against computing every effect.
+
+    .venv/bpy-5.2.3/bin/python scripts/bench_render.py [--width 1920 --height 1080] [--out docs/benchmarks]
+
+A scene of ten analytic objects of every family the add-on offers (sphere, plane, cylinder, cone,
+torus and quadrics), added with the Add operators, two lights (a sun and a point light) and a
+camera. In one run it times:
+
+- the analytic render of each pass alone, and of every pass together, as planned
+  (``core.render.make_plan``: only what the passes need);
+- the same with ``everything=True`` (every pass, no culling, a shadow ray from every hit pixel
+  to every light) — the time the plan saves;
+- a one-sample CPU Cycles render of the preview meshes at the same resolution (its default
+  materials; scene sync and BVH build included, as a user waits for them).
+
+The extension is built from this checkout and installed like a user into a temporary Blender
+user folder. Writes ``render.md`` (and ``render.json``) into ``--out``. A script, not a test:
+numbers depend on the machine.
+"""
+
+import argparse
+import importlib
+import importlib.util
+import json
+import os
+import platform
+import sys
+import tempfile
+import time
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+MODULE = "bl_ext.user_default.analytic_surfaces"
+LOAD = [0.0]  # load average when the run started
+
+OBJECTS = [
+    ("plane", dict(size=14.0, location=(0, 0, -1.0))),
+    ("sphere", dict(radius=0.8, location=(-2.6, 0.4, -0.2))),
+    ("torus", dict(major_radius=0.9, minor_radius=0.3, location=(0.0, 0.0, -0.4),
+                   rotation=(0.6, 0.0, 0.0))),
+    ("cylinder", dict(radius=0.45, depth=1.6, location=(2.4, 0.8, -0.2))),
+    ("cone", dict(radius1=0.6, radius2=0.0, depth=1.4, location=(-1.2, 2.4, -0.3))),
+    ("cone", dict(radius1=0.5, radius2=0.25, depth=0.8, location=(1.2, -1.9, -0.6))),
+    ("quadric", dict(quadric_kind="ELLIPSOID", semi_axes=(0.9, 0.5, 0.4),
+                     location=(2.9, -1.2, -0.55), rotation=(0.0, 0.0, 0.7))),
+    ("quadric", dict(quadric_kind="ELLIPTIC_PARABOLOID", semi_axes=(0.5, 0.5, 0.5),
+                     clip_box=(1.0, 1.0, 1.0), location=(0.6, 2.8, -1.0))),
+    ("quadric", dict(quadric_kind="HYPERBOLOID_ONE_SHEET", semi_axes=(0.35, 0.35, 0.6),
+                     clip_box=(1.0, 1.0, 0.7), location=(-3.0, -1.6, -0.3))),
+    ("sphere", dict(radius=0.35, location=(0.4, -0.6, 0.9))),
+]
+
+
+def parse_args(argv):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--width", type=int, default=1920)
+    parser.add_argument("--height", type=int, default=1080)
+    parser.add_argument("--out", default=os.path.join(REPO, "docs", "benchmarks"))
+    parser.add_argument("--repeat", type=int, default=1, help="analytic timings: best of N")
+    return parser.parse_args(argv)
+
+
+def install(bpy):
+    spec = importlib.util.spec_from_file_location(
+        "_extension_build", os.path.join(REPO, "scripts", "extension_build.py"))
+    build = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(build)
+    blender_ext = build.find_blender_ext(None)
+    zip_path = build.build(REPO, tempfile.mkdtemp(prefix="bench-render-dist-"), blender_ext,
+                           sys.executable)
+    assert bpy.ops.extensions.package_install_files(
+        filepath=zip_path, repo="user_default", enable_on_install=True) == {"FINISHED"}
+
+
+def build_scene(bpy, width, height):
+    from mathutils import Vector
+    bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=False)
+    for family, kwargs in OBJECTS:
+        getattr(bpy.ops.mesh, f"analytic_{family}_add")(**kwargs)
+    scene = bpy.context.scene
+    camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    scene.collection.objects.link(camera)
+    camera.location = (0.0, -9.0, 4.5)
+    camera.rotation_euler = (Vector((0, 0, -0.3)) - camera.location).to_track_quat(
+        "-Z", "Y").to_euler()
+    camera.data.lens = 32.0
+    scene.camera = camera
+    sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", "SUN"))
+    sun.data.energy = 1.5
+    sun.rotation_euler = (0.6, 0.3, 0.4)
+    point = bpy.data.objects.new("Point", bpy.data.lights.new("Point", "POINT"))
+    point.data.energy = 400.0
+    point.location = (3.0, -3.0, 4.0)
+    for light in (sun, point):
+        scene.collection.objects.link(light)
+    world = bpy.data.worlds.new("World")
+    world.color = (0.05, 0.05, 0.06)
+    scene.world = world
+    scene.render.resolution_x, scene.render.resolution_y = width, height
+    scene.render.resolution_percentage = 100
+    bpy.context.view_layer.update()
+
+
+def time_analytic(bpy, passes, everything, repeat):
+    render = importlib.import_module(MODULE + ".core.render")
+    analytic_scene = importlib.import_module(MODULE + ".addon.analytic_scene")
+    best = None
+    for _ in range(repeat):
+        began, began_cpu = time.perf_counter(), time.process_time()
+        plan, _, _ = analytic_scene.plan_camera_render(bpy.context, passes, everything)
+        planned = time.perf_counter()
+        result = render.Render(plan).run()
+        done, done_cpu = time.perf_counter(), time.process_time()
+        # CPU time of this process: the NumPy render runs on one core, so it is what the render
+        # costs, and far less disturbed than wall time by other work on a shared machine.
+        row = dict(passes=",".join(plan.passes), everything=everything,
+                   plan_seconds=planned - began, wall_seconds=done - began,
+                   seconds=done_cpu - began_cpu, stats=result.stats, plan=plan.describe())
+        if best is None or row["seconds"] < best["seconds"]:
+            best = row
+    stats = best["stats"]
+    best["rays"] = stats["camera_rays"] + stats["shadow_rays"]
+    best["rays_per_second"] = best["rays"] / best["seconds"]
+    return best, result
+
+
+def time_cycles(bpy, width, height):
+    scene = bpy.context.scene
+    scene.render.engine = "CYCLES"
+    scene.cycles.device = "CPU"
+    scene.cycles.samples = 1
+    scene.cycles.use_denoising = False
+    scene.cycles.use_adaptive_sampling = False
+    path = os.path.join(tempfile.mkdtemp(prefix="bench-render-cycles-"), "cycles.png")
+    scene.render.filepath = path
+    began, began_cpu = time.perf_counter(), time.process_time()
+    bpy.ops.render.render(write_still=True)
+    seconds, cpu = time.perf_counter() - began, time.process_time() - began_cpu
+    faces = sum(len(obj.data.polygons) for obj in scene.objects if obj.type == "MESH")
+    return dict(seconds=seconds, cpu_seconds=cpu, rays_per_second=width * height / seconds,
+                faces=faces,
+                threads=scene.render.threads)
+
+
+def write_report(out, rows, cycles, args, bpy, full_result):
+    os.makedirs(out, exist_ok=True)
+    render = importlib.import_module(MODULE + ".core.render")
+    render.write_png(os.path.join(out, "render_shaded.png"),
+                     render.visualize("shaded", full_result.passes["shaded"][::2, ::2]))
+    with open(os.path.join(out, "render.json"), "w") as handle:
+        json.dump(dict(rows=rows, cycles=cycles), handle, indent=1)
+    planned_all = next(r for r in rows if r["passes"] == "depth,normal,index,uv,shaded"
+                       and not r["everything"])
+    naive = next(r for r in rows if r["everything"])
+    shaded = next(r for r in rows if r["passes"] == "shaded" and not r["everything"])
+    depth = next(r for r in rows if r["passes"] == "depth" and not r["everything"])
+    lines = [
+        "# Camera render benchmark",
+        "",
+        f"Generated by `scripts/bench_render.py` on {platform.machine()} with "
+        f"{os.cpu_count()} CPU cores, bpy {bpy.app.version_string}, Python "
+        f"{platform.python_version()}. Scene: ten analytic objects (plane, 2 spheres, torus, "
+        f"cylinder, cone, frustum, ellipsoid, paraboloid, one-sheet hyperboloid), a sun and a "
+        f"point light, {args.width}×{args.height} pixels, one camera ray per pixel. Load "
+        f"average {LOAD[0]:.1f} at the start, {os.getloadavg()[0]:.1f} at the end (a shared "
+        f"machine makes times noisy; each analytic time is the best of {args.repeat}).",
+        "",
+        "![shaded](render_shaded.png)",
+        "",
+        "## Analytic render, per requested pass (as planned) and computing every effect",
+        "",
+        "Times are CPU seconds of the (single-threaded NumPy) render, wall seconds in brackets.",
+        "",
+        "| passes | plan | CPU s (wall) | camera rays | shadow rays | skipped shadow rays | "
+        "instance tests (of) | geometry evaluations | rays/s |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for row in rows:
+        s = row["stats"]
+        lines.append(
+            f"| {row['passes']} | {'everything' if row['everything'] else 'planned'} | "
+            f"{row['seconds']:.2f} ({row['wall_seconds']:.2f}) | {s['camera_rays']:,} | {s['shadow_rays']:,} | "
+            f"{s['shadow_rays_skipped']:,} | {s['instance_tests']:,} "
+            f"({s['instance_tests_without_culling']:,}) | {s['geometry_evaluations']:,} | "
+            f"{row['rays_per_second']:,.0f} |")
+    lines += [
+        "",
+        f"- Time saved by the plan for all five passes: {naive['seconds']:.2f} s → "
+        f"{planned_all['seconds']:.2f} s ({naive['seconds'] / planned_all['seconds']:.2f}×); "
+        f"for the shaded image alone {naive['seconds'] / shaded['seconds']:.2f}×, for depth "
+        f"alone {naive['seconds'] / depth['seconds']:.2f}× faster than computing everything.",
+        "- Geometry evaluations: hits whose normal, uv and error bound were computed (0 for depth "
+        "or index alone: the implicit roots only). Instance tests: camera ray × object pairs "
+        "intersected after bounds culling, against rays × objects.",
+        f"- Plan of the shaded render: " + "; ".join(shaded["plan"]),
+        "",
+        "## Cycles, one sample, preview meshes, same resolution and run",
+        "",
+        f"{cycles['seconds']:.2f} s wall, {cycles['cpu_seconds']:.2f} s CPU over all its "
+        f"threads, for {args.width * args.height:,} pixels "
+        f"({cycles['rays_per_second']:,.0f} camera samples/s, {cycles['faces']:,} faces, CPU, "
+        f"{cycles['threads']} threads, default materials, sync and BVH build included). The "
+        f"analytic shaded render took {shaded['seconds']:.2f} s CPU on one core, "
+        f"{shaded['seconds'] / cycles['cpu_seconds']:.2f}× Cycles' CPU time, in pure NumPy on "
+        f"the exact surfaces; depth alone {depth['seconds']:.2f} s. Cycles also bounces light (its "
+        f"default bounces with "
+        f"one sample), which the Lambert render does not.",
+        "",
+    ]
+    with open(os.path.join(out, "render.md"), "w") as handle:
+        handle.write("\n".join(lines))
+    print("\n".join(lines), flush=True)
+
+
+def main(argv):
+    args = parse_args(argv)
+    LOAD[0] = os.getloadavg()[0]
+    os.environ["BLENDER_USER_RESOURCES"] = tempfile.mkdtemp(prefix="bench-render-user-")
+    import bpy
+    import addon_utils
+    try:
+        install(bpy)
+        build_scene(bpy, args.width, args.height)
+        rows = []
+        for passes in (["depth"], ["index"], ["normal"], ["uv"], ["shaded"],
+                       ["depth", "normal", "index", "uv", "shaded"]):
+            row, result = time_analytic(bpy, passes, False, args.repeat)
+            rows.append(row)
+            print(f"[bench] {row['passes']}: {row['seconds']:.2f} s", flush=True)
+        full_result = result
+        row, _ = time_analytic(bpy, [], True, args.repeat)
+        rows.append(row)
+        print(f"[bench] everything: {row['seconds']:.2f} s", flush=True)
+        cycles = time_cycles(bpy, args.width, args.height)
+        print(f"[bench] cycles: {cycles['seconds']:.2f} s", flush=True)
+        write_report(args.out, rows, cycles, args, bpy, full_result)
+        return 0
+    finally:
+        if MODULE in bpy.context.preferences.addons:
+            addon_utils.disable(MODULE, default_set=True)
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
