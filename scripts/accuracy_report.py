@@ -456,7 +456,7 @@ def chart(rows, path):
     import matplotlib.pyplot as plt
     colors = {"implicit": "tab:blue", "parametric": "tab:green", "deformed": "tab:purple"}
     markers = {"analytic": "o", "bvh": "s", "scene": "D", "embree": "^"}
-    fig, axes = plt.subplots(1, 2, figsize=(14, 6.5), sharex=True)
+    fig, axes = plt.subplots(1, 2, figsize=(17, 7.5), sharex=True)
     for ax, key, title in ((axes[0], "max_distance", "largest distance error"),
                            (axes[1], "median_distance", "median distance error")):
         for row in rows:
@@ -469,7 +469,7 @@ def chart(rows, path):
             hollow = "default" not in row["method"] and row["kind"] == "analytic"
             ax.scatter(row["seconds_per_million"], value, marker=markers[row["kind"]], s=46,
                        facecolors="none" if hollow else color, edgecolors=color, linewidths=1.4)
-            if row["kind"] == "analytic":
+            if row["kind"] == "analytic" and key == "max_distance":
                 ax.annotate(f"{row['case']}: {row['method'].replace(' (default)', '*')}",
                             (row["seconds_per_million"], value), fontsize=5.5,
                             xytext=(3, 2), textcoords="offset points", color=color)
@@ -589,6 +589,8 @@ def main(argv=None):
     parser.add_argument("--out", type=pathlib.Path, default=ROOT / "docs")
     parser.add_argument("--cases", nargs="*", help="only the cases whose name starts so")
     parser.add_argument("--no-blender", action="store_true", help="skip Blender and Embree")
+    parser.add_argument("--render-only", action="store_true",
+                        help="redraw accuracy.md/.png from the last run's accuracy.json")
     args = parser.parse_args(argv)
     if args.quick:
         args.rays, args.reference, args.blender_rays, args.repeats = 4000, 60, 2000, 1
@@ -601,6 +603,15 @@ def main(argv=None):
                    "(`pip install embreex` adds it; it installs cleanly for Python 3.13).")
         print("note: " + message)
         notes.append(message)
+    import json
+    if args.render_only:
+        saved = json.loads((args.out / "accuracy.json").read_text())
+        rows, notes = saved["rows"], saved["notes"]
+        for key in ("rays", "reference", "blender_rays", "repeats"):
+            setattr(args, key, saved["args"][key])
+        chart(rows, args.out / "accuracy.png")
+        write_markdown(rows, args.out / "accuracy.md", args, notes)
+        return 0
     rows = []
     for index, case in enumerate(build_cases()):
         if args.cases and not any(case["name"].startswith(prefix) for prefix in args.cases):
@@ -612,6 +623,10 @@ def main(argv=None):
             rows += measure_blender(case, reference, timing, args)
     ratio_to_bvh(rows)
     args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "accuracy.json").write_text(json.dumps({
+        "rows": rows, "notes": notes,
+        "args": {key: getattr(args, key) for key in ("rays", "reference", "blender_rays",
+                                                     "repeats")}}, indent=1, default=float))
     chart(rows, args.out / "accuracy.png")
     write_markdown(rows, args.out / "accuracy.md", args, notes)
     print(f"wrote {args.out / 'accuracy.md'} and {args.out / 'accuracy.png'}")
