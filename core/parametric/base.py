@@ -1,7 +1,7 @@
 """What every parametric surface P(u, v) shares: the contract of the parametric family.
 
-A concrete surface supplies ``point`` and ``partials`` (analytic derivatives, never finite
-differences), its ``domain`` and which parameters are ``periodic``; the unit normal is
+A concrete surface supplies ``_evaluate`` — the point and its partials, analytic, never finite
+differences — (``point`` and ``partials`` read it), its ``domain`` and which parameters are ``periodic``; the unit normal is
 ∂P/∂u × ∂P/∂v normalised, with the correct limit where the cross product vanishes (poles,
 apexes, collapsed patch edges), supplied by ``_singular_normal``.
 """
@@ -11,6 +11,10 @@ import numpy as np
 from ..rays import Hits
 from ..tolerances import (ERROR_SAFETY, PARAMETRIC_EVAL_ROUNDINGS, PARAMETRIC_MAX_ITERATIONS,
                           PARAMETRIC_RESIDUAL, PARAMETRIC_SEED_RESOLUTION, POINT_ROUNDINGS, gamma)
+
+
+def _broadcast(u, v):
+    return np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
 
 
 def _unit_rows(vectors):
@@ -100,9 +104,12 @@ class ParametricSurface:
 
     # -- evaluation hooks of the intersector ---------------------------------------------------
     def _evaluate(self, u, v, part):
-        """(P, ∂P/∂u, ∂P/∂v), each (M, 3), at (M,) parameters of the given (M,) parts."""
-        p_u, p_v = self.partials(u, v)
-        return self.point(u, v), p_u, p_v
+        """(P, ∂P/∂u, ∂P/∂v), each (..., 3), at broadcast parameters (of the given parts).
+
+        Every concrete surface implements this one method, analytically; ``point`` and
+        ``partials`` are views of it.
+        """
+        raise NotImplementedError(f"{type(self).__name__} does not evaluate itself")
 
     def _partials_at(self, u, v, part):
         return self.partials(u, v)
@@ -131,11 +138,11 @@ class ParametricSurface:
 
     def point(self, u, v):
         """P(u, v) for broadcastable parameter arrays, shape (..., 3)."""
-        raise NotImplementedError
+        return self._evaluate(*_broadcast(u, v), None)[0]
 
     def partials(self, u, v):
         """(∂P/∂u, ∂P/∂v), each of shape (..., 3), analytic."""
-        raise NotImplementedError
+        return self._evaluate(*_broadcast(u, v), None)[1:]
 
     def normal(self, u, v):
         """Unit normal ∂P/∂u × ∂P/∂v / |…|, shape (..., 3); the limit where it vanishes.

@@ -65,12 +65,6 @@ class BezierPatch(ParametricSurface):
         return (point.reshape(shape + (3,)), p_u.reshape(shape + (3,)),
                 p_v.reshape(shape + (3,)))
 
-    def point(self, u, v):
-        return self._evaluate(u, v)[0]
-
-    def partials(self, u, v):
-        return self._evaluate(u, v)[1:]
-
     def mixed_partial(self, u, v):
         shape, u, v = _flat(u, v)
         return _patch_sums(self.control_points, u, v)[3].reshape(shape + (3,))

@@ -54,12 +54,6 @@ class ParametricCone(ParametricSurface):
         p_v = np.stack([k * cos_u, k * sin_u, np.ones_like(u)], axis=-1)
         return point, p_u, p_v
 
-    def point(self, u, v):
-        return self._evaluate(u, v)[0]
-
-    def partials(self, u, v):
-        return self._evaluate(u, v)[1:]
-
     def mixed_partial(self, u, v):
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         k = self.slope

@@ -62,12 +62,6 @@ class KleinBottle(ParametricSurface):
         p_v = np.stack([q_v * cos_u, q_v * sin_u, z_v], axis=-1)
         return point, p_u, p_v
 
-    def point(self, u, v):
-        return self._evaluate(u, v)[0]
-
-    def partials(self, u, v):
-        return self._evaluate(u, v)[1:]
-
     def mixed_partial(self, u, v):
         u, cos_u, sin_u, q, z, q_v, z_v = self._terms(u, v)
         q_uv, z_uv = -0.5 * z_v, 0.5 * q_v

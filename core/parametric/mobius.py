@@ -61,12 +61,6 @@ class Mobius(ParametricSurface):
         p_v = np.stack([cos_h * cos_u, cos_h * sin_u, sin_h], axis=-1)
         return point, p_u, p_v
 
-    def point(self, u, v):
-        return self._evaluate(u, v)[0]
-
-    def partials(self, u, v):
-        return self._evaluate(u, v)[1:]
-
     def mixed_partial(self, u, v):
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         cos_u, sin_u = np.cos(u), np.sin(u)

@@ -91,12 +91,6 @@ class Revolution(ParametricSurface):
         p_v = np.stack([rho_s * cos_u, rho_s * sin_u, z_s], axis=-1)
         return point, p_u, p_v
 
-    def point(self, u, v):
-        return self._evaluate(u, v)[0]
-
-    def partials(self, u, v):
-        return self._evaluate(u, v)[1:]
-
     def mixed_partial(self, u, v):
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         rho_s = self.profile_at(v)[1][..., 0]

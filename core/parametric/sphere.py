@@ -29,19 +29,6 @@ class ParametricSphere(ParametricSurface):
     def __repr__(self):
         return f"ParametricSphere(radius={self.radius!r})"
 
-    def point(self, u, v):
-        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
-        sin_v = np.sin(v)
-        return self.radius * np.stack([sin_v * np.cos(u), sin_v * np.sin(u), -np.cos(v)], axis=-1)
-
-    def partials(self, u, v):
-        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
-        r = self.radius
-        sin_u, cos_u, sin_v, cos_v = np.sin(u), np.cos(u), np.sin(v), np.cos(v)
-        p_u = r * np.stack([-sin_v * sin_u, sin_v * cos_u, np.zeros_like(u)], axis=-1)
-        p_v = r * np.stack([cos_v * cos_u, cos_v * sin_u, sin_v], axis=-1)
-        return p_u, p_v
-
     def mixed_partial(self, u, v):
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         cos_v = np.cos(v)

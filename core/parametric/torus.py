@@ -46,12 +46,6 @@ class ParametricTorus(ParametricSurface):
         p_v = r * np.stack([-sin_v * cos_u, -sin_v * sin_u, cos_v], axis=-1)
         return point, p_u, p_v
 
-    def point(self, u, v):
-        return self._evaluate(u, v)[0]
-
-    def partials(self, u, v):
-        return self._evaluate(u, v)[1:]
-
     def mixed_partial(self, u, v):
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         scale = -self.minor_radius * np.sin(v)
