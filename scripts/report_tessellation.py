@@ -24,8 +24,6 @@ from core.parametric import (BezierPatches, KleinBottle, Mobius, ParametricSpher
                              ParametricTorus, Revolution)
 from core.tessellation import tessellate  # noqa: E402
 from core.tessellation.deviation import measure_deviation  # noqa: E402
-from core.tessellation.implicit import _ellipsoid_patch, torus as torus_builder  # noqa: E402
-from core.tessellation.mesh import grid_mesh  # noqa: E402
 
 SURFACES = {
     "Sphere(1)": Sphere(1.0),
@@ -52,17 +50,23 @@ PARAMETRIC_TOLERANCES = [1e-1, 3e-2, 1e-2, 3e-3, 1e-3]
 
 
 def blender_defaults():
-    """Deviation of Blender's default primitives (UV sphere 32×16, torus 48×12, cylinder 32)."""
-    sphere = grid_mesh(_ellipsoid_patch(1.0, 1.0, 1.0), 32, 16)
-    patches, _, _, _ = torus_builder(Torus(1.0, 0.25), 1.0)
-    torus = grid_mesh(patches[0], 48, 12)
-    chord = 1.0 - np.cos(np.pi / 32)                 # cylinder/cone rim chords, r = 1
-    return {
-        "Sphere(1)": (sphere.face_count, measure_deviation(Sphere(1.0), sphere), "32×16"),
-        "Torus(1, 0.25)": (torus.face_count, measure_deviation(Torus(1.0, 0.25), torus), "48×12"),
-        "Cylinder(1, 2)": (34, chord, "32 vertices"),
-        "Cone(1, 0, 2)": (33, chord, "32 vertices"),
-    }
+    """Deviation of Blender's default primitives, built with their default segment counts.
+
+    The same vertex layout as ``mesh.primitive_*_add`` (UV sphere 32×16, torus 48×12, cylinder
+    and cone with 32 vertices and n-gon caps), measured exactly as our tessellations are.
+    """
+    from core.tessellation import _build
+    from core.tessellation import implicit as builders
+    defaults = {}
+    for name, surface, builder, segments, label in (
+            ("Sphere(1)", Sphere(1.0), builders.sphere, (32, 16), "32×16"),
+            ("Torus(1, 0.25)", Torus(1.0, 0.25), builders.torus, (48, 12), "48×12"),
+            ("Cylinder(1, 2)", Cylinder(1.0, 2.0), builders.cylinder, (32, 1), "32 vertices"),
+            ("Cone(1, 0, 2)", Cone(1.0, 0.0, 2.0), builders.cone, (32, 1), "32 vertices")):
+        patches, add_caps, _, _ = builder(surface, 1.0)
+        mesh = _build(patches, add_caps, segments)
+        defaults[name] = (mesh.face_count, measure_deviation(surface, mesh), label)
+    return defaults
 
 
 def main(argv=None):
