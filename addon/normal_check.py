@@ -18,6 +18,14 @@ involved (the sample's own face for ``mesh``, the face hit for ``ray_cast``), co
 the evaluated world positions; a method is *flagged* when any sample exceeds its expected error
 plus ``ANGLE_FLOOR_DEGREES`` (float32 storage and int16 custom normals). The report shows the
 largest expected error beside each method's mean and largest angle.
+
+Known finding, measured (see :data:`KEPT_NORMALS_NOTE`): on Blender 4.5+ the preview stores exact
+float custom normals (``custom_normal``, FLOAT_VECTOR), and Simple Deform leaves them as stored:
+the evaluated corner normals are the undeformed ones, so the shading of a deformed preview is
+wrong and ``mesh`` is flagged. Blender 4.2's int16 custom normals are stored relative to each
+corner's frame and follow the deformation. The check adds a note naming the cause when it
+measures it (evaluated corner normals equal to the undeformed preview's); the panel warns from the
+data alone (:func:`shading_warning`).
 """
 
 from dataclasses import dataclass, field
@@ -41,6 +49,14 @@ RAY_OFFSET = 1e-2
 #: Default number of sample points per object.
 DEFAULT_SAMPLES = 200
 
+#: Why ``mesh`` is flagged on a Simple Deform object whose float custom normals Blender kept.
+KEPT_NORMALS_NOTE = ("Blender kept the preview's float custom normals through Simple Deform "
+                     "(evaluated corner normals = undeformed ones, largest difference {:.3f}°): "
+                     "the viewport shading of this deformed preview is not the deformed surface's")
+
+#: The panel's warning for the same case (shown without measuring).
+SHADING_WARNING = "Simple Deform leaves the float normals undeformed: shading is off"
+
 #: Methods in report order; the last is informational.
 METHODS = ("mesh", "ray_cast", "naive")
 FLAGGED_METHODS = ("mesh", "ray_cast")
@@ -62,6 +78,7 @@ class ObjectResult:
     expected: float = float("nan")
     methods: dict = field(default_factory=dict)
     error: str = ""
+    notes: list = field(default_factory=list)
 
     @property
     def flagged(self):
@@ -81,6 +98,7 @@ class ObjectResult:
             verdict = ("FLAGGED" if r.flagged else "ok") if method in FLAGGED_METHODS else "reference"
             out.append(f"  {method:8s} mean {r.mean:8.3f}°  max {r.max:8.3f}°  ({r.count} samples)"
                        f"  {verdict}")
+        out.extend(f"  note: {note}" for note in self.notes)
         return out
 
 
@@ -205,6 +223,13 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
     mesh_normals = np.einsum("fk,fki->fi", weights, corner_normals[corners]) @ normal_matrix.T
     angles = _angles(mesh_normals, exact)
     result.methods["mesh"] = _verdict(angles, expected)
+    if result.methods["mesh"].flagged and not isinstance(surface, core.Instance):
+        # Diagnose the known cause: the evaluated corner normals are the preview's own, as
+        # written before the modifiers (both in the object's local frame, same corners).
+        kept = _angles(np.einsum("fk,fki->fi", weights, corner_normals[corners]),
+                       np.einsum("fk,fki->fi", weights, preview_normals[corners]))
+        if kept.size and kept.max() <= ANGLE_FLOOR_DEGREES:
+            result.notes.append(KEPT_NORMALS_NOTE.format(float(kept.max())))
 
     # 2. Scene.ray_cast aimed at the exact points along the exact normal; its expected error is
     # that of the facet it hit.
@@ -247,6 +272,24 @@ def _verdict(angles, expected, flag=True):
 def check_objects(objects, depsgraph, scene, samples=DEFAULT_SAMPLES):
     """Check several objects; returns the list of :class:`ObjectResult`."""
     return [check_object(obj, depsgraph, scene, samples) for obj in objects]
+
+
+def has_float_custom_normals(mesh):
+    """Whether ``mesh`` stores float custom normals (Blender 4.5+'s FLOAT_VECTOR attribute)."""
+    attribute = mesh.attributes.get("custom_normal")
+    return attribute is not None and attribute.data_type == "FLOAT_VECTOR"
+
+
+def shading_warning(obj):
+    """:data:`SHADING_WARNING` when ``obj``'s preview shading is known to be wrong, else ``''``.
+
+    That is an analytic mesh object with float custom normals and a Simple Deform modifier shown
+    in the viewport (the known finding above); cheap enough for a panel's ``draw``.
+    """
+    if obj is None or obj.type != "MESH" or not obj.analytic_surface.is_analytic:
+        return ""
+    deformed = any(m.show_viewport and m.type == "SIMPLE_DEFORM" for m in obj.modifiers)
+    return SHADING_WARNING if deformed and has_float_custom_normals(obj.data) else ""
 
 
 def analytic_objects(context, selected_only=True):

@@ -49,6 +49,14 @@ def draw_object_menu_entry(self, context):
     self.layout.operator(OBJECT_OT_analytic_check_normals.bl_idname, icon="NORMALS_FACE")
 
 
+def draw_panel_entry(layout, obj):
+    """The check's button in the analytic panel, and the known shading warning for ``obj``."""
+    layout.operator(OBJECT_OT_analytic_check_normals.bl_idname, icon="NORMALS_FACE")
+    warning = normal_check.shading_warning(obj)
+    if warning:
+        layout.label(text=warning, icon="ERROR")
+
+
 classes = (OBJECT_OT_analytic_check_normals,)
 
 

@@ -6,7 +6,7 @@ panels both use it, so the two look the same.
 
 import bpy
 
-from . import definition
+from . import definition, operators_normal_check
 
 #: Component labels of the coefficient vectors, drawn one field per row (Blender's own vectors
 #: label their rows "Location X", "Y", "Z"; A's entries need two letters).
@@ -115,6 +115,7 @@ class OBJECT_PT_analytic_surface(bpy.types.Panel):
         info.prop(props, "max_deviation")
         if props.status:
             layout.label(text=props.status, icon="ERROR")
+        operators_normal_check.draw_panel_entry(layout, context.object)
 
 
 classes = (OBJECT_PT_analytic_surface,)

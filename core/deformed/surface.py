@@ -10,6 +10,10 @@ size. Each chord is intersected *exactly* with S by the surface's own ``intersec
 caps, finite extents and clip boxes behave exactly as for S), which brackets the crossing
 between two ray parameters; the bracket is halved (a chord per half, the first half first, so
 the nearest crossing wins) until its preimage is shorter than DEFORM_RELATIVE_TOLERANCE · size.
+Branches are followed by index (the same preimage formula) where that is continuous, else by the
+nearest continuous candidate; where D folds (a bend past its centre), branches are born and die
+in pairs between samples, and the chord from a birth (to a death), found by bisection in t, is
+tested too, so a fold's near sheet is not stepped over.
 
 Normals are S's exact normals at the preimage carried by J⁻ᵀ (Barr 1984), J the Jacobian of the
 whole map (deformations, then the affine matrix), and renormalised. The error bound is the final
@@ -247,6 +251,18 @@ class DeformedSurface:
                 np.where(np.isfinite(speed), speed, 0.0),
                 np.where(np.isfinite(speed_next), speed_next, 0.0)[rows, partner])
             linked = distance <= DEFORM_CONTINUITY * predicted + DEFORM_RELATIVE_TOLERANCE * size
+            # A candidate keeps its own index (the same preimage formula, so the same branch)
+            # when that is continuous too: near a fold two branches are closer to each other
+            # than a step, and the nearest partner would jump between them.
+            own = np.broadcast_to(np.arange(k)[None, :], (m, k))
+            own_distance = gap[rows, own, own]
+            own_predicted = (t_next - t_cur)[:, None] * np.maximum(
+                np.where(np.isfinite(speed), speed, 0.0),
+                np.where(np.isfinite(speed_next), speed_next, 0.0))
+            keep_own = own_distance <= (DEFORM_CONTINUITY * own_predicted
+                                        + DEFORM_RELATIVE_TOLERANCE * size)
+            partner = np.where(keep_own, own, partner)
+            linked = linked | keep_own
             ends = np.where(linked[:, :, None], nxt[rows, partner], np.nan)
             # Chords must not straddle a limit plane (D's Jacobian jumps there): split them at
             # the crossing, found by bisection in t.
@@ -265,25 +281,75 @@ class DeformedSurface:
             with np.errstate(invalid="ignore"):
                 t_a = np.where(np.isfinite(tau_a), t0 + tau_a * (tk - t0), np.inf)
                 t_b = np.where(np.isfinite(tau_b), tk + tau_b * (t1 - tk), np.inf)
-            first_half = np.isfinite(t_a)
-            t_hit = np.where(first_half, t_a, t_b)
-            first = np.argmin(t_hit, axis=1)
+            # Chord candidates per (row, branch): [first half, second half, born, dying], each
+            # with its bracket (t_left, t_right, p_left, p_right).
+            t_all = np.stack([t_a, t_b, np.full((m, k), np.inf), np.full((m, k), np.inf)], 2)
+            t_left = np.stack([t0, tk, t0, t0], 2)
+            t_right = np.stack([tk, t1, t1, t1], 2)
+            p_left = np.stack([cur, pk, cur, cur], 2)
+            p_right = np.stack([pk, ends, nxt, nxt], 2)
+            self._born_and_dying(o, d, t_cur, t_next, cur, nxt, partner, linked,
+                                 t_all, t_left, t_right, p_left, p_right)
+            flat = t_all.reshape(m, -1)
+            first = np.argmin(flat, axis=1)
             r = np.arange(m)
-            hit = np.isfinite(t_hit[r, first])
+            hit = np.isfinite(flat[r, first])
             if hit.any():
                 h = np.flatnonzero(hit)
-                b = first[h]
-                use_a = first_half[h, b]
-                brackets.append((active[h],
-                                 np.where(use_a, t0[h, b], tk[h, b]),
-                                 np.where(use_a, tk[h, b], t1[h, b]),
-                                 np.where(use_a[:, None], cur[h, b], pk[h, b]),
-                                 np.where(use_a[:, None], pk[h, b], ends[h, b])))
+                b, c = np.divmod(first[h], 4)
+                brackets.append((active[h], t_left[h, b, c], t_right[h, b, c],
+                                 p_left[h, b, c], p_right[h, b, c]))
             keep = ~hit & (t_next < t_hi[active])
             active, t_cur, cur = active[keep], t_next[keep], nxt[keep]
         for index, tl, tr, pl, pr in brackets:
             self._refine(result, index, origins[index], directions[index], tl, tr, pl, pr)
         return result
+
+    def _born_and_dying(self, origins, directions, t_cur, t_next, cur, nxt, partner, linked,
+                        t_all, t_left, t_right, p_left, p_right):
+        """Chords of preimage branches that begin or end inside a step (written in place).
+
+        Where D folds (a bend's points beyond its centre, k·r > 1, or its tails overlapping the
+        bent part), preimage branches appear and vanish in pairs along the ray. A branch born
+        between two samples has no chord from the previous sample, one that dies none to the
+        next: bisect t for the instant its candidate appears (disappears) and add the chord from
+        (to) there, so a hit just after a birth or just before a death is not stepped over.
+        """
+        m, k = linked.shape
+        valid_cur = np.isfinite(cur).all(axis=2)
+        valid_nxt = np.isfinite(nxt).all(axis=2)
+        partnered = np.zeros((m, k), dtype=bool)
+        i, j = np.nonzero(linked)
+        partnered[i, partner[i, j]] = True
+        for column, events in ((2, valid_nxt & ~partnered & ~valid_cur),
+                               (3, valid_cur & ~linked & ~valid_nxt)):
+            i, j = np.nonzero(events)
+            if i.size == 0:
+                continue
+            born = column == 2
+            # Bisect [t_invalid, t_valid] on the validity of candidate j.
+            t_bad = np.where(born, t_cur[i], t_next[i])
+            t_good = np.where(born, t_next[i], t_cur[i])
+            p_good = nxt[i, j] if born else cur[i, j]
+            for _ in range(DEFORM_MAX_REFINEMENTS):
+                tm = 0.5 * (t_bad + t_good)
+                pm = self.preimages(origins[i] + tm[:, None] * directions[i])[np.arange(i.size), j]
+                ok = np.isfinite(pm).all(axis=1)
+                t_good, p_good = np.where(ok, tm, t_good), np.where(ok[:, None], pm, p_good)
+                t_bad = np.where(ok, t_bad, tm)
+                if np.all(np.abs(t_good - t_bad) <= DEFORM_RELATIVE_TOLERANCE *
+                          np.maximum(np.abs(t_good), 1.0)):
+                    break
+            if born:
+                starts, ends, tl, tr = p_good, nxt[i, j], t_good, t_next[i]
+            else:
+                starts, ends, tl, tr = cur[i, j], p_good, t_cur[i], t_good
+            tau, _ = self._chords(starts, ends)
+            found = np.isfinite(tau)
+            i, j, tl, tr, tau = i[found], j[found], tl[found], tr[found], tau[found]
+            t_all[i, j, column] = tl + tau * (tr - tl)
+            t_left[i, j, column], t_right[i, j, column] = tl, tr
+            p_left[i, j, column], p_right[i, j, column] = starts[found], ends[found]
 
     def region(self, points):
         """Region signature of (N, 3) undeformed points: one limit side per deformation, (N, L)."""

@@ -56,7 +56,7 @@ def test_non_uniform_scale_flags_ray_cast_on_4_2_only(bpy_module, check, blender
 
 @pytest.mark.parametrize("mode, axis, factor", [("TWIST", "Z", 1.0), ("BEND", "Z", 0.8),
                                                  ("TAPER", "Z", 0.5), ("STRETCH", "Z", 0.3)])
-def test_simple_deform_normals(bpy_module, check, mode, axis, factor):
+def test_simple_deform_normals(bpy_module, check, mode, axis, factor, blender_version):
     bpy = bpy_module
     bpy.ops.mesh.analytic_torus_add(major_radius=1.0, minor_radius=0.3)
     obj = bpy.context.object
@@ -74,6 +74,25 @@ def test_simple_deform_normals(bpy_module, check, mode, axis, factor):
     # Ray casts hit the deformed facets: within the tessellation error.
     assert not result.methods["ray_cast"].flagged
     assert result.expected < 5.0
+    mesh = result.methods["mesh"]
+    if check.has_float_custom_normals(obj.data):
+        # Known finding (4.5+): Simple Deform leaves the float custom normals as stored, so the
+        # evaluated normals are the undeformed ones; flagged, with the cause named.
+        assert mesh.flagged and mesh.max > 5.0
+        assert len(result.notes) == 1 and "kept the preview's float custom normals" in \
+            result.notes[0] and "note:" in "\n".join(result.lines())
+        assert check.shading_warning(obj) == check.SHADING_WARNING
+    else:
+        # 4.2: int16 custom normals are stored per corner frame and follow the deformation.
+        assert blender_version < (4, 5, 0)
+        assert not mesh.flagged and mesh.max < 0.5 and not result.notes
+        assert check.shading_warning(obj) == ""
+
+
+def test_no_note_and_no_warning_without_deformation(bpy_module, check):
+    obj = _sphere(bpy_module, scale=(3.0, 1.0, 0.5))
+    result = _run(bpy_module, check, obj)
+    assert not result.notes and check.shading_warning(obj) == ""
 
 
 def test_operator_reports_and_changes_nothing(bpy_module, operator_module):

@@ -10,9 +10,11 @@ import pytest
 
 
 class RecordingLayout:
-    """Stand-in for bpy.types.UILayout: records prop() and label() calls of it and its columns.
+    """Stand-in for bpy.types.UILayout: records prop(), label() and operator() calls of it and
+    its columns.
 
-    A prop entry is ("prop", name, layout, keyword arguments such as index and text).
+    A prop entry is ("prop", name, layout, keyword arguments such as index and text); an
+    operator entry is ("operator", bl_idname, keyword arguments such as text and icon).
     """
 
     def __init__(self, log=None, enabled=True):
@@ -30,6 +32,10 @@ class RecordingLayout:
 
     def label(self, text="", icon="NONE"):
         self.log.append(("label", text, icon))
+
+    def operator(self, operator, **options):
+        self.log.append(("operator", operator, options))
+        return SimpleNamespace()  # operator properties could be set on it
 
 
 def draw_panel(bpy, obj):
@@ -103,6 +109,34 @@ def test_panel_shows_the_status_of_an_invalid_edit(bpy_module, panel):
     assert len(labels) == 1
     _, text, icon = labels[0]
     assert icon == "ERROR" and "minor_radius" in text
+
+
+def operators(log):
+    return [entry[1] for entry in log if entry[0] == "operator"]
+
+
+def test_panel_draws_the_normal_check_button(bpy_module, panel):
+    bpy_module.ops.mesh.analytic_sphere_add()
+    log = draw_panel(bpy_module, bpy_module.context.object)
+    assert operators(log) == ["object.analytic_check_normals"]
+    assert log[-1][0] == "operator"  # below the definition and the preview figures
+    assert hasattr(bpy_module.ops.object, "analytic_check_normals")
+
+
+def test_panel_warns_when_simple_deform_keeps_float_normals(bpy_module, panel, blender_version):
+    """Blender 4.5+ keeps float custom normals undeformed under Simple Deform (measured in
+    tests/addon/test_normal_check.py); 4.2's int16 normals follow it, so no warning there."""
+    bpy_module.ops.mesh.analytic_torus_add()
+    obj = bpy_module.context.object
+    modifier = obj.modifiers.new("SD", "SIMPLE_DEFORM")
+    modifier.deform_method, modifier.angle = "TWIST", 1.0
+    warnings = labels(draw_panel(bpy_module, obj), "ERROR")
+    if blender_version >= (4, 5, 0):
+        assert len(warnings) == 1 and "Simple Deform" in warnings[0]
+    else:
+        assert warnings == []
+    modifier.show_viewport = False                        # hidden: the preview is not deformed
+    assert labels(draw_panel(bpy_module, obj), "ERROR") == []
 
 
 # -- Coefficient quadrics -------------------------------------------------------------------------

@@ -124,3 +124,87 @@ def test_zero_scale_is_a_clear_error(bpy_module, addon):
     bpy.context.view_layer.update()
     with pytest.raises(ValueError, match="'Cylinder'.*singular"):
         addon.world_surface.world_surface(obj, bpy.context.evaluated_depsgraph_get())
+
+
+# -- Hits on deformed surfaces versus Blender's ray casts on the evaluated preview ---------------
+
+#: Preview tolerances (relative to the surface's size), coarse to fine.
+CONVERGENCE_TOLERANCES = (1e-2, 1e-3, 1e-4)
+
+
+def _deformed_hits_versus_blender(bpy, addon, obj, rng, count=160):
+    """Core hits of the world surface vs ``Scene.ray_cast`` on the evaluated mesh, per tolerance.
+
+    Returns, per tolerance, (hit/miss agreement, largest and median hit distance over rays both
+    hit away from grazing, relative to the surface's world size, number of such rays, the
+    second largest distance, the number of rays farther than 10 tolerances). The
+    surface is rebuilt per tolerance: Blender's limits are measured on the preview's vertices.
+    """
+    core = addon.world_surface.core
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    surface = addon.world_surface.world_surface(obj, depsgraph)
+    lo, hi = surface.bounds()
+    centre, size = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo))
+    directions = rng.normal(size=(count, 3))
+    directions /= np.linalg.norm(directions, axis=1)[:, None]
+    # Aim at points near the surface: evaluated preview vertices, jittered.
+    evaluated = obj.evaluated_get(depsgraph)
+    world = np.array(evaluated.matrix_world)
+    vertices = addon.world_surface.mesh_vertices(evaluated.data)
+    vertices = vertices @ world[:3, :3].T + world[:3, 3]
+    targets = vertices[rng.integers(len(vertices), size=count)]
+    targets += rng.normal(scale=0.05 * size, size=targets.shape)
+    origins = targets - 4.0 * size * directions
+    rays = core.Rays(origins, directions)
+    results = []
+    for tolerance in CONVERGENCE_TOLERANCES:
+        obj.analytic_surface.tolerance = tolerance
+        depsgraph = bpy.context.evaluated_depsgraph_get()
+        depsgraph.update()
+        surface = addon.world_surface.world_surface(obj, depsgraph)
+        hits = surface.intersect(rays)
+        blender_hit = np.zeros(count, dtype=bool)
+        blender_point = np.full((count, 3), np.nan)
+        for i in range(count):
+            found, location, _n, _i, _o, _m = bpy.context.scene.ray_cast(
+                depsgraph, tuple(origins[i]), tuple(directions[i]))
+            blender_hit[i] = found
+            if found:
+                blender_point[i] = location
+        both = hits.hit & blender_hit
+        facing = both & (np.abs(np.einsum("ij,ij->i", hits.normal, directions)) > 0.3)
+        distance = np.linalg.norm(hits.point - blender_point, axis=1)[facing] / size
+        results.append((float(np.mean(hits.hit == blender_hit)), float(distance.max()),
+                        float(np.median(distance)), int(facing.sum()),
+                        float(np.sort(distance)[-2]),                 # all but the largest
+                        int(np.sum(distance > 10.0 * tolerance))))
+    return results
+
+
+@pytest.mark.parametrize("mode, axis, factor", [("TWIST", "Z", 1.2), ("BEND", "X", 0.9),
+                                                 ("TAPER", "Z", 0.6), ("STRETCH", "Y", 0.4)])
+def test_deformed_hits_converge_to_blenders_ray_casts(bpy_module, addon, mode, axis, factor):
+    bpy = bpy_module
+    bpy.ops.mesh.analytic_torus_add(major_radius=1.0, minor_radius=0.35, location=(1.0, -2.0, 0.5),
+                                    rotation=(0.4, 0.1, 0.3))
+    obj = bpy.context.object
+    obj.scale = (1.5, 1.0, 0.8)
+    modifier = obj.modifiers.new("SD", "SIMPLE_DEFORM")
+    modifier.deform_method, modifier.deform_axis, modifier.limits = mode, axis, (0.1, 0.9)
+    if mode in ("TWIST", "BEND"):
+        modifier.angle = factor
+    else:
+        modifier.factor = factor
+    bpy.context.view_layer.update()
+    results = _deformed_hits_versus_blender(bpy, addon, obj, np.random.default_rng(7))
+    print(mode, [f"tol {t:g}: agree {a:.4f} max {m:.2e} 2nd {s:.2e} median {md:.2e} ({n})"
+                 for t, (a, m, md, n, s, _) in zip(CONVERGENCE_TOLERANCES, results)])
+    agreement, largest, median, typical = ([r[i] for r in results] for i in (0, 1, 2, 4))
+    assert all(r[3] > 80 for r in results)
+    # The difference shrinks as the tessellation grows and stays within a few tolerances, for all
+    # rays but at most one per tolerance: on Blender 4.2 (NumPy 1.26) one BEND ray misses the near
+    # sheet of the fold (open bug, pinned in tests/core/deformed/test_deformed_surface.py).
+    assert typical[0] > typical[1] > typical[2] and median[0] > median[1] > median[2]
+    for tolerance, outliers in zip(CONVERGENCE_TOLERANCES, (r[5] for r in results)):
+        assert outliers <= 1, (tolerance, outliers)
+    assert agreement[-1] >= agreement[0] and agreement[-1] > 0.98

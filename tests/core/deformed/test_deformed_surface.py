@@ -84,3 +84,61 @@ def test_bad_input():
     from core import Plane
     with pytest.raises(ValueError, match="bounded"):
         DeformedSurface(Plane(None), [deformation])
+
+
+def test_folded_bend_finds_the_nearest_of_several_branches(rng):
+    """A bend whose centre lies inside the torus (k·r > 1) folds it over itself: preimage
+    branches appear in pairs along a ray and lie closer to each other than a step. The march
+    must follow each branch (not jump to its neighbour) and see hits just after a birth; the
+    reference is a dense scan of F along every preimage candidate."""
+    surface = Torus(1.0, 0.35)
+    deformation = SimpleDeform("BEND", "X", 0.9, (-0.35, 0.35), (0.1, 0.8))
+    assert deformation.k * 1.35 > 1.0                      # the outer rim passes the centre
+    deformed = DeformedSurface(surface, [deformation])
+    lo, hi = deformed.bounds()
+    directions = rng.normal(size=(150, 3))
+    directions /= np.linalg.norm(directions, axis=1)[:, None]
+    origins = rng.uniform(lo, hi, size=(150, 3)) - 6.0 * directions
+    hits = deformed.intersect(Rays(origins, directions))
+    ts = np.linspace(0.0, 12.0, 24001)
+    checked = 0
+    for i in np.flatnonzero(hits.hit):
+        cands = deformation.preimages(origins[i] + ts[:, None] * directions[i])
+        first = np.inf
+        for branch in range(cands.shape[1]):
+            ok = np.isfinite(cands[:, branch]).all(axis=1)
+            value = np.full(ts.size, np.nan)
+            value[ok] = surface.value(cands[ok, branch])
+            change = np.flatnonzero(np.sign(value[:-1]) * np.sign(value[1:]) < 0)
+            if change.size:
+                first = min(first, ts[change[0]])
+        if np.isfinite(first):
+            checked += 1
+            assert hits.t[i] <= first + 1e-3, (i, hits.t[i], first)
+    assert checked > 50
+
+
+@pytest.mark.xfail(np.lib.NumpyVersion(np.__version__) < "2.0.0", strict=True,
+                   reason="open bug: with NumPy 1.26 (Blender 4.2's) the second ray misses the "
+                          "near sheet of the fold when marched together with the first (last-ulp "
+                          "differences of the batched transform change the step points); alone, "
+                          "or with NumPy 2, it finds t = 11.63496")
+def test_folded_bend_hit_does_not_depend_on_the_batch():
+    """Found by tests/addon/test_world_surface.py on Blender 4.2: a ray's hit must not depend on
+    which other rays share its batch."""
+    matrix = np.array([[1.4258456230163574, -0.23505155742168427, 0.1623414009809494, 1.0],
+                       [0.4410657584667206, 0.891412079334259, -0.2758813798427582, -2.0],
+                       [-0.14975014328956604, 0.38747289776802063, 0.7331675887107849, 0.5],
+                       [0.0, 0.0, 0.0, 1.0]])
+    deformation = SimpleDeform("BEND", "X", 0.8999999761581421,
+                               (-0.3499999940395355, 0.3499999940395355),
+                               (0.10000000149011612, 0.8999999761581421))
+    deformed = DeformedSurface(Torus(1.0, 0.35), [deformation], matrix)
+    origins = np.array([[0.14821211559102096, -10.265926415070785, 9.060138937359936],
+                        [-4.599816429272822, -8.661659381873296, -7.0833788466576735]])
+    directions = np.array([[0.003033931306655539, 0.736797110260639, -0.676107102146101],
+                           [0.5908535472965943, 0.5645776229755983, 0.5763195235997599]])
+    alone = deformed.intersect(Rays(origins[1:], directions[1:])).t[0]
+    together = deformed.intersect(Rays(origins, directions)).t[1]
+    assert abs(alone - 11.63496357) < 1e-6
+    assert abs(together - alone) < 1e-9

@@ -1,0 +1,152 @@
+"""Check the analytic normals of a .blend against Blender's own, from the command line.
+
+Run with the Python of a bpy venv (``python3 scripts/dev.py setup`` makes it)::
+
+    .venv/bpy-5.2.3/bin/python scripts/check_normals.py scene.blend [--all] [--zip ZIP]
+                                                          [--samples N]
+
+It is the check of *Object › Check Analytic Normals* (``addon/normal_check.py``, called here, not
+repeated), run headless so that it can guard a pipeline:
+
+1. Blender's user folders are pointed at a fresh temporary folder before bpy is imported (your
+   own Blender configuration is never read or written), and the extension zip is installed there
+   as a user installs it (the helpers of ``scripts/demo.py``). Without ``--zip`` the zip is built
+   from this checkout with Blender's own builder (``scripts/extension_build.py``).
+2. The .blend is opened; the selected analytic objects are checked, or all of them with
+   ``--all`` (or when none is selected).
+3. Per object and method (``mesh``: evaluated corner normals; ``ray_cast``: ``Scene.ray_cast``;
+   ``naive``: the plain-matrix map, for reference) it prints the mean and largest angle to the
+   exact world normals, the expected tessellation error and the verdict, with notes on known
+   causes.
+
+Exit status: 0 when nothing is flagged, 1 when an object is flagged or could not be checked
+(unsupported modifier, singular transform), 2 when the check could not run (no such file, no
+analytic object, the extension did not install).
+"""
+
+import argparse
+import importlib
+import importlib.util
+import os
+import shutil
+import sys
+import tempfile
+
+SCRIPTS = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(SCRIPTS)
+
+
+def _load(name):
+    spec = importlib.util.spec_from_file_location("_check_normals_" + name,
+                                                  os.path.join(SCRIPTS, name + ".py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+demo = _load("demo")                 # isolate_user_folders, install_extension, disable_extension
+
+
+class CheckError(Exception):
+    """The check could not run; the message says why."""
+
+
+def parse_args(argv):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("blend", help="the .blend file to check")
+    parser.add_argument("--all", action="store_true",
+                        help="check every analytic object, not only the selected ones")
+    parser.add_argument("--zip", help="the extension zip to install (default: build one from "
+                                      "this checkout)")
+    parser.add_argument("--samples", type=int, default=None,
+                        help="sample points per object (default: the operator's)")
+    args = parser.parse_args(argv)
+    if args.samples is not None and args.samples < 1:
+        parser.error("--samples must be at least 1")
+    return args
+
+
+def say(message):
+    print("[check_normals] " + message, flush=True)
+
+
+def build_zip(out):
+    """Build the extension zip from this checkout into ``out`` with Blender's own builder."""
+    extension_build = _load("extension_build")
+    blender_ext = extension_build.find_blender_ext(None)  # this interpreter's bpy wheel
+    extension_build.validate(REPO, blender_ext, sys.executable)
+    return extension_build.build(REPO, os.path.join(out, "dist"), blender_ext, sys.executable)
+
+
+def run(args, tmp):
+    blend = os.path.abspath(args.blend)
+    if not os.path.isfile(blend):
+        raise CheckError("no .blend file at " + blend)
+    zip_path = os.path.abspath(args.zip) if args.zip else build_zip(tmp)
+    if not os.path.isfile(zip_path):
+        raise CheckError("no extension zip at {} (build it with `python3 scripts/dev.py build`)"
+                         .format(zip_path))
+    try:
+        demo.isolate_user_folders(tmp)
+    except demo.DemoError as exc:
+        raise CheckError(str(exc)) from None
+
+    import bpy
+
+    demo.state["bpy"] = bpy
+    say("Blender {}; extension from {}".format(bpy.app.version_string, zip_path))
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    try:
+        demo.install_extension(bpy, zip_path)
+    except demo.DemoError as exc:
+        raise CheckError(str(exc)) from None
+    check = importlib.import_module(demo.MODULE + ".addon.normal_check")
+
+    bpy.ops.wm.open_mainfile(filepath=blend)
+    context = bpy.context
+    context.view_layer.update()                    # matrix_world is stale until then
+    objects = check.analytic_objects(context, selected_only=not args.all)
+    if not objects:
+        raise CheckError("no analytic objects in " + blend)
+    samples = check.DEFAULT_SAMPLES if args.samples is None else args.samples
+    say("checking {} ({} object(s), {} samples each)".format(
+        os.path.basename(blend), len(objects), samples))
+    results = check.check_objects(objects, context.evaluated_depsgraph_get(), context.scene,
+                                  samples)
+    for result in results:
+        print("\n".join(result.lines()), flush=True)
+    flagged = [result.name for result in results if result.flagged]
+    if flagged:
+        say("FLAGGED: {} of {} object(s): {}".format(len(flagged), len(results),
+                                                    ", ".join(flagged)))
+        return 1
+    say("ok: {} object(s) agree within the tessellation error".format(len(results)))
+    return 0
+
+
+def main(argv):
+    args = parse_args(argv)
+    tmp = tempfile.mkdtemp(prefix="analytic-surfaces-check-")
+    try:
+        status = run(args, tmp)
+    except CheckError as exc:
+        print("check_normals.py: error: {}".format(exc), file=sys.stderr, flush=True)
+        status = 2
+    except Exception:
+        import traceback
+        traceback.print_exc()
+        print("check_normals.py: error: unexpected failure (traceback above)", file=sys.stderr,
+              flush=True)
+        status = 2
+    try:
+        demo.disable_extension(demo.state["bpy"])  # Blender 4.2 can crash at exit otherwise
+    except Exception as exc:
+        print("check_normals.py: error: disabling {} failed: {}".format(demo.MODULE, exc),
+              file=sys.stderr, flush=True)
+        status = 2
+    shutil.rmtree(tmp, ignore_errors=True)
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
