@@ -106,10 +106,11 @@ class ImplicitSurface:
         Two terms (PBRT-v4 §6.8 bounds the same two effects):
 
         1. rounding of p = o + t·d itself: γ₃·(|o| + |t|·|d|) per coordinate;
-        2. the root's own error, to first order along the ray: the exact hit lies where F = 0,
-           |F(p)| + (its rounding) + |∇F|·(term 1) away in value at the exact ray point, i.e.
-           (|F| + γ·scale + |∇F|·rounding) / |∇F · d̂| away in distance, times
-           ``ERROR_SAFETY`` for the neglected second-order term.
+        2. the root's own error along the ray: the exact hit lies where F = 0, at most
+           V = |F(p)| + (its rounding) + |∇F|·(term 1) away in value at the exact ray point,
+           i.e. V / |∇F · d̂| away in distance to first order, or the nearest root of the
+           ray's quadratic F + g·s + h·s² for quadrics (``_ray_curvature``), times
+           ``ERROR_SAFETY``.
 
         Near a grazing contact ∇F · d̂ → 0 and the root is genuinely ill-conditioned, so the
         estimate grows; it is capped by the size of the surface's bounds (the exact hit lies in
@@ -126,15 +127,32 @@ class ImplicitSurface:
         value_error = (np.abs(value) + gamma(VALUE_ROUNDINGS) * scale
                        + _norm(grad) * rounding)
         slope = np.abs(np.einsum("ij,ij->i", grad, directions)) / speed
+        # Second order along the ray: F(p + s·d̂) = F + g·s + h·s² exactly for a quadric
+        # (h = d̂ᵀAd̂). The root nearest p then lies within 2V/(|g| + √(g² − 4|h|V)) for any
+        # |F| ≤ V, which is the first-order V/|g| when h = 0 and grows as the ray turns
+        # tangent; when g² < 4|h|V no root is certain near p at all (a point off by more than
+        # the curvature allows: a float32 root seen from 1e6, a near-tangent ray) and only the
+        # cap below bounds it (found by the accuracy report: first order claimed 2.8e-4 for a
+        # true 2e-3 on a float32 sphere of radius 1e-3 seen from 1e6).
+        curvature = np.abs(self._ray_curvature(points, directions / speed[:, None], part))
+        discriminant = slope * slope - 4.0 * curvature * value_error
         with np.errstate(divide="ignore", invalid="ignore"):
-            along_ray = ERROR_SAFETY * value_error / slope
+            second_order = 2.0 * value_error / (slope + np.sqrt(np.maximum(discriminant, 0.0)))
+            along_ray = ERROR_SAFETY * second_order
         along_ray = np.where(np.isfinite(along_ray), along_ray, np.inf)
         lo, hi = self.bounds()
         if np.isfinite(lo).all() and np.isfinite(hi).all():
             outside = np.maximum(np.maximum(lo - points, points - hi), 0.0)
             cap = _norm(outside) + float(np.linalg.norm(hi - lo))
-            along_ray = np.minimum(along_ray, cap)
+            along_ray = np.where(discriminant < 0.0, cap, np.minimum(along_ray, cap))
         return rounding + along_ray
+
+    def _ray_curvature(self, points, unit_directions, part):
+        """h with F(p + s·d̂) = F(p) + (∇F·d̂)·s + h·s² (+ higher orders), per hit, (M,).
+
+        Quadrics override it with their exact d̂ᵀAd̂; the default 0 keeps the first-order
+        estimate (the torus, whose quartic's higher terms this does not model)."""
+        return np.zeros(points.shape[0])
 
     # -- placement -----------------------------------------------------------------------------
     def transformed(self, matrix):

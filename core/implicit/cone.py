@@ -135,6 +135,11 @@ class Cone(ImplicitSurface):
             uv[rows] = cap_uv(points[rows], radius)
         return uv
 
+    def _ray_curvature(self, points, unit_directions, part):
+        h = (unit_directions[:, 0] ** 2 + unit_directions[:, 1] ** 2
+             - (self.slope * unit_directions[:, 2]) ** 2)                # x² + y² − w(z)²
+        return np.where(part == SIDE, h, 0.0)
+
     def _part_residual(self, points, part):
         w = self._radius_at(points[:, 2])
         squared = points[:, 0] ** 2 + points[:, 1] ** 2

@@ -107,6 +107,10 @@ class Cylinder(ImplicitSurface):
         uv[on_cap] = cap_uv(points[on_cap], self.radius)
         return uv
 
+    def _ray_curvature(self, points, unit_directions, part):
+        h = unit_directions[:, 0] ** 2 + unit_directions[:, 1] ** 2      # side: x² + y² − r²
+        return np.where(part == SIDE, h, 0.0)                            # caps are planes
+
     def _part_residual(self, points, part):
         squared = points[:, 0] ** 2 + points[:, 1] ** 2
         value = squared - self.radius ** 2

@@ -188,6 +188,9 @@ class Quadric(ImplicitSurface):
     def _uv(self, points, part):
         return np.full((points.shape[0], 2), np.nan)
 
+    def _ray_curvature(self, points, unit_directions, part):
+        return np.einsum("ij,ij->i", unit_directions @ self.A, unit_directions)   # d̂ᵀAd̂
+
     def _part_residual(self, points, part):
         magnitude = np.abs(points)
         scale = (np.einsum("ij,ij->i", magnitude @ np.abs(self.A), magnitude)

@@ -95,3 +95,6 @@ class Sphere(ImplicitSurface):
     def _part_residual(self, points, part):
         squared = np.einsum("ij,ij->i", points, points)
         return squared - self.radius ** 2, squared + self.radius ** 2, 2.0 * points
+
+    def _ray_curvature(self, points, unit_directions, part):
+        return np.ones(points.shape[0])                 # F = |p|² − r²: h = |d̂|² = 1
