@@ -32,6 +32,23 @@ FLOAT32_EPS = float(np.finfo(np.float32).eps)
 FLOAT_NORMAL_BOUND = 1e-6
 INT16_NORMAL_BOUND = math.radians(0.05)
 
+#: 4.2's int16 normals are encoded in each vertex's own fan space, so at a vertex whose corners
+#: carry normals far apart (the fan at a parametric pole, where each face gets its own limit
+#: normal) they lose more: measured 4.6e-3 rad (0.27°) at a revolution capsule's poles.
+INT16_FAN_NORMAL_BOUND = math.radians(0.5)
+#: A vertex is such a fan when two of its corners' exact normals differ by more than this.
+FAN_SPREAD = math.radians(1.0)
+
+
+def fan_corners(corner_verts, corner_normals):
+    """(L,) bool: corners whose vertex has corners with exact normals over FAN_SPREAD apart."""
+    reference = np.zeros((corner_verts.max() + 1, 3))
+    reference[corner_verts] = corner_normals            # one corner's normal per vertex
+    spread = angles_rad(corner_normals, reference[corner_verts])
+    worst = np.zeros(corner_verts.max() + 1)
+    np.maximum.at(worst, corner_verts, spread)
+    return worst[corner_verts] > FAN_SPREAD
+
 
 def normal_bound(blender_version):
     return FLOAT_NORMAL_BOUND if blender_version >= (4, 5, 0) else INT16_NORMAL_BOUND
@@ -715,8 +732,11 @@ def test_parametric_mesh_lies_on_the_surface_with_exact_normals(bpy_module, addo
 
     # Every corner normal is the exact ∂P/∂u × ∂P/∂v normal there (or its limit at a pole).
     exact = exact_corner_normals(surface, expected, u, v, part, size)
-    assert angles_rad(normals, exact).max() < normal_bound(blender_version)
-    assert angles_rad(normals, expected.corner_normals).max() < normal_bound(blender_version)
+    fan = fan_corners(corner_verts, expected.corner_normals)
+    bound = np.where(fan & (blender_version < (4, 5, 0)), INT16_FAN_NORMAL_BOUND,
+                     normal_bound(blender_version))
+    assert np.all(angles_rad(normals, exact) < bound)
+    assert np.all(angles_rad(normals, expected.corner_normals) < bound)
     assert all(polygon.use_smooth for polygon in obj.data.polygons)
 
     # The measured deviation is within the tolerance.
