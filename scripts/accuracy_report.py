@@ -562,20 +562,43 @@ def write_markdown(rows, path, args, notes):
 
 
 READING = [
-    "- The defaults are the choices that keep the error bound true and the digits on the hard "
-    "cases at a moderate cost: `formula=\"stable\"` (the textbook formula loses hit/miss "
-    "decisions on the far tiny sphere and every root of a ray along a cone generator), "
-    "float64 (float32 is faster but keeps only ~7 digits, and secondary rays from float32 hits "
-    "re-hit their surface: the float64 offset does not cover the next float32 solve), and "
-    "`solver=\"closed_form_newton\"` for the torus (Sturm is several times slower for the same "
-    "digits on these rays; its use is certainty about root counts; closed form alone loses "
-    "digits on thin tori).",
-    "- Grazing rays are where every method loses digits: a tangent ray has a double root, so "
-    "about √ε of the radius (1e-8) is the honest limit; the reported `Hits.error` grows "
-    "accordingly (it is capped by the object's size).",
-    "- Blender's meshes answer a different question (the tessellation): their distance error "
-    "is the chord error of the mesh (≈ r(1 − cos(π/n))), their normals are flat-face normals, "
-    "and their hit/miss answers differ along silhouettes.",
+    "- **Defaults.** Each default is the choice that keeps the error bound true and the digits "
+    "on the hard cases at a moderate cost. `formula=\"stable\"`: the textbook formula loses "
+    "hit/miss decisions on the far tiny sphere (see its *disagree* column) and has no root "
+    "at all for a ray along a cone generator. `precision=\"float64\"`: float32 keeps ~7 digits and, "
+    "in NumPy, is not faster here (the casts cost what the narrower arithmetic saves: see "
+    "the *s / M rays* column); secondary rays from float32 hits re-hit their own surface "
+    "(the offset covers the hit's error, not the next float32 solve's). It is kept as a "
+    "measured option, not a recommendation. Torus `solver=\"closed_form_newton\"`: Sturm gives the same digits "
+    "on these rays at several times the cost (its value is certainty about root counts); "
+    "closed form alone loses digits on thin tori.",
+    "- **Where the bound itself fails** (*bound holds* = no): float32 roots seen from 1e6 "
+    "are off by ~0.06 (float32's spacing there), more than a 1e-3 sphere's size, so the "
+    "answer can be the wrong root of the pair, which no residual-based bound can detect — "
+    "float32 is for nearby primary rays only. A parametric surface with a loose residual "
+    "tolerance (1e-9) can converge to a point off the surface on grazing rays (torus row): "
+    "the parametric family's own bound does not cover that yet.",
+    "- **Where digits are still lost.** Grazing rays: a tangent ray has a double root, so "
+    "about √ε of the radius (~1e-8) is the honest limit, and `Hits.error` grows to say so "
+    "(the contract holds for every default choice). A spindle torus's axis meets "
+    "its two singular points (double roots, √ε). The published quartic test set "
+    "(`tests/core/stability/test_stability_quartics.py`) lists the cases each solver loses: "
+    "coefficient spreads of 1e13 and more, which the torus never produces because it solves "
+    "in a shifted, scaled frame. Parametric Newton stops at its residual tolerance: about "
+    "√(tolerance) of the size on grazing rays.",
+    "- **Blender's meshes** answer a different question, the tessellation's: their distance "
+    "error is the mesh's chord error (≈ r(1 − cos(π/n))) and much more on grazing rays, "
+    "their normals are flat-face normals (degrees, not 1e-9 degrees), and their hit/miss "
+    "answers differ from the surface's along silhouettes (*disagree*). A finer tessellation "
+    "buys error linearly in faces and costs BVH build time and memory; Embree is the fast "
+    "way to cast many rays at a mesh (one call, C++); the core's implicit defaults keep "
+    "~1e-10 of the size on these hard ray sets (1e-15 median) at a fraction of the cost of "
+    "Blender's own Python `BVHTree.ray_cast` loop (*× BVH* column); the parametric family "
+    "(Newton) and above all the deformed family (curved-ray march) cost more than that loop.",
+    "- **Found by the stability suite and fixed**: the hit error bound of a grazing ray did "
+    "not cover the rounding of the hit point seen through the grazing slope (a 1e-3 sphere "
+    "grazed at 1e-12 claimed 3.5e-12 for a true 5.5e-12); rays exactly through a cone's apex "
+    "missed 30% of the time (c = ρ² − w² is now formed in doubled precision).",
 ]
 
 
