@@ -64,25 +64,56 @@ def _install(bpy, zip_path):
         raise RuntimeError(f"installing {zip_path} failed ({result})")
 
 
-def main(argv):
+def script_argv(argv):
+    """(inside_blender, argv): inside Blender only the arguments after ``--`` are the script's."""
     inside_blender = "bpy" in sys.modules
     if inside_blender:
         argv = argv[argv.index("--") + 1:] if "--" in argv else []
+    return inside_blender, argv
+
+
+def isolate_user_folder():
+    """Point Blender's user folders at a fresh temporary folder (before bpy is imported)."""
+    os.environ["BLENDER_USER_RESOURCES"] = tempfile.mkdtemp(prefix="analytic-render-user-")
+
+
+def open_scene(bpy, blend, zip_path, inside_blender):
+    """Outside Blender: install the extension (``zip_path`` or built) and open ``blend``.
+
+    Inside Blender the open file is used. Either way the extension ends enabled.
+    """
+    import addon_utils
+    if not inside_blender:
+        _install(bpy, zip_path)
+        bpy.ops.wm.open_mainfile(filepath=os.path.abspath(blend), load_ui=False)
+    if MODULE not in bpy.context.preferences.addons:
+        addon_utils.enable(MODULE, default_set=True)
+
+
+def extension(name):
+    """A module of the installed extension, e.g. ``extension("addon.analytic_scene")``."""
+    return importlib.import_module(f"{MODULE}.{name}")
+
+
+def close(bpy, inside_blender):
+    """Outside Blender: disable the extension again (bpy 4.2 crashes at exit otherwise)."""
+    import addon_utils
+    if not inside_blender and MODULE in bpy.context.preferences.addons:
+        addon_utils.disable(MODULE, default_set=True)
+
+
+def main(argv):
+    inside_blender, argv = script_argv(argv)
     args = parse_args(argv)
     if not inside_blender:
         if not args.blend:
             print("render_camera.py: error: give the .blend file", file=sys.stderr)
             return 1
-        os.environ["BLENDER_USER_RESOURCES"] = tempfile.mkdtemp(prefix="analytic-render-user-")
+        isolate_user_folder()
     import bpy
-    import addon_utils
     try:
-        if not inside_blender:
-            _install(bpy, args.zip)
-            bpy.ops.wm.open_mainfile(filepath=os.path.abspath(args.blend), load_ui=False)
-        if MODULE not in bpy.context.preferences.addons:
-            addon_utils.enable(MODULE, default_set=True)
-        operators = importlib.import_module(MODULE + ".addon.operators_render")
+        open_scene(bpy, args.blend, args.zip, inside_blender)
+        operators = extension("addon.operators_render")
         os.makedirs(args.out, exist_ok=True)
         report = operators.render_camera(bpy.context, args.passes, os.path.abspath(args.out),
                                          everything=args.everything)
@@ -107,8 +138,7 @@ def main(argv):
         print(f"render_camera.py: error: {error}", file=sys.stderr, flush=True)
         return 1
     finally:
-        if not inside_blender and MODULE in bpy.context.preferences.addons:
-            addon_utils.disable(MODULE, default_set=True)  # bpy 4.2 crashes at exit otherwise
+        close(bpy, inside_blender)
 
 
 if __name__ == "__main__":

@@ -97,74 +97,14 @@ def _set_tolerance(objects, tolerance):
         obj.analytic_surface.tolerance = tolerance  # regenerates the preview mesh
 
 
-def _emission_material(bpy, name, mode, color=(1.0, 1.0, 1.0)):
-    """A material emitting, unlit: a flat colour, the shading normal (n/2 + 1/2) or the depth."""
-    material = bpy.data.materials.new(name)
-    if bpy.app.version < (5, 0, 0):  # always on (and deprecated) since 5.0
-        material.use_nodes = True
-    tree = material.node_tree
-    tree.nodes.clear()
-    output = tree.nodes.new("ShaderNodeOutputMaterial")
-    emission = tree.nodes.new("ShaderNodeEmission")
-    tree.links.new(emission.outputs["Emission"], output.inputs["Surface"])
-    emission.inputs["Strength"].default_value = 1.0
-    if mode == "color":
-        emission.inputs["Color"].default_value = (*color, 1.0)
-    elif mode == "normal":
-        geometry = tree.nodes.new("ShaderNodeNewGeometry")
-        half = tree.nodes.new("ShaderNodeVectorMath")
-        half.operation = "MULTIPLY_ADD"
-        half.inputs[1].default_value = (0.5, 0.5, 0.5)
-        half.inputs[2].default_value = (0.5, 0.5, 0.5)
-        tree.links.new(geometry.outputs["True Normal"], half.inputs[0])
-        tree.links.new(half.outputs["Vector"], emission.inputs["Color"])
-    else:
-        camera = tree.nodes.new("ShaderNodeCameraData")
-        tree.links.new(camera.outputs["View Z Depth"], emission.inputs["Color"])
-    return material
+def _reference(addon_module):
+    import importlib
+    return importlib.import_module(addon_module.__name__ + ".addon.cycles_reference")
 
 
-def cycles_image(bpy, scene, objects, mode, path):
-    """One-sample CPU Cycles render through pixel centres of emission-only materials.
-
-    Returns (H, W, 4) float, rows top-first: RGB is the emitted value, alpha the coverage.
-    """
-    scene.render.engine = "CYCLES"
-    scene.cycles.device = "CPU"
-    scene.cycles.samples = 1
-    scene.cycles.use_denoising = False
-    scene.cycles.pixel_filter_type = "BOX"
-    scene.cycles.filter_width = 0.01  # every pixel's one ray goes through its centre
-    scene.cycles.max_bounces = 0
-    scene.render.film_transparent = True
-    scene.view_settings.view_transform = "Raw" if "Raw" in [
-        item.identifier for item in scene.view_settings.bl_rna.properties["view_transform"]
-        .enum_items] else "Standard"
-    scene.view_settings.look = "None"
-    for index, obj in enumerate(objects):
-        color = ((index + 1) / 8.0, 0.5, 0.25)
-        obj.data.materials.clear()
-        obj.data.materials.append(_emission_material(bpy, f"{mode}{index}", mode, color))
-    scene.render.image_settings.file_format = "OPEN_EXR"
-    scene.render.image_settings.color_depth = "32"
-    scene.render.filepath = path
-    bpy.ops.render.render(write_still=True)
-    image = bpy.data.images.load(path)
-    image.colorspace_settings.name = "Non-Color"
-    width, height = image.size
-    pixels = np.empty(width * height * 4, dtype=np.float32)
-    image.pixels.foreach_get(pixels)
-    bpy.data.images.remove(image)
-    return pixels.reshape(height, width, 4)[::-1].astype(np.float64)
-
-
-def silhouette_mask(index):
-    """Pixels whose 4-neighbourhood holds another object (or the background)."""
-    padded = np.pad(index, 1, mode="edge")
-    edge = np.zeros(index.shape, bool)
-    for dy, dx in ((0, 1), (2, 1), (1, 0), (1, 2)):
-        edge |= padded[dy:dy + index.shape[0], dx:dx + index.shape[1]] != index
-    return edge
+def _compare(addon_module):
+    import importlib
+    return importlib.import_module(addon_module.__name__ + ".core.render.compare")
 
 
 def test_coverage_depth_and_normals_converge_to_cycles(clean_scene, addon_module, tmp_path):
@@ -176,19 +116,23 @@ def test_coverage_depth_and_normals_converge_to_cycles(clean_scene, addon_module
     plan, built, _ = _scene_module(addon_module).plan_camera_render(
         bpy.context, ["index", "depth", "normal"])
     analytic = _core_render(addon_module).render(plan).passes
-    order = [built.index(obj) for obj in objects]
+    reference, compare = _reference(addon_module), _compare(addon_module)
     rows = []
     for tolerance in (3e-2, 3e-3, 3e-4):
         _set_tolerance(objects, tolerance)
         bpy.context.view_layer.update()
-        colour = cycles_image(bpy, scene, objects, "color", str(tmp_path / f"c{tolerance}.exr"))
+        # Cycles renders `built` in instance order: its index is the analytic index.
+        colour = reference.cycles_image(bpy, scene, built, "color",
+                                        str(tmp_path / f"c{tolerance}.exr"))
         covered = colour[..., 3] > 0.5
-        cycles_index = np.where(covered, np.rint(colour[..., 0] * 8.0).astype(int) - 1, -1)
-        cycles_index = np.where(cycles_index >= 0, np.take(order, np.clip(cycles_index, 0, 2)), -1)
+        cycles_index = np.where(
+            covered, np.rint(colour[..., 0] * reference.INDEX_LEVELS).astype(int) - 1, -1)
         mismatch = cycles_index != analytic["index"]
-        edges = silhouette_mask(analytic["index"])
-        depth = cycles_image(bpy, scene, objects, "depth", str(tmp_path / f"d{tolerance}.exr"))
-        normal = cycles_image(bpy, scene, objects, "normal", str(tmp_path / f"n{tolerance}.exr"))
+        edges = compare.silhouette_mask(analytic["index"])
+        depth = reference.cycles_image(bpy, scene, built, "depth",
+                                       str(tmp_path / f"d{tolerance}.exr"))
+        normal = reference.cycles_image(bpy, scene, built, "normal",
+                                        str(tmp_path / f"n{tolerance}.exr"))
         same = ~mismatch & (analytic["index"] >= 0) & ~edges
         depth_error = np.abs(depth[..., 0] - analytic["depth"])[same]
         cycles_normal = normal[..., :3] * 2.0 - 1.0

@@ -1,0 +1,150 @@
+"""Compare a .blend file's analytic camera render with Cycles: difference images and counts.
+
+With the headless Blender module (the venv of ``scripts/dev.py``)::
+
+    .venv/bpy-5.2.3/bin/python scripts/compare_cycles.py scene.blend --out build/compare \
+        [--tolerance 3e-3 3e-4] [--zip dist/analytic_surfaces-0.1.0.zip]
+
+or inside Blender: ``blender -b scene.blend --python scripts/compare_cycles.py -- --out DIR``.
+
+The extension is installed and the file opened as ``scripts/render_camera.py`` does (its helpers:
+a throw-away Blender user folder, the zip from ``--zip`` or built from this checkout). For each
+``--tolerance`` (every analytic object's preview tolerance; none given: the file's own previews)
+it renders the analytic passes index, depth and normal from the scene camera, and a one-sample
+Cycles render of the preview meshes through pixel centres (``addon/cycles_reference.py``), and
+compares them (``core/render/compare.py``). It writes to ``--out``:
+
+- ``coverage_diff.png``: pixels where object coverage differs, red where only the analytic render
+  covers, blue where only Cycles does, yellow where both cover different objects, over the grey
+  silhouette of the pixels that agree;
+- ``depth_diff.png``: |Δdepth| on a log colour scale (dark blue → red over three decades below
+  the largest difference) where both cover the same object;
+- ``compare.md`` and ``compare.json``: per tolerance the coverage mismatches (at and off
+  silhouettes, by side) and the largest/median depth and normal differences.
+
+With several tolerances the pictures of each are ``coverage_diff_<T>.png``/``depth_diff_<T>.png``
+and the plain names hold the last one. The script changes the scene (materials, render settings)
+in memory only; the .blend is not saved. Exit status 0 on success, 1 on an error.
+"""
+
+import argparse
+import importlib.util
+import json
+import os
+import sys
+import tempfile
+
+SCRIPTS = os.path.dirname(os.path.abspath(__file__))
+
+
+def _load(name):
+    spec = importlib.util.spec_from_file_location("_compare_cycles_" + name,
+                                                  os.path.join(SCRIPTS, name + ".py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+render_camera = _load("render_camera")  # script_argv, isolate_user_folder, open_scene, extension
+
+PASSES = ("index", "depth", "normal")
+
+
+def parse_args(argv):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("blend", nargs="?", help="the .blend file (inside Blender: the open one)")
+    parser.add_argument("--out", required=True, help="folder for the pictures and the report")
+    parser.add_argument("--tolerance", type=float, nargs="+", default=None,
+                        help="preview tolerances to compare at (default: the file's previews)")
+    parser.add_argument("--zip", help="extension zip to install (default: build this checkout)")
+    args = parser.parse_args(argv)
+    if args.tolerance is not None and any(not (value > 0.0) for value in args.tolerance):
+        parser.error("--tolerance values must be positive")
+    return args
+
+
+def say(message):
+    print("[compare] " + message, flush=True)
+
+
+def compare_once(bpy, folder, label):
+    """Analytic render and Cycles reference of the current scene; the comparison and objects."""
+    scene_module = render_camera.extension("addon.analytic_scene")
+    reference = render_camera.extension("addon.cycles_reference")
+    core_render = render_camera.extension("core.render")
+    compare = render_camera.extension("core.render.compare")
+    plan, objects, problems = scene_module.plan_camera_render(bpy.context, list(PASSES))
+    for problem in problems:
+        say("left out: " + problem)
+    analytic = core_render.render(plan).passes
+    cycles = reference.cycles_passes(bpy, bpy.context.scene, objects, folder, tag=label)
+    return compare.compare(analytic, cycles), analytic, cycles, objects
+
+
+def main(argv):
+    inside_blender, argv = render_camera.script_argv(argv)
+    args = parse_args(argv)
+    if not inside_blender:
+        if not args.blend:
+            print("compare_cycles.py: error: give the .blend file", file=sys.stderr)
+            return 1
+        render_camera.isolate_user_folder()
+    import bpy
+    try:
+        render_camera.open_scene(bpy, args.blend, args.zip, inside_blender)
+        compare = render_camera.extension("core.render.compare")
+        core_render = render_camera.extension("core.render")
+        out = os.path.abspath(args.out)
+        os.makedirs(out, exist_ok=True)
+        work = tempfile.mkdtemp(prefix="analytic-compare-")
+        tolerances = args.tolerance or [None]
+        rows = []
+        for tolerance in tolerances:
+            if tolerance is not None:
+                for obj in render_camera.extension("addon.analytic_scene").analytic_objects(
+                        bpy.context, for_render=True):
+                    obj.analytic_surface.tolerance = tolerance  # regenerates the preview
+                bpy.context.view_layer.update()
+            label = "file previews" if tolerance is None else f"tolerance {tolerance:g}"
+            result, analytic, cycles, objects = compare_once(
+                bpy, work, "file" if tolerance is None else f"{tolerance:g}")
+            counts = dict(label=label, tolerance=tolerance, objects=[o.name for o in objects],
+                          **result["counts"])
+            rows.append(counts)
+            say(f"{label}: {counts['mismatches']} coverage mismatches of {counts['pixels']} "
+                f"pixels ({counts['at_silhouette']} at silhouettes, {counts['off_silhouette']} "
+                f"off); |Δdepth| max {counts['depth_max']:.3g}, median "
+                f"{counts['depth_median']:.3g}; normal max {counts['normal_max_deg']:.3g}°, "
+                f"median {counts['normal_median_deg']:.3g}°")
+            pictures = dict(
+                coverage_diff=compare.coverage_image(analytic["index"], cycles["index"]),
+                depth_diff=compare.depth_image(result["depth_error"],
+                                               covered=analytic["index"] >= 0))
+            low, high = compare.depth_scale_range(result["depth_error"])
+            counts["depth_scale"] = [low, high]
+            for name, rgba in pictures.items():
+                if len(tolerances) > 1:
+                    core_render.write_png(os.path.join(out, f"{name}_{tolerance:g}.png"), rgba)
+                core_render.write_png(os.path.join(out, f"{name}.png"), rgba)
+        text = compare.markdown(rows)
+        text += ("\nPictures (the last row): `coverage_diff.png` — red: only the analytic render "
+                 "covers, blue: only Cycles, yellow: different objects, grey: agreeing coverage; "
+                 f"`depth_diff.png` — |Δdepth| from {rows[-1]['depth_scale'][0]:.3g} (dark blue) "
+                 f"to {rows[-1]['depth_scale'][1]:.3g} (red), log scale.\n")
+        with open(os.path.join(out, "compare.md"), "w") as handle:
+            handle.write(text)
+        with open(os.path.join(out, "compare.json"), "w") as handle:
+            json.dump(rows, handle, indent=1)
+        say(f"wrote {out}/coverage_diff.png, depth_diff.png, compare.md, compare.json")
+        return 0
+    except Exception as error:  # say what failed, exit 1
+        import traceback
+        traceback.print_exc()
+        print(f"compare_cycles.py: error: {error}", file=sys.stderr, flush=True)
+        return 1
+    finally:
+        render_camera.close(bpy, inside_blender)
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
