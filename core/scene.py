@@ -45,6 +45,18 @@ class Instance:
         """(N,) bool: any hit in [t_min, t_max)."""
         return self.surface.occluded(self._local_rays(rays))
 
+    def nearest_t(self, rays):
+        """(N,) ray parameter of the nearest hit of world-space ``rays``, ``inf`` where none.
+
+        The rays are mapped into the local frame once and t is unchanged by the map, so this is
+        ``intersect(rays).t`` without any geometry where the surface has a ``nearest_t`` of its
+        own (the implicit family, nested instances); other surfaces fall back to
+        ``surface.intersect(...).t``.
+        """
+        local = self._local_rays(rays)
+        query = getattr(self.surface, "nearest_t", None)
+        return query(local) if query is not None else self.surface.intersect(local).t
+
     def intersect(self, rays):
         """Nearest hits of world-space ``rays``, in world space (see ``Hits``)."""
         local = self.surface.intersect(self._local_rays(rays))

@@ -58,6 +58,25 @@ class ImplicitSurface:
             valid = (t >= rays.t_min[:, None]) & (t < rays.t_max[:, None])
         return np.where(valid, t, np.inf), part
 
+    def nearest_t(self, rays):
+        """Ray parameter of the nearest hit in [t_min, t_max), no geometry: the cheap query.
+
+        The root finding of :meth:`intersect` without its normals, uv or error bounds (PBRT's
+        split): what a depth or object-index pass needs.
+
+        Parameters
+        ----------
+        rays : Rays
+            N rays in the surface's local frame.
+
+        Returns
+        -------
+        t : (N,) float
+            Equal to ``intersect(rays).t``: ``inf`` where there is no hit.
+        """
+        t, _ = self._valid_candidates(rays)
+        return t.min(axis=1) if t.shape[1] else np.full(len(rays), np.inf)
+
     def occluded(self, rays):
         """(N,) bool: whether any hit lies in [t_min, t_max); no normals or errors are computed."""
         t, _ = self._valid_candidates(rays)

@@ -9,8 +9,12 @@ any ray is traced and decides:
   instances are visited front to back, each ray's range shrinking to its nearest hit so far;
 - **geometry** (normals, uv, error bounds) only when the ``normal``, ``uv`` or ``shaded`` pass
   needs it, and then only for rays that hit; ``depth`` and ``index`` alone find the nearest ray
-  parameter without computing any geometry where the surface allows (the implicit family's root
-  finding, the cheap half of PBRT's split);
+  parameter without computing any geometry where the surface allows (its public ``nearest_t``:
+  the implicit family's root finding, the cheap half of PBRT's split; ``intersect(rays).t``
+  for surfaces without one);
+- **deformation inversion** (the curved-ray march of ``core.DeformedSurface``, the expensive
+  kind of test) only for the instances that are deformed; rigid ones (plain affine
+  ``Instance`` placements) map each ray once and keep it straight;
 - **shadow rays** only for ``shaded``, only toward lights that contribute (visible, positive
   energy) and cast shadows, and only from pixels the light actually reaches (facing it, inside a
   spot's cone); they are any-hit ``occluded`` queries, with their origin moved off the surface by
@@ -27,7 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..implicit.base import ImplicitSurface
+from ..deformed import DeformedSurface
 from ..rays import Hits, Rays
 from ..scene import Instance
 from ..tolerances import gamma
@@ -74,6 +78,9 @@ class RenderPlan:
     shadowed: list
     unshadowed: list
     skipped_lights: list
+    #: Instance indices that need curved-ray inversion (deformed) and those that are rigid.
+    deformed: list = field(default_factory=list)
+    rigid: list = field(default_factory=list)
     tile_rows: int = DEFAULT_TILE_ROWS
 
     @property
@@ -93,6 +100,11 @@ class RenderPlan:
         lines.append(f"instances tested: {len(self.order)} of {len(names)}"
                      + (f"; culled by the view volume: {', '.join(names[i] for i in self.culled)}"
                         if self.culled else ""))
+        lines.append(f"deformation inversion: {len(self.deformed)} of {len(names)} instances"
+                     + (f" ({', '.join(names[i] for i in self.deformed)})" if self.deformed
+                        else "")
+                     + f"; skipped for {len(self.rigid)} rigid one"
+                     + ("" if len(self.rigid) == 1 else "s"))
         lines.append("geometry (normal, uv, error) at hits: "
                      + ("yes" if self.needs_geometry else "no (depth/index need only t)"))
         if "shaded" in self.passes:
@@ -156,6 +168,8 @@ def make_plan(scene, camera, passes, lights=(), world_color=(0.05, 0.05, 0.05), 
         raise ValueError(f"world_color must be 3 finite numbers, got {world_color!r}")
 
     boxes = [_widened(instance.bounds()) for instance in scene.instances]
+    deformed = [index for index, instance in enumerate(scene.instances)
+                if needs_inversion(instance)]
     order, culled = list(range(count)), []
     if not everything and passes:
         visible = [_box_in_view(box, camera) for box in boxes]
@@ -179,7 +193,9 @@ def make_plan(scene, camera, passes, lights=(), world_color=(0.05, 0.05, 0.05), 
                       world_color=world_color, albedo=albedo, everything=everything,
                       needs_geometry=everything or bool(GEOMETRY_PASSES & set(passes)),
                       order=order, culled=culled, boxes=boxes, shadowed=shadowed,
-                      unshadowed=unshadowed, skipped_lights=skipped, tile_rows=int(tile_rows))
+                      unshadowed=unshadowed, skipped_lights=skipped,
+                      deformed=deformed, rigid=[i for i in range(count) if i not in deformed],
+                      tile_rows=int(tile_rows))
 
 
 # ------------------------------------------------------------------------------------ render
@@ -212,6 +228,8 @@ class Render:
       against ``instance_tests_without_culling`` (rays × all instances);
     - ``geometry_evaluations``: hits whose normal/uv/error were computed (at least the pixels hit,
       more where a farther instance was hit first);
+    - ``inversion_tests``: ray × instance pairs (camera and shadow) of deformed instances, the
+      curved-ray march; every other test is a straight ray in the instance's frame;
     - ``shadow_rays`` (any-hit queries traced), ``shadow_rays_skipped`` (hit pixels × shadowing
       lights not traced because the light cannot reach them), ``shadow_instance_tests``;
     - ``seconds``, and ``seconds_camera`` / ``seconds_shading``.
@@ -223,8 +241,10 @@ class Render:
         self.tiles = [(start, min(start + plan.tile_rows, height))
                       for start in range(0, height, plan.tile_rows)] if plan.passes else []
         self.next_tile = 0
+        self._deformed = frozenset(plan.deformed)
         self.stats = dict(camera_rays=0, instance_tests=0, instance_tests_without_culling=0,
-                          geometry_evaluations=0, pixels_hit=0, shadow_rays=0,
+                          geometry_evaluations=0, inversion_tests=0, pixels_hit=0,
+                          shadow_rays=0,
                           shadow_rays_skipped=0, shadow_instance_tests=0, seconds=0.0,
                           seconds_camera=0.0, seconds_shading=0.0)
         self._images = {}
@@ -289,6 +309,8 @@ class Render:
             if rows.size == 0:
                 continue
             stats["instance_tests"] += rows.size
+            if index in self._deformed:
+                stats["inversion_tests"] += rows.size
             sub = Rays._trusted(rays.origins[rows], rays.directions[rows], rays.t_min[rows],
                                 t_max[rows])
             if plan.needs_geometry:
@@ -379,6 +401,8 @@ class Render:
                 if open_rows.size == 0:
                     continue
             self.stats["shadow_instance_tests"] += open_rows.size
+            if index in self._deformed:
+                self.stats["inversion_tests"] += open_rows.size
             blocked[open_rows] = plan.scene.instances[index].occluded(rays.subset(open_rows))
         return blocked
 
@@ -401,15 +425,23 @@ _PASS_LAYOUT = {
 def nearest_t(surface, rays):
     """Ray parameter of the nearest hit in range, (N,), ``inf`` where none — no geometry.
 
-    Implicit surfaces (also placed by ``Instance``, nested) use their root finding only; other
-    families fall back to ``intersect(rays).t``.
+    The surface's public ``nearest_t(rays)`` where it has one (implicit surfaces, and
+    ``Instance``, which maps the rays once and asks its surface the same); otherwise
+    ``intersect(rays).t`` (parametric, deformed).
     """
-    if isinstance(surface, Instance):
-        return nearest_t(surface.surface, surface._local_rays(rays))
-    if isinstance(surface, ImplicitSurface):
-        t, _ = surface._valid_candidates(rays)
-        return t.min(axis=1) if t.shape[1] else np.full(len(rays), np.inf)
-    return surface.intersect(rays).t
+    query = getattr(surface, "nearest_t", None)
+    return query(rays) if query is not None else surface.intersect(rays).t
+
+
+def needs_inversion(surface):
+    """Whether ``surface`` (an instance, possibly nested) is deformed: a curved-ray march.
+
+    True for a ``core.DeformedSurface`` with at least one deformation, also when placed by
+    (nested) ``Instance`` s; False for rigid (affine) placements of any surface.
+    """
+    while isinstance(surface, Instance):
+        surface = surface.surface
+    return isinstance(surface, DeformedSurface) and bool(surface.deformations)
 
 
 def _widened(box):

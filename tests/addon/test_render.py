@@ -228,3 +228,23 @@ def test_render_camera_script_renders_a_saved_file(clean_scene, addon_module, ex
     assert sorted(os.listdir(out)) == ["analytic_depth.png", "analytic_index.png", "report.json"]
     report = json.loads((out / "report.json").read_text())
     assert report["stats"]["camera_rays"] == 32 * 24 and len(report["objects"]) == 3
+
+
+def test_plan_inverts_deformation_only_for_the_deformed_object(clean_scene, addon_module):
+    bpy = clean_scene
+    bpy.context.scene.render.resolution_x, bpy.context.scene.render.resolution_y = 24, 18
+    bpy.ops.mesh.analytic_torus_add(major_radius=1.0, minor_radius=0.35, location=(-0.8, 0, 0))
+    twisted = bpy.context.active_object
+    modifier = twisted.modifiers.new("Twist", "SIMPLE_DEFORM")
+    modifier.deform_method, modifier.deform_axis, modifier.angle = "TWIST", "Z", 0.8
+    bpy.ops.mesh.analytic_sphere_add(radius=0.7, location=(1.4, 0.6, 0.2))
+    rigid = bpy.context.active_object
+    add_camera(bpy)
+    plan, built, _ = _scene_module(addon_module).plan_camera_render(bpy.context, ["depth"])
+    names = [obj.name for obj in built]
+    assert plan.deformed == [names.index(twisted.name)]
+    assert plan.rigid == [names.index(rigid.name)]
+    assert (f"deformation inversion: 1 of 2 instances ({twisted.name}); skipped for 1 rigid one"
+            in plan.describe())
+    stats = _core_render(addon_module).render(plan).stats
+    assert 0 < stats["inversion_tests"] < stats["instance_tests"]

@@ -170,3 +170,37 @@ def test_png_round_trip_and_no_partial_file(tmp_path):
         assert back.shape == (10, 20, 4)
         assert np.array_equal(back, np.round(rgba * 255).astype(np.uint8))
     assert not [name for name in os.listdir(tmp_path) if name.endswith(".partial")]
+
+
+def _one_deformed_three_rigid():
+    torus = core.Torus(1.0, 0.3)
+    lo, hi = torus.bounds()
+    twist = core.SimpleDeform("TWIST", "Z", 1.2, (lo[2], hi[2]))
+    return core.Scene([
+        core.Instance(core.Sphere(0.6), translation(2.2, 0.5, 0), "sphere"),
+        core.Instance(core.DeformedSurface(torus, [twist], translation(-1.5, 0, 0)), None,
+                      "Torus.001"),
+        core.Instance(core.Torus(1.0, 0.3), translation(0.5, 1.5, 0), "torus"),
+        core.Instance(core.Plane(size=20.0), translation(0, 0, -0.6), "floor"),
+    ])
+
+
+def test_deformation_inversion_only_for_the_deformed_instance():
+    from core.render.plan import needs_inversion
+    scene = _one_deformed_three_rigid()
+    _, camera = scene_and_camera(32, 24)
+    plan = make_plan(scene, camera, ["depth", "shaded"], LIGHTS)
+    assert plan.deformed == [1] and plan.rigid == [0, 2, 3]
+    assert [needs_inversion(instance) for instance in scene.instances] == [False, True, False,
+                                                                           False]
+    assert ("deformation inversion: 1 of 4 instances (Torus.001); skipped for 3 rigid ones"
+            in plan.describe())
+    result = render(plan)
+    stats = result.stats
+    # Only the deformed instance's rays (camera and shadow) were marched along curves.
+    assert 0 < stats["inversion_tests"] < stats["instance_tests"] + stats["shadow_instance_tests"]
+    assert (result.passes["depth"][np.isfinite(result.passes["depth"])].size
+            == stats["pixels_hit"])
+    rigid = make_plan(core.Scene([scene.instances[0], scene.instances[2]]), camera, ["depth"])
+    assert rigid.deformed == [] and render(rigid).stats["inversion_tests"] == 0
+    assert "deformation inversion: 0 of 2 instances; skipped for 2 rigid ones" in rigid.describe()
