@@ -139,3 +139,89 @@ def test_pick_operator_needs_a_viewport_and_is_in_the_menu(clean_scene, addon_mo
     import inspect
     source = inspect.getsource(menu.VIEW3D_MT_analytic_surface_add.draw)
     assert "view3d.analytic_pick" in source and "render.analytic_camera" in source
+
+
+def camera_view(bpy, camera, width, height):
+    """A stand-in region and RegionView3D in camera view (Numpad 0) framing ``camera`` exactly.
+
+    The region is the camera frame (what the render sees): the view matrix is the camera's
+    inverse world matrix and the perspective matrix Blender's own camera projection for that
+    size, ``Object.calc_matrix_camera``.
+    """
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    view_matrix = camera.matrix_world.inverted()
+    projection = camera.calc_matrix_camera(depsgraph, x=width, y=height)
+    rv3d = SimpleNamespace(view_matrix=view_matrix, perspective_matrix=projection @ view_matrix,
+                           is_perspective=camera.data.type == "PERSP",
+                           view_perspective="CAMERA")
+    return SimpleNamespace(width=width, height=height), rv3d
+
+
+@pytest.mark.parametrize("kind", ["PERSP", "ORTHO"])
+def test_camera_view_ray_is_the_render_cameras_pixel_ray_and_hits_exactly(
+        clean_scene, addon_module, kind):
+    bpy = clean_scene
+    from bpy_extras import view3d_utils
+    from mathutils import Vector
+    torus = add_torus(bpy)
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = 40, 30
+    camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    scene.collection.objects.link(camera)
+    camera.data.type, camera.data.ortho_scale = kind, 5.0
+    camera.data.shift_x = 0.05
+    # view3d_utils starts camera-view orthographic rays at the middle of the clip range (NDC
+    # depth 0), not at the camera: keep that in front of the torus.
+    camera.data.clip_start, camera.data.clip_end = 0.1, 10.0
+    camera.location = (0.5, -6.0, 3.0)
+    camera.rotation_euler = (Vector((0.2, 0.1, 0.0)) - camera.location).to_track_quat(
+        "-Z", "Y").to_euler()
+    scene.camera = camera
+    bpy.context.view_layer.update()
+
+    scene_module = importlib.import_module(addon_module.__name__ + ".addon.analytic_scene")
+    model = scene_module.camera_model(scene, camera, bpy.context.evaluated_depsgraph_get())
+    region, rv3d = camera_view(bpy, camera, 80, 60)   # twice the render: pixel centres are ints
+    pick = _pick_module(addon_module)
+    core = addon_module.core
+    plan, _, _ = scene_module.plan_camera_render(bpy.context, ["index", "depth"])
+    passes = addon_module.core.render.render(plan).passes
+    rows, columns = np.nonzero(passes["index"] >= 0)
+    assert rows.size > 20
+    pixels = [(rows[i], columns[i]) for i in np.linspace(0, rows.size - 1, 5).astype(int)]
+    pixels.append((0, 0))                                   # a corner: nothing there
+    assert passes["index"][0, 0] == -1
+    camera_from_world = np.array(camera.matrix_world.inverted())
+    checked = 0
+    for row, column in pixels:
+        coord = (2 * column + 1, 2 * (30 - 1 - row) + 1)   # region y runs up from the bottom
+        origin, direction = pick.view_ray(region, rv3d, coord)
+        assert np.array_equal(origin, np.array(view3d_utils.region_2d_to_origin_3d(
+            region, rv3d, coord)))
+        assert np.array_equal(direction, np.array(view3d_utils.region_2d_to_vector_3d(
+            region, rv3d, coord)))
+        # The same line as the render camera's ray through that pixel's centre (to float32:
+        # view3d_utils inverts mathutils' single-precision perspective matrix).
+        rays = model.rays(np.array([row]))
+        render_origin, render_direction = rays.origins[column], rays.directions[column]
+        render_direction = render_direction / np.linalg.norm(render_direction)
+        assert np.abs(direction / np.linalg.norm(direction) - render_direction).max() < 1e-5
+        offset = origin - render_origin
+        assert np.linalg.norm(offset - (offset @ render_direction) * render_direction) < 1e-5
+        # The pick's hit is the core's exact hit of that ray.
+        session = pick.PickSession(bpy.context)
+        session.modal(bpy.context, event("MOUSEMOVE", *coord), region, rv3d)
+        expected = core.Instance(core.Torus(1.0, 0.3), np.array(torus.matrix_world)).intersect(
+            core.Rays(origin, direction))
+        if not expected.hit[0]:
+            assert session.hit is None
+            continue
+        checked += 1
+        assert session.hit is not None and session.hit.name == torus.name
+        assert np.allclose(session.hit.point, expected.point[0], atol=1e-12)
+        assert np.allclose(session.hit.normal, expected.normal[0], atol=1e-12)
+        # And the render's depth pass holds that hit's camera-space depth, up to the float32
+        # direction above (≤ 1e-5), lengthened where the ray grazes the torus.
+        depth = -(camera_from_world[:3, :3] @ session.hit.point + camera_from_world[:3, 3])[2]
+        assert abs(depth - passes["depth"][row, column]) < 1e-3
+    assert checked == 5
