@@ -41,7 +41,10 @@ mirror_url() {
 
 if [ ! -x "$R/usr/bin/blender" ] || ! chroot "$R" python3 -c "import numpy" 2>/dev/null; then
   if ! command -v mmdebstrap >/dev/null; then
-    apt-get install -y mmdebstrap >/dev/null 2>&1 || skip "mmdebstrap is not installed and apt-get could not install it"
+    # A new machine's package lists may be empty until the first `apt-get update`.
+    apt-get install -y mmdebstrap >/dev/null 2>&1 \
+      || { apt-get update >/dev/null 2>&1 && apt-get install -y mmdebstrap >/dev/null 2>&1; } \
+      || skip "mmdebstrap is not installed and apt-get could not install it"
   fi
   URL=$(mirror_url)
   [ -n "$URL" ] || skip "no Debian mirror found in /etc/apt/sources.list{,.d}"
