@@ -42,6 +42,13 @@ def singular_mask(p_u, p_v, cross_length=None):
             | ~(np.minimum(size_u, size_v) > PARAMETRIC_SINGULAR * np.maximum(size_u, size_v)))
 
 
+#: Step of the central difference of the partials giving the ray's curvature in the hit error
+#: bound (``ParametricSurface._ray_curvature``), as a fraction of the domain span: small enough
+#: that the O(step²) truncation is far below ``ERROR_SAFETY``, large enough that the rounding
+#: of the partials' difference (ε/step relative) stays below it too.
+PARAMETRIC_CURVATURE_STEP = 1e-5
+
+
 class ParametricSurface:
     """Base of the parametric family P(u, v), (u, v) in ``domain``.
 
@@ -268,40 +275,94 @@ class ParametricSurface:
             hits.normal[rows] = normal
             hits.uv[rows] = np.stack([found["u"], found["v"]], axis=1)
             hits.error[rows] = self._hit_error(origins, directions, t, points, normal,
-                                               found["residual"])
+                                               found["u"], found["v"], found["part"])
             hits.instance[rows] = 0
             hits.part[rows] = found["part"]
         return (hits, stats) if return_stats else hits
 
-    def _hit_error(self, origins, directions, t, points, normal, residual):
+    def _hit_error(self, origins, directions, t, points, normal, u, v, part):
         """Conservative bound on |point − exact hit| for converged roots, shape (M,).
 
-        The exact hit lies on the ray at some t*, so |point − exact| = |t − t*|·|d|. Linearising
-        P(u + δu, v + δv) = o + (t + δt)·d at the root and dotting with the unit normal n (which
-        is orthogonal to ∂P/∂u and ∂P/∂v) gives (n·d)·δt = n·F, F = P(u, v) − (o + t·d) the final
-        residual, so |δt|·|d| ≤ |F| / |n·d̂|: the implicit family's |F|/|∇F·d̂| with the
-        residual distance as F. Terms:
+        The exact hit lies on the ray at some t*, so |point − exact| = |t − t*|·|d|. Along the
+        ray the distance to the surface behaves as φ(s) = φ₀ + g·s + h·s² (s the distance from
+        the reported point, g = n·d̂, 2h the normal curvature of the surface in the direction of
+        d̂'s tangential part), |φ₀| ≤ V with V the residual |F|, F = P(u, v) − (o + t·d) AT THE
+        REPORTED (u, v, t) — not the residual Newton stopped at: the polish step after it can
+        move a grazing root far, and a loose tolerance stops Newton where the ray merely passes
+        within the tolerance of the surface (found by the accuracy report: with
+        residual_tolerance=1e-9 grazing rays on the torus reported a point at the tangency of a
+        near miss, 0.66 from the exact hit behind it, with a bound of 1e-4). Terms:
 
         1. rounding of p = o + t·d: γ₃·(|o|₁ + |t|·|d|₁);
-        2. ``ERROR_SAFETY`` × (|F| + rounding of F) / |n·d̂|, the rounding of F being
-           γ(PARAMETRIC_EVAL_ROUNDINGS)·(size + |o|₁ + |t|·|d|₁); the safety factor covers the
-           neglected second-order term (curvature) except for grazing rays, where |n·d̂| → 0
-           makes the term large anyway; it is capped by the bounds' size (the exact hit lies in
-           them). The normal is the limit normal at singular points, so poles are no exception.
+        2. ``ERROR_SAFETY`` × the nearest root of the model, 2V/(|g| + √(g² − 4|h|V)), V being
+           |F| plus its rounding γ(PARAMETRIC_EVAL_ROUNDINGS)·(size + |o|₁ + |t|·|d|₁): the
+           implicit quadrics' second-order bound; it is the first-order V/|g| when h = 0 and
+           grows as the ray turns tangent. When g² < 4|h|V no root is certain near the point
+           at all and only the cap, the bounds' size (the exact hit lies in them), bounds it.
+           h comes from ∂²P along the tangential direction, a central difference of the
+           analytic partials (``_ray_curvature``); where the Jacobian is singular (poles,
+           collapsed edges) the model stays first order, the normal there being the limit
+           normal.
         """
         speed = np.linalg.norm(directions, axis=1)
+        unit = directions / speed[:, None]
         extent = np.abs(origins).sum(axis=1) + np.abs(t) * np.abs(directions).sum(axis=1)
         rounding = gamma(POINT_ROUNDINGS) * extent
         size = self._seed_mesh().size
-        value_error = residual + gamma(PARAMETRIC_EVAL_ROUNDINGS) * (size + extent)
-        slope = np.abs(np.einsum("ij,ij->i", normal, directions)) / speed
+        part_arg = None if self._part_count == 1 else part
+        surface_point, p_u, p_v = self._evaluate(*_broadcast(u, v), part_arg)
+        residual = np.linalg.norm(surface_point - (origins + t[:, None] * directions), axis=1)
+        value_error = (residual + gamma(PARAMETRIC_EVAL_ROUNDINGS) * (size + extent)
+                       + rounding)
+        slope = np.abs(np.einsum("ij,ij->i", normal, unit))
+        curvature = self._ray_curvature(u, v, part_arg, p_u, p_v, normal, unit)
+        discriminant = slope * slope - 4.0 * curvature * value_error
         with np.errstate(divide="ignore", invalid="ignore"):
-            along_ray = ERROR_SAFETY * value_error / slope
+            second_order = 2.0 * value_error / (slope + np.sqrt(np.maximum(discriminant, 0.0)))
+            along_ray = ERROR_SAFETY * second_order
         along_ray = np.where(np.isfinite(along_ray), along_ray, np.inf)
         lo, hi = self.bounds()
         outside = np.maximum(np.maximum(lo - points, points - hi), 0.0)
         cap = np.linalg.norm(outside, axis=1) + float(np.linalg.norm(hi - lo))
-        return rounding + np.minimum(along_ray, cap)
+        along_ray = np.where(discriminant < 0.0, cap, np.minimum(along_ray, cap))
+        return rounding + along_ray
+
+    def _ray_curvature(self, u, v, part, p_u, p_v, normal, unit):
+        """|h| per hit, (M,): half the normal curvature along the tangential part of d̂.
+
+        w = (a, b) solves P_u·a + P_v·b = d̂ − (n·d̂)n in least squares; then
+        h = ½ n·∂²P[w, w], the second derivative of P along w taken as a central difference of
+        the analytic first partials at ±λw (λ·|w| = ``PARAMETRIC_CURVATURE_STEP`` of the
+        domain span; its truncation error is O(λ²) relative, covered by ``ERROR_SAFETY``),
+        doubled for safety. Where the Gram matrix of the partials is singular, 0 (first order).
+        """
+        guu = np.einsum("ij,ij->i", p_u, p_u)
+        guv = np.einsum("ij,ij->i", p_u, p_v)
+        gvv = np.einsum("ij,ij->i", p_v, p_v)
+        bu = np.einsum("ij,ij->i", p_u, unit)
+        bv = np.einsum("ij,ij->i", p_v, unit)
+        det = guu * gvv - guv * guv
+        singular = singular_mask(p_u, p_v)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            a = (gvv * bu - guv * bv) / det
+            b = (guu * bv - guv * bu) / det
+            (u_lo, u_hi), (v_lo, v_hi) = self.domain
+            span = np.hypot(a / (u_hi - u_lo), b / (v_hi - v_lo))
+            lam = PARAMETRIC_CURVATURE_STEP / span
+            ok = ~singular & np.isfinite(lam) & (span > 0)
+        h = np.zeros(u.shape)
+        if not ok.any():
+            return h
+        a, b, lam = a[ok], b[ok], lam[ok]
+        uu, vv = u[ok], v[ok]
+        sub_part = None if part is None else np.asarray(part)[ok]
+        _, pu_plus, pv_plus = self._evaluate(uu + lam * a, vv + lam * b, sub_part)
+        _, pu_minus, pv_minus = self._evaluate(uu - lam * a, vv - lam * b, sub_part)
+        second = ((pu_plus - pu_minus) * a[:, None] + (pv_plus - pv_minus) * b[:, None]) / \
+            (2.0 * lam[:, None])
+        value = np.abs(np.einsum("ij,ij->i", normal[ok], second))
+        h[ok] = np.where(np.isfinite(value), value, np.inf)      # ½ · 2 (safety)
+        return h
 
     def bounds(self):
         """Axis-aligned (lo (3,), hi (3,)) containing the whole surface."""

@@ -335,7 +335,10 @@ def find_roots(surface, rays, residual_tolerance, max_iterations, nearest=True):
         # Seeds that just converged take this step too, as a polish: Newton's quadratic
         # convergence takes a residual below the tolerance to the rounding floor, so t is good
         # to a few ulps over |n·d̂| rather than to the tolerance. Their recorded residual is the
-        # pre-step one, which bounds the polished error from above (see ``_hit_error``).
+        # pre-step one, for the statistics only: on a grazing ray the step can move the root
+        # far (or, on a near miss within the tolerance, there is no root to polish towards), so
+        # ``_hit_error`` re-evaluates the residual at the reported (u, v, t) and bounds it to
+        # second order along the ray.
         polish = done & ok & (limit == 1.0)
         step = ok & (polish | ~done)
         moved = active[step]
