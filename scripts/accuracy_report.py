@@ -205,14 +205,56 @@ def build_cases():
             # is the sphere's, while the intersector still follows the curved ray D⁻¹(o + t·d).
             "name": "twisted sphere (deformed)", "family": "deformed", "exact": Sphere(1.0),
             "hard": lambda rng, n: grazing_sphere_rays(rng, n, 1.0, 3.0),
-            "methods": {
-                "curved-ray march (default)": DeformedSurface(
-                    Sphere(1.0), [SimpleDeform("TWIST", "Z", 1.0, (-1.0, 1.0))]),
-            },
+            "methods": _curved_ray_settings(
+                lambda **choice: DeformedSurface(
+                    Sphere(1.0), [SimpleDeform("TWIST", "Z", 1.0, (-1.0, 1.0))], **choice)),
             "slow": True, "very_slow": True,
         },
+        _bent_torus_case(),
     ]
     return cases
+
+
+#: The deformed family's curved-ray settings measured: (label, DeformedSurface keywords).
+CURVED_RAY_SETTINGS = [
+    ("step 1/32, tolerance 1e-10 (default)", {}),
+    ("step 1/8, tolerance 1e-10", {"step_fraction": 1 / 8}),
+    ("step 1/2, tolerance 1e-10", {"step_fraction": 1 / 2}),
+    ("step 1/32, tolerance 1e-5", {"relative_tolerance": 1e-5}),
+]
+
+
+def _curved_ray_settings(make):
+    return {label: make(**choice) for label, choice in CURVED_RAY_SETTINGS}
+
+
+def _bent_torus_case():
+    """A Bend of a torus across its limits: no closed form, so the reference is the same march
+    with a much finer setting (step 1/512 of the size, brackets refined to 1e-13)."""
+    surface = Torus(1.0, 0.3)
+    lo, hi = surface.bounds()
+    axis = SimpleDeform.limit_axis_of("BEND", "Z")
+    bend = [SimpleDeform("BEND", "Z", 0.8, (lo[axis], hi[axis]), (0.1, 0.8))]
+    reference = DeformedSurface(surface, bend, step_fraction=1 / 512, relative_tolerance=1e-13)
+    return {
+        "name": "bent torus (deformed)", "family": "deformed", "exact": None,
+        "reference_surface": reference, "bounds": reference.bounds(),
+        "hard": lambda rng, n: _grazing_deformed(rng, n, reference, 1.0, 0.3),
+        "methods": _curved_ray_settings(lambda **choice: DeformedSurface(surface, bend, **choice)),
+        "slow": True, "very_slow": True,
+    }
+
+
+def _grazing_deformed(rng, count, deformed, R, r):
+    """Rays tangent to D(S) at mapped torus points, moved 1e-12…1e-2 of r off along the normal."""
+    u, v = rng.uniform(0, 2 * np.pi, (2, count))
+    normal = np.stack([np.cos(v) * np.cos(u), np.cos(v) * np.sin(u), np.sin(v)], axis=1)
+    point = np.stack([(R + r * np.cos(v)) * np.cos(u), (R + r * np.cos(v)) * np.sin(u),
+                      r * np.sin(v)], axis=1)
+    world, world_n = deformed.apply(point), deformed.map_normals(point, normal)
+    along = _unit(np.cross(world_n, rng.normal(size=(count, 3))))
+    delta = 10.0 ** rng.uniform(-12, -2, count) * rng.choice([-1, 1], count)
+    return world + (delta * r)[:, None] * world_n - 3.0 * along, along
 
 
 def _scaled(rays, axes):
@@ -281,14 +323,20 @@ def best_time(function, repeats):
 
 def measure_analytic(case, args, rng_seed):
     rng = np.random.default_rng(rng_seed)
-    lo, hi = case["exact"].bounds()
+    lo, hi = case["bounds"] if "bounds" in case else case["exact"].bounds()
     make = case.get("rays") or (lambda r, n: mixed(r, n, lo, hi, case["hard"]))
     ref_count = args.reference // (4 if case.get("very_slow") else 1)
     ref_origins, ref_directions = make(rng, ref_count)
-    t_ref, p_ref, part_ref = exact_nearest(case["exact"], ref_origins, ref_directions)
-    n_ref = np.full_like(p_ref, np.nan)
+    if case.get("exact") is None:           # no closed form: a much finer setting's answer
+        ref_hits = case["reference_surface"].intersect(Rays(ref_origins, ref_directions))
+        t_ref = np.where(ref_hits.hit, ref_hits.t, np.inf)
+        p_ref, n_ref = ref_hits.point, ref_hits.normal
+    else:
+        t_ref, p_ref, part_ref = exact_nearest(case["exact"], ref_origins, ref_directions)
+        n_ref = np.full_like(p_ref, np.nan)
+        ok = np.isfinite(t_ref)
+        n_ref[ok] = exact_normals(case["exact"], p_ref[ok], part_ref[ok])
     ok = np.isfinite(t_ref)
-    n_ref[ok] = exact_normals(case["exact"], p_ref[ok], part_ref[ok])
     batch = max(args.rays // (1000 if case.get("very_slow") else 10 if case.get("slow") else 1),
                 20)
     repeats = 1 if case.get("very_slow") else args.repeats
@@ -374,6 +422,50 @@ def embree_cast(scene, face_normals, origins, directions):
     return hit, points, normals
 
 
+def bvh_row(tree, case, method, kind, level, faces, reference, timing):
+    """Errors and time of a ``BVHTree.ray_cast`` Python loop over the reference and timing rays."""
+    ref_origins, ref_directions, t_ref, p_ref, n_ref = reference
+    points, normals = bvh_loop(tree, ref_origins, ref_directions)
+    hit = np.isfinite(points[:, 0])
+    row = errors(points, normals, hit, t_ref, p_ref, n_ref)
+    count = len(timing[0])
+    seconds = best_time(lambda: bvh_loop(tree, *timing), 1)
+    row.update(case=case["name"], family=case["family"], method=method, kind=kind,
+               level=str(level), faces=faces, seconds_per_million=seconds / count * 1e6,
+               batch=count, bound_holds=None)
+    return row
+
+
+#: Tolerances of ``core.tessellation.tessellate`` (the add-on's preview meshes) measured with
+#: Blender's BVHTree, as a fraction of the surface's size (≈ 1 for every meshed case).
+TESSELLATION_TOLERANCES = (1e-2, 1e-3, 1e-4)
+
+
+def measure_tessellation(case, reference, timing, args):
+    """``BVHTree.FromPolygons`` on our own tessellations at several tolerances, ray_cast loop."""
+    rows = []
+    if bpy is None or "mesh" not in case or case.get("exact") is None:
+        return rows
+    from core.tessellation import tessellate
+    count = min(args.blender_rays, len(timing[0]))
+    for tolerance in TESSELLATION_TOLERANCES:
+        mesh = tessellate(case["exact"], tolerance)
+        polygons = np.split(mesh.corner_verts, mesh.loop_starts[1:])
+        tree = BVHTree.FromPolygons(mesh.vertices.tolist(), [p.tolist() for p in polygons])
+        rows.append(bvh_row(tree, case, f"BVHTree on tessellate(tol={tolerance:g})",
+                            "tessellation", tolerance, mesh.face_count, reference,
+                            (timing[0][:count], timing[1][:count])))
+        _print_row(case, rows[-1])
+    return rows
+
+
+def _print_row(case, r):
+    print(f"  {case['name']:30s} {r['method']:34s} max {r['max_distance']:.2e}  "
+          f"median {r['median_distance']:.2e}  {r['max_angle']:.1e}°  "
+          f"disagree {r['disagree']}/{r['compared']}  "
+          f"{r['seconds_per_million']:.3g} s/M", flush=True)
+
+
 def measure_blender(case, reference, timing, args):
     rows = []
     if bpy is None or "mesh" not in case:
@@ -388,14 +480,8 @@ def measure_blender(case, reference, timing, args):
         tree = BVHTree.FromObject(obj, depsgraph)
         faces = len(obj.data.polygons)
         label = f"{kind} {level if isinstance(level, int) else '×'.join(map(str, level))}"
-        points, normals = bvh_loop(tree, ref_origins, ref_directions)
-        hit = np.isfinite(points[:, 0])
-        row = errors(points, normals, hit, t_ref, p_ref, n_ref)
-        seconds = best_time(lambda: bvh_loop(tree, time_origins, time_directions), 1)
-        row.update(case=case["name"], family=case["family"], method=f"BVHTree.ray_cast {label}",
-                   kind="bvh", level=str(level), faces=faces,
-                   seconds_per_million=seconds / count * 1e6, batch=count, bound_holds=None)
-        rows.append(row)
+        rows.append(bvh_row(tree, case, f"BVHTree.ray_cast {label}", "bvh", level, faces,
+                            reference, (time_origins, time_directions)))
         scene = bpy.context.scene
         points, normals = scene_loop(scene, depsgraph, ref_origins, ref_directions)
         hit = np.isfinite(points[:, 0])
@@ -425,10 +511,7 @@ def measure_blender(case, reference, timing, args):
                        seconds_per_million=seconds / big * 1e6, batch=big, bound_holds=None)
             rows.append(row)
         for r in rows[-(3 if embree_scene is not None else 2):]:
-            print(f"  {case['name']:30s} {r['method']:34s} max {r['max_distance']:.2e}  "
-                  f"median {r['median_distance']:.2e}  {r['max_angle']:.1e}°  "
-                  f"disagree {r['disagree']}/{r['compared']}  "
-                  f"{r['seconds_per_million']:.3g} s/M", flush=True)
+            _print_row(case, r)
     return rows
 
 
@@ -444,7 +527,8 @@ def ratio_to_bvh(rows):
     # Hard cases and families without a mesh use the matching plain case's BVH loop.
     fallback = {"sphere r=1e-3 at 1e6 (hard)": "sphere", "torus at 1e5 (hard)": "torus",
                 "thin torus r/R=1e-3 (hard)": "torus", "parametric sphere": "sphere",
-                "parametric torus": "torus", "twisted sphere (deformed)": "sphere"}
+                "parametric torus": "torus", "twisted sphere (deformed)": "sphere",
+                "bent torus (deformed)": "torus"}
     for row in rows:
         base = reference.get(row["case"]) or reference.get(fallback.get(row["case"], ""))
         row["vs_bvh"] = row["seconds_per_million"] / base if base else np.nan
@@ -455,7 +539,7 @@ def chart(rows, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     colors = {"implicit": "tab:blue", "parametric": "tab:green", "deformed": "tab:purple"}
-    markers = {"analytic": "o", "bvh": "s", "scene": "D", "embree": "^"}
+    markers = {"analytic": "o", "bvh": "s", "scene": "D", "embree": "^", "tessellation": "P"}
     fig, axes = plt.subplots(1, 2, figsize=(17, 7.5), sharex=True)
     for ax, key, title in ((axes[0], "max_distance", "largest distance error"),
                            (axes[1], "median_distance", "median distance error")):
@@ -465,7 +549,8 @@ def chart(rows, path):
                 continue
             value = max(value, 1e-18)            # exact answers drawn on the floor
             color = colors[row["family"]] if row["kind"] == "analytic" else {
-                "bvh": "tab:red", "scene": "tab:orange", "embree": "tab:gray"}[row["kind"]]
+                "bvh": "tab:red", "scene": "tab:orange", "embree": "tab:gray",
+                "tessellation": "tab:brown"}[row["kind"]]
             hollow = "default" not in row["method"] and row["kind"] == "analytic"
             ax.scatter(row["seconds_per_million"], value, marker=markers[row["kind"]], s=46,
                        facecolors="none" if hollow else color, edgecolors=color, linewidths=1.4)
@@ -486,7 +571,9 @@ def chart(rows, path):
                       label="core, non-default choice")]
     legend += [Line2D([], [], marker="s", ls="", color="tab:red", label="BVHTree.ray_cast loop"),
                Line2D([], [], marker="D", ls="", color="tab:orange", label="Scene.ray_cast loop"),
-               Line2D([], [], marker="^", ls="", color="tab:gray", label="Embree (embreex)")]
+               Line2D([], [], marker="^", ls="", color="tab:gray", label="Embree (embreex)"),
+               Line2D([], [], marker="P", ls="", color="tab:brown",
+                      label="BVHTree.ray_cast loop on core.tessellation meshes")]
     axes[1].legend(handles=legend, fontsize=8, loc="lower right")
     fig.suptitle("Accuracy versus time: exact surfaces (core) and Blender's meshes "
                  "(errors of 0 drawn at 1e-18)")
@@ -537,6 +624,15 @@ def write_markdown(rows, path, args, notes):
         f"{args.blender_rays:,} rays of the same set (BVH built once, not timed); Embree gets "
         "the whole batch in one call (its BVH also built once, not timed; float32 like "
         "Blender's meshes).",
+        "- The deformed family's curved-ray settings (`DeformedSurface(step_fraction=, "
+        "relative_tolerance=)`): the twisted sphere maps onto itself, so mpmath on the sphere is "
+        "exact; the bent torus has no closed form and is measured against the same march at a "
+        "much finer setting (step 1/512, tolerance 1e-13), whose hard rays graze D(S) at mapped "
+        "torus points.",
+        "- *BVHTree on tessellate(tol=…)*: the add-on's own preview meshes "
+        "(`core.tessellation.tessellate(surface, tol)`, measured deviation ≤ tol) loaded with "
+        "`BVHTree.FromPolygons` and cast in the same Python `ray_cast` loop, against the exact "
+        "surface.",
         "- *× BVH*: time over the `BVHTree.ray_cast` loop on the same surface's middle "
         "tessellation in this run (for hard and mesh-less cases: the matching plain case's). "
         "Below 1 is faster than Blender's own loop.",
@@ -595,7 +691,21 @@ READING = [
     "~1e-10 of the size on these hard ray sets (1e-15 median) at a fraction of the cost of "
     "Blender's own Python `BVHTree.ray_cast` loop (*× BVH* column); the parametric family "
     "(Newton) and above all the deformed family (curved-ray march) cost more than that loop.",
-    "- **Found by the stability suite and fixed**: the hit error bound of a grazing ray did "
+    "- **Deformed: step and tolerance.** A coarser step is cheaper (1/8: ~0.4×, 1/2: "
+    "~0.15× the default's time; the bracket refinement's chords per hit are a floor) and "
+    "follows the curve less closely: grazing rays whose preimage dips shallowly into S are "
+    "lost (bent torus: 1, 2, 3 disagreements of 100 at steps 1/32, 1/8, 1/2; twisted sphere "
+    "6, 7, 8) or take a farther crossing (twisted sphere at step 1/2: 7e-4). The refinement "
+    "tolerance sets the bound; the error is second order in the bracket (1e-5 gives ~3e-8) "
+    "and saves only ~30% of the time. Every setting keeps its bound. Defaults stay: step "
+    "1/32, tolerance 1e-10 (`DEFORM_STEP_FRACTION`, `DEFORM_RELATIVE_TOLERANCE`).",
+    "- **Our tessellations in Blender's BVH** behave like Blender's primitives of the same "
+    "face count: the median error tracks the requested tolerance, the largest is set by "
+    "grazing rays and silhouettes (hit/miss flips), normals are flat-face normals. The "
+    "tessellation tolerance buys accuracy of the preview only; rays on the exact surface are "
+    "both more accurate and, for the implicit family, faster than the loop.",
+    "- **Found by the stability suite and fixed**: a deformed hit's bound left out the last "
+    "chord's own (grazing) hit error; the hit error bound of a grazing ray did "
     "not cover the rounding of the hit point seen through the grazing slope (a 1e-3 sphere "
     "grazed at 1e-12 claimed 3.5e-12 for a true 5.5e-12); rays exactly through a cone's apex "
     "missed 30% of the time (c = ρ² − w² is now formed in doubled precision).",
@@ -644,6 +754,7 @@ def main(argv=None):
         rows += analytic
         if not args.no_blender:
             rows += measure_blender(case, reference, timing, args)
+            rows += measure_tessellation(case, reference, timing, args)
     ratio_to_bvh(rows)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "accuracy.json").write_text(json.dumps({

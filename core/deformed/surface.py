@@ -10,6 +10,8 @@ size. Each chord is intersected *exactly* with S by the surface's own ``intersec
 caps, finite extents and clip boxes behave exactly as for S), which brackets the crossing
 between two ray parameters; the bracket is halved (a chord per half, the first half first, so
 the nearest crossing wins) until its preimage is shorter than DEFORM_RELATIVE_TOLERANCE · size.
+Both fractions are the family's accuracy choices (``step_fraction=``, ``relative_tolerance=``
+of the constructor; measured for error and time in docs/accuracy.md).
 Branches are followed by index (the same preimage formula) where that is continuous, else by the
 nearest continuous candidate; where D folds (a bend past its centre), branches are born and die
 in pairs between samples, and the chord from a birth (to a death), found by bisection in t, is
@@ -17,7 +19,8 @@ tested too, so a fold's near sheet is not stepped over.
 
 Normals are S's exact normals at the preimage carried by J⁻ᵀ (Barr 1984), J the Jacobian of the
 whole map (deformations, then the affine matrix), and renormalised. The error bound is the final
-bracket's length along the ray plus rounding.
+bracket's length along the ray, plus the last chord's own hit error (S's bound, large for a
+grazing chord) stretched by ‖J‖₂, plus rounding.
 """
 
 import numpy as np
@@ -27,6 +30,7 @@ from ..rays import Hits, Rays
 from ..tolerances import (DEFORM_BOUNDS_SAMPLES, DEFORM_CONTINUITY, DEFORM_MAX_REFINEMENTS,
                           DEFORM_MAX_STEPS, DEFORM_RELATIVE_TOLERANCE, DEFORM_STEP_FRACTION,
                           POINT_ROUNDINGS, gamma)
+from ..validation import positive
 
 
 def _norm(vectors):
@@ -46,14 +50,36 @@ class DeformedSurface:
     matrix : (4, 4) float or Affine, optional
         world_from_local applied after the deformations (the object's ``matrix_world``).
     name : str
+    step_fraction : float, optional
+        The curved-ray step: the largest move of the preimage per chord, as a fraction of S's
+        size (default ``DEFORM_STEP_FRACTION`` = 1/32), in (0, 1]. The cost of the march is
+        about proportional to 1 / step_fraction; a coarser step follows the curve less closely,
+        so a chord can pass outside S where the curve crosses it (a lost hit, or a farther hit
+        of the same ray) — the documented failure mode, rarer the finer the step.
+    relative_tolerance : float, optional
+        Hit refinement: the bracketing chord is halved until its preimage is shorter than this
+        fraction of S's size (default ``DEFORM_RELATIVE_TOLERANCE`` = 1e-10; also the bracket of
+        the bisection for a branch born or dying inside a step). The reported ``Hits.error`` is
+        the final bracket's world length plus rounding, so it scales with this tolerance; each
+        factor 2 finer costs one more halving (two chords) per hit.
 
     Raises
     ------
     ValueError
-        If the surface is unbounded or the matrix is singular.
+        If the surface is unbounded, the matrix is singular, or ``step_fraction`` /
+        ``relative_tolerance`` is not a positive finite number (``step_fraction`` above 1).
     """
 
-    def __init__(self, surface, deformations=(), matrix=None, name=""):
+    def __init__(self, surface, deformations=(), matrix=None, name="", *, step_fraction=None,
+                 relative_tolerance=None):
+        self.step_fraction = positive(
+            "step_fraction", DEFORM_STEP_FRACTION if step_fraction is None else step_fraction)
+        if self.step_fraction > 1.0:
+            raise ValueError(f"step_fraction must be at most 1 (a chord no longer than the "
+                             f"surface's size), got {self.step_fraction!r}")
+        self.relative_tolerance = positive(
+            "relative_tolerance",
+            DEFORM_RELATIVE_TOLERANCE if relative_tolerance is None else relative_tolerance)
         self.surface = surface
         self.deformations = [d for d in deformations if not getattr(d, "is_identity", False)]
         self.world_from_local = (Affine.identity() if matrix is None
@@ -70,7 +96,9 @@ class DeformedSurface:
         self._deformed_lo, self._deformed_hi = self._deformed_bounds()
 
     def __repr__(self):
-        return f"DeformedSurface({self.surface!r}, {self.deformations!r}, name={self.name!r})"
+        return (f"DeformedSurface({self.surface!r}, {self.deformations!r}, name={self.name!r}, "
+                f"step_fraction={self.step_fraction!r}, "
+                f"relative_tolerance={self.relative_tolerance!r})")
 
     # -- the map -------------------------------------------------------------------------------
     def deform(self, points):
@@ -166,7 +194,11 @@ class DeformedSurface:
         hits.part[rows] = sub["part"]
         hits.instance[rows] = 0
         world_size = (np.abs(world_o).sum(axis=1) + np.abs(t) * np.abs(world_d).sum(axis=1))
-        hits.error[rows] = (sub["width"] * _norm(world_d) + gamma(POINT_ROUNDINGS) * world_size)
+        # The last chord's own hit error (S's bound, in S's frame: a grazing chord's double
+        # root) carried to the world by the largest stretch ‖J‖₂ of the whole map there.
+        stretch = np.linalg.norm(self.jacobian(sub["point"]), ord=2, axis=(1, 2))
+        hits.error[rows] = (sub["width"] * _norm(world_d) + stretch * sub["local_error"]
+                            + gamma(POINT_ROUNDINGS) * world_size)
         return hits
 
     def _clip(self, origins, directions, t_min, t_max):
@@ -214,7 +246,7 @@ class DeformedSurface:
             sub = self.surface.intersect(Rays._trusted(starts[ok], directions[ok],
                                                        np.zeros(ok.sum()), np.ones(ok.sum())))
             tau[ok] = sub.t
-            for field in ("t", "point", "normal", "uv", "part"):
+            for field in ("t", "point", "normal", "uv", "part", "error"):
                 getattr(local, field)[ok] = getattr(sub, field)
         return tau, local
 
@@ -223,8 +255,10 @@ class DeformedSurface:
         size = self.size
         result = {"t": np.full(n, np.inf), "point": np.full((n, 3), np.nan),
                   "normal": np.full((n, 3), np.nan), "uv": np.full((n, 2), np.nan),
-                  "part": np.full(n, -1, dtype=np.int64), "width": np.full(n, np.inf)}
-        fallback = DEFORM_STEP_FRACTION * float(np.max(self._deformed_hi - self._deformed_lo))
+                  "part": np.full(n, -1, dtype=np.int64), "width": np.full(n, np.inf),
+                  "local_error": np.zeros(n)}
+        fraction = self.step_fraction
+        fallback = fraction * float(np.max(self._deformed_hi - self._deformed_lo))
         t_cur = t_lo.copy()
         active = np.arange(n)
         cur = self.preimages(origins + t_cur[:, None] * directions)
@@ -235,7 +269,7 @@ class DeformedSurface:
             o, d = origins[active], directions[active]
             speed = self._speed(cur, d)
             best = speed.max(axis=1, where=np.isfinite(speed), initial=0.0)
-            step = np.where(best > 0.0, DEFORM_STEP_FRACTION * size / np.where(best > 0, best, 1),
+            step = np.where(best > 0.0, fraction * size / np.where(best > 0, best, 1),
                             fallback / _norm(d))
             t_next = np.minimum(t_cur + step, t_hi[active])
             nxt = self.preimages(o + t_next[:, None] * d)
@@ -250,6 +284,8 @@ class DeformedSurface:
             predicted = (t_next - t_cur)[:, None] * np.maximum(
                 np.where(np.isfinite(speed), speed, 0.0),
                 np.where(np.isfinite(speed_next), speed_next, 0.0)[rows, partner])
+            # The slack for a zero predicted move is the fixed DEFORM_RELATIVE_TOLERANCE, not the
+            # chosen refinement tolerance: branch continuity is not an accuracy choice.
             linked = distance <= DEFORM_CONTINUITY * predicted + DEFORM_RELATIVE_TOLERANCE * size
             # A candidate keeps its own index (the same preimage formula, so the same branch)
             # when that is continuous too: near a fold two branches are closer to each other
@@ -337,7 +373,7 @@ class DeformedSurface:
                 ok = np.isfinite(pm).all(axis=1)
                 t_good, p_good = np.where(ok, tm, t_good), np.where(ok[:, None], pm, p_good)
                 t_bad = np.where(ok, t_bad, tm)
-                if np.all(np.abs(t_good - t_bad) <= DEFORM_RELATIVE_TOLERANCE *
+                if np.all(np.abs(t_good - t_bad) <= self.relative_tolerance *
                           np.maximum(np.abs(t_good), 1.0)):
                     break
             if born:
@@ -376,7 +412,7 @@ class DeformedSurface:
 
     def _refine(self, result, index, origins, directions, tl, tr, pl, pr):
         """Halve bracketing chords down to the tolerance; store the last chord's exact hit."""
-        tolerance = DEFORM_RELATIVE_TOLERANCE * self.size
+        tolerance = self.relative_tolerance * self.size
         tau, local = self._chords(pl, pr)
         open_ = np.ones(index.size, dtype=bool)
         for _ in range(DEFORM_MAX_REFINEMENTS):
@@ -397,11 +433,12 @@ class DeformedSurface:
             a_rows, b_rows = rows[in_a], rows[in_b]
             tr[a_rows], pr[a_rows], tau[a_rows] = tm[in_a], pm[in_a], tau_a[in_a]
             tl[b_rows], pl[b_rows], tau[b_rows] = tm[in_b], pm[in_b], tau_b[in_b]
-            for field in ("point", "normal", "uv", "part"):
+            for field in ("point", "normal", "uv", "part", "error"):
                 getattr(local, field)[a_rows] = getattr(hits_a, field)[in_a]
                 getattr(local, field)[b_rows] = getattr(hits_b, field)[in_b]
             open_[rows[~(in_a | in_b)]] = False           # the curve grazes: keep the last hit
         result["t"][index] = tl + tau * (tr - tl)
         result["width"][index] = tr - tl
+        result["local_error"][index] = local.error
         for field in ("point", "normal", "uv", "part"):
             result[field][index] = getattr(local, field)
