@@ -275,12 +275,13 @@ class ParametricSurface:
             hits.normal[rows] = normal
             hits.uv[rows] = np.stack([found["u"], found["v"]], axis=1)
             hits.error[rows] = self._hit_error(origins, directions, t, points, normal,
-                                               found["u"], found["v"], found["part"])
+                                               found["u"], found["v"], found["part"],
+                                               rays.t_min[rows])
             hits.instance[rows] = 0
             hits.part[rows] = found["part"]
         return (hits, stats) if return_stats else hits
 
-    def _hit_error(self, origins, directions, t, points, normal, u, v, part):
+    def _hit_error(self, origins, directions, t, points, normal, u, v, part, t_min):
         """Conservative bound on |point − exact hit| for converged roots, shape (M,).
 
         The exact hit lies on the ray at some t*, so |point − exact| = |t − t*|·|d|. Along the
@@ -302,7 +303,10 @@ class ParametricSurface:
            h comes from ∂²P along the tangential direction, a central difference of the
            analytic partials (``_ray_curvature``); where the Jacobian is singular (poles,
            collapsed edges) the model stays first order, the normal there being the limit
-           normal.
+           normal;
+        3. where the model's other root, 2(n·d̂)/(n·∂²P[w, w]), lies behind the point within
+           the ray's range, the distance to it: the reported root may be the far one of a
+           near-tangent pair, and the nearest hit is then that far back.
         """
         speed = np.linalg.norm(directions, axis=1)
         unit = directions / speed[:, None]
@@ -314,12 +318,29 @@ class ParametricSurface:
         residual = np.linalg.norm(surface_point - (origins + t[:, None] * directions), axis=1)
         value_error = (residual + gamma(PARAMETRIC_EVAL_ROUNDINGS) * (size + extent)
                        + rounding)
-        slope = np.abs(np.einsum("ij,ij->i", normal, unit))
-        curvature = self._ray_curvature(u, v, part_arg, p_u, p_v, normal, unit)
+        signed_slope = np.einsum("ij,ij->i", normal, unit)
+        slope = np.abs(signed_slope)
+        bend = self._ray_curvature(u, v, part_arg, p_u, p_v, normal, unit)
+        curvature = np.abs(bend)           # 2|h|: twice the model's |h| = ½|n·∂²P[w, w]|
         discriminant = slope * slope - 4.0 * curvature * value_error
         with np.errstate(divide="ignore", invalid="ignore"):
             second_order = 2.0 * value_error / (slope + np.sqrt(np.maximum(discriminant, 0.0)))
             along_ray = ERROR_SAFETY * second_order
+            # The model's other root, s = 2(n·d̂)/(n·∂²P[w, w]): when it lies BEHIND the point
+            # the reported root may be the far one of a near-tangent pair (both seeds of a
+            # grazing ray can converge to it), and the nearest hit is up to |s| back (found by
+            # the stability suite: a sphere grazed at 6e-12 reported the exit, 7e-6 past the
+            # entry, with a bound of 2.5e-8).
+            other = 2.0 * signed_slope / bend
+            # Only where that root could lie in the ray's range (the model's root, with the
+            # safety factor, after t_min) and within the model's reach, |κ·s| ≤ 0.1 (a
+            # near-tangent pair closer than a seed cell, which the seeds cannot separate;
+            # beyond that the quadratic's far root is extrapolation, and distinct seeds find a
+            # real root there).
+            reach = (t - t_min) * speed
+            behind = np.where(np.isfinite(other) & (other < 0.0) & (-other * np.abs(bend) <= 0.1)
+                              & (-other <= ERROR_SAFETY * reach), -other, 0.0)
+            along_ray = np.maximum(along_ray, ERROR_SAFETY * (behind + second_order))
         along_ray = np.where(np.isfinite(along_ray), along_ray, np.inf)
         lo, hi = self.bounds()
         outside = np.maximum(np.maximum(lo - points, points - hi), 0.0)
@@ -328,13 +349,13 @@ class ParametricSurface:
         return rounding + along_ray
 
     def _ray_curvature(self, u, v, part, p_u, p_v, normal, unit):
-        """|h| per hit, (M,): half the normal curvature along the tangential part of d̂.
+        """n·∂²P[w, w] per hit, (M,), signed: the normal curvature along d̂'s tangential part.
 
         w = (a, b) solves P_u·a + P_v·b = d̂ − (n·d̂)n in least squares; then
         h = ½ n·∂²P[w, w], the second derivative of P along w taken as a central difference of
         the analytic first partials at ±λw (λ·|w| = ``PARAMETRIC_CURVATURE_STEP`` of the
-        domain span; its truncation error is O(λ²) relative, covered by ``ERROR_SAFETY``),
-        doubled for safety. Where the Gram matrix of the partials is singular, 0 (first order).
+        domain span; its truncation error is O(λ²) relative, covered by ``ERROR_SAFETY``).
+        Where the Gram matrix of the partials is singular, 0 (first order).
         """
         guu = np.einsum("ij,ij->i", p_u, p_u)
         guv = np.einsum("ij,ij->i", p_u, p_v)
@@ -360,8 +381,8 @@ class ParametricSurface:
         _, pu_minus, pv_minus = self._evaluate(uu - lam * a, vv - lam * b, sub_part)
         second = ((pu_plus - pu_minus) * a[:, None] + (pv_plus - pv_minus) * b[:, None]) / \
             (2.0 * lam[:, None])
-        value = np.abs(np.einsum("ij,ij->i", normal[ok], second))
-        h[ok] = np.where(np.isfinite(value), value, np.inf)      # ½ · 2 (safety)
+        value = np.einsum("ij,ij->i", normal[ok], second)
+        h[ok] = np.where(np.isfinite(value), value, np.inf)
         return h
 
     def bounds(self):
