@@ -310,6 +310,18 @@ class DeformedSurface:
             if straddle.any():
                 i, j = np.nonzero(straddle)
                 tk[i, j], pk[i, j] = self._kink(o[i], d[i], t0[i, j], t1[i, j], cur[i, j], ends[i, j])
+                # Between the two sides the ray may pass points with no preimage at all (a bend
+                # does not cover all of space): then the branch ends inside this step and another
+                # begins, and the kink search finds no point. Treat them as a death and a birth
+                # (below), which bisect each branch's own end, so a crossing just before the gap
+                # is not stepped over (found by stability category 10).
+                lost = straddle & ~np.isfinite(pk).all(axis=2)
+                if lost.any():
+                    linked = linked & ~lost
+                    straddle = straddle & ~lost
+                    ends = np.where(lost[:, :, None], np.nan, ends)
+                    pk = np.where(lost[:, :, None], np.nan, pk)
+                    tk = np.where(lost, t1, tk)
             tau_a, _ = self._chords(cur.reshape(-1, 3), pk.reshape(-1, 3))
             tau_b, _ = self._chords(pk.reshape(-1, 3), np.where(straddle[:, :, None], ends,
                                                                  np.nan).reshape(-1, 3))

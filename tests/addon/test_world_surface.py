@@ -202,9 +202,9 @@ def test_deformed_hits_converge_to_blenders_ray_casts(bpy_module, addon, mode, a
     agreement, largest, median, typical = ([r[i] for r in results] for i in (0, 1, 2, 4))
     assert all(r[3] > 80 for r in results)
     # The difference shrinks as the tessellation grows and stays within a few tolerances, for all
-    # rays but at most one per tolerance: on Blender 4.2 (NumPy 1.26) one BEND ray misses the near
-    # sheet of the fold (open bug, pinned in tests/core/deformed/test_deformed_surface.py).
+    # rays (one BEND ray on Blender 4.2 / NumPy 1.26 used to miss the fold's near sheet: the
+    # march's kink search met the bend's preimage gap; pinned in tests/core/deformed).
     assert typical[0] > typical[1] > typical[2] and median[0] > median[1] > median[2]
     for tolerance, outliers in zip(CONVERGENCE_TOLERANCES, (r[5] for r in results)):
-        assert outliers <= 1, (tolerance, outliers)
+        assert outliers == 0, (tolerance, outliers)
     assert agreement[-1] >= agreement[0] and agreement[-1] > 0.98

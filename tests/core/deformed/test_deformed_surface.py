@@ -118,14 +118,11 @@ def test_folded_bend_finds_the_nearest_of_several_branches(rng):
     assert checked > 50
 
 
-@pytest.mark.xfail(np.lib.NumpyVersion(np.__version__) < "2.0.0", strict=True,
-                   reason="open bug: with NumPy 1.26 (Blender 4.2's) the second ray misses the "
-                          "near sheet of the fold when marched together with the first (last-ulp "
-                          "differences of the batched transform change the step points); alone, "
-                          "or with NumPy 2, it finds t = 11.63496")
 def test_folded_bend_hit_does_not_depend_on_the_batch():
     """Found by tests/addon/test_world_surface.py on Blender 4.2: a ray's hit must not depend on
-    which other rays share its batch."""
+    which other rays share its batch. (With NumPy 1.26 the batched step points differed in the
+    last ulps and the second ray's march met the bend's preimage gap at a limit plane inside a
+    step, where the kink search found no point; fixed with the death-and-birth fallback.)"""
     matrix = np.array([[1.4258456230163574, -0.23505155742168427, 0.1623414009809494, 1.0],
                        [0.4410657584667206, 0.891412079334259, -0.2758813798427582, -2.0],
                        [-0.14975014328956604, 0.38747289776802063, 0.7331675887107849, 0.5],

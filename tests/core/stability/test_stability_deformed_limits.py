@@ -15,6 +15,10 @@ known crossing, so each case asserts:
   march refines to 1e-10 of the size; 100× margin for the preimage's own rounding);
 - where the hit is the known crossing (within the bound), its normal is J⁻ᵀn at q within 1e-6 rad
   (float64 Jacobian solve; the same tolerance as the twist cases of category 10).
+
+The bend cases found a bug, now fixed: where the ray passes points with no preimage between the
+two sides of a limit plane (a bend does not cover all of space), a crossing just before that gap
+was stepped over (3 of 110 rays of "bend X, sphere").
 """
 
 import numpy as np
@@ -22,14 +26,6 @@ import pytest
 
 from core import Cylinder, DeformedSurface, Sphere, Torus
 from core.deformed import SimpleDeform
-
-#: Open bug, found by this suite: a crossing that lies where the ray's preimage passes a limit
-#: plane *and changes branch* (one preimage formula ends, another begins in the same march step)
-#: is stepped over — no single branch changes sign across it — and a farther hit is reported
-#: (3 of 110 rays here; a finer step_fraction=1/512 finds them). The march needs a hand-off
-#: chord from the dying branch's last point to the born branch's first point.
-HANDOFF_BUG = pytest.mark.xfail(strict=True, reason="open bug: crossings at a limit plane where "
-                                "the preimage changes branch are stepped over (3 of 110 rays)")
 
 CASES = {
     "bend X, sphere": ("BEND", "X", 0.8, Sphere(1.0)),
@@ -81,8 +77,7 @@ def _targets(surface, deformation, limit_axis, rng):
     return points[chosen], normals[chosen], size
 
 
-@pytest.mark.parametrize("name", [pytest.param(name, marks=HANDOFF_BUG) if name == "bend X, sphere"
-                                  else name for name in CASES])
+@pytest.mark.parametrize("name", CASES)
 def test_known_crossings_across_limits_and_near_the_axis(name, rng):
     surface, deformation, limit_axis, deformed = _deformed(name)
     q, n, size = _targets(surface, deformation, limit_axis, rng)
