@@ -173,13 +173,5 @@ classes = (
 )
 
 
-def register():
-    """Register the Add operators."""
-    for cls in classes:
-        bpy.utils.register_class(cls)
-
-
-def unregister():
-    """Unregister the Add operators."""
-    for cls in reversed(classes):
-        bpy.utils.unregister_class(cls)
+#: Blender's own helper: registers ``classes`` in order, unregisters them in reverse.
+register, unregister = bpy.utils.register_classes_factory(classes)

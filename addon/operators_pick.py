@@ -222,11 +222,5 @@ class VIEW3D_OT_analytic_pick(bpy.types.Operator):
 classes = (VIEW3D_OT_analytic_pick,)
 
 
-def register():
-    for cls in classes:
-        bpy.utils.register_class(cls)
-
-
-def unregister():
-    for cls in reversed(classes):
-        bpy.utils.unregister_class(cls)
+#: Blender's own helper: registers ``classes`` in order, unregisters them in reverse.
+register, unregister = bpy.utils.register_classes_factory(classes)

@@ -198,11 +198,5 @@ class RENDER_OT_analytic_camera(bpy.types.Operator):
 classes = (RENDER_OT_analytic_camera,)
 
 
-def register():
-    for cls in classes:
-        bpy.utils.register_class(cls)
-
-
-def unregister():
-    for cls in reversed(classes):
-        bpy.utils.unregister_class(cls)
+#: Blender's own helper: registers ``classes`` in order, unregisters them in reverse.
+register, unregister = bpy.utils.register_classes_factory(classes)

@@ -121,13 +121,5 @@ class OBJECT_PT_analytic_surface(bpy.types.Panel):
 classes = (OBJECT_PT_analytic_surface,)
 
 
-def register():
-    """Register the panel."""
-    for cls in classes:
-        bpy.utils.register_class(cls)
-
-
-def unregister():
-    """Unregister the panel."""
-    for cls in reversed(classes):
-        bpy.utils.unregister_class(cls)
+#: Blender's own helper: registers ``classes`` in order, unregisters them in reverse.
+register, unregister = bpy.utils.register_classes_factory(classes)
