@@ -12,9 +12,10 @@ from .parametric import (BezierPatch, BezierPatches, KleinBottle, Mobius, Newton
                          ParametricTorus, Revolution)
 from .rays import Hits, Rays
 from .offset import offset_origins
-from .scene import Instance, Scene
+from .scene import Instance, Scene, TraversalStats
+from .surface import HIT_FIELDS, Surface
 
-__all__ = ["Rays", "Hits", "Affine", "Scene", "Instance", "offset_origins", "ImplicitSurface", "Sphere", "Plane",
+__all__ = ["Surface", "HIT_FIELDS", "TraversalStats", "Rays", "Hits", "Affine", "Scene", "Instance", "offset_origins", "ImplicitSurface", "Sphere", "Plane",
            "Cylinder", "Cone", "Torus", "Quadric", "QUADRIC_KINDS",
            "ParametricSurface", "ParametricSphere",
            "ParametricTorus", "ParametricCylinder", "ParametricCone", "Revolution", "BezierPatch",

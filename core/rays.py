@@ -61,6 +61,11 @@ class Rays:
         """Points o + t·d for an (N,) array of ray parameters, shape (N, 3)."""
         return self.origins + t[:, None] * self.directions
 
+    def limited(self, t_max):
+        """The same rays with the range end ``min(self.t_max, t_max)`` (a nearer hit found)."""
+        return Rays._trusted(self.origins, self.directions, self.t_min,
+                             np.minimum(self.t_max, t_max))
+
 
 @dataclass
 class Hits:
@@ -113,3 +118,44 @@ class Hits:
             instance=np.full(count, -1, dtype=np.int64),
             part=np.full(count, -1, dtype=np.int64),
         )
+
+    # -- row helpers: what hand-copied field loops used to do ---------------------------------
+    _FIELDS = ("t", "point", "normal", "uv", "error", "instance", "part")
+
+    def take(self, rows):
+        """The hits of the selected rows (a boolean (N,) mask or an index array), a new Hits."""
+        return Hits(*(getattr(self, name)[rows] for name in Hits._FIELDS))
+
+    def put(self, rows, other):
+        """Write every field of ``other`` (M rows) into the rows ``rows`` (M indices) in place."""
+        for name in Hits._FIELDS:
+            getattr(self, name)[rows] = getattr(other, name)
+
+    def merge_closer(self, rows, other):
+        """Keep, for each row, the closer of its hit and ``other``'s hits for it, in place.
+
+        Parameters
+        ----------
+        rows : (M,) int
+            The row of ``self`` each of ``other``'s M hits belongs to; a row may repeat (several
+            candidates of one ray): the nearest of them is taken, the first on a tie.
+        other : Hits
+            M hits.
+
+        Returns
+        -------
+        (K,) int
+            The rows of ``self`` that took a closer hit from ``other``.
+        """
+        rows = np.asarray(rows, dtype=np.int64)
+        if rows.size == 0:
+            return rows
+        candidates = np.arange(rows.size)
+        if np.unique(rows).size != rows.size:
+            order = np.lexsort((other.t, rows))
+            first = np.ones(order.size, dtype=bool)
+            first[1:] = rows[order][1:] != rows[order][:-1]
+            candidates = order[first]
+        closer = candidates[other.t[candidates] < self.t[rows[candidates]]]
+        self.put(rows[closer], other.take(closer))
+        return rows[closer]

@@ -1,9 +1,13 @@
-"""Surfaces placed in the world, and scenes of them."""
+"""Surfaces placed in the world, and scenes of them behind a bounding volume hierarchy."""
+
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from .accel import BVH, TraversalCounts, widen_boxes
 from .affine import Affine
 from .rays import Hits, Rays
+from .surface import HIT_FIELDS, Surface
 from .tolerances import POINT_ROUNDINGS, TRANSFORM_ROUNDINGS, gamma
 
 
@@ -11,7 +15,65 @@ def _as_affine(matrix):
     return matrix if isinstance(matrix, Affine) else Affine(matrix)
 
 
-class Instance:
+def _box_corners(lo, hi):
+    return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                     for z in (lo[2], hi[2])])
+
+
+def _world_hits(local, origins, directions, normal_matrix, stretch, inverse_stretch,
+                local_offset, fields):
+    """World-space hits of M local hits found on rays mapped into local frames.
+
+    Parameters
+    ----------
+    local : Hits
+        M hits in the local frames (t is the same in both frames).
+    origins, directions : (M, 3) float
+        The world rays.
+    normal_matrix : (3, 3) or (M, 3, 3) float
+        M⁻ᵀ of each hit's placement (one for an ``Instance``, one per pair in a ``Scene``).
+    stretch, inverse_stretch, local_offset : float or (M,) float
+        ‖M‖₂, ‖M⁻¹‖₂ and |M⁻¹'s translation|₁ of each placement (for the error bound).
+    fields : frozenset of str
+
+    Returns
+    -------
+    Hits
+        M rows; ``instance`` is 0 for hits, to be set by the caller.
+    """
+    count = len(local)
+    hits = Hits.misses(count)
+    rows = np.flatnonzero(local.hit)
+    if rows.size == 0:
+        return hits
+    t = local.t[rows]
+    o, d = origins[rows], directions[rows]
+    hits.t[rows] = t
+    hits.part[rows] = local.part[rows]
+    hits.instance[rows] = 0
+    if "point" in fields:
+        hits.point[rows] = o + t[:, None] * d
+    if "uv" in fields:
+        hits.uv[rows] = local.uv[rows]
+    if "normal" in fields:
+        if np.ndim(normal_matrix) == 2:
+            mapped = local.normal[rows] @ normal_matrix.T
+        else:
+            mapped = np.einsum("kij,kj->ki", normal_matrix[rows], local.normal[rows])
+        hits.normal[rows] = mapped / np.linalg.norm(mapped, axis=1, keepdims=True)
+    if "error" in fields:
+        # Error: the local bound stretched by ‖M‖, plus the rounding of the ray's map into the
+        # local frame (its image is a slightly perturbed ray) and of the world point itself.
+        pick = (lambda value: value if np.ndim(value) == 0 else value[rows])
+        world_size = np.abs(o).sum(axis=1) + np.abs(t) * np.abs(d).sum(axis=1)
+        local_size = pick(inverse_stretch) * world_size + pick(local_offset)
+        hits.error[rows] = (pick(stretch) * (local.error[rows]
+                                             + gamma(TRANSFORM_ROUNDINGS) * local_size)
+                            + gamma(POINT_ROUNDINGS) * world_size)
+    return hits
+
+
+class Instance(Surface):
     """A surface placed in the world by an affine ``world_from_local`` map.
 
     Rays are mapped into the local frame by ``local_from_world`` (computed once, never per ray);
@@ -20,21 +82,37 @@ class Instance:
 
     Parameters
     ----------
-    surface : surface
-        Any core surface in its local frame.
-    matrix : (4, 4) float or Affine
-        world_from_local.
+    surface : Surface
+        Any core surface in its local frame (a family's surface, a ``DeformedSurface``, another
+        ``Instance`` or a ``Scene``).
+    matrix : (4, 4) float or Affine, optional
+        world_from_local (identity when omitted).
     name : str
+
+    Raises
+    ------
+    ValueError
+        If ``surface`` is not a core surface or the matrix is not an invertible affine map.
     """
 
     def __init__(self, surface, matrix=None, name=""):
+        if not isinstance(surface, Surface):
+            raise ValueError(f"surface must be a core surface (a Surface), got "
+                             f"{type(surface).__name__}")
         self.surface = surface
         self.world_from_local = Affine.identity() if matrix is None else _as_affine(matrix)
         self.local_from_world = self.world_from_local.inverse()
         self.name = str(name)
+        self._stretch = self.world_from_local.scale_bound()
+        self._inverse_stretch = self.local_from_world.scale_bound()
+        self._local_offset = float(np.abs(self.local_from_world.translation).sum())
 
     def __repr__(self):
         return f"Instance({self.surface!r}, name={self.name!r})"
+
+    @property
+    def cheap_nearest_t(self):
+        return self.surface.cheap_nearest_t
 
     def _local_rays(self, rays):
         return Rays._trusted(self.local_from_world.apply_points(rays.origins),
@@ -49,99 +127,314 @@ class Instance:
         """(N,) ray parameter of the nearest hit of world-space ``rays``, ``inf`` where none.
 
         The rays are mapped into the local frame once and t is unchanged by the map, so this is
-        ``intersect(rays).t`` without any geometry where the surface has a ``nearest_t`` of its
-        own (the implicit family, nested instances); other surfaces fall back to
-        ``surface.intersect(...).t``.
+        the surface's own ``nearest_t`` of the mapped rays: no geometry.
         """
-        local = self._local_rays(rays)
-        query = getattr(self.surface, "nearest_t", None)
-        return query(local) if query is not None else self.surface.intersect(local).t
+        return self.surface.nearest_t(self._local_rays(rays))
 
-    def intersect(self, rays):
+    def _new_stats(self, rays):
+        return self.surface._new_stats(rays)
+
+    def _intersect(self, rays, fields, stats):
         """Nearest hits of world-space ``rays``, in world space (see ``Hits``)."""
-        local = self.surface.intersect(self._local_rays(rays))
-        hits = Hits.misses(len(rays))
-        rows = np.flatnonzero(local.hit)
-        if rows.size == 0:
-            return hits
-        t = local.t[rows]
-        origins, directions = rays.origins[rows], rays.directions[rows]
-        hits.t[rows] = t
-        hits.point[rows] = origins + t[:, None] * directions
-        hits.normal[rows] = self.world_from_local.apply_normals(local.normal[rows])
-        hits.uv[rows] = local.uv[rows]
-        hits.part[rows] = local.part[rows]
-        hits.instance[rows] = 0
-        # Error: the local bound stretched by ‖M‖, plus the rounding of the ray's map into the
-        # local frame (its image is a slightly perturbed ray) and of the world point itself.
-        stretch = self.world_from_local.scale_bound()
-        inverse_stretch = self.local_from_world.scale_bound()
-        world_size = np.abs(origins).sum(axis=1) + np.abs(t) * np.abs(directions).sum(axis=1)
-        local_size = (inverse_stretch * world_size
-                      + np.abs(self.local_from_world.translation).sum())
-        hits.error[rows] = (stretch * (local.error[rows] + gamma(TRANSFORM_ROUNDINGS) * local_size)
-                            + gamma(POINT_ROUNDINGS) * world_size)
-        return hits
+        local = self.surface._intersect(self._local_rays(rays), fields - {"point"}, stats)
+        return _world_hits(local, rays.origins, rays.directions,
+                           self.world_from_local.normal_matrix, self._stretch,
+                           self._inverse_stretch, self._local_offset, fields)
 
     def bounds(self):
         """World-space axis-aligned bounds (the 8 mapped corners of the local bounds)."""
         lo, hi = self.surface.bounds()
         if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
             return np.full(3, -np.inf), np.full(3, np.inf)
-        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-                            for z in (lo[2], hi[2])])
-        mapped = self.world_from_local.apply_points(corners)
+        mapped = self.world_from_local.apply_points(_box_corners(lo, hi))
         return mapped.min(axis=0), mapped.max(axis=0)
 
 
-class Scene:
-    """A list of instances intersected together.
+@dataclass
+class TraversalStats:
+    """What one ``Scene`` query cost.
+
+    Attributes
+    ----------
+    rays : int
+    node_tests : int
+        Ray–box tests in the hierarchy (inner nodes and the leaves' own primitive boxes).
+    instance_tests : int
+        Ray–instance intersections actually run (pairs not culled by a nearer hit).
+    instance_tests_per_instance : (n,) int
+        The same per instance, in the scene's order.
+    rounds : int
+        Front-to-back rounds: the k-th box a ray enters is tested in round k.
+    geometry_evaluations : int
+        Hits whose geometry (normal, uv, error) was computed.
+    """
+
+    rays: int = 0
+    node_tests: int = 0
+    instance_tests: int = 0
+    instance_tests_per_instance: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    rounds: int = 0
+    geometry_evaluations: int = 0
+
+
+class _Index:
+    """The scene's hierarchy and its instances' placements stacked as arrays (built once).
+
+    Nested instances are flattened into one world-from-local map onto their innermost surface;
+    instances sharing that surface object form a group, intersected in one call per round
+    whatever the number of instances in it.
+    """
+
+    def __init__(self, instances):
+        count = len(instances)
+        surfaces, matrices = [], []
+        for instance in instances:
+            surface, matrix = instance.surface, instance.world_from_local
+            while isinstance(surface, Instance):
+                matrix = matrix @ surface.world_from_local
+                surface = surface.surface
+            surfaces.append(surface)
+            matrices.append(matrix)
+        keys, self.group, self.surfaces = {}, np.zeros(count, dtype=np.int64), []
+        for index, surface in enumerate(surfaces):
+            if id(surface) not in keys:
+                keys[id(surface)] = len(self.surfaces)
+                self.surfaces.append(surface)
+            self.group[index] = keys[id(surface)]
+        inverses = [matrix.inverse() for matrix in matrices]
+        self.local_linear = np.array([m.linear for m in inverses]).reshape(count, 3, 3)
+        self.local_translation = np.array([m.translation for m in inverses]).reshape(count, 3)
+        self.normal_matrix = np.array([m.normal_matrix for m in matrices]).reshape(count, 3, 3)
+        self.stretch = np.array([m.scale_bound() for m in matrices])
+        self.inverse_stretch = np.array([m.scale_bound() for m in inverses])
+        self.local_offset = np.abs(self.local_translation).sum(axis=1)
+        lo = np.empty((count, 3))
+        hi = np.empty((count, 3))
+        for index, instance in enumerate(instances):
+            lo[index], hi[index] = instance.bounds()
+        bounded = np.isfinite(lo).all(axis=1) & np.isfinite(hi).all(axis=1)
+        self.unbounded = np.flatnonzero(~bounded)
+        self.bounded = np.flatnonzero(bounded)
+        box_lo, box_hi = widen_boxes(lo[self.bounded], hi[self.bounded])
+        self.bvh = BVH(box_lo, box_hi)
+
+    def local_rays(self, instances, origins, directions, t_min, t_max):
+        """Rays of K (ray, instance) pairs mapped into their instances' local frames."""
+        linear = self.local_linear[instances]
+        return Rays._trusted(np.einsum("kij,kj->ki", linear, origins)
+                             + self.local_translation[instances],
+                             np.einsum("kij,kj->ki", linear, directions), t_min, t_max)
+
+
+class Scene(Surface):
+    """Instances intersected together through a bounding volume hierarchy.
 
     ``Scene.intersect`` returns the nearest hit over all instances, with ``Hits.instance`` the
-    index of the instance hit (−1 for a miss).
+    index of the instance hit (−1 for a miss). The hierarchy (``core.accel.BVH``, binned SAH)
+    is built over the instances' world boxes on the first query and again after ``add``;
+    instances with unbounded surfaces (an infinite plane) are tested against every ray.
+
+    A query runs in front-to-back rounds: the hierarchy gives every (ray, instance) pair whose
+    box the ray crosses, with the distance at which it enters it; round k tests each ray's k-th
+    box, unless a hit already found lies nearer than the box's entry. Instances that place the
+    same surface object are intersected together, one call per round for the whole group, so
+    a thousand placements of one sphere cost about what one does. Where the surface's t is
+    much cheaper than its geometry (the implicit family), nearest hits are found by t alone
+    and the geometry is computed once, for the winning instance of each ray.
+
+    Parameters
+    ----------
+    instances : iterable of Instance
+
+    Raises
+    ------
+    ValueError
+        If an element is not an ``Instance``.
     """
 
     def __init__(self, instances=()):
         self.instances = list(instances)
         for index, instance in enumerate(self.instances):
             if not isinstance(instance, Instance):
-                raise ValueError(f"instances[{index}] must be an Instance, got {type(instance).__name__}")
+                raise ValueError(f"instances[{index}] must be an Instance, got "
+                                 f"{type(instance).__name__}")
+        self._index_cache = None
 
     def add(self, instance):
+        """Append an instance (the hierarchy is rebuilt on the next query)."""
         if not isinstance(instance, Instance):
             raise ValueError(f"instance must be an Instance, got {type(instance).__name__}")
         self.instances.append(instance)
+        self._index_cache = None
         return instance
 
     def __len__(self):
         return len(self.instances)
 
-    def intersect(self, rays):
-        """Nearest hit of each ray over all instances."""
+    def __repr__(self):
+        return f"Scene({len(self.instances)} instances)"
+
+    @property
+    def _index(self):
+        if self._index_cache is None or self._index_cache.group.size != len(self.instances):
+            self._index_cache = _Index(self.instances)
+        return self._index_cache
+
+    def build(self):
+        """Build the hierarchy now (queries build it when needed); returns the scene."""
+        self._index_cache = _Index(self.instances)
+        return self
+
+    @property
+    def cheap_nearest_t(self):
+        return all(surface.cheap_nearest_t for surface in self._index.surfaces)
+
+    def _new_stats(self, rays):
+        return TraversalStats(rays=len(rays),
+                              instance_tests_per_instance=np.zeros(len(self.instances), int))
+
+    # -- the rounds ----------------------------------------------------------------------------
+    def _rounds(self, rays, stats):
+        """(ray, instance, t_enter) of every crossed box, ordered by round then ray, and the
+        start of each round in that order."""
+        index = self._index
+        counts = TraversalCounts()
+        ray, prim, t_enter = index.bvh.candidates(rays.origins, rays.directions, rays.t_min,
+                                                  rays.t_max, counts)
+        instance = index.bounded[prim]
+        if stats is not None:
+            stats.node_tests += counts.node_tests
+        if ray.size == 0:
+            return ray, instance, t_enter, np.zeros(1, dtype=np.int64)
+        order = np.lexsort((t_enter, ray))
+        ray, instance, t_enter = ray[order], instance[order], t_enter[order]
+        first = np.ones(ray.size, dtype=bool)
+        first[1:] = ray[1:] != ray[:-1]
+        starts = np.flatnonzero(first)
+        rank = np.arange(ray.size) - np.repeat(starts, np.diff(np.append(starts, ray.size)))
+        order = np.lexsort((ray, rank))
+        bounds = np.searchsorted(rank[order], np.arange(int(rank.max()) + 2))
+        return ray[order], instance[order], t_enter[order], bounds
+
+    def _pairs_by_group(self, instance):
+        """(group, positions) for the pairs of one round, grouped by surface."""
+        group = self._index.group[instance]
+        if np.all(group == group[0]):
+            yield int(group[0]), np.arange(group.size)
+            return
+        order = np.argsort(group, kind="stable")
+        cuts = np.flatnonzero(np.diff(group[order])) + 1
+        for positions in np.split(order, cuts):
+            yield int(group[positions[0]]), positions
+
+    def _intersect(self, rays, fields, stats):
+        """Nearest hit of each ray over all instances (see the class)."""
+        index = self._index
         best = Hits.misses(len(rays))
-        for index, instance in enumerate(self.instances):
-            # Shrink t_max to the nearest hit so far: farther instances cannot win.
-            limited = Rays._trusted(rays.origins, rays.directions, rays.t_min,
-                                    np.minimum(rays.t_max, best.t))
-            hits = instance.intersect(limited)
-            closer = hits.t < best.t
-            for field in ("t", "point", "normal", "uv", "error", "part"):
-                getattr(best, field)[closer] = getattr(hits, field)[closer]
-            best.instance[closer] = index
+        if not self.instances or len(rays) == 0:
+            return best
+        # Surfaces whose t is cheap are raced by t alone; their geometry comes at the end.
+        by_t = [surface.cheap_nearest_t for surface in index.surfaces]
+        winner_by_t = np.zeros(len(rays), dtype=bool)
+
+        def test(rows, instances, group):
+            surface = index.surfaces[group]
+            local = index.local_rays(instances, rays.origins[rows], rays.directions[rows],
+                                     rays.t_min[rows], np.minimum(rays.t_max[rows],
+                                                                  best.t[rows]))
+            if stats is not None:
+                stats.instance_tests += rows.size
+                np.add.at(stats.instance_tests_per_instance, instances, 1)
+            if by_t[group] or not fields:
+                t = surface.nearest_t(local)
+                closer = t < best.t[rows]
+                target = rows[closer]
+                best.t[target] = t[closer]
+                best.instance[target] = instances[closer]
+                winner_by_t[target] = True
+                return
+            found = surface._intersect(local, fields - {"point"}, None)
+            world = _world_hits(found, rays.origins[rows], rays.directions[rows],
+                                index.normal_matrix[instances], index.stretch[instances],
+                                index.inverse_stretch[instances], index.local_offset[instances],
+                                fields)
+            world.instance[world.hit] = instances[world.hit]
+            taken = best.merge_closer(rows, world)
+            winner_by_t[taken] = False
+
+        for instance in index.unbounded:
+            test(np.arange(len(rays)), np.full(len(rays), instance), int(index.group[instance]))
+        ray, instance, t_enter, bounds = self._rounds(rays, stats)
+        for k in range(bounds.size - 1):
+            lo, hi = bounds[k], bounds[k + 1]
+            live = t_enter[lo:hi] <= best.t[ray[lo:hi]]
+            rows, instances = ray[lo:hi][live], instance[lo:hi][live]
+            if rows.size == 0:
+                continue
+            if stats is not None:
+                stats.rounds += 1
+            for group, positions in self._pairs_by_group(instances):
+                test(rows[positions], instances[positions], group)
+
+        # Geometry of the winners found by t alone: one intersection each, on the winning
+        # instance over the ray's own range, which returns that same nearest root.
+        pending = np.flatnonzero(winner_by_t & np.isfinite(best.t))
+        if fields and pending.size:
+            if stats is not None:
+                stats.geometry_evaluations += pending.size
+            for group, positions in self._pairs_by_group(best.instance[pending]):
+                rows = pending[positions]
+                instances = best.instance[rows]
+                local = index.local_rays(instances, rays.origins[rows], rays.directions[rows],
+                                         rays.t_min[rows], rays.t_max[rows])
+                found = index.surfaces[group]._intersect(local, fields - {"point"}, None)
+                world = _world_hits(found, rays.origins[rows], rays.directions[rows],
+                                    index.normal_matrix[instances], index.stretch[instances],
+                                    index.inverse_stretch[instances],
+                                    index.local_offset[instances], fields)
+                world.instance[world.hit] = instances[world.hit]
+                best.put(rows, world)
+        elif stats is not None:
+            stats.geometry_evaluations += int(np.isfinite(best.t).sum() - pending.size)
         return best
 
+    def nearest_t(self, rays):
+        """(N,) nearest t over all instances, ``inf`` where none; no geometry."""
+        return self._intersect(rays, frozenset(), None).t
+
     def occluded(self, rays):
-        """(N,) bool: any instance hit in range (stops testing rays already occluded)."""
+        """(N,) bool: any instance hit in range (a ray stops being tested once blocked)."""
+        index = self._index
         blocked = np.zeros(len(rays), dtype=bool)
-        for instance in self.instances:
-            open_rows = np.flatnonzero(~blocked)
-            if open_rows.size == 0:
-                break
-            blocked[open_rows] = instance.occluded(rays.subset(open_rows))
+        if not self.instances or len(rays) == 0:
+            return blocked
+
+        def test(rows, instances, group):
+            local = index.local_rays(instances, rays.origins[rows], rays.directions[rows],
+                                     rays.t_min[rows], rays.t_max[rows])
+            blocked[rows[index.surfaces[group].occluded(local)]] = True
+
+        for instance in index.unbounded:
+            rows = np.flatnonzero(~blocked)
+            if rows.size:
+                test(rows, np.full(rows.size, instance), int(index.group[instance]))
+        ray, instance, _, bounds = self._rounds(rays, None)
+        for k in range(bounds.size - 1):
+            lo, hi = bounds[k], bounds[k + 1]
+            open_pairs = ~blocked[ray[lo:hi]]
+            rows, instances = ray[lo:hi][open_pairs], instance[lo:hi][open_pairs]
+            if rows.size == 0:
+                continue
+            for group, positions in self._pairs_by_group(instances):
+                test(rows[positions], instances[positions], group)
         return blocked
 
     def bounds(self):
+        """World bounds of all instances; empty (inf, −inf) for an empty scene."""
         if not self.instances:
             return np.full(3, np.inf), np.full(3, -np.inf)
         boxes = [instance.bounds() for instance in self.instances]
         return (np.min([lo for lo, _ in boxes], axis=0), np.max([hi for _, hi in boxes], axis=0))
+
+
+__all__ = ["Instance", "Scene", "TraversalStats", "HIT_FIELDS"]

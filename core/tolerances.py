@@ -255,3 +255,11 @@ STURM_BRACKET_MARGIN = 1e-9
 #: side; a surface farther than OFFSET_SAFETY·error + rounding away is still found.
 OFFSET_SAFETY = 2.0
 OFFSET_ROUNDINGS = 2
+
+#: Bounding volume hierarchy (``core.accel``): most primitives per leaf, SAH bins per axis, and
+#: the roundings a primitive's box corners may carry (corners mapped through a 4×4 matrix: three
+#: products and three sums per coordinate, and the mapping of the surface's own bounds), by which
+#: every box is widened before the tree is built so that no crossing ray is rejected.
+BVH_LEAF_SIZE = 2
+BVH_BINS = 12
+BVH_BOX_ROUNDINGS = 16

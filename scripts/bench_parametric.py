@@ -30,15 +30,15 @@ from core.tolerances import PARAMETRIC_MAX_ITERATIONS  # noqa: E402
 TOLERANCES = (1e-6, 1e-9, 1e-13)
 
 SURFACES = {
-    "ParametricSphere(1)": (lambda: ParametricSphere(1.0), lambda: Sphere(1.0)),
-    "ParametricTorus(1, 0.25)": (lambda: ParametricTorus(1.0, 0.25), lambda: Torus(1.0, 0.25)),
-    "ParametricCylinder(1, 2)": (lambda: ParametricCylinder(1.0, 2.0), None),
-    "ParametricCone(1, 0, 2)": (lambda: ParametricCone(1.0, 0.0, 2.0), None),
-    "Revolution (vase, 5 points)": (lambda: Revolution(
-        [(0.0, -1.0), (0.8, -0.7), (1.0, 0.0), (0.5, 0.6), (0.0, 1.0)]), None),
-    "BezierPatches.teapot() (32)": (lambda: BezierPatches.teapot(), None),
-    "Mobius(1, 0.4)": (lambda: Mobius(1.0, 0.4), None),
-    "KleinBottle(2)": (lambda: KleinBottle(2.0), None),
+    "ParametricSphere(1)": (lambda **kw: ParametricSphere(1.0, **kw), lambda: Sphere(1.0)),
+    "ParametricTorus(1, 0.25)": (lambda **kw: ParametricTorus(1.0, 0.25, **kw), lambda: Torus(1.0, 0.25)),
+    "ParametricCylinder(1, 2)": (lambda **kw: ParametricCylinder(1.0, 2.0, **kw), None),
+    "ParametricCone(1, 0, 2)": (lambda **kw: ParametricCone(1.0, 0.0, 2.0, **kw), None),
+    "Revolution (vase, 5 points)": (lambda **kw: Revolution(
+        [(0.0, -1.0), (0.8, -0.7), (1.0, 0.0), (0.5, 0.6), (0.0, 1.0)], **kw), None),
+    "BezierPatches.teapot() (32)": (lambda **kw: BezierPatches.teapot(**kw), None),
+    "Mobius(1, 0.4)": (lambda **kw: Mobius(1.0, 0.4, **kw), None),
+    "KleinBottle(2)": (lambda **kw: KleinBottle(2.0, **kw), None),
 }
 
 
@@ -74,12 +74,13 @@ def main():
 
     rows = []
     for name, (make, make_implicit) in SURFACES.items():
-        surface = make()
-        rays = make_rays(surface, count, 2)
+        rays = make_rays(make(), count, 2)
         reference = make_implicit().intersect(rays) if make_implicit else None
         for tolerance in TOLERANCES:
-            elapsed, (hits, stats) = best_time(lambda: surface.intersect(
-                rays, residual_tolerance=tolerance, return_stats=True), repeats=2)
+            # Accuracy is the surface's own choice (core.Surface), not a per-call option.
+            surface = make(residual_tolerance=tolerance)
+            elapsed, (hits, stats) = best_time(lambda: surface.intersect_with_stats(rays),
+                                               repeats=2)
             agreement = ""
             if reference is not None:
                 both = hits.hit & reference.hit

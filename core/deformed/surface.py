@@ -27,6 +27,7 @@ import numpy as np
 
 from ..affine import Affine
 from ..rays import Hits, Rays
+from ..surface import Surface
 from ..tolerances import (DEFORM_BOUNDS_SAMPLES, DEFORM_CONTINUITY, DEFORM_MAX_REFINEMENTS,
                           DEFORM_MAX_STEPS, DEFORM_RELATIVE_TOLERANCE, DEFORM_STEP_FRACTION,
                           POINT_ROUNDINGS, gamma)
@@ -37,7 +38,7 @@ def _norm(vectors):
     return np.sqrt(np.einsum("...i,...i->...", vectors, vectors))
 
 
-class DeformedSurface:
+class DeformedSurface(Surface):
     """``surface`` deformed by ``deformations`` (in order, object-local) then placed by ``matrix``.
 
     Parameters
@@ -166,11 +167,7 @@ class DeformedSurface:
         return mapped.min(axis=0), mapped.max(axis=0)
 
     # -- queries -------------------------------------------------------------------------------
-    def occluded(self, rays):
-        """(N,) bool: any hit in [t_min, t_max) (the nearest-hit march, without normals)."""
-        return self.intersect(rays).hit
-
-    def intersect(self, rays):
+    def _intersect(self, rays, fields, stats):
         """Nearest hits of world-space ``rays`` with M·D(S), in world space (see ``Hits``)."""
         count = len(rays)
         hits = Hits.misses(count)
@@ -188,11 +185,16 @@ class DeformedSurface:
         t = sub["t"]
         world_o, world_d = rays.origins[rows], rays.directions[rows]
         hits.t[rows] = t
-        hits.point[rows] = world_o + t[:, None] * world_d
-        hits.normal[rows] = self.map_normals(sub["point"], sub["normal"])
-        hits.uv[rows] = sub["uv"]
         hits.part[rows] = sub["part"]
         hits.instance[rows] = 0
+        if "point" in fields:
+            hits.point[rows] = world_o + t[:, None] * world_d
+        if "normal" in fields:
+            hits.normal[rows] = self.map_normals(sub["point"], sub["normal"])
+        if "uv" in fields:
+            hits.uv[rows] = sub["uv"]
+        if "error" not in fields:
+            return hits
         world_size = (np.abs(world_o).sum(axis=1) + np.abs(t) * np.abs(world_d).sum(axis=1))
         # The last chord's own hit error (S's bound, in S's frame: a grazing chord's double
         # root) carried to the world by the largest stretch ‖J‖₂ of the whole map there.

@@ -9,6 +9,7 @@ geometry, ``intersect`` computes it only for the rays that hit.
 import numpy as np
 
 from ..rays import Hits
+from ..surface import Surface
 from ..tolerances import ERROR_SAFETY, POINT_ROUNDINGS, VALUE_ROUNDINGS, gamma
 
 
@@ -28,7 +29,7 @@ def unit(vectors):
     return vectors / _norm(vectors)[:, None]
 
 
-class ImplicitSurface:
+class ImplicitSurface(Surface):
     """Base of the implicit family F(x, y, z) = 0 in the surface's local frame.
 
     Subclasses implement:
@@ -46,6 +47,9 @@ class ImplicitSurface:
 
     #: Names of the parts, index = part id in ``Hits.part``.
     parts = ("surface",)
+
+    #: The roots come from closed forms: t alone is far cheaper than the hit's geometry.
+    cheap_nearest_t = True
 
     # -- queries -------------------------------------------------------------------------------
     def _valid_candidates(self, rays):
@@ -82,18 +86,22 @@ class ImplicitSurface:
         t, _ = self._valid_candidates(rays)
         return np.isfinite(t).any(axis=1)
 
-    def intersect(self, rays):
-        """The nearest hit of each ray in [t_min, t_max).
+    def _intersect(self, rays, fields, stats):
+        """The nearest hit of each ray in [t_min, t_max), geometry only for ``fields``.
 
         Parameters
         ----------
         rays : Rays
             N rays in the surface's local frame.
+        fields : frozenset of str
+            Which of point, normal, uv and error to compute (``Surface.intersect``).
+        stats : None
+            The implicit family keeps no statistics.
 
         Returns
         -------
         Hits
-            t, point, normal, uv, error and part of the nearest hit; misses hold inf/NaN/−1.
+            t, part (and the asked geometry) of the nearest hit; misses hold inf/NaN/−1.
         """
         count = len(rays)
         t, part = self._valid_candidates(rays)
@@ -108,12 +116,18 @@ class ImplicitSurface:
         part_kept = part[hit_rows, nearest[hit_rows]]
         origins = rays.origins[hit_rows]
         directions = rays.directions[hit_rows]
-        points = origins + t_kept[:, None] * directions
         hits.t[hit_rows] = t_kept
-        hits.point[hit_rows] = points
-        hits.normal[hit_rows] = self._normal(points, part_kept)
-        hits.uv[hit_rows] = self._uv(points, part_kept)
-        hits.error[hit_rows] = self._hit_error(origins, directions, t_kept, points, part_kept)
+        if fields:
+            points = origins + t_kept[:, None] * directions
+            if "point" in fields:
+                hits.point[hit_rows] = points
+            if "normal" in fields:
+                hits.normal[hit_rows] = self._normal(points, part_kept)
+            if "uv" in fields:
+                hits.uv[hit_rows] = self._uv(points, part_kept)
+            if "error" in fields:
+                hits.error[hit_rows] = self._hit_error(origins, directions, t_kept, points,
+                                                       part_kept)
         hits.instance[hit_rows] = 0
         hits.part[hit_rows] = part_kept
         return hits
@@ -172,9 +186,3 @@ class ImplicitSurface:
         Quadrics override it with their exact d̂ᵀAd̂; the default 0 keeps the first-order
         estimate (the torus, whose quartic's higher terms this does not model)."""
         return np.zeros(points.shape[0])
-
-    # -- placement -----------------------------------------------------------------------------
-    def transformed(self, matrix):
-        """This surface placed by a world-from-local ``matrix`` (4×4 or ``Affine``)."""
-        from ..scene import Instance
-        return Instance(self, matrix)

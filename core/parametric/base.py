@@ -9,6 +9,7 @@ apexes, collapsed patch edges), supplied by ``_singular_normal``.
 import numpy as np
 
 from ..rays import Hits
+from ..surface import Surface
 from ..tolerances import (ERROR_SAFETY, PARAMETRIC_EVAL_ROUNDINGS, PARAMETRIC_MAX_ITERATIONS,
                           PARAMETRIC_RESIDUAL, PARAMETRIC_SEED_RESOLUTION, POINT_ROUNDINGS, gamma)
 
@@ -49,7 +50,7 @@ def singular_mask(p_u, p_v, cross_length=None):
 PARAMETRIC_CURVATURE_STEP = 1e-5
 
 
-class ParametricSurface:
+class ParametricSurface(Surface):
     """Base of the parametric family P(u, v), (u, v) in ``domain``.
 
     Attributes
@@ -99,7 +100,6 @@ class ParametricSurface:
                              f"{seed_resolution!r}")
         self.seed_resolution = (int(resolution[0]), int(resolution[1]))
         self._seed_cache = None
-        self.last_stats = None
 
     def _seed_mesh(self):
         from .newton import SeedMesh
@@ -219,67 +219,70 @@ class ParametricSurface:
         return normal
 
     # -- queries -------------------------------------------------------------------------------
-    def _accuracy(self, residual_tolerance, max_iterations):
+    def _accuracy(self):
         if not hasattr(self, "seed_resolution"):
             self._set_accuracy()
-        from ..validation import positive
-        tol = (self.residual_tolerance if residual_tolerance is None
-               else positive("residual_tolerance", residual_tolerance))
-        iterations = self.max_iterations if max_iterations is None else int(max_iterations)
-        if iterations < 1:
-            raise ValueError(f"max_iterations must be a positive integer, got {max_iterations!r}")
-        return tol, iterations
+        return self.residual_tolerance, self.max_iterations
 
-    def occluded(self, rays, residual_tolerance=None, max_iterations=None):
+    def _new_stats(self, rays):
+        from .newton import NewtonStats
+        return NewtonStats()
+
+    def occluded(self, rays):
         """(N,) bool: whether a converged root lies in [t_min, t_max); no normals or errors."""
         from .newton import find_roots
-        tol, iterations = self._accuracy(residual_tolerance, max_iterations)
-        found, self.last_stats = find_roots(self, rays, tol, iterations)
+        found, _ = find_roots(self, rays, *self._accuracy())
         blocked = np.zeros(len(rays), dtype=bool)
         blocked[found["ray"]] = True
         return blocked
 
-    def intersect(self, rays, residual_tolerance=None, max_iterations=None, return_stats=False):
+    def _intersect(self, rays, fields, stats):
         """The nearest hit of each ray in [t_min, t_max), by seeded Newton (see ``newton``).
 
         Parameters
         ----------
         rays : Rays
             N rays in the surface's local frame.
-        residual_tolerance, max_iterations : optional
-            Override the surface's accuracy choices for this call.
-        return_stats : bool
-            Also return the ``NewtonStats`` of the call (always kept as ``last_stats``).
+        fields : frozenset of str
+            The geometry to compute (``Surface.intersect``).
+        stats : NewtonStats or None
+            Filled with the call's statistics when given (``intersect_with_stats``).
 
         Returns
         -------
         Hits
             t, point (o + t·d), normal (``normal(u, v)`` of the root), uv = (u, v) in
             ``domain``, error, part. Rays whose seeds all failed to converge are misses,
-            counted in ``last_stats.failures``.
+            counted in ``stats.failures``.
         """
         from .newton import find_roots
-        tol, iterations = self._accuracy(residual_tolerance, max_iterations)
-        found, stats = find_roots(self, rays, tol, iterations)
-        self.last_stats = stats
+        found, call_stats = find_roots(self, rays, *self._accuracy())
+        if stats is not None:
+            stats.__dict__.update(call_stats.__dict__)
         hits = Hits.misses(len(rays))
         rows = found["ray"]
         if rows.size:
             t = found["t"]
-            origins, directions = rays.origins[rows], rays.directions[rows]
-            points = origins + t[:, None] * directions
-            normal = self._normal_at(found["u"], found["v"],
-                                     None if self._part_count == 1 else found["part"])
             hits.t[rows] = t
-            hits.point[rows] = points
-            hits.normal[rows] = normal
-            hits.uv[rows] = np.stack([found["u"], found["v"]], axis=1)
-            hits.error[rows] = self._hit_error(origins, directions, t, points, normal,
-                                               found["u"], found["v"], found["part"],
-                                               rays.t_min[rows])
             hits.instance[rows] = 0
             hits.part[rows] = found["part"]
-        return (hits, stats) if return_stats else hits
+            if "uv" in fields:
+                hits.uv[rows] = np.stack([found["u"], found["v"]], axis=1)
+            if fields - {"uv"}:
+                origins, directions = rays.origins[rows], rays.directions[rows]
+                points = origins + t[:, None] * directions
+                if "point" in fields:
+                    hits.point[rows] = points
+                if "normal" in fields or "error" in fields:
+                    normal = self._normal_at(found["u"], found["v"],
+                                             None if self._part_count == 1 else found["part"])
+                    if "normal" in fields:
+                        hits.normal[rows] = normal
+                    if "error" in fields:
+                        hits.error[rows] = self._hit_error(origins, directions, t, points,
+                                                           normal, found["u"], found["v"],
+                                                           found["part"], rays.t_min[rows])
+        return hits
 
     def _hit_error(self, origins, directions, t, points, normal, u, v, part, t_min):
         """Conservative bound on |point − exact hit| for converged roots, shape (M,).
@@ -388,8 +391,3 @@ class ParametricSurface:
     def bounds(self):
         """Axis-aligned (lo (3,), hi (3,)) containing the whole surface."""
         raise NotImplementedError
-
-    def transformed(self, matrix):
-        """This surface placed by a world-from-local ``matrix`` (4×4 or ``Affine``)."""
-        from ..scene import Instance
-        return Instance(self, matrix)

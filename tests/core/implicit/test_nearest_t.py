@@ -41,9 +41,10 @@ def test_instance_nearest_t_maps_the_rays_once_and_equals_intersect_t(rng):
     np.testing.assert_array_equal(nested.nearest_t(rays), nested.intersect(rays).t)
 
 
-def test_instance_of_a_surface_without_nearest_t_falls_back_to_intersect(rng):
+def test_instance_of_a_parametric_surface_has_the_same_nearest_t(rng):
+    # One interface (core.Surface): every family answers nearest_t, equal to intersect().t.
     instance = Instance(ParametricTorus(1.0, 0.3), np.diag([1.5, 1.0, 1.0, 1.0]))
-    assert not hasattr(instance.surface, "nearest_t")
+    assert not instance.surface.cheap_nearest_t
     lo, hi = instance.bounds()
     rays = Rays(*rays_toward(rng, 50, lo, hi, 6.0))
     np.testing.assert_array_equal(instance.nearest_t(rays), instance.intersect(rays).t)

@@ -66,7 +66,7 @@ def test_agrees_with_implicit_on_seeded_rays(name, make_parametric, make_implici
     lo, hi = implicit.bounds()
     origins, directions = rays_toward(rng, 3000, lo * 1.1, hi * 1.1, distance)
     rays = Rays(origins, directions)
-    hits, stats = parametric.intersect(rays, return_stats=True)
+    hits, stats = parametric.intersect_with_stats(rays)
     expected = implicit.intersect(rays)
     both = hits.hit & expected.hit
     # Hit/miss may differ only for rays grazing the surface: there the implicit normal is
@@ -277,14 +277,15 @@ def test_t_range_selects_the_far_root_and_occluded_matches(rng):
 def test_failures_are_misses_and_counted():
     sphere = ParametricSphere(1.0)
     rays = Rays(np.tile([0.3, 0.2, 5.0], (50, 1)), np.tile([0.0, 0.0, -1.0], (50, 1)))
-    hits, stats = sphere.intersect(rays, max_iterations=1, return_stats=True)
+    hits, stats = ParametricSphere(1.0, max_iterations=1).intersect_with_stats(rays)
     # One iteration evaluates the seed only: no seed starts within 1e-13 of the surface.
     assert stats.failures == 50 and not hits.hit.any()
     assert stats.iterations == stats.seeds and stats.converged_seeds == 0
-    hits, stats = sphere.intersect(rays, return_stats=True)
+    hits, stats = sphere.intersect_with_stats(rays)
     assert hits.hit.all() and stats.failures == 0 and stats.hits == 50
     assert 2.0 < stats.mean_iterations < 8.0
-    assert sphere.last_stats is stats
+    # Statistics are returned, never left on the surface (core.Surface).
+    assert not hasattr(sphere, "last_stats")
 
 
 @pytest.mark.parametrize("make", [lambda: ParametricCylinder(1.0, 2.0),

@@ -1,0 +1,293 @@
+"""A bounding volume hierarchy over axis-aligned boxes, built and traversed in whole arrays.
+
+Build: binned surface-area heuristic (Wald 2007, "On fast construction of SAH-based bounding
+volume hierarchies"; PBRT-v4 §7.3.2), one tree level at a time for every node of the level at
+once, so the Python loop runs over levels (about log₂ n of them), never over nodes.
+
+Traversal: a frontier of (ray, node) pairs for the whole batch (the breadth-first "ray stream"
+of Wald, Benthin and Boulos 2007, here in NumPy): every step tests all pairs against their
+nodes' boxes, replaces the inner nodes that survive by their two children and emits the
+primitives of the leaves, with the distance at which the ray enters the leaf's box.
+
+Conservative by construction: boxes are widened by their own rounding when built
+(``BVH_BOX_ROUNDINGS``) and the slab test's far distance is stretched by 2γ₃ (PBRT-v4 §6.8.2,
+"Robust ray–bounds intersections"), so a ray that crosses an exact box is never rejected; a ray
+lying in a slab's boundary plane (0·∞ in the slab test) keeps that slab unbounded.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..tolerances import BVH_BINS, BVH_BOX_ROUNDINGS, BVH_LEAF_SIZE, gamma
+
+
+@dataclass
+class TraversalCounts:
+    """What one traversal cost: box tests of (ray, node) pairs and the leaf pairs it emitted."""
+
+    node_tests: int = 0
+    leaf_pairs: int = 0
+
+
+def widen_boxes(lo, hi, roundings=BVH_BOX_ROUNDINGS):
+    """Boxes grown by the rounding of their own corners: γₙ·max(|lo|, |hi|) on every side.
+
+    Parameters
+    ----------
+    lo, hi : (n, 3) float
+        Corners computed in floating point (e.g. mapped by a matrix).
+
+    Returns
+    -------
+    lo, hi : (n, 3) float
+    """
+    lo = np.asarray(lo, dtype=np.float64)
+    hi = np.asarray(hi, dtype=np.float64)
+    margin = gamma(roundings) * np.maximum(np.abs(lo), np.abs(hi))
+    return lo - margin, hi + margin
+
+
+def _surface_area(lo, hi):
+    extent = np.maximum(hi - lo, 0.0)
+    return 2.0 * (extent[..., 0] * extent[..., 1] + extent[..., 1] * extent[..., 2]
+                  + extent[..., 2] * extent[..., 0])
+
+
+def _segments(starts, counts):
+    """Positions start..start+count−1 of every segment, concatenated, and their segment id."""
+    total = int(counts.sum())
+    segment = np.repeat(np.arange(counts.size), counts)
+    offsets = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
+    return np.repeat(starts, counts) + offsets, segment
+
+
+class BVH:
+    """A binary BVH over n boxes.
+
+    Parameters
+    ----------
+    lo, hi : (n, 3) float
+        Finite primitive boxes (widened by the caller for any rounding of their own).
+    leaf_size : int
+        Most primitives per leaf (``BVH_LEAF_SIZE``).
+    bins : int
+        SAH bins per axis (``BVH_BINS``).
+
+    Attributes
+    ----------
+    node_lo, node_hi : (m, 3) float
+        Node boxes.
+    node_left : (m,) int
+        Index of the left child (the right one follows it); −1 for a leaf.
+    node_start, node_count : (m,) int
+        A leaf's primitives: ``order[start:start + count]``.
+    order : (n,) int
+        Primitive indices, grouped by leaf.
+    depth : int
+        Levels of the tree.
+    """
+
+    def __init__(self, lo, hi, leaf_size=BVH_LEAF_SIZE, bins=BVH_BINS):
+        lo = np.asarray(lo, dtype=np.float64).reshape(-1, 3)
+        hi = np.asarray(hi, dtype=np.float64).reshape(-1, 3)
+        if lo.shape != hi.shape:
+            raise ValueError(f"lo and hi must have the same shape, got {lo.shape} and {hi.shape}")
+        if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+            raise ValueError("BVH boxes must be finite (keep unbounded surfaces out of the tree)")
+        if int(leaf_size) < 1:
+            raise ValueError(f"leaf_size must be a positive integer, got {leaf_size!r}")
+        self.leaf_size, self.bins = int(leaf_size), int(bins)
+        self.prim_lo, self.prim_hi = lo, hi
+        self._build(lo, hi)
+
+    def __len__(self):
+        return self.order.size
+
+    # -- build ---------------------------------------------------------------------------------
+    def _build(self, lo, hi):
+        count = lo.shape[0]
+        centroid = 0.5 * (lo + hi)
+        order = np.arange(count)
+        node_lo, node_hi, node_left, node_start, node_count = [], [], [], [], []
+        # The current level: node ids, and each node's range in ``order``.
+        level_ids = np.array([0])
+        level_start = np.array([0])
+        level_count = np.array([count])
+        next_id, depth = 1, 0
+        node_left = np.full(max(2 * count, 1), -1, dtype=np.int64)
+        node_start = np.zeros(max(2 * count, 1), dtype=np.int64)
+        node_count = np.zeros(max(2 * count, 1), dtype=np.int64)
+        node_lo = np.zeros((max(2 * count, 1), 3))
+        node_hi = np.zeros((max(2 * count, 1), 3))
+        if count == 0:
+            node_lo[0], node_hi[0] = np.inf, -np.inf
+        while level_ids.size and count:
+            depth += 1
+            positions, segment = _segments(level_start, level_count)
+            members = order[positions]
+            firsts = np.cumsum(level_count) - level_count
+            # Node boxes of the whole level at once (each node's range is contiguous).
+            node_lo[level_ids] = np.minimum.reduceat(lo[members], firsts, axis=0)
+            node_hi[level_ids] = np.maximum.reduceat(hi[members], firsts, axis=0)
+            node_start[level_ids] = level_start
+            node_count[level_ids] = level_count
+            split = level_count > self.leaf_size
+            if not split.any():
+                break
+            # Only the nodes that split go on; their members' positions, in node order.
+            split_nodes = np.flatnonzero(split)
+            positions, segment = _segments(level_start[split_nodes], level_count[split_nodes])
+            members = order[positions]
+            goes_right, sort_value = self._partition(centroid[members], lo[members], hi[members],
+                                                     segment, level_count[split_nodes])
+            permutation = np.lexsort((sort_value, goes_right, segment))
+            order[positions] = members[permutation]
+            goes_right = goes_right[permutation]
+            left_count = level_count[split_nodes] - np.bincount(
+                segment, weights=goes_right, minlength=split_nodes.size).astype(np.int64)
+            # Median fallback (no SAH split separated the centroids): halve the sorted range.
+            stuck = (left_count == 0) | (left_count == level_count[split_nodes])
+            left_count = np.where(stuck, level_count[split_nodes] // 2, left_count)
+            children = next_id + 2 * np.arange(split_nodes.size)
+            next_id += 2 * split_nodes.size
+            node_left[level_ids[split_nodes]] = children
+            level_ids = np.stack([children, children + 1], axis=1).ravel()
+            starts = level_start[split_nodes]
+            level_start = np.stack([starts, starts + left_count], axis=1).ravel()
+            level_count = np.stack([left_count, level_count[split_nodes] - left_count],
+                                   axis=1).ravel()
+        used = max(next_id, 1)
+        self.node_lo, self.node_hi = node_lo[:used], node_hi[:used]
+        self.node_left = node_left[:used]
+        self.node_start, self.node_count = node_start[:used], node_count[:used]
+        self.order, self.depth = order, depth
+
+    def _partition(self, centroid, lo, hi, segment, counts):
+        """Binned SAH for every splitting node: (goes_right (k,) bool, sort value (k,) float).
+
+        For each node, axis and one of ``bins − 1`` planes between the bins of the centroids'
+        extent, the SAH cost count_left·area_left + count_right·area_right; the cheapest plane
+        wins. Where every centroid falls in one bin (coincident centres) no plane separates
+        them: goes_right is all False and the caller halves the node by the sort value (the
+        centroid along the node's widest axis).
+        """
+        nodes, bins = counts.size, self.bins
+        c_lo = np.minimum.reduceat(centroid, np.cumsum(counts) - counts, axis=0)
+        c_hi = np.maximum.reduceat(centroid, np.cumsum(counts) - counts, axis=0)
+        extent = c_hi - c_lo
+        with np.errstate(divide="ignore", invalid="ignore"):
+            scaled = (centroid - c_lo[segment]) / extent[segment] * bins
+        bin_index = np.clip(np.nan_to_num(scaled, nan=0.0, posinf=0.0), 0, bins - 1).astype(
+            np.int64)                                                      # (k, 3)
+        # Per (node, axis, bin): count and box of the primitives whose centroid falls in it.
+        key = (segment[:, None] * 3 + np.arange(3)) * bins + bin_index    # (k, 3)
+        cells = nodes * 3 * bins
+        bin_count = np.bincount(key.ravel(), minlength=cells).reshape(nodes, 3, bins)
+        bin_lo = np.full((cells, 3), np.inf)
+        bin_hi = np.full((cells, 3), -np.inf)
+        np.minimum.at(bin_lo, key.ravel(), np.repeat(lo, 3, axis=0))
+        np.maximum.at(bin_hi, key.ravel(), np.repeat(hi, 3, axis=0))
+        bin_lo = bin_lo.reshape(nodes, 3, bins, 3)
+        bin_hi = bin_hi.reshape(nodes, 3, bins, 3)
+        # Sweep from both sides: planes s = 1..bins−1 put bins [0, s) left and [s, bins) right.
+        left_count = np.cumsum(bin_count, axis=2)[..., :-1]
+        right_count = np.cumsum(bin_count[..., ::-1], axis=2)[..., ::-1][..., 1:]
+        left_area = _surface_area(np.minimum.accumulate(bin_lo, axis=2),
+                                  np.maximum.accumulate(bin_hi, axis=2))[..., :-1]
+        right_area = _surface_area(np.minimum.accumulate(bin_lo[:, :, ::-1], axis=2)[:, :, ::-1],
+                                   np.maximum.accumulate(bin_hi[:, :, ::-1], axis=2)[:, :, ::-1]
+                                   )[..., 1:]
+        with np.errstate(invalid="ignore"):
+            cost = left_count * left_area + right_count * right_area
+        cost = np.where((left_count > 0) & (right_count > 0), cost, np.inf)
+        best = np.argmin(cost.reshape(nodes, -1), axis=1)
+        best_axis, best_plane = best // (bins - 1), best % (bins - 1) + 1
+        valid = np.isfinite(cost.reshape(nodes, -1)[np.arange(nodes), best])
+        axis = best_axis[segment]
+        goes_right = valid[segment] & (bin_index[np.arange(segment.size), axis]
+                                       >= best_plane[segment])
+        widest = np.argmax(extent, axis=1)[segment]
+        sort_value = centroid[np.arange(segment.size), np.where(valid[segment], axis, widest)]
+        return goes_right, sort_value
+
+    # -- traversal -----------------------------------------------------------------------------
+    def candidates(self, origins, directions, t_min, t_max, counts=None):
+        """Every (ray, primitive) pair whose ray segment crosses the primitive's leaf box.
+
+        Parameters
+        ----------
+        origins, directions : (N, 3) float
+        t_min, t_max : (N,) float
+            The ray ranges; a box is kept when the ray is inside it anywhere in
+            [t_min, t_max] (closed, conservatively).
+        counts : TraversalCounts, optional
+            Incremented with the box tests made and the pairs emitted.
+
+        Returns
+        -------
+        ray, primitive : (P,) int
+        t_enter : (P,) float
+            Where the ray enters the leaf's box (≥ t_min, lowered by the slab test's rounding):
+            no point of the primitive's box lies on the ray before it.
+        """
+        ray = np.arange(origins.shape[0])
+        node = np.zeros(ray.size, dtype=np.int64)
+        with np.errstate(divide="ignore"):
+            inverse = 1.0 / directions
+        out_ray, out_prim, out_t = [], [], []
+        if self.order.size == 0:
+            ray = ray[:0]
+        while ray.size:
+            keep, near = _slab(origins[ray], inverse[ray], self.node_lo[node],
+                               self.node_hi[node], t_min[ray], t_max[ray])
+            if counts is not None:
+                counts.node_tests += int(ray.size)
+            ray, node, near = ray[keep], node[keep], near[keep]
+            left = self.node_left[node]
+            leaf = left < 0
+            if leaf.any():
+                # Each primitive of a reached leaf against its own box: pairs are box crossings.
+                leaf_ray, leaf_node = ray[leaf], node[leaf]
+                slots, pair = _segments(self.node_start[leaf_node], self.node_count[leaf_node])
+                pair_ray, prim = leaf_ray[pair], self.order[slots]
+                crossing, enter = _slab(origins[pair_ray], inverse[pair_ray], self.prim_lo[prim],
+                                        self.prim_hi[prim], t_min[pair_ray], t_max[pair_ray])
+                if counts is not None:
+                    counts.node_tests += int(pair_ray.size)
+                out_ray.append(pair_ray[crossing])
+                out_prim.append(prim[crossing])
+                out_t.append(enter[crossing])
+            inner = ~leaf
+            ray = np.repeat(ray[inner], 2)
+            node = (left[inner][:, None] + np.array([0, 1])).ravel()
+        if not out_ray:
+            empty = np.zeros(0, dtype=np.int64)
+            return empty, empty, np.zeros(0)
+        ray, prim, t_enter = (np.concatenate(out_ray), np.concatenate(out_prim),
+                              np.concatenate(out_t))
+        if counts is not None:
+            counts.leaf_pairs += int(ray.size)
+        return ray, prim, t_enter
+
+
+def _slab(origins, inverse_directions, lo, hi, t_min, t_max):
+    """Robust slab test of K rays against K boxes: (crosses (K,) bool, t_enter (K,) float).
+
+    The far distance is stretched and the near one shrunk by 2γ₃ of their size, which covers
+    the rounding of (lo − o)·(1/d) (PBRT-v4 §6.8.2); 0·∞ (a ray in a slab's boundary plane,
+    parallel to it) leaves that slab unbounded.
+    """
+    with np.errstate(invalid="ignore"):
+        t_a = (lo - origins) * inverse_directions
+        t_b = (hi - origins) * inverse_directions
+    near_axis = np.fmin(t_a, t_b)
+    far_axis = np.fmax(t_a, t_b)
+    near_axis[np.isnan(near_axis)] = -np.inf
+    far_axis[np.isnan(far_axis)] = np.inf
+    near = near_axis.max(axis=1)
+    far = far_axis.min(axis=1)
+    widen = 2.0 * gamma(3)
+    near = np.maximum(near - widen * np.abs(near), t_min)
+    far = far + widen * np.abs(far)
+    return (near <= far) & (near <= t_max), near
