@@ -1,18 +1,28 @@
 """Render the analytic scene from the scene camera: ``render.analytic_camera``.
 
 The operator is thin: it asks :mod:`analytic_scene` for the plan (what to trace for the chosen
-passes, see ``core.render.plan``), traces it tile by tile with ``core.render.Render`` and only
-when every tile is done writes one Blender Image per pass (raw float values: depth, normal,
-object index, uv, linear shaded colour) and, with an output folder, one PNG per pass (display
-values, written atomically). Run from a menu (invoke) it is modal: it traces one tile per timer
-tick, shows the progress in the header, and Esc cancels without writing anything. From Python or
-a background script (execute) it traces synchronously with ``window_manager.progress_*``.
+passes, see ``core.render.plan``), traces it in tiles with ``core.render.Render`` on a pool of
+worker threads (one per CPU core unless ``threads`` says otherwise) and only when every tile is
+done writes one Blender Image per pass (raw float values: depth, normal, object index, uv,
+linear shaded colour) and, with an output folder, one PNG per pass (display values, written
+atomically). From Python or a background script (execute) it traces synchronously with
+``window_manager.progress_*``.
+
+Run from a menu (invoke) it is modal (:class:`ModalRender`): every timer tick hands tiles to the
+workers and collects those that have finished, without ever waiting for one, so the tick costs
+milliseconds and the interface stays responsive; the header shows the progress and Esc cancels
+without writing anything. The workers run only ``core`` (NumPy on plain arrays built from the
+scene before the first tile): no thread but Blender's main one touches ``bpy``. Blender supports
+Python threads only when they end before the script that started them (the API manual's
+"Troubleshooting Errors & Crashes"), so a finished or cancelled render joins its workers (a
+cancel waits for the tiles already running, a fraction of a second) before the operator returns.
+Processes (fork) are not used inside Blender.
 """
 
 import os
 
 import bpy
-from bpy.props import BoolProperty, EnumProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 
 from ..core import render as core_render
 from . import analytic_scene
@@ -68,7 +78,7 @@ def write_images(result, output_dir=""):
     return images, files
 
 
-def render_camera(context, passes, output_dir="", everything=False, progress=None):
+def render_camera(context, passes, output_dir="", everything=False, progress=None, threads=None):
     """Plan, trace and write a camera render; the function the operator and scripts share.
 
     Parameters
@@ -77,6 +87,8 @@ def render_camera(context, passes, output_dir="", everything=False, progress=Non
         Core pass names (``'depth'``, ``'normal'``, ``'index'``, ``'uv'``, ``'shaded'``).
     progress : callable(fraction) -> bool or None, optional
         Returning False cancels (``core.render.RenderCancelled``); nothing is written then.
+    threads : int or None, optional
+        Worker threads for the tiles (None: one per CPU core).
 
     Returns
     -------
@@ -84,11 +96,55 @@ def render_camera(context, passes, output_dir="", everything=False, progress=Non
         The report (see ``analytic_scene.report_dict``), also stored on the window manager.
     """
     plan, objects, problems = analytic_scene.plan_camera_render(context, passes, everything)
-    result = core_render.Render(plan).run(progress)
+    result = core_render.Render(plan, threads).run(progress)
     _, files = write_images(result, output_dir)
     report = analytic_scene.report_dict(plan, result, objects, problems, files)
     analytic_scene.store_report(context.window_manager, report)
     return report
+
+
+class ModalRender:
+    """The modal operator's render: tiles on the worker pool, collected on timer ticks.
+
+    Plain Python around ``core.render.Render`` (no ``bpy``), so its tick logic is tested
+    without a window.
+
+    Parameters
+    ----------
+    plan : core.render.RenderPlan
+    threads : int or None
+        Worker threads (None: one per CPU core).
+    """
+
+    def __init__(self, plan, threads=None):
+        self.job = core_render.Render(plan, threads)
+
+    @property
+    def done(self):
+        return self.job.done
+
+    def tick(self):
+        """Collect the tiles that have finished and hand out new ones; never waits for a tile.
+
+        Returns
+        -------
+        float
+            The fraction of tiles done.
+        """
+        self.job.advance(timeout=0.0)
+        return self.job.progress
+
+    def cancel(self):
+        """Stop handing out tiles and join the workers (the running tiles end first)."""
+        self.job.cancel(wait_for_tiles=True)
+
+    def result(self):
+        return self.job.result()
+
+
+def _threads(value):
+    """The operator's ``threads`` property (0: one per CPU core) as ``Render``'s argument."""
+    return None if value <= 0 else int(value)
 
 
 def summary(report):
@@ -97,7 +153,8 @@ def summary(report):
     return (f"Analytic render {report['size'][0]}×{report['size'][1]}: "
             f"{stats['camera_rays']} camera rays, {stats['shadow_rays']} shadow rays "
             f"({stats['shadow_rays_skipped']} skipped), {stats['seconds']:.2f} s, "
-            f"{rays / max(stats['seconds'], 1e-9):,.0f} rays/s")
+            f"{rays / max(stats['seconds'], 1e-9):,.0f} rays/s on {stats['threads']} "
+            f"thread{'' if stats['threads'] == 1 else 's'}")
 
 
 class RENDER_OT_analytic_camera(bpy.types.Operator):
@@ -117,6 +174,9 @@ class RENDER_OT_analytic_camera(bpy.types.Operator):
         name="Compute Everything", description="Benchmark baseline: every pass and effect, no "
         "culling (the result is the same, only slower)", default=False,
         options={"SKIP_SAVE"})
+    threads: IntProperty(
+        name="Threads", description="Worker threads tracing tiles at once (0: one per CPU core)",
+        default=0, min=0, soft_max=64)
 
     _timer = None
     _job = None
@@ -138,7 +198,7 @@ class RENDER_OT_analytic_camera(bpy.types.Operator):
         try:
             report = render_camera(context, self._passes(), self.output_dir, self.everything,
                                    progress=lambda fraction: window_manager.progress_update(
-                                       fraction) or True)
+                                       fraction) or True, threads=_threads(self.threads))
         except ValueError as error:
             self.report({"ERROR"}, f"Analytic render: {error}")
             return {"CANCELLED"}
@@ -158,9 +218,9 @@ class RENDER_OT_analytic_camera(bpy.types.Operator):
         except ValueError as error:
             self.report({"ERROR"}, f"Analytic render: {error}")
             return {"CANCELLED"}
-        self._job = core_render.Render(plan)
+        self._job = ModalRender(plan, _threads(self.threads))
         window_manager = context.window_manager
-        self._timer = window_manager.event_timer_add(0.01, window=context.window)
+        self._timer = window_manager.event_timer_add(0.02, window=context.window)
         window_manager.modal_handler_add(self)
         self._header(context, "Analytic render: 0% (Esc cancels)")
         return {"RUNNING_MODAL"}
@@ -170,18 +230,32 @@ class RENDER_OT_analytic_camera(bpy.types.Operator):
             context.area.header_text_set(text)
 
     def _finish(self, context):
-        context.window_manager.event_timer_remove(self._timer)
+        if self._timer is not None:
+            context.window_manager.event_timer_remove(self._timer)
         self._timer = None
         self._header(context, None)
 
+    def cancel(self, context):
+        """Blender ends the operator (file load, quit): join the workers, write nothing."""
+        if self._job is not None:
+            self._job.cancel()
+        self._finish(context)
+
     def modal(self, context, event):
         if event.type in {"ESC", "RIGHTMOUSE"} and event.value == "PRESS":
+            self._job.cancel()
             self._finish(context)
             self.report({"WARNING"}, "Analytic render cancelled: nothing was written")
             return {"CANCELLED"}
-        if event.type != "TIMER":  # any timer tick advances the render by one tile
+        if event.type != "TIMER":  # a timer tick collects finished tiles, never waits for one
             return {"PASS_THROUGH"}
-        fraction = self._job.step()
+        try:
+            fraction = self._job.tick()
+        except Exception as error:  # a tile failed: the workers are joined, nothing written
+            self._job.cancel()
+            self._finish(context)
+            self.report({"ERROR"}, f"Analytic render failed: {error}")
+            return {"CANCELLED"}
         if not self._job.done:
             self._header(context, f"Analytic render: {fraction:.0%} (Esc cancels)")
             return {"RUNNING_MODAL"}

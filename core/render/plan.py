@@ -4,53 +4,70 @@
 any ray is traced and decides:
 
 - **camera rays** one per pixel, only if any pass is requested;
-- **culling**: instances whose world bounds lie outside the camera's view volume are dropped, and
-  every remaining instance is tested only by the camera rays that cross its bounds (slab test);
-  instances are visited front to back, each ray's range shrinking to its nearest hit so far;
-- **geometry** (normals, uv, error bounds) only when the ``normal``, ``uv`` or ``shaded`` pass
-  needs it, and then only for rays that hit; ``depth`` and ``index`` alone find the nearest ray
-  parameter without computing any geometry where the surface allows (its public ``nearest_t``:
-  the implicit family's root finding, the cheap half of PBRT's split; ``intersect(rays).t``
-  for surfaces without one);
+- **culling**: instances whose world bounds lie outside the camera's view volume are dropped
+  from the camera rays' scene (they still cast shadows); the camera rays are traced through that
+  scene's bounding volume hierarchy (``core.Scene``: front to back, a ray tests an instance only
+  if it crosses its box before its nearest hit so far);
+- **geometry** only the hit fields the passes need (``normal`` for the normal pass, ``uv`` for
+  the uv pass, point + normal + error for ``shaded``), and then only for the nearest hit of each
+  ray; ``depth`` and ``index`` alone find the nearest ray parameter without computing any
+  geometry (the scene races the implicit family by t alone, the cheap half of PBRT's split);
 - **deformation inversion** (the curved-ray march of ``core.DeformedSurface``, the expensive
   kind of test) only for the instances that are deformed; rigid ones (plain affine
   ``Instance`` placements) map each ray once and keep it straight;
 - **shadow rays** only for ``shaded``, only toward lights that contribute (visible, positive
   energy) and cast shadows, and only from pixels the light actually reaches (facing it, inside a
-  spot's cone); they are any-hit ``occluded`` queries, with their origin moved off the surface by
-  the hit's ``error`` bound along the normal (no epsilon), also culled by bounds.
+  spot's cone); they are any-hit ``Scene.occluded`` queries over every instance (the BVH again),
+  one per tile for all lights together, with their origin moved off the surface by the hit's
+  ``error`` bound along the normal (no epsilon).
 
 The plan reports what it will do and skip (:meth:`RenderPlan.describe`); the render counts every
 ray of each kind (:attr:`RenderResult.stats`). ``make_plan(..., everything=True)`` is the naive
-baseline a benchmark compares against: every pass, no culling, geometry for every hit of every
-instance, a shadow ray from every hit pixel to every light.
+baseline a benchmark compares against: every pass, no culling and no hierarchy (every instance
+against every ray), geometry for every hit of every instance, a shadow ray from every hit pixel
+to every light tested against every instance.
+
+:class:`Render` traces a plan in tiles of whole rows, on a pool of threads (see there).
 """
 
+import os
+import threading
 import time
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..deformed import DeformedSurface
 from ..rays import Hits, Rays
-from ..scene import Instance
+from ..scene import Instance, Scene
+from ..surface import HIT_FIELDS
 from ..tolerances import gamma
 from .lights import Light
 
 #: Passes a render can produce, in output order.
 PASSES = ("depth", "normal", "index", "uv", "shaded")
 
-#: Passes whose values need the hit's geometry (normal, uv, error bound), not only its t.
-GEOMETRY_PASSES = frozenset({"normal", "uv", "shaded"})
+#: The hit fields each pass needs (``core.Surface.intersect``); depth and index need t alone.
+PASS_FIELDS = {"depth": frozenset(), "index": frozenset(), "normal": frozenset({"normal"}),
+               "uv": frozenset({"uv"}), "shaded": frozenset({"point", "normal", "error"})}
 
-#: Roundings allowed for in the slab test of a ray against a box (a subtraction and a product per
-#: axis, then the comparisons): each box is widened by γₙ times its coordinates' magnitude, so the
-#: float test never rejects a ray that crosses the exact box (closed surfaces touching their own
-#: bounds — a finite plane, a cap — are then always tested).
+#: Passes whose values need the hit's geometry, not only its t.
+GEOMETRY_PASSES = frozenset(name for name, fields in PASS_FIELDS.items() if fields)
+
+#: Roundings allowed for in the view-volume test of an instance's box: each box is widened by
+#: γₙ times its coordinates' magnitude, so rounding never culls an instance the camera sees.
 BOUNDS_ROUNDINGS = 8
 
-#: Rows per tile; a render is done tile by tile so that progress can be reported and cancelled.
+#: Rows per tile. A tile is the unit of progress, cancellation and of the thread pool's work:
+#: 32 rows of a 1920-pixel frame are 61,440 rays, large enough that NumPy's loops (which release
+#: the GIL) dominate the tile's Python overhead (docs/benchmarks/scale_render.json).
 DEFAULT_TILE_ROWS = 32
+
+#: Scenes up to this many instances are culled per tile (each tile's camera rays meet only the
+#: hierarchy of the instances in its slice of the view volume, each tile's shadow rays only
+#: those whose box meets the rays' bounds); larger ones use one hierarchy for every tile.
+TILE_CULLING_MAX_INSTANCES = 64
 
 
 class RenderCancelled(Exception):
@@ -69,7 +86,8 @@ class RenderPlan:
     albedo: np.ndarray
     everything: bool
     needs_geometry: bool
-    #: Instance indices to test, front to back, and those culled by the view volume.
+    #: Instance indices the camera rays are traced against (inside the view volume), and those
+    #: culled by the view volume.
     order: list
     culled: list
     #: World bounds of each instance, widened for rounding (see ``BOUNDS_ROUNDINGS``).
@@ -82,6 +100,16 @@ class RenderPlan:
     deformed: list = field(default_factory=list)
     rigid: list = field(default_factory=list)
     tile_rows: int = DEFAULT_TILE_ROWS
+    #: Hit fields asked of the camera rays (subset of ``core.HIT_FIELDS``).
+    fields: frozenset = frozenset()
+    #: (start, stop) image rows of each tile, and the instances each tile's camera rays are
+    #: traced against: those whose box meets the tile's slice of the view volume.
+    tiles: list = field(default_factory=list)
+    tile_instances: list = field(default_factory=list)
+    #: Whether shadow rays are traced against only the instances whose boxes meet their bounds.
+    shadow_culling: bool = False
+    #: Scenes of subsets of ``scene`` (one hierarchy each, built once, shared by the workers).
+    scenes: object = None
 
     @property
     def size(self):
@@ -100,16 +128,29 @@ class RenderPlan:
         lines.append(f"instances tested: {len(self.order)} of {len(names)}"
                      + (f"; culled by the view volume: {', '.join(names[i] for i in self.culled)}"
                         if self.culled else ""))
+        if self.everything:
+            lines.append("traversal: every instance against every ray (no hierarchy)")
+        else:
+            tested = [len(indices) for indices in self.tile_instances]
+            lines.append(f"traversal: {len(self.tiles)} tiles of {self.tile_rows} rows, each "
+                         "through the bounding volume hierarchy of the instances whose box meets "
+                         f"its slice of the view volume ({min(tested, default=0)} to "
+                         f"{max(tested, default=0)} instances per tile)")
         lines.append(f"deformation inversion: {len(self.deformed)} of {len(names)} instances"
                      + (f" ({', '.join(names[i] for i in self.deformed)})" if self.deformed
                         else "")
                      + f"; skipped for {len(self.rigid)} rigid one"
                      + ("" if len(self.rigid) == 1 else "s"))
         lines.append("geometry (normal, uv, error) at hits: "
-                     + ("yes" if self.needs_geometry else "no (depth/index need only t)"))
+                     + (", ".join(sorted(self.fields)) if self.fields
+                        else "no (depth/index need only t)"))
         if "shaded" in self.passes:
             lines.append("shadow rays toward: " + (", ".join(
-                self.lights[i].name or self.lights[i].kind for i in self.shadowed) or "none"))
+                self.lights[i].name or self.lights[i].kind for i in self.shadowed) or "none")
+                + ("" if self.everything else
+                   " (any-hit, bounding volume hierarchy over "
+                   + ("the instances whose box meets the tile's shadow rays' bounds, of all "
+                      if self.shadow_culling else "all ") + f"{len(names)} instances)"))
             if self.unshadowed:
                 lines.append("lit without shadows (cast_shadow off): " + ", ".join(
                     self.lights[i].name or self.lights[i].kind for i in self.unshadowed))
@@ -140,12 +181,15 @@ def make_plan(scene, camera, passes, lights=(), world_color=(0.05, 0.05, 0.05), 
     albedo : (n_instances, 3) float, optional
         Diffuse colour of each instance (default 0.8 grey).
     everything : bool
-        The naive baseline: all passes, no culling, all shadow rays.
+        The naive baseline: all passes, no culling, no hierarchy, all shadow rays.
+    tile_rows : int
+        Rows per tile (:data:`DEFAULT_TILE_ROWS`).
 
     Raises
     ------
     ValueError
-        Unknown passes, lights that are not :class:`Light`, a wrongly shaped albedo.
+        Unknown passes, lights that are not :class:`Light`, a wrongly shaped albedo, a
+        ``tile_rows`` below 1.
     """
     passes = tuple(passes)
     unknown = sorted(set(passes) - set(PASSES))
@@ -158,6 +202,8 @@ def make_plan(scene, camera, passes, lights=(), world_color=(0.05, 0.05, 0.05), 
     for index, light in enumerate(lights):
         if not isinstance(light, Light):
             raise ValueError(f"lights[{index}] must be a Light, got {type(light).__name__}")
+    if isinstance(tile_rows, bool) or int(tile_rows) != tile_rows or tile_rows < 1:
+        raise ValueError(f"tile_rows must be a positive integer, got {tile_rows!r}")
     count = len(scene.instances)
     albedo = (np.full((count, 3), 0.8) if albedo is None
               else np.asarray(albedo, dtype=np.float64).reshape(-1, 3))
@@ -170,13 +216,24 @@ def make_plan(scene, camera, passes, lights=(), world_color=(0.05, 0.05, 0.05), 
     boxes = [_widened(instance.bounds()) for instance in scene.instances]
     deformed = [index for index, instance in enumerate(scene.instances)
                 if needs_inversion(instance)]
+    height = camera.size[1]
+    tiles = ([(start, min(start + int(tile_rows), height))
+              for start in range(0, height, int(tile_rows))] if passes else [])
     order, culled = list(range(count)), []
+    tile_instances = [np.arange(count) for _ in tiles]
     if not everything and passes:
-        visible = [_box_in_view(box, camera) for box in boxes]
-        culled = [index for index in order if not visible[index]]
-        order = [index for index in order if visible[index]]
-        position = camera.world_from_camera()[:3, 3]
-        order.sort(key=lambda index: _box_distance(boxes[index], position))
+        corners = _camera_corners(boxes, camera)
+        visible = np.flatnonzero(_in_view(corners, camera))
+        culled = sorted(set(range(count)) - set(visible.tolist()))
+        order = visible.tolist()
+        # Per tile: the instances whose box meets the tile's rows of the view volume (a few
+        # box tests per tile instead of a hierarchy walk per ray; skipped for large scenes,
+        # whose hierarchy culls as well and whose sub-hierarchies would cost more to build).
+        if count <= TILE_CULLING_MAX_INSTANCES:
+            tile_instances = [visible[_in_view(corners[visible], camera, rows)]
+                              for rows in tiles]
+        else:
+            tile_instances = [visible for _ in tiles]
 
     shadowed, unshadowed, skipped = [], [], []
     if "shaded" in passes:
@@ -189,13 +246,49 @@ def make_plan(scene, camera, passes, lights=(), world_color=(0.05, 0.05, 0.05), 
                 shadowed.append(index)
             else:
                 unshadowed.append(index)
+    fields = (HIT_FIELDS if everything
+              else frozenset().union(*(PASS_FIELDS[name] for name in passes)))
+    scenes = SubScenes(scene)
+    if passes and not everything:
+        # Build the hierarchies now, before any worker thread asks for them.
+        for indices in {tuple(indices.tolist()) for indices in tile_instances}:
+            scenes.of(np.array(indices, dtype=np.int64))
+        if shadowed:
+            scenes.of(np.arange(count))
     return RenderPlan(scene=scene, camera=camera, passes=passes, lights=lights,
                       world_color=world_color, albedo=albedo, everything=everything,
-                      needs_geometry=everything or bool(GEOMETRY_PASSES & set(passes)),
-                      order=order, culled=culled, boxes=boxes, shadowed=shadowed,
-                      unshadowed=unshadowed, skipped_lights=skipped,
+                      needs_geometry=bool(fields), order=order, culled=culled, boxes=boxes,
+                      shadowed=shadowed, unshadowed=unshadowed, skipped_lights=skipped,
                       deformed=deformed, rigid=[i for i in range(count) if i not in deformed],
-                      tile_rows=int(tile_rows))
+                      tile_rows=int(tile_rows), fields=fields, tiles=tiles,
+                      tile_instances=tile_instances,
+                      shadow_culling=count <= TILE_CULLING_MAX_INSTANCES, scenes=scenes)
+
+
+class SubScenes:
+    """Scenes of subsets of one scene's instances: each built once, shared by every thread.
+
+    ``of(indices)`` returns the ``core.Scene`` of ``scene.instances[indices]`` (the scene itself
+    for all of them) with its hierarchy built; a lock makes the first build of each subset
+    happen once however many workers ask for it at the same time.
+    """
+
+    def __init__(self, scene):
+        self.scene = scene
+        self._built = {}
+        self._lock = threading.Lock()
+
+    def of(self, indices):
+        """The scene of the instances ``indices`` ((k,) int, ascending), built."""
+        key = indices.tobytes() if indices.size != len(self.scene.instances) else None
+        with self._lock:
+            scene = self._built.get(key)
+            if scene is None:
+                scene = (self.scene if key is None
+                         else Scene([self.scene.instances[i] for i in indices]))
+                scene.build()
+                self._built[key] = scene
+        return scene
 
 
 # ------------------------------------------------------------------------------------ render
@@ -219,34 +312,69 @@ class RenderResult:
     plan: RenderPlan
 
 
+def _tile_stats():
+    return dict(camera_rays=0, instance_tests=0, instance_tests_without_culling=0, node_tests=0,
+                geometry_evaluations=0, inversion_tests=0, pixels_hit=0, shadow_rays=0,
+                shadow_rays_skipped=0, seconds_camera=0.0, seconds_shading=0.0)
+
+
+def thread_count(threads):
+    """The number of tile workers: ``threads``, or ``os.cpu_count()`` for None; at least 1."""
+    if threads is None:
+        return max(1, os.cpu_count() or 1)
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+        raise ValueError(f"threads must be a positive integer or None, got {threads!r}")
+    return int(threads)
+
+
 class Render:
-    """Execute a plan tile by tile: :meth:`step` traces one tile, :meth:`run` all of them.
+    """Execute a plan tile by tile, on a pool of threads.
+
+    The frame is cut into tiles of ``plan.tile_rows`` rows. :meth:`run` traces them all on
+    ``threads`` worker threads (``concurrent.futures.ThreadPoolExecutor``; NumPy releases the
+    GIL inside its large array loops, so tiles of whole rows run on several cores at once) and
+    reports progress after each finished tile; :meth:`step` traces the next tile in the calling
+    thread; :meth:`advance` keeps the pool busy and collects finished tiles without blocking
+    (what a UI timer calls); :meth:`cancel` stops. A tile writes only its own rows of the pass
+    images and returns its own counts, merged when it is collected, so no state is shared
+    between workers.
+
+    Parameters
+    ----------
+    plan : RenderPlan
+    threads : int or None
+        Worker threads (default ``os.cpu_count()``); 1 traces in the calling thread.
 
     ``stats`` (counts of each ray kind):
 
-    - ``camera_rays``; ``instance_tests`` (camera ray × instance pairs actually intersected)
-      against ``instance_tests_without_culling`` (rays × all instances);
-    - ``geometry_evaluations``: hits whose normal/uv/error were computed (at least the pixels hit,
-      more where a farther instance was hit first);
-    - ``inversion_tests``: ray × instance pairs (camera and shadow) of deformed instances, the
+    - ``camera_rays``; ``instance_tests`` (camera ray × instance intersections actually run:
+      the scene's BVH drops pairs whose box the ray misses or enters beyond a nearer hit)
+      against ``instance_tests_without_culling`` (rays × all instances); ``node_tests``: ray ×
+      box tests in the hierarchy;
+    - ``geometry_evaluations``: hits whose geometry (the ``fields`` of the plan) was computed;
+    - ``inversion_tests``: camera ray × instance intersections of deformed instances, the
       curved-ray march; every other test is a straight ray in the instance's frame;
     - ``shadow_rays`` (any-hit queries traced), ``shadow_rays_skipped`` (hit pixels × shadowing
-      lights not traced because the light cannot reach them), ``shadow_instance_tests``;
-    - ``seconds``, and ``seconds_camera`` / ``seconds_shading``.
+      lights not traced because the light cannot reach them);
+    - ``seconds``: wall time from the first tile's start to the last tile's end;
+      ``seconds_tiles``: the tiles' own times summed over the workers (thread seconds), of
+      which ``seconds_camera`` / ``seconds_shading``; ``threads``.
     """
 
-    def __init__(self, plan):
+    def __init__(self, plan, threads=None):
         self.plan = plan
+        self.threads = thread_count(threads)
         width, height = plan.size
-        self.tiles = [(start, min(start + plan.tile_rows, height))
-                      for start in range(0, height, plan.tile_rows)] if plan.passes else []
+        self.tiles = list(plan.tiles)
         self.next_tile = 0
+        self.finished = 0
+        self.cancelled = False
+        self._pool = None
+        self._running = {}
+        self._began = None
+        self._ended = None
         self._deformed = frozenset(plan.deformed)
-        self.stats = dict(camera_rays=0, instance_tests=0, instance_tests_without_culling=0,
-                          geometry_evaluations=0, inversion_tests=0, pixels_hit=0,
-                          shadow_rays=0,
-                          shadow_rays_skipped=0, shadow_instance_tests=0, seconds=0.0,
-                          seconds_camera=0.0, seconds_shading=0.0)
+        self.stats = dict(_tile_stats(), seconds=0.0, seconds_tiles=0.0, threads=self.threads)
         self._images = {}
         for name in plan.passes:
             shape, fill, dtype = _PASS_LAYOUT[name]
@@ -254,22 +382,62 @@ class Render:
 
     @property
     def done(self):
-        return self.next_tile >= len(self.tiles)
+        return self.finished >= len(self.tiles)
 
     @property
     def progress(self):
-        return 1.0 if not self.tiles else self.next_tile / len(self.tiles)
+        return 1.0 if not self.tiles else self.finished / len(self.tiles)
 
     def step(self):
-        """Trace the next tile; returns the fraction done afterwards."""
-        if self.done:
-            return 1.0
-        start, stop = self.tiles[self.next_tile]
-        began = time.perf_counter()
-        self._trace_tile(start, stop)
-        self.stats["seconds"] += time.perf_counter() - began
-        self.next_tile += 1
+        """Trace the next tile in the calling thread; returns the fraction done afterwards."""
+        if self._running:
+            raise RuntimeError("step() cannot run while tiles are in flight on the pool")
+        if self.cancelled:
+            raise RenderCancelled("the render was cancelled")
+        if self.next_tile < len(self.tiles):
+            tile = self.next_tile
+            self.next_tile += 1
+            self._collected(self._trace_tile(tile))
         return self.progress
+
+    def advance(self, timeout=0.0):
+        """Keep the pool busy and collect the tiles that have finished; returns their count.
+
+        Parameters
+        ----------
+        timeout : float or None
+            Longest wait for at least one tile to finish: 0 never blocks (a UI timer tick),
+            None waits for one.
+        """
+        if self.cancelled:
+            raise RenderCancelled("the render was cancelled")
+        self._submit()
+        if not self._running:
+            return 0
+        finished, _ = wait(self._running, timeout=timeout, return_when=FIRST_COMPLETED)
+        for future in finished:
+            del self._running[future]
+            try:
+                self._collected(future.result())
+            except BaseException:
+                self.cancel()
+                raise
+        self._submit()
+        if self.done:
+            self._close()
+        return len(finished)
+
+    def cancel(self, wait_for_tiles=True):
+        """Stop: no tile is started any more and the result is refused.
+
+        Tiles already running finish in their threads (a tile cannot be interrupted);
+        ``wait_for_tiles=False`` returns at once and lets them end in the background.
+        """
+        self.cancelled = True
+        for future in self._running:
+            future.cancel()
+        self._running.clear()
+        self._close(wait_for_tiles)
 
     def run(self, progress=None):
         """Trace every tile and return the :class:`RenderResult`.
@@ -277,55 +445,69 @@ class Render:
         ``progress(fraction)`` is called after each tile; when it returns False the render stops
         with :class:`RenderCancelled` and no result (so nothing half-done can be written).
         """
-        while not self.done:
-            fraction = self.step()
-            if progress is not None and progress(fraction) is False:
-                raise RenderCancelled(f"cancelled at {fraction:.0%}")
+        try:
+            while not self.done:
+                before = self.finished
+                if self.threads == 1:
+                    self.step()
+                else:
+                    self.advance(timeout=None)
+                for finished in range(before + 1, self.finished + 1):
+                    fraction = finished / len(self.tiles)
+                    if progress is not None and progress(fraction) is False:
+                        self.cancel()
+                        raise RenderCancelled(f"cancelled at {fraction:.0%}")
+        finally:
+            if not self.done:
+                self.cancel()
         return self.result()
 
     def result(self):
-        if not self.done:
+        if self.cancelled or not self.done:
             raise RenderCancelled("the render is not finished")
         return RenderResult(passes=dict(self._images), stats=dict(self.stats), plan=self.plan)
 
-    # -- tracing -------------------------------------------------------------------------------
-    def _trace_tile(self, start, stop):
-        plan, stats = self.plan, self.stats
-        width = plan.size[0]
+    # -- the pool ------------------------------------------------------------------------------
+    def _submit(self):
+        # Twice as many tiles in flight as workers: a worker never waits for the next tick.
+        while self.next_tile < len(self.tiles) and len(self._running) < 2 * self.threads:
+            if self._pool is None:
+                self._pool = ThreadPoolExecutor(max_workers=self.threads,
+                                                thread_name_prefix="analytic-render")
+            tile = self.next_tile
+            self.next_tile += 1
+            self._running[self._pool.submit(self._trace_tile, tile)] = tile
+
+    def _close(self, wait_for_tiles=True):
+        if self._pool is not None:
+            self._pool.shutdown(wait=wait_for_tiles, cancel_futures=True)
+            self._pool = None
+
+    def _collected(self, tile_stats):
+        began, ended, counts = tile_stats
+        for name, value in counts.items():
+            self.stats[name] += value
+        self.stats["seconds_tiles"] += ended - began
+        self._began = began if self._began is None else min(self._began, began)
+        self._ended = ended if self._ended is None else max(self._ended, ended)
+        self.stats["seconds"] = self._ended - self._began
+        self.finished += 1
+
+    # -- tracing (runs in a worker: touches only its own rows and counts) ----------------------
+    def _trace_tile(self, tile):
+        plan = self.plan
+        start, stop = self.tiles[tile]
+        stats = _tile_stats()
         began = time.perf_counter()
+        width = plan.size[0]
         rays = plan.camera.rays(np.arange(start, stop))
         count = len(rays)
         stats["camera_rays"] += count
         stats["instance_tests_without_culling"] += count * len(plan.scene.instances)
-        best = Hits.misses(count)
-        for index in plan.order:
-            instance = plan.scene.instances[index]
-            t_max = np.minimum(rays.t_max, best.t)
-            if plan.everything:
-                rows = np.flatnonzero(rays.t_min < t_max)
-            else:
-                rows = np.flatnonzero(_crosses_box(rays.origins, rays.directions, rays.t_min,
-                                                   t_max, plan.boxes[index]))
-            if rows.size == 0:
-                continue
-            stats["instance_tests"] += rows.size
-            if index in self._deformed:
-                stats["inversion_tests"] += rows.size
-            sub = Rays._trusted(rays.origins[rows], rays.directions[rows], rays.t_min[rows],
-                                t_max[rows])
-            if plan.needs_geometry:
-                hits = instance.intersect(sub)
-                stats["geometry_evaluations"] += int(hits.hit.sum())
-                closer = hits.t < best.t[rows]
-                target = rows[closer]
-                for name in ("t", "point", "normal", "uv", "error", "part"):
-                    getattr(best, name)[target] = getattr(hits, name)[closer]
-            else:
-                t = nearest_t(instance, sub)
-                closer = t < best.t[rows]
-                target = rows[closer]
-                best.t[target] = t[closer]
-            best.instance[target] = index
+        if plan.everything:
+            best = self._camera_every_instance(rays, stats)
+        else:
+            best = self._camera_scene(rays, plan.tile_instances[tile], stats)
         hit = np.isfinite(best.t)
         stats["pixels_hit"] += int(hit.sum())
         stats["seconds_camera"] += time.perf_counter() - began
@@ -341,12 +523,49 @@ class Render:
         if "uv" in images:
             images["uv"][tile] = best.uv.reshape(*shape, 2)
         if "shaded" in images:
-            began = time.perf_counter()
-            images["shaded"][tile] = self._shade(rays, best, hit).reshape(*shape, 3)
-            stats["seconds_shading"] += time.perf_counter() - began
+            shading = time.perf_counter()
+            images["shaded"][tile] = self._shade(rays, best, hit, stats).reshape(*shape, 3)
+            stats["seconds_shading"] += time.perf_counter() - shading
+        return began, time.perf_counter(), stats
 
-    def _shade(self, rays, best, hit):
-        plan, stats = self.plan, self.stats
+    def _camera_scene(self, rays, instances, stats):
+        """Nearest hits through the hierarchy of the tile's ``instances`` (k,) int."""
+        plan = self.plan
+        best, traversal = plan.scenes.of(instances).intersect_with_stats(rays, plan.fields)
+        stats["instance_tests"] += traversal.instance_tests
+        stats["node_tests"] += traversal.node_tests
+        stats["geometry_evaluations"] += traversal.geometry_evaluations
+        if self._deformed:
+            deformed = np.isin(instances, plan.deformed)
+            stats["inversion_tests"] += int(
+                traversal.instance_tests_per_instance[deformed].sum())
+        # The tile scene's instance k is the plan's scene instance instances[k].
+        hit = best.instance >= 0
+        best.instance[hit] = instances[best.instance[hit]]
+        return best
+
+    def _camera_every_instance(self, rays, stats):
+        """The naive baseline: every instance against every ray, all geometry, no hierarchy."""
+        plan = self.plan
+        count = len(rays)
+        best = Hits.misses(count)
+        for index, instance in enumerate(plan.scene.instances):
+            t_max = np.minimum(rays.t_max, best.t)
+            rows = np.flatnonzero(rays.t_min < t_max)
+            if rows.size == 0:
+                continue
+            stats["instance_tests"] += rows.size
+            if index in self._deformed:
+                stats["inversion_tests"] += rows.size
+            hits = instance.intersect(Rays._trusted(rays.origins[rows], rays.directions[rows],
+                                                    rays.t_min[rows], t_max[rows]))
+            stats["geometry_evaluations"] += int(hits.hit.sum())
+            hits.instance[hits.hit] = index
+            best.merge_closer(rows, hits)
+        return best
+
+    def _shade(self, rays, best, hit, stats):
+        plan = self.plan
         color = np.broadcast_to(plan.world_color, (len(rays), 3)).copy()
         rows = np.flatnonzero(hit)
         if rows.size == 0:
@@ -354,62 +573,94 @@ class Render:
         points, normals = best.point[rows], best.normal[rows]
         # Shade the side the camera sees: geometric normals are never flipped toward the ray.
         facing = np.einsum("ij,ij->i", normals, rays.directions[rows]) > 0.0
-        normals = np.where(facing[:, None], -normals, normals)
+        normals[facing] *= -1.0
         # Secondary-ray origin: off the surface by the hit's error bound along the normal, so the
         # exact surface (within `error` of the point) lies behind it.
         origins = points + best.error[rows][:, None] * normals
-        irradiance = np.zeros((rows.size, 3))
         # The naive baseline traces a shadow ray from every hit pixel toward every light and only
         # then decides what it needs; the plan traces only where the light reaches.
         considered = range(len(plan.lights)) if plan.everything else plan.shadowed + plan.unshadowed
+        lighting, queries = [], []
         for index in considered:
             light = plan.lights[index]
             light_irradiance, to_light, lit = light.illumination(origins, normals)
+            traced = np.zeros(0, dtype=np.int64)
             if plan.everything or index in plan.shadowed:
-                trace = np.ones(rows.size, bool) if plan.everything else lit
-                stats["shadow_rays_skipped"] += int(rows.size - trace.sum())
-                traced = np.flatnonzero(trace)
-                if traced.size:
-                    shadow = Rays._trusted(origins[traced], to_light[traced],
-                                           np.zeros(traced.size),
-                                           np.full(traced.size, np.inf if light.kind == "SUN"
-                                                   else 1.0))
-                    stats["shadow_rays"] += traced.size
-                    blocked = np.zeros(rows.size, bool)
-                    blocked[traced] = self._occluded(shadow)
-                    if index in plan.shadowed:
-                        lit = lit & ~blocked
+                traced = np.arange(rows.size) if plan.everything else np.flatnonzero(lit)
+                stats["shadow_rays_skipped"] += int(rows.size - traced.size)
+                queries.append((origins[traced], to_light[traced],
+                                np.inf if light.kind == "SUN" else 1.0,
+                                np.asarray(light.location, dtype=np.float64)))
+            lighting.append((index, light_irradiance, lit, traced))
+        # One any-hit query for the shadow rays of every light together.
+        blocked = self._occluded(queries, stats)
+        irradiance = np.zeros((rows.size, 3))
+        for index, light_irradiance, lit, traced in lighting:
+            if index in plan.shadowed:
+                shadowed = np.zeros(rows.size, bool)
+                shadowed[traced] = blocked[:traced.size]
+                lit = lit & ~shadowed
+            if traced.size:
+                blocked = blocked[traced.size:]
             if index in plan.shadowed or index in plan.unshadowed:
                 irradiance += np.where(lit[:, None], light_irradiance, 0.0)
         albedo = plan.albedo[best.instance[rows]]
         color[rows] = albedo / np.pi * irradiance + albedo * plan.world_color
         return color
 
-    def _occluded(self, rays):
+    def _shadow_scene(self, origins, queries):
+        """The scene of the instances that can block these shadow rays: those whose box meets
+        the box around the rays' segments (their origins and the lights), or the whole scene
+        (large scenes, and rays toward a sun, which have no end)."""
         plan = self.plan
-        blocked = np.zeros(len(rays), bool)
-        # Every instance can cast a shadow, also those culled from the camera's view.
-        for index in range(len(plan.scene.instances)):
+        count = len(plan.scene.instances)
+        if not plan.shadow_culling or any(np.isinf(q[2]) for q in queries):
+            return plan.scenes.of(np.arange(count))
+        # The segments o → o + d = the light (t in [0, 1)) lie in the box of their origins and
+        # the lights, widened for the rounding of o + t·d.
+        ends = np.array([q[3] for q in queries])
+        lo, hi = _widened((np.minimum(origins.min(axis=0), ends.min(axis=0)),
+                           np.maximum(origins.max(axis=0), ends.max(axis=0))))
+        box_lo = np.array([box[0] for box in plan.boxes])
+        box_hi = np.array([box[1] for box in plan.boxes])
+        meets = np.all((box_lo <= hi) & (box_hi >= lo), axis=1)
+        return plan.scenes.of(np.flatnonzero(meets))
+
+    def _occluded(self, queries, stats):
+        """Whether each shadow ray of ``queries`` is blocked, (M,) bool.
+
+        ``queries``: one (origins (k, 3), directions (k, 3), t_max, light location (3,)) per
+        light, concatenated into one query.
+
+        Every instance can cast a shadow, also those culled from the camera's view: the planned
+        render asks the whole scene's ``occluded`` (its BVH, any hit); the naive baseline every
+        instance in turn, without bounds.
+        """
+        if not queries:
+            return np.zeros(0, bool)
+        origins = np.concatenate([q[0] for q in queries])
+        directions = np.concatenate([q[1] for q in queries])
+        t_max = np.concatenate([np.full(q[0].shape[0], q[2]) for q in queries])
+        count = origins.shape[0]
+        stats["shadow_rays"] += count
+        if count == 0:
+            return np.zeros(0, bool)
+        shadow = Rays._trusted(origins, directions, np.zeros(count), t_max)
+        plan = self.plan
+        if not plan.everything:
+            return self._shadow_scene(origins, queries).occluded(shadow)
+        blocked = np.zeros(count, bool)
+        for instance in plan.scene.instances:
             open_rows = np.flatnonzero(~blocked)
             if open_rows.size == 0:
                 break
-            if not plan.everything:
-                crossing = _crosses_box(rays.origins[open_rows], rays.directions[open_rows],
-                                        rays.t_min[open_rows], rays.t_max[open_rows],
-                                        plan.boxes[index])
-                open_rows = open_rows[crossing]
-                if open_rows.size == 0:
-                    continue
-            self.stats["shadow_instance_tests"] += open_rows.size
-            if index in self._deformed:
-                self.stats["inversion_tests"] += open_rows.size
-            blocked[open_rows] = plan.scene.instances[index].occluded(rays.subset(open_rows))
+            blocked[open_rows] = instance.occluded(shadow.subset(open_rows))
         return blocked
 
 
-def render(plan, progress=None):
+def render(plan, progress=None, threads=None):
     """Run a plan to the end (see :meth:`Render.run`)."""
-    return Render(plan).run(progress)
+    return Render(plan, threads).run(progress)
 
 
 _PASS_LAYOUT = {
@@ -452,51 +703,38 @@ def _widened(box):
     return lo - pad, hi + pad
 
 
-def _crosses_box(origins, directions, t_min, t_max, box):
-    """(N,) bool: whether each ray's segment [t_min, t_max) meets the closed box (slab test).
-
-    Infinite boxes are crossed by every ray. Where a direction component is zero the slab is
-    either the whole line or nothing; NaNs from 0·∞ are ignored by fmin/fmax (conservative).
-    """
-    lo, hi = box
-    if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
-        return t_min < t_max
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inverse = 1.0 / directions
-        t0 = (lo - origins) * inverse
-        t1 = (hi - origins) * inverse
-    near = np.fmax.reduce(np.fmin(t0, t1), axis=1)
-    far = np.fmin.reduce(np.fmax(t0, t1), axis=1)
-    near = np.fmax(near, t_min)
-    far = np.fmin(far, t_max)
-    return (near <= far) & (t_min < t_max)
-
-
-def _box_in_view(box, camera):
-    """False only when the box is certainly outside the camera's view volume."""
-    lo, hi = box
-    if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
-        return True
-    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-                        for z in (lo[2], hi[2])])
+def _camera_corners(boxes, camera):
+    """(n, 8, 3) camera-space corners of the boxes; NaN for unbounded ones."""
+    lo = np.array([box[0] for box in boxes]).reshape(-1, 3)
+    hi = np.array([box[1] for box in boxes]).reshape(-1, 3)
+    pick = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
+    corners = np.where(pick[None, :, :] == 0, lo[:, None, :], hi[:, None, :])
+    bounded = np.isfinite(lo).all(axis=1) & np.isfinite(hi).all(axis=1)
+    corners[~bounded] = 0.0
     camera_from_world = np.linalg.inv(camera.world_from_camera())
     local = corners @ camera_from_world[:3, :3].T + camera_from_world[:3, 3]
-    depth = -local[:, 2]
+    local[~bounded] = np.nan
+    return local
+
+
+def _in_view(corners, camera, rows=None):
+    """(n,) bool: False only where a box is certainly outside the view volume.
+
+    ``corners`` (n, 8, 3) camera-space box corners (NaN: unbounded, always in view); ``rows``
+    (start, stop) restricts the view volume to those image rows, widened by a pixel on either
+    side (far more than any rounding of the corners).
+    """
     x_min, x_max, y_min, y_max = camera.view_plane()
-    if (depth < camera.clip_start).all() or (depth >= camera.clip_end).all():
-        return False
+    if rows is not None:
+        pixel = (y_max - y_min) / camera.size[1]
+        y_max, y_min = y_max - (rows[0] - 1) * pixel, y_max - (rows[1] + 1) * pixel
+    x, y, depth = corners[..., 0], corners[..., 1], -corners[..., 2]
     scale = depth if camera.is_perspective else np.ones_like(depth)
-    # Each side plane: all corners beyond it → outside. (A perspective plane through the eye
-    # is x = x_max·depth; points behind the eye satisfy the same linear inequalities.)
-    if (local[:, 0] > x_max * scale).all() or (local[:, 0] < x_min * scale).all():
-        return False
-    if (local[:, 1] > y_max * scale).all() or (local[:, 1] < y_min * scale).all():
-        return False
-    return True
-
-
-def _box_distance(box, position):
-    lo, hi = box
-    if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
-        return np.inf  # unbounded instances last: the others shrink their rays' range first
-    return float(np.linalg.norm(np.clip(position, lo, hi) - position))
+    with np.errstate(invalid="ignore"):
+        # Each bounding plane: all corners beyond it → outside. (A perspective plane through the
+        # eye is x = x_max·depth; points behind the eye satisfy the same linear inequalities.)
+        outside = ((depth < camera.clip_start).all(axis=1)
+                   | (depth >= camera.clip_end).all(axis=1)
+                   | (x > x_max * scale).all(axis=1) | (x < x_min * scale).all(axis=1)
+                   | (y > y_max * scale).all(axis=1) | (y < y_min * scale).all(axis=1))
+    return ~outside

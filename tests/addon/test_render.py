@@ -248,3 +248,70 @@ def test_plan_inverts_deformation_only_for_the_deformed_object(clean_scene, addo
             in plan.describe())
     stats = _core_render(addon_module).render(plan).stats
     assert 0 < stats["inversion_tests"] < stats["instance_tests"]
+
+
+def _operators(addon_module):
+    return __import__(addon_module.__name__ + ".addon.operators_render",
+                      fromlist=["ModalRender"])
+
+
+def test_modal_ticks_collect_tiles_from_the_workers_and_write_at_the_end(clean_scene,
+                                                                        addon_module):
+    import time
+    from types import SimpleNamespace
+    bpy = clean_scene
+    bpy.context.scene.render.resolution_x, bpy.context.scene.render.resolution_y = 40, 60
+    _analytic_scene(bpy)
+    add_camera(bpy)
+    operators = _operators(addon_module)
+    plan, objects, problems = _scene_module(addon_module).plan_camera_render(
+        bpy.context, ["depth", "index"])
+    headers, reports = [], []
+    stand_in = SimpleNamespace(
+        _job=operators.ModalRender(plan, threads=2), _objects=objects, _problems=problems,
+        output_dir="", _header=lambda context, text: headers.append(text),
+        _finish=lambda context: headers.append(None),
+        report=lambda kind, text: reports.append((kind, text)))
+    modal = operators.RENDER_OT_analytic_camera.modal
+    timer, key = SimpleNamespace(type="TIMER", value="NOTHING"), SimpleNamespace(
+        type="A", value="PRESS")
+    assert modal(stand_in, bpy.context, key) == {"PASS_THROUGH"}  # input is never held up
+    ticks, state = 0, {"RUNNING_MODAL"}
+    while state == {"RUNNING_MODAL"}:
+        state = modal(stand_in, bpy.context, timer)
+        ticks += 1
+        time.sleep(0.002)
+    assert state == {"FINISHED"} and ticks > 1  # tiles came back over several ticks
+    assert headers[-1] is None and reports[-1][0] == {"INFO"}
+    assert "on 2 threads" in reports[-1][1]
+    expected = _core_render(addon_module).Render(plan, threads=1).run()
+    pixels = np.empty(40 * 60 * 4, np.float32)
+    bpy.data.images["Analytic Object Index"].pixels.foreach_get(pixels)
+    index = pixels.reshape(60, 40, 4)[::-1, :, 0]
+    assert np.array_equal(index, expected.passes["index"])
+
+
+def test_modal_escape_joins_the_workers_and_writes_nothing(clean_scene, addon_module):
+    from types import SimpleNamespace
+    bpy = clean_scene
+    bpy.context.scene.render.resolution_x, bpy.context.scene.render.resolution_y = 20, 200
+    _analytic_scene(bpy)
+    add_camera(bpy)
+    operators = _operators(addon_module)
+    plan, objects, problems = _scene_module(addon_module).plan_camera_render(
+        bpy.context, ["depth"])
+    job = operators.ModalRender(plan, threads=2)
+    reports = []
+    stand_in = SimpleNamespace(_job=job, _objects=objects, _problems=problems, output_dir="",
+                               _header=lambda context, text: None,
+                               _finish=lambda context: None,
+                               report=lambda kind, text: reports.append((kind, text)))
+    modal = operators.RENDER_OT_analytic_camera.modal
+    modal(stand_in, bpy.context, SimpleNamespace(type="TIMER", value="NOTHING"))
+    assert modal(stand_in, bpy.context, SimpleNamespace(type="ESC", value="PRESS")) == {
+        "CANCELLED"}
+    assert job.job._pool is None and not job.job._running  # no worker outlives the operator
+    assert "nothing was written" in reports[-1][1]
+    assert "Analytic Depth" not in bpy.data.images
+    with pytest.raises(_core_render(addon_module).RenderCancelled):
+        job.result()

@@ -197,10 +197,81 @@ def test_deformation_inversion_only_for_the_deformed_instance():
             in plan.describe())
     result = render(plan)
     stats = result.stats
-    # Only the deformed instance's rays (camera and shadow) were marched along curves.
-    assert 0 < stats["inversion_tests"] < stats["instance_tests"] + stats["shadow_instance_tests"]
+    # Only the deformed instance's camera rays were marched along curves (shadow rays go to
+    # Scene.occluded, which reports no per-instance counts).
+    assert 0 < stats["inversion_tests"] < stats["instance_tests"]
     assert (result.passes["depth"][np.isfinite(result.passes["depth"])].size
             == stats["pixels_hit"])
     rigid = make_plan(core.Scene([scene.instances[0], scene.instances[2]]), camera, ["depth"])
     assert rigid.deformed == [] and render(rigid).stats["inversion_tests"] == 0
     assert "deformation inversion: 0 of 2 instances; skipped for 2 rigid ones" in rigid.describe()
+
+
+def test_threads_give_the_same_images_and_counts_as_one_thread():
+    scene, camera = scene_and_camera(48, 40)
+    plan = make_plan(scene, camera, ["depth", "normal", "index", "uv", "shaded"], LIGHTS,
+                     tile_rows=4)
+    one = Render(plan, threads=1).run()
+    two = Render(plan, threads=2).run()
+    assert one.stats["threads"] == 1 and two.stats["threads"] == 2
+    for name in plan.passes:
+        assert np.array_equal(one.passes[name], two.passes[name], equal_nan=True), name
+    for name in ("camera_rays", "instance_tests", "node_tests", "geometry_evaluations",
+                 "pixels_hit", "shadow_rays", "shadow_rays_skipped"):
+        assert one.stats[name] == two.stats[name], name
+
+
+def test_threaded_progress_reports_every_tile_and_cancel_refuses_the_result():
+    scene, camera = scene_and_camera(32, 100)
+    seen = []
+    render(make_plan(scene, camera, ["depth"], tile_rows=10), progress=seen.append, threads=2)
+    assert seen == pytest.approx([i / 10 for i in range(1, 11)])
+    job = Render(make_plan(scene, camera, ["depth"], tile_rows=10), threads=2)
+    with pytest.raises(RenderCancelled):
+        job.run(progress=lambda fraction: fraction < 0.3)
+    assert job.cancelled and job._pool is None  # the workers were joined
+    with pytest.raises(RenderCancelled):
+        job.result()
+    with pytest.raises(RenderCancelled):
+        job.advance()
+
+
+def test_advance_collects_tiles_without_waiting_and_equals_run():
+    scene, camera = scene_and_camera(40, 30)
+    plan = make_plan(scene, camera, ["shaded", "index"], LIGHTS, tile_rows=3)
+    job = Render(plan, threads=2)
+    assert job.advance(timeout=0.0) >= 0 and len(job._running) <= 2 * job.threads
+    while not job.done:
+        job.advance(timeout=None)
+    assert job._pool is None
+    expected = Render(plan, threads=1).run()
+    assert np.array_equal(job.result().passes["shaded"], expected.passes["shaded"])
+    assert np.array_equal(job.result().passes["index"], expected.passes["index"])
+
+
+def test_threads_and_tile_rows_are_checked():
+    scene, camera = scene_and_camera(8, 8)
+    plan = make_plan(scene, camera, ["depth"])
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ValueError, match="threads"):
+            Render(plan, threads=bad)
+    with pytest.raises(ValueError, match="tile_rows"):
+        make_plan(scene, camera, ["depth"], tile_rows=0)
+
+
+def test_each_tile_traces_only_the_instances_in_its_rows():
+    scene, camera = scene_and_camera(64, 48)
+    plan = make_plan(scene, camera, ["index"], tile_rows=4)
+    names = [instance.name for instance in scene.instances]
+    # The culled instance is in no tile; some tiles skip the sphere, all hold the torus or floor.
+    assert not any(names.index("behind") in tile for tile in plan.tile_instances)
+    assert any(names.index("sphere") not in tile for tile in plan.tile_instances)
+    assert any(names.index("sphere") in tile for tile in plan.tile_instances)
+    index = render(plan).passes["index"]
+    # Nothing was lost: the same image as tracing every instance everywhere.
+    assert np.array_equal(index, render(make_plan(scene, camera, [], everything=True))
+                          .passes["index"])
+    for (start, stop), tile in zip(plan.tiles, plan.tile_instances):
+        assert set(np.unique(index[start:stop])) - {-1} <= set(tile.tolist())
+    text = "\n".join(plan.describe())
+    assert "12 tiles of 4 rows" in text and "bounding volume hierarchy" in text

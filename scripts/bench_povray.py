@@ -1,0 +1,487 @@
+"""Our camera render against POV-Ray 3.7 on one scene of eight primitives, and on 1 vs 2 threads.
+
+    .venv/bpy-5.2.3/bin/python scripts/bench_povray.py [--quick] [--width 1920 --height 1080]
+        [--repeat 2] [--out docs/benchmarks]
+
+The scene (``SCENE``): an infinite plane, a sphere, two tori, a cone, two cylinders and an
+ellipsoid (a general quadric), one perspective camera and two point lights that cast shadows.
+In one run the script
+
+1. renders it with ``core.render`` at the requested size, the ``shaded`` pass (Lambert, two
+   lights, shadow rays) and the ``index`` and ``depth`` passes, on one thread and on two
+   (``Render(plan, threads=n)``), best of ``--repeat``; BLAS threads are pinned to one so that
+   "one thread" means one core;
+2. writes the same scene as a ``.pov`` file and times ``povray +W.. +H.. -D +WT1 -A +UA`` (one
+   render thread, no antialiasing, alpha output) by wall clock, start-up and parsing included
+   (what a user waits for);
+3. renders the same file again with flat per-object colours (``+WT1 Declare=INDEX=1``, not
+   timed) and compares POV-Ray's coverage (alpha) and object ids with our index pass pixel by
+   pixel: it is the same scene only if they agree except on silhouette pixels.
+
+Same camera rays: POV-Ray's perspective camera shoots, for pixel (i, j) of a W×H image, the
+ray ``direction + ((i + ½)/W − ½)·right + (½ − (j + ½)/H)·up`` from ``location``
+(``TracePixel::CreateCameraRay``, called at pixel centres); ours shoots through the pixel
+centres of Blender's view plane. So ``right`` and ``up`` are the view plane's width and height
+along the camera's axes and ``direction`` points at the plane's centre, at distance 1.
+
+Same geometry: POV-Ray is left-handed with Y up; ours (Blender's) is right-handed with Z up.
+Swapping Y and Z, P = [[1,0,0],[0,0,1],[0,1,0]], is a reflection that maps one convention onto
+the other: every point, direction and light of our scene is written as P·x, and an object
+placed by ``world_from_local`` M around its local primitive S is written as POV-Ray's own
+primitive P(S) (a torus in XZ around Y, a cylinder along Y, the plane with normal y) under the
+matrix P·M·P. Rays and surfaces are mapped by the same P, so every ray meets the same surface
+at the same t.
+
+Without ``povray`` on the PATH (``apt-get install povray``) the POV-Ray column is skipped with
+a message; the thread ratio is still measured. Writes ``scale_render.json`` into ``--out``.
+The machine is shared: the 1-vs-2-thread ratio is only meaningful on a quiet machine, so the
+load average is recorded before and after each timing and the timing repeated (up to
+``--retries``) while the 1-minute load is above ``--max-load``.
+"""
+
+import os
+
+# One thread means one core: pin BLAS/OpenMP pools before NumPy is imported (NumPy's small
+# matrix products would otherwise use a second core behind our back).
+for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import re  # noqa: E402
+import shutil  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, REPO)
+
+import core  # noqa: E402
+from core.render import Camera, Light, Render, make_plan  # noqa: E402
+from core.render.compare import silhouette_mask  # noqa: E402
+
+#: Our right-handed Z-up world to POV-Ray's left-handed Y-up one (a reflection, its own inverse).
+P = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
+
+
+def _rotation(axis, angle):
+    c, s = np.cos(angle), np.sin(angle)
+    i, j = {"x": (1, 2), "y": (2, 0), "z": (0, 1)}[axis]
+    matrix = np.eye(4)
+    matrix[i, i], matrix[i, j], matrix[j, i], matrix[j, j] = c, -s, s, c
+    return matrix
+
+
+def _placed(location, *rotations):
+    matrix = np.eye(4)
+    for axis, angle in rotations:
+        matrix = _rotation(axis, angle) @ matrix
+    matrix[:3, 3] = location
+    return matrix
+
+
+#: (name, kind, parameters, world_from_local, albedo): the eight primitives.
+SCENE = [
+    ("floor", "plane", {}, _placed((0.0, 0.0, -1.0)), (0.8, 0.8, 0.8)),
+    ("sphere", "sphere", dict(radius=0.8), _placed((-2.6, 0.4, -0.2)), (0.9, 0.3, 0.25)),
+    ("torus", "torus", dict(major_radius=0.9, minor_radius=0.3),
+     _placed((0.0, 0.0, -0.4), ("x", 0.6)), (0.3, 0.65, 0.9)),
+    ("torus.001", "torus", dict(major_radius=0.55, minor_radius=0.18),
+     _placed((1.9, 2.2, -0.45), ("y", 0.9), ("z", 0.4)), (0.4, 0.8, 0.35)),
+    ("cone", "cone", dict(radius1=0.6, radius2=0.0, depth=1.4),
+     _placed((-1.2, 2.4, -0.3)), (0.95, 0.75, 0.2)),
+    ("cylinder", "cylinder", dict(radius=0.45, depth=1.6), _placed((2.4, 0.6, -0.2)),
+     (0.7, 0.4, 0.85)),
+    ("cylinder.001", "cylinder", dict(radius=0.25, depth=2.2),
+     _placed((-0.9, -1.9, -0.75), ("y", np.pi / 2), ("z", 0.5)), (0.2, 0.8, 0.75)),
+    ("ellipsoid", "ellipsoid", dict(semi_axes=(0.9, 0.5, 0.4)),
+     _placed((2.9, -1.4, -0.6), ("z", 0.7)), (0.95, 0.55, 0.7)),
+]
+
+#: (name, location, watts): two point lights, both casting shadows.
+LIGHTS = [("key", (3.0, -3.0, 4.0), 600.0), ("fill", (-4.0, -2.5, 5.0), 350.0)]
+
+CAMERA_LOCATION = (0.0, -10.0, 2.2)
+CAMERA_TARGET = (0.0, 0.0, -0.2)
+CAMERA_LENS = 28.0
+WORLD = (0.05, 0.05, 0.06)
+
+
+def look_at(position, target, up=(0.0, 0.0, 1.0)):
+    """Camera matrix_world (right, up, back, position columns) looking from position to target."""
+    position = np.asarray(position, float)
+    forward = np.asarray(target, float) - position
+    forward /= np.linalg.norm(forward)
+    right = np.cross(forward, up)
+    right /= np.linalg.norm(right)
+    matrix = np.eye(4)
+    matrix[:3, 0], matrix[:3, 1], matrix[:3, 2] = right, np.cross(right, forward), -forward
+    matrix[:3, 3] = position
+    return matrix
+
+
+def surface_of(kind, parameters):
+    if kind == "plane":
+        return core.Plane(size=None)
+    if kind == "sphere":
+        return core.Sphere(**parameters)
+    if kind == "torus":
+        return core.Torus(**parameters)
+    if kind == "cone":
+        return core.Cone(**parameters)
+    if kind == "cylinder":
+        return core.Cylinder(**parameters)
+    if kind == "ellipsoid":
+        return core.Quadric.from_kind("ELLIPSOID", parameters["semi_axes"], None)
+    raise ValueError(f"kind must be a primitive of SCENE, got {kind!r}")
+
+
+def build(width, height):
+    """(scene, camera, lights, albedo) of ``SCENE`` in our core."""
+    scene = core.Scene([core.Instance(surface_of(kind, parameters), matrix, name)
+                        for name, kind, parameters, matrix, _ in SCENE])
+    camera = Camera(matrix_world=tuple(map(tuple, look_at(CAMERA_LOCATION, CAMERA_TARGET))),
+                    lens=CAMERA_LENS, resolution_x=width, resolution_y=height,
+                    clip_start=0.01, clip_end=1e9)
+    lights = [Light("POINT", watts, location=location, name=name)
+              for name, location, watts in LIGHTS]
+    albedo = [colour for *_, colour in SCENE]
+    return scene, camera, lights, albedo
+
+
+# ------------------------------------------------------------------------------ POV-Ray file
+def _vector(v):
+    return "<" + ", ".join(f"{float(x):.17g}" for x in v) + ">"
+
+
+def _pov_matrix(world_from_local):
+    """POV-Ray's ``matrix <...>`` of the placement P·M·P (row-vector convention: 4 rows of 3)."""
+    matrix = np.asarray(world_from_local, float)
+    linear = P @ matrix[:3, :3] @ P
+    translation = P @ matrix[:3, 3]
+    rows = list(linear.T) + [translation]
+    return "matrix <" + ", ".join(f"{float(x):.17g}" for row in rows for x in row) + ">"
+
+
+def _pov_primitive(kind, parameters):
+    """POV-Ray's primitive P(S) of our local primitive S (Z axis → Y axis)."""
+    if kind == "plane":
+        return "plane { y, 0"
+    if kind == "sphere":
+        return f"sphere {{ <0, 0, 0>, {parameters['radius']!r}"
+    if kind == "torus":
+        return f"torus {{ {parameters['major_radius']!r}, {parameters['minor_radius']!r}"
+    if kind == "cone":
+        half = 0.5 * parameters["depth"]
+        return (f"cone {{ <0, {-half!r}, 0>, {parameters['radius1']!r}, <0, {half!r}, 0>, "
+                f"{parameters['radius2']!r}")
+    if kind == "cylinder":
+        half = 0.5 * parameters["depth"]
+        return f"cylinder {{ <0, {-half!r}, 0>, <0, {half!r}, 0>, {parameters['radius']!r}"
+    if kind == "ellipsoid":
+        # POV-Ray's quadric A x² + B y² + C z² + ... + J = 0 of P(ellipsoid): the Y and Z
+        # semi-axes swap (POV-Ray bounds an ellipsoid quadric itself).
+        a, b, c = parameters["semi_axes"]
+        return (f"quadric {{ {_vector((1 / a ** 2, 1 / c ** 2, 1 / b ** 2))}, <0, 0, 0>, "
+                f"<0, 0, 0>, -1")
+    raise ValueError(f"kind must be a primitive of SCENE, got {kind!r}")
+
+
+def pov_camera(camera):
+    """POV-Ray's (location, direction, right, up) giving our camera's rays, in POV space."""
+    world_from_camera = camera.world_from_camera()
+    axes, position = world_from_camera[:3, :3], world_from_camera[:3, 3]
+    x_min, x_max, y_min, y_max = camera.view_plane()
+    direction = axes @ np.array([0.5 * (x_min + x_max), 0.5 * (y_min + y_max), -1.0])
+    right = axes[:, 0] * (x_max - x_min)
+    up = axes[:, 1] * (y_max - y_min)
+    return P @ position, P @ direction, P @ right, P @ up
+
+
+def write_pov(path, camera):
+    """Write ``SCENE`` as a POV-Ray 3.7 file: shaded, or flat object ids with ``INDEX=1``."""
+    location, direction, right, up = pov_camera(camera)
+    lines = [
+        "// Written by scripts/bench_povray.py: the same scene, camera rays and lights as our",
+        "// render (Y and Z swapped: POV-Ray is left-handed, Y up).",
+        "#version 3.7;",
+        "#ifndef (INDEX) #declare INDEX = 0; #end",
+        "global_settings { assumed_gamma 1.0 max_trace_level 1 "
+        "#if (INDEX) ambient_light 1 #end }",
+        f"camera {{ perspective location {_vector(location)} direction {_vector(direction)} "
+        f"right {_vector(right)} up {_vector(up)} }}",
+        "background { rgbt <0, 0, 0, 1> }",
+        "#if (!INDEX)",
+    ]
+    for name, location, watts in LIGHTS:
+        # Inverse-square fall-off like ours (POV-Ray's fade: 2/(1 + (d/fade_distance)^2)).
+        lines.append(f"light_source {{ {_vector(P @ np.asarray(location))} rgb 1 "
+                     f"fade_distance 1 fade_power 2 }}  // {name}, {watts} W")
+    lines.append("#end")
+    for index, (name, kind, parameters, matrix, albedo) in enumerate(SCENE):
+        flat = (index + 1) / 16.0
+        lines.append(
+            f"{_pov_primitive(kind, parameters)} {_pov_matrix(matrix)}\n"
+            f"  #if (INDEX) pigment {{ rgb <{flat!r}, 0, 0> }} "
+            f"finish {{ ambient 1 diffuse 0 }}\n"
+            f"  #else pigment {{ rgb {_vector(albedo)} }} finish {{ ambient 0.05 diffuse 0.8 }}"
+            f" #end\n}}  // {name}")
+    with open(path, "w") as handle:
+        handle.write("\n".join(lines) + "\n")
+    return path
+
+
+def run_povray(povray, pov_path, width, height, index=False):
+    """Render the file with one thread; returns (wall seconds, (H, W, 4) uint8 RGBA, log)."""
+    folder = os.path.dirname(pov_path)
+    output = os.path.join(folder, "index.tga" if index else "shaded.tga")
+    command = [povray, f"+I{pov_path}", f"+O{output}", f"+W{width}", f"+H{height}", "-D", "-A",
+               "+UA", "+FT", "+WT1", "File_Gamma=1.0"]
+    if index:
+        command.append("Declare=INDEX=1")
+    began = time.perf_counter()
+    done = subprocess.run(command, capture_output=True, text=True, cwd=folder,
+                          env=dict(os.environ, HOME=folder))
+    seconds = time.perf_counter() - began
+    if done.returncode != 0:
+        raise RuntimeError(f"povray failed ({done.returncode}):\n{done.stderr[-3000:]}")
+    return seconds, read_tga(output), done.stderr
+
+
+def read_tga(path):
+    """(H, W, 4) uint8 RGBA, row 0 at the top, of an uncompressed true-colour Targa (``+FT``)."""
+    with open(path, "rb") as handle:
+        data = handle.read()
+    id_length, colour_map, kind = data[0], data[1], data[2]
+    width = int.from_bytes(data[12:14], "little")
+    height = int.from_bytes(data[14:16], "little")
+    bits, descriptor = data[16], data[17]
+    if colour_map or kind != 2 or bits not in (24, 32):
+        raise ValueError(f"{path}: only uncompressed 24/32-bit true-colour Targa files are read")
+    channels = bits // 8
+    start = 18 + id_length
+    pixels = np.frombuffer(data, np.uint8, width * height * channels, start)
+    pixels = pixels.reshape(height, width, channels)
+    rgba = np.full((height, width, 4), 255, np.uint8)
+    rgba[..., :3] = pixels[..., 2::-1]  # stored as BGR(A)
+    if channels == 4:
+        rgba[..., 3] = pixels[..., 3]
+    # Descriptor bit 5: origin at the top; otherwise the first stored row is the bottom one.
+    return rgba if descriptor & 0x20 else rgba[::-1].copy()
+
+
+# ------------------------------------------------------------------------------ measurements
+def load():
+    return os.getloadavg()[0]
+
+
+def time_ours(scene, camera, lights, albedo, passes, threads, repeat):
+    """Best wall time of ``repeat`` renders (plan included) on ``threads`` threads."""
+    best = None
+    for _ in range(repeat):
+        before = load()
+        began, began_cpu = time.perf_counter(), time.process_time()
+        plan = make_plan(scene, camera, passes, lights, WORLD, albedo)
+        result = Render(plan, threads=threads).run()
+        seconds, cpu = time.perf_counter() - began, time.process_time() - began_cpu
+        row = dict(passes=",".join(passes), threads=threads, seconds=seconds, cpu_seconds=cpu,
+                   load_before=before, load_after=load(), stats=result.stats)
+        if best is None or seconds < best[0]["seconds"]:
+            best = (row, result)
+    return best
+
+
+def time_thread_pair(scene, camera, lights, albedo, passes, repeat, max_load, retries):
+    """(1-thread row, 2-thread row, attempts): measured back to back, retried while loaded."""
+    attempts = []
+    for attempt in range(retries):
+        one, _ = time_ours(scene, camera, lights, albedo, passes, 1, repeat)
+        two, _ = time_ours(scene, camera, lights, albedo, passes, 2, repeat)
+        worst = max(one["load_before"], one["load_after"], two["load_before"],
+                    two["load_after"])
+        attempts.append(dict(ratio=one["seconds"] / two["seconds"], worst_load=worst,
+                             one=one["seconds"], two=two["seconds"]))
+        print(f"[bench] {','.join(passes)} 1 thread {one['seconds']:.2f} s, 2 threads "
+              f"{two['seconds']:.2f} s ({attempts[-1]['ratio']:.2f}×), load ≤ {worst:.2f}",
+              flush=True)
+        if worst <= max_load:
+            break
+        time.sleep(5.0)
+    # Report the attempt made on the quietest machine.
+    quietest = min(range(len(attempts)), key=lambda i: attempts[i]["worst_load"])
+    return one, two, attempts, quietest
+
+
+def coverage(ours_index, pov_shaded, pov_index):
+    """Pixel agreement of our index pass with POV-Ray's alpha and flat object ids."""
+    covered = pov_shaded[..., 3] > 127
+    ours = ours_index >= 0
+    ids = np.where(pov_index[..., 3] > 127,
+                   np.rint(pov_index[..., 0].astype(float) / 255.0 * 16.0).astype(int) - 1, -1)
+    edges = silhouette_mask(ours_index)
+    return dict(pixels=int(ours_index.size), covered_ours=int(ours.sum()),
+                covered_povray=int(covered.sum()),
+                coverage_mismatch=int((covered != ours).sum()),
+                id_mismatch=int((ids != ours_index).sum()),
+                id_mismatch_off_silhouette=int(((ids != ours_index) & ~edges).sum()))
+
+
+def main(argv):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="480×270, one repeat, one retry")
+    parser.add_argument("--width", type=int, default=1920)
+    parser.add_argument("--height", type=int, default=1080)
+    parser.add_argument("--repeat", type=int, default=2, help="best of N for each timing")
+    parser.add_argument("--retries", type=int, default=4,
+                        help="thread-ratio attempts while the machine is loaded")
+    parser.add_argument("--max-load", type=float, default=1.0,
+                        help="1-minute load average above which the thread ratio is retried")
+    parser.add_argument("--povray", default=shutil.which("povray"))
+    parser.add_argument("--out", default=os.path.join(REPO, "docs", "benchmarks"))
+    args = parser.parse_args(argv)
+    if args.quick:
+        args.width, args.height, args.repeat, args.retries = 480, 270, 1, 1
+    command = "scripts/bench_povray.py" + (" --quick" if args.quick else "")
+    scene, camera, lights, albedo = build(args.width, args.height)
+    rows, start_load = [], load()
+
+    # 1. Ours: shaded on one thread and two (the thread ratio), index and depth alike.
+    shaded_one, shaded_two, attempts, quietest = time_thread_pair(
+        scene, camera, lights, albedo, ["shaded"], args.repeat, args.max_load, args.retries)
+    rows += [shaded_one, shaded_two]
+    for passes in (["index"], ["depth"]):
+        for threads in (1, 2):
+            row, result = time_ours(scene, camera, lights, albedo, passes, threads, args.repeat)
+            rows.append(row)
+            print(f"[bench] {passes[0]} {threads} thread(s): {row['seconds']:.2f} s", flush=True)
+            if passes == ["index"]:
+                index_image = result.passes["index"]
+
+    # 2. POV-Ray on one thread, the same scene and camera rays.
+    povray = None
+    if args.povray and os.path.exists(args.povray):
+        folder = tempfile.mkdtemp(prefix="bench-povray-")
+        pov_path = write_pov(os.path.join(folder, "scene.pov"), camera)
+        version = subprocess.run([args.povray, "--version"], capture_output=True,
+                                 text=True).stderr.strip().splitlines()
+        times, log = [], ""
+        for _ in range(args.repeat):
+            before = load()
+            seconds, shaded_image, log = run_povray(args.povray, pov_path, args.width,
+                                                    args.height)
+            times.append(dict(seconds=seconds, load_before=before, load_after=load()))
+        best = min(times, key=lambda row: row["seconds"])
+        _, index_pov, _ = run_povray(args.povray, pov_path, args.width, args.height, index=True)
+        shadow_tests = re.search(r"Shadow Ray Tests:\s+(\d+)", log)
+        own = dict(re.findall(r"^\s*(Parse|Bounding|Photon|Radiosity|Trace|Elapsed) Time:?\s+"
+                              r".*?(\d+\.\d+) seconds", log, re.MULTILINE))
+        povray = dict(binary=args.povray, version=next((v for v in version if "POV-Ray" in v), ""),
+                      seconds=best["seconds"], load_before=best["load_before"],
+                      load_after=best["load_after"], reported=own,
+                      shadow_ray_tests=int(shadow_tests.group(1)) if shadow_tests else None,
+                      comparison=coverage(index_image, shaded_image, index_pov),
+                      pov_file=open(pov_path).read())
+        print(f"[bench] povray +WT1: {best['seconds']:.2f} s; coverage "
+              f"{povray['comparison']}", flush=True)
+    else:
+        print("[bench] povray is not installed (apt-get install povray): the POV-Ray column is "
+              "skipped", flush=True)
+
+    report = make_report(args, command, rows, attempts, quietest, povray, start_load)
+    os.makedirs(args.out, exist_ok=True)
+    with open(os.path.join(args.out, "scale_render.json"), "w") as handle:
+        json.dump(report, handle, indent=1)
+    print(report["markdown"])
+    return 0
+
+
+def make_report(args, command, rows, attempts, quietest, povray, start_load):
+    def row_of(passes, threads):
+        return next(r for r in rows if r["passes"] == passes and r["threads"] == threads)
+
+    shaded_one, shaded_two = row_of("shaded", 1), row_of("shaded", 2)
+    best_attempt = attempts[quietest]
+    thread_ratio = best_attempt["ratio"]
+    targets = []
+    size = f"{args.width}×{args.height}"
+    if povray is not None:
+        ratio = shaded_one["seconds"] / povray["seconds"]
+        targets.append(dict(
+            name=f"shaded {size}, 1 thread: ours / POV-Ray 3.7 +WT1", ratio=ratio, goal=1.0,
+            better="lower", met=bool(ratio <= 1.0),
+            note=(f"ours {shaded_one['seconds']:.2f} s (two point lights, shadow rays), POV-Ray "
+                  f"{povray['seconds']:.2f} s wall (start-up and parse included); coverage "
+                  f"mismatch {povray['comparison']['coverage_mismatch']} of "
+                  f"{povray['comparison']['pixels']} pixels")))
+    targets.append(dict(
+        name=f"shaded {size}: 1 thread / 2 threads", ratio=thread_ratio, goal=1.7,
+        better="higher", met=bool(thread_ratio >= 1.7),
+        note=(f"{best_attempt['one']:.2f} s / {best_attempt['two']:.2f} s at 1-minute load ≤ "
+              f"{best_attempt['worst_load']:.2f} (quietest of {len(attempts)} attempts; 2 cores "
+              "shared with other work)")))
+
+    lines = [
+        "## Camera render: POV-Ray 3.7 and two cores",
+        "",
+        f"`{command}` on {platform.machine()}, {os.cpu_count()} CPU cores, Python "
+        f"{platform.python_version()}, NumPy {np.__version__}; 1-minute load {start_load:.2f} at "
+        f"the start. Scene: an infinite plane, a sphere, two tori, a cone, two cylinders and an "
+        f"ellipsoid (quadric), two point lights with shadows, one perspective camera, {size}, "
+        "one ray per pixel. Times are wall seconds, best of "
+        f"{args.repeat}, the plan included; BLAS pinned to one thread.",
+        "",
+        "| renderer | pass | threads | seconds | CPU seconds | camera rays | shadow rays | "
+        "load before/after |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | --- |",
+    ]
+    for row in rows:
+        stats = row["stats"]
+        lines.append(f"| ours | {row['passes']} | {row['threads']} | {row['seconds']:.2f} | "
+                     f"{row['cpu_seconds']:.2f} | {stats['camera_rays']:,} | "
+                     f"{stats['shadow_rays']:,} | {row['load_before']:.2f}/"
+                     f"{row['load_after']:.2f} |")
+    if povray is not None:
+        lines.append(f"| POV-Ray ({povray['version']}) | shaded | 1 | {povray['seconds']:.2f} | "
+                     f"– | – | – | {povray['load_before']:.2f}/{povray['load_after']:.2f} |")
+    lines += ["", "| target | ratio | goal | met |", "| --- | ---: | ---: | --- |"]
+    for target in targets:
+        lines.append(f"| {target['name']} | {target['ratio']:.2f} | "
+                     f"{'≤' if target['better'] == 'lower' else '≥'} {target['goal']} | "
+                     f"{'yes' if target['met'] else 'no'} |")
+    lines.append("")
+    if povray is not None:
+        c = povray["comparison"]
+        lines.append(
+            f"Same scene: POV-Ray's alpha covers {c['covered_povray']:,} pixels, our index pass "
+            f"{c['covered_ours']:,}; they differ on {c['coverage_mismatch']} pixels, and POV-Ray's "
+            f"flat object ids (a second, untimed render) differ from our index on "
+            f"{c['id_mismatch']} pixels ({c['id_mismatch_off_silhouette']} off silhouettes). "
+            "POV-Ray's own timers: " + ", ".join(f"{k} {v} s" for k, v in
+                                                   povray["reported"].items())
+            + f"; its shadow ray tests: {povray['shadow_ray_tests']:,} (ours "
+            f"{shaded_one['stats']['shadow_rays']:,}).")
+    else:
+        lines.append("POV-Ray was not installed (`apt-get install povray`): its column is "
+                     "skipped.")
+    lines.append("")
+    lines.append("Thread-ratio attempts (1 thread s / 2 threads s, worst 1-minute load): "
+                 + "; ".join(f"{a['one']:.2f}/{a['two']:.2f} = {a['ratio']:.2f}× at "
+                             f"{a['worst_load']:.2f}" for a in attempts) + ".")
+    stats = shaded_one["stats"]
+    lines.append(
+        f"Where the 1-thread shaded time goes (thread seconds): camera rays "
+        f"{stats['seconds_camera']:.2f} s ({stats['instance_tests']:,} instance tests, "
+        f"{stats['node_tests']:,} BVH box tests), shading and shadow rays "
+        f"{stats['seconds_shading']:.2f} s.")
+    return dict(title="Camera render against POV-Ray 3.7, and on two cores", command=command,
+                targets=targets, markdown="\n".join(lines), rows=rows, attempts=attempts,
+                povray=povray, size=[args.width, args.height])
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
