@@ -5,6 +5,40 @@ import numpy as np
 from .tolerances import AFFINE_MAX_CONDITION
 
 
+def map_rows(linear, vectors, translation=None):
+    """``vectors @ linear.T (+ translation)`` for (N, 3) rows, one column at a time.
+
+    The same sums as the matrix product, in the same order (x·m₀ + y·m₁ + z·m₂ + t), without
+    NumPy's generic small-matrix product, which is 5–10× slower for an (N, 3) by (3, 3) product
+    than these nine fused column operations (measured here: 13–35 ms against 2.3 ms for 100k
+    rows).
+
+    Parameters
+    ----------
+    linear : (3, 3) float, or (N, 3, 3) float for one matrix per row
+    vectors : (N, 3) float
+    translation : (3,) or (N, 3) float, optional
+
+    Returns
+    -------
+    (N, 3) float
+    """
+    vectors = np.asarray(vectors, dtype=np.float64)
+    out = np.empty(vectors.shape)
+    x, y, z = vectors[:, 0], vectors[:, 1], vectors[:, 2]
+    per_row = np.ndim(linear) == 3
+    for i in range(3):
+        row = linear[:, i] if per_row else linear[i]
+        m0, m1, m2 = (row[:, 0], row[:, 1], row[:, 2]) if per_row else (row[0], row[1], row[2])
+        column = out[:, i]
+        np.multiply(x, m0, out=column)
+        column += y * m1
+        column += z * m2
+        if translation is not None:
+            column += translation[..., i]
+    return out
+
+
 class Affine:
     """A 4×4 affine map, typically ``world_from_local``.
 
@@ -65,11 +99,11 @@ class Affine:
 
     def apply_points(self, points):
         """Map (N, 3) points: M·p + translation."""
-        return points @ self.linear.T + self.translation
+        return map_rows(self.linear, points, self.translation)
 
     def apply_vectors(self, vectors):
         """Map (N, 3) vectors (directions, tangents): M·v, lengths not renormalised."""
-        return vectors @ self.linear.T
+        return map_rows(self.linear, vectors)
 
     def apply_normals(self, normals):
         """Map (N, 3) normals by M⁻ᵀ and renormalise to unit length.
@@ -77,7 +111,7 @@ class Affine:
         Outward normals stay outward, also under mirrors (det < 0): the covector map preserves
         the sign of n·v for every vector v mapped by M.
         """
-        mapped = normals @ self.normal_matrix.T
+        mapped = map_rows(self.normal_matrix, normals)
         return mapped / np.linalg.norm(mapped, axis=1, keepdims=True)
 
     def scale_bound(self):

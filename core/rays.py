@@ -151,7 +151,8 @@ class Hits:
         if rows.size == 0:
             return rows
         candidates = np.arange(rows.size)
-        if np.unique(rows).size != rows.size:
+        # Strictly increasing rows (the usual batch) are unique without a sort.
+        if not np.all(rows[1:] > rows[:-1]) and np.unique(rows).size != rows.size:
             order = np.lexsort((other.t, rows))
             first = np.ones(order.size, dtype=bool)
             first[1:] = rows[order][1:] != rows[order][:-1]

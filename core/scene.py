@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .accel import BVH, TraversalCounts, widen_boxes
-from .affine import Affine
+from .affine import Affine, map_rows
 from .rays import Hits, Rays
 from .surface import HIT_FIELDS, Surface
 from .tolerances import POINT_ROUNDINGS, TRANSFORM_ROUNDINGS, gamma
@@ -56,10 +56,8 @@ def _world_hits(local, origins, directions, normal_matrix, stretch, inverse_stre
     if "uv" in fields:
         hits.uv[rows] = local.uv[rows]
     if "normal" in fields:
-        if np.ndim(normal_matrix) == 2:
-            mapped = local.normal[rows] @ normal_matrix.T
-        else:
-            mapped = np.einsum("kij,kj->ki", normal_matrix[rows], local.normal[rows])
+        mapped = map_rows(normal_matrix if np.ndim(normal_matrix) == 2 else normal_matrix[rows],
+                          local.normal[rows])
         hits.normal[rows] = mapped / np.linalg.norm(mapped, axis=1, keepdims=True)
     if "error" in fields:
         # Error: the local bound stretched by ‖M‖, plus the rounding of the ray's map into the
@@ -164,7 +162,7 @@ class TraversalStats:
     instance_tests_per_instance : (n,) int
         The same per instance, in the scene's order.
     rounds : int
-        Front-to-back rounds: the k-th box a ray enters is tested in round k.
+        Leaf batches of the nearest-first walk (one per step that reached leaves).
     geometry_evaluations : int
         Hits whose geometry (normal, uv, error) was computed.
     """
@@ -177,6 +175,30 @@ class TraversalStats:
     geometry_evaluations: int = 0
 
 
+def _merge_t(best, rows, t, instances):
+    """Race by t alone: where ``t`` beats ``best.t`` of its row, take t and the instance.
+
+    Returns the rows taken (a row repeated in ``rows`` takes its nearest t)."""
+    if not np.all(rows[1:] > rows[:-1]):
+        order = np.lexsort((t, rows))
+        first = np.ones(order.size, dtype=bool)
+        first[1:] = rows[order][1:] != rows[order][:-1]
+        keep = order[first]
+        rows, t, instances = rows[keep], t[keep], instances[keep]
+    closer = t < best.t[rows]
+    taken = rows[closer]
+    best.t[taken] = t[closer]
+    best.instance[taken] = instances[closer]
+    return taken
+
+
+def _single(instances):
+    """The one instance index of a batch of pairs that all place the same instance, or None."""
+    if instances.size and instances[0] == instances[-1] and np.all(instances == instances[0]):
+        return int(instances[0])
+    return None
+
+
 class _Index:
     """The scene's hierarchy and its instances' placements stacked as arrays (built once).
 
@@ -187,31 +209,50 @@ class _Index:
 
     def __init__(self, instances):
         count = len(instances)
-        surfaces, matrices = [], []
+        surfaces, placements = [], []
         for instance in instances:
-            surface, matrix = instance.surface, instance.world_from_local
-            while isinstance(surface, Instance):
-                matrix = matrix @ surface.world_from_local
-                surface = surface.surface
+            placement, surface = instance, instance.surface
+            if isinstance(surface, Instance):
+                # Flatten nested placements into one map onto the innermost surface.
+                matrix = instance.world_from_local
+                while isinstance(surface, Instance):
+                    matrix = matrix @ surface.world_from_local
+                    surface = surface.surface
+                placement = Instance(surface, matrix)
             surfaces.append(surface)
-            matrices.append(matrix)
+            placements.append(placement)
         keys, self.group, self.surfaces = {}, np.zeros(count, dtype=np.int64), []
         for index, surface in enumerate(surfaces):
             if id(surface) not in keys:
                 keys[id(surface)] = len(self.surfaces)
                 self.surfaces.append(surface)
             self.group[index] = keys[id(surface)]
-        inverses = [matrix.inverse() for matrix in matrices]
-        self.local_linear = np.array([m.linear for m in inverses]).reshape(count, 3, 3)
-        self.local_translation = np.array([m.translation for m in inverses]).reshape(count, 3)
-        self.normal_matrix = np.array([m.normal_matrix for m in matrices]).reshape(count, 3, 3)
-        self.stretch = np.array([m.scale_bound() for m in matrices])
-        self.inverse_stretch = np.array([m.scale_bound() for m in inverses])
-        self.local_offset = np.abs(self.local_translation).sum(axis=1)
-        lo = np.empty((count, 3))
-        hi = np.empty((count, 3))
-        for index, instance in enumerate(instances):
-            lo[index], hi[index] = instance.bounds()
+        # The placements stacked (their inverses and norms were computed once per Instance).
+        self.local_linear = np.array([p.local_from_world.linear for p in placements]
+                                     ).reshape(count, 3, 3)
+        self.local_translation = np.array([p.local_from_world.translation for p in placements]
+                                          ).reshape(count, 3)
+        self.normal_matrix = np.array([p.world_from_local.normal_matrix for p in placements]
+                                      ).reshape(count, 3, 3)
+        self.stretch = np.array([p._stretch for p in placements])
+        self.inverse_stretch = np.array([p._inverse_stretch for p in placements])
+        self.local_offset = np.array([p._local_offset for p in placements])
+        # World boxes: each surface's local box once, its 8 corners mapped by every placement.
+        world_linear = np.array([p.world_from_local.linear for p in placements]
+                                ).reshape(count, 3, 3)
+        world_translation = np.array([p.world_from_local.translation for p in placements]
+                                     ).reshape(count, 3)
+        lo = np.full((count, 3), -np.inf)
+        hi = np.full((count, 3), np.inf)
+        for group, surface in enumerate(self.surfaces):
+            members = np.flatnonzero(self.group == group)
+            local_lo, local_hi = (np.asarray(v, dtype=np.float64) for v in surface.bounds())
+            if not (np.isfinite(local_lo).all() and np.isfinite(local_hi).all()):
+                continue
+            corners = _box_corners(local_lo, local_hi)                       # (8, 3)
+            mapped = (np.einsum("kij,cj->kci", world_linear[members], corners)
+                      + world_translation[members][:, None, :])
+            lo[members], hi[members] = mapped.min(axis=1), mapped.max(axis=1)
         bounded = np.isfinite(lo).all(axis=1) & np.isfinite(hi).all(axis=1)
         self.unbounded = np.flatnonzero(~bounded)
         self.bounded = np.flatnonzero(bounded)
@@ -220,10 +261,14 @@ class _Index:
 
     def local_rays(self, instances, origins, directions, t_min, t_max):
         """Rays of K (ray, instance) pairs mapped into their instances' local frames."""
+        single = _single(instances)
+        if single is not None:
+            linear = self.local_linear[single]
+            return Rays._trusted(map_rows(linear, origins, self.local_translation[single]),
+                                 map_rows(linear, directions), t_min, t_max)
         linear = self.local_linear[instances]
-        return Rays._trusted(np.einsum("kij,kj->ki", linear, origins)
-                             + self.local_translation[instances],
-                             np.einsum("kij,kj->ki", linear, directions), t_min, t_max)
+        return Rays._trusted(map_rows(linear, origins, self.local_translation[instances]),
+                             map_rows(linear, directions), t_min, t_max)
 
 
 class Scene(Surface):
@@ -293,31 +338,9 @@ class Scene(Surface):
         return TraversalStats(rays=len(rays),
                               instance_tests_per_instance=np.zeros(len(self.instances), int))
 
-    # -- the rounds ----------------------------------------------------------------------------
-    def _rounds(self, rays, stats):
-        """(ray, instance, t_enter) of every crossed box, ordered by round then ray, and the
-        start of each round in that order."""
-        index = self._index
-        counts = TraversalCounts()
-        ray, prim, t_enter = index.bvh.candidates(rays.origins, rays.directions, rays.t_min,
-                                                  rays.t_max, counts)
-        instance = index.bounded[prim]
-        if stats is not None:
-            stats.node_tests += counts.node_tests
-        if ray.size == 0:
-            return ray, instance, t_enter, np.zeros(1, dtype=np.int64)
-        order = np.lexsort((t_enter, ray))
-        ray, instance, t_enter = ray[order], instance[order], t_enter[order]
-        first = np.ones(ray.size, dtype=bool)
-        first[1:] = ray[1:] != ray[:-1]
-        starts = np.flatnonzero(first)
-        rank = np.arange(ray.size) - np.repeat(starts, np.diff(np.append(starts, ray.size)))
-        order = np.lexsort((ray, rank))
-        bounds = np.searchsorted(rank[order], np.arange(int(rank.max()) + 2))
-        return ray[order], instance[order], t_enter[order], bounds
-
-    def _pairs_by_group(self, instance):
-        """(group, positions) for the pairs of one round, grouped by surface."""
+    # -- queries -------------------------------------------------------------------------------
+    def _groups(self, instance):
+        """(group, positions) of a batch of pairs, grouped by the surface they place."""
         group = self._index.group[instance]
         if np.all(group == group[0]):
             yield int(group[0]), np.arange(group.size)
@@ -327,6 +350,22 @@ class Scene(Surface):
         for positions in np.split(order, cuts):
             yield int(group[positions[0]]), positions
 
+    def _batches(self, rays, t_limit, stats):
+        """Pair batches: every unbounded instance with every ray, then the hierarchy's leaves
+        nearest first (``BVH.nearest_first``, pruned by ``t_limit``), as (rows, instances)."""
+        index = self._index
+        for instance in index.unbounded:
+            rows = np.flatnonzero(t_limit > rays.t_min)
+            yield rows, np.full(rows.size, instance)
+        counts = TraversalCounts()
+        for ray, prim, _ in index.bvh.nearest_first(rays.origins, rays.directions, rays.t_min,
+                                                    t_limit, counts):
+            if stats is not None:
+                stats.rounds += 1
+            yield ray, index.bounded[prim]
+        if stats is not None:
+            stats.node_tests += counts.node_tests
+
     def _intersect(self, rays, fields, stats):
         """Nearest hit of each ray over all instances (see the class)."""
         index = self._index
@@ -334,69 +373,53 @@ class Scene(Surface):
         if not self.instances or len(rays) == 0:
             return best
         # Surfaces whose t is cheap are raced by t alone; their geometry comes at the end.
-        by_t = [surface.cheap_nearest_t for surface in index.surfaces]
+        by_t = [surface.cheap_nearest_t or not fields for surface in index.surfaces]
         winner_by_t = np.zeros(len(rays), dtype=bool)
-
-        def test(rows, instances, group):
-            surface = index.surfaces[group]
-            local = index.local_rays(instances, rays.origins[rows], rays.directions[rows],
-                                     rays.t_min[rows], np.minimum(rays.t_max[rows],
-                                                                  best.t[rows]))
-            if stats is not None:
-                stats.instance_tests += rows.size
-                np.add.at(stats.instance_tests_per_instance, instances, 1)
-            if by_t[group] or not fields:
-                t = surface.nearest_t(local)
-                closer = t < best.t[rows]
-                target = rows[closer]
-                best.t[target] = t[closer]
-                best.instance[target] = instances[closer]
-                winner_by_t[target] = True
-                return
-            found = surface._intersect(local, fields - {"point"}, None)
-            world = _world_hits(found, rays.origins[rows], rays.directions[rows],
-                                index.normal_matrix[instances], index.stretch[instances],
-                                index.inverse_stretch[instances], index.local_offset[instances],
-                                fields)
-            world.instance[world.hit] = instances[world.hit]
-            taken = best.merge_closer(rows, world)
-            winner_by_t[taken] = False
-
-        for instance in index.unbounded:
-            test(np.arange(len(rays)), np.full(len(rays), instance), int(index.group[instance]))
-        ray, instance, t_enter, bounds = self._rounds(rays, stats)
-        for k in range(bounds.size - 1):
-            lo, hi = bounds[k], bounds[k + 1]
-            live = t_enter[lo:hi] <= best.t[ray[lo:hi]]
-            rows, instances = ray[lo:hi][live], instance[lo:hi][live]
-            if rows.size == 0:
-                continue
-            if stats is not None:
-                stats.rounds += 1
-            for group, positions in self._pairs_by_group(instances):
-                test(rows[positions], instances[positions], group)
+        t_limit = rays.t_max.copy()
+        for rows, instances in self._batches(rays, t_limit, stats):
+            for group, positions in self._groups(instances):
+                pair_rows, pair_instances = rows[positions], instances[positions]
+                local = index.local_rays(pair_instances, rays.origins[pair_rows],
+                                         rays.directions[pair_rows], rays.t_min[pair_rows],
+                                         t_limit[pair_rows])
+                if stats is not None:
+                    stats.instance_tests += pair_rows.size
+                    np.add.at(stats.instance_tests_per_instance, pair_instances, 1)
+                surface = index.surfaces[group]
+                if by_t[group]:
+                    taken = _merge_t(best, pair_rows, surface.nearest_t(local), pair_instances)
+                    winner_by_t[taken] = True
+                else:
+                    local_hits = surface._intersect(local, fields - {"point"}, None)
+                    world = self._to_world(local_hits, rays, pair_rows, pair_instances, fields)
+                    taken = best.merge_closer(pair_rows, world)
+                    winner_by_t[taken] = False
+                t_limit[taken] = np.minimum(t_limit[taken], best.t[taken])
 
         # Geometry of the winners found by t alone: one intersection each, on the winning
         # instance over the ray's own range, which returns that same nearest root.
         pending = np.flatnonzero(winner_by_t & np.isfinite(best.t))
+        if stats is not None:
+            stats.geometry_evaluations += (int(np.isfinite(best.t).sum()) if fields else 0)
         if fields and pending.size:
-            if stats is not None:
-                stats.geometry_evaluations += pending.size
-            for group, positions in self._pairs_by_group(best.instance[pending]):
+            for group, positions in self._groups(best.instance[pending]):
                 rows = pending[positions]
                 instances = best.instance[rows]
                 local = index.local_rays(instances, rays.origins[rows], rays.directions[rows],
                                          rays.t_min[rows], rays.t_max[rows])
-                found = index.surfaces[group]._intersect(local, fields - {"point"}, None)
-                world = _world_hits(found, rays.origins[rows], rays.directions[rows],
-                                    index.normal_matrix[instances], index.stretch[instances],
-                                    index.inverse_stretch[instances],
-                                    index.local_offset[instances], fields)
-                world.instance[world.hit] = instances[world.hit]
-                best.put(rows, world)
-        elif stats is not None:
-            stats.geometry_evaluations += int(np.isfinite(best.t).sum() - pending.size)
+                local_hits = index.surfaces[group]._intersect(local, fields - {"point"}, None)
+                best.put(rows, self._to_world(local_hits, rays, rows, instances, fields))
         return best
+
+    def _to_world(self, local_hits, rays, rows, instances, fields):
+        index = self._index
+        single = _single(instances)
+        which = instances if single is None else single
+        world = _world_hits(local_hits, rays.origins[rows], rays.directions[rows],
+                            index.normal_matrix[which], index.stretch[which],
+                            index.inverse_stretch[which], index.local_offset[which], fields)
+        world.instance[world.hit] = instances[world.hit]
+        return world
 
     def nearest_t(self, rays):
         """(N,) nearest t over all instances, ``inf`` where none; no geometry."""
@@ -408,25 +431,19 @@ class Scene(Surface):
         blocked = np.zeros(len(rays), dtype=bool)
         if not self.instances or len(rays) == 0:
             return blocked
-
-        def test(rows, instances, group):
-            local = index.local_rays(instances, rays.origins[rows], rays.directions[rows],
-                                     rays.t_min[rows], rays.t_max[rows])
-            blocked[rows[index.surfaces[group].occluded(local)]] = True
-
-        for instance in index.unbounded:
-            rows = np.flatnonzero(~blocked)
-            if rows.size:
-                test(rows, np.full(rows.size, instance), int(index.group[instance]))
-        ray, instance, _, bounds = self._rounds(rays, None)
-        for k in range(bounds.size - 1):
-            lo, hi = bounds[k], bounds[k + 1]
-            open_pairs = ~blocked[ray[lo:hi]]
-            rows, instances = ray[lo:hi][open_pairs], instance[lo:hi][open_pairs]
-            if rows.size == 0:
-                continue
-            for group, positions in self._pairs_by_group(instances):
-                test(rows[positions], instances[positions], group)
+        # A blocked ray's range is closed (t_limit = −inf), so the walk drops it at once.
+        t_limit = rays.t_max.copy()
+        for rows, instances in self._batches(rays, t_limit, None):
+            open_pairs = ~blocked[rows]
+            rows, instances = rows[open_pairs], instances[open_pairs]
+            for group, positions in self._groups(instances) if rows.size else ():
+                pair_rows, pair_instances = rows[positions], instances[positions]
+                local = index.local_rays(pair_instances, rays.origins[pair_rows],
+                                         rays.directions[pair_rows], rays.t_min[pair_rows],
+                                         rays.t_max[pair_rows])
+                hit_rows = pair_rows[index.surfaces[group].occluded(local)]
+                blocked[hit_rows] = True
+                t_limit[hit_rows] = -np.inf
         return blocked
 
     def bounds(self):

@@ -100,6 +100,10 @@ class BVH:
         self.leaf_size, self.bins = int(leaf_size), int(bins)
         self.prim_lo, self.prim_hi = lo, hi
         self._build(lo, hi)
+        # Component rows (3, ·) for the traversal's gathers.
+        self._node_lo, self._node_hi = (np.ascontiguousarray(self.node_lo.T),
+                                        np.ascontiguousarray(self.node_hi.T))
+        self._prim_lo, self._prim_hi = np.ascontiguousarray(lo.T), np.ascontiguousarray(hi.T)
 
     def __len__(self):
         return self.order.size
@@ -233,14 +237,13 @@ class BVH:
         """
         ray = np.arange(origins.shape[0])
         node = np.zeros(ray.size, dtype=np.int64)
-        with np.errstate(divide="ignore"):
-            inverse = 1.0 / directions
+        components = _RayComponents(origins, directions)
         out_ray, out_prim, out_t = [], [], []
         if self.order.size == 0:
             ray = ray[:0]
         while ray.size:
-            keep, near = _slab(origins[ray], inverse[ray], self.node_lo[node],
-                               self.node_hi[node], t_min[ray], t_max[ray])
+            keep, near = _slab(components, ray, self._node_lo[:, node], self._node_hi[:, node],
+                               t_min[ray], t_max[ray])
             if counts is not None:
                 counts.node_tests += int(ray.size)
             ray, node, near = ray[keep], node[keep], near[keep]
@@ -251,8 +254,9 @@ class BVH:
                 leaf_ray, leaf_node = ray[leaf], node[leaf]
                 slots, pair = _segments(self.node_start[leaf_node], self.node_count[leaf_node])
                 pair_ray, prim = leaf_ray[pair], self.order[slots]
-                crossing, enter = _slab(origins[pair_ray], inverse[pair_ray], self.prim_lo[prim],
-                                        self.prim_hi[prim], t_min[pair_ray], t_max[pair_ray])
+                crossing, enter = _slab(components, pair_ray, self._prim_lo[:, prim],
+                                        self._prim_hi[:, prim], t_min[pair_ray],
+                                        t_max[pair_ray])
                 if counts is not None:
                     counts.node_tests += int(pair_ray.size)
                 out_ray.append(pair_ray[crossing])
@@ -271,23 +275,138 @@ class BVH:
         return ray, prim, t_enter
 
 
-def _slab(origins, inverse_directions, lo, hi, t_min, t_max):
-    """Robust slab test of K rays against K boxes: (crosses (K,) bool, t_enter (K,) float).
+    def nearest_first(self, origins, directions, t_min, t_limit, counts=None):
+        """Walk the tree for every ray at once, nearest child first, pruned by ``t_limit``.
+
+        A generator of leaf batches for nearest-hit queries: each ray keeps its own stack (the
+        depth-first, near-child-first order of PBRT-v4 §7.3.5, here one node per ray per step,
+        as in the "while-while" traversal of Aila and Laine 2009). The caller intersects each
+        batch and lowers ``t_limit`` in place where it finds hits; nodes entered beyond a ray's
+        current ``t_limit`` are then skipped, so a ray that hits stops walking.
+
+        Parameters
+        ----------
+        origins, directions : (N, 3) float
+        t_min : (N,) float
+        t_limit : (N,) float
+            The ray ranges' ends, **read on every step**: lower them in place to prune.
+        counts : TraversalCounts, optional
+
+        Yields
+        ------
+        ray, primitive : (P,) int
+        t_enter : (P,) float
+            Pairs whose primitive box the ray crosses before ``t_limit``; within one ray the
+            batches come in order of the leaves' entry distances.
+        """
+        count = origins.shape[0]
+        if self.order.size == 0 or count == 0:
+            return
+        components = _RayComponents(origins, directions)
+        depth = self.depth + 2
+        # Each ray's stack as one flat array: entry k of ray r at r·depth + k.
+        stack = np.zeros(count * depth, dtype=np.int64)
+        stack_t = np.zeros(count * depth)
+        pointer = np.zeros(count, dtype=np.int64)
+        # Push the root for the rays that cross its box.
+        everyone = np.arange(count)
+        crosses, enter = _slab(components, everyone, self._node_lo[:, np.zeros(count, int)],
+                               self._node_hi[:, np.zeros(count, int)], t_min, t_limit)
+        if counts is not None:
+            counts.node_tests += count
+        active = np.flatnonzero(crosses)
+        stack_t[active * depth] = enter[active]
+        pointer[active] = 1
+        while active.size:
+            # Pop one node per ray; skip it where a hit nearer than its entry is known.
+            pointer[active] -= 1
+            top = active * depth + pointer[active]
+            live = stack_t[top] <= t_limit[active]
+            ray, node = active[live], stack[top[live]]
+            left = self.node_left[node]
+            leaf = left < 0
+            if leaf.any():
+                leaf_ray, leaf_node = ray[leaf], node[leaf]
+                slots, pair = _segments(self.node_start[leaf_node], self.node_count[leaf_node])
+                pair_ray, prim = leaf_ray[pair], self.order[slots]
+                hit, enter = _slab(components, pair_ray, self._prim_lo[:, prim],
+                                   self._prim_hi[:, prim], t_min[pair_ray], t_limit[pair_ray])
+                if counts is not None:
+                    counts.node_tests += int(pair_ray.size)
+                    counts.leaf_pairs += int(hit.sum())
+                if hit.any():
+                    yield pair_ray[hit], prim[hit], enter[hit]
+            inner = ~leaf
+            ray, left = ray[inner], left[inner]
+            if ray.size:
+                lo_t, hi_t = t_min[ray], t_limit[ray]
+                hit_a, t_a = _slab(components, ray, self._node_lo[:, left],
+                                   self._node_hi[:, left], lo_t, hi_t)
+                right = left + 1
+                hit_b, t_b = _slab(components, ray, self._node_lo[:, right],
+                                   self._node_hi[:, right], lo_t, hi_t)
+                if counts is not None:
+                    counts.node_tests += 2 * int(ray.size)
+                # Push the far child first, so the near one is popped next.
+                b_first = t_b < t_a
+                near_node = np.where(b_first, left + 1, left)
+                far_node = np.where(b_first, left, left + 1)
+                near_hit = np.where(b_first, hit_b, hit_a)
+                far_hit = np.where(b_first, hit_a, hit_b)
+                near_t = np.where(b_first, t_b, t_a)
+                far_t = np.where(b_first, t_a, t_b)
+                for push, node_id, t_node in ((far_hit, far_node, far_t),
+                                              (near_hit, near_node, near_t)):
+                    rows = ray[push]
+                    slot = rows * depth + pointer[rows]
+                    stack[slot] = node_id[push]
+                    stack_t[slot] = t_node[push]
+                    pointer[rows] += 1
+            active = active[pointer[active] > 0]
+
+class _RayComponents:
+    """Origins and inverse directions as contiguous component arrays (x, y, z rows), and which
+    rays have an infinite inverse component (a zero or subnormal direction component), the only
+    rays for which the slab test can meet 0·∞."""
+
+    def __init__(self, origins, directions):
+        self.origin = np.ascontiguousarray(origins.T)
+        with np.errstate(divide="ignore", over="ignore"):
+            self.inverse = np.ascontiguousarray((1.0 / directions).T)
+        self.parallel = ~np.isfinite(self.inverse).all(axis=0)
+        self.any_parallel = bool(self.parallel.any())
+
+
+def _slab(rays, ray, lo, hi, t_min, t_max):
+    """Robust slab test of K rays (indices ``ray`` into ``rays``) against K boxes ``lo``/``hi``
+    given as (3, K) component rows: (crosses (K,) bool, t_enter (K,) float).
 
     The far distance is stretched and the near one shrunk by 2γ₃ of their size, which covers
     the rounding of (lo − o)·(1/d) (PBRT-v4 §6.8.2); 0·∞ (a ray in a slab's boundary plane,
     parallel to it) leaves that slab unbounded.
     """
-    with np.errstate(invalid="ignore"):
-        t_a = (lo - origins) * inverse_directions
-        t_b = (hi - origins) * inverse_directions
-    near_axis = np.fmin(t_a, t_b)
-    far_axis = np.fmax(t_a, t_b)
-    near_axis[np.isnan(near_axis)] = -np.inf
-    far_axis[np.isnan(far_axis)] = np.inf
-    near = near_axis.max(axis=1)
-    far = far_axis.min(axis=1)
+    near = far = None
+    fix = rays.any_parallel and bool(rays.parallel[ray].any())
+    for axis in range(3):
+        o = rays.origin[axis][ray]
+        inv = rays.inverse[axis][ray]
+        with np.errstate(invalid="ignore"):
+            t_a = (lo[axis] - o) * inv
+            t_b = (hi[axis] - o) * inv
+        axis_near = np.minimum(t_a, t_b)
+        axis_far = np.maximum(t_a, t_b)
+        if fix:
+            axis_near[np.isnan(axis_near)] = -np.inf
+            axis_far[np.isnan(axis_far)] = np.inf
+        if near is None:
+            near, far = axis_near, axis_far
+        else:
+            np.maximum(near, axis_near, out=near)
+            np.minimum(far, axis_far, out=far)
     widen = 2.0 * gamma(3)
-    near = np.maximum(near - widen * np.abs(near), t_min)
-    far = far + widen * np.abs(far)
-    return (near <= far) & (near <= t_max), near
+    with np.errstate(invalid="ignore"):
+        # ±∞ − ∞ is NaN only for a parallel ray outside its slab (near = +∞): rejected below.
+        near -= widen * np.abs(near)
+        far += widen * np.abs(far)
+        np.maximum(near, t_min, out=near)
+        return (near <= far) & (near <= t_max), near

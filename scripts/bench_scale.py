@@ -1,0 +1,173 @@
+"""Benchmark: how a scene's cost grows with its instances (issue 9's scale targets).
+
+Grids of unit spheres, 1 to 10,000 instances, each hit by the same number of rays aimed from a
+camera-like eye at random points of the grid's box. The per-ray time of every scene is given as
+a ratio to the one-instance scene measured in the same process (targets: ≤ 5× at 1,000
+instances, ≤ 10× at 10,000), with the hierarchy's build time for 10,000 instances (target
+≤ 1 s). For comparison in the same run: the linear scan the scene did before the hierarchy
+(every instance tested on every ray, on a subset of the rays), and 1,000 *distinct* sphere
+objects, which cannot be batched into one call per step.
+
+Writes ``docs/benchmarks/scale_instances.json`` (read by ``scripts/report_scale.py``).
+
+Run: ``.venv/bpy-5.2.3/bin/python scripts/bench_scale.py [--quick]``.
+"""
+
+import argparse
+import json
+import pathlib
+import sys
+import time
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from core import Instance, Rays, Scene, Sphere  # noqa: E402
+
+COUNTS = (1, 10, 100, 1000, 10000)
+SPACING = 3.0
+
+
+def grid_instances(count, shared=True):
+    """``count`` unit spheres on a cubic grid of spacing 3 (one Sphere object if ``shared``)."""
+    side = int(np.ceil(count ** (1.0 / 3.0) - 1e-9))
+    sphere = Sphere(1.0)
+    instances = []
+    for k in range(count):
+        matrix = np.eye(4)
+        matrix[:3, 3] = SPACING * np.array([k % side, (k // side) % side, k // (side * side)])
+        instances.append(Instance(sphere if shared else Sphere(1.0), matrix, f"sphere{k}"))
+    return instances
+
+
+def camera_rays(scene, count, rng):
+    """Rays from an eye outside the grid to random points of its box (unit directions)."""
+    lo, hi = scene.bounds()
+    centre, size = 0.5 * (lo + hi), float(np.linalg.norm(hi - lo))
+    view = np.array([0.3, -1.0, 0.5]) / np.linalg.norm([0.3, -1.0, 0.5])
+    eye = centre + 1.5 * max(size, 2.0) * view
+    targets = rng.uniform(lo, hi, size=(count, 3))
+    directions = targets - eye
+    directions /= np.linalg.norm(directions, axis=1)[:, None]
+    return Rays(np.tile(eye, (count, 1)), directions)
+
+
+def linear_scan(instances, rays):
+    """What ``Scene.intersect`` did before the hierarchy: every instance on every ray."""
+    best_t = np.full(len(rays), np.inf)
+    for instance in instances:
+        limited = rays.limited(best_t)
+        t = instance.intersect(limited).t
+        np.minimum(best_t, t, out=best_t)
+    return best_t
+
+
+def best_of(function, repeats):
+    times, result = [], None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = function()
+        times.append(time.perf_counter() - start)
+    return min(times), result
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="20k rays, one repeat (CI)")
+    parser.add_argument("--rays", type=int, default=None)
+    parser.add_argument("--output", default=str(ROOT / "docs" / "benchmarks"
+                                                 / "scale_instances.json"))
+    args = parser.parse_args()
+    count = args.rays or (20_000 if args.quick else 100_000)
+    repeats = 1 if args.quick else 3
+    rng = np.random.default_rng(9)
+
+    rows = []
+    for instances_count in COUNTS:
+        instances = grid_instances(instances_count)
+        build_seconds, scene = best_of(lambda: Scene(instances).build(), repeats)
+        rays = camera_rays(scene, count, rng)
+        seconds, (hits, stats) = best_of(lambda: scene.intersect_with_stats(rays), repeats)
+        linear = None
+        if instances_count <= 1000:
+            subset = rays.subset(np.arange(min(count, 200_000 // instances_count)))
+            linear_seconds, t_linear = best_of(lambda: linear_scan(instances, subset), 1)
+            assert np.array_equal(np.isfinite(t_linear), hits.hit[:len(subset)])
+            linear = linear_seconds / len(subset)
+        rows.append({"instances": instances_count, "rays": count, "seconds": seconds,
+                     "per_ray": seconds / count, "build_seconds": build_seconds,
+                     "hit_fraction": float(hits.hit.mean()),
+                     "instance_tests_per_ray": stats.instance_tests / count,
+                     "node_tests_per_ray": stats.node_tests / count,
+                     "linear_per_ray": linear})
+        print(f"{instances_count:6d} instances: {count / seconds / 1e6:7.3f} M rays/s, "
+              f"build {build_seconds * 1e3:7.1f} ms, {stats.instance_tests / count:5.2f} "
+              f"instance tests/ray, {stats.node_tests / count:6.1f} box tests/ray"
+              + (f", linear scan {1e-6 / linear:7.3f} M rays/s" if linear else ""), flush=True)
+
+    # 1,000 distinct sphere objects: one intersection call per surface per step.
+    distinct = Scene(grid_instances(1000, shared=False)).build()
+    rays = camera_rays(distinct, count, rng)
+    distinct_seconds, _ = best_of(lambda: distinct.intersect(rays), 1)
+    print(f"  1000 distinct spheres: {count / distinct_seconds / 1e6:7.3f} M rays/s", flush=True)
+
+    one = rows[0]["per_ray"]
+    by_count = {row["instances"]: row for row in rows}
+    targets = [
+        {"name": "1,000 instances: per-ray time / one instance", "better": "lower", "goal": 5.0,
+         "ratio": by_count[1000]["per_ray"] / one},
+        {"name": "10,000 instances: per-ray time / one instance", "better": "lower",
+         "goal": 10.0, "ratio": by_count[10000]["per_ray"] / one},
+        {"name": "hierarchy build for 10,000 instances (s)", "better": "lower", "goal": 1.0,
+         "ratio": by_count[10000]["build_seconds"]},
+    ]
+    for target in targets:
+        target["met"] = bool(target["ratio"] <= target["goal"])
+        target["note"] = ""
+    targets[2]["note"] = "seconds, not a ratio: Scene(instances).build() incl. stacking placements"
+
+    lines = [
+        "### Instances: one scene, 1 to 10,000 unit spheres",
+        "",
+        f"{count:,} rays from an eye outside the grid to random points of its box (spacing "
+        f"{SPACING:g}, radius 1), best of {repeats}; per-ray time relative to the one-instance "
+        "scene in the same run. *Linear* is the scan of every instance per ray that "
+        "`Scene.intersect` did before the hierarchy (on a subset of the rays).",
+        "",
+        "| instances | M rays/s | per-ray time ÷ 1 instance | build (ms) | instance tests/ray "
+        "| box tests/ray | hit fraction | linear scan, M rays/s | hierarchy ÷ linear |",
+        "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for row in rows:
+        linear = row["linear_per_ray"]
+        lines.append(
+            f"| {row['instances']:,} | {1e-6 / row['per_ray']:.3f} | {row['per_ray'] / one:.2f} "
+            f"| {row['build_seconds'] * 1e3:.1f} | {row['instance_tests_per_ray']:.2f} "
+            f"| {row['node_tests_per_ray']:.1f} | {row['hit_fraction']:.2f} | "
+            + (f"{1e-6 / linear:.4f} | {linear / row['per_ray']:.1f}× |" if linear else "— | — |"))
+    lines += [
+        "",
+        f"1,000 *distinct* `Sphere` objects (no two instances share a surface, so every step "
+        f"makes one call per surface met): {count / distinct_seconds / 1e6:.3f} M rays/s, "
+        f"{distinct_seconds / count / one:.1f}× the one-instance per-ray time.",
+        "",
+        "How: `core.accel.BVH` (binned SAH, built a level at a time) over the instances' "
+        "widened world boxes; every ray walks it nearest child first with its own stack, one "
+        "node per ray per NumPy step, pruned by the nearest hit found so far; instances that "
+        "place one surface are intersected in one call per step; implicit surfaces race by t "
+        "alone and only the winner's geometry is computed.",
+    ]
+    report = {"title": "Instances", "command": "scripts/bench_scale.py" + (
+        " --quick" if args.quick else ""), "rows": rows, "targets": targets,
+        "distinct_1000_per_ray": distinct_seconds / count, "markdown": "\n".join(lines)}
+    pathlib.Path(args.output).write_text(json.dumps(report, indent=1) + "\n")
+    print("\n".join(lines))
+    for target in targets:
+        print(f"target {target['name']}: {target['ratio']:.2f} (goal {target['goal']}) "
+              f"{'met' if target['met'] else 'MISSED'}")
+
+
+if __name__ == "__main__":
+    main()
