@@ -192,6 +192,29 @@ def _merge_t(best, rows, t, instances):
     return taken
 
 
+def _batch_key(surface):
+    """Instances whose surfaces have equal keys are intersected in one call.
+
+    An implicit surface is its parameters and accuracy choices and nothing else (no caches, no
+    state from earlier queries), so two of equal class and attributes give the same answers
+    bit for bit: a thousand separately made ``Sphere(1.0)`` batch like one placed a thousand
+    times. Every other surface batches only with itself (its identity).
+    """
+    from .implicit import ImplicitSurface
+    if not isinstance(surface, ImplicitSurface):
+        return ("identity", id(surface))
+    items = []
+    for name, value in sorted(vars(surface).items()):
+        if isinstance(value, np.ndarray):
+            value = (value.dtype.str, value.shape, value.tobytes())
+        try:
+            hash(value)
+        except TypeError:
+            return ("identity", id(surface))
+        items.append((name, value))
+    return (type(surface), tuple(items))
+
+
 def _single(instances):
     """The one instance index of a batch of pairs that all place the same instance, or None."""
     if instances.size and instances[0] == instances[-1] and np.all(instances == instances[0]):
@@ -203,8 +226,9 @@ class _Index:
     """The scene's hierarchy and its instances' placements stacked as arrays (built once).
 
     Nested instances are flattened into one world-from-local map onto their innermost surface;
-    instances sharing that surface object form a group, intersected in one call per round
-    whatever the number of instances in it.
+    instances sharing that surface (the same object, or equal implicit surfaces: see
+    ``_batch_key``) form a group, intersected in one call per step whatever the number of
+    instances in it.
     """
 
     def __init__(self, instances):
@@ -223,10 +247,11 @@ class _Index:
             placements.append(placement)
         keys, self.group, self.surfaces = {}, np.zeros(count, dtype=np.int64), []
         for index, surface in enumerate(surfaces):
-            if id(surface) not in keys:
-                keys[id(surface)] = len(self.surfaces)
+            key = _batch_key(surface)
+            if key not in keys:
+                keys[key] = len(self.surfaces)
                 self.surfaces.append(surface)
-            self.group[index] = keys[id(surface)]
+            self.group[index] = keys[key]
         # The placements stacked (their inverses and norms were computed once per Instance).
         self.local_linear = np.array([p.local_from_world.linear for p in placements]
                                      ).reshape(count, 3, 3)
@@ -352,17 +377,18 @@ class Scene(Surface):
 
     def _batches(self, rays, t_limit, stats):
         """Pair batches: every unbounded instance with every ray, then the hierarchy's leaves
-        nearest first (``BVH.nearest_first``, pruned by ``t_limit``), as (rows, instances)."""
+        nearest first (``BVH.nearest_first``, pruned by ``t_limit``), as (rows, instances,
+        last): ``last`` where the ray has nothing left to test after the batch."""
         index = self._index
         for instance in index.unbounded:
             rows = np.flatnonzero(t_limit > rays.t_min)
-            yield rows, np.full(rows.size, instance)
+            yield rows, np.full(rows.size, instance), np.zeros(rows.size, dtype=bool)
         counts = TraversalCounts()
-        for ray, prim, _ in index.bvh.nearest_first(rays.origins, rays.directions, rays.t_min,
-                                                    t_limit, counts):
+        for ray, prim, _, last in index.bvh.nearest_first(rays.origins, rays.directions,
+                                                          rays.t_min, t_limit, counts):
             if stats is not None:
                 stats.rounds += 1
-            yield ray, index.bounded[prim]
+            yield ray, index.bounded[prim], last
         if stats is not None:
             stats.node_tests += counts.node_tests
 
@@ -376,9 +402,12 @@ class Scene(Surface):
         by_t = [surface.cheap_nearest_t or not fields for surface in index.surfaces]
         winner_by_t = np.zeros(len(rays), dtype=bool)
         t_limit = rays.t_max.copy()
-        for rows, instances in self._batches(rays, t_limit, stats):
+        for rows, instances, last in self._batches(rays, t_limit, stats):
             for group, positions in self._groups(instances):
                 pair_rows, pair_instances = rows[positions], instances[positions]
+                # The race by t pays only while a nearer hit may still come; a ray's last
+                # candidates get their geometry at once (one intersection instead of two).
+                race = by_t[group] and not (fields and last[positions].all())
                 local = index.local_rays(pair_instances, rays.origins[pair_rows],
                                          rays.directions[pair_rows], rays.t_min[pair_rows],
                                          t_limit[pair_rows])
@@ -386,7 +415,7 @@ class Scene(Surface):
                     stats.instance_tests += pair_rows.size
                     np.add.at(stats.instance_tests_per_instance, pair_instances, 1)
                 surface = index.surfaces[group]
-                if by_t[group]:
+                if race:
                     taken = _merge_t(best, pair_rows, surface.nearest_t(local), pair_instances)
                     winner_by_t[taken] = True
                 else:
@@ -433,7 +462,7 @@ class Scene(Surface):
             return blocked
         # A blocked ray's range is closed (t_limit = −inf), so the walk drops it at once.
         t_limit = rays.t_max.copy()
-        for rows, instances in self._batches(rays, t_limit, None):
+        for rows, instances, _ in self._batches(rays, t_limit, None):
             open_pairs = ~blocked[rows]
             rows, instances = rows[open_pairs], instances[open_pairs]
             for group, positions in self._groups(instances) if rows.size else ():

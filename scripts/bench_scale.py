@@ -6,7 +6,7 @@ a ratio to the one-instance scene measured in the same process (targets: ≤ 5×
 instances, ≤ 10× at 10,000), with the hierarchy's build time for 10,000 instances (target
 ≤ 1 s). For comparison in the same run: the linear scan the scene did before the hierarchy
 (every instance tested on every ray, on a subset of the rays), and 1,000 *distinct* sphere
-objects, which cannot be batched into one call per step.
+objects (equal, and of different radii, which cannot be batched into one call per step).
 
 Writes ``docs/benchmarks/scale_instances.json`` (read by ``scripts/report_scale.py``).
 
@@ -30,15 +30,22 @@ COUNTS = (1, 10, 100, 1000, 10000)
 SPACING = 3.0
 
 
-def grid_instances(count, shared=True):
-    """``count`` unit spheres on a cubic grid of spacing 3 (one Sphere object if ``shared``)."""
+def grid_instances(count, surfaces="shared"):
+    """``count`` spheres on a cubic grid of spacing 3.
+
+    ``surfaces``: ``"shared"`` places one ``Sphere(1.0)`` object everywhere; ``"separate"``
+    makes a new, equal ``Sphere(1.0)`` per instance (as one Blender object each would);
+    ``"distinct"`` gives every instance its own radius in [0.9, 1.0], so no two can be batched.
+    """
     side = int(np.ceil(count ** (1.0 / 3.0) - 1e-9))
     sphere = Sphere(1.0)
     instances = []
     for k in range(count):
         matrix = np.eye(4)
         matrix[:3, 3] = SPACING * np.array([k % side, (k // side) % side, k // (side * side)])
-        instances.append(Instance(sphere if shared else Sphere(1.0), matrix, f"sphere{k}"))
+        surface = {"shared": lambda: sphere, "separate": lambda: Sphere(1.0),
+                   "distinct": lambda: Sphere(0.9 + 0.1 * k / max(count - 1, 1))}[surfaces]()
+        instances.append(Instance(surface, matrix, f"sphere{k}"))
     return instances
 
 
@@ -81,37 +88,55 @@ def main():
                                                  / "scale_instances.json"))
     args = parser.parse_args()
     count = args.rays or (20_000 if args.quick else 100_000)
-    repeats = 1 if args.quick else 3
+    repeats = 2 if args.quick else 5
     rng = np.random.default_rng(9)
 
-    rows = []
+    # Build every scene first, then time them in interleaved rounds (one query of each per
+    # round, best of the rounds), so a change of the machine's load hits all of them alike.
+    scenes, build_seconds, ray_sets = {}, {}, {}
     for instances_count in COUNTS:
         instances = grid_instances(instances_count)
-        build_seconds, scene = best_of(lambda: Scene(instances).build(), repeats)
-        rays = camera_rays(scene, count, rng)
-        seconds, (hits, stats) = best_of(lambda: scene.intersect_with_stats(rays), repeats)
+        build_seconds[instances_count], scenes[instances_count] = best_of(
+            lambda: Scene(instances).build(), repeats)
+        ray_sets[instances_count] = camera_rays(scenes[instances_count], count, rng)
+    seconds = {n: np.inf for n in COUNTS}
+    results = {}
+    for _ in range(repeats):
+        for n in COUNTS:
+            elapsed, results[n] = best_of(lambda: scenes[n].intersect_with_stats(ray_sets[n]), 1)
+            seconds[n] = min(seconds[n], elapsed)
+    rows = []
+    for instances_count in COUNTS:
+        scene, rays = scenes[instances_count], ray_sets[instances_count]
+        hits, stats = results[instances_count]
         linear = None
         if instances_count <= 1000:
+            instances = scene.instances
             subset = rays.subset(np.arange(min(count, 200_000 // instances_count)))
             linear_seconds, t_linear = best_of(lambda: linear_scan(instances, subset), 1)
             assert np.array_equal(np.isfinite(t_linear), hits.hit[:len(subset)])
             linear = linear_seconds / len(subset)
-        rows.append({"instances": instances_count, "rays": count, "seconds": seconds,
-                     "per_ray": seconds / count, "build_seconds": build_seconds,
+        elapsed = seconds[instances_count]
+        rows.append({"instances": instances_count, "rays": count, "seconds": elapsed,
+                     "per_ray": elapsed / count, "build_seconds": build_seconds[instances_count],
                      "hit_fraction": float(hits.hit.mean()),
                      "instance_tests_per_ray": stats.instance_tests / count,
                      "node_tests_per_ray": stats.node_tests / count,
                      "linear_per_ray": linear})
-        print(f"{instances_count:6d} instances: {count / seconds / 1e6:7.3f} M rays/s, "
-              f"build {build_seconds * 1e3:7.1f} ms, {stats.instance_tests / count:5.2f} "
-              f"instance tests/ray, {stats.node_tests / count:6.1f} box tests/ray"
+        print(f"{instances_count:6d} instances: {count / elapsed / 1e6:7.3f} M rays/s, "
+              f"build {build_seconds[instances_count] * 1e3:7.1f} ms, "
+              f"{stats.instance_tests / count:5.2f} instance tests/ray, "
+              f"{stats.node_tests / count:6.1f} box tests/ray"
               + (f", linear scan {1e-6 / linear:7.3f} M rays/s" if linear else ""), flush=True)
 
-    # 1,000 distinct sphere objects: one intersection call per surface per step.
-    distinct = Scene(grid_instances(1000, shared=False)).build()
-    rays = camera_rays(distinct, count, rng)
-    distinct_seconds, _ = best_of(lambda: distinct.intersect(rays), 1)
-    print(f"  1000 distinct spheres: {count / distinct_seconds / 1e6:7.3f} M rays/s", flush=True)
+    # 1,000 spheres made one by one (equal: batched by value), and of 1,000 different radii
+    # (nothing to batch: one intersection call per surface met per step).
+    other = {}
+    for kind in ("separate", "distinct"):
+        scene = Scene(grid_instances(1000, kind)).build()
+        rays = camera_rays(scene, count, rng)
+        other[kind], _ = best_of(lambda: scene.intersect(rays), 1)
+        print(f"  1000 {kind} spheres: {count / other[kind] / 1e6:7.3f} M rays/s", flush=True)
 
     one = rows[0]["per_ray"]
     by_count = {row["instances"]: row for row in rows}
@@ -132,8 +157,8 @@ def main():
         "### Instances: one scene, 1 to 10,000 unit spheres",
         "",
         f"{count:,} rays from an eye outside the grid to random points of its box (spacing "
-        f"{SPACING:g}, radius 1), best of {repeats}; per-ray time relative to the one-instance "
-        "scene in the same run. *Linear* is the scan of every instance per ray that "
+        f"{SPACING:g}, radius 1), best of {repeats} interleaved rounds (each round times every "
+        "scene once); per-ray time relative to the one-instance scene in the same run. *Linear* is the scan of every instance per ray that "
         "`Scene.intersect` did before the hierarchy (on a subset of the rays).",
         "",
         "| instances | M rays/s | per-ray time ÷ 1 instance | build (ms) | instance tests/ray "
@@ -149,9 +174,14 @@ def main():
             + (f"{1e-6 / linear:.4f} | {linear / row['per_ray']:.1f}× |" if linear else "— | — |"))
     lines += [
         "",
-        f"1,000 *distinct* `Sphere` objects (no two instances share a surface, so every step "
-        f"makes one call per surface met): {count / distinct_seconds / 1e6:.3f} M rays/s, "
-        f"{distinct_seconds / count / one:.1f}× the one-instance per-ray time.",
+        "The rows above place one `Sphere(1.0)` object 1 to 10,000 times (as linked duplicates "
+        "or collection instances would). 1,000 spheres made one by one, `Sphere(1.0)` each "
+        "(equal implicit surfaces batch by value, as one Blender object each would be): "
+        f"{count / other['separate'] / 1e6:.3f} M rays/s, "
+        f"{other['separate'] / count / one:.1f}× the one-instance per-ray time. 1,000 spheres "
+        "of 1,000 different radii (nothing to batch: every step makes one call per surface "
+        f"met, the worst case): {count / other['distinct'] / 1e6:.3f} M rays/s, "
+        f"{other['distinct'] / count / one:.1f}×.",
         "",
         "How: `core.accel.BVH` (binned SAH, built a level at a time) over the instances' "
         "widened world boxes; every ray walks it nearest child first with its own stack, one "
@@ -161,7 +191,8 @@ def main():
     ]
     report = {"title": "Instances", "command": "scripts/bench_scale.py" + (
         " --quick" if args.quick else ""), "rows": rows, "targets": targets,
-        "distinct_1000_per_ray": distinct_seconds / count, "markdown": "\n".join(lines)}
+        "separate_1000_per_ray": other["separate"] / count,
+        "distinct_1000_per_ray": other["distinct"] / count, "markdown": "\n".join(lines)}
     pathlib.Path(args.output).write_text(json.dumps(report, indent=1) + "\n")
     print("\n".join(lines))
     for target in targets:

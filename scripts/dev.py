@@ -38,7 +38,7 @@ STAMP_NAME = ".dev-py-stamp"
 # Report generators run by `dev.py bench`, each writing into docs/benchmarks/ (except
 # accuracy_report.py: docs/accuracy.md and docs/accuracy.png).
 BENCHMARKS = ("bench_intersect.py", "report_tessellation.py", "bench_parametric.py",
-              "accuracy_report.py", "bench_render.py")
+              "accuracy_report.py", "bench_render.py", "bench_scale.py", "report_scale.py")
 
 
 class DevError(Exception):

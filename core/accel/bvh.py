@@ -296,8 +296,10 @@ class BVH:
         ------
         ray, primitive : (P,) int
         t_enter : (P,) float
-            Pairs whose primitive box the ray crosses before ``t_limit``; within one ray the
-            batches come in order of the leaves' entry distances.
+            Pairs whose primitive box the ray crosses before ``t_limit``.
+        last : (P,) bool
+            Whether the ray's walk ends with this leaf (nothing left on its stack): a hit found
+            among this batch's pairs of that ray is then its nearest, whatever comes later.
         """
         count = origins.shape[0]
         if self.order.size == 0 or count == 0:
@@ -335,28 +337,32 @@ class BVH:
                     counts.node_tests += int(pair_ray.size)
                     counts.leaf_pairs += int(hit.sum())
                 if hit.any():
-                    yield pair_ray[hit], prim[hit], enter[hit]
+                    # A ray whose stack is empty meets nothing after this leaf.
+                    yield pair_ray[hit], prim[hit], enter[hit], pointer[pair_ray[hit]] == 0
             inner = ~leaf
             ray, left = ray[inner], left[inner]
             if ray.size:
+                # Both children against the ray's components, gathered once for the two.
+                o = [row[ray] for row in components.origin]
+                inv = [row[ray] for row in components.inverse]
+                fix = components.any_parallel and bool(components.parallel[ray].any())
                 lo_t, hi_t = t_min[ray], t_limit[ray]
-                hit_a, t_a = _slab(components, ray, self._node_lo[:, left],
-                                   self._node_hi[:, left], lo_t, hi_t)
                 right = left + 1
-                hit_b, t_b = _slab(components, ray, self._node_lo[:, right],
-                                   self._node_hi[:, right], lo_t, hi_t)
+                hit_a, t_a = _slab_gathered(o, inv, self._node_lo[:, left],
+                                            self._node_hi[:, left], lo_t, hi_t, fix)
+                hit_b, t_b = _slab_gathered(o, inv, self._node_lo[:, right],
+                                            self._node_hi[:, right], lo_t, hi_t, fix)
                 if counts is not None:
                     counts.node_tests += 2 * int(ray.size)
                 # Push the far child first, so the near one is popped next.
                 b_first = t_b < t_a
-                near_node = np.where(b_first, left + 1, left)
-                far_node = np.where(b_first, left, left + 1)
+                shift = b_first.astype(np.int64)
                 near_hit = np.where(b_first, hit_b, hit_a)
                 far_hit = np.where(b_first, hit_a, hit_b)
                 near_t = np.where(b_first, t_b, t_a)
                 far_t = np.where(b_first, t_a, t_b)
-                for push, node_id, t_node in ((far_hit, far_node, far_t),
-                                              (near_hit, near_node, near_t)):
+                for push, node_id, t_node in ((far_hit, right - shift, far_t),
+                                              (near_hit, left + shift, near_t)):
                     rows = ray[push]
                     slot = rows * depth + pointer[rows]
                     stack[slot] = node_id[push]
@@ -378,23 +384,28 @@ class _RayComponents:
 
 
 def _slab(rays, ray, lo, hi, t_min, t_max):
-    """Robust slab test of K rays (indices ``ray`` into ``rays``) against K boxes ``lo``/``hi``
-    given as (3, K) component rows: (crosses (K,) bool, t_enter (K,) float).
+    """Robust slab test of K rays (indices ``ray`` into ``rays``, a ``_RayComponents``) against
+    K boxes ``lo``/``hi`` given as (3, K) component rows: (crosses (K,) bool, t_enter (K,))."""
+    fix = rays.any_parallel and bool(rays.parallel[ray].any())
+    return _slab_gathered([row[ray] for row in rays.origin], [row[ray] for row in rays.inverse],
+                          lo, hi, t_min, t_max, fix)
+
+
+def _slab_gathered(origin, inverse, lo, hi, t_min, t_max, fix):
+    """The slab test on gathered ray components (lists of three (K,) arrays).
 
     The far distance is stretched and the near one shrunk by 2γ₃ of their size, which covers
     the rounding of (lo − o)·(1/d) (PBRT-v4 §6.8.2); 0·∞ (a ray in a slab's boundary plane,
-    parallel to it) leaves that slab unbounded.
+    parallel to it: only where ``fix``) leaves that slab unbounded.
     """
     near = far = None
-    fix = rays.any_parallel and bool(rays.parallel[ray].any())
     for axis in range(3):
-        o = rays.origin[axis][ray]
-        inv = rays.inverse[axis][ray]
+        o, inv = origin[axis], inverse[axis]
         with np.errstate(invalid="ignore"):
             t_a = (lo[axis] - o) * inv
             t_b = (hi[axis] - o) * inv
         axis_near = np.minimum(t_a, t_b)
-        axis_far = np.maximum(t_a, t_b)
+        axis_far = np.maximum(t_a, t_b, out=t_b)
         if fix:
             axis_near[np.isnan(axis_near)] = -np.inf
             axis_far[np.isnan(axis_far)] = np.inf

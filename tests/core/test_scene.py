@@ -168,7 +168,7 @@ def test_scene_with_an_unbounded_plane_and_a_thousand_shared_spheres(rng):
     rays = Rays(origins, directions)
     t_ref, index_ref = _brute_force(instances, rays)
     hits = scene.intersect(rays)
-    assert np.array_equal(hits.instance, index_ref)
+    assert hits.hit.sum() > 20 and np.array_equal(hits.instance, index_ref)
     assert np.allclose(hits.t[hits.hit], t_ref[hits.hit], rtol=1e-12, atol=0)
     assert np.array_equal(scene.occluded(rays), np.isfinite(t_ref))
 
@@ -224,3 +224,20 @@ def test_merge_closer_keeps_the_nearest_of_repeated_rows():
     taken = best.merge_closer(np.array([0, 0, 1, 2]), other)
     assert sorted(taken.tolist()) == [0, 1]
     assert best.t.tolist() == [3.0, 7.0, 1.0] and best.instance.tolist() == [11, 12, -1]
+
+
+def test_equal_implicit_surfaces_batch_together_and_unequal_ones_do_not(rng):
+    instances = [Instance(Sphere(1.0), _transform(rng, (1, 1, 1))) for _ in range(20)]
+    instances += [Instance(Sphere(2.0), _transform(rng, (1, 1, 1))),
+                  Instance(Sphere(1.0, formula="textbook"), _transform(rng, (1, 1, 1))),
+                  Instance(ParametricTorus(1.0, 0.3)), Instance(ParametricTorus(1.0, 0.3))]
+    scene = Scene(instances)
+    # Twenty separately made Sphere(1.0) form one group; radius, formula and every parametric
+    # surface (which keeps caches) stay apart.
+    assert len(scene._index.surfaces) == 5
+    origins, directions = rays_toward(rng, 800, [-20, -20, -20], [20, 20, 20], 40.0)
+    rays = Rays(origins, directions)
+    t_ref, index_ref = _brute_force(instances, rays)
+    hits = scene.intersect(rays)
+    assert hits.hit.sum() > 20 and np.array_equal(hits.instance, index_ref)
+    assert np.allclose(hits.t[hits.hit], t_ref[hits.hit], rtol=1e-12, atol=0)

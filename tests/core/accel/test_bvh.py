@@ -101,8 +101,8 @@ def test_lowering_the_limit_prunes_the_walk(rng):
     list(bvh.nearest_first(origins, directions, np.zeros(500), np.full(500, np.inf), full))
     limit = np.full(500, np.inf)
     seen = 0
-    for ray, prim, enter in bvh.nearest_first(origins, directions, np.zeros(500), limit,
-                                              pruned):
+    for ray, prim, enter, _ in bvh.nearest_first(origins, directions, np.zeros(500), limit,
+                                                 pruned):
         # Pretend each first pair is a hit at its entry: nothing farther may come back.
         assert np.all(enter <= limit[ray])
         np.minimum.at(limit, ray, enter)
