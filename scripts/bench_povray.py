@@ -280,16 +280,17 @@ def load():
     return os.getloadavg()[0]
 
 
-def time_ours(scene, camera, lights, albedo, passes, threads, repeat):
-    """Best wall time of ``repeat`` renders (plan included) on ``threads`` threads."""
+def time_ours(scene, camera, lights, albedo, passes, threads, repeat, processes=False):
+    """Best wall time of ``repeat`` renders (plan included) on ``threads`` threads/processes."""
     best = None
     for _ in range(repeat):
         before = load()
         began, began_cpu = time.perf_counter(), time.process_time()
         plan = make_plan(scene, camera, passes, lights, WORLD, albedo)
-        result = Render(plan, threads=threads).run()
+        result = Render(plan, threads=threads, processes=processes).run()
         seconds, cpu = time.perf_counter() - began, time.process_time() - began_cpu
-        row = dict(passes=",".join(passes), threads=threads, seconds=seconds, cpu_seconds=cpu,
+        row = dict(passes=",".join(passes), threads=threads, processes=processes,
+                   seconds=seconds, cpu_seconds=cpu,
                    load_before=before, load_after=load(), stats=result.stats)
         if best is None or seconds < best[0]["seconds"]:
             best = (row, result)
@@ -297,24 +298,29 @@ def time_ours(scene, camera, lights, albedo, passes, threads, repeat):
 
 
 def time_thread_pair(scene, camera, lights, albedo, passes, repeat, max_load, retries):
-    """(1-thread row, 2-thread row, attempts): measured back to back, retried while loaded."""
+    """Rows of 1 thread, 2 threads and 2 forked processes, measured back to back and retried
+    while the machine is loaded; the attempts, and the index of the quietest one."""
     attempts = []
     for attempt in range(retries):
         one, _ = time_ours(scene, camera, lights, albedo, passes, 1, repeat)
         two, _ = time_ours(scene, camera, lights, albedo, passes, 2, repeat)
-        worst = max(one["load_before"], one["load_after"], two["load_before"],
-                    two["load_after"])
-        attempts.append(dict(ratio=one["seconds"] / two["seconds"], worst_load=worst,
-                             one=one["seconds"], two=two["seconds"]))
+        forked, _ = time_ours(scene, camera, lights, albedo, passes, 2, repeat, processes=True)
+        worst = max(row[key] for row in (one, two, forked)
+                    for key in ("load_before", "load_after"))
+        attempts.append(dict(ratio=one["seconds"] / two["seconds"],
+                             process_ratio=one["seconds"] / forked["seconds"], worst_load=worst,
+                             one=one["seconds"], two=two["seconds"],
+                             forked=forked["seconds"], rows=(one, two, forked)))
         print(f"[bench] {','.join(passes)} 1 thread {one['seconds']:.2f} s, 2 threads "
-              f"{two['seconds']:.2f} s ({attempts[-1]['ratio']:.2f}×), load ≤ {worst:.2f}",
-              flush=True)
+              f"{two['seconds']:.2f} s ({attempts[-1]['ratio']:.2f}×), 2 processes "
+              f"{forked['seconds']:.2f} s ({attempts[-1]['process_ratio']:.2f}×), load ≤ "
+              f"{worst:.2f}", flush=True)
         if worst <= max_load:
             break
         time.sleep(5.0)
     # Report the attempt made on the quietest machine.
     quietest = min(range(len(attempts)), key=lambda i: attempts[i]["worst_load"])
-    return one, two, attempts, quietest
+    return attempts[quietest]["rows"], attempts, quietest
 
 
 def coverage(ours_index, pov_shaded, pov_index):
@@ -351,9 +357,9 @@ def main(argv):
     rows, start_load = [], load()
 
     # 1. Ours: shaded on one thread and two (the thread ratio), index and depth alike.
-    shaded_one, shaded_two, attempts, quietest = time_thread_pair(
+    shaded_rows, attempts, quietest = time_thread_pair(
         scene, camera, lights, albedo, ["shaded"], args.repeat, args.max_load, args.retries)
-    rows += [shaded_one, shaded_two]
+    rows += list(shaded_rows)
     for passes in (["index"], ["depth"]):
         for threads in (1, 2):
             row, result = time_ours(scene, camera, lights, albedo, passes, threads, args.repeat)
@@ -402,11 +408,13 @@ def main(argv):
 
 def make_report(args, command, rows, attempts, quietest, povray, start_load):
     def row_of(passes, threads):
-        return next(r for r in rows if r["passes"] == passes and r["threads"] == threads)
+        return next(r for r in rows if r["passes"] == passes and r["threads"] == threads
+                    and not r["processes"])
 
-    shaded_one, shaded_two = row_of("shaded", 1), row_of("shaded", 2)
+    shaded_one = row_of("shaded", 1)
     best_attempt = attempts[quietest]
     thread_ratio = best_attempt["ratio"]
+    process_ratio = best_attempt["process_ratio"]
     targets = []
     size = f"{args.width}×{args.height}"
     if povray is not None:
@@ -423,7 +431,12 @@ def make_report(args, command, rows, attempts, quietest, povray, start_load):
         better="higher", met=bool(thread_ratio >= 1.7),
         note=(f"{best_attempt['one']:.2f} s / {best_attempt['two']:.2f} s at 1-minute load ≤ "
               f"{best_attempt['worst_load']:.2f} (quietest of {len(attempts)} attempts; 2 cores "
-              "shared with other work)")))
+              "shared with other work); threads, as the add-on runs it")))
+    targets.append(dict(
+        name=f"shaded {size}: 1 process / 2 forked processes (scripts only)",
+        ratio=process_ratio, goal=1.7, better="higher", met=bool(process_ratio >= 1.7),
+        note=(f"{best_attempt['one']:.2f} s / {best_attempt['forked']:.2f} s, same attempt; "
+              "Render(processes=True), never used inside Blender")))
 
     lines = [
         "## Camera render: POV-Ray 3.7 and two cores",
@@ -441,7 +454,8 @@ def make_report(args, command, rows, attempts, quietest, povray, start_load):
     ]
     for row in rows:
         stats = row["stats"]
-        lines.append(f"| ours | {row['passes']} | {row['threads']} | {row['seconds']:.2f} | "
+        workers = f"{row['threads']}" + (" processes" if row["processes"] else "")
+        lines.append(f"| ours | {row['passes']} | {workers} | {row['seconds']:.2f} | "
                      f"{row['cpu_seconds']:.2f} | {stats['camera_rays']:,} | "
                      f"{stats['shadow_rays']:,} | {row['load_before']:.2f}/"
                      f"{row['load_after']:.2f} |")
@@ -469,15 +483,19 @@ def make_report(args, command, rows, attempts, quietest, povray, start_load):
         lines.append("POV-Ray was not installed (`apt-get install povray`): its column is "
                      "skipped.")
     lines.append("")
-    lines.append("Thread-ratio attempts (1 thread s / 2 threads s, worst 1-minute load): "
-                 + "; ".join(f"{a['one']:.2f}/{a['two']:.2f} = {a['ratio']:.2f}× at "
-                             f"{a['worst_load']:.2f}" for a in attempts) + ".")
+    lines.append("Attempts (1 thread s / 2 threads s / 2 processes s, worst 1-minute load): "
+                 + "; ".join(f"{a['one']:.2f}/{a['two']:.2f}/{a['forked']:.2f} = "
+                             f"{a['ratio']:.2f}×/{a['process_ratio']:.2f}× at "
+                             f"{a['worst_load']:.2f}" for a in attempts)
+                 + ". CPU seconds of the process pools count the parent only.")
     stats = shaded_one["stats"]
     lines.append(
         f"Where the 1-thread shaded time goes (thread seconds): camera rays "
         f"{stats['seconds_camera']:.2f} s ({stats['instance_tests']:,} instance tests, "
         f"{stats['node_tests']:,} BVH box tests), shading and shadow rays "
         f"{stats['seconds_shading']:.2f} s.")
+    for attempt in attempts:
+        attempt.pop("rows", None)
     return dict(title="Camera render against POV-Ray 3.7, and on two cores", command=command,
                 targets=targets, markdown="\n".join(lines), rows=rows, attempts=attempts,
                 povray=povray, size=[args.width, args.height])

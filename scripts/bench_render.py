@@ -1,6 +1,7 @@
 """Benchmark the analytic camera render against Cycles and against computing every effect.
 
-    .venv/bpy-5.2.3/bin/python scripts/bench_render.py [--width 1920 --height 1080] [--out docs/benchmarks]
+    .venv/bpy-5.2.3/bin/python scripts/bench_render.py [--width 1920 --height 1080] [--threads 1]
+        [--out docs/benchmarks]
 
 A scene of ten analytic objects of every family the add-on offers (sphere, plane, cylinder, cone,
 torus and quadrics), added with the Add operators, two lights (a sun and a point light) and a
@@ -56,6 +57,9 @@ def parse_args(argv):
     parser.add_argument("--height", type=int, default=1080)
     parser.add_argument("--out", default=os.path.join(REPO, "docs", "benchmarks"))
     parser.add_argument("--repeat", type=int, default=1, help="analytic timings: best of N")
+    parser.add_argument("--threads", type=int, default=1,
+                        help="render worker threads (default 1: CPU time is the render's cost; "
+                             "scripts/bench_povray.py measures 1 against 2 threads)")
     return parser.parse_args(argv)
 
 
@@ -100,7 +104,7 @@ def build_scene(bpy, width, height):
     bpy.context.view_layer.update()
 
 
-def time_analytic(bpy, passes, everything, repeat):
+def time_analytic(bpy, passes, everything, repeat, threads=1):
     render = importlib.import_module(MODULE + ".core.render")
     analytic_scene = importlib.import_module(MODULE + ".addon.analytic_scene")
     best = None
@@ -108,10 +112,10 @@ def time_analytic(bpy, passes, everything, repeat):
         began, began_cpu = time.perf_counter(), time.process_time()
         plan, _, _ = analytic_scene.plan_camera_render(bpy.context, passes, everything)
         planned = time.perf_counter()
-        result = render.Render(plan).run()
+        result = render.Render(plan, threads=threads).run()
         done, done_cpu = time.perf_counter(), time.process_time()
-        # CPU time of this process: the NumPy render runs on one core, so it is what the render
-        # costs, and far less disturbed than wall time by other work on a shared machine.
+        # CPU time of this process (all its threads): what the render costs, and far less
+        # disturbed than wall time by other work on a shared machine.
         row = dict(passes=",".join(plan.passes), everything=everything,
                    plan_seconds=planned - began, wall_seconds=done - began,
                    seconds=done_cpu - began_cpu, stats=result.stats, plan=plan.describe())
@@ -168,7 +172,8 @@ def write_report(out, rows, cycles, args, bpy, full_result):
         "",
         "## Analytic render, per requested pass (as planned) and computing every effect",
         "",
-        "Times are CPU seconds of the (single-threaded NumPy) render, wall seconds in brackets.",
+        f"Times are CPU seconds of the NumPy render on {args.threads} worker thread(s), wall "
+        "seconds in brackets.",
         "",
         "| passes | plan | CPU s (wall) | camera rays | shadow rays | skipped shadow rays | "
         "instance tests (of) | geometry evaluations | rays/s |",
@@ -199,7 +204,7 @@ def write_report(out, rows, cycles, args, bpy, full_result):
         f"threads, for {args.width * args.height:,} pixels "
         f"({cycles['rays_per_second']:,.0f} camera samples/s, {cycles['faces']:,} faces, CPU, "
         f"{cycles['threads']} threads, default materials, sync and BVH build included). The "
-        f"analytic shaded render took {shaded['seconds']:.2f} s CPU on one core, "
+        f"analytic shaded render took {shaded['seconds']:.2f} s CPU, "
         f"{shaded['seconds'] / cycles['cpu_seconds']:.2f}× Cycles' CPU time, in pure NumPy on "
         f"the exact surfaces; depth alone {depth['seconds']:.2f} s. Cycles also bounces light (its "
         f"default bounces with "
@@ -223,11 +228,11 @@ def main(argv):
         rows = []
         for passes in (["depth"], ["index"], ["normal"], ["uv"], ["shaded"],
                        ["depth", "normal", "index", "uv", "shaded"]):
-            row, result = time_analytic(bpy, passes, False, args.repeat)
+            row, result = time_analytic(bpy, passes, False, args.repeat, args.threads)
             rows.append(row)
             print(f"[bench] {row['passes']}: {row['seconds']:.2f} s", flush=True)
         full_result = result
-        row, _ = time_analytic(bpy, [], True, args.repeat)
+        row, _ = time_analytic(bpy, [], True, args.repeat, args.threads)
         rows.append(row)
         print(f"[bench] everything: {row['seconds']:.2f} s", flush=True)
         cycles = time_cycles(bpy, args.width, args.height)

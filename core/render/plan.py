@@ -30,10 +30,11 @@ to every light tested against every instance.
 :class:`Render` traces a plan in tiles of whole rows, on a pool of threads (see there).
 """
 
+import multiprocessing
 import os
 import threading
 import time
-from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -69,6 +70,10 @@ DEFAULT_TILE_ROWS = 32
 #: those whose box meets the rays' bounds); larger ones use one hierarchy for every tile.
 TILE_CULLING_MAX_INSTANCES = 64
 
+#: Chunks of image columns per tile whose shadow rays are culled together (see
+#: ``Render._shadow_groups``): more chunks give tighter boxes but more, smaller queries.
+SHADOW_CHUNKS = 8
+
 
 class RenderCancelled(Exception):
     """Raised when the progress callback asks to stop; no partial result is returned."""
@@ -102,10 +107,13 @@ class RenderPlan:
     tile_rows: int = DEFAULT_TILE_ROWS
     #: Hit fields asked of the camera rays (subset of ``core.HIT_FIELDS``).
     fields: frozenset = frozenset()
-    #: (start, stop) image rows of each tile, and the instances each tile's camera rays are
-    #: traced against: those whose box meets the tile's slice of the view volume.
+    #: (start, stop) image rows of each tile; the instances each tile's camera rays are traced
+    #: against (those whose projected box covers some of the tile's pixels); and the tile's
+    #: groups: (instances (k,) int, columns (m,) int), the columns of the tile whose pixels
+    #: lie in the projected boxes of exactly those instances (k = 0: nothing to trace).
     tiles: list = field(default_factory=list)
     tile_instances: list = field(default_factory=list)
+    tile_groups: list = field(default_factory=list)
     #: Whether shadow rays are traced against only the instances whose boxes meet their bounds.
     shadow_culling: bool = False
     #: Scenes of subsets of ``scene`` (one hierarchy each, built once, shared by the workers).
@@ -131,11 +139,17 @@ class RenderPlan:
         if self.everything:
             lines.append("traversal: every instance against every ray (no hierarchy)")
         else:
-            tested = [len(indices) for indices in self.tile_instances]
+            tested = [instances.size for groups in self.tile_groups
+                      for instances, _ in groups]
+            empty = sum(columns.size for groups, (start, stop) in zip(self.tile_groups,
+                                                                       self.tiles)
+                        for instances, columns in groups if instances.size == 0)
             lines.append(f"traversal: {len(self.tiles)} tiles of {self.tile_rows} rows, each "
-                         "through the bounding volume hierarchy of the instances whose box meets "
-                         f"its slice of the view volume ({min(tested, default=0)} to "
-                         f"{max(tested, default=0)} instances per tile)")
+                         "split by columns into groups of pixels inside the projected boxes of "
+                         "the same instances, each group through the bounding volume hierarchy "
+                         f"of those ({min(tested, default=0)} to {max(tested, default=0)} "
+                         f"instances per group; {empty} tile columns meet no box and are not "
+                         "traced)")
         lines.append(f"deformation inversion: {len(self.deformed)} of {len(names)} instances"
                      + (f" ({', '.join(names[i] for i in self.deformed)})" if self.deformed
                         else "")
@@ -220,20 +234,24 @@ def make_plan(scene, camera, passes, lights=(), world_color=(0.05, 0.05, 0.05), 
     tiles = ([(start, min(start + int(tile_rows), height))
               for start in range(0, height, int(tile_rows))] if passes else [])
     order, culled = list(range(count)), []
+    width = camera.size[0]
     tile_instances = [np.arange(count) for _ in tiles]
+    tile_groups = [[(np.arange(count), np.arange(width))] for _ in tiles]
     if not everything and passes:
         corners = _camera_corners(boxes, camera)
         visible = np.flatnonzero(_in_view(corners, camera))
         culled = sorted(set(range(count)) - set(visible.tolist()))
         order = visible.tolist()
-        # Per tile: the instances whose box meets the tile's rows of the view volume (a few
-        # box tests per tile instead of a hierarchy walk per ray; skipped for large scenes,
-        # whose hierarchy culls as well and whose sub-hierarchies would cost more to build).
+        # Per tile, the pixels each instance's projected box covers: a few box projections
+        # per tile instead of hierarchy walks per ray (skipped for large scenes, whose
+        # hierarchy culls as well and whose sub-hierarchies would cost more to build).
         if count <= TILE_CULLING_MAX_INSTANCES:
-            tile_instances = [visible[_in_view(corners[visible], camera, rows)]
-                              for rows in tiles]
+            rects = _pixel_rects(corners, camera)
+            tile_groups = [_column_groups(rects, visible, rows, width) for rows in tiles]
         else:
-            tile_instances = [visible for _ in tiles]
+            tile_groups = [[(visible, np.arange(width))] for _ in tiles]
+        tile_instances = [np.unique(np.concatenate([instances for instances, _ in groups]))
+                          .astype(np.int64) for groups in tile_groups]
 
     shadowed, unshadowed, skipped = [], [], []
     if "shaded" in passes:
@@ -251,7 +269,8 @@ def make_plan(scene, camera, passes, lights=(), world_color=(0.05, 0.05, 0.05), 
     scenes = SubScenes(scene)
     if passes and not everything:
         # Build the hierarchies now, before any worker thread asks for them.
-        for indices in {tuple(indices.tolist()) for indices in tile_instances}:
+        for indices in {tuple(instances.tolist()) for groups in tile_groups
+                        for instances, _ in groups}:
             scenes.of(np.array(indices, dtype=np.int64))
         if shadowed:
             scenes.of(np.arange(count))
@@ -261,7 +280,7 @@ def make_plan(scene, camera, passes, lights=(), world_color=(0.05, 0.05, 0.05), 
                       shadowed=shadowed, unshadowed=unshadowed, skipped_lights=skipped,
                       deformed=deformed, rigid=[i for i in range(count) if i not in deformed],
                       tile_rows=int(tile_rows), fields=fields, tiles=tiles,
-                      tile_instances=tile_instances,
+                      tile_instances=tile_instances, tile_groups=tile_groups,
                       shadow_culling=count <= TILE_CULLING_MAX_INSTANCES, scenes=scenes)
 
 
@@ -335,15 +354,19 @@ class Render:
     GIL inside its large array loops, so tiles of whole rows run on several cores at once) and
     reports progress after each finished tile; :meth:`step` traces the next tile in the calling
     thread; :meth:`advance` keeps the pool busy and collects finished tiles without blocking
-    (what a UI timer calls); :meth:`cancel` stops. A tile writes only its own rows of the pass
-    images and returns its own counts, merged when it is collected, so no state is shared
-    between workers.
+    (what a UI timer calls); :meth:`cancel` stops. A tile returns its own rows of the pass
+    images and its own counts, written and merged by the thread that collects it, so no state
+    is shared between workers.
 
     Parameters
     ----------
     plan : RenderPlan
     threads : int or None
-        Worker threads (default ``os.cpu_count()``); 1 traces in the calling thread.
+        Workers (default ``os.cpu_count()``); 1 traces in the calling thread.
+    processes : bool
+        Forked worker processes instead of threads (``ProcessPoolExecutor``, ``fork`` start
+        method): no GIL at all, at the price of sending each tile's images back. For scripts
+        only: forking Blender, or any process whose other threads hold locks, is unsafe.
 
     ``stats`` (counts of each ray kind):
 
@@ -361,9 +384,12 @@ class Render:
       which ``seconds_camera`` / ``seconds_shading``; ``threads``.
     """
 
-    def __init__(self, plan, threads=None):
+    def __init__(self, plan, threads=None, processes=False):
         self.plan = plan
         self.threads = thread_count(threads)
+        self.processes = bool(processes)
+        if self.processes and "fork" not in multiprocessing.get_all_start_methods():
+            raise ValueError("processes=True needs the 'fork' start method (Linux, macOS)")
         width, height = plan.size
         self.tiles = list(plan.tiles)
         self.next_tile = 0
@@ -374,7 +400,8 @@ class Render:
         self._began = None
         self._ended = None
         self._deformed = frozenset(plan.deformed)
-        self.stats = dict(_tile_stats(), seconds=0.0, seconds_tiles=0.0, threads=self.threads)
+        self.stats = dict(_tile_stats(), seconds=0.0, seconds_tiles=0.0, threads=self.threads,
+                          processes=self.processes)
         self._images = {}
         for name in plan.passes:
             shape, fill, dtype = _PASS_LAYOUT[name]
@@ -472,19 +499,36 @@ class Render:
         # Twice as many tiles in flight as workers: a worker never waits for the next tick.
         while self.next_tile < len(self.tiles) and len(self._running) < 2 * self.threads:
             if self._pool is None:
-                self._pool = ThreadPoolExecutor(max_workers=self.threads,
-                                                thread_name_prefix="analytic-render")
+                self._pool = self._new_pool()
             tile = self.next_tile
             self.next_tile += 1
-            self._running[self._pool.submit(self._trace_tile, tile)] = tile
+            if self.processes:
+                future = self._pool.submit(_forked_tile, id(self), tile)
+            else:
+                future = self._pool.submit(self._trace_tile, tile)
+            self._running[future] = tile
+
+    def _new_pool(self):
+        if not self.processes:
+            return ThreadPoolExecutor(max_workers=self.threads,
+                                      thread_name_prefix="analytic-render")
+        # Forked workers inherit this render (the plan, its scenes and hierarchies) through
+        # _FORKED; each returns its tile's counts and images.
+        _FORKED[id(self)] = self
+        return ProcessPoolExecutor(max_workers=self.threads,
+                                   mp_context=multiprocessing.get_context("fork"))
 
     def _close(self, wait_for_tiles=True):
         if self._pool is not None:
             self._pool.shutdown(wait=wait_for_tiles, cancel_futures=True)
             self._pool = None
+        _FORKED.pop(id(self), None)
 
-    def _collected(self, tile_stats):
-        began, ended, counts = tile_stats
+    def _collected(self, traced):
+        tile, began, ended, counts, images = traced
+        start, stop = self.tiles[tile]
+        for name, image in images.items():
+            self._images[name][start:stop] = image
         for name, value in counts.items():
             self.stats[name] += value
         self.stats["seconds_tiles"] += ended - began
@@ -507,26 +551,34 @@ class Render:
         if plan.everything:
             best = self._camera_every_instance(rays, stats)
         else:
-            best = self._camera_scene(rays, plan.tile_instances[tile], stats)
+            best = Hits.misses(count)
+            for instances, columns in plan.tile_groups[tile]:
+                if instances.size == 0:
+                    continue  # no instance's box projects onto these pixels
+                if columns.size == width:
+                    best = self._camera_scene(rays, instances, stats)
+                    continue
+                rows = (np.arange(stop - start)[:, None] * width + columns).ravel()
+                best.put(rows, self._camera_scene(rays.subset(rows), instances, stats))
         hit = np.isfinite(best.t)
         stats["pixels_hit"] += int(hit.sum())
         stats["seconds_camera"] += time.perf_counter() - began
 
-        images, tile = self._images, slice(start, stop)
         shape = (stop - start, width)
-        if "depth" in images:
-            images["depth"][tile] = best.t.reshape(shape)
-        if "normal" in images:
-            images["normal"][tile] = best.normal.reshape(*shape, 3)
-        if "index" in images:
-            images["index"][tile] = best.instance.reshape(shape)
-        if "uv" in images:
-            images["uv"][tile] = best.uv.reshape(*shape, 2)
-        if "shaded" in images:
+        images = {}
+        if "depth" in plan.passes:
+            images["depth"] = best.t.reshape(shape)
+        if "normal" in plan.passes:
+            images["normal"] = best.normal.reshape(*shape, 3)
+        if "index" in plan.passes:
+            images["index"] = best.instance.reshape(shape)
+        if "uv" in plan.passes:
+            images["uv"] = best.uv.reshape(*shape, 2)
+        if "shaded" in plan.passes:
             shading = time.perf_counter()
-            images["shaded"][tile] = self._shade(rays, best, hit, stats).reshape(*shape, 3)
+            images["shaded"] = self._shade(rays, best, hit, stats).reshape(*shape, 3)
             stats["seconds_shading"] += time.perf_counter() - shading
-        return began, time.perf_counter(), stats
+        return tile, began, time.perf_counter(), stats, images
 
     def _camera_scene(self, rays, instances, stats):
         """Nearest hits through the hierarchy of the tile's ``instances`` (k,) int."""
@@ -590,7 +642,8 @@ class Render:
                 stats["shadow_rays_skipped"] += int(rows.size - traced.size)
                 queries.append((origins[traced], to_light[traced],
                                 np.inf if light.kind == "SUN" else 1.0,
-                                np.asarray(light.location, dtype=np.float64)))
+                                np.asarray(light.location, dtype=np.float64),
+                                rows[traced] % plan.size[0]))
             lighting.append((index, light_irradiance, lit, traced))
         # One any-hit query for the shadow rays of every light together.
         blocked = self._occluded(queries, stats)
@@ -608,33 +661,64 @@ class Render:
         color[rows] = albedo / np.pi * irradiance + albedo * plan.world_color
         return color
 
-    def _shadow_scene(self, origins, queries):
-        """The scene of the instances that can block these shadow rays: those whose box meets
-        the box around the rays' segments (their origins and the lights), or the whole scene
-        (large scenes, and rays toward a sun, which have no end)."""
+    def _shadow_groups(self, queries):
+        """Rows of the concatenated shadow rays grouped by the instances that can block them.
+
+        A shadow ray toward a point-like light is the segment from its origin to the light
+        (t in [0, 1)): it lies in the box around its origin and the light. The rays of each
+        light are cut by image columns into :data:`SHADOW_CHUNKS` chunks of neighbouring
+        pixels, and each chunk's rays are tested only against the instances whose box meets
+        the chunk's box (origins and light, widened for rounding). Rays toward a sun have no
+        end and are tested against every instance, as are all rays of large scenes.
+
+        Returns
+        -------
+        list of (instances (k,) int, rows (m,) int)
+        """
         plan = self.plan
         count = len(plan.scene.instances)
-        if not plan.shadow_culling or any(np.isinf(q[2]) for q in queries):
-            return plan.scenes.of(np.arange(count))
-        # The segments o → o + d = the light (t in [0, 1)) lie in the box of their origins and
-        # the lights, widened for the rounding of o + t·d.
-        ends = np.array([q[3] for q in queries])
-        lo, hi = _widened((np.minimum(origins.min(axis=0), ends.min(axis=0)),
-                           np.maximum(origins.max(axis=0), ends.max(axis=0))))
-        box_lo = np.array([box[0] for box in plan.boxes])
-        box_hi = np.array([box[1] for box in plan.boxes])
-        meets = np.all((box_lo <= hi) & (box_hi >= lo), axis=1)
-        return plan.scenes.of(np.flatnonzero(meets))
+        everyone = np.arange(count)
+        total = sum(q[0].shape[0] for q in queries)
+        if not plan.shadow_culling:
+            return [(everyone, np.arange(total))]
+        box_lo = np.array([box[0] for box in plan.boxes]).reshape(-1, 3)
+        box_hi = np.array([box[1] for box in plan.boxes]).reshape(-1, 3)
+        chunk_columns = -(-plan.size[0] // SHADOW_CHUNKS)
+        groups, offset = {}, 0
+        for origins, _, t_max, location, columns in queries:
+            size = origins.shape[0]
+            if size and np.isinf(t_max):
+                groups.setdefault(everyone.tobytes(), (everyone, []))[1].append(
+                    np.arange(offset, offset + size))
+            elif size:
+                # Each chunk's box: min/max of its origins (sorted by chunk), and the light.
+                chunk = columns // chunk_columns
+                order = np.argsort(chunk, kind="stable")
+                starts = np.flatnonzero(np.diff(chunk[order], prepend=-1))
+                lo = np.minimum(np.minimum.reduceat(origins[order], starts, axis=0), location)
+                hi = np.maximum(np.maximum.reduceat(origins[order], starts, axis=0), location)
+                lo, hi = _widened_boxes(lo, hi)
+                meets = np.all((box_lo[None] <= hi[:, None]) & (box_hi[None] >= lo[:, None]),
+                               axis=2)
+                ends = np.append(starts[1:], size)
+                for k in range(starts.size):
+                    instances = np.flatnonzero(meets[k])
+                    groups.setdefault(instances.tobytes(), (instances, []))[1].append(
+                        offset + order[starts[k]:ends[k]])
+            offset += size
+        # Rows in ascending order (memory order; all of them is the identity).
+        return [(instances, np.sort(np.concatenate(rows))) for instances, rows in groups.values()]
 
     def _occluded(self, queries, stats):
         """Whether each shadow ray of ``queries`` is blocked, (M,) bool.
 
-        ``queries``: one (origins (k, 3), directions (k, 3), t_max, light location (3,)) per
-        light, concatenated into one query.
+        ``queries``: one (origins (k, 3), directions (k, 3), t_max, light location (3,),
+        image columns (k,) int of the rays' pixels) per light, concatenated.
 
         Every instance can cast a shadow, also those culled from the camera's view: the planned
-        render asks the whole scene's ``occluded`` (its BVH, any hit); the naive baseline every
-        instance in turn, without bounds.
+        render asks the any-hit ``occluded`` of the scene of the instances that can block each
+        group of rays (:meth:`_shadow_groups`; its BVH); the naive baseline every instance in
+        turn, without bounds.
         """
         if not queries:
             return np.zeros(0, bool)
@@ -647,9 +731,13 @@ class Render:
             return np.zeros(0, bool)
         shadow = Rays._trusted(origins, directions, np.zeros(count), t_max)
         plan = self.plan
-        if not plan.everything:
-            return self._shadow_scene(origins, queries).occluded(shadow)
         blocked = np.zeros(count, bool)
+        if not plan.everything:
+            for instances, rows in self._shadow_groups(queries):
+                if instances.size:
+                    part = shadow if rows.size == count else shadow.subset(rows)
+                    blocked[rows] = plan.scenes.of(instances).occluded(part)
+            return blocked
         for instance in plan.scene.instances:
             open_rows = np.flatnonzero(~blocked)
             if open_rows.size == 0:
@@ -658,9 +746,18 @@ class Render:
         return blocked
 
 
-def render(plan, progress=None, threads=None):
+#: Renders whose tiles run in forked processes, by id (a forked worker finds its render here).
+_FORKED = {}
+
+
+def _forked_tile(key, tile):
+    """Trace one tile of the render ``_FORKED[key]`` in a forked worker process."""
+    return _FORKED[key]._trace_tile(tile)
+
+
+def render(plan, progress=None, threads=None, processes=False):
     """Run a plan to the end (see :meth:`Render.run`)."""
-    return Render(plan, threads).run(progress)
+    return Render(plan, threads, processes).run(progress)
 
 
 _PASS_LAYOUT = {
@@ -695,6 +792,12 @@ def needs_inversion(surface):
     return isinstance(surface, DeformedSurface) and bool(surface.deformations)
 
 
+def _widened_boxes(lo, hi):
+    """(k, 3) boxes widened like :func:`_widened` (unbounded ones stay unbounded)."""
+    pad = gamma(BOUNDS_ROUNDINGS) * np.maximum(np.abs(lo), np.abs(hi))
+    return lo - pad, hi + pad
+
+
 def _widened(box):
     lo, hi = (np.asarray(corner, dtype=np.float64) for corner in box)
     if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
@@ -715,6 +818,58 @@ def _camera_corners(boxes, camera):
     local = corners @ camera_from_world[:3, :3].T + camera_from_world[:3, 3]
     local[~bounded] = np.nan
     return local
+
+
+def _pixel_rects(corners, camera):
+    """(n, 4) int: columns [c0, c1) and rows [r0, r1) of the pixels whose rays can cross each box.
+
+    A ray through a pixel centre meets a box only where the centre lies in the box's projection,
+    the convex hull of its projected corners (all in front of a perspective camera), so within
+    the corners' extent; one pixel more on every side covers any rounding. Boxes that are
+    unbounded or reach behind the eye get the whole frame.
+    """
+    width, height = camera.size
+    x_min, x_max, y_min, y_max = camera.view_plane()
+    depth = -corners[..., 2]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        if camera.is_perspective:
+            ok = np.isfinite(depth).all(axis=1) & (depth > 0.0).all(axis=1)
+            x, y = corners[..., 0] / depth, corners[..., 1] / depth
+        else:
+            ok = np.isfinite(depth).all(axis=1)
+            x, y = corners[..., 0], corners[..., 1]
+        # Pixel c's centre is at u = c + ½ (and row r's at v = r + ½, from the top).
+        u = (x - x_min) * (width / (x_max - x_min))
+        v = (y_max - y) * (height / (y_max - y_min))
+        rects = np.column_stack([np.floor(u.min(axis=1) - 1.5), np.floor(u.max(axis=1) + 1.5),
+                                 np.floor(v.min(axis=1) - 1.5), np.floor(v.max(axis=1) + 1.5)])
+    rects[~ok] = (0, width, 0, height)
+    rects[:, :2] = np.clip(rects[:, :2], 0, width)
+    rects[:, 2:] = np.clip(rects[:, 2:], 0, height)
+    return rects.astype(np.int64)
+
+
+def _column_groups(rects, candidates, rows, width):
+    """The tile's columns grouped by the set of instances whose pixel rectangle covers them.
+
+    Returns
+    -------
+    list of (instances (k,) int, columns (m,) int)
+        Every column of the tile in exactly one group; k = 0 where no rectangle reaches.
+    """
+    start, stop = rows
+    rect = rects[candidates]
+    present = candidates[(rect[:, 2] < stop) & (rect[:, 3] > start) & (rect[:, 0] < rect[:, 1])]
+    rect = rects[present]
+    edges = np.unique(np.concatenate([[0, width], rect[:, 0], rect[:, 1]]))
+    low, high = edges[:-1], edges[1:]
+    covers = (rect[None, :, 0] <= low[:, None]) & (rect[None, :, 1] >= high[:, None])
+    groups = {}
+    for segment in range(low.size):
+        instances = present[covers[segment]]
+        entry = groups.setdefault(instances.tobytes(), (instances, []))
+        entry[1].append(np.arange(low[segment], high[segment]))
+    return [(instances, np.concatenate(columns)) for instances, columns in groups.values()]
 
 
 def _in_view(corners, camera, rows=None):

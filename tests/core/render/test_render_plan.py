@@ -275,3 +275,13 @@ def test_each_tile_traces_only_the_instances_in_its_rows():
         assert set(np.unique(index[start:stop])) - {-1} <= set(tile.tolist())
     text = "\n".join(plan.describe())
     assert "12 tiles of 4 rows" in text and "bounding volume hierarchy" in text
+
+
+def test_forked_processes_give_the_same_images():
+    scene, camera = scene_and_camera(40, 30)
+    plan = make_plan(scene, camera, ["shaded", "index", "depth"], LIGHTS, tile_rows=5)
+    forked = Render(plan, threads=2, processes=True).run()
+    serial = Render(plan, threads=1).run()
+    assert forked.stats["processes"] and forked.stats["camera_rays"] == 1200
+    for name in plan.passes:
+        assert np.array_equal(forked.passes[name], serial.passes[name]), name
