@@ -96,31 +96,48 @@ class Light:
         lit : (N,) bool
             Where the irradiance is positive: only there is a shadow ray worth tracing.
         """
+        strength, to_light, lit = self.irradiance(points, normals)
+        return strength[:, None] * np.asarray(self.color, dtype=np.float64), to_light, lit
+
+    def irradiance(self, points, normals):
+        """E (W/m²) at ``points`` for white light: :meth:`illumination` before the colour.
+
+        Returns
+        -------
+        strength : (N,) float
+            E·cosθ where the light reaches, 0 elsewhere.
+        to_light, lit
+            As for :meth:`illumination`.
+        """
         points = np.asarray(points, dtype=np.float64)
         direction = np.asarray(self.direction, dtype=np.float64)
         direction = direction / np.linalg.norm(direction)
-        if self.kind == "SUN":
-            to_light = np.broadcast_to(-direction, points.shape).copy()
-            cosine = normals @ -direction
-            strength = np.full(points.shape[0], float(self.energy))
-        else:
-            to_light = np.asarray(self.location, dtype=np.float64) - points
-            distance2 = np.einsum("ij,ij->i", to_light, to_light)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                unit = to_light / np.sqrt(distance2)[:, None]
-                cosine = np.einsum("ij,ij->i", normals, unit)
-                if self.kind == "AREA":
-                    intensity = self.energy / np.pi * np.maximum(unit @ -direction, 0.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            if self.kind == "SUN":
+                to_light = np.broadcast_to(-direction, points.shape).copy()
+                cosine = normals @ -direction
+                strength = float(self.energy) * cosine
+            else:
+                to_light = np.asarray(self.location, dtype=np.float64) - points
+                distance2 = np.einsum("ij,ij->i", to_light, to_light)
+                distance = np.sqrt(distance2)
+                # cosθ = n·(L − p)/|L − p|, without forming the unit vectors (N, 3).
+                cosine = np.einsum("ij,ij->i", normals, to_light) / distance
+                if self.kind == "POINT":
+                    strength = (self.energy / (4.0 * np.pi)) * cosine / distance2
                 else:
-                    intensity = np.full(points.shape[0], self.energy / (4.0 * np.pi))
-                if self.kind == "SPOT":
-                    intensity = intensity * spot_attenuation(-unit @ direction, self.spot_size,
-                                                             self.spot_blend)
-                strength = intensity / distance2
-        strength = np.where(np.isfinite(strength), strength, 0.0)
-        lit = (cosine > 0.0) & (strength > 0.0)
-        irradiance = np.where(lit, strength * cosine, 0.0)[:, None] * np.asarray(self.color)
-        return irradiance, to_light, lit
+                    unit = to_light / distance[:, None]
+                    if self.kind == "AREA":
+                        intensity = self.energy / np.pi * np.maximum(unit @ -direction, 0.0)
+                    else:
+                        intensity = np.full(points.shape[0], self.energy / (4.0 * np.pi))
+                    if self.kind == "SPOT":
+                        intensity = intensity * spot_attenuation(-unit @ direction,
+                                                                 self.spot_size, self.spot_blend)
+                    strength = intensity * cosine / distance2
+            # Reached where the surface faces the light and the light is positive and finite.
+            lit = (cosine > 0.0) & (strength > 0.0) & np.isfinite(strength)
+        return np.where(lit, strength, 0.0), to_light, lit
 
 
 def spot_attenuation(cos_angle, spot_size, spot_blend):

@@ -72,7 +72,7 @@ TILE_CULLING_MAX_INSTANCES = 64
 
 #: Chunks of image columns per tile whose shadow rays are culled together (see
 #: ``Render._shadow_groups``): more chunks give tighter boxes but more, smaller queries.
-SHADOW_CHUNKS = 8
+SHADOW_CHUNKS = 8  # at most 256 (uint8 chunk keys)
 
 
 class RenderCancelled(Exception):
@@ -635,7 +635,7 @@ class Render:
         lighting, queries = [], []
         for index in considered:
             light = plan.lights[index]
-            light_irradiance, to_light, lit = light.illumination(origins, normals)
+            strength, to_light, lit = light.irradiance(origins, normals)
             traced = np.zeros(0, dtype=np.int64)
             if plan.everything or index in plan.shadowed:
                 traced = np.arange(rows.size) if plan.everything else np.flatnonzero(lit)
@@ -644,21 +644,21 @@ class Render:
                                 np.inf if light.kind == "SUN" else 1.0,
                                 np.asarray(light.location, dtype=np.float64),
                                 rows[traced] % plan.size[0]))
-            lighting.append((index, light_irradiance, lit, traced))
+            lighting.append((index, strength, lit, traced))
         # One any-hit query for the shadow rays of every light together.
         blocked = self._occluded(queries, stats)
-        irradiance = np.zeros((rows.size, 3))
-        for index, light_irradiance, lit, traced in lighting:
-            if index in plan.shadowed:
-                shadowed = np.zeros(rows.size, bool)
-                shadowed[traced] = blocked[:traced.size]
-                lit = lit & ~shadowed
+        # Radiance ρ/π·ΣE + ρ·W: the irradiance of each light (white, (M,)) times its colour.
+        radiance = np.broadcast_to(plan.world_color, (rows.size, 3)).copy()
+        for index, strength, lit, traced in lighting:
+            if index in plan.shadowed and traced.size:
+                strength = strength.copy()
+                strength[traced[blocked[:traced.size]]] = 0.0
             if traced.size:
                 blocked = blocked[traced.size:]
             if index in plan.shadowed or index in plan.unshadowed:
-                irradiance += np.where(lit[:, None], light_irradiance, 0.0)
-        albedo = plan.albedo[best.instance[rows]]
-        color[rows] = albedo / np.pi * irradiance + albedo * plan.world_color
+                colour = np.asarray(plan.lights[index].color, dtype=np.float64) / np.pi
+                radiance += strength[:, None] * colour
+        color[rows] = plan.albedo[best.instance[rows]] * radiance
         return color
 
     def _shadow_groups(self, queries):
@@ -692,7 +692,8 @@ class Render:
                     np.arange(offset, offset + size))
             elif size:
                 # Each chunk's box: min/max of its origins (sorted by chunk), and the light.
-                chunk = columns // chunk_columns
+                # Few chunks: a stable sort of uint8 keys is NumPy's radix sort, O(n).
+                chunk = (columns // chunk_columns).astype(np.uint8)
                 order = np.argsort(chunk, kind="stable")
                 starts = np.flatnonzero(np.diff(chunk[order], prepend=-1))
                 lo = np.minimum(np.minimum.reduceat(origins[order], starts, axis=0), location)
