@@ -323,6 +323,26 @@ def time_thread_pair(scene, camera, lights, albedo, passes, repeat, max_load, re
     return attempts[quietest]["rows"], attempts, quietest
 
 
+def time_ticks(scene, camera, lights, albedo, passes, threads, interval=0.02):
+    """A UI timer's view of the render: ``advance(0)`` every ``interval`` s until done.
+
+    Returns the durations of the ticks (what a modal operator's tick blocks the interface
+    for), the tile time for comparison, and the wall time of the whole render.
+    """
+    plan = make_plan(scene, camera, passes, lights, WORLD, albedo)
+    job = Render(plan, threads=threads)
+    ticks, began = [], time.perf_counter()
+    while not job.done:
+        tick = time.perf_counter()
+        job.advance(timeout=0.0)
+        ticks.append(time.perf_counter() - tick)
+        time.sleep(interval)
+    seconds = time.perf_counter() - began
+    return dict(ticks=len(ticks), tick_max=max(ticks), tick_mean=float(np.mean(ticks)),
+                tile_mean=job.stats["seconds_tiles"] / len(job.tiles), seconds=seconds,
+                threads=threads)
+
+
 def coverage(ours_index, pov_shaded, pov_index):
     """Pixel agreement of our index pass with POV-Ray's alpha and flat object ids."""
     covered = pov_shaded[..., 3] > 127
@@ -368,6 +388,10 @@ def main(argv):
             if passes == ["index"]:
                 index_image = result.passes["index"]
 
+    ticks = time_ticks(scene, camera, lights, albedo, ["shaded"], 2)
+    print(f"[bench] modal ticks: {ticks['ticks']} ticks, longest {ticks['tick_max'] * 1e3:.1f} ms",
+          flush=True)
+
     # 2. POV-Ray on one thread, the same scene and camera rays.
     povray = None
     if args.povray and os.path.exists(args.povray):
@@ -398,7 +422,7 @@ def main(argv):
         print("[bench] povray is not installed (apt-get install povray): the POV-Ray column is "
               "skipped", flush=True)
 
-    report = make_report(args, command, rows, attempts, quietest, povray, start_load)
+    report = make_report(args, command, rows, attempts, quietest, povray, start_load, ticks)
     os.makedirs(args.out, exist_ok=True)
     with open(os.path.join(args.out, "scale_render.json"), "w") as handle:
         json.dump(report, handle, indent=1)
@@ -406,7 +430,7 @@ def main(argv):
     return 0
 
 
-def make_report(args, command, rows, attempts, quietest, povray, start_load):
+def make_report(args, command, rows, attempts, quietest, povray, start_load, ticks):
     def row_of(passes, threads):
         return next(r for r in rows if r["passes"] == passes and r["threads"] == threads
                     and not r["processes"])
@@ -488,6 +512,12 @@ def make_report(args, command, rows, attempts, quietest, povray, start_load):
                              f"{a['ratio']:.2f}×/{a['process_ratio']:.2f}× at "
                              f"{a['worst_load']:.2f}" for a in attempts)
                  + ". CPU seconds of the process pools count the parent only.")
+    lines.append(
+        f"UI responsiveness (what the add-on's modal operator does): the shaded render on 2 "
+        f"threads driven by `Render.advance(0)` every 20 ms took {ticks['ticks']} ticks; the "
+        f"longest tick blocked for {ticks['tick_max'] * 1e3:.1f} ms (mean "
+        f"{ticks['tick_mean'] * 1e3:.2f} ms) while a tile took {ticks['tile_mean'] * 1e3:.0f} ms "
+        "on its worker.")
     stats = shaded_one["stats"]
     lines.append(
         f"Where the 1-thread shaded time goes (thread seconds): camera rays "
@@ -498,7 +528,7 @@ def make_report(args, command, rows, attempts, quietest, povray, start_load):
         attempt.pop("rows", None)
     return dict(title="Camera render against POV-Ray 3.7, and on two cores", command=command,
                 targets=targets, markdown="\n".join(lines), rows=rows, attempts=attempts,
-                povray=povray, size=[args.width, args.height])
+                povray=povray, size=[args.width, args.height], ticks=ticks)
 
 
 if __name__ == "__main__":
