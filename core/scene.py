@@ -304,13 +304,15 @@ class Scene(Surface):
     is built over the instances' world boxes on the first query and again after ``add``;
     instances with unbounded surfaces (an infinite plane) are tested against every ray.
 
-    A query runs in front-to-back rounds: the hierarchy gives every (ray, instance) pair whose
-    box the ray crosses, with the distance at which it enters it; round k tests each ray's k-th
-    box, unless a hit already found lies nearer than the box's entry. Instances that place the
-    same surface object are intersected together, one call per round for the whole group, so
-    a thousand placements of one sphere cost about what one does. Where the surface's t is
-    much cheaper than its geometry (the implicit family), nearest hits are found by t alone
-    and the geometry is computed once, for the winning instance of each ray.
+    Every ray walks the hierarchy nearest child first (``BVH.nearest_first``), one node per ray
+    per NumPy step; the (ray, instance) pairs of the leaves reached in a step are intersected
+    together, and each hit found lowers the ray's range end, so boxes entered beyond it are
+    never walked. Instances that place the same surface (or equal implicit surfaces) are
+    intersected in one call per step for the whole group, so a thousand placements of one
+    sphere cost about what one does. Where the surface's t is much cheaper than its geometry
+    (the implicit family), nearest hits are raced by t alone and the geometry is computed
+    once, for the winning instance of each ray — except for a ray's last candidates, which
+    get their geometry at once.
 
     Parameters
     ----------
@@ -402,28 +404,31 @@ class Scene(Surface):
         by_t = [surface.cheap_nearest_t or not fields for surface in index.surfaces]
         winner_by_t = np.zeros(len(rays), dtype=bool)
         t_limit = rays.t_max.copy()
+
+        def evaluate(group, pair_rows, pair_instances, last):
+            # The race by t pays only while a nearer hit may still come; a ray's last
+            # candidates get their geometry at once (one intersection instead of two).
+            race = by_t[group] and not (fields and last.all())
+            local = index.local_rays(pair_instances, rays.origins[pair_rows],
+                                     rays.directions[pair_rows], rays.t_min[pair_rows],
+                                     t_limit[pair_rows])
+            if stats is not None:
+                stats.instance_tests += pair_rows.size
+                np.add.at(stats.instance_tests_per_instance, pair_instances, 1)
+            surface = index.surfaces[group]
+            if race:
+                taken = _merge_t(best, pair_rows, surface.nearest_t(local), pair_instances)
+                winner_by_t[taken] = True
+            else:
+                local_hits = surface._intersect(local, fields - {"point"}, None)
+                world = self._to_world(local_hits, rays, pair_rows, pair_instances, fields)
+                taken = best.merge_closer(pair_rows, world)
+                winner_by_t[taken] = False
+            t_limit[taken] = np.minimum(t_limit[taken], best.t[taken])
+
         for rows, instances, last in self._batches(rays, t_limit, stats):
             for group, positions in self._groups(instances):
-                pair_rows, pair_instances = rows[positions], instances[positions]
-                # The race by t pays only while a nearer hit may still come; a ray's last
-                # candidates get their geometry at once (one intersection instead of two).
-                race = by_t[group] and not (fields and last[positions].all())
-                local = index.local_rays(pair_instances, rays.origins[pair_rows],
-                                         rays.directions[pair_rows], rays.t_min[pair_rows],
-                                         t_limit[pair_rows])
-                if stats is not None:
-                    stats.instance_tests += pair_rows.size
-                    np.add.at(stats.instance_tests_per_instance, pair_instances, 1)
-                surface = index.surfaces[group]
-                if race:
-                    taken = _merge_t(best, pair_rows, surface.nearest_t(local), pair_instances)
-                    winner_by_t[taken] = True
-                else:
-                    local_hits = surface._intersect(local, fields - {"point"}, None)
-                    world = self._to_world(local_hits, rays, pair_rows, pair_instances, fields)
-                    taken = best.merge_closer(pair_rows, world)
-                    winner_by_t[taken] = False
-                t_limit[taken] = np.minimum(t_limit[taken], best.t[taken])
+                evaluate(group, rows[positions], instances[positions], last[positions])
 
         # Geometry of the winners found by t alone: one intersection each, on the winning
         # instance over the ray's own range, which returns that same nearest root.
