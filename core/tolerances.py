@@ -260,6 +260,6 @@ OFFSET_ROUNDINGS = 2
 #: the roundings a primitive's box corners may carry (corners mapped through a 4×4 matrix: three
 #: products and three sums per coordinate, and the mapping of the surface's own bounds), by which
 #: every box is widened before the tree is built so that no crossing ray is rejected.
-BVH_LEAF_SIZE = 2
+BVH_LEAF_SIZE = 4
 BVH_BINS = 12
 BVH_BOX_ROUNDINGS = 16
