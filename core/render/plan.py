@@ -5,9 +5,12 @@ any ray is traced and decides:
 
 - **camera rays** one per pixel, only if any pass is requested;
 - **culling**: instances whose world bounds lie outside the camera's view volume are dropped
-  from the camera rays' scene (they still cast shadows); the camera rays are traced through that
-  scene's bounding volume hierarchy (``core.Scene``: front to back, a ray tests an instance only
-  if it crosses its box before its nearest hit so far);
+  for the camera rays (they still cast shadows). The frame is cut into tiles of whole rows, and
+  each tile's columns into groups of pixels that lie inside the projected boxes of the same
+  instances (the projection of a box is inside its projected corners' extent; a pixel of margin
+  covers rounding); each group's camera rays are traced through the bounding volume hierarchy
+  of just those instances (``core.Scene``: front to back, a ray tests an instance only if it
+  crosses its box before its nearest hit so far), and pixels that no box reaches are not traced;
 - **geometry** only the hit fields the passes need (``normal`` for the normal pass, ``uv`` for
   the uv pass, point + normal + error for ``shaded``), and then only for the nearest hit of each
   ray; ``depth`` and ``index`` alone find the nearest ray parameter without computing any
@@ -17,9 +20,12 @@ any ray is traced and decides:
   ``Instance`` placements) map each ray once and keep it straight;
 - **shadow rays** only for ``shaded``, only toward lights that contribute (visible, positive
   energy) and cast shadows, and only from pixels the light actually reaches (facing it, inside a
-  spot's cone); they are any-hit ``Scene.occluded`` queries over every instance (the BVH again),
-  one per tile for all lights together, with their origin moved off the surface by the hit's
-  ``error`` bound along the normal (no epsilon).
+  spot's cone); they are any-hit ``Scene.occluded`` queries (the BVH again) against the
+  instances whose box meets the box of the shadow segments of a chunk of neighbouring pixels and
+  their light (every instance for a sun), all lights of a tile together, with their origin moved
+  off the surface by the hit's ``error`` bound along the normal (no epsilon). Scenes of more
+  than ``TILE_CULLING_MAX_INSTANCES`` instances skip the per-tile culling: their own hierarchy
+  does it.
 
 The plan reports what it will do and skip (:meth:`RenderPlan.describe`); the render counts every
 ray of each kind (:attr:`RenderResult.stats`). ``make_plan(..., everything=True)`` is the naive
@@ -27,7 +33,7 @@ baseline a benchmark compares against: every pass, no culling and no hierarchy (
 against every ray), geometry for every hit of every instance, a shadow ray from every hit pixel
 to every light tested against every instance.
 
-:class:`Render` traces a plan in tiles of whole rows, on a pool of threads (see there).
+:class:`Render` traces a plan's tiles on a pool of threads (or forked processes in scripts).
 """
 
 import multiprocessing
@@ -289,7 +295,8 @@ class SubScenes:
 
     ``of(indices)`` returns the ``core.Scene`` of ``scene.instances[indices]`` (the scene itself
     for all of them) with its hierarchy built; a lock makes the first build of each subset
-    happen once however many workers ask for it at the same time.
+    happen once however many workers ask for it at the same time. The scene itself keeps the
+    hierarchy it has (it is built only if it has none).
     """
 
     def __init__(self, scene):
@@ -303,9 +310,11 @@ class SubScenes:
         with self._lock:
             scene = self._built.get(key)
             if scene is None:
-                scene = (self.scene if key is None
-                         else Scene([self.scene.instances[i] for i in indices]))
-                scene.build()
+                if key is None:
+                    scene = self.scene
+                    scene.cheap_nearest_t  # consults the hierarchy: builds it if there is none
+                else:
+                    scene = Scene([self.scene.instances[i] for i in indices]).build()
                 self._built[key] = scene
         return scene
 
