@@ -280,17 +280,43 @@ def load():
     return os.getloadavg()[0]
 
 
+def machine_busy():
+    """(busy, total) CPU jiffies of the whole machine so far (/proc/stat), or None."""
+    try:
+        with open("/proc/stat") as handle:
+            values = [int(v) for v in handle.readline().split()[1:]]
+    except OSError:
+        return None
+    idle = values[3] + (values[4] if len(values) > 4 else 0)
+    return sum(values) - idle, sum(values)
+
+
+def others_cores(before, after, our_cpu, seconds):
+    """Cores other processes kept busy during a timing: machine busy time minus ours."""
+    if before is None or after is None or seconds <= 0:
+        return None
+    ticks = os.sysconf("SC_CLK_TCK")
+    busy = (after[0] - before[0]) / ticks
+    return max(0.0, (busy - our_cpu) / seconds)
+
+
 def time_ours(scene, camera, lights, albedo, passes, threads, repeat, processes=False):
     """Best wall time of ``repeat`` renders (plan included) on ``threads`` threads/processes."""
     best = None
     for _ in range(repeat):
-        before = load()
+        before, busy = load(), machine_busy()
+        children = os.times()
         began, began_cpu = time.perf_counter(), time.process_time()
         plan = make_plan(scene, camera, passes, lights, WORLD, albedo)
         result = Render(plan, threads=threads, processes=processes).run()
         seconds, cpu = time.perf_counter() - began, time.process_time() - began_cpu
+        done = os.times()
+        # Forked workers' CPU time reaches os.times() once they are joined.
+        cpu += (done.children_user - children.children_user
+                + done.children_system - children.children_system)
         row = dict(passes=",".join(passes), threads=threads, processes=processes,
-                   seconds=seconds, cpu_seconds=cpu,
+                   seconds=seconds, cpu_seconds=cpu, cores_used=cpu / seconds,
+                   others_cores=others_cores(busy, machine_busy(), cpu, seconds),
                    load_before=before, load_after=load(), stats=result.stats)
         if best is None or seconds < best[0]["seconds"]:
             best = (row, result)
@@ -307,19 +333,27 @@ def time_thread_pair(scene, camera, lights, albedo, passes, repeat, max_load, re
         forked, _ = time_ours(scene, camera, lights, albedo, passes, 2, repeat, processes=True)
         worst = max(row[key] for row in (one, two, forked)
                     for key in ("load_before", "load_after"))
+        # What other processes used while we measured (from /proc/stat), the better measure.
+        others = [row["others_cores"] for row in (one, two, forked)]
+        others = None if None in others else max(others)
         attempts.append(dict(ratio=one["seconds"] / two["seconds"],
                              process_ratio=one["seconds"] / forked["seconds"], worst_load=worst,
+                             others_cores=others,
                              one=one["seconds"], two=two["seconds"],
                              forked=forked["seconds"], rows=(one, two, forked)))
         print(f"[bench] {','.join(passes)} 1 thread {one['seconds']:.2f} s, 2 threads "
               f"{two['seconds']:.2f} s ({attempts[-1]['ratio']:.2f}×), 2 processes "
               f"{forked['seconds']:.2f} s ({attempts[-1]['process_ratio']:.2f}×), load ≤ "
-              f"{worst:.2f}", flush=True)
-        if worst <= max_load:
+              f"{worst:.2f}, other processes ≤ {others if others is None else round(others, 2)}"
+              " cores", flush=True)
+        quiet = worst if others is None else others
+        if quiet <= max_load:
             break
-        time.sleep(5.0)
+        time.sleep(20.0)
     # Report the attempt made on the quietest machine.
-    quietest = min(range(len(attempts)), key=lambda i: attempts[i]["worst_load"])
+    quietness = [a["worst_load"] if a["others_cores"] is None else a["others_cores"]
+                 for a in attempts]
+    quietest = min(range(len(attempts)), key=lambda i: quietness[i])
     return attempts[quietest]["rows"], attempts, quietest
 
 
@@ -365,8 +399,10 @@ def main(argv):
     parser.add_argument("--repeat", type=int, default=2, help="best of N for each timing")
     parser.add_argument("--retries", type=int, default=4,
                         help="thread-ratio attempts while the machine is loaded")
-    parser.add_argument("--max-load", type=float, default=1.0,
-                        help="1-minute load average above which the thread ratio is retried")
+    parser.add_argument("--max-load", type=float, default=0.3,
+                        help="cores kept busy by other processes (from /proc/stat; the 1-minute "
+                             "load average where unavailable) above which the thread ratio is "
+                             "measured again")
     parser.add_argument("--povray", default=shutil.which("povray"))
     parser.add_argument("--out", default=os.path.join(REPO, "docs", "benchmarks"))
     args = parser.parse_args(argv)
@@ -430,6 +466,10 @@ def main(argv):
     return 0
 
 
+def _cores(value):
+    return "?" if value is None else f"{value:.2f}"
+
+
 def make_report(args, command, rows, attempts, quietest, povray, start_load, ticks):
     def row_of(passes, threads):
         return next(r for r in rows if r["passes"] == passes and r["threads"] == threads
@@ -454,8 +494,9 @@ def make_report(args, command, rows, attempts, quietest, povray, start_load, tic
         name=f"shaded {size}: 1 thread / 2 threads", ratio=thread_ratio, goal=1.7,
         better="higher", met=bool(thread_ratio >= 1.7),
         note=(f"{best_attempt['one']:.2f} s / {best_attempt['two']:.2f} s at 1-minute load ≤ "
-              f"{best_attempt['worst_load']:.2f} (quietest of {len(attempts)} attempts; 2 cores "
-              "shared with other work); threads, as the add-on runs it")))
+              f"{best_attempt['worst_load']:.2f}, other processes using ≤ "
+              f"{_cores(best_attempt['others_cores'])} cores (quietest of {len(attempts)} "
+              "attempts; 2 cores shared with other work); threads, as the add-on runs it")))
     targets.append(dict(
         name=f"shaded {size}: 1 process / 2 forked processes (scripts only)",
         ratio=process_ratio, goal=1.7, better="higher", met=bool(process_ratio >= 1.7),
@@ -472,20 +513,22 @@ def make_report(args, command, rows, attempts, quietest, povray, start_load, tic
         "one ray per pixel. Times are wall seconds, best of "
         f"{args.repeat}, the plan included; BLAS pinned to one thread.",
         "",
-        "| renderer | pass | threads | seconds | CPU seconds | camera rays | shadow rays | "
-        "load before/after |",
-        "| --- | --- | ---: | ---: | ---: | ---: | ---: | --- |",
+        "| renderer | pass | threads | seconds | CPU seconds | cores used | others' cores | "
+        "camera rays | shadow rays | load before/after |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
     ]
     for row in rows:
         stats = row["stats"]
         workers = f"{row['threads']}" + (" processes" if row["processes"] else "")
         lines.append(f"| ours | {row['passes']} | {workers} | {row['seconds']:.2f} | "
-                     f"{row['cpu_seconds']:.2f} | {stats['camera_rays']:,} | "
+                     f"{row['cpu_seconds']:.2f} | {row['cores_used']:.2f} | "
+                     f"{_cores(row['others_cores'])} | {stats['camera_rays']:,} | "
                      f"{stats['shadow_rays']:,} | {row['load_before']:.2f}/"
                      f"{row['load_after']:.2f} |")
     if povray is not None:
         lines.append(f"| POV-Ray ({povray['version']}) | shaded | 1 | {povray['seconds']:.2f} | "
-                     f"– | – | – | {povray['load_before']:.2f}/{povray['load_after']:.2f} |")
+                     f"– | – | – | – | {povray['shadow_ray_tests'] or 0:,} | "
+                     f"{povray['load_before']:.2f}/{povray['load_after']:.2f} |")
     lines += ["", "| target | ratio | goal | met |", "| --- | ---: | ---: | --- |"]
     for target in targets:
         lines.append(f"| {target['name']} | {target['ratio']:.2f} | "
@@ -507,11 +550,15 @@ def make_report(args, command, rows, attempts, quietest, povray, start_load, tic
         lines.append("POV-Ray was not installed (`apt-get install povray`): its column is "
                      "skipped.")
     lines.append("")
-    lines.append("Attempts (1 thread s / 2 threads s / 2 processes s, worst 1-minute load): "
+    lines.append("Attempts (1 thread s / 2 threads s / 2 processes s; worst 1-minute load, "
+                 "most cores other processes used): "
                  + "; ".join(f"{a['one']:.2f}/{a['two']:.2f}/{a['forked']:.2f} = "
                              f"{a['ratio']:.2f}×/{a['process_ratio']:.2f}× at "
-                             f"{a['worst_load']:.2f}" for a in attempts)
-                 + ". CPU seconds of the process pools count the parent only.")
+                             f"{a['worst_load']:.2f}, {_cores(a['others_cores'])}"
+                             for a in attempts)
+                 + ". \"Cores used\" is our CPU time (threads, and forked workers) over wall "
+                 "time; \"others' cores\" the machine's busy time (/proc/stat) less ours over "
+                 "wall time.")
     lines.append(
         f"UI responsiveness (what the add-on's modal operator does): the shaded render on 2 "
         f"threads driven by `Render.advance(0)` every 20 ms took {ticks['ticks']} ticks; the "
