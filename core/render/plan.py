@@ -169,7 +169,8 @@ class RenderPlan:
                 self.lights[i].name or self.lights[i].kind for i in self.shadowed) or "none")
                 + ("" if self.everything else
                    " (any-hit, bounding volume hierarchy over "
-                   + ("the instances whose box meets the tile's shadow rays' bounds, of all "
+                   + ("the instances whose box meets the box of a chunk's shadow segments, of "
+                      "all "
                       if self.shadow_culling else "all ") + f"{len(names)} instances)"))
             if self.unshadowed:
                 lines.append("lit without shadows (cast_shadow off): " + ", ".join(
