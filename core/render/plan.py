@@ -124,6 +124,8 @@ class RenderPlan:
     shadow_culling: bool = False
     #: Scenes of subsets of ``scene`` (one hierarchy each, built once, shared by the workers).
     scenes: object = None
+    #: World corners of the widened boxes, (n, 8, 3), NaN for unbounded instances.
+    corners: np.ndarray = None
 
     @property
     def size(self):
@@ -288,7 +290,8 @@ def make_plan(scene, camera, passes, lights=(), world_color=(0.05, 0.05, 0.05), 
                       deformed=deformed, rigid=[i for i in range(count) if i not in deformed],
                       tile_rows=int(tile_rows), fields=fields, tiles=tiles,
                       tile_instances=tile_instances, tile_groups=tile_groups,
-                      shadow_culling=count <= TILE_CULLING_MAX_INSTANCES, scenes=scenes)
+                      shadow_culling=count <= TILE_CULLING_MAX_INSTANCES, scenes=scenes,
+                      corners=_box_corners(boxes))
 
 
 class SubScenes:
@@ -675,11 +678,13 @@ class Render:
         """Rows of the concatenated shadow rays grouped by the instances that can block them.
 
         A shadow ray toward a point-like light is the segment from its origin to the light
-        (t in [0, 1)): it lies in the box around its origin and the light. The rays of each
-        light are cut by image columns into :data:`SHADOW_CHUNKS` chunks of neighbouring
-        pixels, and each chunk's rays are tested only against the instances whose box meets
-        the chunk's box (origins and light, widened for rounding). Rays toward a sun have no
-        end and are tested against every instance, as are all rays of large scenes.
+        (t in [0, 1)). The rays of each light are cut by image columns into
+        :data:`SHADOW_CHUNKS` chunks of neighbouring pixels, and each chunk's rays are tested
+        only against the instances that pass two conservative tests (:func:`_chunk_blockers`):
+        the instance's box meets the box around the chunk's origins and the light, and, seen
+        from the light, the box's projection meets the projection of the chunk's origins and
+        lies nearer than the farthest of them. Rays toward a sun have no end and are tested
+        against every instance, as are all rays of large scenes.
 
         Returns
         -------
@@ -706,14 +711,11 @@ class Render:
                 chunk = (columns // chunk_columns).astype(np.uint8)
                 order = np.argsort(chunk, kind="stable")
                 starts = np.flatnonzero(np.diff(chunk[order], prepend=-1))
-                lo = np.minimum(np.minimum.reduceat(origins[order], starts, axis=0), location)
-                hi = np.maximum(np.maximum.reduceat(origins[order], starts, axis=0), location)
-                lo, hi = _widened_boxes(lo, hi)
-                meets = np.all((box_lo[None] <= hi[:, None]) & (box_hi[None] >= lo[:, None]),
-                               axis=2)
                 ends = np.append(starts[1:], size)
+                ordered = origins[order]
                 for k in range(starts.size):
-                    instances = np.flatnonzero(meets[k])
+                    instances = np.flatnonzero(_chunk_blockers(
+                        ordered[starts[k]:ends[k]], location, box_lo, box_hi, plan.corners))
                     groups.setdefault(instances.tobytes(), (instances, []))[1].append(
                         offset + order[starts[k]:ends[k]])
             offset += size
@@ -817,18 +819,88 @@ def _widened(box):
     return lo - pad, hi + pad
 
 
-def _camera_corners(boxes, camera):
-    """(n, 8, 3) camera-space corners of the boxes; NaN for unbounded ones."""
+def _box_corners(boxes):
+    """(n, 8, 3) world corners of the boxes; NaN for unbounded ones."""
     lo = np.array([box[0] for box in boxes]).reshape(-1, 3)
     hi = np.array([box[1] for box in boxes]).reshape(-1, 3)
     pick = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
     corners = np.where(pick[None, :, :] == 0, lo[:, None, :], hi[:, None, :])
     bounded = np.isfinite(lo).all(axis=1) & np.isfinite(hi).all(axis=1)
+    corners[~bounded] = np.nan
+    return corners
+
+
+def _camera_corners(boxes, camera):
+    """(n, 8, 3) camera-space corners of the boxes; NaN for unbounded ones."""
+    corners = _box_corners(boxes)
+    bounded = np.isfinite(corners).all(axis=(1, 2))
     corners[~bounded] = 0.0
     camera_from_world = np.linalg.inv(camera.world_from_camera())
     local = corners @ camera_from_world[:3, :3].T + camera_from_world[:3, 3]
     local[~bounded] = np.nan
     return local
+
+
+def _chunk_blockers(origins, light, box_lo, box_hi, corners):
+    """(n,) bool: instances that may block a segment from one of ``origins`` to ``light``.
+
+    Both tests are conservative (an instance they reject meets none of the segments):
+
+    1. its box meets the box around the origins and the light (widened for rounding);
+    2. seen from the light along the axis ±e_k nearest to the origins' mean direction, where
+       every origin and every corner lies strictly in front of the light (depth > 0): the
+       central projection from the light maps each segment to its origin's image and a box to
+       the hull of its corners' images, so the box can meet a segment only if the rectangle of
+       its corners' images meets the rectangle of the origins' images, and only if its nearest
+       corner is not deeper than the deepest origin. The rectangles are widened by the rounding
+       of (x − L)/(depth): γₙ of the coordinates' size over the depth, and of the images.
+       Boxes behind the light, unbounded ones and chunks not in front of it keep test 1 alone.
+
+    Parameters
+    ----------
+    origins : (m, 3) float
+    light : (3,) float
+    box_lo, box_hi : (n, 3) float
+        Widened world boxes (infinite for unbounded instances).
+    corners : (n, 8, 3) float
+        Their corners (NaN for unbounded instances).
+    """
+    lo, hi = _widened_boxes(np.minimum(origins.min(axis=0), light),
+                            np.maximum(origins.max(axis=0), light))
+    meets = np.all((box_lo <= hi) & (box_hi >= lo), axis=1)
+    relative = origins - light
+    axis = int(np.argmax(np.abs(relative.sum(axis=0))))
+    sign = 1.0 if relative[:, axis].sum() > 0.0 else -1.0
+    depth = sign * relative[:, axis]
+    if not depth.min() > 0.0:
+        return meets
+    others = [i for i in range(3) if i != axis]
+    rounding = gamma(BOUNDS_ROUNDINGS)
+    scale = np.abs(light).max()
+
+    def rectangle(points, depths):
+        image = points[..., others] / depths[..., None]
+        size = np.abs(image).max(axis=-2)
+        pad = rounding * ((np.abs(points).max(axis=(-2, -1)) + scale)[..., None]
+                          / depths.min(axis=-1)[..., None] * (1.0 + size) + size)
+        return image.min(axis=-2) - pad, image.max(axis=-2) + pad
+
+    chunk_lo, chunk_hi = rectangle(relative, depth)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corner_relative = corners - light
+        corner_depth = sign * corner_relative[..., axis]
+        ahead = np.isfinite(corner_depth).all(axis=1) & (corner_depth > 0.0).all(axis=1)
+        rows = np.flatnonzero(ahead & meets)
+        if rows.size == 0:
+            return meets
+        box_image_lo, box_image_hi = rectangle(corner_relative[rows], corner_depth[rows])
+    overlap = np.all((box_image_lo <= chunk_hi) & (box_image_hi >= chunk_lo), axis=1)
+    # Depths carry the rounding of x − L: γₙ of the coordinates' size on either side.
+    origin_pad = rounding * (np.abs(relative).max() + scale)
+    corner_pad = rounding * (np.abs(corner_relative[rows]).max(axis=(1, 2)) + scale)
+    nearer = corner_depth[rows].min(axis=1) - corner_pad <= depth.max() + origin_pad
+    meets[rows] = overlap & nearer
+    return meets
 
 
 def _pixel_rects(corners, camera):

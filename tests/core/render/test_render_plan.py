@@ -285,3 +285,24 @@ def test_forked_processes_give_the_same_images():
     assert forked.stats["processes"] and forked.stats["camera_rays"] == 1200
     for name in plan.passes:
         assert np.array_equal(forked.passes[name], serial.passes[name]), name
+
+
+def test_culled_shadow_rays_find_every_shadow_of_random_scenes():
+    # Shadows culled by chunk boxes and light-space projections against every instance tested
+    # for every shadow ray (the naive baseline): the same image, pixel for pixel.
+    rng = np.random.default_rng(9)
+    for trial in range(4):
+        instances = [core.Instance(core.Plane(size=None), translation(0, 0, -1.0), "floor")]
+        for k in range(6):
+            surface = (core.Sphere(rng.uniform(0.2, 0.6)) if k % 2
+                       else core.Torus(rng.uniform(0.3, 0.6), rng.uniform(0.05, 0.2)))
+            instances.append(core.Instance(surface, translation(*rng.uniform(-2, 2, 3)), f"o{k}"))
+        scene = core.Scene(instances)
+        camera = Camera(matrix_world=look_at(rng.uniform(-1, 1, 3) + (0, -8, 4)),
+                        resolution_x=48, resolution_y=36)
+        lights = [Light("POINT", 500.0, location=tuple(rng.uniform(-4, 4, 2)) + (6.0,)),
+                  Light("POINT", 300.0, location=tuple(rng.uniform(-1, 1, 3)))]  # among them
+        plan = make_plan(scene, camera, ["shaded"], lights, tile_rows=6)
+        lean, naive = render(plan), render(make_plan(scene, camera, ["shaded"], lights,
+                                                     everything=True))
+        assert np.allclose(lean.passes["shaded"], naive.passes["shaded"], rtol=0, atol=1e-12), trial
