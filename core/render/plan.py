@@ -594,8 +594,23 @@ class Render:
         return tile, began, time.perf_counter(), stats, images
 
     def _camera_scene(self, rays, instances, stats):
-        """Nearest hits through the hierarchy of the tile's ``instances`` (k,) int."""
+        """Nearest hits through the hierarchy of the tile's ``instances`` (k,) int.
+
+        A single instance (most pixels of a scene on a ground plane) has no hierarchy to walk:
+        it is intersected directly, in one pass (a scene would race it by t, then compute the
+        geometry of the same hit again).
+        """
         plan = self.plan
+        if instances.size == 1:
+            index = int(instances[0])
+            best = plan.scene.instances[index].intersect(rays, plan.fields)
+            hit = best.hit
+            best.instance[hit] = index
+            stats["instance_tests"] += len(rays)
+            stats["geometry_evaluations"] += int(hit.sum()) if plan.fields else 0
+            if index in self._deformed:
+                stats["inversion_tests"] += len(rays)
+            return best
         best, traversal = plan.scenes.of(instances).intersect_with_stats(rays, plan.fields)
         stats["instance_tests"] += traversal.instance_tests
         stats["node_tests"] += traversal.node_tests
@@ -747,8 +762,10 @@ class Render:
         blocked = np.zeros(count, bool)
         if not plan.everything:
             for instances, rows in self._shadow_groups(queries):
-                if instances.size:
-                    part = shadow if rows.size == count else shadow.subset(rows)
+                part = shadow if rows.size == count else shadow.subset(rows)
+                if instances.size == 1:  # no hierarchy to walk
+                    blocked[rows] = plan.scene.instances[int(instances[0])].occluded(part)
+                elif instances.size:
                     blocked[rows] = plan.scenes.of(instances).occluded(part)
             return blocked
         for instance in plan.scene.instances:
