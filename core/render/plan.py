@@ -728,9 +728,11 @@ class Render:
                 starts = np.flatnonzero(np.diff(chunk[order], prepend=-1))
                 ends = np.append(starts[1:], size)
                 ordered = origins[order]
+                chunk_lo = np.minimum.reduceat(ordered, starts, axis=0)
+                chunk_hi = np.maximum.reduceat(ordered, starts, axis=0)
                 for k in range(starts.size):
                     instances = np.flatnonzero(_chunk_blockers(
-                        ordered[starts[k]:ends[k]], location, box_lo, box_hi, plan.corners))
+                        chunk_lo[k], chunk_hi[k], location, box_lo, box_hi, plan.corners))
                     groups.setdefault(instances.tobytes(), (instances, []))[1].append(
                         offset + order[starts[k]:ends[k]])
             offset += size
@@ -858,37 +860,39 @@ def _camera_corners(boxes, camera):
     return local
 
 
-def _chunk_blockers(origins, light, box_lo, box_hi, corners):
-    """(n,) bool: instances that may block a segment from one of ``origins`` to ``light``.
+def _chunk_blockers(lo, hi, light, box_lo, box_hi, corners):
+    """(n,) bool: instances that may block a segment from an origin in [lo, hi] to ``light``.
 
     Both tests are conservative (an instance they reject meets none of the segments):
 
-    1. its box meets the box around the origins and the light (widened for rounding);
-    2. seen from the light along the axis ±e_k nearest to the origins' mean direction, where
-       every origin and every corner lies strictly in front of the light (depth > 0): the
-       central projection from the light maps each segment to its origin's image and a box to
-       the hull of its corners' images, so the box can meet a segment only if the rectangle of
-       its corners' images meets the rectangle of the origins' images, and only if its nearest
-       corner is not deeper than the deepest origin. The rectangles are widened by the rounding
-       of (x − L)/(depth): γₙ of the coordinates' size over the depth, and of the images.
-       Boxes behind the light, unbounded ones and chunks not in front of it keep test 1 alone.
+    1. its box meets the box around the origins' box and the light (widened for rounding);
+    2. seen from the light along the axis ±e_k nearest to the direction of the origins' box,
+       where every corner of that box and of the instance's lies strictly in front of the
+       light (depth > 0): the central projection from the light maps each segment to its
+       origin's image, inside the hull of the images of the origins' box corners, and a box to
+       the hull of its corners' images; so the instance can meet a segment only if the two
+       rectangles around those images meet, and only if its nearest corner is not deeper than
+       the deepest corner of the origins' box. Images and depths are padded by the rounding of
+       (x − L)/depth: γₙ of the coordinates' size over the depth. Instances behind the light,
+       unbounded ones and origins not all in front of it keep test 1 alone.
 
     Parameters
     ----------
-    origins : (m, 3) float
+    lo, hi : (3,) float
+        Box of the shadow rays' origins.
     light : (3,) float
     box_lo, box_hi : (n, 3) float
-        Widened world boxes (infinite for unbounded instances).
+        Widened world boxes of the instances (infinite for unbounded ones).
     corners : (n, 8, 3) float
         Their corners (NaN for unbounded instances).
     """
-    lo, hi = _widened_boxes(np.minimum(origins.min(axis=0), light),
-                            np.maximum(origins.max(axis=0), light))
-    meets = np.all((box_lo <= hi) & (box_hi >= lo), axis=1)
-    relative = origins - light
-    axis = int(np.argmax(np.abs(relative.sum(axis=0))))
-    sign = 1.0 if relative[:, axis].sum() > 0.0 else -1.0
-    depth = sign * relative[:, axis]
+    near, far = _widened_boxes(np.minimum(lo, light), np.maximum(hi, light))
+    meets = np.all((box_lo <= far) & (box_hi >= near), axis=1)
+    origin_corners = _box_corners([(lo, hi)])[0] - light
+    centre = 0.5 * (lo + hi) - light
+    axis = int(np.argmax(np.abs(centre)))
+    sign = 1.0 if centre[axis] > 0.0 else -1.0
+    depth = sign * origin_corners[:, axis]
     if not depth.min() > 0.0:
         return meets
     others = [i for i in range(3) if i != axis]
@@ -896,26 +900,29 @@ def _chunk_blockers(origins, light, box_lo, box_hi, corners):
     scale = np.abs(light).max()
 
     def rectangle(points, depths):
+        # Images x/depth of points relative to the light, padded for rounding (see above).
         image = points[..., others] / depths[..., None]
         size = np.abs(image).max(axis=-2)
         pad = rounding * ((np.abs(points).max(axis=(-2, -1)) + scale)[..., None]
                           / depths.min(axis=-1)[..., None] * (1.0 + size) + size)
         return image.min(axis=-2) - pad, image.max(axis=-2) + pad
 
-    chunk_lo, chunk_hi = rectangle(relative, depth)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        corner_relative = corners - light
-        corner_depth = sign * corner_relative[..., axis]
-        ahead = np.isfinite(corner_depth).all(axis=1) & (corner_depth > 0.0).all(axis=1)
-        rows = np.flatnonzero(ahead & meets)
-        if rows.size == 0:
-            return meets
-        box_image_lo, box_image_hi = rectangle(corner_relative[rows], corner_depth[rows])
+    chunk_lo, chunk_hi = rectangle(origin_corners, depth)
+    rows = np.flatnonzero(meets & np.isfinite(corners).all(axis=(1, 2)))
+    if rows.size == 0:
+        return meets
+    corner_relative = corners[rows] - light
+    corner_depth = sign * corner_relative[..., axis]
+    ahead = (corner_depth > 0.0).all(axis=1)
+    rows, corner_relative, corner_depth = rows[ahead], corner_relative[ahead], corner_depth[ahead]
+    if rows.size == 0:
+        return meets
+    box_image_lo, box_image_hi = rectangle(corner_relative, corner_depth)
     overlap = np.all((box_image_lo <= chunk_hi) & (box_image_hi >= chunk_lo), axis=1)
     # Depths carry the rounding of x − L: γₙ of the coordinates' size on either side.
-    origin_pad = rounding * (np.abs(relative).max() + scale)
-    corner_pad = rounding * (np.abs(corner_relative[rows]).max(axis=(1, 2)) + scale)
-    nearer = corner_depth[rows].min(axis=1) - corner_pad <= depth.max() + origin_pad
+    origin_pad = rounding * (np.abs(origin_corners).max() + scale)
+    corner_pad = rounding * (np.abs(corner_relative).max(axis=(1, 2)) + scale)
+    nearer = corner_depth.min(axis=1) - corner_pad <= depth.max() + origin_pad
     meets[rows] = overlap & nearer
     return meets
 
