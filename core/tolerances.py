@@ -89,6 +89,13 @@ ADAPTIVE_BASE_OPEN = 4
 ADAPTIVE_MAX_LEVEL = 8
 ADAPTIVE_ANGLE_TOLERANCE = 0.2
 ADAPTIVE_MAX_REPAIRS = 6
+#: The deviation measurement's foot-point iteration stops for a sample once its last step moved
+#: the point on the surface by less than this fraction of the surface's size. Gauss–Newton's
+#: next step would then be smaller still by about distance × curvature (≪ 1), and a foot point
+#: off by δ along the surface overstates the distance by about δ²/(2·distance), at most δ: the
+#: measure can only err upward (the projected point lies on the surface), by far less than the
+#: smallest tolerance the add-on accepts (1e-5 of the size).
+ADAPTIVE_FOOT_POINT_CONVERGED = 1e-10
 
 #: Seams and poles of a parameterisation are detected by evaluating the surface along its
 #: domain edges: points within this fraction of the surface's size count as the same point.
