@@ -37,7 +37,7 @@ def _build(patches, add_caps, segments):
     return mesh
 
 
-def tessellate(surface, tolerance, **options):
+def tessellate(surface, tolerance, progress=None, **options):
     """A polygon mesh of ``surface`` whose largest distance to it is at most ``tolerance``.
 
     Parameters
@@ -49,6 +49,10 @@ def tessellate(surface, tolerance, **options):
         or an ``Instance`` of one of them.
     tolerance : float
         Largest allowed distance between mesh and surface, in the surface's length unit.
+    progress : callable or None
+        Called as ``progress(fraction, stage)`` — ``fraction`` a float in [0, 1] that only
+        grows, ``stage`` a short word — between the steps of an adaptive tessellation, and once
+        with ``(1.0, 'done')`` at the end of any tessellation; for a caller that shows progress.
 
     Returns
     -------
@@ -63,13 +67,15 @@ def tessellate(surface, tolerance, **options):
         surface's size that more than ``TESSELLATION_MAX_SEGMENTS`` segments would be needed.
     """
     tolerance = positive("tolerance", tolerance)
+    if progress is not None and not callable(progress):
+        raise ValueError(f"progress must be callable or None, got {progress!r}")
     if isinstance(surface, Instance):
-        return _tessellate_instance(surface, tolerance, **options)
+        return _tessellate_instance(surface, tolerance, progress=progress, **options)
     if isinstance(surface, ParametricSurface):
         patches = getattr(surface, "patches", None)       # a patch set, e.g. BezierPatches
         if patches is not None:
-            return tessellate_patches(patches, tolerance, **options)
-        return tessellate_parametric(surface, tolerance, **options)
+            return tessellate_patches(patches, tolerance, progress=progress, **options)
+        return tessellate_parametric(surface, tolerance, progress=progress, **options)
     builder = _BUILDERS.get(type(surface))
     if builder is None:
         raise ValueError(f"cannot tessellate a {type(surface).__name__}")
@@ -108,10 +114,12 @@ def tessellate(surface, tolerance, **options):
     mesh.tolerance = tolerance
     mesh.max_deviation = deviation
     mesh.segments = {"u": segments[0], "v": segments[1]}
+    if progress is not None:
+        progress(1.0, "done")
     return mesh
 
 
-def _tessellate_instance(instance, tolerance, **options):
+def _tessellate_instance(instance, tolerance, progress=None, **options):
     """Tessellate a placed surface: its local mesh mapped by world_from_local.
 
     The local tessellation is made to ``tolerance / ‖M‖`` so that, stretched by at most ‖M‖, it
@@ -120,7 +128,7 @@ def _tessellate_instance(instance, tolerance, **options):
     """
     world_from_local = instance.world_from_local
     stretch = world_from_local.scale_bound()
-    mesh = tessellate(instance.surface, tolerance / stretch, **options)
+    mesh = tessellate(instance.surface, tolerance / stretch, progress=progress, **options)
     corners = np.arange(mesh.corner_verts.shape[0])
     if world_from_local.determinant < 0:
         # A mirror turns every face's winding inside out: reverse each face's corners.

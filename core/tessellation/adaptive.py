@@ -841,12 +841,13 @@ def _tessellate_forest(forest, tolerance, angle_tolerance, max_level, links, nam
     directed = _directed_links(forest, links)
     # Balance (and conform), mesh, measure; split the cells under failing samples and repeat.
     for repair in range(ADAPTIVE_MAX_REPAIRS + 1):
-        fraction = 0.3 + 0.6 * (1.0 - 0.5 ** repair)
+        # Round r spans [0.3 + 0.6·(1 − 2⁻ʳ), 0.3 + 0.6·(1 − 2⁻ʳ⁻¹)): fractions only grow.
+        fraction, share = 0.3 + 0.6 * (1.0 - 0.5 ** repair), 0.3 * 0.5 ** repair
         report(fraction, "conforming" if directed is not None else "balancing")
         cells = _conform(forest, cells, directed)
-        report(fraction + 0.05, "meshing")
+        report(fraction + share / 3.0, "meshing")
         mesh, face_cell, corner_params, corner_part = _build_mesh(forest, *cells)
-        report(fraction + 0.1, "measuring")
+        report(fraction + 2.0 * share / 3.0, "measuring")
         deviation = _measure(forest, mesh, corner_params, corner_part)
         failing = np.zeros(cells[0].size, dtype=bool)
         failing[face_cell[deviation > tolerance]] = True
@@ -865,7 +866,6 @@ def _tessellate_forest(forest, tolerance, angle_tolerance, max_level, links, nam
     mesh.max_deviation = float(deviation.max(initial=0.0))
     mesh.segments = {"leaves": int(cells[1].size), "max_level": int(cells[1].max()),
                      "max_normal_turn": _normal_turn(mesh)}
-    report(1.0, "done")
     return mesh
 
 
@@ -897,8 +897,11 @@ def tessellate_parametric(surface, tolerance, angle_tolerance=ADAPTIVE_ANGLE_TOL
         largest angle between the corner normals of the two ends of any mesh edge.
     """
     forest = _Forest([surface], [_Topology(surface, max_level)])
-    return _tessellate_forest(forest, tolerance, angle_tolerance, max_level, [],
+    mesh = _tessellate_forest(forest, tolerance, angle_tolerance, max_level, [],
                               [type(surface).__name__], progress)
+    if progress is not None:
+        progress(1.0, "done")
+    return mesh
 
 
 def tessellate_patches(patches, tolerance, angle_tolerance=ADAPTIVE_ANGLE_TOLERANCE,
@@ -936,4 +939,6 @@ def tessellate_patches(patches, tolerance, angle_tolerance=ADAPTIVE_ANGLE_TOLERA
     merged.vertices = merged.vertices[first]
     merged.corner_verts = inverse.reshape(-1)[merged.corner_verts]
     merged.segments = {"patches": len(patches), "shared_sides": len(links), **merged.segments}
+    if progress is not None:
+        progress(1.0, "done")
     return merged
