@@ -18,9 +18,16 @@ does not grow with the number of cells or patches:
 * refinement evaluates each cell's five new samples only (edge midpoints and centre): its four
   corners are samples of its parent, handed down with their normals;
 * balance and conformance compare images of the leaf levels at the depth actually reached, not
-  at the deepest allowed level;
+  at the deepest allowed level, max-pooled level by level;
+* a set of Bézier patches is evaluated in one pass (``_bezier_sums``), the same contraction as
+  each ``BezierPatch``'s own, so the values are bit for bit the patches';
 * the deviation is measured once per mesh edge (the two faces of an interior edge share its
-  midpoint) and each foot-point iteration drops the samples that have converged.
+  midpoint); a sample is projected onto the surface only where its upper bound (the distance
+  to the surface point at its own parameters) could fail the tolerance or be the largest
+  deviation, and each foot-point iteration drops the samples that have converged.
+
+The meshes are those of the per-cell, per-patch formulation this replaces (commit b8b8e21),
+vertex for vertex; ``scripts/bench_tessellation_scale.py`` checks that and times both.
 """
 
 import numpy as np
@@ -476,11 +483,15 @@ def _balance_split(forest, part, level, i, j):
             view = image.reshape(members.size, nu // size, size, nv // size, size)
             view[gi[level[rows] == lv], i[sel], :, j[sel], :] = lv
             by_level.append((int(lv), size, sel, gi[level[rows] == lv]))
-        neighbour = _neighbour_max(image, signature)
+        # Block maxima of the neighbour levels for every level, by 2 × 2 max-pooling down
+        # from the finest (four strided views: far faster than a reduction over two axes).
+        pooled = {depth: _neighbour_max(image, signature)}
+        for lv in range(depth - 1, int(level[rows].min()) - 1, -1):
+            finer = pooled[lv + 1]
+            pooled[lv] = np.maximum(np.maximum(finer[:, 0::2, 0::2], finer[:, 1::2, 0::2]),
+                                    np.maximum(finer[:, 0::2, 1::2], finer[:, 1::2, 1::2]))
         for lv, size, sel, g_sel in by_level:
-            block = neighbour.reshape(members.size, nu // size, size, nv // size, size)
-            block_max = block.max(axis=(2, 4))
-            split[sel] = block_max[g_sel, i[sel], j[sel]] > lv + 1
+            split[sel] = pooled[lv][g_sel, i[sel], j[sel]] > lv + 1
     return split
 
 
@@ -790,11 +801,41 @@ def foot_point_distance(surface, points, u, v, topology):
                                 np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
 
 
-def _measure(forest, mesh, corner_params, corner_part):
-    """Per-face largest deviation at edge midpoints and the centroid, (F,).
+def _sample_distances(forest, part, points, u, v, tolerance):
+    """Deviation of (M, 3) samples from parameters (u, v), projected only where it matters.
+
+    The distance from a sample to the surface point at its own parameters, |P(u, v) − x|, is
+    already an upper bound on its distance to the surface. Samples whose bound exceeds the
+    tolerance are projected (``_foot_point_distance``: they decide which cells split), and so
+    are, in rounds, all samples whose bound exceeds the largest projected distance so far —
+    so the largest value returned is the largest foot-point distance over all samples, as if
+    every sample had been projected. The rest keep their bound (≤ both the tolerance and that
+    largest distance). Returns (M,).
+    """
+    bound = np.linalg.norm(forest.point(part, u, v) - points, axis=1)
+    distance = bound.copy()
+    projected = np.zeros(bound.size, dtype=bool)
+    todo = ~(bound <= tolerance)                                # NaN bounds are projected too
+    if not todo.any() and bound.size:
+        # Nothing fails: start the search for the largest from the largest bounds.
+        todo[np.argsort(bound)[-min(64, bound.size):]] = True
+    while todo.any():
+        rows = np.flatnonzero(todo)
+        distance[rows] = _foot_point_distance(forest, part[rows], points[rows], u[rows], v[rows])
+        projected[rows] = True
+        finite = distance[projected]
+        largest = float(np.max(finite[np.isfinite(finite)], initial=-np.inf))
+        todo = ~projected & (bound > largest)
+    return distance
+
+
+def _measure(forest, mesh, corner_params, corner_part, tolerance):
+    """Per-face deviation at edge midpoints and the centroid, (F,).
 
     An edge shared by two faces (same two vertices) is measured once, from the parameters of
-    the first face that has it.
+    the first face that has it. A face's value is its largest foot-point distance where that
+    exceeds the tolerance or is the mesh's largest; otherwise it may be an upper bound of it
+    that is itself within the tolerance (``_sample_distances``).
     """
     starts = mesh.loop_starts
     sizes = mesh.face_sizes
@@ -814,8 +855,8 @@ def _measure(forest, mesh, corner_params, corner_part):
     # Samples in patch order, so that every evaluation slices them without sorting.
     order = np.argsort(sample_part, kind="stable")
     distance = np.empty(sample_part.size)
-    distance[order] = _foot_point_distance(forest, sample_part[order], points[order],
-                                           params[order, 0], params[order, 1])
+    distance[order] = _sample_distances(forest, sample_part[order], points[order],
+                                        params[order, 0], params[order, 1], tolerance)
     per_face = np.maximum.reduceat(distance[:first.size][inverse.reshape(-1)], starts)
     return np.maximum(per_face, distance[first.size:])
 
@@ -848,7 +889,7 @@ def _tessellate_forest(forest, tolerance, angle_tolerance, max_level, links, nam
         report(fraction + share / 3.0, "meshing")
         mesh, face_cell, corner_params, corner_part = _build_mesh(forest, *cells)
         report(fraction + 2.0 * share / 3.0, "measuring")
-        deviation = _measure(forest, mesh, corner_params, corner_part)
+        deviation = _measure(forest, mesh, corner_params, corner_part, tolerance)
         failing = np.zeros(cells[0].size, dtype=bool)
         failing[face_cell[deviation > tolerance]] = True
         failing &= cells[1] < max_level
