@@ -72,8 +72,10 @@ def default_values(family):
 
 
 def timed(function):
-    start = time.perf_counter()
+    """(wall-clock seconds, result); the CPU seconds of the call go to ``timed.cpu``."""
+    start, start_cpu = time.perf_counter(), time.process_time()
     result = function()
+    timed.cpu = time.process_time() - start_cpu
     return time.perf_counter() - start, result
 
 
@@ -139,7 +141,7 @@ def main(argv=None):
     results = []
     yardstick = []
     for label, kind, now, before, tolerance, angle in cases(definition, core, args.quick):
-        times_now, times_before = [], []
+        times_now, times_before, cpu_now = [], [], []
         mesh_now = mesh_before = None
         for _ in range(repeats):
             yardstick.append(timed(lambda: core.tessellate(yardstick_surface, 1e-3))[0])
@@ -148,9 +150,11 @@ def main(argv=None):
                 times_before.append(elapsed)
             elapsed, mesh_now = timed(now)
             times_now.append(elapsed)
+            cpu_now.append(timed.cpu)
         row = dict(label=label, kind=kind, tolerance=tolerance, angle=angle,
                    faces=mesh_now.face_count, deviation=mesh_now.max_deviation,
-                   now=min(times_now), before=min(times_before) if times_before else None,
+                   now=min(times_now), cpu=min(cpu_now),
+                   before=min(times_before) if times_before else None,
                    same=same_mesh(mesh_now, mesh_before) if mesh_before is not None else None)
         assert row["deviation"] <= tolerance, row
         results.append(row)
@@ -171,7 +175,8 @@ def main(argv=None):
                  f"size), angle tolerance {teapot['angle']} rad; best of {repeats}"
                  + (f"; {BASELINE_COMMIT} took {teapot['before']:.3f} s in the same process "
                     f"(×{teapot['before'] / teapot['now']:.1f})" if teapot["before"] else "")
-                 + f"; {teapot['now'] / yardstick_s:.1f}× the yardstick Sphere(1) at 1e-3"),
+                 + f"; {teapot['cpu']:.3f} CPU s; {teapot['now'] / yardstick_s:.1f}× the "
+                   "yardstick Sphere(1) at 1e-3"),
     }]
     if parametric:
         slowest = min(parametric, key=lambda r: r["before"] / r["now"])
@@ -203,8 +208,8 @@ def main(argv=None):
         f"{platform.python_version()}, NumPy {np.__version__}).",
         "",
         "| surface | kind | tolerance | angle, rad | faces | measured deviation | before, s | "
-        "now, s | before / now | same mesh |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---|",
+        "now, s | now, CPU s | before / now | same mesh |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|",
     ]
     for r in results:
         before = f"{r['before']:.3f}" if r["before"] is not None else "–"
@@ -214,7 +219,7 @@ def main(argv=None):
                                                                   "parametric" else "–")
         lines.append(f"| {r['label']} | {r['kind']} | {r['tolerance']:.3g} | {angle} | "
                      f"{r['faces']:,} | {r['deviation']:.3g} | {before} | {r['now']:.3f} | "
-                     f"{speedup} | {same} |")
+                     f"{r['cpu']:.3f} | {speedup} | {same} |")
     lines += ["", "| target | value | goal | met |", "|---|---:|---:|---|"]
     for t in targets:
         lines.append(f"| {t['name']} | {t['ratio']} | {'≤' if t['better'] == 'lower' else '≥'} "
