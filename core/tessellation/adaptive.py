@@ -130,7 +130,8 @@ _ENDS = np.array([[0, 1], [1, 2], [2, 3], [3, 0], [0, 2], [1, 3]])
 
 
 def _fused_evaluation(patch):
-    """Whether ``patch._evaluate`` gives P and both partials in one call (point/partials unchanged)."""
+    """Whether ``patch._evaluate`` gives P and both partials in one call (``point`` and
+    ``partials`` not overridden)."""
     kind = type(patch)
     return (kind.point is ParametricSurface.point and kind.partials is ParametricSurface.partials
             and kind._evaluate is not ParametricSurface._evaluate)
@@ -189,11 +190,16 @@ def _topologies(patches, level):
     controls = _bezier_controls(patches)
     if controls is None:
         return [_Topology(patch, level) for patch in patches]
-    # Every BezierPatch has the domain [0, 1]²: the sides u = 0, u = 1, v = 0, v = 1.
+    # The sides u = u0, u = u1, v = v0, v = v1 at the probes, as ``_Topology`` samples them.
     s = np.linspace(0.0, 1.0, _PROBES)
-    zero, one = np.zeros_like(s), np.ones_like(s)
-    u = np.tile(np.concatenate([zero, one, s, s]), len(patches))
-    v = np.tile(np.concatenate([s, s, zero, one]), len(patches))
+    full = np.ones_like(s)
+    u, v = [], []
+    for patch in patches:
+        (u0, u1), (v0, v1) = patch.domain
+        along_u, along_v = u0 + (u1 - u0) * s, v0 + (v1 - v0) * s
+        u.append(np.concatenate([u0 * full, u1 * full, along_u, along_u]))
+        v.append(np.concatenate([along_v, along_v, v0 * full, v1 * full]))
+    u, v = np.concatenate(u), np.concatenate(v)
     part = np.repeat(np.arange(len(patches)), 4 * _PROBES)
     sides = _bezier_sums(controls, part, u, v)[0].reshape(len(patches), 4, _PROBES, 3)
     return [_Topology(patch, level, sides[k]) for k, patch in enumerate(patches)]
@@ -380,7 +386,8 @@ def _cell_error(points, normals):
     sag = np.linalg.norm(points[:, 4:8] - chord_mid, axis=-1).max(axis=1)
     centre = points[:, 8]
     for a, b in ((0, 2), (1, 3)):
-        sag = np.maximum(sag, np.linalg.norm(centre - 0.5 * (corners[:, a] + corners[:, b]), axis=-1))
+        diagonal_mid = 0.5 * (corners[:, a] + corners[:, b])
+        sag = np.maximum(sag, np.linalg.norm(centre - diagonal_mid, axis=-1))
     sag = np.maximum(sag, np.linalg.norm(centre - corners.mean(axis=1), axis=-1))
     # Normal turn between the two ends of every cell edge and diagonal (what a mesh edge spans).
     cosine = np.einsum("ckj,ckj->ck", normals[:, _ENDS[:, 0]], normals[:, _ENDS[:, 1]])
@@ -559,7 +566,10 @@ def _shared_sides(patches, topologies):
 
 
 def _side_table(forest, part, level, i, j):
-    """Leaves touching a domain side: (leaf, side key part·4 + side, k0, k1), spans in finest units."""
+    """Leaves touching a domain side: (leaf, side key part·4 + side, k0, k1), sorted by key.
+
+    [k0, k1] is the leaf's span along the side in finest grid units.
+    """
     size = forest.cell_size(level)
     nu, nv = forest.nu[part], forest.nv[part]
     touches = (i == 0, (i + 1) * size == nu, j == 0, (j + 1) * size == nv)

@@ -1,4 +1,5 @@
-"""The vectorised quadtree forest: batched evaluation, balance, conformance, foot points, progress."""
+"""The vectorised quadtree forest: batched evaluation, balance, conformance, foot points,
+progress."""
 
 import numpy as np
 import pytest
