@@ -131,7 +131,10 @@ def main(argv=None):
         "the angle tolerance (default 0.2 rad), 2:1 balanced and fanned at hanging vertices, so "
         "the meshes are watertight; patch sets conform their shared sides. The deviation is "
         "measured at every edge midpoint and face centroid by Gauss–Newton foot points on the "
-        "exact surface. At loose tolerances the angle tolerance, not the distance, sets the size.",
+        "exact surface (a sample whose distance to the surface point at its own parameters, an "
+        "upper bound, can neither fail nor be the largest keeps that bound, so the largest is as "
+        "if every sample were projected). At loose tolerances the angle tolerance, not the "
+        "distance, sets the size.",
         "",
         "| surface | tolerance | faces | quadtree leaves | deepest level | measured deviation | "
         "deviation / tolerance | largest normal turn along an edge, rad | time, s |",
