@@ -306,3 +306,20 @@ def test_culled_shadow_rays_find_every_shadow_of_random_scenes():
         lean, naive = render(plan), render(make_plan(scene, camera, ["shaded"], lights,
                                                      everything=True))
         assert np.allclose(lean.passes["shaded"], naive.passes["shaded"], rtol=0, atol=1e-12), trial
+
+
+@pytest.mark.parametrize("settings", [
+    dict(kind="ORTHO", ortho_scale=7.0, shift_x=0.15),
+    dict(shift_y=-0.2, pixel_aspect_x=1.0, pixel_aspect_y=1.6, sensor_fit="VERTICAL"),
+    dict(lens=18.0, resolution_x=30, resolution_y=50),
+])
+def test_column_groups_lose_no_pixel_under_other_cameras(settings):
+    scene, _ = scene_and_camera()
+    camera = Camera(matrix_world=look_at((1.0, -7.0, 2.5)),
+                    **dict(dict(resolution_x=56, resolution_y=40), **settings))
+    plan = make_plan(scene, camera, ["index", "depth"], tile_rows=5)
+    assert any(len(groups) > 1 for groups in plan.tile_groups)
+    lean = render(plan)
+    naive = render(make_plan(scene, camera, [], everything=True))
+    assert np.array_equal(lean.passes["index"], naive.passes["index"])
+    assert np.array_equal(lean.passes["depth"], naive.passes["depth"])
