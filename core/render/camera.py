@@ -156,19 +156,30 @@ class Camera:
         Rays
             ``len(rows) · width`` rays, row-major from the top-left pixel.
         """
-        x, y = self.pixel_coordinates(rows)
+        width, height = self.size
+        rows = np.arange(height) if rows is None else np.asarray(rows)
+        x_min, x_max, y_min, y_max = self.view_plane()
+        x = x_min + (np.arange(width) + 0.5) * ((x_max - x_min) / width)
+        y = y_max - (rows + 0.5) * ((y_max - y_min) / height)
         world_from_camera = self.world_from_camera()
         rotation, position = world_from_camera[:3, :3], world_from_camera[:3, 3]
-        count = x.shape[0]
+        count = rows.size * width
+        # The camera-space point (x, y, z) maps to x·X + y·Y + z·Z (the rotation's columns): a
+        # per-column term plus a per-row term, broadcast over the frame (no (N, 3) product).
+        along_rows = y[:, None, None] * rotation[:, 1]
         if self.is_perspective:
-            local = np.column_stack([x, y, -np.ones(count)])
-            origins = np.broadcast_to(position, (count, 3)).copy()
-            directions = local @ rotation.T
+            along_columns = x[:, None] * rotation[:, 0] - rotation[:, 2]
+            directions = (along_rows + along_columns[None]).reshape(count, 3)
+            origins = np.empty((count, 3))
+            origins[:] = position
         else:
-            local = np.column_stack([x, y, np.zeros(count)])
-            origins = local @ rotation.T + position
-            directions = np.broadcast_to(-rotation[:, 2], (count, 3)).copy()
-        return Rays(origins, directions, t_min=float(self.clip_start), t_max=float(self.clip_end))
+            along_columns = x[:, None] * rotation[:, 0] + position
+            origins = (along_rows + along_columns[None]).reshape(count, 3)
+            directions = np.empty((count, 3))
+            directions[:] = -rotation[:, 2]
+        # Finite by construction (the camera's parameters are checked): no validation pass.
+        return Rays._trusted(origins, directions, np.full(count, float(self.clip_start)),
+                             np.full(count, float(self.clip_end)))
 
     def frame_corners(self):
         """Camera-space corners of the frame in ``Camera.view_frame`` order.
