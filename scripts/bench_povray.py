@@ -324,37 +324,47 @@ def time_ours(scene, camera, lights, albedo, passes, threads, repeat, processes=
 
 
 def time_thread_pair(scene, camera, lights, albedo, passes, repeat, max_load, retries):
-    """Rows of 1 thread, 2 threads and 2 forked processes, measured back to back and retried
-    while the machine is loaded; the attempts, and the index of the quietest one."""
-    attempts = []
-    for attempt in range(retries):
-        one, _ = time_ours(scene, camera, lights, albedo, passes, 1, repeat)
-        two, _ = time_ours(scene, camera, lights, albedo, passes, 2, repeat)
-        forked, _ = time_ours(scene, camera, lights, albedo, passes, 2, repeat, processes=True)
-        worst = max(row[key] for row in (one, two, forked)
-                    for key in ("load_before", "load_after"))
-        # What other processes used while we measured (from /proc/stat), the better measure.
-        others = [row["others_cores"] for row in (one, two, forked)]
-        others = None if None in others else max(others)
-        attempts.append(dict(ratio=one["seconds"] / two["seconds"],
-                             process_ratio=one["seconds"] / forked["seconds"], worst_load=worst,
-                             others_cores=others,
-                             one=one["seconds"], two=two["seconds"],
-                             forked=forked["seconds"], rows=(one, two, forked)))
-        print(f"[bench] {','.join(passes)} 1 thread {one['seconds']:.2f} s, 2 threads "
-              f"{two['seconds']:.2f} s ({attempts[-1]['ratio']:.2f}×), 2 processes "
-              f"{forked['seconds']:.2f} s ({attempts[-1]['process_ratio']:.2f}×), load ≤ "
-              f"{worst:.2f}, other processes ≤ {others if others is None else round(others, 2)}"
-              " cores", flush=True)
-        quiet = worst if others is None else others
-        if quiet <= max_load:
+    """1 thread, 2 threads and 2 forked processes, interleaved, until each has been timed
+    while other processes kept at most ``max_load`` cores busy (at least ``repeat`` rounds, at
+    most ``retries``).
+
+    The machine is shared and quiet only in short spells: each configuration's best (fastest)
+    run is the one least disturbed, and the ratios compare those bests. Returns the three best
+    rows, every round, and a summary of the bests.
+    """
+    attempts, best = [], {}
+    for attempt in range(max(retries, repeat)):
+        runs = {}
+        for name, threads, processes in (("one", 1, False), ("two", 2, False),
+                                          ("forked", 2, True)):
+            row, _ = time_ours(scene, camera, lights, albedo, passes, threads, 1, processes)
+            runs[name] = row
+            if name not in best or row["seconds"] < best[name]["seconds"]:
+                best[name] = row
+        others = [row["others_cores"] for row in runs.values()]
+        attempts.append(dict(
+            one=runs["one"]["seconds"], two=runs["two"]["seconds"],
+            forked=runs["forked"]["seconds"],
+            ratio=runs["one"]["seconds"] / runs["two"]["seconds"],
+            process_ratio=runs["one"]["seconds"] / runs["forked"]["seconds"],
+            worst_load=max(max(r["load_before"], r["load_after"]) for r in runs.values()),
+            others_cores=None if None in others else max(others)))
+        print(f"[bench] {','.join(passes)} round {attempt + 1}: 1 thread "
+              f"{attempts[-1]['one']:.2f} s, 2 threads {attempts[-1]['two']:.2f} s, 2 processes "
+              f"{attempts[-1]['forked']:.2f} s; other processes ≤ "
+              f"{_cores(attempts[-1]['others_cores'])} cores", flush=True)
+        quiet = all(row["others_cores"] is not None and row["others_cores"] <= max_load
+                    for row in best.values())
+        if quiet and attempt + 1 >= repeat:
             break
-        time.sleep(20.0)
-    # Report the attempt made on the quietest machine.
-    quietness = [a["worst_load"] if a["others_cores"] is None else a["others_cores"]
-                 for a in attempts]
-    quietest = min(range(len(attempts)), key=lambda i: quietness[i])
-    return attempts[quietest]["rows"], attempts, quietest
+    others = [row["others_cores"] for row in best.values()]
+    summary = dict(one=best["one"]["seconds"], two=best["two"]["seconds"],
+                   forked=best["forked"]["seconds"],
+                   ratio=best["one"]["seconds"] / best["two"]["seconds"],
+                   process_ratio=best["one"]["seconds"] / best["forked"]["seconds"],
+                   worst_load=max(max(r["load_before"], r["load_after"]) for r in best.values()),
+                   others_cores=None if None in others else max(others))
+    return (best["one"], best["two"], best["forked"]), attempts, summary
 
 
 def time_ticks(scene, camera, lights, albedo, passes, threads, interval=0.02):
@@ -397,8 +407,9 @@ def main(argv):
     parser.add_argument("--width", type=int, default=1920)
     parser.add_argument("--height", type=int, default=1080)
     parser.add_argument("--repeat", type=int, default=2, help="best of N for each timing")
-    parser.add_argument("--retries", type=int, default=4,
-                        help="thread-ratio attempts while the machine is loaded")
+    parser.add_argument("--retries", type=int, default=8,
+                        help="most interleaved rounds of the thread ratio while the machine is "
+                             "loaded")
     parser.add_argument("--max-load", type=float, default=0.3,
                         help="cores kept busy by other processes (from /proc/stat; the 1-minute "
                              "load average where unavailable) above which the thread ratio is "
@@ -413,7 +424,7 @@ def main(argv):
     rows, start_load = [], load()
 
     # 1. Ours: shaded on one thread and two (the thread ratio), index and depth alike.
-    shaded_rows, attempts, quietest = time_thread_pair(
+    shaded_rows, attempts, thread_best = time_thread_pair(
         scene, camera, lights, albedo, ["shaded"], args.repeat, args.max_load, args.retries)
     rows += list(shaded_rows)
     for passes in (["index"], ["depth"]):
@@ -458,7 +469,7 @@ def main(argv):
         print("[bench] povray is not installed (apt-get install povray): the POV-Ray column is "
               "skipped", flush=True)
 
-    report = make_report(args, command, rows, attempts, quietest, povray, start_load, ticks)
+    report = make_report(args, command, rows, attempts, thread_best, povray, start_load, ticks)
     os.makedirs(args.out, exist_ok=True)
     with open(os.path.join(args.out, "scale_render.json"), "w") as handle:
         json.dump(report, handle, indent=1)
@@ -470,13 +481,13 @@ def _cores(value):
     return "?" if value is None else f"{value:.2f}"
 
 
-def make_report(args, command, rows, attempts, quietest, povray, start_load, ticks):
+def make_report(args, command, rows, attempts, best, povray, start_load, ticks):
     def row_of(passes, threads):
         return next(r for r in rows if r["passes"] == passes and r["threads"] == threads
                     and not r["processes"])
 
     shaded_one = row_of("shaded", 1)
-    best_attempt = attempts[quietest]
+    best_attempt = best
     thread_ratio = best_attempt["ratio"]
     process_ratio = best_attempt["process_ratio"]
     targets = []
@@ -495,12 +506,13 @@ def make_report(args, command, rows, attempts, quietest, povray, start_load, tic
         better="higher", met=bool(thread_ratio >= 1.7),
         note=(f"{best_attempt['one']:.2f} s / {best_attempt['two']:.2f} s at 1-minute load ≤ "
               f"{best_attempt['worst_load']:.2f}, other processes using ≤ "
-              f"{_cores(best_attempt['others_cores'])} cores (quietest of {len(attempts)} "
-              "attempts; 2 cores shared with other work); threads, as the add-on runs it")))
+              f"{_cores(best_attempt['others_cores'])} cores (each the fastest of "
+              f"{len(attempts)} interleaved rounds; 2 cores shared with other work); threads, "
+              "as the add-on runs it")))
     targets.append(dict(
         name=f"shaded {size}: 1 process / 2 forked processes (scripts only)",
         ratio=process_ratio, goal=1.7, better="higher", met=bool(process_ratio >= 1.7),
-        note=(f"{best_attempt['one']:.2f} s / {best_attempt['forked']:.2f} s, same attempt; "
+        note=(f"{best_attempt['one']:.2f} s / {best_attempt['forked']:.2f} s, fastest runs; "
               "Render(processes=True), never used inside Blender")))
 
     lines = [
@@ -550,8 +562,9 @@ def make_report(args, command, rows, attempts, quietest, povray, start_load, tic
         lines.append("POV-Ray was not installed (`apt-get install povray`): its column is "
                      "skipped.")
     lines.append("")
-    lines.append("Attempts (1 thread s / 2 threads s / 2 processes s; worst 1-minute load, "
-                 "most cores other processes used): "
+    lines.append("Rounds (1 thread s / 2 threads s / 2 processes s; worst 1-minute load, "
+                 "most cores other processes used); the shaded rows above are each "
+                 "configuration's fastest run: "
                  + "; ".join(f"{a['one']:.2f}/{a['two']:.2f}/{a['forked']:.2f} = "
                              f"{a['ratio']:.2f}×/{a['process_ratio']:.2f}× at "
                              f"{a['worst_load']:.2f}, {_cores(a['others_cores'])}"
