@@ -67,8 +67,9 @@ GEOMETRY_PASSES = frozenset(name for name, fields in PASS_FIELDS.items() if fiel
 BOUNDS_ROUNDINGS = 8
 
 #: Rows per tile. A tile is the unit of progress, cancellation and of the thread pool's work:
-#: 32 rows of a 1920-pixel frame are 61,440 rays, large enough that NumPy's loops (which release
-#: the GIL) dominate the tile's Python overhead (docs/benchmarks/scale_render.json).
+#: 32 rows of a 1920-pixel frame are 61,440 rays in 34 tiles (even work for two workers, and a
+#: cancel waits for at most a fraction of a second). Measured on the 1080p scene of
+#: scripts/bench_povray.py: one thread's CPU time is the same within noise for 16 to 128 rows.
 DEFAULT_TILE_ROWS = 32
 
 #: Scenes up to this many instances are culled per tile (each tile's camera rays meet only the
