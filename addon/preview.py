@@ -21,11 +21,43 @@ def set_status(props, message):
     props[STATUS_KEY] = message
 
 
+def library_reason(obj):
+    """Why ``obj`` is library data whose definition may not be written at all, or ``''``.
+
+    A linked object (``obj.library`` set) belongs to its library: Blender must never write into
+    it, not its mesh (writing a linked mesh's geometry crashes Blender) and not even its ID
+    properties, so there is no status to show either; the panel shows this reason instead. The
+    reason names the library and how to edit the object (Make Local).
+    """
+    if obj.library is not None or not obj.is_editable:
+        where = obj.library.filepath if obj.library is not None else "a library"
+        return (f"'{obj.name}' is linked from {where}: make it local "
+                f"(Object > Relations > Make Local) to edit it")
+    return ""
+
+
+def override_reason(obj):
+    """Why a library override's definition may not be edited, or ``''`` for other objects.
+
+    The definition is not overridable (as Blender greys out non-overridable properties of an
+    override): an edit would be lost when the file is reloaded while the regenerated mesh
+    stayed, so the edit is refused (the update callback restores the library's values).
+    """
+    if obj.override_library is not None:
+        return (f"'{obj.name}' is a library override: its analytic definition comes from the "
+                f"library and cannot be overridden; make it local (Object > Relations > Make "
+                f"Local) to edit it")
+    return ""
+
+
 def own_mesh(obj):
-    """Return ``obj``'s mesh, first giving ``obj`` a copy if other users share it.
+    """Return ``obj``'s mesh, first giving ``obj`` a local copy if it may not be written in place.
 
     A linked duplicate shares the mesh but has its own definition; regenerating in place would
-    change the other object's shape without changing its definition.
+    change the other object's shape without changing its definition. A mesh linked from a
+    library (the object made local, its mesh not) or a library-override mesh is library data:
+    writing its geometry would crash Blender or be lost on reload, so the object gets a local
+    copy, as Blender's Make Local would give it (the library's mesh is left as it is).
 
     Parameters
     ----------
@@ -39,7 +71,9 @@ def own_mesh(obj):
     """
     mesh = obj.data
     users = mesh.users - (1 if mesh.use_fake_user else 0)
-    if users > 1:
+    library_data = (mesh.library is not None or mesh.override_library is not None
+                    or not mesh.is_editable)
+    if users > 1 or library_data:
         mesh = mesh.copy()
         obj.data = mesh
     return mesh
@@ -78,9 +112,16 @@ def regenerate(obj):
     -------
     bool
         True if the mesh was rebuilt; False if the definition is invalid or the object is in
-        Edit Mode, in which case the mesh is unchanged and the reason is the status.
+        Edit Mode or a library override (:func:`override_reason`), in which case the mesh is
+        unchanged and the reason is the status, or if the object is linked from a library, in
+        which case nothing at all is written (the reason is :func:`library_reason`).
     """
+    if library_reason(obj):
+        return False  # library data: not even the status may be written
     props = obj.analytic_surface
+    if override_reason(obj):
+        set_status(props, override_reason(obj))
+        return False
     if obj.type != "MESH":
         set_status(props, f"Only mesh objects can preview a surface, this is a {obj.type}")
         return False

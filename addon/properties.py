@@ -57,6 +57,12 @@ def _on_definition_edit(self, context):
     if _suspended_depth or not self.is_analytic:
         return
     obj = self.id_data
+    if preview.library_reason(obj):
+        return  # linked from a library: nothing may be written (see preview.library_reason)
+    if preview.override_reason(obj):
+        restore_from_library(obj)
+        preview.set_status(self, preview.override_reason(obj))
+        return
     try:
         preview.regenerate(obj)
     except Exception as error:  # an update callback must not raise into Blender's UI code
@@ -235,6 +241,27 @@ class AnalyticSurfaceProperties(bpy.types.PropertyGroup):
         description="Why the last edit was not applied; empty when the preview is up to date",
         get=_stored(preview.STATUS_KEY, ""),
     )
+
+
+def definition_names():
+    """Names of the stored definition: ``family``, every parameter and ``tolerance``."""
+    return ("family", *definition.DEFAULTS, "tolerance")
+
+
+def restore_from_library(obj):
+    """Give a library override back its library's definition (see ``preview.override_reason``).
+
+    Python can set the non-overridable definition of an override (the UI greys it out); the
+    value would be lost on reload, so it is put back at once and the mesh is left as it is.
+    """
+    reference = obj.override_library.reference if obj.override_library is not None else None
+    if reference is None or not hasattr(reference, "analytic_surface"):
+        return
+    source, target = reference.analytic_surface, obj.analytic_surface
+    with suspended_updates():
+        for name in definition_names():
+            value = getattr(source, name)
+            setattr(target, name, tuple(value) if name in definition.VECTOR_PARAMETERS else value)
 
 
 def store_definition(props, family, values, tolerance):
