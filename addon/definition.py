@@ -352,8 +352,9 @@ def profile_from_values(values):
     Raises
     ------
     ValueError
-        For a count out of range, and naming the point (numbered from 1, as the panel shows
-        them) that is not finite, too large, has a negative radius or repeats the previous one.
+        For a count out of range, naming the point (numbered from 1, as the panel shows them)
+        that is not finite, too large, has a negative radius or repeats the previous one, and
+        for a profile lying entirely on the axis (every ρ = 0: no surface, no normals).
     """
     count = values["profile_points"]
     if not (isinstance(count, int) and 2 <= count <= MAX_PROFILE_POINTS):
@@ -374,6 +375,10 @@ def profile_from_values(values):
                              f"got {rho:g}")
         if number > 1 and (rho, z) == tuple(points[number - 2]):
             raise ValueError(f"profile points {number - 1} and {number} are the same point")
+    if not (points[:, 0] > 0.0).any():
+        raise ValueError("profile: every point lies on the Z axis (all radii ρ are 0), which "
+                         "revolves into a line, not a surface; give at least one point a "
+                         "radius above 0")
     return points
 
 
@@ -569,7 +574,8 @@ def build_preview(family, values, tolerance):
     Raises
     ------
     ValueError
-        If any parameter or the tolerance is invalid; nothing in Blender has been touched then.
+        If any parameter or the tolerance is invalid, or the surface is degenerate (its mesh has
+        NaN positions or normals); nothing in Blender has been touched then.
     """
     surface = surface_from_values(family, values)
     relative_tolerance = check_tolerance(tolerance)
@@ -577,7 +583,29 @@ def build_preview(family, values, tolerance):
     options = {}
     if family in ANGLE_TOLERANCES:
         options["angle_tolerance"] = ANGLE_TOLERANCES[family]
-    return Preview(surface, tessellate(surface, absolute_tolerance, **options), absolute_tolerance)
+    mesh = tessellate(surface, absolute_tolerance, **options)
+    _check_finite_mesh(family, mesh)
+    return Preview(surface, mesh, absolute_tolerance)
+
+
+def _check_finite_mesh(family, mesh):
+    """Refuse a tessellation with NaN or infinite positions, normals or UVs (a degenerate surface).
+
+    A last line of defence behind the parameter checks: a surface that degenerates in a way they
+    do not name yields a ValueError (a report, the scene unchanged), never a mesh write that fails.
+    """
+    for name in ("vertices", "corner_normals", "corner_uvs"):
+        array = getattr(mesh, name, None)
+        if array is None:
+            continue
+        rows = np.asarray(array, dtype=np.float64).reshape(len(array), -1)
+        bad = ~np.isfinite(rows).all(axis=1)
+        if bad.any():
+            what = {"vertices": "positions", "corner_normals": "normals",
+                    "corner_uvs": "UV coordinates"}[name]
+            raise ValueError(
+                f"the {_family(family).label} is degenerate: its mesh has undefined {what} at "
+                f"{int(bad.sum())} of {len(rows)} {'vertices' if name == 'vertices' else 'corners'}")
 
 
 def _check_lengths(values):

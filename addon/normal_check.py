@@ -11,13 +11,21 @@ For sample points on the surface as the user sees it (definition, Simple Deform 
    avoids; shown for reference, never flagged.
 
 Sample points: random points inside random preview faces, each projected exactly onto the
-analytic surface by a short local ray along the interpolated preview normal.
+analytic surface: the nearest hit along the interpolated preview normal line, searched both ways
+(not the first hit of a ray from outside, which can be another part in front).
+
+The mesh must be a tessellation of the definition: a sample farther than ``MISMATCH_FACTOR``
+allowed deviations from the surface (or with no surface near it) flags the object as a
+*mismatch* (a sphere definition on a cube mesh, a mesh left from before a refused edit). Objects
+that are not meshes, and empty meshes, are reported as not checked (flagged), never a traceback.
 
 Expected error: per sample, the angle between the exact normal and the normal of the facet
 involved (the sample's own face for ``mesh``, the face hit for ``ray_cast``), computed here from
-the evaluated world positions; a method is *flagged* when any sample exceeds its expected error
-plus ``ANGLE_FLOOR_DEGREES`` (float32 storage and int16 custom normals). The report shows the
-largest expected error beside each method's mean and largest angle.
+the evaluated world positions; for ``mesh``, which interpolates corner normals, also the largest
+angle between the exact normals at the sample and at the corners it is interpolated from
+(computed here by projecting the corners). A method is *flagged* when any sample exceeds its
+expected error plus ``ANGLE_FLOOR_DEGREES`` (float32 storage and int16 custom normals). The
+report shows the largest expected error beside each method's mean and largest angle.
 
 Known finding, measured (see :data:`KEPT_NORMALS_NOTE`): on Blender 4.5+ the preview stores exact
 float custom normals (``custom_normal``, FLOAT_VECTOR), and Simple Deform leaves them as stored:
@@ -46,6 +54,20 @@ ANGLE_FLOOR_DEGREES = 0.05
 SAMPLE_OFFSET = 0.05
 RAY_OFFSET = 1e-2
 
+#: A sample farther from the analytic surface than this many times the preview's allowed
+#: deviation (tolerance × size, or the recorded largest deviation if larger) means the mesh is
+#: not a tessellation of the definition (e.g. a sphere definition on a cube mesh, or a mesh left
+#: from before a refused edit). The distance is measured along the interpolated normal through
+#: the sample, which exceeds the nearest distance only by the small angle between the two.
+MISMATCH_FACTOR = 4.0
+
+#: Float32 vertex positions: relative slack added to the mismatch distance (2⁻²⁰ of the size).
+FLOAT32_SLACK = 2.0 ** -20
+
+#: A corner vertex whose projected exact normal is farther than this from the normal the preview
+#: wrote for it lies where two parts of the surface meet (see :func:`check_object`).
+JUNCTION_DEGREES = 10.0
+
 #: Default number of sample points per object.
 DEFAULT_SAMPLES = 200
 
@@ -70,24 +92,39 @@ class MethodResult:
     mean: float
     max: float
     flagged: bool
+    expected: float = float("nan")  # largest expected error of its samples (degrees)
 
 
 @dataclass
 class ObjectResult:
+    """Outcome of one object's check.
+
+    ``error``: why nothing could be compared (flagged). ``mismatch``: why the mesh is not a
+    tessellation of the definition (flagged; the normals are then compared on the samples that
+    do lie on the surface, if any).
+    """
+
     name: str
     expected: float = float("nan")
     methods: dict = field(default_factory=dict)
     error: str = ""
+    mismatch: str = ""
     notes: list = field(default_factory=list)
 
     @property
     def flagged(self):
-        return bool(self.error) or any(r.flagged for r in self.methods.values())
+        return (bool(self.error) or bool(self.mismatch)
+                or any(r.flagged for r in self.methods.values()))
 
     def lines(self):
         if self.error:
             return [f"{self.name}: not checked: {self.error}"]
-        out = [f"{self.name}: expected tessellation error {self.expected:.3f}°"]
+        out = []
+        if self.mismatch:
+            out.append(f"{self.name}: FLAGGED: {self.mismatch}")
+        if not any(r.count for r in self.methods.values()):
+            return out or [f"{self.name}: no samples"]
+        out.append(f"{self.name}: expected tessellation error {self.expected:.3f}°")
         for method in METHODS:
             r = self.methods.get(method)
             if r is None:
@@ -96,8 +133,8 @@ class ObjectResult:
                 out.append(f"  {method:8s} no samples")
                 continue
             verdict = ("FLAGGED" if r.flagged else "ok") if method in FLAGGED_METHODS else "reference"
-            out.append(f"  {method:8s} mean {r.mean:8.3f}°  max {r.max:8.3f}°  ({r.count} samples)"
-                       f"  {verdict}")
+            out.append(f"  {method:8s} mean {r.mean:8.3f}°  max {r.max:8.3f}°  (expected up to "
+                       f"{r.expected:.3f}°, {r.count} samples)  {verdict}")
         out.extend(f"  note: {note}" for note in self.notes)
         return out
 
@@ -157,6 +194,32 @@ def _triangle_error(positions, corner_vert, loop_start, loop_total, faces, exact
     return worst
 
 
+def _project(surface, points, normals, reach):
+    """Nearest surface point along each normal line within ``reach``, in the surface's frame.
+
+    The nearer of the first hits going out (along ``normals``) and going in (against them).
+
+    Parameters
+    ----------
+    surface : core surface
+    points, normals : (n, 3) float
+        Start points and unit directions.
+    reach : float
+        Largest distance searched each way.
+
+    Returns
+    -------
+    distance : (n,) float, inf where nothing is within reach
+    point, normal : (n, 3) float, the hit's point and exact normal (NaN where none)
+    """
+    outward = surface.intersect(core.Rays(points, normals, t_max=reach))
+    inward = surface.intersect(core.Rays(points, -normals, t_max=reach))
+    take_out = (outward.t <= inward.t)[:, None]
+    distance = np.minimum(outward.t, inward.t)  # unit directions: t is the distance
+    return (distance, np.where(take_out, outward.point, inward.point),
+            np.where(take_out, outward.normal, inward.normal))
+
+
 def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
     """Check one analytic object; never changes anything in Blender.
 
@@ -170,6 +233,14 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
         With ``error`` set (and nothing compared) when the surface cannot be built.
     """
     result = ObjectResult(obj.name)
+    if obj.type != "MESH":
+        result.error = (f"'{obj.name}' is a {obj.type.title()} object: only mesh objects "
+                        f"preview an analytic surface")
+        return result
+    if len(obj.data.polygons) == 0:
+        result.error = (f"'{obj.name}' has an empty mesh: there are no preview faces to compare "
+                        f"(edit a parameter to regenerate the preview)")
+        return result
     try:
         surface = world_surface.world_surface(obj, depsgraph)
     except ValueError as error:
@@ -203,12 +274,30 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
     guess_p = np.einsum("fk,fki->fi", weights, preview[corner_vert[corners]])
     guess_n = np.einsum("fk,fki->fi", weights, preview_normals[corners])
     guess_n /= np.linalg.norm(guess_n, axis=1, keepdims=True)
+    # Project each sample onto the surface point nearest to it along its normal line: the
+    # nearer of the first hits going out and going in. (A single ray from outside takes the
+    # first hit along it, which on the teapot can be another part lying in front: the lid over
+    # the body's rim, 178° off.)
     offset_local = SAMPLE_OFFSET * size
-    hits = local_surface.intersect(core.Rays(guess_p + offset_local * guess_n, -guess_n,
-                                             t_max=2.0 * offset_local))
-    keep = hits.hit
+    distance, hit_point, hit_normal = _project(local_surface, guess_p, guess_n, offset_local)
+
+    # The mesh must be a tessellation of the definition: every sample within a few allowed
+    # deviations of the surface.
+    props = obj.analytic_surface
+    allowed = max(float(props.tolerance) * size, float(props.max_deviation))
+    limit = MISMATCH_FACTOR * allowed + FLOAT32_SLACK * size
+    keep = distance <= limit
+    if not keep.all():
+        far = distance[~keep]
+        largest = (f"the largest {float(far.max()):.3g}" if np.isfinite(far).all() else
+                   f"{int((~np.isfinite(far)).sum())} with no surface within "
+                   f"{offset_local:.3g}")
+        result.mismatch = (
+            f"the mesh does not match the definition ({props.family.replace('_', ' ').title()}):"
+            f" {int((~keep).sum())} of {keep.size} sample points lie farther than {limit:.3g} "
+            f"from the surface ({largest}); edit a parameter to regenerate the preview")
     faces, corners, weights = faces[keep], corners[keep], weights[keep]
-    local_p, local_n = hits.point[keep], hits.normal[keep]
+    local_p, local_n = hit_point[keep], hit_normal[keep]
     exact_points = to_world(local_p)
     exact = normals_to_world(local_p, local_n)
 
@@ -217,12 +306,38 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
     world_positions = positions @ world[:3, :3].T + world[:3, 3]
     facet = _face_normals(world_positions, corner_vert, loop_start, loop_total, faces)
     expected = _angles(facet, exact)
+    # Interpolated corner normals (the mesh method) are within the largest angle between the
+    # exact normal at the sample and the exact normals at the three corners it is interpolated
+    # from (a normalised convex combination of unit vectors within 90° of a direction is no
+    # farther from it than the farthest of them). Those exact corner normals are computed here,
+    # independently of Blender, by projecting the preview's corner vertices onto the surface;
+    # with the teapot's 0.5 rad angle tolerance the spread reaches a few degrees.
+    count = faces.size
+    corner_p = preview[corner_vert[corners]].reshape(-1, 3)
+    corner_n = preview_normals[corners].reshape(-1, 3)
+    corner_n = corner_n / np.linalg.norm(corner_n, axis=1, keepdims=True)
+    corner_distance, corner_hit, corner_normal = _project(local_surface, corner_p, corner_n,
+                                                          offset_local)
+    found = corner_distance <= limit
+    # A corner where two parts meet (the teapot's handle on its body) projects onto either; where
+    # the exact normal found is not the one the preview wrote for that corner's own face (more
+    # than JUNCTION_DEGREES apart), the written one, mapped exactly, is that face's limit.
+    junction = found & (_angles(np.where(found[:, None], corner_normal, 1.0), corner_n)
+                        > JUNCTION_DEGREES)
+    corner_normal = np.where(junction[:, None], corner_n, corner_normal)
+    corner_exact = np.full((corner_p.shape[0], 3), np.nan)
+    if found.any():
+        corner_exact[found] = normals_to_world(corner_hit[found], corner_normal[found])
+    spread = _angles(np.where(found[:, None], corner_exact, 1.0),
+                     np.repeat(exact, 3, axis=0)).reshape(count, 3)
+    spread = np.where(found.reshape(count, 3), spread, 0.0).max(axis=1) if count else spread[:, 0]
+    expected_mesh = np.maximum(expected, spread)
     result.expected = float(expected.max()) if expected.size else float("nan")
 
     # 1. Blender's evaluated corner normals interpolated in the face, to world by M⁻ᵀ.
     mesh_normals = np.einsum("fk,fki->fi", weights, corner_normals[corners]) @ normal_matrix.T
     angles = _angles(mesh_normals, exact)
-    result.methods["mesh"] = _verdict(angles, expected)
+    result.methods["mesh"] = _verdict(angles, expected_mesh)
     if result.methods["mesh"].flagged and not isinstance(surface, core.Instance):
         # Diagnose the known cause: the evaluated corner normals are the preview's own, as
         # written before the modifiers (both in the object's local frame, same corners).
@@ -266,7 +381,7 @@ def _verdict(angles, expected, flag=True):
         return MethodResult(0, float("nan"), float("nan"), False)
     beyond = angles > np.maximum(expected, 0.0) + ANGLE_FLOOR_DEGREES
     return MethodResult(int(angles.size), float(angles.mean()), float(angles.max()),
-                        bool(flag and beyond.any()))
+                        bool(flag and beyond.any()), float(np.max(expected)))
 
 
 def check_objects(objects, depsgraph, scene, samples=DEFAULT_SAMPLES):

@@ -78,6 +78,10 @@ class AnalyticAddBase(AddObjectHelper):
         mesh = bpy.data.meshes.new(family.label)
         try:
             mesh_write.write_tessellation(mesh, built.mesh)
+        except ValueError as error:  # refused arrays: a report, nothing left behind
+            bpy.data.meshes.remove(mesh)
+            self.report({"ERROR"}, f"Cannot add {family.label}: {error}")
+            return {"CANCELLED"}
         except Exception:
             bpy.data.meshes.remove(mesh)  # leave nothing behind
             raise

@@ -468,3 +468,27 @@ def test_shown_parameters_of_the_parametric_families(definition):
     assert definition.shown_parameters("REVOLUTION") == ["profile_points", "profile"]
     assert definition.shown_parameters("MOBIUS") == ["radius", "half_width"]
     assert definition.shown_parameters("TEAPOT") == ["height"]
+
+
+def test_profile_on_the_axis_is_refused(definition):
+    """Issue 10: every ρ = 0 revolves into a line (NaN normals); refused, not a traceback."""
+    for count in (2, 3):
+        values = dict(profile_points=count,
+                      profile=tuple(v for k in range(8) for v in (0.0, float(k))))
+        with pytest.raises(ValueError, match="every point lies on the Z axis"):
+            definition.build_preview("REVOLUTION", values, 1e-3)
+
+
+def test_a_mesh_with_nan_normals_is_refused_before_anything_is_written(definition, monkeypatch):
+    """The last line of defence: a degenerate surface the checks do not name is a ValueError."""
+    real = definition.tessellate
+
+    def broken(surface, tolerance, **options):
+        mesh = real(surface, tolerance, **options)
+        mesh.corner_normals[3] = np.nan
+        return mesh
+
+    monkeypatch.setattr(definition, "tessellate", broken)
+    with pytest.raises(ValueError, match="Sphere is degenerate: its mesh has undefined normals "
+                                         "at 1 of"):
+        definition.build_preview("SPHERE", dict(radius=1.0), 1e-2)

@@ -129,3 +129,62 @@ def test_no_analytic_objects_cancels(bpy_module):
 def test_menu_and_panel_entries(bpy_module, operator_module):
     bpy = bpy_module
     assert operator_module.draw_object_menu_entry in bpy.types.VIEW3D_MT_object._dyn_ui_initialize()
+
+
+# -- Issue 10: no traceback, no silent wrong answer ----------------------------------------------
+
+
+def test_default_teapot_is_not_flagged(bpy_module, check):
+    """The first hit of a ray from outside was another part (lid over the rim): 178° 'expected'
+    and FLAGGED; the teapot's 0.5 rad angle tolerance spreads its corner normals by degrees."""
+    assert bpy_module.ops.mesh.analytic_teapot_add() == {"FINISHED"}
+    result = _run(bpy_module, check, bpy_module.context.object, samples=200)
+    assert not result.flagged, result.lines()
+    assert result.methods["mesh"].count == 200 and result.expected < 30.0
+
+
+def test_a_sphere_definition_on_a_cube_mesh_is_flagged(bpy_module, check):
+    obj = _sphere(bpy_module, tolerance=1e-3)
+    bpy_module.ops.mesh.primitive_cube_add(size=2.0)
+    cube = bpy_module.context.object
+    obj.data = cube.data
+    bpy_module.data.objects.remove(cube)
+    bpy_module.context.view_layer.update()
+    result = _run(bpy_module, check, obj)
+    assert result.flagged and "does not match the definition (Sphere)" in result.mismatch
+    assert any("FLAGGED: the mesh does not match" in line for line in result.lines())
+
+
+def test_a_mesh_left_from_a_refused_edit_is_a_mismatch(bpy_module, check):
+    obj = _sphere(bpy_module, tolerance=1e-3)
+    with check_suspended(bpy_module, obj):
+        obj.analytic_surface.radius = 1.5  # the mesh keeps radius 1
+    result = _run(bpy_module, check, obj)
+    assert result.flagged and "does not match" in result.mismatch
+
+
+def check_suspended(bpy, obj):
+    import importlib
+    module = importlib.import_module(type(obj.analytic_surface).__module__)
+    return module.suspended_updates()
+
+
+def test_an_empty_mesh_is_reported_not_nan(bpy_module, check):
+    obj = _sphere(bpy_module)
+    obj.data = bpy_module.data.meshes.new("empty")
+    result = _run(bpy_module, check, obj)
+    assert result.flagged and "empty mesh" in result.error
+    assert "nan" not in " ".join(result.lines())
+
+
+@pytest.mark.parametrize("kind", ["EMPTY", "CURVE"])
+def test_a_non_mesh_flagged_analytic_is_reported(bpy_module, check, operator_module, kind):
+    bpy = bpy_module
+    data = None if kind == "EMPTY" else bpy.data.curves.new("curve", "CURVE")
+    obj = bpy.data.objects.new("Odd", data)
+    bpy.context.collection.objects.link(obj)
+    obj.analytic_surface.is_analytic = True  # as a hand-edited or corrupted file may have it
+    result = _run(bpy, check, obj)
+    assert result.flagged and f"is a {kind.title()} object" in result.error
+    assert bpy.ops.object.analytic_check_normals() == {"FINISHED"}  # used to raise
+    assert operator_module.last_results[0].error == result.error

@@ -574,6 +574,11 @@ BAD_VALUES = [
     ("analytic_revolution_add", dict(profile=(0.0, 0.0, -0.5) + VASE[3:]), "profile point 2"),
     ("analytic_revolution_add", dict(profile=(0.0, 0.0, 0.0, 0.0) + VASE[4:]),
      "profile points 1 and 2 are the same"),
+    # Issue 10: a profile on the axis gave NaN normals and the operator raised a traceback.
+    ("analytic_revolution_add", dict(profile_points=2, profile=(0.0, 0.0, 0.0, 1.0) + VASE[4:]),
+     "every point lies on the Z axis"),
+    ("analytic_revolution_add", dict(profile_points=3, profile=(0.0, 0.0, 0.0, 1.0, 0.0, 2.0)
+                                     + VASE[6:]), "every point lies on the Z axis"),
     ("analytic_teapot_add", dict(height=0.0), "height"),
     ("analytic_teapot_add", dict(height=-1.0), "height"),
     ("analytic_mobius_add", dict(radius=1.0, half_width=1.0), "half_width"),

@@ -438,13 +438,19 @@ def test_every_family_edit_is_undone(bpy_module, addon_module, case):
 @pytest.mark.parametrize("edits, named", [
     (dict(profile=(0.0, 0.0, 0.5, 0.0, -0.6) + VASE[5:]), "profile point 3"),
     (dict(profile_points=9), "profile_points must be between 2 and 8"),
-], ids=["negative-rho", "too-many-points"])
+    # Issue 10: NaN normals reached the mesh write ("Internal error").
+    (dict(profile=(0.0, 0.0, 0.0, 1.0) + VASE[4:], profile_points=2),
+     "every point lies on the Z axis"),
+], ids=["negative-rho", "too-many-points", "on-the-axis"])
 def test_invalid_profile_edit_keeps_the_mesh_and_names_the_point(bpy_module, edits, named):
     assert bpy_module.ops.mesh.analytic_revolution_add(tolerance=1e-2) == {"FINISHED"}
     obj = bpy_module.context.object
-    before = vertex_positions(obj.data)
-    for name, value in edits.items():
+    *valid, last = edits.items()
+    for name, value in valid:  # each valid on its own
         setattr(obj.analytic_surface, name, value)
+        assert obj.analytic_surface.status == ""
+    before = vertex_positions(obj.data)
+    setattr(obj.analytic_surface, *last)
     assert named in obj.analytic_surface.status
     np.testing.assert_array_equal(vertex_positions(obj.data), before)
 
