@@ -547,11 +547,16 @@ class Preview:
         Result of ``core.tessellation.tessellate``.
     absolute_tolerance : float
         Tolerance handed to the core, in local units.
+    family, values, tolerance
+        The definition it was built from (what is "in force" once it is written).
     """
 
     surface: object
     mesh: object
     absolute_tolerance: float
+    family: str = ""
+    values: dict = field(default_factory=dict)
+    tolerance: float = DEFAULT_TOLERANCE
 
 
 def build_preview(family, values, tolerance):
@@ -585,7 +590,7 @@ def build_preview(family, values, tolerance):
         options["angle_tolerance"] = ANGLE_TOLERANCES[family]
     mesh = tessellate(surface, absolute_tolerance, **options)
     _check_finite_mesh(family, mesh)
-    return Preview(surface, mesh, absolute_tolerance)
+    return Preview(surface, mesh, absolute_tolerance, family, dict(values), relative_tolerance)
 
 
 def _check_finite_mesh(family, mesh):

@@ -4,9 +4,11 @@
 panels both use it, so the two look the same.
 """
 
+import textwrap
+
 import bpy
 
-from . import definition, operators_normal_check
+from . import definition, operators_normal_check, preview, properties
 
 #: Component labels of the coefficient vectors, drawn one field per row (Blender's own vectors
 #: label their rows "Location X", "Y", "Z"; A's entries need two letters).
@@ -83,6 +85,118 @@ def _classified_kind(data):
         return None
 
 
+#: Characters per line of a wrapped message when the region's width is unknown (background).
+DEFAULT_WRAP_CHARACTERS = 48
+
+#: Approximate width of one character of the UI font at UI scale 1, in pixels (for wrapping).
+CHARACTER_PIXELS = 7.0
+
+
+def wrap_width(context):
+    """Characters per line that fit the panel's region (:data:`DEFAULT_WRAP_CHARACTERS` if
+    there is no region, as in background mode)."""
+    region = getattr(context, "region", None)
+    if region is None or not getattr(region, "width", 0):
+        return DEFAULT_WRAP_CHARACTERS
+    scale = bpy.context.preferences.system.ui_scale or 1.0
+    return max(20, int(region.width / (CHARACTER_PIXELS * scale)) - 4)
+
+
+def draw_message(layout, text, icon="ERROR", width=DEFAULT_WRAP_CHARACTERS):
+    """The whole of ``text`` in a box, wrapped to ``width`` characters, ``icon`` on line one.
+
+    Blender's labels do not wrap (a long status was cut off mid-word); one label per line does.
+    Returns the box's column, for more lines below the message.
+    """
+    column = layout.box().column(align=True)
+    for number, line in enumerate(textwrap.wrap(text, width) or [""]):
+        column.label(text=line, icon=icon if number == 0 else "BLANK1")
+    return column
+
+
+def format_length(context, value):
+    """A length in the scene's units (``0.977 mm``), as Blender's fields show lengths."""
+    units = getattr(getattr(context, "scene", None), "unit_settings", None)
+    if units is None or units.system == "NONE":
+        return f"{value:.3g}"
+    return bpy.utils.units.to_string(units.system, "LENGTH", value * units.scale_length,
+                                     precision=3)
+
+
+def _shown_value(props, name, value):
+    """A stored value as the panel shows it: enums by label, vectors in brackets."""
+    if name == "family":
+        family = definition.FAMILIES.get(value)
+        return family.label if family else repr(value)
+    if name == "quadric_kind":
+        return next((label for ident, label, _ in definition.QUADRIC_KINDS if ident == value),
+                    repr(value))
+    if isinstance(value, (list, tuple)) or hasattr(value, "__len__") and not isinstance(value,
+                                                                                         str):
+        return "(" + ", ".join(f"{float(v):g}" for v in value) + ")"
+    if isinstance(value, bool) or name == "caps":
+        return "on" if value else "off"
+    if isinstance(value, float):
+        return f"{value:g}"
+    return str(value)
+
+
+def values_in_force(props):
+    """(label, shown value) of every definition value that differs from the one the mesh was
+    built from, as stored by ``preview.record``; empty if nothing is stored or nothing differs."""
+    stored = props.get(preview.IN_FORCE_KEY)
+    if stored is None:
+        return []
+    stored = stored.to_dict() if hasattr(stored, "to_dict") else dict(stored)
+    differing = []
+    for name in properties.definition_names():
+        if name not in stored:
+            continue
+        current, used = getattr(props, name), stored[name]
+        if name in definition.VECTOR_PARAMETERS:
+            same = tuple(float(v) for v in current) == tuple(float(v) for v in used)
+        elif isinstance(current, float):
+            same = float(current) == float(used) or (current != current and used != used)
+        else:
+            same = current == type(current)(used)
+        if not same:
+            differing.append((properties.parameter_label(name), _shown_value(props, name, used)))
+    return differing
+
+
+def draw_status(layout, context, props):
+    """A refused edit: the whole reason in UI terms, then the values still in force."""
+    column = draw_message(layout, properties.ui_text(props.status), "ERROR", wrap_width(context))
+    in_force = values_in_force(props)
+    if in_force:
+        column.separator()
+        column.label(text="The mesh shows the values in force:", icon="INFO")
+        for label, value in in_force:
+            for number, line in enumerate(textwrap.wrap(f"{label}: {value}",
+                                                        wrap_width(context) - 2)):
+                column.label(text=line, icon="BLANK1")
+
+
+def draw_figures(layout, context, props):
+    """Face count, and the deviation and the tolerance in the same terms (absolute and
+    relative), so a deviation within the tolerance never looks like it exceeds it."""
+    info = layout.column(align=True)
+    info.enabled = False  # display only
+    info.prop(props, "face_count")
+    deviation = float(props.max_deviation)
+    allowed = float(props.get(preview.ALLOWED_DEVIATION_KEY, 0.0))
+    stored = props.get(preview.IN_FORCE_KEY)
+    tolerance = float(stored["tolerance"]) if stored is not None and "tolerance" in stored \
+        else float(props.tolerance)
+    if allowed > 0.0:
+        size = allowed / tolerance
+        info.label(text=f"Deviation {format_length(context, deviation)} of "
+                        f"{format_length(context, allowed)} allowed")
+        info.label(text=f"Relative {deviation / size:.3g} of tolerance {tolerance:g}")
+    else:  # a file from before the allowed deviation was stored
+        info.label(text=f"Deviation {format_length(context, deviation)}")
+
+
 class OBJECT_PT_analytic_surface(bpy.types.Panel):
     """Analytic surface definition of the active object (Object properties tab)."""
 
@@ -99,23 +213,40 @@ class OBJECT_PT_analytic_surface(bpy.types.Panel):
         return obj is not None and obj.analytic_surface.is_analytic
 
     def draw(self, context):
-        """Family, the family's parameters, tolerance, then the preview's face count and error."""
+        """Family, the family's parameters, tolerance, then the preview's face count and error.
+
+        Never raises on stored data: an unknown family or quadric kind (a damaged or newer
+        file) is said in the panel, and drawing goes on with what can be shown.
+        """
         layout = self.layout
         layout.use_property_split = True
         layout.use_property_decorate = False  # not animatable
-        props = context.object.analytic_surface
+        obj = context.object
+        props = obj.analytic_surface
+        width = wrap_width(context)
 
+        linked = preview.library_reason(obj)
+        if linked:
+            draw_message(layout, linked, "LIBRARY_DATA_DIRECT", width)
         layout.prop(props, "family")
+        if props.family not in definition.FAMILIES:
+            draw_message(layout, (f"This file stores an unknown Family (value "
+                                  f"{props.get('family')!r}): choose one above. The mesh is "
+                                  f"kept as it is until then."), "ERROR", width)
+            return
+        if props.family == "QUADRIC" and props.quadric_kind not in dict(
+                (ident, None) for ident, _, _ in definition.QUADRIC_KINDS):
+            draw_message(layout, (f"This file stores an unknown quadric Kind (value "
+                                  f"{props.get('quadric_kind')!r}): choose one below."),
+                         "ERROR", width)
         draw_parameters(layout, props, props.family)
         layout.prop(props, "tolerance")
-
-        info = layout.column(align=True)
-        info.enabled = False  # display only
-        info.prop(props, "face_count")
-        info.prop(props, "max_deviation")
+        draw_figures(layout, context, props)
+        if obj.mode == "EDIT" and not props.status:
+            draw_message(layout, preview.EDIT_MODE_STATUS, "INFO", width)
         if props.status:
-            layout.label(text=props.status, icon="ERROR")
-        operators_normal_check.draw_panel_entry(layout, context.object)
+            draw_status(layout, context, props)
+        operators_normal_check.draw_panel_entry(layout, obj)
 
 
 classes = (OBJECT_PT_analytic_surface,)

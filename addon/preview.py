@@ -14,6 +14,11 @@ EDIT_MODE_STATUS = "Leave Edit Mode to regenerate the preview"
 FACE_COUNT_KEY = "_face_count"
 MAX_DEVIATION_KEY = "_max_deviation"
 STATUS_KEY = "_status"
+#: Tolerance in local units the shown mesh was built with (relative tolerance × size).
+ALLOWED_DEVIATION_KEY = "_allowed_deviation"
+#: The definition the shown mesh was built from: {"family": str, parameter: value, ...,
+#: "tolerance": float}; the panel shows it beside a refused edit ("in force").
+IN_FORCE_KEY = "_in_force"
 
 
 def set_status(props, message):
@@ -91,6 +96,12 @@ def record(props, built):
     """
     props[FACE_COUNT_KEY] = int(built.mesh.face_count)
     props[MAX_DEVIATION_KEY] = float(built.mesh.max_deviation)
+    props[ALLOWED_DEVIATION_KEY] = float(built.absolute_tolerance)
+    if built.family:
+        in_force = {"family": built.family, "tolerance": float(built.tolerance)}
+        for name, value in built.values.items():
+            in_force[name] = list(value) if isinstance(value, tuple) else value
+        props[IN_FORCE_KEY] = in_force
     set_status(props, "")
 
 

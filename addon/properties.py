@@ -10,6 +10,7 @@ callbacks; :func:`suspended_updates` lets code set several values and regenerate
 """
 
 import contextlib
+import re
 import traceback
 
 import bpy
@@ -241,6 +242,33 @@ class AnalyticSurfaceProperties(bpy.types.PropertyGroup):
         description="Why the last edit was not applied; empty when the preview is up to date",
         get=_stored(preview.STATUS_KEY, ""),
     )
+
+
+def parameter_label(name):
+    """The UI label of a definition property (``'minor_radius'`` → ``'Minor Radius'``)."""
+    properties = AnalyticSurfaceProperties.bl_rna.properties
+    return properties[name].name if name in properties else name
+
+
+def ui_text(message):
+    """A status message with the internal parameter names replaced by their UI labels.
+
+    The checks name parameters by identifier (``minor_radius must be ...``), which is what a
+    script needs (the stored status keeps them); the panel shows the labels the user sees
+    beside the fields (``Minor Radius must be ...``). Identifiers with an underscore or a digit
+    are replaced wherever they stand as words; plain words (``radius``, ``size``, ``height``)
+    only where they start the message or a clause, or follow "than", so ordinary words in the
+    text stay as they are.
+    """
+    names = sorted(definition_names(), key=len, reverse=True)
+    special = [n for n in names if "_" in n or any(c.isdigit() for c in n)]
+    plain = [n for n in names if n not in special]
+    if special:
+        message = re.sub(r"\b(" + "|".join(map(re.escape, special)) + r")\b",
+                         lambda match: parameter_label(match.group(1)), message)
+    message = re.sub(r"(^|: |; |than )(" + "|".join(map(re.escape, plain)) + r")\b",
+                     lambda match: match.group(1) + parameter_label(match.group(2)), message)
+    return message
 
 
 def definition_names():

@@ -27,6 +27,17 @@ class RecordingLayout:
     def column(self, **_):
         return RecordingLayout(self.log)
 
+    def row(self, **_):
+        return RecordingLayout(self.log)
+
+    def box(self):
+        box = RecordingLayout(self.log)
+        self.log.append(("box", box))
+        return box
+
+    def separator(self, **_):
+        self.log.append(("separator",))
+
     def prop(self, data, name, **options):
         self.log.append(("prop", name, self, options))
 
@@ -92,23 +103,99 @@ def test_panel_shows_the_family_parameters_and_the_preview_figures(bpy_module, p
     getattr(bpy_module.ops.mesh, operator_name)(**arguments)
     obj = bpy_module.context.object
     log = draw_panel(bpy_module, obj)
-    assert shown_properties(log) == (["family"] + parameters
-                                     + ["tolerance", "face_count", "max_deviation"])
+    assert shown_properties(log) == ["family"] + parameters + ["tolerance", "face_count"]
     rna_properties = obj.analytic_surface.bl_rna.properties
     assert all(name in rna_properties for name in shown_properties(log))
     figures = [entry[2] for entry in log if entry[0] == "prop" and entry[1] == "face_count"]
     assert figures[0].enabled is False  # display only
     assert not labels(log, "ERROR")  # no error shown
+    assert_figures_in_the_same_terms(log, obj)
+
+
+def assert_figures_in_the_same_terms(log, obj):
+    """Issue 10: the deviation (metres) sat beside a relative tolerance, so it looked exceeded.
+    Now both in metres, then both relative, and the deviation within what is allowed."""
+    props = obj.analytic_surface
+    deviation, allowed = [text for text in labels(log)
+                          if text.startswith(("Deviation ", "Relative "))]
+    assert deviation.startswith("Deviation ") and " allowed" in deviation
+    assert allowed.startswith("Relative ") and f"of tolerance {props.tolerance:g}" in allowed
+    relative = float(allowed.split()[1])
+    assert 0.0 <= relative <= props.tolerance
+
+
+def message_lines(log, icon="ERROR"):
+    """The wrapped lines of the box whose first line has ``icon``, joined again."""
+    lines, inside = [], False
+    for entry in log:
+        if entry[0] == "box":
+            inside = False
+        elif entry[0] == "label" and entry[2] == icon and not lines:
+            inside = True
+            lines.append(entry[1])
+        elif inside and entry[0] == "label" and entry[2] == "BLANK1":
+            lines.append(entry[1])
+        elif inside and entry[0] != "label":
+            inside = False
+    return lines
 
 
 def test_panel_shows_the_status_of_an_invalid_edit(bpy_module, panel):
+    """Issue 10: the message used internal names and was cut off; the refused value stayed in
+    the field with no sign of the value the mesh shows."""
     bpy_module.ops.mesh.analytic_torus_add()
     obj = bpy_module.context.object
     obj.analytic_surface.minor_radius = -1.0
-    labels = [entry for entry in draw_panel(bpy_module, obj) if entry[0] == "label"]
-    assert len(labels) == 1
-    _, text, icon = labels[0]
-    assert icon == "ERROR" and "minor_radius" in text
+    assert "minor_radius" in obj.analytic_surface.status  # scripts get the identifier
+    log = draw_panel(bpy_module, obj)
+    lines = message_lines(log)
+    assert len(lines) >= 2 and all(len(line) <= 48 for line in lines)  # wrapped, not cut
+    text = " ".join(lines)
+    assert text == " ".join(obj.analytic_surface.status.replace("minor_radius",
+                                                                "Minor Radius").split())
+    assert "minor_radius" not in text
+    assert "The mesh shows the values in force:" in labels(log, "INFO")
+    assert "Minor Radius: 0.25" in labels(log, "BLANK1")
+
+
+def test_status_labels_replace_identifiers_not_words(addon_module):
+    ui_text = addon_module.addon.properties.ui_text
+    assert ui_text("half_width must be less than radius, got 1.0") == \
+        "Half Width must be less than Radius, got 1.0"
+    assert ui_text("radius must exceed 1.25") == "Radius must exceed 1.25"
+    assert ui_text("profile point 3: the radius (ρ) must not be negative") == \
+        "Profile point 3: the radius (ρ) must not be negative"
+    assert ui_text("semi_axes: a must be positive") == "Semi Axes: a must be positive"
+    assert ui_text("radius1 and radius2 cannot both be 0") == \
+        "Radius 1 and Radius 2 cannot both be 0"
+
+
+def test_unknown_family_in_a_file_is_said_not_raised(bpy_module, panel, tmp_path):
+    """Issue 10: an out-of-range family enum in a .blend made every redraw raise."""
+    bpy_module.ops.mesh.analytic_sphere_add()
+    obj = bpy_module.context.object
+    name, positions = obj.name, len(obj.data.vertices)
+    obj.analytic_surface["family"] = 99  # raw write, as a damaged or newer file holds it
+    path = str(tmp_path / "odd.blend")
+    bpy_module.ops.wm.save_as_mainfile(filepath=path)
+    bpy_module.ops.wm.open_mainfile(filepath=path)
+    obj = bpy_module.data.objects[name]
+    log = draw_panel(bpy_module, obj)  # used to raise ValueError
+    assert "unknown Family (value 99)" in " ".join(message_lines(log))
+    assert shown_properties(log) == ["family"]
+    obj.analytic_surface.radius = 2.0  # editing does not raise either; the mesh is kept
+    assert "family must be one of" in obj.analytic_surface.status
+    assert len(obj.data.vertices) == positions
+    obj.analytic_surface.family = "SPHERE"  # choosing one repairs it
+    assert obj.analytic_surface.status == "" and not message_lines(draw_panel(bpy_module, obj))
+
+
+def test_unknown_quadric_kind_in_a_file_is_said_not_raised(bpy_module, panel):
+    bpy_module.ops.mesh.analytic_quadric_add(quadric_kind="HYPERBOLOID_ONE_SHEET")
+    obj = bpy_module.context.object
+    obj.analytic_surface["quadric_kind"] = 42
+    log = draw_panel(bpy_module, obj)
+    assert "unknown quadric Kind (value 42)" in " ".join(message_lines(log))
 
 
 def operators(log):
@@ -162,23 +249,22 @@ def test_coefficients_are_drawn_by_name_with_their_classification(bpy_module, pa
         ("quadric_off_diagonal", 1, "xz"), ("quadric_off_diagonal", 2, "yz")]
     # The six entries of A share one aligned column.
     assert len({id(entry[2]) for entry in log if entry[0] == "prop" and "index" in entry[3]}) == 1
-    assert labels(log) == ["Classified as: Hyperbolic Paraboloid"]
-    assert labels(log, "INFO") == labels(log)
+    assert labels(log, "INFO") == ["Classified as: Hyperbolic Paraboloid"]
     # Read-only info directly under the kind.
     names = [entry[1] if entry[0] == "prop" else entry[0] for entry in log]
-    assert names.index("label") == names.index("quadric_kind") + 1
+    assert log[names.index("quadric_kind") + 1][1] == "Classified as: Hyperbolic Paraboloid"
 
 
 def test_clip_box_is_inactive_when_the_coefficients_are_an_ellipsoid(bpy_module, panel):
     bpy_module.ops.mesh.analytic_quadric_add(quadric_kind="COEFFICIENTS")  # the unit sphere
     obj = bpy_module.context.object
     log = draw_panel(bpy_module, obj)
-    assert labels(log) == ["Classified as: Ellipsoid"]
+    assert labels(log, "INFO") == ["Classified as: Ellipsoid"]
     clip_box = next(entry for entry in log if entry[0] == "prop" and entry[1] == "clip_box")
     assert clip_box[2].active is False
     obj.analytic_surface.quadric_diagonal = (1.0, 1.0, -1.0)
     log = draw_panel(bpy_module, obj)
-    assert labels(log) == ["Classified as: Hyperboloid One Sheet"]
+    assert labels(log, "INFO") == ["Classified as: Hyperboloid One Sheet"]
     clip_box = next(entry for entry in log if entry[0] == "prop" and entry[1] == "clip_box")
     assert clip_box[2].active is True
 
@@ -188,7 +274,7 @@ def test_degenerate_coefficients_show_the_error_and_no_classification(bpy_module
     obj = bpy_module.context.object
     obj.analytic_surface.quadric_diagonal = (1.0, 1.0, 0.0)  # x² + y² − 1: a cylinder
     log = draw_panel(bpy_module, obj)
-    assert not labels(log, "INFO")
+    assert not [text for text in labels(log, "INFO") if text.startswith("Classified as")]
     (error,) = labels(log, "ERROR")
     assert "cylinder" in error
 
@@ -245,10 +331,10 @@ def test_panel_shows_the_parametric_parameters_and_the_preview_figures(
     obj = bpy_module.context.object
     log = draw_panel(bpy_module, obj)
     shown = [name for name in shown_properties(log) if name in obj.analytic_surface.bl_rna.properties]
-    assert shown[:len(parameters) + 4] == (["family"] + parameters
-                                          + ["tolerance", "face_count", "max_deviation"])
+    assert shown[:len(parameters) + 3] == (["family"] + parameters + ["tolerance", "face_count"])
     assert obj.analytic_surface.face_count > 0 and obj.analytic_surface.max_deviation > 0.0
     assert not labels(log, "ERROR")
+    assert_figures_in_the_same_terms(log, obj)
 
 
 def test_profile_shows_only_the_used_points_as_rho_and_z(bpy_module, panel):
