@@ -1,4 +1,17 @@
-"""The Add › Analytic Surface submenu of the 3D viewport."""
+"""Where the add-on's operators sit in Blender's menus.
+
+- *Add › Analytic Surface* (``VIEW3D_MT_add``, after a separator, as Blender's own groups are
+  separated): one Add operator per family, the parametric ones under a "Parametric" heading. Only
+  operators that add objects belong here.
+- *Object › Snap › Pick on Analytic Surface* (``VIEW3D_MT_snap``, beside "Cursor to Selected"):
+  the pick places the 3D cursor (or an Empty) on the exact surface, which is what that menu does.
+- *Render › Analytic Camera Render* (``TOPBAR_MT_render``, beside Render Image): the camera
+  render.
+- *Object › Convert › Analytic Surface to Mesh* (``VIEW3D_MT_object_convert``): turns the preview
+  into a plain, editable mesh (see ``operators_convert``).
+
+The check of normals adds itself to the Object menu (``operators_normal_check``).
+"""
 
 import bpy
 
@@ -7,13 +20,13 @@ from . import definition, operators_add
 
 class VIEW3D_MT_analytic_surface_add(bpy.types.Menu):
     """Add › Analytic Surface: one entry per family, the parametric ones under a "Parametric"
-    heading after a separator, then the pick and render tools."""
+    heading after a separator."""
 
     bl_idname = "VIEW3D_MT_analytic_surface_add"
     bl_label = "Analytic Surface"
 
     def draw(self, context):
-        """List the Add operators in family order, then the tools."""
+        """List the Add operators in family order."""
         layout = self.layout
         layout.operator_context = "INVOKE_REGION_WIN"
         parametric_started = False
@@ -24,28 +37,52 @@ class VIEW3D_MT_analytic_surface_add(bpy.types.Menu):
                 layout.separator()
                 layout.label(text="Parametric")
             layout.operator(operator_class.bl_idname, text=family.label, icon=family.icon)
-        layout.separator()
-        layout.operator("view3d.analytic_pick", icon="RESTRICT_SELECT_OFF")
-        layout.operator("render.analytic_camera", icon="RENDER_STILL")
 
 
 def draw_add_menu_entry(self, context):
-    """Appended to ``VIEW3D_MT_add``: the entry opening the submenu."""
+    """Appended to ``VIEW3D_MT_add``: a separator, then the entry opening the submenu."""
+    self.layout.separator()
     self.layout.menu(VIEW3D_MT_analytic_surface_add.bl_idname, icon="SURFACE_DATA")
 
+
+def draw_snap_menu_entry(self, context):
+    """Appended to ``VIEW3D_MT_snap`` (Object › Snap): the pick, run in the viewport's main
+    region (it needs the region's view to build the ray under the mouse)."""
+    layout = self.layout
+    layout.separator()
+    layout.operator_context = "INVOKE_REGION_WIN"
+    layout.operator("view3d.analytic_pick", icon="RESTRICT_SELECT_OFF")
+
+
+def draw_render_menu_entry(self, context):
+    """Appended to ``TOPBAR_MT_render``: the camera render (modal, progress in the header)."""
+    layout = self.layout
+    layout.separator()
+    layout.operator_context = "INVOKE_DEFAULT"
+    layout.operator("render.analytic_camera", icon="RENDER_STILL")
+
+
+#: (menu type name, draw function) appended on register, removed on unregister.
+MENU_ENTRIES = (
+    ("VIEW3D_MT_add", draw_add_menu_entry),
+    ("VIEW3D_MT_snap", draw_snap_menu_entry),
+    ("TOPBAR_MT_render", draw_render_menu_entry),
+)
 
 classes = (VIEW3D_MT_analytic_surface_add,)
 
 
 def register():
-    """Register the submenu and append it to Add."""
+    """Register the submenu and append the entries to Blender's menus."""
     for cls in classes:
         bpy.utils.register_class(cls)
-    bpy.types.VIEW3D_MT_add.append(draw_add_menu_entry)
+    for menu_name, draw in MENU_ENTRIES:
+        getattr(bpy.types, menu_name).append(draw)
 
 
 def unregister():
-    """Remove the submenu from Add and unregister it."""
-    bpy.types.VIEW3D_MT_add.remove(draw_add_menu_entry)
+    """Remove the entries from Blender's menus and unregister the submenu."""
+    for menu_name, draw in reversed(MENU_ENTRIES):
+        getattr(bpy.types, menu_name).remove(draw)
     for cls in reversed(classes):
         bpy.utils.unregister_class(cls)

@@ -246,6 +246,8 @@ class OBJECT_PT_analytic_surface(bpy.types.Panel):
             draw_message(layout, preview.EDIT_MODE_STATUS, "INFO", width)
         if props.status:
             draw_status(layout, context, props)
+        elif props.get(preview.NOTE_KEY):
+            draw_message(layout, props[preview.NOTE_KEY], "INFO", width)
         operators_normal_check.draw_panel_entry(layout, obj)
 
 

@@ -16,6 +16,9 @@ MAX_DEVIATION_KEY = "_max_deviation"
 STATUS_KEY = "_status"
 #: Tolerance in local units the shown mesh was built with (relative tolerance × size).
 ALLOWED_DEVIATION_KEY = "_allowed_deviation"
+#: A remark on the last edit that is not an error (the defaults a family switch used), shown
+#: by the panel until the next regeneration.
+NOTE_KEY = "_note"
 #: The definition the shown mesh was built from: {"family": str, parameter: value, ...,
 #: "tolerance": float}; the panel shows it beside a refused edit ("in force").
 IN_FORCE_KEY = "_in_force"
@@ -102,6 +105,7 @@ def record(props, built):
         for name, value in built.values.items():
             in_force[name] = list(value) if isinstance(value, tuple) else value
         props[IN_FORCE_KEY] = in_force
+    props[NOTE_KEY] = ""
     set_status(props, "")
 
 

@@ -71,6 +71,82 @@ def _on_definition_edit(self, context):
         preview.set_status(self, f"Internal error: {error}")
 
 
+def valid_values_for(family, values):
+    """``values`` with the ones invalid for ``family`` replaced by that family's defaults.
+
+    A value is taken as invalid when the family's check names it (the checks start their
+    message with the parameter at fault, e.g. "radius must exceed 1.25" for a Klein bottle,
+    "half_width must be less than radius" for a Möbius strip); it is replaced and the check
+    run again, until the values pass or every parameter has its default.
+
+    Parameters
+    ----------
+    family : str
+        Family identifier.
+    values : dict
+        Its parameter values by name (see ``definition.family_values``).
+
+    Returns
+    -------
+    values : dict
+        Valid for the family (the defaults themselves are valid).
+    replaced : list of (name, old value, default)
+        In the order they were replaced.
+    """
+    record = definition.FAMILIES[family]
+    values, replaced = dict(values), []
+    for _ in range(len(record.parameters) + 1):
+        try:
+            definition.surface_from_values(family, values)
+            return values, replaced
+        except ValueError as error:
+            message = str(error)
+        named = [name for name in record.parameters
+                 if re.match(rf"{re.escape(name)}\b", message)
+                 and values[name] != record.default(name)]
+        todo = named[:1] or [name for name in record.parameters
+                             if values[name] != record.default(name)]
+        if not todo:
+            break
+        for name in todo:
+            replaced.append((name, values[name], record.default(name)))
+            values[name] = record.default(name)
+    return values, replaced
+
+
+def _on_family_edit(self, context):
+    """Update callback of ``family``: carry over the values valid for the new family, use its
+    defaults for the others (a sphere's radius 1 is no Klein bottle's), then regenerate.
+
+    Which values were replaced is kept as the note the panel shows until the next edit.
+    """
+    if _suspended_depth or not self.is_analytic or self.family not in definition.FAMILIES:
+        _on_definition_edit(self, context)
+        return
+    obj = self.id_data
+    if preview.library_reason(obj) or preview.override_reason(obj):
+        _on_definition_edit(self, context)
+        return
+    values, replaced = valid_values_for(self.family,
+                                        definition.family_values(self.family, self))
+    with suspended_updates():
+        for name, old, default in replaced:
+            setattr(self, name, default)
+    _on_definition_edit(self, context)
+    if replaced and not self.status:
+        label = definition.FAMILIES[self.family].label
+        self[preview.NOTE_KEY] = "; ".join(
+            f"{parameter_label(name)} {_plain(old)} is not valid for a {label}: its default "
+            f"{_plain(default)} is used" for name, old, default in replaced)
+
+
+def _plain(value):
+    """A parameter value in a note: numbers with %g, vectors in brackets."""
+    if isinstance(value, (tuple, list)):
+        return "(" + ", ".join(f"{float(v):g}" for v in value) + ")"
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
 # Factories shared with the Add operators, so both use the same names, defaults and limits.
 
 
@@ -204,7 +280,7 @@ class AnalyticSurfaceProperties(bpy.types.PropertyGroup):
                for index, f in enumerate(definition.FAMILIES.values())],
         default="SPHERE",
         options=set(),
-        update=_on_definition_edit,
+        update=_on_family_edit,
     )
     radius: parameter_property("radius", _on_definition_edit)
     size: parameter_property("size", _on_definition_edit)

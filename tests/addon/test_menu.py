@@ -6,6 +6,8 @@ what it is asked to show (the same calls Blender's UILayout receives).
 
 from types import SimpleNamespace
 
+import pytest
+
 EXPECTED_ENTRIES = [
     ("mesh.analytic_sphere_add", "Sphere"),
     ("mesh.analytic_plane_add", "Plane"),
@@ -25,8 +27,10 @@ PARAMETRIC_ENTRIES = [
     ("mesh.analytic_klein_bottle_add", "Klein Bottle"),
 ]
 
-#: After a separator: pick on the exact surfaces and the camera render (their labels are their own).
-TOOL_ENTRIES = [("view3d.analytic_pick", ""), ("render.analytic_camera", "")]
+#: Issue 10: pick and the camera render add nothing, so they left the Add menu: the pick is in
+#: Object › Snap (it places the 3D cursor), the render in the top bar's Render menu.
+ELSEWHERE = [("VIEW3D_MT_snap", "draw_snap_menu_entry", "view3d.analytic_pick"),
+             ("TOPBAR_MT_render", "draw_render_menu_entry", "render.analytic_camera")]
 
 
 class RecordingLayout:
@@ -48,6 +52,7 @@ class RecordingLayout:
 
     def menu(self, idname, text="", icon="NONE", **_):
         self.menus.append((idname, icon))
+        self.items.append(("menu", idname))
 
     def separator(self, **_):
         self.items.append(("separator",))
@@ -62,15 +67,27 @@ def test_submenu_lists_the_operators(bpy_module, addon_module):
     layout = RecordingLayout()
     menu_class.draw(SimpleNamespace(layout=layout), bpy_module.context)
     assert [(idname, text) for idname, text, _ in layout.operators] == (
-        EXPECTED_ENTRIES + PARAMETRIC_ENTRIES + TOOL_ENTRIES)
-    # Implicit entries, separator, "Parametric" heading, parametric entries, separator, tools.
+        EXPECTED_ENTRIES + PARAMETRIC_ENTRIES)
+    # Implicit entries, separator, "Parametric" heading, parametric entries; nothing else.
     operator = lambda entries: [("operator", idname) for idname, _ in entries]  # noqa: E731
     assert layout.items == (operator(EXPECTED_ENTRIES) + [("separator",), ("label", "Parametric")]
-                            + operator(PARAMETRIC_ENTRIES) + [("separator",)]
-                            + operator(TOOL_ENTRIES))
+                            + operator(PARAMETRIC_ENTRIES))
     assert all(icon != "NONE" for _, _, icon in layout.operators)
     # Entries open the redo panel like Blender's own primitives.
     assert layout.operator_context == "INVOKE_REGION_WIN"
+
+
+@pytest.mark.parametrize("menu_name, function_name, idname", ELSEWHERE)
+def test_pick_and_render_sit_where_they_belong(bpy_module, addon_module, menu_name,
+                                               function_name, idname):
+    function = getattr(addon_module.addon.menu, function_name)
+    draw_funcs = getattr(bpy_module.types, menu_name).draw._draw_funcs
+    assert sum(f is function for f in draw_funcs) == 1
+    layout = RecordingLayout()
+    function(SimpleNamespace(layout=layout), bpy_module.context)
+    assert layout.items == [("separator",), ("operator", idname)]
+    assert layout.operator_context.startswith("INVOKE")
+    assert hasattr(getattr(bpy_module.ops, idname.split(".")[0]), idname.split(".")[1])
 
 
 def test_listed_operators_exist_and_poll_in_object_mode(bpy_module, addon_module):
@@ -88,3 +105,5 @@ def test_add_menu_opens_the_submenu(bpy_module, addon_module):
     layout = RecordingLayout()
     entries[0](SimpleNamespace(layout=layout), bpy_module.context)
     assert [idname for idname, _ in layout.menus] == ["VIEW3D_MT_analytic_surface_add"]
+    # Issue 10: set apart from Blender's own groups by a separator, as they are from each other.
+    assert layout.items[0] == ("separator",)

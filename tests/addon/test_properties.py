@@ -455,16 +455,40 @@ def test_invalid_profile_edit_keeps_the_mesh_and_names_the_point(bpy_module, edi
     np.testing.assert_array_equal(vertex_positions(obj.data), before)
 
 
-def test_switching_to_a_parametric_family_checks_its_own_rules(bpy_module):
-    """A sphere's radius 1 is no Klein bottle (radius > 1.25): refused, mesh kept; radius 2 is."""
+def test_switching_family_uses_the_new_family_defaults_where_a_value_is_invalid(bpy_module):
+    """Issue 10: a sphere's radius 1 is no Klein bottle (radius > 1.25): the switch used to be
+    refused; now the Klein bottle's default radius is used, and the panel's note says so."""
     obj = add_sphere(bpy_module, tolerance=1e-2)
-    before = vertex_positions(obj.data)
-    obj.analytic_surface.family = "KLEIN_BOTTLE"
-    assert "radius must exceed 1.25" in obj.analytic_surface.status
-    np.testing.assert_array_equal(vertex_positions(obj.data), before)
-    obj.analytic_surface.radius = 2.0
-    assert obj.analytic_surface.status == ""
-    assert obj.analytic_surface.face_count == len(obj.data.polygons) != len(before)
+    props = obj.analytic_surface
+    before = len(obj.data.polygons)
+    props.family = "KLEIN_BOTTLE"
+    assert props.status == "" and props.radius == pytest.approx(2.0)
+    assert props.face_count == len(obj.data.polygons) != before
+    assert "Radius 1 is not valid for a Klein Bottle: its default 2 is used" in props["_note"]
+    # The next edit clears the note.
+    props.radius = 2.5
+    assert props["_note"] == ""
+
+
+def test_switching_family_keeps_the_values_that_are_valid(bpy_module):
+    obj = add_sphere(bpy_module, radius=1.5, tolerance=1e-2)
+    props = obj.analytic_surface
+    props.family = "PARAMETRIC_SPHERE"
+    assert props.status == "" and props.radius == pytest.approx(1.5) and not props["_note"]
+    props.half_width = 3.0  # not a parametric sphere's parameter: kept, unused
+    props.family = "MOBIUS"  # half width 3 ≥ radius 1.5: the Möbius strip's default is used
+    assert props.status == "" and props.radius == pytest.approx(1.5)
+    assert props.half_width == pytest.approx(0.4)
+    assert "Half Width 3 is not valid for a Möbius Strip" in props["_note"]
+
+
+def test_switching_family_of_a_dependent_pair_replaces_only_the_one_named(bpy_module):
+    obj = add_sphere(bpy_module, tolerance=1e-2)
+    props = obj.analytic_surface
+    props.major_radius, props.minor_radius = 0.5, 0.8  # no parametric torus: minor ≥ major
+    props.family = "PARAMETRIC_TORUS"
+    assert props.status == ""
+    assert (props.major_radius, props.minor_radius) == (pytest.approx(0.5), pytest.approx(0.25))
 
 
 def test_definition_properties_are_not_animatable(bpy_module):
