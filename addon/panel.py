@@ -242,6 +242,12 @@ class OBJECT_PT_analytic_surface(bpy.types.Panel):
         draw_parameters(layout, props, props.family)
         layout.prop(props, "tolerance")
         draw_figures(layout, context, props)
+        sharing = preview.linked_duplicates(obj)
+        if sharing:
+            draw_message(layout, (f"Linked duplicate: the mesh and this definition are shared "
+                                  f"with {len(sharing)} other object(s); an edit applies to all. "
+                                  f"Object > Relations > Make Single User > Object & Data "
+                                  f"separates them"), "LINKED", width)
         if obj.mode == "EDIT" and not props.status:
             draw_message(layout, preview.EDIT_MODE_STATUS, "INFO", width)
         if props.status:

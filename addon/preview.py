@@ -5,6 +5,8 @@ from ``obj.analytic_surface``, check and tessellate it through the core, and onl
 mesh. An invalid definition leaves the old mesh and records its error as the status.
 """
 
+import bpy
+
 from . import definition, mesh_write
 
 #: Status shown while the object is in Edit Mode (the edit mesh would overwrite our write).
@@ -109,19 +111,95 @@ def record(props, built):
     set_status(props, "")
 
 
-def write_preview(obj, built):
-    """Write a built preview into ``obj``'s own mesh and record it (see :func:`record`)."""
+#: Keys of the display values a linked duplicate shares with the object it was edited through.
+SHARED_KEYS = (FACE_COUNT_KEY, MAX_DEVIATION_KEY, ALLOWED_DEVIATION_KEY, IN_FORCE_KEY, NOTE_KEY,
+               STATUS_KEY)
+
+
+def _is_library_data(mesh):
+    return mesh.library is not None or mesh.override_library is not None or not mesh.is_editable
+
+
+def linked_duplicates(obj):
+    """The other analytic objects that share ``obj``'s mesh *and* its definition (Alt+D).
+
+    A linked duplicate (Alt+D) shares the object data, as Blender's own linked duplicates do;
+    here that data is the preview of one definition, so the duplicates share the definition too:
+    an edit of one is an edit of all (see :func:`regenerate`). Objects that use the same mesh
+    with a different definition in force (or without one), are not in the list.
+
+    Returns
+    -------
+    list of bpy.types.Object
+    """
+    mesh = obj.data if obj.type == "MESH" else None
+    if mesh is None or mesh.users < 2 or _is_library_data(mesh):
+        return []
+    mine = obj.analytic_surface.get(IN_FORCE_KEY)
+    if mine is None:
+        return []
+    mine = mine.to_dict()
+    others = []
+    for other in _users_of(mesh):
+        if other == obj or library_reason(other) or override_reason(other):
+            continue
+        theirs = other.analytic_surface.get(IN_FORCE_KEY)
+        if other.analytic_surface.is_analytic and theirs is not None and theirs.to_dict() == mine:
+            others.append(other)
+    return others
+
+
+def _users_of(mesh):
+    """Objects whose data is ``mesh`` (Blender keeps no back-pointer, so all are looked at)."""
+    return [other for other in bpy.data.objects if other.data == mesh]
+
+
+def shared_mesh_note(obj, others):
+    """The note left when an edit gave ``obj`` its own copy of a mesh other objects use."""
+    names = ", ".join(f"'{other.name}'" for other in others[:3]) + (
+        f" and {len(others) - 3} more" if len(others) > 3 else "")
+    return (f"The mesh was shared with {names}, whose definition differs: '{obj.name}' now has "
+            f"its own mesh; the others keep theirs")
+
+
+def write_preview(obj, built, sharing=()):
+    """Write a built preview into ``obj``'s mesh and record it (see :func:`record`).
+
+    With ``sharing`` (its linked duplicates, :func:`linked_duplicates`) the shared mesh is
+    written in place and they get the same display values; otherwise ``obj`` gets a mesh of its
+    own first if others use it (:func:`own_mesh`), and the note says so.
+    """
+    mesh = obj.data
+    users = [other for other in _users_of(mesh) if other != obj] if mesh.users > 1 else []
+    if sharing and not _is_library_data(mesh) and set(users) == set(sharing):
+        mesh_write.write_tessellation(mesh, built.mesh)
+        record(obj.analytic_surface, built)
+        return
     mesh_write.write_tessellation(own_mesh(obj), built.mesh)
     record(obj.analytic_surface, built)
+    if users and not _is_library_data(mesh):
+        obj.analytic_surface[NOTE_KEY] = shared_mesh_note(obj, users)
 
 
-def regenerate(obj):
+def share_display_values(obj, sharing):
+    """Copy ``obj``'s display values (face count, deviation, in force, status) to ``sharing``."""
+    props = obj.analytic_surface
+    for other in sharing:
+        for key in SHARED_KEYS:
+            if key in props:
+                other.analytic_surface[key] = props[key]
+
+
+def regenerate(obj, sharing=()):
     """Rebuild ``obj``'s preview mesh from its definition.
 
     Parameters
     ----------
     obj : bpy.types.Object
         Mesh object whose ``analytic_surface.is_analytic`` is set.
+    sharing : sequence of bpy.types.Object, optional
+        Its linked duplicates (:func:`linked_duplicates`), already given ``obj``'s definition:
+        the shared mesh is rebuilt in place and they get the same status and figures.
 
     Returns
     -------
@@ -142,6 +220,7 @@ def regenerate(obj):
         return False
     if obj.mode == "EDIT":
         set_status(props, EDIT_MODE_STATUS)
+        share_display_values(obj, sharing)
         return False
     try:
         built = definition.build_preview(
@@ -149,6 +228,8 @@ def regenerate(obj):
         )
     except ValueError as error:
         set_status(props, str(error))
+        share_display_values(obj, sharing)
         return False
-    write_preview(obj, built)
+    write_preview(obj, built, sharing)
+    share_display_values(obj, sharing)
     return True

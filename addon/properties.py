@@ -65,7 +65,14 @@ def _on_definition_edit(self, context):
         preview.set_status(self, preview.override_reason(obj))
         return
     try:
-        preview.regenerate(obj)
+        # Linked duplicates (Alt+D) share the definition as they share the mesh: the edit is
+        # theirs too (preview.linked_duplicates).
+        sharing = preview.linked_duplicates(obj)
+        if sharing:
+            with suspended_updates():
+                for other in sharing:
+                    copy_definition(self, other.analytic_surface)
+        preview.regenerate(obj, sharing)
     except Exception as error:  # an update callback must not raise into Blender's UI code
         traceback.print_exc()
         preview.set_status(self, f"Internal error: {error}")
@@ -352,6 +359,14 @@ def definition_names():
     return ("family", *definition.DEFAULTS, "tolerance")
 
 
+def copy_definition(source, target):
+    """Set every definition value of property group ``target`` to ``source``'s (no update)."""
+    with suspended_updates():
+        for name in definition_names():
+            value = getattr(source, name)
+            setattr(target, name, tuple(value) if name in definition.VECTOR_PARAMETERS else value)
+
+
 def restore_from_library(obj):
     """Give a library override back its library's definition (see ``preview.override_reason``).
 
@@ -361,11 +376,7 @@ def restore_from_library(obj):
     reference = obj.override_library.reference if obj.override_library is not None else None
     if reference is None or not hasattr(reference, "analytic_surface"):
         return
-    source, target = reference.analytic_surface, obj.analytic_surface
-    with suspended_updates():
-        for name in definition_names():
-            value = getattr(source, name)
-            setattr(target, name, tuple(value) if name in definition.VECTOR_PARAMETERS else value)
+    copy_definition(reference.analytic_surface, obj.analytic_surface)
 
 
 def store_definition(props, family, values, tolerance):

@@ -347,3 +347,20 @@ def test_profile_shows_only_the_used_points_as_rho_and_z(bpy_module, panel):
     obj.analytic_surface.profile_points = 5
     assert len([entry for entry in draw_panel(bpy_module, obj)
                 if entry[0] == "prop" and entry[1] == "profile"]) == 10
+
+
+def test_panel_says_a_linked_duplicate_shares_its_definition(bpy_module, panel):
+    bpy_module.ops.mesh.analytic_sphere_add()
+    obj = bpy_module.context.object
+    assert not message_lines(draw_panel(bpy_module, obj), "LINKED")
+    bpy_module.ops.object.duplicate(linked=True)
+    text = " ".join(message_lines(draw_panel(bpy_module, bpy_module.context.object), "LINKED"))
+    assert "shared with 1 other object(s); an edit applies to all" in text
+
+
+def test_panel_notes_the_defaults_a_family_switch_used(bpy_module, panel):
+    bpy_module.ops.mesh.analytic_sphere_add(tolerance=1e-2)
+    obj = bpy_module.context.object
+    obj.analytic_surface.family = "KLEIN_BOTTLE"
+    text = " ".join(message_lines(draw_panel(bpy_module, obj), "INFO"))
+    assert "Radius 1 is not valid for a Klein Bottle: its default 2 is used" in text

@@ -194,18 +194,42 @@ def test_duplicate_keeps_the_definition_and_its_own_mesh(bpy_module):
     np.testing.assert_allclose(radii(copy.data), 2.0, rtol=1e-6)
 
 
-def test_editing_a_linked_duplicate_gives_it_its_own_mesh(bpy_module):
+def test_linked_duplicates_share_the_definition_as_they_share_the_mesh(bpy_module):
+    """Issue 10: editing an Alt+D duplicate silently broke the link. Like Blender's own object
+    data, the definition is shared: an edit of one is an edit of all, in one shared mesh."""
     original = add_sphere(bpy_module, radius=1.0)
     select_only(bpy_module, original)
     bpy_module.ops.object.duplicate(linked=True)
     linked = bpy_module.context.object
     assert linked.data == original.data and original.data.users == 2
     linked.analytic_surface.radius = 2.0
-    assert linked.data != original.data
-    assert original.data.users == 1 and linked.data.users == 1
-    # Each mesh still matches its own object's definition.
-    np.testing.assert_allclose(radii(original.data), original.analytic_surface.radius, rtol=1e-6)
-    np.testing.assert_allclose(radii(linked.data), 2.0, rtol=1e-6)
+    assert linked.data == original.data and original.data.users == 2
+    assert original.analytic_surface.radius == pytest.approx(2.0)
+    np.testing.assert_allclose(radii(original.data), 2.0, rtol=1e-6)
+    for obj in (original, linked):
+        assert obj.analytic_surface.face_count == len(obj.data.polygons)
+        assert obj.analytic_surface.status == ""
+    # A refused edit is refused for both, with the same status; the shared mesh is kept.
+    original.analytic_surface.family = "TORUS"
+    original.analytic_surface.minor_radius = -1.0
+    assert linked.analytic_surface.family == "TORUS"
+    assert "minor_radius" in linked.analytic_surface.status == original.analytic_surface.status
+    assert linked.data == original.data
+
+
+def test_an_edit_on_a_mesh_shared_with_another_definition_says_it_split(bpy_module):
+    """Two objects on one mesh with different definitions (mesh assigned by hand) cannot share
+    an edit: the edited one gets its own mesh, and the note says so."""
+    first = add_sphere(bpy_module, radius=1.0)
+    second = add_sphere(bpy_module, radius=1.0)
+    second.analytic_surface.radius = 1.5
+    second.data = first.data  # now 1.5 in force for second's record, mesh of radius 1
+    first.analytic_surface.radius = 1.25
+    assert first.data != second.data
+    np.testing.assert_allclose(radii(first.data), 1.25, rtol=1e-6)
+    np.testing.assert_allclose(radii(second.data), 1.0, rtol=1e-6)
+    note = first.analytic_surface["_note"]
+    assert f"shared with '{second.name}'" in note and "now has its own mesh" in note
 
 
 # -- Files ----------------------------------------------------------------------------------------
