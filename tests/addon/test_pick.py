@@ -137,8 +137,9 @@ def test_pick_operator_needs_a_viewport_and_is_in_the_menu(clean_scene, addon_mo
     assert not bpy.ops.view3d.analytic_pick.poll()  # no area in background mode
     menu = importlib.import_module(addon_module.__name__ + ".addon.menu")
     import inspect
-    source = inspect.getsource(menu.VIEW3D_MT_analytic_surface_add.draw)
-    assert "view3d.analytic_pick" in source and "render.analytic_camera" in source
+    # Issue 10: in Object › Snap (it places the 3D cursor), no longer in Add.
+    assert "view3d.analytic_pick" in inspect.getsource(menu.draw_snap_menu_entry)
+    assert "view3d.analytic_pick" not in inspect.getsource(menu.VIEW3D_MT_analytic_surface_add)
 
 
 def camera_view(bpy, camera, width, height):

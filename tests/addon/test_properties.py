@@ -127,7 +127,7 @@ def test_unexpected_failure_in_a_callback_is_shown_not_raised(bpy_module, addon_
                                                               monkeypatch):
     obj = add_sphere(bpy_module)
 
-    def broken(_obj):
+    def broken(_obj, sharing=()):
         raise RuntimeError("boom")
 
     monkeypatch.setattr(addon_module.addon.preview, "regenerate", broken)
