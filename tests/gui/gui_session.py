@@ -7,14 +7,17 @@ Steps, each from a ``bpy.app.timers`` callback so that Blender's event loop runs
    the viewport gets a known view;
 2. Shift+A over the viewport, type "analytic torus", Enter: the Add menu's search runs
    ``mesh.analytic_torus_add`` (a real menu, real keys);
-3. Shift+A, type "pick on analytic", Enter: the pick operator starts (modal);
+3. F3 (menu search), type "pick on analytic", Enter: the pick operator starts (modal) from its
+   menu, Object › Snap (issue 10: it left the Add menu);
 4. the pointer moves to the pixel where a known point of the torus projects and clicks: the
    operator places the 3D cursor at its exact hit;
 5. the reported hit is compared with the core's hit of the ray through that pixel
    (``view3d_utils`` on this window's region and view), exactly;
-6. Shift+A, type "analytic camera render", Enter: the camera render runs modally (a tile per
-   timer tick) until it stores its report; its shaded image is shown in an Image Editor, and the
-   screen is captured with ImageMagick's ``import -window root``.
+6. Tab over the viewport with the torus active: Edit Mode is refused (issue 10): the add-on's
+   timer returns it to Object Mode within a second and leaves its note;
+7. F3, type "analytic camera render", Enter: the camera render (now in the Render menu) runs
+   modally (a tile per timer tick) until it stores its report; its shaded image is shown in an
+   Image Editor, and the screen is captured with ImageMagick's ``import -window root``.
 
 Writes /ci/out/result.json ({"passed": ..., "checks": ...}), screenshots and a log; any failure
 prints the traceback and exits with status 2 so the test fails loudly instead of hanging.
@@ -135,7 +138,7 @@ def step_check_torus():
 
 
 def step_pick_menu():
-    xdotool("key", "shift+a")
+    xdotool("key", "F3")  # menu search: finds Object › Snap › Pick on Analytic Surface
     return 0.8
 
 
@@ -212,12 +215,36 @@ def step_check_pick():
     return 0.5
 
 
+def step_tab():
+    torus = bpy.data.objects[state["torus"]]
+    for obj in bpy.context.view_layer.objects:
+        obj.select_set(obj == torus)
+    bpy.context.view_layer.objects.active = torus
+    cx, cy = state["centre"]
+    xdotool("mousemove", str(cx), str(cy))
+    xdotool("key", "Tab")  # Edit Mode: refused by the add-on (addon/edit_guard.py)
+    return 1.5
+
+
+def step_check_tab():
+    torus = bpy.data.objects[state["torus"]]
+    note = torus.analytic_surface.get("_note", "")
+    checks["tab_mode_after"] = torus.mode
+    checks["tab_note"] = note
+    shot("tab_refused.png")
+    if torus.mode != "OBJECT" or "Edit Mode was left" not in note:
+        fail(f"Tab on the analytic torus: mode {torus.mode}, note {note!r}")
+    say("Tab refused: back in Object Mode with the note")
+    xdotool("key", "Escape")  # close the popup
+    return 0.5
+
+
 def step_render_menu():
     wm = bpy.context.window_manager
     scene_module = importlib_module("addon.analytic_scene")
     if scene_module.REPORT_KEY in wm:
         del wm[scene_module.REPORT_KEY]
-    xdotool("key", "shift+a")
+    xdotool("key", "F3")  # menu search: finds Render › Analytic Camera Render
     return 0.8
 
 
@@ -290,7 +317,7 @@ def importlib_module(name):
 
 STEPS = [step_setup, step_add_menu, step_type_torus, step_enter_torus, step_check_torus,
          step_pick_menu, step_type_pick, step_enter_pick, step_move_to_torus, step_hover_shot,
-         step_check_pick, step_render_menu, step_type_render, step_enter_render,
+         step_check_pick, step_tab, step_check_tab, step_render_menu, step_type_render, step_enter_render,
          step_wait_render, step_render, step_screenshot, step_quit]
 
 
