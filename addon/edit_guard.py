@@ -5,8 +5,9 @@ definition. Edits made in Edit Mode (or Sculpt Mode) would survive leaving it wh
 render kept answering for the definition, and the next parameter edit would silently discard them.
 So, as Blender refuses Edit Mode on data it cannot edit (linked data), the add-on refuses it:
 
-- :func:`on_depsgraph_update` (a ``depsgraph_update_post`` handler) notices an analytic object in
-  Edit or Sculpt Mode and schedules :func:`leave_refused_modes` at once (operators must not run
+- :func:`on_mode_change` (a message-bus subscription to ``Object.mode``) and
+  :func:`on_depsgraph_update` (a ``depsgraph_update_post`` handler) notice an analytic object in
+  Edit or Sculpt Mode and schedule :func:`leave_refused_modes` at once (operators must not run
   inside a depsgraph handler); that returns the objects to Object Mode, rebuilds their preview
   from the definition (so anything edited in the meantime is gone and the screen shows the
   definition again), leaves :data:`REFUSED_NOTE` as the panel's note and, in a window, shows it in
@@ -44,6 +45,29 @@ def on_depsgraph_update(scene, depsgraph=None):
     """``depsgraph_update_post`` handler: schedule :func:`leave_refused_modes` when needed."""
     if objects_in_refused_modes(scene) and not bpy.app.timers.is_registered(leave_refused_modes):
         bpy.app.timers.register(leave_refused_modes, first_interval=0.0)
+
+
+#: Owner of the message-bus subscription to ``Object.mode``.
+_MSGBUS_OWNER = object()
+
+
+def on_mode_change(*_args):
+    """Message-bus notification of a change of any object's mode (Tab, the mode menu): entering
+    Edit Mode does not always trigger a depsgraph update in a window, this always comes."""
+    on_depsgraph_update(bpy.context.scene)
+
+
+def subscribe_to_mode_changes():
+    """Subscribe :func:`on_mode_change` to ``Object.mode`` (subscriptions end with the file)."""
+    bpy.msgbus.clear_by_owner(_MSGBUS_OWNER)
+    bpy.msgbus.subscribe_rna(key=(bpy.types.Object, "mode"), owner=_MSGBUS_OWNER, args=(),
+                             notify=on_mode_change)
+
+
+@persistent
+def on_load_post(*_args):
+    """``load_post`` handler: a loaded file starts without message-bus subscriptions."""
+    subscribe_to_mode_changes()
 
 
 def _override(context):
@@ -159,10 +183,15 @@ def register():
         bpy.utils.register_class(cls)
     bpy.types.VIEW3D_MT_object_convert.append(draw_convert_menu_entry)
     bpy.app.handlers.depsgraph_update_post.append(on_depsgraph_update)
+    bpy.app.handlers.load_post.append(on_load_post)
+    subscribe_to_mode_changes()
 
 
 def unregister():
     """Remove everything :func:`register` added (and a pending timer)."""
+    bpy.msgbus.clear_by_owner(_MSGBUS_OWNER)
+    if on_load_post in bpy.app.handlers.load_post:
+        bpy.app.handlers.load_post.remove(on_load_post)
     if on_depsgraph_update in bpy.app.handlers.depsgraph_update_post:
         bpy.app.handlers.depsgraph_update_post.remove(on_depsgraph_update)
     if bpy.app.timers.is_registered(leave_refused_modes):

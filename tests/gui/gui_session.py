@@ -231,9 +231,12 @@ def step_check_tab():
     note = torus.analytic_surface.get("_note", "")
     checks["tab_mode_after"] = torus.mode
     checks["tab_note"] = note
+    guard = importlib_module("addon.edit_guard")
+    checks["tab_timer_pending"] = bpy.app.timers.is_registered(guard.leave_refused_modes)
     shot("tab_refused.png")
     if torus.mode != "OBJECT" or "Edit Mode was left" not in note:
-        fail(f"Tab on the analytic torus: mode {torus.mode}, note {note!r}")
+        fail(f"Tab on the analytic torus: mode {torus.mode}, note {note!r}, timer pending "
+             f"{checks['tab_timer_pending']}")
     say("Tab refused: back in Object Mode with the note")
     xdotool("key", "Escape")  # close the popup
     return 0.5
