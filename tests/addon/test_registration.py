@@ -29,13 +29,14 @@ def registered_state(bpy):
             for f in getattr(getattr(bpy.types, menu).draw, "_draw_funcs", [])),
         "convert_operator": hasattr(bpy.types, "OBJECT_OT_analytic_convert_to_mesh"),
         "handlers": sum(f.__name__ == "on_depsgraph_update"
-                        for f in bpy.app.handlers.depsgraph_update_post),
+                        for f in bpy.app.handlers.depsgraph_update_post)
+        + sum(f.__name__ == "on_load_post" for f in bpy.app.handlers.load_post),
     }
 
 
 EVERYTHING = {"operators": OPERATOR_IDS, "object_property": True, "property_group": True,
               "panel": True, "menu": True, "add_menu_entries": 1, "other_menu_entries": 3,
-              "convert_operator": True, "handlers": 1}
+              "convert_operator": True, "handlers": 2}
 NOTHING = {"operators": (), "object_property": False, "property_group": False, "panel": False,
            "menu": False, "add_menu_entries": 0, "other_menu_entries": 0,
            "convert_operator": False, "handlers": 0}
