@@ -91,35 +91,56 @@ class PickSession:
         self.text = format_hit(None)
 
     def hover(self, context, region, rv3d, coord):
-        """Intersect the ray through ``coord``; update :attr:`hit` and :attr:`text`."""
+        """Intersect the ray through ``coord``; update :attr:`hit` and :attr:`text`.
+
+        An ordinary (non-analytic) object in front of the exact hit hides it, as it hides the
+        surface on screen: ``Scene.ray_cast`` finds it nearer, and there is no hit.
+        """
         origin, direction = view_ray(region, rv3d, coord)
         found = pick(self.scene, origin, direction)
         if found is None:
             self.hit = None
-        else:
-            index, hits = found
-            name = self.scene.instances[index].name
-            point = hits.point[0]
-            self.hit = PickHit(name=name, point=point, normal=hits.normal[0],
-                               distance=float(hits.t[0] * np.linalg.norm(direction)),
-                               error=float(hits.error[0]),
-                               blender_gap=self._blender_gap(context, origin, direction, name,
-                                                             point),
-                               coord=tuple(int(c) for c in coord))
+            self.text = format_hit(None)
+            return None
+        index, hits = found
+        name = self.scene.instances[index].name
+        point = hits.point[0]
+        distance = float(hits.t[0] * np.linalg.norm(direction))
+        blender = self._blender_ray_cast(context, origin, direction)
+        blocker = blender[1]
+        if blocker is not None and not blocker.analytic_surface.is_analytic \
+                and blender[2] < distance:
+            self.hit = None
+            self.text = (f"Analytic pick: '{blocker.name}' (not an analytic surface) is in front "
+                         f"of '{name}' here (Esc/right click: cancel)")
+            return None
+        self.hit = PickHit(name=name, point=point, normal=hits.normal[0], distance=distance,
+                           error=float(hits.error[0]),
+                           blender_gap=self._blender_gap(blender, name, point),
+                           coord=tuple(int(c) for c in coord))
         self.text = format_hit(self.hit)
         return self.hit
 
     @staticmethod
-    def _blender_gap(context, origin, direction, name, point):
-        """Distance to ``Scene.ray_cast``'s hit on the preview mesh, or what it hit instead."""
+    def _blender_ray_cast(context, origin, direction):
+        """``Scene.ray_cast`` along the same ray: (location or None, object or None, distance)."""
         depsgraph = context.evaluated_depsgraph_get()
         found, location, _, _, obj, _ = context.scene.ray_cast(
             depsgraph, Vector(origin), Vector(direction))
         if not found:
+            return None, None, np.inf
+        location = np.array(location)
+        return location, obj, float(np.linalg.norm(location - origin))
+
+    @staticmethod
+    def _blender_gap(blender, name, point):
+        """Distance to ``Scene.ray_cast``'s hit on the preview mesh, or what it hit instead."""
+        location, obj, _ = blender
+        if location is None:
             return "(mesh: miss)"
         if obj is None or obj.name != name:
             return f"(mesh: hit {obj.name if obj else '?'})"
-        return float(np.linalg.norm(np.array(location) - point))
+        return float(np.linalg.norm(location - point))
 
     def modal(self, context, event, region, rv3d):
         """Handle one event; returns the operator's result set."""
@@ -138,28 +159,33 @@ class PickSession:
 
     def place(self, context):
         """Put the 3D cursor (or a new Empty) at the exact hit, optionally Z along the normal."""
-        hit = self.hit
-        rotation = Vector(hit.normal).to_track_quat("Z", "Y").to_euler() if self.align_to_normal \
-            else None
-        if self.action == "EMPTY":
-            empty = bpy.data.objects.new(f"Hit {hit.name}", None)
-            context.collection.objects.link(empty)
-            empty.location = Vector(hit.point)
-            if rotation is not None:
-                empty.rotation_euler = rotation
-            target = empty.name
-        else:
-            cursor = context.scene.cursor
-            cursor.location = Vector(hit.point)
-            if rotation is not None:
-                cursor.rotation_mode = "XYZ"
-                cursor.rotation_euler = rotation
-            target = "3D cursor"
-        context.window_manager[LAST_PICK_KEY] = {
-            "object": hit.name, "point": [float(x) for x in hit.point],
-            "normal": [float(x) for x in hit.normal], "distance": hit.distance,
-            "error": hit.error, "target": target, "coord": list(hit.coord),
-            "blender_gap": hit.blender_gap if isinstance(hit.blender_gap, float) else -1.0}
+        place_hit(context, self.hit, self.action, self.align_to_normal)
+
+
+def place_hit(context, hit, action, align_to_normal):
+    """Put the 3D cursor (or a new Empty) at ``hit`` (a :class:`PickHit`), optionally Z along
+    its normal, and store it under :data:`LAST_PICK_KEY` (what redo re-applies)."""
+    rotation = Vector(hit.normal).to_track_quat("Z", "Y").to_euler() if align_to_normal \
+        else None
+    if action == "EMPTY":
+        empty = bpy.data.objects.new(f"Hit {hit.name}", None)
+        context.collection.objects.link(empty)
+        empty.location = Vector(hit.point)
+        if rotation is not None:
+            empty.rotation_euler = rotation
+        target = empty.name
+    else:
+        cursor = context.scene.cursor
+        cursor.location = Vector(hit.point)
+        if rotation is not None:
+            cursor.rotation_mode = "XYZ"
+            cursor.rotation_euler = rotation
+        target = "3D cursor"
+    context.window_manager[LAST_PICK_KEY] = {
+        "object": hit.name, "point": [float(x) for x in hit.point],
+        "normal": [float(x) for x in hit.normal], "distance": hit.distance,
+        "error": hit.error, "target": target, "coord": list(hit.coord),
+        "blender_gap": hit.blender_gap if isinstance(hit.blender_gap, float) else -1.0}
 
 
 def _status(context, text):
@@ -206,6 +232,22 @@ class VIEW3D_OT_analytic_pick(bpy.types.Operator):
         _status(context, self._session.text)
         context.window_manager.modal_handler_add(self)
         return {"RUNNING_MODAL"}
+
+    def execute(self, context):
+        """Place the last picked hit again with the current options: what redo and F9 (Adjust
+        Last Operation) run, so *Action* and *Align to Normal* can be changed afterwards. The
+        hit itself is picked by :meth:`invoke`; without one there is nothing to place."""
+        last = context.window_manager.get(LAST_PICK_KEY)
+        if last is None:
+            self.report({"ERROR"}, "Nothing picked yet: run Pick on Analytic Surface from the "
+                                   "3D Viewport (Object > Snap) and click a surface")
+            return {"CANCELLED"}
+        hit = PickHit(name=last["object"], point=np.array(last["point"], dtype=np.float64),
+                      normal=np.array(last["normal"], dtype=np.float64),
+                      distance=float(last["distance"]), error=float(last["error"]),
+                      blender_gap=float(last["blender_gap"]), coord=tuple(last["coord"]))
+        place_hit(context, hit, self.action, self.align_to_normal)
+        return {"FINISHED"}
 
     def modal(self, context, event):
         result = self._session.modal(context, event, context.region, context.region_data)

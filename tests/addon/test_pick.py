@@ -226,3 +226,61 @@ def test_camera_view_ray_is_the_render_cameras_pixel_ray_and_hits_exactly(
         depth = -(camera_from_world[:3, :3] @ session.hit.point + camera_from_world[:3, 3])[2]
         assert abs(depth - passes["depth"][row, column]) < 1e-3
     assert checked == 5
+
+
+# -- Issue 10 ---------------------------------------------------------------------------------------
+
+
+def test_an_ordinary_mesh_in_front_hides_the_surface(clean_scene, addon_module):
+    """The pick went through ordinary meshes in front; Scene.ray_cast (and the screen) do not."""
+    bpy = clean_scene
+    torus = add_torus(bpy)
+    pick = _pick_module(addon_module)
+    region, rv3d = view((0.5, -6.0, 3.0), target=(1.1, 0.1, 0.0))
+    session = pick.PickSession(bpy.context)
+    assert session.hover(bpy.context, region, rv3d, (100, 75)) is not None  # unobstructed
+    bpy.ops.mesh.primitive_cube_add(size=0.6, location=(0.8, -3.0, 1.5))
+    cube = bpy.context.object
+    bpy.context.view_layer.update()
+    session = pick.PickSession(bpy.context)
+    assert session.hover(bpy.context, region, rv3d, (100, 75)) is None
+    assert f"'{cube.name}' (not an analytic surface) is in front of '{torus.name}'" in session.text
+    start = tuple(bpy.context.scene.cursor.location)
+    assert session.modal(bpy.context, event("LEFTMOUSE", value="PRESS"), region,
+                         rv3d) == {"RUNNING_MODAL"}
+    assert tuple(bpy.context.scene.cursor.location) == start
+
+
+def view3d_override(bpy):
+    window = bpy.context.window_manager.windows[0]
+    area = next((a for a in window.screen.areas if a.type == "VIEW_3D"), None)
+    if area is None:
+        pytest.skip("no 3D Viewport in this screen")
+    region = next(r for r in area.regions if r.type == "WINDOW")
+    return bpy.context.temp_override(window=window, area=area, region=region)
+
+
+def test_redo_places_the_last_pick_again_with_the_new_options(clean_scene, addon_module):
+    """F9 showed an empty panel: the operator had no execute, so it could not be redone."""
+    bpy = clean_scene
+    add_torus(bpy)
+    pick = _pick_module(addon_module)
+    region, rv3d = view((0.5, -6.0, 3.0), target=(1.1, 0.1, 0.0))
+    session = pick.PickSession(bpy.context)
+    session.modal(bpy.context, event("LEFTMOUSE", value="PRESS"), region, rv3d)
+    point, normal = session.hit.point, session.hit.normal
+    with view3d_override(bpy):
+        assert bpy.ops.view3d.analytic_pick("EXEC_DEFAULT", action="EMPTY",
+                                            align_to_normal=True) == {"FINISHED"}
+    (empty,) = [obj for obj in bpy.context.scene.objects if obj.type == "EMPTY"]
+    assert np.allclose(empty.location, point, atol=1e-6)
+    bpy.context.view_layer.update()
+    assert np.allclose(np.array(empty.matrix_world.to_3x3().col[2]), normal, atol=1e-6)
+
+
+def test_redo_without_a_pick_is_refused_with_a_message(clean_scene, addon_module):
+    bpy = clean_scene
+    pick = _pick_module(addon_module)
+    bpy.context.window_manager.pop(pick.LAST_PICK_KEY, None)
+    with view3d_override(bpy), pytest.raises(RuntimeError, match="Nothing picked yet"):
+        bpy.ops.view3d.analytic_pick("EXEC_DEFAULT")
