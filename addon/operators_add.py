@@ -55,11 +55,17 @@ class AnalyticAddBase(AddObjectHelper):
         """Check the definition, then create the mesh and the object carrying the definition."""
         family = definition.FAMILIES[self.surface_family]
         values = definition.family_values(family.identifier, self)
+        # The tessellation can take seconds (a teapot at a fine tolerance): the window's cursor
+        # says Blender is busy meanwhile (progress_begin is harmless without a window).
+        window_manager = context.window_manager
+        window_manager.progress_begin(0, 1)
         try:
             built = definition.build_preview(family.identifier, values, self.tolerance)
         except ValueError as error:
             self.report({"ERROR"}, f"Cannot add {family.label}: {error}")
             return {"CANCELLED"}
+        finally:
+            window_manager.progress_end()
         space_data = context.space_data
         if self.align == "VIEW" and (space_data is None or space_data.type != "VIEW_3D"):
             self.report({"ERROR"}, "Align to View needs a 3D Viewport")
@@ -75,7 +81,9 @@ class AnalyticAddBase(AddObjectHelper):
 
         # Write the mesh before adding the object: with the "Enter Edit Mode" preference the new
         # object is in Edit Mode afterwards, and mesh data written then would be lost.
-        mesh = bpy.data.meshes.new(family.label)
+        # Named "Analytic <Family>" (the object takes the mesh's name), so the outliner tells
+        # analytic objects from Blender's own primitives ("Torus").
+        mesh = bpy.data.meshes.new(f"Analytic {family.label}")
         try:
             mesh_write.write_tessellation(mesh, built.mesh)
         except ValueError as error:  # refused arrays: a report, nothing left behind

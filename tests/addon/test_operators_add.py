@@ -820,3 +820,15 @@ def test_mobius_normals_flip_across_the_twisted_seam(bpy_module, core):
     np.testing.assert_allclose(uvs[end[nearest], 1], 1.0 - uvs[start, 1], atol=1e-6)
     cosine = np.einsum("ij,ij->i", normals[start], normals[end[nearest]])
     assert cosine.max() < -0.999
+
+
+def test_new_objects_can_be_told_from_blender_primitives_by_name(bpy_module):
+    """Issue 10: in the outliner an analytic torus was "Torus", like Blender's own."""
+    bpy_module.ops.mesh.primitive_torus_add()
+    plain = bpy_module.context.object
+    assert bpy_module.ops.mesh.analytic_torus_add() == {"FINISHED"}
+    analytic = bpy_module.context.object
+    assert plain.name == "Torus"
+    assert analytic.name == "Analytic Torus" and analytic.data.name == "Analytic Torus"
+    assert bpy_module.ops.mesh.analytic_klein_bottle_add(tolerance=1e-2) == {"FINISHED"}
+    assert bpy_module.context.object.name == "Analytic Klein Bottle"
