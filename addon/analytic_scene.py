@@ -82,19 +82,80 @@ def instance_of(obj, depsgraph):
         raise ValueError(f"'{obj.name}': {error}") from None
 
 
+def placed_at(instance, matrix, name):
+    """An object's world surface (:func:`instance_of`) placed by another world matrix instead.
+
+    For an instance of the object (a collection instance, a geometry-nodes instance): Blender
+    draws the object's evaluated mesh (Simple Deform applied in the object's own frame) moved by
+    the instance's ``matrix_world``, so the definition and deformations stay and only the
+    placement changes.
+    """
+    surface = instance.surface
+    if isinstance(surface, core.DeformedSurface):
+        deformed = core.DeformedSurface(surface.surface, surface.deformations, matrix, name,
+                                        step_fraction=surface.step_fraction,
+                                        relative_tolerance=surface.relative_tolerance)
+        return core.Instance(deformed, None, name)
+    return core.Instance(surface, matrix, name)
+
+
+def depsgraph_instances(depsgraph, for_render):
+    """(object, world matrix, instancer name) of every analytic object shown as an instance.
+
+    ``depsgraph.object_instances`` lists what Blender draws, including objects instanced by a
+    collection instance or geometry nodes whose own collection is hidden or excluded (those are
+    not in the view layer's objects). Objects drawn directly (``is_instance`` False) are left to
+    :func:`analytic_objects`. For a render, instances whose instancer or object is disabled for
+    rendering are left out.
+    """
+    found = []
+    for entry in depsgraph.object_instances:
+        if not entry.is_instance:
+            continue
+        obj = entry.object.original
+        if obj.type != "MESH" or not obj.analytic_surface.is_analytic:
+            continue
+        parent = entry.parent.original if entry.parent is not None else None
+        if for_render and (obj.hide_render or (parent is not None and parent.hide_render)):
+            continue
+        # Copy now: the iterator's matrices are only valid during the step.
+        found.append((obj, _matrix(entry.matrix_world), parent.name if parent else "?"))
+    return found
+
+
 def build_scene(context, for_render):
     """(core.Scene, objects, problems): every shown analytic object that can be built.
 
-    Objects whose surface cannot be built are left out and described in ``problems``.
+    Objects drawn directly, then the instances of analytic objects (collection instances,
+    geometry nodes; :func:`depsgraph_instances`), each named "<object> in <instancer>" and
+    listed with its object in ``objects``. Objects whose surface cannot be built are left out
+    and described in ``problems`` (once per object).
     """
     depsgraph = context.evaluated_depsgraph_get()
     instances, objects, problems = [], [], []
+    built = {}
     for obj in analytic_objects(context, for_render):
         try:
-            instances.append(instance_of(obj, depsgraph))
+            built[obj.name] = instance_of(obj, depsgraph)
+            instances.append(built[obj.name])
             objects.append(obj)
         except ValueError as error:
+            built[obj.name] = None
             problems.append(str(error))
+    for obj, matrix, parent in depsgraph_instances(depsgraph, for_render):
+        if obj.name not in built:
+            try:
+                built[obj.name] = instance_of(obj, depsgraph)
+            except ValueError as error:
+                built[obj.name] = None
+                problems.append(str(error))
+        if built[obj.name] is None:
+            continue
+        try:
+            instances.append(placed_at(built[obj.name], matrix, f"{obj.name} in {parent}"))
+            objects.append(obj)
+        except ValueError as error:  # a singular instance matrix
+            problems.append(f"'{obj.name}' instanced by '{parent}': {error}")
     return core.Scene(instances), objects, problems
 
 
