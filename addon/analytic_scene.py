@@ -211,9 +211,27 @@ def world_color(scene):
 
 
 def albedo_of(obj):
-    """Diffuse colour: the active material's viewport colour, else :data:`DEFAULT_ALBEDO`."""
+    """Diffuse colour: the active material's viewport colour, else :data:`DEFAULT_ALBEDO`.
+
+    A colour with a NaN or infinite channel (Python can store one) would make NaN pixels:
+    :data:`DEFAULT_ALBEDO` is used instead (see :func:`albedo_problem`).
+    """
     material = obj.active_material
-    return tuple(material.diffuse_color[:3]) if material is not None else DEFAULT_ALBEDO
+    if material is None:
+        return DEFAULT_ALBEDO
+    color = tuple(float(c) for c in material.diffuse_color[:3])
+    return color if np.isfinite(color).all() else DEFAULT_ALBEDO
+
+
+def albedo_problem(obj):
+    """Why :func:`albedo_of` did not use ``obj``'s material colour, or ``''``."""
+    material = obj.active_material
+    if material is not None and not np.isfinite(np.array(material.diffuse_color[:3],
+                                                          dtype=np.float64)).all():
+        # Read after the render operator's "Left out: ": what is left out is the colour.
+        return (f"the colour of '{obj.name}': material '{material.name}' has a non-finite "
+                f"viewport colour {tuple(material.diffuse_color[:3])}, the default grey is used")
+    return ""
 
 
 def plan_camera_render(context, passes, everything=False):
@@ -235,6 +253,7 @@ def plan_camera_render(context, passes, everything=False):
         raise ValueError("the scene has no camera")
     depsgraph = context.evaluated_depsgraph_get()
     core_scene, objects, problems = build_scene(context, for_render=True)
+    problems = problems + sorted({albedo_problem(obj) for obj in objects} - {""})
     plan = core_render.make_plan(
         core_scene, camera_model(scene, scene.camera, depsgraph), passes,
         scene_lights(context, depsgraph), world_color(scene),

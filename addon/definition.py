@@ -507,15 +507,18 @@ def check_tolerance(tolerance):
     Raises
     ------
     ValueError
-        Unless ``MIN_TOLERANCE <= tolerance <= MAX_TOLERANCE`` (NaN is refused too).
+        Unless ``MIN_TOLERANCE <= tolerance <= MAX_TOLERANCE`` (NaN is refused too), compared
+        in float32: Blender stores the property as float32, so the limit 0.1 typed into the
+        field reads back as 0.10000000149; a value that rounds to a limit is that limit.
     """
     tolerance = float(tolerance)
-    if not MIN_TOLERANCE <= tolerance <= MAX_TOLERANCE:
+    stored = np.float32(tolerance)
+    if not np.float32(MIN_TOLERANCE) <= stored <= np.float32(MAX_TOLERANCE):  # NaN fails
         raise ValueError(
             f"tolerance must be between {MIN_TOLERANCE:g} and {MAX_TOLERANCE:g} "
-            f"(a fraction of the surface's size), got {tolerance!r}"
+            f"(a fraction of the surface's size), got {tolerance:g}"
         )
-    return tolerance
+    return min(max(tolerance, MIN_TOLERANCE), MAX_TOLERANCE)
 
 
 def surface_size(surface):

@@ -77,3 +77,22 @@ def test_a_deformed_instance_keeps_its_deformation(bpy_module, addon_module, sce
                                                      (3.0, -5.0, 0.5), (0.0, 1.0, 0.0))
     assert hits.hit[0] and found
     assert np.linalg.norm(hits.point[0] - np.array(location)) < 5e-3
+
+
+def test_a_nan_material_colour_is_reported_and_the_default_used(bpy_module, scene_module):
+    """Issue 10: a NaN material colour gave NaN pixels without a warning."""
+    bpy = bpy_module
+    assert bpy.ops.mesh.analytic_sphere_add() == {"FINISHED"}
+    sphere = bpy.context.object
+    material = bpy.data.materials.new("Odd")
+    material.diffuse_color = (float("nan"), 0.5, 0.5, 1.0)
+    sphere.data.materials.append(material)
+    camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    bpy.context.scene.collection.objects.link(camera)
+    camera.location = (0.0, -6.0, 0.0)
+    camera.rotation_euler = (1.5707963, 0.0, 0.0)
+    bpy.context.scene.camera = camera
+    assert scene_module.albedo_of(sphere) == scene_module.DEFAULT_ALBEDO
+    _plan, objects, problems = scene_module.plan_camera_render(bpy.context, ["shaded"])
+    assert objects == [sphere]
+    assert any("material 'Odd' has a non-finite viewport colour" in p for p in problems)

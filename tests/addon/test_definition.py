@@ -91,6 +91,25 @@ def test_tolerance_outside_its_range_is_refused(definition, tolerance):
         definition.check_tolerance(tolerance)
 
 
+@pytest.mark.parametrize("limit", [1e-5, 0.1])
+def test_tolerance_at_a_limit_stored_as_float32_is_accepted(definition, limit):
+    """Issue 10: 0.1 typed into the float32 field reads 0.10000000149 and was refused."""
+    stored = float(np.float32(limit))
+    assert stored != limit
+    assert definition.check_tolerance(stored) == limit
+    # The next float32 beyond the limit is refused.
+    beyond = float(np.nextafter(np.float32(limit), np.float32(0.0 if limit == 1e-5 else 1.0)))
+    with pytest.raises(ValueError, match="tolerance must be between"):
+        definition.check_tolerance(beyond)
+
+
+def test_tolerance_at_the_limit_from_the_panel(bpy_module):
+    assert bpy_module.ops.mesh.analytic_sphere_add() == {"FINISHED"}
+    props = bpy_module.context.object.analytic_surface
+    props.tolerance = 0.1
+    assert props.tolerance != 0.1 and props.status == ""
+
+
 @pytest.mark.parametrize("family, values, size", [
     ("SPHERE", dict(radius=2.0), 2.0),
     ("PLANE", dict(size=3.0), 1.5),
