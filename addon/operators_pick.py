@@ -188,6 +188,70 @@ def place_hit(context, hit, action, align_to_normal):
         "blender_gap": hit.blender_gap if isinstance(hit.blender_gap, float) else -1.0}
 
 
+#: Marker size as a fraction of the view distance (constant on screen while zooming).
+MARKER_FRACTION = 0.03
+
+#: Marker colour (RGBA): Blender's 3D-cursor red.
+MARKER_COLOR = (1.0, 0.3, 0.2, 1.0)
+
+
+def marker_lines(point, normal, size):
+    """Line segments of the hover marker: a cross in the tangent plane and the normal.
+
+    Parameters
+    ----------
+    point, normal : (3,) float
+        The exact hit and its unit normal (world space).
+    size : float
+        Half-length of the cross arms; the normal line is twice as long.
+
+    Returns
+    -------
+    (6, 3) float64
+        Three segments as consecutive point pairs (for a ``'LINES'`` batch).
+    """
+    point = np.asarray(point, dtype=np.float64)
+    normal = np.asarray(normal, dtype=np.float64)
+    normal = normal / np.linalg.norm(normal)
+    # A tangent: the normal crossed with the world axis it is least aligned with.
+    axis = np.eye(3)[int(np.argmin(np.abs(normal)))]
+    first = np.cross(normal, axis)
+    first /= np.linalg.norm(first)
+    second = np.cross(normal, first)
+    return np.array([point - size * first, point + size * first,
+                     point - size * second, point + size * second,
+                     point, point + 2.0 * size * normal])
+
+
+def _draw_marker(operator):
+    """POST_VIEW draw handler of the running pick: the marker at the hovered exact hit."""
+    try:
+        session = operator._session
+    except ReferenceError:  # the operator is gone (e.g. a file was loaded while picking)
+        return
+    context = bpy.context
+    if session is None or session.hit is None or context.region_data is None:
+        return
+    try:
+        import gpu
+        from gpu_extras.batch import batch_for_shader
+
+        size = MARKER_FRACTION * float(context.region_data.view_distance)
+        lines = marker_lines(session.hit.point, session.hit.normal, size)
+        shader = gpu.shader.from_builtin("UNIFORM_COLOR")
+        batch = batch_for_shader(shader, "LINES", {"pos": [tuple(p) for p in lines]})
+        gpu.state.line_width_set(2.0)
+        gpu.state.depth_test_set("NONE")  # drawn over the preview it lies on
+        shader.uniform_float("color", MARKER_COLOR)
+        batch.draw(shader)
+        gpu.state.line_width_set(1.0)
+    except Exception:  # a draw handler must never raise on every redraw
+        if not getattr(operator, "_marker_failed", False):
+            import traceback
+            traceback.print_exc()
+            operator._marker_failed = True
+
+
 def _status(context, text):
     if context.area is not None:
         context.area.header_text_set(text)
@@ -212,6 +276,7 @@ class VIEW3D_OT_analytic_pick(bpy.types.Operator):
         "surface normal", default=False)
 
     _session = None
+    _marker = None
 
     @classmethod
     def poll(cls, context):
@@ -230,8 +295,18 @@ class VIEW3D_OT_analytic_pick(bpy.types.Operator):
         self._session.hover(context, context.region, context.region_data,
                             (event.mouse_region_x, event.mouse_region_y))
         _status(context, self._session.text)
+        self._marker = bpy.types.SpaceView3D.draw_handler_add(
+            _draw_marker, (self,), "WINDOW", "POST_VIEW")
         context.window_manager.modal_handler_add(self)
         return {"RUNNING_MODAL"}
+
+    def _remove_marker(self, context):
+        marker = getattr(self, "_marker", None)
+        if marker is not None:
+            bpy.types.SpaceView3D.draw_handler_remove(marker, "WINDOW")
+            self._marker = None
+        if context.area is not None:
+            context.area.tag_redraw()
 
     def execute(self, context):
         """Place the last picked hit again with the current options: what redo and F9 (Adjust
@@ -251,7 +326,10 @@ class VIEW3D_OT_analytic_pick(bpy.types.Operator):
 
     def modal(self, context, event):
         result = self._session.modal(context, event, context.region, context.region_data)
+        if context.area is not None:
+            context.area.tag_redraw()  # the marker follows the mouse
         if result & {"FINISHED", "CANCELLED"}:
+            self._remove_marker(context)
             _status(context, None)
             if "FINISHED" in result:
                 self.report({"INFO"}, self._session.text.replace(

@@ -284,3 +284,18 @@ def test_redo_without_a_pick_is_refused_with_a_message(clean_scene, addon_module
     bpy.context.window_manager.pop(pick.LAST_PICK_KEY, None)
     with view3d_override(bpy), pytest.raises(RuntimeError, match="Nothing picked yet"):
         bpy.ops.view3d.analytic_pick("EXEC_DEFAULT")
+
+
+def test_hover_marker_is_a_cross_in_the_tangent_plane_and_the_normal(addon_module):
+    """Issue 10: no marker in the viewport; the draw handler draws these segments (GPU drawing
+    itself needs a window: tests/gui shows it in pick_hover.png)."""
+    pick = _pick_module(addon_module)
+    point, normal = np.array([0.2, -1.0, 0.5]), np.array([0.0, -0.6, 0.8])
+    lines = pick.marker_lines(point, normal, 0.1)
+    assert lines.shape == (6, 3)
+    arms = lines[1::2] - lines[0::2]
+    np.testing.assert_allclose(np.linalg.norm(arms, axis=1), [0.2, 0.2, 0.2], atol=1e-12)
+    np.testing.assert_allclose(arms[:2] @ normal, 0.0, atol=1e-12)  # cross: tangent
+    np.testing.assert_allclose(arms[0] @ arms[1], 0.0, atol=1e-12)
+    np.testing.assert_allclose(arms[2], 0.2 * normal, atol=1e-12)  # then along the normal
+    np.testing.assert_allclose(lines[0:4].mean(axis=0), point, atol=1e-12)
