@@ -7,6 +7,7 @@ panels both use it, so the two look the same.
 import textwrap
 
 import bpy
+import numpy as np
 
 from . import definition, operators_normal_check, preview, properties
 
@@ -141,26 +142,52 @@ def _shown_value(props, name, value):
     return str(value)
 
 
+def stored_in_force(props):
+    """The stored definition in force as a dict, or ``{}`` if absent or not a dict (a damaged
+    file)."""
+    stored = props.get(preview.IN_FORCE_KEY)
+    if not hasattr(stored, "to_dict"):
+        return {}
+    return stored.to_dict()
+
+
+def stored_number(props, key):
+    """A stored display value as a finite float, or None if absent or not a finite number."""
+    value = props.get(key)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    value = float(value)
+    return value if np.isfinite(value) else None
+
+
+def stored_text(props, key):
+    """A stored display text, or ``''`` if absent or not text."""
+    value = props.get(key)
+    return value if isinstance(value, str) else ""
+
+
 def values_in_force(props):
     """(label, shown value) of every definition value that differs from the one the mesh was
-    built from, as stored by ``preview.record``; empty if nothing is stored or nothing differs."""
-    stored = props.get(preview.IN_FORCE_KEY)
-    if stored is None:
-        return []
-    stored = stored.to_dict() if hasattr(stored, "to_dict") else dict(stored)
+    built from, as stored by ``preview.record``; empty if nothing is stored or nothing differs.
+    Stored entries that do not compare (a damaged file) are left out."""
+    stored = stored_in_force(props)
     differing = []
     for name in properties.definition_names():
         if name not in stored:
             continue
         current, used = getattr(props, name), stored[name]
-        if name in definition.VECTOR_PARAMETERS:
-            same = tuple(float(v) for v in current) == tuple(float(v) for v in used)
-        elif isinstance(current, float):
-            same = float(current) == float(used) or (current != current and used != used)
-        else:
-            same = current == type(current)(used)
+        try:
+            if name in definition.VECTOR_PARAMETERS:
+                same = tuple(float(v) for v in current) == tuple(float(v) for v in used)
+            elif isinstance(current, float):
+                same = float(current) == float(used) or (current != current and used != used)
+            else:
+                same = current == type(current)(used)
+            shown = _shown_value(props, name, used)
+        except (TypeError, ValueError):
+            continue
         if not same:
-            differing.append((properties.parameter_label(name), _shown_value(props, name, used)))
+            differing.append((properties.parameter_label(name), shown))
     return differing
 
 
@@ -184,11 +211,12 @@ def draw_figures(layout, context, props):
     info.enabled = False  # display only
     info.prop(props, "face_count")
     deviation = float(props.max_deviation)
-    allowed = float(props.get(preview.ALLOWED_DEVIATION_KEY, 0.0))
-    stored = props.get(preview.IN_FORCE_KEY)
-    tolerance = float(stored["tolerance"]) if stored is not None and "tolerance" in stored \
-        else float(props.tolerance)
-    if allowed > 0.0:
+    allowed = stored_number(props, preview.ALLOWED_DEVIATION_KEY) or 0.0
+    tolerance = stored_in_force(props).get("tolerance")
+    if isinstance(tolerance, bool) or not isinstance(tolerance, (int, float)) \
+            or not tolerance > 0.0:
+        tolerance = float(props.tolerance)
+    if allowed > 0.0 and tolerance > 0.0 and np.isfinite(deviation):
         size = allowed / tolerance
         info.label(text=f"Deviation {format_length(context, deviation)} of "
                         f"{format_length(context, allowed)} allowed")
@@ -252,8 +280,8 @@ class OBJECT_PT_analytic_surface(bpy.types.Panel):
             draw_message(layout, preview.EDIT_MODE_STATUS, "INFO", width)
         if props.status:
             draw_status(layout, context, props)
-        elif props.get(preview.NOTE_KEY):
-            draw_message(layout, props[preview.NOTE_KEY], "INFO", width)
+        elif stored_text(props, preview.NOTE_KEY):
+            draw_message(layout, stored_text(props, preview.NOTE_KEY), "INFO", width)
         operators_normal_check.draw_panel_entry(layout, obj)
 
 

@@ -136,7 +136,7 @@ def linked_duplicates(obj):
     if mesh is None or mesh.users < 2 or _is_library_data(mesh):
         return []
     mine = obj.analytic_surface.get(IN_FORCE_KEY)
-    if mine is None:
+    if not hasattr(mine, "to_dict"):  # absent, or not a dict in a damaged file
         return []
     mine = mine.to_dict()
     others = []
@@ -144,7 +144,8 @@ def linked_duplicates(obj):
         if other == obj or library_reason(other) or override_reason(other):
             continue
         theirs = other.analytic_surface.get(IN_FORCE_KEY)
-        if other.analytic_surface.is_analytic and theirs is not None and theirs.to_dict() == mine:
+        if other.analytic_surface.is_analytic and hasattr(theirs, "to_dict") \
+                and theirs.to_dict() == mine:
             others.append(other)
     return others
 

@@ -267,8 +267,19 @@ def parameter_property(name, update=None, family=None):
 
 
 def _stored(key, default):
-    """Getter of a read-only display value kept as an ID property under ``key``."""
-    return lambda self: self.get(key, default)
+    """Getter of a read-only display value kept as an ID property under ``key``.
+
+    A stored value of another type (a damaged file) reads as ``default``: a getter that
+    returned it would raise inside Blender's drawing on every redraw.
+    """
+    kind = type(default)
+
+    def getter(self):
+        value = self.get(key, default)
+        if kind is float and isinstance(value, int) and not isinstance(value, bool):
+            return float(value)
+        return value if isinstance(value, kind) and not isinstance(value, bool) else default
+    return getter
 
 
 class AnalyticSurfaceProperties(bpy.types.PropertyGroup):
