@@ -108,3 +108,22 @@ def test_library_override_refuses_the_edit_and_keeps_the_library_values(bpy_modu
     assert override.data == mesh
     np.testing.assert_allclose(radii(mesh), 1.0, rtol=1e-6)
     assert "library override" in override.analytic_surface.status
+
+
+def test_a_linked_object_is_picked_rendered_and_checked_read_only(bpy_module, addon_module,
+                                                                  library):
+    addon = addon_module.addon
+    obj = link(bpy_module, library)
+    if obj.name not in bpy_module.context.scene.collection.objects:
+        bpy_module.context.scene.collection.objects.link(obj)
+    bpy_module.context.view_layer.update()
+    _scene, objects, problems = addon.analytic_scene.build_scene(bpy_module.context,
+                                                                  for_render=True)
+    assert objects == [obj] and not problems
+    faces = len(obj.data.polygons)
+    result = addon.normal_check.check_object(obj, bpy_module.context.evaluated_depsgraph_get(),
+                                             bpy_module.context.scene, samples=30)
+    assert not result.flagged, result.lines()
+    assert len(obj.data.polygons) == faces and obj.data.library is not None
+    # The panel says why it cannot be edited.
+    assert "Make Local" in addon.preview.library_reason(obj)
