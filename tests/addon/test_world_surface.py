@@ -122,7 +122,7 @@ def test_zero_scale_is_a_clear_error(bpy_module, addon):
     obj = _add_cylinder(bpy)
     obj.scale = (1.0, 0.0, 1.0)
     bpy.context.view_layer.update()
-    with pytest.raises(ValueError, match="'Cylinder'.*singular"):
+    with pytest.raises(ValueError, match=f"'{obj.name}'.*singular"):
         addon.world_surface.world_surface(obj, bpy.context.evaluated_depsgraph_get())
 
 
