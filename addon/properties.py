@@ -10,6 +10,7 @@ callbacks; :func:`suspended_updates` lets code set several values and regenerate
 """
 
 import contextlib
+import re
 import traceback
 
 import bpy
@@ -57,11 +58,100 @@ def _on_definition_edit(self, context):
     if _suspended_depth or not self.is_analytic:
         return
     obj = self.id_data
+    if preview.library_reason(obj):
+        return  # linked from a library: nothing may be written (see preview.library_reason)
+    if preview.override_reason(obj):
+        restore_from_library(obj)
+        preview.set_status(self, preview.override_reason(obj))
+        return
     try:
-        preview.regenerate(obj)
+        # Linked duplicates (Alt+D) share the definition as they share the mesh: the edit is
+        # theirs too (preview.linked_duplicates).
+        sharing = preview.linked_duplicates(obj)
+        if sharing:
+            with suspended_updates():
+                for other in sharing:
+                    copy_definition(self, other.analytic_surface)
+        preview.regenerate(obj, sharing)
     except Exception as error:  # an update callback must not raise into Blender's UI code
         traceback.print_exc()
         preview.set_status(self, f"Internal error: {error}")
+
+
+def valid_values_for(family, values):
+    """``values`` with the ones invalid for ``family`` replaced by that family's defaults.
+
+    A value is taken as invalid when the family's check names it (the checks start their
+    message with the parameter at fault, e.g. "radius must exceed 1.25" for a Klein bottle,
+    "half_width must be less than radius" for a Möbius strip); it is replaced and the check
+    run again, until the values pass or every parameter has its default.
+
+    Parameters
+    ----------
+    family : str
+        Family identifier.
+    values : dict
+        Its parameter values by name (see ``definition.family_values``).
+
+    Returns
+    -------
+    values : dict
+        Valid for the family (the defaults themselves are valid).
+    replaced : list of (name, old value, default)
+        In the order they were replaced.
+    """
+    record = definition.FAMILIES[family]
+    values, replaced = dict(values), []
+    for _ in range(len(record.parameters) + 1):
+        try:
+            definition.surface_from_values(family, values)
+            return values, replaced
+        except ValueError as error:
+            message = str(error)
+        named = [name for name in record.parameters
+                 if re.match(rf"{re.escape(name)}\b", message)
+                 and values[name] != record.default(name)]
+        todo = named[:1] or [name for name in record.parameters
+                             if values[name] != record.default(name)]
+        if not todo:
+            break
+        for name in todo:
+            replaced.append((name, values[name], record.default(name)))
+            values[name] = record.default(name)
+    return values, replaced
+
+
+def _on_family_edit(self, context):
+    """Update callback of ``family``: carry over the values valid for the new family, use its
+    defaults for the others (a sphere's radius 1 is no Klein bottle's), then regenerate.
+
+    Which values were replaced is kept as the note the panel shows until the next edit.
+    """
+    if _suspended_depth or not self.is_analytic or self.family not in definition.FAMILIES:
+        _on_definition_edit(self, context)
+        return
+    obj = self.id_data
+    if preview.library_reason(obj) or preview.override_reason(obj):
+        _on_definition_edit(self, context)
+        return
+    values, replaced = valid_values_for(self.family,
+                                        definition.family_values(self.family, self))
+    with suspended_updates():
+        for name, old, default in replaced:
+            setattr(self, name, default)
+    _on_definition_edit(self, context)
+    if replaced and not self.status:
+        label = definition.FAMILIES[self.family].label
+        self[preview.NOTE_KEY] = "; ".join(
+            f"{parameter_label(name)} {_plain(old)} is not valid for a {label}: its default "
+            f"{_plain(default)} is used" for name, old, default in replaced)
+
+
+def _plain(value):
+    """A parameter value in a note: numbers with %g, vectors in brackets."""
+    if isinstance(value, (tuple, list)):
+        return "(" + ", ".join(f"{float(v):g}" for v in value) + ")"
+    return f"{value:g}" if isinstance(value, float) else str(value)
 
 
 # Factories shared with the Add operators, so both use the same names, defaults and limits.
@@ -177,8 +267,19 @@ def parameter_property(name, update=None, family=None):
 
 
 def _stored(key, default):
-    """Getter of a read-only display value kept as an ID property under ``key``."""
-    return lambda self: self.get(key, default)
+    """Getter of a read-only display value kept as an ID property under ``key``.
+
+    A stored value of another type (a damaged file) reads as ``default``: a getter that
+    returned it would raise inside Blender's drawing on every redraw.
+    """
+    kind = type(default)
+
+    def getter(self):
+        value = self.get(key, default)
+        if kind is float and isinstance(value, int) and not isinstance(value, bool):
+            return float(value)
+        return value if isinstance(value, kind) and not isinstance(value, bool) else default
+    return getter
 
 
 class AnalyticSurfaceProperties(bpy.types.PropertyGroup):
@@ -197,7 +298,7 @@ class AnalyticSurfaceProperties(bpy.types.PropertyGroup):
                for index, f in enumerate(definition.FAMILIES.values())],
         default="SPHERE",
         options=set(),
-        update=_on_definition_edit,
+        update=_on_family_edit,
     )
     radius: parameter_property("radius", _on_definition_edit)
     size: parameter_property("size", _on_definition_edit)
@@ -235,6 +336,58 @@ class AnalyticSurfaceProperties(bpy.types.PropertyGroup):
         description="Why the last edit was not applied; empty when the preview is up to date",
         get=_stored(preview.STATUS_KEY, ""),
     )
+
+
+def parameter_label(name):
+    """The UI label of a definition property (``'minor_radius'`` → ``'Minor Radius'``)."""
+    properties = AnalyticSurfaceProperties.bl_rna.properties
+    return properties[name].name if name in properties else name
+
+
+def ui_text(message):
+    """A status message with the internal parameter names replaced by their UI labels.
+
+    The checks name parameters by identifier (``minor_radius must be ...``), which is what a
+    script needs (the stored status keeps them); the panel shows the labels the user sees
+    beside the fields (``Minor Radius must be ...``). Identifiers with an underscore or a digit
+    are replaced wherever they stand as words; plain words (``radius``, ``size``, ``height``)
+    only where they start the message or a clause, or follow "than", so ordinary words in the
+    text stay as they are.
+    """
+    names = sorted(definition_names(), key=len, reverse=True)
+    special = [n for n in names if "_" in n or any(c.isdigit() for c in n)]
+    plain = [n for n in names if n not in special]
+    if special:
+        message = re.sub(r"\b(" + "|".join(map(re.escape, special)) + r")\b",
+                         lambda match: parameter_label(match.group(1)), message)
+    message = re.sub(r"(^|: |; |than )(" + "|".join(map(re.escape, plain)) + r")\b",
+                     lambda match: match.group(1) + parameter_label(match.group(2)), message)
+    return message
+
+
+def definition_names():
+    """Names of the stored definition: ``family``, every parameter and ``tolerance``."""
+    return ("family", *definition.DEFAULTS, "tolerance")
+
+
+def copy_definition(source, target):
+    """Set every definition value of property group ``target`` to ``source``'s (no update)."""
+    with suspended_updates():
+        for name in definition_names():
+            value = getattr(source, name)
+            setattr(target, name, tuple(value) if name in definition.VECTOR_PARAMETERS else value)
+
+
+def restore_from_library(obj):
+    """Give a library override back its library's definition (see ``preview.override_reason``).
+
+    Python can set the non-overridable definition of an override (the UI greys it out); the
+    value would be lost on reload, so it is put back at once and the mesh is left as it is.
+    """
+    reference = obj.override_library.reference if obj.override_library is not None else None
+    if reference is None or not hasattr(reference, "analytic_surface"):
+        return
+    copy_definition(reference.analytic_surface, obj.analytic_surface)
 
 
 def store_definition(props, family, values, tolerance):

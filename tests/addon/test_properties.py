@@ -127,7 +127,7 @@ def test_unexpected_failure_in_a_callback_is_shown_not_raised(bpy_module, addon_
                                                               monkeypatch):
     obj = add_sphere(bpy_module)
 
-    def broken(_obj):
+    def broken(_obj, sharing=()):
         raise RuntimeError("boom")
 
     monkeypatch.setattr(addon_module.addon.preview, "regenerate", broken)
@@ -194,18 +194,42 @@ def test_duplicate_keeps_the_definition_and_its_own_mesh(bpy_module):
     np.testing.assert_allclose(radii(copy.data), 2.0, rtol=1e-6)
 
 
-def test_editing_a_linked_duplicate_gives_it_its_own_mesh(bpy_module):
+def test_linked_duplicates_share_the_definition_as_they_share_the_mesh(bpy_module):
+    """Issue 10: editing an Alt+D duplicate silently broke the link. Like Blender's own object
+    data, the definition is shared: an edit of one is an edit of all, in one shared mesh."""
     original = add_sphere(bpy_module, radius=1.0)
     select_only(bpy_module, original)
     bpy_module.ops.object.duplicate(linked=True)
     linked = bpy_module.context.object
     assert linked.data == original.data and original.data.users == 2
     linked.analytic_surface.radius = 2.0
-    assert linked.data != original.data
-    assert original.data.users == 1 and linked.data.users == 1
-    # Each mesh still matches its own object's definition.
-    np.testing.assert_allclose(radii(original.data), original.analytic_surface.radius, rtol=1e-6)
-    np.testing.assert_allclose(radii(linked.data), 2.0, rtol=1e-6)
+    assert linked.data == original.data and original.data.users == 2
+    assert original.analytic_surface.radius == pytest.approx(2.0)
+    np.testing.assert_allclose(radii(original.data), 2.0, rtol=1e-6)
+    for obj in (original, linked):
+        assert obj.analytic_surface.face_count == len(obj.data.polygons)
+        assert obj.analytic_surface.status == ""
+    # A refused edit is refused for both, with the same status; the shared mesh is kept.
+    original.analytic_surface.family = "TORUS"
+    original.analytic_surface.minor_radius = -1.0
+    assert linked.analytic_surface.family == "TORUS"
+    assert "minor_radius" in linked.analytic_surface.status == original.analytic_surface.status
+    assert linked.data == original.data
+
+
+def test_an_edit_on_a_mesh_shared_with_another_definition_says_it_split(bpy_module):
+    """Two objects on one mesh with different definitions (mesh assigned by hand) cannot share
+    an edit: the edited one gets its own mesh, and the note says so."""
+    first = add_sphere(bpy_module, radius=1.0)
+    second = add_sphere(bpy_module, radius=1.0)
+    second.analytic_surface.radius = 1.5
+    second.data = first.data  # now 1.5 in force for second's record, mesh of radius 1
+    first.analytic_surface.radius = 1.25
+    assert first.data != second.data
+    np.testing.assert_allclose(radii(first.data), 1.25, rtol=1e-6)
+    np.testing.assert_allclose(radii(second.data), 1.0, rtol=1e-6)
+    note = first.analytic_surface["_note"]
+    assert f"shared with '{second.name}'" in note and "now has its own mesh" in note
 
 
 # -- Files ----------------------------------------------------------------------------------------
@@ -438,27 +462,57 @@ def test_every_family_edit_is_undone(bpy_module, addon_module, case):
 @pytest.mark.parametrize("edits, named", [
     (dict(profile=(0.0, 0.0, 0.5, 0.0, -0.6) + VASE[5:]), "profile point 3"),
     (dict(profile_points=9), "profile_points must be between 2 and 8"),
-], ids=["negative-rho", "too-many-points"])
+    # Issue 10: NaN normals reached the mesh write ("Internal error").
+    (dict(profile=(0.0, 0.0, 0.0, 1.0) + VASE[4:], profile_points=2),
+     "every point lies on the Z axis"),
+], ids=["negative-rho", "too-many-points", "on-the-axis"])
 def test_invalid_profile_edit_keeps_the_mesh_and_names_the_point(bpy_module, edits, named):
     assert bpy_module.ops.mesh.analytic_revolution_add(tolerance=1e-2) == {"FINISHED"}
     obj = bpy_module.context.object
-    before = vertex_positions(obj.data)
-    for name, value in edits.items():
+    *valid, last = edits.items()
+    for name, value in valid:  # each valid on its own
         setattr(obj.analytic_surface, name, value)
+        assert obj.analytic_surface.status == ""
+    before = vertex_positions(obj.data)
+    setattr(obj.analytic_surface, *last)
     assert named in obj.analytic_surface.status
     np.testing.assert_array_equal(vertex_positions(obj.data), before)
 
 
-def test_switching_to_a_parametric_family_checks_its_own_rules(bpy_module):
-    """A sphere's radius 1 is no Klein bottle (radius > 1.25): refused, mesh kept; radius 2 is."""
+def test_switching_family_uses_the_new_family_defaults_where_a_value_is_invalid(bpy_module):
+    """Issue 10: a sphere's radius 1 is no Klein bottle (radius > 1.25): the switch used to be
+    refused; now the Klein bottle's default radius is used, and the panel's note says so."""
     obj = add_sphere(bpy_module, tolerance=1e-2)
-    before = vertex_positions(obj.data)
-    obj.analytic_surface.family = "KLEIN_BOTTLE"
-    assert "radius must exceed 1.25" in obj.analytic_surface.status
-    np.testing.assert_array_equal(vertex_positions(obj.data), before)
-    obj.analytic_surface.radius = 2.0
-    assert obj.analytic_surface.status == ""
-    assert obj.analytic_surface.face_count == len(obj.data.polygons) != len(before)
+    props = obj.analytic_surface
+    before = len(obj.data.polygons)
+    props.family = "KLEIN_BOTTLE"
+    assert props.status == "" and props.radius == pytest.approx(2.0)
+    assert props.face_count == len(obj.data.polygons) != before
+    assert "Radius 1 is not valid for a Klein Bottle: its default 2 is used" in props["_note"]
+    # The next edit clears the note.
+    props.radius = 2.5
+    assert props["_note"] == ""
+
+
+def test_switching_family_keeps_the_values_that_are_valid(bpy_module):
+    obj = add_sphere(bpy_module, radius=1.5, tolerance=1e-2)
+    props = obj.analytic_surface
+    props.family = "PARAMETRIC_SPHERE"
+    assert props.status == "" and props.radius == pytest.approx(1.5) and not props["_note"]
+    props.half_width = 3.0  # not a parametric sphere's parameter: kept, unused
+    props.family = "MOBIUS"  # half width 3 ≥ radius 1.5: the Möbius strip's default is used
+    assert props.status == "" and props.radius == pytest.approx(1.5)
+    assert props.half_width == pytest.approx(0.4)
+    assert "Half Width 3 is not valid for a Möbius Strip" in props["_note"]
+
+
+def test_switching_family_of_a_dependent_pair_replaces_only_the_one_named(bpy_module):
+    obj = add_sphere(bpy_module, tolerance=1e-2)
+    props = obj.analytic_surface
+    props.major_radius, props.minor_radius = 0.5, 0.8  # no parametric torus: minor ≥ major
+    props.family = "PARAMETRIC_TORUS"
+    assert props.status == ""
+    assert (props.major_radius, props.minor_radius) == (pytest.approx(0.5), pytest.approx(0.25))
 
 
 def test_definition_properties_are_not_animatable(bpy_module):
