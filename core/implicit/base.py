@@ -3,14 +3,26 @@
 A concrete surface supplies the cheap root finding (``_candidates``) and the costlier geometry of
 the hits it keeps (``_normal``, ``_uv``, ``_part_residual``), the split PBRT-v4 makes between
 ``Intersect``/``IntersectP`` and ``InteractionFromIntersection``: ``occluded`` never computes
-geometry, ``intersect`` computes it only for the rays that hit.
+geometry, ``intersect`` computes it only for the rays that hit and only the fields asked for.
+
+Every query runs in blocks of ``BLOCK_RAYS`` rays: a kernel's dozens of temporaries then stay in
+the CPU's cache instead of streaming N-long arrays through memory once per NumPy operation (the
+measured cost of the unblocked kernels: 2–4× their arithmetic). A surface may replace the two
+steps of a block with a fused kernel on x, y, z component arrays (the sphere does):
+``_nearest(rays) -> (t, part)`` and ``_block_geometry(...)``; the results must stay those of
+the generic steps, bit for bit (tests/core/implicit/test_kernels.py checks it).
 """
 
 import numpy as np
 
-from ..rays import Hits
+from ..rays import Hits, Rays
 from ..surface import Surface
 from ..tolerances import ERROR_SAFETY, POINT_ROUNDINGS, VALUE_ROUNDINGS, gamma
+
+#: Rays per block of every implicit kernel: 16k rays make each float64 temporary 128 KiB, so the
+#: twenty or so live at once fit a core's L2 cache (measured in scripts/bench_kernels.py; 8k–64k
+#: are within a few percent of each other, 1M-ray temporaries are 2× slower per operation).
+BLOCK_RAYS = 16384
 
 
 def choice(name, value, choices):
@@ -29,6 +41,65 @@ def unit(vectors):
     return vectors / _norm(vectors)[:, None]
 
 
+def dot3(ax, ay, az, bx, by, bz):
+    """a·b of component arrays, summed as ``np.einsum("ij,ij->i")`` sums three columns.
+
+    einsum adds the x and z products first, then y: ``(ax·bx + az·bz) + ay·by``. The kernels on
+    component arrays use the same order, so their results equal the (N, 3) formulas bit for bit.
+    """
+    total = ax * bx
+    total += az * bz
+    total += ay * by
+    return total
+
+
+def nearest_candidate(t, part, t_min, t_max):
+    """The nearest candidate in [t_min, t_max) of each row, and its part.
+
+    Parameters
+    ----------
+    t : (N, k) float
+        Candidate ray parameters, NaN where none.
+    part : (k,) or (N, k) int
+    t_min, t_max : (N,) float
+
+    Returns
+    -------
+    t_hit : (N,) float
+        The smallest candidate in range; ``inf`` where none. Ties keep the first column, as
+        ``argmin`` does.
+    part_hit : (N,) int
+        Its part (0 where none).
+    """
+    count, columns = t.shape
+    t_hit = np.full(count, np.inf)
+    part_hit = np.zeros(count, dtype=np.int64)
+    part = np.asarray(part)
+    take = np.empty(count, dtype=bool)
+    scratch = np.empty(count, dtype=bool)
+    for column in range(columns):
+        candidate = t[:, column]
+        # In range and strictly nearer than the best so far (NaN compares false: no candidate).
+        np.greater_equal(candidate, t_min, out=take)
+        take &= np.less(candidate, t_max, out=scratch)
+        take &= np.less(candidate, t_hit, out=scratch)
+        np.copyto(t_hit, candidate, where=take)
+        np.copyto(part_hit, part[column] if part.ndim == 1 else part[:, column], where=take)
+    return t_hit, part_hit
+
+
+def _block_rays(rays, start, stop):
+    if start == 0 and stop == len(rays):
+        return rays
+    return Rays._trusted(rays.origins[start:stop], rays.directions[start:stop],
+                         rays.t_min[start:stop], rays.t_max[start:stop])
+
+
+def _blocks(count):
+    for start in range(0, count, BLOCK_RAYS):
+        yield start, min(start + BLOCK_RAYS, count)
+
+
 class ImplicitSurface(Surface):
     """Base of the implicit family F(x, y, z) = 0 in the surface's local frame.
 
@@ -43,6 +114,10 @@ class ImplicitSurface(Surface):
         The defining function of each hit's part at the points, a magnitude bounding its rounding
         error as ``gamma(VALUE_ROUNDINGS) * scale``, and its gradient, for the hit error bound.
     ``value``, ``gradient``, ``contains``, ``bounds``.
+
+    and may replace, with fused kernels giving the same results, ``_nearest`` (the nearest
+    candidate in range of a block of rays) and ``_block_geometry`` (the asked fields of a
+    block's hits).
     """
 
     #: Names of the parts, index = part id in ``Hits.part``.
@@ -51,7 +126,7 @@ class ImplicitSurface(Surface):
     #: The roots come from closed forms: t alone is far cheaper than the hit's geometry.
     cheap_nearest_t = True
 
-    # -- queries -------------------------------------------------------------------------------
+    # -- the two steps of a block --------------------------------------------------------------
     def _valid_candidates(self, rays):
         # Overflow, underflow and 0/0 inside a kernel (subnormal directions, 1e200 origins) end
         # as NaN or inf candidates, which are misses: numerical trouble is not an error.
@@ -62,6 +137,43 @@ class ImplicitSurface(Surface):
             valid = (t >= rays.t_min[:, None]) & (t < rays.t_max[:, None])
         return np.where(valid, t, np.inf), part
 
+    def _nearest(self, rays):
+        """Nearest candidate in [t_min, t_max) of a block of rays: ``(t, part)``, each (B,).
+
+        ``t`` is ``inf`` where there is none (``-inf`` only for a candidate at ``t_min = -inf``).
+        """
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+            t, part = self._candidates(rays)
+        return nearest_candidate(t, part, rays.t_min, rays.t_max)
+
+    def _block_geometry(self, origins, directions, t_hit, part, fields, hits, rows):
+        """Write the asked ``fields`` of M hits into ``hits`` at ``rows``.
+
+        Parameters
+        ----------
+        origins, directions : (M, 3) float
+            The hit rays.
+        t_hit : (M,) float
+            Their nearest hits (finite).
+        part : (M,) int
+        fields : frozenset of str
+            Non-empty subset of point, normal, uv, error.
+        hits : Hits
+            The call's output.
+        rows : slice or (M,) int
+            Where the M hits go in ``hits``.
+        """
+        points = origins + t_hit[:, None] * directions
+        if "point" in fields:
+            hits.point[rows] = points
+        if "normal" in fields:
+            hits.normal[rows] = self._normal(points, part)
+        if "uv" in fields:
+            hits.uv[rows] = self._uv(points, part)
+        if "error" in fields:
+            hits.error[rows] = self._hit_error(origins, directions, t_hit, points, part)
+
+    # -- queries -------------------------------------------------------------------------------
     def nearest_t(self, rays):
         """Ray parameter of the nearest hit in [t_min, t_max), no geometry: the cheap query.
 
@@ -78,13 +190,20 @@ class ImplicitSurface(Surface):
         t : (N,) float
             Equal to ``intersect(rays).t``: ``inf`` where there is no hit.
         """
-        t, _ = self._valid_candidates(rays)
-        return t.min(axis=1) if t.shape[1] else np.full(len(rays), np.inf)
+        t = np.empty(len(rays))
+        for start, stop in _blocks(len(rays)):
+            t[start:stop] = self._nearest(_block_rays(rays, start, stop))[0]
+        t[~np.isfinite(t)] = np.inf                  # a candidate at t_min = −inf is no hit
+        return t
 
     def occluded(self, rays):
         """(N,) bool: whether any hit lies in [t_min, t_max); no normals or errors are computed."""
-        t, _ = self._valid_candidates(rays)
-        return np.isfinite(t).any(axis=1)
+        occluded = np.empty(len(rays), dtype=bool)
+        for start, stop in _blocks(len(rays)):
+            # Candidates in range are < t_max ≤ inf: the nearest is below inf iff there is one.
+            np.less(self._nearest(_block_rays(rays, start, stop))[0], np.inf,
+                    out=occluded[start:stop])
+        return occluded
 
     def _intersect(self, rays, fields, stats):
         """The nearest hit of each ray in [t_min, t_max), geometry only for ``fields``.
@@ -104,32 +223,29 @@ class ImplicitSurface(Surface):
             t, part (and the asked geometry) of the nearest hit; misses hold inf/NaN/−1.
         """
         count = len(rays)
-        t, part = self._valid_candidates(rays)
-        nearest = np.argmin(t, axis=1)
-        rows = np.arange(count)
-        t_hit = t[rows, nearest]
-        hits = Hits.misses(count)
-        hit_rows = np.flatnonzero(np.isfinite(t_hit))
-        if hit_rows.size == 0:
-            return hits
-        t_kept = t_hit[hit_rows]
-        part_kept = part[hit_rows, nearest[hit_rows]]
-        origins = rays.origins[hit_rows]
-        directions = rays.directions[hit_rows]
-        hits.t[hit_rows] = t_kept
-        if fields:
-            points = origins + t_kept[:, None] * directions
-            if "point" in fields:
-                hits.point[hit_rows] = points
-            if "normal" in fields:
-                hits.normal[hit_rows] = self._normal(points, part_kept)
-            if "uv" in fields:
-                hits.uv[hit_rows] = self._uv(points, part_kept)
-            if "error" in fields:
-                hits.error[hit_rows] = self._hit_error(origins, directions, t_kept, points,
-                                                       part_kept)
-        hits.instance[hit_rows] = 0
-        hits.part[hit_rows] = part_kept
+        hits = _output_hits(count, fields)
+        for start, stop in _blocks(count):
+            block = _block_rays(rays, start, stop)
+            t_hit, part = self._nearest(block)
+            hit = np.isfinite(t_hit)
+            if hit.all():
+                # Every ray hits (the common case of rays aimed at the surface): slices, no
+                # gather or scatter.
+                rows, kept, t_kept, part_kept = slice(start, stop), slice(None), t_hit, part
+            else:
+                local = np.flatnonzero(hit)
+                rows, kept = start + local, local
+                t_kept, part_kept = t_hit[local], part[local]
+                t_hit[~hit] = np.inf
+                _fill_misses(hits, fields, slice(start, stop))
+            hits.t[start:stop] = t_hit
+            hits.part[rows] = part_kept
+            hits.instance[rows] = 0
+            if fields and t_kept.size:
+                with np.errstate(divide="ignore", invalid="ignore", over="ignore",
+                                 under="ignore"):
+                    self._block_geometry(block.origins[kept], block.directions[kept], t_kept,
+                                         part_kept, fields, hits, rows)
         return hits
 
     # -- error bound ---------------------------------------------------------------------------
@@ -186,3 +302,83 @@ class ImplicitSurface(Surface):
         Quadrics override it with their exact d̂ᵀAd̂; the default 0 keeps the first-order
         estimate (the torus, whose quartic's higher terms this does not model)."""
         return np.zeros(points.shape[0])
+
+
+def _output_hits(count, fields):
+    """Hits for ``count`` rays: the asked geometry uninitialised (every block writes all of its
+    rows), the rest at its miss values."""
+    def geometry(name, shape, miss):
+        return np.empty(shape) if name in fields else np.full(shape, miss)
+    return Hits(t=np.empty(count),
+                point=geometry("point", (count, 3), np.nan),
+                normal=geometry("normal", (count, 3), np.nan),
+                uv=geometry("uv", (count, 2), np.nan),
+                error=geometry("error", count, np.inf),
+                instance=np.full(count, -1, dtype=np.int64),
+                part=np.full(count, -1, dtype=np.int64))
+
+
+def _fill_misses(hits, fields, rows):
+    """Miss values into the asked geometry of ``rows`` (the hits among them are written next)."""
+    for name in fields:
+        getattr(hits, name)[rows] = np.inf if name == "error" else np.nan
+
+
+# -- helpers of the fused kernels: component arrays ------------------------------------------
+
+def _columns(vectors):
+    """The x, y, z columns of (M, 3) ``vectors`` as three (M,) arrays."""
+    return vectors[:, 0], vectors[:, 1], vectors[:, 2]
+
+
+def _store(target, rows, *columns):
+    """Write (M,) ``columns`` into the rows ``rows`` of ``target`` ((N,) or (N, k) array)."""
+    if len(columns) == 1 and target.ndim == 1:
+        target[rows] = columns[0]
+        return
+    if isinstance(rows, slice):
+        view = target[rows]
+        for index, column in enumerate(columns):
+            view[:, index] = column
+    else:
+        for index, column in enumerate(columns):
+            target[rows, index] = column
+
+
+def _abs_sum(x, y, z):
+    """|x| + |y| + |z| summed in that order (``np.abs(v).sum(axis=1)``'s order), (M,)."""
+    total = np.abs(x)
+    total += np.abs(y)
+    total += np.abs(z)
+    return total
+
+
+def azimuth(x, y):
+    """u = atan2(y, x)/2π wrapped into [0, 1), (M,).
+
+    Equal to ``np.mod(np.arctan2(y, x) / (2π), 1.0)`` bit for bit (the quotient lies in
+    [−½, ½], where ``mod`` adds 1 to negative values, −0 included as +0), at an eighth of
+    ``np.mod``'s cost.
+    """
+    u = np.arctan2(y, x)
+    u /= 2.0 * np.pi
+    u += u < 0.0
+    return u
+
+
+def _nearest_of_two(t0, t1, t_min, t_max):
+    """The nearer of two candidate arrays in [t_min, t_max), ``inf`` where neither, (M,).
+
+    Non-finite candidates are none (``solve_quadratic`` turns them into NaN); the order of t0
+    and t1 does not matter, so the quadratic's roots need no sort.
+    """
+    take = np.isfinite(t0)
+    take &= t0 >= t_min
+    take &= t0 < t_max
+    t_hit = np.where(take, t0, np.inf)
+    np.isfinite(t1, out=take)
+    take &= t1 >= t_min
+    take &= t1 < t_max
+    take &= t1 < t_hit
+    np.copyto(t_hit, t1, where=take)
+    return t_hit

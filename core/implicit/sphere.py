@@ -5,15 +5,29 @@ import numpy as np
 from ..solvers import solve_quadratic, solve_quadratic_textbook
 from ..tolerances import KERNEL_PRECISIONS, QUADRATIC_FORMULAS
 from ..validation import positive
-from .base import ImplicitSurface, _norm, choice, unit
+from ..tolerances import ERROR_SAFETY, POINT_ROUNDINGS, VALUE_ROUNDINGS, gamma
+from .base import (ImplicitSurface, _abs_sum, _columns, _nearest_of_two, _norm, _store, azimuth,
+                   choice, dot3, unit)
 
 
 def sphere_uv(points):
     """(u, v) of points on a sphere: u = azimuth / 2π in [0, 1), v = 0 at −Z to 1 at +Z, (M, 2)."""
-    u = np.mod(np.arctan2(points[:, 1], points[:, 0]) / (2.0 * np.pi), 1.0)
-    rho = np.hypot(points[:, 0], points[:, 1])
-    v = 0.5 + np.arctan2(points[:, 2], rho) / np.pi
-    return np.stack([u, v], axis=1)
+    return np.stack(_sphere_uv(points[:, 0], points[:, 1], points[:, 2]), axis=1)
+
+
+def _sphere_uv(x, y, z):
+    """``sphere_uv`` of component arrays: the (M,) arrays u and v."""
+    u = azimuth(x, y)
+    v = np.arctan2(z, np.hypot(x, y))
+    v /= np.pi
+    v += 0.5
+    return u, v
+
+
+def _outside(p, r):
+    """How far coordinates lie outside [−r, r] (0 inside), (M,)."""
+    outside = np.maximum(-r - p, p - r)
+    return np.maximum(outside, 0.0, out=outside)
 
 
 class Sphere(ImplicitSurface):
@@ -98,3 +112,124 @@ class Sphere(ImplicitSurface):
 
     def _ray_curvature(self, points, unit_directions, part):
         return np.ones(points.shape[0])                 # F = |p|² − r²: h = |d̂|² = 1
+
+    # -- fused kernels (the default stable float64 choice) ------------------------------------
+    def _nearest(self, rays):
+        if self.formula != "stable" or self.precision != "float64":
+            return super()._nearest(rays)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+            return self._stable_nearest(rays)
+
+    def _stable_nearest(self, rays):
+        """``_candidates``' stable roots and the nearest in range, on component arrays.
+
+        The same operations in the same order as ``_candidates`` (``dot3`` for its einsums), so
+        t is bit for bit the same; the two roots need no sort: the nearest in range is the
+        smaller in range.
+        """
+        r = self.radius
+        ox, oy, oz = _columns(rays.origins)
+        dx, dy, dz = _columns(rays.directions)
+        a = dot3(dx, dy, dz, dx, dy, dz)
+        half_b = dot3(ox, oy, oz, dx, dy, dz)
+        # c = |o|² − r² as (|o| − r)(|o| + r), without cancellation.
+        distance = dot3(ox, oy, oz, ox, oy, oz)
+        np.sqrt(distance, out=distance)
+        c = distance - r
+        distance += r
+        c *= distance
+        # Geometric discriminant (Hearn and Baker; Ray Tracing Gems ch. 7): b'² − a·c equals
+        # a·(r² − |l|²) with l = o − (b'/a)·d the foot of the perpendicular from the centre.
+        k = half_b / a
+        fx = dx * k
+        np.subtract(ox, fx, out=fx)
+        fy = dy * k
+        np.subtract(oy, fy, out=fy)
+        np.multiply(dz, k, out=k)
+        np.subtract(oz, k, out=k)
+        foot = dot3(fx, fy, k, fx, fy, k)
+        np.sqrt(foot, out=foot)
+        discriminant = r - foot
+        discriminant *= a
+        foot += r
+        discriminant *= foot
+        # Numerical-Recipes roots (solve_quadratic): q = −(b' + sign(b')·√Δ'), t₀ = q/a,
+        # t₁ = c/q; a non-finite root is none.
+        np.sqrt(discriminant, out=discriminant)
+        np.copysign(discriminant, half_b, out=discriminant)
+        discriminant += half_b
+        q = np.negative(discriminant, out=discriminant)
+        t0 = np.divide(q, a, out=a)
+        t1 = np.divide(c, q, out=c)
+        return _nearest_of_two(t0, t1, rays.t_min, rays.t_max), np.zeros(len(t0), np.int64)
+
+    def _block_geometry(self, origins, directions, t_hit, part, fields, hits, rows):
+        # Every accuracy choice forms its geometry in float64 from the root: the generic formulas (``ImplicitSurface._block_geometry``, ``_hit_error`` with this
+        # sphere's residual and curvature) on component arrays, in their order of operations.
+        r = self.radius
+        ox, oy, oz = _columns(origins)
+        dx, dy, dz = _columns(directions)
+        # Hit point p = o + t·d.
+        px = dx * t_hit
+        px += ox
+        py = dy * t_hit
+        py += oy
+        pz = dz * t_hit
+        pz += oz
+        if "point" in fields:
+            _store(hits.point, rows, px, py, pz)
+        squared = dot3(px, py, pz, px, py, pz)
+        if "normal" in fields:
+            length = np.sqrt(squared)
+            _store(hits.normal, rows, px / length, py / length, pz / length)
+        if "uv" in fields:
+            _store(hits.uv, rows, *_sphere_uv(px, py, pz))
+        if "error" in fields:
+            _store(hits.error, rows,
+                   self._stable_error(ox, oy, oz, dx, dy, dz, t_hit, px, py, pz, squared))
+
+    def _stable_error(self, ox, oy, oz, dx, dy, dz, t_hit, px, py, pz, squared):
+        """``ImplicitSurface._hit_error`` for the sphere on component arrays, (M,).
+
+        F = |p|² − r², ∇F = 2p, curvature h = |d̂|² = 1 and the bounds' cap, in the generic
+        bound's order of operations (so the bound is the same to the last bit).
+        """
+        r = self.radius
+        speed = np.sqrt(dot3(dx, dy, dz, dx, dy, dz))
+        # 1. Rounding of p = o + t·d: γ₃·(|o|₁ + |t|·|d|₁).
+        rounding = _abs_sum(ox, oy, oz)
+        reach = _abs_sum(dx, dy, dz)
+        reach *= np.abs(t_hit)
+        rounding += reach
+        rounding *= gamma(POINT_ROUNDINGS)
+        # 2. The residual V = |F(p)| + γ₁₂·(|p|² + r²) + |∇F|·rounding at the exact ray point.
+        value_error = squared - r ** 2
+        np.abs(value_error, out=value_error)
+        scale = squared + r ** 2
+        scale *= gamma(VALUE_ROUNDINGS)
+        value_error += scale
+        gx, gy, gz = 2.0 * px, 2.0 * py, 2.0 * pz
+        gradient_length = np.sqrt(dot3(gx, gy, gz, gx, gy, gz))
+        gradient_length *= rounding
+        value_error += gradient_length
+        # Slope g = |∇F·d̂| and the second-order distance 2V/(g + √(g² − 4hV)), h = 1.
+        slope = dot3(gx, gy, gz, dx, dy, dz)
+        np.abs(slope, out=slope)
+        slope /= speed
+        discriminant = slope * slope
+        discriminant -= 4.0 * value_error           # 4·h·V with h = 1
+        along_ray = np.maximum(discriminant, 0.0)
+        np.sqrt(along_ray, out=along_ray)
+        along_ray += slope
+        np.divide(2.0 * value_error, along_ray, out=along_ray)
+        along_ray *= ERROR_SAFETY
+        along_ray[~np.isfinite(along_ray)] = np.inf
+        # The cap: the exact hit lies in the bounds [−r, r]³.
+        outside = [_outside(p, r) for p in (px, py, pz)]
+        cap = dot3(*outside, *outside)
+        np.sqrt(cap, out=cap)
+        cap += float(np.linalg.norm(np.full(3, 2.0 * r)))
+        np.minimum(along_ray, cap, out=along_ray)
+        np.copyto(along_ray, cap, where=discriminant < 0.0)
+        along_ray += rounding
+        return along_ray
