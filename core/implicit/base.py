@@ -9,8 +9,9 @@ Every query runs in blocks of ``BLOCK_RAYS`` rays: a kernel's dozens of temporar
 the CPU's cache instead of streaming N-long arrays through memory once per NumPy operation (the
 measured cost of the unblocked kernels: 2–4× their arithmetic). A surface may replace the two
 steps of a block with a fused kernel on x, y, z component arrays (the sphere does):
-``_nearest(rays) -> (t, part)`` and ``_block_geometry(...)``; the results must stay those of
-the generic steps, bit for bit (tests/core/implicit/test_kernels.py checks it).
+``_nearest(rays) -> (t, part, state)`` and ``_block_geometry(...)``, which receives ``state``
+(per-ray arrays the root finding already had) for its hits; the results must stay those of the
+generic steps, bit for bit (tests/core/implicit/test_kernels.py checks it).
 """
 
 import numpy as np
@@ -138,15 +139,19 @@ class ImplicitSurface(Surface):
         return np.where(valid, t, np.inf), part
 
     def _nearest(self, rays):
-        """Nearest candidate in [t_min, t_max) of a block of rays: ``(t, part)``, each (B,).
+        """Nearest candidate in [t_min, t_max) of a block of rays: ``(t, part, state)``.
 
-        ``t`` is ``inf`` where there is none (``-inf`` only for a candidate at ``t_min = -inf``).
+        t, part : (B,) float and int
+            ``t`` is ``inf`` where there is none (``-inf`` only for a candidate at
+            ``t_min = -inf``).
+        state : tuple of (B,) arrays, or None
+            What the geometry step may reuse (``_block_geometry`` gets its hits' rows).
         """
         with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
             t, part = self._candidates(rays)
-        return nearest_candidate(t, part, rays.t_min, rays.t_max)
+        return (*nearest_candidate(t, part, rays.t_min, rays.t_max), None)
 
-    def _block_geometry(self, origins, directions, t_hit, part, fields, hits, rows):
+    def _block_geometry(self, origins, directions, t_hit, part, fields, hits, rows, state):
         """Write the asked ``fields`` of M hits into ``hits`` at ``rows``.
 
         Parameters
@@ -162,6 +167,8 @@ class ImplicitSurface(Surface):
             The call's output.
         rows : slice or (M,) int
             Where the M hits go in ``hits``.
+        state : tuple of (M,) arrays, or None
+            ``_nearest``'s state for these hits.
         """
         points = origins + t_hit[:, None] * directions
         if "point" in fields:
@@ -226,26 +233,31 @@ class ImplicitSurface(Surface):
         hits = _output_hits(count, fields)
         for start, stop in _blocks(count):
             block = _block_rays(rays, start, stop)
-            t_hit, part = self._nearest(block)
+            t_hit, part, state = self._nearest(block)
             hit = np.isfinite(t_hit)
             if hit.all():
                 # Every ray hits (the common case of rays aimed at the surface): slices, no
                 # gather or scatter.
-                rows, kept, t_kept, part_kept = slice(start, stop), slice(None), t_hit, part
+                rows, kept, t_kept = slice(start, stop), slice(None), t_hit
+                hits.part[rows] = part
+                hits.instance[rows] = 0
             else:
                 local = np.flatnonzero(hit)
                 rows, kept = start + local, local
-                t_kept, part_kept = t_hit[local], part[local]
+                t_kept = t_hit[local]
                 t_hit[~hit] = np.inf
+                part[~hit] = -1
+                hits.part[start:stop] = part
+                hits.instance[start:stop] = hit.astype(np.int64) - 1     # 0 hit, −1 miss
                 _fill_misses(hits, fields, slice(start, stop))
             hits.t[start:stop] = t_hit
-            hits.part[rows] = part_kept
-            hits.instance[rows] = 0
             if fields and t_kept.size:
+                if state is not None and isinstance(kept, np.ndarray):
+                    state = tuple(array[kept] for array in state)
                 with np.errstate(divide="ignore", invalid="ignore", over="ignore",
                                  under="ignore"):
                     self._block_geometry(block.origins[kept], block.directions[kept], t_kept,
-                                         part_kept, fields, hits, rows)
+                                         part[kept], fields, hits, rows, state)
         return hits
 
     # -- error bound ---------------------------------------------------------------------------
@@ -305,8 +317,8 @@ class ImplicitSurface(Surface):
 
 
 def _output_hits(count, fields):
-    """Hits for ``count`` rays: the asked geometry uninitialised (every block writes all of its
-    rows), the rest at its miss values."""
+    """Hits for ``count`` rays: t, part, instance and the asked geometry uninitialised (every
+    block writes all of its rows), the geometry not asked at its miss values."""
     def geometry(name, shape, miss):
         return np.empty(shape) if name in fields else np.full(shape, miss)
     return Hits(t=np.empty(count),
@@ -314,8 +326,8 @@ def _output_hits(count, fields):
                 normal=geometry("normal", (count, 3), np.nan),
                 uv=geometry("uv", (count, 2), np.nan),
                 error=geometry("error", count, np.inf),
-                instance=np.full(count, -1, dtype=np.int64),
-                part=np.full(count, -1, dtype=np.int64))
+                instance=np.empty(count, dtype=np.int64),
+                part=np.empty(count, dtype=np.int64))
 
 
 def _fill_misses(hits, fields, rows):
@@ -336,13 +348,17 @@ def _store(target, rows, *columns):
     if len(columns) == 1 and target.ndim == 1:
         target[rows] = columns[0]
         return
-    if isinstance(rows, slice):
-        view = target[rows]
-        for index, column in enumerate(columns):
-            view[:, index] = column
-    else:
-        for index, column in enumerate(columns):
-            target[rows, index] = column
+    # Interleave in a block-sized buffer (in cache), then one contiguous copy: column by column
+    # straight into a large (N, 3) array is 1.5× slower (strided writes to memory).
+    target[rows] = _interleaved(*columns)
+
+
+def _interleaved(*columns):
+    """(M, k) array of k (M,) columns."""
+    block = np.empty((columns[0].shape[0], len(columns)))
+    for index, column in enumerate(columns):
+        block[:, index] = column
+    return block
 
 
 def _abs_sum(x, y, z):
@@ -372,13 +388,18 @@ def _nearest_of_two(t0, t1, t_min, t_max):
     Non-finite candidates are none (``solve_quadratic`` turns them into NaN); the order of t0
     and t1 does not matter, so the quadratic's roots need no sort.
     """
-    take = np.isfinite(t0)
-    take &= t0 >= t_min
+    # +inf is never below t_max, NaN never compares: only −inf needs a test, where some
+    # t_min is −inf.
+    unbounded_below = bool((t_min == -np.inf).any())
+    take = t0 >= t_min
     take &= t0 < t_max
+    if unbounded_below:
+        take &= np.isfinite(t0)
     t_hit = np.where(take, t0, np.inf)
-    np.isfinite(t1, out=take)
-    take &= t1 >= t_min
+    np.greater_equal(t1, t_min, out=take)
     take &= t1 < t_max
     take &= t1 < t_hit
+    if unbounded_below:
+        take &= np.isfinite(t1)
     np.copyto(t_hit, t1, where=take)
     return t_hit

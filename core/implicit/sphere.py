@@ -24,12 +24,6 @@ def _sphere_uv(x, y, z):
     return u, v
 
 
-def _outside(p, r):
-    """How far coordinates lie outside [−r, r] (0 inside), (M,)."""
-    outside = np.maximum(-r - p, p - r)
-    return np.maximum(outside, 0.0, out=outside)
-
-
 class Sphere(ImplicitSurface):
     """Sphere of ``radius`` about the local origin, like ``mesh.primitive_uv_sphere_add``.
 
@@ -125,7 +119,7 @@ class Sphere(ImplicitSurface):
 
         The same operations in the same order as ``_candidates`` (``dot3`` for its einsums), so
         t is bit for bit the same; the two roots need no sort: the nearest in range is the
-        smaller in range.
+        smaller in range. The state passed on to the geometry is (|d|²,).
         """
         r = self.radius
         ox, oy, oz = _columns(rays.origins)
@@ -159,14 +153,15 @@ class Sphere(ImplicitSurface):
         np.copysign(discriminant, half_b, out=discriminant)
         discriminant += half_b
         q = np.negative(discriminant, out=discriminant)
-        t0 = np.divide(q, a, out=a)
+        t0 = np.divide(q, a, out=fx)
         t1 = np.divide(c, q, out=c)
-        return _nearest_of_two(t0, t1, rays.t_min, rays.t_max), np.zeros(len(t0), np.int64)
+        t_hit = _nearest_of_two(t0, t1, rays.t_min, rays.t_max)
+        return t_hit, np.zeros(len(t_hit), np.int64), (a,)
 
-    def _block_geometry(self, origins, directions, t_hit, part, fields, hits, rows):
-        # Every accuracy choice forms its geometry in float64 from the root: the generic formulas (``ImplicitSurface._block_geometry``, ``_hit_error`` with this
-        # sphere's residual and curvature) on component arrays, in their order of operations.
-        r = self.radius
+    def _block_geometry(self, origins, directions, t_hit, part, fields, hits, rows, state):
+        # Every accuracy choice forms its geometry in float64 from the root: the generic
+        # formulas (``ImplicitSurface._block_geometry``, ``_hit_error`` with this sphere's
+        # residual and curvature) on component arrays, in their order of operations.
         ox, oy, oz = _columns(origins)
         dx, dy, dz = _columns(directions)
         # Hit point p = o + t·d.
@@ -180,22 +175,26 @@ class Sphere(ImplicitSurface):
             _store(hits.point, rows, px, py, pz)
         squared = dot3(px, py, pz, px, py, pz)
         if "normal" in fields:
+            # p/|p|, divided into a block buffer then copied once.
+            normal = np.empty((t_hit.shape[0], 3))
             length = np.sqrt(squared)
-            _store(hits.normal, rows, px / length, py / length, pz / length)
+            for index, p in enumerate((px, py, pz)):
+                np.divide(p, length, out=normal[:, index])
+            hits.normal[rows] = normal
         if "uv" in fields:
             _store(hits.uv, rows, *_sphere_uv(px, py, pz))
         if "error" in fields:
-            _store(hits.error, rows,
-                   self._stable_error(ox, oy, oz, dx, dy, dz, t_hit, px, py, pz, squared))
+            speed_squared = dot3(dx, dy, dz, dx, dy, dz) if state is None else state[0]
+            hits.error[rows] = self._stable_error(ox, oy, oz, dx, dy, dz, speed_squared, t_hit,
+                                                  px, py, pz, squared)
 
-    def _stable_error(self, ox, oy, oz, dx, dy, dz, t_hit, px, py, pz, squared):
+    def _stable_error(self, ox, oy, oz, dx, dy, dz, speed_squared, t_hit, px, py, pz, squared):
         """``ImplicitSurface._hit_error`` for the sphere on component arrays, (M,).
 
         F = |p|² − r², ∇F = 2p, curvature h = |d̂|² = 1 and the bounds' cap, in the generic
         bound's order of operations (so the bound is the same to the last bit).
         """
         r = self.radius
-        speed = np.sqrt(dot3(dx, dy, dz, dx, dy, dz))
         # 1. Rounding of p = o + t·d: γ₃·(|o|₁ + |t|·|d|₁).
         rounding = _abs_sum(ox, oy, oz)
         reach = _abs_sum(dx, dy, dz)
@@ -209,27 +208,42 @@ class Sphere(ImplicitSurface):
         scale *= gamma(VALUE_ROUNDINGS)
         value_error += scale
         gx, gy, gz = 2.0 * px, 2.0 * py, 2.0 * pz
-        gradient_length = np.sqrt(dot3(gx, gy, gz, gx, gy, gz))
+        gradient_length = dot3(gx, gy, gz, gx, gy, gz)
+        np.sqrt(gradient_length, out=gradient_length)
         gradient_length *= rounding
         value_error += gradient_length
         # Slope g = |∇F·d̂| and the second-order distance 2V/(g + √(g² − 4hV)), h = 1.
         slope = dot3(gx, gy, gz, dx, dy, dz)
         np.abs(slope, out=slope)
-        slope /= speed
+        slope /= np.sqrt(speed_squared, out=gx)
         discriminant = slope * slope
         discriminant -= 4.0 * value_error           # 4·h·V with h = 1
         along_ray = np.maximum(discriminant, 0.0)
         np.sqrt(along_ray, out=along_ray)
         along_ray += slope
-        np.divide(2.0 * value_error, along_ray, out=along_ray)
+        value_error *= 2.0
+        np.divide(value_error, along_ray, out=along_ray)
         along_ray *= ERROR_SAFETY
-        along_ray[~np.isfinite(along_ray)] = np.inf
-        # The cap: the exact hit lies in the bounds [−r, r]³.
-        outside = [_outside(p, r) for p in (px, py, pz)]
-        cap = dot3(*outside, *outside)
-        np.sqrt(cap, out=cap)
-        cap += float(np.linalg.norm(np.full(3, 2.0 * r)))
-        np.minimum(along_ray, cap, out=along_ray)
-        np.copyto(along_ray, cap, where=discriminant < 0.0)
+        # The cap: the exact hit lies in the bounds [−r, r]³, so it is at most
+        # |p − bounds| + their diagonal away. A non-finite estimate (0/0, V/0) is no estimate:
+        # fmin takes the cap there, as min(inf, cap) would.
+        cap = float(np.linalg.norm(np.full(3, 2.0 * r)))
+        np.abs(px, out=gy)
+        np.abs(py, out=gz)
+        farthest = np.maximum(gy, gz)
+        np.maximum(farthest, np.abs(pz, out=slope), out=farthest)
+        if (farthest <= r).all():
+            # Every point lies in the bounds: |p − bounds| = √0 = 0 and the cap is the diagonal.
+            np.fmin(along_ray, cap, out=along_ray)
+            along_ray[discriminant < 0.0] = cap
+        else:
+            # max(−r − p, p − r) = |p| − r exactly (negation is exact), clamped at 0.
+            outside = [np.maximum(np.subtract(a, r, out=a), 0.0, out=a)
+                       for a in (gy, gz, slope)]
+            cap_rows = dot3(*outside, *outside)
+            np.sqrt(cap_rows, out=cap_rows)
+            cap_rows += cap
+            np.fmin(along_ray, cap_rows, out=along_ray)
+            np.copyto(along_ray, cap_rows, where=discriminant < 0.0)
         along_ray += rounding
         return along_ray
