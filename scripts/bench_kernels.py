@@ -8,8 +8,8 @@ Issue 9, item 3 ("kernels that do only the work asked for"), target: full-hit
   (the vertex and face layout of ``bpy.ops.mesh.primitive_uv_sphere_add(segments=128,
   ring_count=64)``), cast in the same Python loop as ``scripts/accuracy_report.py``
   (``bvh_loop``: one ``ray_cast`` per ray, its location and normal stored in NumPy arrays), timed
-  before and after ours (the faster of the two counts, so drift in a shared machine's load does
-  not flatter the ratio);
+  in turns with the full-hit sphere call (loop, kernel, loop, kernel, ...; the best run of each
+  counts), so a shared machine's changing load weighs on both alike;
 * ``Sphere(1.0).intersect(rays)`` with every field (point, normal, uv, error) on rays aimed from
   outside at points inside radius 0.9, so every ray hits both the mesh and the sphere; then the
   same rays asking for less (t + normal, t alone through ``nearest_t``, ``occluded``) and one
@@ -140,14 +140,19 @@ def main(argv=None):
     loop_rays = aimed_at_sphere(rng, loop_count)
     points, _ = bvh_loop(tree, *loop_rays)
     loop_hits = float(np.isfinite(points[:, 0]).mean())
-    loop_seconds = [best_time(lambda: bvh_loop(tree, *loop_rays), 1)]
 
     sphere = Sphere(1.0)
     rays = Rays(*aimed_at_sphere(rng, count))
     full = sphere.intersect(rays)
     assert full.hit.all(), "every ray aimed inside radius 0.9 must hit the unit sphere"
+    # The target pair, interleaved (loop, kernel, loop, kernel, ...): a shared machine's load
+    # then weighs on both alike; the best run of each counts.
+    loop_seconds, full_seconds = [], []
+    for _ in range(max(repeats, 2)):
+        loop_seconds.append(best_time(lambda: bvh_loop(tree, *loop_rays), 1))
+        full_seconds.append(best_time(lambda: sphere.intersect(rays), 1))
     steps = [
-        ("intersect, all fields (the target)", lambda: sphere.intersect(rays)),
+        ("intersect, all fields (the target)", None),
         ("intersect, t + normal", lambda: sphere.intersect(rays, fields=("normal",))),
         ("intersect, t + point", lambda: sphere.intersect(rays, fields=("point",))),
         ("intersect, t + uv", lambda: sphere.intersect(rays, fields=("uv",))),
@@ -158,7 +163,7 @@ def main(argv=None):
     ]
     sphere_rows = []
     for name, function in steps:
-        seconds = best_time(function, repeats)
+        seconds = min(full_seconds) if function is None else best_time(function, repeats)
         sphere_rows.append((name, count / seconds))
         print(f"  Sphere(1) {name:38s} {count / seconds / 1e6:7.2f} M rays/s", flush=True)
 
@@ -173,7 +178,6 @@ def main(argv=None):
         print(f"  {name:32s} hit {rate:5.1%}  full {speeds[0] / 1e6:6.2f}  t+normal "
               f"{speeds[1] / 1e6:6.2f}  t {speeds[2] / 1e6:6.2f} M rays/s", flush=True)
 
-    loop_seconds.append(best_time(lambda: bvh_loop(tree, *loop_rays), 1))
     loop_speed = loop_count / min(loop_seconds)
     ratio = sphere_rows[0][1] / loop_speed
     print(f"  BVHTree.ray_cast loop: {loop_speed / 1e6:.3f} M rays/s (runs: "
@@ -216,12 +220,13 @@ def _markdown(command, count, loop_count, repeats, loop_speed, loop_seconds, loo
         f"Baseline: a Python loop of `BVHTree.ray_cast` (the loop of scripts/accuracy_report.py, "
         f"location and normal stored per ray) on a {SEGMENTS}×{RINGS} UV sphere of {faces:,} "
         f"faces built with `BVHTree.FromPolygons`, {loop_count:,} rays aimed from 5 units away at "
-        f"points inside radius 0.9 ({loop_hits:.0%} hit), timed before and after the kernels: "
-        f"{', '.join(f'{loop_count / s / 1e6:.3f}' for s in loop_seconds)} M rays/s; the faster, "
-        f"**{loop_speed / 1e6:.3f} M rays/s**, is the baseline.",
+        f"points inside radius 0.9 ({loop_hits:.0%} hit), timed in turns with the full-hit sphere "
+        f"call: {', '.join(f'{loop_count / s / 1e6:.3f}' for s in loop_seconds)} M rays/s; the "
+        f"best, **{loop_speed / 1e6:.3f} M rays/s**, is the baseline.",
         "",
-        f"`Sphere(1.0)` on {count:,} rays of the same kind (every ray hits), best of {repeats}. "
-        "The rows asking for fewer fields show what each field costs.",
+        f"`Sphere(1.0)` on {count:,} rays of the same kind (every ray hits), best of "
+        f"{max(repeats, 2)} runs for the target, of {repeats} for the others. The rows asking for "
+        "fewer fields show what each field costs.",
         "",
         "| Sphere(1) query | M rays/s | × BVHTree loop |",
         "|---|---:|---:|",

@@ -46,7 +46,10 @@ def dot3(ax, ay, az, bx, by, bz):
     """a·b of component arrays, summed as ``np.einsum("ij,ij->i")`` sums three columns.
 
     einsum adds the x and z products first, then y: ``(ax·bx + az·bz) + ay·by``. The kernels on
-    component arrays use the same order, so their results equal the (N, 3) formulas bit for bit.
+    component arrays use the same order, so their results equal the (N, 3) formulas bit for bit,
+    but for the sign of a zero: einsum starts from +0.0, so where every product is −0.0 it
+    returns +0.0 and this −0.0. A caller whose result feeds a ``copysign`` adds 0.0 (which
+    turns −0.0 into +0.0 and changes nothing else).
     """
     total = ax * bx
     total += az * bz

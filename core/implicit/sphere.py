@@ -126,6 +126,7 @@ class Sphere(ImplicitSurface):
         dx, dy, dz = _columns(rays.directions)
         a = dot3(dx, dy, dz, dx, dy, dz)
         half_b = dot3(ox, oy, oz, dx, dy, dz)
+        half_b += 0.0                           # einsum's +0.0 for a zero b' (its sign is used)
         # c = |o|² − r² as (|o| − r)(|o| + r), without cancellation.
         distance = dot3(ox, oy, oz, ox, oy, oz)
         np.sqrt(distance, out=distance)
