@@ -5,7 +5,7 @@ import numpy as np
 from ..solvers import solve_quadratic, solve_quadratic_textbook
 from ..tolerances import QUADRATIC_FORMULAS
 from ..validation import positive
-from .base import ImplicitSurface, choice
+from .base import ImplicitSurface, azimuth, choice
 from .caps import cap_candidates, cap_residual, cap_uv
 
 SIDE, BOTTOM, TOP = 0, 1, 2
@@ -100,7 +100,7 @@ class Cylinder(ImplicitSurface):
         return normal
 
     def _uv(self, points, part):
-        u = np.mod(np.arctan2(points[:, 1], points[:, 0]) / (2.0 * np.pi), 1.0)
+        u = azimuth(points[:, 0], points[:, 1])
         v = (points[:, 2] + self.half_depth) / self.depth
         uv = np.stack([u, v], axis=1)
         on_cap = part != SIDE

@@ -5,7 +5,7 @@ import numpy as np
 from ..solvers import solve_polynomial_sturm, solve_quadratic, solve_quartic
 from ..tolerances import STURM_BRACKET_MARGIN, TORUS_NEWTON_STEPS, TORUS_SOLVERS
 from ..validation import positive
-from .base import ImplicitSurface, _norm, unit
+from .base import ImplicitSurface, _norm, azimuth, unit
 
 
 class Torus(ImplicitSurface):
@@ -132,8 +132,8 @@ class Torus(ImplicitSurface):
     def _uv(self, points, part):
         """u: angle around Z / 2π; v: angle around the tube / 2π, both in [0, 1)."""
         rho = np.hypot(points[:, 0], points[:, 1])
-        u = np.mod(np.arctan2(points[:, 1], points[:, 0]) / (2.0 * np.pi), 1.0)
-        v = np.mod(np.arctan2(points[:, 2], rho - self.major_radius) / (2.0 * np.pi), 1.0)
+        u = azimuth(points[:, 0], points[:, 1])
+        v = azimuth(rho - self.major_radius, points[:, 2])
         return np.stack([u, v], axis=1)
 
     def _part_residual(self, points, part):
