@@ -2,8 +2,9 @@
 
 import numpy as np
 
+from ..tolerances import ERROR_SAFETY, POINT_ROUNDINGS, VALUE_ROUNDINGS, gamma
 from ..validation import positive
-from .base import ImplicitSurface
+from .base import ImplicitSurface, _abs_sum, _columns, _store, dot3
 
 
 class Plane(ImplicitSurface):
@@ -65,3 +66,90 @@ class Plane(ImplicitSurface):
 
     def _part_residual(self, points, part):
         return points[:, 2], np.abs(points[:, 2]), self.gradient(points)
+
+    # -- fused kernels: the formulas above on component arrays, bit for bit -------------------
+    def _nearest(self, rays):
+        ox, oy, oz = _columns(rays.origins)
+        dx, dy, dz = _columns(rays.directions)
+        t_min, t_max = rays.t_min, rays.t_max
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            t = np.negative(oz)
+            t /= dz                                    # d_z = 0: ±inf or NaN, never kept
+            take = t >= t_min
+            take &= t < t_max
+            if self.size is None or bool((t_min == -np.inf).any()):
+                take &= np.isfinite(t)
+            if self.size is not None:
+                # Inside the square, edges included: |o + t·d| ≤ size/2 in x and y.
+                half = 0.5 * self.size
+                for o, d in ((ox, dx), (oy, dy)):
+                    coordinate = d * t
+                    coordinate += o
+                    take &= np.abs(coordinate, out=coordinate) <= half
+        return np.where(take, t, np.inf), np.zeros(len(t), np.int64), None
+
+    def _block_geometry(self, origins, directions, t_hit, part, fields, hits, rows, state):
+        ox, oy, oz = _columns(origins)
+        dx, dy, dz = _columns(directions)
+        px = dx * t_hit
+        px += ox
+        py = dy * t_hit
+        py += oy
+        pz = dz * t_hit
+        pz += oz
+        if "point" in fields:
+            _store(hits.point, rows, px, py, pz)
+        if "normal" in fields:
+            hits.normal[rows] = (0.0, 0.0, 1.0)
+        if "uv" in fields:
+            scale = 1.0 if self.size is None else 1.0 / self.size
+            offset = 0.0 if self.size is None else 0.5
+            u = px * scale
+            u += offset
+            v = py * scale
+            v += offset
+            _store(hits.uv, rows, u, v)
+        if "error" in fields:
+            hits.error[rows] = self._plane_error(ox, oy, oz, dx, dy, dz, t_hit, px, py, pz)
+
+    def _plane_error(self, ox, oy, oz, dx, dy, dz, t_hit, px, py, pz):
+        """``ImplicitSurface._hit_error`` for F = z on component arrays, (M,).
+
+        ∇F = (0, 0, 1): |∇F| = 1, ∇F·d = d_z exactly (einsum's sum (0 + 0·dₓ + d_z) + 0·d_y
+        is d_z for d_z ≠ 0, which every hit has), curvature 0; the cap where the plane is finite.
+        """
+        speed = np.sqrt(dot3(dx, dy, dz, dx, dy, dz))
+        rounding = _abs_sum(ox, oy, oz)
+        reach = _abs_sum(dx, dy, dz)
+        reach *= np.abs(t_hit)
+        rounding += reach
+        rounding *= gamma(POINT_ROUNDINGS)
+        # V = |F| + γ₁₂·|F| + |∇F|·rounding, |∇F| = 1.
+        value_error = np.abs(pz)
+        scale = gamma(VALUE_ROUNDINGS) * value_error
+        value_error += scale
+        value_error += rounding
+        slope = np.abs(dz)
+        slope /= speed
+        discriminant = slope * slope
+        discriminant -= 0.0 * value_error                # 4·h·V with h = 0 (NaN stays NaN)
+        along_ray = np.maximum(discriminant, 0.0)
+        np.sqrt(along_ray, out=along_ray)
+        along_ray += slope
+        value_error *= 2.0
+        np.divide(value_error, along_ray, out=along_ray)
+        along_ray *= ERROR_SAFETY
+        along_ray[~np.isfinite(along_ray)] = np.inf
+        if self.size is not None:
+            # The cap: |p − bounds| + the bounds' diagonal; outside [−h, h] is |x| − h exactly.
+            lo, hi = self.bounds()
+            half = 0.5 * self.size
+            outside = [np.maximum(np.abs(px) - half, 0.0), np.maximum(np.abs(py) - half, 0.0),
+                       np.abs(pz)]
+            cap = dot3(*outside, *outside)
+            np.sqrt(cap, out=cap)
+            cap += float(np.linalg.norm(hi - lo))
+            np.minimum(along_ray, cap, out=along_ray)
+            np.copyto(along_ray, cap, where=discriminant < 0.0)
+        along_ray += rounding
+        return along_ray

@@ -10,7 +10,7 @@ with misses among hits, t windows, rays from inside, grazing rays and far origin
 import numpy as np
 import pytest
 
-from core import Rays, Sphere
+from core import Plane, Rays, Sphere
 from core.implicit import base
 from core.implicit.base import ImplicitSurface, azimuth, nearest_candidate
 from core.surface import HIT_FIELDS
@@ -22,11 +22,14 @@ FIELD_SETS = [HIT_FIELDS, frozenset(), frozenset({"normal"}), frozenset({"uv"}),
               frozenset({"error"}), frozenset({"point", "error"})]
 
 
-class GenericSphere(Sphere):
-    """The sphere through the generic steps of ``ImplicitSurface`` only (the reference)."""
+def generic(surface_class):
+    """``surface_class`` through the generic steps of ``ImplicitSurface`` only (the reference)."""
+    return type(f"Generic{surface_class.__name__}", (surface_class,),
+                {"_nearest": ImplicitSurface._nearest,
+                 "_block_geometry": ImplicitSurface._block_geometry})
 
-    _nearest = ImplicitSurface._nearest
-    _block_geometry = ImplicitSurface._block_geometry
+
+GenericSphere, GenericPlane = generic(Sphere), generic(Plane)
 
 
 def _ray_sets(rng, radius, count=1500):
@@ -77,6 +80,16 @@ def test_fused_sphere_equals_the_generic_steps_bit_for_bit(radius, rng):
             _assert_same_hits(fused.intersect(rays, fields), generic.intersect(rays, fields))
         np.testing.assert_array_equal(fused.nearest_t(rays), generic.intersect(rays).t)
         np.testing.assert_array_equal(fused.occluded(rays), generic.occluded(rays))
+
+
+@pytest.mark.parametrize("size", [2.0, 1e-3, 1e4, None])
+def test_fused_plane_equals_the_generic_steps_bit_for_bit(size, rng):
+    fused, generic_plane = Plane(size), GenericPlane(size)
+    for name, rays in _ray_sets(rng, 1.0 if size is None else 0.5 * size):
+        for fields in FIELD_SETS:
+            _assert_same_hits(fused.intersect(rays, fields), generic_plane.intersect(rays, fields))
+        np.testing.assert_array_equal(fused.nearest_t(rays), generic_plane.intersect(rays).t)
+        np.testing.assert_array_equal(fused.occluded(rays), generic_plane.occluded(rays))
 
 
 def test_the_ray_sets_reach_both_branches_of_the_sphere_error_cap(rng):
