@@ -280,17 +280,30 @@ class ImplicitSurface(Surface):
         estimate grows; it is capped by the size of the surface's bounds (the exact hit lies in
         them), never reported as a falsely small number.
         """
-        speed = _norm(directions)
-        rounding = gamma(POINT_ROUNDINGS) * (np.abs(origins).sum(axis=1)
-                                            + np.abs(t_hit) * np.abs(directions).sum(axis=1))
+        # On component arrays (``dot3`` sums as the einsum of the (M, 3) formulas does).
+        ox, oy, oz = _columns(origins)
+        dx, dy, dz = _columns(directions)
+        speed = np.sqrt(dot3(dx, dy, dz, dx, dy, dz))
+        rounding = _abs_sum(ox, oy, oz)
+        reach = _abs_sum(dx, dy, dz)
+        reach *= np.abs(t_hit)
+        rounding += reach
+        rounding *= gamma(POINT_ROUNDINGS)
         value, scale, grad = self._part_residual(points, part)
+        gx, gy, gz = _columns(grad)
         # F at the exact ray point o + t·d, not at its rounded image p: they differ by at most
         # |∇F|·rounding, which matters for grazing rays, where a tiny residual still means a
         # long way along the ray (found by the stability suite: a 1e-3 sphere grazed at 1e-12
         # reported 3.5e-12 for a true error of 5.5e-12).
-        value_error = (np.abs(value) + gamma(VALUE_ROUNDINGS) * scale
-                       + _norm(grad) * rounding)
-        slope = np.abs(np.einsum("ij,ij->i", grad, directions)) / speed
+        value_error = np.abs(value)
+        value_error += gamma(VALUE_ROUNDINGS) * scale
+        gradient_length = dot3(gx, gy, gz, gx, gy, gz)
+        np.sqrt(gradient_length, out=gradient_length)
+        gradient_length *= rounding
+        value_error += gradient_length
+        slope = dot3(gx, gy, gz, dx, dy, dz)
+        np.abs(slope, out=slope)
+        slope /= speed
         # Second order along the ray: F(p + s·d̂) = F + g·s + h·s² exactly for a quadric
         # (h = d̂ᵀAd̂). The root nearest p then lies within 2V/(|g| + √(g² − 4|h|V)) for any
         # |F| ≤ V, which is the first-order V/|g| when h = 0 and grows as the ray turns
@@ -299,17 +312,33 @@ class ImplicitSurface(Surface):
         # cap below bounds it (found by the accuracy report: first order claimed 2.8e-4 for a
         # true 2e-3 on a float32 sphere of radius 1e-3 seen from 1e6).
         curvature = np.abs(self._ray_curvature(points, directions / speed[:, None], part))
-        discriminant = slope * slope - 4.0 * curvature * value_error
-        with np.errstate(divide="ignore", invalid="ignore"):
-            second_order = 2.0 * value_error / (slope + np.sqrt(np.maximum(discriminant, 0.0)))
-            along_ray = ERROR_SAFETY * second_order
-        along_ray = np.where(np.isfinite(along_ray), along_ray, np.inf)
+        curvature *= 4.0
+        curvature *= value_error
+        discriminant = slope * slope
+        discriminant -= curvature
+        along_ray = np.maximum(discriminant, 0.0)
+        np.sqrt(along_ray, out=along_ray)
+        along_ray += slope
+        value_error *= 2.0
+        np.divide(value_error, along_ray, out=along_ray)
+        along_ray *= ERROR_SAFETY
+        along_ray[~np.isfinite(along_ray)] = np.inf
         lo, hi = self.bounds()
         if np.isfinite(lo).all() and np.isfinite(hi).all():
-            outside = np.maximum(np.maximum(lo - points, points - hi), 0.0)
-            cap = _norm(outside) + float(np.linalg.norm(hi - lo))
-            along_ray = np.where(discriminant < 0.0, cap, np.minimum(along_ray, cap))
-        return rounding + along_ray
+            # The cap: the exact hit lies in the bounds, at most |p − bounds| + their diagonal
+            # from p.
+            outside = []
+            for low, high, p in zip(lo, hi, _columns(points)):
+                below = low - p
+                np.maximum(below, p - high, out=below)
+                outside.append(np.maximum(below, 0.0, out=below))
+            cap = dot3(*outside, *outside)
+            np.sqrt(cap, out=cap)
+            cap += float(np.linalg.norm(hi - lo))
+            np.minimum(along_ray, cap, out=along_ray)
+            np.copyto(along_ray, cap, where=discriminant < 0.0)
+        along_ray += rounding
+        return along_ray
 
     def _ray_curvature(self, points, unit_directions, part):
         """h with F(p + s·d̂) = F(p) + (∇F·d̂)·s + h·s² (+ higher orders), per hit, (M,).
