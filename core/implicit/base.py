@@ -435,3 +435,30 @@ def _nearest_of_two(t0, t1, t_min, t_max):
         take &= np.isfinite(t1)
     np.copyto(t_hit, t1, where=take)
     return t_hit
+
+
+def _stable_roots(a, half_b, c, discriminant):
+    """The two roots of a·t² + 2b'·t + c in ``solve_quadratic``'s form, unsorted, (M,) each.
+
+    q = −(b' + sign(b')·√Δ'), t₀ = q/a, t₁ = c/q (Numerical Recipes §5.6): the same operations
+    as ``solve_quadratic``, whose sort and NaN clean-up a nearest-root search does not need
+    (its range tests reject NaN, and ±inf fails them or the callers' bounded-region tests).
+    ``discriminant`` is overwritten.
+    """
+    q = np.sqrt(discriminant, out=discriminant)
+    np.copysign(q, half_b, out=q)
+    q += half_b
+    np.negative(q, out=q)
+    return q / a, np.divide(c, q, out=c)
+
+
+def _take_nearer(t_hit, part_hit, t, take, part):
+    """Where ``take`` and ``t`` is strictly nearer than ``t_hit``, take ``t`` and ``part``.
+
+    Strict, so that of equal candidates the first considered stays (``argmin``'s choice).
+    ``take`` is overwritten.
+    """
+    take &= t < t_hit
+    np.copyto(t_hit, t, where=take)
+    if part:
+        part_hit[take] = part

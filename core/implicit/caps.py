@@ -27,3 +27,24 @@ def cap_residual(points, z_cap, outward_sign):
     gradient = np.zeros_like(points)
     gradient[:, 2] = outward_sign
     return outward_sign * (points[:, 2] - z_cap), np.abs(points[:, 2]) + abs(z_cap), gradient
+
+
+def _cap_t(ox, oy, oz, dx, dy, dz, z_cap, radius, inside):
+    """``cap_candidates`` on component arrays: t of the plane z = z_cap, (M,), and in
+    ``inside`` (an (M,) bool array, overwritten) whether it lies on the disk.
+
+    The same operations; a non-finite t gives a non-finite or NaN (x, y), which is not inside.
+    """
+    t = np.subtract(z_cap, oz)
+    t /= dz
+    x = dx * t
+    x += ox
+    x *= x
+    y = dy * t
+    y += oy
+    y *= y
+    x += y
+    np.less_equal(x, radius * radius, out=inside)
+    if not radius > 0.0:
+        inside[:] = False
+    return t

@@ -2,11 +2,11 @@
 
 import numpy as np
 
-from ..solvers import dot2, solve_quadratic, solve_quadratic_textbook
+from ..solvers import difference_of_products, dot2, solve_quadratic, solve_quadratic_textbook
 from ..tolerances import QUADRATIC_FORMULAS
 from ..validation import non_negative, positive
-from .base import ImplicitSurface, azimuth, choice
-from .caps import cap_candidates, cap_residual, cap_uv
+from .base import ImplicitSurface, _columns, _stable_roots, _take_nearer, azimuth, choice
+from .caps import _cap_t, cap_candidates, cap_residual, cap_uv
 
 SIDE, BOTTOM, TOP = 0, 1, 2
 
@@ -104,6 +104,49 @@ class Cone(ImplicitSurface):
             columns.append(cap_candidates(rays, self.half_depth, self.radius2)[:, None])
             parts += [BOTTOM, TOP]
         return np.concatenate(columns, axis=1), np.array(parts, dtype=np.int64)
+
+    def _nearest(self, rays):
+        """``_candidates`` and the nearest in range, fused on component arrays (stable formula).
+
+        The same operations as ``_candidates``, the candidates taken in its column order (side,
+        bottom, top) so that ties go the same way.
+        """
+        if self.formula != "stable":
+            return super()._nearest(rays)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+            return self._stable_nearest(rays)
+
+    def _stable_nearest(self, rays):
+        k, half_depth = self.slope, self.half_depth
+        ox, oy, oz = _columns(rays.origins)
+        dx, dy, dz = _columns(rays.directions)
+        t_min, t_max = rays.t_min, rays.t_max
+        w_origin = self._radius_at(oz)
+        k_dz = k * dz
+        a = dx ** 2 + dy ** 2 - k_dz ** 2
+        half_b = ox * dx + oy * dy - k_dz * w_origin
+        # c = x² + y² − w² in doubled precision (Dot2), as in ``_candidates``; Δ' = b'² − a·c
+        # as an exact difference of products (``solve_quadratic``'s default).
+        c = dot2((ox, ox), (oy, oy), (-w_origin, w_origin))
+        discriminant = difference_of_products(half_b, half_b, a, c)
+        t_hit = np.full(len(a), np.inf)
+        part_hit = np.zeros(len(a), dtype=np.int64)
+        take = np.empty(len(a), dtype=bool)
+        for side in _stable_roots(a, half_b, c, discriminant):
+            z = dz * side
+            z += oz
+            np.less_equal(np.abs(z, out=z), half_depth, out=take)
+            take &= side >= t_min
+            take &= side < t_max
+            _take_nearer(t_hit, part_hit, side, take, SIDE)
+        if self.caps:
+            for part, z_cap, radius in ((BOTTOM, -half_depth, self.radius1),
+                                        (TOP, half_depth, self.radius2)):
+                t = _cap_t(ox, oy, oz, dx, dy, dz, z_cap, radius, take)
+                take &= t >= t_min
+                take &= t < t_max
+                _take_nearer(t_hit, part_hit, t, take, part)
+        return t_hit, part_hit, None
 
     def side_normal(self, points):
         """Unit outward side normal (cos φ, sin φ, −k)/√(1 + k²), (M, 3).

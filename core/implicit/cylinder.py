@@ -5,8 +5,8 @@ import numpy as np
 from ..solvers import solve_quadratic, solve_quadratic_textbook
 from ..tolerances import QUADRATIC_FORMULAS
 from ..validation import positive
-from .base import ImplicitSurface, azimuth, choice
-from .caps import cap_candidates, cap_residual, cap_uv
+from .base import ImplicitSurface, _columns, _stable_roots, _take_nearer, azimuth, choice
+from .caps import _cap_t, cap_candidates, cap_residual, cap_uv
 
 SIDE, BOTTOM, TOP = 0, 1, 2
 
@@ -88,6 +88,62 @@ class Cylinder(ImplicitSurface):
             columns.append(cap_candidates(rays, self.half_depth, r)[:, None])
             parts += [BOTTOM, TOP]
         return np.concatenate(columns, axis=1), np.array(parts, dtype=np.int64)
+
+    def _nearest(self, rays):
+        """``_candidates`` and the nearest in range, fused on component arrays (stable formula).
+
+        The same operations as ``_candidates`` (einsum over two columns is p₀ + p₁ from +0.0),
+        the candidates taken in its column order (side, bottom, top) so that ties go the same
+        way.
+        """
+        if self.formula != "stable":
+            return super()._nearest(rays)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+            return self._stable_nearest(rays)
+
+    def _stable_nearest(self, rays):
+        r, half_depth = self.radius, self.half_depth
+        ox, oy, oz = _columns(rays.origins)
+        dx, dy, dz = _columns(rays.directions)
+        t_min, t_max = rays.t_min, rays.t_max
+        # Side: the circle in XY with the geometric discriminant, as in ``_candidates``.
+        a = dx * dx
+        a += dy * dy
+        half_b = ox * dx
+        half_b += oy * dy
+        half_b += 0.0                                  # einsum's +0.0 (the sign is used)
+        rho = np.hypot(ox, oy)
+        c = rho - r
+        rho += r
+        c *= rho
+        k = half_b / a
+        foot_x = dx * k
+        np.subtract(ox, foot_x, out=foot_x)
+        np.multiply(dy, k, out=k)
+        np.subtract(oy, k, out=k)
+        foot_rho = np.hypot(foot_x, k)
+        discriminant = r - foot_rho
+        discriminant *= a
+        foot_rho += r
+        discriminant *= foot_rho
+        t_hit = np.full(len(a), np.inf)
+        part_hit = np.zeros(len(a), dtype=np.int64)
+        take = np.empty(len(a), dtype=bool)
+        for side in _stable_roots(a, half_b, c, discriminant):
+            # In range and within |z| ≤ depth/2 (NaN and ±inf roots fail one or the other).
+            z = dz * side
+            z += oz
+            np.less_equal(np.abs(z, out=z), half_depth, out=take)
+            take &= side >= t_min
+            take &= side < t_max
+            _take_nearer(t_hit, part_hit, side, take, SIDE)
+        if self.caps:
+            for part, z_cap in ((BOTTOM, -half_depth), (TOP, half_depth)):
+                t = _cap_t(ox, oy, oz, dx, dy, dz, z_cap, r, take)
+                take &= t >= t_min
+                take &= t < t_max
+                _take_nearer(t_hit, part_hit, t, take, part)
+        return t_hit, part_hit, None
 
     def _normal(self, points, part):
         normal = np.zeros_like(points)

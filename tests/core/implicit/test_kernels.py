@@ -10,7 +10,7 @@ with misses among hits, t windows, rays from inside, grazing rays and far origin
 import numpy as np
 import pytest
 
-from core import Plane, Rays, Sphere
+from core import Cone, Cylinder, Plane, Rays, Sphere
 from core.implicit import base
 from core.implicit.base import ImplicitSurface, azimuth, nearest_candidate
 from core.surface import HIT_FIELDS
@@ -30,6 +30,7 @@ def generic(surface_class):
 
 
 GenericSphere, GenericPlane = generic(Sphere), generic(Plane)
+GenericCylinder, GenericCone = generic(Cylinder), generic(Cone)
 
 
 def _ray_sets(rng, radius, count=1500):
@@ -90,6 +91,30 @@ def test_fused_plane_equals_the_generic_steps_bit_for_bit(size, rng):
             _assert_same_hits(fused.intersect(rays, fields), generic_plane.intersect(rays, fields))
         np.testing.assert_array_equal(fused.nearest_t(rays), generic_plane.intersect(rays).t)
         np.testing.assert_array_equal(fused.occluded(rays), generic_plane.occluded(rays))
+
+
+@pytest.mark.parametrize("arguments", [
+    ("Cylinder", (1.0, 2.0)), ("Cylinder", (0.5, 3.0, False)), ("Cylinder", (1e-3, 5e-3)),
+    ("Cone", (1.0, 0.0, 2.0)), ("Cone", (0.0, 0.8, 1.0)), ("Cone", (1.0, 0.4, 1.5)),
+    ("Cone", (1.0, 0.5, 2.0, False)), ("Cone", (2e3, 1e3, 1e3))])
+def test_fused_cylinders_and_cones_equal_the_generic_steps_bit_for_bit(arguments, rng):
+    kind, values = arguments
+    fused = {"Cylinder": Cylinder, "Cone": Cone}[kind](*values)
+    reference = {"Cylinder": GenericCylinder, "Cone": GenericCone}[kind](*values)
+    lo, hi = fused.bounds()
+    for name, rays in _ray_sets(rng, 0.5 * float(np.max(hi - lo))):
+        for fields in (HIT_FIELDS, frozenset()):
+            _assert_same_hits(fused.intersect(rays, fields), reference.intersect(rays, fields))
+        np.testing.assert_array_equal(fused.nearest_t(rays), reference.intersect(rays).t)
+    # Rays along the cone's generators (a = 0: the linear root) and through its apex.
+    if kind == "Cone" and fused.radius2 == 0.0:
+        apex = np.array([0.0, 0.0, fused.half_depth])
+        angle = rng.uniform(0.0, 2.0 * np.pi, 500)
+        rim = np.stack([np.cos(angle) * fused.radius1, np.sin(angle) * fused.radius1,
+                        np.full(500, -fused.half_depth)], axis=1)
+        along = apex - rim
+        rays = Rays(rim - rng.uniform(0.5, 2.0, (500, 1)) * along, along)
+        _assert_same_hits(fused.intersect(rays), reference.intersect(rays))
 
 
 def test_the_ray_sets_reach_both_branches_of_the_sphere_error_cap(rng):
