@@ -67,7 +67,7 @@ def difference_of_products(a, b, c, d):
     return (p1 - p2) + (e1 - e2)
 
 
-def solve_quadratic(a, half_b, c, discriminant=None):
+def solve_quadratic(a, half_b, c, discriminant=None, sort=True):
     """Real roots of a·t² + 2·half_b·t + c = 0, ascending, NaN where missing.
 
     Uses the Numerical-Recipes form q = −(b' + sign(b')·√Δ'), t₀ = q/a, t₁ = c/q, which never
@@ -81,11 +81,15 @@ def solve_quadratic(a, half_b, c, discriminant=None):
     a, half_b, c : (N,) float
     discriminant : (N,) float, optional
         Δ' = half_b² − a·c computed accurately by the caller.
+    sort : bool
+        Whether to sort the two roots (a caller that sorts later, or takes the nearest in a
+        range, need not).
 
     Returns
     -------
     roots : (N, 2) float
-        Sorted roots; a double root appears twice; NaN where Δ' < 0 or the root is not finite.
+        Sorted roots (or t₀, t₁ as found); a double root appears twice; NaN where Δ' < 0 or the
+        root is not finite.
     """
     if discriminant is None:
         discriminant = difference_of_products(half_b, half_b, a, c)
@@ -96,7 +100,7 @@ def solve_quadratic(a, half_b, c, discriminant=None):
         t1 = c / q
     roots = np.stack([t0, t1], axis=-1)
     roots[~np.isfinite(roots)] = np.nan
-    return np.sort(roots, axis=-1)                   # NaN sorts last
+    return np.sort(roots, axis=-1) if sort else roots       # NaN sorts last
 
 
 def solve_quadratic_textbook(a, half_b, c):
@@ -111,13 +115,18 @@ def solve_quadratic_textbook(a, half_b, c):
 def _horner(coefficients, x):
     """Value and derivative of monic polynomials at x, one polynomial per entry.
 
-    coefficients : (M, k) of x^(k−1) … x^0 after the leading 1; x : (M,).
+    coefficients : sequence of k (M,) arrays, of x^(k−1) … x^0 after the leading 1; x : (M,).
+
+    Starts from the first step's exact result for finite x (derivative 0·x + 1 = 1, value
+    1·x + c = x + c); a non-finite x gives a non-finite value, which callers reject.
     """
-    value = np.ones_like(x)
-    derivative = np.zeros_like(x)
-    for column in range(coefficients.shape[1]):
-        derivative = derivative * x + value
-        value = value * x + coefficients[:, column]
+    value = x + coefficients[0]
+    derivative = np.ones_like(x)
+    for coefficient in coefficients[1:]:
+        derivative *= x
+        derivative += value
+        value *= x
+        value += coefficient
     return value, derivative
 
 
@@ -136,16 +145,18 @@ def polish_roots(coefficients, roots, steps):
     roots = roots.copy()
     rows, columns = np.nonzero(np.isfinite(roots))
     x = roots[rows, columns]
-    polynomial = coefficients[rows]
+    polynomial = [coefficients[rows, column] for column in range(coefficients.shape[1])]
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         value, derivative = _horner(polynomial, x)
         for _ in range(steps):
-            candidate = x - value / derivative
+            candidate = value / derivative
+            np.subtract(x, candidate, out=candidate)
             new_value, new_derivative = _horner(polynomial, candidate)
-            better = np.isfinite(candidate) & (np.abs(new_value) < np.abs(value))
-            x = np.where(better, candidate, x)
-            value = np.where(better, new_value, value)
-            derivative = np.where(better, new_derivative, derivative)
+            better = np.isfinite(candidate)
+            better &= np.abs(new_value) < np.abs(value)
+            np.copyto(x, candidate, where=better)
+            np.copyto(value, new_value, where=better)
+            np.copyto(derivative, new_derivative, where=better)
     roots[rows, columns] = x
     return roots
 
@@ -177,7 +188,7 @@ def largest_cubic_root(a, b, c):
     return polish_roots(coefficients, (y - shift)[:, None], 2)[:, 0]
 
 
-def solve_quartic(c3, c2, c1, c0, newton_steps):
+def solve_quartic(c3, c2, c1, c0, newton_steps, sort=True):
     """Real roots of the monic quartic x⁴ + c3·x³ + c2·x² + c1·x + c0, ascending, shape (N, 4).
 
     Ferrari's method: depress the quartic, take the largest root m of the resolvent cubic (it is
@@ -186,7 +197,8 @@ def solve_quartic(c3, c2, c1, c0, newton_steps):
     part is below ``TORUS_GRAZING_IMAG`` (callers scale the variable to order one first) is kept
     as a double root: a grazing contact that float64 cannot tell from a near miss.
 
-    Returns NaN for missing roots.
+    Returns NaN for missing roots. ``sort=False`` leaves them in the order found (a caller
+    taking the nearest root in a range needs no order).
     """
     # Depress: x = y − c3/4 gives y⁴ + p·y² + q·y + r.
     shift = c3 / 4.0
@@ -209,7 +221,8 @@ def solve_quartic(c3, c2, c1, c0, newton_steps):
     roots = []
     for half_b, const in ((-0.5 * slope, m + u), (0.5 * slope, m - u)):
         discriminant = half_b * half_b - const
-        pair = solve_quadratic(ones, half_b, const, discriminant=discriminant)
+        # Unsorted: the four roots are polished one by one and sorted together at the end.
+        pair = solve_quadratic(ones, half_b, const, discriminant=discriminant, sort=False)
         grazing = (discriminant < 0.0) & (np.sqrt(np.abs(discriminant)) <= TORUS_GRAZING_IMAG)
         pair[grazing] = -half_b[grazing, None]
         roots.append(pair)
@@ -217,7 +230,7 @@ def solve_quartic(c3, c2, c1, c0, newton_steps):
     x = y - shift[:, None]
     coefficients = np.stack([c3, c2, c1, c0], axis=-1)
     x = polish_roots(coefficients, x, newton_steps)
-    return np.sort(x, axis=-1)
+    return np.sort(x, axis=-1) if sort else x
 
 
 # -- certified real roots: Sturm sequence, bisection and regula falsi ---------------------------

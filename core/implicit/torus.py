@@ -5,7 +5,7 @@ import numpy as np
 from ..solvers import solve_polynomial_sturm, solve_quadratic, solve_quartic
 from ..tolerances import STURM_BRACKET_MARGIN, TORUS_NEWTON_STEPS, TORUS_SOLVERS
 from ..validation import positive
-from .base import ImplicitSurface, _norm, azimuth, unit
+from .base import ImplicitSurface, _norm, azimuth, nearest_candidate, unit
 
 
 class Torus(ImplicitSurface):
@@ -79,6 +79,16 @@ class Torus(ImplicitSurface):
                 np.array([extent, extent, self.minor_radius]))
 
     def _candidates(self, rays):
+        return self._roots(rays, sort=True)
+
+    def _nearest(self, rays):
+        # The nearest root in range needs no sorted roots.
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+            t, part = self._roots(rays, sort=False)
+        return (*nearest_candidate(t, part, rays.t_min, rays.t_max), None)
+
+    def _roots(self, rays, sort):
+        """``_candidates``: t (N, 4), ascending if ``sort`` (else in the solver's order)."""
         R, r = self.major_radius, self.minor_radius
         scale = R + r
         speed = _norm(rays.directions)
@@ -122,7 +132,7 @@ class Torus(ImplicitSurface):
             sigma = solve_polynomial_sturm(monic, lo, hi)
         else:
             steps = self.newton_steps if self.solver == "closed_form_newton" else 0
-            sigma = solve_quartic(c3, c2, c1, c0, steps)
+            sigma = solve_quartic(c3, c2, c1, c0, steps, sort=sort)
         t[rows] = (shift[:, None] + sigma * scale) / speed[:, None]
         return t, np.zeros(4, dtype=np.int64)
 
