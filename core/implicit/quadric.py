@@ -5,7 +5,7 @@ import numpy as np
 from ..solvers import difference_of_products, solve_quadratic, solve_quadratic_textbook
 from ..tolerances import KERNEL_PRECISIONS, QUADRATIC_FORMULAS
 from ..validation import finite_array, positive
-from .base import ImplicitSurface, choice, unit
+from .base import ImplicitSurface, choice, nearest_candidate, unit
 
 #: The canonical kinds ``Quadric.from_kind`` builds, with their implicit functions in the
 #: semi-axes (a, b, c). Each is oriented so that F < 0 is the solid side and ∇F points out.
@@ -158,6 +158,16 @@ class Quadric(ImplicitSurface):
         return np.full(3, -np.inf), np.full(3, np.inf)
 
     def _candidates(self, rays):
+        return self._roots(rays, sort=True)
+
+    def _nearest(self, rays):
+        # The nearest root in range needs no sorted roots.
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+            t, part = self._roots(rays, sort=False)
+        return (*nearest_candidate(t, part, rays.t_min, rays.t_max), None)
+
+    def _roots(self, rays, sort):
+        """``_candidates``: t (N, 2), ascending if ``sort`` (else t₀, t₁ as found)."""
         o, d = rays.origins, rays.directions
         A, b, c0 = self.A, self.b, self.c
         if self.precision == "float32":
@@ -173,13 +183,21 @@ class Quadric(ImplicitSurface):
             roots = solve_quadratic_textbook(a, half_b, c)
         else:
             discriminant = difference_of_products(half_b, half_b, a, c)
-            roots = solve_quadratic(a, half_b, c, discriminant=discriminant)
+            roots = solve_quadratic(a, half_b, c, discriminant=discriminant, sort=sort)
         roots = roots.astype(np.float64)
         if self.clip_box is not None:
+            # Keep the roots whose point o + t·d lies in the box (faces included), tested one
+            # coordinate at a time.
+            inside = np.empty(len(roots), dtype=bool)
             with np.errstate(invalid="ignore"):
                 for column in range(2):
-                    points = o + roots[:, column:column + 1] * d
-                    roots[~self._in_box(points), column] = np.nan
+                    t = roots[:, column]
+                    inside[:] = True
+                    for axis, half in enumerate(self.clip_box):
+                        coordinate = d[:, axis] * t
+                        coordinate += o[:, axis]
+                        inside &= np.abs(coordinate, out=coordinate) <= half
+                    t[~inside] = np.nan
         return roots, np.zeros(2, dtype=np.int64)
 
     def _normal(self, points, part):
