@@ -156,9 +156,13 @@ class Cone(ImplicitSurface):
         """
         k = self.slope
         rho = np.hypot(points[:, 0], points[:, 1])
+        length = np.sqrt(1.0 + k * k)
+        normal = np.empty((points.shape[0], 3))
         with np.errstate(divide="ignore", invalid="ignore"):
-            normal = np.stack([points[:, 0] / rho, points[:, 1] / rho,
-                               np.full_like(rho, -k)], axis=1) / np.sqrt(1.0 + k * k)
+            for index in range(2):
+                np.divide(points[:, index], rho, out=normal[:, index])
+                normal[:, index] /= length
+        normal[:, 2] = -k / length
         apex = rho == 0.0
         normal[apex] = (0.0, 0.0, -np.sign(k) if k != 0.0 else 1.0)
         return normal

@@ -148,11 +148,12 @@ class Cylinder(ImplicitSurface):
     def _normal(self, points, part):
         normal = np.zeros_like(points)
         side = part == SIDE                       # ρ = r > 0 there; caps may have ρ = 0
-        rho = np.hypot(points[side, 0], points[side, 1])
-        normal[side, 0] = points[side, 0] / rho
-        normal[side, 1] = points[side, 1] / rho
-        normal[part == BOTTOM] = (0.0, 0.0, -1.0)
-        normal[part == TOP] = (0.0, 0.0, 1.0)
+        x, y = points[:, 0], points[:, 1]
+        rho = np.hypot(x, y)
+        np.divide(x, rho, out=normal[:, 0], where=side)
+        np.divide(y, rho, out=normal[:, 1], where=side)
+        normal[part == BOTTOM, 2] = -1.0
+        normal[part == TOP, 2] = 1.0
         return normal
 
     def _uv(self, points, part):
