@@ -235,6 +235,7 @@ def _markdown(command, count, loop_count, repeats, loop_speed, loop_seconds, loo
         lines.append(f"| {name} | {speed / 1e6:.2f} | {speed / loop_speed:.1f} |")
     ratio = full_speed / loop_speed
     verdict = "met" if ratio >= GOAL else "missed"
+    lines += ["", *_time_split(dict(sphere_rows))]
     lines += [
         "",
         f"**Target (issue 9): full-hit `Sphere.intersect` ≥ {GOAL:.0f}× the loop: "
@@ -255,6 +256,28 @@ def _markdown(command, count, loop_count, repeats, loop_speed, loop_seconds, loo
                      f"{t_only / loop_speed:.1f} |")
     lines.append("")
     return "\n".join(lines)
+
+
+def _time_split(speeds):
+    """Where the full call's time goes, from the rows above: each field's extra time over the
+    t-only intersect (ns per ray), the root finding itself, and the output of t, part and
+    instance."""
+    ns = {name: 1e9 / speed for name, speed in speeds.items()}
+    full = ns["intersect, all fields (the target)"]
+    bare = ns["intersect, fields=() (t, part)"]
+    root = ns["nearest_t (t alone)"]
+    parts = [("root finding (nearest_t)", root),
+             ("Hits output: t, part, instance, and NaN fills of the fields not asked",
+              bare - root)]
+    for field in ("point", "normal", "uv", "error"):
+        parts.append((f"{field} (t + {field} over t alone; includes forming the point)",
+                      ns[f"intersect, t + {field}"] - bare))
+    lines = [f"Where the full call's {full:.0f} ns per ray go (differences of the rows above; "
+             "each field's row also pays for the hit point and for NaN fills of the fields it "
+             "does not ask, so the parts need not add up):", "",
+             "| part | ns per ray |", "|---|---:|"]
+    lines += [f"| {name} | {value:.0f} |" for name, value in parts]
+    return lines
 
 
 if __name__ == "__main__":
