@@ -3,9 +3,9 @@
 import numpy as np
 
 from ..solvers import solve_quadratic, solve_quadratic_textbook
-from ..tolerances import KERNEL_PRECISIONS, QUADRATIC_FORMULAS
+from ..tolerances import (ERROR_SAFETY, KERNEL_PRECISIONS, POINT_ROUNDINGS, QUADRATIC_FORMULAS,
+                          VALUE_ROUNDINGS, gamma)
 from ..validation import positive
-from ..tolerances import ERROR_SAFETY, POINT_ROUNDINGS, VALUE_ROUNDINGS, gamma
 from .base import (ImplicitSurface, _abs_sum, _columns, _nearest_of_two, _norm, _store, azimuth,
                    choice, dot3, unit)
 
@@ -107,7 +107,7 @@ class Sphere(ImplicitSurface):
     def _ray_curvature(self, points, unit_directions, part):
         return np.ones(points.shape[0])                 # F = |p|² − r²: h = |d̂|² = 1
 
-    # -- fused kernels (the default stable float64 choice) ------------------------------------
+    # -- fused kernels: the root (stable float64 choice) and the geometry (every choice) -------
     def _nearest(self, rays):
         if self.formula != "stable" or self.precision != "float64":
             return super()._nearest(rays)
