@@ -118,7 +118,7 @@ def _horner(coefficients, x):
     coefficients : sequence of k (M,) arrays, of x^(k−1) … x^0 after the leading 1; x : (M,).
 
     Starts from the first step's exact result for finite x (derivative 0·x + 1 = 1, value
-    1·x + c = x + c); a non-finite x gives a non-finite value, which callers reject.
+    1·x + c = x + c); a non-finite x gives a non-finite value or step, which callers reject.
     """
     value = x + coefficients[0]
     derivative = np.ones_like(x)
@@ -138,26 +138,28 @@ def polish_roots(coefficients, roots, steps):
     coefficients : (N, k) float
         The monic polynomial x^k + c[0]·x^(k−1) + … + c[k−1].
     roots : (N, m) float
-        Approximate roots (NaN entries are left alone, and cost nothing).
+        Approximate roots (NaN and infinite entries are left alone).
     steps : int
         Newton iterations.
     """
     roots = roots.copy()
-    rows, columns = np.nonzero(np.isfinite(roots))
-    x = roots[rows, columns]
-    polynomial = [coefficients[rows, column] for column in range(coefficients.shape[1])]
+    polynomial = [coefficients[:, column] for column in range(coefficients.shape[1])]
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        value, derivative = _horner(polynomial, x)
-        for _ in range(steps):
-            candidate = value / derivative
-            np.subtract(x, candidate, out=candidate)
-            new_value, new_derivative = _horner(polynomial, candidate)
-            better = np.isfinite(candidate)
-            better &= np.abs(new_value) < np.abs(value)
-            np.copyto(x, candidate, where=better)
-            np.copyto(value, new_value, where=better)
-            np.copyto(derivative, new_derivative, where=better)
-    roots[rows, columns] = x
+        # One root column at a time, every row: a NaN or infinite root gives a NaN step, which
+        # is never taken (cheaper than gathering the finite roots and scattering them back).
+        for column in range(roots.shape[1]):
+            x = roots[:, column].copy()
+            value, derivative = _horner(polynomial, x)
+            for _ in range(steps):
+                candidate = value / derivative
+                np.subtract(x, candidate, out=candidate)
+                new_value, new_derivative = _horner(polynomial, candidate)
+                better = np.isfinite(candidate)
+                better &= np.abs(new_value) < np.abs(value)
+                np.copyto(x, candidate, where=better)
+                np.copyto(value, new_value, where=better)
+                np.copyto(derivative, new_derivative, where=better)
+            roots[:, column] = x
     return roots
 
 
