@@ -5,7 +5,7 @@ import numpy as np
 from ..solvers import solve_polynomial_sturm, solve_quadratic, solve_quartic
 from ..tolerances import STURM_BRACKET_MARGIN, TORUS_NEWTON_STEPS, TORUS_SOLVERS
 from ..validation import positive
-from .base import ImplicitSurface, _norm, azimuth, nearest_candidate, unit
+from .base import ImplicitSurface, _columns, azimuth, dot3, nearest_candidate, unit
 
 
 class Torus(ImplicitSurface):
@@ -91,35 +91,43 @@ class Torus(ImplicitSurface):
         """``_candidates``: t (N, 4), ascending if ``sort`` (else in the solver's order)."""
         R, r = self.major_radius, self.minor_radius
         scale = R + r
-        speed = _norm(rays.directions)
-        d = rays.directions / speed[:, None]
-        o = rays.origins
+        # On component arrays; ``dot3`` sums as the einsums of the (N, 3) formulas did, and a
+        # dot product whose sign reaches a ``copysign`` adds 0.0 as einsum's +0.0 start does.
+        dx, dy, dz = _columns(rays.directions)
+        ox, oy, oz = _columns(rays.origins)
+        speed = np.sqrt(dot3(dx, dy, dz, dx, dy, dz))
+        ux, uy, uz = dx / speed, dy / speed, dz / speed
         # Step 1: distance s (along the unit direction) to the bounding sphere of radius R + r.
-        ones = np.ones_like(speed)
-        half_b = np.einsum("ij,ij->i", o, d)
-        distance = _norm(o)
+        half_b = dot3(ox, oy, oz, ux, uy, uz)
+        half_b += 0.0
+        distance = np.sqrt(dot3(ox, oy, oz, ox, oy, oz))
         c = (distance - scale) * (distance + scale)
-        foot = _norm(o - half_b[:, None] * d)
-        entry = solve_quadratic(ones, half_b, c,
+        fx, fy, fz = ox - half_b * ux, oy - half_b * uy, oz - half_b * uz
+        foot = np.sqrt(dot3(fx, fy, fz, fx, fy, fz))
+        entry = solve_quadratic(np.ones_like(speed), half_b, c,
                                 discriminant=(scale - foot) * (scale + foot))
         t = np.full((len(rays), 4), np.nan)
         # Rays that miss the bounding sphere cannot hit: no quartic is formed for them.
-        rows = np.flatnonzero(np.isfinite(entry[:, 0]))
-        entry, o, d, speed = entry[rows], o[rows], d[rows], speed[rows]
+        finite = np.isfinite(entry[:, 0])
+        rows = slice(None) if finite.all() else np.flatnonzero(finite)
+        if not isinstance(rows, slice):
+            entry, speed = entry[rows], speed[rows]
+            ox, oy, oz, ux, uy, uz = (v[rows] for v in (ox, oy, oz, ux, uy, uz))
         # Move to the entry point unless the origin is already inside the sphere.
         inside = (entry[:, 0] <= 0.0) & (entry[:, 1] >= 0.0)
         shift = np.where(inside, 0.0, entry[:, 0])
         # Step 2: the quartic in σ = (s − shift)/(R + r), in lengths scaled by R + r.
-        p = (o + shift[:, None] * d) / scale
+        px, py, pz = ((o + shift * u) / scale for o, u in ((ox, ux), (oy, uy), (oz, uz)))
         R_s, r_s = R / scale, r / scale
-        h = np.einsum("ij,ij->i", p, d)
-        K = np.einsum("ij,ij->i", p, p) + R_s * R_s - r_s * r_s
-        rho = np.hypot(p[:, 0], p[:, 1])
-        planar_speed = d[:, 0] ** 2 + d[:, 1] ** 2
-        planar_dot = p[:, 0] * d[:, 0] + p[:, 1] * d[:, 1]
+        h = dot3(px, py, pz, ux, uy, uz)
+        h += 0.0
+        K = dot3(px, py, pz, px, py, pz) + R_s * R_s - r_s * r_s
+        rho = np.hypot(px, py)
+        planar_speed = ux ** 2 + uy ** 2
+        planar_dot = px * ux + py * uy
         # c0 = K² − 4R²ρ² = (K − 2Rρ)(K + 2Rρ), and K − 2Rρ = (ρ − R)² + z² − r² factors again
         # as (tube distance − r)(tube distance + r): exact near the surface.
-        tube = np.hypot(rho - R_s, p[:, 2])
+        tube = np.hypot(rho - R_s, pz)
         c3 = 4.0 * h
         c2 = 4.0 * h * h + 2.0 * K - 4.0 * R_s * R_s * planar_speed
         c1 = 4.0 * h * K - 8.0 * R_s * R_s * planar_dot
