@@ -245,7 +245,9 @@ def _markdown(command, count, loop_count, repeats, loop_speed, loop_seconds, loo
         "",
         "Other implicit primitives for context, on rays aimed from 5 units away at their bounding "
         f"boxes widened 20% ({count:,} rays, hit rates below 100%), against the same sphere-mesh "
-        "loop:",
+        "loop. They are timed after the target pair, so a change in the shared machine's load "
+        "between them and the loop's runs moves their × loop; only the target's ratio comes from "
+        "interleaved runs.",
         "",
         "| primitive | hit rate | full, M rays/s | × loop | t + normal, M rays/s | × loop "
         "| nearest_t, M rays/s | × loop |",
