@@ -5,11 +5,14 @@ Issue 9, item 3 ("kernels that do only the work asked for"), target: full-hit
 128×64 UV sphere. Everything is measured in one process:
 
 * the baseline: ``BVHTree.FromPolygons`` on a 128-segment, 64-ring UV sphere built with NumPy
-  (the vertex and face layout of ``bpy.ops.mesh.primitive_uv_sphere_add(segments=128,
-  ring_count=64)``), cast in the same Python loop as ``scripts/accuracy_report.py``
-  (``bvh_loop``: one ``ray_cast`` per ray, its location and normal stored in NumPy arrays), timed
-  in turns with the full-hit sphere call (loop, kernel, loop, kernel, ...; the best run of each
-  counts), so a shared machine's changing load weighs on both alike;
+  (like ``bpy.ops.mesh.primitive_uv_sphere_add(segments=128, ring_count=64)``: two poles, 63
+  latitude rings of 128 vertices, quads between them and triangle fans at the poles), cast in
+  the same Python loop as ``scripts/accuracy_report.py`` (``bvh_loop``: one ``ray_cast`` per
+  ray, its location and normal stored in NumPy arrays), in rounds with the full-hit sphere call
+  (loop, then kernel): the ratio is taken per round, whose two runs share the shared machine's
+  load of the moment, and the median round is reported. Both run on one thread, so speeds are
+  rays per CPU second of this process (the time other processes take on a shared machine left
+  out); the wall-clock ratio is reported beside;
 * ``Sphere(1.0).intersect(rays)`` with every field (point, normal, uv, error) on rays aimed from
   outside at points inside radius 0.9, so every ray hits both the mesh and the sphere; then the
   same rays asking for less (t + normal, t alone through ``nearest_t``, ``occluded``) and one
@@ -60,10 +63,10 @@ OTHERS = {
 
 
 def uv_sphere(segments, rings, radius=1.0):
-    """Vertices (V, 3) and polygons (lists) of Blender's UV sphere: pole, rings, pole.
+    """Vertices (V, 3) and polygons (lists) of a UV sphere like Blender's: pole, rings, pole.
 
-    ``primitive_uv_sphere_add`` makes ``rings − 1`` latitude loops of ``segments`` vertices
-    between the two poles, triangle fans at the poles and quads between loops.
+    ``rings − 1`` latitude loops of ``segments`` vertices between the two poles (as
+    ``primitive_uv_sphere_add`` makes), triangle fans at the poles and quads between loops.
     """
     phi = np.arange(segments) * (2.0 * np.pi / segments)
     theta = np.arange(1, rings) * (np.pi / rings)
@@ -116,6 +119,13 @@ def best_time(function, repeats):
     return min(times)
 
 
+def timed(function):
+    """(wall-clock seconds, CPU seconds of this process) of one call."""
+    start, start_cpu = time.perf_counter(), time.process_time()
+    function()
+    return time.perf_counter() - start, time.process_time() - start_cpu
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true",
@@ -123,6 +133,8 @@ def main(argv=None):
     parser.add_argument("--loop-rays", type=int, default=None)
     parser.add_argument("--rays", type=int, default=None)
     parser.add_argument("--repeats", type=int, default=None)
+    parser.add_argument("--rounds", type=int, default=None,
+                        help="rounds of (loop, full-hit call) for the target (5; 3 with --quick)")
     parser.add_argument("--out", type=pathlib.Path,
                         default=ROOT / "docs" / "benchmarks" / "scale_kernels.json")
     args = parser.parse_args(argv)
@@ -133,6 +145,7 @@ def main(argv=None):
     loop_count = args.loop_rays or (20_000 if args.quick else 200_000)
     count = args.rays or (100_000 if args.quick else 1_000_000)
     repeats = args.repeats or (1 if args.quick else 3)
+    rounds = args.rounds or (3 if args.quick else 5)
     rng = np.random.default_rng(9)
 
     vertices, faces = uv_sphere(SEGMENTS, RINGS)
@@ -145,12 +158,23 @@ def main(argv=None):
     rays = Rays(*aimed_at_sphere(rng, count))
     full = sphere.intersect(rays)
     assert full.hit.all(), "every ray aimed inside radius 0.9 must hit the unit sphere"
-    # The target pair, interleaved (loop, kernel, loop, kernel, ...): a shared machine's load
-    # then weighs on both alike; the best run of each counts.
-    loop_seconds, full_seconds = [], []
-    for _ in range(max(repeats, 2)):
-        loop_seconds.append(best_time(lambda: bvh_loop(tree, *loop_rays), 1))
-        full_seconds.append(best_time(lambda: sphere.intersect(rays), 1))
+    # The target pair in rounds (loop, then kernel): the two runs of a round share the shared
+    # machine's load of the moment, so the ratio is taken per round and its median reported.
+    # Both run on one thread (NumPy's element-wise ufuncs do), so CPU seconds measure the work
+    # of each without the time other processes take from this one; wall-clock is given beside.
+    loop_times, full_times = [], []
+    for _ in range(rounds):
+        loop_times.append(timed(lambda: bvh_loop(tree, *loop_rays)))
+        full_times.append(timed(lambda: sphere.intersect(rays)))
+    loop_seconds = [cpu for _, cpu in loop_times]
+    full_seconds = [cpu for _, cpu in full_times]
+    round_ratios = [(count / full) / (loop_count / loop)
+                    for loop, full in zip(loop_seconds, full_seconds)]
+    wall_ratios = [(count / full) / (loop_count / loop)
+                   for (loop, _), (full, _) in zip(loop_times, full_times)]
+    ratio = float(np.median(round_ratios))
+    wall_ratio = float(np.median(wall_ratios))
+    loop_speed = loop_count / float(np.median(loop_seconds))
     steps = [
         ("intersect, all fields (the target)", None),
         ("intersect, t + normal", lambda: sphere.intersect(rays, fields=("normal",))),
@@ -163,7 +187,8 @@ def main(argv=None):
     ]
     sphere_rows = []
     for name, function in steps:
-        seconds = min(full_seconds) if function is None else best_time(function, repeats)
+        seconds = (float(np.median(full_seconds)) if function is None
+                   else min(timed(function)[1] for _ in range(repeats)))
         sphere_rows.append((name, count / seconds))
         print(f"  Sphere(1) {name:38s} {count / seconds / 1e6:7.2f} M rays/s", flush=True)
 
@@ -171,26 +196,31 @@ def main(argv=None):
     for name, surface in OTHERS.items():
         other = Rays(*aimed_at_bounds(surface, rng, count))
         rate = float(np.isfinite(surface.nearest_t(other)).mean())
-        speeds = [count / best_time(lambda: surface.intersect(other), repeats),
-                  count / best_time(lambda: surface.intersect(other, fields=("normal",)), repeats),
-                  count / best_time(lambda: surface.nearest_t(other), repeats)]
+        speeds = [count / min(timed(function)[1] for _ in range(repeats))
+                  for function in (lambda: surface.intersect(other),
+                                   lambda: surface.intersect(other, fields=("normal",)),
+                                   lambda: surface.nearest_t(other))]
         other_rows.append((name, rate, *speeds))
         print(f"  {name:32s} hit {rate:5.1%}  full {speeds[0] / 1e6:6.2f}  t+normal "
               f"{speeds[1] / 1e6:6.2f}  t {speeds[2] / 1e6:6.2f} M rays/s", flush=True)
 
-    loop_speed = loop_count / min(loop_seconds)
-    ratio = sphere_rows[0][1] / loop_speed
-    print(f"  BVHTree.ray_cast loop: {loop_speed / 1e6:.3f} M rays/s (runs: "
-          f"{', '.join(f'{loop_count / s / 1e6:.3f}' for s in loop_seconds)})", flush=True)
+    print(f"  BVHTree.ray_cast loop: {loop_speed / 1e6:.3f} M rays/s per CPU second (median; "
+          f"runs {', '.join(f'{loop_count / s / 1e6:.3f}' for s in loop_seconds)}); full-hit "
+          f"sphere ÷ loop per round: CPU {', '.join(f'{r:.1f}' for r in round_ratios)}, median "
+          f"{ratio:.1f}; wall-clock {', '.join(f'{r:.1f}' for r in wall_ratios)}, median "
+          f"{wall_ratio:.1f}", flush=True)
 
     command = ".venv/bpy-5.2.3/bin/python scripts/bench_kernels.py" + (" --quick" if args.quick
                                                                       else "")
-    markdown = _markdown(command, count, loop_count, repeats, loop_speed, loop_seconds,
-                         loop_hits, sphere_rows, other_rows, len(faces))
-    note = (f"full-hit Sphere(1).intersect, all fields, {sphere_rows[0][1] / 1e6:.2f} M rays/s "
-            f"on {count:,} rays against a BVHTree.ray_cast Python loop at "
-            f"{loop_speed / 1e6:.3f} M rays/s on {loop_count:,} rays (128×64 UV sphere, "
-            f"FromPolygons), one process")
+    markdown = _markdown(command, count, loop_count, repeats, loop_speed, loop_times,
+                         full_times, round_ratios, ratio, wall_ratios, wall_ratio, loop_hits,
+                         sphere_rows, other_rows, len(faces))
+    note = (f"median over {rounds} rounds (BVHTree.ray_cast Python loop on {loop_count:,} rays, "
+            f"then full-hit Sphere(1).intersect with all fields on {count:,} rays; 128×64 UV "
+            f"sphere via FromPolygons; one process, one thread) of the per-round speed ratio in "
+            f"CPU seconds: {', '.join(f'{r:.1f}' for r in round_ratios)}; in wall-clock seconds "
+            f"on the shared machine: {', '.join(f'{r:.1f}' for r in wall_ratios)} (median "
+            f"{wall_ratio:.1f})")
     report = {
         "title": "Implicit kernels against Blender's BVHTree.ray_cast loop",
         "command": command,
@@ -207,9 +237,9 @@ def main(argv=None):
     print(f"wrote {args.out}")
 
 
-def _markdown(command, count, loop_count, repeats, loop_speed, loop_seconds, loop_hits,
-              sphere_rows, other_rows, faces):
-    full_speed = sphere_rows[0][1]
+def _markdown(command, count, loop_count, repeats, loop_speed, loop_times, full_times,
+              round_ratios, ratio, wall_ratios, wall_ratio, loop_hits, sphere_rows, other_rows,
+              faces):
     lines = [
         "## Implicit kernels: full hits against Blender's BVHTree loop",
         "",
@@ -221,27 +251,41 @@ def _markdown(command, count, loop_count, repeats, loop_speed, loop_seconds, loo
         f"Baseline: a Python loop of `BVHTree.ray_cast` (the loop of scripts/accuracy_report.py, "
         f"location and normal stored per ray) on a {SEGMENTS}×{RINGS} UV sphere of {faces:,} "
         f"faces built with `BVHTree.FromPolygons`, {loop_count:,} rays aimed from 5 units away at "
-        f"points inside radius 0.9 ({loop_hits:.0%} hit), timed in turns with the full-hit sphere "
-        f"call: {', '.join(f'{loop_count / s / 1e6:.3f}' for s in loop_seconds)} M rays/s; the "
-        f"best, **{loop_speed / 1e6:.3f} M rays/s**, is the baseline.",
+        f"points inside radius 0.9 ({loop_hits:.0%} hit). `Sphere(1.0)` on {count:,} rays of "
+        "the same kind (every ray hits). The target is measured in rounds, the loop then the "
+        "full-hit call, and the ratio taken per round (the two runs of a round share the shared "
+        "machine's load of the moment); the median round counts. Both run on one thread, so "
+        "speeds are rays per CPU second of this process, which leaves out the time the other "
+        "processes of the shared machine take; the wall-clock ratio is given beside (other "
+        "processes also evict the kernels' blocks from the caches they share, which CPU time "
+        "does not remove).",
         "",
-        f"`Sphere(1.0)` on {count:,} rays of the same kind (every ray hits), best of "
-        f"{max(repeats, 2)} runs for the target, of {repeats} for the others. The rows asking for "
-        "fewer fields show what each field costs.",
+        "| round | loop, M rays/CPU s | full-hit intersect, M rays/CPU s | ratio (CPU) "
+        "| ratio (wall-clock) |",
+        "|---:|---:|---:|---:|---:|",
+        *(f"| {index + 1} | {loop_count / loop[1] / 1e6:.3f} | {count / full[1] / 1e6:.2f} | "
+          f"{round_ratio:.1f} | {wall:.1f} |" for index, (loop, full, round_ratio, wall)
+          in enumerate(zip(loop_times, full_times, round_ratios, wall_ratios))),
+        "",
+        f"The rows below give the full call's median speed and, for the other queries, the best "
+        f"of {repeats} runs, in rays per CPU second, each over the loop's median "
+        f"({loop_speed / 1e6:.3f} M rays/CPU s); the rows asking for fewer fields show what each "
+        "field costs.",
         "",
         "| Sphere(1) query | M rays/s | × BVHTree loop |",
         "|---|---:|---:|",
     ]
     for name, speed in sphere_rows:
         lines.append(f"| {name} | {speed / 1e6:.2f} | {speed / loop_speed:.1f} |")
-    ratio = full_speed / loop_speed
     verdict = "met" if ratio >= GOAL else "missed"
     lines += ["", *_time_split(dict(sphere_rows))]
     lines += [
         "",
         f"**Target (issue 9): full-hit `Sphere.intersect` ≥ {GOAL:.0f}× the loop: "
-        f"{ratio:.1f}× ({verdict}).** Before this work (main at b8b8e21, issue 9's "
-        "measurement) it was 6.8×.",
+        f"{ratio:.1f}× ({verdict}; median of the rounds in CPU time, from "
+        f"{min(round_ratios):.1f}× to {max(round_ratios):.1f}×; in wall-clock time "
+        f"{wall_ratio:.1f}×).** Before this work (main at b8b8e21, issue 9's measurement) it "
+        "was 6.8×.",
         "",
         "Other implicit primitives for context, on rays aimed from 5 units away at their bounding "
         f"boxes widened 20% ({count:,} rays, hit rates below 100%), against the same sphere-mesh "
