@@ -10,7 +10,7 @@ with misses among hits, t windows, rays from inside, grazing rays and far origin
 import numpy as np
 import pytest
 
-from core import Cone, Cylinder, Plane, Rays, Sphere
+from core import Cone, Cylinder, Plane, Quadric, Rays, Sphere, Torus
 from core.implicit import base
 from core.implicit.base import ImplicitSurface, azimuth, nearest_candidate
 from core.surface import HIT_FIELDS
@@ -115,6 +115,34 @@ def test_fused_cylinders_and_cones_equal_the_generic_steps_bit_for_bit(arguments
         along = apex - rim
         rays = Rays(rim - rng.uniform(0.5, 2.0, (500, 1)) * along, along)
         _assert_same_hits(fused.intersect(rays), reference.intersect(rays))
+
+
+@pytest.mark.parametrize("name", ["torus", "torus closed form", "torus sturm", "thin torus",
+                                  "spindle torus", "ellipsoid", "hyperboloid", "saddle",
+                                  "ellipsoid float32"])
+def test_unsorted_nearest_roots_equal_the_sorted_candidates(name, rng):
+    # Torus and quadric find the nearest root without sorting; the generic step takes it from
+    # the sorted ``_candidates``.
+    make = {
+        "torus": lambda cls: cls(1.0, 0.25),
+        "torus closed form": lambda cls: cls(1.0, 0.25, solver="closed_form"),
+        "torus sturm": lambda cls: cls(1.0, 0.25, solver="sturm"),
+        "thin torus": lambda cls: cls(1.0, 1e-3),
+        "spindle torus": lambda cls: cls(0.5, 0.8),
+        "ellipsoid": lambda cls: cls.from_kind("ELLIPSOID", (3.0, 1.0, 0.5), None),
+        "hyperboloid": lambda cls: cls.from_kind("HYPERBOLOID_ONE_SHEET", (1.0, 0.7, 1.2),
+                                                 (2.0, 2.0, 1.5)),
+        "saddle": lambda cls: cls.from_kind("HYPERBOLIC_PARABOLOID", (1.0, 1.0, 1.0),
+                                            (1.0, 1.0, 1.0)),
+        "ellipsoid float32": lambda cls: cls.from_kind("ELLIPSOID", (3.0, 1.0, 0.5), None,
+                                                       precision="float32"),
+    }[name]
+    kind = Torus if "torus" in name else Quadric
+    fused, reference = make(kind), make(generic(kind))
+    lo, hi = fused.bounds()
+    for _, rays in _ray_sets(rng, 0.5 * float(np.max(hi - lo)), count=400):
+        _assert_same_hits(fused.intersect(rays), reference.intersect(rays))
+        np.testing.assert_array_equal(fused.nearest_t(rays), reference.intersect(rays).t)
 
 
 def test_the_ray_sets_reach_both_branches_of_the_sphere_error_cap(rng):
