@@ -9,10 +9,10 @@ Issue 9, item 3 ("kernels that do only the work asked for"), target: full-hit
   latitude rings of 128 vertices, quads between them and triangle fans at the poles), cast in
   the same Python loop as ``scripts/accuracy_report.py`` (``bvh_loop``: one ``ray_cast`` per
   ray, its location and normal stored in NumPy arrays), in rounds with the full-hit sphere call
-  (loop, then kernel): the ratio is taken per round, whose two runs share the shared machine's
-  load of the moment, and the median round is reported. Both run on one thread, so speeds are
-  rays per CPU second of this process (the time other processes take on a shared machine left
-  out); the wall-clock ratio is reported beside;
+  (loop, then kernel, each the better of two runs): the ratio is taken per round, whose runs
+  share the shared machine's load of the moment, and the median round is reported. Both run on
+  one thread, so speeds are rays per CPU second of this process (the time other processes take
+  on a shared machine left out); the wall-clock ratio is reported beside;
 * ``Sphere(1.0).intersect(rays)`` with every field (point, normal, uv, error) on rays aimed from
   outside at points inside radius 0.9, so every ray hits both the mesh and the sphere; then the
   same rays asking for less (t + normal, t alone through ``nearest_t``, ``occluded``) and one
@@ -119,11 +119,16 @@ def best_time(function, repeats):
     return min(times)
 
 
-def timed(function):
-    """(wall-clock seconds, CPU seconds of this process) of one call."""
-    start, start_cpu = time.perf_counter(), time.process_time()
-    function()
-    return time.perf_counter() - start, time.process_time() - start_cpu
+def timed(function, repeats=1):
+    """(wall-clock seconds, CPU seconds of this process) of the best of ``repeats`` calls (by
+    CPU seconds)."""
+    best = None
+    for _ in range(repeats):
+        start, start_cpu = time.perf_counter(), time.process_time()
+        function()
+        result = (time.perf_counter() - start, time.process_time() - start_cpu)
+        best = result if best is None or result[1] < best[1] else best
+    return best
 
 
 def main(argv=None):
@@ -162,10 +167,13 @@ def main(argv=None):
     # machine's load of the moment, so the ratio is taken per round and its median reported.
     # Both run on one thread (NumPy's element-wise ufuncs do), so CPU seconds measure the work
     # of each without the time other processes take from this one; wall-clock is given beside.
+    # Each runs twice per round, the better run counting: a first call may pay the system's
+    # first touch of freshly mapped output memory (measured on this VM: 1.1 ms per MB never
+    # touched before against 0.14 ms per MB rewritten; a full-hit call returns 96 bytes a ray).
     loop_times, full_times = [], []
     for _ in range(rounds):
-        loop_times.append(timed(lambda: bvh_loop(tree, *loop_rays)))
-        full_times.append(timed(lambda: sphere.intersect(rays)))
+        loop_times.append(timed(lambda: bvh_loop(tree, *loop_rays), 2))
+        full_times.append(timed(lambda: sphere.intersect(rays), 2))
     loop_seconds = [cpu for _, cpu in loop_times]
     full_seconds = [cpu for _, cpu in full_times]
     round_ratios = [(count / full) / (loop_count / loop)
@@ -253,8 +261,10 @@ def _markdown(command, count, loop_count, repeats, loop_speed, loop_times, full_
         f"faces built with `BVHTree.FromPolygons`, {loop_count:,} rays aimed from 5 units away at "
         f"points inside radius 0.9 ({loop_hits:.0%} hit). `Sphere(1.0)` on {count:,} rays of "
         "the same kind (every ray hits). The target is measured in rounds, the loop then the "
-        "full-hit call, and the ratio taken per round (the two runs of a round share the shared "
-        "machine's load of the moment); the median round counts. Both run on one thread, so "
+        "full-hit call, each the better of two runs (a first call may pay the system's first "
+        "touch of fresh output memory), and the ratio taken per round (the runs of a round "
+        "share the shared machine's load of the moment); the median round counts. Both run on "
+        "one thread, so "
         "speeds are rays per CPU second of this process, which leaves out the time the other "
         "processes of the shared machine take; the wall-clock ratio is given beside (other "
         "processes also evict the kernels' blocks from the caches they share, which CPU time "
