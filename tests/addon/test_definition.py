@@ -91,6 +91,25 @@ def test_tolerance_outside_its_range_is_refused(definition, tolerance):
         definition.check_tolerance(tolerance)
 
 
+@pytest.mark.parametrize("limit", [1e-5, 0.1])
+def test_tolerance_at_a_limit_stored_as_float32_is_accepted(definition, limit):
+    """Issue 10: 0.1 typed into the float32 field reads 0.10000000149 and was refused."""
+    stored = float(np.float32(limit))
+    assert stored != limit
+    assert definition.check_tolerance(stored) == limit
+    # The next float32 beyond the limit is refused.
+    beyond = float(np.nextafter(np.float32(limit), np.float32(0.0 if limit == 1e-5 else 1.0)))
+    with pytest.raises(ValueError, match="tolerance must be between"):
+        definition.check_tolerance(beyond)
+
+
+def test_tolerance_at_the_limit_from_the_panel(bpy_module):
+    assert bpy_module.ops.mesh.analytic_sphere_add() == {"FINISHED"}
+    props = bpy_module.context.object.analytic_surface
+    props.tolerance = 0.1
+    assert props.tolerance != 0.1 and props.status == ""
+
+
 @pytest.mark.parametrize("family, values, size", [
     ("SPHERE", dict(radius=2.0), 2.0),
     ("PLANE", dict(size=3.0), 1.5),
@@ -468,3 +487,27 @@ def test_shown_parameters_of_the_parametric_families(definition):
     assert definition.shown_parameters("REVOLUTION") == ["profile_points", "profile"]
     assert definition.shown_parameters("MOBIUS") == ["radius", "half_width"]
     assert definition.shown_parameters("TEAPOT") == ["height"]
+
+
+def test_profile_on_the_axis_is_refused(definition):
+    """Issue 10: every ρ = 0 revolves into a line (NaN normals); refused, not a traceback."""
+    for count in (2, 3):
+        values = dict(profile_points=count,
+                      profile=tuple(v for k in range(8) for v in (0.0, float(k))))
+        with pytest.raises(ValueError, match="every point lies on the Z axis"):
+            definition.build_preview("REVOLUTION", values, 1e-3)
+
+
+def test_a_mesh_with_nan_normals_is_refused_before_anything_is_written(definition, monkeypatch):
+    """The last line of defence: a degenerate surface the checks do not name is a ValueError."""
+    real = definition.tessellate
+
+    def broken(surface, tolerance, **options):
+        mesh = real(surface, tolerance, **options)
+        mesh.corner_normals[3] = np.nan
+        return mesh
+
+    monkeypatch.setattr(definition, "tessellate", broken)
+    with pytest.raises(ValueError, match="Sphere is degenerate: its mesh has undefined normals "
+                                         "at 1 of"):
+        definition.build_preview("SPHERE", dict(radius=1.0), 1e-2)

@@ -574,6 +574,11 @@ BAD_VALUES = [
     ("analytic_revolution_add", dict(profile=(0.0, 0.0, -0.5) + VASE[3:]), "profile point 2"),
     ("analytic_revolution_add", dict(profile=(0.0, 0.0, 0.0, 0.0) + VASE[4:]),
      "profile points 1 and 2 are the same"),
+    # Issue 10: a profile on the axis gave NaN normals and the operator raised a traceback.
+    ("analytic_revolution_add", dict(profile_points=2, profile=(0.0, 0.0, 0.0, 1.0) + VASE[4:]),
+     "every point lies on the Z axis"),
+    ("analytic_revolution_add", dict(profile_points=3, profile=(0.0, 0.0, 0.0, 1.0, 0.0, 2.0)
+                                     + VASE[6:]), "every point lies on the Z axis"),
     ("analytic_teapot_add", dict(height=0.0), "height"),
     ("analytic_teapot_add", dict(height=-1.0), "height"),
     ("analytic_mobius_add", dict(radius=1.0, half_width=1.0), "half_width"),
@@ -815,3 +820,15 @@ def test_mobius_normals_flip_across_the_twisted_seam(bpy_module, core):
     np.testing.assert_allclose(uvs[end[nearest], 1], 1.0 - uvs[start, 1], atol=1e-6)
     cosine = np.einsum("ij,ij->i", normals[start], normals[end[nearest]])
     assert cosine.max() < -0.999
+
+
+def test_new_objects_can_be_told_from_blender_primitives_by_name(bpy_module):
+    """Issue 10: in the outliner an analytic torus was "Torus", like Blender's own."""
+    bpy_module.ops.mesh.primitive_torus_add()
+    plain = bpy_module.context.object
+    assert bpy_module.ops.mesh.analytic_torus_add() == {"FINISHED"}
+    analytic = bpy_module.context.object
+    assert plain.name == "Torus"
+    assert analytic.name == "Analytic Torus" and analytic.data.name == "Analytic Torus"
+    assert bpy_module.ops.mesh.analytic_klein_bottle_add(tolerance=1e-2) == {"FINISHED"}
+    assert bpy_module.context.object.name == "Analytic Klein Bottle"
