@@ -24,7 +24,8 @@ def map_rows(linear, vectors, translation=None):
     (N, 3) float
     """
     vectors = np.asarray(vectors, dtype=np.float64)
-    out = np.empty(vectors.shape)
+    # Column-major output: each column written (and later read by the kernels) contiguously.
+    out = np.empty(vectors.shape, order="F")
     x, y, z = vectors[:, 0], vectors[:, 1], vectors[:, 2]
     per_row = np.ndim(linear) == 3
     for i in range(3):

@@ -41,34 +41,51 @@ def _world_hits(local, origins, directions, normal_matrix, stretch, inverse_stre
     Hits
         M rows; ``instance`` is 0 for hits, to be set by the caller.
     """
+    # Computed on every row at once, misses included (their NaN and inf carry through), then
+    # the misses' point set to NaN: cheaper than gathering and scattering the hit rows. The
+    # local hits are this call's own temporaries, so their t, part and uv arrays are reused.
     count = len(local)
-    hits = Hits.misses(count)
-    rows = np.flatnonzero(local.hit)
-    if rows.size == 0:
+    miss = ~np.isfinite(local.t)
+    any_miss = bool(miss.any())
+    t = local.t
+    hits = Hits(t=t, point=np.full((count, 3), np.nan), normal=np.full((count, 3), np.nan),
+                uv=local.uv if "uv" in fields else np.full((count, 2), np.nan),
+                error=np.full(count, np.inf),
+                instance=np.where(miss, -1, 0).astype(np.int64), part=local.part)
+    if count == 0 or (any_miss and miss.all()):
         return hits
-    t = local.t[rows]
-    o, d = origins[rows], directions[rows]
-    hits.t[rows] = t
-    hits.part[rows] = local.part[rows]
-    hits.instance[rows] = 0
-    if "point" in fields:
-        hits.point[rows] = o + t[:, None] * d
-    if "uv" in fields:
-        hits.uv[rows] = local.uv[rows]
-    if "normal" in fields:
-        mapped = map_rows(normal_matrix if np.ndim(normal_matrix) == 2 else normal_matrix[rows],
-                          local.normal[rows])
-        hits.normal[rows] = mapped / np.linalg.norm(mapped, axis=1, keepdims=True)
-    if "error" in fields:
-        # Error: the local bound stretched by ‖M‖, plus the rounding of the ray's map into the
-        # local frame (its image is a slightly perturbed ray) and of the world point itself.
-        pick = (lambda value: value if np.ndim(value) == 0 else value[rows])
-        world_size = np.abs(o).sum(axis=1) + np.abs(t) * np.abs(d).sum(axis=1)
-        local_size = pick(inverse_stretch) * world_size + pick(local_offset)
-        hits.error[rows] = (pick(stretch) * (local.error[rows]
-                                             + gamma(TRANSFORM_ROUNDINGS) * local_size)
-                            + gamma(POINT_ROUNDINGS) * world_size)
+    with np.errstate(invalid="ignore", over="ignore"):
+        if "point" in fields:
+            point = hits.point
+            for axis in range(3):
+                np.multiply(directions[:, axis], t, out=point[:, axis])
+                point[:, axis] += origins[:, axis]
+            if any_miss:
+                point[miss] = np.nan
+        if "normal" in fields:
+            mapped = map_rows(normal_matrix, local.normal)
+            x, y, z = mapped[:, 0], mapped[:, 1], mapped[:, 2]
+            mapped /= np.sqrt(x * x + y * y + z * z)[:, None]
+            hits.normal = mapped
+        if "error" in fields:
+            # Error: the local bound stretched by ‖M‖, plus the rounding of the ray's map into
+            # the local frame (its image is a slightly perturbed ray) and of the world point.
+            world_size = _abs_sum(origins) + np.abs(t) * _abs_sum(directions)
+            local_size = inverse_stretch * world_size + local_offset
+            error = stretch * (local.error + gamma(TRANSFORM_ROUNDINGS) * local_size)
+            error += gamma(POINT_ROUNDINGS) * world_size
+            if any_miss:
+                error[miss] = np.inf
+            hits.error = error
     return hits
+
+
+def _abs_sum(rows):
+    """|x| + |y| + |z| of (M, 3) rows, by columns."""
+    total = np.abs(rows[:, 0])
+    total += np.abs(rows[:, 1])
+    total += np.abs(rows[:, 2])
+    return total
 
 
 class Instance(Surface):
@@ -213,6 +230,12 @@ def _batch_key(surface):
             return ("identity", id(surface))
         items.append((name, value))
     return (type(surface), tuple(items))
+
+
+def _every_row(rows, count):
+    """Whether ``rows`` is 0, 1, …, count − 1 (every ray once, in order)."""
+    return (rows.size == count and count > 0 and rows[0] == 0 and rows[-1] == count - 1
+            and bool(np.all(rows[1:] > rows[:-1])))
 
 
 def _single(instances):
@@ -409,9 +432,11 @@ class Scene(Surface):
             # The race by t pays only while a nearer hit may still come; a ray's last
             # candidates get their geometry at once (one intersection instead of two).
             race = by_t[group] and not (fields and last.all())
-            local = index.local_rays(pair_instances, rays.origins[pair_rows],
-                                     rays.directions[pair_rows], rays.t_min[pair_rows],
-                                     t_limit[pair_rows])
+            # Every ray once, in order (a scene of a few instances): views, not gathers.
+            gather = slice(None) if _every_row(pair_rows, len(rays)) else pair_rows
+            local = index.local_rays(pair_instances, rays.origins[gather],
+                                     rays.directions[gather], rays.t_min[gather],
+                                     t_limit[gather])
             if stats is not None:
                 stats.instance_tests += pair_rows.size
                 np.add.at(stats.instance_tests_per_instance, pair_instances, 1)
@@ -421,7 +446,7 @@ class Scene(Surface):
                 winner_by_t[taken] = True
             else:
                 local_hits = surface._intersect(local, fields - {"point"}, None)
-                world = self._to_world(local_hits, rays, pair_rows, pair_instances, fields)
+                world = self._to_world(local_hits, rays, gather, pair_instances, fields)
                 taken = best.merge_closer(pair_rows, world)
                 winner_by_t[taken] = False
             t_limit[taken] = np.minimum(t_limit[taken], best.t[taken])

@@ -305,6 +305,25 @@ class BVH:
         if self.order.size == 0 or count == 0:
             return
         components = _RayComponents(origins, directions)
+        if self.node_left[0] < 0:
+            # The root is a leaf (a scene of a few instances): every ray against each of its
+            # primitives' boxes, nothing left to walk after them.
+            prims = self.order[:self.node_count[0]]
+            ray = np.tile(np.arange(count), prims.size)
+            prim = np.repeat(prims, count)
+            hit, enter = _slab(components, ray, self._prim_lo[:, prim], self._prim_hi[:, prim],
+                               t_min[ray], t_limit[ray])
+            if counts is not None:
+                counts.node_tests += int(ray.size)
+                counts.leaf_pairs += int(hit.sum())
+            if prims.size > 1:
+                order = np.argsort(ray[hit], kind="stable")
+                ray, prim, enter = ray[hit][order], prim[hit][order], enter[hit][order]
+            else:
+                ray, prim, enter = ray[hit], prim[hit], enter[hit]
+            if ray.size:
+                yield ray, prim, enter, np.ones(ray.size, dtype=bool)
+            return
         depth = self.depth + 2
         # Each ray's stack as one flat array: entry k of ray r at r·depth + k.
         stack = np.zeros(count * depth, dtype=np.int64)
