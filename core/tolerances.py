@@ -122,22 +122,39 @@ PARAMETRIC_MAX_ITERATIONS = 24
 #: iterate across the surface.
 PARAMETRIC_MAX_STEP = 0.25
 
-#: Seeding: ray–triangle candidates are accepted with barycentric coordinates down to
-#: −PARAMETRIC_SEED_WIDENING (and their sum up to 1 + it), i.e. every seed triangle is widened
-#: by half its size. The chords of a coarse grid lie inside a convex surface, so a ray that grazes
-#: the exact surface near a silhouette can pass outside every triangle; it passes within about a
-#: quarter of a triangle of the nearest one (the chord sag s ≈ h²κ/8 over the triangle's tilt
-#: ≈ hκ/2 is h/4), which the widening covers. Widened candidates in the same grid cell as an
-#: unwidened candidate of the same ray are dropped as duplicates.
-PARAMETRIC_SEED_WIDENING = 0.5
+#: Cells (``core.parametric.cells``): blocks of up to this many cells per side (of one patch)
+#: share a box, which every ray is tested against before the block's cells (dense, broadcast).
+PARAMETRIC_BLOCK_SIDE = 4
 
-#: Seeding: the seed grid's cells are grouped into tiles with bounding boxes, about this many
-#: tiles per surface; a ray is tested against a tile's triangles only if it meets the tile's
-#: box (widened like the triangles), so the cost is N × tiles + N × (triangles of the tiles hit).
-PARAMETRIC_SEED_TILES = 128
+#: A cell whose Newton run does not resolve it (no root inside, or a grazing ray that may
+#: cross the piece twice) is split into four, at most this many times below the seed grid;
+#: a deepest-level cell takes the run's answer (counted in ``NewtonStats.unresolved`` when it
+#: found no root inside). Five levels shrink a cell 32-fold in each parameter.
+PARAMETRIC_CELL_LEVELS = 5
 
-#: Seeding: the coarse (u, v) grid of each surface kind, (u segments, v segments) per patch or
-#: surface. Finer grids cost more ray–triangle tests but start Newton closer to the root (fewer
+#: A cell's Newton run stops early when its iterate leaves the cell by more than this many
+#: cell sizes in u or v: the root it is heading for is another cell's, which has its own pair.
+PARAMETRIC_CELL_ESCAPE = 2.0
+
+#: A cell also bounds the normal cone of its neighbourhood, the cell widened by this many cell
+#: sizes on every side (1: the cell and its eight neighbours): a ray steeper than that cone
+#: crosses the widened piece at most once, so a root Newton finds there (even outside the cell)
+#: proves that no cell inside the widened one holds another, and their pairs are dropped.
+PARAMETRIC_CELL_WIDE = 1.0
+
+#: The single-crossing test of a (ray, cell) pair uses the largest angle between the cell's
+#: centre normal and normals sampled on a 3 × 3 grid of the cell (or of its widened cell),
+#: times this factor: between samples the normal turns by at most a few percent more on the
+#: smooth pieces of a cell grid, so 1.5 covers it with room (capped by the interval cone,
+#: which is a proof but 2–4× too wide to be useful).
+PARAMETRIC_CONE_SAFETY = 1.5
+
+#: A converged root counts as inside its cell when within this fraction of the cell's size of
+#: it (a root on a shared edge converges to either side by rounding).
+PARAMETRIC_CELL_SLACK = 1e-6
+
+#: Cells: the (u, v) grid of each surface kind, (u cells, v cells) per patch or surface (the
+#: ``seed_resolution`` accuracy choice). Finer grids cost more ray–triangle tests but start Newton closer to the root (fewer
 #: iterations, fewer seeds converging to the wrong preimage on folded surfaces).
 PARAMETRIC_SEED_RESOLUTION = {
     "sphere": (32, 16),

@@ -101,12 +101,13 @@ class ParametricSurface(Surface):
         self.seed_resolution = (int(resolution[0]), int(resolution[1]))
         self._seed_cache = None
 
-    def _seed_mesh(self):
-        from .newton import SeedMesh
+    def _cell_grid(self):
+        """The cached ``cells.CellGrid`` of the current ``seed_resolution`` (built on demand)."""
+        from .cells import CellGrid
         if not hasattr(self, "seed_resolution"):
             self._set_accuracy()
         if self._seed_cache is None or self._seed_cache.resolution != self.seed_resolution:
-            self._seed_cache = SeedMesh(self, self.seed_resolution)
+            self._seed_cache = CellGrid(self, self.seed_resolution)
         return self._seed_cache
 
     # -- evaluation hooks of the intersector ---------------------------------------------------
@@ -120,6 +121,40 @@ class ParametricSurface(Surface):
 
     def _partials_at(self, u, v, part):
         return self.partials(u, v)
+
+    def _partial_bounds(self, u0, u1, v0, v1, part):
+        """Bounds of ∂P/∂u and ∂P/∂v over cells [u0, u1] × [v0, v1], each (M,) arrays.
+
+        Returns ((pu_lo, pu_hi), (pv_lo, pv_hi)), each (M, 3): every value of the partials over
+        the cell lies in these boxes (the cells' guaranteed bounds rest on them, see
+        ``cells``). Every family of the core implements it by interval evaluation
+        (``interval``) or a convex hull. This fallback, for surfaces that do not, samples the
+        partials on a 5 × 5 grid of the cell and widens their range by half its width and by
+        1e-3 of the largest partial: a heuristic, not a proof.
+        """
+        s = np.linspace(0.0, 1.0, 5)
+        uu = u0[:, None, None] + (u1 - u0)[:, None, None] * s[None, :, None]
+        vv = v0[:, None, None] + (v1 - v0)[:, None, None] * s[None, None, :]
+        uu, vv = np.broadcast_arrays(uu, vv)
+        pp = None if part is None else np.broadcast_to(np.asarray(part)[:, None, None],
+                                                       uu.shape)
+        _, p_u, p_v = self._evaluate(uu, vv, pp)
+        out = []
+        for partial in (p_u, p_v):
+            flat = partial.reshape(partial.shape[0], -1, 3)
+            lo, hi = flat.min(axis=1), flat.max(axis=1)
+            pad = 0.5 * (hi - lo) + 1e-3 * np.abs(flat).max(axis=(1, 2))[:, None]
+            out.append((lo - pad, hi + pad))
+        return tuple(out)
+
+    def _cell_hull(self, u0, u1, v0, v1, part):
+        """Control points (M, 4, 4, 3) of each cell's Bézier piece (their convex hull contains
+        it), or None.
+
+        Bézier pieces have them (the subdivided control points); analytic families return None
+        and their cells' boxes come from the partials' bounds.
+        """
+        return None
 
     def mixed_partial(self, u, v):
         """∂²P/∂u∂v, shape (..., 3): used for the limit normal on collapsed edges."""
@@ -315,7 +350,7 @@ class ParametricSurface(Surface):
         unit = directions / speed[:, None]
         extent = np.abs(origins).sum(axis=1) + np.abs(t) * np.abs(directions).sum(axis=1)
         rounding = gamma(POINT_ROUNDINGS) * extent
-        size = self._seed_mesh().size
+        size = self._cell_grid().size
         part_arg = None if self._part_count == 1 else part
         surface_point, p_u, p_v = self._evaluate(*_broadcast(u, v), part_arg)
         residual = np.linalg.norm(surface_point - (origins + t[:, None] * directions), axis=1)

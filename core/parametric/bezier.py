@@ -25,10 +25,65 @@ def _patch_sums(control, u, v):
         along_u = (bu @ control.reshape(4, 12)).reshape(-1, 4, 3)
         along_du = (du @ control.reshape(4, 12)).reshape(-1, 4, 3)
     else:
-        along_u = np.einsum("mi,mijk->mjk", bu, control)
-        along_du = np.einsum("mi,mijk->mjk", du, control)
-    return (np.einsum("mj,mjk->mk", bv, along_u), np.einsum("mj,mjk->mk", bv, along_du),
-            np.einsum("mj,mjk->mk", dv, along_u), np.einsum("mj,mjk->mk", dv, along_du))
+        flat = control.reshape(-1, 4, 12)
+        along_u = np.matmul(bu[:, None, :], flat).reshape(-1, 4, 3)
+        along_du = np.matmul(du[:, None, :], flat).reshape(-1, 4, 3)
+    bv, dv = bv[:, None, :], dv[:, None, :]
+    return (np.matmul(bv, along_u)[:, 0], np.matmul(bv, along_du)[:, 0],
+            np.matmul(dv, along_u)[:, 0], np.matmul(dv, along_du)[:, 0])
+
+
+def restriction_matrix(a, b):
+    """(M, 4, 4) matrices taking a cubic's Bézier control points on [0, 1] to those of its
+    restriction to [a, b] (each (M,)).
+
+    Row k is the blossom f(a, …, a, b, …, b) with 3 − k a's and k b's (Ramshaw's polar form;
+    de Casteljau's algorithm with a different parameter per level): the coefficient of cᵢ in
+    f(t₁, t₂, t₃) is the sum, over the i-element subsets of {t₁, t₂, t₃}, of the product of
+    the chosen t's and of (1 − t) for the others.
+    """
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    p, q = 1.0 - a, 1.0 - b
+    rows = [
+        [p * p * p, 3.0 * a * p * p, 3.0 * a * a * p, a * a * a],
+        [p * p * q, 2.0 * a * p * q + p * p * b, a * a * q + 2.0 * a * p * b, a * a * b],
+        [p * q * q, a * q * q + 2.0 * p * b * q, 2.0 * a * b * q + p * b * b, a * b * b],
+        [q * q * q, 3.0 * b * q * q, 3.0 * b * b * q, b * b * b],
+    ]
+    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+
+
+def sub_patches(control, u0, u1, v0, v1):
+    """Control points (M, 4, 4, 3) of the pieces [u0, u1] × [v0, v1] of patches ``control``
+    ((4, 4, 3) or (M, 4, 4, 3)); the convex hull of each contains its piece."""
+    mu, mv = restriction_matrix(u0, u1), restriction_matrix(v0, v1)
+    m = mu.shape[0]
+    flat = np.broadcast_to(control.reshape(-1, 4, 12), (m, 4, 12))
+    along_u = np.matmul(mu, flat).reshape(m, 4, 4, 3)          # rows restricted in u
+    return np.matmul(mv[:, None], along_u)                       # then columns in v
+
+
+def sampled_partials(pieces, u0, u1, v0, v1, samples):
+    """∂P/∂u, ∂P/∂v of pieces (M, 4, 4, 3) on a samples × samples grid of each, (M, S², 3)."""
+    basis, slope = bernstein(np.linspace(0.0, 1.0, samples))
+    m = pieces.shape[0]
+    flat = pieces.reshape(m, 4, 12)
+    d_u = np.matmul(slope, flat).reshape(m, samples, 4, 3)       # (M, S, 4, 3) over v's index
+    p_u = np.matmul(basis[None, None], d_u) / (u1 - u0)[:, None, None, None]
+    along = np.matmul(basis, flat).reshape(m, samples, 4, 3)
+    p_v = np.matmul(slope[None, None], along) / (v1 - v0)[:, None, None, None]
+    return p_u.reshape(m, -1, 3), p_v.reshape(m, -1, 3)
+
+
+def _hull_partial_bounds(pieces, u0, u1, v0, v1):
+    """Boxes of ∂P/∂u and ∂P/∂v over pieces from their control points (the derivative of a
+    Bézier patch is a Bézier patch of the differences, 3(Cᵢ₊₁ⱼ − Cᵢⱼ), in the piece's own
+    parameter; divided by the piece's span for the patch's parameter)."""
+    d_u = 3.0 * (pieces[:, 1:] - pieces[:, :-1]) / (u1 - u0)[:, None, None, None]
+    d_v = 3.0 * (pieces[:, :, 1:] - pieces[:, :, :-1]) / (v1 - v0)[:, None, None, None]
+    flat_u, flat_v = d_u.reshape(d_u.shape[0], -1, 3), d_v.reshape(d_v.shape[0], -1, 3)
+    return ((flat_u.min(axis=1), flat_u.max(axis=1)), (flat_v.min(axis=1), flat_v.max(axis=1)))
 
 
 def _flat(u, v):
@@ -68,6 +123,13 @@ class BezierPatch(ParametricSurface):
     def mixed_partial(self, u, v):
         shape, u, v = _flat(u, v)
         return _patch_sums(self.control_points, u, v)[3].reshape(shape + (3,))
+
+    def _cell_hull(self, u0, u1, v0, v1, part=None):
+        return sub_patches(self.control_points, u0, u1, v0, v1)
+
+    def _partial_bounds(self, u0, u1, v0, v1, part=None):
+        return _hull_partial_bounds(sub_patches(self.control_points, u0, u1, v0, v1),
+                                    u0, u1, v0, v1)
 
     def bounds(self):
         flat = self.control_points.reshape(-1, 3)
@@ -123,8 +185,24 @@ class BezierPatches(ParametricSurface):
         if index.size and (index.min() < 0 or index.max() >= self._part_count):
             raise ValueError(f"part must be a patch index in [0, {self._part_count}), "
                              f"got values in [{index.min()}, {index.max()}]")
-        sums = _patch_sums(self.control_points[index], u.ravel(), v.ravel())
+        sums = self._grouped_sums(index, u.ravel(), v.ravel())
         return [s.reshape(u.shape + (3,)) for s in sums]
+
+    def _grouped_sums(self, index, u, v, mixed=True):
+        """``_patch_sums`` per patch: the points of each patch in one matrix product with its
+        own control points (gathering 48 control values per point costs more than the sums)."""
+        if index.size < 4 * self._part_count:
+            return _patch_sums(self.control_points[index], u, v)
+        order = np.argsort(index, kind="stable")
+        bounds = np.searchsorted(index[order], np.arange(self._part_count + 1))
+        out = [np.empty((index.size, 3)) for _ in range(4)]
+        for patch in range(self._part_count):
+            rows = order[bounds[patch]:bounds[patch + 1]]
+            if rows.size:
+                for target, value in zip(out, _patch_sums(self.control_points[patch], u[rows],
+                                                          v[rows])):
+                    target[rows] = value
+        return out
 
     def _evaluate(self, u, v, part):
         return tuple(self._sums(u, v, part)[:3])
@@ -137,6 +215,14 @@ class BezierPatches(ParametricSurface):
 
     def _singular_normal_at(self, u, v, part):
         return self._edge_limit_normal(u, v, part)
+
+    def _cell_hull(self, u0, u1, v0, v1, part):
+        control = self.control_points[np.asarray(part, dtype=np.int64)]
+        return sub_patches(control, u0, u1, v0, v1)
+
+    def _partial_bounds(self, u0, u1, v0, v1, part):
+        control = self.control_points[np.asarray(part, dtype=np.int64)]
+        return _hull_partial_bounds(sub_patches(control, u0, u1, v0, v1), u0, u1, v0, v1)
 
     def point(self, u, v, part=0):
         return self._sums(u, v, part)[0]

@@ -3,6 +3,7 @@
 import numpy as np
 
 from ..validation import non_negative, positive
+from . import interval as iv
 from .base import ParametricSurface
 
 
@@ -53,6 +54,16 @@ class ParametricCone(ParametricSurface):
         p_u = np.stack([-w * sin_u, w * cos_u, np.zeros_like(u)], axis=-1)
         p_v = np.stack([k * cos_u, k * sin_u, np.ones_like(u)], axis=-1)
         return point, p_u, p_v
+
+    def _partial_bounds(self, u0, u1, v0, v1, part=None):
+        """Interval bounds of P_u = w(−sin u, cos u, 0), P_v = (k cos u, k sin u, 1),
+        w = k·v + m, over each cell (``interval``)."""
+        k = self.slope
+        su, cu = iv.sin((u0, u1)), iv.cos((u0, u1))
+        w = iv.offset(self.mid_radius, iv.scale(k, (v0, v1)))
+        zero, one = iv.point(np.zeros_like(u0)), iv.point(np.ones_like(u0))
+        return (iv.stack([iv.neg(iv.mul(w, su)), iv.mul(w, cu), zero]),
+                iv.stack([iv.scale(k, cu), iv.scale(k, su), one]))
 
     def mixed_partial(self, u, v):
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))

@@ -3,6 +3,7 @@
 import numpy as np
 
 from ..validation import positive
+from . import interval as iv
 from .base import ParametricSurface
 
 
@@ -44,6 +45,14 @@ class ParametricCylinder(ParametricSurface):
         p_u = np.stack([-r * sin_u, r * cos_u, zero], axis=-1)
         p_v = np.stack([zero, zero, one], axis=-1)
         return point, p_u, p_v
+
+    def _partial_bounds(self, u0, u1, v0, v1, part=None):
+        """Interval bounds of P_u = r(−sin u, cos u, 0) and P_v = (0, 0, 1) over each cell."""
+        r = self.radius
+        su, cu = iv.sin((u0, u1)), iv.cos((u0, u1))
+        zero, one = iv.point(np.zeros_like(u0)), iv.point(np.ones_like(u0))
+        return (iv.stack([iv.scale(-r, su), iv.scale(r, cu), zero]),
+                iv.stack([zero, zero, one]))
 
     def mixed_partial(self, u, v):
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))

@@ -3,6 +3,7 @@
 import numpy as np
 
 from ..validation import positive
+from . import interval as iv
 from .base import ParametricSurface
 from .mobius import TWO_PI, twisted_wrap
 
@@ -61,6 +62,25 @@ class KleinBottle(ParametricSurface):
         p_u = np.stack([q_u * cos_u - rho * sin_u, q_u * sin_u + rho * cos_u, z_u], axis=-1)
         p_v = np.stack([q_v * cos_u, q_v * sin_u, z_v], axis=-1)
         return point, p_u, p_v
+
+    def _partial_bounds(self, u0, u1, v0, v1, part=None):
+        """Interval bounds over each cell of the partials of ``_evaluate`` (``interval``):
+        P_u = (q_u cos u − ρ sin u, q_u sin u + ρ cos u, z_u), P_v = (q_v cos u, q_v sin u, z_v),
+        ρ = r + q, q_u = −z/2, z_u = q/2."""
+        su, cu = iv.sin((u0, u1)), iv.cos((u0, u1))
+        s, c = iv.sin((0.5 * u0, 0.5 * u1)), iv.cos((0.5 * u0, 0.5 * u1))
+        sv, cv = iv.sin((v0, v1)), iv.cos((v0, v1))
+        s2v, c2v = iv.sin((2.0 * v0, 2.0 * v1)), iv.cos((2.0 * v0, 2.0 * v1))
+        q = iv.sub(iv.mul(c, sv), iv.mul(s, s2v))
+        z = iv.add(iv.mul(s, sv), iv.mul(c, s2v))
+        q_v = iv.sub(iv.mul(c, cv), iv.scale(2.0, iv.mul(s, c2v)))
+        z_v = iv.add(iv.mul(s, cv), iv.scale(2.0, iv.mul(c, c2v)))
+        rho = iv.offset(self.radius, q)
+        q_u, z_u = iv.scale(-0.5, z), iv.scale(0.5, q)
+        p_u = iv.stack([iv.sub(iv.mul(q_u, cu), iv.mul(rho, su)),
+                        iv.add(iv.mul(q_u, su), iv.mul(rho, cu)), z_u])
+        p_v = iv.stack([iv.mul(q_v, cu), iv.mul(q_v, su), z_v])
+        return p_u, p_v
 
     def mixed_partial(self, u, v):
         u, cos_u, sin_u, q, z, q_v, z_v = self._terms(u, v)

@@ -3,6 +3,7 @@
 import numpy as np
 
 from ..validation import positive
+from . import interval as iv
 from .base import ParametricSurface
 
 TWO_PI = 2.0 * np.pi
@@ -60,6 +61,21 @@ class Mobius(ParametricSurface):
                         0.5 * v * cos_h], axis=-1)
         p_v = np.stack([cos_h * cos_u, cos_h * sin_u, sin_h], axis=-1)
         return point, p_u, p_v
+
+    def _partial_bounds(self, u0, u1, v0, v1, part=None):
+        """Interval bounds over each cell of P_u = (ρ_u cos u − ρ sin u, ρ_u sin u + ρ cos u,
+        ½ v cos ½u) and P_v = (cos ½u cos u, cos ½u sin u, sin ½u), ρ = R + v cos ½u,
+        ρ_u = −½ v sin ½u (``interval``)."""
+        su, cu = iv.sin((u0, u1)), iv.cos((u0, u1))
+        sh, ch = iv.sin((0.5 * u0, 0.5 * u1)), iv.cos((0.5 * u0, 0.5 * u1))
+        v = (v0, v1)
+        rho = iv.offset(self.radius, iv.mul(v, ch))
+        rho_u = iv.scale(-0.5, iv.mul(v, sh))
+        p_u = iv.stack([iv.sub(iv.mul(rho_u, cu), iv.mul(rho, su)),
+                        iv.add(iv.mul(rho_u, su), iv.mul(rho, cu)),
+                        iv.scale(0.5, iv.mul(v, ch))])
+        p_v = iv.stack([iv.mul(ch, cu), iv.mul(ch, su), sh])
+        return p_u, p_v
 
     def mixed_partial(self, u, v):
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))

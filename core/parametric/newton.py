@@ -1,63 +1,68 @@
-"""Ray intersection of parametric surfaces: coarse-mesh seeds, then Newton on (u, v, t).
+"""Ray intersection of parametric surfaces: guaranteed cells, then Newton on (u, v, t) per cell.
 
 Two stages, split as PBRT-v4 splits root finding from geometry (``occluded`` uses only this
 module; ``ParametricSurface.intersect`` adds normals and error bounds for the kept roots):
 
-1. **Seeding.** The surface is sampled on a coarse (u, v) grid (``seed_resolution`` cells per
-   patch), each cell split into two triangles, and the cells grouped into tiles with bounding
-   boxes. Each ray is tested against the tiles' boxes, then (Möller–Trumbore) against the
-   triangles of the tiles it meets. Every triangle it crosses gives a start (u, v, t): the
-   barycentric interpolation of the corners' parameters and the ray parameter of the crossing.
-   Triangles are widened by ``PARAMETRIC_SEED_WIDENING`` in barycentric terms so that rays
-   grazing the exact surface just outside the chord mesh (silhouettes) still get seeds; a widened
-   candidate in the same cell as an ordinary candidate of the same ray is a duplicate and dropped.
-2. **Newton.** F(u, v, t) = P(u, v) − (o + t·d) = 0 is solved from every seed at once
-   (vectorised over seeds; the loop is over iterations), the Jacobian [∂P/∂u, ∂P/∂v, −d] inverted
-   by Cramer's rule (its inverse's rows are cross products of its columns over the determinant).
-   Steps are limited to ``PARAMETRIC_MAX_STEP`` of the domain per parameter. A seed converges when
-   |F| ≤ residual_tolerance · (size + |o| + |t|·|d|); converged roots are mapped into the domain
-   (``surface.wrap``: periodic and twisted seams), kept when inside it and in [t_min, t_max), and
-   the NEAREST kept root of each ray wins.
+1. **Cells** (``cells``): the domain is split into cells with bounds proven to contain their
+   piece of the surface (box, sphere, slab about the centre's tangent plane, normal cone).
+   ``CellGrid.candidates`` gives every (ray, cell) pair whose ray may meet the piece, with the
+   t-range [t_lo, t_hi] where that can happen and a start t_seed (the tangent-plane crossing).
+   A ray that meets the surface meets it inside some cell's bounds, so it always has a pair.
+2. **Front to back** (``find_roots``): in rounds, each ray's pending pair of smallest t_lo
+   runs Newton on F(u, v, t) = P(u, v) − (o + t·d) = 0 from the cell's centre and t_seed. The
+   pair is *resolved* when Newton converges to a root inside the cell and the pair is not
+   grazing (then that root is the piece's only one, ``cells``), or when the cell is at the
+   deepest level ``PARAMETRIC_CELL_LEVELS``. Otherwise the cell is split into four, and the
+   quarters that the ray may still meet become pending pairs: no hit is given up for want of
+   a seed. Any converged root in the domain and in [t_min, t_max) is a genuine root and
+   lowers the ray's best t; pairs with t_lo ≥ best t are dropped. A ray is finished when no
+   pair is pending: its best root is then the nearest (most rays take one Newton run).
 
-A ray with ordinary (unwidened) seeds none of which converged is a *failure*: it is reported as
-a miss and counted in ``NewtonStats.failures``. That also counts rays that cross the chord mesh
-where the exact surface bends away from it (no root exists there), which only a reference can
-tell apart; rays with only widened seeds that did not converge are near misses of a silhouette,
-counted separately in ``NewtonStats.widened_misses``.
+Newton is vectorised over the round's pairs (the loop is over iterations): the Jacobian
+[∂P/∂u, ∂P/∂v, −d] inverted by Cramer's rule (its inverse's rows are cross products of its
+columns over the determinant), steps limited to ``PARAMETRIC_MAX_STEP`` of the domain per
+parameter, a run stopped early when its iterate leaves the cell by more than
+``PARAMETRIC_CELL_ESCAPE`` cell sizes. A run converges when
+|F| ≤ residual_tolerance · (size + |o| + |t|·|d|); it then takes one more step (the polish).
+
+A ray reported as a miss although some deepest-level cell's Newton did not converge inside it
+is a *failure*, counted in ``NewtonStats.failures`` (honest accounting: such a ray may have a
+root that Newton could not reach, or pass within the cell's bounds without meeting the piece).
 """
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..tolerances import (PARAMETRIC_DOMAIN_SLACK, PARAMETRIC_MAX_STEP, PARAMETRIC_SEED_TILES,
-                          PARAMETRIC_SEED_WIDENING)
-
-#: Work arrays are processed in blocks of about this many (ray, tile) or (ray, triangle) pairs,
-#: so memory stays bounded for millions of rays (a memory choice, not an accuracy one).
-_PAIR_BLOCK = 1 << 20
+from ..tolerances import (PARAMETRIC_CELL_ESCAPE, PARAMETRIC_CELL_LEVELS, PARAMETRIC_CELL_SLACK,
+                          PARAMETRIC_CELL_WIDE, PARAMETRIC_DOMAIN_SLACK, PARAMETRIC_MAX_STEP)
+from .cells import Cells, pair_test
 
 
 @dataclass
 class NewtonStats:
-    """What the last intersection cost and where it gave up.
+    """What one intersection call cost and where it gave up.
 
     Attributes
     ----------
     rays : int
         Rays asked.
+    pairs : int
+        (ray, base cell) candidates from the cell grid.
     seeds : int
-        Newton starts (after dropping duplicate widened candidates).
-    widened_seeds : int
-        Of those, starts from widened triangles only.
+        Newton runs (one per processed pair).
     iterations : int
-        Newton iterations over all seeds (one evaluation of P and its partials each).
+        Newton iterations over all runs (one evaluation of P and its partials each).
     converged_seeds, failed_seeds : int
-        Seeds whose iteration reached the residual tolerance, and those that did not.
+        Runs that reached the residual tolerance, and those that did not.
+    subdivided : int
+        Cells split because their run did not resolve them.
+    unresolved : int
+        Deepest-level pairs whose run found no root inside the cell.
+    rounds : int
+        Front-to-back rounds.
     failures : int
-        Rays with ordinary seeds none of which converged: reported as misses.
-    widened_misses : int
-        Rays with only widened seeds, none converged (near misses of a silhouette).
+        Rays reported as misses that had an unresolved deepest-level pair.
     hits : int
         Rays with an accepted root.
     residual_tolerance : float
@@ -65,20 +70,22 @@ class NewtonStats:
     """
 
     rays: int = 0
+    pairs: int = 0
     seeds: int = 0
-    widened_seeds: int = 0
     iterations: int = 0
     converged_seeds: int = 0
     failed_seeds: int = 0
+    subdivided: int = 0
+    unresolved: int = 0
+    rounds: int = 0
     failures: int = 0
-    widened_misses: int = 0
     hits: int = 0
     residual_tolerance: float = float("nan")
     max_iterations: int = 0
 
     @property
     def mean_iterations(self):
-        """Newton iterations per seed (NaN when there were none)."""
+        """Newton iterations per run (NaN when there were none)."""
         return self.iterations / self.seeds if self.seeds else float("nan")
 
 
@@ -94,292 +101,279 @@ def _dot(a, b):
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
 
-class SeedMesh:
-    """The coarse triangle mesh of a surface's (u, v) grid, in tiles, for seeding Newton.
+def _newton(surface, part, u, v, t, o, d, scale, speed, escape, residual_tolerance,
+            max_iterations, stats):
+    """Newton runs from (u, v, t), all at once; arrays are updated in place.
 
-    Attributes
+    Parameters
     ----------
-    origin, edge1, edge2 : (T, 3) float
-        Triangle corner V0 and edges V1 − V0, V2 − V0.
-    uv_origin, uv_edge1, uv_edge2 : (T, 2) float
-        The same in parameter space.
-    part, cell_i, cell_j : (T,) int
-        Patch and grid cell of each triangle.
-    tile_lo, tile_hi : (B, 3) float
-        Tile boxes, widened to contain the widened triangles.
-    tile_triangles : (B, K) int
-        Triangles of each tile, −1 padding.
-    size : float
-        Magnitude of the surface's coordinates (scale of the residual test).
-    """
-
-    def __init__(self, surface, resolution):
-        nu, nv = (int(n) for n in resolution)
-        if nu < 1 or nv < 1:
-            raise ValueError(f"seed_resolution must be two positive integers, got {resolution!r}")
-        (u_lo, u_hi), (v_lo, v_hi) = surface.domain
-        parts = surface._part_count
-        self.resolution = (nu, nv)
-        u = np.linspace(u_lo, u_hi, nu + 1)
-        v = np.linspace(v_lo, v_hi, nv + 1)
-        uu, vv, pp = np.meshgrid(u, v, np.arange(parts), indexing="ij")   # (nu+1, nv+1, parts)
-        corners, _, _ = surface._evaluate(uu.ravel(), vv.ravel(), pp.ravel())
-        grid = corners.reshape(nu + 1, nv + 1, parts, 3).transpose(2, 0, 1, 3)
-        params = np.stack([uu, vv], axis=-1).transpose(2, 0, 1, 3)
-        # Cells (part, i, j), two triangles each: (a, b, c) and (a, c, d) with a = (i, j),
-        # b = (i+1, j), c = (i+1, j+1), d = (i, j+1).
-        part, ci, cj = np.meshgrid(np.arange(parts), np.arange(nu), np.arange(nv), indexing="ij")
-        part, ci, cj = part.ravel(), ci.ravel(), cj.ravel()
-        a = (part, ci, cj)
-        b = (part, ci + 1, cj)
-        c = (part, ci + 1, cj + 1)
-        d = (part, ci, cj + 1)
-        first = [np.concatenate([grid[x], grid[y]]) for x, y in ((a, a), (b, c), (c, d))]
-        first_uv = [np.concatenate([params[x], params[y]]) for x, y in ((a, a), (b, c), (c, d))]
-        self.origin = first[0]
-        self.edge1 = first[1] - first[0]
-        self.edge2 = first[2] - first[0]
-        self.uv_origin = first_uv[0]
-        self.uv_edge1 = first_uv[1] - first_uv[0]
-        self.uv_edge2 = first_uv[2] - first_uv[0]
-        self.part = np.concatenate([part, part])
-        self.cell_i = np.concatenate([ci, ci])
-        self.cell_j = np.concatenate([cj, cj])
-        lo, hi = surface.bounds()
-        self.size = float(np.linalg.norm(np.maximum(np.abs(lo), np.abs(hi))))
-        if not np.isfinite(self.size):
-            self.size = float(np.abs(grid).max())
-        self._build_tiles(parts, nu, nv)
-
-    def _build_tiles(self, parts, nu, nv):
-        side = max(1, int(np.ceil(np.sqrt(parts * nu * nv / PARAMETRIC_SEED_TILES))))
-        tiles_u, tiles_v = -(-nu // side), -(-nv // side)
-        tile = (self.part * tiles_u + self.cell_i // side) * tiles_v + self.cell_j // side
-        count = parts * tiles_u * tiles_v
-        order = np.argsort(tile, kind="stable")
-        sorted_tile = tile[order]
-        starts = np.searchsorted(sorted_tile, np.arange(count))
-        ends = np.searchsorted(sorted_tile, np.arange(count), side="right")
-        width = int((ends - starts).max())
-        slot = np.arange(order.size) - starts[sorted_tile]
-        members = np.full((count, width), -1, dtype=np.int64)
-        members[sorted_tile, slot] = order
-        # Box of each tile: its triangles' corners, widened by the barycentric widening (a
-        # widened triangle reaches 2·widening times its longest edge beyond its corners).
-        v0, v1, v2 = self.origin, self.origin + self.edge1, self.origin + self.edge2
-        tri_lo = np.minimum(np.minimum(v0, v1), v2)
-        tri_hi = np.maximum(np.maximum(v0, v1), v2)
-        longest = np.max([np.linalg.norm(e, axis=1) for e in
-                          (self.edge1, self.edge2, self.edge2 - self.edge1)], axis=0)
-        reach = 2.0 * PARAMETRIC_SEED_WIDENING * longest
-        lo = np.full((count, 3), np.inf)
-        hi = np.full((count, 3), -np.inf)
-        np.minimum.at(lo, tile, tri_lo - reach[:, None])
-        np.maximum.at(hi, tile, tri_hi + reach[:, None])
-        self.tile_lo, self.tile_hi, self.tile_triangles = lo, hi, members
-        # Triangle data packed per tile (padding slots NaN, which no test accepts).
-        padded = np.maximum(members, 0)
-        pad = (members < 0)[..., None]
-        self.tile_origin = np.where(pad, np.nan, self.origin[padded])
-        self.tile_edge1 = np.where(pad, np.nan, self.edge1[padded])
-        self.tile_edge2 = np.where(pad, np.nan, self.edge2[padded])
-        longest_edge = np.sqrt(np.maximum(_dot(self.tile_edge1, self.tile_edge1),
-                                          _dot(self.tile_edge2, self.tile_edge2)))
-        self.tile_reach = (1.0 + 2.0 * PARAMETRIC_SEED_WIDENING) * longest_edge
-        self.tile_diagonal = np.linalg.norm(hi - lo, axis=1)
-
-    # -- ray–tile and ray–triangle candidates ------------------------------------------------
-    def _ray_tiles(self, origins, directions, t_min, t_max):
-        """(ray, tile) pairs whose ray segment meets the tile's box."""
-        rays_out, tiles_out = [], []
-        tiles = self.tile_lo.shape[0]
-        block = max(1, _PAIR_BLOCK // tiles)
-        speed = np.linalg.norm(directions, axis=1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            for start in range(0, origins.shape[0], block):
-                o = origins[start:start + block, None, :]
-                d = directions[start:start + block, None, :]
-                t1 = (self.tile_lo[None] - o) / d
-                t2 = (self.tile_hi[None] - o) / d
-                # fmin/fmax ignore the NaN of 0/0 (a ray in a slab's plane): that slab is then
-                # unbounded, which only makes the test more generous.
-                near = np.fmax.reduce(np.fmin(t1, t2), axis=2)
-                far = np.fmin.reduce(np.fmax(t1, t2), axis=2)
-                margin = self.tile_diagonal[None, :] / speed[start:start + block, None]
-                keep = ((near <= far) & (far >= t_min[start:start + block, None] - margin)
-                        & (near <= t_max[start:start + block, None] + margin))
-                r, k = np.nonzero(keep)
-                rays_out.append(r + start)
-                tiles_out.append(k)
-        return np.concatenate(rays_out), np.concatenate(tiles_out)
-
-    def candidates(self, origins, directions, t_min, t_max):
-        """Seed candidates: ray index, triangle, barycentric (b1, b2), t, and whether unwidened."""
-        ray_of_pair, tile_of_pair = self._ray_tiles(origins, directions, t_min, t_max)
-        width = self.tile_triangles.shape[1]
-        block = max(1, _PAIR_BLOCK // width)
-        speed = np.linalg.norm(directions, axis=1)
-        widen = PARAMETRIC_SEED_WIDENING
-        out = []
-        for start in range(0, ray_of_pair.size, block):
-            pair_ray = ray_of_pair[start:start + block]
-            pair_tile = tile_of_pair[start:start + block]
-            o, d = origins[pair_ray][:, None, :], directions[pair_ray][:, None, :]
-            e1, e2 = self.tile_edge1[pair_tile], self.tile_edge2[pair_tile]
-            # Möller–Trumbore (1997): barycentric coordinates and t by triple products, for
-            # every triangle of the tile at once, (pairs, K).
-            pvec = _cross(d, e2)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                inv = 1.0 / _dot(e1, pvec)
-                tvec = o - self.tile_origin[pair_tile]
-                b1 = _dot(tvec, pvec) * inv
-                qvec = _cross(tvec, e1)
-                b2 = _dot(d, qvec) * inv
-                t = _dot(e2, qvec) * inv
-                # A seed may lie a widened triangle's reach outside [t_min, t_max) and still
-                # converge to a root inside it.
-                margin = self.tile_reach[pair_tile] / speed[pair_ray][:, None]
-                widened = ((b1 >= -widen) & (b2 >= -widen) & (b1 + b2 <= 1.0 + widen)
-                           & (t >= t_min[pair_ray][:, None] - margin)
-                           & (t < t_max[pair_ray][:, None] + margin))
-            pair, slot = np.nonzero(widened)
-            b1, b2, t = b1[pair, slot], b2[pair, slot], t[pair, slot]
-            inside = (b1 >= 0.0) & (b2 >= 0.0) & (b1 + b2 <= 1.0)
-            out.append((pair_ray[pair], self.tile_triangles[pair_tile[pair], slot], b1, b2, t,
-                        inside))
-        if not out:
-            empty = np.zeros(0)
-            return (empty.astype(np.int64), empty.astype(np.int64), empty, empty, empty,
-                    empty.astype(bool))
-        return tuple(np.concatenate(column) for column in zip(*out))
-
-    def drop_duplicate_widened(self, ray, tri, inside):
-        """Mask of candidates to keep: a widened one in the same cell as an unwidened one goes.
-
-        Only the same cell: widened candidates in neighbouring cells are kept, because a ray
-        grazing the surface crosses it twice close together and the chord mesh's crossings can
-        both lie nearer the far root, where Newton would send both seeds (measured on a
-        sphere: 7 in 20 000 rays lost their near root when neighbours were dropped too).
-        """
-        nu, nv = self.resolution
-        parts = int(self.part.max()) + 1 if self.part.size else 1
-        cells = parts * nu * nv
-        cell = (self.part[tri] * nu + self.cell_i[tri]) * nv + self.cell_j[tri]
-        key = ray * cells + cell
-        known = np.unique(key[inside])
-        keep = inside.copy()
-        widened = np.flatnonzero(~inside)
-        if known.size == 0:
-            keep[widened] = True
-            return keep
-        position = np.minimum(np.searchsorted(known, key[widened]), known.size - 1)
-        keep[widened] = known[position] != key[widened]
-        return keep
-
-
-def find_roots(surface, rays, residual_tolerance, max_iterations, nearest=True):
-    """Nearest accepted Newton root of each ray.
+    part : (M,) int or None
+    u, v, t : (M,) float
+        Starts; overwritten with the last iterates.
+    o, d : (M, 3) float
+    scale, speed : (M,) float
+        size + |o|, and |d|, for the residual test.
+    escape : (4, M) float
+        u and v limits (low u, high u, low v, high v) beyond which a run stops.
 
     Returns
     -------
-    found : dict of arrays over the M rays hit
-        ``ray`` (M,) int, ``t``, ``u``, ``v`` (M,) float, ``part`` (M,) int, ``residual`` (M,)
-        float (|P(u, v) − (o + t·d)| at the root).
-    stats : NewtonStats
+    converged : (M,) bool
+    residual : (M,) float
+        |F| where the run converged (before the polish step), inf elsewhere.
     """
-    mesh = surface._seed_mesh()
-    origins, directions = rays.origins, rays.directions
-    stats = NewtonStats(rays=len(rays), residual_tolerance=float(residual_tolerance),
-                        max_iterations=int(max_iterations))
-    ray, tri, b1, b2, t, inside = mesh.candidates(origins, directions, rays.t_min, rays.t_max)
-    keep = mesh.drop_duplicate_widened(ray, tri, inside)
-    ray, tri, b1, b2, t, inside = ray[keep], tri[keep], b1[keep], b2[keep], t[keep], inside[keep]
-    uv = (mesh.uv_origin[tri] + b1[:, None] * mesh.uv_edge1[tri]
-          + b2[:, None] * mesh.uv_edge2[tri])
-    u, v = uv[:, 0].copy(), uv[:, 1].copy()
-    part = mesh.part[tri]
-    seeds = ray.size
-    stats.seeds, stats.widened_seeds = int(seeds), int((~inside).sum())
-
-    # Newton on F(u, v, t) = P(u, v) − o − t·d, all seeds at once.
     (u_lo, u_hi), (v_lo, v_hi) = surface.domain
     max_du, max_dv = PARAMETRIC_MAX_STEP * (u_hi - u_lo), PARAMETRIC_MAX_STEP * (v_hi - v_lo)
-    o_all, d_all = origins[ray], directions[ray]
-    base_scale = mesh.size + np.linalg.norm(o_all, axis=1)
-    speed = np.linalg.norm(d_all, axis=1)
-    converged = np.zeros(seeds, dtype=bool)
-    residual = np.full(seeds, np.inf)
-    active = np.arange(seeds)
+    count = u.size
+    converged = np.zeros(count, dtype=bool)
+    residual = np.full(count, np.inf)
+    active = np.arange(count)
+    ua, va, ta = u.copy(), v.copy(), t.copy()
+    oa, da, sa, pa, ea = o, d, scale + np.abs(t) * speed, part, escape
     for _ in range(int(max_iterations)):
         if active.size == 0:
             break
         stats.iterations += int(active.size)
-        o, d = o_all[active], d_all[active]
-        ua, va, ta = u[active], v[active], t[active]
-        point, p_u, p_v = surface._evaluate(ua, va, part[active])
-        f = point - o - ta[:, None] * d
+        point, p_u, p_v = surface._evaluate(ua, va, pa)
+        f = point - oa - ta[:, None] * da
         norm_f = np.sqrt(_dot(f, f))
-        done = norm_f <= residual_tolerance * (base_scale[active] + np.abs(ta) * speed[active])
-        converged[active[done]] = True
-        residual[active[done]] = norm_f[done]
+        done = norm_f <= residual_tolerance * sa
         # Cramer's rule for J·Δ = −F with J = [P_u, P_v, −d]: rows of J⁻¹ are
         # (P_v × −d, −d × P_u, P_u × P_v) / det J.
-        minus_d = -d
-        row_u, row_v, row_t = _cross(p_v, minus_d), _cross(minus_d, p_u), _cross(p_u, p_v)
+        row_u, row_v, row_t = _cross(da, p_v), _cross(p_u, da), _cross(p_u, p_v)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             inv = -1.0 / _dot(p_u, row_u)
             du, dv, dt = _dot(f, row_u) * inv, _dot(f, row_v) * inv, _dot(f, row_t) * inv
             limit = np.minimum(1.0, np.minimum(max_du / np.abs(du), max_dv / np.abs(dv)))
         limit = np.where(np.isnan(limit), 1.0, limit)
         ok = np.isfinite(du) & np.isfinite(dv) & np.isfinite(dt)
-        # Seeds that just converged take this step too, as a polish: Newton's quadratic
+        # Runs that just converged take this step too, as a polish: Newton's quadratic
         # convergence takes a residual below the tolerance to the rounding floor, so t is good
         # to a few ulps over |n·d̂| rather than to the tolerance. Their recorded residual is the
-        # pre-step one, for the statistics only: on a grazing ray the step can move the root
-        # far (or, on a near miss within the tolerance, there is no root to polish towards), so
-        # ``_hit_error`` re-evaluates the residual at the reported (u, v, t) and bounds it to
-        # second order along the ray.
+        # pre-step one; ``_hit_error`` re-evaluates the residual at the reported root.
         polish = done & ok & (limit == 1.0)
-        step = ok & (polish | ~done)
-        moved = active[step]
-        u[moved] += limit[step] * du[step]
-        v[moved] += limit[step] * dv[step]
-        t[moved] += limit[step] * dt[step]
-        active = active[~done & ok]
-    stats.converged_seeds = int(converged.sum())
-    stats.failed_seeds = int(seeds - stats.converged_seeds)
+        step = np.where(ok & (polish | ~done), limit, 0.0)
+        with np.errstate(invalid="ignore"):
+            ua += np.where(ok, step * du, 0.0)
+            va += np.where(ok, step * dv, 0.0)
+            ta += np.where(ok, step * dt, 0.0)
+        if done.any():
+            rows = active[done]
+            converged[rows] = True
+            residual[rows] = norm_f[done]
+            u[rows], v[rows], t[rows] = ua[done], va[done], ta[done]
+        # Runs that stepped out of their cell's neighbourhood stop (the cell is subdivided).
+        inside = ((ua >= ea[0]) & (ua <= ea[1]) & (va >= ea[2]) & (va <= ea[3]))
+        go_on = ~done & ok & inside
+        if not go_on.all():
+            active = active[go_on]
+            ua, va, ta = ua[go_on], va[go_on], ta[go_on]
+            oa, da, sa = oa[go_on], da[go_on], sa[go_on]
+            ea = ea[:, go_on]
+            pa = None if pa is None else pa[go_on]
+        sa = scale[active] + np.abs(ta) * speed[active]
+    return converged, residual
 
-    # Map converged roots into the domain; keep those inside it and in [t_min, t_max).
-    u_w, v_w = surface.wrap(u, v)
-    accepted = converged.copy()
-    for value, (lo, hi), periodic in ((u_w, (u_lo, u_hi), surface.periodic[0]),
-                                      (v_w, (v_lo, v_hi), surface.periodic[1])):
-        if not periodic:
-            slack = PARAMETRIC_DOMAIN_SLACK * (hi - lo)
-            accepted &= (value >= lo - slack) & (value <= hi + slack)
-            np.clip(value, lo, hi, out=value)
-    with np.errstate(invalid="ignore"):
-        accepted &= (t >= rays.t_min[ray]) & (t < rays.t_max[ray])
 
-    # Honest accounting of rays whose seeds all failed.
+#: After the first two rounds, up to this many pending pairs of a ray run in one round.
+_BATCH_LATER = 8
+
+
+class _Pending:
+    """Pending (ray, cell) pairs as parallel arrays."""
+
+    names = ("ray", "part", "u0", "u1", "v0", "v1", "level", "t_lo", "t_seed", "grazing",
+             "grazing_wide")
+
+    def __init__(self, **arrays):
+        for name in self.names:
+            setattr(self, name, arrays[name])
+
+    def take(self, rows):
+        return _Pending(**{name: getattr(self, name)[rows] for name in self.names})
+
+    @staticmethod
+    def join(a, b):
+        return _Pending(**{name: np.concatenate([getattr(a, name), getattr(b, name)])
+                           for name in _Pending.names})
+
+    @property
+    def size(self):
+        return self.ray.size
+
+
+def find_roots(surface, rays, residual_tolerance, max_iterations, nearest=True):
+    """Nearest accepted Newton root of each ray (any accepted root when ``nearest`` is False).
+
+    Returns
+    -------
+    found : dict of arrays over the M rays hit
+        ``ray`` (M,) int, ``t``, ``u``, ``v`` (M,) float, ``part`` (M,) int, ``residual`` (M,)
+        float (|P(u, v) − (o + t·d)| at the root, before the polish step).
+    stats : NewtonStats
+    """
+    grid = surface._cell_grid()
+    origins, directions = rays.origins, rays.directions
+    t_min, t_max = rays.t_min, rays.t_max
     count = len(rays)
-    any_converged = np.zeros(count, dtype=bool)
-    any_converged[ray[converged]] = True
-    had_ordinary = np.zeros(count, dtype=bool)
-    had_ordinary[ray[inside]] = True
-    had_seed = np.zeros(count, dtype=bool)
-    had_seed[ray] = True
-    stats.failures = int((had_ordinary & ~any_converged).sum())
-    stats.widened_misses = int((had_seed & ~had_ordinary & ~any_converged).sum())
+    speed = np.sqrt(_dot(directions, directions))
+    scale_all = grid.size + np.sqrt(_dot(origins, origins))
+    stats = NewtonStats(rays=count, residual_tolerance=float(residual_tolerance),
+                        max_iterations=int(max_iterations))
+    ray, cell, t_lo, _, t_seed, grazing, grazing_wide = grid.candidates(
+        origins, directions, speed, t_min, t_max)
+    stats.pairs = int(ray.size)
+    base = grid.cells
+    pending = _Pending(ray=ray, part=base.part[cell], u0=base.u0[cell], u1=base.u1[cell],
+                       v0=base.v0[cell], v1=base.v1[cell], level=base.level[cell], t_lo=t_lo,
+                       t_seed=t_seed, grazing=grazing, grazing_wide=grazing_wide)
+    (u_lo, u_hi), (v_lo, v_hi) = surface.domain
+    multi = surface._part_count > 1
+    best_t = np.full(count, np.inf)
+    best_u = np.zeros(count)
+    best_v = np.zeros(count)
+    best_part = np.zeros(count, dtype=np.int64)
+    best_residual = np.full(count, np.inf)
+    unresolved_ray = np.zeros(count, dtype=bool)
+    max_level = int(PARAMETRIC_CELL_LEVELS)
+    # Per ray, a parameter rectangle (part, u0, u1, v0, v1) that the ray crosses at most once,
+    # at a root already found: no pending cell inside it can hold another.
+    cert = (np.full(count, -1, dtype=np.int64), np.zeros(count), np.zeros(count),
+            np.zeros(count), np.zeros(count))
+    while pending.size:
+        # Drop pairs behind the best root (or of rays already blocked, for occlusion).
+        alive = pending.t_lo < best_t[pending.ray] if nearest else ~np.isfinite(
+            best_t[pending.ray])
+        # ... and pairs whose cell lies in a region certified to hold no other crossing.
+        alive &= ~_covered(surface, pending, cert)
+        if not alive.all():
+            pending = pending.take(np.flatnonzero(alive))
+            if not pending.size:
+                break
+        stats.rounds += 1
+        # Each ray's nearest pending pairs (by t_lo) run now, the rest wait: one per ray in
+        # the first rounds (most rays finish there), then more at a time, so that the few
+        # rays with many pairs (near poles, grazing) need few rounds.
+        order = np.lexsort((pending.t_lo, pending.ray))
+        ray_sorted = pending.ray[order]
+        starts = np.empty(order.size, dtype=bool)
+        starts[0] = True
+        np.not_equal(ray_sorted[1:], ray_sorted[:-1], out=starts[1:])
+        group_start = np.maximum.accumulate(np.where(starts, np.arange(order.size), 0))
+        rank = np.arange(order.size) - group_start
+        first = rank < (1 if stats.rounds <= 2 else _BATCH_LATER)
+        now = pending.take(order[first])
+        pending = pending.take(order[~first])
 
-    rows = np.flatnonzero(accepted)
-    key_t = t[rows]
-    order = np.lexsort((key_t, ray[rows]))
-    rows = rows[order]
-    first = np.concatenate([[True], ray[rows][1:] != ray[rows][:-1]]) if rows.size else \
-        np.zeros(0, dtype=bool)
-    rows = rows[first]
+        r = now.ray
+        u, v, t = 0.5 * (now.u0 + now.u1), 0.5 * (now.v0 + now.v1), now.t_seed.copy()
+        width_u, width_v = now.u1 - now.u0, now.v1 - now.v0
+        # Deepest-level runs are not stopped (they take whatever root they reach: at a pole
+        # or apex the free parameter wanders far before the run converges).
+        reach = np.where(now.level >= max_level, np.inf, PARAMETRIC_CELL_ESCAPE)
+        escape = np.stack([now.u0 - reach * width_u, now.u1 + reach * width_u,
+                           now.v0 - reach * width_v, now.v1 + reach * width_v])
+        stats.seeds += int(r.size)
+        converged, residual = _newton(surface, now.part if multi else None, u, v, t,
+                                      origins[r], directions[r], scale_all[r], speed[r],
+                                      escape, residual_tolerance, max_iterations, stats)
+        stats.converged_seeds += int(converged.sum())
+        # A converged root inside the cell (raw parameters, before wrapping).
+        slack_u, slack_v = PARAMETRIC_CELL_SLACK * width_u, PARAMETRIC_CELL_SLACK * width_v
+        in_cell = ((u >= now.u0 - slack_u) & (u <= now.u1 + slack_u)
+                   & (v >= now.v0 - slack_v) & (v <= now.v1 + slack_v))
+        wide_u, wide_v = PARAMETRIC_CELL_WIDE * width_u, PARAMETRIC_CELL_WIDE * width_v
+        in_wide = ((u >= now.u0 - wide_u) & (u <= now.u1 + wide_u)
+                   & (v >= now.v0 - wide_v) & (v <= now.v1 + wide_v))
+        # Genuine roots: in the domain (after wrapping periodic and twisted seams) and in range.
+        u_w, v_w = surface.wrap(u, v)
+        genuine = converged.copy()
+        for value, (lo, hi), periodic in ((u_w, (u_lo, u_hi), surface.periodic[0]),
+                                          (v_w, (v_lo, v_hi), surface.periodic[1])):
+            if not periodic:
+                slack = PARAMETRIC_DOMAIN_SLACK * (hi - lo)
+                genuine &= (value >= lo - slack) & (value <= hi + slack)
+                np.clip(value, lo, hi, out=value)
+        with np.errstate(invalid="ignore"):
+            valid = genuine & (t >= t_min[r]) & (t < t_max[r])
+        # The round's nearest valid root of each ray, where it beats the ray's best.
+        candidate = np.where(valid, t, np.inf)
+        previous = best_t[r]
+        np.minimum.at(best_t, r, candidate)
+        winners = np.flatnonzero(valid & (candidate < previous) & (candidate == best_t[r]))
+        rows = r[winners]
+        best_u[rows], best_v[rows] = u_w[winners], v_w[winners]
+        best_part[rows], best_residual[rows] = now.part[winners], residual[winners]
+
+        # A root in the widened cell with the ray steeper than the widened cell's cone is
+        # the widened piece's only crossing: the widened cell becomes the ray's certificate.
+        certified = np.flatnonzero(genuine & in_wide & ~now.grazing_wide)
+        rows = r[certified]
+        cert[0][rows] = now.part[certified]
+        cert[1][rows] = now.u0[certified] - wide_u[certified]
+        cert[2][rows] = now.u1[certified] + wide_u[certified]
+        cert[3][rows] = now.v0[certified] - wide_v[certified]
+        cert[4][rows] = now.v1[certified] + wide_v[certified]
+        deepest = now.level >= max_level
+        # Resolved: the piece's only crossing was found (inside the cell, or inside the
+        # widened cell with the ray steeper than its cone, so the cell itself has none) —
+        # whether or not it lies in [t_min, t_max).
+        resolved = (genuine & ((in_cell & ~now.grazing) | (in_wide & ~now.grazing_wide))
+                    | deepest)
+        lost = deepest & ~(genuine & in_wide)
+        stats.unresolved += int(lost.sum())
+        unresolved_ray[r[lost]] = True
+        split = np.flatnonzero(~resolved)
+        if not nearest:
+            split = split[~np.isfinite(best_t[r[split]])]
+        if split.size:
+            stats.subdivided += int(split.size)
+            children = _split(surface, grid, now, split, origins, directions, speed, t_min,
+                              np.minimum(t_max, best_t))
+            pending = _Pending.join(pending, children)
+    stats.failed_seeds = stats.seeds - stats.converged_seeds
+    hit = np.isfinite(best_t)
+    stats.failures = int((unresolved_ray & ~hit).sum())
+    rows = np.flatnonzero(hit)
     stats.hits = int(rows.size)
-    found = {"ray": ray[rows], "t": t[rows], "u": u_w[rows], "v": v_w[rows],
-             "part": part[rows], "residual": residual[rows]}
+    found = {"ray": rows, "t": best_t[rows], "u": best_u[rows], "v": best_v[rows],
+             "part": best_part[rows], "residual": best_residual[rows]}
     return found, stats
+
+
+def _covered(surface, pending, cert):
+    """(P,) bool: pending cells inside their ray's certificate rectangle (same part; periodic
+    parameters compared modulo the period)."""
+    part, u0, u1, v0, v1 = (c[pending.ray] for c in cert)
+    inside = part == pending.part
+    for lo, hi, c_lo, c_hi, (d_lo, d_hi), periodic in (
+            (pending.u0, pending.u1, u0, u1, surface.domain[0], surface.periodic[0]),
+            (pending.v0, pending.v1, v0, v1, surface.domain[1], surface.periodic[1])):
+        if periodic:
+            period = d_hi - d_lo
+            shift = np.floor((lo - c_lo) / period) * period
+            lo, hi = lo - shift, hi - shift
+        inside &= (lo >= c_lo) & (hi <= c_hi)
+    return inside
+
+
+def _split(surface, grid, now, rows, origins, directions, speed, t_min, t_max):
+    """Quarters of the cells of pairs ``rows`` that their rays may still meet, as pending."""
+    part, u0, u1, v0, v1, level = _quarters(now, rows)
+    ray = np.tile(now.ray[rows], 4)
+    cells = Cells(surface, part, u0, u1, v0, v1, level, grid.size)
+    keep, t_lo, _, t_seed, grazing, grazing_wide = pair_test(
+        origins[ray], directions[ray], speed[ray], cells.centre, cells.normal, cells.rho,
+        cells.delta, cells.sin_cone, cells.sin_wide, t_min[ray], t_max[ray])
+    k = np.flatnonzero(keep)
+    return _Pending(ray=ray[k], part=part[k], u0=u0[k], u1=u1[k], v0=v0[k], v1=v1[k],
+                    level=level[k], t_lo=t_lo[k], t_seed=t_seed[k], grazing=grazing[k],
+                    grazing_wide=grazing_wide[k])
+
+
+def _quarters(now, rows):
+    u0, u1, v0, v1 = now.u0[rows], now.u1[rows], now.v0[rows], now.v1[rows]
+    um, vm = 0.5 * (u0 + u1), 0.5 * (v0 + v1)
+    return (np.tile(now.part[rows], 4), np.concatenate([u0, um, u0, um]),
+            np.concatenate([um, u1, um, u1]), np.concatenate([v0, v0, vm, vm]),
+            np.concatenate([vm, vm, v1, v1]), np.tile(now.level[rows] + 1, 4))

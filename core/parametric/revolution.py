@@ -4,7 +4,9 @@ import numpy as np
 
 from ..tolerances import PARAMETRIC_SEED_RESOLUTION
 from ..validation import finite_array
+from . import interval as iv
 from .base import ParametricSurface
+from .bezier import restriction_matrix
 
 
 class Revolution(ParametricSurface):
@@ -81,6 +83,51 @@ class Revolution(ParametricSurface):
         first = c1 + tau * (2.0 * c2 + tau * 3.0 * c3)
         second = 2.0 * c2 + 6.0 * tau * c3
         return value, first, second
+
+    def _profile_bounds(self, v0, v1):
+        """Ranges over [v0, v1] of ρ, ρ′ and z′, each an interval of (M,) arrays.
+
+        Per span the profile is a cubic Bézier: its restriction to the cell's part of the span
+        has control points whose hull bounds (ρ, z), and their differences 3(bₖ₊₁ − bₖ) (over
+        the restricted span's length) bound (ρ′, z′). A cell over several spans takes the union.
+        """
+        spans = self._bezier.shape[0]
+        first = np.clip(np.floor(v0), 0, spans - 1).astype(np.int64)
+        last = np.clip(np.ceil(v1) - 1, 0, spans - 1).astype(np.int64)
+        last = np.maximum(last, first)
+        rho = (np.full(v0.shape, np.inf), np.full(v0.shape, -np.inf))
+        rho_s, z_s = (rho[0].copy(), rho[1].copy()), (rho[0].copy(), rho[1].copy())
+        for step in range(int((last - first).max()) + 1 if v0.size else 0):
+            span = first + step
+            use = span <= last
+            span = np.minimum(span, last)
+            tau0 = np.clip(v0 - span, 0.0, 1.0)
+            tau1 = np.clip(v1 - span, 0.0, 1.0)
+            tau1 = np.maximum(tau1, tau0)
+            pieces = np.einsum("mki,mic->mkc", restriction_matrix(tau0, tau1),
+                               self._bezier[span])                       # (M, 4, 2)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                slopes = 3.0 * (pieces[:, 1:] - pieces[:, :-1]) / (tau1 - tau0)[:, None, None]
+            # A piece of zero length (the cell only touches this span) bounds by its value's
+            # derivative at that point.
+            degenerate = ~(tau1 > tau0)
+            if degenerate.any():
+                _, first_derivative, _ = self.profile_at(span[degenerate] + tau0[degenerate])
+                slopes[degenerate] = first_derivative[:, None, :]
+            for target, values in ((rho, pieces[..., 0]), (rho_s, slopes[..., 0]),
+                                   (z_s, slopes[..., 1])):
+                target[0][use] = np.minimum(target[0], values.min(axis=1))[use]
+                target[1][use] = np.maximum(target[1], values.max(axis=1))[use]
+        return rho, rho_s, z_s
+
+    def _partial_bounds(self, u0, u1, v0, v1, part=None):
+        """Interval bounds of P_u = ρ(−sin u, cos u, 0), P_v = (ρ′ cos u, ρ′ sin u, z′) over
+        each cell (``interval``; the profile's from its Bézier spans, ``_profile_bounds``)."""
+        su, cu = iv.sin((u0, u1)), iv.cos((u0, u1))
+        rho, rho_s, z_s = self._profile_bounds(v0, v1)
+        zero = iv.point(np.zeros_like(u0))
+        return (iv.stack([iv.neg(iv.mul(rho, su)), iv.mul(rho, cu), zero]),
+                iv.stack([iv.mul(rho_s, cu), iv.mul(rho_s, su), z_s]))
 
     def _evaluate(self, u, v, part=None):
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))

@@ -3,6 +3,7 @@
 import numpy as np
 
 from ..validation import positive
+from . import interval as iv
 from .base import ParametricSurface
 
 
@@ -34,6 +35,18 @@ class ParametricSphere(ParametricSurface):
         cos_v = np.cos(v)
         return self.radius * np.stack([-cos_v * np.sin(u), cos_v * np.cos(u), np.zeros_like(u)],
                                       axis=-1)
+
+    def _partial_bounds(self, u0, u1, v0, v1, part=None):
+        """Interval bounds of P_u = r(−sin v sin u, sin v cos u, 0), P_v = r(cos v cos u,
+        cos v sin u, sin v) over each cell (``interval``)."""
+        r = self.radius
+        su, cu = iv.sin((u0, u1)), iv.cos((u0, u1))
+        sv, cv = iv.sin((v0, v1)), iv.cos((v0, v1))
+        zero = iv.point(np.zeros_like(u0))
+        p_u = iv.stack([iv.scale(-r, iv.mul(sv, su)), iv.scale(r, iv.mul(sv, cu)), zero])
+        p_v = iv.stack([iv.scale(r, iv.mul(cv, cu)), iv.scale(r, iv.mul(cv, su)),
+                        iv.scale(r, sv)])
+        return p_u, p_v
 
     def _evaluate(self, u, v, part):
         r = self.radius

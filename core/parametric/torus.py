@@ -3,6 +3,7 @@
 import numpy as np
 
 from ..validation import positive
+from . import interval as iv
 from .base import ParametricSurface
 
 
@@ -45,6 +46,19 @@ class ParametricTorus(ParametricSurface):
         p_u = np.stack([-rho * sin_u, rho * cos_u, np.zeros_like(u)], axis=-1)
         p_v = r * np.stack([-sin_v * cos_u, -sin_v * sin_u, cos_v], axis=-1)
         return point, p_u, p_v
+
+    def _partial_bounds(self, u0, u1, v0, v1, part=None):
+        """Interval bounds of P_u = (−ρ sin u, ρ cos u, 0), P_v = r(−sin v cos u, −sin v sin u,
+        cos v), ρ = R + r cos v, over each cell (``interval``)."""
+        R, r = self.major_radius, self.minor_radius
+        su, cu = iv.sin((u0, u1)), iv.cos((u0, u1))
+        sv, cv = iv.sin((v0, v1)), iv.cos((v0, v1))
+        rho = iv.offset(R, iv.scale(r, cv))
+        zero = iv.point(np.zeros_like(u0))
+        p_u = iv.stack([iv.neg(iv.mul(rho, su)), iv.mul(rho, cu), zero])
+        p_v = iv.stack([iv.scale(-r, iv.mul(sv, cu)), iv.scale(-r, iv.mul(sv, su)),
+                        iv.scale(r, cv)])
+        return p_u, p_v
 
     def mixed_partial(self, u, v):
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))

@@ -1,0 +1,380 @@
+"""Cells of a parametric surface with guaranteed bounds, and the rays that may meet them.
+
+The domain (per patch for a patch set) is split into a grid of cells [u₀, u₁] × [v₀, v₁]
+(``seed_resolution`` cells per patch). Each cell gets bounds PROVEN to contain its piece of
+the surface, computed from bounds of the partials over the cell (``ParametricSurface.
+_partial_bounds``: interval evaluation of the analytic partials, or the convex hull of a
+Bézier piece's derivative control points):
+
+* **box**: for every point, P(u, v) − P(c) = ∫ P_u(s, v_c) ds + ∫ P_v(u, s) ds along the
+  L-shaped path from the centre c = (u_c, v_c) (first along u, then along v, inside the cell),
+  so per coordinate k, |P_k(u, v) − P_k(c)| ≤ max|∂P_k/∂u|·Δu/2 + max|∂P_k/∂v|·Δv/2, the
+  maxima over the cell. Bézier pieces use the convex hull of their control points instead.
+* **sphere**: |P(u, v) − P(c)| ≤ ρ, the smaller of the box half-diagonal and
+  max|P_u|·Δu/2 + max|P_v|·Δv/2.
+* **slab**: for the unit normal n at the centre, |n·(P(u, v) − P(c))| ≤ δ = max|n·P_u|·Δu/2 +
+  max|n·P_v|·Δv/2 (the same path; n·P_u vanishes at the centre, so δ is second order in the
+  cell size). Bézier pieces: δ = max |n·(C − P(c))| over their control points C.
+* **cone**: sin θ, θ bounding the angle between n and every normal direction ∂P/∂u × ∂P/∂v of
+  the piece (from the interval cross product of the partials' bounds); 1 when the interval
+  contains a normal at 90° or more (poles, collapsed edges).
+
+A ray meets a cell's piece only inside the sphere and the slab, which gives the t-range
+[t_lo, t_hi] of any root in it (``pair_test``). When |n·d̂| > sin θ the ray's signed distance to
+the tangent plane minus the piece's height is monotone along the ray (the piece is a graph over
+the plane of n with slope at most tan θ), so the ray meets the piece at most once: a root that
+Newton finds inside the cell is the cell's only one. Pairs with |n·d̂| ≤ sin θ are *grazing*.
+
+Each bound is evaluated in float64 and widened by γ(CELL_ROUNDINGS) of the coordinates'
+magnitude to cover its own rounding. Cells are grouped in blocks of up to
+``PARAMETRIC_BLOCK_SIDE``² neighbouring cells of one patch, with the union of their boxes;
+``CellGrid.candidates`` tests every ray against every block box (dense, in chunks), then the
+rays that meet a block against its cells' spheres and slabs.
+
+Why blocks and not ``core.accel.BVH``: measured on this 2-core machine, ``BVH.candidates``
+over the torus's 512 cell boxes gives 45k rays/s for the traversal alone, while the target
+(Blender's ``BVHTree.ray_cast`` loop on a 1e-3 mesh) runs at ~350k rays/s; two dense levels
+with broadcasting over a block's cells avoid the per-node gathers of a binary frontier.
+"""
+
+import numpy as np
+
+from ..tolerances import PARAMETRIC_BLOCK_SIDE, PARAMETRIC_CELL_WIDE, PARAMETRIC_CONE_SAFETY, gamma
+from . import interval as iv
+from .bezier import _hull_partial_bounds, sampled_partials
+
+#: Roundings covered by the widening of every cell bound (box, sphere, slab): the interval
+#: evaluation of a family's partials (a few dozen operations) and the bound's own sums.
+CELL_ROUNDINGS = 64
+
+#: Normals sampled per parameter for a cell's cone (corners, edge midpoints and the centre).
+_CONE_SAMPLES = 3
+
+#: Rays are tested against the blocks in chunks of this many (ray, block) tests, so the
+#: temporaries stay in cache (a memory choice, not an accuracy one).
+_CHUNK = 1 << 16
+
+
+def _unit(vectors):
+    length = np.sqrt(np.einsum("...i,...i->...", vectors, vectors))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        unit = vectors / length[..., None]
+    bad = ~(length > 0.0) | ~np.isfinite(unit).all(axis=-1)
+    if bad.any():
+        unit[bad] = np.array([0.0, 0.0, 1.0])
+    return unit, length
+
+
+def _sampled_cone(surface, normal, u0, u1, v0, v1, part):
+    """Sine of PARAMETRIC_CONE_SAFETY × the largest angle between n and the unit normals
+    sampled on a 3 × 3 grid of each cell [u0, u1] × [v0, v1], (M,); 1 where a sampled normal
+    is 90° or more away. Samples where ∂P/∂u × ∂P/∂v vanishes (poles) are skipped."""
+    s = np.linspace(0.0, 1.0, _CONE_SAMPLES)
+    uu = u0[:, None, None] + (u1 - u0)[:, None, None] * s[None, :, None]
+    vv = v0[:, None, None] + (v1 - v0)[:, None, None] * s[None, None, :]
+    uu, vv = np.broadcast_arrays(uu, vv)
+    pp = None if part is None else np.broadcast_to(np.asarray(part)[:, None, None], uu.shape)
+    _, p_u, p_v = surface._evaluate(uu.reshape(-1), vv.reshape(-1),
+                                    None if pp is None else pp.reshape(-1))
+    return _cone_of(normal, p_u.reshape(u0.size, -1, 3), p_v.reshape(u0.size, -1, 3))
+
+
+def _cone_of(normal, p_u, p_v):
+    """The sampled cone of ``_sampled_cone`` from partials (M, K, 3) at K samples per cell."""
+    cross = np.cross(p_u, p_v)
+    length = np.linalg.norm(cross, axis=2)
+    scale = np.linalg.norm(p_u, axis=2) * np.linalg.norm(p_v, axis=2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cosine = np.einsum("mki,mi->mk", cross, normal) / length
+    cosine = np.where(length > 1e-9 * scale, cosine, 1.0)
+    angle = np.arccos(np.clip(cosine.min(axis=1), -1.0, 1.0)) * PARAMETRIC_CONE_SAFETY
+    return np.where(angle < 0.5 * np.pi, np.sin(np.minimum(angle, 0.5 * np.pi)), 1.0)
+
+
+def _cone(a, b, n, pu_box, pv_box, margin):
+    """Sine of a bound on the angle between n and every ∂P/∂u × ∂P/∂v with the partials in
+    the given boxes, (M,); 1 where the bound reaches 90°.
+
+    With a = P_u(c), b = P_v(c) (so n ∝ a × b) and E_u = P_u − a, E_v = P_v − b over the cell,
+    N = a × b + a × E_v + E_u × b + E_u × E_v. Its part along n is at least
+    |a × b| − max|E_v·(n × a)| − max|E_u·(b × n)| − |E_u|·|E_v|, and its part across n (only the
+    n-components of E_u and E_v turn a × E_v and E_u × b out of the n direction) at most
+    |a|·max|n·E_v| + |b|·max|n·E_u| + |E_u|·|E_v|, the maxima over the boxes (``_box_dot``).
+    tan θ ≤ across / along.
+    """
+    (u_lo, u_hi), (v_lo, v_hi) = pu_box, pv_box
+    e_u = (u_lo - a, u_hi - a)
+    e_v = (v_lo - b, v_hi - b)
+    size_eu = np.linalg.norm(np.maximum(np.abs(e_u[0]), np.abs(e_u[1])), axis=1)
+    size_ev = np.linalg.norm(np.maximum(np.abs(e_v[0]), np.abs(e_v[1])), axis=1)
+
+    def most(vector, box):
+        low, high = _box_dot(vector, *box)
+        return np.maximum(np.abs(low), np.abs(high))
+
+    n_cross_a, b_cross_n = np.cross(n, a), np.cross(b, n)
+    along = (np.linalg.norm(np.cross(a, b), axis=1) - most(n_cross_a, e_v) - most(b_cross_n, e_u)
+             - size_eu * size_ev)
+    across = (np.linalg.norm(a, axis=1) * most(n, e_v) + np.linalg.norm(b, axis=1) * most(n, e_u)
+              + size_eu * size_ev)
+    # Rounding of these sums, relative to the terms' magnitude.
+    scale = (np.linalg.norm(a, axis=1) + size_eu) * (np.linalg.norm(b, axis=1) + size_ev)
+    along = along - gamma(CELL_ROUNDINGS) * scale
+    across = across + gamma(CELL_ROUNDINGS) * scale
+    with np.errstate(invalid="ignore", divide="ignore"):
+        tangent = across / along
+        sine = tangent / np.sqrt(1.0 + tangent * tangent)
+    return np.where((along > 0.0) & np.isfinite(sine), np.minimum(sine, 1.0), 1.0)
+
+
+def _box_dot(n, lo, hi):
+    """Range of n·x over the box [lo, hi] (per row): (low (M,), high (M,))."""
+    a, b = n * lo, n * hi
+    return np.minimum(a, b).sum(axis=-1), np.maximum(a, b).sum(axis=-1)
+
+
+class Cells:
+    """Arrays describing M cells: parameters and guaranteed bounds (see the module docstring).
+
+    Attributes
+    ----------
+    part : (M,) int
+    u0, u1, v0, v1 : (M,) float
+    level : (M,) int
+        Subdivisions below the base grid.
+    centre, normal : (M, 3) float
+        P at the cell's centre, and the unit normal there (any unit vector where singular).
+    rho, delta, sin_cone : (M,) float
+        Sphere radius, slab half-thickness, sine of the normal cone's half-angle.
+    lo, hi : (M, 3) float
+        Box.
+    """
+
+    def __init__(self, surface, part, u0, u1, v0, v1, level, size):
+        self.part, self.u0, self.u1, self.v0, self.v1 = part, u0, u1, v0, v1
+        self.level = level
+        uc, vc = 0.5 * (u0 + u1), 0.5 * (v0 + v1)
+        part_arg = None if surface._part_count == 1 else part
+        centre, p_u, p_v = surface._evaluate(uc, vc, part_arg)
+        normal, _ = _unit(np.cross(p_u, p_v))
+        hu, hv = 0.5 * (u1 - u0), 0.5 * (v1 - v0)
+        pieces = surface._cell_hull(u0, u1, v0, v1, part_arg)
+        if pieces is None:
+            (pu_lo, pu_hi), (pv_lo, pv_hi) = surface._partial_bounds(u0, u1, v0, v1, part_arg)
+        else:
+            (pu_lo, pu_hi), (pv_lo, pv_hi) = _hull_partial_bounds(pieces, u0, u1, v0, v1)
+        mu = np.maximum(np.abs(pu_lo), np.abs(pu_hi))
+        mv = np.maximum(np.abs(pv_lo), np.abs(pv_hi))
+        extent = mu * hu[:, None] + mv * hv[:, None]
+        margin = gamma(CELL_ROUNDINGS) * (size + np.abs(centre).max(axis=1))
+        if pieces is None:
+            lo, hi = centre - extent, centre + extent
+            rho = np.minimum(np.linalg.norm(extent, axis=1),
+                             np.linalg.norm(mu, axis=1) * hu + np.linalg.norm(mv, axis=1) * hv)
+            su, sv = _box_dot(normal, pu_lo, pu_hi), _box_dot(normal, pv_lo, pv_hi)
+            delta = (np.maximum(np.abs(su[0]), np.abs(su[1])) * hu
+                     + np.maximum(np.abs(sv[0]), np.abs(sv[1])) * hv)
+        else:
+            # Convex hull of the piece's control points (K per cell): box, sphere and slab.
+            hull = pieces.reshape(-1, 16, 3)
+            lo, hi = hull.min(axis=1), hull.max(axis=1)
+            offsets = hull - centre[:, None, :]
+            rho = np.sqrt(np.einsum("mki,mki->mk", offsets, offsets)).max(axis=1)
+            delta = np.abs(np.einsum("mki,mi->mk", offsets, normal)).max(axis=1)
+        self.centre, self.normal = centre, normal
+        self.lo, self.hi = lo - margin[:, None], hi + margin[:, None]
+        self.rho, self.delta = rho + margin, delta + margin
+        # Normal cones about n: over the cell, and over the cell widened by
+        # PARAMETRIC_CELL_WIDE cell sizes on every side (clipped to a non-periodic domain).
+        # The interval cone (``_cone``) is a proof but 2–4× too wide (the boxes of rotating
+        # partials); the cone used is the angle to the normals sampled on a grid of the
+        # (widened) cell, times PARAMETRIC_CONE_SAFETY, capped by the interval cone.
+        wide = PARAMETRIC_CELL_WIDE
+        (d_ulo, d_uhi), (d_vlo, d_vhi) = surface.domain
+        w_u0, w_u1 = u0 - wide * (u1 - u0), u1 + wide * (u1 - u0)
+        w_v0, w_v1 = v0 - wide * (v1 - v0), v1 + wide * (v1 - v0)
+        if not surface.periodic[0]:
+            w_u0, w_u1 = np.maximum(w_u0, d_ulo), np.minimum(w_u1, d_uhi)
+        if not surface.periodic[1]:
+            w_v0, w_v1 = np.maximum(w_v0, d_vlo), np.minimum(w_v1, d_vhi)
+        proven = _cone(p_u, p_v, normal, (pu_lo, pu_hi), (pv_lo, pv_hi), margin)
+        if pieces is None:
+            own = _sampled_cone(surface, normal, u0, u1, v0, v1, part_arg)
+        else:
+            own = _cone_of(normal, *sampled_partials(pieces, u0, u1, v0, v1, _CONE_SAMPLES))
+        self.sin_cone = np.minimum(own, proven)
+        if pieces is None:
+            wide_cone = _sampled_cone(surface, normal, w_u0, w_u1, w_v0, w_v1, part_arg)
+        else:
+            wide_pieces = surface._cell_hull(w_u0, w_u1, w_v0, w_v1, part_arg)
+            wide_cone = _cone_of(normal, *sampled_partials(wide_pieces, w_u0, w_u1, w_v0, w_v1,
+                                                           _CONE_SAMPLES))
+        self.sin_wide = np.maximum(wide_cone, self.sin_cone)
+
+    def __len__(self):
+        return self.part.size
+
+
+def pair_test(o, d, speed, centre, normal, rho, delta, sin_cone, sin_wide, t_min, t_max):
+    """Which rays may meet which cells' pieces, and where along the ray.
+
+    All arguments broadcast: ray quantities o, d (..., 3), speed = |d| (...,), t_min, t_max;
+    cell quantities centre, normal (..., 3), rho, delta, sin_cone, sin_wide.
+
+    Returns
+    -------
+    keep : bool
+        The ray's segment [t_min, t_max] meets the sphere and the slab together.
+    t_lo, t_hi : float
+        The t-range of that meeting, widened for rounding: every root in the piece is inside.
+    t_seed : float
+        Where the ray crosses the tangent plane (clipped into [t_lo, t_hi]): Newton's start.
+    grazing, grazing_wide : bool
+        |n·d̂| ≤ sin θ: the ray may cross the piece more than once; likewise for the widened
+        cell's cone.
+    """
+    w0, w1, w2 = (centre[..., k] - o[..., k] for k in range(3))
+    d0, d1, d2 = d[..., 0], d[..., 1], d[..., 2]
+    n0, n1, n2 = normal[..., 0], normal[..., 1], normal[..., 2]
+    wd = w0 * d0 + w1 * d1 + w2 * d2
+    ww = w0 * w0 + w1 * w1 + w2 * w2
+    nd = n0 * d0 + n1 * d1 + n2 * d2
+    nw = n0 * w0 + n1 * w1 + n2 * w2
+    dd = speed * speed
+    # Sphere: the line passes within rho of the centre (Hearn–Baker form of the
+    # discriminant, |w|² − (w·d)²/|d|² = |w⊥|²), for t within rho/|d| of the closest approach.
+    perp = np.maximum(ww - wd * wd / dd, 0.0)
+    reach = np.sqrt(np.maximum(rho * rho - perp, 0.0)) / speed
+    closest = wd / dd
+    # Rounding of the t values: γ of the magnitudes involved, over the speed.
+    slack = gamma(CELL_ROUNDINGS) * (np.sqrt(ww) + rho) / speed
+    t_lo = closest - reach - slack
+    t_hi = closest + reach + slack
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        t_plane = nw / nd
+        half = delta / np.abs(nd)
+        slab_lo = np.where(np.isfinite(t_plane), t_plane - half - slack, -np.inf)
+        slab_hi = np.where(np.isfinite(t_plane), t_plane + half + slack, np.inf)
+    t_lo = np.maximum(np.maximum(t_lo, slab_lo), t_min)
+    t_hi = np.minimum(np.minimum(t_hi, slab_hi), t_max)
+    keep = (perp <= rho * rho) & (t_lo <= t_hi)
+    t_seed = np.where(np.isfinite(t_plane), np.minimum(np.maximum(t_plane, t_lo), t_hi),
+                      0.5 * (t_lo + t_hi))
+    slope = np.abs(nd)
+    return keep, t_lo, t_hi, t_seed, slope <= sin_cone * speed, slope <= sin_wide * speed
+
+
+class CellGrid:
+    """The base cells of a surface and their blocks, built once per surface and resolution.
+
+    Attributes
+    ----------
+    resolution : (int, int)
+    cells : Cells
+        Base cells, ordered (part, i, j).
+    block_lo, block_hi : (B, 3) float
+        Block boxes (union of the member cells' boxes).
+    block_cells : (B, C) int
+        Member cells of each block; −1 padding.
+    size : float
+        Magnitude of the surface's coordinates (scale of the residual test).
+    """
+
+    def __init__(self, surface, resolution):
+        nu, nv = (int(n) for n in resolution)
+        if nu < 1 or nv < 1:
+            raise ValueError(f"seed_resolution must be two positive integers, got {resolution!r}")
+        self.resolution = (nu, nv)
+        (u_lo, u_hi), (v_lo, v_hi) = surface.domain
+        parts = surface._part_count
+        lo, hi = surface.bounds()
+        self.size = float(np.linalg.norm(np.maximum(np.abs(lo), np.abs(hi))))
+        u = np.linspace(u_lo, u_hi, nu + 1)
+        v = np.linspace(v_lo, v_hi, nv + 1)
+        part, ci, cj = (a.ravel() for a in np.meshgrid(np.arange(parts), np.arange(nu),
+                                                        np.arange(nv), indexing="ij"))
+        self.cells = Cells(surface, part, u[ci], u[ci + 1], v[cj], v[cj + 1],
+                           np.zeros(part.size, dtype=np.int64), self.size)
+        side = max(1, int(PARAMETRIC_BLOCK_SIDE))
+        bu, bv = -(-nu // side), -(-nv // side)
+        block = (part * bu + ci // side) * bv + cj // side
+        count = parts * bu * bv
+        order = np.argsort(block, kind="stable")
+        starts = np.searchsorted(block[order], np.arange(count))
+        slot = np.arange(order.size) - starts[block[order]]
+        width = int(slot.max()) + 1
+        members = np.full((count, width), -1, dtype=np.int64)
+        members[block[order], slot] = order
+        self.block_cells = members
+        self.block_lo = np.full((count, 3), np.inf)
+        self.block_hi = np.full((count, 3), -np.inf)
+        np.minimum.at(self.block_lo, block, self.cells.lo)
+        np.maximum.at(self.block_hi, block, self.cells.hi)
+        # Per-block packed cell data, padding slots with a negative radius (never kept).
+        pad = members < 0
+        safe = np.where(pad, 0, members)
+        c = self.cells
+        self._packed = {"centre": c.centre[safe], "rho": np.where(pad, -1.0, c.rho[safe])}
+
+    def candidates(self, origins, directions, speed, t_min, t_max):
+        """(ray, base cell) pairs whose ray may meet the cell's piece, with their t-ranges.
+
+        Returns
+        -------
+        ray, cell : (P,) int
+        t_lo, t_hi, t_seed : (P,) float
+        grazing, grazing_wide : (P,) bool
+            See ``pair_test``.
+        """
+        blocks = self.block_lo.shape[0]
+        chunk = max(1, _CHUNK // blocks)
+        with np.errstate(divide="ignore"):
+            inverse = 1.0 / directions
+        widen = 2.0 * gamma(3)
+        pair_ray, pair_block = [], []
+        lo, hi = self.block_lo.T, self.block_hi.T
+        for start in range(0, origins.shape[0], chunk):
+            stop = min(start + chunk, origins.shape[0])
+            near = np.broadcast_to(t_min[start:stop, None], (stop - start, blocks))
+            far = np.broadcast_to(t_max[start:stop, None], (stop - start, blocks))
+            # Robust slab test (PBRT-v4 §6.8.2): fmin/fmax drop the NaN of 0·∞ (a ray in a
+            # slab's plane), leaving that slab unbounded.
+            with np.errstate(invalid="ignore"):
+                for k in range(3):
+                    o_k = origins[start:stop, k, None]
+                    i_k = inverse[start:stop, k, None]
+                    t_a = (lo[k] - o_k) * i_k
+                    t_b = (hi[k] - o_k) * i_k
+                    near = np.fmax(near, np.fmin(t_a, t_b))
+                    far = np.fmin(far, np.fmax(t_a, t_b))
+                keep = near - widen * np.abs(near) <= far + widen * np.abs(far)
+            r, b = np.nonzero(keep)
+            pair_ray.append(r + start)
+            pair_block.append(b)
+        ray = np.concatenate(pair_ray)
+        block = np.concatenate(pair_block)
+        # Second level: each (ray, block) pair against the block's cells' spheres, broadcast
+        # (P, C) with a cheap test first (the line passes within rho of the centre), then the
+        # full ``pair_test`` on the survivors only.
+        packed = self._packed
+        centre = packed["centre"][block]                                  # (P, C, 3)
+        o = origins[ray]
+        d = directions[ray]
+        w0 = centre[..., 0] - o[:, 0, None]
+        w1 = centre[..., 1] - o[:, 1, None]
+        w2 = centre[..., 2] - o[:, 2, None]
+        wd = w0 * d[:, 0, None] + w1 * d[:, 1, None] + w2 * d[:, 2, None]
+        ww = w0 * w0 + w1 * w1 + w2 * w2
+        rho = packed["rho"][block]
+        dd = (speed * speed)[ray][:, None]
+        near = ww * dd - wd * wd <= rho * rho * dd * (1.0 + 4.0 * gamma(CELL_ROUNDINGS))
+        pair, slot = np.nonzero(near)
+        ray = ray[pair]
+        cell = self.block_cells[block[pair], slot]
+        c = self.cells
+        keep, t_lo, t_hi, t_seed, grazing, grazing_wide = pair_test(
+            origins[ray], directions[ray], speed[ray], c.centre[cell], c.normal[cell],
+            c.rho[cell], c.delta[cell], c.sin_cone[cell], c.sin_wide[cell], t_min[ray],
+            t_max[ray])
+        k = np.flatnonzero(keep)
+        return (ray[k], cell[k], t_lo[k], t_hi[k], t_seed[k], grazing[k], grazing_wide[k])
