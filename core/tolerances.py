@@ -101,7 +101,7 @@ FOOT_POINT_STEPS = 12
 FOOT_POINT_DAMPING = 1e-12
 
 #: Parametric intersection (``core.parametric``): Newton on P(u, v) − (o + t·d) = 0 for
-#: (u, v, t), seeded from a coarse tessellation. The defaults below are the accuracy choices a
+#: (u, v, t), seeded per cell of a (u, v) grid with guaranteed bounds (``cells``). The defaults below are the accuracy choices a
 #: surface gets unless its constructor or ``intersect`` is given others; every one is measured
 #: for speed and failures in docs/benchmarks/parametric_intersect.md.
 #:
@@ -111,7 +111,7 @@ FOOT_POINT_DAMPING = 1e-12
 #: to ~1e-13 relative for any ray not grazing the surface.
 PARAMETRIC_RESIDUAL = 1e-13
 
-#: Most Newton iterations per seed. Seeds from the coarse grid converge quadratically in 3–6;
+#: Most Newton iterations per run. Runs from a cell's centre converge quadratically in 3–6;
 #: a ray grazing the surface has a double root where Newton converges only linearly (halving
 #: the error per step), which the remaining iterations allow for. A seed still above the
 #: residual after this many is a failure: its ray is a miss unless another seed converged.
@@ -154,11 +154,13 @@ PARAMETRIC_CONE_SAFETY = 1.5
 PARAMETRIC_CELL_SLACK = 1e-6
 
 #: Cells: the (u, v) grid of each surface kind, (u cells, v cells) per patch or surface (the
-#: ``seed_resolution`` accuracy choice). Finer grids cost more ray–triangle tests but start Newton closer to the root (fewer
-#: iterations, fewer seeds converging to the wrong preimage on folded surfaces).
+#: ``seed_resolution`` accuracy choice). Finer grids cost more box tests but give tighter
+#: bounds and narrower normal cones: fewer pairs per ray, fewer cell splits, Newton started
+#: closer to the root. Torus and sphere measured in docs/benchmarks/scale_parametric.json
+#: (torus at 20,000 rays: 32×16 4.7k rays/s, 64×32 9.8k, 96×48 10–14k, 128×64 10k).
 PARAMETRIC_SEED_RESOLUTION = {
-    "sphere": (32, 16),
-    "torus": (32, 16),
+    "sphere": (64, 32),
+    "torus": (96, 48),
     "cylinder": (32, 2),
     "cone": (32, 2),
     "revolution": (32, 4),          # v segments per profile span

@@ -1,9 +1,9 @@
 """Benchmark: seeded-Newton intersection of every parametric surface.
 
 For each surface, on one fixed seeded ray set (rays from 3 box diagonals away aimed at points of
-the bounding box), at three residual tolerances: rays per second of ``intersect``, Newton
-iterations per seed, seeds per ray and the failures (rays whose ordinary seeds all failed to
-converge, reported as misses) with the near misses of widened silhouette seeds. Speeds are given
+the bounding box), at four residual tolerances: rays per second of ``intersect``, Newton runs
+per ray and iterations per run, (ray, cell) pairs and cell splits per ray, and the failures
+(rays reported as misses that had a deepest-level cell whose Newton run found no root inside). Speeds are given
 as a ratio to the implicit ``Sphere.intersect`` measured in the same run on the same number of
 rays. For the sphere and torus the hit/miss disagreements with the implicit versions and the
 largest relative t difference are given too.
@@ -27,7 +27,7 @@ from core import (BezierPatches, KleinBottle, Mobius, ParametricCone, Parametric
                   ParametricSphere, ParametricTorus, Rays, Revolution, Sphere, Torus)
 from core.tolerances import PARAMETRIC_MAX_ITERATIONS  # noqa: E402
 
-TOLERANCES = (1e-6, 1e-9, 1e-13)
+TOLERANCES = (1e-6, 1e-9, 1e-12, 1e-13)
 
 SURFACES = {
     "ParametricSphere(1)": (lambda **kw: ParametricSphere(1.0, **kw), lambda: Sphere(1.0)),
@@ -90,8 +90,8 @@ def main():
             rows.append((name, tolerance, count / elapsed, count / elapsed / baseline_rate,
                          stats, agreement))
             print(f"{name:30s} tol {tolerance:.0e} {count / elapsed:9.0f} rays/s "
-                  f"it/seed {stats.mean_iterations:.2f} failures {stats.failures} {agreement}",
-                  flush=True)
+                  f"runs/ray {stats.seeds / stats.rays:.2f} it/run {stats.mean_iterations:.2f} "
+                  f"failures {stats.failures} {agreement}", flush=True)
 
     lines = [
         "# Parametric intersection: speed, Newton iterations and failures",
@@ -104,11 +104,14 @@ def main():
         f"**{baseline_rate / 1e6:.2f} M rays/s**; ratio = parametric rate / baseline rate.",
         "- Tolerance = `residual_tolerance` (Newton stops at |P(u,v) − (o + t·d)| ≤ tol × scale, "
         "then takes one polish step); iteration limit "
-        f"{PARAMETRIC_MAX_ITERATIONS}, default seed grids "
+        f"{PARAMETRIC_MAX_ITERATIONS}, default cell grids "
         "(`core.tolerances.PARAMETRIC_SEED_RESOLUTION`).",
-        "- it/seed: Newton iterations (evaluations of P and its partials) per seed. failures: "
-        "rays that crossed the seed mesh but none of whose seeds converged (reported as misses); "
-        "near misses: rays with only widened silhouette seeds, none converged.",
+        "- Cells: the surface's (u, v) grid (`seed_resolution`) with guaranteed bounds "
+        "(`core/parametric/cells.py`); pairs/ray: (ray, cell) candidates; runs/ray: Newton runs "
+        "(front to back, one per processed pair); it/run: iterations (evaluations of P and its "
+        "partials) per run; splits/ray: cells subdivided because their run did not resolve "
+        "them; failures: rays reported as misses that had a deepest-level cell whose run found "
+        "no root inside it.",
         "- vs implicit: rays where hit/miss differs / largest relative t difference on common hits "
         "(sphere and torus only).",
         f"- Machine: {platform.processor() or platform.machine()}, Python "
@@ -116,15 +119,15 @@ def main():
         "for the baseline). On a shared machine rows vary by up to ~2× from run to run; the "
         "iteration and failure counts are deterministic.",
         "",
-        "| surface | tolerance | rays/s | ratio to implicit sphere | seeds/ray | it/seed "
-        "| hits | failures | near misses | vs implicit |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| surface | tolerance | rays/s | ratio to implicit sphere | pairs/ray | runs/ray "
+        "| it/run | splits/ray | hits | failures | vs implicit |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, tolerance, rate, ratio, stats, agreement in rows:
         lines.append(f"| {name} | {tolerance:.0e} | {rate:,.0f} | {ratio:.4f} | "
-                     f"{stats.seeds / stats.rays:.2f} | {stats.mean_iterations:.2f} | "
-                     f"{stats.hits} | {stats.failures} | {stats.widened_misses} | "
-                     f"{agreement or '–'} |")
+                     f"{stats.pairs / stats.rays:.2f} | {stats.seeds / stats.rays:.2f} | "
+                     f"{stats.mean_iterations:.2f} | {stats.subdivided / stats.rays:.2f} | "
+                     f"{stats.hits} | {stats.failures} | {agreement or '–'} |")
     out = pathlib.Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines) + "\n", encoding="utf-8")

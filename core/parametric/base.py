@@ -66,7 +66,7 @@ class ParametricSurface(Surface):
     periodic = (False, False)
     parts = ("surface",)
 
-    #: Key of ``PARAMETRIC_SEED_RESOLUTION`` giving the default seed grid of this kind.
+    #: Key of ``PARAMETRIC_SEED_RESOLUTION`` giving the default cell grid of this kind.
     seed_kind = None
     #: Number of parts evaluated by ``_evaluate(u, v, part)`` (patches of a patch set).
     _part_count = 1
@@ -80,9 +80,10 @@ class ParametricSurface(Surface):
         residual_tolerance : float, optional
             Newton stops when |P(u, v) − (o + t·d)| ≤ it × (size + |o| + |t|·|d|).
         max_iterations : int, optional
-            Most Newton iterations per seed.
+            Most Newton iterations per run (one run per processed (ray, cell) pair).
         seed_resolution : (int, int), optional
-            Coarse seed grid cells in u and v (per patch).
+            Cells in u and v (per patch) of the grid with guaranteed bounds that seeds Newton
+            (``cells``); changing it rebuilds the cached grid.
         """
         from ..validation import positive
         self.residual_tolerance = positive(
@@ -287,8 +288,8 @@ class ParametricSurface(Surface):
         -------
         Hits
             t, point (o + t·d), normal (``normal(u, v)`` of the root), uv = (u, v) in
-            ``domain``, error, part. Rays whose seeds all failed to converge are misses,
-            counted in ``stats.failures``.
+            ``domain``, error, part. Rays with a deepest-level cell whose Newton run found no
+            root inside it, and no root elsewhere, are misses counted in ``stats.failures``.
         """
         from .newton import find_roots
         found, call_stats = find_roots(self, rays, *self._accuracy())
