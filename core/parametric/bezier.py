@@ -73,7 +73,7 @@ def sampled_partials(pieces, u0, u1, v0, v1, samples):
     p_u = np.matmul(basis[None, None], d_u) / (u1 - u0)[:, None, None, None]
     along = np.matmul(basis, flat).reshape(m, samples, 4, 3)
     p_v = np.matmul(slope[None, None], along) / (v1 - v0)[:, None, None, None]
-    return p_u.reshape(m, -1, 3), p_v.reshape(m, -1, 3)
+    return p_u.reshape(m, samples * samples, 3), p_v.reshape(m, samples * samples, 3)
 
 
 def _hull_partial_bounds(pieces, u0, u1, v0, v1):
@@ -82,7 +82,7 @@ def _hull_partial_bounds(pieces, u0, u1, v0, v1):
     parameter; divided by the piece's span for the patch's parameter)."""
     d_u = 3.0 * (pieces[:, 1:] - pieces[:, :-1]) / (u1 - u0)[:, None, None, None]
     d_v = 3.0 * (pieces[:, :, 1:] - pieces[:, :, :-1]) / (v1 - v0)[:, None, None, None]
-    flat_u, flat_v = d_u.reshape(d_u.shape[0], -1, 3), d_v.reshape(d_v.shape[0], -1, 3)
+    flat_u, flat_v = d_u.reshape(d_u.shape[0], 12, 3), d_v.reshape(d_v.shape[0], 12, 3)
     return ((flat_u.min(axis=1), flat_u.max(axis=1)), (flat_v.min(axis=1), flat_v.max(axis=1)))
 
 

@@ -76,7 +76,8 @@ def _sampled_cone(surface, normal, u0, u1, v0, v1, part):
     pp = None if part is None else np.broadcast_to(np.asarray(part)[:, None, None], uu.shape)
     _, p_u, p_v = surface._evaluate(uu.reshape(-1), vv.reshape(-1),
                                     None if pp is None else pp.reshape(-1))
-    return _cone_of(normal, p_u.reshape(u0.size, -1, 3), p_v.reshape(u0.size, -1, 3))
+    samples = _CONE_SAMPLES * _CONE_SAMPLES
+    return _cone_of(normal, p_u.reshape(u0.size, samples, 3), p_v.reshape(u0.size, samples, 3))
 
 
 def _cone_of(normal, p_u, p_v):
@@ -148,9 +149,15 @@ class Cells:
         Sphere radius, slab half-thickness, sine of the normal cone's half-angle.
     lo, hi : (M, 3) float
         Box.
+
+    Parameters
+    ----------
+    select : callable, optional
+        Given the cells with their bounds (no cones yet), the rows to keep: only those get
+        normal cones (the costly part), and the object describes only them (``kept``).
     """
 
-    def __init__(self, surface, part, u0, u1, v0, v1, level, size):
+    def __init__(self, surface, part, u0, u1, v0, v1, level, size, select=None):
         self.part, self.u0, self.u1, self.v0, self.v1 = part, u0, u1, v0, v1
         self.level = level
         uc, vc = 0.5 * (u0 + u1), 0.5 * (v0 + v1)
@@ -184,6 +191,19 @@ class Cells:
         self.centre, self.normal = centre, normal
         self.lo, self.hi = lo - margin[:, None], hi + margin[:, None]
         self.rho, self.delta = rho + margin, delta + margin
+        if select is not None:
+            # Only the cells that ``select`` keeps (by their bounds) get normal cones.
+            rows = select(self)
+            self.kept = rows
+            for name in ("part", "u0", "u1", "v0", "v1", "level", "centre", "normal", "lo",
+                         "hi", "rho", "delta"):
+                setattr(self, name, getattr(self, name)[rows])
+            part, u0, u1, v0, v1 = self.part, self.u0, self.u1, self.v0, self.v1
+            part_arg = None if surface._part_count == 1 else part
+            normal, margin = self.normal, margin[rows]
+            p_u, p_v = p_u[rows], p_v[rows]
+            pu_lo, pu_hi, pv_lo, pv_hi = pu_lo[rows], pu_hi[rows], pv_lo[rows], pv_hi[rows]
+            pieces = None if pieces is None else pieces[rows]
         # Normal cones about n: over the cell, and over the cell widened by
         # PARAMETRIC_CELL_WIDE cell sizes on every side (clipped to a non-periodic domain).
         # The interval cone (``_cone``) is a proof but 2–4× too wide (the boxes of rotating

@@ -361,14 +361,24 @@ def _split(surface, grid, now, rows, origins, directions, speed, t_min, t_max):
     """Quarters of the cells of pairs ``rows`` that their rays may still meet, as pending."""
     part, u0, u1, v0, v1, level = _quarters(now, rows)
     ray = np.tile(now.ray[rows], 4)
-    cells = Cells(surface, part, u0, u1, v0, v1, level, grid.size)
-    keep, t_lo, _, t_seed, grazing, grazing_wide = pair_test(
+
+    def meets(cells):
+        # The quarters the ray may meet (bounds only; the cones do not change ``keep``).
+        none = np.zeros(len(cells))
+        keep = pair_test(origins[ray], directions[ray], speed[ray], cells.centre,
+                         cells.normal, cells.rho, cells.delta, none, none, t_min[ray],
+                         t_max[ray])[0]
+        return np.flatnonzero(keep)
+
+    cells = Cells(surface, part, u0, u1, v0, v1, level, grid.size, select=meets)
+    k = cells.kept
+    ray = ray[k]
+    _, t_lo, _, t_seed, grazing, grazing_wide = pair_test(
         origins[ray], directions[ray], speed[ray], cells.centre, cells.normal, cells.rho,
         cells.delta, cells.sin_cone, cells.sin_wide, t_min[ray], t_max[ray])
-    k = np.flatnonzero(keep)
-    return _Pending(ray=ray[k], part=part[k], u0=u0[k], u1=u1[k], v0=v0[k], v1=v1[k],
-                    level=level[k], t_lo=t_lo[k], t_seed=t_seed[k], grazing=grazing[k],
-                    grazing_wide=grazing_wide[k])
+    return _Pending(ray=ray, part=part[k], u0=u0[k], u1=u1[k], v0=v0[k], v1=v1[k],
+                    level=level[k], t_lo=t_lo, t_seed=t_seed, grazing=grazing,
+                    grazing_wide=grazing_wide)
 
 
 def _quarters(now, rows):
