@@ -267,7 +267,7 @@ class ParametricSurface(Surface):
     def occluded(self, rays):
         """(N,) bool: whether a converged root lies in [t_min, t_max); no normals or errors."""
         from .newton import find_roots
-        found, _ = find_roots(self, rays, *self._accuracy())
+        found, _ = find_roots(self, rays, *self._accuracy(), nearest=False)
         blocked = np.zeros(len(rays), dtype=bool)
         blocked[found["ray"]] = True
         return blocked

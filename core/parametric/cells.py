@@ -371,8 +371,8 @@ class CellGrid:
             r, b = np.nonzero(keep)
             pair_ray.append(r + start)
             pair_block.append(b)
-        ray = np.concatenate(pair_ray)
-        block = np.concatenate(pair_block)
+        ray = np.concatenate(pair_ray) if pair_ray else np.zeros(0, dtype=np.int64)
+        block = np.concatenate(pair_block) if pair_block else np.zeros(0, dtype=np.int64)
         # Second level: each (ray, block) pair against the block's cells' spheres, broadcast
         # (P, C) with a cheap test first (the line passes within rho of the centre), then the
         # full ``pair_test`` on the survivors only.
