@@ -175,6 +175,17 @@ def main():
         "silhouette rays may differ); ours are exact roots, and "
         "`tests/core/parametric/test_no_lost_hits.py` checks them against a dense-seeded "
         "reference.",
+        "",
+        "What limits the ratio (measured above): every ray that hits needs at least one Newton "
+        "run of ~5 iterations, each a NumPy pass of some 60 array operations (P and its "
+        "partials, Cramer's rule, the tests) over the active runs, and the cells whose bounds "
+        "the ray enters before its hit must be resolved too: by a run that finds the same root "
+        "inside their widened neighbourhood with the ray steeper than its normal cone, else by "
+        "splitting them (Newton runs/ray and cell splits/ray). On the teapot the cones are "
+        "wide (patches of 90°, collapsed edges where the cone is the whole hemisphere) and a "
+        "certificate does not cross a patch edge, so rays near patch edges split cells down "
+        "to the deepest level. The Blender loop is one C call per ray (~6 µs here including "
+        "the Python loop); our per-ray budget at 1× is that, for the whole batch pipeline.",
     ]
     markdown = "\n".join(lines) + "\n"
     report = {"title": "Parametric intersect vs Blender BVHTree loop", "command": command,
