@@ -15,15 +15,20 @@ Bézier piece's derivative control points):
 * **slab**: for the unit normal n at the centre, |n·(P(u, v) − P(c))| ≤ δ = max|n·P_u|·Δu/2 +
   max|n·P_v|·Δv/2 (the same path; n·P_u vanishes at the centre, so δ is second order in the
   cell size). Bézier pieces: δ = max |n·(C − P(c))| over their control points C.
-* **cone**: sin θ, θ bounding the angle between n and every normal direction ∂P/∂u × ∂P/∂v of
-  the piece (from the interval cross product of the partials' bounds); 1 when the interval
-  contains a normal at 90° or more (poles, collapsed edges).
+* **cones**: sin θ, θ the angle between n and the normal directions ∂P/∂u × ∂P/∂v of the
+  piece, and sin θ_wide for the cell widened by ``PARAMETRIC_CELL_WIDE`` cells on every side.
+  A proven bound (``_cone``, from the partials' boxes) exists but is 2–4× too wide to be of
+  use; the cones used are the largest angle to normals sampled on a 3 × 3 grid, times
+  ``PARAMETRIC_CONE_SAFETY``, capped by the proven one for the cell's own cone. They are
+  therefore a measured heuristic, not a proof (the no-lost-hit test checks them); 1 where a
+  normal reaches 90° (poles, collapsed edges).
 
 A ray meets a cell's piece only inside the sphere and the slab, which gives the t-range
-[t_lo, t_hi] of any root in it (``pair_test``). When |n·d̂| > sin θ the ray's signed distance to
-the tangent plane minus the piece's height is monotone along the ray (the piece is a graph over
-the plane of n with slope at most tan θ), so the ray meets the piece at most once: a root that
-Newton finds inside the cell is the cell's only one. Pairs with |n·d̂| ≤ sin θ are *grazing*.
+[t_lo, t_hi] of any root in it (``pair_test``): that, and the boxes, are proofs. When
+|n·d̂| > sin θ the ray's signed distance to the tangent plane minus the piece's height is
+monotone along the ray (the piece is a graph over the plane of n with slope at most tan θ), so
+the ray meets the piece at most once: a root that Newton finds inside the cell is the cell's
+only one. Pairs with |n·d̂| ≤ sin θ are *grazing*; likewise for the widened cell and θ_wide.
 
 Each bound is evaluated in float64 and widened by γ(CELL_ROUNDINGS) of the coordinates'
 magnitude to cover its own rounding. Cells are grouped in blocks of up to

@@ -15,8 +15,12 @@ module; ``ParametricSurface.intersect`` adds normals and error bounds for the ke
    deepest level ``PARAMETRIC_CELL_LEVELS``. Otherwise the cell is split into four, and the
    quarters that the ray may still meet become pending pairs: no hit is given up for want of
    a seed. Any converged root in the domain and in [t_min, t_max) is a genuine root and
-   lowers the ray's best t; pairs with t_lo ≥ best t are dropped. A ray is finished when no
-   pair is pending: its best root is then the nearest (most rays take one Newton run).
+   lowers the ray's best t; pairs with t_lo ≥ best t are dropped. A root inside the cell
+   widened by one cell on every side, with the ray steeper than the widened cell's normal
+   cone, is that widened piece's only crossing: the widened cell becomes the ray's
+   certificate, and pending pairs of cells inside it are dropped too (so the neighbours whose
+   bounds the ray enters before its hit cost no Newton run). A ray is finished when no pair is
+   pending: its best root is then the nearest.
 
 Newton is vectorised over the round's pairs (the loop is over iterations): the Jacobian
 [∂P/∂u, ∂P/∂v, −d] inverted by Cramer's rule (its inverse's rows are cross products of its
