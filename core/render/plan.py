@@ -647,21 +647,30 @@ class Render:
 
     def _shade(self, rays, best, hit, stats):
         plan = self.plan
-        color = np.broadcast_to(plan.world_color, (len(rays), 3)).copy()
+        count = len(rays)
         rows = np.flatnonzero(hit)
-        if rows.size == 0:
-            return color
-        points, normals = best.point[rows], best.normal[rows]
-        # Shade the side the camera sees: geometric normals are never flipped toward the ray.
-        facing = np.einsum("ij,ij->i", normals, rays.directions[rows]) > 0.0
-        normals[facing] *= -1.0
+        if rows.size < count:
+            color = np.empty((count, 3))
+            color[:] = plan.world_color
+            if rows.size == 0:
+                return color
+        # Every pixel hit (most tiles): the hit arrays themselves, no gathers.
+        every = rows.size == count
+        pick = (lambda values: values) if every else (lambda values: values[rows])
+        points, normals, error = pick(best.point), pick(best.normal), pick(best.error)
+        # Shade the side the camera sees: geometric normals are never flipped toward the ray
+        # (a new array: the normal pass keeps the geometric ones).
+        facing = np.einsum("ij,ij->i", normals, pick(rays.directions)) > 0.0
+        normals = normals * np.where(facing, -1.0, 1.0)[:, None]
         # Secondary-ray origin: off the surface by the hit's error bound along the normal, so the
         # exact surface (within `error` of the point) lies behind it.
-        origins = points + best.error[rows][:, None] * normals
+        origins = normals * error[:, None]
+        origins += points
         # The naive baseline traces a shadow ray from every hit pixel toward every light and only
         # then decides what it needs; the plan traces only where the light reaches.
         considered = range(len(plan.lights)) if plan.everything else plan.shadowed + plan.unshadowed
         lighting, queries = [], []
+        columns = rows % plan.size[0]
         for index in considered:
             light = plan.lights[index]
             strength, to_light, lit = light.irradiance(origins, normals)
@@ -669,25 +678,34 @@ class Render:
             if plan.everything or index in plan.shadowed:
                 traced = np.arange(rows.size) if plan.everything else np.flatnonzero(lit)
                 stats["shadow_rays_skipped"] += int(rows.size - traced.size)
-                queries.append((origins[traced], to_light[traced],
+                whole = traced.size == rows.size
+                queries.append((origins if whole else origins[traced],
+                                to_light if whole else to_light[traced],
                                 np.inf if light.kind == "SUN" else 1.0,
                                 np.asarray(light.location, dtype=np.float64),
-                                rows[traced] % plan.size[0]))
-            lighting.append((index, strength, lit, traced))
+                                columns if whole else columns[traced]))
+            lighting.append((index, strength, traced))
         # One any-hit query for the shadow rays of every light together.
         blocked = self._occluded(queries, stats)
-        # Radiance ρ/π·ΣE + ρ·W: the irradiance of each light (white, (M,)) times its colour.
-        radiance = np.broadcast_to(plan.world_color, (rows.size, 3)).copy()
-        for index, strength, lit, traced in lighting:
+        # Radiance ρ·(W + Σ E·c/π): each light's white irradiance (M,) times its colour c.
+        strengths, colours = [], []
+        for index, strength, traced in lighting:
             if index in plan.shadowed and traced.size:
-                strength = strength.copy()
                 strength[traced[blocked[:traced.size]]] = 0.0
             if traced.size:
                 blocked = blocked[traced.size:]
             if index in plan.shadowed or index in plan.unshadowed:
-                colour = np.asarray(plan.lights[index].color, dtype=np.float64) / np.pi
-                radiance += strength[:, None] * colour
-        color[rows] = plan.albedo[best.instance[rows]] * radiance
+                strengths.append(strength)
+                colours.append(np.asarray(plan.lights[index].color, dtype=np.float64) / np.pi)
+        if strengths:
+            radiance = np.column_stack(strengths) @ np.array(colours)
+            radiance += plan.world_color
+        else:
+            radiance = np.broadcast_to(plan.world_color, (rows.size, 3))
+        shaded = plan.albedo[pick(best.instance)] * radiance
+        if every:
+            return shaded
+        color[rows] = shaded
         return color
 
     def _shadow_groups(self, queries):
