@@ -323,17 +323,28 @@ def time_ours(scene, camera, lights, albedo, passes, threads, repeat, processes=
     return best
 
 
-def time_thread_pair(scene, camera, lights, albedo, passes, repeat, max_load, retries):
+def time_thread_pair(scene, camera, lights, albedo, passes, repeat, max_load, retries,
+                     povray=None):
     """1 thread, 2 threads and 2 forked processes, interleaved, until each has been timed
     while other processes kept at most ``max_load`` cores busy (at least ``repeat`` rounds, at
-    most ``retries``).
+    most ``retries``); ``povray()`` (returning its wall seconds), where given, is timed in every
+    round too, so that both renderers get the same number of tries under the same load.
 
     The machine is shared and quiet only in short spells: each configuration's best (fastest)
     run is the one least disturbed, and the ratios compare those bests. Returns the three best
-    rows, every round, and a summary of the bests.
+    rows, every round, a summary of the bests, and POV-Ray's timings (one per round).
     """
-    attempts, best = [], {}
+    attempts, best, povray_times = [], {}, []
     for attempt in range(max(retries, repeat)):
+        if povray is not None:
+            before, busy = load(), machine_busy()
+            seconds = povray()
+            # POV-Ray runs in a child process: its CPU time counts as "others" here, so the
+            # others' cores are those beyond POV-Ray's one.
+            others = others_cores(busy, machine_busy(), 0.0, seconds)
+            povray_times.append(dict(seconds=seconds, load_before=before, load_after=load(),
+                                     others_cores=None if others is None
+                                     else max(0.0, others - 1.0)))
         runs = {}
         for name, threads, processes in (("one", 1, False), ("two", 2, False),
                                           ("forked", 2, True)):
@@ -364,7 +375,7 @@ def time_thread_pair(scene, camera, lights, albedo, passes, repeat, max_load, re
                    process_ratio=best["one"]["seconds"] / best["forked"]["seconds"],
                    worst_load=max(max(r["load_before"], r["load_after"]) for r in best.values()),
                    others_cores=None if None in others else max(others))
-    return (best["one"], best["two"], best["forked"]), attempts, summary
+    return (best["one"], best["two"], best["forked"]), attempts, summary, povray_times
 
 
 def time_ticks(scene, camera, lights, albedo, passes, threads, interval=0.02):
@@ -423,9 +434,26 @@ def main(argv):
     scene, camera, lights, albedo = build(args.width, args.height)
     rows, start_load = [], load()
 
-    # 1. Ours: shaded on one thread and two (the thread ratio), index and depth alike.
-    shaded_rows, attempts, thread_best = time_thread_pair(
-        scene, camera, lights, albedo, ["shaded"], args.repeat, args.max_load, args.retries)
+    # POV-Ray's file first: it is timed in the same rounds as ours.
+    povray, pov_path, last = None, None, {}
+    if args.povray and os.path.exists(args.povray):
+        folder = tempfile.mkdtemp(prefix="bench-povray-")
+        pov_path = write_pov(os.path.join(folder, "scene.pov"), camera)
+
+        def povray_run():
+            seconds, last["image"], last["log"] = run_povray(args.povray, pov_path, args.width,
+                                                             args.height)
+            return seconds
+    else:
+        povray_run = None
+        print("[bench] povray is not installed (apt-get install povray): the POV-Ray column is "
+              "skipped", flush=True)
+
+    # 1. Ours: shaded on one thread and two (the thread ratio), index and depth alike; POV-Ray
+    #    on one thread in the same rounds.
+    shaded_rows, attempts, thread_best, povray_times = time_thread_pair(
+        scene, camera, lights, albedo, ["shaded"], args.repeat, args.max_load, args.retries,
+        povray_run)
     rows += list(shaded_rows)
     for passes in (["index"], ["depth"]):
         for threads in (1, 2):
@@ -434,40 +462,29 @@ def main(argv):
             print(f"[bench] {passes[0]} {threads} thread(s): {row['seconds']:.2f} s", flush=True)
             if passes == ["index"]:
                 index_image = result.passes["index"]
-
     ticks = time_ticks(scene, camera, lights, albedo, ["shaded"], 2)
     print(f"[bench] modal ticks: {ticks['ticks']} ticks, longest {ticks['tick_max'] * 1e3:.1f} ms",
           flush=True)
 
-    # 2. POV-Ray on one thread, the same scene and camera rays.
-    povray = None
-    if args.povray and os.path.exists(args.povray):
-        folder = tempfile.mkdtemp(prefix="bench-povray-")
-        pov_path = write_pov(os.path.join(folder, "scene.pov"), camera)
+    # 2. POV-Ray: its fastest round, and the same scene (coverage and object ids).
+    if povray_run is not None:
         version = subprocess.run([args.povray, "--version"], capture_output=True,
                                  text=True).stderr.strip().splitlines()
-        times, log = [], ""
-        for _ in range(args.repeat):
-            before = load()
-            seconds, shaded_image, log = run_povray(args.povray, pov_path, args.width,
-                                                    args.height)
-            times.append(dict(seconds=seconds, load_before=before, load_after=load()))
-        best = min(times, key=lambda row: row["seconds"])
+        best = min(povray_times, key=lambda row: row["seconds"])
+        shaded_image, log = last["image"], last["log"]
         _, index_pov, _ = run_povray(args.povray, pov_path, args.width, args.height, index=True)
         shadow_tests = re.search(r"Shadow Ray Tests:\s+(\d+)", log)
         own = dict(re.findall(r"^\s*(Parse|Bounding|Photon|Radiosity|Trace|Elapsed) Time:?\s+"
                               r".*?(\d+\.\d+) seconds", log, re.MULTILINE))
         povray = dict(binary=args.povray, version=next((v for v in version if "POV-Ray" in v), ""),
                       seconds=best["seconds"], load_before=best["load_before"],
-                      load_after=best["load_after"], reported=own,
+                      load_after=best["load_after"], others_cores=best["others_cores"],
+                      rounds=[row["seconds"] for row in povray_times], reported=own,
                       shadow_ray_tests=int(shadow_tests.group(1)) if shadow_tests else None,
                       comparison=coverage(index_image, shaded_image, index_pov),
                       pov_file=open(pov_path).read())
-        print(f"[bench] povray +WT1: {best['seconds']:.2f} s; coverage "
-              f"{povray['comparison']}", flush=True)
-    else:
-        print("[bench] povray is not installed (apt-get install povray): the POV-Ray column is "
-              "skipped", flush=True)
+        print(f"[bench] povray +WT1: {best['seconds']:.2f} s (fastest of {len(povray_times)}); "
+              f"coverage {povray['comparison']}", flush=True)
 
     report = make_report(args, command, rows, attempts, thread_best, povray, start_load, ticks)
     os.makedirs(args.out, exist_ok=True)
@@ -498,7 +515,8 @@ def make_report(args, command, rows, attempts, best, povray, start_load, ticks):
             name=f"shaded {size}, 1 thread: ours / POV-Ray 3.7 +WT1", ratio=ratio, goal=1.0,
             better="lower", met=bool(ratio <= 1.0),
             note=(f"ours {shaded_one['seconds']:.2f} s (two point lights, shadow rays), POV-Ray "
-                  f"{povray['seconds']:.2f} s wall (start-up and parse included); coverage "
+                  f"{povray['seconds']:.2f} s wall (start-up and parse included), each the "
+                  f"fastest of {len(povray['rounds'])} interleaved rounds; coverage "
                   f"mismatch {povray['comparison']['coverage_mismatch']} of "
                   f"{povray['comparison']['pixels']} pixels")))
     targets.append(dict(
@@ -539,7 +557,8 @@ def make_report(args, command, rows, attempts, best, povray, start_load, ticks):
                      f"{row['load_after']:.2f} |")
     if povray is not None:
         lines.append(f"| POV-Ray ({povray['version']}) | shaded | 1 | {povray['seconds']:.2f} | "
-                     f"– | – | – | – | {povray['shadow_ray_tests'] or 0:,} | "
+                     f"– | – | {_cores(povray['others_cores'])} | – | "
+                     f"{povray['shadow_ray_tests'] or 0:,} | "
                      f"{povray['load_before']:.2f}/{povray['load_after']:.2f} |")
     lines += ["", "| target | ratio | goal | met |", "| --- | ---: | ---: | --- |"]
     for target in targets:
