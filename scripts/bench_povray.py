@@ -430,7 +430,16 @@ def main(argv):
     args = parser.parse_args(argv)
     if args.quick:
         args.width, args.height, args.repeat, args.retries = 480, 270, 1, 1
-    command = "scripts/bench_povray.py" + (" --quick" if args.quick else "")
+    # The command as run (the output folder aside).
+    shown, skip = [], False
+    for word in argv:
+        if skip:
+            skip = False
+        elif word == "--out":
+            skip = True
+        elif not word.startswith("--out="):
+            shown.append(word)
+    command = " ".join([".venv/bpy-5.2.3/bin/python scripts/bench_povray.py", *shown])
     scene, camera, lights, albedo = build(args.width, args.height)
     rows, start_load = [], load()
 
