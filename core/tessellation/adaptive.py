@@ -166,8 +166,9 @@ def _bezier_sums(controls, part, u, v):
         along_du[rows] = du[rows] @ controls[p]
     along_u = along_u.reshape(-1, 4, 3)
     along_du = along_du.reshape(-1, 4, 3)
-    results = (np.einsum("mj,mjk->mk", bv, along_u), np.einsum("mj,mjk->mk", bv, along_du),
-               np.einsum("mj,mjk->mk", dv, along_u))
+    bv, dv = bv[:, None, :], dv[:, None, :]
+    results = (np.matmul(bv, along_u)[:, 0], np.matmul(bv, along_du)[:, 0],
+               np.matmul(dv, along_u)[:, 0])
     if ordered:
         return results
     unsorted = []
