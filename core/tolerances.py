@@ -209,6 +209,41 @@ DEFORM_MAX_REFINEMENTS = 60
 #: neighbours (a Lipschitz bound between samples).
 DEFORM_BOUNDS_SAMPLES = 9
 
+#: Pieces of S for the deformed family's BVH (``DeformedSurface(method="pieces")``, the
+#: default): S's local box is cut into DEFORM_PIECES_PER_AXIS³ cells, each sampled on a lattice
+#: of DEFORM_PIECE_LATTICE + 1 points per edge. A cell's deformed box is the box of the images of
+#: its lattice points, padded by DEFORM_LIPSCHITZ_SAFETY × the largest ‖J‖_F sampled in the cell
+#: × the lattice spacing's half-diagonal (every point of a lattice cube lies within that
+#: half-diagonal of one of its corners). Where S is the zero set of its ``value`` (a single-part
+#: implicit surface), a lattice cube is kept only when min |F| over its corners is at most
+#: DEFORM_LIPSCHITZ_SAFETY × max |∇F| over them × the half-diagonal (a Lipschitz bound, with the
+#: gradient sampled): cells that S cannot meet give no box, and rays skip them.
+DEFORM_PIECES_PER_AXIS = 2
+DEFORM_PIECE_LATTICE = 16
+DEFORM_LIPSCHITZ_SAFETY = 2.0
+
+#: The root-free step (sphere tracing on F(D⁻¹(o + t·d)), ``DeformedSurface._bounds_for_steps``):
+#: the bounds of |∇F| and ‖J⁻¹‖₂ over S's box widened by a quarter are their largest values on
+#: a lattice of DEFORM_STEP_LATTICE points per axis times DEFORM_STEP_SAFETY (both vary smoothly
+#: at the lattice's spacing of 1/16 of the box: the sampled maxima are within a few per cent).
+DEFORM_STEP_LATTICE = 17
+DEFORM_STEP_SAFETY = 1.25
+
+#: The deformed family's two solvers: "pieces" (default: the ray is followed only inside the
+#: boxes of pieces of S that it crosses; for a single-part implicit S the first root of
+#: F(D⁻¹(o + t·d)) is bracketed from sampled signs and extrema and refined by Illinois regula
+#: falsi; for other surfaces the chord march runs inside those ranges) and "march" (today's
+#: chord march over the whole ray inside the deformed bounds: the measured baseline and the
+#: accuracy report's fine reference).
+DEFORM_METHODS = ("pieces", "march")
+
+#: A sampled extremum of F(D⁻¹(o + t·d)) between two samples of the same sign is searched by
+#: safeguarded parabolic interpolation; the search stops with "no crossing" once the parabola
+#: through its three best points promises less than this fraction of the best value's
+#: magnitude as further decrease (the model is exact for a quadratic), or after
+#: DEFORM_MAX_REFINEMENTS evaluations.
+DEFORM_EXTREMUM_SETTLED = 1e-3
+
 # -- accuracy choices of the implicit family and secondary rays (docs/accuracy.md) -----------
 
 #: The named accuracy choices, each measured for error and time in docs/accuracy.md; the first

@@ -25,17 +25,134 @@ grazing chord) stretched by ‖J‖₂, plus rounding.
 
 import numpy as np
 
+from dataclasses import dataclass
+
+from ..accel import BVH
+from ..accel.bvh import widen_boxes
 from ..affine import Affine
+from ..implicit.base import ImplicitSurface
 from ..rays import Hits, Rays
 from ..surface import Surface
-from ..tolerances import (DEFORM_BOUNDS_SAMPLES, DEFORM_CONTINUITY, DEFORM_MAX_REFINEMENTS,
-                          DEFORM_MAX_STEPS, DEFORM_RELATIVE_TOLERANCE, DEFORM_STEP_FRACTION,
+from ..tolerances import (DEFORM_BOUNDS_SAMPLES, DEFORM_CONTINUITY, DEFORM_EXTREMUM_SETTLED,
+                          DEFORM_LIPSCHITZ_SAFETY,
+                          DEFORM_MAX_REFINEMENTS, DEFORM_MAX_STEPS, DEFORM_METHODS,
+                          DEFORM_RELATIVE_TOLERANCE, DEFORM_SINGULAR, DEFORM_STEP_SAFETY,
+                          DEFORM_STEP_FRACTION, DEFORM_STEP_LATTICE,
                           POINT_ROUNDINGS, gamma)
 from ..validation import positive
+from .pieces import piece_boxes
 
 
 def _norm(vectors):
     return np.sqrt(np.einsum("...i,...i->...", vectors, vectors))
+
+
+@dataclass
+class DeformedStats:
+    """What one ``intersect`` call of a ``DeformedSurface`` cost (``intersect_with_stats``).
+
+    Attributes
+    ----------
+    rays : int
+        Rays asked.
+    pairs : int
+        (ray, piece) box crossings found by the pieces' BVH.
+    segments : int
+        Merged t-ranges followed (front to back, a ray's next one only if it has no hit yet).
+    rounds : int
+        Front-to-back rounds (batched calls over the k-th segment of every unfinished ray).
+    samples : int
+        Points of the rays where every preimage branch was sampled (the zero-set solver).
+    evaluations : int
+        Further single-branch evaluations of F(D⁻¹(o + t·d)) in extremum searches and
+        refinement.
+    march_ranges : int
+        t-ranges handed to the chord march (surfaces other than a single zero set, and the
+        intervals crossing a limit plane or where a branch is born or dies).
+    """
+
+    rays: int = 0
+    pairs: int = 0
+    segments: int = 0
+    rounds: int = 0
+    samples: int = 0
+    evaluations: int = 0
+    march_ranges: int = 0
+
+
+def _distance_below(surface, points, slope):
+    """A lower bound of the distance from (n, 3) local points to S, (n,).
+
+    Exact for the sphere (| |p| − r |) and the torus (| √((ρ − R)² + z²) − r |, ρ the distance
+    from the axis), less one part in 10⁸ for rounding; elsewhere |F|/L_F with L_F the sampled
+    bound of |∇F| (``_bounds_for_steps``).
+    """
+    from ..implicit import Sphere, Torus
+    if isinstance(surface, Sphere):
+        distance = np.abs(_norm(points) - surface.radius)
+    elif isinstance(surface, Torus):
+        ring = np.hypot(points[:, 0], points[:, 1]) - surface.major_radius
+        distance = np.abs(np.hypot(ring, points[:, 2]) - surface.minor_radius)
+    else:
+        return np.abs(surface.value(points)) / slope
+    return distance * (1.0 - 1e-8)
+
+
+def _empty_result(n):
+    """The solvers' per-row result: t, S's local hit (point, normal, uv, part), bracket width
+    in t and S's own hit error (all misses)."""
+    return {"t": np.full(n, np.inf), "point": np.full((n, 3), np.nan),
+            "normal": np.full((n, 3), np.nan), "uv": np.full((n, 2), np.nan),
+            "part": np.full(n, -1, dtype=np.int64), "width": np.full(n, np.inf),
+            "local_error": np.zeros(n)}
+
+
+def _slab_exit(origins, directions, lo, hi):
+    """Where each ray leaves its box (K rays, K boxes), stretched by 2γ₃ (PBRT-v4 §6.8.2)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inverse = 1.0 / directions
+        t_a = (lo - origins) * inverse
+        t_b = (hi - origins) * inverse
+    far = np.fmax(t_a, t_b)
+    far[np.isnan(far)] = np.inf
+    far = far.min(axis=1)
+    return far + 2.0 * gamma(3) * np.abs(far)
+
+
+def _merge_ranges(ray, t_enter, t_exit):
+    """Union of each ray's [t_enter, t_exit] ranges as disjoint segments, in t order.
+
+    Returns
+    -------
+    seg_ray : (S,) int
+    seg_a, seg_b : (S,) float
+    rank : (S,) int
+        The segment's position among its ray's segments (0 = nearest).
+    """
+    keep = t_enter <= t_exit
+    ray, t_enter, t_exit = ray[keep], t_enter[keep], t_exit[keep]
+    order = np.lexsort((t_enter, ray))
+    ray, t_enter, t_exit = ray[order], t_enter[order], t_exit[order]
+    if ray.size == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, np.zeros(0), np.zeros(0), empty
+    # Ranks of the t values (equal values, equal ranks) make a grouped running maximum exact:
+    # key = ray·M + rank is increasing across rays, so one cumulative maximum serves them all.
+    _, dense = np.unique(np.concatenate([t_enter, t_exit]), return_inverse=True)
+    span = int(dense.max()) + 1
+    enter_key = ray * span + dense[:ray.size]
+    reach = np.maximum.accumulate(ray * span + dense[ray.size:])
+    start = np.ones(ray.size, dtype=bool)
+    start[1:] = (ray[1:] != ray[:-1]) | (enter_key[1:] > reach[:-1])
+    first = np.flatnonzero(start)
+    seg_ray = ray[first]
+    seg_a = t_enter[first]
+    seg_b = np.maximum.reduceat(t_exit, first)
+    new_ray = np.ones(first.size, dtype=bool)
+    new_ray[1:] = seg_ray[1:] != seg_ray[:-1]
+    group = np.cumsum(new_ray) - 1
+    rank = np.arange(first.size) - np.flatnonzero(new_ray)[group]
+    return seg_ray, seg_a, seg_b, rank
 
 
 class DeformedSurface(Surface):
@@ -64,15 +181,28 @@ class DeformedSurface(Surface):
         the final bracket's world length plus rounding, so it scales with this tolerance; each
         factor 2 finer costs one more halving (two chords) per hit.
 
+    method : {'pieces', 'march'}, optional
+        ``'pieces'`` (default): the ray is followed only inside the deformed boxes of the pieces
+        of S it crosses (a BVH over them, built once per surface); for a single-part implicit S
+        the first root of F(D⁻¹(o + t·d)) is bracketed there from sampled signs and extrema and
+        refined by Illinois regula falsi, otherwise the chord march runs inside those ranges.
+        ``'march'``: the chord march over the whole ray inside the deformed bounds (the
+        original method, kept as the measured baseline and as a fine reference).
+
     Raises
     ------
     ValueError
-        If the surface is unbounded, the matrix is singular, or ``step_fraction`` /
-        ``relative_tolerance`` is not a positive finite number (``step_fraction`` above 1).
+        If the surface is unbounded, the matrix is singular, ``step_fraction`` /
+        ``relative_tolerance`` is not a positive finite number (``step_fraction`` above 1), or
+        ``method`` is unknown.
     """
 
     def __init__(self, surface, deformations=(), matrix=None, name="", *, step_fraction=None,
-                 relative_tolerance=None):
+                 relative_tolerance=None, method=None):
+        self.method = DEFORM_METHODS[0] if method is None else method
+        if self.method not in DEFORM_METHODS:
+            raise ValueError(f"method must be one of {', '.join(map(repr, DEFORM_METHODS))}, "
+                             f"got {method!r}")
         self.step_fraction = positive(
             "step_fraction", DEFORM_STEP_FRACTION if step_fraction is None else step_fraction)
         if self.step_fraction > 1.0:
@@ -95,11 +225,19 @@ class DeformedSurface(Surface):
         #: Size of S: its largest half-extent, the scale of the step and the tolerance.
         self.size = 0.5 * float(np.max(hi - lo))
         self._deformed_lo, self._deformed_hi = self._deformed_bounds()
+        #: Whether S is exactly the zero set of its ``value`` inside its bounds (a single-part,
+        #: unclipped implicit surface): then the first root of F(D⁻¹(o + t·d)) is solved for
+        #: directly; other surfaces are followed by chords inside the pieces' ranges.
+        self._zero_set = (isinstance(surface, ImplicitSurface)
+                          and tuple(surface.parts) == ("surface",)
+                          and getattr(surface, "clip_box", None) is None)
+        self._bvh = None
+        self._step_bounds = None
 
     def __repr__(self):
         return (f"DeformedSurface({self.surface!r}, {self.deformations!r}, name={self.name!r}, "
                 f"step_fraction={self.step_fraction!r}, "
-                f"relative_tolerance={self.relative_tolerance!r})")
+                f"relative_tolerance={self.relative_tolerance!r}, method={self.method!r})")
 
     # -- the map -------------------------------------------------------------------------------
     def deform(self, points):
@@ -175,9 +313,14 @@ class DeformedSurface(Surface):
         directions = self.local_from_world.apply_vectors(rays.directions)
         t_lo, t_hi = self._clip(origins, directions, rays.t_min, rays.t_max)
         rows = np.flatnonzero(t_lo < t_hi)
+        if stats is not None:
+            stats.rays += count
         if rows.size == 0:
             return hits
-        found = self._march(origins[rows], directions[rows], t_lo[rows], t_hi[rows])
+        if self.method == "march":
+            found = self._march(origins[rows], directions[rows], t_lo[rows], t_hi[rows])
+        else:
+            found = self._find(origins[rows], directions[rows], t_lo[rows], t_hi[rows], stats)
         ok = np.isfinite(found["t"])
         rows, sub = rows[ok], {key: value[ok] for key, value in found.items()}
         if rows.size == 0:
@@ -202,6 +345,390 @@ class DeformedSurface(Surface):
         hits.error[rows] = (sub["width"] * _norm(world_d) + stretch * sub["local_error"]
                             + gamma(POINT_ROUNDINGS) * world_size)
         return hits
+
+    # -- pieces: a BVH over deformed boxes of pieces of S --------------------------------------
+    def _new_stats(self, rays):
+        return DeformedStats()
+
+    def pieces(self):
+        """The pieces' deformed boxes ``(lo, hi)``, each (P, 3), in the deformed local frame.
+
+        Built once (``core.deformed.pieces.piece_boxes``) and cached with their BVH.
+        """
+        self._pieces_bvh()
+        return self._piece_lo, self._piece_hi
+
+    def _pieces_bvh(self):
+        if self._bvh is None:
+            implicit = self._zero_set
+            lo, hi, _, _ = piece_boxes(
+                self._local_lo, self._local_hi, self.deform, self.local_jacobian,
+                self.surface.value if implicit else None,
+                self.surface.gradient if implicit else None)
+            self._piece_lo, self._piece_hi = widen_boxes(lo, hi)
+            self._bvh = BVH(self._piece_lo, self._piece_hi) if lo.shape[0] else False
+        return self._bvh
+
+    def _find(self, origins, directions, t_lo, t_hi, stats):
+        """First hits inside the pieces' ranges, front to back: the ``_march`` result dict."""
+        n = origins.shape[0]
+        result = _empty_result(n)
+        bvh = self._pieces_bvh()
+        if bvh is False:
+            return result
+        # 1. Every (ray, piece) box crossing with its t-range, merged into disjoint segments.
+        with np.errstate(invalid="ignore"):        # a ray parallel to a slab outside it
+            ray, piece, t_enter = bvh.candidates(origins, directions, t_lo, t_hi)
+        if ray.size == 0:
+            return result
+        t_exit = np.minimum(_slab_exit(origins[ray], directions[ray], self._piece_lo[piece],
+                                       self._piece_hi[piece]), t_hi[ray])
+        seg_ray, seg_a, seg_b, rank = _merge_ranges(ray, t_enter, t_exit)
+        if stats is not None:
+            stats.pairs += int(ray.size)
+        # 2. Round r follows each unfinished ray's r-th segment: the first hit of the first
+        # segment holding one is the ray's nearest hit (segments are disjoint and ordered).
+        for r in range(int(rank.max()) + 1 if rank.size else 0):
+            pick = np.flatnonzero(rank == r)
+            pick = pick[~np.isfinite(result["t"][seg_ray[pick]])]
+            if pick.size == 0:
+                continue
+            rows = seg_ray[pick]
+            if stats is not None:
+                stats.rounds += 1
+                stats.segments += int(pick.size)
+            if self._zero_set:
+                found = self._solve_zero_set(origins[rows], directions[rows], seg_a[pick],
+                                             seg_b[pick], stats)
+            else:
+                if stats is not None:
+                    stats.march_ranges += int(pick.size)
+                found = self._march(origins[rows], directions[rows], seg_a[pick], seg_b[pick])
+            ok = np.isfinite(found["t"])
+            for key in result:
+                result[key][rows[ok]] = found[key][ok]
+        return result
+
+    # -- the zero-set solver: first root of g(t) = F(D⁻¹(o + t·d)) ------------------------------
+    def _branch_values(self, origins, directions, t, branch):
+        """(g, preimage) of one branch at one t per row: F at candidate ``branch``, NaN if none."""
+        cands = self.preimages(origins + t[:, None] * directions)
+        points = cands[np.arange(t.size), branch]
+        value = np.full(t.size, np.nan)
+        ok = np.isfinite(points).all(axis=1)
+        if ok.any():
+            value[ok] = self.surface.value(points[ok])
+        return value, points
+
+    def _bounds_for_steps(self):
+        """(L_F, L_v): sampled bounds of |∇F| and ‖J⁻¹‖ over S's box widened by a quarter.
+
+        Sampled on a lattice and multiplied by ``DEFORM_STEP_SAFETY``. |g(t') − g(t)| ≤ L_F·L_v·|d|·|t' − t| while the preimage stays in that box, so
+        no root of g lies within |g(t)|/(L_F·L_v·|d|) of t; outside the box the distance of the
+        preimage to S's box over L_v·|d| is a step without roots (S lies in its box). A
+        singular Jacobian makes L_v infinite: the sampling step alone then applies.
+        """
+        if self._step_bounds is None:
+            centre = 0.5 * (self._local_lo + self._local_hi)
+            half = 0.625 * (self._local_hi - self._local_lo)
+            axes = [np.linspace(centre[i] - half[i], centre[i] + half[i], DEFORM_STEP_LATTICE)
+                    for i in range(3)]
+            flat = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+            slope = float(np.max(_norm(self.surface.gradient(flat))))
+            jac = self.local_jacobian(flat)
+            with np.errstate(all="ignore"):
+                singular = np.abs(np.linalg.det(jac)) <= DEFORM_SINGULAR
+                inverse_norm = np.inf if singular.any() else float(
+                    np.max(1.0 / np.linalg.svd(jac, compute_uv=False)[:, -1]))
+            self._step_bounds = (DEFORM_STEP_SAFETY * slope, DEFORM_STEP_SAFETY * inverse_norm,
+                                 centre - half, centre + half)
+        return self._step_bounds
+
+    def _solve_zero_set(self, o, d, a, b, stats):
+        """First crossing of S by the preimage curves on segments [a, b] (M rows).
+
+        1. The sampling step: the preimage may move at most ``step_fraction``·size per sample,
+           the move bounded by the speed |J⁻¹·d| at the segment's ends and middle.
+        2. g_k(t) = F(D⁻¹_k(o + t·d)) is sampled on every branch k (the candidates of
+           ``preimages``), front to back. Where every branch's |g| is large the step grows to
+           the root-free distance of ``_bounds_for_steps`` (sphere tracing, Hart 1996, on g),
+           so the curve is followed finely only near S. An interval between two samples is
+           *smooth* for k where both samples are valid and no farther apart than the speed
+           allows (D is continuous across the limit planes, so g is too); there a sign change
+           brackets a root and ends the ray's search, and a sampled extremum of |g| between
+           same-signed neighbours is searched for a dip through zero (a grazing ray's two
+           close roots, which no sign test of the samples sees). An interval where a branch
+           is born or dies, or jumps (a fold, the bend's preimage gap) is handed to the chord
+           march over that interval alone, which handles those cases.
+        3. Brackets are refined by Illinois regula falsi until their preimage is shorter than
+           ``relative_tolerance``·size; the last bracket's chord is intersected exactly with S
+           (its point, normal, uv, part and error bound, as in the march).
+        """
+        m = o.shape[0]
+        size = self.size
+        result = _empty_result(m)
+        slope, inverse_norm, box_lo, box_hi = self._bounds_for_steps()
+        s_lo, s_hi = self._local_lo, self._local_hi
+        speed_d = inverse_norm * _norm(d)
+        # 1. Sampling step and tolerance in t per segment.
+        probe_t = np.stack([a, 0.5 * (a + b), b], axis=1).ravel()
+        probe_d = np.repeat(d, 3, axis=0)
+        speed = self._speed(self.preimages(np.repeat(o, 3, axis=0) + probe_t[:, None] * probe_d),
+                            probe_d)
+        best = np.max(np.where(np.isfinite(speed), speed, 0.0), axis=1).reshape(m, 3).max(axis=1)
+        moving = best > 0.0
+        length = np.where(moving, size / np.where(moving, best, 1.0),
+                          float(np.max(self._deformed_hi - self._deformed_lo)) / _norm(d))
+        fine = self.step_fraction * length
+        # The curve's speed over a root-free step: the sampled bound, or the speed measured at
+        # the segment's ends and middle times DEFORM_STEP_SAFETY where that is smaller (the
+        # march's own step rule trusts the local speed the same way).
+        speed_d = np.minimum(speed_d, DEFORM_STEP_SAFETY * best)
+        tolerance = self.relative_tolerance * length
+        # 2. Front-to-back samples of every branch; events are collected until a sign change.
+        t_prev = a.copy()
+        p_prev = self.preimages(o + t_prev[:, None] * d)
+        k = p_prev.shape[1]
+        v_prev = np.isfinite(p_prev).all(axis=2)
+        g_prev = self._values(p_prev, v_prev)
+        t_old = np.full(m, np.nan)
+        g_old = np.full((m, k), np.nan)
+        smooth_old = np.zeros((m, k), dtype=bool)
+        brackets, dips, rough_rows, rough_a, rough_b = [], [], [], [], []
+        active = np.arange(m)
+        samples = m
+        for _ in range(DEFORM_MAX_STEPS):
+            if active.size == 0:
+                break
+            rows = active
+            tp, pp, vp, gp = t_prev[rows], p_prev[rows], v_prev[rows], g_prev[rows]
+            # The root-free step of every valid branch (sphere tracing on g); the sampling step
+            # where it is shorter.
+            with np.errstate(invalid="ignore", divide="ignore"):
+                away = _norm(np.maximum(np.maximum(s_lo - pp, pp - s_hi), 0.0))
+                inside = np.all((pp >= box_lo) & (pp <= box_hi), axis=2)
+                near = np.zeros(vp.shape)
+                if vp.any():
+                    near[vp] = _distance_below(self.surface, pp[vp], slope)
+                free = np.maximum(np.where(inside, near, 0.0), away) / speed_d[rows, None]
+            free = np.where(vp & np.isfinite(free), free, 0.0)
+            free = np.where(vp.any(axis=1), np.min(np.where(vp, free, np.inf), axis=1), 0.0)
+            t_new = np.minimum(tp + np.maximum(fine[rows], free), b[rows])
+            pn = self.preimages(o[rows] + t_new[:, None] * d[rows])
+            vn = np.isfinite(pn).all(axis=2)
+            gn = self._values(pn, vn)
+            samples += rows.size
+            with np.errstate(invalid="ignore"):
+                move = _norm(pn - pp)
+                allowed = DEFORM_CONTINUITY * best[rows] * (t_new - tp) + \
+                    DEFORM_RELATIVE_TOLERANCE * size
+                smooth = vp & vn & (move <= allowed[:, None])
+                change = smooth & ((gp == 0.0) | (np.sign(gp) != np.sign(gn)))
+            rough = np.any((vp | vn) & ~smooth, axis=1)
+            # A sampled extremum of |g| at the previous sample (both its intervals smooth).
+            sign = np.sign(gp)
+            with np.errstate(invalid="ignore"):
+                fm, fl, fr = sign * gp, sign * g_old[rows], sign * gn
+                dip = (smooth & smooth_old[rows] & ~change & (sign != 0.0) & (fm <= fl)
+                       & (fm <= fr) & (fm < np.maximum(fl, fr)))
+            di, dk = np.nonzero(dip)
+            if di.size:
+                dips.append((rows[di], dk, sign[di, dk], t_old[rows][di], tp[di], t_new[di],
+                             fl[di, dk], fm[di, dk], fr[di, dk]))
+            ci, ck = np.nonzero(change)
+            if ci.size:
+                brackets.append((rows[ci], ck, tp[ci], t_new[ci], gp[ci, ck], gn[ci, ck]))
+            if rough.any():
+                rough_rows.append(rows[rough])
+                rough_a.append(tp[rough])
+                rough_b.append(t_new[rough])
+            t_old[rows], g_old[rows], smooth_old[rows] = tp, gp, smooth & ~change
+            t_prev[rows], p_prev[rows], v_prev[rows], g_prev[rows] = t_new, pn, vn, gn
+            go = ~change.any(axis=1) & (t_new < b[rows])
+            active = rows[go]
+        if stats is not None:
+            stats.samples += int(samples)
+        # 3. Dips searched for a crossing; brackets refined; rough intervals marched.
+        if dips:
+            rows, dk, sign, t0, t1, t2, f0, f1, f2 = (np.concatenate(c) for c in zip(*dips))
+            found, ta, tb, fa, fb = self._dip(o[rows], d[rows], dk, sign, t0, t1, t2, f0, f1, f2,
+                                              tolerance[rows], stats)
+            brackets.append((rows[found], dk[found], ta[found], tb[found], fa[found], fb[found]))
+        if brackets:
+            bseg, bk, ta, tb, fa, fb = (np.concatenate(column) for column in zip(*brackets))
+            ta, tb, closed = self._illinois(o[bseg], d[bseg], bk, ta, tb, fa, fb,
+                                            tolerance[bseg], stats)
+            self._store_roots(result, bseg[closed], bk[closed], o[bseg[closed]],
+                              d[bseg[closed]], ta[closed], tb[closed])
+        if rough_rows:
+            rows = np.concatenate(rough_rows)
+            if stats is not None:
+                stats.march_ranges += int(rows.size)
+            marched = self._march(o[rows], d[rows], np.concatenate(rough_a),
+                                  np.concatenate(rough_b))
+            order = np.lexsort((marched["t"], rows))
+            first = np.ones(order.size, dtype=bool)
+            first[1:] = rows[order][1:] != rows[order][:-1]
+            pick = order[first]
+            closer = pick[marched["t"][pick] < result["t"][rows[pick]]]
+            for key in result:
+                result[key][rows[closer]] = marched[key][closer]
+        return result
+
+    def _values(self, points, valid):
+        """F at (n, K, 3) preimages where ``valid`` (n, K), NaN elsewhere."""
+        values = np.full(valid.shape, np.nan)
+        if valid.any():
+            values[valid] = self.surface.value(points[valid])
+        return values
+
+    def _dip(self, o, d, branch, sign, ta, tx, tb, fa, fx, fb, tolerance, stats):
+        """Search sampled extrema of s·g on [ta, tb] (s·g(tx) the smallest) for a crossing.
+
+        Safeguarded successive parabolic interpolation (Brent 1973, ch. 5, without the golden
+        section's bookkeeping: a step outside the bracket or too close to tx bisects the larger
+        side). Stops with a crossing once s·g ≤ 0 at a point u (the bracket [ta, u] then holds
+        the first root: s·g is decreasing from ta to the minimum), or without one once the
+        parabola promises less than DEFORM_EXTREMUM_SETTLED·s·g(tx) of further decrease, the
+        bracket is below the tolerance or DEFORM_MAX_REFINEMENTS points were taken.
+
+        Returns
+        -------
+        found : (n,) bool
+        t_a, t_b, g_a, g_b : (n,) float
+            The root bracket with g's values (g, not s·g) at its ends, where found.
+        """
+        n = ta.size
+        found = np.zeros(n, dtype=bool)
+        crossing = np.full(n, np.nan)
+        g_cross = np.full(n, np.nan)
+        open_ = np.ones(n, dtype=bool)
+        for _ in range(DEFORM_MAX_REFINEMENTS):
+            rows = np.flatnonzero(open_)
+            if rows.size == 0:
+                break
+            A, X, B = ta[rows], tx[rows], tb[rows]
+            FA, FX, FB = fa[rows], fx[rows], fb[rows]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                slope_ax = (FX - FA) / (X - A)
+                curvature = ((FB - FX) / (B - X) - slope_ax) / (B - A)
+                u = 0.5 * (A + X) - slope_ax / (2.0 * curvature)
+                promised = FA + slope_ax * (u - A) + curvature * (u - A) * (u - X)
+            settled = (curvature > 0.0) & (promised > 0.0) & \
+                (FX - promised <= DEFORM_EXTREMUM_SETTLED * FX)
+            narrow = (B - A) <= tolerance[rows]
+            stop = settled | narrow
+            open_[rows[stop]] = False
+            rows, keep = rows[~stop], ~stop
+            if rows.size == 0:
+                break
+            A, X, B, FA, FX, FB, u = A[keep], X[keep], B[keep], FA[keep], FX[keep], FB[keep], \
+                u[keep]
+            width = B - A
+            bad = ~np.isfinite(u) | (u <= A) | (u >= B) | (np.abs(u - X) < 1e-3 * width)
+            wider_left = (X - A) > (B - X)
+            u = np.where(bad, np.where(wider_left, 0.5 * (A + X), 0.5 * (X + B)), u)
+            value, _ = self._branch_values(o[rows], d[rows], u, branch[rows])
+            if stats is not None:
+                stats.evaluations += int(rows.size)
+            fu = sign[rows] * value
+            lost = np.isnan(fu)
+            hit = ~lost & (fu <= 0.0)
+            found[rows[hit]] = True
+            crossing[rows[hit]] = u[hit]
+            g_cross[rows[hit]] = value[hit]
+            open_[rows[hit | lost]] = False
+            go = ~(hit | lost)
+            rows, A, X, B, FA, FX, FB, u, fu = (v[go] for v in (rows, A, X, B, FA, FX, FB, u, fu))
+            better = fu < FX
+            below = u < X
+            # The new bracket keeps the smallest value inside (the usual minimisation update).
+            ta[rows] = np.where(better, np.where(below, A, X), np.where(below, u, A))
+            fa[rows] = np.where(better, np.where(below, FA, FX), np.where(below, fu, FA))
+            tb[rows] = np.where(better, np.where(below, X, B), np.where(below, B, u))
+            fb[rows] = np.where(better, np.where(below, FX, FB), np.where(below, FB, fu))
+            tx[rows] = np.where(better, u, X)
+            fx[rows] = np.where(better, fu, FX)
+        return found, ta, crossing, sign * fa, g_cross
+
+    def _illinois(self, o, d, branch, ta, tb, fa, fb, tolerance, stats):
+        """Illinois regula falsi (Dowell and Jarratt 1971) on brackets [ta, tb] of g.
+
+        Each step takes the secant point, kept at least half the tolerance inside the bracket
+        (so the bracket closes to the tolerance from both sides), and halves the value of an
+        end kept twice in a row. Returns the final (ta, tb) and whether it closed (a step that
+        left the branch, g NaN, gives up: the caller drops that bracket).
+        """
+        ta, tb, fa, fb = ta.copy(), tb.copy(), fa.copy(), fb.copy()
+        closed = np.ones(ta.size, dtype=bool)
+        kept = np.zeros(ta.size, dtype=np.int64)          # −1: a kept last step, +1: b kept
+        tolerance = np.maximum(tolerance, 8.0 * np.finfo(float).eps *
+                               np.maximum(np.abs(ta), np.abs(tb)))
+        exact = fa == 0.0
+        tb[exact] = ta[exact]
+        exact = fb == 0.0
+        ta[exact] = tb[exact]
+        for _ in range(DEFORM_MAX_REFINEMENTS):
+            rows = np.flatnonzero(closed & (tb - ta > tolerance))
+            if rows.size == 0:
+                break
+            A, B, FA, FB = ta[rows], tb[rows], fa[rows], fb[rows]
+            margin = np.minimum(0.5 * tolerance[rows], 0.25 * (B - A))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                x = (A * FB - B * FA) / (FB - FA)
+            x = np.where(np.isfinite(x), x, 0.5 * (A + B))
+            x = np.clip(x, A + margin, B - margin)
+            fx, _ = self._branch_values(o[rows], d[rows], x, branch[rows])
+            if stats is not None:
+                stats.evaluations += int(rows.size)
+            lost = np.isnan(fx)
+            closed[rows[lost]] = False
+            zero = fx == 0.0
+            move_a = ~lost & ~zero & (np.sign(fx) == np.sign(FA))
+            move_b = ~lost & ~zero & ~move_a
+            # Illinois: an end kept twice in a row has its value halved.
+            fb[rows] = np.where(move_a & (kept[rows] == 1), 0.5 * FB, FB)
+            fa[rows] = np.where(move_b & (kept[rows] == -1), 0.5 * FA, FA)
+            ta[rows] = np.where(move_a | zero, x, A)
+            fa[rows] = np.where(move_a, fx, fa[rows])
+            tb[rows] = np.where(move_b | zero, x, B)
+            fb[rows] = np.where(move_b, fx, fb[rows])
+            kept[rows] = np.where(move_a, 1, np.where(move_b, -1, 0))
+        return ta, tb, closed
+
+    def _store_roots(self, result, seg, branch, o, d, ta, tb):
+        """Exact hit of S on the chord of each final bracket; keep the nearest per segment."""
+        if seg.size == 0:
+            return
+        ends = self.preimages(np.concatenate([o + ta[:, None] * d, o + tb[:, None] * d]))
+        count = ta.size
+        branches = np.concatenate([branch, branch])
+        ends = ends[np.arange(2 * count), branches]
+        pl, pr = ends[:count], ends[count:]
+        tau, local = self._chords(pl, pr)
+        # A bracket shorter than the tolerance whose chord misses S (rounding at a graze):
+        # its middle, with S's gradient as the normal.
+        miss = ~np.isfinite(tau)
+        tau = np.where(miss, 0.5, tau)
+        if miss.any():
+            middle = 0.5 * (pl[miss] + pr[miss])
+            gradient = self.surface.gradient(middle)
+            local.point[miss] = middle
+            local.normal[miss] = gradient / _norm(gradient)[:, None]
+            local.part[miss] = 0
+            local.error[miss] = np.abs(self.surface.value(middle)) / _norm(gradient)
+        t_hit = ta + tau * (tb - ta)
+        order = np.lexsort((t_hit, seg))
+        first = np.ones(order.size, dtype=bool)
+        first[1:] = seg[order][1:] != seg[order][:-1]
+        pick = order[first]
+        pick = pick[t_hit[pick] < result["t"][seg[pick]]]
+        rows = seg[pick]
+        result["t"][rows] = t_hit[pick]
+        result["width"][rows] = (tb - ta)[pick]
+        result["local_error"][rows] = local.error[pick]
+        for field in ("point", "normal", "uv", "part"):
+            result[field][rows] = getattr(local, field)[pick]
 
     def _clip(self, origins, directions, t_min, t_max):
         """Ray parameters [t_lo, t_hi) inside the deformed local bounds (slab test)."""
@@ -255,10 +782,7 @@ class DeformedSurface(Surface):
     def _march(self, origins, directions, t_lo, t_hi):
         n = origins.shape[0]
         size = self.size
-        result = {"t": np.full(n, np.inf), "point": np.full((n, 3), np.nan),
-                  "normal": np.full((n, 3), np.nan), "uv": np.full((n, 2), np.nan),
-                  "part": np.full(n, -1, dtype=np.int64), "width": np.full(n, np.inf),
-                  "local_error": np.zeros(n)}
+        result = _empty_result(n)
         fraction = self.step_fraction
         fallback = fraction * float(np.max(self._deformed_hi - self._deformed_lo))
         t_cur = t_lo.copy()
