@@ -222,6 +222,10 @@ DEFORM_PIECES_PER_AXIS = 2
 DEFORM_PIECE_LATTICE = 16
 DEFORM_LIPSCHITZ_SAFETY = 2.0
 
+#: Up to this many pieces, rays are tested against every piece's box at once instead of
+#: traversing the pieces' BVH (whose per-level bookkeeping costs more than a few box tests).
+DEFORM_DENSE_PIECES = 16
+
 #: The root-free step (sphere tracing on F(D⁻¹(o + t·d)), ``DeformedSurface._bounds_for_steps``):
 #: the bounds of |∇F| and ‖J⁻¹‖₂ over S's box widened by a quarter are their largest values on
 #: a lattice of DEFORM_STEP_LATTICE points per axis times DEFORM_STEP_SAFETY (both vary smoothly
@@ -243,6 +247,11 @@ DEFORM_METHODS = ("pieces", "march")
 #: magnitude as further decrease (the model is exact for a quadratic), or after
 #: DEFORM_MAX_REFINEMENTS evaluations.
 DEFORM_EXTREMUM_SETTLED = 1e-3
+
+#: The zero-set solver's last chord (S's exact hit on the chord of the final bracket) is widened
+#: 4× at a time, at most this many times, where S's own solver sees no crossing on it (computed
+#: signs of F at a graze); a bracket whose chord still misses is dropped.
+DEFORM_CHORD_WIDENINGS = 12
 
 # -- accuracy choices of the implicit family and secondary rays (docs/accuracy.md) -----------
 

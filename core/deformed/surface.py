@@ -34,7 +34,7 @@ from ..implicit.base import ImplicitSurface
 from ..rays import Hits, Rays
 from ..surface import Surface
 from ..tolerances import (DEFORM_BOUNDS_SAMPLES, DEFORM_CONTINUITY, DEFORM_EXTREMUM_SETTLED,
-                          DEFORM_LIPSCHITZ_SAFETY,
+                          DEFORM_CHORD_WIDENINGS, DEFORM_DENSE_PIECES, DEFORM_LIPSCHITZ_SAFETY,
                           DEFORM_MAX_REFINEMENTS, DEFORM_MAX_STEPS, DEFORM_METHODS,
                           DEFORM_RELATIVE_TOLERANCE, DEFORM_SINGULAR, DEFORM_STEP_SAFETY,
                           DEFORM_STEP_FRACTION, DEFORM_STEP_LATTICE,
@@ -117,6 +117,29 @@ def _slab_exit(origins, directions, lo, hi):
     far[np.isnan(far)] = np.inf
     far = far.min(axis=1)
     return far + 2.0 * gamma(3) * np.abs(far)
+
+
+def _dense_crossings(origins, directions, t_min, t_max, lo, hi):
+    """Every ray against every box (few boxes): (ray, t_enter, t_exit) of the crossings.
+
+    The slab test of ``core.accel.bvh`` (near distance shrunk, far one stretched by 2γ₃; a ray
+    in a slab's boundary plane keeps that slab unbounded), for all (ray, box) pairs at once.
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inverse = 1.0 / directions
+        t_a = (lo[None, :, :] - origins[:, None, :]) * inverse[:, None, :]
+        t_b = (hi[None, :, :] - origins[:, None, :]) * inverse[:, None, :]
+    near_axis, far_axis = np.fmin(t_a, t_b), np.fmax(t_a, t_b)
+    near_axis[np.isnan(near_axis)] = -np.inf
+    far_axis[np.isnan(far_axis)] = np.inf
+    near, far = near_axis.max(axis=2), far_axis.min(axis=2)
+    widen = 2.0 * gamma(3)
+    with np.errstate(invalid="ignore"):
+        near = np.maximum(near - widen * np.abs(near), t_min[:, None])
+        far = np.minimum(far + widen * np.abs(far), t_max[:, None])
+        ray, _ = np.nonzero(near <= far)
+        crossing = near <= far
+    return ray, near[crossing], far[crossing]
 
 
 def _merge_ranges(ray, t_enter, t_exit):
@@ -377,12 +400,16 @@ class DeformedSurface(Surface):
         if bvh is False:
             return result
         # 1. Every (ray, piece) box crossing with its t-range, merged into disjoint segments.
-        with np.errstate(invalid="ignore"):        # a ray parallel to a slab outside it
-            ray, piece, t_enter = bvh.candidates(origins, directions, t_lo, t_hi)
+        if len(bvh) <= DEFORM_DENSE_PIECES:
+            ray, t_enter, t_exit = _dense_crossings(origins, directions, t_lo, t_hi,
+                                                    self._piece_lo, self._piece_hi)
+        else:
+            with np.errstate(invalid="ignore"):    # a ray parallel to a slab outside it
+                ray, piece, t_enter = bvh.candidates(origins, directions, t_lo, t_hi)
+            t_exit = np.minimum(_slab_exit(origins[ray], directions[ray], self._piece_lo[piece],
+                                           self._piece_hi[piece]), t_hi[ray])
         if ray.size == 0:
             return result
-        t_exit = np.minimum(_slab_exit(origins[ray], directions[ray], self._piece_lo[piece],
-                                       self._piece_hi[piece]), t_hi[ray])
         seg_ray, seg_a, seg_b, rank = _merge_ranges(ray, t_enter, t_exit)
         if stats is not None:
             stats.pairs += int(ray.size)
@@ -559,7 +586,7 @@ class DeformedSurface(Surface):
             ta, tb, closed = self._illinois(o[bseg], d[bseg], bk, ta, tb, fa, fb,
                                             tolerance[bseg], stats)
             self._store_roots(result, bseg[closed], bk[closed], o[bseg[closed]],
-                              d[bseg[closed]], ta[closed], tb[closed])
+                              d[bseg[closed]], ta[closed], tb[closed], tolerance[bseg[closed]])
         if rough_rows:
             rows = np.concatenate(rough_rows)
             if stats is not None:
@@ -696,28 +723,48 @@ class DeformedSurface(Surface):
             kept[rows] = np.where(move_a, 1, np.where(move_b, -1, 0))
         return ta, tb, closed
 
-    def _store_roots(self, result, seg, branch, o, d, ta, tb):
-        """Exact hit of S on the chord of each final bracket; keep the nearest per segment."""
+    def _store_roots(self, result, seg, branch, o, d, ta, tb, tolerance):
+        """Exact hit of S on the chord of each final bracket; keep the nearest per segment.
+
+        The chord's exact intersection with S (S's own solver and error bound) gives the point,
+        as the march's last chord does. A chord shorter than ``tolerance`` (an exact zero of g)
+        is widened to it; a chord that misses S (computed signs of g at a graze, where S's own
+        solver sees no crossing) is widened 4× at a time around the bracket until it hits, as
+        the march keeps its last hitting chord; the reported width is the chord's.
+        """
         if seg.size == 0:
             return
-        ends = self.preimages(np.concatenate([o + ta[:, None] * d, o + tb[:, None] * d]))
         count = ta.size
-        branches = np.concatenate([branch, branch])
-        ends = ends[np.arange(2 * count), branches]
-        pl, pr = ends[:count], ends[count:]
-        tau, local = self._chords(pl, pr)
-        # A bracket shorter than the tolerance whose chord misses S (rounding at a graze):
-        # its middle, with S's gradient as the normal.
-        miss = ~np.isfinite(tau)
-        tau = np.where(miss, 0.5, tau)
-        if miss.any():
-            middle = 0.5 * (pl[miss] + pr[miss])
-            gradient = self.surface.gradient(middle)
-            local.point[miss] = middle
-            local.normal[miss] = gradient / _norm(gradient)[:, None]
-            local.part[miss] = 0
-            local.error[miss] = np.abs(self.surface.value(middle)) / _norm(gradient)
-        t_hit = ta + tau * (tb - ta)
+        middle = 0.5 * (ta + tb)
+        half = np.maximum(0.5 * (tb - ta), 0.5 * tolerance)
+        lo, hi = np.where(tb - ta < tolerance, middle - half, ta), \
+            np.where(tb - ta < tolerance, middle + half, tb)
+        t_hit = np.full(count, np.inf)
+        width = np.full(count, np.inf)
+        local_error = np.zeros(count)
+        fields = {"point": np.full((count, 3), np.nan), "normal": np.full((count, 3), np.nan),
+                  "uv": np.full((count, 2), np.nan), "part": np.full(count, -1, dtype=np.int64)}
+        todo = np.arange(count)
+        for _ in range(DEFORM_CHORD_WIDENINGS + 1):
+            if todo.size == 0:
+                break
+            n = todo.size
+            ends = self.preimages(np.concatenate([o[todo] + lo[todo, None] * d[todo],
+                                                  o[todo] + hi[todo, None] * d[todo]]))
+            ends = ends[np.arange(2 * n), np.concatenate([branch[todo], branch[todo]])]
+            tau, local = self._chords(ends[:n], ends[n:])
+            got = np.isfinite(tau)
+            rows = todo[got]
+            t_hit[rows] = lo[rows] + tau[got] * (hi[rows] - lo[rows])
+            width[rows] = (hi - lo)[rows]
+            local_error[rows] = local.error[got]
+            for field in fields:
+                fields[field][rows] = getattr(local, field)[got]
+            todo = todo[~got]
+            grow = 2.0 * (hi[todo] - lo[todo])
+            lo[todo], hi[todo] = middle[todo] - grow, middle[todo] + grow
+        found = np.isfinite(t_hit)
+        seg, t_hit = seg[found], t_hit[found]
         order = np.lexsort((t_hit, seg))
         first = np.ones(order.size, dtype=bool)
         first[1:] = seg[order][1:] != seg[order][:-1]
@@ -725,10 +772,10 @@ class DeformedSurface(Surface):
         pick = pick[t_hit[pick] < result["t"][seg[pick]]]
         rows = seg[pick]
         result["t"][rows] = t_hit[pick]
-        result["width"][rows] = (tb - ta)[pick]
-        result["local_error"][rows] = local.error[pick]
-        for field in ("point", "normal", "uv", "part"):
-            result[field][rows] = getattr(local, field)[pick]
+        result["width"][rows] = width[found][pick]
+        result["local_error"][rows] = local_error[found][pick]
+        for field in fields:
+            result[field][rows] = fields[field][found][pick]
 
     def _clip(self, origins, directions, t_min, t_max):
         """Ray parameters [t_lo, t_hi) inside the deformed local bounds (slab test)."""
