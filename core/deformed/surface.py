@@ -552,6 +552,33 @@ class DeformedSurface(Surface):
                 smooth = vp & vn & (move <= allowed[:, None])
                 change = smooth & ((gp == 0.0) | (np.sign(gp) != np.sign(gn)))
             rough = np.any((vp | vn) & ~smooth, axis=1)
+            crossed = change.any(axis=1)
+            if k > 1 and rough.any():
+                # A branch that ends where another begins, continuously (a bend's tail and its
+                # bent part meet at a limit plane; the turn of arctan2 changes index): one curve,
+                # followed across by its nearest candidate. Only births or deaths left without
+                # such a partner make the interval rough.
+                r = np.flatnonzero(rough)
+                died, born = vp[r] & ~smooth[r], vn[r] & ~smooth[r]
+                with np.errstate(invalid="ignore"):
+                    gap = _norm(pp[r][:, :, None, :] - pn[r][:, None, :, :])
+                gap = np.where(died[:, :, None] & born[:, None, :] & ~np.isnan(gap), gap, np.inf)
+                partner = np.argmin(gap, axis=2)
+                switch = died & (np.take_along_axis(gap, partner[:, :, None], 2)[:, :, 0]
+                                 <= allowed[r][:, None])
+                claims = (switch[:, :, None] & (partner[:, :, None] == np.arange(k))).sum(axis=1)
+                switch &= np.take_along_axis(claims, partner, 1) == 1
+                explained = (claims == 1)
+                rough[r] = np.any(died & ~switch, axis=1) | np.any(born & ~explained, axis=1)
+                g_switch = np.take_along_axis(gn[r], partner, 1)
+                with np.errstate(invalid="ignore"):
+                    flips = switch & ((gp[r] == 0.0) | (np.sign(gp[r]) != np.sign(g_switch)))
+                si, sk = np.nonzero(flips)
+                if si.size:
+                    sj = partner[si, sk]
+                    brackets.append((rows[r[si]], tp[r[si]], t_new[r[si]], gp[r[si], sk],
+                                     gn[r[si], sj], pp[r[si], sk], pn[r[si], sj]))
+                    crossed[r[si]] = True
             # A sampled extremum of |g| at the previous sample (both its intervals smooth).
             sign = np.sign(gp)
             with np.errstate(invalid="ignore"):
@@ -564,14 +591,15 @@ class DeformedSurface(Surface):
                              fl[di, dk], fm[di, dk], fr[di, dk]))
             ci, ck = np.nonzero(change)
             if ci.size:
-                brackets.append((rows[ci], ck, tp[ci], t_new[ci], gp[ci, ck], gn[ci, ck]))
+                brackets.append((rows[ci], tp[ci], t_new[ci], gp[ci, ck], gn[ci, ck],
+                                 pp[ci, ck], pn[ci, ck]))
             if rough.any():
                 rough_rows.append(rows[rough])
                 rough_a.append(tp[rough])
                 rough_b.append(t_new[rough])
             t_old[rows], g_old[rows], smooth_old[rows] = tp, gp, smooth & ~change
             t_prev[rows], p_prev[rows], v_prev[rows], g_prev[rows] = t_new, pn, vn, gn
-            go = ~change.any(axis=1) & (t_new < b[rows])
+            go = ~crossed & (t_new < b[rows])
             active = rows[go]
         if stats is not None:
             stats.samples += int(samples)
@@ -580,13 +608,18 @@ class DeformedSurface(Surface):
             rows, dk, sign, t0, t1, t2, f0, f1, f2 = (np.concatenate(c) for c in zip(*dips))
             found, ta, tb, fa, fb = self._dip(o[rows], d[rows], dk, sign, t0, t1, t2, f0, f1, f2,
                                               tolerance[rows], stats)
-            brackets.append((rows[found], dk[found], ta[found], tb[found], fa[found], fb[found]))
+            rows, dk, ta, tb, fa, fb = (v[found] for v in (rows, dk, ta, tb, fa, fb))
+            ends = self.preimages(np.concatenate([o[rows] + ta[:, None] * d[rows],
+                                                  o[rows] + tb[:, None] * d[rows]]))
+            ends = ends[np.arange(2 * rows.size), np.concatenate([dk, dk])]
+            brackets.append((rows, ta, tb, fa, fb, ends[:rows.size], ends[rows.size:]))
         if brackets:
-            bseg, bk, ta, tb, fa, fb = (np.concatenate(column) for column in zip(*brackets))
-            ta, tb, closed = self._illinois(o[bseg], d[bseg], bk, ta, tb, fa, fb,
-                                            tolerance[bseg], stats)
-            self._store_roots(result, bseg[closed], bk[closed], o[bseg[closed]],
-                              d[bseg[closed]], ta[closed], tb[closed], tolerance[bseg[closed]])
+            bseg, ta, tb, fa, fb, pa, pb = (np.concatenate(column) for column in zip(*brackets))
+            ta, tb, pa, pb, closed = self._illinois(o[bseg], d[bseg], ta, tb, fa, fb, pa, pb,
+                                                    tolerance[bseg], stats)
+            c = closed
+            self._store_roots(result, bseg[c], o[bseg[c]], d[bseg[c]], ta[c], tb[c], pa[c],
+                              pb[c], tolerance[bseg[c]])
         if rough_rows:
             rows = np.concatenate(rough_rows)
             if stats is not None:
@@ -678,15 +711,37 @@ class DeformedSurface(Surface):
             fx[rows] = np.where(better, fu, FX)
         return found, ta, crossing, sign * fa, g_cross
 
-    def _illinois(self, o, d, branch, ta, tb, fa, fb, tolerance, stats):
+    def _follow(self, o, d, t, ta, tb, pa, pb):
+        """(g, preimage) at t of the curve through pa (at ta) and pb (at tb), (n,) and (n, 3).
+
+        The valid candidate nearest to the straight interpolation of the two ends (the march's
+        ``_refine`` follows its branch the same way), so a bracket may join two candidate
+        formulas (a tail and the bent part at a limit plane). NaN where none is valid.
+        """
+        cands = self.preimages(o + t[:, None] * d)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            w = (t - ta) / (tb - ta)
+        w = np.where(np.isfinite(w), w, 0.5)
+        target = pa + w[:, None] * (pb - pa)
+        gap = _norm(cands - target[:, None, :])
+        pick = np.argmin(np.where(np.isnan(gap), np.inf, gap), axis=1)
+        points = cands[np.arange(t.size), pick]
+        value = np.full(t.size, np.nan)
+        ok = np.isfinite(points).all(axis=1)
+        if ok.any():
+            value[ok] = self.surface.value(points[ok])
+        return value, points
+
+    def _illinois(self, o, d, ta, tb, fa, fb, pa, pb, tolerance, stats):
         """Illinois regula falsi (Dowell and Jarratt 1971) on brackets [ta, tb] of g.
 
         Each step takes the secant point, kept at least half the tolerance inside the bracket
         (so the bracket closes to the tolerance from both sides), and halves the value of an
         end kept twice in a row. Returns the final (ta, tb) and whether it closed (a step that
-        left the branch, g NaN, gives up: the caller drops that bracket).
+        left the branch, g NaN, gives up: the caller drops that bracket). The curve is followed
+        by ``_follow`` from the bracket's end preimages ``pa``, ``pb`` (n, 3), returned updated.
         """
-        ta, tb, fa, fb = ta.copy(), tb.copy(), fa.copy(), fb.copy()
+        ta, tb, fa, fb, pa, pb = ta.copy(), tb.copy(), fa.copy(), fb.copy(), pa.copy(), pb.copy()
         closed = np.ones(ta.size, dtype=bool)
         kept = np.zeros(ta.size, dtype=np.int64)          # −1: a kept last step, +1: b kept
         tolerance = np.maximum(tolerance, 8.0 * np.finfo(float).eps *
@@ -705,7 +760,7 @@ class DeformedSurface(Surface):
                 x = (A * FB - B * FA) / (FB - FA)
             x = np.where(np.isfinite(x), x, 0.5 * (A + B))
             x = np.clip(x, A + margin, B - margin)
-            fx, _ = self._branch_values(o[rows], d[rows], x, branch[rows])
+            fx, px = self._follow(o[rows], d[rows], x, A, B, pa[rows], pb[rows])
             if stats is not None:
                 stats.evaluations += int(rows.size)
             lost = np.isnan(fx)
@@ -720,10 +775,12 @@ class DeformedSurface(Surface):
             fa[rows] = np.where(move_a, fx, fa[rows])
             tb[rows] = np.where(move_b | zero, x, B)
             fb[rows] = np.where(move_b, fx, fb[rows])
+            pa[rows] = np.where((move_a | zero)[:, None], px, pa[rows])
+            pb[rows] = np.where((move_b | zero)[:, None], px, pb[rows])
             kept[rows] = np.where(move_a, 1, np.where(move_b, -1, 0))
-        return ta, tb, closed
+        return ta, tb, pa, pb, closed
 
-    def _store_roots(self, result, seg, branch, o, d, ta, tb, tolerance):
+    def _store_roots(self, result, seg, o, d, ta, tb, pa, pb, tolerance):
         """Exact hit of S on the chord of each final bracket; keep the nearest per segment.
 
         The chord's exact intersection with S (S's own solver and error bound) gives the point,
@@ -749,10 +806,11 @@ class DeformedSurface(Surface):
             if todo.size == 0:
                 break
             n = todo.size
-            ends = self.preimages(np.concatenate([o[todo] + lo[todo, None] * d[todo],
-                                                  o[todo] + hi[todo, None] * d[todo]]))
-            ends = ends[np.arange(2 * n), np.concatenate([branch[todo], branch[todo]])]
-            tau, local = self._chords(ends[:n], ends[n:])
+            _, start = self._follow(o[todo], d[todo], lo[todo], ta[todo], tb[todo], pa[todo],
+                                    pb[todo])
+            _, end = self._follow(o[todo], d[todo], hi[todo], ta[todo], tb[todo], pa[todo],
+                                  pb[todo])
+            tau, local = self._chords(start, end)
             got = np.isfinite(tau)
             rows = todo[got]
             t_hit[rows] = lo[rows] + tau[got] * (hi[rows] - lo[rows])
