@@ -233,6 +233,11 @@ DEFORM_DENSE_PIECES = 16
 DEFORM_STEP_LATTICE = 17
 DEFORM_STEP_SAFETY = 1.25
 
+#: The curve's speed |dc/dt| at a segment's ends and middle (the sampling step's scale) is a
+#: forward difference over this fraction of the segment's extent in t: far above rounding
+#: (~1e-16 / 1e-7) and far below the speed's variation.
+DEFORM_PROBE_STEP = 1e-7
+
 #: The deformed family's two solvers: "pieces" (default: the ray is followed only inside the
 #: boxes of pieces of S that it crosses; for a single-part implicit S the first root of
 #: F(D⁻¹(o + t·d)) is bracketed from sampled signs and extrema and refined by Illinois regula

@@ -36,6 +36,7 @@ from ..surface import Surface
 from ..tolerances import (DEFORM_BOUNDS_SAMPLES, DEFORM_CONTINUITY, DEFORM_EXTREMUM_SETTLED,
                           DEFORM_CHORD_WIDENINGS, DEFORM_DENSE_PIECES, DEFORM_LIPSCHITZ_SAFETY,
                           DEFORM_MAX_REFINEMENTS, DEFORM_MAX_STEPS, DEFORM_METHODS,
+                          DEFORM_PROBE_STEP,
                           DEFORM_RELATIVE_TOLERANCE, DEFORM_SINGULAR, DEFORM_STEP_SAFETY,
                           DEFORM_STEP_FRACTION, DEFORM_STEP_LATTICE,
                           POINT_ROUNDINGS, gamma)
@@ -355,16 +356,19 @@ class DeformedSurface(Surface):
         hits.instance[rows] = 0
         if "point" in fields:
             hits.point[rows] = world_o + t[:, None] * world_d
+        jac = self.jacobian(sub["point"]) if ("normal" in fields or "error" in fields) else None
         if "normal" in fields:
-            hits.normal[rows] = self.map_normals(sub["point"], sub["normal"])
+            mapped = np.linalg.solve(np.swapaxes(jac, 1, 2), sub["normal"][:, :, None])[:, :, 0]
+            hits.normal[rows] = mapped / _norm(mapped)[:, None]
         if "uv" in fields:
             hits.uv[rows] = sub["uv"]
         if "error" not in fields:
             return hits
         world_size = (np.abs(world_o).sum(axis=1) + np.abs(t) * np.abs(world_d).sum(axis=1))
         # The last chord's own hit error (S's bound, in S's frame: a grazing chord's double
-        # root) carried to the world by the largest stretch ‖J‖₂ of the whole map there.
-        stretch = np.linalg.norm(self.jacobian(sub["point"]), ord=2, axis=(1, 2))
+        # root) carried to the world by the largest stretch of the whole map there, bounded
+        # by ‖J‖_F ≥ ‖J‖₂.
+        stretch = np.sqrt(np.einsum("nij,nij->n", jac, jac))
         hits.error[rows] = (sub["width"] * _norm(world_d) + stretch * sub["local_error"]
                             + gamma(POINT_ROUNDINGS) * world_size)
         return hits
@@ -498,11 +502,16 @@ class DeformedSurface(Surface):
         s_lo, s_hi = self._local_lo, self._local_hi
         speed_d = inverse_norm * _norm(d)
         # 1. Sampling step and tolerance in t per segment.
-        probe_t = np.stack([a, 0.5 * (a + b), b], axis=1).ravel()
-        probe_d = np.repeat(d, 3, axis=0)
-        speed = self._speed(self.preimages(np.repeat(o, 3, axis=0) + probe_t[:, None] * probe_d),
-                            probe_d)
-        best = np.max(np.where(np.isfinite(speed), speed, 0.0), axis=1).reshape(m, 3).max(axis=1)
+        # The speed |dc/dt| of every branch at the segment's ends and middle, by a forward
+        # difference of the closed-form preimages (cheaper than a Jacobian solve, and the same
+        # number to DEFORM_PROBE_STEP's relative size).
+        h = DEFORM_PROBE_STEP * np.maximum(b - a, np.abs(a) + np.abs(b))
+        probe_t = np.stack([a, 0.5 * (a + b), b, a + h, 0.5 * (a + b) + h, b + h], axis=1)
+        probes = self.preimages((o[:, None, :] + probe_t[:, :, None] * d[:, None, :])
+                                .reshape(-1, 3)).reshape(m, 6, -1, 3)
+        with np.errstate(invalid="ignore"):
+            speed = _norm(probes[:, 3:] - probes[:, :3]) / h[:, None, None]
+        best = np.max(np.where(np.isfinite(speed), speed, 0.0), axis=(1, 2))
         moving = best > 0.0
         length = np.where(moving, size / np.where(moving, best, 1.0),
                           float(np.max(self._deformed_hi - self._deformed_lo)) / _norm(d))
@@ -514,7 +523,7 @@ class DeformedSurface(Surface):
         tolerance = self.relative_tolerance * length
         # 2. Front-to-back samples of every branch; events are collected until a sign change.
         t_prev = a.copy()
-        p_prev = self.preimages(o + t_prev[:, None] * d)
+        p_prev = probes[:, 0].copy()
         k = p_prev.shape[1]
         v_prev = np.isfinite(p_prev).all(axis=2)
         g_prev = self._values(p_prev, v_prev)
@@ -524,6 +533,7 @@ class DeformedSurface(Surface):
         brackets, dips, rough_rows, rough_a, rough_b = [], [], [], [], []
         active = np.arange(m)
         samples = m
+        cap = np.full(m, np.inf)        # the step after a rejected one (a rough long interval)
         for _ in range(DEFORM_MAX_STEPS):
             if active.size == 0:
                 break
@@ -537,10 +547,11 @@ class DeformedSurface(Surface):
                 near = np.zeros(vp.shape)
                 if vp.any():
                     near[vp] = _distance_below(self.surface, pp[vp], slope)
-                free = np.maximum(np.where(inside, near, 0.0), away) / speed_d[rows, None]
+                clear = np.maximum(np.where(inside, near, 0.0), away)
+                free = clear / speed_d[rows, None]
             free = np.where(vp & np.isfinite(free), free, 0.0)
             free = np.where(vp.any(axis=1), np.min(np.where(vp, free, np.inf), axis=1), 0.0)
-            t_new = np.minimum(tp + np.maximum(fine[rows], free), b[rows])
+            t_new = np.minimum(tp + np.minimum(np.maximum(fine[rows], free), cap[rows]), b[rows])
             pn = self.preimages(o[rows] + t_new[:, None] * d[rows])
             vn = np.isfinite(pn).all(axis=2)
             gn = self._values(pn, vn)
@@ -553,32 +564,60 @@ class DeformedSurface(Surface):
                 change = smooth & ((gp == 0.0) | (np.sign(gp) != np.sign(gn)))
             rough = np.any((vp | vn) & ~smooth, axis=1)
             crossed = change.any(axis=1)
-            if k > 1 and rough.any():
-                # A branch that ends where another begins, continuously (a bend's tail and its
-                # bent part meet at a limit plane; the turn of arctan2 changes index): one curve,
-                # followed across by its nearest candidate. Only births or deaths left without
-                # such a partner make the interval rough.
+            if rough.any():
                 r = np.flatnonzero(rough)
                 died, born = vp[r] & ~smooth[r], vn[r] & ~smooth[r]
-                with np.errstate(invalid="ignore"):
-                    gap = _norm(pp[r][:, :, None, :] - pn[r][:, None, :, :])
-                gap = np.where(died[:, :, None] & born[:, None, :] & ~np.isnan(gap), gap, np.inf)
-                partner = np.argmin(gap, axis=2)
-                switch = died & (np.take_along_axis(gap, partner[:, :, None], 2)[:, :, 0]
-                                 <= allowed[r][:, None])
-                claims = (switch[:, :, None] & (partner[:, :, None] == np.arange(k))).sum(axis=1)
-                switch &= np.take_along_axis(claims, partner, 1) == 1
-                explained = (claims == 1)
-                rough[r] = np.any(died & ~switch, axis=1) | np.any(born & ~explained, axis=1)
-                g_switch = np.take_along_axis(gn[r], partner, 1)
-                with np.errstate(invalid="ignore"):
-                    flips = switch & ((gp[r] == 0.0) | (np.sign(gp[r]) != np.sign(g_switch)))
-                si, sk = np.nonzero(flips)
-                if si.size:
-                    sj = partner[si, sk]
-                    brackets.append((rows[r[si]], tp[r[si]], t_new[r[si]], gp[r[si], sk],
-                                     gn[r[si], sj], pp[r[si], sk], pn[r[si], sj]))
-                    crossed[r[si]] = True
+                if k > 1:
+                    # A branch that ends where another begins, continuously (a bend's tail and
+                    # its bent part meet at a limit plane; arctan2's turn changes index): one
+                    # curve, followed across by its nearest candidate.
+                    with np.errstate(invalid="ignore"):
+                        gap = _norm(pp[r][:, :, None, :] - pn[r][:, None, :, :])
+                    gap = np.where(died[:, :, None] & born[:, None, :] & ~np.isnan(gap), gap,
+                                   np.inf)
+                    partner = np.argmin(gap, axis=2)
+                    switch = died & (np.take_along_axis(gap, partner[:, :, None], 2)[:, :, 0]
+                                     <= allowed[r][:, None])
+                    claims = (switch[:, :, None] & (partner[:, :, None] == np.arange(k))
+                              ).sum(axis=1)
+                    switch &= np.take_along_axis(claims, partner, 1) == 1
+                    g_switch = np.take_along_axis(gn[r], partner, 1)
+                    with np.errstate(invalid="ignore"):
+                        flips = switch & ((gp[r] == 0.0) | (np.sign(gp[r]) != np.sign(g_switch)))
+                    si, sk = np.nonzero(flips)
+                    if si.size:
+                        sj = partner[si, sk]
+                        brackets.append((rows[r[si]], tp[r[si]], t_new[r[si]], gp[r[si], sk],
+                                         gn[r[si], sj], pp[r[si], sk], pn[r[si], sj]))
+                        crossed[r[si]] = True
+                    died &= ~switch
+                    born &= ~(claims == 1)
+                # A branch born or dying farther from S than it can move in the interval cannot
+                # meet S there (the far preimages of a bend, beyond its centre).
+                reach = (speed_d[rows][r] * (t_new - tp)[r])[:, None]
+                died &= ~(clear[r] > reach)
+                if born.any():
+                    points = pn[r][born]
+                    below = np.where(np.all((points >= box_lo) & (points <= box_hi), axis=1),
+                                     _distance_below(self.surface, points, slope), 0.0)
+                    away_n = _norm(np.maximum(np.maximum(s_lo - points, points - s_hi), 0.0))
+                    far = np.zeros(born.shape, dtype=bool)
+                    far[born] = np.maximum(below, away_n) > reach[np.nonzero(born)[0], 0]
+                    born &= ~far
+                rough[r] = died.any(axis=1) | born.any(axis=1)
+            # A rough interval longer than the sampling step is not accepted: the step from the
+            # same sample is retried at a quarter of its length (down to the sampling step).
+            retry = rough & ~crossed & (t_new - tp > fine[rows] * (1.0 + 1e-9))
+            if retry.any():
+                cap[rows[retry]] = np.maximum(0.25 * (t_new - tp)[retry], fine[rows][retry])
+                take = ~retry
+                keep_rows = rows[retry]
+                rows, tp, pp, vp, gp, t_new, pn, vn, gn, smooth, change, rough, crossed = (
+                    v[take] for v in (rows, tp, pp, vp, gp, t_new, pn, vn, gn, smooth, change,
+                                      rough, crossed))
+            else:
+                keep_rows = rows[:0]
+            cap[rows] = np.inf
             # A sampled extremum of |g| at the previous sample (both its intervals smooth).
             sign = np.sign(gp)
             with np.errstate(invalid="ignore"):
@@ -600,7 +639,7 @@ class DeformedSurface(Surface):
             t_old[rows], g_old[rows], smooth_old[rows] = tp, gp, smooth & ~change
             t_prev[rows], p_prev[rows], v_prev[rows], g_prev[rows] = t_new, pn, vn, gn
             go = ~crossed & (t_new < b[rows])
-            active = rows[go]
+            active = np.concatenate([rows[go], keep_rows])
         if stats is not None:
             stats.samples += int(samples)
         # 3. Dips searched for a crossing; brackets refined; rough intervals marched.
