@@ -238,6 +238,11 @@ DEFORM_STEP_SAFETY = 1.25
 #: (~1e-16 / 1e-7) and far below the speed's variation.
 DEFORM_PROBE_STEP = 1e-7
 
+#: Over-relaxed root-free steps (Keinert et al. 2014): each is this multiple of the certified
+#: one, kept only where the certified balls of both its ends still cover it (else retried at
+#: the certified length). Along a surface at a constant distance this nearly halves the steps.
+DEFORM_OVER_RELAXATION = 1.8
+
 #: The deformed family's two solvers: "pieces" (default: the ray is followed only inside the
 #: boxes of pieces of S that it crosses; for a single-part implicit S the first root of
 #: F(D⁻¹(o + t·d)) is bracketed from sampled signs and extrema and refined by Illinois regula

@@ -36,7 +36,7 @@ from ..surface import Surface
 from ..tolerances import (DEFORM_BOUNDS_SAMPLES, DEFORM_CONTINUITY, DEFORM_EXTREMUM_SETTLED,
                           DEFORM_CHORD_WIDENINGS, DEFORM_DENSE_PIECES, DEFORM_LIPSCHITZ_SAFETY,
                           DEFORM_MAX_REFINEMENTS, DEFORM_MAX_STEPS, DEFORM_METHODS,
-                          DEFORM_PROBE_STEP,
+                          DEFORM_OVER_RELAXATION, DEFORM_PROBE_STEP,
                           DEFORM_RELATIVE_TOLERANCE, DEFORM_SINGULAR, DEFORM_STEP_SAFETY,
                           DEFORM_STEP_FRACTION, DEFORM_STEP_LATTICE,
                           POINT_ROUNDINGS, gamma)
@@ -97,6 +97,13 @@ def _distance_below(surface, points, slope):
     else:
         return np.abs(surface.value(points)) / slope
     return distance * (1.0 - 1e-8)
+
+
+def _has_distance(surface):
+    """Whether ``_distance_below`` is S's exact distance (valid everywhere, not only where the
+    gradient bound was sampled)."""
+    from ..implicit import Sphere, Torus
+    return isinstance(surface, (Sphere, Torus))
 
 
 def _empty_result(n):
@@ -414,9 +421,25 @@ class DeformedSurface(Surface):
                                            self._piece_hi[piece]), t_hi[ray])
         if ray.size == 0:
             return result
-        seg_ray, seg_a, seg_b, rank = _merge_ranges(ray, t_enter, t_exit)
         if stats is not None:
             stats.pairs += int(ray.size)
+        if self._zero_set:
+            # One range per ray, from its first box entry to its last exit: the root-free
+            # steps cross the gaps between boxes in a step or two, cheaper than more rounds.
+            first = np.full(n, np.inf)
+            last = np.full(n, -np.inf)
+            np.minimum.at(first, ray, t_enter)
+            np.maximum.at(last, ray, t_exit)
+            rows = np.flatnonzero(first <= last)
+            if stats is not None:
+                stats.rounds += 1
+                stats.segments += int(rows.size)
+            found = self._solve_zero_set(origins[rows], directions[rows], first[rows],
+                                         last[rows], stats)
+            for key in result:
+                result[key][rows] = found[key]
+            return result
+        seg_ray, seg_a, seg_b, rank = _merge_ranges(ray, t_enter, t_exit)
         # 2. Round r follows each unfinished ray's r-th segment: the first hit of the first
         # segment holding one is the ray's nearest hit (segments are disjoint and ordered).
         for r in range(int(rank.max()) + 1 if rank.size else 0):
@@ -428,13 +451,9 @@ class DeformedSurface(Surface):
             if stats is not None:
                 stats.rounds += 1
                 stats.segments += int(pick.size)
-            if self._zero_set:
-                found = self._solve_zero_set(origins[rows], directions[rows], seg_a[pick],
-                                             seg_b[pick], stats)
-            else:
-                if stats is not None:
-                    stats.march_ranges += int(pick.size)
-                found = self._march(origins[rows], directions[rows], seg_a[pick], seg_b[pick])
+            if stats is not None:
+                stats.march_ranges += int(pick.size)
+            found = self._march(origins[rows], directions[rows], seg_a[pick], seg_b[pick])
             ok = np.isfinite(found["t"])
             for key in result:
                 result[key][rows[ok]] = found[key][ok]
@@ -501,32 +520,49 @@ class DeformedSurface(Surface):
         slope, inverse_norm, box_lo, box_hi = self._bounds_for_steps()
         s_lo, s_hi = self._local_lo, self._local_hi
         speed_d = inverse_norm * _norm(d)
-        # 1. Sampling step and tolerance in t per segment.
-        # The speed |dc/dt| of every branch at the segment's ends and middle, by a forward
-        # difference of the closed-form preimages (cheaper than a Jacobian solve, and the same
-        # number to DEFORM_PROBE_STEP's relative size).
+        # 1. The speed |dc/dt| of every branch at the segment's ends, by a forward difference
+        # of the closed-form preimages (cheaper than a Jacobian solve, and the same number to
+        # DEFORM_PROBE_STEP's relative size); replaced along the way by the speed measured
+        # over the last interval (the march's step rule uses the local speed the same way), it
+        # sets the sampling step, the continuity slack and the tolerance in t.
         h = DEFORM_PROBE_STEP * np.maximum(b - a, np.abs(a) + np.abs(b))
-        probe_t = np.stack([a, 0.5 * (a + b), b, a + h, 0.5 * (a + b) + h, b + h], axis=1)
+        probe_t = np.stack([a, b, a + h, b + h], axis=1)
         probes = self.preimages((o[:, None, :] + probe_t[:, :, None] * d[:, None, :])
-                                .reshape(-1, 3)).reshape(m, 6, -1, 3)
+                                .reshape(-1, 3)).reshape(m, 4, -1, 3)
         with np.errstate(invalid="ignore"):
-            speed = _norm(probes[:, 3:] - probes[:, :3]) / h[:, None, None]
+            speed = _norm(probes[:, 2:] - probes[:, :2]) / h[:, None, None]
         best = np.max(np.where(np.isfinite(speed), speed, 0.0), axis=(1, 2))
-        moving = best > 0.0
-        length = np.where(moving, size / np.where(moving, best, 1.0),
-                          float(np.max(self._deformed_hi - self._deformed_lo)) / _norm(d))
-        fine = self.step_fraction * length
-        # The curve's speed over a root-free step: the sampled bound, or the speed measured at
-        # the segment's ends and middle times DEFORM_STEP_SAFETY where that is smaller (the
-        # march's own step rule trusts the local speed the same way).
-        speed_d = np.minimum(speed_d, DEFORM_STEP_SAFETY * best)
-        tolerance = self.relative_tolerance * length
+        still = float(np.max(self._deformed_hi - self._deformed_lo)) / _norm(d)
+
+        def scale(rows):
+            """Preimage-length unit in t (size / speed) and the root-free steps' speed."""
+            moving = best[rows] > 0.0
+            length = np.where(moving, size / np.where(moving, best[rows], 1.0), still[rows])
+            # The proposed root-free step uses the measured speed times DEFORM_STEP_SAFETY (the
+            # sampled bound where none was measured); it is only a proposal: a step is kept
+            # where the chord between its ends lies in their root-free balls (below).
+            return length, np.where(moving, DEFORM_STEP_SAFETY * best[rows], speed_d[rows])
         # 2. Front-to-back samples of every branch; events are collected until a sign change.
         t_prev = a.copy()
         p_prev = probes[:, 0].copy()
         k = p_prev.shape[1]
         v_prev = np.isfinite(p_prev).all(axis=2)
         g_prev = self._values(p_prev, v_prev)
+
+        def clearance(points, valid):
+            """Lower bound of the distance to S of (n, K, 3) preimages, 0 where invalid."""
+            with np.errstate(invalid="ignore"):
+                away = _norm(np.maximum(np.maximum(s_lo - points, points - s_hi), 0.0))
+                inside = np.all((points >= box_lo) & (points <= box_hi), axis=2)
+            near = np.zeros(valid.shape)
+            if valid.any():
+                near[valid] = _distance_below(self.surface, points[valid], slope)
+            if not exact_distance:                # |F|/L_F holds where L_F was sampled
+                near = np.where(inside, near, 0.0)
+            return np.where(valid, np.maximum(near, away), 0.0)
+
+        exact_distance = _has_distance(self.surface)
+        c_prev = clearance(p_prev, v_prev)
         t_old = np.full(m, np.nan)
         g_old = np.full((m, k), np.nan)
         smooth_old = np.zeros((m, k), dtype=bool)
@@ -534,28 +570,66 @@ class DeformedSurface(Surface):
         active = np.arange(m)
         samples = m
         cap = np.full(m, np.inf)        # the step after a rejected one (a rough long interval)
+        last = np.zeros(m)              # the last accepted step
         for _ in range(DEFORM_MAX_STEPS):
             if active.size == 0:
                 break
             rows = active
-            tp, pp, vp, gp = t_prev[rows], p_prev[rows], v_prev[rows], g_prev[rows]
+            tp, pp, vp, gp, clear = (t_prev[rows], p_prev[rows], v_prev[rows], g_prev[rows],
+                                     c_prev[rows])
+            length, speed_r = scale(rows)
+            fine = self.step_fraction * length
             # The root-free step of every valid branch (sphere tracing on g); the sampling step
             # where it is shorter.
             with np.errstate(invalid="ignore", divide="ignore"):
-                away = _norm(np.maximum(np.maximum(s_lo - pp, pp - s_hi), 0.0))
-                inside = np.all((pp >= box_lo) & (pp <= box_hi), axis=2)
-                near = np.zeros(vp.shape)
-                if vp.any():
-                    near[vp] = _distance_below(self.surface, pp[vp], slope)
-                clear = np.maximum(np.where(inside, near, 0.0), away)
-                free = clear / speed_d[rows, None]
+                free = clear / speed_r[:, None]
             free = np.where(vp & np.isfinite(free), free, 0.0)
-            free = np.where(vp.any(axis=1), np.min(np.where(vp, free, np.inf), axis=1), 0.0)
-            t_new = np.minimum(tp + np.minimum(np.maximum(fine[rows], free), cap[rows]), b[rows])
+            # Where no branch has a preimage (a bend does not cover all of space) there is no S:
+            # the step doubles (a branch born inside it makes the interval rough, and a rough
+            # interval longer than the sampling step is retried shorter).
+            free = np.where(vp.any(axis=1), np.min(np.where(vp, free, np.inf), axis=1),
+                            2.0 * last[rows])
+            # Over-relaxed (Keinert et al. 2014, "Enhanced sphere tracing"): the step is
+            # DEFORM_OVER_RELAXATION × the root-free one, kept where the root-free balls of its
+            # two ends still cover it, else retried at the root-free length.
+            t_new = np.minimum(tp + np.minimum(np.maximum(fine, DEFORM_OVER_RELAXATION * free),
+                                               cap[rows]), b[rows])
             pn = self.preimages(o[rows] + t_new[:, None] * d[rows])
             vn = np.isfinite(pn).all(axis=2)
             gn = self._values(pn, vn)
+            cn = clearance(pn, vn)
             samples += rows.size
+            # A step longer than the sampling step is kept where, on every branch, the chords
+            # from its start to its middle and from its middle to its end lie in the union of
+            # their ends' root-free balls (|Δc| ≤ r₀ + r₁), whatever the speed estimate was
+            # (the middle sample catches a curve that bends away from a single chord); where
+            # only the first half is covered the step ends at its middle; else it is retried
+            # shorter.
+            long = np.flatnonzero(t_new - tp > fine * (1.0 + 1e-9))
+            uncovered = np.zeros(rows.size, dtype=bool)
+            cover = np.ones(rows.size)
+            if long.size:
+                t_mid = 0.5 * (tp[long] + t_new[long])
+                pm = self.preimages(o[rows[long]] + t_mid[:, None] * d[rows[long]])
+                vm = np.isfinite(pm).all(axis=2)
+                cm = clearance(pm, vm)
+                samples += long.size
+
+                def covered(p0, v0, c0, p1, v1, c1):
+                    with np.errstate(invalid="ignore", divide="ignore"):
+                        ratio = np.where(v0 & v1, (c0 + c1) / _norm(p1 - p0), np.inf)
+                    return np.min(np.where(np.isnan(ratio), np.inf, ratio), axis=1)
+
+                first = covered(pp[long], vp[long], clear[long], pm, vm, cm)
+                second = covered(pm, vm, cm, pn[long], vn[long], cn[long])
+                halve = (first >= 1.0) & (second < 1.0)
+                if halve.any():
+                    h_rows = long[halve]
+                    t_new[h_rows], pn[h_rows], vn[h_rows], cn[h_rows] = \
+                        t_mid[halve], pm[halve], vm[halve], cm[halve]
+                    gn[h_rows] = self._values(pm[halve], vm[halve])
+                uncovered[long] = first < 1.0
+                cover[long] = first
             with np.errstate(invalid="ignore"):
                 move = _norm(pn - pp)
                 allowed = DEFORM_CONTINUITY * best[rows] * (t_new - tp) + \
@@ -594,7 +668,7 @@ class DeformedSurface(Surface):
                     born &= ~(claims == 1)
                 # A branch born or dying farther from S than it can move in the interval cannot
                 # meet S there (the far preimages of a bend, beyond its centre).
-                reach = (speed_d[rows][r] * (t_new - tp)[r])[:, None]
+                reach = (speed_r[r] * (t_new - tp)[r])[:, None]
                 died &= ~(clear[r] > reach)
                 if born.any():
                     points = pn[r][born]
@@ -607,17 +681,24 @@ class DeformedSurface(Surface):
                 rough[r] = died.any(axis=1) | born.any(axis=1)
             # A rough interval longer than the sampling step is not accepted: the step from the
             # same sample is retried at a quarter of its length (down to the sampling step).
-            retry = rough & ~crossed & (t_new - tp > fine[rows] * (1.0 + 1e-9))
+            shorter = rough & ~crossed & (t_new - tp > fine * (1.0 + 1e-9))
+            retry = shorter | (uncovered & ~crossed)
             if retry.any():
-                cap[rows[retry]] = np.maximum(0.25 * (t_new - tp)[retry], fine[rows][retry])
+                cap[rows[retry]] = np.maximum(np.where(
+                    shorter[retry], 0.25, 0.5 * np.minimum(cover[retry], 1.0))
+                    * (t_new - tp)[retry], fine[retry])
                 take = ~retry
                 keep_rows = rows[retry]
-                rows, tp, pp, vp, gp, t_new, pn, vn, gn, smooth, change, rough, crossed = (
-                    v[take] for v in (rows, tp, pp, vp, gp, t_new, pn, vn, gn, smooth, change,
-                                      rough, crossed))
+                (rows, tp, pp, vp, gp, t_new, pn, vn, gn, cn, smooth, change, rough, crossed,
+                 move) = (v[take] for v in (rows, tp, pp, vp, gp, t_new, pn, vn, gn, cn, smooth,
+                                            change, rough, crossed, move))
             else:
                 keep_rows = rows[:0]
             cap[rows] = np.inf
+            last[rows] = t_new - tp
+            with np.errstate(invalid="ignore", divide="ignore"):
+                measured = np.max(np.where(smooth, move, 0.0), axis=1) / (t_new - tp)
+            best[rows] = np.where(np.isfinite(measured) & (measured > 0.0), measured, best[rows])
             # A sampled extremum of |g| at the previous sample (both its intervals smooth).
             sign = np.sign(gp)
             with np.errstate(invalid="ignore"):
@@ -638,10 +719,12 @@ class DeformedSurface(Surface):
                 rough_b.append(t_new[rough])
             t_old[rows], g_old[rows], smooth_old[rows] = tp, gp, smooth & ~change
             t_prev[rows], p_prev[rows], v_prev[rows], g_prev[rows] = t_new, pn, vn, gn
+            c_prev[rows] = cn
             go = ~crossed & (t_new < b[rows])
             active = np.concatenate([rows[go], keep_rows])
         if stats is not None:
             stats.samples += int(samples)
+        tolerance = self.relative_tolerance * scale(np.arange(m))[0]
         # 3. Dips searched for a crossing; brackets refined; rough intervals marched.
         if dips:
             rows, dk, sign, t0, t1, t2, f0, f1, f2 = (np.concatenate(c) for c in zip(*dips))
