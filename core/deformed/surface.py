@@ -641,7 +641,8 @@ class DeformedSurface(Surface):
             if rough.any():
                 r = np.flatnonzero(rough)
                 died, born = vp[r] & ~smooth[r], vn[r] & ~smooth[r]
-                if k > 1:
+                short = (t_new - tp)[r] <= fine[r] * (1.0 + 1e-9)
+                if k > 1 and short.any():
                     # A branch that ends where another begins, continuously (a bend's tail and
                     # its bent part meet at a limit plane; arctan2's turn changes index): one
                     # curve, followed across by its nearest candidate.
@@ -650,8 +651,10 @@ class DeformedSurface(Surface):
                     gap = np.where(died[:, :, None] & born[:, None, :] & ~np.isnan(gap), gap,
                                    np.inf)
                     partner = np.argmin(gap, axis=2)
-                    switch = died & (np.take_along_axis(gap, partner[:, :, None], 2)[:, :, 0]
-                                     <= allowed[r][:, None])
+                    # (only over a sampling step: a longer interval is retried shorter first)
+                    switch = died & short[:, None] & (
+                        np.take_along_axis(gap, partner[:, :, None], 2)[:, :, 0]
+                        <= allowed[r][:, None])
                     claims = (switch[:, :, None] & (partner[:, :, None] == np.arange(k))
                               ).sum(axis=1)
                     switch &= np.take_along_axis(claims, partner, 1) == 1

@@ -138,3 +138,28 @@ def test_statistics_are_returned_not_stored(rng):
 def test_bad_method_is_refused():
     with pytest.raises(ValueError, match="method"):
         _case("TWIST", "Z", 1.0, Sphere(1.0)).__class__(Sphere(1.0), [], method="chords")
+
+
+@pytest.mark.parametrize("surface", [Sphere(1.0), Torus(1.0, 0.3)], ids=["sphere", "torus"])
+def test_stacked_deformations_agree_with_the_march(rng, surface):
+    """A Twist then a Bend (several preimage branches, switching between candidate formulas at
+    the bend's limit planes) and a Taper then a Twist, placed by a matrix. Found a bug: a long
+    step across a branch switch hid a crossing (3 of 300 rays); switches are now only accepted
+    over a sampling step."""
+    lo, hi = surface.bounds()
+    twist = SimpleDeform("TWIST", "Z", 1.2, (lo[2], hi[2]))
+    twisted = twist.apply(np.random.default_rng(0).uniform(lo, hi, size=(2000, 3)))
+    bend_axis = SimpleDeform.limit_axis_of("BEND", "X")
+    bend = SimpleDeform("BEND", "X", 0.9, SimpleDeform.extent_of(twisted, bend_axis), (0.1, 0.9))
+    taper = SimpleDeform("TAPER", "X", 0.5, (lo[0], hi[0]))
+    matrix = np.diag([1.5, 0.7, 1.2, 1.0])
+    matrix[:3, 3] = [0.3, -2.0, 1.0]
+    for stack in ([twist, bend], [taper, twist]):
+        pieces = DeformedSurface(surface, stack, matrix)
+        march = DeformedSurface(surface, stack, matrix, method="march")
+        rays = _rays_at(rng, pieces, 150)
+        a, b = pieces.intersect(rays), march.intersect(rays)
+        assert a.hit.sum() > 20
+        assert np.sum(a.hit != b.hit) <= 1
+        both = a.hit & b.hit
+        assert np.mean(np.abs(a.t[both] - b.t[both]) <= 1e-8) > 0.97
