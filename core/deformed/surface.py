@@ -3,24 +3,49 @@
 A world point x lies on D(S) when some preimage p ∈ D⁻¹(x) lies on S. A ray o + t·d is first
 mapped into the object's local frame by the affine ``local_from_world`` (once per object; t is
 unchanged, as in ``Instance``). There its preimage is a curve c(t) = D⁻¹(o + t·d) — several
-curves where D is not injective (the branches of ``preimages``). The curve is followed in chords
-(Barr 1986 follows the same curved ray): the step in t is bounded by the analytic Jacobian,
-Δt = DEFORM_STEP_FRACTION · size(S) / |J⁻¹·d|, so a chord moves at most that fraction of S's
-size. Each chord is intersected *exactly* with S by the surface's own ``intersect`` (so parts,
-caps, finite extents and clip boxes behave exactly as for S), which brackets the crossing
-between two ray parameters; the bracket is halved (a chord per half, the first half first, so
-the nearest crossing wins) until its preimage is shorter than DEFORM_RELATIVE_TOLERANCE · size.
+curves where D is not injective (the branches of ``preimages``). Barr (1986) follows the same
+curved ray.
+
+Pieces (``method="pieces"``, the default). S's local box is cut into cells; each cell S may meet
+gets a conservative deformed box (its lattice's images padded by the sampled Jacobian bound,
+``core.deformed.pieces``), and a ``core.accel.BVH`` over those boxes (built once per surface;
+a few boxes are tested densely) gives each ray the t-ranges where D(S) can be at all.
+
+- For a single-part implicit S (sphere, torus, unclipped quadrics: S = {F = 0}) the first root
+  of g(t) = F(c(t)) in the ray's range is found directly (``_solve_zero_set``): sphere tracing
+  on g (Hart 1996) with the distance of c(t) to S (exact for the sphere and torus) makes long
+  steps far from S, each kept only where the chords to and from its middle lie in the root-free
+  balls of their ends; near S the step is ``step_fraction``·size of preimage motion, a sign
+  change brackets a root, a sampled extremum of |g| is searched for a dip through zero (a
+  grazing ray's root pair), a branch ending where another begins is followed across, and the
+  rare interval where a branch is born or dies next to S goes to the chord march. Brackets are
+  refined by Illinois regula falsi to ``relative_tolerance``·size of preimage, and the final
+  bracket's chord is intersected exactly with S (S's own solver gives the point, normal, uv,
+  part and S's error bound, as the march's last chord does).
+- Any other S (composite parts, caps, clip boxes, parametric surfaces) is followed by the chord
+  march below, but only inside the pieces' merged ranges, front to back.
+
+March (``method="march"``, the original method, kept as the measured baseline and the accuracy
+report's fine reference). The curve is followed in chords: the step in t is bounded by the
+analytic Jacobian, Δt = DEFORM_STEP_FRACTION · size(S) / |J⁻¹·d|, so a chord moves at most that
+fraction of S's size. Each chord is intersected *exactly* with S by the surface's own
+``intersect`` (so parts, caps, finite extents and clip boxes behave exactly as for S), which
+brackets the crossing between two ray parameters; the bracket is halved (a chord per half, the
+first half first, so the nearest crossing wins) until its preimage is shorter than
+DEFORM_RELATIVE_TOLERANCE · size. Branches are followed by index (the same preimage formula)
+where that is continuous, else by the nearest continuous candidate; where D folds (a bend past
+its centre), branches are born and die in pairs between samples, and the chord from a birth (to
+a death), found by bisection in t, is tested too, so a fold's near sheet is not stepped over.
+
 Both fractions are the family's accuracy choices (``step_fraction=``, ``relative_tolerance=``
 of the constructor; measured for error and time in docs/accuracy.md).
-Branches are followed by index (the same preimage formula) where that is continuous, else by the
-nearest continuous candidate; where D folds (a bend past its centre), branches are born and die
-in pairs between samples, and the chord from a birth (to a death), found by bisection in t, is
-tested too, so a fold's near sheet is not stepped over.
 
 Normals are S's exact normals at the preimage carried by J⁻ᵀ (Barr 1984), J the Jacobian of the
 whole map (deformations, then the affine matrix), and renormalised. The error bound is the final
 bracket's length along the ray, plus the last chord's own hit error (S's bound, large for a
-grazing chord) stretched by ‖J‖₂, plus rounding.
+grazing chord) stretched by ‖J‖_F ≥ ‖J‖₂, plus rounding. A surface placed by ``Instance``
+(``Instance(DeformedSurface(S, deformations), matrix)``) gives the same hits as the ``matrix=``
+argument, kept for compatibility.
 """
 
 import numpy as np
@@ -69,7 +94,10 @@ class DeformedStats:
         refinement.
     march_ranges : int
         t-ranges handed to the chord march (surfaces other than a single zero set, and the
-        intervals crossing a limit plane or where a branch is born or dies).
+        intervals where a branch is born or dies next to S, or whose chord meets S without a
+        sign change).
+    chords : int
+        Chords of sampling intervals intersected exactly with S by the zero-set solver.
     """
 
     rays: int = 0
@@ -79,6 +107,7 @@ class DeformedStats:
     samples: int = 0
     evaluations: int = 0
     march_ranges: int = 0
+    chords: int = 0
 
 
 def _distance_below(surface, points, slope):
@@ -571,6 +600,7 @@ class DeformedSurface(Surface):
         samples = m
         cap = np.full(m, np.inf)        # the step after a rejected one (a rough long interval)
         last = np.zeros(m)              # the last accepted step
+        beyond = np.full(m, np.inf)     # a halved step's discarded end: not stepped past
         for _ in range(DEFORM_MAX_STEPS):
             if active.size == 0:
                 break
@@ -593,7 +623,7 @@ class DeformedSurface(Surface):
             # DEFORM_OVER_RELAXATION × the root-free one, kept where the root-free balls of its
             # two ends still cover it, else retried at the root-free length.
             t_new = np.minimum(tp + np.minimum(np.maximum(fine, DEFORM_OVER_RELAXATION * free),
-                                               cap[rows]), b[rows])
+                                               cap[rows]), np.minimum(b[rows], beyond[rows]))
             pn = self.preimages(o[rows] + t_new[:, None] * d[rows])
             vn = np.isfinite(pn).all(axis=2)
             gn = self._values(pn, vn)
@@ -625,6 +655,9 @@ class DeformedSurface(Surface):
                 halve = (first >= 1.0) & (second < 1.0)
                 if halve.any():
                     h_rows = long[halve]
+                    # The next step ends at the latest at the end just measured (its sample may
+                    # show what the first half's end does not).
+                    beyond[rows[h_rows]] = t_new[h_rows]
                     t_new[h_rows], pn[h_rows], vn[h_rows], cn[h_rows] = \
                         t_mid[halve], pm[halve], vm[halve], cm[halve]
                     gn[h_rows] = self._values(pm[halve], vm[halve])
@@ -638,6 +671,21 @@ class DeformedSurface(Surface):
                 change = smooth & ((gp == 0.0) | (np.sign(gp) != np.sign(gn)))
             rough = np.any((vp | vn) & ~smooth, axis=1)
             crossed = change.any(axis=1)
+            # An interval not covered by its ends' root-free balls (a sampling step near S) may
+            # hold a root pair that neither the signs nor a sampled extremum show: its chord is
+            # intersected exactly with S (the march's own test); a chord that meets S there
+            # makes the interval rough, and the march settles it.
+            with np.errstate(invalid="ignore"):
+                open_ = smooth & ~change & (clear + cn < move)
+            open_ &= ~crossed[:, None]
+            if open_.any():
+                oi, ok_ = np.nonzero(open_)
+                tau, _ = self._chords(pp[oi, ok_], pn[oi, ok_])
+                met = np.zeros(rows.size, dtype=bool)
+                met[oi[np.isfinite(tau)]] = True
+                rough |= met
+                if stats is not None:
+                    stats.chords += int(oi.size)
             if rough.any():
                 r = np.flatnonzero(rough)
                 died, born = vp[r] & ~smooth[r], vn[r] & ~smooth[r]
@@ -690,6 +738,8 @@ class DeformedSurface(Surface):
                 cap[rows[retry]] = np.maximum(np.where(
                     shorter[retry], 0.25, 0.5 * np.minimum(cover[retry], 1.0))
                     * (t_new - tp)[retry], fine[retry])
+                # Later steps land on the discarded end (its sample may show a sign change).
+                beyond[rows[retry]] = np.minimum(beyond[rows[retry]], t_new[retry])
                 take = ~retry
                 keep_rows = rows[retry]
                 (rows, tp, pp, vp, gp, t_new, pn, vn, gn, cn, smooth, change, rough, crossed,
@@ -698,6 +748,7 @@ class DeformedSurface(Surface):
             else:
                 keep_rows = rows[:0]
             cap[rows] = np.inf
+            beyond[rows] = np.where(beyond[rows] > t_new, beyond[rows], np.inf)
             last[rows] = t_new - tp
             with np.errstate(invalid="ignore", divide="ignore"):
                 measured = np.max(np.where(smooth, move, 0.0), axis=1) / (t_new - tp)
@@ -740,6 +791,8 @@ class DeformedSurface(Surface):
             brackets.append((rows, ta, tb, fa, fb, ends[:rows.size], ends[rows.size:]))
         if brackets:
             bseg, ta, tb, fa, fb, pa, pb = (np.concatenate(column) for column in zip(*brackets))
+            ta, tb, fa, fb, pa, pb = self._first_subinterval(o[bseg], d[bseg], ta, tb, fa, fb,
+                                                             pa, pb, stats)
             ta, tb, pa, pb, closed = self._illinois(o[bseg], d[bseg], ta, tb, fa, fb, pa, pb,
                                                     tolerance[bseg], stats)
             c = closed
@@ -856,6 +909,48 @@ class DeformedSurface(Surface):
         if ok.any():
             value[ok] = self.surface.value(points[ok])
         return value, points
+
+    def _first_subinterval(self, o, d, ta, tb, fa, fb, pa, pb, stats):
+        """Shrink brackets longer than the default sampling step to their first sign change.
+
+        A coarse ``step_fraction`` leaves brackets whose preimage is long enough to hold
+        several roots, of which regula falsi would find any: such a bracket is sampled at the
+        default step (DEFORM_STEP_FRACTION·size of preimage) and replaced by its first
+        sub-interval with a sign change, so the nearest root is refined.
+        """
+        length = _norm(pb - pa)
+        parts = np.ceil(length / (DEFORM_STEP_FRACTION * self.size))
+        parts = np.where(np.isfinite(parts), np.clip(parts, 1, DEFORM_MAX_STEPS), 1).astype(int)
+        split = np.flatnonzero(parts > 1)
+        if split.size == 0:
+            return ta, tb, fa, fb, pa, pb
+        counts = parts[split] - 1
+        row = np.repeat(split, counts)
+        j = np.arange(row.size) - np.repeat(np.cumsum(counts) - counts, counts) + 1
+        t = ta[row] + (tb - ta)[row] * (j / parts[row])
+        value, points = self._follow(o[row], d[row], t, ta[row], tb[row], pa[row], pb[row])
+        if stats is not None:
+            stats.evaluations += int(row.size)
+        # Per bracket, the first interior sample whose sign differs from g(ta) (NaN: skipped).
+        with np.errstate(invalid="ignore"):
+            flips = (value == 0.0) | (np.sign(value) == -np.sign(fa[row]))
+        first = np.full(ta.size, -1)
+        candidates = np.flatnonzero(flips)
+        order = candidates[np.lexsort((j[candidates], row[candidates]))]
+        firsts = order[np.concatenate([[True], row[order][1:] != row[order][:-1]])] \
+            if order.size else order
+        first[row[firsts]] = firsts
+        ta, tb, fa, fb, pa, pb = ta.copy(), tb.copy(), fa.copy(), fb.copy(), pa.copy(), pb.copy()
+        # The new bracket: from the sample before the first flip to the flip.
+        done = first >= 0
+        at = first[done]
+        rows = np.flatnonzero(done)
+        previous = np.where(j[at] > 1, at - 1, -1)
+        has_previous = (previous >= 0) & np.isfinite(value[np.maximum(previous, 0)])
+        tb[rows], fb[rows], pb[rows] = t[at], value[at], points[at]
+        p_rows, p_at = rows[has_previous], previous[has_previous]
+        ta[p_rows], fa[p_rows], pa[p_rows] = t[p_at], value[p_at], points[p_at]
+        return ta, tb, fa, fb, pa, pb
 
     def _illinois(self, o, d, ta, tb, fa, fb, pa, pb, tolerance, stats):
         """Illinois regula falsi (Dowell and Jarratt 1971) on brackets [ta, tb] of g.
