@@ -964,18 +964,27 @@ class DeformedSurface(Surface):
         ta, tb, fa, fb, pa, pb = ta.copy(), tb.copy(), fa.copy(), fb.copy(), pa.copy(), pb.copy()
         closed = np.ones(ta.size, dtype=bool)
         kept = np.zeros(ta.size, dtype=np.int64)          # −1: a kept last step, +1: b kept
-        tolerance = np.maximum(tolerance, 8.0 * np.finfo(float).eps *
-                               np.maximum(np.abs(ta), np.abs(tb)))
+        floor = 8.0 * np.finfo(float).eps * np.maximum(np.abs(ta), np.abs(tb))
+        tolerance = np.maximum(tolerance, floor)
+        reach = self.relative_tolerance * self.size
         exact = fa == 0.0
         tb[exact] = ta[exact]
         exact = fb == 0.0
         ta[exact] = tb[exact]
         for _ in range(DEFORM_MAX_REFINEMENTS):
-            rows = np.flatnonzero(closed & (tb - ta > tolerance))
+            # Closed when the bracket's preimage is shorter than relative_tolerance·size (the
+            # march's criterion), or its t-range is at the rounding of t.
+            preimage = _norm(pb - pa)
+            rows = np.flatnonzero(closed & (tb - ta > floor) & ~(preimage <= reach))
             if rows.size == 0:
                 break
             A, B, FA, FB = ta[rows], tb[rows], fa[rows], fb[rows]
-            margin = np.minimum(0.5 * tolerance[rows], 0.25 * (B - A))
+            # The t-length of the tolerance at the bracket's own speed.
+            with np.errstate(divide="ignore", invalid="ignore"):
+                local = (B - A) * reach / preimage[rows]
+            local = np.where(np.isfinite(local), np.minimum(local, tolerance[rows]),
+                             tolerance[rows])
+            margin = np.minimum(0.5 * local, 0.25 * (B - A))
             with np.errstate(divide="ignore", invalid="ignore"):
                 x = (A * FB - B * FA) / (FB - FA)
             x = np.where(np.isfinite(x), x, 0.5 * (A + B))
@@ -1004,8 +1013,8 @@ class DeformedSurface(Surface):
         """Exact hit of S on the chord of each final bracket; keep the nearest per segment.
 
         The chord's exact intersection with S (S's own solver and error bound) gives the point,
-        as the march's last chord does. A chord shorter than ``tolerance`` (an exact zero of g)
-        is widened to it; a chord that misses S (computed signs of g at a graze, where S's own
+        as the march's last chord does. A bracket closed on an exact zero of g (no chord) is
+        widened to ``tolerance``; a chord that misses S (computed signs of g at a graze, where S's own
         solver sees no crossing) is widened 4× at a time around the bracket until it hits, as
         the march keeps its last hitting chord; the reported width is the chord's.
         """
@@ -1013,9 +1022,10 @@ class DeformedSurface(Surface):
             return
         count = ta.size
         middle = 0.5 * (ta + tb)
-        half = np.maximum(0.5 * (tb - ta), 0.5 * tolerance)
-        lo, hi = np.where(tb - ta < tolerance, middle - half, ta), \
-            np.where(tb - ta < tolerance, middle + half, tb)
+        # A bracket closed on an exact zero of g (width at the rounding of t) has no chord.
+        degenerate = tb - ta <= 16.0 * np.finfo(float).eps * np.maximum(np.abs(ta), np.abs(tb))
+        lo = np.where(degenerate, middle - 0.5 * tolerance, ta)
+        hi = np.where(degenerate, middle + 0.5 * tolerance, tb)
         t_hit = np.full(count, np.inf)
         width = np.full(count, np.inf)
         local_error = np.zeros(count)
