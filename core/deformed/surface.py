@@ -719,7 +719,9 @@ class DeformedSurface(Surface):
                     born &= ~(claims == 1)
                 # A branch born or dying farther from S than it can move in the interval cannot
                 # meet S there (the far preimages of a bend, beyond its centre).
-                reach = (speed_r[r] * (t_new - tp)[r])[:, None]
+                # (the speed: the larger of the estimate and the sampled bound, infinite where D
+                # folds, since a branch's speed grows without bound at a fold)
+                reach = (np.maximum(speed_r[r], speed_d[rows][r]) * (t_new - tp)[r])[:, None]
                 died &= ~(clear[r] > reach)
                 if born.any():
                     points = pn[r][born]
