@@ -235,7 +235,8 @@ def _bent_torus_case():
     lo, hi = surface.bounds()
     axis = SimpleDeform.limit_axis_of("BEND", "Z")
     bend = [SimpleDeform("BEND", "Z", 0.8, (lo[axis], hi[axis]), (0.1, 0.8))]
-    reference = DeformedSurface(surface, bend, step_fraction=1 / 512, relative_tolerance=1e-13)
+    reference = DeformedSurface(surface, bend, step_fraction=1 / 512, relative_tolerance=1e-13,
+                                method="march")
     return {
         "name": "bent torus (deformed)", "family": "deformed", "exact": None,
         "reference_surface": reference, "bounds": reference.bounds(),

@@ -169,11 +169,21 @@ def markdown(rows, args, command):
             f"{r['mesh_disagree']}/{r['rays']} | {r['march_disagree']}/{r['march_rays']} | "
             f"{r['march_max_dt']:.1e} | {r['samples_per_ray']:.1f} |")
     ratios = np.array([r["ratio"] for r in rows])
+    samples = np.array([r["samples_per_ray"] for r in rows])
+    evaluations = np.array([r["evaluations_per_ray"] for r in rows])
     lines += [
         "",
         f"Geometric mean ratio {np.exp(np.mean(np.log(ratios))):.3f} (goal {GOAL}); the old "
         f"march's geometric mean ratio "
         f"{np.exp(np.mean(np.log([r['march_ratio'] for r in rows]))):.1e}.",
+        "",
+        "What limits the ratio (measured above): every ray still evaluates the closed-form "
+        f"preimages and F at {samples.min():.1f}–{samples.max():.1f} points of its curve "
+        f"(sphere-traced steps, the middle samples that certify long steps, sampling steps next "
+        f"to S) plus {evaluations.min():.1f}–{evaluations.max():.1f} refinement evaluations, "
+        "each a dozen NumPy passes over the batch; the bend's several preimage candidates "
+        "multiply that work, and its branch switches at the limit planes are crossed at the "
+        "sampling step. The loop pays one C BVH traversal per ray plus Python's call overhead.",
     ]
     return "\n".join(lines) + "\n"
 
