@@ -226,21 +226,26 @@ DEFORM_LIPSCHITZ_SAFETY = 2.0
 #: traversing the pieces' BVH (whose per-level bookkeeping costs more than a few box tests).
 DEFORM_DENSE_PIECES = 16
 
-#: The root-free step (sphere tracing on F(D⁻¹(o + t·d)), ``DeformedSurface._bounds_for_steps``):
-#: the bounds of |∇F| and ‖J⁻¹‖₂ over S's box widened by a quarter are their largest values on
-#: a lattice of DEFORM_STEP_LATTICE points per axis times DEFORM_STEP_SAFETY (both vary smoothly
-#: at the lattice's spacing of 1/16 of the box: the sampled maxima are within a few per cent).
+#: The zero-set solver's root-free steps (sphere tracing on F(D⁻¹(o + t·d))): the bounds of
+#: |∇F| and ‖J⁻¹‖₂ over S's box widened by a quarter (``DeformedSurface._bounds_for_steps``)
+#: are their largest values on a lattice of DEFORM_STEP_LATTICE points per axis times
+#: DEFORM_STEP_SAFETY (both vary smoothly at the lattice's spacing of 1/16 of the box: the
+#: sampled maxima are within a few per cent); a step is proposed with the measured speed of
+#: the curve times DEFORM_STEP_SAFETY and kept only where the chords to and from its middle
+#: lie in the root-free balls of their ends (the proposal needs no bound to be safe).
 DEFORM_STEP_LATTICE = 17
 DEFORM_STEP_SAFETY = 1.25
 
-#: The curve's speed |dc/dt| at a segment's ends and middle (the sampling step's scale) is a
-#: forward difference over this fraction of the segment's extent in t: far above rounding
-#: (~1e-16 / 1e-7) and far below the speed's variation.
+#: The curve's speed |dc/dt| at a segment's ends (the first sampling step's scale; later steps
+#: use the speed measured over the last interval) is a forward difference over this fraction of
+#: the segment's extent in t: far above rounding (~1e-16 / 1e-7), far below the speed's
+#: variation.
 DEFORM_PROBE_STEP = 1e-7
 
-#: Over-relaxed root-free steps (Keinert et al. 2014): each is this multiple of the certified
-#: one, kept only where the certified balls of both its ends still cover it (else retried at
-#: the certified length). Along a surface at a constant distance this nearly halves the steps.
+#: Over-relaxed root-free steps (Keinert et al. 2014): each is proposed at this multiple of the
+#: root-free distance over the estimated speed, and kept under the same test as every long step
+#: (the chords to and from its middle in the root-free balls of their ends; else it ends at its
+#: middle or is retried shorter). Along a surface at a constant distance it saves steps.
 DEFORM_OVER_RELAXATION = 1.8
 
 #: The deformed family's two solvers: "pieces" (default: the ray is followed only inside the

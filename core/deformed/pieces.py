@@ -24,7 +24,7 @@ from ..tolerances import DEFORM_LIPSCHITZ_SAFETY, DEFORM_PIECE_LATTICE, DEFORM_P
 
 
 def _corner_reduce(values, reduce):
-    """Reduce a lattice array (n, n, n, ...) over the 8 corners of each cube: (n−1, n−1, n−1, ...)."""
+    """Reduce a lattice array (n, n, n, ...) over each cube's 8 corners: (n−1, n−1, n−1, ...)."""
     out = None
     for i in (0, 1):
         for j in (0, 1):

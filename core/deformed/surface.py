@@ -59,7 +59,7 @@ from ..implicit.base import ImplicitSurface
 from ..rays import Hits, Rays
 from ..surface import Surface
 from ..tolerances import (DEFORM_BOUNDS_SAMPLES, DEFORM_CONTINUITY, DEFORM_EXTREMUM_SETTLED,
-                          DEFORM_CHORD_WIDENINGS, DEFORM_DENSE_PIECES, DEFORM_LIPSCHITZ_SAFETY,
+                          DEFORM_CHORD_WIDENINGS, DEFORM_DENSE_PIECES,
                           DEFORM_MAX_REFINEMENTS, DEFORM_MAX_STEPS, DEFORM_METHODS,
                           DEFORM_OVER_RELAXATION, DEFORM_PROBE_STEP,
                           DEFORM_RELATIVE_TOLERANCE, DEFORM_SINGULAR, DEFORM_STEP_SAFETY,
@@ -500,12 +500,15 @@ class DeformedSurface(Surface):
         return value, points
 
     def _bounds_for_steps(self):
-        """(L_F, L_v): sampled bounds of |∇F| and ‖J⁻¹‖ over S's box widened by a quarter.
+        """(L_F, L_v, box_lo, box_hi): bounds of |∇F| and ‖J⁻¹‖₂ over S's box widened by a
+        quarter (that box's corners).
 
-        Sampled on a lattice and multiplied by ``DEFORM_STEP_SAFETY``. |g(t') − g(t)| ≤ L_F·L_v·|d|·|t' − t| while the preimage stays in that box, so
-        no root of g lies within |g(t)|/(L_F·L_v·|d|) of t; outside the box the distance of the
-        preimage to S's box over L_v·|d| is a step without roots (S lies in its box). A
-        singular Jacobian makes L_v infinite: the sampling step alone then applies.
+        Each is its largest value on a lattice times ``DEFORM_STEP_SAFETY``. L_F turns |F| into
+        a distance to S (|F|/L_F, inside the widened box) for surfaces without an exact
+        distance; L_v·|d| is the curve's speed where none was measured, and the speed that
+        decides whether a branch born or dying in an interval is too far from S to meet it
+        there. A singular Jacobian in the box (a folded bend) makes L_v infinite: such branches
+        are then always settled by the chord march.
         """
         if self._step_bounds is None:
             centre = 0.5 * (self._local_lo + self._local_hi)
@@ -1016,9 +1019,9 @@ class DeformedSurface(Surface):
 
         The chord's exact intersection with S (S's own solver and error bound) gives the point,
         as the march's last chord does. A bracket closed on an exact zero of g (no chord) is
-        widened to ``tolerance``; a chord that misses S (computed signs of g at a graze, where S's own
-        solver sees no crossing) is widened 4× at a time around the bracket until it hits, as
-        the march keeps its last hitting chord; the reported width is the chord's.
+        widened to ``tolerance``; a chord that misses S (computed signs of g at a graze, where
+        S's own solver sees no crossing) is widened 4× at a time around the bracket until it
+        hits, as the march keeps its last hitting chord; the reported width is the chord's.
         """
         if seg.size == 0:
             return
