@@ -638,7 +638,16 @@ class DeformedSurface(Surface):
             # (the middle sample catches a curve that bends away from a single chord); where
             # only the first half is covered the step ends at its middle; else it is retried
             # shorter.
-            long = np.flatnonzero(t_new - tp > fine * (1.0 + 1e-9))
+            long = t_new - tp > fine * (1.0 + 1e-9)
+            # (not for a step that will be retried anyway: a branch born or dying in it, and no
+            # sign change)
+            with np.errstate(invalid="ignore"):
+                slack = DEFORM_CONTINUITY * best[rows] * (t_new - tp) + \
+                    DEFORM_RELATIVE_TOLERANCE * size
+                linked = vp & vn & (_norm(pn - pp) <= slack[:, None])
+                flipped = np.any(linked & ((gp == 0.0) | (np.sign(gp) != np.sign(gn))), axis=1)
+            doomed = np.any((vp | vn) & ~linked, axis=1) & ~flipped
+            long = np.flatnonzero(long & ~doomed)
             uncovered = np.zeros(rows.size, dtype=bool)
             cover = np.ones(rows.size)
             if long.size:
