@@ -3,39 +3,216 @@
 A world point x lies on D(S) when some preimage p ∈ D⁻¹(x) lies on S. A ray o + t·d is first
 mapped into the object's local frame by the affine ``local_from_world`` (once per object; t is
 unchanged, as in ``Instance``). There its preimage is a curve c(t) = D⁻¹(o + t·d) — several
-curves where D is not injective (the branches of ``preimages``). The curve is followed in chords
-(Barr 1986 follows the same curved ray): the step in t is bounded by the analytic Jacobian,
-Δt = DEFORM_STEP_FRACTION · size(S) / |J⁻¹·d|, so a chord moves at most that fraction of S's
-size. Each chord is intersected *exactly* with S by the surface's own ``intersect`` (so parts,
-caps, finite extents and clip boxes behave exactly as for S), which brackets the crossing
-between two ray parameters; the bracket is halved (a chord per half, the first half first, so
-the nearest crossing wins) until its preimage is shorter than DEFORM_RELATIVE_TOLERANCE · size.
+curves where D is not injective (the branches of ``preimages``). Barr (1986) follows the same
+curved ray.
+
+Pieces (``method="pieces"``, the default). S's local box is cut into cells; each cell S may meet
+gets a conservative deformed box (its lattice's images padded by the sampled Jacobian bound,
+``core.deformed.pieces``), and a ``core.accel.BVH`` over those boxes (built once per surface;
+a few boxes are tested densely) gives each ray the t-ranges where D(S) can be at all.
+
+- For a single-part implicit S (sphere, torus, unclipped quadrics: S = {F = 0}) the first root
+  of g(t) = F(c(t)) in the ray's range is found directly (``_solve_zero_set``): sphere tracing
+  on g (Hart 1996) with the distance of c(t) to S (exact for the sphere and torus) makes long
+  steps far from S, each kept only where the chords to and from its middle lie in the root-free
+  balls of their ends; near S the step is ``step_fraction``·size of preimage motion, a sign
+  change brackets a root, a sampled extremum of |g| is searched for a dip through zero (a
+  grazing ray's root pair), a branch ending where another begins is followed across, and the
+  rare interval where a branch is born or dies next to S goes to the chord march. Brackets are
+  refined by Illinois regula falsi to ``relative_tolerance``·size of preimage, and the final
+  bracket's chord is intersected exactly with S (S's own solver gives the point, normal, uv,
+  part and S's error bound, as the march's last chord does).
+- Any other S (composite parts, caps, clip boxes, parametric surfaces) is followed by the chord
+  march below, but only inside the pieces' merged ranges, front to back.
+
+March (``method="march"``, the original method, kept as the measured baseline and the accuracy
+report's fine reference). The curve is followed in chords: the step in t is bounded by the
+analytic Jacobian, Δt = DEFORM_STEP_FRACTION · size(S) / |J⁻¹·d|, so a chord moves at most that
+fraction of S's size. Each chord is intersected *exactly* with S by the surface's own
+``intersect`` (so parts, caps, finite extents and clip boxes behave exactly as for S), which
+brackets the crossing between two ray parameters; the bracket is halved (a chord per half, the
+first half first, so the nearest crossing wins) until its preimage is shorter than
+DEFORM_RELATIVE_TOLERANCE · size. Branches are followed by index (the same preimage formula)
+where that is continuous, else by the nearest continuous candidate; where D folds (a bend past
+its centre), branches are born and die in pairs between samples, and the chord from a birth (to
+a death), found by bisection in t, is tested too, so a fold's near sheet is not stepped over.
+
 Both fractions are the family's accuracy choices (``step_fraction=``, ``relative_tolerance=``
 of the constructor; measured for error and time in docs/accuracy.md).
-Branches are followed by index (the same preimage formula) where that is continuous, else by the
-nearest continuous candidate; where D folds (a bend past its centre), branches are born and die
-in pairs between samples, and the chord from a birth (to a death), found by bisection in t, is
-tested too, so a fold's near sheet is not stepped over.
 
 Normals are S's exact normals at the preimage carried by J⁻ᵀ (Barr 1984), J the Jacobian of the
 whole map (deformations, then the affine matrix), and renormalised. The error bound is the final
 bracket's length along the ray, plus the last chord's own hit error (S's bound, large for a
-grazing chord) stretched by ‖J‖₂, plus rounding.
+grazing chord) stretched by ‖J‖_F ≥ ‖J‖₂, plus rounding. A surface placed by ``Instance``
+(``Instance(DeformedSurface(S, deformations), matrix)``) gives the same hits as the ``matrix=``
+argument, kept for compatibility.
 """
 
 import numpy as np
 
+from dataclasses import dataclass
+
+from ..accel import BVH
+from ..accel.bvh import widen_boxes
 from ..affine import Affine
+from ..implicit.base import ImplicitSurface
 from ..rays import Hits, Rays
 from ..surface import Surface
-from ..tolerances import (DEFORM_BOUNDS_SAMPLES, DEFORM_CONTINUITY, DEFORM_MAX_REFINEMENTS,
-                          DEFORM_MAX_STEPS, DEFORM_RELATIVE_TOLERANCE, DEFORM_STEP_FRACTION,
+from ..tolerances import (DEFORM_BOUNDS_SAMPLES, DEFORM_CONTINUITY, DEFORM_EXTREMUM_SETTLED,
+                          DEFORM_CHORD_WIDENINGS, DEFORM_DENSE_PIECES,
+                          DEFORM_MAX_REFINEMENTS, DEFORM_MAX_STEPS, DEFORM_METHODS,
+                          DEFORM_OVER_RELAXATION, DEFORM_PROBE_STEP,
+                          DEFORM_RELATIVE_TOLERANCE, DEFORM_SINGULAR, DEFORM_STEP_SAFETY,
+                          DEFORM_STEP_FRACTION, DEFORM_STEP_LATTICE,
                           POINT_ROUNDINGS, gamma)
 from ..validation import positive
+from .pieces import piece_boxes
 
 
 def _norm(vectors):
     return np.sqrt(np.einsum("...i,...i->...", vectors, vectors))
+
+
+@dataclass
+class DeformedStats:
+    """What one ``intersect`` call of a ``DeformedSurface`` cost (``intersect_with_stats``).
+
+    Attributes
+    ----------
+    rays : int
+        Rays asked.
+    pairs : int
+        (ray, piece) box crossings found by the pieces' BVH.
+    segments : int
+        Merged t-ranges followed (front to back, a ray's next one only if it has no hit yet).
+    rounds : int
+        Front-to-back rounds (batched calls over the k-th segment of every unfinished ray).
+    samples : int
+        Points of the rays where every preimage branch was sampled (the zero-set solver).
+    evaluations : int
+        Further single-branch evaluations of F(D⁻¹(o + t·d)) in extremum searches and
+        refinement.
+    march_ranges : int
+        t-ranges handed to the chord march (surfaces other than a single zero set, and the
+        intervals where a branch is born or dies next to S, or whose chord meets S without a
+        sign change).
+    chords : int
+        Chords of sampling intervals intersected exactly with S by the zero-set solver.
+    """
+
+    rays: int = 0
+    pairs: int = 0
+    segments: int = 0
+    rounds: int = 0
+    samples: int = 0
+    evaluations: int = 0
+    march_ranges: int = 0
+    chords: int = 0
+
+
+def _distance_below(surface, points, slope):
+    """A lower bound of the distance from (n, 3) local points to S, (n,).
+
+    Exact for the sphere (| |p| − r |) and the torus (| √((ρ − R)² + z²) − r |, ρ the distance
+    from the axis), less one part in 10⁸ for rounding; elsewhere |F|/L_F with L_F the sampled
+    bound of |∇F| (``_bounds_for_steps``).
+    """
+    from ..implicit import Sphere, Torus
+    if isinstance(surface, Sphere):
+        distance = np.abs(_norm(points) - surface.radius)
+    elif isinstance(surface, Torus):
+        ring = np.hypot(points[:, 0], points[:, 1]) - surface.major_radius
+        distance = np.abs(np.hypot(ring, points[:, 2]) - surface.minor_radius)
+    else:
+        return np.abs(surface.value(points)) / slope
+    return distance * (1.0 - 1e-8)
+
+
+def _has_distance(surface):
+    """Whether ``_distance_below`` is S's exact distance (valid everywhere, not only where the
+    gradient bound was sampled)."""
+    from ..implicit import Sphere, Torus
+    return isinstance(surface, (Sphere, Torus))
+
+
+def _empty_result(n):
+    """The solvers' per-row result: t, S's local hit (point, normal, uv, part), bracket width
+    in t and S's own hit error (all misses)."""
+    return {"t": np.full(n, np.inf), "point": np.full((n, 3), np.nan),
+            "normal": np.full((n, 3), np.nan), "uv": np.full((n, 2), np.nan),
+            "part": np.full(n, -1, dtype=np.int64), "width": np.full(n, np.inf),
+            "local_error": np.zeros(n)}
+
+
+def _slab_exit(origins, directions, lo, hi):
+    """Where each ray leaves its box (K rays, K boxes), stretched by 2γ₃ (PBRT-v4 §6.8.2)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inverse = 1.0 / directions
+        t_a = (lo - origins) * inverse
+        t_b = (hi - origins) * inverse
+    far = np.fmax(t_a, t_b)
+    far[np.isnan(far)] = np.inf
+    far = far.min(axis=1)
+    return far + 2.0 * gamma(3) * np.abs(far)
+
+
+def _dense_crossings(origins, directions, t_min, t_max, lo, hi):
+    """Every ray against every box (few boxes): (ray, t_enter, t_exit) of the crossings.
+
+    The slab test of ``core.accel.bvh`` (near distance shrunk, far one stretched by 2γ₃; a ray
+    in a slab's boundary plane keeps that slab unbounded), for all (ray, box) pairs at once.
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inverse = 1.0 / directions
+        t_a = (lo[None, :, :] - origins[:, None, :]) * inverse[:, None, :]
+        t_b = (hi[None, :, :] - origins[:, None, :]) * inverse[:, None, :]
+    near_axis, far_axis = np.fmin(t_a, t_b), np.fmax(t_a, t_b)
+    near_axis[np.isnan(near_axis)] = -np.inf
+    far_axis[np.isnan(far_axis)] = np.inf
+    near, far = near_axis.max(axis=2), far_axis.min(axis=2)
+    widen = 2.0 * gamma(3)
+    with np.errstate(invalid="ignore"):
+        near = np.maximum(near - widen * np.abs(near), t_min[:, None])
+        far = np.minimum(far + widen * np.abs(far), t_max[:, None])
+        ray, _ = np.nonzero(near <= far)
+        crossing = near <= far
+    return ray, near[crossing], far[crossing]
+
+
+def _merge_ranges(ray, t_enter, t_exit):
+    """Union of each ray's [t_enter, t_exit] ranges as disjoint segments, in t order.
+
+    Returns
+    -------
+    seg_ray : (S,) int
+    seg_a, seg_b : (S,) float
+    rank : (S,) int
+        The segment's position among its ray's segments (0 = nearest).
+    """
+    keep = t_enter <= t_exit
+    ray, t_enter, t_exit = ray[keep], t_enter[keep], t_exit[keep]
+    order = np.lexsort((t_enter, ray))
+    ray, t_enter, t_exit = ray[order], t_enter[order], t_exit[order]
+    if ray.size == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, np.zeros(0), np.zeros(0), empty
+    # Ranks of the t values (equal values, equal ranks) make a grouped running maximum exact:
+    # key = ray·M + rank is increasing across rays, so one cumulative maximum serves them all.
+    _, dense = np.unique(np.concatenate([t_enter, t_exit]), return_inverse=True)
+    span = int(dense.max()) + 1
+    enter_key = ray * span + dense[:ray.size]
+    reach = np.maximum.accumulate(ray * span + dense[ray.size:])
+    start = np.ones(ray.size, dtype=bool)
+    start[1:] = (ray[1:] != ray[:-1]) | (enter_key[1:] > reach[:-1])
+    first = np.flatnonzero(start)
+    seg_ray = ray[first]
+    seg_a = t_enter[first]
+    seg_b = np.maximum.reduceat(t_exit, first)
+    new_ray = np.ones(first.size, dtype=bool)
+    new_ray[1:] = seg_ray[1:] != seg_ray[:-1]
+    group = np.cumsum(new_ray) - 1
+    rank = np.arange(first.size) - np.flatnonzero(new_ray)[group]
+    return seg_ray, seg_a, seg_b, rank
 
 
 class DeformedSurface(Surface):
@@ -64,15 +241,28 @@ class DeformedSurface(Surface):
         the final bracket's world length plus rounding, so it scales with this tolerance; each
         factor 2 finer costs one more halving (two chords) per hit.
 
+    method : {'pieces', 'march'}, optional
+        ``'pieces'`` (default): the ray is followed only inside the deformed boxes of the pieces
+        of S it crosses (a BVH over them, built once per surface); for a single-part implicit S
+        the first root of F(D⁻¹(o + t·d)) is bracketed there from sampled signs and extrema and
+        refined by Illinois regula falsi, otherwise the chord march runs inside those ranges.
+        ``'march'``: the chord march over the whole ray inside the deformed bounds (the
+        original method, kept as the measured baseline and as a fine reference).
+
     Raises
     ------
     ValueError
-        If the surface is unbounded, the matrix is singular, or ``step_fraction`` /
-        ``relative_tolerance`` is not a positive finite number (``step_fraction`` above 1).
+        If the surface is unbounded, the matrix is singular, ``step_fraction`` /
+        ``relative_tolerance`` is not a positive finite number (``step_fraction`` above 1), or
+        ``method`` is unknown.
     """
 
     def __init__(self, surface, deformations=(), matrix=None, name="", *, step_fraction=None,
-                 relative_tolerance=None):
+                 relative_tolerance=None, method=None):
+        self.method = DEFORM_METHODS[0] if method is None else method
+        if self.method not in DEFORM_METHODS:
+            raise ValueError(f"method must be one of {', '.join(map(repr, DEFORM_METHODS))}, "
+                             f"got {method!r}")
         self.step_fraction = positive(
             "step_fraction", DEFORM_STEP_FRACTION if step_fraction is None else step_fraction)
         if self.step_fraction > 1.0:
@@ -95,11 +285,19 @@ class DeformedSurface(Surface):
         #: Size of S: its largest half-extent, the scale of the step and the tolerance.
         self.size = 0.5 * float(np.max(hi - lo))
         self._deformed_lo, self._deformed_hi = self._deformed_bounds()
+        #: Whether S is exactly the zero set of its ``value`` inside its bounds (a single-part,
+        #: unclipped implicit surface): then the first root of F(D⁻¹(o + t·d)) is solved for
+        #: directly; other surfaces are followed by chords inside the pieces' ranges.
+        self._zero_set = (isinstance(surface, ImplicitSurface)
+                          and tuple(surface.parts) == ("surface",)
+                          and getattr(surface, "clip_box", None) is None)
+        self._bvh = None
+        self._step_bounds = None
 
     def __repr__(self):
         return (f"DeformedSurface({self.surface!r}, {self.deformations!r}, name={self.name!r}, "
                 f"step_fraction={self.step_fraction!r}, "
-                f"relative_tolerance={self.relative_tolerance!r})")
+                f"relative_tolerance={self.relative_tolerance!r}, method={self.method!r})")
 
     # -- the map -------------------------------------------------------------------------------
     def deform(self, points):
@@ -175,9 +373,14 @@ class DeformedSurface(Surface):
         directions = self.local_from_world.apply_vectors(rays.directions)
         t_lo, t_hi = self._clip(origins, directions, rays.t_min, rays.t_max)
         rows = np.flatnonzero(t_lo < t_hi)
+        if stats is not None:
+            stats.rays += count
         if rows.size == 0:
             return hits
-        found = self._march(origins[rows], directions[rows], t_lo[rows], t_hi[rows])
+        if self.method == "march":
+            found = self._march(origins[rows], directions[rows], t_lo[rows], t_hi[rows])
+        else:
+            found = self._find(origins[rows], directions[rows], t_lo[rows], t_hi[rows], stats)
         ok = np.isfinite(found["t"])
         rows, sub = rows[ok], {key: value[ok] for key, value in found.items()}
         if rows.size == 0:
@@ -189,19 +392,692 @@ class DeformedSurface(Surface):
         hits.instance[rows] = 0
         if "point" in fields:
             hits.point[rows] = world_o + t[:, None] * world_d
+        jac = self.jacobian(sub["point"]) if ("normal" in fields or "error" in fields) else None
         if "normal" in fields:
-            hits.normal[rows] = self.map_normals(sub["point"], sub["normal"])
+            mapped = np.linalg.solve(np.swapaxes(jac, 1, 2), sub["normal"][:, :, None])[:, :, 0]
+            hits.normal[rows] = mapped / _norm(mapped)[:, None]
         if "uv" in fields:
             hits.uv[rows] = sub["uv"]
         if "error" not in fields:
             return hits
         world_size = (np.abs(world_o).sum(axis=1) + np.abs(t) * np.abs(world_d).sum(axis=1))
         # The last chord's own hit error (S's bound, in S's frame: a grazing chord's double
-        # root) carried to the world by the largest stretch ‖J‖₂ of the whole map there.
-        stretch = np.linalg.norm(self.jacobian(sub["point"]), ord=2, axis=(1, 2))
+        # root) carried to the world by the largest stretch of the whole map there, bounded
+        # by ‖J‖_F ≥ ‖J‖₂.
+        stretch = np.sqrt(np.einsum("nij,nij->n", jac, jac))
         hits.error[rows] = (sub["width"] * _norm(world_d) + stretch * sub["local_error"]
                             + gamma(POINT_ROUNDINGS) * world_size)
         return hits
+
+    # -- pieces: a BVH over deformed boxes of pieces of S --------------------------------------
+    def _new_stats(self, rays):
+        return DeformedStats()
+
+    def pieces(self):
+        """The pieces' deformed boxes ``(lo, hi)``, each (P, 3), in the deformed local frame.
+
+        Built once (``core.deformed.pieces.piece_boxes``) and cached with their BVH.
+        """
+        self._pieces_bvh()
+        return self._piece_lo, self._piece_hi
+
+    def _pieces_bvh(self):
+        if self._bvh is None:
+            implicit = self._zero_set
+            lo, hi, _, _ = piece_boxes(
+                self._local_lo, self._local_hi, self.deform, self.local_jacobian,
+                self.surface.value if implicit else None,
+                self.surface.gradient if implicit else None)
+            self._piece_lo, self._piece_hi = widen_boxes(lo, hi)
+            self._bvh = BVH(self._piece_lo, self._piece_hi) if lo.shape[0] else False
+        return self._bvh
+
+    def _find(self, origins, directions, t_lo, t_hi, stats):
+        """First hits inside the pieces' ranges, front to back: the ``_march`` result dict."""
+        n = origins.shape[0]
+        result = _empty_result(n)
+        bvh = self._pieces_bvh()
+        if bvh is False:
+            return result
+        # 1. Every (ray, piece) box crossing with its t-range, merged into disjoint segments.
+        if len(bvh) <= DEFORM_DENSE_PIECES:
+            ray, t_enter, t_exit = _dense_crossings(origins, directions, t_lo, t_hi,
+                                                    self._piece_lo, self._piece_hi)
+        else:
+            with np.errstate(invalid="ignore"):    # a ray parallel to a slab outside it
+                ray, piece, t_enter = bvh.candidates(origins, directions, t_lo, t_hi)
+            t_exit = np.minimum(_slab_exit(origins[ray], directions[ray], self._piece_lo[piece],
+                                           self._piece_hi[piece]), t_hi[ray])
+        if ray.size == 0:
+            return result
+        if stats is not None:
+            stats.pairs += int(ray.size)
+        if self._zero_set:
+            # One range per ray, from its first box entry to its last exit: the root-free
+            # steps cross the gaps between boxes in a step or two, cheaper than more rounds.
+            first = np.full(n, np.inf)
+            last = np.full(n, -np.inf)
+            np.minimum.at(first, ray, t_enter)
+            np.maximum.at(last, ray, t_exit)
+            rows = np.flatnonzero(first <= last)
+            if stats is not None:
+                stats.rounds += 1
+                stats.segments += int(rows.size)
+            found = self._solve_zero_set(origins[rows], directions[rows], first[rows],
+                                         last[rows], stats)
+            for key in result:
+                result[key][rows] = found[key]
+            return result
+        seg_ray, seg_a, seg_b, rank = _merge_ranges(ray, t_enter, t_exit)
+        # 2. Round r follows each unfinished ray's r-th segment: the first hit of the first
+        # segment holding one is the ray's nearest hit (segments are disjoint and ordered).
+        for r in range(int(rank.max()) + 1 if rank.size else 0):
+            pick = np.flatnonzero(rank == r)
+            pick = pick[~np.isfinite(result["t"][seg_ray[pick]])]
+            if pick.size == 0:
+                continue
+            rows = seg_ray[pick]
+            if stats is not None:
+                stats.rounds += 1
+                stats.segments += int(pick.size)
+            if stats is not None:
+                stats.march_ranges += int(pick.size)
+            found = self._march(origins[rows], directions[rows], seg_a[pick], seg_b[pick])
+            ok = np.isfinite(found["t"])
+            for key in result:
+                result[key][rows[ok]] = found[key][ok]
+        return result
+
+    # -- the zero-set solver: first root of g(t) = F(D⁻¹(o + t·d)) ------------------------------
+    def _branch_values(self, origins, directions, t, branch):
+        """(g, preimage) of one branch at one t per row: F at candidate ``branch``, NaN if none."""
+        cands = self.preimages(origins + t[:, None] * directions)
+        points = cands[np.arange(t.size), branch]
+        value = np.full(t.size, np.nan)
+        ok = np.isfinite(points).all(axis=1)
+        if ok.any():
+            value[ok] = self.surface.value(points[ok])
+        return value, points
+
+    def _bounds_for_steps(self):
+        """(L_F, L_v, box_lo, box_hi): bounds of |∇F| and ‖J⁻¹‖₂ over S's box widened by a
+        quarter (that box's corners).
+
+        Each is its largest value on a lattice times ``DEFORM_STEP_SAFETY``. L_F turns |F| into
+        a distance to S (|F|/L_F, inside the widened box) for surfaces without an exact
+        distance; L_v·|d| is the curve's speed where none was measured, and the speed that
+        decides whether a branch born or dying in an interval is too far from S to meet it
+        there. A singular Jacobian in the box (a folded bend) makes L_v infinite: such branches
+        are then always settled by the chord march.
+        """
+        if self._step_bounds is None:
+            centre = 0.5 * (self._local_lo + self._local_hi)
+            half = 0.625 * (self._local_hi - self._local_lo)
+            axes = [np.linspace(centre[i] - half[i], centre[i] + half[i], DEFORM_STEP_LATTICE)
+                    for i in range(3)]
+            flat = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+            slope = float(np.max(_norm(self.surface.gradient(flat))))
+            jac = self.local_jacobian(flat)
+            with np.errstate(all="ignore"):
+                singular = np.abs(np.linalg.det(jac)) <= DEFORM_SINGULAR
+                inverse_norm = np.inf if singular.any() else float(
+                    np.max(1.0 / np.linalg.svd(jac, compute_uv=False)[:, -1]))
+            self._step_bounds = (DEFORM_STEP_SAFETY * slope, DEFORM_STEP_SAFETY * inverse_norm,
+                                 centre - half, centre + half)
+        return self._step_bounds
+
+    def _solve_zero_set(self, o, d, a, b, stats):
+        """First crossing of S by the preimage curves on segments [a, b] (M rows).
+
+        1. The sampling step: the preimage may move at most ``step_fraction``·size per sample,
+           the move bounded by the speed |J⁻¹·d| at the segment's ends and middle.
+        2. g_k(t) = F(D⁻¹_k(o + t·d)) is sampled on every branch k (the candidates of
+           ``preimages``), front to back. Where every branch's |g| is large the step grows to
+           the root-free distance of ``_bounds_for_steps`` (sphere tracing, Hart 1996, on g),
+           so the curve is followed finely only near S. An interval between two samples is
+           *smooth* for k where both samples are valid and no farther apart than the speed
+           allows (D is continuous across the limit planes, so g is too); there a sign change
+           brackets a root and ends the ray's search, and a sampled extremum of |g| between
+           same-signed neighbours is searched for a dip through zero (a grazing ray's two
+           close roots, which no sign test of the samples sees). An interval where a branch
+           is born or dies, or jumps (a fold, the bend's preimage gap) is handed to the chord
+           march over that interval alone, which handles those cases.
+        3. Brackets are refined by Illinois regula falsi until their preimage is shorter than
+           ``relative_tolerance``·size; the last bracket's chord is intersected exactly with S
+           (its point, normal, uv, part and error bound, as in the march).
+        """
+        m = o.shape[0]
+        size = self.size
+        result = _empty_result(m)
+        slope, inverse_norm, box_lo, box_hi = self._bounds_for_steps()
+        s_lo, s_hi = self._local_lo, self._local_hi
+        speed_d = inverse_norm * _norm(d)
+        # 1. The speed |dc/dt| of every branch at the segment's ends, by a forward difference
+        # of the closed-form preimages (cheaper than a Jacobian solve, and the same number to
+        # DEFORM_PROBE_STEP's relative size); replaced along the way by the speed measured
+        # over the last interval (the march's step rule uses the local speed the same way), it
+        # sets the sampling step, the continuity slack and the tolerance in t.
+        h = DEFORM_PROBE_STEP * np.maximum(b - a, np.abs(a) + np.abs(b))
+        probe_t = np.stack([a, b, a + h, b + h], axis=1)
+        probes = self.preimages((o[:, None, :] + probe_t[:, :, None] * d[:, None, :])
+                                .reshape(-1, 3)).reshape(m, 4, -1, 3)
+        with np.errstate(invalid="ignore"):
+            speed = _norm(probes[:, 2:] - probes[:, :2]) / h[:, None, None]
+        best = np.max(np.where(np.isfinite(speed), speed, 0.0), axis=(1, 2))
+        still = float(np.max(self._deformed_hi - self._deformed_lo)) / _norm(d)
+
+        def scale(rows):
+            """Preimage-length unit in t (size / speed) and the root-free steps' speed."""
+            moving = best[rows] > 0.0
+            length = np.where(moving, size / np.where(moving, best[rows], 1.0), still[rows])
+            # The proposed root-free step uses the measured speed times DEFORM_STEP_SAFETY (the
+            # sampled bound where none was measured); it is only a proposal: a step is kept
+            # where the chord between its ends lies in their root-free balls (below).
+            return length, np.where(moving, DEFORM_STEP_SAFETY * best[rows], speed_d[rows])
+        # 2. Front-to-back samples of every branch; events are collected until a sign change.
+        t_prev = a.copy()
+        p_prev = probes[:, 0].copy()
+        k = p_prev.shape[1]
+        v_prev = np.isfinite(p_prev).all(axis=2)
+        g_prev = self._values(p_prev, v_prev)
+
+        def clearance(points, valid):
+            """Lower bound of the distance to S of (n, K, 3) preimages, 0 where invalid."""
+            with np.errstate(invalid="ignore"):
+                away = _norm(np.maximum(np.maximum(s_lo - points, points - s_hi), 0.0))
+                inside = np.all((points >= box_lo) & (points <= box_hi), axis=2)
+            near = np.zeros(valid.shape)
+            if valid.any():
+                near[valid] = _distance_below(self.surface, points[valid], slope)
+            if not exact_distance:                # |F|/L_F holds where L_F was sampled
+                near = np.where(inside, near, 0.0)
+            return np.where(valid, np.maximum(near, away), 0.0)
+
+        exact_distance = _has_distance(self.surface)
+        c_prev = clearance(p_prev, v_prev)
+        t_old = np.full(m, np.nan)
+        g_old = np.full((m, k), np.nan)
+        smooth_old = np.zeros((m, k), dtype=bool)
+        brackets, dips, rough_rows, rough_a, rough_b = [], [], [], [], []
+        active = np.arange(m)
+        samples = m
+        cap = np.full(m, np.inf)        # the step after a rejected one (a rough long interval)
+        last = np.zeros(m)              # the last accepted step
+        beyond = np.full(m, np.inf)     # a halved step's discarded end: not stepped past
+        for _ in range(DEFORM_MAX_STEPS):
+            if active.size == 0:
+                break
+            rows = active
+            tp, pp, vp, gp, clear = (t_prev[rows], p_prev[rows], v_prev[rows], g_prev[rows],
+                                     c_prev[rows])
+            length, speed_r = scale(rows)
+            fine = self.step_fraction * length
+            # The root-free step of every valid branch (sphere tracing on g); the sampling step
+            # where it is shorter.
+            with np.errstate(invalid="ignore", divide="ignore"):
+                free = clear / speed_r[:, None]
+            free = np.where(vp & np.isfinite(free), free, 0.0)
+            # Where no branch has a preimage (a bend does not cover all of space) there is no S:
+            # the step doubles (a branch born inside it makes the interval rough, and a rough
+            # interval longer than the sampling step is retried shorter).
+            free = np.where(vp.any(axis=1), np.min(np.where(vp, free, np.inf), axis=1),
+                            2.0 * last[rows])
+            # Over-relaxed (Keinert et al. 2014, "Enhanced sphere tracing"): the step is
+            # DEFORM_OVER_RELAXATION × the root-free one, kept where the root-free balls of its
+            # two ends still cover it, else retried at the root-free length.
+            t_new = np.minimum(tp + np.minimum(np.maximum(fine, DEFORM_OVER_RELAXATION * free),
+                                               cap[rows]), np.minimum(b[rows], beyond[rows]))
+            pn = self.preimages(o[rows] + t_new[:, None] * d[rows])
+            vn = np.isfinite(pn).all(axis=2)
+            gn = self._values(pn, vn)
+            cn = clearance(pn, vn)
+            samples += rows.size
+            # A step longer than the sampling step is kept where, on every branch, the chords
+            # from its start to its middle and from its middle to its end lie in the union of
+            # their ends' root-free balls (|Δc| ≤ r₀ + r₁), whatever the speed estimate was
+            # (the middle sample catches a curve that bends away from a single chord); where
+            # only the first half is covered the step ends at its middle; else it is retried
+            # shorter.
+            long = t_new - tp > fine * (1.0 + 1e-9)
+            # (not for a step that will be retried anyway: a branch born or dying in it, and no
+            # sign change)
+            with np.errstate(invalid="ignore"):
+                slack = DEFORM_CONTINUITY * best[rows] * (t_new - tp) + \
+                    DEFORM_RELATIVE_TOLERANCE * size
+                linked = vp & vn & (_norm(pn - pp) <= slack[:, None])
+                flipped = np.any(linked & ((gp == 0.0) | (np.sign(gp) != np.sign(gn))), axis=1)
+            doomed = np.any((vp | vn) & ~linked, axis=1) & ~flipped
+            long = np.flatnonzero(long & ~doomed)
+            uncovered = np.zeros(rows.size, dtype=bool)
+            cover = np.ones(rows.size)
+            if long.size:
+                t_mid = 0.5 * (tp[long] + t_new[long])
+                pm = self.preimages(o[rows[long]] + t_mid[:, None] * d[rows[long]])
+                vm = np.isfinite(pm).all(axis=2)
+                cm = clearance(pm, vm)
+                samples += long.size
+
+                def covered(p0, v0, c0, p1, v1, c1):
+                    with np.errstate(invalid="ignore", divide="ignore"):
+                        ratio = np.where(v0 & v1, (c0 + c1) / _norm(p1 - p0), np.inf)
+                    return np.min(np.where(np.isnan(ratio), np.inf, ratio), axis=1)
+
+                first = covered(pp[long], vp[long], clear[long], pm, vm, cm)
+                second = covered(pm, vm, cm, pn[long], vn[long], cn[long])
+                halve = (first >= 1.0) & (second < 1.0)
+                if halve.any():
+                    h_rows = long[halve]
+                    # The next step ends at the latest at the end just measured (its sample may
+                    # show what the first half's end does not).
+                    beyond[rows[h_rows]] = t_new[h_rows]
+                    t_new[h_rows], pn[h_rows], vn[h_rows], cn[h_rows] = \
+                        t_mid[halve], pm[halve], vm[halve], cm[halve]
+                    gn[h_rows] = self._values(pm[halve], vm[halve])
+                uncovered[long] = first < 1.0
+                cover[long] = first
+            with np.errstate(invalid="ignore"):
+                move = _norm(pn - pp)
+                allowed = DEFORM_CONTINUITY * best[rows] * (t_new - tp) + \
+                    DEFORM_RELATIVE_TOLERANCE * size
+                smooth = vp & vn & (move <= allowed[:, None])
+                change = smooth & ((gp == 0.0) | (np.sign(gp) != np.sign(gn)))
+            rough = np.any((vp | vn) & ~smooth, axis=1)
+            crossed = change.any(axis=1)
+            # An interval not covered by its ends' root-free balls (a sampling step near S) may
+            # hold a root pair that neither the signs nor a sampled extremum show: its chord is
+            # intersected exactly with S (the march's own test); a chord that meets S there
+            # makes the interval rough, and the march settles it.
+            with np.errstate(invalid="ignore"):
+                open_ = smooth & ~change & (clear + cn < move)
+            open_ &= ~crossed[:, None]
+            if open_.any():
+                oi, ok_ = np.nonzero(open_)
+                tau, _ = self._chords(pp[oi, ok_], pn[oi, ok_])
+                met = np.zeros(rows.size, dtype=bool)
+                met[oi[np.isfinite(tau)]] = True
+                rough |= met
+                if stats is not None:
+                    stats.chords += int(oi.size)
+            if rough.any():
+                r = np.flatnonzero(rough)
+                died, born = vp[r] & ~smooth[r], vn[r] & ~smooth[r]
+                short = (t_new - tp)[r] <= fine[r] * (1.0 + 1e-9)
+                if k > 1 and short.any():
+                    # A branch that ends where another begins, continuously (a bend's tail and
+                    # its bent part meet at a limit plane; arctan2's turn changes index): one
+                    # curve, followed across by its nearest candidate.
+                    with np.errstate(invalid="ignore"):
+                        gap = _norm(pp[r][:, :, None, :] - pn[r][:, None, :, :])
+                    gap = np.where(died[:, :, None] & born[:, None, :] & ~np.isnan(gap), gap,
+                                   np.inf)
+                    partner = np.argmin(gap, axis=2)
+                    # (only over a sampling step: a longer interval is retried shorter first)
+                    switch = died & short[:, None] & (
+                        np.take_along_axis(gap, partner[:, :, None], 2)[:, :, 0]
+                        <= allowed[r][:, None])
+                    claims = (switch[:, :, None] & (partner[:, :, None] == np.arange(k))
+                              ).sum(axis=1)
+                    switch &= np.take_along_axis(claims, partner, 1) == 1
+                    g_switch = np.take_along_axis(gn[r], partner, 1)
+                    with np.errstate(invalid="ignore"):
+                        flips = switch & ((gp[r] == 0.0) | (np.sign(gp[r]) != np.sign(g_switch)))
+                    si, sk = np.nonzero(flips)
+                    if si.size:
+                        sj = partner[si, sk]
+                        brackets.append((rows[r[si]], tp[r[si]], t_new[r[si]], gp[r[si], sk],
+                                         gn[r[si], sj], pp[r[si], sk], pn[r[si], sj]))
+                        crossed[r[si]] = True
+                    died &= ~switch
+                    born &= ~(claims == 1)
+                # A branch born or dying farther from S than it can move in the interval cannot
+                # meet S there (the far preimages of a bend, beyond its centre).
+                # (the speed: the larger of the estimate and the sampled bound, infinite where D
+                # folds, since a branch's speed grows without bound at a fold)
+                reach = (np.maximum(speed_r[r], speed_d[rows][r]) * (t_new - tp)[r])[:, None]
+                died &= ~(clear[r] > reach)
+                if born.any():
+                    points = pn[r][born]
+                    below = np.where(np.all((points >= box_lo) & (points <= box_hi), axis=1),
+                                     _distance_below(self.surface, points, slope), 0.0)
+                    away_n = _norm(np.maximum(np.maximum(s_lo - points, points - s_hi), 0.0))
+                    far = np.zeros(born.shape, dtype=bool)
+                    far[born] = np.maximum(below, away_n) > reach[np.nonzero(born)[0], 0]
+                    born &= ~far
+                rough[r] = died.any(axis=1) | born.any(axis=1)
+            # A rough interval longer than the sampling step is not accepted: the step from the
+            # same sample is retried at a quarter of its length (down to the sampling step).
+            shorter = rough & ~crossed & (t_new - tp > fine * (1.0 + 1e-9))
+            retry = shorter | (uncovered & ~crossed)
+            if retry.any():
+                cap[rows[retry]] = np.maximum(np.where(
+                    shorter[retry], 0.25, 0.5 * np.minimum(cover[retry], 1.0))
+                    * (t_new - tp)[retry], fine[retry])
+                # Later steps land on the discarded end (its sample may show a sign change).
+                beyond[rows[retry]] = np.minimum(beyond[rows[retry]], t_new[retry])
+                take = ~retry
+                keep_rows = rows[retry]
+                (rows, tp, pp, vp, gp, t_new, pn, vn, gn, cn, smooth, change, rough, crossed,
+                 move) = (v[take] for v in (rows, tp, pp, vp, gp, t_new, pn, vn, gn, cn, smooth,
+                                            change, rough, crossed, move))
+            else:
+                keep_rows = rows[:0]
+            cap[rows] = np.inf
+            beyond[rows] = np.where(beyond[rows] > t_new, beyond[rows], np.inf)
+            last[rows] = t_new - tp
+            with np.errstate(invalid="ignore", divide="ignore"):
+                measured = np.max(np.where(smooth, move, 0.0), axis=1) / (t_new - tp)
+            best[rows] = np.where(np.isfinite(measured) & (measured > 0.0), measured, best[rows])
+            # A sampled extremum of |g| at the previous sample (both its intervals smooth).
+            sign = np.sign(gp)
+            with np.errstate(invalid="ignore"):
+                fm, fl, fr = sign * gp, sign * g_old[rows], sign * gn
+                dip = (smooth & smooth_old[rows] & ~change & (sign != 0.0) & (fm <= fl)
+                       & (fm <= fr) & (fm < np.maximum(fl, fr)))
+            di, dk = np.nonzero(dip)
+            if di.size:
+                dips.append((rows[di], dk, sign[di, dk], t_old[rows][di], tp[di], t_new[di],
+                             fl[di, dk], fm[di, dk], fr[di, dk]))
+            ci, ck = np.nonzero(change)
+            if ci.size:
+                brackets.append((rows[ci], tp[ci], t_new[ci], gp[ci, ck], gn[ci, ck],
+                                 pp[ci, ck], pn[ci, ck]))
+            if rough.any():
+                rough_rows.append(rows[rough])
+                rough_a.append(tp[rough])
+                rough_b.append(t_new[rough])
+            t_old[rows], g_old[rows], smooth_old[rows] = tp, gp, smooth & ~change
+            t_prev[rows], p_prev[rows], v_prev[rows], g_prev[rows] = t_new, pn, vn, gn
+            c_prev[rows] = cn
+            go = ~crossed & (t_new < b[rows])
+            active = np.concatenate([rows[go], keep_rows])
+        if stats is not None:
+            stats.samples += int(samples)
+        tolerance = self.relative_tolerance * scale(np.arange(m))[0]
+        # 3. Dips searched for a crossing; brackets refined; rough intervals marched.
+        if dips:
+            rows, dk, sign, t0, t1, t2, f0, f1, f2 = (np.concatenate(c) for c in zip(*dips))
+            found, ta, tb, fa, fb = self._dip(o[rows], d[rows], dk, sign, t0, t1, t2, f0, f1, f2,
+                                              tolerance[rows], stats)
+            rows, dk, ta, tb, fa, fb = (v[found] for v in (rows, dk, ta, tb, fa, fb))
+            ends = self.preimages(np.concatenate([o[rows] + ta[:, None] * d[rows],
+                                                  o[rows] + tb[:, None] * d[rows]]))
+            ends = ends[np.arange(2 * rows.size), np.concatenate([dk, dk])]
+            brackets.append((rows, ta, tb, fa, fb, ends[:rows.size], ends[rows.size:]))
+        if brackets:
+            bseg, ta, tb, fa, fb, pa, pb = (np.concatenate(column) for column in zip(*brackets))
+            ta, tb, fa, fb, pa, pb = self._first_subinterval(o[bseg], d[bseg], ta, tb, fa, fb,
+                                                             pa, pb, stats)
+            ta, tb, pa, pb, closed = self._illinois(o[bseg], d[bseg], ta, tb, fa, fb, pa, pb,
+                                                    tolerance[bseg], stats)
+            c = closed
+            self._store_roots(result, bseg[c], o[bseg[c]], d[bseg[c]], ta[c], tb[c], pa[c],
+                              pb[c], tolerance[bseg[c]])
+        if rough_rows:
+            rows = np.concatenate(rough_rows)
+            if stats is not None:
+                stats.march_ranges += int(rows.size)
+            marched = self._march(o[rows], d[rows], np.concatenate(rough_a),
+                                  np.concatenate(rough_b))
+            order = np.lexsort((marched["t"], rows))
+            first = np.ones(order.size, dtype=bool)
+            first[1:] = rows[order][1:] != rows[order][:-1]
+            pick = order[first]
+            closer = pick[marched["t"][pick] < result["t"][rows[pick]]]
+            for key in result:
+                result[key][rows[closer]] = marched[key][closer]
+        return result
+
+    def _values(self, points, valid):
+        """F at (n, K, 3) preimages where ``valid`` (n, K), NaN elsewhere."""
+        values = np.full(valid.shape, np.nan)
+        if valid.any():
+            values[valid] = self.surface.value(points[valid])
+        return values
+
+    def _dip(self, o, d, branch, sign, ta, tx, tb, fa, fx, fb, tolerance, stats):
+        """Search sampled extrema of s·g on [ta, tb] (s·g(tx) the smallest) for a crossing.
+
+        Safeguarded successive parabolic interpolation (Brent 1973, ch. 5, without the golden
+        section's bookkeeping: a step outside the bracket or too close to tx bisects the larger
+        side). Stops with a crossing once s·g ≤ 0 at a point u (the bracket [ta, u] then holds
+        the first root: s·g is decreasing from ta to the minimum), or without one once the
+        parabola promises less than DEFORM_EXTREMUM_SETTLED·s·g(tx) of further decrease, the
+        bracket is below the tolerance or DEFORM_MAX_REFINEMENTS points were taken.
+
+        Returns
+        -------
+        found : (n,) bool
+        t_a, t_b, g_a, g_b : (n,) float
+            The root bracket with g's values (g, not s·g) at its ends, where found.
+        """
+        n = ta.size
+        found = np.zeros(n, dtype=bool)
+        crossing = np.full(n, np.nan)
+        g_cross = np.full(n, np.nan)
+        open_ = np.ones(n, dtype=bool)
+        for _ in range(DEFORM_MAX_REFINEMENTS):
+            rows = np.flatnonzero(open_)
+            if rows.size == 0:
+                break
+            A, X, B = ta[rows], tx[rows], tb[rows]
+            FA, FX, FB = fa[rows], fx[rows], fb[rows]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                slope_ax = (FX - FA) / (X - A)
+                curvature = ((FB - FX) / (B - X) - slope_ax) / (B - A)
+                u = 0.5 * (A + X) - slope_ax / (2.0 * curvature)
+                promised = FA + slope_ax * (u - A) + curvature * (u - A) * (u - X)
+            settled = (curvature > 0.0) & (promised > 0.0) & \
+                (FX - promised <= DEFORM_EXTREMUM_SETTLED * FX)
+            narrow = (B - A) <= tolerance[rows]
+            stop = settled | narrow
+            open_[rows[stop]] = False
+            rows, keep = rows[~stop], ~stop
+            if rows.size == 0:
+                break
+            A, X, B, FA, FX, FB, u = A[keep], X[keep], B[keep], FA[keep], FX[keep], FB[keep], \
+                u[keep]
+            width = B - A
+            bad = ~np.isfinite(u) | (u <= A) | (u >= B) | (np.abs(u - X) < 1e-3 * width)
+            wider_left = (X - A) > (B - X)
+            u = np.where(bad, np.where(wider_left, 0.5 * (A + X), 0.5 * (X + B)), u)
+            value, _ = self._branch_values(o[rows], d[rows], u, branch[rows])
+            if stats is not None:
+                stats.evaluations += int(rows.size)
+            fu = sign[rows] * value
+            lost = np.isnan(fu)
+            hit = ~lost & (fu <= 0.0)
+            found[rows[hit]] = True
+            crossing[rows[hit]] = u[hit]
+            g_cross[rows[hit]] = value[hit]
+            open_[rows[hit | lost]] = False
+            go = ~(hit | lost)
+            rows, A, X, B, FA, FX, FB, u, fu = (v[go] for v in (rows, A, X, B, FA, FX, FB, u, fu))
+            better = fu < FX
+            below = u < X
+            # The new bracket keeps the smallest value inside (the usual minimisation update).
+            ta[rows] = np.where(better, np.where(below, A, X), np.where(below, u, A))
+            fa[rows] = np.where(better, np.where(below, FA, FX), np.where(below, fu, FA))
+            tb[rows] = np.where(better, np.where(below, X, B), np.where(below, B, u))
+            fb[rows] = np.where(better, np.where(below, FX, FB), np.where(below, FB, fu))
+            tx[rows] = np.where(better, u, X)
+            fx[rows] = np.where(better, fu, FX)
+        return found, ta, crossing, sign * fa, g_cross
+
+    def _follow(self, o, d, t, ta, tb, pa, pb):
+        """(g, preimage) at t of the curve through pa (at ta) and pb (at tb), (n,) and (n, 3).
+
+        The valid candidate nearest to the straight interpolation of the two ends (the march's
+        ``_refine`` follows its branch the same way), so a bracket may join two candidate
+        formulas (a tail and the bent part at a limit plane). NaN where none is valid.
+        """
+        cands = self.preimages(o + t[:, None] * d)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            w = (t - ta) / (tb - ta)
+        w = np.where(np.isfinite(w), w, 0.5)
+        target = pa + w[:, None] * (pb - pa)
+        gap = _norm(cands - target[:, None, :])
+        pick = np.argmin(np.where(np.isnan(gap), np.inf, gap), axis=1)
+        points = cands[np.arange(t.size), pick]
+        value = np.full(t.size, np.nan)
+        ok = np.isfinite(points).all(axis=1)
+        if ok.any():
+            value[ok] = self.surface.value(points[ok])
+        return value, points
+
+    def _first_subinterval(self, o, d, ta, tb, fa, fb, pa, pb, stats):
+        """Shrink brackets longer than the default sampling step to their first sign change.
+
+        A coarse ``step_fraction`` leaves brackets whose preimage is long enough to hold
+        several roots, of which regula falsi would find any: such a bracket is sampled at the
+        default step (DEFORM_STEP_FRACTION·size of preimage) and replaced by its first
+        sub-interval with a sign change, so the nearest root is refined.
+        """
+        length = _norm(pb - pa)
+        parts = np.ceil(length / (DEFORM_STEP_FRACTION * self.size))
+        parts = np.where(np.isfinite(parts), np.clip(parts, 1, DEFORM_MAX_STEPS), 1).astype(int)
+        split = np.flatnonzero(parts > 1)
+        if split.size == 0:
+            return ta, tb, fa, fb, pa, pb
+        counts = parts[split] - 1
+        row = np.repeat(split, counts)
+        j = np.arange(row.size) - np.repeat(np.cumsum(counts) - counts, counts) + 1
+        t = ta[row] + (tb - ta)[row] * (j / parts[row])
+        value, points = self._follow(o[row], d[row], t, ta[row], tb[row], pa[row], pb[row])
+        if stats is not None:
+            stats.evaluations += int(row.size)
+        # Per bracket, the first interior sample whose sign differs from g(ta) (NaN: skipped).
+        with np.errstate(invalid="ignore"):
+            flips = (value == 0.0) | (np.sign(value) == -np.sign(fa[row]))
+        first = np.full(ta.size, -1)
+        candidates = np.flatnonzero(flips)
+        order = candidates[np.lexsort((j[candidates], row[candidates]))]
+        firsts = order[np.concatenate([[True], row[order][1:] != row[order][:-1]])] \
+            if order.size else order
+        first[row[firsts]] = firsts
+        ta, tb, fa, fb, pa, pb = ta.copy(), tb.copy(), fa.copy(), fb.copy(), pa.copy(), pb.copy()
+        # The new bracket: from the sample before the first flip to the flip.
+        done = first >= 0
+        at = first[done]
+        rows = np.flatnonzero(done)
+        previous = np.where(j[at] > 1, at - 1, -1)
+        has_previous = (previous >= 0) & np.isfinite(value[np.maximum(previous, 0)])
+        tb[rows], fb[rows], pb[rows] = t[at], value[at], points[at]
+        p_rows, p_at = rows[has_previous], previous[has_previous]
+        ta[p_rows], fa[p_rows], pa[p_rows] = t[p_at], value[p_at], points[p_at]
+        return ta, tb, fa, fb, pa, pb
+
+    def _illinois(self, o, d, ta, tb, fa, fb, pa, pb, tolerance, stats):
+        """Illinois regula falsi (Dowell and Jarratt 1971) on brackets [ta, tb] of g.
+
+        Each step takes the secant point, kept at least half the tolerance inside the bracket
+        (so the bracket closes to the tolerance from both sides), and halves the value of an
+        end kept twice in a row. Returns the final (ta, tb) and whether it closed (a step that
+        left the branch, g NaN, gives up: the caller drops that bracket). The curve is followed
+        by ``_follow`` from the bracket's end preimages ``pa``, ``pb`` (n, 3), returned updated.
+        """
+        ta, tb, fa, fb, pa, pb = ta.copy(), tb.copy(), fa.copy(), fb.copy(), pa.copy(), pb.copy()
+        closed = np.ones(ta.size, dtype=bool)
+        kept = np.zeros(ta.size, dtype=np.int64)          # −1: a kept last step, +1: b kept
+        floor = 8.0 * np.finfo(float).eps * np.maximum(np.abs(ta), np.abs(tb))
+        tolerance = np.maximum(tolerance, floor)
+        reach = self.relative_tolerance * self.size
+        exact = fa == 0.0
+        tb[exact] = ta[exact]
+        exact = fb == 0.0
+        ta[exact] = tb[exact]
+        for _ in range(DEFORM_MAX_REFINEMENTS):
+            # Closed when the bracket's preimage is shorter than relative_tolerance·size (the
+            # march's criterion), or its t-range is at the rounding of t.
+            preimage = _norm(pb - pa)
+            rows = np.flatnonzero(closed & (tb - ta > floor) & ~(preimage <= reach))
+            if rows.size == 0:
+                break
+            A, B, FA, FB = ta[rows], tb[rows], fa[rows], fb[rows]
+            # The t-length of the tolerance at the bracket's own speed.
+            with np.errstate(divide="ignore", invalid="ignore"):
+                local = (B - A) * reach / preimage[rows]
+            local = np.where(np.isfinite(local), np.minimum(local, tolerance[rows]),
+                             tolerance[rows])
+            margin = np.minimum(0.5 * local, 0.25 * (B - A))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                x = (A * FB - B * FA) / (FB - FA)
+            x = np.where(np.isfinite(x), x, 0.5 * (A + B))
+            x = np.clip(x, A + margin, B - margin)
+            fx, px = self._follow(o[rows], d[rows], x, A, B, pa[rows], pb[rows])
+            if stats is not None:
+                stats.evaluations += int(rows.size)
+            lost = np.isnan(fx)
+            closed[rows[lost]] = False
+            zero = fx == 0.0
+            move_a = ~lost & ~zero & (np.sign(fx) == np.sign(FA))
+            move_b = ~lost & ~zero & ~move_a
+            # Illinois: an end kept twice in a row has its value halved.
+            fb[rows] = np.where(move_a & (kept[rows] == 1), 0.5 * FB, FB)
+            fa[rows] = np.where(move_b & (kept[rows] == -1), 0.5 * FA, FA)
+            ta[rows] = np.where(move_a | zero, x, A)
+            fa[rows] = np.where(move_a, fx, fa[rows])
+            tb[rows] = np.where(move_b | zero, x, B)
+            fb[rows] = np.where(move_b, fx, fb[rows])
+            pa[rows] = np.where((move_a | zero)[:, None], px, pa[rows])
+            pb[rows] = np.where((move_b | zero)[:, None], px, pb[rows])
+            kept[rows] = np.where(move_a, 1, np.where(move_b, -1, 0))
+        return ta, tb, pa, pb, closed
+
+    def _store_roots(self, result, seg, o, d, ta, tb, pa, pb, tolerance):
+        """Exact hit of S on the chord of each final bracket; keep the nearest per segment.
+
+        The chord's exact intersection with S (S's own solver and error bound) gives the point,
+        as the march's last chord does. A bracket closed on an exact zero of g (no chord) is
+        widened to ``tolerance``; a chord that misses S (computed signs of g at a graze, where
+        S's own solver sees no crossing) is widened 4× at a time around the bracket until it
+        hits, as the march keeps its last hitting chord; the reported width is the chord's.
+        """
+        if seg.size == 0:
+            return
+        count = ta.size
+        middle = 0.5 * (ta + tb)
+        # A bracket closed on an exact zero of g (width at the rounding of t) has no chord.
+        degenerate = tb - ta <= 16.0 * np.finfo(float).eps * np.maximum(np.abs(ta), np.abs(tb))
+        lo = np.where(degenerate, middle - 0.5 * tolerance, ta)
+        hi = np.where(degenerate, middle + 0.5 * tolerance, tb)
+        t_hit = np.full(count, np.inf)
+        width = np.full(count, np.inf)
+        local_error = np.zeros(count)
+        fields = {"point": np.full((count, 3), np.nan), "normal": np.full((count, 3), np.nan),
+                  "uv": np.full((count, 2), np.nan), "part": np.full(count, -1, dtype=np.int64)}
+        todo = np.arange(count)
+        for _ in range(DEFORM_CHORD_WIDENINGS + 1):
+            if todo.size == 0:
+                break
+            n = todo.size
+            _, start = self._follow(o[todo], d[todo], lo[todo], ta[todo], tb[todo], pa[todo],
+                                    pb[todo])
+            _, end = self._follow(o[todo], d[todo], hi[todo], ta[todo], tb[todo], pa[todo],
+                                  pb[todo])
+            tau, local = self._chords(start, end)
+            got = np.isfinite(tau)
+            rows = todo[got]
+            t_hit[rows] = lo[rows] + tau[got] * (hi[rows] - lo[rows])
+            width[rows] = (hi - lo)[rows]
+            local_error[rows] = local.error[got]
+            for field in fields:
+                fields[field][rows] = getattr(local, field)[got]
+            todo = todo[~got]
+            grow = 2.0 * (hi[todo] - lo[todo])
+            lo[todo], hi[todo] = middle[todo] - grow, middle[todo] + grow
+        found = np.isfinite(t_hit)
+        seg, t_hit = seg[found], t_hit[found]
+        order = np.lexsort((t_hit, seg))
+        first = np.ones(order.size, dtype=bool)
+        first[1:] = seg[order][1:] != seg[order][:-1]
+        pick = order[first]
+        pick = pick[t_hit[pick] < result["t"][seg[pick]]]
+        rows = seg[pick]
+        result["t"][rows] = t_hit[pick]
+        result["width"][rows] = width[found][pick]
+        result["local_error"][rows] = local_error[found][pick]
+        for field in fields:
+            result[field][rows] = fields[field][found][pick]
 
     def _clip(self, origins, directions, t_min, t_max):
         """Ray parameters [t_lo, t_hi) inside the deformed local bounds (slab test)."""
@@ -255,10 +1131,7 @@ class DeformedSurface(Surface):
     def _march(self, origins, directions, t_lo, t_hi):
         n = origins.shape[0]
         size = self.size
-        result = {"t": np.full(n, np.inf), "point": np.full((n, 3), np.nan),
-                  "normal": np.full((n, 3), np.nan), "uv": np.full((n, 2), np.nan),
-                  "part": np.full(n, -1, dtype=np.int64), "width": np.full(n, np.inf),
-                  "local_error": np.zeros(n)}
+        result = _empty_result(n)
         fraction = self.step_fraction
         fallback = fraction * float(np.max(self._deformed_hi - self._deformed_lo))
         t_cur = t_lo.copy()
