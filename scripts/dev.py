@@ -38,7 +38,9 @@ STAMP_NAME = ".dev-py-stamp"
 # Report generators run by `dev.py bench`, each writing into docs/benchmarks/ (except
 # accuracy_report.py: docs/accuracy.md and docs/accuracy.png).
 BENCHMARKS = ("bench_intersect.py", "report_tessellation.py", "bench_parametric.py",
-              "accuracy_report.py", "bench_render.py", "bench_scale.py", "report_scale.py")
+              "accuracy_report.py", "bench_render.py", "bench_scale.py", "bench_kernels.py",
+              "bench_parametric_scale.py", "bench_deformed_scale.py", "bench_povray.py",
+              "bench_tessellation_scale.py", "report_scale.py")
 
 
 class DevError(Exception):
