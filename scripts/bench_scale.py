@@ -152,6 +152,10 @@ def main():
         target["met"] = bool(target["ratio"] <= target["goal"])
         target["note"] = ""
     targets[2]["note"] = "seconds, not a ratio: Scene(instances).build() incl. stacking placements"
+    for target, n in zip(targets[:2], (1000, 10000)):
+        target["note"] = (f"{1e-6 / by_count[n]['per_ray']:.3f} M rays/s against "
+                          f"{1e-6 / one:.2f} M rays/s for one instance (issue 9 measured 0.001 "
+                          f"at 1,000 and 0.67 for one before the hierarchy)")
 
     lines = [
         "### Instances: one scene, 1 to 10,000 unit spheres",

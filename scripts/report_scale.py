@@ -45,15 +45,15 @@ def chart(sections, path):
             colours.append("tab:green" if target["met"] else "tab:red")
     if not labels:
         return False
-    figure, axes = plt.subplots(figsize=(9, 0.45 * len(labels) + 1.2))
+    figure, axes = plt.subplots(figsize=(13, 0.45 * len(labels) + 1.4))
     rows = range(len(labels))
     axes.barh(rows, values, color=colours)
     axes.axvline(1.0, color="black", linewidth=1)
     axes.set_yticks(list(rows), labels, fontsize=8)
     axes.invert_yaxis()
     axes.set_xscale("log")
-    axes.set_xlabel("measured ÷ goal (left of the line: target met; log scale)")
-    axes.set_title("Exact and fast at scale: every target, measured against its goal")
+    axes.set_xlabel("measured ÷ goal, log scale (left of the line: met)")
+    axes.set_title("Scale targets: measured ÷ goal")
     figure.tight_layout()
     figure.savefig(path, dpi=110)
     plt.close(figure)
