@@ -277,7 +277,8 @@ def test_each_tile_traces_only_the_instances_in_its_rows():
     assert "12 tiles of 4 rows" in text and "bounding volume hierarchy" in text
 
 
-def test_forked_processes_give_the_same_images():
+def forked_images_equal_serial_ones():
+    """The check of the test below, run in a fresh interpreter by it."""
     scene, camera = scene_and_camera(40, 30)
     plan = make_plan(scene, camera, ["shaded", "index", "depth"], LIGHTS, tile_rows=5)
     forked = Render(plan, threads=2, processes=True).run()
@@ -285,6 +286,24 @@ def test_forked_processes_give_the_same_images():
     assert forked.stats["processes"] and forked.stats["camera_rays"] == 1200
     for name in plan.passes:
         assert np.array_equal(forked.passes[name], serial.passes[name]), name
+    print("forked and serial images equal")
+
+
+def test_forked_processes_give_the_same_images():
+    # In a fresh interpreter: this pytest process may already hold other threads (the bpy
+    # module's, when the add-on tests ran first), and fork() from a multi-threaded process can
+    # deadlock the child (Python 3.12+ warns about it).
+    import subprocess
+    import sys
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(
+        os.path.abspath(__file__)))))
+    code = ("import sys; sys.path.insert(0, %r); "
+            "from tests.core.render.test_render_plan import forked_images_equal_serial_ones; "
+            "forked_images_equal_serial_ones()" % root)
+    result = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True,
+                            text=True, timeout=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "forked and serial images equal" in result.stdout
 
 
 def test_culled_shadow_rays_find_every_shadow_of_random_scenes():
