@@ -325,31 +325,43 @@ class BVH:
                 yield ray, prim, enter, np.ones(ray.size, dtype=bool)
             return
         depth = self.depth + 2
-        # Each ray's stack as one flat array: entry k of ray r at r·depth + k.
+        # Each ray holds its current node (−1: take the next from its stack) and a stack of the
+        # far children it left for later, as one flat array: entry k of ray r at r·depth + k.
+        # The near child becomes the current node directly (no push and pop for it).
         stack = np.zeros(count * depth, dtype=np.int64)
         stack_t = np.zeros(count * depth)
         pointer = np.zeros(count, dtype=np.int64)
-        # Push the root for the rays that cross its box.
+        current = np.full(count, -1, dtype=np.int64)
+        current_t = np.zeros(count)
         everyone = np.arange(count)
         crosses, enter = _slab(components, everyone, self._node_lo[:, np.zeros(count, int)],
                                self._node_hi[:, np.zeros(count, int)], t_min, t_limit)
         if counts is not None:
             counts.node_tests += count
         active = np.flatnonzero(crosses)
-        stack_t[active * depth] = enter[active]
-        pointer[active] = 1
+        current[active] = 0
+        current_t[active] = enter[active]
         # NumPy note: np.take and np.compress are used below instead of fancy and boolean
         # indexing, measured 3.7x (take along an axis of (3, m) rows) and 5x (compress) faster
         # for these array sizes; the results are the same elements.
         take, compress = np.take, np.compress
         while active.size:
-            # Pop one node per ray; skip it where a hit nearer than its entry is known.
-            pointer_active = take(pointer, active) - 1
-            pointer[active] = pointer_active
-            top = active * depth + pointer_active
-            live = take(stack_t, top) <= take(t_limit, active)
+            # Rays without a current node pop one from their stack.
+            node = take(current, active)
+            popping = node < 0
+            if popping.any():
+                rows = compress(popping, active)
+                row_pointer = take(pointer, rows) - 1
+                pointer[rows] = row_pointer
+                slot = rows * depth + row_pointer
+                current[rows] = take(stack, slot)
+                current_t[rows] = take(stack_t, slot)
+                node = take(current, active)
+            # Skip the node where a hit nearer than its entry is known.
+            live = take(current_t, active) <= take(t_limit, active)
+            current[active] = -1
             ray = compress(live, active)
-            node = take(stack, compress(live, top))
+            node = compress(live, node)
             left = take(self.node_left, node)
             leaf = left < 0
             if leaf.any():
@@ -383,22 +395,27 @@ class BVH:
                                             take(self._node_hi, right, axis=1), lo_t, hi_t, fix)
                 if counts is not None:
                     counts.node_tests += 2 * int(ray.size)
-                # Push the far child first, so the near one is popped next.
-                b_first = t_b < t_a
-                shift = b_first.astype(np.int64)
-                near_hit = np.where(b_first, hit_b, hit_a)
-                far_hit = np.where(b_first, hit_a, hit_b)
+                # The nearer child hit becomes the current node; the farther, if both hit,
+                # waits on the stack.
+                b_first = hit_b & (~hit_a | (t_b < t_a))
+                near_node = np.where(b_first, right, left)
                 near_t = np.where(b_first, t_b, t_a)
-                far_t = np.where(b_first, t_a, t_b)
-                for push, node_id, t_node in ((far_hit, right - shift, far_t),
-                                              (near_hit, left + shift, near_t)):
-                    rows = compress(push, ray)
+                any_hit = hit_a | hit_b
+                rows = compress(any_hit, ray)
+                current[rows] = compress(any_hit, near_node)
+                current_t[rows] = compress(any_hit, near_t)
+                both = hit_a & hit_b
+                if both.any():
+                    rows = compress(both, ray)
+                    far_node = compress(both, np.where(b_first, left, right))
+                    far_t = compress(both, np.where(b_first, t_a, t_b))
                     row_pointer = take(pointer, rows)
                     slot = rows * depth + row_pointer
-                    stack[slot] = compress(push, node_id)
-                    stack_t[slot] = compress(push, t_node)
+                    stack[slot] = far_node
+                    stack_t[slot] = far_t
                     pointer[rows] = row_pointer + 1
-            active = compress(take(pointer, active) > 0, active)
+            # Rays go on while they have a current node or a stacked one.
+            active = compress((take(current, active) >= 0) | (take(pointer, active) > 0), active)
 
 class _RayComponents:
     """Origins and inverse directions as contiguous component arrays (x, y, z rows), and which
