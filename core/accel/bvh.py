@@ -449,8 +449,10 @@ def _slab_gathered(origin, inverse, lo, hi, t_min, t_max, fix):
     for axis in range(3):
         o, inv = origin[axis], inverse[axis]
         with np.errstate(invalid="ignore"):
-            t_a = (lo[axis] - o) * inv
-            t_b = (hi[axis] - o) * inv
+            t_a = np.subtract(lo[axis], o)
+            t_a *= inv
+            t_b = np.subtract(hi[axis], o)
+            t_b *= inv
         axis_near = np.minimum(t_a, t_b)
         axis_far = np.maximum(t_a, t_b, out=t_b)
         if fix:
