@@ -41,9 +41,14 @@ class Torus(ImplicitSurface):
                  *, solver=TORUS_SOLVERS[0]):
         self.major_radius = positive("major_radius", major_radius)
         self.minor_radius = positive("minor_radius", minor_radius)
+        from ..tolerances import TORUS_MAX_NEWTON_STEPS
+        whole = (isinstance(newton_steps, (int, float, np.integer, np.floating))
+                 and not isinstance(newton_steps, (bool, np.bool_))
+                 and bool(np.isfinite(newton_steps)) and float(newton_steps).is_integer())
+        if not whole or not 0 <= newton_steps <= TORUS_MAX_NEWTON_STEPS:
+            raise ValueError(f"newton_steps must be an integer from 0 to "
+                             f"{TORUS_MAX_NEWTON_STEPS}, got {newton_steps!r}")
         self.newton_steps = int(newton_steps)
-        if self.newton_steps < 0:
-            raise ValueError(f"newton_steps must be >= 0, got {newton_steps!r}")
         if solver not in TORUS_SOLVERS:
             raise ValueError(f"solver must be one of {', '.join(TORUS_SOLVERS)}, got {solver!r}")
         self.solver = solver

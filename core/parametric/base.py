@@ -14,6 +14,14 @@ from ..tolerances import (ERROR_SAFETY, PARAMETRIC_EVAL_ROUNDINGS, PARAMETRIC_MA
                           PARAMETRIC_RESIDUAL, PARAMETRIC_SEED_RESOLUTION, POINT_ROUNDINGS, gamma)
 
 
+def _is_integer(value):
+    """Whether ``value`` is a whole number (an int, or a float like 32.0; not a bool)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
+                                                                      np.floating)):
+        return False
+    return bool(np.isfinite(value)) and float(value).is_integer()
+
+
 def _broadcast(u, v):
     return np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
 
@@ -89,16 +97,26 @@ class ParametricSurface(Surface):
         self.residual_tolerance = positive(
             "residual_tolerance",
             PARAMETRIC_RESIDUAL if residual_tolerance is None else residual_tolerance)
+        from ..tolerances import PARAMETRIC_MAX_ITERATIONS_LIMIT, PARAMETRIC_MAX_SEED_CELLS
         iterations = PARAMETRIC_MAX_ITERATIONS if max_iterations is None else max_iterations
-        if int(iterations) != iterations or iterations < 1:
-            raise ValueError(f"max_iterations must be a positive integer, got {max_iterations!r}")
+        if (not _is_integer(iterations) or not 1 <= iterations
+                <= PARAMETRIC_MAX_ITERATIONS_LIMIT):
+            raise ValueError(f"max_iterations must be an integer from 1 to "
+                             f"{PARAMETRIC_MAX_ITERATIONS_LIMIT}, got {max_iterations!r}")
         self.max_iterations = int(iterations)
         resolution = (PARAMETRIC_SEED_RESOLUTION[self.seed_kind] if seed_resolution is None
                       else seed_resolution)
-        resolution = tuple(resolution)
-        if (len(resolution) != 2 or any(int(n) != n or n < 1 for n in resolution)):
+        try:
+            resolution = tuple(resolution)
+        except TypeError:
+            resolution = ()
+        if (len(resolution) != 2 or not all(_is_integer(n) and n >= 1 for n in resolution)):
             raise ValueError(f"seed_resolution must be two positive integers, got "
                              f"{seed_resolution!r}")
+        if resolution[0] * resolution[1] > PARAMETRIC_MAX_SEED_CELLS:
+            raise ValueError(f"seed_resolution {tuple(resolution)!r} asks for "
+                             f"{resolution[0] * resolution[1]:,} cells per patch, more than the "
+                             f"{PARAMETRIC_MAX_SEED_CELLS:,} allowed")
         self.seed_resolution = (int(resolution[0]), int(resolution[1]))
         self._seed_cache = None
 

@@ -923,6 +923,24 @@ def _tessellate_forest(forest, tolerance, angle_tolerance, max_level, links, nam
 
 
 
+def _check_options(angle_tolerance, max_level):
+    """Refuse angle tolerances outside (0, π] and levels beyond ``ADAPTIVE_MAX_LEVEL_LIMIT``
+    (each level quadruples the cells), naming the argument."""
+    from ..tolerances import ADAPTIVE_MAX_LEVEL_LIMIT
+    try:
+        angle = float(angle_tolerance)
+    except (TypeError, ValueError):
+        angle = np.nan
+    if isinstance(angle_tolerance, (bool, str, bytes)) or not (0.0 < angle <= np.pi):
+        raise ValueError(f"angle_tolerance must be an angle in (0, π] radians, got "
+                         f"{angle_tolerance!r}")
+    if (isinstance(max_level, bool) or not isinstance(max_level, (int, np.integer))
+            or not 0 <= max_level <= ADAPTIVE_MAX_LEVEL_LIMIT):
+        raise ValueError(f"max_level must be an integer from 0 to {ADAPTIVE_MAX_LEVEL_LIMIT}, "
+                         f"got {max_level!r}")
+    return angle, int(max_level)
+
+
 def tessellate_parametric(surface, tolerance, angle_tolerance=ADAPTIVE_ANGLE_TOLERANCE,
                           max_level=ADAPTIVE_MAX_LEVEL, progress=None):
     """Adaptive watertight mesh of a parametric surface within ``tolerance``.
@@ -947,7 +965,14 @@ def tessellate_parametric(surface, tolerance, angle_tolerance=ADAPTIVE_ANGLE_TOL
     PolyMesh
         ``segments`` holds the leaf count, the deepest level used and ``max_normal_turn``, the
         largest angle between the corner normals of the two ends of any mesh edge.
+
+    Raises
+    ------
+    ValueError
+        If ``angle_tolerance`` is not in (0, π] or ``max_level`` not an integer from 0 to
+        ``ADAPTIVE_MAX_LEVEL_LIMIT``.
     """
+    angle_tolerance, max_level = _check_options(angle_tolerance, max_level)
     forest = _Forest([surface], [_Topology(surface, max_level)])
     mesh = _tessellate_forest(forest, tolerance, angle_tolerance, max_level, [],
                               [type(surface).__name__], progress)
@@ -977,6 +1002,7 @@ def tessellate_patches(patches, tolerance, angle_tolerance=ADAPTIVE_ANGLE_TOLERA
     PolyMesh
         ``segments`` also holds the patch count and the number of shared sides.
     """
+    angle_tolerance, max_level = _check_options(angle_tolerance, max_level)
     patches = list(patches)
     topologies = _topologies(patches, max_level)
     forest = _Forest(patches, topologies)
