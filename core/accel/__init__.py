@@ -1,5 +1,5 @@
 """Acceleration structures: a bounding volume hierarchy built and traversed in NumPy arrays."""
 
-from .bvh import BVH, TraversalCounts, widen_boxes
+from .bvh import BVH, TraversalCounts, slab_crossings, widen_boxes
 
-__all__ = ["BVH", "TraversalCounts", "widen_boxes"]
+__all__ = ["BVH", "TraversalCounts", "slab_crossings", "widen_boxes"]

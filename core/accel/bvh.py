@@ -242,7 +242,7 @@ class BVH:
         if self.order.size == 0:
             ray = ray[:0]
         while ray.size:
-            keep, near = _slab(components, ray, self._node_lo[:, node], self._node_hi[:, node],
+            keep, near, _ = _slab(components, ray, self._node_lo[:, node], self._node_hi[:, node],
                                t_min[ray], t_max[ray])
             if counts is not None:
                 counts.node_tests += int(ray.size)
@@ -254,7 +254,7 @@ class BVH:
                 leaf_ray, leaf_node = ray[leaf], node[leaf]
                 slots, pair = _segments(self.node_start[leaf_node], self.node_count[leaf_node])
                 pair_ray, prim = leaf_ray[pair], self.order[slots]
-                crossing, enter = _slab(components, pair_ray, self._prim_lo[:, prim],
+                crossing, enter, _ = _slab(components, pair_ray, self._prim_lo[:, prim],
                                         self._prim_hi[:, prim], t_min[pair_ray],
                                         t_max[pair_ray])
                 if counts is not None:
@@ -311,7 +311,7 @@ class BVH:
             prims = self.order[:self.node_count[0]]
             ray = np.tile(np.arange(count), prims.size)
             prim = np.repeat(prims, count)
-            hit, enter = _slab(components, ray, self._prim_lo[:, prim], self._prim_hi[:, prim],
+            hit, enter, _ = _slab(components, ray, self._prim_lo[:, prim], self._prim_hi[:, prim],
                                t_min[ray], t_limit[ray])
             if counts is not None:
                 counts.node_tests += int(ray.size)
@@ -334,7 +334,7 @@ class BVH:
         current = np.full(count, -1, dtype=np.int64)
         current_t = np.zeros(count)
         everyone = np.arange(count)
-        crosses, enter = _slab(components, everyone, self._node_lo[:, np.zeros(count, int)],
+        crosses, enter, _ = _slab(components, everyone, self._node_lo[:, np.zeros(count, int)],
                                self._node_hi[:, np.zeros(count, int)], t_min, t_limit)
         if counts is not None:
             counts.node_tests += count
@@ -369,7 +369,7 @@ class BVH:
                 slots, pair = _segments(take(self.node_start, leaf_node),
                                         take(self.node_count, leaf_node))
                 pair_ray, prim = take(leaf_ray, pair), take(self.order, slots)
-                hit, enter = _slab(components, pair_ray, take(self._prim_lo, prim, axis=1),
+                hit, enter, _ = _slab(components, pair_ray, take(self._prim_lo, prim, axis=1),
                                    take(self._prim_hi, prim, axis=1), take(t_min, pair_ray),
                                    take(t_limit, pair_ray))
                 if counts is not None:
@@ -389,9 +389,9 @@ class BVH:
                 fix = components.any_parallel and bool(take(components.parallel, ray).any())
                 lo_t, hi_t = take(t_min, ray), take(t_limit, ray)
                 right = left + 1
-                hit_a, t_a = _slab_gathered(o, inv, take(self._node_lo, left, axis=1),
+                hit_a, t_a, _ = _slab_gathered(o, inv, take(self._node_lo, left, axis=1),
                                             take(self._node_hi, left, axis=1), lo_t, hi_t, fix)
-                hit_b, t_b = _slab_gathered(o, inv, take(self._node_lo, right, axis=1),
+                hit_b, t_b, _ = _slab_gathered(o, inv, take(self._node_lo, right, axis=1),
                                             take(self._node_hi, right, axis=1), lo_t, hi_t, fix)
                 if counts is not None:
                     counts.node_tests += 2 * int(ray.size)
@@ -430,9 +430,34 @@ class _RayComponents:
         self.any_parallel = bool(self.parallel.any())
 
 
+def slab_crossings(origins, directions, lo, hi, t_min, t_max):
+    """The hierarchy's robust slab test for K (ray, box) pairs, for callers with boxes of their
+    own (a deformed surface's pieces).
+
+    Parameters
+    ----------
+    origins, directions : (K, 3) float
+    lo, hi : (K, 3) float
+        Each pair's box.
+    t_min, t_max : (K,) float
+
+    Returns
+    -------
+    crosses : (K,) bool
+        Whether the segment [t_min, t_max] meets the closed box (conservatively).
+    t_enter, t_exit : (K,) float
+        Where the ray enters (≥ t_min, lowered for rounding) and leaves (raised for rounding,
+        not limited by t_max) the box.
+    """
+    components = _RayComponents(origins, directions)
+    return _slab(components, np.arange(origins.shape[0]), np.ascontiguousarray(lo.T),
+                 np.ascontiguousarray(hi.T), t_min, t_max)
+
+
 def _slab(rays, ray, lo, hi, t_min, t_max):
     """Robust slab test of K rays (indices ``ray`` into ``rays``, a ``_RayComponents``) against
-    K boxes ``lo``/``hi`` given as (3, K) component rows: (crosses (K,) bool, t_enter (K,))."""
+    K boxes ``lo``/``hi`` given as (3, K) component rows: (crosses (K,) bool, t_enter (K,),
+    t_exit (K,))."""
     fix = rays.any_parallel and bool(np.take(rays.parallel, ray).any())
     return _slab_gathered([np.take(row, ray) for row in rays.origin],
                           [np.take(row, ray) for row in rays.inverse], lo, hi, t_min, t_max, fix)
@@ -469,4 +494,4 @@ def _slab_gathered(origin, inverse, lo, hi, t_min, t_max, fix):
         near -= widen * np.abs(near)
         far += widen * np.abs(far)
         np.maximum(near, t_min, out=near)
-        return (near <= far) & (near <= t_max), near
+        return (near <= far) & (near <= t_max), near, far

@@ -52,8 +52,7 @@ import numpy as np
 
 from dataclasses import dataclass
 
-from ..accel import BVH
-from ..accel.bvh import widen_boxes
+from ..accel import BVH, slab_crossings, widen_boxes
 from ..affine import Affine
 from ..implicit.base import ImplicitSurface
 from ..rays import Hits, Rays
@@ -142,41 +141,6 @@ def _empty_result(n):
             "normal": np.full((n, 3), np.nan), "uv": np.full((n, 2), np.nan),
             "part": np.full(n, -1, dtype=np.int64), "width": np.full(n, np.inf),
             "local_error": np.zeros(n)}
-
-
-def _slab_exit(origins, directions, lo, hi):
-    """Where each ray leaves its box (K rays, K boxes), stretched by 2γ₃ (PBRT-v4 §6.8.2)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inverse = 1.0 / directions
-        t_a = (lo - origins) * inverse
-        t_b = (hi - origins) * inverse
-    far = np.fmax(t_a, t_b)
-    far[np.isnan(far)] = np.inf
-    far = far.min(axis=1)
-    return far + 2.0 * gamma(3) * np.abs(far)
-
-
-def _dense_crossings(origins, directions, t_min, t_max, lo, hi):
-    """Every ray against every box (few boxes): (ray, t_enter, t_exit) of the crossings.
-
-    The slab test of ``core.accel.bvh`` (near distance shrunk, far one stretched by 2γ₃; a ray
-    in a slab's boundary plane keeps that slab unbounded), for all (ray, box) pairs at once.
-    """
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inverse = 1.0 / directions
-        t_a = (lo[None, :, :] - origins[:, None, :]) * inverse[:, None, :]
-        t_b = (hi[None, :, :] - origins[:, None, :]) * inverse[:, None, :]
-    near_axis, far_axis = np.fmin(t_a, t_b), np.fmax(t_a, t_b)
-    near_axis[np.isnan(near_axis)] = -np.inf
-    far_axis[np.isnan(far_axis)] = np.inf
-    near, far = near_axis.max(axis=2), far_axis.min(axis=2)
-    widen = 2.0 * gamma(3)
-    with np.errstate(invalid="ignore"):
-        near = np.maximum(near - widen * np.abs(near), t_min[:, None])
-        far = np.minimum(far + widen * np.abs(far), t_max[:, None])
-        ray, _ = np.nonzero(near <= far)
-        crossing = near <= far
-    return ray, near[crossing], far[crossing]
 
 
 def _merge_ranges(ray, t_enter, t_exit):
@@ -441,13 +405,16 @@ class DeformedSurface(Surface):
             return result
         # 1. Every (ray, piece) box crossing with its t-range, merged into disjoint segments.
         if len(bvh) <= DEFORM_DENSE_PIECES:
-            ray, t_enter, t_exit = _dense_crossings(origins, directions, t_lo, t_hi,
-                                                    self._piece_lo, self._piece_hi)
+            # Few pieces: every ray against every piece, no walk.
+            ray = np.repeat(np.arange(n), len(bvh))
+            piece = np.tile(np.arange(len(bvh)), n)
         else:
-            with np.errstate(invalid="ignore"):    # a ray parallel to a slab outside it
-                ray, piece, t_enter = bvh.candidates(origins, directions, t_lo, t_hi)
-            t_exit = np.minimum(_slab_exit(origins[ray], directions[ray], self._piece_lo[piece],
-                                           self._piece_hi[piece]), t_hi[ray])
+            ray, piece, _ = bvh.candidates(origins, directions, t_lo, t_hi)
+        crosses, t_enter, t_exit = slab_crossings(
+            origins[ray], directions[ray], self._piece_lo[piece], self._piece_hi[piece],
+            t_lo[ray], t_hi[ray])
+        ray, t_enter = ray[crosses], t_enter[crosses]
+        t_exit = np.minimum(t_exit[crosses], t_hi[ray])
         if ray.size == 0:
             return result
         if stats is not None:
@@ -1049,7 +1016,6 @@ class DeformedSurface(Surface):
         for _ in range(DEFORM_CHORD_WIDENINGS + 1):
             if todo.size == 0:
                 break
-            n = todo.size
             _, start = self._follow(o[todo], d[todo], lo[todo], ta[todo], tb[todo], pa[todo],
                                     pb[todo])
             _, end = self._follow(o[todo], d[todo], hi[todo], ta[todo], tb[todo], pa[todo],

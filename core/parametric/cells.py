@@ -45,7 +45,6 @@ with broadcasting over a block's cells avoid the per-node gathers of a binary fr
 import numpy as np
 
 from ..tolerances import PARAMETRIC_BLOCK_SIDE, PARAMETRIC_CELL_WIDE, PARAMETRIC_CONE_SAFETY, gamma
-from . import interval as iv
 from .bezier import _hull_partial_bounds, sampled_partials
 
 #: Roundings covered by the widening of every cell bound (box, sphere, slab): the interval

@@ -414,7 +414,7 @@ def _initial_leaves(forest, tolerance, angle_tolerance, max_level):
     four edge midpoints and centre are evaluated, with their normals (for the children's
     corners, should it split) from the same partials.
     """
-    parts, levels, rows_i, rows_j = [], [], [], []
+    parts, rows_i, rows_j = [], [], []
     for p, topology in enumerate(forest.topologies):
         base_u, base_v = topology.base
         j, i = np.meshgrid(np.arange(base_v), np.arange(base_u))
