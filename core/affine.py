@@ -61,7 +61,8 @@ class Affine:
     """
 
     def __init__(self, matrix, _inverse=None):
-        matrix = np.asarray(matrix, dtype=np.float64)
+        from .validation import _float_array
+        matrix = _float_array("matrix", matrix, "a 4x4 array")
         if matrix.shape != (4, 4):
             raise ValueError(f"matrix must have shape (4, 4), got {matrix.shape}")
         if not np.isfinite(matrix).all():
@@ -81,9 +82,19 @@ class Affine:
         self._inverse_matrix = _inverse
         self.linear = linear
         self.translation = matrix[:3, 3]
-        #: Inverse transpose of the linear part: the map of normals.
-        self.normal_matrix = _inverse[:3, :3].T
-        self.determinant = float(np.linalg.det(linear))
+        #: Inverse transpose of the linear part, the map of normals, times a power of two that
+        #: brings its largest entry into [½, 1): normals are renormalised after the map, so the
+        #: exact rescale changes no result, and a placement scaled by 1e-300 (M⁻ᵀ ~ 1e300)
+        #: cannot overflow their squares.
+        normal_matrix = _inverse[:3, :3].T
+        exponent = int(np.frexp(np.abs(normal_matrix).max())[1])
+        self.normal_matrix = np.ldexp(normal_matrix, -exponent)
+        # det(M) from the scaled matrix: a scale of 1e300 must not overflow (only its sign and
+        # size matter to callers; ±inf beyond float range, without a warning).
+        exponent = int(np.frexp(np.abs(linear).max())[1])
+        sign, log_scaled = np.linalg.slogdet(np.ldexp(linear, -exponent))
+        with np.errstate(over="ignore", under="ignore"):
+            self.determinant = float(sign * np.exp(log_scaled + 3 * exponent * np.log(2.0)))
 
     @classmethod
     def identity(cls):

@@ -4,7 +4,29 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .tolerances import RANGE_EXPONENT
 from .validation import _rows, as_ray_bounds, as_vectors
+
+
+def in_range(origins, directions, direction_scale=None):
+    """Whether every ray lies in float64's comfortable range: |o|∞ ≤ 2^E, |d|∞ ∈ [2^−E, 2^E].
+
+    E is ``core.tolerances.RANGE_EXPONENT``. Rays outside it (an origin at 1e200, a direction of
+    length 1e-200) are solved by ``core.extremes`` in an exactly rescaled form.
+
+    Parameters
+    ----------
+    origins, directions : (N, 3) float
+    direction_scale : (N,) float, optional
+        ``max |d|`` per row, when the caller has it.
+    """
+    if origins.shape[0] == 0:
+        return True
+    if direction_scale is None:
+        direction_scale = np.abs(directions).max(axis=1)
+    limit = 2.0 ** RANGE_EXPONENT
+    return bool(direction_scale.max() <= limit and direction_scale.min() >= 1.0 / limit
+                and origins.max() <= limit and -origins.min() <= limit)
 
 
 class Rays:
@@ -36,26 +58,35 @@ class Rays:
             raise ValueError(
                 f"origins and directions must have the same number of rows, "
                 f"got {count} and {self.directions.shape[0]}")
-        zero = ~np.any(self.directions != 0.0, axis=1)
+        scale = np.abs(self.directions).max(axis=1) if count else np.zeros(0)
+        zero = scale == 0.0
         if zero.any():
             raise ValueError(f"directions has zero-length vectors in {_rows(zero)}")
         self.t_min = as_ray_bounds("t_min", t_min, count)
         self.t_max = as_ray_bounds("t_max", t_max, count)
+        #: True when every ray is within ``in_range``'s window (the kernels' fast path), None
+        #: where unknown (derived rays: the surface checks).
+        self.in_range = in_range(self.origins, self.directions, scale)
 
     def __len__(self):
         return self.origins.shape[0]
 
     @classmethod
-    def _trusted(cls, origins, directions, t_min, t_max):
-        """Build rays from arrays already checked (internal: transforms of valid rays)."""
+    def _trusted(cls, origins, directions, t_min, t_max, in_range=None):
+        """Build rays from arrays already checked (internal: transforms of valid rays).
+
+        ``in_range`` is True only where the caller knows the rays lie in ``in_range``'s window
+        (a subset of such rays, or their image under a well-scaled placement); None lets the
+        surface check."""
         rays = cls.__new__(cls)
         rays.origins, rays.directions, rays.t_min, rays.t_max = origins, directions, t_min, t_max
+        rays.in_range = in_range
         return rays
 
     def subset(self, mask):
         """The rays selected by a boolean (N,) mask or an index array."""
         return Rays._trusted(self.origins[mask], self.directions[mask],
-                             self.t_min[mask], self.t_max[mask])
+                             self.t_min[mask], self.t_max[mask], self.in_range)
 
     def at(self, t):
         """Points o + t·d for an (N,) array of ray parameters, shape (N, 3)."""
@@ -64,7 +95,7 @@ class Rays:
     def limited(self, t_max):
         """The same rays with the range end ``min(self.t_max, t_max)`` (a nearer hit found)."""
         return Rays._trusted(self.origins, self.directions, self.t_min,
-                             np.minimum(self.t_max, t_max))
+                             np.minimum(self.t_max, t_max), self.in_range)
 
 
 @dataclass

@@ -8,7 +8,8 @@ from .accel import BVH, TraversalCounts, widen_boxes
 from .affine import Affine, map_rows
 from .rays import Hits, Rays
 from .surface import HIT_FIELDS, Surface
-from .tolerances import POINT_ROUNDINGS, TRANSFORM_ROUNDINGS, gamma
+from .tolerances import (POINT_ROUNDINGS, RANGE_EXPONENT, RANGE_PLACEMENT_EXPONENT,
+                         TRANSFORM_ROUNDINGS, gamma)
 
 
 def _as_affine(matrix):
@@ -70,14 +71,30 @@ def _world_hits(local, origins, directions, normal_matrix, stretch, inverse_stre
         if "error" in fields:
             # Error: the local bound stretched by ‖M‖, plus the rounding of the ray's map into
             # the local frame (its image is a slightly perturbed ray) and of the world point.
-            world_size = _abs_sum(origins) + np.abs(t) * _abs_sum(directions)
-            local_size = inverse_stretch * world_size + local_offset
-            error = stretch * (local.error + gamma(TRANSFORM_ROUNDINGS) * local_size)
-            error += gamma(POINT_ROUNDINGS) * world_size
+            # Each size is multiplied by its γ before the sums, so that coordinates near the
+            # float limit (a translation of 1e308) give a finite bound, not an overflow.
+            world_size = _abs_sum(origins * gamma(1))
+            world_size += np.abs(t) * _abs_sum(directions * gamma(1))
+            local_size = inverse_stretch * world_size
+            local_size += local_offset * gamma(1)
+            local_size *= gamma(TRANSFORM_ROUNDINGS) / gamma(1)
+            local_size += local.error
+            error = stretch * local_size
+            error += world_size * (gamma(POINT_ROUNDINGS) / gamma(1))
             if any_miss:
                 error[miss] = np.inf
             hits.error = error
     return hits
+
+
+def _well_scaled(world_from_local):
+    """Whether a placement keeps in-range rays in the kernels' range (``core.extremes``):
+    ‖M‖, ‖M⁻¹‖ ≤ 2^RANGE_PLACEMENT_EXPONENT and |M⁻¹'s translation|∞ ≤ 2^RANGE_EXPONENT."""
+    limit = 2.0 ** RANGE_PLACEMENT_EXPONENT
+    local_from_world = world_from_local.inverse()
+    return bool(np.abs(world_from_local.linear).max() <= limit
+                and np.abs(local_from_world.linear).max() <= limit
+                and np.abs(local_from_world.translation).max() <= 2.0 ** RANGE_EXPONENT)
 
 
 def _abs_sum(rows):
@@ -120,7 +137,9 @@ class Instance(Surface):
         self.name = str(name)
         self._stretch = self.world_from_local.scale_bound()
         self._inverse_stretch = self.local_from_world.scale_bound()
-        self._local_offset = float(np.abs(self.local_from_world.translation).sum())
+        with np.errstate(over="ignore"):
+            self._local_offset = float(np.abs(self.local_from_world.translation).sum())
+        self._well_scaled = _well_scaled(self.world_from_local)
 
     def __repr__(self):
         return f"Instance({self.surface!r}, name={self.name!r})"
@@ -132,7 +151,8 @@ class Instance(Surface):
     def _local_rays(self, rays):
         return Rays._trusted(self.local_from_world.apply_points(rays.origins),
                              self.local_from_world.apply_vectors(rays.directions),
-                             rays.t_min, rays.t_max)
+                             rays.t_min, rays.t_max,
+                             True if rays.in_range and self._well_scaled else None)
 
     def occluded(self, rays):
         """(N,) bool: any hit in [t_min, t_max)."""
@@ -285,6 +305,8 @@ class _Index:
         self.stretch = np.array([p._stretch for p in placements])
         self.inverse_stretch = np.array([p._inverse_stretch for p in placements])
         self.local_offset = np.array([p._local_offset for p in placements])
+        self.well_scaled = np.array([p._well_scaled for p in placements], dtype=bool)
+        self.all_well_scaled = bool(self.well_scaled.all())
         # World boxes: each surface's local box once, its 8 corners mapped by every placement.
         world_linear = np.array([p.world_from_local.linear for p in placements]
                                 ).reshape(count, 3, 3)
@@ -307,16 +329,21 @@ class _Index:
         box_lo, box_hi = widen_boxes(lo[self.bounded], hi[self.bounded])
         self.bvh = BVH(box_lo, box_hi)
 
-    def local_rays(self, instances, origins, directions, t_min, t_max):
-        """Rays of K (ray, instance) pairs mapped into their instances' local frames."""
+    def local_rays(self, instances, origins, directions, t_min, t_max, in_range=None):
+        """Rays of K (ray, instance) pairs mapped into their instances' local frames.
+
+        ``in_range``: the world rays' ``Rays.in_range``; the local rays keep it where every
+        placement involved is well scaled (else their surface checks them)."""
         single = _single(instances)
         if single is not None:
             linear = self.local_linear[single]
+            flag = True if in_range and self.well_scaled[single] else None
             return Rays._trusted(map_rows(linear, origins, self.local_translation[single]),
-                                 map_rows(linear, directions), t_min, t_max)
+                                 map_rows(linear, directions), t_min, t_max, flag)
         linear = self.local_linear[instances]
+        flag = True if in_range and self.all_well_scaled else None
         return Rays._trusted(map_rows(linear, origins, self.local_translation[instances]),
-                             map_rows(linear, directions), t_min, t_max)
+                             map_rows(linear, directions), t_min, t_max, flag)
 
 
 class Scene(Surface):
@@ -436,7 +463,7 @@ class Scene(Surface):
             gather = slice(None) if _every_row(pair_rows, len(rays)) else pair_rows
             local = index.local_rays(pair_instances, rays.origins[gather],
                                      rays.directions[gather], rays.t_min[gather],
-                                     t_limit[gather])
+                                     t_limit[gather], rays.in_range)
             if stats is not None:
                 stats.instance_tests += pair_rows.size
                 np.add.at(stats.instance_tests_per_instance, pair_instances, 1)
@@ -465,7 +492,7 @@ class Scene(Surface):
                 rows = pending[positions]
                 instances = best.instance[rows]
                 local = index.local_rays(instances, rays.origins[rows], rays.directions[rows],
-                                         rays.t_min[rows], rays.t_max[rows])
+                                         rays.t_min[rows], rays.t_max[rows], rays.in_range)
                 local_hits = index.surfaces[group]._intersect(local, fields - {"point"}, None)
                 best.put(rows, self._to_world(local_hits, rays, rows, instances, fields))
         return best
@@ -499,7 +526,7 @@ class Scene(Surface):
                 pair_rows, pair_instances = rows[positions], instances[positions]
                 local = index.local_rays(pair_instances, rays.origins[pair_rows],
                                          rays.directions[pair_rows], rays.t_min[pair_rows],
-                                         rays.t_max[pair_rows])
+                                         rays.t_max[pair_rows], rays.in_range)
                 hit_rows = pair_rows[index.surfaces[group].occluded(local)]
                 blocked[hit_rows] = True
                 t_limit[hit_rows] = -np.inf

@@ -21,6 +21,20 @@ def gamma(n):
     return n * MACHINE_EPSILON / (1.0 - n * MACHINE_EPSILON)
 
 
+#: float64's comfortable range for the kernels, as a binary exponent E: rays with |o|∞ ≤ 2^E and
+#: |d|∞ in [2^−E, 2^E], and surfaces whose lengths lie in [2^−E, 2^E], take the fast path. The
+#: kernels square lengths (a quadric's d·d) and raise them to the fourth power (the torus's
+#: quartic): within 2^±E, even after a placement scaling by 2^±RANGE_PLACEMENT_EXPONENT, no
+#: intermediate leaves [2^−1022, 2^1023]. Rays and surfaces outside it are solved exactly
+#: rescaled by powers of two, far origins moved along the ray exactly (``core.extremes``).
+RANGE_EXPONENT = 64
+
+#: A placement (``Instance``, scene instance) is well scaled when its linear part and the inverse
+#: have norms ≤ 2^RANGE_PLACEMENT_EXPONENT and its translation ≤ 2^RANGE_EXPONENT: the local
+#: images of in-range rays then stay within the kernels' safe range without a check.
+RANGE_PLACEMENT_EXPONENT = 32
+
+
 #: Roundings in forming a hit point p = o + t·d and in mapping it through one affine transform:
 #: one product and one sum per coordinate for the ray, three products and three sums for a
 #: matrix row. Used to bound the point's own rounding error.

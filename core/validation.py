@@ -16,6 +16,15 @@ def _float_array(name, values, what):
     ragged lists and other things that are not real numbers)."""
     if values is None:
         raise ValueError(f"{name} must be {what}, got None")
+    # Text is not a number, even where NumPy would parse it ("1" → 1.0).
+    probe = values
+    if not isinstance(values, np.ndarray) and not np.isscalar(values):
+        try:
+            probe = np.asarray(values)
+        except (TypeError, ValueError):
+            probe = None                       # ragged: refused below
+    if isinstance(probe, (str, bytes)) or getattr(probe, "dtype", np.dtype(np.float64)).kind in "US":
+        raise ValueError(f"{name} must be {what}, got text {_short(values)}")
     try:
         # Complex input first: converting it to float would drop the imaginary part.
         if np.iscomplexobj(values):

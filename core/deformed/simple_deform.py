@@ -76,7 +76,8 @@ class SimpleDeform:
         if axis not in AXES:
             raise ValueError(f"axis must be one of X, Y, Z, got {axis!r}")
         self.mode, self.axis = mode, axis
-        self.factor = float(factor)
+        from ..validation import _real
+        self.factor = _real("factor", factor, "a finite number")
         if not np.isfinite(self.factor):
             raise ValueError(f"factor must be finite, got {factor!r}")
         lower, upper = (float(value) for value in extent)

@@ -52,6 +52,7 @@ import numpy as np
 
 from dataclasses import dataclass
 
+from .. import extremes
 from ..accel import BVH, slab_crossings, widen_boxes
 from ..affine import Affine
 from ..implicit.base import ImplicitSurface
@@ -185,7 +186,10 @@ class DeformedSurface(Surface):
     Parameters
     ----------
     surface : implicit or parametric core surface
-        S in its local frame; it must be bounded (finite ``bounds()``).
+        S in its local frame; it must be bounded (finite ``bounds()``). Rays of any length and
+        distance are solved exactly rescaled (``core.extremes``), but the deformed surface is
+        not rescaled itself: keep its lengths below about 1e100 (the Jacobian bounds of its
+        pieces square them), or place a unit-size one with an ``Instance``.
     deformations : sequence
         Maps of local points with ``apply``, ``jacobian`` and ``preimages`` (e.g.
         ``SimpleDeform``), applied in modifier-stack order.
@@ -328,9 +332,17 @@ class DeformedSurface(Surface):
         mapped = self.world_from_local.apply_points(corners)
         return mapped.min(axis=0), mapped.max(axis=0)
 
+    def _range(self):
+        """``core.extremes``: the rays are rescaled, the surface is not (no scaled copy)."""
+        return True, 0
+
     # -- queries -------------------------------------------------------------------------------
     def _intersect(self, rays, fields, stats):
         """Nearest hits of world-space ``rays`` with M·D(S), in world space (see ``Hits``)."""
+        # Directions of length 1e-200 and origins at 1e200: solved exactly rescaled.
+        solved = extremes.solve(self, rays, "intersect", fields, stats)
+        if solved is not None:
+            return solved
         count = len(rays)
         hits = Hits.misses(count)
         origins = self.local_from_world.apply_points(rays.origins)

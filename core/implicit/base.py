@@ -16,6 +16,7 @@ generic steps, bit for bit (tests/core/implicit/test_kernels.py checks it).
 
 import numpy as np
 
+from .. import extremes
 from ..rays import Hits, Rays
 from ..surface import Surface
 from ..tolerances import ERROR_SAFETY, POINT_ROUNDINGS, VALUE_ROUNDINGS, gamma
@@ -200,6 +201,9 @@ class ImplicitSurface(Surface):
         t : (N,) float
             Equal to ``intersect(rays).t``: ``inf`` where there is no hit.
         """
+        solved = extremes.solve(self, rays, "nearest_t")
+        if solved is not None:
+            return solved
         t = np.empty(len(rays))
         for start, stop in _blocks(len(rays)):
             t[start:stop] = self._nearest(_block_rays(rays, start, stop))[0]
@@ -208,6 +212,9 @@ class ImplicitSurface(Surface):
 
     def occluded(self, rays):
         """(N,) bool: whether any hit lies in [t_min, t_max); no normals or errors are computed."""
+        solved = extremes.solve(self, rays, "occluded")
+        if solved is not None:
+            return solved
         occluded = np.empty(len(rays), dtype=bool)
         for start, stop in _blocks(len(rays)):
             # Candidates in range are < t_max ≤ inf: the nearest is below inf iff there is one.
@@ -232,6 +239,9 @@ class ImplicitSurface(Surface):
         Hits
             t, part (and the asked geometry) of the nearest hit; misses hold inf/NaN/−1.
         """
+        solved = extremes.solve(self, rays, "intersect", fields, stats)
+        if solved is not None:
+            return solved
         count = len(rays)
         hits = _output_hits(count, fields)
         for start, stop in _blocks(count):
@@ -339,6 +349,24 @@ class ImplicitSurface(Surface):
             np.copyto(along_ray, cap, where=discriminant < 0.0)
         along_ray += rounding
         return along_ray
+
+    # -- extreme ranges (core.extremes) -------------------------------------------------------
+    def _lengths(self):
+        """The surface's defining lengths (radii, depths, ...), to place it in float64's range."""
+        lo, hi = self.bounds()
+        bounds = np.concatenate([lo, hi])
+        return np.abs(bounds[np.isfinite(bounds)])
+
+    def _range(self):
+        """``(ordinary, exponent)`` of ``core.extremes.length_range``, computed once."""
+        cached = self.__dict__.get("_range_cache")
+        if cached is None:
+            cached = self.__dict__["_range_cache"] = extremes.length_range(self._lengths())
+        return cached
+
+    def _scaled(self, exponent):
+        """A copy of this surface scaled by 2^exponent (exact), with the same accuracy options."""
+        raise NotImplementedError(f"{type(self).__name__} has no scaled copy")
 
     def _ray_curvature(self, points, unit_directions, part):
         """h with F(p + s·d̂) = F(p) + (∇F·d̂)·s + h·s² (+ higher orders), per hit, (M,).

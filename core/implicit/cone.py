@@ -73,6 +73,13 @@ class Cone(ImplicitSurface):
         points = np.asarray(points, dtype=np.float64)
         return (self.value(points) <= 0.0) & (np.abs(points[:, 2]) <= self.half_depth)
 
+    def _lengths(self):
+        return (self.radius1, self.radius2, self.depth)
+
+    def _scaled(self, exponent):
+        return Cone(np.ldexp(self.radius1, exponent), np.ldexp(self.radius2, exponent),
+                    np.ldexp(self.depth, exponent), self.caps, formula=self.formula)
+
     def bounds(self):
         r, h = max(self.radius1, self.radius2), self.half_depth
         return np.array([-r, -r, -h]), np.array([r, r, h])

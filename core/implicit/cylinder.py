@@ -57,6 +57,13 @@ class Cylinder(ImplicitSurface):
         points = np.asarray(points, dtype=np.float64)
         return (self.value(points) <= 0.0) & (np.abs(points[:, 2]) <= self.half_depth)
 
+    def _lengths(self):
+        return (self.radius, self.depth)
+
+    def _scaled(self, exponent):
+        return Cylinder(np.ldexp(self.radius, exponent), np.ldexp(self.depth, exponent),
+                        self.caps, formula=self.formula)
+
     def bounds(self):
         r, h = self.radius, self.half_depth
         return np.array([-r, -r, -h]), np.array([r, r, h])

@@ -36,6 +36,12 @@ class Plane(ImplicitSurface):
         """(N,) bool: on or below the plane (the half-space z ≤ 0)."""
         return self.value(points) <= 0.0
 
+    def _lengths(self):
+        return () if self.size is None else (self.size,)
+
+    def _scaled(self, exponent):
+        return Plane(None if self.size is None else np.ldexp(self.size, exponent))
+
     def bounds(self):
         half = np.inf if self.size is None else 0.5 * self.size
         return np.array([-half, -half, 0.0]), np.array([half, half, 0.0])

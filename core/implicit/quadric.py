@@ -86,7 +86,11 @@ class Quadric(ImplicitSurface):
         if kind not in KINDS:
             raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
         a, b, c = (positive(name, value) for name, value in zip("abc", semi_axes))
-        inv2 = np.array([1.0 / a ** 2, 1.0 / b ** 2, 1.0 / c ** 2])
+        with np.errstate(over="ignore", divide="ignore", under="ignore"):
+            inv2 = 1.0 / np.array([a, b, c]) ** 2
+        if not (np.isfinite(inv2).all() and (inv2 > 0.0).all()):
+            raise ValueError(f"semi_axes {semi_axes!r} give coefficients 1/a² beyond float64's "
+                             f"range: make a unit quadric and scale it with an Instance")
         linear = np.zeros(3)
         constant = 0.0
         if kind == "ELLIPSOID":
@@ -141,6 +145,31 @@ class Quadric(ImplicitSurface):
         """(N,) bool: F ≤ 0 and inside the clip box (both closed)."""
         points = np.asarray(points, dtype=np.float64)
         return (self.value(points) <= 0.0) & self._in_box(points)
+
+    def _lengths(self):
+        lengths = []
+        for values in (self.clip_box, self.semi_axes):
+            if values is not None:
+                lengths.extend(values)
+        # A general quadric's own length: where its constant balances its quadratic part.
+        scale = float(np.abs(self.A).max())
+        if self.c != 0.0 and scale > 0.0:
+            lengths.append(np.sqrt(abs(self.c)) / np.sqrt(scale))
+        return lengths
+
+    def _scaled(self, exponent):
+        # F'(y) = F(y·2^−k)·2^(2k−m): A·2^−m, b·2^(k−m), c·2^(2k−m), exact powers of two; m
+        # brings the largest coefficient of A (else of b) to about 1, so that the ray's
+        # quadratic a·t² + 2b·t + c cannot overflow where F's own coefficients would.
+        lead = np.abs(self.A).max() or np.abs(self.b).max()
+        m = int(np.frexp(lead)[1])
+        quadric = Quadric(np.ldexp(self.A, -m), np.ldexp(self.b, exponent - m),
+                          np.ldexp(self.c, 2 * exponent - m),
+                          None if self.clip_box is None else np.ldexp(self.clip_box, exponent),
+                          formula=self.formula, precision=self.precision)
+        quadric.kind = self.kind
+        quadric.semi_axes = None if self.semi_axes is None else np.ldexp(self.semi_axes, exponent)
+        return quadric
 
     def bounds(self):
         if self.clip_box is not None:

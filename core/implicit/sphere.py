@@ -69,6 +69,13 @@ class Sphere(ImplicitSurface):
         """(N,) bool: inside or on the sphere (a closed set)."""
         return self.value(points) <= 0.0
 
+    def _lengths(self):
+        return (self.radius,)
+
+    def _scaled(self, exponent):
+        return Sphere(np.ldexp(self.radius, exponent), formula=self.formula,
+                      precision=self.precision)
+
     def bounds(self):
         r = self.radius
         return np.full(3, -r), np.full(3, r)

@@ -78,6 +78,13 @@ class Torus(ImplicitSurface):
         """(N,) bool: inside or on the solid torus (F ≤ 0)."""
         return self.value(points) <= 0.0
 
+    def _lengths(self):
+        return (self.major_radius, self.minor_radius)
+
+    def _scaled(self, exponent):
+        return Torus(np.ldexp(self.major_radius, exponent), np.ldexp(self.minor_radius, exponent),
+                     self.newton_steps, solver=self.solver)
+
     def bounds(self):
         extent = self.major_radius + self.minor_radius
         return (np.array([-extent, -extent, -self.minor_radius]),

@@ -8,6 +8,7 @@ apexes, collapsed patch edges), supplied by ``_singular_normal``.
 
 import numpy as np
 
+from .. import extremes
 from ..rays import Hits
 from ..surface import Surface
 from ..tolerances import (ERROR_SAFETY, PARAMETRIC_EVAL_ROUNDINGS, PARAMETRIC_MAX_ITERATIONS,
@@ -272,6 +273,31 @@ class ParametricSurface(Surface):
             normal[cusp] = _unit_rows(np.cross(q_u, q_v))[0]
         return normal
 
+    # -- extreme ranges (core.extremes) -------------------------------------------------------
+    def _scaled_args(self, exponent):
+        """The constructor's arguments for a copy scaled by 2^exponent, or None (no copy:
+        such a surface is solved unscaled, only its rays rescaled)."""
+        return None
+
+    def _range(self):
+        """``(ordinary, exponent)`` of ``core.extremes.length_range`` over the bounds."""
+        cached = self.__dict__.get("_range_cache")
+        if cached is None:
+            if self._scaled_args(0) is None:
+                cached = (True, 0)
+            else:
+                lo, hi = self.bounds()
+                bounds = np.concatenate([lo, hi])
+                cached = extremes.length_range(np.abs(bounds[np.isfinite(bounds)]))
+            self.__dict__["_range_cache"] = cached
+        return cached
+
+    def _scaled(self, exponent):
+        """A copy scaled by 2^exponent (exact), with the same accuracy choices."""
+        residual, iterations = self._accuracy()
+        return type(self)(*self._scaled_args(exponent), residual_tolerance=residual,
+                          max_iterations=iterations, seed_resolution=self.seed_resolution)
+
     # -- queries -------------------------------------------------------------------------------
     def _accuracy(self):
         if not hasattr(self, "seed_resolution"):
@@ -284,6 +310,9 @@ class ParametricSurface(Surface):
 
     def occluded(self, rays):
         """(N,) bool: whether a converged root lies in [t_min, t_max); no normals or errors."""
+        solved = extremes.solve(self, rays, "occluded")
+        if solved is not None:
+            return solved
         from .newton import find_roots
         found, _ = find_roots(self, rays, *self._accuracy(), nearest=False)
         blocked = np.zeros(len(rays), dtype=bool)
@@ -309,6 +338,9 @@ class ParametricSurface(Surface):
             ``domain``, error, part. Rays with a deepest-level cell whose Newton run found no
             root inside it, and no root elsewhere, are misses counted in ``stats.failures``.
         """
+        solved = extremes.solve(self, rays, "intersect", fields, stats)
+        if solved is not None:
+            return solved
         from .newton import find_roots
         found, call_stats = find_roots(self, rays, *self._accuracy())
         if stats is not None:

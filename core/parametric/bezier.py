@@ -111,6 +111,9 @@ class BezierPatch(ParametricSurface):
         self.control_points = finite_array("control_points", control_points, (4, 4, 3))
         self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
 
+    def _scaled_args(self, exponent):
+        return (np.ldexp(self.control_points, exponent),)
+
     def __repr__(self):
         return f"BezierPatch(control_points={self.control_points.tolist()!r})"
 
@@ -169,6 +172,9 @@ class BezierPatches(ParametricSurface):
         """Newell's Utah teapot, 32 patches (``core.parametric.teapot``), Z up, 3.15 tall."""
         from .teapot import teapot_control_points
         return cls(teapot_control_points(), **accuracy)
+
+    def _scaled_args(self, exponent):
+        return (np.ldexp(self.control_points, exponent),)
 
     def __repr__(self):
         return f"BezierPatches(<{self._part_count} patches>)"

@@ -41,6 +41,10 @@ class ParametricCone(ParametricSurface):
         self.domain = ((0.0, 2.0 * np.pi), (-half, half))
         self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
 
+    def _scaled_args(self, exponent):
+        return tuple(np.ldexp(length, exponent)
+                     for length in (self.radius1, self.radius2, self.depth))
+
     def __repr__(self):
         return (f"ParametricCone(radius1={self.radius1!r}, radius2={self.radius2!r}, "
                 f"depth={self.depth!r})")

@@ -33,6 +33,9 @@ class ParametricCylinder(ParametricSurface):
         self.domain = ((0.0, 2.0 * np.pi), (-half, half))
         self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
 
+    def _scaled_args(self, exponent):
+        return (np.ldexp(self.radius, exponent), np.ldexp(self.depth, exponent))
+
     def __repr__(self):
         return f"ParametricCylinder(radius={self.radius!r}, depth={self.depth!r})"
 

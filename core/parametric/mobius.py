@@ -47,6 +47,9 @@ class Mobius(ParametricSurface):
         self.domain = ((0.0, TWO_PI), (-self.half_width, self.half_width))
         self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
 
+    def _scaled_args(self, exponent):
+        return (np.ldexp(self.radius, exponent), np.ldexp(self.half_width, exponent))
+
     def __repr__(self):
         return f"Mobius(radius={self.radius!r}, half_width={self.half_width!r})"
 

@@ -36,7 +36,8 @@ class Revolution(ParametricSurface):
 
     def __init__(self, profile, *, residual_tolerance=None, max_iterations=None,
                  seed_resolution=None):
-        points = np.asarray(profile, dtype=np.float64)
+        from ..validation import _float_array
+        points = _float_array("profile", profile, "an (n, 2) array of (rho, z) points")
         if points.ndim != 2 or points.shape[1] != 2 or points.shape[0] < 2:
             raise ValueError(f"profile must have shape (n, 2) with n >= 2, got {np.shape(profile)}")
         points = finite_array("profile", points, points.shape)
@@ -64,6 +65,9 @@ class Revolution(ParametricSurface):
         if seed_resolution is None:
             seed_resolution = (u_cells, per_span * (count - 1))
         self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
+
+    def _scaled_args(self, exponent):
+        return (np.ldexp(self.profile, exponent),)
 
     def __repr__(self):
         return f"Revolution(profile={self.profile.tolist()!r})"

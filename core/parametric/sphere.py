@@ -27,6 +27,9 @@ class ParametricSphere(ParametricSurface):
         self.radius = positive("radius", radius)
         self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
 
+    def _scaled_args(self, exponent):
+        return (np.ldexp(self.radius, exponent),)
+
     def __repr__(self):
         return f"ParametricSphere(radius={self.radius!r})"
 

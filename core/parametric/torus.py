@@ -33,6 +33,9 @@ class ParametricTorus(ParametricSurface):
                              f"torus, got {minor_radius!r} >= {major_radius!r}")
         self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
 
+    def _scaled_args(self, exponent):
+        return (np.ldexp(self.major_radius, exponent), np.ldexp(self.minor_radius, exponent))
+
     def __repr__(self):
         return (f"ParametricTorus(major_radius={self.major_radius!r}, "
                 f"minor_radius={self.minor_radius!r})")
