@@ -13,11 +13,30 @@ Steps, each from a ``bpy.app.timers`` callback so that Blender's event loop runs
    operator places the 3D cursor at its exact hit;
 5. the reported hit is compared with the core's hit of the ray through that pixel
    (``view3d_utils`` on this window's region and view), exactly;
-6. Tab over the viewport with the torus active: Edit Mode is refused (issue 10): the add-on's
+6. pick's F9 panel (issue 10): F9 over the viewport pops up the last operation's properties
+   (screenshot); the pick is the last registered operator, with *Action* and *Align to Normal*.
+   In the viewport's redo panel (Adjust Last Operation, the HUD region), a click on *Align to
+   Normal* and a Ctrl+Wheel on *Action* each re-run the pick (undo, then ``execute``): the cursor
+   turns Z along the hit's normal; then the pick is re-run as Add Empty: one Empty at the hit,
+   Z along the normal, and still one pick in the operator list (the cursor stays where the
+   first re-run put it: the redo's undo does not move the 3D cursor, as observed in 4.3.2).
+   The popup itself is only looked at (pick_f9.png): Python cannot read a popup's contents;
+7. Tab over the viewport with the torus active: Edit Mode is refused (issue 10): the add-on's
    timer returns it to Object Mode within a second and leaves its note;
-7. F3, type "analytic camera render", Enter: the camera render (now in the Render menu) runs
+8. Alt+D over the viewport, Return: a linked duplicate that shares the mesh and the definition
+   (issue 10). Its *Minor Radius* is typed into the Object properties panel (Return over the
+   field, Ctrl+A, the value, Return): the original's definition follows, and the one shared mesh
+   is exactly the tessellation of the new definition;
+9. Shift+A "analytic sphere" (radius 1), then Ctrl+Wheel over the panel's *Family* steps it to
+   the Klein Bottle (issue 10), for which radius 1 is invalid: the Klein bottle's default radius
+   is used, with a note and no error, and the mesh is rebuilt as that definition's tessellation;
+10. F3, type "analytic camera render", Enter: the camera render (now in the Render menu) runs
    modally (a tile per timer tick) until it stores its report; its shaded image is shown in an
    Image Editor, and the screen is captured with ImageMagick's ``import -window root``.
+
+Panel fields are found with real input too: the Properties editor is maximized (Ctrl+Space) and
+the pointer walks up its region, pressing Ctrl+Shift+C (Copy Data Path) at each stop, until the
+clipboard holds the wanted property's path (e.g. ``analytic_surface.family``).
 
 Writes /ci/out/result.json ({"passed": ..., "checks": ...}), screenshots and a log; any failure
 prints the traceback and exits with status 2 so the test fails loudly instead of hanging.
@@ -26,11 +45,11 @@ prints the traceback and exits with status 2 so the test fails loudly instead of
 import json
 import os
 import subprocess
-import sys
 import time
 import traceback
 
 import bpy
+import numpy as np
 
 OUT = "/ci/out"
 MODULE = "bl_ext.user_default.analytic_surfaces"
@@ -85,6 +104,80 @@ def analytic_objects():
             if o.type == "MESH" and o.analytic_surface.is_analytic]
 
 
+def properties_area():
+    window = bpy.context.window_manager.windows[0]
+    return window, next(a for a in window.screen.areas if a.type == "PROPERTIES")
+
+
+def toggle_maximized_properties():
+    """Ctrl+Space over the Properties editor: maximize it (or go back to the layout)."""
+    window, area = properties_area()
+    x, y = window.x + area.x + area.width // 2, window.height - 1 - (area.y + area.height // 2)
+    xdotool("mousemove", str(x), str(y))
+    xdotool("key", "ctrl+space")
+
+
+def mesh_matches_definition(obj):
+    """Whether ``obj``'s mesh is exactly the tessellation of its stored definition.
+
+    Returns
+    -------
+    ok : bool
+    detail : dict
+        Vertex and face counts of both, and the largest position difference (or why the
+        definition has no tessellation).
+    """
+    definition = importlib_module("addon.definition")
+    props = obj.analytic_surface
+    values = definition.family_values(props.family, props)
+    try:
+        built = definition.build_preview(props.family, values, props.tolerance)
+    except ValueError as error:  # the stored definition is invalid: no mesh can match it
+        return False, {"definition_error": str(error)}
+    mesh = obj.data
+    positions = np.empty(3 * len(mesh.vertices), dtype=np.float32)
+    mesh.vertices.foreach_get("co", positions)
+    positions = positions.reshape(-1, 3)
+    expected = np.asarray(built.mesh.vertices, dtype=np.float32)
+    detail = {"vertices": len(positions), "expected_vertices": len(expected),
+              "faces": len(mesh.polygons), "expected_faces": len(built.mesh.face_sizes)}
+    ok = positions.shape == expected.shape and detail["faces"] == detail["expected_faces"]
+    if ok:
+        detail["largest_difference"] = float(np.max(np.abs(positions - expected)))
+        ok = detail["largest_difference"] == 0.0
+    return ok, detail
+
+
+def scan_step(path, then_delay=0.3):
+    """A repeated step: walk the pointer up the maximized Properties region, Ctrl+Shift+C at each
+    stop, until the clipboard holds ``path``; the pointer is then left over that field."""
+    def step_scan():
+        wm = bpy.context.window_manager
+        scan = state.get("scan")
+        if scan is None or scan["path"] != path:
+            window, area = properties_area()
+            region = next(r for r in area.regions if r.type == "WINDOW")
+            scan = state["scan"] = {"path": path, "y": region.y + 5, "stops": 0,
+                                    "window": window, "region": region}
+        elif wm.clipboard == path:  # the last stop's Ctrl+Shift+C copied the wanted path
+            say(f"found {path} at screen {scan['at']} after {scan['stops']} stops")
+            checks.setdefault("panel_fields", {})[path] = scan["at"]
+            del state["scan"]
+            return then_delay
+        window, region = scan["window"], scan["region"]
+        if scan["y"] > region.y + region.height:
+            fail(f"no field with data path {path} in the Object properties panel")
+        wm.clipboard = ""
+        at = (window.x + region.x + region.width // 2, window.height - 1 - scan["y"])
+        xdotool("mousemove", str(at[0]), str(at[1]))
+        xdotool("key", "ctrl+shift+c")  # Copy Data Path of the field under the pointer
+        scan.update(at=at, y=scan["y"] + 10, stops=scan["stops"] + 1)
+        state["next"] -= 1  # run this step again
+        return 0.12
+    step_scan.__name__ = f"step_scan_{path.rsplit('.', 1)[-1]}"
+    return step_scan
+
+
 # --------------------------------------------------------------------------------- steps
 def step_setup():
     bpy.context.preferences.view.show_splash = False
@@ -101,6 +194,8 @@ def step_setup():
     rv3d.view_rotation = Euler((1.05, 0.0, 0.5)).to_quaternion()
     rv3d.view_distance = 5.0
     bpy.context.scene.render.resolution_percentage = 25
+    # The pick's redo undoes to the last undo step: make it one without the cube.
+    bpy.ops.ed.undo_push(message="GUI test setup")
     say(f"window {window.width}x{window.height} at ({window.x},{window.y}); viewport region "
         f"{region.width}x{region.height} at ({region.x},{region.y})")
     cx, cy = screen_xy(window, region, region.width // 2, region.height // 2)
@@ -215,6 +310,130 @@ def step_check_pick():
     return 0.5
 
 
+def step_f9():
+    xdotool("key", "F9")  # Adjust Last Operation: a popup of the last operator's properties
+    return 1.0
+
+
+def step_check_f9():
+    shot("pick_f9.png")
+    wm = bpy.context.window_manager
+    last = wm.operators[-1] if len(wm.operators) else None
+    names = ([p.identifier for p in last.properties.bl_rna.properties if p.identifier != "rna_type"]
+             if last is not None else [])
+    checks["f9_last_operator"] = last.bl_idname if last is not None else None
+    checks["f9_properties"] = names
+    if last is None or last.bl_idname != "VIEW3D_OT_analytic_pick" \
+            or names != ["action", "align_to_normal"]:
+        fail(f"after the pick, the last operator is {checks['f9_last_operator']} with "
+             f"properties {names}, not the pick's Action and Align to Normal")
+    if (last.properties.action, last.properties.align_to_normal) != ("CURSOR", False):
+        fail(f"the pick ran with {last.properties.action}, {last.properties.align_to_normal}")
+    say(f"F9: {last.bl_idname} exposes {names}")
+    xdotool("key", "Escape")  # close the popup
+    return 0.5
+
+
+def hud_region():
+    window, area, region, rv3d = viewport()
+    hud = next((r for r in area.regions if r.type == "HUD"), None)
+    if hud is None or hud.width <= 1:
+        fail("no redo panel (Adjust Last Operation) in the viewport after the pick")
+    return window, hud
+
+
+def hud_xy(window, hud, above_bottom):
+    """Screen point in the redo panel's right column, ``above_bottom`` pixels over its bottom."""
+    return (str(window.x + hud.x + int(0.55 * hud.width)),
+            str(window.height - 1 - (hud.y + above_bottom)))
+
+
+#: Rows of the expanded redo panel, in pixels above its bottom edge (Blender 4.3.2, UI scale 1,
+#: measured on its screenshot: Align to Normal's row centre 16 px, Action's 40 px).
+HUD_ALIGN_ROW, HUD_ACTION_ROW = 16, 40
+
+
+def step_hud_expand():
+    window, hud = hud_region()
+    checks["hud_collapsed"] = [hud.x, hud.y, hud.width, hud.height]
+    if hud.height < 2 * HUD_ACTION_ROW:  # collapsed to its header: click it open
+        xdotool("mousemove", str(window.x + hud.x + hud.width // 2),
+                str(window.height - 1 - (hud.y + hud.height // 2)))
+        xdotool("click", "1")
+    return 0.8
+
+
+def step_hud_align():
+    window, hud = hud_region()
+    checks["hud_expanded"] = [hud.x, hud.y, hud.width, hud.height]
+    state["pick_before_redo"] = bpy.context.window_manager[
+        importlib_module("addon.operators_pick").LAST_PICK_KEY].to_dict()
+    xdotool("mousemove", *hud_xy(window, hud, HUD_ALIGN_ROW))
+    xdotool("click", "1")  # Align to Normal: the pick is undone and run again (execute)
+    return 1.0
+
+
+def _z_axis(euler):
+    return np.array(euler.to_matrix().col[2])
+
+
+def step_check_align():
+    wm = bpy.context.window_manager
+    last = wm.operators[-1]
+    pick = state["pick_before_redo"]
+    point, normal = np.array(pick["point"]), np.array(pick["normal"])
+    cursor = bpy.context.scene.cursor
+    location_gap = float(np.linalg.norm(np.array(cursor.location) - point))
+    alignment = float(_z_axis(cursor.rotation_euler) @ normal)
+    checks["redo_align"] = {"operator": last.bl_idname, "action": last.properties.action,
+                            "align_to_normal": last.properties.align_to_normal,
+                            "cursor_vs_hit": location_gap, "cursor_z_dot_normal": alignment}
+    shot("pick_redo_align.png")
+    if last.bl_idname != "VIEW3D_OT_analytic_pick" or not last.properties.align_to_normal:
+        fail(f"the click on Align to Normal in the redo panel did not re-run the pick: "
+             f"{checks['redo_align']}")
+    if location_gap > 1e-6 or alignment < 1.0 - 1e-6:
+        fail(f"the re-run pick did not turn the cursor along the normal: {checks['redo_align']}")
+    say(f"redo panel: Align to Normal re-ran the pick, cursor Z . normal = {alignment:.9f}")
+    window, hud = hud_region()
+    xdotool("mousemove", *hud_xy(window, hud, HUD_ACTION_ROW))  # over Action
+    return 0.5
+
+
+def step_wheel_action():
+    xdotool("keydown", "ctrl", "click", "5", "keyup", "ctrl")  # Action: next item (Add Empty)
+    return 1.0
+
+
+def step_check_empty():
+    wm = bpy.context.window_manager
+    last = wm.operators[-1]
+    pick = state["pick_before_redo"]
+    point, normal = np.array(pick["point"]), np.array(pick["normal"])
+    empty = bpy.data.objects.get(f"Hit {state['torus']}")
+    empties = [o.name for o in bpy.data.objects if o.type == "EMPTY"]
+    picks = [o.bl_idname for o in wm.operators if o.bl_idname == "VIEW3D_OT_analytic_pick"]
+    checks["redo_empty"] = {"operator": last.bl_idname, "action": last.properties.action,
+                            "align_to_normal": last.properties.align_to_normal,
+                            "empty": empty.name if empty is not None else None,
+                            "empties": empties, "pick_operators": len(picks)}
+    shot("pick_redo_empty.png")
+    if last.bl_idname != "VIEW3D_OT_analytic_pick" or last.properties.action != "EMPTY" \
+            or empty is None or empty.type != "EMPTY":
+        fail(f"Ctrl+Wheel on Action in the redo panel did not re-run the pick as Add Empty: "
+             f"{checks['redo_empty']}")
+    empty_gap = float(np.linalg.norm(np.array(empty.location) - point))
+    alignment = float(_z_axis(empty.rotation_euler) @ normal)
+    checks["redo_empty"].update(empty_vs_hit=empty_gap, empty_z_dot_normal=alignment)
+    # A redo replaces the last run (undo, then execute): one pick, one Empty. (The 3D cursor
+    # is not restored by undo in Blender, so it stays where the previous run put it.)
+    if empty_gap > 1e-6 or alignment < 1.0 - 1e-6 or len(empties) != 1 or len(picks) != 1:
+        fail(f"the re-run pick (Add Empty, aligned) is wrong: {checks['redo_empty']}")
+    state["empty"] = empty.name
+    say(f"redo panel: Action re-ran the pick as {empty.name} at the hit, Z along the normal")
+    return 0.3
+
+
 def step_tab():
     torus = bpy.data.objects[state["torus"]]
     for obj in bpy.context.view_layer.objects:
@@ -242,7 +461,172 @@ def step_check_tab():
     return 0.5
 
 
+def step_alt_d():
+    torus = bpy.data.objects[state["torus"]]
+    for obj in bpy.context.view_layer.objects:
+        obj.select_set(obj == torus)
+    bpy.context.view_layer.objects.active = torus
+    cx, cy = state["centre"]
+    xdotool("mousemove", str(cx), str(cy))
+    xdotool("key", "alt+d")  # Duplicate Linked, then moving it with the pointer
+    return 0.6
+
+
+def step_alt_d_confirm():
+    xdotool("key", "Return")  # confirm the move (the pointer did not move: in place)
+    return 0.6
+
+
+def definition_of(obj):
+    definition = importlib_module("addon.definition")
+    props = obj.analytic_surface
+    return (props.family, definition.family_values(props.family, props), props.tolerance)
+
+
+def step_check_alt_d():
+    torus = bpy.data.objects[state["torus"]]
+    duplicate = bpy.context.view_layer.objects.active
+    preview = importlib_module("addon.preview")
+    checks["alt_d"] = {"objects": [o.name for o in analytic_objects()],
+                       "active": duplicate.name if duplicate else None}
+    if duplicate is None or duplicate == torus or not duplicate.analytic_surface.is_analytic:
+        fail(f"Alt+D gave no new analytic object: {checks['alt_d']}")
+    checks["alt_d"].update(shared_mesh=duplicate.data == torus.data, mesh_users=torus.data.users,
+                           linked_duplicates=[o.name for o in preview.linked_duplicates(duplicate)])
+    if duplicate.data != torus.data or definition_of(duplicate) != definition_of(torus) \
+            or checks["alt_d"]["linked_duplicates"] != [torus.name]:
+        fail(f"Alt+D: the duplicate does not share the mesh and definition: {checks['alt_d']}")
+    state["duplicate"] = duplicate.name
+    say(f"Alt+D: {duplicate.name} shares {torus.data.name} and the definition with {torus.name}")
+    toggle_maximized_properties()
+    return 0.8
+
+
+def step_edit_minor_radius():
+    xdotool("key", "Return")  # text editing of the field under the pointer
+    return 0.3
+
+
+def step_type_minor_radius():
+    xdotool("key", "ctrl+a")
+    xdotool("type", "--delay", "40", "0.35")
+    return 0.3
+
+
+def step_enter_minor_radius():
+    xdotool("key", "Return")
+    return 1.0
+
+
+def step_check_linked_edit():
+    torus = bpy.data.objects[state["torus"]]
+    duplicate = bpy.data.objects[state["duplicate"]]
+    ok, detail = mesh_matches_definition(torus)
+    checks["alt_d_edit"] = {
+        "duplicate_minor_radius": duplicate.analytic_surface.minor_radius,
+        "original_minor_radius": torus.analytic_surface.minor_radius,
+        "shared_mesh": duplicate.data == torus.data,
+        "status": [torus.analytic_surface.status, duplicate.analytic_surface.status],
+        "face_counts": [torus.analytic_surface.face_count, duplicate.analytic_surface.face_count],
+        "mesh_vs_definition": detail}
+    if abs(duplicate.analytic_surface.minor_radius - 0.35) > 1e-6:
+        fail(f"typing 0.35 into Minor Radius did not set it: {checks['alt_d_edit']}")
+    if definition_of(torus) != definition_of(duplicate) or duplicate.data != torus.data \
+            or any(checks["alt_d_edit"]["status"]):
+        fail(f"the edit of the linked duplicate was not shared: {checks['alt_d_edit']}")
+    if not ok or checks["alt_d_edit"]["face_counts"] != [len(torus.data.polygons)] * 2:
+        fail(f"the shared mesh is not the new definition's tessellation: {checks['alt_d_edit']}")
+    say(f"Alt+D edit: minor radius 0.35 on {duplicate.name} is {torus.name}'s too; the shared "
+        f"mesh is its tessellation ({detail['vertices']} vertices)")
+    xdotool("click", "--repeat", "8", "--delay", "30", "5")  # scroll to the panel's message
+    return 0.6
+
+
+def scroll_back_up():
+    """Undo the scroll of the panel, so that the next scan starts from the same view."""
+    xdotool("click", "--repeat", "8", "--delay", "30", "4")
+
+
+def step_linked_edit_shot():
+    shot("alt_d_linked_edit.png")
+    scroll_back_up()
+    toggle_maximized_properties()  # back to the layout, for the viewport
+    return 0.8
+
+
+def step_add_sphere_menu():
+    cx, cy = state["centre"]
+    xdotool("mousemove", str(cx), str(cy))
+    xdotool("key", "shift+a")
+    return 0.8
+
+
+def step_type_sphere():
+    xdotool("type", "--delay", "60", "analytic sphere")
+    return 1.0
+
+
+def step_enter_sphere():
+    xdotool("key", "Return")
+    return 1.5
+
+
+def step_check_sphere():
+    sphere = bpy.context.view_layer.objects.active
+    props = sphere.analytic_surface if sphere is not None else None
+    checks["sphere_added_from_menu"] = (sphere.name, props.family, props.radius) if sphere else None
+    if sphere is None or not props.is_analytic or props.family != "SPHERE" or props.radius != 1.0:
+        fail(f"Shift+A 'analytic sphere' did not add a sphere of radius 1: "
+             f"{checks['sphere_added_from_menu']}")
+    state["sphere"] = sphere.name
+    toggle_maximized_properties()
+    return 0.8
+
+
+def step_wheel_family():
+    # Ctrl+Wheel Up over an enum field steps to the previous item: Sphere is the first family,
+    # so it wraps to the last, the Klein Bottle.
+    xdotool("keydown", "ctrl", "click", "4", "keyup", "ctrl")
+    return 1.5
+
+
+def step_check_family():
+    obj = bpy.data.objects[state["sphere"]]
+    props = obj.analytic_surface
+    klein = importlib_module("addon.definition").FAMILIES["KLEIN_BOTTLE"]
+    note = props.get(importlib_module("addon.preview").NOTE_KEY, "")
+    ok, detail = mesh_matches_definition(obj)
+    checks["family_switch"] = {"family": props.family, "radius": props.radius,
+                               "status": props.status, "note": note,
+                               "face_count": props.face_count, "mesh_vs_definition": detail}
+    if props.family != "KLEIN_BOTTLE":
+        fail(f"Ctrl+Wheel over Family did not switch to the Klein Bottle: "
+             f"{checks['family_switch']}")
+    if props.status or props.radius != klein.default("radius") \
+            or "is not valid for a Klein Bottle" not in note:
+        fail(f"switching a radius-1 sphere to a Klein Bottle did not use its default radius "
+             f"without error: {checks['family_switch']}")
+    if not ok or props.face_count != len(obj.data.polygons):
+        fail(f"the mesh was not rebuilt as the Klein bottle's tessellation: "
+             f"{checks['family_switch']}")
+    say(f"family switch: Klein Bottle with radius {props.radius:g}, note {note!r}, "
+        f"mesh rebuilt ({detail['vertices']} vertices)")
+    # Scroll the panel down so that the note shows in the screenshot.
+    xdotool("click", "--repeat", "8", "--delay", "30", "5")
+    return 0.6
+
+
+def step_family_shot():
+    shot("family_switch.png")
+    scroll_back_up()
+    toggle_maximized_properties()
+    return 0.8
+
+
 def step_render_menu():
+    # Render the torus alone, as before these steps (the Klein bottle traces slowly).
+    for name in ("duplicate", "sphere", "empty"):
+        bpy.data.objects.remove(bpy.data.objects[state[name]])
     wm = bpy.context.window_manager
     scene_module = importlib_module("addon.analytic_scene")
     if scene_module.REPORT_KEY in wm:
@@ -320,7 +704,18 @@ def importlib_module(name):
 
 STEPS = [step_setup, step_add_menu, step_type_torus, step_enter_torus, step_check_torus,
          step_pick_menu, step_type_pick, step_enter_pick, step_move_to_torus, step_hover_shot,
-         step_check_pick, step_tab, step_check_tab, step_render_menu, step_type_render, step_enter_render,
+         step_check_pick,
+         step_f9, step_check_f9, step_hud_expand, step_hud_align, step_check_align,
+         step_wheel_action, step_check_empty,
+         step_tab, step_check_tab,
+         step_alt_d, step_alt_d_confirm, step_check_alt_d,
+         scan_step("analytic_surface.minor_radius"), step_edit_minor_radius,
+         step_type_minor_radius, step_enter_minor_radius, step_check_linked_edit,
+         step_linked_edit_shot,
+         step_add_sphere_menu, step_type_sphere, step_enter_sphere, step_check_sphere,
+         scan_step("analytic_surface.family"), step_wheel_family, step_check_family,
+         step_family_shot,
+         step_render_menu, step_type_render, step_enter_render,
          step_wait_render, step_render, step_screenshot, step_quit]
 
 

@@ -10,8 +10,11 @@
 #    like a user (`blender --command extension install-file`) into a fresh user folder;
 # 3. runs tests/gui/gui_session.py in the window: adds an analytic torus through the Add menu with
 #    real key presses (xdotool), starts the pick operator from the menu, clicks the torus at a
-#    known pixel, checks the reported hit against the core's hit of that pixel's ray, runs the
-#    camera render, shows it, and takes a screenshot (ImageMagick `import`).
+#    known pixel, checks the reported hit against the core's hit of that pixel's ray; F9 and the
+#    redo panel re-run the pick with changed Action and Align to Normal; Tab is refused; Alt+D
+#    makes a linked duplicate whose panel edit (typed) is shared; Ctrl+Wheel over Family turns a
+#    sphere into a Klein bottle with that family's defaults; then it runs the camera render,
+#    shows it, and takes a screenshot (ImageMagick `import`). Each step saves a screenshot.
 #
 # Exit 0: passed. Exit 1: failed. Exit 77: cannot run here (not root, no mmdebstrap/mirror, no
 # chroot): the reason is printed, so CI reports it as SKIPPED, never silently.
