@@ -87,6 +87,8 @@ timeout 180 "${B[@]}" xvfb-run -a -s "-screen 0 1280x800x24" \
   blender -p 0 0 1280 800 --python /ci/src/tests/gui/gui_session.py \
   > "$R/ci/out/blender.log" 2>&1 || rc=$?
 mkdir -p "$OUT"
+# Only this run's files: a failure.png left from an earlier failed run would mislead.
+rm -f "$OUT"/*.png "$OUT"/*.log "$OUT/result.json"
 cp -r "$R/ci/out/." "$OUT/"
 grep '^\[gui\]' "$OUT/blender.log" || true
 if [ "$rc" -ne 0 ] || [ ! -f "$OUT/result.json" ]; then
