@@ -282,7 +282,14 @@ def classify_quadric(A, b=(0.0, 0.0, 0.0), c=0.0, relative_zero=None):
         For empty, degenerate (cones, cylinders, plane pairs) or planar quadrics, naming which.
     """
     from ..tolerances import QUADRIC_RELATIVE_ZERO
-    zero = QUADRIC_RELATIVE_ZERO if relative_zero is None else relative_zero
+    if relative_zero is None:
+        zero = QUADRIC_RELATIVE_ZERO
+    else:
+        from ..validation import positive
+        zero = positive("relative_zero", relative_zero)
+        if not zero < 1.0:
+            raise ValueError(f"relative_zero must be below 1 (a fraction of the largest "
+                             f"eigenvalue), got {relative_zero!r}")
     A = finite_array("A", A, (3, 3))
     A = 0.5 * (A + A.T)
     b = finite_array("b", b, (3,))

@@ -31,6 +31,10 @@ from ..rays import Rays
 SENSOR_FITS = ("AUTO", "HORIZONTAL", "VERTICAL")
 CAMERA_TYPES = ("PERSP", "ORTHO")
 
+#: Blender's largest ``RenderSettings.resolution_x``/``_y`` and ``resolution_percentage``.
+RESOLUTION_LIMIT = 65536
+PERCENTAGE_LIMIT = 32767
+
 
 @dataclass(frozen=True)
 class Camera:
@@ -64,11 +68,24 @@ class Camera:
                              f"supported), got {self.kind!r}")
         if self.sensor_fit not in SENSOR_FITS:
             raise ValueError(f"sensor_fit must be one of {SENSOR_FITS}, got {self.sensor_fit!r}")
+        from ..validation import _float_array, _real, non_negative, positive
         for name in ("lens", "sensor_width", "sensor_height", "ortho_scale", "pixel_aspect_x",
                      "pixel_aspect_y"):
-            value = float(getattr(self, name))
-            if not (np.isfinite(value) and value > 0.0):
-                raise ValueError(f"{name} must be positive and finite, got {value!r}")
+            positive(name, getattr(self, name))
+        for name in ("shift_x", "shift_y"):
+            if not np.isfinite(_real(name, getattr(self, name), "a finite number")):
+                raise ValueError(f"{name} must be a finite number, got {getattr(self, name)!r}")
+        non_negative("clip_start", self.clip_start)
+        positive("clip_end", self.clip_end)
+        # Blender's own limits of RenderSettings: resolution 4..65536 (we allow 1), 1..32767 %.
+        for name, limit in (("resolution_x", RESOLUTION_LIMIT), ("resolution_y", RESOLUTION_LIMIT),
+                            ("resolution_percentage", PERCENTAGE_LIMIT)):
+            value = getattr(self, name)
+            whole = (isinstance(value, (int, np.integer)) and not isinstance(value, bool)) or (
+                isinstance(value, (float, np.floating)) and np.isfinite(value)
+                and float(value).is_integer())
+            if not whole or not 1 <= value <= limit:
+                raise ValueError(f"{name} must be an integer from 1 to {limit}, got {value!r}")
         if not (0.0 <= self.clip_start < self.clip_end):
             raise ValueError(f"clip_start and clip_end must satisfy 0 <= clip_start < clip_end, "
                              f"got {self.clip_start!r}, {self.clip_end!r}")
@@ -77,7 +94,7 @@ class Camera:
             raise ValueError(f"the frame must have at least one pixel, got {width}×{height} "
                              f"(resolution {self.resolution_x}×{self.resolution_y} at "
                              f"{self.resolution_percentage}%)")
-        matrix = np.asarray(self.matrix_world, dtype=np.float64)
+        matrix = _float_array("matrix_world", self.matrix_world, "a 4×4 matrix")
         if matrix.shape != (4, 4) or not np.isfinite(matrix).all():
             raise ValueError(f"matrix_world must be a finite 4×4 matrix, got shape {matrix.shape}")
 

@@ -63,11 +63,12 @@ class Light:
     def __post_init__(self):
         if self.kind not in LIGHT_KINDS:
             raise ValueError(f"kind must be one of {LIGHT_KINDS}, got {self.kind!r}")
+        from ..validation import _float_array, _real
         for name in ("energy", "spot_size", "spot_blend"):
-            if not np.isfinite(float(getattr(self, name))):
+            if not np.isfinite(_real(name, getattr(self, name), "a finite number")):
                 raise ValueError(f"{name} must be finite, got {getattr(self, name)!r}")
         for name in ("color", "location", "direction"):
-            value = np.asarray(getattr(self, name), dtype=np.float64)
+            value = _float_array(name, getattr(self, name), "3 finite numbers")
             if value.shape != (3,) or not np.isfinite(value).all():
                 raise ValueError(f"{name} must be 3 finite numbers, got {getattr(self, name)!r}")
         if self.kind != "POINT" and not np.any(np.asarray(self.direction) != 0.0):

@@ -159,6 +159,42 @@ def bad_cases():
           {"origins": ("vectors", None)})
     table("Rays", lambda directions=((0.0, 0.0, 1.0),): Rays([[0.0, 0.0, 0.0]], directions),
           {"directions": ("vectors", None)})
+    from core.implicit.quadric import classify_quadric
+    from core.render.camera import Camera
+    from core.render.lights import Light
+    from core.tessellation import tessellate
+    table("classify_quadric", lambda relative_zero=1e-12:
+          classify_quadric(np.eye(3), c=-1.0, relative_zero=relative_zero),
+          {"relative_zero": ("positive or None", None)})
+    table("Quadric.from_coefficients", lambda clip_box=(1.0, 1.0, 1.0):
+          Quadric.from_coefficients(np.diag([1.0, 1.0, -1.0]), c=-1.0, clip_box=clip_box),
+          {"clip_box": ("vectors", None)})
+    table("tessellate", lambda tolerance=1e-2: tessellate(Sphere(1.0), tolerance),
+          {"tolerance": positive})
+    table("tessellate", lambda angle_tolerance=0.2:
+          tessellate(ParametricSphere(1.0), 1e-2, angle_tolerance=angle_tolerance),
+          {"angle_tolerance": positive})
+    table("tessellate", lambda max_level=4:
+          tessellate(ParametricSphere(1.0), 1e-2, max_level=max_level),
+          {"max_level": ("count", None)})
+    table("Camera", lambda lens=50.0: Camera(lens=lens), {"lens": positive})
+    table("Camera", lambda sensor_width=36.0: Camera(sensor_width=sensor_width),
+          {"sensor_width": positive})
+    table("Camera", lambda clip_start=0.1: Camera(clip_start=clip_start),
+          {"clip_start": ("non_negative", None)})
+    table("Camera", lambda resolution_x=64: Camera(resolution_x=resolution_x, resolution_y=48),
+          {"resolution_x": ("count", None)})
+    table("Camera", lambda matrix_world=np.eye(4): Camera(matrix_world=matrix_world),
+          {"matrix_world": ("vectors", None)})
+    table("Camera", lambda resolution_percentage=100:
+          Camera(resolution_x=64, resolution_y=48, resolution_percentage=resolution_percentage),
+          {"resolution_percentage": ("count", None)})
+    table("Camera", lambda kind="PERSP": Camera(kind=kind), {"kind": ("choice", None)})
+    # Blender allows negative light energy (a light that darkens): only non-numbers are bad.
+    table("Light", lambda energy=10.0: Light("POINT", energy), {"energy": ("finite", None)})
+    table("Light", lambda kind="POINT": Light(kind, 10.0), {"kind": ("choice", None)})
+    table("Light", lambda location=(0.0, 0.0, 1.0): Light("POINT", 10.0, location=location),
+          {"location": ("vectors", None)})
     # Hand-written cases: arguments of no single kind.
     extra = [
         ("Instance(surface='sphere')", lambda: Instance("sphere"), "surface"),

@@ -91,7 +91,7 @@ def test_camera_scale_is_ignored_as_in_cycles():
 
 @pytest.mark.parametrize("kwargs, word", [
     (dict(kind="PANO"), "kind"), (dict(sensor_fit="FILL"), "sensor_fit"), (dict(lens=0.0), "lens"),
-    (dict(clip_start=2.0, clip_end=1.0), "clip_start"), (dict(resolution_percentage=0), "pixel"),
+    (dict(clip_start=2.0, clip_end=1.0), "clip_start"), (dict(resolution_percentage=0), "resolution_percentage"),
     (dict(ortho_scale=float("nan")), "ortho_scale"),
 ])
 def test_bad_parameters_are_named(kwargs, word):
