@@ -191,7 +191,7 @@ def share_display_values(obj, sharing):
                 other.analytic_surface[key] = props[key]
 
 
-def regenerate(obj, sharing=()):
+def regenerate(obj, sharing=(), build=None):
     """Rebuild ``obj``'s preview mesh from its definition.
 
     Parameters
@@ -201,6 +201,9 @@ def regenerate(obj, sharing=()):
     sharing : sequence of bpy.types.Object, optional
         Its linked duplicates (:func:`linked_duplicates`), already given ``obj``'s definition:
         the shared mesh is rebuilt in place and they get the same status and figures.
+    build : callable(family, values, tolerance) -> definition.Preview, optional
+        What checks and tessellates the definition (default :func:`definition.build_preview`);
+        the frame handler passes its cache by definition (``animation.cached_build``).
 
     Returns
     -------
@@ -224,7 +227,7 @@ def regenerate(obj, sharing=()):
         share_display_values(obj, sharing)
         return False
     try:
-        built = definition.build_preview(
+        built = (build or definition.build_preview)(
             props.family, definition.family_values(props.family, props), props.tolerance
         )
     except ValueError as error:

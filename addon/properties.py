@@ -157,13 +157,15 @@ def _plain(value):
 # Factories shared with the Add operators, so both use the same names, defaults and limits.
 
 
-def parameter_property(name, update=None, family=None):
+def parameter_property(name, update=None, family=None, animatable=False):
     """Return the bpy property declaring definition parameter ``name``.
 
     Sizes have only a *soft* minimum of 0 (the profile count soft limits 2..8): a negative, zero
     or NaN value reaches the checks, which refuse it with a message naming the parameter (a hard
-    minimum would silently clamp it). None is animatable: animation playback does not run update
-    callbacks, so a keyframed value would drift from the mesh.
+    minimum would silently clamp it). The property group's parameters are animatable (keyframes,
+    drivers): animation does not run update callbacks, so :mod:`animation`'s frame and depsgraph
+    handlers regenerate the preview when an evaluated value changes. The Add operators'
+    properties are not (an operator's settings have no animation).
 
     Parameters
     ----------
@@ -174,8 +176,10 @@ def parameter_property(name, update=None, family=None):
     family : definition.Family, optional
         Whose defaults to use (``Family.default``); the Add operators pass theirs, the property
         group uses :data:`definition.DEFAULTS` (its values are always written by the operator).
+    animatable : bool, optional
+        Declare it animatable (``options={'ANIMATABLE'}``): keyframes and drivers.
     """
-    extra = {"options": set()}
+    extra = {"options": {"ANIMATABLE"} if animatable else set()}
     if update is not None:
         extra["update"] = update
     default = definition.DEFAULTS.get(name) if family is None else family.default(name)
@@ -282,6 +286,11 @@ def _stored(key, default):
     return getter
 
 
+def _parameter(name):
+    """A definition parameter of the property group: animatable, regenerating when edited."""
+    return parameter_property(name, _on_definition_edit, animatable=True)
+
+
 class AnalyticSurfaceProperties(bpy.types.PropertyGroup):
     """Analytic definition of an Object: family, parameters, tolerance and display values."""
 
@@ -297,44 +306,50 @@ class AnalyticSurfaceProperties(bpy.types.PropertyGroup):
         items=[(f.identifier, f.label, f"Analytic {f.label.lower()}", f.icon, index)
                for index, f in enumerate(definition.FAMILIES.values())],
         default="SPHERE",
+        # Not animatable, deliberately: a family switch carries over the values valid for the
+        # new family and gives the others its defaults (_on_family_edit), and animation never
+        # runs update callbacks, so a keyed family would jump to parameter values that may not
+        # fit it. The parameters, booleans and the quadric kind included, are animatable.
         options=set(),
         update=_on_family_edit,
     )
-    radius: parameter_property("radius", _on_definition_edit)
-    size: parameter_property("size", _on_definition_edit)
-    depth: parameter_property("depth", _on_definition_edit)
-    caps: parameter_property("caps", _on_definition_edit)
-    radius1: parameter_property("radius1", _on_definition_edit)
-    radius2: parameter_property("radius2", _on_definition_edit)
-    major_radius: parameter_property("major_radius", _on_definition_edit)
-    minor_radius: parameter_property("minor_radius", _on_definition_edit)
-    quadric_kind: parameter_property("quadric_kind", _on_definition_edit)
-    semi_axes: parameter_property("semi_axes", _on_definition_edit)
-    quadric_diagonal: parameter_property("quadric_diagonal", _on_definition_edit)
-    quadric_off_diagonal: parameter_property("quadric_off_diagonal", _on_definition_edit)
-    quadric_linear: parameter_property("quadric_linear", _on_definition_edit)
-    quadric_constant: parameter_property("quadric_constant", _on_definition_edit)
-    clip_box: parameter_property("clip_box", _on_definition_edit)
-    half_width: parameter_property("half_width", _on_definition_edit)
-    height: parameter_property("height", _on_definition_edit)
-    profile_points: parameter_property("profile_points", _on_definition_edit)
-    profile: parameter_property("profile", _on_definition_edit)
-    tolerance: parameter_property("tolerance", _on_definition_edit)
+    radius: _parameter("radius")
+    size: _parameter("size")
+    depth: _parameter("depth")
+    caps: _parameter("caps")
+    radius1: _parameter("radius1")
+    radius2: _parameter("radius2")
+    major_radius: _parameter("major_radius")
+    minor_radius: _parameter("minor_radius")
+    quadric_kind: _parameter("quadric_kind")
+    semi_axes: _parameter("semi_axes")
+    quadric_diagonal: _parameter("quadric_diagonal")
+    quadric_off_diagonal: _parameter("quadric_off_diagonal")
+    quadric_linear: _parameter("quadric_linear")
+    quadric_constant: _parameter("quadric_constant")
+    clip_box: _parameter("clip_box")
+    half_width: _parameter("half_width")
+    height: _parameter("height")
+    profile_points: _parameter("profile_points")
+    profile: _parameter("profile")
+    tolerance: _parameter("tolerance")
 
-    # Read-only display values (getter only), written by preview.regenerate.
+    # Read-only display values (getter only), written by preview.regenerate; not animatable
+    # (no keyframe on a measured figure).
     face_count: IntProperty(
         name="Faces", description="Number of faces of the preview mesh",
-        get=_stored(preview.FACE_COUNT_KEY, 0),
+        get=_stored(preview.FACE_COUNT_KEY, 0), options=set(),
     )
     max_deviation: FloatProperty(
         name="Largest Deviation",
         description="Measured largest distance from the preview mesh to the surface (local units)",
         get=_stored(preview.MAX_DEVIATION_KEY, 0.0), subtype="DISTANCE", unit="LENGTH", precision=6,
+        options=set(),
     )
     status: StringProperty(
         name="Status",
         description="Why the last edit was not applied; empty when the preview is up to date",
-        get=_stored(preview.STATUS_KEY, ""),
+        get=_stored(preview.STATUS_KEY, ""), options=set(),
     )
 
 

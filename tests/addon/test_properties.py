@@ -513,13 +513,3 @@ def test_switching_family_of_a_dependent_pair_replaces_only_the_one_named(bpy_mo
     props.family = "PARAMETRIC_TORUS"
     assert props.status == ""
     assert (props.major_radius, props.minor_radius) == (pytest.approx(0.5), pytest.approx(0.25))
-
-
-def test_definition_properties_are_not_animatable(bpy_module):
-    """Playback does not run update callbacks: a keyframed radius would drift from the mesh."""
-    props = add_sphere(bpy_module).analytic_surface
-    for name in ("family", "radius", "size", "depth", "caps", "radius1", "radius2",
-                 "major_radius", "minor_radius", "quadric_kind", "semi_axes", "clip_box",
-                 "quadric_diagonal", "quadric_off_diagonal", "quadric_linear", "quadric_constant",
-                 "half_width", "height", "profile_points", "profile", "tolerance"):
-        assert not props.bl_rna.properties[name].is_animatable, name

@@ -1,0 +1,299 @@
+"""addon/animation.py: keyframed and driven parameters, and the preview mesh that follows them.
+
+The torus minor radius is keyed 0.25 → 0.5 over frames 1 → 21 (Bézier, Blender's default); the
+value expected at a frame is the F-curve's own ``evaluate``, never a hard-coded number.
+"""
+
+import importlib
+import os
+
+import numpy as np
+import pytest
+
+MAJOR, START, END = 1.0, 0.25, 0.5
+TOLERANCE = 1e-2
+
+
+def _module(addon_module, name):
+    return importlib.import_module(f"{addon_module.__name__}.addon.{name}")
+
+
+@pytest.fixture
+def animation(addon_module):
+    module = _module(addon_module, "animation")
+    module.clear_cache()
+    module.stats.reset()
+    return module
+
+
+def vertex_positions(mesh):
+    positions = np.zeros(len(mesh.vertices) * 3, dtype=np.float32)
+    mesh.vertices.foreach_get("co", positions)
+    return positions.reshape(-1, 3).astype(np.float64)
+
+
+def add_torus(bpy, name="Torus", location=(0.0, 0.0, 0.0)):
+    assert bpy.ops.mesh.analytic_torus_add(major_radius=MAJOR, minor_radius=START,
+                                           tolerance=TOLERANCE, location=location) == {"FINISHED"}
+    obj = bpy.context.object
+    obj.name = name
+    return obj
+
+
+def key_minor_radius(bpy, obj):
+    """Keys START at frame 1 and END at frame 21, and goes to frame 1."""
+    props = obj.analytic_surface
+    props.minor_radius = START
+    assert props.keyframe_insert("minor_radius", frame=1)
+    props.minor_radius = END
+    assert props.keyframe_insert("minor_radius", frame=21)
+    bpy.context.scene.frame_set(1)
+
+
+def fcurve(obj, data_path):
+    """The F-curve of ``data_path`` (4.2: ``action.fcurves``; 4.4+: the slot's channelbag)."""
+    data = obj.animation_data
+    action = data.action
+    if hasattr(action, "layers") and len(action.layers):
+        from bpy_extras import anim_utils
+        return anim_utils.action_get_channelbag_for_slot(action, data.action_slot).fcurves.find(
+            data_path)
+    return action.fcurves.find(data_path)
+
+
+def torus_distance(points, major, minor):
+    """(N,) signed distance of points to the exact torus in XY around Z."""
+    rho = np.hypot(points[:, 0], points[:, 1])
+    return np.hypot(rho - major, points[:, 2]) - minor
+
+
+def assert_preview_is(addon_module, obj, minor):
+    """The mesh is the add-on's own tessellation of the torus (MAJOR, minor), within tolerance."""
+    definition = _module(addon_module, "definition")
+    built = definition.build_preview("TORUS", {"major_radius": MAJOR, "minor_radius": minor},
+                                     TOLERANCE)
+    vertices = vertex_positions(obj.data)
+    assert vertices.shape == built.mesh.vertices.shape
+    # Positions are stored as float32: equal to the build up to that rounding.
+    assert np.abs(vertices - built.mesh.vertices).max() < 1e-6
+    allowed = built.absolute_tolerance
+    assert np.abs(torus_distance(vertices, MAJOR, minor)).max() <= allowed + 1e-6
+    props = obj.analytic_surface
+    assert props.status == "" and props.max_deviation <= allowed
+    assert props["_in_force"]["minor_radius"] == pytest.approx(minor)
+
+
+def test_every_parameter_is_animatable_but_the_family(bpy_module, addon_module):
+    properties = _module(addon_module, "properties")
+    rna = bpy_module.types.Object.bl_rna.properties["analytic_surface"].fixed_type.bl_rna
+    for name in properties.definition_names():
+        assert rna.properties[name].is_animatable == (name != "family"), name
+    # Read-only display values are not definition values and stay unanimatable.
+    for name in ("face_count", "max_deviation", "status"):
+        assert not rna.properties[name].is_animatable, name
+
+
+def test_every_parameter_takes_a_keyframe_and_a_driver(clean_scene, addon_module, animation):
+    bpy = clean_scene
+    obj = add_torus(bpy)
+    props = obj.analytic_surface
+    names = [name for name in _module(addon_module, "properties").definition_names()
+             if name != "family"]
+    for name in names:
+        assert props.keyframe_insert(name, frame=1), name
+        assert fcurve(obj, f"analytic_surface.{name}") is not None, name
+    with pytest.raises(TypeError, match="not animatable"):
+        props.keyframe_insert("family", frame=1)
+    driven = props.driver_add("radius1")
+    assert driven.data_path == "analytic_surface.radius1"
+
+
+def test_keyframed_radius_is_interpolated_and_previewed_at_frame_11(clean_scene, addon_module,
+                                                                      animation):
+    bpy = clean_scene
+    obj = add_torus(bpy)
+    key_minor_radius(bpy, obj)
+    assert_preview_is(addon_module, obj, START)
+    before = vertex_positions(obj.data)
+    animation.stats.reset()
+    bpy.context.scene.frame_set(11)
+    expected = fcurve(obj, "analytic_surface.minor_radius").evaluate(11)
+    assert START < expected < END
+    assert obj.analytic_surface.minor_radius == pytest.approx(expected, abs=1e-7)
+    assert_preview_is(addon_module, obj, obj.analytic_surface.minor_radius)
+    assert animation.stats.regenerated["Torus"] == 1
+    assert vertex_positions(obj.data).shape != before.shape or \
+        np.abs(vertex_positions(obj.data) - before).max() > 0.05
+
+
+def test_scrubbing_regenerates_only_when_the_values_change(clean_scene, addon_module, animation):
+    bpy = clean_scene
+    scene = bpy.context.scene
+    obj = add_torus(bpy)
+    key_minor_radius(bpy, obj)
+    animation.clear_cache()
+    animation.stats.reset()
+    seen = []
+    for frame in (11, 1, 11, 1, 11, 11, 25, 30):
+        scene.frame_set(frame)
+        seen.append((animation.stats.regenerations, animation.stats.tessellated,
+                     animation.stats.cache_hits))
+    assert seen == [
+        (1, 1, 0),   # 11: new values, tessellated
+        (2, 2, 0),   # 1: tessellated (the cache was cleared after the setup)
+        (3, 2, 1),   # 11 again: from the cache
+        (4, 2, 2),   # 1 again: from the cache
+        (5, 2, 3),   # 11
+        (5, 2, 3),   # 11 once more: nothing changed, nothing done
+        (6, 3, 3),   # 25: past the last key, END
+        (6, 3, 3),   # 30: a new frame, the same value: nothing done
+    ]
+    assert_preview_is(addon_module, obj, END)
+
+
+def test_a_driver_on_a_parameter_follows_the_frame_and_its_inputs(clean_scene, addon_module,
+                                                                  animation):
+    bpy = clean_scene
+    scene = bpy.context.scene
+    obj = add_torus(bpy)
+    driver = obj.analytic_surface.driver_add("minor_radius").driver
+    driver.expression = "frame / 40"
+    for frame in (12, 16):
+        scene.frame_set(frame)
+        assert obj.analytic_surface.minor_radius == pytest.approx(frame / 40)
+        assert_preview_is(addon_module, obj, obj.analytic_surface.minor_radius)
+    assert animation.stats.regenerated["Torus"] == 2
+
+    # A driver reading another object: moving it (no frame change) reshapes the torus, through
+    # the depsgraph handler.
+    empty = bpy.data.objects.new("Handle", None)
+    scene.collection.objects.link(empty)
+    empty.location.x = 0.3
+    other = add_torus(bpy, "Driven", location=(4.0, 0.0, 0.0))
+    driver = other.analytic_surface.driver_add("minor_radius").driver
+    driver.type = "SCRIPTED"
+    variable = driver.variables.new()
+    variable.name = "x"
+    variable.targets[0].id = empty
+    variable.targets[0].data_path = "location.x"
+    driver.expression = "x"
+    bpy.context.view_layer.update()
+    assert_preview_is(addon_module, other, other.analytic_surface.minor_radius)
+    empty.location.x = 0.45
+    bpy.context.view_layer.update()
+    assert other.analytic_surface.minor_radius == pytest.approx(0.45)
+    assert_preview_is(addon_module, other, 0.45)
+
+
+def test_an_unanimated_object_is_never_regenerated_on_frame_change(clean_scene, addon_module,
+                                                                   animation):
+    bpy = clean_scene
+    scene = bpy.context.scene
+    static = add_torus(bpy, "Static", location=(4.0, 0.0, 0.0))
+    moving = add_torus(bpy, "Moving", location=(-4.0, 0.0, 0.0))
+    assert moving.keyframe_insert("location", frame=1)
+    moving.location.z = 2.0
+    assert moving.keyframe_insert("location", frame=21)
+    animated = add_torus(bpy, "Animated")
+    key_minor_radius(bpy, animated)
+    meshes = {obj.name: (obj.data, vertex_positions(obj.data)) for obj in (static, moving)}
+    animation.stats.reset()
+    for frame in (5, 11, 21, 1):
+        scene.frame_set(frame)
+    assert animation.stats.regenerated == {"Animated": 4}
+    assert moving.matrix_world.translation.z == pytest.approx(0.0)
+    for obj in (static, moving):
+        mesh, positions = meshes[obj.name]
+        assert obj.data == mesh and np.array_equal(vertex_positions(obj.data), positions)
+        assert obj.analytic_surface.status == ""
+
+
+def test_linked_duplicates_share_the_animated_preview(clean_scene, addon_module, animation):
+    bpy = clean_scene
+    obj = add_torus(bpy)
+    key_minor_radius(bpy, obj)
+    bpy.ops.object.duplicate_move_linked()
+    duplicate = bpy.context.object
+    assert duplicate != obj and duplicate.data == obj.data
+    animation.stats.reset()
+    bpy.context.scene.frame_set(11)
+    assert duplicate.data == obj.data  # still one mesh, written once
+    assert animation.stats.regenerations == 1
+    minor = obj.analytic_surface.minor_radius
+    assert duplicate.analytic_surface.minor_radius == pytest.approx(minor)
+    assert_preview_is(addon_module, duplicate, minor)
+
+
+def test_edit_mode_is_respected_on_frame_change(clean_scene, addon_module, animation):
+    bpy = clean_scene
+    obj = add_torus(bpy)
+    key_minor_radius(bpy, obj)
+    before = vertex_positions(obj.data)
+    bpy.ops.object.mode_set(mode="EDIT")
+    animation.stats.reset()
+    bpy.context.scene.frame_set(11)
+    assert obj.analytic_surface.status == _module(addon_module, "preview").EDIT_MODE_STATUS
+    assert animation.stats.regenerations == 0
+    bpy.ops.object.mode_set(mode="OBJECT")
+    assert np.array_equal(vertex_positions(obj.data), before)
+
+
+def test_the_camera_render_at_frame_21_sees_the_keyed_radius(clean_scene, addon_module,
+                                                             animation):
+    from mathutils import Vector
+    bpy = clean_scene
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = 40, 30
+    obj = add_torus(bpy)
+    key_minor_radius(bpy, obj)
+    camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    scene.collection.objects.link(camera)
+    camera.location = (0.0, -3.5, 2.5)
+    camera.rotation_euler = (-camera.location).to_track_quat("-Z", "Y").to_euler()
+    scene.camera = camera
+    scene.frame_set(21)
+    assert fcurve(obj, "analytic_surface.minor_radius").evaluate(21) == pytest.approx(END)
+    assert bpy.ops.render.analytic_camera(passes={"DEPTH"}) == {"FINISHED"}
+    image = bpy.data.images["Analytic Depth"]
+    pixels = np.empty(40 * 30 * 4, np.float32)
+    image.pixels.foreach_get(pixels)
+    depth = pixels.reshape(30, 40, 4)[::-1, :, 0].ravel()   # top row first, as the rays
+    model = _module(addon_module, "analytic_scene").camera_model(
+        scene, camera, bpy.context.evaluated_depsgraph_get())
+    core = addon_module.core
+    rays = model.rays()
+    exact = core.Torus(major_radius=MAJOR, minor_radius=END).intersect(rays).t
+    old = core.Torus(major_radius=MAJOR, minor_radius=START).intersect(rays).t
+    hit = np.isfinite(exact)
+    assert hit.sum() > 100
+    assert np.array_equal(depth < 1e9, hit)  # the background is a large constant
+    assert np.abs(depth[hit] - exact[hit]).max() < 1e-5
+    # The radius-0.25 torus would give other depths (or none) on the tube's pixels.
+    assert (~np.isfinite(old[hit])).sum() + (np.abs(old[hit] - exact[hit]) > 0.1).sum() > 50
+    assert Vector(camera.location).length > 0  # the camera stayed where it was put
+
+
+def test_save_and_reload_keep_the_animation_and_the_handler(clean_scene, addon_module,
+                                                            animation, tmp_path):
+    bpy = clean_scene
+    obj = add_torus(bpy)
+    key_minor_radius(bpy, obj)
+    bpy.context.scene.frame_set(11)
+    path = str(tmp_path / "animated.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=False)
+    assert "Torus" not in bpy.data.objects
+    bpy.ops.wm.open_mainfile(filepath=path)
+    assert animation.on_frame_change in bpy.app.handlers.frame_change_post
+    obj = bpy.data.objects["Torus"]
+    curve = fcurve(obj, "analytic_surface.minor_radius")
+    assert [tuple(point.co) for point in curve.keyframe_points] == [
+        (1.0, pytest.approx(START)), (21.0, pytest.approx(END))]
+    assert_preview_is(addon_module, obj, curve.evaluate(11))
+    animation.stats.reset()
+    bpy.context.scene.frame_set(11)  # what the file shows is already in force
+    assert animation.stats.regenerations == 0
+    bpy.context.scene.frame_set(21)
+    assert animation.stats.regenerated["Torus"] == 1
+    assert_preview_is(addon_module, obj, END)
+    assert os.path.isfile(path)
