@@ -13,8 +13,10 @@ For each candidate, the steps are:
 
 1. read the definition as evaluated in the handler's depsgraph (the viewport's, whose values
    Blender also copies back to the original object, or a render's, whose values it does not);
-2. skip it if that definition is the one last seen for the object, or the one its mesh was built
-   from (the "in force" record, kept in the .blend, so a reopened file is not re-tessellated);
+2. skip it if that definition is the one its mesh was built from (the "in force" record that
+   ``preview.record`` keeps in the .blend, restored by undo, so a reopened file is not
+   re-tessellated), or one whose regeneration was refused already (invalid, Edit Mode: the
+   status says why);
 3. otherwise put the evaluated values into the original definition and regenerate through the
    path the update callbacks take (``preview.regenerate`` with the linked duplicates, which share
    the definition; library data is never written, Edit Mode is refused), with the tessellation
@@ -55,6 +57,9 @@ class Stats:
         Definitions tessellated (cache misses).
     cache_hits : int
         Definitions whose tessellation came from the cache.
+    refused : int
+        Regenerations refused by ``preview.regenerate`` (an invalid definition, Edit Mode): the
+        old mesh stays and the status says why.
     refused_while_rendering : int
         Writes left out because a render job ran with the interface unlocked.
     """
@@ -62,11 +67,12 @@ class Stats:
     regenerated: collections.Counter = field(default_factory=collections.Counter)
     tessellated: int = 0
     cache_hits: int = 0
+    refused: int = 0
     refused_while_rendering: int = 0
 
     def reset(self):
         self.regenerated.clear()
-        self.tessellated = self.cache_hits = self.refused_while_rendering = 0
+        self.tessellated = self.cache_hits = self.refused = self.refused_while_rendering = 0
 
     @property
     def regenerations(self):
@@ -82,8 +88,9 @@ _cache = collections.OrderedDict()
 #: Their sizes in bytes (:func:`_size_of`) by key, and the total.
 _sizes = {}
 _cache_bytes = 0
-#: The definition key last handled per object (``ID.session_uid``); cleared on file load.
-_last_seen = {}
+#: Per object (``ID.session_uid``), the definition key whose regeneration was refused (invalid,
+#: Edit Mode), so it is not retried on every frame; cleared on file load.
+_unbuilt = {}
 #: True while a handler runs (our own writes trigger depsgraph updates).
 _running = False
 
@@ -170,12 +177,12 @@ def cached_build(family, values, tolerance):
 
 
 def clear_cache():
-    """Forget every cached tessellation and every object's last-seen definition."""
+    """Forget every cached tessellation and every refused definition."""
     global _cache_bytes
     _cache.clear()
     _sizes.clear()
     _cache_bytes = 0
-    _last_seen.clear()
+    _unbuilt.clear()
 
 
 def _is_animated(obj):
@@ -211,17 +218,20 @@ def follow(scene, obj, evaluated):
     if preview.library_reason(obj) or preview.override_reason(obj):
         return False  # library data is never written; an override's definition is the library's
     key = key_of(evaluated.analytic_surface)
-    uid = obj.session_uid
-    if key is None or _last_seen.get(uid) == key:
+    if key is None:
         return False
     props = obj.analytic_surface
+    uid = obj.session_uid
     if key == in_force_key(props):
-        _last_seen[uid] = key
-        return False
+        _unbuilt.pop(uid, None)
+        if props.status and obj.mode != "EDIT":
+            preview.set_status(props, "")  # an earlier refusal no longer applies: up to date
+        return False  # the mesh shows this definition already
+    if _unbuilt.get(uid) == key:
+        return False  # refused already (the status says why): not retried until it changes
     if not _writes_allowed(scene):
         stats.refused_while_rendering += 1
         return False
-    _last_seen[uid] = key
     # Step 3: the evaluated values into the original (equal already in the viewport), then the
     # update callbacks' path: linked duplicates share the definition and the mesh.
     with properties.suspended_updates():
@@ -230,10 +240,13 @@ def follow(scene, obj, evaluated):
         sharing = preview.linked_duplicates(obj)
         for other in sharing:
             properties.copy_definition(props, other.analytic_surface)
-            _last_seen[other.session_uid] = key
     rebuilt = preview.regenerate(obj, sharing, build=cached_build)
     if rebuilt:
         stats.regenerated[obj.name] += 1
+        _unbuilt.pop(uid, None)
+    else:
+        stats.refused += 1
+        _unbuilt[uid] = key
     return rebuilt
 
 
@@ -286,8 +299,8 @@ def on_depsgraph_update(scene, depsgraph=None):
 
 @persistent
 def on_load_post(*_args):
-    """After a file load the objects are new: forget what was seen (the cache by value stays)."""
-    _last_seen.clear()
+    """After a file load the objects are new: forget the refusals (the cache by value stays)."""
+    _unbuilt.clear()
 
 
 _HANDLERS = ((bpy.app.handlers.frame_change_post, on_frame_change),

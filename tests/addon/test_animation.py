@@ -233,7 +233,7 @@ def test_edit_mode_is_respected_on_frame_change(clean_scene, addon_module, anima
     animation.stats.reset()
     bpy.context.scene.frame_set(11)
     assert obj.analytic_surface.status == _module(addon_module, "preview").EDIT_MODE_STATUS
-    assert animation.stats.regenerations == 0
+    assert animation.stats.regenerations == 0 and animation.stats.refused == 1
     bpy.ops.object.mode_set(mode="OBJECT")
     assert np.array_equal(vertex_positions(obj.data), before)
 
@@ -297,3 +297,86 @@ def test_save_and_reload_keep_the_animation_and_the_handler(clean_scene, addon_m
     assert animation.stats.regenerated["Torus"] == 1
     assert_preview_is(addon_module, obj, END)
     assert os.path.isfile(path)
+
+
+def test_an_invalid_keyed_value_keeps_the_mesh_and_is_not_retried(clean_scene, addon_module,
+                                                                  animation):
+    bpy = clean_scene
+    scene = bpy.context.scene
+    obj = add_torus(bpy)
+    props = obj.analytic_surface
+    assert props.keyframe_insert("minor_radius", frame=1)
+    props.minor_radius = -0.1   # refused by the torus check, which names it
+    assert props.status != ""
+    assert props.keyframe_insert("minor_radius", frame=21)
+    scene.frame_set(1)
+    assert_preview_is(addon_module, obj, START)
+    before = vertex_positions(obj.data)
+    animation.stats.reset()
+    for frame in (21, 21, 22):
+        scene.frame_set(frame)
+    assert "Minor Radius" in _module(addon_module, "properties").ui_text(props.status)
+    assert np.array_equal(vertex_positions(obj.data), before)
+    assert animation.stats.refused == 1 and animation.stats.regenerations == 0
+    scene.frame_set(1)  # the mesh shows frame 1's definition already: only the status clears
+    assert animation.stats.regenerations == 0 and props.status == ""
+    assert_preview_is(addon_module, obj, START)
+
+
+def test_a_linked_animated_object_is_never_written(clean_scene, addon_module, animation,
+                                                   tmp_path):
+    bpy = clean_scene
+    obj = add_torus(bpy)
+    key_minor_radius(bpy, obj)
+    path = str(tmp_path / "library.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=False)
+    with bpy.data.libraries.load(path, link=True) as (source, target):
+        target.objects = ["Torus"]
+    linked = target.objects[0]
+    bpy.context.scene.collection.objects.link(linked)
+    assert linked.library is not None
+    before = vertex_positions(linked.data)
+    animation.stats.reset()
+    bpy.context.scene.frame_set(11)
+    assert linked.evaluated_get(bpy.context.evaluated_depsgraph_get()).analytic_surface \
+        .minor_radius > START  # its animation runs
+    assert animation.stats.regenerations == 0 and animation.stats.refused == 0
+    assert np.array_equal(vertex_positions(linked.data), before)
+
+
+def test_an_animation_render_shows_each_frames_preview(clean_scene, addon_module, animation,
+                                                       tmp_path):
+    """Cycles renders the preview mesh: its coverage of a top view follows the keyed radius."""
+    bpy = clean_scene
+    scene = bpy.context.scene
+    obj = add_torus(bpy)
+    props = obj.analytic_surface
+    props.minor_radius = START
+    assert props.keyframe_insert("minor_radius", frame=1)
+    props.minor_radius = END
+    assert props.keyframe_insert("minor_radius", frame=3)
+    scene.frame_set(1)
+    camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    scene.collection.objects.link(camera)
+    camera.location = (0.0, 0.0, 5.0)
+    camera.data.type, camera.data.ortho_scale = "ORTHO", 3.2
+    scene.camera = camera
+    scene.render.engine = "CYCLES"
+    scene.cycles.samples = 1
+    scene.render.film_transparent = True
+    side = 32
+    scene.render.resolution_x = scene.render.resolution_y = side
+    scene.frame_start, scene.frame_end = 1, 3
+    scene.render.filepath = str(tmp_path / "frame_")
+    bpy.ops.render.render(animation=True)
+    curve = fcurve(obj, "analytic_surface.minor_radius")
+    pixel_area = (3.2 / side) ** 2
+    for frame in (1, 2, 3):
+        image = bpy.data.images.load(str(tmp_path / f"frame_{frame:04d}.png"))
+        pixels = np.empty(side * side * 4, np.float32)
+        image.pixels.foreach_get(pixels)
+        covered = int((pixels.reshape(-1, 4)[:, 3] > 0.5).sum())
+        # The annulus seen from above: area 4π·R·r.
+        expected = 4.0 * np.pi * MAJOR * curve.evaluate(frame) / pixel_area
+        assert abs(covered - expected) < 0.06 * expected, (frame, covered, expected)
