@@ -380,3 +380,19 @@ def test_an_animation_render_shows_each_frames_preview(clean_scene, addon_module
         # The annulus seen from above: area 4π·R·r.
         expected = 4.0 * np.pi * MAJOR * curve.evaluate(frame) / pixel_area
         assert abs(covered - expected) < 0.06 * expected, (frame, covered, expected)
+
+
+def test_a_keyed_value_edited_by_hand_stays_until_the_frame_changes(clean_scene, addon_module,
+                                                                    animation):
+    """As in Blender: an edit of an animated field shows until the next frame change."""
+    bpy = clean_scene
+    obj = add_torus(bpy)
+    key_minor_radius(bpy, obj)
+    obj.analytic_surface.minor_radius = 0.4   # the update callback regenerates
+    animation.stats.reset()
+    bpy.context.view_layer.update()           # a depsgraph update runs the handler
+    assert obj.analytic_surface.minor_radius == pytest.approx(0.4)
+    assert animation.stats.regenerations == 0
+    assert_preview_is(addon_module, obj, 0.4)
+    bpy.context.scene.frame_set(11)
+    assert_preview_is(addon_module, obj, fcurve(obj, "analytic_surface.minor_radius").evaluate(11))
