@@ -12,7 +12,7 @@ without running update callbacks, so two handlers bring the preview meshes in st
 For each candidate, the steps are:
 
 1. read the definition as evaluated in the handler's depsgraph (the viewport's, whose values
-   Blender also copies back to the original object, or a render's, whose values it does not);
+   Blender also copies back to the original object, or a render's, which need not be);
 2. skip it if that definition is the one its mesh was built from (the "in force" record that
    ``preview.record`` keeps in the .blend, restored by undo, so a reopened file is not
    re-tessellated), or one whose regeneration was refused already (invalid, Edit Mode: the
@@ -40,9 +40,10 @@ from bpy.app.handlers import persistent
 
 from . import definition, preview, properties
 
-#: Largest total size of the cached tessellations (bytes of their arrays). A torus at the default
-#: tolerance is about 0.5 MB, so this keeps some hundred frames' worth of distinct shapes.
-CACHE_BYTES = 64 * 2 ** 20
+#: Largest total size of the cached tessellations (bytes of their arrays). Measured at the
+#: default tolerances: torus 1.0 MB (4,500 faces), sphere 1.1 MB, parametric torus 2.6 MB; so
+#: this keeps about 250 frames of one animated torus (ten seconds at 25 fps), oldest dropped first.
+CACHE_BYTES = 256 * 2 ** 20
 
 
 @dataclass
@@ -190,11 +191,29 @@ def _is_animated(obj):
     return data is not None and (data.action is not None or len(data.drivers) > 0)
 
 
-def _writes_allowed(scene):
-    """False while a render job runs in a window with the interface unlocked (module docstring)."""
-    if bpy.app.background or not bpy.app.is_job_running("RENDER"):
+def writes_allowed(scene, background=None, rendering=None):
+    """False while a render job runs in a window with the interface unlocked (module docstring).
+
+    Parameters
+    ----------
+    scene : bpy.types.Scene
+    background, rendering : bool, optional
+        Blender runs without a window / a render job is running (default: asked of ``bpy.app``).
+    """
+    if background is None:
+        background = bpy.app.background
+    if background:
         return True
-    return bool(scene.render.use_lock_interface)
+    if rendering is None:
+        rendering = bpy.app.is_job_running("RENDER")
+    return not rendering or bool(scene.render.use_lock_interface)
+
+
+#: The message printed (once until writes are allowed again) when writes are refused.
+UNLOCKED_RENDER_MESSAGE = ("Analytic Surfaces: the previews of animated analytic objects are not "
+                           "updated during this render, because writing a mesh while the viewport "
+                           "draws can crash Blender; enable Render > Lock Interface to render them")
+_warned = False
 
 
 def follow(scene, obj, evaluated):
@@ -229,9 +248,14 @@ def follow(scene, obj, evaluated):
         return False  # the mesh shows this definition already
     if _unbuilt.get(uid) == key:
         return False  # refused already (the status says why): not retried until it changes
-    if not _writes_allowed(scene):
+    global _warned
+    if not writes_allowed(scene):
         stats.refused_while_rendering += 1
+        if not _warned:
+            print(UNLOCKED_RENDER_MESSAGE)
+            _warned = True
         return False
+    _warned = False
     # Step 3: the evaluated values into the original (equal already in the viewport), then the
     # update callbacks' path: linked duplicates share the definition and the mesh.
     with properties.suspended_updates():

@@ -396,3 +396,30 @@ def test_a_keyed_value_edited_by_hand_stays_until_the_frame_changes(clean_scene,
     assert_preview_is(addon_module, obj, 0.4)
     bpy.context.scene.frame_set(11)
     assert_preview_is(addon_module, obj, fcurve(obj, "analytic_surface.minor_radius").evaluate(11))
+
+
+def test_writes_during_an_unlocked_render_in_a_window_are_refused(clean_scene, addon_module,
+                                                                  animation, monkeypatch, capsys):
+    bpy = clean_scene
+    scene = bpy.context.scene
+    scene.render.use_lock_interface = False
+    assert not animation.writes_allowed(scene, background=False, rendering=True)
+    assert animation.writes_allowed(scene, background=False, rendering=False)
+    assert animation.writes_allowed(scene, background=True, rendering=True)
+    scene.render.use_lock_interface = True
+    assert animation.writes_allowed(scene, background=False, rendering=True)
+
+    obj = add_torus(bpy)
+    key_minor_radius(bpy, obj)
+    before = vertex_positions(obj.data)
+    animation.stats.reset()
+    monkeypatch.setattr(animation, "writes_allowed", lambda scene: False)
+    scene.frame_set(11)
+    scene.frame_set(12)
+    assert animation.stats.refused_while_rendering == 2 and animation.stats.regenerations == 0
+    assert capsys.readouterr().out.count("Lock Interface") == 1
+    assert np.array_equal(vertex_positions(obj.data), before)
+    monkeypatch.undo()
+    scene.frame_set(11)
+    assert animation.stats.regenerations == 1
+    assert_preview_is(addon_module, obj, fcurve(obj, "analytic_surface.minor_radius").evaluate(11))
