@@ -423,3 +423,24 @@ def test_writes_during_an_unlocked_render_in_a_window_are_refused(clean_scene, a
     scene.frame_set(11)
     assert animation.stats.regenerations == 1
     assert_preview_is(addon_module, obj, fcurve(obj, "analytic_surface.minor_radius").evaluate(11))
+
+
+def test_the_cache_keeps_within_its_budget_dropping_the_oldest(clean_scene, addon_module,
+                                                               animation, monkeypatch):
+    def values(minor):
+        return {"major_radius": MAJOR, "minor_radius": minor}
+
+    one = animation._size_of(animation.cached_build("TORUS", values(0.2), TOLERANCE))
+    animation.clear_cache()
+    animation.stats.reset()
+    monkeypatch.setattr(animation, "CACHE_BYTES", int(2.5 * one))
+    for minor in (0.2, 0.21, 0.22):           # the same face count: the same size each
+        animation.cached_build("TORUS", values(minor), TOLERANCE)
+    assert animation.stats.tessellated == 3 and len(animation._cache) == 2
+    assert animation._cache_bytes <= animation.CACHE_BYTES
+    animation.cached_build("TORUS", values(0.22), TOLERANCE)  # kept
+    animation.cached_build("TORUS", values(0.2), TOLERANCE)   # dropped first: built again
+    assert (animation.stats.tessellated, animation.stats.cache_hits) == (4, 1)
+    with pytest.raises(ValueError, match="minor_radius"):
+        animation.cached_build("TORUS", values(-1.0), TOLERANCE)
+    assert animation.stats.tessellated == 4 and len(animation._cache) == 2
