@@ -238,9 +238,8 @@ def test_edit_mode_is_respected_on_frame_change(clean_scene, addon_module, anima
     assert np.array_equal(vertex_positions(obj.data), before)
 
 
-def test_the_camera_render_at_frame_21_sees_the_keyed_radius(clean_scene, addon_module,
-                                                             animation):
-    from mathutils import Vector
+def test_the_camera_render_of_frames_1_11_21_sees_each_frames_radius(clean_scene, addon_module,
+                                                                       animation):
     bpy = clean_scene
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y = 40, 30
@@ -251,26 +250,49 @@ def test_the_camera_render_at_frame_21_sees_the_keyed_radius(clean_scene, addon_
     camera.location = (0.0, -3.5, 2.5)
     camera.rotation_euler = (-camera.location).to_track_quat("-Z", "Y").to_euler()
     scene.camera = camera
-    scene.frame_set(21)
-    assert fcurve(obj, "analytic_surface.minor_radius").evaluate(21) == pytest.approx(END)
-    assert bpy.ops.render.analytic_camera(passes={"DEPTH"}) == {"FINISHED"}
-    image = bpy.data.images["Analytic Depth"]
-    pixels = np.empty(40 * 30 * 4, np.float32)
-    image.pixels.foreach_get(pixels)
-    depth = pixels.reshape(30, 40, 4)[::-1, :, 0].ravel()   # top row first, as the rays
-    model = _module(addon_module, "analytic_scene").camera_model(
-        scene, camera, bpy.context.evaluated_depsgraph_get())
     core = addon_module.core
-    rays = model.rays()
-    exact = core.Torus(major_radius=MAJOR, minor_radius=END).intersect(rays).t
-    old = core.Torus(major_radius=MAJOR, minor_radius=START).intersect(rays).t
-    hit = np.isfinite(exact)
-    assert hit.sum() > 100
-    assert np.array_equal(depth < 1e9, hit)  # the background is a large constant
-    assert np.abs(depth[hit] - exact[hit]).max() < 1e-5
-    # The radius-0.25 torus would give other depths (or none) on the tube's pixels.
-    assert (~np.isfinite(old[hit])).sum() + (np.abs(old[hit] - exact[hit]) > 0.1).sum() > 50
-    assert Vector(camera.location).length > 0  # the camera stayed where it was put
+    curve = fcurve(obj, "analytic_surface.minor_radius")
+    depths = {}
+    for frame in (1, 11, 21):
+        scene.frame_set(frame)
+        minor = obj.analytic_surface.minor_radius   # float32, as stored
+        assert minor == pytest.approx(curve.evaluate(frame), abs=1e-7)
+        assert_preview_is(addon_module, obj, minor)
+        assert bpy.ops.render.analytic_camera(passes={"DEPTH"}) == {"FINISHED"}
+        pixels = np.empty(40 * 30 * 4, np.float32)
+        bpy.data.images["Analytic Depth"].pixels.foreach_get(pixels)
+        depth = pixels.reshape(30, 40, 4)[::-1, :, 0].ravel()   # top row first, as the rays
+        rays = _module(addon_module, "analytic_scene").camera_model(
+            scene, camera, bpy.context.evaluated_depsgraph_get()).rays()
+        exact = core.Torus(major_radius=MAJOR, minor_radius=minor).intersect(rays).t
+        hit = np.isfinite(exact)
+        assert hit.sum() > 100
+        assert np.array_equal(depth < 1e9, hit)  # the background is a large constant
+        assert np.abs(depth[hit] - exact[hit]).max() < 1e-5
+        depths[frame] = np.where(hit, exact, np.inf)
+    # The three frames differ on many pixels of the tube, so the check above could fail.
+    for a, b in ((1, 11), (11, 21)):
+        changed = ~np.isclose(depths[a], depths[b], rtol=0.0, atol=0.02)
+        assert changed.sum() > 50, (a, b)
+
+
+def test_a_keyed_boolean_switches_at_its_key(clean_scene, addon_module, animation):
+    """Booleans are animatable too (constant interpolation): a cylinder loses its caps."""
+    bpy = clean_scene
+    assert bpy.ops.mesh.analytic_cylinder_add(tolerance=TOLERANCE) == {"FINISHED"}
+    obj = bpy.context.object
+    props = obj.analytic_surface
+    assert props.keyframe_insert("caps", frame=1)
+    props.caps = False
+    assert props.keyframe_insert("caps", frame=10)
+    scene = bpy.context.scene
+    faces = {}
+    for frame in (1, 9, 10, 1):
+        scene.frame_set(frame)
+        faces.setdefault(frame, []).append((props.caps, len(obj.data.polygons)))
+    assert faces[1][0] == faces[1][1] == faces[9][0] and faces[1][0][0] is True
+    assert faces[10][0][0] is False and faces[10][0][1] < faces[1][0][1]
+    assert animation.stats.regenerations == 3   # 1 (from the uncapped edit), 10, 1
 
 
 def test_save_and_reload_keep_the_animation_and_the_handler(clean_scene, addon_module,
