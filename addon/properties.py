@@ -6,7 +6,10 @@ used and shown), the relative tolerance, and read-only display values written by
 in the .blend, restored by undo, copied by duplicate and carried by append.
 
 Editing a parameter from the UI or from Python calls :func:`preview.regenerate` through the update
-callbacks; :func:`suspended_updates` lets code set several values and regenerate once.
+callbacks; :func:`suspended_updates` lets code set several values and regenerate once. Every
+parameter and the tolerance are animatable (not the family, see its declaration); keyed and
+driven values reach the preview through :mod:`animation`'s handlers, since animation does not
+run update callbacks.
 """
 
 import contextlib
