@@ -208,13 +208,19 @@ def test_an_unanimated_object_is_never_regenerated_on_frame_change(clean_scene, 
         assert obj.analytic_surface.status == ""
 
 
-def test_linked_duplicates_share_the_animated_preview(clean_scene, addon_module, animation):
+@pytest.mark.parametrize("duplicate_animated", [True, False])
+def test_linked_duplicates_share_the_animated_preview(clean_scene, addon_module, animation,
+                                                      duplicate_animated):
+    """Alt+D shares the definition: with its animation (copied by Alt+D) or without it."""
     bpy = clean_scene
     obj = add_torus(bpy)
     key_minor_radius(bpy, obj)
     bpy.ops.object.duplicate_move_linked()
     duplicate = bpy.context.object
     assert duplicate != obj and duplicate.data == obj.data
+    assert duplicate.animation_data is not None and duplicate.animation_data.action is not None
+    if not duplicate_animated:
+        duplicate.animation_data_clear()
     animation.stats.reset()
     bpy.context.scene.frame_set(11)
     assert duplicate.data == obj.data  # still one mesh, written once
