@@ -96,17 +96,23 @@ _unbuilt = {}
 _running = False
 
 
+def _number(value):
+    """A float, NaN as the string ``'nan'`` so that equal definitions compare equal."""
+    value = float(value)
+    return "nan" if value != value else value
+
+
 def _normalised(name, value):
     """A parameter value as a plain, hashable Python value (vectors as tuples of float)."""
     if name in definition.VECTOR_PARAMETERS:
-        return tuple(float(component) for component in value)
+        return tuple(_number(component) for component in value)
     if name == "caps":
         return bool(value)
     if name == "quadric_kind":
         return str(value)
     if name == "profile_points":
         return int(value)
-    return float(value)
+    return _number(value)
 
 
 def definition_key(family, values, tolerance):
@@ -121,7 +127,7 @@ def definition_key(family, values, tolerance):
     """
     return (str(family), tuple((name, _normalised(name, values[name]))
                                for name in definition.FAMILIES[family].parameters),
-            float(tolerance))
+            _number(tolerance))
 
 
 def key_of(props):

@@ -472,3 +472,20 @@ def test_the_cache_keeps_within_its_budget_dropping_the_oldest(clean_scene, addo
     with pytest.raises(ValueError, match="minor_radius"):
         animation.cached_build("TORUS", values(-1.0), TOLERANCE)
     assert animation.stats.tessellated == 4 and len(animation._cache) == 2
+
+
+def test_definition_keys_compare_equal_for_equal_definitions_nan_included(addon_module,
+                                                                          animation):
+    """NaN ≠ NaN: a refused NaN definition must still match its key, or it is retried each frame
+    (Blender's drivers give 0 for NaN, so a NaN comes only from a stored value)."""
+    nan = float("nan")
+    key = animation.definition_key("TORUS", {"major_radius": 1.0, "minor_radius": nan}, nan)
+    assert key == animation.definition_key("TORUS", {"major_radius": 1.0, "minor_radius": nan},
+                                           nan)
+    assert key != animation.definition_key("TORUS", {"major_radius": 1.0, "minor_radius": 0.5},
+                                           nan)
+    vector = animation.definition_key("QUADRIC", dict(
+        quadric_kind="ELLIPSOID", semi_axes=(1.0, nan, 2.0), quadric_diagonal=(1.0, 1.0, 1.0),
+        quadric_off_diagonal=(0.0, 0.0, 0.0), quadric_linear=(0.0, 0.0, 0.0),
+        quadric_constant=-1.0, clip_box=(1.0, 1.0, 1.0)), 1e-3)
+    assert vector[1][1] == ("semi_axes", (1.0, "nan", 2.0))
