@@ -1,0 +1,274 @@
+"""``Formula``: one parsed formula with its parameter values and its evaluation modes."""
+
+import math
+import numbers
+import types
+from collections import namedtuple
+
+import numpy as np
+
+from . import evaluate, intervals
+from .syntax import Variable, check_name, parse_tree, postorder
+
+#: An enclosure of F over boxes: every non-NaN value of F at a point of a box lies in
+#: [lo, hi]; ``undefined`` is True where F may be NaN somewhere in the box; lo = hi = NaN where
+#: F is NaN at every point of the box. All three have the boxes' broadcast shape.
+Enclosure = namedtuple("Enclosure", ["lo", "hi", "undefined"])
+
+
+def _check_parameter(name, value):
+    check_name(name, "parameter name")
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or \
+            not math.isfinite(float(value)):
+        raise ValueError(f"parameters[{name!r}] must be a finite real number, got {value!r}")
+    return float(value)
+
+
+def _as_float_array(value, what):
+    array = np.asarray(value)
+    if array.dtype.kind not in "biuf":
+        raise ValueError(f"{what} must be real numbers, got dtype {array.dtype}")
+    return array.astype(np.float64, copy=False)
+
+
+class Formula:
+    """A parsed formula F(variables; parameters) with values, derivatives and intervals.
+
+    Build one with :func:`parse`. A Formula is immutable: :meth:`with_parameters` returns a new
+    one sharing the same evaluation tree, so animating a parameter never re-parses the text.
+
+    Attributes
+    ----------
+    text : str
+        The formula as written.
+    variables : tuple of str
+        The variable names, in the order every method takes its arrays.
+    parameters : Mapping of str to float
+        Read-only parameter values.
+    node_count : int
+        Number of nodes in the evaluation tree.
+    uses : frozenset of str
+        The variables the formula actually uses.
+    tree : Node
+        The root of the immutable evaluation tree (``core.formula.syntax`` nodes).
+    """
+
+    __slots__ = ("text", "variables", "parameters", "node_count", "uses", "tree", "_program")
+
+    def __init__(self, text, tree, node_count, variables, parameters):
+        object.__setattr__(self, "text", text)
+        object.__setattr__(self, "tree", tree)
+        object.__setattr__(self, "node_count", node_count)
+        object.__setattr__(self, "variables", tuple(variables))
+        object.__setattr__(self, "parameters", types.MappingProxyType(dict(parameters)))
+        program = tuple(postorder(tree))
+        object.__setattr__(self, "_program", program)
+        object.__setattr__(self, "uses", frozenset(node.name for node in program
+                                                   if isinstance(node, Variable)))
+
+    def __setattr__(self, name, value):
+        raise AttributeError("Formula is immutable; use with_parameters")
+
+    def __repr__(self):
+        return f"Formula({self.text!r}, variables={self.variables}, " \
+               f"parameters={dict(self.parameters)})"
+
+    def with_parameters(self, **values):
+        """The same formula with some parameter values replaced.
+
+        Parameters
+        ----------
+        **values : float
+            New finite values of existing parameters.
+
+        Returns
+        -------
+        Formula
+
+        Raises
+        ------
+        ValueError
+            For a name that is not a parameter of this formula, or a non-finite value.
+        """
+        updated = dict(self.parameters)
+        for name, value in values.items():
+            if name not in updated:
+                raise ValueError(f"parameters: {name!r} is not a parameter of this formula "
+                                 f"(its parameters are {', '.join(updated) or 'none'})")
+            updated[name] = _check_parameter(name, value)
+        return Formula(self.text, self.tree, self.node_count, self.variables, updated)
+
+    # --- inputs ----------------------------------------------------------------------------
+    def _coordinates(self, coordinates):
+        if len(coordinates) != len(self.variables):
+            raise ValueError(f"expected {len(self.variables)} coordinate arrays "
+                             f"({', '.join(self.variables)}), got {len(coordinates)}")
+        arrays = [_as_float_array(c, name) for c, name in zip(coordinates, self.variables)]
+        try:
+            shape = np.broadcast_shapes(*[a.shape for a in arrays])
+        except ValueError:
+            raise ValueError("coordinate arrays " + ", ".join(
+                f"{name} {a.shape}" for name, a in zip(self.variables, arrays))
+                + " do not broadcast together") from None
+        return [np.broadcast_to(a, shape) for a in arrays], shape
+
+    def _boxes(self, boxes):
+        if len(boxes) != len(self.variables):
+            raise ValueError(f"expected {len(self.variables)} (lo, hi) boxes "
+                             f"({', '.join(self.variables)}), got {len(boxes)}")
+        arrays = []
+        for box, name in zip(boxes, self.variables):
+            if len(box) != 2:
+                raise ValueError(f"the box of {name} must be a (lo, hi) pair")
+            arrays.append(_as_float_array(box[0], f"{name} lo"))
+            arrays.append(_as_float_array(box[1], f"{name} hi"))
+        try:
+            shape = np.broadcast_shapes(*[a.shape for a in arrays])
+        except ValueError:
+            raise ValueError("box bounds do not broadcast together") from None
+        arrays = [np.broadcast_to(a, shape) for a in arrays]
+        pairs = []
+        for i, name in enumerate(self.variables):
+            lo, hi = arrays[2 * i], arrays[2 * i + 1]
+            bad = np.isnan(lo) | np.isnan(hi) | (lo > hi) | (lo == np.inf) | (hi == -np.inf)
+            if bad.any():
+                rows = np.argwhere(bad)[:5].tolist()
+                raise ValueError(f"the box of {name} must have lo <= hi, no NaN, and contain "
+                                 f"a real number; bad at index {rows}")
+            pairs.append((lo, hi))
+        return pairs, shape
+
+    # --- evaluation modes ------------------------------------------------------------------
+    def values(self, *coordinates):
+        """F at points.
+
+        Parameters
+        ----------
+        *coordinates : array_like
+            One array per variable (``variables`` order), broadcasting to a shape S.
+
+        Returns
+        -------
+        values : (*S,) float64 ndarray
+            NaN where F is undefined ("no surface here"); ±inf where it overflows.
+        """
+        arrays, shape = self._coordinates(coordinates)
+        out = evaluate.values(self._program, arrays, self.parameters)
+        return np.array(np.broadcast_to(out, shape), dtype=np.float64)
+
+    __call__ = values
+
+    def gradient(self, *coordinates):
+        """F and its exact first partials at points (forward-mode derivatives).
+
+        Parameters
+        ----------
+        *coordinates : array_like
+            One array per variable, broadcasting to a shape S.
+
+        Returns
+        -------
+        values : (*S,) float64 ndarray
+        gradient : (*S, n) float64 ndarray
+            ∂F/∂(variable i) in the last axis; NaN wherever the value is NaN.
+        """
+        values, gradient, _ = self._jets(coordinates, 1)
+        return values, gradient
+
+    def hessian(self, *coordinates):
+        """F with its exact first and second partials at points.
+
+        Parameters
+        ----------
+        *coordinates : array_like
+            One array per variable, broadcasting to a shape S.
+
+        Returns
+        -------
+        values : (*S,) float64 ndarray
+        gradient : (*S, n) float64 ndarray
+        hessian : (*S, n, n) float64 ndarray
+            Symmetric second partials ∂²F/∂i∂j; NaN wherever the value is NaN.
+        """
+        return self._jets(coordinates, 2)
+
+    def _jets(self, coordinates, order):
+        arrays, shape = self._coordinates(coordinates)
+        n = len(arrays)
+        jet = evaluate.jets(self._program, [np.ascontiguousarray(a) for a in arrays],
+                            self.parameters, order)
+        values = np.array(np.broadcast_to(jet.v, shape), dtype=np.float64)
+        undefined = np.isnan(values)
+        gradient = np.zeros(shape + (n,))
+        if jet.d is not None:
+            gradient[...] = np.moveaxis(np.broadcast_to(jet.d, (n,) + shape), 0, -1)
+        gradient[undefined] = np.nan
+        hessian = None
+        if order >= 2:
+            hessian = np.zeros(shape + (n, n))
+            if jet.h is not None:
+                hessian[...] = np.moveaxis(np.broadcast_to(jet.h, (n, n) + shape), (0, 1),
+                                           (-2, -1))
+            hessian[undefined] = np.nan
+        return values, gradient, hessian
+
+    def interval(self, *boxes):
+        """A guaranteed enclosure of F over boxes (interval arithmetic, outward rounded).
+
+        Parameters
+        ----------
+        *boxes : (array_like, array_like)
+            Per variable a ``(lo, hi)`` pair; all bounds broadcast to a shape S. Each must
+            have lo ≤ hi and contain a real number (infinite extents are allowed).
+
+        Returns
+        -------
+        Enclosure
+            ``lo``, ``hi`` : (*S,) float64 — every non-NaN value of F over the box, exact or as
+            :meth:`values` computes it, lies in [lo, hi]; NaN where F is NaN throughout.
+            ``undefined`` : (*S,) bool — F may be NaN somewhere in the box.
+        """
+        pairs, shape = self._boxes(boxes)
+        result = intervals.intervals(self._program, pairs, self.parameters)
+        lo = np.array(np.broadcast_to(result.lo, shape), dtype=np.float64)
+        hi = np.array(np.broadcast_to(result.hi, shape), dtype=np.float64)
+        undefined = np.array(np.broadcast_to(result.undefined, shape), dtype=bool)
+        return Enclosure(lo, hi, undefined | np.isnan(lo))
+
+
+def parse(text, variables=("x", "y", "z"), parameters=None):
+    """Parse a formula of the given variables and parameters.
+
+    Parameters
+    ----------
+    text : str
+        The formula (see ``core.formula`` for the language).
+    variables : sequence of str
+        The family's variable names in the order the evaluation methods take them:
+        ``("x", "y", "z")`` for implicit F, ``("u", "v")`` for parametric P.
+    parameters : Mapping of str to float, optional
+        Named parameters in scope and their finite values.
+
+    Returns
+    -------
+    Formula
+
+    Raises
+    ------
+    FormulaError
+        For a text outside the language or its limits, with the 0-based ``position``.
+    ValueError
+        For a bad variable or parameter name or value (naming the argument).
+    """
+    variables = tuple(variables)
+    for i, name in enumerate(variables):
+        check_name(name, f"variables[{i}]")
+    if len(set(variables)) != len(variables):
+        raise ValueError(f"variables must be distinct, got {variables}")
+    checked = {}
+    for name, value in dict(parameters or {}).items():
+        checked[name] = _check_parameter(name, value)
+        if name in variables:
+            raise ValueError(f"parameters[{name!r}] has the name of a variable")
+    tree, node_count = parse_tree(text, variables, checked)
+    return Formula(text, tree, node_count, variables, checked)
