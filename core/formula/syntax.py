@@ -416,7 +416,7 @@ class _Parser:
         name, position = token.text, token.position
         following = self.peek()
         is_call = following.kind == OP and following.text == "("
-        if keyword.iskeyword(name) or keyword.issoftkeyword(name):
+        if keyword.iskeyword(name):
             raise self.error(f"'{name}' is not part of the formula language", position)
         if is_call:
             return self.call(token)
@@ -540,7 +540,7 @@ def check_name(name, what):
             or any(c not in _NAME_PART for c in name):
         raise ValueError(f"{what} must be an ASCII name of letters, digits and '_' starting "
                          f"with a letter, got {name!r}")
-    if keyword.iskeyword(name) or keyword.issoftkeyword(name):
+    if keyword.iskeyword(name):
         raise ValueError(f"{what} {name!r} is a reserved word")
     if name in CONSTANTS or name in FUNCTIONS or name == "select":
         raise ValueError(f"{what} {name!r} is the name of a constant or function")
