@@ -108,31 +108,62 @@ def values(program, coordinates, parameters):
     ndarray or float
         F at every point (shape S), or a float when F uses no variable.
     """
+    # Each entry is (value, owned): owned values are temporaries of this evaluation, consumed
+    # once by their parent node, so a plain ufunc may overwrite one in place (as NumPy's own
+    # temporary elision does for a hand-written expression) instead of allocating a new array.
     stack = []
     with np.errstate(all="ignore"):
         for node in program:
             if isinstance(node, Number):
-                stack.append(node.value)
+                stack.append((node.value, False))
             elif isinstance(node, Variable):
-                stack.append(coordinates[node.index])
+                stack.append((coordinates[node.index], False))
             elif isinstance(node, Parameter):
-                stack.append(parameters[node.name])
+                stack.append((parameters[node.name], False))
             elif isinstance(node, Negate):
-                stack.append(np.negative(stack.pop()))
+                stack.append(_apply(np.negative, [stack.pop()]))
             elif isinstance(node, Binary):
                 b = stack.pop()
-                stack.append(_BINARY[node.op](stack.pop(), b))
+                a = stack.pop()
+                ufunc = _INPLACE_BINARY.get(node.op)
+                if ufunc is None and node.op == "^" and np.ndim(b[0]) == 0 and b[0] == 2.0:
+                    stack.append(_apply(np.square, [a]))
+                elif ufunc is None:
+                    stack.append((power(a[0], b[0]), True))
+                else:
+                    stack.append(_apply(ufunc, [a, b]))
             elif isinstance(node, Compare):
                 b = stack.pop()
-                stack.append(compare(node.op, stack.pop(), b))
+                stack.append((compare(node.op, stack.pop()[0], b[0]), True))
             else:
                 count = len(node.children)
                 args = stack[-count:]
                 del stack[-count:]
                 if node.name == "select":
-                    stack.append(select(*args))
+                    stack.append((select(*[a[0] for a in args]), True))
+                elif node.name in _INPLACE_UNARY:
+                    stack.append(_apply(POINT_FUNCTIONS[node.name], args))
                 else:
-                    stack.append(POINT_FUNCTIONS[node.name](*args))
+                    stack.append((POINT_FUNCTIONS[node.name](*[a[0] for a in args]), True))
+    return stack.pop()[0]
+
+
+_INPLACE_BINARY = {"+": np.add, "-": np.subtract, "*": np.multiply, "/": np.divide}
+
+#: Table functions that are plain NumPy ufuncs of one argument (safe to write in place).
+_INPLACE_UNARY = {"sin", "cos", "tan", "asin", "acos", "atan", "sinh", "cosh", "tanh", "exp",
+                  "sqrt", "cbrt", "abs", "sign", "floor", "ceil"}
+
+
+def _apply(ufunc, args):
+    """``ufunc(*values)``, written into an owned float64 argument of the result's shape."""
+    values = [a[0] for a in args]
+    shape = np.broadcast_shapes(*[np.shape(v) for v in values])
+    for value, owned in args:
+        if owned and isinstance(value, np.ndarray) and value.shape == shape \
+                and value.dtype == np.float64:
+            return ufunc(*values, out=value), True
+    return ufunc(*values), True
     return stack.pop()
 
 
@@ -142,10 +173,12 @@ def values(program, coordinates, parameters):
 
 
 class Jet:
-    """A value with its first partials ``d`` (n, *S) and second partials ``h`` (n, n, *S).
+    """A value with its nonzero first partials ``d`` and second partials ``h``.
 
-    ``d`` and ``h`` are None for a structural zero (a subtree free of the variables); ``h`` is
-    also None when only first derivatives are asked for.
+    ``d`` maps a variable index i to ∂/∂i (an array of shape S or a float), ``h`` maps an
+    ordered pair (i, j) to ∂²/∂i∂j (both orders stored). Either is None for a structural zero:
+    a subtree free of the variables, or ``h`` when only first derivatives are asked for. Only
+    the partials a subtree depends on are carried, so x^2 + y^2 costs no work for ∂/∂z.
     """
 
     __slots__ = ("v", "d", "h")
@@ -155,24 +188,34 @@ class Jet:
 
 
 def _sum(*terms):
-    """Sum of the terms that are not None (None when all are)."""
+    """Sum of the partial maps that are not None (None when all are)."""
     out = None
     for term in terms:
-        if term is not None:
-            out = term if out is None else out + term
+        if term is None:
+            continue
+        if out is None:
+            out = dict(term)
+            continue
+        for key, value in term.items():
+            out[key] = out[key] + value if key in out else value
     return out
 
 
 def _scale(k, x):
-    """k·x for a factor k broadcasting against the trailing axes of x (None stays None)."""
-    return None if x is None else k * x
+    """k times every partial of x (None stays None)."""
+    return None if x is None else {key: k * value for key, value in x.items()}
 
 
 def _outer(x, y):
-    """x ⊗ y over the variable axes: (n, *S) × (n, *S) → (n, n, *S) (None if either is)."""
+    """x ⊗ y: the map (i, j) → x_i · y_j (None if either is)."""
     if x is None or y is None:
         return None
-    return x[:, None] * y[None, :]
+    return {(i, j): xi * yj for i, xi in x.items() for j, yj in y.items()}
+
+
+def _symmetric_outer(x, y):
+    """x ⊗ y + y ⊗ x."""
+    return _sum(_outer(x, y), _outer(y, x))
 
 
 class _Rules:
@@ -195,11 +238,10 @@ class _Rules:
                  _scale(gb, b.d) if b.d is not None else None)
         h = None
         if self.second:
-            cross = _outer(a.d, b.d)
             h = _sum(_scale(ga, a.h) if a.d is not None else None,
                      _scale(gb, b.h) if b.d is not None else None,
                      _scale(gaa, _outer(a.d, a.d)) if a.d is not None else None,
-                     _scale(gab, None if cross is None else cross + _outer(b.d, a.d)),
+                     _scale(gab, _symmetric_outer(a.d, b.d)),
                      _scale(gbb, _outer(b.d, b.d)) if b.d is not None else None)
         return Jet(v, d, h)
 
@@ -217,9 +259,7 @@ class _Rules:
         d = _sum(_scale(b.v, a.d), _scale(a.v, b.d))
         h = None
         if self.second:
-            cross = _outer(a.d, b.d)
-            h = _sum(_scale(b.v, a.h), _scale(a.v, b.h),
-                     None if cross is None else cross + _outer(b.d, a.d))
+            h = _sum(_scale(b.v, a.h), _scale(a.v, b.h), _symmetric_outer(a.d, b.d))
         return Jet(a.v * b.v, d, h)
 
     def div(self, a, b):
@@ -228,9 +268,8 @@ class _Rules:
         d = _scale(1.0 / b.v, _sum(a.d, _scale(-q, b.d)))
         h = None
         if self.second:
-            cross = _outer(d, b.d)
             h = _scale(1.0 / b.v, _sum(a.h, _scale(-q, b.h),
-                                       None if cross is None else -(cross + _outer(b.d, d))))
+                                       _scale(-1.0, _symmetric_outer(d, b.d))))
         return Jet(q, d, h)
 
     def pow(self, a, b):
@@ -263,7 +302,9 @@ class _Rules:
         def pick(x, y):
             if x is None and y is None:
                 return None
-            return np.where(mask, 0.0 if x is None else x, 0.0 if y is None else y)
+            x, y = x or {}, y or {}
+            return {key: np.where(mask, x.get(key, 0.0), y.get(key, 0.0))
+                    for key in set(x) | set(y)}
         return Jet(v, pick(a.d, b.d), pick(a.h, b.h))
 
     def minimum(self, a, b):
@@ -351,12 +392,11 @@ def jets(program, coordinates, parameters, order):
     Returns
     -------
     Jet
-        ``v`` of shape S (or a float), ``d`` of shape (n, *S) or None (identically zero),
-        ``h`` of shape (n, n, *S) or None.
+        ``v`` of shape S (or a float); ``d`` maps a variable index to its partial and ``h`` a
+        pair of indices to the second partial, each an array broadcasting to S or a float;
+        missing entries (or None) are identically zero.
     """
     rules = _Rules(order)
-    n = len(coordinates)
-    shape = np.shape(coordinates[0]) if n else ()
     stack = []
     with np.errstate(all="ignore"):
         for node in program:
@@ -365,10 +405,7 @@ def jets(program, coordinates, parameters, order):
             elif isinstance(node, Parameter):
                 stack.append(Jet(parameters[node.name]))
             elif isinstance(node, Variable):
-                d = np.zeros((n,) + shape)
-                d[node.index] = 1.0
-                stack.append(Jet(coordinates[node.index], d,
-                                 np.zeros((n, n) + shape) if rules.second else None))
+                stack.append(Jet(coordinates[node.index], {node.index: 1.0}))
             elif isinstance(node, Negate):
                 stack.append(rules.neg(stack.pop()))
             elif isinstance(node, Binary):

@@ -154,6 +154,9 @@ class Formula:
         """
         arrays, shape = self._coordinates(coordinates)
         out = evaluate.values(self._program, arrays, self.parameters)
+        if isinstance(out, np.ndarray) and out.shape == shape and out.dtype == np.float64 \
+                and out.flags.owndata and not any(out is a for a in arrays):
+            return out                      # a fresh result array: no copy needed
         return np.array(np.broadcast_to(out, shape), dtype=np.float64)
 
     __call__ = values
@@ -195,20 +198,18 @@ class Formula:
     def _jets(self, coordinates, order):
         arrays, shape = self._coordinates(coordinates)
         n = len(arrays)
-        jet = evaluate.jets(self._program, [np.ascontiguousarray(a) for a in arrays],
-                            self.parameters, order)
+        jet = evaluate.jets(self._program, arrays, self.parameters, order)
         values = np.array(np.broadcast_to(jet.v, shape), dtype=np.float64)
         undefined = np.isnan(values)
         gradient = np.zeros(shape + (n,))
-        if jet.d is not None:
-            gradient[...] = np.moveaxis(np.broadcast_to(jet.d, (n,) + shape), 0, -1)
+        for i, partial in (jet.d or {}).items():
+            gradient[..., i] = partial
         gradient[undefined] = np.nan
         hessian = None
         if order >= 2:
             hessian = np.zeros(shape + (n, n))
-            if jet.h is not None:
-                hessian[...] = np.moveaxis(np.broadcast_to(jet.h, (n, n) + shape), (0, 1),
-                                           (-2, -1))
+            for (i, j), partial in (jet.h or {}).items():
+                hessian[..., i, j] = partial
             hessian[undefined] = np.nan
         return values, gradient, hessian
 

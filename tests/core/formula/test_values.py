@@ -92,3 +92,18 @@ def test_bad_coordinates_name_the_argument(args, match):
     f = parse("x + y + z", XYZ)
     with pytest.raises(ValueError, match=match):
         f(*args)
+
+
+@pytest.mark.parametrize("text", ["x", "-x", "x^2", "sin(x)", "abs(x) + y", "x*y - z",
+                                  "sqrt(x) / y", "floor(x) + ceil(y) + sign(z)"])
+def test_inputs_are_never_overwritten(text, rng):
+    # Temporaries are reused in place; the caller's arrays never are.
+    x, y, z = rng.normal(size=(3, 50))
+    copies = [a.copy() for a in (x, y, z)]
+    f = parse(text, XYZ)
+    first = f(x, y, z)
+    f.gradient(x, y, z)
+    f.interval((x, x + 1), (y, y + 1), (z, z + 1))
+    assert all(np.array_equal(a, c) for a, c in zip((x, y, z), copies))
+    assert np.array_equal(f(x, y, z), first, equal_nan=True)
+    assert first is not x
