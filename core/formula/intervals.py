@@ -29,6 +29,7 @@ from .syntax import Binary, Compare, Negate, Number, Parameter, Variable
 
 INF = np.inf
 MAX_FLOAT = float(np.finfo(np.float64).max)
+TOP_ULP = 2.0 ** 971
 EPS = float(np.finfo(np.float64).eps)
 PI_UP = math.nextafter(math.pi, INF)
 HALF_PI_UP = math.nextafter(math.pi / 2.0, INF)
@@ -53,9 +54,10 @@ def widen(lo, hi, ulps):
         return lo, hi
     lo = np.asarray(lo, dtype=np.float64)
     hi = np.asarray(hi, dtype=np.float64)
-    lo_out = np.where(np.isfinite(lo), lo - ulps * np.spacing(np.abs(lo)),
+    # np.spacing of the largest float overflows to inf; its true ulp is 2^971.
+    lo_out = np.where(np.isfinite(lo), lo - ulps * np.minimum(np.spacing(np.abs(lo)), TOP_ULP),
                       np.where(lo == INF, MAX_FLOAT, lo))
-    hi_out = np.where(np.isfinite(hi), hi + ulps * np.spacing(np.abs(hi)),
+    hi_out = np.where(np.isfinite(hi), hi + ulps * np.minimum(np.spacing(np.abs(hi)), TOP_ULP),
                       np.where(hi == -INF, -MAX_FLOAT, hi))
     return lo_out, hi_out
 

@@ -44,7 +44,12 @@ def _power(a, b):
 def _mod(a, b):
     if b == 0 or mpmath.isinf(a):
         return NAN
-    return a - b * mpmath.floor(a / b)
+    if mpmath.isinf(b):
+        return a if (a >= 0) == (b > 0) or a == 0 else b
+    # Enough bits for the integer quotient of a huge a by a small b to be exact.
+    bits = int(max(0, mpmath.log(abs(a / b) + 1, 2))) + mpmath.mp.prec + 64
+    with mpmath.workprec(bits):
+        return +(a - b * mpmath.floor(a / b))
 
 
 def _sign(a):

@@ -50,7 +50,7 @@ SPECIAL = np.array([0.0, 1.0, -1.0, 0.5, -0.5, 2.0, np.pi / 2, -np.pi / 2, np.pi
 
 def random_boxes(rng, count):
     """(lo, hi) of ``count`` intervals of many sizes, places and kinds."""
-    kind = rng.integers(0, 5, count)
+    kind = rng.integers(0, 8, count)
     centre = np.where(kind == 0, rng.uniform(-3, 3, count),
                       np.where(kind == 1, rng.uniform(-1e3, 1e3, count),
                                rng.choice(SPECIAL, count)
@@ -59,6 +59,17 @@ def random_boxes(rng, count):
     width = np.where(kind == 4, 0.0, width)                  # degenerate boxes
     lo = centre - width * rng.uniform(0, 1, count)
     hi = lo + width
+    # Boxes that start or end exactly at a special value (0, ±1, ±π/2, ...).
+    edge = rng.choice(SPECIAL, count)
+    lo, hi = np.where(kind == 5, edge, lo), np.where(kind == 5, edge + width, hi)
+    lo, hi = np.where(kind == 6, edge - width, lo), np.where(kind == 6, edge, hi)
+    # Boxes near the top of the float range, where sums and products overflow.
+    top = float(np.finfo(np.float64).max)
+    huge = rng.uniform(-1.0, 1.0, count) * top
+    lo = np.where(kind == 7, huge, lo)
+    step = np.abs(huge) * np.minimum(width, 1.0) * 1e-2
+    with np.errstate(over="ignore"):
+        hi = np.where(kind == 7, np.where(huge > top - step, top, huge + step), hi)
     return lo, hi
 
 
@@ -67,7 +78,7 @@ def samples(rng, lo, hi, count):
     b = lo.shape[0]
     t = rng.uniform(0, 1, (b, count))
     out = lo[:, None] + t * (hi - lo)[:, None]
-    out[:, 0], out[:, 1], out[:, 2] = lo, hi, 0.5 * (lo + hi)
+    out[:, 0], out[:, 1], out[:, 2] = lo, hi, lo + 0.5 * (hi - lo)
     inside = (SPECIAL[None, :] >= lo[:, None]) & (SPECIAL[None, :] <= hi[:, None])
     special = np.where(inside, SPECIAL[None, :], out[:, 2:3])
     out[:, 3:3 + SPECIAL.size] = special
@@ -212,3 +223,15 @@ def test_shapes_parameters_and_bad_boxes():
                          (((0.0, 1.0, 2.0), (0.0, 1.0)), r"\(lo, hi\) pair")]:
         with pytest.raises(ValueError, match=match):
             f.interval(*boxes)
+
+
+def test_widening_at_the_top_of_the_float_range():
+    # Regression: np.spacing(largest float) is inf, which once widened a lower bound of
+    # 1.8e308 to -inf.
+    top = float(np.finfo(np.float64).max)
+    enclosure = parse("1e400 + 0.1", ("x",)).interval((0.0, 1.0))
+    assert 1e308 < enclosure.lo < top and enclosure.hi == np.inf
+    enclosure = parse("x + 1", ("x",)).interval((top, top))
+    assert 1e308 < enclosure.lo <= top and enclosure.hi == np.inf
+    enclosure = parse("x - 1", ("x",)).interval((-top, -top))
+    assert enclosure.lo == -np.inf and -top <= enclosure.hi < -1e308
