@@ -67,6 +67,9 @@ Evaluation modes (one tree)
   chosen argument; a variable exponent is differentiated as ``exp(b·log a)``.
 - ``Formula.interval``: guaranteed enclosures over boxes by interval arithmetic with outward
   rounding; ``Enclosure.undefined`` flags boxes where F may be NaN (see ``intervals``).
+- ``Formula.interval_gradient``: enclosures of F and of its first partials over boxes (interval
+  forward mode), a mean-value bound for interval Newton and Lipschitz tests; ±inf across a
+  possible jump (see ``interval_derivatives``).
 
 Limits
 ------
@@ -83,7 +86,8 @@ A text outside the language raises :class:`FormulaError` (a ``ValueError``) with
 
 from . import limits
 from .errors import FormulaError
-from .formula import Enclosure, Formula, parse
+from .formula import Enclosure, Formula, GradientEnclosure, parse
 from .functions import CONSTANTS, FUNCTIONS
 
-__all__ = ["parse", "Formula", "FormulaError", "Enclosure", "FUNCTIONS", "CONSTANTS", "limits"]
+__all__ = ["parse", "Formula", "FormulaError", "Enclosure", "GradientEnclosure", "FUNCTIONS",
+           "CONSTANTS", "limits"]

@@ -7,13 +7,18 @@ from collections import namedtuple
 
 import numpy as np
 
-from . import evaluate, intervals
+from . import evaluate, interval_derivatives, intervals
 from .syntax import Variable, check_name, parse_tree, postorder
 
 #: An enclosure of F over boxes: every non-NaN value of F at a point of a box lies in
 #: [lo, hi]; ``undefined`` is True where F may be NaN somewhere in the box; lo = hi = NaN where
 #: F is NaN at every point of the box. All three have the boxes' broadcast shape.
 Enclosure = namedtuple("Enclosure", ["lo", "hi", "undefined"])
+
+#: An enclosure of F and of its first partials over boxes: ``value`` is an Enclosure of F;
+#: ``lo`` and ``hi`` (*S, n) bound ∂F/∂(variable i) in the last axis at every point of the box
+#: where it exists, as a mean-value bound (±inf across a possible jump of F in the box).
+GradientEnclosure = namedtuple("GradientEnclosure", ["value", "lo", "hi"])
 
 
 def _check_parameter(name, value):
@@ -235,6 +240,41 @@ class Formula:
         hi = np.array(np.broadcast_to(result.hi, shape), dtype=np.float64)
         undefined = np.array(np.broadcast_to(result.undefined, shape), dtype=bool)
         return Enclosure(lo, hi, undefined | np.isnan(lo))
+
+
+    def interval_gradient(self, *boxes):
+        """Guaranteed enclosures of F and of its first partials over boxes.
+
+        Parameters
+        ----------
+        *boxes : (array_like, array_like)
+            Per variable a ``(lo, hi)`` pair, as for :meth:`interval`.
+
+        Returns
+        -------
+        GradientEnclosure
+            ``value`` : the Enclosure of F (as :meth:`interval` gives it).
+            ``lo``, ``hi`` : (*S, n) float64 — for any two points p, q of a box where F is
+            defined, F(p) − F(q) ∈ Σᵢ (pᵢ − qᵢ)·[lo_i, hi_i]; every existing partial at a
+            point of the box lies in [lo_i, hi_i]. Where the box may hold a jump of F (floor,
+            ceil, sign, mod, the cut of atan2, a switch of select) the bounds are ±inf.
+        """
+        pairs, shape = self._boxes(boxes)
+        n = len(pairs)
+        jet = interval_derivatives.interval_jets(self._program, pairs, self.parameters)
+        value = jet.v
+        lo = np.array(np.broadcast_to(value.lo, shape), dtype=np.float64)
+        hi = np.array(np.broadcast_to(value.hi, shape), dtype=np.float64)
+        undefined = np.array(np.broadcast_to(value.undefined, shape), dtype=bool)
+        grad_lo, grad_hi = np.zeros(shape + (n,)), np.zeros(shape + (n,))
+        for i, partial in jet.d.items():
+            p_lo = np.broadcast_to(partial.lo, shape)
+            p_hi = np.broadcast_to(partial.hi, shape)
+            # An empty partial where F has values (a fractional power at a negative base
+            # that is defined only at integers) bounds nothing: take the whole line.
+            grad_lo[..., i] = np.where(np.isnan(p_lo), -np.inf, p_lo)
+            grad_hi[..., i] = np.where(np.isnan(p_hi), np.inf, p_hi)
+        return GradientEnclosure(Enclosure(lo, hi, undefined | np.isnan(lo)), grad_lo, grad_hi)
 
 
 def parse(text, variables=("x", "y", "z"), parameters=None):

@@ -22,7 +22,6 @@ import math
 
 import numpy as np
 
-from .evaluate import POINT_FUNCTIONS
 from .limits import (ARITHMETIC_ULPS, FUNCTION_ULPS, PERIODIC_ARGUMENT_LIMIT,
                      PERIODIC_MARGIN_EPS)
 from .syntax import Binary, Compare, Negate, Number, Parameter, Variable
@@ -329,6 +328,23 @@ def _atan2(y, x):
     return _clip(out, -PI_UP, PI_UP)
 
 
+def mod_one_cell(a, b):
+    """Where mod(a, b) is continuous over the box: a constant divisor and a dividend within
+    half a period of one cell, where mod is a − k·b, increasing, so its endpoint values bound it.
+
+    Returns
+    -------
+    one_cell : bool ndarray
+    r_lo, r_hi : ndarray
+        mod at the two ends of a (meaningful where ``one_cell``).
+    """
+    constant = (b.lo == b.hi) & (b.lo != 0.0) & np.isfinite(b.lo) & np.isfinite(a.lo) & \
+        np.isfinite(a.hi)
+    width = np.nextafter(a.hi - a.lo, INF)
+    r_lo, r_hi = np.mod(a.lo, b.lo), np.mod(a.hi, b.lo)
+    return constant & (width <= 0.5 * np.abs(b.lo)) & (r_lo <= r_hi), r_lo, r_hi
+
+
 def _mod(a, b):
     # NumPy's mod has the sign of b and lies in [0, b] for b > 0 ([b, 0] for b < 0; the closed
     # end is reached by rounding, e.g. mod(−1e-20, 1) = 1). A zero divisor or an infinite
@@ -337,13 +353,7 @@ def _mod(a, b):
     undefined = _undefined(a, b) | _contains_zero(b) | _has_infinity(a)
     lo = np.minimum(b.lo, 0.0)
     hi = np.maximum(b.hi, 0.0)
-    # A constant divisor and a dividend within half a period of one cell: mod is a − k·b
-    # there, increasing, so its endpoint values bound it.
-    constant = (b.lo == b.hi) & (b.lo != 0.0) & np.isfinite(b.lo) & np.isfinite(a.lo) & \
-        np.isfinite(a.hi)
-    width = np.nextafter(a.hi - a.lo, INF)
-    r_lo, r_hi = np.mod(a.lo, b.lo), np.mod(a.hi, b.lo)
-    one_cell = constant & (width <= 0.5 * np.abs(b.lo)) & (r_lo <= r_hi)
+    one_cell, r_lo, r_hi = mod_one_cell(a, b)
     r_lo, r_hi = widen(r_lo, r_hi, ARITHMETIC_ULPS)
     lo = np.where(one_cell, np.maximum(r_lo, lo), lo)
     hi = np.where(one_cell, np.minimum(r_hi, hi), hi)
@@ -473,4 +483,5 @@ def intervals(program, boxes, parameters):
     return stack.pop()
 
 
-__all__ = ["Interval", "intervals", "widen", "POINT_FUNCTIONS"]
+__all__ = ["Interval", "intervals", "widen", "point", "neg", "add", "sub", "mul", "div",
+           "power", "call", "compare", "mod_one_cell"]

@@ -15,7 +15,7 @@ from core.formula import parse
 from tests.core.formula import mp_reference
 from tests.core.formula.cases import GRADIENT_CASES, PARAMETERS, PARTIAL_CASES
 
-POINTS = 16
+POINTS = 40
 
 
 def _reference(f, point, orders):
