@@ -286,15 +286,26 @@ class _Rules:
             f1 = c * power(a.v, c - 1.0)
             f2 = c * (c - 1.0) * power(a.v, c - 2.0) if self.second else None
             return self.unary(a, v, f1, f2)
-        # Variable exponent: a^b = exp(b·ln a) (derivatives NaN where a ≤ 0).
+        # Variable exponent: a^b = exp(b·ln a) (derivatives NaN where a < 0). The partials
+        # are formed from v = a^b as v·(b/a·da + ln a·db): a^(b−1) would round b − 1 and
+        # amplify that by |ln a|, and the factor b·a^(b−1) alone can overflow where the
+        # product with da does not (the interval forward mode uses the same association).
         ln_a = np.log(a.v)
-        a_b1 = power(a.v, b.v - 1.0)
-        ga = b.v * a_b1
-        gb = v * ln_a
-        gaa = b.v * (b.v - 1.0) * power(a.v, b.v - 2.0)
-        gab = a_b1 * (1.0 + b.v * ln_a)
+        first = _scale(v, _sum(_scale(b.v / a.v, a.d), _scale(ln_a, b.d)))
+        a2 = a.v * a.v
+        gaa = v * b.v * (b.v - 1.0) / a2
+        gab = v * (1.0 + b.v * ln_a) / a.v
         gbb = v * ln_a * ln_a
-        return self.binary(a, b, v, ga, gb, gaa, gab, gbb)
+        zero_base = a.v == 0.0
+        if np.any(zero_base):
+            # At a = 0 the quotients are 0/0: use the power-rule forms there.
+            a_b1 = power(a.v, b.v - 1.0)
+            plain = _sum(_scale(b.v * a_b1, a.d), _scale(v * ln_a, b.d))
+            first = {key: np.where(zero_base, plain[key], first[key]) for key in first}
+            gaa = np.where(zero_base, b.v * (b.v - 1.0) * power(a.v, b.v - 2.0), gaa)
+            gab = np.where(zero_base, a_b1 * (1.0 + b.v * ln_a), gab)
+        jet = self.binary(a, b, v, v * b.v / a.v, v * ln_a, gaa, gab, gbb)
+        return Jet(v, first, jet.h)
 
     # --- choices ---------------------------------------------------------------------------
     def where(self, mask, a, b, v):

@@ -104,3 +104,23 @@ def test_sphere_gradient_is_exact(rng):
     points = rng.normal(size=(1000, 3))
     _, gradient = f.gradient(*points.T)
     assert np.array_equal(gradient, 2.0 * points)
+
+
+def test_variable_exponent_partials_keep_their_digits():
+    # Regression: ∂(a^b)/∂a was b·a^(b−1), which rounds b − 1 and amplifies it by |ln a|
+    # (6e-15 relative here, outside the interval enclosure), and (1/x)^y overflowed in the
+    # factor b·a^(b−1) although the partial itself is finite.
+    f = parse("x^y", ("x", "y"))
+    x, y = 1e-15, -1.5730789474592564
+    _, gradient = f.gradient(np.array([x]), np.array([y]))
+    with mpmath.workdps(40):
+        want = mpmath.mpf(y) * mpmath.power(mpmath.mpf(x), mpmath.mpf(y) - 1)
+    assert abs(gradient[0, 0] - float(want)) <= 4e-16 * abs(float(want))
+    g = parse("(1/x)^y", ("x", "y"))
+    x, y = 284.31887674565917, -124.7533162522989
+    _, gradient = g.gradient(np.array([x]), np.array([y]))
+    assert np.isfinite(gradient[0, 0])
+    with mpmath.workdps(40):
+        a = 1 / mpmath.mpf(x)
+        want = mpmath.mpf(y) * mpmath.power(a, mpmath.mpf(y) - 1) * (-1 / mpmath.mpf(x) ** 2)
+    assert abs(gradient[0, 0] - float(want)) <= 1e-13 * abs(float(want))
