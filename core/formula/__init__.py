@@ -18,8 +18,15 @@ array([[2., 4., 4.]])
 >>> box = f.interval((0.0, 0.5), (0.0, 0.5), (0.0, 0.5))   # guaranteed enclosure over a box
 >>> bool(box.lo <= -1.0 and box.hi >= -0.25 and not box.undefined)
 True
+>>> bounds = f.interval_gradient((0.5, 1.0), (0.0, 0.0), (0.0, 0.0))
+>>> bounds.hi                                         # ∂F/∂x, ∂F/∂y, ∂F/∂z ≤ these
+array([2.e+000, 9.e-323, 9.e-323])
 >>> f.with_parameters(r=2.0)(0.0, 0.0, 0.0)           # new values, same tree, no re-parse
 array(-4.)
+>>> parse("x + y*sinn(z)")
+Traceback (most recent call last):
+    ...
+core.formula.errors.FormulaError: unknown function 'sinn' at column 7; did you mean 'sin'?
 
 Grammar
 -------

@@ -164,7 +164,6 @@ def _apply(ufunc, args):
                 and value.dtype == np.float64:
             return ufunc(*values, out=value), True
     return ufunc(*values), True
-    return stack.pop()
 
 
 # ---------------------------------------------------------------------------------------------

@@ -23,8 +23,8 @@ def payloads(sentinel):
     touch = f"touch {sentinel}"
     return [
         ("extra-objects escape", "().__class__.__base__.__subclasses__()"),
-        ("escape to importer", "().__class__.__bases__[0].__subclasses__()[140]"
-                               ".__init__.__globals__['sys'].modules['os'].system('" + touch + "')"),
+        ("escape to importer", "().__class__.__bases__[0].__subclasses__()[140].__init__"
+                               ".__globals__['sys'].modules['os'].system('" + touch + "')"),
         ("__import__ system", f"__import__('os').system('{touch}')"),
         ("__import__ bare", "__import__"),
         ("dunder name", "__builtins__"),

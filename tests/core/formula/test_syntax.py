@@ -196,3 +196,11 @@ def test_non_str_formulas_are_refused():
     for bad in (b"x", None, 1.0, ["x"]):
         with pytest.raises(FormulaError, match="must be a str"):
             parse(bad, ("x",))
+
+
+def test_the_package_documentation_examples_run():
+    import doctest
+
+    import core.formula
+    result = doctest.testmod(core.formula)
+    assert result.attempted >= 10 and result.failed == 0
