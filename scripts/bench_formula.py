@@ -65,6 +65,17 @@ def main():
                       args.repeats)
     print(f"sphere interval: {boxes:,} boxes in {1e3 * t_interval:.1f} ms "
           f"({boxes / t_interval / 1e6:.2f} M boxes/s)")
+    t_interval_gradient = best(lambda: sphere.interval_gradient(
+        (lo[0], hi[0]), (lo[1], hi[1]), (lo[2], hi[2])), args.repeats)
+    print(f"sphere interval gradient: {boxes:,} boxes in {1e3 * t_interval_gradient:.1f} ms "
+          f"({boxes / t_interval_gradient / 1e6:.2f} M boxes/s)")
+    # The largest formula the limits allow: parse time and evaluation on the same points.
+    longest = "+".join(["x*y"] * 1024)
+    t_parse = best(lambda: parse(longest, ("x", "y", "z")), args.repeats)
+    chain = parse(longest, ("x", "y", "z"))
+    t_chain = best(lambda: chain(x[:100_000], y[:100_000], z[:100_000]), 3)
+    print(f"a {len(longest):,}-character formula of {chain.node_count:,} nodes: parsed in "
+          f"{1e3 * t_parse:.1f} ms, evaluated on 100,000 points in {1e3 * t_chain:.0f} ms")
 
 
 if __name__ == "__main__":
