@@ -266,7 +266,11 @@ def interval_jets(program, boxes, parameters):
                 stack.append(_neg(stack.pop()))
             elif isinstance(node, Binary):
                 b = stack.pop()
-                stack.append(_BINARY[node.op](stack.pop(), b))
+                a = stack.pop()
+                if node.op == "*" and I._same_variable(*node.children):
+                    stack.append(_power(a, IJet(I.point(2.0))))
+                else:
+                    stack.append(_BINARY[node.op](a, b))
             elif isinstance(node, Compare):
                 b = stack.pop()
                 a = stack.pop()

@@ -441,6 +441,12 @@ def call(name, args):
 _BINARY = {"+": add, "-": sub, "*": mul, "/": div, "^": power}
 
 
+def _same_variable(left, right):
+    """Whether both nodes are the same variable (so their product is a square)."""
+    return isinstance(left, Variable) and isinstance(right, Variable) and \
+        left.index == right.index
+
+
 def intervals(program, boxes, parameters):
     """Enclose a post-order program over boxes.
 
@@ -471,7 +477,12 @@ def intervals(program, boxes, parameters):
                 stack.append(neg(stack.pop()))
             elif isinstance(node, Binary):
                 b = stack.pop()
-                stack.append(_BINARY[node.op](stack.pop(), b))
+                a = stack.pop()
+                if node.op == "*" and _same_variable(*node.children):
+                    # x*x is x^2 ≥ 0: the one dependency that is cheap to see and common.
+                    stack.append(power(a, point(2.0)))
+                else:
+                    stack.append(_BINARY[node.op](a, b))
             elif isinstance(node, Compare):
                 b = stack.pop()
                 stack.append(compare(node.op, stack.pop(), b))

@@ -32,7 +32,7 @@ CASES_2D = [
     "select(x == y, 1, 0)", "select(x != 0, sin(x)/x, 1)", "select(x <= 0.1, x, 1/x)",
     "select(x > y, x^2, -y^2)", "select(sqrt(x) < y, 1, 2)",
     "sin(1/x)", "x*sin(1/x)", "log(abs(x)) * y", "exp(1/x)", "tan(1/(x - y))",
-    "mod(1/x, 2)", "(1/x)^y", "0.1*x + 0.2*y - 0.3",
+    "mod(1/x, 2)", "(1/x)^y", "0.1*x + 0.2*y - 0.3", "x*x - y*y*y",
 ]
 
 CASES_3D = [
@@ -157,7 +157,8 @@ def test_exact_values_lie_in_the_enclosure(text, rng):
 @pytest.mark.parametrize("text, box, lo, hi", [
     ("x^2", (1.0, 2.0), 1.0, 4.0),
     ("x^2", (-1.0, 2.0), 0.0, 4.0),
-    ("x*x", (-1.0, 2.0), -2.0, 4.0),
+    ("x*x", (-1.0, 2.0), 0.0, 4.0),          # seen as the square it is
+    ("x*(x + 0)", (-1.0, 2.0), -2.0, 4.0),   # other dependencies are not
     ("sin(x)", (0.0, np.pi), 0.0, 1.0),
     ("cos(x)", (-0.5, 0.5), np.cos(0.5), 1.0),
     ("exp(x)", (0.0, 1.0), 1.0, np.e),
