@@ -411,3 +411,52 @@ FORMULA_PERIODIC_ARGUMENT_LIMIT = 2.0 ** 30
 #: Relative margin, in units of float64 epsilon, by which a periodic extremum or pole test is
 #: widened so that rounding in ``(x − p) / period`` cannot hide an extremum inside the interval.
 FORMULA_PERIODIC_MARGIN_EPS = 16.0
+
+
+# -- implicit formula surfaces (core.formula.implicit) --------------------------------------
+
+#: Default accuracy of a root of an ``ImplicitFormula``: the certified t-interval of each hit is
+#: refined until its length along the ray is at most this fraction of the box diagonal (the
+#: core's closed forms reach ~1e-12 relative; docs/accuracy.md), then polished by Newton.
+IMPLICIT_FORMULA_RELATIVE_TOLERANCE = 1e-12
+
+#: Range of the ``relative_tolerance`` option: below the smallest the rounding floor of the
+#: ray points decides anyway; above the largest a "hit" would be a guess, not a root.
+IMPLICIT_FORMULA_MIN_RELATIVE_TOLERANCE = 1e-15
+IMPLICIT_FORMULA_MAX_RELATIVE_TOLERANCE = 1e-2
+
+#: Default and upper limit of rounds of the root isolation (each round evaluates the nearest
+#: pending segments of every ray once). Bisection alone needs ~40 rounds to go from the box to
+#: 1e-12 of it; interval Newton converges quadratically once a root is isolated. 200 leaves
+#: room for the interval overestimation of wide boxes; a ray still undecided at the limit is
+#: reported in the statistics, never guessed.
+IMPLICIT_FORMULA_MAX_ROUNDS = 200
+IMPLICIT_FORMULA_MAX_ROUNDS_LIMIT = 10_000
+
+#: Pending segments of one ray evaluated per round: the nearest ones, so the first certified root
+#: ends the ray's search while a few farther candidates are discarded in the same pass.
+IMPLICIT_FORMULA_SEGMENTS_PER_RAY = 4
+
+#: Rays per block of the root isolation (bounds the frontier's memory: at most
+#: SEGMENTS_PER_RAY × 2 new segments per ray per round).
+IMPLICIT_FORMULA_BLOCK_RAYS = 4096
+
+#: An interval Newton step that keeps more than this fraction of its segment is followed by a
+#: bisection of what it kept (the classical safeguard of interval Newton against slow steps).
+IMPLICIT_FORMULA_NEWTON_CONTRACTION = 0.5
+
+#: Real Newton steps on the exact value polishing each hit inside its certified segment.
+IMPLICIT_FORMULA_POLISH_STEPS = 3
+
+#: Rounding floor of a leaf segment, in units in the last place of its t: no segment is asked to
+#: be narrower than this many ulps of its ray parameter or of the point rounding along the ray.
+IMPLICIT_FORMULA_T_ULPS = 8
+
+#: Roundings in the slope bound ∇F·d over a segment (three products, two sums) and in one
+#: interval Newton step m − G(m)/D (a quotient and a difference): outward widening by γₙ.
+IMPLICIT_FORMULA_SLOPE_ROUNDINGS = 5
+IMPLICIT_FORMULA_NEWTON_ROUNDINGS = 4
+
+#: Steps of the geometric ladders (leaf width × 2^k) on which an unproven leaf looks for proven
+#: signs to bracket the band where F cannot be told from 0: 64 doublings span any float64 ray.
+IMPLICIT_FORMULA_BAND_STEPS = 64

@@ -1,0 +1,675 @@
+"""``ImplicitFormula``: the surface F(x, y, z) = 0 of a user formula inside a box.
+
+The surface is the zero set of F inside the axis-aligned box ``bounds = (lo, hi)`` (POV-Ray's
+``contained_by``; the box faces themselves are not part of it: the surface is "open"). Points
+where F < 0 are inside; the normal is the unit gradient ∇F/|∇F|, pointing outward, toward
+increasing F.
+
+Ray intersection by guaranteed root isolation
+---------------------------------------------
+Along a ray g(t) = F(o + t·d). Each ray is clipped to the box, then a frontier of t-segments is
+refined in rounds, vectorised over all (ray, segment) pairs of a block of rays at once:
+
+1. each round takes, per ray, its nearest ``IMPLICIT_FORMULA_SEGMENTS_PER_RAY`` pending segments
+   and evaluates the interval enclosure of F and of ∇F over the segment's axis-aligned box
+   (``Formula.interval_gradient``, outward rounded), and of g at the segment's midpoint;
+2. a segment whose enclosure excludes 0 (or where F is NaN throughout) holds no root: it is
+   discarded (a proof);
+3. where the slope bound D ⊇ g'(T) = ∇F(T)·d excludes 0, an interval Newton step
+   T ← T ∩ (m − G(m)/D) contracts it; an empty result is a proof of no root, a result strictly
+   inside T a proof of exactly one root (the interval Newton existence theorem); a step that
+   keeps more than ``IMPLICIT_FORMULA_NEWTON_CONTRACTION`` of T, or no Newton step at all, is
+   followed by a bisection;
+4. a segment on which F is defined with opposite signs of g at its two ends holds a crossing of
+   F through 0 (a root, or a jump of a discontinuous F such as ``floor``: the boundary of the
+   inside region {F < 0}); a proven segment prunes every farther segment of its ray;
+5. a segment narrower than the accuracy asked (``relative_tolerance`` times the box diagonal,
+   never below the rounding floor of its points) whose enclosure still holds 0 is a leaf; when
+   a leaf is the nearest pending segment of its ray, every nearer part of the ray has been
+   proven empty and the leaf is the hit.
+
+The hit's t is then polished by ``IMPLICIT_FORMULA_POLISH_STEPS`` real Newton steps on the exact
+value (kept inside the leaf), and its error bound is the distance along the ray to the far end
+of the leaf (or of a tighter bracket proven around the polished t), plus the point's rounding.
+
+Honest reports
+--------------
+A leaf with no proof (no sign change, no Newton certificate: a tangential double root, the edge
+of a NaN region where F tends to 0) is still reported as a hit, because F is zero there to
+within what float64 intervals can resolve, and counted as ``unresolved`` in the statistics.
+A ray still undecided after ``max_rounds`` rounds is reported as a hit only where a root is
+proven on it, with an error bound reaching back over the nearer unresolved segments; without a
+proven root it is a miss. Both are counted (``ImplicitFormulaStats.limited``) and flagged per
+ray in ``ImplicitFormulaStats.status``. NaN regions of F are "no surface there": they never
+raise and no NumPy warning escapes.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..rays import Hits
+from ..surface import Surface
+from ..tolerances import (IMPLICIT_FORMULA_BLOCK_RAYS, IMPLICIT_FORMULA_MAX_RELATIVE_TOLERANCE,
+                          IMPLICIT_FORMULA_BAND_STEPS, IMPLICIT_FORMULA_MAX_ROUNDS,
+                          IMPLICIT_FORMULA_MAX_ROUNDS_LIMIT,
+                          IMPLICIT_FORMULA_MIN_RELATIVE_TOLERANCE,
+                          IMPLICIT_FORMULA_NEWTON_CONTRACTION, IMPLICIT_FORMULA_NEWTON_ROUNDINGS,
+                          IMPLICIT_FORMULA_POLISH_STEPS, IMPLICIT_FORMULA_RELATIVE_TOLERANCE,
+                          IMPLICIT_FORMULA_SEGMENTS_PER_RAY, IMPLICIT_FORMULA_SLOPE_ROUNDINGS,
+                          IMPLICIT_FORMULA_T_ULPS, POINT_ROUNDINGS, gamma)
+from .formula import Formula, parse
+
+VARIABLES = ("x", "y", "z")
+
+#: Per-ray outcomes in ``ImplicitFormulaStats.status``.
+MISS = 0              #: every part of the ray in the box was proven free of roots
+CERTIFIED = 1         #: hit at a root proven unique in its leaf by interval Newton
+SIGN_CHANGE = 2       #: hit at a proven crossing: F defined, of opposite signs at the leaf's ends
+UNRESOLVED = 3        #: hit at a leaf holding 0 without proof (double root, NaN edge)
+LIMITED_HIT = 4       #: round limit reached; hit at a proven root, nearer segments unresolved
+LIMITED_MISS = 5      #: round limit reached with no proven root: reported as a miss
+STATUS_NAMES = ("miss", "certified", "sign_change", "unresolved", "limited_hit", "limited_miss")
+
+
+@dataclass
+class ImplicitFormulaStats:
+    """Statistics of one ``ImplicitFormula.intersect_with_stats`` call.
+
+    Attributes
+    ----------
+    rays : int
+        Rays asked.
+    rounds : int
+        Rounds of root isolation, summed over the call's blocks of rays.
+    segments : int
+        Segment enclosures evaluated (interval F and ∇F over a box).
+    newton_steps : int
+        Interval Newton contractions applied.
+    certified, sign_changes, unresolved : int
+        Hits by kind (see ``status``).
+    limited : int
+        Rays that reached ``max_rounds`` undecided (hit or miss).
+    status : (N,) int8
+        Per ray: ``MISS``, ``CERTIFIED``, ``SIGN_CHANGE``, ``UNRESOLVED``, ``LIMITED_HIT`` or
+        ``LIMITED_MISS`` (names in ``STATUS_NAMES``).
+    """
+
+    rays: int = 0
+    rounds: int = 0
+    segments: int = 0
+    newton_steps: int = 0
+    certified: int = 0
+    sign_changes: int = 0
+    unresolved: int = 0
+    limited: int = 0
+    status: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int8))
+
+
+def _as_formula(expression, parameters):
+    if isinstance(expression, Formula):
+        if expression.variables != VARIABLES:
+            raise ValueError(f"expression must be a formula of the variables x, y, z, got one "
+                             f"of {', '.join(expression.variables)}")
+        if parameters:
+            expression = expression.with_parameters(**dict(parameters))
+        return expression
+    if not isinstance(expression, str):
+        raise ValueError(f"expression must be a formula text or a Formula, "
+                         f"got {type(expression).__name__}")
+    if parameters is not None and not hasattr(parameters, "items"):
+        raise ValueError(f"parameters must be a mapping of names to numbers, got {parameters!r}")
+    return parse(expression, VARIABLES, parameters)
+
+
+def _as_bounds(bounds):
+    try:
+        lo, hi = bounds
+        lo = np.array(lo, dtype=np.float64).reshape(-1)
+        hi = np.array(hi, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise ValueError(f"bounds must be a pair (lo, hi) of 3-vectors, got {bounds!r}") from None
+    if lo.shape != (3,) or hi.shape != (3,):
+        raise ValueError(f"bounds must be a pair (lo, hi) of 3-vectors, got shapes "
+                         f"{lo.shape} and {hi.shape}")
+    if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+        raise ValueError(f"bounds must be finite, got lo={lo.tolist()}, hi={hi.tolist()}")
+    if not (lo < hi).all():
+        raise ValueError(f"bounds must have lo < hi on every axis, got lo={lo.tolist()}, "
+                         f"hi={hi.tolist()}")
+    with np.errstate(over="ignore"):
+        diagonal = float(np.linalg.norm(hi - lo))
+    if not np.isfinite(diagonal):
+        raise ValueError(f"bounds are too large for float64: lo={lo.tolist()}, hi={hi.tolist()}")
+    return lo, hi
+
+
+class ImplicitFormula(Surface):
+    """The surface F(x, y, z) = 0 of a formula inside an axis-aligned box.
+
+    Parameters
+    ----------
+    expression : str or Formula
+        F in the formula language (``core.formula``) of the variables x, y, z. F < 0 is inside.
+    bounds : ((3,), (3,)) float
+        The box ``(lo, hi)`` containing the surface (``contained_by``), lo < hi on every axis.
+    parameters : Mapping of str to float, optional
+        Named parameters of the formula and their values.
+    relative_tolerance : float, optional
+        Accuracy of each root: its certified t-interval is refined to at most this fraction of
+        the box diagonal along the ray (default ``IMPLICIT_FORMULA_RELATIVE_TOLERANCE``), within
+        [``IMPLICIT_FORMULA_MIN_RELATIVE_TOLERANCE``, ``IMPLICIT_FORMULA_MAX_RELATIVE_TOLERANCE``].
+    max_rounds : int, optional
+        Rounds of root isolation after which a ray is reported undecided (default
+        ``IMPLICIT_FORMULA_MAX_ROUNDS``, at most ``IMPLICIT_FORMULA_MAX_ROUNDS_LIMIT``).
+
+    Raises
+    ------
+    FormulaError
+        For a text outside the language (a ``ValueError`` with the position).
+    ValueError
+        For a bad box, option, parameter, or a formula of other variables, naming the argument.
+    """
+
+    parts = ("surface",)
+    cheap_nearest_t = False
+
+    def __init__(self, expression, bounds=((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0)), parameters=None,
+                 *, relative_tolerance=IMPLICIT_FORMULA_RELATIVE_TOLERANCE,
+                 max_rounds=IMPLICIT_FORMULA_MAX_ROUNDS):
+        self.formula = _as_formula(expression, parameters)
+        self.lo, self.hi = _as_bounds(bounds)
+        self.diagonal = float(np.linalg.norm(self.hi - self.lo))
+        if isinstance(relative_tolerance, bool) or not isinstance(
+                relative_tolerance, (int, float, np.integer, np.floating)) or not (
+                IMPLICIT_FORMULA_MIN_RELATIVE_TOLERANCE <= relative_tolerance
+                <= IMPLICIT_FORMULA_MAX_RELATIVE_TOLERANCE):
+            raise ValueError(f"relative_tolerance must be a number from "
+                             f"{IMPLICIT_FORMULA_MIN_RELATIVE_TOLERANCE} to "
+                             f"{IMPLICIT_FORMULA_MAX_RELATIVE_TOLERANCE}, "
+                             f"got {relative_tolerance!r}")
+        self.relative_tolerance = float(relative_tolerance)
+        whole = (isinstance(max_rounds, (int, np.integer)) and not isinstance(max_rounds, bool))
+        if not whole or not 1 <= max_rounds <= IMPLICIT_FORMULA_MAX_ROUNDS_LIMIT:
+            raise ValueError(f"max_rounds must be an integer from 1 to "
+                             f"{IMPLICIT_FORMULA_MAX_ROUNDS_LIMIT}, got {max_rounds!r}")
+        self.max_rounds = int(max_rounds)
+
+    def __repr__(self):
+        return (f"ImplicitFormula({self.formula.text!r}, bounds=({self.lo.tolist()}, "
+                f"{self.hi.tolist()}), parameters={dict(self.formula.parameters)})")
+
+    @property
+    def expression(self):
+        """The formula text."""
+        return self.formula.text
+
+    @property
+    def parameters(self):
+        """Read-only parameter values."""
+        return self.formula.parameters
+
+    def with_parameters(self, **values):
+        """The same surface with some parameter values replaced (no re-parse)."""
+        return ImplicitFormula(self.formula.with_parameters(**values), (self.lo, self.hi),
+                               relative_tolerance=self.relative_tolerance,
+                               max_rounds=self.max_rounds)
+
+    # -- the interface -------------------------------------------------------------------------
+    def bounds(self):
+        """The box ``(lo, hi)``, each (3,)."""
+        return self.lo.copy(), self.hi.copy()
+
+    def value(self, points):
+        """F at (M, 3) points, shape (M,); NaN where F is undefined."""
+        points = np.asarray(points, dtype=np.float64)
+        with np.errstate(all="ignore"):
+            return self.formula(points[..., 0], points[..., 1], points[..., 2])
+
+    def gradient(self, points):
+        """∇F at (M, 3) points, shape (M, 3) (exact forward-mode derivatives)."""
+        points = np.asarray(points, dtype=np.float64)
+        with np.errstate(all="ignore"):
+            return self.formula.gradient(points[..., 0], points[..., 1], points[..., 2])[1]
+
+    def contains(self, points):
+        """(M,) bool: F < 0 inside the box."""
+        points = np.asarray(points, dtype=np.float64)
+        inside = ((points >= self.lo) & (points <= self.hi)).all(axis=-1)
+        with np.errstate(invalid="ignore"):
+            return inside & (self.value(points) < 0.0)
+
+    def _new_stats(self, rays):
+        return ImplicitFormulaStats(rays=len(rays), status=np.zeros(len(rays), dtype=np.int8))
+
+    def occluded(self, rays):
+        """(N,) bool: whether a root of F lies on the ray in [t_min, t_max) inside the box.
+
+        Stops at the first proven root of each ray (not necessarily the nearest)."""
+        out = np.zeros(len(rays), dtype=bool)
+        with np.errstate(all="ignore"):
+            for start in range(0, len(rays), IMPLICIT_FORMULA_BLOCK_RAYS):
+                stop = min(start + IMPLICIT_FORMULA_BLOCK_RAYS, len(rays))
+                result = self._isolate(rays.origins[start:stop], rays.directions[start:stop],
+                                       rays.t_min[start:stop], rays.t_max[start:stop], True)
+                out[start:stop] = result[5]
+        return out
+
+    def _intersect(self, rays, fields, stats):
+        count = len(rays)
+        hits = Hits.misses(count)
+        with np.errstate(all="ignore"):
+            for start in range(0, count, IMPLICIT_FORMULA_BLOCK_RAYS):
+                stop = min(start + IMPLICIT_FORMULA_BLOCK_RAYS, count)
+                self._intersect_block(rays, start, stop, fields, stats, hits)
+        return hits
+
+    # -- one block -----------------------------------------------------------------------------
+    def _intersect_block(self, rays, start, stop, fields, stats, hits):
+        o = rays.origins[start:stop]
+        d = rays.directions[start:stop]
+        t_max = rays.t_max[start:stop]
+        lo, hi, certified, status, rounds, _, counts = self._isolate(
+            o, d, rays.t_min[start:stop], t_max, False)
+        rows = np.flatnonzero(np.isin(status, (CERTIFIED, SIGN_CHANGE, UNRESOLVED, LIMITED_HIT)))
+        if stats is not None:
+            stats.rounds += rounds
+            stats.segments += counts[0]
+            stats.newton_steps += counts[1]
+            stats.status[start:stop] = status
+            stats.certified += int((status == CERTIFIED).sum())
+            stats.sign_changes += int((status == SIGN_CHANGE).sum())
+            stats.unresolved += int((status == UNRESOLVED).sum())
+            stats.limited += int(np.isin(status, (LIMITED_HIT, LIMITED_MISS)).sum())
+        if rows.size == 0:
+            return
+        o, d = o[rows], d[rows]
+        lo, hi, certified, status = lo[rows], hi[rows], certified[rows], status[rows]
+        widened = status == UNRESOLVED
+        if widened.any():
+            # An unproven leaf: widen it over the band where F cannot be told from 0.
+            clip_lo, clip_hi = self._clip(o[widened], d[widened], rays.t_min[start:stop][rows][
+                widened], t_max[rows][widened])
+            band_hi, proven = self._band(o[widened], d[widened], lo[widened], hi[widened],
+                                         clip_lo, clip_hi)
+            hi[widened] = band_hi
+            # A crossing proven across the band is a sign-change hit (bracket [lo, band_hi]).
+            changed = np.flatnonzero(widened)[proven]
+            status[changed] = SIGN_CHANGE
+            if stats is not None:
+                stats.status[start + rows[changed]] = SIGN_CHANGE
+                stats.unresolved -= changed.size
+                stats.sign_changes += changed.size
+        t, bracket_lo, bracket_hi, grad, crossing = self._polish(o, d, lo, hi, certified, status)
+        # The nearest root lies in [bracket_lo, bracket_hi]; t < t_max by construction.
+        keep = t < t_max[rows]
+        rows, o, d, t = rows[keep], o[keep], d[keep], t[keep]
+        bracket_lo, bracket_hi, grad, crossing = (bracket_lo[keep], bracket_hi[keep],
+                                                  grad[keep], crossing[keep])
+        out = start + rows
+        hits.t[out] = t
+        hits.part[out] = 0
+        hits.instance[out] = 0
+        points = o + t[:, None] * d
+        if "point" in fields:
+            hits.point[out] = points
+        if "normal" in fields:
+            hits.normal[out] = _normals(grad, d, crossing)
+        if "error" in fields:
+            speed = np.linalg.norm(d, axis=1)
+            reach = np.maximum(t - bracket_lo, bracket_hi - t) * speed
+            rounding = gamma(POINT_ROUNDINGS) * np.linalg.norm(
+                np.abs(o) + np.abs(t)[:, None] * np.abs(d), axis=1)
+            hits.error[out] = reach + rounding
+
+    # -- root isolation ------------------------------------------------------------------------
+    def _clip(self, o, d, t_min, t_max):
+        """Each ray's t-range inside the box and [t_min, t_max]: (t0, t1), empty where t0 > t1."""
+        inverse = 1.0 / d
+        ta = (self.lo - o) * inverse
+        tb = (self.hi - o) * inverse
+        near = np.where(d == 0.0, -np.inf, np.minimum(ta, tb))
+        far = np.where(d == 0.0, np.inf, np.maximum(ta, tb))
+        outside = ((d == 0.0) & ((o < self.lo) | (o > self.hi))).any(axis=1)
+        enter, leave = near.max(axis=1), far.min(axis=1)
+        # The slab quotients are rounded: widen by the rounding floor so that a root on a face
+        # is not cut off (the widening reaches only rounding-level distances outside the box).
+        floor = self._floor(o, d, np.maximum(np.abs(enter), np.abs(leave)))
+        t0 = np.maximum(t_min, enter - floor)
+        t1 = np.minimum(t_max, leave + floor)
+        t1 = np.where(np.isfinite(t1), t1, np.nan)
+        empty = outside | ~(t0 <= t1)
+        return np.where(empty, np.nan, t0), np.where(empty, np.nan, t1)
+
+    @staticmethod
+    def _floor(o, d, t_abs):
+        """Rounding floor of t along each ray: ulps of t and the point rounding, in t units."""
+        scale = np.abs(d).max(axis=1)
+        point = gamma(POINT_ROUNDINGS) * (np.abs(o).max(axis=1) / scale + t_abs)
+        return IMPLICIT_FORMULA_T_ULPS * np.maximum(np.spacing(t_abs), point)
+
+    def _boxes(self, o, d, t0, t1):
+        """Axis-aligned boxes (lo, hi), each (M, 3), holding the exact points o + t·d, t ∈ [t0, t1]."""
+        a = o + t0[:, None] * d
+        b = o + t1[:, None] * d
+        slack = gamma(POINT_ROUNDINGS) * (
+            np.abs(o) + np.maximum(np.abs(t0), np.abs(t1))[:, None] * np.abs(d))
+        return np.minimum(a, b) - slack, np.maximum(a, b) + slack
+
+    def _point_enclosure(self, o, d, t):
+        lo, hi = self._boxes(o, d, t, t)
+        return self.formula.interval(*((lo[:, i], hi[:, i]) for i in range(3)))
+
+    def _signs(self, o, d, t):
+        """Proven sign of g at t: +1, −1, or 0 where unknown (undefined or holding 0)."""
+        box = self._point_enclosure(o, d, t)
+        sign = np.zeros(t.shape, dtype=np.int8)
+        sign[(box.lo > 0.0) & ~box.undefined] = 1
+        sign[(box.hi < 0.0) & ~box.undefined] = -1
+        return sign, box
+
+    def _isolate(self, o, d, t_min, t_max, any_hit):
+        """Isolate the nearest root of each ray of a block.
+
+        Parameters
+        ----------
+        o, d : (B, 3) float
+        t_min, t_max : (B,) float
+        any_hit : bool
+            Stop each ray at its first proven root (``occluded``).
+
+        Returns
+        -------
+        lo, hi : (B,) float
+            The leaf (or, at the round limit, the range) holding each hit's root; NaN for misses.
+        certified : (B,) bool
+            The root is proven unique in [lo, hi] (interval Newton).
+        status : (B,) int8
+        rounds : int
+        occluded : (B,) bool
+            A root is proven or a leaf found (any_hit mode), or the ray hit.
+        counts : (segments, newton_steps)
+        """
+        count = len(o)
+        t0, t1 = self._clip(o, d, t_min, t_max)
+        speed = np.abs(d).max(axis=1)
+        target = self.relative_tolerance * self.diagonal / np.linalg.norm(d, axis=1)
+        result_lo = np.full(count, np.nan)
+        result_hi = np.full(count, np.nan)
+        result_certified = np.zeros(count, dtype=bool)
+        status = np.zeros(count, dtype=np.int8)
+        occluded = np.zeros(count, dtype=bool)
+        # The frontier: one entry per pending segment.
+        alive = np.flatnonzero(~np.isnan(t0))
+        ray = alive
+        s_t0, s_t1 = t0[alive], t1[alive]
+        s0, _ = self._signs(o[alive], d[alive], s_t0)
+        s1, _ = self._signs(o[alive], d[alive], s_t1)
+        defined = np.zeros(alive.size, dtype=bool)     # F proven defined on the segment
+        certified = np.zeros(alive.size, dtype=bool)   # a unique root proven in the segment
+        leaf = np.zeros(alive.size, dtype=bool)        # narrower than the target, holds 0
+        segments = newton_steps = 0
+        rounds = 0
+        del speed
+        while ray.size and rounds < self.max_rounds:
+            rounds += 1
+            # Step 1: order the frontier by ray, then t0; rank segments within their ray.
+            order = np.lexsort((s_t0, ray))
+            ray, s_t0, s_t1, s0, s1, defined, certified, leaf = (
+                a[order] for a in (ray, s_t0, s_t1, s0, s1, defined, certified, leaf))
+            first = np.r_[True, ray[1:] != ray[:-1]]
+            group_start = np.maximum.accumulate(np.where(first, np.arange(ray.size), 0))
+            rank = np.arange(ray.size) - group_start
+            proven = certified | (defined & (s0 * s1 < 0))
+            # Step 2: a ray whose nearest pending segment is a leaf is done (every nearer part
+            # was discarded); in any-hit mode so is a ray with any proven segment.
+            done_here = first & leaf
+            finished = np.zeros(count, dtype=bool)
+            finished[ray[done_here]] = True
+            r = ray[done_here]
+            result_lo[r], result_hi[r] = s_t0[done_here], s_t1[done_here]
+            result_certified[r] = certified[done_here]
+            status[r] = np.where(certified[done_here], CERTIFIED,
+                                 np.where(proven[done_here], SIGN_CHANGE, UNRESOLVED))
+            occluded[r] = True
+            if any_hit:
+                occluded[ray[proven]] = True
+                finished[ray[proven]] = True
+            keep = ~finished[ray]
+            ray, s_t0, s_t1, s0, s1, defined, certified, leaf, rank = (
+                a[keep] for a in (ray, s_t0, s_t1, s0, s1, defined, certified, leaf, rank))
+            # Step 3: evaluate the nearest few open segments of every ray.
+            active = ~leaf & (rank < IMPLICIT_FORMULA_SEGMENTS_PER_RAY)
+            idle = ~active
+            if not active.any():
+                break
+            a_ray = ray[active]
+            a_t0, a_t1 = s_t0[active], s_t1[active]
+            a_s0, a_s1 = s0[active], s1[active]
+            a_cert = certified[active]
+            oo, dd = o[a_ray], d[a_ray]
+            segments += a_ray.size
+            box_lo, box_hi = self._boxes(oo, dd, a_t0, a_t1)
+            enclosure = self.formula.interval_gradient(
+                *((box_lo[:, i], box_hi[:, i]) for i in range(3)))
+            value = enclosure.value
+            empty = (value.lo > 0.0) | (value.hi < 0.0) | np.isnan(value.lo)
+            a_defined = ~value.undefined
+            # The slope bound D ⊇ ∇F(T)·d, outward rounded (a zero direction component adds
+            # nothing, even against an infinite partial).
+            d_lo = np.zeros(a_ray.size)
+            d_hi = np.zeros(a_ray.size)
+            magnitude = np.zeros(a_ray.size)
+            for i in range(3):
+                di = dd[:, i]
+                p, q = di * enclosure.lo[:, i], di * enclosure.hi[:, i]
+                term_lo = np.where(di == 0.0, 0.0, np.minimum(p, q))
+                term_hi = np.where(di == 0.0, 0.0, np.maximum(p, q))
+                d_lo += term_lo
+                d_hi += term_hi
+                magnitude += np.maximum(np.abs(term_lo), np.abs(term_hi))
+            widen = gamma(IMPLICIT_FORMULA_SLOPE_ROUNDINGS) * magnitude
+            d_lo -= widen
+            d_hi += widen
+            m = 0.5 * (a_t0 + a_t1)
+            m = np.where((m > a_t0) & (m < a_t1), m, a_t0 + 0.5 * (a_t1 - a_t0))
+            sm, g_m = self._signs(oo, dd, m)
+            # The centred (mean-value) form g(T) ⊆ G(m) + D·(T − m) at every point of T where F
+            # is defined: second order in the width, where the natural enclosure over the
+            # segment's axis box overestimates to first order (a ray near tangency).
+            centred = ~g_m.undefined & np.isfinite(d_lo) & np.isfinite(d_hi)
+            spread = np.stack([d_lo * (a_t0 - m), d_lo * (a_t1 - m),
+                               d_hi * (a_t0 - m), d_hi * (a_t1 - m)])
+            spread_lo, spread_hi = spread.min(axis=0), spread.max(axis=0)
+            rounding = gamma(IMPLICIT_FORMULA_NEWTON_ROUNDINGS) * (
+                np.abs(spread_lo) + np.abs(spread_hi) + np.abs(g_m.lo) + np.abs(g_m.hi))
+            mv_lo = g_m.lo + spread_lo - rounding
+            mv_hi = g_m.hi + spread_hi + rounding
+            empty |= centred & ((mv_lo > 0.0) | (mv_hi < 0.0))
+            newton = (~empty & a_defined & ~g_m.undefined & np.isfinite(g_m.lo)
+                      & np.isfinite(g_m.hi) & np.isfinite(d_lo) & np.isfinite(d_hi)
+                      & ((d_lo > 0.0) | (d_hi < 0.0)))
+            newton_steps += int(newton.sum())
+            # Step 4: interval Newton N = m − G(m)/D on the monotone segments.
+            quotients = np.stack([g_m.lo / d_lo, g_m.lo / d_hi, g_m.hi / d_lo, g_m.hi / d_hi])
+            q_lo, q_hi = quotients.min(axis=0), quotients.max(axis=0)
+            slack = gamma(IMPLICIT_FORMULA_NEWTON_ROUNDINGS) * (
+                np.abs(m) + np.maximum(np.abs(q_lo), np.abs(q_hi)))
+            n_lo = m - q_hi - slack
+            n_hi = m - q_lo + slack
+            c_lo = np.where(newton, np.maximum(a_t0, n_lo), a_t0)
+            c_hi = np.where(newton, np.minimum(a_t1, n_hi), a_t1)
+            empty |= newton & ~(c_lo <= c_hi)
+            new_cert = a_cert | (newton & (n_lo > a_t0) & (n_hi < a_t1))
+            # Signs at the contracted ends are known only where an end did not move.
+            c_s0 = np.where(c_lo == a_t0, a_s0, 0).astype(np.int8)
+            c_s1 = np.where(c_hi == a_t1, a_s1, 0).astype(np.int8)
+            width = c_hi - c_lo
+            floor = self._floor(oo, dd, np.maximum(np.abs(c_lo), np.abs(c_hi)))
+            narrow = width <= np.maximum(target[a_ray], floor)
+            # Step 5: split what is still wide: Newton's kept part where it contracted too
+            # little, the whole segment where there was no Newton step.
+            split = ~empty & ~narrow & (~newton | (width > IMPLICIT_FORMULA_NEWTON_CONTRACTION
+                                                   * (a_t1 - a_t0)))
+            whole = ~empty & ~split
+            mid = np.where(newton, 0.5 * (c_lo + c_hi), m)
+            mid = np.where((mid > c_lo) & (mid < c_hi), mid, c_lo + 0.5 * width)
+            s_mid = np.where(newton, 0, sm).astype(np.int8)
+            if (split & newton).any():
+                pick = split & newton
+                s_mid[pick] = self._signs(oo[pick], dd[pick], mid[pick])[0]
+            # Children: [c_lo, mid] and [mid, c_hi] of split segments, [c_lo, c_hi] of the rest.
+            parts = [
+                (whole, c_lo, c_hi, c_s0, c_s1, new_cert, narrow),
+                (split, c_lo, mid, c_s0, s_mid, np.zeros_like(split), None),
+                (split, mid, c_hi, s_mid, c_s1, np.zeros_like(split), None),
+            ]
+            pieces = [(ray[idle], s_t0[idle], s_t1[idle], s0[idle], s1[idle], defined[idle],
+                       certified[idle], leaf[idle])]
+            for select, c0, c1, e0, e1, cert, is_leaf in parts:
+                if not select.any():
+                    continue
+                if is_leaf is None:
+                    # A narrow half of a split is left open: its own enclosure decides it.
+                    is_leaf = np.zeros(select.size, dtype=bool)
+                pieces.append((a_ray[select], c0[select], c1[select], e0[select], e1[select],
+                               a_defined[select], cert[select], is_leaf[select]))
+            ray, s_t0, s_t1, s0, s1, defined, certified, leaf = (
+                np.concatenate(column) for column in zip(*pieces))
+            # Step 6: prune every segment beyond a proven one or a leaf of the same ray.
+            proven = certified | (defined & (s0 * s1 < 0)) | leaf
+            if proven.any():
+                reach = np.full(count, np.inf)
+                np.minimum.at(reach, ray[proven], s_t1[proven])
+                keep = s_t0 < reach[ray]
+                keep |= proven & (s_t0 == reach[ray])      # a zero-width proven leaf stays
+                ray, s_t0, s_t1, s0, s1, defined, certified, leaf = (
+                    a[keep] for a in (ray, s_t0, s_t1, s0, s1, defined, certified, leaf))
+        # Rays still undecided at the round limit: a hit only at a proven root, with the range
+        # reaching back over the nearer unresolved segments.
+        if ray.size:
+            proven = certified | (defined & (s0 * s1 < 0)) | leaf
+            undecided = np.unique(ray)
+            nearest = np.full(count, np.inf)
+            np.minimum.at(nearest, ray, s_t0)
+            reach = np.full(count, np.inf)
+            if proven.any():
+                np.minimum.at(reach, ray[proven], s_t1[proven])
+            has = np.isfinite(reach[undecided])
+            hit_rays = undecided[has]
+            result_lo[hit_rays] = nearest[hit_rays]
+            result_hi[hit_rays] = reach[hit_rays]
+            status[hit_rays] = LIMITED_HIT
+            occluded[hit_rays] = True
+            status[undecided[~has]] = LIMITED_MISS
+        return (result_lo, result_hi, result_certified, status, rounds, occluded,
+                (segments, newton_steps))
+
+    # -- hit geometry --------------------------------------------------------------------------
+    def _band(self, o, d, lo, hi, clip_lo, clip_hi):
+        """The far end of the zero band after an unproven leaf [lo, hi], and whether a crossing
+        is proven in [lo, end].
+
+        Proven signs are sought on geometric ladders lo − w·2^k and hi + w·2^k (w the leaf
+        width, inside the ray's clipped range). With s the nearest proven sign before the leaf,
+        the band ends at the first point after it with the sign −s where F is proven defined
+        over the whole bracket (a crossing, by the intermediate value theorem; no root lies
+        before lo, which the isolation proved) — else at the first point after it with any
+        proven sign (the band where F ≈ 0 within rounding: a touch or a near miss), else at
+        the ray's exit.
+
+        Returns
+        -------
+        end : (M,) float
+        proven : (M,) bool
+        """
+        count = len(lo)
+        steps = np.arange(IMPLICIT_FORMULA_BAND_STEPS)
+        width = np.maximum(hi - lo, self._floor(o, d, np.maximum(np.abs(lo), np.abs(hi))))
+        ladder = width[:, None] * np.exp2(steps)[None, :]
+        left = np.maximum(lo[:, None] - ladder, clip_lo[:, None])
+        right = np.minimum(hi[:, None] + ladder, clip_hi[:, None])
+        rows = np.repeat(np.arange(count), steps.size)
+        sl = self._signs(o[rows], d[rows], left.reshape(-1))[0].reshape(count, -1)
+        sr = self._signs(o[rows], d[rows], right.reshape(-1))[0].reshape(count, -1)
+        has_left = (sl != 0).any(axis=1)
+        k_left = np.argmax(sl != 0, axis=1)
+        s_left = np.where(has_left, sl[np.arange(count), k_left], 0)
+        opposite = (sr == -s_left[:, None]) & (s_left[:, None] != 0)
+        has_opposite = opposite.any(axis=1)
+        k_right = np.argmax(opposite, axis=1)
+        end = np.where(has_opposite, right[np.arange(count), k_right], clip_hi)
+        start = left[np.arange(count), k_left]
+        proven = np.zeros(count, dtype=bool)
+        if has_opposite.any():
+            box_lo, box_hi = self._boxes(o, d, np.where(has_opposite, start, lo),
+                                         np.where(has_opposite, end, hi))
+            defined = ~self.formula.interval(*((box_lo[:, i], box_hi[:, i])
+                                               for i in range(3))).undefined
+            proven = has_opposite & defined
+        any_sign = sr != 0
+        band_end = np.where(any_sign.any(axis=1),
+                            right[np.arange(count), np.argmax(any_sign, axis=1)], clip_hi)
+        return np.where(proven, end, np.maximum(band_end, hi)), proven
+
+    def _polish(self, o, d, lo, hi, certified, status):
+        """Newton-polished t in each leaf [lo, hi], a bracket of the nearest root, ∇F there.
+
+        Returns
+        -------
+        t, bracket_lo, bracket_hi : (M,) float
+        gradient : (M, 3) float
+        crossing : (M,) float
+            −1 where g is proven to fall through 0 at the root (F from + to −: entering the
+            inside), +1 where it rises, 0 where unknown: the normal's fallback orientation.
+        """
+        t = 0.5 * (lo + hi)
+        t = np.where((t >= lo) & (t <= hi), t, lo)
+        for _ in range(IMPLICIT_FORMULA_POLISH_STEPS):
+            points = o + t[:, None] * d
+            value, grad = self.formula.gradient(points[:, 0], points[:, 1], points[:, 2])
+            slope = np.einsum("ij,ij->i", grad, d)
+            step = t - value / slope
+            ok = np.isfinite(step) & (step >= lo) & (step <= hi)
+            t = np.where(ok, step, t)
+        points = o + t[:, None] * d
+        value, grad = self.formula.gradient(points[:, 0], points[:, 1], points[:, 2])
+        slope = np.einsum("ij,ij->i", grad, d)
+        # A tight bracket around the polished t where the root is proven unique in the leaf:
+        # opposite proven signs at t ± δ, δ a few times the Newton correction.
+        delta = np.maximum(2.0 * np.abs(value / slope), self._floor(o, d, np.abs(t)))
+        delta = np.where(np.isfinite(delta), delta, np.inf)
+        below, above = t - delta, t + delta
+        sb, _ = self._signs(o, d, np.where(np.isfinite(below), below, t))
+        sa, _ = self._signs(o, d, np.where(np.isfinite(above), above, t))
+        tight = (sb * sa < 0) & (below >= lo) & (above <= hi)
+        # Without uniqueness the bracket must also prove [lo, t − δ] free of roots.
+        loose = tight & ~certified
+        if loose.any():
+            box_lo, box_hi = self._boxes(o[loose], d[loose], lo[loose], below[loose])
+            free = self.formula.interval(*((box_lo[:, i], box_hi[:, i]) for i in range(3)))
+            tight[loose] = (free.lo > 0.0) | (free.hi < 0.0)
+        bracket_lo = np.where(tight, below, lo)
+        bracket_hi = np.where(tight, above, hi)
+        sl, _ = self._signs(o, d, lo)
+        sh, _ = self._signs(o, d, hi)
+        crossing = np.where(sb * sa < 0, sa, np.where(sl * sh < 0, sh, 0)).astype(np.float64)
+        return t, bracket_lo, bracket_hi, grad, crossing
+
+
+def _normals(grad, d, crossing):
+    """Unit ∇F; where it is zero or not finite (a jump of F, a NaN edge) ±d̂ by the crossing
+    (g rising through 0: +d̂, falling or unknown: −d̂, facing the ray)."""
+    length = np.linalg.norm(grad, axis=1)
+    good = np.isfinite(length) & (length > 0.0) & np.isfinite(grad).all(axis=1)
+    unit_d = d / np.linalg.norm(d, axis=1)[:, None]
+    fallback = np.where((crossing > 0)[:, None], unit_d, -unit_d)
+    with np.errstate(all="ignore"):
+        normal = grad / length[:, None]
+    # A gradient whose square overflows but whose direction is fine: rescale first.
+    big = ~good & np.isfinite(grad).all(axis=1) & (np.abs(grad).max(axis=1) > 0.0)
+    if big.any():
+        scaled = grad[big] / np.abs(grad[big]).max(axis=1)[:, None]
+        normal[big] = scaled / np.linalg.norm(scaled, axis=1)[:, None]
+        good = good | big
+    return np.where(good[:, None], normal, fallback)
