@@ -98,6 +98,12 @@ def _power(a, b):
         if np.ndim(c_lo) == 0 and c_lo == c_hi and c_lo == 0.0:
             return IJet(v)
         c_minus_1 = I.sub(b.v, I.point(1.0))
+        # An integer exponent c − 1 is exact: keep it a point, so that power() folds the sign
+        # of a negative base (widened, it is a fractional exponent and 2z over z < 0 becomes
+        # [−2|z|, 2|z|]).
+        integer = (c_lo == c_hi) & (np.floor(c_lo) == c_lo) & (np.abs(c_lo) < 2.0 ** 52)
+        c_minus_1 = I.Interval(np.where(integer, c_lo - 1.0, c_minus_1.lo),
+                               np.where(integer, c_lo - 1.0, c_minus_1.hi), c_minus_1.undefined)
         return _chain(v, I.mul(b.v, I.power(a.v, c_minus_1)), a)
     # Variable exponent: d(a^b) = a^b·(db·ln a + b·da/a).
     ln_a = I.call("log", [a.v])
