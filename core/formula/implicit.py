@@ -28,6 +28,11 @@ refined in rounds, vectorised over all (ray, segment) pairs of a block of rays a
    a leaf is the nearest pending segment of its ray, every nearer part of the ray has been
    proven empty and the leaf is the hit.
 
+Normals are the unit gradient from the formula's forward-mode ``gradient``. Where the hit's
+bracket may hold a jump of F (its interval partials are unbounded: ``floor``, ``sign``, a switch
+of ``select``) or ∇F is zero or not finite there, ∇F says nothing about the crossing and the
+normal is ±d̂ by the direction of the crossing (+d̂ where F rises through 0, else −d̂).
+
 The hit's t is then polished by ``IMPLICIT_FORMULA_POLISH_STEPS`` real Newton steps on the exact
 value (kept inside the leaf), and its error bound is the distance along the ray to the far end
 of the leaf (or of a tighter bracket proven around the polished t), plus the point's rounding.
@@ -314,6 +319,13 @@ class ImplicitFormula(Surface):
         if "point" in fields:
             hits.point[out] = points
         if "normal" in fields:
+            # Across a possible jump of F (floor, sign, a switch of select: the partials of
+            # the bracket are unbounded) ∇F is not the normal of the crossing: use ±d̂.
+            box_lo, box_hi = self._boxes(o, d, bracket_lo, bracket_hi)
+            slopes = self.formula.interval_gradient(*((box_lo[:, i], box_hi[:, i])
+                                                      for i in range(3)))
+            jump = ~(np.isfinite(slopes.lo) & np.isfinite(slopes.hi)).all(axis=1)
+            grad = np.where(jump[:, None], np.nan, grad)
             hits.normal[out] = _normals(grad, d, crossing)
         if "error" in fields:
             speed = np.linalg.norm(d, axis=1)
@@ -658,8 +670,8 @@ class ImplicitFormula(Surface):
 
 
 def _normals(grad, d, crossing):
-    """Unit ∇F; where it is zero or not finite (a jump of F, a NaN edge) ±d̂ by the crossing
-    (g rising through 0: +d̂, falling or unknown: −d̂, facing the ray)."""
+    """Unit ∇F, (M, 3); where it is zero or not finite (a jump of F, a NaN edge) ±d̂ by the
+    crossing (g rising through 0: +d̂, falling or unknown: −d̂, facing the ray)."""
     length = np.linalg.norm(grad, axis=1)
     good = np.isfinite(length) & (length > 0.0) & np.isfinite(grad).all(axis=1)
     unit_d = d / np.linalg.norm(d, axis=1)[:, None]
