@@ -53,7 +53,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..rays import Hits
+from .. import extremes
+from ..rays import Hits, Rays
 from ..surface import Surface
 from ..tolerances import (IMPLICIT_FORMULA_BLOCK_RAYS, IMPLICIT_FORMULA_MAX_RELATIVE_TOLERANCE,
                           IMPLICIT_FORMULA_BAND_STEPS, IMPLICIT_FORMULA_MAX_ROUNDS,
@@ -247,10 +248,29 @@ class ImplicitFormula(Surface):
     def _new_stats(self, rays):
         return ImplicitFormulaStats(rays=len(rays), status=np.zeros(len(rays), dtype=np.int8))
 
+    def _extreme(self, rays):
+        """Rows beyond float64's comfortable range, rescaled (``core.extremes``), or None.
+
+        Directions far from unit length are scaled by powers of two (t comes back exactly) and
+        far origins are moved exactly to the ray's closest approach to the frame origin, as
+        for the built-in primitives; the formula itself is never rescaled.
+        """
+        rows = extremes.extreme_rows(True, rays)
+        if rows is None:
+            return None, None
+        return rows, extremes.Rescaled(rays, rows, 0)
+
     def occluded(self, rays):
         """(N,) bool: whether a root of F lies on the ray in [t_min, t_max) inside the box.
 
         Stops at the first proven root of each ray (not necessarily the nearest)."""
+        rows, rescaled = self._extreme(rays)
+        if rows is not None:
+            out = np.zeros(len(rays), dtype=bool)
+            rest = np.setdiff1d(np.arange(len(rays)), rows)
+            out[rest] = self.occluded(rays.subset(rest))
+            out[rows] = np.isfinite(rescaled.t(self.nearest_t(rescaled.rays)))
+            return out
         out = np.zeros(len(rays), dtype=bool)
         with np.errstate(all="ignore"):
             for start in range(0, len(rays), IMPLICIT_FORMULA_BLOCK_RAYS):
@@ -262,6 +282,25 @@ class ImplicitFormula(Surface):
 
     def _intersect(self, rays, fields, stats):
         count = len(rays)
+        rows, rescaled = self._extreme(rays)
+        if rows is not None:
+            rest = np.setdiff1d(np.arange(count), rows)
+            hits = Hits.misses(count)
+            for subset, sub_rays, back in ((rest, rays.subset(rest), None),
+                                           (rows, rescaled.rays, rescaled)):
+                sub_stats = None if stats is None else self._new_stats(sub_rays)
+                found = self._intersect(Rays._trusted(sub_rays.origins, sub_rays.directions,
+                                                      sub_rays.t_min, sub_rays.t_max, True),
+                                        fields, sub_stats)
+                hits.put(subset, found if back is None else back.hits(found, rays, subset))
+                if stats is not None:
+                    _merge_stats(stats, sub_stats, subset)
+                    if back is not None:
+                        # A hit lost in mapping back (t beyond float64) is no hit.
+                        lost = np.isin(stats.status[subset], _HIT_STATUSES) & \
+                            ~hits.hit[subset]
+                        stats.status[subset[lost]] = MISS
+            return hits
         hits = Hits.misses(count)
         with np.errstate(all="ignore"):
             for start in range(0, count, IMPLICIT_FORMULA_BLOCK_RAYS):
@@ -276,7 +315,7 @@ class ImplicitFormula(Surface):
         t_max = rays.t_max[start:stop]
         lo, hi, certified, status, rounds, _, counts = self._isolate(
             o, d, rays.t_min[start:stop], t_max, False)
-        rows = np.flatnonzero(np.isin(status, (CERTIFIED, SIGN_CHANGE, UNRESOLVED, LIMITED_HIT)))
+        rows = np.flatnonzero(np.isin(status, _HIT_STATUSES))
         if stats is not None:
             stats.rounds += rounds
             stats.segments += counts[0]
@@ -667,6 +706,17 @@ class ImplicitFormula(Surface):
         sh, _ = self._signs(o, d, hi)
         crossing = np.where(sb * sa < 0, sa, np.where(sl * sh < 0, sh, 0)).astype(np.float64)
         return t, bracket_lo, bracket_hi, grad, crossing
+
+
+_HIT_STATUSES = (CERTIFIED, SIGN_CHANGE, UNRESOLVED, LIMITED_HIT)
+
+
+def _merge_stats(stats, part, rows):
+    """Add the statistics ``part`` of the rays ``rows`` of a call into ``stats``."""
+    for name in ("rounds", "segments", "newton_steps", "certified", "sign_changes",
+                 "unresolved", "limited"):
+        setattr(stats, name, getattr(stats, name) + getattr(part, name))
+    stats.status[rows] = part.status
 
 
 def _normals(grad, d, crossing):

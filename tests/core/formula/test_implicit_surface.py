@@ -301,6 +301,27 @@ def test_queries_agree_and_respect_the_ray_range(rng):
     assert surface.cheap_nearest_t is False
 
 
+def test_extreme_rays_are_solved_rescaled():
+    # Directions of length 1e±200 and an origin at 1e200 (found: t was off by 5e199 with an
+    # error bound of 2e-15 before these rows took core.extremes' exact rescaling).
+    surface = ImplicitFormula("x^2 + y^2 + z^2 - 0.25", bounds=BOX)
+    o = np.array([[1e200, 0.1, 0.0], [3.0, 0.1, 0.0], [3.0, 0.1, 0.0], [3.0, 0.0, 0.0],
+                  [1e200, 0.6, 0.0]])
+    d = np.array([[-1.0, 0.0, 0.0], [-1e-200, 0.0, 0.0], [-1e200, 0.0, 0.0], [-1.0, 0.0, 0.0],
+                  [-1.0, 0.0, 0.0]])
+    rays = Rays(o, d)
+    hits, stats = intersect_quietly(surface, rays)
+    reference = Sphere(0.5).intersect(rays)
+    np.testing.assert_array_equal(hits.hit, [True, True, True, True, False])
+    np.testing.assert_allclose(hits.t[:4], reference.t[:4], rtol=1e-14)
+    np.testing.assert_allclose(hits.point[:4], reference.point[:4], atol=1e-14)
+    assert (np.linalg.norm(hits.point[:4] - reference.point[:4], axis=1)
+            <= hits.error[:4] + reference.error[:4]).all()
+    assert stats.status.tolist() == [CERTIFIED] * 4 + [MISS]
+    np.testing.assert_array_equal(surface.nearest_t(rays), hits.t)
+    np.testing.assert_array_equal(surface.occluded(rays), hits.hit)
+
+
 def test_normals_point_toward_increasing_f():
     surface = ImplicitFormula("x^2 + y^2 + z^2 - 0.25", bounds=BOX)
     hits = surface.intersect(Rays([[-3.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
