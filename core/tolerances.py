@@ -434,12 +434,17 @@ IMPLICIT_FORMULA_MAX_ROUNDS = 200
 IMPLICIT_FORMULA_MAX_ROUNDS_LIMIT = 10_000
 
 #: Pending segments of one ray evaluated per round: the nearest ones, so the first certified root
-#: ends the ray's search while a few farther candidates are discarded in the same pass.
-IMPLICIT_FORMULA_SEGMENTS_PER_RAY = 4
+#: ends the ray's search while a few farther candidates are discarded in the same pass. Measured
+#: with scripts/bench_implicit_formula.py (20,000 rays): 2 needs twice the rounds of 8 on the
+#: torus and gyroid; 8 is as fast as 4 or faster on every case and evaluates ≤ 10 % more
+#: segments.
+IMPLICIT_FORMULA_SEGMENTS_PER_RAY = 8
 
-#: Rays per block of the root isolation (bounds the frontier's memory: at most
-#: SEGMENTS_PER_RAY × 2 new segments per ray per round).
-IMPLICIT_FORMULA_BLOCK_RAYS = 4096
+#: Rays per block of the root isolation: large enough that each round's interval evaluation
+#: runs on long arrays (16,384 rays ran 1.3–1.7× faster than 4,096 on the torus, gyroid and
+#: thin shell), small enough to bound the frontier (at most SEGMENTS_PER_RAY × 2 new segments
+#: per ray per round, ~260k).
+IMPLICIT_FORMULA_BLOCK_RAYS = 16384
 
 #: An interval Newton step that keeps more than this fraction of its segment is followed by a
 #: bisection of what it kept (the classical safeguard of interval Newton against slow steps).
