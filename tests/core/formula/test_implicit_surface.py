@@ -11,7 +11,7 @@ import mpmath
 import numpy as np
 import pytest
 
-from core import Quadric, Rays, Sphere, Torus
+from core import Instance, Quadric, Rays, Scene, Sphere, Torus
 from core.formula import FormulaError, parse
 from core.formula.implicit import (CERTIFIED, LIMITED_HIT, LIMITED_MISS, MISS, SIGN_CHANGE,
                                    UNRESOLVED, ImplicitFormula, ImplicitFormulaStats)
@@ -376,6 +376,23 @@ def test_with_parameters_and_instances(rng):
     matrix = np.diag([2.0, 2.0, 2.0, 1.0])
     placed = surface.transformed(matrix).intersect(rays)
     np.testing.assert_array_equal(placed.hit, Sphere(1.0).intersect(rays).hit)
+
+
+def test_in_a_scene_with_a_builtin(rng):
+    formula = ImplicitFormula("x^2 + y^2 + z^2 - 0.25", bounds=BOX)
+    left = np.eye(4)
+    left[0, 3] = -0.6
+    right = np.eye(4)
+    right[0, 3] = 0.6
+    scene = Scene([Instance(formula, left), Instance(Sphere(0.5), right)])
+    twin = Scene([Instance(Sphere(0.5), left), Instance(Sphere(0.5), right)])
+    o, d = random_rays(rng, 200, spread=1.2)
+    rays = Rays(o, d)
+    hits, reference = scene.intersect(rays), twin.intersect(rays)
+    np.testing.assert_array_equal(hits.instance, reference.instance)
+    np.testing.assert_allclose(hits.t[hits.hit], reference.t[hits.hit], rtol=1e-13)
+    np.testing.assert_allclose(hits.normal[hits.hit], reference.normal[hits.hit], atol=1e-12)
+    np.testing.assert_array_equal(scene.occluded(rays), reference.hit)
 
 
 # -- bad input -----------------------------------------------------------------------------------
