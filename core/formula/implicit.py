@@ -21,8 +21,9 @@ refined in rounds, vectorised over all (ray, segment) pairs of a block of rays a
    keeps more than ``IMPLICIT_FORMULA_NEWTON_CONTRACTION`` of T, or no Newton step at all, is
    followed by a bisection;
 4. a segment on which F is defined with opposite signs of g at its two ends holds a crossing of
-   F through 0 (a root, or a jump of a discontinuous F such as ``floor``: the boundary of the
-   inside region {F < 0}); a proven segment prunes every farther segment of its ray;
+   F through 0 (a root, or a jump of a discontinuous F such as ``floor``, or a pole such as
+   that of ``1/x``: the boundary of the inside region {F < 0}); a proven segment prunes every
+   farther segment of its ray;
 5. a segment narrower than the accuracy asked (``relative_tolerance`` times the box diagonal,
    never below the rounding floor of its points) whose enclosure still holds 0 is a leaf; when
    a leaf is the nearest pending segment of its ray, every nearer part of the ray has been
@@ -47,6 +48,13 @@ proven on it, with an error bound reaching back over the nearer unresolved segme
 proven root it is a miss. Both are counted (``ImplicitFormulaStats.limited``) and flagged per
 ray in ``ImplicitFormulaStats.status``. NaN regions of F are "no surface there": they never
 raise and no NumPy warning escapes.
+
+Where F is zero on a whole region (``0*x``, ``floor(10*x) - floor(10*y)``) the first point of
+the region is an unresolved hit whose bound reaches to the region's end. How often a leaf stays
+unresolved depends on how tight the formula's intervals are: ``mod`` by an inexact literal
+(``mod(x, 0.1)``: 0.1 is not a float) encloses the whole period even at a point, and an interval
+divisor touching 0 gives [−∞, ∞] (``exp(-1/(x*x))`` near x = 0), so such formulas yield
+unresolved leaves (flagged, never silent) where a tighter enclosure would prove or discard.
 """
 
 from dataclasses import dataclass, field
