@@ -465,3 +465,9 @@ IMPLICIT_FORMULA_NEWTON_ROUNDINGS = 4
 #: Steps of the geometric ladders (leaf width × 2^k) on which an unproven leaf looks for proven
 #: signs to bracket the band where F cannot be told from 0: 64 doublings span any float64 ray.
 IMPLICIT_FORMULA_BAND_STEPS = 64
+
+#: Points of an unresolved leaf at which F is enclosed to tell a phantom of loose intervals (the
+#: same proven sign at every point: an interval divisor touching 0, say) from a touch of the
+#: surface, and how many phantoms one ray may pass before its last leaf is reported as it is.
+IMPLICIT_FORMULA_DISMISS_SAMPLES = 9
+IMPLICIT_FORMULA_MAX_RESTARTS = 8

@@ -43,7 +43,10 @@ Honest reports
 A leaf with no proof (no sign change, no Newton certificate: a tangential double root, the edge
 of a NaN region where F tends to 0) is still reported as a hit, because F is zero there to
 within what float64 intervals can resolve, and counted as ``unresolved`` in the statistics.
-A ray still undecided after ``max_rounds`` rounds is reported as a hit only where a root is
+An unresolved leaf whose enclosure is unbounded while evenly spaced sample points (all but two
+at most) have the same proven sign is dismissed as a phantom of loose intervals (a bounded enclosure is never
+dismissed: a double root such as that of (x² − 1)² looks the same at sample points) and the search goes on past it (``DISMISSED`` where
+nothing is found after it). A ray still undecided after ``max_rounds`` rounds is reported as a hit only where a root is
 proven on it, with an error bound reaching back over the nearer unresolved segments; without a
 proven root it is a miss. Both are counted (``ImplicitFormulaStats.limited``) and flagged per
 ray in ``ImplicitFormulaStats.status``. NaN regions of F are "no surface there": they never
@@ -64,8 +67,9 @@ import numpy as np
 from .. import extremes
 from ..rays import Hits, Rays
 from ..surface import Surface
-from ..tolerances import (IMPLICIT_FORMULA_BLOCK_RAYS, IMPLICIT_FORMULA_MAX_RELATIVE_TOLERANCE,
-                          IMPLICIT_FORMULA_BAND_STEPS, IMPLICIT_FORMULA_MAX_ROUNDS,
+from ..tolerances import (IMPLICIT_FORMULA_BAND_STEPS, IMPLICIT_FORMULA_BLOCK_RAYS,
+                          IMPLICIT_FORMULA_DISMISS_SAMPLES, IMPLICIT_FORMULA_MAX_RELATIVE_TOLERANCE,
+                          IMPLICIT_FORMULA_MAX_RESTARTS, IMPLICIT_FORMULA_MAX_ROUNDS,
                           IMPLICIT_FORMULA_MAX_ROUNDS_LIMIT,
                           IMPLICIT_FORMULA_MIN_RELATIVE_TOLERANCE,
                           IMPLICIT_FORMULA_NEWTON_CONTRACTION, IMPLICIT_FORMULA_NEWTON_ROUNDINGS,
@@ -83,7 +87,9 @@ SIGN_CHANGE = 2       #: hit at a proven crossing: F defined, of opposite signs 
 UNRESOLVED = 3        #: hit at a leaf holding 0 without proof (double root, NaN edge)
 LIMITED_HIT = 4       #: round limit reached; hit at a proven root, nearer segments unresolved
 LIMITED_MISS = 5      #: round limit reached with no proven root: reported as a miss
-STATUS_NAMES = ("miss", "certified", "sign_change", "unresolved", "limited_hit", "limited_miss")
+DISMISSED = 6         #: no root proven; the last leaf holding 0 was dismissed (see _resolve)
+STATUS_NAMES = ("miss", "certified", "sign_change", "unresolved", "limited_hit", "limited_miss",
+                "dismissed")
 
 
 @dataclass
@@ -104,9 +110,12 @@ class ImplicitFormulaStats:
         Hits by kind (see ``status``).
     limited : int
         Rays that reached ``max_rounds`` undecided (hit or miss).
+    dismissed : int
+        Unresolved leaves dismissed as phantoms of loose intervals (the search went on past
+        them; a ray ending so has the status ``DISMISSED``).
     status : (N,) int8
-        Per ray: ``MISS``, ``CERTIFIED``, ``SIGN_CHANGE``, ``UNRESOLVED``, ``LIMITED_HIT`` or
-        ``LIMITED_MISS`` (names in ``STATUS_NAMES``).
+        Per ray: ``MISS``, ``CERTIFIED``, ``SIGN_CHANGE``, ``UNRESOLVED``, ``LIMITED_HIT``,
+        ``LIMITED_MISS`` or ``DISMISSED`` (names in ``STATUS_NAMES``).
     """
 
     rays: int = 0
@@ -117,6 +126,7 @@ class ImplicitFormulaStats:
     sign_changes: int = 0
     unresolved: int = 0
     limited: int = 0
+    dismissed: int = 0
     status: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int8))
 
 
@@ -283,7 +293,7 @@ class ImplicitFormula(Surface):
         with np.errstate(all="ignore"):
             for start in range(0, len(rays), IMPLICIT_FORMULA_BLOCK_RAYS):
                 stop = min(start + IMPLICIT_FORMULA_BLOCK_RAYS, len(rays))
-                result = self._isolate(rays.origins[start:stop], rays.directions[start:stop],
+                result = self._resolve(rays.origins[start:stop], rays.directions[start:stop],
                                        rays.t_min[start:stop], rays.t_max[start:stop], True)
                 out[start:stop] = result[5]
         return out
@@ -321,13 +331,14 @@ class ImplicitFormula(Surface):
         o = rays.origins[start:stop]
         d = rays.directions[start:stop]
         t_max = rays.t_max[start:stop]
-        lo, hi, certified, status, rounds, _, counts = self._isolate(
+        lo, hi, certified, status, rounds, _, counts = self._resolve(
             o, d, rays.t_min[start:stop], t_max, False)
         rows = np.flatnonzero(np.isin(status, _HIT_STATUSES))
         if stats is not None:
             stats.rounds += rounds
             stats.segments += counts[0]
             stats.newton_steps += counts[1]
+            stats.dismissed += counts[2]
             stats.status[start:stop] = status
             stats.certified += int((status == CERTIFIED).sum())
             stats.sign_changes += int((status == SIGN_CHANGE).sum())
@@ -426,6 +437,59 @@ class ImplicitFormula(Surface):
         sign[(box.lo > 0.0) & ~box.undefined] = 1
         sign[(box.hi < 0.0) & ~box.undefined] = -1
         return sign, box
+
+    def _resolve(self, o, d, t_min, t_max, any_hit):
+        """``_isolate``, then a second look at each unresolved leaf.
+
+        An unresolved leaf whose enclosure of F is unbounded (the interval arithmetic broke
+        down: a divisor touching 0, an overflow) while its ``IMPLICIT_FORMULA_DISMISS_SAMPLES``
+        evenly spaced points have the same proven sign (F, rigorously enclosed at each exact
+        ray point, excludes 0) at all but at most two of them (the singular point itself may be
+        a sample) is a phantom of loose intervals, not evidence of a
+        surface: it is dismissed and the search goes on past it, at most
+        ``IMPLICIT_FORMULA_MAX_RESTARTS`` times a ray. A ray whose last leaf is dismissed is a
+        miss with the status ``DISMISSED``.
+
+        Returns
+        -------
+        As ``_isolate``, with ``counts = (segments, newton_steps, dismissed)``.
+        """
+        lo, hi, certified, status, rounds, occluded, counts = self._isolate(
+            o, d, t_min, t_max, any_hit)
+        segments, newton_steps = counts
+        dismissed_count = 0
+        for _ in range(IMPLICIT_FORMULA_MAX_RESTARTS):
+            rows = np.flatnonzero((status == UNRESOLVED) & occluded)
+            if rows.size == 0:
+                break
+            samples = lo[rows, None] + (hi - lo)[rows, None] * np.linspace(
+                0.0, 1.0, IMPLICIT_FORMULA_DISMISS_SAMPLES)[None, :]
+            repeat = np.repeat(rows, IMPLICIT_FORMULA_DISMISS_SAMPLES)
+            signs = self._signs(o[repeat], d[repeat], samples.reshape(-1))[0].reshape(
+                rows.size, -1)
+            box_lo, box_hi = self._boxes(o[rows], d[rows], lo[rows], hi[rows])
+            leaf = self.formula.interval(*((box_lo[:, i], box_hi[:, i]) for i in range(3)))
+            unbounded = ~(np.isfinite(leaf.lo) & np.isfinite(leaf.hi))
+            # The singular point itself (where the enclosure breaks) may be a sample: it and
+            # one more may stay unproven; every proven sample must agree.
+            proven = (signs != 0).sum(axis=1)
+            agree = (signs >= 0).all(axis=1) | (signs <= 0).all(axis=1)
+            dismiss = rows[unbounded & agree
+                           & (proven >= IMPLICIT_FORMULA_DISMISS_SAMPLES - 2)]
+            if dismiss.size == 0:
+                break
+            dismissed_count += dismiss.size
+            again = self._isolate(o[dismiss], d[dismiss], np.nextafter(hi[dismiss], np.inf),
+                                  t_max[dismiss], any_hit)
+            lo[dismiss], hi[dismiss], certified[dismiss], status[dismiss] = again[:4]
+            occluded[dismiss] = again[5]
+            rounds += again[4]
+            segments += again[6][0]
+            newton_steps += again[6][1]
+            status[dismiss[status[dismiss] == MISS]] = DISMISSED
+        # Out of restarts, what is still an unresolved leaf stays one (reported, flagged).
+        return lo, hi, certified, status, rounds, occluded, (segments, newton_steps,
+                                                             dismissed_count)
 
     def _isolate(self, o, d, t_min, t_max, any_hit):
         """Isolate the nearest root of each ray of a block.
@@ -722,7 +786,7 @@ _HIT_STATUSES = (CERTIFIED, SIGN_CHANGE, UNRESOLVED, LIMITED_HIT)
 def _merge_stats(stats, part, rows):
     """Add the statistics ``part`` of the rays ``rows`` of a call into ``stats``."""
     for name in ("rounds", "segments", "newton_steps", "certified", "sign_changes",
-                 "unresolved", "limited"):
+                 "unresolved", "limited", "dismissed"):
         setattr(stats, name, getattr(stats, name) + getattr(part, name))
     stats.status[rows] = part.status
 

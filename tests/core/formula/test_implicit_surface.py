@@ -13,7 +13,7 @@ import pytest
 
 from core import Instance, Quadric, Rays, Scene, Sphere, Torus
 from core.formula import FormulaError, parse
-from core.formula.implicit import (CERTIFIED, LIMITED_HIT, LIMITED_MISS, MISS, SIGN_CHANGE,
+from core.formula.implicit import (CERTIFIED, DISMISSED, LIMITED_HIT, LIMITED_MISS, MISS, SIGN_CHANGE,
                                    UNRESOLVED, ImplicitFormula, ImplicitFormulaStats)
 
 from tests.core.formula import mp_reference
@@ -224,6 +224,31 @@ def test_nan_edge_where_f_tends_to_zero_is_flagged():
     assert (stats.status == UNRESOLVED).all() and stats.unresolved == 2
     radius = np.linalg.norm(hits.point, axis=1)
     assert (np.abs(radius - 0.5) <= hits.error).all()
+
+
+def test_phantoms_of_loose_intervals_are_dismissed_and_the_search_goes_on():
+    # 1/(x·x) over a box touching x = 0 encloses [−∞, ∞], so exp(−1/x²) − 0.3 holds 0 in every
+    # enclosure there although F = −0.3 at x = 0; its real roots are at |x| = 1/√(ln(1/0.3)).
+    surface = ImplicitFormula("exp(-1/(x*x)) - 0.3", bounds=BOX)
+    o = np.array([[-0.5, 0.1, 0.2], [-0.5, -3.0, 0.1]])
+    d = np.array([[1.0, 0.0, 0.0], [1.0, 6.0, 0.0]])
+    hits, stats = intersect_quietly(surface, Rays(o, d))
+    assert stats.dismissed >= 2
+    root = 1.0 / np.sqrt(np.log(1.0 / 0.3))
+    assert hits.hit[0] and stats.status[0] in (CERTIFIED, SIGN_CHANGE)
+    assert abs(hits.point[0, 0] - root) <= hits.error[0] < 1e-11
+    # A ray crossing x = 0 with |x| < 0.2 inside the box has no root: a miss, flagged.
+    assert not hits.hit[1] and stats.status[1] == DISMISSED
+    np.testing.assert_array_equal(surface.occluded(Rays(o, d)), [True, False])
+
+
+def test_double_roots_are_never_dismissed():
+    # (r² − 0.5)² ≥ 0 touches 0 on the sphere r = √0.5 from both sides: at sample points near
+    # it F is proven positive, but its enclosure is bounded, so the touch is kept.
+    surface = ImplicitFormula("(x^2 + y^2 + z^2 - 0.5)^2", bounds=BOX)
+    hits, stats = intersect_quietly(surface, Rays([[-3.0, 0.1, 0.2]], [[1.0, 0.0, 0.0]]))
+    assert hits.hit[0] and stats.status[0] == UNRESOLVED and stats.dismissed == 0
+    assert abs(np.linalg.norm(hits.point[0]) - np.sqrt(0.5)) <= hits.error[0] < 1e-6
 
 
 def test_jump_normals_face_the_crossing():
