@@ -42,12 +42,14 @@ Honest reports
 --------------
 A leaf with no proof (no sign change, no Newton certificate: a tangential double root, the edge
 of a NaN region where F tends to 0) is still reported as a hit, because F is zero there to
-within what float64 intervals can resolve, and counted as ``unresolved`` in the statistics.
-An unresolved leaf whose enclosure is unbounded while evenly spaced sample points (all but two
-at most) have the same proven sign is dismissed as a phantom of loose intervals (a bounded enclosure is never
-dismissed: a double root such as that of (x² − 1)² looks the same at sample points) and the search goes on past it (``DISMISSED`` where
-nothing is found after it). A ray still undecided after ``max_rounds`` rounds is reported as a hit only where a root is
-proven on it, with an error bound reaching back over the nearer unresolved segments; without a
+within what float64 intervals can resolve, and counted as ``unresolved`` in the statistics;
+its bound reaches over the band after it where F cannot be told from 0. An unresolved leaf
+whose enclosure is unbounded while evenly spaced sample points (all but two at most) have the
+same proven sign is dismissed as a phantom of loose intervals and the search goes on past it
+(``DISMISSED`` where nothing is found after it); a bounded enclosure is never dismissed, since
+a double root such as that of (x² − 1)² looks the same at sample points. A ray still undecided
+after ``max_rounds`` rounds is reported as a hit only where a root is proven on it, with an
+error bound reaching back over the nearer unresolved segments; without a
 proven root it is a miss. Both are counted (``ImplicitFormulaStats.limited``) and flagged per
 ray in ``ImplicitFormulaStats.status``. NaN regions of F are "no surface there": they never
 raise and no NumPy warning escapes.
@@ -419,7 +421,7 @@ class ImplicitFormula(Surface):
         return IMPLICIT_FORMULA_T_ULPS * np.maximum(np.spacing(t_abs), point)
 
     def _boxes(self, o, d, t0, t1):
-        """Axis-aligned boxes (lo, hi), each (M, 3), holding the exact points o + t·d, t ∈ [t0, t1]."""
+        """Axis-aligned boxes (lo, hi), each (M, 3), holding the exact o + t·d for t ∈ [t0, t1]."""
         a = o + t0[:, None] * d
         b = o + t1[:, None] * d
         slack = gamma(POINT_ROUNDINGS) * (

@@ -13,8 +13,9 @@ import pytest
 
 from core import Instance, Quadric, Rays, Scene, Sphere, Torus
 from core.formula import FormulaError, parse
-from core.formula.implicit import (CERTIFIED, DISMISSED, LIMITED_HIT, LIMITED_MISS, MISS, SIGN_CHANGE,
-                                   UNRESOLVED, ImplicitFormula, ImplicitFormulaStats)
+from core.formula.implicit import (CERTIFIED, DISMISSED, LIMITED_HIT, LIMITED_MISS, MISS,
+                                   SIGN_CHANGE, UNRESOLVED, ImplicitFormula,
+                                   ImplicitFormulaStats)
 
 from tests.core.formula import mp_reference
 
