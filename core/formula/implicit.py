@@ -368,6 +368,15 @@ class ImplicitFormula(Surface):
         t, bracket_lo, bracket_hi, grad, crossing = self._polish(o, d, lo, hi, certified, status)
         # The nearest root lies in [bracket_lo, bracket_hi]; t < t_max by construction.
         keep = t < t_max[rows]
+        if stats is not None and not keep.all():
+            # A polished root at t_max exactly is outside [t_min, t_max): no hit.
+            for code, name in ((CERTIFIED, "certified"), (SIGN_CHANGE, "sign_changes"),
+                               (UNRESOLVED, "unresolved"), (LIMITED_HIT, None)):
+                if name is not None:
+                    setattr(stats, name, getattr(stats, name)
+                            - int((status[~keep] == code).sum()))
+            stats.status[start + rows[~keep]] = np.where(status[~keep] == LIMITED_HIT,
+                                                         LIMITED_MISS, MISS)
         rows, o, d, t = rows[keep], o[keep], d[keep], t[keep]
         bracket_lo, bracket_hi, grad, crossing = (bracket_lo[keep], bracket_hi[keep],
                                                   grad[keep], crossing[keep])

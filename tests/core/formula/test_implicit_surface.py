@@ -348,6 +348,15 @@ def test_extreme_rays_are_solved_rescaled():
     np.testing.assert_array_equal(surface.occluded(rays), hits.hit)
 
 
+def test_a_root_at_t_max_is_no_hit_in_hits_or_stats():
+    # [t_min, t_max) is half open: the plane x = 0.5 at t = 0.5 is out of range for t_max = 0.5.
+    surface = ImplicitFormula("x - 0.5", bounds=BOX)
+    rays = Rays([[0.0, 0.0, 0.0]] * 2, [[1.0, 0.0, 0.0]] * 2, t_max=[0.5, 0.6])
+    hits, stats = surface.intersect_with_stats(rays)
+    assert hits.t[0] == np.inf and hits.t[1] == 0.5
+    assert stats.status.tolist() == [MISS, CERTIFIED] and stats.certified == 1
+
+
 def test_normals_point_toward_increasing_f():
     surface = ImplicitFormula("x^2 + y^2 + z^2 - 0.25", bounds=BOX)
     hits = surface.intersect(Rays([[-3.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
