@@ -359,3 +359,26 @@ TORUS_MAX_NEWTON_STEPS = 16
 PARAMETRIC_MAX_ITERATIONS_LIMIT = 1000
 PARAMETRIC_MAX_SEED_CELLS = 1 << 20
 ADAPTIVE_MAX_LEVEL_LIMIT = 10
+
+#: Camera render memory (``core.render.budget``): a render is refused before tracing when its
+#: estimate exceeds RENDER_MEMORY_FRACTION of the memory the system says is available
+#: (RENDER_MEMORY_FALLBACK where it says nothing), or when its frame exceeds what one Blender
+#: Image holds (``Image.pixels`` has a C int length: at most 2³¹ − 1 values, 4 a pixel).
+#: The byte counts are upper bounds of the peaks measured with tracemalloc (``budget`` and
+#: ``scripts/measure_render_memory.py``; checked in tests/core/render/test_budget.py):
+#: RENDER_RAY_BYTES[kind] = (camera, shadow): the working memory of a tile, per camera ray, of
+#: the costliest kind of surface the camera sees (implicit, parametric, deformed), plus shadow
+#: bytes per shadowed light (measured up to 1.2 KB + 1.4 KB a light for 200 spheres, 4.2 KB +
+#: 1.0 KB for the teapot, 3.4 KB + 1.2 KB for a twisted torus, 3.0 KB + 1.4 KB for a Möbius
+#: band); RENDER_PARAMETRIC_SURFACE_BYTES: the caches a parametric surface builds on its first
+#: rays (measured 0.44 MB each for 100 parametric spheres); RENDER_WRITE_BYTES_PER_PIXEL: the
+#: temporaries of turning one pass into Blender pixels and a PNG file (measured 132 B);
+#: RENDER_BLENDER_IMAGE_BYTES_PER_PIXEL: Blender's own float RGBA Image (4 float32).
+RENDER_MEMORY_FRACTION = 0.8
+RENDER_MEMORY_FALLBACK = 2 << 30
+RENDER_RAY_BYTES = {"implicit": (1536, 1536), "parametric": (5120, 2048),
+                    "deformed": (4096, 2048)}
+RENDER_PARAMETRIC_SURFACE_BYTES = 1 << 20
+RENDER_WRITE_BYTES_PER_PIXEL = 160
+RENDER_BLENDER_IMAGE_BYTES_PER_PIXEL = 16
+BLENDER_IMAGE_MAX_VALUES = 2**31 - 1
