@@ -20,16 +20,25 @@ Processes (fork) are not used inside Blender.
 """
 
 import os
+import tempfile
 
 import bpy
 from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 
 from ..core import render as core_render
+from ..core.render import budget
 from . import analytic_scene
 
 #: Image names per pass.
 IMAGE_NAMES = {identifier.lower(): f"Analytic {label}"
                for identifier, label, _ in analytic_scene.PASS_ITEMS}
+
+#: The Output Folder resolves ``//`` against the .blend file (``bpy.path.abspath``). Blender
+#: 4.5+ warns on ``//`` in operator paths unless the property says it supports it; 4.2 has no
+#: such option (measured: ``is_path_supports_blend_relative`` exists in 5.2.3, not in 4.2.23).
+_PATH_OPTIONS = ({"PATH_SUPPORTS_BLEND_RELATIVE"}
+                 if "is_path_supports_blend_relative" in bpy.types.Property.bl_rna.properties
+                 else set())
 
 #: Colour spaces tried for the raw images (names differ across Blender versions).
 _RAW_SPACES = ("Non-Color",)
@@ -78,6 +87,108 @@ def write_images(result, output_dir=""):
     return images, files
 
 
+# -- refusals before any work ----------------------------------------------------------------
+#: The operator's labels, as the refusals name its settings.
+OUTPUT_LABEL = "Output Folder"
+RESOLUTION_LABEL = "Resolution"
+
+
+def output_folder_problem(output_dir):
+    """Why PNGs cannot be written into ``output_dir`` (the Output Folder), or ``""``.
+
+    Decided before tracing, so that a render is never traced only to fail at the end:
+
+    - ``//`` is relative to the saved .blend file (Blender's rule); with no saved file there is
+      no such folder, so it is refused (save the file or choose an absolute folder) rather than
+      written into the process's current directory;
+    - a path that is (or lies under) a file is refused;
+    - the folder, or the nearest existing folder above one still to be made, must accept a new
+      entry: a probe folder is made there and removed at once (``os.access`` says yes to root on
+      read-only file systems).
+    Nothing is created: a missing folder is made only when the render is written.
+    """
+    if not output_dir:
+        return ""
+    if output_dir.startswith("//") and not bpy.data.filepath:
+        return (f"{OUTPUT_LABEL} '{output_dir}' is relative to the .blend file (//), which is "
+                f"not saved yet: save the file or choose an absolute folder")
+    folder = os.path.abspath(bpy.path.abspath(output_dir))
+    existing = folder
+    while not os.path.lexists(existing):
+        existing = os.path.dirname(existing)
+    if not os.path.isdir(existing):
+        where = "is a file" if existing == folder else f"lies under the file '{existing}'"
+        return f"{OUTPUT_LABEL} '{output_dir}' {where}, not a folder"
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".analytic-write-test-", dir=existing))
+    except OSError as error:
+        return (f"{OUTPUT_LABEL} '{output_dir}' cannot be written "
+                f"({error.strerror or error} in '{existing}')")
+    return ""
+
+
+def _resolution_label(scene):
+    settings = scene.render
+    width, height = budget.frame_size(settings.resolution_x, settings.resolution_y,
+                                      settings.resolution_percentage)
+    return (width, height, f"{RESOLUTION_LABEL} {settings.resolution_x}×"
+            f"{settings.resolution_y} at {settings.resolution_percentage}% "
+            f"({width}×{height} pixels)")
+
+
+def render_size_problem(scene, passes, threads=None):
+    """Why the scene's resolution cannot be rendered in the memory there is, or ``""``.
+
+    Checked before the scene is even built: the frame size follows Blender's rule (resolution ×
+    percentage // 100); the estimate and the limit are ``core.render.budget``'s (the pass
+    arrays, the tiles in flight, the Blender Images and PNGs, against 80% of the available
+    memory, and Blender's own Image size limit), with the cheapest surfaces and no shadows
+    assumed (a lower bound of :func:`plan_size_problem`'s). Pure arithmetic: nothing is
+    allocated.
+    """
+    width, height, label = _resolution_label(scene)
+    try:
+        budget.check(width, height, passes, threads, label=label)
+    except budget.RenderTooLarge as error:
+        return str(error)
+    return ""
+
+
+def plan_size_problem(scene, plan, threads=None):
+    """As :func:`render_size_problem`, for the plan's own surfaces and shadowed lights."""
+    try:
+        budget.check_plan(plan, threads, label=_resolution_label(scene)[2])
+    except budget.RenderTooLarge as error:
+        return str(error)
+    return ""
+
+
+def refusal(context, passes, output_dir="", threads=None):
+    """The first reason to refuse a render before any work (see the two checks), or ``""``."""
+    return (output_folder_problem(output_dir)
+            or render_size_problem(context.scene, passes, threads))
+
+
+def planned(context, passes, output_dir="", everything=False, threads=None):
+    """Refuse what cannot be rendered, else plan it: ``(plan, objects, problems)``.
+
+    Raises
+    ------
+    ValueError
+        The Output Folder cannot be written or the resolution needs more memory than the limit
+        (checked before the scene is built, then on the plan, before anything is traced or
+        created), or the plan's own refusals (no camera, a panoramic one).
+    """
+    problem = refusal(context, passes, output_dir, threads)
+    if problem:
+        raise ValueError(problem)
+    plan, objects, problems = analytic_scene.plan_camera_render(context, passes, everything)
+    problem = plan_size_problem(context.scene, plan, threads)
+    if problem:
+        raise ValueError(problem)
+    return plan, objects, problems
+
+
 def render_camera(context, passes, output_dir="", everything=False, progress=None, threads=None):
     """Plan, trace and write a camera render; the function the operator and scripts share.
 
@@ -94,8 +205,14 @@ def render_camera(context, passes, output_dir="", everything=False, progress=Non
     -------
     dict
         The report (see ``analytic_scene.report_dict``), also stored on the window manager.
+
+    Raises
+    ------
+    ValueError
+        Before any tracing, when :func:`planned` refuses (the Output Folder cannot be written,
+        or the resolution needs more memory than the limit); nothing is created then.
     """
-    plan, objects, problems = analytic_scene.plan_camera_render(context, passes, everything)
+    plan, objects, problems = planned(context, passes, output_dir, everything, threads)
     result = core_render.Render(plan, threads).run(progress)
     _, files = write_images(result, output_dir)
     report = analytic_scene.report_dict(plan, result, objects, problems, files)
@@ -158,18 +275,31 @@ def summary(report):
 
 
 class RENDER_OT_analytic_camera(bpy.types.Operator):
-    """Cast one ray per pixel from the scene camera onto the analytic surfaces and write passes"""
+    """Cast one ray per pixel from the scene camera onto the analytic surfaces and write passes.
+
+    Refused before any work (nothing traced or created, the scene as it was) when the resolution
+    needs more memory than 80% of what the system says is available, or more pixels than one
+    Blender Image holds (W·H·4 ≤ 2³¹ − 1), and when the Output Folder cannot be written: a
+    file, a folder that refuses a new entry, or ``//`` while the .blend file is not saved.
+    """
 
     bl_idname = "render.analytic_camera"
     bl_label = "Analytic Camera Render"
+    bl_description = ("Cast one ray per pixel from the scene camera onto the analytic surfaces "
+                      "and write passes. Refused before any work when the resolution needs more "
+                      "memory than 80% of what is available (or more pixels than a Blender "
+                      "Image holds), or when the Output Folder cannot be written (// needs a "
+                      "saved .blend file)")
     bl_options = {"REGISTER"}
 
     passes: EnumProperty(
         name="Passes", description="Images to compute; nothing else is traced",
         items=analytic_scene.PASS_ITEMS, options={"ENUM_FLAG"}, default={"SHADED"})
     output_dir: StringProperty(
-        name="Output Folder", description="Also write one PNG per pass here (empty: none)",
-        subtype="DIR_PATH", default="")
+        name="Output Folder", description="Also write one PNG per pass here (empty: none). "
+        "// is relative to the saved .blend file (refused while the file is unsaved); a file, "
+        "or a folder that cannot be written, is refused before the render starts",
+        subtype="DIR_PATH", default="", options=_PATH_OPTIONS)
     everything: BoolProperty(
         name="Compute Everything", description="Benchmark baseline: every pass and effect, no "
         "culling (the result is the same, only slower)", default=False,
@@ -212,9 +342,10 @@ class RENDER_OT_analytic_camera(bpy.types.Operator):
     def invoke(self, context, event):
         if context.window is None or bpy.app.background:
             return self.execute(context)
-        try:
-            plan, self._objects, self._problems = analytic_scene.plan_camera_render(
-                context, self._passes(), self.everything)
+        try:  # refusals come before anything is traced or created
+            plan, self._objects, self._problems = planned(
+                context, self._passes(), self.output_dir, self.everything,
+                _threads(self.threads))
         except ValueError as error:
             self.report({"ERROR"}, f"Analytic render: {error}")
             return {"CANCELLED"}

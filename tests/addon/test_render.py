@@ -260,7 +260,7 @@ def test_modal_ticks_collect_tiles_from_the_workers_and_write_at_the_end(clean_s
     import time
     from types import SimpleNamespace
     bpy = clean_scene
-    bpy.context.scene.render.resolution_x, bpy.context.scene.render.resolution_y = 40, 60
+    bpy.context.scene.render.resolution_x, bpy.context.scene.render.resolution_y = 40, 200
     _analytic_scene(bpy)
     add_camera(bpy)
     operators = _operators(addon_module)
@@ -281,13 +281,14 @@ def test_modal_ticks_collect_tiles_from_the_workers_and_write_at_the_end(clean_s
         state = modal(stand_in, bpy.context, timer)
         ticks += 1
         time.sleep(0.002)
+    # 7 tiles, at most 4 in flight (2 per worker): no single tick can collect them all.
     assert state == {"FINISHED"} and ticks > 1  # tiles came back over several ticks
     assert headers[-1] is None and reports[-1][0] == {"INFO"}
     assert "on 2 threads" in reports[-1][1]
     expected = _core_render(addon_module).Render(plan, threads=1).run()
-    pixels = np.empty(40 * 60 * 4, np.float32)
+    pixels = np.empty(40 * 200 * 4, np.float32)
     bpy.data.images["Analytic Object Index"].pixels.foreach_get(pixels)
-    index = pixels.reshape(60, 40, 4)[::-1, :, 0]
+    index = pixels.reshape(200, 40, 4)[::-1, :, 0]
     assert np.array_equal(index, expected.passes["index"])
 
 
