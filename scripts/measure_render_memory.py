@@ -15,7 +15,7 @@ sun with shadows) through ``operators_render.render_camera`` with an output fold
   the resident size at the start, which also counts Blender's own image buffers;
 - ``measured``: the larger of ``rss`` and ``python`` plus Blender's float RGBA Images (16 bytes
   a pixel and pass, which tracemalloc does not see);
-- ``estimate`` / ``trace_estimate``: ``core.render.budget.estimate`` for the same render, whole
+- ``estimate`` / ``trace_estimate``: ``core.render.budget.plan_estimate`` of the same render's plan, whole
   and while tracing; neither may be below what was measured (exit status 1 if one is).
 
 ``--scene heavy`` renders parametric patches (teapot, Möbius band), a twisted torus (curved
@@ -110,6 +110,7 @@ def measure(bpy, width, height, passes, threads, out):
     core_render.Render(plan, threads).run()
     trace = tracemalloc.get_traced_memory()[1] - start
     tracemalloc.stop()
+    estimate = budget.plan_estimate(plan, threads)
     del plan
     for image in list(bpy.data.images):
         bpy.data.images.remove(image)
@@ -124,7 +125,6 @@ def measure(bpy, width, height, passes, threads, out):
     rss = (_status_kib("VmHWM") - rss_start) * 1024
     python = tracemalloc.get_traced_memory()[1] - start
     tracemalloc.stop()
-    estimate = budget.estimate(width, height, passes, threads, png=True)
     # tracemalloc does not see Blender's own Image buffers (float RGBA, one per pass).
     blender = width * height * 16 * len(passes)
     measured = max(rss, python + blender)

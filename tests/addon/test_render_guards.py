@@ -98,6 +98,22 @@ def test_a_frame_larger_than_a_blender_image_is_refused_at_once(clean_scene, add
     assert peak < 4 << 20  # nothing of the frame was allocated
 
 
+def test_the_largest_blender_image_is_refused_on_this_machines_memory(clean_scene,
+                                                                      addon_module):
+    """23170² fits one Blender Image; every pass of it needs about 190 GB: the real limit says no."""
+    bpy = clean_scene
+    budget = _module(addon_module, "core.render.budget")
+    passes = ["depth", "normal", "index", "uv", "shaded"]
+    if budget.estimate(23170, 23170, passes).total <= budget.memory_limit()[0]:
+        pytest.skip("this machine has the memory for every pass at 23170²")
+    _scene(bpy, 23170, 23170)
+    message, peak = _refused(bpy, addon_module, "needs an estimated",
+                             passes={name.upper() for name in passes})
+    assert "Resolution 23170×23170 at 100% (23170×23170 pixels) needs an estimated" in message
+    assert "more than the limit of" in message and "iB available" in message
+    assert peak < 4 << 20
+
+
 @pytest.fixture
 def eight_gib(addon_module, monkeypatch):
     """The system says 8 GiB are available (so the limit is 6.4 GiB), whatever this machine has."""
@@ -141,6 +157,35 @@ def test_normal_sizes_still_render_under_the_limit(clean_scene, addon_module, ei
     assert result == {"FINISHED"}
     assert tuple(bpy.data.images["Analytic Shaded"].size) == (64, 48)
     assert sorted(os.listdir(tmp_path)) == ["analytic_depth.png", "analytic_shaded.png"]
+
+
+@pytest.mark.parametrize("passes, threads", [({"SHADED"}, 1), (
+    {"DEPTH", "NORMAL", "INDEX", "UV", "SHADED"}, 2)])
+def test_the_estimate_bounds_a_real_renders_peak(clean_scene, addon_module, tmp_path, passes,
+                                                 threads):
+    """The whole operator (plan, trace, Images, PNGs): tracemalloc's peak plus Blender's own
+    float RGBA Images (16 bytes a pixel and pass, unseen by tracemalloc) within the estimate."""
+    bpy = clean_scene
+    _scene(bpy, 512, 384)
+    for image in list(bpy.data.images):
+        bpy.data.images.remove(image)
+    operators = _module(addon_module, "addon.operators_render")
+    budget = _module(addon_module, "core.render.budget")
+    names = sorted(name.lower() for name in passes)
+    plan, _, _ = operators.planned(bpy.context, names, str(tmp_path), threads=threads)
+    estimate = budget.plan_estimate(plan, threads)
+    del plan
+    tracemalloc.start()
+    try:
+        start = tracemalloc.get_traced_memory()[0]
+        assert bpy.ops.render.analytic_camera(passes=passes, output_dir=str(tmp_path),
+                                              threads=threads) == {"FINISHED"}
+        measured = tracemalloc.get_traced_memory()[1] - start + 512 * 384 * 16 * len(passes)
+    finally:
+        tracemalloc.stop()
+    print(f"{names} on {threads}: measured {measured:,} B, estimate {estimate.total:,} B")
+    assert measured <= estimate.total <= 4 * measured
+    assert len(os.listdir(tmp_path)) == len(passes)
 
 
 # -- Output Folder ------------------------------------------------------------------------------
