@@ -189,6 +189,12 @@ def planned(context, passes, output_dir="", everything=False, threads=None):
     return plan, objects, problems
 
 
+def _write_failure(output_dir, error):
+    """The report when the PNGs could not be written after all (the folder changed meanwhile)."""
+    return (f"Analytic render: writing into {OUTPUT_LABEL} '{output_dir}' failed after the "
+            f"render ({error}); the Blender Images written before it hold the passes")
+
+
 def render_camera(context, passes, output_dir="", everything=False, progress=None, threads=None):
     """Plan, trace and write a camera render; the function the operator and scripts share.
 
@@ -332,6 +338,9 @@ class RENDER_OT_analytic_camera(bpy.types.Operator):
         except ValueError as error:
             self.report({"ERROR"}, f"Analytic render: {error}")
             return {"CANCELLED"}
+        except OSError as error:  # the folder changed during the render (it was checked before)
+            self.report({"ERROR"}, _write_failure(self.output_dir, error))
+            return {"CANCELLED"}
         finally:
             window_manager.progress_end()
         for problem in report["problems"]:
@@ -392,7 +401,11 @@ class RENDER_OT_analytic_camera(bpy.types.Operator):
             return {"RUNNING_MODAL"}
         self._finish(context)
         result = self._job.result()
-        _, files = write_images(result, self.output_dir)
+        try:
+            _, files = write_images(result, self.output_dir)
+        except OSError as error:  # the folder changed during the render (it was checked before)
+            self.report({"ERROR"}, _write_failure(self.output_dir, error))
+            return {"CANCELLED"}
         report = analytic_scene.report_dict(result.plan, result, self._objects, self._problems,
                                             files)
         analytic_scene.store_report(context.window_manager, report)

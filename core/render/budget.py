@@ -243,8 +243,8 @@ def _refuse_memory(needed, label, available):
     limit, text = memory_limit(available)
     if needed.total > limit:
         raise RenderTooLarge(f"{label} needs an estimated {needed.describe()}, more than the "
-                             f"limit of {text}; lower the resolution or its percentage, or "
-                             f"render fewer passes")
+                             f"limit of {text}; lower the resolution or its percentage, "
+                             f"render fewer passes or use fewer threads")
     return needed
 
 

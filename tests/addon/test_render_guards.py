@@ -191,6 +191,24 @@ def test_the_estimate_bounds_a_real_renders_peak(clean_scene, addon_module, tmp_
 # -- Output Folder ------------------------------------------------------------------------------
 
 
+def test_a_folder_that_fails_during_the_render_is_reported(clean_scene, addon_module, tmp_path,
+                                                          monkeypatch):
+    """Checked before tracing, the folder can still fail later (removed, disk full): a report."""
+    bpy = clean_scene
+    _scene(bpy)
+    operators = _module(addon_module, "addon.operators_render")
+
+    def full_disk(path, rgba):
+        raise OSError(28, "No space left on device", path)
+
+    monkeypatch.setattr(operators.core_render, "write_png", full_disk)
+    with pytest.raises(RuntimeError, match="failed after the render") as raised:
+        bpy.ops.render.analytic_camera(passes={"DEPTH"}, output_dir=str(tmp_path))
+    assert f"Output Folder '{tmp_path}'" in str(raised.value)
+    assert "No space left on device" in str(raised.value)
+    assert os.listdir(tmp_path) == []
+
+
 def test_an_output_folder_that_is_a_file_is_refused_before_tracing(clean_scene, addon_module,
                                                                     tmp_path):
     bpy = clean_scene
@@ -249,3 +267,29 @@ def test_a_missing_output_folder_is_made_only_when_the_render_is_written(clean_s
     assert bpy.ops.render.analytic_camera(passes={"INDEX"}, output_dir=str(folder)) == {
         "FINISHED"}
     assert os.listdir(folder) == ["analytic_index.png"]
+
+
+def test_the_modal_render_reports_a_folder_failing_at_the_end(clean_scene, addon_module,
+                                                              tmp_path, monkeypatch):
+    from types import SimpleNamespace
+    bpy = clean_scene
+    _scene(bpy)
+    operators = _module(addon_module, "addon.operators_render")
+    plan, objects, problems = operators.planned(bpy.context, ["depth"], str(tmp_path))
+
+    def full_disk(path, rgba):
+        raise OSError(28, "No space left on device", path)
+
+    monkeypatch.setattr(operators.core_render, "write_png", full_disk)
+    reports = []
+    stand_in = SimpleNamespace(_job=operators.ModalRender(plan, threads=1), _objects=objects,
+                               _problems=problems, output_dir=str(tmp_path),
+                               _header=lambda context, text: None, _finish=lambda context: None,
+                               report=lambda kind, text: reports.append((kind, text)))
+    timer = SimpleNamespace(type="TIMER", value="NOTHING")
+    state = {"RUNNING_MODAL"}
+    while state == {"RUNNING_MODAL"}:
+        state = operators.RENDER_OT_analytic_camera.modal(stand_in, bpy.context, timer)
+    assert state == {"CANCELLED"}
+    assert reports[-1][0] == {"ERROR"} and "failed after the render" in reports[-1][1]
+    assert os.listdir(tmp_path) == []
