@@ -136,28 +136,29 @@ def _resolution_label(scene):
             f"({width}×{height} pixels)")
 
 
-def render_size_problem(scene, passes, threads=None):
+def render_size_problem(scene, passes, threads=None, png=False):
     """Why the scene's resolution cannot be rendered in the memory there is, or ``""``.
 
     Checked before the scene is even built: the frame size follows Blender's rule (resolution ×
     percentage // 100); the estimate and the limit are ``core.render.budget``'s (the pass
-    arrays, the tiles in flight, the Blender Images and PNGs, against 80% of the available
+    arrays, the tiles in flight, the Blender Images and, with an Output Folder (``png``), the
+    PNGs, against 80% of the available
     memory, and Blender's own Image size limit), with the cheapest surfaces and no shadows
     assumed (a lower bound of :func:`plan_size_problem`'s). Pure arithmetic: nothing is
     allocated.
     """
     width, height, label = _resolution_label(scene)
     try:
-        budget.check(width, height, passes, threads, label=label)
+        budget.check(width, height, passes, threads, label=label, png=png)
     except budget.RenderTooLarge as error:
         return str(error)
     return ""
 
 
-def plan_size_problem(scene, plan, threads=None):
+def plan_size_problem(scene, plan, threads=None, png=False):
     """As :func:`render_size_problem`, for the plan's own surfaces and shadowed lights."""
     try:
-        budget.check_plan(plan, threads, label=_resolution_label(scene)[2])
+        budget.check_plan(plan, threads, label=_resolution_label(scene)[2], png=png)
     except budget.RenderTooLarge as error:
         return str(error)
     return ""
@@ -166,7 +167,7 @@ def plan_size_problem(scene, plan, threads=None):
 def refusal(context, passes, output_dir="", threads=None):
     """The first reason to refuse a render before any work (see the two checks), or ``""``."""
     return (output_folder_problem(output_dir)
-            or render_size_problem(context.scene, passes, threads))
+            or render_size_problem(context.scene, passes, threads, bool(output_dir)))
 
 
 def planned(context, passes, output_dir="", everything=False, threads=None):
@@ -183,7 +184,7 @@ def planned(context, passes, output_dir="", everything=False, threads=None):
     if problem:
         raise ValueError(problem)
     plan, objects, problems = analytic_scene.plan_camera_render(context, passes, everything)
-    problem = plan_size_problem(context.scene, plan, threads)
+    problem = plan_size_problem(context.scene, plan, threads, bool(output_dir))
     if problem:
         raise ValueError(problem)
     return plan, objects, problems

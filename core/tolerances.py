@@ -371,15 +371,18 @@ ADAPTIVE_MAX_LEVEL_LIMIT = 10
 #: bytes per shadowed light (measured up to 1.2 KB + 1.4 KB a light for 200 spheres, 4.2 KB +
 #: 1.0 KB for the teapot, 3.4 KB + 1.2 KB for a twisted torus, 3.0 KB + 1.4 KB for a Möbius
 #: band); RENDER_PARAMETRIC_SURFACE_BYTES: the caches a parametric surface builds on its first
-#: rays (measured 0.44 MB each for 100 parametric spheres); RENDER_WRITE_BYTES_PER_PIXEL: the
-#: temporaries of turning one pass into Blender pixels and a PNG file (measured 132 B in NumPy,
-#: and the peak resident size shows Blender copying the pixels once more, 16 B, as it sets them);
+#: rays (measured 0.44 MB each for 100 parametric spheres); RENDER_WRITE_BYTES_PER_PIXEL and
+#: RENDER_PNG_WRITE_BYTES_PER_PIXEL: the temporaries of turning one pass into Blender pixels
+#: (measured up to 55 B in NumPy, the normal pass, and Blender's own copy of the pixels as it
+#: sets them, 16 B, seen in the peak resident size) and, with an output folder, the larger of
+#: that and of turning it into a PNG file afterwards (132 B);
 #: RENDER_BLENDER_IMAGE_BYTES_PER_PIXEL: Blender's own float RGBA Image (4 float32).
 RENDER_MEMORY_FRACTION = 0.8
 RENDER_MEMORY_FALLBACK = 2 << 30
 RENDER_RAY_BYTES = {"implicit": (1536, 1536), "parametric": (5120, 2048),
                     "deformed": (4096, 2048)}
 RENDER_PARAMETRIC_SURFACE_BYTES = 1 << 20
-RENDER_WRITE_BYTES_PER_PIXEL = 192
+RENDER_WRITE_BYTES_PER_PIXEL = 80
+RENDER_PNG_WRITE_BYTES_PER_PIXEL = 192
 RENDER_BLENDER_IMAGE_BYTES_PER_PIXEL = 16
 BLENDER_IMAGE_MAX_VALUES = 2**31 - 1

@@ -3,10 +3,11 @@
 With the headless Blender module::
 
     .venv/bpy-5.2.3/bin/python scripts/measure_render_memory.py [--sizes 256x192,1024x768]
-        [--threads 1,2] [--zip dist/analytic_surfaces-0.1.0.zip] [--json out.json]
+        [--threads 1,2] [--scene simple|heavy] [--no-png] [--zip ZIP] [--json out.json]
 
 For each size, thread count and pass set it renders a fixed scene (torus, sphere, cylinder, a
-sun with shadows) through ``operators_render.render_camera`` with an output folder and prints:
+sun with shadows) through ``operators_render.render_camera`` with an output folder (none with ``--no-png``) and
+prints:
 
 - ``trace``: the tracemalloc peak above the start while ``core.render.Render`` traces;
 - ``python``: the tracemalloc peak above the start of the whole render (trace, Blender Images,
@@ -94,6 +95,7 @@ def build_scene(bpy, kind):
 
 
 def measure(bpy, width, height, passes, threads, out):
+    """One render's measured peaks and its estimate (``out`` empty: no PNG files)."""
     operators = render_camera.extension("addon.operators_render")
     budget = render_camera.extension("core.render.budget")
     core_render = render_camera.extension("core.render")
@@ -110,7 +112,7 @@ def measure(bpy, width, height, passes, threads, out):
     core_render.Render(plan, threads).run()
     trace = tracemalloc.get_traced_memory()[1] - start
     tracemalloc.stop()
-    estimate = budget.plan_estimate(plan, threads)
+    estimate = budget.plan_estimate(plan, threads, png=bool(out))
     del plan
     for image in list(bpy.data.images):
         bpy.data.images.remove(image)
@@ -128,7 +130,7 @@ def measure(bpy, width, height, passes, threads, out):
     # tracemalloc does not see Blender's own Image buffers (float RGBA, one per pass).
     blender = width * height * 16 * len(passes)
     measured = max(rss, python + blender)
-    return dict(width=width, height=height, passes=list(passes), threads=threads,
+    return dict(width=width, height=height, passes=list(passes), threads=threads, png=bool(out),
                 seconds=round(seconds, 2), trace=trace, python=python, rss=rss,
                 measured=measured, estimate=estimate.total, trace_estimate=estimate.trace,
                 ratio=round(estimate.total / measured, 3),
@@ -140,6 +142,7 @@ def main(argv):
     parser.add_argument("--sizes", default="256x192,512x384,1024x768,2048x1536")
     parser.add_argument("--threads", default="1,2")
     parser.add_argument("--scene", choices=("simple", "heavy"), default="simple")
+    parser.add_argument("--no-png", action="store_true", help="no output folder, no PNG files")
     parser.add_argument("--zip")
     parser.add_argument("--json")
     args = parser.parse_args(argv)
@@ -149,7 +152,7 @@ def main(argv):
     rows = []
     try:
         build_scene(bpy, args.scene)
-        out = tempfile.mkdtemp(prefix="analytic-render-memory-")
+        out = "" if args.no_png else tempfile.mkdtemp(prefix="analytic-render-memory-")
         for size in args.sizes.split(","):
             width, height = (int(value) for value in size.split("x"))
             for threads in (int(value) for value in args.threads.split(",")):

@@ -11,8 +11,9 @@ size; ``scripts/measure_render_memory.py``, ``tests/core/render/test_budget.py``
   the tiles done but not yet collected (up to two tiles in flight per worker); plus the caches
   parametric surfaces build on their first rays (``RENDER_PARAMETRIC_SURFACE_BYTES`` each);
 - **images**: after tracing, one Blender float RGBA Image per pass (Blender's own allocation,
-  which tracemalloc does not see), and while one pass is turned into Blender pixels and a PNG
-  file, ``RENDER_WRITE_BYTES_PER_PIXEL`` of temporaries.
+  which tracemalloc does not see), and while one pass is turned into Blender pixels
+  (``RENDER_WRITE_BYTES_PER_PIXEL`` of temporaries) or, with an output folder, also into a PNG
+  file (``RENDER_PNG_WRITE_BYTES_PER_PIXEL``).
 
 The tracing and the writing do not overlap (the tiles are freed before the first Image is
 made), so the estimate is ``frame + max(tiles, images)``. The constants (``core.tolerances``)
@@ -35,8 +36,8 @@ from dataclasses import dataclass
 
 from ..tolerances import (BLENDER_IMAGE_MAX_VALUES, RENDER_BLENDER_IMAGE_BYTES_PER_PIXEL,
                           RENDER_MEMORY_FALLBACK, RENDER_MEMORY_FRACTION,
-                          RENDER_PARAMETRIC_SURFACE_BYTES, RENDER_RAY_BYTES,
-                          RENDER_WRITE_BYTES_PER_PIXEL)
+                          RENDER_PARAMETRIC_SURFACE_BYTES, RENDER_PNG_WRITE_BYTES_PER_PIXEL,
+                          RENDER_RAY_BYTES, RENDER_WRITE_BYTES_PER_PIXEL)
 from .plan import _PASS_LAYOUT, DEFAULT_TILE_ROWS, PASSES, thread_count
 
 
@@ -143,7 +144,7 @@ class MemoryEstimate:
 
 
 def estimate(width, height, passes, threads=None, tile_rows=DEFAULT_TILE_ROWS, surfaces=(),
-             shadowed_lights=0):
+             shadowed_lights=0, png=False):
     """Upper bound of the memory a render of ``width``×``height`` pixels takes.
 
     Parameters
@@ -160,6 +161,8 @@ def estimate(width, height, passes, threads=None, tile_rows=DEFAULT_TILE_ROWS, s
         The surfaces the camera rays meet (empty: the cheapest kind is assumed).
     shadowed_lights : int
         Lights traced with shadow rays (counted only with the shaded pass).
+    png : bool
+        Whether each pass is also written as a PNG file (the add-on's Output Folder).
 
     Returns
     -------
@@ -188,17 +191,18 @@ def estimate(width, height, passes, threads=None, tile_rows=DEFAULT_TILE_ROWS, s
     tiles = (traced_rows * width * ray_bytes(surfaces, lights)
              + waiting_rows * width * pass_bytes + caches)
     images = pixels * (RENDER_BLENDER_IMAGE_BYTES_PER_PIXEL * len(passes)
-                       + RENDER_WRITE_BYTES_PER_PIXEL)
+                       + (RENDER_PNG_WRITE_BYTES_PER_PIXEL if png else
+                          RENDER_WRITE_BYTES_PER_PIXEL))
     return MemoryEstimate(width, height, passes, threads, frame, tiles, images)
 
 
-def plan_estimate(plan, threads=None):
+def plan_estimate(plan, threads=None, png=False):
     """:func:`estimate` of a ``core.render.RenderPlan``: its size, passes, surfaces, lights."""
     width, height = plan.size
     instances = plan.scene.instances
     return estimate(width, height, plan.passes, threads, plan.tile_rows,
                     surfaces=[instances[index].surface for index in plan.order],
-                    shadowed_lights=len(plan.shadowed))
+                    shadowed_lights=len(plan.shadowed), png=png)
 
 
 def available_memory():
@@ -254,7 +258,8 @@ def check(width, height, passes, threads=None, available=None, label=None, **sce
     Parameters
     ----------
     width, height, passes, threads
-        As :func:`estimate` (``surfaces`` and ``shadowed_lights`` may be given as keywords).
+        As :func:`estimate` (``surfaces``, ``shadowed_lights`` and ``png`` may be given as
+        keywords).
     available : int or None
         Bytes available (None: :func:`available_memory`); tests pass a figure.
     label : str or None
@@ -275,9 +280,9 @@ def check(width, height, passes, threads=None, available=None, label=None, **sce
     return _refuse_memory(estimate(width, height, passes, threads, **scene), label, available)
 
 
-def check_plan(plan, threads=None, available=None, label=None):
+def check_plan(plan, threads=None, available=None, label=None, png=False):
     """:func:`check` of a ``core.render.RenderPlan`` (its surfaces and lights counted)."""
     width, height = plan.size
     label = label or f"{width}×{height}"
     _refuse_image_size(width, height, label)
-    return _refuse_memory(plan_estimate(plan, threads), label, available)
+    return _refuse_memory(plan_estimate(plan, threads, png), label, available)

@@ -159,10 +159,14 @@ def test_normal_sizes_still_render_under_the_limit(clean_scene, addon_module, ei
     assert sorted(os.listdir(tmp_path)) == ["analytic_depth.png", "analytic_shaded.png"]
 
 
-@pytest.mark.parametrize("passes, threads", [({"SHADED"}, 1), (
-    {"DEPTH", "NORMAL", "INDEX", "UV", "SHADED"}, 2)])
+@pytest.mark.parametrize("passes, threads, png", [
+    ({"SHADED"}, 1, True),
+    ({"DEPTH", "NORMAL", "INDEX", "UV", "SHADED"}, 2, True),
+    ({"NORMAL"}, 1, False),
+    ({"DEPTH", "NORMAL", "INDEX", "UV", "SHADED"}, 2, False),
+])
 def test_the_estimate_bounds_a_real_renders_peak(clean_scene, addon_module, tmp_path, passes,
-                                                 threads):
+                                                 threads, png):
     """The whole operator (plan, trace, Images, PNGs): tracemalloc's peak plus Blender's own
     float RGBA Images (16 bytes a pixel and pass, unseen by tracemalloc) within the estimate."""
     bpy = clean_scene
@@ -172,20 +176,21 @@ def test_the_estimate_bounds_a_real_renders_peak(clean_scene, addon_module, tmp_
     operators = _module(addon_module, "addon.operators_render")
     budget = _module(addon_module, "core.render.budget")
     names = sorted(name.lower() for name in passes)
-    plan, _, _ = operators.planned(bpy.context, names, str(tmp_path), threads=threads)
-    estimate = budget.plan_estimate(plan, threads)
+    folder = str(tmp_path) if png else ""
+    plan, _, _ = operators.planned(bpy.context, names, folder, threads=threads)
+    estimate = budget.plan_estimate(plan, threads, png)
     del plan
     tracemalloc.start()
     try:
         start = tracemalloc.get_traced_memory()[0]
-        assert bpy.ops.render.analytic_camera(passes=passes, output_dir=str(tmp_path),
+        assert bpy.ops.render.analytic_camera(passes=passes, output_dir=folder,
                                               threads=threads) == {"FINISHED"}
         measured = tracemalloc.get_traced_memory()[1] - start + 512 * 384 * 16 * len(passes)
     finally:
         tracemalloc.stop()
     print(f"{names} on {threads}: measured {measured:,} B, estimate {estimate.total:,} B")
     assert measured <= estimate.total <= 4 * measured
-    assert len(os.listdir(tmp_path)) == len(passes)
+    assert len(os.listdir(tmp_path)) == (len(passes) if png else 0)
 
 
 # -- Output Folder ------------------------------------------------------------------------------

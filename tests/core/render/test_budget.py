@@ -99,11 +99,11 @@ def test_trace_estimate_bounds_the_measured_peak(width, height, passes, threads,
 
 @pytest.mark.parametrize("name", ALL)
 def test_write_estimate_bounds_the_conversion_to_png(name, tmp_path):
-    """The PNG of one pass (core's part of writing) stays within the per-pixel write bound."""
+    """The PNG of one pass (core's part of writing) stays within the Output Folder's bound."""
     plan = _plan(256, 192, [name], lights=())
     image = Render(plan, 1).run().passes[name]
     measured = _peak(lambda: write_png(str(tmp_path / "pass.png"), visualize(name, image)))
-    assert measured <= tolerances.RENDER_WRITE_BYTES_PER_PIXEL * image.shape[0] * image.shape[1]
+    assert measured <= tolerances.RENDER_PNG_WRITE_BYTES_PER_PIXEL * image.shape[0] * image.shape[1]
 
 
 def test_estimate_parts_follow_the_frame_passes_threads_and_surfaces():
@@ -112,6 +112,8 @@ def test_estimate_parts_follow_the_frame_passes_threads_and_surfaces():
     assert one.frame == 1920 * 1080 * 8
     assert one.tiles == 32 * 1920 * implicit_camera
     assert one.images == 1920 * 1080 * (16 + tolerances.RENDER_WRITE_BYTES_PER_PIXEL)
+    assert budget.estimate(1920, 1080, ["depth"], 1, png=True).images == 1920 * 1080 * (
+        16 + tolerances.RENDER_PNG_WRITE_BYTES_PER_PIXEL)
     assert one.total == one.frame + max(one.tiles, one.images)
     every = budget.estimate(1920, 1080, ALL, 1)
     assert every.frame == 1920 * 1080 * (8 + 24 + 8 + 16 + 24)
