@@ -27,6 +27,7 @@ from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 
 from ..core import render as core_render
 from ..core.render import budget
+from ..core.tolerances import RENDER_MEMORY_FRACTION
 from . import analytic_scene
 
 #: Image names per pass.
@@ -105,6 +106,7 @@ def output_folder_problem(output_dir):
     - the folder, or the nearest existing folder above one still to be made, must accept a new
       entry: a probe folder is made there and removed at once (``os.access`` says yes to root on
       read-only file systems).
+
     Nothing is created: a missing folder is made only when the render is written.
     """
     if not output_dir:
@@ -142,10 +144,9 @@ def render_size_problem(scene, passes, threads=None, png=False):
     Checked before the scene is even built: the frame size follows Blender's rule (resolution ×
     percentage // 100); the estimate and the limit are ``core.render.budget``'s (the pass
     arrays, the tiles in flight, the Blender Images and, with an Output Folder (``png``), the
-    PNGs, against 80% of the available
-    memory, and Blender's own Image size limit), with the cheapest surfaces and no shadows
-    assumed (a lower bound of :func:`plan_size_problem`'s). Pure arithmetic: nothing is
-    allocated.
+    PNGs, against ``RENDER_MEMORY_FRACTION`` of the available memory, and Blender's own Image
+    size limit), with the cheapest surfaces and no shadows assumed (a lower bound of
+    :func:`plan_size_problem`'s). Pure arithmetic: nothing is allocated.
     """
     width, height, label = _resolution_label(scene)
     try:
@@ -285,18 +286,19 @@ class RENDER_OT_analytic_camera(bpy.types.Operator):
     """Cast one ray per pixel from the scene camera onto the analytic surfaces and write passes.
 
     Refused before any work (nothing traced or created, the scene as it was) when the resolution
-    needs more memory than 80% of what the system says is available, or more pixels than one
-    Blender Image holds (W·H·4 ≤ 2³¹ − 1), and when the Output Folder cannot be written: a
-    file, a folder that refuses a new entry, or ``//`` while the .blend file is not saved.
+    needs more memory than ``RENDER_MEMORY_FRACTION`` (80%) of what the system says is
+    available, or more pixels than one Blender Image holds (W·H·4 ≤ 2³¹ − 1), and when the
+    Output Folder cannot be written: a file, a folder that refuses a new entry, or ``//`` while
+    the .blend file is not saved.
     """
 
     bl_idname = "render.analytic_camera"
     bl_label = "Analytic Camera Render"
     bl_description = ("Cast one ray per pixel from the scene camera onto the analytic surfaces "
                       "and write passes. Refused before any work when the resolution needs more "
-                      "memory than 80% of what is available (or more pixels than a Blender "
-                      "Image holds), or when the Output Folder cannot be written (// needs a "
-                      "saved .blend file)")
+                      f"memory than {RENDER_MEMORY_FRACTION:.0%} of what is available (or more "
+                      "pixels than a Blender Image holds), or when the Output Folder cannot be "
+                      "written (// needs a saved .blend file)")
     bl_options = {"REGISTER"}
 
     passes: EnumProperty(
