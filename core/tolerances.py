@@ -349,17 +349,6 @@ BVH_LEAF_SIZE = 4
 BVH_BINS = 12
 BVH_BOX_ROUNDINGS = 16
 
-#: Upper limits of accuracy options, so that a legal-looking value cannot ask for unbounded work
-#: or memory (issue 10 measured 30 s a ray at ``Torus(newton_steps=10**9)`` and a MemoryError at
-#: ``seed_resolution=(20000, 20000)``). Each is far beyond any setting that improves accuracy:
-#: Newton on the torus reaches the rounding floor in 2 steps, parametric Newton converges in
-#: 4–6 iterations from its seeds, the default seed grids have at most a few thousand cells, and
-#: adaptive tessellation stops refining at ADAPTIVE_MAX_LEVEL = 8.
-TORUS_MAX_NEWTON_STEPS = 16
-PARAMETRIC_MAX_ITERATIONS_LIMIT = 1000
-PARAMETRIC_MAX_SEED_CELLS = 1 << 20
-ADAPTIVE_MAX_LEVEL_LIMIT = 10
-
 #: Camera render memory (``core.render.budget``): a render is refused before tracing when its
 #: estimate exceeds RENDER_MEMORY_FRACTION of the memory the system says is available
 #: (RENDER_MEMORY_FALLBACK where it says nothing), or when its frame exceeds what one Blender
@@ -386,3 +375,14 @@ RENDER_WRITE_BYTES_PER_PIXEL = 80
 RENDER_PNG_WRITE_BYTES_PER_PIXEL = 192
 RENDER_BLENDER_IMAGE_BYTES_PER_PIXEL = 16
 BLENDER_IMAGE_MAX_VALUES = 2**31 - 1
+
+#: Upper limits of accuracy options, so that a legal-looking value cannot ask for unbounded work
+#: or memory (issue 10 measured 30 s a ray at ``Torus(newton_steps=10**9)`` and a MemoryError at
+#: ``seed_resolution=(20000, 20000)``). Each is far beyond any setting that improves accuracy:
+#: Newton on the torus reaches the rounding floor in 2 steps, parametric Newton converges in
+#: 4–6 iterations from its seeds, the default seed grids have at most a few thousand cells, and
+#: adaptive tessellation stops refining at ADAPTIVE_MAX_LEVEL = 8.
+TORUS_MAX_NEWTON_STEPS = 16
+PARAMETRIC_MAX_ITERATIONS_LIMIT = 1000
+PARAMETRIC_MAX_SEED_CELLS = 1 << 20
+ADAPTIVE_MAX_LEVEL_LIMIT = 10
