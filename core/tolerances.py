@@ -363,6 +363,33 @@ BVH_LEAF_SIZE = 4
 BVH_BINS = 12
 BVH_BOX_ROUNDINGS = 16
 
+#: Camera render memory (``core.render.budget``): a render is refused before tracing when its
+#: estimate exceeds RENDER_MEMORY_FRACTION of the memory the system says is available
+#: (RENDER_MEMORY_FALLBACK where it says nothing), or when its frame exceeds what one Blender
+#: Image holds (``Image.pixels`` has a C int length: at most 2³¹ − 1 values, 4 a pixel).
+#: The byte counts are upper bounds of the peaks measured with tracemalloc (``budget`` and
+#: ``scripts/measure_render_memory.py``; checked in tests/core/render/test_budget.py):
+#: RENDER_RAY_BYTES[kind] = (camera, shadow): the working memory of a tile, per camera ray, of
+#: the costliest kind of surface the camera sees (implicit, parametric, deformed), plus shadow
+#: bytes per shadowed light (measured up to 1.2 KB + 1.4 KB a light for 200 spheres, 4.2 KB +
+#: 1.0 KB for the teapot, 3.4 KB + 1.2 KB for a twisted torus, 3.0 KB + 1.4 KB for a Möbius
+#: band); RENDER_PARAMETRIC_SURFACE_BYTES: the caches a parametric surface builds on its first
+#: rays (measured 0.44 MB each for 100 parametric spheres); RENDER_WRITE_BYTES_PER_PIXEL and
+#: RENDER_PNG_WRITE_BYTES_PER_PIXEL: the temporaries of turning one pass into Blender pixels
+#: (measured up to 55 B in NumPy, the normal pass, and Blender's own copy of the pixels as it
+#: sets them, 16 B, seen in the peak resident size) and, with an output folder, the larger of
+#: that and of turning it into a PNG file afterwards (132 B);
+#: RENDER_BLENDER_IMAGE_BYTES_PER_PIXEL: Blender's own float RGBA Image (4 float32).
+RENDER_MEMORY_FRACTION = 0.8
+RENDER_MEMORY_FALLBACK = 2 << 30
+RENDER_RAY_BYTES = {"implicit": (1536, 1536), "parametric": (5120, 2048),
+                    "deformed": (4096, 2048)}
+RENDER_PARAMETRIC_SURFACE_BYTES = 1 << 20
+RENDER_WRITE_BYTES_PER_PIXEL = 80
+RENDER_PNG_WRITE_BYTES_PER_PIXEL = 192
+RENDER_BLENDER_IMAGE_BYTES_PER_PIXEL = 16
+BLENDER_IMAGE_MAX_VALUES = 2**31 - 1
+
 #: Upper limits of accuracy options, so that a legal-looking value cannot ask for unbounded work
 #: or memory (issue 10 measured 30 s a ray at ``Torus(newton_steps=10**9)`` and a MemoryError at
 #: ``seed_resolution=(20000, 20000)``). Each is far beyond any setting that improves accuracy:
