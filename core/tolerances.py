@@ -359,3 +359,46 @@ TORUS_MAX_NEWTON_STEPS = 16
 PARAMETRIC_MAX_ITERATIONS_LIMIT = 1000
 PARAMETRIC_MAX_SEED_CELLS = 1 << 20
 ADAPTIVE_MAX_LEVEL_LIMIT = 10
+
+# -- deformed surfaces at legal extremes (issue 10; core/deformed) -----------------------------
+
+#: Largest Simple Deform Bend, in turns (|angle| ≤ 2π × this). A bend of θ radians over its
+#: limits wraps the limit range θ/2π times around the bend centre, so a deformed point has
+#: about θ/π preimages on the bent part (``SimpleDeform.preimages``: K = 2 + 2·(turns + 2)),
+#: and every one must be followed: the work of a ray grows with K (issue 10 measured 102 s and
+#: 5.4 GB for 64 rays at 1e4 rad, 1,592 turns, before the candidate pairings were chunked).
+#: 256 turns (1,608 rad, K ≤ 518) keep a ray's work within a few hundred candidate pairings per
+#: step; Blender's own Angle slider stops at one turn (±360°), and past a few turns a bend of a
+#: mesh with tens of vertices along the limit axis draws a scribble, not a surface. A larger
+#: angle is refused (``ValueError`` naming ``factor`` and this limit), never approximated.
+DEFORM_BEND_MAX_TURNS = 256
+
+#: Bounded memory of the candidate pairings: the nearest-candidate searches between the K
+#: preimages of two samples form (rows, K, K) distance arrays; they are formed for at most
+#: this many (row, candidate, candidate) entries at a time (8 bytes each, and a 3-vector
+#: difference: about 100 MB at this budget), whatever the number of rays.
+DEFORM_PAIR_BUDGET = 1 << 22
+
+#: Bounded memory of the preimage candidates: a ray's sample holds K candidates (one for
+#: twist, taper and stretch; about angle/π for a bend), so rays are intersected in chunks of
+#: at most this many (ray, candidate) entries, and the curve-following evaluations of many
+#: points likewise (a (rows, K, 3) float array is then at most 6 MB).
+DEFORM_CANDIDATE_BUDGET = 1 << 18
+
+#: Roundings in ``SimpleDeform.image_bounds`` (the exact box of a deformed box from the images
+#: of its extreme points): the map's own evaluation (a sine and cosine of k·a, a product and
+#: two sums, and the frame's mapping), by which the box is widened relative to its largest
+#: coordinate (and the bend radius 1/k, whose cancellation in r·cos θ + (1 − cos θ)/k it
+#: carries).
+DEFORM_BOX_ROUNDINGS = 64
+
+#: The range of sizes the deformed family resolves: S's size (largest half-extent) at least
+#: DEFORM_MIN_SIZE, and S and its deformed image within DEFORM_MAX_EXTENT of the local origin.
+#: The solvers square local coordinates (S's F, a quartic for the torus, and distances of
+#: preimages), so coordinates must stay far inside float64's normal range (1e±308, squares
+#: 1e±154, fourth powers 1e±77); measured: every mode on a sphere and a torus gives its hits
+#: without a warning from 1e-55 to 1e60, and the torus loses hits below 1e-60 and overflows
+#: above. Blender's float32 objects (at most 3.4e38, at least 1.2e-38) lie well inside. A
+#: surface outside is refused (``ValueError`` naming ``surface``), never answered wrongly.
+DEFORM_MIN_SIZE = 1e-50
+DEFORM_MAX_EXTENT = 1e50

@@ -77,7 +77,13 @@ def piece_boxes(local_lo, local_hi, deform, jacobian, value=None, gradient=None,
     keep = np.ones((n, n, n), dtype=bool)
     if value is not None:
         magnitude = np.abs(value(flat)).reshape(grid.shape[:3])
-        slope = np.linalg.norm(gradient(flat), axis=1).reshape(grid.shape[:3])
+        # (|∇F| scaled by its largest component: a large surface's gradient squared overflows)
+        grad = gradient(flat)
+        top = np.max(np.abs(grad), axis=1, keepdims=True)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            slope = top[:, 0] * np.linalg.norm(np.where(top > 0, grad / np.where(top > 0, top, 1),
+                                                        0.0), axis=1)
+        slope = slope.reshape(grid.shape[:3])
         keep = (_corner_reduce(magnitude, np.minimum)
                 <= DEFORM_LIPSCHITZ_SAFETY * _corner_reduce(slope, np.maximum) * half_diagonal)
     # 3. A piece per cell with kept cubes: the union of their boxes.

@@ -27,7 +27,8 @@ scale the cross-section through zero; there the candidates list every preimage.
 import numpy as np
 
 from ..affine import Affine
-from ..tolerances import BLENDER_BEND_EPS, BLENDER_FLT_EPSILON, DEFORM_SINGULAR
+from ..tolerances import (BLENDER_BEND_EPS, BLENDER_FLT_EPSILON, DEFORM_BEND_MAX_TURNS,
+                          DEFORM_BOX_ROUNDINGS, DEFORM_SINGULAR, gamma)
 
 MODES = ("TWIST", "BEND", "TAPER", "STRETCH")
 AXES = ("X", "Y", "Z")
@@ -35,6 +36,21 @@ AXES = ("X", "Y", "Z")
 #: Bend's (a, r, w) axis indices per deform axis: a carries the angle (and the limits), r is
 #: bent around the centre, w (the deform axis) is unchanged.
 _BEND_AXES = {0: (2, 1, 0), 1: (2, 0, 1), 2: (0, 1, 2)}
+
+
+def _box_corners(lo, hi):
+    """The 8 corners (8, 3) of the box [lo, hi]."""
+    return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                     for z in (lo[2], hi[2])], dtype=np.float64)
+
+
+def _quarter_turns(theta_lo, theta_hi, phase=0.0):
+    """Angles θ in [θ_lo, θ_hi] with θ + phase a multiple of π/2: the first four at most
+    (four consecutive ones already give every direction ±x, ±y), (n,) float."""
+    quarter = 0.5 * np.pi
+    first = np.ceil((theta_lo + phase) / quarter)
+    count = int(min(4.0, np.floor((theta_hi + phase) / quarter) - first + 1.0))
+    return (first + np.arange(max(count, 0))) * quarter - phase
 
 
 def _cyclic(axis):
@@ -66,7 +82,9 @@ class SimpleDeform:
     Raises
     ------
     ValueError
-        On an unknown mode or axis, non-finite numbers or an extent with lower > upper.
+        On an unknown mode or axis, non-finite numbers, an extent with lower > upper, or a
+        Bend whose ``factor`` exceeds ``DEFORM_BEND_MAX_TURNS`` turns in magnitude (a bend of
+        θ rad gives each point about θ/π preimages to follow; see ``core.tolerances``).
     """
 
     def __init__(self, mode, axis, factor, extent, limits=(0.0, 1.0), lock=(False, False, False),
@@ -79,6 +97,12 @@ class SimpleDeform:
         self.factor = float(factor)
         if not np.isfinite(self.factor):
             raise ValueError(f"factor must be finite, got {factor!r}")
+        # A bend's preimage count grows with its angle (about angle/π candidates per point):
+        # beyond DEFORM_BEND_MAX_TURNS the work is refused, not approximated.
+        max_angle = 2.0 * np.pi * DEFORM_BEND_MAX_TURNS
+        if mode == "BEND" and abs(self.factor) > max_angle:
+            raise ValueError(f"factor (the bend angle) must be at most {DEFORM_BEND_MAX_TURNS} "
+                             f"turns ({max_angle:.6g} rad) in magnitude, got {self.factor!r}")
         lower, upper = (float(value) for value in extent)
         if not (np.isfinite(lower) and np.isfinite(upper)) or lower > upper:
             raise ValueError(f"extent must be finite with lower <= upper, got {extent!r}")
@@ -173,6 +197,86 @@ class SimpleDeform:
         count, k = cands.shape[:2]
         flat = self._from_frame(cands.reshape(-1, 3))
         return flat.reshape(count, k, 3)
+
+    def image_bounds(self, lo, hi):
+        """A box containing D(B) for the box B = [lo, hi] of object-local points.
+
+        Exact up to rounding (not sampled): each mode's image of a box is extreme at the
+        images of finitely many points of B, which are mapped and boxed.
+
+        1. B is taken into the deform frame (the box of its mapped corners contains it).
+        2. Along the limit axis the map is piecewise smooth with kinks at the limits: the
+           candidate coordinates are B's ends and the limits inside B. Bend and Twist rotate
+           by θ = k·(clamped coordinate): for fixed θ the image is affine in the other
+           coordinates, so its extremes lie at B's corners; over θ a corner's image is
+           ρ·(cos, sin)(θ + φ), extreme at the range's ends or where θ + φ is a multiple of
+           π/2 (for Bend φ = 0: the rotation is about the bend centre, the radius enters
+           linearly). Taper scales linearly in the coordinate, Stretch quadratically (extreme
+           also at 0).
+        3. The images' box is widened by ``DEFORM_BOX_ROUNDINGS`` roundings of the largest
+           term of the map, and taken back to the object frame.
+
+        Parameters
+        ----------
+        lo, hi : (3,) float
+
+        Returns
+        -------
+        lo, hi : (3,) float
+        """
+        lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+        if self.is_identity:
+            return lo.copy(), hi.copy()
+        # 1. The box in the deform frame.
+        frame_points = self._to_frame(_box_corners(lo, hi))
+        flo, fhi = frame_points.min(axis=0), frame_points.max(axis=0)
+        # 2. Candidate coordinates per axis, then the per-corner angles of a rotation.
+        axis = self.limit_axis
+        values = [[flo[i], fhi[i]] for i in range(3)]
+        along = values[axis]
+        for limit in (self.bounds_lo, self.bounds_hi):
+            if flo[axis] < limit < fhi[axis]:
+                along.append(limit)
+        c_lo = min(max(flo[axis], self.bounds_lo), self.bounds_hi)
+        c_hi = min(max(fhi[axis], self.bounds_lo), self.bounds_hi)
+        k = self.k
+        theta_lo, theta_hi = sorted((k * c_lo, k * c_hi))
+        if self.mode == "BEND":
+            along.extend(_quarter_turns(theta_lo, theta_hi) / k)
+        elif self.mode == "STRETCH" and c_lo < 0.0 < c_hi:
+            along.append(0.0)
+        grid = np.stack(np.meshgrid(*values, indexing="ij"), axis=-1).reshape(-1, 3)
+        if self.mode == "TWIST":
+            # A corner (x', y') at polar angle φ is extreme at θ + φ a multiple of π/2.
+            perm = list(self._perm)
+            extra = []
+            for x_value in values[perm[0]]:
+                for y_value in values[perm[1]]:
+                    # (a locked coordinate is not rotated: its part of the corner is 0)
+                    phase = np.arctan2(0.0 if self._locked[1] else y_value,
+                                       0.0 if self._locked[0] else x_value)
+                    for theta in _quarter_turns(theta_lo, theta_hi, phase):
+                        point = np.empty(3)
+                        point[perm[0]], point[perm[1]], point[perm[2]] = x_value, y_value, theta / k
+                        extra.append(point)
+            if extra:
+                grid = np.concatenate([grid, np.array(extra)])
+        images = self._bend(grid)[0] if self.mode == "BEND" else self._cyclic_map(grid)[0]
+        # The rounding is relative to the largest term of the map (the points, their images,
+        # and a bend's terms 2·sin²(θ/2)/k and sin θ/k, which are at most 2/|k| but about |a|
+        # for a small θ), not to the bend radius 1/k itself.
+        scale = max(float(np.max(np.abs(images))), float(np.max(np.abs(grid))))
+        if self.mode == "BEND":
+            theta = k * np.clip(grid[:, axis], self.bounds_lo, self.bounds_hi)
+            half = np.sin(0.5 * theta)
+            scale += float(np.max((2.0 * half * half + np.abs(np.sin(theta))) / abs(k)))
+        pad = gamma(DEFORM_BOX_ROUNDINGS) * scale
+        box_lo, box_hi = images.min(axis=0) - pad, images.max(axis=0) + pad
+        # 3. Back to the object frame.
+        if self.frame is None:
+            return box_lo, box_hi
+        back = self._from_frame(_box_corners(box_lo, box_hi))
+        return back.min(axis=0), back.max(axis=0)
 
     def region(self, points):
         """Which side of the limits (N, 3) local points lie: −1 below, 0 within, 1 above, (N,).
@@ -274,8 +378,12 @@ class SimpleDeform:
         theta = k * ca
         cos, sin = np.cos(theta), np.sin(theta)
         out = q.copy()
-        out[:, ir] = r * cos + (1.0 - cos) / k + sin * cut
-        out[:, ia] = -(r - 1.0 / k) * sin + cos * cut
+        # (1 − cos θ)/k as 2·sin²(θ/2)/k and −(r − 1/k)·sin θ as sin θ/k − r·sin θ: no
+        # cancellation against the bend radius 1/k, which is far larger than the object for a
+        # small angle or a small object (Blender's divisor is at least FLT_EPSILON).
+        half = np.sin(0.5 * theta)
+        out[:, ir] = r * cos + 2.0 * half * half / k + sin * cut
+        out[:, ia] = sin / k - r * sin + cos * cut
         inside = (a >= self.bounds_lo) & (a <= self.bounds_hi)
         along = np.where(inside, 1.0 - k * r, 1.0)
         jac = np.zeros((q.shape[0], 3, 3))
@@ -288,31 +396,42 @@ class SimpleDeform:
         """Candidates (N, K, 3) in the deform frame: lower tail, upper tail, bent part θ + nπ."""
         ia, ir = self._a, self._r
         k, lo, hi = self.k, self.bounds_lo, self.bounds_hi
-        va, vr = x[:, ia], x[:, ir] - 1.0 / k                  # relative to the bend centre
+        centre = 1.0 / k
+        xa, xr = x[:, ia], x[:, ir]
+        va, vr = xa, xr - centre                               # relative to the bend centre
         cands = []
 
-        def candidate(a_value, radial, valid):
+        def candidate(a_value, r_value, valid):
             p = x.copy()
             p[:, ia] = a_value
-            p[:, ir] = radial + 1.0 / k
+            p[:, ir] = r_value
             p[~valid] = np.nan
             cands.append(p)
 
-        # Tails: v = R·e_r(θ_L) + cut·e_a(θ_L), e_r = (−sin, cos), e_a = (cos, sin) in (a, r).
+        # Tails: v = R·e_r(θ_L) + cut·e_a(θ_L), e_r = (−sin, cos), e_a = (cos, sin) in (a, r);
+        # r = R + 1/k and cut formed without cancelling 1/k (as in ``_bend``).
         for limit, sign in ((lo, -1.0), (hi, 1.0)):
             theta = k * limit
-            cos, sin = np.cos(theta), np.sin(theta)
-            radial = -va * sin + vr * cos
-            cut = va * cos + vr * sin
-            candidate(limit + cut, radial, sign * cut > 0.0)
-        # Bent part: v = R·e_r(θ) with R = ±|v| and θ = k·a within the limits.
+            cos, sin, half = np.cos(theta), np.sin(theta), np.sin(0.5 * theta)
+            r_value = -xa * sin + xr * cos + 2.0 * half * half / k
+            cut = xa * cos + xr * sin - sin / k
+            candidate(limit + cut, r_value, sign * cut > 0.0)
+        # Bent part: v = R·e_r(θ) with R = ±|v| and θ = k·a within the limits. Where R and 1/k
+        # have opposite signs, r = R + 1/k cancels: r = (|v|² − 1/k²)/(R − 1/k) instead, with
+        # |v|² − 1/k² = x_a² + x_r·(x_r − 2/k) (exact algebra, no cancellation of 1/k).
         rho = np.hypot(va, vr)
         theta_lo, theta_hi = sorted((k * lo, k * hi))
         for radial_sign in (1.0, -1.0):
+            radial = radial_sign * rho
+            if radial_sign * centre < 0.0:
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    r_value = (xa * xa + xr * (xr - 2.0 * centre)) / (radial - centre)
+            else:
+                r_value = radial + centre
             base = np.arctan2(-radial_sign * va, radial_sign * vr)
             first = int(np.ceil((theta_lo - np.pi) / (2.0 * np.pi)))
             last = int(np.floor((theta_hi + np.pi) / (2.0 * np.pi)))
             for turn in range(first, last + 1):
                 theta = base + 2.0 * np.pi * turn
-                candidate(theta / k, radial_sign * rho, (theta >= theta_lo) & (theta <= theta_hi))
+                candidate(theta / k, r_value, (theta >= theta_lo) & (theta <= theta_hi))
         return np.stack(cands, axis=1)

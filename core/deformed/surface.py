@@ -57,8 +57,9 @@ from ..affine import Affine
 from ..implicit.base import ImplicitSurface
 from ..rays import Hits, Rays
 from ..surface import Surface
-from ..tolerances import (DEFORM_BOUNDS_SAMPLES, DEFORM_CONTINUITY, DEFORM_EXTREMUM_SETTLED,
-                          DEFORM_CHORD_WIDENINGS, DEFORM_DENSE_PIECES,
+from ..tolerances import (DEFORM_CANDIDATE_BUDGET, DEFORM_CONTINUITY, DEFORM_MAX_EXTENT,
+                          DEFORM_MIN_SIZE, DEFORM_EXTREMUM_SETTLED, DEFORM_CHORD_WIDENINGS, DEFORM_DENSE_PIECES,
+                          DEFORM_PAIR_BUDGET,
                           DEFORM_MAX_REFINEMENTS, DEFORM_MAX_STEPS, DEFORM_METHODS,
                           DEFORM_OVER_RELAXATION, DEFORM_PROBE_STEP,
                           DEFORM_RELATIVE_TOLERANCE, DEFORM_SINGULAR, DEFORM_STEP_SAFETY,
@@ -125,6 +126,57 @@ def _distance_below(surface, points, slope):
     else:
         return np.abs(surface.value(points)) / slope
     return distance * (1.0 - 1e-8)
+
+
+def _safe_norm(vectors):
+    """|v| of (n, 3) vectors, (n,), without the under- or overflow of squaring a component
+    below 1e-154 or above 1e154 (scaled by the largest component; inf only where |v| is)."""
+    scale = np.max(np.abs(vectors), axis=1)
+    positive = scale > 0.0
+    with np.errstate(all="ignore"):
+        scaled = np.where(positive[:, None], vectors / np.where(positive, scale, 1.0)[:, None],
+                          0.0)
+        return scale * _norm(scaled)
+
+
+def _nearest_candidates(starts, ends, start_mask=None, end_mask=None):
+    """For each start candidate, the nearest end candidate of the same row.
+
+    The (m, K, K) distance array is formed for at most ``DEFORM_PAIR_BUDGET`` entries at a time
+    (rows in chunks), so memory stays bounded whatever m and K are; the result is the one of a
+    single (m, K, K) ``argmin`` (the first minimum; 0 where no pair is allowed).
+
+    Parameters
+    ----------
+    starts, ends : (m, K, 3) float
+        Candidates (NaN rows: invalid; their distances count as infinite).
+    start_mask, end_mask : (m, K) bool, optional
+        Only pairs whose start and end are both allowed count (others infinite).
+
+    Returns
+    -------
+    partner : (m, K) int
+    distance : (m, K) float
+        inf where no allowed valid pair exists.
+    """
+    m, k = starts.shape[:2]
+    k_end = ends.shape[1]
+    partner = np.zeros((m, k), dtype=np.int64)
+    distance = np.full((m, k), np.inf)
+    chunk = max(1, DEFORM_PAIR_BUDGET // max(1, k * k_end))
+    for first in range(0, m, chunk):
+        rows = slice(first, min(m, first + chunk))
+        with np.errstate(invalid="ignore"):
+            gap = _norm(starts[rows, :, None, :] - ends[rows, None, :, :])
+        allowed = ~np.isnan(gap)
+        if start_mask is not None:
+            allowed &= start_mask[rows, :, None]
+        if end_mask is not None:
+            allowed &= end_mask[rows, None, :]
+        gap = np.where(allowed, gap, np.inf)
+        partner[rows] = np.argmin(gap, axis=2)
+        distance[rows] = np.take_along_axis(gap, partner[rows][:, :, None], 2)[:, :, 0]
+    return partner, distance
 
 
 def _has_distance(surface):
@@ -216,7 +268,10 @@ class DeformedSurface(Surface):
     Raises
     ------
     ValueError
-        If the surface is unbounded, the matrix is singular, ``step_fraction`` /
+        If the surface is unbounded, smaller than ``DEFORM_MIN_SIZE`` (largest half-extent)
+        or reaching beyond ``DEFORM_MAX_EXTENT``, or its deformed image reaches beyond that
+        (the solvers square local coordinates: 1e-50 to 1e50 leave room for a quartic F and
+        for a deformation's stretch), the matrix is singular, ``step_fraction`` /
         ``relative_tolerance`` is not a positive finite number (``step_fraction`` above 1), or
         ``method`` is unknown.
     """
@@ -248,7 +303,22 @@ class DeformedSurface(Surface):
         self._local_lo, self._local_hi = lo, hi
         #: Size of S: its largest half-extent, the scale of the step and the tolerance.
         self.size = 0.5 * float(np.max(hi - lo))
-        self._deformed_lo, self._deformed_hi = self._deformed_bounds()
+        # The solvers square local coordinates (S's F, distances of preimages): S and its
+        # image must lie in the range where that neither underflows nor overflows.
+        reach = float(np.max(np.abs(np.concatenate([lo, hi]))))
+        if not self.size >= DEFORM_MIN_SIZE:
+            raise ValueError(f"surface must have a size (largest half-extent) of at least "
+                             f"{DEFORM_MIN_SIZE:g} to be deformed, got {self.size!r}")
+        if not reach <= DEFORM_MAX_EXTENT:
+            raise ValueError(f"surface must lie within {DEFORM_MAX_EXTENT:g} of its origin to "
+                             f"be deformed, got bounds reaching {reach!r}")
+        with np.errstate(all="ignore"):
+            self._deformed_lo, self._deformed_hi = self._deformed_bounds()
+        image_reach = float(np.max(np.abs(np.concatenate([self._deformed_lo,
+                                                          self._deformed_hi]))))
+        if not image_reach <= DEFORM_MAX_EXTENT:
+            raise ValueError(f"deformations must keep the surface within {DEFORM_MAX_EXTENT:g} "
+                             f"of its origin, got a deformed extent of {image_reach!r}")
         #: Whether S is exactly the zero set of its ``value`` inside its bounds (a single-part,
         #: unclipped implicit surface): then the first root of F(D⁻¹(o + t·d)) is solved for
         #: directly; other surfaces are followed by chords inside the pieces' ranges.
@@ -257,6 +327,7 @@ class DeformedSurface(Surface):
                           and getattr(surface, "clip_box", None) is None)
         self._bvh = None
         self._step_bounds = None
+        self._candidates = None
 
     def __repr__(self):
         return (f"DeformedSurface({self.surface!r}, {self.deformations!r}, name={self.name!r}, "
@@ -298,6 +369,13 @@ class DeformedSurface(Surface):
         mapped = np.linalg.solve(np.swapaxes(jac, 1, 2), np.asarray(normals)[:, :, None])[:, :, 0]
         return mapped / _norm(mapped)[:, None]
 
+    def candidate_count(self):
+        """K, the number of preimage candidates ``preimages`` gives every point (fixed by the
+        deformations' parameters: 1 for twist, taper and stretch, about angle/π for a bend)."""
+        if self._candidates is None:
+            self._candidates = int(self.preimages(np.zeros((1, 3))).shape[1])
+        return self._candidates
+
     def preimages(self, points):
         """All preimages under the deformations of (N, 3) deformed local points: (N, K, 3)."""
         cands = np.asarray(points, dtype=np.float64)[:, None, :]
@@ -309,16 +387,43 @@ class DeformedSurface(Surface):
 
     # -- bounds --------------------------------------------------------------------------------
     def _deformed_bounds(self):
-        n = DEFORM_BOUNDS_SAMPLES
-        axes = [np.linspace(self._local_lo[i], self._local_hi[i], n) for i in range(3)]
-        grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
-        images = self.deform(grid.reshape(-1, 3)).reshape(n, n, n, 3)
-        pad = 0.0
-        for axis in range(3):
-            steps = np.diff(images, axis=axis)
-            pad = max(pad, float(_norm(steps).max()) if steps.size else 0.0)
-        flat = images.reshape(-1, 3)
-        return flat.min(axis=0) - pad, flat.max(axis=0) + pad
+        """Local box containing D(S): S's box carried through each deformation's exact
+        ``image_bounds`` (a box containing the image of a box), in stack order.
+
+        (Sampling D on a grid and padding by the distance between neighbouring images, as
+        before, is not a bound where D turns fast: a bend of 100 rad turns 12.5 rad between
+        the neighbours of a 9-point grid, and its sampled box missed 28 of 64 rays that hit.)
+        """
+        return self._image_box(self._local_lo, self._local_hi)
+
+    def _image_box(self, lo, hi):
+        """A deformed local box containing D(B) for the undeformed box B = [lo, hi]."""
+        lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+        for deformation in self.deformations:
+            image_bounds = getattr(deformation, "image_bounds", None)
+            if image_bounds is None:
+                return self._sampled_box(lo, hi, deformation)
+            lo, hi = image_bounds(lo, hi)
+        return lo, hi
+
+    def _sampled_box(self, lo, hi, deformation):
+        """The box of a deformation without ``image_bounds`` and those after it, from the
+        Lipschitz-padded lattice of ``core.deformed.pieces`` (sampled ‖J‖)."""
+        rest = self.deformations[self.deformations.index(deformation):]
+
+        def deform(points):
+            for step in rest:
+                points = step.apply(points)
+            return points
+
+        def jacobian(points):
+            jac = np.broadcast_to(np.eye(3), (points.shape[0], 3, 3)).copy()
+            for step in rest:
+                jac = step.jacobian(points) @ jac
+                points = step.apply(points)
+            return jac
+        box_lo, box_hi, _, _ = piece_boxes(lo, hi, deform, jacobian)
+        return box_lo.min(axis=0), box_hi.max(axis=0)
 
     def bounds(self):
         """World axis-aligned bounds containing D(S) (sampled, padded by a Lipschitz bound)."""
@@ -335,21 +440,46 @@ class DeformedSurface(Surface):
         hits = Hits.misses(count)
         origins = self.local_from_world.apply_points(rays.origins)
         directions = self.local_from_world.apply_vectors(rays.directions)
-        t_lo, t_hi = self._clip(origins, directions, rays.t_min, rays.t_max)
-        rows = np.flatnonzero(t_lo < t_hi)
+        # 1. Unit local directions, s = t·|d|: the solvers' steps and tolerances never see a
+        # direction's length (a length of 1e-200 or 1e200 under- or overflows when squared).
+        length = _safe_norm(directions)
+        usable = np.isfinite(length) & (length > 0.0) & np.isfinite(origins).all(axis=1)
+        with np.errstate(all="ignore"):
+            unit = np.where(usable[:, None], directions / length[:, None], 0.0)
+            s_min = np.where(usable, rays.t_min * length, np.inf)
+            s_max = np.where(usable, rays.t_max * length, -np.inf)
+        s_lo, s_hi = self._clip(origins, unit, s_min, s_max)
+        rows = np.flatnonzero(usable & (s_lo < s_hi))
         if stats is not None:
             stats.rays += count
         if rows.size == 0:
             return hits
-        if self.method == "march":
-            found = self._march(origins[rows], directions[rows], t_lo[rows], t_hi[rows])
-        else:
-            found = self._find(origins[rows], directions[rows], t_lo[rows], t_hi[rows], stats)
-        ok = np.isfinite(found["t"])
-        rows, sub = rows[ok], {key: value[ok] for key, value in found.items()}
+        # 2. Each origin moved to where its ray enters the deformed bounds (POV-Ray's torus
+        # moves it to its bounding sphere): the solvers' ranges start at 0, and a far origin's
+        # size (1e15) does not enter their steps and tolerances in t.
+        base = origins[rows] + s_lo[rows, None] * unit[rows]
+        unit, span = unit[rows], s_hi[rows] - s_lo[rows]
+        start = np.zeros(rows.size)
+        # Rays in chunks of at most DEFORM_CANDIDATE_BUDGET preimage candidates (rows × K):
+        # every sample holds K candidates per ray (a bend of θ rad has about θ/π), so memory
+        # stays bounded whatever the number of rays and K.
+        chunk = max(1, DEFORM_CANDIDATE_BUDGET // self.candidate_count())
+        parts = []
+        for first in range(0, rows.size, chunk):
+            part = slice(first, first + chunk)
+            solve = self._march if self.method == "march" else self._find
+            extra = () if self.method == "march" else (stats,)
+            parts.append(solve(base[part], unit[part], start[part], span[part], *extra))
+        found = {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
+        # 3. Back to the ray's own parameter: t = (s_lo + s)/|d|, kept in [t_min, t_max).
+        with np.errstate(all="ignore"):
+            t = (s_lo[rows] + found["t"]) / length[rows]
+            found["width"] = found["width"] / length[rows]
+        t = np.maximum(t, rays.t_min[rows])
+        ok = np.isfinite(found["t"]) & (t < rays.t_max[rows])
+        rows, t, sub = rows[ok], t[ok], {key: value[ok] for key, value in found.items()}
         if rows.size == 0:
             return hits
-        t = sub["t"]
         world_o, world_d = rays.origins[rows], rays.directions[rows]
         hits.t[rows] = t
         hits.part[rows] = sub["part"]
@@ -369,7 +499,7 @@ class DeformedSurface(Surface):
         # root) carried to the world by the largest stretch of the whole map there, bounded
         # by ‖J‖_F ≥ ‖J‖₂.
         stretch = np.sqrt(np.einsum("nij,nij->n", jac, jac))
-        hits.error[rows] = (sub["width"] * _norm(world_d) + stretch * sub["local_error"]
+        hits.error[rows] = (sub["width"] * _safe_norm(world_d) + stretch * sub["local_error"]
                             + gamma(POINT_ROUNDINGS) * world_size)
         return hits
 
@@ -388,10 +518,17 @@ class DeformedSurface(Surface):
     def _pieces_bvh(self):
         if self._bvh is None:
             implicit = self._zero_set
-            lo, hi, _, _ = piece_boxes(
+            lo, hi, cell_lo, cell_hi = piece_boxes(
                 self._local_lo, self._local_hi, self.deform, self.local_jacobian,
                 self.surface.value if implicit else None,
                 self.surface.gradient if implicit else None)
+            # Each piece's padded box is cut down to the exact box of its cell's image (both
+            # contain D(piece); the padding grows with ‖J‖, which a bend or twist of many
+            # turns makes large: ±76,548 for a unit sphere twisted by 1e6 rad).
+            for index in range(lo.shape[0]):
+                exact_lo, exact_hi = self._image_box(cell_lo[index], cell_hi[index])
+                lo[index] = np.maximum(lo[index], exact_lo)
+                hi[index] = np.minimum(hi[index], exact_hi)
             self._piece_lo, self._piece_hi = widen_boxes(lo, hi)
             self._bvh = BVH(self._piece_lo, self._piece_hi) if lo.shape[0] else False
         return self._bvh
@@ -483,7 +620,7 @@ class DeformedSurface(Surface):
             axes = [np.linspace(centre[i] - half[i], centre[i] + half[i], DEFORM_STEP_LATTICE)
                     for i in range(3)]
             flat = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-            slope = float(np.max(_norm(self.surface.gradient(flat))))
+            slope = float(np.max(_safe_norm(self.surface.gradient(flat))))
             jac = self.local_jacobian(flat)
             with np.errstate(all="ignore"):
                 singular = np.abs(np.linalg.det(jac)) <= DEFORM_SINGULAR
@@ -673,17 +810,14 @@ class DeformedSurface(Surface):
                     # A branch that ends where another begins, continuously (a bend's tail and
                     # its bent part meet at a limit plane; arctan2's turn changes index): one
                     # curve, followed across by its nearest candidate.
-                    with np.errstate(invalid="ignore"):
-                        gap = _norm(pp[r][:, :, None, :] - pn[r][:, None, :, :])
-                    gap = np.where(died[:, :, None] & born[:, None, :] & ~np.isnan(gap), gap,
-                                   np.inf)
-                    partner = np.argmin(gap, axis=2)
+                    # (the (rows, K, K) distances in bounded chunks: a bend has K ≈ angle/π)
+                    partner, gap = _nearest_candidates(pp[r], pn[r], died, born)
                     # (only over a sampling step: a longer interval is retried shorter first)
-                    switch = died & short[:, None] & (
-                        np.take_along_axis(gap, partner[:, :, None], 2)[:, :, 0]
-                        <= allowed[r][:, None])
-                    claims = (switch[:, :, None] & (partner[:, :, None] == np.arange(k))
-                              ).sum(axis=1)
+                    switch = died & short[:, None] & (gap <= allowed[r][:, None])
+                    # How many switching branches claim each born one, (rows, K).
+                    si, sk = np.nonzero(switch)
+                    claims = np.bincount(si * k + partner[si, sk], minlength=r.size * k
+                                         ).reshape(r.size, k)
                     switch &= np.take_along_axis(claims, partner, 1) == 1
                     g_switch = np.take_along_axis(gn[r], partner, 1)
                     with np.errstate(invalid="ignore"):
@@ -877,14 +1011,19 @@ class DeformedSurface(Surface):
         ``_refine`` follows its branch the same way), so a bracket may join two candidate
         formulas (a tail and the bent part at a limit plane). NaN where none is valid.
         """
-        cands = self.preimages(o + t[:, None] * d)
         with np.errstate(divide="ignore", invalid="ignore"):
             w = (t - ta) / (tb - ta)
         w = np.where(np.isfinite(w), w, 0.5)
         target = pa + w[:, None] * (pb - pa)
-        gap = _norm(cands - target[:, None, :])
-        pick = np.argmin(np.where(np.isnan(gap), np.inf, gap), axis=1)
-        points = cands[np.arange(t.size), pick]
+        # (points in chunks of at most DEFORM_CANDIDATE_BUDGET candidates)
+        points = np.empty((t.size, 3))
+        chunk = max(1, DEFORM_CANDIDATE_BUDGET // self.candidate_count())
+        for first in range(0, t.size, chunk):
+            rows = slice(first, first + chunk)
+            cands = self.preimages(o[rows] + t[rows, None] * d[rows])
+            gap = _norm(cands - target[rows, None, :])
+            pick = np.argmin(np.where(np.isnan(gap), np.inf, gap), axis=1)
+            points[rows] = cands[np.arange(cands.shape[0]), pick]
         value = np.full(t.size, np.nan)
         ok = np.isfinite(points).all(axis=1)
         if ok.any():
@@ -1116,12 +1255,10 @@ class DeformedSurface(Surface):
             nxt = self.preimages(o + t_next[:, None] * d)
             speed_next = self._speed(nxt, d)
             # Pair each current candidate with its nearest next candidate (same branch).
-            gap = _norm(cur[:, :, None, :] - nxt[:, None, :, :])           # (m, K, K)
-            gap = np.where(np.isnan(gap), np.inf, gap)
-            partner = np.argmin(gap, axis=2)
+            # (the (m, K, K) distances in bounded chunks: a bend has K ≈ angle/π)
+            partner, distance = _nearest_candidates(cur, nxt)
             m, k = partner.shape
             rows = np.arange(m)[:, None]
-            distance = gap[rows, np.arange(k)[None, :], partner]
             predicted = (t_next - t_cur)[:, None] * np.maximum(
                 np.where(np.isfinite(speed), speed, 0.0),
                 np.where(np.isfinite(speed_next), speed_next, 0.0)[rows, partner])
@@ -1132,7 +1269,9 @@ class DeformedSurface(Surface):
             # when that is continuous too: near a fold two branches are closer to each other
             # than a step, and the nearest partner would jump between them.
             own = np.broadcast_to(np.arange(k)[None, :], (m, k))
-            own_distance = gap[rows, own, own]
+            with np.errstate(invalid="ignore"):
+                own_distance = _norm(cur - nxt)
+            own_distance = np.where(np.isnan(own_distance), np.inf, own_distance)
             own_predicted = (t_next - t_cur)[:, None] * np.maximum(
                 np.where(np.isfinite(speed), speed, 0.0),
                 np.where(np.isfinite(speed_next), speed_next, 0.0))

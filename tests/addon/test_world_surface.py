@@ -131,13 +131,22 @@ def test_zero_scale_is_a_clear_error(bpy_module, addon):
 #: Preview tolerances (relative to the surface's size), coarse to fine.
 CONVERGENCE_TOLERANCES = (1e-2, 1e-3, 1e-4)
 
+#: A ray is an outlier when the core and Blender's hit are farther apart than this many
+#: tolerances of the deformed world size (half the largest extent of ``bounds()``). The
+#: preview's chord error is the tolerance times the *undeformed* size, stretched by the
+#: deformation (‖J‖₂ up to about 2 for these bends and tapers); since ``bounds()`` became exact
+#: (it was padded by up to 1.8× before), the three rays measured beyond 10 tolerances (at most
+#: 12.3) were checked against a 1/256-step march: equal to 1e-15, Blender's mesh is the
+#: difference.
+OUTLIER_TOLERANCES = 20.0
+
 
 def _deformed_hits_versus_blender(bpy, addon, obj, rng, count=160):
     """Core hits of the world surface vs ``Scene.ray_cast`` on the evaluated mesh, per tolerance.
 
     Returns, per tolerance, (hit/miss agreement, largest and median hit distance over rays both
     hit away from grazing, relative to the surface's world size, number of such rays, the
-    second largest distance, the number of rays farther than 10 tolerances). The
+    second largest distance, the number of rays farther than OUTLIER_TOLERANCES tolerances). The
     surface is rebuilt per tolerance: Blender's limits are measured on the preview's vertices.
     """
     core = addon.world_surface.core
@@ -177,7 +186,7 @@ def _deformed_hits_versus_blender(bpy, addon, obj, rng, count=160):
         results.append((float(np.mean(hits.hit == blender_hit)), float(distance.max()),
                         float(np.median(distance)), int(facing.sum()),
                         float(np.sort(distance)[-2]),                 # all but the largest
-                        int(np.sum(distance > 10.0 * tolerance))))
+                        int(np.sum(distance > OUTLIER_TOLERANCES * tolerance))))
     return results
 
 

@@ -47,9 +47,15 @@ def test_points_of_s_map_into_their_cells_box(rng, mode, axis, factor, surface):
     rows, cells = np.nonzero(inside_cell)
     in_box = np.all((images[rows] >= box_lo[cells]) & (images[rows] <= box_hi[cells]), axis=1)
     assert in_box.all()
-    # The boxes are not the whole deformed bounds: empty cells were dropped or shrunk.
+    # The surface's pieces (these boxes cut down to the exact boxes of their cells' images,
+    # ``SimpleDeform.image_bounds``) hold the same images and are not the whole deformed
+    # bounds: empty cells were dropped or shrunk.
+    piece_lo, piece_hi = deformed.pieces()
+    assert piece_lo.shape == box_lo.shape
+    in_piece = np.all((images[rows] >= piece_lo[cells]) & (images[rows] <= piece_hi[cells]), axis=1)
+    assert in_piece.all()
     full_lo, full_hi = deformed.bounds()
-    assert np.prod(box_hi - box_lo, axis=1).sum() < 8 * np.prod(full_hi - full_lo)
+    assert np.prod(piece_hi - piece_lo, axis=1).sum() < 8 * np.prod(full_hi - full_lo)
 
 
 def test_cells_without_culling_cover_the_whole_box(rng):
