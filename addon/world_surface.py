@@ -71,8 +71,16 @@ def simple_deforms(obj, depsgraph, vertices):
             origin = np.linalg.solve(target, own)       # origin⁻¹ · object
         limit_axis = SimpleDeform.limit_axis_of(mode, axis)
         extent = SimpleDeform.extent_of(vertices, limit_axis, origin)
-        deformation = SimpleDeform(mode, axis, factor, extent, tuple(modifier.limits),
-                                   (modifier.lock_x, modifier.lock_y, modifier.lock_z), origin)
+        try:
+            deformation = SimpleDeform(mode, axis, factor, extent, tuple(modifier.limits),
+                                       (modifier.lock_x, modifier.lock_y, modifier.lock_z),
+                                       origin)
+        except ValueError as error:
+            # The core names its argument; the report names the modifier and the field by
+            # its UI label (a bend or twist past the core's turn limit, core.tolerances).
+            label = "Angle" if mode in ("TWIST", "BEND") else "Factor"
+            text = str(error).replace(f"factor (the {mode.lower()} angle)", label)
+            raise ValueError(f"modifier '{modifier.name}': {text}") from None
         deformations.append(deformation)
         vertices = deformation.apply(vertices)
     return deformations
@@ -91,8 +99,11 @@ def world_surface(obj, depsgraph):
     UnsupportedDeformation
         If a viewport modifier or setting cannot be reproduced (the message names each).
     ValueError
-        If the object is not analytic, its definition is invalid or its matrix is singular (a
-        zero scale); the message names the object.
+        If the object is not analytic, its definition is invalid, its matrix is singular (a
+        zero scale), a Simple Deform is beyond the core's limits (a Bend past
+        ``DEFORM_BEND_MAX_TURNS`` or a Twist past ``DEFORM_TWIST_MAX_TURNS`` turns: the message
+        names the modifier and its Angle) or the surface is outside the deformed family's size
+        range; the message names the object.
     """
     props = obj.analytic_surface
     if not props.is_analytic:

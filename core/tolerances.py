@@ -373,6 +373,14 @@ ADAPTIVE_MAX_LEVEL_LIMIT = 10
 #: angle is refused (``ValueError`` naming ``factor`` and this limit), never approximated.
 DEFORM_BEND_MAX_TURNS = 256
 
+#: Largest Simple Deform Twist, in turns (|angle| ≤ 2π × this = 6.59e6 rad). A twist has one
+#: preimage, but its angle θ = k·z is rounded to about |θ|·2⁻⁵³: at this limit a point moves by
+#: up to 7e-10 of its distance from the axis, a few times DEFORM_RELATIVE_TOLERANCE; far past
+#: it the map is noise (at 3.4e38 rad, Blender's own limit, θ's rounding is 4e22 rad), every
+#: sampling interval looks like a fold and a ray cost 17 s in the chord march. A sphere
+#: twisted about its own axis by 1e6 rad is unchanged and keeps all its hits.
+DEFORM_TWIST_MAX_TURNS = 1 << 20
+
 #: Bounded memory of the candidate pairings: the nearest-candidate searches between the K
 #: preimages of two samples form (rows, K, K) distance arrays; they are formed for at most
 #: this many (row, candidate, candidate) entries at a time (8 bytes each, and a 3-vector
@@ -387,9 +395,8 @@ DEFORM_CANDIDATE_BUDGET = 1 << 18
 
 #: Roundings in ``SimpleDeform.image_bounds`` (the exact box of a deformed box from the images
 #: of its extreme points): the map's own evaluation (a sine and cosine of k·a, a product and
-#: two sums, and the frame's mapping), by which the box is widened relative to its largest
-#: coordinate (and the bend radius 1/k, whose cancellation in r·cos θ + (1 − cos θ)/k it
-#: carries).
+#: two sums, and the frame's mapping), by which the box is widened relative to the largest
+#: term of the map (its points, their images, and a bend's 2·sin²(θ/2)/k and sin θ/k).
 DEFORM_BOX_ROUNDINGS = 64
 
 #: The range of sizes the deformed family resolves: S's size (largest half-extent) at least

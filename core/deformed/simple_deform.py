@@ -28,7 +28,7 @@ import numpy as np
 
 from ..affine import Affine
 from ..tolerances import (BLENDER_BEND_EPS, BLENDER_FLT_EPSILON, DEFORM_BEND_MAX_TURNS,
-                          DEFORM_BOX_ROUNDINGS, DEFORM_SINGULAR, gamma)
+                          DEFORM_BOX_ROUNDINGS, DEFORM_SINGULAR, DEFORM_TWIST_MAX_TURNS, gamma)
 
 MODES = ("TWIST", "BEND", "TAPER", "STRETCH")
 AXES = ("X", "Y", "Z")
@@ -82,9 +82,11 @@ class SimpleDeform:
     Raises
     ------
     ValueError
-        On an unknown mode or axis, non-finite numbers, an extent with lower > upper, or a
-        Bend whose ``factor`` exceeds ``DEFORM_BEND_MAX_TURNS`` turns in magnitude (a bend of
-        θ rad gives each point about θ/π preimages to follow; see ``core.tolerances``).
+        On an unknown mode or axis, non-finite numbers, an extent with lower > upper, a Bend
+        whose ``factor`` exceeds ``DEFORM_BEND_MAX_TURNS`` turns in magnitude (a bend of θ rad
+        gives each point about θ/π preimages to follow) or a Twist beyond
+        ``DEFORM_TWIST_MAX_TURNS`` turns (its angle's rounding would exceed the deformed
+        family's tolerance); see ``core.tolerances``.
     """
 
     def __init__(self, mode, axis, factor, extent, limits=(0.0, 1.0), lock=(False, False, False),
@@ -98,11 +100,14 @@ class SimpleDeform:
         if not np.isfinite(self.factor):
             raise ValueError(f"factor must be finite, got {factor!r}")
         # A bend's preimage count grows with its angle (about angle/π candidates per point):
-        # beyond DEFORM_BEND_MAX_TURNS the work is refused, not approximated.
-        max_angle = 2.0 * np.pi * DEFORM_BEND_MAX_TURNS
-        if mode == "BEND" and abs(self.factor) > max_angle:
-            raise ValueError(f"factor (the bend angle) must be at most {DEFORM_BEND_MAX_TURNS} "
-                             f"turns ({max_angle:.6g} rad) in magnitude, got {self.factor!r}")
+        # beyond DEFORM_BEND_MAX_TURNS the work is refused, not approximated. A twist's angle
+        # is rounded to about |angle|·2⁻⁵³ rad: beyond DEFORM_TWIST_MAX_TURNS the map is
+        # refused rather than evaluated as noise.
+        turns = {"BEND": DEFORM_BEND_MAX_TURNS, "TWIST": DEFORM_TWIST_MAX_TURNS}.get(mode)
+        if turns is not None and abs(self.factor) > 2.0 * np.pi * turns:
+            raise ValueError(f"factor (the {mode.lower()} angle) must be at most {turns} turns "
+                             f"({2.0 * np.pi * turns:.6g} rad) in magnitude, "
+                             f"got {self.factor!r}")
         lower, upper = (float(value) for value in extent)
         if not (np.isfinite(lower) and np.isfinite(upper)) or lower > upper:
             raise ValueError(f"extent must be finite with lower <= upper, got {extent!r}")

@@ -179,6 +179,20 @@ def _nearest_candidates(starts, ends, start_mask=None, end_mask=None):
     return partner, distance
 
 
+def _leaves_invariant(deformation, surface):
+    """Whether ``deformation`` maps ``surface`` onto itself: a Twist about an axis S is
+    rotationally symmetric about (the sphere: any axis through its centre; the torus: Z),
+    in the object's own frame and with no locked coordinate. A twist only rotates each
+    cross-section z' = const about that axis, so D(S) = S exactly, whatever the angle."""
+    from ..implicit import Sphere, Torus
+    from .simple_deform import SimpleDeform
+    if not (isinstance(deformation, SimpleDeform) and deformation.mode == "TWIST"
+            and deformation.frame is None and not deformation._locked[:2].any()):
+        return False
+    return isinstance(surface, Sphere) or (isinstance(surface, Torus)
+                                           and deformation.axis == "Z")
+
+
 def _has_distance(surface):
     """Whether ``_distance_below`` is S's exact distance (valid everywhere, not only where the
     gradient bound was sampled)."""
@@ -188,11 +202,12 @@ def _has_distance(surface):
 
 def _empty_result(n):
     """The solvers' per-row result: t, S's local hit (point, normal, uv, part), bracket width
-    in t and S's own hit error (all misses)."""
+    in t, S's own hit error (in S's frame, stretched by J to the world) and an error already in
+    the deformed local frame (``_invariant_hits``), all misses."""
     return {"t": np.full(n, np.inf), "point": np.full((n, 3), np.nan),
             "normal": np.full((n, 3), np.nan), "uv": np.full((n, 2), np.nan),
             "part": np.full(n, -1, dtype=np.int64), "width": np.full(n, np.inf),
-            "local_error": np.zeros(n)}
+            "local_error": np.zeros(n), "deformed_error": np.zeros(n)}
 
 
 def _merge_ranges(ray, t_enter, t_exit):
@@ -328,6 +343,11 @@ class DeformedSurface(Surface):
         self._bvh = None
         self._step_bounds = None
         self._candidates = None
+        #: Whether every deformation maps S onto itself (a sphere twisted about any axis, a
+        #: torus about Z): then D(S) = S and rays are intersected with S directly
+        #: (``_invariant_hits``), however fast the twist turns the preimage curve.
+        self._invariant = bool(self.deformations) and all(
+            _leaves_invariant(deformation, surface) for deformation in self.deformations)
 
     def __repr__(self):
         return (f"DeformedSurface({self.surface!r}, {self.deformations!r}, name={self.name!r}, "
@@ -467,8 +487,9 @@ class DeformedSurface(Surface):
         parts = []
         for first in range(0, rows.size, chunk):
             part = slice(first, first + chunk)
-            solve = self._march if self.method == "march" else self._find
-            extra = () if self.method == "march" else (stats,)
+            solve = (self._invariant_hits if self._invariant else
+                     self._march if self.method == "march" else self._find)
+            extra = () if self.method == "march" or self._invariant else (stats,)
             parts.append(solve(base[part], unit[part], start[part], span[part], *extra))
         found = {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
         # 3. Back to the ray's own parameter: t = (s_lo + s)/|d|, kept in [t_min, t_max).
@@ -499,9 +520,38 @@ class DeformedSurface(Surface):
         # root) carried to the world by the largest stretch of the whole map there, bounded
         # by ‖J‖_F ≥ ‖J‖₂.
         stretch = np.sqrt(np.einsum("nij,nij->n", jac, jac))
+        placement = float(np.sqrt(np.sum(self.world_from_local.linear ** 2)))
         hits.error[rows] = (sub["width"] * _safe_norm(world_d) + stretch * sub["local_error"]
+                            + placement * sub["deformed_error"]
                             + gamma(POINT_ROUNDINGS) * world_size)
         return hits
+
+    def _invariant_hits(self, origins, directions, t_lo, t_hi):
+        """Hits where every deformation maps S onto itself (``_leaves_invariant``).
+
+        1. D(S) = S: the nearest hit of the (local) ray with D(S) is S's own exact hit x, with
+           S's error bound, which is already an error in the deformed frame.
+        2. S's fields are those of the preimage p = D⁻¹(x) (one candidate: a twist is a
+           bijection), as for every deformed hit: its normal (carried back by J⁻ᵀ, which gives
+           S's normal at x) and its uv (a texture twists with the surface). p is rounded to
+           a few ulps of |x| (a rotation), added to the error bound.
+        """
+        result = _empty_result(origins.shape[0])
+        hits = self.surface.intersect(Rays._trusted(origins, directions, t_lo, t_hi))
+        rows = np.flatnonzero(hits.hit)
+        if rows.size == 0:
+            return result
+        points = self.preimages(hits.point[rows])[:, 0]
+        part = hits.part[rows]
+        result["t"][rows] = hits.t[rows]
+        result["point"][rows] = points
+        result["normal"][rows] = self.surface._normal(points, part)
+        result["uv"][rows] = self.surface._uv(points, part)
+        result["part"][rows] = part
+        result["width"][rows] = 0.0
+        result["deformed_error"][rows] = (hits.error[rows] + gamma(POINT_ROUNDINGS)
+                                          * np.abs(hits.point[rows]).sum(axis=1))
+        return result
 
     # -- pieces: a BVH over deformed boxes of pieces of S --------------------------------------
     def _new_stats(self, rays):

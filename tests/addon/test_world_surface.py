@@ -217,3 +217,86 @@ def test_deformed_hits_converge_to_blenders_ray_casts(bpy_module, addon, mode, a
     for tolerance, outliers in zip(CONVERGENCE_TOLERANCES, (r[5] for r in results)):
         assert outliers == 0, (tolerance, outliers)
     assert agreement[-1] >= agreement[0] and agreement[-1] > 0.98
+
+
+# -- Simple Deform at legal extremes (issue 10) ---------------------------------------------------
+
+def _add_camera(bpy, location=(0.0, -7.0, 0.0)):
+    from mathutils import Vector
+    camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    bpy.context.scene.collection.objects.link(camera)
+    camera.location = location
+    camera.rotation_euler = (Vector((0.0, 0.0, 0.0)) - Vector(location)).to_track_quat(
+        "-Z", "Y").to_euler()
+    bpy.context.scene.camera = camera
+    bpy.context.view_layer.update()
+    return camera
+
+
+def _depth_pass(bpy, addon):
+    import importlib
+    scene_module = importlib.import_module(addon.__name__ + ".analytic_scene")
+    render = importlib.import_module(addon.__name__.rsplit(".", 1)[0] + ".core.render")
+    plan, objects, problems = scene_module.plan_camera_render(bpy.context, ["depth"])
+    return render.render(plan).passes["depth"], objects, problems
+
+
+@pytest.mark.parametrize("angle", [1e2, 1e3, 1e4, 1e6])
+def test_a_sphere_twisted_about_its_axis_keeps_every_pixel(bpy_module, addon, angle):
+    """A twist about the sphere's own axis leaves it unchanged: the camera render must cover
+    the same pixels at the same depths (issue 10 measured 216 → 190 → 32 → 0 of 216 pixels)."""
+    bpy = bpy_module
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = 18, 12
+    bpy.ops.mesh.analytic_sphere_add(radius=1.0, location=(0.0, 0.0, 0.0))
+    sphere = bpy.context.object
+    _add_camera(bpy, (0.0, -4.0, 0.0))
+    plain, _, problems = _depth_pass(bpy, addon)
+    assert not problems
+    modifier = sphere.modifiers.new("Twist", "SIMPLE_DEFORM")
+    modifier.deform_method, modifier.deform_axis, modifier.angle = "TWIST", "Z", angle
+    bpy.context.view_layer.update()
+    twisted, objects, problems = _depth_pass(bpy, addon)
+    assert objects == [sphere] and not problems
+    covered = np.isfinite(plain)
+    assert covered.sum() >= 100                     # 124 of the 216 pixels
+    assert np.array_equal(np.isfinite(twisted), covered)
+    assert np.allclose(twisted[covered], plain[covered], rtol=0.0, atol=1e-8)
+
+
+@pytest.mark.parametrize("mode, angle", [("BEND", 1e4), ("BEND", -1e6), ("TWIST", 3.4e38)])
+def test_a_deform_past_the_core_limit_is_left_out_of_pick_and_render_by_name(
+        bpy_module, addon, tmp_path, mode, angle):
+    """Pick and the camera render report the object's modifier and its Angle and leave the
+    scene unchanged; the other objects are still picked and rendered."""
+    import importlib
+    bpy = bpy_module
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = 16, 12
+    bpy.ops.mesh.analytic_sphere_add(radius=1.0, location=(-1.2, 0.0, 0.0))
+    sphere = bpy.context.object
+    modifier = sphere.modifiers.new("Huge Deform", "SIMPLE_DEFORM")
+    modifier.deform_method, modifier.deform_axis, modifier.angle = mode, "Z", angle
+    bpy.ops.mesh.analytic_torus_add(major_radius=0.6, minor_radius=0.2, location=(1.2, 0.0, 0.0))
+    torus = bpy.context.object
+    _add_camera(bpy)
+    before = (sorted(obj.name for obj in bpy.data.objects), len(sphere.data.vertices),
+              modifier.angle, tuple(sphere.matrix_world.translation), len(bpy.data.images))
+    expected = (f"'{sphere.name}': modifier 'Huge Deform': Angle must be at most "
+                f"{256 if mode == 'BEND' else 1 << 20} turns")
+    # Pick: the session's problems become the operator's "Left out: …" warnings.
+    pick = importlib.import_module(addon.__name__ + ".operators_pick")
+    session = pick.PickSession(bpy.context)
+    assert len(session.problems) == 1 and session.problems[0].startswith(expected)
+    assert session.objects == [torus]
+    # The camera render: the same report, in the operator's stored report.
+    assert bpy.ops.render.analytic_camera(passes={"DEPTH"}, output_dir=str(tmp_path)) == \
+        {"FINISHED"}
+    scene_module = importlib.import_module(addon.__name__ + ".analytic_scene")
+    report = scene_module.last_report(bpy.context.window_manager)
+    assert report["objects"] == [torus.name]
+    assert any(problem.startswith(expected) for problem in report["problems"])
+    after = (sorted(obj.name for obj in bpy.data.objects), len(sphere.data.vertices),
+             modifier.angle, tuple(sphere.matrix_world.translation),
+             len(bpy.data.images) - 1)                        # the render's own Depth image
+    assert after == before

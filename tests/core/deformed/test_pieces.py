@@ -23,9 +23,14 @@ CASES = [("TWIST", "Z", 2.5), ("BEND", "Z", 0.8), ("TAPER", "X", 0.7), ("STRETCH
 def _case(mode, axis, factor, surface):
     lo, hi = surface.bounds()
     limit_axis = SimpleDeform.limit_axis_of(mode, axis)
-    return DeformedSurface(surface, [SimpleDeform(mode, axis, factor,
-                                                  (lo[limit_axis], hi[limit_axis]),
-                                                  (0.1, 0.8))])
+    deformed = DeformedSurface(surface, [SimpleDeform(mode, axis, factor,
+                                                      (lo[limit_axis], hi[limit_axis]),
+                                                      (0.1, 0.8))])
+    # A twist of the sphere, or of the torus about Z, leaves S unchanged and is intersected
+    # as S itself (tests/core/deformed/test_extremes.py); here the general solvers are
+    # tested, as they run for every other twist.
+    deformed._invariant = False
+    return deformed
 
 
 @pytest.mark.parametrize("mode, axis, factor", CASES)
