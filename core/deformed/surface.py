@@ -37,6 +37,16 @@ where that is continuous, else by the nearest continuous candidate; where D fold
 its centre), branches are born and die in pairs between samples, and the chord from a birth (to
 a death), found by bisection in t, is tested too, so a fold's near sheet is not stepped over.
 
+Extremes (issue 10). Rays are followed with unit local directions (s = t·|d|, so a direction of
+length 1e-200 or 1e200 never squares out of range) from where they enter the deformed bounds
+(a far origin's size does not enter the steps). The deformed bounds are exact boxes of images
+(``SimpleDeform.image_bounds``), not samples. Rays go in chunks of at most
+``DEFORM_CANDIDATE_BUDGET`` (ray, candidate) entries and the nearest-candidate pairings in
+chunks of ``DEFORM_PAIR_BUDGET``, so memory is bounded whatever the bend's candidate count K
+(itself bounded by ``DEFORM_BEND_MAX_TURNS``). Where every deformation maps S onto itself (a
+sphere twisted about any axis, a torus about Z) the ray meets S itself (``_invariant_hits``).
+S must have a size in [``DEFORM_MIN_SIZE``, ``DEFORM_MAX_EXTENT``].
+
 Both fractions are the family's accuracy choices (``step_fraction=``, ``relative_tolerance=``
 of the constructor; measured for error and time in docs/accuracy.md).
 
