@@ -67,10 +67,10 @@ from ..affine import Affine
 from ..implicit.base import ImplicitSurface
 from ..rays import Hits, Rays
 from ..surface import Surface
-from ..tolerances import (DEFORM_CANDIDATE_BUDGET, DEFORM_CONTINUITY, DEFORM_MAX_EXTENT,
-                          DEFORM_MIN_SIZE, DEFORM_EXTREMUM_SETTLED, DEFORM_CHORD_WIDENINGS, DEFORM_DENSE_PIECES,
-                          DEFORM_PAIR_BUDGET,
-                          DEFORM_MAX_REFINEMENTS, DEFORM_MAX_STEPS, DEFORM_METHODS,
+from ..tolerances import (DEFORM_CANDIDATE_BUDGET, DEFORM_CHORD_WIDENINGS, DEFORM_CONTINUITY,
+                          DEFORM_DENSE_PIECES, DEFORM_EXTREMUM_SETTLED, DEFORM_MAX_EXTENT,
+                          DEFORM_MIN_SIZE, DEFORM_PAIR_BUDGET, DEFORM_MAX_REFINEMENTS,
+                          DEFORM_MAX_STEPS, DEFORM_METHODS,
                           DEFORM_OVER_RELAXATION, DEFORM_PROBE_STEP,
                           DEFORM_RELATIVE_TOLERANCE, DEFORM_SINGULAR, DEFORM_STEP_SAFETY,
                           DEFORM_STEP_FRACTION, DEFORM_STEP_LATTICE,
