@@ -288,7 +288,10 @@ class DeformedSurface(Surface):
         the first root of F(D⁻¹(o + t·d)) is bracketed there from sampled signs and extrema and
         refined by Illinois regula falsi, otherwise the chord march runs inside those ranges.
         ``'march'``: the chord march over the whole ray inside the deformed bounds (the
-        original method, kept as the measured baseline and as a fine reference).
+        original method, kept as the measured baseline and as a fine reference). Where every
+        deformation maps S onto itself (a Twist of a sphere about any axis, of a torus about
+        Z, in the object's frame without locks), ``'pieces'`` intersects S itself: D(S) = S,
+        and the fields are S's at the preimage.
 
     Raises
     ------
@@ -354,9 +357,10 @@ class DeformedSurface(Surface):
         self._step_bounds = None
         self._candidates = None
         #: Whether every deformation maps S onto itself (a sphere twisted about any axis, a
-        #: torus about Z): then D(S) = S and rays are intersected with S directly
-        #: (``_invariant_hits``), however fast the twist turns the preimage curve.
-        self._invariant = bool(self.deformations) and all(
+        #: torus about Z): then D(S) = S and the default method intersects rays with S
+        #: directly (``_invariant_hits``), however fast the twist turns the preimage curve;
+        #: ``method="march"`` still follows the curve (the measured baseline).
+        self._invariant = self.method == DEFORM_METHODS[0] and bool(self.deformations) and all(
             _leaves_invariant(deformation, surface) for deformation in self.deformations)
 
     def __repr__(self):

@@ -351,3 +351,7 @@ def test_a_twist_that_changes_s_is_not_taken_for_invariant():
     assert not DeformedSurface(Sphere(1.0), [moved])._invariant
     bend = SimpleDeform("BEND", "Z", 1.0, (-1.0, 1.0))
     assert not DeformedSurface(Sphere(1.0), [bend])._invariant
+    # The march stays the curved-ray baseline, also where D(S) = S.
+    twist = SimpleDeform("TWIST", "Z", 1.0, (-1.0, 1.0))
+    assert DeformedSurface(Sphere(1.0), [twist])._invariant
+    assert not DeformedSurface(Sphere(1.0), [twist], method="march")._invariant
