@@ -230,11 +230,6 @@ DEFORM_CONTINUITY = 4.0
 DEFORM_RELATIVE_TOLERANCE = 1e-10
 DEFORM_MAX_REFINEMENTS = 60
 
-#: World bounds of D(S): D is sampled on a grid of this many points per axis over S's local
-#: box, and the box of the images is padded by the largest image distance between grid
-#: neighbours (a Lipschitz bound between samples).
-DEFORM_BOUNDS_SAMPLES = 9
-
 #: Pieces of S for the deformed family's BVH (``DeformedSurface(method="pieces")``, the
 #: default): S's local box is cut into DEFORM_PIECES_PER_AXIS³ cells, each sampled on a lattice
 #: of DEFORM_PIECE_LATTICE + 1 points per edge. A cell's deformed box is the box of the images of
