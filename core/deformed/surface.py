@@ -460,7 +460,8 @@ class DeformedSurface(Surface):
         return box_lo.min(axis=0), box_hi.max(axis=0)
 
     def bounds(self):
-        """World axis-aligned bounds containing D(S) (sampled, padded by a Lipschitz bound)."""
+        """World axis-aligned bounds containing D(S): the exact local box of ``_deformed_bounds``
+        mapped by the placement (the box of its mapped corners)."""
         lo, hi = self._deformed_lo, self._deformed_hi
         corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
                             for z in (lo[2], hi[2])])
