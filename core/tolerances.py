@@ -21,6 +21,20 @@ def gamma(n):
     return n * MACHINE_EPSILON / (1.0 - n * MACHINE_EPSILON)
 
 
+#: float64's comfortable range for the kernels, as a binary exponent E: rays with |o|∞ ≤ 2^E and
+#: |d|∞ in [2^−E, 2^E], and surfaces whose lengths lie in [2^−E, 2^E], take the fast path. The
+#: kernels square lengths (a quadric's d·d) and raise them to the fourth power (the torus's
+#: quartic): within 2^±E, even after a placement scaling by 2^±RANGE_PLACEMENT_EXPONENT, no
+#: intermediate leaves [2^−1022, 2^1023]. Rays and surfaces outside it are solved exactly
+#: rescaled by powers of two, far origins moved along the ray exactly (``core.extremes``).
+RANGE_EXPONENT = 64
+
+#: A placement (``Instance``, scene instance) is well scaled when its linear part and the inverse
+#: have norms ≤ 2^RANGE_PLACEMENT_EXPONENT and its translation ≤ 2^RANGE_EXPONENT: the local
+#: images of in-range rays then stay within the kernels' safe range without a check.
+RANGE_PLACEMENT_EXPONENT = 32
+
+
 #: Roundings in forming a hit point p = o + t·d and in mapping it through one affine transform:
 #: one product and one sum per coordinate for the ray, three products and three sums for a
 #: matrix row. Used to bound the point's own rounding error.
@@ -404,3 +418,40 @@ DEFORM_BOX_ROUNDINGS = 64
 #: surface outside is refused (``ValueError`` naming ``surface``), never answered wrongly.
 DEFORM_MIN_SIZE = 1e-50
 DEFORM_MAX_EXTENT = 1e50
+
+# -- formula language (core.formula) --------------------------------------------------------
+
+#: Longest formula text accepted, in characters. A formula is typed by a person or stored in a
+#: .blend file; 10,000 characters is far beyond any preset (the Barth sextic is ~150) and keeps
+#: tokenizing and parsing a hostile text well under a millisecond per kilobyte.
+FORMULA_MAX_LENGTH = 10_000
+
+#: Deepest syntactic nesting accepted: parentheses, function arguments, unary signs and the
+#: right-hand side of ``^`` each open one level. The parser is recursive-descent, so this bounds
+#: its Python stack use (about three frames per level), far from the interpreter's limit of 1000.
+FORMULA_MAX_NESTING_DEPTH = 64
+
+#: Largest number of nodes in the evaluation tree (numbers, names, operators, calls). Long
+#: left-associative chains such as ``x + x + ... + x`` do not nest the parser; they are bounded
+#: here. Every evaluator walks the tree iteratively, so tree depth itself costs no stack.
+FORMULA_MAX_NODE_COUNT = 4096
+
+#: Outward widening, in units in the last place, of an interval endpoint computed by one
+#: correctly rounded IEEE operation (+ − × ÷ √): the exact result lies within half an ulp of the
+#: rounded one, so one ulp outward encloses it.
+FORMULA_ARITHMETIC_ULPS = 1
+
+#: Outward widening, in ulps, of an endpoint computed by a NumPy transcendental function (sin,
+#: exp, log, pow, atan2, ...). NumPy does not promise correct rounding: its SIMD kernels are
+#: documented to ≤ 4 ulp. An enclosure must hold both the exact value and NumPy's own value at
+#: every interior point, each up to 4 ulp from exact, hence 8.
+FORMULA_FUNCTION_ULPS = 8
+
+#: Above this magnitude the interval of sin, cos and tan is taken as their whole range: the
+#: spacing of float64 there (2^-22 at 2^30) makes locating extrema by period arithmetic
+#: unreliable, and a formula this far from the origin has no resolvable period anyway.
+FORMULA_PERIODIC_ARGUMENT_LIMIT = 2.0 ** 30
+
+#: Relative margin, in units of float64 epsilon, by which a periodic extremum or pole test is
+#: widened so that rounding in ``(x − p) / period`` cannot hide an extremum inside the interval.
+FORMULA_PERIODIC_MARGIN_EPS = 16.0

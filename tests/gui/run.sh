@@ -10,8 +10,11 @@
 #    like a user (`blender --command extension install-file`) into a fresh user folder;
 # 3. runs tests/gui/gui_session.py in the window: adds an analytic torus through the Add menu with
 #    real key presses (xdotool), starts the pick operator from the menu, clicks the torus at a
-#    known pixel, checks the reported hit against the core's hit of that pixel's ray, runs the
-#    camera render, shows it, and takes a screenshot (ImageMagick `import`).
+#    known pixel, checks the reported hit against the core's hit of that pixel's ray; F9 and the
+#    redo panel re-run the pick with changed Action and Align to Normal; Tab is refused; Alt+D
+#    makes a linked duplicate whose panel edit (typed) is shared; Ctrl+Wheel over Family turns a
+#    sphere into a Klein bottle with that family's defaults; then it runs the camera render,
+#    shows it, and takes a screenshot (ImageMagick `import`). Each step saves a screenshot.
 #
 # Exit 0: passed. Exit 1: failed. Exit 77: cannot run here (not root, no mmdebstrap/mirror, no
 # chroot): the reason is printed, so CI reports it as SKIPPED, never silently.
@@ -84,6 +87,8 @@ timeout 180 "${B[@]}" xvfb-run -a -s "-screen 0 1280x800x24" \
   blender -p 0 0 1280 800 --python /ci/src/tests/gui/gui_session.py \
   > "$R/ci/out/blender.log" 2>&1 || rc=$?
 mkdir -p "$OUT"
+# Only this run's files: a failure.png left from an earlier failed run would mislead.
+rm -f "$OUT"/*.png "$OUT"/*.log "$OUT/result.json"
 cp -r "$R/ci/out/." "$OUT/"
 grep '^\[gui\]' "$OUT/blender.log" || true
 if [ "$rc" -ne 0 ] || [ ! -f "$OUT/result.json" ]; then
