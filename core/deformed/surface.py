@@ -213,12 +213,14 @@ def _has_distance(surface):
 
 def _empty_result(n):
     """The solvers' per-row result: t, S's local hit (point, normal, uv, part), bracket width
-    in t, S's own hit error (in S's frame, stretched by J to the world) and an error already in
-    the deformed local frame (``_invariant_hits``), all misses."""
+    in t, S's own hit error (in S's frame, stretched by J to the world), and an error and a
+    normal already in the deformed local frame (``_invariant_hits``; NaN normal elsewhere),
+    all misses."""
     return {"t": np.full(n, np.inf), "point": np.full((n, 3), np.nan),
             "normal": np.full((n, 3), np.nan), "uv": np.full((n, 2), np.nan),
             "part": np.full(n, -1, dtype=np.int64), "width": np.full(n, np.inf),
-            "local_error": np.zeros(n), "deformed_error": np.zeros(n)}
+            "local_error": np.zeros(n), "deformed_error": np.zeros(n),
+            "deformed_normal": np.full((n, 3), np.nan)}
 
 
 def _merge_ranges(ray, t_enter, t_exit):
@@ -265,8 +267,10 @@ class DeformedSurface(Surface):
     surface : implicit or parametric core surface
         S in its local frame; it must be bounded (finite ``bounds()``). Rays of any length and
         distance are solved exactly rescaled (``core.extremes``), but the deformed surface is
-        not rescaled itself: keep its lengths below about 1e100 (the Jacobian bounds of its
-        pieces square them), or place a unit-size one with an ``Instance``.
+        not rescaled itself: its size must lie in [``DEFORM_MIN_SIZE``, ``DEFORM_MAX_EXTENT``]
+        (1e-50 to 1e50: the solvers square local coordinates), or place a unit-size one with
+        an ``Instance``. A surface every deformation maps onto itself (a twisted sphere) is
+        intersected as S and has S's own range.
     deformations : sequence
         Maps of local points with ``apply``, ``jacobian`` and ``preimages`` (e.g.
         ``SimpleDeform``), applied in modifier-stack order.
@@ -335,20 +339,29 @@ class DeformedSurface(Surface):
         self._local_lo, self._local_hi = lo, hi
         #: Size of S: its largest half-extent, the scale of the step and the tolerance.
         self.size = 0.5 * float(np.max(hi - lo))
+        #: Whether every deformation maps S onto itself (a sphere twisted about any axis, a
+        #: torus about Z): then D(S) = S and the default method intersects rays with S
+        #: directly (``_invariant_hits``), however fast the twist turns the preimage curve;
+        #: ``method="march"`` still follows the curve (the measured baseline).
+        self._invariant = self.method == DEFORM_METHODS[0] and bool(self.deformations) and all(
+            _leaves_invariant(deformation, surface) for deformation in self.deformations)
         # The solvers square local coordinates (S's F, distances of preimages): S and its
-        # image must lie in the range where that neither underflows nor overflows.
+        # image must lie in the range where that neither underflows nor overflows (not where
+        # the rays meet S itself).
         reach = float(np.max(np.abs(np.concatenate([lo, hi]))))
-        if not self.size >= DEFORM_MIN_SIZE:
+        if self._invariant:
+            pass
+        elif not self.size >= DEFORM_MIN_SIZE:
             raise ValueError(f"surface must have a size (largest half-extent) of at least "
                              f"{DEFORM_MIN_SIZE:g} to be deformed, got {self.size!r}")
-        if not reach <= DEFORM_MAX_EXTENT:
+        elif not reach <= DEFORM_MAX_EXTENT:
             raise ValueError(f"surface must lie within {DEFORM_MAX_EXTENT:g} of its origin to "
                              f"be deformed, got bounds reaching {reach!r}")
         with np.errstate(all="ignore"):
             self._deformed_lo, self._deformed_hi = self._deformed_bounds()
         image_reach = float(np.max(np.abs(np.concatenate([self._deformed_lo,
                                                           self._deformed_hi]))))
-        if not image_reach <= DEFORM_MAX_EXTENT:
+        if not (image_reach <= DEFORM_MAX_EXTENT or self._invariant):
             raise ValueError(f"deformations must keep the surface within {DEFORM_MAX_EXTENT:g} "
                              f"of its origin, got a deformed extent of {image_reach!r}")
         #: Whether S is exactly the zero set of its ``value`` inside its bounds (a single-part,
@@ -360,12 +373,6 @@ class DeformedSurface(Surface):
         self._bvh = None
         self._step_bounds = None
         self._candidates = None
-        #: Whether every deformation maps S onto itself (a sphere twisted about any axis, a
-        #: torus about Z): then D(S) = S and the default method intersects rays with S
-        #: directly (``_invariant_hits``), however fast the twist turns the preimage curve;
-        #: ``method="march"`` still follows the curve (the measured baseline).
-        self._invariant = self.method == DEFORM_METHODS[0] and bool(self.deformations) and all(
-            _leaves_invariant(deformation, surface) for deformation in self.deformations)
 
     def __repr__(self):
         return (f"DeformedSurface({self.surface!r}, {self.deformations!r}, name={self.name!r}, "
@@ -537,7 +544,12 @@ class DeformedSurface(Surface):
         jac = self.jacobian(sub["point"]) if ("normal" in fields or "error" in fields) else None
         if "normal" in fields:
             mapped = np.linalg.solve(np.swapaxes(jac, 1, 2), sub["normal"][:, :, None])[:, :, 0]
-            hits.normal[rows] = mapped / _norm(mapped)[:, None]
+            # A normal already in the deformed frame (D(S) = S: S's own normal at the hit) is
+            # carried by M⁻ᵀ alone: J⁻ᵀ of a fast twist is ill-conditioned (κ ~ (k·ρ)²).
+            direct = np.isfinite(sub["deformed_normal"]).all(axis=1)
+            if direct.any():
+                mapped[direct] = sub["deformed_normal"][direct] @ self.local_from_world.linear
+            hits.normal[rows] = mapped / _safe_norm(mapped)[:, None]
         if "uv" in fields:
             hits.uv[rows] = sub["uv"]
         if "error" not in fields:
@@ -559,9 +571,10 @@ class DeformedSurface(Surface):
         1. D(S) = S: the nearest hit of the (local) ray with D(S) is S's own exact hit x, with
            S's error bound, which is already an error in the deformed frame.
         2. S's fields are those of the preimage p = D⁻¹(x) (one candidate: a twist is a
-           bijection), as for every deformed hit: its normal (carried back by J⁻ᵀ, which gives
-           S's normal at x) and its uv (a texture twists with the surface). p is rounded to
-           a few ulps of |x| (a rotation), added to the error bound.
+           bijection), as for every deformed hit: its uv (a texture twists with the surface).
+           The normal of D(S) at x is S's own normal at x (J⁻ᵀ·n_S(p) in exact arithmetic),
+           taken directly. p is rounded to a few ulps of |x| (a rotation), added to the error
+           bound.
         """
         result = _empty_result(origins.shape[0])
         hits = self.surface.intersect(Rays._trusted(origins, directions, t_lo, t_hi))
@@ -572,7 +585,9 @@ class DeformedSurface(Surface):
         part = hits.part[rows]
         result["t"][rows] = hits.t[rows]
         result["point"][rows] = points
-        result["normal"][rows] = self.surface._normal(points, part)
+        # (S's normal at x is the hit's normal in the deformed frame; the preimage's own
+        # normal is not needed)
+        result["normal"][rows] = result["deformed_normal"][rows] = hits.normal[rows]
         result["uv"][rows] = self.surface._uv(points, part)
         result["part"][rows] = part
         result["width"][rows] = 0.0

@@ -262,13 +262,29 @@ def test_origins_1e15_away_hit_within_their_error_bound(mode, factor, length):
 @pytest.mark.parametrize("radius", [DEFORM_MIN_SIZE / 10, 1e-100, 1e-170])
 def test_a_surface_below_the_size_range_is_refused_by_name(radius):
     with pytest.raises(ValueError, match=r"surface must have a size .* at least 1e-50"):
-        _bent_sphere(0.7, radius=radius, mode="TWIST")
+        _bent_sphere(0.7, radius=radius, mode="BEND")
 
 
 @pytest.mark.parametrize("radius", [DEFORM_MAX_EXTENT * 10, 1e100, 1e200])
 def test_a_surface_beyond_the_extent_range_is_refused_by_name(radius):
     with pytest.raises(ValueError, match=r"surface must lie within 1e\+50"):
-        _bent_sphere(0.7, radius=radius, mode="TWIST")
+        _bent_sphere(0.7, radius=radius, mode="BEND")
+
+
+@pytest.mark.parametrize("radius", [1e-170, 1e-100, 1e100, 1e150])
+def test_a_twist_that_leaves_s_unchanged_has_s_own_size_range(radius):
+    # The rays meet S itself (core.extremes rescales them for S), so the deformed family's
+    # size range does not apply; normals come from S at the hit, exact at any angle.
+    deformed = _bent_sphere(1e6, radius=radius, mode="TWIST")
+    origins, directions = _issue_rays(scale=radius, count=8)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        hits = deformed.intersect(Rays(origins, directions))
+    plain = Sphere(1.0).intersect(Rays(origins / radius, directions))
+    assert hits.hit.all() and plain.hit.all()
+    assert np.allclose(hits.t / radius, plain.t, rtol=1e-12, atol=0.0)
+    assert np.allclose(hits.normal, plain.normal, atol=1e-14)
+    assert np.all(hits.error <= 1e-12 * radius)
 
 
 def test_a_deformation_stretching_the_image_beyond_the_range_is_refused_by_name():
