@@ -131,13 +131,22 @@ def test_zero_scale_is_a_clear_error(bpy_module, addon):
 #: Preview tolerances (relative to the surface's size), coarse to fine.
 CONVERGENCE_TOLERANCES = (1e-2, 1e-3, 1e-4)
 
+#: A ray is an outlier when the core and Blender's hit are farther apart than this many
+#: tolerances of the deformed world size (half the largest extent of ``bounds()``). The
+#: preview's chord error is the tolerance times the *undeformed* size, stretched by the
+#: deformation (‖J‖₂ up to about 2 for these bends and tapers); since ``bounds()`` became exact
+#: (it was padded by up to 1.8× before), the three rays measured beyond 10 tolerances (at most
+#: 12.3) were checked against a 1/256-step march: equal to 1e-15, Blender's mesh is the
+#: difference.
+OUTLIER_TOLERANCES = 20.0
+
 
 def _deformed_hits_versus_blender(bpy, addon, obj, rng, count=160):
     """Core hits of the world surface vs ``Scene.ray_cast`` on the evaluated mesh, per tolerance.
 
     Returns, per tolerance, (hit/miss agreement, largest and median hit distance over rays both
     hit away from grazing, relative to the surface's world size, number of such rays, the
-    second largest distance, the number of rays farther than 10 tolerances). The
+    second largest distance, the number of rays farther than OUTLIER_TOLERANCES tolerances). The
     surface is rebuilt per tolerance: Blender's limits are measured on the preview's vertices.
     """
     core = addon.world_surface.core
@@ -177,7 +186,7 @@ def _deformed_hits_versus_blender(bpy, addon, obj, rng, count=160):
         results.append((float(np.mean(hits.hit == blender_hit)), float(distance.max()),
                         float(np.median(distance)), int(facing.sum()),
                         float(np.sort(distance)[-2]),                 # all but the largest
-                        int(np.sum(distance > 10.0 * tolerance))))
+                        int(np.sum(distance > OUTLIER_TOLERANCES * tolerance))))
     return results
 
 
@@ -208,3 +217,86 @@ def test_deformed_hits_converge_to_blenders_ray_casts(bpy_module, addon, mode, a
     for tolerance, outliers in zip(CONVERGENCE_TOLERANCES, (r[5] for r in results)):
         assert outliers == 0, (tolerance, outliers)
     assert agreement[-1] >= agreement[0] and agreement[-1] > 0.98
+
+
+# -- Simple Deform at legal extremes (issue 10) ---------------------------------------------------
+
+def _add_camera(bpy, location=(0.0, -7.0, 0.0)):
+    from mathutils import Vector
+    camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    bpy.context.scene.collection.objects.link(camera)
+    camera.location = location
+    camera.rotation_euler = (Vector((0.0, 0.0, 0.0)) - Vector(location)).to_track_quat(
+        "-Z", "Y").to_euler()
+    bpy.context.scene.camera = camera
+    bpy.context.view_layer.update()
+    return camera
+
+
+def _depth_pass(bpy, addon):
+    import importlib
+    scene_module = importlib.import_module(addon.__name__ + ".analytic_scene")
+    render = importlib.import_module(addon.__name__.rsplit(".", 1)[0] + ".core.render")
+    plan, objects, problems = scene_module.plan_camera_render(bpy.context, ["depth"])
+    return render.render(plan).passes["depth"], objects, problems
+
+
+@pytest.mark.parametrize("angle", [1e2, 1e3, 1e4, 1e6])
+def test_a_sphere_twisted_about_its_axis_keeps_every_pixel(bpy_module, addon, angle):
+    """A twist about the sphere's own axis leaves it unchanged: the camera render must cover
+    the same pixels at the same depths (issue 10 measured 216 → 190 → 32 → 0 of 216 pixels)."""
+    bpy = bpy_module
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = 18, 12
+    bpy.ops.mesh.analytic_sphere_add(radius=1.0, location=(0.0, 0.0, 0.0))
+    sphere = bpy.context.object
+    _add_camera(bpy, (0.0, -4.0, 0.0))
+    plain, _, problems = _depth_pass(bpy, addon)
+    assert not problems
+    modifier = sphere.modifiers.new("Twist", "SIMPLE_DEFORM")
+    modifier.deform_method, modifier.deform_axis, modifier.angle = "TWIST", "Z", angle
+    bpy.context.view_layer.update()
+    twisted, objects, problems = _depth_pass(bpy, addon)
+    assert objects == [sphere] and not problems
+    covered = np.isfinite(plain)
+    assert covered.sum() >= 100                     # 124 of the 216 pixels
+    assert np.array_equal(np.isfinite(twisted), covered)
+    assert np.allclose(twisted[covered], plain[covered], rtol=0.0, atol=1e-8)
+
+
+@pytest.mark.parametrize("mode, angle", [("BEND", 1e4), ("BEND", -1e6), ("TWIST", 3.4e38)])
+def test_a_deform_past_the_core_limit_is_left_out_of_pick_and_render_by_name(
+        bpy_module, addon, tmp_path, mode, angle):
+    """Pick and the camera render report the object's modifier and its Angle and leave the
+    scene unchanged; the other objects are still picked and rendered."""
+    import importlib
+    bpy = bpy_module
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = 16, 12
+    bpy.ops.mesh.analytic_sphere_add(radius=1.0, location=(-1.2, 0.0, 0.0))
+    sphere = bpy.context.object
+    modifier = sphere.modifiers.new("Huge Deform", "SIMPLE_DEFORM")
+    modifier.deform_method, modifier.deform_axis, modifier.angle = mode, "Z", angle
+    bpy.ops.mesh.analytic_torus_add(major_radius=0.6, minor_radius=0.2, location=(1.2, 0.0, 0.0))
+    torus = bpy.context.object
+    _add_camera(bpy)
+    before = (sorted(obj.name for obj in bpy.data.objects), len(sphere.data.vertices),
+              modifier.angle, tuple(sphere.matrix_world.translation), len(bpy.data.images))
+    expected = (f"'{sphere.name}': modifier 'Huge Deform': Angle must be at most "
+                f"{256 if mode == 'BEND' else 1 << 20} turns")
+    # Pick: the session's problems become the operator's "Left out: …" warnings.
+    pick = importlib.import_module(addon.__name__ + ".operators_pick")
+    session = pick.PickSession(bpy.context)
+    assert len(session.problems) == 1 and session.problems[0].startswith(expected)
+    assert session.objects == [torus]
+    # The camera render: the same report, in the operator's stored report.
+    assert bpy.ops.render.analytic_camera(passes={"DEPTH"}, output_dir=str(tmp_path)) == \
+        {"FINISHED"}
+    scene_module = importlib.import_module(addon.__name__ + ".analytic_scene")
+    report = scene_module.last_report(bpy.context.window_manager)
+    assert report["objects"] == [torus.name]
+    assert any(problem.startswith(expected) for problem in report["problems"])
+    after = (sorted(obj.name for obj in bpy.data.objects), len(sphere.data.vertices),
+             modifier.angle, tuple(sphere.matrix_world.translation),
+             len(bpy.data.images) - 1)                        # the render's own Depth image
+    assert after == before
