@@ -222,6 +222,16 @@ def bad_cases():
         ("SimpleDeform(extent lower > upper)",
          lambda: SimpleDeform("TWIST", "Z", 0.5, (1.0, -1.0)), "extent"),
         ("DeformedSurface(Plane(None))", lambda: DeformedSurface(Plane(None), []), "surface"),
+        ("DeformedSurface(torus of size 1e-60)",
+         lambda: DeformedSurface(Torus(1e-60, 2.5e-61),
+                                 [SimpleDeform("TWIST", "X", 0.7, (-1e-60, 1e-60))]), "surface"),
+        ("DeformedSurface(torus of size 1e60)",
+         lambda: DeformedSurface(Torus(1e60, 2.5e59),
+                                 [SimpleDeform("TWIST", "X", 0.7, (-1e60, 1e60))]), "surface"),
+        ("SimpleDeform(bend of 1e4 rad)",
+         lambda: SimpleDeform("BEND", "Z", 1e4, (-1.0, 1.0)), "factor"),
+        ("SimpleDeform(twist of 3.4e38 rad)",
+         lambda: SimpleDeform("TWIST", "Z", 3.4e38, (-1.0, 1.0)), "factor"),
         ("DeformedSurface(method='bogus')",
          lambda: DeformedSurface(Sphere(1.0), [], method="bogus"), "method"),
         ("Quadric(A=0, b=0)", lambda: Quadric(np.zeros((3, 3))), "A"),
@@ -273,11 +283,17 @@ def _unit_surfaces():
 
 SIZES = (1e-170, 1e-100, 1.0, 1e100, 1e150)
 
-#: Sizes a family cannot represent or does not rescale, each a documented limit instead: an
-#: ellipsoid of semi-axis 1e-170 has coefficients 1/a² beyond float64 (``Quadric.from_kind``
-#: refuses it by name, a bad-input case); a deformed surface rescales its rays but not itself,
-#: and its lengths must stay below about 1e100 (``DeformedSurface``'s docstring).
-OUT_OF_RANGE = {("Ellipsoid", 1e-170), ("Twisted sphere", 1e150)}
+#: Sizes each surface is tried at, where not ``SIZES``: an ellipsoid of semi-axis 1e-170 has
+#: coefficients 1/a² beyond float64 (``Quadric.from_kind`` refuses it by name, a bad-input
+#: case). Blender's Simple Deform is not scale-invariant — it divides by at least FLT_EPSILON of
+#: extent and leaves a bend of curvature below 1e-6 straight — so a deformed surface its
+#: deformation changes (a torus twisted about X, or bent) is compared with its unit-size twin
+#: only where Blender's rules scale; its own extreme sizes (1e-50 to 1e50, refused by name
+#: outside) are tested in tests/core/deformed/test_extremes.py. A sphere twisted about an axis
+#: through its centre is the sphere itself and keeps the sphere's range.
+SURFACE_SIZES = {"Ellipsoid": (1e-100, 1.0, 1e100, 1e150),
+                 "Twisted torus": (1e-4, 1.0, 1e4),
+                 "Bent torus": (1e-4, 1.0, 1e4)}
 
 #: Ray kinds: (label, origin distance in sizes, direction length); the distance and length are
 #: clamped so that o and t stay finite floats.
@@ -318,10 +334,12 @@ def extreme_cases():
     surfaces["Plane(x)"] = lambda s: Instance(Plane(2.0 * s), _x_facing())
     surfaces["Twisted sphere"] = lambda s: DeformedSurface(
         Sphere(s), [SimpleDeform("TWIST", "X", 0.7, (-s, s))])
+    surfaces["Twisted torus"] = lambda s: DeformedSurface(
+        Torus(s, 0.25 * s), [SimpleDeform("TWIST", "X", 0.7, (-1.25 * s, 1.25 * s))])
+    surfaces["Bent torus"] = lambda s: DeformedSurface(
+        Torus(s, 0.25 * s), [SimpleDeform("BEND", "Y", 0.5, (-0.25 * s, 0.25 * s))])
     for name, build in surfaces.items():
-        for size in SIZES:
-            if (name, size) in OUT_OF_RANGE:
-                continue
+        for size in SURFACE_SIZES.get(name, SIZES):
             for kind in RAY_KINDS:
                 origin, direction, unit_origin = _ray_pair(size, kind)
                 # A hit whose t is beyond float64 (3e150 sizes along a 1e-200 direction) or
