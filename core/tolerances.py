@@ -244,11 +244,6 @@ DEFORM_CONTINUITY = 4.0
 DEFORM_RELATIVE_TOLERANCE = 1e-10
 DEFORM_MAX_REFINEMENTS = 60
 
-#: World bounds of D(S): D is sampled on a grid of this many points per axis over S's local
-#: box, and the box of the images is padded by the largest image distance between grid
-#: neighbours (a Lipschitz bound between samples).
-DEFORM_BOUNDS_SAMPLES = 9
-
 #: Pieces of S for the deformed family's BVH (``DeformedSurface(method="pieces")``, the
 #: default): S's local box is cut into DEFORM_PIECES_PER_AXIS³ cells, each sampled on a lattice
 #: of DEFORM_PIECE_LATTICE + 1 points per edge. A cell's deformed box is the box of the images of
@@ -363,6 +358,33 @@ BVH_LEAF_SIZE = 4
 BVH_BINS = 12
 BVH_BOX_ROUNDINGS = 16
 
+#: Camera render memory (``core.render.budget``): a render is refused before tracing when its
+#: estimate exceeds RENDER_MEMORY_FRACTION of the memory the system says is available
+#: (RENDER_MEMORY_FALLBACK where it says nothing), or when its frame exceeds what one Blender
+#: Image holds (``Image.pixels`` has a C int length: at most 2³¹ − 1 values, 4 a pixel).
+#: The byte counts are upper bounds of the peaks measured with tracemalloc (``budget`` and
+#: ``scripts/measure_render_memory.py``; checked in tests/core/render/test_budget.py):
+#: RENDER_RAY_BYTES[kind] = (camera, shadow): the working memory of a tile, per camera ray, of
+#: the costliest kind of surface the camera sees (implicit, parametric, deformed), plus shadow
+#: bytes per shadowed light (measured up to 1.2 KB + 1.4 KB a light for 200 spheres, 4.2 KB +
+#: 1.0 KB for the teapot, 3.4 KB + 1.2 KB for a twisted torus, 3.0 KB + 1.4 KB for a Möbius
+#: band); RENDER_PARAMETRIC_SURFACE_BYTES: the caches a parametric surface builds on its first
+#: rays (measured 0.44 MB each for 100 parametric spheres); RENDER_WRITE_BYTES_PER_PIXEL and
+#: RENDER_PNG_WRITE_BYTES_PER_PIXEL: the temporaries of turning one pass into Blender pixels
+#: (measured up to 55 B in NumPy, the normal pass, and Blender's own copy of the pixels as it
+#: sets them, 16 B, seen in the peak resident size) and, with an output folder, the larger of
+#: that and of turning it into a PNG file afterwards (132 B);
+#: RENDER_BLENDER_IMAGE_BYTES_PER_PIXEL: Blender's own float RGBA Image (4 float32).
+RENDER_MEMORY_FRACTION = 0.8
+RENDER_MEMORY_FALLBACK = 2 << 30
+RENDER_RAY_BYTES = {"implicit": (1536, 1536), "parametric": (5120, 2048),
+                    "deformed": (4096, 2048)}
+RENDER_PARAMETRIC_SURFACE_BYTES = 1 << 20
+RENDER_WRITE_BYTES_PER_PIXEL = 80
+RENDER_PNG_WRITE_BYTES_PER_PIXEL = 192
+RENDER_BLENDER_IMAGE_BYTES_PER_PIXEL = 16
+BLENDER_IMAGE_MAX_VALUES = 2**31 - 1
+
 #: Upper limits of accuracy options, so that a legal-looking value cannot ask for unbounded work
 #: or memory (issue 10 measured 30 s a ray at ``Torus(newton_steps=10**9)`` and a MemoryError at
 #: ``seed_resolution=(20000, 20000)``). Each is far beyond any setting that improves accuracy:
@@ -374,6 +396,55 @@ PARAMETRIC_MAX_ITERATIONS_LIMIT = 1000
 PARAMETRIC_MAX_SEED_CELLS = 1 << 20
 ADAPTIVE_MAX_LEVEL_LIMIT = 10
 
+# -- deformed surfaces at legal extremes (issue 10; core/deformed) -----------------------------
+
+#: Largest Simple Deform Bend, in turns (|angle| ≤ 2π × this). A bend of θ radians over its
+#: limits wraps the limit range θ/2π times around the bend centre, so a deformed point has
+#: about θ/π preimages on the bent part (``SimpleDeform.preimages``: K = 2 + 2·(turns + 2)),
+#: and every one must be followed: the work of a ray grows with K (issue 10 measured 102 s and
+#: 5.4 GB for 64 rays at 1e4 rad, 1,592 turns, before the candidate pairings were chunked).
+#: 256 turns (1,608 rad, K ≤ 518) keep a ray's work within a few hundred candidate pairings per
+#: step; Blender's own Angle slider stops at one turn (±360°), and past a few turns a bend of a
+#: mesh with tens of vertices along the limit axis draws a scribble, not a surface. A larger
+#: angle is refused (``ValueError`` naming ``factor`` and this limit), never approximated.
+DEFORM_BEND_MAX_TURNS = 256
+
+#: Largest Simple Deform Twist, in turns (|angle| ≤ 2π × this = 6.59e6 rad). A twist has one
+#: preimage, but its angle θ = k·z is rounded to about |θ|·2⁻⁵³: at this limit a point moves by
+#: up to 7e-10 of its distance from the axis, a few times DEFORM_RELATIVE_TOLERANCE; far past
+#: it the map is noise (at 3.4e38 rad, Blender's own limit, θ's rounding is 4e22 rad), every
+#: sampling interval looks like a fold and a ray cost 17 s in the chord march. A sphere
+#: twisted about its own axis by 1e6 rad is unchanged and keeps all its hits.
+DEFORM_TWIST_MAX_TURNS = 1 << 20
+
+#: Bounded memory of the candidate pairings: the nearest-candidate searches between the K
+#: preimages of two samples form (rows, K, K) distance arrays; they are formed for at most
+#: this many (row, candidate, candidate) entries at a time (8 bytes each, and a 3-vector
+#: difference: about 100 MB at this budget), whatever the number of rays.
+DEFORM_PAIR_BUDGET = 1 << 22
+
+#: Bounded memory of the preimage candidates: a ray's sample holds K candidates (one for
+#: twist, taper and stretch; about angle/π for a bend), so rays are intersected in chunks of
+#: at most this many (ray, candidate) entries, and the curve-following evaluations of many
+#: points likewise (a (rows, K, 3) float array is then at most 6 MB).
+DEFORM_CANDIDATE_BUDGET = 1 << 18
+
+#: Roundings in ``SimpleDeform.image_bounds`` (the exact box of a deformed box from the images
+#: of its extreme points): the map's own evaluation (a sine and cosine of k·a, a product and
+#: two sums, and the frame's mapping), by which the box is widened relative to the largest
+#: term of the map (its points, their images, and a bend's 2·sin²(θ/2)/k and sin θ/k).
+DEFORM_BOX_ROUNDINGS = 64
+
+#: The range of sizes the deformed family resolves: S's size (largest half-extent) at least
+#: DEFORM_MIN_SIZE, and S and its deformed image within DEFORM_MAX_EXTENT of the local origin.
+#: The solvers square local coordinates (S's F, a quartic for the torus, and distances of
+#: preimages), so coordinates must stay far inside float64's normal range (1e±308, squares
+#: 1e±154, fourth powers 1e±77); measured: every mode on a sphere and a torus gives its hits
+#: without a warning from 1e-55 to 1e60, and the torus loses hits below 1e-60 and overflows
+#: above. Blender's float32 objects (at most 3.4e38, at least 1.2e-38) lie well inside. A
+#: surface outside is refused (``ValueError`` naming ``surface``), never answered wrongly.
+DEFORM_MIN_SIZE = 1e-50
+DEFORM_MAX_EXTENT = 1e50
 
 # -- formula language (core.formula) --------------------------------------------------------
 
