@@ -6,7 +6,7 @@ scripts import it as the top-level package ``core`` with the repository root on 
 
 from .affine import Affine
 from .deformed import DeformedSurface, SimpleDeform
-from .formula import Formula, FormulaError
+from .formula import Formula, FormulaError, ImplicitFormula, ImplicitFormulaStats
 from .formula import parse as parse_formula
 from .implicit import QUADRIC_KINDS, Cone, Cylinder, ImplicitSurface, Plane, Quadric, Sphere, Torus
 from .parametric import (BezierPatch, BezierPatches, KleinBottle, Mobius, NewtonStats,
@@ -22,4 +22,5 @@ __all__ = ["Surface", "HIT_FIELDS", "TraversalStats", "Rays", "Hits", "Affine", 
            "ParametricSurface", "ParametricSphere",
            "ParametricTorus", "ParametricCylinder", "ParametricCone", "Revolution", "BezierPatch",
            "BezierPatches", "Mobius", "KleinBottle", "NewtonStats",
-           "DeformedSurface", "SimpleDeform", "Formula", "FormulaError", "parse_formula"]
+           "DeformedSurface", "SimpleDeform", "Formula", "FormulaError", "parse_formula",
+           "ImplicitFormula", "ImplicitFormulaStats"]

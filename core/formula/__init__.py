@@ -95,6 +95,7 @@ from . import limits
 from .errors import FormulaError
 from .formula import Enclosure, Formula, GradientEnclosure, parse
 from .functions import CONSTANTS, FUNCTIONS
+from .implicit import ImplicitFormula, ImplicitFormulaStats
 
-__all__ = ["parse", "Formula", "FormulaError", "Enclosure", "GradientEnclosure", "FUNCTIONS",
-           "CONSTANTS", "limits"]
+__all__ = ["parse", "Formula", "FormulaError", "ImplicitFormula", "ImplicitFormulaStats",
+           "Enclosure", "GradientEnclosure", "FUNCTIONS", "CONSTANTS", "limits"]

@@ -232,6 +232,15 @@ def bad_cases():
          lambda: SimpleDeform("BEND", "Z", 1e4, (-1.0, 1.0)), "factor"),
         ("SimpleDeform(twist of 3.4e38 rad)",
          lambda: SimpleDeform("TWIST", "Z", 3.4e38, (-1.0, 1.0)), "factor"),
+        ("ImplicitFormula('sinn(x)')", lambda: core.ImplicitFormula("sinn(x)"), "sinn"),
+        ("ImplicitFormula('__import__(\"os\")')",
+         lambda: core.ImplicitFormula('__import__("os")'), "column"),
+        ("ImplicitFormula(bounds reversed)",
+         lambda: core.ImplicitFormula("x", bounds=((1.0, 1.0, 1.0), (-1.0, -1.0, -1.0))),
+         "bounds"),
+        ("ImplicitFormula(bounds=None)", lambda: core.ImplicitFormula("x", bounds="box"),
+         "bounds"),
+        ("ImplicitFormula(variable u)", lambda: core.ImplicitFormula("u + x"), "u"),
         ("DeformedSurface(method='bogus')",
          lambda: DeformedSurface(Sphere(1.0), [], method="bogus"), "method"),
         ("Quadric(A=0, b=0)", lambda: Quadric(np.zeros((3, 3))), "A"),
@@ -293,6 +302,7 @@ SIZES = (1e-170, 1e-100, 1.0, 1e100, 1e150)
 #: through its centre is the sphere itself and keeps the sphere's range.
 SURFACE_SIZES = {"Ellipsoid": (1e-100, 1.0, 1e100, 1e150),
                  "Twisted torus": (1e-4, 1.0, 1e4),
+                 "ImplicitFormula sphere": (1e-100, 1.0, 1e100),
                  "Bent torus": (1e-4, 1.0, 1e4)}
 
 #: Ray kinds: (label, origin distance in sizes, direction length); the distance and length are
@@ -334,6 +344,8 @@ def extreme_cases():
     surfaces["Plane(x)"] = lambda s: Instance(Plane(2.0 * s), _x_facing())
     surfaces["Twisted sphere"] = lambda s: DeformedSurface(
         Sphere(s), [SimpleDeform("TWIST", "X", 0.7, (-s, s))])
+    surfaces["ImplicitFormula sphere"] = lambda s: core.ImplicitFormula(
+        "x^2 + y^2 + z^2 - r^2", bounds=((-2 * s,) * 3, (2 * s,) * 3), parameters={"r": s})
     surfaces["Twisted torus"] = lambda s: DeformedSurface(
         Torus(s, 0.25 * s), [SimpleDeform("TWIST", "X", 0.7, (-1.25 * s, 1.25 * s))])
     surfaces["Bent torus"] = lambda s: DeformedSurface(
