@@ -188,6 +188,7 @@ PARAMETRIC_SEED_RESOLUTION = {
     "bezier": (8, 8),               # per patch
     "mobius": (64, 4),
     "klein": (64, 32),
+    "formula": (64, 32),            # user formulas (core.formula.parametric): as sphere, klein
 }
 
 #: A converged root's non-periodic parameter may lie outside the domain by this fraction of
@@ -204,6 +205,16 @@ PARAMETRIC_EVAL_ROUNDINGS = 32
 #: term of the cross product vanish): the normal this fraction of the span into the domain is
 #: used instead, an approximation of the limit to about this relative step.
 PARAMETRIC_CUSP_STEP = 1e-6
+
+#: Parametric formula surfaces (core/formula/parametric.py): ``bounds()`` is the union of the
+#: formulas' interval enclosures over a grid of this many cells per parameter; a cell whose
+#: enclosure is infinite (a pole such as 1/u, or interval overestimation of a bounded formula
+#: like sin(u)/u) is split in four up to this many times, and what is still infinite then is
+#: bounded by samples on a grid of this many points per parameter (then not a proof:
+#: ``ParametricFormula.bounds_proven`` says which).
+PARAMETRIC_FORMULA_BOUNDS_CELLS = 64
+PARAMETRIC_FORMULA_BOUNDS_LEVELS = 4
+PARAMETRIC_FORMULA_BOUNDS_SAMPLES = 9
 
 # -- deformed surfaces (core/deformed) --------------------------------------------------------
 
