@@ -19,11 +19,10 @@ evaluation mode of the formulas' tree:
 * ``bounds`` — the union of the interval enclosures of P over a grid of cells.
 
 NaN means "no surface here", as everywhere in the formula language: a point where any
-coordinate is NaN (or overflows to ±inf) is a hole. Newton runs that reach one stop, cells
-whose centre lies in one are no candidates, and no exception or NumPy warning escapes. A
-cell of the seed grid whose centre lies in a hole while part of its piece does not is a known
-limit: that part is found only through the Newton runs of neighbouring cells (see
-``ParametricFormula``).
+coordinate is NaN (or overflows to ±inf) is a hole. Newton runs that reach one stop; a cell
+whose centre lies in one is bounded by the enclosure of P over it (``_cell_enclosure``, used
+by ``cells``) and split until its defined part is reached; no exception or NumPy warning
+escapes. The limit is the deepest level of cells (see ``ParametricFormula``).
 
 Seams: ``periodic_u`` / ``periodic_v`` say that the domain's opposite sides are glued. The
 gluing is checked by evaluating P along the sides, and a u seam glued with v reversed, P(u₁, v)
@@ -142,11 +141,13 @@ class ParametricFormula(ParametricSurface):
     Notes
     -----
     Holes: NaN (and ±inf) values of P are no surface. Every guaranteed cell bound is a bound
-    of the defined values, so no hit is lost in cells whose centre is defined. A seed cell
-    whose centre lies in a hole gets no bounds (its box is NaN) and is no candidate: pieces of
-    surface inside such a cell, at the rim of a hole, are found only when a neighbouring cell's
-    Newton run reaches them. Use a domain that follows the hole, or a finer
-    ``seed_resolution``, for an exact rim.
+    of the defined values. A cell whose centre lies in a hole is bounded by the enclosure of
+    P over it, with no slab and a full normal cone, and split (its Newton run cannot start
+    there) down to ``PARAMETRIC_CELL_LEVELS``: a piece of surface inside a deepest-level cell
+    whose centre is in the hole (a sliver at the rim, 1/32 of a seed cell wide) can still be
+    missed, and is counted in ``NewtonStats.unresolved`` (and ``failures`` when the ray then
+    misses). Jumps (``floor``, ``select``) and the infinite slope at a rim make cells loose:
+    correct, but rays near them cost more Newton runs.
     """
 
     seed_kind = "formula"
@@ -317,6 +318,16 @@ class ParametricFormula(ParametricSurface):
         (interval enclosures; see ``bounds_proven``)."""
         lo, hi = self._bounds
         return lo.copy(), hi.copy()
+
+    def _cell_enclosure(self, u0, u1, v0, v1, part=None):
+        """Enclosure (lo (M, 3), hi (M, 3)) of the defined points of P over cells, clipped to
+        ``bounds()``; NaN rows where P is NaN throughout a cell (``cells`` bounds the cells
+        whose centre lies in a hole by it)."""
+        lo, hi, empty = self._enclosures(u0, u1, v0, v1)
+        total_lo, total_hi = self._bounds
+        lo, hi = np.fmax(lo, total_lo), np.fmin(hi, total_hi)
+        lo[empty], hi[empty] = np.nan, np.nan
+        return lo, hi
 
     def _partial_bounds(self, u0, u1, v0, v1, part=None):
         """Bounds of ∂P/∂u and ∂P/∂v over cells, ((pu_lo, pu_hi), (pv_lo, pv_hi)), each (M, 3).

@@ -153,6 +153,9 @@ class Cells:
         Sphere radius, slab half-thickness, sine of the normal cone's half-angle.
     lo, hi : (M, 3) float
         Box.
+    hole : (M,) bool
+        The centre lies in a hole of the surface (P is NaN there): the bounds are the
+        surface's enclosure of the piece (``_cell_enclosure``), with no slab and a full cone.
 
     Parameters
     ----------
@@ -167,6 +170,20 @@ class Cells:
         uc, vc = 0.5 * (u0 + u1), 0.5 * (v0 + v1)
         part_arg = None if surface._part_count == 1 else part
         centre, p_u, p_v = surface._evaluate(uc, vc, part_arg)
+        # A centre in a hole (P is NaN there: no surface, as user formulas allow) gives no
+        # bounds about it. Such cells take the enclosure of their piece from the surface's
+        # ``_cell_enclosure(u0, u1, v0, v1, part) -> (lo, hi)`` (M, 3) where it has one: the
+        # box, its centre and half-diagonal as the sphere, no slab and a full normal cone, so
+        # a ray that may meet a defined part of the piece reaches it through the quarters.
+        # An empty enclosure (NaN: no surface in the whole cell) keeps no ray.
+        hole = ~np.isfinite(centre).all(axis=1)
+        enclosure = getattr(surface, "_cell_enclosure", None)
+        if not hole.any() or enclosure is None:
+            hole = np.zeros(hole.shape, dtype=bool)
+        else:
+            box_lo, box_hi = enclosure(u0[hole], u1[hole], v0[hole], v1[hole],
+                                       None if part_arg is None else part_arg[hole])
+            centre[hole] = 0.5 * (box_lo + box_hi)
         normal, _ = _unit(np.cross(p_u, p_v))
         hu, hv = 0.5 * (u1 - u0), 0.5 * (v1 - v0)
         pieces = surface._cell_hull(u0, u1, v0, v1, part_arg)
@@ -192,6 +209,14 @@ class Cells:
             offsets = hull - centre[:, None, :]
             rho = np.sqrt(np.einsum("mki,mki->mk", offsets, offsets)).max(axis=1)
             delta = np.abs(np.einsum("mki,mi->mk", offsets, normal)).max(axis=1)
+        if hole.any():
+            empty = ~(np.isfinite(box_lo).all(axis=1) & np.isfinite(box_hi).all(axis=1))
+            lo[hole] = np.where(empty[:, None], np.inf, box_lo)
+            hi[hole] = np.where(empty[:, None], -np.inf, box_hi)
+            rho[hole] = np.where(empty, np.nan, 0.5 * np.linalg.norm(box_hi - box_lo, axis=1))
+            delta[hole] = np.inf
+            margin = np.where(hole, np.where(np.isfinite(margin), margin, 0.0), margin)
+        self.hole = hole
         self.centre, self.normal = centre, normal
         self.lo, self.hi = lo - margin[:, None], hi + margin[:, None]
         self.rho, self.delta = rho + margin, delta + margin
@@ -200,7 +225,7 @@ class Cells:
             rows = select(self)
             self.kept = rows
             for name in ("part", "u0", "u1", "v0", "v1", "level", "centre", "normal", "lo",
-                         "hi", "rho", "delta"):
+                         "hi", "rho", "delta", "hole"):
                 setattr(self, name, getattr(self, name)[rows])
             part, u0, u1, v0, v1 = self.part, self.u0, self.u1, self.v0, self.v1
             part_arg = None if surface._part_count == 1 else part
@@ -234,6 +259,7 @@ class Cells:
             wide_cone = _cone_of(normal, *sampled_partials(wide_pieces, w_u0, w_u1, w_v0, w_v1,
                                                            _CONE_SAMPLES))
         self.sin_wide = np.maximum(wide_cone, self.sin_cone)
+        self.sin_cone[self.hole] = self.sin_wide[self.hole] = 1.0
 
     def __len__(self):
         return self.part.size

@@ -310,6 +310,51 @@ def test_hole_is_no_surface_and_raises_nothing(rng):
     assert dome.bounds()[1][2] >= 1.0 and dome.bounds()[0][2] <= 0.0
 
 
+def _hemisphere_nearest(origins, directions):
+    """Nearest t ≥ 0 of each ray on the unit sphere's upper half z ≥ 0 (closed form), inf if
+    none."""
+    a = np.einsum("ij,ij->i", directions, directions)
+    b = 2.0 * np.einsum("ij,ij->i", origins, directions)
+    c = np.einsum("ij,ij->i", origins, origins) - 1.0
+    disc = b * b - 4.0 * a * c
+    root = np.sqrt(np.maximum(disc, 0.0))
+    nearest = np.full(len(origins), np.inf)
+    for t in ((-b - root) / (2.0 * a), (-b + root) / (2.0 * a)):
+        z = origins[:, 2] + t * directions[:, 2]
+        take = (disc >= 0.0) & (t >= 0.0) & (z >= 0.0) & np.isinf(nearest)
+        nearest[take] = t[take]
+    return nearest
+
+
+def test_rim_of_a_hole_is_found_from_every_side(rng):
+    # Regression: cells whose centre lies in the hole had NaN bounds and were dropped, so
+    # slanted rays lost the dome's pieces near its rim (measured on 4000 such rays: 28 lost,
+    # only 6 counted as failures; 274 at an 8 × 8 grid). Now such cells are bounded by the
+    # formulas' enclosure
+    # (``_cell_enclosure``) and split until their defined part is reached.
+    dome = ParametricFormula(("u", "v", "sqrt(1 - u^2 - v^2)"), domain=((-1.2, 1.2), (-1.2, 1.2)))
+    count = 2000
+    radius = np.sqrt(rng.uniform(0.9 ** 2, 1.0, count))
+    angle = rng.uniform(0.0, 2.0 * PI, count)
+    targets = np.column_stack([radius * np.cos(angle), radius * np.sin(angle),
+                               np.sqrt(1.0 - radius * radius)])
+    directions = rng.normal(size=(count, 3))
+    directions /= np.linalg.norm(directions, axis=1)[:, None]
+    origins = targets - 3.0 * directions
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        hits, stats = dome.intersect_with_stats(Rays(origins, directions))
+    expected = _hemisphere_nearest(origins, directions)
+    assert np.isfinite(expected).all() and hits.hit.all()
+    # Exact where the nearest hit is not within a deepest-level cell of the rim (z ≥ 0.05:
+    # 1 − r ≥ 1.25e-3, a deepest cell is 1.2e-3 wide), where P's slope is infinite.
+    z = origins[:, 2] + expected * directions[:, 2]
+    clear = z >= 0.05
+    assert clear.mean() > 0.9
+    assert np.abs(hits.t[clear] - expected[clear]).max() <= 1e-9
+    assert stats.failures == 0
+
+
 def test_jump_gives_the_steps(rng):
     stairs = ParametricFormula(("u", "v", "floor(4*u)/4"), domain=((-1.0, 1.0), (-1.0, 1.0)),
                                seed_resolution=(16, 16))
