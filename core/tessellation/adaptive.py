@@ -907,6 +907,14 @@ def _tessellate_forest(forest, tolerance, angle_tolerance, max_level, links, nam
         if not failing.any():
             break
         cells = _split(*cells, failing)
+    # A surface undefined (NaN) at some vertices — a user formula with a hole — has no
+    # honest mesh of this kind (no trimming at the hole's rim): refused, never NaN vertices.
+    undefined = ~np.isfinite(mesh.vertices).all(axis=1)
+    if undefined.any():
+        raise ValueError(f"{names[0]} is undefined "
+                         f"(NaN) at {int(undefined.sum())} of {undefined.size} mesh vertices: "
+                         f"surfaces with holes cannot be tessellated; restrict the domain to "
+                         f"where the surface is defined")
     # The deviation of each patch; the first one still above the tolerance fails.
     per_part = np.zeros(len(forest.patches))
     np.maximum.at(per_part, mesh.face_parts, deviation)

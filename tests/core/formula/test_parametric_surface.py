@@ -355,6 +355,18 @@ def test_rim_of_a_hole_is_found_from_every_side(rng):
     assert stats.failures == 0
 
 
+def test_tessellating_a_hole_is_refused_not_a_nan_mesh():
+    # Regression: the adaptive tessellator returned vertices at NaN and max_deviation NaN.
+    dome = ParametricFormula(("u", "v", "sqrt(1 - u^2 - v^2)"), domain=((-1.2, 1.2), (-1.2, 1.2)))
+    with pytest.raises(ValueError, match="ParametricFormula is undefined .NaN. at .* mesh "
+                                         "vertices"):
+        tessellate(dome, 1e-2)
+    # Restricted to where it is defined (a square inside the disc), it tessellates.
+    inner = ParametricFormula(("u", "v", "sqrt(1 - u^2 - v^2)"), domain=((-0.6, 0.6), (-0.6, 0.6)))
+    mesh = tessellate(inner, 1e-3)
+    assert np.isfinite(mesh.vertices).all() and mesh.max_deviation <= 1e-3
+
+
 def test_jump_gives_the_steps(rng):
     stairs = ParametricFormula(("u", "v", "floor(4*u)/4"), domain=((-1.0, 1.0), (-1.0, 1.0)),
                                seed_resolution=(16, 16))
