@@ -309,8 +309,11 @@ class ParametricFormula(ParametricSurface):
                 total_lo = np.minimum(total_lo, points.min(axis=0))
                 total_hi = np.maximum(total_hi, points.max(axis=0))
         if not (np.isfinite(total_lo).all() and np.isfinite(total_hi).all()):
-            raise ValueError(f"formulas: P(u, v) is undefined (NaN) over the whole domain "
-                             f"{self.domain!r}; there is no surface to show")
+            raise ValueError(f"formulas: P(u, v) is undefined (NaN or infinite) over the whole "
+                             f"domain {self.domain!r}; there is no surface to show")
+        if (total_lo == total_hi).all():
+            raise ValueError(f"formulas: P(u, v) is the single point {total_lo.tolist()} over "
+                             f"the whole domain; there is no surface to show")
         return (total_lo, total_hi), proven
 
     def bounds(self):

@@ -448,3 +448,7 @@ def test_bad_options(options, match):
 def test_surface_undefined_everywhere_is_refused():
     with pytest.raises(ValueError, match="formulas: P.*undefined"):
         ParametricFormula(("u", "v", "sqrt(-1 - u^2)"))
+    with pytest.raises(ValueError, match="formulas: P.*undefined .NaN or infinite"):
+        ParametricFormula(("u", "v", "9^9^9*u"))
+    with pytest.raises(ValueError, match=r"formulas: P\(u, v\) is the single point \[1.0, 2.0"):
+        ParametricFormula(("1", "2", "k"), parameters={"k": 3.0})
