@@ -146,7 +146,7 @@ class ParametricFormula(ParametricSurface):
     there) down to ``PARAMETRIC_CELL_LEVELS``: a piece of surface inside a deepest-level cell
     whose centre is in the hole (a sliver at the rim, 1/32 of a seed cell wide) can still be
     missed, and is counted in ``NewtonStats.unresolved`` (and ``failures`` when the ray then
-    misses). Jumps (``floor``, ``select``) and the infinite slope at a rim make cells loose:
+    misses; a ray with a farther hit reports that one). Jumps (``floor``, ``select``) and the infinite slope at a rim make cells loose:
     correct, but rays near them cost more Newton runs.
     """
 
