@@ -367,6 +367,30 @@ def test_tessellating_a_hole_is_refused_not_a_nan_mesh():
     assert np.isfinite(mesh.vertices).all() and mesh.max_deviation <= 1e-3
 
 
+def test_cells_at_a_hole_contain_their_defined_piece():
+    dome = ParametricFormula(("u", "v", "sqrt(1 - u^2 - v^2)"), domain=((-1.2, 1.2), (-1.2, 1.2)),
+                             seed_resolution=(16, 16))
+    cells = dome._cell_grid().cells
+    s = np.linspace(0.0, 1.0, 33)
+    u = cells.u0[:, None, None] + (cells.u1 - cells.u0)[:, None, None] * s[None, :, None]
+    v = cells.v0[:, None, None] + (cells.v1 - cells.v0)[:, None, None] * s[None, None, :]
+    u, v = np.broadcast_arrays(u, v)
+    points = dome.point(u.reshape(len(cells), -1), v.reshape(len(cells), -1))
+    defined = np.isfinite(points).all(axis=2)
+    # Cells with the centre in the hole but part of the dome inside: bounded, not dropped.
+    rim = cells.hole & defined.any(axis=1)
+    assert rim.sum() >= 8 and np.isfinite(cells.rho[rim]).all()
+    assert (cells.sin_cone[cells.hole] == 1.0).all()
+    inside = (points >= cells.lo[:, None]) & (points <= cells.hi[:, None])
+    assert inside.all(axis=2)[defined].all()
+    distance = np.linalg.norm(points - cells.centre[:, None], axis=2)
+    assert (distance <= cells.rho[:, None])[defined].all()
+    height = np.abs(np.einsum("mki,mi->mk", points - cells.centre[:, None], cells.normal))
+    assert (height <= cells.delta[:, None])[defined].all()
+    # Cells wholly in the hole keep no ray (no sphere).
+    assert np.isnan(cells.rho[cells.hole & ~defined.any(axis=1)]).all()
+
+
 def test_jump_gives_the_steps(rng):
     stairs = ParametricFormula(("u", "v", "floor(4*u)/4"), domain=((-1.0, 1.0), (-1.0, 1.0)),
                                seed_resolution=(16, 16))
