@@ -6,7 +6,8 @@ scripts import it as the top-level package ``core`` with the repository root on 
 
 from .affine import Affine
 from .deformed import DeformedSurface, SimpleDeform
-from .formula import Formula, FormulaError, ImplicitFormula, ImplicitFormulaStats
+from .formula import (Formula, FormulaError, ImplicitFormula, ImplicitFormulaStats,
+                      ParametricFormula)
 from .formula import parse as parse_formula
 from .implicit import QUADRIC_KINDS, Cone, Cylinder, ImplicitSurface, Plane, Quadric, Sphere, Torus
 from .parametric import (BezierPatch, BezierPatches, KleinBottle, Mobius, NewtonStats,
@@ -23,4 +24,4 @@ __all__ = ["Surface", "HIT_FIELDS", "TraversalStats", "Rays", "Hits", "Affine", 
            "ParametricTorus", "ParametricCylinder", "ParametricCone", "Revolution", "BezierPatch",
            "BezierPatches", "Mobius", "KleinBottle", "NewtonStats",
            "DeformedSurface", "SimpleDeform", "Formula", "FormulaError", "parse_formula",
-           "ImplicitFormula", "ImplicitFormulaStats"]
+           "ImplicitFormula", "ImplicitFormulaStats", "ParametricFormula"]

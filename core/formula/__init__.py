@@ -96,6 +96,8 @@ from .errors import FormulaError
 from .formula import Enclosure, Formula, GradientEnclosure, parse
 from .functions import CONSTANTS, FUNCTIONS
 from .implicit import ImplicitFormula, ImplicitFormulaStats
+from .parametric import ParametricFormula
 
 __all__ = ["parse", "Formula", "FormulaError", "ImplicitFormula", "ImplicitFormulaStats",
-           "Enclosure", "GradientEnclosure", "FUNCTIONS", "CONSTANTS", "limits"]
+           "ParametricFormula", "Enclosure", "GradientEnclosure", "FUNCTIONS", "CONSTANTS",
+           "limits"]

@@ -105,6 +105,11 @@ def _parse_formulas(formulas, parameters):
 class ParametricFormula(ParametricSurface):
     """The parametric surface P(u, v) = (fx(u, v), fy(u, v), fz(u, v)) over ``domain``.
 
+    Rays of any length and distance are solved exactly rescaled (``core.extremes``); the surface
+    itself is not (its values are the user's formulas): keep its coordinates within about 1e±20
+    of unit size, or place a unit-size one with an ``Instance`` (at 1e±100 the squares of its
+    normals leave float64).
+
     Parameters
     ----------
     formulas : (str, str, str)

@@ -299,10 +299,13 @@ SIZES = (1e-170, 1e-100, 1.0, 1e100, 1e150)
 #: deformation changes (a torus twisted about X, or bent) is compared with its unit-size twin
 #: only where Blender's rules scale; its own extreme sizes (1e-50 to 1e50, refused by name
 #: outside) are tested in tests/core/deformed/test_extremes.py. A sphere twisted about an axis
-#: through its centre is the sphere itself and keeps the sphere's range.
+#: through its centre is the sphere itself and keeps the sphere's range. A parametric formula
+#: is not rescaled (its values are the user's own): it is tried at 1e-20 to 1e20; at 1e±100 the
+#: squares of its normals leave float64 (a limit stated in ``ParametricFormula``'s docstring).
 SURFACE_SIZES = {"Ellipsoid": (1e-100, 1.0, 1e100, 1e150),
                  "Twisted torus": (1e-4, 1.0, 1e4),
                  "ImplicitFormula sphere": (1e-100, 1.0, 1e100),
+                 "ParametricFormula sphere": (1e-20, 1.0, 1e20),
                  "Bent torus": (1e-4, 1.0, 1e4)}
 
 #: Ray kinds: (label, origin distance in sizes, direction length); the distance and length are
@@ -346,6 +349,9 @@ def extreme_cases():
         Sphere(s), [SimpleDeform("TWIST", "X", 0.7, (-s, s))])
     surfaces["ImplicitFormula sphere"] = lambda s: core.ImplicitFormula(
         "x^2 + y^2 + z^2 - r^2", bounds=((-2 * s,) * 3, (2 * s,) * 3), parameters={"r": s})
+    surfaces["ParametricFormula sphere"] = lambda s: core.ParametricFormula(
+        ("r*sin(pi*v)*cos(2*pi*u)", "r*sin(pi*v)*sin(2*pi*u)", "-r*cos(pi*v)"),
+        domain=((0.0, 1.0), (0.0, 1.0)), parameters={"r": s}, periodic_u=True)
     surfaces["Twisted torus"] = lambda s: DeformedSurface(
         Torus(s, 0.25 * s), [SimpleDeform("TWIST", "X", 0.7, (-1.25 * s, 1.25 * s))])
     surfaces["Bent torus"] = lambda s: DeformedSurface(
