@@ -12,17 +12,18 @@ menu           Add › Analytic Surface submenu
 operators_pick / operators_render  pick on the exact surfaces, camera render (analytic_scene)
 edit_guard     Edit Mode refused on analytic objects; Object › Convert › Analytic Surface to Mesh
 animation      frame and depsgraph handlers: previews follow keyframed and driven parameters
+engine         the "Analytic" render engine (F12, passes, border, animation renders)
 
 :func:`register` and :func:`unregister` install and fully remove everything (Blender 4.2 crashes
 at exit if a class or menu entry outlives the add-on).
 """
 
-from . import (animation, edit_guard, menu, operators_add, operators_normal_check, operators_pick,
-               operators_render, panel, properties)
+from . import (animation, edit_guard, engine, menu, operators_add, operators_normal_check,
+               operators_pick, operators_render, panel, properties)
 
 #: Modules in registration order; unregistered in reverse.
 _modules = (properties, operators_add, operators_pick, operators_render, operators_normal_check,
-            edit_guard, animation, panel, menu)
+            edit_guard, animation, engine, panel, menu)
 
 
 def register():

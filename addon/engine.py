@@ -1,0 +1,552 @@
+"""The "Analytic" render engine: F12, Ctrl+F12 and ``blender -b … -E ANALYTIC -a``.
+
+:class:`AnalyticRenderEngine` (``bl_idname = "ANALYTIC"``) maps Blender's engine API onto the
+core's render plan (``core.render.make_plan`` / ``core.render.Render``):
+
+1. **Scene.** ``render(depsgraph)`` reads everything from the depsgraph Blender made for this
+   frame and view layer (:func:`build_scene`): each analytic object's definition from its
+   *evaluated* copy (``obj.evaluated_get(depsgraph).analytic_surface``, so frame N renders frame
+   N's keyed and driven parameters whatever the original holds), its evaluated ``matrix_world``
+   and Simple Deform modifiers (:func:`evaluated_instance`), instances made by collections or
+   geometry nodes, the evaluated camera (``camera_override`` or the scene camera), the lights
+   and the world.
+2. **Passes.** The view layer's toggles (``use_pass_combined``, ``use_pass_z``,
+   ``use_pass_normal``, ``use_pass_object_index``, ``use_pass_uv``) choose Blender's passes
+   (:data:`PASSES`); :meth:`AnalyticRenderEngine.update_render_passes` registers the same ones,
+   so the compositor and File Output nodes see them. Each maps to one core pass, and only the
+   core passes of enabled Blender passes are planned (:func:`pass_selection`): with Combined
+   off there is no shading and no shadow ray; with only Depth and Object Index no geometry is
+   computed at hits. The render says what it computed and skipped in the Render window's stats
+   line (``update_stats``), in an INFO ``report`` and in :data:`reports`.
+3. **Border.** With ``render.use_border`` only the border's pixels are traced (Blender's rounding
+   of the border to pixels, :func:`border_pixels`) through :class:`CroppedCamera`: the full
+   camera's own rays of those pixels, so a border render equals that region of a full render.
+   Blender makes the Render Result the border's size; without ``use_crop_to_border`` Blender
+   itself puts it back into the full frame.
+4. **Tiles.** The plan's tiles (bands of whole rows) are traced on worker threads (Performance ›
+   Threads) by :class:`BandRender`; each finished band is written into the Render Result at once
+   (``begin_result`` / ``end_result`` of that band, so it shows as it finishes), then
+   ``update_progress``. ``test_break()`` (Esc) is asked before every band: the render stops, the
+   workers are joined, and the bands already written stay.
+
+The workers run only the core (NumPy on arrays built before the first tile); every bpy call
+happens in the thread Blender calls ``render`` in.
+"""
+
+import collections
+import types
+from dataclasses import dataclass
+
+import bpy
+import numpy as np
+
+from .. import core
+from ..core import render as core_render
+from . import analytic_scene, definition, world_surface
+
+
+@dataclass(frozen=True)
+class BlenderPass:
+    """One of Blender's render passes and the core pass it is made from."""
+
+    #: Blender's pass name (``RenderPass.name``) and its channels.
+    name: str
+    channels: int
+    channel_ids: str
+    kind: str
+    #: ``ViewLayer`` toggle and its label in View Layer › Passes.
+    toggle: str
+    label: str
+    #: The core pass (``core.render.PASSES``) it is written from.
+    core: str
+
+
+#: Blender's passes in Render Result order (Cycles' names, channels and toggles).
+PASSES = (
+    BlenderPass("Combined", 4, "RGBA", "COLOR", "use_pass_combined", "Combined", "shaded"),
+    BlenderPass("Depth", 1, "Z", "VALUE", "use_pass_z", "Z", "depth"),
+    BlenderPass("Normal", 3, "XYZ", "VECTOR", "use_pass_normal", "Normal", "normal"),
+    BlenderPass("IndexOB", 1, "X", "VALUE", "use_pass_object_index", "Object Index", "index"),
+    BlenderPass("UV", 3, "UVA", "VECTOR", "use_pass_uv", "UV", "uv"),
+)
+
+#: The last renders' reports (one dict per frame and view layer, newest last; see
+#: :meth:`AnalyticRenderEngine.render`), read by tests and scripts.
+reports = collections.deque(maxlen=64)
+
+
+def last_report():
+    """The newest render report (dict), or None."""
+    return reports[-1] if reports else None
+
+
+# -- passes ------------------------------------------------------------------------------------
+def enabled_passes(view_layer):
+    """The :data:`PASSES` whose View Layer toggle is on, in order."""
+    return [spec for spec in PASSES if getattr(view_layer, spec.toggle)]
+
+
+def pass_selection(view_layer, film_transparent=False):
+    """What a render of ``view_layer`` writes and what it asks of the core.
+
+    Parameters
+    ----------
+    view_layer : bpy.types.ViewLayer
+    film_transparent : bool
+        Film › Transparent: Combined's alpha is the coverage, so the core's depth (the ray
+        parameter every camera ray finds anyway, no geometry) is planned with the shading.
+
+    Returns
+    -------
+    written : list of BlenderPass
+        The enabled passes.
+    core_passes : tuple of str
+        The core passes planned, in ``core.render.PASSES`` order.
+    skipped : list of BlenderPass
+        The passes whose toggle is off: nothing is traced for them.
+    """
+    written = enabled_passes(view_layer)
+    wanted = {spec.core for spec in written}
+    if film_transparent and "shaded" in wanted:
+        wanted.add("depth")
+    core_passes = tuple(name for name in core_render.PASSES if name in wanted)
+    skipped = [spec for spec in PASSES if spec not in written]
+    return written, core_passes, skipped
+
+
+def pass_summary(written, core_passes, skipped):
+    """One line naming the passes computed (with their core pass) and those skipped."""
+    computed = ", ".join(f"{spec.name} ({spec.core})" for spec in written) or "none"
+    line = f"computed {computed}"
+    extra = sorted(set(core_passes) - {spec.core for spec in written})
+    if extra:
+        line += f" (also {', '.join(extra)} for Combined's alpha)"
+    if skipped:
+        line += "; skipped " + ", ".join(f"{spec.name}" for spec in skipped) + \
+            " (off in View Layer › Passes)"
+    return line
+
+
+def band_pixels(spec, images, pass_values, transparent):
+    """Render Result pixels of one band of one pass: (rows · width, channels) float32.
+
+    Blender's rows run bottom to top, the core's top to bottom: the band is flipped.
+
+    Parameters
+    ----------
+    spec : BlenderPass
+    images : dict of str → ndarray
+        The band's core images (``core.render.RenderResult`` layouts, (h, w[, c])).
+    pass_values : (n_instances + 1,) float
+        ``Object.pass_index`` of each instance's object, then 0 for "nothing hit".
+    transparent : bool
+        Film › Transparent: Combined is 0 (alpha 0) where nothing is hit.
+    """
+    if spec.core == "shaded":
+        shaded = images["shaded"]
+        rgba = np.ones((*shaded.shape[:2], 4), np.float32)
+        rgba[..., :3] = shaded
+        if transparent:
+            hit = np.isfinite(images["depth"])
+            rgba[~hit] = 0.0
+    elif spec.core == "depth":
+        depth = images["depth"]
+        rgba = np.where(np.isfinite(depth), depth, analytic_scene.DEPTH_BACKGROUND)[..., None]
+    elif spec.core == "normal":
+        rgba = np.nan_to_num(images["normal"], nan=0.0)
+    elif spec.core == "index":
+        rgba = pass_values[images["index"]][..., None]  # index −1 picks the trailing 0
+    else:  # uv: (u, v, 1) where the surface has parameters, 0 elsewhere
+        uv = images["uv"]
+        has = np.isfinite(uv).all(axis=-1)
+        rgba = np.zeros((*uv.shape[:2], 3))
+        rgba[has, :2] = uv[has]
+        rgba[has, 2] = 1.0
+    return np.ascontiguousarray(rgba[::-1], dtype=np.float32).reshape(-1, spec.channels)
+
+
+# -- border ------------------------------------------------------------------------------------
+def border_pixels(settings, width, height):
+    """The border's pixels as Blender rounds them: (x0, x1, y0, y1), rows counted from the bottom.
+
+    Blender multiplies the float border by the frame size in single precision and truncates
+    (``render_init_from_main``); measured against Blender's own uncropped result on 4.2 and 5.2.
+    Without ``use_border`` the whole frame.
+
+    Raises
+    ------
+    ValueError
+        If the border holds no pixel (naming Render › Format › Render Region).
+    """
+    if not settings.use_border:
+        return 0, width, 0, height
+    f32 = np.float32
+    x0, x1 = (int(f32(value) * f32(width)) for value in (settings.border_min_x,
+                                                          settings.border_max_x))
+    y0, y1 = (int(f32(value) * f32(height)) for value in (settings.border_min_y,
+                                                           settings.border_max_y))
+    if x1 <= x0 or y1 <= y0:
+        raise ValueError(f"the Render Region (border) holds no pixel of the {width}×{height} "
+                         f"frame")
+    return x0, x1, y0, y1
+
+
+class CroppedCamera:
+    """The pixels ``columns`` × ``rows`` of a ``core.render.Camera``, as a camera of that size.
+
+    What ``core.render.make_plan`` and ``Render`` ask of a camera (``size``, ``rays``,
+    ``view_plane``, ``world_from_camera``, ``is_perspective``, the clipping range) for only those
+    pixels. Its rays are the full camera's rays of those pixels, bit for bit; its view plane is
+    the full plane's sub-rectangle (used only for culling, which has a pixel of margin).
+
+    Parameters
+    ----------
+    camera : core.render.Camera
+    columns : (int, int)
+        First and past-the-last image column.
+    rows : (int, int)
+        First and past-the-last image row, counted from the top (the core's reading order).
+    """
+
+    def __init__(self, camera, columns, rows):
+        width, height = camera.size
+        (c0, c1), (r0, r1) = columns, rows
+        if not (0 <= c0 < c1 <= width and 0 <= r0 < r1 <= height):
+            raise ValueError(f"columns {columns} and rows {rows} must lie in the "
+                             f"{width}×{height} frame")
+        self.camera = camera
+        self.columns = (int(c0), int(c1))
+        self.rows = (int(r0), int(r1))
+
+    @property
+    def size(self):
+        return self.columns[1] - self.columns[0], self.rows[1] - self.rows[0]
+
+    @property
+    def is_perspective(self):
+        return self.camera.is_perspective
+
+    @property
+    def clip_start(self):
+        return self.camera.clip_start
+
+    @property
+    def clip_end(self):
+        return self.camera.clip_end
+
+    def world_from_camera(self):
+        return self.camera.world_from_camera()
+
+    def view_plane(self):
+        """(x_min, x_max, y_min, y_max) of the cropped pixels in camera space."""
+        x_min, x_max, y_min, y_max = self.camera.view_plane()
+        width, height = self.camera.size
+        column, row = (x_max - x_min) / width, (y_max - y_min) / height
+        return (x_min + self.columns[0] * column, x_min + self.columns[1] * column,
+                y_max - self.rows[1] * row, y_max - self.rows[0] * row)
+
+    def rays(self, rows=None):
+        """The full camera's rays of the cropped pixels of ``rows`` (cropped rows, 0 = top)."""
+        rows = np.arange(self.size[1]) if rows is None else np.asarray(rows)
+        full = self.camera.rays(rows + self.rows[0])
+        width = self.camera.size[0]
+        if self.columns == (0, width):
+            return full
+        pick = (np.arange(rows.size)[:, None] * width + np.arange(*self.columns)).ravel()
+        return full.subset(pick)
+
+
+# -- the scene, from the engine's depsgraph ----------------------------------------------------
+def _matrix(matrix):
+    return np.array([list(row) for row in matrix], dtype=np.float64)
+
+
+def evaluated_instance(obj, depsgraph):
+    """The world ``core.Instance`` of an analytic object with its definition *as evaluated*.
+
+    ``world_surface.world_surface`` reads the original object's definition, which a render's
+    own depsgraph does not write back (animation writes evaluated values to the original only
+    for the viewport's depsgraph); this reads ``obj.evaluated_get(depsgraph).analytic_surface``
+    and is otherwise the same (evaluated matrix, Simple Deform modifiers).
+
+    Raises
+    ------
+    ValueError
+        If the definition is invalid, a modifier is not supported or the matrix is singular;
+        the message names the object.
+    """
+    evaluated = obj.evaluated_get(depsgraph)
+    props = evaluated.analytic_surface
+    problems = world_surface.unsupported_modifiers(obj)
+    if problems:
+        raise world_surface.UnsupportedDeformation(f"'{obj.name}': " + "; ".join(problems))
+    try:
+        surface = definition.surface_from_values(
+            props.family, definition.family_values(props.family, props))
+        placement = core.Affine(_matrix(evaluated.matrix_world))
+        deformations = world_surface.simple_deforms(obj, depsgraph,
+                                                    world_surface.mesh_vertices(obj.data))
+    except world_surface.UnsupportedDeformation:
+        raise
+    except ValueError as error:
+        raise ValueError(f"'{obj.name}': {error}") from None
+    if not deformations:
+        return core.Instance(surface, placement, obj.name)
+    return core.Instance(core.DeformedSurface(surface, deformations, placement, obj.name),
+                         None, obj.name)
+
+
+def build_scene(depsgraph):
+    """(core.Scene, objects, problems) of what ``depsgraph`` renders.
+
+    Objects drawn directly first (the depsgraph's non-instance entries: a render depsgraph holds
+    only what renders), then instances of analytic objects (``analytic_scene.depsgraph_instances``,
+    each placed by ``analytic_scene.placed_at``), as the camera operator orders them. Objects that
+    cannot be built are left out and described in ``problems``.
+    """
+    instances, objects, problems, built = [], [], [], {}
+
+    def instance(obj):
+        if obj.name not in built:
+            try:
+                built[obj.name] = evaluated_instance(obj, depsgraph)
+            except ValueError as error:
+                built[obj.name] = None
+                problems.append(str(error))
+        return built[obj.name]
+
+    for entry in depsgraph.object_instances:
+        if entry.is_instance:
+            continue
+        obj = entry.object.original
+        if obj.type != "MESH" or not obj.analytic_surface.is_analytic or obj.hide_render:
+            continue
+        if instance(obj) is not None:
+            instances.append(built[obj.name])
+            objects.append(obj)
+    for obj, matrix, parent in analytic_scene.depsgraph_instances(depsgraph, for_render=True):
+        if instance(obj) is None:
+            continue
+        try:
+            instances.append(analytic_scene.placed_at(built[obj.name], matrix,
+                                                      f"{obj.name} in {parent}"))
+            objects.append(obj)
+        except ValueError as error:  # a singular instance matrix
+            problems.append(f"'{obj.name}' instanced by '{parent}': {error}")
+    return core.Scene(instances), objects, problems
+
+
+def depsgraph_lights(depsgraph):
+    """``core.render.Light`` of every light the depsgraph renders (evaluated: animated energy)."""
+    lights = [entry.object for entry in depsgraph.object_instances
+              if not entry.is_instance and entry.object.type == "LIGHT"]
+    # analytic_scene.scene_lights reads only ``context.view_layer.objects``.
+    view = types.SimpleNamespace(view_layer=types.SimpleNamespace(objects=lights))
+    return analytic_scene.scene_lights(view, depsgraph)
+
+
+@dataclass
+class Frame:
+    """Everything one render of a frame and view layer needs, made before any ray is traced."""
+
+    plan: object
+    objects: list
+    problems: list
+    written: list
+    core_passes: tuple
+    skipped: list
+    #: Border pixels (x0, x1, y0, y1), rows from the bottom, and the full frame's size.
+    border: tuple
+    full_size: tuple
+    transparent: bool
+    view_layer: str
+
+
+def prepare(depsgraph, camera_object=None):
+    """Plan the render of ``depsgraph``'s frame and view layer (see the module docstring).
+
+    Parameters
+    ----------
+    depsgraph : bpy.types.Depsgraph
+    camera_object : bpy.types.Object, optional
+        The engine's ``camera_override``; default the scene camera.
+
+    Raises
+    ------
+    ValueError
+        Without a camera, for a panoramic one, an empty border or invalid scene values.
+    """
+    scene = depsgraph.scene_eval
+    view_layer = depsgraph.view_layer
+    camera_object = camera_object or depsgraph.scene.camera
+    if camera_object is None:
+        raise ValueError("the scene has no camera")
+    camera = camera_object.evaluated_get(depsgraph)
+    settings = scene.render
+    written, core_passes, skipped = pass_selection(view_layer, settings.film_transparent)
+    full = analytic_scene.camera_model(scene, camera, depsgraph)
+    width, height = full.size
+    border = border_pixels(settings, width, height)
+    x0, x1, y0, y1 = border
+    cropped = (full if border == (0, width, 0, height)
+               else CroppedCamera(full, (x0, x1), (height - y1, height - y0)))
+    core_scene, objects, problems = build_scene(depsgraph)
+    problems = problems + sorted({analytic_scene.albedo_problem(obj) for obj in objects} - {""})
+    plan = core_render.make_plan(
+        core_scene, cropped, core_passes, depsgraph_lights(depsgraph),
+        analytic_scene.world_color(scene),
+        albedo=[analytic_scene.albedo_of(obj) for obj in objects] or None)
+    return Frame(plan=plan, objects=objects, problems=problems, written=written,
+                 core_passes=core_passes, skipped=skipped, border=border,
+                 full_size=(width, height), transparent=bool(settings.film_transparent),
+                 view_layer=view_layer.name)
+
+
+class BandRender(core_render.Render):
+    """``core.render.Render`` that also keeps each collected tile's band until it is taken.
+
+    ``Render`` gathers finished tiles into whole-frame images for its result; the engine needs
+    each band as it finishes, to write it into the Render Result at once. ``_collected`` is the
+    one place every finished tile passes through (from :meth:`step` and :meth:`advance`).
+    """
+
+    def __init__(self, plan, threads=None):
+        super().__init__(plan, threads)
+        self._bands = []
+
+    def _collected(self, traced):
+        super()._collected(traced)
+        tile, _, _, _, images = traced
+        start, stop = self.tiles[tile]
+        self._bands.append((start, stop, images))
+
+    def take_bands(self):
+        """The (start row, stop row, images) of the tiles collected since the last call."""
+        bands, self._bands = self._bands, []
+        return bands
+
+
+def _threads(settings):
+    """Performance › Threads (Blender's count in Auto mode), at least 1."""
+    return max(1, int(getattr(settings, "threads", 1) or 1))
+
+
+class AnalyticRenderEngine(bpy.types.RenderEngine):
+    """Renders analytic objects exactly, through the core's render plan (module docstring)."""
+
+    bl_idname = "ANALYTIC"
+    bl_label = "Analytic"
+    bl_use_preview = False
+    bl_use_postprocess = True
+    bl_use_shading_nodes_custom = False
+    #: No viewport drawing of its own: Material Preview and Rendered shading use EEVEE.
+    bl_use_eevee_viewport = True
+
+    def update_render_passes(self, scene=None, renderlayer=None):
+        """Register the enabled passes of ``renderlayer`` (compositor and File Output nodes)."""
+        for spec in enabled_passes(renderlayer):
+            self.register_pass(scene, renderlayer, spec.name, spec.channels, spec.channel_ids,
+                               spec.kind)
+
+    def render(self, depsgraph):
+        """Render ``depsgraph``'s frame and view layer into the Render Result, band by band."""
+        report = {"frame": depsgraph.scene_eval.frame_current,
+                  "view_layer": depsgraph.view_layer.name, "error": "", "cancelled": False,
+                  "bands_written": 0}
+        reports.append(report)
+        try:
+            frame = prepare(depsgraph, self.camera_override)
+        except ValueError as error:
+            message = f"Analytic render: {error}"
+            report["error"] = message
+            self.error_set(message)
+            self.report({"ERROR"}, message)
+            return
+        plan = frame.plan
+        summary = pass_summary(frame.written, frame.core_passes, frame.skipped)
+        report.update(size=list(plan.size), full_size=list(frame.full_size),
+                      border=list(frame.border), written=[spec.name for spec in frame.written],
+                      computed=list(frame.core_passes),
+                      skipped=[spec.name for spec in frame.skipped], summary=summary,
+                      plan=plan.describe(), objects=[obj.name for obj in frame.objects],
+                      problems=frame.problems, tiles=len(plan.tiles))
+        for problem in frame.problems:
+            self.report({"WARNING"}, f"Left out: {problem}")
+        pass_values = np.array([float(obj.pass_index) for obj in frame.objects] + [0.0])
+        job = BandRender(plan, _threads(depsgraph.scene_eval.render))
+        try:
+            self.update_stats("", f"Analytic | {summary}")
+            while not job.done:
+                if self._escape_pressed():
+                    report["cancelled"] = True
+                    break
+                if job.threads == 1:
+                    job.step()
+                else:
+                    job.advance(timeout=None)
+                for start, stop, images in job.take_bands():
+                    self._write_band(frame, start, stop, images, pass_values)
+                    report["bands_written"] += 1
+                self.update_progress(job.progress)
+                self.update_stats("", f"Analytic | band {report['bands_written']}/"
+                                      f"{len(plan.tiles)} | {summary}")
+        finally:
+            if not job.done:
+                job.cancel()
+        report["stats"] = dict(job.stats)
+        state = "cancelled" if report["cancelled"] else "done"
+        line = (f"Analytic {plan.size[0]}×{plan.size[1]} {state}: {summary}; "
+                f"{job.stats['camera_rays']} camera rays, {job.stats['shadow_rays']} shadow rays, "
+                f"{job.stats['seconds']:.2f} s")
+        report["line"] = line
+        self.update_stats("", line)
+        self.report({"INFO"}, line)
+
+    def _escape_pressed(self):
+        """``test_break()``: Esc in the Render window, or Blender quitting."""
+        return self.test_break()
+
+    def _write_band(self, frame, start, stop, images, pass_values):
+        """Write image rows [start, stop) (from the top) of every enabled pass, and show them."""
+        width, height = frame.plan.size
+        rect = (0, height - stop, width, stop - start)    # Blender's rows count from the bottom
+        result = self.begin_result(*rect, layer=frame.view_layer)
+        try:
+            self._fill_band(result, rect, frame, images, pass_values)
+        finally:
+            self.end_result(result)
+
+    def _fill_band(self, result, rect, frame, images, pass_values):
+        """Copy a band's pixels into the passes of ``result`` (the band's own Render Result)."""
+        layer = result.layers[0]
+        for spec in frame.written:
+            layer.passes[spec.name].rect.foreach_set(
+                band_pixels(spec, images, pass_values, frame.transparent).ravel())
+
+
+class VIEWLAYER_PT_analytic_passes(bpy.types.Panel):
+    """View Layer › Passes for the Analytic engine: the toggles it reads."""
+
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
+    bl_context = "view_layer"
+    bl_label = "Passes"
+    COMPAT_ENGINES = {AnalyticRenderEngine.bl_idname}
+
+    @classmethod
+    def poll(cls, context):
+        return context.engine in cls.COMPAT_ENGINES
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        column = layout.column(heading="Include", align=True)
+        for spec in PASSES:
+            column.prop(context.view_layer, spec.toggle, text=spec.label)
+
+
+classes = (AnalyticRenderEngine, VIEWLAYER_PT_analytic_passes)
+
+#: Blender's own helper: registers ``classes`` in order, unregisters them in reverse.
+register, unregister = bpy.utils.register_classes_factory(classes)
