@@ -232,6 +232,40 @@ def test_render_writes_combined_and_every_enabled_pass_like_the_core(clean_scene
     assert np.abs(pixels.reshape(height, width, 4)[::-1] - combined).max() < 2e-3  # half float
 
 
+def test_transparent_film_has_coverage_alpha_and_hidden_objects_stay_out(clean_scene,
+                                                                         addon_module, engine,
+                                                                         capture):
+    bpy = clean_scene
+    objects = build_scene(bpy, 40, 30)
+    hidden = objects[1]
+    hidden.hide_render = True
+    scene = bpy.context.scene
+    scene.render.film_transparent = True
+    set_passes(bpy.context.view_layer, use_pass_combined=True)
+    bpy.ops.render.render()
+    report = engine.last_report()
+    assert hidden.name not in report["objects"] and len(report["objects"]) == 2
+    # Combined's alpha needs the coverage: the depth (t alone) is planned with the shading.
+    assert report["computed"] == ["depth", "shaded"] and report["written"] == ["Combined"]
+    assert "also depth for Combined's alpha" in report["summary"]
+    hidden.hide_render = False
+    reference, built = core_reference(bpy, addon_module, ["depth", "shaded"])
+    kept = np.array([obj.name != hidden.name for obj in built] + [False])
+    hit = np.isfinite(reference.passes["depth"])
+    assert hit.sum() > 50
+    combined = capture.image("Combined")
+    alpha = combined[..., 3]
+    assert set(np.unique(alpha)) == {0.0, 1.0}
+    # Where the reference (with the hidden object) hits a kept object, the engine hits too;
+    # where it hits nothing, the engine's pixels are empty (0, 0, 0, 0).
+    index = addon_module.core.render.render(
+        _module(addon_module, "analytic_scene").plan_camera_render(bpy.context, ["index"])[0]
+    ).passes["index"]
+    assert np.all(alpha[kept[index]] == 1.0)
+    assert np.all(combined[~hit] == 0.0)
+    assert (alpha[hit] == 0.0).sum() > 0       # the hidden object's pixels show what is behind
+
+
 def test_only_the_enabled_passes_are_computed(clean_scene, addon_module, engine, capture):
     bpy = clean_scene
     build_scene(bpy, 32, 24)
