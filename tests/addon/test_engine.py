@@ -450,6 +450,59 @@ def test_animation_render_writes_each_frame_with_its_keyed_radius(clean_scene, a
         assert (~np.isclose(depths[a], depths[b], rtol=0.0, atol=0.02)).sum() > 50, (a, b)
 
 
+#: What ``blender -b scene.blend -E ANALYTIC -o //out/frame_#### -s 1 -e 3 -a`` does, in a fresh
+#: process with the bpy module: install the extension, open the file, set the engine, output
+#: path and frame range as the options do, render the animation.
+WORKER = """
+import sys
+import bpy
+import addon_utils
+zip_path, blend, module = sys.argv[1:4]
+assert bpy.ops.extensions.package_install_files(filepath=zip_path, repo="user_default",
+                                                enable_on_install=True) == {"FINISHED"}
+bpy.ops.wm.open_mainfile(filepath=blend, load_ui=False)
+scene = bpy.context.scene
+scene.render.engine = "ANALYTIC"                      # -E ANALYTIC
+scene.render.filepath = "//out/frame_####"            # -o //out/frame_####
+scene.frame_start, scene.frame_end = 1, 3             # -s 1 -e 3
+bpy.ops.render.render(animation=True)                 # -a
+engine = sys.modules[module + ".addon.engine"]
+print("frames", [report["frame"] for report in engine.reports])
+addon_utils.disable(module, default_set=True)         # bpy 4.2 can crash at exit otherwise
+"""
+
+
+def test_a_render_farm_worker_renders_the_saved_file(clean_scene, addon_module, extension_zip,
+                                                     tmp_path):
+    import subprocess
+    import sys
+    bpy = clean_scene
+    obj, camera = _keyed_torus(bpy)
+    scene = bpy.context.scene
+    scene.render.engine = "CYCLES"                      # the worker's -E chooses the engine
+    scene.render.film_transparent = True
+    scene.render.image_settings.file_format = "PNG"
+    scene.render.image_settings.color_mode = "RGBA"
+    blend = tmp_path / "scene.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend), copy=True)
+    env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path / "worker-user"))
+    done = subprocess.run([sys.executable, "-c", WORKER, extension_zip, str(blend),
+                           addon_module.__name__], capture_output=True, text=True, timeout=300,
+                          env=env)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "frames [1, 2, 3]" in done.stdout
+    out = tmp_path / "out"
+    assert sorted(os.listdir(out)) == [f"frame_{frame:04d}.png" for frame in (1, 2, 3)]
+    coverage = []
+    for frame in (1, 2, 3):
+        image = bpy.data.images.load(str(out / f"frame_{frame:04d}.png"))
+        assert tuple(image.size) == (40, 30)
+        pixels = np.empty(40 * 30 * 4, np.float32)
+        image.pixels.foreach_get(pixels)
+        coverage.append(int((pixels.reshape(-1, 4)[:, 3] > 0.5).sum()))
+    assert coverage[0] < coverage[1] < coverage[2], coverage   # the tube grows with its radius
+
+
 def test_the_plan_reads_the_evaluated_definition_not_the_original(clean_scene, addon_module,
                                                                    engine):
     """The engine builds each surface from the depsgraph's evaluated copy.
