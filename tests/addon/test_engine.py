@@ -291,6 +291,14 @@ def test_only_the_enabled_passes_are_computed(clean_scene, addon_module, engine,
     assert "normal" not in report["plan"][4] and "uv" not in report["plan"][4]
     assert set(capture.bands[-1][5]) == {"Combined", "IndexOB"}
 
+    set_passes(view_layer)             # every pass off: nothing is traced, nothing written
+    bands = len(capture.bands)
+    bpy.ops.render.render()
+    report = engine.last_report()
+    assert report["computed"] == [] and report["tiles"] == 0
+    assert report["stats"]["camera_rays"] == 0 and len(capture.bands) == bands
+    assert "no pass requested: no rays" in report["plan"]
+
 
 # -- border ------------------------------------------------------------------------------------
 def test_border_pixels_follow_blenders_rounding(engine):
