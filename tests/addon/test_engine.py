@@ -511,6 +511,29 @@ def test_a_render_farm_worker_renders_the_saved_file(clean_scene, addon_module, 
     assert coverage[0] < coverage[1] < coverage[2], coverage   # the tube grows with its radius
 
 
+def test_an_openexr_multilayer_animation_holds_every_enabled_pass(clean_scene, engine,
+                                                                   tmp_path):
+    bpy = clean_scene
+    build_scene(bpy, 24, 16)
+    scene = bpy.context.scene
+    set_passes(bpy.context.view_layer, use_pass_combined=True, use_pass_z=True,
+               use_pass_normal=True, use_pass_uv=True)
+    scene.frame_start, scene.frame_end = 1, 2
+    settings = scene.render.image_settings
+    if hasattr(settings, "media_type"):        # Blender 5: multilayer is a media type
+        settings.media_type = "MULTI_LAYER_IMAGE"
+    settings.file_format = "OPEN_EXR_MULTILAYER"
+    scene.render.filepath = str(tmp_path / "frame_####")
+    bpy.ops.render.render(animation=True)
+    for frame in (1, 2):
+        path = tmp_path / f"frame_{frame:04d}.exr"
+        header = path.read_bytes()[:4096]      # the channel list is in the plain-text header
+        layer = bpy.context.view_layer.name.encode()
+        for channel in (b"Combined.R", b"Combined.A", b"Depth.Z", b"Normal.X", b"UV.U"):
+            assert layer + b"." + channel + b"\0" in header, (frame, channel)
+        assert b"IndexOB" not in header        # off: not registered, not written
+
+
 def test_the_plan_reads_the_evaluated_definition_not_the_original(clean_scene, addon_module,
                                                                    engine):
     """The engine builds each surface from the depsgraph's evaluated copy.
