@@ -8,8 +8,9 @@ core's render plan (``core.render.make_plan`` / ``core.render.Render``):
    *evaluated* copy (``obj.evaluated_get(depsgraph).analytic_surface``, so frame N renders frame
    N's keyed and driven parameters whatever the original holds), its evaluated ``matrix_world``
    and Simple Deform modifiers (:func:`evaluated_instance`), instances made by collections or
-   geometry nodes, the evaluated camera (``camera_override`` or the scene camera), the lights
-   and the world.
+   geometry nodes, ordinary meshes as their evaluated triangles (:class:`TriangleMesh`, so they
+   occlude and shadow analytic objects), the evaluated camera (``camera_override`` or the scene
+   camera), the lights and the world.
 2. **Passes.** The view layer's toggles (``use_pass_combined``, ``use_pass_z``,
    ``use_pass_normal``, ``use_pass_object_index``, ``use_pass_uv``) choose Blender's passes
    (:data:`PASSES`); :meth:`AnalyticRenderEngine.update_render_passes` registers the same ones,
@@ -42,6 +43,10 @@ import numpy as np
 
 from .. import core
 from ..core import render as core_render
+from ..core.accel import BVH, widen_boxes
+from ..core.rays import Hits
+from ..core.surface import Surface
+from ..core.tolerances import ERROR_SAFETY, POINT_ROUNDINGS, VALUE_ROUNDINGS, gamma
 from . import analytic_scene, definition, world_surface
 
 
@@ -256,6 +261,119 @@ class CroppedCamera:
         return full.subset(pick)
 
 
+# -- ordinary meshes ---------------------------------------------------------------------------
+class TriangleMesh(Surface):
+    """An ordinary Blender mesh as its triangles: a ``core.Surface`` in the object's frame.
+
+    Each ray meets the triangles its hierarchy (``core.accel.BVH`` over the triangles' boxes)
+    lets through, by the Möller–Trumbore test in float64 (closed triangles: edges and corners
+    belong to them); the nearest hit wins. Normals are the faces' own (the mesh's winding, as
+    Blender's flat face normal), uv is NaN (no surface parameters), ``part`` the triangle.
+
+    The hit's ``error`` bounds its distance along the ray to the exact plane of its triangle as
+    the implicit family does for F(p) = n·(p − v0): the residual |F(p̃)| plus the rounding of
+    its evaluation (``VALUE_ROUNDINGS``) and of p̃ itself (``POINT_ROUNDINGS``), divided by the
+    cosine between ray and normal, times ``ERROR_SAFETY``.
+
+    Parameters
+    ----------
+    vertices : (n, 3) float
+    triangles : (m, 3) int
+        Vertex indices of each triangle.
+    """
+
+    def __init__(self, vertices, triangles):
+        vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
+        triangles = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+        if not np.isfinite(vertices).all():
+            raise ValueError("vertices must be finite")
+        if triangles.size and (triangles.min() < 0 or triangles.max() >= len(vertices)):
+            raise ValueError("triangles must index vertices")
+        corners = vertices[triangles]                                # (m, 3, 3)
+        self.v0 = corners[:, 0]
+        self.e1 = corners[:, 1] - corners[:, 0]
+        self.e2 = corners[:, 2] - corners[:, 0]
+        self.face_normal = np.cross(self.e1, self.e2)
+        # Degenerate triangles (no area) are never hit.
+        self.keep = np.flatnonzero(np.linalg.norm(self.face_normal, axis=1) > 0.0)
+        self.count = len(triangles)
+        lo, hi = widen_boxes(corners.min(axis=1)[self.keep], corners.max(axis=1)[self.keep])
+        self.bvh = BVH(lo, hi) if self.keep.size else None
+        self._lo = vertices.min(axis=0) if len(vertices) else np.zeros(3)
+        self._hi = vertices.max(axis=0) if len(vertices) else np.zeros(3)
+
+    def bounds(self):
+        return self._lo.copy(), self._hi.copy()
+
+    def _intersect(self, rays, fields, stats):
+        count = len(rays)
+        best = Hits.misses(count)
+        if self.bvh is None or count == 0:
+            return best
+        ray, slot, _ = self.bvh.candidates(rays.origins, rays.directions, rays.t_min,
+                                           rays.t_max)
+        triangle = self.keep[slot]
+        # Möller–Trumbore: barycentric (u, v) and t of each (ray, triangle) pair.
+        origins, directions = rays.origins[ray], rays.directions[ray]
+        e1, e2 = self.e1[triangle], self.e2[triangle]
+        p = np.cross(directions, e2)
+        det = np.einsum("ij,ij->i", e1, p)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inverse = 1.0 / det
+            s = origins - self.v0[triangle]
+            u = np.einsum("ij,ij->i", s, p) * inverse
+            q = np.cross(s, e1)
+            v = np.einsum("ij,ij->i", directions, q) * inverse
+            t = np.einsum("ij,ij->i", e2, q) * inverse
+        inside = ((det != 0.0) & (u >= 0.0) & (v >= 0.0) & (u + v <= 1.0)
+                  & (t >= rays.t_min[ray]) & (t < rays.t_max[ray]))
+        ray, triangle, t = ray[inside], triangle[inside], t[inside]
+        if ray.size == 0:
+            return best
+        # The nearest pair of each ray: sort by (ray, t), keep each ray's first.
+        order = np.lexsort((t, ray))
+        first = order[np.flatnonzero(np.diff(ray[order], prepend=-1))]
+        rows, triangle, t = ray[first], triangle[first], t[first]
+        best.t[rows] = t
+        best.instance[rows] = 0
+        best.part[rows] = triangle
+        if fields:
+            normal = self.face_normal[triangle]
+            length = np.linalg.norm(normal, axis=1)
+            unit = normal / length[:, None]
+            point = rays.origins[rows] + t[:, None] * rays.directions[rows]
+            if "point" in fields:
+                best.point[rows] = point
+            if "normal" in fields:
+                best.normal[rows] = unit
+            if "error" in fields:
+                # Distance of the rounded point to the exact plane, then along the ray.
+                offset = point - self.v0[triangle]
+                residual = np.abs(np.einsum("ij,ij->i", unit, offset))
+                scale = np.abs(point).max(axis=1) + np.abs(self.v0[triangle]).max(axis=1)
+                plane = (residual + gamma(VALUE_ROUNDINGS) * scale
+                         + gamma(POINT_ROUNDINGS) * np.abs(point).max(axis=1))
+                direction = rays.directions[rows]
+                cosine = np.abs(np.einsum("ij,ij->i", unit, direction)) / np.linalg.norm(
+                    direction, axis=1)
+                best.error[rows] = ERROR_SAFETY * plane / cosine
+        return best
+
+
+def mesh_triangles(evaluated):
+    """(vertices (n, 3), triangles (m, 3)) of an evaluated mesh object, in its own frame."""
+    mesh = evaluated.to_mesh()
+    try:
+        mesh.calc_loop_triangles()
+        vertices = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
+        mesh.vertices.foreach_get("co", vertices)
+        triangles = np.empty(len(mesh.loop_triangles) * 3, dtype=np.int32)
+        mesh.loop_triangles.foreach_get("vertices", triangles)
+    finally:
+        evaluated.to_mesh_clear()
+    return vertices.reshape(-1, 3).astype(np.float64), triangles.reshape(-1, 3)
+
+
 # -- the scene, from the engine's depsgraph ----------------------------------------------------
 def _matrix(matrix):
     return np.array([list(row) for row in matrix], dtype=np.float64)
@@ -299,10 +417,13 @@ def evaluated_instance(obj, depsgraph):
 def build_scene(depsgraph):
     """(core.Scene, objects, problems) of what ``depsgraph`` renders.
 
-    Objects drawn directly first (the depsgraph's non-instance entries: a render depsgraph holds
-    only what renders), then instances of analytic objects (``analytic_scene.depsgraph_instances``,
-    each placed by ``analytic_scene.placed_at``), as the camera operator orders them. Objects that
-    cannot be built are left out and described in ``problems``.
+    Analytic objects drawn directly first (the depsgraph's non-instance entries: a render
+    depsgraph holds only what renders), then instances of analytic objects
+    (``analytic_scene.depsgraph_instances``, each placed by ``analytic_scene.placed_at``), as the
+    camera operator orders them; then ordinary meshes, drawn or instanced, as their evaluated
+    triangles (:class:`TriangleMesh`, one per mesh object, placed by each entry's matrix).
+    Objects that cannot be built are left out and described in ``problems``. Curves, text and
+    other object types are not rendered.
     """
     instances, objects, problems, built = [], [], [], {}
 
@@ -333,6 +454,23 @@ def build_scene(depsgraph):
             objects.append(obj)
         except ValueError as error:  # a singular instance matrix
             problems.append(f"'{obj.name}' instanced by '{parent}': {error}")
+    # Ordinary meshes, drawn directly or instanced, as their evaluated triangles.
+    meshes = {}
+    for entry in depsgraph.object_instances:
+        obj = entry.object.original
+        if obj.type != "MESH" or obj.analytic_surface.is_analytic or obj.hide_render:
+            continue
+        parent = entry.parent.original if entry.is_instance and entry.parent else None
+        if parent is not None and parent.hide_render:
+            continue
+        if obj.name not in meshes:
+            meshes[obj.name] = TriangleMesh(*mesh_triangles(entry.object))
+        name = obj.name if parent is None else f"{obj.name} in {parent.name}"
+        try:
+            instances.append(core.Instance(meshes[obj.name], _matrix(entry.matrix_world), name))
+            objects.append(obj)
+        except ValueError as error:  # a zero scale
+            problems.append(f"mesh '{name}': {error}")
     return core.Scene(instances), objects, problems
 
 

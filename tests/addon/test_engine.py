@@ -300,6 +300,75 @@ def test_only_the_enabled_passes_are_computed(clean_scene, addon_module, engine,
     assert "no pass requested: no rays" in report["plan"]
 
 
+# -- ordinary meshes ---------------------------------------------------------------------------
+def test_triangle_mesh_of_a_square_is_the_cores_plane(addon_module, engine):
+    core = addon_module.core
+    square = engine.TriangleMesh([(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)],
+                                 [(0, 1, 2), (0, 2, 3)])
+    rng = np.random.default_rng(7)
+    origins = rng.uniform(-2.0, 2.0, (4000, 3)) + (0.0, 0.0, 3.0)
+    directions = rng.normal(size=(4000, 3)) - (0.0, 0.0, 2.0)
+    rays = core.Rays(origins, directions)
+    got, want = square.intersect(rays), core.Plane(size=2.0).intersect(rays)
+    assert 500 < want.hit.sum() < 3500
+    assert np.array_equal(got.hit, want.hit)
+    assert np.allclose(got.t[got.hit], want.t[want.hit], rtol=1e-12, atol=1e-12)
+    assert np.allclose(got.normal[got.hit], want.normal[want.hit])
+    # The error bound covers the distance to the exact plane along the ray.
+    exact = np.abs(got.point[got.hit, 2]) / np.abs(
+        directions[got.hit, 2] / np.linalg.norm(directions[got.hit], axis=1))
+    assert np.all(got.error[got.hit] >= exact) and np.all(got.error[got.hit] < 1e-12)
+    assert np.array_equal(square.nearest_t(rays), got.t)
+    assert np.array_equal(square.occluded(rays), got.hit)
+    empty = engine.TriangleMesh(np.zeros((0, 3)), np.zeros((0, 3), int))
+    assert not empty.intersect(rays).hit.any()
+
+
+def test_a_mesh_in_front_hides_an_analytic_object(clean_scene, addon_module, engine, capture):
+    bpy = clean_scene
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = 48, 36
+    bpy.ops.mesh.analytic_sphere_add(radius=1.0)
+    sphere = bpy.context.object
+    sphere.pass_index = 1
+    camera = add_camera(bpy, location=(0.0, -6.0, 0.0))
+    bpy.ops.mesh.primitive_plane_add(size=1.0, location=(0.3, -2.0, 0.1),
+                                     rotation=(np.pi / 2, 0.0, 0.2))
+    plane = bpy.context.object
+    plane.pass_index = 2
+    bpy.context.view_layer.update()
+    light = bpy.data.objects.new("Light", bpy.data.lights.new("Light", "POINT"))
+    light.location, light.data.energy = (0.0, -5.0, 2.0), 300.0
+    scene.collection.objects.link(light)
+    scene.render.engine = "ANALYTIC"
+    set_passes(bpy.context.view_layer, use_pass_combined=True, use_pass_z=True,
+               use_pass_object_index=True)
+    bpy.ops.render.render()
+    report = engine.last_report()
+    assert report["objects"] == [sphere.name, plane.name]
+    assert report["stats"]["shadow_rays"] > 0
+    core = addon_module.core
+    rays = _module(addon_module, "analytic_scene").camera_model(
+        scene, camera, bpy.context.evaluated_depsgraph_get()).rays()
+    sphere_t = core.Sphere(radius=1.0).intersect(rays).t.reshape(36, 48)
+    plane_t = core.Plane(size=1.0).transformed(np.array(plane.matrix_world)).intersect(
+        rays).t.reshape(36, 48)
+    in_front = np.isfinite(plane_t) & (plane_t < sphere_t)
+    assert in_front.sum() > 30 and (np.isfinite(sphere_t) & ~in_front).sum() > 100
+    depth = capture.image("Depth")[..., 0]
+    index = capture.image("IndexOB")[..., 0]
+    assert np.array_equal(index, np.where(in_front, 2, np.where(np.isfinite(sphere_t), 1, 0)))
+    nearest = np.minimum(sphere_t, plane_t)
+    hit = np.isfinite(nearest)
+    assert np.array_equal(depth < 1e9, hit)
+    assert np.abs(depth[hit] - nearest[hit]).max() < 1e-5
+    # Both are shaded by the light: the plane faces it, the sphere's lit side is seen.
+    combined = capture.image("Combined")
+    assert np.isfinite(combined).all()
+    assert (combined[in_front, :3].max(axis=1) > 0.0).mean() > 0.9
+    assert (combined[(index == 1), :3].max(axis=1) > 0.0).sum() > 50
+
+
 # -- border ------------------------------------------------------------------------------------
 def test_border_pixels_follow_blenders_rounding(engine):
     """Measured with Blender's uncropped Render Result (4.2.23 and 5.2.3): truncation in float32."""
