@@ -464,7 +464,13 @@ def build_scene(depsgraph):
         if parent is not None and parent.hide_render:
             continue
         if obj.name not in meshes:
-            meshes[obj.name] = TriangleMesh(*mesh_triangles(entry.object))
+            try:
+                meshes[obj.name] = TriangleMesh(*mesh_triangles(entry.object))
+            except ValueError as error:  # NaN or infinite vertices
+                meshes[obj.name] = None
+                problems.append(f"mesh '{obj.name}': {error}")
+        if meshes[obj.name] is None:
+            continue
         name = obj.name if parent is None else f"{obj.name} in {parent.name}"
         try:
             instances.append(core.Instance(meshes[obj.name], _matrix(entry.matrix_world), name))

@@ -369,6 +369,20 @@ def test_a_mesh_in_front_hides_an_analytic_object(clean_scene, addon_module, eng
     assert (combined[(index == 1), :3].max(axis=1) > 0.0).sum() > 50
 
 
+def test_a_mesh_with_a_nan_vertex_is_left_out_with_a_warning(clean_scene, engine, capture):
+    bpy = clean_scene
+    build_scene(bpy, 24, 16)
+    bpy.ops.mesh.primitive_cube_add(location=(0.0, -2.0, 0.0))
+    cube = bpy.context.object
+    cube.data.vertices[0].co = (float("nan"), 0.0, 0.0)
+    set_passes(bpy.context.view_layer, use_pass_z=True)
+    bpy.ops.render.render()
+    report = engine.last_report()
+    assert report["error"] == "" and cube.name not in report["objects"]
+    assert report["problems"] == [f"mesh '{cube.name}': vertices must be finite"]
+    assert len(report["objects"]) == 3 and report["bands_written"] == 1
+
+
 # -- border ------------------------------------------------------------------------------------
 def test_border_pixels_follow_blenders_rounding(engine):
     """Measured with Blender's uncropped Render Result (4.2.23 and 5.2.3): truncation in float32."""
