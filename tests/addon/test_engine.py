@@ -47,13 +47,12 @@ class Captured:
 
     def __init__(self):
         self.bands = []        # (frame, x, y, w, h, {pass name: (h, w, channels) bottom row first})
-        self._pending = []
 
     def frames(self):
         return sorted({band[0] for band in self.bands})
 
     def image(self, name, frame=None):
-        """(H, W, channels) of pass ``name`` in reading order (top row first); NaN where unwritten."""
+        """(H, W, channels) of pass ``name``, top row first; NaN where nothing was written."""
         bands = [band for band in self.bands if frame is None or band[0] == frame]
         width = max(x + w for _, x, _, w, _, _ in bands)
         height = max(y + h for _, _, y, _, h, _ in bands)
