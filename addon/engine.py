@@ -10,7 +10,8 @@ core's render plan (``core.render.make_plan`` / ``core.render.Render``):
    and Simple Deform modifiers (:func:`evaluated_instance`), instances made by collections or
    geometry nodes, ordinary meshes as their evaluated triangles (:class:`TriangleMesh`, so they
    occlude and shadow analytic objects), the evaluated camera (``camera_override`` or the scene
-   camera), the lights and the world.
+   camera), the lights, the world and each object's albedo (its material's Principled or
+   Diffuse BSDF colour, else its viewport colour: :func:`material_albedo`).
 2. **Passes.** The view layer's toggles (``use_pass_combined``, ``use_pass_z``,
    ``use_pass_normal``, ``use_pass_object_index``, ``use_pass_uv``) choose Blender's passes
    (:data:`PASSES`); :meth:`AnalyticRenderEngine.update_render_passes` registers the same ones,
@@ -489,6 +490,34 @@ def depsgraph_lights(depsgraph):
     return analytic_scene.scene_lights(view, depsgraph)
 
 
+#: Shader nodes whose unlinked colour input is the diffuse albedo, by node type.
+_ALBEDO_INPUTS = {"BSDF_PRINCIPLED": "Base Color", "BSDF_DIFFUSE": "Color"}
+
+
+def material_albedo(obj):
+    """Diffuse colour of ``obj``: its material's surface shader colour, else the viewport colour.
+
+    The shader linked to the active Material Output's Surface (a Principled BSDF's Base Color,
+    a Diffuse BSDF's Color) when that input is a plain colour; otherwise (a texture, another
+    shader, no node tree) ``analytic_scene.albedo_of`` (the material's viewport colour, or the
+    default grey). A non-finite colour also falls back there.
+    """
+    material = obj.active_material
+    tree = getattr(material, "node_tree", None) if material is not None else None
+    # Blender 5 materials always use their nodes (``use_nodes`` is deprecated there).
+    if tree is not None and (bpy.app.version >= (5, 0, 0) or material.use_nodes):
+        output = tree.get_output_node("ALL")
+        links = output.inputs["Surface"].links if output is not None else ()
+        if links:
+            shader = links[0].from_node
+            socket = shader.inputs.get(_ALBEDO_INPUTS.get(shader.type, ""))
+            if socket is not None and not socket.is_linked:
+                color = tuple(float(c) for c in socket.default_value[:3])
+                if np.isfinite(color).all():
+                    return color
+    return analytic_scene.albedo_of(obj)
+
+
 @dataclass
 class Frame:
     """Everything one render of a frame and view layer needs, made before any ray is traced."""
@@ -539,7 +568,7 @@ def prepare(depsgraph, camera_object=None):
     plan = core_render.make_plan(
         core_scene, cropped, core_passes, depsgraph_lights(depsgraph),
         analytic_scene.world_color(scene),
-        albedo=[analytic_scene.albedo_of(obj) for obj in objects] or None)
+        albedo=[material_albedo(obj) for obj in objects] or None)
     return Frame(plan=plan, objects=objects, problems=problems, written=written,
                  core_passes=core_passes, skipped=skipped, border=border,
                  full_size=(width, height), transparent=bool(settings.film_transparent),

@@ -382,6 +382,30 @@ def test_a_mesh_with_a_nan_vertex_is_left_out_with_a_warning(clean_scene, engine
     assert len(report["objects"]) == 3 and report["bands_written"] == 1
 
 
+def test_albedo_is_the_materials_shader_colour_else_its_viewport_colour(clean_scene, engine):
+    bpy = clean_scene
+    objects = build_scene(bpy, 16, 12)
+    principled, textured, plain = objects
+    for obj, name in zip(objects, ("Principled", "Textured", "Plain")):
+        material = bpy.data.materials.new(name)
+        material.diffuse_color = (1.0, 0.0, 0.0, 1.0)
+        if bpy.app.version < (5, 0, 0):
+            material.use_nodes = name != "Plain"    # Blender 5 materials always have nodes
+        obj.data.materials.append(material)
+    shader = principled.active_material.node_tree.nodes["Principled BSDF"]
+    shader.inputs["Base Color"].default_value = (0.2, 0.5, 0.9, 1.0)
+    tree = textured.active_material.node_tree
+    texture = tree.nodes.new("ShaderNodeTexChecker")
+    tree.links.new(texture.outputs["Color"], tree.nodes["Principled BSDF"].inputs["Base Color"])
+    if bpy.app.version >= (5, 0, 0):
+        plain.active_material.node_tree.nodes.clear()   # no shader: the viewport colour
+    frame = engine.prepare(bpy.context.evaluated_depsgraph_get())
+    by_name = dict(zip([obj.name for obj in frame.objects], frame.plan.albedo.tolist()))
+    assert by_name[principled.name] == pytest.approx([0.2, 0.5, 0.9])
+    assert by_name[textured.name] == pytest.approx([1.0, 0.0, 0.0])    # linked: viewport colour
+    assert by_name[plain.name] == pytest.approx([1.0, 0.0, 0.0])
+
+
 # -- border ------------------------------------------------------------------------------------
 def test_border_pixels_follow_blenders_rounding(engine):
     """Measured with Blender's uncropped Render Result (4.2.23 and 5.2.3): truncation in float32."""
