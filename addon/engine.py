@@ -267,8 +267,13 @@ class TriangleMesh(Surface):
     """An ordinary Blender mesh as its triangles: a ``core.Surface`` in the object's frame.
 
     Each ray meets the triangles its hierarchy (``core.accel.BVH`` over the triangles' boxes)
-    lets through, by the Möller–Trumbore test in float64 (closed triangles: edges and corners
-    belong to them); the nearest hit wins. Normals are the faces' own (the mesh's winding, as
+    lets through, by the watertight ray–triangle test of Woop, Benthin and Wald (2013, JCGT 2(1),
+    "Watertight Ray/Triangle Intersection"; PBRT-v4 §6.5.3) in float64: the vertices are moved
+    to the ray's frame (origin at the ray's origin, the direction's largest axis as z, sheared
+    onto it), and a pair hits where the three edge functions have one sign (zero included:
+    edges and corners belong to the triangles). An edge shared by two triangles gets the same
+    edge function with the same or the opposite sign in both, so a ray through it never falls
+    between them. The nearest hit wins. Normals are the faces' own (the mesh's winding, as
     Blender's flat face normal), uv is NaN (no surface parameters), ``part`` the triangle.
 
     The hit's ``error`` bounds its distance along the ray to the exact plane of its triangle as
@@ -290,21 +295,54 @@ class TriangleMesh(Surface):
             raise ValueError("vertices must be finite")
         if triangles.size and (triangles.min() < 0 or triangles.max() >= len(vertices)):
             raise ValueError("triangles must index vertices")
-        corners = vertices[triangles]                                # (m, 3, 3)
-        self.v0 = corners[:, 0]
-        self.e1 = corners[:, 1] - corners[:, 0]
-        self.e2 = corners[:, 2] - corners[:, 0]
-        self.face_normal = np.cross(self.e1, self.e2)
+        self.corners = vertices[triangles]                           # (m, 3, 3)
+        self.face_normal = np.cross(self.corners[:, 1] - self.corners[:, 0],
+                                    self.corners[:, 2] - self.corners[:, 0])
         # Degenerate triangles (no area) are never hit.
         self.keep = np.flatnonzero(np.linalg.norm(self.face_normal, axis=1) > 0.0)
-        self.count = len(triangles)
-        lo, hi = widen_boxes(corners.min(axis=1)[self.keep], corners.max(axis=1)[self.keep])
+        lo, hi = widen_boxes(self.corners.min(axis=1)[self.keep],
+                             self.corners.max(axis=1)[self.keep])
         self.bvh = BVH(lo, hi) if self.keep.size else None
         self._lo = vertices.min(axis=0) if len(vertices) else np.zeros(3)
         self._hi = vertices.max(axis=0) if len(vertices) else np.zeros(3)
 
     def bounds(self):
         return self._lo.copy(), self._hi.copy()
+
+    def _pairs(self, rays, ray, triangle):
+        """(inside, t) of (ray, triangle) pairs: the watertight test (class docstring)."""
+        directions = rays.directions[ray]
+        # Permute so that z is the direction's largest axis (x, y keep the handedness).
+        kz = np.argmax(np.abs(directions), axis=1)
+        kx = (kz + 1) % 3
+        ky = (kx + 1) % 3
+        rows = np.arange(ray.size)
+        d = directions[rows, kz]
+        flip = d < 0.0
+        kx[flip], ky[flip] = ky[flip], kx[flip].copy()
+        shear_x = directions[rows, kx] / d
+        shear_y = directions[rows, ky] / d
+        relative = self.corners[triangle] - rays.origins[ray][:, None, :]   # (P, 3 corners, 3)
+        px = np.take_along_axis(relative, kx[:, None, None], axis=2)[..., 0]
+        py = np.take_along_axis(relative, ky[:, None, None], axis=2)[..., 0]
+        pz = np.take_along_axis(relative, kz[:, None, None], axis=2)[..., 0]
+        # Shear onto the ray: each corner's (x, y) seen along the ray, the same for every
+        # triangle that shares the corner.
+        px -= shear_x[:, None] * pz
+        py -= shear_y[:, None] * pz
+        (ax, bx, cx), (ay, by, cy) = px.T, py.T
+        # Edge functions (the same products for a shared edge, at most with their sign swapped).
+        u = cx * by - cy * bx
+        v = ax * cy - ay * cx
+        w = bx * ay - by * ax
+        same_sign = (((u >= 0.0) & (v >= 0.0) & (w >= 0.0))
+                     | ((u <= 0.0) & (v <= 0.0) & (w <= 0.0)))
+        det = u + v + w
+        with np.errstate(divide="ignore", invalid="ignore"):
+            # Scaled hit distance over the determinant: z of the sheared frame is t·d_z.
+            t = (u * pz[:, 0] + v * pz[:, 1] + w * pz[:, 2]) / (det * d)
+        inside = (same_sign & (det != 0.0) & (t >= rays.t_min[ray]) & (t < rays.t_max[ray]))
+        return inside, t
 
     def _intersect(self, rays, fields, stats):
         count = len(rays)
@@ -314,20 +352,7 @@ class TriangleMesh(Surface):
         ray, slot, _ = self.bvh.candidates(rays.origins, rays.directions, rays.t_min,
                                            rays.t_max)
         triangle = self.keep[slot]
-        # Möller–Trumbore: barycentric (u, v) and t of each (ray, triangle) pair.
-        origins, directions = rays.origins[ray], rays.directions[ray]
-        e1, e2 = self.e1[triangle], self.e2[triangle]
-        p = np.cross(directions, e2)
-        det = np.einsum("ij,ij->i", e1, p)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inverse = 1.0 / det
-            s = origins - self.v0[triangle]
-            u = np.einsum("ij,ij->i", s, p) * inverse
-            q = np.cross(s, e1)
-            v = np.einsum("ij,ij->i", directions, q) * inverse
-            t = np.einsum("ij,ij->i", e2, q) * inverse
-        inside = ((det != 0.0) & (u >= 0.0) & (v >= 0.0) & (u + v <= 1.0)
-                  & (t >= rays.t_min[ray]) & (t < rays.t_max[ray]))
+        inside, t = self._pairs(rays, ray, triangle)
         ray, triangle, t = ray[inside], triangle[inside], t[inside]
         if ray.size == 0:
             return best
@@ -340,8 +365,7 @@ class TriangleMesh(Surface):
         best.part[rows] = triangle
         if fields:
             normal = self.face_normal[triangle]
-            length = np.linalg.norm(normal, axis=1)
-            unit = normal / length[:, None]
+            unit = normal / np.linalg.norm(normal, axis=1)[:, None]
             point = rays.origins[rows] + t[:, None] * rays.directions[rows]
             if "point" in fields:
                 best.point[rows] = point
@@ -349,11 +373,11 @@ class TriangleMesh(Surface):
                 best.normal[rows] = unit
             if "error" in fields:
                 # Distance of the rounded point to the exact plane, then along the ray.
-                offset = point - self.v0[triangle]
-                residual = np.abs(np.einsum("ij,ij->i", unit, offset))
-                scale = np.abs(point).max(axis=1) + np.abs(self.v0[triangle]).max(axis=1)
-                plane = (residual + gamma(VALUE_ROUNDINGS) * scale
-                         + gamma(POINT_ROUNDINGS) * np.abs(point).max(axis=1))
+                v0 = self.corners[triangle, 0]
+                residual = np.abs(np.einsum("ij,ij->i", unit, point - v0))
+                size = np.abs(point).max(axis=1)
+                plane = (residual + gamma(VALUE_ROUNDINGS) * (size + np.abs(v0).max(axis=1))
+                         + gamma(POINT_ROUNDINGS) * size)
                 direction = rays.directions[rows]
                 cosine = np.abs(np.einsum("ij,ij->i", unit, direction)) / np.linalg.norm(
                     direction, axis=1)

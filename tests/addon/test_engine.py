@@ -323,6 +323,37 @@ def test_triangle_mesh_of_a_square_is_the_cores_plane(addon_module, engine):
     assert not empty.intersect(rays).hit.any()
 
 
+def test_rays_through_shared_edges_and_corners_never_fall_between_triangles(addon_module,
+                                                                            engine):
+    """Watertight: rays aimed at the edges and vertices of a grid all hit it (Möller–Trumbore
+    in float64, the test before, let 4,372 of these 60,081 rays through on the 10×10 grid)."""
+    core = addon_module.core
+    for cells in (10, 64):
+        lines = np.linspace(-1.0, 1.0, cells + 1)
+        grid_x, grid_y = np.meshgrid(lines, lines)
+        vertices = np.column_stack([grid_x.ravel(), grid_y.ravel(), np.zeros(grid_x.size)])
+        corner = np.arange((cells + 1) ** 2).reshape(cells + 1, cells + 1)
+        a, b = corner[:-1, :-1].ravel(), corner[:-1, 1:].ravel()
+        c, d = corner[1:, 1:].ravel(), corner[1:, :-1].ravel()
+        mesh = engine.TriangleMesh(vertices, np.concatenate([np.column_stack([a, b, c]),
+                                                             np.column_stack([a, c, d])]))
+        rng = np.random.default_rng(1)
+        count = 20000
+        on_line = rng.choice(lines[1:-1], count)
+        along = rng.uniform(-0.99, 0.99, count)
+        cell = lines[rng.integers(0, cells, count)] + rng.uniform(0.0, 1.0, count) * (2 / cells)
+        zero = np.zeros(count)
+        targets = np.concatenate([np.column_stack([on_line, along, zero]),     # vertical edges
+                                  np.column_stack([along, on_line, zero]),     # horizontal
+                                  np.column_stack([cell, cell, zero]),         # diagonals
+                                  vertices[(np.abs(vertices[:, :2]) < 0.99).all(axis=1)]])
+        origins = rng.normal(size=targets.shape) * 0.7 + (0.3, -0.2, 3.0)
+        rays = core.Rays(origins, targets - origins)
+        hits = mesh.intersect(rays)
+        assert hits.hit.all(), (cells, int((~hits.hit).sum()))
+        assert np.allclose(hits.t, core.Plane(size=2.0).intersect(rays).t, rtol=1e-12)
+
+
 def test_a_mesh_in_front_hides_an_analytic_object(clean_scene, addon_module, engine, capture):
     bpy = clean_scene
     scene = bpy.context.scene
