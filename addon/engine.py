@@ -45,6 +45,7 @@ import numpy as np
 from .. import core
 from ..core import render as core_render
 from ..core.accel import BVH, widen_boxes
+from ..core.render import budget
 from ..core.rays import Hits
 from ..core.surface import Surface
 from ..core.tolerances import ERROR_SAFETY, POINT_ROUNDINGS, VALUE_ROUNDINGS, gamma
@@ -559,6 +560,37 @@ class Frame:
     view_layer: str
 
 
+def _mib(count):
+    return f"{count / 2 ** 20:,.0f} MiB"
+
+
+def refuse_memory(needed, label):
+    """Refuse (``ValueError``) a render whose estimated peak exceeds ``budget.memory_limit()``.
+
+    ``core.render.budget`` bounds the camera operator's render, whose Blender Images are made
+    after the tiles are freed; an engine's Render Result is held by Blender while the tiles are
+    traced, so the peak here is all three parts at once (pass arrays, tiles in flight, Render
+    Result and pixel temporaries). The budget's image part (a float RGBA Image per pass and the
+    operator's whole-frame pixel temporaries) is more than a Render Result takes (its passes'
+    channels in float32, written band by band): an upper bound, as the budget means it to be.
+
+    Parameters
+    ----------
+    needed : core.render.budget.MemoryEstimate
+    label : str
+        The resolution as the message names it (the Format panel's labels).
+    """
+    peak = needed.frame + needed.tiles + needed.images
+    limit, text = budget.memory_limit()
+    if peak > limit:
+        raise ValueError(f"{label} needs an estimated {_mib(peak)} (pass arrays "
+                         f"{_mib(needed.frame)}, tiles in flight {_mib(needed.tiles)} on "
+                         f"{needed.threads} threads, Render Result and pixel copies "
+                         f"{_mib(needed.images)}), more "
+                         f"than the limit of {text}; lower the Resolution or its %, render a "
+                         f"Render Region, turn passes off or use fewer Threads")
+
+
 def prepare(depsgraph, camera_object=None):
     """Plan the render of ``depsgraph``'s frame and view layer (see the module docstring).
 
@@ -571,7 +603,8 @@ def prepare(depsgraph, camera_object=None):
     Raises
     ------
     ValueError
-        Without a camera, for a panoramic one, an empty border or invalid scene values.
+        Without a camera, for a panoramic one, an empty border, invalid scene values, or when
+        the render would need more memory than there is (:func:`refuse_memory`).
     """
     scene = depsgraph.scene_eval
     view_layer = depsgraph.view_layer
@@ -587,12 +620,19 @@ def prepare(depsgraph, camera_object=None):
     x0, x1, y0, y1 = border
     cropped = (full if border == (0, width, 0, height)
                else CroppedCamera(full, (x0, x1), (height - y1, height - y0)))
+    # Memory: refused before the scene is built (cheapest surfaces, no shadows), then on the plan.
+    threads = _threads(settings)
+    label = (f"Resolution {settings.resolution_x}×{settings.resolution_y} at "
+             f"{settings.resolution_percentage}% ({cropped.size[0]}×{cropped.size[1]} pixels "
+             f"traced)")
+    refuse_memory(budget.estimate(*cropped.size, core_passes, threads), label)
     core_scene, objects, problems = build_scene(depsgraph)
     problems = problems + sorted({analytic_scene.albedo_problem(obj) for obj in objects} - {""})
     plan = core_render.make_plan(
         core_scene, cropped, core_passes, depsgraph_lights(depsgraph),
         analytic_scene.world_color(scene),
         albedo=[material_albedo(obj) for obj in objects] or None)
+    refuse_memory(budget.plan_estimate(plan, threads), label)
     return Frame(plan=plan, objects=objects, problems=problems, written=written,
                  core_passes=core_passes, skipped=skipped, border=border,
                  full_size=(width, height), transparent=bool(settings.film_transparent),

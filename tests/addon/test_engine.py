@@ -696,6 +696,33 @@ def test_the_plan_reads_the_evaluated_definition_not_the_original(clean_scene, a
     assert original.surface.minor_radius == pytest.approx(0.3)
 
 
+def test_a_render_too_large_for_the_memory_is_refused_before_any_work(clean_scene, addon_module,
+                                                                       engine, capture,
+                                                                       monkeypatch):
+    bpy = clean_scene
+    build_scene(bpy, 1920, 1080)
+    set_passes(bpy.context.view_layer, **{name: True for name in PASS_TOGGLES})
+    budget = importlib.import_module(addon_module.__name__ + ".core.render.budget")
+    monkeypatch.setattr(budget, "available_memory", lambda: (100 * 2 ** 20, "the test"))
+    built = []
+    monkeypatch.setattr(engine, "build_scene", lambda depsgraph: built.append(1))
+    with pytest.raises(RuntimeError, match=r"Resolution 1920×1080 at 100% \(1920×1080 pixels "
+                                           r"traced\) needs an estimated .* more than the limit "
+                                           r"of 80.0 MiB"):
+        bpy.ops.render.render()
+    assert built == [] and capture.bands == []       # refused before the scene is built
+    monkeypatch.undo()
+    # A Render Region of a tenth of each side fits.
+    settings = bpy.context.scene.render
+    settings.use_border = True
+    settings.border_min_x, settings.border_max_x = 0.4, 0.5
+    settings.border_min_y, settings.border_max_y = 0.4, 0.5
+    monkeypatch.setattr(budget, "available_memory", lambda: (100 * 2 ** 20, "the test"))
+    bpy.ops.render.render()
+    report = engine.last_report()
+    assert report["error"] == "" and report["size"] == [192, 108]
+
+
 # -- Esc and errors ------------------------------------------------------------------------------
 def test_test_break_stops_after_the_first_band(clean_scene, engine, capture, monkeypatch):
     bpy = clean_scene
