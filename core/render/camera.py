@@ -145,25 +145,35 @@ class Camera:
         xx, yy = np.meshgrid(x, y)
         return xx.ravel(), yy.ravel()
 
-    def rays(self, rows=None):
+    def rays(self, rows=None, columns=None):
         """World-space camera rays through the pixel centres of ``rows`` (default: all).
 
         t is the camera-space depth of a point (see the module docstring); rays are clipped to
         [clip_start, clip_end).
 
+        Parameters
+        ----------
+        rows : (R,) int, optional
+            Image rows (0 = top); every row by default.
+        columns : (C,) int, optional
+            Image columns of those rows; every column by default. The rays of a subset are
+            the same numbers as the matching rows of the whole frame's rays (the same sums).
+
         Returns
         -------
         Rays
-            ``len(rows) · width`` rays, row-major from the top-left pixel.
+            ``R · C`` rays, row-major: pixel (rows[i], columns[j]) is ray ``i · C + j``.
         """
         width, height = self.size
         rows = np.arange(height) if rows is None else np.asarray(rows)
         x_min, x_max, y_min, y_max = self.view_plane()
         x = x_min + (np.arange(width) + 0.5) * ((x_max - x_min) / width)
+        if columns is not None:
+            x = x[np.asarray(columns)]
         y = y_max - (rows + 0.5) * ((y_max - y_min) / height)
         world_from_camera = self.world_from_camera()
         rotation, position = world_from_camera[:3, :3], world_from_camera[:3, 3]
-        count = rows.size * width
+        count = rows.size * x.size
         # The camera-space point (x, y, z) maps to x·X + y·Y + z·Z (the rotation's columns): a
         # per-column term plus a per-row term, broadcast over the frame (no (N, 3) product).
         along_rows = y[:, None, None] * rotation[:, 1]

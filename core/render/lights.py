@@ -110,34 +110,59 @@ class Light:
             As for :meth:`illumination`.
         """
         points = np.asarray(points, dtype=np.float64)
+        normals = np.asarray(normals, dtype=np.float64)
         direction = np.asarray(self.direction, dtype=np.float64)
         direction = direction / np.linalg.norm(direction)
+        # Dot products are summed x, y, z in this order, column by column: the same numbers
+        # whatever the arrays' memory layout (einsum's sums depend on it).
         with np.errstate(divide="ignore", invalid="ignore"):
             if self.kind == "SUN":
                 to_light = np.broadcast_to(-direction, points.shape).copy()
-                cosine = normals @ -direction
+                cosine = _dot(normals, -direction)
                 strength = float(self.energy) * cosine
             else:
-                to_light = np.asarray(self.location, dtype=np.float64) - points
-                distance2 = np.einsum("ij,ij->i", to_light, to_light)
+                # L − p by columns (column-major: each column contiguous for the sums below).
+                location = np.asarray(self.location, dtype=np.float64)
+                to_light = np.empty(points.shape, order="F")
+                for axis in range(3):
+                    np.subtract(location[axis], points[:, axis], out=to_light[:, axis])
+                x, y, z = to_light[:, 0], to_light[:, 1], to_light[:, 2]
+                distance2 = x * x
+                distance2 += y * y
+                distance2 += z * z
                 distance = np.sqrt(distance2)
                 # cosθ = n·(L − p)/|L − p|, without forming the unit vectors (N, 3).
-                cosine = np.einsum("ij,ij->i", normals, to_light) / distance
+                cosine = normals[:, 0] * x
+                cosine += normals[:, 1] * y
+                cosine += normals[:, 2] * z
+                cosine /= distance
                 if self.kind == "POINT":
-                    strength = (self.energy / (4.0 * np.pi)) * cosine / distance2
+                    strength = (self.energy / (4.0 * np.pi)) * cosine
+                    strength /= distance2
                 else:
                     unit = to_light / distance[:, None]
                     if self.kind == "AREA":
-                        intensity = self.energy / np.pi * np.maximum(unit @ -direction, 0.0)
+                        intensity = self.energy / np.pi * np.maximum(_dot(unit, -direction), 0.0)
                     else:
                         intensity = np.full(points.shape[0], self.energy / (4.0 * np.pi))
                     if self.kind == "SPOT":
-                        intensity = intensity * spot_attenuation(-unit @ direction,
+                        intensity = intensity * spot_attenuation(-_dot(unit, direction),
                                                                  self.spot_size, self.spot_blend)
                     strength = intensity * cosine / distance2
             # Reached where the surface faces the light and the light is positive and finite.
-            lit = (cosine > 0.0) & (strength > 0.0) & np.isfinite(strength)
-        return np.where(lit, strength, 0.0), to_light, lit
+            lit = cosine > 0.0
+            lit &= strength > 0.0
+            lit &= np.isfinite(strength)
+        strength[~lit] = 0.0
+        return strength, to_light, lit
+
+
+def _dot(rows, vector):
+    """(N,) row · vector of (N, 3) rows and a (3,) vector, summed x, y, z in this order."""
+    total = rows[:, 0] * vector[0]
+    total += rows[:, 1] * vector[1]
+    total += rows[:, 2] * vector[2]
+    return total
 
 
 def spot_attenuation(cos_angle, spot_size, spot_blend):

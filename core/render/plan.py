@@ -351,6 +351,55 @@ def _tile_stats():
                 shadow_rays_skipped=0, seconds_camera=0.0, seconds_shading=0.0)
 
 
+class _TileHits:
+    """The nearest hits of one tile's pixels (row-major), only the fields its passes read.
+
+    ``t`` and ``instance`` always; ``normal`` (geometric) for the normal pass, ``uv`` for the
+    uv pass; for the shaded pass the shading normal (the geometric one turned toward the
+    camera) and the shadow-ray origin (off the surface by the hit's ``error`` bound along the
+    shading normal, so the exact surface lies behind it). Pixels that are missed or not traced
+    keep the miss values (inf, −1, NaN).
+    """
+
+    def __init__(self, passes, count):
+        self.count = count
+        self.t = np.full(count, np.inf)
+        self.instance = np.full(count, -1, dtype=np.int64)
+        self.normal = np.full((count, 3), np.nan) if "normal" in passes else None
+        self.uv = np.full((count, 2), np.nan) if "uv" in passes else None
+        self.shaded = "shaded" in passes
+        self.shading_normal = np.full((count, 3), np.nan) if self.shaded else None
+        self.origin = np.full((count, 3), np.nan) if self.shaded else None
+
+    def take(self, pixels, rays, hits):
+        """Write the ``hits`` of the camera ``rays`` of ``pixels`` (index array or slice)."""
+        self.t[pixels] = hits.t
+        self.instance[pixels] = hits.instance
+        if self.normal is not None:
+            self.normal[pixels] = hits.normal
+        if self.uv is not None:
+            self.uv[pixels] = hits.uv
+        if self.shaded:
+            # Shade the side the camera sees: geometric normals are never flipped toward the
+            # ray. n·d summed x, y, z in this order (NaN for misses: not facing).
+            normal, direction = hits.normal, rays.directions
+            facing = normal[:, 0] * direction[:, 0]
+            facing += normal[:, 1] * direction[:, 1]
+            facing += normal[:, 2] * direction[:, 2]
+            flip = np.where(facing > 0.0, -1.0, 1.0)[:, None]
+            shading_normal = self.shading_normal[pixels] if isinstance(pixels, slice) else None
+            if shading_normal is not None:
+                np.multiply(normal, flip, out=shading_normal)
+                np.multiply(shading_normal, hits.error[:, None], out=self.origin)
+                self.origin += hits.point
+            else:
+                shading_normal = normal * flip
+                self.shading_normal[pixels] = shading_normal
+                origin = shading_normal * hits.error[:, None]
+                origin += hits.point
+                self.origin[pixels] = origin
+
+
 def thread_count(threads):
     """The number of tile workers: ``threads``, or ``os.cpu_count()`` for None; at least 1."""
     if threads is None:
@@ -414,6 +463,8 @@ class Render:
         self._began = None
         self._ended = None
         self._deformed = frozenset(plan.deformed)
+        self._box_lo = np.array([box[0] for box in plan.boxes]).reshape(-1, 3)
+        self._box_hi = np.array([box[1] for box in plan.boxes]).reshape(-1, 3)
         self.stats = dict(_tile_stats(), seconds=0.0, seconds_tiles=0.0, threads=self.threads,
                           processes=self.processes)
         self._images = {}
@@ -558,39 +609,42 @@ class Render:
         stats = _tile_stats()
         began = time.perf_counter()
         width = plan.size[0]
-        rays = plan.camera.rays(np.arange(start, stop))
-        count = len(rays)
+        image_rows = np.arange(start, stop)
+        count = (stop - start) * width
         stats["camera_rays"] += count
         stats["instance_tests_without_culling"] += count * len(plan.scene.instances)
+        frame = _TileHits(plan.passes, count)
         if plan.everything:
-            best = self._camera_every_instance(rays, stats)
+            rays = plan.camera.rays(image_rows)
+            frame.take(slice(None), rays, self._camera_every_instance(rays, stats))
         else:
-            best = Hits.misses(count)
             for instances, columns in plan.tile_groups[tile]:
                 if instances.size == 0:
                     continue  # no instance's box projects onto these pixels
-                if columns.size == width:
-                    best = self._camera_scene(rays, instances, stats)
-                    continue
-                rows = (np.arange(stop - start)[:, None] * width + columns).ravel()
-                best.put(rows, self._camera_scene(rays.subset(rows), instances, stats))
-        hit = np.isfinite(best.t)
+                # Each group's camera rays are made for its own pixels (no gather), and only
+                # the fields the passes read are written into the tile's arrays.
+                whole = columns.size == width
+                rays = plan.camera.rays(image_rows, None if whole else columns)
+                pixels = (slice(None) if whole
+                          else (np.arange(stop - start)[:, None] * width + columns).ravel())
+                frame.take(pixels, rays, self._camera_scene(rays, instances, stats))
+        hit = np.isfinite(frame.t)
         stats["pixels_hit"] += int(hit.sum())
         stats["seconds_camera"] += time.perf_counter() - began
 
         shape = (stop - start, width)
         images = {}
         if "depth" in plan.passes:
-            images["depth"] = best.t.reshape(shape)
+            images["depth"] = frame.t.reshape(shape)
         if "normal" in plan.passes:
-            images["normal"] = best.normal.reshape(*shape, 3)
+            images["normal"] = frame.normal.reshape(*shape, 3)
         if "index" in plan.passes:
-            images["index"] = best.instance.reshape(shape)
+            images["index"] = frame.instance.reshape(shape)
         if "uv" in plan.passes:
-            images["uv"] = best.uv.reshape(*shape, 2)
+            images["uv"] = frame.uv.reshape(*shape, 2)
         if "shaded" in plan.passes:
             shading = time.perf_counter()
-            images["shaded"] = self._shade(rays, best, hit, stats).reshape(*shape, 3)
+            images["shaded"] = self._shade(frame, hit, stop - start, stats).reshape(*shape, 3)
             stats["seconds_shading"] += time.perf_counter() - shading
         return tile, began, time.perf_counter(), stats, images
 
@@ -645,55 +699,46 @@ class Render:
             best.merge_closer(rows, hits)
         return best
 
-    def _shade(self, rays, best, hit, stats):
+    def _shade(self, frame, hit, tile_height, stats):
+        """Lambert radiance of a tile's pixels, (count, 3): the world where nothing is hit."""
         plan = self.plan
-        count = len(rays)
+        count = frame.t.size
         rows = np.flatnonzero(hit)
         if rows.size < count:
             color = np.empty((count, 3))
             color[:] = plan.world_color
             if rows.size == 0:
                 return color
-        # Every pixel hit (most tiles): the hit arrays themselves, no gathers.
+        # Every pixel hit (most tiles): the tile's arrays themselves, no gathers.
         every = rows.size == count
         pick = (lambda values: values) if every else (lambda values: values[rows])
-        points, normals, error = pick(best.point), pick(best.normal), pick(best.error)
-        # Shade the side the camera sees: geometric normals are never flipped toward the ray
-        # (a new array: the normal pass keeps the geometric ones).
-        facing = np.einsum("ij,ij->i", normals, pick(rays.directions)) > 0.0
-        normals = normals * np.where(facing, -1.0, 1.0)[:, None]
-        # Secondary-ray origin: off the surface by the hit's error bound along the normal, so the
-        # exact surface (within `error` of the point) lies behind it.
-        origins = normals * error[:, None]
-        origins += points
+        origins, normals = pick(frame.origin), pick(frame.shading_normal)
         # The naive baseline traces a shadow ray from every hit pixel toward every light and only
         # then decides what it needs; the plan traces only where the light reaches.
-        considered = range(len(plan.lights)) if plan.everything else plan.shadowed + plan.unshadowed
-        lighting, queries = [], []
-        columns = rows % plan.size[0]
+        considered = (range(len(plan.lights)) if plan.everything
+                      else plan.shadowed + plan.unshadowed)
+        lighting = []
         for index in considered:
-            light = plan.lights[index]
-            strength, to_light, lit = light.irradiance(origins, normals)
-            traced = np.zeros(0, dtype=np.int64)
-            if plan.everything or index in plan.shadowed:
-                traced = np.arange(rows.size) if plan.everything else np.flatnonzero(lit)
-                stats["shadow_rays_skipped"] += int(rows.size - traced.size)
-                whole = traced.size == rows.size
-                queries.append((origins if whole else origins[traced],
-                                to_light if whole else to_light[traced],
-                                np.inf if light.kind == "SUN" else 1.0,
-                                np.asarray(light.location, dtype=np.float64),
-                                columns if whole else columns[traced]))
-            lighting.append((index, strength, traced))
-        # One any-hit query for the shadow rays of every light together.
-        blocked = self._occluded(queries, stats)
+            strength, _, lit = plan.lights[index].irradiance(origins, normals)
+            shadowed = plan.everything or index in plan.shadowed
+            if shadowed and not plan.everything:
+                # Every lit pixel's shadow ray counts as traced, also where the culling finds
+                # that nothing can block it.
+                lit_count = int(np.count_nonzero(lit))
+                stats["shadow_rays"] += lit_count
+                stats["shadow_rays_skipped"] += int(rows.size - lit_count)
+            lighting.append((index, strength, lit if shadowed else None))
+        # Shadow rays of every light together: which of each light's lit pixels are blocked.
+        shadowed = [(index, lit) for index, _, lit in lighting if lit is not None]
+        if plan.everything:
+            blocked = self._blocked_every_instance(origins, shadowed, stats)
+        else:
+            blocked = self._blocked(frame, origins, rows, every, tile_height, shadowed, stats)
         # Radiance ρ·(W + Σ E·c/π): each light's white irradiance (M,) times its colour c.
         strengths, colours = [], []
-        for index, strength, traced in lighting:
-            if index in plan.shadowed and traced.size:
-                strength[traced[blocked[:traced.size]]] = 0.0
-            if traced.size:
-                blocked = blocked[traced.size:]
+        for index, strength, lit in lighting:
+            if index in plan.shadowed:  # (the baseline traces toward every light)
+                strength[blocked[index]] = 0.0
             if index in plan.shadowed or index in plan.unshadowed:
                 strengths.append(strength)
                 colours.append(np.asarray(plan.lights[index].color, dtype=np.float64) / np.pi)
@@ -702,99 +747,141 @@ class Render:
             radiance += plan.world_color
         else:
             radiance = np.broadcast_to(plan.world_color, (rows.size, 3))
-        shaded = plan.albedo[pick(best.instance)] * radiance
+        shaded = plan.albedo[pick(frame.instance)] * radiance
         if every:
             return shaded
         color[rows] = shaded
         return color
 
-    def _shadow_groups(self, queries):
-        """Rows of the concatenated shadow rays grouped by the instances that can block them.
+    def _shadow_rays(self, origins, traced):
+        """Shadow rays from ``origins[rows]`` toward light ``index`` for each (index, rows).
 
-        A shadow ray toward a point-like light is the segment from its origin to the light
-        (t in [0, 1)). The rays of each light are cut by image columns into
-        :data:`SHADOW_CHUNKS` chunks of neighbouring pixels, and each chunk's rays are tested
-        only against the instances that pass two conservative tests (:func:`_chunk_blockers`):
-        the instance's box meets the box around the chunk's origins and the light, and, seen
-        from the light, the box's projection meets the projection of the chunk's origins and
-        lies nearer than the farthest of them. Rays toward a sun have no end and are tested
-        against every instance, as are all rays of large scenes.
+        ``rows`` None takes every origin. Toward a point-like light the ray is the segment to
+        it, t in [0, 1); toward a sun the ray has no end. Directions are L − p, the numbers
+        ``Light.irradiance`` forms. The rays of all the lights are one batch, in that order.
+        """
+        plan = self.plan
+        if len(traced) == 1 and traced[0][1] is None:
+            points = origins
+        else:
+            every = np.arange(origins.shape[0])
+            points = origins[np.concatenate([every if rows is None else rows
+                                             for _, rows in traced])]
+        size = points.shape[0]
+        directions = np.empty((size, 3))
+        t_max = np.empty(size)
+        offset = 0
+        for index, rows in traced:
+            light = plan.lights[index]
+            end = offset + (origins.shape[0] if rows is None else rows.size)
+            if light.kind == "SUN":
+                direction = np.asarray(light.direction, dtype=np.float64)
+                directions[offset:end] = -(direction / np.linalg.norm(direction))
+                t_max[offset:end] = np.inf
+            else:
+                np.subtract(np.asarray(light.location, dtype=np.float64), points[offset:end],
+                            out=directions[offset:end])
+                t_max[offset:end] = 1.0
+            offset = end
+        return Rays._trusted(points, directions, np.zeros(size), t_max)
 
-        Returns
-        -------
-        list of (instances (k,) int, rows (m,) int)
+    def _blocked_every_instance(self, origins, shadowed, stats):
+        """The naive baseline: a shadow ray from every hit pixel to every light, tested
+        against every instance in turn, without bounds. Returns {light: (k,) rows blocked}."""
+        plan = self.plan
+        blocked = {}
+        for index, _ in shadowed:
+            shadow = self._shadow_rays(origins, [(index, None)])
+            stats["shadow_rays"] += len(shadow)
+            closed = np.zeros(len(shadow), bool)
+            for instance in plan.scene.instances:
+                open_rows = np.flatnonzero(~closed)
+                if open_rows.size == 0:
+                    break
+                closed[open_rows] = instance.occluded(shadow.subset(open_rows))
+            blocked[index] = np.flatnonzero(closed)
+        return blocked
+
+    def _blocked(self, frame, origins, rows, every, tile_height, shadowed, stats):
+        """Which lit pixels of each shadowing light are blocked, as {light: (k,) rows}.
+
+        ``rows`` are the tile's hit pixels (``origins`` their shadow-ray origins, ``every``
+        when they are all of the tile's pixels). Only lit pixels get a shadow ray. The frame's
+        columns are cut into :data:`SHADOW_CHUNKS` chunks of neighbouring pixels; the box
+        around the hit origins of a chunk and a point-like light bounds every shadow segment
+        of the chunk, and its rays are tested only against the instances that pass two
+        conservative tests (:func:`_chunk_blockers`): the instance's box meets that box, and,
+        seen from the light, the box's projection meets the projection of the chunk's origins
+        and lies nearer than the farthest of them. Rays of every light whose chunks keep the
+        same instances are traced together, in one any-hit ``occluded`` query of those
+        instances' scene (their BVH; a lone instance directly). Rays toward a sun have no end
+        and are tested against every instance, as are all rays of large scenes.
         """
         plan = self.plan
         count = len(plan.scene.instances)
         everyone = np.arange(count)
-        total = sum(q[0].shape[0] for q in queries)
-        if not plan.shadow_culling:
-            return [(everyone, np.arange(total))]
-        box_lo = np.array([box[0] for box in plan.boxes]).reshape(-1, 3)
-        box_hi = np.array([box[1] for box in plan.boxes]).reshape(-1, 3)
-        chunk_columns = -(-plan.size[0] // SHADOW_CHUNKS)
-        groups, offset = {}, 0
-        for origins, _, t_max, location, columns in queries:
-            size = origins.shape[0]
-            if size and np.isinf(t_max):
-                groups.setdefault(everyone.tobytes(), (everyone, []))[1].append(
-                    np.arange(offset, offset + size))
-            elif size:
-                # Each chunk's box: min/max of its origins (sorted by chunk), and the light.
-                # Few chunks: a stable sort of uint8 keys is NumPy's radix sort, O(n).
-                chunk = (columns // chunk_columns).astype(np.uint8)
-                order = np.argsort(chunk, kind="stable")
-                starts = np.flatnonzero(np.diff(chunk[order], prepend=-1))
-                ends = np.append(starts[1:], size)
-                ordered = origins[order]
-                chunk_lo = np.minimum.reduceat(ordered, starts, axis=0)
-                chunk_hi = np.maximum.reduceat(ordered, starts, axis=0)
-                for k in range(starts.size):
-                    instances = np.flatnonzero(_chunk_blockers(
-                        chunk_lo[k], chunk_hi[k], location, box_lo, box_hi, plan.corners))
-                    groups.setdefault(instances.tobytes(), (instances, []))[1].append(
-                        offset + order[starts[k]:ends[k]])
-            offset += size
-        # Rows in ascending order (memory order; all of them is the identity).
-        return [(instances, np.sort(np.concatenate(rows))) for instances, rows in groups.values()]
+        # Chunk of each hit pixel, and each chunk's box of hit origins: per-column extremes of
+        # the tile's origin array (NaN where nothing is hit), then per chunk of columns.
+        groups = {}
+        if plan.shadow_culling:
+            width = plan.size[0]
+            chunk_starts, chunk_of_column = self._chunk_columns()
+            by_column = frame.origin.reshape(tile_height, width, 3)
+            chunk_lo = np.fmin.reduceat(np.fmin.reduce(by_column, axis=0), chunk_starts, axis=0)
+            chunk_hi = np.fmax.reduceat(np.fmax.reduce(by_column, axis=0), chunk_starts, axis=0)
+            present = np.flatnonzero(np.isfinite(chunk_lo).all(axis=1)
+                                     & np.isfinite(chunk_hi).all(axis=1))
+            pixel_chunk = (np.tile(chunk_of_column, tile_height) if every
+                           else chunk_of_column[rows % width])
+        for index, lit in shadowed:
+            light = plan.lights[index]
+            if not plan.shadow_culling or light.kind == "SUN":
+                groups.setdefault(everyone.tobytes(), (everyone, []))[1].append((index, lit))
+                continue
+            blockers = _chunk_blockers(chunk_lo[present], chunk_hi[present],
+                                       np.asarray(light.location, dtype=np.float64),
+                                       self._box_lo, self._box_hi, plan.corners)
+            by_blockers = {}
+            for chunk, instances in zip(present, blockers):
+                key = instances.tobytes()
+                by_blockers.setdefault(key, (instances, []))[1].append(chunk)
+            for key, (instances, chunks) in by_blockers.items():
+                if len(chunks) == present.size:
+                    selected = lit  # every chunk: all of the light's lit pixels
+                else:
+                    member = np.zeros(len(chunk_starts), bool)
+                    member[chunks] = True
+                    selected = lit & member[pixel_chunk]
+                groups.setdefault(key, (np.flatnonzero(instances), []))[1].append(
+                    (index, selected))
+        blocked = {index: [] for index, _ in shadowed}
+        for instances, members in groups.values():
+            if instances.size == 0:
+                continue  # nothing can block these rays
+            traced = [(index, np.flatnonzero(selected)) for index, selected in members]
+            traced = [(index, light_rows) for index, light_rows in traced if light_rows.size]
+            if not traced:
+                continue
+            shadow = self._shadow_rays(origins, [
+                (index, None if light_rows.size == origins.shape[0] else light_rows)
+                for index, light_rows in traced])
+            if instances.size == 1:  # no hierarchy to walk
+                hits = plan.scene.instances[int(instances[0])].occluded(shadow)
+            else:
+                hits = plan.scenes.of(instances).occluded(shadow)
+            offset = 0
+            for index, light_rows in traced:
+                blocked[index].append(light_rows[hits[offset:offset + light_rows.size]])
+                offset += light_rows.size
+        return {index: np.concatenate(parts) if parts else np.zeros(0, np.int64)
+                for index, parts in blocked.items()}
 
-    def _occluded(self, queries, stats):
-        """Whether each shadow ray of ``queries`` is blocked, (M,) bool.
-
-        ``queries``: one (origins (k, 3), directions (k, 3), t_max, light location (3,),
-        image columns (k,) int of the rays' pixels) per light, concatenated.
-
-        Every instance can cast a shadow, also those culled from the camera's view: the planned
-        render asks the any-hit ``occluded`` of the scene of the instances that can block each
-        group of rays (:meth:`_shadow_groups`; its BVH); the naive baseline every instance in
-        turn, without bounds.
-        """
-        if not queries:
-            return np.zeros(0, bool)
-        origins = np.concatenate([q[0] for q in queries])
-        directions = np.concatenate([q[1] for q in queries])
-        t_max = np.concatenate([np.full(q[0].shape[0], q[2]) for q in queries])
-        count = origins.shape[0]
-        stats["shadow_rays"] += count
-        if count == 0:
-            return np.zeros(0, bool)
-        shadow = Rays._trusted(origins, directions, np.zeros(count), t_max)
-        plan = self.plan
-        blocked = np.zeros(count, bool)
-        if not plan.everything:
-            for instances, rows in self._shadow_groups(queries):
-                part = shadow if rows.size == count else shadow.subset(rows)
-                if instances.size == 1:  # no hierarchy to walk
-                    blocked[rows] = plan.scene.instances[int(instances[0])].occluded(part)
-                elif instances.size:
-                    blocked[rows] = plan.scenes.of(instances).occluded(part)
-            return blocked
-        for instance in plan.scene.instances:
-            open_rows = np.flatnonzero(~blocked)
-            if open_rows.size == 0:
-                break
-            blocked[open_rows] = instance.occluded(shadow.subset(open_rows))
-        return blocked
+    def _chunk_columns(self):
+        """(chunk starts (K,) int, chunk of each image column (width,) int) of the frame."""
+        width = self.plan.size[0]
+        chunk_columns = -(-width // SHADOW_CHUNKS)
+        starts = np.arange(0, width, chunk_columns)
+        return starts, np.arange(width) // chunk_columns
 
 
 #: Renders whose tiles run in forked processes, by id (a forked worker finds its render here).
@@ -880,9 +967,10 @@ def _camera_corners(boxes, camera):
 
 
 def _chunk_blockers(lo, hi, light, box_lo, box_hi, corners):
-    """(n,) bool: instances that may block a segment from an origin in [lo, hi] to ``light``.
+    """(K, n) bool: instances that may block a segment from an origin in [lo, hi] to ``light``.
 
-    Both tests are conservative (an instance they reject meets none of the segments):
+    For each of K boxes of shadow-ray origins, both tests are conservative (an instance they
+    reject meets none of the segments):
 
     1. its box meets the box around the origins' box and the light (widened for rounding);
     2. seen from the light along the axis ±e_k nearest to the direction of the origins' box,
@@ -897,8 +985,8 @@ def _chunk_blockers(lo, hi, light, box_lo, box_hi, corners):
 
     Parameters
     ----------
-    lo, hi : (3,) float
-        Box of the shadow rays' origins.
+    lo, hi : (K, 3) float
+        Boxes of the shadow rays' origins.
     light : (3,) float
     box_lo, box_hi : (n, 3) float
         Widened world boxes of the instances (infinite for unbounded ones).
@@ -906,19 +994,21 @@ def _chunk_blockers(lo, hi, light, box_lo, box_hi, corners):
         Their corners (NaN for unbounded instances).
     """
     near, far = _widened_boxes(np.minimum(lo, light), np.maximum(hi, light))
-    meets = np.all((box_lo <= far) & (box_hi >= near), axis=1)
-    origin_corners = _box_corners([(lo, hi)])[0] - light
-    centre = 0.5 * (lo + hi) - light
-    axis = int(np.argmax(np.abs(centre)))
-    sign = 1.0 if centre[axis] > 0.0 else -1.0
-    depth = sign * origin_corners[:, axis]
-    if not depth.min() > 0.0:
+    meets = np.all((box_lo[None] <= far[:, None]) & (box_hi[None] >= near[:, None]), axis=2)
+    if lo.shape[0] == 0:
         return meets
-    others = [i for i in range(3) if i != axis]
+    origin_corners = _box_corners(list(zip(lo, hi))) - light                    # (K, 8, 3)
+    centre = 0.5 * (lo + hi) - light
+    axes = np.argmax(np.abs(centre), axis=1)
     rounding = gamma(BOUNDS_ROUNDINGS)
     scale = np.abs(light).max()
+    bounded = np.flatnonzero(np.isfinite(corners).all(axis=(1, 2)))
+    if bounded.size == 0:
+        return meets
+    corner_relative = corners[bounded] - light                                  # (b, 8, 3)
+    corner_pad = rounding * (np.abs(corner_relative).max(axis=(1, 2)) + scale)  # (b,)
 
-    def rectangle(points, depths):
+    def rectangle(points, depths, others):
         # Images x/depth of points relative to the light, padded for rounding (see above).
         image = points[..., others] / depths[..., None]
         size = np.abs(image).max(axis=-2)
@@ -926,23 +1016,30 @@ def _chunk_blockers(lo, hi, light, box_lo, box_hi, corners):
                           / depths.min(axis=-1)[..., None] * (1.0 + size) + size)
         return image.min(axis=-2) - pad, image.max(axis=-2) + pad
 
-    chunk_lo, chunk_hi = rectangle(origin_corners, depth)
-    rows = np.flatnonzero(meets & np.isfinite(corners).all(axis=(1, 2)))
-    if rows.size == 0:
-        return meets
-    corner_relative = corners[rows] - light
-    corner_depth = sign * corner_relative[..., axis]
-    ahead = (corner_depth > 0.0).all(axis=1)
-    rows, corner_relative, corner_depth = rows[ahead], corner_relative[ahead], corner_depth[ahead]
-    if rows.size == 0:
-        return meets
-    box_image_lo, box_image_hi = rectangle(corner_relative, corner_depth)
-    overlap = np.all((box_image_lo <= chunk_hi) & (box_image_hi >= chunk_lo), axis=1)
-    # Depths carry the rounding of x − L: γₙ of the coordinates' size on either side.
-    origin_pad = rounding * (np.abs(origin_corners).max() + scale)
-    corner_pad = rounding * (np.abs(corner_relative).max(axis=(1, 2)) + scale)
-    nearer = corner_depth.min(axis=1) - corner_pad <= depth.max() + origin_pad
-    meets[rows] = overlap & nearer
+    # The chunks seen along the same axis together (usually all of them).
+    for axis in np.unique(axes):
+        chunks = np.flatnonzero(axes == axis)
+        sign = np.where(centre[chunks, axis] > 0.0, 1.0, -1.0)                  # (k,)
+        depth = sign[:, None] * origin_corners[chunks, :, axis]                 # (k, 8)
+        chunks, sign, depth = (values[depth.min(axis=1) > 0.0]
+                               for values in (chunks, sign, depth))
+        if chunks.size == 0:
+            continue
+        others = [i for i in range(3) if i != axis]
+        chunk_lo, chunk_hi = rectangle(origin_corners[chunks], depth, others)  # (k, 2)
+        corner_depth = sign[:, None, None] * corner_relative[None, :, :, axis]  # (k, b, 8)
+        ahead = (corner_depth > 0.0).all(axis=2)                                # (k, b)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            box_image_lo, box_image_hi = rectangle(corner_relative[None], corner_depth, others)
+        overlap = np.all((box_image_lo <= chunk_hi[:, None]) & (box_image_hi >= chunk_lo[:, None]),
+                         axis=2)
+        # Depths carry the rounding of x − L: γₙ of the coordinates' size on either side.
+        origin_pad = rounding * (np.abs(origin_corners[chunks]).max(axis=(1, 2)) + scale)
+        nearer = (corner_depth.min(axis=2) - corner_pad
+                  <= (depth.max(axis=1) + origin_pad)[:, None])
+        # Instances ahead of the light keep the projection's verdict, the others test 1's.
+        kept = meets[chunks[:, None], bounded]
+        meets[chunks[:, None], bounded] = kept & (~ahead | (overlap & nearer))
     return meets
 
 
