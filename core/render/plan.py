@@ -23,7 +23,8 @@ any ray is traced and decides:
   spot's cone); they are any-hit ``Scene.occluded`` queries (the BVH again) against the
   instances whose box meets the box of the shadow segments of a chunk of neighbouring pixels and
   their light (every instance for a sun), all lights of a tile together, with their origin moved
-  off the surface by the hit's ``error`` bound along the normal (no epsilon). Scenes of more
+  off the surface by the hit's ``error`` bound along the normal (no epsilon). A plane is not
+  tested against the shadow rays of its own pixels (see ``Render._blocked``). Scenes of more
   than ``TILE_CULLING_MAX_INSTANCES`` instances skip the per-tile culling: their own hierarchy
   does it.
 
@@ -36,6 +37,8 @@ to every light tested against every instance.
 :class:`Render` traces a plan's tiles on a pool of threads (or forked processes in scripts).
 """
 
+import gc
+import mmap
 import multiprocessing
 import os
 import threading
@@ -46,6 +49,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..deformed import DeformedSurface
+from ..implicit import Plane
 from ..rays import Hits, Rays
 from ..scene import Instance, Scene
 from ..surface import HIT_FIELDS
@@ -459,18 +463,30 @@ class Render:
         self.finished = 0
         self.cancelled = False
         self._pool = None
+        self._forked = False
         self._running = {}
         self._began = None
         self._ended = None
         self._deformed = frozenset(plan.deformed)
+        self._planes = [index for index, instance in enumerate(plan.scene.instances)
+                        if _is_plane(instance)]
         self._box_lo = np.array([box[0] for box in plan.boxes]).reshape(-1, 3)
         self._box_hi = np.array([box[1] for box in plan.boxes]).reshape(-1, 3)
         self.stats = dict(_tile_stats(), seconds=0.0, seconds_tiles=0.0, threads=self.threads,
                           processes=self.processes)
+        # Every tile writes every row of its own for every pass, so the images need no fill.
+        # Forked workers write theirs into memory shared with this process (an anonymous
+        # shared map made before the fork): a tile then sends back only its counts.
         self._images = {}
         for name in plan.passes:
-            shape, fill, dtype = _PASS_LAYOUT[name]
-            self._images[name] = np.full((height, width, *shape), fill, dtype=dtype)
+            shape, _, dtype = _PASS_LAYOUT[name]
+            shape = (height, width, *shape)
+            if self.processes:
+                size = int(np.prod(shape)) * np.dtype(dtype).itemsize
+                self._images[name] = np.frombuffer(mmap.mmap(-1, max(size, 1)), dtype=dtype,
+                                                   count=int(np.prod(shape))).reshape(shape)
+            else:
+                self._images[name] = np.empty(shape, dtype=dtype)
 
     @property
     def done(self):
@@ -568,7 +584,18 @@ class Render:
             tile = self.next_tile
             self.next_tile += 1
             if self.processes:
-                future = self._pool.submit(_forked_tile, id(self), tile)
+                # The workers are forked at the first submission: with every object the
+                # collector tracks frozen, their collections never write to (and so copy)
+                # the pages they share with this process.
+                first = not self._forked
+                if first:
+                    gc.freeze()
+                try:
+                    future = self._pool.submit(_forked_tile, id(self), tile)
+                finally:
+                    if first:
+                        gc.unfreeze()
+                        self._forked = True
             else:
                 future = self._pool.submit(self._trace_tile, tile)
             self._running[future] = tile
@@ -578,7 +605,7 @@ class Render:
             return ThreadPoolExecutor(max_workers=self.threads,
                                       thread_name_prefix="analytic-render")
         # Forked workers inherit this render (the plan, its scenes and hierarchies) through
-        # _FORKED; each returns its tile's counts and images.
+        # _FORKED; each writes its tiles into the shared images and returns their counts.
         _FORKED[id(self)] = self
         return ProcessPoolExecutor(max_workers=self.threads,
                                    mp_context=multiprocessing.get_context("fork"))
@@ -587,6 +614,7 @@ class Render:
         if self._pool is not None:
             self._pool.shutdown(wait=wait_for_tiles, cancel_futures=True)
             self._pool = None
+            self._forked = False
         _FORKED.pop(id(self), None)
 
     def _collected(self, traced):
@@ -816,6 +844,15 @@ class Render:
         same instances are traced together, in one any-hit ``occluded`` query of those
         instances' scene (their BVH; a lone instance directly). Rays toward a sun have no end
         and are tested against every instance, as are all rays of large scenes.
+
+        A plane (``core.Plane`` placed by instances, finite or not) is not tested against the
+        shadow rays of its own pixels: such a ray starts on the side of the plane its shading
+        normal points to (moved there by the error bound) and is traced only where that
+        normal faces the light, so the light lies on the same side and the segment, a straight
+        line that meets the plane's own plane once, at most at its start, cannot cross it. Only
+        a light within rounding of the plane itself could be decided otherwise, and it
+        contributes E ∝ cosθ ≈ 0 there. The floor under a scene is most pixels: its shadow
+        rays skip the plane that is tested against every ray (it has no box to cull by).
         """
         plan = self.plan
         count = len(plan.scene.instances)
@@ -823,6 +860,8 @@ class Render:
         # Chunk of each hit pixel, and each chunk's box of hit origins: per-column extremes of
         # the tile's origin array (NaN where nothing is hit), then per chunk of columns.
         groups = {}
+        own = {}
+        pick_instance = frame.instance if every else frame.instance[rows]
         if plan.shadow_culling:
             width = plan.size[0]
             chunk_starts, chunk_of_column = self._chunk_columns()
@@ -852,6 +891,19 @@ class Render:
                     member = np.zeros(len(chunk_starts), bool)
                     member[chunks] = True
                     selected = lit & member[pixel_chunk]
+                # A plane never blocks the shadow rays of its own pixels (see _own_planes).
+                for plane in self._planes:
+                    if not instances[plane]:
+                        continue
+                    if plane not in own:
+                        own[plane] = pick_instance == plane
+                    from_plane = selected & own[plane]
+                    if from_plane.any():
+                        others = instances.copy()
+                        others[plane] = False
+                        groups.setdefault(others.tobytes(), (np.flatnonzero(others), []))[1] \
+                            .append((index, from_plane))
+                        selected = selected & ~own[plane]
                 groups.setdefault(key, (np.flatnonzero(instances), []))[1].append(
                     (index, selected))
         blocked = {index: [] for index, _ in shadowed}
@@ -889,8 +941,17 @@ _FORKED = {}
 
 
 def _forked_tile(key, tile):
-    """Trace one tile of the render ``_FORKED[key]`` in a forked worker process."""
-    return _FORKED[key]._trace_tile(tile)
+    """Trace one tile of the render ``_FORKED[key]`` in a forked worker process.
+
+    The tile's rows go straight into the render's shared images; only its counts and times
+    travel back through the pool's pipe.
+    """
+    job = _FORKED[key]
+    tile, began, _, counts, images = job._trace_tile(tile)
+    start, stop = job.tiles[tile]
+    for name, image in images.items():
+        job._images[name][start:stop] = image
+    return tile, began, time.perf_counter(), counts, {}
 
 
 def render(plan, progress=None, threads=None, processes=False):
@@ -917,6 +978,13 @@ def nearest_t(surface, rays):
     """
     query = getattr(surface, "nearest_t", None)
     return query(rays) if query is not None else surface.intersect(rays).t
+
+
+def _is_plane(surface):
+    """Whether ``surface`` (an instance, possibly nested) places a ``core.Plane``."""
+    while isinstance(surface, Instance):
+        surface = surface.surface
+    return isinstance(surface, Plane)
 
 
 def needs_inversion(surface):

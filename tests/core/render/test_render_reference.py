@@ -101,3 +101,30 @@ def test_shaded_render_equals_the_straightforward_reference(tile_rows):
     without_above = reference_shaded(core.Scene(scene.instances[:-1]), camera, lights,
                                      albedo[:-1], world)
     assert (np.abs(shaded - without_above).max(axis=-1) > 1e-3).sum() > 20
+
+
+def test_planes_shadow_each_other_but_not_their_own_pixels():
+    # A tilted square panel between a point light and the floor: the panel's own pixels are
+    # lit (a plane is not tested against its own shadow rays), the floor under it is not.
+    panel = translation(0.3, 0.5, 0.8)
+    tilt = np.radians(25.0)
+    panel[:3, :3] = [[1, 0, 0], [0, np.cos(tilt), -np.sin(tilt)], [0, np.sin(tilt), np.cos(tilt)]]
+    scene = core.Scene([core.Instance(core.Plane(size=1.6), panel, "panel"),
+                        core.Instance(core.Plane(size=None), translation(0, 0, -1.0), "floor")])
+    albedo = [(0.6, 0.7, 0.9), (0.8, 0.8, 0.8)]
+    camera = Camera(matrix_world=look_at((2.0, -6.0, 4.0), target=(0.0, 0.5, -0.5)),
+                    resolution_x=80, resolution_y=60)
+    lights = [Light("POINT", 400.0, location=(0.5, 1.0, 4.0))]
+    world = (0.02, 0.02, 0.02)
+    plan = make_plan(scene, camera, ["shaded"], lights, world, albedo, tile_rows=8)
+    shaded = Render(plan, threads=1).run().passes["shaded"]
+    assert np.abs(shaded - reference_shaded(scene, camera, lights, albedo, world)).max() \
+        <= REFERENCE_TOLERANCE
+    index = scene.intersect(camera.rays()).instance.reshape(60, 80)
+    brightness = shaded.sum(axis=-1)
+    unlit = brightness <= np.sum(world) * 0.8 + 1e-12  # the world's light alone
+    assert (index == 0).sum() > 100 and not unlit[index == 0].any()
+    # The panel's shadow: floor pixels unlit here and lit without the panel.
+    alone = reference_shaded(core.Scene(scene.instances[1:]), camera, lights, albedo[1:], world)
+    lit_alone = alone.sum(axis=-1) > np.sum(world) * 0.8 + 1e-3
+    assert (unlit & lit_alone & (index == 1)).sum() > 100
