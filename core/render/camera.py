@@ -176,16 +176,24 @@ class Camera:
         count = rows.size * x.size
         # The camera-space point (x, y, z) maps to x·X + y·Y + z·Z (the rotation's columns): a
         # per-column term plus a per-row term, broadcast over the frame (no (N, 3) product).
-        along_rows = y[:, None, None] * rotation[:, 1]
+        # Column-major (N, 3) arrays: each world axis is one contiguous array, as the scene's
+        # frame maps and box tests read them.
+        along_rows = y[:, None] * rotation[:, 1]                         # (R, 3)
         if self.is_perspective:
-            along_columns = x[:, None] * rotation[:, 0] - rotation[:, 2]
-            directions = (along_rows + along_columns[None]).reshape(count, 3)
-            origins = np.empty((count, 3))
+            along_columns = x[:, None] * rotation[:, 0] - rotation[:, 2]  # (C, 3)
+            directions = np.empty((count, 3), order="F")
+            for axis in range(3):
+                np.add(along_rows[:, None, axis], along_columns[None, :, axis],
+                       out=directions[:, axis].reshape(rows.size, x.size))
+            origins = np.empty((count, 3), order="F")
             origins[:] = position
         else:
             along_columns = x[:, None] * rotation[:, 0] + position
-            origins = (along_rows + along_columns[None]).reshape(count, 3)
-            directions = np.empty((count, 3))
+            origins = np.empty((count, 3), order="F")
+            for axis in range(3):
+                np.add(along_rows[:, None, axis], along_columns[None, :, axis],
+                       out=origins[:, axis].reshape(rows.size, x.size))
+            directions = np.empty((count, 3), order="F")
             directions[:] = -rotation[:, 2]
         # Finite by construction (the camera's parameters are checked): no validation pass.
         return Rays._trusted(origins, directions, np.full(count, float(self.clip_start)),

@@ -358,11 +358,13 @@ def _tile_stats():
 class _TileHits:
     """The nearest hits of one tile's pixels (row-major), only the fields its passes read.
 
-    ``t`` and ``instance`` always; ``normal`` (geometric) for the normal pass, ``uv`` for the
-    uv pass; for the shaded pass the shading normal (the geometric one turned toward the
-    camera) and the shadow-ray origin (off the surface by the hit's ``error`` bound along the
-    shading normal, so the exact surface lies behind it). Pixels that are missed or not traced
-    keep the miss values (inf, −1, NaN).
+    ``t`` and ``instance`` always; ``normal`` (geometric, (count, 3)) for the normal pass,
+    ``uv`` for the uv pass; for the shaded pass the shading normal (the geometric one turned
+    toward the camera) and the shadow-ray origin (off the surface by the hit's ``error`` bound
+    along the shading normal, so the exact surface lies behind it), each as (3, count)
+    component rows: the shading works on whole components, and a gather of shadow-ray origins
+    gives the column-major (k, 3) rays the scene reads fastest. Pixels that are missed or not
+    traced keep the miss values (inf, −1, NaN).
     """
 
     def __init__(self, passes, count):
@@ -372,8 +374,8 @@ class _TileHits:
         self.normal = np.full((count, 3), np.nan) if "normal" in passes else None
         self.uv = np.full((count, 2), np.nan) if "uv" in passes else None
         self.shaded = "shaded" in passes
-        self.shading_normal = np.full((count, 3), np.nan) if self.shaded else None
-        self.origin = np.full((count, 3), np.nan) if self.shaded else None
+        self.shading_normal = np.full((3, count), np.nan) if self.shaded else None
+        self.origin = np.full((3, count), np.nan) if self.shaded else None
 
     def take(self, pixels, rays, hits):
         """Write the ``hits`` of the camera ``rays`` of ``pixels`` (index array or slice)."""
@@ -383,25 +385,25 @@ class _TileHits:
             self.normal[pixels] = hits.normal
         if self.uv is not None:
             self.uv[pixels] = hits.uv
-        if self.shaded:
-            # Shade the side the camera sees: geometric normals are never flipped toward the
-            # ray. n·d summed x, y, z in this order (NaN for misses: not facing).
-            normal, direction = hits.normal, rays.directions
-            facing = normal[:, 0] * direction[:, 0]
-            facing += normal[:, 1] * direction[:, 1]
-            facing += normal[:, 2] * direction[:, 2]
-            flip = np.where(facing > 0.0, -1.0, 1.0)[:, None]
-            shading_normal = self.shading_normal[pixels] if isinstance(pixels, slice) else None
-            if shading_normal is not None:
-                np.multiply(normal, flip, out=shading_normal)
-                np.multiply(shading_normal, hits.error[:, None], out=self.origin)
-                self.origin += hits.point
-            else:
-                shading_normal = normal * flip
-                self.shading_normal[pixels] = shading_normal
-                origin = shading_normal * hits.error[:, None]
-                origin += hits.point
-                self.origin[pixels] = origin
+        if not self.shaded:
+            return
+        # Shade the side the camera sees: geometric normals are never flipped toward the ray.
+        # n·d summed x, y, z in this order (NaN for misses: not facing).
+        normal, direction, point = hits.normal, rays.directions, hits.point
+        facing = normal[:, 0] * direction[:, 0]
+        facing += normal[:, 1] * direction[:, 1]
+        facing += normal[:, 2] * direction[:, 2]
+        flip = np.where(facing > 0.0, -1.0, 1.0)
+        whole = isinstance(pixels, slice)
+        for axis in range(3):
+            shading_normal = self.shading_normal[axis] if whole else np.empty(flip.size)
+            np.multiply(normal[:, axis], flip, out=shading_normal)
+            origin = self.origin[axis] if whole else np.empty(flip.size)
+            np.multiply(shading_normal, hits.error, out=origin)
+            origin += point[:, axis]
+            if not whole:
+                self.shading_normal[axis, pixels] = shading_normal
+                self.origin[axis, pixels] = origin
 
 
 def thread_count(threads):
@@ -740,7 +742,10 @@ class Render:
         # Every pixel hit (most tiles): the tile's arrays themselves, no gathers.
         every = rows.size == count
         pick = (lambda values: values) if every else (lambda values: values[rows])
-        origins, normals = pick(frame.origin), pick(frame.shading_normal)
+        # (M, 3) column-major views of the (3, M) component rows.
+        origins = (frame.origin if every else np.take(frame.origin, rows, axis=1)).T
+        normals = (frame.shading_normal if every
+                   else np.take(frame.shading_normal, rows, axis=1)).T
         # The naive baseline traces a shadow ray from every hit pixel toward every light and only
         # then decides what it needs; the plan traces only where the light reaches.
         considered = (range(len(plan.lights)) if plan.everything
@@ -793,10 +798,11 @@ class Render:
             points = origins
         else:
             every = np.arange(origins.shape[0])
-            points = origins[np.concatenate([every if rows is None else rows
-                                             for _, rows in traced])]
+            # A gather of each component: column-major (k, 3) rays.
+            points = np.take(origins.T, np.concatenate([every if rows is None else rows
+                                                        for _, rows in traced]), axis=1).T
         size = points.shape[0]
-        directions = np.empty((size, 3))
+        directions = np.empty((size, 3), order="F")
         t_max = np.empty(size)
         offset = 0
         for index, rows in traced:
@@ -865,9 +871,11 @@ class Render:
         if plan.shadow_culling:
             width = plan.size[0]
             chunk_starts, chunk_of_column = self._chunk_columns()
-            by_column = frame.origin.reshape(tile_height, width, 3)
-            chunk_lo = np.fmin.reduceat(np.fmin.reduce(by_column, axis=0), chunk_starts, axis=0)
-            chunk_hi = np.fmax.reduceat(np.fmax.reduce(by_column, axis=0), chunk_starts, axis=0)
+            by_column = frame.origin.reshape(3, tile_height, width)
+            chunk_lo = np.fmin.reduceat(np.fmin.reduce(by_column, axis=1), chunk_starts,
+                                        axis=1).T
+            chunk_hi = np.fmax.reduceat(np.fmax.reduce(by_column, axis=1), chunk_starts,
+                                        axis=1).T
             present = np.flatnonzero(np.isfinite(chunk_lo).all(axis=1)
                                      & np.isfinite(chunk_hi).all(axis=1))
             pixel_chunk = (np.tile(chunk_of_column, tile_height) if every
