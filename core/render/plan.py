@@ -37,7 +37,6 @@ to every light tested against every instance.
 :class:`Render` traces a plan's tiles on a pool of threads (or forked processes in scripts).
 """
 
-import gc
 import mmap
 import multiprocessing
 import os
@@ -465,7 +464,6 @@ class Render:
         self.finished = 0
         self.cancelled = False
         self._pool = None
-        self._forked = False
         self._running = {}
         self._began = None
         self._ended = None
@@ -586,18 +584,7 @@ class Render:
             tile = self.next_tile
             self.next_tile += 1
             if self.processes:
-                # The workers are forked at the first submission: with every object the
-                # collector tracks frozen, their collections never write to (and so copy)
-                # the pages they share with this process.
-                first = not self._forked
-                if first:
-                    gc.freeze()
-                try:
-                    future = self._pool.submit(_forked_tile, id(self), tile)
-                finally:
-                    if first:
-                        gc.unfreeze()
-                        self._forked = True
+                future = self._pool.submit(_forked_tile, id(self), tile)
             else:
                 future = self._pool.submit(self._trace_tile, tile)
             self._running[future] = tile
@@ -616,7 +603,6 @@ class Render:
         if self._pool is not None:
             self._pool.shutdown(wait=wait_for_tiles, cancel_futures=True)
             self._pool = None
-            self._forked = False
         _FORKED.pop(id(self), None)
 
     def _collected(self, traced):
