@@ -35,11 +35,15 @@ against every ray), geometry for every hit of every instance, a shadow ray from 
 to every light tested against every instance.
 
 :class:`Render` traces a plan's tiles on a pool of threads (or forked processes in scripts).
+It first asks glibc's allocator to keep freed memory (:func:`keep_freed_memory`): a tile's
+temporaries are then reused pages, not new ones faulted in from the kernel.
 """
 
+import ctypes
 import mmap
 import multiprocessing
 import os
+import sys
 import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, ThreadPoolExecutor, wait
@@ -81,8 +85,56 @@ DEFAULT_TILE_ROWS = 32
 TILE_CULLING_MAX_INSTANCES = 64
 
 #: Chunks of image columns per tile whose shadow rays are culled together (see
-#: ``Render._shadow_groups``): more chunks give tighter boxes but more, smaller queries.
-SHADOW_CHUNKS = 8  # at most 256 (uint8 chunk keys)
+#: ``Render._blocked``): more chunks give tighter boxes but more, smaller queries (measured on
+#: the 1080p scene of scripts/bench_povray.py: 8 is fastest of 1 to 32).
+SHADOW_CHUNKS = 8
+
+#: What the render asks of glibc's allocator once per process (``keep_freed_memory``): blocks up
+#: to this size come from the heap (``M_MMAP_THRESHOLD``, glibc's own ceiling for it) ...
+HEAP_BLOCK_LIMIT = 32 << 20
+#: ... and this much free memory stays at the top of the heap instead of going back to the
+#: kernel (``M_TOP_PAD``). A tile's temporaries are megabytes each; without it the heap shrank
+#: and grew again around them, and every new page was a page fault: about 110,000 faults and
+#: 0.2–0.4 s of system time per 1080p frame of scripts/bench_povray.py (15–30% of its CPU
+#: time), none with it.
+HEAP_KEEP = 64 << 20
+
+
+_HEAP_KEPT = []
+
+
+def keep_freed_memory():
+    """Ask glibc's ``malloc`` to keep freed memory for the next tile (once per process).
+
+    Sets ``M_MMAP_THRESHOLD`` to :data:`HEAP_BLOCK_LIMIT` and ``M_TOP_PAD`` to
+    :data:`HEAP_KEEP` with ``mallopt``, so the process holds up to that much freed heap
+    instead of returning it to the kernel and faulting it in again. It is a setting of the
+    whole process, made only where the C library is glibc (elsewhere ``mallopt`` is missing
+    and nothing happens) and the user has not tuned the allocator (no ``GLIBC_TUNABLES`` or
+    ``MALLOC_*_`` variable in the environment).
+
+    Returns
+    -------
+    bool
+        Whether the allocator took both settings (in this call or an earlier one).
+    """
+    if _HEAP_KEPT:
+        return _HEAP_KEPT[0]
+    kept = False
+    tuned = any(name == "GLIBC_TUNABLES" or (name.startswith("MALLOC_") and name.endswith("_"))
+                for name in os.environ)
+    if not tuned and sys.platform.startswith("linux"):
+        try:
+            mallopt = ctypes.CDLL(None).mallopt
+        except (OSError, AttributeError, TypeError):
+            mallopt = None
+        if mallopt is not None:
+            mallopt.argtypes, mallopt.restype = (ctypes.c_int, ctypes.c_int), ctypes.c_int
+            m_top_pad, m_mmap_threshold = -2, -3  # glibc's <malloc.h>
+            kept = (mallopt(m_mmap_threshold, HEAP_BLOCK_LIMIT) == 1
+                    and mallopt(m_top_pad, HEAP_KEEP) == 1)
+    _HEAP_KEPT.append(kept)
+    return kept
 
 
 class RenderCancelled(Exception):
@@ -453,6 +505,7 @@ class Render:
     """
 
     def __init__(self, plan, threads=None, processes=False):
+        keep_freed_memory()
         self.plan = plan
         self.threads = thread_count(threads)
         self.processes = bool(processes)
