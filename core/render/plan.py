@@ -418,15 +418,20 @@ class _TileHits:
     traced keep the miss values (inf, −1, NaN).
     """
 
-    def __init__(self, passes, count):
+    def __init__(self, passes, count, covered=False):
+        # ``covered``: every pixel will be written (the traced groups cover the tile), so the
+        # arrays need no miss values first.
+        def new(shape, fill, dtype=np.float64):
+            return np.empty(shape, dtype) if covered else np.full(shape, fill, dtype)
+
         self.count = count
-        self.t = np.full(count, np.inf)
-        self.instance = np.full(count, -1, dtype=np.int64)
-        self.normal = np.full((count, 3), np.nan) if "normal" in passes else None
-        self.uv = np.full((count, 2), np.nan) if "uv" in passes else None
+        self.t = new(count, np.inf)
+        self.instance = new(count, -1, np.int64)
+        self.normal = new((count, 3), np.nan) if "normal" in passes else None
+        self.uv = new((count, 2), np.nan) if "uv" in passes else None
         self.shaded = "shaded" in passes
-        self.shading_normal = np.full((3, count), np.nan) if self.shaded else None
-        self.origin = np.full((3, count), np.nan) if self.shaded else None
+        self.shading_normal = new((3, count), np.nan) if self.shaded else None
+        self.origin = new((3, count), np.nan) if self.shaded else None
 
     def take(self, pixels, rays, hits):
         """Write the ``hits`` of the camera ``rays`` of ``pixels`` (index array or slice)."""
@@ -474,9 +479,9 @@ class Render:
     GIL inside its large array loops, so tiles of whole rows run on several cores at once) and
     reports progress after each finished tile; :meth:`step` traces the next tile in the calling
     thread; :meth:`advance` keeps the pool busy and collects finished tiles without blocking
-    (what a UI timer calls); :meth:`cancel` stops. A tile returns its own rows of the pass
-    images and its own counts, written and merged by the thread that collects it, so no state
-    is shared between workers.
+    (what a UI timer calls); :meth:`cancel` stops. A tile writes its own rows of the pass
+    images (no other tile touches them) and returns its own counts, merged by the thread that
+    collects it; the images are complete, and handed out, only when every tile is done.
 
     Parameters
     ----------
@@ -485,8 +490,9 @@ class Render:
         Workers (default ``os.cpu_count()``); 1 traces in the calling thread.
     processes : bool
         Forked worker processes instead of threads (``ProcessPoolExecutor``, ``fork`` start
-        method): no GIL at all, at the price of sending each tile's images back. For scripts
-        only: forking Blender, or any process whose other threads hold locks, is unsafe.
+        method): no GIL at all; the images are then memory shared with the workers (an
+        anonymous shared map), so a tile sends back only its counts. For scripts only: forking
+        Blender, or any process whose other threads hold locks, is unsafe.
 
     ``stats`` (counts of each ray kind):
 
@@ -682,7 +688,10 @@ class Render:
         count = (stop - start) * width
         stats["camera_rays"] += count
         stats["instance_tests_without_culling"] += count * len(plan.scene.instances)
-        frame = _TileHits(plan.passes, count)
+        # The tile's groups partition its columns: where each has instances to trace, every
+        # pixel is written once.
+        frame = _TileHits(plan.passes, count, covered=plan.everything or all(
+            instances.size for instances, _ in plan.tile_groups[tile]))
         if plan.everything:
             rays = plan.camera.rays(image_rows)
             frame.take(slice(None), rays, self._camera_every_instance(rays, stats))
@@ -701,21 +710,26 @@ class Render:
         stats["pixels_hit"] += int(hit.sum())
         stats["seconds_camera"] += time.perf_counter() - began
 
+        # The tile's rows go straight into the render's images (tiles own disjoint rows; with
+        # forked workers the images are memory shared with the parent), the shaded pass
+        # computed in place: a tile hands back only its counts.
         shape = (stop - start, width)
-        images = {}
+        images = self._images
         if "depth" in plan.passes:
-            images["depth"] = frame.t.reshape(shape)
+            images["depth"][start:stop] = frame.t.reshape(shape)
         if "normal" in plan.passes:
-            images["normal"] = frame.normal.reshape(*shape, 3)
+            images["normal"][start:stop] = frame.normal.reshape(*shape, 3)
         if "index" in plan.passes:
-            images["index"] = frame.instance.reshape(shape)
+            images["index"][start:stop] = frame.instance.reshape(shape)
         if "uv" in plan.passes:
-            images["uv"] = frame.uv.reshape(*shape, 2)
+            images["uv"][start:stop] = frame.uv.reshape(*shape, 2)
         if "shaded" in plan.passes:
             shading = time.perf_counter()
-            images["shaded"] = self._shade(frame, hit, stop - start, stats).reshape(*shape, 3)
+            # Rows of a C-contiguous image: the reshape is a view, never a copy.
+            self._shade(frame, hit, stop - start, stats,
+                        images["shaded"][start:stop].reshape(count, 3))
             stats["seconds_shading"] += time.perf_counter() - shading
-        return tile, began, time.perf_counter(), stats, images
+        return tile, began, time.perf_counter(), stats, {}
 
     def _camera_scene(self, rays, instances, stats):
         """Nearest hits through the hierarchy of the tile's ``instances`` (k,) int.
@@ -768,19 +782,18 @@ class Render:
             best.merge_closer(rows, hits)
         return best
 
-    def _shade(self, frame, hit, tile_height, stats):
-        """Lambert radiance of a tile's pixels, (count, 3): the world where nothing is hit."""
+    def _shade(self, frame, hit, tile_height, stats, out):
+        """Write the Lambert radiance of a tile's pixels into ``out`` (count, 3): the world's
+        colour where nothing is hit."""
         plan = self.plan
         count = frame.t.size
         rows = np.flatnonzero(hit)
         if rows.size < count:
-            color = np.empty((count, 3))
-            color[:] = plan.world_color
+            out[:] = plan.world_color
             if rows.size == 0:
-                return color
+                return
         # Every pixel hit (most tiles): the tile's arrays themselves, no gathers.
         every = rows.size == count
-        pick = (lambda values: values) if every else (lambda values: values[rows])
         # (M, 3) column-major views of the (3, M) component rows.
         origins = (frame.origin if every else np.take(frame.origin, rows, axis=1)).T
         normals = (frame.shading_normal if every
@@ -819,11 +832,10 @@ class Render:
             radiance += plan.world_color
         else:
             radiance = np.broadcast_to(plan.world_color, (rows.size, 3))
-        shaded = plan.albedo[pick(frame.instance)] * radiance
         if every:
-            return shaded
-        color[rows] = shaded
-        return color
+            np.multiply(plan.albedo[frame.instance], radiance, out=out)
+        else:
+            out[rows] = plan.albedo[frame.instance[rows]] * radiance
 
     def _shadow_rays(self, origins, traced):
         """Shadow rays from ``origins[rows]`` toward light ``index`` for each (index, rows).
@@ -993,12 +1005,7 @@ def _forked_tile(key, tile):
     The tile's rows go straight into the render's shared images; only its counts and times
     travel back through the pool's pipe.
     """
-    job = _FORKED[key]
-    tile, began, _, counts, images = job._trace_tile(tile)
-    start, stop = job.tiles[tile]
-    for name, image in images.items():
-        job._images[name][start:stop] = image
-    return tile, began, time.perf_counter(), counts, {}
+    return _FORKED[key]._trace_tile(tile)
 
 
 def render(plan, progress=None, threads=None, processes=False):
