@@ -50,6 +50,7 @@ import argparse  # noqa: E402
 import json  # noqa: E402
 import platform  # noqa: E402
 import re  # noqa: E402
+import resource  # noqa: E402
 import shutil  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
@@ -300,12 +301,18 @@ def others_cores(before, after, our_cpu, seconds):
     return max(0.0, (busy - our_cpu) / seconds)
 
 
+def _page_faults():
+    """Minor page faults of this process and its joined children so far."""
+    return sum(resource.getrusage(who).ru_minflt
+               for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
+
+
 def time_ours(scene, camera, lights, albedo, passes, threads, repeat, processes=False):
     """Best wall time of ``repeat`` renders (plan included) on ``threads`` threads/processes."""
     best = None
     for _ in range(repeat):
         before, busy = load(), machine_busy()
-        children = os.times()
+        children, faults = os.times(), _page_faults()
         began, began_cpu = time.perf_counter(), time.process_time()
         plan = make_plan(scene, camera, passes, lights, WORLD, albedo)
         result = Render(plan, threads=threads, processes=processes).run()
@@ -314,8 +321,11 @@ def time_ours(scene, camera, lights, albedo, passes, threads, repeat, processes=
         # Forked workers' CPU time reaches os.times() once they are joined.
         cpu += (done.children_user - children.children_user
                 + done.children_system - children.children_system)
+        system = (done.system - children.system
+                  + done.children_system - children.children_system)
         row = dict(passes=",".join(passes), threads=threads, processes=processes,
-                   seconds=seconds, cpu_seconds=cpu, cores_used=cpu / seconds,
+                   seconds=seconds, cpu_seconds=cpu, system_seconds=system,
+                   page_faults=_page_faults() - faults, cores_used=cpu / seconds,
                    others_cores=others_cores(busy, machine_busy(), cpu, seconds),
                    load_before=before, load_after=load(), stats=result.stats)
         if best is None or seconds < best[0]["seconds"]:
@@ -552,21 +562,22 @@ def make_report(args, command, rows, attempts, best, povray, start_load, ticks):
         "one ray per pixel. Times are wall seconds, best of "
         f"{args.repeat}, the plan included; BLAS pinned to one thread.",
         "",
-        "| renderer | pass | threads | seconds | CPU seconds | cores used | others' cores | "
-        "camera rays | shadow rays | load before/after |",
-        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
+        "| renderer | pass | threads | seconds | CPU seconds (system) | page faults | cores used | "
+        "others' cores | camera rays | shadow rays | load before/after |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
     ]
     for row in rows:
         stats = row["stats"]
         workers = f"{row['threads']}" + (" processes" if row["processes"] else "")
         lines.append(f"| ours | {row['passes']} | {workers} | {row['seconds']:.2f} | "
-                     f"{row['cpu_seconds']:.2f} | {row['cores_used']:.2f} | "
+                     f"{row['cpu_seconds']:.2f} ({row['system_seconds']:.2f}) | "
+                     f"{row['page_faults']:,} | {row['cores_used']:.2f} | "
                      f"{_cores(row['others_cores'])} | {stats['camera_rays']:,} | "
                      f"{stats['shadow_rays']:,} | {row['load_before']:.2f}/"
                      f"{row['load_after']:.2f} |")
     if povray is not None:
         lines.append(f"| POV-Ray ({povray['version']}) | shaded | 1 | {povray['seconds']:.2f} | "
-                     f"– | – | {_cores(povray['others_cores'])} | – | "
+                     f"– | – | – | {_cores(povray['others_cores'])} | – | "
                      f"{povray['shadow_ray_tests'] or 0:,} | "
                      f"{povray['load_before']:.2f}/{povray['load_after']:.2f} |")
     lines += ["", "| target | ratio | goal | met |", "| --- | ---: | ---: | --- |"]
@@ -599,7 +610,8 @@ def make_report(args, command, rows, attempts, best, povray, start_load, ticks):
                              for a in attempts)
                  + ". \"Cores used\" is our CPU time (threads, and forked workers) over wall "
                  "time; \"others' cores\" the machine's busy time (/proc/stat) less ours over "
-                 "wall time.")
+                 "wall time; page faults are minor faults (getrusage) of this process and its "
+                 "joined workers.")
     lines.append(
         f"UI responsiveness (what the add-on's modal operator does): the shaded render on 2 "
         f"threads driven by `Render.advance(0)` every 20 ms took {ticks['ticks']} ticks; the "
