@@ -491,8 +491,9 @@ class Render:
     processes : bool
         Forked worker processes instead of threads (``ProcessPoolExecutor``, ``fork`` start
         method): no GIL at all; the images are then memory shared with the workers (an
-        anonymous shared map), so a tile sends back only its counts. For scripts only: forking
-        Blender, or any process whose other threads hold locks, is unsafe.
+        anonymous shared map), so a tile sends back only its counts, and :meth:`run` traces
+        tiles in this process too, beside ``threads − 1`` forked workers. For scripts only:
+        forking Blender, or any process whose other threads hold locks, is unsafe.
 
     ``stats`` (counts of each ray kind):
 
@@ -515,6 +516,9 @@ class Render:
         self.plan = plan
         self.threads = thread_count(threads)
         self.processes = bool(processes)
+        #: Workers in the pool: ``threads``, or one fewer when :meth:`run` traces tiles in
+        #: this process beside forked ones.
+        self._workers = self.threads
         if self.processes and "fork" not in multiprocessing.get_all_start_methods():
             raise ValueError("processes=True needs the 'fork' start method (Linux, macOS)")
         width, height = plan.size
@@ -581,6 +585,33 @@ class Render:
         self._submit()
         if not self._running:
             return 0
+        finished = self._collect(timeout)
+        self._submit()
+        if self.done:
+            self._close()
+        return finished
+
+    def _trace_beside_workers(self):
+        """One step of a forked render's :meth:`run`: this process traces the next tile itself
+        while ``threads − 1`` forked workers trace theirs (one fork fewer, and no core waits
+        for results), then collects what the workers finished."""
+        if self.cancelled:
+            raise RenderCancelled("the render was cancelled")
+        self._submit()
+        if self.next_tile < len(self.tiles):
+            tile = self.next_tile
+            self.next_tile += 1
+            self._collected(self._trace_tile(tile))
+            self._collect(0.0)
+        elif self._running:
+            self._collect(None)  # the workers' last tiles
+        if self.done:
+            self._close()
+
+    def _collect(self, timeout):
+        """Collect the pool's finished tiles (waiting up to ``timeout``); returns their count."""
+        if not self._running:
+            return 0
         finished, _ = wait(self._running, timeout=timeout, return_when=FIRST_COMPLETED)
         for future in finished:
             del self._running[future]
@@ -589,9 +620,6 @@ class Render:
             except BaseException:
                 self.cancel()
                 raise
-        self._submit()
-        if self.done:
-            self._close()
         return len(finished)
 
     def cancel(self, wait_for_tiles=True):
@@ -612,11 +640,17 @@ class Render:
         ``progress(fraction)`` is called after each tile; when it returns False the render stops
         with :class:`RenderCancelled` and no result (so nothing half-done can be written).
         """
+        # Forked workers: this process traces tiles too, beside threads − 1 of them.
+        beside = self.processes and self.threads > 1 and self._pool is None
+        if beside:
+            self._workers = self.threads - 1
         try:
             while not self.done:
                 before = self.finished
                 if self.threads == 1:
                     self.step()
+                elif beside:
+                    self._trace_beside_workers()
                 else:
                     self.advance(timeout=None)
                 for finished in range(before + 1, self.finished + 1):
@@ -637,7 +671,7 @@ class Render:
     # -- the pool ------------------------------------------------------------------------------
     def _submit(self):
         # Twice as many tiles in flight as workers: a worker never waits for the next tick.
-        while self.next_tile < len(self.tiles) and len(self._running) < 2 * self.threads:
+        while self.next_tile < len(self.tiles) and len(self._running) < 2 * self._workers:
             if self._pool is None:
                 self._pool = self._new_pool()
             tile = self.next_tile
@@ -650,12 +684,12 @@ class Render:
 
     def _new_pool(self):
         if not self.processes:
-            return ThreadPoolExecutor(max_workers=self.threads,
+            return ThreadPoolExecutor(max_workers=self._workers,
                                       thread_name_prefix="analytic-render")
         # Forked workers inherit this render (the plan, its scenes and hierarchies) through
         # _FORKED; each writes its tiles into the shared images and returns their counts.
         _FORKED[id(self)] = self
-        return ProcessPoolExecutor(max_workers=self.threads,
+        return ProcessPoolExecutor(max_workers=self._workers,
                                    mp_context=multiprocessing.get_context("fork"))
 
     def _close(self, wait_for_tiles=True):
