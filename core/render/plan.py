@@ -867,9 +867,9 @@ class Render:
         else:
             radiance = np.broadcast_to(plan.world_color, (rows.size, 3))
         if every:
-            np.multiply(plan.albedo[frame.instance], radiance, out=out)
+            np.multiply(np.take(plan.albedo, frame.instance, axis=0), radiance, out=out)
         else:
-            out[rows] = plan.albedo[frame.instance[rows]] * radiance
+            out[rows] = np.take(plan.albedo, np.take(frame.instance, rows), axis=0) * radiance
 
     def _shadow_rays(self, origins, traced):
         """Shadow rays from ``origins[rows]`` toward light ``index`` for each (index, rows).
