@@ -22,6 +22,7 @@ Images are (height, width) arrays in reading order: row 0 is the *top* row (Blen
 buffers start at the bottom; the add-on flips when it writes them).
 """
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -164,15 +165,10 @@ class Camera:
         Rays
             ``R · C`` rays, row-major: pixel (rows[i], columns[j]) is ray ``i · C + j``.
         """
-        width, height = self.size
-        rows = np.arange(height) if rows is None else np.asarray(rows)
-        x_min, x_max, y_min, y_max = self.view_plane()
-        x = x_min + (np.arange(width) + 0.5) * ((x_max - x_min) / width)
-        if columns is not None:
-            x = x[np.asarray(columns)]
-        y = y_max - (rows + 0.5) * ((y_max - y_min) / height)
-        world_from_camera = self.world_from_camera()
-        rotation, position = world_from_camera[:3, :3], world_from_camera[:3, 3]
+        every_x, every_y, rotation, position = _ray_basis(self)
+        rows = np.arange(every_y.size) if rows is None else np.asarray(rows)
+        x = every_x if columns is None else every_x[np.asarray(columns)]
+        y = every_y[rows]
         count = rows.size * x.size
         # The camera-space point (x, y, z) maps to x·X + y·Y + z·Z (the rotation's columns): a
         # per-column term plus a per-row term, broadcast over the frame (no (N, 3) product).
@@ -208,3 +204,18 @@ class Camera:
         z = -1.0 if self.is_perspective else 0.0
         return np.array([[x_max, y_max, z], [x_max, y_min, z], [x_min, y_min, z],
                          [x_min, y_max, z]])
+
+
+@functools.lru_cache(maxsize=16)
+def _ray_basis(camera):
+    """Camera-space x of every column's and y of every row's pixel centre, and the camera's
+    rotation (3, 3) and position (3,): what every tile's rays are made of (computed once)."""
+    width, height = camera.size
+    x_min, x_max, y_min, y_max = camera.view_plane()
+    x = x_min + (np.arange(width) + 0.5) * ((x_max - x_min) / width)
+    y = y_max - (np.arange(height) + 0.5) * ((y_max - y_min) / height)
+    world_from_camera = camera.world_from_camera()
+    basis = x, y, world_from_camera[:3, :3], world_from_camera[:3, 3]
+    for values in basis:
+        values.flags.writeable = False  # shared by every later call
+    return basis
