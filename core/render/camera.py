@@ -22,6 +22,7 @@ Images are (height, width) arrays in reading order: row 0 is the *top* row (Blen
 buffers start at the bottom; the add-on flips when it writes them).
 """
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -162,37 +163,50 @@ class Camera:
         xx, yy = np.meshgrid(x, y)
         return xx.ravel(), yy.ravel()
 
-    def rays(self, rows=None):
+    def rays(self, rows=None, columns=None):
         """World-space camera rays through the pixel centres of ``rows`` (default: all).
 
         t is the camera-space depth of a point (see the module docstring); rays are clipped to
         [clip_start, clip_end).
 
+        Parameters
+        ----------
+        rows : (R,) int, optional
+            Image rows (0 = top); every row by default.
+        columns : (C,) int, optional
+            Image columns of those rows; every column by default. The rays of a subset are
+            the same numbers as the matching rows of the whole frame's rays (the same sums).
+
         Returns
         -------
         Rays
-            ``len(rows) · width`` rays, row-major from the top-left pixel.
+            ``R · C`` rays, row-major: pixel (rows[i], columns[j]) is ray ``i · C + j``.
         """
-        width, height = self.size
-        rows = np.arange(height) if rows is None else np.asarray(rows)
-        x_min, x_max, y_min, y_max = self.view_plane()
-        x = x_min + (np.arange(width) + 0.5) * ((x_max - x_min) / width)
-        y = y_max - (rows + 0.5) * ((y_max - y_min) / height)
-        world_from_camera = self.world_from_camera()
-        rotation, position = world_from_camera[:3, :3], world_from_camera[:3, 3]
-        count = rows.size * width
+        every_x, every_y, rotation, position = _ray_basis(self)
+        rows = np.arange(every_y.size) if rows is None else np.asarray(rows)
+        x = every_x if columns is None else every_x[np.asarray(columns)]
+        y = every_y[rows]
+        count = rows.size * x.size
         # The camera-space point (x, y, z) maps to x·X + y·Y + z·Z (the rotation's columns): a
         # per-column term plus a per-row term, broadcast over the frame (no (N, 3) product).
-        along_rows = y[:, None, None] * rotation[:, 1]
+        # Column-major (N, 3) arrays: each world axis is one contiguous array, as the scene's
+        # frame maps and box tests read them.
+        along_rows = y[:, None] * rotation[:, 1]                         # (R, 3)
         if self.is_perspective:
-            along_columns = x[:, None] * rotation[:, 0] - rotation[:, 2]
-            directions = (along_rows + along_columns[None]).reshape(count, 3)
-            origins = np.empty((count, 3))
+            along_columns = x[:, None] * rotation[:, 0] - rotation[:, 2]  # (C, 3)
+            directions = np.empty((count, 3), order="F")
+            for axis in range(3):
+                np.add(along_rows[:, None, axis], along_columns[None, :, axis],
+                       out=directions[:, axis].reshape(rows.size, x.size))
+            origins = np.empty((count, 3), order="F")
             origins[:] = position
         else:
             along_columns = x[:, None] * rotation[:, 0] + position
-            origins = (along_rows + along_columns[None]).reshape(count, 3)
-            directions = np.empty((count, 3))
+            origins = np.empty((count, 3), order="F")
+            for axis in range(3):
+                np.add(along_rows[:, None, axis], along_columns[None, :, axis],
+                       out=origins[:, axis].reshape(rows.size, x.size))
+            directions = np.empty((count, 3), order="F")
             directions[:] = -rotation[:, 2]
         # Finite by construction (the camera's parameters are checked): no validation pass.
         return Rays._trusted(origins, directions, np.full(count, float(self.clip_start)),
@@ -207,3 +221,18 @@ class Camera:
         z = -1.0 if self.is_perspective else 0.0
         return np.array([[x_max, y_max, z], [x_max, y_min, z], [x_min, y_min, z],
                          [x_min, y_max, z]])
+
+
+@functools.lru_cache(maxsize=16)
+def _ray_basis(camera):
+    """Camera-space x of every column's and y of every row's pixel centre, and the camera's
+    rotation (3, 3) and position (3,): what every tile's rays are made of (computed once)."""
+    width, height = camera.size
+    x_min, x_max, y_min, y_max = camera.view_plane()
+    x = x_min + (np.arange(width) + 0.5) * ((x_max - x_min) / width)
+    y = y_max - (np.arange(height) + 0.5) * ((y_max - y_min) / height)
+    world_from_camera = camera.world_from_camera()
+    basis = x, y, world_from_camera[:3, :3], world_from_camera[:3, 3]
+    for values in basis:
+        values.flags.writeable = False  # shared by every later call
+    return basis

@@ -23,7 +23,8 @@ any ray is traced and decides:
   spot's cone); they are any-hit ``Scene.occluded`` queries (the BVH again) against the
   instances whose box meets the box of the shadow segments of a chunk of neighbouring pixels and
   their light (every instance for a sun), all lights of a tile together, with their origin moved
-  off the surface by the hit's ``error`` bound along the normal (no epsilon). Scenes of more
+  off the surface by the hit's ``error`` bound along the normal (no epsilon). A plane is not
+  tested against the shadow rays of its own pixels (see ``Render._blocked``). Scenes of more
   than ``TILE_CULLING_MAX_INSTANCES`` instances skip the per-tile culling: their own hierarchy
   does it.
 
@@ -34,10 +35,15 @@ against every ray), geometry for every hit of every instance, a shadow ray from 
 to every light tested against every instance.
 
 :class:`Render` traces a plan's tiles on a pool of threads (or forked processes in scripts).
+It first asks glibc's allocator to keep freed memory (:func:`keep_freed_memory`): a tile's
+temporaries are then reused pages, not new ones faulted in from the kernel.
 """
 
+import ctypes
+import mmap
 import multiprocessing
 import os
+import sys
 import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, ThreadPoolExecutor, wait
@@ -46,6 +52,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..deformed import DeformedSurface
+from ..implicit import Plane
 from ..rays import Hits, Rays
 from ..scene import Instance, Scene
 from ..surface import HIT_FIELDS
@@ -78,8 +85,56 @@ DEFAULT_TILE_ROWS = 32
 TILE_CULLING_MAX_INSTANCES = 64
 
 #: Chunks of image columns per tile whose shadow rays are culled together (see
-#: ``Render._shadow_groups``): more chunks give tighter boxes but more, smaller queries.
-SHADOW_CHUNKS = 8  # at most 256 (uint8 chunk keys)
+#: ``Render._blocked``): more chunks give tighter boxes but more, smaller queries (measured on
+#: the 1080p scene of scripts/bench_povray.py: 8 is fastest of 1 to 32).
+SHADOW_CHUNKS = 8
+
+#: What the render asks of glibc's allocator once per process (``keep_freed_memory``): blocks up
+#: to this size come from the heap (``M_MMAP_THRESHOLD``, glibc's own ceiling for it) ...
+HEAP_BLOCK_LIMIT = 32 << 20
+#: ... and this much free memory stays at the top of the heap instead of going back to the
+#: kernel (``M_TOP_PAD``). A tile's temporaries are megabytes each; without it the heap shrank
+#: and grew again around them, and every new page was a page fault: about 110,000 faults and
+#: 0.2–0.4 s of system time per 1080p frame of scripts/bench_povray.py (15–30% of its CPU
+#: time), none with it.
+HEAP_KEEP = 64 << 20
+
+
+_HEAP_KEPT = []
+
+
+def keep_freed_memory():
+    """Ask glibc's ``malloc`` to keep freed memory for the next tile (once per process).
+
+    Sets ``M_MMAP_THRESHOLD`` to :data:`HEAP_BLOCK_LIMIT` and ``M_TOP_PAD`` to
+    :data:`HEAP_KEEP` with ``mallopt``, so the process holds up to that much freed heap
+    instead of returning it to the kernel and faulting it in again. It is a setting of the
+    whole process, made only where the C library is glibc (elsewhere ``mallopt`` is missing
+    and nothing happens) and the user has not tuned the allocator (no ``GLIBC_TUNABLES`` or
+    ``MALLOC_*_`` variable in the environment).
+
+    Returns
+    -------
+    bool
+        Whether the allocator took both settings (in this call or an earlier one).
+    """
+    if _HEAP_KEPT:
+        return _HEAP_KEPT[0]
+    kept = False
+    tuned = any(name == "GLIBC_TUNABLES" or (name.startswith("MALLOC_") and name.endswith("_"))
+                for name in os.environ)
+    if not tuned and sys.platform.startswith("linux"):
+        try:
+            mallopt = ctypes.CDLL(None).mallopt
+        except (OSError, AttributeError, TypeError):
+            mallopt = None
+        if mallopt is not None:
+            mallopt.argtypes, mallopt.restype = (ctypes.c_int, ctypes.c_int), ctypes.c_int
+            m_top_pad, m_mmap_threshold = -2, -3  # glibc's <malloc.h>
+            kept = (mallopt(m_mmap_threshold, HEAP_BLOCK_LIMIT) == 1
+                    and mallopt(m_top_pad, HEAP_KEEP) == 1)
+    _HEAP_KEPT.append(kept)
+    return kept
 
 
 class RenderCancelled(Exception):
@@ -351,6 +406,62 @@ def _tile_stats():
                 shadow_rays_skipped=0, seconds_camera=0.0, seconds_shading=0.0)
 
 
+class _TileHits:
+    """The nearest hits of one tile's pixels (row-major), only the fields its passes read.
+
+    ``t`` and ``instance`` always; ``normal`` (geometric, (count, 3)) for the normal pass,
+    ``uv`` for the uv pass; for the shaded pass the shading normal (the geometric one turned
+    toward the camera) and the shadow-ray origin (off the surface by the hit's ``error`` bound
+    along the shading normal, so the exact surface lies behind it), each as (3, count)
+    component rows: the shading works on whole components, and a gather of shadow-ray origins
+    gives the column-major (k, 3) rays the scene reads fastest. Pixels that are missed or not
+    traced keep the miss values (inf, −1, NaN).
+    """
+
+    def __init__(self, passes, count, covered=False):
+        # ``covered``: every pixel will be written (the traced groups cover the tile), so the
+        # arrays need no miss values first.
+        def new(shape, fill, dtype=np.float64):
+            return np.empty(shape, dtype) if covered else np.full(shape, fill, dtype)
+
+        self.count = count
+        self.t = new(count, np.inf)
+        self.instance = new(count, -1, np.int64)
+        self.normal = new((count, 3), np.nan) if "normal" in passes else None
+        self.uv = new((count, 2), np.nan) if "uv" in passes else None
+        self.shaded = "shaded" in passes
+        self.shading_normal = new((3, count), np.nan) if self.shaded else None
+        self.origin = new((3, count), np.nan) if self.shaded else None
+
+    def take(self, pixels, rays, hits):
+        """Write the ``hits`` of the camera ``rays`` of ``pixels`` (index array or slice)."""
+        self.t[pixels] = hits.t
+        self.instance[pixels] = hits.instance
+        if self.normal is not None:
+            self.normal[pixels] = hits.normal
+        if self.uv is not None:
+            self.uv[pixels] = hits.uv
+        if not self.shaded:
+            return
+        # Shade the side the camera sees: geometric normals are never flipped toward the ray.
+        # n·d summed x, y, z in this order (NaN for misses: not facing).
+        normal, direction, point = hits.normal, rays.directions, hits.point
+        facing = normal[:, 0] * direction[:, 0]
+        facing += normal[:, 1] * direction[:, 1]
+        facing += normal[:, 2] * direction[:, 2]
+        flip = np.where(facing > 0.0, -1.0, 1.0)
+        whole = isinstance(pixels, slice)
+        for axis in range(3):
+            shading_normal = self.shading_normal[axis] if whole else np.empty(flip.size)
+            np.multiply(normal[:, axis], flip, out=shading_normal)
+            origin = self.origin[axis] if whole else np.empty(flip.size)
+            np.multiply(shading_normal, hits.error, out=origin)
+            origin += point[:, axis]
+            if not whole:
+                self.shading_normal[axis, pixels] = shading_normal
+                self.origin[axis, pixels] = origin
+
+
 def thread_count(threads):
     """The number of tile workers: ``threads``, or ``os.cpu_count()`` for None; at least 1."""
     if threads is None:
@@ -368,9 +479,9 @@ class Render:
     GIL inside its large array loops, so tiles of whole rows run on several cores at once) and
     reports progress after each finished tile; :meth:`step` traces the next tile in the calling
     thread; :meth:`advance` keeps the pool busy and collects finished tiles without blocking
-    (what a UI timer calls); :meth:`cancel` stops. A tile returns its own rows of the pass
-    images and its own counts, written and merged by the thread that collects it, so no state
-    is shared between workers.
+    (what a UI timer calls); :meth:`cancel` stops. A tile writes its own rows of the pass
+    images (no other tile touches them) and returns its own counts, merged by the thread that
+    collects it; the images are complete, and handed out, only when every tile is done.
 
     Parameters
     ----------
@@ -379,8 +490,10 @@ class Render:
         Workers (default ``os.cpu_count()``); 1 traces in the calling thread.
     processes : bool
         Forked worker processes instead of threads (``ProcessPoolExecutor``, ``fork`` start
-        method): no GIL at all, at the price of sending each tile's images back. For scripts
-        only: forking Blender, or any process whose other threads hold locks, is unsafe.
+        method): no GIL at all; the images are then memory shared with the workers (an
+        anonymous shared map), so a tile sends back only its counts, and :meth:`run` traces
+        tiles in this process too, beside ``threads − 1`` forked workers. For scripts only:
+        forking Blender, or any process whose other threads hold locks, is unsafe.
 
     ``stats`` (counts of each ray kind):
 
@@ -399,9 +512,13 @@ class Render:
     """
 
     def __init__(self, plan, threads=None, processes=False):
+        keep_freed_memory()
         self.plan = plan
         self.threads = thread_count(threads)
         self.processes = bool(processes)
+        #: Workers in the pool: ``threads``, or one fewer when :meth:`run` traces tiles in
+        #: this process beside forked ones.
+        self._workers = self.threads
         if self.processes and "fork" not in multiprocessing.get_all_start_methods():
             raise ValueError("processes=True needs the 'fork' start method (Linux, macOS)")
         width, height = plan.size
@@ -414,12 +531,25 @@ class Render:
         self._began = None
         self._ended = None
         self._deformed = frozenset(plan.deformed)
+        self._planes = [index for index, instance in enumerate(plan.scene.instances)
+                        if _is_plane(instance)]
+        self._box_lo = np.array([box[0] for box in plan.boxes]).reshape(-1, 3)
+        self._box_hi = np.array([box[1] for box in plan.boxes]).reshape(-1, 3)
         self.stats = dict(_tile_stats(), seconds=0.0, seconds_tiles=0.0, threads=self.threads,
                           processes=self.processes)
+        # Every tile writes every row of its own for every pass, so the images need no fill.
+        # Forked workers write theirs into memory shared with this process (an anonymous
+        # shared map made before the fork): a tile then sends back only its counts.
         self._images = {}
         for name in plan.passes:
-            shape, fill, dtype = _PASS_LAYOUT[name]
-            self._images[name] = np.full((height, width, *shape), fill, dtype=dtype)
+            shape, _, dtype = _PASS_LAYOUT[name]
+            shape = (height, width, *shape)
+            if self.processes:
+                size = int(np.prod(shape)) * np.dtype(dtype).itemsize
+                self._images[name] = np.frombuffer(mmap.mmap(-1, max(size, 1)), dtype=dtype,
+                                                   count=int(np.prod(shape))).reshape(shape)
+            else:
+                self._images[name] = np.empty(shape, dtype=dtype)
 
     @property
     def done(self):
@@ -455,6 +585,33 @@ class Render:
         self._submit()
         if not self._running:
             return 0
+        finished = self._collect(timeout)
+        self._submit()
+        if self.done:
+            self._close()
+        return finished
+
+    def _trace_beside_workers(self):
+        """One step of a forked render's :meth:`run`: this process traces the next tile itself
+        while ``threads − 1`` forked workers trace theirs (one fork fewer, and no core waits
+        for results), then collects what the workers finished."""
+        if self.cancelled:
+            raise RenderCancelled("the render was cancelled")
+        self._submit()
+        if self.next_tile < len(self.tiles):
+            tile = self.next_tile
+            self.next_tile += 1
+            self._collected(self._trace_tile(tile))
+            self._collect(0.0)
+        elif self._running:
+            self._collect(None)  # the workers' last tiles
+        if self.done:
+            self._close()
+
+    def _collect(self, timeout):
+        """Collect the pool's finished tiles (waiting up to ``timeout``); returns their count."""
+        if not self._running:
+            return 0
         finished, _ = wait(self._running, timeout=timeout, return_when=FIRST_COMPLETED)
         for future in finished:
             del self._running[future]
@@ -463,9 +620,6 @@ class Render:
             except BaseException:
                 self.cancel()
                 raise
-        self._submit()
-        if self.done:
-            self._close()
         return len(finished)
 
     def cancel(self, wait_for_tiles=True):
@@ -486,11 +640,17 @@ class Render:
         ``progress(fraction)`` is called after each tile; when it returns False the render stops
         with :class:`RenderCancelled` and no result (so nothing half-done can be written).
         """
+        # Forked workers: this process traces tiles too, beside threads − 1 of them.
+        beside = self.processes and self.threads > 1 and self._pool is None
+        if beside:
+            self._workers = self.threads - 1
         try:
             while not self.done:
                 before = self.finished
                 if self.threads == 1:
                     self.step()
+                elif beside:
+                    self._trace_beside_workers()
                 else:
                     self.advance(timeout=None)
                 for finished in range(before + 1, self.finished + 1):
@@ -511,7 +671,7 @@ class Render:
     # -- the pool ------------------------------------------------------------------------------
     def _submit(self):
         # Twice as many tiles in flight as workers: a worker never waits for the next tick.
-        while self.next_tile < len(self.tiles) and len(self._running) < 2 * self.threads:
+        while self.next_tile < len(self.tiles) and len(self._running) < 2 * self._workers:
             if self._pool is None:
                 self._pool = self._new_pool()
             tile = self.next_tile
@@ -524,12 +684,12 @@ class Render:
 
     def _new_pool(self):
         if not self.processes:
-            return ThreadPoolExecutor(max_workers=self.threads,
+            return ThreadPoolExecutor(max_workers=self._workers,
                                       thread_name_prefix="analytic-render")
         # Forked workers inherit this render (the plan, its scenes and hierarchies) through
-        # _FORKED; each returns its tile's counts and images.
+        # _FORKED; each writes its tiles into the shared images and returns their counts.
         _FORKED[id(self)] = self
-        return ProcessPoolExecutor(max_workers=self.threads,
+        return ProcessPoolExecutor(max_workers=self._workers,
                                    mp_context=multiprocessing.get_context("fork"))
 
     def _close(self, wait_for_tiles=True):
@@ -558,41 +718,52 @@ class Render:
         stats = _tile_stats()
         began = time.perf_counter()
         width = plan.size[0]
-        rays = plan.camera.rays(np.arange(start, stop))
-        count = len(rays)
+        image_rows = np.arange(start, stop)
+        count = (stop - start) * width
         stats["camera_rays"] += count
         stats["instance_tests_without_culling"] += count * len(plan.scene.instances)
+        # The tile's groups partition its columns: where each has instances to trace, every
+        # pixel is written once.
+        frame = _TileHits(plan.passes, count, covered=plan.everything or all(
+            instances.size for instances, _ in plan.tile_groups[tile]))
         if plan.everything:
-            best = self._camera_every_instance(rays, stats)
+            rays = plan.camera.rays(image_rows)
+            frame.take(slice(None), rays, self._camera_every_instance(rays, stats))
         else:
-            best = Hits.misses(count)
             for instances, columns in plan.tile_groups[tile]:
                 if instances.size == 0:
                     continue  # no instance's box projects onto these pixels
-                if columns.size == width:
-                    best = self._camera_scene(rays, instances, stats)
-                    continue
-                rows = (np.arange(stop - start)[:, None] * width + columns).ravel()
-                best.put(rows, self._camera_scene(rays.subset(rows), instances, stats))
-        hit = np.isfinite(best.t)
+                # Each group's camera rays are made for its own pixels (no gather), and only
+                # the fields the passes read are written into the tile's arrays.
+                whole = columns.size == width
+                rays = plan.camera.rays(image_rows, None if whole else columns)
+                pixels = (slice(None) if whole
+                          else (np.arange(stop - start)[:, None] * width + columns).ravel())
+                frame.take(pixels, rays, self._camera_scene(rays, instances, stats))
+        hit = np.isfinite(frame.t)
         stats["pixels_hit"] += int(hit.sum())
         stats["seconds_camera"] += time.perf_counter() - began
 
+        # The tile's rows go straight into the render's images (tiles own disjoint rows; with
+        # forked workers the images are memory shared with the parent), the shaded pass
+        # computed in place: a tile hands back only its counts.
         shape = (stop - start, width)
-        images = {}
+        images = self._images
         if "depth" in plan.passes:
-            images["depth"] = best.t.reshape(shape)
+            images["depth"][start:stop] = frame.t.reshape(shape)
         if "normal" in plan.passes:
-            images["normal"] = best.normal.reshape(*shape, 3)
+            images["normal"][start:stop] = frame.normal.reshape(*shape, 3)
         if "index" in plan.passes:
-            images["index"] = best.instance.reshape(shape)
+            images["index"][start:stop] = frame.instance.reshape(shape)
         if "uv" in plan.passes:
-            images["uv"] = best.uv.reshape(*shape, 2)
+            images["uv"][start:stop] = frame.uv.reshape(*shape, 2)
         if "shaded" in plan.passes:
             shading = time.perf_counter()
-            images["shaded"] = self._shade(rays, best, hit, stats).reshape(*shape, 3)
+            # Rows of a C-contiguous image: the reshape is a view, never a copy.
+            self._shade(frame, hit, stop - start, stats,
+                        images["shaded"][start:stop].reshape(count, 3))
             stats["seconds_shading"] += time.perf_counter() - shading
-        return tile, began, time.perf_counter(), stats, images
+        return tile, began, time.perf_counter(), stats, {}
 
     def _camera_scene(self, rays, instances, stats):
         """Nearest hits through the hierarchy of the tile's ``instances`` (k,) int.
@@ -645,55 +816,48 @@ class Render:
             best.merge_closer(rows, hits)
         return best
 
-    def _shade(self, rays, best, hit, stats):
+    def _shade(self, frame, hit, tile_height, stats, out):
+        """Write the Lambert radiance of a tile's pixels into ``out`` (count, 3): the world's
+        colour where nothing is hit."""
         plan = self.plan
-        count = len(rays)
+        count = frame.t.size
         rows = np.flatnonzero(hit)
         if rows.size < count:
-            color = np.empty((count, 3))
-            color[:] = plan.world_color
+            out[:] = plan.world_color
             if rows.size == 0:
-                return color
-        # Every pixel hit (most tiles): the hit arrays themselves, no gathers.
+                return
+        # Every pixel hit (most tiles): the tile's arrays themselves, no gathers.
         every = rows.size == count
-        pick = (lambda values: values) if every else (lambda values: values[rows])
-        points, normals, error = pick(best.point), pick(best.normal), pick(best.error)
-        # Shade the side the camera sees: geometric normals are never flipped toward the ray
-        # (a new array: the normal pass keeps the geometric ones).
-        facing = np.einsum("ij,ij->i", normals, pick(rays.directions)) > 0.0
-        normals = normals * np.where(facing, -1.0, 1.0)[:, None]
-        # Secondary-ray origin: off the surface by the hit's error bound along the normal, so the
-        # exact surface (within `error` of the point) lies behind it.
-        origins = normals * error[:, None]
-        origins += points
+        # (M, 3) column-major views of the (3, M) component rows.
+        origins = (frame.origin if every else np.take(frame.origin, rows, axis=1)).T
+        normals = (frame.shading_normal if every
+                   else np.take(frame.shading_normal, rows, axis=1)).T
         # The naive baseline traces a shadow ray from every hit pixel toward every light and only
         # then decides what it needs; the plan traces only where the light reaches.
-        considered = range(len(plan.lights)) if plan.everything else plan.shadowed + plan.unshadowed
-        lighting, queries = [], []
-        columns = rows % plan.size[0]
+        considered = (range(len(plan.lights)) if plan.everything
+                      else plan.shadowed + plan.unshadowed)
+        lighting = []
         for index in considered:
-            light = plan.lights[index]
-            strength, to_light, lit = light.irradiance(origins, normals)
-            traced = np.zeros(0, dtype=np.int64)
-            if plan.everything or index in plan.shadowed:
-                traced = np.arange(rows.size) if plan.everything else np.flatnonzero(lit)
-                stats["shadow_rays_skipped"] += int(rows.size - traced.size)
-                whole = traced.size == rows.size
-                queries.append((origins if whole else origins[traced],
-                                to_light if whole else to_light[traced],
-                                np.inf if light.kind == "SUN" else 1.0,
-                                np.asarray(light.location, dtype=np.float64),
-                                columns if whole else columns[traced]))
-            lighting.append((index, strength, traced))
-        # One any-hit query for the shadow rays of every light together.
-        blocked = self._occluded(queries, stats)
+            strength, _, lit = plan.lights[index].irradiance(origins, normals)
+            shadowed = plan.everything or index in plan.shadowed
+            if shadowed and not plan.everything:
+                # Every lit pixel's shadow ray counts as traced, also where the culling finds
+                # that nothing can block it.
+                lit_count = int(np.count_nonzero(lit))
+                stats["shadow_rays"] += lit_count
+                stats["shadow_rays_skipped"] += int(rows.size - lit_count)
+            lighting.append((index, strength, lit if shadowed else None))
+        # Shadow rays of every light together: which of each light's lit pixels are blocked.
+        shadowed = [(index, lit) for index, _, lit in lighting if lit is not None]
+        if plan.everything:
+            blocked = self._blocked_every_instance(origins, shadowed, stats)
+        else:
+            blocked = self._blocked(frame, origins, rows, every, tile_height, shadowed, stats)
         # Radiance ρ·(W + Σ E·c/π): each light's white irradiance (M,) times its colour c.
         strengths, colours = [], []
-        for index, strength, traced in lighting:
-            if index in plan.shadowed and traced.size:
-                strength[traced[blocked[:traced.size]]] = 0.0
-            if traced.size:
-                blocked = blocked[traced.size:]
+        for index, strength, lit in lighting:
+            if index in plan.shadowed:  # (the baseline traces toward every light)
+                strength[blocked[index]] = 0.0
             if index in plan.shadowed or index in plan.unshadowed:
                 strengths.append(strength)
                 colours.append(np.asarray(plan.lights[index].color, dtype=np.float64) / np.pi)
@@ -702,99 +866,167 @@ class Render:
             radiance += plan.world_color
         else:
             radiance = np.broadcast_to(plan.world_color, (rows.size, 3))
-        shaded = plan.albedo[pick(best.instance)] * radiance
         if every:
-            return shaded
-        color[rows] = shaded
-        return color
+            np.multiply(np.take(plan.albedo, frame.instance, axis=0), radiance, out=out)
+        else:
+            out[rows] = np.take(plan.albedo, np.take(frame.instance, rows), axis=0) * radiance
 
-    def _shadow_groups(self, queries):
-        """Rows of the concatenated shadow rays grouped by the instances that can block them.
+    def _shadow_rays(self, origins, traced):
+        """Shadow rays from ``origins[rows]`` toward light ``index`` for each (index, rows).
 
-        A shadow ray toward a point-like light is the segment from its origin to the light
-        (t in [0, 1)). The rays of each light are cut by image columns into
-        :data:`SHADOW_CHUNKS` chunks of neighbouring pixels, and each chunk's rays are tested
-        only against the instances that pass two conservative tests (:func:`_chunk_blockers`):
-        the instance's box meets the box around the chunk's origins and the light, and, seen
-        from the light, the box's projection meets the projection of the chunk's origins and
-        lies nearer than the farthest of them. Rays toward a sun have no end and are tested
-        against every instance, as are all rays of large scenes.
+        ``rows`` None takes every origin. Toward a point-like light the ray is the segment to
+        it, t in [0, 1); toward a sun the ray has no end. Directions are L − p, the numbers
+        ``Light.irradiance`` forms. The rays of all the lights are one batch, in that order.
+        """
+        plan = self.plan
+        if len(traced) == 1 and traced[0][1] is None:
+            points = origins
+        else:
+            every = np.arange(origins.shape[0])
+            # A gather of each component: column-major (k, 3) rays.
+            points = np.take(origins.T, np.concatenate([every if rows is None else rows
+                                                        for _, rows in traced]), axis=1).T
+        size = points.shape[0]
+        directions = np.empty((size, 3), order="F")
+        t_max = np.empty(size)
+        offset = 0
+        for index, rows in traced:
+            light = plan.lights[index]
+            end = offset + (origins.shape[0] if rows is None else rows.size)
+            if light.kind == "SUN":
+                direction = np.asarray(light.direction, dtype=np.float64)
+                directions[offset:end] = -(direction / np.linalg.norm(direction))
+                t_max[offset:end] = np.inf
+            else:
+                np.subtract(np.asarray(light.location, dtype=np.float64), points[offset:end],
+                            out=directions[offset:end])
+                t_max[offset:end] = 1.0
+            offset = end
+        return Rays._trusted(points, directions, np.zeros(size), t_max)
 
-        Returns
-        -------
-        list of (instances (k,) int, rows (m,) int)
+    def _blocked_every_instance(self, origins, shadowed, stats):
+        """The naive baseline: a shadow ray from every hit pixel to every light, tested
+        against every instance in turn, without bounds. Returns {light: (k,) rows blocked}."""
+        plan = self.plan
+        blocked = {}
+        for index, _ in shadowed:
+            shadow = self._shadow_rays(origins, [(index, None)])
+            stats["shadow_rays"] += len(shadow)
+            closed = np.zeros(len(shadow), bool)
+            for instance in plan.scene.instances:
+                open_rows = np.flatnonzero(~closed)
+                if open_rows.size == 0:
+                    break
+                closed[open_rows] = instance.occluded(shadow.subset(open_rows))
+            blocked[index] = np.flatnonzero(closed)
+        return blocked
+
+    def _blocked(self, frame, origins, rows, every, tile_height, shadowed, stats):
+        """Which lit pixels of each shadowing light are blocked, as {light: (k,) rows}.
+
+        ``rows`` are the tile's hit pixels (``origins`` their shadow-ray origins, ``every``
+        when they are all of the tile's pixels). Only lit pixels get a shadow ray. The frame's
+        columns are cut into :data:`SHADOW_CHUNKS` chunks of neighbouring pixels; the box
+        around the hit origins of a chunk and a point-like light bounds every shadow segment
+        of the chunk, and its rays are tested only against the instances that pass two
+        conservative tests (:func:`_chunk_blockers`): the instance's box meets that box, and,
+        seen from the light, the box's projection meets the projection of the chunk's origins
+        and lies nearer than the farthest of them. Rays of every light whose chunks keep the
+        same instances are traced together, in one any-hit ``occluded`` query of those
+        instances' scene (their BVH; a lone instance directly). Rays toward a sun have no end
+        and are tested against every instance, as are all rays of large scenes.
+
+        A plane (``core.Plane`` placed by instances, finite or not) is not tested against the
+        shadow rays of its own pixels: such a ray starts on the side of the plane its shading
+        normal points to (moved there by the error bound) and is traced only where that
+        normal faces the light, so the light lies on the same side and the segment, a straight
+        line that meets the plane's own plane once, at most at its start, cannot cross it. Only
+        a light within rounding of the plane itself could be decided otherwise, and it
+        contributes E ∝ cosθ ≈ 0 there. The floor under a scene is most pixels: its shadow
+        rays skip the plane that is tested against every ray (it has no box to cull by).
         """
         plan = self.plan
         count = len(plan.scene.instances)
         everyone = np.arange(count)
-        total = sum(q[0].shape[0] for q in queries)
-        if not plan.shadow_culling:
-            return [(everyone, np.arange(total))]
-        box_lo = np.array([box[0] for box in plan.boxes]).reshape(-1, 3)
-        box_hi = np.array([box[1] for box in plan.boxes]).reshape(-1, 3)
-        chunk_columns = -(-plan.size[0] // SHADOW_CHUNKS)
-        groups, offset = {}, 0
-        for origins, _, t_max, location, columns in queries:
-            size = origins.shape[0]
-            if size and np.isinf(t_max):
-                groups.setdefault(everyone.tobytes(), (everyone, []))[1].append(
-                    np.arange(offset, offset + size))
-            elif size:
-                # Each chunk's box: min/max of its origins (sorted by chunk), and the light.
-                # Few chunks: a stable sort of uint8 keys is NumPy's radix sort, O(n).
-                chunk = (columns // chunk_columns).astype(np.uint8)
-                order = np.argsort(chunk, kind="stable")
-                starts = np.flatnonzero(np.diff(chunk[order], prepend=-1))
-                ends = np.append(starts[1:], size)
-                ordered = origins[order]
-                chunk_lo = np.minimum.reduceat(ordered, starts, axis=0)
-                chunk_hi = np.maximum.reduceat(ordered, starts, axis=0)
-                for k in range(starts.size):
-                    instances = np.flatnonzero(_chunk_blockers(
-                        chunk_lo[k], chunk_hi[k], location, box_lo, box_hi, plan.corners))
-                    groups.setdefault(instances.tobytes(), (instances, []))[1].append(
-                        offset + order[starts[k]:ends[k]])
-            offset += size
-        # Rows in ascending order (memory order; all of them is the identity).
-        return [(instances, np.sort(np.concatenate(rows))) for instances, rows in groups.values()]
+        # Chunk of each hit pixel, and each chunk's box of hit origins: per-column extremes of
+        # the tile's origin array (NaN where nothing is hit), then per chunk of columns.
+        groups = {}
+        own = {}
+        pick_instance = frame.instance if every else frame.instance[rows]
+        if plan.shadow_culling:
+            width = plan.size[0]
+            chunk_starts, chunk_of_column = self._chunk_columns()
+            by_column = frame.origin.reshape(3, tile_height, width)
+            chunk_lo = np.fmin.reduceat(np.fmin.reduce(by_column, axis=1), chunk_starts,
+                                        axis=1).T
+            chunk_hi = np.fmax.reduceat(np.fmax.reduce(by_column, axis=1), chunk_starts,
+                                        axis=1).T
+            present = np.flatnonzero(np.isfinite(chunk_lo).all(axis=1)
+                                     & np.isfinite(chunk_hi).all(axis=1))
+            pixel_chunk = (np.tile(chunk_of_column, tile_height) if every
+                           else chunk_of_column[rows % width])
+        for index, lit in shadowed:
+            light = plan.lights[index]
+            if not plan.shadow_culling or light.kind == "SUN":
+                groups.setdefault(everyone.tobytes(), (everyone, []))[1].append((index, lit))
+                continue
+            blockers = _chunk_blockers(chunk_lo[present], chunk_hi[present],
+                                       np.asarray(light.location, dtype=np.float64),
+                                       self._box_lo, self._box_hi, plan.corners)
+            by_blockers = {}
+            for chunk, instances in zip(present, blockers):
+                key = instances.tobytes()
+                by_blockers.setdefault(key, (instances, []))[1].append(chunk)
+            for key, (instances, chunks) in by_blockers.items():
+                if len(chunks) == present.size:
+                    selected = lit  # every chunk: all of the light's lit pixels
+                else:
+                    member = np.zeros(len(chunk_starts), bool)
+                    member[chunks] = True
+                    selected = lit & member[pixel_chunk]
+                # A plane never blocks the shadow rays of its own pixels (see _own_planes).
+                for plane in self._planes:
+                    if not instances[plane]:
+                        continue
+                    if plane not in own:
+                        own[plane] = pick_instance == plane
+                    from_plane = selected & own[plane]
+                    if from_plane.any():
+                        others = instances.copy()
+                        others[plane] = False
+                        groups.setdefault(others.tobytes(), (np.flatnonzero(others), []))[1] \
+                            .append((index, from_plane))
+                        selected = selected & ~own[plane]
+                groups.setdefault(key, (np.flatnonzero(instances), []))[1].append(
+                    (index, selected))
+        blocked = {index: [] for index, _ in shadowed}
+        for instances, members in groups.values():
+            if instances.size == 0:
+                continue  # nothing can block these rays
+            traced = [(index, np.flatnonzero(selected)) for index, selected in members]
+            traced = [(index, light_rows) for index, light_rows in traced if light_rows.size]
+            if not traced:
+                continue
+            shadow = self._shadow_rays(origins, [
+                (index, None if light_rows.size == origins.shape[0] else light_rows)
+                for index, light_rows in traced])
+            if instances.size == 1:  # no hierarchy to walk
+                hits = plan.scene.instances[int(instances[0])].occluded(shadow)
+            else:
+                hits = plan.scenes.of(instances).occluded(shadow)
+            offset = 0
+            for index, light_rows in traced:
+                blocked[index].append(light_rows[hits[offset:offset + light_rows.size]])
+                offset += light_rows.size
+        return {index: np.concatenate(parts) if parts else np.zeros(0, np.int64)
+                for index, parts in blocked.items()}
 
-    def _occluded(self, queries, stats):
-        """Whether each shadow ray of ``queries`` is blocked, (M,) bool.
-
-        ``queries``: one (origins (k, 3), directions (k, 3), t_max, light location (3,),
-        image columns (k,) int of the rays' pixels) per light, concatenated.
-
-        Every instance can cast a shadow, also those culled from the camera's view: the planned
-        render asks the any-hit ``occluded`` of the scene of the instances that can block each
-        group of rays (:meth:`_shadow_groups`; its BVH); the naive baseline every instance in
-        turn, without bounds.
-        """
-        if not queries:
-            return np.zeros(0, bool)
-        origins = np.concatenate([q[0] for q in queries])
-        directions = np.concatenate([q[1] for q in queries])
-        t_max = np.concatenate([np.full(q[0].shape[0], q[2]) for q in queries])
-        count = origins.shape[0]
-        stats["shadow_rays"] += count
-        if count == 0:
-            return np.zeros(0, bool)
-        shadow = Rays._trusted(origins, directions, np.zeros(count), t_max)
-        plan = self.plan
-        blocked = np.zeros(count, bool)
-        if not plan.everything:
-            for instances, rows in self._shadow_groups(queries):
-                part = shadow if rows.size == count else shadow.subset(rows)
-                if instances.size == 1:  # no hierarchy to walk
-                    blocked[rows] = plan.scene.instances[int(instances[0])].occluded(part)
-                elif instances.size:
-                    blocked[rows] = plan.scenes.of(instances).occluded(part)
-            return blocked
-        for instance in plan.scene.instances:
-            open_rows = np.flatnonzero(~blocked)
-            if open_rows.size == 0:
-                break
-            blocked[open_rows] = instance.occluded(shadow.subset(open_rows))
-        return blocked
+    def _chunk_columns(self):
+        """(chunk starts (K,) int, chunk of each image column (width,) int) of the frame."""
+        width = self.plan.size[0]
+        chunk_columns = -(-width // SHADOW_CHUNKS)
+        starts = np.arange(0, width, chunk_columns)
+        return starts, np.arange(width) // chunk_columns
 
 
 #: Renders whose tiles run in forked processes, by id (a forked worker finds its render here).
@@ -802,7 +1034,11 @@ _FORKED = {}
 
 
 def _forked_tile(key, tile):
-    """Trace one tile of the render ``_FORKED[key]`` in a forked worker process."""
+    """Trace one tile of the render ``_FORKED[key]`` in a forked worker process.
+
+    The tile's rows go straight into the render's shared images; only its counts and times
+    travel back through the pool's pipe.
+    """
     return _FORKED[key]._trace_tile(tile)
 
 
@@ -830,6 +1066,13 @@ def nearest_t(surface, rays):
     """
     query = getattr(surface, "nearest_t", None)
     return query(rays) if query is not None else surface.intersect(rays).t
+
+
+def _is_plane(surface):
+    """Whether ``surface`` (an instance, possibly nested) places a ``core.Plane``."""
+    while isinstance(surface, Instance):
+        surface = surface.surface
+    return isinstance(surface, Plane)
 
 
 def needs_inversion(surface):
@@ -880,9 +1123,10 @@ def _camera_corners(boxes, camera):
 
 
 def _chunk_blockers(lo, hi, light, box_lo, box_hi, corners):
-    """(n,) bool: instances that may block a segment from an origin in [lo, hi] to ``light``.
+    """(K, n) bool: instances that may block a segment from an origin in [lo, hi] to ``light``.
 
-    Both tests are conservative (an instance they reject meets none of the segments):
+    For each of K boxes of shadow-ray origins, both tests are conservative (an instance they
+    reject meets none of the segments):
 
     1. its box meets the box around the origins' box and the light (widened for rounding);
     2. seen from the light along the axis ±e_k nearest to the direction of the origins' box,
@@ -897,8 +1141,8 @@ def _chunk_blockers(lo, hi, light, box_lo, box_hi, corners):
 
     Parameters
     ----------
-    lo, hi : (3,) float
-        Box of the shadow rays' origins.
+    lo, hi : (K, 3) float
+        Boxes of the shadow rays' origins.
     light : (3,) float
     box_lo, box_hi : (n, 3) float
         Widened world boxes of the instances (infinite for unbounded ones).
@@ -906,19 +1150,21 @@ def _chunk_blockers(lo, hi, light, box_lo, box_hi, corners):
         Their corners (NaN for unbounded instances).
     """
     near, far = _widened_boxes(np.minimum(lo, light), np.maximum(hi, light))
-    meets = np.all((box_lo <= far) & (box_hi >= near), axis=1)
-    origin_corners = _box_corners([(lo, hi)])[0] - light
-    centre = 0.5 * (lo + hi) - light
-    axis = int(np.argmax(np.abs(centre)))
-    sign = 1.0 if centre[axis] > 0.0 else -1.0
-    depth = sign * origin_corners[:, axis]
-    if not depth.min() > 0.0:
+    meets = np.all((box_lo[None] <= far[:, None]) & (box_hi[None] >= near[:, None]), axis=2)
+    if lo.shape[0] == 0:
         return meets
-    others = [i for i in range(3) if i != axis]
+    origin_corners = _box_corners(list(zip(lo, hi))) - light                    # (K, 8, 3)
+    centre = 0.5 * (lo + hi) - light
+    axes = np.argmax(np.abs(centre), axis=1)
     rounding = gamma(BOUNDS_ROUNDINGS)
     scale = np.abs(light).max()
+    bounded = np.flatnonzero(np.isfinite(corners).all(axis=(1, 2)))
+    if bounded.size == 0:
+        return meets
+    corner_relative = corners[bounded] - light                                  # (b, 8, 3)
+    corner_pad = rounding * (np.abs(corner_relative).max(axis=(1, 2)) + scale)  # (b,)
 
-    def rectangle(points, depths):
+    def rectangle(points, depths, others):
         # Images x/depth of points relative to the light, padded for rounding (see above).
         image = points[..., others] / depths[..., None]
         size = np.abs(image).max(axis=-2)
@@ -926,23 +1172,30 @@ def _chunk_blockers(lo, hi, light, box_lo, box_hi, corners):
                           / depths.min(axis=-1)[..., None] * (1.0 + size) + size)
         return image.min(axis=-2) - pad, image.max(axis=-2) + pad
 
-    chunk_lo, chunk_hi = rectangle(origin_corners, depth)
-    rows = np.flatnonzero(meets & np.isfinite(corners).all(axis=(1, 2)))
-    if rows.size == 0:
-        return meets
-    corner_relative = corners[rows] - light
-    corner_depth = sign * corner_relative[..., axis]
-    ahead = (corner_depth > 0.0).all(axis=1)
-    rows, corner_relative, corner_depth = rows[ahead], corner_relative[ahead], corner_depth[ahead]
-    if rows.size == 0:
-        return meets
-    box_image_lo, box_image_hi = rectangle(corner_relative, corner_depth)
-    overlap = np.all((box_image_lo <= chunk_hi) & (box_image_hi >= chunk_lo), axis=1)
-    # Depths carry the rounding of x − L: γₙ of the coordinates' size on either side.
-    origin_pad = rounding * (np.abs(origin_corners).max() + scale)
-    corner_pad = rounding * (np.abs(corner_relative).max(axis=(1, 2)) + scale)
-    nearer = corner_depth.min(axis=1) - corner_pad <= depth.max() + origin_pad
-    meets[rows] = overlap & nearer
+    # The chunks seen along the same axis together (usually all of them).
+    for axis in np.unique(axes):
+        chunks = np.flatnonzero(axes == axis)
+        sign = np.where(centre[chunks, axis] > 0.0, 1.0, -1.0)                  # (k,)
+        depth = sign[:, None] * origin_corners[chunks, :, axis]                 # (k, 8)
+        chunks, sign, depth = (values[depth.min(axis=1) > 0.0]
+                               for values in (chunks, sign, depth))
+        if chunks.size == 0:
+            continue
+        others = [i for i in range(3) if i != axis]
+        chunk_lo, chunk_hi = rectangle(origin_corners[chunks], depth, others)  # (k, 2)
+        corner_depth = sign[:, None, None] * corner_relative[None, :, :, axis]  # (k, b, 8)
+        ahead = (corner_depth > 0.0).all(axis=2)                                # (k, b)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            box_image_lo, box_image_hi = rectangle(corner_relative[None], corner_depth, others)
+        overlap = np.all((box_image_lo <= chunk_hi[:, None]) & (box_image_hi >= chunk_lo[:, None]),
+                         axis=2)
+        # Depths carry the rounding of x − L: γₙ of the coordinates' size on either side.
+        origin_pad = rounding * (np.abs(origin_corners[chunks]).max(axis=(1, 2)) + scale)
+        nearer = (corner_depth.min(axis=2) - corner_pad
+                  <= (depth.max(axis=1) + origin_pad)[:, None])
+        # Instances ahead of the light keep the projection's verdict, the others test 1's.
+        kept = meets[chunks[:, None], bounded]
+        meets[chunks[:, None], bounded] = kept & (~ahead | (overlap & nearer))
     return meets
 
 
