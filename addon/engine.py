@@ -252,15 +252,12 @@ class CroppedCamera:
         return (x_min + self.columns[0] * column, x_min + self.columns[1] * column,
                 y_max - self.rows[1] * row, y_max - self.rows[0] * row)
 
-    def rays(self, rows=None):
-        """The full camera's rays of the cropped pixels of ``rows`` (cropped rows, 0 = top)."""
+    def rays(self, rows=None, columns=None):
+        """The full camera's rays of the cropped pixels of ``rows`` and ``columns`` (cropped
+        indices, 0 = top left), bit for bit (``Camera.rays`` of a subset gives the same sums)."""
         rows = np.arange(self.size[1]) if rows is None else np.asarray(rows)
-        full = self.camera.rays(rows + self.rows[0])
-        width = self.camera.size[0]
-        if self.columns == (0, width):
-            return full
-        pick = (np.arange(rows.size)[:, None] * width + np.arange(*self.columns)).ravel()
-        return full.subset(pick)
+        columns = np.arange(self.size[0]) if columns is None else np.asarray(columns)
+        return self.camera.rays(rows + self.rows[0], columns + self.columns[0])
 
 
 # -- ordinary meshes ---------------------------------------------------------------------------
@@ -653,9 +650,11 @@ class BandRender(core_render.Render):
 
     def _collected(self, traced):
         super()._collected(traced)
-        tile, _, _, _, images = traced
+        tile = traced[0]
         start, stop = self.tiles[tile]
-        self._bands.append((start, stop, images))
+        # Tiles write their rows straight into the whole-frame images: the band is a view.
+        self._bands.append((start, stop, {name: image[start:stop]
+                                          for name, image in self._images.items()}))
 
     def take_bands(self):
         """The (start row, stop row, images) of the tiles collected since the last call."""
