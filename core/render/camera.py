@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..rays import Rays
+from ..tolerances import RANGE_EXPONENT
 
 SENSOR_FITS = ("AUTO", "HORIZONTAL", "VERTICAL")
 CAMERA_TYPES = ("PERSP", "ORTHO")
@@ -208,9 +209,17 @@ class Camera:
                        out=origins[:, axis].reshape(rows.size, x.size))
             directions = np.empty((count, 3), order="F")
             directions[:] = -rotation[:, 2]
-        # Finite by construction (the camera's parameters are checked): no validation pass.
+        # Finite by construction (the camera's parameters are checked): no validation pass. In
+        # float64's comfortable range (``core.rays.in_range``) when the camera's position and
+        # view plane are: |d|∞ ≥ 1/√3 (a unit −Z plus a view-plane offset), bounded by the
+        # plane's extent.
+        limit = 2.0 ** RANGE_EXPONENT
+        reach = float(np.abs(every_x).max() + np.abs(every_y).max())
+        place = float(np.abs(position).max())
+        in_range = (place <= limit and reach + 1.0 <= limit if self.is_perspective
+                    else place + reach <= limit)
         return Rays._trusted(origins, directions, np.full(count, float(self.clip_start)),
-                             np.full(count, float(self.clip_end)))
+                             np.full(count, float(self.clip_end)), in_range)
 
     def frame_corners(self):
         """Camera-space corners of the frame in ``Camera.view_frame`` order.

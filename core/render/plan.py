@@ -53,7 +53,7 @@ import numpy as np
 
 from ..deformed import DeformedSurface
 from ..implicit import Plane
-from ..rays import Hits, Rays
+from ..rays import Hits, Rays, in_range
 from ..scene import Instance, Scene
 from ..surface import HIT_FIELDS
 from ..tolerances import gamma
@@ -810,7 +810,8 @@ class Render:
             if index in self._deformed:
                 stats["inversion_tests"] += rows.size
             hits = instance.intersect(Rays._trusted(rays.origins[rows], rays.directions[rows],
-                                                    rays.t_min[rows], t_max[rows]))
+                                                    rays.t_min[rows], t_max[rows],
+                                                    rays.in_range))
             stats["geometry_evaluations"] += int(hits.hit.sum())
             hits.instance[hits.hit] = index
             best.merge_closer(rows, hits)
@@ -902,7 +903,9 @@ class Render:
                             out=directions[offset:end])
                 t_max[offset:end] = 1.0
             offset = end
-        return Rays._trusted(points, directions, np.zeros(size), t_max)
+        # Checked once here (core.rays.in_range), so that no surface checks them again.
+        return Rays._trusted(points, directions, np.zeros(size), t_max,
+                             in_range(points, directions))
 
     def _blocked_every_instance(self, origins, shadowed, stats):
         """The naive baseline: a shadow ray from every hit pixel to every light, tested
