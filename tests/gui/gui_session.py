@@ -30,9 +30,22 @@ Steps, each from a ``bpy.app.timers`` callback so that Blender's event loop runs
 9. Shift+A "analytic sphere" (radius 1), then Ctrl+Wheel over the panel's *Family* steps it to
    the Klein Bottle (issue 10), for which radius 1 is invalid: the Klein bottle's default radius
    is used, with a note and no error, and the mesh is rebuilt as that definition's tessellation;
-10. F3, type "analytic camera render", Enter: the camera render (now in the Render menu) runs
+10. keyframes (issue 11), on the torus alone: I over *Minor Radius* (found by the Copy Data Path
+   walk) at frame 1 keys 0.35 (an F-curve ``analytic_surface.minor_radius`` in the object's
+   action); at frame 3 (``scene.frame_set``) 0.6 is typed into the field and I keys it; frames
+   1, 2, 3 then evaluate 0.35 < 0.475 < 0.6 and each preview mesh is exactly that frame's
+   tessellation, frame 1's differing from frame 3's (keyframe.png: the keyed field). The scene
+   is saved as scene.blend (transparent film, RGBA PNG) for run.sh's render-farm command line;
+11. F3, type "analytic camera render", Enter: the camera render (now in the Render menu) runs
    modally (a tile per timer tick) until it stores its report; its shaded image is shown in an
-   Image Editor, and the screen is captured with ImageMagick's ``import -window root``.
+   Image Editor, and the screen is captured with ImageMagick's ``import -window root``;
+12. F12 (issue 11): the render engine is set to "ANALYTIC" from this script (not chosen in
+   Render Properties by input events), then a real F12 over the viewport renders frame 3 as a
+   job in a Render window; once the engine's report is stored and the job is over, an Image
+   Editor must show "Render Result", the report must be the torus at frame 3 at the scene's
+   size, and the Render Result (saved with ``save_render`` and read back, since its pixels
+   cannot be read in Python) must be that size with exactly the engine's ``pixels_hit`` pixels
+   of non-zero alpha (engine_f12.png).
 
 Panel fields are found with real input too: the Properties editor is maximized (Ctrl+Space) and
 the pointer walks up its region, pressing Ctrl+Shift+C (Copy Data Path) at each stop, until the
@@ -623,10 +636,131 @@ def step_family_shot():
     return 0.8
 
 
-def step_render_menu():
-    # Render the torus alone, as before these steps (the Klein bottle traces slowly).
+# ------------------------------------------------------------ keyframes (issue 11)
+def minor_radius_fcurve(obj):
+    """The F-curve of ``analytic_surface.minor_radius`` in ``obj``'s action, or None."""
+    action = obj.animation_data.action if obj.animation_data is not None else None
+    if action is None:
+        return None
+    return action.fcurves.find("analytic_surface.minor_radius")
+
+
+def mesh_positions(obj):
+    mesh = obj.data
+    positions = np.empty(3 * len(mesh.vertices), dtype=np.float32)
+    mesh.vertices.foreach_get("co", positions)
+    return positions.reshape(-1, 3), len(mesh.polygons)
+
+
+def step_keyframe_prepare():
+    # The torus alone from here on (the Klein bottle traces slowly; the linked duplicate would
+    # share the animated definition).
     for name in ("duplicate", "sphere", "empty"):
-        bpy.data.objects.remove(bpy.data.objects[state[name]])
+        bpy.data.objects.remove(bpy.data.objects[state.pop(name)])
+    torus = bpy.data.objects[state["torus"]]
+    for obj in bpy.context.view_layer.objects:
+        obj.select_set(obj == torus)
+    bpy.context.view_layer.objects.active = torus
+    if torus.animation_data is not None:
+        fail(f"{torus.name} has animation data before any keyframe was inserted")
+    bpy.context.scene.frame_set(1)
+    toggle_maximized_properties()
+    return 0.8
+
+
+def step_key_frame_1():
+    xdotool("key", "i")  # Insert Keyframe on the field under the pointer (Minor Radius)
+    return 0.8
+
+
+def step_check_key_frame_1():
+    torus = bpy.data.objects[state["torus"]]
+    fcurve = minor_radius_fcurve(torus)
+    keys = [tuple(k.co) for k in fcurve.keyframe_points] if fcurve is not None else None
+    checks["keyframe_1"] = {"fcurve": fcurve is not None, "keys": keys}
+    if fcurve is None or len(keys) != 1 or keys[0][0] != 1.0 or abs(keys[0][1] - 0.35) > 1e-6:
+        fail(f"I over Minor Radius at frame 1 did not key 0.35: {checks['keyframe_1']}")
+    say(f"I over Minor Radius: F-curve analytic_surface.minor_radius, keys {keys}")
+    bpy.context.scene.frame_set(3)
+    xdotool("key", "Return")  # text editing of the field under the pointer
+    return 0.3
+
+
+def step_type_keyed_value():
+    xdotool("key", "ctrl+a")
+    xdotool("type", "--delay", "40", "0.6")
+    return 0.3
+
+
+def step_enter_keyed_value():
+    xdotool("key", "Return")
+    return 0.8
+
+
+def step_key_frame_3():
+    torus = bpy.data.objects[state["torus"]]
+    checks["typed_at_frame_3"] = torus.analytic_surface.minor_radius
+    if abs(torus.analytic_surface.minor_radius - 0.6) > 1e-6:
+        fail(f"typing 0.6 into Minor Radius at frame 3 gave {checks['typed_at_frame_3']}")
+    xdotool("key", "i")
+    return 0.8
+
+
+def step_check_keyframes():
+    torus = bpy.data.objects[state["torus"]]
+    props = torus.analytic_surface
+    fcurve = minor_radius_fcurve(torus)
+    keys = [tuple(k.co) for k in fcurve.keyframe_points] if fcurve is not None else None
+    checks["keyframes"] = {"keys": keys}
+    if keys is None or len(keys) != 2 or keys[1][0] != 3.0 or abs(keys[1][1] - 0.6) > 1e-6:
+        fail(f"I over Minor Radius at frame 3 did not key 0.6: {checks['keyframes']}")
+    # Frame changes: the preview mesh follows the keyed radius (animation handlers).
+    frames = {}
+    for frame in (1, 2, 3):  # ends at frame 3: the screenshot and F12 show it
+        bpy.context.scene.frame_set(frame)
+        ok, detail = mesh_matches_definition(torus)
+        positions, faces = mesh_positions(torus)
+        frames[frame] = {"minor_radius": props.minor_radius, "faces": faces,
+                         "vertices": len(positions), "mesh_is_tessellation": ok,
+                         "largest_abs_coordinate": float(np.abs(positions).max()),
+                         "positions": positions}
+    checks["keyframes"]["frames"] = {f: {k: v for k, v in d.items() if k != "positions"}
+                                     for f, d in frames.items()}
+    radii = [frames[f]["minor_radius"] for f in (1, 2, 3)]
+    if abs(radii[0] - 0.35) > 1e-6 or abs(radii[2] - 0.6) > 1e-6 or not radii[0] < radii[1] < radii[2]:
+        fail(f"frame changes did not evaluate the keyed minor radius: {checks['keyframes']}")
+    if not all(frames[f]["mesh_is_tessellation"] for f in frames):
+        fail(f"a frame's preview mesh is not its definition's tessellation: {checks['keyframes']}")
+    one, three = frames[1]["positions"], frames[3]["positions"]
+    if one.shape == three.shape and frames[1]["faces"] == frames[3]["faces"] \
+            and np.array_equal(one, three):
+        fail(f"the preview mesh did not change between frames 1 and 3: {checks['keyframes']}")
+    say(f"keyframes: minor radius {radii} at frames 1, 2, 3; preview extents "
+        f"{[round(frames[f]['largest_abs_coordinate'], 4) for f in (1, 2, 3)]}")
+    return 0.5
+
+
+def step_keyframe_shot():
+    shot("keyframe.png")  # the maximized panel: Minor Radius keyed (yellow) at frame 3
+    # The animated torus, for the render-farm command line that run.sh runs afterwards
+    # (`blender -b scene.blend -E ANALYTIC -o //out/frame_#### -s 1 -e 3 -a`): transparent film
+    # and RGBA PNGs, so that each frame's coverage is its alpha.
+    scene = bpy.context.scene
+    render = scene.render
+    saved = (render.film_transparent, render.image_settings.file_format,
+             render.image_settings.color_mode)
+    render.film_transparent = True
+    render.image_settings.file_format = "PNG"
+    render.image_settings.color_mode = "RGBA"
+    bpy.ops.wm.save_as_mainfile(filepath=os.path.join(OUT, "scene.blend"), copy=True)
+    (render.film_transparent, render.image_settings.file_format,
+     render.image_settings.color_mode) = saved
+    checks["scene_blend"] = os.path.join(OUT, "scene.blend")
+    toggle_maximized_properties()  # back to the layout, for the viewport
+    return 0.8
+
+
+def step_render_menu():
     wm = bpy.context.window_manager
     scene_module = importlib_module("addon.analytic_scene")
     if scene_module.REPORT_KEY in wm:
@@ -687,6 +821,85 @@ def step_render():
 def step_screenshot():
     shot("screenshot.png")
     checks["screenshot"] = os.path.join(OUT, "screenshot.png")
+    return 0.2
+
+
+# ----------------------------------------------------------------- F12 (issue 11)
+def step_f12():
+    scene = bpy.context.scene
+    # Render Properties › Render Engine, set from the script (choosing it in the dropdown by
+    # input events is not done here).
+    scene.render.engine = "ANALYTIC"
+    scene.render.film_transparent = True  # misses are alpha 0: coverage is the alpha
+    scene.render.image_settings.file_format = "PNG"
+    scene.render.image_settings.color_mode = "RGBA"
+    checks["f12_engine"] = scene.render.engine
+    state["f12_reports"] = len(importlib_module("addon.engine").reports)
+    state["f12_started"] = time.time()
+    cx, cy = state["centre"]
+    xdotool("mousemove", str(cx), str(cy))
+    xdotool("key", "F12")  # render.render(invoke): a job, the Render window shows it
+    return 1.0
+
+
+def step_wait_f12():
+    """Repeat until the F12 render job has finished and the engine stored its report."""
+    reports = list(importlib_module("addon.engine").reports)[state["f12_reports"]:]
+    running = bpy.app.is_job_running("RENDER")
+    if running or not reports or "line" not in reports[-1]:
+        waited = time.time() - state["f12_started"]
+        if waited > 60 or (not running and not reports and waited > 5):
+            fail(f"F12 gave no finished Analytic render after {waited:.1f} s (engine "
+                 f"{bpy.context.scene.render.engine}, job running {running}, reports {reports})")
+        state["next"] -= 1  # run this step again
+        return 0.5
+    state["f12_report"] = reports[-1]
+    checks["f12_seconds"] = round(time.time() - state["f12_started"], 2)
+    return 0.5
+
+
+def step_check_f12():
+    scene = bpy.context.scene
+    report = state["f12_report"]
+    result = bpy.data.images.get("Render Result")
+    shown = [(w.screen.name, a.type) for w in bpy.context.window_manager.windows
+             for a in w.screen.areas if a.type == "IMAGE_EDITOR"
+             and a.spaces.active.image is not None and a.spaces.active.image.name == "Render Result"]
+    expected = [scene.render.resolution_x * scene.render.resolution_percentage // 100,
+                scene.render.resolution_y * scene.render.resolution_percentage // 100]
+    checks["f12"] = {"report_line": report.get("line"), "error": report.get("error"),
+                     "objects": report.get("objects"), "frame": report.get("frame"),
+                     "size": report.get("size"), "expected_size": expected,
+                     "windows": len(bpy.context.window_manager.windows),
+                     "render_result_shown_in": shown,
+                     "pixels_hit": report.get("stats", {}).get("pixels_hit")}
+    if result is None or result.type != "RENDER_RESULT" or not shown:
+        fail(f"after F12 no Image Editor shows the Render Result: {checks['f12']}")
+    if report.get("error") or report.get("cancelled") or report.get("size") != expected \
+            or report.get("objects") != [state["torus"]] or report.get("frame") != 3:
+        fail(f"F12's Analytic render report is not the torus at frame 3, full size: "
+             f"{checks['f12']}")
+    # Render Result pixels cannot be read in Python: save it and read the file back.
+    path = os.path.join(OUT, "f12_render_result.png")
+    result.save_render(filepath=path)
+    image = bpy.data.images.load(path)
+    size = list(image.size)
+    pixels = np.array(image.pixels[:], dtype=np.float32).reshape(size[1], size[0], 4)
+    bpy.data.images.remove(image)
+    covered = int((pixels[..., 3] > 0).sum())
+    checks["f12"].update(saved_size=size, covered_pixels=covered,
+                         coverage=round(covered / (size[0] * size[1]), 4))
+    if size != expected:
+        fail(f"the saved Render Result is {size}, not {expected}: {checks['f12']}")
+    if covered == 0 or covered != checks["f12"]["pixels_hit"]:
+        fail(f"the Render Result's covered pixels are not the torus's hits: {checks['f12']}")
+    say(f"F12: {report['line']}; Render Result {size[0]}x{size[1]}, {covered} covered pixels "
+        f"= the engine's hits")
+    return 1.0
+
+
+def step_f12_shot():
+    shot("engine_f12.png")
     _write_result(True)
     say("PASSED")
     return 0.2
@@ -715,8 +928,12 @@ STEPS = [step_setup, step_add_menu, step_type_torus, step_enter_torus, step_chec
          step_add_sphere_menu, step_type_sphere, step_enter_sphere, step_check_sphere,
          scan_step("analytic_surface.family"), step_wheel_family, step_check_family,
          step_family_shot,
+         step_keyframe_prepare, scan_step("analytic_surface.minor_radius"), step_key_frame_1,
+         step_check_key_frame_1, step_type_keyed_value, step_enter_keyed_value,
+         step_key_frame_3, step_check_keyframes, step_keyframe_shot,
          step_render_menu, step_type_render, step_enter_render,
-         step_wait_render, step_render, step_screenshot, step_quit]
+         step_wait_render, step_render, step_screenshot,
+         step_f12, step_wait_f12, step_check_f12, step_f12_shot, step_quit]
 
 
 def run_next():
@@ -740,4 +957,4 @@ def watchdog():
 
 bpy.context.preferences.view.show_splash = False
 bpy.app.timers.register(run_next, first_interval=3.0)
-bpy.app.timers.register(watchdog, first_interval=150.0)
+bpy.app.timers.register(watchdog, first_interval=200.0)

@@ -15,6 +15,12 @@
 #    makes a linked duplicate whose panel edit (typed) is shared; Ctrl+Wheel over Family turns a
 #    sphere into a Klein bottle with that family's defaults; then it runs the camera render,
 #    shows it, and takes a screenshot (ImageMagick `import`). Each step saves a screenshot.
+#    Issue 11: I over Minor Radius keys it at frames 1 and 3 and the preview follows frame
+#    changes (keyframe.png); F12 with the Analytic engine renders frame 3 (engine_f12.png);
+# 4. runs the render-farm worker command line on the scene the session saved,
+#    `blender -b scene.blend -E ANALYTIC -o //out/frame_#### -s 1 -e 3 -a`, and
+#    tests/gui/check_frames.py on its three PNGs (differ, coverage grows with the keyed radius,
+#    frame 3 is the window's F12 render).
 #
 # Exit 0: passed. Exit 1: failed. Exit 77: cannot run here (not root, no mmdebstrap/mirror, no
 # chroot): the reason is printed, so CI reports it as SKIPPED, never silently.
@@ -83,7 +89,7 @@ ZIP=$(cd "$R/ci/dist" && ls *.zip | head -1)
   > "$R/ci/out/install.log" 2>&1 || { cat "$R/ci/out/install.log"; echo "gui: FAILED: install"; exit 1; }
 
 rc=0
-timeout 180 "${B[@]}" xvfb-run -a -s "-screen 0 1280x800x24" \
+timeout 240 "${B[@]}" xvfb-run -a -s "-screen 0 1280x800x24" \
   blender -p 0 0 1280 800 --python /ci/src/tests/gui/gui_session.py \
   > "$R/ci/out/blender.log" 2>&1 || rc=$?
 mkdir -p "$OUT"
@@ -102,4 +108,22 @@ result = json.load(open(sys.argv[1]))
 print(json.dumps(result, indent=1))
 sys.exit(0 if result.get("passed") else 1)
 PY
-echo "gui: PASSED; screenshot $OUT/screenshot.png"
+
+# 4. The render-farm worker command line on the scene the session saved (its torus's Minor
+#    Radius keyed at frames 1 and 3), with the extension installed like a user: three PNGs that
+#    differ, coverage growing with the radius (tests/gui/check_frames.py).
+[ -f "$R/ci/out/scene.blend" ] || { echo "gui: FAILED: the session saved no scene.blend" >&2; exit 1; }
+rm -rf "$R/ci/out/out"
+frc=0
+timeout 120 "${B[@]}" blender -b /ci/out/scene.blend -E ANALYTIC -o //out/frame_#### -s 1 -e 3 -a \
+  > "$R/ci/out/farm.log" 2>&1 || frc=$?
+timeout 60 "${B[@]}" blender -b --factory-startup --python /ci/src/tests/gui/check_frames.py \
+  -- /ci/out/out /ci/out/farm.json /ci/out/result.json > "$R/ci/out/farm_check.log" 2>&1 || frc=${frc/#0/$?}
+cp -r "$R/ci/out/." "$OUT/"
+grep -E '^\[farm\]|Analytic .* (done|cancelled)|Error|Traceback' "$OUT/farm.log" "$OUT/farm_check.log" || true
+if [ "$frc" -ne 0 ] || ! grep -q '"passed": true' "$OUT/farm.json" 2>/dev/null; then
+  tail -20 "$OUT/farm.log"; cat "$OUT/farm_check.log"
+  echo "gui: FAILED: blender -b scene.blend -E ANALYTIC -o //out/frame_#### -s 1 -e 3 -a (exit $frc)" >&2
+  exit 1
+fi
+echo "gui: PASSED; screenshots in $OUT (screenshot.png, keyframe.png, engine_f12.png)"
