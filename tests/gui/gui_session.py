@@ -36,11 +36,14 @@ Steps, each from a ``bpy.app.timers`` callback so that Blender's event loop runs
    1, 2, 3 then evaluate 0.35 < 0.475 < 0.6 and each preview mesh is exactly that frame's
    tessellation, frame 1's differing from frame 3's (keyframe.png: the keyed field). The scene
    is saved as scene.blend (transparent film, RGBA PNG) for run.sh's render-farm command line;
+   then, in the Render Properties tab (set from the script) of the maximized Properties editor,
+   the Copy Data Path walk finds *Render Engine* and Ctrl+Wheel Down steps it (Eevee, Workbench,
+   Cycles, ...) until it is Analytic, at most six steps (engine_choice.png);
 11. F3, type "analytic camera render", Enter: the camera render (now in the Render menu) runs
    modally (a tile per timer tick) until it stores its report; its shaded image is shown in an
    Image Editor, and the screen is captured with ImageMagick's ``import -window root``;
-12. F12 (issue 11): the render engine is set to "ANALYTIC" from this script (not chosen in
-   Render Properties by input events), then a real F12 over the viewport renders frame 3 as a
+12. F12 (issue 11): with the Analytic engine chosen by Ctrl+Wheel (step 10), a real F12 over
+   the viewport renders frame 3 as a
    job in a Render window; once the engine's report is stored and the job is over, an Image
    Editor must show "Render Result", the report must be the torus at frame 3 at the scene's
    size, and the Render Result (saved with ``save_render`` and read back, since its pixels
@@ -760,6 +763,43 @@ def step_keyframe_shot():
     return 0.8
 
 
+# ------------------------------------------------- Render Engine by input events (issue 11)
+def step_engine_prepare():
+    window, area = properties_area()
+    area.spaces.active.context = "RENDER"  # the Render Properties tab
+    checks["engine_before"] = bpy.context.scene.render.engine
+    toggle_maximized_properties()
+    return 0.8
+
+
+def step_engine_wheel():
+    """Repeated: Ctrl+Wheel Down over Render Engine steps to the next engine, until Analytic."""
+    scene = bpy.context.scene
+    wheels = state.setdefault("engine_wheels", [])
+    if scene.render.engine == "ANALYTIC":
+        checks["engine_by_ctrl_wheel"] = {"before": checks["engine_before"], "steps": wheels}
+        say(f"Render Engine: Ctrl+Wheel over the field went {checks['engine_before']} -> "
+            f"{' -> '.join(wheels)}")
+        shot("engine_choice.png")
+        return 0.3
+    if len(wheels) >= 6:
+        fail(f"Ctrl+Wheel over Render Engine never reached Analytic: {wheels}")
+    xdotool("keydown", "ctrl", "click", "5", "keyup", "ctrl")
+    state["next"] -= 1  # run this step again, after Blender has handled the wheel
+
+    def record():
+        wheels.append(scene.render.engine)
+    bpy.app.timers.register(record, first_interval=0.3)
+    return 0.5
+
+
+def step_engine_back():
+    window, area = properties_area()
+    area.spaces.active.context = "OBJECT"
+    toggle_maximized_properties()
+    return 0.8
+
+
 def step_render_menu():
     wm = bpy.context.window_manager
     scene_module = importlib_module("addon.analytic_scene")
@@ -827,9 +867,9 @@ def step_screenshot():
 # ----------------------------------------------------------------- F12 (issue 11)
 def step_f12():
     scene = bpy.context.scene
-    # Render Properties › Render Engine, set from the script (choosing it in the dropdown by
-    # input events is not done here).
-    scene.render.engine = "ANALYTIC"
+    # Render Properties › Render Engine was chosen by Ctrl+Wheel (step_engine_wheel).
+    if scene.render.engine != "ANALYTIC":
+        fail(f"the render engine is {scene.render.engine} before F12")
     scene.render.film_transparent = True  # misses are alpha 0: coverage is the alpha
     scene.render.image_settings.file_format = "PNG"
     scene.render.image_settings.color_mode = "RGBA"
@@ -931,6 +971,7 @@ STEPS = [step_setup, step_add_menu, step_type_torus, step_enter_torus, step_chec
          step_keyframe_prepare, scan_step("analytic_surface.minor_radius"), step_key_frame_1,
          step_check_key_frame_1, step_type_keyed_value, step_enter_keyed_value,
          step_key_frame_3, step_check_keyframes, step_keyframe_shot,
+         step_engine_prepare, scan_step("render.engine"), step_engine_wheel, step_engine_back,
          step_render_menu, step_type_render, step_enter_render,
          step_wait_render, step_render, step_screenshot,
          step_f12, step_wait_f12, step_check_f12, step_f12_shot, step_quit]
