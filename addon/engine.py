@@ -785,4 +785,28 @@ class VIEWLAYER_PT_analytic_passes(bpy.types.Panel):
 classes = (AnalyticRenderEngine, VIEWLAYER_PT_analytic_passes)
 
 #: Blender's own helper: registers ``classes`` in order, unregisters them in reverse.
-register, unregister = bpy.utils.register_classes_factory(classes)
+_register_classes, _unregister_classes = bpy.utils.register_classes_factory(classes)
+
+#: Blender's panels the engine shows as Blender's own renderers do (Output › Format, Frame
+#: Range, Output path, Color Management, ...): every panel that lists the reference engine
+#: ``BLENDER_RENDER`` in ``COMPAT_ENGINES``, as Blender's "Custom Render Engine" template does,
+#: but for the view-layer pass panels (the engine draws its own).
+_EXCLUDED_PANELS = {"VIEWLAYER_PT_filter", "VIEWLAYER_PT_layer_passes"}
+
+
+def _compatible_panels():
+    return [panel for panel in bpy.types.Panel.__subclasses__()
+            if "BLENDER_RENDER" in getattr(panel, "COMPAT_ENGINES", ())
+            and panel.__name__ not in _EXCLUDED_PANELS]
+
+
+def register():
+    _register_classes()
+    for panel in _compatible_panels():
+        panel.COMPAT_ENGINES.add(AnalyticRenderEngine.bl_idname)
+
+
+def unregister():
+    for panel in _compatible_panels():
+        panel.COMPAT_ENGINES.discard(AnalyticRenderEngine.bl_idname)
+    _unregister_classes()

@@ -758,3 +758,12 @@ def test_a_panoramic_camera_is_an_error_report_and_nothing_is_written(clean_scen
     report = engine.last_report()
     assert report["error"].startswith("Analytic render: camera 'Camera' is PANO")
     assert capture.bands == []
+
+
+def test_blenders_output_panels_show_for_the_engine(clean_scene, engine):
+    """Output › Format (resolution), Frame Range and Output are Blender's panels: with Analytic
+    selected they must show, as for Blender's own engines (found missing in a real window)."""
+    bpy = clean_scene
+    for name in ("RENDER_PT_format", "RENDER_PT_frame_range", "RENDER_PT_output"):
+        panel = getattr(bpy.types, name)
+        assert "ANALYTIC" in panel.COMPAT_ENGINES, name
