@@ -27,6 +27,7 @@ from fractions import Fraction
 
 import numpy as np
 
+from .rays import Hits, Rays
 from .tolerances import RANGE_EXPONENT, RANGE_PLACEMENT_EXPONENT, gamma
 
 #: The window of unchecked rays: in-range rays seen through a well-scaled placement.
@@ -106,7 +107,6 @@ class Rescaled:
     """
 
     def __init__(self, rays, rows, exponent):
-        from .rays import Rays
         self.exponent = exponent
         origins = np.ldexp(rays.origins[rows], -exponent)
         directions = rays.directions[rows]
@@ -143,7 +143,7 @@ class Rescaled:
         t[lost] = np.inf
         return t
 
-    def hits(self, scaled, rays, rows):
+    def hits(self, scaled):
         """The K hits of the original rays from the rescaled rays' ``scaled`` hits."""
         t = self.t(scaled.t)
         hit = np.isfinite(t)
@@ -176,7 +176,8 @@ def solve(surface, rays, query, *args):
     Parameters
     ----------
     surface : Surface
-        Has ``_range()`` -> (ordinary, exponent) and ``_scaled(k)`` (a copy scaled by 2^k).
+        Its ``_range()`` -> (ordinary, exponent) and ``_scaled(k)`` (a copy scaled by 2^k) are
+        ``core.Surface``'s.
     rays : Rays
     query : {'intersect', 'nearest_t', 'occluded'}
         ``'intersect'`` takes ``fields`` in ``args`` and returns Hits.
@@ -189,7 +190,6 @@ def solve(surface, rays, query, *args):
     rows = extreme_rows(ordinary, rays)
     if rows is None:
         return None
-    from .rays import Rays
     target = surface if exponent == 0 else surface._scaled(-exponent)
     rescaled = Rescaled(rays, rows, exponent)
     rest = np.ones(len(rays), dtype=bool)
@@ -198,11 +198,10 @@ def solve(surface, rays, query, *args):
     rest_rays = Rays._trusted(rays.origins[rest_rows], rays.directions[rest_rows],
                               rays.t_min[rest_rows], rays.t_max[rest_rows], True)
     if query == "intersect":
-        from .rays import Hits
         result = Hits.misses(len(rays))
         if rest_rows.size:
             result.put(rest_rows, surface._intersect(rest_rays, *args))
-        result.put(rows, rescaled.hits(target._intersect(rescaled.rays, *args), rays, rows))
+        result.put(rows, rescaled.hits(target._intersect(rescaled.rays, *args)))
         return result
     if query == "nearest_t":
         result = np.full(len(rays), np.inf)

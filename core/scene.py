@@ -87,11 +87,10 @@ def _world_hits(local, origins, directions, normal_matrix, stretch, inverse_stre
     return hits
 
 
-def _well_scaled(world_from_local):
+def _well_scaled(world_from_local, local_from_world):
     """Whether a placement keeps in-range rays in the kernels' range (``core.extremes``):
     ‖M‖, ‖M⁻¹‖ ≤ 2^RANGE_PLACEMENT_EXPONENT and |M⁻¹'s translation|∞ ≤ 2^RANGE_EXPONENT."""
     limit = 2.0 ** RANGE_PLACEMENT_EXPONENT
-    local_from_world = world_from_local.inverse()
     return bool(np.abs(world_from_local.linear).max() <= limit
                 and np.abs(local_from_world.linear).max() <= limit
                 and np.abs(local_from_world.translation).max() <= 2.0 ** RANGE_EXPONENT)
@@ -139,7 +138,7 @@ class Instance(Surface):
         self._inverse_stretch = self.local_from_world.scale_bound()
         with np.errstate(over="ignore"):
             self._local_offset = float(np.abs(self.local_from_world.translation).sum())
-        self._well_scaled = _well_scaled(self.world_from_local)
+        self._well_scaled = _well_scaled(self.world_from_local, self.local_from_world)
 
     def __repr__(self):
         return f"Instance({self.surface!r}, name={self.name!r})"

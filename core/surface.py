@@ -117,6 +117,32 @@ class Surface:
         """A fresh statistics object for one call, or ``None`` (the default)."""
         return None
 
+    # -- float64's range (core.extremes) -------------------------------------------------------
+    def _lengths(self):
+        """The surface's defining lengths, to place it in float64's range: by default the
+        magnitudes of its finite bounds; families with radii and depths name those."""
+        lo, hi = self.bounds()
+        bounds = np.concatenate([lo, hi])
+        return np.abs(bounds[np.isfinite(bounds)])
+
+    def _can_scale(self):
+        """Whether ``_scaled`` gives an exactly scaled copy (else only the rays are rescaled)."""
+        return False
+
+    def _scaled(self, exponent):
+        """A copy of this surface scaled by 2^exponent (exact), with the same accuracy options."""
+        raise NotImplementedError(f"{type(self).__name__} has no scaled copy")
+
+    def _range(self):
+        """``(ordinary, exponent)`` of ``core.extremes.length_range``, computed once; always
+        ordinary for a surface without a scaled copy."""
+        cached = self.__dict__.get("_range_cache")
+        if cached is None:
+            from .extremes import length_range
+            cached = length_range(self._lengths()) if self._can_scale() else (True, 0)
+            self.__dict__["_range_cache"] = cached
+        return cached
+
     #: Whether ``nearest_t`` is much cheaper than ``intersect`` (the implicit family's closed
     #: forms). A scene then finds nearest hits by t alone and computes geometry for the winners
     #: only; for surfaces whose t costs as much as their geometry it asks for both at once.

@@ -16,20 +16,22 @@ def _float_array(name, values, what):
     ragged lists and other things that are not real numbers)."""
     if values is None:
         raise ValueError(f"{name} must be {what}, got None")
-    # Text is not a number, even where NumPy would parse it ("1" → 1.0).
+    # Text is not a number, even where NumPy would parse it ("1" → 1.0). Sequences are made an
+    # array once, and that array is what gets converted below.
     probe = values
     if not isinstance(values, np.ndarray) and not np.isscalar(values):
         try:
             probe = np.asarray(values)
         except (TypeError, ValueError):
-            probe = None                       # ragged: refused below
-    if isinstance(probe, (str, bytes)) or getattr(probe, "dtype", np.dtype(np.float64)).kind in "US":
+            probe = values                     # ragged: refused below
+    if isinstance(probe, (str, bytes)) or (isinstance(probe, np.ndarray)
+                                           and probe.dtype.kind in "US"):
         raise ValueError(f"{name} must be {what}, got text {_short(values)}")
     try:
         # Complex input first: converting it to float would drop the imaginary part.
-        if np.iscomplexobj(values):
+        if np.iscomplexobj(probe):
             raise ValueError(f"{name} must be real, got {_short(values)}")
-        array = np.asarray(values, dtype=np.float64)
+        array = np.asarray(probe, dtype=np.float64)
     except (TypeError, ValueError, OverflowError) as error:
         if str(error).startswith(f"{name} must be"):
             raise

@@ -479,10 +479,6 @@ class DeformedSurface(Surface):
         mapped = self.world_from_local.apply_points(corners)
         return mapped.min(axis=0), mapped.max(axis=0)
 
-    def _range(self):
-        """``core.extremes``: the rays are rescaled, the surface is not (no scaled copy)."""
-        return True, 0
-
     # -- queries -------------------------------------------------------------------------------
     def _intersect(self, rays, fields, stats):
         """Nearest hits of world-space ``rays`` with M·D(S), in world space (see ``Hits``)."""

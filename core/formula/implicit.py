@@ -312,7 +312,7 @@ class ImplicitFormula(Surface):
                 found = self._intersect(Rays._trusted(sub_rays.origins, sub_rays.directions,
                                                       sub_rays.t_min, sub_rays.t_max, True),
                                         fields, sub_stats)
-                hits.put(subset, found if back is None else back.hits(found, rays, subset))
+                hits.put(subset, found if back is None else back.hits(found))
                 if stats is not None:
                     _merge_stats(stats, sub_stats, subset)
                     if back is not None:

@@ -350,23 +350,9 @@ class ImplicitSurface(Surface):
         along_ray += rounding
         return along_ray
 
-    # -- extreme ranges (core.extremes) -------------------------------------------------------
-    def _lengths(self):
-        """The surface's defining lengths (radii, depths, ...), to place it in float64's range."""
-        lo, hi = self.bounds()
-        bounds = np.concatenate([lo, hi])
-        return np.abs(bounds[np.isfinite(bounds)])
-
-    def _range(self):
-        """``(ordinary, exponent)`` of ``core.extremes.length_range``, computed once."""
-        cached = self.__dict__.get("_range_cache")
-        if cached is None:
-            cached = self.__dict__["_range_cache"] = extremes.length_range(self._lengths())
-        return cached
-
-    def _scaled(self, exponent):
-        """A copy of this surface scaled by 2^exponent (exact), with the same accuracy options."""
-        raise NotImplementedError(f"{type(self).__name__} has no scaled copy")
+    # -- extreme ranges (core.extremes): every primitive gives a scaled copy ------------------
+    def _can_scale(self):
+        return True
 
     def _ray_curvature(self, points, unit_directions, part):
         """h with F(p + s·d̂) = F(p) + (∇F·d̂)·s + h·s² (+ higher orders), per hit, (M,).

@@ -279,18 +279,8 @@ class ParametricSurface(Surface):
         such a surface is solved unscaled, only its rays rescaled)."""
         return None
 
-    def _range(self):
-        """``(ordinary, exponent)`` of ``core.extremes.length_range`` over the bounds."""
-        cached = self.__dict__.get("_range_cache")
-        if cached is None:
-            if self._scaled_args(0) is None:
-                cached = (True, 0)
-            else:
-                lo, hi = self.bounds()
-                bounds = np.concatenate([lo, hi])
-                cached = extremes.length_range(np.abs(bounds[np.isfinite(bounds)]))
-            self.__dict__["_range_cache"] = cached
-        return cached
+    def _can_scale(self):
+        return self._scaled_args(0) is not None
 
     def _scaled(self, exponent):
         """A copy scaled by 2^exponent (exact), with the same accuracy choices."""

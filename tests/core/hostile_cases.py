@@ -273,7 +273,7 @@ def run_bad(case):
 
 # -- legal extremes --------------------------------------------------------------------------
 
-#: Unit-size surfaces of every family, with a point of each that a +x ray from far left hits.
+#: Unit-size surfaces of every family (by their size s), each hit by a +x ray from far left.
 def _unit_surfaces():
     return {
         "Sphere": lambda s: Sphere(s),
@@ -282,11 +282,9 @@ def _unit_surfaces():
         "Torus": lambda s: Torus(s, 0.25 * s),
         "Ellipsoid": lambda s: Quadric.from_kind("ELLIPSOID", (s, 0.75 * s, 0.5 * s),
                                                  clip_box=None),
-        "Plane(x)": None,                      # see _plane below: the plane faces +z
         "ParametricSphere": lambda s: ParametricSphere(s),
         "ParametricTorus": lambda s: ParametricTorus(s, 0.25 * s),
         "ParametricCylinder": lambda s: ParametricCylinder(s, 2.0 * s),
-        "BezierPatch(x)": None,
     }
 
 
@@ -341,7 +339,7 @@ def _reference(build, unit_origin):
 def extreme_cases():
     """Every legal-extreme case (``ExtremeCase``)."""
     cases = []
-    surfaces = {name: build for name, build in _unit_surfaces().items() if build is not None}
+    surfaces = _unit_surfaces()
     surfaces["BezierPatch(x)"] = lambda s: Instance(BezierPatch(_patch() * s),
                                                     _x_facing())
     surfaces["Plane(x)"] = lambda s: Instance(Plane(2.0 * s), _x_facing())
@@ -483,4 +481,4 @@ def summary():
     return counts, failing
 
 
-__all__ = ["bad_cases", "extreme_cases", "run_bad", "run_extreme", "summary", "core"]
+__all__ = ["bad_cases", "extreme_cases", "run_bad", "run_extreme", "summary"]
