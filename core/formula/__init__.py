@@ -78,6 +78,11 @@ Evaluation modes (one tree)
   forward mode), a mean-value bound for interval Newton and Lipschitz tests; ±inf across a
   possible jump (see ``interval_derivatives``).
 
+Presets
+-------
+``PRESETS`` holds the classic surfaces (heart, Barth sextic, gyroid, ..., torus knot) as plain
+data; ``PRESETS["GYROID"].surface(k=6.0)`` builds one (``presets``).
+
 Limits
 ------
 ``limits`` is the one place for them: at most ``MAX_FORMULA_LENGTH`` (10,000) characters,
@@ -97,7 +102,8 @@ from .formula import Enclosure, Formula, GradientEnclosure, parse
 from .functions import CONSTANTS, FUNCTIONS
 from .implicit import ImplicitFormula, ImplicitFormulaStats
 from .parametric import ParametricFormula
+from .presets import PRESETS, Preset
 
 __all__ = ["parse", "Formula", "FormulaError", "ImplicitFormula", "ImplicitFormulaStats",
-           "ParametricFormula", "Enclosure", "GradientEnclosure", "FUNCTIONS", "CONSTANTS",
+           "ParametricFormula", "PRESETS", "Preset", "Enclosure", "GradientEnclosure", "FUNCTIONS", "CONSTANTS",
            "limits"]
