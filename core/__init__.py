@@ -9,7 +9,8 @@ from .deformed import DeformedSurface, SimpleDeform
 from .formula import (Formula, FormulaError, ImplicitFormula, ImplicitFormulaStats,
                       ParametricFormula)
 from .formula import parse as parse_formula
-from .implicit import QUADRIC_KINDS, Cone, Cylinder, ImplicitSurface, Plane, Quadric, Sphere, Torus
+from .csg import CSG, Crossings, Difference, Intersection, Union
+from .implicit import QUADRIC_KINDS, Box, Cone, Cylinder, ImplicitSurface, Plane, Quadric, Sphere, Torus
 from .parametric import (BezierPatch, BezierPatches, KleinBottle, Mobius, NewtonStats,
                          ParametricCone, ParametricCylinder, ParametricSphere, ParametricSurface,
                          ParametricTorus, Revolution)
@@ -24,4 +25,5 @@ __all__ = ["Surface", "HIT_FIELDS", "TraversalStats", "Rays", "Hits", "Affine", 
            "ParametricTorus", "ParametricCylinder", "ParametricCone", "Revolution", "BezierPatch",
            "BezierPatches", "Mobius", "KleinBottle", "NewtonStats",
            "DeformedSurface", "SimpleDeform", "Formula", "FormulaError", "parse_formula",
-           "ImplicitFormula", "ImplicitFormulaStats", "ParametricFormula"]
+           "ImplicitFormula", "ImplicitFormulaStats", "ParametricFormula",
+           "Box", "CSG", "Crossings", "Union", "Intersection", "Difference"]

@@ -168,6 +168,33 @@ class Instance(Surface):
     def _new_stats(self, rays):
         return self.surface._new_stats(rays)
 
+    # -- as a solid (a CSG operand) --------------------------------------------------------------
+    @property
+    def closed(self):
+        """An instance of a closed solid is one."""
+        return getattr(self.surface, "closed", False)
+
+    def contains(self, points):
+        """(N,) bool: the local solid's ``contains`` at the points mapped into its frame."""
+        local = self.local_from_world.apply_points(np.asarray(points, dtype=np.float64))
+        return self.surface.contains(local)
+
+    def intervals(self, rays, max_crossings=None):
+        """The local solid's crossings of the mapped rays, their geometry mapped to the world.
+
+        t is the same in both frames, so the order and the inside states carry over; points,
+        normals (inverse transpose) and error bounds are mapped as ``intersect``'s.
+        """
+        from .csg.crossings import check_solid
+        check_solid(self)
+        local = self.surface.intervals(self._local_rays(rays), max_crossings)
+        width = local.width
+        rows = np.repeat(np.arange(len(rays)), width)
+        world = _world_hits(local.flat_hits(), rays.origins[rows], rays.directions[rows],
+                            self.world_from_local.normal_matrix, self._stretch,
+                            self._inverse_stretch, self._local_offset, HIT_FIELDS)
+        return local.with_geometry(world)
+
     def _intersect(self, rays, fields, stats):
         """Nearest hits of world-space ``rays``, in world space (see ``Hits``)."""
         local = self.surface._intersect(self._local_rays(rays), fields - {"point"}, stats)

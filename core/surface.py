@@ -104,6 +104,34 @@ class Surface:
         """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         raise NotImplementedError(f"{type(self).__name__} does not give its bounds")
 
+    #: Whether the surface bounds a solid with an inside (``contains``): a CSG operand.
+    closed = False
+
+    def intervals(self, rays, max_crossings=None):
+        """Every crossing of each ray with this closed solid's boundary, in order.
+
+        Parameters
+        ----------
+        rays : Rays
+            N rays in the surface's frame.
+        max_crossings : int, optional
+            Most crossings per ray (``CSG_MAX_CROSSINGS``).
+
+        Returns
+        -------
+        core.csg.Crossings
+            t, geometry and the inside state after each crossing (see ``core.csg.crossings``).
+
+        Raises
+        ------
+        ValueError
+            For a surface that is not a closed solid (an open cylinder, a plane square).
+        """
+        from .csg.crossings import check_solid, search
+        from .tolerances import CSG_MAX_CROSSINGS
+        check_solid(self)
+        return search(self, rays, CSG_MAX_CROSSINGS if max_crossings is None else max_crossings)
+
     def transformed(self, matrix):
         """This surface placed by a world-from-local ``matrix`` (4×4 or ``Affine``)."""
         from .scene import Instance

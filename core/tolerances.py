@@ -553,3 +553,10 @@ IMPLICIT_FORMULA_BAND_STEPS = 64
 #: surface, and how many phantoms one ray may pass before its last leaf is reported as it is.
 IMPLICIT_FORMULA_DISMISS_SAMPLES = 9
 IMPLICIT_FORMULA_MAX_RESTARTS = 8
+
+
+# -- constructive solids (core.csg) -----------------------------------------------------------
+#: Most crossings searched per ray and primitive operand of a CSG tree (``core.csg.search``):
+#: a torus has 4, a convex solid 2; formula solids may have more. Rays with more are flagged
+#: ``Crossings.incomplete`` (and counted), never silently cut.
+CSG_MAX_CROSSINGS = 32

@@ -1,6 +1,7 @@
 """The implicit family F(x, y, z) = 0: quadrics and the torus."""
 
 from .base import ImplicitSurface
+from .box import Box
 from .cone import Cone
 from .cylinder import Cylinder
 from .plane import Plane
@@ -9,5 +10,5 @@ from .quadric import Quadric
 from .sphere import Sphere
 from .torus import Torus
 
-__all__ = ["ImplicitSurface", "Sphere", "Plane", "Cylinder", "Cone", "Torus", "Quadric",
+__all__ = ["ImplicitSurface", "Box", "Sphere", "Plane", "Cylinder", "Cone", "Torus", "Quadric",
            "QUADRIC_KINDS"]

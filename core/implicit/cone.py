@@ -46,6 +46,11 @@ class Cone(ImplicitSurface):
         self.slope = (self.radius2 - self.radius1) / self.depth
         self.mid_radius = 0.5 * (self.radius1 + self.radius2)
 
+    @property
+    def closed(self):
+        """A solid (a CSG operand) with its caps."""
+        return self.caps
+
     def __repr__(self):
         return (f"Cone(radius1={self.radius1!r}, radius2={self.radius2!r}, "
                 f"depth={self.depth!r}, caps={self.caps!r})")

@@ -38,6 +38,11 @@ class Cylinder(ImplicitSurface):
         return f"Cylinder(radius={self.radius!r}, depth={self.depth!r}, caps={self.caps!r})"
 
     @property
+    def closed(self):
+        """A solid (a CSG operand) with its caps."""
+        return self.caps
+
+    @property
     def half_depth(self):
         return 0.5 * self.depth
 

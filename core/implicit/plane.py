@@ -19,6 +19,11 @@ class Plane(ImplicitSurface):
     def __init__(self, size=2.0):
         self.size = None if size is None else positive("size", size)
 
+    @property
+    def closed(self):
+        """The infinite plane bounds the half-space z ≤ 0 (a CSG operand); a square does not."""
+        return self.size is None
+
     def __repr__(self):
         return f"Plane(size={self.size!r})"
 

@@ -69,6 +69,24 @@ class Quadric(ImplicitSurface):
         self.kind = None
         self.semi_axes = None
 
+    @property
+    def closed(self):
+        """Whether the quadric bounds a solid (a CSG operand): a non-empty ellipsoid that its
+        clip box, if any, leaves whole. Other quadrics are open surfaces cut by the box."""
+        cached = self.__dict__.get("_closed")
+        if cached is None:
+            eigenvalues = np.linalg.eigvalsh(self.A)
+            cached = False
+            if np.all(eigenvalues > 0.0):
+                centre = -0.5 * np.linalg.solve(self.A, self.b)
+                level = float(centre @ self.A @ centre - self.c)
+                if level > 0.0:
+                    half = np.sqrt(level * np.diag(np.linalg.inv(self.A)))
+                    cached = bool(self.clip_box is None or np.all(
+                        np.abs(centre) + half < self.clip_box))
+            self.__dict__["_closed"] = cached
+        return cached
+
     def __repr__(self):
         if self.kind is not None:
             return (f"Quadric.from_kind({self.kind!r}, semi_axes={tuple(map(float, self.semi_axes))!r}, "

@@ -44,6 +44,8 @@ class Sphere(ImplicitSurface):
         in float64 from that root, so the bound measures the point actually returned.
     """
 
+    closed = True
+
     def __init__(self, radius=1.0, *, formula=QUADRATIC_FORMULAS[0],
                  precision=KERNEL_PRECISIONS[0]):
         self.radius = positive("radius", radius)

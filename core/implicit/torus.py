@@ -37,6 +37,8 @@ class Torus(ImplicitSurface):
         grazing double root (a ray within ~√ε of tangency may then be a miss).
     """
 
+    closed = True
+
     def __init__(self, major_radius=1.0, minor_radius=0.25, newton_steps=TORUS_NEWTON_STEPS,
                  *, solver=TORUS_SOLVERS[0]):
         self.major_radius = positive("major_radius", major_radius)
