@@ -86,6 +86,15 @@ class Crossings:
                           else np.asarray(start, dtype=bool)),
                    incomplete=np.zeros(count, dtype=bool))
 
+    def expanded(self, rows, count):
+        """These crossings of ``len(rows)`` rays placed at ``rows`` among ``count`` rays; the
+        other rays get none and start outside."""
+        full = Crossings.empty(count, self.width)
+        for name in ("t", "point", "normal", "uv", "error", "part", "after", "start",
+                     "incomplete"):
+            getattr(full, name)[rows] = getattr(self, name)
+        return full
+
     def column(self, k):
         """The k-th crossing of every ray as ``Hits`` (misses where a ray has fewer)."""
         return Hits(t=self.t[:, k].copy(), point=self.point[:, k].copy(),
@@ -215,9 +224,7 @@ def search(solid, rays, max_crossings=CSG_MAX_CROSSINGS):
         sub = Rays._trusted(rays.origins[active], rays.directions[active], t_from[active],
                             rays.t_max[active], rays.in_range)
         found = solid.intersect(sub)
-        column = Hits.misses(count)
-        column.put(active, found)
-        columns.append(column)
+        columns.append((active, found))
         hit = found.hit
         active = active[hit]
         t_hit = found.t[hit]
@@ -233,13 +240,15 @@ def search(solid, rays, max_crossings=CSG_MAX_CROSSINGS):
         incomplete[active] = solid.occluded(sub)
     width = len(columns)
     crossings = Crossings.empty(count, width)
-    for k, column in enumerate(columns):
-        crossings.t[:, k] = column.t
-        crossings.point[:, k] = column.point
-        crossings.normal[:, k] = column.normal
-        crossings.uv[:, k] = column.uv
-        crossings.error[:, k] = column.error
-        crossings.part[:, k] = column.part
+    for k, (rows, found) in enumerate(columns):
+        hit = found.hit
+        rows = rows[hit]
+        crossings.t[rows, k] = found.t[hit]
+        crossings.point[rows, k] = found.point[hit]
+        crossings.normal[rows, k] = found.normal[hit]
+        crossings.uv[rows, k] = found.uv[hit]
+        crossings.error[rows, k] = found.error[hit]
+        crossings.part[rows, k] = found.part[hit]
     crossings.start, crossings.after = states(solid, rays, crossings.t)
     crossings.incomplete = incomplete
     return crossings

@@ -25,6 +25,7 @@ operand hit in ``leaves`` (depth first, left to right).
 
 import numpy as np
 
+from ..accel.bvh import slab_crossings, widen_boxes
 from ..rays import Hits
 from ..surface import Surface
 from ..tolerances import CSG_MAX_CROSSINGS
@@ -122,7 +123,43 @@ class CSG(Surface):
             its limit.
         """
         limit = self.max_crossings if max_crossings is None else max_crossings
-        children = [operand.intervals(rays, limit) for operand in self.operands]
+        count = len(rays)
+        # Which rays meet each operand's box in range (widened for rounding, so no ray that
+        # meets the exact box is dropped): a ray that misses a bounded operand's box is outside
+        # it all along, with no crossing.
+        meets = np.ones((len(self.operands), count), dtype=bool)
+        for index, operand in enumerate(self.operands):
+            lo, hi = operand.bounds()
+            if np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and count:
+                lo, hi = widen_boxes(lo[None], hi[None])
+                meets[index] = slab_crossings(rays.origins, rays.directions,
+                                              np.broadcast_to(lo, (count, 3)),
+                                              np.broadcast_to(hi, (count, 3)),
+                                              rays.t_min, rays.t_max)[0]
+        # Rays that can be inside the combination somewhere: inside every non-complemented
+        # operand's box (intersection, difference) or any operand's (union). The others have
+        # no crossing and are outside all along.
+        kept = ~self.complemented
+        relevant = (meets[kept].all(axis=0) if self.everywhere else meets.any(axis=0))
+        if self.everywhere and not kept.any():
+            relevant = np.ones(count, dtype=bool)
+        rows = np.flatnonzero(relevant)
+        if rows.size < count:
+            sub = rays.subset(rows)
+            result = self._intervals_of(sub, meets[:, rows], limit)
+            return result.expanded(rows, count)
+        return self._intervals_of(rays, meets, limit)
+
+    def _intervals_of(self, rays, meets, limit):
+        """``intervals`` of rays that may be inside; ``meets`` (m, N): which meet each box."""
+        children = []
+        for operand, hits_box in zip(self.operands, meets):
+            if hits_box.all():
+                children.append(operand.intervals(rays, limit))
+            else:
+                rows = np.flatnonzero(hits_box)
+                children.append(operand.intervals(rays.subset(rows), limit)
+                                .expanded(rows, len(rays)))
         return self._merge(children, rays)
 
     def _merge(self, children, rays):

@@ -1,0 +1,257 @@
+"""Exact CSG against POV-Ray 3.7's CSG on one scene: time on one thread and pixel coverage.
+
+    .venv/bpy-5.2.3/bin/python scripts/bench_csg.py [--quick] [--width 960 --height 540]
+        [--repeat 2] [--out docs/benchmarks]
+
+The scene (``SCENE``): a lens (the intersection of two spheres), a block drilled through by a
+cylinder, a torus with its top cut off by a box, a union of a sphere and a capped cylinder minus
+a smaller sphere, on a ground plane, with two point lights casting shadows — the same camera
+rays, lights and placements as POV-Ray's ``intersection``/``difference``/``union`` of the same
+primitives (the conventions of ``scripts/bench_povray.py``, whose camera, matrix and Targa
+helpers this script imports). In one run it
+
+1. renders the ``shaded`` pass (Lambert, two lights, shadow rays) and the ``index`` pass through
+   ``core.render`` on one thread, best of ``--repeat``;
+2. times ``povray +WT1`` on the same scene (start-up and parsing included), best of
+   ``--repeat``, and renders it once more with flat per-object colours;
+3. compares POV-Ray's coverage and object ids with our index pass pixel by pixel (they should
+   agree except on silhouette pixels, where a ray grazes an edge), and writes the two shaded
+   images side by side with the pixels whose object differs. (The two shaded images differ in
+   brightness: POV-Ray's lights are not given in watts; only geometry is compared.)
+
+Writes ``csg_render.json`` and ``csg_render.png`` into ``--out``. Without ``povray`` on the PATH
+(``apt-get install povray``) only our side runs, and the report says so.
+"""
+
+import os
+
+for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import shutil  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, REPO)
+sys.path.insert(0, os.path.join(REPO, "scripts"))
+
+import core  # noqa: E402
+from bench_povray import (P, _placed, _pov_matrix, _vector, coverage, look_at,  # noqa: E402
+                          pov_camera, read_tga, run_povray)
+from core.render import Camera, Light, Render, make_plan  # noqa: E402
+
+LIGHTS = [("key", (3.0, -3.0, 4.0), 600.0), ("fill", (-4.0, -2.5, 5.0), 350.0)]
+CAMERA_LOCATION = (0.0, -9.0, 3.0)
+CAMERA_TARGET = (0.0, 0.0, -0.3)
+CAMERA_LENS = 30.0
+WORLD = (0.05, 0.05, 0.06)
+
+
+def _leaf(kind, matrix=None, **parameters):
+    """A primitive as (kind, parameters, world_from_local)."""
+    return ("leaf", kind, parameters, np.eye(4) if matrix is None else matrix)
+
+
+def _node(kind, matrix, *operands):
+    return ("node", kind, operands, matrix)
+
+
+#: (name, tree, albedo): the objects; a tree is nested _node/_leaf tuples.
+SCENE = [
+    ("floor", _leaf("plane", _placed((0.0, 0.0, -1.0))), (0.8, 0.8, 0.8)),
+    ("lens", _node("intersection", _placed((-2.4, 0.3, 0.0), ("y", 0.4)),
+                   _leaf("sphere", _placed((0.55, 0.0, 0.0)), radius=1.0),
+                   _leaf("sphere", _placed((-0.55, 0.0, 0.0)), radius=1.0)),
+     (0.55, 0.75, 0.95)),
+    ("drilled block", _node("difference", _placed((0.0, 0.6, -0.4), ("z", 0.5)),
+                            _leaf("box", size=(0.8, 0.8, 0.6)),
+                            _leaf("cylinder", radius=0.35, depth=2.0),
+                            _leaf("cylinder", _placed((0.0, 0.0, 0.0), ("x", np.pi / 2)),
+                                  radius=0.2, depth=2.0)),
+     (0.9, 0.55, 0.3)),
+    ("cut torus", _node("difference", _placed((2.3, -0.2, -0.55), ("x", 0.3)),
+                        _leaf("torus", major_radius=0.8, minor_radius=0.3),
+                        _leaf("box", _placed((0.0, 0.0, 0.6)), size=(1.5, 1.5, 0.55))),
+     (0.35, 0.8, 0.45)),
+    ("capsule", _node("difference", _placed((0.3, 2.8, -0.2), ("y", 0.7)),
+                      _node("union", np.eye(4),
+                            _leaf("sphere", _placed((0.0, 0.0, 0.6)), radius=0.5),
+                            _leaf("cylinder", radius=0.5, depth=1.2),
+                            _leaf("sphere", _placed((0.0, 0.0, -0.6)), radius=0.5)),
+                      _leaf("sphere", _placed((0.4, 0.0, 0.6)), radius=0.35)),
+     (0.85, 0.4, 0.75)),
+]
+
+_PRIMITIVES = {
+    "plane": lambda p: core.Plane(None),
+    "sphere": lambda p: core.Sphere(p["radius"]),
+    "box": lambda p: core.Box(p["size"]),
+    "cylinder": lambda p: core.Cylinder(p["radius"], p["depth"]),
+    "torus": lambda p: core.Torus(p["major_radius"], p["minor_radius"]),
+}
+_NODES = {"union": core.Union, "intersection": core.Intersection,
+          "difference": core.Difference}
+
+
+def surface_of(tree):
+    """Our core surface of a tree: Instances of primitives and CSG nodes."""
+    if tree[0] == "leaf":
+        _, kind, parameters, matrix = tree
+        return core.Instance(_PRIMITIVES[kind](parameters), matrix)
+    _, kind, operands, matrix = tree
+    return core.Instance(_NODES[kind](*map(surface_of, operands)), matrix)
+
+
+def pov_of(tree):
+    """POV-Ray text of a tree (Y and Z swapped as in ``bench_povray``), without a texture."""
+    if tree[0] == "leaf":
+        _, kind, p, matrix = tree
+        if kind == "plane":
+            body = "plane { y, 0"
+        elif kind == "sphere":
+            body = f"sphere {{ <0, 0, 0>, {p['radius']!r}"
+        elif kind == "box":
+            half = P @ np.asarray(p["size"], float)
+            body = f"box {{ {_vector(-half)}, {_vector(half)}"
+        elif kind == "cylinder":
+            half = 0.5 * p["depth"]
+            body = f"cylinder {{ <0, {-half!r}, 0>, <0, {half!r}, 0>, {p['radius']!r}"
+        elif kind == "torus":
+            body = f"torus {{ {p['major_radius']!r}, {p['minor_radius']!r}"
+        else:
+            raise ValueError(f"unknown primitive {kind!r}")
+        return f"{body} {_pov_matrix(matrix)} }}"
+    _, kind, operands, matrix = tree
+    inner = "\n  ".join(pov_of(operand) for operand in operands)
+    return f"{kind} {{\n  {inner}\n  {_pov_matrix(matrix)}\n}}"
+
+
+def build(width, height):
+    """(scene, camera, lights, albedo) in our core."""
+    scene = core.Scene([core.Instance(surface_of(tree), np.eye(4), name)
+                        for name, tree, _ in SCENE])
+    camera = Camera(matrix_world=tuple(map(tuple, look_at(CAMERA_LOCATION, CAMERA_TARGET))),
+                    lens=CAMERA_LENS, resolution_x=width, resolution_y=height,
+                    clip_start=0.01, clip_end=1e9)
+    lights = [Light("POINT", watts, location=location, name=name)
+              for name, location, watts in LIGHTS]
+    return scene, camera, lights, [albedo for *_, albedo in SCENE]
+
+
+def write_pov(path, camera):
+    """The scene as a POV-Ray 3.7 file: shaded, or flat object ids with ``INDEX=1``."""
+    location, direction, right, up = pov_camera(camera)
+    lines = [
+        "// Written by scripts/bench_csg.py: the same CSG, camera rays and lights as our render.",
+        "#version 3.7;",
+        "#ifndef (INDEX) #declare INDEX = 0; #end",
+        "global_settings { assumed_gamma 1.0 max_trace_level 1 "
+        "#if (INDEX) ambient_light 1 #end }",
+        f"camera {{ perspective location {_vector(location)} direction {_vector(direction)} "
+        f"right {_vector(right)} up {_vector(up)} }}",
+        "background { rgbt <0, 0, 0, 1> }",
+        "#if (!INDEX)",
+    ]
+    for name, location, watts in LIGHTS:
+        lines.append(f"light_source {{ {_vector(P @ np.asarray(location))} rgb 1 "
+                     f"fade_distance 1 fade_power 2 }}  // {name}, {watts} W")
+    lines.append("#end")
+    for index, (name, tree, albedo) in enumerate(SCENE):
+        flat = (index + 1) / 16.0
+        lines.append(
+            f"object {{ {pov_of(tree)}\n"
+            f"  #if (INDEX) pigment {{ rgb <{flat!r}, 0, 0> }} finish {{ ambient 1 diffuse 0 }}\n"
+            f"  #else pigment {{ rgb {_vector(albedo)} }} finish {{ ambient 0.05 diffuse 0.8 }}"
+            f" #end\n}}  // {name}")
+    with open(path, "w") as handle:
+        handle.write("\n".join(lines) + "\n")
+    return path
+
+
+def time_ours(scene, camera, lights, albedo, passes, repeat):
+    """(best seconds, result) of ``repeat`` one-thread renders, the plan included."""
+    best = None
+    for _ in range(repeat):
+        began = time.perf_counter()
+        plan = make_plan(scene, camera, passes, lights, WORLD, albedo)
+        result = Render(plan, threads=1).run()
+        seconds = time.perf_counter() - began
+        if best is None or seconds < best[0]:
+            best = (seconds, result)
+    return best
+
+
+def side_by_side(path, ours_shaded, pov_rgba, mismatch):
+    """Write ours | POV-Ray | where coverage differs, as one PNG (matplotlib)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    ours = np.clip(ours_shaded[..., :3], 0.0, 1.0) ** (1 / 2.2)
+    theirs = (pov_rgba[..., :3] / 255.0) ** (1 / 2.2)
+    figure, axes = plt.subplots(1, 3, figsize=(15, 3.4), dpi=100)
+    for axis, image, title in ((axes[0], ours, "ours (core.csg)"),
+                               (axes[1], theirs, "POV-Ray 3.7"),
+                               (axes[2], mismatch, "object ids differ")):
+        axis.imshow(image, cmap="gray_r" if image.ndim == 2 else None, interpolation="nearest")
+        axis.set_title(title)
+        axis.axis("off")
+    figure.tight_layout()
+    figure.savefig(path)
+    plt.close(figure)
+
+
+def main(argv):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="320×180, one repeat")
+    parser.add_argument("--width", type=int, default=960)
+    parser.add_argument("--height", type=int, default=540)
+    parser.add_argument("--repeat", type=int, default=2)
+    parser.add_argument("--povray", default=shutil.which("povray"))
+    parser.add_argument("--out", default=os.path.join(REPO, "docs", "benchmarks"))
+    args = parser.parse_args(argv)
+    if args.quick:
+        args.width, args.height, args.repeat = 320, 180, 1
+    scene, camera, lights, albedo = build(args.width, args.height)
+    ours_seconds, shaded = time_ours(scene, camera, lights, albedo, ["shaded"], args.repeat)
+    _, indexed = time_ours(scene, camera, lights, albedo, ["index"], 1)
+    index_image = indexed.passes["index"]
+    print(f"[bench_csg] ours shaded, 1 thread: {ours_seconds:.2f} s", flush=True)
+    report = dict(command="scripts/bench_csg.py " + " ".join(a for a in argv if a != "--out"),
+                  width=args.width, height=args.height, ours_seconds=ours_seconds,
+                  objects=[name for name, *_ in SCENE], povray=None)
+    os.makedirs(args.out, exist_ok=True)
+    if args.povray and os.path.exists(args.povray):
+        folder = tempfile.mkdtemp(prefix="bench-csg-")
+        pov_path = write_pov(os.path.join(folder, "scene.pov"), camera)
+        times = []
+        for _ in range(args.repeat):
+            seconds, pov_shaded, _ = run_povray(args.povray, pov_path, args.width, args.height)
+            times.append(seconds)
+        _, pov_index, _ = run_povray(args.povray, pov_path, args.width, args.height, index=True)
+        comparison = coverage(index_image, pov_shaded, pov_index)
+        # Object ids as ``coverage`` reads them: where they differ (misses are id −1).
+        pov_ids = np.where(pov_index[..., 3] > 127, np.rint(
+            pov_index[..., 0].astype(float) / 255.0 * 16.0).astype(int) - 1, -1)
+        mismatch = pov_ids != index_image
+        side_by_side(os.path.join(args.out, "csg_render.png"), shaded.passes["shaded"],
+                     pov_shaded, mismatch)
+        report["povray"] = dict(seconds=min(times), rounds=times, comparison=comparison,
+                                ratio=ours_seconds / min(times), pov_file=open(pov_path).read())
+        print(f"[bench_csg] povray +WT1: {min(times):.2f} s; ours / POV-Ray "
+              f"{ours_seconds / min(times):.2f}; {comparison}", flush=True)
+    else:
+        print("[bench_csg] povray is not installed (apt-get install povray): only our render "
+              "was timed", flush=True)
+    with open(os.path.join(args.out, "csg_render.json"), "w") as handle:
+        json.dump(report, handle, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
