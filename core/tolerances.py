@@ -560,3 +560,12 @@ IMPLICIT_FORMULA_MAX_RESTARTS = 8
 #: a torus has 4, a convex solid 2; formula solids may have more. Rays with more are flagged
 #: ``Crossings.incomplete`` (and counted), never silently cut.
 CSG_MAX_CROSSINGS = 32
+
+#: Halvings of a box face's sides when proving that a formula's surface stays inside its box
+#: (``ImplicitFormula.closed``, a CSG operand): 7 gives cells of 1/128 of a side, at most
+#: 6·4⁷ enclosures in the worst case, more work only where F is near 0 on a face.
+IMPLICIT_FORMULA_CLOSED_LEVELS = 7
+
+#: Accepted exponents (e, n) of ``Superellipsoid``: below 1/64 the powers 2/e exceed 128 and
+#: the shape is a cube to float64's eye; above 8 its corners pinch to lines.
+SUPERELLIPSOID_EXPONENT_RANGE = (1.0 / 64.0, 8.0)

@@ -103,7 +103,8 @@ from .functions import CONSTANTS, FUNCTIONS
 from .implicit import ImplicitFormula, ImplicitFormulaStats
 from .parametric import ParametricFormula
 from .presets import PRESETS, Preset
+from .solids import Superellipsoid
 
 __all__ = ["parse", "Formula", "FormulaError", "ImplicitFormula", "ImplicitFormulaStats",
-           "ParametricFormula", "PRESETS", "Preset", "Enclosure", "GradientEnclosure", "FUNCTIONS", "CONSTANTS",
+           "ParametricFormula", "PRESETS", "Preset", "Superellipsoid", "Enclosure", "GradientEnclosure", "FUNCTIONS", "CONSTANTS",
            "limits"]

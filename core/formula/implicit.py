@@ -70,6 +70,7 @@ from .. import extremes
 from ..rays import Hits, Rays
 from ..surface import Surface
 from ..tolerances import (IMPLICIT_FORMULA_BAND_STEPS, IMPLICIT_FORMULA_BLOCK_RAYS,
+                          IMPLICIT_FORMULA_CLOSED_LEVELS,
                           IMPLICIT_FORMULA_DISMISS_SAMPLES, IMPLICIT_FORMULA_MAX_RELATIVE_TOLERANCE,
                           IMPLICIT_FORMULA_MAX_RESTARTS, IMPLICIT_FORMULA_MAX_ROUNDS,
                           IMPLICIT_FORMULA_MAX_ROUNDS_LIMIT,
@@ -257,6 +258,17 @@ class ImplicitFormula(Surface):
         points = np.asarray(points, dtype=np.float64)
         with np.errstate(all="ignore"):
             return self.formula.gradient(points[..., 0], points[..., 1], points[..., 2])[1]
+
+    @property
+    def closed(self):
+        """Whether {F < 0} is a solid the box leaves whole (a CSG operand): proven by
+        interval evaluation that F > 0, and defined, on all six faces of the box (see
+        :func:`positive_on_box_faces`); computed once."""
+        cached = self.__dict__.get("_closed")
+        if cached is None:
+            cached = positive_on_box_faces(self.formula, self.lo, self.hi)
+            self.__dict__["_closed"] = cached
+        return cached
 
     def contains(self, points):
         """(M,) bool: F < 0 inside the box."""
@@ -818,3 +830,58 @@ def _normals(grad, d, crossing):
         normal[big] = scaled / np.linalg.norm(scaled, axis=1)[:, None]
         good = good | big
     return np.where(good[:, None], normal, fallback)
+
+
+def positive_on_box_faces(formula, lo, hi, levels=IMPLICIT_FORMULA_CLOSED_LEVELS):
+    """Whether F > 0 and F is defined everywhere on the faces of the box [lo, hi] (a proof).
+
+    Each face is covered by cells; a cell is proven when the interval enclosure of F over it
+    (``Formula.interval``, outward rounded) is defined and has lo > 0, and split in four
+    otherwise, down to ``levels`` halvings of the face. True only if every cell is proven: the
+    surface F = 0 then never meets the box's boundary, so the inside {F < 0} is closed inside
+    the box. False as soon as a finest cell is not proven (F ≤ 0 somewhere on a face, or the
+    intervals too loose to tell).
+
+    Parameters
+    ----------
+    formula : Formula
+        F of x, y, z.
+    lo, hi : (3,) float
+        The box.
+    levels : int
+        Most halvings of a face's sides.
+
+    Returns
+    -------
+    bool
+    """
+    for axis in range(3):
+        others = [a for a in range(3) if a != axis]
+        for side in (lo[axis], hi[axis]):
+            # Cells of the face as (lo, hi) per remaining axis, one row per cell.
+            cell_lo = np.array([[lo[others[0]], lo[others[1]]]])
+            cell_hi = np.array([[hi[others[0]], hi[others[1]]]])
+            for level in range(levels + 1):
+                boxes = [None, None, None]
+                boxes[axis] = (np.full(len(cell_lo), side), np.full(len(cell_lo), side))
+                boxes[others[0]] = (cell_lo[:, 0], cell_hi[:, 0])
+                boxes[others[1]] = (cell_lo[:, 1], cell_hi[:, 1])
+                enclosure = formula.interval(*boxes)
+                open_cells = enclosure.undefined | ~(enclosure.lo > 0.0)
+                if not open_cells.any():
+                    break
+                if level == levels:
+                    return False
+                cell_lo, cell_hi = cell_lo[open_cells], cell_hi[open_cells]
+                middle = 0.5 * (cell_lo + cell_hi)
+                quarters = []
+                for low_u in (True, False):
+                    for low_v in (True, False):
+                        q_lo = np.stack([np.where(low_u, cell_lo[:, 0], middle[:, 0]),
+                                         np.where(low_v, cell_lo[:, 1], middle[:, 1])], axis=1)
+                        q_hi = np.stack([np.where(low_u, middle[:, 0], cell_hi[:, 0]),
+                                         np.where(low_v, middle[:, 1], cell_hi[:, 1])], axis=1)
+                        quarters.append((q_lo, q_hi))
+                cell_lo = np.concatenate([q[0] for q in quarters])
+                cell_hi = np.concatenate([q[1] for q in quarters])
+    return True

@@ -118,6 +118,14 @@ def point(value, exact=True):
 # ---------------------------------------------------------------------------------------------
 
 
+def _at_least_zero(result, holds):
+    """``result`` with its lower bound raised to 0 where the exact value is known to be ≥ 0
+    (``holds``): outward rounding of an exact 0 must not make it negative — a sum of squares
+    that dips below 0 would make a fractional power of it undefined."""
+    result.lo = np.where(holds, np.maximum(result.lo, 0.0), result.lo)
+    return result
+
+
 def neg(a):
     return Interval(-a.hi, -a.lo, a.undefined)
 
@@ -126,7 +134,8 @@ def add(a, b):
     # ∞ − ∞ can form at a point where a reaches +∞ and b −∞ (or the reverse).
     undefined = _undefined(a, b) | ((a.hi == INF) & (b.lo == -INF)) | \
         ((a.lo == -INF) & (b.hi == INF))
-    return _make(a.lo + b.lo, a.hi + b.hi, undefined, _empty(a, b), ARITHMETIC_ULPS)
+    return _at_least_zero(_make(a.lo + b.lo, a.hi + b.hi, undefined, _empty(a, b),
+                                ARITHMETIC_ULPS), (a.lo >= 0.0) & (b.lo >= 0.0))
 
 
 def sub(a, b):
@@ -142,7 +151,8 @@ def mul(a, b):
     hi = np.maximum(np.maximum(products[0], products[1]), np.maximum(products[2], products[3]))
     undefined = _undefined(a, b) | (_contains_zero(a) & _has_infinity(b)) | \
         (_contains_zero(b) & _has_infinity(a))
-    return _make(lo, hi, undefined, _empty(a, b), ARITHMETIC_ULPS)
+    same_sign = ((a.lo >= 0.0) & (b.lo >= 0.0)) | ((a.hi <= 0.0) & (b.hi <= 0.0))
+    return _at_least_zero(_make(lo, hi, undefined, _empty(a, b), ARITHMETIC_ULPS), same_sign)
 
 
 def div(a, b):
@@ -214,7 +224,9 @@ def power(a, b):
     hi = np.where(integer, int_hi, gen_hi)
     undefined = undefined | (~integer & gen_undefined)
     empty = empty | (~integer & gen_empty)
-    return _make(lo, hi, undefined, empty, FUNCTION_ULPS)
+    # Even powers, and any power of a non-negative base, are ≥ 0.
+    nonnegative = (integer & ~odd) | (~integer & (a.lo >= 0.0))
+    return _at_least_zero(_make(lo, hi, undefined, empty, FUNCTION_ULPS), nonnegative)
 
 
 # ---------------------------------------------------------------------------------------------

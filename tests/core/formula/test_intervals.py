@@ -236,3 +236,19 @@ def test_widening_at_the_top_of_the_float_range():
     assert 1e308 < enclosure.lo <= top and enclosure.hi == np.inf
     enclosure = parse("x - 1", ("x",)).interval((-top, -top))
     assert enclosure.lo == -np.inf and -top <= enclosure.hi < -1e308
+
+
+def test_values_known_to_be_non_negative_keep_a_zero_lower_bound():
+    # Outward rounding of an exact 0 gave −4e−323, and a fractional power of the sum of squares
+    # then read as "may be undefined" (a negative base): the superellipsoid's faces could not
+    # be proven outside it.
+    from core.formula import parse
+    squares = parse("abs(x)^2 + y*y", variables=("x", "y", "z"))
+    enclosure = squares.interval((-1.0, 1.0), (-0.5, 0.5), (0.0, 0.0))
+    assert enclosure.lo == 0.0 and not enclosure.undefined
+    root = parse("(x^2 + y^2)^0.75", variables=("x", "y", "z"))
+    enclosure = root.interval((-1.0, 1.0), (-1.0, 1.0), (0.0, 0.0))
+    assert enclosure.lo == 0.0 and not enclosure.undefined and enclosure.hi >= 2.0 ** 0.75
+    # A product of opposite signs may still be negative: no clamp there.
+    assert parse("x*y", variables=("x", "y", "z")).interval(
+        (-1.0, 1.0), (0.5, 1.0), (0.0, 0.0)).lo <= -1.0
