@@ -10,7 +10,7 @@ from .formula import (Formula, FormulaError, ImplicitFormula, ImplicitFormulaSta
                       ParametricFormula, Superellipsoid)
 from .formula import parse as parse_formula
 from .csg import CSG, Crossings, Difference, Intersection, Union
-from .implicit import QUADRIC_KINDS, Box, Cone, Cylinder, ImplicitSurface, Plane, Quadric, Sphere, Torus
+from .implicit import QUADRIC_KINDS, Box, Cone, Disc, Partial, Cylinder, ImplicitSurface, Plane, Quadric, Sphere, Torus
 from .parametric import (BezierPatch, BezierPatches, KleinBottle, Mobius, NewtonStats,
                          ParametricCone, ParametricCylinder, ParametricSphere, ParametricSurface,
                          ParametricTorus, Revolution)
@@ -26,4 +26,4 @@ __all__ = ["Surface", "HIT_FIELDS", "TraversalStats", "Rays", "Hits", "Affine", 
            "BezierPatches", "Mobius", "KleinBottle", "NewtonStats",
            "DeformedSurface", "SimpleDeform", "Formula", "FormulaError", "parse_formula",
            "ImplicitFormula", "ImplicitFormulaStats", "ParametricFormula",
-           "Box", "Superellipsoid", "CSG", "Crossings", "Union", "Intersection", "Difference"]
+           "Box", "Disc", "Partial", "Superellipsoid", "CSG", "Crossings", "Union", "Intersection", "Difference"]

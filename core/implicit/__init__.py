@@ -2,6 +2,8 @@
 
 from .base import ImplicitSurface
 from .box import Box
+from .disc import Disc
+from .partial import Partial
 from .cone import Cone
 from .cylinder import Cylinder
 from .plane import Plane
@@ -10,5 +12,5 @@ from .quadric import Quadric
 from .sphere import Sphere
 from .torus import Torus
 
-__all__ = ["ImplicitSurface", "Box", "Sphere", "Plane", "Cylinder", "Cone", "Torus", "Quadric",
+__all__ = ["ImplicitSurface", "Box", "Disc", "Partial", "Sphere", "Plane", "Cylinder", "Cone", "Torus", "Quadric",
            "QUADRIC_KINDS"]
