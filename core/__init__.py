@@ -7,7 +7,7 @@ scripts import it as the top-level package ``core`` with the repository root on 
 from .affine import Affine
 from .deformed import DeformedSurface, SimpleDeform
 from .formula import (Formula, FormulaError, ImplicitFormula, ImplicitFormulaStats,
-                      ParametricFormula, Superellipsoid)
+                      ParametricFormula, Superellipsoid, Supertoroid)
 from .formula import parse as parse_formula
 from .csg import CSG, Crossings, Difference, Intersection, Union
 from .implicit import QUADRIC_KINDS, Box, Cone, Disc, Partial, Cylinder, ImplicitSurface, Plane, Quadric, Sphere, Torus
@@ -26,4 +26,4 @@ __all__ = ["Surface", "HIT_FIELDS", "TraversalStats", "Rays", "Hits", "Affine", 
            "BezierPatches", "Mobius", "KleinBottle", "NewtonStats",
            "DeformedSurface", "SimpleDeform", "Formula", "FormulaError", "parse_formula",
            "ImplicitFormula", "ImplicitFormulaStats", "ParametricFormula",
-           "Box", "Disc", "Partial", "Superellipsoid", "CSG", "Crossings", "Union", "Intersection", "Difference"]
+           "Box", "Disc", "Partial", "Superellipsoid", "Supertoroid", "CSG", "Crossings", "Union", "Intersection", "Difference"]

@@ -103,8 +103,8 @@ from .functions import CONSTANTS, FUNCTIONS
 from .implicit import ImplicitFormula, ImplicitFormulaStats
 from .parametric import ParametricFormula
 from .presets import PRESETS, Preset
-from .solids import Superellipsoid
+from .solids import Superellipsoid, Supertoroid
 
 __all__ = ["parse", "Formula", "FormulaError", "ImplicitFormula", "ImplicitFormulaStats",
-           "ParametricFormula", "PRESETS", "Preset", "Superellipsoid", "Enclosure", "GradientEnclosure", "FUNCTIONS", "CONSTANTS",
+           "ParametricFormula", "PRESETS", "Preset", "Superellipsoid", "Supertoroid", "Enclosure", "GradientEnclosure", "FUNCTIONS", "CONSTANTS",
            "limits"]

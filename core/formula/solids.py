@@ -1,4 +1,5 @@
-"""Solids without a closed-form intersection, defined by formulas: POV-Ray's superellipsoid.
+"""Solids without a closed-form intersection, defined by formulas: POV-Ray's superellipsoid
+and the supertoroid.
 
 They are ``ImplicitFormula``\\ s with fixed text and named parameters, so their rays are
 intersected by the same guaranteed root isolation (interval Newton on t, see
@@ -52,3 +53,42 @@ class Superellipsoid(ImplicitFormula):
 
     def __repr__(self):
         return f"Superellipsoid(e={self.e!r}, n={self.n!r})"
+
+
+class Supertoroid(ImplicitFormula):
+    """The supertoroid of Extra Objects' "Add Mesh › Supertoroid", as a solid.
+
+    (| (|x|^(2/e) + |y|^(2/e))^(e/2) − R |)^(2/n) + |z|^(2/n) = r^(2/n): a torus of major radius
+    R and minor radius r whose ring section (exponent e) and tube section (exponent n) are
+    superellipses; ``Supertoroid(R, r, 1, 1)`` is ``Torus(R, r)``.
+
+    Parameters
+    ----------
+    major_radius, minor_radius : float
+        Positive, minor < major.
+    e, n : float
+        Section exponents in ``SUPERELLIPSOID_EXPONENT_RANGE``.
+    **options
+        ``relative_tolerance`` and ``max_rounds`` of ``ImplicitFormula``.
+    """
+
+    def __init__(self, major_radius=1.0, minor_radius=0.25, e=1.0, n=1.0, **options):
+        from ..validation import positive
+        self.major_radius = positive("major_radius", major_radius)
+        self.minor_radius = positive("minor_radius", minor_radius)
+        if not self.minor_radius < self.major_radius:
+            raise ValueError(f"minor_radius must be less than major_radius, got "
+                             f"{minor_radius!r} >= {major_radius!r}")
+        self.e = _exponent("e", e)
+        self.n = _exponent("n", n)
+        outer = _HALF * (self.major_radius + self.minor_radius)
+        tube = _HALF * self.minor_radius
+        super().__init__(
+            "abs((abs(x)^(2/ew) + abs(y)^(2/ew))^(ew/2) - R)^(2/ns) + abs(z)^(2/ns) - r^(2/ns)",
+            bounds=((-outer, -outer, -tube), (outer, outer, tube)),
+            parameters={"R": self.major_radius, "r": self.minor_radius, "ew": self.e,
+                        "ns": self.n}, **options)
+
+    def __repr__(self):
+        return (f"Supertoroid(major_radius={self.major_radius!r}, "
+                f"minor_radius={self.minor_radius!r}, e={self.e!r}, n={self.n!r})")

@@ -63,3 +63,21 @@ def test_formula_surfaces_are_closed_only_when_proven():
 def test_bad_exponents_are_refused_by_name(e, n):
     with pytest.raises(ValueError, match="^(e|n) must be a number"):
         Superellipsoid(e, n)
+
+
+def test_round_supertoroid_is_the_torus(rng):
+    from core import Supertoroid, Torus
+    rays = _rays(rng)
+    ours = Supertoroid(0.7, 0.25).intersect(rays)
+    exact = Torus(0.7, 0.25).intersect(rays)
+    assert np.array_equal(ours.hit, exact.hit) and ours.hit.sum() > 100
+    rows = ours.hit
+    assert np.all(np.abs(ours.t[rows] - exact.t[rows]) <= ours.error[rows] + exact.error[rows])
+    assert np.allclose(ours.normal[rows], exact.normal[rows], atol=1e-6)
+    square = Supertoroid(0.7, 0.25, e=0.3, n=0.3)
+    assert square.closed
+    # Its square tube holds the corner (0.7 + 0.22, 0, 0.22) that the round tube does not.
+    corner = np.array([[0.92, 0.0, 0.22]])
+    assert square.contains(corner)[0] and not Torus(0.7, 0.25).contains(corner)[0]
+    with pytest.raises(ValueError, match="minor_radius must be less than major_radius"):
+        Supertoroid(0.5, 0.5)
