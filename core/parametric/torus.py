@@ -15,9 +15,13 @@ class ParametricTorus(ParametricSurface):
     (which divides them by 2π). ∂P/∂u × ∂P/∂v = r(R + r cos v)·(cos v cos u, cos v sin u, sin v)
     is the outward normal, as the implicit torus's gradient, and never vanishes for r < R.
 
-    Spindle and horn tori (r ≥ R) are refused: their parametrisation covers the inner lemon
-    with R + r cos v < 0, where the cross product points inward, so they are not the implicit
-    torus's zero set with its outward normal.
+    Spindle and horn tori (r ≥ R): the whole circle of v would also cover the inner "lemon"
+    (where R + r cos v < 0 and the cross product points inward), which is not the boundary of
+    the solid. Their v runs over the outer "apple" only, |v| ≤ v_max = arccos(−R/r) (π for the
+    horn torus), between the two points on the axis where ρ = R + r cos v = 0: there ∂P/∂u = 0
+    and the surface has a conical point (a pinch at the origin for the horn torus), whose normal
+    is taken as the limit along the meridian, (cos v cos u, cos v sin u, sin v). v is then not
+    periodic; ``domain`` and ``periodic`` are the instance's.
     """
 
     domain = ((0.0, 2.0 * np.pi), (0.0, 2.0 * np.pi))
@@ -28,9 +32,11 @@ class ParametricTorus(ParametricSurface):
                  max_iterations=None, seed_resolution=None):
         self.major_radius = positive("major_radius", major_radius)
         self.minor_radius = positive("minor_radius", minor_radius)
-        if not self.minor_radius < self.major_radius:
-            raise ValueError(f"minor_radius must be less than major_radius for the parametric "
-                             f"torus, got {minor_radius!r} >= {major_radius!r}")
+        if self.minor_radius >= self.major_radius:
+            # Spindle or horn torus: the apple between the two axis points (see the class).
+            v_max = float(np.arccos(-self.major_radius / self.minor_radius))
+            self.domain = ((0.0, 2.0 * np.pi), (-v_max, v_max))
+            self.periodic = (True, False)
         self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
 
     def _scaled_args(self, exponent):
@@ -62,6 +68,10 @@ class ParametricTorus(ParametricSurface):
         p_v = iv.stack([iv.scale(-r, iv.mul(sv, cu)), iv.scale(-r, iv.mul(sv, su)),
                         iv.scale(r, cv)])
         return p_u, p_v
+
+    def _singular_normal(self, u, v):
+        # ρ = 0 only at the apple's two axis points: the meridian's limit direction.
+        return np.stack([np.cos(v) * np.cos(u), np.cos(v) * np.sin(u), np.sin(v)], axis=-1)
 
     def mixed_partial(self, u, v):
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))

@@ -402,7 +402,7 @@ def test_bad_profiles_are_refused_naming_the_point(definition, values, named):
 @pytest.mark.parametrize("family, values, named", [
     ("PARAMETRIC_SPHERE", dict(radius=0.0), "radius"),
     ("PARAMETRIC_SPHERE", dict(radius=3.4e38), "radius must be at most"),
-    ("PARAMETRIC_TORUS", dict(major_radius=1.0, minor_radius=1.0), "minor_radius must be less"),
+    ("PARAMETRIC_TORUS", dict(major_radius=1.0, minor_radius=0.0), "minor_radius"),
     ("MOBIUS", dict(radius=1.0, half_width=1.0), "half_width must be less than radius"),
     ("MOBIUS", dict(radius=1.0, half_width=-0.2), "half_width"),
     ("KLEIN_BOTTLE", dict(radius=1.0), "radius must exceed 1.25"),

@@ -134,7 +134,7 @@ def test_teapot_has_the_published_shape():
 @pytest.mark.parametrize("make, message", [
     (lambda: ParametricSphere(-1.0), "radius"),
     (lambda: ParametricTorus(1.0, 0.0), "minor_radius"),
-    (lambda: ParametricTorus(0.2, 0.5), "minor_radius"),
+    (lambda: ParametricTorus(0.2, -0.5), "minor_radius"),
     (lambda: ParametricTorus(float("nan"), 0.1), "major_radius"),
     (lambda: ParametricCylinder(1.0, -2.0), "depth"),
     (lambda: ParametricCylinder(1.0, 2.0, caps=True), "caps"),
