@@ -5,9 +5,10 @@ import numpy as np
 from ..validation import non_negative, positive
 from . import interval as iv
 from .base import ParametricSurface
+from .caps import CappedSide
 
 
-class ParametricCone(ParametricSurface):
+class ParametricCone(CappedSide, ParametricSurface):
     """Side of the cone (or frustum) about Z from ``radius1`` at z = −depth/2 to ``radius2``.
 
     u ∈ [0, 2π) the azimuth (periodic), v ∈ [−depth/2, depth/2] the height z, w(v) = k·v + m with
@@ -18,7 +19,7 @@ class ParametricCone(ParametricSurface):
     axis at the apex instead (its normal is a function of the point, and the apex has no
     azimuth); the parametric one knows the azimuth of the generator hit.
 
-    The open side only: ``caps=True`` is refused (the implicit ``Cone`` has caps).
+    ``caps=True`` adds the discs of non-zero radius as further parts (``caps``).
     """
 
     periodic = (True, False)
@@ -31,25 +32,22 @@ class ParametricCone(ParametricSurface):
         if self.radius1 == 0.0 and self.radius2 == 0.0:
             raise ValueError("radius1 and radius2 cannot both be zero: the cone would be a line")
         self.depth = positive("depth", depth)
-        if caps:
-            raise ValueError("caps must be False: the parametric cone is the open side; "
-                             "use the implicit Cone for a capped one")
-        self.caps = False
         self.slope = (self.radius2 - self.radius1) / self.depth
         self.mid_radius = 0.5 * (self.radius1 + self.radius2)
         half = 0.5 * self.depth
         self.domain = ((0.0, 2.0 * np.pi), (-half, half))
+        self._set_caps(caps, self.radius1, self.radius2)
         self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
 
     def _scaled_args(self, exponent):
         return tuple(np.ldexp(length, exponent)
-                     for length in (self.radius1, self.radius2, self.depth))
+                     for length in (self.radius1, self.radius2, self.depth)) + (self.caps,)
 
     def __repr__(self):
         return (f"ParametricCone(radius1={self.radius1!r}, radius2={self.radius2!r}, "
-                f"depth={self.depth!r})")
+                f"depth={self.depth!r}, caps={self.caps!r})")
 
-    def _evaluate(self, u, v, part=None):
+    def _side_evaluate(self, u, v):
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         k = self.slope
         w = k * v + self.mid_radius
@@ -59,7 +57,7 @@ class ParametricCone(ParametricSurface):
         p_v = np.stack([k * cos_u, k * sin_u, np.ones_like(u)], axis=-1)
         return point, p_u, p_v
 
-    def _partial_bounds(self, u0, u1, v0, v1, part=None):
+    def _side_bounds(self, u0, u1, v0, v1):
         """Interval bounds of P_u = w(−sin u, cos u, 0), P_v = (k cos u, k sin u, 1),
         w = k·v + m, over each cell (``interval``)."""
         k = self.slope
@@ -69,7 +67,7 @@ class ParametricCone(ParametricSurface):
         return (iv.stack([iv.neg(iv.mul(w, su)), iv.mul(w, cu), zero]),
                 iv.stack([iv.scale(k, cu), iv.scale(k, su), one]))
 
-    def mixed_partial(self, u, v):
+    def _side_mixed(self, u, v):
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         k = self.slope
         return np.stack([-k * np.sin(u), k * np.cos(u), np.zeros_like(u)], axis=-1)

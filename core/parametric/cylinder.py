@@ -5,17 +5,17 @@ import numpy as np
 from ..validation import positive
 from . import interval as iv
 from .base import ParametricSurface
+from .caps import CappedSide
 
 
-class ParametricCylinder(ParametricSurface):
+class ParametricCylinder(CappedSide, ParametricSurface):
     """Side of the cylinder of ``radius`` and ``depth`` about Z, as P(u, v).
 
     u ∈ [0, 2π) is the azimuth (periodic), v ∈ [−depth/2, depth/2] the height z itself (the
     implicit ``Cylinder``'s side uv is (u/2π, (z + depth/2)/depth)). ∂P/∂u × ∂P/∂v =
     r·(cos u, sin u, 0) is outward and never vanishes.
 
-    The parametric cylinder is the open side only: ``caps=True`` is refused. (A closed one is
-    the side plus two discs, which the implicit ``Cylinder`` provides.)
+    ``caps=True`` adds the two discs as parts 1 and 2 of the same surface (``caps``).
     """
 
     periodic = (True, False)
@@ -25,21 +25,19 @@ class ParametricCylinder(ParametricSurface):
                  max_iterations=None, seed_resolution=None):
         self.radius = positive("radius", radius)
         self.depth = positive("depth", depth)
-        if caps:
-            raise ValueError("caps must be False: the parametric cylinder is the open side; "
-                             "use the implicit Cylinder for a capped one")
-        self.caps = False
         half = 0.5 * self.depth
         self.domain = ((0.0, 2.0 * np.pi), (-half, half))
+        self._set_caps(caps, self.radius, self.radius)
         self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
 
     def _scaled_args(self, exponent):
-        return (np.ldexp(self.radius, exponent), np.ldexp(self.depth, exponent))
+        return (np.ldexp(self.radius, exponent), np.ldexp(self.depth, exponent), self.caps)
 
     def __repr__(self):
-        return f"ParametricCylinder(radius={self.radius!r}, depth={self.depth!r})"
+        return (f"ParametricCylinder(radius={self.radius!r}, depth={self.depth!r}, "
+                f"caps={self.caps!r})")
 
-    def _evaluate(self, u, v, part=None):
+    def _side_evaluate(self, u, v):
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         r = self.radius
         cos_u, sin_u = np.cos(u), np.sin(u)
@@ -49,7 +47,7 @@ class ParametricCylinder(ParametricSurface):
         p_v = np.stack([zero, zero, one], axis=-1)
         return point, p_u, p_v
 
-    def _partial_bounds(self, u0, u1, v0, v1, part=None):
+    def _side_bounds(self, u0, u1, v0, v1):
         """Interval bounds of P_u = r(−sin u, cos u, 0) and P_v = (0, 0, 1) over each cell."""
         r = self.radius
         su, cu = iv.sin((u0, u1)), iv.cos((u0, u1))
@@ -57,7 +55,7 @@ class ParametricCylinder(ParametricSurface):
         return (iv.stack([iv.scale(-r, su), iv.scale(r, cu), zero]),
                 iv.stack([zero, zero, one]))
 
-    def mixed_partial(self, u, v):
+    def _side_mixed(self, u, v):
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         return np.zeros(u.shape + (3,))
 

@@ -137,7 +137,7 @@ def test_teapot_has_the_published_shape():
     (lambda: ParametricTorus(0.2, -0.5), "minor_radius"),
     (lambda: ParametricTorus(float("nan"), 0.1), "major_radius"),
     (lambda: ParametricCylinder(1.0, -2.0), "depth"),
-    (lambda: ParametricCylinder(1.0, 2.0, caps=True), "caps"),
+    (lambda: ParametricCylinder(0.0, 2.0), "radius"),
     (lambda: ParametricCone(0.0, 0.0, 1.0), "radius1 and radius2"),
     (lambda: ParametricCone(-1.0, 0.0, 1.0), "radius1"),
     (lambda: Revolution([(1.0, 0.0)]), "profile"),
