@@ -414,6 +414,34 @@ class DeformedSurface(Surface):
         mapped = np.linalg.solve(np.swapaxes(jac, 1, 2), np.asarray(normals)[:, :, None])[:, :, 0]
         return mapped / _norm(mapped)[:, None]
 
+    # -- as a solid (a CSG operand) --------------------------------------------------------------
+    @property
+    def closed(self):
+        """D(S) bounds a solid when S does: the image of S's inside (a CSG operand)."""
+        return bool(getattr(self.surface, "closed", False))
+
+    def contains(self, points):
+        """(N,) bool: world points whose preimage under M·D lies in S's solid.
+
+        A point is inside when one of its preimages (``preimages``, which D maps back onto the
+        point to within ``DEFORM_RELATIVE_TOLERANCE`` of S's size) is inside S; where D folds
+        (a bend past a half turn) the parts that overlap count once.
+        """
+        points = np.asarray(points, dtype=np.float64)
+        local = self.local_from_world.apply_points(points)
+        candidates = self.preimages(local)
+        count, k = candidates.shape[:2]
+        flat = candidates.reshape(-1, 3)
+        finite = np.isfinite(flat).all(axis=1)
+        inside = np.zeros(flat.shape[0], dtype=bool)
+        if finite.any():
+            image = self.deform(flat[finite])
+            repeated = np.repeat(local, k, axis=0)[finite]
+            reach = self.size + np.abs(repeated).max(axis=1)
+            back = np.linalg.norm(image - repeated, axis=1) <= self.relative_tolerance * reach
+            inside[np.flatnonzero(finite)[back]] = self.surface.contains(flat[finite][back])
+        return inside.reshape(count, k).any(axis=1)
+
     def candidate_count(self):
         """K, the number of preimage candidates ``preimages`` gives every point (fixed by the
         deformations' parameters: 1 for twist, taper and stretch, about angle/π for a bend)."""
