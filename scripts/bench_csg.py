@@ -19,8 +19,15 @@ helpers this script imports). In one run it
    images side by side with the pixels whose object differs. (The two shaded images differ in
    brightness: POV-Ray's lights are not given in watts; only geometry is compared.)
 
-Writes ``csg_render.json`` and ``csg_render.png`` into ``--out``. Without ``povray`` on the PATH
-(``apt-get install povray``) only our side runs, and the report says so.
+4. measures the accuracy of the scene's CSG objects against a 60-digit mpmath reference (each
+   leaf's exact roots, then the interval logic with exact inside tests: ``tests/core/csg/
+   mp_csg.py``) on ``--reference`` random rays per object: the largest distance between our
+   hit and the exact one, the largest reported error bound, and whether every bound covers
+   its error.
+
+Writes ``csg_render.json`` and ``csg_render.png`` into ``--out`` and the report
+``docs/csg.md``. Without ``povray`` on the PATH (``apt-get install povray``) only our side
+runs, and the report says so.
 """
 
 import os
@@ -45,6 +52,7 @@ import core  # noqa: E402
 from bench_povray import (P, _placed, _pov_matrix, _vector, coverage, look_at,  # noqa: E402
                           pov_camera, read_tga, run_povray)
 from core.render import Camera, Light, Render, make_plan  # noqa: E402
+from tests.core.csg.mp_csg import exact_first  # noqa: E402
 
 LIGHTS = [("key", (3.0, -3.0, 4.0), 600.0), ("fill", (-4.0, -2.5, 5.0), 350.0)]
 CAMERA_LOCATION = (0.0, -9.0, 3.0)
@@ -206,6 +214,95 @@ def side_by_side(path, ours_shaded, pov_rgba, mismatch):
     plt.close(figure)
 
 
+def accuracy(count, rng):
+    """Per CSG object of the scene: distance errors against mpmath and the error bounds."""
+    rows = []
+    for name, tree, _ in SCENE[1:]:
+        solid = surface_of(tree)
+        lo, hi = solid.bounds()
+        centre, size = 0.5 * (lo + hi), float(np.linalg.norm(hi - lo))
+        direction = rng.normal(size=(count, 3))
+        direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+        target = centre + 0.45 * (hi - lo) * rng.uniform(-1.0, 1.0, size=(count, 3))
+        rays = core.Rays(target - 2.0 * size * direction, direction)
+        hits = solid.intersect(rays)
+        exact = exact_first(solid, rays.origins, rays.directions)
+        both = hits.hit & np.isfinite(exact)
+        distance = np.abs(hits.t[both] - exact[both])          # unit directions
+        rows.append(dict(object=name, rays=count, hits=int(hits.hit.sum()),
+                         hit_disagreements=int((hits.hit != np.isfinite(exact)).sum()),
+                         max_distance=float(distance.max()) if distance.size else 0.0,
+                         max_bound=float(hits.error[both].max()) if distance.size else 0.0,
+                         covered=bool(np.all(distance <= hits.error[both]))))
+    return rows
+
+
+def markdown(report):
+    """docs/csg.md from the measured report."""
+    lines = [
+        "# Exact CSG: accuracy and speed against POV-Ray",
+        "",
+        "`core.Union`, `core.Intersection` and `core.Difference` combine closed solids by "
+        "interval logic along each ray (see `core/csg/`). Measured by "
+        f"`.venv/bpy-5.2.3/bin/python {report['command'].strip()}` on this machine; the scene: "
+        + ", ".join(report["objects"]) + " (a lens of two spheres, a block drilled by two "
+        "cylinders, a torus cut by a box, a capsule minus a sphere), two point lights with "
+        "shadows.",
+        "",
+        "## Accuracy against mpmath",
+        "",
+        "Each leaf's exact roots at 60 digits from the float64 inputs, then the interval logic "
+        "with exact inside tests (`tests/core/csg/mp_csg.py`), on random rays aimed at each "
+        "object:",
+        "",
+        "| object | rays | hits | hit/miss disagreements | max distance error | "
+        "max error bound | every bound covers its error |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | --- |",
+    ]
+    for row in report["accuracy"]:
+        lines.append(f"| {row['object']} | {row['rays']} | {row['hits']} | "
+                     f"{row['hit_disagreements']} | {row['max_distance']:.2e} | "
+                     f"{row['max_bound']:.2e} | {'yes' if row['covered'] else 'NO'} |")
+    lines += ["", "## Speed and coverage against POV-Ray 3.7", ""]
+    pov = report["povray"]
+    if pov is None:
+        lines.append(f"POV-Ray was not installed: ours alone took {report['ours_seconds']:.2f} s "
+                     f"for the shaded {report['width']}×{report['height']} frame on one thread.")
+    else:
+        comparison = pov["comparison"]
+        lines += [
+            f"Shaded {report['width']}×{report['height']} frame (two lights, shadow rays), one "
+            f"thread each, best of {len(pov['rounds'])}: ours {report['ours_seconds']:.2f} s "
+            f"(plan included), POV-Ray `+WT1` {pov['seconds']:.2f} s (start-up and parsing "
+            f"included): **{pov['ratio']:.2f}×** POV-Ray's time.",
+            "",
+            f"Object ids pixel by pixel (POV-Ray rendered again with flat colours): "
+            f"{comparison['id_mismatch']} of {comparison['pixels']:,} pixels differ, "
+            f"{comparison['id_mismatch_off_silhouette']} of them away from a silhouette; "
+            f"coverage differs on {comparison['coverage_mismatch']} pixels (the floor plane "
+            "covers the whole frame).",
+            "",
+            "![ours, POV-Ray, and the pixels whose object differs](benchmarks/csg_render.png)",
+            "",
+            "(The shaded images differ in brightness only: POV-Ray's lights are not given in "
+            "watts.)",
+        ]
+    lines += [
+        "",
+        "## How",
+        "",
+        "A primitive's crossings are found by its own exact `intersect`, repeated from just "
+        "past each hit (its t plus its own error bound along the ray), so they keep "
+        "`intersect`'s accuracy; the inside state between crossings is read from `contains` at "
+        "midpoints, so a tangent touch changes nothing. A node merges its operands' crossings in "
+        "order of t; crossings within each other's error bounds are one event (coincident "
+        "faces: no film over a hole as deep as its block, no wall between touching solids). "
+        "Rays that miss an operand's widened box skip it.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
 def main(argv):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="320×180, one repeat")
@@ -214,9 +311,12 @@ def main(argv):
     parser.add_argument("--repeat", type=int, default=2)
     parser.add_argument("--povray", default=shutil.which("povray"))
     parser.add_argument("--out", default=os.path.join(REPO, "docs", "benchmarks"))
+    parser.add_argument("--reference", type=int, default=200,
+                        help="random rays per object for the mpmath accuracy check")
+    parser.add_argument("--report", default=os.path.join(REPO, "docs", "csg.md"))
     args = parser.parse_args(argv)
     if args.quick:
-        args.width, args.height, args.repeat = 320, 180, 1
+        args.width, args.height, args.repeat, args.reference = 320, 180, 1, 30
     scene, camera, lights, albedo = build(args.width, args.height)
     ours_seconds, shaded = time_ours(scene, camera, lights, albedo, ["shaded"], args.repeat)
     _, indexed = time_ours(scene, camera, lights, albedo, ["index"], 1)
@@ -248,8 +348,13 @@ def main(argv):
     else:
         print("[bench_csg] povray is not installed (apt-get install povray): only our render "
               "was timed", flush=True)
+    report["accuracy"] = accuracy(args.reference, np.random.default_rng(13))
+    for row in report["accuracy"]:
+        print(f"[bench_csg] {row}", flush=True)
     with open(os.path.join(args.out, "csg_render.json"), "w") as handle:
         json.dump(report, handle, indent=1)
+    with open(args.report, "w") as handle:
+        handle.write(markdown(report))
     return 0
 
 
