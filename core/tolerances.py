@@ -569,3 +569,7 @@ IMPLICIT_FORMULA_CLOSED_LEVELS = 7
 #: Accepted exponents (e, n) of ``Superellipsoid``: below 1/64 the powers 2/e exceed 128 and
 #: the shape is a cube to float64's eye; above 8 its corners pinch to lines.
 SUPERELLIPSOID_EXPONENT_RANGE = (1.0 / 64.0, 8.0)
+
+#: The box of a CSG tree's formula (``core.csg.formula``) is its bounds grown by this fraction
+#: of their largest side on every side, so the tree's boundary lies strictly inside it.
+CSG_FORMULA_BOX_MARGIN = 1.0 / 16.0
