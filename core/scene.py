@@ -179,7 +179,7 @@ class Instance(Surface):
         local = self.local_from_world.apply_points(np.asarray(points, dtype=np.float64))
         return self.surface.contains(local)
 
-    def intervals(self, rays, max_crossings=None):
+    def intervals(self, rays, max_crossings=None, fields=HIT_FIELDS):
         """The local solid's crossings of the mapped rays, their geometry mapped to the world.
 
         t is the same in both frames, so the order and the inside states carry over; points,
@@ -187,12 +187,14 @@ class Instance(Surface):
         """
         from .csg.crossings import check_solid
         check_solid(self)
-        local = self.surface.intervals(self._local_rays(rays), max_crossings)
+        fields = frozenset(fields) | {"error"}
+        local = self.surface.intervals(self._local_rays(rays), max_crossings,
+                                       fields - {"point"})
         width = local.width
         rows = np.repeat(np.arange(len(rays)), width)
         world = _world_hits(local.flat_hits(), rays.origins[rows], rays.directions[rows],
                             self.world_from_local.normal_matrix, self._stretch,
-                            self._inverse_stretch, self._local_offset, HIT_FIELDS)
+                            self._inverse_stretch, self._local_offset, fields)
         return local.with_geometry(world)
 
     def _intersect(self, rays, fields, stats):

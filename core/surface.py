@@ -107,7 +107,7 @@ class Surface:
     #: Whether the surface bounds a solid with an inside (``contains``): a CSG operand.
     closed = False
 
-    def intervals(self, rays, max_crossings=None):
+    def intervals(self, rays, max_crossings=None, fields=HIT_FIELDS):
         """Every crossing of each ray with this closed solid's boundary, in order.
 
         Parameters
@@ -116,6 +116,9 @@ class Surface:
             N rays in the surface's frame.
         max_crossings : int, optional
             Most crossings per ray (``CSG_MAX_CROSSINGS``).
+        fields : iterable of str, optional
+            The geometry to compute, as for ``intersect``; ``error`` is always computed (the
+            search steps past each crossing by it).
 
         Returns
         -------
@@ -130,7 +133,8 @@ class Surface:
         from .csg.crossings import check_solid, search
         from .tolerances import CSG_MAX_CROSSINGS
         check_solid(self)
-        return search(self, rays, CSG_MAX_CROSSINGS if max_crossings is None else max_crossings)
+        return search(self, rays, CSG_MAX_CROSSINGS if max_crossings is None else max_crossings,
+                      as_fields(fields) | {"error"})
 
     def transformed(self, matrix):
         """This surface placed by a world-from-local ``matrix`` (4×4 or ``Affine``)."""

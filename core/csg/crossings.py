@@ -199,7 +199,7 @@ def states(solid, rays, t):
     return inside[:count], after
 
 
-def search(solid, rays, max_crossings=CSG_MAX_CROSSINGS):
+def search(solid, rays, max_crossings=CSG_MAX_CROSSINGS, fields=None):
     """Every crossing of ``rays`` with a closed primitive, by repeated ``intersect``.
 
     Parameters
@@ -210,6 +210,8 @@ def search(solid, rays, max_crossings=CSG_MAX_CROSSINGS):
         N rays in the solid's frame.
     max_crossings : int
         Most crossings found per ray; rays with more are flagged ``incomplete``.
+    fields : frozenset of str, optional
+        The geometry asked of each ``intersect`` (all of it by default; must hold ``error``).
 
     Returns
     -------
@@ -223,7 +225,7 @@ def search(solid, rays, max_crossings=CSG_MAX_CROSSINGS):
     while active.size and len(columns) < max_crossings:
         sub = Rays._trusted(rays.origins[active], rays.directions[active], t_from[active],
                             rays.t_max[active], rays.in_range)
-        found = solid.intersect(sub)
+        found = solid.intersect(sub) if fields is None else solid.intersect(sub, fields)
         columns.append((active, found))
         hit = found.hit
         active = active[hit]

@@ -27,7 +27,7 @@ import numpy as np
 
 from ..accel.bvh import slab_crossings, widen_boxes
 from ..rays import Hits
-from ..surface import Surface
+from ..surface import HIT_FIELDS, Surface
 from ..tolerances import CSG_MAX_CROSSINGS
 from .crossings import Crossings, check_solid
 
@@ -106,7 +106,7 @@ class CSG(Surface):
         return self._combine(inside)
 
     # -- ray queries -----------------------------------------------------------------------------
-    def intervals(self, rays, max_crossings=None):
+    def intervals(self, rays, max_crossings=None, fields=HIT_FIELDS):
         """Every crossing of each ray with the combination's boundary (see the module).
 
         Parameters
@@ -115,6 +115,8 @@ class CSG(Surface):
             N rays in the tree's frame.
         max_crossings : int, optional
             Per primitive operand (default: the tree's own ``max_crossings``).
+        fields : iterable of str, optional
+            The geometry to compute, as for ``intersect`` (``error`` always).
 
         Returns
         -------
@@ -123,6 +125,7 @@ class CSG(Surface):
             its limit.
         """
         limit = self.max_crossings if max_crossings is None else max_crossings
+        fields = frozenset(fields) | {"error"}
         count = len(rays)
         # Which rays meet each operand's box in range (widened for rounding, so no ray that
         # meets the exact box is dropped): a ray that misses a bounded operand's box is outside
@@ -146,19 +149,19 @@ class CSG(Surface):
         rows = np.flatnonzero(relevant)
         if rows.size < count:
             sub = rays.subset(rows)
-            result = self._intervals_of(sub, meets[:, rows], limit)
+            result = self._intervals_of(sub, meets[:, rows], limit, fields)
             return result.expanded(rows, count)
-        return self._intervals_of(rays, meets, limit)
+        return self._intervals_of(rays, meets, limit, fields)
 
-    def _intervals_of(self, rays, meets, limit):
+    def _intervals_of(self, rays, meets, limit, fields):
         """``intervals`` of rays that may be inside; ``meets`` (m, N): which meet each box."""
         children = []
         for operand, hits_box in zip(self.operands, meets):
             if hits_box.all():
-                children.append(operand.intervals(rays, limit))
+                children.append(operand.intervals(rays, limit, fields))
             else:
                 rows = np.flatnonzero(hits_box)
-                children.append(operand.intervals(rays.subset(rows), limit)
+                children.append(operand.intervals(rays.subset(rows), limit, fields)
                                 .expanded(rows, len(rays)))
         return self._merge(children, rays)
 
@@ -259,7 +262,7 @@ class CSG(Surface):
         return result
 
     def _intersect(self, rays, fields, stats):
-        crossings = self.intervals(rays)
+        crossings = self.intervals(rays, fields=fields)
         hits = crossings.first()
         keep = Hits.misses(len(rays))
         keep.t, keep.instance, keep.part = hits.t, hits.instance, hits.part
