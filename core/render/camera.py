@@ -245,3 +245,75 @@ def _ray_basis(camera):
     for values in basis:
         values.flags.writeable = False  # shared by every later call
     return basis
+
+
+class CroppedCamera:
+    """The pixels ``columns`` × ``rows`` of a :class:`Camera`, as a camera of that size.
+
+    A border (Render Region) render: the render engine traces only the region's pixels, and a
+    render farm splits one large frame into such regions.
+
+    What ``core.render.make_plan`` and ``Render`` ask of a camera (``size``, ``rays``,
+    ``view_plane``, ``world_from_camera``, ``is_perspective``, the clipping range) for only those
+    pixels. Its rays are the full camera's rays of those pixels, bit for bit; its view plane is
+    the full plane's sub-rectangle (used only for culling, which has a pixel of margin).
+
+    Parameters
+    ----------
+    camera : core.render.Camera
+    columns : (int, int)
+        First and past-the-last image column.
+    rows : (int, int)
+        First and past-the-last image row, counted from the top (the core's reading order).
+
+    Raises
+    ------
+    ValueError
+        If the columns or rows do not lie in the camera's frame or hold no pixel.
+    """
+
+    def __init__(self, camera, columns, rows):
+        width, height = camera.size
+        (c0, c1), (r0, r1) = columns, rows
+        if not (0 <= c0 < c1 <= width and 0 <= r0 < r1 <= height):
+            raise ValueError(f"columns {columns} and rows {rows} must lie in the "
+                             f"{width}×{height} frame")
+        self.camera = camera
+        self.columns = (int(c0), int(c1))
+        self.rows = (int(r0), int(r1))
+
+    @property
+    def size(self):
+        """(width, height) of the cropped region in pixels."""
+        return self.columns[1] - self.columns[0], self.rows[1] - self.rows[0]
+
+    @property
+    def is_perspective(self):
+        return self.camera.is_perspective
+
+    @property
+    def clip_start(self):
+        return self.camera.clip_start
+
+    @property
+    def clip_end(self):
+        return self.camera.clip_end
+
+    def world_from_camera(self):
+        """The full camera's (4, 4) world-from-camera matrix (scale removed)."""
+        return self.camera.world_from_camera()
+
+    def view_plane(self):
+        """(x_min, x_max, y_min, y_max) of the cropped pixels in camera space."""
+        x_min, x_max, y_min, y_max = self.camera.view_plane()
+        width, height = self.camera.size
+        column, row = (x_max - x_min) / width, (y_max - y_min) / height
+        return (x_min + self.columns[0] * column, x_min + self.columns[1] * column,
+                y_max - self.rows[1] * row, y_max - self.rows[0] * row)
+
+    def rays(self, rows=None, columns=None):
+        """The full camera's rays of the cropped pixels of ``rows`` and ``columns`` (cropped
+        indices, 0 = top left), bit for bit (``Camera.rays`` of a subset gives the same sums)."""
+        rows = np.arange(self.size[1]) if rows is None else np.asarray(rows)
+        columns = np.arange(self.size[0]) if columns is None else np.asarray(columns)
+        return self.camera.rays(rows + self.rows[0], columns + self.columns[0])

@@ -97,3 +97,48 @@ def test_camera_scale_is_ignored_as_in_cycles():
 def test_bad_parameters_are_named(kwargs, word):
     with pytest.raises(ValueError, match=word):
         Camera(**kwargs)
+
+
+# -- CroppedCamera (a border's pixels) ------------------------------------------------------------
+def test_cropped_camera_rays_are_the_full_cameras_rays():
+    from core.render import CroppedCamera
+    camera = Camera(resolution_x=20, resolution_y=10, shift_x=0.1)
+    cropped = CroppedCamera(camera, (3, 11), (2, 7))
+    assert cropped.size == (8, 5)
+    full = camera.rays()
+    pick = (np.arange(2, 7)[:, None] * 20 + np.arange(3, 11)).ravel()
+    rays = cropped.rays()
+    assert np.array_equal(rays.origins, full.origins[pick])
+    assert np.array_equal(rays.directions, full.directions[pick])
+    part = cropped.rays(np.array([1, 3]))
+    assert np.array_equal(part.directions, full.directions[pick.reshape(5, 8)[[1, 3]].ravel()])
+    columns = cropped.rays(np.array([0]), np.array([2, 5]))
+    assert np.array_equal(columns.directions, full.directions[[2 * 20 + 5, 2 * 20 + 8]])
+    x_min, x_max, y_min, y_max = camera.view_plane()
+    sub = cropped.view_plane()
+    assert np.allclose(sub, (x_min + 3 * (x_max - x_min) / 20, x_min + 11 * (x_max - x_min) / 20,
+                             y_max - 7 * (y_max - y_min) / 10, y_max - 2 * (y_max - y_min) / 10))
+    assert np.array_equal(cropped.world_from_camera(), camera.world_from_camera())
+    assert (cropped.clip_start, cropped.clip_end, cropped.is_perspective) == (
+        camera.clip_start, camera.clip_end, True)
+
+
+@pytest.mark.parametrize("columns, rows", [((3, 21), (0, 1)), ((5, 5), (0, 1)),
+                                           ((0, 1), (-1, 4)), ((0, 1), (4, 11))])
+def test_a_crop_outside_the_frame_or_empty_is_refused(columns, rows):
+    from core.render import CroppedCamera
+    with pytest.raises(ValueError, match="columns .* and rows .* must lie in the 20×10 frame"):
+        CroppedCamera(Camera(resolution_x=20, resolution_y=10), columns, rows)
+
+
+def test_a_cropped_plan_traces_the_region_of_the_full_render():
+    from core import Scene, Instance, Sphere
+    from core.render import CroppedCamera, make_plan, render
+    camera = Camera(resolution_x=24, resolution_y=16, matrix_world=look_at((0.0, -5.0, 1.0)))
+    scene = Scene([Instance(Sphere(radius=1.2), None, "sphere")])
+    full = render(make_plan(scene, camera, ["depth", "index"])).passes
+    cropped = render(make_plan(scene, CroppedCamera(camera, (5, 17), (3, 12)),
+                               ["depth", "index"])).passes
+    assert np.array_equal(cropped["index"], full["index"][3:12, 5:17])
+    assert np.array_equal(cropped["depth"], full["depth"][3:12, 5:17])
+    assert np.isfinite(cropped["depth"]).sum() > 20
