@@ -1,10 +1,18 @@
-"""What the pick and render operators see: the analytic objects, the camera, lights and world.
+"""What the pick sees, and the pieces of Blender data the render engine shares with it.
 
-Turns Blender data into plain core inputs (``core.Scene``, ``core.render.Camera``,
-``core.render.Light``), the thin layer between bpy and the pure core. Each analytic object's
-world-space surface comes from :func:`world_surface.world_surface` (its definition, evaluated
-``matrix_world`` and Simple Deform modifiers) when that module is present; otherwise from its
-definition placed by its evaluated ``matrix_world``.
+Turns Blender data into plain core inputs, the thin layer between bpy and the pure core:
+
+- the pick's scene (:func:`build_scene`): the analytic objects the viewport shows, each
+  object's world-space surface from :func:`world_surface.world_surface` (its definition,
+  evaluated ``matrix_world`` and Simple Deform modifiers) when that module is present,
+  otherwise from its definition placed by its evaluated ``matrix_world``; instances of them
+  (:func:`depsgraph_instances`, :func:`placed_at`, also used by the engine);
+- the camera (:func:`camera_model`) and the world colour (:func:`world_color`) that the render
+  engine reads;
+- the camera operator's pass list, Blender Image pixels and stored report.
+
+Renders build their scene, lights and albedo in ``engine`` only (``engine.prepare``), from
+the depsgraph Blender renders.
 """
 
 import json
@@ -23,9 +31,6 @@ PASS_ITEMS = (
     ("UV", "UV", "Surface parameters"),
     ("SHADED", "Shaded", "Lambert shading from the scene's lights, with shadows, over the world"),
 )
-
-#: Default albedo of objects without a material.
-DEFAULT_ALBEDO = (0.8, 0.8, 0.8)
 
 #: Depth written to Blender Images where nothing is hit (Cycles' Z pass writes 1e10 there).
 DEPTH_BACKGROUND = 1.0e10
@@ -177,25 +182,6 @@ def camera_model(scene, camera_object, depsgraph):
         matrix_world=tuple(map(tuple, _matrix(camera_object.evaluated_get(depsgraph).matrix_world))))
 
 
-def scene_lights(context, depsgraph):
-    """Every light object of the view layer as a ``core.render.Light`` (hidden ones marked)."""
-    lights = []
-    for obj in context.view_layer.objects:
-        if obj.type != "LIGHT":
-            continue
-        data = obj.data
-        matrix = _matrix(obj.evaluated_get(depsgraph).matrix_world)
-        axis = -matrix[:3, 2]
-        lights.append(core_render.Light(
-            kind=data.type, energy=float(data.energy), color=tuple(data.color),
-            location=tuple(matrix[:3, 3]),
-            direction=tuple(axis / np.linalg.norm(axis)) if np.any(axis) else (0.0, 0.0, -1.0),
-            spot_size=float(getattr(data, "spot_size", np.pi / 4)),
-            spot_blend=float(getattr(data, "spot_blend", 0.15)),
-            cast_shadow=bool(data.use_shadow), visible=not obj.hide_render, name=obj.name))
-    return lights
-
-
 def world_color(scene):
     """Linear RGB of the world: its Background node's colour × strength, else ``World.color``."""
     world = scene.world
@@ -208,57 +194,6 @@ def world_color(scene):
                 strength = node.inputs["Strength"].default_value
                 return tuple(float(c) * strength for c in node.inputs["Color"].default_value[:3])
     return tuple(float(c) for c in world.color)
-
-
-def albedo_of(obj):
-    """Diffuse colour: the active material's viewport colour, else :data:`DEFAULT_ALBEDO`.
-
-    A colour with a NaN or infinite channel (Python can store one) would make NaN pixels:
-    :data:`DEFAULT_ALBEDO` is used instead (see :func:`albedo_problem`).
-    """
-    material = obj.active_material
-    if material is None:
-        return DEFAULT_ALBEDO
-    color = tuple(float(c) for c in material.diffuse_color[:3])
-    return color if np.isfinite(color).all() else DEFAULT_ALBEDO
-
-
-def albedo_problem(obj):
-    """Why :func:`albedo_of` did not use ``obj``'s material colour, or ``''``."""
-    material = obj.active_material
-    if material is not None and not np.isfinite(np.array(material.diffuse_color[:3],
-                                                          dtype=np.float64)).all():
-        # Read after the render operator's "Left out: ": what is left out is the colour.
-        return (f"the colour of '{obj.name}': material '{material.name}' has a non-finite "
-                f"viewport colour {tuple(material.diffuse_color[:3])}, the default grey is used")
-    return ""
-
-
-def plan_camera_render(context, passes, everything=False):
-    """Make the render plan of the scene camera for ``passes`` (lower-case core pass names).
-
-    Returns
-    -------
-    plan : core.render.RenderPlan
-    objects : list of bpy.types.Object, in instance order
-    problems : list of str (objects left out)
-
-    Raises
-    ------
-    ValueError
-        Without a scene camera, or for a panoramic one.
-    """
-    scene = context.scene
-    if scene.camera is None:
-        raise ValueError("the scene has no camera")
-    depsgraph = context.evaluated_depsgraph_get()
-    core_scene, objects, problems = build_scene(context, for_render=True)
-    problems = problems + sorted({albedo_problem(obj) for obj in objects} - {""})
-    plan = core_render.make_plan(
-        core_scene, camera_model(scene, scene.camera, depsgraph), passes,
-        scene_lights(context, depsgraph), world_color(scene),
-        albedo=[albedo_of(obj) for obj in objects] or None, everything=everything)
-    return plan, objects, problems
 
 
 def pass_pixels(name, image):

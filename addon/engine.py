@@ -8,8 +8,8 @@ core's render plan (``core.render.make_plan`` / ``core.render.Render``):
    *evaluated* copy (``obj.evaluated_get(depsgraph).analytic_surface``, so frame N renders frame
    N's keyed and driven parameters whatever the original holds), its evaluated ``matrix_world``
    and Simple Deform modifiers (:func:`evaluated_instance`), instances made by collections or
-   geometry nodes, ordinary meshes as their evaluated triangles (:class:`TriangleMesh`, so they
-   occlude and shadow analytic objects), the evaluated camera (``camera_override`` or the scene
+   geometry nodes, ordinary meshes as their evaluated triangles (``core.triangles.TriangleMesh``,
+   so they occlude and shadow analytic objects), the evaluated camera (``camera_override`` or the scene
    camera), the lights, the world and each object's albedo (its material's Principled or
    Diffuse BSDF colour, else its viewport colour: :func:`material_albedo`).
 2. **Passes.** The view layer's toggles (``use_pass_combined``, ``use_pass_z``,
@@ -21,7 +21,7 @@ core's render plan (``core.render.make_plan`` / ``core.render.Render``):
    computed at hits. The render says what it computed and skipped in the Render window's stats
    line (``update_stats``), in an INFO ``report`` and in :data:`reports`.
 3. **Border.** With ``render.use_border`` only the border's pixels are traced (Blender's rounding
-   of the border to pixels, :func:`border_pixels`) through :class:`CroppedCamera`: the full
+   of the border to pixels, :func:`border_pixels`) through ``core.render.CroppedCamera``: the full
    camera's own rays of those pixels, so a border render equals that region of a full render.
    Blender makes the Render Result the border's size; without ``use_crop_to_border`` Blender
    itself puts it back into the full frame.
@@ -31,12 +31,18 @@ core's render plan (``core.render.make_plan`` / ``core.render.Render``):
    ``update_progress``. ``test_break()`` (Esc) is asked before every band: the render stops, the
    workers are joined, and the bands already written stay.
 
+This is the add-on's one render path. *Render › Render with Analytic* runs Blender's
+``render.render`` with this engine; the camera operator (``render.analytic_camera``) and
+``scripts/render_camera.py`` run it too, synchronously, holding a :class:`Capture` that the
+engine hands the plan and the whole-frame core images (which a Render Result cannot give back
+to Python) for their Blender Images and PNG files.
+
 The workers run only the core (NumPy on arrays built before the first tile); every bpy call
 happens in the thread Blender calls ``render`` in.
 """
 
 import collections
-import types
+import contextlib
 from dataclasses import dataclass
 
 import bpy
@@ -44,11 +50,9 @@ import numpy as np
 
 from .. import core
 from ..core import render as core_render
-from ..core.accel import BVH, widen_boxes
 from ..core.render import budget
-from ..core.rays import Hits
-from ..core.surface import Surface
-from ..core.tolerances import ERROR_SAFETY, POINT_ROUNDINGS, VALUE_ROUNDINGS, gamma
+from ..core.render.camera import CroppedCamera
+from ..core.triangles import TriangleMesh
 from . import analytic_scene, definition, world_surface
 
 
@@ -198,191 +202,6 @@ def border_pixels(settings, width, height):
     return x0, x1, y0, y1
 
 
-class CroppedCamera:
-    """The pixels ``columns`` × ``rows`` of a ``core.render.Camera``, as a camera of that size.
-
-    What ``core.render.make_plan`` and ``Render`` ask of a camera (``size``, ``rays``,
-    ``view_plane``, ``world_from_camera``, ``is_perspective``, the clipping range) for only those
-    pixels. Its rays are the full camera's rays of those pixels, bit for bit; its view plane is
-    the full plane's sub-rectangle (used only for culling, which has a pixel of margin).
-
-    Parameters
-    ----------
-    camera : core.render.Camera
-    columns : (int, int)
-        First and past-the-last image column.
-    rows : (int, int)
-        First and past-the-last image row, counted from the top (the core's reading order).
-    """
-
-    def __init__(self, camera, columns, rows):
-        width, height = camera.size
-        (c0, c1), (r0, r1) = columns, rows
-        if not (0 <= c0 < c1 <= width and 0 <= r0 < r1 <= height):
-            raise ValueError(f"columns {columns} and rows {rows} must lie in the "
-                             f"{width}×{height} frame")
-        self.camera = camera
-        self.columns = (int(c0), int(c1))
-        self.rows = (int(r0), int(r1))
-
-    @property
-    def size(self):
-        return self.columns[1] - self.columns[0], self.rows[1] - self.rows[0]
-
-    @property
-    def is_perspective(self):
-        return self.camera.is_perspective
-
-    @property
-    def clip_start(self):
-        return self.camera.clip_start
-
-    @property
-    def clip_end(self):
-        return self.camera.clip_end
-
-    def world_from_camera(self):
-        return self.camera.world_from_camera()
-
-    def view_plane(self):
-        """(x_min, x_max, y_min, y_max) of the cropped pixels in camera space."""
-        x_min, x_max, y_min, y_max = self.camera.view_plane()
-        width, height = self.camera.size
-        column, row = (x_max - x_min) / width, (y_max - y_min) / height
-        return (x_min + self.columns[0] * column, x_min + self.columns[1] * column,
-                y_max - self.rows[1] * row, y_max - self.rows[0] * row)
-
-    def rays(self, rows=None, columns=None):
-        """The full camera's rays of the cropped pixels of ``rows`` and ``columns`` (cropped
-        indices, 0 = top left), bit for bit (``Camera.rays`` of a subset gives the same sums)."""
-        rows = np.arange(self.size[1]) if rows is None else np.asarray(rows)
-        columns = np.arange(self.size[0]) if columns is None else np.asarray(columns)
-        return self.camera.rays(rows + self.rows[0], columns + self.columns[0])
-
-
-# -- ordinary meshes ---------------------------------------------------------------------------
-class TriangleMesh(Surface):
-    """An ordinary Blender mesh as its triangles: a ``core.Surface`` in the object's frame.
-
-    Each ray meets the triangles its hierarchy (``core.accel.BVH`` over the triangles' boxes)
-    lets through, by the watertight ray–triangle test of Woop, Benthin and Wald (2013, JCGT 2(1),
-    "Watertight Ray/Triangle Intersection"; PBRT-v4 §6.5.3) in float64: the vertices are moved
-    to the ray's frame (origin at the ray's origin, the direction's largest axis as z, sheared
-    onto it), and a pair hits where the three edge functions have one sign (zero included:
-    edges and corners belong to the triangles). An edge shared by two triangles gets the same
-    edge function with the same or the opposite sign in both, so a ray through it never falls
-    between them. The nearest hit wins. Normals are the faces' own (the mesh's winding, as
-    Blender's flat face normal), uv is NaN (no surface parameters), ``part`` the triangle.
-
-    The hit's ``error`` bounds its distance along the ray to the exact plane of its triangle as
-    the implicit family does for F(p) = n·(p − v0): the residual |F(p̃)| plus the rounding of
-    its evaluation (``VALUE_ROUNDINGS``) and of p̃ itself (``POINT_ROUNDINGS``), divided by the
-    cosine between ray and normal, times ``ERROR_SAFETY``.
-
-    Parameters
-    ----------
-    vertices : (n, 3) float
-    triangles : (m, 3) int
-        Vertex indices of each triangle.
-    """
-
-    def __init__(self, vertices, triangles):
-        vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
-        triangles = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
-        if not np.isfinite(vertices).all():
-            raise ValueError("vertices must be finite")
-        if triangles.size and (triangles.min() < 0 or triangles.max() >= len(vertices)):
-            raise ValueError("triangles must index vertices")
-        self.corners = vertices[triangles]                           # (m, 3, 3)
-        self.face_normal = np.cross(self.corners[:, 1] - self.corners[:, 0],
-                                    self.corners[:, 2] - self.corners[:, 0])
-        # Degenerate triangles (no area) are never hit.
-        self.keep = np.flatnonzero(np.linalg.norm(self.face_normal, axis=1) > 0.0)
-        lo, hi = widen_boxes(self.corners.min(axis=1)[self.keep],
-                             self.corners.max(axis=1)[self.keep])
-        self.bvh = BVH(lo, hi) if self.keep.size else None
-        self._lo = vertices.min(axis=0) if len(vertices) else np.zeros(3)
-        self._hi = vertices.max(axis=0) if len(vertices) else np.zeros(3)
-
-    def bounds(self):
-        return self._lo.copy(), self._hi.copy()
-
-    def _pairs(self, rays, ray, triangle):
-        """(inside, t) of (ray, triangle) pairs: the watertight test (class docstring)."""
-        directions = rays.directions[ray]
-        # Permute so that z is the direction's largest axis (x, y keep the handedness).
-        kz = np.argmax(np.abs(directions), axis=1)
-        kx = (kz + 1) % 3
-        ky = (kx + 1) % 3
-        rows = np.arange(ray.size)
-        d = directions[rows, kz]
-        flip = d < 0.0
-        kx[flip], ky[flip] = ky[flip], kx[flip].copy()
-        shear_x = directions[rows, kx] / d
-        shear_y = directions[rows, ky] / d
-        relative = self.corners[triangle] - rays.origins[ray][:, None, :]   # (P, 3 corners, 3)
-        px = np.take_along_axis(relative, kx[:, None, None], axis=2)[..., 0]
-        py = np.take_along_axis(relative, ky[:, None, None], axis=2)[..., 0]
-        pz = np.take_along_axis(relative, kz[:, None, None], axis=2)[..., 0]
-        # Shear onto the ray: each corner's (x, y) seen along the ray, the same for every
-        # triangle that shares the corner.
-        px -= shear_x[:, None] * pz
-        py -= shear_y[:, None] * pz
-        (ax, bx, cx), (ay, by, cy) = px.T, py.T
-        # Edge functions (the same products for a shared edge, at most with their sign swapped).
-        u = cx * by - cy * bx
-        v = ax * cy - ay * cx
-        w = bx * ay - by * ax
-        same_sign = (((u >= 0.0) & (v >= 0.0) & (w >= 0.0))
-                     | ((u <= 0.0) & (v <= 0.0) & (w <= 0.0)))
-        det = u + v + w
-        with np.errstate(divide="ignore", invalid="ignore"):
-            # Scaled hit distance over the determinant: z of the sheared frame is t·d_z.
-            t = (u * pz[:, 0] + v * pz[:, 1] + w * pz[:, 2]) / (det * d)
-        inside = (same_sign & (det != 0.0) & (t >= rays.t_min[ray]) & (t < rays.t_max[ray]))
-        return inside, t
-
-    def _intersect(self, rays, fields, stats):
-        count = len(rays)
-        best = Hits.misses(count)
-        if self.bvh is None or count == 0:
-            return best
-        ray, slot, _ = self.bvh.candidates(rays.origins, rays.directions, rays.t_min,
-                                           rays.t_max)
-        triangle = self.keep[slot]
-        inside, t = self._pairs(rays, ray, triangle)
-        ray, triangle, t = ray[inside], triangle[inside], t[inside]
-        if ray.size == 0:
-            return best
-        # The nearest pair of each ray: sort by (ray, t), keep each ray's first.
-        order = np.lexsort((t, ray))
-        first = order[np.flatnonzero(np.diff(ray[order], prepend=-1))]
-        rows, triangle, t = ray[first], triangle[first], t[first]
-        best.t[rows] = t
-        best.instance[rows] = 0
-        best.part[rows] = triangle
-        if fields:
-            normal = self.face_normal[triangle]
-            unit = normal / np.linalg.norm(normal, axis=1)[:, None]
-            point = rays.origins[rows] + t[:, None] * rays.directions[rows]
-            if "point" in fields:
-                best.point[rows] = point
-            if "normal" in fields:
-                best.normal[rows] = unit
-            if "error" in fields:
-                # Distance of the rounded point to the exact plane, then along the ray.
-                v0 = self.corners[triangle, 0]
-                residual = np.abs(np.einsum("ij,ij->i", unit, point - v0))
-                size = np.abs(point).max(axis=1)
-                plane = (residual + gamma(VALUE_ROUNDINGS) * (size + np.abs(v0).max(axis=1))
-                         + gamma(POINT_ROUNDINGS) * size)
-                direction = rays.directions[rows]
-                cosine = np.abs(np.einsum("ij,ij->i", unit, direction)) / np.linalg.norm(
-                    direction, axis=1)
-                best.error[rows] = ERROR_SAFETY * plane / cosine
-        return best
-
-
 def mesh_triangles(evaluated):
     """(vertices (n, 3), triangles (m, 3)) of an evaluated mesh object, in its own frame."""
     mesh = evaluated.to_mesh()
@@ -442,8 +261,8 @@ def build_scene(depsgraph):
 
     Analytic objects drawn directly first (the depsgraph's non-instance entries: a render
     depsgraph holds only what renders), then instances of analytic objects
-    (``analytic_scene.depsgraph_instances``, each placed by ``analytic_scene.placed_at``), as the
-    camera operator orders them; then ordinary meshes, drawn or instanced, as their evaluated
+    (``analytic_scene.depsgraph_instances``, each placed by ``analytic_scene.placed_at``, as the
+    pick's scene places them); then ordinary meshes, drawn or instanced, as their evaluated
     triangles (:class:`TriangleMesh`, one per mesh object, placed by each entry's matrix).
     Objects that cannot be built are left out and described in ``problems``. Curves, text and
     other object types are not rendered.
@@ -503,17 +322,62 @@ def build_scene(depsgraph):
     return core.Scene(instances), objects, problems
 
 
+def light_of(obj, depsgraph):
+    """``core.render.Light`` of a light object as ``depsgraph`` evaluates it (animated energy,
+    evaluated ``matrix_world``); ``visible`` is False when it is disabled for renders."""
+    evaluated = obj.evaluated_get(depsgraph)
+    data = evaluated.data
+    matrix = _matrix(evaluated.matrix_world)
+    axis = -matrix[:3, 2]
+    return core_render.Light(
+        kind=data.type, energy=float(data.energy), color=tuple(data.color),
+        location=tuple(matrix[:3, 3]),
+        direction=tuple(axis / np.linalg.norm(axis)) if np.any(axis) else (0.0, 0.0, -1.0),
+        spot_size=float(getattr(data, "spot_size", np.pi / 4)),
+        spot_blend=float(getattr(data, "spot_blend", 0.15)),
+        cast_shadow=bool(data.use_shadow), visible=not obj.original.hide_render,
+        name=obj.original.name)
+
+
 def depsgraph_lights(depsgraph):
-    """``core.render.Light`` of every light the depsgraph renders (evaluated: animated energy)."""
-    lights = [entry.object for entry in depsgraph.object_instances
-              if not entry.is_instance and entry.object.type == "LIGHT"]
-    # analytic_scene.scene_lights reads only ``context.view_layer.objects``.
-    view = types.SimpleNamespace(view_layer=types.SimpleNamespace(objects=lights))
-    return analytic_scene.scene_lights(view, depsgraph)
+    """``core.render.Light`` of every light object the depsgraph draws (instances aside).
+
+    A render's depsgraph holds only what renders: a light disabled for renders is not in it.
+    """
+    return [light_of(entry.object, depsgraph) for entry in depsgraph.object_instances
+            if not entry.is_instance and entry.object.type == "LIGHT"]
 
 
 #: Shader nodes whose unlinked colour input is the diffuse albedo, by node type.
 _ALBEDO_INPUTS = {"BSDF_PRINCIPLED": "Base Color", "BSDF_DIFFUSE": "Color"}
+
+
+#: Albedo of objects whose material gives none (and of objects without a material).
+DEFAULT_ALBEDO = (0.8, 0.8, 0.8)
+
+
+def viewport_albedo(obj):
+    """The active material's viewport colour, else :data:`DEFAULT_ALBEDO`.
+
+    A colour with a NaN or infinite channel (Python can store one) would make NaN pixels:
+    :data:`DEFAULT_ALBEDO` is used instead (see :func:`albedo_problem`).
+    """
+    material = obj.active_material
+    if material is None:
+        return DEFAULT_ALBEDO
+    color = tuple(float(c) for c in material.diffuse_color[:3])
+    return color if np.isfinite(color).all() else DEFAULT_ALBEDO
+
+
+def albedo_problem(obj):
+    """Why :func:`viewport_albedo` did not use ``obj``'s material colour, or ``''``."""
+    material = obj.active_material
+    if material is not None and not np.isfinite(np.array(material.diffuse_color[:3],
+                                                          dtype=np.float64)).all():
+        # Read after the render's "Left out: ": what is left out is the colour.
+        return (f"the colour of '{obj.name}': material '{material.name}' has a non-finite "
+                f"viewport colour {tuple(material.diffuse_color[:3])}, the default grey is used")
+    return ""
 
 
 def material_albedo(obj):
@@ -521,7 +385,7 @@ def material_albedo(obj):
 
     The shader linked to the active Material Output's Surface (a Principled BSDF's Base Color,
     a Diffuse BSDF's Color) when that input is a plain colour; otherwise (a texture, another
-    shader, no node tree) ``analytic_scene.albedo_of`` (the material's viewport colour, or the
+    shader, no node tree) :func:`viewport_albedo` (the material's viewport colour, or the
     default grey). A non-finite colour also falls back there.
     """
     material = obj.active_material
@@ -537,7 +401,7 @@ def material_albedo(obj):
                 color = tuple(float(c) for c in socket.default_value[:3])
                 if np.isfinite(color).all():
                     return color
-    return analytic_scene.albedo_of(obj)
+    return viewport_albedo(obj)
 
 
 @dataclass
@@ -564,9 +428,9 @@ def _mib(count):
 def refuse_memory(needed, label):
     """Refuse (``ValueError``) a render whose estimated peak exceeds ``budget.memory_limit()``.
 
-    ``core.render.budget`` bounds the camera operator's render, whose Blender Images are made
-    after the tiles are freed; an engine's Render Result is held by Blender while the tiles are
-    traced, so the peak here is all three parts at once (pass arrays, tiles in flight, Render
+    ``core.render.budget`` bounds the camera operator's Blender Images, made after the tiles
+    are freed (the operator checks with it, :class:`Capture`); an engine's Render Result is
+    held by Blender while the tiles are traced, so the peak here is all three parts at once (pass arrays, tiles in flight, Render
     Result and pixel temporaries). The budget's image part (a float RGBA Image per pass and the
     operator's whole-frame pixel temporaries) is more than a Render Result takes (its passes'
     channels in float32, written band by band): an upper bound, as the budget means it to be.
@@ -588,14 +452,45 @@ def refuse_memory(needed, label):
                          f"Render Region, turn passes off or use fewer Threads")
 
 
-def prepare(depsgraph, camera_object=None):
+def explicit_selection(passes, film_transparent=False):
+    """As :func:`pass_selection`, for core pass names given instead of the View Layer's toggles.
+
+    Parameters
+    ----------
+    passes : iterable of str
+        Core pass names (``core.render.PASSES``); each is written as its Blender pass.
+
+    Raises
+    ------
+    ValueError
+        For a name that is not a core pass.
+    """
+    wanted = set(passes)
+    unknown = sorted(wanted - set(core_render.PASSES))
+    if unknown:
+        raise ValueError(f"passes must be of {core_render.PASSES}, got {unknown}")
+    written = [spec for spec in PASSES if spec.core in wanted]
+    if film_transparent and "shaded" in wanted:
+        wanted.add("depth")
+    core_passes = tuple(name for name in core_render.PASSES if name in wanted)
+    return written, core_passes, [spec for spec in PASSES if spec not in written]
+
+
+def prepare(depsgraph, camera_object=None, passes=None, everything=False, check_memory=True):
     """Plan the render of ``depsgraph``'s frame and view layer (see the module docstring).
 
     Parameters
     ----------
     depsgraph : bpy.types.Depsgraph
+        The render's (``RenderEngine.render``), or a viewport's (what it shows) for scripts.
     camera_object : bpy.types.Object, optional
         The engine's ``camera_override``; default the scene camera.
+    passes : iterable of str, optional
+        Core pass names instead of the View Layer's pass toggles (:func:`explicit_selection`).
+    everything : bool
+        ``core.render.make_plan``'s benchmark baseline: every pass and effect, no culling.
+    check_memory : bool
+        Refuse with :func:`refuse_memory` (the camera operator checks with its own figures).
 
     Raises
     ------
@@ -610,7 +505,9 @@ def prepare(depsgraph, camera_object=None):
         raise ValueError("the scene has no camera")
     camera = camera_object.evaluated_get(depsgraph)
     settings = scene.render
-    written, core_passes, skipped = pass_selection(view_layer, settings.film_transparent)
+    written, core_passes, skipped = (
+        pass_selection(view_layer, settings.film_transparent) if passes is None
+        else explicit_selection(passes, settings.film_transparent))
     full = analytic_scene.camera_model(scene, camera, depsgraph)
     width, height = full.size
     border = border_pixels(settings, width, height)
@@ -622,18 +519,72 @@ def prepare(depsgraph, camera_object=None):
     label = (f"Resolution {settings.resolution_x}×{settings.resolution_y} at "
              f"{settings.resolution_percentage}% ({cropped.size[0]}×{cropped.size[1]} pixels "
              f"traced)")
-    refuse_memory(budget.estimate(*cropped.size, core_passes, threads), label)
+    if check_memory:
+        refuse_memory(budget.estimate(*cropped.size, core_passes, threads), label)
     core_scene, objects, problems = build_scene(depsgraph)
-    problems = problems + sorted({analytic_scene.albedo_problem(obj) for obj in objects} - {""})
+    problems = problems + sorted({albedo_problem(obj) for obj in objects} - {""})
     plan = core_render.make_plan(
         core_scene, cropped, core_passes, depsgraph_lights(depsgraph),
         analytic_scene.world_color(scene),
-        albedo=[material_albedo(obj) for obj in objects] or None)
-    refuse_memory(budget.plan_estimate(plan, threads), label)
+        albedo=[material_albedo(obj) for obj in objects] or None, everything=everything)
+    if check_memory:
+        refuse_memory(budget.plan_estimate(plan, threads), label)
     return Frame(plan=plan, objects=objects, problems=problems, written=written,
-                 core_passes=core_passes, skipped=skipped, border=border,
+                 core_passes=tuple(plan.passes), skipped=skipped, border=border,
                  full_size=(width, height), transparent=bool(settings.film_transparent),
                  view_layer=view_layer.name)
+
+
+# -- the camera operator's hold on the next render ---------------------------------------------
+class Capture:
+    """What the camera operator (``render.analytic_camera``) asks of the engine's next render.
+
+    The operator renders through Blender's own ``render.render`` (so it sees exactly what F12
+    renders: the render depsgraph, render visibility and modifiers); while a capture is active
+    (:func:`capturing`) the engine hands it what the Render Result cannot give back to Python:
+    the plan, the objects and the whole-frame core images.
+
+    Parameters
+    ----------
+    everything : bool
+        Plan every pass and effect, no culling (``make_plan``'s benchmark baseline).
+    progress : callable(fraction) -> bool, optional
+        Called after every band; returning False stops the render (nothing is kept).
+    check_plan : callable(plan), optional
+        Called on the plan before any ray is traced; a ``ValueError`` refuses the render
+        (the operator's memory figures) and becomes the render's error.
+    """
+
+    def __init__(self, everything=False, progress=None, check_plan=None):
+        self.everything = bool(everything)
+        self.progress = progress
+        self.check_plan = check_plan
+        #: Set by the render: its :class:`Frame`, the finished ``core.render.RenderResult``
+        #: (None when cancelled or refused), its report (see :data:`reports`).
+        self.frame = None
+        self.result = None
+        self.report = None
+
+    def stopped(self, fraction):
+        """Whether ``progress`` asks to stop at ``fraction``."""
+        return self.progress is not None and self.progress(fraction) is False
+
+
+_captures = []
+
+
+@contextlib.contextmanager
+def capturing(capture):
+    """Hand ``capture`` to the renders made inside the ``with`` (the innermost one wins)."""
+    _captures.append(capture)
+    try:
+        yield capture
+    finally:
+        _captures.remove(capture)
+
+
+def _capture():
+    return _captures[-1] if _captures else None
 
 
 class BandRender(core_render.Render):
@@ -690,8 +641,18 @@ class AnalyticRenderEngine(bpy.types.RenderEngine):
                   "view_layer": depsgraph.view_layer.name, "error": "", "cancelled": False,
                   "bands_written": 0}
         reports.append(report)
+        capture = _capture()
+        if capture is not None:
+            capture.report = report
         try:
-            frame = prepare(depsgraph, self.camera_override)
+            if capture is None:
+                frame = prepare(depsgraph, self.camera_override)
+            else:
+                frame = prepare(depsgraph, self.camera_override, everything=capture.everything,
+                                check_memory=capture.check_plan is None)
+                capture.frame = frame
+                if capture.check_plan is not None:
+                    capture.check_plan(frame.plan)
         except ValueError as error:
             message = f"Analytic render: {error}"
             report["error"] = message
@@ -723,13 +684,22 @@ class AnalyticRenderEngine(bpy.types.RenderEngine):
                 for start, stop, images in job.take_bands():
                     self._write_band(frame, start, stop, images, pass_values)
                     report["bands_written"] += 1
+                    # The operator's progress is asked after every band (as Render.run asks).
+                    if capture is not None and capture.stopped(
+                            report["bands_written"] / len(plan.tiles)):
+                        report["cancelled"] = True
+                        break
                 self.update_progress(job.progress)
                 self.update_stats("", f"Analytic | band {report['bands_written']}/"
                                       f"{len(plan.tiles)} | {summary}")
+                if report["cancelled"]:
+                    break
         finally:
-            if not job.done:
+            if not job.done or report["cancelled"]:
                 job.cancel()
         report["stats"] = dict(job.stats)
+        if capture is not None and not report["cancelled"]:
+            capture.result = job.result()
         state = "cancelled" if report["cancelled"] else "done"
         line = (f"Analytic {plan.size[0]}×{plan.size[1]} {state}: {summary}; "
                 f"{job.stats['camera_rays']} camera rays, {job.stats['shadow_rays']} shadow rays, "

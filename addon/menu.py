@@ -5,8 +5,8 @@
   operators that add objects belong here.
 - *Object › Snap › Pick on Analytic Surface* (``VIEW3D_MT_snap``, beside "Cursor to Selected"):
   the pick places the 3D cursor (or an Empty) on the exact surface, which is what that menu does.
-- *Render › Analytic Camera Render* (``TOPBAR_MT_render``, beside Render Image): the camera
-  render.
+- *Render › Render with Analytic* (``TOPBAR_MT_render``, beside Render Image): renders the
+  scene with the Analytic engine as Render Image (F12) does (``render.analytic_render``).
 - *Object › Convert › Analytic Surface to Mesh* (``VIEW3D_MT_object_convert``): turns the preview
   into a plain, editable mesh (see ``operators_convert``).
 
@@ -55,11 +55,12 @@ def draw_snap_menu_entry(self, context):
 
 
 def draw_render_menu_entry(self, context):
-    """Appended to ``TOPBAR_MT_render``: the camera render (modal, progress in the header)."""
+    """Appended to ``TOPBAR_MT_render``: Render with Analytic (a render job in the Render
+    window, as Render Image runs one)."""
     layout = self.layout
     layout.separator()
     layout.operator_context = "INVOKE_DEFAULT"
-    layout.operator("render.analytic_camera", icon="RENDER_STILL")
+    layout.operator("render.analytic_render", icon="RENDER_STILL")
 
 
 #: (menu type name, draw function) appended on register, removed on unregister.

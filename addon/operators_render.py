@@ -1,24 +1,26 @@
-"""Render the analytic scene from the scene camera: ``render.analytic_camera``.
+"""Render › Render with Analytic, and the camera operator: both through the Analytic engine.
 
-The operator is thin: it asks :mod:`analytic_scene` for the plan (what to trace for the chosen
-passes, see ``core.render.plan``), traces it in tiles with ``core.render.Render`` on a pool of
-worker threads (one per CPU core unless ``threads`` says otherwise) and only when every tile is
-done writes one Blender Image per pass (raw float values: depth, normal, object index, uv,
-linear shaded colour) and, with an output folder, one PNG per pass (display values, written
-atomically). From Python or a background script (execute) it traces synchronously with
-``window_manager.progress_*``.
+There is one render path, the engine's (``addon/engine.py``): Blender's own ``render.render``
+runs ``AnalyticRenderEngine.render`` on the render depsgraph, which plans (``engine.prepare``)
+and traces the frame tile by tile.
 
-Run from a menu (invoke) it is modal (:class:`ModalRender`): every timer tick hands tiles to the
-workers and collects those that have finished, without ever waiting for one, so the tick costs
-milliseconds and the interface stays responsive; the header shows the progress and Esc cancels
-without writing anything. The workers run only ``core`` (NumPy on plain arrays built from the
-scene before the first tile): no thread but Blender's main one touches ``bpy``. Blender supports
-Python threads only when they end before the script that started them (the API manual's
-"Troubleshooting Errors & Crashes"), so a finished or cancelled render joins its workers (a
-cancel waits for the tiles already running, a fraction of a second) before the operator returns.
-Processes (fork) are not used inside Blender.
+- *Render › Render with Analytic* (``render.analytic_render``) sets Render Properties › Render
+  Engine to Analytic (and leaves it so, as choosing it there would: F12, Ctrl+F12 and the
+  Properties' panels then use it too) and runs ``render.render`` as *Render Image* (F12) does:
+  a render job, the Render window showing the tiles as they finish, Esc stops it.
+- ``render.analytic_camera`` (scripts, F3) renders chosen passes into Blender Images
+  (``Analytic <Pass>``, raw float values) and, with an Output Folder, one PNG per pass. It is a
+  thin wrapper (:func:`render_camera`): it refuses what cannot be finished before any work
+  (:func:`refusal`, then the plan's memory through the engine's :class:`engine.Capture`),
+  sets the engine, the View Layer's pass toggles and the threads for one synchronous
+  ``render.render`` of the view layer (compositing and the sequencer off for it), and puts
+  them back; the engine hands the capture the whole-frame core images, which become the
+  Images and PNGs. It blocks while it renders (the interactive render, with its Render window
+  and Esc, is Render with Analytic); a ``progress`` callback can stop it, and then nothing is
+  written.
 """
 
+import contextlib
 import os
 import tempfile
 
@@ -28,7 +30,7 @@ from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 from ..core import render as core_render
 from ..core.render import budget
 from ..core.tolerances import RENDER_MEMORY_FRACTION
-from . import analytic_scene
+from . import analytic_scene, engine
 
 #: Image names per pass.
 IMAGE_NAMES = {identifier.lower(): f"Analytic {label}"
@@ -55,8 +57,10 @@ def _set_colorspace(image, names):
             continue
 
 
-def write_images(result, output_dir=""):
+def write_images(result, output_dir="", names=None):
     """Write each pass of a finished render as a Blender Image (and a PNG in ``output_dir``).
+
+    ``names``: the core passes to write (default every pass of ``result``).
 
     Returns
     -------
@@ -69,6 +73,8 @@ def write_images(result, output_dir=""):
     if folder:
         os.makedirs(folder, exist_ok=True)
     for name, array in result.passes.items():
+        if names is not None and name not in names:
+            continue
         title = IMAGE_NAMES[name]
         image = bpy.data.images.get(title)
         if image is not None and (tuple(image.size) != (width, height) or not image.is_float):
@@ -171,34 +177,109 @@ def refusal(context, passes, output_dir="", threads=None):
             or render_size_problem(context.scene, passes, threads, bool(output_dir)))
 
 
-def planned(context, passes, output_dir="", everything=False, threads=None):
-    """Refuse what cannot be rendered, else plan it: ``(plan, objects, problems)``.
-
-    Raises
-    ------
-    ValueError
-        The Output Folder cannot be written or the resolution needs more memory than the limit
-        (checked before the scene is built, then on the plan, before anything is traced or
-        created), or the plan's own refusals (no camera, a panoramic one).
-    """
-    problem = refusal(context, passes, output_dir, threads)
-    if problem:
-        raise ValueError(problem)
-    plan, objects, problems = analytic_scene.plan_camera_render(context, passes, everything)
-    problem = plan_size_problem(context.scene, plan, threads, bool(output_dir))
-    if problem:
-        raise ValueError(problem)
-    return plan, objects, problems
-
-
 def _write_failure(output_dir, error):
     """The report when the PNGs could not be written after all (the folder changed meanwhile)."""
     return (f"Analytic render: writing into {OUTPUT_LABEL} '{output_dir}' failed after the "
             f"render ({error}); the Blender Images written before it hold the passes")
 
 
+# -- the one render path: Blender's render.render with the Analytic engine ------------------
+#: The engine's pass toggles by core pass (``engine.PASSES``).
+_TOGGLES = {spec.core: spec.toggle for spec in engine.PASSES}
+
+
+@contextlib.contextmanager
+def engine_settings(context, passes, threads=None):
+    """The scene set up for one render of ``passes`` by the Analytic engine, then put back.
+
+    Render Engine Analytic, the View Layer's pass toggles of ``passes`` (core names) and none
+    other, Performance › Threads (``None``: Auto, one per CPU core), compositing and the
+    sequencer off (the passes are the engine's own, not a composite or a strip). Every value is
+    restored afterwards, whatever happens.
+    """
+    settings, view_layer = context.scene.render, context.view_layer
+    saved_settings = {name: getattr(settings, name) for name in (
+        "engine", "threads_mode", "threads", "use_compositing", "use_sequencer")}
+    saved_toggles = {toggle: getattr(view_layer, toggle) for toggle in _TOGGLES.values()}
+    try:
+        settings.engine = engine.AnalyticRenderEngine.bl_idname
+        if threads is None:
+            settings.threads_mode = "AUTO"
+        else:
+            settings.threads_mode, settings.threads = "FIXED", int(threads)
+        settings.use_compositing = settings.use_sequencer = False
+        for name, toggle in _TOGGLES.items():
+            setattr(view_layer, toggle, name in passes)
+        yield
+    finally:
+        for name, value in saved_settings.items():
+            setattr(settings, name, value)
+        for toggle, value in saved_toggles.items():
+            setattr(view_layer, toggle, value)
+
+
+def render_passes(context, passes, everything=False, progress=None, threads=None,
+                  check_plan=None):
+    """Render ``passes`` of the scene camera and the view layer through the Analytic engine.
+
+    Blender's ``render.render`` (F12's operator, synchronously) with :func:`engine_settings`;
+    the engine's :class:`engine.Capture` brings back what the Render Result cannot give to
+    Python. Renders what F12 renders: the render depsgraph (objects hidden only in the
+    viewport render), the Render Region, frame ``scene.frame_current``.
+
+    Parameters
+    ----------
+    passes : iterable of str
+        Core pass names (``'depth'``, ``'normal'``, ``'index'``, ``'uv'``, ``'shaded'``).
+    everything : bool
+        Every pass and effect, no culling (``make_plan``'s benchmark baseline).
+    progress : callable(fraction) -> bool, optional
+        Called after every band; returning False stops the render.
+    threads : int or None
+        Worker threads (None: one per CPU core).
+    check_plan : callable(plan), optional
+        Raises ``ValueError`` to refuse the plan before any ray is traced.
+
+    Returns
+    -------
+    result : core.render.RenderResult
+        Whole-frame arrays of the planned passes (``result.plan``).
+    frame : engine.Frame
+        The plan, the objects in instance order, the objects left out (``problems``).
+    report : dict
+        The engine's report of the render (``engine.reports``).
+
+    Raises
+    ------
+    ValueError
+        The engine's refusal (no camera, a panoramic one, an empty Render Region, the plan's
+        memory), without the "Analytic render: " of its report.
+    core.render.RenderCancelled
+        When ``progress`` stopped it: nothing is returned, the Render Result holds the bands
+        done.
+    """
+    passes = list(passes)
+    capture = engine.Capture(everything, progress, check_plan)
+    with engine_settings(context, passes, threads), engine.capturing(capture):
+        try:
+            bpy.ops.render.render(layer=context.view_layer.name)
+        except RuntimeError:  # the engine's ERROR report: its text is in the capture
+            if capture.report is None or not capture.report["error"]:
+                raise
+    report = capture.report
+    if report is None:
+        raise ValueError("Blender did not run the Analytic engine for the view layer "
+                         f"'{context.view_layer.name}'")
+    if report["error"]:
+        raise ValueError(report["error"].removeprefix("Analytic render: "))
+    if capture.result is None:
+        raise core_render.RenderCancelled(f"cancelled after {report['bands_written']} of "
+                                          f"{report['tiles']} bands")
+    return capture.result, capture.frame, report
+
+
 def render_camera(context, passes, output_dir="", everything=False, progress=None, threads=None):
-    """Plan, trace and write a camera render; the function the operator and scripts share.
+    """Refuse, render and write a camera render; the function the operator and scripts share.
 
     Parameters
     ----------
@@ -212,59 +293,36 @@ def render_camera(context, passes, output_dir="", everything=False, progress=Non
     Returns
     -------
     dict
-        The report (see ``analytic_scene.report_dict``), also stored on the window manager.
+        The report (see ``analytic_scene.report_dict``, with the engine's ``line``), also
+        stored on the window manager.
 
     Raises
     ------
     ValueError
-        Before any tracing, when :func:`planned` refuses (the Output Folder cannot be written,
-        or the resolution needs more memory than the limit); nothing is created then.
+        Before any tracing, when the Output Folder cannot be written or the resolution (then
+        the plan) needs more memory than the limit; or the engine's own refusals. Nothing is
+        created then.
     """
-    plan, objects, problems = planned(context, passes, output_dir, everything, threads)
-    result = core_render.Render(plan, threads).run(progress)
-    _, files = write_images(result, output_dir)
-    report = analytic_scene.report_dict(plan, result, objects, problems, files)
+    passes = [name for name in core_render.PASSES if name in set(passes)]
+    problem = refusal(context, passes, output_dir, threads)
+    if problem:
+        raise ValueError(problem)
+    scene, png = context.scene, bool(output_dir)
+
+    def check_plan(plan):
+        problem = plan_size_problem(scene, plan, threads, png)
+        if problem:
+            raise ValueError(problem)
+
+    result, frame, engine_report = render_passes(context, passes, everything, progress,
+                                                 threads, check_plan)
+    # Film › Transparent plans the depth with the shading (Combined's alpha): not asked for.
+    _, files = write_images(result, output_dir, None if everything else passes)
+    report = analytic_scene.report_dict(result.plan, result, frame.objects, frame.problems,
+                                        files)
+    report["line"] = engine_report["line"]
     analytic_scene.store_report(context.window_manager, report)
     return report
-
-
-class ModalRender:
-    """The modal operator's render: tiles on the worker pool, collected on timer ticks.
-
-    Plain Python around ``core.render.Render`` (no ``bpy``), so its tick logic is tested
-    without a window.
-
-    Parameters
-    ----------
-    plan : core.render.RenderPlan
-    threads : int or None
-        Worker threads (None: one per CPU core).
-    """
-
-    def __init__(self, plan, threads=None):
-        self.job = core_render.Render(plan, threads)
-
-    @property
-    def done(self):
-        return self.job.done
-
-    def tick(self):
-        """Collect the tiles that have finished and hand out new ones; never waits for a tile.
-
-        Returns
-        -------
-        float
-            The fraction of tiles done.
-        """
-        self.job.advance(timeout=0.0)
-        return self.job.progress
-
-    def cancel(self):
-        """Stop handing out tiles and join the workers (the running tiles end first)."""
-        self.job.cancel(wait_for_tiles=True)
-
-    def result(self):
-        return self.job.result()
 
 
 def _threads(value):
@@ -282,8 +340,53 @@ def summary(report):
             f"thread{'' if stats['threads'] == 1 else 's'}")
 
 
+def _has_camera(cls, context):
+    if context.scene is None or context.scene.camera is None:
+        cls.poll_message_set("The scene needs a camera")
+        return False
+    return True
+
+
+class RENDER_OT_analytic_render(bpy.types.Operator):
+    """Render the scene camera's image with the Analytic engine, as Render Image (F12) does."""
+
+    bl_idname = "render.analytic_render"
+    bl_label = "Render with Analytic"
+    bl_description = ("Render the active scene's camera with the Analytic engine, as Render "
+                      "Image (F12) does: a render job shown in the Render window, Esc stops "
+                      "it. Render Properties › Render Engine is set to Analytic")
+    bl_options = {"REGISTER"}
+
+    @classmethod
+    def poll(cls, context):
+        return _has_camera(cls, context)
+
+    def _use_engine(self, context):
+        settings = context.scene.render
+        if settings.engine != engine.AnalyticRenderEngine.bl_idname:
+            previous = settings.engine
+            settings.engine = engine.AnalyticRenderEngine.bl_idname
+            self.report({"INFO"}, f"Render Engine set to Analytic (was {previous})")
+
+    def _render(self, context, *how):
+        self._use_engine(context)
+        try:
+            result = bpy.ops.render.render(*how)
+        except RuntimeError as error:  # the engine's ERROR report (e.g. a panoramic camera)
+            self.report({"ERROR"}, str(error).removeprefix("Error: ").strip())
+            return {"CANCELLED"}
+        # A job started from a window runs on after this operator ({'RUNNING_MODAL'}).
+        return {"FINISHED"} if result & {"FINISHED", "RUNNING_MODAL"} else {"CANCELLED"}
+
+    def invoke(self, context, event):
+        return self._render(context, "INVOKE_DEFAULT")
+
+    def execute(self, context):
+        return self._render(context)
+
+
 class RENDER_OT_analytic_camera(bpy.types.Operator):
-    """Cast one ray per pixel from the scene camera onto the analytic surfaces and write passes.
+    """Render chosen passes with the Analytic engine into Blender Images (and PNG files).
 
     Refused before any work (nothing traced or created, the scene as it was) when the resolution
     needs more memory than ``RENDER_MEMORY_FRACTION`` (80%) of what the system says is
@@ -294,8 +397,9 @@ class RENDER_OT_analytic_camera(bpy.types.Operator):
 
     bl_idname = "render.analytic_camera"
     bl_label = "Analytic Camera Render"
-    bl_description = ("Cast one ray per pixel from the scene camera onto the analytic surfaces "
-                      "and write passes. Refused before any work when the resolution needs more "
+    bl_description = ("Render the chosen passes of the scene camera with the Analytic engine "
+                      "into Blender Images (Analytic <Pass>) and, with an Output Folder, PNG "
+                      "files. Refused before any work when the resolution needs more "
                       f"memory than {RENDER_MEMORY_FRACTION:.0%} of what is available (or more "
                       "pixels than a Blender Image holds), or when the Output Folder cannot be "
                       "written (// needs a saved .blend file)")
@@ -317,15 +421,9 @@ class RENDER_OT_analytic_camera(bpy.types.Operator):
         name="Threads", description="Worker threads tracing tiles at once (0: one per CPU core)",
         default=0, min=0, soft_max=64)
 
-    _timer = None
-    _job = None
-
     @classmethod
     def poll(cls, context):
-        if context.scene is None or context.scene.camera is None:
-            cls.poll_message_set("The scene needs a camera")
-            return False
-        return True
+        return _has_camera(cls, context)
 
     def _passes(self):
         return [identifier.lower() for identifier, _, _ in analytic_scene.PASS_ITEMS
@@ -351,72 +449,8 @@ class RENDER_OT_analytic_camera(bpy.types.Operator):
         self.report({"INFO"}, summary(report))
         return {"FINISHED"}
 
-    def invoke(self, context, event):
-        if context.window is None or bpy.app.background:
-            return self.execute(context)
-        try:  # refusals come before anything is traced or created
-            plan, self._objects, self._problems = planned(
-                context, self._passes(), self.output_dir, self.everything,
-                _threads(self.threads))
-        except ValueError as error:
-            self.report({"ERROR"}, f"Analytic render: {error}")
-            return {"CANCELLED"}
-        self._job = ModalRender(plan, _threads(self.threads))
-        window_manager = context.window_manager
-        self._timer = window_manager.event_timer_add(0.02, window=context.window)
-        window_manager.modal_handler_add(self)
-        self._header(context, "Analytic render: 0% (Esc cancels)")
-        return {"RUNNING_MODAL"}
 
-    def _header(self, context, text):
-        if context.area is not None:
-            context.area.header_text_set(text)
-
-    def _finish(self, context):
-        if self._timer is not None:
-            context.window_manager.event_timer_remove(self._timer)
-        self._timer = None
-        self._header(context, None)
-
-    def cancel(self, context):
-        """Blender ends the operator (file load, quit): join the workers, write nothing."""
-        if self._job is not None:
-            self._job.cancel()
-        self._finish(context)
-
-    def modal(self, context, event):
-        if event.type in {"ESC", "RIGHTMOUSE"} and event.value == "PRESS":
-            self._job.cancel()
-            self._finish(context)
-            self.report({"WARNING"}, "Analytic render cancelled: nothing was written")
-            return {"CANCELLED"}
-        if event.type != "TIMER":  # a timer tick collects finished tiles, never waits for one
-            return {"PASS_THROUGH"}
-        try:
-            fraction = self._job.tick()
-        except Exception as error:  # a tile failed: the workers are joined, nothing written
-            self._job.cancel()
-            self._finish(context)
-            self.report({"ERROR"}, f"Analytic render failed: {error}")
-            return {"CANCELLED"}
-        if not self._job.done:
-            self._header(context, f"Analytic render: {fraction:.0%} (Esc cancels)")
-            return {"RUNNING_MODAL"}
-        self._finish(context)
-        result = self._job.result()
-        try:
-            _, files = write_images(result, self.output_dir)
-        except OSError as error:  # the folder changed during the render (it was checked before)
-            self.report({"ERROR"}, _write_failure(self.output_dir, error))
-            return {"CANCELLED"}
-        report = analytic_scene.report_dict(result.plan, result, self._objects, self._problems,
-                                            files)
-        analytic_scene.store_report(context.window_manager, report)
-        self.report({"INFO"}, summary(report))
-        return {"FINISHED"}
-
-
-classes = (RENDER_OT_analytic_camera,)
+classes = (RENDER_OT_analytic_render, RENDER_OT_analytic_camera)
 
 
 #: Blender's own helper: registers ``classes`` in order, unregisters them in reverse.

@@ -8,7 +8,8 @@ torus and quadrics), added with the Add operators, two lights (a sun and a point
 camera. In one run it times:
 
 - the analytic render of each pass alone, and of every pass together, as planned
-  (``core.render.make_plan``: only what the passes need);
+  (``core.render.make_plan``: only what the passes need), through the Analytic engine as the
+  camera operator renders (``operators_render.render_passes``: Blender's ``render.render``);
 - the same with ``everything=True`` (every pass, no culling, a shadow ray from every hit pixel
   to every light) — the time the plan saves;
 - a one-sample CPU Cycles render of the preview meshes at the same resolution (its default
@@ -105,20 +106,23 @@ def build_scene(bpy, width, height):
 
 
 def time_analytic(bpy, passes, everything, repeat, threads=1):
-    render = importlib.import_module(MODULE + ".core.render")
-    analytic_scene = importlib.import_module(MODULE + ".addon.analytic_scene")
+    """Best of ``repeat`` renders of ``passes`` through the Analytic engine (the camera
+    operator's path: Blender's render.render, the engine's plan, the Render Result)."""
+    operators = importlib.import_module(MODULE + ".addon.operators_render")
     best = None
     for _ in range(repeat):
         began, began_cpu = time.perf_counter(), time.process_time()
-        plan, _, _ = analytic_scene.plan_camera_render(bpy.context, passes, everything)
-        planned = time.perf_counter()
-        result = render.Render(plan, threads=threads).run()
+        result, frame, _ = operators.render_passes(bpy.context, passes, everything,
+                                                   threads=threads)
         done, done_cpu = time.perf_counter(), time.process_time()
+        plan = frame.plan
         # CPU time of this process (all its threads): what the render costs, and far less
-        # disturbed than wall time by other work on a shared machine.
+        # disturbed than wall time by other work on a shared machine. "plan" is the rest of
+        # the wall time beside the tiles: the scene, the plan and Blender's render pipeline.
         row = dict(passes=",".join(plan.passes), everything=everything,
-                   plan_seconds=planned - began, wall_seconds=done - began,
-                   seconds=done_cpu - began_cpu, stats=result.stats, plan=plan.describe())
+                   plan_seconds=(done - began) - result.stats["seconds"],
+                   wall_seconds=done - began, seconds=done_cpu - began_cpu,
+                   stats=result.stats, plan=plan.describe())
         if best is None or row["seconds"] < best["seconds"]:
             best = row
     stats = best["stats"]

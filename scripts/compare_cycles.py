@@ -68,15 +68,18 @@ def say(message):
 
 
 def compare_once(bpy, folder, label):
-    """Analytic render and Cycles reference of the current scene; the comparison and objects."""
-    scene_module = render_camera.extension("addon.analytic_scene")
+    """Analytic render and Cycles reference of the current scene; the comparison and objects.
+
+    The analytic passes are a real render with the Analytic engine (Blender's render.render,
+    as the camera operator renders: ``operators_render.render_passes``)."""
+    operators = render_camera.extension("addon.operators_render")
     reference = render_camera.extension("addon.cycles_reference")
-    core_render = render_camera.extension("core.render")
     compare = render_camera.extension("core.render.compare")
-    plan, objects, problems = scene_module.plan_camera_render(bpy.context, list(PASSES))
-    for problem in problems:
+    result, frame, _report = operators.render_passes(bpy.context, list(PASSES))
+    objects = frame.objects
+    for problem in frame.problems:
         say("left out: " + problem)
-    analytic = core_render.render(plan).passes
+    analytic = result.passes
     cycles = reference.cycles_passes(bpy, bpy.context.scene, objects, folder, tag=label)
     return compare.compare(analytic, cycles), analytic, cycles, objects
 

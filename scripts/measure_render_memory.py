@@ -6,7 +6,8 @@ With the headless Blender module::
         [--threads 1,2] [--scene simple|heavy] [--no-png] [--zip ZIP] [--json out.json]
 
 For each size, thread count and pass set it renders a fixed scene (torus, sphere, cylinder, a
-sun with shadows) through ``operators_render.render_camera`` with an output folder (none with ``--no-png``) and
+sun with shadows) through ``operators_render.render_camera`` (the camera operator: Blender's
+``render.render`` with the Analytic engine) with an output folder (none with ``--no-png``) and
 prints:
 
 - ``trace``: the tracemalloc peak above the start while ``core.render.Render`` traces;
@@ -15,7 +16,7 @@ prints:
 - ``rss``: the peak resident set size (``VmHWM``, reset through ``/proc/self/clear_refs``) above
   the resident size at the start, which also counts Blender's own image buffers;
 - ``measured``: the larger of ``rss`` and ``python`` plus Blender's float RGBA Images (16 bytes
-  a pixel and pass, which tracemalloc does not see);
+  a pixel and pass) and Render Result (float32 channels), which tracemalloc does not see;
 - ``estimate`` / ``trace_estimate``: ``core.render.budget.plan_estimate`` of the same render's plan, whole
   and while tracing; neither may be below what was measured (exit status 1 if one is).
 
@@ -99,14 +100,15 @@ def measure(bpy, width, height, passes, threads, out):
     operators = render_camera.extension("addon.operators_render")
     budget = render_camera.extension("core.render.budget")
     core_render = render_camera.extension("core.render")
-    scene_module = render_camera.extension("addon.analytic_scene")
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y = width, height
     scene.render.resolution_percentage = 100
     for image in list(bpy.data.images):
         bpy.data.images.remove(image)
     # The trace alone (tracemalloc), then the whole render (tracemalloc and peak RSS).
-    plan, _, _ = scene_module.plan_camera_render(bpy.context, list(passes))
+    engine = render_camera.extension("addon.engine")
+    plan = engine.prepare(bpy.context.evaluated_depsgraph_get(), passes=list(passes),
+                          check_memory=False).plan
     tracemalloc.start()
     start = tracemalloc.get_traced_memory()[0]
     core_render.Render(plan, threads).run()
@@ -127,8 +129,12 @@ def measure(bpy, width, height, passes, threads, out):
     rss = (_status_kib("VmHWM") - rss_start) * 1024
     python = tracemalloc.get_traced_memory()[1] - start
     tracemalloc.stop()
-    # tracemalloc does not see Blender's own Image buffers (float RGBA, one per pass).
-    blender = width * height * 16 * len(passes)
+    # tracemalloc does not see Blender's own Image buffers (float RGBA, one per pass), nor the
+    # Render Result of the render.render the operator runs (float32 channels of Combined, always
+    # there, and of each other pass).
+    channels = 4 + sum(spec.channels for spec in engine.PASSES
+                       if spec.core in passes and spec.core != "shaded")
+    blender = width * height * (16 * len(passes) + 4 * channels)
     measured = max(rss, python + blender)
     return dict(width=width, height=height, passes=list(passes), threads=threads, png=bool(out),
                 seconds=round(seconds, 2), trace=trace, python=python, rss=rss,

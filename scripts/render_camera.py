@@ -11,8 +11,12 @@ or inside Blender, with the extension installed::
 
 Outside Blender the extension zip is installed like a user would (``--zip``, or built from this
 checkout with Blender's builder) into a temporary Blender user folder, so the user's own
-configuration is never touched. It prints the plan (what is traced and what is skipped) and the
-ray counts, writes ``analytic_<pass>.png`` per pass into ``--out`` and ``report.json``; with
+configuration is never touched. A thin wrapper over the render path F12 takes: the camera
+operator's function (``operators_render.render_camera``) sets Render Engine to Analytic and
+the View Layer's pass toggles of ``--passes`` for one ``bpy.ops.render.render`` (the render
+depsgraph, the engine's plan, its Render Result) and puts them back. It prints the plan (what
+is traced and what is skipped), the engine's log line and the ray counts, writes
+``analytic_<pass>.png`` per pass into ``--out`` and ``report.json``; with
 ``--save`` it also saves the .blend holding the Blender Images (``Analytic <Pass>``, raw float
 values) as ``--out/render.blend``. Exit status 0 on success, 1 on an error (said on stderr).
 """
@@ -121,6 +125,7 @@ def main(argv):
             print("[render] plan: " + line, flush=True)
         for problem in report["problems"]:
             print("[render] left out: " + problem, flush=True)
+        print("[render] engine: " + report["line"], flush=True)
         print("[render] " + operators.summary(report), flush=True)
         print("[render] counts: " + json.dumps(report["stats"]), flush=True)
         with open(os.path.join(args.out, "report.json"), "w") as handle:

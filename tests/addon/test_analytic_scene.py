@@ -1,7 +1,9 @@
 """addon/analytic_scene.py: what pick and render see includes instances of analytic objects.
 
 Issue 10: analytic objects shown through a collection instance were not rendered (0 pixels, no
-message) while Blender's ``Scene.ray_cast`` hit them.
+message) while Blender's ``Scene.ray_cast`` hit them. Renders build their scene in the engine
+(``engine.build_scene``, from the render depsgraph, issue 11), with the same instance placement
+(``depsgraph_instances``, ``placed_at``); these tests check both.
 """
 
 import importlib
@@ -13,6 +15,28 @@ import pytest
 @pytest.fixture
 def scene_module(addon_module):
     return importlib.import_module(addon_module.__name__ + ".addon.analytic_scene")
+
+
+@pytest.fixture
+def engine(addon_module):
+    return importlib.import_module(addon_module.__name__ + ".addon.engine")
+
+
+def render_objects(bpy, addon_module, passes=("depth",)):
+    """The objects (and problems) of a real render of the scene: the camera operator, which
+    renders through render.render and the engine."""
+    operators = importlib.import_module(addon_module.__name__ + ".addon.operators_render")
+    _result, frame, _report = operators.render_passes(bpy.context, list(passes))
+    return frame.objects, frame.problems
+
+
+def add_camera(bpy):
+    camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    bpy.context.scene.collection.objects.link(camera)
+    camera.location = (0.0, -6.0, 0.0)
+    camera.rotation_euler = (1.5707963, 0.0, 0.0)
+    bpy.context.scene.camera = camera
+    bpy.context.scene.render.resolution_x, bpy.context.scene.render.resolution_y = 16, 12
 
 
 def instanced_sphere(bpy, location=(3.0, 0.0, 0.0), modifier=False):
@@ -38,12 +62,14 @@ def instanced_sphere(bpy, location=(3.0, 0.0, 0.0), modifier=False):
 
 
 @pytest.mark.parametrize("for_render", [False, True])
-def test_collection_instances_are_in_the_scene(bpy_module, addon_module, scene_module,
+def test_collection_instances_are_in_the_scene(bpy_module, addon_module, scene_module, engine,
                                                for_render):
     bpy = bpy_module
     sphere, empty = instanced_sphere(bpy)
     assert sphere.name not in bpy.context.view_layer.objects
-    core_scene, objects, problems = scene_module.build_scene(bpy.context, for_render=for_render)
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    core_scene, objects, problems = (engine.build_scene(depsgraph) if for_render
+                                     else scene_module.build_scene(bpy.context, False))
     assert objects == [sphere] and not problems
     assert core_scene.instances[0].name == f"{sphere.name} in {empty.name}"
     # A ray straight down onto the instance hits the exact sphere placed by the instance.
@@ -57,11 +83,14 @@ def test_collection_instances_are_in_the_scene(bpy_module, addon_module, scene_m
     assert found and abs(location[2] - expected_z) < 2e-3
 
 
-def test_instances_disabled_for_render_are_left_out_of_a_render(bpy_module, scene_module):
+def test_instances_disabled_for_render_are_left_out_of_a_render(bpy_module, addon_module,
+                                                                scene_module):
     bpy = bpy_module
-    _sphere, empty = instanced_sphere(bpy)
+    sphere, empty = instanced_sphere(bpy, location=(0.0, 0.0, 0.0))
+    add_camera(bpy)
+    assert render_objects(bpy, addon_module)[0] == [sphere]
     empty.hide_render = True
-    assert scene_module.build_scene(bpy.context, for_render=True)[1] == []
+    assert render_objects(bpy, addon_module)[0] == []
     assert len(scene_module.build_scene(bpy.context, for_render=False)[1]) == 1
 
 
@@ -79,20 +108,19 @@ def test_a_deformed_instance_keeps_its_deformation(bpy_module, addon_module, sce
     assert np.linalg.norm(hits.point[0] - np.array(location)) < 5e-3
 
 
-def test_a_nan_material_colour_is_reported_and_the_default_used(bpy_module, scene_module):
+def test_a_nan_material_colour_is_reported_and_the_default_used(bpy_module, addon_module,
+                                                                engine):
     """Issue 10: a NaN material colour gave NaN pixels without a warning."""
     bpy = bpy_module
     assert bpy.ops.mesh.analytic_sphere_add() == {"FINISHED"}
     sphere = bpy.context.object
     material = bpy.data.materials.new("Odd")
     material.diffuse_color = (float("nan"), 0.5, 0.5, 1.0)
+    if bpy.app.version < (5, 0, 0):
+        material.use_nodes = False           # the viewport colour is the albedo
     sphere.data.materials.append(material)
-    camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
-    bpy.context.scene.collection.objects.link(camera)
-    camera.location = (0.0, -6.0, 0.0)
-    camera.rotation_euler = (1.5707963, 0.0, 0.0)
-    bpy.context.scene.camera = camera
-    assert scene_module.albedo_of(sphere) == scene_module.DEFAULT_ALBEDO
-    _plan, objects, problems = scene_module.plan_camera_render(bpy.context, ["shaded"])
+    add_camera(bpy)
+    assert engine.viewport_albedo(sphere) == engine.DEFAULT_ALBEDO
+    objects, problems = render_objects(bpy, addon_module, ["shaded"])
     assert objects == [sphere]
     assert any("material 'Odd' has a non-finite viewport colour" in p for p in problems)

@@ -41,8 +41,11 @@ def _own_counts(bpy, addon_module, folder):
     for obj in scene_module.analytic_objects(bpy.context, for_render=True):
         obj.analytic_surface.tolerance = TOLERANCE
     bpy.context.view_layer.update()
-    plan, objects, _ = scene_module.plan_camera_render(bpy.context, ["index"])
-    index = addon_module.core.render.render(plan).passes["index"]
+    # The engine's plan of the shown scene, traced by the core here (not the script's path).
+    engine = importlib.import_module(addon_module.__name__ + ".addon.engine")
+    frame = engine.prepare(bpy.context.evaluated_depsgraph_get(), passes=["index"])
+    objects = frame.objects
+    index = addon_module.core.render.render(frame.plan).passes["index"]
     colour = reference.cycles_image(bpy, bpy.context.scene, objects, "color",
                                     os.path.join(folder, "own.exr"))
     cycles = np.where(colour[..., 3] > 0.5,

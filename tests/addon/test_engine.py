@@ -115,11 +115,12 @@ def set_passes(view_layer, **toggles):
 
 
 def core_reference(bpy, addon_module, passes):
-    """The camera operator's plan of the same scene, traced by the core directly."""
-    plan, objects, _ = _module(addon_module, "analytic_scene").plan_camera_render(bpy.context,
-                                                                                 passes)
-    result = addon_module.core.render.Render(plan, 1).run()
-    return result, objects
+    """The engine's plan of the same scene (the viewport's depsgraph, ``passes`` given), traced
+    by the core directly: no Render Result, no bands."""
+    frame = _module(addon_module, "engine").prepare(bpy.context.evaluated_depsgraph_get(),
+                                                     passes=passes)
+    result = addon_module.core.render.Render(frame.plan, 1).run()
+    return result, frame.objects
 
 
 # -- registration ------------------------------------------------------------------------------
@@ -258,7 +259,7 @@ def test_transparent_film_has_coverage_alpha_and_hidden_objects_stay_out(clean_s
     # Where the reference (with the hidden object) hits a kept object, the engine hits too;
     # where it hits nothing, the engine's pixels are empty (0, 0, 0, 0).
     index = addon_module.core.render.render(
-        _module(addon_module, "analytic_scene").plan_camera_render(bpy.context, ["index"])[0]
+        engine.prepare(bpy.context.evaluated_depsgraph_get(), passes=["index"]).plan
     ).passes["index"]
     assert np.all(alpha[kept[index]] == 1.0)
     assert np.all(combined[~hit] == 0.0)
@@ -300,58 +301,11 @@ def test_only_the_enabled_passes_are_computed(clean_scene, addon_module, engine,
 
 
 # -- ordinary meshes ---------------------------------------------------------------------------
-def test_triangle_mesh_of_a_square_is_the_cores_plane(addon_module, engine):
-    core = addon_module.core
-    square = engine.TriangleMesh([(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)],
-                                 [(0, 1, 2), (0, 2, 3)])
-    rng = np.random.default_rng(7)
-    origins = rng.uniform(-2.0, 2.0, (4000, 3)) + (0.0, 0.0, 3.0)
-    directions = rng.normal(size=(4000, 3)) - (0.0, 0.0, 2.0)
-    rays = core.Rays(origins, directions)
-    got, want = square.intersect(rays), core.Plane(size=2.0).intersect(rays)
-    assert 500 < want.hit.sum() < 3500
-    assert np.array_equal(got.hit, want.hit)
-    assert np.allclose(got.t[got.hit], want.t[want.hit], rtol=1e-12, atol=1e-12)
-    assert np.allclose(got.normal[got.hit], want.normal[want.hit])
-    # The error bound covers the distance to the exact plane along the ray.
-    exact = np.abs(got.point[got.hit, 2]) / np.abs(
-        directions[got.hit, 2] / np.linalg.norm(directions[got.hit], axis=1))
-    assert np.all(got.error[got.hit] >= exact) and np.all(got.error[got.hit] < 1e-12)
-    assert np.array_equal(square.nearest_t(rays), got.t)
-    assert np.array_equal(square.occluded(rays), got.hit)
-    empty = engine.TriangleMesh(np.zeros((0, 3)), np.zeros((0, 3), int))
-    assert not empty.intersect(rays).hit.any()
-
-
-def test_rays_through_shared_edges_and_corners_never_fall_between_triangles(addon_module,
-                                                                            engine):
-    """Watertight: rays aimed at the edges and vertices of a grid all hit it (Möller–Trumbore
-    in float64, the test before, let 4,372 of these 60,081 rays through on the 10×10 grid)."""
-    core = addon_module.core
-    for cells in (10, 64):
-        lines = np.linspace(-1.0, 1.0, cells + 1)
-        grid_x, grid_y = np.meshgrid(lines, lines)
-        vertices = np.column_stack([grid_x.ravel(), grid_y.ravel(), np.zeros(grid_x.size)])
-        corner = np.arange((cells + 1) ** 2).reshape(cells + 1, cells + 1)
-        a, b = corner[:-1, :-1].ravel(), corner[:-1, 1:].ravel()
-        c, d = corner[1:, 1:].ravel(), corner[1:, :-1].ravel()
-        mesh = engine.TriangleMesh(vertices, np.concatenate([np.column_stack([a, b, c]),
-                                                             np.column_stack([a, c, d])]))
-        rng = np.random.default_rng(1)
-        count = 20000
-        on_line = rng.choice(lines[1:-1], count)
-        along = rng.uniform(-0.99, 0.99, count)
-        cell = lines[rng.integers(0, cells, count)] + rng.uniform(0.0, 1.0, count) * (2 / cells)
-        zero = np.zeros(count)
-        targets = np.concatenate([np.column_stack([on_line, along, zero]),     # vertical edges
-                                  np.column_stack([along, on_line, zero]),     # horizontal
-                                  np.column_stack([cell, cell, zero]),         # diagonals
-                                  vertices[(np.abs(vertices[:, :2]) < 0.99).all(axis=1)]])
-        origins = rng.normal(size=targets.shape) * 0.7 + (0.3, -0.2, 3.0)
-        rays = core.Rays(origins, targets - origins)
-        hits = mesh.intersect(rays)
-        assert hits.hit.all(), (cells, int((~hits.hit).sum()))
-        assert np.allclose(hits.t, core.Plane(size=2.0).intersect(rays).t, rtol=1e-12)
+def test_meshes_are_the_cores_triangle_meshes(addon_module, engine):
+    """The engine builds ordinary meshes as core.triangles.TriangleMesh (tests/core/
+    test_triangles.py tests it) and crops with core.render.CroppedCamera."""
+    assert engine.TriangleMesh is addon_module.core.triangles.TriangleMesh
+    assert engine.CroppedCamera is addon_module.core.render.CroppedCamera
 
 
 def test_a_mesh_in_front_hides_an_analytic_object(clean_scene, addon_module, engine, capture):
@@ -450,25 +404,6 @@ def test_border_pixels_follow_blenders_rounding(engine):
     settings.use_border, settings.border_max_x = True, f32(0.24)
     with pytest.raises(ValueError, match="Render Region"):
         engine.border_pixels(settings, 37, 23)
-
-
-def test_cropped_camera_rays_are_the_full_cameras_rays(addon_module, engine):
-    camera = addon_module.core.render.Camera(resolution_x=20, resolution_y=10, shift_x=0.1)
-    cropped = engine.CroppedCamera(camera, (3, 11), (2, 7))
-    assert cropped.size == (8, 5)
-    full = camera.rays()
-    pick = (np.arange(2, 7)[:, None] * 20 + np.arange(3, 11)).ravel()
-    rays = cropped.rays()
-    assert np.array_equal(rays.origins, full.origins[pick])
-    assert np.array_equal(rays.directions, full.directions[pick])
-    part = cropped.rays(np.array([1, 3]))
-    assert np.array_equal(part.directions, full.directions[pick.reshape(5, 8)[[1, 3]].ravel()])
-    x_min, x_max, y_min, y_max = camera.view_plane()
-    sub = cropped.view_plane()
-    assert np.allclose(sub, (x_min + 3 * (x_max - x_min) / 20, x_min + 11 * (x_max - x_min) / 20,
-                             y_max - 7 * (y_max - y_min) / 10, y_max - 2 * (y_max - y_min) / 10))
-    with pytest.raises(ValueError, match="columns"):
-        engine.CroppedCamera(camera, (3, 21), (0, 1))
 
 
 def _saved_size(bpy, scene, path):
@@ -767,3 +702,20 @@ def test_blenders_output_panels_show_for_the_engine(clean_scene, engine):
     for name in ("RENDER_PT_format", "RENDER_PT_frame_range", "RENDER_PT_output"):
         panel = getattr(bpy.types, name)
         assert "ANALYTIC" in panel.COMPAT_ENGINES, name
+
+
+def test_passes_given_by_name_are_planned_instead_of_the_view_layers(clean_scene, engine):
+    """prepare(passes=...) (the scripts' and tests' reference plans): core names, checked."""
+    bpy = clean_scene
+    build_scene(bpy, 16, 12)
+    set_passes(bpy.context.view_layer, use_pass_combined=True)
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    frame = engine.prepare(depsgraph, passes=["index", "depth"])
+    assert frame.core_passes == ("depth", "index") == tuple(frame.plan.passes)
+    assert [spec.name for spec in frame.written] == ["Depth", "IndexOB"]
+    assert [spec.name for spec in frame.skipped] == ["Combined", "Normal", "UV"]
+    written, core_passes, _ = engine.explicit_selection(["shaded"], film_transparent=True)
+    assert [spec.name for spec in written] == ["Combined"] and core_passes == ("depth", "shaded")
+    assert engine.prepare(depsgraph, everything=True).plan.passes == engine.core_render.PASSES
+    with pytest.raises(ValueError, match=r"passes must be of .* got \['shade'\]"):
+        engine.prepare(depsgraph, passes=["shade"])

@@ -28,9 +28,10 @@ PARAMETRIC_ENTRIES = [
 ]
 
 #: Issue 10: pick and the camera render add nothing, so they left the Add menu: the pick is in
-#: Object › Snap (it places the 3D cursor), the render in the top bar's Render menu.
+#: Object › Snap (it places the 3D cursor), the render in the top bar's Render menu (issue 11:
+#: Render with Analytic, through the engine as Render Image).
 ELSEWHERE = [("VIEW3D_MT_snap", "draw_snap_menu_entry", "view3d.analytic_pick"),
-             ("TOPBAR_MT_render", "draw_render_menu_entry", "render.analytic_camera")]
+             ("TOPBAR_MT_render", "draw_render_menu_entry", "render.analytic_render")]
 
 
 class RecordingLayout:

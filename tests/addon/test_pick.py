@@ -185,7 +185,8 @@ def test_camera_view_ray_is_the_render_cameras_pixel_ray_and_hits_exactly(
     region, rv3d = camera_view(bpy, camera, 80, 60)   # twice the render: pixel centres are ints
     pick = _pick_module(addon_module)
     core = addon_module.core
-    plan, _, _ = scene_module.plan_camera_render(bpy.context, ["index", "depth"])
+    engine = importlib.import_module(addon_module.__name__ + ".addon.engine")
+    plan = engine.prepare(bpy.context.evaluated_depsgraph_get(), passes=["index", "depth"]).plan
     passes = addon_module.core.render.render(plan).passes
     rows, columns = np.nonzero(passes["index"] >= 0)
     assert rows.size > 20

@@ -1,4 +1,6 @@
-"""render.analytic_camera against Blender: camera rays vs view_frame, coverage vs Cycles, images."""
+"""The camera operator (render.analytic_camera) and Render › Render with Analytic
+(render.analytic_render), both through the Analytic engine: camera rays vs view_frame, coverage
+vs Cycles, Blender Images, PNG files, what F12 renders and nothing else, settings put back."""
 
 import json
 import os
@@ -83,6 +85,16 @@ def test_camera_rays_match_view_frame(clean_scene, addon_module, settings):
         assert np.allclose(rays.directions, axis, atol=1e-6)
 
 
+def _operators(addon_module):
+    import importlib
+    return importlib.import_module(addon_module.__name__ + ".addon.operators_render")
+
+
+def _engine(addon_module):
+    import importlib
+    return importlib.import_module(addon_module.__name__ + ".addon.engine")
+
+
 def _analytic_scene(bpy, segments_scale=1.0):
     bpy.ops.mesh.analytic_torus_add(major_radius=1.0, minor_radius=0.35, location=(-0.6, 0, 0),
                                     rotation=(0.5, 0.0, 0.0))
@@ -113,9 +125,9 @@ def test_coverage_depth_and_normals_converge_to_cycles(clean_scene, addon_module
     scene.render.resolution_x, scene.render.resolution_y = 96, 72
     objects = _analytic_scene(bpy)
     add_camera(bpy)
-    plan, built, _ = _scene_module(addon_module).plan_camera_render(
-        bpy.context, ["index", "depth", "normal"])
-    analytic = _core_render(addon_module).render(plan).passes
+    result, frame, _ = _operators(addon_module).render_passes(bpy.context,
+                                                              ["index", "depth", "normal"])
+    analytic, built = result.passes, frame.objects
     reference, compare = _reference(addon_module), _compare(addon_module)
     rows = []
     for tolerance in (3e-2, 3e-3, 3e-4):
@@ -167,8 +179,11 @@ def test_render_operator_writes_images_pngs_and_a_report(clean_scene, addon_modu
     assert result == {"FINISHED"}
     report = _scene_module(addon_module).last_report(bpy.context.window_manager)
     assert report["size"] == [40, 30] and len(report["objects"]) == 3
-    assert any("Hidden skipped: hidden from the render" in line for line in report["plan"])
+    # The render depsgraph holds only what renders: the hidden light is not even planned.
+    shadows = next(line for line in report["plan"] if line.startswith("shadow rays toward"))
+    assert "Sun" in shadows and not any("Hidden" in line for line in report["plan"])
     assert report["stats"]["camera_rays"] == 1200
+    assert report["line"].startswith("Analytic 40×30 done: computed Combined (shaded), ")
     for name in ("depth", "normal", "index", "uv", "shaded"):
         assert os.path.isfile(tmp_path / f"analytic_{name}.png")
         image = bpy.data.images[f"Analytic {dict(depth='Depth', normal='Normal', index='Object Index', uv='UV', shaded='Shaded')[name]}"]
@@ -181,6 +196,7 @@ def test_render_operator_writes_images_pngs_and_a_report(clean_scene, addon_modu
 def test_render_without_camera_is_refused(clean_scene, addon_module):
     bpy = clean_scene
     assert not bpy.ops.render.analytic_camera.poll()
+    assert not bpy.ops.render.analytic_render.poll()
 
 
 def test_depth_only_plan_skips_geometry_and_lights(clean_scene, addon_module):
@@ -200,12 +216,20 @@ def test_cancelled_render_writes_nothing(clean_scene, addon_module, tmp_path):
     bpy.context.scene.render.resolution_x, bpy.context.scene.render.resolution_y = 20, 200
     _analytic_scene(bpy)
     add_camera(bpy)
-    operators = __import__(addon_module.__name__ + ".addon.operators_render",
-                           fromlist=["render_camera"])
+    operators = _operators(addon_module)
+    seen = []
+
+    def progress(fraction):
+        seen.append(fraction)
+        return fraction < 0.5
+
     with pytest.raises(_core_render(addon_module).RenderCancelled):
-        operators.render_camera(bpy.context, ["depth"], str(tmp_path),
-                                progress=lambda fraction: fraction < 0.5)
+        operators.render_camera(bpy.context, ["depth"], str(tmp_path), progress=progress)
     assert os.listdir(tmp_path) == [] and "Analytic Depth" not in bpy.data.images
+    # 7 bands of 32 rows: asked after each band, stopped after the fourth.
+    assert seen == pytest.approx([1 / 7, 2 / 7, 3 / 7, 4 / 7])
+    report = _engine(addon_module).last_report()
+    assert report["cancelled"] and report["bands_written"] == 4
 
 
 def test_render_camera_script_renders_a_saved_file(clean_scene, addon_module, extension_zip,
@@ -225,6 +249,8 @@ def test_render_camera_script_renders_a_saved_file(clean_scene, addon_module, ex
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "[render] plan: geometry (normal, uv, error) at hits: no" in done.stdout
+    assert ("[render] engine: Analytic 32×24 done: computed Depth (depth), IndexOB (index); "
+            "skipped Combined, Normal, UV") in done.stdout
     assert sorted(os.listdir(out)) == ["analytic_depth.png", "analytic_index.png", "report.json"]
     report = json.loads((out / "report.json").read_text())
     assert report["stats"]["camera_rays"] == 32 * 24 and len(report["objects"]) == 3
@@ -240,8 +266,9 @@ def test_plan_inverts_deformation_only_for_the_deformed_object(clean_scene, addo
     bpy.ops.mesh.analytic_sphere_add(radius=0.7, location=(1.4, 0.6, 0.2))
     rigid = bpy.context.active_object
     add_camera(bpy)
-    plan, built, _ = _scene_module(addon_module).plan_camera_render(bpy.context, ["depth"])
-    names = [obj.name for obj in built]
+    frame = _engine(addon_module).prepare(bpy.context.evaluated_depsgraph_get(),
+                                          passes=["depth"])
+    plan, names = frame.plan, [obj.name for obj in frame.objects]
     assert plan.deformed == [names.index(twisted.name)]
     assert plan.rigid == [names.index(rigid.name)]
     assert (f"deformation inversion: 1 of 2 instances ({twisted.name}); skipped for 1 rigid one"
@@ -250,69 +277,68 @@ def test_plan_inverts_deformation_only_for_the_deformed_object(clean_scene, addo
     assert 0 < stats["inversion_tests"] < stats["instance_tests"]
 
 
-def _operators(addon_module):
-    return __import__(addon_module.__name__ + ".addon.operators_render",
-                      fromlist=["ModalRender"])
+# -- one path: what F12 renders, through Blender's render.render ----------------------------------
+def _settings(bpy):
+    scene, view_layer = bpy.context.scene, bpy.context.view_layer
+    render = scene.render
+    return dict(engine=render.engine, threads=(render.threads_mode, render.threads),
+                compositing=render.use_compositing, sequencer=render.use_sequencer,
+                toggles=tuple(getattr(view_layer, name) for name in (
+                    "use_pass_combined", "use_pass_z", "use_pass_normal",
+                    "use_pass_object_index", "use_pass_uv")))
 
 
-def test_modal_ticks_collect_tiles_from_the_workers_and_write_at_the_end(clean_scene,
-                                                                        addon_module):
-    import time
-    from types import SimpleNamespace
+def test_the_operator_renders_what_f12_renders_and_puts_the_settings_back(clean_scene,
+                                                                         addon_module):
+    """An object hidden only in the viewport renders (F12 renders it), one disabled for
+    renders does not; the engine, pass toggles, threads and compositing are restored."""
     bpy = clean_scene
-    bpy.context.scene.render.resolution_x, bpy.context.scene.render.resolution_y = 40, 200
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = 32, 24
+    objects = _analytic_scene(bpy)
+    torus, sphere, cylinder = objects
+    torus.hide_set(True)                    # the eye in the Outliner: viewport only
+    sphere.hide_render = True               # the camera in the Outliner: renders
+    add_camera(bpy)
+    scene.render.engine = "CYCLES"
+    scene.render.threads_mode, scene.render.threads = "FIXED", 3
+    bpy.context.view_layer.use_pass_normal = True
+    before = _settings(bpy)
+    assert bpy.ops.render.analytic_camera(passes={"DEPTH", "INDEX"}, threads=1) == {"FINISHED"}
+    report = _scene_module(addon_module).last_report(bpy.context.window_manager)
+    assert report["objects"] == [torus.name, cylinder.name]
+    assert report["passes"] == ["depth", "index"] and report["stats"]["threads"] == 1
+    engine_report = _engine(addon_module).last_report()
+    assert engine_report["written"] == ["Depth", "IndexOB"]
+    assert engine_report["skipped"] == ["Combined", "Normal", "UV"]
+    assert _settings(bpy) == before
+    index = np.empty(32 * 24 * 4, np.float32)
+    bpy.data.images["Analytic Object Index"].pixels.foreach_get(index)
+    assert set(np.unique(index.reshape(-1, 4)[:, 0])) == {-1.0, 0.0, 1.0}
+    # A refusal by the engine (a panoramic camera) puts them back too.
+    scene.camera.data.type = "PANO"
+    with pytest.raises(RuntimeError, match="Analytic render: camera 'Camera' is PANO"):
+        bpy.ops.render.analytic_camera(passes={"DEPTH"})
+    assert _settings(bpy) == before
+
+
+def test_render_with_analytic_sets_the_engine_and_renders_like_f12(clean_scene, addon_module):
+    bpy = clean_scene
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = 24, 16
     _analytic_scene(bpy)
     add_camera(bpy)
-    operators = _operators(addon_module)
-    plan, objects, problems = _scene_module(addon_module).plan_camera_render(
-        bpy.context, ["depth", "index"])
-    headers, reports = [], []
-    stand_in = SimpleNamespace(
-        _job=operators.ModalRender(plan, threads=2), _objects=objects, _problems=problems,
-        output_dir="", _header=lambda context, text: headers.append(text),
-        _finish=lambda context: headers.append(None),
-        report=lambda kind, text: reports.append((kind, text)))
-    modal = operators.RENDER_OT_analytic_camera.modal
-    timer, key = SimpleNamespace(type="TIMER", value="NOTHING"), SimpleNamespace(
-        type="A", value="PRESS")
-    assert modal(stand_in, bpy.context, key) == {"PASS_THROUGH"}  # input is never held up
-    ticks, state = 0, {"RUNNING_MODAL"}
-    while state == {"RUNNING_MODAL"}:
-        state = modal(stand_in, bpy.context, timer)
-        ticks += 1
-        time.sleep(0.002)
-    # 7 tiles, at most 4 in flight (2 per worker): no single tick can collect them all.
-    assert state == {"FINISHED"} and ticks > 1  # tiles came back over several ticks
-    assert headers[-1] is None and reports[-1][0] == {"INFO"}
-    assert "on 2 threads" in reports[-1][1]
-    expected = _core_render(addon_module).Render(plan, threads=1).run()
-    pixels = np.empty(40 * 200 * 4, np.float32)
-    bpy.data.images["Analytic Object Index"].pixels.foreach_get(pixels)
-    index = pixels.reshape(200, 40, 4)[::-1, :, 0]
-    assert np.array_equal(index, expected.passes["index"])
-
-
-def test_modal_escape_joins_the_workers_and_writes_nothing(clean_scene, addon_module):
-    from types import SimpleNamespace
-    bpy = clean_scene
-    bpy.context.scene.render.resolution_x, bpy.context.scene.render.resolution_y = 20, 200
-    _analytic_scene(bpy)
-    add_camera(bpy)
-    operators = _operators(addon_module)
-    plan, objects, problems = _scene_module(addon_module).plan_camera_render(
-        bpy.context, ["depth"])
-    job = operators.ModalRender(plan, threads=2)
-    reports = []
-    stand_in = SimpleNamespace(_job=job, _objects=objects, _problems=problems, output_dir="",
-                               _header=lambda context, text: None,
-                               _finish=lambda context: None,
-                               report=lambda kind, text: reports.append((kind, text)))
-    modal = operators.RENDER_OT_analytic_camera.modal
-    modal(stand_in, bpy.context, SimpleNamespace(type="TIMER", value="NOTHING"))
-    assert modal(stand_in, bpy.context, SimpleNamespace(type="ESC", value="PRESS")) == {
-        "CANCELLED"}
-    assert job.job._pool is None and not job.job._running  # no worker outlives the operator
-    assert "nothing was written" in reports[-1][1]
-    assert "Analytic Depth" not in bpy.data.images
-    with pytest.raises(_core_render(addon_module).RenderCancelled):
-        job.result()
+    scene.render.engine = "CYCLES"
+    engine = _engine(addon_module)
+    engine.reports.clear()
+    assert bpy.ops.render.analytic_render() == {"FINISHED"}
+    assert scene.render.engine == "ANALYTIC"          # kept, as choosing it in the panel
+    (report,) = engine.reports
+    assert report["error"] == "" and report["size"] == [24, 16] and len(report["objects"]) == 3
+    assert report["written"] == ["Combined"]          # the View Layer's passes, as F12
+    assert bpy.data.images["Render Result"].type == "RENDER_RESULT"
+    assert bpy.ops.render.analytic_render("INVOKE_DEFAULT") == {"FINISHED"}  # no window: exec
+    assert len(engine.reports) == 2
+    scene.camera.data.type = "PANO"                    # the engine's error is the report
+    with pytest.raises(RuntimeError, match="only perspective and orthographic cameras"):
+        bpy.ops.render.analytic_render()

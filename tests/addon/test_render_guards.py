@@ -1,4 +1,4 @@
-"""render.analytic_camera refuses, before any work, what it cannot finish (issue 10).
+"""render.analytic_camera refuses, before any work, what it cannot finish (issues 10 and 11).
 
 - a resolution whose estimated memory exceeds the limit, or whose frame exceeds what one Blender
   Image holds (16384² traced 131 s then died with MemoryError; 65536² at 32767% raised at once);
@@ -8,7 +8,9 @@
   into the process's current directory).
 
 Every refusal is an ERROR report naming the setting by its UI label, and leaves the scene, the
-images, the files and the undo history as they were.
+images, the files and the undo history as they were. The operator renders through Blender's own
+``render.render`` (issue 11): a refusal on the plan comes from inside that render, after
+Blender has made its viewer image "Render Result" (as a refused F12 does); it must stay empty.
 """
 
 import os
@@ -51,7 +53,10 @@ def _state(bpy, addon_module):
     return dict(
         objects=sorted((obj.name, tuple(obj.location)) for obj in bpy.data.objects),
         meshes=sorted(mesh.name for mesh in bpy.data.meshes),
-        images=sorted((image.name, tuple(image.size)) for image in bpy.data.images),
+        images=sorted((image.name, tuple(image.size)) for image in bpy.data.images
+                      if image.type != "RENDER_RESULT"),
+        engine=scene.render.engine,
+        toggles=(bpy.context.view_layer.use_pass_combined, bpy.context.view_layer.use_pass_z),
         resolution=(scene.render.resolution_x, scene.render.resolution_y,
                     scene.render.resolution_percentage),
         camera=scene.camera.name, frame=scene.frame_current, report=report)
@@ -80,6 +85,8 @@ def _refused(bpy, addon_module, match, **arguments):
     assert str(raised.value).startswith("Error: Analytic render: ")
     assert seconds < 2.0, f"refused only after {seconds:.1f} s"
     assert _state(bpy, addon_module) == before
+    viewer = [tuple(image.size) for image in bpy.data.images if image.type == "RENDER_RESULT"]
+    assert viewer in ([], [(0, 0)])  # nothing was rendered into Blender's viewer image
     # No undo step was recorded: one undo goes back past "frame 4" to "frame 3".
     bpy.ops.ed.undo()
     assert bpy.context.scene.frame_current == 3
@@ -168,16 +175,19 @@ def test_normal_sizes_still_render_under_the_limit(clean_scene, addon_module, ei
 def test_the_estimate_bounds_a_real_renders_peak(clean_scene, addon_module, tmp_path, passes,
                                                  threads, png):
     """The whole operator (plan, trace, Images, PNGs): tracemalloc's peak plus Blender's own
-    float RGBA Images (16 bytes a pixel and pass, unseen by tracemalloc) within the estimate."""
+    float RGBA Images (16 bytes a pixel and pass, unseen by tracemalloc) and Render Result
+    within the estimate."""
     bpy = clean_scene
     _scene(bpy, 512, 384)
     for image in list(bpy.data.images):
         bpy.data.images.remove(image)
-    operators = _module(addon_module, "addon.operators_render")
+    engine = _module(addon_module, "addon.engine")
     budget = _module(addon_module, "core.render.budget")
     names = sorted(name.lower() for name in passes)
     folder = str(tmp_path) if png else ""
-    plan, _, _ = operators.planned(bpy.context, names, folder, threads=threads)
+    # The plan the operator's render will make (the same objects: all shown and rendered).
+    plan = engine.prepare(bpy.context.evaluated_depsgraph_get(), passes=names,
+                          check_memory=False).plan
     estimate = budget.plan_estimate(plan, threads, png)
     del plan
     tracemalloc.start()
@@ -188,6 +198,11 @@ def test_the_estimate_bounds_a_real_renders_peak(clean_scene, addon_module, tmp_
         measured = tracemalloc.get_traced_memory()[1] - start + 512 * 384 * 16 * len(passes)
     finally:
         tracemalloc.stop()
+    # Blender's Render Result too (the render goes through render.render): float32 channels
+    # of Combined (always there) and of each other enabled pass, also unseen by tracemalloc.
+    channels = 4 + sum(spec.channels for spec in engine.PASSES
+                       if spec.core in names and spec.core != "shaded")
+    measured += 512 * 384 * 4 * channels
     print(f"{names} on {threads}: measured {measured:,} B, estimate {estimate.total:,} B")
     assert measured <= estimate.total <= 4 * measured
     assert len(os.listdir(tmp_path)) == (len(passes) if png else 0)
@@ -272,29 +287,3 @@ def test_a_missing_output_folder_is_made_only_when_the_render_is_written(clean_s
     assert bpy.ops.render.analytic_camera(passes={"INDEX"}, output_dir=str(folder)) == {
         "FINISHED"}
     assert os.listdir(folder) == ["analytic_index.png"]
-
-
-def test_the_modal_render_reports_a_folder_failing_at_the_end(clean_scene, addon_module,
-                                                              tmp_path, monkeypatch):
-    from types import SimpleNamespace
-    bpy = clean_scene
-    _scene(bpy)
-    operators = _module(addon_module, "addon.operators_render")
-    plan, objects, problems = operators.planned(bpy.context, ["depth"], str(tmp_path))
-
-    def full_disk(path, rgba):
-        raise OSError(28, "No space left on device", path)
-
-    monkeypatch.setattr(operators.core_render, "write_png", full_disk)
-    reports = []
-    stand_in = SimpleNamespace(_job=operators.ModalRender(plan, threads=1), _objects=objects,
-                               _problems=problems, output_dir=str(tmp_path),
-                               _header=lambda context, text: None, _finish=lambda context: None,
-                               report=lambda kind, text: reports.append((kind, text)))
-    timer = SimpleNamespace(type="TIMER", value="NOTHING")
-    state = {"RUNNING_MODAL"}
-    while state == {"RUNNING_MODAL"}:
-        state = operators.RENDER_OT_analytic_camera.modal(stand_in, bpy.context, timer)
-    assert state == {"CANCELLED"}
-    assert reports[-1][0] == {"ERROR"} and "failed after the render" in reports[-1][1]
-    assert os.listdir(tmp_path) == []

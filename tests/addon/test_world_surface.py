@@ -234,11 +234,11 @@ def _add_camera(bpy, location=(0.0, -7.0, 0.0)):
 
 
 def _depth_pass(bpy, addon):
+    """The depth of a real render (render.render with the engine) and its objects, problems."""
     import importlib
-    scene_module = importlib.import_module(addon.__name__ + ".analytic_scene")
-    render = importlib.import_module(addon.__name__.rsplit(".", 1)[0] + ".core.render")
-    plan, objects, problems = scene_module.plan_camera_render(bpy.context, ["depth"])
-    return render.render(plan).passes["depth"], objects, problems
+    operators = importlib.import_module(addon.__name__ + ".operators_render")
+    result, frame, _report = operators.render_passes(bpy.context, ["depth"])
+    return result.passes["depth"], frame.objects, frame.problems
 
 
 @pytest.mark.parametrize("angle", [1e2, 1e3, 1e4, 1e6])
@@ -280,8 +280,11 @@ def test_a_deform_past_the_core_limit_is_left_out_of_pick_and_render_by_name(
     bpy.ops.mesh.analytic_torus_add(major_radius=0.6, minor_radius=0.2, location=(1.2, 0.0, 0.0))
     torus = bpy.context.object
     _add_camera(bpy)
+    def images():  # Blender's viewer image "Render Result" aside (render.render makes it)
+        return len([image for image in bpy.data.images if image.type != "RENDER_RESULT"])
+
     before = (sorted(obj.name for obj in bpy.data.objects), len(sphere.data.vertices),
-              modifier.angle, tuple(sphere.matrix_world.translation), len(bpy.data.images))
+              modifier.angle, tuple(sphere.matrix_world.translation), images())
     expected = (f"'{sphere.name}': modifier 'Huge Deform': Angle must be at most "
                 f"{256 if mode == 'BEND' else 1 << 20} turns")
     # Pick: the session's problems become the operator's "Left out: …" warnings.
@@ -298,5 +301,5 @@ def test_a_deform_past_the_core_limit_is_left_out_of_pick_and_render_by_name(
     assert any(problem.startswith(expected) for problem in report["problems"])
     after = (sorted(obj.name for obj in bpy.data.objects), len(sphere.data.vertices),
              modifier.angle, tuple(sphere.matrix_world.translation),
-             len(bpy.data.images) - 1)                        # the render's own Depth image
+             images() - 1)                                    # the render's own Depth image
     assert after == before

@@ -39,9 +39,11 @@ Steps, each from a ``bpy.app.timers`` callback so that Blender's event loop runs
    then, in the Render Properties tab (set from the script) of the maximized Properties editor,
    the Copy Data Path walk finds *Render Engine* and Ctrl+Wheel Down steps it (Eevee, Workbench,
    Cycles, ...) until it is Analytic, at most six steps (engine_choice.png);
-11. F3, type "analytic camera render", Enter: the camera render (now in the Render menu) runs
-   modally (a tile per timer tick) until it stores its report; its shaded image is shown in an
-   Image Editor, and the screen is captured with ImageMagick's ``import -window root``;
+11. F3, type "render with analytic", Enter: Render › Render with Analytic (issue 11: the one
+   render path, Blender's ``render.render`` with the Analytic engine) starts a render job shown
+   in the Render window; once the job is over and the engine stored its report, an Image Editor
+   must show "Render Result", and the screen is captured with ImageMagick's
+   ``import -window root``;
 12. F12 (issue 11): with the Analytic engine chosen by Ctrl+Wheel (step 10), a real F12 over
    the viewport renders frame 3 as a
    job in a Render window; once the engine's report is stored and the job is over, an Image
@@ -801,57 +803,54 @@ def step_engine_back():
 
 
 def step_render_menu():
-    wm = bpy.context.window_manager
-    scene_module = importlib_module("addon.analytic_scene")
-    if scene_module.REPORT_KEY in wm:
-        del wm[scene_module.REPORT_KEY]
-    xdotool("key", "F3")  # menu search: finds Render › Analytic Camera Render
+    state["menu_reports"] = len(importlib_module("addon.engine").reports)
+    xdotool("key", "F3")  # menu search: finds Render › Render with Analytic
     return 0.8
 
 
 def step_type_render():
-    xdotool("type", "--delay", "60", "analytic camera render")
+    xdotool("type", "--delay", "60", "render with analytic")
     return 1.0
 
 
 def step_enter_render():
     shot("render_menu_search.png")
-    xdotool("key", "Return")  # invoke: modal, one tile per timer tick, progress in the header
+    xdotool("key", "Return")  # invoke: render.render('INVOKE_DEFAULT'), a job, the Render window
     state["render_started"] = time.time()
     return 0.5
 
 
 def step_wait_render():
-    """Repeat until the modal render has finished (it stores its report), at most 60 s."""
-    report = importlib_module("addon.analytic_scene").last_report(bpy.context.window_manager)
-    if report is None:
-        if time.time() - state["render_started"] > 60:
-            fail("the camera render started from the menu did not finish within 60 s")
+    """Repeat until the menu's render job has finished and the engine stored its report."""
+    reports = list(importlib_module("addon.engine").reports)[state["menu_reports"]:]
+    running = bpy.app.is_job_running("RENDER")
+    if running or not reports or "line" not in reports[-1]:
+        waited = time.time() - state["render_started"]
+        if waited > 60 or (not running and not reports and waited > 5):
+            fail(f"Render with Analytic gave no finished render after {waited:.1f} s (job "
+                 f"running {running}, reports {reports})")
         state["next"] -= 1  # run this step again
         return 0.5
-    state["report"] = report
-    return 0.1
+    state["report"] = reports[-1]
+    return 0.5
 
 
 def step_render():
     window, area, region, rv3d = viewport()
     report = state["report"]
     checks["render_from_menu_seconds"] = round(time.time() - state["render_started"], 2)
-    checks["render_plan"] = report["plan"]
-    checks["render_stats"] = report["stats"]
-    if report["passes"] != ["shaded"] or report["stats"]["camera_rays"] == 0:
-        fail(f"unexpected render report {report}")
-    say("render: " + "; ".join(report["plan"]))
-    # Show the shaded render where the Properties editor was.
-    screen = window.screen
-    target = next((a for a in screen.areas if a.type == "PROPERTIES"), None)
-    if target is not None:
-        target.type = "IMAGE_EDITOR"
-        target.spaces.active.image = bpy.data.images["Analytic Shaded"]
-        with bpy.context.temp_override(window=window, area=target,
-                                       region=next(r for r in target.regions
-                                                   if r.type == "WINDOW")):
-            bpy.ops.image.view_all(fit_view=True)
+    checks["render_plan"] = report.get("plan")
+    checks["render_stats"] = report.get("stats")
+    checks["render_from_menu_line"] = report.get("line")
+    shown = [a.type for w in bpy.context.window_manager.windows for a in w.screen.areas
+             if a.type == "IMAGE_EDITOR" and a.spaces.active.image is not None
+             and a.spaces.active.image.name == "Render Result"]
+    if report.get("error") or report.get("cancelled") or "Combined" not in report.get(
+            "written", []) or report["stats"]["camera_rays"] == 0 or not shown \
+            or bpy.context.scene.render.engine != "ANALYTIC":
+        fail(f"unexpected render from the menu: report {report}, Render Result shown in "
+             f"{shown}, engine {bpy.context.scene.render.engine}")
+    say("render from the menu: " + report["line"])
     area.header_text_set(
         f"Analytic pick: {state['torus']} at ({', '.join(f'{c:.4f}' for c in checks['core_hit'])})"
         f" = core hit of pixel {state['pixel']} (|diff| {checks['reported_vs_core_distance']:.1e})")
