@@ -8,9 +8,9 @@ core's render plan (``core.render.make_plan`` / ``core.render.Render``):
    *evaluated* copy (``obj.evaluated_get(depsgraph).analytic_surface``, so frame N renders frame
    N's keyed and driven parameters whatever the original holds), its evaluated ``matrix_world``
    and Simple Deform modifiers (:func:`evaluated_instance`), instances made by collections or
-   geometry nodes, ordinary meshes as their evaluated triangles (``core.triangles.TriangleMesh``,
-   so they occlude and shadow analytic objects), the evaluated camera (``camera_override`` or the scene
-   camera), the lights, the world and each object's albedo (its material's Principled or
+   geometry nodes, ordinary meshes as their evaluated triangles
+   (``core.triangles.TriangleMesh``, so they occlude and shadow analytic objects), the
+   evaluated camera (``camera_override`` or the scene camera), the lights, the world and each object's albedo (its material's Principled or
    Diffuse BSDF colour, else its viewport colour: :func:`material_albedo`).
 2. **Passes.** The view layer's toggles (``use_pass_combined``, ``use_pass_z``,
    ``use_pass_normal``, ``use_pass_object_index``, ``use_pass_uv``) choose Blender's passes
@@ -428,12 +428,13 @@ def _mib(count):
 def refuse_memory(needed, label):
     """Refuse (``ValueError``) a render whose estimated peak exceeds ``budget.memory_limit()``.
 
-    ``core.render.budget`` bounds the camera operator's Blender Images, made after the tiles
-    are freed (the operator checks with it, :class:`Capture`); an engine's Render Result is
-    held by Blender while the tiles are traced, so the peak here is all three parts at once (pass arrays, tiles in flight, Render
-    Result and pixel temporaries). The budget's image part (a float RGBA Image per pass and the
-    operator's whole-frame pixel temporaries) is more than a Render Result takes (its passes'
-    channels in float32, written band by band): an upper bound, as the budget means it to be.
+    ``core.render.budget`` bounds the camera operator's Blender Images, made after the tiles are
+    freed (the operator checks with it, :class:`Capture`); an engine's Render Result is held by
+    Blender while the tiles are traced, so the peak here is all three parts at once (pass
+    arrays, tiles in flight, Render Result and pixel temporaries). The budget's image part (a
+    float RGBA Image per pass and the operator's whole-frame pixel temporaries) is more than a
+    Render Result takes (its passes' channels in float32, written band by band): an upper bound,
+    as the budget means it to be.
 
     Parameters
     ----------

@@ -263,8 +263,10 @@ def render_passes(context, passes, everything=False, progress=None, threads=None
     with engine_settings(context, passes, threads), engine.capturing(capture):
         try:
             bpy.ops.render.render(layer=context.view_layer.name)
-        except RuntimeError:  # the engine's ERROR report: its text is in the capture
-            if capture.report is None or not capture.report["error"]:
+        except RuntimeError as error:  # the engine's ERROR report: its text is in the capture
+            if capture.report is None:  # Blender refused to start (a render job is running)
+                raise ValueError(f"Blender did not start the render ({error})") from None
+            if not capture.report["error"]:
                 raise
     report = capture.report
     if report is None:

@@ -14,4 +14,5 @@ from .plan import (PASSES, Render, RenderCancelled, RenderPlan, RenderResult, ma
                    nearest_t, render)
 
 __all__ = ["Camera", "CroppedCamera", "Light", "PASSES", "Render", "RenderCancelled", "RenderPlan",
-           "RenderResult", "make_plan", "nearest_t", "render", "spot_attenuation", "visualize", "write_png"]
+           "RenderResult", "make_plan", "nearest_t", "render", "spot_attenuation", "visualize",
+           "write_png"]

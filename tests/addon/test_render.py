@@ -342,3 +342,14 @@ def test_render_with_analytic_sets_the_engine_and_renders_like_f12(clean_scene, 
     scene.camera.data.type = "PANO"                    # the engine's error is the report
     with pytest.raises(RuntimeError, match="only perspective and orthographic cameras"):
         bpy.ops.render.analytic_render()
+
+
+def test_a_render_blender_refuses_to_start_is_a_value_error(clean_scene, addon_module):
+    """render.render itself refuses (no camera: the operator's poll is passed by), before the
+    engine runs: render_passes says so, and the settings are put back."""
+    bpy = clean_scene
+    _analytic_scene(bpy)
+    before = _settings(bpy)
+    with pytest.raises(ValueError, match="Blender did not start the render .*camera"):
+        _operators(addon_module).render_passes(bpy.context, ["depth"])
+    assert _settings(bpy) == before

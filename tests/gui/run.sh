@@ -13,8 +13,9 @@
 #    known pixel, checks the reported hit against the core's hit of that pixel's ray; F9 and the
 #    redo panel re-run the pick with changed Action and Align to Normal; Tab is refused; Alt+D
 #    makes a linked duplicate whose panel edit (typed) is shared; Ctrl+Wheel over Family turns a
-#    sphere into a Klein bottle with that family's defaults; then it runs the camera render,
-#    shows it, and takes a screenshot (ImageMagick `import`). Each step saves a screenshot.
+#    sphere into a Klein bottle with that family's defaults; then it renders through Render ›
+#    Render with Analytic (the engine's render job, shown in the Render window) and takes a
+#    screenshot (ImageMagick `import`). Each step saves a screenshot.
 #    Issue 11: I over Minor Radius keys it at frames 1 and 3 and the preview follows frame
 #    changes (keyframe.png); F12 with the Analytic engine renders frame 3 (engine_f12.png);
 # 4. runs the render-farm worker command line on the scene the session saved,
