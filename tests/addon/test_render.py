@@ -353,3 +353,32 @@ def test_a_render_blender_refuses_to_start_is_a_value_error(clean_scene, addon_m
     with pytest.raises(ValueError, match="Blender did not start the render .*camera"):
         _operators(addon_module).render_passes(bpy.context, ["depth"])
     assert _settings(bpy) == before
+
+
+def test_the_operator_renders_the_render_region_as_f12_does(clean_scene, addon_module):
+    """A Render Region (border) renders only its pixels: the Images are the region's size and
+    equal that part of a full render (the old operator ignored the region)."""
+    bpy = clean_scene
+    settings = bpy.context.scene.render
+    settings.resolution_x, settings.resolution_y = 40, 30
+    _analytic_scene(bpy)
+    add_camera(bpy)
+
+    def depth():
+        image = bpy.data.images["Analytic Depth"]
+        width, height = image.size
+        pixels = np.empty(width * height * 4, np.float32)
+        image.pixels.foreach_get(pixels)
+        return pixels.reshape(height, width, 4)[::-1, :, 0]
+
+    assert bpy.ops.render.analytic_camera(passes={"DEPTH"}) == {"FINISHED"}
+    full = depth()
+    settings.use_border = True
+    settings.border_min_x, settings.border_max_x = 0.25, 0.75
+    settings.border_min_y, settings.border_max_y = 0.2, 0.6
+    x0, x1, y0, y1 = _engine(addon_module).border_pixels(settings, 40, 30)
+    assert bpy.ops.render.analytic_camera(passes={"DEPTH"}) == {"FINISHED"}
+    region = depth()
+    assert region.shape == (y1 - y0, x1 - x0) == (12, 20)
+    assert np.array_equal(region, full[30 - y1:30 - y0, x0:x1])
+    assert (region < 1e9).sum() > 20
