@@ -153,6 +153,17 @@ def bad_cases():
           DeformedSurface(Sphere(1.0), [], step_fraction=step_fraction),
           {"step_fraction": ("positive or None", None)})
     table("Affine", lambda matrix=np.eye(4): Affine(matrix), {"matrix": ("matrix", None)})
+    # Solids and shapes of the CSG issue.
+    table("Box", lambda a=1.0: core.Box((a, 1.0, 1.0)), {"a": ("positive", "size")})
+    table("Disc", lambda radius=1.0, inner_radius=0.0: core.Disc(radius, inner_radius),
+          {"radius": positive, "inner_radius": ("non_negative", None)})
+    table("Partial", lambda phi_max=1.0: core.Partial(Sphere(1.0), phi_max),
+          {"phi_max": ("positive", None)})
+    table("Superellipsoid", lambda e=1.0, n=1.0: core.Superellipsoid(e, n),
+          {"e": ("positive", None), "n": ("positive", None)})
+    table("Supertoroid", lambda major_radius=1.0, minor_radius=0.25:
+          core.Supertoroid(major_radius, minor_radius),
+          {"major_radius": positive, "minor_radius": positive})
     table("Instance", lambda matrix=np.eye(4): Instance(Sphere(1.0), matrix),
           {"matrix": ("matrix or None", None)})
     table("Rays", lambda origins=((0.0, 0.0, 0.0),): Rays(origins, [[0.0, 0.0, 1.0]]),
@@ -214,7 +225,7 @@ def bad_cases():
          "fields"),
         ("intersect(fields=3)", lambda: Sphere(1.0).intersect(_ray(), 3), "fields"),
         ("Cone(0, 0)", lambda: Cone(0.0, 0.0), "radius1"),
-        ("ParametricTorus(minor > major)", lambda: ParametricTorus(1.0, 2.0), "minor_radius"),
+        ("Supertoroid(minor > major)", lambda: core.Supertoroid(1.0, 2.0), "minor_radius"),
         ("Mobius(half_width > radius)", lambda: Mobius(1.0, 2.0), "half_width"),
         ("KleinBottle(1.0)", lambda: KleinBottle(1.0), "radius"),
         ("Revolution(negative radius)", lambda: Revolution([(-1.0, 0.0), (1.0, 1.0)]),
@@ -285,6 +296,8 @@ def _unit_surfaces():
         "ParametricSphere": lambda s: ParametricSphere(s),
         "ParametricTorus": lambda s: ParametricTorus(s, 0.25 * s),
         "ParametricCylinder": lambda s: ParametricCylinder(s, 2.0 * s),
+        "Box": lambda s: core.Box((s, 0.75 * s, 0.5 * s)),
+        "Partial sphere": lambda s: core.Partial(Sphere(s), 1.5 * np.pi, (-0.8 * s, 0.8 * s)),
     }
 
 
