@@ -4,7 +4,7 @@
 
 Issue 9's target for the deformed family: ``DeformedSurface.intersect`` at least 0.5× the speed
 of a Python loop of ``mathutils.bvhtree.BVHTree.ray_cast`` on a mesh of the same deformed
-surface. In one process, for Twist, Bend, Taper and Stretch of a sphere and of a torus:
+surface. In one process, for Twist, Bend, Taper and Stretch of an ellipsoid and of a torus:
 
 - the mesh: S tessellated by ``core.tessellation.tessellate(S, 1e-3)``, its vertices mapped by
   ``DeformedSurface.deform`` (what Blender's modifier does to the preview mesh), loaded with
@@ -33,7 +33,7 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from core import Rays, Sphere, Torus  # noqa: E402
+from core import Quadric, Rays, Torus  # noqa: E402
 from core.deformed import DeformedSurface, SimpleDeform  # noqa: E402
 from core.tessellation import tessellate  # noqa: E402
 
@@ -49,9 +49,14 @@ MESH_TOLERANCE = 1e-3
 
 #: (mode, deform axis, factor, limits): Blender-like settings; factors in radians for Twist and
 #: Bend, plain for Taper and Stretch.
-DEFORMATIONS = [("TWIST", "Z", np.pi / 2, (0.0, 1.0)), ("BEND", "Z", np.pi / 3, (0.0, 1.0)),
+#: The twist turns about X: a twist about Z maps the torus onto itself, and a sphere is mapped
+#: onto itself by a twist about any axis through its centre, which ``DeformedSurface`` then
+#: intersects as S directly (D(S) = S) — a shortcut, not the deformed intersector this measures.
+#: So the round solid is an ellipsoid, and no row is such a case.
+DEFORMATIONS = [("TWIST", "X", np.pi / 2, (0.0, 1.0)), ("BEND", "Z", np.pi / 3, (0.0, 1.0)),
                 ("TAPER", "Z", 0.6, (0.0, 1.0)), ("STRETCH", "Z", 0.4, (0.0, 1.0))]
-SURFACES = [("sphere", lambda: Sphere(1.0)), ("torus", lambda: Torus(1.0, 0.25))]
+SURFACES = [("ellipsoid", lambda: Quadric.from_kind("ELLIPSOID", (1.0, 0.75, 0.5), None)),
+            ("torus", lambda: Torus(1.0, 0.25))]
 
 
 def deformed_surface(surface, mode, axis, factor, limits, **options):
@@ -102,6 +107,7 @@ def measure(name, make_surface, deformation, args, seed):
     mode, axis, factor, limits = deformation
     ours = deformed_surface(surface, mode, axis, factor, limits)
     march = deformed_surface(surface, mode, axis, factor, limits, method="march")
+    assert not ours._invariant, f"{mode} of the {name} maps it onto itself: not a deformed case"
     lo, hi = ours.bounds()
     rng = np.random.default_rng(seed)
     origins, directions = aimed_rays(rng, args.rays, lo, hi)
