@@ -494,7 +494,9 @@ class Scene(Surface):
                                      t_limit[gather], rays.in_range)
             if stats is not None:
                 stats.instance_tests += pair_rows.size
-                np.add.at(stats.instance_tests_per_instance, pair_instances, 1)
+                # bincount, not np.add.at (an unbuffered scatter, many times slower)
+                stats.instance_tests_per_instance += np.bincount(
+                    pair_instances, minlength=len(self.instances))
             surface = index.surfaces[group]
             if race:
                 taken = _merge_t(best, pair_rows, surface.nearest_t(local), pair_instances)
