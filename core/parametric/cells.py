@@ -33,18 +33,22 @@ only one. Pairs with |n·d̂| ≤ sin θ are *grazing*; likewise for the widened
 Each bound is evaluated in float64 and widened by γ(CELL_ROUNDINGS) of the coordinates'
 magnitude to cover its own rounding. Cells are grouped in blocks of up to
 ``PARAMETRIC_BLOCK_SIDE``² neighbouring cells of one patch, with the union of their boxes;
-``CellGrid.candidates`` tests every ray against every block box (dense, in chunks), then the
-rays that meet a block against its cells' spheres and slabs.
+``CellGrid.candidates`` finds the blocks each ray crosses with a ``core.accel.BVH`` over the
+block boxes, then tests the rays that meet a block against its cells' spheres and slabs
+(broadcast over the block's cells, which avoids the per-node gathers of a binary frontier at
+the finest level).
 
-Why blocks and not ``core.accel.BVH``: measured on this 2-core machine, ``BVH.candidates``
-over the torus's 512 cell boxes gives 45k rays/s for the traversal alone, while the target
-(Blender's ``BVHTree.ray_cast`` loop on a 1e-3 mesh) runs at ~350k rays/s; two dense levels
-with broadcasting over a block's cells avoid the per-node gathers of a binary frontier.
+Why a BVH over blocks: the first version tested every ray against every block box (dense).
+That was cheap for a few dozen blocks, but the seed grids grew for the no-lost-hits guarantee
+(the torus has 96 × 48 cells, 288 blocks), and the dense level took about 70 % of a torus
+intersection; the BVH finds the same pairs at a fraction of that (measured: a torus
+intersection of 50k rays 6.3 s → 2.9 s on the busy 2-core machine, same pairs).
 """
 
 import numpy as np
 
 from ..tolerances import PARAMETRIC_BLOCK_SIDE, PARAMETRIC_CELL_WIDE, PARAMETRIC_CONE_SAFETY, gamma
+from ..accel.bvh import BVH
 from .bezier import _hull_partial_bounds, sampled_partials
 
 #: Roundings covered by the widening of every cell bound (box, sphere, slab): the interval
@@ -54,9 +58,6 @@ CELL_ROUNDINGS = 64
 #: Normals sampled per parameter for a cell's cone (corners, edge midpoints and the centre).
 _CONE_SAMPLES = 3
 
-#: Rays are tested against the blocks in chunks of this many (ray, block) tests, so the
-#: temporaries stay in cache (a memory choice, not an accuracy one).
-_CHUNK = 1 << 16
 
 
 def _unit(vectors):
@@ -365,6 +366,14 @@ class CellGrid:
         safe = np.where(pad, 0, members)
         c = self.cells
         self._packed = {"centre": c.centre[safe], "rho": np.where(pad, -1.0, c.rho[safe])}
+        # The blocks in a BVH (core.accel): a ray is tested against the blocks along its path,
+        # not against every block. A block whose box is empty (only holes: no surface) is left
+        # out; one with an unbounded box (never made by the families) is tested on every ray.
+        finite = np.isfinite(self.block_lo).all(axis=1) & np.isfinite(self.block_hi).all(axis=1)
+        empty = np.any(self.block_lo > self.block_hi, axis=1)
+        self._bvh_blocks = np.flatnonzero(finite & ~empty)
+        self._every_ray_blocks = np.flatnonzero(~finite & ~empty)
+        self._bvh = BVH(self.block_lo[self._bvh_blocks], self.block_hi[self._bvh_blocks])
 
     def candidates(self, origins, directions, speed, t_min, t_max):
         """(ray, base cell) pairs whose ray may meet the cell's piece, with their t-ranges.
@@ -376,33 +385,16 @@ class CellGrid:
         grazing, grazing_wide : (P,) bool
             See ``pair_test``.
         """
-        blocks = self.block_lo.shape[0]
-        chunk = max(1, _CHUNK // blocks)
-        with np.errstate(divide="ignore"):
-            inverse = 1.0 / directions
-        widen = 2.0 * gamma(3)
-        pair_ray, pair_block = [], []
-        lo, hi = self.block_lo.T, self.block_hi.T
-        for start in range(0, origins.shape[0], chunk):
-            stop = min(start + chunk, origins.shape[0])
-            near = np.broadcast_to(t_min[start:stop, None], (stop - start, blocks))
-            far = np.broadcast_to(t_max[start:stop, None], (stop - start, blocks))
-            # Robust slab test (PBRT-v4 §6.8.2): fmin/fmax drop the NaN of 0·∞ (a ray in a
-            # slab's plane), leaving that slab unbounded.
-            with np.errstate(invalid="ignore"):
-                for k in range(3):
-                    o_k = origins[start:stop, k, None]
-                    i_k = inverse[start:stop, k, None]
-                    t_a = (lo[k] - o_k) * i_k
-                    t_b = (hi[k] - o_k) * i_k
-                    near = np.fmax(near, np.fmin(t_a, t_b))
-                    far = np.fmin(far, np.fmax(t_a, t_b))
-                keep = near - widen * np.abs(near) <= far + widen * np.abs(far)
-            r, b = np.nonzero(keep)
-            pair_ray.append(r + start)
-            pair_block.append(b)
-        ray = np.concatenate(pair_ray) if pair_ray else np.zeros(0, dtype=np.int64)
-        block = np.concatenate(pair_block) if pair_block else np.zeros(0, dtype=np.int64)
+        # First level: (ray, block) pairs whose segment crosses the block's box, from the
+        # blocks' BVH (its robust slab test, PBRT-v4 §6.8.2), in the order of rays.
+        ray, prim, _ = self._bvh.candidates(origins, directions, t_min, t_max)
+        block = self._bvh_blocks[prim]
+        if self._every_ray_blocks.size:
+            count = origins.shape[0]
+            ray = np.concatenate([ray, np.repeat(np.arange(count), self._every_ray_blocks.size)])
+            block = np.concatenate([block, np.tile(self._every_ray_blocks, count)])
+        order = np.lexsort((block, ray))
+        ray, block = ray[order], block[order]
         # Second level: each (ray, block) pair against the block's cells' spheres, broadcast
         # (P, C) with a cheap test first (the line passes within rho of the centre), then the
         # full ``pair_test`` on the survivors only.
