@@ -143,10 +143,6 @@ PARAMETRIC_MAX_ITERATIONS = 24
 #: iterate across the surface.
 PARAMETRIC_MAX_STEP = 0.25
 
-#: Cells (``core.parametric.cells``): blocks of up to this many cells per side (of one patch)
-#: share a box, which every ray is tested against before the block's cells (dense, broadcast).
-PARAMETRIC_BLOCK_SIDE = 4
-
 #: A cell whose Newton run does not resolve it (no root inside, or a grazing ray that may
 #: cross the piece twice) is split into four, at most this many times below the seed grid;
 #: a deepest-level cell takes the run's answer (counted in ``NewtonStats.unresolved`` when it

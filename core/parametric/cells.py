@@ -31,24 +31,22 @@ the ray meets the piece at most once: a root that Newton finds inside the cell i
 only one. Pairs with |n·d̂| ≤ sin θ are *grazing*; likewise for the widened cell and θ_wide.
 
 Each bound is evaluated in float64 and widened by γ(CELL_ROUNDINGS) of the coordinates'
-magnitude to cover its own rounding. Cells are grouped in blocks of up to
-``PARAMETRIC_BLOCK_SIDE``² neighbouring cells of one patch, with the union of their boxes;
-``CellGrid.candidates`` finds the blocks each ray crosses with a ``core.accel.BVH`` over the
-block boxes, then tests the rays that meet a block against its cells' spheres and slabs
-(broadcast over the block's cells, which avoids the per-node gathers of a binary frontier at
-the finest level).
+magnitude to cover its own rounding. ``CellGrid.candidates`` finds the cells each ray's box
+test passes with a ``core.accel.BVH`` over the cells' boxes, then applies the sphere and slab
+(``pair_test``) to those pairs.
 
-Why a BVH over blocks: the first version tested every ray against every block box (dense).
-That was cheap for a few dozen blocks, but the seed grids grew for the no-lost-hits guarantee
-(the torus has 96 × 48 cells, 288 blocks), and the dense level took about 70 % of a torus
-intersection; the BVH finds the same pairs at a fraction of that (measured: a torus
-intersection of 50k rays 6.3 s → 2.9 s on the busy 2-core machine, same pairs).
+Why a BVH over the cells: the first version tested every ray against blocks of 4 × 4 cells
+densely, then broadcast over each block's cells; that was cheap for a few dozen blocks, but the
+seed grids grew for the no-lost-hits guarantee (the torus has 96 × 48 cells) and the dense
+level took about 70 % of a torus intersection. Measured in one process on the same rays (same
+hits): 30k rays on the torus 1.20 s → 0.79 s and on the teapot 6.4 s → 3.3 s against a BVH over
+the blocks, and 6.3 s → 2.9 s (50k torus rays) for the blocks' BVH against the dense level.
 """
 
 import numpy as np
 
-from ..tolerances import PARAMETRIC_BLOCK_SIDE, PARAMETRIC_CELL_WIDE, PARAMETRIC_CONE_SAFETY, gamma
 from ..accel.bvh import BVH
+from ..tolerances import PARAMETRIC_CELL_WIDE, PARAMETRIC_CONE_SAFETY, gamma
 from .bezier import _hull_partial_bounds, sampled_partials
 
 #: Roundings covered by the widening of every cell bound (box, sphere, slab): the interval
@@ -316,17 +314,14 @@ def pair_test(o, d, speed, centre, normal, rho, delta, sin_cone, sin_wide, t_min
 
 
 class CellGrid:
-    """The base cells of a surface and their blocks, built once per surface and resolution.
+    """The base cells of a surface and the BVH over their boxes, built once per surface and
+    resolution.
 
     Attributes
     ----------
     resolution : (int, int)
     cells : Cells
         Base cells, ordered (part, i, j).
-    block_lo, block_hi : (B, 3) float
-        Block boxes (union of the member cells' boxes).
-    block_cells : (B, C) int
-        Member cells of each block; −1 padding.
     size : float
         Magnitude of the surface's coordinates (scale of the residual test).
     """
@@ -346,34 +341,15 @@ class CellGrid:
                                                         np.arange(nv), indexing="ij"))
         self.cells = Cells(surface, part, u[ci], u[ci + 1], v[cj], v[cj + 1],
                            np.zeros(part.size, dtype=np.int64), self.size)
-        side = max(1, int(PARAMETRIC_BLOCK_SIDE))
-        bu, bv = -(-nu // side), -(-nv // side)
-        block = (part * bu + ci // side) * bv + cj // side
-        count = parts * bu * bv
-        order = np.argsort(block, kind="stable")
-        starts = np.searchsorted(block[order], np.arange(count))
-        slot = np.arange(order.size) - starts[block[order]]
-        width = int(slot.max()) + 1
-        members = np.full((count, width), -1, dtype=np.int64)
-        members[block[order], slot] = order
-        self.block_cells = members
-        self.block_lo = np.full((count, 3), np.inf)
-        self.block_hi = np.full((count, 3), -np.inf)
-        np.minimum.at(self.block_lo, block, self.cells.lo)
-        np.maximum.at(self.block_hi, block, self.cells.hi)
-        # Per-block packed cell data, padding slots with a negative radius (never kept).
-        pad = members < 0
-        safe = np.where(pad, 0, members)
+        # The cells' boxes in a BVH (core.accel): a ray is tested against the cells along its
+        # path. A cell whose box is empty (a hole: no surface) is left out; one with an
+        # unbounded box (never made by the families) is a candidate of every ray.
         c = self.cells
-        self._packed = {"centre": c.centre[safe], "rho": np.where(pad, -1.0, c.rho[safe])}
-        # The blocks in a BVH (core.accel): a ray is tested against the blocks along its path,
-        # not against every block. A block whose box is empty (only holes: no surface) is left
-        # out; one with an unbounded box (never made by the families) is tested on every ray.
-        finite = np.isfinite(self.block_lo).all(axis=1) & np.isfinite(self.block_hi).all(axis=1)
-        empty = np.any(self.block_lo > self.block_hi, axis=1)
-        self._bvh_blocks = np.flatnonzero(finite & ~empty)
-        self._every_ray_blocks = np.flatnonzero(~finite & ~empty)
-        self._bvh = BVH(self.block_lo[self._bvh_blocks], self.block_hi[self._bvh_blocks])
+        finite = np.isfinite(c.lo).all(axis=1) & np.isfinite(c.hi).all(axis=1)
+        empty = np.any(c.lo > c.hi, axis=1)
+        self._bvh_cells = np.flatnonzero(finite & ~empty)
+        self._every_ray_cells = np.flatnonzero(~finite & ~empty)
+        self.bvh = BVH(c.lo[self._bvh_cells], c.hi[self._bvh_cells])
 
     def candidates(self, origins, directions, speed, t_min, t_max):
         """(ray, base cell) pairs whose ray may meet the cell's piece, with their t-ranges.
@@ -381,38 +357,21 @@ class CellGrid:
         Returns
         -------
         ray, cell : (P,) int
+            In the order of rays.
         t_lo, t_hi, t_seed : (P,) float
         grazing, grazing_wide : (P,) bool
             See ``pair_test``.
         """
-        # First level: (ray, block) pairs whose segment crosses the block's box, from the
-        # blocks' BVH (its robust slab test, PBRT-v4 §6.8.2), in the order of rays.
-        ray, prim, _ = self._bvh.candidates(origins, directions, t_min, t_max)
-        block = self._bvh_blocks[prim]
-        if self._every_ray_blocks.size:
+        # Pairs whose segment crosses the cell's box, from the BVH (its robust slab test,
+        # PBRT-v4 §6.8.2), then the cell's sphere and slab (``pair_test``): both are proofs.
+        ray, prim, _ = self.bvh.candidates(origins, directions, t_min, t_max)
+        cell = self._bvh_cells[prim]
+        if self._every_ray_cells.size:
             count = origins.shape[0]
-            ray = np.concatenate([ray, np.repeat(np.arange(count), self._every_ray_blocks.size)])
-            block = np.concatenate([block, np.tile(self._every_ray_blocks, count)])
-        order = np.lexsort((block, ray))
-        ray, block = ray[order], block[order]
-        # Second level: each (ray, block) pair against the block's cells' spheres, broadcast
-        # (P, C) with a cheap test first (the line passes within rho of the centre), then the
-        # full ``pair_test`` on the survivors only.
-        packed = self._packed
-        centre = packed["centre"][block]                                  # (P, C, 3)
-        o = origins[ray]
-        d = directions[ray]
-        w0 = centre[..., 0] - o[:, 0, None]
-        w1 = centre[..., 1] - o[:, 1, None]
-        w2 = centre[..., 2] - o[:, 2, None]
-        wd = w0 * d[:, 0, None] + w1 * d[:, 1, None] + w2 * d[:, 2, None]
-        ww = w0 * w0 + w1 * w1 + w2 * w2
-        rho = packed["rho"][block]
-        dd = (speed * speed)[ray][:, None]
-        near = ww * dd - wd * wd <= rho * rho * dd * (1.0 + 4.0 * gamma(CELL_ROUNDINGS))
-        pair, slot = np.nonzero(near)
-        ray = ray[pair]
-        cell = self.block_cells[block[pair], slot]
+            ray = np.concatenate([ray, np.repeat(np.arange(count), self._every_ray_cells.size)])
+            cell = np.concatenate([cell, np.tile(self._every_ray_cells, count)])
+        order = np.lexsort((cell, ray))
+        ray, cell = ray[order], cell[order]
         c = self.cells
         keep, t_lo, t_hi, t_seed, grazing, grazing_wide = pair_test(
             origins[ray], directions[ray], speed[ray], c.centre[cell], c.normal[cell],

@@ -69,11 +69,18 @@ def test_cell_bounds_contain_their_piece(name):
                   np.concatenate([vm, vm, v1, v1]), np.tile(c.level[rows] + 1, 4), grid.size)
         _check_cells(surface, c)
         rows = np.arange(len(c))
-    members = grid.block_cells
-    for block in range(members.shape[0]):
-        inside = members[block][members[block] >= 0]
-        assert (grid.cells.lo[inside] >= grid.block_lo[block]).all()
-        assert (grid.cells.hi[inside] <= grid.block_hi[block]).all()
+    # Every cell with a box is in the BVH that finds the rays' cells, under its own box.
+    c = grid.cells
+    empty = np.any(c.lo > c.hi, axis=1)
+    assert np.array_equal(np.sort(np.concatenate([grid._bvh_cells, grid._every_ray_cells])),
+                          np.flatnonzero(~empty))
+    leaf = grid.bvh.node_left < 0
+    for node in np.flatnonzero(leaf):
+        members = grid._bvh_cells[grid.bvh.order[grid.bvh.node_start[node]:
+                                                 grid.bvh.node_start[node]
+                                                 + grid.bvh.node_count[node]]]
+        assert (c.lo[members] >= grid.bvh.node_lo[node]).all()
+        assert (c.hi[members] <= grid.bvh.node_hi[node]).all()
 
 
 # -- rays at cell interiors against a dense-seeded reference -----------------------------------
