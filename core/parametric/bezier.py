@@ -196,18 +196,34 @@ class BezierPatches(ParametricSurface):
 
     def _grouped_sums(self, index, u, v, mixed=True):
         """``_patch_sums`` per patch: the points of each patch in one matrix product with its
-        own control points (gathering 48 control values per point costs more than the sums)."""
+        own control points (gathering 48 control values per point costs more than the sums).
+        The Bernstein bases are computed once for all points, then contracted patch by patch
+        on the points sorted by patch: the same operations per point as ``_patch_sums``, so
+        the same values bit for bit."""
         if index.size < 4 * self._part_count:
             return _patch_sums(self.control_points[index], u, v)
         order = np.argsort(index, kind="stable")
-        bounds = np.searchsorted(index[order], np.arange(self._part_count + 1))
-        out = [np.empty((index.size, 3)) for _ in range(4)]
-        for patch in range(self._part_count):
-            rows = order[bounds[patch]:bounds[patch + 1]]
-            if rows.size:
-                for target, value in zip(out, _patch_sums(self.control_points[patch], u[rows],
-                                                          v[rows])):
-                    target[rows] = value
+        counts = np.bincount(index, minlength=self._part_count)
+        ends = np.cumsum(counts)
+        bu, du = bernstein(u[order])
+        bv, dv = bernstein(v[order])
+        flat = self.control_points.reshape(self._part_count, 4, 12)
+        along_u = np.empty((index.size, 12))
+        along_du = np.empty((index.size, 12))
+        for patch in np.flatnonzero(counts):
+            rows = slice(ends[patch] - counts[patch], ends[patch])
+            along_u[rows] = bu[rows] @ flat[patch]
+            along_du[rows] = du[rows] @ flat[patch]
+        along_u = along_u.reshape(-1, 4, 3)
+        along_du = along_du.reshape(-1, 4, 3)
+        bv, dv = bv[:, None, :], dv[:, None, :]
+        sorted_sums = (np.matmul(bv, along_u)[:, 0], np.matmul(bv, along_du)[:, 0],
+                       np.matmul(dv, along_u)[:, 0], np.matmul(dv, along_du)[:, 0])
+        out = []
+        for value in sorted_sums:
+            target = np.empty_like(value)
+            target[order] = value
+            out.append(target)
         return out
 
     def _evaluate(self, u, v, part):
