@@ -553,3 +553,51 @@ IMPLICIT_FORMULA_BAND_STEPS = 64
 #: surface, and how many phantoms one ray may pass before its last leaf is reported as it is.
 IMPLICIT_FORMULA_DISMISS_SAMPLES = 9
 IMPLICIT_FORMULA_MAX_RESTARTS = 8
+
+# -- Octree tessellation of implicit formula surfaces (core/tessellation/octree.py) -------------
+#: The first leaf size h of the octree, as a multiple of sqrt(tolerance · size) (size: half the
+#: box's largest extent). A smooth surface of curvature radius ρ meshed by chords of length ≈ h
+#: strays by about h²/(8ρ) from it, so h ≈ sqrt(8ρ·tolerance); this factor takes ρ ≈ size/4,
+#: the scale of the presets' features. Measured deviation then decides whether to refine.
+OCTREE_LEAF_FACTOR = 1.2
+
+#: Largest number of octree leaves kept (cells whose interval of F may hold 0) and deepest level
+#: below the root grid: a tolerance that would need more raises a ValueError naming it instead
+#: of exhausting memory or time (about 1 µs–8 µs per interval evaluation of a preset formula).
+OCTREE_MAX_LEAVES = 1_500_000
+OCTREE_MAX_DEPTH = 12
+
+#: Cells in which interval enclosures are evaluated at once (bounds the temporaries' memory).
+OCTREE_BLOCK_CELLS = 262_144
+
+#: Passes of the measure-and-refine loop: after each pass whose measured deviation exceeds the
+#: tolerance, the leaf size shrinks by sqrt(tolerance / deviation) (chord sag ∝ h²), at least by
+#: OCTREE_MIN_SHRINK and at most by OCTREE_MAX_SHRINK per pass.
+OCTREE_MAX_PASSES = 5
+OCTREE_MIN_SHRINK = 0.8
+OCTREE_MAX_SHRINK = 0.25
+
+#: Newton steps p ← p − F·∇F/|∇F|² moving each mesh vertex onto F = 0, and the farthest a vertex
+#: may move from its lattice-edge start, in leaf diagonals (a step past it, or a non-finite
+#: step, is refused and the vertex falls back to its bisected lattice-edge root).
+OCTREE_NEWTON_STEPS = 6
+OCTREE_MAX_MOVE = 1.0
+
+#: Bisection steps along a lattice edge (the fallback root of a vertex whose Newton iteration
+#: was refused): 2^-30 of a leaf, below any tolerance the octree is asked for.
+OCTREE_EDGE_BISECTIONS = 30
+
+#: A vertex is certified on the surface when F changes sign within this fraction of the box's
+#: size of it along ∇F (else it falls back to its lattice-edge root).
+OCTREE_VERTEX_CERTIFY = 1e-9
+
+#: Deviation measurement: Newton foot-point steps per sample point, and the floor of the
+#: bracket δ (relative to the box's size) across the foot within which F must change sign for
+#: the path length + δ to count as a certified distance bound (see ``octree.foot_distance``);
+#: an uncertified sample is bounded by its distance to the nearest vertex of its face.
+OCTREE_FOOT_STEPS = 12
+OCTREE_FOOT_CONVERGED = 1e-12
+
+#: Roundings in the mean-value enclosure F(c) + Σ ∂F/∂xᵢ·(xᵢ − cᵢ) of a cell (three products,
+#: three sums, the radius): its spread and both ends are widened outward by γₙ.
+OCTREE_MEAN_VALUE_ROUNDINGS = 8

@@ -7,6 +7,7 @@ the measured deviation is within the tolerance.
 
 import numpy as np
 
+from ..formula.implicit import ImplicitFormula
 from ..implicit import Cone, Cylinder, Plane, Quadric, Sphere, Torus
 from ..parametric import ParametricSurface
 from ..scene import Instance
@@ -16,6 +17,7 @@ from . import implicit
 from .adaptive import tessellate_parametric, tessellate_patches
 from .deviation import measure_deviation
 from .mesh import PolyMesh, grid_mesh
+from .octree import tessellate_formula
 
 _BUILDERS = {
     Sphere: implicit.sphere,
@@ -46,7 +48,9 @@ def tessellate(surface, tolerance, progress=None, **options):
         ``ParametricSurface`` (adaptive quadtree, see ``adaptive.tessellate_parametric``, whose
         ``angle_tolerance`` and ``max_level`` may be passed as ``options``; a surface with
         ``patches``, such as ``BezierPatches``, goes through ``adaptive.tessellate_patches``),
-        or an ``Instance`` of one of them.
+        an ``ImplicitFormula`` (interval octree and marching tetrahedra, see
+        ``octree.tessellate_formula``, whose ``max_leaves`` may be passed as an option), or an
+        ``Instance`` of one of them.
     tolerance : float
         Largest allowed distance between mesh and surface, in the surface's length unit.
     progress : callable or None
@@ -71,6 +75,11 @@ def tessellate(surface, tolerance, progress=None, **options):
         raise ValueError(f"progress must be callable or None, got {progress!r}")
     if isinstance(surface, Instance):
         return _tessellate_instance(surface, tolerance, progress=progress, **options)
+    if isinstance(surface, ImplicitFormula):
+        mesh = tessellate_formula(surface, tolerance, progress=progress, **options)
+        if progress is not None:
+            progress(1.0, "done")
+        return mesh
     if isinstance(surface, ParametricSurface):
         patches = getattr(surface, "patches", None)       # a patch set, e.g. BezierPatches
         if patches is not None:
