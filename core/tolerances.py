@@ -570,12 +570,16 @@ OCTREE_MAX_DEPTH = 12
 #: Cells in which interval enclosures are evaluated at once (bounds the temporaries' memory).
 OCTREE_BLOCK_CELLS = 262_144
 
-#: Passes of the measure-and-refine loop: after each pass whose measured deviation exceeds the
-#: tolerance, the leaf size shrinks by sqrt(tolerance / deviation) (chord sag ∝ h²), at least by
-#: OCTREE_MIN_SHRINK and at most by OCTREE_MAX_SHRINK per pass.
+#: Passes of the measure-and-refine loop: after a pass in which more than OCTREE_LOCAL_FRACTION
+#: of the faces measure above the tolerance, the leaf size shrinks by sqrt(tolerance / d) (chord
+#: sag ∝ h²; d the deviation that fraction of faces exceeds), at least by OCTREE_MIN_SHRINK and
+#: at most by OCTREE_MAX_SHRINK; fewer bad faces are split locally instead, up to
+#: OCTREE_MAX_REFINEMENTS rounds (each halves their edges).
 OCTREE_MAX_PASSES = 5
 OCTREE_MIN_SHRINK = 0.8
 OCTREE_MAX_SHRINK = 0.25
+OCTREE_LOCAL_FRACTION = 0.1
+OCTREE_MAX_REFINEMENTS = 6
 
 #: Newton steps p ← p − F·∇F/|∇F|² moving each mesh vertex onto F = 0, and the farthest a vertex
 #: may move from its lattice-edge start, in leaf diagonals (a step past it, or a non-finite
@@ -583,8 +587,9 @@ OCTREE_MAX_SHRINK = 0.25
 OCTREE_NEWTON_STEPS = 6
 OCTREE_MAX_MOVE = 1.0
 
-#: Bisection steps along a lattice edge (the fallback root of a vertex whose Newton iteration
-#: was refused): 2^-30 of a leaf, below any tolerance the octree is asked for.
+#: Bisection steps along a lattice edge or a line (the fallback root of a vertex whose Newton
+#: iteration was refused or not certified): 2^-30 of a leaf, below any tolerance the octree is
+#: asked for; also the rungs of the ladder t = reach·2^-k on which a line looks for a sign change.
 OCTREE_EDGE_BISECTIONS = 30
 
 #: A vertex is certified on the surface when F changes sign within this fraction of the box's

@@ -1,115 +1,140 @@
-"""Tessellation of implicit formula surfaces by an interval octree and marching tetrahedra.
+"""Tessellation of implicit formula surfaces by an interval octree and manifold dual contouring.
 
 ``tessellate_formula(surface, tolerance)`` meshes the zero set of an ``ImplicitFormula`` F inside
 its box in four steps, each vectorised over arrays of cells (no Python loop per cell):
 
 1. **Culling by proof.** The box is split into a root grid of near-cubic cells, then each level
-   bisects every kept cell into 8. A cell is dropped only when the guaranteed interval enclosure
-   of F over it (the natural interval extension intersected with the mean-value form, both
-   outward rounded) excludes 0, or F is NaN over all of it:
-   then F has no zero in the closed cell, a proof. Everything else is kept, down to leaves of
-   size h chosen from the tolerance.
-2. **Crack-free polygonisation.** Every kept leaf is split into the six Kuhn tetrahedra around
-   its main diagonal (the Freudenthal triangulation). All leaves lie on one lattice and split
-   the same way, so neighbouring leaves share their lattice vertices, edges and triangles, and
-   marching tetrahedra on the signs of F at the lattice vertices gives one vertex per lattice
-   edge with a sign change, shared by every face around that edge: the mesh is watertight by
-   construction inside the box. A dropped neighbour has one sign on its whole closed cell, so
-   the surface never needs a face there. Faces wind so that their normal points from F < 0 to
-   F ≥ 0, outward. A tetrahedron with a vertex where F is NaN makes no face ("no surface
-   there"): the mesh stops at the edge of F's domain.
-3. **Projection.** Each vertex starts at the linear interpolation of F along its lattice edge
-   and takes Newton steps p ← p − F(p)·∇F(p)/|∇F(p)|² with the exact forward-mode gradient (the
-   first-order foot point; Hartmann, "A marching method for the triangulation of surfaces",
-   1998, uses the same projection). A step that is not finite or leaves the vertex's
-   neighbourhood (``OCTREE_MAX_MOVE`` leaf diagonals) is refused and the vertex falls back to
-   the root of F on its lattice edge by bisection. Corner normals are the exact unit gradient.
-4. **Measurement.** The deviation is the largest distance from face centroids, edge midpoints
-   and vertices to the surface, each measured by Newton foot-point iteration (the foot point
-   lies on F = 0, so the distance to it bounds the distance to the surface from above). Where
-   it exceeds the tolerance, the leaf size shrinks (chord sag ∝ h²) and the mesh is rebuilt.
+   bisects every kept cell into 8. A cell is dropped only when a guaranteed enclosure of F over
+   it (the natural interval extension intersected with the mean-value form, both outward
+   rounded) excludes 0, or F is NaN over all of it: then F has no zero in the closed cell, a
+   proof. Everything else is kept, down to leaves of size h chosen from the tolerance.
+2. **Crack-free polygonisation.** All leaves lie on one lattice. Each leaf gets one vertex per
+   surface component of its corner signs (the marching-cubes polygons, with a face rule that
+   reads only a face's own signs), and each lattice edge with a sign change gets one quad
+   joining the vertices of the four cells around it (dual contouring; Schaefer, Ju and Warren,
+   "Manifold dual contouring", 2007). Both cells of a lattice face pair its crossing edges
+   alike, so every mesh edge lies on exactly two quads: watertight by construction inside the
+   box. Ghost cells just outside the box carry vertices pinned to its walls, so the mesh
+   reaches the walls. Quads wind so that their normal points from F < 0 to F ≥ 0 (outward). A
+   cell with a corner where F is NaN has no vertex: the mesh stops at the edge of F's domain.
+3. **Projection.** Each vertex starts at the mean of its component's edge crossings (linear
+   interpolation of F) and takes Newton steps p ← p − F(p)·∇F(p)/|∇F(p)|² with the exact
+   forward-mode gradient (the first-order foot point; a vertex on a wall moves within it). A
+   step that is not finite or leaves the vertex's neighbourhood (``OCTREE_MAX_MOVE`` leaf
+   diagonals), or a result not certified by a sign change of F within
+   ``OCTREE_VERTEX_CERTIFY``·size, falls back to the root of F on one of its lattice edges, by
+   bisection. Corner normals are the exact unit gradient (the faces' normal where ∇F = 0).
+4. **Measurement and refinement.** The deviation is the largest distance from vertices, edge
+   midpoints, face centroids and quad diagonal midpoints to the surface, each a certified upper
+   bound (``foot_distance``). Where many faces exceed the tolerance the leaves shrink (chord
+   sag ∝ h²) and the mesh is rebuilt; where few do (a cusp, a node) those faces are split
+   locally with conforming closure, new vertices projected onto F = 0, until they measure
+   within the tolerance or ``OCTREE_MAX_REFINEMENTS`` rounds are spent; the measured value is
+   reported as it is.
 
 Guarantees and limits: no part of the surface lies in a dropped cell. A component of the
 surface whose inside {F < 0} (or outside) contains a ball of diameter √3·h holds a lattice
-vertex of each sign and is meshed; thinner pieces inside a kept leaf can be missed by the signs
-at the lattice vertices. ``segments`` of the returned mesh reports the leaf size, leaf count and
-the leaves that hold 0 in their enclosure but show no sign change (where such a piece may hide).
+vertex of each sign and is meshed; a piece thinner than that inside a kept leaf (a thin shell)
+can be missed by the signs at the lattice vertices. ``segments`` of the returned mesh reports
+the leaf size, the leaf count and ``hidden``, the kept leaves whose enclosure holds 0 but whose
+corners show no sign change (where such a piece may hide, or the enclosure is loose).
 """
 
 import numpy as np
 
 from ..tolerances import (OCTREE_BLOCK_CELLS, OCTREE_EDGE_BISECTIONS, OCTREE_FOOT_CONVERGED,
-                          OCTREE_FOOT_STEPS, OCTREE_LEAF_FACTOR, OCTREE_MAX_DEPTH,
+                          OCTREE_FOOT_STEPS, OCTREE_LEAF_FACTOR, OCTREE_LOCAL_FRACTION,
+                          OCTREE_MAX_DEPTH, OCTREE_MAX_REFINEMENTS,
                           OCTREE_MAX_LEAVES, OCTREE_MAX_MOVE, OCTREE_MAX_PASSES,
                           OCTREE_MAX_SHRINK, OCTREE_MEAN_VALUE_ROUNDINGS, OCTREE_MIN_SHRINK,
                           OCTREE_NEWTON_STEPS, OCTREE_VERTEX_CERTIFY, gamma)
 from .mesh import PolyMesh
 
-# -- the Kuhn triangulation of a cube and its marching-tetrahedra table -------------------------
+# -- the cube, its edges and the manifold dual-contouring table --------------------------------
 #: Cube corners by bit code c = dx + 2·dy + 4·dz, as (8, 3) integer offsets.
 _CORNERS = np.array([[c & 1, (c >> 1) & 1, (c >> 2) & 1] for c in range(8)], dtype=np.int64)
 
-#: The six Kuhn tetrahedra: for each permutation (a, b, c) of the axes, the monotone path
-#: 0 → e_a → e_a + e_b → (1, 1, 1). Rows are cube-corner codes, (6, 4).
-_KUHN = np.array([[0, 1 << a, (1 << a) | (1 << b), 7]
-                  for a, b in ((0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1))], dtype=np.int64)
+#: The 12 cube edges as (lower corner code, axis); the upper corner is lower | 2**axis.
+_EDGES = np.array([(c, a) for a in range(3) for c in range(8) if not c >> a & 1],
+                  dtype=np.int64)
+_EDGE_LOWER = _EDGES[:, 0]
+_EDGE_UPPER = _EDGES[:, 0] | (1 << _EDGES[:, 1])
+_EDGE_INDEX = {(int(c), int(a)): i for i, (c, a) in enumerate(_EDGES)}
 
-#: The seven lattice-edge directions from an edge's lower end (every Kuhn edge is monotone).
-_DIRECTIONS = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 0], [1, 0, 1], [0, 1, 1],
-                        [1, 1, 1]], dtype=np.int64)
-
-
-def _direction_code(offset):
-    return int(np.flatnonzero((_DIRECTIONS == offset).all(axis=1))[0])
+#: The 26 neighbour offsets of a cell.
+_NEIGHBOURS = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
+                        if (i, j, k) != (0, 0, 0)], dtype=np.int64)
 
 
-def _build_table():
-    """Marching-tetrahedra triangles per (Kuhn tetrahedron, sign case).
+def _lateral(axis):
+    """The two other axes (b, c) with b × c = axis (right-handed)."""
+    return (axis + 1) % 3, (axis + 2) % 3
+
+
+#: The four cells around a lattice edge along axis a, counter-clockwise seen from +a: the
+#: offsets (ob, oc) to subtract along (b, c) from the edge's lower node, and the edge's local
+#: index in each of those cells. (4, 2) and (3, 4).
+_AROUND = np.array([(1, 1), (0, 1), (0, 0), (1, 0)], dtype=np.int64)
+_AROUND_EDGE = np.array([[_EDGE_INDEX[((ob << _lateral(a)[0]) | (oc << _lateral(a)[1]), a)]
+                          for ob, oc in _AROUND] for a in range(3)], dtype=np.int64)
+
+
+def _component_table():
+    """The surface components of each sign configuration of a cube (manifold dual contouring).
+
+    On each cube face the edges with a sign change are paired: two of them directly; four (the
+    face's negative corners diagonal) so that each negative corner is cut off by its own pair.
+    The rule reads only the face's own four signs, so both cells sharing a face pair its edges
+    alike; the pairs, chained over the six faces, close into loops (the marching-cubes polygons
+    with this face rule), one mesh vertex each (Schaefer, Ju and Warren, "Manifold dual
+    contouring", IEEE TVCG 2007, use the same per-component vertices).
 
     Returns
     -------
-    count : (6, 16) int
-        Triangles (0, 1 or 2) of each tetrahedron for each case (bit i set: corner i has F < 0).
-    edges : (6, 16, 2, 3, 2) int
-        Per triangle, its three edges as (lower, upper) cube-corner codes, wound so the
-        triangle's normal points from the negative corners to the positive ones.
+    component : (256, 12) int
+        Component of each edge for each configuration (bit c set: corner c has F < 0), −1 on
+        edges without a sign change.
+    count : (256,) int
+        Components per configuration.
     """
-    count = np.zeros((6, 16), dtype=np.int64)
-    edges = np.zeros((6, 16, 2, 3, 2), dtype=np.int64)
-    for t in range(6):
-        corners = _KUHN[t]
-        position = _CORNERS[corners].astype(np.float64)
-        for case in range(1, 15):
-            negative = [i for i in range(4) if case >> i & 1]
-            positive = [i for i in range(4) if not case >> i & 1]
-            if len(negative) == 1 or len(positive) == 1:
-                lone = negative[0] if len(negative) == 1 else positive[0]
-                others = [i for i in range(4) if i != lone]
-                triangles = [[(lone, others[0]), (lone, others[1]), (lone, others[2])]]
-            else:
-                (a, b), (c, d) = negative, positive
-                # The quad a–c, a–d, b–d, b–c (consecutive edges share a corner), as two triangles.
-                triangles = [[(a, c), (a, d), (b, d)], [(a, c), (b, d), (b, c)]]
-            toward_positive = position[positive].mean(axis=0) - position[negative].mean(axis=0)
-            for s, triangle in enumerate(triangles):
-                mid = [0.5 * (position[p] + position[q]) for p, q in triangle]
-                if np.dot(np.cross(mid[1] - mid[0], mid[2] - mid[0]), toward_positive) < 0.0:
-                    triangle = [triangle[0], triangle[2], triangle[1]]
-                for e, (p, q) in enumerate(triangle):
-                    # Kuhn corners are ordered componentwise, so the lower end is min(p, q).
-                    edges[t, case, s, e] = (corners[min(p, q)], corners[max(p, q)])
-            count[t, case] = len(triangles)
-    return count, edges
+    faces = []
+    for a in range(3):
+        b, c = _lateral(a)
+        for side in (0, 1):
+            ring = [(side << a) | (ob << b) | (oc << c) for ob, oc in ((0, 0), (1, 0), (1, 1),
+                                                                        (0, 1))]
+            edges = [_EDGE_INDEX[(min(p, q), int(np.log2(p ^ q)))]
+                     for p, q in zip(ring, ring[1:] + ring[:1])]
+            faces.append((ring, edges))       # edges[k] joins ring[k] and ring[k + 1]
+    component = np.full((256, 12), -1, dtype=np.int64)
+    count = np.zeros(256, dtype=np.int64)
+    for config in range(256):
+        negative = [config >> corner & 1 for corner in range(8)]
+        crossing = [negative[lo] != negative[hi] for lo, hi in zip(_EDGE_LOWER, _EDGE_UPPER)]
+        parent = list(range(12))
+
+        def find(e):
+            while parent[e] != e:
+                e = parent[e]
+            return e
+
+        for ring, edges in faces:
+            cut = [e for e in edges if crossing[e]]
+            if len(cut) == 2:
+                parent[find(cut[0])] = find(cut[1])
+            elif len(cut) == 4:
+                for k, corner in enumerate(ring):
+                    if negative[corner]:
+                        parent[find(edges[k - 1])] = find(edges[k])
+        roots = {}
+        for e in range(12):
+            if crossing[e]:
+                component[config, e] = roots.setdefault(find(e), len(roots))
+        count[config] = len(roots)
+    return component, count
 
 
-_TRIANGLE_COUNT, _TRIANGLE_EDGES = _build_table()
-#: Direction code of the lattice edge between two cube corners (lower, upper), (8, 8); −1 if none.
-_EDGE_DIRECTION = np.full((8, 8), -1, dtype=np.int64)
-for _lower in range(8):
-    for _upper in range(8):
-        _step = _CORNERS[_upper] - _CORNERS[_lower]
-        if (_step >= 0).all() and _step.any():
-            _EDGE_DIRECTION[_lower, _upper] = _direction_code(_step)
+_COMPONENT, _COMPONENT_COUNT = _component_table()
 
 
 # -- the lattice --------------------------------------------------------------------------------
@@ -126,23 +151,19 @@ class _Lattice:
         self.root = np.asarray(root, dtype=np.int64)
         self.depth = int(depth)
         self.cells = self.root << self.depth
-        self.nodes = self.cells + 1
+        # Ids cover one ghost layer of nodes outside the box on every side (index −1 .. N+1).
+        self.span = self.cells + 3
         self.spacing = (hi - lo) / self.cells
 
     def coordinates(self, index):
-        """(M, 3) points of (M, 3) integer lattice nodes."""
+        """(M, 3) points of (M, 3) integer lattice nodes (ghost nodes lie outside the box)."""
         points = self.lo + (self.hi - self.lo) * (index / self.cells)
-        return np.minimum(points, self.hi)
+        return np.where(index == self.cells, self.hi, points)
 
     def node_id(self, index):
-        """(M,) int64 id of (M, 3) lattice nodes."""
-        return index[:, 0] + self.nodes[0] * (index[:, 1] + self.nodes[1] * index[:, 2])
-
-    def node_index(self, node):
-        """(M, 3) lattice nodes of (M,) ids."""
-        i = node % self.nodes[0]
-        rest = node // self.nodes[0]
-        return np.stack([i, rest % self.nodes[1], rest // self.nodes[1]], axis=1)
+        """(M,) int64 id of (M, 3) lattice nodes (or cells: a cell's id is its lowest node's)."""
+        shifted = index + 1
+        return shifted[:, 0] + self.span[0] * (shifted[:, 1] + self.span[1] * shifted[:, 2])
 
 
 def _lattice_for(lo, hi, leaf_size):
@@ -224,63 +245,6 @@ def _gradient(formula, points):
         return formula.gradient(points[:, 0], points[:, 1], points[:, 2])
 
 
-def _march(formula, lattice, leaves):
-    """Triangles of the zero set over the kept leaves, as lattice-edge keys.
-
-    Returns
-    -------
-    triangles : (T, 3) int64
-        Per triangle its three lattice edges, key = 7·(lower node id) + direction code.
-    nodes : (N,) int64
-        Sorted ids of the lattice nodes evaluated, with ``node_values`` (N,) F there.
-    node_values : (N,) float
-    hidden : int
-        Leaves with F defined at all corners and no sign change among them (where the
-        enclosure still holds 0: a piece thinner than the lattice may hide there).
-    """
-    corner_index = (leaves[:, None, :] + _CORNERS[None, :, :]).reshape(-1, 3)
-    corner_id = lattice.node_id(corner_index)
-    nodes, inverse = np.unique(corner_id, return_inverse=True)
-    first = np.zeros(nodes.shape[0], dtype=np.int64)
-    first[inverse] = np.arange(corner_id.shape[0])
-    node_values = _values(formula, lattice.coordinates(corner_index[first]))
-    values = node_values[inverse].reshape(-1, 8)                     # (L, 8)
-    undefined = np.isnan(values)
-    negative = values < 0.0
-    # Case code of each Kuhn tetrahedron: bit i set where its corner i has F < 0.
-    tet_negative = negative[:, _KUHN]                                  # (L, 6, 4)
-    case = (tet_negative * (1 << np.arange(4))).sum(axis=2)            # (L, 6)
-    tet_undefined = undefined[:, _KUHN].any(axis=2)
-    count = np.where(tet_undefined, 0, _TRIANGLE_COUNT[np.arange(6)[None, :], case])
-    any_negative = negative.any(axis=1)
-    all_negative = negative.all(axis=1)
-    hidden = int((~undefined.any(axis=1) & (any_negative == all_negative)).sum())
-    base_id = lattice.node_id(leaves)                                  # (L,)
-    triangles = []
-    for slot in range(2):
-        leaf, tet = np.nonzero(count > slot)
-        corner_pairs = _TRIANGLE_EDGES[tet, case[leaf, tet], slot]        # (M, 3, 2)
-        lower = corner_pairs[..., 0]
-        direction = _EDGE_DIRECTION[lower, corner_pairs[..., 1]]
-        offset = _CORNERS[lower]                                         # (M, 3, 3)
-        lower_id = base_id[leaf][:, None] + offset[..., 0] + lattice.nodes[0] * (
-            offset[..., 1] + lattice.nodes[1] * offset[..., 2])
-        triangles.append(lower_id * 7 + direction)
-    return np.concatenate(triangles), nodes, node_values, hidden
-
-
-def _edge_ends(lattice, keys, nodes, node_values):
-    """Coordinates (E, 3) and F values (E,) of both ends of lattice edges given by key."""
-    lower = keys // 7
-    upper_index = lattice.node_index(lower) + _DIRECTIONS[keys % 7]
-    upper = lattice.node_id(upper_index)
-    a = lattice.coordinates(lattice.node_index(lower))
-    b = lattice.coordinates(upper_index)
-    fa = node_values[np.searchsorted(nodes, lower)]
-    fb = node_values[np.searchsorted(nodes, upper)]
-    return a, b, fa, fb
-
-
 def _bisect(formula, a, b, fa):
     """Roots of F on segments [a, b] with a sign change, by bisection: (E, 3)."""
     lo, hi = a.copy(), b.copy()
@@ -306,48 +270,6 @@ def _brackets(formula, points, direction, delta):
         (_values(formula, points) == 0.0)
 
 
-def _project_vertices(formula, a, b, fa, fb, reach, certify):
-    """Mesh vertices on F = 0 from their lattice edges: Newton from the linear interpolation.
-
-    A vertex is kept where Newton stayed within ``reach`` of its start and F changes sign
-    within ``certify`` of it along ∇F; otherwise it is the root of F on its lattice edge, by
-    bisection (the edge has a sign change by construction).
-
-    Returns
-    -------
-    points : (E, 3) float
-    gradient : (E, 3) float
-        ∇F at the points.
-    """
-    with np.errstate(all="ignore"):
-        t = np.clip(fa / (fa - fb), 0.0, 1.0)
-    t = np.where(np.isfinite(t), t, 0.5)
-    start = a + t[:, None] * (b - a)
-    points = start.copy()
-    good = np.ones(points.shape[0], dtype=bool)
-    for _ in range(OCTREE_NEWTON_STEPS):
-        value, gradient = _gradient(formula, points)
-        squared = np.einsum("ij,ij->i", gradient, gradient)
-        with np.errstate(all="ignore"):
-            step = (value / squared)[:, None] * gradient
-            moved = points - step
-        ok = np.isfinite(moved).all(axis=1) & (np.linalg.norm(moved - start, axis=1) <= reach)
-        good &= ok
-        points = np.where(good[:, None], moved, points)
-    value, gradient = _gradient(formula, points)
-    normal, regular = _unit(gradient)
-    good &= regular
-    if good.any():
-        good[good] = _brackets(formula, points[good], normal[good],
-                               np.full(int(good.sum()), certify))
-    if not good.all():
-        bad = ~good
-        root = _bisect(formula, a[bad], b[bad], fa[bad])
-        points[bad] = root
-        gradient[bad] = _gradient(formula, root)[1]
-    return points, gradient
-
-
 def _unit(vectors):
     length = np.linalg.norm(vectors, axis=1)
     with np.errstate(all="ignore"):
@@ -356,97 +278,483 @@ def _unit(vectors):
     return unit, good
 
 
+def _newton(formula, points, free, steps, lo, hi, reach=None):
+    """Newton foot-point steps p ← p − F·g/|g|², g = ∇F on the ``free`` axes (0 on the others).
+
+    A point on a wall of the box keeps that coordinate (``free`` False there), so it moves
+    within the wall to the wall's curve of the surface. Steps are clipped to the box; where a
+    step is not finite or would take the point farther than ``reach`` (M,) from where it began,
+    the point stops. Returns the points (M, 3), the path length (M,), the last step's length
+    (M,) and whether every step was taken (M,).
+    """
+    start = points.copy()
+    points = points.copy()
+    path = np.zeros(points.shape[0])
+    last = np.zeros(points.shape[0])
+    ok = np.ones(points.shape[0], dtype=bool)
+    active = np.arange(points.shape[0])
+    for _ in range(steps):
+        if active.size == 0:
+            break
+        value, gradient = _gradient(formula, points[active])
+        gradient = np.where(free[active], gradient, 0.0)
+        squared = np.einsum("ij,ij->i", gradient, gradient)
+        with np.errstate(all="ignore"):
+            # No free direction (a point pinned at a box corner) or a flat F: no step.
+            ratio = np.where(squared > 0.0, value / squared, 0.0)
+            moved = np.clip(points[active] - ratio[:, None] * gradient, lo, hi)
+        length = np.linalg.norm(moved - points[active], axis=1)
+        good = np.isfinite(moved).all(axis=1)
+        if reach is not None:
+            good &= np.linalg.norm(moved - start[active], axis=1) <= reach[active]
+        ok[active[~good]] = False
+        taken = active[good]
+        points[taken] = moved[good]
+        path[taken] += length[good]
+        last[taken] = length[good]
+        # Stop points whose step reached the rounding level of their coordinates.
+        still = length[good] > 4.0 * np.spacing(np.abs(moved[good]).max(axis=1))
+        active = taken[still]
+    return points, path, last, ok
+
+
+def _free_axes(points, lo, hi):
+    """(M, 3) bool: the axes on which a point is not on a wall of the box."""
+    return (points > lo) & (points < hi)
+
+
+def _dual_cells(lattice, leaves):
+    """The kept leaves plus the ghost cells just outside the box next to them, sorted by id.
+
+    A lattice edge on a wall of the box has ghost cells among the four around it; their mesh
+    vertices are pinned to the wall, so the mesh reaches the box's faces.
+    """
+    cells = leaves
+    wall = ((leaves == 0) | (leaves == lattice.cells - 1)).any(axis=1)
+    if wall.any():
+        near = (leaves[wall][:, None, :] + _NEIGHBOURS[None, :, :]).reshape(-1, 3)
+        ghost = ((near < 0) | (near >= lattice.cells)).any(axis=1)
+        cells = np.concatenate([leaves, near[ghost]])
+    ids, first = np.unique(lattice.node_id(cells), return_index=True)
+    return cells[first], ids
+
+
 def _polygonise(surface, lattice, leaves):
-    """The PolyMesh of the zero set over the kept leaves, and the count of hidden leaves."""
+    """The quad mesh of the zero set over the kept leaves (manifold dual contouring).
+
+    One vertex per surface component of each cell (``_component_table``), one quad per lattice
+    edge with a sign change inside the box, joining the vertices of the four cells around it:
+    a face-adjacent pair of cells pairs a lattice face's crossing edges alike, so every mesh
+    edge off the box's walls lies on exactly two quads. Quads wind counter-clockwise about the
+    edge's direction from F < 0 to F ≥ 0, so their normals point outward. A cell with a corner
+    where F is NaN has no vertex and the quads around it are left out.
+
+    Returns
+    -------
+    PolyMesh, and the number of kept leaves whose corners show no sign change.
+    """
     formula = surface.formula
-    triangles, nodes, node_values, hidden = _march(formula, lattice, leaves)
-    keys, corner_verts = np.unique(triangles.reshape(-1), return_inverse=True)
-    a, b, fa, fb = _edge_ends(lattice, keys, nodes, node_values)
-    reach = OCTREE_MAX_MOVE * float(np.linalg.norm(lattice.spacing))
-    size = 0.5 * float(np.max(surface.hi - surface.lo))
-    vertices, gradient = _project_vertices(formula, a, b, fa, fb, reach,
-                                           OCTREE_VERTEX_CERTIFY * size)
-    normals, good = _unit(gradient)
-    faces = corner_verts.reshape(-1, 3)
+    lo, hi = surface.lo, surface.hi
+    cells, cell_ids = _dual_cells(lattice, leaves)
+    corner_index = (cells[:, None, :] + _CORNERS[None, :, :]).reshape(-1, 3)
+    corner_id = lattice.node_id(corner_index)
+    nodes, first, inverse = np.unique(corner_id, return_index=True, return_inverse=True)
+    values = _values(formula, lattice.coordinates(corner_index[first]))[inverse].reshape(-1, 8)
+    valid = ~np.isnan(values).any(axis=1)
+    node_negative = np.zeros(nodes.shape[0], dtype=bool)
+    node_negative[inverse] = (values < 0.0).reshape(-1)
+    corner_node = inverse.reshape(-1, 8)
+    negative = node_negative[corner_node]
+    code = np.where(valid, (negative * (1 << np.arange(8))).sum(axis=1), 0)
+    in_box = ((cells >= 0) & (cells < lattice.cells)).all(axis=1)
+    uniform = in_box & valid & ((code == 0) | (code == 255))
+    hidden = int(uniform.sum())
+
+    # Step 1: one vertex per (cell, component), first at the mean of its edge crossings.
+    component = _COMPONENT[code]                                          # (C, 12)
+    start = np.zeros(cells.shape[0] + 1, dtype=np.int64)
+    np.cumsum(_COMPONENT_COUNT[code], out=start[1:])
+    vertex_count = int(start[-1])
+    cell_of, edge_of = np.nonzero(component >= 0)
+    vertex_of = start[cell_of] + component[cell_of, edge_of]
+    f0 = values[cell_of, _EDGE_LOWER[edge_of]]
+    f1 = values[cell_of, _EDGE_UPPER[edge_of]]
+    with np.errstate(all="ignore"):
+        t = np.clip(f0 / (f0 - f1), 0.0, 1.0)
+    t = np.where(np.isfinite(t), t, 0.5)
+    p0 = lattice.coordinates(cells[cell_of] + _CORNERS[_EDGE_LOWER[edge_of]])
+    p1 = lattice.coordinates(cells[cell_of] + _CORNERS[_EDGE_UPPER[edge_of]])
+    crossing = p0 + t[:, None] * (p1 - p0)
+    members = np.bincount(vertex_of, minlength=vertex_count).astype(np.float64)
+    mean = np.stack([np.bincount(vertex_of, crossing[:, k], vertex_count) for k in range(3)],
+                    axis=1) / np.maximum(members, 1.0)[:, None]
+    vertex_cell = np.repeat(np.arange(cells.shape[0]), _COMPONENT_COUNT[code])
+    # Vertices of ghost cells are pinned to the walls they lie beyond.
+    outside = (cells[vertex_cell] < 0) | (cells[vertex_cell] >= lattice.cells)
+    start_points = np.clip(mean, lo, hi)
+    free = ~outside
+
+    # Step 2: Newton onto F = 0, certified by a sign change within OCTREE_VERTEX_CERTIFY·size;
+    # else the root on one of the vertex's lattice edges, by bisection.
+    size = 0.5 * float(np.max(hi - lo))
+    reach = np.full(vertex_count, OCTREE_MAX_MOVE * float(np.linalg.norm(lattice.spacing)))
+    vertices, _, _, ok = _newton(formula, start_points, free, OCTREE_NEWTON_STEPS, lo, hi,
+                                 reach)
+    value, gradient = _gradient(formula, vertices)
+    direction, regular = _unit(np.where(free, gradient, 0.0))
+    whole, whole_regular = _unit(gradient)
+    direction = np.where(regular[:, None], direction, whole)
+    good = ok & (regular | whole_regular)
+    if good.any():
+        good[good] = _brackets(formula, vertices[good], direction[good],
+                               np.full(int(good.sum()), OCTREE_VERTEX_CERTIFY * size))
     if not good.all():
+        edge_pick = np.full(vertex_count, -1, dtype=np.int64)
+        edge_pick[vertex_of] = np.arange(vertex_of.size)       # any one crossing per vertex
+        bad = np.flatnonzero(~good)
+        pick = edge_pick[bad]
+        root = _bisect(formula, p0[pick], p1[pick], f0[pick])
+        vertices[bad] = np.clip(root, lo, hi)
+        gradient[bad] = _gradient(formula, vertices[bad])[1]
+
+    # Step 3: a quad per crossing lattice edge of the kept leaves (all inside the box).
+    offsets = lattice.node_id(_CORNERS[_EDGE_LOWER]) - lattice.node_id(_CORNERS[:1])
+    edge_keys = np.unique((lattice.node_id(leaves)[:, None] + offsets[None, :]) * 3
+                          + _EDGES[None, :, 1])
+    edge_lower, axis = edge_keys // 3, edge_keys % 3
+    lower_at = np.searchsorted(nodes, edge_lower)
+    step = lattice.node_id(np.eye(3, dtype=np.int64)) - lattice.node_id(np.zeros((1, 3),
+                                                                             dtype=np.int64))
+    upper_at = np.searchsorted(nodes, edge_lower + step[axis])
+    flat_values = np.empty(nodes.shape[0])
+    flat_values[inverse] = values.reshape(-1)
+    fa, fb = flat_values[lower_at], flat_values[upper_at]
+    na, nb = node_negative[lower_at], node_negative[upper_at]
+    cut = ~np.isnan(fa) & ~np.isnan(fb) & (na != nb)
+    edge_lower, axis, rising = edge_lower[cut], axis[cut], na[cut]
+    b_step = step[(axis + 1) % 3]
+    c_step = step[(axis + 2) % 3]
+    quads = np.empty((edge_lower.size, 4), dtype=np.int64)
+    present = np.ones(edge_lower.size, dtype=bool)
+    for k, (ob, oc) in enumerate(_AROUND):
+        cell_id = edge_lower - ob * b_step - oc * c_step
+        at = np.minimum(np.searchsorted(cell_ids, cell_id), cell_ids.size - 1)
+        found = cell_ids[at] == cell_id
+        comp = _COMPONENT[code[at], _AROUND_EDGE[axis, k]]
+        present &= found & valid[at] & (comp >= 0)
+        quads[:, k] = start[at] + np.maximum(comp, 0)
+    quads = quads[present]
+    quads = np.where(rising[present][:, None], quads, quads[:, ::-1])
+
+    normals, regular = _unit(gradient)
+    if not regular.all():
         # Where ∇F vanishes or is undefined (a node, a cusp, a jump) the vertex takes the
-        # area-weighted normal of its faces, which wind outward.
-        corners = vertices[faces]
-        face_normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+        # area-weighted normal of its quads, which wind outward.
+        corners = vertices[quads]
+        face_normal = np.cross(corners[:, 2] - corners[:, 0], corners[:, 3] - corners[:, 1])
         accumulated = np.zeros_like(vertices)
-        for k in range(3):
-            np.add.at(accumulated, faces[:, k], face_normal)
+        for k in range(4):
+            np.add.at(accumulated, quads[:, k], face_normal)
         fallback, fallback_good = _unit(accumulated)
-        normals = np.where(good[:, None], normals, fallback)
-        normals[~good & ~fallback_good] = (0.0, 0.0, 1.0)
-    extent = surface.hi - surface.lo
-    uv = (vertices[:, :2] - surface.lo[:2]) / extent[:2]
-    face_count = faces.shape[0]
+        normals = np.where(regular[:, None], normals, fallback)
+        normals[~regular & ~fallback_good] = (0.0, 0.0, 1.0)
+    # Drop vertices no quad uses (components whose quads were left out) and renumber.
+    used = np.zeros(vertex_count, dtype=bool)
+    used[quads] = True
+    renumber = np.cumsum(used) - 1
+    vertices, normals = vertices[used], normals[used]
+    corner_verts = renumber[quads].reshape(-1)
+    uv = (vertices[:, :2] - lo[:2]) / (hi - lo)[:2]
+    face_count = quads.shape[0]
     mesh = PolyMesh(
-        vertices=vertices, face_sizes=np.full(face_count, 3, dtype=np.int64),
-        corner_verts=corner_verts.astype(np.int64), corner_normals=normals[corner_verts],
+        vertices=vertices, face_sizes=np.full(face_count, 4, dtype=np.int64),
+        corner_verts=corner_verts, corner_normals=normals[corner_verts],
         corner_uvs=uv[corner_verts], face_parts=np.zeros(face_count, dtype=np.int64))
     return mesh, hidden
 
 
 # -- measurement --------------------------------------------------------------------------------
-def foot_distance(formula, points, size):
-    """Certified upper bounds on the distance from (M, 3) points to the surface F = 0.
+def foot_distance(formula, points, lo, hi):
+    """Certified upper bounds on the distance from (M, 3) points to the surface inside the box.
 
-    Newton foot-point steps p ← p − F(p)·∇F(p)/|∇F(p)|², ``OCTREE_FOOT_STEPS`` of them, trace a
-    path from each point to a foot f; where F changes sign across f along ∇F within
-    δ = 4·|last step| + ``OCTREE_FOOT_CONVERGED``·size (so a zero of F lies within δ of f:
-    ``_brackets``), the path length plus δ bounds the distance from above. That holds also at
-    a root of F of higher multiplicity (the heart's triple curve), where Newton converges only
-    linearly. Elsewhere the bound is inf.
+    Newton foot-point steps (``_newton``; a point on a wall moves within it) trace a path from
+    each point to a foot f; where f lies in the box and F changes sign across f along the
+    (wall-tangent) gradient within δ = 4·|last step| + ``OCTREE_FOOT_CONVERGED``·size
+    (``_brackets``), a zero of F lies within δ of f and the path length plus δ bounds the
+    distance from above. That holds also at a root of F of higher multiplicity (the heart's
+    triple curve), where Newton converges only linearly. Elsewhere the bound is inf.
 
     Returns
     -------
     distance : (M,) float
     """
-    feet = points.copy()
-    path = np.zeros(points.shape[0])
-    last = np.zeros(points.shape[0])
-    for _ in range(OCTREE_FOOT_STEPS):
-        value, gradient = _gradient(formula, feet)
-        squared = np.einsum("ij,ij->i", gradient, gradient)
-        with np.errstate(all="ignore"):
-            step = (value / squared)[:, None] * gradient
-        finite = np.isfinite(step).all(axis=1)
-        step[~finite] = 0.0
-        feet -= step
-        last = np.linalg.norm(step, axis=1)
-        path += last
+    size = 0.5 * float(np.max(hi - lo))
+    free = _free_axes(points, lo, hi)
+    feet, path, last, ok = _newton(formula, points, free, OCTREE_FOOT_STEPS, lo, hi)
     _, gradient = _gradient(formula, feet)
-    normal, regular = _unit(gradient)
-    normal[~regular] = (0.0, 0.0, 1.0)
+    direction, regular = _unit(np.where(free, gradient, 0.0))
+    # A point pinned on all axes (a box corner) or at a zero of the wall-tangent gradient is
+    # bracketed along the whole gradient.
+    whole, whole_regular = _unit(gradient)
+    direction = np.where(regular[:, None], direction, whole)
+    direction[~regular & ~whole_regular] = (0.0, 0.0, 1.0)
     delta = 4.0 * last + OCTREE_FOOT_CONVERGED * size
-    certified = _brackets(formula, feet, normal, delta)
+    certified = ok & _brackets(formula, feet, direction, delta)
     return np.where(certified, path + delta, np.inf)
 
 
 def face_deviation(surface, mesh):
     """Largest distance to the surface per face, (F,) float, from its samples.
 
-    Samples: the centroid, the three edge midpoints and the three vertices of each triangle,
-    each bounded from above by ``foot_distance`` and by its distance to the nearest vertex of
-    the face (vertices lie on F = 0 to within ``OCTREE_VERTEX_CERTIFY``·size).
+    Samples: each vertex, each edge's midpoint, each face's centroid and, of a quad, both
+    diagonals' midpoints, each bounded from above by ``foot_distance`` and by its distance to
+    the nearest corner of its face (vertices lie on F = 0 to within
+    ``OCTREE_VERTEX_CERTIFY``·size).
     """
-    faces = mesh.corner_verts.reshape(-1, 3)
-    corners = mesh.vertices[faces]                                      # (F, 3, 3)
-    centroid = corners.mean(axis=1)
-    midpoints = 0.5 * (corners + np.roll(corners, -1, axis=1))          # (F, 3, 3)
-    samples = np.concatenate([centroid[:, None, :], midpoints, corners], axis=1)  # (F, 7, 3)
-    size = 0.5 * float(np.max(surface.hi - surface.lo))
-    distance = foot_distance(surface.formula, samples.reshape(-1, 3), size).reshape(-1, 7)
-    to_vertex = np.linalg.norm(samples[:, :, None, :] - corners[:, None, :, :], axis=3).min(axis=2)
-    distance = np.minimum(distance, to_vertex + OCTREE_VERTEX_CERTIFY * size)
-    return distance.max(axis=1)
+    lo, hi = surface.lo, surface.hi
+    size = 0.5 * float(np.max(hi - lo))
+    sizes = mesh.face_sizes
+    if sizes.size == 0:
+        return np.zeros(0)
+    width = int(sizes.max())
+    starts = mesh.loop_starts
+    local = np.arange(width)[None, :]
+    # Corner k of face f, wrapping for faces with fewer than ``width`` corners.
+    corner_at = starts[:, None] + local % sizes[:, None]
+    faces = mesh.corner_verts[corner_at]                                # (F, W)
+    corners = mesh.vertices[faces]                                      # (F, W, 3)
+    following = np.roll(faces, -1, axis=1)
+    following = np.where(local == (sizes[:, None] - 1), faces[:, :1], following)
+    # Unique undirected edges, measured once each.
+    lower, upper = np.minimum(faces, following), np.maximum(faces, following)
+    edge_key = lower * mesh.vertices.shape[0] + upper
+    keys, edge_of = np.unique(edge_key, return_inverse=True)
+    edge_of = edge_of.reshape(faces.shape)
+    edge_points = 0.5 * (mesh.vertices[keys // mesh.vertices.shape[0]]
+                         + mesh.vertices[keys % mesh.vertices.shape[0]])
+    centroid = corners.sum(axis=1) / width
+    quads = sizes == 4
+    diagonals = np.zeros((faces.shape[0], 2, 3))
+    if width == 4:
+        diagonals = np.stack([0.5 * (corners[:, 0] + corners[:, 2]),
+                              0.5 * (corners[:, 1] + corners[:, 3])], axis=1)
+    used, vertex_of = np.unique(faces, return_inverse=True)
+    vertex_of = vertex_of.reshape(faces.shape)
+    samples = np.concatenate([mesh.vertices[used], edge_points, centroid,
+                              diagonals.reshape(-1, 3)])
+    distance = foot_distance(surface.formula, samples, lo, hi)
+    n_v, n_e, n_f = used.shape[0], keys.shape[0], faces.shape[0]
+    d_vertex = distance[:n_v][vertex_of]                                 # (F, W)
+    d_edge = distance[n_v:n_v + n_e][edge_of]                            # (F, W)
+    d_centroid = distance[n_v + n_e:n_v + n_e + n_f]
+    d_diagonal = distance[n_v + n_e + n_f:].reshape(-1, 2)
+    # Each sample's distance to its face's nearest corner bounds it too.
+    slack = OCTREE_VERTEX_CERTIFY * size
+    half_edge = 0.5 * np.linalg.norm(corners - mesh.vertices[following], axis=2)
+    d_edge = np.minimum(d_edge, half_edge + slack)
+    d_centroid = np.minimum(d_centroid, np.linalg.norm(
+        corners - centroid[:, None, :], axis=2).min(axis=1) + slack)
+    if width == 4:
+        half_diagonal = 0.5 * np.stack([np.linalg.norm(corners[:, 0] - corners[:, 2], axis=1),
+                                        np.linalg.norm(corners[:, 1] - corners[:, 3], axis=1)],
+                                       axis=1)
+        d_diagonal = np.minimum(d_diagonal, half_diagonal + slack)
+    d_diagonal = np.where(quads[:, None], d_diagonal, 0.0)
+    return np.maximum.reduce([d_vertex.max(axis=1), d_edge.max(axis=1), d_centroid,
+                              d_diagonal.max(axis=1)])
+
+
+# -- local refinement ---------------------------------------------------------------------------
+def _face_arrays(mesh):
+    """Faces as (F, 4) corner arrays (a triangle repeats no corner: its 4th slot is −1)."""
+    sizes = mesh.face_sizes
+    starts = mesh.loop_starts
+    local = np.arange(4)[None, :]
+    corner_at = starts[:, None] + np.minimum(local, sizes[:, None] - 1)
+    faces = mesh.corner_verts[corner_at]
+    return np.where(local < sizes[:, None], faces, -1)
+
+
+def _line_root(formula, points, direction, reach):
+    """The nearest sign change of F on the lines p ± t·n, t ≤ ``reach``, bisected to a root.
+
+    The ladder t = reach·2^−k (k < ``OCTREE_EDGE_BISECTIONS``) on both sides brackets the
+    nearest root found; bisection then halves the bracket ``OCTREE_EDGE_BISECTIONS`` times.
+    Returns the roots (M, 3) and whether one was found (M,).
+    """
+    count = points.shape[0]
+    ladder = reach[:, None] * np.exp2(-np.arange(OCTREE_EDGE_BISECTIONS))[None, :]   # (M, K)
+    here = _values(formula, points) < 0.0
+    best = np.full(count, np.inf)
+    end = points.copy()
+    for side in (1.0, -1.0):
+        probe = points[:, None, :] + side * ladder[..., None] * direction[:, None, :]
+        value = _values(formula, probe.reshape(-1, 3)).reshape(count, -1)
+        change = ~np.isnan(value) & ((value < 0.0) != here[:, None])
+        # The smallest t with a sign change (the ladder decreases along its axis).
+        last = change.shape[1] - 1 - np.argmax(change[:, ::-1], axis=1)
+        t = np.where(change.any(axis=1), ladder[np.arange(count), last], np.inf)
+        closer = t < best
+        best = np.where(closer, t, best)
+        end[closer] = probe[np.arange(count), last][closer]
+    found = np.isfinite(best)
+    roots = points.copy()
+    if found.any():
+        fa = _values(formula, points[found])
+        roots[found] = _bisect(formula, points[found], end[found], fa)
+    return roots, found
+
+
+def _project_new(formula, points, reach, lo, hi, size):
+    """New vertices (M, 3) moved onto F = 0 (wall points stay on their wall).
+
+    Newton first; where it is not certified within ``OCTREE_VERTEX_CERTIFY``·size (``_brackets``)
+    — a root of higher multiplicity converges slowly — the nearest sign change along ∇F within
+    ``reach`` is bisected (``_line_root``); a point with neither keeps Newton's place, and the
+    measurement then judges it.
+    """
+    free = _free_axes(points, lo, hi)
+    moved, _, _, ok = _newton(formula, points, free, OCTREE_NEWTON_STEPS, lo, hi, reach)
+    moved = np.where(ok[:, None], moved, points)
+    _, gradient = _gradient(formula, moved)
+    direction, regular = _unit(np.where(free, gradient, 0.0))
+    certified = regular & _brackets(formula, moved, direction,
+                                    np.full(points.shape[0], OCTREE_VERTEX_CERTIFY * size))
+    if not certified.all():
+        # Lines along ∇F, then along the free axes (on a symmetry axis of F, ∇F may run along
+        # a line that never meets the surface: the heart's cusp); the nearest root wins.
+        bad = np.flatnonzero(~certified)
+        _, start_gradient = _gradient(formula, points[bad])
+        lines = [np.where(free[bad], start_gradient, 0.0)]
+        lines += [np.where(free[bad], np.eye(3)[k], 0.0) for k in range(3)]
+        nearest = np.full(bad.size, np.inf)
+        for line in lines:
+            line, line_regular = _unit(line)
+            roots, found = _line_root(formula, points[bad], line, reach[bad])
+            roots = np.clip(roots, lo, hi)
+            distance = np.where(found & line_regular,
+                                np.linalg.norm(roots - points[bad], axis=1), np.inf)
+            closer = distance < nearest
+            nearest[closer] = distance[closer]
+            moved[bad[closer]] = roots[closer]
+    return moved
+
+
+def _vertex_normals(formula, vertices, faces):
+    """Unit ∇F at the vertices, or, where it vanishes or is undefined (a node, a cusp), the
+    area-weighted normal of the vertex's faces (which wind outward). (V, 3)."""
+    _, gradient = _gradient(formula, vertices)
+    normals, regular = _unit(gradient)
+    if regular.all():
+        return normals
+    accumulated = np.zeros_like(vertices)
+    sizes = (faces >= 0).sum(axis=1)
+    for k in range(4):
+        here = faces[:, k]
+        following = np.where(k + 1 < sizes, faces[:, (k + 1) % 4], faces[:, 0])
+        previous = faces[:, k - 1] if k > 0 else faces[np.arange(len(faces)), sizes - 1]
+        has = here >= 0
+        cross = np.cross(vertices[following[has]] - vertices[here[has]],
+                         vertices[previous[has]] - vertices[here[has]])
+        np.add.at(accumulated, here[has], cross)
+    fallback, fallback_good = _unit(accumulated)
+    normals = np.where(regular[:, None], normals, fallback)
+    normals[~regular & ~fallback_good] = (0.0, 0.0, 1.0)
+    return normals
+
+
+def _mesh_from_faces(surface, vertices, faces):
+    """PolyMesh of (F, 4) faces (−1 in the 4th slot for a triangle) with exact normals."""
+    lo, hi = surface.lo, surface.hi
+    sizes = (faces >= 0).sum(axis=1)
+    corner_verts = faces[faces >= 0]
+    normals = _vertex_normals(surface.formula, vertices, faces)
+    uv = (vertices[:, :2] - lo[:2]) / (hi - lo)[:2]
+    return PolyMesh(
+        vertices=vertices, face_sizes=sizes.astype(np.int64), corner_verts=corner_verts,
+        corner_normals=normals[corner_verts], corner_uvs=uv[corner_verts],
+        face_parts=np.zeros(sizes.shape[0], dtype=np.int64))
+
+
+def _refine(surface, vertices, faces, bad):
+    """Split the ``bad`` faces and close the split conformingly; new vertices on F = 0.
+
+    Every edge of a bad face is split at its midpoint, projected onto the surface; the split is
+    decided per edge, so both faces of an edge share its midpoint and the mesh stays watertight.
+    A bad triangle becomes four (its corners and midpoints), a bad quad four quads around its
+    projected centre; a face with only some edges split is fanned into triangles from its
+    projected centre. Children keep their parent's winding.
+
+    Returns
+    -------
+    vertices : (V', 3) float
+    faces : (F', 4) int
+    new : (F',) bool
+        The faces made here (to be measured); the others come first, in their old order.
+    kept : (F,) bool
+        The old faces left as they were.
+    """
+    formula, lo, hi = surface.formula, surface.lo, surface.hi
+    size = 0.5 * float(np.max(hi - lo))
+    count = vertices.shape[0]
+    sizes = (faces >= 0).sum(axis=1)
+    following = np.where(np.arange(4)[None, :] + 1 < sizes[:, None], np.roll(faces, -1, axis=1),
+                         faces[:, :1])
+    edge_key = np.minimum(faces, following) * count + np.maximum(faces, following)
+    edge_key = np.where(faces >= 0, edge_key, -1)
+    split_keys = np.unique(edge_key[bad][faces[bad] >= 0])
+    at = np.minimum(np.searchsorted(split_keys, edge_key), max(split_keys.size - 1, 0))
+    split = (faces >= 0) & (split_keys.size > 0) & (split_keys[at] == edge_key)
+    midpoint_of = np.where(split, count + at, -1)                        # (F, 4)
+    a, b = split_keys // count, split_keys % count
+    reach = np.linalg.norm(vertices[a] - vertices[b], axis=1)
+    midpoints = _project_new(formula, 0.5 * (vertices[a] + vertices[b]), reach, lo, hi,
+                             size)
+    touched = split.any(axis=1)
+    # Centres of bad quads and of closure faces.
+    centred = touched & ~(bad & (sizes == 3))
+    centre_faces = np.flatnonzero(centred)
+    corner_points = vertices[np.maximum(faces[centre_faces], 0)]
+    weight = (faces[centre_faces] >= 0)[..., None]
+    centroid = (corner_points * weight).sum(axis=1) / weight.sum(axis=1)
+    spread = np.linalg.norm(corner_points - centroid[:, None, :], axis=2).max(axis=1)
+    centres = _project_new(formula, centroid, spread, lo, hi, size)
+    centre_of = np.full(faces.shape[0], -1, dtype=np.int64)
+    centre_of[centre_faces] = count + split_keys.size + np.arange(centre_faces.size)
+    pieces = [faces[~touched]]
+    # Red triangles.
+    red = np.flatnonzero(bad & (sizes == 3))
+    v, m = faces[red], midpoint_of[red]
+    minus = np.full(red.size, -1)
+    pieces += [np.stack([v[:, 0], m[:, 0], m[:, 2], minus], axis=1),
+               np.stack([m[:, 0], v[:, 1], m[:, 1], minus], axis=1),
+               np.stack([m[:, 2], m[:, 1], v[:, 2], minus], axis=1),
+               np.stack([m[:, 0], m[:, 1], m[:, 2], minus], axis=1)]
+    # Bad quads: four quads around the centre.
+    quad = np.flatnonzero(bad & (sizes == 4))
+    v, m, o = faces[quad], midpoint_of[quad], centre_of[quad]
+    pieces += [np.stack([v[:, k], m[:, k], o, m[:, k - 1]], axis=1) for k in range(4)]
+    # Closure: fan from the centre over each edge, split or not.
+    fan = np.flatnonzero(touched & ~bad)
+    for k in range(4):
+        here = fan[sizes[fan] > k]
+        v0 = faces[here, k]
+        v1 = following[here, k]
+        mk = midpoint_of[here, k]
+        o = centre_of[here]
+        cut = mk >= 0
+        minus = np.full(here.size, -1)
+        pieces.append(np.stack([o, v0, np.where(cut, mk, v1), minus], axis=1))
+        pieces.append(np.stack([o[cut], mk[cut], v1[cut], minus[cut]], axis=1))
+    new_faces = np.concatenate(pieces)
+    new = np.zeros(new_faces.shape[0], dtype=bool)
+    new[int((~touched).sum()):] = True
+    return np.concatenate([vertices, midpoints, centres]), new_faces, new, ~touched
 
 
 # -- the entry point ----------------------------------------------------------------------------
 def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_LEAVES):
-    """A watertight triangle mesh of an ``ImplicitFormula``'s zero set inside its box.
+    """A watertight mesh of an ``ImplicitFormula``'s zero set inside its box.
 
     Parameters
     ----------
@@ -454,18 +762,21 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
     tolerance : float
         Largest allowed distance between mesh and surface, positive (checked by the caller).
     progress : callable or None
-        Called as ``progress(fraction, stage)`` with stages 'culling', 'meshing', 'measuring'.
+        Called as ``progress(fraction, stage)`` with stages 'culling', 'meshing', 'measuring',
+        'refining'.
     max_leaves : int
         Most octree leaves kept (default ``OCTREE_MAX_LEAVES``).
 
     Returns
     -------
     PolyMesh
-        Triangles; ``max_deviation`` measured (see the module docstring) — at most
-        ``tolerance`` unless ``OCTREE_MAX_PASSES`` refinements could not reach it, in which case
-        the measured value is reported as it is; ``segments`` holds ``leaf_size`` (largest
-        leaf edge), ``leaves``, ``hidden`` (kept leaves without a sign change) and ``passes``.
-        A box without surface gives an empty mesh.
+        Quads, and triangles where faces were refined; ``max_deviation`` measured (see the
+        module docstring) — at most ``tolerance`` unless the refinements allowed by
+        ``OCTREE_MAX_PASSES`` and ``OCTREE_MAX_REFINEMENTS`` could not reach it (a singular
+        point of F, say), in which case the measured value is reported as it is; ``segments``
+        holds ``leaf_size`` (largest leaf edge), ``leaves``, ``hidden`` (kept leaves without a
+        sign change at their corners), ``passes`` and ``refinements``. A box without surface
+        gives an empty mesh.
 
     Raises
     ------
@@ -477,7 +788,12 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
     extent = hi - lo
     size = 0.5 * float(extent.max())
     leaf_size = min(OCTREE_LEAF_FACTOR * np.sqrt(tolerance * size), float(extent.min()))
-    result = None
+    best = None
+
+    def report(fraction, stage):
+        if progress is not None:
+            progress(fraction, stage)
+
     for passes in range(1, OCTREE_MAX_PASSES + 1):
         lattice = _lattice_for(lo, hi, leaf_size)
         try:
@@ -485,28 +801,48 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
                 raise ValueError(f"tolerance {tolerance:g} is too small for this formula "
                                  f"surface: leaves of {leaf_size:.3g} need an octree deeper "
                                  f"than OCTREE_MAX_DEPTH = {OCTREE_MAX_DEPTH} levels")
-            if progress is not None:
-                progress(min(0.9, 0.2 * (passes - 1)), "culling")
+            report(0.1 * (passes - 1), "culling")
             leaves = _cull(surface.formula, lattice, max_leaves)
         except ValueError:
-            if result is None:
+            if best is None:
                 raise
             break           # a refinement beyond the limits: keep the last mesh, as measured
-        if progress is not None:
-            progress(min(0.9, 0.2 * (passes - 1) + 0.1), "meshing")
+        report(0.1 * (passes - 1) + 0.05, "meshing")
         mesh, hidden = _polygonise(surface, lattice, leaves)
-        if progress is not None:
-            progress(min(0.9, 0.2 * (passes - 1) + 0.15), "measuring")
-        deviation = float(face_deviation(surface, mesh).max(initial=0.0))
-        if result is None or deviation < result[1]:
-            result = (mesh, deviation, lattice, leaves.shape[0], hidden, passes)
-        if deviation <= tolerance:
-            break
-        shrink = np.clip(np.sqrt(tolerance / deviation), OCTREE_MAX_SHRINK, OCTREE_MIN_SHRINK)
-        leaf_size = float(lattice.spacing.max()) * shrink
-    mesh, deviation, lattice, leaf_count, hidden, passes = result
+        vertices, faces = mesh.vertices, _face_arrays(mesh)
+        report(0.1 * (passes - 1) + 0.08, "measuring")
+        deviation = face_deviation(surface, mesh)
+        bad = deviation > tolerance
+        # Step 1: bad faces everywhere mean leaves too large for the surface's curvature:
+        # shrink them all (chord sag ∝ h²) from a high quantile of the deviation.
+        widespread = bad.mean() > OCTREE_LOCAL_FRACTION if bad.size else False
+        if widespread and passes < OCTREE_MAX_PASSES:
+            finite = deviation[np.isfinite(deviation)]
+            typical = float(np.quantile(finite, 1.0 - OCTREE_LOCAL_FRACTION)) if finite.size \
+                else np.inf
+            shrink = np.clip(np.sqrt(tolerance / typical), OCTREE_MAX_SHRINK, OCTREE_MIN_SHRINK)
+            leaf_size = float(lattice.spacing.max()) * shrink
+            continue
+        # Step 2: the few bad faces (near a singular point, a cusp, a tight fold) are split
+        # locally until they measure within the tolerance.
+        refinements = 0
+        while bad.any() and refinements < OCTREE_MAX_REFINEMENTS:
+            refinements += 1
+            report(min(0.95, 0.5 + 0.08 * refinements), "refining")
+            vertices, faces, new, kept = _refine(surface, vertices, faces, bad)
+            measured = np.zeros(faces.shape[0])
+            measured[~new] = deviation[kept]
+            part = _mesh_from_faces(surface, vertices, faces[new])
+            measured[new] = face_deviation(surface, part)
+            deviation, bad = measured, measured > tolerance
+        mesh = _mesh_from_faces(surface, vertices, faces) if refinements else mesh
+        worst = float(deviation.max(initial=0.0))
+        best = (mesh, worst, lattice, leaves.shape[0], hidden, passes, refinements)
+        break
+    mesh, worst, lattice, leaf_count, hidden, passes, refinements = best
     mesh.tolerance = float(tolerance)
-    mesh.max_deviation = deviation
+    mesh.max_deviation = worst
     mesh.segments = {"leaf_size": float(lattice.spacing.max()), "leaves": int(leaf_count),
-                     "hidden": int(hidden), "passes": int(passes)}
+                     "hidden": int(hidden), "passes": int(passes),
+                     "refinements": int(refinements)}
     return mesh
