@@ -606,3 +606,7 @@ OCTREE_FOOT_CONVERGED = 1e-12
 #: Roundings in the mean-value enclosure F(c) + Σ ∂F/∂xᵢ·(xᵢ − cᵢ) of a cell (three products,
 #: three sums, the radius): its spread and both ends are widened outward by γₙ.
 OCTREE_MEAN_VALUE_ROUNDINGS = 8
+
+#: The mean-value enclosure is tried from this octree level on (below it cells are so wide that
+#: it rarely beats the natural one, and it costs about three natural enclosures).
+OCTREE_MEAN_VALUE_LEVEL = 2

@@ -46,7 +46,8 @@ from ..tolerances import (OCTREE_BLOCK_CELLS, OCTREE_EDGE_BISECTIONS, OCTREE_FOO
                           OCTREE_FOOT_STEPS, OCTREE_LEAF_FACTOR, OCTREE_LOCAL_FRACTION,
                           OCTREE_MAX_DEPTH, OCTREE_MAX_REFINEMENTS,
                           OCTREE_MAX_LEAVES, OCTREE_MAX_MOVE, OCTREE_MAX_PASSES,
-                          OCTREE_MAX_SHRINK, OCTREE_MEAN_VALUE_ROUNDINGS, OCTREE_MIN_SHRINK,
+                          OCTREE_MAX_SHRINK, OCTREE_MEAN_VALUE_LEVEL, OCTREE_MEAN_VALUE_ROUNDINGS,
+                          OCTREE_MIN_SHRINK,
                           OCTREE_NEWTON_STEPS, OCTREE_VERTEX_CERTIFY, gamma)
 from .mesh import PolyMesh
 
@@ -190,51 +191,63 @@ def _enclosure_holds_zero(formula, lattice, cells, level):
         block = cells[start:start + OCTREE_BLOCK_CELLS]
         box_lo = lattice.coordinates(block << shift)
         box_hi = lattice.coordinates((block + 1) << shift)
-        centre = 0.5 * (box_lo + box_hi)
-        # The centre must be a point of the box for the mean-value form; in float64 it is.
-        enclosure = formula.interval_gradient(*((box_lo[:, a], box_hi[:, a]) for a in range(3)))
-        value = enclosure.value
+        # The natural enclosure first (cheaper); the mean-value form only where it holds 0.
         # lo = hi = NaN where F is NaN on the whole cell: no surface there either.
-        holds = (value.lo <= 0.0) & (value.hi >= 0.0)
-        at_centre = formula.interval(*((centre[:, a], centre[:, a]) for a in range(3)))
-        # Radius of the mean-value form Σ max|∂F/∂xᵢ|·rᵢ, rᵢ ≥ the largest |xᵢ − cᵢ| in the cell.
-        radius = np.maximum(centre - box_lo, box_hi - centre)
-        slope = np.maximum(np.abs(enclosure.lo), np.abs(enclosure.hi))
-        with np.errstate(invalid="ignore", over="ignore"):
-            spread = np.where(radius > 0.0, slope * radius, 0.0).sum(axis=1)
-            spread = spread * (1.0 + gamma(OCTREE_MEAN_VALUE_ROUNDINGS))
-            mv_lo = at_centre.lo - spread
-            mv_hi = at_centre.hi + spread
-            mv_lo = mv_lo - gamma(OCTREE_MEAN_VALUE_ROUNDINGS) * np.abs(mv_lo)
-            mv_hi = mv_hi + gamma(OCTREE_MEAN_VALUE_ROUNDINGS) * np.abs(mv_hi)
-        # Only where F is defined at the centre (the form relates defined points).
-        usable = ~at_centre.undefined & np.isfinite(mv_lo) & np.isfinite(mv_hi)
-        holds &= ~usable | ((mv_lo <= 0.0) & (mv_hi >= 0.0))
+        natural = formula.interval(*((box_lo[:, a], box_hi[:, a]) for a in range(3)))
+        holds = (natural.lo <= 0.0) & (natural.hi >= 0.0)
+        if level >= OCTREE_MEAN_VALUE_LEVEL and holds.any():
+            rows = np.flatnonzero(holds)
+            holds[rows] = _mean_value_holds_zero(formula, box_lo[rows], box_hi[rows])
         keep[start:start + block.shape[0]] = holds
     return keep
 
 
+def _mean_value_holds_zero(formula, box_lo, box_hi):
+    """(M,) bool: whether the mean-value enclosure of F over (M, 3) boxes may hold 0."""
+    centre = 0.5 * (box_lo + box_hi)
+    # The centre must be a point of the box for the mean-value form; in float64 it is.
+    enclosure = formula.interval_gradient(*((box_lo[:, a], box_hi[:, a]) for a in range(3)))
+    value = enclosure.value
+    holds = (value.lo <= 0.0) & (value.hi >= 0.0)
+    at_centre = formula.interval(*((centre[:, a], centre[:, a]) for a in range(3)))
+    # Radius of the mean-value form Σ max|∂F/∂xᵢ|·rᵢ, rᵢ ≥ the largest |xᵢ − cᵢ| in the box.
+    radius = np.maximum(centre - box_lo, box_hi - centre)
+    slope = np.maximum(np.abs(enclosure.lo), np.abs(enclosure.hi))
+    with np.errstate(invalid="ignore", over="ignore"):
+        spread = np.where(radius > 0.0, slope * radius, 0.0).sum(axis=1)
+        spread = spread * (1.0 + gamma(OCTREE_MEAN_VALUE_ROUNDINGS))
+        mv_lo = at_centre.lo - spread
+        mv_hi = at_centre.hi + spread
+        mv_lo = mv_lo - gamma(OCTREE_MEAN_VALUE_ROUNDINGS) * np.abs(mv_lo)
+        mv_hi = mv_hi + gamma(OCTREE_MEAN_VALUE_ROUNDINGS) * np.abs(mv_hi)
+    # Only where F is defined at the centre (the form relates defined points).
+    usable = ~at_centre.undefined & np.isfinite(mv_lo) & np.isfinite(mv_hi)
+    return holds & (~usable | ((mv_lo <= 0.0) & (mv_hi >= 0.0)))
+
+
 def _cull(formula, lattice, max_leaves):
-    """The leaves (L, 3) of the finest level whose enclosure of F may hold 0."""
+    """The leaves (L, 3) of the finest level that may hold a zero of F.
+
+    Levels 0 … depth − 1 are culled by enclosures; the leaves are all children of the cells
+    kept at depth − 1 (the signs at their corners, not another enclosure, decide where the mesh
+    goes, so a last round of enclosures would only save point evaluations, at many times their
+    cost). With depth 0 the root cells themselves are culled.
+    """
     grid = np.stack(np.meshgrid(*(np.arange(n) for n in lattice.root), indexing="ij"), axis=-1)
     cells = grid.reshape(-1, 3)
-    for level in range(lattice.depth + 1):
+    for level in range(max(lattice.depth, 1)):
         cells = cells[_enclosure_holds_zero(formula, lattice, cells, level)]
-        if level == lattice.depth:
+        if lattice.depth == 0:
             break
-        if cells.shape[0] > max_leaves:
+        if cells.shape[0] * 8 > max_leaves:
             raise ValueError(
                 f"tolerance is too small for this formula surface: its octree would keep more "
                 f"than {max_leaves} leaves (OCTREE_MAX_LEAVES)")
         cells = ((cells[:, None, :] << 1) + _CORNERS[None, :, :]).reshape(-1, 3)
-    if cells.shape[0] > max_leaves:
-        raise ValueError(
-            f"tolerance is too small for this formula surface: its octree keeps "
-            f"{cells.shape[0]} leaves, more than {max_leaves} (OCTREE_MAX_LEAVES)")
     return cells
 
 
-# -- marching tetrahedra ------------------------------------------------------------------------
+# -- point evaluations ----------------------------------------------------------------------------
 def _values(formula, points):
     with np.errstate(all="ignore"):
         return formula.values(points[:, 0], points[:, 1], points[:, 2])
@@ -367,8 +380,12 @@ def _polygonise(surface, lattice, leaves):
     negative = node_negative[corner_node]
     code = np.where(valid, (negative * (1 << np.arange(8))).sum(axis=1), 0)
     in_box = ((cells >= 0) & (cells < lattice.cells)).all(axis=1)
+    # Cells kept by the culling (the leaves' parents) whose leaves show no sign change.
     uniform = in_box & valid & ((code == 0) | (code == 255))
-    hidden = int(uniform.sum())
+    parents, parent_of = np.unique(lattice.node_id(cells[in_box] >> 1), return_inverse=True)
+    changing = np.zeros(parents.size, dtype=bool)
+    changing[parent_of[~uniform[in_box]]] = True
+    hidden = int((~changing).sum())
 
     # Step 1: one vertex per (cell, component), first at the mean of its edge crossings.
     component = _COMPONENT[code]                                          # (C, 12)
@@ -417,9 +434,12 @@ def _polygonise(surface, lattice, leaves):
         vertices[bad] = np.clip(root, lo, hi)
         gradient[bad] = _gradient(formula, vertices[bad])[1]
 
-    # Step 3: a quad per crossing lattice edge of the kept leaves (all inside the box).
+    # Step 3: a quad per crossing lattice edge of the kept leaves (all inside the box; NaN at
+    # an end means no crossing).
     offsets = lattice.node_id(_CORNERS[_EDGE_LOWER]) - lattice.node_id(_CORNERS[:1])
-    edge_keys = np.unique((lattice.node_id(leaves)[:, None] + offsets[None, :]) * 3
+    # Only leaves with a sign change at their corners hold crossing edges.
+    crossing_leaves = cells[in_box & valid & ~((code == 0) | (code == 255))]
+    edge_keys = np.unique((lattice.node_id(crossing_leaves)[:, None] + offsets[None, :]) * 3
                           + _EDGES[None, :, 1])
     edge_lower, axis = edge_keys // 3, edge_keys % 3
     lower_at = np.searchsorted(nodes, edge_lower)

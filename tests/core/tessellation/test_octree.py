@@ -154,7 +154,9 @@ def test_thin_shell_is_flagged_where_the_lattice_cannot_see_it():
     # sign change, where the lattice cannot resolve it.
     shell = ImplicitFormula("abs(x^2 + y^2 + z^2 - 0.64) - 1e-3", bounds=((-1.0,) * 3, (1.0,) * 3))
     mesh = tessellate(shell, 5e-3)
-    assert mesh.segments["hidden"] > 0.5 * mesh.segments["leaves"]
+    # ``hidden`` counts the kept cells above the leaves (eight leaves each) without a sign
+    # change: here nearly all of them.
+    assert mesh.segments["hidden"] >= 0.5 * mesh.segments["leaves"] / 8
     assert mesh.max_deviation <= 5e-3
 
 
