@@ -578,8 +578,8 @@ OCTREE_BLOCK_CELLS = 262_144
 OCTREE_MAX_PASSES = 5
 OCTREE_MIN_SHRINK = 0.8
 OCTREE_MAX_SHRINK = 0.25
-OCTREE_LOCAL_FRACTION = 0.1
-OCTREE_MAX_REFINEMENTS = 6
+OCTREE_LOCAL_FRACTION = 0.2
+OCTREE_MAX_REFINEMENTS = 10
 
 #: Newton steps p ← p − F·∇F/|∇F|² moving each mesh vertex onto F = 0, and the farthest a vertex
 #: may move from its lattice-edge start, in leaf diagonals (a step past it, or a non-finite
