@@ -336,6 +336,34 @@ def _free_axes(points, lo, hi):
     return (points > lo) & (points < hi)
 
 
+def _witnesses(formula, lattice, cells, negative):
+    """(M,) bool: whether a point of the opposite sign to the corners is found in each cell.
+
+    From the cell's centre, Newton steps toward F = 0, then probes past the foot along
+    ∓∇F at distances h·2^−k (h the cell's diagonal) until ``OCTREE_EDGE_BISECTIONS`` halvings;
+    a probe inside the cell with the opposite sign is a witness (a heuristic search: a cell
+    without one may still hold a piece, and is counted in ``hidden``).
+    """
+    box_lo = lattice.coordinates(cells)
+    box_hi = lattice.coordinates(cells + 1)
+    centre = 0.5 * (box_lo + box_hi)
+    diagonal = np.linalg.norm(box_hi - box_lo, axis=1)
+    free = np.ones(centre.shape, dtype=bool)
+    foot, _, _, _ = _newton(formula, centre, free, OCTREE_NEWTON_STEPS, lattice.lo - diagonal.max(),
+                            lattice.hi + diagonal.max(), diagonal)
+    _, gradient = _gradient(formula, foot)
+    direction, regular = _unit(gradient)
+    # Toward the other sign: F decreases along −∇F (from positive corners), rises along +∇F.
+    direction = np.where(negative[:, None], direction, -direction)
+    found = np.zeros(cells.shape[0], dtype=bool)
+    for k in range(OCTREE_EDGE_BISECTIONS):
+        probe = foot + (diagonal * 2.0 ** -k)[:, None] * direction
+        inside = ((probe >= box_lo) & (probe <= box_hi)).all(axis=1)
+        value = _values(formula, probe)
+        found |= regular & inside & np.where(negative, value > 0.0, value < 0.0)
+    return found
+
+
 def _dual_cells(lattice, leaves):
     """The kept leaves plus the ghost cells just outside the box next to them, sorted by id.
 
@@ -352,7 +380,7 @@ def _dual_cells(lattice, leaves):
     return cells[first], ids
 
 
-def _polygonise(surface, lattice, leaves):
+def _polygonise(surface, lattice, leaves, forced=None):
     """The quad mesh of the zero set over the kept leaves (manifold dual contouring).
 
     One vertex per surface component of each cell (``_component_table``), one quad per lattice
@@ -386,6 +414,33 @@ def _polygonise(surface, lattice, leaves):
     changing = np.zeros(parents.size, dtype=bool)
     changing[parent_of[~uniform[in_box]]] = True
     hidden = int((~changing).sum())
+    # Step 0: a piece thinner than the lattice (a thin shell) inside leaves whose corners all
+    # have one sign s: where a point of sign −s is found in the leaf (``_witnesses``) and no
+    # corner of it belongs to a cell with a sign change (the piece is apart from the resolved
+    # surface), its corners take the sign −s, so the piece is meshed as the boundary of the
+    # band of such leaves, whose vertices Newton then moves onto F = 0.
+    if forced is not None:
+        node_negative[np.searchsorted(nodes, forced[0])] = forced[1]
+        negative = node_negative[corner_node]
+        code = np.where(valid, (negative * (1 << np.arange(8))).sum(axis=1), 0)
+    elif uniform.any():
+        witness = np.zeros(cells.shape[0], dtype=bool)
+        witness[uniform] = _witnesses(formula, lattice, cells[uniform], code[uniform] == 255)
+        near_surface = np.zeros(nodes.shape[0], dtype=bool)
+        near_surface[corner_node[valid & ~((code == 0) | (code == 255))]] = True
+        flip = witness & ~near_surface[corner_node].any(axis=1)
+        if flip.any():
+            # Mesh again with the band's neighbours among the leaves (the band's boundary lies
+            # on their faces), the witnessed corners' signs forced.
+            flipped = cells[flip]
+            near = (flipped[:, None, :] + _NEIGHBOURS[None, :, :]).reshape(-1, 3)
+            near = near[((near >= 0) & (near < lattice.cells)).all(axis=1)]
+            grown = np.unique(np.concatenate([leaves, near]), axis=0)
+            forced_nodes, first_at = np.unique(nodes[corner_node[flip]].reshape(-1),
+                                               return_index=True)
+            labels = np.repeat(code[flip] == 0, 8)[first_at]
+            mesh, _ = _polygonise(surface, lattice, grown, (forced_nodes, labels))
+            return mesh, hidden
 
     # Step 1: one vertex per (cell, component), first at the mean of its edge crossings.
     component = _COMPONENT[code]                                          # (C, 12)
@@ -398,7 +453,10 @@ def _polygonise(surface, lattice, leaves):
     f1 = values[cell_of, _EDGE_UPPER[edge_of]]
     with np.errstate(all="ignore"):
         t = np.clip(f0 / (f0 - f1), 0.0, 1.0)
-    t = np.where(np.isfinite(t), t, 0.5)
+    # An edge whose signs were set by a witness (step 0) starts at its middle.
+    t = np.where(((f0 < 0.0) == negative[cell_of, _EDGE_LOWER[edge_of]])
+                 & ((f1 < 0.0) == negative[cell_of, _EDGE_UPPER[edge_of]]) & np.isfinite(t),
+                 t, 0.5)
     p0 = lattice.coordinates(cells[cell_of] + _CORNERS[_EDGE_LOWER[edge_of]])
     p1 = lattice.coordinates(cells[cell_of] + _CORNERS[_EDGE_UPPER[edge_of]])
     crossing = p0 + t[:, None] * (p1 - p0)
@@ -430,8 +488,14 @@ def _polygonise(surface, lattice, leaves):
         edge_pick[vertex_of] = np.arange(vertex_of.size)       # any one crossing per vertex
         bad = np.flatnonzero(~good)
         pick = edge_pick[bad]
-        root = _bisect(formula, p0[pick], p1[pick], f0[pick])
-        vertices[bad] = np.clip(root, lo, hi)
+        real = (f0[pick] < 0.0) != (f1[pick] < 0.0)       # not an edge set by a witness
+        root = _bisect(formula, p0[pick[real]], p1[pick[real]], f0[pick[real]])
+        vertices[bad[real]] = np.clip(root, lo, hi)
+        # A vertex of a witnessed band (no real crossing on its edges): the nearest root on
+        # lines along ∇F and the axes from its start, within two leaf diagonals.
+        if (~real).any():
+            vertices[bad[~real]] = _project_new(formula, start_points[bad[~real]],
+                                                2.0 * reach[bad[~real]], lo, hi, size)
         gradient[bad] = _gradient(formula, vertices[bad])[1]
 
     # Step 3: a quad per crossing lattice edge of the kept leaves (all inside the box; NaN at

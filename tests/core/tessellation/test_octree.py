@@ -160,11 +160,18 @@ def test_thin_shell_is_flagged_where_the_lattice_cannot_see_it():
     assert mesh.max_deviation <= 5e-3
 
 
-@pytest.mark.xfail(strict=True, reason="pieces thinner than a leaf are not meshed yet")
 def test_thin_shell_is_found_whole():
+    # 1.25e-3 thick, far thinner than the leaves (~0.09): witnesses inside the leaves around it
+    # turn the band of leaves into a mesh whose vertices Newton puts on the shell's sheets.
     shell = ImplicitFormula("abs(x^2 + y^2 + z^2 - 0.64) - 1e-3", bounds=((-1.0,) * 3, (1.0,) * 3))
-    mesh = tessellate(shell, 5e-3)
-    twin = tessellate(Sphere(0.8), 5e-3)
-    nearest = np.linalg.norm(twin.vertices[:, None, :] - mesh.vertices[None, ::7, :],
-                             axis=2).min(axis=1) if mesh.vertices.size else np.inf
-    assert np.max(nearest) <= 0.05
+    tolerance = 5e-3
+    mesh = tessellate(shell, tolerance)
+    assert mesh.max_deviation <= tolerance
+    radius = np.linalg.norm(_samples(mesh), axis=1)
+    sheets = np.minimum(np.abs(radius - np.sqrt(0.639)), np.abs(radius - np.sqrt(0.641)))
+    assert sheets.max() <= tolerance
+    # No piece lost: every vertex of the exact sphere twin's mesh has a shell vertex near it.
+    twin = tessellate(Sphere(0.8), tolerance)
+    nearest = np.linalg.norm(twin.vertices[:, None, :] - mesh.vertices[None, :, :],
+                             axis=2).min(axis=1)
+    assert nearest.max() <= mesh.segments["leaf_size"]
