@@ -603,6 +603,10 @@ OCTREE_VERTEX_CERTIFY = 1e-9
 OCTREE_FOOT_STEPS = 12
 OCTREE_FOOT_CONVERGED = 1e-12
 
+#: A foot-point iteration of the deviation measurement stops once its step is below this
+#: fraction of the tolerance (the certified bound then adds at most 4e-4 of the tolerance).
+OCTREE_FOOT_SETTLED = 1e-4
+
 #: Roundings in the mean-value enclosure F(c) + Σ ∂F/∂xᵢ·(xᵢ − cᵢ) of a cell (three products,
 #: three sums, the radius): its spread and both ends are widened outward by γₙ.
 OCTREE_MEAN_VALUE_ROUNDINGS = 8
@@ -610,3 +614,8 @@ OCTREE_MEAN_VALUE_ROUNDINGS = 8
 #: The mean-value enclosure is tried from this octree level on (below it cells are so wide that
 #: it rarely beats the natural one, and it costs about three natural enclosures).
 OCTREE_MEAN_VALUE_LEVEL = 2
+
+#: Probes of the witness search for pieces thinner than a leaf (``octree._witnesses``): past the
+#: Newton foot of a culled cell's centre at distances d·2^-k, k < this, d the cell's diagonal
+#: (2^-16 of a cell reaches far below any shell the tolerance can show).
+OCTREE_WITNESS_PROBES = 16

@@ -43,12 +43,12 @@ corners show no sign change (where such a piece may hide, or the enclosure is lo
 import numpy as np
 
 from ..tolerances import (OCTREE_BLOCK_CELLS, OCTREE_EDGE_BISECTIONS, OCTREE_FOOT_CONVERGED,
-                          OCTREE_FOOT_STEPS, OCTREE_LEAF_FACTOR, OCTREE_LOCAL_FRACTION,
-                          OCTREE_MAX_DEPTH, OCTREE_MAX_REFINEMENTS,
-                          OCTREE_MAX_LEAVES, OCTREE_MAX_MOVE, OCTREE_MAX_PASSES,
+                          OCTREE_FOOT_SETTLED, OCTREE_FOOT_STEPS, OCTREE_LEAF_FACTOR,
+                          OCTREE_LOCAL_FRACTION, OCTREE_MAX_DEPTH, OCTREE_MAX_LEAVES,
+                          OCTREE_MAX_MOVE, OCTREE_MAX_PASSES, OCTREE_MAX_REFINEMENTS,
                           OCTREE_MAX_SHRINK, OCTREE_MEAN_VALUE_LEVEL, OCTREE_MEAN_VALUE_ROUNDINGS,
-                          OCTREE_MIN_SHRINK,
-                          OCTREE_NEWTON_STEPS, OCTREE_VERTEX_CERTIFY, gamma)
+                          OCTREE_MIN_SHRINK, OCTREE_NEWTON_STEPS, OCTREE_VERTEX_CERTIFY,
+                          OCTREE_WITNESS_PROBES, gamma)
 from .mesh import PolyMesh
 
 # -- the cube, its edges and the manifold dual-contouring table --------------------------------
@@ -291,14 +291,15 @@ def _unit(vectors):
     return unit, good
 
 
-def _newton(formula, points, free, steps, lo, hi, reach=None):
+def _newton(formula, points, free, steps, lo, hi, reach=None, settled=0.0):
     """Newton foot-point steps p ← p − F·g/|g|², g = ∇F on the ``free`` axes (0 on the others).
 
     A point on a wall of the box keeps that coordinate (``free`` False there), so it moves
     within the wall to the wall's curve of the surface. Steps are clipped to the box; where a
     step is not finite or would take the point farther than ``reach`` (M,) from where it began,
-    the point stops. Returns the points (M, 3), the path length (M,), the last step's length
-    (M,) and whether every step was taken (M,).
+    the point stops; a point also stops once its step is at most ``settled`` or at the
+    rounding level of its coordinates. Returns the points (M, 3), the path length (M,), the
+    last step's length (M,) and whether every step was taken (M,).
     """
     start = points.copy()
     points = points.copy()
@@ -326,7 +327,8 @@ def _newton(formula, points, free, steps, lo, hi, reach=None):
         path[taken] += length[good]
         last[taken] = length[good]
         # Stop points whose step reached the rounding level of their coordinates.
-        still = length[good] > 4.0 * np.spacing(np.abs(moved[good]).max(axis=1))
+        still = length[good] > np.maximum(4.0 * np.spacing(np.abs(moved[good]).max(axis=1)),
+                                          settled)
         active = taken[still]
     return points, path, last, ok
 
@@ -336,16 +338,17 @@ def _free_axes(points, lo, hi):
     return (points > lo) & (points < hi)
 
 
-def _witnesses(formula, lattice, cells, negative):
+def _witnesses(formula, lattice, cells, negative, scale=1):
     """(M,) bool: whether a point of the opposite sign to the corners is found in each cell.
 
     From the cell's centre, Newton steps toward F = 0, then probes past the foot along
-    ∓∇F at distances h·2^−k (h the cell's diagonal) until ``OCTREE_EDGE_BISECTIONS`` halvings;
+    ∓∇F at distances h·2^−k (h the cell's diagonal), k < ``OCTREE_WITNESS_PROBES``; cells are
+    ``scale`` leaves wide;
     a probe inside the cell with the opposite sign is a witness (a heuristic search: a cell
     without one may still hold a piece, and is counted in ``hidden``).
     """
-    box_lo = lattice.coordinates(cells)
-    box_hi = lattice.coordinates(cells + 1)
+    box_lo = lattice.coordinates(cells * scale)
+    box_hi = lattice.coordinates((cells + 1) * scale)
     centre = 0.5 * (box_lo + box_hi)
     diagonal = np.linalg.norm(box_hi - box_lo, axis=1)
     free = np.ones(centre.shape, dtype=bool)
@@ -356,7 +359,7 @@ def _witnesses(formula, lattice, cells, negative):
     # Toward the other sign: F decreases along −∇F (from positive corners), rises along +∇F.
     direction = np.where(negative[:, None], direction, -direction)
     found = np.zeros(cells.shape[0], dtype=bool)
-    for k in range(OCTREE_EDGE_BISECTIONS):
+    for k in range(OCTREE_WITNESS_PROBES):
         probe = foot + (diagonal * 2.0 ** -k)[:, None] * direction
         inside = ((probe >= box_lo) & (probe <= box_hi)).all(axis=1)
         value = _values(formula, probe)
@@ -424,8 +427,27 @@ def _polygonise(surface, lattice, leaves, forced=None):
         negative = node_negative[corner_node]
         code = np.where(valid, (negative * (1 << np.arange(8))).sum(axis=1), 0)
     elif uniform.any():
+        # One search per culled cell above the leaves whose leaves all share one sign.
+        hidden_parent = np.flatnonzero(~changing)
+        member = np.zeros(cells.shape[0], dtype=bool)
+        member[np.flatnonzero(in_box)] = ~changing[parent_of]
+        parent_cells = np.zeros((parents.size, 3), dtype=np.int64)
+        parent_cells[parent_of] = cells[in_box] >> 1
+        parent_negative = np.zeros(parents.size, dtype=bool)
+        parent_negative[parent_of] = code[in_box] == 255
+        found = np.zeros(parents.size, dtype=bool)
+        scale = 2 if lattice.depth > 0 else 1
+        if hidden_parent.size:
+            found[hidden_parent] = _witnesses(formula, lattice, parent_cells[hidden_parent],
+                                              parent_negative[hidden_parent], scale)
+        # Then one per leaf of the parents where one was found: the band is the leaves'.
+        candidate = np.zeros(cells.shape[0], dtype=bool)
+        candidate[np.flatnonzero(in_box)] = found[parent_of]
+        candidate = np.flatnonzero(candidate & member & uniform)
         witness = np.zeros(cells.shape[0], dtype=bool)
-        witness[uniform] = _witnesses(formula, lattice, cells[uniform], code[uniform] == 255)
+        if candidate.size:
+            witness[candidate] = _witnesses(formula, lattice, cells[candidate],
+                                            code[candidate] == 255)
         near_surface = np.zeros(nodes.shape[0], dtype=bool)
         near_surface[corner_node[valid & ~((code == 0) | (code == 255))]] = True
         flip = witness & ~near_surface[corner_node].any(axis=1)
@@ -558,7 +580,7 @@ def _polygonise(surface, lattice, leaves, forced=None):
 
 
 # -- measurement --------------------------------------------------------------------------------
-def foot_distance(formula, points, lo, hi):
+def foot_distance(formula, points, lo, hi, settled=0.0):
     """Certified upper bounds on the distance from (M, 3) points to the surface inside the box.
 
     Newton foot-point steps (``_newton``; a point on a wall moves within it) trace a path from
@@ -574,7 +596,8 @@ def foot_distance(formula, points, lo, hi):
     """
     size = 0.5 * float(np.max(hi - lo))
     free = _free_axes(points, lo, hi)
-    feet, path, last, ok = _newton(formula, points, free, OCTREE_FOOT_STEPS, lo, hi)
+    feet, path, last, ok = _newton(formula, points, free, OCTREE_FOOT_STEPS, lo, hi,
+                                   settled=settled)
     _, gradient = _gradient(formula, feet)
     direction, regular = _unit(np.where(free, gradient, 0.0))
     # A point pinned on all axes (a box corner) or at a zero of the wall-tangent gradient is
@@ -587,7 +610,7 @@ def foot_distance(formula, points, lo, hi):
     return np.where(certified, path + delta, np.inf)
 
 
-def face_deviation(surface, mesh):
+def face_deviation(surface, mesh, tolerance=0.0):
     """Largest distance to the surface per face, (F,) float, from its samples.
 
     Samples: each vertex, each edge's midpoint, each face's centroid and, of a quad, both
@@ -626,7 +649,9 @@ def face_deviation(surface, mesh):
     vertex_of = vertex_of.reshape(faces.shape)
     samples = np.concatenate([mesh.vertices[used], edge_points, centroid,
                               diagonals.reshape(-1, 3)])
-    distance = foot_distance(surface.formula, samples, lo, hi)
+    # Newton may stop once its step is far below the tolerance: the bound adds 4× that step.
+    distance = foot_distance(surface.formula, samples, lo, hi,
+                             OCTREE_FOOT_SETTLED * tolerance)
     n_v, n_e, n_f = used.shape[0], keys.shape[0], faces.shape[0]
     d_vertex = distance[:n_v][vertex_of]                                 # (F, W)
     d_edge = distance[n_v:n_v + n_e][edge_of]                            # (F, W)
@@ -895,7 +920,7 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
         mesh, hidden = _polygonise(surface, lattice, leaves)
         vertices, faces = mesh.vertices, _face_arrays(mesh)
         report(0.1 * (passes - 1) + 0.08, "measuring")
-        deviation = face_deviation(surface, mesh)
+        deviation = face_deviation(surface, mesh, tolerance)
         bad = deviation > tolerance
         # Step 1: bad faces everywhere mean leaves too large for the surface's curvature:
         # shrink them all (chord sag ∝ h²) from a high quantile of the deviation.
@@ -917,7 +942,7 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
             measured = np.zeros(faces.shape[0])
             measured[~new] = deviation[kept]
             part = _mesh_from_faces(surface, vertices, faces[new])
-            measured[new] = face_deviation(surface, part)
+            measured[new] = face_deviation(surface, part, tolerance)
             deviation, bad = measured, measured > tolerance
         mesh = _mesh_from_faces(surface, vertices, faces) if refinements else mesh
         worst = float(deviation.max(initial=0.0))
