@@ -32,6 +32,17 @@ def _samples(mesh):
     return np.concatenate(points)
 
 
+def _faces_agree_with_gradient(mesh, formula):
+    """Cosine between each face's (Newell) normal and ∇F at its centroid, (F,)."""
+    edges = _directed_edges(mesh)
+    a, b = mesh.vertices[edges[:, 0]], mesh.vertices[edges[:, 1]]
+    newell = np.add.reduceat(np.cross(a, b), mesh.loop_starts, axis=0)
+    centroid = np.add.reduceat(a, mesh.loop_starts, axis=0) / mesh.face_sizes[:, None]
+    _, gradient = formula.gradient(centroid[:, 0], centroid[:, 1], centroid[:, 2])
+    return np.einsum("ij,ij->i", newell, gradient) / (
+        np.linalg.norm(newell, axis=1) * np.linalg.norm(gradient, axis=1))
+
+
 def _check_watertight(mesh, lo, hi):
     """Every edge off the box's walls is used once in each direction (closed and consistently
     wound); edges used once lie on a wall. Returns the number of wall edges."""
@@ -76,6 +87,8 @@ def test_torus_formula_matches_the_exact_torus_within_tolerance():
     ring = np.hypot(points[:, 0], points[:, 1]) - 1.0
     distance = np.abs(np.hypot(ring, points[:, 2]) - 0.25)
     assert distance.max() <= tolerance
+    # Faces wind toward F > 0 (outward), close to the exact normal.
+    assert _faces_agree_with_gradient(mesh, TORUS.formula).min() > 0.9
     # The mesh covers the torus: every point of a ring of the exact torus is near a vertex.
     angle = np.linspace(0.0, 2.0 * np.pi, 97)
     probe = np.stack([1.25 * np.cos(angle), 1.25 * np.sin(angle), 0.0 * angle], axis=1)
@@ -103,6 +116,7 @@ def test_gyroid_in_its_box_is_watertight_inside_the_box_and_within_tolerance():
     assert _check_watertight(mesh, lo, hi) > 0          # the box cuts the gyroid
     assert mesh.max_deviation <= tolerance
     assert _newton_distance(surface.formula, _samples(mesh)).max() <= tolerance
+    assert _faces_agree_with_gradient(mesh, surface.formula).min() > 0.9
     # Normals are the exact unit gradient.
     corners = mesh.vertices[mesh.corner_verts]
     _, gradient = surface.formula.gradient(corners[:, 0], corners[:, 1], corners[:, 2])
