@@ -34,10 +34,15 @@ its box in four steps, each vectorised over arrays of cells (no Python loop per 
 
 Guarantees and limits: no part of the surface lies in a dropped cell. A component of the
 surface whose inside {F < 0} (or outside) contains a ball of diameter √3·h holds a lattice
-vertex of each sign and is meshed; a piece thinner than that inside a kept leaf (a thin shell)
-can be missed by the signs at the lattice vertices. ``segments`` of the returned mesh reports
-the leaf size, the leaf count and ``hidden``, the kept leaves whose enclosure holds 0 but whose
-corners show no sign change (where such a piece may hide, or the enclosure is loose).
+vertex of each sign and is meshed. A thinner piece inside kept leaves whose corners all share
+one sign (a thin shell) is looked for by a witness search (``_witnesses``: Newton from the
+cell's centre, then probes past the foot); where a point of the other sign is found away from
+the resolved surface, the corners of those leaves take that sign and the band of such leaves
+is meshed, its vertices moved onto F = 0 (both sides of a shell thinner than a leaf may land
+on the same sheet). The search is a heuristic: ``segments`` of the returned mesh reports
+``hidden``, the kept cells above the leaves whose leaves show no sign change (where a piece may
+still hide, or the enclosure is merely loose). Near singular points of F (∇F = 0: cusps,
+nodes) the local refinement may not reach the tolerance; the measured value is reported.
 """
 
 import numpy as np
@@ -883,8 +888,8 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
         module docstring) — at most ``tolerance`` unless the refinements allowed by
         ``OCTREE_MAX_PASSES`` and ``OCTREE_MAX_REFINEMENTS`` could not reach it (a singular
         point of F, say), in which case the measured value is reported as it is; ``segments``
-        holds ``leaf_size`` (largest leaf edge), ``leaves``, ``hidden`` (kept leaves without a
-        sign change at their corners), ``passes`` and ``refinements``. A box without surface
+        holds ``leaf_size`` (largest leaf edge), ``leaves``, ``hidden`` (kept cells above the
+        leaves whose leaves show no sign change), ``passes`` and ``refinements``. A box without surface
         gives an empty mesh.
 
     Raises

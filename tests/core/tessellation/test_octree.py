@@ -162,10 +162,10 @@ def test_a_tolerance_needing_too_many_leaves_is_refused_by_name():
         tessellate(SPHERE, 1e-4, max_leaves=2000)
 
 
-def test_thin_shell_is_flagged_where_the_lattice_cannot_see_it():
-    # A shell 1.25e-3 thick, far thinner than the leaves: the culling keeps every leaf around
-    # it (a proof that nothing else holds surface) and reports the leaves whose corners show no
-    # sign change, where the lattice cannot resolve it.
+def test_kept_cells_where_the_lattice_sees_no_sign_change_are_reported():
+    # A shell 1.25e-3 thick, far thinner than the leaves: the culling keeps every cell around
+    # it (a proof that nothing else holds surface) and reports those whose leaves show no sign
+    # change at their corners, where the lattice alone cannot resolve it.
     shell = ImplicitFormula("abs(x^2 + y^2 + z^2 - 0.64) - 1e-3", bounds=((-1.0,) * 3, (1.0,) * 3))
     mesh = tessellate(shell, 5e-3)
     # ``hidden`` counts the kept cells above the leaves (eight leaves each) without a sign
