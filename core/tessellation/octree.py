@@ -866,6 +866,67 @@ def _refine(surface, vertices, faces, bad):
     return np.concatenate([vertices, midpoints, centres]), new_faces, new, ~touched
 
 
+def _refine_rounds(surface, vertices, faces, deviation, tolerance, report, done):
+    """Up to ``OCTREE_MAX_REFINEMENTS`` rounds of ``_refine`` on the faces over the tolerance,
+    measuring only the new faces. Returns vertices, faces, deviation and the rounds made."""
+    bad = deviation > tolerance
+    rounds = 0
+    while bad.any() and rounds < OCTREE_MAX_REFINEMENTS:
+        rounds += 1
+        report(min(0.95, 0.5 + 0.04 * (done + rounds)), "refining")
+        vertices, faces, new, kept = _refine(surface, vertices, faces, bad)
+        measured = np.zeros(faces.shape[0])
+        measured[~new] = deviation[kept]
+        part = _mesh_from_faces(surface, vertices, faces[new])
+        measured[new] = face_deviation(surface, part, tolerance)
+        deviation, bad = measured, measured > tolerance
+    return vertices, faces, deviation, rounds
+
+
+def _snap_to_singular(surface, vertices, faces, bad):
+    """Vertices with, for each ``bad`` face near a singular point of F, its nearest vertex moved
+    onto that point; None where none is found.
+
+    Newton on ∇F = 0 with the exact Hessian (``Formula.hessian``) from the face's centroid,
+    ``OCTREE_NEWTON_STEPS`` steps; a limit within twice the face's diameter where F changes
+    sign along some axis within ``OCTREE_VERTEX_CERTIFY``·size is taken as a point of the
+    surface where ∇F = 0. Cones and cusps are made of lines or curves through such a point, so faces
+    fanned from it follow the surface where faces across it cannot.
+    """
+    formula, lo, hi = surface.formula, surface.lo, surface.hi
+    size = 0.5 * float(np.max(hi - lo))
+    rows = np.flatnonzero(bad)
+    corners = faces[rows]
+    weight = (corners >= 0)[..., None]
+    points = vertices[np.maximum(corners, 0)]
+    centroid = (points * weight).sum(axis=1) / weight.sum(axis=1)
+    diameter = np.linalg.norm(points - centroid[:, None, :], axis=2).max(axis=1) * 2.0
+    p = centroid.copy()
+    with np.errstate(all="ignore"):
+        for _ in range(OCTREE_NEWTON_STEPS):
+            _, gradient, hessian = formula.hessian(p[:, 0], p[:, 1], p[:, 2])
+            singular = np.abs(np.linalg.det(hessian)) <= 0.0
+            hessian[singular] = np.eye(3)
+            step = np.linalg.solve(hessian, gradient[..., None])[..., 0]
+            p = np.where(np.isfinite(step).all(axis=1)[:, None] & ~singular[:, None],
+                         p - step, p)
+    near = np.linalg.norm(p - centroid, axis=1) <= 2.0 * diameter
+    inside = ((p >= lo) & (p <= hi)).all(axis=1)
+    on_surface = np.zeros(rows.size, dtype=bool)
+    delta = np.full(rows.size, OCTREE_VERTEX_CERTIFY * size)
+    for axis in np.eye(3):
+        on_surface |= _brackets(formula, p, np.broadcast_to(axis, p.shape), delta)
+    found = near & inside & on_surface
+    if not found.any():
+        return None
+    distance = np.where(corners[found] >= 0,
+                        np.linalg.norm(points[found] - p[found][:, None, :], axis=2), np.inf)
+    nearest = corners[found][np.arange(int(found.sum())), np.argmin(distance, axis=1)]
+    moved = vertices.copy()
+    moved[nearest] = p[found]
+    return moved
+
+
 # -- the entry point ----------------------------------------------------------------------------
 def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_LEAVES):
     """A watertight mesh of an ``ImplicitFormula``'s zero set inside its box.
@@ -940,16 +1001,24 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
         # Step 2: the few bad faces (near a singular point, a cusp, a tight fold) are split
         # locally until they measure within the tolerance.
         refinements = 0
-        while bad.any() and refinements < OCTREE_MAX_REFINEMENTS:
-            refinements += 1
-            report(min(0.95, 0.5 + 0.08 * refinements), "refining")
-            vertices, faces, new, kept = _refine(surface, vertices, faces, bad)
-            measured = np.zeros(faces.shape[0])
-            measured[~new] = deviation[kept]
-            part = _mesh_from_faces(surface, vertices, faces[new])
-            measured[new] = face_deviation(surface, part, tolerance)
-            deviation, bad = measured, measured > tolerance
-        mesh = _mesh_from_faces(surface, vertices, faces) if refinements else mesh
+        vertices, faces, deviation, rounds = _refine_rounds(surface, vertices, faces, deviation,
+                                                            tolerance, report, 0)
+        refinements += rounds
+        if (deviation > tolerance).any():
+            # Step 3: faces still over the tolerance may span a singular point of F (a node's
+            # apex, a cusp), which no projected midpoint reaches: move their nearest vertex
+            # onto it, refine again, and keep that only if the measured deviation improves.
+            moved = _snap_to_singular(surface, vertices, faces, deviation > tolerance)
+            if moved is not None:
+                trial = face_deviation(surface, _mesh_from_faces(surface, moved, faces),
+                                       tolerance)
+                snapped = _refine_rounds(surface, moved, faces, trial, tolerance, report,
+                                         refinements)
+                if snapped[2].max(initial=0.0) < deviation.max(initial=0.0):
+                    vertices, faces, deviation = snapped[:3]
+                    refinements += snapped[3]
+        if vertices is not mesh.vertices:
+            mesh = _mesh_from_faces(surface, vertices, faces)
         worst = float(deviation.max(initial=0.0))
         best = (mesh, worst, lattice, leaves.shape[0], hidden, passes, refinements)
         break

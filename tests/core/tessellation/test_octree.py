@@ -189,3 +189,19 @@ def test_thin_shell_is_found_whole():
     nearest = np.linalg.norm(twin.vertices[:, None, :] - mesh.vertices[None, :, :],
                              axis=2).min(axis=1)
     assert nearest.max() <= mesh.segments["leaf_size"]
+
+
+def test_a_face_across_a_node_gets_a_vertex_on_the_node():
+    # A quad over the apex of the double cone x² + y² = z² (a node: F = 0, ∇F = 0 there), as
+    # left by refinement that cannot reach the apex (Barth's sextic has 65 such nodes): its
+    # nearest vertex moves onto the apex, found by Newton on ∇F = 0 with the exact Hessian.
+    from core.tessellation.octree import _snap_to_singular
+
+    cone = ImplicitFormula("x^2 + y^2 - z^2", bounds=((-1.0,) * 3, (1.0,) * 3))
+    vertices = np.array([[0.011, 0.0, 0.011], [0.0, 0.012, -0.012], [-0.013, 0.0, 0.013],
+                         [0.0, -0.01, 0.01]])
+    faces = np.array([[0, 1, 2, 3]])
+    moved = _snap_to_singular(cone, vertices, faces, np.array([True]))
+    assert moved is not None
+    assert np.linalg.norm(moved[3]) < 1e-12                     # the nearest vertex, on the apex
+    assert np.array_equal(moved[:3], vertices[:3])
