@@ -569,3 +569,69 @@ SUPERELLIPSOID_EXPONENT_RANGE = (1.0 / 64.0, 8.0)
 #: The box of a CSG tree's formula (``core.csg.formula``) is its bounds grown by this fraction
 #: of their largest side on every side, so the tree's boundary lies strictly inside it.
 CSG_FORMULA_BOX_MARGIN = 1.0 / 16.0
+
+# -- Octree tessellation of implicit formula surfaces (core/tessellation/octree.py) -------------
+#: The first leaf size h of the octree, as a multiple of sqrt(tolerance · size) (size: half the
+#: box's largest extent). A smooth surface of curvature radius ρ meshed by chords of length ≈ h
+#: strays by about h²/(8ρ) from it, so h ≈ sqrt(8ρ·tolerance); this factor takes ρ ≈ size/4,
+#: the scale of the presets' features. Measured deviation then decides whether to refine.
+OCTREE_LEAF_FACTOR = 1.2
+
+#: Largest number of octree leaves kept (cells whose interval of F may hold 0) and deepest level
+#: below the root grid: a tolerance that would need more raises a ValueError naming it instead
+#: of exhausting memory or time (about 1 µs–8 µs per interval evaluation of a preset formula).
+OCTREE_MAX_LEAVES = 1_500_000
+OCTREE_MAX_DEPTH = 12
+
+#: Cells in which interval enclosures are evaluated at once (bounds the temporaries' memory).
+OCTREE_BLOCK_CELLS = 262_144
+
+#: Passes of the measure-and-refine loop: after a pass in which more than OCTREE_LOCAL_FRACTION
+#: of the faces measure above the tolerance, the leaf size shrinks by sqrt(tolerance / d) (chord
+#: sag ∝ h²; d the deviation that fraction of faces exceeds), at least by OCTREE_MIN_SHRINK and
+#: at most by OCTREE_MAX_SHRINK; fewer bad faces are split locally instead, up to
+#: OCTREE_MAX_REFINEMENTS rounds (each halves their edges).
+OCTREE_MAX_PASSES = 5
+OCTREE_MIN_SHRINK = 0.8
+OCTREE_MAX_SHRINK = 0.25
+OCTREE_LOCAL_FRACTION = 0.2
+OCTREE_MAX_REFINEMENTS = 10
+
+#: Newton steps p ← p − F·∇F/|∇F|² moving each mesh vertex onto F = 0, and the farthest a vertex
+#: may move from its lattice-edge start, in leaf diagonals (a step past it, or a non-finite
+#: step, is refused and the vertex falls back to its bisected lattice-edge root).
+OCTREE_NEWTON_STEPS = 6
+OCTREE_MAX_MOVE = 1.0
+
+#: Bisection steps along a lattice edge or a line (the fallback root of a vertex whose Newton
+#: iteration was refused or not certified): 2^-30 of a leaf, below any tolerance the octree is
+#: asked for; also the rungs of the ladder t = reach·2^-k on which a line looks for a sign change.
+OCTREE_EDGE_BISECTIONS = 30
+
+#: A vertex is certified on the surface when F changes sign within this fraction of the box's
+#: size of it along ∇F (else it falls back to its lattice-edge root).
+OCTREE_VERTEX_CERTIFY = 1e-9
+
+#: Deviation measurement: Newton foot-point steps per sample point, and the floor of the
+#: bracket δ (relative to the box's size) across the foot within which F must change sign for
+#: the path length + δ to count as a certified distance bound (see ``octree.foot_distance``);
+#: an uncertified sample is bounded by its distance to the nearest vertex of its face.
+OCTREE_FOOT_STEPS = 12
+OCTREE_FOOT_CONVERGED = 1e-12
+
+#: A foot-point iteration of the deviation measurement stops once its step is below this
+#: fraction of the tolerance (the certified bound then adds at most 4e-4 of the tolerance).
+OCTREE_FOOT_SETTLED = 1e-4
+
+#: Roundings in the mean-value enclosure F(c) + Σ ∂F/∂xᵢ·(xᵢ − cᵢ) of a cell (three products,
+#: three sums, the radius): its spread and both ends are widened outward by γₙ.
+OCTREE_MEAN_VALUE_ROUNDINGS = 8
+
+#: The mean-value enclosure is tried from this octree level on (below it cells are so wide that
+#: it rarely beats the natural one, and it costs about three natural enclosures).
+OCTREE_MEAN_VALUE_LEVEL = 2
+
+#: Probes of the witness search for pieces thinner than a leaf (``octree._witnesses``): past the
+#: Newton foot of a culled cell's centre at distances d·2^-k, k < this, d the cell's diagonal
+#: (2^-16 of a cell reaches far below any shell the tolerance can show).
+OCTREE_WITNESS_PROBES = 16
