@@ -7,6 +7,8 @@ the measured deviation is within the tolerance.
 
 import numpy as np
 
+from ..csg.formula import csg_formula
+from ..csg.tree import CSG
 from ..formula.implicit import ImplicitFormula
 from ..implicit import Cone, Cylinder, Plane, Quadric, Sphere, Torus
 from ..parametric import ParametricSurface
@@ -49,8 +51,8 @@ def tessellate(surface, tolerance, progress=None, **options):
         ``angle_tolerance`` and ``max_level`` may be passed as ``options``; a surface with
         ``patches``, such as ``BezierPatches``, goes through ``adaptive.tessellate_patches``),
         an ``ImplicitFormula`` (interval octree and marching tetrahedra, see
-        ``octree.tessellate_formula``, whose ``max_leaves`` may be passed as an option), or an
-        ``Instance`` of one of them.
+        ``octree.tessellate_formula``, whose ``max_leaves`` may be passed as an option), a CSG
+        tree (meshed as its formula, ``core.csg.formula``), or an ``Instance`` of one of them.
     tolerance : float
         Largest allowed distance between mesh and surface, in the surface's length unit.
     progress : callable or None
@@ -75,6 +77,9 @@ def tessellate(surface, tolerance, progress=None, **options):
         raise ValueError(f"progress must be callable or None, got {progress!r}")
     if isinstance(surface, Instance):
         return _tessellate_instance(surface, tolerance, progress=progress, **options)
+    if isinstance(surface, CSG):
+        # A CSG tree is meshed as the one formula of its primitives (core.csg.formula).
+        surface = csg_formula(surface)
     if isinstance(surface, ImplicitFormula):
         mesh = tessellate_formula(surface, tolerance, progress=progress, **options)
         if progress is not None:
