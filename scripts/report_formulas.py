@@ -302,7 +302,7 @@ def _povray_round(povray, pov_path, width, height):
 
 
 def speed_case(name, surface, width, height, repeat, povray, folder,
-               accuracy=POV_DEFAULT_ACCURACY):
+               accuracy=POV_DEFAULT_ACCURACY, samples=10):
     """One function: ours and POV-Ray at the same accuracy, interleaved rounds, best of each."""
     diagonal = float(np.linalg.norm(surface.hi - surface.lo))
     ours_surface = ImplicitFormula(surface.formula, (surface.lo, surface.hi),
@@ -323,6 +323,9 @@ def speed_case(name, surface, width, height, repeat, povray, folder,
         pov_traces.append(povray_times(log).get("Trace", float("nan")))
     ours_hit = passes["index"] >= 0
     counts = coverage_counts(ours_hit, pov_hit, silhouette_mask(passes["index"]))
+    # Pixels only we hit (silhouettes, where the ray dips into the surface briefly): a sample
+    # is checked by mpmath for a root at our hit.
+    checked, verified = verify_pixels(ours_surface, camera, ours_hit & ~pov_hit, samples)
     row = dict(case=name, formula=surface.expression, box=[surface.lo.tolist(),
                                                             surface.hi.tolist()],
                size=[width, height], accuracy=accuracy,
@@ -330,7 +333,8 @@ def speed_case(name, surface, width, height, repeat, povray, folder,
                max_gradient=max_gradient, ours_seconds=min(ours_times),
                ours_rounds=ours_times, povray_wall=min(pov_walls), povray_rounds=pov_walls,
                povray_trace=min(pov_traces), povray_trace_rounds=pov_traces,
-               povray_warning_gradient=povray_gradient_warning(log), coverage=counts)
+               povray_warning_gradient=povray_gradient_warning(log), coverage=counts,
+               ours_only_checked=checked, ours_only_verified=verified)
     row["ratio_wall"] = row["ours_seconds"] / row["povray_wall"]
     row["ratio_trace"] = row["ours_seconds"] / row["povray_trace"]
     return row, passes
@@ -358,6 +362,29 @@ def verify_root(surface, origin, direction, t, relative=1e-7, digits=50):
     return bool(signs[0] * signs[1] < 0)
 
 
+def verify_pixels(surface, camera, mask, samples, seed=12):
+    """Trace ``samples`` random pixels of ``mask`` again and check each hit by ``verify_root``.
+
+    Returns
+    -------
+    hit_again, verified : int
+        How many of the sampled pixels' rays hit again, and at how many of those mpmath finds
+        the sign change of a root.
+    """
+    pixels = np.argwhere(mask)
+    if not len(pixels) or samples <= 0:
+        return 0, 0
+    rng = np.random.default_rng(seed)
+    pick = pixels[rng.choice(len(pixels), size=min(samples, len(pixels)), replace=False)]
+    rays = camera.rays()
+    flat = pick[:, 0] * camera.size[0] + pick[:, 1]
+    sample_rays = Rays(rays.origins[flat], rays.directions[flat])
+    hits = surface.intersect(sample_rays)
+    verified = sum(verify_root(surface, sample_rays.origins[i], sample_rays.directions[i],
+                               hits.t[i]) for i in range(len(flat)) if hits.hit[i])
+    return int(hits.hit.sum()), int(verified)
+
+
 def lost_pieces(width, height, povray, folder, samples, out_dir, k=12.0):
     """POV-Ray's default max_gradient against ours on a gyroid of frequency k."""
     surface = ImplicitFormula("sin(k*x)*cos(k*y) + sin(k*y)*cos(k*z) + sin(k*z)*cos(k*x)",
@@ -379,17 +406,8 @@ def lost_pieces(width, height, povray, folder, samples, out_dir, k=12.0):
                            coverage=coverage_counts(ours_hit, hit,
                                                     silhouette_mask(passes["index"])))
     # Pixels POV-Ray's default misses and we hit: verify a sample by mpmath.
-    lost = np.argwhere(ours_hit & ~runs["default"]["hit"])
-    rng = np.random.default_rng(12)
-    pick = lost[rng.choice(len(lost), size=min(samples, len(lost)), replace=False)] \
-        if len(lost) else lost
-    rays = camera.rays()
-    width_px = camera.size[0]
-    flat = pick[:, 0] * width_px + pick[:, 1]
-    sample_rays = Rays(rays.origins[flat], rays.directions[flat])
-    hits = surface.intersect(sample_rays)
-    verified = sum(verify_root(surface, sample_rays.origins[i], sample_rays.directions[i],
-                               hits.t[i]) for i in range(len(flat)) if hits.hit[i])
+    lost_mask = ours_hit & ~runs["default"]["hit"]
+    hit_again, verified = verify_pixels(surface, camera, lost_mask, samples)
     picture = coverage_picture([(runs["default"]["hit"], ours_hit),
                                 (runs["enough"]["hit"], ours_hit), (ours_hit, None)])
     write_png(os.path.join(out_dir, "lost_pieces.png"), picture)
@@ -400,8 +418,8 @@ def lost_pieces(width, height, povray, folder, samples, out_dir, k=12.0):
                 ours_pixels=int(ours_hit.sum()),
                 povray={label: {key: value for key, value in run.items() if key != "hit"}
                         for label, run in runs.items()},
-                lost_by_default=int(len(lost)), sampled=int(len(flat)),
-                sampled_hit_again=int(hits.hit.sum()), verified=int(verified))
+                lost_by_default=int(lost_mask.sum()), sampled=min(samples, int(lost_mask.sum())),
+                sampled_hit_again=hit_again, verified=verified)
 
 
 # ------------------------------------------------------------------------------ accuracy
@@ -528,23 +546,38 @@ def preset_picture(preset, out_dir, budget, sizes=PICTURE_SIZES):
     """
     surface = preset.surface()
     lo, hi = surface.bounds()
+    small = PILOT_SIZE[0] * PILOT_SIZE[1]
     pilot_seconds, _ = render_core(surface, frame_camera(lo, hi, *PILOT_SIZE))
-    per_pixel = pilot_seconds / (PILOT_SIZE[0] * PILOT_SIZE[1])
+    overhead, per_pixel = 0.0, pilot_seconds / small
+    larger = (4 * PILOT_SIZE[0], 4 * PILOT_SIZE[1])
+    if per_pixel * larger[0] * larger[1] <= budget / 3:
+        # A second pilot: cost = overhead + pixels × per-pixel cost, fitted through both
+        # (the plan and the tiles' fixed costs dominate a 48-pixel render).
+        seconds, _ = render_core(surface, frame_camera(lo, hi, *larger))
+        per_pixel = max(seconds - pilot_seconds, 0.0) / (larger[0] * larger[1] - small)
+        overhead = max(pilot_seconds - per_pixel * small, 0.0)
     path = os.path.join(out_dir, f"preset_{preset.name.lower()}.png")
     row = dict(name=preset.name, label=preset.label, kind=preset.kind,
                formulas=list(preset.formulas), region=[list(r) for r in preset.region],
                parameters=dict(preset.parameters), pilot_seconds_per_pixel=per_pixel,
                picture=os.path.relpath(path, out_dir))
     for width, height in sizes:
-        if per_pixel * width * height <= budget:
+        if overhead + per_pixel * width * height <= budget:
             seconds, passes = render_core(surface, frame_camera(lo, hi, width, height))
             write_png(path, visualize("shaded", passes["shaded"]))
             row.update(method="core render", size=[width, height], seconds=seconds,
                        pixels_hit=int((passes["index"] >= 0).sum()))
             return row
-    row.update(method="tessellation (ray tracing over budget)", size=list(sizes[-1]),
-               seconds=None, pixels_hit=None)
-    draw_mesh(surface, path, sizes[-1], float(np.linalg.norm(hi - lo)) * 3e-3)
+    if preset.kind == PARAMETRIC:
+        row.update(method="tessellation (ray tracing over budget)", size=list(sizes[-1]),
+                   seconds=None, pixels_hit=None)
+        draw_mesh(surface, path, sizes[-1], float(np.linalg.norm(hi - lo)) * 3e-3)
+        return row
+    # An implicit preset has no tessellation to draw yet: the smallest size, over budget.
+    seconds, passes = render_core(surface, frame_camera(lo, hi, *sizes[-1]))
+    write_png(path, visualize("shaded", passes["shaded"]))
+    row.update(method="core render (over budget)", size=list(sizes[-1]), seconds=seconds,
+               pixels_hit=int((passes["index"] >= 0).sum()))
     return row
 
 
@@ -572,6 +605,7 @@ def draw_mesh(surface, path, size, tolerance):
         setter(a, b)
     axes.set_box_aspect(hi - lo)
     axes.set_axis_off()
+    axes.set_facecolor(WORLD)
     figure.subplots_adjust(0, 0, 1, 1)
     figure.savefig(path, facecolor=(0.05, 0.05, 0.06))
     plt.close(figure)
@@ -749,7 +783,7 @@ def markdown(report):
     # -- speed
     lines += ["## Speed against POV-Ray 3.7's isosurface", ""]
     if report["speed"] is None:
-        lines += ["POV-Ray is not installed (`apt-get install povray`): not measured.", ""]
+        lines += [f"Not measured: {report['skipped']}.", ""]
     else:
         lines += [
             "Same function (translated from our tree by `pov_function`, Y and Z swapped for "
@@ -763,15 +797,19 @@ def markdown(report):
             "Newton steps and proves it; POV-Ray returns the bracket's far end). POV-Ray's "
             f"`max_gradient` is {POV_GRADIENT_MARGIN} × the largest |∇F| at the nodes of a "
             f"{GRADIENT_SAMPLES}³ grid over the box, so that it finds the whole surface (the "
-            "coverage columns check it; *POV-Ray warns* quotes its own max_gradient warning, "
-            "– when it gave none). Ours: plan and render of the shaded and index passes. "
+            "coverage columns check it; *POV-Ray warns* quotes its own max_gradient warning: "
+            "\"slow\" when the largest difference quotient it met along its rays was well "
+            "below the max_gradient given, \"holes\" when above; – when it gave none). "
+            "*ours-only roots proven*: of up to 10 random pixels that we hit and POV-Ray does "
+            "not, those where mpmath finds F changing sign across our hit (as in the next "
+            "section). Ours: plan and render of the shaded and index passes. "
             f"POV-Ray: wall time (start-up and parse included) and its own *Trace Time*. Best "
             f"of {report['repeat']} interleaved rounds each.",
             "",
             "| function | size | max_gradient | ours s | POV-Ray wall s | POV-Ray trace s | "
             "ours / POV wall | ours / POV trace | pixels hit (ours / POV) | differ (off "
-            "silhouettes) | POV-Ray warns |",
-            "|---|---|---:|---:|---:|---:|---:|---:|---|---|---|",
+            "silhouettes) | ours-only roots proven | POV-Ray warns |",
+            "|---|---|---:|---:|---:|---:|---:|---:|---|---|---|---|",
         ]
         for row in report["speed"]:
             c = row["coverage"]
@@ -781,6 +819,7 @@ def markdown(report):
                 f"{row['povray_trace']:.3f} | {row['ratio_wall']:.2f} | {row['ratio_trace']:.1f}"
                 f" | {c['both'] + c['ours_only']:,} / {c['both'] + c['pov_only']:,} | "
                 f"{c['ours_only'] + c['pov_only']} ({c['mismatch_off_silhouette']}) | "
+                f"{row['ours_only_verified']} of {row['ours_only_checked']} | "
                 f"{_warning(row['povray_warning_gradient'])} |")
         lines.append("")
         lines.append("Formulas: " + "; ".join(f"{row['case']}: `{row['formula']}`"
@@ -790,7 +829,7 @@ def markdown(report):
     lines += ["## Where POV-Ray's default max_gradient loses pieces", ""]
     lost = report["lost_pieces"]
     if lost is None:
-        lines += ["POV-Ray is not installed: not measured.", ""]
+        lines += [f"Not measured: {report['skipped']}.", ""]
     else:
         default, enough = lost["povray"]["default"], lost["povray"]["enough"]
         lines += [
@@ -834,7 +873,7 @@ def markdown(report):
     lines += ["## Presets", "",
               "Every preset of `core.formula.PRESETS`, rendered through `core.render` (shaded "
               "pass, one light without shadows, one thread) at the largest size whose cost, "
-              "predicted by an 8×6 pilot render, fits the per-picture budget "
+              "predicted by pilot renders of 8×6 and 32×24 pixels, fits the per-picture budget "
               f"({report['picture_budget']:g} s); a preset over budget at every size is drawn "
               "from its tessellation by matplotlib instead, and says so.", ""]
     cells = []
@@ -937,7 +976,7 @@ def main(argv=None):
     parser.add_argument("--speed-size", type=int, nargs=2, default=(320, 240))
     parser.add_argument("--lost-size", type=int, nargs=2, default=(320, 240))
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--picture-budget", type=float, default=12.0,
+    parser.add_argument("--picture-budget", type=float, default=15.0,
                         help="seconds allowed for each preset picture (predicted by a pilot)")
     parser.add_argument("--samples", type=int, default=40,
                         help="lost pixels verified by mpmath")
@@ -975,6 +1014,8 @@ def main(argv=None):
                   picture_budget=args.picture_budget, tessellation_fractions=list(fractions),
                   povray_version=None, speed=None, lost_pieces=None, accuracy=[], presets=[],
                   tessellation=[])
+    report["skipped"] = ("POV-Ray is not installed (`apt-get install povray`)" if povray is None
+                         else "not requested in this run (`--parts`)")
     if povray:
         import subprocess
         version = subprocess.run([povray, "--version"], capture_output=True, text=True)
