@@ -611,17 +611,25 @@ def draw_mesh(surface, path, size, tolerance):
     plt.close(figure)
 
 
-#: Tessellation tolerances, as fractions of each preset's box diagonal.
-TESSELLATION_FRACTIONS = (1e-2, 3e-3, 1e-3)
+#: Tessellation tolerances, as fractions of each preset's box diagonal, by kind: the parametric
+#: tessellator's normal-angle criterion (``ADAPTIVE_ANGLE_TOLERANCE``) decides alone above
+#: about 1e-3 (the same mesh at every tolerance); the octree took from 5 s (heart) to over
+#: 2 minutes (Barth sextic) at 3e-3 on this machine, so its finest is 1e-2.
+TESSELLATION_FRACTIONS = {IMPLICIT: (1e-1, 3e-2, 1e-2), PARAMETRIC: (1e-3, 3e-4, 1e-4)}
 
 
 def tessellation_rows(fractions=TESSELLATION_FRACTIONS, names=None):
     """``core.tessellation.tessellate`` of every preset at each tolerance: faces, deviation, s.
 
-    An implicit preset that ``tessellate`` refuses (no octree tessellator for
-    ``ImplicitFormula`` yet) gets one row per tolerance with ``faces`` None and the reason.
+    ``fractions`` maps a preset kind to its tolerances (fractions of the box diagonal), or is
+    one sequence for both. An implicit preset that ``tessellate`` refuses (no octree
+    tessellator for ``ImplicitFormula`` merged) gets rows with ``faces`` None and the reason. A
+    mesh is ``within`` tolerance only if it has faces: every preset has a surface in its box,
+    so an empty mesh lost it (``empty``), whatever deviation it reports.
     """
     from core.tessellation import tessellate
+    if not isinstance(fractions, dict):
+        fractions = {IMPLICIT: tuple(fractions), PARAMETRIC: tuple(fractions)}
     rows = []
     for name, preset in PRESETS.items():
         if names is not None and name not in names:
@@ -629,7 +637,7 @@ def tessellation_rows(fractions=TESSELLATION_FRACTIONS, names=None):
         surface = preset.surface()
         lo, hi = surface.bounds()
         size = float(np.linalg.norm(np.asarray(hi) - np.asarray(lo)))
-        for fraction in fractions:
+        for fraction in fractions[preset.kind]:
             tolerance = fraction * size
             row = dict(name=name, label=preset.label, kind=preset.kind, fraction=fraction,
                        tolerance=tolerance, size=size)
@@ -642,10 +650,14 @@ def tessellation_rows(fractions=TESSELLATION_FRACTIONS, names=None):
                                    if preset.kind == IMPLICIT else "not measured"),
                            error=str(error)[:200])
             else:
+                extra = {key: value for key, value in mesh.segments.items()
+                         if isinstance(value, (int, float, np.integer, np.floating))}
                 row.update(faces=mesh.face_count, vertices=int(mesh.vertices.shape[0]),
                            max_deviation=float(mesh.max_deviation),
-                           seconds=time.perf_counter() - began,
-                           within=bool(mesh.max_deviation <= tolerance))
+                           seconds=time.perf_counter() - began, empty=mesh.face_count == 0,
+                           within=bool(mesh.face_count > 0
+                                       and mesh.max_deviation <= tolerance),
+                           segments={key: float(value) for key, value in extra.items()})
             rows.append(row)
     return rows
 
@@ -657,7 +669,7 @@ def tessellation_chart(rows, path):
     import matplotlib.pyplot as plt
     figure, (left, right) = plt.subplots(1, 2, figsize=(9.6, 3.8), dpi=100)
     for name in dict.fromkeys(row["name"] for row in rows):
-        mine = [row for row in rows if row["name"] == name and row["faces"] is not None]
+        mine = [row for row in rows if row["name"] == name and row["faces"]]
         if not mine:
             continue
         x = [row["fraction"] for row in mine]
@@ -895,21 +907,34 @@ def markdown(report):
     # -- tessellation
     lines += ["## Tessellation", "",
               "`core.tessellation.tessellate(preset.surface(), tolerance)` at tolerances of "
-              + ", ".join(f"{f:g}" for f in report["tessellation_fractions"])
-              + " times each preset's box diagonal. *deviation*: the largest mesh-to-surface "
-              "distance the tessellator measured (edge midpoints, face centroids and quad "
-              "diagonal midpoints, projected on the exact surface).", "",
+              + "; ".join(f"{', '.join(f'{f:g}' for f in fractions)} ({kind.lower()})"
+                          for kind, fractions in report["tessellation_fractions"].items())
+              + " times each preset's box diagonal (the parametric tessellator's normal-angle "
+              "criterion alone decides above about 1e-3; the octree took from 5 s to over 2 "
+              "minutes per preset at 3e-3). Parametric presets go through the adaptive quadtree "
+              "(`core/tessellation/adaptive.py`), implicit ones through the interval octree "
+              "(`core/tessellation/octree.py`). *deviation*: the largest mesh-to-surface "
+              "distance the tessellator itself measured (parametric: edge midpoints, face "
+              "centroids and quad diagonal midpoints projected on the exact surface; octree: "
+              "face centroids, edge midpoints and vertices by Newton foot points). *hidden*: "
+              "octree leaves whose enclosure holds 0 but whose lattice corners show no sign "
+              "change (where a thin piece may be lost). A mesh is *within* tolerance only "
+              "if it has faces: every preset has a surface in its box.", "",
               "![faces and deviation versus tolerance](formulas/tessellation.png)", "",
               "| preset | kind | tolerance | faces | deviation | deviation / tolerance | "
-              "seconds |", "|---|---|---:|---:|---:|---:|---:|"]
+              "within | hidden | seconds |", "|---|---|---:|---:|---:|---:|---|---:|---:|"]
     for row in report["tessellation"]:
         if row["faces"] is None:
             lines.append(f"| {row['label']} | {row['kind'].lower()} | {row['tolerance']:.2e} | "
-                         f"{row['reason']} | – | – | – |")
+                         f"{row['reason']} | – | – | – | – | – |")
         else:
+            hidden = row["segments"].get("hidden")
+            within = "yes" if row["within"] else ("**no: empty mesh**" if row["empty"]
+                                                  else "**no**")
             lines.append(f"| {row['label']} | {row['kind'].lower()} | {row['tolerance']:.2e} | "
                          f"{row['faces']:,} | {row['max_deviation']:.2e} | "
-                         f"{row['max_deviation'] / row['tolerance']:.2f} | "
+                         f"{row['max_deviation'] / row['tolerance']:.2f} | {within} | "
+                         f"{'–' if hidden is None else f'{hidden:,.0f}'} | "
                          f"{row['seconds']:.2f} |")
     lines.append("")
     # -- payloads
@@ -957,11 +982,14 @@ def summarise(report):
             f"{lost['sampled']} sampled are proven roots by mpmath.")
     tess = [row for row in report["tessellation"] if row["faces"] is not None]
     missing = sorted({row["label"] for row in report["tessellation"] if row["faces"] is None})
+    empty = sorted({row["label"] for row in tess if row["empty"]})
     if tess:
         items.append(
             f"Tessellation: {len({row['name'] for row in tess})} presets at "
-            f"{len(report['tessellation_fractions'])} tolerances, measured deviation within "
-            f"the tolerance in {sum(row['within'] for row in tess)} of {len(tess)} meshes"
+            f"{max(len(f) for f in report['tessellation_fractions'].values())} tolerances each, "
+            f"measured deviation within the tolerance in {sum(row['within'] for row in tess)} "
+            f"of {len(tess)} meshes"
+            + (f"; empty meshes (surface lost): {', '.join(empty)}" if empty else "")
             + (f"; not measured: {', '.join(missing)}" if missing else "") + ".")
     p = report["payloads"]
     items.append(f"Payloads: {p['refused']} of {p['payloads']} hostile formulas refused.")
@@ -989,7 +1017,8 @@ def main(argv=None):
     if args.quick:
         args.rays, args.repeat, args.samples = 60, 1, 5
         args.speed_size, args.lost_size = (48, 36), (64, 48)
-        args.picture_budget, sizes, fractions = 2.0, ((32, 24),), (3e-2,)
+        args.picture_budget, sizes = 2.0, ((32, 24),)
+        fractions = {IMPLICIT: (3e-2,), PARAMETRIC: (3e-2,)}
     began, load_start = time.perf_counter(), os.getloadavg()[0]
     out = pathlib.Path(args.out)
     pictures = out / "formulas"
@@ -1011,7 +1040,8 @@ def main(argv=None):
                                     *shown]),
                   machine=platform.machine(), cpus=os.cpu_count(),
                   python=platform.python_version(), numpy=np.__version__, repeat=args.repeat,
-                  picture_budget=args.picture_budget, tessellation_fractions=list(fractions),
+                  picture_budget=args.picture_budget,
+                  tessellation_fractions={kind: list(f) for kind, f in fractions.items()},
                   povray_version=None, speed=None, lost_pieces=None, accuracy=[], presets=[],
                   tessellation=[])
     report["skipped"] = ("POV-Ray is not installed (`apt-get install povray`)" if povray is None

@@ -110,15 +110,20 @@ def test_verify_root_proves_a_root_and_refuses_a_point_without_one(report):
 
 
 def test_tessellation_rows_are_within_tolerance(report):
-    rows = report.tessellation_rows(fractions=(3e-2,), names={"ENNEPER", "GENUS2"})
-    assert [row["name"] for row in rows] == ["GENUS2", "ENNEPER"]
+    rows = report.tessellation_rows(fractions=(3e-2,), names={"GYROID", "GENUS2", "ENNEPER"})
+    assert [row["name"] for row in rows] == ["GYROID", "GENUS2", "ENNEPER"]
     for row in rows:
         if row["faces"] is None:
             # Only an implicit preset may be unmeasured, and only for want of a tessellator.
             assert row["kind"] == "IMPLICIT" and "octree" in row["reason"]
+        elif row["faces"] == 0:
+            # Every preset has a surface in its box: an empty mesh lost it and is never
+            # "within tolerance", whatever deviation it reports.
+            assert row["empty"] and not row["within"]
         else:
             assert row["faces"] > 10
             assert 0.0 < row["max_deviation"] <= row["tolerance"] and row["within"]
+    assert rows[-1]["faces"] > 10                       # the parametric one is always measured
 
 
 def test_preset_picture_falls_back_to_the_tessellation_over_budget(report, tmp_path):
