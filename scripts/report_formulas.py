@@ -314,18 +314,29 @@ def speed_case(name, surface, width, height, repeat, povray, folder,
     slug = re.sub(r"[^a-z0-9]+", "_", name.lower())
     pov_path = write_isosurface_pov(os.path.join(folder, f"{slug}.pov"), ours_surface, camera,
                                     light, accuracy, max_gradient)
-    ours_times, pov_walls, pov_traces, passes, pov_hit, log = [], [], [], None, None, ""
+    ours_times, default_times, pov_walls, pov_traces = [], [], [], []
+    passes, default_passes, pov_hit, log = None, None, None, ""
     for _ in range(repeat):
         seconds, passes = render_core(ours_surface, camera, light=light)
         ours_times.append(seconds)
+        # Ours at its default accuracy (relative_tolerance 1e-12), in the same rounds.
+        seconds, default_passes = render_core(surface, camera, light=light)
+        default_times.append(seconds)
         wall, pov_hit, log = _povray_round(povray, pov_path, width, height)
         pov_walls.append(wall)
         pov_traces.append(povray_times(log).get("Trace", float("nan")))
     ours_hit = passes["index"] >= 0
+    default_hit = default_passes["index"] >= 0
     counts = coverage_counts(ours_hit, pov_hit, silhouette_mask(passes["index"]))
-    # Pixels only we hit (silhouettes, where the ray dips into the surface briefly): a sample
-    # is checked by mpmath for a root at our hit.
-    checked, verified = verify_pixels(ours_surface, camera, ours_hit & ~pov_hit, samples)
+    default_counts = coverage_counts(default_hit, pov_hit,
+                                     silhouette_mask(default_passes["index"]))
+    # Pixels only we hit (silhouettes): a sample is checked by mpmath for a root at our hit,
+    # with the root isolation's status of each, and traced again at the default accuracy.
+    statuses = {}
+    checked, verified = verify_pixels(ours_surface, camera, ours_hit & ~pov_hit, samples,
+                                      statuses=statuses)
+    default_checked, default_verified = verify_pixels(surface, camera, ours_hit & ~pov_hit,
+                                                      samples)
     row = dict(case=name, formula=surface.expression, box=[surface.lo.tolist(),
                                                             surface.hi.tolist()],
                size=[width, height], accuracy=accuracy,
@@ -334,7 +345,13 @@ def speed_case(name, surface, width, height, repeat, povray, folder,
                ours_rounds=ours_times, povray_wall=min(pov_walls), povray_rounds=pov_walls,
                povray_trace=min(pov_traces), povray_trace_rounds=pov_traces,
                povray_warning_gradient=povray_gradient_warning(log), coverage=counts,
-               ours_only_checked=checked, ours_only_verified=verified)
+               ours_only_checked=checked, ours_only_verified=verified,
+               ours_only_statuses=statuses, ours_only_sampled=sum(statuses.values()),
+               ours_only_default_hits=default_checked,
+               ours_only_default_verified=default_verified,
+               ours_default_seconds=min(default_times), ours_default_rounds=default_times,
+               default_coverage=default_counts)
+    row["ratio_default_trace"] = row["ours_default_seconds"] / row["povray_trace"]
     row["ratio_wall"] = row["ours_seconds"] / row["povray_wall"]
     row["ratio_trace"] = row["ours_seconds"] / row["povray_trace"]
     return row, passes
@@ -362,8 +379,13 @@ def verify_root(surface, origin, direction, t, relative=1e-7, digits=50):
     return bool(signs[0] * signs[1] < 0)
 
 
-def verify_pixels(surface, camera, mask, samples, seed=12):
+def verify_pixels(surface, camera, mask, samples, seed=12, statuses=None):
     """Trace ``samples`` random pixels of ``mask`` again and check each hit by ``verify_root``.
+
+    Parameters
+    ----------
+    statuses : dict, optional
+        Filled with the count of each ``ImplicitFormulaStats.status`` name over the sample.
 
     Returns
     -------
@@ -371,6 +393,7 @@ def verify_pixels(surface, camera, mask, samples, seed=12):
         How many of the sampled pixels' rays hit again, and at how many of those mpmath finds
         the sign change of a root.
     """
+    from core.formula.implicit import STATUS_NAMES
     pixels = np.argwhere(mask)
     if not len(pixels) or samples <= 0:
         return 0, 0
@@ -379,7 +402,10 @@ def verify_pixels(surface, camera, mask, samples, seed=12):
     rays = camera.rays()
     flat = pick[:, 0] * camera.size[0] + pick[:, 1]
     sample_rays = Rays(rays.origins[flat], rays.directions[flat])
-    hits = surface.intersect(sample_rays)
+    hits, stats = surface.intersect_with_stats(sample_rays)
+    if statuses is not None:
+        for code in stats.status:
+            statuses[STATUS_NAMES[code]] = statuses.get(STATUS_NAMES[code], 0) + 1
     verified = sum(verify_root(surface, sample_rays.origins[i], sample_rays.directions[i],
                                hits.t[i]) for i in range(len(flat)) if hits.hit[i])
     return int(hits.hit.sum()), int(verified)
@@ -550,7 +576,7 @@ def preset_picture(preset, out_dir, budget, sizes=PICTURE_SIZES):
     pilot_seconds, _ = render_core(surface, frame_camera(lo, hi, *PILOT_SIZE))
     overhead, per_pixel = 0.0, pilot_seconds / small
     larger = (4 * PILOT_SIZE[0], 4 * PILOT_SIZE[1])
-    if per_pixel * larger[0] * larger[1] <= budget / 3:
+    if per_pixel * larger[0] * larger[1] <= budget / 2:
         # A second pilot: cost = overhead + pixels × per-pixel cost, fitted through both
         # (the plan and the tiles' fixed costs dominate a 48-pixel render).
         seconds, _ = render_core(surface, frame_camera(lo, hi, *larger))
@@ -820,19 +846,39 @@ def markdown(report):
             "",
             "| function | size | max_gradient | ours s | POV-Ray wall s | POV-Ray trace s | "
             "ours / POV wall | ours / POV trace | pixels hit (ours / POV) | differ (off "
-            "silhouettes) | ours-only roots proven | POV-Ray warns |",
-            "|---|---|---:|---:|---:|---:|---:|---:|---|---|---|---|",
+            "silhouettes) | ours-only: sampled, status, roots proven | ours at 1e-12: s, "
+            "/ POV trace, differ | POV-Ray warns |",
+            "|---|---|---:|---:|---:|---:|---:|---:|---|---|---|---|---|",
         ]
         for row in report["speed"]:
-            c = row["coverage"]
+            c, cd = row["coverage"], row["default_coverage"]
+            status = ", ".join(f"{v} {k}" for k, v in sorted(row["ours_only_statuses"].items()))
             lines.append(
                 f"| {row['case']} | {row['size'][0]}×{row['size'][1]} | {row['max_gradient']:.4g}"
                 f" | {row['ours_seconds']:.2f} | {row['povray_wall']:.2f} | "
                 f"{row['povray_trace']:.3f} | {row['ratio_wall']:.2f} | {row['ratio_trace']:.1f}"
                 f" | {c['both'] + c['ours_only']:,} / {c['both'] + c['pov_only']:,} | "
                 f"{c['ours_only'] + c['pov_only']} ({c['mismatch_off_silhouette']}) | "
-                f"{row['ours_only_verified']} of {row['ours_only_checked']} | "
+                f"{row['ours_only_sampled']}: {status or '–'}; {row['ours_only_verified']} "
+                f"proven | {row['ours_default_seconds']:.2f}, {row['ratio_default_trace']:.1f}, "
+                f"{cd['ours_only'] + cd['pov_only']} ({cd['mismatch_off_silhouette']}) | "
                 f"{_warning(row['povray_warning_gradient'])} |")
+        lines.append("")
+        unresolved = sum(row["ours_only_statuses"].get("unresolved", 0)
+                         for row in report["speed"])
+        sampled = sum(row["ours_only_sampled"] for row in report["speed"])
+        proven = sum(row["ours_only_verified"] for row in report["speed"])
+        again = sum(row["ours_only_default_hits"] for row in report["speed"])
+        lines.append(
+            f"**The pixels only we hit are not roots.** Of {sampled} sampled silhouette pixels "
+            f"that ours hits at the matched accuracy and POV-Ray misses, {unresolved} are "
+            f"*unresolved* leaves of the root isolation and mpmath proves a root at {proven}; "
+            f"traced again at our default accuracy (`relative_tolerance` 1e-12), {again} of "
+            "them hit. So at this coarse tolerance `ImplicitFormula` reports false unresolved "
+            "hits on rays that pass just outside the surface (flagged in its statistics, "
+            "never certified): a defect of the root isolation at large tolerances, not a "
+            "piece POV-Ray lost. The *ours at 1e-12* column is our default accuracy in the "
+            "same rounds, with its own coverage difference against POV-Ray.")
         lines.append("")
         lines.append("Formulas: " + "; ".join(f"{row['case']}: `{row['formula']}`"
                                               for row in report["speed"]) + ".")
@@ -856,7 +902,9 @@ def markdown(report):
             "Left: POV-Ray with its default `max_gradient` 1.1; middle: POV-Ray with "
             f"`max_gradient` {enough['max_gradient']:.4g}; right: ours. Grey: hit by that "
             "render and by ours; blue: hit by ours, missed by that render; red: hit by that "
-            "render only.",
+            "render only. Our shaded render of the same frame:",
+            "",
+            "![ours, shaded](formulas/lost_pieces_ours.png)",
             "",
             "| renderer | max_gradient | pixels hit | ours hit, it missed | it hit, ours missed "
             "| differ off silhouettes | POV-Ray warns | seconds |",
@@ -971,9 +1019,14 @@ def summarise(report):
             f"Speed against POV-Ray 3.7's isosurface at the same accuracy, one thread: ours / "
             f"POV-Ray = {min(walls):.2f}–{max(walls):.2f}× by wall time (POV-Ray's start-up "
             f"included) and {min(traces):.0f}–{max(traces):.0f}× against its trace time alone "
-            f"(above 1 is slower), over {len(walls)} functions; hit agreement "
-            f"{min(row['coverage']['agreement'] for row in report['speed']) * 100:.2f} % of "
-            "pixels or better.")
+            f"(above 1 is slower), over {len(walls)} functions; at our default accuracy "
+            f"(1e-12) {min(r['ratio_default_trace'] for r in report['speed']):.0f}–"
+            f"{max(r['ratio_default_trace'] for r in report['speed']):.0f}× its trace time. Hit "
+            f"agreement {min(row['coverage']['agreement'] for row in report['speed']) * 100:.2f}"
+            " % of pixels or better at the matched accuracy (the differences are silhouette "
+            "pixels only we hit, false unresolved hits, see the section), "
+            f"{min(r['default_coverage']['agreement'] for r in report['speed']) * 100:.2f} % "
+            "at our default accuracy.")
     lost = report["lost_pieces"]
     if lost:
         items.append(

@@ -163,6 +163,9 @@ def test_povray_finds_the_same_sphere_at_the_same_accuracy(report, tmp_path):
     assert coverage["mismatch_off_silhouette"] == 0
     assert row["relative_tolerance"] == pytest.approx(1e-3 / np.sqrt(12.0))
     assert row["povray_trace"] > 0.0 and row["ours_seconds"] > 0.0
+    # At our default accuracy the coverage is POV-Ray's off silhouettes too.
+    assert row["default_coverage"]["mismatch_off_silhouette"] == 0
+    assert row["ours_only_sampled"] == sum(row["ours_only_statuses"].values())
 
 
 @needs_povray
