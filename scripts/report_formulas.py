@@ -31,10 +31,11 @@ Writes ``formulas.md``, ``formulas.json`` and pictures under ``formulas/`` into 
    are counted, and a sample of them is verified by mpmath (the formula evaluated at 50 digits
    changes sign across our hit, inside the box: a root is there).
 4. **Pictures** of every preset (``core.formula.PRESETS``) rendered through the core (shaded,
-   one light), and **tessellation** of every parametric preset by
-   ``core.tessellation.tessellate`` at three tolerances relative to its size: faces, the
-   measured largest deviation, seconds. Implicit presets tessellate once an octree tessellator
-   accepts ``ImplicitFormula``; until then their rows say "not measured".
+   one light), and **tessellation** of every preset by ``core.tessellation.tessellate`` (the
+   adaptive quadtree for parametric presets, the interval octree for implicit ones) at three
+   tolerances relative to its size: faces, the measured largest deviation, seconds. Where
+   ``tessellate`` refuses an ``ImplicitFormula`` (a tree without the octree), the implicit
+   rows say "not measured: octree tessellation not merged".
 5. **Payloads**: the hostile formulas of ``tests/core/formula/test_security.py``, each parsed
    again here and counted as refused (that test proves nothing ran).
 
@@ -639,9 +640,9 @@ def draw_mesh(surface, path, size, tolerance):
 
 #: Tessellation tolerances, as fractions of each preset's box diagonal, by kind: the parametric
 #: tessellator's normal-angle criterion (``ADAPTIVE_ANGLE_TOLERANCE``) decides alone above
-#: about 1e-3 (the same mesh at every tolerance); the octree took from 5 s (heart) to over
-#: 2 minutes (Barth sextic) at 3e-3 on this machine, so its finest is 1e-2.
-TESSELLATION_FRACTIONS = {IMPLICIT: (1e-1, 3e-2, 1e-2), PARAMETRIC: (1e-3, 3e-4, 1e-4)}
+#: about 1e-3 (the same mesh at every tolerance); the octree takes 0.2-1.6 s per preset at
+#: 3e-3 on this machine.
+TESSELLATION_FRACTIONS = {IMPLICIT: (3e-2, 1e-2, 3e-3), PARAMETRIC: (1e-3, 3e-4, 1e-4)}
 
 
 def tessellation_rows(fractions=TESSELLATION_FRACTIONS, names=None):
@@ -958,13 +959,13 @@ def markdown(report):
               + "; ".join(f"{', '.join(f'{f:g}' for f in fractions)} ({kind.lower()})"
                           for kind, fractions in report["tessellation_fractions"].items())
               + " times each preset's box diagonal (the parametric tessellator's normal-angle "
-              "criterion alone decides above about 1e-3; the octree took from 5 s to over 2 "
-              "minutes per preset at 3e-3). Parametric presets go through the adaptive quadtree "
+              "criterion alone decides above about 1e-3). Parametric presets go through the "
+              "adaptive quadtree "
               "(`core/tessellation/adaptive.py`), implicit ones through the interval octree "
               "(`core/tessellation/octree.py`). *deviation*: the largest mesh-to-surface "
               "distance the tessellator itself measured (parametric: edge midpoints, face "
               "centroids and quad diagonal midpoints projected on the exact surface; octree: "
-              "face centroids, edge midpoints and vertices by Newton foot points). *hidden*: "
+              "its certified foot-point bounds, see `core/tessellation/octree.py`). *hidden*: "
               "octree leaves whose enclosure holds 0 but whose lattice corners show no sign "
               "change (where a thin piece may be lost). A mesh is *within* tolerance only "
               "if it has faces: every preset has a surface in its box.", "",
