@@ -631,10 +631,12 @@ def draw_mesh(surface, path, size, tolerance):
     for setter, a, b in zip((axes.set_xlim, axes.set_ylim, axes.set_zlim), lo, hi):
         setter(a, b)
     axes.set_box_aspect(hi - lo)
+    from core.render.images import linear_to_srgb
+    background = tuple(float(v) for v in linear_to_srgb(np.array(WORLD)))
     axes.set_axis_off()
-    axes.set_facecolor(WORLD)
+    axes.set_facecolor(background)
     figure.subplots_adjust(0, 0, 1, 1)
-    figure.savefig(path, facecolor=(0.05, 0.05, 0.06))
+    figure.savefig(path, facecolor=background)
     plt.close(figure)
 
 
@@ -695,21 +697,27 @@ def tessellation_chart(rows, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     figure, (left, right) = plt.subplots(1, 2, figsize=(9.6, 3.8), dpi=100)
-    for name in dict.fromkeys(row["name"] for row in rows):
+    colours = plt.get_cmap("tab20").colors
+    highest = 1.0
+    for index, name in enumerate(dict.fromkeys(row["name"] for row in rows)):
         mine = [row for row in rows if row["name"] == name and row["faces"]]
         if not mine:
             continue
+        # Implicit presets solid (octree), parametric dashed (quadtree).
+        style = dict(color=colours[index % len(colours)], marker="o",
+                     ls="-" if mine[0]["kind"] == IMPLICIT else "--", label=mine[0]["label"])
         x = [row["fraction"] for row in mine]
-        left.loglog(x, [row["faces"] for row in mine], "o-", label=mine[0]["label"])
-        right.semilogx(x, [row["max_deviation"] / row["tolerance"] for row in mine], "o-",
-                       label=mine[0]["label"])
+        ratio = [row["max_deviation"] / row["tolerance"] for row in mine]
+        highest = max(highest, max(ratio))
+        left.loglog(x, [row["faces"] for row in mine], **style)
+        right.semilogx(x, ratio, **style)
     left.set_xlabel("tolerance / box diagonal")
     left.set_ylabel("faces")
     left.invert_xaxis()
     right.axhline(1.0, color="k", lw=0.8, ls="--")
     right.set_xlabel("tolerance / box diagonal")
     right.set_ylabel("measured deviation / tolerance")
-    right.set_ylim(0.0, 1.1)
+    right.set_ylim(0.0, 1.05 * highest + 0.05)
     right.invert_xaxis()
     left.legend(fontsize=7)
     for axes in (left, right):
@@ -833,14 +841,15 @@ def markdown(report):
             f"{report['speed'][0]['accuracy']} (its default) stops its bisection once the "
             "bracket along its unit ray is shorter than a; ours gets `relative_tolerance` = a / "
             "box diagonal, so its leaves are at most a long too (ours then polishes the root by "
-            "Newton steps and proves it; POV-Ray returns the bracket's far end). POV-Ray's "
+            "Newton steps; POV-Ray returns the bracket's far end). POV-Ray's "
             f"`max_gradient` is {POV_GRADIENT_MARGIN} × the largest |∇F| at the nodes of a "
             f"{GRADIENT_SAMPLES}³ grid over the box, so that it finds the whole surface (the "
             "coverage columns check it; *POV-Ray warns* quotes its own max_gradient warning: "
             "\"slow\" when the largest difference quotient it met along its rays was well "
             "below the max_gradient given, \"holes\" when above; – when it gave none). "
-            "*ours-only roots proven*: of up to 10 random pixels that we hit and POV-Ray does "
-            "not, those where mpmath finds F changing sign across our hit (as in the next "
+            "*ours-only*: up to 10 random pixels that we hit and POV-Ray does not, traced "
+            "again: the root isolation's status of each (`ImplicitFormulaStats.status`) and "
+            "at how many mpmath finds F changing sign across our hit (as in the next "
             "section). Ours: plan and render of the shaded and index passes. "
             f"POV-Ray: wall time (start-up and parse included) and its own *Trace Time*. Best "
             f"of {report['repeat']} interleaved rounds each.",
@@ -1019,10 +1028,10 @@ def summarise(report):
         items.append(
             f"Speed against POV-Ray 3.7's isosurface at the same accuracy, one thread: ours / "
             f"POV-Ray = {min(walls):.2f}–{max(walls):.2f}× by wall time (POV-Ray's start-up "
-            f"included) and {min(traces):.0f}–{max(traces):.0f}× against its trace time alone "
+            f"included) and {min(traces):.1f}–{max(traces):.1f}× against its trace time alone "
             f"(above 1 is slower), over {len(walls)} functions; at our default accuracy "
-            f"(1e-12) {min(r['ratio_default_trace'] for r in report['speed']):.0f}–"
-            f"{max(r['ratio_default_trace'] for r in report['speed']):.0f}× its trace time. Hit "
+            f"(1e-12) {min(r['ratio_default_trace'] for r in report['speed']):.1f}–"
+            f"{max(r['ratio_default_trace'] for r in report['speed']):.1f}× its trace time. Hit "
             f"agreement {min(row['coverage']['agreement'] for row in report['speed']) * 100:.2f}"
             " % of pixels or better at the matched accuracy (the differences are silhouette "
             "pixels only we hit, false unresolved hits, see the section), "
@@ -1063,9 +1072,26 @@ def main(argv=None):
     parser.add_argument("--samples", type=int, default=40,
                         help="lost pixels verified by mpmath")
     parser.add_argument("--povray", default=shutil.which("povray"))
+    parser.add_argument("--from-json", action="store_true",
+                        help="rewrite formulas.md, the summary and the tessellation chart "
+                             "from --out's formulas.json without measuring anything")
     parser.add_argument("--parts", nargs="*",
                         default=["accuracy", "speed", "lost", "presets", "tessellation"])
     args = parser.parse_args(argv)
+    if args.from_json:
+        out = pathlib.Path(args.out)
+        with open(out / "formulas.json") as handle:
+            report = json.load(handle)
+        report["summary"] = summarise(report)
+        if report["tessellation"]:
+            tessellation_chart(report["tessellation"], str(out / "formulas" / "tessellation.png"))
+        with open(out / "formulas.json", "w") as handle:
+            json.dump(report, handle, indent=1)
+            handle.write("\n")
+        with open(out / "formulas.md", "w") as handle:
+            handle.write(markdown(report) + "\n")
+        print("\n".join(report["summary"]))
+        return 0
     sizes = PICTURE_SIZES
     fractions = TESSELLATION_FRACTIONS
     if args.quick:
