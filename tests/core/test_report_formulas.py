@@ -152,6 +152,10 @@ def test_accuracy_part_writes_markdown_and_json(report, tmp_path):
     assert "Not measured: not requested in this run" in text
     assert "hostile formulas refused" in text
     assert "--out" not in text.splitlines()[2]
+    # --from-json rewrites the same Markdown from the JSON alone, measuring nothing.
+    (tmp_path / "formulas.md").unlink()
+    assert report.main(["--from-json", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "formulas.md").read_text() == text
 
 
 @needs_povray
