@@ -204,7 +204,8 @@ def write_isosurface_pov(path, surface, camera, light, accuracy, max_gradient):
         "background { rgbt <0, 0, 0, 1> }",
         f"light_source {{ {vector(P @ np.asarray(light.location))} rgb 1 shadowless }}",
         f"isosurface {{ function {{ {pov_function(surface.formula)} }}",
-        f"  contained_by {{ box {{ {vector(np.minimum(lo, hi))}, {vector(np.maximum(lo, hi))} }} }}",
+        f"  contained_by {{ box {{ {vector(np.minimum(lo, hi))}, "
+        f"{vector(np.maximum(lo, hi))} }} }}",
         f"  open accuracy {accuracy!r} max_gradient {max_gradient!r}",
         f"  pigment {{ rgb {vector(ALBEDO)} }} finish {{ ambient 0.05 diffuse 0.8 }}",
         "}",
@@ -525,7 +526,7 @@ def accuracy_rows(count, seed=3, cases=None):
     """Accuracy of each formula surface and its built-in twin against mpmath on ``count`` rays.
 
     The exact normal is the twin's gradient at the exact (mpmath, rounded once) hit point. The
-    parametric formulas' normals follow ∂P/∂u × ∂P/∂v, which may face inward: their angle is
+    parametric formulas' normals follow ∂P/∂u × ∂P/∂v (maybe inward): their angle is
     taken up to sign, and ``outward`` counts the hits whose normal faces out.
     """
     rows = []
@@ -802,7 +803,8 @@ def markdown(report):
         "nearest hits of the twin from the exact float64 rays (`tests/core/reference.py`); the "
         "exact normal is the twin's gradient at that point. *distance*: |point − exact point|; "
         "*angle*: between the normal and the exact normal (up to sign for the parametric "
-        "formulas, whose ∂P/∂u × ∂P/∂v may face inward: *outward* counts hits facing out); "
+        "formulas, whose ∂P/∂u × ∂P/∂v may face inward: *outward* counts hits facing "
+        "out); "
         "*disagree*: rays where one hits and the other misses; *bound holds*: every hit's "
         "`Hits.error` is at least its true distance error. *vs built-in*: hit/miss differences "
         "and largest point distance between the formula and the built-in on the same rays.",
@@ -924,7 +926,8 @@ def markdown(report):
             c = run["coverage"]
             lines.append(f"| {label} | {run['max_gradient']:.4g} | {c['both'] + c['pov_only']:,}"
                          f" | {c['ours_only']:,} | {c['pov_only']:,} | "
-                         f"{c['mismatch_off_silhouette']:,} | {_warning(run['warning_gradient'])} | "
+                         f"{c['mismatch_off_silhouette']:,} | "
+                         f"{_warning(run['warning_gradient'])} | "
                          f"{run['seconds']:.2f} |")
         lines.append(f"| ours | – | {lost['ours_pixels']:,} | – | – | – | – | "
                      f"{lost['ours_seconds']:.2f} |")
