@@ -34,20 +34,26 @@ its box in four steps, each vectorised over arrays of cells (no Python loop per 
 
 Guarantees and limits: no part of the surface lies in a dropped cell. A component of the
 surface whose inside {F < 0} (or outside) contains a ball of diameter √3·h holds a lattice
-vertex of each sign and is meshed; a piece thinner than that inside a kept leaf (a thin shell)
-can be missed by the signs at the lattice vertices. ``segments`` of the returned mesh reports
-the leaf size, the leaf count and ``hidden``, the kept leaves whose enclosure holds 0 but whose
-corners show no sign change (where such a piece may hide, or the enclosure is loose).
+vertex of each sign and is meshed. A thinner piece inside kept leaves whose corners all share
+one sign (a thin shell) is looked for by a witness search (``_witnesses``: Newton from the
+cell's centre, then probes past the foot); where a point of the other sign is found away from
+the resolved surface, the corners of those leaves take that sign and the band of such leaves
+is meshed, its vertices moved onto F = 0 (both sides of a shell thinner than a leaf may land
+on the same sheet). The search is a heuristic: ``segments`` of the returned mesh reports
+``hidden``, the kept cells above the leaves whose leaves show no sign change (where a piece may
+still hide, or the enclosure is merely loose). Near singular points of F (∇F = 0: cusps,
+nodes) the local refinement may not reach the tolerance; the measured value is reported.
 """
 
 import numpy as np
 
 from ..tolerances import (OCTREE_BLOCK_CELLS, OCTREE_EDGE_BISECTIONS, OCTREE_FOOT_CONVERGED,
-                          OCTREE_FOOT_STEPS, OCTREE_LEAF_FACTOR, OCTREE_LOCAL_FRACTION,
-                          OCTREE_MAX_DEPTH, OCTREE_MAX_REFINEMENTS,
-                          OCTREE_MAX_LEAVES, OCTREE_MAX_MOVE, OCTREE_MAX_PASSES,
-                          OCTREE_MAX_SHRINK, OCTREE_MEAN_VALUE_ROUNDINGS, OCTREE_MIN_SHRINK,
-                          OCTREE_NEWTON_STEPS, OCTREE_VERTEX_CERTIFY, gamma)
+                          OCTREE_FOOT_SETTLED, OCTREE_FOOT_STEPS, OCTREE_LEAF_FACTOR,
+                          OCTREE_LOCAL_FRACTION, OCTREE_MAX_DEPTH, OCTREE_MAX_LEAVES,
+                          OCTREE_MAX_MOVE, OCTREE_MAX_PASSES, OCTREE_MAX_REFINEMENTS,
+                          OCTREE_MAX_SHRINK, OCTREE_MEAN_VALUE_LEVEL, OCTREE_MEAN_VALUE_ROUNDINGS,
+                          OCTREE_MIN_SHRINK, OCTREE_NEWTON_STEPS, OCTREE_VERTEX_CERTIFY,
+                          OCTREE_WITNESS_PROBES, gamma)
 from .mesh import PolyMesh
 
 # -- the cube, its edges and the manifold dual-contouring table --------------------------------
@@ -190,51 +196,63 @@ def _enclosure_holds_zero(formula, lattice, cells, level):
         block = cells[start:start + OCTREE_BLOCK_CELLS]
         box_lo = lattice.coordinates(block << shift)
         box_hi = lattice.coordinates((block + 1) << shift)
-        centre = 0.5 * (box_lo + box_hi)
-        # The centre must be a point of the box for the mean-value form; in float64 it is.
-        enclosure = formula.interval_gradient(*((box_lo[:, a], box_hi[:, a]) for a in range(3)))
-        value = enclosure.value
+        # The natural enclosure first (cheaper); the mean-value form only where it holds 0.
         # lo = hi = NaN where F is NaN on the whole cell: no surface there either.
-        holds = (value.lo <= 0.0) & (value.hi >= 0.0)
-        at_centre = formula.interval(*((centre[:, a], centre[:, a]) for a in range(3)))
-        # Radius of the mean-value form Σ max|∂F/∂xᵢ|·rᵢ, rᵢ ≥ the largest |xᵢ − cᵢ| in the cell.
-        radius = np.maximum(centre - box_lo, box_hi - centre)
-        slope = np.maximum(np.abs(enclosure.lo), np.abs(enclosure.hi))
-        with np.errstate(invalid="ignore", over="ignore"):
-            spread = np.where(radius > 0.0, slope * radius, 0.0).sum(axis=1)
-            spread = spread * (1.0 + gamma(OCTREE_MEAN_VALUE_ROUNDINGS))
-            mv_lo = at_centre.lo - spread
-            mv_hi = at_centre.hi + spread
-            mv_lo = mv_lo - gamma(OCTREE_MEAN_VALUE_ROUNDINGS) * np.abs(mv_lo)
-            mv_hi = mv_hi + gamma(OCTREE_MEAN_VALUE_ROUNDINGS) * np.abs(mv_hi)
-        # Only where F is defined at the centre (the form relates defined points).
-        usable = ~at_centre.undefined & np.isfinite(mv_lo) & np.isfinite(mv_hi)
-        holds &= ~usable | ((mv_lo <= 0.0) & (mv_hi >= 0.0))
+        natural = formula.interval(*((box_lo[:, a], box_hi[:, a]) for a in range(3)))
+        holds = (natural.lo <= 0.0) & (natural.hi >= 0.0)
+        if level >= OCTREE_MEAN_VALUE_LEVEL and holds.any():
+            rows = np.flatnonzero(holds)
+            holds[rows] = _mean_value_holds_zero(formula, box_lo[rows], box_hi[rows])
         keep[start:start + block.shape[0]] = holds
     return keep
 
 
+def _mean_value_holds_zero(formula, box_lo, box_hi):
+    """(M,) bool: whether the mean-value enclosure of F over (M, 3) boxes may hold 0."""
+    centre = 0.5 * (box_lo + box_hi)
+    # The centre must be a point of the box for the mean-value form; in float64 it is.
+    enclosure = formula.interval_gradient(*((box_lo[:, a], box_hi[:, a]) for a in range(3)))
+    value = enclosure.value
+    holds = (value.lo <= 0.0) & (value.hi >= 0.0)
+    at_centre = formula.interval(*((centre[:, a], centre[:, a]) for a in range(3)))
+    # Radius of the mean-value form Σ max|∂F/∂xᵢ|·rᵢ, rᵢ ≥ the largest |xᵢ − cᵢ| in the box.
+    radius = np.maximum(centre - box_lo, box_hi - centre)
+    slope = np.maximum(np.abs(enclosure.lo), np.abs(enclosure.hi))
+    with np.errstate(invalid="ignore", over="ignore"):
+        spread = np.where(radius > 0.0, slope * radius, 0.0).sum(axis=1)
+        spread = spread * (1.0 + gamma(OCTREE_MEAN_VALUE_ROUNDINGS))
+        mv_lo = at_centre.lo - spread
+        mv_hi = at_centre.hi + spread
+        mv_lo = mv_lo - gamma(OCTREE_MEAN_VALUE_ROUNDINGS) * np.abs(mv_lo)
+        mv_hi = mv_hi + gamma(OCTREE_MEAN_VALUE_ROUNDINGS) * np.abs(mv_hi)
+    # Only where F is defined at the centre (the form relates defined points).
+    usable = ~at_centre.undefined & np.isfinite(mv_lo) & np.isfinite(mv_hi)
+    return holds & (~usable | ((mv_lo <= 0.0) & (mv_hi >= 0.0)))
+
+
 def _cull(formula, lattice, max_leaves):
-    """The leaves (L, 3) of the finest level whose enclosure of F may hold 0."""
+    """The leaves (L, 3) of the finest level that may hold a zero of F.
+
+    Levels 0 … depth − 1 are culled by enclosures; the leaves are all children of the cells
+    kept at depth − 1 (the signs at their corners, not another enclosure, decide where the mesh
+    goes, so a last round of enclosures would only save point evaluations, at many times their
+    cost). With depth 0 the root cells themselves are culled.
+    """
     grid = np.stack(np.meshgrid(*(np.arange(n) for n in lattice.root), indexing="ij"), axis=-1)
     cells = grid.reshape(-1, 3)
-    for level in range(lattice.depth + 1):
+    for level in range(max(lattice.depth, 1)):
         cells = cells[_enclosure_holds_zero(formula, lattice, cells, level)]
-        if level == lattice.depth:
+        if lattice.depth == 0:
             break
-        if cells.shape[0] > max_leaves:
+        if cells.shape[0] * 8 > max_leaves:
             raise ValueError(
                 f"tolerance is too small for this formula surface: its octree would keep more "
                 f"than {max_leaves} leaves (OCTREE_MAX_LEAVES)")
         cells = ((cells[:, None, :] << 1) + _CORNERS[None, :, :]).reshape(-1, 3)
-    if cells.shape[0] > max_leaves:
-        raise ValueError(
-            f"tolerance is too small for this formula surface: its octree keeps "
-            f"{cells.shape[0]} leaves, more than {max_leaves} (OCTREE_MAX_LEAVES)")
     return cells
 
 
-# -- marching tetrahedra ------------------------------------------------------------------------
+# -- point evaluations ----------------------------------------------------------------------------
 def _values(formula, points):
     with np.errstate(all="ignore"):
         return formula.values(points[:, 0], points[:, 1], points[:, 2])
@@ -278,14 +296,15 @@ def _unit(vectors):
     return unit, good
 
 
-def _newton(formula, points, free, steps, lo, hi, reach=None):
+def _newton(formula, points, free, steps, lo, hi, reach=None, settled=0.0):
     """Newton foot-point steps p ← p − F·g/|g|², g = ∇F on the ``free`` axes (0 on the others).
 
     A point on a wall of the box keeps that coordinate (``free`` False there), so it moves
     within the wall to the wall's curve of the surface. Steps are clipped to the box; where a
     step is not finite or would take the point farther than ``reach`` (M,) from where it began,
-    the point stops. Returns the points (M, 3), the path length (M,), the last step's length
-    (M,) and whether every step was taken (M,).
+    the point stops; a point also stops once its step is at most ``settled`` or at the
+    rounding level of its coordinates. Returns the points (M, 3), the path length (M,), the
+    last step's length (M,) and whether every step was taken (M,).
     """
     start = points.copy()
     points = points.copy()
@@ -313,7 +332,8 @@ def _newton(formula, points, free, steps, lo, hi, reach=None):
         path[taken] += length[good]
         last[taken] = length[good]
         # Stop points whose step reached the rounding level of their coordinates.
-        still = length[good] > 4.0 * np.spacing(np.abs(moved[good]).max(axis=1))
+        still = length[good] > np.maximum(4.0 * np.spacing(np.abs(moved[good]).max(axis=1)),
+                                          settled)
         active = taken[still]
     return points, path, last, ok
 
@@ -321,6 +341,35 @@ def _newton(formula, points, free, steps, lo, hi, reach=None):
 def _free_axes(points, lo, hi):
     """(M, 3) bool: the axes on which a point is not on a wall of the box."""
     return (points > lo) & (points < hi)
+
+
+def _witnesses(formula, lattice, cells, negative, scale=1):
+    """(M,) bool: whether a point of the opposite sign to the corners is found in each cell.
+
+    From the cell's centre, Newton steps toward F = 0, then probes past the foot along
+    ∓∇F at distances h·2^−k (h the cell's diagonal), k < ``OCTREE_WITNESS_PROBES``; cells are
+    ``scale`` leaves wide;
+    a probe inside the cell with the opposite sign is a witness (a heuristic search: a cell
+    without one may still hold a piece, and is counted in ``hidden``).
+    """
+    box_lo = lattice.coordinates(cells * scale)
+    box_hi = lattice.coordinates((cells + 1) * scale)
+    centre = 0.5 * (box_lo + box_hi)
+    diagonal = np.linalg.norm(box_hi - box_lo, axis=1)
+    free = np.ones(centre.shape, dtype=bool)
+    foot, _, _, _ = _newton(formula, centre, free, OCTREE_NEWTON_STEPS, lattice.lo - diagonal.max(),
+                            lattice.hi + diagonal.max(), diagonal)
+    _, gradient = _gradient(formula, foot)
+    direction, regular = _unit(gradient)
+    # Toward the other sign: F decreases along −∇F (from positive corners), rises along +∇F.
+    direction = np.where(negative[:, None], direction, -direction)
+    found = np.zeros(cells.shape[0], dtype=bool)
+    for k in range(OCTREE_WITNESS_PROBES):
+        probe = foot + (diagonal * 2.0 ** -k)[:, None] * direction
+        inside = ((probe >= box_lo) & (probe <= box_hi)).all(axis=1)
+        value = _values(formula, probe)
+        found |= regular & inside & np.where(negative, value > 0.0, value < 0.0)
+    return found
 
 
 def _dual_cells(lattice, leaves):
@@ -339,7 +388,7 @@ def _dual_cells(lattice, leaves):
     return cells[first], ids
 
 
-def _polygonise(surface, lattice, leaves):
+def _polygonise(surface, lattice, leaves, forced=None):
     """The quad mesh of the zero set over the kept leaves (manifold dual contouring).
 
     One vertex per surface component of each cell (``_component_table``), one quad per lattice
@@ -367,8 +416,58 @@ def _polygonise(surface, lattice, leaves):
     negative = node_negative[corner_node]
     code = np.where(valid, (negative * (1 << np.arange(8))).sum(axis=1), 0)
     in_box = ((cells >= 0) & (cells < lattice.cells)).all(axis=1)
+    # Cells kept by the culling (the leaves' parents) whose leaves show no sign change.
     uniform = in_box & valid & ((code == 0) | (code == 255))
-    hidden = int(uniform.sum())
+    parents, parent_of = np.unique(lattice.node_id(cells[in_box] >> 1), return_inverse=True)
+    changing = np.zeros(parents.size, dtype=bool)
+    changing[parent_of[~uniform[in_box]]] = True
+    hidden = int((~changing).sum())
+    # Step 0: a piece thinner than the lattice (a thin shell) inside leaves whose corners all
+    # have one sign s: where a point of sign −s is found in the leaf (``_witnesses``) and no
+    # corner of it belongs to a cell with a sign change (the piece is apart from the resolved
+    # surface), its corners take the sign −s, so the piece is meshed as the boundary of the
+    # band of such leaves, whose vertices Newton then moves onto F = 0.
+    if forced is not None:
+        node_negative[np.searchsorted(nodes, forced[0])] = forced[1]
+        negative = node_negative[corner_node]
+        code = np.where(valid, (negative * (1 << np.arange(8))).sum(axis=1), 0)
+    elif uniform.any():
+        # One search per culled cell above the leaves whose leaves all share one sign.
+        hidden_parent = np.flatnonzero(~changing)
+        member = np.zeros(cells.shape[0], dtype=bool)
+        member[np.flatnonzero(in_box)] = ~changing[parent_of]
+        parent_cells = np.zeros((parents.size, 3), dtype=np.int64)
+        parent_cells[parent_of] = cells[in_box] >> 1
+        parent_negative = np.zeros(parents.size, dtype=bool)
+        parent_negative[parent_of] = code[in_box] == 255
+        found = np.zeros(parents.size, dtype=bool)
+        scale = 2 if lattice.depth > 0 else 1
+        if hidden_parent.size:
+            found[hidden_parent] = _witnesses(formula, lattice, parent_cells[hidden_parent],
+                                              parent_negative[hidden_parent], scale)
+        # Then one per leaf of the parents where one was found: the band is the leaves'.
+        candidate = np.zeros(cells.shape[0], dtype=bool)
+        candidate[np.flatnonzero(in_box)] = found[parent_of]
+        candidate = np.flatnonzero(candidate & member & uniform)
+        witness = np.zeros(cells.shape[0], dtype=bool)
+        if candidate.size:
+            witness[candidate] = _witnesses(formula, lattice, cells[candidate],
+                                            code[candidate] == 255)
+        near_surface = np.zeros(nodes.shape[0], dtype=bool)
+        near_surface[corner_node[valid & ~((code == 0) | (code == 255))]] = True
+        flip = witness & ~near_surface[corner_node].any(axis=1)
+        if flip.any():
+            # Mesh again with the band's neighbours among the leaves (the band's boundary lies
+            # on their faces), the witnessed corners' signs forced.
+            flipped = cells[flip]
+            near = (flipped[:, None, :] + _NEIGHBOURS[None, :, :]).reshape(-1, 3)
+            near = near[((near >= 0) & (near < lattice.cells)).all(axis=1)]
+            grown = np.unique(np.concatenate([leaves, near]), axis=0)
+            forced_nodes, first_at = np.unique(nodes[corner_node[flip]].reshape(-1),
+                                               return_index=True)
+            labels = np.repeat(code[flip] == 0, 8)[first_at]
+            mesh, _ = _polygonise(surface, lattice, grown, (forced_nodes, labels))
+            return mesh, hidden
 
     # Step 1: one vertex per (cell, component), first at the mean of its edge crossings.
     component = _COMPONENT[code]                                          # (C, 12)
@@ -381,7 +480,10 @@ def _polygonise(surface, lattice, leaves):
     f1 = values[cell_of, _EDGE_UPPER[edge_of]]
     with np.errstate(all="ignore"):
         t = np.clip(f0 / (f0 - f1), 0.0, 1.0)
-    t = np.where(np.isfinite(t), t, 0.5)
+    # An edge whose signs were set by a witness (step 0) starts at its middle.
+    t = np.where(((f0 < 0.0) == negative[cell_of, _EDGE_LOWER[edge_of]])
+                 & ((f1 < 0.0) == negative[cell_of, _EDGE_UPPER[edge_of]]) & np.isfinite(t),
+                 t, 0.5)
     p0 = lattice.coordinates(cells[cell_of] + _CORNERS[_EDGE_LOWER[edge_of]])
     p1 = lattice.coordinates(cells[cell_of] + _CORNERS[_EDGE_UPPER[edge_of]])
     crossing = p0 + t[:, None] * (p1 - p0)
@@ -413,13 +515,22 @@ def _polygonise(surface, lattice, leaves):
         edge_pick[vertex_of] = np.arange(vertex_of.size)       # any one crossing per vertex
         bad = np.flatnonzero(~good)
         pick = edge_pick[bad]
-        root = _bisect(formula, p0[pick], p1[pick], f0[pick])
-        vertices[bad] = np.clip(root, lo, hi)
+        real = (f0[pick] < 0.0) != (f1[pick] < 0.0)       # not an edge set by a witness
+        root = _bisect(formula, p0[pick[real]], p1[pick[real]], f0[pick[real]])
+        vertices[bad[real]] = np.clip(root, lo, hi)
+        # A vertex of a witnessed band (no real crossing on its edges): the nearest root on
+        # lines along ∇F and the axes from its start, within two leaf diagonals.
+        if (~real).any():
+            vertices[bad[~real]] = _project_new(formula, start_points[bad[~real]],
+                                                2.0 * reach[bad[~real]], lo, hi, size)
         gradient[bad] = _gradient(formula, vertices[bad])[1]
 
-    # Step 3: a quad per crossing lattice edge of the kept leaves (all inside the box).
+    # Step 3: a quad per crossing lattice edge of the kept leaves (all inside the box; NaN at
+    # an end means no crossing).
     offsets = lattice.node_id(_CORNERS[_EDGE_LOWER]) - lattice.node_id(_CORNERS[:1])
-    edge_keys = np.unique((lattice.node_id(leaves)[:, None] + offsets[None, :]) * 3
+    # Only leaves with a sign change at their corners hold crossing edges.
+    crossing_leaves = cells[in_box & valid & ~((code == 0) | (code == 255))]
+    edge_keys = np.unique((lattice.node_id(crossing_leaves)[:, None] + offsets[None, :]) * 3
                           + _EDGES[None, :, 1])
     edge_lower, axis = edge_keys // 3, edge_keys % 3
     lower_at = np.searchsorted(nodes, edge_lower)
@@ -474,7 +585,7 @@ def _polygonise(surface, lattice, leaves):
 
 
 # -- measurement --------------------------------------------------------------------------------
-def foot_distance(formula, points, lo, hi):
+def foot_distance(formula, points, lo, hi, settled=0.0):
     """Certified upper bounds on the distance from (M, 3) points to the surface inside the box.
 
     Newton foot-point steps (``_newton``; a point on a wall moves within it) trace a path from
@@ -490,7 +601,8 @@ def foot_distance(formula, points, lo, hi):
     """
     size = 0.5 * float(np.max(hi - lo))
     free = _free_axes(points, lo, hi)
-    feet, path, last, ok = _newton(formula, points, free, OCTREE_FOOT_STEPS, lo, hi)
+    feet, path, last, ok = _newton(formula, points, free, OCTREE_FOOT_STEPS, lo, hi,
+                                   settled=settled)
     _, gradient = _gradient(formula, feet)
     direction, regular = _unit(np.where(free, gradient, 0.0))
     # A point pinned on all axes (a box corner) or at a zero of the wall-tangent gradient is
@@ -503,7 +615,7 @@ def foot_distance(formula, points, lo, hi):
     return np.where(certified, path + delta, np.inf)
 
 
-def face_deviation(surface, mesh):
+def face_deviation(surface, mesh, tolerance=0.0):
     """Largest distance to the surface per face, (F,) float, from its samples.
 
     Samples: each vertex, each edge's midpoint, each face's centroid and, of a quad, both
@@ -542,7 +654,9 @@ def face_deviation(surface, mesh):
     vertex_of = vertex_of.reshape(faces.shape)
     samples = np.concatenate([mesh.vertices[used], edge_points, centroid,
                               diagonals.reshape(-1, 3)])
-    distance = foot_distance(surface.formula, samples, lo, hi)
+    # Newton may stop once its step is far below the tolerance: the bound adds 4× that step.
+    distance = foot_distance(surface.formula, samples, lo, hi,
+                             OCTREE_FOOT_SETTLED * tolerance)
     n_v, n_e, n_f = used.shape[0], keys.shape[0], faces.shape[0]
     d_vertex = distance[:n_v][vertex_of]                                 # (F, W)
     d_edge = distance[n_v:n_v + n_e][edge_of]                            # (F, W)
@@ -774,8 +888,8 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
         module docstring) — at most ``tolerance`` unless the refinements allowed by
         ``OCTREE_MAX_PASSES`` and ``OCTREE_MAX_REFINEMENTS`` could not reach it (a singular
         point of F, say), in which case the measured value is reported as it is; ``segments``
-        holds ``leaf_size`` (largest leaf edge), ``leaves``, ``hidden`` (kept leaves without a
-        sign change at their corners), ``passes`` and ``refinements``. A box without surface
+        holds ``leaf_size`` (largest leaf edge), ``leaves``, ``hidden`` (kept cells above the
+        leaves whose leaves show no sign change), ``passes`` and ``refinements``. A box without surface
         gives an empty mesh.
 
     Raises
@@ -811,7 +925,7 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
         mesh, hidden = _polygonise(surface, lattice, leaves)
         vertices, faces = mesh.vertices, _face_arrays(mesh)
         report(0.1 * (passes - 1) + 0.08, "measuring")
-        deviation = face_deviation(surface, mesh)
+        deviation = face_deviation(surface, mesh, tolerance)
         bad = deviation > tolerance
         # Step 1: bad faces everywhere mean leaves too large for the surface's curvature:
         # shrink them all (chord sag ∝ h²) from a high quantile of the deviation.
@@ -833,7 +947,7 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
             measured = np.zeros(faces.shape[0])
             measured[~new] = deviation[kept]
             part = _mesh_from_faces(surface, vertices, faces[new])
-            measured[new] = face_deviation(surface, part)
+            measured[new] = face_deviation(surface, part, tolerance)
             deviation, bad = measured, measured > tolerance
         mesh = _mesh_from_faces(surface, vertices, faces) if refinements else mesh
         worst = float(deviation.max(initial=0.0))

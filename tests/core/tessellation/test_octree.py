@@ -32,6 +32,17 @@ def _samples(mesh):
     return np.concatenate(points)
 
 
+def _faces_agree_with_gradient(mesh, formula):
+    """Cosine between each face's (Newell) normal and ∇F at its centroid, (F,)."""
+    edges = _directed_edges(mesh)
+    a, b = mesh.vertices[edges[:, 0]], mesh.vertices[edges[:, 1]]
+    newell = np.add.reduceat(np.cross(a, b), mesh.loop_starts, axis=0)
+    centroid = np.add.reduceat(a, mesh.loop_starts, axis=0) / mesh.face_sizes[:, None]
+    _, gradient = formula.gradient(centroid[:, 0], centroid[:, 1], centroid[:, 2])
+    return np.einsum("ij,ij->i", newell, gradient) / (
+        np.linalg.norm(newell, axis=1) * np.linalg.norm(gradient, axis=1))
+
+
 def _check_watertight(mesh, lo, hi):
     """Every edge off the box's walls is used once in each direction (closed and consistently
     wound); edges used once lie on a wall. Returns the number of wall edges."""
@@ -76,6 +87,8 @@ def test_torus_formula_matches_the_exact_torus_within_tolerance():
     ring = np.hypot(points[:, 0], points[:, 1]) - 1.0
     distance = np.abs(np.hypot(ring, points[:, 2]) - 0.25)
     assert distance.max() <= tolerance
+    # Faces wind toward F > 0 (outward), close to the exact normal.
+    assert _faces_agree_with_gradient(mesh, TORUS.formula).min() > 0.9
     # The mesh covers the torus: every point of a ring of the exact torus is near a vertex.
     angle = np.linspace(0.0, 2.0 * np.pi, 97)
     probe = np.stack([1.25 * np.cos(angle), 1.25 * np.sin(angle), 0.0 * angle], axis=1)
@@ -103,6 +116,7 @@ def test_gyroid_in_its_box_is_watertight_inside_the_box_and_within_tolerance():
     assert _check_watertight(mesh, lo, hi) > 0          # the box cuts the gyroid
     assert mesh.max_deviation <= tolerance
     assert _newton_distance(surface.formula, _samples(mesh)).max() <= tolerance
+    assert _faces_agree_with_gradient(mesh, surface.formula).min() > 0.9
     # Normals are the exact unit gradient.
     corners = mesh.vertices[mesh.corner_verts]
     _, gradient = surface.formula.gradient(corners[:, 0], corners[:, 1], corners[:, 2])
@@ -148,21 +162,30 @@ def test_a_tolerance_needing_too_many_leaves_is_refused_by_name():
         tessellate(SPHERE, 1e-4, max_leaves=2000)
 
 
-def test_thin_shell_is_flagged_where_the_lattice_cannot_see_it():
-    # A shell 1.25e-3 thick, far thinner than the leaves: the culling keeps every leaf around
-    # it (a proof that nothing else holds surface) and reports the leaves whose corners show no
-    # sign change, where the lattice cannot resolve it.
+def test_kept_cells_where_the_lattice_sees_no_sign_change_are_reported():
+    # A shell 1.25e-3 thick, far thinner than the leaves: the culling keeps every cell around
+    # it (a proof that nothing else holds surface) and reports those whose leaves show no sign
+    # change at their corners, where the lattice alone cannot resolve it.
     shell = ImplicitFormula("abs(x^2 + y^2 + z^2 - 0.64) - 1e-3", bounds=((-1.0,) * 3, (1.0,) * 3))
     mesh = tessellate(shell, 5e-3)
-    assert mesh.segments["hidden"] > 0.5 * mesh.segments["leaves"]
+    # ``hidden`` counts the kept cells above the leaves (eight leaves each) without a sign
+    # change: here nearly all of them.
+    assert mesh.segments["hidden"] >= 0.5 * mesh.segments["leaves"] / 8
     assert mesh.max_deviation <= 5e-3
 
 
-@pytest.mark.xfail(strict=True, reason="pieces thinner than a leaf are not meshed yet")
 def test_thin_shell_is_found_whole():
+    # 1.25e-3 thick, far thinner than the leaves (~0.09): witnesses inside the leaves around it
+    # turn the band of leaves into a mesh whose vertices Newton puts on the shell's sheets.
     shell = ImplicitFormula("abs(x^2 + y^2 + z^2 - 0.64) - 1e-3", bounds=((-1.0,) * 3, (1.0,) * 3))
-    mesh = tessellate(shell, 5e-3)
-    twin = tessellate(Sphere(0.8), 5e-3)
-    nearest = np.linalg.norm(twin.vertices[:, None, :] - mesh.vertices[None, ::7, :],
-                             axis=2).min(axis=1) if mesh.vertices.size else np.inf
-    assert np.max(nearest) <= 0.05
+    tolerance = 5e-3
+    mesh = tessellate(shell, tolerance)
+    assert mesh.max_deviation <= tolerance
+    radius = np.linalg.norm(_samples(mesh), axis=1)
+    sheets = np.minimum(np.abs(radius - np.sqrt(0.639)), np.abs(radius - np.sqrt(0.641)))
+    assert sheets.max() <= tolerance
+    # No piece lost: every vertex of the exact sphere twin's mesh has a shell vertex near it.
+    twin = tessellate(Sphere(0.8), tolerance)
+    nearest = np.linalg.norm(twin.vertices[:, None, :] - mesh.vertices[None, :, :],
+                             axis=2).min(axis=1)
+    assert nearest.max() <= mesh.segments["leaf_size"]
