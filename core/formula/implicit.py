@@ -653,6 +653,11 @@ class ImplicitFormula(Surface):
             width = c_hi - c_lo
             floor = self._floor(oo, dd, np.maximum(np.abs(c_lo), np.abs(c_hi)))
             narrow = width <= np.maximum(target[a_ray], floor)
+            # A leaf is a narrow segment whose own enclosure holds 0. A wide segment that
+            # Newton contracted to a narrow one has not had its enclosure taken: N(T) ∩ T may
+            # be non-empty without a root (only a root-free N(T) ∩ T = ∅ is a proof), so it
+            # stays open and the next round evaluates it.
+            leaf_now = narrow & ((a_t1 - a_t0) <= np.maximum(target[a_ray], floor))
             # Step 5: split what is still wide: Newton's kept part where it contracted too
             # little, the whole segment where there was no Newton step.
             split = ~empty & ~narrow & (~newton | (width > IMPLICIT_FORMULA_NEWTON_CONTRACTION
@@ -666,7 +671,7 @@ class ImplicitFormula(Surface):
                 s_mid[pick] = self._signs(oo[pick], dd[pick], mid[pick])[0]
             # Children: [c_lo, mid] and [mid, c_hi] of split segments, [c_lo, c_hi] of the rest.
             parts = [
-                (whole, c_lo, c_hi, c_s0, c_s1, new_cert, narrow),
+                (whole, c_lo, c_hi, c_s0, c_s1, new_cert, leaf_now),
                 (split, c_lo, mid, c_s0, s_mid, np.zeros_like(split), None),
                 (split, mid, c_hi, s_mid, c_s1, np.zeros_like(split), None),
             ]

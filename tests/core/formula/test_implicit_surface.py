@@ -483,3 +483,18 @@ def test_interval_derivative_of_an_integer_power_keeps_its_sign():
         assert -1.2 - 1e-12 <= bounds.lo[2] and bounds.hi[2] <= -1.0 + 1e-12, text
     cube = parse("z^3").interval_gradient((0.0, 0.0), (0.0, 0.0), (-0.6, -0.5))
     assert 0.75 - 1e-12 <= cube.lo[2] and cube.hi[2] <= 1.08 + 1e-12
+
+
+def test_a_newton_sliver_without_a_root_is_not_a_hit():
+    # Found by the formulas report: at a coarse tolerance, interval Newton cut a wide segment
+    # of a ray that passes the sphere by (F ≥ 0.28 all along) down to a narrow sliver, which
+    # was taken as a leaf without its own enclosure and reported as an unresolved hit
+    # (F = 0.33 there). N(T) ∩ T ≠ ∅ is no proof of a root.
+    import numpy as np
+    from core import ImplicitFormula, Rays
+    surface = ImplicitFormula("x^2 + y^2 + z^2 - 0.81", ((-1, -1, -1), (1, 1, 1)),
+                              relative_tolerance=1e-3 / np.sqrt(12))
+    rays = Rays(np.array([[2.809410267414758, -5.337879508088041, 3.0903512941562346]]),
+                np.array([[-0.5392718101299385, 0.7758222632072299, -0.3628486419448077]]))
+    hits, stats = surface.intersect_with_stats(rays)
+    assert not hits.hit[0] and stats.unresolved == 0
