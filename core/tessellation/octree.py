@@ -985,6 +985,13 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
         report(0.1 * (passes - 1) + 0.05, "meshing")
         mesh, hidden = _polygonise(surface, lattice, leaves)
         vertices, faces = mesh.vertices, _face_arrays(mesh)
+        if len(mesh.face_sizes) == 0 and hidden and passes < OCTREE_MAX_PASSES:
+            # Cells whose enclosure holds 0 but no sign change at all: the surface may be a
+            # piece thinner than the leaves (a tube of radius 0.1 in leaves of 0.22 at a
+            # coarse tolerance gave an empty mesh measured 0). Halve the leaves and look again
+            # rather than report nothing.
+            leaf_size = 0.5 * float(lattice.spacing.max())
+            continue
         report(0.1 * (passes - 1) + 0.08, "measuring")
         deviation = face_deviation(surface, mesh, tolerance)
         bad = deviation > tolerance

@@ -205,3 +205,15 @@ def test_a_face_across_a_node_gets_a_vertex_on_the_node():
     assert moved is not None
     assert np.linalg.norm(moved[3]) < 1e-12                     # the nearest vertex, on the apex
     assert np.array_equal(moved[:3], vertices[:3])
+
+
+def test_a_tube_thinner_than_the_first_leaves_is_not_an_empty_mesh():
+    # Found by the formulas report: the genus-2 preset (a tube of radius 0.1) at a coarse
+    # tolerance gave leaves of 0.22, no sign change anywhere, and an empty mesh measured 0.
+    from core.formula.presets import PRESETS
+    surface = PRESETS["GENUS2"].surface()
+    lo, hi = surface.bounds()
+    tolerance = 1e-2 * float(np.linalg.norm(hi - lo))
+    mesh = tessellate(surface, tolerance)
+    assert len(mesh.face_sizes) > 100
+    assert 0.0 < mesh.max_deviation <= tolerance
