@@ -106,10 +106,14 @@ def _normalised(name, value):
     """A parameter value as a plain, hashable Python value (vectors as tuples of float)."""
     if name in definition.VECTOR_PARAMETERS:
         return tuple(_number(component) for component in value)
-    if name == "caps":
+    if name in definition.BOOLEAN_PARAMETERS:
         return bool(value)
-    if name == "quadric_kind":
+    if name == "quadric_kind" or name in definition.FORMULA_TEXTS:
         return str(value)
+    if name == definition.FORMULA_PARAMETERS:
+        # Sorted by name: the stored record is a mapping, the panel's list has an order.
+        return tuple(sorted((key, _number(number))
+                            for key, number in definition.parameter_pairs(value)))
     if name == "profile_points":
         return int(value)
     return _number(value)

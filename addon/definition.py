@@ -61,6 +61,18 @@ parameter names of the others where the meaning is the same (``radius``, ``major
 Adaptive tessellation costs more than the implicit families' grids, so each family has its own
 default tolerance (``Family.default_tolerance``) chosen to keep an Add under about 2 s on two
 cores, and the teapot a larger angle tolerance (:data:`ANGLE_TOLERANCES`).
+
+Formula families
+----------------
+:data:`IMPLICIT_FORMULA` is F(x, y, z) = 0 inside the box ``box_min``..``box_max``
+(``core.ImplicitFormula``, F < 0 inside); :data:`PARAMETRIC_FORMULA` is P(u, v) = (``formula_x``,
+``formula_y``, ``formula_z``) over ``domain_u`` × ``domain_v`` with the seam flags
+``periodic_u``/``periodic_v`` (``core.ParametricFormula``). Both take named parameters
+(:data:`FORMULA_PARAMETERS`, (name, value) pairs; each value is an animatable property in
+Blender). The texts are read by the core's own formula parser (``core.formula``): a stored text
+is data, never code, whoever wrote the file. An error names the field it is in, and a text error
+keeps its position (``formula_x: unknown function 'sinn' at column 7``). The presets of
+``core.formula.presets`` are definitions of these two families (:func:`preset_values`).
 """
 
 from dataclasses import dataclass, field
@@ -68,6 +80,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import core
+from ..core.formula.presets import PRESETS
 from ..core.implicit.quadric import classify_quadric
 from ..core.parametric.teapot import teapot_control_points
 from ..core.tessellation import tessellate
@@ -138,6 +151,8 @@ class Family:
         bottle's radius must exceed 1.25).
     default_tolerance : float
         Default relative tolerance of its Add operator (see the module docstring).
+    formula : bool
+        A surface of the user's own formulas (listed under Add › Analytic Surface › Formula).
     """
 
     identifier: str
@@ -147,6 +162,7 @@ class Family:
     parametric: bool = False
     defaults: dict = field(default_factory=dict)
     default_tolerance: float = DEFAULT_TOLERANCE
+    formula: bool = False
 
     def default(self, name):
         """Default of parameter ``name`` for this family's Add operator."""
@@ -171,6 +187,31 @@ TEAPOT_HEIGHT = 3.15
 #: how far apart the exact normals that shading interpolates between may be.
 ANGLE_TOLERANCES = {"TEAPOT": 0.5}
 
+#: Deepest quadtree level (``max_level`` of ``core.tessellation.tessellate``) where it differs
+#: from the core's default (8). A formula surface often has singular curves (the breather's
+#: cuspidal edges, a pole of a seashell) along which the normal is undefined, so the angle
+#: criterion refines every cell they cross down to the deepest level: the breather preset gave
+#: 369k faces in 5.8 s at level 8 and the default tolerance; at level 6, 64k faces in 1.1 s,
+#: within the tolerance (the deviation is measured, and a tolerance level 6 cannot reach is
+#: refused with a message naming the level). Measured for every preset in
+#: tests/addon/test_formula_presets.py.
+MAX_LEVELS = {"PARAMETRIC_FORMULA": 6}
+
+#: Families of the user's formulas.
+IMPLICIT_FORMULA = "IMPLICIT_FORMULA"
+PARAMETRIC_FORMULA = "PARAMETRIC_FORMULA"
+
+#: Definition parameter holding a formula family's named parameters: in values, a tuple of
+#: (name, value) pairs in panel order; in Blender, a collection of name + value items.
+FORMULA_PARAMETERS = "formula_parameters"
+
+#: The formula text properties and the variables each is a formula of.
+FORMULA_TEXTS = {"formula": ("x", "y", "z"), "formula_x": ("u", "v"), "formula_y": ("u", "v"),
+                 "formula_z": ("u", "v")}
+
+#: Largest number of named parameters of one formula surface (a panel list, not a program).
+MAX_FORMULA_PARAMETERS = 32
+
 #: The families, in menu order: the implicit ones, then the parametric ones.
 FAMILIES = {
     family.identifier: family
@@ -194,6 +235,15 @@ FAMILIES = {
                parametric=True),
         Family("KLEIN_BOTTLE", "Klein Bottle", "SURFACE_NCYLINDER", ("radius",),
                parametric=True, defaults={"radius": 2.0}, default_tolerance=2e-3),
+        # Formula families: see "Formula families" in the module docstring. The default
+        # tolerances keep an Add of every preset under about 2 s (test_formula_presets.py).
+        Family(IMPLICIT_FORMULA, "Implicit Formula", "META_BALL",
+               ("formula", "box_min", "box_max", FORMULA_PARAMETERS),
+               default_tolerance=2e-3, formula=True),
+        Family(PARAMETRIC_FORMULA, "Parametric Formula", "SURFACE_NSURFACE",
+               ("formula_x", "formula_y", "formula_z", "domain_u", "domain_v", "periodic_u",
+                "periodic_v", FORMULA_PARAMETERS),
+               parametric=True, default_tolerance=2e-3, formula=True),
     )
 }
 
@@ -222,11 +272,28 @@ DEFAULTS = {
     "profile_points": 6,
     "profile": (0.0, 0.0, 0.5, 0.0, 0.6, 0.4, 0.35, 1.1, 0.3, 1.5, 0.45, 1.8,
                 0.5, 1.9, 0.55, 2.0),
+    # Formula families: the unit sphere as F, and a torus (major radius 1, minor 0.25) as P.
+    "formula": "x^2 + y^2 + z^2 - 1",
+    "box_min": (-1.2, -1.2, -1.2),
+    "box_max": (1.2, 1.2, 1.2),
+    "formula_x": "(1 + 0.25*cos(v))*cos(u)",
+    "formula_y": "(1 + 0.25*cos(v))*sin(u)",
+    "formula_z": "0.25*sin(v)",
+    "domain_u": (0.0, 6.283185307179586),
+    "domain_v": (0.0, 6.283185307179586),
+    "periodic_u": True,
+    "periodic_v": True,
+    FORMULA_PARAMETERS: (),
 }
 
-#: Parameters holding vectors (read as tuples of float): 3-vectors and the flat ``profile``.
+#: Parameters holding vectors (read as tuples of float): 3-vectors, ranges and ``profile``.
 VECTOR_PARAMETERS = frozenset(
-    name for name, value in DEFAULTS.items() if isinstance(value, tuple))
+    name for name, value in DEFAULTS.items()
+    if isinstance(value, tuple) and name != FORMULA_PARAMETERS)
+
+#: Boolean parameters.
+BOOLEAN_PARAMETERS = frozenset(
+    name for name, value in DEFAULTS.items() if isinstance(value, bool))
 
 
 def family_values(family, source):
@@ -251,8 +318,74 @@ def family_values(family, source):
             value = tuple(float(component) for component in value)
         elif name == "quadric_constant":
             value = float(value)
+        elif name == FORMULA_PARAMETERS:
+            value = tuple((key, intended_float(number)) for key, number in parameter_pairs(value))
+        if name in ("domain_u", "domain_v"):
+            value = tuple(intended_float(component) for component in value)
         values[name] = value
     return values
+
+
+#: Multiples of this are recognised in float32 values (:func:`intended_float`): π/12 covers
+#: the ranges of periodic parameterisations (2π, π, 4π, 6π, π/2, π/3, π/4, π/6).
+_PI_STEP = np.pi / 12.0
+
+
+def intended_float(value):
+    """The float64 a float32 property value stands for: a multiple of π/12 or a short decimal.
+
+    Blender stores a FloatProperty as float32, so 2π comes back as 6.2831854820251465, 1.7e-7
+    beyond 2π: the seam check of a periodic domain (which compares P at both ends to float64
+    accuracy) then fails, and a preset's k = π would not be π. A stored value is therefore read
+    as the multiple of π/12 with the same float32 value if there is one, else as the shortest
+    decimal with that float32 value (0.1 for 0.10000000149). Either differs from the stored value
+    by less than its float32 rounding, so nothing a user can set is changed.
+
+    Parameters
+    ----------
+    value : float
+
+    Returns
+    -------
+    float
+    """
+    value = float(value)
+    if not abs(value) <= _FLOAT32_MAX:  # NaN, inf, beyond float32: not a float32 value
+        return value
+    stored = np.float32(value)
+    if float(stored) != value:
+        return value  # not a float32 value: already what was meant (a float64 from Python)
+    multiple = round(value / _PI_STEP) * _PI_STEP
+    if multiple != 0.0 and np.float32(multiple) == stored:
+        return float(multiple)
+    return float(str(stored))  # NumPy prints the shortest decimal that reads back as it
+
+
+def parameter_pairs(items):
+    """A formula family's named parameters as a tuple of (name, value) pairs.
+
+    Parameters
+    ----------
+    items : iterable
+        Blender collection items with ``name`` and ``value`` (``Object.analytic_surface
+        .formula_parameters``), (name, value) pairs, or a mapping of names to values (the
+        stored "in force" record).
+
+    Returns
+    -------
+    tuple of (str, float)
+        In the given order; duplicates are kept (:func:`surface_from_values` refuses them).
+    """
+    if hasattr(items, "items") and not hasattr(items, "foreach_get"):
+        items = items.items()  # a mapping (a Blender collection also has .items(): pairs)
+    pairs = []
+    for item in items:
+        if isinstance(item, (tuple, list)):
+            name, value = item
+        else:
+            name, value = item.name, item.value
+        pairs.append((str(name), float(value)))
+    return tuple(pairs)
 
 
 def surface_from_values(family, values):
@@ -282,6 +415,8 @@ def surface_from_values(family, values):
         or, for coefficients that are not an ellipsoid, hyperboloid or paraboloid, what they are.
     """
     family = _family(family).identifier
+    if _family(family).formula:
+        return formula_surface(family, values)
     if _family(family).parametric:
         return _parametric_surface(family, values)
     coefficients = family == "QUADRIC" and values["quadric_kind"] == COEFFICIENTS
@@ -474,6 +609,162 @@ def coefficient_quadric(values):
     return instance
 
 
+def formula_parameters(values):
+    """The named parameters of a formula definition as a dict, checked.
+
+    Returns
+    -------
+    dict of str to float
+
+    Raises
+    ------
+    ValueError
+        Starting with ``formula_parameters`` and naming the parameter by its 1-based number as
+        the panel lists them: more than :data:`MAX_FORMULA_PARAMETERS`, a name the formula
+        language refuses (not an ASCII identifier, a constant or function, a variable of the
+        family), a name given twice, a value that is not finite (or the float32 maximum, to
+        which Blender clamps an infinite value).
+    """
+    pairs = parameter_pairs(values.get(FORMULA_PARAMETERS, ()))
+    if len(pairs) > MAX_FORMULA_PARAMETERS:
+        raise ValueError(f"{FORMULA_PARAMETERS}: at most {MAX_FORMULA_PARAMETERS} parameters, "
+                         f"got {len(pairs)}")
+    checked = {}
+    for number, (name, value) in enumerate(pairs, start=1):
+        where = f"{FORMULA_PARAMETERS}: parameter {number} ({name!r})"
+        if name in checked:
+            raise ValueError(f"{where} has the same name as an earlier one")
+        if not abs(value) < _FLOAT32_MAX:  # NaN fails the comparison
+            raise ValueError(f"{where} must be finite, got {value:g}")
+        checked[name] = value
+    return checked
+
+
+def _parsed(name, text, variables, parameters):
+    """Parse one formula text, its errors naming the property (``formula_x: unknown ...``).
+
+    The parse is ``core.formula.parse``: the project's own tokenizer and parser, never Python's
+    ``eval``, ``exec`` or ``compile`` (a stored text is data from whoever wrote the file).
+    """
+    if not isinstance(text, str):
+        raise ValueError(f"{name} must be a formula text, got {type(text).__name__}")
+    try:
+        return core.parse_formula(text, variables=variables, parameters=parameters)
+    except core.FormulaError as error:
+        # The same error (position, text and hint kept), naming the field it came from.
+        raise core.FormulaError(f"{name}: {error.reason}", error.position, error.text,
+                                error.hint) from None
+
+
+def _checked_parameters(values, variables):
+    """:func:`formula_parameters`, also refused by the formula language's own name rules."""
+    parameters = formula_parameters(values)
+    for number, (name, value) in enumerate(parameters.items(), start=1):
+        try:
+            core.parse_formula("0", variables=variables, parameters={name: value})
+        except ValueError as error:
+            message = str(error).replace(f"parameters[{name!r}]", "the name")
+            raise ValueError(f"{FORMULA_PARAMETERS}: parameter {number} ({name!r}): "
+                             f"{message}") from None
+    return parameters
+
+
+def _checked_range(name, pair, size):
+    """A box corner or a (min, max) range as floats, finite and within :data:`MAX_LENGTH`."""
+    components = np.asarray(pair, dtype=np.float64).reshape(-1)
+    if components.shape != (size,):
+        raise ValueError(f"{name} must hold {size} numbers, got {len(components)}")
+    if not (np.abs(components) <= MAX_LENGTH).all():  # NaN and inf fail the comparison
+        raise ValueError(f"{name} must be finite and at most {MAX_LENGTH:g} in size, got "
+                         f"({', '.join(f'{c:g}' for c in components)})")
+    return tuple(float(c) for c in components)
+
+
+def formula_surface(family, values):
+    """The core surface of a formula family's values.
+
+    Parameters
+    ----------
+    family : str
+        :data:`IMPLICIT_FORMULA` or :data:`PARAMETRIC_FORMULA`.
+    values : mapping
+        ``formula`` (F of x, y, z), ``box_min`` and ``box_max`` (3,) for the implicit family;
+        ``formula_x``, ``formula_y``, ``formula_z`` (of u, v), ``domain_u`` and ``domain_v``
+        (min, max), ``periodic_u`` and ``periodic_v`` for the parametric one; and
+        :data:`FORMULA_PARAMETERS` for both.
+
+    Returns
+    -------
+    core.ImplicitFormula or core.ParametricFormula
+
+    Raises
+    ------
+    core.FormulaError
+        For a text outside the formula language: a ``ValueError`` whose message starts with
+        the field (``formula_y: unknown function 'sinn' at column 7; did you mean 'sin'?``)
+        and whose ``position`` is the 0-based index in that text.
+    ValueError
+        For bad parameters, box or domain, or seams that do not match, naming the field.
+    """
+    if family == IMPLICIT_FORMULA:
+        variables = FORMULA_TEXTS["formula"]
+        parameters = _checked_parameters(values, variables)
+        lo = _checked_range("box_min", values["box_min"], 3)
+        hi = _checked_range("box_max", values["box_max"], 3)
+        thin = [axis for axis, low, high in zip("XYZ", lo, hi) if not low < high]
+        if thin:
+            raise ValueError(f"box_max must exceed box_min on every axis, not on "
+                             f"{', '.join(thin)}")
+        formula = _parsed("formula", values["formula"], variables, parameters)
+        return core.ImplicitFormula(formula, bounds=(lo, hi))
+    variables = FORMULA_TEXTS["formula_x"]
+    parameters = _checked_parameters(values, variables)
+    domain = []
+    for name in ("domain_u", "domain_v"):
+        low, high = _checked_range(name, values[name], 2)
+        if not low < high:
+            raise ValueError(f"{name} must have its minimum below its maximum, got "
+                             f"({low:g}, {high:g})")
+        domain.append((low, high))
+    texts = []
+    for name in ("formula_x", "formula_y", "formula_z"):
+        _parsed(name, values[name], variables, parameters)  # errors name the field
+        texts.append(values[name])
+    return core.ParametricFormula(texts, domain=tuple(domain), parameters=parameters,
+                                  periodic_u=bool(values["periodic_u"]),
+                                  periodic_v=bool(values["periodic_v"]))
+
+
+def preset_values(name):
+    """A preset's definition values for its family (``core.formula.presets.PRESETS``).
+
+    Returns
+    -------
+    family : str
+        :data:`IMPLICIT_FORMULA` or :data:`PARAMETRIC_FORMULA`.
+    values : dict
+        The family's parameter values (see :func:`formula_surface`).
+    """
+    preset = PRESETS[name]
+    pairs = tuple((key, float(value)) for key, value in preset.parameters.items())
+    if preset.kind == "IMPLICIT":
+        lo, hi = preset.region
+        return IMPLICIT_FORMULA, {"formula": preset.formulas[0], "box_min": tuple(lo),
+                                  "box_max": tuple(hi), FORMULA_PARAMETERS: pairs}
+    (u0, u1), (v0, v1) = preset.region
+    fx, fy, fz = preset.formulas
+    return PARAMETRIC_FORMULA, {
+        "formula_x": fx, "formula_y": fy, "formula_z": fz, "domain_u": (u0, u1),
+        "domain_v": (v0, v1), "periodic_u": bool(preset.periodic[0]),
+        "periodic_v": bool(preset.periodic[1]), FORMULA_PARAMETERS: pairs}
+
+
+def presets_of(family):
+    """Names of the presets of one formula family, in menu order."""
+    kind = "IMPLICIT" if family == IMPLICIT_FORMULA else "PARAMETRIC"
+    return [name for name, preset in PRESETS.items() if preset.kind == kind]
+
+
 def kind_label(kind):
     """Display name of a quadric kind: ``'HYPERBOLOID_ONE_SHEET'`` → ``'Hyperboloid One Sheet'``."""
     return next(label for identifier, label, _ in QUADRIC_KINDS if identifier == kind)
@@ -591,6 +882,8 @@ def build_preview(family, values, tolerance):
     options = {}
     if family in ANGLE_TOLERANCES:
         options["angle_tolerance"] = ANGLE_TOLERANCES[family]
+    if family in MAX_LEVELS:
+        options["max_level"] = MAX_LEVELS[family]
     mesh = tessellate(surface, absolute_tolerance, **options)
     _check_finite_mesh(family, mesh)
     return Preview(surface, mesh, absolute_tolerance, family, dict(values), relative_tolerance)

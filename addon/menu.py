@@ -1,8 +1,10 @@
 """Where the add-on's operators sit in Blender's menus.
 
 - *Add › Analytic Surface* (``VIEW3D_MT_add``, after a separator, as Blender's own groups are
-  separated): one Add operator per family, the parametric ones under a "Parametric" heading. Only
-  operators that add objects belong here.
+  separated): one Add operator per family, the parametric ones under a "Parametric" heading, and
+  the *Formula* submenu: Implicit Formula, Parametric Formula, then every preset of
+  ``core.formula.presets`` as its own entry (the operator with ``preset`` set). Only operators
+  that add objects belong here.
 - *Object › Snap › Pick on Analytic Surface* (``VIEW3D_MT_snap``, beside "Cursor to Selected"):
   the pick places the 3D cursor (or an Empty) on the exact surface, which is what that menu does.
 - *Render › Analytic Camera Render* (``TOPBAR_MT_render``, beside Render Image): the camera
@@ -20,23 +22,58 @@ from . import definition, operators_add
 
 class VIEW3D_MT_analytic_surface_add(bpy.types.Menu):
     """Add › Analytic Surface: one entry per family, the parametric ones under a "Parametric"
-    heading after a separator."""
+    heading after a separator, then the Formula submenu."""
 
     bl_idname = "VIEW3D_MT_analytic_surface_add"
     bl_label = "Analytic Surface"
 
     def draw(self, context):
-        """List the Add operators in family order."""
+        """List the Add operators in family order, the formula ones in their submenu."""
         layout = self.layout
         layout.operator_context = "INVOKE_REGION_WIN"
         parametric_started = False
         for operator_class in operators_add.classes:
             family = definition.FAMILIES[operator_class.surface_family]
+            if family.formula:
+                continue
             if family.parametric and not parametric_started:
                 parametric_started = True
                 layout.separator()
                 layout.label(text="Parametric")
             layout.operator(operator_class.bl_idname, text=family.label, icon=family.icon)
+        layout.separator()
+        layout.menu(VIEW3D_MT_analytic_formula_add.bl_idname, icon="CON_TRANSFORM_CACHE")
+
+
+def formula_operator(family):
+    """The Add operator class of a formula family."""
+    return next(cls for cls in operators_add.classes if cls.surface_family == family)
+
+
+class VIEW3D_MT_analytic_formula_add(bpy.types.Menu):
+    """Add › Analytic Surface › Formula: Implicit Formula and Parametric Formula, then each
+    family's presets under a heading (as Blender's Add › Mesh lists primitives: one entry per
+    surface, the redo panel's Preset field switches between them afterwards)."""
+
+    bl_idname = "VIEW3D_MT_analytic_formula_add"
+    bl_label = "Formula"
+
+    def draw(self, context):
+        """The two formula operators, then the presets of each (``preset`` set per entry)."""
+        layout = self.layout
+        layout.operator_context = "INVOKE_REGION_WIN"
+        families = (definition.IMPLICIT_FORMULA, definition.PARAMETRIC_FORMULA)
+        for family in families:
+            record = definition.FAMILIES[family]
+            layout.operator(formula_operator(family).bl_idname, text=record.label,
+                            icon=record.icon)
+        for family, heading in zip(families, ("Implicit Presets", "Parametric Presets")):
+            layout.separator()
+            layout.label(text=heading)
+            for name in definition.presets_of(family):
+                entry = layout.operator(formula_operator(family).bl_idname,
+                                        text=definition.PRESETS[name].label)
+                entry.preset = name
 
 
 def draw_add_menu_entry(self, context):
@@ -69,7 +106,7 @@ MENU_ENTRIES = (
     ("TOPBAR_MT_render", draw_render_menu_entry),
 )
 
-classes = (VIEW3D_MT_analytic_surface_add,)
+classes = (VIEW3D_MT_analytic_formula_add, VIEW3D_MT_analytic_surface_add)
 
 
 def register():

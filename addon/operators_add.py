@@ -8,6 +8,12 @@ and ``mesh.analytic_sphere_add(radius=r)`` give vertices on the same sphere), a 
 ``tolerance`` instead of segment counts, the usual Align/Location/Rotation options of
 ``AddObjectHelper``, and a redo panel (``{'REGISTER', 'UNDO'}``).
 
+The formula families (``Family.formula``) have a ``preset`` enum (Custom, then the presets of
+``core.formula.presets``): the Formula menu's preset entries call the operator with it, and the
+redo panel offers it too. A preset fills the formula fields, box or domain and parameters once
+(``apply_preset``); what is edited afterwards in the redo panel is kept. The formula fields are
+not remembered between invocations (``SKIP_SAVE``): each Add starts from its entry.
+
 The operators are thin: property values → :func:`definition.build_preview` (all checks happen in
 the core, *before* anything is created) → a new mesh written by :mod:`preview` → the object added by
 ``object_data_add``. An invalid value cancels with an error report and leaves the file unchanged.
@@ -17,10 +23,11 @@ kind its coefficients are classified as.
 """
 
 import bpy
+from bpy.props import EnumProperty, StringProperty
 from bpy_extras.object_utils import AddObjectHelper, object_data_add
 
-from . import definition, mesh_write, panel, preview
-from .properties import parameter_property, store_definition
+from . import definition, mesh_write, panel, preview, properties
+from .properties import parameter_property, set_value, store_definition
 
 
 class AnalyticAddBase(AddObjectHelper):
@@ -46,6 +53,8 @@ class AnalyticAddBase(AddObjectHelper):
         layout = self.layout
         layout.use_property_split = True
         layout.use_property_decorate = False
+        if definition.FAMILIES[self.surface_family].formula:
+            layout.prop(self, "preset")
         panel.draw_parameters(layout, self, self.surface_family)
         layout.prop(self, "tolerance")
         for name in ("align", "location", "rotation"):
@@ -54,6 +63,8 @@ class AnalyticAddBase(AddObjectHelper):
     def execute(self, context):
         """Check the definition, then create the mesh and the object carrying the definition."""
         family = definition.FAMILIES[self.surface_family]
+        if family.formula:
+            self.apply_preset()
         values = definition.family_values(family.identifier, self)
         # The tessellation can take seconds (a teapot at a fine tolerance): the window's cursor
         # says Blender is busy meanwhile (progress_begin is harmless without a window).
@@ -62,7 +73,10 @@ class AnalyticAddBase(AddObjectHelper):
         try:
             built = definition.build_preview(family.identifier, values, self.tolerance)
         except ValueError as error:
-            self.report({"ERROR"}, f"Cannot add {family.label}: {error}")
+            # The formula families name the field by its label ("X(u, v): unknown function
+            # 'sinn' at column 7"); the others keep the identifiers their scripts match.
+            message = properties.ui_text(str(error)) if family.formula else str(error)
+            self.report({"ERROR"}, f"Cannot add {family.label}: {message}")
             return {"CANCELLED"}
         finally:
             window_manager.progress_end()
@@ -98,12 +112,47 @@ class AnalyticAddBase(AddObjectHelper):
         preview.record(obj.analytic_surface, built)
         return {"FINISHED"}
 
+    def apply_preset(self):
+        """Fill the formula fields from ``preset`` when it was just chosen (Formula menu entry,
+        redo panel), then remember it in ``applied_preset``, so the fields edited afterwards in
+        the redo panel are kept on the next redo. "Custom" fills nothing.
+        """
+        if self.preset == CUSTOM or self.preset == self.applied_preset:
+            return
+        _family, values = definition.preset_values(self.preset)
+        for name, value in values.items():
+            set_value(self, name, value)
+        self.applied_preset = self.preset
+
+
+#: The preset item meaning "the formula fields as given".
+CUSTOM = "CUSTOM"
+
+
+def preset_items(family):
+    """Enum items of a formula family's presets: Custom, then ``core.formula.presets``'s."""
+    items = [(CUSTOM, "Custom", "The formula fields as they are")]
+    for name in definition.presets_of(family):
+        preset = definition.PRESETS[name]
+        items.append((name, preset.label, preset.description))
+    return items
+
 
 def _operator_class(family_identifier, class_name, description):
     """Make the Add operator class of one family, declaring its parameters as properties."""
     family = definition.FAMILIES[family_identifier]
-    annotations = {name: parameter_property(name, family=family) for name in family.parameters}
+    annotations = {name: parameter_property(name, family=family, remember=not family.formula)
+                   for name in family.parameters}
     annotations["tolerance"] = parameter_property("tolerance", family=family)
+    if family.formula:
+        annotations["preset"] = EnumProperty(
+            name="Preset",
+            description=("A classic surface to start from: it replaces the formula fields "
+                         "(Custom keeps them)"),
+            items=preset_items(family_identifier), default=CUSTOM, options={"SKIP_SAVE"})
+        annotations["applied_preset"] = StringProperty(
+            name="Applied Preset", description="The preset the formula fields were filled from",
+            default="", options={"HIDDEN", "SKIP_SAVE"})
     return type(
         class_name,
         (AnalyticAddBase, bpy.types.Operator),
@@ -168,6 +217,17 @@ MESH_OT_analytic_klein_bottle_add = _operator_class(
     "Add a figure-8 Klein bottle around local Z (one-sided, passes through itself)",
 )
 
+MESH_OT_analytic_implicit_formula_add = _operator_class(
+    "IMPLICIT_FORMULA", "MESH_OT_analytic_implicit_formula_add",
+    "Add a surface F(x, y, z) = 0 of your own formula inside a box (or a preset); the text is "
+    "read by the add-on's own formula parser and never run as code",
+)
+MESH_OT_analytic_parametric_formula_add = _operator_class(
+    "PARAMETRIC_FORMULA", "MESH_OT_analytic_parametric_formula_add",
+    "Add a parametric surface P(u, v) of your own formulas (or a preset); the texts are read by "
+    "the add-on's own formula parser and never run as code",
+)
+
 #: Add operators in menu order.
 classes = (
     MESH_OT_analytic_sphere_add,
@@ -182,6 +242,8 @@ classes = (
     MESH_OT_analytic_teapot_add,
     MESH_OT_analytic_mobius_add,
     MESH_OT_analytic_klein_bottle_add,
+    MESH_OT_analytic_implicit_formula_add,
+    MESH_OT_analytic_parametric_formula_add,
 )
 
 

@@ -4,9 +4,11 @@
 panels both use it, so the two look the same.
 """
 
+import re
 import textwrap
 
 import bpy
+from bpy.props import IntProperty
 import numpy as np
 
 from . import definition, operators_normal_check, preview, properties
@@ -50,6 +52,8 @@ def draw_parameters(layout, data, family):
                             text=f"Quadratic A {component}" if first else component)
         elif name == "profile":
             _draw_profile(column, data)
+        elif name == definition.FORMULA_PARAMETERS:
+            _draw_formula_parameters(column, data)
         elif name == "clip_box" and coefficients:
             box = column.column()
             box.active = classified != "ELLIPSOID"  # an ellipsoid is not clipped
@@ -73,6 +77,55 @@ def _draw_profile(layout, data):
         point = layout.column(align=True)
         point.prop(data, "profile", index=2 * number - 2, text=f"Point {number} ρ")
         point.prop(data, "profile", index=2 * number - 1, text="z")
+
+
+def _draw_formula_parameters(layout, data):
+    """A formula family's named parameters: one row of name and value per parameter.
+
+    On an object (``Object.analytic_surface``) each row has a remove button and an Add
+    Parameter button follows; the values are keyable there (the decorator column is drawn).
+    In an Add operator's redo panel the names and values are edited in place.
+    """
+    on_object = isinstance(getattr(data, "id_data", None), bpy.types.Object)
+    layout.label(text="Parameters")
+    rows = layout.column(align=True)
+    for index, item in enumerate(getattr(data, definition.FORMULA_PARAMETERS)):
+        row = rows.row(align=True)
+        row.prop(item, "name", text="")
+        row.prop(item, "value", text="")
+        if on_object:
+            remove = row.operator(OBJECT_OT_analytic_formula_parameter_remove.bl_idname,
+                                  text="", icon="X")
+            remove.index = index
+    if on_object:
+        layout.operator(OBJECT_OT_analytic_formula_parameter_add.bl_idname, icon="ADD")
+
+
+#: Formula text fields of a status that names one (``formula_x: ... at column 7; ...``).
+_FORMULA_ERROR = re.compile(r"^(formula(?:_[xyz])?): .*? at column (\d+)\b")
+
+#: Characters of the text shown before and after the position of a formula error.
+EXCERPT_BEFORE, EXCERPT_AFTER = 16, 24
+
+
+def formula_error_excerpt(props, status):
+    """Where in its text a formula error is: ``(label, column, excerpt)``, or None.
+
+    ``excerpt`` is the text around the position with ``▶`` before the offending character
+    (``…x + y*▶sinn(z)``), so the place is seen without counting columns.
+    """
+    match = _FORMULA_ERROR.match(status or "")
+    if match is None:
+        return None
+    name, column = match.group(1), int(match.group(2))
+    text = getattr(props, name, "")
+    if not isinstance(text, str):
+        return None
+    position = min(column - 1, len(text))
+    start, stop = max(0, position - EXCERPT_BEFORE), position + EXCERPT_AFTER
+    excerpt = (("…" if start > 0 else "") + text[start:position] + "▶" + text[position:stop]
+               + ("…" if stop < len(text) else ""))
+    return properties.parameter_label(name), column, excerpt
 
 
 def _classified_kind(data):
@@ -177,6 +230,13 @@ def values_in_force(props):
             continue
         current, used = getattr(props, name), stored[name]
         try:
+            if name == definition.FORMULA_PARAMETERS:
+                current = sorted(definition.parameter_pairs(current))
+                used = sorted(definition.parameter_pairs(used))
+                same = current == used
+                differing += [] if same else [(properties.parameter_label(name), ", ".join(
+                    f"{key} = {value:g}" for key, value in used) or "none")]
+                continue
             if name in definition.VECTOR_PARAMETERS:
                 same = tuple(float(v) for v in current) == tuple(float(v) for v in used)
             elif isinstance(current, float):
@@ -192,8 +252,14 @@ def values_in_force(props):
 
 
 def draw_status(layout, context, props):
-    """A refused edit: the whole reason in UI terms, then the values still in force."""
+    """A refused edit: the whole reason in UI terms, where in a formula text it is, then the
+    values still in force."""
     column = draw_message(layout, properties.ui_text(props.status), "ERROR", wrap_width(context))
+    place = formula_error_excerpt(props, props.status)
+    if place is not None:
+        label, column_number, excerpt = place
+        column.label(text=f"{label}, column {column_number}:", icon="BLANK1")
+        column.label(text=excerpt, icon="BLANK1")
     in_force = values_in_force(props)
     if in_force:
         column.separator()
@@ -285,7 +351,87 @@ class OBJECT_PT_analytic_surface(bpy.types.Panel):
         operators_normal_check.draw_panel_entry(layout, obj)
 
 
-classes = (OBJECT_PT_analytic_surface,)
+def _parameter_owner(context):
+    """The active analytic object of a formula family, or None."""
+    obj = getattr(context, "object", None)
+    if obj is None or not obj.analytic_surface.is_analytic:
+        return None
+    family = definition.FAMILIES.get(obj.analytic_surface.family)
+    return obj if family is not None and family.formula else None
+
+
+def _new_parameter_name(used):
+    """The first of a, b, c, ... (then p1, p2, ...) that is free and no variable's name."""
+    taken = set(used) | {"x", "y", "z", "u", "v", "e"}
+    for name in "abcdfghkmnpqrstw":
+        if name not in taken:
+            return name
+    return next(f"p{n}" for n in range(1, 10 ** 4) if f"p{n}" not in taken)
+
+
+class OBJECT_OT_analytic_formula_parameter_add(bpy.types.Operator):
+    """Add a named parameter to the formulas (value 1); use it in a formula by its name"""
+
+    bl_idname = "object.analytic_formula_parameter_add"
+    bl_label = "Add Parameter"
+    bl_options = {"REGISTER", "UNDO", "INTERNAL"}
+
+    @classmethod
+    def poll(cls, context):
+        obj = _parameter_owner(context)
+        if obj is None or preview.library_reason(obj) or preview.override_reason(obj):
+            cls.poll_message_set("Select an editable analytic formula surface")
+            return False
+        return True
+
+    def execute(self, context):
+        obj = context.object
+        props = obj.analytic_surface
+        collection = props.formula_parameters
+        if len(collection) >= definition.MAX_FORMULA_PARAMETERS:
+            self.report({"ERROR"}, f"Parameters: at most {definition.MAX_FORMULA_PARAMETERS}")
+            return {"CANCELLED"}
+        with properties.suspended_updates():
+            item = collection.add()
+            item.name = _new_parameter_name(entry.name for entry in collection
+                                            if entry != item)
+            item.value = 1.0
+            props.formula_parameter_index = len(collection) - 1
+        properties.refresh(obj)
+        return {"FINISHED"}
+
+
+class OBJECT_OT_analytic_formula_parameter_remove(bpy.types.Operator):
+    """Remove this parameter (a formula that still uses it shows an error, and the surface
+    stays as it is until the formula no longer does)"""
+
+    bl_idname = "object.analytic_formula_parameter_remove"
+    bl_label = "Remove Parameter"
+    bl_options = {"REGISTER", "UNDO", "INTERNAL"}
+
+    index: IntProperty(name="Index", description="Which parameter (0-based)", min=0,
+                       options={"HIDDEN", "SKIP_SAVE"})
+
+    @classmethod
+    def poll(cls, context):
+        return OBJECT_OT_analytic_formula_parameter_add.poll(context)
+
+    def execute(self, context):
+        obj = context.object
+        props = obj.analytic_surface
+        if not 0 <= self.index < len(props.formula_parameters):
+            self.report({"ERROR"}, f"Parameters: there is no parameter {self.index + 1}")
+            return {"CANCELLED"}
+        with properties.suspended_updates():
+            props.formula_parameters.remove(self.index)
+            props.formula_parameter_index = max(0, min(props.formula_parameter_index,
+                                                       len(props.formula_parameters) - 1))
+        properties.refresh(obj)
+        return {"FINISHED"}
+
+
+classes = (OBJECT_OT_analytic_formula_parameter_add, OBJECT_OT_analytic_formula_parameter_remove,
+           OBJECT_PT_analytic_surface)
 
 
 #: Blender's own helper: registers ``classes`` in order, unregisters them in reverse.

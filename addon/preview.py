@@ -105,6 +105,8 @@ def record(props, built):
     if built.family:
         in_force = {"family": built.family, "tolerance": float(built.tolerance)}
         for name, value in built.values.items():
+            if name == definition.FORMULA_PARAMETERS:
+                value = dict(definition.parameter_pairs(value))  # names are unique once built
             in_force[name] = list(value) if isinstance(value, tuple) else value
         props[IN_FORCE_KEY] = in_force
     props[NOTE_KEY] = ""

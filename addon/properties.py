@@ -19,6 +19,7 @@ import traceback
 import bpy
 from bpy.props import (
     BoolProperty,
+    CollectionProperty,
     EnumProperty,
     FloatProperty,
     FloatVectorProperty,
@@ -81,6 +82,12 @@ def _on_definition_edit(self, context):
         preview.set_status(self, f"Internal error: {error}")
 
 
+def refresh(obj):
+    """Regenerate ``obj`` as an edit of its definition would (after changes made with updates
+    suspended, such as adding or removing a formula parameter)."""
+    _on_definition_edit(obj.analytic_surface, bpy.context)
+
+
 def valid_values_for(family, values):
     """``values`` with the ones invalid for ``family`` replaced by that family's defaults.
 
@@ -141,7 +148,7 @@ def _on_family_edit(self, context):
                                         definition.family_values(self.family, self))
     with suspended_updates():
         for name, old, default in replaced:
-            setattr(self, name, default)
+            set_value(self, name, default)
     _on_definition_edit(self, context)
     if replaced and not self.status:
         label = definition.FAMILIES[self.family].label
@@ -151,7 +158,10 @@ def _on_family_edit(self, context):
 
 
 def _plain(value):
-    """A parameter value in a note: numbers with %g, vectors in brackets."""
+    """A parameter value in a note: numbers with %g, vectors in brackets, formula parameters
+    as ``(a = 1, b = 2)``."""
+    if isinstance(value, (tuple, list)) and all(isinstance(v, (tuple, list)) for v in value):
+        return "(" + ", ".join(f"{name} = {float(v):g}" for name, v in value) + ")"
     if isinstance(value, (tuple, list)):
         return "(" + ", ".join(f"{float(v):g}" for v in value) + ")"
     return f"{value:g}" if isinstance(value, float) else str(value)
@@ -160,7 +170,7 @@ def _plain(value):
 # Factories shared with the Add operators, so both use the same names, defaults and limits.
 
 
-def parameter_property(name, update=None, family=None, animatable=False):
+def parameter_property(name, update=None, family=None, animatable=False, remember=True):
     """Return the bpy property declaring definition parameter ``name``.
 
     Sizes have only a *soft* minimum of 0 (the profile count soft limits 2..8): a negative, zero
@@ -181,8 +191,15 @@ def parameter_property(name, update=None, family=None, animatable=False):
         group uses :data:`definition.DEFAULTS` (its values are always written by the operator).
     animatable : bool, optional
         Declare it animatable (``options={'ANIMATABLE'}``): keyframes and drivers.
+    remember : bool, optional
+        False for an Add operator property that starts from its default at every invocation
+        (``'SKIP_SAVE'``) instead of the last value used: the formula fields, which the
+        Formula menu's preset entries fill.
     """
-    extra = {"options": {"ANIMATABLE"} if animatable else set()}
+    extra = {"options": ({"ANIMATABLE"} if animatable else set())
+             | (set() if remember else {"SKIP_SAVE"})}
+    if name == definition.FORMULA_PARAMETERS:
+        return formula_parameters_property(extra["options"] - {"ANIMATABLE"})
     if update is not None:
         extra["update"] = update
     default = definition.DEFAULTS.get(name) if family is None else family.default(name)
@@ -239,6 +256,43 @@ def parameter_property(name, update=None, family=None, animatable=False):
         return FloatVectorProperty(name=label, description=description, size=3, default=default,
                                    subtype="XYZ" if name == "quadric_linear" else "NONE",
                                    step=10, precision=4, **extra)
+    if name in definition.FORMULA_TEXTS:
+        # No maxlen: Blender would cut a longer text silently (another formula); the formula
+        # language refuses a text over its length limit with a message instead.
+        label, description = {
+            "formula": ("Formula", (
+                "F(x, y, z) in the formula language: the surface is F = 0 inside the box, "
+                "F < 0 inside. Functions: sin cos tan asin acos atan atan2 sinh cosh tanh exp "
+                "log log2 log10 sqrt cbrt abs sign min max clamp hypot floor ceil mod pow "
+                "select; constants pi e tau; ^ or ** for powers; the parameters below by name")),
+            "formula_x": ("X(u, v)", "X coordinate of P(u, v) in the formula language"),
+            "formula_y": ("Y(u, v)", "Y coordinate of P(u, v) in the formula language"),
+            "formula_z": ("Z(u, v)", "Z coordinate of P(u, v) in the formula language"),
+        }[name]
+        return StringProperty(name=label, description=description, default=default, **extra)
+    if name in ("box_min", "box_max"):
+        label, description = {
+            "box_min": ("Box Min", "Lowest corner of the box the surface F = 0 is cut to"),
+            "box_max": ("Box Max", "Highest corner of the box the surface F = 0 is cut to"),
+        }[name]
+        return FloatVectorProperty(name=label, description=description, size=3,
+                                   default=default, subtype="XYZ_LENGTH", unit="LENGTH",
+                                   **extra)
+    if name in ("domain_u", "domain_v"):
+        letter = name[-1]
+        return FloatVectorProperty(
+            name=f"{letter.upper()} Range",
+            description=f"Smallest and largest {letter} of P(u, v)", size=2, default=default,
+            subtype="NONE", **extra)
+    if name in ("periodic_u", "periodic_v"):
+        letter = name[-1]
+        return BoolProperty(
+            name=f"Periodic {letter.upper()}",
+            description=(f"The sides at the smallest and largest {letter} are glued (a closed "
+                         f"surface there); checked by evaluating P along them"
+                         + ("; glued with v reversed, as in a Möbius strip, is recognised"
+                            if letter == "u" else "")),
+            default=default, **extra)
     if name == "profile_points":
         return IntProperty(
             name="Profile Points",
@@ -294,6 +348,43 @@ def _parameter(name):
     return parameter_property(name, _on_definition_edit, animatable=True)
 
 
+def _on_formula_parameter_edit(self, context):
+    """Update callback of a named formula parameter: regenerate the object that owns it.
+
+    The same item type serves the Add operators' parameters, which belong to no object.
+    """
+    obj = self.id_data
+    if isinstance(obj, bpy.types.Object) and obj.analytic_surface.is_analytic:
+        _on_definition_edit(obj.analytic_surface, context)
+
+
+class AnalyticFormulaParameter(bpy.types.PropertyGroup):
+    """One named parameter of a formula surface: a name the formulas use and its value.
+
+    The value is an ordinary animatable float: keyframes (I over the field), drivers and the
+    Graph Editor work on it as on any parameter (data path
+    ``analytic_surface.formula_parameters[i].value``).
+    """
+
+    name: StringProperty(
+        name="Name", description="Name by which the formulas use this parameter",
+        default="a", options=set(), update=_on_formula_parameter_edit)
+    value: FloatProperty(
+        name="Value", description="Value of the parameter", default=1.0,
+        options={"ANIMATABLE"}, update=_on_formula_parameter_edit)
+
+
+def formula_parameters_property(options=frozenset()):
+    """The collection of named parameters (property group and Add operators).
+
+    The collection itself is not animatable; each item's ``value`` is.
+    """
+    return CollectionProperty(
+        type=AnalyticFormulaParameter, name="Parameters",
+        description="Named parameters the formulas use, each with a value that can be keyed",
+        options=set(options))
+
+
 class AnalyticSurfaceProperties(bpy.types.PropertyGroup):
     """Analytic definition of an Object: family, parameters, tolerance and display values."""
 
@@ -335,6 +426,20 @@ class AnalyticSurfaceProperties(bpy.types.PropertyGroup):
     height: _parameter("height")
     profile_points: _parameter("profile_points")
     profile: _parameter("profile")
+    formula: _parameter("formula")
+    box_min: _parameter("box_min")
+    box_max: _parameter("box_max")
+    formula_x: _parameter("formula_x")
+    formula_y: _parameter("formula_y")
+    formula_z: _parameter("formula_z")
+    domain_u: _parameter("domain_u")
+    domain_v: _parameter("domain_v")
+    periodic_u: _parameter("periodic_u")
+    periodic_v: _parameter("periodic_v")
+    formula_parameters: formula_parameters_property()
+    #: Active row of the parameter list in the panel (not part of the definition).
+    formula_parameter_index: IntProperty(name="Active Parameter", default=0, min=0,
+                                         options=set())
     tolerance: _parameter("tolerance")
 
     # Read-only display values (getter only), written by preview.regenerate; not animatable
@@ -388,12 +493,30 @@ def definition_names():
     return ("family", *definition.DEFAULTS, "tolerance")
 
 
+def set_value(props, name, value):
+    """Set one definition value of a property group or Add operator (no update while
+    :func:`suspended_updates` is active). The formula parameters take (name, value) pairs (or
+    the items of another collection) and replace the whole collection."""
+    if name == definition.FORMULA_PARAMETERS:
+        pairs = definition.parameter_pairs(value)
+        collection = getattr(props, name)
+        if definition.parameter_pairs(collection) == pairs:
+            return  # unchanged: keep the items (and the F-Curves that address them)
+        collection.clear()
+        for key, number in pairs:
+            item = collection.add()
+            item.name, item.value = key, number
+        return
+    setattr(props, name, value)
+
+
 def copy_definition(source, target):
     """Set every definition value of property group ``target`` to ``source``'s (no update)."""
     with suspended_updates():
         for name in definition_names():
             value = getattr(source, name)
-            setattr(target, name, tuple(value) if name in definition.VECTOR_PARAMETERS else value)
+            set_value(target, name,
+                      tuple(value) if name in definition.VECTOR_PARAMETERS else value)
 
 
 def restore_from_library(obj):
@@ -426,11 +549,11 @@ def store_definition(props, family, values, tolerance):
         props.is_analytic = True
         props.family = family
         for name, value in values.items():
-            setattr(props, name, value)
+            set_value(props, name, value)
         props.tolerance = tolerance
 
 
-classes = (AnalyticSurfaceProperties,)
+classes = (AnalyticFormulaParameter, AnalyticSurfaceProperties)
 
 
 def register():

@@ -1,4 +1,5 @@
-"""addon/menu.py: Add › Analytic Surface lists the Add operators, implicit then parametric.
+"""addon/menu.py: Add › Analytic Surface lists the Add operators, implicit then parametric, then
+the Formula submenu (the formula operators and every preset).
 
 Menus are not drawn in background mode, so ``draw`` is called with a layout stand-in that records
 what it is asked to show (the same calls Blender's UILayout receives).
@@ -44,11 +45,15 @@ class RecordingLayout:
         self.operators = []
         self.menus = []
         self.items = []
+        self.entries = []
         self.operator_context = "EXEC_REGION_WIN"
 
     def operator(self, idname, text="", icon="NONE", **_):
         self.operators.append((idname, text, icon))
         self.items.append(("operator", idname))
+        entry = SimpleNamespace()
+        self.entries.append(entry)
+        return entry  # what Blender returns: the operator's properties, set per entry
 
     def menu(self, idname, text="", icon="NONE", **_):
         self.menus.append((idname, icon))
@@ -68,10 +73,12 @@ def test_submenu_lists_the_operators(bpy_module, addon_module):
     menu_class.draw(SimpleNamespace(layout=layout), bpy_module.context)
     assert [(idname, text) for idname, text, _ in layout.operators] == (
         EXPECTED_ENTRIES + PARAMETRIC_ENTRIES)
-    # Implicit entries, separator, "Parametric" heading, parametric entries; nothing else.
+    # Implicit entries, separator, "Parametric" heading, parametric entries, then the Formula
+    # submenu after a separator; nothing else.
     operator = lambda entries: [("operator", idname) for idname, _ in entries]  # noqa: E731
     assert layout.items == (operator(EXPECTED_ENTRIES) + [("separator",), ("label", "Parametric")]
-                            + operator(PARAMETRIC_ENTRIES))
+                            + operator(PARAMETRIC_ENTRIES)
+                            + [("separator",), ("menu", "VIEW3D_MT_analytic_formula_add")])
     assert all(icon != "NONE" for _, _, icon in layout.operators)
     # Entries open the redo panel like Blender's own primitives.
     assert layout.operator_context == "INVOKE_REGION_WIN"
@@ -107,3 +114,34 @@ def test_add_menu_opens_the_submenu(bpy_module, addon_module):
     assert [idname for idname, _ in layout.menus] == ["VIEW3D_MT_analytic_surface_add"]
     # Issue 10: set apart from Blender's own groups by a separator, as they are from each other.
     assert layout.items[0] == ("separator",)
+
+
+#: The Formula submenu's presets, by heading (issue 12's list).
+IMPLICIT_PRESETS = ["Heart", "Barth Sextic", "Gyroid", "Tanglecube", "Chmutov Sextic", "Genus 2"]
+PARAMETRIC_PRESETS = ["Enneper", "Dini", "Boy's Surface", "Breather", "Seashell",
+                      "Figure-8 Klein Bottle", "Torus Knot"]
+
+
+def test_formula_submenu_lists_the_formula_operators_and_every_preset(bpy_module, addon_module):
+    menu_class = bpy_module.types.VIEW3D_MT_analytic_formula_add
+    assert menu_class.bl_label == "Formula"
+    layout = RecordingLayout()
+    menu_class.draw(SimpleNamespace(layout=layout), bpy_module.context)
+    implicit, parametric = ("mesh.analytic_implicit_formula_add",
+                            "mesh.analytic_parametric_formula_add")
+    assert layout.operators[:2] == [(implicit, "Implicit Formula", "META_BALL"),
+                                    (parametric, "Parametric Formula", "SURFACE_NSURFACE")]
+    assert [(idname, text) for idname, text, _ in layout.operators[2:]] == (
+        [(implicit, label) for label in IMPLICIT_PRESETS]
+        + [(parametric, label) for label in PARAMETRIC_PRESETS])
+    # The two plain entries set no preset (Custom); every preset entry sets its own.
+    presets = addon_module.core.formula.PRESETS
+    assert [vars(entry) for entry in layout.entries[:2]] == [{}, {}]
+    assert [presets[entry.preset].label for entry in layout.entries[2:]] == (
+        IMPLICIT_PRESETS + PARAMETRIC_PRESETS)
+    headings = [item for item in layout.items if item[0] == "label"]
+    assert headings == [("label", "Implicit Presets"), ("label", "Parametric Presets")]
+    assert layout.operator_context == "INVOKE_REGION_WIN"
+    for idname in (implicit, parametric):
+        category, name = idname.split(".")
+        assert getattr(getattr(bpy_module.ops, category), name).poll(), idname
