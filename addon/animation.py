@@ -331,10 +331,49 @@ def on_depsgraph_update(scene, depsgraph=None):
         _run(scene, pairs)
 
 
+def check_loaded_formulas():
+    """Bring the formula objects of a loaded file whose stored definition is not the one their
+    mesh was built from (the "in force" record) in step: regenerate them, so that an invalid
+    text shows its error in the panel at once and a valid one its surface.
+
+    Update callbacks do not run on load, so a text written into the file directly (a damaged,
+    hand-edited or hostile file: a payload such as ``__import__('os').system(...)`` in
+    ``formula_x``) would otherwise sit there with an empty status. The text only ever reaches the
+    formula language's own parser (``definition.formula_surface``), which refuses it with its
+    position; the old mesh stays. Only the formula families are checked: their texts are where
+    such a file puts its payload, and the other families keep their load behaviour (no work on
+    open). Library data is never written.
+
+    Returns
+    -------
+    list of str
+        Names of the objects regenerated or refused.
+    """
+    looked_at = []
+    for obj in bpy.data.objects:
+        try:
+            props = obj.analytic_surface
+            family = definition.FAMILIES.get(props.family)
+            if obj.type != "MESH" or not props.is_analytic or family is None \
+                    or not family.formula:
+                continue
+            if preview.library_reason(obj) or preview.override_reason(obj):
+                continue
+            if key_of(props) == in_force_key(props):
+                continue
+            preview.regenerate(obj, preview.linked_duplicates(obj))
+            looked_at.append(obj.name)
+        except Exception as error:  # a handler must not raise into Blender's file loading
+            print(f"Analytic Surfaces: '{obj.name}' was not checked after loading: {error}")
+    return looked_at
+
+
 @persistent
 def on_load_post(*_args):
-    """After a file load the objects are new: forget the refusals (the cache by value stays)."""
+    """After a file load the objects are new: forget the refusals (the cache by value stays),
+    and check the formula objects (:func:`check_loaded_formulas`)."""
     _unbuilt.clear()
+    check_loaded_formulas()
 
 
 _HANDLERS = ((bpy.app.handlers.frame_change_post, on_frame_change),

@@ -75,6 +75,7 @@ keeps its position (``formula_x: unknown function 'sinn' at column 7``). The pre
 ``core.formula.presets`` are definitions of these two families (:func:`preset_values`).
 """
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -885,8 +886,51 @@ def build_preview(family, values, tolerance):
     if family in MAX_LEVELS:
         options["max_level"] = MAX_LEVELS[family]
     mesh = tessellate(surface, absolute_tolerance, **options)
+    if _family(family).formula:
+        mesh = _fill_undefined_normals(mesh)
     _check_finite_mesh(family, mesh)
     return Preview(surface, mesh, absolute_tolerance, family, dict(values), relative_tolerance)
+
+
+def _fill_undefined_normals(mesh):
+    """Give corners whose exact normal is undefined the normal of their face.
+
+    A user's formula often has singular points where ∂P/∂u × ∂P/∂v = 0: the breather's cuspidal
+    edges, a cone point, a pole. The tessellation's exact corner normal is NaN there, which no
+    mesh can carry; those corners (only those) take their face's geometric normal (Newell's
+    method: the sum of the cross products of consecutive corner positions, M. Newell, as in
+    Sutherland, Sproull & Schumacker 1974), as Blender shades a face without custom normals.
+    Corners of a face with no area keep NaN, and the mesh is then refused as degenerate.
+
+    Parameters
+    ----------
+    mesh : core.tessellation.PolyMesh
+
+    Returns
+    -------
+    PolyMesh
+        ``mesh`` itself when every normal is defined, else a copy with the filled normals.
+    """
+    normals = np.asarray(mesh.corner_normals, dtype=np.float64)
+    undefined = ~np.isfinite(normals).all(axis=1)
+    if not undefined.any():
+        return mesh
+    sizes = np.asarray(mesh.face_sizes, dtype=np.int64)
+    starts = np.cumsum(sizes) - sizes
+    face_of_corner = np.repeat(np.arange(len(sizes)), sizes)
+    corner = np.arange(len(face_of_corner))
+    following = corner + 1
+    ends = starts + sizes
+    following[following == ends[face_of_corner]] = starts[face_of_corner][
+        following == ends[face_of_corner]]
+    points = np.asarray(mesh.vertices, dtype=np.float64)[np.asarray(mesh.corner_verts)]
+    face_normals = np.zeros((len(sizes), 3))
+    np.add.at(face_normals, face_of_corner, np.cross(points, points[following]))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        face_normals /= np.linalg.norm(face_normals, axis=1, keepdims=True)
+    filled = normals.copy()
+    filled[undefined] = face_normals[face_of_corner[undefined]]
+    return dataclasses.replace(mesh, corner_normals=filled)
 
 
 def _check_finite_mesh(family, mesh):

@@ -42,7 +42,7 @@ class VIEW3D_MT_analytic_surface_add(bpy.types.Menu):
                 layout.label(text="Parametric")
             layout.operator(operator_class.bl_idname, text=family.label, icon=family.icon)
         layout.separator()
-        layout.menu(VIEW3D_MT_analytic_formula_add.bl_idname, icon="CON_TRANSFORM_CACHE")
+        layout.menu(VIEW3D_MT_analytic_formula_add.bl_idname, icon="FCURVE")
 
 
 def formula_operator(family):

@@ -7,7 +7,8 @@ in the .blend, restored by undo, copied by duplicate and carried by append.
 
 Editing a parameter from the UI or from Python calls :func:`preview.regenerate` through the update
 callbacks; :func:`suspended_updates` lets code set several values and regenerate once. Every
-parameter and the tolerance are animatable (not the family, see its declaration); keyed and
+parameter and the tolerance are animatable (not the family, see its declaration, nor the formula
+texts: Blender has no F-Curves for text; a formula's named parameters are, item by item); keyed and
 driven values reach the preview through :mod:`animation`'s handlers, since animation does not
 run update callbacks.
 """
@@ -269,6 +270,8 @@ def parameter_property(name, update=None, family=None, animatable=False, remembe
             "formula_y": ("Y(u, v)", "Y coordinate of P(u, v) in the formula language"),
             "formula_z": ("Z(u, v)", "Z coordinate of P(u, v) in the formula language"),
         }[name]
+        # Not animatable whatever is asked: Blender has no F-Curves for text.
+        extra["options"] = extra["options"] - {"ANIMATABLE"}
         return StringProperty(name=label, description=description, default=default, **extra)
     if name in ("box_min", "box_max"):
         label, description = {

@@ -86,8 +86,14 @@ def assert_preview_is(addon_module, obj, minor):
 def test_every_parameter_is_animatable_but_the_family(bpy_module, addon_module):
     properties = _module(addon_module, "properties")
     rna = bpy_module.types.Object.bl_rna.properties["analytic_surface"].fixed_type.bl_rna
+    definition = _module(addon_module, "definition")
+    # Texts cannot be keyed (Blender has no string F-Curves), and the formula parameters are a
+    # collection: each item's value is animatable instead.
+    unkeyable = {"family", definition.FORMULA_PARAMETERS, *definition.FORMULA_TEXTS}
     for name in properties.definition_names():
-        assert rna.properties[name].is_animatable == (name != "family"), name
+        assert rna.properties[name].is_animatable == (name not in unkeyable), name
+    item = rna.properties[definition.FORMULA_PARAMETERS].fixed_type.bl_rna
+    assert item.properties["value"].is_animatable and not item.properties["name"].is_animatable
     # Read-only display values are not definition values and stay unanimatable.
     for name in ("face_count", "max_deviation", "status"):
         assert not rna.properties[name].is_animatable, name
@@ -97,8 +103,9 @@ def test_every_parameter_takes_a_keyframe_and_a_driver(clean_scene, addon_module
     bpy = clean_scene
     obj = add_torus(bpy)
     props = obj.analytic_surface
+    definition = _module(addon_module, "definition")
     names = [name for name in _module(addon_module, "properties").definition_names()
-             if name != "family"]
+             if name not in {"family", definition.FORMULA_PARAMETERS, *definition.FORMULA_TEXTS}]
     for name in names:
         assert props.keyframe_insert(name, frame=1), name
         assert fcurve(obj, f"analytic_surface.{name}") is not None, name

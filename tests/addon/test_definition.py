@@ -16,11 +16,16 @@ def core(addon_module):
     return addon_module.core
 
 
-def test_families_in_menu_order_implicit_then_parametric(definition):
+def test_families_in_menu_order_implicit_then_parametric_then_formulas(definition):
     assert list(definition.FAMILIES) == ["SPHERE", "PLANE", "CYLINDER", "CONE", "TORUS",
-                                         "QUADRIC", *PARAMETRIC_FAMILIES]
-    assert [f.identifier for f in definition.FAMILIES.values() if f.parametric] == (
-        PARAMETRIC_FAMILIES)
+                                         "QUADRIC", *PARAMETRIC_FAMILIES, *FORMULA_FAMILIES]
+    assert [f.identifier for f in definition.FAMILIES.values()
+            if f.parametric and not f.formula] == PARAMETRIC_FAMILIES
+    assert [f.identifier for f in definition.FAMILIES.values() if f.formula] == FORMULA_FAMILIES
+    assert definition.FAMILIES["PARAMETRIC_FORMULA"].parametric
+
+
+FORMULA_FAMILIES = ["IMPLICIT_FORMULA", "PARAMETRIC_FORMULA"]
 
 
 PARAMETRIC_FAMILIES = ["PARAMETRIC_SPHERE", "PARAMETRIC_TORUS", "REVOLUTION", "TEAPOT", "MOBIUS",
