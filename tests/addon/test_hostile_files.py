@@ -51,6 +51,20 @@ CASES = [
     ("analytic_teapot_add", "height", -1.0),
     ("analytic_klein_bottle_add", "radius", 0.5),
     ("analytic_mobius_add", "half_width", 5.0),
+    ("analytic_parametric_formula_add", "formula_x", 5),
+    ("analytic_parametric_formula_add", "formula_x", ""),
+    ("analytic_parametric_formula_add", "formula_y", ["u", "v"]),
+    ("analytic_parametric_formula_add", "formula_parameters", "abc"),
+    ("analytic_parametric_formula_add", "formula_parameters", [1, 2]),
+    ("analytic_parametric_formula_add", "formula_parameters", [{"name": 5, "value": "abc"}]),
+    ("analytic_parametric_formula_add", "formula_parameters",
+     [{"name": "r", "value": NAN}, {"name": "r", "value": 1.0}]),
+    ("analytic_parametric_formula_add", "domain_u", [1.0]),
+    ("analytic_parametric_formula_add", "domain_u", [NAN, 1.0]),
+    ("analytic_parametric_formula_add", "domain_v", [3.0, 1.0]),
+    ("analytic_parametric_formula_add", "periodic_u", "yes"),
+    ("analytic_parametric_formula_add", "_in_force",
+     {"family": "PARAMETRIC_FORMULA", "formula_parameters": "x"}),
     ("analytic_sphere_add", "_face_count", "x"),
     ("analytic_sphere_add", "_max_deviation", "x"),
     ("analytic_sphere_add", "_max_deviation", NAN),
@@ -66,7 +80,8 @@ CASES = [
 ARGUMENTS = {"analytic_revolution_add": dict(tolerance=1e-2),
              "analytic_teapot_add": dict(tolerance=2e-2),
              "analytic_klein_bottle_add": dict(tolerance=1e-2),
-             "analytic_mobius_add": dict(tolerance=1e-2)}
+             "analytic_mobius_add": dict(tolerance=1e-2),
+             "analytic_parametric_formula_add": dict(tolerance=1e-2)}
 
 
 class Layout:
