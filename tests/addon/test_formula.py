@@ -416,3 +416,54 @@ def test_a_render_of_frame_n_uses_frame_ns_parameter_values(clean_scene, addon_m
         assert hit.sum() > 50 and np.array_equal(depth < 1e9, hit), frame
         assert np.abs(depth[hit] - exact[hit]).max() < 1e-5, frame
     assert ((depths[1] < 1e9) != (depths[3] < 1e9)).sum() > 20   # the frames differ
+
+
+def implicit_formula_object(bpy, addon_module, formula, box, parameters, location=(0, 0, 0)):
+    """An object holding an implicit formula definition: added if the core tessellates an
+    ImplicitFormula, else made by switching a parametric formula object's family (its mesh is
+    then the old one, with the reason as status; pick and render use the definition)."""
+    try:
+        assert bpy.ops.mesh.analytic_implicit_formula_add(
+            formula=formula, box_min=box[0], box_max=box[1], tolerance=1e-2,
+            formula_parameters=[{"name": k, "value": v} for k, v in parameters.items()],
+            location=location) == {"FINISHED"}
+        return bpy.context.object
+    except RuntimeError as error:
+        assert "cannot tessellate" in str(error)
+    obj = add_torus(bpy, location=location)
+    props = obj.analytic_surface
+    properties = _module(addon_module, "properties")
+    with properties.suspended_updates():
+        props.family = "IMPLICIT_FORMULA"
+        props.formula = formula
+        props.box_min, props.box_max = box
+        properties.set_value(props, "formula_parameters", parameters)
+    return obj
+
+
+def test_an_implicit_formula_object_is_picked_and_rendered_from_its_definition(clean_scene,
+                                                                             addon_module):
+    bpy = clean_scene
+    core = addon_module.core
+    engine = _module(addon_module, "engine")
+    obj = implicit_formula_object(bpy, addon_module, "x^2 + y^2 + z^2 - r^2",
+                                  ((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0)), {"r": 0.75},
+                                  location=(0.2, 0, 0))
+    bpy.context.view_layer.update()
+    scene, objects, problems = _module(addon_module, "analytic_scene").build_scene(
+        bpy.context, for_render=True)
+    assert objects == [obj] and problems == []
+    rng = np.random.default_rng(12)
+    origins = rng.uniform(-0.6, 0.6, (200, 3)) + np.array([0.2, 0.0, 4.0])
+    directions = np.tile([0.0, 0.0, -1.0], (200, 1)) + rng.uniform(-0.05, 0.05, (200, 3))
+    rays = core.Rays(origins, directions)
+    hits = scene.intersect(rays)
+    reference = core.Instance(core.Sphere(0.75), np.array(obj.matrix_world)).intersect(rays)
+    assert hits.hit.sum() > 100 and np.array_equal(hits.hit, reference.hit)
+    assert np.abs(hits.t[hits.hit] - reference.t[hits.hit]).max() < 1e-7
+    assert np.abs(hits.normal[hits.hit] - reference.normal[hits.hit]).max() < 1e-6
+    # The engine's scene of the render holds the same surface.
+    render_scene, render_objects, render_problems = engine.build_scene(
+        bpy.context.evaluated_depsgraph_get())
+    assert [o.name for o in render_objects] == [obj.name] and render_problems == []
+    assert np.array_equal(render_scene.intersect(rays).hit, reference.hit)
