@@ -193,9 +193,9 @@ ANGLE_TOLERANCES = {"TEAPOT": 0.5}
 #: cuspidal edges, a pole of a seashell) along which the normal is undefined, so the angle
 #: criterion refines every cell they cross down to the deepest level: the breather preset gave
 #: 369k faces in 5.8 s at level 8 and the default tolerance; at level 6, 64k faces in 1.1 s,
-#: within the tolerance (the deviation is measured, and a tolerance level 6 cannot reach is
-#: refused with a message naming the level). Measured for every preset in
-#: tests/addon/test_formula_presets.py.
+#: within the tolerance (the deviation is measured). A tolerance this level cannot reach is
+#: tried again at the core's full depth, so a fine tolerance stays possible, only slower.
+#: Timed for every preset in tests/addon/test_formula_presets.py.
 MAX_LEVELS = {"PARAMETRIC_FORMULA": 6}
 
 #: Families of the user's formulas.
@@ -883,9 +883,14 @@ def build_preview(family, values, tolerance):
     options = {}
     if family in ANGLE_TOLERANCES:
         options["angle_tolerance"] = ANGLE_TOLERANCES[family]
-    if family in MAX_LEVELS:
-        options["max_level"] = MAX_LEVELS[family]
-    mesh = tessellate(surface, absolute_tolerance, **options)
+    try:
+        mesh = tessellate(surface, absolute_tolerance, max_level=MAX_LEVELS[family], **options) \
+            if family in MAX_LEVELS else tessellate(surface, absolute_tolerance, **options)
+    except ValueError:
+        if family not in MAX_LEVELS:
+            raise
+        # The shallower tree cannot reach the tolerance: the core's full depth may (slower).
+        mesh = tessellate(surface, absolute_tolerance, **options)
     if _family(family).formula:
         mesh = _fill_undefined_normals(mesh)
     _check_finite_mesh(family, mesh)

@@ -467,3 +467,23 @@ def test_an_implicit_formula_object_is_picked_and_rendered_from_its_definition(c
         bpy.context.evaluated_depsgraph_get())
     assert [o.name for o in render_objects] == [obj.name] and render_problems == []
     assert np.array_equal(render_scene.intersect(rays).hit, reference.hit)
+
+
+def test_a_tolerance_the_shallow_tree_cannot_reach_is_met_at_full_depth(clean_scene,
+                                                                       addon_module):
+    """The formula family tessellates to level 6 first (fast on singular curves); a tolerance
+    that level cannot reach is still met, by the core's deeper tree: a narrow bump on a square."""
+    definition = _module(addon_module, "definition")
+    core = addon_module.core
+    values = dict(formula_x="u", formula_y="v", formula_z="0.2*exp(-(u^2 + v^2)/w^2)",
+                  domain_u=(-1.0, 1.0), domain_v=(-1.0, 1.0), periodic_u=False,
+                  periodic_v=False, formula_parameters=(("w", 0.02),))
+    surface = definition.surface_from_values("PARAMETRIC_FORMULA", values)
+    tolerance = 1e-3
+    absolute = tolerance * definition.surface_size(surface)
+    shallow = definition.MAX_LEVELS["PARAMETRIC_FORMULA"]
+    with pytest.raises(ValueError, match=f"deepest level \\({shallow}\\)"):
+        core.tessellation.tessellate(surface, absolute, max_level=shallow)
+    built = definition.build_preview("PARAMETRIC_FORMULA", values, tolerance)
+    assert built.mesh.max_deviation <= absolute
+    assert built.mesh.segments["max_level"] > shallow
