@@ -213,6 +213,10 @@ FORMULA_TEXTS = {"formula": ("x", "y", "z"), "formula_x": ("u", "v"), "formula_y
 #: Largest number of named parameters of one formula surface (a panel list, not a program).
 MAX_FORMULA_PARAMETERS = 32
 
+#: Longest parameter name, in characters (errors quote the name: a stored name of any length
+#: would make the panel's message as long).
+MAX_PARAMETER_NAME = 64
+
 #: The families, in menu order: the implicit ones, then the parametric ones.
 FAMILIES = {
     family.identifier: family
@@ -621,7 +625,8 @@ def formula_parameters(values):
     ------
     ValueError
         Starting with ``formula_parameters`` and naming the parameter by its 1-based number as
-        the panel lists them: more than :data:`MAX_FORMULA_PARAMETERS`, a name the formula
+        the panel lists them: more than :data:`MAX_FORMULA_PARAMETERS`, a name longer than
+        :data:`MAX_PARAMETER_NAME` characters, a name the formula
         language refuses (not an ASCII identifier, a constant or function, a variable of the
         family), a name given twice, a value that is not finite (or the float32 maximum, to
         which Blender clamps an infinite value).
@@ -632,6 +637,10 @@ def formula_parameters(values):
                          f"got {len(pairs)}")
     checked = {}
     for number, (name, value) in enumerate(pairs, start=1):
+        if len(name) > MAX_PARAMETER_NAME:
+            raise ValueError(f"{FORMULA_PARAMETERS}: parameter {number} "
+                             f"({name[:MAX_PARAMETER_NAME // 2]!r}…, {len(name)} characters) "
+                             f"needs a name of at most {MAX_PARAMETER_NAME} characters")
         where = f"{FORMULA_PARAMETERS}: parameter {number} ({name!r})"
         if name in checked:
             raise ValueError(f"{where} has the same name as an earlier one")

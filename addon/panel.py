@@ -83,8 +83,8 @@ def _draw_formula_parameters(layout, data):
     """A formula family's named parameters: one row of name and value per parameter.
 
     On an object (``Object.analytic_surface``) each row has a remove button and an Add
-    Parameter button follows; the values are keyable there (the decorator column is drawn).
-    In an Add operator's redo panel the names and values are edited in place.
+    Parameter button follows; each value is keyed like any field there (I over it, or its
+    context menu). In an Add operator's redo panel the names and values are edited in place.
     """
     on_object = isinstance(getattr(data, "id_data", None), bpy.types.Object)
     layout.label(text="Parameters")

@@ -33,6 +33,7 @@ PAYLOADS = [
     ("formula_x", "lambda: __import__('os').system('touch {sentinel}')"),
     ("formula_x", "u" + " " * 20_000 + "+ __import__('os')"),   # over the length limit
     ("parameter name", "__import__('os').system('touch {sentinel}')"),
+    ("parameter name", "a" * 100_000),
 ]
 
 
@@ -138,6 +139,7 @@ def test_a_payload_in_a_saved_file_shows_the_error_and_runs_nothing(
     errors, problems = everything(bpy, addon_module, obj)
     assert errors and errors[0].split(":")[0] in ("X(u, v)", "Y(u, v)", "Z(u, v)", "Parameters")
     assert len([p for p in problems if p]) == 3 and all(name in p for p in problems if p)
+    assert len(props.status) < 400                    # the message quotes at most a part
     # Nothing ran: no sentinel, no module imported that the clean file's steps did not import.
     assert not sentinel.exists()
     assert set(sys.modules) - modules_before == set()
