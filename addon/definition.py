@@ -198,6 +198,16 @@ ANGLE_TOLERANCES = {"TEAPOT": 0.5}
 #: Timed for every preset in tests/addon/test_formula_presets.py.
 MAX_LEVELS = {"PARAMETRIC_FORMULA": 6}
 
+#: Relative tolerance a preset's Add starts from where it differs from its family's default
+#: (``Family.default_tolerance``), to keep the Add under about 2 s. Measured with the core's
+#: first octree tessellation of implicit formulas (bpy 5.2.3's Python, busy two-core machine,
+#: one process per case): at 2e-2 the Barth sextic took 19 s (181k faces), the Chmutov sextic
+#: 22 s, the tanglecube 4.9 s; at the values below 1.2 s (19k faces), 1.2 s (9k) and 1.1 s
+#: (8k; 2.5 s at 5e-2). Their singular points (Barth's 65 nodes, Chmutov's many) keep the
+#: octree refining around them. The heart takes 1.9 s at the family default, 1.6 s at 2e-2;
+#: the gyroid and genus 2 1.0 and 1.1 s at the family default.
+PRESET_TOLERANCES = {"HEART": 2e-2, "BARTH_SEXTIC": 5e-2, "CHMUTOV": 0.1, "TANGLECUBE": 0.1}
+
 #: Families of the user's formulas.
 IMPLICIT_FORMULA = "IMPLICIT_FORMULA"
 PARAMETRIC_FORMULA = "PARAMETRIC_FORMULA"
@@ -244,7 +254,7 @@ FAMILIES = {
         # tolerances keep an Add of every preset under about 2 s (test_formula_presets.py).
         Family(IMPLICIT_FORMULA, "Implicit Formula", "META_BALL",
                ("formula", "box_min", "box_max", FORMULA_PARAMETERS),
-               default_tolerance=2e-3, formula=True),
+               default_tolerance=1e-2, formula=True),
         Family(PARAMETRIC_FORMULA, "Parametric Formula", "SURFACE_NSURFACE",
                ("formula_x", "formula_y", "formula_z", "domain_u", "domain_v", "periodic_u",
                 "periodic_v", FORMULA_PARAMETERS),
@@ -673,7 +683,7 @@ def _checked_parameters(values, variables):
         try:
             core.parse_formula("0", variables=variables, parameters={name: value})
         except ValueError as error:
-            message = str(error).replace(f"parameters[{name!r}]", "the name")
+            message = str(error).replace(f"parameters[{name!r}]", "it")
             raise ValueError(f"{FORMULA_PARAMETERS}: parameter {number} ({name!r}): "
                              f"{message}") from None
     return parameters
@@ -767,6 +777,13 @@ def preset_values(name):
         "formula_x": fx, "formula_y": fy, "formula_z": fz, "domain_u": (u0, u1),
         "domain_v": (v0, v1), "periodic_u": bool(preset.periodic[0]),
         "periodic_v": bool(preset.periodic[1]), FORMULA_PARAMETERS: pairs}
+
+
+def preset_tolerance(name):
+    """The relative tolerance a preset's Add starts from (:data:`PRESET_TOLERANCES`, else its
+    family's default)."""
+    family, _values = preset_values(name)
+    return PRESET_TOLERANCES.get(name, FAMILIES[family].default_tolerance)
 
 
 def presets_of(family):
@@ -902,6 +919,16 @@ def build_preview(family, values, tolerance):
         mesh = tessellate(surface, absolute_tolerance, **options)
     if _family(family).formula:
         mesh = _fill_undefined_normals(mesh)
+    if mesh.face_count == 0:
+        # An implicit formula whose zero set misses the box, or whose every piece is thinner
+        # than the octree's cells at this tolerance (the core says so in ``segments``).
+        leaf = getattr(mesh, "segments", {}) or {}
+        leaf = leaf.get("leaf_size") if isinstance(leaf, dict) else None
+        cells = f" of {leaf:.3g}" if isinstance(leaf, float) else ""
+        raise ValueError(
+            f"no part of the surface was found at this tolerance: F = 0 may not pass through "
+            f"the box, or every piece of it is thinner than the cells{cells} this tolerance "
+            f"uses; try a smaller tolerance or another box")
     _check_finite_mesh(family, mesh)
     return Preview(surface, mesh, absolute_tolerance, family, dict(values), relative_tolerance)
 

@@ -10,8 +10,9 @@ and ``mesh.analytic_sphere_add(radius=r)`` give vertices on the same sphere), a 
 
 The formula families (``Family.formula``) have a ``preset`` enum (Custom, then the presets of
 ``core.formula.presets``): the Formula menu's preset entries call the operator with it, and the
-redo panel offers it too. A preset fills the formula fields, box or domain and parameters once
-(``apply_preset``); what is edited afterwards in the redo panel is kept. The formula fields are
+redo panel offers it too. A preset fills the formula fields, box or domain, parameters and its
+tolerance (``definition.preset_tolerance``; a tolerance the caller gave or changed in the redo
+panel is kept) once (``apply_preset``); what is edited afterwards in the redo panel is kept. The formula fields are
 not remembered between invocations (``SKIP_SAVE``): each Add starts from its entry.
 
 The operators are thin: property values → :func:`definition.build_preview` (all checks happen in
@@ -23,6 +24,7 @@ kind its coefficients are classified as.
 """
 
 import bpy
+import numpy as np
 from bpy.props import EnumProperty, StringProperty
 from bpy_extras.object_utils import AddObjectHelper, object_data_add
 
@@ -122,6 +124,14 @@ class AnalyticAddBase(AddObjectHelper):
         _family, values = definition.preset_values(self.preset)
         for name, value in values.items():
             set_value(self, name, value)
+        # The preset's tolerance too (definition.PRESET_TOLERANCES), unless one was chosen:
+        # given by the caller, or changed in the redo panel from the previous preset's.
+        previous = (definition.preset_tolerance(self.applied_preset)
+                    if self.applied_preset in definition.PRESETS else None)
+        chosen = self.properties.is_property_set("tolerance") and (
+            previous is None or np.float32(self.tolerance) != np.float32(previous))
+        if not chosen:
+            self.tolerance = definition.preset_tolerance(self.preset)
         self.applied_preset = self.preset
 
 

@@ -153,27 +153,52 @@ def test_a_preset_fills_the_fields_once_and_redo_keeps_later_edits(clean_scene, 
     presets = addon_module.core.formula.PRESETS
 
     class Stand(SimpleNamespace):
+        """An operator's properties: what is assigned counts as set, as in Blender."""
+
         apply_preset = operators.AnalyticAddBase.apply_preset
 
-    collection = []
+        def __init__(self, **values):
+            super().__init__(**values)
+            object.__setattr__(self, "set_names", set())
+            object.__setattr__(self, "properties", SimpleNamespace(
+                is_property_set=lambda name: name in self.set_names))
+
+        def __setattr__(self, name, value):
+            self.set_names.add(name)
+            super().__setattr__(name, value)
 
     class Items(list):
         def add(self):
             self.append(SimpleNamespace(name="", value=0.0))
             return self[-1]
 
+    definition = _module(addon_module, "definition")
     stand = Stand(preset="TANGLECUBE", applied_preset="", formula="x", box_min=(0, 0, 0),
-                  box_max=(1, 1, 1), formula_parameters=Items(collection))
+                  box_max=(1, 1, 1), formula_parameters=Items(), tolerance=1e-2)
     stand.apply_preset()
     assert stand.formula == presets["TANGLECUBE"].formulas[0]
     assert tuple(stand.box_max) == presets["TANGLECUBE"].region[1]
     assert [(item.name, item.value) for item in stand.formula_parameters] == [("c", 11.8)]
+    assert stand.tolerance == definition.PRESET_TOLERANCES["TANGLECUBE"] == 0.1
     stand.formula = "x^4 + y^4 + z^4 - c"           # edited in the redo panel
     stand.apply_preset()                            # the redo: the same preset
     assert stand.formula == "x^4 + y^4 + z^4 - c"
     stand.preset = "CUSTOM"
     stand.apply_preset()
     assert stand.formula == "x^4 + y^4 + z^4 - c"
+    stand.preset = "GENUS2"                         # another preset: its own tolerance
+    stand.apply_preset()
+    assert stand.tolerance == definition.FAMILIES["IMPLICIT_FORMULA"].default_tolerance
+    stand.tolerance = 3e-2                          # chosen in the redo panel: kept
+    stand.preset = "GYROID"
+    stand.apply_preset()
+    assert stand.formula == presets["GYROID"].formulas[0] and stand.tolerance == 3e-2
+    # A caller's tolerance is kept too.
+    given = Stand(preset="CHMUTOV", applied_preset="", formula="x", box_min=(0, 0, 0),
+                  box_max=(1, 1, 1), formula_parameters=Items())
+    given.tolerance = 0.08
+    given.apply_preset()
+    assert given.tolerance == 0.08
 
 
 # -- edits in the panel ----------------------------------------------------------------------
@@ -418,27 +443,13 @@ def test_a_render_of_frame_n_uses_frame_ns_parameter_values(clean_scene, addon_m
     assert ((depths[1] < 1e9) != (depths[3] < 1e9)).sum() > 20   # the frames differ
 
 
-def implicit_formula_object(bpy, addon_module, formula, box, parameters, location=(0, 0, 0)):
-    """An object holding an implicit formula definition: added if the core tessellates an
-    ImplicitFormula, else made by switching a parametric formula object's family (its mesh is
-    then the old one, with the reason as status; pick and render use the definition)."""
-    try:
-        assert bpy.ops.mesh.analytic_implicit_formula_add(
-            formula=formula, box_min=box[0], box_max=box[1], tolerance=1e-2,
-            formula_parameters=[{"name": k, "value": v} for k, v in parameters.items()],
-            location=location) == {"FINISHED"}
-        return bpy.context.object
-    except RuntimeError as error:
-        assert "cannot tessellate" in str(error)
-    obj = add_torus(bpy, location=location)
-    props = obj.analytic_surface
-    properties = _module(addon_module, "properties")
-    with properties.suspended_updates():
-        props.family = "IMPLICIT_FORMULA"
-        props.formula = formula
-        props.box_min, props.box_max = box
-        properties.set_value(props, "formula_parameters", parameters)
-    return obj
+def implicit_formula_object(bpy, formula, box, parameters, location=(0, 0, 0)):
+    """An implicit formula object added through its operator."""
+    assert bpy.ops.mesh.analytic_implicit_formula_add(
+        formula=formula, box_min=box[0], box_max=box[1], tolerance=2e-2,
+        formula_parameters=[{"name": k, "value": v} for k, v in parameters.items()],
+        location=location) == {"FINISHED"}
+    return bpy.context.object
 
 
 def test_an_implicit_formula_object_is_picked_and_rendered_from_its_definition(clean_scene,
@@ -446,7 +457,7 @@ def test_an_implicit_formula_object_is_picked_and_rendered_from_its_definition(c
     bpy = clean_scene
     core = addon_module.core
     engine = _module(addon_module, "engine")
-    obj = implicit_formula_object(bpy, addon_module, "x^2 + y^2 + z^2 - r^2",
+    obj = implicit_formula_object(bpy, "x^2 + y^2 + z^2 - r^2",
                                   ((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0)), {"r": 0.75},
                                   location=(0.2, 0, 0))
     bpy.context.view_layer.update()
@@ -467,6 +478,25 @@ def test_an_implicit_formula_object_is_picked_and_rendered_from_its_definition(c
         bpy.context.evaluated_depsgraph_get())
     assert [o.name for o in render_objects] == [obj.name] and render_problems == []
     assert np.array_equal(render_scene.intersect(rays).hit, reference.hit)
+    # Its preview is the octree's mesh of the sphere, within the tolerance.
+    radii = np.linalg.norm(positions(obj), axis=1)
+    assert np.abs(radii - 0.75).max() <= obj.analytic_surface.max_deviation + 1e-6
+    check = _module(addon_module, "normal_check").check_object(
+        obj, bpy.context.evaluated_depsgraph_get(), bpy.context.scene, samples=30)
+    assert not check.flagged, check.lines()
+
+
+def test_an_implicit_formula_with_nothing_to_mesh_is_refused(clean_scene, addon_module):
+    """F = 0 outside the box, or thinner than the octree's cells at the tolerance: no faces,
+    a report, nothing created (the genus 2 preset at 2e-2 gave an empty mesh)."""
+    bpy = clean_scene
+    definition = _module(addon_module, "definition")
+    _family, genus2 = definition.preset_values("GENUS2")
+    with pytest.raises(ValueError, match="no part of the surface was found at this tolerance"):
+        definition.build_preview("IMPLICIT_FORMULA", genus2, 2e-2)
+    with pytest.raises(RuntimeError, match="no part of the surface was found"):
+        bpy.ops.mesh.analytic_implicit_formula_add(formula="x^2 + y^2 + z^2 - 100")
+    assert len(bpy.data.objects) == 0 and len(bpy.data.meshes) == 0
 
 
 def test_a_tolerance_the_shallow_tree_cannot_reach_is_met_at_full_depth(clean_scene,

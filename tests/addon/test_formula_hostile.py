@@ -23,6 +23,8 @@ def _module(addon_module, name):
 
 #: (stored property, payload template; {sentinel} is the path the payload would create).
 PAYLOADS = [
+    ("formula", "__import__('os').system('touch {sentinel}')"),
+    ("formula", "().__class__.__base__.__subclasses__()"),
     ("formula_x", "__import__('os').system('touch {sentinel}')"),
     ("formula_y", "().__class__.__base__.__subclasses__()"),
     ("formula_z", "[c for c in ().__class__.__base__.__subclasses__() if c.__name__ == "
@@ -88,7 +90,14 @@ def positions(obj):
     return values
 
 
-def saved_formula_object(bpy, path):
+def saved_formula_object(bpy, path, implicit):
+    """A formula object (implicit: a sphere of radius r; else a torus), saved to ``path``."""
+    if implicit:
+        assert bpy.ops.mesh.analytic_implicit_formula_add(
+            formula="x^2 + y^2 + z^2 - R^2", formula_parameters=[{"name": "R", "value": 1.0}],
+            tolerance=2e-2) == {"FINISHED"}
+        bpy.ops.wm.save_as_mainfile(filepath=str(path))
+        return bpy.context.object
     assert bpy.ops.mesh.analytic_parametric_formula_add(
         formula_x="(R + r*cos(v))*cos(u)", formula_y="(R + r*cos(v))*sin(u)",
         formula_z="r*sin(v)", formula_parameters=[{"name": "R", "value": 1.0},
@@ -108,7 +117,7 @@ def test_a_payload_in_a_saved_file_shows_the_error_and_runs_nothing(
     sentinel = tmp_path / "SENTINEL"
     payload = template.format(sentinel=sentinel)
     clean, hostile = tmp_path / "clean.blend", tmp_path / "hostile.blend"
-    obj = saved_formula_object(bpy, clean)
+    obj = saved_formula_object(bpy, clean, implicit=field == "formula")
     name, mesh_before = obj.name, positions(obj)
     # The payload goes into the raw ID property, as a hostile file holds it: no update runs.
     props = obj.analytic_surface
@@ -137,7 +146,8 @@ def test_a_payload_in_a_saved_file_shows_the_error_and_runs_nothing(
     assert props.status.startswith(expected), props.status
     assert np.array_equal(positions(obj), mesh_before)
     errors, problems = everything(bpy, addon_module, obj)
-    assert errors and errors[0].split(":")[0] in ("X(u, v)", "Y(u, v)", "Z(u, v)", "Parameters")
+    assert errors and errors[0].split(":")[0] in ("Formula", "X(u, v)", "Y(u, v)", "Z(u, v)",
+                                                  "Parameters")
     assert len([p for p in problems if p]) == 3 and all(name in p for p in problems if p)
     assert len(props.status) < 400                    # the message quotes at most a part
     # Nothing ran: no sentinel, no module imported that the clean file's steps did not import.
@@ -147,7 +157,8 @@ def test_a_payload_in_a_saved_file_shows_the_error_and_runs_nothing(
     if field == "parameter name":
         props.formula_parameters[0].name = "R"
     else:
-        setattr(props, field, {"formula_x": "(R + r*cos(v))*cos(u)",
+        setattr(props, field, {"formula": "x^2 + y^2 + z^2 - R^2",
+                               "formula_x": "(R + r*cos(v))*cos(u)",
                                "formula_y": "(R + r*cos(v))*sin(u)",
                                "formula_z": "r*sin(v)"}[field])
     assert props.status == "" and np.array_equal(positions(obj), mesh_before)

@@ -3,9 +3,10 @@
 The Formula submenu's preset entries call the formula Add operators with ``preset`` set
 (test_menu.py); here each one is run as the entry runs it. The time of each Add is printed
 (``pytest -s``) and must stay under :data:`MAX_ADD_SECONDS` (the goal is ~2 s on a quiet machine;
-the bound leaves room for a busy one). Implicit presets need an implicit tessellation
-(``core.tessellation.tessellate`` of an ``ImplicitFormula``); until the core has one they are
-skipped with that reason.
+the bound leaves room for a busy one), at the tolerance the preset starts from
+(``definition.preset_tolerance``). Implicit presets need an implicit tessellation
+(``core.tessellation.tessellate`` of an ``ImplicitFormula``); without one they are skipped with
+that reason.
 """
 
 import time
@@ -71,7 +72,7 @@ def test_each_preset_is_added_as_its_menu_entry_adds_it(clean_scene, addon_modul
     props = obj.analytic_surface
     timings[name] = (seconds, props.face_count)
     assert props.family == family and props.status == ""
-    assert props.tolerance == pytest.approx(definition.FAMILIES[family].default_tolerance)
+    assert props.tolerance == pytest.approx(definition.preset_tolerance(name))
     # The stored definition is the preset's.
     _family, values = definition.preset_values(name)
     stored = definition.family_values(family, props)
@@ -109,7 +110,11 @@ def test_each_preset_is_added_as_its_menu_entry_adds_it(clean_scene, addon_modul
         gap = np.linalg.norm(exact - points[corner_verts], axis=1)
         assert np.nanmax(gap) < 1e-3 * props.get("_allowed_deviation") / props.tolerance
     else:
+        # |F| / |∇F| estimates the distance to F = 0 (to first order); a vertex on a node of
+        # the surface (∇F = 0 there, e.g. one of Barth's 65) must have F = 0 exactly.
         gradient = np.linalg.norm(surface.gradient(points), axis=1)
-        distance = np.abs(surface.value(points)) / gradient
-        assert np.nanmax(distance) <= props.get("_allowed_deviation")
+        value = np.abs(surface.value(points))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            distance = np.where(gradient > 0, value / gradient, np.where(value == 0, 0, np.inf))
+        assert distance.max() <= props.get("_allowed_deviation")
     assert seconds < MAX_ADD_SECONDS, f"{name}: {seconds:.2f} s"

@@ -51,6 +51,11 @@ CASES = [
     ("analytic_teapot_add", "height", -1.0),
     ("analytic_klein_bottle_add", "radius", 0.5),
     ("analytic_mobius_add", "half_width", 5.0),
+    ("analytic_implicit_formula_add", "formula", 5),
+    ("analytic_implicit_formula_add", "formula", "x^2 + y^2 + z^2 - 1 + "),
+    ("analytic_implicit_formula_add", "box_min", "abc"),
+    ("analytic_implicit_formula_add", "box_max", [-2.0, -2.0, -2.0]),
+    ("analytic_implicit_formula_add", "box_max", [INF, 1.0, 1.0]),
     ("analytic_parametric_formula_add", "formula_x", 5),
     ("analytic_parametric_formula_add", "formula_x", ""),
     ("analytic_parametric_formula_add", "formula_y", ["u", "v"]),
@@ -81,7 +86,8 @@ ARGUMENTS = {"analytic_revolution_add": dict(tolerance=1e-2),
              "analytic_teapot_add": dict(tolerance=2e-2),
              "analytic_klein_bottle_add": dict(tolerance=1e-2),
              "analytic_mobius_add": dict(tolerance=1e-2),
-             "analytic_parametric_formula_add": dict(tolerance=1e-2)}
+             "analytic_parametric_formula_add": dict(tolerance=1e-2),
+             "analytic_implicit_formula_add": dict(tolerance=2e-2)}
 
 
 class Layout:
