@@ -199,14 +199,14 @@ ANGLE_TOLERANCES = {"TEAPOT": 0.5}
 MAX_LEVELS = {"PARAMETRIC_FORMULA": 6}
 
 #: Relative tolerance a preset's Add starts from where it differs from its family's default
-#: (``Family.default_tolerance``), to keep the Add under about 2 s. Measured with the core's
-#: first octree tessellation of implicit formulas (bpy 5.2.3's Python, busy two-core machine,
-#: one process per case): at 2e-2 the Barth sextic took 19 s (181k faces), the Chmutov sextic
-#: 22 s, the tanglecube 4.9 s; at the values below 1.2 s (19k faces), 1.2 s (9k) and 1.1 s
-#: (8k; 2.5 s at 5e-2). Their singular points (Barth's 65 nodes, Chmutov's many) keep the
-#: octree refining around them. The heart takes 1.9 s at the family default, 1.6 s at 2e-2;
-#: the gyroid and genus 2 1.0 and 1.1 s at the family default.
-PRESET_TOLERANCES = {"HEART": 2e-2, "BARTH_SEXTIC": 5e-2, "CHMUTOV": 0.1, "TANGLECUBE": 0.1}
+#: (``Family.default_tolerance``), to keep the Add under about 2 s. None is needed with the
+#: core's octree of commit 2bef2ae: at the implicit default 5e-3 every implicit preset is meshed
+#: within its tolerance in at most 1.34 s (Chmutov; Barth sextic 1.01 s, tanglecube 0.64 s,
+#: heart 0.25 s, genus 2 0.25 s, gyroid 0.10 s; bpy 5.2.3's Python, one process per case), while
+#: its first version took 19 s for the Barth sextic and 22 s for the Chmutov sextic at 2e-2.
+#: (At 1e-2 that octree measured the heart at 3.1 times its tolerance, so coarser is not
+#: always closer to the tolerance: the deviation is shown beside what is allowed.)
+PRESET_TOLERANCES = {}
 
 #: Families of the user's formulas.
 IMPLICIT_FORMULA = "IMPLICIT_FORMULA"
@@ -254,7 +254,7 @@ FAMILIES = {
         # tolerances keep an Add of every preset under about 2 s (test_formula_presets.py).
         Family(IMPLICIT_FORMULA, "Implicit Formula", "META_BALL",
                ("formula", "box_min", "box_max", FORMULA_PARAMETERS),
-               default_tolerance=1e-2, formula=True),
+               default_tolerance=5e-3, formula=True),
         Family(PARAMETRIC_FORMULA, "Parametric Formula", "SURFACE_NSURFACE",
                ("formula_x", "formula_y", "formula_z", "domain_u", "domain_v", "periodic_u",
                 "periodic_v", FORMULA_PARAMETERS),
