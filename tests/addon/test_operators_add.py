@@ -567,7 +567,7 @@ BAD_VALUES = [
     # Parametric families.
     ("analytic_parametric_sphere_add", dict(radius=0.0), "radius"),
     ("analytic_parametric_sphere_add", dict(radius=NAN), "radius"),
-    ("analytic_parametric_torus_add", dict(major_radius=0.5, minor_radius=0.5), "minor_radius"),
+    ("analytic_parametric_torus_add", dict(minor_radius=NAN), "minor_radius"),
     ("analytic_parametric_torus_add", dict(tolerance=0.0), "tolerance"),
     ("analytic_revolution_add", dict(profile_points=1), "profile_points"),
     ("analytic_revolution_add", dict(profile_points=9), "profile_points"),

@@ -509,7 +509,7 @@ def test_switching_family_keeps_the_values_that_are_valid(bpy_module):
 def test_switching_family_of_a_dependent_pair_replaces_only_the_one_named(bpy_module):
     obj = add_sphere(bpy_module, tolerance=1e-2)
     props = obj.analytic_surface
-    props.major_radius, props.minor_radius = 0.5, 0.8  # no parametric torus: minor ≥ major
-    props.family = "PARAMETRIC_TORUS"
+    props.radius, props.half_width = 0.5, 0.8  # no Möbius strip: half width ≥ radius
+    props.family = "MOBIUS"
     assert props.status == ""
-    assert (props.major_radius, props.minor_radius) == (pytest.approx(0.5), pytest.approx(0.25))
+    assert (props.radius, props.half_width) == (pytest.approx(0.5), pytest.approx(0.4))
