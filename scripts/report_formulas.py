@@ -881,16 +881,23 @@ def markdown(report):
         sampled = sum(row["ours_only_sampled"] for row in report["speed"])
         proven = sum(row["ours_only_verified"] for row in report["speed"])
         again = sum(row["ours_only_default_hits"] for row in report["speed"])
-        lines.append(
-            f"**The pixels only we hit are not roots.** Of {sampled} sampled silhouette pixels "
-            f"that ours hits at the matched accuracy and POV-Ray misses, {unresolved} are "
-            f"*unresolved* leaves of the root isolation and mpmath proves a root at {proven}; "
-            f"traced again at our default accuracy (`relative_tolerance` 1e-12), {again} of "
-            "them hit. So at this coarse tolerance `ImplicitFormula` reports false unresolved "
-            "hits on rays that pass just outside the surface (flagged in its statistics, "
-            "never certified): a defect of the root isolation at large tolerances, not a "
-            "piece POV-Ray lost. The *ours at 1e-12* column is our default accuracy in the "
-            "same rounds, with its own coverage difference against POV-Ray.")
+        if sampled == 0:
+            lines.append(
+                "**No pixel only we hit.** At the matched accuracy every pixel ours hits, "
+                "POV-Ray hits too. (An earlier run found 32–62 silhouette pixels per function "
+                "that only we hit, all *unresolved* leaves without a root: interval Newton had "
+                "cut a wide segment to a narrow sliver that was taken as a leaf without its own "
+                "enclosure; fixed in `core/formula/implicit.py` with a regression test.) The "
+                "*ours at 1e-12* column is our default accuracy in the same rounds, with its "
+                "own coverage difference against POV-Ray.")
+        else:
+            lines.append(
+                f"**The pixels only we hit.** Of {sampled} sampled silhouette pixels that ours "
+                f"hits at the matched accuracy and POV-Ray misses, {unresolved} are "
+                f"*unresolved* leaves of the root isolation and mpmath proves a root at "
+                f"{proven}; traced again at our default accuracy (`relative_tolerance` 1e-12), "
+                f"{again} of them hit. The *ours at 1e-12* column is our default accuracy in "
+                "the same rounds, with its own coverage difference against POV-Ray.")
         lines.append("")
         lines.append("Formulas: " + "; ".join(f"{row['case']}: `{row['formula']}`"
                                               for row in report["speed"]) + ".")
@@ -1036,8 +1043,7 @@ def summarise(report):
             f"(1e-12) {min(r['ratio_default_trace'] for r in report['speed']):.1f}–"
             f"{max(r['ratio_default_trace'] for r in report['speed']):.1f}× its trace time. Hit "
             f"agreement {min(row['coverage']['agreement'] for row in report['speed']) * 100:.2f}"
-            " % of pixels or better at the matched accuracy (the differences are silhouette "
-            "pixels only we hit, false unresolved hits, see the section), "
+            " % of pixels or better at the matched accuracy (see the section), "
             f"{min(r['default_coverage']['agreement'] for r in report['speed']) * 100:.2f} % "
             "at our default accuracy.")
     lost = report["lost_pieces"]
