@@ -33,6 +33,37 @@ def _patch_sums(control, u, v):
             np.matmul(dv, along_u)[:, 0], np.matmul(dv, along_du)[:, 0])
 
 
+def grouped_patch_sums(controls, part, u, v):
+    """P, P_u, P_v, P_uv of patches ``controls`` (n, 4, 12) at (M,) parameters of ``part``.
+
+    The Bernstein bases are computed once for all points, then contracted patch by patch on
+    the points sorted by patch: the same operations per point as ``_patch_sums`` of that
+    patch, so the same values bit for bit. Each result (M, 3), in the order of the points.
+    """
+    order = np.argsort(part, kind="stable")
+    counts = np.bincount(part, minlength=controls.shape[0])
+    ends = np.cumsum(counts)
+    bu, du = bernstein(u[order])
+    bv, dv = bernstein(v[order])
+    along_u = np.empty((part.size, 12))
+    along_du = np.empty((part.size, 12))
+    for patch in np.flatnonzero(counts):
+        rows = slice(ends[patch] - counts[patch], ends[patch])
+        along_u[rows] = bu[rows] @ controls[patch]
+        along_du[rows] = du[rows] @ controls[patch]
+    along_u = along_u.reshape(-1, 4, 3)
+    along_du = along_du.reshape(-1, 4, 3)
+    bv, dv = bv[:, None, :], dv[:, None, :]
+    sums = (np.matmul(bv, along_u)[:, 0], np.matmul(bv, along_du)[:, 0],
+            np.matmul(dv, along_u)[:, 0], np.matmul(dv, along_du)[:, 0])
+    out = []
+    for value in sums:
+        target = np.empty_like(value)
+        target[order] = value
+        out.append(target)
+    return out
+
+
 def restriction_matrix(a, b):
     """(M, 4, 4) matrices taking a cubic's Bézier control points on [0, 1] to those of its
     restriction to [a, b] (each (M,)).
@@ -196,35 +227,11 @@ class BezierPatches(ParametricSurface):
 
     def _grouped_sums(self, index, u, v, mixed=True):
         """``_patch_sums`` per patch: the points of each patch in one matrix product with its
-        own control points (gathering 48 control values per point costs more than the sums).
-        The Bernstein bases are computed once for all points, then contracted patch by patch
-        on the points sorted by patch: the same operations per point as ``_patch_sums``, so
-        the same values bit for bit."""
+        own control points (gathering 48 control values per point costs more than the sums)."""
         if index.size < 4 * self._part_count:
             return _patch_sums(self.control_points[index], u, v)
-        order = np.argsort(index, kind="stable")
-        counts = np.bincount(index, minlength=self._part_count)
-        ends = np.cumsum(counts)
-        bu, du = bernstein(u[order])
-        bv, dv = bernstein(v[order])
-        flat = self.control_points.reshape(self._part_count, 4, 12)
-        along_u = np.empty((index.size, 12))
-        along_du = np.empty((index.size, 12))
-        for patch in np.flatnonzero(counts):
-            rows = slice(ends[patch] - counts[patch], ends[patch])
-            along_u[rows] = bu[rows] @ flat[patch]
-            along_du[rows] = du[rows] @ flat[patch]
-        along_u = along_u.reshape(-1, 4, 3)
-        along_du = along_du.reshape(-1, 4, 3)
-        bv, dv = bv[:, None, :], dv[:, None, :]
-        sorted_sums = (np.matmul(bv, along_u)[:, 0], np.matmul(bv, along_du)[:, 0],
-                       np.matmul(dv, along_u)[:, 0], np.matmul(dv, along_du)[:, 0])
-        out = []
-        for value in sorted_sums:
-            target = np.empty_like(value)
-            target[order] = value
-            out.append(target)
-        return out
+        return grouped_patch_sums(self.control_points.reshape(self._part_count, 4, 12), index,
+                                  u, v)
 
     def _evaluate(self, u, v, part):
         return tuple(self._sums(u, v, part)[:3])

@@ -33,7 +33,7 @@ vertex for vertex; ``scripts/bench_tessellation_scale.py`` checks that and times
 import numpy as np
 
 from ..parametric.base import ParametricSurface, singular_mask
-from ..parametric.bezier import BezierPatch, bernstein
+from ..parametric.bezier import BezierPatch, grouped_patch_sums
 from ..tolerances import (ADAPTIVE_ANGLE_TOLERANCE, ADAPTIVE_BASE_OPEN, ADAPTIVE_BASE_PERIODIC,
                           ADAPTIVE_FOOT_POINT_CONVERGED, ADAPTIVE_MAX_LEVEL, ADAPTIVE_MAX_REPAIRS,
                           FOOT_POINT_DAMPING, FOOT_POINT_STEPS, SEAM_RELATIVE_DISTANCE)
@@ -147,36 +147,10 @@ def _ranges(starts, counts):
 def _bezier_sums(controls, part, u, v):
     """(P, ∂P/∂u, ∂P/∂v) of Bézier patches ``controls`` (n, 4, 12) at (M,) parameters, each (M, 3).
 
-    Contracted as ``BezierPatch`` does (``bezier._patch_sums``: u first by a matrix product per
-    patch, then v), so the values are the patches' own.
+    ``bezier.grouped_patch_sums``: the same contraction as each ``BezierPatch``'s own, so the
+    values are the patches' own.
     """
-    ordered = bool(np.all(part[1:] >= part[:-1]))
-    if not ordered:
-        order = np.argsort(part, kind="stable")
-        part, u, v = part[order], u[order], v[order]
-    bu, du = bernstein(u)
-    bv, dv = bernstein(v)
-    counts = np.bincount(part, minlength=controls.shape[0])
-    ends = np.cumsum(counts)
-    along_u = np.empty((u.size, 12))
-    along_du = np.empty((u.size, 12))
-    for p in np.flatnonzero(counts):
-        rows = slice(ends[p] - counts[p], ends[p])
-        along_u[rows] = bu[rows] @ controls[p]
-        along_du[rows] = du[rows] @ controls[p]
-    along_u = along_u.reshape(-1, 4, 3)
-    along_du = along_du.reshape(-1, 4, 3)
-    bv, dv = bv[:, None, :], dv[:, None, :]
-    results = (np.matmul(bv, along_u)[:, 0], np.matmul(bv, along_du)[:, 0],
-               np.matmul(dv, along_u)[:, 0])
-    if ordered:
-        return results
-    unsorted = []
-    for result in results:
-        out = np.empty_like(result)
-        out[order] = result
-        unsorted.append(out)
-    return tuple(unsorted)
+    return tuple(grouped_patch_sums(controls, part, u, v)[:3])
 
 
 def _bezier_controls(patches):
