@@ -50,7 +50,7 @@ sys.path.insert(0, os.path.join(REPO, "scripts"))
 
 import core  # noqa: E402
 from bench_povray import (P, _placed, _pov_matrix, _vector, coverage, look_at,  # noqa: E402
-                          pov_camera, read_tga, run_povray)
+                          pov_header, read_tga, run_povray)
 from core.render import Camera, Light, Render, make_plan  # noqa: E402
 from tests.core.csg.mp_csg import exact_first  # noqa: E402
 
@@ -154,22 +154,8 @@ def build(width, height):
 
 def write_pov(path, camera):
     """The scene as a POV-Ray 3.7 file: shaded, or flat object ids with ``INDEX=1``."""
-    location, direction, right, up = pov_camera(camera)
-    lines = [
-        "// Written by scripts/bench_csg.py: the same CSG, camera rays and lights as our render.",
-        "#version 3.7;",
-        "#ifndef (INDEX) #declare INDEX = 0; #end",
-        "global_settings { assumed_gamma 1.0 max_trace_level 1 "
-        "#if (INDEX) ambient_light 1 #end }",
-        f"camera {{ perspective location {_vector(location)} direction {_vector(direction)} "
-        f"right {_vector(right)} up {_vector(up)} }}",
-        "background { rgbt <0, 0, 0, 1> }",
-        "#if (!INDEX)",
-    ]
-    for name, location, watts in LIGHTS:
-        lines.append(f"light_source {{ {_vector(P @ np.asarray(location))} rgb 1 "
-                     f"fade_distance 1 fade_power 2 }}  // {name}, {watts} W")
-    lines.append("#end")
+    lines = pov_header(camera, LIGHTS, [
+        "Written by scripts/bench_csg.py: the same CSG, camera rays and lights as our render."])
     for index, (name, tree, albedo) in enumerate(SCENE):
         flat = (index + 1) / 16.0
         lines.append(

@@ -204,12 +204,12 @@ def pov_camera(camera):
     return P @ position, P @ direction, P @ right, P @ up
 
 
-def write_pov(path, camera):
-    """Write ``SCENE`` as a POV-Ray 3.7 file: shaded, or flat object ids with ``INDEX=1``."""
+def pov_header(camera, lights, comment):
+    """The lines of a POV-Ray 3.7 file before its objects: version, the ``INDEX`` switch (flat
+    object ids), our camera's rays, a transparent background and the point ``lights`` ((name,
+    location, watts) with inverse-square fall-off like ours), after the ``comment`` lines."""
     location, direction, right, up = pov_camera(camera)
-    lines = [
-        "// Written by scripts/bench_povray.py: the same scene, camera rays and lights as our",
-        "// render (Y and Z swapped: POV-Ray is left-handed, Y up).",
+    lines = [f"// {line}" for line in comment] + [
         "#version 3.7;",
         "#ifndef (INDEX) #declare INDEX = 0; #end",
         "global_settings { assumed_gamma 1.0 max_trace_level 1 "
@@ -219,11 +219,19 @@ def write_pov(path, camera):
         "background { rgbt <0, 0, 0, 1> }",
         "#if (!INDEX)",
     ]
-    for name, location, watts in LIGHTS:
+    for name, location, watts in lights:
         # Inverse-square fall-off like ours (POV-Ray's fade: 2/(1 + (d/fade_distance)^2)).
         lines.append(f"light_source {{ {_vector(P @ np.asarray(location))} rgb 1 "
                      f"fade_distance 1 fade_power 2 }}  // {name}, {watts} W")
     lines.append("#end")
+    return lines
+
+
+def write_pov(path, camera):
+    """Write ``SCENE`` as a POV-Ray 3.7 file: shaded, or flat object ids with ``INDEX=1``."""
+    lines = pov_header(camera, LIGHTS, [
+        "Written by scripts/bench_povray.py: the same scene, camera rays and lights as our",
+        "render (Y and Z swapped: POV-Ray is left-handed, Y up)."])
     for index, (name, kind, parameters, matrix, albedo) in enumerate(SCENE):
         flat = (index + 1) / 16.0
         lines.append(
