@@ -822,8 +822,25 @@ def _refine(surface, vertices, faces, bad):
     midpoint_of = np.where(split, count + at, -1)                        # (F, 4)
     a, b = split_keys // count, split_keys % count
     reach = np.linalg.norm(vertices[a] - vertices[b], axis=1)
-    midpoints = _project_new(formula, 0.5 * (vertices[a] + vertices[b]), reach, lo, hi,
-                             size)
+    middle = 0.5 * (vertices[a] + vertices[b])
+    midpoints = _project_new(formula, middle, reach, lo, hi, size)
+    # A midpoint projected onto (next to) one of its own edge's ends splits nothing: the
+    # nearest root of an edge bridging a notch (the heart's top: the edge joins the two lobes)
+    # lies sideways on a lobe, at an end. Take the root along ∇F at the middle instead, which
+    # falls into the notch, where there is one away from the ends.
+    at_end = (np.minimum(np.linalg.norm(midpoints - vertices[a], axis=1),
+                         np.linalg.norm(midpoints - vertices[b], axis=1)) < 0.25 * reach)
+    if at_end.any():
+        rows = np.flatnonzero(at_end)
+        _, gradient = _gradient(formula, middle[rows])
+        line, regular = _unit(np.where(_free_axes(middle[rows], lo, hi), gradient, 0.0))
+        roots, found = _line_root(formula, middle[rows], line, reach[rows])
+        roots = np.clip(roots, lo, hi)
+        away = (np.minimum(np.linalg.norm(roots - vertices[a[rows]], axis=1),
+                           np.linalg.norm(roots - vertices[b[rows]], axis=1))
+                >= 0.25 * reach[rows])
+        use = found & regular & away
+        midpoints[rows[use]] = roots[use]
     touched = split.any(axis=1)
     # Centres of bad quads and of closure faces.
     centred = touched & ~(bad & (sizes == 3))

@@ -217,3 +217,14 @@ def test_a_tube_thinner_than_the_first_leaves_is_not_an_empty_mesh():
     mesh = tessellate(surface, tolerance)
     assert len(mesh.face_sizes) > 100
     assert 0.0 < mesh.max_deviation <= tolerance
+
+
+def test_an_edge_bridging_the_hearts_notch_is_split_into_the_notch():
+    # The edge joining the two lobes over the heart's top notch had its midpoint projected
+    # sideways onto a lobe, onto its own end: splitting changed nothing, and the mesh stayed
+    # 3.4x over the tolerance after every refinement round.
+    surface = PRESETS["HEART"].surface()
+    lo, hi = surface.bounds()
+    tolerance = 3e-3 * float(np.linalg.norm(hi - lo))
+    mesh = tessellate(surface, tolerance)
+    assert mesh.max_deviation <= tolerance
