@@ -489,13 +489,13 @@ def test_an_implicit_formula_object_is_picked_and_rendered_from_its_definition(c
 
 
 def test_an_implicit_formula_with_nothing_to_mesh_is_refused(clean_scene, addon_module):
-    """F = 0 outside the box, or thinner than the octree's cells at the tolerance: no faces,
-    a report, nothing created (the genus 2 preset at 2e-2 gave an empty mesh)."""
+    """F = 0 outside the box: no faces, a report, nothing created. (The genus 2 preset at 2e-2,
+    thinner than the octree's first cells, gave an empty mesh too; the octree now halves its
+    leaves there, so it meshes.)"""
     bpy = clean_scene
     definition = _module(addon_module, "definition")
     _family, genus2 = definition.preset_values("GENUS2")
-    with pytest.raises(ValueError, match="no part of the surface was found at this tolerance"):
-        definition.build_preview("IMPLICIT_FORMULA", genus2, 2e-2)
+    assert len(definition.build_preview("IMPLICIT_FORMULA", genus2, 2e-2).mesh.face_sizes) > 0
     with pytest.raises(RuntimeError, match="no part of the surface was found"):
         bpy.ops.mesh.analytic_implicit_formula_add(formula="x^2 + y^2 + z^2 - 100")
     assert len(bpy.data.objects) == 0 and len(bpy.data.meshes) == 0
