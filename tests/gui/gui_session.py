@@ -27,8 +27,9 @@ Steps, each from a ``bpy.app.timers`` callback so that Blender's event loop runs
    (issue 10). Its *Minor Radius* is typed into the Object properties panel (Return over the
    field, Ctrl+A, the value, Return): the original's definition follows, and the one shared mesh
    is exactly the tessellation of the new definition;
-9. Shift+A "analytic sphere" (radius 1), then Ctrl+Wheel over the panel's *Family* steps it to
-   the Klein Bottle (issue 10), for which radius 1 is invalid: the Klein bottle's default radius
+9. Shift+A "analytic sphere" (radius 1), then Ctrl+Wheel over the panel's *Family* steps it
+   (wrapping past the formula families) to the Klein Bottle (issue 10), for which radius 1 is
+   invalid: the Klein bottle's default radius
    is used, with a note and no error, and the mesh is rebuilt as that definition's tessellation;
 10. keyframes (issue 11), on the torus alone: I over *Minor Radius* (found by the Copy Data Path
    walk) at frame 1 keys 0.35 (an F-curve ``analytic_surface.minor_radius`` in the object's
@@ -603,9 +604,15 @@ def step_check_sphere():
 
 def step_wheel_family():
     # Ctrl+Wheel Up over an enum field steps to the previous item: Sphere is the first family,
-    # so it wraps to the last, the Klein Bottle.
-    xdotool("keydown", "ctrl", "click", "4", "keyup", "ctrl")
-    return 1.5
+    # so it wraps to the last and goes on up to the Klein Bottle (after it come the formula
+    # families): one wheel step per family, each given time to rebuild the mesh.
+    props = bpy.data.objects[state["sphere"]].analytic_surface
+    items = [item.identifier for item in props.bl_rna.properties["family"].enum_items]
+    steps = (items.index("SPHERE") - items.index("KLEIN_BOTTLE")) % len(items)
+    state["family_wheel_steps"] = steps
+    xdotool("keydown", "ctrl", "click", "--repeat", str(steps), "--delay", "1500", "4",
+            "keyup", "ctrl")
+    return 1.0 + 2.0 * steps
 
 
 def step_check_family():
