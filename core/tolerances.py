@@ -373,9 +373,11 @@ BVH_BOX_ROUNDINGS = 16
 #: ``scripts/measure_render_memory.py``; checked in tests/core/render/test_budget.py):
 #: RENDER_RAY_BYTES[kind] = (camera, shadow): the working memory of a tile, per camera ray, of
 #: the costliest kind of surface the camera sees (implicit, parametric, deformed), plus shadow
-#: bytes per shadowed light (measured up to 1.2 KB + 1.4 KB a light for 200 spheres, 4.2 KB +
-#: 1.0 KB for the teapot, 3.4 KB + 1.2 KB for a twisted torus, 3.0 KB + 1.4 KB for a Möbius
-#: band); RENDER_PARAMETRIC_SURFACE_BYTES: the caches a parametric surface builds on its first
+#: bytes per shadowed light (measured up to 1.2 KB + 1.4 KB a light for 200 spheres, 3.4 KB +
+#: 1.2 KB for a twisted torus; the parametric figures, 4.2 KB + 1.0 KB for the teapot before the
+#: cells' BVH replaced the broadcast over cell blocks, are now 6.5–9.8× below the old constants'
+#: estimate for the teapot, a Möbius band and a torus, hence half of them);
+#: RENDER_PARAMETRIC_SURFACE_BYTES: the caches a parametric surface builds on its first
 #: rays (measured 0.44 MB each for 100 parametric spheres); RENDER_WRITE_BYTES_PER_PIXEL and
 #: RENDER_PNG_WRITE_BYTES_PER_PIXEL: the temporaries of turning one pass into Blender pixels
 #: (measured up to 55 B in NumPy, the normal pass, and Blender's own copy of the pixels as it
@@ -384,7 +386,7 @@ BVH_BOX_ROUNDINGS = 16
 #: RENDER_BLENDER_IMAGE_BYTES_PER_PIXEL: Blender's own float RGBA Image (4 float32).
 RENDER_MEMORY_FRACTION = 0.8
 RENDER_MEMORY_FALLBACK = 2 << 30
-RENDER_RAY_BYTES = {"implicit": (1536, 1536), "parametric": (5120, 2048),
+RENDER_RAY_BYTES = {"implicit": (1536, 1536), "parametric": (2560, 1024),
                     "deformed": (4096, 2048)}
 RENDER_PARAMETRIC_SURFACE_BYTES = 1 << 20
 RENDER_WRITE_BYTES_PER_PIXEL = 80

@@ -127,13 +127,16 @@ def test_estimate_parts_follow_the_frame_passes_threads_and_surfaces():
     assert budget.estimate(100, 32, ["depth"], 1, shadowed_lights=2).tiles == 3200 * (
         implicit_camera)
     mobius = core.Mobius()
-    camera, shadow = tolerances.RENDER_RAY_BYTES["parametric"]
+    # The costliest kind's figures, each the larger of the implicit floor's and the kind's own.
+    camera, shadow = (max(p, i) for p, i in zip(tolerances.RENDER_RAY_BYTES["parametric"],
+                                                 tolerances.RENDER_RAY_BYTES["implicit"]))
     assert budget.estimate(100, 32, ["shaded"], 1, surfaces=[core.Sphere(), mobius, mobius],
                            shadowed_lights=1).tiles == (
         3200 * (camera + shadow) + tolerances.RENDER_PARAMETRIC_SURFACE_BYTES)
     twisted = core.DeformedSurface(mobius, [core.SimpleDeform("TWIST", "Z", 0.5, (-1, 1))])
     deformed = tolerances.RENDER_RAY_BYTES["deformed"]
-    assert budget.ray_bytes([twisted]) == camera + deformed[0]
+    assert budget.ray_bytes([twisted]) == (tolerances.RENDER_RAY_BYTES["parametric"][0]
+                                           + deformed[0])
     assert budget.estimate(1920, 1080, [], 4).total == 0
     with pytest.raises(ValueError, match="passes"):
         budget.estimate(10, 10, ["beauty"])
@@ -198,7 +201,8 @@ def test_available_memory_reads_the_system_or_falls_back(monkeypatch):
 def test_check_plan_counts_the_plans_surfaces_and_lights():
     plan = _plan(400, 300, ["shaded"], "parametric")
     estimate = budget.check_plan(plan, 1, available=1 << 40)
-    camera, shadow = tolerances.RENDER_RAY_BYTES["parametric"]
+    camera, shadow = (max(p, i) for p, i in zip(tolerances.RENDER_RAY_BYTES["parametric"],
+                                                 tolerances.RENDER_RAY_BYTES["implicit"]))
     assert estimate.tiles == (32 * 400 * (camera + 2 * shadow)
                               + tolerances.RENDER_PARAMETRIC_SURFACE_BYTES)
     with pytest.raises(budget.RenderTooLarge, match="400×300 needs an estimated"):
