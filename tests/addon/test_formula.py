@@ -11,6 +11,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from tests.addon.panel_layout import Layout, draw_panel
+
 #: A torus of major radius R and minor radius r written as P(u, v).
 TORUS = dict(formula_x="(R + r*cos(v))*cos(u)", formula_y="(R + r*cos(v))*sin(u)",
              formula_z="r*sin(v)")
@@ -40,45 +42,6 @@ def positions(obj):
 def tube_radius(obj):
     """Largest |z| of the preview: the torus's minor radius, to the tessellation tolerance."""
     return float(np.abs(positions(obj)[:, 2]).max())
-
-
-class Layout:
-    """Records what a panel draws (a stand-in for UILayout)."""
-
-    def __init__(self, log):
-        self.log, self.enabled, self.active = log, True, True
-        self.use_property_split = self.use_property_decorate = False
-
-    def column(self, **_):
-        return Layout(self.log)
-
-    row = column
-
-    def box(self):
-        return Layout(self.log)
-
-    def separator(self, **_):
-        pass
-
-    def prop(self, data, name, **options):
-        getattr(data, name)
-        self.log.append(("prop", name, options.get("text")))
-
-    def label(self, text="", icon="NONE"):
-        self.log.append(("label", text, icon))
-
-    def operator(self, idname, **_):
-        entry = SimpleNamespace()
-        self.log.append(("operator", idname, entry))
-        return entry
-
-
-def draw_panel(bpy, obj):
-    log = []
-    bpy.types.OBJECT_PT_analytic_surface.draw(
-        SimpleNamespace(layout=Layout(log)),
-        SimpleNamespace(object=obj, region=None, scene=bpy.context.scene))
-    return log
 
 
 def labels(log):

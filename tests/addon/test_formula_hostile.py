@@ -11,10 +11,11 @@ that the same steps on a clean file did not import.
 
 import importlib
 import sys
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
+
+from tests.addon.panel_layout import draw_panel, error_labels
 
 
 def _module(addon_module, name):
@@ -39,40 +40,9 @@ PAYLOADS = [
 ]
 
 
-class Layout:
-    """Records the labels a panel draws (a stand-in for UILayout)."""
-
-    def __init__(self, log):
-        self.log, self.enabled, self.active = log, True, True
-        self.use_property_split = self.use_property_decorate = False
-
-    def column(self, **_):
-        return Layout(self.log)
-
-    row = column
-
-    def box(self):
-        return Layout(self.log)
-
-    def separator(self, **_):
-        pass
-
-    def prop(self, data, name, **_):
-        getattr(data, name)
-
-    def label(self, text="", icon="NONE"):
-        self.log.append((text, icon))
-
-    def operator(self, *_args, **_):
-        return SimpleNamespace()
-
-
 def everything(bpy, addon_module, obj):
     """Panel, regenerate, pick/render scenes, normal check, engine scene: (errors, problems)."""
-    log = []
-    bpy.types.OBJECT_PT_analytic_surface.draw(
-        SimpleNamespace(layout=Layout(log)),
-        SimpleNamespace(object=obj, region=None, scene=bpy.context.scene))
+    log = draw_panel(bpy, obj)
     assert _module(addon_module, "preview").regenerate(obj) in (True, False)
     depsgraph = bpy.context.evaluated_depsgraph_get()
     _, _, problems = _module(addon_module, "analytic_scene").build_scene(bpy.context,
@@ -80,7 +50,7 @@ def everything(bpy, addon_module, obj):
     check = _module(addon_module, "normal_check").check_object(obj, depsgraph,
                                                                bpy.context.scene, samples=10)
     _, _, engine_problems = _module(addon_module, "engine").build_scene(depsgraph)
-    errors = [text for text, icon in log if icon == "ERROR"]
+    errors = error_labels(log)
     return errors, problems + engine_problems + [check.error]
 
 

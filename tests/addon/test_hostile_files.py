@@ -16,6 +16,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from tests.addon.panel_layout import draw_panel, error_labels
+
 NAN, INF = float("nan"), float("inf")
 
 #: (operator, stored name, raw value). Names with "_" are display values and notes.
@@ -90,35 +92,6 @@ ARGUMENTS = {"analytic_revolution_add": dict(tolerance=1e-2),
              "analytic_implicit_formula_add": dict(tolerance=2e-2)}
 
 
-class Layout:
-    """Records what a panel draws (a stand-in for UILayout)."""
-
-    def __init__(self, log):
-        self.log, self.enabled, self.active = log, True, True
-        self.use_property_split = self.use_property_decorate = False
-
-    def column(self, **_):
-        return Layout(self.log)
-
-    row = column
-
-    def box(self):
-        return Layout(self.log)
-
-    def separator(self, **_):
-        pass
-
-    def prop(self, data, name, **_):
-        getattr(data, name)  # what Blender reads to draw the field
-        self.log.append(("prop", name))
-
-    def label(self, text="", icon="NONE"):
-        self.log.append(("label", text, icon))
-
-    def operator(self, *args, **_):
-        return SimpleNamespace()
-
-
 def corrupt(props, name, value):
     if name in props.keys():
         del props[name]
@@ -128,11 +101,7 @@ def corrupt(props, name, value):
 def run_everything(bpy, addon, obj):
     """Every add-on entry point on ``obj``; returns the messages it left (status, problems...)."""
     messages = []
-    log = []
-    bpy.types.OBJECT_PT_analytic_surface.draw(SimpleNamespace(layout=Layout(log)),
-                                              SimpleNamespace(object=obj, region=None,
-                                                              scene=bpy.context.scene))
-    messages += [entry[1] for entry in log if entry[0] == "label" and entry[2] == "ERROR"]
+    messages += error_labels(draw_panel(bpy, obj))
     assert addon.preview.regenerate(obj) in (True, False)
     messages.append(obj.analytic_surface.status)
     depsgraph = bpy.context.evaluated_depsgraph_get()
