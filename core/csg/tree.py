@@ -185,21 +185,19 @@ class CSG(Surface):
                                  [:, :child.width] for child in children], axis=1)
         after = np.concatenate([child.after for child in children], axis=1)
         t[after == before] = np.inf
-        speed_error = np.concatenate([child.error for child in children], axis=1)
+        error = np.concatenate([child.error for child in children], axis=1)
         order = np.lexsort((np.broadcast_to(operand_of, t.shape), t), axis=-1)
         t_sorted = np.take_along_axis(t, order, axis=1)
         operand_sorted = operand_of[order]
         after_sorted = np.take_along_axis(after, order, axis=1)
-        error_sorted = np.take_along_axis(speed_error, order, axis=1)
+        error_sorted = np.take_along_axis(error, order, axis=1)
         # Error bounds along the ray (t units: length over the ray's speed) decide which
         # crossings are one event.
         with np.errstate(divide="ignore", invalid="ignore"):
             error_sorted = error_sorted / np.linalg.norm(rays.directions, axis=1)[:, None]
         rows = np.arange(count)
-        state = starts.copy()
-        effective_state = state ^ self.complemented
-        combined = self._combine(state)
-        before_event = combined.copy()
+        state = starts.copy()                          # each operand's own inside state
+        before_event = result.start.copy()             # the combination's, before the event
         rise = np.full(count, -1, dtype=np.int64)      # first column of the event moving in
         fall = np.full(count, -1, dtype=np.int64)      # ... and out
         emitted = np.zeros(count, dtype=np.int64)
@@ -210,10 +208,11 @@ class CSG(Surface):
                 break
             vrows = rows[valid]
             operand = operand_sorted[valid, j]
-            was = effective_state[vrows, operand]
+            # The operand's state as the combination sees it (complemented where subtracted),
+            # before and after this crossing.
+            was = state[vrows, operand] ^ self.complemented[operand]
             state[vrows, operand] = after_sorted[valid, j]
-            now = state[vrows, operand] ^ self.complemented[operand]
-            effective_state[vrows, operand] = now
+            now = after_sorted[valid, j] ^ self.complemented[operand]
             # The first crossing of the event that moved its operand in, or out.
             moved_in = vrows[now & ~was & (rise[vrows] < 0)]
             rise[moved_in] = order[moved_in, j]
