@@ -17,6 +17,7 @@ it is not a CSG operand (the implicit ``Cylinder``/``Cone`` are).
 import numpy as np
 
 from . import interval as iv
+from .base import ParametricSurface
 
 SIDE = 0
 
@@ -123,42 +124,39 @@ class CappedSide:
         return normal
 
 
-class CapPatch:
+class CapPatch(ParametricSurface):
     """One part of a capped side as a single-part parametric surface (for tessellation).
 
-    Built by :meth:`CappedSide.patches`; its P(u, v) is the whole surface's at that part.
+    Made by :meth:`CappedSide.patches`; its P(u, v) is the whole surface's at that part, over
+    the same domain and seams.
     """
 
-    def __new__(cls, whole, part):
-        from .base import ParametricSurface
+    def __init__(self, whole, part):
+        self.whole, self.part = whole, part
+        self.domain, self.periodic, self.seed_kind = whole.domain, whole.periodic, whole.seed_kind
+        self._set_accuracy()
 
-        class _Part(ParametricSurface):
-            domain = whole.domain
-            periodic = whole.periodic
-            seed_kind = whole.seed_kind
+    def __repr__(self):
+        return f"{self.whole!r}.patches[{self.part}]"
 
-            def __repr__(self):
-                return f"{whole!r}.patches[{part}]"
+    def _parts(self, u):
+        return np.full(np.shape(u), self.part)
 
-            def _evaluate(self, u, v, _=None):
-                u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64),
-                                           np.asarray(v, dtype=np.float64))
-                return whole._evaluate(u, v, np.full(u.shape, part))
+    def _evaluate(self, u, v, _=None):
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64),
+                                   np.asarray(v, dtype=np.float64))
+        return self.whole._evaluate(u, v, self._parts(u))
 
-            def _partial_bounds(self, u0, u1, v0, v1, _=None):
-                return whole._partial_bounds(u0, u1, v0, v1, np.full(np.shape(u0), part))
+    def _partial_bounds(self, u0, u1, v0, v1, _=None):
+        return self.whole._partial_bounds(u0, u1, v0, v1, self._parts(u0))
 
-            def mixed_partial(self, u, v):
-                u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64),
-                                           np.asarray(v, dtype=np.float64))
-                return whole._mixed_at(u, v, np.full(u.shape, part))
+    def mixed_partial(self, u, v):
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64),
+                                   np.asarray(v, dtype=np.float64))
+        return self.whole._mixed_at(u, v, self._parts(u))
 
-            def _singular_normal(self, u, v):
-                return whole._singular_normal_at(u, v, np.full(np.shape(u), part))
+    def _singular_normal(self, u, v):
+        return self.whole._singular_normal_at(u, v, self._parts(u))
 
-            def bounds(self):
-                return whole.bounds()
-
-        surface = _Part()
-        surface._set_accuracy()
-        return surface
+    def bounds(self):
+        return self.whole.bounds()
