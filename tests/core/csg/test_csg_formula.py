@@ -62,4 +62,4 @@ def test_what_has_no_formula_is_refused_by_name():
     many = Union(*[Sphere(0.1).transformed(_moved(x=0.3 * k)) for k in range(200)])
     with pytest.raises(ValueError, match="too large to mesh through one formula"):
         csg_formula(many)
-    assert isinstance(csg_formula(Instance(Sphere(1.0))).closed, bool)
+    assert csg_formula(Instance(Sphere(1.0))).closed         # a placed primitive alone
