@@ -217,6 +217,9 @@ def search(solid, rays, max_crossings=CSG_MAX_CROSSINGS, fields=None):
     -------
     Crossings
     """
+    if isinstance(max_crossings, bool) or not isinstance(max_crossings, (int, np.integer)) \
+            or max_crossings < 1:
+        raise ValueError(f"max_crossings must be a positive integer, got {max_crossings!r}")
     count = len(rays)
     speed = np.linalg.norm(rays.directions, axis=1)
     t_from = rays.t_min.copy()

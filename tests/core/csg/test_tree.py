@@ -238,3 +238,12 @@ def test_random_trees_are_consistent(rng):
                             <= 10.0 * hits.error[rows])
         assert not near.any()
     assert checked > 500
+
+
+@pytest.mark.parametrize("bad", [0, -1, 2.5, "4", True, None])
+def test_a_bad_crossing_limit_is_refused_by_name(bad):
+    rays = Rays(np.array([[-5.0, 0.0, 0.0]]), np.array([[1.0, 0.0, 0.0]]))
+    with pytest.raises(ValueError, match="max_crossings"):
+        Sphere(1.0).intervals(rays, bad if bad is not None else "none")
+    with pytest.raises(ValueError, match="max_crossings"):
+        Union(Sphere(1.0), max_crossings=bad if bad is not None else 1.0)
