@@ -243,8 +243,23 @@ class TraversalStats:
 def _merge_t(best, rows, t, instances):
     """Race by t alone: where ``t`` beats ``best.t`` of its row, take t and the instance.
 
-    Returns the rows taken (a row repeated in ``rows`` takes its nearest t)."""
-    if not np.all(rows[1:] > rows[:-1]):
+    Returns the rows taken (a row repeated in ``rows`` takes its nearest t, the first of
+    equal ones)."""
+    if rows.size > 1 and np.all(rows[1:] >= rows[:-1]) and not np.all(rows[1:] > rows[:-1]):
+        # Sorted rows with repeats (the hierarchy's leaf batches list each ray's pairs
+        # together): the nearest t of each run of equal rows by one segmented minimum instead
+        # of a sort. fmin ignores NaN as the sort (NaN last) does; the first position in its
+        # run that reaches the minimum is the one the stable sort would put first.
+        run_start = np.concatenate(([True], rows[1:] != rows[:-1]))
+        starts = np.flatnonzero(run_start)
+        run = np.cumsum(run_start) - 1
+        run_min = np.fmin.reduceat(t, starts)
+        at_min = np.flatnonzero(t == run_min[run])
+        first = np.ones(at_min.size, dtype=bool)
+        first[1:] = run[at_min][1:] != run[at_min][:-1]
+        keep = at_min[first]
+        rows, t, instances = rows[keep], t[keep], instances[keep]
+    elif not np.all(rows[1:] > rows[:-1]):
         order = np.lexsort((t, rows))
         first = np.ones(order.size, dtype=bool)
         first[1:] = rows[order][1:] != rows[order][:-1]
@@ -356,6 +371,10 @@ class _Index:
         self.bounded = np.flatnonzero(bounded)
         box_lo, box_hi = widen_boxes(lo[self.bounded], hi[self.bounded])
         self.bvh = BVH(box_lo, box_hi)
+        # Shortcuts for the common scene: every instance bounded (the tree's primitive k is
+        # instance k), one surface behind all of them.
+        self.all_bounded = self.unbounded.size == 0
+        self.one_group = len(self.surfaces) == 1
 
     def local_rays(self, instances, origins, directions, t_min, t_max, in_range=None):
         """Rays of K (ray, instance) pairs mapped into their instances' local frames.
@@ -446,9 +465,14 @@ class Scene(Surface):
     # -- queries -------------------------------------------------------------------------------
     def _groups(self, instance):
         """(group, positions) of a batch of pairs, grouped by the surface they place."""
-        group = self._index.group[instance]
+        index = self._index
+        if index.one_group:
+            # One surface behind every instance: the whole batch, as views.
+            yield 0, slice(None)
+            return
+        group = index.group[instance]
         if np.all(group == group[0]):
-            yield int(group[0]), np.arange(group.size)
+            yield int(group[0]), slice(None)
             return
         order = np.argsort(group, kind="stable")
         cuts = np.flatnonzero(np.diff(group[order])) + 1
@@ -468,7 +492,7 @@ class Scene(Surface):
                                                           rays.t_min, t_limit, counts):
             if stats is not None:
                 stats.rounds += 1
-            yield ray, index.bounded[prim], last
+            yield ray, prim if index.all_bounded else index.bounded[prim], last
         if stats is not None:
             stats.node_tests += counts.node_tests
 
