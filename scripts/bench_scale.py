@@ -71,6 +71,39 @@ def linear_scan(instances, rays):
     return best_t
 
 
+def profile_stages(scene, rays):
+    """Where one ``scene.intersect_with_stats(rays)`` spends its time, by cProfile (shares of
+    the profiled total; the profiler's own cost inflates the many small calls alike).
+
+    Returns
+    -------
+    dict
+        ``total`` seconds and the shares of: ``walk`` (``BVH.nearest_first``: the hierarchy's
+        steps, the generator's own frames only), ``box_tests`` (the slab tests inside it),
+        ``pairs`` (intersecting the (ray, instance) pairs of each leaf batch: the mapped rays,
+        the surfaces' t, the race) and ``rest`` (the winners' geometry, set-up).
+    """
+    import cProfile
+    import pstats
+    profiler = cProfile.Profile()
+    profiler.enable()
+    scene.intersect_with_stats(rays)
+    profiler.disable()
+    stats = pstats.Stats(profiler).stats
+    def cumulative(function_name, file_part):
+        return sum(value[3] for (file, _, name), value in stats.items()
+                   if name == function_name and file_part in file)
+    def own(function_name, file_part):
+        return sum(value[2] for (file, _, name), value in stats.items()
+                   if name == function_name and file_part in file)
+    total = cumulative("intersect_with_stats", "surface.py")
+    walk = cumulative("nearest_first", "bvh.py")
+    box = own("_slab_gathered", "bvh.py") + own("_slab", "bvh.py")
+    pairs = cumulative("evaluate", "scene.py")
+    return {"total": total, "walk": walk / total, "box_tests": box / total,
+            "pairs": pairs / total, "rest": 1.0 - (walk + pairs) / total}
+
+
 def best_of(function, repeats):
     times, result = [], None
     for _ in range(repeats):
@@ -101,10 +134,16 @@ def main():
         ray_sets[instances_count] = camera_rays(scenes[instances_count], count, rng)
     seconds = {n: np.inf for n in COUNTS}
     results = {}
+    round_ratios = {1000: [], 10000: []}
     for _ in range(repeats):
+        round_seconds = {}
         for n in COUNTS:
             elapsed, results[n] = best_of(lambda: scenes[n].intersect_with_stats(ray_sets[n]), 1)
             seconds[n] = min(seconds[n], elapsed)
+            round_seconds[n] = elapsed
+        for n in round_ratios:
+            round_ratios[n].append(round_seconds[n] / round_seconds[1])
+    stages = profile_stages(scenes[1000], ray_sets[1000])
     rows = []
     for instances_count in COUNTS:
         scene, rays = scenes[instances_count], ray_sets[instances_count]
@@ -154,8 +193,10 @@ def main():
     targets[2]["note"] = "seconds, not a ratio: Scene(instances).build() incl. stacking placements"
     for target, n in zip(targets[:2], (1000, 10000)):
         target["note"] = (f"{1e-6 / by_count[n]['per_ray']:.3f} M rays/s against "
-                          f"{1e-6 / one:.2f} M rays/s for one instance (issue 9 measured 0.001 "
-                          f"at 1,000 and 0.67 for one before the hierarchy)")
+                          f"{1e-6 / one:.2f} M rays/s for one instance; the ratio of each of "
+                          f"the {repeats} rounds ranged {min(round_ratios[n]):.2f}–"
+                          f"{max(round_ratios[n]):.2f} (issue 9 measured 0.001 at 1,000 and "
+                          f"0.67 for one before the hierarchy)")
 
     lines = [
         "### Instances: one scene, 1 to 10,000 unit spheres",
@@ -191,12 +232,25 @@ def main():
         "widened world boxes; every ray walks it nearest child first with its own stack, one "
         "node per ray per NumPy step, pruned by the nearest hit found so far; instances that "
         "place one surface are intersected in one call per step; implicit surfaces race by t "
-        "alone and only the winner's geometry is computed.",
+        "alone (a leaf batch's repeated rows by one segmented minimum) and only the winner's "
+        "geometry is computed.",
+        "",
+        f"Where the 1,000-instance query spends its time (cProfile of one query, shares of its "
+        f"{stages['total']:.2f} s under the profiler): the hierarchy walk "
+        f"{100 * stages['walk']:.0f}% (of which the slab tests themselves "
+        f"{100 * stages['box_tests']:.0f}%: the rest is gathering node boxes, choosing the "
+        f"near child, pushing and popping the stacks and compressing the list of walking rays), "
+        f"intersecting the leaves' (ray, instance) pairs {100 * stages['pairs']:.0f}%, the "
+        f"winners' geometry and set-up {100 * stages['rest']:.0f}%. The walk costs some 30 "
+        f"NumPy passes per box test over the walking rays and "
+        f"{by_count[1000]['node_tests_per_ray']:.0f} box tests per ray: one instance needs one "
+        "box test and one intersection, so the ratio is set by the walk's passes.",
     ]
     report = {"title": "Instances", "command": "scripts/bench_scale.py" + (
         " --quick" if args.quick else ""), "rows": rows, "targets": targets,
         "separate_1000_per_ray": other["separate"] / count,
-        "distinct_1000_per_ray": other["distinct"] / count, "markdown": "\n".join(lines)}
+        "distinct_1000_per_ray": other["distinct"] / count, "round_ratios": round_ratios,
+        "profile_1000": stages, "markdown": "\n".join(lines)}
     pathlib.Path(args.output).write_text(json.dumps(report, indent=1) + "\n")
     print("\n".join(lines))
     for target in targets:
