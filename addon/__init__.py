@@ -13,17 +13,18 @@ operators_pick / operators_render  pick on the exact surfaces, camera render (an
 edit_guard     Edit Mode refused on analytic objects; Object › Convert › Analytic Surface to Mesh
 animation      frame and depsgraph handlers: previews follow keyframed and driven parameters
 engine         the "Analytic" render engine (F12, passes, border, animation renders)
+boolean        Analytic Boolean objects: exact CSG of analytic objects, their panel and handlers
 
 :func:`register` and :func:`unregister` install and fully remove everything (Blender 4.2 crashes
 at exit if a class or menu entry outlives the add-on).
 """
 
-from . import (animation, edit_guard, engine, menu, operators_add, operators_normal_check,
-               operators_pick, operators_render, panel, properties)
+from . import (animation, boolean, edit_guard, engine, menu, operators_add,
+               operators_normal_check, operators_pick, operators_render, panel, properties)
 
 #: Modules in registration order; unregistered in reverse.
 _modules = (properties, operators_add, operators_pick, operators_render, operators_normal_check,
-            edit_guard, animation, engine, panel, menu)
+            edit_guard, animation, engine, panel, boolean, menu)
 
 
 def register():

@@ -21,7 +21,7 @@ import numpy as np
 
 from .. import core
 from ..core import render as core_render
-from . import definition
+from . import boolean, definition
 
 #: Passes as Blender enum items (identifier, label, description).
 PASS_ITEMS = (
@@ -52,14 +52,21 @@ def _world_surface_module():
 
 
 def analytic_objects(context, for_render):
-    """The analytic objects of the view layer that are shown (viewport) or rendered."""
+    """The analytic objects of the view layer that are shown (viewport) or rendered.
+
+    Analytic Booleans are analytic objects; in the viewport, the operands of a shown Boolean
+    are left out (they are drawn as wire: the Boolean's surface is what is seen there).
+    """
     objects = []
     for obj in context.view_layer.objects:
-        if obj.type != "MESH" or not obj.analytic_surface.is_analytic:
+        if not boolean.is_analytic_object(obj):
             continue
         shown = (not obj.hide_render) if for_render else obj.visible_get()
         if shown:
             objects.append(obj)
+    if not for_render:
+        consumed = boolean.consumed_operands(objects)
+        objects = [obj for obj in objects if obj.name not in consumed]
     return objects
 
 
@@ -118,7 +125,7 @@ def depsgraph_instances(depsgraph, for_render):
         if not entry.is_instance:
             continue
         obj = entry.object.original
-        if obj.type != "MESH" or not obj.analytic_surface.is_analytic:
+        if not boolean.is_analytic_object(obj):
             continue
         parent = entry.parent.original if entry.parent is not None else None
         if for_render and (obj.hide_render or (parent is not None and parent.hide_render)):

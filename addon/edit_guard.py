@@ -20,7 +20,7 @@ So, as Blender refuses Edit Mode on data it cannot edit (linked data), the add-o
 import bpy
 from bpy.app.handlers import persistent
 
-from . import preview
+from . import boolean, preview
 
 #: Modes in which the mesh can be changed, refused for analytic objects.
 REFUSED_MODES = frozenset({"EDIT", "SCULPT"})
@@ -37,7 +37,7 @@ def objects_in_refused_modes(scene):
         return []
     return [obj for obj in scene.objects
             if obj.type == "MESH" and obj.mode in REFUSED_MODES
-            and obj.analytic_surface.is_analytic and not preview.library_reason(obj)]
+            and boolean.is_analytic_object(obj) and not preview.library_reason(obj)]
 
 
 @persistent
@@ -137,7 +137,7 @@ class OBJECT_OT_analytic_convert_to_mesh(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        if not [obj for obj in context.selected_objects if obj.analytic_surface.is_analytic]:
+        if not [obj for obj in context.selected_objects if boolean.is_analytic_object(obj)]:
             cls.poll_message_set("Select an analytic surface object")
             return False
         return True
@@ -145,8 +145,7 @@ class OBJECT_OT_analytic_convert_to_mesh(bpy.types.Operator):
     def execute(self, context):
         converted, refused = [], []
         for obj in context.selected_objects:
-            props = obj.analytic_surface
-            if not props.is_analytic:
+            if not boolean.is_analytic_object(obj):
                 continue
             reason = preview.library_reason(obj) or preview.override_reason(obj)
             if reason:
@@ -155,10 +154,13 @@ class OBJECT_OT_analytic_convert_to_mesh(bpy.types.Operator):
             if obj.type == "MESH" and obj.data.users > 1:
                 # Its linked duplicates stay analytic on the shared mesh: this one gets its own.
                 preview.own_mesh(obj)
-            props.is_analytic = False
-            for key in list(props.keys()):
-                if key.startswith("_"):  # display values, in force, note
-                    del props[key]
+            # An Analytic Boolean keeps its operands as they are (hidden from renders, wire).
+            for props, flag in ((obj.analytic_surface, "is_analytic"),
+                                (obj.analytic_boolean, "is_boolean")):
+                setattr(props, flag, False)
+                for key in list(props.keys()):
+                    if key.startswith("_"):  # display values, in force, note
+                        del props[key]
             converted.append(obj.name)
         for reason in refused:
             self.report({"WARNING"}, f"Not converted: {reason}")

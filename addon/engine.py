@@ -53,7 +53,7 @@ from ..core import render as core_render
 from ..core.render import budget
 from ..core.render.camera import CroppedCamera
 from ..core.triangles import TriangleMesh
-from . import analytic_scene, definition, world_surface
+from . import analytic_scene, boolean, definition, world_surface
 
 
 @dataclass(frozen=True)
@@ -235,6 +235,8 @@ def evaluated_instance(obj, depsgraph):
         If the definition is invalid, a modifier is not supported or the matrix is singular;
         the message names the object.
     """
+    if boolean.is_boolean(obj):
+        return boolean.world_solid(obj, depsgraph)
     evaluated = obj.evaluated_get(depsgraph)
     props = evaluated.analytic_surface
     problems = world_surface.unsupported_modifiers(obj)
@@ -282,7 +284,7 @@ def build_scene(depsgraph):
         if entry.is_instance:
             continue
         obj = entry.object.original
-        if obj.type != "MESH" or not obj.analytic_surface.is_analytic or obj.hide_render:
+        if not boolean.is_analytic_object(obj) or obj.hide_render:
             continue
         if instance(obj) is not None:
             instances.append(built[obj.name])
@@ -300,7 +302,7 @@ def build_scene(depsgraph):
     meshes = {}
     for entry in depsgraph.object_instances:
         obj = entry.object.original
-        if obj.type != "MESH" or obj.analytic_surface.is_analytic or obj.hide_render:
+        if obj.type != "MESH" or boolean.is_analytic_object(obj) or obj.hide_render:
             continue
         parent = entry.parent.original if entry.is_instance and entry.parent else None
         if parent is not None and parent.hide_render:

@@ -3,8 +3,9 @@
 - *Add › Analytic Surface* (``VIEW3D_MT_add``, after a separator, as Blender's own groups are
   separated): one Add operator per family, the parametric ones under a "Parametric" heading, and
   the *Formula* submenu: Implicit Formula, Parametric Formula, then every preset of
-  ``core.formula.presets`` as its own entry (the operator with ``preset`` set). Only operators
-  that add objects belong here.
+  ``core.formula.presets`` as its own entry (the operator with ``preset`` set); last, *Boolean*:
+  an Analytic Boolean of the selected analytic objects (``object.analytic_boolean_add``, see
+  ``boolean``). Only operators that add objects belong here.
 - *Object › Snap › Pick on Analytic Surface* (``VIEW3D_MT_snap``, beside "Cursor to Selected"):
   the pick places the 3D cursor (or an Empty) on the exact surface, which is what that menu does.
 - *Render › Render with Analytic* (``TOPBAR_MT_render``, beside Render Image): renders the
@@ -43,6 +44,9 @@ class VIEW3D_MT_analytic_surface_add(bpy.types.Menu):
             layout.operator(operator_class.bl_idname, text=family.label, icon=family.icon)
         layout.separator()
         layout.menu(VIEW3D_MT_analytic_formula_add.bl_idname, icon="FCURVE")
+        layout.separator()
+        # Made from the selection (the active object is the Base), as Bool Tool's entries are.
+        layout.operator("object.analytic_boolean_add", text="Boolean", icon="MOD_BOOLEAN")
 
 
 def formula_operator(family):

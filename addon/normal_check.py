@@ -41,7 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import core
-from . import world_surface
+from . import boolean, world_surface
 
 #: Added to the expected tessellation error before flagging: float32 positions and Blender
 #: 4.2's int16 custom normals (about 0.02°) stay below it.
@@ -283,7 +283,8 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
 
     # The mesh must be a tessellation of the definition: every sample within a few allowed
     # deviations of the surface.
-    props = obj.analytic_surface
+    props = obj.analytic_boolean if boolean.is_boolean(obj) else obj.analytic_surface
+    kind = "Boolean" if boolean.is_boolean(obj) else props.family.replace('_', ' ').title()
     allowed = max(float(props.tolerance) * size, float(props.max_deviation))
     limit = MISMATCH_FACTOR * allowed + FLOAT32_SLACK * size
     keep = distance <= limit
@@ -293,7 +294,7 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
                    f"{int((~np.isfinite(far)).sum())} with no surface within "
                    f"{offset_local:.3g}")
         result.mismatch = (
-            f"the mesh does not match the definition ({props.family.replace('_', ' ').title()}):"
+            f"the mesh does not match the definition ({kind}):"
             f" {int((~keep).sum())} of {keep.size} sample points lie farther than {limit:.3g} "
             f"from the surface ({largest}); edit a parameter to regenerate the preview")
     faces, corners, weights = faces[keep], corners[keep], weights[keep]
@@ -410,7 +411,7 @@ def shading_warning(obj):
 def analytic_objects(context, selected_only=True):
     """Selected analytic objects, or all analytic objects of the scene when none is selected."""
     pool = context.selected_objects if selected_only else []
-    chosen = [obj for obj in pool if obj.analytic_surface.is_analytic]
+    chosen = [obj for obj in pool if boolean.is_analytic_object(obj)]
     if not chosen:
-        chosen = [obj for obj in context.scene.objects if obj.analytic_surface.is_analytic]
+        chosen = [obj for obj in context.scene.objects if boolean.is_analytic_object(obj)]
     return chosen

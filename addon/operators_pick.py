@@ -22,7 +22,7 @@ from bpy_extras import view3d_utils
 from mathutils import Vector
 
 from .. import core
-from . import analytic_scene
+from . import analytic_scene, boolean
 
 #: Window-manager ID property with the last hit placed (a dict), read by tests.
 LAST_PICK_KEY = "analytic_surfaces_last_pick"
@@ -108,7 +108,7 @@ class PickSession:
         distance = float(hits.t[0] * np.linalg.norm(direction))
         blender = self._blender_ray_cast(context, origin, direction)
         blocker = blender[1]
-        if blocker is not None and not blocker.analytic_surface.is_analytic \
+        if blocker is not None and not boolean.is_analytic_object(blocker) \
                 and blender[2] < distance:
             self.hit = None
             self.text = (f"Analytic pick: '{blocker.name}' (not an analytic surface) is in front "

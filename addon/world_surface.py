@@ -15,7 +15,7 @@ import numpy as np
 
 from .. import core
 from ..core.deformed import SimpleDeform
-from . import definition
+from . import boolean, definition
 
 
 class UnsupportedDeformation(ValueError):
@@ -92,7 +92,8 @@ def world_surface(obj, depsgraph):
     Returns
     -------
     core.Instance or core.DeformedSurface
-        Named after the object.
+        Named after the object; for an Analytic Boolean, the Instance of its exact CSG solid
+        (``boolean.world_solid``).
 
     Raises
     ------
@@ -105,6 +106,8 @@ def world_surface(obj, depsgraph):
         names the modifier and its Angle) or the surface is outside the deformed family's size
         range; the message names the object.
     """
+    if boolean.is_boolean(obj):
+        return boolean.world_solid(obj, depsgraph)
     props = obj.analytic_surface
     if not props.is_analytic:
         raise ValueError(f"'{obj.name}' is not an analytic surface")
