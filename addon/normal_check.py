@@ -409,9 +409,16 @@ def shading_warning(obj):
 
 
 def analytic_objects(context, selected_only=True):
-    """Selected analytic objects, or all analytic objects of the scene when none is selected."""
+    """Selected analytic objects, or all analytic objects of the scene when none is selected.
+
+    Objects flagged analytic whatever their type (a damaged file may flag a curve), so that the
+    check reports them rather than passing over them.
+    """
+    def flagged(obj):
+        return obj.analytic_surface.is_analytic or obj.analytic_boolean.is_boolean
+
     pool = context.selected_objects if selected_only else []
-    chosen = [obj for obj in pool if boolean.is_analytic_object(obj)]
+    chosen = [obj for obj in pool if flagged(obj)]
     if not chosen:
-        chosen = [obj for obj in context.scene.objects if boolean.is_analytic_object(obj)]
+        chosen = [obj for obj in context.scene.objects if flagged(obj)]
     return chosen

@@ -28,6 +28,9 @@ PARAMETRIC_ENTRIES = [
     ("mesh.analytic_klein_bottle_add", "Klein Bottle"),
 ]
 
+#: Last, after a separator: the Analytic Boolean of the selection (issue 13).
+BOOLEAN_ENTRY = ("object.analytic_boolean_add", "Boolean")
+
 #: Issue 10: pick and the camera render add nothing, so they left the Add menu: the pick is in
 #: Object › Snap (it places the 3D cursor), the render in the top bar's Render menu (issue 11:
 #: Render with Analytic, through the engine as Render Image).
@@ -73,13 +76,14 @@ def test_submenu_lists_the_operators(bpy_module, addon_module):
     layout = RecordingLayout()
     menu_class.draw(SimpleNamespace(layout=layout), bpy_module.context)
     assert [(idname, text) for idname, text, _ in layout.operators] == (
-        EXPECTED_ENTRIES + PARAMETRIC_ENTRIES)
+        EXPECTED_ENTRIES + PARAMETRIC_ENTRIES + [BOOLEAN_ENTRY])
     # Implicit entries, separator, "Parametric" heading, parametric entries, then the Formula
-    # submenu after a separator; nothing else.
+    # submenu after a separator, then the Boolean after another; nothing else.
     operator = lambda entries: [("operator", idname) for idname, _ in entries]  # noqa: E731
     assert layout.items == (operator(EXPECTED_ENTRIES) + [("separator",), ("label", "Parametric")]
                             + operator(PARAMETRIC_ENTRIES)
-                            + [("separator",), ("menu", "VIEW3D_MT_analytic_formula_add")])
+                            + [("separator",), ("menu", "VIEW3D_MT_analytic_formula_add")]
+                            + [("separator",), ("operator", BOOLEAN_ENTRY[0])])
     assert all(icon != "NONE" for _, _, icon in layout.operators)
     # Entries open the redo panel like Blender's own primitives.
     assert layout.operator_context == "INVOKE_REGION_WIN"

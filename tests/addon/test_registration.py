@@ -21,13 +21,17 @@ def registered_state(bpy):
         "menu": hasattr(bpy.types, "VIEW3D_MT_analytic_surface_add"),
         "add_menu_entries": sum(f.__name__ == "draw_add_menu_entry" for f in add_menu_draw_funcs),
         # Issue 10: pick in Object › Snap, render in Render, Convert in Object › Convert, and the
-        # Edit Mode guard's handler; issue 11: the animation handlers (frame, depsgraph, load).
+        # Edit Mode guard's handler; issue 11: the animation handlers (frame, depsgraph, load);
+        # issue 13: the Analytic Boolean's (depsgraph, frame) and its property and panel.
         "other_menu_entries": sum(
             f.__name__ in ("draw_snap_menu_entry", "draw_render_menu_entry",
                            "draw_convert_menu_entry")
             for menu in ("VIEW3D_MT_snap", "TOPBAR_MT_render", "VIEW3D_MT_object_convert")
             for f in getattr(getattr(bpy.types, menu).draw, "_draw_funcs", [])),
         "convert_operator": hasattr(bpy.types, "OBJECT_OT_analytic_convert_to_mesh"),
+        "boolean": ("analytic_boolean" in bpy.types.Object.bl_rna.properties,
+                    hasattr(bpy.types, "OBJECT_OT_analytic_boolean_add"),
+                    hasattr(bpy.types, "OBJECT_PT_analytic_boolean")),
         "handlers": sum(f.__name__ == "on_depsgraph_update"
                         for f in bpy.app.handlers.depsgraph_update_post)
         + sum(f.__name__ == "on_load_post" for f in bpy.app.handlers.load_post)
@@ -37,10 +41,10 @@ def registered_state(bpy):
 
 EVERYTHING = {"operators": OPERATOR_IDS, "object_property": True, "property_group": True,
               "panel": True, "menu": True, "add_menu_entries": 1, "other_menu_entries": 3,
-              "convert_operator": True, "handlers": 5}
+              "convert_operator": True, "handlers": 7, "boolean": (True, True, True)}
 NOTHING = {"operators": (), "object_property": False, "property_group": False, "panel": False,
            "menu": False, "add_menu_entries": 0, "other_menu_entries": 0,
-           "convert_operator": False, "handlers": 0}
+           "convert_operator": False, "handlers": 0, "boolean": (False, False, False)}
 
 
 @pytest.fixture
