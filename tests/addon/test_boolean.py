@@ -233,3 +233,45 @@ def test_convert_to_mesh_removes_the_boolean(bpy_module, boolean):
     assert bpy.ops.object.analytic_convert_to_mesh() == {"FINISHED"}
     assert not boolean.is_boolean(obj) and len(obj.data.polygons) > 0
     assert boolean.preview.FACE_COUNT_KEY not in obj.analytic_boolean
+
+
+def test_f12_with_the_analytic_engine_renders_the_hole(bpy_module, addon_module, monkeypatch):
+    """A drilled ball seen from above through Blender's own render call: the hole's pixels are
+    empty, the ring's depths are the sphere's exact ones, and the operands are not rendered."""
+    bpy = bpy_module
+    engine = importlib.import_module(addon_module.__name__ + ".addon.engine")
+    ball = add_sphere(bpy, (0.0, 0.0, 0.0), name="Ball")
+    drill = add_cylinder(bpy, (0.0, 0.0, 0.0), radius=0.3)
+    make(bpy, [ball, drill], ball, "DIFFERENCE")
+    scene = bpy.context.scene
+    camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    scene.collection.objects.link(camera)
+    camera.location = (0.0, 0.0, 6.0)               # looking down −Z, the drill's axis
+    camera.data.type, camera.data.ortho_scale = "ORTHO", 2.5
+    scene.camera = camera
+    scene.render.engine = "ANALYTIC"
+    scene.render.resolution_x = scene.render.resolution_y = 33
+    scene.render.resolution_percentage = 100
+    view_layer = bpy.context.view_layer
+    view_layer.use_pass_combined, view_layer.use_pass_z = False, True
+    bands = []
+    fill = engine.AnalyticRenderEngine._fill_band
+
+    def fill_and_read(self, result, rect, *args):
+        fill(self, result, rect, *args)
+        x, y, w, h = rect
+        depth = next(p for p in result.layers[0].passes if p.name == "Depth")
+        bands.append((x, y, np.array(depth.rect, dtype=np.float32).reshape(h, w)))
+
+    monkeypatch.setattr(engine.AnalyticRenderEngine, "_fill_band", fill_and_read)
+    bpy.ops.render.render()
+    depth = np.full((33, 33), np.nan, np.float32)
+    for x, y, values in bands:
+        depth[y:y + values.shape[0], x:x + values.shape[1]] = values
+    assert not np.isnan(depth).any()
+    pixel = 2.5 / 33                                 # pixel centres at (i − 16) · pixel
+    assert depth[16, 16] == 1e10                     # the hole: nothing, not the drill
+    for i in (16 + 6, 16 - 6, 16 + 10):              # on the ring, 0.45 .. 0.76 from the axis
+        x = (i - 16) * pixel
+        assert depth[16, i] == pytest.approx(6.0 - math.sqrt(1.0 - x * x), abs=1e-5)
+    assert depth[0, 0] == 1e10                        # outside the ball
