@@ -518,7 +518,12 @@ class OBJECT_OT_analytic_boolean_add(bpy.types.Operator):
             props.is_boolean = True
             context.view_layer.update()
             depsgraph = context.evaluated_depsgraph_get()
-            built, allowed, seconds = build(obj, depsgraph)
+            # The octree can take seconds: the window's cursor says Blender is busy meanwhile.
+            context.window_manager.progress_begin(0, 1)
+            try:
+                built, allowed, seconds = build(obj, depsgraph)
+            finally:
+                context.window_manager.progress_end()
         except Exception as error:  # leave nothing behind
             bpy.data.objects.remove(obj)
             bpy.data.meshes.remove(mesh)

@@ -7,9 +7,12 @@ deviation is the octree's measured bound, and watertightness is counted edge by 
 
 import importlib
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
+
+from tests.addon.panel_layout import Layout, error_labels
 
 TOLERANCE = 1e-2  # coarse: each build is an octree tessellation of the CSG formula
 
@@ -275,3 +278,44 @@ def test_f12_with_the_analytic_engine_renders_the_hole(bpy_module, addon_module,
         x = (i - 16) * pixel
         assert depth[16, i] == pytest.approx(6.0 - math.sqrt(1.0 - x * x), abs=1e-5)
     assert depth[0, 0] == 1e10                        # outside the ball
+
+
+def draw_boolean_panel(bpy, obj):
+    log = []
+    bpy.types.OBJECT_PT_analytic_boolean.draw(
+        SimpleNamespace(layout=Layout(log)),
+        SimpleNamespace(object=obj, region=None, scene=bpy.context.scene))
+    return log
+
+
+def test_the_panel_shows_fields_figures_and_the_reason_of_a_refusal(bpy_module, boolean):
+    bpy = bpy_module
+    obj, right, left = lens(bpy)
+    assert bpy.types.OBJECT_PT_analytic_boolean.poll(SimpleNamespace(object=obj))
+    assert not bpy.types.OBJECT_PT_analytic_boolean.poll(SimpleNamespace(object=right))
+    log = draw_boolean_panel(bpy, obj)
+    fields = [entry[1] for entry in log if entry[0] == "prop"]
+    assert fields[:5] == ["operation", "operand_type", "base", "operand", "tolerance"]
+    labels = [entry[1] for entry in log if entry[0] == "label"]
+    assert any(text.startswith("Deviation") and "within" in text for text in labels), labels
+    assert "Watertight (every edge on two faces)" in labels and not error_labels(log)
+    obj.analytic_boolean.operand_type = "COLLECTION"      # no collection chosen: refused
+    log = draw_boolean_panel(bpy, obj)
+    assert "collection" in [entry[1] for entry in log if entry[0] == "prop"]
+    assert any("choose a base" in text.lower() for text in error_labels(log)), log
+
+
+def test_a_deformed_operand_is_exact_but_not_meshed_and_says_so(bpy_module, boolean,
+                                                                 scene_module):
+    bpy = bpy_module
+    obj, right, left = lens(bpy)
+    faces = obj.analytic_boolean.face_count
+    twist = right.modifiers.new("Twist", "SIMPLE_DEFORM")
+    twist.deform_method, twist.angle = "TWIST", 0.5
+    bpy.context.view_layer.update()
+    status = obj.analytic_boolean.status
+    assert "has no formula" in status and obj.name in status, status
+    assert obj.analytic_boolean.face_count == faces == len(obj.data.polygons)  # mesh kept
+    # The exact solid still answers (a twist about Z keeps the spheres' Z axis line).
+    name, _ = first_hit(bpy, scene_module, (0.0, 0.0, 5.0), (0.0, 0.0, -1.0))
+    assert name == obj.name
