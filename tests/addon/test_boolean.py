@@ -319,3 +319,22 @@ def test_a_deformed_operand_is_exact_but_not_meshed_and_says_so(bpy_module, bool
     # The exact solid still answers (a twist about Z keeps the spheres' Z axis line).
     name, _ = first_hit(bpy, scene_module, (0.0, 0.0, 5.0), (0.0, 0.0, -1.0))
     assert name == obj.name
+
+
+def test_a_keyframed_operand_moves_the_result_on_frame_change(bpy_module, boolean):
+    bpy = bpy_module
+    obj, right, left = lens(bpy)
+    scene = bpy.context.scene
+    props = right.analytic_surface
+    props.radius = 1.0
+    props.keyframe_insert("radius", frame=1)
+    props.radius = 1.3
+    props.keyframe_insert("radius", frame=11)
+    scene.frame_set(1)
+    near_1 = min(v.co.x for v in obj.data.vertices) + obj.location.x
+    scene.frame_set(11)
+    near_11 = min(v.co.x for v in obj.data.vertices) + obj.location.x
+    x_right = right.matrix_world.translation.x
+    assert near_1 == pytest.approx(x_right - 1.0, abs=2e-2)
+    assert near_11 == pytest.approx(x_right - 1.3, abs=2e-2)
+    assert not obj.analytic_boolean.status
