@@ -43,7 +43,7 @@ from bpy.props import (BoolProperty, EnumProperty, FloatProperty, IntProperty, P
 from .. import core
 from ..core.csg.crossings import check_solid
 from ..core.tessellation import tessellate
-from . import definition, mesh_write, preview
+from . import definition, mesh_write, preview, world_surface
 
 #: Operations as enum items, in the order and with the names of Blender's Boolean modifier.
 OPERATIONS = (
@@ -129,17 +129,13 @@ def consumed_operands(objects):
     return {operand.name for obj in objects if is_boolean(obj) for operand in operand_objects(obj)}
 
 
-def _matrix(matrix):
-    return np.array([list(row) for row in matrix], dtype=np.float64)
-
-
 def _world_matrix(obj, depsgraph):
     """The evaluated world matrix (an operand hidden from a render is not in a render's
     depsgraph: its own, kept up to date by the view layer, is used then)."""
     try:
-        return _matrix(obj.evaluated_get(depsgraph).matrix_world)
+        return world_surface.matrix_array(obj.evaluated_get(depsgraph).matrix_world)
     except (ReferenceError, RuntimeError):
-        return _matrix(obj.matrix_world)
+        return world_surface.matrix_array(obj.matrix_world)
 
 
 def world_solid(obj, depsgraph, chain=()):
@@ -161,7 +157,6 @@ def world_solid(obj, depsgraph, chain=()):
         Naming the Boolean and the operand at fault: no operands, an operand that is not an
         analytic object, one that is not a closed solid or cannot be built, a cycle.
     """
-    from . import world_surface  # it imports this module to dispatch Booleans
     props = obj.analytic_boolean
     chain = chain + (obj.name,)
     operands = operand_objects(obj)

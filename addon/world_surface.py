@@ -15,14 +15,15 @@ import numpy as np
 
 from .. import core
 from ..core.deformed import SimpleDeform
-from . import boolean, definition
+from . import definition
 
 
 class UnsupportedDeformation(ValueError):
     """The object's modifier stack holds something the core cannot reproduce (named in the text)."""
 
 
-def _matrix(matrix):
+def matrix_array(matrix):
+    """(4, 4) float64 array of a ``mathutils.Matrix``."""
     return np.array([list(row) for row in matrix], dtype=np.float64)
 
 
@@ -58,7 +59,7 @@ def simple_deforms(obj, depsgraph, vertices):
     vertices : (N, 3) float
         The preview mesh's vertices (the input of the first modifier).
     """
-    own = _matrix(obj.evaluated_get(depsgraph).matrix_world)
+    own = matrix_array(obj.evaluated_get(depsgraph).matrix_world)
     deformations = []
     for modifier in obj.modifiers:
         if not modifier.show_viewport or modifier.type != "SIMPLE_DEFORM":
@@ -67,7 +68,7 @@ def simple_deforms(obj, depsgraph, vertices):
         factor = modifier.angle if mode in ("TWIST", "BEND") else modifier.factor
         origin = None
         if modifier.origin is not None and modifier.origin != obj:
-            target = _matrix(modifier.origin.evaluated_get(depsgraph).matrix_world)
+            target = matrix_array(modifier.origin.evaluated_get(depsgraph).matrix_world)
             origin = np.linalg.solve(target, own)       # origin⁻¹ · object
         limit_axis = SimpleDeform.limit_axis_of(mode, axis)
         extent = SimpleDeform.extent_of(vertices, limit_axis, origin)
@@ -106,6 +107,7 @@ def world_surface(obj, depsgraph):
         names the modifier and its Angle) or the surface is outside the deformed family's size
         range; the message names the object.
     """
+    from . import boolean  # it imports this module for its operands' surfaces
     if boolean.is_boolean(obj):
         return boolean.world_solid(obj, depsgraph)
     props = obj.analytic_surface
@@ -117,7 +119,7 @@ def world_surface(obj, depsgraph):
     try:
         surface = definition.surface_from_values(
             props.family, definition.family_values(props.family, props))
-        matrix = _matrix(obj.evaluated_get(depsgraph).matrix_world)
+        matrix = matrix_array(obj.evaluated_get(depsgraph).matrix_world)
         placement = core.Affine(matrix)
         deformations = simple_deforms(obj, depsgraph, mesh_vertices(obj.data))
         if not deformations:
