@@ -338,3 +338,29 @@ def test_a_keyframed_operand_moves_the_result_on_frame_change(bpy_module, boolea
     assert near_1 == pytest.approx(x_right - 1.0, abs=2e-2)
     assert near_11 == pytest.approx(x_right - 1.3, abs=2e-2)
     assert not obj.analytic_boolean.status
+
+
+def test_a_file_with_a_cycle_and_a_non_analytic_operand_opens_and_says_why(
+        bpy_module, boolean, tmp_path):
+    """Fields set behind the pointers' polls (a script, a damaged file): nothing raises on save,
+    load, depsgraph updates or panel drawing; each Boolean names what is wrong."""
+    bpy = bpy_module
+    first, right, left = lens(bpy)
+    second = make(bpy, [first, add_cylinder(bpy, (0.0, 0.0, 0.0), radius=0.1)], first,
+                  "DIFFERENCE")
+    empty = bpy.data.objects.new("Empty", None)
+    bpy.context.collection.objects.link(empty)
+    first.analytic_boolean.operand = second            # first → second → first
+    names = first.name, second.name
+    path = str(tmp_path / "hostile.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    bpy.ops.wm.open_mainfile(filepath=path)
+    first, second = (bpy.data.objects[name] for name in names)
+    bpy.context.view_layer.update()
+    for obj in (first, second):
+        assert "cannot contain itself" in obj.analytic_boolean.status, obj.analytic_boolean.status
+        draw_boolean_panel(bpy, obj)
+    first.analytic_boolean.operand = bpy.data.objects["Empty"]
+    assert "'Empty' is not an analytic object" in first.analytic_boolean.status
+    bpy.context.view_layer.update()
+    assert "'Empty' is not an analytic object" in first.analytic_boolean.status
