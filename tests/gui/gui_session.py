@@ -40,12 +40,16 @@ Steps, each from a ``bpy.app.timers`` callback so that Blender's event loop runs
    then, in the Render Properties tab (set from the script) of the maximized Properties editor,
    the Copy Data Path walk finds *Render Engine* and Ctrl+Wheel Down steps it (Eevee, Workbench,
    Cycles, ...) until it is Analytic, at most six steps (engine_choice.png);
-11. F3, type "render with analytic", Enter: Render › Render with Analytic (issue 11: the one
+11. Analytic Boolean (issue 13; after the keyframes, before the engine choice): two overlapping analytic spheres selected, Shift+A over the
+   viewport, type "analytic boolean", Enter: the Add menu's *Boolean* makes their exact
+   Difference; its preview is within its tolerance and watertight, its operands hidden from
+   renders and drawn as wire (boolean.png); the three objects are then removed;
+12. F3, type "render with analytic", Enter: Render › Render with Analytic (issue 11: the one
    render path, Blender's ``render.render`` with the Analytic engine) starts a render job shown
    in the Render window; once the job is over and the engine stored its report, an Image Editor
    must show "Render Result", and the screen is captured with ImageMagick's
    ``import -window root``;
-12. F12 (issue 11): with the Analytic engine chosen by Ctrl+Wheel (step 10), a real F12 over
+13. F12 (issue 11): with the Analytic engine chosen by Ctrl+Wheel (step 10), a real F12 over
    the viewport renders frame 3 as a
    job in a Render window; once the engine's report is stored and the job is over, an Image
    Editor must show "Render Result", the report must be the torus at frame 3 at the scene's
@@ -772,6 +776,81 @@ def step_keyframe_shot():
     return 0.8
 
 
+# ------------------------------------------------- an Analytic Boolean from the Add menu (issue 13)
+def step_boolean_prepare():
+    """Two overlapping analytic spheres above the torus, both selected, the first active (the
+    Base); then Shift+A over the viewport."""
+    window, area, region, _ = viewport()
+    layer = bpy.context.view_layer
+    state["before_boolean"] = (layer.objects.active.name if layer.objects.active else None,
+                               [obj.name for obj in bpy.context.selected_objects])
+    spheres = []
+    with bpy.context.temp_override(window=window, area=area, region=region):
+        bpy.ops.object.select_all(action="DESELECT")
+        for x in (-0.35, 0.35):
+            bpy.ops.mesh.analytic_sphere_add(radius=0.6, location=(x, 0.0, 1.6))
+            spheres.append(bpy.context.object)
+    for sphere in spheres:
+        sphere.select_set(True)
+    bpy.context.view_layer.objects.active = spheres[0]
+    state["boolean_operands"] = [sphere.name for sphere in spheres]
+    cx, cy = state["centre"]
+    xdotool("mousemove", str(cx), str(cy))
+    xdotool("key", "shift+a")
+    return 0.8
+
+
+def step_type_boolean():
+    xdotool("type", "--delay", "60", "analytic boolean")
+    return 1.0
+
+
+def step_enter_boolean():
+    xdotool("key", "Return")
+    return 1.5
+
+
+def step_check_boolean():
+    """The Add menu's Boolean made an exact Difference of the two spheres: its preview within
+    its tolerance and watertight, its operands hidden from renders and drawn as wire. Then the
+    three objects are removed (:func:`step_boolean_shot`), so that the render steps see the
+    scene they expect."""
+    obj = bpy.context.view_layer.objects.active
+    props = obj.analytic_boolean if obj is not None else None
+    operands = [bpy.data.objects.get(name) for name in state["boolean_operands"]]
+    allowed = props.get("_allowed_deviation") if props is not None else None
+    checks["boolean_from_menu"] = None if props is None else {
+        "name": obj.name, "is_boolean": props.is_boolean, "operation": props.operation,
+        "base": getattr(props.base, "name", None), "operand": getattr(props.operand, "name", None),
+        "faces": props.face_count, "deviation": props.max_deviation, "allowed": allowed,
+        "open_edges": props.get("_open_edges"), "status": props.status,
+        "operands_hidden_wire": [(o.hide_render, o.display_type) for o in operands]}
+    ok = (props is not None and props.is_boolean and props.operation == "DIFFERENCE"
+          and [props.base, props.operand] == operands and props.face_count > 0
+          and not props.status and isinstance(allowed, float)
+          and props.max_deviation <= allowed and props.get("_open_edges") == 0
+          and all(o.hide_render and o.display_type == "WIRE" for o in operands))
+    if not ok:
+        fail(f"Shift+A 'analytic boolean' did not make the Boolean of the two spheres: "
+             f"{checks['boolean_from_menu']}")
+    say(f"Analytic Boolean from the Add menu: {checks['boolean_from_menu']}")
+    state["boolean_objects"] = [obj.name] + state["boolean_operands"]
+    return 1.0
+
+
+def step_boolean_shot():
+    """The viewport once it has redrawn: the Boolean, its operands as wire (boolean.png); then
+    the three objects go and the selection is as before."""
+    shot("boolean.png")
+    for other in [bpy.data.objects[name] for name in state["boolean_objects"]]:
+        bpy.data.objects.remove(other)
+    active, selected = state["before_boolean"]      # as the later steps expect it
+    for name in selected:
+        bpy.data.objects[name].select_set(True)
+    bpy.context.view_layer.objects.active = bpy.data.objects.get(active) if active else None
+    return 0.5
+
+
 # ------------------------------------------------- Render Engine by input events (issue 11)
 def step_engine_prepare():
     window, area = properties_area()
@@ -977,6 +1056,8 @@ STEPS = [step_setup, step_add_menu, step_type_torus, step_enter_torus, step_chec
          step_keyframe_prepare, scan_step("analytic_surface.minor_radius"), step_key_frame_1,
          step_check_key_frame_1, step_type_keyed_value, step_enter_keyed_value,
          step_key_frame_3, step_check_keyframes, step_keyframe_shot,
+         step_boolean_prepare, step_type_boolean, step_enter_boolean, step_check_boolean,
+         step_boolean_shot,
          step_engine_prepare, scan_step("render.engine"), step_engine_wheel, step_engine_back,
          step_render_menu, step_type_render, step_enter_render,
          step_wait_render, step_render, step_screenshot,
