@@ -19,8 +19,19 @@ boolean        Analytic Boolean objects: exact CSG of analytic objects, their pa
 at exit if a class or menu entry outlives the add-on).
 """
 
-from . import (animation, boolean, edit_guard, engine, menu, operators_add,
-               operators_normal_check, operators_pick, operators_render, panel, properties)
+from . import (
+    animation,
+    boolean,
+    edit_guard,
+    engine,
+    menu,
+    operators_add,
+    operators_normal_check,
+    operators_pick,
+    operators_render,
+    panel,
+    properties,
+)
 
 #: Modules in registration order; unregistered in reverse.
 _modules = (properties, operators_add, operators_pick, operators_render, operators_normal_check,

@@ -186,7 +186,8 @@ def camera_model(scene, camera_object, depsgraph):
         resolution_x=settings.resolution_x, resolution_y=settings.resolution_y,
         resolution_percentage=settings.resolution_percentage,
         pixel_aspect_x=settings.pixel_aspect_x, pixel_aspect_y=settings.pixel_aspect_y,
-        matrix_world=tuple(map(tuple, _matrix(camera_object.evaluated_get(depsgraph).matrix_world))))
+        matrix_world=tuple(map(tuple, _matrix(
+            camera_object.evaluated_get(depsgraph).matrix_world))))
 
 
 def world_color(scene):

@@ -37,8 +37,14 @@ import traceback
 import bpy
 import numpy as np
 from bpy.app.handlers import persistent
-from bpy.props import (BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty,
-                       StringProperty)
+from bpy.props import (
+    BoolProperty,
+    EnumProperty,
+    FloatProperty,
+    IntProperty,
+    PointerProperty,
+    StringProperty,
+)
 
 from .. import core
 from ..core.csg.crossings import check_solid

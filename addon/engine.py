@@ -10,8 +10,9 @@ core's render plan (``core.render.make_plan`` / ``core.render.Render``):
    and Simple Deform modifiers (:func:`evaluated_instance`), instances made by collections or
    geometry nodes, ordinary meshes as their evaluated triangles
    (``core.triangles.TriangleMesh``, so they occlude and shadow analytic objects), the
-   evaluated camera (``camera_override`` or the scene camera), the lights, the world and each object's albedo (its material's Principled or
-   Diffuse BSDF colour, else its viewport colour: :func:`material_albedo`).
+   evaluated camera (``camera_override`` or the scene camera), the lights, the world and each
+   object's albedo (its material's Principled or Diffuse BSDF colour, else its viewport colour:
+   :func:`material_albedo`).
 2. **Passes.** The view layer's toggles (``use_pass_combined``, ``use_pass_z``,
    ``use_pass_normal``, ``use_pass_object_index``, ``use_pass_uv``) choose Blender's passes
    (:data:`PASSES`); :meth:`AnalyticRenderEngine.update_render_passes` registers the same ones,

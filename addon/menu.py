@@ -71,7 +71,8 @@ class VIEW3D_MT_analytic_formula_add(bpy.types.Menu):
             record = definition.FAMILIES[family]
             layout.operator(formula_operator(family).bl_idname, text=record.label,
                             icon=record.icon)
-        for family, heading in zip(families, ("Implicit Presets", "Parametric Presets")):
+        for family, heading in zip(families, ("Implicit Presets", "Parametric Presets"),
+                                   strict=True):
             layout.separator()
             layout.label(text=heading)
             for name in definition.presets_of(family):

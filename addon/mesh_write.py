@@ -92,7 +92,8 @@ def write_mesh(mesh, vertices, face_sizes, corner_verts, corner_normals=None, co
     positions_local = _as_array("vertices", vertices, np.float32, 3)
     face_sizes = _as_array("face_sizes", face_sizes, np.int32)
     corner_verts = _as_array("corner_verts", corner_verts, np.int32)
-    vertex_count, face_count, corner_count = len(positions_local), len(face_sizes), len(corner_verts)
+    vertex_count, face_count = len(positions_local), len(face_sizes)
+    corner_count = len(corner_verts)
 
     # Check the topology before touching the mesh.
     if face_count and face_sizes.min() < 3:
@@ -105,7 +106,8 @@ def write_mesh(mesh, vertices, face_sizes, corner_verts, corner_normals=None, co
     if corner_count and (corner_verts.min() < 0 or corner_verts.max() >= vertex_count):
         bad = np.flatnonzero((corner_verts < 0) | (corner_verts >= vertex_count))
         raise ValueError(
-            f"corner_verts must index the {vertex_count} vertices, corners {bad[:10].tolist()} do not"
+            f"corner_verts must index the {vertex_count} vertices, corners {bad[:10].tolist()} "
+            f"do not"
         )
     if corner_normals is not None:
         corner_normals = _as_array("corner_normals", corner_normals, np.float32, 3)

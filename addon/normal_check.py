@@ -49,8 +49,8 @@ ANGLE_FLOOR_DEGREES = 0.05
 
 #: Sample projection: the local ray through a face's interior point starts this fraction of the
 #: surface's size off the preview and runs twice as far (the preview is within its tolerance
-#: of the surface, 1e-3 of the size by default). Ray casts start RAY_OFFSET of the (world-scaled) size off the
-#: exact point.
+#: of the surface, 1e-3 of the size by default). Ray casts start RAY_OFFSET of the (world-scaled)
+#: size off the exact point.
 SAMPLE_OFFSET = 0.05
 RAY_OFFSET = 1e-2
 
@@ -132,7 +132,8 @@ class ObjectResult:
             if r.count == 0:
                 out.append(f"  {method:8s} no samples")
                 continue
-            verdict = ("FLAGGED" if r.flagged else "ok") if method in FLAGGED_METHODS else "reference"
+            verdict = (("FLAGGED" if r.flagged else "ok") if method in FLAGGED_METHODS
+                       else "reference")
             out.append(f"  {method:8s} mean {r.mean:8.3f}°  max {r.max:8.3f}°  (expected up to "
                        f"{r.expected:.3f}°, {r.count} samples)  {verdict}")
         out.extend(f"  note: {note}" for note in self.notes)
@@ -351,7 +352,7 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
     # that of the facet it hit.
     offset = RAY_OFFSET * size * float(np.linalg.norm(world[:3, :3], 2))
     got, want, hit_faces = [], [], []
-    for point, normal in zip(exact_points, exact):
+    for point, normal in zip(exact_points, exact, strict=True):
         found, _location, hit_normal, index, hit_object, _m = scene.ray_cast(
             depsgraph, tuple(point + offset * normal), tuple(-normal))
         if found and hit_object is not None and hit_object.name == obj.name:

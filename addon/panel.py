@@ -8,8 +8,8 @@ import re
 import textwrap
 
 import bpy
-from bpy.props import IntProperty
 import numpy as np
+from bpy.props import IntProperty
 
 from . import definition, operators_normal_check, preview, properties
 
@@ -265,8 +265,7 @@ def draw_status(layout, context, props):
         column.separator()
         column.label(text="The mesh shows the values in force:", icon="INFO")
         for label, value in in_force:
-            for number, line in enumerate(textwrap.wrap(f"{label}: {value}",
-                                                        wrap_width(context) - 2)):
+            for line in textwrap.wrap(f"{label}: {value}", wrap_width(context) - 2):
                 column.label(text=line, icon="BLANK1")
 
 

@@ -8,8 +8,13 @@ from .accel import BVH, TraversalCounts, widen_boxes
 from .affine import Affine, map_rows
 from .rays import Hits, Rays
 from .surface import HIT_FIELDS, Surface
-from .tolerances import (POINT_ROUNDINGS, RANGE_EXPONENT, RANGE_PLACEMENT_EXPONENT,
-                         TRANSFORM_ROUNDINGS, gamma)
+from .tolerances import (
+    POINT_ROUNDINGS,
+    RANGE_EXPONENT,
+    RANGE_PLACEMENT_EXPONENT,
+    TRANSFORM_ROUNDINGS,
+    gamma,
+)
 
 
 def _as_affine(matrix):

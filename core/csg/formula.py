@@ -93,7 +93,7 @@ def _text(surface, local_from_world):
     if isinstance(surface, CSG):
         parts = [_text(operand, local_from_world) for operand in surface.operands]
         parts = [f"-({text})" if out else f"({text})"
-                 for text, out in zip(parts, surface.complemented)]
+                 for text, out in zip(parts, surface.complemented, strict=True)]
         if len(parts) == 1:
             return parts[0]
         return f"{'max' if surface.everywhere else 'min'}({', '.join(parts)})"

@@ -156,7 +156,7 @@ class CSG(Surface):
     def _intervals_of(self, rays, meets, limit, fields):
         """``intervals`` of rays that may be inside; ``meets`` (m, N): which meet each box."""
         children = []
-        for operand, hits_box in zip(self.operands, meets):
+        for operand, hits_box in zip(self.operands, meets, strict=True):
             if hits_box.all():
                 children.append(operand.intervals(rays, limit, fields))
             else:
@@ -271,8 +271,8 @@ class CSG(Surface):
 
     def bounds(self):
         """Axis-aligned bounds: of the union of the operands, their overlap, or the minuend."""
-        boxes = [operand.bounds() for operand, out in zip(self.operands, self.complemented)
-                 if not out]
+        boxes = [operand.bounds()
+                 for operand, out in zip(self.operands, self.complemented, strict=True) if not out]
         if not boxes:
             return np.full(3, -np.inf), np.full(3, np.inf)
         return _box_intersection(boxes) if self.everywhere else _box_union(boxes)

@@ -32,7 +32,7 @@ import pytest
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 EXTENSION_ID = "analytic_surfaces"
 REPO_MODULE = "user_default"
-MODULE = "bl_ext.{}.{}".format(REPO_MODULE, EXTENSION_ID)
+MODULE = f"bl_ext.{REPO_MODULE}.{EXTENSION_ID}"
 
 _REQUIRE_BPY = os.environ.get("ANALYTIC_SURFACES_REQUIRE_BPY") == "1"
 _HOW_TO = "run `python3 scripts/dev.py test` (it makes a venv with bpy)"
@@ -69,7 +69,7 @@ def _bootstrap():
     try:
         import bpy
     except ImportError as exc:
-        reason = "bpy not importable ({}): {}".format(exc, _HOW_TO)
+        reason = f"bpy not importable ({exc}): {_HOW_TO}"
         if _REQUIRE_BPY:
             _State.error = reason
         else:
@@ -86,9 +86,9 @@ def _bootstrap():
         result = bpy.ops.extensions.package_install_files(
             filepath=_State.zip_path, repo=REPO_MODULE, enable_on_install=True)
         if result != {"FINISHED"}:
-            raise RuntimeError("package_install_files returned {}".format(result))
+            raise RuntimeError(f"package_install_files returned {result}")
         if not _is_enabled():
-            raise RuntimeError("{} was installed but is not enabled".format(MODULE))
+            raise RuntimeError(f"{MODULE} was installed but is not enabled")
     except Exception:
         _State.error = "building/installing the extension failed:\n" + traceback.format_exc()
 
@@ -124,9 +124,8 @@ def pytest_pycollect_makemodule(module_path, parent):
 
 def pytest_report_header(config):
     if _State.bpy is not None:
-        return "bpy {} ({}); extension {} from {}".format(
-            _State.bpy.app.version_string, os.path.dirname(_State.bpy.__file__), MODULE,
-            _State.zip_path)
+        return (f"bpy {_State.bpy.app.version_string} ({os.path.dirname(_State.bpy.__file__)});"
+                f" extension {MODULE} from {_State.zip_path}")
     return "bpy: " + (_State.skip_reason or _State.error or "?").splitlines()[0]
 
 

@@ -37,14 +37,14 @@ def demo(extension_zip, tmp_path_factory):
     out = str(tmp_path_factory.mktemp("demo"))
     proc = subprocess.run([sys.executable, DEMO, "--zip", extension_zip, "--out", out], cwd=REPO,
                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                          universal_newlines=True, timeout=TIMEOUT_S)
+                          text=True, timeout=TIMEOUT_S)
     return proc, out
 
 
 @pytest.fixture(scope="module")
 def report(demo):
     proc, out = demo
-    assert proc.returncode == 0, "demo.py failed (exit {}):\n{}".format(proc.returncode, proc.stdout)
+    assert proc.returncode == 0, f"demo.py failed (exit {proc.returncode}):\n{proc.stdout}"
     with open(os.path.join(out, "report.md"), encoding="utf-8") as fh:
         markdown = fh.read()
     with open(os.path.join(out, "report.json"), encoding="utf-8") as fh:
@@ -74,7 +74,7 @@ def table_rows(markdown):
 
 def test_demo_exits_zero_and_says_where_its_files_are(demo):
     proc, out = demo
-    assert proc.returncode == 0, "demo.py failed (exit {}):\n{}".format(proc.returncode, proc.stdout)
+    assert proc.returncode == 0, f"demo.py failed (exit {proc.returncode}):\n{proc.stdout}"
     for name in ("report.md", "report.json", "normals.png", "demo.blend"):
         path = os.path.join(out, name)
         assert os.path.isfile(path), name
@@ -89,8 +89,8 @@ def test_report_lists_every_primitive_with_core_hits(report, addon_module, blend
     families = [re.sub(r", scale \(.*\)$", "", cells[1]) for cells in rows.values()]
     assert sorted(families) == sorted(expected_families(addon_module))
     for name, cells in rows.items():
-        assert int(cells[3]) > 0, "{}: no core hits".format(name)
-        assert int(cells[4]) > 0, "{}: no Blender hits".format(name)
+        assert int(cells[3]) > 0, f"{name}: no core hits"
+        assert int(cells[4]) > 0, f"{name}: no Blender hits"
     assert "Blender {}.{}.{}".format(*blender_version) in markdown
     assert "--zip" in markdown and "--out" in markdown  # the command line
     assert "rays per second" in markdown
@@ -144,7 +144,8 @@ def test_normals_png_shows_the_core_hits(report, demo, bpy_module):
     with open(path, "rb") as fh:
         head = fh.read(24)
     assert head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR"
-    assert (int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")) == (WIDTH, HEIGHT)
+    size = (int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big"))
+    assert size == (WIDTH, HEIGHT)
 
     import numpy as np
 
@@ -198,7 +199,7 @@ def test_demo_blend_holds_the_definitions(report, demo):
     proc = subprocess.run([sys.executable, "-c", _READ_BLEND, MODULE,
                            os.path.join(out, "demo.blend")], cwd=REPO, env=env,
                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                          universal_newlines=True, timeout=TIMEOUT_S)
+                          text=True, timeout=TIMEOUT_S)
     assert proc.returncode == 0, proc.stdout
     result = json.loads(proc.stdout.split("RESULT ", 1)[1].splitlines()[0])
     assert result["camera"] == "Camera"
@@ -215,7 +216,7 @@ def test_demo_fails_clearly_without_a_zip(tmp_path):
     missing = str(tmp_path / "missing.zip")
     proc = subprocess.run([sys.executable, DEMO, "--zip", missing, "--out", str(tmp_path / "out")],
                           cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                          universal_newlines=True, timeout=TIMEOUT_S)
+                          text=True, timeout=TIMEOUT_S)
     assert proc.returncode == 1
     assert "demo.py: error: no extension zip at " + missing in proc.stdout
 

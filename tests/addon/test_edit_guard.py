@@ -78,7 +78,8 @@ def test_convert_to_mesh_makes_a_plain_editable_mesh(bpy_module, guard):
     bpy.ops.ed.undo_push(message="added")
     assert bpy.ops.object.analytic_convert_to_mesh("EXEC_DEFAULT", True) == {"FINISHED"}
     assert not obj.analytic_surface.is_analytic and obj.data == mesh
-    assert not [key for key in obj.analytic_surface.keys() if key.startswith("_")]
+    # keys(): the ID properties (a bpy_struct iterates over nothing else)
+    assert not [key for key in obj.analytic_surface.keys() if key.startswith("_")]  # noqa: SIM118
     # Now Edit Mode is the user's: the guard leaves it alone.
     bpy.ops.object.mode_set(mode="EDIT")
     assert guard.objects_in_refused_modes(bpy.context.scene) == []

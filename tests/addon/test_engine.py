@@ -14,7 +14,6 @@ import types
 import numpy as np
 import pytest
 
-
 PASS_TOGGLES = ("use_pass_combined", "use_pass_z", "use_pass_normal", "use_pass_object_index",
                 "use_pass_uv")
 
@@ -371,7 +370,7 @@ def test_albedo_is_the_materials_shader_colour_else_its_viewport_colour(clean_sc
     bpy = clean_scene
     objects = build_scene(bpy, 16, 12)
     principled, textured, plain = objects
-    for obj, name in zip(objects, ("Principled", "Textured", "Plain")):
+    for obj, name in zip(objects, ("Principled", "Textured", "Plain"), strict=True):
         material = bpy.data.materials.new(name)
         material.diffuse_color = (1.0, 0.0, 0.0, 1.0)
         if bpy.app.version < (5, 0, 0):
@@ -385,7 +384,8 @@ def test_albedo_is_the_materials_shader_colour_else_its_viewport_colour(clean_sc
     if bpy.app.version >= (5, 0, 0):
         plain.active_material.node_tree.nodes.clear()   # no shader: the viewport colour
     frame = engine.prepare(bpy.context.evaluated_depsgraph_get())
-    by_name = dict(zip([obj.name for obj in frame.objects], frame.plan.albedo.tolist()))
+    by_name = dict(zip([obj.name for obj in frame.objects], frame.plan.albedo.tolist(),
+                       strict=True))
     assert by_name[principled.name] == pytest.approx([0.2, 0.5, 0.9])
     assert by_name[textured.name] == pytest.approx([1.0, 0.0, 0.0])    # linked: viewport colour
     assert by_name[plain.name] == pytest.approx([1.0, 0.0, 0.0])

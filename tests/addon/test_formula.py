@@ -112,7 +112,6 @@ def test_a_preset_fills_the_fields_once_and_redo_keeps_later_edits(clean_scene, 
                                                                     monkeypatch):
     """Choosing a preset (menu entry or redo panel) fills the fields and its tolerance; edits
     made afterwards in the redo panel survive the next redo; "Custom" fills nothing."""
-    bpy = clean_scene
     monkeypatch.setitem(_module(addon_module, "definition").PRESET_TOLERANCES, "TANGLECUBE", 0.1)
     operators = _module(addon_module, "operators_add")
     presets = addon_module.core.formula.PRESETS

@@ -78,7 +78,7 @@ def test_each_preset_is_added_as_its_menu_entry_adds_it(clean_scene, addon_modul
     stored = definition.family_values(family, props)
     assert stored.keys() == values.keys()
     for key, value in values.items():
-        if isinstance(value, str) or isinstance(value, bool):
+        if isinstance(value, (str, bool)):
             assert stored[key] == value, key
         elif key == definition.FORMULA_PARAMETERS:
             assert [k for k, _ in stored[key]] == [k for k, _ in value]
@@ -94,8 +94,6 @@ def test_each_preset_is_added_as_its_menu_entry_adds_it(clean_scene, addon_modul
     points = np.zeros(len(mesh.vertices) * 3, dtype=np.float32)
     mesh.vertices.foreach_get("co", points)
     points = points.reshape(-1, 3).astype(np.float64)
-    lo, hi = (np.asarray(corner) for corner in surface.bounds())
-    size = 0.5 * float(np.max(hi - lo))
     if not implicit:
         # Corner UVs are (u, v) normalised to the domain (across a seam a corner may carry the
         # other side's value, which is the same point): P at them is the corner's vertex, to

@@ -10,7 +10,6 @@ with a message naming the problem or repaired (the object works). The counts are
 (``pytest -s``) and asserted.
 """
 
-import importlib
 from types import SimpleNamespace
 
 import numpy as np
@@ -93,7 +92,7 @@ ARGUMENTS = {"analytic_revolution_add": dict(tolerance=1e-2),
 
 
 def corrupt(props, name, value):
-    if name in props.keys():
+    if name in props.keys():  # noqa: SIM118 (the ID properties of a bpy_struct)
         del props[name]
     props[name] = value
 

@@ -82,8 +82,8 @@ def test_linked_object_is_never_written(bpy_module, addon_module, library):
     obj.analytic_surface.radius = 2.0  # Python may set it; the callback must not write
     assert obj.data == mesh and len(mesh.polygons) == faces
     np.testing.assert_allclose(radii(mesh), 1.0, rtol=1e-6)
-    assert status_key not in obj.analytic_surface.keys() or \
-        obj.analytic_surface[status_key] == ""
+    stored = obj.analytic_surface.keys()  # the ID properties of a bpy_struct
+    assert status_key not in stored or obj.analytic_surface[status_key] == ""
     reason = addon_module.addon.preview.library_reason(obj)
     assert "linked from" in reason and "Make Local" in reason
 

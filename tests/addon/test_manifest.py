@@ -63,8 +63,7 @@ def test_zip_holds_no_development_files(zip_names):
 
 def test_zip_top_level_is_only_the_extension(zip_names):
     top = {n.split("/", 1)[0] for n in zip_names}
-    assert top <= ALLOWED_TOP_LEVEL, "unexpected in the zip: {}".format(
-        sorted(top - ALLOWED_TOP_LEVEL))
+    assert top <= ALLOWED_TOP_LEVEL, f"unexpected in the zip: {sorted(top - ALLOWED_TOP_LEVEL)}"
 
 
 def test_no_python_file_mentions_bl_info(extension_zip):

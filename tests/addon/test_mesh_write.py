@@ -113,7 +113,8 @@ def test_n_gons_are_kept(bpy_module, mesh_write):
     angles = np.linspace(0.0, 2.0 * np.pi, 6, endpoint=False)
     hexagon = np.stack([np.cos(angles), np.sin(angles), np.zeros(6)], axis=1)
     mesh = bpy_module.data.meshes.new("hexagon")
-    mesh_write.write_mesh(mesh, hexagon, [6], np.arange(6), corner_normals=np.tile([0, 0, 1.0], (6, 1)))
+    mesh_write.write_mesh(mesh, hexagon, [6], np.arange(6),
+                          corner_normals=np.tile([0, 0, 1.0], (6, 1)))
     assert [len(polygon.vertices) for polygon in mesh.polygons] == [6]
 
 

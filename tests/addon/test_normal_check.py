@@ -6,7 +6,6 @@ maps normals by the plain matrix (wrong under non-uniform scale), 5.2 by the inv
 
 import importlib
 
-import numpy as np
 import pytest
 
 

@@ -229,7 +229,7 @@ def test_camera_view_ray_is_the_render_cameras_pixel_ray_and_hits_exactly(
     assert checked == 5
 
 
-# -- Issue 10 ---------------------------------------------------------------------------------------
+# -- Issue 10 -----------------------------------------------------------------------------------
 
 
 def test_an_ordinary_mesh_in_front_hides_the_surface(clean_scene, addon_module):

@@ -186,7 +186,9 @@ def test_render_operator_writes_images_pngs_and_a_report(clean_scene, addon_modu
     assert report["line"].startswith("Analytic 40×30 done: computed Combined (shaded), ")
     for name in ("depth", "normal", "index", "uv", "shaded"):
         assert os.path.isfile(tmp_path / f"analytic_{name}.png")
-        image = bpy.data.images[f"Analytic {dict(depth='Depth', normal='Normal', index='Object Index', uv='UV', shaded='Shaded')[name]}"]
+        labels = dict(depth="Depth", normal="Normal", index="Object Index", uv="UV",
+                      shaded="Shaded")
+        image = bpy.data.images[f"Analytic {labels[name]}"]
         assert tuple(image.size) == (40, 30)
     pixels = np.empty(40 * 30 * 4, np.float32)
     bpy.data.images["Analytic Object Index"].pixels.foreach_get(pixels)

@@ -107,7 +107,8 @@ def test_a_frame_larger_than_a_blender_image_is_refused_at_once(clean_scene, add
 
 def test_the_largest_blender_image_is_refused_on_this_machines_memory(clean_scene,
                                                                       addon_module):
-    """23170² fits one Blender Image; every pass of it needs about 190 GB: the real limit says no."""
+    """23170² fits one Blender Image; every pass of it needs about 190 GB: the real limit says
+    no."""
     bpy = clean_scene
     budget = _module(addon_module, "core.render.budget")
     passes = ["depth", "normal", "index", "uv", "shaded"]

@@ -46,7 +46,8 @@ def test_core_simple_deform_equals_blenders_modifier(bpy_module, addon, mode):
     obj = _add_cylinder(bpy)
     origin = bpy.data.objects.new("Origin", None)
     bpy.context.collection.objects.link(origin)
-    origin.location, origin.rotation_euler, origin.scale = (0.3, 0.1, -0.2), (0.3, 0.2, 0.5), (1.2, 0.8, 1.0)
+    origin.location, origin.rotation_euler = (0.3, 0.1, -0.2), (0.3, 0.2, 0.5)
+    origin.scale = (1.2, 0.8, 1.0)
     modifier = obj.modifiers.new("SD", "SIMPLE_DEFORM")
     preview = addon.world_surface.mesh_vertices(obj.data)
     worst = 0.0
@@ -73,7 +74,8 @@ def test_stacked_modifiers_measure_limits_on_the_deformed_input(bpy_module, addo
     first = obj.modifiers.new("Twist", "SIMPLE_DEFORM")
     first.deform_method, first.angle, first.deform_axis = "TWIST", 0.8, "Z"
     second = obj.modifiers.new("Bend", "SIMPLE_DEFORM")
-    second.deform_method, second.angle, second.deform_axis, second.limits = "BEND", 0.9, "X", (0.1, 0.9)
+    second.deform_method, second.angle = "BEND", 0.9
+    second.deform_axis, second.limits = "X", (0.1, 0.9)
     third = obj.modifiers.new("Taper", "SIMPLE_DEFORM")
     third.deform_method, third.factor, third.deform_axis = "TAPER", 0.4, "Y"
     depsgraph, blender = _evaluated_vertices(bpy, obj, addon)
@@ -153,7 +155,7 @@ def _deformed_hits_versus_blender(bpy, addon, obj, rng, count=160):
     depsgraph = bpy.context.evaluated_depsgraph_get()
     surface = addon.world_surface.world_surface(obj, depsgraph)
     lo, hi = surface.bounds()
-    centre, size = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo))
+    size = 0.5 * float(np.max(hi - lo))
     directions = rng.normal(size=(count, 3))
     directions /= np.linalg.norm(directions, axis=1)[:, None]
     # Aim at points near the surface: evaluated preview vertices, jittered.
@@ -207,14 +209,14 @@ def test_deformed_hits_converge_to_blenders_ray_casts(bpy_module, addon, mode, a
     bpy.context.view_layer.update()
     results = _deformed_hits_versus_blender(bpy, addon, obj, np.random.default_rng(7))
     print(mode, [f"tol {t:g}: agree {a:.4f} max {m:.2e} 2nd {s:.2e} median {md:.2e} ({n})"
-                 for t, (a, m, md, n, s, _) in zip(CONVERGENCE_TOLERANCES, results)])
+                 for t, (a, m, md, n, s, _) in zip(CONVERGENCE_TOLERANCES, results, strict=True)])
     agreement, largest, median, typical = ([r[i] for r in results] for i in (0, 1, 2, 4))
     assert all(r[3] > 80 for r in results)
     # The difference shrinks as the tessellation grows and stays within a few tolerances, for all
     # rays (one BEND ray on Blender 4.2 / NumPy 1.26 used to miss the fold's near sheet: the
     # march's kink search met the bend's preimage gap; pinned in tests/core/deformed).
     assert typical[0] > typical[1] > typical[2] and median[0] > median[1] > median[2]
-    for tolerance, outliers in zip(CONVERGENCE_TOLERANCES, (r[5] for r in results)):
+    for tolerance, outliers in zip(CONVERGENCE_TOLERANCES, (r[5] for r in results), strict=True):
         assert outliers == 0, (tolerance, outliers)
     assert agreement[-1] >= agreement[0] and agreement[-1] > 0.98
 

@@ -56,6 +56,6 @@ result["passed"] = not problems
 result["problems"] = problems
 with open(result_path, "w") as handle:
     json.dump(result, handle, indent=1)
-print(f"[farm] covered pixels {covered}; {'passed' if not problems else problems}", flush=True)
+print(f"[farm] covered pixels {covered}; {problems if problems else 'passed'}", flush=True)
 sys.stdout.flush()
 os._exit(0 if not problems else 1)

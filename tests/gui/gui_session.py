@@ -40,10 +40,11 @@ Steps, each from a ``bpy.app.timers`` callback so that Blender's event loop runs
    then, in the Render Properties tab (set from the script) of the maximized Properties editor,
    the Copy Data Path walk finds *Render Engine* and Ctrl+Wheel Down steps it (Eevee, Workbench,
    Cycles, ...) until it is Analytic, at most six steps (engine_choice.png);
-11. Analytic Boolean (issue 13; after the keyframes, before the engine choice): two overlapping analytic spheres selected, Shift+A over the
-   viewport, type "analytic boolean", Enter: the Add menu's *Boolean* makes their exact
-   Difference; its preview is within its tolerance and watertight, its operands hidden from
-   renders and drawn as wire (boolean.png); the three objects are then removed;
+11. Analytic Boolean (issue 13; after the keyframes, before the engine choice): two
+   overlapping analytic spheres selected, Shift+A over the viewport, type "analytic boolean",
+   Enter: the Add menu's *Boolean* makes their exact Difference; its preview is within its
+   tolerance and watertight, its operands hidden from renders and drawn as wire
+   (boolean.png); the three objects are then removed;
 12. F3, type "render with analytic", Enter: Render › Render with Analytic (issue 11: the one
    render path, Blender's ``render.render`` with the Analytic engine) starts a render job shown
    in the Render window; once the job is over and the engine stored its report, an Image Editor
@@ -76,7 +77,7 @@ import numpy as np
 
 OUT = "/ci/out"
 MODULE = "bl_ext.user_default.analytic_surfaces"
-LOG = open(os.path.join(OUT, "gui.log"), "w")
+LOG = open(os.path.join(OUT, "gui.log"), "w")  # noqa: SIM115 (open for the whole session)
 checks = {}
 state = {}
 
@@ -247,7 +248,8 @@ def step_check_torus():
     objects = analytic_objects()
     checks["torus_added_from_menu"] = [(o.name, o.analytic_surface.family) for o in objects]
     if len(objects) != 1 or objects[0].analytic_surface.family != "TORUS":
-        fail(f"expected one analytic torus after the Add menu, found {checks['torus_added_from_menu']}")
+        fail(f"expected one analytic torus after the Add menu, found "
+             f"{checks['torus_added_from_menu']}")
     state["torus"] = objects[0].name
     say(f"added {objects[0].name} through Shift+A › search › Enter")
     cx, cy = state["centre"]
@@ -304,8 +306,8 @@ def step_check_pick():
                   else value) for key, value in last.items()}
     checks["reported_pick"] = last
     core = importlib_module("core")
-    from bpy_extras import view3d_utils
     import numpy as np
+    from bpy_extras import view3d_utils
     coord = tuple(last["coord"])
     checks["clicked_pixel"] = list(state["pixel"])
     if coord != tuple(state["pixel"]):
@@ -743,7 +745,8 @@ def step_check_keyframes():
     checks["keyframes"]["frames"] = {f: {k: v for k, v in d.items() if k != "positions"}
                                      for f, d in frames.items()}
     radii = [frames[f]["minor_radius"] for f in (1, 2, 3)]
-    if abs(radii[0] - 0.35) > 1e-6 or abs(radii[2] - 0.6) > 1e-6 or not radii[0] < radii[1] < radii[2]:
+    if abs(radii[0] - 0.35) > 1e-6 or abs(radii[2] - 0.6) > 1e-6 \
+            or not radii[0] < radii[1] < radii[2]:
         fail(f"frame changes did not evaluate the keyed minor radius: {checks['keyframes']}")
     if not all(frames[f]["mesh_is_tessellation"] for f in frames):
         fail(f"a frame's preview mesh is not its definition's tessellation: {checks['keyframes']}")
@@ -989,7 +992,8 @@ def step_check_f12():
     result = bpy.data.images.get("Render Result")
     shown = [(w.screen.name, a.type) for w in bpy.context.window_manager.windows
              for a in w.screen.areas if a.type == "IMAGE_EDITOR"
-             and a.spaces.active.image is not None and a.spaces.active.image.name == "Render Result"]
+             and a.spaces.active.image is not None
+             and a.spaces.active.image.name == "Render Result"]
     expected = [scene.render.resolution_x * scene.render.resolution_percentage // 100,
                 scene.render.resolution_y * scene.render.resolution_percentage // 100]
     checks["f12"] = {"report_line": report.get("line"), "error": report.get("error"),

@@ -22,7 +22,7 @@ def _leaf_inside(surface, p):
     if isinstance(surface, Sphere):
         return x * x + y * y + z * z <= mp.mpf(surface.radius) ** 2
     if isinstance(surface, Box):
-        return all(abs(c) <= mp.mpf(float(s)) for c, s in zip(p, surface.size))
+        return all(abs(c) <= mp.mpf(float(s)) for c, s in zip(p, surface.size, strict=True))
     if isinstance(surface, Cylinder):
         return (x * x + y * y <= mp.mpf(surface.radius) ** 2
                 and abs(z) <= mp.mpf(surface.depth) / 2)
@@ -91,7 +91,8 @@ def _inside(node, point):
     if node[0] == "leaf":
         return node[1].inside(point)
     _, everywhere, complemented, children = node
-    states = [_inside(child, point) != flip for child, flip in zip(children, complemented)]
+    states = [_inside(child, point) != flip
+              for child, flip in zip(children, complemented, strict=True)]
     return all(states) if everywhere else any(states)
 
 

@@ -3,8 +3,23 @@
 import numpy as np
 import pytest
 
-from core import (Box, Cone, Cylinder, DeformedSurface, Difference, Instance, Intersection, Plane,
-                  Quadric, Rays, SimpleDeform, Sphere, Superellipsoid, Torus, Union)
+from core import (
+    Box,
+    Cone,
+    Cylinder,
+    DeformedSurface,
+    Difference,
+    Instance,
+    Intersection,
+    Plane,
+    Quadric,
+    Rays,
+    SimpleDeform,
+    Sphere,
+    Superellipsoid,
+    Torus,
+    Union,
+)
 from core.csg.formula import csg_formula
 
 

@@ -3,8 +3,21 @@
 import numpy as np
 import pytest
 
-from core import (Box, Cone, Cylinder, Difference, Instance, Intersection, Plane, Quadric, Rays,
-                  Sphere, Torus, Union, offset_origins)
+from core import (
+    Box,
+    Cone,
+    Cylinder,
+    Difference,
+    Instance,
+    Intersection,
+    Plane,
+    Quadric,
+    Rays,
+    Sphere,
+    Torus,
+    Union,
+    offset_origins,
+)
 from core.csg import CSG
 from tests.core.csg.mp_csg import exact_first
 
@@ -116,7 +129,8 @@ def test_coincident_faces_make_no_spurious_surface():
 def test_tangent_operands_and_grazing_rays():
     # Two spheres touching at the origin: a ray through the touching point crosses four times
     # (out of one and into the other at the same point merges into no crossing there).
-    touching = Union(Sphere(1.0).transformed(_moved(x=-1.0)), Sphere(1.0).transformed(_moved(x=1.0)))
+    touching = Union(Sphere(1.0).transformed(_moved(x=-1.0)),
+                     Sphere(1.0).transformed(_moved(x=1.0)))
     rays = Rays(np.array([[-5.0, 0.0, 0.0]]), np.array([[1.0, 0.0, 0.0]]))
     crossings = touching.intervals(rays)
     assert crossings.t[0][np.isfinite(crossings.t[0])].tolist() == pytest.approx([3.0, 7.0])
