@@ -654,8 +654,45 @@ def write_markdown(rows, path, args, notes):
             f"{_fmt(row.get('bound_holds'))} | {row['seconds_per_million']:.3g} | "
             f"{_fmt(row['vs_bvh'], 2) if np.isfinite(row['vs_bvh']) else '—'} |")
     lines += ["", "## Reading it", ""]
-    lines += READING
+    lines += [deformed_reading(rows) if item is DEFORMED_READING else item for item in READING]
     path.write_text("\n".join(lines) + "\n")
+
+
+#: Stands in READING for the deformed family's bullet, which quotes this run's rows.
+DEFORMED_READING = object()
+
+
+def deformed_reading(rows):
+    """The deformed family's bullet of "Reading it", from the measured rows."""
+    by = {(row["case"], row["method"]): row for row in rows if row.get("kind") == "analytic"}
+    labels = [label for label, _ in CURVED_RAY_SETTINGS]
+    steps = labels[:3]
+    bent = [by.get(("bent torus (deformed)", label)) for label in labels]
+    twisted = [by.get(("twisted sphere (deformed)", label)) for label in labels]
+    if None in bent or None in twisted:
+        return "- **Deformed: step and tolerance.** (not measured in this run)"
+    lost = ", ".join(str(row["disagree"]) for row in bent[:3])
+    kept = [label for label, row in zip(labels, bent, strict=True) if row["bound_holds"]]
+    broken = [label for label, row in zip(labels, bent, strict=True) if not row["bound_holds"]]
+    same = len({_fmt(row["max_distance"]) for row in twisted}) == 1
+    return (
+        "- **Deformed: step and tolerance.** The solver is issue 9's: the pieces' conservative "
+        "boxes, then bracketed roots of F(D⁻¹(o + t·d)) (`DeformedSurface`), its times here "
+        "taken on batches of a few hundred rays, where its set-up dominates "
+        "(`scripts/bench_deformed_scale.py` times 20,000-ray batches against Blender's loop). "
+        "A coarser step follows the preimage curve less closely: grazing rays whose preimage "
+        f"dips shallowly into S are lost (bent torus: {lost} disagreements of "
+        f"{bent[0]['compared']} at steps {', '.join(step.split(',')[0][5:] for step in steps)}), "
+        "and a ray that skips a dip takes a farther crossing, which its bound (the accuracy "
+        "of the crossing found) does not cover: the bound holds for "
+        + ("; ".join(kept) if kept else "no setting")
+        + (f" and not for {'; '.join(broken)}" if broken else "") + ". "
+        + ("The twisted sphere maps onto itself, which the solver recognises and intersects "
+           "as S itself, so its rows measure that shortcut (the same digits at every "
+           "setting). " if same else "")
+        + "The refinement tolerance sets the bound; the error is second order in the bracket. "
+        "Defaults stay: step 1/32, tolerance 1e-10 (`DEFORM_STEP_FRACTION`, "
+        "`DEFORM_RELATIVE_TOLERANCE`).")
 
 
 READING = [
@@ -692,14 +729,7 @@ READING = [
     "~1e-10 of the size on these hard ray sets (1e-15 median) at a fraction of the cost of "
     "Blender's own Python `BVHTree.ray_cast` loop (*× BVH* column); the parametric family "
     "(Newton) and above all the deformed family (curved-ray march) cost more than that loop.",
-    "- **Deformed: step and tolerance.** A coarser step is cheaper (1/8: ~0.4×, 1/2: "
-    "~0.15× the default's time; the bracket refinement's chords per hit are a floor) and "
-    "follows the curve less closely: grazing rays whose preimage dips shallowly into S are "
-    "lost (bent torus: 1, 2, 3 disagreements of 100 at steps 1/32, 1/8, 1/2; twisted sphere "
-    "6, 7, 8) or take a farther crossing (twisted sphere at step 1/2: 7e-4). The refinement "
-    "tolerance sets the bound; the error is second order in the bracket (1e-5 gives ~3e-8) "
-    "and saves only ~30% of the time. Every setting keeps its bound. Defaults stay: step "
-    "1/32, tolerance 1e-10 (`DEFORM_STEP_FRACTION`, `DEFORM_RELATIVE_TOLERANCE`).",
+    DEFORMED_READING,  # filled in from the measured rows (deformed_reading)
     "- **Our tessellations in Blender's BVH** behave like Blender's primitives of the same "
     "face count: the median error tracks the requested tolerance, the largest is set by "
     "grazing rays and silhouettes (hit/miss flips), normals are flat-face normals. The "
