@@ -6,6 +6,7 @@
     python3 scripts/dev.py build [--bpy VERSION]        validate + build dist/<id>-<version>.zip
     python3 scripts/dev.py setup [--bpy VERSION]        only make .venv/bpy-<VERSION>/
     python3 scripts/dev.py bench [--bpy VERSION]        regenerate docs/benchmarks/ and docs/accuracy.*
+    python3 scripts/dev.py lint [ruff check args...]    ruff check . (pyproject.toml's rules)
 
 Each bpy version needs its own Python (the wheels are built for exactly one): bpy 5.2.3 needs
 Python 3.13 (the default, the main target), bpy 4.2.23 needs Python 3.11 (the oldest Blender the
@@ -13,6 +14,8 @@ extension supports; used as the default when no 3.13 is found). The interpreter 
 PATH, in pyenv's versions and in /usr/bin, /usr/local/bin. The venv is .venv/bpy-<VERSION>/ with
 the pins of requirements/bpy-<VERSION>.txt; the bpy wheel is cached in .cache/wheels/. Re-running
 is fast: the install is skipped while the venv's stamp matches the requirements file.
+`lint` needs no bpy: it makes .venv/tools/ with the python3 running dev.py and the pins of
+requirements/tools.txt (ruff), the same way and with the same stamp.
 """
 
 import glob
@@ -32,6 +35,8 @@ DEFAULT_BPY = "5.2.3"
 FALLBACK_BPY = "4.2.23"
 
 VENV_ROOT = os.path.join(REPO, ".venv")
+TOOLS_VENV = os.path.join(VENV_ROOT, "tools")
+TOOLS_REQUIREMENTS = os.path.join(REPO, "requirements", "tools.txt")
 WHEEL_CACHE = os.path.join(REPO, ".cache", "wheels")
 DIST = os.path.join(REPO, "dist")
 STAMP_NAME = ".dev-py-stamp"
@@ -220,6 +225,55 @@ def ensure_venv(version, base_python):
     return py
 
 
+def ensure_tools_venv():
+    """Make .venv/tools/ with requirements/tools.txt (ruff); return the venv's folder.
+
+    The base interpreter is the one running dev.py: the tools need no particular Python.
+    """
+    if not os.path.isfile(TOOLS_REQUIREMENTS):
+        raise DevError("missing " + os.path.relpath(TOOLS_REQUIREMENTS, REPO))
+    base_python = sys.executable
+    py = venv_python(TOOLS_VENV)
+    if os.path.isdir(TOOLS_VENV) and not os.path.isfile(py):
+        say("{} is broken: making it again".format(os.path.relpath(TOOLS_VENV, REPO)))
+        shutil.rmtree(TOOLS_VENV)
+    if not os.path.isdir(TOOLS_VENV):
+        say("creating {} with {}".format(os.path.relpath(TOOLS_VENV, REPO), base_python))
+        if run([base_python, "-m", "venv", TOOLS_VENV]) != 0:
+            raise DevError("could not create the venv with {} (on Debian/Ubuntu install "
+                           "python3-venv)".format(base_python))
+        py = venv_python(TOOLS_VENV)
+    stamp = os.path.join(TOOLS_VENV, STAMP_NAME)
+    want = _stamp_text(TOOLS_REQUIREMENTS, base_python)
+    try:
+        with open(stamp, encoding="utf-8") as fh:
+            if fh.read() == want:
+                return TOOLS_VENV
+    except OSError:
+        pass
+    say("installing {} into {}".format(os.path.relpath(TOOLS_REQUIREMENTS, REPO),
+                                       os.path.relpath(TOOLS_VENV, REPO)))
+    quiet = [] if sys.stdout.isatty() else ["--progress-bar", "off"]
+    cmd = [py, "-m", "pip", "--disable-pip-version-check", "install", "-r",
+           TOOLS_REQUIREMENTS] + quiet
+    if run(cmd) != 0:
+        raise DevError("pip install -r {} failed".format(
+            os.path.relpath(TOOLS_REQUIREMENTS, REPO)))
+    with open(stamp, "w", encoding="utf-8") as fh:
+        fh.write(want)
+    return TOOLS_VENV
+
+
+def tool_path(venv, name):
+    """The console script ``name`` (``ruff``) installed in ``venv``."""
+    for sub in ("bin", "Scripts"):
+        for exe in (name, name + ".exe"):
+            p = os.path.join(venv, sub, exe)
+            if os.path.isfile(p):
+                return p
+    raise DevError("{} is not installed in {}".format(name, os.path.relpath(venv, REPO)))
+
+
 # --------------------------------------------------------------------------- commands
 
 
@@ -269,8 +323,13 @@ def main(argv):
         print(__doc__)
         return 0 if argv else 2
     command, args = argv[0], argv[1:]
-    if command not in ("demo", "test", "build", "setup", "bench"):
-        raise DevError("unknown command {!r}: use demo, test, build, setup or bench".format(command))
+    if command not in ("demo", "test", "build", "setup", "bench", "lint"):
+        raise DevError("unknown command {!r}: use demo, test, build, setup, bench or lint".format(
+            command))
+    if command == "lint":
+        # No bpy: ruff from .venv/tools/, over the whole tree unless told which paths.
+        ruff = tool_path(ensure_tools_venv(), "ruff")
+        return run([ruff, "check"] + (args or ["."]), cwd=REPO)
     requested, rest = split_bpy_arg(args)
     if command in ("build", "setup", "bench") and rest:
         raise DevError("{} takes only --bpy VERSION, not {}".format(command, " ".join(rest)))
@@ -294,9 +353,6 @@ def main(argv):
         return run([py, "-m", "pytest"] + rest, cwd=REPO, env=env_for_tests(version))
     # demo
     demo = os.path.join(REPO, "scripts", "demo.py")
-    if not os.path.isfile(demo):
-        raise DevError("scripts/demo.py does not exist yet (it is written by the demo's author); "
-                       "nothing to run")
     zip_path = do_build(py)
     out = os.path.join(REPO, "build", "demo")
     os.makedirs(out, exist_ok=True)
