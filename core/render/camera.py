@@ -221,16 +221,6 @@ class Camera:
         return Rays._trusted(origins, directions, np.full(count, float(self.clip_start)),
                              np.full(count, float(self.clip_end)), in_range)
 
-    def frame_corners(self):
-        """Camera-space corners of the frame in ``Camera.view_frame`` order.
-
-        (top-right, bottom-right, bottom-left, top-left), at z = −1 (perspective) or 0.
-        """
-        x_min, x_max, y_min, y_max = self.view_plane()
-        z = -1.0 if self.is_perspective else 0.0
-        return np.array([[x_max, y_max, z], [x_max, y_min, z], [x_min, y_min, z],
-                         [x_min, y_max, z]])
-
 
 @functools.lru_cache(maxsize=16)
 def _ray_basis(camera):
