@@ -84,8 +84,8 @@ def _closest_approach(origin, direction):
     """Rational τ minimising |o + τ·d| and the rounded point o + τ·d, for one ray (3,) each."""
     o = [Fraction(float(v)) for v in origin]
     d = [Fraction(float(v)) for v in direction]
-    tau = -sum(a * b for a, b in zip(o, d)) / sum(b * b for b in d)
-    return tau, [float(a + tau * b) for a, b in zip(o, d)]
+    tau = -sum(a * b for a, b in zip(o, d, strict=True)) / sum(b * b for b in d)
+    return tau, [float(a + tau * b) for a, b in zip(o, d, strict=True)]
 
 
 class Rescaled:
@@ -132,7 +132,7 @@ class Rescaled:
     def t(self, t_scaled):
         """(K,) t of the original rays from the rescaled rays' t."""
         t_scaled = np.array(t_scaled, dtype=np.float64)
-        for index, tau in zip(self.far, self.tau):
+        for index, tau in zip(self.far, self.tau, strict=True):
             if np.isfinite(t_scaled[index]):
                 t_scaled[index] = float(tau + Fraction(float(t_scaled[index])))
         with np.errstate(over="ignore", under="ignore"):

@@ -6,8 +6,12 @@ NaN for "no root", so callers can mask with ``np.isfinite``.
 
 import numpy as np
 
-from .tolerances import (STURM_MAX_BISECTIONS, STURM_MAX_REGULA_FALSI, STURM_RELATIVE_ZERO,
-                         TORUS_GRAZING_IMAG)
+from .tolerances import (
+    STURM_MAX_BISECTIONS,
+    STURM_MAX_REGULA_FALSI,
+    STURM_RELATIVE_ZERO,
+    TORUS_GRAZING_IMAG,
+)
 
 # Veltkamp's splitting constant 2**s + 1, s = ceil(precision / 2): 2**27 + 1 for float64's 53
 # bits, 2**12 + 1 for float32's 24 (Dekker 1971).

@@ -122,9 +122,9 @@ FOOT_POINT_STEPS = 12
 FOOT_POINT_DAMPING = 1e-12
 
 #: Parametric intersection (``core.parametric``): Newton on P(u, v) − (o + t·d) = 0 for
-#: (u, v, t), seeded per cell of a (u, v) grid with guaranteed bounds (``cells``). The defaults below are the accuracy choices a
-#: surface gets unless its constructor or ``intersect`` is given others; every one is measured
-#: for speed and failures in docs/benchmarks/parametric_intersect.md.
+#: (u, v, t), seeded per cell of a (u, v) grid with guaranteed bounds (``cells``). The defaults
+#: below are the accuracy choices a surface gets unless its constructor or ``intersect`` is given
+#: others; every one is measured for speed and failures in docs/benchmarks/parametric_intersect.md.
 #:
 #: A Newton root is accepted when |P(u, v) − (o + t·d)| ≤ PARAMETRIC_RESIDUAL · scale, with
 #: scale = (the surface's bounds size) + |o| + |t|·|d|: the rounding floor of that residual is a
