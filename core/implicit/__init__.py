@@ -2,15 +2,14 @@
 
 from .base import ImplicitSurface
 from .box import Box
-from .disc import Disc
-from .partial import Partial
 from .cone import Cone
 from .cylinder import Cylinder
+from .disc import Disc
+from .partial import Partial
 from .plane import Plane
-from .quadric import KINDS as QUADRIC_KINDS
-from .quadric import Quadric
+from .quadric import KINDS as QUADRIC_KINDS, Quadric
 from .sphere import Sphere
 from .torus import Torus
 
-__all__ = ["ImplicitSurface", "Box", "Disc", "Partial", "Sphere", "Plane", "Cylinder", "Cone", "Torus", "Quadric",
-           "QUADRIC_KINDS"]
+__all__ = ["ImplicitSurface", "Box", "Disc", "Partial", "Sphere", "Plane", "Cylinder", "Cone",
+           "Torus", "Quadric", "QUADRIC_KINDS"]

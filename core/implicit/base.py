@@ -338,7 +338,7 @@ class ImplicitSurface(Surface):
             # The cap: the exact hit lies in the bounds, at most |p − bounds| + their diagonal
             # from p.
             outside = []
-            for low, high, p in zip(lo, hi, _columns(points)):
+            for low, high, p in zip(lo, hi, _columns(points), strict=True):
                 below = low - p
                 np.maximum(below, p - high, out=below)
                 outside.append(np.maximum(below, 0.0, out=below))

@@ -89,8 +89,10 @@ class Quadric(ImplicitSurface):
 
     def __repr__(self):
         if self.kind is not None:
-            return (f"Quadric.from_kind({self.kind!r}, semi_axes={tuple(map(float, self.semi_axes))!r}, "
-                    f"clip_box={None if self.clip_box is None else tuple(map(float, self.clip_box))!r})")
+            semi_axes = tuple(map(float, self.semi_axes))
+            clip_box = None if self.clip_box is None else tuple(map(float, self.clip_box))
+            return (f"Quadric.from_kind({self.kind!r}, semi_axes={semi_axes!r}, "
+                    f"clip_box={clip_box!r})")
         return f"Quadric(A={self.A.tolist()!r}, b={self.b.tolist()!r}, c={self.c!r})"
 
     @classmethod
@@ -103,7 +105,9 @@ class Quadric(ImplicitSurface):
         """
         if kind not in KINDS:
             raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
-        a, b, c = (positive(name, value) for name, value in zip("abc", semi_axes))
+        # strict=False keeps today's behaviour: semi_axes has no length check of its own (fewer
+        # than three fail the unpacking, extra ones are ignored).
+        a, b, c = (positive(name, value) for name, value in zip("abc", semi_axes, strict=False))
         with np.errstate(over="ignore", divide="ignore", under="ignore"):
             inv2 = 1.0 / np.array([a, b, c]) ** 2
         if not (np.isfinite(inv2).all() and (inv2 > 0.0).all()):
@@ -360,7 +364,8 @@ def classify_quadric(A, b=(0.0, 0.0, 0.0), c=0.0, relative_zero=None):
             # Canonical z/c = x²/a² − y²/b²: x on the positive-curvature axis.
             pos, neg = (others if curvature[0] > 0 else others[::-1])
             semi = np.empty(3)
-            semi[[pos, neg]] = 1.0 / np.sqrt(np.abs(curvature[[others.index(pos), others.index(neg)]]))
+            semi[[pos, neg]] = 1.0 / np.sqrt(
+                np.abs(curvature[[others.index(pos), others.index(neg)]]))
             semi[axis] = 1.0
             order = [pos, neg, axis]
             flip_z = False
@@ -383,12 +388,11 @@ def classify_quadric(A, b=(0.0, 0.0, 0.0), c=0.0, relative_zero=None):
         if semi[0] < semi[1]:
             rotation = rotation @ _QUARTER_TURN_Z
             semi = semi[[1, 0, 2]]
-    elif kind == "HYPERBOLIC_PARABOLOID":
+    elif kind == "HYPERBOLIC_PARABOLOID" and (2.0 * A @ centre + b) @ rotation[:, 2] < 0.0:
         # the saddle has no solid side: its normal is +∇F of the given coefficients. −F_kind is
         # again a saddle, with a and b swapped, turned half a turn about the line x = y.
-        if (2.0 * A @ centre + b) @ rotation[:, 2] < 0.0:
-            rotation = rotation @ _HALF_TURN_XY
-            semi = semi[[1, 0, 2]]
+        rotation = rotation @ _HALF_TURN_XY
+        semi = semi[[1, 0, 2]]
     local_from_canonical = np.eye(4)
     local_from_canonical[:3, :3] = rotation
     local_from_canonical[:3, 3] = centre

@@ -3,11 +3,27 @@
 import numpy as np
 
 from ..solvers import solve_quadratic, solve_quadratic_textbook
-from ..tolerances import (ERROR_SAFETY, KERNEL_PRECISIONS, POINT_ROUNDINGS, QUADRATIC_FORMULAS,
-                          VALUE_ROUNDINGS, gamma)
+from ..tolerances import (
+    ERROR_SAFETY,
+    KERNEL_PRECISIONS,
+    POINT_ROUNDINGS,
+    QUADRATIC_FORMULAS,
+    VALUE_ROUNDINGS,
+    gamma,
+)
 from ..validation import positive
-from .base import (ImplicitSurface, _abs_sum, _columns, _nearest_of_two, _norm, _store, azimuth,
-                   choice, dot3, unit)
+from .base import (
+    ImplicitSurface,
+    _abs_sum,
+    _columns,
+    _nearest_of_two,
+    _norm,
+    _store,
+    azimuth,
+    choice,
+    dot3,
+    unit,
+)
 
 
 def sphere_uv(points):

@@ -65,7 +65,8 @@ class Torus(ImplicitSurface):
         points = np.asarray(points, dtype=np.float64)
         R, r = self.major_radius, self.minor_radius
         squared = np.einsum("ij,ij->i", points, points)
-        return (squared + R * R - r * r) ** 2 - 4.0 * R * R * (points[:, 0] ** 2 + points[:, 1] ** 2)
+        return ((squared + R * R - r * r) ** 2
+                - 4.0 * R * R * (points[:, 0] ** 2 + points[:, 1] ** 2))
 
     def gradient(self, points):
         """∇F = 4(|p|² + R² − r²)·p − 8R²·(x, y, 0), shape (N, 3)."""
