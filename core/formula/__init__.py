@@ -106,5 +106,6 @@ from .presets import PRESETS, Preset
 from .solids import Superellipsoid, Supertoroid
 
 __all__ = ["parse", "Formula", "FormulaError", "ImplicitFormula", "ImplicitFormulaStats",
-           "ParametricFormula", "PRESETS", "Preset", "Superellipsoid", "Supertoroid", "Enclosure", "GradientEnclosure", "FUNCTIONS", "CONSTANTS",
+           "ParametricFormula", "PRESETS", "Preset", "Superellipsoid", "Supertoroid", "Enclosure",
+           "GradientEnclosure", "FUNCTIONS", "CONSTANTS",
            "limits"]

@@ -108,12 +108,13 @@ class Formula:
         if len(coordinates) != len(self.variables):
             raise ValueError(f"expected {len(self.variables)} coordinate arrays "
                              f"({', '.join(self.variables)}), got {len(coordinates)}")
-        arrays = [_as_float_array(c, name) for c, name in zip(coordinates, self.variables)]
+        arrays = [_as_float_array(c, name)
+                  for c, name in zip(coordinates, self.variables, strict=True)]
         try:
             shape = np.broadcast_shapes(*[a.shape for a in arrays])
         except ValueError:
             raise ValueError("coordinate arrays " + ", ".join(
-                f"{name} {a.shape}" for name, a in zip(self.variables, arrays))
+                f"{name} {a.shape}" for name, a in zip(self.variables, arrays, strict=True))
                 + " do not broadcast together") from None
         return [np.broadcast_to(a, shape) for a in arrays], shape
 
@@ -122,7 +123,7 @@ class Formula:
             raise ValueError(f"expected {len(self.variables)} (lo, hi) boxes "
                              f"({', '.join(self.variables)}), got {len(boxes)}")
         arrays = []
-        for box, name in zip(boxes, self.variables):
+        for box, name in zip(boxes, self.variables, strict=True):
             if len(box) != 2:
                 raise ValueError(f"the box of {name} must be a (lo, hi) pair")
             arrays.append(_as_float_array(box[0], f"{name} lo"))

@@ -69,16 +69,26 @@ import numpy as np
 from .. import extremes
 from ..rays import Hits, Rays
 from ..surface import Surface
-from ..tolerances import (IMPLICIT_FORMULA_BAND_STEPS, IMPLICIT_FORMULA_BLOCK_RAYS,
-                          IMPLICIT_FORMULA_CLOSED_LEVELS,
-                          IMPLICIT_FORMULA_DISMISS_SAMPLES, IMPLICIT_FORMULA_MAX_RELATIVE_TOLERANCE,
-                          IMPLICIT_FORMULA_MAX_RESTARTS, IMPLICIT_FORMULA_MAX_ROUNDS,
-                          IMPLICIT_FORMULA_MAX_ROUNDS_LIMIT,
-                          IMPLICIT_FORMULA_MIN_RELATIVE_TOLERANCE,
-                          IMPLICIT_FORMULA_NEWTON_CONTRACTION, IMPLICIT_FORMULA_NEWTON_ROUNDINGS,
-                          IMPLICIT_FORMULA_POLISH_STEPS, IMPLICIT_FORMULA_RELATIVE_TOLERANCE,
-                          IMPLICIT_FORMULA_SEGMENTS_PER_RAY, IMPLICIT_FORMULA_SLOPE_ROUNDINGS,
-                          IMPLICIT_FORMULA_T_ULPS, POINT_ROUNDINGS, gamma)
+from ..tolerances import (
+    IMPLICIT_FORMULA_BAND_STEPS,
+    IMPLICIT_FORMULA_BLOCK_RAYS,
+    IMPLICIT_FORMULA_CLOSED_LEVELS,
+    IMPLICIT_FORMULA_DISMISS_SAMPLES,
+    IMPLICIT_FORMULA_MAX_RELATIVE_TOLERANCE,
+    IMPLICIT_FORMULA_MAX_RESTARTS,
+    IMPLICIT_FORMULA_MAX_ROUNDS,
+    IMPLICIT_FORMULA_MAX_ROUNDS_LIMIT,
+    IMPLICIT_FORMULA_MIN_RELATIVE_TOLERANCE,
+    IMPLICIT_FORMULA_NEWTON_CONTRACTION,
+    IMPLICIT_FORMULA_NEWTON_ROUNDINGS,
+    IMPLICIT_FORMULA_POLISH_STEPS,
+    IMPLICIT_FORMULA_RELATIVE_TOLERANCE,
+    IMPLICIT_FORMULA_SEGMENTS_PER_RAY,
+    IMPLICIT_FORMULA_SLOPE_ROUNDINGS,
+    IMPLICIT_FORMULA_T_ULPS,
+    POINT_ROUNDINGS,
+    gamma,
+)
 from .formula import Formula, parse
 
 VARIABLES = ("x", "y", "z")
@@ -686,7 +696,7 @@ class ImplicitFormula(Surface):
                 pieces.append((a_ray[select], c0[select], c1[select], e0[select], e1[select],
                                a_defined[select], cert[select], is_leaf[select]))
             ray, s_t0, s_t1, s0, s1, defined, certified, leaf = (
-                np.concatenate(column) for column in zip(*pieces))
+                np.concatenate(column) for column in zip(*pieces, strict=True))
             # Step 6: prune every segment beyond a proven one or a leaf of the same ray.
             proven = certified | (defined & (s0 * s1 < 0)) | leaf
             if proven.any():

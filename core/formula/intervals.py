@@ -22,8 +22,7 @@ import math
 
 import numpy as np
 
-from .limits import (ARITHMETIC_ULPS, FUNCTION_ULPS, PERIODIC_ARGUMENT_LIMIT,
-                     PERIODIC_MARGIN_EPS)
+from .limits import ARITHMETIC_ULPS, FUNCTION_ULPS, PERIODIC_ARGUMENT_LIMIT, PERIODIC_MARGIN_EPS
 from .syntax import Binary, Compare, Negate, Number, Parameter, Variable
 
 INF = np.inf

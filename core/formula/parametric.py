@@ -35,8 +35,12 @@ import numbers
 import numpy as np
 
 from ..parametric.base import ParametricSurface, singular_mask
-from ..tolerances import (PARAMETRIC_FORMULA_BOUNDS_CELLS, PARAMETRIC_FORMULA_BOUNDS_LEVELS,
-                          PARAMETRIC_FORMULA_BOUNDS_SAMPLES, SEAM_RELATIVE_DISTANCE)
+from ..tolerances import (
+    PARAMETRIC_FORMULA_BOUNDS_CELLS,
+    PARAMETRIC_FORMULA_BOUNDS_LEVELS,
+    PARAMETRIC_FORMULA_BOUNDS_SAMPLES,
+    SEAM_RELATIVE_DISTANCE,
+)
 from .errors import FormulaError
 from .formula import parse
 
@@ -60,7 +64,7 @@ def _check_domain(domain):
     if len(pairs) != 2 or any(len(pair) != 2 for pair in pairs):
         raise ValueError(f"domain must be {expected}, got {domain!r}")
     checked = []
-    for name, pair in zip(VARIABLES, pairs):
+    for name, pair in zip(VARIABLES, pairs, strict=True):
         values = []
         for value in pair:
             if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real) \
@@ -89,7 +93,7 @@ def _parse_formulas(formulas, parameters):
         raise ValueError(f"formulas must be three formula texts (fx, fy, fz), got "
                          f"{len(formulas)}")
     parsed = []
-    for i, (text, coordinate) in enumerate(zip(formulas, _COORDINATES)):
+    for i, (text, coordinate) in enumerate(zip(formulas, _COORDINATES, strict=True)):
         label = f"formulas[{i}] ({coordinate})"
         if not isinstance(text, str):
             raise ValueError(f"{label} must be a formula text, got {text!r}")
@@ -151,8 +155,8 @@ class ParametricFormula(ParametricSurface):
     there) down to ``PARAMETRIC_CELL_LEVELS``: a piece of surface inside a deepest-level cell
     whose centre is in the hole (a sliver at the rim, 1/32 of a seed cell wide) can still be
     missed, and is counted in ``NewtonStats.unresolved`` (and ``failures`` when the ray then
-    misses; a ray with a farther hit reports that one). Jumps (``floor``, ``select``) and the infinite slope at a rim make cells loose:
-    correct, but rays near them cost more Newton runs.
+    misses; a ray with a farther hit reports that one). Jumps (``floor``, ``select``) and the
+    infinite slope at a rim make cells loose: correct, but rays near them cost more Newton runs.
     """
 
     seed_kind = "formula"
