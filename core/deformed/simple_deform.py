@@ -27,8 +27,15 @@ scale the cross-section through zero; there the candidates list every preimage.
 import numpy as np
 
 from ..affine import Affine
-from ..tolerances import (BLENDER_BEND_EPS, BLENDER_FLT_EPSILON, DEFORM_BEND_MAX_TURNS,
-                          DEFORM_BOX_ROUNDINGS, DEFORM_SINGULAR, DEFORM_TWIST_MAX_TURNS, gamma)
+from ..tolerances import (
+    BLENDER_BEND_EPS,
+    BLENDER_FLT_EPSILON,
+    DEFORM_BEND_MAX_TURNS,
+    DEFORM_BOX_ROUNDINGS,
+    DEFORM_SINGULAR,
+    DEFORM_TWIST_MAX_TURNS,
+    gamma,
+)
 
 MODES = ("TWIST", "BEND", "TAPER", "STRETCH")
 AXES = ("X", "Y", "Z")
@@ -194,7 +201,10 @@ class SimpleDeform:
         return np.linalg.inv(linear) @ jac @ linear
 
     def preimages(self, points):
-        """Every p with D(p) = x for (N, 3) points x: (N, K, 3), NaN rows where a candidate fails."""
+        """Every p with D(p) = x for (N, 3) points x.
+
+        Returns (N, K, 3), NaN rows where a candidate fails.
+        """
         points = np.asarray(points, dtype=np.float64)
         if self.is_identity:
             return points[:, None, :].copy()
@@ -306,7 +316,8 @@ class SimpleDeform:
         if self.mode == "TWIST":
             cos, sin = np.cos(k * cz), np.sin(k * cz)
             a[:, 0, 0], a[:, 0, 1], a[:, 1, 0], a[:, 1, 1] = cos, -sin, sin, cos
-            da[:, 0, 0], da[:, 0, 1], da[:, 1, 0], da[:, 1, 1] = -k * sin, -k * cos, k * cos, -k * sin
+            da[:, 0, 0], da[:, 0, 1] = -k * sin, -k * cos
+            da[:, 1, 0], da[:, 1, 1] = k * cos, -k * sin
         else:
             if self.mode == "TAPER":
                 scale, slope = 1.0 + k * cz, np.full_like(cz, k)

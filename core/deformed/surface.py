@@ -58,9 +58,9 @@ grazing chord) stretched by ‖J‖_F ≥ ‖J‖₂, plus rounding. A surface p
 argument, kept for compatibility.
 """
 
-import numpy as np
-
 from dataclasses import dataclass
+
+import numpy as np
 
 from .. import extremes
 from ..accel import BVH, slab_crossings, widen_boxes
@@ -68,14 +68,28 @@ from ..affine import Affine
 from ..implicit.base import ImplicitSurface
 from ..rays import Hits, Rays
 from ..surface import Surface
-from ..tolerances import (DEFORM_CANDIDATE_BUDGET, DEFORM_CHORD_WIDENINGS, DEFORM_CONTINUITY,
-                          DEFORM_DENSE_PIECES, DEFORM_EXTREMUM_SETTLED, DEFORM_MAX_EXTENT,
-                          DEFORM_MIN_SIZE, DEFORM_PAIR_BUDGET, DEFORM_MAX_REFINEMENTS,
-                          DEFORM_MAX_STEPS, DEFORM_METHODS,
-                          DEFORM_OVER_RELAXATION, DEFORM_PROBE_STEP,
-                          DEFORM_RELATIVE_TOLERANCE, DEFORM_SINGULAR, DEFORM_STEP_SAFETY,
-                          DEFORM_STEP_FRACTION, DEFORM_STEP_LATTICE,
-                          POINT_ROUNDINGS, gamma)
+from ..tolerances import (
+    DEFORM_CANDIDATE_BUDGET,
+    DEFORM_CHORD_WIDENINGS,
+    DEFORM_CONTINUITY,
+    DEFORM_DENSE_PIECES,
+    DEFORM_EXTREMUM_SETTLED,
+    DEFORM_MAX_EXTENT,
+    DEFORM_MAX_REFINEMENTS,
+    DEFORM_MAX_STEPS,
+    DEFORM_METHODS,
+    DEFORM_MIN_SIZE,
+    DEFORM_OVER_RELAXATION,
+    DEFORM_PAIR_BUDGET,
+    DEFORM_PROBE_STEP,
+    DEFORM_RELATIVE_TOLERANCE,
+    DEFORM_SINGULAR,
+    DEFORM_STEP_FRACTION,
+    DEFORM_STEP_LATTICE,
+    DEFORM_STEP_SAFETY,
+    POINT_ROUNDINGS,
+    gamma,
+)
 from ..validation import positive
 from .pieces import piece_boxes
 
@@ -1012,7 +1026,8 @@ class DeformedSurface(Surface):
         tolerance = self.relative_tolerance * scale(np.arange(m))[0]
         # 3. Dips searched for a crossing; brackets refined; rough intervals marched.
         if dips:
-            rows, dk, sign, t0, t1, t2, f0, f1, f2 = (np.concatenate(c) for c in zip(*dips))
+            rows, dk, sign, t0, t1, t2, f0, f1, f2 = (np.concatenate(c)
+                                                      for c in zip(*dips, strict=True))
             found, ta, tb, fa, fb = self._dip(o[rows], d[rows], dk, sign, t0, t1, t2, f0, f1, f2,
                                               tolerance[rows], stats)
             rows, dk, ta, tb, fa, fb = (v[found] for v in (rows, dk, ta, tb, fa, fb))
@@ -1021,7 +1036,8 @@ class DeformedSurface(Surface):
             ends = ends[np.arange(2 * rows.size), np.concatenate([dk, dk])]
             brackets.append((rows, ta, tb, fa, fb, ends[:rows.size], ends[rows.size:]))
         if brackets:
-            bseg, ta, tb, fa, fb, pa, pb = (np.concatenate(column) for column in zip(*brackets))
+            bseg, ta, tb, fa, fb, pa, pb = (np.concatenate(column)
+                                            for column in zip(*brackets, strict=True))
             ta, tb, fa, fb, pa, pb = self._first_subinterval(o[bseg], d[bseg], ta, tb, fa, fb,
                                                              pa, pb, stats)
             ta, tb, pa, pb, closed = self._illinois(o[bseg], d[bseg], ta, tb, fa, fb, pa, pb,
@@ -1330,7 +1346,7 @@ class DeformedSurface(Surface):
                     moved = np.linalg.solve(jac, d[:, :, None])[:, :, 0]
                 except np.linalg.LinAlgError:
                     moved = np.stack([np.linalg.lstsq(j, v, rcond=None)[0]
-                                      for j, v in zip(jac, d)])
+                                      for j, v in zip(jac, d, strict=True)])
             speed[valid] = np.where(np.isfinite(_norm(moved)), _norm(moved), np.inf)
         return speed
 
@@ -1405,7 +1421,8 @@ class DeformedSurface(Surface):
                                        self.region(ends.reshape(-1, 3)), axis=1).reshape(m, k)
             if straddle.any():
                 i, j = np.nonzero(straddle)
-                tk[i, j], pk[i, j] = self._kink(o[i], d[i], t0[i, j], t1[i, j], cur[i, j], ends[i, j])
+                tk[i, j], pk[i, j] = self._kink(o[i], d[i], t0[i, j], t1[i, j], cur[i, j],
+                                                ends[i, j])
                 # Between the two sides the ray may pass points with no preimage at all (a bend
                 # does not cover all of space): then the branch ends inside this step and another
                 # begins, and the kink search finds no point. Treat them as a death and a birth
