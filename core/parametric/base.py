@@ -1,9 +1,9 @@
 """What every parametric surface P(u, v) shares: the contract of the parametric family.
 
 A concrete surface supplies ``_evaluate`` — the point and its partials, analytic, never finite
-differences — (``point`` and ``partials`` read it), its ``domain`` and which parameters are ``periodic``; the unit normal is
-∂P/∂u × ∂P/∂v normalised, with the correct limit where the cross product vanishes (poles,
-apexes, collapsed patch edges), supplied by ``_singular_normal``.
+differences — (``point`` and ``partials`` read it), its ``domain`` and which parameters are
+``periodic``; the unit normal is ∂P/∂u × ∂P/∂v normalised, with the correct limit where the
+cross product vanishes (poles, apexes, collapsed patch edges), supplied by ``_singular_normal``.
 """
 
 import numpy as np
@@ -11,8 +11,15 @@ import numpy as np
 from .. import extremes
 from ..rays import Hits
 from ..surface import Surface
-from ..tolerances import (ERROR_SAFETY, PARAMETRIC_EVAL_ROUNDINGS, PARAMETRIC_MAX_ITERATIONS,
-                          PARAMETRIC_RESIDUAL, PARAMETRIC_SEED_RESOLUTION, POINT_ROUNDINGS, gamma)
+from ..tolerances import (
+    ERROR_SAFETY,
+    PARAMETRIC_EVAL_ROUNDINGS,
+    PARAMETRIC_MAX_ITERATIONS,
+    PARAMETRIC_RESIDUAL,
+    PARAMETRIC_SEED_RESOLUTION,
+    POINT_ROUNDINGS,
+    gamma,
+)
 
 
 def _is_integer(value):
@@ -191,7 +198,7 @@ class ParametricSurface(Surface):
         """
         u = np.array(u, dtype=np.float64, copy=True)
         v = np.array(v, dtype=np.float64, copy=True)
-        for value, (lo, hi), periodic in zip((u, v), self.domain, self.periodic):
+        for value, (lo, hi), periodic in zip((u, v), self.domain, self.periodic, strict=True):
             if periodic:
                 wrapped = lo + np.mod(value - lo, hi - lo)
                 # mod of a tiny negative number rounds to the period itself: that is lo.

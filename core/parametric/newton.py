@@ -38,8 +38,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..tolerances import (PARAMETRIC_CELL_ESCAPE, PARAMETRIC_CELL_LEVELS, PARAMETRIC_CELL_SLACK,
-                          PARAMETRIC_CELL_WIDE, PARAMETRIC_DOMAIN_SLACK, PARAMETRIC_MAX_STEP)
+from ..tolerances import (
+    PARAMETRIC_CELL_ESCAPE,
+    PARAMETRIC_CELL_LEVELS,
+    PARAMETRIC_CELL_SLACK,
+    PARAMETRIC_CELL_WIDE,
+    PARAMETRIC_DOMAIN_SLACK,
+    PARAMETRIC_MAX_STEP,
+)
 from .cells import Cells, pair_test
 
 
