@@ -10,8 +10,16 @@ Pure NumPy, like the rest of ``core``.
 from .camera import Camera, CroppedCamera
 from .images import visualize, write_png
 from .lights import Light, spot_attenuation
-from .plan import (PASSES, Render, RenderCancelled, RenderPlan, RenderResult, make_plan,
-                   nearest_t, render)
+from .plan import (
+    PASSES,
+    Render,
+    RenderCancelled,
+    RenderPlan,
+    RenderResult,
+    make_plan,
+    nearest_t,
+    render,
+)
 
 __all__ = ["Camera", "CroppedCamera", "Light", "PASSES", "Render", "RenderCancelled", "RenderPlan",
            "RenderResult", "make_plan", "nearest_t", "render", "spot_attenuation", "visualize",

@@ -190,7 +190,8 @@ class RenderPlan:
     def describe(self):
         """Human-readable lines: what will be traced and what is skipped, and why."""
         width, height = self.size
-        names = [instance.name or f"#{index}" for index, instance in enumerate(self.scene.instances)]
+        names = [instance.name or f"#{index}"
+                 for index, instance in enumerate(self.scene.instances)]
         lines = [f"passes: {', '.join(self.passes) or 'none'} at {width}×{height}"
                  + (" (everything: no culling, every effect)" if self.everything else "")]
         if not self.passes:
@@ -206,7 +207,7 @@ class RenderPlan:
             tested = [instances.size for groups in self.tile_groups
                       for instances, _ in groups]
             empty = sum(columns.size for groups, (start, stop) in zip(self.tile_groups,
-                                                                       self.tiles)
+                                                                       self.tiles, strict=True)
                         for instances, columns in groups if instances.size == 0)
             lines.append(f"traversal: {len(self.tiles)} tiles of {self.tile_rows} rows, each "
                          "split by columns into groups of pixels inside the projected boxes of "
@@ -372,7 +373,8 @@ class SubScenes:
             if scene is None:
                 if key is None:
                     scene = self.scene
-                    scene.cheap_nearest_t  # consults the hierarchy: builds it if there is none
+                    # Reading the property consults the hierarchy: builds it if there is none.
+                    scene.cheap_nearest_t  # noqa: B018
                 else:
                     scene = Scene([self.scene.instances[i] for i in indices]).build()
                 self._built[key] = scene
@@ -856,7 +858,7 @@ class Render:
             blocked = self._blocked(frame, origins, rows, every, tile_height, shadowed, stats)
         # Radiance ρ·(W + Σ E·c/π): each light's white irradiance (M,) times its colour c.
         strengths, colours = [], []
-        for index, strength, lit in lighting:
+        for index, strength, _lit in lighting:
             if index in plan.shadowed:  # (the baseline traces toward every light)
                 strength[blocked[index]] = 0.0
             if index in plan.shadowed or index in plan.unshadowed:
@@ -977,7 +979,7 @@ class Render:
                                        np.asarray(light.location, dtype=np.float64),
                                        self._box_lo, self._box_hi, plan.corners)
             by_blockers = {}
-            for chunk, instances in zip(present, blockers):
+            for chunk, instances in zip(present, blockers, strict=True):
                 key = instances.tobytes()
                 by_blockers.setdefault(key, (instances, []))[1].append(chunk)
             for key, (instances, chunks) in by_blockers.items():
@@ -1156,7 +1158,7 @@ def _chunk_blockers(lo, hi, light, box_lo, box_hi, corners):
     meets = np.all((box_lo[None] <= far[:, None]) & (box_hi[None] >= near[:, None]), axis=2)
     if lo.shape[0] == 0:
         return meets
-    origin_corners = _box_corners(list(zip(lo, hi))) - light                    # (K, 8, 3)
+    origin_corners = _box_corners(list(zip(lo, hi, strict=True))) - light            # (K, 8, 3)
     centre = 0.5 * (lo + hi) - light
     axes = np.argmax(np.abs(centre), axis=1)
     rounding = gamma(BOUNDS_ROUNDINGS)
