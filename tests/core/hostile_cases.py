@@ -20,15 +20,34 @@ meets every kind of bad value:
 """
 
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
 import core
-from core import (Affine, BezierPatch, Cone, Cylinder, DeformedSurface, Instance, KleinBottle,
-                  Mobius, ParametricCone, ParametricCylinder, ParametricSphere, ParametricTorus,
-                  Plane, Quadric, Rays, Revolution, Scene, SimpleDeform, Sphere, Torus)
+from core import (
+    Affine,
+    BezierPatch,
+    Cone,
+    Cylinder,
+    DeformedSurface,
+    Instance,
+    KleinBottle,
+    Mobius,
+    ParametricCone,
+    ParametricCylinder,
+    ParametricSphere,
+    ParametricTorus,
+    Plane,
+    Quadric,
+    Rays,
+    Revolution,
+    Scene,
+    SimpleDeform,
+    Sphere,
+    Torus,
+)
 
 # -- bad inputs ------------------------------------------------------------------------------
 
@@ -464,9 +483,10 @@ def run_extreme(case):
     from fractions import Fraction
     o, d = rays.origins[0], rays.directions[0]
     exact = [Fraction(float(a)) + Fraction(float(hits.t[0])) * Fraction(float(b))
-             for a, b in zip(o, d)]
+             for a, b in zip(o, d, strict=True)]
     slack = float(np.spacing(hits.t[0])) * np.abs(d).max() + allowed
-    if max(abs(float(e - Fraction(float(p)))) for e, p in zip(exact, hits.point[0])) > slack:
+    if max(abs(float(e - Fraction(float(p))))
+           for e, p in zip(exact, hits.point[0], strict=True)) > slack:
         return "t inconsistent with point"
     return "correct"
 

@@ -6,9 +6,14 @@ names the case and its outcome.
 """
 
 import pytest
-
-from hostile_cases import (BAD_CONTRACT, EXTREME_CONTRACT, bad_cases, extreme_cases, run_bad,
-                           run_extreme)
+from hostile_cases import (
+    BAD_CONTRACT,
+    EXTREME_CONTRACT,
+    bad_cases,
+    extreme_cases,
+    run_bad,
+    run_extreme,
+)
 
 BAD = bad_cases()
 EXTREMES = extreme_cases()
@@ -36,8 +41,9 @@ def test_legal_extreme_is_a_correct_answer_or_an_honest_miss(case):
 
 def test_the_classification_can_fail():
     """The classifier is not a rubber stamp: a wrong answer and an unnamed error are caught."""
-    from hostile_cases import BadCase, ExtremeCase, _ray
     import numpy as np
+    from hostile_cases import BadCase, ExtremeCase, _ray
+
     from core import Sphere
 
     def unnamed():

@@ -10,8 +10,12 @@ import pytest
 
 from core import BezierPatches, ParametricSphere, ParametricTorus, Torus
 from core.tessellation import tessellate
-from core.tolerances import (ADAPTIVE_MAX_LEVEL_LIMIT, PARAMETRIC_MAX_ITERATIONS_LIMIT,
-                             PARAMETRIC_MAX_SEED_CELLS, TORUS_MAX_NEWTON_STEPS)
+from core.tolerances import (
+    ADAPTIVE_MAX_LEVEL_LIMIT,
+    PARAMETRIC_MAX_ITERATIONS_LIMIT,
+    PARAMETRIC_MAX_SEED_CELLS,
+    TORUS_MAX_NEWTON_STEPS,
+)
 
 
 @pytest.mark.parametrize("steps", [10**9, TORUS_MAX_NEWTON_STEPS + 1, -1, 2.5, True, None,

@@ -3,8 +3,13 @@
 import mpmath
 import numpy as np
 
-from core.solvers import (difference_of_products, largest_cubic_root, solve_quadratic,
-                          solve_quadratic_textbook, solve_quartic)
+from core.solvers import (
+    difference_of_products,
+    largest_cubic_root,
+    solve_quadratic,
+    solve_quadratic_textbook,
+    solve_quartic,
+)
 
 mp = mpmath.mp
 
@@ -81,7 +86,7 @@ def test_quartic_with_complex_pairs_reports_only_real_roots():
     real = rng.uniform(-2, 2, (500, 2))
     pair = rng.uniform(-2, 2, 500) + 1j * rng.uniform(0.2, 2, 500)
     coefficients = np.array([np.poly([r[0], r[1], p, np.conj(p)]).real
-                             for r, p in zip(real, pair)])[:, 1:]
+                             for r, p in zip(real, pair, strict=True)])[:, 1:]
     found = solve_quartic(*coefficients.T, newton_steps=2)
     assert np.isfinite(found).sum(axis=1).tolist() == [2] * 500
     assert np.abs(found[:, :2] - np.sort(real, axis=1)).max() < 1e-10

@@ -45,7 +45,8 @@ def test_every_primitive_lies_in_exactly_one_leaf_and_boxes_nest(rng, count):
     bvh = BVH(lo, hi)
     leaves = np.flatnonzero(bvh.node_left < 0)
     members = np.concatenate([bvh.order[s:s + c]
-                              for s, c in zip(bvh.node_start[leaves], bvh.node_count[leaves])])
+                              for s, c in zip(bvh.node_start[leaves], bvh.node_count[leaves],
+                                              strict=True)])
     assert np.array_equal(np.sort(members), np.arange(count))
     assert bvh.node_count[leaves].max() <= bvh.leaf_size
     for node in range(bvh.node_left.size):
@@ -86,7 +87,7 @@ def test_traversal_returns_exactly_the_crossing_pairs(rng, walk):
         batches = list(bvh.nearest_first(origins, directions, t_min, t_max.copy()))
         ray = np.concatenate([b[0] for b in batches])
         prim = np.concatenate([b[1] for b in batches])
-    got = set(zip(ray.tolist(), prim.tolist()))
+    got = set(zip(ray.tolist(), prim.tolist(), strict=True))
     expected = _brute_pairs(lo, hi, origins, directions, t_min, t_max)
     assert len(expected) > 300
     assert got == expected
@@ -101,7 +102,7 @@ def test_lowering_the_limit_prunes_the_walk(rng):
     list(bvh.nearest_first(origins, directions, np.zeros(500), np.full(500, np.inf), full))
     limit = np.full(500, np.inf)
     seen = 0
-    for ray, prim, enter, _ in bvh.nearest_first(origins, directions, np.zeros(500), limit,
+    for ray, _prim, enter, _ in bvh.nearest_first(origins, directions, np.zeros(500), limit,
                                                  pruned):
         # Pretend each first pair is a hit at its entry: nothing farther may come back.
         assert np.all(enter <= limit[ray])

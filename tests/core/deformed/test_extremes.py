@@ -14,10 +14,14 @@ import numpy as np
 import pytest
 
 from core import Rays, Sphere, Torus
-from core.deformed import DeformedSurface, SimpleDeform
-from core.deformed import surface as deformed_module
-from core.tolerances import (DEFORM_BEND_MAX_TURNS, DEFORM_MAX_EXTENT, DEFORM_MAX_STEPS,
-                             DEFORM_MIN_SIZE, DEFORM_TWIST_MAX_TURNS)
+from core.deformed import DeformedSurface, SimpleDeform, surface as deformed_module
+from core.tolerances import (
+    DEFORM_BEND_MAX_TURNS,
+    DEFORM_MAX_EXTENT,
+    DEFORM_MAX_STEPS,
+    DEFORM_MIN_SIZE,
+    DEFORM_TWIST_MAX_TURNS,
+)
 
 #: The issue's ray set: 64 parallel rays x in [-0.9, 0.9], y = -5, z = 0.3, direction +y.
 COUNT = 64

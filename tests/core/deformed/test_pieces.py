@@ -13,7 +13,6 @@ from core import Cylinder, Instance, Rays, Sphere, Torus
 from core.deformed import DeformedSurface, SimpleDeform
 from core.deformed.pieces import piece_boxes
 from core.deformed.surface import DeformedStats
-
 from tests.core.deformed.test_deformed_surface import _deformed, _surface_points
 
 CASES = [("TWIST", "Z", 2.5), ("BEND", "Z", 0.8), ("TAPER", "X", 0.7), ("STRETCH", "Y", -0.4),

@@ -102,7 +102,7 @@ def evaluate(node, point, parameters):
         if node.exact:
             return mpmath.mpf(node.value)
         # pi, e and tau are the exact constants; inexact decimal literals their decimal value.
-        for name, value in (("pi", mpmath.pi), ("e", mpmath.e), ("tau", 2 * mpmath.pi)):
+        for _name, value in (("pi", mpmath.pi), ("e", mpmath.e), ("tau", 2 * mpmath.pi)):
             if node.value == float(value):
                 return +value
         return mpmath.mpf(repr(node.value))

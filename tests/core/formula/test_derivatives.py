@@ -41,7 +41,7 @@ def test_gradient_matches_mpmath(text, bounds, rng):
     assert gradient.shape == (POINTS, 3)
     assert np.array_equal(values, f(*points.T), equal_nan=True)
     orders = [(1, 0, 0), (0, 1, 0), (0, 0, 1)]
-    for point, grad in zip(points, gradient):
+    for point, grad in zip(points, gradient, strict=True):
         want = _reference(f, point, orders)
         scale = max(abs(w) for w in want)
         for i in range(3):
@@ -60,11 +60,11 @@ def test_first_and_second_partials_match_mpmath(text, bounds, rng):
     _, first_only = f.gradient(*points.T)
     assert np.array_equal(first_only, gradient, equal_nan=True)
     orders = [(1, 0), (0, 1), (2, 0), (1, 1), (0, 2)]
-    for point, grad, hess in zip(points, gradient, hessian):
+    for point, grad, hess in zip(points, gradient, hessian, strict=True):
         want = _reference(f, point, orders)
         got = [grad[0], grad[1], hess[0, 0], hess[0, 1], hess[1, 1]]
         scale = max(abs(w) for w in want)
-        for name, g, w in zip(("Pu", "Pv", "Puu", "Puv", "Pvv"), got, want):
+        for name, g, w in zip(("Pu", "Pv", "Puu", "Puv", "Pvv"), got, want, strict=True):
             assert _close(g, w, scale), (text, point, name, g, w)
 
 

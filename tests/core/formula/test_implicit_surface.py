@@ -13,10 +13,17 @@ import pytest
 
 from core import Instance, Quadric, Rays, Scene, Sphere, Torus
 from core.formula import FormulaError, parse
-from core.formula.implicit import (CERTIFIED, DISMISSED, LIMITED_HIT, LIMITED_MISS, MISS,
-                                   SIGN_CHANGE, UNRESOLVED, ImplicitFormula,
-                                   ImplicitFormulaStats)
-
+from core.formula.implicit import (
+    CERTIFIED,
+    DISMISSED,
+    LIMITED_HIT,
+    LIMITED_MISS,
+    MISS,
+    SIGN_CHANGE,
+    UNRESOLVED,
+    ImplicitFormula,
+    ImplicitFormulaStats,
+)
 from tests.core.formula import mp_reference
 
 DPS = 50
@@ -29,15 +36,15 @@ def _mp_ray(o, d):
     return [mpmath.mpf(float(v)) for v in o], [mpmath.mpf(float(v)) for v in d]
 
 
-def _mp_g(surface, O, D, t):
-    point = [a + t * b for a, b in zip(O, D)]
+def _mp_g(surface, mp_o, mp_d, t):
+    point = [a + t * b for a, b in zip(mp_o, mp_d, strict=True)]
     return mp_reference.evaluate(surface.formula.tree, point, surface.formula.parameters)
 
 
-def _mp_clip(surface, O, D):
+def _mp_clip(surface, mp_o, mp_d):
     """The exact t-range of the ray inside the box, in mpmath (None where it misses)."""
     enter, leave = -mpmath.inf, mpmath.inf
-    for a, b, lo, hi in zip(O, D, surface.lo, surface.hi):
+    for a, b, lo, hi in zip(mp_o, mp_d, surface.lo, surface.hi, strict=True):
         if b == 0:
             if not lo <= a <= hi:
                 return None
@@ -50,12 +57,12 @@ def _mp_clip(surface, O, D):
 def polynomial_root(surface, o, d, degree):
     """Nearest root in the box of a polynomial F along the ray, exact to DPS digits."""
     with mpmath.workdps(DPS):
-        O, D = _mp_ray(o, d)
-        span = _mp_clip(surface, O, D)
+        mp_o, mp_d = _mp_ray(o, d)
+        span = _mp_clip(surface, mp_o, mp_d)
         if span is None:
             return np.inf
         nodes = [mpmath.mpf(k) for k in range(degree + 1)]
-        values = [_mp_g(surface, O, D, t) for t in nodes]
+        values = [_mp_g(surface, mp_o, mp_d, t) for t in nodes]
         matrix = mpmath.matrix([[t ** j for j in range(degree + 1)] for t in nodes])
         coefficients = list(mpmath.lu_solve(matrix, mpmath.matrix(values)))   # ascending
         while coefficients and abs(coefficients[-1]) < mpmath.mpf(10) ** (-DPS + 10):
@@ -70,8 +77,8 @@ def scan_root(surface, o, d, samples=20000, bisections=120):
     """Nearest crossing of F through 0 in the box: a dense float64 scan for the first bracket of
     opposite signs (or an exact zero), refined by bisection on mpmath signs. inf where none."""
     with mpmath.workdps(DPS):
-        O, D = _mp_ray(o, d)
-        span = _mp_clip(surface, O, D)
+        mp_o, mp_d = _mp_ray(o, d)
+        span = _mp_clip(surface, mp_o, mp_d)
         if span is None:
             return np.inf
     t = np.linspace(float(span[0]), float(span[1]), samples)
@@ -84,10 +91,10 @@ def scan_root(surface, o, d, samples=20000, bisections=120):
         if sign[k] * sign[k + 1] < 0:
             with mpmath.workdps(DPS):
                 a, b = mpmath.mpf(t[k]), mpmath.mpf(t[k + 1])
-                ga = _mp_g(surface, O, D, a)
+                ga = _mp_g(surface, mp_o, mp_d, a)
                 for _ in range(bisections):
                     m = (a + b) / 2
-                    gm = _mp_g(surface, O, D, m)
+                    gm = _mp_g(surface, mp_o, mp_d, m)
                     if mpmath.isnan(gm):
                         break
                     if (gm < 0) == (ga < 0) and gm != 0:
@@ -491,6 +498,7 @@ def test_a_newton_sliver_without_a_root_is_not_a_hit():
     # was taken as a leaf without its own enclosure and reported as an unresolved hit
     # (F = 0.33 there). N(T) ∩ T ≠ ∅ is no proof of a root.
     import numpy as np
+
     from core import ImplicitFormula, Rays
     surface = ImplicitFormula("x^2 + y^2 + z^2 - 0.81", ((-1, -1, -1), (1, 1, 1)),
                               relative_tolerance=1e-3 / np.sqrt(12))

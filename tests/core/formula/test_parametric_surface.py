@@ -19,8 +19,14 @@ import warnings
 import numpy as np
 import pytest
 
-from core import (FormulaError, KleinBottle, ParametricCylinder, ParametricSphere,
-                  ParametricTorus, Rays)
+from core import (
+    FormulaError,
+    KleinBottle,
+    ParametricCylinder,
+    ParametricSphere,
+    ParametricTorus,
+    Rays,
+)
 from core.formula.parametric import ParametricFormula
 from core.tessellation import tessellate
 from tests.core.parametric.test_no_lost_hits import _check_cells, _rays_at_cells, dense_reference
@@ -104,7 +110,7 @@ def _assert_same_hits(formula, builtin, origins, directions):
     assert np.abs(hits.t[h] - expected.t[h]).max() <= 1e-12 * scale.max()
     assert np.abs(hits.point[h] - expected.point[h]).max() <= 1e-12 * scale.max()
     assert np.abs(hits.normal[h] - expected.normal[h]).max() <= 1e-12
-    for k, ((lo, hi), periodic) in enumerate(zip(builtin.domain, builtin.periodic)):
+    for k, ((lo, hi), periodic) in enumerate(zip(builtin.domain, builtin.periodic, strict=True)):
         if periodic:
             difference = _angle_difference(hits.uv[h, k], expected.uv[h, k], hi - lo)
         else:
@@ -145,7 +151,8 @@ def test_twins_evaluate_as_builtins(rng):
         formula, builtin = make_formula(), make_builtin()
         (u_lo, u_hi), (v_lo, v_hi) = builtin.domain
         vv = v_lo + (v_hi - v_lo) * v / PI
-        for mine, theirs in zip(formula._evaluate(u, vv), builtin._evaluate(u, vv, None)):
+        for mine, theirs in zip(formula._evaluate(u, vv), builtin._evaluate(u, vv, None),
+                                strict=True):
             np.testing.assert_allclose(mine, theirs, rtol=0, atol=1e-14, err_msg=name)
         np.testing.assert_allclose(formula.mixed_partial(u, vv), builtin.mixed_partial(u, vv),
                                    rtol=0, atol=1e-14, err_msg=name)

@@ -141,9 +141,8 @@ def test_hostile_formula_refused_and_nothing_runs(index, tmp_path):
     name, text = payloads(str(sentinel))[index]
     modules_before = set(sys.modules)
     start = time.perf_counter()
-    with Tripwires() as tripwires:
-        with pytest.raises(FormulaError) as caught:
-            parse(text, variables=("x", "y", "z"))
+    with Tripwires() as tripwires, pytest.raises(FormulaError) as caught:
+        parse(text, variables=("x", "y", "z"))
     elapsed = time.perf_counter() - start
     error = caught.value
     # A clear refusal: a ValueError with a position (or the length limit) and a reason.

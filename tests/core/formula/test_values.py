@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 from core.formula import parse
-
 from tests.core.formula import mp_reference
 from tests.core.formula.cases import GRADIENT_CASES, PARAMETERS, PARTIAL_CASES
 
@@ -104,6 +103,6 @@ def test_inputs_are_never_overwritten(text, rng):
     first = f(x, y, z)
     f.gradient(x, y, z)
     f.interval((x, x + 1), (y, y + 1), (z, z + 1))
-    assert all(np.array_equal(a, c) for a, c in zip((x, y, z), copies))
+    assert all(np.array_equal(a, c) for a, c in zip((x, y, z), copies, strict=True))
     assert np.array_equal(f(x, y, z), first, equal_nan=True)
     assert first is not x

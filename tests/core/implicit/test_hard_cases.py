@@ -5,7 +5,6 @@ import pytest
 
 from core import Cone, Cylinder, Plane, Quadric, Rays, Sphere, Torus
 from core.solvers import solve_quadratic_textbook
-
 from tests.core.reference import exact_nearest
 from tests.core.support import rays_toward
 
@@ -113,7 +112,8 @@ def test_ellipsoid_quadric_equals_scaled_sphere(rng):
     ellipsoid = Quadric.from_kind("ELLIPSOID", (3.0, 1.0, 0.5), None)
     scaled = Instance(Sphere(1.0), np.diag([3.0, 1.0, 0.5, 1.0]))
     origins, directions = rays_toward(rng, 400, -3.0, 3.0, 10.0)
-    a, b = ellipsoid.intersect(Rays(origins, directions)), scaled.intersect(Rays(origins, directions))
+    a = ellipsoid.intersect(Rays(origins, directions))
+    b = scaled.intersect(Rays(origins, directions))
     assert np.array_equal(a.hit, b.hit)
     assert np.allclose(a.t[a.hit], b.t[b.hit], rtol=1e-13, atol=0)
     cosine = np.einsum("ij,ij->i", a.normal[a.hit], b.normal[b.hit])

@@ -14,7 +14,6 @@ from core import Cone, Cylinder, Plane, Quadric, Rays, Sphere, Torus
 from core.implicit import base
 from core.implicit.base import ImplicitSurface, azimuth, nearest_candidate
 from core.surface import HIT_FIELDS
-
 from tests.core.implicit.test_primitives import PRIMITIVES
 from tests.core.support import perpendicular, random_directions, rays_toward
 
@@ -76,7 +75,7 @@ def _assert_same_hits(hits, expected):
 @pytest.mark.parametrize("radius", [1.0, 1.5, 1e-3, 1e3, 1e-160])
 def test_fused_sphere_equals_the_generic_steps_bit_for_bit(radius, rng):
     fused, generic = Sphere(radius), GenericSphere(radius)
-    for name, rays in _ray_sets(rng, radius):
+    for _name, rays in _ray_sets(rng, radius):
         for fields in FIELD_SETS:
             _assert_same_hits(fused.intersect(rays, fields), generic.intersect(rays, fields))
         np.testing.assert_array_equal(fused.nearest_t(rays), generic.intersect(rays).t)
@@ -86,7 +85,7 @@ def test_fused_sphere_equals_the_generic_steps_bit_for_bit(radius, rng):
 @pytest.mark.parametrize("size", [2.0, 1e-3, 1e4, None])
 def test_fused_plane_equals_the_generic_steps_bit_for_bit(size, rng):
     fused, generic_plane = Plane(size), GenericPlane(size)
-    for name, rays in _ray_sets(rng, 1.0 if size is None else 0.5 * size):
+    for _name, rays in _ray_sets(rng, 1.0 if size is None else 0.5 * size):
         for fields in FIELD_SETS:
             _assert_same_hits(fused.intersect(rays, fields), generic_plane.intersect(rays, fields))
         np.testing.assert_array_equal(fused.nearest_t(rays), generic_plane.intersect(rays).t)
@@ -102,7 +101,7 @@ def test_fused_cylinders_and_cones_equal_the_generic_steps_bit_for_bit(arguments
     fused = {"Cylinder": Cylinder, "Cone": Cone}[kind](*values)
     reference = {"Cylinder": GenericCylinder, "Cone": GenericCone}[kind](*values)
     lo, hi = fused.bounds()
-    for name, rays in _ray_sets(rng, 0.5 * float(np.max(hi - lo))):
+    for _name, rays in _ray_sets(rng, 0.5 * float(np.max(hi - lo))):
         for fields in (HIT_FIELDS, frozenset()):
             _assert_same_hits(fused.intersect(rays, fields), reference.intersect(rays, fields))
         np.testing.assert_array_equal(fused.nearest_t(rays), reference.intersect(rays).t)

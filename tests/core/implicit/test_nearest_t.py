@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 from core import Instance, ParametricTorus, Rays, Torus
-
 from tests.core.implicit.test_primitives import PRIMITIVES, _rays
 from tests.core.support import rays_toward
 

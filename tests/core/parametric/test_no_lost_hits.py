@@ -12,8 +12,17 @@
 import numpy as np
 import pytest
 
-from core import (BezierPatches, KleinBottle, Mobius, ParametricCone, ParametricCylinder,
-                  ParametricSphere, ParametricTorus, Rays, Revolution)
+from core import (
+    BezierPatches,
+    KleinBottle,
+    Mobius,
+    ParametricCone,
+    ParametricCylinder,
+    ParametricSphere,
+    ParametricTorus,
+    Rays,
+    Revolution,
+)
 from core.parametric.cells import Cells
 
 FAMILIES = {
@@ -132,7 +141,7 @@ def dense_reference(surface, origins, directions, per_patch=200, residual=1e-12)
     lo, hi = surface.bounds()
     size = float(np.linalg.norm(np.maximum(np.abs(lo), np.abs(hi))))
     best = np.full(len(origins), np.inf)
-    for i, (o, d) in enumerate(zip(origins, directions)):
+    for i, (o, d) in enumerate(zip(origins, directions, strict=True)):
         w = points - o
         t0 = w @ d / (d @ d)
         near = np.linalg.norm(w - t0[:, None] * d, axis=1) < step

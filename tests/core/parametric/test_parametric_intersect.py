@@ -5,9 +5,22 @@ search, scenes, and honest failure counts."""
 import numpy as np
 import pytest
 
-from core import (Affine, BezierPatches, Instance, KleinBottle, Mobius, ParametricCone,
-                  ParametricCylinder, ParametricSphere, ParametricTorus, Rays, Revolution, Scene,
-                  Sphere, Torus)
+from core import (
+    Affine,
+    BezierPatches,
+    Instance,
+    KleinBottle,
+    Mobius,
+    ParametricCone,
+    ParametricCylinder,
+    ParametricSphere,
+    ParametricTorus,
+    Rays,
+    Revolution,
+    Scene,
+    Sphere,
+    Torus,
+)
 from tests.core.reference import exact_nearest
 from tests.core.support import rays_toward
 
@@ -36,7 +49,7 @@ def dense_crossings(surface, origins, directions, resolution=(720, 360), part=No
     e1 = np.concatenate([t[1] for t in triangles]) - v0
     e2 = np.concatenate([t[2] for t in triangles]) - v0
     out = []
-    for o, d in zip(origins, directions):
+    for o, d in zip(origins, directions, strict=True):
         pvec = np.cross(d, e2)
         with np.errstate(divide="ignore", invalid="ignore"):
             inv = 1.0 / np.einsum("ij,ij->i", e1, pvec)
@@ -185,7 +198,8 @@ def test_rays_at_and_near_the_poles_agree_with_implicit(rng):
     targets[:, 2] = np.where(rng.random(count) < 0.5, 1.0, -1.0)
     targets[:, :2] = rng.normal(scale=1e-7, size=(count, 2)) * (rng.random((count, 1)) < 0.5)
     directions = rng.normal(size=(count, 3))
-    directions[:, 2] = -np.sign(targets[:, 2]) * np.abs(directions[:, 2]) - 0.3 * np.sign(targets[:, 2])
+    directions[:, 2] = (-np.sign(targets[:, 2]) * np.abs(directions[:, 2])
+                        - 0.3 * np.sign(targets[:, 2]))
     rays = Rays(targets - 3.0 * directions, directions)
     hits, expected = sphere.intersect(rays), implicit.intersect(rays)
     assert hits.hit.all() and expected.hit.all()
@@ -229,7 +243,8 @@ def test_nearest_of_several_crossings_wins(make, rng):
     several = 0
     for i, found in enumerate(crossings):
         # Distinct crossings (shared mesh edges report one crossing twice).
-        distinct = found[np.concatenate([[True], np.diff(found) > 1e-6 * size])] if found.size else found
+        distinct = (found[np.concatenate([[True], np.diff(found) > 1e-6 * size])]
+                    if found.size else found)
         several += distinct.size >= 2
         if distinct.size == 0:
             assert not hits.hit[i]

@@ -64,7 +64,9 @@ def test_teapot_collapsed_edges(part):
     teapot = BezierPatches.teapot()
     u = np.linspace(0.0, 1.0, 11)
     v = np.zeros_like(u)
-    partials = lambda a, b: teapot.partials(a, b, part=part)
+    def partials(a, b):
+        return teapot.partials(a, b, part=part)
+
     assert _is_singular(partials, u, v).all()
     _check_limit(lambda a, b: teapot.normal(a, b, part=part), u, v, 0.0, 1.0)
     # Lid knob's top faces up, the bottom's centre faces down.

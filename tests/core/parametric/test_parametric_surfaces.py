@@ -4,8 +4,17 @@ bounds, seams (``wrap``) and refused arguments."""
 import numpy as np
 import pytest
 
-from core import (BezierPatch, BezierPatches, KleinBottle, Mobius, ParametricCone,
-                  ParametricCylinder, ParametricSphere, ParametricTorus, Revolution)
+from core import (
+    BezierPatch,
+    BezierPatches,
+    KleinBottle,
+    Mobius,
+    ParametricCone,
+    ParametricCylinder,
+    ParametricSphere,
+    ParametricTorus,
+    Revolution,
+)
 from core.parametric.teapot import teapot_control_points
 
 VASE = [(0.0, -1.0), (0.8, -0.7), (1.0, 0.0), (0.5, 0.5), (0.7, 1.0), (0.0, 1.2)]
@@ -46,7 +55,8 @@ def test_partials_match_central_differences(name, rng):
     f_u = (surface.point(u + h, v, **extra) - surface.point(u - h, v, **extra)) / (2 * h)
     f_v = (surface.point(u, v + h, **extra) - surface.point(u, v - h, **extra)) / (2 * h)
     p_uv = surface.mixed_partial(u, v, **extra)
-    f_uv = (surface.partials(u, v + h, **extra)[0] - surface.partials(u, v - h, **extra)[0]) / (2 * h)
+    f_uv = ((surface.partials(u, v + h, **extra)[0] - surface.partials(u, v - h, **extra)[0])
+            / (2 * h))
     scale = 1.0 + np.abs(surface.point(u, v, **extra)).max()
     # Central differences are O(h²) ≈ 1e-12 plus rounding ε/h ≈ 1e-10 of the scale.
     assert np.abs(p_u - f_u).max() < 1e-8 * scale
@@ -121,7 +131,9 @@ def test_teapot_has_the_published_shape():
         column = control[part, :, 0]
         assert np.all(column == column[0])
     # Outward: the body's normals point away from the axis, the bottom's down, the lid's up.
-    radial = lambda p: teapot.point(0.5, 0.5, part=p) * np.array([1.0, 1.0, 0.0])
+    def radial(p):
+        return teapot.point(0.5, 0.5, part=p) * np.array([1.0, 1.0, 0.0])
+
     for part in range(4, 12):
         assert np.dot(teapot.normal(0.5, 0.5, part=part), radial(part)) > 0
     for part in range(28, 32):

@@ -129,7 +129,8 @@ def test_estimate_parts_follow_the_frame_passes_threads_and_surfaces():
     mobius = core.Mobius()
     # The costliest kind's figures, each the larger of the implicit floor's and the kind's own.
     camera, shadow = (max(p, i) for p, i in zip(tolerances.RENDER_RAY_BYTES["parametric"],
-                                                 tolerances.RENDER_RAY_BYTES["implicit"]))
+                                                 tolerances.RENDER_RAY_BYTES["implicit"],
+                                                 strict=True))
     assert budget.estimate(100, 32, ["shaded"], 1, surfaces=[core.Sphere(), mobius, mobius],
                            shadowed_lights=1).tiles == (
         3200 * (camera + shadow) + tolerances.RENDER_PARAMETRIC_SURFACE_BYTES)
@@ -202,7 +203,8 @@ def test_check_plan_counts_the_plans_surfaces_and_lights():
     plan = _plan(400, 300, ["shaded"], "parametric")
     estimate = budget.check_plan(plan, 1, available=1 << 40)
     camera, shadow = (max(p, i) for p, i in zip(tolerances.RENDER_RAY_BYTES["parametric"],
-                                                 tolerances.RENDER_RAY_BYTES["implicit"]))
+                                                 tolerances.RENDER_RAY_BYTES["implicit"],
+                                                 strict=True))
     assert estimate.tiles == (32 * 400 * (camera + 2 * shadow)
                               + tolerances.RENDER_PARAMETRIC_SURFACE_BYTES)
     with pytest.raises(budget.RenderTooLarge, match="400×300 needs an estimated"):

@@ -91,7 +91,8 @@ def test_camera_scale_is_ignored_as_in_cycles():
 
 @pytest.mark.parametrize("kwargs, word", [
     (dict(kind="PANO"), "kind"), (dict(sensor_fit="FILL"), "sensor_fit"), (dict(lens=0.0), "lens"),
-    (dict(clip_start=2.0, clip_end=1.0), "clip_start"), (dict(resolution_percentage=0), "resolution_percentage"),
+    (dict(clip_start=2.0, clip_end=1.0), "clip_start"),
+    (dict(resolution_percentage=0), "resolution_percentage"),
     (dict(ortho_scale=float("nan")), "ortho_scale"),
 ])
 def test_bad_parameters_are_named(kwargs, word):
@@ -132,7 +133,7 @@ def test_a_crop_outside_the_frame_or_empty_is_refused(columns, rows):
 
 
 def test_a_cropped_plan_traces_the_region_of_the_full_render():
-    from core import Scene, Instance, Sphere
+    from core import Instance, Scene, Sphere
     from core.render import CroppedCamera, make_plan, render
     camera = Camera(resolution_x=24, resolution_y=16, matrix_world=look_at((0.0, -5.0, 1.0)))
     scene = Scene([Instance(Sphere(radius=1.2), None, "sphere")])

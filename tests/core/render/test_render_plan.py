@@ -6,8 +6,16 @@ import numpy as np
 import pytest
 
 import core
-from core.render import (Camera, Light, Render, RenderCancelled, make_plan, render, visualize,
-                         write_png)
+from core.render import (
+    Camera,
+    Light,
+    Render,
+    RenderCancelled,
+    make_plan,
+    render,
+    visualize,
+    write_png,
+)
 from core.render.images import read_png
 
 
@@ -271,7 +279,7 @@ def test_each_tile_traces_only_the_instances_in_its_rows():
     # Nothing was lost: the same image as tracing every instance everywhere.
     assert np.array_equal(index, render(make_plan(scene, camera, [], everything=True))
                           .passes["index"])
-    for (start, stop), tile in zip(plan.tiles, plan.tile_instances):
+    for (start, stop), tile in zip(plan.tiles, plan.tile_instances, strict=True):
         assert set(np.unique(index[start:stop])) - {-1} <= set(tile.tolist())
     text = "\n".join(plan.describe())
     assert "12 tiles of 4 rows" in text and "bounding volume hierarchy" in text
@@ -297,9 +305,9 @@ def test_forked_processes_give_the_same_images():
     import sys
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(
         os.path.abspath(__file__)))))
-    code = ("import sys; sys.path.insert(0, %r); "
+    code = (f"import sys; sys.path.insert(0, {root!r}); "
             "from tests.core.render.test_render_plan import forked_images_equal_serial_ones; "
-            "forked_images_equal_serial_ones()" % root)
+            "forked_images_equal_serial_ones()")
     result = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True,
                             text=True, timeout=300)
     assert result.returncode == 0, result.stdout + result.stderr

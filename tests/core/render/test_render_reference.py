@@ -12,7 +12,6 @@ import pytest
 
 import core
 from core.render import Camera, Light, Render, make_plan
-
 from tests.core.render.test_render_plan import look_at, translation
 
 #: Largest difference allowed between the render and the reference, in linear radiance (the

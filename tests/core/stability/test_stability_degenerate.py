@@ -5,7 +5,6 @@ import pytest
 
 from core import Cone, Cylinder, Plane, Rays
 from core.tolerances import MACHINE_EPSILON as U
-
 from tests.core.reference import exact_nearest
 from tests.core.support import random_directions, sized
 
@@ -30,8 +29,8 @@ def test_cone_rays_parallel_to_a_generator(radius1, radius2, rng):
     count = sized(40, 200)
     k = cone.slope
     angle = rng.uniform(0, 2 * np.pi, count)
-    # Generator direction at azimuth φ: (−cos φ·k', …) climbing the side; pick d = (cos φ, sin φ, 1/k)
-    # scaled so that |d_xy| = |k|·|d_z| exactly in real numbers.
+    # Generator direction at azimuth φ: (−cos φ·k', …) climbing the side; pick
+    # d = (cos φ, sin φ, 1/k) scaled so that |d_xy| = |k|·|d_z| exactly in real numbers.
     directions = np.stack([np.cos(angle) * k, np.sin(angle) * k, np.ones(count)], axis=1)
     directions *= rng.choice([-1.0, 1.0], (count, 1))
     size = max(radius1, radius2)
@@ -83,7 +82,8 @@ def test_cylinder_rays_parallel_to_the_axis(where, expected, rng):
         where)
     if where == "wall":
         # Exactly on the wall in float64: (3, 4), (5, 0), (0, −5), (−4, 3) scaled by 1.
-        xy = np.array([[3.0, 4.0], [5.0, 0.0], [0.0, -5.0], [-4.0, 3.0]])[rng.integers(4, size=count)]
+        on_wall = np.array([[3.0, 4.0], [5.0, 0.0], [0.0, -5.0], [-4.0, 3.0]])
+        xy = on_wall[rng.integers(4, size=count)]
     else:
         xy = np.stack([rho * np.cos(angle), rho * np.sin(angle)], axis=1)
     sign = rng.choice([-1.0, 1.0], count)

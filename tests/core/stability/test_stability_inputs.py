@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 from core import Cone, Cylinder, Instance, Plane, Quadric, Rays, Sphere, Torus, offset_origins
-
 from tests.core.reference import exact_nearest
 
 SURFACES = [Sphere(1.0), Plane(2.0), Cylinder(1.0, 2.0), Cone(1.0, 0.0, 2.0), Torus(1.0, 0.25),
@@ -22,7 +21,7 @@ def test_zero_negative_zero_and_denormal_components(surface):
     base = np.array([[0.3, -0.2, -5.0], [0.1, 0.05, 5.0], [-5.0, 0.2, 0.1]])
     axis = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
     origins, directions = [], []
-    for o, d in zip(base, axis):
+    for o, d in zip(base, axis, strict=True):
         for value in (0.0, -0.0, DENORMAL, -DENORMAL, SMALL):
             for k in range(3):
                 if d[k] == 0.0:

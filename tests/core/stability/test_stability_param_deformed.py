@@ -12,10 +12,18 @@ own error bound of the exact hit, normals unit and within 1e-6 rad of the exact 
 import numpy as np
 import pytest
 
-from core import (Cylinder, DeformedSurface, ParametricCone, ParametricSphere, ParametricTorus,
-                  Rays, Sphere, Torus, Cone)
+from core import (
+    Cone,
+    Cylinder,
+    DeformedSurface,
+    ParametricCone,
+    ParametricSphere,
+    ParametricTorus,
+    Rays,
+    Sphere,
+    Torus,
+)
 from core.deformed import SimpleDeform
-
 from tests.core.reference import exact_nearest
 from tests.core.support import perpendicular, random_directions, rays_toward, sized
 

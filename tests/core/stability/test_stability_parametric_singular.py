@@ -15,10 +15,8 @@ the √(residual tolerance) band where a silhouette decision is a matter of roun
 """
 
 import numpy as np
-import pytest
 
 from core import BezierPatch, BezierPatches, KleinBottle, Mobius, Rays
-
 from tests.core.support import full_only, random_directions, sized
 
 REFERENCE_SLACK = 1e-11
@@ -75,7 +73,7 @@ def _dense_roots(surface, origin, direction, dense):
         good = (residual <= 1e-13 * (size + np.linalg.norm(origin))) & inside & (tt >= 0.0)
         normal = surface._normal_at(np.clip(uw, u_lo, u_hi), np.clip(vw, v_lo, v_hi), pp)
         slope = np.abs(normal @ direction) / np.linalg.norm(direction)
-        found += list(zip(tt[good], slope[good]))
+        found += list(zip(tt[good], slope[good], strict=True))
     return found
 
 

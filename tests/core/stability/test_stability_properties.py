@@ -9,15 +9,33 @@ surface on its normal's side from ``offset_origins`` never re-hit it.
 import numpy as np
 import pytest
 
-from core import (Cone, Cylinder, DeformedSurface, Instance, ParametricCone, ParametricCylinder,
-                  ParametricSphere, ParametricTorus, Plane, Quadric, Rays, Revolution, Sphere,
-                  Torus, offset_origins)
+from core import (
+    Cone,
+    Cylinder,
+    DeformedSurface,
+    Instance,
+    ParametricCone,
+    ParametricCylinder,
+    ParametricSphere,
+    ParametricTorus,
+    Plane,
+    Quadric,
+    Rays,
+    Revolution,
+    Sphere,
+    Torus,
+    offset_origins,
+)
 from core.deformed import SimpleDeform
 from core.parametric import BezierPatches, KleinBottle, Mobius
 from core.parametric.teapot import teapot_control_points
-
-from tests.core.support import (full_run, hit_rows, leaving_directions, random_affine,
-                                rays_toward, sized)
+from tests.core.support import (
+    hit_rows,
+    leaving_directions,
+    random_affine,
+    rays_toward,
+    sized,
+)
 
 IMPLICIT = {
     "sphere": lambda: Sphere(1.0),
@@ -101,7 +119,8 @@ def _on_surface_distance(surface, target, hits):
     # Parametric: the reported (u, v) gives a surface point; its distance bounds the gap.
     uv = hits.uv
     if surface._part_count > 1:
-        exact = np.array([surface.point(u, v, part) for (u, v), part in zip(uv, hits.part)])
+        exact = np.array([surface.point(u, v, part)
+                          for (u, v), part in zip(uv, hits.part, strict=True)])
     else:
         exact = surface.point(uv[:, 0], uv[:, 1])
     return stretch * np.linalg.norm(local_points - exact, axis=1)

@@ -91,7 +91,8 @@ def _coefficients(case):
                  mp.mpc(mp.mpf(2) ** -48 if r == "2**-48" else r) for r in CASES[case]]
         poly = [mp.mpc(1)]
         for root in roots:
-            poly = [a - root * b for a, b in zip(poly + [mp.mpc(0)], [mp.mpc(0)] + poly)]
+            poly = [a - root * b
+                    for a, b in zip(poly + [mp.mpc(0)], [mp.mpc(0)] + poly, strict=True)]
         return [float(mp.re(c)) for c in poly]
 
 

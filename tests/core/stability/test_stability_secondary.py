@@ -9,10 +9,15 @@ on the normal's side, and another surface farther than the offset is still found
 import numpy as np
 import pytest
 
-from core import (Cone, Cylinder, Instance, Plane, Quadric, Rays, Scene, Sphere, offset_origins)
-
-from tests.core.support import (hit_rows, leaving_directions, random_affine, random_directions,
-                                rays_toward, sized)
+from core import Cone, Cylinder, Instance, Plane, Quadric, Rays, Scene, Sphere, offset_origins
+from tests.core.support import (
+    hit_rows,
+    leaving_directions,
+    random_affine,
+    random_directions,
+    rays_toward,
+    sized,
+)
 
 SCALES = [1e-3, 1.0, 1e3]
 

@@ -10,12 +10,9 @@ import numpy as np
 import pytest
 
 from core import Rays, Torus
-from core.tolerances import MACHINE_EPSILON as U
-from core.tolerances import TORUS_SOLVERS
-
+from core.tolerances import MACHINE_EPSILON as U, TORUS_SOLVERS
 from tests.core.reference import exact_nearest
 from tests.core.support import perpendicular, rays_toward, sized
-
 
 _REFERENCES = {}
 
