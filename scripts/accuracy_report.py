@@ -32,8 +32,17 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from core import (Cone, Cylinder, DeformedSurface, ParametricSphere, ParametricTorus,  # noqa: E402
-                  Quadric, Rays, Sphere, Torus)
+from core import (  # noqa: E402
+    Cone,
+    Cylinder,
+    DeformedSurface,
+    ParametricSphere,
+    ParametricTorus,
+    Quadric,
+    Rays,
+    Sphere,
+    Torus,
+)
 from core.deformed import SimpleDeform  # noqa: E402
 from tests.core.reference import exact_nearest  # noqa: E402
 
@@ -386,7 +395,7 @@ def blender_mesh(kind, level, scale=None):
 def bvh_loop(tree, origins, directions):
     points = np.full((len(origins), 3), np.nan)
     normals = np.full((len(origins), 3), np.nan)
-    for i, (o, d) in enumerate(zip(origins.tolist(), directions.tolist())):
+    for i, (o, d) in enumerate(zip(origins.tolist(), directions.tolist(), strict=True)):
         location, normal, _, _ = tree.ray_cast(Vector(o), Vector(d))
         if location is not None:
             points[i] = location
@@ -397,7 +406,7 @@ def bvh_loop(tree, origins, directions):
 def scene_loop(scene, depsgraph, origins, directions):
     points = np.full((len(origins), 3), np.nan)
     normals = np.full((len(origins), 3), np.nan)
-    for i, (o, d) in enumerate(zip(origins.tolist(), directions.tolist())):
+    for i, (o, d) in enumerate(zip(origins.tolist(), directions.tolist(), strict=True)):
         found, location, normal, _, _, _ = scene.ray_cast(depsgraph, Vector(o), Vector(d))
         if found:
             points[i] = location
@@ -662,13 +671,13 @@ READING = [
     "- **Defaults.** Each default is the choice that keeps the error bound true and the digits "
     "on the hard cases at a moderate cost. `formula=\"stable\"`: the textbook formula loses "
     "hit/miss decisions on the far tiny sphere (see its *disagree* column) and has no root "
-    "at all for a ray along a cone generator. `precision=\"float64\"`: float32 keeps ~7 digits and, "
-    "in NumPy, is not faster here (the casts cost what the narrower arithmetic saves: see "
+    "at all for a ray along a cone generator. `precision=\"float64\"`: float32 keeps ~7 digits "
+    "and, in NumPy, is not faster here (the casts cost what the narrower arithmetic saves: see "
     "the *s / M rays* column); secondary rays from float32 hits re-hit their own surface "
     "(the offset covers the hit's error, not the next float32 solve's). It is kept as a "
-    "measured option, not a recommendation. Torus `solver=\"closed_form_newton\"`: Sturm gives the same digits "
-    "on these rays at several times the cost (its value is certainty about root counts); "
-    "closed form alone loses digits on thin tori.",
+    "measured option, not a recommendation. Torus `solver=\"closed_form_newton\"`: Sturm gives "
+    "the same digits on these rays at several times the cost (its value is certainty about root "
+    "counts); closed form alone loses digits on thin tori.",
     "- **Where the bound itself fails** (*bound holds* = no): float32 roots seen from 1e6 "
     "are off by ~0.06 (float32's spacing there), more than a 1e-3 sphere's size, so the "
     "answer can be the wrong root of the pair, which no residual-based bound can detect — "

@@ -80,13 +80,14 @@ def mesh_tree(surface, deformed):
     mesh = tessellate(surface, MESH_TOLERANCE)
     vertices = deformed.deform(mesh.vertices)
     starts = np.concatenate([[0], np.cumsum(mesh.face_sizes)[:-1]])
-    polygons = [mesh.corner_verts[s:s + n].tolist() for s, n in zip(starts, mesh.face_sizes)]
+    polygons = [mesh.corner_verts[s:s + n].tolist()
+                for s, n in zip(starts, mesh.face_sizes, strict=True)]
     return BVHTree.FromPolygons(vertices.tolist(), polygons), len(polygons)
 
 
 def bvh_loop(tree, origins, directions):
     t = np.full(len(origins), np.inf)
-    for i, (o, d) in enumerate(zip(origins.tolist(), directions.tolist())):
+    for i, (o, d) in enumerate(zip(origins.tolist(), directions.tolist(), strict=True)):
         location, _, _, distance = tree.ray_cast(Vector(o), Vector(d))
         if location is not None:
             t[i] = distance

@@ -146,7 +146,7 @@ def main(argv=None):
     if BVHTree is None:
         raise SystemExit("bench_kernels.py needs Blender's bpy module (mathutils.bvhtree): run "
                          "it with .venv/bpy-5.2.3/bin/python")
-    from accuracy_report import bvh_loop      # the loop docs/accuracy.md times, reused
+    from accuracy_report import bvh_loop  # the loop docs/accuracy.md times, reused
     loop_count = args.loop_rays or (20_000 if args.quick else 200_000)
     count = args.rays or (100_000 if args.quick else 1_000_000)
     repeats = args.repeats or (1 if args.quick else 3)
@@ -177,9 +177,9 @@ def main(argv=None):
     loop_seconds = [cpu for _, cpu in loop_times]
     full_seconds = [cpu for _, cpu in full_times]
     round_ratios = [(count / full) / (loop_count / loop)
-                    for loop, full in zip(loop_seconds, full_seconds)]
+                    for loop, full in zip(loop_seconds, full_seconds, strict=True)]
     wall_ratios = [(count / full) / (loop_count / loop)
-                   for (loop, _), (full, _) in zip(loop_times, full_times)]
+                   for (loop, _), (full, _) in zip(loop_times, full_times, strict=True)]
     ratio = float(np.median(round_ratios))
     wall_ratio = float(np.median(wall_ratios))
     loop_speed = loop_count / float(np.median(loop_seconds))
@@ -275,7 +275,7 @@ def _markdown(command, count, loop_count, repeats, loop_speed, loop_times, full_
         "|---:|---:|---:|---:|---:|",
         *(f"| {index + 1} | {loop_count / loop[1] / 1e6:.3f} | {count / full[1] / 1e6:.2f} | "
           f"{round_ratio:.1f} | {wall:.1f} |" for index, (loop, full, round_ratio, wall)
-          in enumerate(zip(loop_times, full_times, round_ratios, wall_ratios))),
+          in enumerate(zip(loop_times, full_times, round_ratios, wall_ratios, strict=True))),
         "",
         f"The rows below give the full call's median speed and, for the other queries, the best "
         f"of {repeats} runs, in rays per CPU second, each over the loop's median "

@@ -3,10 +3,10 @@
 For each surface, on one fixed seeded ray set (rays from 3 box diagonals away aimed at points of
 the bounding box), at four residual tolerances: rays per second of ``intersect``, Newton runs
 per ray and iterations per run, (ray, cell) pairs and cell splits per ray, and the failures
-(rays reported as misses that had a deepest-level cell whose Newton run found no root inside). Speeds are given
-as a ratio to the implicit ``Sphere.intersect`` measured in the same run on the same number of
-rays. For the sphere and torus the hit/miss disagreements with the implicit versions and the
-largest relative t difference are given too.
+(rays reported as misses that had a deepest-level cell whose Newton run found no root inside).
+Speeds are given as a ratio to the implicit ``Sphere.intersect`` measured in the same run on the
+same number of rays. For the sphere and torus the hit/miss disagreements with the implicit
+versions and the largest relative t difference are given too.
 
 Writes ``docs/benchmarks/parametric_intersect.md``.
 Run inside the venv: ``python scripts/bench_parametric.py [--rays N]`` (default 20,000).
@@ -23,15 +23,27 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from core import (BezierPatches, KleinBottle, Mobius, ParametricCone, ParametricCylinder,  # noqa: E402
-                  ParametricSphere, ParametricTorus, Rays, Revolution, Sphere, Torus)
+from core import (  # noqa: E402
+    BezierPatches,
+    KleinBottle,
+    Mobius,
+    ParametricCone,
+    ParametricCylinder,
+    ParametricSphere,
+    ParametricTorus,
+    Rays,
+    Revolution,
+    Sphere,
+    Torus,
+)
 from core.tolerances import PARAMETRIC_MAX_ITERATIONS  # noqa: E402
 
 TOLERANCES = (1e-6, 1e-9, 1e-12, 1e-13)
 
 SURFACES = {
     "ParametricSphere(1)": (lambda **kw: ParametricSphere(1.0, **kw), lambda: Sphere(1.0)),
-    "ParametricTorus(1, 0.25)": (lambda **kw: ParametricTorus(1.0, 0.25, **kw), lambda: Torus(1.0, 0.25)),
+    "ParametricTorus(1, 0.25)": (lambda **kw: ParametricTorus(1.0, 0.25, **kw),
+                                 lambda: Torus(1.0, 0.25)),
     "ParametricCylinder(1, 2)": (lambda **kw: ParametricCylinder(1.0, 2.0, **kw), None),
     "ParametricCone(1, 0, 2)": (lambda **kw: ParametricCone(1.0, 0.0, 2.0, **kw), None),
     "Revolution (vase, 5 points)": (lambda **kw: Revolution(
@@ -64,7 +76,8 @@ def best_time(function, repeats=3):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rays", type=int, default=20_000)
-    parser.add_argument("--out", default=str(ROOT / "docs" / "benchmarks" / "parametric_intersect.md"))
+    parser.add_argument("--out",
+                        default=str(ROOT / "docs" / "benchmarks" / "parametric_intersect.md"))
     args = parser.parse_args()
     count = args.rays
 

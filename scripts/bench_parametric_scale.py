@@ -65,7 +65,7 @@ def aimed_rays(surface, count, seed):
 def bvh_loop(tree, origins, directions):
     points = np.full((len(origins), 3), np.nan)
     normals = np.full((len(origins), 3), np.nan)
-    for i, (o, d) in enumerate(zip(origins.tolist(), directions.tolist())):
+    for i, (o, d) in enumerate(zip(origins.tolist(), directions.tolist(), strict=True)):
         location, normal, _, _ = tree.ray_cast(Vector(o), Vector(d))
         if location is not None:
             points[i] = location
@@ -114,7 +114,8 @@ def measure(name, make, count, repeats):
         "failures": stats.failures, "unresolved": stats.unresolved,
     }
     print(f"{name}: loop {row['loop_rate']:,.0f} rays/s, ours {row['full_rate']:,.0f} "
-          f"(t+point+normal {row['light_rate']:,.0f}), ratio {row['full_rate'] / row['loop_rate']:.3f}",
+          f"(t+point+normal {row['light_rate']:,.0f}), "
+          f"ratio {row['full_rate'] / row['loop_rate']:.3f}",
           flush=True)
     return row
 

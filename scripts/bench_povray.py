@@ -503,13 +503,15 @@ def main(argv):
         shadow_tests = re.search(r"Shadow Ray Tests:\s+(\d+)", log)
         own = dict(re.findall(r"^\s*(Parse|Bounding|Photon|Radiosity|Trace|Elapsed) Time:?\s+"
                               r".*?(\d+\.\d+) seconds", log, re.MULTILINE))
+        with open(pov_path) as handle:
+            pov_text = handle.read()
         povray = dict(binary=args.povray, version=next((v for v in version if "POV-Ray" in v), ""),
                       seconds=best["seconds"], load_before=best["load_before"],
                       load_after=best["load_after"], others_cores=best["others_cores"],
                       rounds=[row["seconds"] for row in povray_times], reported=own,
                       shadow_ray_tests=int(shadow_tests.group(1)) if shadow_tests else None,
                       comparison=coverage(index_image, shaded_image, index_pov),
-                      pov_file=open(pov_path).read())
+                      pov_file=pov_text)
         print(f"[bench] povray +WT1: {best['seconds']:.2f} s (fastest of {len(povray_times)}); "
               f"coverage {povray['comparison']}", flush=True)
 

@@ -187,7 +187,8 @@ def write_report(out, rows, cycles, args, bpy, full_result):
         s = row["stats"]
         lines.append(
             f"| {row['passes']} | {'everything' if row['everything'] else 'planned'} | "
-            f"{row['seconds']:.2f} ({row['wall_seconds']:.2f}) | {s['camera_rays']:,} | {s['shadow_rays']:,} | "
+            f"{row['seconds']:.2f} ({row['wall_seconds']:.2f}) | {s['camera_rays']:,} | "
+            f"{s['shadow_rays']:,} | "
             f"{s['shadow_rays_skipped']:,} | {s['instance_tests']:,} "
             f"({s['instance_tests_without_culling']:,}) | {s['geometry_evaluations']:,} | "
             f"{row['rays_per_second']:,.0f} |")
@@ -200,7 +201,7 @@ def write_report(out, rows, cycles, args, bpy, full_result):
         "- Geometry evaluations: hits whose normal, uv and error bound were computed (0 for depth "
         "or index alone: the implicit roots only). Instance tests: camera ray × object pairs "
         "intersected after bounds culling, against rays × objects.",
-        f"- Plan of the shaded render: " + "; ".join(shaded["plan"]),
+        "- Plan of the shaded render: " + "; ".join(shaded["plan"]),
         "",
         "## Cycles, one sample, preview meshes, same resolution and run",
         "",

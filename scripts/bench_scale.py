@@ -191,7 +191,7 @@ def main():
         target["met"] = bool(target["ratio"] <= target["goal"])
         target["note"] = ""
     targets[2]["note"] = "seconds, not a ratio: Scene(instances).build() incl. stacking placements"
-    for target, n in zip(targets[:2], (1000, 10000)):
+    for target, n in zip(targets[:2], (1000, 10000), strict=True):
         target["note"] = (f"{1e-6 / by_count[n]['per_ray']:.3f} M rays/s against "
                           f"{1e-6 / one:.2f} M rays/s for one instance; the ratio of each of "
                           f"the {repeats} rounds ranged {min(round_ratios[n]):.2f}–"
@@ -203,8 +203,9 @@ def main():
         "",
         f"{count:,} rays from an eye outside the grid to random points of its box (spacing "
         f"{SPACING:g}, radius 1), best of {repeats} interleaved rounds (each round times every "
-        "scene once); per-ray time relative to the one-instance scene in the same run. *Linear* is the scan of every instance per ray that "
-        "`Scene.intersect` did before the hierarchy (on a subset of the rays).",
+        "scene once); per-ray time relative to the one-instance scene in the same run. *Linear* "
+        "is the scan of every instance per ray that `Scene.intersect` did before the hierarchy (on "
+        "a subset of the rays).",
         "",
         "| instances | M rays/s | per-ray time ÷ 1 instance | build (ms) | instance tests/ray "
         "| box tests/ray | hit fraction | linear scan, M rays/s | hierarchy ÷ linear |",

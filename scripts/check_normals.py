@@ -84,8 +84,8 @@ def run(args, tmp):
         raise CheckError("no .blend file at " + blend)
     zip_path = os.path.abspath(args.zip) if args.zip else build_zip(tmp)
     if not os.path.isfile(zip_path):
-        raise CheckError("no extension zip at {} (build it with `python3 scripts/dev.py build`)"
-                         .format(zip_path))
+        raise CheckError(f"no extension zip at {zip_path} (build it with "
+                         "`python3 scripts/dev.py build`)")
     try:
         demo.isolate_user_folders(tmp)
     except demo.DemoError as exc:
@@ -94,7 +94,7 @@ def run(args, tmp):
     import bpy
 
     demo.state["bpy"] = bpy
-    say("Blender {}; extension from {}".format(bpy.app.version_string, zip_path))
+    say(f"Blender {bpy.app.version_string}; extension from {zip_path}")
     bpy.ops.wm.read_factory_settings(use_empty=True)
     try:
         demo.install_extension(bpy, zip_path)
@@ -109,8 +109,7 @@ def run(args, tmp):
     if not objects:
         raise CheckError("no analytic objects in " + blend)
     samples = check.DEFAULT_SAMPLES if args.samples is None else args.samples
-    say("checking {} ({} object(s), {} samples each)".format(
-        os.path.basename(blend), len(objects), samples))
+    say(f"checking {os.path.basename(blend)} ({len(objects)} object(s), {samples} samples each)")
     results = check.check_objects(objects, context.evaluated_depsgraph_get(), context.scene,
                                   samples)
     for result in results:
@@ -120,7 +119,7 @@ def run(args, tmp):
         say("FLAGGED: {} of {} object(s): {}".format(len(flagged), len(results),
                                                     ", ".join(flagged)))
         return 1
-    say("ok: {} object(s) agree within the tessellation error".format(len(results)))
+    say(f"ok: {len(results)} object(s) agree within the tessellation error")
     return 0
 
 
@@ -130,7 +129,7 @@ def main(argv):
     try:
         status = run(args, tmp)
     except CheckError as exc:
-        print("check_normals.py: error: {}".format(exc), file=sys.stderr, flush=True)
+        print(f"check_normals.py: error: {exc}", file=sys.stderr, flush=True)
         status = 2
     except Exception:
         import traceback
@@ -141,7 +140,7 @@ def main(argv):
     try:
         demo.disable_extension(demo.state["bpy"])  # Blender 4.2 can crash at exit otherwise
     except Exception as exc:
-        print("check_normals.py: error: disabling {} failed: {}".format(demo.MODULE, exc),
+        print(f"check_normals.py: error: disabling {demo.MODULE} failed: {exc}",
               file=sys.stderr, flush=True)
         status = 2
     shutil.rmtree(tmp, ignore_errors=True)

@@ -41,7 +41,7 @@ import numpy as np  # before bpy is fine: only bpy reads BLENDER_USER_RESOURCES
 
 EXTENSION_ID = "analytic_surfaces"
 REPO_MODULE = "user_default"
-MODULE = "bl_ext.{}.{}".format(REPO_MODULE, EXTENSION_ID)
+MODULE = f"bl_ext.{REPO_MODULE}.{EXTENSION_ID}"
 
 # Variables that would win over BLENDER_USER_RESOURCES or add other extension repositories.
 OVERRIDING_VARS = ("BLENDER_USER_CONFIG", "BLENDER_USER_SCRIPTS", "BLENDER_USER_EXTENSIONS",
@@ -142,12 +142,12 @@ def install_extension(bpy, zip_path):
         result = bpy.ops.extensions.package_install_files(
             filepath=zip_path, repo=REPO_MODULE, enable_on_install=True)
     except Exception as exc:
-        raise DemoError("installing {} failed: {}".format(zip_path, exc)) from exc
+        raise DemoError(f"installing {zip_path} failed: {exc}") from exc
     if result != {"FINISHED"}:
-        raise DemoError("installing {} returned {}".format(zip_path, sorted(result)))
+        raise DemoError(f"installing {zip_path} returned {sorted(result)}")
     if not is_enabled(bpy):
-        raise DemoError("{} was installed from {} but is not enabled (see Blender's messages "
-                        "above)".format(MODULE, zip_path))
+        raise DemoError(f"{MODULE} was installed from {zip_path} but is not enabled (see "
+                        "Blender's messages above)")
     core = importlib.import_module(MODULE + ".core")
     definition = importlib.import_module(MODULE + ".addon.definition")
     return core, definition
@@ -167,12 +167,11 @@ def add_primitives(bpy):
         result = getattr(bpy.ops.mesh, operator)("EXEC_DEFAULT", **arguments)
         added = [obj for obj in bpy.data.objects if obj not in before]
         if result != {"FINISHED"} or len(added) != 1:
-            raise DemoError("bpy.ops.mesh.{}({}) returned {} and added {} objects".format(
-                operator, arguments, sorted(result), len(added)))
+            raise DemoError(f"bpy.ops.mesh.{operator}({arguments}) returned {sorted(result)} "
+                            f"and added {len(added)} objects")
         obj = added[0]
         if not obj.analytic_surface.is_analytic:
-            raise DemoError("{} has no analytic definition after bpy.ops.mesh.{}".format(
-                obj.name, operator))
+            raise DemoError(f"{obj.name} has no analytic definition after bpy.ops.mesh.{operator}")
         obj.name = name
         if scale is not None:
             obj.scale = scale
@@ -250,8 +249,8 @@ def stored_normal_errors(bpy, definition, objects):
         stored = stored.reshape(-1, 3)
         exact = built.mesh.corner_normals
         if stored.shape != exact.shape:
-            raise DemoError("{}: the preview has {} corners, its definition tessellates to {}"
-                            .format(obj.name, len(stored), len(exact)))
+            raise DemoError(f"{obj.name}: the preview has {len(stored)} corners, its definition "
+                            f"tessellates to {len(exact)}")
         cross = np.linalg.norm(np.cross(stored, exact), axis=1)
         errors.append(float(np.arctan2(cross, np.einsum("ij,ij->i", stored, exact)).max()))
     return errors
@@ -300,7 +299,7 @@ def local_face_normals(bpy, objects, instance, origins, directions):
         local_directions = directions[rows] @ local_from_world[:3, :3].T
         local_normals = np.full((rows.size, 3), np.nan)
         for i, (origin, direction) in enumerate(zip(local_origins.tolist(),
-                                                    local_directions.tolist())):
+                                                    local_directions.tolist(), strict=True)):
             hit, _location, normal, _face = obj.ray_cast(origin, direction, depsgraph=depsgraph)
             if hit:
                 local_normals[i] = normal
@@ -484,7 +483,7 @@ def report_markdown(info, rows, total):
     for row in rows:
         family = row["family"].title() + (" " + row["kind"] if row["kind"] else "")
         if row["scale"] != [1.0, 1.0, 1.0]:
-            family += ", scale ({})".format(", ".join("{:g}".format(s) for s in row["scale"]))
+            family += ", scale ({})".format(", ".join(f"{s:g}" for s in row["scale"]))
         lines.append("| {} | {} | {} | {} | {} | {} ({}) | {} ({}) | {} | {} | {} | {} | {} | {} "
                      "| {} |".format(
                          row["name"], family, row["faces"], row["core_hits"], row["blender_hits"],
@@ -509,15 +508,15 @@ def report_markdown(info, rows, total):
         "rays there may disagree; a disagreement *off* an edge would be a bug.".format(
             EDGE_NORMAL_DEG, 100 * EDGE_DEPTH_JUMP, total["edge_rays"], total["rays"]),
         "- *Distance*: between the core's hit point and Blender's, in world units, where both hit "
-        "the same object. *Far hits* are those more than {:g}× the preview's measured deviation "
-        "apart: grazing rays at rims, where one of the two passes the rim and hits the far side."
-        .format(FAR_FACTOR),
+        f"the same object. *Far hits* are those more than {FAR_FACTOR:g}× the preview's measured "
+        "deviation apart: grazing rays at rims, where one of the two passes the rim and hits the "
+        "far side.",
         "- *Normal*: angle between the core's exact normal and the normal `Scene.ray_cast` "
         "returns (the flat face normal of the preview). *Face normal*: the local face normal "
         "that `Object.ray_cast` returns for the same ray, mapped to world space by the inverse "
-        "transpose of `matrix_world`. The two differ only under non-uniform scale on Blender 4.2, which maps normals by the plain matrix "
-        "(5.2 uses the inverse transpose). Maxima far above the median are rays on edges: "
-        "cap rims (up to 90°) and far hits.",
+        "transpose of `matrix_world`. The two differ only under non-uniform scale on Blender 4.2, "
+        "which maps normals by the plain matrix (5.2 uses the inverse transpose). Maxima far "
+        "above the median are rays on edges: cap rims (up to 90°) and far hits.",
         "- *Core error*: median of the core's bound `Hits.error` on |point − exact hit|.",
         "",
         "## Stored normals",
@@ -575,8 +574,8 @@ def run(args, argv):
     out = os.path.abspath(args.out)
     zip_path = os.path.abspath(args.zip)
     if not os.path.isfile(zip_path):
-        raise DemoError("no extension zip at {} (build it with `python3 scripts/dev.py build`)"
-                        .format(zip_path))
+        raise DemoError(f"no extension zip at {zip_path} (build it with "
+                        "`python3 scripts/dev.py build`)")
     os.makedirs(out, exist_ok=True)
     for name in OUTPUTS + ("demo.blend1",):  # no stale results after a failure, no .blend1 backup
         path = os.path.join(out, name)
@@ -588,7 +587,7 @@ def run(args, argv):
     import bpy
 
     state["bpy"] = bpy
-    say("Blender {} ({})".format(bpy.app.version_string, os.path.dirname(bpy.__file__)))
+    say(f"Blender {bpy.app.version_string} ({os.path.dirname(bpy.__file__)})")
     bpy.ops.wm.read_factory_settings(use_empty=True)
     core, definition = install_extension(bpy, zip_path)
     say("installed and enabled " + MODULE)
@@ -611,7 +610,7 @@ def run(args, argv):
     bl_normal_it = local_face_normals(bpy, objects, bl_instance, origins, directions)
     rows, total = compare(objects, core_hits, (bl_instance, bl_point, bl_normal, bl_normal_it),
                           args.width, args.height)
-    for row, error in zip(rows, stored_normal_errors(bpy, definition, objects)):
+    for row, error in zip(rows, stored_normal_errors(bpy, definition, objects), strict=True):
         row["stored_normal_error_rad"] = error
     total["stored_normal_error_rad"] = max(row["stored_normal_error_rad"] for row in rows)
     if total["core_hits"] == 0:
@@ -642,7 +641,7 @@ def run(args, argv):
     blend_path = os.path.join(out, "demo.blend")
     result = bpy.ops.wm.save_as_mainfile(filepath=blend_path, check_existing=False)
     if result != {"FINISHED"} or not os.path.isfile(blend_path):
-        raise DemoError("saving {} returned {}".format(blend_path, sorted(result)))
+        raise DemoError(f"saving {blend_path} returned {sorted(result)}")
 
     width = max(len(row["name"]) for row in rows)
     for row in rows:
@@ -666,7 +665,7 @@ def main(argv):
     try:
         run(args, argv)
     except DemoError as exc:
-        print("demo.py: error: {}".format(exc), file=sys.stderr, flush=True)
+        print(f"demo.py: error: {exc}", file=sys.stderr, flush=True)
         status = 1
     except Exception:
         import traceback
@@ -676,7 +675,7 @@ def main(argv):
     try:
         disable_extension(state["bpy"])
     except Exception as exc:
-        print("demo.py: error: disabling {} failed: {}".format(MODULE, exc), file=sys.stderr,
+        print(f"demo.py: error: disabling {MODULE} failed: {exc}", file=sys.stderr,
               flush=True)
         status = 1
     return status

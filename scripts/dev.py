@@ -5,7 +5,7 @@
     python3 scripts/dev.py test [--bpy 5.2.3|4.2.23] [pytest args...]
     python3 scripts/dev.py build [--bpy VERSION]        validate + build dist/<id>-<version>.zip
     python3 scripts/dev.py setup [--bpy VERSION]        only make .venv/bpy-<VERSION>/
-    python3 scripts/dev.py bench [--bpy VERSION]        regenerate docs/benchmarks/ and docs/accuracy.*
+    python3 scripts/dev.py bench [--bpy VERSION]        regenerate docs/benchmarks/, docs/accuracy.*
     python3 scripts/dev.py lint [ruff check args...]    ruff check . (pyproject.toml's rules)
 
 Each bpy version needs its own Python (the wheels are built for exactly one): bpy 5.2.3 needs
@@ -70,7 +70,7 @@ def _probe(exe, want):
             "print('%d.%d' % sys.version_info[:2]); print(sys.executable)")
     try:
         out = subprocess.run([exe, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                             universal_newlines=True, timeout=30)
+                             text=True, timeout=30)
     except (OSError, subprocess.SubprocessError):
         return None
     lines = out.stdout.split()
@@ -83,7 +83,7 @@ def _pyenv_roots():
     roots = []
     try:
         out = subprocess.run(["pyenv", "root"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                             universal_newlines=True, timeout=30)
+                             text=True, timeout=30)
         if out.returncode == 0 and out.stdout.strip():
             roots.append(out.stdout.strip())
     except (OSError, subprocess.SubprocessError):
@@ -99,8 +99,8 @@ def python_candidates(want):
     names = ["python" + want, "python3", "python"]
     found = [shutil.which(n) for n in names]
     for root in _pyenv_roots():
-        found += sorted(glob.glob(os.path.join(root, "versions", want + "*", "bin", "python" + want)),
-                        reverse=True)
+        pattern = os.path.join(root, "versions", want + "*", "bin", "python" + want)
+        found += sorted(glob.glob(pattern), reverse=True)
     for d in ("/usr/bin", "/usr/local/bin", "/opt/homebrew/bin"):
         found.append(os.path.join(d, "python" + want))
     seen, result = set(), []
@@ -128,28 +128,27 @@ def choose_bpy(requested):
         exe = find_python(BPY_PYTHON[requested])
         if exe is None:
             raise DevError(
-                "bpy {} needs Python {} (its wheel is built for that version only), and none was "
-                "found on PATH, in pyenv's versions or in /usr/bin, /usr/local/bin. Install "
-                "Python {} (for example `pyenv install {}`).".format(
-                    requested, BPY_PYTHON[requested], BPY_PYTHON[requested],
-                    BPY_PYTHON[requested]))
+                f"bpy {requested} needs Python {BPY_PYTHON[requested]} (its wheel is built for "
+                "that version only), and none was found on PATH, in pyenv's versions or in "
+                f"/usr/bin, /usr/local/bin. Install Python {BPY_PYTHON[requested]} (for example "
+                f"`pyenv install {BPY_PYTHON[requested]}`).")
         return requested, exe
     exe = find_python(BPY_PYTHON[DEFAULT_BPY])
     if exe is not None:
         return DEFAULT_BPY, exe
     exe = find_python(BPY_PYTHON[FALLBACK_BPY])
     if exe is not None:
-        say("note: no Python {} found, so using bpy {} on Python {} (the oldest supported "
-            "Blender) instead of the main target bpy {}.".format(
-                BPY_PYTHON[DEFAULT_BPY], FALLBACK_BPY, BPY_PYTHON[FALLBACK_BPY], DEFAULT_BPY))
+        say(f"note: no Python {BPY_PYTHON[DEFAULT_BPY]} found, so using bpy {FALLBACK_BPY} on "
+            f"Python {BPY_PYTHON[FALLBACK_BPY]} (the oldest supported Blender) instead of the main "
+            f"target bpy {DEFAULT_BPY}.")
         return FALLBACK_BPY, exe
     raise DevError(
         "no suitable Python found. The headless Blender module is a wheel for one Python version: "
-        "bpy {} (Blender 5.2, the main target) needs Python {}; bpy {} (Blender 4.2, the oldest "
-        "supported) needs Python {}. Searched PATH, pyenv's versions, /usr/bin and /usr/local/bin. "
-        "Install one of them (for example `pyenv install {}`).".format(
-            DEFAULT_BPY, BPY_PYTHON[DEFAULT_BPY], FALLBACK_BPY, BPY_PYTHON[FALLBACK_BPY],
-            BPY_PYTHON[DEFAULT_BPY]))
+        f"bpy {DEFAULT_BPY} (Blender 5.2, the main target) needs Python "
+        f"{BPY_PYTHON[DEFAULT_BPY]}; bpy {FALLBACK_BPY} (Blender 4.2, the oldest supported) needs "
+        f"Python {BPY_PYTHON[FALLBACK_BPY]}. Searched PATH, pyenv's versions, /usr/bin and "
+        f"/usr/local/bin. Install one of them (for example `pyenv install "
+        f"{BPY_PYTHON[DEFAULT_BPY]}`).")
 
 
 # --------------------------------------------------------------------------- the venv
@@ -166,31 +165,30 @@ def venv_python(venv):
 def _stamp_text(requirements, base_python):
     with open(requirements, "rb") as fh:
         digest = hashlib.sha256(fh.read()).hexdigest()
-    return "requirements-sha256={}\nbase-python={}\n".format(digest, base_python)
+    return f"requirements-sha256={digest}\nbase-python={base_python}\n"
 
 
 def _bpy_wheel_cached(version, pyver):
     tag = "cp" + pyver.replace(".", "")
-    return glob.glob(os.path.join(WHEEL_CACHE, "bpy-{}-{}-*.whl".format(version, tag)))
+    return glob.glob(os.path.join(WHEEL_CACHE, f"bpy-{version}-{tag}-*.whl"))
 
 
 def ensure_venv(version, base_python):
     """Make .venv/bpy-<version>/ with the pinned requirements; return its python."""
     pyver = BPY_PYTHON[version]
     venv = os.path.join(VENV_ROOT, "bpy-" + version)
-    requirements = os.path.join(REPO, "requirements", "bpy-{}.txt".format(version))
+    requirements = os.path.join(REPO, "requirements", f"bpy-{version}.txt")
     if not os.path.isfile(requirements):
         raise DevError("missing " + os.path.relpath(requirements, REPO))
     py = venv_python(venv)
     if os.path.isdir(venv) and _probe(py, pyver) is None:
-        say("{} is broken or not Python {}: making it again".format(
-            os.path.relpath(venv, REPO), pyver))
+        say(f"{os.path.relpath(venv, REPO)} is broken or not Python {pyver}: making it again")
         shutil.rmtree(venv)
     if not os.path.isdir(venv):
-        say("creating {} with {}".format(os.path.relpath(venv, REPO), base_python))
+        say(f"creating {os.path.relpath(venv, REPO)} with {base_python}")
         if run([base_python, "-m", "venv", venv]) != 0:
-            raise DevError("could not create the venv with {} (on Debian/Ubuntu install "
-                           "python{}-venv)".format(base_python, pyver))
+            raise DevError(f"could not create the venv with {base_python} (on Debian/Ubuntu "
+                           f"install python{pyver}-venv)")
         py = venv_python(venv)
 
     stamp = os.path.join(venv, STAMP_NAME)
@@ -206,20 +204,19 @@ def ensure_venv(version, base_python):
     quiet = [] if sys.stdout.isatty() else ["--progress-bar", "off"]
     os.makedirs(WHEEL_CACHE, exist_ok=True)
     if not _bpy_wheel_cached(version, pyver):
-        say("downloading the bpy {} wheel (about 400 MB) into .cache/wheels/".format(version))
+        say(f"downloading the bpy {version} wheel (about 400 MB) into .cache/wheels/")
         if run(pip + ["download", "--no-deps", "-d", WHEEL_CACHE, "bpy==" + version] + quiet) != 0:
-            raise DevError("pip could not download bpy=={}".format(version))
-    say("installing {} into {}".format(os.path.relpath(requirements, REPO),
-                                       os.path.relpath(venv, REPO)))
+            raise DevError(f"pip could not download bpy=={version}")
+    say(f"installing {os.path.relpath(requirements, REPO)} into {os.path.relpath(venv, REPO)}")
     # bpy first, from the cache only: with --find-links alone pip prefers the index's copy of
     # the same version and downloads the 400 MB wheel again.
     cmd = pip + ["install", "--no-deps", "--no-index", "--find-links", WHEEL_CACHE,
                  "bpy==" + version] + quiet
     if run(cmd) != 0:
-        raise DevError("pip could not install bpy=={} from .cache/wheels/".format(version))
+        raise DevError(f"pip could not install bpy=={version} from .cache/wheels/")
     cmd = pip + ["install", "--find-links", WHEEL_CACHE, "-r", requirements] + quiet
     if run(cmd) != 0:
-        raise DevError("pip install -r {} failed".format(os.path.relpath(requirements, REPO)))
+        raise DevError(f"pip install -r {os.path.relpath(requirements, REPO)} failed")
     with open(stamp, "w", encoding="utf-8") as fh:
         fh.write(want)
     return py
@@ -235,13 +232,13 @@ def ensure_tools_venv():
     base_python = sys.executable
     py = venv_python(TOOLS_VENV)
     if os.path.isdir(TOOLS_VENV) and not os.path.isfile(py):
-        say("{} is broken: making it again".format(os.path.relpath(TOOLS_VENV, REPO)))
+        say(f"{os.path.relpath(TOOLS_VENV, REPO)} is broken: making it again")
         shutil.rmtree(TOOLS_VENV)
     if not os.path.isdir(TOOLS_VENV):
-        say("creating {} with {}".format(os.path.relpath(TOOLS_VENV, REPO), base_python))
+        say(f"creating {os.path.relpath(TOOLS_VENV, REPO)} with {base_python}")
         if run([base_python, "-m", "venv", TOOLS_VENV]) != 0:
-            raise DevError("could not create the venv with {} (on Debian/Ubuntu install "
-                           "python3-venv)".format(base_python))
+            raise DevError(f"could not create the venv with {base_python} (on Debian/Ubuntu "
+                           "install python3-venv)")
         py = venv_python(TOOLS_VENV)
     stamp = os.path.join(TOOLS_VENV, STAMP_NAME)
     want = _stamp_text(TOOLS_REQUIREMENTS, base_python)
@@ -251,14 +248,13 @@ def ensure_tools_venv():
                 return TOOLS_VENV
     except OSError:
         pass
-    say("installing {} into {}".format(os.path.relpath(TOOLS_REQUIREMENTS, REPO),
-                                       os.path.relpath(TOOLS_VENV, REPO)))
+    say(f"installing {os.path.relpath(TOOLS_REQUIREMENTS, REPO)} into "
+        f"{os.path.relpath(TOOLS_VENV, REPO)}")
     quiet = [] if sys.stdout.isatty() else ["--progress-bar", "off"]
     cmd = [py, "-m", "pip", "--disable-pip-version-check", "install", "-r",
            TOOLS_REQUIREMENTS] + quiet
     if run(cmd) != 0:
-        raise DevError("pip install -r {} failed".format(
-            os.path.relpath(TOOLS_REQUIREMENTS, REPO)))
+        raise DevError(f"pip install -r {os.path.relpath(TOOLS_REQUIREMENTS, REPO)} failed")
     with open(stamp, "w", encoding="utf-8") as fh:
         fh.write(want)
     return TOOLS_VENV
@@ -271,7 +267,7 @@ def tool_path(venv, name):
             p = os.path.join(venv, sub, exe)
             if os.path.isfile(p):
                 return p
-    raise DevError("{} is not installed in {}".format(name, os.path.relpath(venv, REPO)))
+    raise DevError(f"{name} is not installed in {os.path.relpath(venv, REPO)}")
 
 
 # --------------------------------------------------------------------------- commands
@@ -311,7 +307,7 @@ def env_for_tests(version):
 
 def do_build(py):
     ext = extension_build.find_blender_ext(py)
-    say("validating {} with Blender's {}".format(REPO, os.path.relpath(ext, REPO)))
+    say(f"validating {REPO} with Blender's {os.path.relpath(ext, REPO)}")
     print(extension_build.validate(REPO, ext, py), end="", flush=True)
     zip_path = extension_build.build(REPO, DIST, ext, py)
     say("built " + os.path.relpath(zip_path, REPO))
@@ -324,8 +320,7 @@ def main(argv):
         return 0 if argv else 2
     command, args = argv[0], argv[1:]
     if command not in ("demo", "test", "build", "setup", "bench", "lint"):
-        raise DevError("unknown command {!r}: use demo, test, build, setup, bench or lint".format(
-            command))
+        raise DevError(f"unknown command {command!r}: use demo, test, build, setup, bench or lint")
     if command == "lint":
         # No bpy: ruff from .venv/tools/, over the whole tree unless told which paths.
         ruff = tool_path(ensure_tools_venv(), "ruff")
@@ -334,7 +329,7 @@ def main(argv):
     if command in ("build", "setup", "bench") and rest:
         raise DevError("{} takes only --bpy VERSION, not {}".format(command, " ".join(rest)))
     version, base = choose_bpy(requested)
-    say("bpy {} on Python {} ({})".format(version, BPY_PYTHON[version], base))
+    say(f"bpy {version} on Python {BPY_PYTHON[version]} ({base})")
     py = ensure_venv(version, base)
 
     if command == "setup":
@@ -364,7 +359,7 @@ if __name__ == "__main__":
     try:
         sys.exit(main(sys.argv[1:]))
     except (DevError, extension_build.ExtensionBuildError, FileNotFoundError) as exc:
-        print("dev.py: error: {}".format(exc), file=sys.stderr)
+        print(f"dev.py: error: {exc}", file=sys.stderr)
         sys.exit(1)
     except KeyboardInterrupt:
         sys.exit(130)

@@ -3,8 +3,8 @@
 Blender ships its extension command line, ``blender_ext.py``, inside the bpy wheel at
 ``<site-packages>/bpy/<X.Y>/scripts/addons_core/bl_pkg/cli/blender_ext.py``. Running it with a
 Python that has bpy installed is the same as ``blender --command extension validate|build`` with a
-real Blender: like Blender, we pass the tag list Blender ships (``_bpy_internal/extensions/tags.py``)
-so unknown tags fail here too.
+real Blender: like Blender, we pass the tag list Blender ships
+(``_bpy_internal/extensions/tags.py``) so unknown tags fail here too.
 
 Used by ``scripts/dev.py`` (which may run under any python3, so this module imports only the
 standard library and keeps to old syntax) and by ``tests/addon/conftest.py``::
@@ -46,8 +46,8 @@ def _search_dirs(where):
         return [where]
     if os.path.isfile(where):
         return _site_packages_of(where)
-    raise FileNotFoundError("find_blender_ext: {!r} is neither a Python executable nor a "
-                            "site-packages folder".format(where))
+    raise FileNotFoundError(f"find_blender_ext: {where!r} is neither a Python executable nor a "
+                            "site-packages folder")
 
 
 def find_blender_ext(where=None):
@@ -71,7 +71,7 @@ def find_blender_ext(where=None):
 
 
 def _python_for(blender_ext, python):
-    """blender_ext.py needs Python 3.11+ (tomllib); by default use the interpreter bpy belongs to."""
+    """blender_ext.py needs Python 3.11+ (tomllib); by default the interpreter bpy belongs to."""
     if python is not None:
         return os.fspath(python)
     # <prefix>/lib/pythonX.Y/site-packages/bpy/X.Y/scripts/... -> the venv's bin/python if any.
@@ -99,7 +99,7 @@ def _run(args, blender_ext, python):
     if tags:
         cmd[3:3] = ["--valid-tags", tags]  # after the sub-command name
     proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                          universal_newlines=True)
+                          text=True)
     if proc.returncode != 0:
         raise ExtensionBuildError("{} failed (exit {}):\n{}".format(
             " ".join(cmd[1:3]), proc.returncode, proc.stdout))
@@ -113,9 +113,9 @@ def read_manifest_id_version(src):
         text = fh.read().split("\n[", 1)[0]  # top-level keys only
     found = {}
     for key in ("id", "version"):
-        m = re.search(r'^\s*{}\s*=\s*"([^"]*)"'.format(key), text, re.MULTILINE)
+        m = re.search(rf'^\s*{key}\s*=\s*"([^"]*)"', text, re.MULTILINE)
         if not m:
-            raise ExtensionBuildError("{}: no top-level {} = \"...\"".format(path, key))
+            raise ExtensionBuildError(f"{path}: no top-level {key} = \"...\"")
         found[key] = m.group(1)
     return found["id"], found["version"]
 
@@ -137,7 +137,7 @@ def build(src, out_dir, blender_ext=None, python=None):
     out_dir = os.path.abspath(os.fspath(out_dir))
     os.makedirs(out_dir, exist_ok=True)
     ext_id, version = read_manifest_id_version(src)
-    zip_path = os.path.join(out_dir, "{}-{}.zip".format(ext_id, version))
+    zip_path = os.path.join(out_dir, f"{ext_id}-{version}.zip")
     if os.path.exists(zip_path):
         os.remove(zip_path)
     _run(["build", "--source-dir", src, "--output-filepath", zip_path], blender_ext, python)
@@ -151,8 +151,10 @@ if __name__ == "__main__":
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--python", help="interpreter with bpy installed (default: this one)")
-    parser.add_argument("--src", default=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    parser.add_argument("--out", default=None, help="build into this folder (default: validate only)")
+    parser.add_argument("--src",
+                        default=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    parser.add_argument("--out", default=None,
+                        help="build into this folder (default: validate only)")
     ns = parser.parse_args()
     ext = find_blender_ext(ns.python)
     print(validate(ns.src, ext, ns.python), end="")

@@ -14,9 +14,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT), str(ROOT / "tests" / "core")]
 
-import numpy as np  # noqa: E402
-
 import hostile_cases  # noqa: E402
+import numpy as np  # noqa: E402
 
 
 def main():

@@ -17,14 +17,15 @@ prints:
   the resident size at the start, which also counts Blender's own image buffers;
 - ``measured``: the larger of ``rss`` and ``python`` plus Blender's float RGBA Images (16 bytes
   a pixel and pass) and Render Result (float32 channels), which tracemalloc does not see;
-- ``estimate`` / ``trace_estimate``: ``core.render.budget.plan_estimate`` of the same render's plan, whole
-  and while tracing; neither may be below what was measured (exit status 1 if one is).
+- ``estimate`` / ``trace_estimate``: ``core.render.budget.plan_estimate`` of the same render's
+  plan, whole and while tracing; neither may be below what was measured (exit status 1 if one is).
 
 ``--scene heavy`` renders parametric patches (teapot, Möbius band), a twisted torus (curved
 rays), a ground plane and two lights instead.
 """
 
 import argparse
+import contextlib
 import json
 import os
 import sys
@@ -56,10 +57,8 @@ def _reset_peak():
 def _trim():
     """Hand freed heap memory back to the system, so that the next peak is a new one."""
     import ctypes
-    try:
+    with contextlib.suppress(OSError, AttributeError):
         ctypes.CDLL("libc.so.6").malloc_trim(0)
-    except (OSError, AttributeError):
-        pass
 
 
 def build_scene(bpy, kind):

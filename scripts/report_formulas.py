@@ -65,15 +65,23 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "scripts"))
 
+import bench_povray  # noqa: E402  (camera mapping, POV-Ray runner, Targa reader)
 import mpmath  # noqa: E402
 
-import bench_povray  # noqa: E402  (camera mapping, POV-Ray runner, Targa reader)
 import core  # noqa: E402
 from core import ImplicitFormula, ParametricFormula, Quadric, Rays, Sphere, Torus  # noqa: E402
 from core.formula import PRESETS, FormulaError, parse  # noqa: E402
 from core.formula.presets import IMPLICIT, PARAMETRIC  # noqa: E402
-from core.formula.syntax import (Binary, Call, Compare, Negate, Number, Parameter,  # noqa: E402
-                                 Variable, postorder)
+from core.formula.syntax import (  # noqa: E402
+    Binary,
+    Call,
+    Compare,
+    Negate,
+    Number,
+    Parameter,
+    Variable,
+    postorder,
+)
 from core.render import Camera, Light, Render, make_plan, visualize, write_png  # noqa: E402
 from core.render.compare import silhouette_mask  # noqa: E402
 from tests.core.formula import mp_reference  # noqa: E402
@@ -619,7 +627,8 @@ def draw_mesh(surface, path, size, tolerance):
     from core.tessellation import tessellate
     mesh = tessellate(surface, tolerance)
     starts = mesh.loop_starts
-    polygons = [mesh.vertices[mesh.corner_verts[s:s + n]] for s, n in zip(starts, mesh.face_sizes)]
+    polygons = [mesh.vertices[mesh.corner_verts[s:s + n]]
+                for s, n in zip(starts, mesh.face_sizes, strict=True)]
     normals = np.add.reduceat(mesh.corner_normals, starts, axis=0)
     normals /= np.linalg.norm(normals, axis=1)[:, None] + 1e-300
     light = np.array([0.4, -0.6, 0.7]) / np.linalg.norm([0.4, -0.6, 0.7])
@@ -629,7 +638,7 @@ def draw_mesh(surface, path, size, tolerance):
     axes = figure.add_subplot(projection="3d")
     axes.add_collection3d(Poly3DCollection(polygons, facecolors=colours, linewidths=0))
     lo, hi = mesh.vertices.min(axis=0), mesh.vertices.max(axis=0)
-    for setter, a, b in zip((axes.set_xlim, axes.set_ylim, axes.set_zlim), lo, hi):
+    for setter, a, b in zip((axes.set_xlim, axes.set_ylim, axes.set_zlim), lo, hi, strict=True):
         setter(a, b)
     axes.set_box_aspect(hi - lo)
     from core.render.images import linear_to_srgb
@@ -821,11 +830,11 @@ def markdown(report):
             against = (f"{row['against_builtin']['disagree']} differ, "
                        f"{row['against_builtin']['max_distance']:.1e}"
                        if label[0] != "b" else "")
+            holds = "yes" if errors["bound_holds"] else f"**no** ({errors['bound_misses']})"
             lines.append(
                 f"| {row['case']} | {label} | {errors['hits']:,} | {errors['disagree']} | "
                 f"{errors['max_distance']:.2e} | {errors['median_distance']:.1e} | "
-                f"{errors['max_angle_deg']:.1e} | "
-                f"{'yes' if errors['bound_holds'] else '**no** (%d)' % errors['bound_misses']}"
+                f"{errors['max_angle_deg']:.1e} | {holds}"
                 f" | {errors['median_bound']:.1e} | {errors['outward']:,} | {against} | "
                 f"{seconds:.3f} |")
     lines.append("")

@@ -16,14 +16,18 @@ import subprocess
 import sys
 import time
 
-import numpy as np
-
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from core import Cone, Cylinder, Plane, Quadric, Sphere, Torus  # noqa: E402
-from core.parametric import (BezierPatches, KleinBottle, Mobius, ParametricSphere,  # noqa: E402
-                             ParametricTorus, Revolution)
+from core.parametric import (  # noqa: E402
+    BezierPatches,
+    KleinBottle,
+    Mobius,
+    ParametricSphere,
+    ParametricTorus,
+    Revolution,
+)
 from core.tessellation import tessellate  # noqa: E402
 from core.tessellation.deviation import measure_deviation  # noqa: E402
 
@@ -57,8 +61,7 @@ def blender_defaults():
     The same vertex layout as ``mesh.primitive_*_add`` (UV sphere 32×16, torus 48×12, cylinder
     and cone with 32 vertices and n-gon caps), measured exactly as our tessellations are.
     """
-    from core.tessellation import _build
-    from core.tessellation import implicit as builders
+    from core.tessellation import _build, implicit as builders
     defaults = {}
     for name, surface, builder, segments, label in (
             ("Sphere(1)", Sphere(1.0), builders.sphere, (32, 16), "32×16"),
@@ -114,14 +117,17 @@ def main(argv=None):
         "`scale_tessellation.json` (`scripts/bench_tessellation_scale.py`) times the add-on's "
         "defaults against the previous code in one process.",
         "",
-        "| surface | tolerance | faces | segments (u × v) | measured deviation | deviation / tolerance | time, ms |",
+        "| surface | tolerance | faces | segments (u × v) | measured deviation "
+        "| deviation / tolerance | time, ms |",
         "|---|---:|---:|---:|---:|---:|---:|",
     ]
     for name, rows in results.items():
         for tolerance, faces, deviation, elapsed, segments in rows:
-            lines.append(f"| {name} | {tolerance:g} | {faces:,} | {segments['u']} × {segments['v']} "
-                         f"| {deviation:.3g} | {deviation / tolerance:.2f} | {elapsed * 1e3:.1f} |")
-    lines += ["", "Blender's own primitives at their default segment counts, measured the same way:",
+            lines.append(f"| {name} | {tolerance:g} | {faces:,} "
+                         f"| {segments['u']} × {segments['v']} | {deviation:.3g} "
+                         f"| {deviation / tolerance:.2f} | {elapsed * 1e3:.1f} |")
+    lines += ["",
+              "Blender's own primitives at their default segment counts, measured the same way:",
               "", "| primitive | segments | faces | measured deviation |", "|---|---|---:|---:|"]
     for name, (faces, deviation, label) in defaults.items():
         lines.append(f"| {name} | {label} | {faces} | {deviation:.3g} |")
