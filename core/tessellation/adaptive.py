@@ -34,9 +34,17 @@ import numpy as np
 
 from ..parametric.base import ParametricSurface, singular_mask
 from ..parametric.bezier import BezierPatch, grouped_patch_sums
-from ..tolerances import (ADAPTIVE_ANGLE_TOLERANCE, ADAPTIVE_BASE_OPEN, ADAPTIVE_BASE_PERIODIC,
-                          ADAPTIVE_FOOT_POINT_CONVERGED, ADAPTIVE_MAX_LEVEL, ADAPTIVE_MAX_REPAIRS,
-                          FOOT_POINT_DAMPING, FOOT_POINT_STEPS, SEAM_RELATIVE_DISTANCE)
+from ..tolerances import (
+    ADAPTIVE_ANGLE_TOLERANCE,
+    ADAPTIVE_BASE_OPEN,
+    ADAPTIVE_BASE_PERIODIC,
+    ADAPTIVE_FOOT_POINT_CONVERGED,
+    ADAPTIVE_MAX_LEVEL,
+    ADAPTIVE_MAX_REPAIRS,
+    FOOT_POINT_DAMPING,
+    FOOT_POINT_STEPS,
+    SEAM_RELATIVE_DISTANCE,
+)
 from .mesh import PolyMesh
 
 _PROBES = 17
@@ -472,7 +480,7 @@ def _balance_split(forest, part, level, i, j):
             finer = pooled[lv + 1]
             pooled[lv] = np.maximum(np.maximum(finer[:, 0::2, 0::2], finer[:, 1::2, 0::2]),
                                     np.maximum(finer[:, 0::2, 1::2], finer[:, 1::2, 1::2]))
-        for lv, size, sel, g_sel in by_level:
+        for lv, _size, sel, g_sel in by_level:
             split[sel] = pooled[lv][g_sel, i[sel], j[sel]] > lv + 1
     return split
 
@@ -501,7 +509,7 @@ def _shared_sides(patches, topologies):
     """
     t = np.linspace(0.0, 1.0, 5)
     owners, sides, curves, sames = [], [], [], []
-    for index, (patch, topology) in enumerate(zip(patches, topologies)):
+    for index, (patch, topology) in enumerate(zip(patches, topologies, strict=True)):
         lo, hi = patch.bounds()
         same = SEAM_RELATIVE_DISTANCE * max(float(np.max(np.abs(np.concatenate([lo, hi])))), 1.0)
         for side in range(4):
@@ -533,7 +541,7 @@ def _shared_sides(patches, topologies):
         flipped = np.all(backward <= same, axis=2) & ~plain
         candidate = (x[:, None] < np.arange(len(curves))[None]) & \
             (owners[x, None] != owners[None])
-        for a, b in zip(*np.nonzero(candidate & (plain | flipped))):
+        for a, b in zip(*np.nonzero(candidate & (plain | flipped)), strict=True):
             xa = x[a]
             links.append((int(owners[xa]), int(sides[xa]), int(owners[b]), int(sides[b]),
                           bool(flipped[a, b])))
@@ -589,7 +597,7 @@ def _directed_links(forest, links):
     """Shared sides both ways as arrays (target side key, source side key, reversed)."""
     if not links:
         return None
-    a, side_a, b, side_b, reverse = (np.array(column) for column in zip(*links))
+    a, side_a, b, side_b, reverse = (np.array(column) for column in zip(*links, strict=True))
     if np.any(_side_lengths(forest, a, side_a) != _side_lengths(forest, b, side_b)):
         raise ValueError("patches sharing a side must have the same base grid")
     return (np.concatenate([a * 4 + side_a, b * 4 + side_b]),

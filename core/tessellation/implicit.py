@@ -100,7 +100,7 @@ def cone(surface, tolerance):
     return _frustum(surface.radius1, surface.radius2, surface.depth, surface.caps, tolerance)
 
 
-# -- torus ------------------------------------------------------------------------------------------
+# -- torus -----------------------------------------------------------------------------------
 def torus(surface, tolerance):
     R, r = surface.major_radius, surface.minor_radius
 
@@ -116,7 +116,7 @@ def torus(surface, tolerance):
     return [Patch(evaluate, periodic_u=True, periodic_v=True)], None, segments, (True, True)
 
 
-# -- quadrics ---------------------------------------------------------------------------------------
+# -- quadrics --------------------------------------------------------------------------------
 def _radial_limit(phi, a, b, X, Y):
     """Largest ρ with |a·ρ·cos φ| ≤ X and |b·ρ·sin φ| ≤ Y (inf where a factor vanishes)."""
     with np.errstate(divide="ignore"):

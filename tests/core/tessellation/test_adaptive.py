@@ -6,7 +6,7 @@ import pytest
 from core import ParametricSphere
 from core.parametric.base import ParametricSurface
 from core.tessellation import tessellate
-from core.tessellation.adaptive import foot_point_distance, _Topology
+from core.tessellation.adaptive import _Topology, foot_point_distance
 
 
 class Bump(ParametricSurface):
@@ -97,9 +97,11 @@ def test_hanging_vertices_leave_no_cracks():
     edges = np.unique(np.sort(_directed_edges(mesh), axis=1), axis=0)
     # Edges used once lie on the square's border; every interior edge has exactly two faces.
     ends = mesh.vertices[edges]
-    on_border = np.all(np.isclose(np.abs(ends[:, :, 0]), 1.0) | np.isclose(np.abs(ends[:, :, 1]), 1.0),
-                       axis=1) & (np.isclose(ends[:, 0, 0], ends[:, 1, 0]) |
-                                  np.isclose(ends[:, 0, 1], ends[:, 1, 1]))
+    both_on_edge = np.all(np.isclose(np.abs(ends[:, :, 0]), 1.0)
+                          | np.isclose(np.abs(ends[:, :, 1]), 1.0), axis=1)
+    along_edge = (np.isclose(ends[:, 0, 0], ends[:, 1, 0])
+                  | np.isclose(ends[:, 0, 1], ends[:, 1, 1]))
+    on_border = both_on_edge & along_edge
     assert np.all(counts[~on_border] == 2)
     assert np.all(counts[on_border] == 1)
     assert np.unique(mesh.face_sizes).tolist() == [3, 4]       # fans exist: refinement levels met

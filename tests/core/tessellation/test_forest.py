@@ -7,9 +7,18 @@ import pytest
 from core import ParametricTorus, Sphere
 from core.parametric import BezierPatches, KleinBottle, Mobius, Revolution
 from core.tessellation import tessellate
-from core.tessellation.adaptive import (_Forest, _Topology, _bezier_controls, _bezier_sums,
-                                        _conform, _directed_links, _foot_point_distance,
-                                        _initial_leaves, _shared_sides, _topologies)
+from core.tessellation.adaptive import (
+    _bezier_controls,
+    _bezier_sums,
+    _conform,
+    _directed_links,
+    _foot_point_distance,
+    _Forest,
+    _initial_leaves,
+    _shared_sides,
+    _topologies,
+    _Topology,
+)
 from core.tolerances import ADAPTIVE_ANGLE_TOLERANCE
 
 
@@ -29,7 +38,7 @@ def test_batched_bezier_evaluation_is_each_patchs_own(rng):
 
 def test_batched_topologies_match_one_by_one():
     patches = BezierPatches.teapot().patches
-    for batched, patch in zip(_topologies(patches, 8), patches):
+    for batched, patch in zip(_topologies(patches, 8), patches, strict=True):
         alone = _Topology(patch, 8)
         assert np.array_equal(batched.sides, alone.sides)
         assert (batched.pole_u0, batched.pole_u1, batched.pole_v0, batched.pole_v1) == \

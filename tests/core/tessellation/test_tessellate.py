@@ -72,7 +72,8 @@ def test_closed_surfaces_give_closed_meshes(name):
     corners = mesh.corner_verts
     starts = mesh.loop_starts
     face = np.repeat(np.arange(mesh.face_count), mesh.face_sizes)
-    nxt = corners[starts[face] + (np.arange(len(corners)) - starts[face] + 1) % mesh.face_sizes[face]]
+    following = (np.arange(len(corners)) - starts[face] + 1) % mesh.face_sizes[face]
+    nxt = corners[starts[face] + following]
     directed = np.stack([corners, nxt], axis=1)
     # Every directed edge appears once and its reverse once: closed and consistently wound.
     assert len({tuple(e) for e in directed}) == len(directed)
