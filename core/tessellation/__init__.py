@@ -20,6 +20,7 @@ from .adaptive import tessellate_parametric, tessellate_patches
 from .deviation import measure_deviation
 from .mesh import PolyMesh, grid_mesh
 from .octree import tessellate_formula
+from .solids import SOLID_TYPES, tessellate_solid
 
 _BUILDERS = {
     Sphere: implicit.sphere,
@@ -52,7 +53,8 @@ def tessellate(surface, tolerance, progress=None, **options):
         ``patches``, such as ``BezierPatches``, goes through ``adaptive.tessellate_patches``),
         an ``ImplicitFormula`` (interval octree and marching tetrahedra, see
         ``octree.tessellate_formula``, whose ``max_leaves`` may be passed as an option), a CSG
-        tree (meshed as its formula, ``core.csg.formula``), or an ``Instance`` of one of them.
+        tree (meshed as its formula, ``core.csg.formula``), a ``Box``, ``Disc`` or ``Partial``
+        (``solids.tessellate_solid``), or an ``Instance`` of one of them.
     tolerance : float
         Largest allowed distance between mesh and surface, in the surface's length unit.
     progress : callable or None
@@ -85,6 +87,9 @@ def tessellate(surface, tolerance, progress=None, **options):
         if progress is not None:
             progress(1.0, "done")
         return mesh
+    if isinstance(surface, SOLID_TYPES):
+        # Box, Disc and partial primitives: parameter grids cut on their edges (solids.py).
+        return tessellate_solid(surface, tolerance, progress=progress)
     if isinstance(surface, ParametricSurface):
         patches = getattr(surface, "patches", None)       # a patch set, e.g. BezierPatches
         if patches is not None:
