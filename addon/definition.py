@@ -73,6 +73,36 @@ Blender). The texts are read by the core's own formula parser (``core.formula``)
 is data, never code, whoever wrote the file. An error names the field it is in, and a text error
 keeps its position (``formula_x: unknown function 'sinn' at column 7``). The presets of
 ``core.formula.presets`` are definitions of these two families (:func:`preset_values`).
+
+Solids and shapes
+-----------------
+- Box: ``dimensions``, the full size along X, Y, Z (``core.Box`` takes half-extents, so it is
+  ``Box(dimensions / 2)``). Full sizes, because that is what a Blender user reads everywhere
+  else: the cube primitive's ``size`` is its edge length (2 by default) and the N panel's
+  Dimensions are full sizes; the default 2 × 2 × 2 is Blender's default cube.
+- Disc: ``radius`` and ``inner_radius`` (0: a full disc, else an annulus), in local XY facing +Z,
+  like Blender's Circle with its fill (``core.Disc``).
+- Superellipsoid: POV-Ray's ``superellipsoid { <e, n> }`` (``core.Superellipsoid``, of unit
+  size) scaled to ``semi_axes`` along X, Y, Z (a ``core.Instance``), with ``exponent_e`` (the
+  section in XY) and ``exponent_n`` (along Z) in ``SUPERELLIPSOID_EXPONENT_RANGE``
+  (core/tolerances.py); 1 and 1 is an ellipsoid, small values approach a box.
+- Supertoroid: ``major_radius``, ``minor_radius`` and the same two exponents
+  (``core.Supertoroid``, Extra Objects' supertoroid as a solid).
+- Partial shapes: the Sphere, Cylinder, Cone and Torus families (:data:`PARTIAL_FAMILIES`) take
+  ``sweep_angle`` (PBRT's ``phimax``: the azimuth kept, from +X toward +Y, up to 360°) and
+  ``height_range`` (the band of height kept, as two fractions from the bottom (0) to the top
+  (1) of the primitive). New parameters on the existing families rather than new families,
+  because a cut is a property of the same shape (the redo panel and the Object panel show it
+  beside the radius, one family switch fewer); fractions rather than z values, so that the
+  default (0, 1) means "the whole height" at any radius or depth and a cut stays where it is
+  when the shape is resized. At the defaults the surface is the whole primitive itself, not a
+  ``core.Partial`` of it, so existing objects mesh and intersect exactly as before. A cut
+  primitive is ``core.Partial(whole, sweep_angle, (z_min, z_max))``: an open surface (no caps
+  over the cuts, as PBRT's partial shapes have none); a capped cylinder's or cone's own caps
+  are kept where the height band keeps their plane, as the core intersects them.
+
+The Superellipsoid and Supertoroid are meshed by the core's interval octree, so they start
+from the implicit formula's default tolerance (5e-3) to keep an Add under about 2 s.
 """
 
 import dataclasses
@@ -85,6 +115,7 @@ from ..core.formula.presets import PRESETS
 from ..core.implicit.quadric import classify_quadric
 from ..core.parametric.teapot import teapot_control_points
 from ..core.tessellation import tessellate
+from ..core.tolerances import SUPERELLIPSOID_EXPONENT_RANGE
 
 #: Default relative tolerance (fraction of the surface's size, see the module docstring).
 DEFAULT_TOLERANCE = 1e-3
@@ -227,15 +258,20 @@ MAX_FORMULA_PARAMETERS = 32
 #: would make the panel's message as long).
 MAX_PARAMETER_NAME = 64
 
-#: The families, in menu order: the implicit ones, then the parametric ones.
+#: The families: the implicit ones, then the parametric ones, then the formula ones, then the
+#: solids of issue 13. This is the order of the family enum's stored numbers, so a family is
+#: only ever appended; the Add menu's order is ``operators_add.classes``.
 FAMILIES = {
     family.identifier: family
     for family in (
-        Family("SPHERE", "Sphere", "MESH_UVSPHERE", ("radius",)),
+        Family("SPHERE", "Sphere", "MESH_UVSPHERE", ("radius", "sweep_angle", "height_range")),
         Family("PLANE", "Plane", "MESH_PLANE", ("size",)),
-        Family("CYLINDER", "Cylinder", "MESH_CYLINDER", ("radius", "depth", "caps")),
-        Family("CONE", "Cone", "MESH_CONE", ("radius1", "radius2", "depth", "caps")),
-        Family("TORUS", "Torus", "MESH_TORUS", ("major_radius", "minor_radius")),
+        Family("CYLINDER", "Cylinder", "MESH_CYLINDER",
+               ("radius", "depth", "caps", "sweep_angle", "height_range")),
+        Family("CONE", "Cone", "MESH_CONE",
+               ("radius1", "radius2", "depth", "caps", "sweep_angle", "height_range")),
+        Family("TORUS", "Torus", "MESH_TORUS",
+               ("major_radius", "minor_radius", "sweep_angle", "height_range")),
         Family("QUADRIC", "Quadric", "SPHERE",
                ("quadric_kind", "semi_axes", *COEFFICIENT_PARAMETERS, "clip_box")),
         Family("PARAMETRIC_SPHERE", "Parametric Sphere", "SURFACE_NSPHERE", ("radius",),
@@ -259,8 +295,39 @@ FAMILIES = {
                ("formula_x", "formula_y", "formula_z", "domain_u", "domain_v", "periodic_u",
                 "periodic_v", FORMULA_PARAMETERS),
                parametric=True, default_tolerance=2e-3, formula=True),
+        # Solids and shapes of issue 13 (see "Solids and shapes" in the module docstring).
+        # Appended, not inserted in menu order: the family enum stores each family's index,
+        # so an earlier family keeps its number in saved files; the Add menu orders them
+        # (``operators_add.classes``).
+        Family("BOX", "Box", "MESH_CUBE", ("dimensions",)),
+        Family("DISC", "Disc", "MESH_CIRCLE", ("radius", "inner_radius")),
+        Family("SUPERELLIPSOID", "Superellipsoid", "META_CUBE",
+               ("semi_axes", "exponent_e", "exponent_n"), default_tolerance=5e-3),
+        Family("SUPERTOROID", "Supertoroid", "MESH_TORUS",
+               ("major_radius", "minor_radius", "exponent_e", "exponent_n"),
+               default_tolerance=5e-3),
     )
 }
+
+#: The solids and shapes of issue 13 with families of their own; their Add reports name the
+#: fields by their UI labels (``Dimensions must be ...``), as the formula families' do.
+SOLID_FAMILIES = ("BOX", "DISC", "SUPERELLIPSOID", "SUPERTOROID")
+
+#: The parameters that cut a primitive of :data:`PARTIAL_FAMILIES`.
+PARTIAL_PARAMETERS = ("sweep_angle", "height_range")
+
+#: Families whose primitive can be cut to a sector and a height band (``core.Partial``); their
+#: ``sweep_angle`` and ``height_range`` are the last parameters (see the module docstring).
+PARTIAL_FAMILIES = ("SPHERE", "CYLINDER", "CONE", "TORUS")
+
+#: Full turn: a ``sweep_angle`` of this keeps every azimuth.
+FULL_TURN = 2.0 * np.pi
+
+#: Families meshed by the core's interval octree (``core.tessellation.octree``) whose exact
+#: normal can be undefined at points (a superellipsoid's exponent above 2 makes edges where
+#: |x|^(2/e) has no derivative): those corners take their face's normal, as the formula
+#: families' do (:func:`_fill_undefined_normals`).
+OCTREE_FAMILIES = ("SUPERELLIPSOID", "SUPERTOROID")
 
 #: Default value of every parameter; equal to Blender's primitive operators where they exist.
 DEFAULTS = {
@@ -299,6 +366,14 @@ DEFAULTS = {
     "periodic_u": True,
     "periodic_v": True,
     FORMULA_PARAMETERS: (),
+    # Solids and shapes: Blender's default cube (2 × 2 × 2), a disc of radius 1 with no hole,
+    # POV-Ray's superellipsoid <1, 1> (a sphere), the whole sweep and height of a primitive.
+    "dimensions": (2.0, 2.0, 2.0),
+    "inner_radius": 0.0,
+    "exponent_e": 1.0,
+    "exponent_n": 1.0,
+    "sweep_angle": FULL_TURN,
+    "height_range": (0.0, 1.0),
 }
 
 #: Parameters holding vectors (read as tuples of float): 3-vectors, ranges and ``profile``.
@@ -335,8 +410,10 @@ def family_values(family, source):
             value = float(value)
         elif name == FORMULA_PARAMETERS:
             value = tuple((key, intended_float(number)) for key, number in parameter_pairs(value))
-        if name in ("domain_u", "domain_v"):
+        if name in ("domain_u", "domain_v", "height_range"):
             value = tuple(intended_float(component) for component in value)
+        if name == "sweep_angle":
+            value = intended_float(value)  # 2π stored as float32 reads back as 2π
         values[name] = value
     return values
 
@@ -438,21 +515,12 @@ def surface_from_values(family, values):
     _check_lengths({name: value for name, value in values.items()
                     if name not in COEFFICIENT_PARAMETERS
                     and not (coefficients and name == "semi_axes")})
-    if family == "SPHERE":
-        return core.Sphere(radius=values["radius"])
+    if family in PARTIAL_FAMILIES:
+        return partial_surface(_whole_primitive(family, values), values)
     if family == "PLANE":
         return core.Plane(size=values["size"])
-    if family == "CYLINDER":
-        return core.Cylinder(radius=values["radius"], depth=values["depth"], caps=values["caps"])
-    if family == "CONE":
-        return core.Cone(
-            radius1=values["radius1"],
-            radius2=values["radius2"],
-            depth=values["depth"],
-            caps=values["caps"],
-        )
-    if family == "TORUS":
-        return core.Torus(major_radius=values["major_radius"], minor_radius=values["minor_radius"])
+    if family in SOLID_FAMILIES:
+        return _solid_surface(family, values)
     if coefficients:
         return coefficient_quadric(values)
     try:
@@ -464,6 +532,105 @@ def surface_from_values(family, values):
         if message[:2] in ("a ", "b ", "c "):  # the core names the semi-axes a, b, c
             raise ValueError(f"semi_axes: {message}") from None
         raise
+
+
+def _whole_primitive(family, values):
+    """The whole sphere, cylinder, cone or torus of a definition (before any cut)."""
+    if family == "SPHERE":
+        return core.Sphere(radius=values["radius"])
+    if family == "CYLINDER":
+        return core.Cylinder(radius=values["radius"], depth=values["depth"], caps=values["caps"])
+    if family == "CONE":
+        return core.Cone(
+            radius1=values["radius1"],
+            radius2=values["radius2"],
+            depth=values["depth"],
+            caps=values["caps"],
+        )
+    return core.Torus(major_radius=values["major_radius"], minor_radius=values["minor_radius"])
+
+
+def is_whole(values):
+    """Whether a definition's ``sweep_angle`` and ``height_range`` keep the whole primitive.
+
+    Values without them (an older script's) keep it too.
+    """
+    sweep = values.get("sweep_angle", FULL_TURN)
+    band = tuple(values.get("height_range", (0.0, 1.0)))
+    return sweep == FULL_TURN and band == (0.0, 1.0)
+
+
+def partial_surface(whole, values):
+    """``whole`` cut to its ``sweep_angle`` and ``height_range`` (``core.Partial``), or ``whole``
+    itself when they keep all of it, so an uncut primitive is exactly what it was before.
+
+    Parameters
+    ----------
+    whole : core.Sphere, core.Cylinder, core.Cone or core.Torus
+    values : mapping
+        ``sweep_angle`` (radians, in (0, 2π]) and ``height_range`` (two fractions
+        0 ≤ low < high ≤ 1 of the primitive's height, from its bottom).
+
+    Returns
+    -------
+    core surface
+        ``whole`` or ``core.Partial(whole, sweep_angle, (z_min, z_max))`` with
+        z = bottom + fraction · (top − bottom) of ``whole.bounds()``.
+
+    Raises
+    ------
+    ValueError
+        Naming ``sweep_angle`` or ``height_range``.
+    """
+    if is_whole(values):
+        return whole
+    sweep = float(values["sweep_angle"])
+    if not 0.0 < sweep <= FULL_TURN:  # NaN fails too
+        raise ValueError(f"sweep_angle must be above 0° and at most 360°, got "
+                         f"{np.degrees(sweep):g}°")
+    low, high = (float(f) for f in values["height_range"])
+    if not 0.0 <= low < high <= 1.0:  # NaN fails too
+        raise ValueError(f"height_range must be two fractions of the height from 0 to 1, the "
+                         f"first below the second, got ({low:g}, {high:g})")
+    bottom, top = (float(corner[2]) for corner in whole.bounds())
+    # The ends of the band exactly at the primitive's own ends where the fraction is 0 or 1.
+    z_min = bottom if low == 0.0 else bottom + low * (top - bottom)
+    z_max = top if high == 1.0 else bottom + high * (top - bottom)
+    return core.Partial(whole, phi_max=sweep, z_range=(z_min, z_max))
+
+
+def _solid_surface(family, values):
+    """The core surface of a Box, Disc, Superellipsoid or Supertoroid definition."""
+    if family == "BOX":
+        dimensions = np.asarray(values["dimensions"], dtype=np.float64)
+        if dimensions.shape != (3,) or not (dimensions > 0.0).all():  # NaN fails too
+            raise ValueError(f"dimensions must be three positive lengths (the box's full size "
+                             f"along X, Y, Z), got {_plain_vector(values['dimensions'])}")
+        return core.Box(size=0.5 * dimensions)
+    if family == "DISC":
+        return core.Disc(radius=values["radius"], inner_radius=values["inner_radius"])
+    try:
+        if family == "SUPERTOROID":
+            return core.Supertoroid(values["major_radius"], values["minor_radius"],
+                                    e=values["exponent_e"], n=values["exponent_n"])
+        semi_axes = np.asarray(values["semi_axes"], dtype=np.float64)
+        if semi_axes.shape != (3,) or not (semi_axes > 0.0).all():  # NaN fails too
+            raise ValueError(f"semi_axes must be three positive lengths, got "
+                             f"{_plain_vector(values['semi_axes'])}")
+        unit = core.Superellipsoid(e=values["exponent_e"], n=values["exponent_n"])
+    except ValueError as error:
+        # The core names the exponents e and n (POV-Ray's names); the fields are exponent_e/_n.
+        message = str(error)
+        if message[:2] in ("e ", "n "):
+            raise ValueError(f"exponent_{message[0]}{message[1:]}") from None
+        raise
+    # The unit superellipsoid scaled to its semi-axes along local X, Y, Z.
+    return core.Instance(unit, np.diag([*semi_axes, 1.0]))
+
+
+def _plain_vector(vector):
+    """A vector in a message: ``(1, -2, 3)``."""
+    return "(" + ", ".join(f"{float(c):g}" for c in vector) + ")"
 
 
 def _parametric_surface(family, values):
@@ -917,7 +1084,7 @@ def build_preview(family, values, tolerance):
             raise
         # The shallower tree cannot reach the tolerance: the core's full depth may (slower).
         mesh = tessellate(surface, absolute_tolerance, **options)
-    if _family(family).formula:
+    if _family(family).formula or family in OCTREE_FAMILIES:
         mesh = _fill_undefined_normals(mesh)
     if mesh.face_count == 0:
         # An implicit formula whose zero set misses the box, or whose every piece is thinner

@@ -75,9 +75,14 @@ class AnalyticAddBase(AddObjectHelper):
         try:
             built = definition.build_preview(family.identifier, values, self.tolerance)
         except ValueError as error:
-            # The formula families name the field by its label ("X(u, v): unknown function
-            # 'sinn' at column 7"); the others keep the identifiers their scripts match.
-            message = properties.ui_text(str(error)) if family.formula else str(error)
+            # The formula families and the solids name the field by its label ("X(u, v):
+            # unknown function 'sinn' at column 7", "Dimensions must be ..."), as do the cuts
+            # of a partial primitive ("Sweep must be ..."); the others keep the identifiers
+            # their scripts match.
+            message = str(error)
+            if (family.formula or family.identifier in definition.SOLID_FAMILIES
+                    or message.startswith(definition.PARTIAL_PARAMETERS)):
+                message = properties.ui_text(message)
             self.report({"ERROR"}, f"Cannot add {family.label}: {message}")
             return {"CANCELLED"}
         finally:
@@ -227,6 +232,23 @@ MESH_OT_analytic_klein_bottle_add = _operator_class(
     "Add a figure-8 Klein bottle around local Z (one-sided, passes through itself)",
 )
 
+MESH_OT_analytic_box_add = _operator_class(
+    "BOX", "MESH_OT_analytic_box_add",
+    "Add an analytic box of the given full dimensions (the default is Blender's default cube)",
+)
+MESH_OT_analytic_disc_add = _operator_class(
+    "DISC", "MESH_OT_analytic_disc_add",
+    "Add an analytic disc, or an annulus with an inner radius, in local XY facing +Z",
+)
+MESH_OT_analytic_superellipsoid_add = _operator_class(
+    "SUPERELLIPSOID", "MESH_OT_analytic_superellipsoid_add",
+    "Add POV-Ray's superellipsoid: rounded box to ellipsoid to pinched star, by two exponents",
+)
+MESH_OT_analytic_supertoroid_add = _operator_class(
+    "SUPERTOROID", "MESH_OT_analytic_supertoroid_add",
+    "Add a supertoroid: a torus whose ring and tube sections are superellipses",
+)
+
 MESH_OT_analytic_implicit_formula_add = _operator_class(
     "IMPLICIT_FORMULA", "MESH_OT_analytic_implicit_formula_add",
     "Add a surface F(x, y, z) = 0 of your own formula inside a box (or a preset); the text is "
@@ -238,14 +260,19 @@ MESH_OT_analytic_parametric_formula_add = _operator_class(
     "the add-on's own formula parser and never run as code",
 )
 
-#: Add operators in menu order.
+#: Add operators in menu order: Blender's (Plane, Cube, Circle, ...) puts the Box after the
+#: Plane and the Disc after it, the superquadrics after the Torus and Quadric.
 classes = (
     MESH_OT_analytic_sphere_add,
     MESH_OT_analytic_plane_add,
+    MESH_OT_analytic_box_add,
+    MESH_OT_analytic_disc_add,
     MESH_OT_analytic_cylinder_add,
     MESH_OT_analytic_cone_add,
     MESH_OT_analytic_torus_add,
     MESH_OT_analytic_quadric_add,
+    MESH_OT_analytic_superellipsoid_add,
+    MESH_OT_analytic_supertoroid_add,
     MESH_OT_analytic_parametric_sphere_add,
     MESH_OT_analytic_parametric_torus_add,
     MESH_OT_analytic_revolution_add,

@@ -229,7 +229,8 @@ def parameter_property(name, update=None, family=None, animatable=False, remembe
                             items=definition.QUADRIC_KINDS, default=default, **extra)
     if name in ("semi_axes", "clip_box"):
         label, description = {
-            "semi_axes": ("Semi Axes", "Semi-axes a, b, c of the quadric along local X, Y, Z"),
+            "semi_axes": ("Semi Axes", "Semi-axes a, b, c of the quadric or superellipsoid "
+                          "along local X, Y, Z"),
             "clip_box": ("Clip Box", (
                 "Half-extents of the box the quadric is clipped to: the local box for a named "
                 "kind; for Coefficients, a box along the quadric's principal axes centred on its "
@@ -311,8 +312,37 @@ def parameter_property(name, update=None, family=None, animatable=False, remembe
                 "closes the surface there"),
             size=2 * definition.MAX_PROFILE_POINTS, default=default, subtype="NONE",
             unit="LENGTH", **extra)
+    if name == "dimensions":
+        return FloatVectorProperty(
+            name="Dimensions", description="Full size of the box along local X, Y, Z (Blender's "
+            "default cube is 2 × 2 × 2)", size=3, default=default, subtype="XYZ_LENGTH",
+            unit="LENGTH", soft_min=0.0, **extra)
+    if name in ("exponent_e", "exponent_n"):
+        low, high = definition.SUPERELLIPSOID_EXPONENT_RANGE
+        label, description = {
+            "exponent_e": ("Exponent E", "East-west exponent e (the section in local XY): 1 "
+                           "round, toward 0 square, 2 a diamond, above 2 pinched"),
+            "exponent_n": ("Exponent N", "North-south exponent n (the section along local Z): "
+                           "1 round, toward 0 square, 2 a diamond, above 2 pinched"),
+        }[name]
+        return FloatProperty(name=label, description=f"{description} ({low:g} to {high:g})",
+                             default=default, soft_min=low, soft_max=high, step=10,
+                             precision=3, **extra)
+    if name == "sweep_angle":
+        return FloatProperty(
+            name="Sweep", description="Azimuth kept, from local +X toward +Y (360° keeps the "
+            "whole shape; less leaves an open sector, as PBRT's phimax)", default=default,
+            soft_min=0.0, soft_max=definition.FULL_TURN, subtype="ANGLE", unit="ROTATION",
+            **extra)
+    if name == "height_range":
+        return FloatVectorProperty(
+            name="Height Range", description="Band of height kept, as fractions from the "
+            "bottom (0) to the top (1) of the shape; (0, 1) keeps all of it", size=2,
+            default=default, soft_min=0.0, soft_max=1.0, subtype="NONE", step=5,
+            precision=3, **extra)
     label, description = {
         "radius": ("Radius", "Radius"),
+        "inner_radius": ("Inner Radius", "Radius of the hole in the disc (0: a full disc)"),
         "half_width": ("Half Width", (
             "Half the width of the Möbius strip, across its centre circle (less than the "
             "radius)")),
@@ -440,6 +470,12 @@ class AnalyticSurfaceProperties(bpy.types.PropertyGroup):
     periodic_u: _parameter("periodic_u")
     periodic_v: _parameter("periodic_v")
     formula_parameters: formula_parameters_property()
+    dimensions: _parameter("dimensions")
+    inner_radius: _parameter("inner_radius")
+    exponent_e: _parameter("exponent_e")
+    exponent_n: _parameter("exponent_n")
+    sweep_angle: _parameter("sweep_angle")
+    height_range: _parameter("height_range")
     #: Active row of the parameter list in the panel (not part of the definition).
     formula_parameter_index: IntProperty(name="Active Parameter", default=0, min=0,
                                          options=set())

@@ -17,8 +17,11 @@ def core(addon_module):
 
 
 def test_families_in_menu_order_implicit_then_parametric_then_formulas(definition):
+    # The solids of issue 13 come last (the family enum stores indices; the Add menu orders
+    # them, tests/addon/test_solids.py).
     assert list(definition.FAMILIES) == ["SPHERE", "PLANE", "CYLINDER", "CONE", "TORUS",
-                                         "QUADRIC", *PARAMETRIC_FAMILIES, *FORMULA_FAMILIES]
+                                         "QUADRIC", *PARAMETRIC_FAMILIES, *FORMULA_FAMILIES,
+                                         *definition.SOLID_FAMILIES]
     assert [f.identifier for f in definition.FAMILIES.values()
             if f.parametric and not f.formula] == PARAMETRIC_FAMILIES
     assert [f.identifier for f in definition.FAMILIES.values() if f.formula] == FORMULA_FAMILIES
@@ -39,7 +42,8 @@ def test_quadric_kinds_are_the_cores_then_coefficients(definition, core):
 def test_family_values_reads_only_the_family_parameters(definition):
     source = SimpleNamespace(**definition.DEFAULTS, tolerance=1e-3)
     assert definition.family_values("CONE", source) == dict(radius1=1.0, radius2=0.0, depth=2.0,
-                                                            caps=True)
+                                                            caps=True, sweep_angle=2 * np.pi,
+                                                            height_range=(0.0, 1.0))
     quadric = definition.family_values("QUADRIC", source)
     assert quadric == dict(quadric_kind="ELLIPSOID", semi_axes=(1.0, 1.0, 1.0),
                            quadric_diagonal=(1.0, 1.0, 1.0), quadric_off_diagonal=(0.0, 0.0, 0.0),
@@ -297,7 +301,8 @@ def test_shown_parameters_follow_the_quadric_kind(definition):
     assert definition.shown_parameters("QUADRIC", "COEFFICIENTS") == [
         "quadric_kind", "quadric_diagonal", "quadric_off_diagonal", "quadric_linear",
         "quadric_constant", "clip_box"]
-    assert definition.shown_parameters("CONE") == ["radius1", "radius2", "depth", "caps"]
+    assert definition.shown_parameters("CONE") == ["radius1", "radius2", "depth", "caps",
+                                                   "sweep_angle", "height_range"]
 
 
 @pytest.mark.parametrize("kind, semi_axes", [

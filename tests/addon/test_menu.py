@@ -12,10 +12,14 @@ import pytest
 EXPECTED_ENTRIES = [
     ("mesh.analytic_sphere_add", "Sphere"),
     ("mesh.analytic_plane_add", "Plane"),
+    ("mesh.analytic_box_add", "Box"),          # issue 13: Box after Plane, Disc after it,
+    ("mesh.analytic_disc_add", "Disc"),        # as Blender lists Plane, Cube, Circle
     ("mesh.analytic_cylinder_add", "Cylinder"),
     ("mesh.analytic_cone_add", "Cone"),
     ("mesh.analytic_torus_add", "Torus"),
     ("mesh.analytic_quadric_add", "Quadric"),
+    ("mesh.analytic_superellipsoid_add", "Superellipsoid"),
+    ("mesh.analytic_supertoroid_add", "Supertoroid"),
 ]
 
 #: After a separator and a "Parametric" heading: the parametric families.

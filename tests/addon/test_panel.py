@@ -84,12 +84,16 @@ def test_panel_polls_only_for_analytic_objects(bpy_module, panel):
     assert not panel.poll(SimpleNamespace(object=None))
 
 
+CUTS = ["sweep_angle", "height_range"]
+
+
 @pytest.mark.parametrize("operator_name, arguments, parameters", [
-    ("analytic_sphere_add", {}, ["radius"]),
+    # Sphere, Cylinder, Cone and Torus end with their cuts (issue 13, partial shapes).
+    ("analytic_sphere_add", {}, ["radius", *CUTS]),
     ("analytic_plane_add", {}, ["size"]),
-    ("analytic_cylinder_add", {}, ["radius", "depth", "caps"]),
-    ("analytic_cone_add", {}, ["radius1", "radius2", "depth", "caps"]),
-    ("analytic_torus_add", {}, ["major_radius", "minor_radius"]),
+    ("analytic_cylinder_add", {}, ["radius", "depth", "caps", *CUTS]),
+    ("analytic_cone_add", {}, ["radius1", "radius2", "depth", "caps", *CUTS]),
+    ("analytic_torus_add", {}, ["major_radius", "minor_radius", *CUTS]),
     ("analytic_quadric_add", dict(quadric_kind="HYPERBOLOID_ONE_SHEET"),
      ["quadric_kind", "semi_axes", "clip_box"]),
     ("analytic_quadric_add", dict(quadric_kind="ELLIPSOID"), ["quadric_kind", "semi_axes"]),
