@@ -81,6 +81,11 @@ TESSELLATION_MAX_SEGMENTS = 4096
 PROJECTION_STEPS = 8
 PROJECTION_CONVERGED = 16.0 * MACHINE_EPSILON
 
+#: Superquadric meshes (core/tessellation/superquadrics.py): a Newton foot of a sample point
+#: counts as a point of the surface where |F| of the unit-size formula (values O(1) near the
+#: surface) is at most this, a few hundred roundings of its sum of powers.
+SUPERQUADRIC_ON_SURFACE = 256.0 * MACHINE_EPSILON
+
 #: Quadric classification: eigenvalues of A below this fraction of the largest count as zero
 #: (a paraboloid's missing square term), and a completed-square constant below it (relative to
 #: the quadric's scale) makes a cone. A float64 eigen-decomposition is accurate to about

@@ -21,6 +21,7 @@ from .deviation import measure_deviation
 from .mesh import PolyMesh, grid_mesh
 from .octree import tessellate_formula
 from .solids import SOLID_TYPES, tessellate_solid
+from .superquadrics import SUPERQUADRIC_TYPES, tessellate_superquadric
 
 _BUILDERS = {
     Sphere: implicit.sphere,
@@ -54,7 +55,8 @@ def tessellate(surface, tolerance, progress=None, **options):
         an ``ImplicitFormula`` (interval octree and marching tetrahedra, see
         ``octree.tessellate_formula``, whose ``max_leaves`` may be passed as an option), a CSG
         tree (meshed as its formula, ``core.csg.formula``), a ``Box``, ``Disc`` or ``Partial``
-        (``solids.tessellate_solid``), or an ``Instance`` of one of them.
+        (``solids.tessellate_solid``), a ``Superellipsoid`` or ``Supertoroid``
+        (``superquadrics.tessellate_superquadric``), or an ``Instance`` of one of them.
     tolerance : float
         Largest allowed distance between mesh and surface, in the surface's length unit.
     progress : callable or None
@@ -82,6 +84,9 @@ def tessellate(surface, tolerance, progress=None, **options):
     if isinstance(surface, CSG):
         # A CSG tree is meshed as the one formula of its primitives (core.csg.formula).
         surface = csg_formula(surface)
+    if isinstance(surface, SUPERQUADRIC_TYPES):
+        # Superellipsoid and supertoroid: Barr's parameterisation (superquadrics.py).
+        return tessellate_superquadric(surface, tolerance, progress=progress)
     if isinstance(surface, ImplicitFormula):
         mesh = tessellate_formula(surface, tolerance, progress=progress, **options)
         if progress is not None:
