@@ -101,8 +101,12 @@ Solids and shapes
   over the cuts, as PBRT's partial shapes have none); a capped cylinder's or cone's own caps
   are kept where the height band keeps their plane, as the core intersects them.
 
-The Superellipsoid and Supertoroid are meshed by the core's interval octree, so they start
-from the implicit formula's default tolerance (5e-3) to keep an Add under about 2 s.
+The Superellipsoid and Supertoroid are meshed on Barr's parameterisation
+(``core.tessellation.superquadrics``), in well under a second at their default tolerance
+(5e-3, the implicit formula's: a pinched exponent of 8 needs 40k faces at 1e-3) over most of the
+exponent range; where a boxy section meets a pinched profile (one exponent 0.1 or less, the
+other 3 or more) the grid's bound does not come down and the core refuses it with a message,
+after up to tens of seconds at fine tolerances.
 """
 
 import dataclasses
@@ -323,11 +327,10 @@ PARTIAL_FAMILIES = ("SPHERE", "CYLINDER", "CONE", "TORUS")
 #: Full turn: a ``sweep_angle`` of this keeps every azimuth.
 FULL_TURN = 2.0 * np.pi
 
-#: Families meshed by the core's interval octree (``core.tessellation.octree``) whose exact
-#: normal can be undefined at points (a superellipsoid's exponent above 2 makes edges where
-#: |x|^(2/e) has no derivative): those corners take their face's normal, as the formula
-#: families' do (:func:`_fill_undefined_normals`).
-OCTREE_FAMILIES = ("SUPERELLIPSOID", "SUPERTOROID")
+#: Families whose exact normal is undefined along creases (an exponent above 2): the core's
+#: mesh gives those corners the limit normal from their face; any corner still undefined takes
+#: its face's normal, as the formula families' do (:func:`_fill_undefined_normals`).
+CREASED_FAMILIES = ("SUPERELLIPSOID", "SUPERTOROID")
 
 #: Default value of every parameter; equal to Blender's primitive operators where they exist.
 DEFAULTS = {
@@ -1084,7 +1087,7 @@ def build_preview(family, values, tolerance):
             raise
         # The shallower tree cannot reach the tolerance: the core's full depth may (slower).
         mesh = tessellate(surface, absolute_tolerance, **options)
-    if _family(family).formula or family in OCTREE_FAMILIES:
+    if _family(family).formula or family in CREASED_FAMILIES:
         mesh = _fill_undefined_normals(mesh)
     if mesh.face_count == 0:
         # An implicit formula whose zero set misses the box, or whose every piece is thinner

@@ -259,3 +259,17 @@ def test_the_earlier_families_keep_their_stored_enum_numbers(bpy_module, addon_m
     assert [numbers[name] for name in earlier] == list(range(14))
     assert sorted(numbers[name] for name in ("BOX", "DISC", "SUPERELLIPSOID", "SUPERTOROID")) \
         == [14, 15, 16, 17]
+
+
+def test_a_pinched_superellipsoid_adds_without_freezing(clean_scene, addon_module):
+    """Issue 13 regression: exponents of 8 kept the octree refining for minutes (Blender
+    frozen); on Barr's grid the Add is within the tolerance, with finite exact normals."""
+    bpy = clean_scene
+    obj = add(bpy, "analytic_superellipsoid_add", exponent_e=8.0, exponent_n=8.0)
+    props = obj.analytic_surface
+    assert props.status == "" and 0 < props.face_count < 50_000
+    assert props.max_deviation <= np.float32(props.tolerance * 1.0625) * (1 + 1e-6)
+    definition = definition_of(addon_module)
+    built = definition.build_preview("SUPERELLIPSOID", definition.family_values(
+        "SUPERELLIPSOID", props), props.tolerance)
+    assert np.isfinite(built.mesh.corner_normals).all()
