@@ -460,10 +460,15 @@ def test_writes_during_an_unlocked_render_in_a_window_are_refused(clean_scene, a
     assert_preview_is(addon_module, obj, fcurve(obj, "analytic_surface.minor_radius").evaluate(11))
 
 
+#: The Torus's sweep and height band at "the whole torus" (issue 13's partial shapes).
+WHOLE_CUTS = {"sweep_angle": 2.0 * np.pi, "height_range": (0.0, 1.0)}
+
+
 def test_the_cache_keeps_within_its_budget_dropping_the_oldest(clean_scene, addon_module,
                                                                animation, monkeypatch):
     def values(minor):
-        return {"major_radius": MAJOR, "minor_radius": minor}
+        # With the Torus's cuts at "whole" (issue 13 added them to its parameters).
+        return {"major_radius": MAJOR, "minor_radius": minor, **WHOLE_CUTS}
 
     one = animation._size_of(animation.cached_build("TORUS", values(0.2), TOLERANCE))
     animation.clear_cache()
@@ -486,11 +491,12 @@ def test_definition_keys_compare_equal_for_equal_definitions_nan_included(addon_
     """NaN ≠ NaN: a refused NaN definition must still match its key, or it is retried each frame
     (Blender's drivers give 0 for NaN, so a NaN comes only from a stored value)."""
     nan = float("nan")
-    key = animation.definition_key("TORUS", {"major_radius": 1.0, "minor_radius": nan}, nan)
-    assert key == animation.definition_key("TORUS", {"major_radius": 1.0, "minor_radius": nan},
-                                           nan)
-    assert key != animation.definition_key("TORUS", {"major_radius": 1.0, "minor_radius": 0.5},
-                                           nan)
+    key = animation.definition_key("TORUS", {"major_radius": 1.0, "minor_radius": nan,
+                                             **WHOLE_CUTS}, nan)
+    assert key == animation.definition_key("TORUS", {"major_radius": 1.0, "minor_radius": nan,
+                                                     **WHOLE_CUTS}, nan)
+    assert key != animation.definition_key("TORUS", {"major_radius": 1.0, "minor_radius": 0.5,
+                                                     **WHOLE_CUTS}, nan)
     vector = animation.definition_key("QUADRIC", dict(
         quadric_kind="ELLIPSOID", semi_axes=(1.0, nan, 2.0), quadric_diagonal=(1.0, 1.0, 1.0),
         quadric_off_diagonal=(0.0, 0.0, 0.0), quadric_linear=(0.0, 0.0, 0.0),
