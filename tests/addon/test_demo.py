@@ -54,11 +54,12 @@ def report(demo):
 
 def expected_families(addon_module):
     """Every implicit family the add-on offers, quadrics by kind, spelt as in the report's family
-    column. (The demo adds the implicit primitives; the parametric and formula families are not in
-    it yet.)"""
+    column. (The demo adds the implicit primitives; the parametric and formula families and the
+    solids of issue 13 are not in it yet.)"""
     definition = addon_module.addon.definition
     families = [identifier.title() for identifier, family in definition.FAMILIES.items()
-                if identifier != "QUADRIC" and not family.parametric and not family.formula]
+                if identifier != "QUADRIC" and not family.parametric and not family.formula
+                and identifier not in definition.SOLID_FAMILIES]
     return families + ["Quadric " + kind for kind in addon_module.core.QUADRIC_KINDS]
 
 
