@@ -86,6 +86,11 @@ PROJECTION_CONVERGED = 16.0 * MACHINE_EPSILON
 #: surface) is at most this, a few hundred roundings of its sum of powers.
 SUPERQUADRIC_ON_SURFACE = 256.0 * MACHINE_EPSILON
 
+#: Rim measure of box, disc and partial meshes (core/tessellation/solids.py): a boundary edge
+#: lies on a circle about Z where its ends' z and distance from the axis agree to this fraction
+#: of their size (the roundings of cos, sin and the products that placed them).
+RIM_SAME_CIRCLE = 64.0 * MACHINE_EPSILON
+
 #: Quadric classification: eigenvalues of A below this fraction of the largest count as zero
 #: (a paraboloid's missing square term), and a completed-square constant below it (relative to
 #: the quadric's scale) makes a cone. A float64 eigen-decomposition is accurate to about

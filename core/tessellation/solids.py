@@ -29,7 +29,8 @@ the curved directions, by the measured ratio, until the larger measure is within
 import numpy as np
 
 from ..implicit import Box, Cone, Cylinder, Disc, Partial, Sphere, Torus
-from ..tolerances import TESSELLATION_GROWTH, TESSELLATION_MAX_PASSES, TESSELLATION_MAX_SEGMENTS
+from ..tolerances import (RIM_SAME_CIRCLE, TESSELLATION_GROWTH, TESSELLATION_MAX_PASSES,
+                          TESSELLATION_MAX_SEGMENTS)
 from .deviation import measure_deviation
 from .implicit import circle_segments
 from .mesh import Patch, PolyMesh, grid_mesh
@@ -293,7 +294,7 @@ def rim_deviation(mesh):
     a, b = mesh.vertices[edges[:, 0]], mesh.vertices[edges[:, 1]]
     rho_a, rho_b = np.hypot(a[:, 0], a[:, 1]), np.hypot(b[:, 0], b[:, 1])
     scale = np.maximum(np.abs(a).max(axis=1), np.abs(b).max(axis=1))
-    same = 64.0 * np.finfo(np.float64).eps * scale               # rounding of the end points
+    same = RIM_SAME_CIRCLE * scale                               # rounding of the end points
     on_circle = (np.abs(a[:, 2] - b[:, 2]) <= same) & (np.abs(rho_a - rho_b) <= same)
     middle = 0.5 * (a + b)
     sag = np.abs(0.5 * (rho_a + rho_b) - np.hypot(middle[:, 0], middle[:, 1]))
