@@ -158,13 +158,13 @@ def test_redo_with_new_values_rebuilds_the_object(clean_scene, addon_module):
     ("analytic_cylinder_add", dict(height_range=(-0.5, 1.0)), "Height Range"),
 ])
 def test_bad_values_are_refused_by_their_label_and_the_scene_is_unchanged(
-        clean_scene, addon_module, operator_name, arguments, label, capsys):
+        clean_scene, addon_module, operator_name, arguments, label):
     bpy = clean_scene
     objects, meshes = len(bpy.data.objects), len(bpy.data.meshes)
     with pytest.raises(RuntimeError) as raised:
         getattr(bpy.ops.mesh, operator_name)(**arguments)
     message = str(raised.value)
-    assert f"Cannot add" in message and f": {label} " in message, message
+    assert "Cannot add" in message and f": {label} " in message, message
     assert (len(bpy.data.objects), len(bpy.data.meshes)) == (objects, meshes)
 
 

@@ -72,7 +72,8 @@ def test_disc_is_a_polar_grid_within_tolerance_of_its_rims(radius, inner):
     assert np.all(mesh.vertices[:, 2] == 0.0)
     assert np.all(rho <= radius * (1 + 1e-15)) and np.all(rho >= inner * (1 - 1e-15))
     assert np.isclose(rho.max(), radius, rtol=1e-15, atol=0)
-    assert np.array_equal(mesh.corner_normals, np.tile([0.0, 0.0, 1.0], (len(mesh.corner_verts), 1)))
+    up = np.tile([0.0, 0.0, 1.0], (len(mesh.corner_verts), 1))
+    assert np.array_equal(mesh.corner_normals, up)
     # The sag of the outer rim's chords, from the segment count: R (1 − cos(π/n)). The mesh lies
     # in the plane, so only the rim measure can see it: it must be measured and within tolerance.
     n = mesh.segments["u"]
