@@ -119,7 +119,6 @@ from ..core.formula.presets import PRESETS
 from ..core.implicit.quadric import classify_quadric
 from ..core.parametric.teapot import teapot_control_points
 from ..core.tessellation import tessellate
-from ..core.tolerances import SUPERELLIPSOID_EXPONENT_RANGE
 
 #: Default relative tolerance (fraction of the surface's size, see the module docstring).
 DEFAULT_TOLERANCE = 1e-3
@@ -637,7 +636,7 @@ def _plain_vector(vector):
 
 
 def _parametric_surface(family, values):
-    """The ``core.parametric`` surface of a parametric family's values (see the module docstring)."""
+    """The ``core.parametric`` surface of a parametric family's values (module docstring)."""
     if family == "REVOLUTION":
         return core.Revolution(profile_from_values(values))
     _check_lengths(values)
@@ -731,7 +730,8 @@ def quadric_coefficients(values):
     xx, yy, zz = values["quadric_diagonal"]
     xy, xz, yz = values["quadric_off_diagonal"]
     A = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]], dtype=np.float64)
-    return A, np.array(values["quadric_linear"], dtype=np.float64), float(values["quadric_constant"])
+    linear = np.array(values["quadric_linear"], dtype=np.float64)
+    return A, linear, float(values["quadric_constant"])
 
 
 def classify_coefficients(values):
@@ -901,7 +901,7 @@ def formula_surface(family, values):
         parameters = _checked_parameters(values, variables)
         lo = _checked_range("box_min", values["box_min"], 3)
         hi = _checked_range("box_max", values["box_max"], 3)
-        thin = [axis for axis, low, high in zip("XYZ", lo, hi) if not low < high]
+        thin = [axis for axis, low, high in zip("XYZ", lo, hi, strict=True) if not low < high]
         if thin:
             raise ValueError(f"box_max must exceed box_min on every axis, not on "
                              f"{', '.join(thin)}")
@@ -1161,7 +1161,8 @@ def _check_finite_mesh(family, mesh):
                     "corner_uvs": "UV coordinates"}[name]
             raise ValueError(
                 f"the {_family(family).label} is degenerate: its mesh has undefined {what} at "
-                f"{int(bad.sum())} of {len(rows)} {'vertices' if name == 'vertices' else 'corners'}")
+                f"{int(bad.sum())} of {len(rows)} "
+                f"{'vertices' if name == 'vertices' else 'corners'}")
 
 
 def _check_lengths(values):

@@ -12,8 +12,9 @@ The formula families (``Family.formula``) have a ``preset`` enum (Custom, then t
 ``core.formula.presets``): the Formula menu's preset entries call the operator with it, and the
 redo panel offers it too. A preset fills the formula fields, box or domain, parameters and its
 tolerance (``definition.preset_tolerance``; a tolerance the caller gave or changed in the redo
-panel is kept) once (``apply_preset``); what is edited afterwards in the redo panel is kept. The formula fields are
-not remembered between invocations (``SKIP_SAVE``): each Add starts from its entry.
+panel is kept) once (``apply_preset``); what is edited afterwards in the redo panel is kept.
+The formula fields are not remembered between invocations (``SKIP_SAVE``): each Add starts
+from its entry.
 
 The operators are thin: property values → :func:`definition.build_preview` (all checks happen in
 the core, *before* anything is created) → a new mesh written by :mod:`preview` → the object added by
@@ -33,7 +34,8 @@ from .properties import parameter_property, set_value, store_definition
 
 
 class AnalyticAddBase(AddObjectHelper):
-    """Shared ``poll`` and ``execute`` of the Add operators; subclasses set :attr:`surface_family`."""
+    """Shared ``poll`` and ``execute`` of the Add operators (subclasses set
+    :attr:`surface_family`)."""
 
     bl_options = {"REGISTER", "UNDO"}
 
@@ -42,7 +44,8 @@ class AnalyticAddBase(AddObjectHelper):
 
     @classmethod
     def poll(cls, context):
-        """Object Mode only: in Edit Mode ``object_data_add`` would join the mesh into the edited one."""
+        """Object Mode only: in Edit Mode ``object_data_add`` would join the mesh into the edited
+        one."""
         if not super().poll(context):
             return False
         if context.mode != "OBJECT":

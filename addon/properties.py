@@ -29,6 +29,7 @@ from bpy.props import (
     StringProperty,
 )
 
+from ..core.tolerances import SUPERELLIPSOID_EXPONENT_RANGE
 from . import definition, preview
 
 #: Nesting depth of :func:`suspended_updates`; update callbacks do nothing while it is > 0.
@@ -148,7 +149,7 @@ def _on_family_edit(self, context):
     values, replaced = valid_values_for(self.family,
                                         definition.family_values(self.family, self))
     with suspended_updates():
-        for name, old, default in replaced:
+        for name, _old, default in replaced:
             set_value(self, name, default)
     _on_definition_edit(self, context)
     if replaced and not self.status:
@@ -318,7 +319,7 @@ def parameter_property(name, update=None, family=None, animatable=False, remembe
             "default cube is 2 × 2 × 2)", size=3, default=default, subtype="XYZ_LENGTH",
             unit="LENGTH", soft_min=0.0, **extra)
     if name in ("exponent_e", "exponent_n"):
-        low, high = definition.SUPERELLIPSOID_EXPONENT_RANGE
+        low, high = SUPERELLIPSOID_EXPONENT_RANGE
         label, description = {
             "exponent_e": ("Exponent E", "East-west exponent e (the section in local XY): 1 "
                            "round, toward 0 square, 2 a diamond, above 2 pinched"),

@@ -121,7 +121,7 @@ def tessellate(surface, tolerance, progress=None, **options):
             # A starting guess well below the tolerance (the quadrics' is generic) is coarsened
             # once toward it; the finer mesh stays if the coarser one fails.
             smaller = [max(3, int(np.ceil(n * factor * 1.05))) if bent else n
-                       for n, bent in zip(segments, curved)]
+                       for n, bent in zip(segments, curved, strict=True)]
             if factor > 0.7 or smaller == segments or accepted_coarsened:
                 break
             accepted_coarsened = True
@@ -130,7 +130,8 @@ def tessellate(surface, tolerance, progress=None, **options):
         if accepted is not None:
             break
         factor = max(TESSELLATION_GROWTH, factor * 1.05)
-        segments = [int(np.ceil(n * factor)) if bent else n for n, bent in zip(segments, curved)]
+        segments = [int(np.ceil(n * factor)) if bent else n
+                    for n, bent in zip(segments, curved, strict=True)]
     if accepted is None:
         raise ValueError(f"tessellation did not reach tolerance {tolerance:g} in "
                          f"{TESSELLATION_MAX_PASSES} refinements (last deviation {deviation:g})")

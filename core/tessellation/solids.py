@@ -29,8 +29,12 @@ the curved directions, by the measured ratio, until the larger measure is within
 import numpy as np
 
 from ..implicit import Box, Cone, Cylinder, Disc, Partial, Sphere, Torus
-from ..tolerances import (RIM_SAME_CIRCLE, TESSELLATION_GROWTH, TESSELLATION_MAX_PASSES,
-                          TESSELLATION_MAX_SEGMENTS)
+from ..tolerances import (
+    RIM_SAME_CIRCLE,
+    TESSELLATION_GROWTH,
+    TESSELLATION_MAX_PASSES,
+    TESSELLATION_MAX_SEGMENTS,
+)
 from .deviation import measure_deviation
 from .implicit import circle_segments
 from .mesh import Patch, PolyMesh, grid_mesh
@@ -45,12 +49,12 @@ __all__ = ["tessellate_solid", "SOLID_TYPES", "rim_deviation"]
 def _box_faces(box):
     """Six planar 1×1 patches, one per face in ``Box.parts`` order, wound outward."""
     patches = []
+    size = box.size
     for part in range(6):
         axis, sign = part // 2, (1.0 if part % 2 else -1.0)
         # e_b × e_c = e_axis for the cyclic successors b, c: the +face takes (u, v) along (b, c),
         # the −face the same grid flipped.
         b, c = (axis + 1) % 3, (axis + 2) % 3
-        size = box.size
 
         def evaluate(u, v, axis=axis, sign=sign, b=b, c=c):
             u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64),
@@ -302,7 +306,8 @@ def rim_deviation(mesh):
 
 
 def _build(plan, segments):
-    meshes = [grid_mesh(patch, *counts) for (patch, _, _), counts in zip(plan, segments)]
+    meshes = [grid_mesh(patch, *counts)
+              for (patch, _, _), counts in zip(plan, segments, strict=True)]
     mesh = meshes[0] if len(meshes) == 1 else PolyMesh.concatenate(meshes)
     return _welded(mesh)
 
@@ -348,8 +353,9 @@ def tessellate_solid(surface, tolerance, progress=None):
             return mesh
         # Chord sag scales as 1/n²: grow every curved direction by √(deviation / tolerance).
         factor = max(TESSELLATION_GROWTH, 1.05 * float(np.sqrt(deviation / tolerance)))
-        segments = [[int(np.ceil(n * factor)) if bent else n for n, bent in zip(counts, curved)]
-                    for counts, (_, _, curved) in zip(segments, plan)]
+        segments = [[int(np.ceil(n * factor)) if bent else n
+                     for n, bent in zip(counts, curved, strict=True)]
+                    for counts, (_, _, curved) in zip(segments, plan, strict=True)]
     raise ValueError(f"tessellation did not reach tolerance {tolerance:g} within "
                      f"{TESSELLATION_MAX_SEGMENTS} segments per direction (last deviation "
                      f"{deviation:g})")

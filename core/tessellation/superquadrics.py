@@ -34,9 +34,14 @@ then with |F|/|∇F| added): either distance is an upper bound of s's distance t
 import numpy as np
 
 from ..formula.solids import Superellipsoid, Supertoroid
-from ..tolerances import (PARAMETRIC_CUSP_STEP, PROJECTION_STEPS, SUPERQUADRIC_ON_SURFACE,
-                          TESSELLATION_GROWTH, TESSELLATION_MAX_PASSES,
-                          TESSELLATION_MAX_SEGMENTS)
+from ..tolerances import (
+    PARAMETRIC_CUSP_STEP,
+    PROJECTION_STEPS,
+    SUPERQUADRIC_ON_SURFACE,
+    TESSELLATION_GROWTH,
+    TESSELLATION_MAX_PASSES,
+    TESSELLATION_MAX_SEGMENTS,
+)
 from .deviation import sample_points
 from .implicit import circle_segments
 from .mesh import Patch, grid_mesh

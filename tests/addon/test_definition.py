@@ -54,10 +54,12 @@ def test_family_values_reads_only_the_family_parameters(definition):
 @pytest.mark.parametrize("family, values, expected", [
     ("SPHERE", dict(radius=2.0), "Sphere(radius=2.0)"),
     ("PLANE", dict(size=3.0), "Plane(size=3.0)"),
-    ("CYLINDER", dict(radius=1.0, depth=2.0, caps=False), "Cylinder(radius=1.0, depth=2.0, caps=False)"),
+    ("CYLINDER", dict(radius=1.0, depth=2.0, caps=False),
+     "Cylinder(radius=1.0, depth=2.0, caps=False)"),
     ("CONE", dict(radius1=1.0, radius2=0.5, depth=2.0, caps=True),
      "Cone(radius1=1.0, radius2=0.5, depth=2.0, caps=True)"),
-    ("TORUS", dict(major_radius=1.0, minor_radius=0.25), "Torus(major_radius=1.0, minor_radius=0.25)"),
+    ("TORUS", dict(major_radius=1.0, minor_radius=0.25),
+     "Torus(major_radius=1.0, minor_radius=0.25)"),
 ])
 def test_surface_from_values_builds_the_core_primitive(definition, family, values, expected):
     assert repr(definition.surface_from_values(family, values)) == expected

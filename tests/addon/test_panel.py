@@ -334,7 +334,8 @@ def test_panel_shows_the_parametric_parameters_and_the_preview_figures(
     getattr(bpy_module.ops.mesh, operator_name)(**arguments)
     obj = bpy_module.context.object
     log = draw_panel(bpy_module, obj)
-    shown = [name for name in shown_properties(log) if name in obj.analytic_surface.bl_rna.properties]
+    known = obj.analytic_surface.bl_rna.properties
+    shown = [name for name in shown_properties(log) if name in known]
     assert shown[:len(parameters) + 3] == (["family"] + parameters + ["tolerance", "face_count"])
     assert obj.analytic_surface.face_count > 0 and obj.analytic_surface.max_deviation > 0.0
     assert not labels(log, "ERROR")

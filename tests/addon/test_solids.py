@@ -8,7 +8,6 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-
 from panel_layout import Layout
 
 # (case id, operator, arguments, family, core surface built here from the core's constructors)
