@@ -637,3 +637,23 @@ OCTREE_MEAN_VALUE_LEVEL = 2
 #: Newton foot of a culled cell's centre at distances d·2^-k, k < this, d the cell's diagonal
 #: (2^-16 of a cell reaches far below any shell the tolerance can show).
 OCTREE_WITNESS_PROBES = 16
+
+#: Sharp features of the octree's dual contouring (``octree._sharp_starts``; Ju, Losasso,
+#: Schaefer and Warren, "Dual contouring of Hermite data", SIGGRAPH 2002): the QEF
+#: Σ (nᵢ·(x − pᵢ))² of a vertex's edge crossings is solved about their mass point with the
+#: singular values of the normals' matrix below this fraction of the largest truncated
+#: (Lindstrom, "Out-of-core simplification of large polygonal models", SIGGRAPH 2000); a rank of
+#: 2 or more (a crease, a corner) starts the vertex at the minimiser instead of the mass point.
+OCTREE_QEF_TRUNCATION = 0.1
+
+#: The QEF minimiser is used only within this many leaf spacings outside its own cell (beyond,
+#: the feature belongs to a neighbour: the vertex starts at the mass point as on a smooth piece).
+OCTREE_QEF_CELL_MARGIN = 1.0
+
+#: Corner normals at a crease vertex (``octree._corner_normals``): the face's own operand
+#: gradient, taken from points on the face's side halfway to its centroid and halved toward the
+#: vertex this many times while successive estimates agree to OCTREE_CREASE_NORMAL_COS (a
+#: larger jump means the point crossed onto the other operand); the estimate replaces ∇F at the
+#: vertex where the two differ by more than that angle.
+OCTREE_CREASE_NORMAL_HALVINGS = 12
+OCTREE_CREASE_NORMAL_COS = 0.996

@@ -53,7 +53,9 @@ from ..tolerances import (OCTREE_BLOCK_CELLS, OCTREE_EDGE_BISECTIONS, OCTREE_FOO
                           OCTREE_MAX_MOVE, OCTREE_MAX_PASSES, OCTREE_MAX_REFINEMENTS,
                           OCTREE_MAX_SHRINK, OCTREE_MEAN_VALUE_LEVEL, OCTREE_MEAN_VALUE_ROUNDINGS,
                           OCTREE_MIN_SHRINK, OCTREE_NEWTON_STEPS, OCTREE_VERTEX_CERTIFY,
-                          OCTREE_WITNESS_PROBES, gamma)
+                          OCTREE_WITNESS_PROBES, OCTREE_QEF_TRUNCATION, OCTREE_QEF_CELL_MARGIN,
+                          OCTREE_CREASE_NORMAL_HALVINGS, OCTREE_CREASE_NORMAL_COS, gamma)
+from ..formula.syntax import Call, postorder
 from .mesh import PolyMesh
 
 # -- the cube, its edges and the manifold dual-contouring table --------------------------------
@@ -70,6 +72,9 @@ _EDGE_INDEX = {(int(c), int(a)): i for i, (c, a) in enumerate(_EDGES)}
 #: The 26 neighbour offsets of a cell.
 _NEIGHBOURS = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
                         if (i, j, k) != (0, 0, 0)], dtype=np.int64)
+
+#: The same 26 directions as unit vectors (axes, face diagonals, cube diagonals).
+_BALL = _NEIGHBOURS / np.linalg.norm(_NEIGHBOURS, axis=1)[:, None]
 
 
 def _lateral(axis):
@@ -288,6 +293,23 @@ def _brackets(formula, points, direction, delta):
         (_values(formula, points) == 0.0)
 
 
+def _brackets_ball(formula, points, delta):
+    """(M,) bool: whether F takes both signs (or is 0) among p and p + δ·d, d the 26 unit
+    directions of ``_BALL``.
+
+    All probes lie in the ball of radius δ about p, which is convex: F, continuous on the
+    segment joining two probes of opposite sign, vanishes on it, so a zero of F lies within δ of
+    p. Unlike ``_brackets`` this also certifies a point on a crease or at a corner of a CSG
+    solid, where F = max(F_a, F_b) keeps one sign along either operand's gradient through the
+    point but is negative along the mean of the two outward normals. ``delta`` (M,) δ.
+    """
+    count = points.shape[0]
+    probes = points[:, None, :] + delta[:, None, None] * _BALL[None, :, :]
+    value = np.concatenate([_values(formula, points)[:, None],
+                            _values(formula, probes.reshape(-1, 3)).reshape(count, -1)], axis=1)
+    return ((value < 0.0).any(axis=1) & (value > 0.0).any(axis=1)) | (value == 0.0).any(axis=1)
+
+
 def _unit(vectors):
     length = np.linalg.norm(vectors, axis=1)
     with np.errstate(all="ignore"):
@@ -372,6 +394,160 @@ def _witnesses(formula, lattice, cells, negative, scale=1):
     return found
 
 
+def _sharp_starts(formula, lattice, cell_box, vertex_of, crossing, real, p0, p1, f0, mean,
+                  eligible):
+    """Starting points of the vertices at sharp features: the minimisers of their QEFs.
+
+    Each vertex's component has edge crossings pᵢ with exact unit normals nᵢ = ∇F/|∇F| (at a
+    crossing on one smooth piece of a CSG formula the gradient is that of the active operand).
+    The quadratic error Σ (nᵢ·(x − pᵢ))² (Ju, Losasso, Schaefer and Warren, "Dual contouring
+    of Hermite data", SIGGRAPH 2002) is minimised about the mass point m (the mean of the
+    crossings): x = m + A⁺ Σ nᵢ nᵢ·(pᵢ − m), A = Σ nᵢ nᵢᵀ, with the pseudo-inverse's singular
+    values below ``OCTREE_QEF_TRUNCATION`` of the largest dropped (Lindstrom 2000;
+    Schaefer and Warren's "dual contouring: the secret sauce"), so that along a crease the
+    vertex stays at m's place on it and on a smooth piece the QEF says nothing new. Where A
+    has rank 2 (a crease) or 3 (a corner), the crossings are first bisected onto F = 0 and
+    their normals taken there; the minimiser is kept if it lies within ``OCTREE_QEF_CELL_MARGIN``
+    leaf spacings of the cell (else the rank-2 minimiser, else nothing: the feature is a
+    neighbour's).
+
+    Parameters
+    ----------
+    cell_box : (2, V, 3) float
+        Each vertex's cell box (lower and upper corners).
+    vertex_of : (E,) int
+        The vertex of each crossing row.
+    crossing, p0, p1 : (E, 3) float
+        Linear-interpolation crossings and the lattice edges' ends; ``f0`` (E,) F at p0.
+    real : (E,) bool
+        Rows with a true sign change of F (not set by a witness).
+    mean : (V, 3) float
+        The mass points.
+    eligible : (V,) bool
+        Vertices that may move (not pinned to a wall, no witnessed edge).
+
+    Returns
+    -------
+    start : (V, 3) float
+        ``mean`` with the sharp vertices' minimisers in place.
+    sharp : (V,) bool
+    """
+    vertex_count = mean.shape[0]
+    start, sharp = mean.copy(), np.zeros(vertex_count, dtype=bool)
+
+    def normal_matrix(rows, points):
+        _, gradient = _gradient(formula, points)
+        normal, regular = _unit(gradient)
+        normal = np.where(regular[:, None], normal, 0.0)
+        outer = normal[:, :, None] * normal[:, None, :]
+        matrix = np.zeros((vertex_count, 3, 3))
+        np.add.at(matrix, vertex_of[rows], outer)
+        return matrix, normal, regular
+
+    # Step a: the rank of the normals at the interpolated crossings picks the candidates.
+    rows = np.flatnonzero(real & eligible[vertex_of])
+    if rows.size == 0:
+        return start, sharp
+    matrix, _, _ = normal_matrix(rows, crossing[rows])
+    spread = np.linalg.eigvalsh(matrix)                                   # ascending, (V, 3)
+    squared = OCTREE_QEF_TRUNCATION ** 2
+    candidate = eligible & (spread[:, 1] > squared * spread[:, 2])
+    if not candidate.any():
+        return start, sharp
+    # Step b: Hermite data of the candidates: crossings bisected onto F = 0, normals there.
+    rows = rows[candidate[vertex_of[rows]]]
+    owner = vertex_of[rows]
+    points = _bisect(formula, p0[rows], p1[rows], f0[rows])
+    matrix, normal, _ = normal_matrix(rows, points)
+    members = np.bincount(owner, minlength=vertex_count).astype(np.float64)
+    mass = np.stack([np.bincount(owner, points[:, k], vertex_count) for k in range(3)],
+                    axis=1) / np.maximum(members, 1.0)[:, None]
+    offset = np.einsum("ij,ij->i", normal, points - mass[owner])
+    moment = np.zeros((vertex_count, 3))
+    np.add.at(moment, owner, normal * offset[:, None])
+    # Step c: the truncated pseudo-inverse, full rank and rank 2, about the mass point.
+    ids = np.flatnonzero(candidate)
+    value, vector = np.linalg.eigh(matrix[ids])                            # ascending
+    keep = value > squared * value[:, 2:3]
+    projected = np.einsum("mji,mj->mi", vector, moment[ids])               # Qᵀ r
+    with np.errstate(all="ignore"):
+        scaled = np.where(keep, projected / np.where(keep, value, 1.0), 0.0)
+    full = mass[ids] + np.einsum("mij,mj->mi", vector, scaled)
+    two = mass[ids] + np.einsum("mij,mj->mi", vector[:, :, 1:], scaled[:, 1:])
+    margin = OCTREE_QEF_CELL_MARGIN * lattice.spacing
+    box_lo, box_hi = cell_box[0][ids] - margin, cell_box[1][ids] + margin
+
+    def near(point):
+        return np.isfinite(point).all(axis=1) & ((point >= box_lo) & (point <= box_hi)).all(axis=1)
+
+    ranked = keep[:, 1] & (members[ids] >= 2)
+    use_full = ranked & near(full)
+    use_two = ranked & ~use_full & keep[:, 2] & near(two)
+    chosen = np.where(use_full[:, None], full, np.where(use_two[:, None], two, mass[ids]))
+    # Step d: from there (or from the mass point, where the bisected crossings all lie on one
+    # piece: the feature passes by the cell at a distance, seen only by the interpolated
+    # crossings), local QEFs move the point onto the crease (``_crease_points``); it is a
+    # sharp vertex where the closest probes still see two or three pieces.
+    radius = np.full(ids.size, 0.5 * float(np.linalg.norm(lattice.spacing)))
+    chosen, rank = _crease_points(formula, chosen, radius, box_lo, box_hi)
+    found = rank >= 2
+    start[ids[found]] = chosen[found]
+    sharp[ids[found]] = True
+    return start, sharp
+
+
+def _qef_step(normal, level, weight, points):
+    """One truncated-pseudo-inverse QEF step about ``points`` (M, 3): the minimiser of
+    Σ wᵢ (nᵢ·x − cᵢ)² nearest to each point, singular values of the normals below
+    ``OCTREE_QEF_TRUNCATION`` of the largest dropped. ``normal`` (M, K, 3) unit, ``level``
+    (M, K) cᵢ, ``weight`` (M, K). Returns the minimisers (M, 3) and the kept rank (M,)."""
+    weighted = normal * weight[..., None]
+    matrix = np.einsum("mki,mkj->mij", weighted, normal)
+    residual = level - np.einsum("mki,mi->mk", normal, points)
+    moment = np.einsum("mki,mk->mi", weighted, residual)
+    value, vector = np.linalg.eigh(matrix)                                 # ascending
+    keep = value > OCTREE_QEF_TRUNCATION ** 2 * value[:, 2:3]
+    projected = np.einsum("mji,mj->mi", vector, moment)
+    with np.errstate(all="ignore"):
+        scaled = np.where(keep, projected / np.where(keep, value, 1.0), 0.0)
+    return points + np.einsum("mij,mj->mi", vector, scaled), keep.sum(axis=1)
+
+
+def _crease_points(formula, points, radius, box_lo, box_hi):
+    """Points (M, 3) near a crease or corner moved onto it by local QEFs.
+
+    The Hermite crossings of a cell see the crease's pieces up to a leaf away, where their
+    curvature bends the tangent planes off the crease by O(h²κ). Here each point takes
+    Newton planes F(q) + ∇F(q)·(x − q) = 0 of the operand active at each of 26 probes q at
+    distance ε around it (the ``_BALL`` directions; a probe whose plane lies farther than 2ε
+    from it is ignored), solves their QEF about itself (``_qef_step``) and halves ε, from
+    ``radius`` (M,) for ``OCTREE_NEWTON_STEPS`` rounds: the planes' own error shrinks as ε².
+    A point that would leave its box (``box_lo``, ``box_hi`` (M, 3)) stops. Returns the
+    points (M, 3) and the rank of their last QEF (M,): 2 or 3 where the last probes, closest
+    to the point, still saw a crease or a corner.
+    """
+    points = points.copy()
+    rank = np.zeros(points.shape[0], dtype=np.int64)
+    for k in range(OCTREE_NEWTON_STEPS):
+        step = (radius * 2.0 ** -k)[:, None, None]
+        probe = points[:, None, :] + step * _BALL[None, :, :]
+        value, gradient = _gradient(formula, probe.reshape(-1, 3))
+        value = value.reshape(probe.shape[:2])
+        normal, regular = _unit(gradient)
+        normal, regular = normal.reshape(probe.shape), regular.reshape(probe.shape[:2])
+        with np.errstate(all="ignore"):
+            height = value / np.linalg.norm(gradient, axis=1).reshape(value.shape)
+            level = np.einsum("mki,mki->mk", normal, probe) - height
+        usable = regular & np.isfinite(level) & (np.abs(height) <= 2.0 * step[..., 0])
+        normal = np.where(usable[..., None], normal, 0.0)
+        level = np.where(usable, level, 0.0)
+        moved, rank = _qef_step(normal, level, usable.astype(np.float64), points)
+        good = np.isfinite(moved).all(axis=1) & ((moved >= box_lo) & (moved <= box_hi)).all(
+            axis=1)
+        points[good] = moved[good]
+    return points, rank
+
+
 def _dual_cells(lattice, leaves):
     """The kept leaves plus the ghost cells just outside the box next to them, sorted by id.
 
@@ -388,7 +564,7 @@ def _dual_cells(lattice, leaves):
     return cells[first], ids
 
 
-def _polygonise(surface, lattice, leaves, forced=None):
+def _polygonise(surface, lattice, leaves, forced=None, sharp=True):
     """The quad mesh of the zero set over the kept leaves (manifold dual contouring).
 
     One vertex per surface component of each cell (``_component_table``), one quad per lattice
@@ -398,9 +574,14 @@ def _polygonise(surface, lattice, leaves, forced=None):
     edge's direction from F < 0 to F ≥ 0, so their normals point outward. A cell with a corner
     where F is NaN has no vertex and the quads around it are left out.
 
+    With ``sharp``, vertices at creases and corners start at their QEF minimisers
+    (``_sharp_starts``) instead of the mean of their crossings, and their corners take the
+    normal of their own face's operand (``_corner_normals``).
+
     Returns
     -------
-    PolyMesh, and the number of kept leaves whose corners show no sign change.
+    PolyMesh, the number of kept leaves whose corners show no sign change, and (V,) bool: the
+    mesh's vertices placed at sharp features.
     """
     formula = surface.formula
     lo, hi = surface.lo, surface.hi
@@ -466,8 +647,9 @@ def _polygonise(surface, lattice, leaves, forced=None):
             forced_nodes, first_at = np.unique(nodes[corner_node[flip]].reshape(-1),
                                                return_index=True)
             labels = np.repeat(code[flip] == 0, 8)[first_at]
-            mesh, _ = _polygonise(surface, lattice, grown, (forced_nodes, labels))
-            return mesh, hidden
+            mesh, _, crease = _polygonise(surface, lattice, grown, (forced_nodes, labels),
+                                          sharp)
+            return mesh, hidden, crease
 
     # Step 1: one vertex per (cell, component), first at the mean of its edge crossings.
     component = _COMPONENT[code]                                          # (C, 12)
@@ -481,9 +663,9 @@ def _polygonise(surface, lattice, leaves, forced=None):
     with np.errstate(all="ignore"):
         t = np.clip(f0 / (f0 - f1), 0.0, 1.0)
     # An edge whose signs were set by a witness (step 0) starts at its middle.
-    t = np.where(((f0 < 0.0) == negative[cell_of, _EDGE_LOWER[edge_of]])
-                 & ((f1 < 0.0) == negative[cell_of, _EDGE_UPPER[edge_of]]) & np.isfinite(t),
-                 t, 0.5)
+    real = (((f0 < 0.0) == negative[cell_of, _EDGE_LOWER[edge_of]])
+            & ((f1 < 0.0) == negative[cell_of, _EDGE_UPPER[edge_of]]) & np.isfinite(t))
+    t = np.where(real, t, 0.5)
     p0 = lattice.coordinates(cells[cell_of] + _CORNERS[_EDGE_LOWER[edge_of]])
     p1 = lattice.coordinates(cells[cell_of] + _CORNERS[_EDGE_UPPER[edge_of]])
     crossing = p0 + t[:, None] * (p1 - p0)
@@ -493,8 +675,17 @@ def _polygonise(surface, lattice, leaves, forced=None):
     vertex_cell = np.repeat(np.arange(cells.shape[0]), _COMPONENT_COUNT[code])
     # Vertices of ghost cells are pinned to the walls they lie beyond.
     outside = (cells[vertex_cell] < 0) | (cells[vertex_cell] >= lattice.cells)
-    start_points = np.clip(mean, lo, hi)
     free = ~outside
+    crease = np.zeros(vertex_count, dtype=bool)
+    if sharp:
+        # Step 1b: vertices at creases and corners start at their QEF minimisers.
+        witnessed = np.zeros(vertex_count, dtype=bool)
+        witnessed[vertex_of[~real]] = True
+        cell_box = (lattice.coordinates(cells[vertex_cell]),
+                    lattice.coordinates(cells[vertex_cell] + 1))
+        mean, crease = _sharp_starts(formula, lattice, cell_box, vertex_of, crossing, real,
+                                     p0, p1, f0, mean, free.all(axis=1) & ~witnessed)
+    start_points = np.clip(mean, lo, hi)
 
     # Step 2: Newton onto F = 0, certified by a sign change within OCTREE_VERTEX_CERTIFY·size;
     # else the root on one of the vertex's lattice edges, by bisection.
@@ -510,6 +701,12 @@ def _polygonise(surface, lattice, leaves, forced=None):
     if good.any():
         good[good] = _brackets(formula, vertices[good], direction[good],
                                np.full(int(good.sum()), OCTREE_VERTEX_CERTIFY * size))
+    # A vertex on a crease or corner keeps one sign along the gradient through it: certify it
+    # in the ball about it instead.
+    again = np.flatnonzero(crease & ok & ~good)
+    if again.size:
+        good[again] = _brackets_ball(formula, vertices[again],
+                                     np.full(again.size, OCTREE_VERTEX_CERTIFY * size))
     if not good.all():
         edge_pick = np.full(vertex_count, -1, dtype=np.int64)
         edge_pick[vertex_of] = np.arange(vertex_of.size)       # any one crossing per vertex
@@ -573,15 +770,45 @@ def _polygonise(surface, lattice, leaves, forced=None):
     used = np.zeros(vertex_count, dtype=bool)
     used[quads] = True
     renumber = np.cumsum(used) - 1
-    vertices, normals = vertices[used], normals[used]
-    corner_verts = renumber[quads].reshape(-1)
+    vertices, normals, crease = vertices[used], normals[used], crease[used]
+    faces = _split_across_creases(renumber[quads], crease)
+    mask = faces >= 0
+    corner_verts = faces[mask]
+    corner_normals = _corner_normals(formula, vertices, faces, normals, crease)[mask]
     uv = (vertices[:, :2] - lo[:2]) / (hi - lo)[:2]
-    face_count = quads.shape[0]
     mesh = PolyMesh(
-        vertices=vertices, face_sizes=np.full(face_count, 4, dtype=np.int64),
-        corner_verts=corner_verts, corner_normals=normals[corner_verts],
-        corner_uvs=uv[corner_verts], face_parts=np.zeros(face_count, dtype=np.int64))
-    return mesh, hidden
+        vertices=vertices, face_sizes=mask.sum(axis=1).astype(np.int64),
+        corner_verts=corner_verts, corner_normals=corner_normals,
+        corner_uvs=uv[corner_verts], face_parts=np.zeros(faces.shape[0], dtype=np.int64))
+    return mesh, hidden, crease
+
+
+def _split_across_creases(quads, crease):
+    """(F, 4) faces: the (Q, 4) quads that fold at a crease split into two triangles along a
+    diagonal (−1 in the 4th slot).
+
+    A quad with crease vertices at two opposite corners only folds along that diagonal, its
+    two other corners one on each side; kept whole, its other diagonal (and Blender's choice of
+    triangulation) would cut across the crease. A quad with three crease vertices (the crease
+    runs diagonally through the lattice) is split along the diagonal from its fourth corner:
+    the other diagonal would leave a sliver of three crease points whose facing flips with the
+    crease's curvature. The split edge is the quad's own diagonal, so the mesh stays watertight.
+    """
+    mark = crease[quads]
+    count = mark.sum(axis=1)
+    # The corner k (0 or 1) from which the diagonal k — k + 2 is cut.
+    along = [(count == 2) & mark[:, d] & mark[:, d + 2] for d in (0, 1)]
+    lone = np.argmin(mark, axis=1)                       # the one corner off the crease
+    along = [along[d] | ((count == 3) & (lone % 2 == d)) for d in (0, 1)]
+    split = along[0] | along[1]
+    if not split.any():
+        return quads
+    # Rotate so that the diagonal runs from corner 0 to corner 2, then fan: (0, 1, 2), (0, 2, 3).
+    rolled = np.where(along[1][:, None], np.roll(quads, -1, axis=1), quads)[split]
+    minus = np.full(rolled.shape[0], -1)
+    return np.concatenate([quads[~split],
+                           np.stack([rolled[:, 0], rolled[:, 1], rolled[:, 2], minus], axis=1),
+                           np.stack([rolled[:, 0], rolled[:, 2], rolled[:, 3], minus], axis=1)])
 
 
 # -- measurement --------------------------------------------------------------------------------
@@ -612,6 +839,11 @@ def foot_distance(formula, points, lo, hi, settled=0.0):
     direction[~regular & ~whole_regular] = (0.0, 0.0, 1.0)
     delta = 4.0 * last + OCTREE_FOOT_CONVERGED * size
     certified = ok & _brackets(formula, feet, direction, delta)
+    # A foot on a crease or at a corner of a CSG solid changes sign along no gradient through
+    # it: look in the ball of radius δ about it instead.
+    again = np.flatnonzero(ok & ~certified)
+    if again.size:
+        certified[again] = _brackets_ball(formula, feet[again], delta[again])
     return np.where(certified, path + delta, np.inf)
 
 
@@ -777,20 +1009,77 @@ def _vertex_normals(formula, vertices, faces):
     return normals
 
 
-def _mesh_from_faces(surface, vertices, faces):
-    """PolyMesh of (F, 4) faces (−1 in the 4th slot for a triangle) with exact normals."""
+def _corner_normals(formula, vertices, faces, normals, crease):
+    """Corner normals (F, 4, 3) of (F, 4) faces (−1 slots get any value): ``normals`` (V, 3) of
+    each corner's vertex, except at ``crease`` (V,) vertices, whose corners take their own
+    face's operand normal.
+
+    At a vertex on a crease ∇F is the gradient of whichever operand rounding makes active, the
+    wrong one for the faces on the other side. For each corner at a crease vertex v the
+    gradient g and Hessian H of F are taken at q = v + ½(c − v), c the face's centroid (on the
+    face's own side), carried back to v by one Taylor step g + H·(v − q) (exact where the
+    operand is a quadric, second order in |q − v| otherwise), and q is halved toward v up to
+    ``OCTREE_CREASE_NORMAL_HALVINGS`` times while successive estimates agree to
+    ``OCTREE_CREASE_NORMAL_COS`` (a jump means q crossed onto the other operand). Where the
+    estimate differs from the vertex's normal by more than that angle, the corner takes the one
+    of the two nearer to the face's own (Newell) normal: a sliver lying along the crease, whose
+    centroid is on neither side, keeps the side it faces.
+    """
+    corner = normals[np.maximum(faces, 0)]
+    face_at, slot_at = np.nonzero((faces >= 0) & crease[np.maximum(faces, 0)])
+    if face_at.size == 0:
+        return corner
+    v = vertices[faces[face_at, slot_at]]
+    rows = faces[face_at]
+    weight = (rows >= 0)[..., None]
+    centroid = (vertices[np.maximum(rows, 0)] * weight).sum(axis=1) / weight.sum(axis=1)
+    offset = 0.5 * (centroid - v)
+    best = np.zeros_like(v)
+    found = np.zeros(v.shape[0], dtype=bool)
+    alive = np.ones(v.shape[0], dtype=bool)
+    for k in range(OCTREE_CREASE_NORMAL_HALVINGS):
+        q = v + offset * 2.0 ** -k
+        with np.errstate(all="ignore"):
+            _, gradient, hessian = formula.hessian(q[:, 0], q[:, 1], q[:, 2])
+            estimate, good = _unit(gradient + np.einsum("mij,mj->mi", hessian, v - q))
+        if k == 0:
+            best[good] = estimate[good]
+            found = alive = good
+            continue
+        agree = alive & good & (np.einsum("ij,ij->i", estimate, best)
+                                >= OCTREE_CREASE_NORMAL_COS)
+        best[agree] = estimate[agree]
+        alive = agree
+    # Newell normals of the faces concerned (a triangle's 4th slot repeats its first corner).
+    ring = vertices[np.where(rows >= 0, rows, rows[:, :1])]
+    newell = np.cross(ring, np.roll(ring, -1, axis=1)).sum(axis=1)
+    at_vertex = corner[face_at, slot_at]
+    differs = found & (np.einsum("ij,ij->i", best, at_vertex) < OCTREE_CREASE_NORMAL_COS) & (
+        np.einsum("ij,ij->i", best, newell) > np.einsum("ij,ij->i", at_vertex, newell))
+    corner[face_at[differs], slot_at[differs]] = best[differs]
+    return corner
+
+
+def _mesh_from_faces(surface, vertices, faces, crease=None):
+    """PolyMesh of (F, 4) faces (−1 in the 4th slot for a triangle) with exact normals; corners
+    at ``crease`` (V,) vertices take their own face's operand normal (``_corner_normals``)."""
     lo, hi = surface.lo, surface.hi
     sizes = (faces >= 0).sum(axis=1)
     corner_verts = faces[faces >= 0]
     normals = _vertex_normals(surface.formula, vertices, faces)
+    if crease is not None and crease.any():
+        corner_normals = _corner_normals(surface.formula, vertices, faces, normals,
+                                         crease)[faces >= 0]
+    else:
+        corner_normals = normals[corner_verts]
     uv = (vertices[:, :2] - lo[:2]) / (hi - lo)[:2]
     return PolyMesh(
         vertices=vertices, face_sizes=sizes.astype(np.int64), corner_verts=corner_verts,
-        corner_normals=normals[corner_verts], corner_uvs=uv[corner_verts],
+        corner_normals=corner_normals, corner_uvs=uv[corner_verts],
         face_parts=np.zeros(sizes.shape[0], dtype=np.int64))
 
 
-def _refine(surface, vertices, faces, bad):
+def _refine(surface, vertices, faces, bad, crease):
     """Split the ``bad`` faces and close the split conformingly; new vertices on F = 0.
 
     Every edge of a bad face is split at its midpoint, projected onto the surface; the split is
@@ -798,6 +1087,9 @@ def _refine(surface, vertices, faces, bad):
     A bad triangle becomes four (its corners and midpoints), a bad quad four quads around its
     projected centre; a face with only some edges split is fanned into triangles from its
     projected centre. Children keep their parent's winding.
+
+    ``crease`` (V,) bool marks the vertices at sharp features; the midpoint of an edge between
+    two of them is one too (it lies on the crease's side pieces, next to the crease).
 
     Returns
     -------
@@ -807,6 +1099,7 @@ def _refine(surface, vertices, faces, bad):
         The faces made here (to be measured); the others come first, in their old order.
     kept : (F,) bool
         The old faces left as they were.
+    crease : (V',) bool
     """
     formula, lo, hi = surface.formula, surface.lo, surface.hi
     size = 0.5 * float(np.max(hi - lo))
@@ -880,24 +1173,26 @@ def _refine(surface, vertices, faces, bad):
     new_faces = np.concatenate(pieces)
     new = np.zeros(new_faces.shape[0], dtype=bool)
     new[int((~touched).sum()):] = True
-    return np.concatenate([vertices, midpoints, centres]), new_faces, new, ~touched
+    crease = np.concatenate([crease, crease[a] & crease[b], np.zeros(centres.shape[0], bool)])
+    return np.concatenate([vertices, midpoints, centres]), new_faces, new, ~touched, crease
 
 
-def _refine_rounds(surface, vertices, faces, deviation, tolerance, report, done):
+def _refine_rounds(surface, vertices, faces, deviation, tolerance, report, done, crease):
     """Up to ``OCTREE_MAX_REFINEMENTS`` rounds of ``_refine`` on the faces over the tolerance,
-    measuring only the new faces. Returns vertices, faces, deviation and the rounds made."""
+    measuring only the new faces. Returns vertices, faces, deviation, the rounds made and the
+    crease vertices (``_refine``)."""
     bad = deviation > tolerance
     rounds = 0
     while bad.any() and rounds < OCTREE_MAX_REFINEMENTS:
         rounds += 1
         report(min(0.95, 0.5 + 0.04 * (done + rounds)), "refining")
-        vertices, faces, new, kept = _refine(surface, vertices, faces, bad)
+        vertices, faces, new, kept, crease = _refine(surface, vertices, faces, bad, crease)
         measured = np.zeros(faces.shape[0])
         measured[~new] = deviation[kept]
         part = _mesh_from_faces(surface, vertices, faces[new])
         measured[new] = face_deviation(surface, part, tolerance)
         deviation, bad = measured, measured > tolerance
-    return vertices, faces, deviation, rounds
+    return vertices, faces, deviation, rounds, crease
 
 
 def _snap_to_singular(surface, vertices, faces, bad):
@@ -945,7 +1240,21 @@ def _snap_to_singular(surface, vertices, faces, bad):
 
 
 # -- the entry point ----------------------------------------------------------------------------
-def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_LEAVES):
+#: Functions of the formula language whose value or slope jumps: only through them can F = 0
+#: have a crease or a corner where ∇F ≠ 0 (a CSG formula's min and max, a box's abs).
+_KINKED = frozenset({"abs", "sign", "min", "max", "clamp", "floor", "ceil", "mod", "select"})
+
+
+def _has_kinks(formula):
+    """Whether the formula calls a function of ``_KINKED`` (else F is smooth where defined and
+    the surface's only sharp points are nodes, ∇F = 0, which ``_snap_to_singular`` handles)."""
+    return any(isinstance(node, Call) and node.name in _KINKED
+               for node in postorder(formula.tree))
+
+
+
+def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_LEAVES,
+                       sharp=True):
     """A watertight mesh of an ``ImplicitFormula``'s zero set inside its box.
 
     Parameters
@@ -958,6 +1267,11 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
         'refining'.
     max_leaves : int
         Most octree leaves kept (default ``OCTREE_MAX_LEAVES``).
+    sharp : bool
+        Place vertices at creases and corners by their QEFs (``_sharp_starts``), with corner
+        normals of each face's own operand there (default; used only for a formula with a
+        function whose slope jumps, ``_KINKED``); False gives the smooth placement alone (for
+        comparison).
 
     Returns
     -------
@@ -979,6 +1293,7 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
     lo, hi = surface.lo, surface.hi
     extent = hi - lo
     size = 0.5 * float(extent.max())
+    sharp = bool(sharp) and _has_kinks(surface.formula)
     leaf_size = min(OCTREE_LEAF_FACTOR * np.sqrt(tolerance * size), float(extent.min()))
     best = None
 
@@ -1000,7 +1315,7 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
                 raise
             break           # a refinement beyond the limits: keep the last mesh, as measured
         report(0.1 * (passes - 1) + 0.05, "meshing")
-        mesh, hidden = _polygonise(surface, lattice, leaves)
+        mesh, hidden, crease = _polygonise(surface, lattice, leaves, sharp=sharp)
         vertices, faces = mesh.vertices, _face_arrays(mesh)
         if len(mesh.face_sizes) == 0 and hidden and passes < OCTREE_MAX_PASSES:
             # Cells whose enclosure holds 0 but no sign change at all: the surface may be a
@@ -1025,8 +1340,8 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
         # Step 2: the few bad faces (near a singular point, a cusp, a tight fold) are split
         # locally until they measure within the tolerance.
         refinements = 0
-        vertices, faces, deviation, rounds = _refine_rounds(surface, vertices, faces, deviation,
-                                                            tolerance, report, 0)
+        vertices, faces, deviation, rounds, crease = _refine_rounds(
+            surface, vertices, faces, deviation, tolerance, report, 0, crease)
         refinements += rounds
         if (deviation > tolerance).any():
             # Step 3: faces still over the tolerance may span a singular point of F (a node's
@@ -1037,12 +1352,13 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
                 trial = face_deviation(surface, _mesh_from_faces(surface, moved, faces),
                                        tolerance)
                 snapped = _refine_rounds(surface, moved, faces, trial, tolerance, report,
-                                         refinements)
+                                         refinements, crease)
                 if snapped[2].max(initial=0.0) < deviation.max(initial=0.0):
                     vertices, faces, deviation = snapped[:3]
                     refinements += snapped[3]
+                    crease = snapped[4]
         if vertices is not mesh.vertices:
-            mesh = _mesh_from_faces(surface, vertices, faces)
+            mesh = _mesh_from_faces(surface, vertices, faces, crease)
         worst = float(deviation.max(initial=0.0))
         best = (mesh, worst, lattice, leaves.shape[0], hidden, passes, refinements)
         break
