@@ -650,10 +650,10 @@ OCTREE_QEF_TRUNCATION = 0.1
 #: the feature belongs to a neighbour: the vertex starts at the mass point as on a smooth piece).
 OCTREE_QEF_CELL_MARGIN = 1.0
 
-#: Corner normals at a crease vertex (``octree._corner_normals``): the face's own operand
-#: gradient, taken from points on the face's side halfway to its centroid and halved toward the
-#: vertex this many times while successive estimates agree to OCTREE_CREASE_NORMAL_COS (a
-#: larger jump means the point crossed onto the other operand); the estimate replaces ∇F at the
-#: vertex where the two differ by more than that angle.
-OCTREE_CREASE_NORMAL_HALVINGS = 12
+#: Corner normals at a crease vertex (``octree._corner_normals``): the operands' normals there
+#: are read at 26 probes around the vertex at this fraction of the distance to its face's nearest
+#: other corner, and the one nearest the face's own normal replaces ∇F at the vertex where the
+#: two differ by more than the angle whose cosine is OCTREE_CREASE_NORMAL_COS (a shallower crease
+#: keeps ∇F).
+OCTREE_CREASE_NORMAL_PROBE = 0.1
 OCTREE_CREASE_NORMAL_COS = 0.996

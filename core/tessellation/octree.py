@@ -54,7 +54,7 @@ from ..tolerances import (OCTREE_BLOCK_CELLS, OCTREE_EDGE_BISECTIONS, OCTREE_FOO
                           OCTREE_MAX_SHRINK, OCTREE_MEAN_VALUE_LEVEL, OCTREE_MEAN_VALUE_ROUNDINGS,
                           OCTREE_MIN_SHRINK, OCTREE_NEWTON_STEPS, OCTREE_VERTEX_CERTIFY,
                           OCTREE_WITNESS_PROBES, OCTREE_QEF_TRUNCATION, OCTREE_QEF_CELL_MARGIN,
-                          OCTREE_CREASE_NORMAL_HALVINGS, OCTREE_CREASE_NORMAL_COS, gamma)
+                          OCTREE_CREASE_NORMAL_PROBE, OCTREE_CREASE_NORMAL_COS, gamma)
 from ..formula.syntax import Call, postorder
 from .mesh import PolyMesh
 
@@ -1011,51 +1011,52 @@ def _vertex_normals(formula, vertices, faces):
 
 def _corner_normals(formula, vertices, faces, normals, crease):
     """Corner normals (F, 4, 3) of (F, 4) faces (−1 slots get any value): ``normals`` (V, 3) of
-    each corner's vertex, except at ``crease`` (V,) vertices, whose corners take their own
-    face's operand normal.
+    each corner's vertex, except on the faces with a ``crease`` (V,) vertex, whose corners take
+    their own face's operand normal (a vertex next to a crease vertex may lie a hair off the
+    crease, on the other operand).
 
-    At a vertex on a crease ∇F is the gradient of whichever operand rounding makes active, the
-    wrong one for the faces on the other side. For each corner at a crease vertex v the
-    gradient g and Hessian H of F are taken at q = v + ½(c − v), c the face's centroid (on the
-    face's own side), carried back to v by one Taylor step g + H·(v − q) (exact where the
-    operand is a quadric, second order in |q − v| otherwise), and q is halved toward v up to
-    ``OCTREE_CREASE_NORMAL_HALVINGS`` times while successive estimates agree to
-    ``OCTREE_CREASE_NORMAL_COS`` (a jump means q crossed onto the other operand). Where the
-    estimate differs from the vertex's normal by more than that angle, the corner takes the one
-    of the two nearer to the face's own (Newell) normal: a sliver lying along the crease, whose
-    centroid is on neither side, keeps the side it faces.
+    At a vertex v on a crease ∇F is the gradient of whichever operand rounding makes active,
+    the wrong one for the faces on the other side. Around each corner at a crease vertex, F's
+    gradient g and Hessian H are taken at 26 probes q (the ``_BALL`` directions) at
+    ``OCTREE_CREASE_NORMAL_PROBE`` times the distance to the face's nearest other corner, each
+    carried back to v by one Taylor step g + H·(v − q) (exact where the operand active at q is a
+    quadric, second order in |q − v| otherwise): the normals at v of the operands that meet
+    there. The face's own operand is the one whose surface its centroid c lies nearest, each
+    operand's distance from c taken from its quadratic Taylor model about q,
+    |F(q) + g·d + ½dᵀHd| / |g + Hd| with d = c − q (exact for a quadric). Its normal replaces
+    ∇F at v where the two differ by more than the angle of ``OCTREE_CREASE_NORMAL_COS``.
     """
     corner = normals[np.maximum(faces, 0)]
-    face_at, slot_at = np.nonzero((faces >= 0) & crease[np.maximum(faces, 0)])
+    touching = ((faces >= 0) & crease[np.maximum(faces, 0)]).any(axis=1)
+    face_at, slot_at = np.nonzero((faces >= 0) & touching[:, None])
     if face_at.size == 0:
         return corner
     v = vertices[faces[face_at, slot_at]]
     rows = faces[face_at]
+    ring = vertices[np.maximum(rows, 0)]
     weight = (rows >= 0)[..., None]
-    centroid = (vertices[np.maximum(rows, 0)] * weight).sum(axis=1) / weight.sum(axis=1)
-    offset = 0.5 * (centroid - v)
-    best = np.zeros_like(v)
-    found = np.zeros(v.shape[0], dtype=bool)
-    alive = np.ones(v.shape[0], dtype=bool)
-    for k in range(OCTREE_CREASE_NORMAL_HALVINGS):
-        q = v + offset * 2.0 ** -k
-        with np.errstate(all="ignore"):
-            _, gradient, hessian = formula.hessian(q[:, 0], q[:, 1], q[:, 2])
-            estimate, good = _unit(gradient + np.einsum("mij,mj->mi", hessian, v - q))
-        if k == 0:
-            best[good] = estimate[good]
-            found = alive = good
-            continue
-        agree = alive & good & (np.einsum("ij,ij->i", estimate, best)
-                                >= OCTREE_CREASE_NORMAL_COS)
-        best[agree] = estimate[agree]
-        alive = agree
-    # Newell normals of the faces concerned (a triangle's 4th slot repeats its first corner).
-    ring = vertices[np.where(rows >= 0, rows, rows[:, :1])]
-    newell = np.cross(ring, np.roll(ring, -1, axis=1)).sum(axis=1)
+    centroid = (ring * weight).sum(axis=1) / weight.sum(axis=1)
+    others = np.where(rows >= 0, np.linalg.norm(ring - v[:, None, :], axis=2), np.inf)
+    others[others == 0.0] = np.inf
+    radius = OCTREE_CREASE_NORMAL_PROBE * others.min(axis=1)
+    count = v.shape[0]
+    probe = (v[:, None, :] + radius[:, None, None] * _BALL[None, :, :]).reshape(-1, 3)
+    with np.errstate(all="ignore"):
+        value, gradient, hessian = formula.hessian(probe[:, 0], probe[:, 1], probe[:, 2])
+        carried = gradient + np.einsum("mij,mj->mi", hessian, np.repeat(v, len(_BALL), axis=0)
+                                       - probe)
+        d = np.repeat(centroid, len(_BALL), axis=0) - probe
+        hd = np.einsum("mij,mj->mi", hessian, d)
+        model = value + np.einsum("mi,mi->m", gradient + 0.5 * hd, d)
+        away = np.abs(model) / np.linalg.norm(gradient + hd, axis=1)
+    estimate, good = _unit(carried)
+    estimate, good = estimate.reshape(count, -1, 3), good.reshape(count, -1)
+    away = np.where(good & np.isfinite(away.reshape(count, -1)), away.reshape(count, -1), np.inf)
+    pick = np.argmin(away, axis=1)
+    best = estimate[np.arange(count), pick]
     at_vertex = corner[face_at, slot_at]
-    differs = found & (np.einsum("ij,ij->i", best, at_vertex) < OCTREE_CREASE_NORMAL_COS) & (
-        np.einsum("ij,ij->i", best, newell) > np.einsum("ij,ij->i", at_vertex, newell))
+    differs = (np.isfinite(away[np.arange(count), pick])
+               & (np.einsum("ij,ij->i", best, at_vertex) < OCTREE_CREASE_NORMAL_COS))
     corner[face_at[differs], slot_at[differs]] = best[differs]
     return corner
 
@@ -1116,6 +1117,16 @@ def _refine(surface, vertices, faces, bad, crease):
     a, b = split_keys // count, split_keys % count
     reach = np.linalg.norm(vertices[a] - vertices[b], axis=1)
     middle = 0.5 * (vertices[a] + vertices[b])
+    # The midpoint of an edge along a crease (both ends crease vertices) is moved onto the
+    # crease by local QEFs first (``_crease_points``): Newton alone would drop it onto one side,
+    # and the split faces would cut the crease again.
+    along = np.flatnonzero(crease[a] & crease[b])
+    if along.size:
+        middle = middle.copy()
+        half = 0.5 * reach[along][:, None]
+        middle[along], _ = _crease_points(formula, middle[along], 0.5 * reach[along],
+                                          np.maximum(middle[along] - half, lo),
+                                          np.minimum(middle[along] + half, hi))
     midpoints = _project_new(formula, middle, reach, lo, hi, size)
     # A midpoint projected onto (next to) one of its own edge's ends splits nothing: the
     # nearest root of an edge bridging a notch (the heart's top: the edge joins the two lobes)
