@@ -1,7 +1,7 @@
 """Exact CSG against POV-Ray 3.7's CSG on one scene: time on one thread and pixel coverage.
 
     .venv/bpy-5.2.3/bin/python scripts/bench_csg.py [--quick] [--width 960 --height 540]
-        [--repeat 2] [--out docs/benchmarks]
+        [--repeat 2] [--out docs/benchmarks] [--mesh-only]
 
 The scene (``SCENE``): a lens (the intersection of two spheres), a block drilled through by a
 cylinder, a torus with its top cut off by a box, a union of a sphere and a capped cylinder minus
@@ -25,8 +25,17 @@ helpers this script imports). In one run it
    hit and the exact one, the largest reported error bound, and whether every bound covers
    its error.
 
-Writes ``csg_render.json`` and ``csg_render.png`` into ``--out`` and the report
-``docs/csg.md``. Without ``povray`` on the PATH (``apt-get install povray``) only our side
+5. measures the **preview meshes** of the scene's CSG objects (``mesh_rows``):
+   ``core.tessellation.tessellate`` of each object's formula (``core.csg.formula``) at
+   tolerances of 5e-3 and 2e-3 times half its bounding box's largest side, with the octree's
+   sharp-feature placement and without it (``sharp=False``, the smooth placement it replaced),
+   in one process: faces, the measured largest deviation over the tolerance, whether every
+   edge lies on exactly two faces (once each way), corners whose normal points against their
+   face, CPU seconds.
+
+``--mesh-only`` runs step 5 alone and rewrites the report with the render and accuracy
+results already in ``csg_render.json``. Writes ``csg_render.json`` and ``csg_render.png`` into
+``--out`` and the report ``docs/csg.md``. Without ``povray`` on the PATH (``apt-get install povray``) only our side
 runs, and the report says so.
 """
 
@@ -223,6 +232,101 @@ def accuracy(count, rng):
     return rows
 
 
+#: Relative tolerances of the preview-mesh rows (times half the largest side of the box).
+MESH_TOLERANCES = (5e-3, 2e-3)
+
+
+def mesh_quality(mesh):
+    """(closed, against, against_area): whether every edge lies on exactly two faces, once in
+    each direction; how many corners have a normal pointing against their face's (Newell)
+    normal; and the fraction of the mesh's area on faces with such a corner."""
+    face = np.repeat(np.arange(mesh.face_count), mesh.face_sizes)
+    corner = np.arange(mesh.corner_verts.size)
+    ends = np.repeat(mesh.loop_starts + mesh.face_sizes, mesh.face_sizes)
+    following = np.where(corner + 1 == ends, np.repeat(mesh.loop_starts, mesh.face_sizes),
+                         corner + 1)
+    count = len(mesh.vertices)
+    directed = mesh.corner_verts * count + mesh.corner_verts[following]
+    reverse = mesh.corner_verts[following] * count + mesh.corner_verts
+    closed = bool(np.unique(directed).size == directed.size and np.isin(directed, reverse).all())
+    points = mesh.vertices[mesh.corner_verts]
+    newell = np.add.reduceat(np.cross(points, points[following]), mesh.loop_starts)
+    opposed = np.einsum("ij,ij->i", newell[face], mesh.corner_normals) < 0.0
+    area = 0.5 * np.linalg.norm(newell, axis=1)
+    turned = np.unique(face[opposed])
+    return closed, int(opposed.sum()), float(area[turned].sum() / max(area.sum(), 1e-300))
+
+
+def mesh_rows(names=None, tolerances=MESH_TOLERANCES, modes=(True, False)):
+    """Preview meshes of the scene's CSG objects: one row per object, tolerance and mode."""
+    from core.csg.formula import csg_formula
+    from core.tessellation import tessellate
+    rows = []
+    for name, tree, _ in SCENE[1:]:
+        if names is not None and name not in names:
+            continue
+        formula = csg_formula(surface_of(tree))
+        lo, hi = surface_of(tree).bounds()
+        half = 0.5 * float(np.max(hi - lo))
+        for relative in tolerances:
+            for sharp in modes:
+                tolerance = relative * half
+                began = time.process_time()
+                mesh = tessellate(formula, tolerance, sharp=sharp)
+                seconds = time.process_time() - began
+                closed, against, against_area = mesh_quality(mesh)
+                rows.append(dict(object=name, relative=relative, sharp=sharp,
+                                 faces=int(mesh.face_count),
+                                 ratio=float(mesh.max_deviation / tolerance), closed=closed,
+                                 against=against, against_area=against_area,
+                                 seconds=seconds))
+                print(f"[bench_csg] mesh {rows[-1]}", flush=True)
+    return rows
+
+
+def mesh_markdown(rows, command):
+    """The "Preview meshes" section of docs/csg.md (``command`` the run that measured it)."""
+    lines = [
+        "## Preview meshes",
+        "",
+        f"Measured by `.venv/bpy-5.2.3/bin/python {command.strip()}`: "
+        "`core.tessellation.tessellate` of each object's formula (`core.csg.formula`: min, max "
+        "and negation of its primitives' defining functions) by the interval octree, at "
+        "tolerance = rel × half the largest side of its box; one process, CPU seconds. "
+        "*Sharp*: vertices at creases and corners placed by the QEF of their edge crossings "
+        "and exact normals (Ju et al., \"Dual contouring of Hermite data\", 2002), then moved "
+        "onto the crease by local QEFs; *before*: the same octree with `sharp=False`, each "
+        "vertex Newton-projected from the mean of its crossings (it cuts across the creases, "
+        "and the refinement there explodes). Deviation: the octree's certified measurement "
+        "(`face_deviation`). Closed: every edge on exactly two faces, once each way. Against: "
+        "corners whose normal points against their face's own (Newell) normal, and the share "
+        "of the mesh's area on faces with such a corner.",
+        "",
+        "| object | rel tol | placement | faces | max deviation / tolerance | closed | "
+        "against | against, area | seconds |",
+        "| --- | ---: | --- | ---: | ---: | --- | ---: | ---: | ---: |",
+    ]
+    for row in rows:
+        lines.append(f"| {row['object']} | {row['relative']:g} | "
+                     f"{'sharp' if row['sharp'] else 'before'} | {row['faces']:,} | "
+                     f"{row['ratio']:.3f} | {'yes' if row['closed'] else 'NO'} | "
+                     f"{row['against']:,} | {100 * row['against_area']:.2f} % | "
+                     f"{row['seconds']:.2f} |")
+    lines += [
+        "",
+        "Corner normals are exact: ∇F at a vertex off the creases; at a crease vertex (and on "
+        "the faces around it) the normal of the face's own operand, the one whose surface its "
+        "centroid lies nearest, carried to the vertex by a Taylor step from probes around it "
+        "(exact for quadric operands, second order for a torus; checked against closed-form "
+        "operand normals in `tests/core/tessellation/test_octree_creases.py`). With the sharp "
+        "placement, the faces with a corner against them are mostly faces the local refinement "
+        "made next to a crease, and slivers along a crease (where the lattice runs along it, "
+        "all four vertices of a quad land on it); they hold the share of the area in the "
+        "table.",
+    ]
+    return lines
+
+
 def markdown(report):
     """docs/csg.md from the measured report."""
     lines = [
@@ -245,7 +349,7 @@ def markdown(report):
         "max error bound | every bound covers its error |",
         "| --- | ---: | ---: | ---: | ---: | ---: | --- |",
     ]
-    for row in report["accuracy"]:
+    for row in report.get("accuracy", []):
         lines.append(f"| {row['object']} | {row['rays']} | {row['hits']} | "
                      f"{row['hit_disagreements']} | {row['max_distance']:.2e} | "
                      f"{row['max_bound']:.2e} | {'yes' if row['covered'] else 'NO'} |")
@@ -273,6 +377,9 @@ def markdown(report):
             "(The shaded images differ in brightness only: POV-Ray's lights are not given in "
             "watts.)",
         ]
+    if report.get("meshes"):
+        lines += [""] + mesh_markdown(report["meshes"],
+                                      report.get("mesh_command", report["command"]))
     lines += [
         "",
         "## How",
@@ -300,7 +407,24 @@ def main(argv):
     parser.add_argument("--reference", type=int, default=200,
                         help="random rays per object for the mpmath accuracy check")
     parser.add_argument("--report", default=os.path.join(REPO, "docs", "csg.md"))
+    parser.add_argument("--mesh-only", action="store_true",
+                        help="measure the preview meshes only; keep the render and accuracy "
+                             "results of csg_render.json")
     args = parser.parse_args(argv)
+    if args.mesh_only:
+        path = os.path.join(args.out, "csg_render.json")
+        if not os.path.exists(path):
+            parser.error(f"--mesh-only needs the results of a full run in {path}")
+        with open(path) as handle:
+            report = json.load(handle)
+        report["meshes"] = mesh_rows()
+        report["mesh_command"] = "scripts/bench_csg.py " + " ".join(
+            a for a in argv if a != "--out")
+        with open(path, "w") as handle:
+            json.dump(report, handle, indent=1)
+        with open(args.report, "w") as handle:
+            handle.write(markdown(report))
+        return 0
     if args.quick:
         args.width, args.height, args.repeat, args.reference = 320, 180, 1, 30
     scene, camera, lights, albedo = build(args.width, args.height)
@@ -337,6 +461,7 @@ def main(argv):
     report["accuracy"] = accuracy(args.reference, np.random.default_rng(13))
     for row in report["accuracy"]:
         print(f"[bench_csg] {row}", flush=True)
+    report["meshes"] = mesh_rows()
     with open(os.path.join(args.out, "csg_render.json"), "w") as handle:
         json.dump(report, handle, indent=1)
     with open(args.report, "w") as handle:
