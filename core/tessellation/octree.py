@@ -24,11 +24,21 @@ its box in four steps, each vectorised over arrays of cells (no Python loop per 
    diagonals), or a result not certified by a sign change of F within
    ``OCTREE_VERTEX_CERTIFY``·size, falls back to the root of F on one of its lattice edges, by
    bisection. Corner normals are the exact unit gradient (the faces' normal where ∇F = 0).
+   **Sharp features** (a formula with a kinked function: a CSG tree's min and max, a box's
+   abs): a vertex whose crossings' exact normals span two or three directions (a crease, a
+   corner) starts instead at the minimiser of its QEF Σ (nᵢ·(x − pᵢ))² (Ju, Losasso,
+   Schaefer and Warren, "Dual contouring of Hermite data", SIGGRAPH 2002; truncated SVD about
+   the mass point), moved onto the crease by QEFs of Newton planes sampled around it
+   (``_sharp_starts``, ``_crease_points``), then projected and certified as above (in the
+   ball around it, ``_brackets_ball``, where F keeps one sign along its gradient). A quad
+   folded along a crease is split along it (``_split_across_creases``); corners on the faces
+   at a crease take the normal of the face's own operand (``_corner_normals``).
 4. **Measurement and refinement.** The deviation is the largest distance from vertices, edge
    midpoints, face centroids and quad diagonal midpoints to the surface, each a certified upper
-   bound (``foot_distance``). Where many faces exceed the tolerance the leaves shrink (chord
-   sag ∝ h²) and the mesh is rebuilt; where few do (a cusp, a node) those faces are split
-   locally with conforming closure, new vertices projected onto F = 0, until they measure
+   bound (``foot_distance``; a foot on a crease is certified in the ball around it). Where
+   many faces exceed the tolerance the leaves shrink (chord sag ∝ h²) and the mesh is rebuilt;
+   where few do (a cusp, a node) those faces are split locally with conforming closure, new
+   vertices projected onto F = 0 (onto the crease first, for an edge along one), until they measure
    within the tolerance or ``OCTREE_MAX_REFINEMENTS`` rounds are spent; the measured value is
    reported as it is.
 
@@ -1287,7 +1297,8 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
     Returns
     -------
     PolyMesh
-        Quads, and triangles where faces were refined; ``max_deviation`` measured (see the
+        Quads, and triangles where faces were refined or split along a crease;
+        ``max_deviation`` measured (see the
         module docstring) — at most ``tolerance`` unless the refinements allowed by
         ``OCTREE_MAX_PASSES`` and ``OCTREE_MAX_REFINEMENTS`` could not reach it (a singular
         point of F, say), in which case the measured value is reported as it is; ``segments``
