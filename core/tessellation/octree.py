@@ -1049,6 +1049,8 @@ def _corner_normals(formula, vertices, faces, normals, crease):
     others = np.where(rows >= 0, np.linalg.norm(ring - v[:, None, :], axis=2), np.inf)
     others[others == 0.0] = np.inf
     radius = OCTREE_CREASE_NORMAL_PROBE * others.min(axis=1)
+    sized = np.isfinite(radius)                # a face collapsed onto v keeps ∇F there
+    radius = np.where(sized, radius, 0.0)
     count = v.shape[0]
     probe = (v[:, None, :] + radius[:, None, None] * _BALL[None, :, :]).reshape(-1, 3)
     with np.errstate(all="ignore"):
@@ -1065,7 +1067,7 @@ def _corner_normals(formula, vertices, faces, normals, crease):
     pick = np.argmin(away, axis=1)
     best = estimate[np.arange(count), pick]
     at_vertex = corner[face_at, slot_at]
-    differs = (np.isfinite(away[np.arange(count), pick])
+    differs = (sized & np.isfinite(away[np.arange(count), pick])
                & (np.einsum("ij,ij->i", best, at_vertex) < OCTREE_CREASE_NORMAL_COS))
     corner[face_at[differs], slot_at[differs]] = best[differs]
     return corner
@@ -1100,7 +1102,7 @@ def _refine(surface, vertices, faces, bad, crease):
     projected centre. Children keep their parent's winding.
 
     ``crease`` (V,) bool marks the vertices at sharp features; the midpoint of an edge between
-    two of them is one too (it lies on the crease's side pieces, next to the crease).
+    two of them is one too where it is moved onto a crease between them.
 
     Returns
     -------
@@ -1130,13 +1132,22 @@ def _refine(surface, vertices, faces, bad, crease):
     # The midpoint of an edge along a crease (both ends crease vertices) is moved onto the
     # crease by local QEFs first (``_crease_points``): Newton alone would drop it onto one side,
     # and the split faces would cut the crease again.
+    # Only a point that stays in the middle half of its edge and still sees a crease is taken:
+    # two crease vertices on different features (two edges of a box where it pokes through
+    # another) have no crease between them.
+    on_crease = np.zeros(split_keys.size, dtype=bool)
     along = np.flatnonzero(crease[a] & crease[b])
     if along.size:
         middle = middle.copy()
         half = 0.5 * reach[along][:, None]
-        middle[along], _ = _crease_points(formula, middle[along], 0.5 * reach[along],
-                                          np.maximum(middle[along] - half, lo),
-                                          np.minimum(middle[along] + half, hi))
+        moved, rank = _crease_points(formula, middle[along], 0.5 * reach[along],
+                                     np.maximum(middle[along] - half, lo),
+                                     np.minimum(middle[along] + half, hi))
+        inner = np.minimum(np.linalg.norm(moved - vertices[a[along]], axis=1),
+                           np.linalg.norm(moved - vertices[b[along]], axis=1))
+        take = (rank >= 2) & (inner >= 0.25 * reach[along])
+        middle[along[take]] = moved[take]
+        on_crease[along[take]] = True
     midpoints = _project_new(formula, middle, reach, lo, hi, size)
     # A midpoint projected onto (next to) one of its own edge's ends splits nothing: the
     # nearest root of an edge bridging a notch (the heart's top: the edge joins the two lobes)
@@ -1194,7 +1205,7 @@ def _refine(surface, vertices, faces, bad, crease):
     new_faces = np.concatenate(pieces)
     new = np.zeros(new_faces.shape[0], dtype=bool)
     new[int((~touched).sum()):] = True
-    crease = np.concatenate([crease, crease[a] & crease[b], np.zeros(centres.shape[0], bool)])
+    crease = np.concatenate([crease, on_crease, np.zeros(centres.shape[0], bool)])
     return np.concatenate([vertices, midpoints, centres]), new_faces, new, ~touched, crease
 
 
@@ -1316,6 +1327,7 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
     extent = hi - lo
     size = 0.5 * float(extent.max())
     sharp = bool(sharp) and _has_kinks(surface.formula)
+    retried = False
     leaf_size = min(OCTREE_LEAF_FACTOR * np.sqrt(tolerance * size), float(extent.min()))
     best = None
 
@@ -1382,7 +1394,15 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
         if vertices is not mesh.vertices:
             mesh = _mesh_from_faces(surface, vertices, faces, crease)
         worst = float(deviation.max(initial=0.0))
-        best = (mesh, worst, lattice, leaves.shape[0], hidden, passes, refinements)
+        if best is None or worst < best[1]:
+            best = (mesh, worst, lattice, leaves.shape[0], hidden, passes, refinements)
+        if sharp and worst > tolerance and not retried and passes < OCTREE_MAX_PASSES:
+            # Step 4: sharp features closer together than a leaf (two boxes, one poking
+            # through the other) leave faces across several of them that local splits do not
+            # resolve: mesh once more with leaves half as large, and keep the better measured.
+            retried = True
+            leaf_size = 0.5 * float(lattice.spacing.max())
+            continue
         break
     mesh, worst, lattice, leaf_count, hidden, passes, refinements = best
     mesh.tolerance = float(tolerance)

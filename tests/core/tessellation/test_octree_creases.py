@@ -225,3 +225,35 @@ def test_a_smooth_formula_is_meshed_exactly_as_without_the_sharp_placement():
     without = tessellate(sphere, 1e-2, sharp=False)
     assert np.array_equal(with_sharp.vertices, without.vertices)
     assert np.array_equal(with_sharp.corner_normals, without.corner_normals)
+
+
+def test_features_closer_than_a_leaf_are_meshed_finer_and_measured_honestly():
+    # Two turned boxes, one poking through the other: short edges and corners closer together
+    # than the first leaves. Faces across several of them do not split into place (a midpoint
+    # between two crease vertices on different edges has no crease to go to); the octree meshes
+    # once more with leaves half as large and reports what it measures. The smooth placement
+    # reached 1.29 times the tolerance with 134,317 faces here.
+    from core import Union
+    from core.tessellation.octree import face_deviation
+
+    def turned(axis, angle, offset=(0.0, 0.0, 0.0)):
+        axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+        cross = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]],
+                          [-axis[1], axis[0], 0]])
+        matrix = np.eye(4)
+        matrix[:3, :3] = np.eye(3) + np.sin(angle) * cross + (1 - np.cos(angle)) * cross @ cross
+        matrix[:3, 3] = offset
+        return matrix
+
+    solid = Union(Instance(Box((0.5, 0.5, 0.5)), turned((1, 1, 0), 0.3)),
+                  Instance(Box((0.3, 0.7, 0.3)), turned((0, 1, 1), 0.8, (0.4, 0.2, 0.1))))
+    formula = csg_formula(solid)
+    lo, hi = solid.bounds()
+    tolerance = 5e-3 * 0.5 * float(np.max(hi - lo))
+    mesh = tessellate(formula, tolerance)
+    _assert_closed_manifold(mesh)
+    assert mesh.segments["passes"] == 2
+    assert mesh.max_deviation == pytest.approx(
+        face_deviation(formula, mesh, tolerance).max(), rel=1e-12)
+    assert mesh.max_deviation < 1.2 * tolerance
+    assert mesh.face_count < 30_000
