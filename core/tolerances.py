@@ -657,3 +657,7 @@ OCTREE_QEF_CELL_MARGIN = 1.0
 #: keeps ∇F).
 OCTREE_CREASE_NORMAL_PROBE = 0.1
 OCTREE_CREASE_NORMAL_COS = 0.996
+
+#: Local refinement of a formula with sharp features (``octree._refine_rounds``) stops once two
+#: rounds have lowered the largest measured deviation by less than this fraction.
+OCTREE_REFINE_STALL = 0.05

@@ -64,7 +64,8 @@ from ..tolerances import (OCTREE_BLOCK_CELLS, OCTREE_EDGE_BISECTIONS, OCTREE_FOO
                           OCTREE_MAX_SHRINK, OCTREE_MEAN_VALUE_LEVEL, OCTREE_MEAN_VALUE_ROUNDINGS,
                           OCTREE_MIN_SHRINK, OCTREE_NEWTON_STEPS, OCTREE_VERTEX_CERTIFY,
                           OCTREE_WITNESS_PROBES, OCTREE_QEF_TRUNCATION, OCTREE_QEF_CELL_MARGIN,
-                          OCTREE_CREASE_NORMAL_PROBE, OCTREE_CREASE_NORMAL_COS, gamma)
+                          OCTREE_CREASE_NORMAL_PROBE, OCTREE_CREASE_NORMAL_COS,
+                          OCTREE_REFINE_STALL, gamma)
 from ..formula.syntax import Call, postorder
 from .mesh import PolyMesh
 
@@ -1209,13 +1210,21 @@ def _refine(surface, vertices, faces, bad, crease):
     return np.concatenate([vertices, midpoints, centres]), new_faces, new, ~touched, crease
 
 
-def _refine_rounds(surface, vertices, faces, deviation, tolerance, report, done, crease):
+def _refine_rounds(surface, vertices, faces, deviation, tolerance, report, done, crease,
+                   stall=False):
     """Up to ``OCTREE_MAX_REFINEMENTS`` rounds of ``_refine`` on the faces over the tolerance,
-    measuring only the new faces. Returns vertices, faces, deviation, the rounds made and the
-    crease vertices (``_refine``)."""
+    measuring only the new faces. With ``stall`` (a formula with sharp features) the rounds
+    also stop once two of them have not lowered the largest deviation by the fraction
+    ``OCTREE_REFINE_STALL`` (features the splits cannot resolve, such as a wall thinner than a
+    leaf: each round would only multiply the faces). Returns vertices, faces, deviation, the
+    rounds made and the crease vertices (``_refine``)."""
     bad = deviation > tolerance
     rounds = 0
+    history = [float(deviation.max(initial=0.0))]
     while bad.any() and rounds < OCTREE_MAX_REFINEMENTS:
+        if stall and len(history) >= 3 and history[-1] > (1.0 - OCTREE_REFINE_STALL) * \
+                history[-3]:
+            break
         rounds += 1
         report(min(0.95, 0.5 + 0.04 * (done + rounds)), "refining")
         vertices, faces, new, kept, crease = _refine(surface, vertices, faces, bad, crease)
@@ -1224,6 +1233,7 @@ def _refine_rounds(surface, vertices, faces, deviation, tolerance, report, done,
         part = _mesh_from_faces(surface, vertices, faces[new])
         measured[new] = face_deviation(surface, part, tolerance)
         deviation, bad = measured, measured > tolerance
+        history.append(float(deviation.max(initial=0.0)))
     return vertices, faces, deviation, rounds, crease
 
 
@@ -1375,7 +1385,7 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
         # locally until they measure within the tolerance.
         refinements = 0
         vertices, faces, deviation, rounds, crease = _refine_rounds(
-            surface, vertices, faces, deviation, tolerance, report, 0, crease)
+            surface, vertices, faces, deviation, tolerance, report, 0, crease, sharp)
         refinements += rounds
         if (deviation > tolerance).any():
             # Step 3: faces still over the tolerance may span a singular point of F (a node's
@@ -1386,7 +1396,7 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
                 trial = face_deviation(surface, _mesh_from_faces(surface, moved, faces),
                                        tolerance)
                 snapped = _refine_rounds(surface, moved, faces, trial, tolerance, report,
-                                         refinements, crease)
+                                         refinements, crease, sharp)
                 if snapped[2].max(initial=0.0) < deviation.max(initial=0.0):
                     vertices, faces, deviation = snapped[:3]
                     refinements += snapped[3]

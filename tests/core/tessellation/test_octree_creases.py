@@ -257,3 +257,21 @@ def test_features_closer_than_a_leaf_are_meshed_finer_and_measured_honestly():
         face_deviation(formula, mesh, tolerance).max(), rel=1e-12)
     assert mesh.max_deviation < 1.2 * tolerance
     assert mesh.face_count < 30_000
+
+
+def test_walls_thinner_than_a_leaf_do_not_multiply_the_faces():
+    # A sphere minus a cube whose edges pass 0.02 inside the sphere: the walls left along them
+    # are thinner than the leaves, and no split resolves them. The refinement stops once two
+    # rounds no longer lower the measured deviation (the smooth placement, refining all its ten
+    # rounds, made 5,115,720 faces in 167 s here); the deviation is reported as measured.
+    from core.tessellation.octree import face_deviation
+    solid = Difference(Sphere(0.8), Box((0.55, 0.55, 0.55)))
+    formula = csg_formula(solid)
+    lo, hi = solid.bounds()
+    tolerance = 5e-3 * 0.5 * float(np.max(hi - lo))
+    mesh = tessellate(formula, tolerance)
+    _assert_closed_manifold(mesh)
+    assert mesh.face_count < 100_000
+    assert mesh.max_deviation > tolerance
+    assert mesh.max_deviation == pytest.approx(
+        face_deviation(formula, mesh, tolerance).max(), rel=1e-12)
