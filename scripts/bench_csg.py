@@ -323,6 +323,13 @@ def mesh_markdown(rows, command):
         "made next to a crease, and slivers along a crease (where the lattice runs along it, "
         "all four vertices of a quad land on it); they hold the share of the area in the "
         "table.",
+        "",
+        "Limits: where sharp features lie closer together than a leaf (a box poking through "
+        "another), the octree meshes once more with leaves half as large and keeps the better "
+        "measured mesh; where a wall is thinner than a leaf (a sphere minus a cube whose edges "
+        "pass just inside it), the local refinement stops once two rounds no longer lower the "
+        "measured deviation. Such meshes can stay over their tolerance, and report the "
+        "deviation as measured (`tests/core/tessellation/test_octree_creases.py`).",
     ]
     return lines
 
