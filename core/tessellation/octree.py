@@ -1032,10 +1032,14 @@ def _corner_normals(formula, vertices, faces, normals, crease):
     ``OCTREE_CREASE_NORMAL_PROBE`` times the distance to the face's nearest other corner, each
     carried back to v by one Taylor step g + H·(v − q) (exact where the operand active at q is a
     quadric, second order in |q − v| otherwise): the normals at v of the operands that meet
-    there. The face's own operand is the one whose surface its centroid c lies nearest, each
-    operand's distance from c taken from its quadratic Taylor model about q,
-    |F(q) + g·d + ½dᵀHd| / |g + Hd| with d = c − q (exact for a quadric). Its normal replaces
-    ∇F at v where the two differ by more than the angle of ``OCTREE_CREASE_NORMAL_COS``.
+    there. The face's own operand is the one whose surface its centroid c lies nearest where
+    that surface bounds the solid: each operand's distance from c is taken from its quadratic
+    Taylor model about q, m = F(q) + g·d + ½dᵀHd, as |m| / |g + Hd| with d = c − q (exact for
+    a quadric), and its foot c − m·(g + Hd)/|g + Hd|² counts only where F there is within half
+    that distance of 0 (a sliver along a crease spanning a removed part — a box's top over a
+    hole's rim — lies nearer to the removed piece of its plane than to the hole's wall, but
+    only the wall is there). Its normal replaces ∇F at v where the two differ by more than the
+    angle of ``OCTREE_CREASE_NORMAL_COS``.
     """
     corner = normals[np.maximum(faces, 0)]
     touching = ((faces >= 0) & crease[np.maximum(faces, 0)]).any(axis=1)
@@ -1058,13 +1062,23 @@ def _corner_normals(formula, vertices, faces, normals, crease):
         value, gradient, hessian = formula.hessian(probe[:, 0], probe[:, 1], probe[:, 2])
         carried = gradient + np.einsum("mij,mj->mi", hessian, np.repeat(v, len(_BALL), axis=0)
                                        - probe)
-        d = np.repeat(centroid, len(_BALL), axis=0) - probe
+        centre = np.repeat(centroid, len(_BALL), axis=0)
+        d = centre - probe
         hd = np.einsum("mij,mj->mi", hessian, d)
         model = value + np.einsum("mi,mi->m", gradient + 0.5 * hd, d)
-        away = np.abs(model) / np.linalg.norm(gradient + hd, axis=1)
+        slope = gradient + hd
+        squared = np.einsum("mi,mi->m", slope, slope)
+        away = np.abs(model) / np.sqrt(squared)
+        foot = centre - (model / squared)[:, None] * slope
+        at_foot, foot_gradient = _gradient(formula, foot)
+        off = np.abs(at_foot) / np.linalg.norm(foot_gradient, axis=1)
     estimate, good = _unit(carried)
     estimate, good = estimate.reshape(count, -1, 3), good.reshape(count, -1)
     away = np.where(good & np.isfinite(away.reshape(count, -1)), away.reshape(count, -1), np.inf)
+    slack = 1e-6 * np.where(sized, others.min(axis=1), 0.0)[:, None]
+    bounding = off.reshape(count, -1) <= 0.5 * away + slack
+    # Among the operands whose foot bounds the solid; where none does, the nearest.
+    away = np.where(bounding.any(axis=1)[:, None], np.where(bounding, away, np.inf), away)
     pick = np.argmin(away, axis=1)
     best = estimate[np.arange(count), pick]
     at_vertex = corner[face_at, slot_at]

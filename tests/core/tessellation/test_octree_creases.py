@@ -29,14 +29,16 @@ def _local(matrix, points):
     return points @ inverse[:3, :3].T + inverse[:3, 3]
 
 
-# Exact signed distances (negative inside) and outward unit normals of the operands, (M,) and
-# (M, 3) at (M, 3) points. A box's normal is that of the face its argument ``at`` (the face's
-# centroid) lies nearest, since a vertex on a box edge has two.
+# Exact signed distances (negative inside), outward unit normals and feet on the surface of the
+# operands, (M,), (M, 3) and (M, 3) at (M, 3) points. A box's normal (and foot) is that of the
+# face its argument ``at`` (the face's centroid) lies nearest, since a vertex on a box edge has
+# two.
 def _sphere(centre, radius):
     def measure(points, at):
         offset = points - centre
         length = np.linalg.norm(offset, axis=1)
-        return length - radius, offset / length[:, None]
+        unit = offset / length[:, None]
+        return length - radius, unit, centre + radius * unit
     return measure
 
 
@@ -47,10 +49,13 @@ def _box(half, matrix):
         distance = np.linalg.norm(np.maximum(excess, 0.0), axis=1) + np.minimum(
             excess.max(axis=1), 0.0)
         a = _local(matrix, at)
+        rows = np.arange(len(q))
         axis = np.argmax(np.abs(a) - half, axis=1)
         normal = np.zeros_like(q)
-        normal[np.arange(len(q)), axis] = np.sign(a[np.arange(len(q)), axis])
-        return distance, normal @ matrix[:3, :3].T
+        normal[rows, axis] = np.sign(a[rows, axis])
+        foot = q.copy()
+        foot[rows, axis] = normal[rows, axis] * half[axis]
+        return distance, normal @ matrix[:3, :3].T, foot @ matrix[:3, :3].T + matrix[:3, 3]
     return measure
 
 
@@ -59,7 +64,8 @@ def _z_cylinder(radius, matrix):           # infinite: the holes go through the 
         q = _local(matrix, points)
         rho = np.hypot(q[:, 0], q[:, 1])
         normal = np.stack([q[:, 0] / rho, q[:, 1] / rho, np.zeros_like(rho)], axis=1)
-        return rho - radius, normal @ matrix[:3, :3].T
+        foot = q + (radius - rho)[:, None] * normal
+        return rho - radius, normal @ matrix[:3, :3].T, foot @ matrix[:3, :3].T + matrix[:3, 3]
     return measure
 
 
@@ -70,7 +76,9 @@ def _torus(major, minor):
         length = np.linalg.norm(tube, axis=1)
         normal = np.stack([tube[:, 0] * points[:, 0] / rho, tube[:, 0] * points[:, 1] / rho,
                            tube[:, 1]], axis=1) / length[:, None]
-        return length - minor, normal
+        ring = np.stack([major * points[:, 0] / rho, major * points[:, 1] / rho,
+                         np.zeros_like(rho)], axis=1)
+        return length - minor, normal, ring + minor * normal
     return measure
 
 
@@ -155,11 +163,17 @@ def test_corner_normals_are_the_exact_normals_of_each_faces_own_operand(meshes, 
     face, _ = _corner_faces(mesh)
     corners = mesh.vertices[mesh.corner_verts]
     centroid = (np.add.reduceat(corners, mesh.loop_starts) / mesh.face_sizes[:, None])[face]
-    # The face's own operand: the one whose surface its centroid lies on (nearest). Slivers
-    # along a crease (centroid within a tenth of the tolerance of both) lie on both: skipped.
+    # The face's own operand: the one whose surface its centroid lies nearest where that
+    # surface bounds the solid (its foot on the solid's boundary; a sliver over a hole's rim is
+    # nearer to the removed piece of the block's top than to the hole's wall). Slivers along a
+    # crease (centroid within a tenth of the tolerance of both) lie on both: skipped.
     at_centroid = np.abs([sign * measure(centroid, centroid)[0] for measure, sign in operands])
-    own = np.argmin(at_centroid, axis=0)
     clear = np.sort(at_centroid, axis=0)[1] > 0.1 * tolerance
+    feet = [measure(centroid, centroid)[2] for measure, _ in operands]
+    bounds = [np.max([sign * measure(foot, centroid)[0] for measure, sign in operands], axis=0)
+              for foot in feet]
+    bounding = np.abs(bounds) <= 1e-3 * tolerance
+    own = np.argmin(np.where(bounding | ~bounding.any(axis=0), at_centroid, np.inf), axis=0)
     exact = np.stack([sign * measure(corners, centroid)[1] for measure, sign in operands])
     exact = exact[own, np.arange(own.size)]
     cosine = np.einsum("ij,ij->i", exact, mesh.corner_normals)
