@@ -652,9 +652,9 @@ OCTREE_QEF_CELL_MARGIN = 1.0
 
 #: Corner normals at a crease vertex (``octree._corner_normals``): the operands' normals there
 #: are read at 26 probes around the vertex at this fraction of the distance to its face's nearest
-#: other corner; that of the operand whose surface the face's centroid lies nearest replaces ∇F
-#: at the vertex where the two differ by more than the angle whose cosine is
-#: OCTREE_CREASE_NORMAL_COS (a shallower crease keeps ∇F).
+#: other corner; that of the operand whose surface the face's centroid lies nearest (where that
+#: surface bounds the solid) replaces ∇F at the vertex where the two differ by more than the
+#: angle whose cosine is OCTREE_CREASE_NORMAL_COS (a shallower crease keeps ∇F).
 OCTREE_CREASE_NORMAL_PROBE = 0.1
 OCTREE_CREASE_NORMAL_COS = 0.996
 

@@ -316,7 +316,7 @@ def mesh_markdown(rows, command):
         "",
         "Corner normals are exact: ∇F at a vertex off the creases; at a crease vertex (and on "
         "the faces around it) the normal of the face's own operand, the one whose surface its "
-        "centroid lies nearest, carried to the vertex by a Taylor step from probes around it "
+        "centroid lies nearest where that surface bounds the solid, carried to the vertex by a Taylor step from probes around it "
         "(exact for quadric operands, second order for a torus; checked against closed-form "
         "operand normals in `tests/core/tessellation/test_octree_creases.py`). With the sharp "
         "placement, the faces with a corner against them are mostly faces the local refinement "
