@@ -647,3 +647,27 @@ OCTREE_MEAN_VALUE_LEVEL = 2
 #: Newton foot of a culled cell's centre at distances d·2^-k, k < this, d the cell's diagonal
 #: (2^-16 of a cell reaches far below any shell the tolerance can show).
 OCTREE_WITNESS_PROBES = 16
+
+#: Sharp features of the octree's dual contouring (``octree._sharp_starts``; Ju, Losasso,
+#: Schaefer and Warren, "Dual contouring of Hermite data", SIGGRAPH 2002): the QEF
+#: Σ (nᵢ·(x − pᵢ))² of a vertex's edge crossings is solved about their mass point with the
+#: singular values of the normals' matrix below this fraction of the largest truncated
+#: (Lindstrom, "Out-of-core simplification of large polygonal models", SIGGRAPH 2000); a rank of
+#: 2 or more (a crease, a corner) starts the vertex at the minimiser instead of the mass point.
+OCTREE_QEF_TRUNCATION = 0.1
+
+#: The QEF minimiser is used only within this many leaf spacings outside its own cell (beyond,
+#: the feature belongs to a neighbour: the vertex starts at the mass point as on a smooth piece).
+OCTREE_QEF_CELL_MARGIN = 1.0
+
+#: Corner normals at a crease vertex (``octree._corner_normals``): the operands' normals there
+#: are read at 26 probes around the vertex at this fraction of the distance to its face's nearest
+#: other corner; that of the operand whose surface the face's centroid lies nearest (where that
+#: surface bounds the solid) replaces ∇F at the vertex where the two differ by more than the
+#: angle whose cosine is OCTREE_CREASE_NORMAL_COS (a shallower crease keeps ∇F).
+OCTREE_CREASE_NORMAL_PROBE = 0.1
+OCTREE_CREASE_NORMAL_COS = 0.996
+
+#: Local refinement of a formula with sharp features (``octree._refine_rounds``) stops once two
+#: rounds have lowered the largest measured deviation by less than this fraction.
+OCTREE_REFINE_STALL = 0.05
