@@ -35,8 +35,8 @@ helpers this script imports). In one run it
 
 ``--mesh-only`` runs step 5 alone and rewrites the report with the render and accuracy
 results already in ``csg_render.json``. Writes ``csg_render.json`` and ``csg_render.png`` into
-``--out`` and the report ``docs/csg.md``. Without ``povray`` on the PATH (``apt-get install povray``) only our side
-runs, and the report says so.
+``--out`` and the report ``docs/csg.md``. Without ``povray`` on the PATH (``apt-get install
+povray``) only our side runs, and the report says so.
 """
 
 import os
@@ -46,6 +46,7 @@ for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import json  # noqa: E402
+import pathlib  # noqa: E402
 import shutil  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
@@ -57,9 +58,18 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, REPO)
 sys.path.insert(0, os.path.join(REPO, "scripts"))
 
+from bench_povray import (  # noqa: E402
+    P,
+    _placed,
+    _pov_matrix,
+    _vector,
+    coverage,
+    look_at,
+    pov_header,
+    run_povray,
+)
+
 import core  # noqa: E402
-from bench_povray import (P, _placed, _pov_matrix, _vector, coverage, look_at,  # noqa: E402
-                          pov_header, read_tga, run_povray)
 from core.render import Camera, Light, Render, make_plan  # noqa: E402
 from tests.core.csg.mp_csg import exact_first  # noqa: E402
 
@@ -316,7 +326,8 @@ def mesh_markdown(rows, command):
         "",
         "Corner normals are exact: ∇F at a vertex off the creases; at a crease vertex (and on "
         "the faces around it) the normal of the face's own operand, the one whose surface its "
-        "centroid lies nearest where that surface bounds the solid, carried to the vertex by a Taylor step from probes around it "
+        "centroid lies nearest where that surface bounds the solid, carried to the vertex by a "
+        "Taylor step from probes around it "
         "(exact for quadric operands, second order for a torus; checked against closed-form "
         "operand normals in `tests/core/tessellation/test_octree_creases.py`). With the sharp "
         "placement, the faces with a corner against them are mostly faces the local refinement "
@@ -459,7 +470,8 @@ def main(argv):
         side_by_side(os.path.join(args.out, "csg_render.png"), shaded.passes["shaded"],
                      pov_shaded, mismatch)
         report["povray"] = dict(seconds=min(times), rounds=times, comparison=comparison,
-                                ratio=ours_seconds / min(times), pov_file=open(pov_path).read())
+                                ratio=ours_seconds / min(times),
+                                pov_file=pathlib.Path(pov_path).read_text())
         print(f"[bench_csg] povray +WT1: {min(times):.2f} s; ours / POV-Ray "
               f"{ours_seconds / min(times):.2f}; {comparison}", flush=True)
     else:

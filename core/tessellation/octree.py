@@ -57,16 +57,34 @@ nodes) the local refinement may not reach the tolerance; the measured value is r
 
 import numpy as np
 
-from ..tolerances import (OCTREE_BLOCK_CELLS, OCTREE_EDGE_BISECTIONS, OCTREE_FOOT_CONVERGED,
-                          OCTREE_FOOT_SETTLED, OCTREE_FOOT_STEPS, OCTREE_LEAF_FACTOR,
-                          OCTREE_LOCAL_FRACTION, OCTREE_MAX_DEPTH, OCTREE_MAX_LEAVES,
-                          OCTREE_MAX_MOVE, OCTREE_MAX_PASSES, OCTREE_MAX_REFINEMENTS,
-                          OCTREE_MAX_SHRINK, OCTREE_MEAN_VALUE_LEVEL, OCTREE_MEAN_VALUE_ROUNDINGS,
-                          OCTREE_MIN_SHRINK, OCTREE_NEWTON_STEPS, OCTREE_VERTEX_CERTIFY,
-                          OCTREE_WITNESS_PROBES, OCTREE_QEF_TRUNCATION, OCTREE_QEF_CELL_MARGIN,
-                          OCTREE_CREASE_NORMAL_PROBE, OCTREE_CREASE_NORMAL_COS,
-                          OCTREE_REFINE_STALL, gamma)
 from ..formula.syntax import Call, postorder
+from ..tolerances import (
+    OCTREE_BLOCK_CELLS,
+    OCTREE_CREASE_NORMAL_COS,
+    OCTREE_CREASE_NORMAL_PROBE,
+    OCTREE_EDGE_BISECTIONS,
+    OCTREE_FOOT_CONVERGED,
+    OCTREE_FOOT_SETTLED,
+    OCTREE_FOOT_STEPS,
+    OCTREE_LEAF_FACTOR,
+    OCTREE_LOCAL_FRACTION,
+    OCTREE_MAX_DEPTH,
+    OCTREE_MAX_LEAVES,
+    OCTREE_MAX_MOVE,
+    OCTREE_MAX_PASSES,
+    OCTREE_MAX_REFINEMENTS,
+    OCTREE_MAX_SHRINK,
+    OCTREE_MEAN_VALUE_LEVEL,
+    OCTREE_MEAN_VALUE_ROUNDINGS,
+    OCTREE_MIN_SHRINK,
+    OCTREE_NEWTON_STEPS,
+    OCTREE_QEF_CELL_MARGIN,
+    OCTREE_QEF_TRUNCATION,
+    OCTREE_REFINE_STALL,
+    OCTREE_VERTEX_CERTIFY,
+    OCTREE_WITNESS_PROBES,
+    gamma,
+)
 from .mesh import PolyMesh
 
 # -- the cube, its edges and the manifold dual-contouring table --------------------------------
@@ -126,16 +144,17 @@ def _component_table():
             ring = [(side << a) | (ob << b) | (oc << c) for ob, oc in ((0, 0), (1, 0), (1, 1),
                                                                         (0, 1))]
             edges = [_EDGE_INDEX[(min(p, q), int(np.log2(p ^ q)))]
-                     for p, q in zip(ring, ring[1:] + ring[:1])]
+                     for p, q in zip(ring, ring[1:] + ring[:1], strict=True)]
             faces.append((ring, edges))       # edges[k] joins ring[k] and ring[k + 1]
     component = np.full((256, 12), -1, dtype=np.int64)
     count = np.zeros(256, dtype=np.int64)
     for config in range(256):
         negative = [config >> corner & 1 for corner in range(8)]
-        crossing = [negative[lo] != negative[hi] for lo, hi in zip(_EDGE_LOWER, _EDGE_UPPER)]
+        crossing = [negative[lo] != negative[hi] for lo, hi in zip(_EDGE_LOWER, _EDGE_UPPER,
+                                                                         strict=True)]
         parent = list(range(12))
 
-        def find(e):
+        def find(e, parent=parent):  # this configuration's union-find forest
             while parent[e] != e:
                 e = parent[e]
             return e
@@ -1338,8 +1357,8 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
         ``OCTREE_MAX_PASSES`` and ``OCTREE_MAX_REFINEMENTS`` could not reach it (a singular
         point of F, say), in which case the measured value is reported as it is; ``segments``
         holds ``leaf_size`` (largest leaf edge), ``leaves``, ``hidden`` (kept cells above the
-        leaves whose leaves show no sign change), ``passes`` and ``refinements``. A box without surface
-        gives an empty mesh.
+        leaves whose leaves show no sign change), ``passes`` and ``refinements``. A box without
+        surface gives an empty mesh.
 
     Raises
     ------
