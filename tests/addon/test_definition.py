@@ -18,7 +18,7 @@ def core(addon_module):
 
 def test_families_in_menu_order_implicit_then_parametric_then_formulas(definition):
     # The solids of issue 13 come last (the family enum stores indices; the Add menu orders
-    # them, tests/addon/test_solids.py).
+    # them, tests/addon/test_solid_families.py).
     assert list(definition.FAMILIES) == ["SPHERE", "PLANE", "CYLINDER", "CONE", "TORUS",
                                          "QUADRIC", *PARAMETRIC_FAMILIES, *FORMULA_FAMILIES,
                                          *definition.SOLID_FAMILIES]
