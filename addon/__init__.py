@@ -34,8 +34,19 @@ from . import (
 )
 
 #: Modules in registration order; unregistered in reverse.
-_modules = (properties, operators_add, operators_pick, operators_render, operators_normal_check,
-            edit_guard, animation, engine, panel, boolean, menu)
+_modules = (
+    properties,
+    operators_add,
+    operators_pick,
+    operators_render,
+    operators_normal_check,
+    edit_guard,
+    animation,
+    engine,
+    panel,
+    boolean,
+    menu,
+)
 
 
 def register():

@@ -87,9 +87,9 @@ def instance_of(obj, depsgraph):
     props = obj.analytic_surface
     try:
         surface = definition.surface_from_values(
-            props.family, definition.family_values(props.family, props))
-        return core.Instance(surface, _matrix(obj.evaluated_get(depsgraph).matrix_world),
-                             obj.name)
+            props.family, definition.family_values(props.family, props)
+        )
+        return core.Instance(surface, _matrix(obj.evaluated_get(depsgraph).matrix_world), obj.name)
     except ValueError as error:
         raise ValueError(f"'{obj.name}': {error}") from None
 
@@ -104,9 +104,14 @@ def placed_at(instance, matrix, name):
     """
     surface = instance.surface
     if isinstance(surface, core.DeformedSurface):
-        deformed = core.DeformedSurface(surface.surface, surface.deformations, matrix, name,
-                                        step_fraction=surface.step_fraction,
-                                        relative_tolerance=surface.relative_tolerance)
+        deformed = core.DeformedSurface(
+            surface.surface,
+            surface.deformations,
+            matrix,
+            name,
+            step_fraction=surface.step_fraction,
+            relative_tolerance=surface.relative_tolerance,
+        )
         return core.Instance(deformed, None, name)
     return core.Instance(surface, matrix, name)
 
@@ -175,19 +180,31 @@ def camera_model(scene, camera_object, depsgraph):
     """``core.render.Camera`` of a camera object and the scene's render size."""
     data = camera_object.data
     if data.type not in core_render.camera.CAMERA_TYPES:
-        raise ValueError(f"camera '{camera_object.name}' is {data.type}: only perspective and "
-                         f"orthographic cameras are supported")
+        raise ValueError(
+            f"camera '{camera_object.name}' is {data.type}: only perspective and "
+            f"orthographic cameras are supported"
+        )
     settings = scene.render
     return core_render.Camera(
-        kind=data.type, lens=data.lens, sensor_width=data.sensor_width,
-        sensor_height=data.sensor_height, sensor_fit=data.sensor_fit,
-        ortho_scale=data.ortho_scale, shift_x=data.shift_x, shift_y=data.shift_y,
-        clip_start=data.clip_start, clip_end=data.clip_end,
-        resolution_x=settings.resolution_x, resolution_y=settings.resolution_y,
+        kind=data.type,
+        lens=data.lens,
+        sensor_width=data.sensor_width,
+        sensor_height=data.sensor_height,
+        sensor_fit=data.sensor_fit,
+        ortho_scale=data.ortho_scale,
+        shift_x=data.shift_x,
+        shift_y=data.shift_y,
+        clip_start=data.clip_start,
+        clip_end=data.clip_end,
+        resolution_x=settings.resolution_x,
+        resolution_y=settings.resolution_y,
         resolution_percentage=settings.resolution_percentage,
-        pixel_aspect_x=settings.pixel_aspect_x, pixel_aspect_y=settings.pixel_aspect_y,
-        matrix_world=tuple(map(tuple, _matrix(
-            camera_object.evaluated_get(depsgraph).matrix_world))))
+        pixel_aspect_x=settings.pixel_aspect_x,
+        pixel_aspect_y=settings.pixel_aspect_y,
+        matrix_world=tuple(
+            map(tuple, _matrix(camera_object.evaluated_get(depsgraph).matrix_world))
+        ),
+    )
 
 
 def world_color(scene):
@@ -223,9 +240,15 @@ def pass_pixels(name, image):
 
 def report_dict(plan, result, objects, problems, files):
     """JSON-friendly summary of a render: plan lines, ray counts, objects and files written."""
-    return {"plan": plan.describe(), "stats": result.stats, "size": list(plan.size),
-            "passes": list(plan.passes), "objects": [obj.name for obj in objects],
-            "problems": problems, "files": files}
+    return {
+        "plan": plan.describe(),
+        "stats": result.stats,
+        "size": list(plan.size),
+        "passes": list(plan.passes),
+        "objects": [obj.name for obj in objects],
+        "problems": problems,
+        "files": files,
+    }
 
 
 def store_report(window_manager, report):

@@ -43,7 +43,7 @@ from . import definition, preview, properties
 #: Largest total size of the cached tessellations (bytes of their arrays). Measured at the
 #: default tolerances: torus 1.0 MB (4,500 faces), sphere 1.1 MB, parametric torus 2.6 MB; so
 #: this keeps about 250 frames of one animated torus (ten seconds at 25 fps), oldest dropped first.
-CACHE_BYTES = 256 * 2 ** 20
+CACHE_BYTES = 256 * 2**20
 
 
 @dataclass
@@ -112,8 +112,9 @@ def _normalised(name, value):
         return str(value)
     if name == definition.FORMULA_PARAMETERS:
         # Sorted by name: the stored record is a mapping, the panel's list has an order.
-        return tuple(sorted((key, _number(number))
-                            for key, number in definition.parameter_pairs(value)))
+        return tuple(
+            sorted((key, _number(number)) for key, number in definition.parameter_pairs(value))
+        )
     if name == "profile_points":
         return int(value)
     return _number(value)
@@ -129,9 +130,14 @@ def definition_key(family, values, tolerance):
         The family's parameter values by name (as ``definition.family_values`` gives them).
     tolerance : float
     """
-    return (str(family), tuple((name, _normalised(name, values[name]))
-                               for name in definition.FAMILIES[family].parameters),
-            _number(tolerance))
+    return (
+        str(family),
+        tuple(
+            (name, _normalised(name, values[name]))
+            for name in definition.FAMILIES[family].parameters
+        ),
+        _number(tolerance),
+    )
 
 
 def key_of(props):
@@ -220,9 +226,11 @@ def writes_allowed(scene, background=None, rendering=None):
 
 
 #: The message printed (once until writes are allowed again) when writes are refused.
-UNLOCKED_RENDER_MESSAGE = ("Analytic Surfaces: the previews of animated analytic objects are not "
-                           "updated during this render, because writing a mesh while the viewport "
-                           "draws can crash Blender; enable Render > Lock Interface to render them")
+UNLOCKED_RENDER_MESSAGE = (
+    "Analytic Surfaces: the previews of animated analytic objects are not "
+    "updated during this render, because writing a mesh while the viewport "
+    "draws can crash Blender; enable Render > Lock Interface to render them"
+)
 _warned = False
 
 
@@ -311,9 +319,14 @@ def on_frame_change(scene, depsgraph=None):
         candidates = [(obj, obj) for obj in scene.objects]
     else:
         candidates = [(evaluated.original, evaluated) for evaluated in depsgraph.objects]
-    _run(scene, [(obj, evaluated) for obj, evaluated in candidates
-                 if obj.type == "MESH" and _is_animated(obj)
-                 and obj.analytic_surface.is_analytic])
+    _run(
+        scene,
+        [
+            (obj, evaluated)
+            for obj, evaluated in candidates
+            if obj.type == "MESH" and _is_animated(obj) and obj.analytic_surface.is_analytic
+        ],
+    )
 
 
 @persistent
@@ -324,8 +337,12 @@ def on_depsgraph_update(scene, depsgraph=None):
     pairs = []
     for update in depsgraph.updates:
         obj = getattr(update.id, "original", None)
-        if isinstance(obj, bpy.types.Object) and obj.type == "MESH" and _is_animated(obj) \
-                and obj.analytic_surface.is_analytic:
+        if (
+            isinstance(obj, bpy.types.Object)
+            and obj.type == "MESH"
+            and _is_animated(obj)
+            and obj.analytic_surface.is_analytic
+        ):
             pairs.append((obj, _evaluated(obj, depsgraph)))
     if pairs:
         _run(scene, pairs)
@@ -354,8 +371,7 @@ def check_loaded_formulas():
         try:
             props = obj.analytic_surface
             family = definition.FAMILIES.get(props.family)
-            if obj.type != "MESH" or not props.is_analytic or family is None \
-                    or not family.formula:
+            if obj.type != "MESH" or not props.is_analytic or family is None or not family.formula:
                 continue
             if preview.library_reason(obj) or preview.override_reason(obj):
                 continue
@@ -376,9 +392,11 @@ def on_load_post(*_args):
     check_loaded_formulas()
 
 
-_HANDLERS = ((bpy.app.handlers.frame_change_post, on_frame_change),
-             (bpy.app.handlers.depsgraph_update_post, on_depsgraph_update),
-             (bpy.app.handlers.load_post, on_load_post))
+_HANDLERS = (
+    (bpy.app.handlers.frame_change_post, on_frame_change),
+    (bpy.app.handlers.depsgraph_update_post, on_depsgraph_update),
+    (bpy.app.handlers.load_post, on_load_post),
+)
 
 
 def register():

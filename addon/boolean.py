@@ -61,8 +61,11 @@ OPERATIONS = (
 #: Operand kinds, as the Boolean modifier's Operand Type.
 OPERAND_TYPES = (
     ("OBJECT", "Object", "One analytic object is the operand"),
-    ("COLLECTION", "Collection", "Every analytic object of a collection (and its children) is an "
-                                 "operand"),
+    (
+        "COLLECTION",
+        "Collection",
+        "Every analytic object of a collection (and its children) is an operand",
+    ),
 )
 
 #: Core node of each operation.
@@ -73,9 +76,9 @@ _NODES = {"INTERSECT": core.Intersection, "UNION": core.Union, "DIFFERENCE": cor
 DEFAULT_TOLERANCE = 5e-3
 
 #: ID-property keys of what the preview stores beside ``preview``'s display keys.
-BUILT_KEY = "_built_key"          #: repr of the :func:`solid_key` the mesh was built from
-OPEN_EDGES_KEY = "_open_edges"    #: edges of the preview on one face only (0: watertight)
-SECONDS_KEY = "_seconds"          #: CPU seconds of the last tessellation
+BUILT_KEY = "_built_key"  #: repr of the :func:`solid_key` the mesh was built from
+OPEN_EDGES_KEY = "_open_edges"  #: edges of the preview on one face only (0: watertight)
+SECONDS_KEY = "_seconds"  #: CPU seconds of the last tessellation
 
 #: Status of a Boolean whose operands are not chosen yet.
 NO_OPERANDS = "Choose a Base and an operand (Object or Collection) to combine"
@@ -88,8 +91,11 @@ def is_boolean(obj):
 
 def is_analytic_object(obj):
     """True for any object with an exact analytic surface: a definition or a Boolean."""
-    return obj is not None and obj.type == "MESH" and (
-        obj.analytic_surface.is_analytic or obj.analytic_boolean.is_boolean)
+    return (
+        obj is not None
+        and obj.type == "MESH"
+        and (obj.analytic_surface.is_analytic or obj.analytic_boolean.is_boolean)
+    )
 
 
 def operand_objects(obj):
@@ -171,15 +177,17 @@ def world_solid(obj, depsgraph, chain=()):
     solids = []
     for operand in operands:
         if operand.name in chain:
-            path = " → ".join(chain[chain.index(operand.name):] + (operand.name,))
+            path = " → ".join(chain[chain.index(operand.name) :] + (operand.name,))
             raise ValueError(f"'{obj.name}': a Boolean cannot contain itself ({path})")
         if is_boolean(operand):
             solid = world_solid(operand, depsgraph, chain)
         elif is_analytic_object(operand):
             solid = world_surface.world_surface(operand, depsgraph)
         else:
-            raise ValueError(f"'{obj.name}': operand '{operand.name}' is not an analytic object "
-                             f"(only analytic surfaces and Booleans can be combined exactly)")
+            raise ValueError(
+                f"'{obj.name}': operand '{operand.name}' is not an analytic object "
+                f"(only analytic surfaces and Booleans can be combined exactly)"
+            )
         try:
             check_solid(solid, operand.name)
         except ValueError as error:
@@ -194,13 +202,15 @@ def world_solid(obj, depsgraph, chain=()):
         local = core.Instance(node, core.Affine(np.linalg.inv(world_from_local)))
         return core.Instance(local, core.Affine(world_from_local), obj.name)
     except (np.linalg.LinAlgError, ValueError) as error:
-        raise ValueError(f"'{obj.name}': its transform cannot be inverted (a zero scale?): "
-                         f"{error}") from None
+        raise ValueError(
+            f"'{obj.name}': its transform cannot be inverted (a zero scale?): {error}"
+        ) from None
 
 
 def _operand_key(operand, depsgraph, chain, local_from_world):
     """What an operand's surface depends on, as plain values (see :func:`solid_key`)."""
     from . import animation
+
     placement = local_from_world @ _world_matrix(operand, depsgraph)
     matrix = tuple(round(float(value), 12) for value in placement.flat)
     if is_boolean(operand):
@@ -210,11 +220,28 @@ def _operand_key(operand, depsgraph, chain, local_from_world):
     if not is_analytic_object(operand):
         return (operand.name, operand.type, "not analytic")
     modifiers = tuple(
-        (modifier.name, modifier.type, modifier.show_viewport,
-         tuple(repr(getattr(modifier, name, None)) for name in (
-             "deform_method", "deform_axis", "angle", "factor", "limits", "origin",
-             "lock_x", "lock_y", "lock_z", "vertex_group")))
-        for modifier in operand.modifiers)
+        (
+            modifier.name,
+            modifier.type,
+            modifier.show_viewport,
+            tuple(
+                repr(getattr(modifier, name, None))
+                for name in (
+                    "deform_method",
+                    "deform_axis",
+                    "angle",
+                    "factor",
+                    "limits",
+                    "origin",
+                    "lock_x",
+                    "lock_y",
+                    "lock_z",
+                    "vertex_group",
+                )
+            ),
+        )
+        for modifier in operand.modifiers
+    )
     return (operand.name, matrix, animation.key_of(operand.analytic_surface), modifiers)
 
 
@@ -232,9 +259,14 @@ def solid_key(obj, depsgraph, chain=()):
         local_from_world = np.linalg.inv(_world_matrix(obj, depsgraph))
     except np.linalg.LinAlgError:
         local_from_world = np.full((4, 4), np.nan)  # a zero scale: the build says so
-    return (props.operation, round(float(props.tolerance), 12),
-            tuple(_operand_key(operand, depsgraph, chain, local_from_world)
-                  for operand in operand_objects(obj)))
+    return (
+        props.operation,
+        round(float(props.tolerance), 12),
+        tuple(
+            _operand_key(operand, depsgraph, chain, local_from_world)
+            for operand in operand_objects(obj)
+        ),
+    )
 
 
 def open_edges(mesh):
@@ -271,8 +303,10 @@ def build(obj, depsgraph):
     relative = definition.check_tolerance(obj.analytic_boolean.tolerance)
     lo, hi = (np.asarray(bound, dtype=np.float64) for bound in local.bounds())
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
-        raise ValueError(f"'{obj.name}': the result is unbounded (an operand such as a "
-                         f"half-space reaches infinity); intersect it with a bounded solid")
+        raise ValueError(
+            f"'{obj.name}': the result is unbounded (an operand such as a "
+            f"half-space reaches infinity); intersect it with a bounded solid"
+        )
     if np.any(hi < lo):
         raise ValueError(f"'{obj.name}': the result is empty (the operands do not overlap)")
     allowed = relative * max(0.5 * float(np.max(hi - lo)), 1e-300)
@@ -352,8 +386,9 @@ def follow_all(scene, depsgraph=None):
     looked_at = []
     try:
         depsgraph = depsgraph if depsgraph is not None else bpy.context.evaluated_depsgraph_get()
-        booleans = [obj for obj in scene.objects if is_boolean(obj)
-                    and not preview.library_reason(obj)]
+        booleans = [
+            obj for obj in scene.objects if is_boolean(obj) and not preview.library_reason(obj)
+        ]
         # Inner Booleans first: an outer one's key holds theirs.
         booleans.sort(key=lambda obj: sum(uses(obj, other) for other in booleans))
         for obj in booleans:
@@ -398,14 +433,18 @@ def _on_edit(self, context):
 def _operand_poll(self, candidate):
     """Offer analytic objects that would not make a cycle (not the Boolean, not its users)."""
     owner = self.id_data
-    return (is_analytic_object(candidate) and candidate != owner
-            and not (is_boolean(candidate) and uses(candidate, owner)))
+    return (
+        is_analytic_object(candidate)
+        and candidate != owner
+        and not (is_boolean(candidate) and uses(candidate, owner))
+    )
 
 
 def _stored(key, default):
     def getter(self):
         value = self.get(key, default)
         return value if isinstance(value, type(default)) else default
+
     return getter
 
 
@@ -413,39 +452,79 @@ class AnalyticBooleanProperties(bpy.types.PropertyGroup):
     """``Object.analytic_boolean``: the operation and operands of an Analytic Boolean."""
 
     is_boolean: BoolProperty(
-        name="Analytic Boolean", default=False, options={"HIDDEN"},
-        description="This object's mesh is the preview of an exact Boolean of analytic objects")
+        name="Analytic Boolean",
+        default=False,
+        options={"HIDDEN"},
+        description="This object's mesh is the preview of an exact Boolean of analytic objects",
+    )
     operation: EnumProperty(
-        name="Operation", items=OPERATIONS, default="DIFFERENCE", update=_on_edit,
-        description="How the Base and the operands are combined")
+        name="Operation",
+        items=OPERATIONS,
+        default="DIFFERENCE",
+        update=_on_edit,
+        description="How the Base and the operands are combined",
+    )
     operand_type: EnumProperty(
-        name="Operand Type", items=OPERAND_TYPES, default="OBJECT", update=_on_edit,
-        options=set(), description="Whether one object or a collection's objects are combined "
-                                   "with the Base")
+        name="Operand Type",
+        items=OPERAND_TYPES,
+        default="OBJECT",
+        update=_on_edit,
+        options=set(),
+        description="Whether one object or a collection's objects are combined with the Base",
+    )
     base: PointerProperty(
-        type=bpy.types.Object, name="Base", poll=_operand_poll, update=_on_edit,
+        type=bpy.types.Object,
+        name="Base",
+        poll=_operand_poll,
+        update=_on_edit,
         description="The analytic object the operands are combined with (a Boolean modifier's "
-                    "own object)")
+        "own object)",
+    )
     operand: PointerProperty(
-        type=bpy.types.Object, name="Object", poll=_operand_poll, update=_on_edit,
-        description="Analytic object to combine with the Base")
+        type=bpy.types.Object,
+        name="Object",
+        poll=_operand_poll,
+        update=_on_edit,
+        description="Analytic object to combine with the Base",
+    )
     collection: PointerProperty(
-        type=bpy.types.Collection, name="Collection", update=_on_edit,
-        description="Collection whose analytic objects are combined with the Base")
+        type=bpy.types.Collection,
+        name="Collection",
+        update=_on_edit,
+        description="Collection whose analytic objects are combined with the Base",
+    )
     tolerance: FloatProperty(
-        name="Tolerance", default=DEFAULT_TOLERANCE, min=definition.MIN_TOLERANCE,
-        max=definition.MAX_TOLERANCE, precision=5, step=0.01, update=_on_edit,
+        name="Tolerance",
+        default=DEFAULT_TOLERANCE,
+        min=definition.MIN_TOLERANCE,
+        max=definition.MAX_TOLERANCE,
+        precision=5,
+        step=0.01,
+        update=_on_edit,
         description="Largest allowed distance of the preview mesh from the exact solid, as a "
-                    "fraction of the solid's size (half its largest side)")
-    face_count: IntProperty(name="Faces", get=_stored(preview.FACE_COUNT_KEY, 0), options=set(),
-                            description="Number of faces of the preview mesh")
+        "fraction of the solid's size (half its largest side)",
+    )
+    face_count: IntProperty(
+        name="Faces",
+        get=_stored(preview.FACE_COUNT_KEY, 0),
+        options=set(),
+        description="Number of faces of the preview mesh",
+    )
     max_deviation: FloatProperty(
-        name="Largest Deviation", get=_stored(preview.MAX_DEVIATION_KEY, 0.0), subtype="DISTANCE",
-        unit="LENGTH", precision=6, options=set(),
-        description="Measured largest distance from the preview mesh to the solid (local units)")
+        name="Largest Deviation",
+        get=_stored(preview.MAX_DEVIATION_KEY, 0.0),
+        subtype="DISTANCE",
+        unit="LENGTH",
+        precision=6,
+        options=set(),
+        description="Measured largest distance from the preview mesh to the solid (local units)",
+    )
     status: StringProperty(
-        name="Status", get=_stored(preview.STATUS_KEY, ""), options=set(),
-        description="Why the last change was not applied; empty when the preview is up to date")
+        name="Status",
+        get=_stored(preview.STATUS_KEY, ""),
+        options=set(),
+        description="Why the last change was not applied; empty when the preview is up to date",
+    )
 
 
 def _hide_operand(operand):
@@ -462,13 +541,22 @@ class OBJECT_OT_analytic_boolean_add(bpy.types.Operator):
     bl_label = "Analytic Boolean"
     bl_options = {"REGISTER", "UNDO"}
 
-    operation: EnumProperty(name="Operation", items=OPERATIONS, default="DIFFERENCE",
-                            description="How the Base and the operands are combined")
+    operation: EnumProperty(
+        name="Operation",
+        items=OPERATIONS,
+        default="DIFFERENCE",
+        description="How the Base and the operands are combined",
+    )
     tolerance: FloatProperty(
-        name="Tolerance", default=DEFAULT_TOLERANCE, min=definition.MIN_TOLERANCE,
-        max=definition.MAX_TOLERANCE, precision=5, step=0.01,
+        name="Tolerance",
+        default=DEFAULT_TOLERANCE,
+        min=definition.MIN_TOLERANCE,
+        max=definition.MAX_TOLERANCE,
+        precision=5,
+        step=0.01,
         description="Largest allowed distance of the preview mesh from the exact solid, as a "
-                    "fraction of the solid's size")
+        "fraction of the solid's size",
+    )
 
     @classmethod
     def poll(cls, context):
@@ -482,13 +570,19 @@ class OBJECT_OT_analytic_boolean_add(bpy.types.Operator):
         base = context.active_object
         others = [obj for obj in context.selected_objects if obj != base]
         if base is None or not base.select_get() or not others:
-            self.report({"ERROR"}, "Analytic Boolean: select the analytic objects to combine, "
-                                   "the Base last (active), as for Blender's Bool Tool")
+            self.report(
+                {"ERROR"},
+                "Analytic Boolean: select the analytic objects to combine, "
+                "the Base last (active), as for Blender's Bool Tool",
+            )
             return {"CANCELLED"}
         refused = [obj.name for obj in [base] + others if not is_analytic_object(obj)]
         if refused:
-            self.report({"ERROR"}, "Analytic Boolean: not analytic objects: "
-                                   + ", ".join(f"'{name}'" for name in refused))
+            self.report(
+                {"ERROR"},
+                "Analytic Boolean: not analytic objects: "
+                + ", ".join(f"'{name}'" for name in refused),
+            )
             return {"CANCELLED"}
         global _running
         was_running, _running = _running, True  # our own updates: no handler rebuild meanwhile
@@ -548,9 +642,12 @@ class OBJECT_OT_analytic_boolean_add(bpy.types.Operator):
             selected.select_set(False)
         obj.select_set(True)
         context.view_layer.objects.active = obj
-        self.report({"INFO"}, f"Analytic Boolean '{obj.name}': {built.face_count:,} faces, "
-                              f"largest deviation {built.max_deviation:.3g} of {allowed:.3g} "
-                              f"allowed")
+        self.report(
+            {"INFO"},
+            f"Analytic Boolean '{obj.name}': {built.face_count:,} faces, "
+            f"largest deviation {built.max_deviation:.3g} of {allowed:.3g} "
+            f"allowed",
+        )
         return {"FINISHED"}
 
 
@@ -579,6 +676,7 @@ class OBJECT_PT_analytic_boolean(bpy.types.Panel):
     def draw(self, context):
         """The fields as the Boolean modifier lays them out, then the preview's figures."""
         from . import operators_normal_check, panel
+
         layout = self.layout
         layout.use_property_split = True
         layout.use_property_decorate = False
@@ -599,19 +697,26 @@ class OBJECT_PT_analytic_boolean(bpy.types.Panel):
         allowed = props.get(preview.ALLOWED_DEVIATION_KEY)
         if isinstance(allowed, float) and allowed > 0.0:
             verdict = "within" if props.max_deviation <= allowed else "over"
-            info.label(text=f"Deviation {panel.format_length(context, props.max_deviation)}, "
-                            f"{verdict} {panel.format_length(context, allowed)} allowed")
+            info.label(
+                text=f"Deviation {panel.format_length(context, props.max_deviation)}, "
+                f"{verdict} {panel.format_length(context, allowed)} allowed"
+            )
         edges = props.get(OPEN_EDGES_KEY)
         if isinstance(edges, int):
-            info.label(text="Watertight (every edge on two faces)" if edges == 0
-                       else f"{edges:,} open edges")
+            info.label(
+                text="Watertight (every edge on two faces)"
+                if edges == 0
+                else f"{edges:,} open edges"
+            )
         if props.status:
             panel.draw_message(layout, props.status, "ERROR", width)
         operators_normal_check.draw_panel_entry(layout, obj)
 
 
-_HANDLERS = ((bpy.app.handlers.depsgraph_update_post, on_depsgraph_update),
-             (bpy.app.handlers.frame_change_post, on_frame_change))
+_HANDLERS = (
+    (bpy.app.handlers.depsgraph_update_post, on_depsgraph_update),
+    (bpy.app.handlers.frame_change_post, on_frame_change),
+)
 
 classes = (AnalyticBooleanProperties, OBJECT_OT_analytic_boolean_add, OBJECT_PT_analytic_boolean)
 

@@ -73,9 +73,15 @@ def cycles_image(bpy, scene, objects, mode, path):
     scene.cycles.filter_width = 0.01  # every pixel's one ray goes through its centre
     scene.cycles.max_bounces = 0
     scene.render.film_transparent = True
-    scene.view_settings.view_transform = "Raw" if "Raw" in [
-        item.identifier for item in scene.view_settings.bl_rna.properties["view_transform"]
-        .enum_items] else "Standard"
+    scene.view_settings.view_transform = (
+        "Raw"
+        if "Raw"
+        in [
+            item.identifier
+            for item in scene.view_settings.bl_rna.properties["view_transform"].enum_items
+        ]
+        else "Standard"
+    )
     scene.view_settings.look = "None"
     for index, obj in enumerate(objects):
         _assign(obj, emission_material(bpy, f"{mode}{index}", mode, index_color(index)))
@@ -105,14 +111,18 @@ def cycles_passes(bpy, scene, objects, folder, tag="cycles"):
         unit (NaN); EXRs ``<tag>_<mode>.exr`` are left in ``folder``.
     """
     keep = {obj.name for obj in objects}
-    hidden = [obj for obj in scene.objects
-              if obj.name not in keep and obj.type != "CAMERA" and not obj.hide_render]
+    hidden = [
+        obj
+        for obj in scene.objects
+        if obj.name not in keep and obj.type != "CAMERA" and not obj.hide_render
+    ]
     for obj in hidden:
         obj.hide_render = True
     try:
-        images = {mode: cycles_image(bpy, scene, objects, mode,
-                                     os.path.join(folder, f"{tag}_{mode}.exr"))
-                  for mode in ("color", "depth", "normal")}
+        images = {
+            mode: cycles_image(bpy, scene, objects, mode, os.path.join(folder, f"{tag}_{mode}.exr"))
+            for mode in ("color", "depth", "normal")
+        }
     finally:
         for obj in hidden:
             obj.hide_render = False

@@ -145,16 +145,23 @@ COEFFICIENTS = "COEFFICIENTS"
 QUADRIC_KINDS = tuple(
     (kind, kind.replace("_", " ").title(), f"F = {formula}")
     for kind, formula in core.QUADRIC_KINDS.items()
-) + ((
-    COEFFICIENTS, "Coefficients",
-    "F = xᵀAx + b·x + c with a symmetric A: classified as one of the kinds above, placed by a "
-    "rotation and translation; the clip box is aligned with its principal axes and centred on "
-    "its centre (a paraboloid's vertex)",
-),)
+) + (
+    (
+        COEFFICIENTS,
+        "Coefficients",
+        "F = xᵀAx + b·x + c with a symmetric A: classified as one of the kinds above, placed by a "
+        "rotation and translation; the clip box is aligned with its principal axes and centred on "
+        "its centre (a paraboloid's vertex)",
+    ),
+)
 
 #: Parameters of a :data:`COEFFICIENTS` quadric (they are coefficients, not lengths).
-COEFFICIENT_PARAMETERS = ("quadric_diagonal", "quadric_off_diagonal", "quadric_linear",
-                          "quadric_constant")
+COEFFICIENT_PARAMETERS = (
+    "quadric_diagonal",
+    "quadric_off_diagonal",
+    "quadric_linear",
+    "quadric_constant",
+)
 
 #: Eigenvalues of A below this fraction of the largest count as zero when a coefficient quadric
 #: is classified (and a completed-square constant below it makes a cone). Blender stores the
@@ -162,7 +169,7 @@ COEFFICIENT_PARAMETERS = ("quadric_diagonal", "quadric_off_diagonal", "quadric_l
 #: about √3·u·‖A‖ (measured: 1e-8..1e-7·‖A‖ for rotated paraboloids); 32·u ≈ 1.9e-6 stays above
 #: that rounding. An eigenvalue ratio below it (a semi-axis ratio above about 700) cannot be told
 #: from rounding in float32 input anyway. The core's own default (1e-12) is meant for float64.
-COEFFICIENT_RELATIVE_ZERO = 32.0 * 2.0 ** -24
+COEFFICIENT_RELATIVE_ZERO = 32.0 * 2.0**-24
 
 
 @dataclass(frozen=True)
@@ -251,8 +258,12 @@ PARAMETRIC_FORMULA = "PARAMETRIC_FORMULA"
 FORMULA_PARAMETERS = "formula_parameters"
 
 #: The formula text properties and the variables each is a formula of.
-FORMULA_TEXTS = {"formula": ("x", "y", "z"), "formula_x": ("u", "v"), "formula_y": ("u", "v"),
-                 "formula_z": ("u", "v")}
+FORMULA_TEXTS = {
+    "formula": ("x", "y", "z"),
+    "formula_x": ("u", "v"),
+    "formula_y": ("u", "v"),
+    "formula_z": ("u", "v"),
+}
 
 #: Largest number of named parameters of one formula surface (a panel list, not a program).
 MAX_FORMULA_PARAMETERS = 32
@@ -269,46 +280,115 @@ FAMILIES = {
     for family in (
         Family("SPHERE", "Sphere", "MESH_UVSPHERE", ("radius", "sweep_angle", "height_range")),
         Family("PLANE", "Plane", "MESH_PLANE", ("size",)),
-        Family("CYLINDER", "Cylinder", "MESH_CYLINDER",
-               ("radius", "depth", "caps", "sweep_angle", "height_range")),
-        Family("CONE", "Cone", "MESH_CONE",
-               ("radius1", "radius2", "depth", "caps", "sweep_angle", "height_range")),
-        Family("TORUS", "Torus", "MESH_TORUS",
-               ("major_radius", "minor_radius", "sweep_angle", "height_range")),
-        Family("QUADRIC", "Quadric", "SPHERE",
-               ("quadric_kind", "semi_axes", *COEFFICIENT_PARAMETERS, "clip_box")),
-        Family("PARAMETRIC_SPHERE", "Parametric Sphere", "SURFACE_NSPHERE", ("radius",),
-               parametric=True),
-        Family("PARAMETRIC_TORUS", "Parametric Torus", "SURFACE_NTORUS",
-               ("major_radius", "minor_radius"), parametric=True),
-        Family("REVOLUTION", "Revolution", "MOD_SCREW", ("profile_points", "profile"),
-               parametric=True),
-        Family("TEAPOT", "Teapot", "SURFACE_NSURFACE", ("height",), parametric=True,
-               default_tolerance=2e-3),
-        Family("MOBIUS", "Möbius Strip", "SURFACE_NCURVE", ("radius", "half_width"),
-               parametric=True),
-        Family("KLEIN_BOTTLE", "Klein Bottle", "SURFACE_NCYLINDER", ("radius",),
-               parametric=True, defaults={"radius": 2.0}, default_tolerance=2e-3),
+        Family(
+            "CYLINDER",
+            "Cylinder",
+            "MESH_CYLINDER",
+            ("radius", "depth", "caps", "sweep_angle", "height_range"),
+        ),
+        Family(
+            "CONE",
+            "Cone",
+            "MESH_CONE",
+            ("radius1", "radius2", "depth", "caps", "sweep_angle", "height_range"),
+        ),
+        Family(
+            "TORUS",
+            "Torus",
+            "MESH_TORUS",
+            ("major_radius", "minor_radius", "sweep_angle", "height_range"),
+        ),
+        Family(
+            "QUADRIC",
+            "Quadric",
+            "SPHERE",
+            ("quadric_kind", "semi_axes", *COEFFICIENT_PARAMETERS, "clip_box"),
+        ),
+        Family(
+            "PARAMETRIC_SPHERE",
+            "Parametric Sphere",
+            "SURFACE_NSPHERE",
+            ("radius",),
+            parametric=True,
+        ),
+        Family(
+            "PARAMETRIC_TORUS",
+            "Parametric Torus",
+            "SURFACE_NTORUS",
+            ("major_radius", "minor_radius"),
+            parametric=True,
+        ),
+        Family(
+            "REVOLUTION", "Revolution", "MOD_SCREW", ("profile_points", "profile"), parametric=True
+        ),
+        Family(
+            "TEAPOT",
+            "Teapot",
+            "SURFACE_NSURFACE",
+            ("height",),
+            parametric=True,
+            default_tolerance=2e-3,
+        ),
+        Family(
+            "MOBIUS", "Möbius Strip", "SURFACE_NCURVE", ("radius", "half_width"), parametric=True
+        ),
+        Family(
+            "KLEIN_BOTTLE",
+            "Klein Bottle",
+            "SURFACE_NCYLINDER",
+            ("radius",),
+            parametric=True,
+            defaults={"radius": 2.0},
+            default_tolerance=2e-3,
+        ),
         # Formula families: see "Formula families" in the module docstring. The default
         # tolerances keep an Add of every preset under about 2 s (test_formula_presets.py).
-        Family(IMPLICIT_FORMULA, "Implicit Formula", "META_BALL",
-               ("formula", "box_min", "box_max", FORMULA_PARAMETERS),
-               default_tolerance=5e-3, formula=True),
-        Family(PARAMETRIC_FORMULA, "Parametric Formula", "SURFACE_NSURFACE",
-               ("formula_x", "formula_y", "formula_z", "domain_u", "domain_v", "periodic_u",
-                "periodic_v", FORMULA_PARAMETERS),
-               parametric=True, default_tolerance=2e-3, formula=True),
+        Family(
+            IMPLICIT_FORMULA,
+            "Implicit Formula",
+            "META_BALL",
+            ("formula", "box_min", "box_max", FORMULA_PARAMETERS),
+            default_tolerance=5e-3,
+            formula=True,
+        ),
+        Family(
+            PARAMETRIC_FORMULA,
+            "Parametric Formula",
+            "SURFACE_NSURFACE",
+            (
+                "formula_x",
+                "formula_y",
+                "formula_z",
+                "domain_u",
+                "domain_v",
+                "periodic_u",
+                "periodic_v",
+                FORMULA_PARAMETERS,
+            ),
+            parametric=True,
+            default_tolerance=2e-3,
+            formula=True,
+        ),
         # Solids and shapes of issue 13 (see "Solids and shapes" in the module docstring).
         # Appended, not inserted in menu order: the family enum stores each family's index,
         # so an earlier family keeps its number in saved files; the Add menu orders them
         # (``operators_add.classes``).
         Family("BOX", "Box", "MESH_CUBE", ("dimensions",)),
         Family("DISC", "Disc", "MESH_CIRCLE", ("radius", "inner_radius")),
-        Family("SUPERELLIPSOID", "Superellipsoid", "META_CUBE",
-               ("semi_axes", "exponent_e", "exponent_n"), default_tolerance=5e-3),
-        Family("SUPERTOROID", "Supertoroid", "MESH_TORUS",
-               ("major_radius", "minor_radius", "exponent_e", "exponent_n"),
-               default_tolerance=5e-3),
+        Family(
+            "SUPERELLIPSOID",
+            "Superellipsoid",
+            "META_CUBE",
+            ("semi_axes", "exponent_e", "exponent_n"),
+            default_tolerance=5e-3,
+        ),
+        Family(
+            "SUPERTOROID",
+            "Supertoroid",
+            "MESH_TORUS",
+            ("major_radius", "minor_radius", "exponent_e", "exponent_n"),
+            default_tolerance=5e-3,
+        ),
     )
 }
 
@@ -354,8 +434,7 @@ DEFAULTS = {
     # A vase standing on z = 0: closed bottom (ρ = 0), bulge, neck, lip; the last two points are
     # kept for a larger profile_points.
     "profile_points": 6,
-    "profile": (0.0, 0.0, 0.5, 0.0, 0.6, 0.4, 0.35, 1.1, 0.3, 1.5, 0.45, 1.8,
-                0.5, 1.9, 0.55, 2.0),
+    "profile": (0.0, 0.0, 0.5, 0.0, 0.6, 0.4, 0.35, 1.1, 0.3, 1.5, 0.45, 1.8, 0.5, 1.9, 0.55, 2.0),
     # Formula families: the unit sphere as F, and a torus (major radius 1, minor 0.25) as P.
     "formula": "x^2 + y^2 + z^2 - 1",
     "box_min": (-1.2, -1.2, -1.2),
@@ -380,12 +459,13 @@ DEFAULTS = {
 
 #: Parameters holding vectors (read as tuples of float): 3-vectors, ranges and ``profile``.
 VECTOR_PARAMETERS = frozenset(
-    name for name, value in DEFAULTS.items()
-    if isinstance(value, tuple) and name != FORMULA_PARAMETERS)
+    name
+    for name, value in DEFAULTS.items()
+    if isinstance(value, tuple) and name != FORMULA_PARAMETERS
+)
 
 #: Boolean parameters.
-BOOLEAN_PARAMETERS = frozenset(
-    name for name, value in DEFAULTS.items() if isinstance(value, bool))
+BOOLEAN_PARAMETERS = frozenset(name for name, value in DEFAULTS.items() if isinstance(value, bool))
 
 
 def family_values(family, source):
@@ -514,9 +594,13 @@ def surface_from_values(family, values):
     if _family(family).parametric:
         return _parametric_surface(family, values)
     coefficients = family == "QUADRIC" and values["quadric_kind"] == COEFFICIENTS
-    _check_lengths({name: value for name, value in values.items()
-                    if name not in COEFFICIENT_PARAMETERS
-                    and not (coefficients and name == "semi_axes")})
+    _check_lengths(
+        {
+            name: value
+            for name, value in values.items()
+            if name not in COEFFICIENT_PARAMETERS and not (coefficients and name == "semi_axes")
+        }
+    )
     if family in PARTIAL_FAMILIES:
         return partial_surface(_whole_primitive(family, values), values)
     if family == "PLANE":
@@ -588,12 +672,15 @@ def partial_surface(whole, values):
         return whole
     sweep = float(values["sweep_angle"])
     if not 0.0 < sweep <= FULL_TURN:  # NaN fails too
-        raise ValueError(f"sweep_angle must be above 0° and at most 360°, got "
-                         f"{np.degrees(sweep):g}°")
+        raise ValueError(
+            f"sweep_angle must be above 0° and at most 360°, got {np.degrees(sweep):g}°"
+        )
     low, high = (float(f) for f in values["height_range"])
     if not 0.0 <= low < high <= 1.0:  # NaN fails too
-        raise ValueError(f"height_range must be two fractions of the height from 0 to 1, the "
-                         f"first below the second, got ({low:g}, {high:g})")
+        raise ValueError(
+            f"height_range must be two fractions of the height from 0 to 1, the "
+            f"first below the second, got ({low:g}, {high:g})"
+        )
     bottom, top = (float(corner[2]) for corner in whole.bounds())
     # The ends of the band exactly at the primitive's own ends where the fraction is 0 or 1.
     z_min = bottom if low == 0.0 else bottom + low * (top - bottom)
@@ -606,19 +693,27 @@ def _solid_surface(family, values):
     if family == "BOX":
         dimensions = np.asarray(values["dimensions"], dtype=np.float64)
         if dimensions.shape != (3,) or not (dimensions > 0.0).all():  # NaN fails too
-            raise ValueError(f"dimensions must be three positive lengths (the box's full size "
-                             f"along X, Y, Z), got {_plain_vector(values['dimensions'])}")
+            raise ValueError(
+                f"dimensions must be three positive lengths (the box's full size "
+                f"along X, Y, Z), got {_plain_vector(values['dimensions'])}"
+            )
         return core.Box(size=0.5 * dimensions)
     if family == "DISC":
         return core.Disc(radius=values["radius"], inner_radius=values["inner_radius"])
     try:
         if family == "SUPERTOROID":
-            return core.Supertoroid(values["major_radius"], values["minor_radius"],
-                                    e=values["exponent_e"], n=values["exponent_n"])
+            return core.Supertoroid(
+                values["major_radius"],
+                values["minor_radius"],
+                e=values["exponent_e"],
+                n=values["exponent_n"],
+            )
         semi_axes = np.asarray(values["semi_axes"], dtype=np.float64)
         if semi_axes.shape != (3,) or not (semi_axes > 0.0).all():  # NaN fails too
-            raise ValueError(f"semi_axes must be three positive lengths, got "
-                             f"{_plain_vector(values['semi_axes'])}")
+            raise ValueError(
+                f"semi_axes must be three positive lengths, got "
+                f"{_plain_vector(values['semi_axes'])}"
+            )
         unit = core.Superellipsoid(e=values["exponent_e"], n=values["exponent_n"])
     except ValueError as error:
         # The core names the exponents e and n (POV-Ray's names); the fields are exponent_e/_n.
@@ -643,8 +738,9 @@ def _parametric_surface(family, values):
     if family == "PARAMETRIC_SPHERE":
         return core.ParametricSphere(radius=values["radius"])
     if family == "PARAMETRIC_TORUS":
-        return core.ParametricTorus(major_radius=values["major_radius"],
-                                    minor_radius=values["minor_radius"])
+        return core.ParametricTorus(
+            major_radius=values["major_radius"], minor_radius=values["minor_radius"]
+        )
     if family == "TEAPOT":
         height = float(values["height"])
         if not height > 0.0:  # NaN too
@@ -677,27 +773,33 @@ def profile_from_values(values):
     """
     count = values["profile_points"]
     if not (isinstance(count, int) and 2 <= count <= MAX_PROFILE_POINTS):
-        raise ValueError(f"profile_points must be between 2 and {MAX_PROFILE_POINTS}, "
-                         f"got {count!r}")
+        raise ValueError(
+            f"profile_points must be between 2 and {MAX_PROFILE_POINTS}, got {count!r}"
+        )
     flat = np.asarray(values["profile"], dtype=np.float64)
     if flat.shape != (2 * MAX_PROFILE_POINTS,):
         raise ValueError(f"profile must hold {2 * MAX_PROFILE_POINTS} values, got {flat.shape}")
-    points = flat[:2 * count].reshape(count, 2)
+    points = flat[: 2 * count].reshape(count, 2)
     for number, (rho, z) in enumerate(points, start=1):
         if not (np.isfinite(rho) and np.isfinite(z)):
             raise ValueError(f"profile point {number} must be finite, got ({rho:g}, {z:g})")
         if max(abs(rho), abs(z)) > MAX_LENGTH:
-            raise ValueError(f"profile point {number} must be at most {MAX_LENGTH:g} in size, "
-                             f"got ({rho:g}, {z:g})")
+            raise ValueError(
+                f"profile point {number} must be at most {MAX_LENGTH:g} in size, "
+                f"got ({rho:g}, {z:g})"
+            )
         if rho < 0.0:
-            raise ValueError(f"profile point {number}: the radius (ρ) must not be negative, "
-                             f"got {rho:g}")
+            raise ValueError(
+                f"profile point {number}: the radius (ρ) must not be negative, got {rho:g}"
+            )
         if number > 1 and (rho, z) == tuple(points[number - 2]):
             raise ValueError(f"profile points {number - 1} and {number} are the same point")
     if not (points[:, 0] > 0.0).any():
-        raise ValueError("profile: every point lies on the Z axis (all radii ρ are 0), which "
-                         "revolves into a line, not a surface; give at least one point a "
-                         "radius above 0")
+        raise ValueError(
+            "profile: every point lies on the Z axis (all radii ρ are 0), which "
+            "revolves into a line, not a surface; give at least one point a "
+            "radius above 0"
+        )
     return points
 
 
@@ -783,14 +885,16 @@ def coefficient_quadric(values):
         farther than :data:`MAX_LENGTH` from the origin.
     """
     A, b, c = quadric_coefficients(values)
-    instance = core.Quadric.from_coefficients(A, b, c, clip_box=values["clip_box"],
-                                              relative_zero=COEFFICIENT_RELATIVE_ZERO)
+    instance = core.Quadric.from_coefficients(
+        A, b, c, clip_box=values["clip_box"], relative_zero=COEFFICIENT_RELATIVE_ZERO
+    )
     kind = instance.surface.kind
     reach = float(np.max(np.abs(np.concatenate(instance.bounds()))))
     if not reach <= MAX_LENGTH:
         raise ValueError(
             f"the quadric ({kind_label(kind)}) reaches {reach:g} from the origin, more than "
-            f"{MAX_LENGTH:g}: its centre or size is too large for a preview mesh")
+            f"{MAX_LENGTH:g}: its centre or size is too large for a preview mesh"
+        )
     return instance
 
 
@@ -813,14 +917,17 @@ def formula_parameters(values):
     """
     pairs = parameter_pairs(values.get(FORMULA_PARAMETERS, ()))
     if len(pairs) > MAX_FORMULA_PARAMETERS:
-        raise ValueError(f"{FORMULA_PARAMETERS}: at most {MAX_FORMULA_PARAMETERS} parameters, "
-                         f"got {len(pairs)}")
+        raise ValueError(
+            f"{FORMULA_PARAMETERS}: at most {MAX_FORMULA_PARAMETERS} parameters, got {len(pairs)}"
+        )
     checked = {}
     for number, (name, value) in enumerate(pairs, start=1):
         if len(name) > MAX_PARAMETER_NAME:
-            raise ValueError(f"{FORMULA_PARAMETERS}: parameter {number} "
-                             f"({name[:MAX_PARAMETER_NAME // 2]!r}…, {len(name)} characters) "
-                             f"needs a name of at most {MAX_PARAMETER_NAME} characters")
+            raise ValueError(
+                f"{FORMULA_PARAMETERS}: parameter {number} "
+                f"({name[: MAX_PARAMETER_NAME // 2]!r}…, {len(name)} characters) "
+                f"needs a name of at most {MAX_PARAMETER_NAME} characters"
+            )
         where = f"{FORMULA_PARAMETERS}: parameter {number} ({name!r})"
         if name in checked:
             raise ValueError(f"{where} has the same name as an earlier one")
@@ -842,8 +949,9 @@ def _parsed(name, text, variables, parameters):
         return core.parse_formula(text, variables=variables, parameters=parameters)
     except core.FormulaError as error:
         # The same error (position, text and hint kept), naming the field it came from.
-        raise core.FormulaError(f"{name}: {error.reason}", error.position, error.text,
-                                error.hint) from None
+        raise core.FormulaError(
+            f"{name}: {error.reason}", error.position, error.text, error.hint
+        ) from None
 
 
 def _checked_parameters(values, variables):
@@ -854,8 +962,9 @@ def _checked_parameters(values, variables):
             core.parse_formula("0", variables=variables, parameters={name: value})
         except ValueError as error:
             message = str(error).replace(f"parameters[{name!r}]", "it")
-            raise ValueError(f"{FORMULA_PARAMETERS}: parameter {number} ({name!r}): "
-                             f"{message}") from None
+            raise ValueError(
+                f"{FORMULA_PARAMETERS}: parameter {number} ({name!r}): {message}"
+            ) from None
     return parameters
 
 
@@ -865,8 +974,10 @@ def _checked_range(name, pair, size):
     if components.shape != (size,):
         raise ValueError(f"{name} must hold {size} numbers, got {len(components)}")
     if not (np.abs(components) <= MAX_LENGTH).all():  # NaN and inf fail the comparison
-        raise ValueError(f"{name} must be finite and at most {MAX_LENGTH:g} in size, got "
-                         f"({', '.join(f'{c:g}' for c in components)})")
+        raise ValueError(
+            f"{name} must be finite and at most {MAX_LENGTH:g} in size, got "
+            f"({', '.join(f'{c:g}' for c in components)})"
+        )
     return tuple(float(c) for c in components)
 
 
@@ -903,8 +1014,7 @@ def formula_surface(family, values):
         hi = _checked_range("box_max", values["box_max"], 3)
         thin = [axis for axis, low, high in zip("XYZ", lo, hi, strict=True) if not low < high]
         if thin:
-            raise ValueError(f"box_max must exceed box_min on every axis, not on "
-                             f"{', '.join(thin)}")
+            raise ValueError(f"box_max must exceed box_min on every axis, not on {', '.join(thin)}")
         formula = _parsed("formula", values["formula"], variables, parameters)
         return core.ImplicitFormula(formula, bounds=(lo, hi))
     variables = FORMULA_TEXTS["formula_x"]
@@ -913,16 +1023,21 @@ def formula_surface(family, values):
     for name in ("domain_u", "domain_v"):
         low, high = _checked_range(name, values[name], 2)
         if not low < high:
-            raise ValueError(f"{name} must have its minimum below its maximum, got "
-                             f"({low:g}, {high:g})")
+            raise ValueError(
+                f"{name} must have its minimum below its maximum, got ({low:g}, {high:g})"
+            )
         domain.append((low, high))
     texts = []
     for name in ("formula_x", "formula_y", "formula_z"):
         _parsed(name, values[name], variables, parameters)  # errors name the field
         texts.append(values[name])
-    return core.ParametricFormula(texts, domain=tuple(domain), parameters=parameters,
-                                  periodic_u=bool(values["periodic_u"]),
-                                  periodic_v=bool(values["periodic_v"]))
+    return core.ParametricFormula(
+        texts,
+        domain=tuple(domain),
+        parameters=parameters,
+        periodic_u=bool(values["periodic_u"]),
+        periodic_v=bool(values["periodic_v"]),
+    )
 
 
 def preset_values(name):
@@ -939,14 +1054,24 @@ def preset_values(name):
     pairs = tuple((key, float(value)) for key, value in preset.parameters.items())
     if preset.kind == "IMPLICIT":
         lo, hi = preset.region
-        return IMPLICIT_FORMULA, {"formula": preset.formulas[0], "box_min": tuple(lo),
-                                  "box_max": tuple(hi), FORMULA_PARAMETERS: pairs}
+        return IMPLICIT_FORMULA, {
+            "formula": preset.formulas[0],
+            "box_min": tuple(lo),
+            "box_max": tuple(hi),
+            FORMULA_PARAMETERS: pairs,
+        }
     (u0, u1), (v0, v1) = preset.region
     fx, fy, fz = preset.formulas
     return PARAMETRIC_FORMULA, {
-        "formula_x": fx, "formula_y": fy, "formula_z": fz, "domain_u": (u0, u1),
-        "domain_v": (v0, v1), "periodic_u": bool(preset.periodic[0]),
-        "periodic_v": bool(preset.periodic[1]), FORMULA_PARAMETERS: pairs}
+        "formula_x": fx,
+        "formula_y": fy,
+        "formula_z": fz,
+        "domain_u": (u0, u1),
+        "domain_v": (v0, v1),
+        "periodic_u": bool(preset.periodic[0]),
+        "periodic_v": bool(preset.periodic[1]),
+        FORMULA_PARAMETERS: pairs,
+    }
 
 
 def preset_tolerance(name):
@@ -1080,8 +1205,11 @@ def build_preview(family, values, tolerance):
     if family in ANGLE_TOLERANCES:
         options["angle_tolerance"] = ANGLE_TOLERANCES[family]
     try:
-        mesh = tessellate(surface, absolute_tolerance, max_level=MAX_LEVELS[family], **options) \
-            if family in MAX_LEVELS else tessellate(surface, absolute_tolerance, **options)
+        mesh = (
+            tessellate(surface, absolute_tolerance, max_level=MAX_LEVELS[family], **options)
+            if family in MAX_LEVELS
+            else tessellate(surface, absolute_tolerance, **options)
+        )
     except ValueError:
         if family not in MAX_LEVELS:
             raise
@@ -1098,7 +1226,8 @@ def build_preview(family, values, tolerance):
         raise ValueError(
             f"no part of the surface was found at this tolerance: F = 0 may not pass through "
             f"the box, or every piece of it is thinner than the cells{cells} this tolerance "
-            f"uses; try a smaller tolerance or another box")
+            f"uses; try a smaller tolerance or another box"
+        )
     _check_finite_mesh(family, mesh)
     return Preview(surface, mesh, absolute_tolerance, family, dict(values), relative_tolerance)
 
@@ -1133,7 +1262,8 @@ def _fill_undefined_normals(mesh):
     following = corner + 1
     ends = starts + sizes
     following[following == ends[face_of_corner]] = starts[face_of_corner][
-        following == ends[face_of_corner]]
+        following == ends[face_of_corner]
+    ]
     points = np.asarray(mesh.vertices, dtype=np.float64)[np.asarray(mesh.corner_verts)]
     face_normals = np.zeros((len(sizes), 3))
     np.add.at(face_normals, face_of_corner, np.cross(points, points[following]))
@@ -1157,12 +1287,16 @@ def _check_finite_mesh(family, mesh):
         rows = np.asarray(array, dtype=np.float64).reshape(len(array), -1)
         bad = ~np.isfinite(rows).all(axis=1)
         if bad.any():
-            what = {"vertices": "positions", "corner_normals": "normals",
-                    "corner_uvs": "UV coordinates"}[name]
+            what = {
+                "vertices": "positions",
+                "corner_normals": "normals",
+                "corner_uvs": "UV coordinates",
+            }[name]
             raise ValueError(
                 f"the {_family(family).label} is degenerate: its mesh has undefined {what} at "
                 f"{int(bad.sum())} of {len(rows)} "
-                f"{'vertices' if name == 'vertices' else 'corners'}")
+                f"{'vertices' if name == 'vertices' else 'corners'}"
+            )
 
 
 def _check_lengths(values):

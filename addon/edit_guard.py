@@ -26,18 +26,25 @@ from . import boolean, preview
 REFUSED_MODES = frozenset({"EDIT", "SCULPT"})
 
 #: What the user is told when Edit Mode (or Sculpt Mode) is refused.
-REFUSED_NOTE = ("An analytic surface is edited through its parameters, not as a mesh: "
-                "{mode} was left. To edit the mesh, use Object > Convert > Analytic Surface to "
-                "Mesh first (the definition is then removed)")
+REFUSED_NOTE = (
+    "An analytic surface is edited through its parameters, not as a mesh: "
+    "{mode} was left. To edit the mesh, use Object > Convert > Analytic Surface to "
+    "Mesh first (the definition is then removed)"
+)
 
 
 def objects_in_refused_modes(scene):
     """Analytic mesh objects of ``scene`` that are in Edit or Sculpt Mode."""
     if scene is None:
         return []
-    return [obj for obj in scene.objects
-            if obj.type == "MESH" and obj.mode in REFUSED_MODES
-            and boolean.is_analytic_object(obj) and not preview.library_reason(obj)]
+    return [
+        obj
+        for obj in scene.objects
+        if obj.type == "MESH"
+        and obj.mode in REFUSED_MODES
+        and boolean.is_analytic_object(obj)
+        and not preview.library_reason(obj)
+    ]
 
 
 @persistent
@@ -60,8 +67,9 @@ def on_mode_change(*_args):
 def subscribe_to_mode_changes():
     """Subscribe :func:`on_mode_change` to ``Object.mode`` (subscriptions end with the file)."""
     bpy.msgbus.clear_by_owner(_MSGBUS_OWNER)
-    bpy.msgbus.subscribe_rna(key=(bpy.types.Object, "mode"), owner=_MSGBUS_OWNER, args=(),
-                             notify=on_mode_change)
+    bpy.msgbus.subscribe_rna(
+        key=(bpy.types.Object, "mode"), owner=_MSGBUS_OWNER, args=(), notify=on_mode_change
+    )
 
 
 @persistent
@@ -155,8 +163,10 @@ class OBJECT_OT_analytic_convert_to_mesh(bpy.types.Operator):
                 # Its linked duplicates stay analytic on the shared mesh: this one gets its own.
                 preview.own_mesh(obj)
             # An Analytic Boolean keeps its operands as they are (hidden from renders, wire).
-            for props, flag in ((obj.analytic_surface, "is_analytic"),
-                                (obj.analytic_boolean, "is_boolean")):
+            for props, flag in (
+                (obj.analytic_surface, "is_analytic"),
+                (obj.analytic_boolean, "is_boolean"),
+            ):
                 setattr(props, flag, False)
                 for key in list(props.keys()):
                     if key.startswith("_"):  # display values, in force, note
@@ -166,8 +176,11 @@ class OBJECT_OT_analytic_convert_to_mesh(bpy.types.Operator):
             self.report({"WARNING"}, f"Not converted: {reason}")
         if not converted:
             return {"CANCELLED"}
-        self.report({"INFO"}, f"Converted to plain meshes (the analytic definitions are removed; "
-                              f"Undo restores them): {', '.join(converted)}")
+        self.report(
+            {"INFO"},
+            f"Converted to plain meshes (the analytic definitions are removed; "
+            f"Undo restores them): {', '.join(converted)}",
+        )
         return {"FINISHED"}
 
 

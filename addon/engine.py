@@ -134,8 +134,11 @@ def pass_summary(written, core_passes, skipped):
     if extra:
         line += f" (also {', '.join(extra)} for Combined's alpha)"
     if skipped:
-        line += "; skipped " + ", ".join(f"{spec.name}" for spec in skipped) + \
-            " (off in View Layer › Passes)"
+        line += (
+            "; skipped "
+            + ", ".join(f"{spec.name}" for spec in skipped)
+            + " (off in View Layer › Passes)"
+        )
     return line
 
 
@@ -193,13 +196,14 @@ def border_pixels(settings, width, height):
     if not settings.use_border:
         return 0, width, 0, height
     f32 = np.float32
-    x0, x1 = (int(f32(value) * f32(width)) for value in (settings.border_min_x,
-                                                          settings.border_max_x))
-    y0, y1 = (int(f32(value) * f32(height)) for value in (settings.border_min_y,
-                                                           settings.border_max_y))
+    x0, x1 = (
+        int(f32(value) * f32(width)) for value in (settings.border_min_x, settings.border_max_x)
+    )
+    y0, y1 = (
+        int(f32(value) * f32(height)) for value in (settings.border_min_y, settings.border_max_y)
+    )
     if x1 <= x0 or y1 <= y0:
-        raise ValueError(f"the Render Region (border) holds no pixel of the {width}×{height} "
-                         f"frame")
+        raise ValueError(f"the Render Region (border) holds no pixel of the {width}×{height} frame")
     return x0, x1, y0, y1
 
 
@@ -245,18 +249,21 @@ def evaluated_instance(obj, depsgraph):
         raise world_surface.UnsupportedDeformation(f"'{obj.name}': " + "; ".join(problems))
     try:
         surface = definition.surface_from_values(
-            props.family, definition.family_values(props.family, props))
+            props.family, definition.family_values(props.family, props)
+        )
         placement = core.Affine(_matrix(evaluated.matrix_world))
-        deformations = world_surface.simple_deforms(obj, depsgraph,
-                                                    world_surface.mesh_vertices(obj.data))
+        deformations = world_surface.simple_deforms(
+            obj, depsgraph, world_surface.mesh_vertices(obj.data)
+        )
     except world_surface.UnsupportedDeformation:
         raise
     except ValueError as error:
         raise ValueError(f"'{obj.name}': {error}") from None
     if not deformations:
         return core.Instance(surface, placement, obj.name)
-    return core.Instance(core.DeformedSurface(surface, deformations, placement, obj.name),
-                         None, obj.name)
+    return core.Instance(
+        core.DeformedSurface(surface, deformations, placement, obj.name), None, obj.name
+    )
 
 
 def build_scene(depsgraph):
@@ -294,8 +301,9 @@ def build_scene(depsgraph):
         if instance(obj) is None:
             continue
         try:
-            instances.append(analytic_scene.placed_at(built[obj.name], matrix,
-                                                      f"{obj.name} in {parent}"))
+            instances.append(
+                analytic_scene.placed_at(built[obj.name], matrix, f"{obj.name} in {parent}")
+            )
             objects.append(obj)
         except ValueError as error:  # a singular instance matrix
             problems.append(f"'{obj.name}' instanced by '{parent}': {error}")
@@ -333,13 +341,17 @@ def light_of(obj, depsgraph):
     matrix = _matrix(evaluated.matrix_world)
     axis = -matrix[:3, 2]
     return core_render.Light(
-        kind=data.type, energy=float(data.energy), color=tuple(data.color),
+        kind=data.type,
+        energy=float(data.energy),
+        color=tuple(data.color),
         location=tuple(matrix[:3, 3]),
         direction=tuple(axis / np.linalg.norm(axis)) if np.any(axis) else (0.0, 0.0, -1.0),
         spot_size=float(getattr(data, "spot_size", np.pi / 4)),
         spot_blend=float(getattr(data, "spot_blend", 0.15)),
-        cast_shadow=bool(data.use_shadow), visible=not obj.original.hide_render,
-        name=obj.original.name)
+        cast_shadow=bool(data.use_shadow),
+        visible=not obj.original.hide_render,
+        name=obj.original.name,
+    )
 
 
 def depsgraph_lights(depsgraph):
@@ -347,8 +359,11 @@ def depsgraph_lights(depsgraph):
 
     A render's depsgraph holds only what renders: a light disabled for renders is not in it.
     """
-    return [light_of(entry.object, depsgraph) for entry in depsgraph.object_instances
-            if not entry.is_instance and entry.object.type == "LIGHT"]
+    return [
+        light_of(entry.object, depsgraph)
+        for entry in depsgraph.object_instances
+        if not entry.is_instance and entry.object.type == "LIGHT"
+    ]
 
 
 #: Shader nodes whose unlinked colour input is the diffuse albedo, by node type.
@@ -375,11 +390,15 @@ def viewport_albedo(obj):
 def albedo_problem(obj):
     """Why :func:`viewport_albedo` did not use ``obj``'s material colour, or ``''``."""
     material = obj.active_material
-    if material is not None and not np.isfinite(np.array(material.diffuse_color[:3],
-                                                          dtype=np.float64)).all():
+    if (
+        material is not None
+        and not np.isfinite(np.array(material.diffuse_color[:3], dtype=np.float64)).all()
+    ):
         # Read after the render's "Left out: ": what is left out is the colour.
-        return (f"the colour of '{obj.name}': material '{material.name}' has a non-finite "
-                f"viewport colour {tuple(material.diffuse_color[:3])}, the default grey is used")
+        return (
+            f"the colour of '{obj.name}': material '{material.name}' has a non-finite "
+            f"viewport colour {tuple(material.diffuse_color[:3])}, the default grey is used"
+        )
     return ""
 
 
@@ -425,7 +444,7 @@ class Frame:
 
 
 def _mib(count):
-    return f"{count / 2 ** 20:,.0f} MiB"
+    return f"{count / 2**20:,.0f} MiB"
 
 
 def refuse_memory(needed, label):
@@ -448,12 +467,14 @@ def refuse_memory(needed, label):
     peak = needed.frame + needed.tiles + needed.images
     limit, text = budget.memory_limit()
     if peak > limit:
-        raise ValueError(f"{label} needs an estimated {_mib(peak)} (pass arrays "
-                         f"{_mib(needed.frame)}, tiles in flight {_mib(needed.tiles)} on "
-                         f"{needed.threads} threads, Render Result and pixel copies "
-                         f"{_mib(needed.images)}), more "
-                         f"than the limit of {text}; lower the Resolution or its %, render a "
-                         f"Render Region, turn passes off or use fewer Threads")
+        raise ValueError(
+            f"{label} needs an estimated {_mib(peak)} (pass arrays "
+            f"{_mib(needed.frame)}, tiles in flight {_mib(needed.tiles)} on "
+            f"{needed.threads} threads, Render Result and pixel copies "
+            f"{_mib(needed.images)}), more "
+            f"than the limit of {text}; lower the Resolution or its %, render a "
+            f"Render Region, turn passes off or use fewer Threads"
+        )
 
 
 def explicit_selection(passes, film_transparent=False):
@@ -510,33 +531,53 @@ def prepare(depsgraph, camera_object=None, passes=None, everything=False, check_
     camera = camera_object.evaluated_get(depsgraph)
     settings = scene.render
     written, core_passes, skipped = (
-        pass_selection(view_layer, settings.film_transparent) if passes is None
-        else explicit_selection(passes, settings.film_transparent))
+        pass_selection(view_layer, settings.film_transparent)
+        if passes is None
+        else explicit_selection(passes, settings.film_transparent)
+    )
     full = analytic_scene.camera_model(scene, camera, depsgraph)
     width, height = full.size
     border = border_pixels(settings, width, height)
     x0, x1, y0, y1 = border
-    cropped = (full if border == (0, width, 0, height)
-               else CroppedCamera(full, (x0, x1), (height - y1, height - y0)))
+    cropped = (
+        full
+        if border == (0, width, 0, height)
+        else CroppedCamera(full, (x0, x1), (height - y1, height - y0))
+    )
     # Memory: refused before the scene is built (cheapest surfaces, no shadows), then on the plan.
     threads = _threads(settings)
-    label = (f"Resolution {settings.resolution_x}×{settings.resolution_y} at "
-             f"{settings.resolution_percentage}% ({cropped.size[0]}×{cropped.size[1]} pixels "
-             f"traced)")
+    label = (
+        f"Resolution {settings.resolution_x}×{settings.resolution_y} at "
+        f"{settings.resolution_percentage}% ({cropped.size[0]}×{cropped.size[1]} pixels "
+        f"traced)"
+    )
     if check_memory:
         refuse_memory(budget.estimate(*cropped.size, core_passes, threads), label)
     core_scene, objects, problems = build_scene(depsgraph)
     problems = problems + sorted({albedo_problem(obj) for obj in objects} - {""})
     plan = core_render.make_plan(
-        core_scene, cropped, core_passes, depsgraph_lights(depsgraph),
+        core_scene,
+        cropped,
+        core_passes,
+        depsgraph_lights(depsgraph),
         analytic_scene.world_color(scene),
-        albedo=[material_albedo(obj) for obj in objects] or None, everything=everything)
+        albedo=[material_albedo(obj) for obj in objects] or None,
+        everything=everything,
+    )
     if check_memory:
         refuse_memory(budget.plan_estimate(plan, threads), label)
-    return Frame(plan=plan, objects=objects, problems=problems, written=written,
-                 core_passes=tuple(plan.passes), skipped=skipped, border=border,
-                 full_size=(width, height), transparent=bool(settings.film_transparent),
-                 view_layer=view_layer.name)
+    return Frame(
+        plan=plan,
+        objects=objects,
+        problems=problems,
+        written=written,
+        core_passes=tuple(plan.passes),
+        skipped=skipped,
+        border=border,
+        full_size=(width, height),
+        transparent=bool(settings.film_transparent),
+        view_layer=view_layer.name,
+    )
 
 
 # -- the camera operator's hold on the next render ---------------------------------------------
@@ -608,8 +649,9 @@ class BandRender(core_render.Render):
         tile = traced[0]
         start, stop = self.tiles[tile]
         # Tiles write their rows straight into the whole-frame images: the band is a view.
-        self._bands.append((start, stop, {name: image[start:stop]
-                                          for name, image in self._images.items()}))
+        self._bands.append(
+            (start, stop, {name: image[start:stop] for name, image in self._images.items()})
+        )
 
     def take_bands(self):
         """The (start row, stop row, images) of the tiles collected since the last call."""
@@ -636,14 +678,19 @@ class AnalyticRenderEngine(bpy.types.RenderEngine):
     def update_render_passes(self, scene=None, renderlayer=None):
         """Register the enabled passes of ``renderlayer`` (compositor and File Output nodes)."""
         for spec in enabled_passes(renderlayer):
-            self.register_pass(scene, renderlayer, spec.name, spec.channels, spec.channel_ids,
-                               spec.kind)
+            self.register_pass(
+                scene, renderlayer, spec.name, spec.channels, spec.channel_ids, spec.kind
+            )
 
     def render(self, depsgraph):
         """Render ``depsgraph``'s frame and view layer into the Render Result, band by band."""
-        report = {"frame": depsgraph.scene_eval.frame_current,
-                  "view_layer": depsgraph.view_layer.name, "error": "", "cancelled": False,
-                  "bands_written": 0}
+        report = {
+            "frame": depsgraph.scene_eval.frame_current,
+            "view_layer": depsgraph.view_layer.name,
+            "error": "",
+            "cancelled": False,
+            "bands_written": 0,
+        }
         reports.append(report)
         capture = _capture()
         if capture is not None:
@@ -652,8 +699,12 @@ class AnalyticRenderEngine(bpy.types.RenderEngine):
             if capture is None:
                 frame = prepare(depsgraph, self.camera_override)
             else:
-                frame = prepare(depsgraph, self.camera_override, everything=capture.everything,
-                                check_memory=capture.check_plan is None)
+                frame = prepare(
+                    depsgraph,
+                    self.camera_override,
+                    everything=capture.everything,
+                    check_memory=capture.check_plan is None,
+                )
                 capture.frame = frame
                 if capture.check_plan is not None:
                     capture.check_plan(frame.plan)
@@ -665,12 +716,19 @@ class AnalyticRenderEngine(bpy.types.RenderEngine):
             return
         plan = frame.plan
         summary = pass_summary(frame.written, frame.core_passes, frame.skipped)
-        report.update(size=list(plan.size), full_size=list(frame.full_size),
-                      border=list(frame.border), written=[spec.name for spec in frame.written],
-                      computed=list(frame.core_passes),
-                      skipped=[spec.name for spec in frame.skipped], summary=summary,
-                      plan=plan.describe(), objects=[obj.name for obj in frame.objects],
-                      problems=frame.problems, tiles=len(plan.tiles))
+        report.update(
+            size=list(plan.size),
+            full_size=list(frame.full_size),
+            border=list(frame.border),
+            written=[spec.name for spec in frame.written],
+            computed=list(frame.core_passes),
+            skipped=[spec.name for spec in frame.skipped],
+            summary=summary,
+            plan=plan.describe(),
+            objects=[obj.name for obj in frame.objects],
+            problems=frame.problems,
+            tiles=len(plan.tiles),
+        )
         for problem in frame.problems:
             self.report({"WARNING"}, f"Left out: {problem}")
         pass_values = np.array([float(obj.pass_index) for obj in frame.objects] + [0.0])
@@ -690,12 +748,14 @@ class AnalyticRenderEngine(bpy.types.RenderEngine):
                     report["bands_written"] += 1
                     # The operator's progress is asked after every band (as Render.run asks).
                     if capture is not None and capture.stopped(
-                            report["bands_written"] / len(plan.tiles)):
+                        report["bands_written"] / len(plan.tiles)
+                    ):
                         report["cancelled"] = True
                         break
                 self.update_progress(job.progress)
-                self.update_stats("", f"Analytic | band {report['bands_written']}/"
-                                      f"{len(plan.tiles)} | {summary}")
+                self.update_stats(
+                    "", f"Analytic | band {report['bands_written']}/{len(plan.tiles)} | {summary}"
+                )
                 if report["cancelled"]:
                     break
         finally:
@@ -705,9 +765,11 @@ class AnalyticRenderEngine(bpy.types.RenderEngine):
         if capture is not None and not report["cancelled"]:
             capture.result = job.result()
         state = "cancelled" if report["cancelled"] else "done"
-        line = (f"Analytic {plan.size[0]}×{plan.size[1]} {state}: {summary}; "
-                f"{job.stats['camera_rays']} camera rays, {job.stats['shadow_rays']} shadow rays, "
-                f"{job.stats['seconds']:.2f} s")
+        line = (
+            f"Analytic {plan.size[0]}×{plan.size[1]} {state}: {summary}; "
+            f"{job.stats['camera_rays']} camera rays, {job.stats['shadow_rays']} shadow rays, "
+            f"{job.stats['seconds']:.2f} s"
+        )
         report["line"] = line
         self.update_stats("", line)
         self.report({"INFO"}, line)
@@ -719,7 +781,7 @@ class AnalyticRenderEngine(bpy.types.RenderEngine):
     def _write_band(self, frame, start, stop, images, pass_values):
         """Write image rows [start, stop) (from the top) of every enabled pass, and show them."""
         width, height = frame.plan.size
-        rect = (0, height - stop, width, stop - start)    # Blender's rows count from the bottom
+        rect = (0, height - stop, width, stop - start)  # Blender's rows count from the bottom
         result = self.begin_result(*rect, layer=frame.view_layer)
         try:
             self._fill_band(result, rect, frame, images, pass_values)
@@ -731,7 +793,8 @@ class AnalyticRenderEngine(bpy.types.RenderEngine):
         layer = result.layers[0]
         for spec in frame.written:
             layer.passes[spec.name].rect.foreach_set(
-                band_pixels(spec, images, pass_values, frame.transparent).ravel())
+                band_pixels(spec, images, pass_values, frame.transparent).ravel()
+            )
 
 
 class VIEWLAYER_PT_analytic_passes(bpy.types.Panel):
@@ -769,9 +832,12 @@ _EXCLUDED_PANELS = {"VIEWLAYER_PT_filter", "VIEWLAYER_PT_layer_passes"}
 
 
 def _compatible_panels():
-    return [panel for panel in bpy.types.Panel.__subclasses__()
-            if "BLENDER_RENDER" in getattr(panel, "COMPAT_ENGINES", ())
-            and panel.__name__ not in _EXCLUDED_PANELS]
+    return [
+        panel
+        for panel in bpy.types.Panel.__subclasses__()
+        if "BLENDER_RENDER" in getattr(panel, "COMPAT_ENGINES", ())
+        and panel.__name__ not in _EXCLUDED_PANELS
+    ]
 
 
 def register():

@@ -69,15 +69,16 @@ class VIEW3D_MT_analytic_formula_add(bpy.types.Menu):
         families = (definition.IMPLICIT_FORMULA, definition.PARAMETRIC_FORMULA)
         for family in families:
             record = definition.FAMILIES[family]
-            layout.operator(formula_operator(family).bl_idname, text=record.label,
-                            icon=record.icon)
-        for family, heading in zip(families, ("Implicit Presets", "Parametric Presets"),
-                                   strict=True):
+            layout.operator(formula_operator(family).bl_idname, text=record.label, icon=record.icon)
+        for family, heading in zip(
+            families, ("Implicit Presets", "Parametric Presets"), strict=True
+        ):
             layout.separator()
             layout.label(text=heading)
             for name in definition.presets_of(family):
-                entry = layout.operator(formula_operator(family).bl_idname,
-                                        text=definition.PRESETS[name].label)
+                entry = layout.operator(
+                    formula_operator(family).bl_idname, text=definition.PRESETS[name].label
+                )
                 entry.preset = name
 
 

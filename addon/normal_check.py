@@ -62,7 +62,7 @@ RAY_OFFSET = 1e-2
 MISMATCH_FACTOR = 4.0
 
 #: Float32 vertex positions: relative slack added to the mismatch distance (2⁻²⁰ of the size).
-FLOAT32_SLACK = 2.0 ** -20
+FLOAT32_SLACK = 2.0**-20
 
 #: A corner vertex whose projected exact normal is farther than this from the normal the preview
 #: wrote for it lies where two parts of the surface meet (see :func:`check_object`).
@@ -72,9 +72,11 @@ JUNCTION_DEGREES = 10.0
 DEFAULT_SAMPLES = 200
 
 #: Why ``mesh`` is flagged on a Simple Deform object whose float custom normals Blender kept.
-KEPT_NORMALS_NOTE = ("Blender kept the preview's float custom normals through Simple Deform "
-                     "(evaluated corner normals = undeformed ones, largest difference {:.3f}°): "
-                     "the viewport shading of this deformed preview is not the deformed surface's")
+KEPT_NORMALS_NOTE = (
+    "Blender kept the preview's float custom normals through Simple Deform "
+    "(evaluated corner normals = undeformed ones, largest difference {:.3f}°): "
+    "the viewport shading of this deformed preview is not the deformed surface's"
+)
 
 #: The panel's warning for the same case (shown without measuring).
 SHADING_WARNING = "Simple Deform leaves the float normals undeformed: shading is off"
@@ -113,8 +115,9 @@ class ObjectResult:
 
     @property
     def flagged(self):
-        return (bool(self.error) or bool(self.mismatch)
-                or any(r.flagged for r in self.methods.values()))
+        return (
+            bool(self.error) or bool(self.mismatch) or any(r.flagged for r in self.methods.values())
+        )
 
     def lines(self):
         if self.error:
@@ -132,10 +135,13 @@ class ObjectResult:
             if r.count == 0:
                 out.append(f"  {method:8s} no samples")
                 continue
-            verdict = (("FLAGGED" if r.flagged else "ok") if method in FLAGGED_METHODS
-                       else "reference")
-            out.append(f"  {method:8s} mean {r.mean:8.3f}°  max {r.max:8.3f}°  (expected up to "
-                       f"{r.expected:.3f}°, {r.count} samples)  {verdict}")
+            verdict = (
+                ("FLAGGED" if r.flagged else "ok") if method in FLAGGED_METHODS else "reference"
+            )
+            out.append(
+                f"  {method:8s} mean {r.mean:8.3f}°  max {r.max:8.3f}°  (expected up to "
+                f"{r.expected:.3f}°, {r.count} samples)  {verdict}"
+            )
         out.extend(f"  note: {note}" for note in self.notes)
         return out
 
@@ -157,10 +163,16 @@ def _maps(surface):
     """(points, normals, naive) maps local → world for an Instance or a DeformedSurface."""
     if isinstance(surface, core.Instance):
         affine = surface.world_from_local
-        return (affine.apply_points, lambda p, n: affine.apply_normals(n),
-                lambda p, n: affine.apply_vectors(n))
-    return (surface.apply, surface.map_normals,
-            lambda p, n: np.einsum("nij,nj->ni", surface.jacobian(p), n))
+        return (
+            affine.apply_points,
+            lambda p, n: affine.apply_normals(n),
+            lambda p, n: affine.apply_vectors(n),
+        )
+    return (
+        surface.apply,
+        surface.map_normals,
+        lambda p, n: np.einsum("nij,nj->ni", surface.jacobian(p), n),
+    )
 
 
 def _face_normals(positions, corner_vert, loop_start, loop_total, faces):
@@ -171,9 +183,14 @@ def _face_normals(positions, corner_vert, loop_start, loop_total, faces):
         corners = loop_start[faces[rows]][:, None] + np.arange(total)[None, :]
         p = positions[corner_vert[corners]]
         q = np.roll(p, -1, axis=1)
-        normals[rows] = np.stack([((p[..., 1] - q[..., 1]) * (p[..., 2] + q[..., 2])).sum(1),
-                                  ((p[..., 2] - q[..., 2]) * (p[..., 0] + q[..., 0])).sum(1),
-                                  ((p[..., 0] - q[..., 0]) * (p[..., 1] + q[..., 1])).sum(1)], 1)
+        normals[rows] = np.stack(
+            [
+                ((p[..., 1] - q[..., 1]) * (p[..., 2] + q[..., 2])).sum(1),
+                ((p[..., 2] - q[..., 2]) * (p[..., 0] + q[..., 0])).sum(1),
+                ((p[..., 0] - q[..., 0]) * (p[..., 1] + q[..., 1])).sum(1),
+            ],
+            1,
+        )
     return normals
 
 
@@ -217,8 +234,11 @@ def _project(surface, points, normals, reach):
     inward = surface.intersect(core.Rays(points, -normals, t_max=reach))
     take_out = (outward.t <= inward.t)[:, None]
     distance = np.minimum(outward.t, inward.t)  # unit directions: t is the distance
-    return (distance, np.where(take_out, outward.point, inward.point),
-            np.where(take_out, outward.normal, inward.normal))
+    return (
+        distance,
+        np.where(take_out, outward.point, inward.point),
+        np.where(take_out, outward.normal, inward.normal),
+    )
 
 
 def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
@@ -235,12 +255,16 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
     """
     result = ObjectResult(obj.name)
     if obj.type != "MESH":
-        result.error = (f"'{obj.name}' is a {obj.type.title()} object: only mesh objects "
-                        f"preview an analytic surface")
+        result.error = (
+            f"'{obj.name}' is a {obj.type.title()} object: only mesh objects "
+            f"preview an analytic surface"
+        )
         return result
     if len(obj.data.polygons) == 0:
-        result.error = (f"'{obj.name}' has an empty mesh: there are no preview faces to compare "
-                        f"(edit a parameter to regenerate the preview)")
+        result.error = (
+            f"'{obj.name}' has an empty mesh: there are no preview faces to compare "
+            f"(edit a parameter to regenerate the preview)"
+        )
         return result
     try:
         surface = world_surface.world_surface(obj, depsgraph)
@@ -269,8 +293,14 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
     rng = np.random.default_rng(seed)
     faces = rng.choice(len(loop_start), size=min(samples, len(loop_start)), replace=False)
     # Three corners per face (first, middle, last) and random interior barycentric weights.
-    corners = np.stack([loop_start[faces], loop_start[faces] + loop_total[faces] // 2,
-                        loop_start[faces] + loop_total[faces] - 1], axis=1)
+    corners = np.stack(
+        [
+            loop_start[faces],
+            loop_start[faces] + loop_total[faces] // 2,
+            loop_start[faces] + loop_total[faces] - 1,
+        ],
+        axis=1,
+    )
     weights = rng.dirichlet(np.full(3, 4.0), size=faces.size)
     guess_p = np.einsum("fk,fki->fi", weights, preview[corner_vert[corners]])
     guess_n = np.einsum("fk,fki->fi", weights, preview_normals[corners])
@@ -285,19 +315,22 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
     # The mesh must be a tessellation of the definition: every sample within a few allowed
     # deviations of the surface.
     props = obj.analytic_boolean if boolean.is_boolean(obj) else obj.analytic_surface
-    kind = "Boolean" if boolean.is_boolean(obj) else props.family.replace('_', ' ').title()
+    kind = "Boolean" if boolean.is_boolean(obj) else props.family.replace("_", " ").title()
     allowed = max(float(props.tolerance) * size, float(props.max_deviation))
     limit = MISMATCH_FACTOR * allowed + FLOAT32_SLACK * size
     keep = distance <= limit
     if not keep.all():
         far = distance[~keep]
-        largest = (f"the largest {float(far.max()):.3g}" if np.isfinite(far).all() else
-                   f"{int((~np.isfinite(far)).sum())} with no surface within "
-                   f"{offset_local:.3g}")
+        largest = (
+            f"the largest {float(far.max()):.3g}"
+            if np.isfinite(far).all()
+            else f"{int((~np.isfinite(far)).sum())} with no surface within {offset_local:.3g}"
+        )
         result.mismatch = (
             f"the mesh does not match the definition ({kind}):"
             f" {int((~keep).sum())} of {keep.size} sample points lie farther than {limit:.3g} "
-            f"from the surface ({largest}); edit a parameter to regenerate the preview")
+            f"from the surface ({largest}); edit a parameter to regenerate the preview"
+        )
     faces, corners, weights = faces[keep], corners[keep], weights[keep]
     local_p, local_n = hit_point[keep], hit_normal[keep]
     exact_points = to_world(local_p)
@@ -318,20 +351,23 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
     corner_p = preview[corner_vert[corners]].reshape(-1, 3)
     corner_n = preview_normals[corners].reshape(-1, 3)
     corner_n = corner_n / np.linalg.norm(corner_n, axis=1, keepdims=True)
-    corner_distance, corner_hit, corner_normal = _project(local_surface, corner_p, corner_n,
-                                                          offset_local)
+    corner_distance, corner_hit, corner_normal = _project(
+        local_surface, corner_p, corner_n, offset_local
+    )
     found = corner_distance <= limit
     # A corner where two parts meet (the teapot's handle on its body) projects onto either; where
     # the exact normal found is not the one the preview wrote for that corner's own face (more
     # than JUNCTION_DEGREES apart), the written one, mapped exactly, is that face's limit.
-    junction = found & (_angles(np.where(found[:, None], corner_normal, 1.0), corner_n)
-                        > JUNCTION_DEGREES)
+    junction = found & (
+        _angles(np.where(found[:, None], corner_normal, 1.0), corner_n) > JUNCTION_DEGREES
+    )
     corner_normal = np.where(junction[:, None], corner_n, corner_normal)
     corner_exact = np.full((corner_p.shape[0], 3), np.nan)
     if found.any():
         corner_exact[found] = normals_to_world(corner_hit[found], corner_normal[found])
-    spread = _angles(np.where(found[:, None], corner_exact, 1.0),
-                     np.repeat(exact, 3, axis=0)).reshape(count, 3)
+    spread = _angles(
+        np.where(found[:, None], corner_exact, 1.0), np.repeat(exact, 3, axis=0)
+    ).reshape(count, 3)
     spread = np.where(found.reshape(count, 3), spread, 0.0).max(axis=1) if count else spread[:, 0]
     expected_mesh = np.maximum(expected, spread)
     result.expected = float(expected.max()) if expected.size else float("nan")
@@ -343,8 +379,10 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
     if result.methods["mesh"].flagged and not isinstance(surface, core.Instance):
         # Diagnose the known cause: the evaluated corner normals are the preview's own, as
         # written before the modifiers (both in the object's local frame, same corners).
-        kept = _angles(np.einsum("fk,fki->fi", weights, corner_normals[corners]),
-                       np.einsum("fk,fki->fi", weights, preview_normals[corners]))
+        kept = _angles(
+            np.einsum("fk,fki->fi", weights, corner_normals[corners]),
+            np.einsum("fk,fki->fi", weights, preview_normals[corners]),
+        )
         if kept.size and kept.max() <= ANGLE_FLOOR_DEGREES:
             result.notes.append(KEPT_NORMALS_NOTE.format(float(kept.max())))
 
@@ -354,19 +392,22 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
     got, want, hit_faces = [], [], []
     for point, normal in zip(exact_points, exact, strict=True):
         found, _location, hit_normal, index, hit_object, _m = scene.ray_cast(
-            depsgraph, tuple(point + offset * normal), tuple(-normal))
+            depsgraph, tuple(point + offset * normal), tuple(-normal)
+        )
         if found and hit_object is not None and hit_object.name == obj.name:
             got.append(hit_normal)
             want.append(normal)
             hit_faces.append(index)
     if got:
         got, want = np.array(got, dtype=np.float64), np.array(want)
-        hit_facet = _face_normals(world_positions, corner_vert, loop_start, loop_total,
-                                  np.array(hit_faces))
+        hit_facet = _face_normals(
+            world_positions, corner_vert, loop_start, loop_total, np.array(hit_faces)
+        )
         hit_faces = np.array(hit_faces)
-        facet_error = np.maximum(_angles(hit_facet, want),
-                                 _triangle_error(world_positions, corner_vert, loop_start,
-                                                 loop_total, hit_faces, want))
+        facet_error = np.maximum(
+            _angles(hit_facet, want),
+            _triangle_error(world_positions, corner_vert, loop_start, loop_total, hit_faces, want),
+        )
         result.methods["ray_cast"] = _verdict(_angles(got, want), facet_error)
     else:
         result.methods["ray_cast"] = _verdict(np.array([]), np.array([]))
@@ -382,8 +423,13 @@ def _verdict(angles, expected, flag=True):
     if angles.size == 0:
         return MethodResult(0, float("nan"), float("nan"), False)
     beyond = angles > np.maximum(expected, 0.0) + ANGLE_FLOOR_DEGREES
-    return MethodResult(int(angles.size), float(angles.mean()), float(angles.max()),
-                        bool(flag and beyond.any()), float(np.max(expected)))
+    return MethodResult(
+        int(angles.size),
+        float(angles.mean()),
+        float(angles.max()),
+        bool(flag and beyond.any()),
+        float(np.max(expected)),
+    )
 
 
 def check_objects(objects, depsgraph, scene, samples=DEFAULT_SAMPLES):
@@ -415,6 +461,7 @@ def analytic_objects(context, selected_only=True):
     Objects flagged analytic whatever their type (a damaged file may flag a curve), so that the
     check reports them rather than passing over them.
     """
+
     def flagged(obj):
         return obj.analytic_surface.is_analytic or obj.analytic_boolean.is_boolean
 

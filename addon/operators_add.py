@@ -83,8 +83,11 @@ class AnalyticAddBase(AddObjectHelper):
             # of a partial primitive ("Sweep must be ..."); the others keep the identifiers
             # their scripts match.
             message = str(error)
-            if (family.formula or family.identifier in definition.SOLID_FAMILIES
-                    or message.startswith(definition.PARTIAL_PARAMETERS)):
+            if (
+                family.formula
+                or family.identifier in definition.SOLID_FAMILIES
+                or message.startswith(definition.PARTIAL_PARAMETERS)
+            ):
                 message = properties.ui_text(message)
             self.report({"ERROR"}, f"Cannot add {family.label}: {message}")
             return {"CANCELLED"}
@@ -134,10 +137,14 @@ class AnalyticAddBase(AddObjectHelper):
             set_value(self, name, value)
         # The preset's tolerance too (definition.PRESET_TOLERANCES), unless one was chosen:
         # given by the caller, or changed in the redo panel from the previous preset's.
-        previous = (definition.preset_tolerance(self.applied_preset)
-                    if self.applied_preset in definition.PRESETS else None)
+        previous = (
+            definition.preset_tolerance(self.applied_preset)
+            if self.applied_preset in definition.PRESETS
+            else None
+        )
         chosen = self.properties.is_property_set("tolerance") and (
-            previous is None or np.float32(self.tolerance) != np.float32(previous))
+            previous is None or np.float32(self.tolerance) != np.float32(previous)
+        )
         if not chosen:
             self.tolerance = definition.preset_tolerance(self.preset)
         self.applied_preset = self.preset
@@ -159,18 +166,28 @@ def preset_items(family):
 def _operator_class(family_identifier, class_name, description):
     """Make the Add operator class of one family, declaring its parameters as properties."""
     family = definition.FAMILIES[family_identifier]
-    annotations = {name: parameter_property(name, family=family, remember=not family.formula)
-                   for name in family.parameters}
+    annotations = {
+        name: parameter_property(name, family=family, remember=not family.formula)
+        for name in family.parameters
+    }
     annotations["tolerance"] = parameter_property("tolerance", family=family)
     if family.formula:
         annotations["preset"] = EnumProperty(
             name="Preset",
-            description=("A classic surface to start from: it replaces the formula fields "
-                         "(Custom keeps them)"),
-            items=preset_items(family_identifier), default=CUSTOM, options={"SKIP_SAVE"})
+            description=(
+                "A classic surface to start from: it replaces the formula fields "
+                "(Custom keeps them)"
+            ),
+            items=preset_items(family_identifier),
+            default=CUSTOM,
+            options={"SKIP_SAVE"},
+        )
         annotations["applied_preset"] = StringProperty(
-            name="Applied Preset", description="The preset the formula fields were filled from",
-            default="", options={"HIDDEN", "SKIP_SAVE"})
+            name="Applied Preset",
+            description="The preset the formula fields were filled from",
+            default="",
+            options={"HIDDEN", "SKIP_SAVE"},
+        )
     return type(
         class_name,
         (AnalyticAddBase, bpy.types.Operator),
@@ -186,79 +203,97 @@ def _operator_class(family_identifier, class_name, description):
 
 
 MESH_OT_analytic_sphere_add = _operator_class(
-    "SPHERE", "MESH_OT_analytic_sphere_add",
+    "SPHERE",
+    "MESH_OT_analytic_sphere_add",
     "Add an analytic sphere (same shape as a UV sphere of the same radius)",
 )
 MESH_OT_analytic_plane_add = _operator_class(
-    "PLANE", "MESH_OT_analytic_plane_add",
+    "PLANE",
+    "MESH_OT_analytic_plane_add",
     "Add an analytic square plane in local XY",
 )
 MESH_OT_analytic_cylinder_add = _operator_class(
-    "CYLINDER", "MESH_OT_analytic_cylinder_add",
+    "CYLINDER",
+    "MESH_OT_analytic_cylinder_add",
     "Add an analytic cylinder along local Z",
 )
 MESH_OT_analytic_cone_add = _operator_class(
-    "CONE", "MESH_OT_analytic_cone_add",
+    "CONE",
+    "MESH_OT_analytic_cone_add",
     "Add an analytic cone (or frustum) along local Z",
 )
 MESH_OT_analytic_torus_add = _operator_class(
-    "TORUS", "MESH_OT_analytic_torus_add",
+    "TORUS",
+    "MESH_OT_analytic_torus_add",
     "Add an analytic torus in local XY around Z",
 )
 MESH_OT_analytic_quadric_add = _operator_class(
-    "QUADRIC", "MESH_OT_analytic_quadric_add",
+    "QUADRIC",
+    "MESH_OT_analytic_quadric_add",
     "Add an analytic quadric (ellipsoid, hyperboloid, paraboloid, or given by its coefficients) "
     "clipped to a box",
 )
 MESH_OT_analytic_parametric_sphere_add = _operator_class(
-    "PARAMETRIC_SPHERE", "MESH_OT_analytic_parametric_sphere_add",
+    "PARAMETRIC_SPHERE",
+    "MESH_OT_analytic_parametric_sphere_add",
     "Add a parametric sphere P(u, v), adaptively tessellated (same shape as the analytic sphere)",
 )
 MESH_OT_analytic_parametric_torus_add = _operator_class(
-    "PARAMETRIC_TORUS", "MESH_OT_analytic_parametric_torus_add",
+    "PARAMETRIC_TORUS",
+    "MESH_OT_analytic_parametric_torus_add",
     "Add a parametric torus P(u, v) in local XY around Z, adaptively tessellated",
 )
 MESH_OT_analytic_revolution_add = _operator_class(
-    "REVOLUTION", "MESH_OT_analytic_revolution_add",
+    "REVOLUTION",
+    "MESH_OT_analytic_revolution_add",
     "Add a surface of revolution: a smooth profile through up to 8 points (ρ, z) revolved about Z",
 )
 MESH_OT_analytic_teapot_add = _operator_class(
-    "TEAPOT", "MESH_OT_analytic_teapot_add",
+    "TEAPOT",
+    "MESH_OT_analytic_teapot_add",
     "Add the Utah teapot: Newell's 32 bicubic Bézier patches, standing on local XY",
 )
 MESH_OT_analytic_mobius_add = _operator_class(
-    "MOBIUS", "MESH_OT_analytic_mobius_add",
+    "MOBIUS",
+    "MESH_OT_analytic_mobius_add",
     "Add a Möbius strip around local Z (one-sided: normals flip across its twisted seam)",
 )
 MESH_OT_analytic_klein_bottle_add = _operator_class(
-    "KLEIN_BOTTLE", "MESH_OT_analytic_klein_bottle_add",
+    "KLEIN_BOTTLE",
+    "MESH_OT_analytic_klein_bottle_add",
     "Add a figure-8 Klein bottle around local Z (one-sided, passes through itself)",
 )
 
 MESH_OT_analytic_box_add = _operator_class(
-    "BOX", "MESH_OT_analytic_box_add",
+    "BOX",
+    "MESH_OT_analytic_box_add",
     "Add an analytic box of the given full dimensions (the default is Blender's default cube)",
 )
 MESH_OT_analytic_disc_add = _operator_class(
-    "DISC", "MESH_OT_analytic_disc_add",
+    "DISC",
+    "MESH_OT_analytic_disc_add",
     "Add an analytic disc, or an annulus with an inner radius, in local XY facing +Z",
 )
 MESH_OT_analytic_superellipsoid_add = _operator_class(
-    "SUPERELLIPSOID", "MESH_OT_analytic_superellipsoid_add",
+    "SUPERELLIPSOID",
+    "MESH_OT_analytic_superellipsoid_add",
     "Add POV-Ray's superellipsoid: rounded box to ellipsoid to pinched star, by two exponents",
 )
 MESH_OT_analytic_supertoroid_add = _operator_class(
-    "SUPERTOROID", "MESH_OT_analytic_supertoroid_add",
+    "SUPERTOROID",
+    "MESH_OT_analytic_supertoroid_add",
     "Add a supertoroid: a torus whose ring and tube sections are superellipses",
 )
 
 MESH_OT_analytic_implicit_formula_add = _operator_class(
-    "IMPLICIT_FORMULA", "MESH_OT_analytic_implicit_formula_add",
+    "IMPLICIT_FORMULA",
+    "MESH_OT_analytic_implicit_formula_add",
     "Add a surface F(x, y, z) = 0 of your own formula inside a box (or a preset); the text is "
     "read by the add-on's own formula parser and never run as code",
 )
 MESH_OT_analytic_parametric_formula_add = _operator_class(
-    "PARAMETRIC_FORMULA", "MESH_OT_analytic_parametric_formula_add",
+    "PARAMETRIC_FORMULA",
+    "MESH_OT_analytic_parametric_formula_add",
     "Add a parametric surface P(u, v) of your own formulas (or a preset); the texts are read by "
     "the add-on's own formula parser and never run as code",
 )

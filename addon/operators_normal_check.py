@@ -16,8 +16,13 @@ class OBJECT_OT_analytic_check_normals(bpy.types.Operator):
     bl_label = "Check Analytic Normals"
     bl_options = set()  # changes nothing: no undo step
 
-    samples: bpy.props.IntProperty(name="Samples", default=normal_check.DEFAULT_SAMPLES,
-                                   min=1, max=100000, description="Sample points per object")
+    samples: bpy.props.IntProperty(
+        name="Samples",
+        default=normal_check.DEFAULT_SAMPLES,
+        min=1,
+        max=100000,
+        description="Sample points per object",
+    )
 
     @classmethod
     def poll(cls, context):
@@ -35,9 +40,12 @@ class OBJECT_OT_analytic_check_normals(bpy.types.Operator):
             level = {"WARNING"} if result.flagged else {"INFO"}
             self.report(level, "\n".join(result.lines()))
         flagged = [r.name for r in results if r.flagged]
-        summary = (f"Normal check: {len(flagged)} of {len(results)} object(s) flagged: "
-                   f"{', '.join(flagged)}" if flagged else
-                   f"Normal check: {len(results)} object(s) agree within the tessellation error")
+        summary = (
+            f"Normal check: {len(flagged)} of {len(results)} object(s) flagged: "
+            f"{', '.join(flagged)}"
+            if flagged
+            else f"Normal check: {len(results)} object(s) agree within the tessellation error"
+        )
         self.report({"WARNING"} if flagged else {"INFO"}, summary)
         last_results[:] = results
         return {"FINISHED"}

@@ -65,10 +65,12 @@ def format_hit(hit):
     if hit is None:
         return "Analytic pick: no analytic surface under the mouse (Esc/right click: cancel)"
     p, n = hit.point, hit.normal
-    gap = (f"{hit.blender_gap:.3g}" if isinstance(hit.blender_gap, float) else hit.blender_gap)
-    return (f"Analytic pick: {hit.name}  point ({p[0]:.4f}, {p[1]:.4f}, {p[2]:.4f})  "
-            f"normal ({n[0]:.3f}, {n[1]:.3f}, {n[2]:.3f})  distance {hit.distance:.4f}  "
-            f"gap to mesh ray cast {gap}  (click: place, Esc: cancel)")
+    gap = f"{hit.blender_gap:.3g}" if isinstance(hit.blender_gap, float) else hit.blender_gap
+    return (
+        f"Analytic pick: {hit.name}  point ({p[0]:.4f}, {p[1]:.4f}, {p[2]:.4f})  "
+        f"normal ({n[0]:.3f}, {n[1]:.3f}, {n[2]:.3f})  distance {hit.distance:.4f}  "
+        f"gap to mesh ray cast {gap}  (click: place, Esc: cancel)"
+    )
 
 
 class PickSession:
@@ -83,8 +85,9 @@ class PickSession:
     """
 
     def __init__(self, context, action="CURSOR", align_to_normal=False):
-        self.scene, self.objects, self.problems = analytic_scene.build_scene(context,
-                                                                             for_render=False)
+        self.scene, self.objects, self.problems = analytic_scene.build_scene(
+            context, for_render=False
+        )
         self.action = action
         self.align_to_normal = align_to_normal
         self.hit = None
@@ -108,16 +111,26 @@ class PickSession:
         distance = float(hits.t[0] * np.linalg.norm(direction))
         blender = self._blender_ray_cast(context, origin, direction)
         blocker = blender[1]
-        if blocker is not None and not boolean.is_analytic_object(blocker) \
-                and blender[2] < distance:
+        if (
+            blocker is not None
+            and not boolean.is_analytic_object(blocker)
+            and blender[2] < distance
+        ):
             self.hit = None
-            self.text = (f"Analytic pick: '{blocker.name}' (not an analytic surface) is in front "
-                         f"of '{name}' here (Esc/right click: cancel)")
+            self.text = (
+                f"Analytic pick: '{blocker.name}' (not an analytic surface) is in front "
+                f"of '{name}' here (Esc/right click: cancel)"
+            )
             return None
-        self.hit = PickHit(name=name, point=point, normal=hits.normal[0], distance=distance,
-                           error=float(hits.error[0]),
-                           blender_gap=self._blender_gap(blender, name, point),
-                           coord=tuple(int(c) for c in coord))
+        self.hit = PickHit(
+            name=name,
+            point=point,
+            normal=hits.normal[0],
+            distance=distance,
+            error=float(hits.error[0]),
+            blender_gap=self._blender_gap(blender, name, point),
+            coord=tuple(int(c) for c in coord),
+        )
         self.text = format_hit(self.hit)
         return self.hit
 
@@ -126,7 +139,8 @@ class PickSession:
         """``Scene.ray_cast`` along the same ray: (location or None, object or None, distance)."""
         depsgraph = context.evaluated_depsgraph_get()
         found, location, _, _, obj, _ = context.scene.ray_cast(
-            depsgraph, Vector(origin), Vector(direction))
+            depsgraph, Vector(origin), Vector(direction)
+        )
         if not found:
             return None, None, np.inf
         location = np.array(location)
@@ -165,8 +179,7 @@ class PickSession:
 def place_hit(context, hit, action, align_to_normal):
     """Put the 3D cursor (or a new Empty) at ``hit`` (a :class:`PickHit`), optionally Z along
     its normal, and store it under :data:`LAST_PICK_KEY` (what redo re-applies)."""
-    rotation = Vector(hit.normal).to_track_quat("Z", "Y").to_euler() if align_to_normal \
-        else None
+    rotation = Vector(hit.normal).to_track_quat("Z", "Y").to_euler() if align_to_normal else None
     if action == "EMPTY":
         empty = bpy.data.objects.new(f"Hit {hit.name}", None)
         context.collection.objects.link(empty)
@@ -182,10 +195,15 @@ def place_hit(context, hit, action, align_to_normal):
             cursor.rotation_euler = rotation
         target = "3D cursor"
     context.window_manager[LAST_PICK_KEY] = {
-        "object": hit.name, "point": [float(x) for x in hit.point],
-        "normal": [float(x) for x in hit.normal], "distance": hit.distance,
-        "error": hit.error, "target": target, "coord": list(hit.coord),
-        "blender_gap": hit.blender_gap if isinstance(hit.blender_gap, float) else -1.0}
+        "object": hit.name,
+        "point": [float(x) for x in hit.point],
+        "normal": [float(x) for x in hit.normal],
+        "distance": hit.distance,
+        "error": hit.error,
+        "target": target,
+        "coord": list(hit.coord),
+        "blender_gap": hit.blender_gap if isinstance(hit.blender_gap, float) else -1.0,
+    }
 
 
 #: Marker size as a fraction of the view distance (constant on screen while zooming).
@@ -218,9 +236,16 @@ def marker_lines(point, normal, size):
     first = np.cross(normal, axis)
     first /= np.linalg.norm(first)
     second = np.cross(normal, first)
-    return np.array([point - size * first, point + size * first,
-                     point - size * second, point + size * second,
-                     point, point + 2.0 * size * normal])
+    return np.array(
+        [
+            point - size * first,
+            point + size * first,
+            point - size * second,
+            point + size * second,
+            point,
+            point + 2.0 * size * normal,
+        ]
+    )
 
 
 def _draw_marker(operator):
@@ -248,6 +273,7 @@ def _draw_marker(operator):
     except Exception:  # a draw handler must never raise on every redraw
         if not getattr(operator, "_marker_failed", False):
             import traceback
+
             traceback.print_exc()
             operator._marker_failed = True
 
@@ -268,12 +294,18 @@ class VIEW3D_OT_analytic_pick(bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
 
     action: EnumProperty(
-        name="Action", items=(("CURSOR", "Place 3D Cursor", "Move the 3D cursor to the hit"),
-                              ("EMPTY", "Add Empty", "Add an Empty at the hit")),
-        default="CURSOR")
+        name="Action",
+        items=(
+            ("CURSOR", "Place 3D Cursor", "Move the 3D cursor to the hit"),
+            ("EMPTY", "Add Empty", "Add an Empty at the hit"),
+        ),
+        default="CURSOR",
+    )
     align_to_normal: BoolProperty(
-        name="Align to Normal", description="Point the cursor's (or Empty's) Z axis along the "
-        "surface normal", default=False)
+        name="Align to Normal",
+        description="Point the cursor's (or Empty's) Z axis along the surface normal",
+        default=False,
+    )
 
     _session = None
     _marker = None
@@ -292,11 +324,16 @@ class VIEW3D_OT_analytic_pick(bpy.types.Operator):
         self._session = PickSession(context, self.action, self.align_to_normal)
         for problem in self._session.problems:
             self.report({"WARNING"}, f"Left out: {problem}")
-        self._session.hover(context, context.region, context.region_data,
-                            (event.mouse_region_x, event.mouse_region_y))
+        self._session.hover(
+            context,
+            context.region,
+            context.region_data,
+            (event.mouse_region_x, event.mouse_region_y),
+        )
         _status(context, self._session.text)
         self._marker = bpy.types.SpaceView3D.draw_handler_add(
-            _draw_marker, (self,), "WINDOW", "POST_VIEW")
+            _draw_marker, (self,), "WINDOW", "POST_VIEW"
+        )
         context.window_manager.modal_handler_add(self)
         return {"RUNNING_MODAL"}
 
@@ -314,13 +351,21 @@ class VIEW3D_OT_analytic_pick(bpy.types.Operator):
         hit itself is picked by :meth:`invoke`; without one there is nothing to place."""
         last = context.window_manager.get(LAST_PICK_KEY)
         if last is None:
-            self.report({"ERROR"}, "Nothing picked yet: run Pick on Analytic Surface from the "
-                                   "3D Viewport (Object > Snap) and click a surface")
+            self.report(
+                {"ERROR"},
+                "Nothing picked yet: run Pick on Analytic Surface from the "
+                "3D Viewport (Object > Snap) and click a surface",
+            )
             return {"CANCELLED"}
-        hit = PickHit(name=last["object"], point=np.array(last["point"], dtype=np.float64),
-                      normal=np.array(last["normal"], dtype=np.float64),
-                      distance=float(last["distance"]), error=float(last["error"]),
-                      blender_gap=float(last["blender_gap"]), coord=tuple(last["coord"]))
+        hit = PickHit(
+            name=last["object"],
+            point=np.array(last["point"], dtype=np.float64),
+            normal=np.array(last["normal"], dtype=np.float64),
+            distance=float(last["distance"]),
+            error=float(last["error"]),
+            blender_gap=float(last["blender_gap"]),
+            coord=tuple(last["coord"]),
+        )
         place_hit(context, hit, self.action, self.align_to_normal)
         return {"FINISHED"}
 
@@ -332,8 +377,9 @@ class VIEW3D_OT_analytic_pick(bpy.types.Operator):
             self._remove_marker(context)
             _status(context, None)
             if "FINISHED" in result:
-                self.report({"INFO"}, self._session.text.replace(
-                    "  (click: place, Esc: cancel)", ""))
+                self.report(
+                    {"INFO"}, self._session.text.replace("  (click: place, Esc: cancel)", "")
+                )
         else:
             _status(context, self._session.text)
         return result

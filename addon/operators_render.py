@@ -33,15 +33,18 @@ from ..core.tolerances import RENDER_MEMORY_FRACTION
 from . import analytic_scene, engine
 
 #: Image names per pass.
-IMAGE_NAMES = {identifier.lower(): f"Analytic {label}"
-               for identifier, label, _ in analytic_scene.PASS_ITEMS}
+IMAGE_NAMES = {
+    identifier.lower(): f"Analytic {label}" for identifier, label, _ in analytic_scene.PASS_ITEMS
+}
 
 #: The Output Folder resolves ``//`` against the .blend file (``bpy.path.abspath``). Blender
 #: 4.5+ warns on ``//`` in operator paths unless the property says it supports it; 4.2 has no
 #: such option (measured: ``is_path_supports_blend_relative`` exists in 5.2.3, not in 4.2.23).
-_PATH_OPTIONS = ({"PATH_SUPPORTS_BLEND_RELATIVE"}
-                 if "is_path_supports_blend_relative" in bpy.types.Property.bl_rna.properties
-                 else set())
+_PATH_OPTIONS = (
+    {"PATH_SUPPORTS_BLEND_RELATIVE"}
+    if "is_path_supports_blend_relative" in bpy.types.Property.bl_rna.properties
+    else set()
+)
 
 #: Colour spaces tried for the raw images (names differ across Blender versions).
 _RAW_SPACES = ("Non-Color",)
@@ -118,8 +121,10 @@ def output_folder_problem(output_dir):
     if not output_dir:
         return ""
     if output_dir.startswith("//") and not bpy.data.filepath:
-        return (f"{OUTPUT_LABEL} '{output_dir}' is relative to the .blend file (//), which is "
-                f"not saved yet: save the file or choose an absolute folder")
+        return (
+            f"{OUTPUT_LABEL} '{output_dir}' is relative to the .blend file (//), which is "
+            f"not saved yet: save the file or choose an absolute folder"
+        )
     folder = os.path.abspath(bpy.path.abspath(output_dir))
     existing = folder
     while not os.path.lexists(existing):
@@ -130,18 +135,25 @@ def output_folder_problem(output_dir):
     try:
         os.rmdir(tempfile.mkdtemp(prefix=".analytic-write-test-", dir=existing))
     except OSError as error:
-        return (f"{OUTPUT_LABEL} '{output_dir}' cannot be written "
-                f"({error.strerror or error} in '{existing}')")
+        return (
+            f"{OUTPUT_LABEL} '{output_dir}' cannot be written "
+            f"({error.strerror or error} in '{existing}')"
+        )
     return ""
 
 
 def _resolution_label(scene):
     settings = scene.render
-    width, height = budget.frame_size(settings.resolution_x, settings.resolution_y,
-                                      settings.resolution_percentage)
-    return (width, height, f"{RESOLUTION_LABEL} {settings.resolution_x}×"
-            f"{settings.resolution_y} at {settings.resolution_percentage}% "
-            f"({width}×{height} pixels)")
+    width, height = budget.frame_size(
+        settings.resolution_x, settings.resolution_y, settings.resolution_percentage
+    )
+    return (
+        width,
+        height,
+        f"{RESOLUTION_LABEL} {settings.resolution_x}×"
+        f"{settings.resolution_y} at {settings.resolution_percentage}% "
+        f"({width}×{height} pixels)",
+    )
 
 
 def render_size_problem(scene, passes, threads=None, png=False):
@@ -173,14 +185,17 @@ def plan_size_problem(scene, plan, threads=None, png=False):
 
 def refusal(context, passes, output_dir="", threads=None):
     """The first reason to refuse a render before any work (see the two checks), or ``""``."""
-    return (output_folder_problem(output_dir)
-            or render_size_problem(context.scene, passes, threads, bool(output_dir)))
+    return output_folder_problem(output_dir) or render_size_problem(
+        context.scene, passes, threads, bool(output_dir)
+    )
 
 
 def _write_failure(output_dir, error):
     """The report when the PNGs could not be written after all (the folder changed meanwhile)."""
-    return (f"Analytic render: writing into {OUTPUT_LABEL} '{output_dir}' failed after the "
-            f"render ({error}); the Blender Images written before it hold the passes")
+    return (
+        f"Analytic render: writing into {OUTPUT_LABEL} '{output_dir}' failed after the "
+        f"render ({error}); the Blender Images written before it hold the passes"
+    )
 
 
 # -- the one render path: Blender's render.render with the Analytic engine ------------------
@@ -198,8 +213,10 @@ def engine_settings(context, passes, threads=None):
     restored afterwards, whatever happens.
     """
     settings, view_layer = context.scene.render, context.view_layer
-    saved_settings = {name: getattr(settings, name) for name in (
-        "engine", "threads_mode", "threads", "use_compositing", "use_sequencer")}
+    saved_settings = {
+        name: getattr(settings, name)
+        for name in ("engine", "threads_mode", "threads", "use_compositing", "use_sequencer")
+    }
     saved_toggles = {toggle: getattr(view_layer, toggle) for toggle in _TOGGLES.values()}
     try:
         settings.engine = engine.AnalyticRenderEngine.bl_idname
@@ -218,8 +235,7 @@ def engine_settings(context, passes, threads=None):
             setattr(view_layer, toggle, value)
 
 
-def render_passes(context, passes, everything=False, progress=None, threads=None,
-                  check_plan=None):
+def render_passes(context, passes, everything=False, progress=None, threads=None, check_plan=None):
     """Render ``passes`` of the scene camera and the view layer through the Analytic engine.
 
     Blender's ``render.render`` (F12's operator, synchronously) with :func:`engine_settings`;
@@ -270,13 +286,16 @@ def render_passes(context, passes, everything=False, progress=None, threads=None
                 raise
     report = capture.report
     if report is None:
-        raise ValueError("Blender did not run the Analytic engine for the view layer "
-                         f"'{context.view_layer.name}'")
+        raise ValueError(
+            "Blender did not run the Analytic engine for the view layer "
+            f"'{context.view_layer.name}'"
+        )
     if report["error"]:
         raise ValueError(report["error"].removeprefix("Analytic render: "))
     if capture.result is None:
-        raise core_render.RenderCancelled(f"cancelled after {report['bands_written']} of "
-                                          f"{report['tiles']} bands")
+        raise core_render.RenderCancelled(
+            f"cancelled after {report['bands_written']} of {report['tiles']} bands"
+        )
     return capture.result, capture.frame, report
 
 
@@ -316,12 +335,12 @@ def render_camera(context, passes, output_dir="", everything=False, progress=Non
         if problem:
             raise ValueError(problem)
 
-    result, frame, engine_report = render_passes(context, passes, everything, progress,
-                                                 threads, check_plan)
+    result, frame, engine_report = render_passes(
+        context, passes, everything, progress, threads, check_plan
+    )
     # Film › Transparent plans the depth with the shading (Combined's alpha): not asked for.
     _, files = write_images(result, output_dir, None if everything else passes)
-    report = analytic_scene.report_dict(result.plan, result, frame.objects, frame.problems,
-                                        files)
+    report = analytic_scene.report_dict(result.plan, result, frame.objects, frame.problems, files)
     report["line"] = engine_report["line"]
     analytic_scene.store_report(context.window_manager, report)
     return report
@@ -335,11 +354,13 @@ def _threads(value):
 def summary(report):
     stats = report["stats"]
     rays = stats["camera_rays"] + stats["shadow_rays"]
-    return (f"Analytic render {report['size'][0]}×{report['size'][1]}: "
-            f"{stats['camera_rays']} camera rays, {stats['shadow_rays']} shadow rays "
-            f"({stats['shadow_rays_skipped']} skipped), {stats['seconds']:.2f} s, "
-            f"{rays / max(stats['seconds'], 1e-9):,.0f} rays/s on {stats['threads']} "
-            f"thread{'' if stats['threads'] == 1 else 's'}")
+    return (
+        f"Analytic render {report['size'][0]}×{report['size'][1]}: "
+        f"{stats['camera_rays']} camera rays, {stats['shadow_rays']} shadow rays "
+        f"({stats['shadow_rays_skipped']} skipped), {stats['seconds']:.2f} s, "
+        f"{rays / max(stats['seconds'], 1e-9):,.0f} rays/s on {stats['threads']} "
+        f"thread{'' if stats['threads'] == 1 else 's'}"
+    )
 
 
 def _has_camera(cls, context):
@@ -354,9 +375,11 @@ class RENDER_OT_analytic_render(bpy.types.Operator):
 
     bl_idname = "render.analytic_render"
     bl_label = "Render with Analytic"
-    bl_description = ("Render the active scene's camera with the Analytic engine, as Render "
-                      "Image (F12) does: a render job shown in the Render window, Esc stops "
-                      "it. Render Properties › Render Engine is set to Analytic")
+    bl_description = (
+        "Render the active scene's camera with the Analytic engine, as Render "
+        "Image (F12) does: a render job shown in the Render window, Esc stops "
+        "it. Render Properties › Render Engine is set to Analytic"
+    )
     bl_options = {"REGISTER"}
 
     @classmethod
@@ -399,45 +422,70 @@ class RENDER_OT_analytic_camera(bpy.types.Operator):
 
     bl_idname = "render.analytic_camera"
     bl_label = "Analytic Camera Render"
-    bl_description = ("Render the chosen passes of the scene camera with the Analytic engine "
-                      "into Blender Images (Analytic <Pass>) and, with an Output Folder, PNG "
-                      "files. Refused before any work when the resolution needs more "
-                      f"memory than {RENDER_MEMORY_FRACTION:.0%} of what is available (or more "
-                      "pixels than a Blender Image holds), or when the Output Folder cannot be "
-                      "written (// needs a saved .blend file)")
+    bl_description = (
+        "Render the chosen passes of the scene camera with the Analytic engine "
+        "into Blender Images (Analytic <Pass>) and, with an Output Folder, PNG "
+        "files. Refused before any work when the resolution needs more "
+        f"memory than {RENDER_MEMORY_FRACTION:.0%} of what is available (or more "
+        "pixels than a Blender Image holds), or when the Output Folder cannot be "
+        "written (// needs a saved .blend file)"
+    )
     bl_options = {"REGISTER"}
 
     passes: EnumProperty(
-        name="Passes", description="Images to compute; nothing else is traced",
-        items=analytic_scene.PASS_ITEMS, options={"ENUM_FLAG"}, default={"SHADED"})
+        name="Passes",
+        description="Images to compute; nothing else is traced",
+        items=analytic_scene.PASS_ITEMS,
+        options={"ENUM_FLAG"},
+        default={"SHADED"},
+    )
     output_dir: StringProperty(
-        name="Output Folder", description="Also write one PNG per pass here (empty: none). "
+        name="Output Folder",
+        description="Also write one PNG per pass here (empty: none). "
         "// is relative to the saved .blend file (refused while the file is unsaved); a file, "
         "or a folder that cannot be written, is refused before the render starts",
-        subtype="DIR_PATH", default="", options=_PATH_OPTIONS)
+        subtype="DIR_PATH",
+        default="",
+        options=_PATH_OPTIONS,
+    )
     everything: BoolProperty(
-        name="Compute Everything", description="Benchmark baseline: every pass and effect, no "
-        "culling (the result is the same, only slower)", default=False,
-        options={"SKIP_SAVE"})
+        name="Compute Everything",
+        description="Benchmark baseline: every pass and effect, no "
+        "culling (the result is the same, only slower)",
+        default=False,
+        options={"SKIP_SAVE"},
+    )
     threads: IntProperty(
-        name="Threads", description="Worker threads tracing tiles at once (0: one per CPU core)",
-        default=0, min=0, soft_max=64)
+        name="Threads",
+        description="Worker threads tracing tiles at once (0: one per CPU core)",
+        default=0,
+        min=0,
+        soft_max=64,
+    )
 
     @classmethod
     def poll(cls, context):
         return _has_camera(cls, context)
 
     def _passes(self):
-        return [identifier.lower() for identifier, _, _ in analytic_scene.PASS_ITEMS
-                if identifier in self.passes]
+        return [
+            identifier.lower()
+            for identifier, _, _ in analytic_scene.PASS_ITEMS
+            if identifier in self.passes
+        ]
 
     def execute(self, context):
         window_manager = context.window_manager
         window_manager.progress_begin(0.0, 1.0)
         try:
-            report = render_camera(context, self._passes(), self.output_dir, self.everything,
-                                   progress=lambda fraction: window_manager.progress_update(
-                                       fraction) or True, threads=_threads(self.threads))
+            report = render_camera(
+                context,
+                self._passes(),
+                self.output_dir,
+                self.everything,
+                progress=lambda fraction: window_manager.progress_update(fraction) or True,
+                threads=_threads(self.threads),
+            )
         except ValueError as error:
             self.report({"ERROR"}, f"Analytic render: {error}")
             return {"CANCELLED"}

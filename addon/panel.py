@@ -48,8 +48,9 @@ def draw_parameters(layout, data, family):
                 matrix = column.column(align=True)
             for index, component in enumerate(_COMPONENT_LABELS[name]):
                 first = name == "quadric_diagonal" and index == 0
-                matrix.prop(data, name, index=index,
-                            text=f"Quadratic A {component}" if first else component)
+                matrix.prop(
+                    data, name, index=index, text=f"Quadratic A {component}" if first else component
+                )
         elif name == "profile":
             _draw_profile(column, data)
         elif name == definition.FORMULA_PARAMETERS:
@@ -94,8 +95,9 @@ def _draw_formula_parameters(layout, data):
         row.prop(item, "name", text="")
         row.prop(item, "value", text="")
         if on_object:
-            remove = row.operator(OBJECT_OT_analytic_formula_parameter_remove.bl_idname,
-                                  text="", icon="X")
+            remove = row.operator(
+                OBJECT_OT_analytic_formula_parameter_remove.bl_idname, text="", icon="X"
+            )
             remove.index = index
     if on_object:
         layout.operator(OBJECT_OT_analytic_formula_parameter_add.bl_idname, icon="ADD")
@@ -123,16 +125,23 @@ def formula_error_excerpt(props, status):
         return None
     position = min(column - 1, len(text))
     start, stop = max(0, position - EXCERPT_BEFORE), position + EXCERPT_AFTER
-    excerpt = (("…" if start > 0 else "") + text[start:position] + "▶" + text[position:stop]
-               + ("…" if stop < len(text) else ""))
+    excerpt = (
+        ("…" if start > 0 else "")
+        + text[start:position]
+        + "▶"
+        + text[position:stop]
+        + ("…" if stop < len(text) else "")
+    )
     return properties.parameter_label(name), column, excerpt
 
 
 def _classified_kind(data):
     """The canonical kind the coefficients of ``data`` describe, or None if they are invalid."""
     values = {name: getattr(data, name) for name in definition.COEFFICIENT_PARAMETERS}
-    values = {name: tuple(value) if name in definition.VECTOR_PARAMETERS else value
-              for name, value in values.items()}
+    values = {
+        name: tuple(value) if name in definition.VECTOR_PARAMETERS else value
+        for name, value in values.items()
+    }
     try:
         return definition.classify_coefficients(values)[0]
     except ValueError:
@@ -173,8 +182,9 @@ def format_length(context, value):
     units = getattr(getattr(context, "scene", None), "unit_settings", None)
     if units is None or units.system == "NONE":
         return f"{value:.3g}"
-    return bpy.utils.units.to_string(units.system, "LENGTH", value * units.scale_length,
-                                     precision=3)
+    return bpy.utils.units.to_string(
+        units.system, "LENGTH", value * units.scale_length, precision=3
+    )
 
 
 def _shown_value(props, name, value):
@@ -183,10 +193,10 @@ def _shown_value(props, name, value):
         family = definition.FAMILIES.get(value)
         return family.label if family else repr(value)
     if name == "quadric_kind":
-        return next((label for ident, label, _ in definition.QUADRIC_KINDS if ident == value),
-                    repr(value))
-    if isinstance(value, (list, tuple)) or hasattr(value, "__len__") and not isinstance(value,
-                                                                                         str):
+        return next(
+            (label for ident, label, _ in definition.QUADRIC_KINDS if ident == value), repr(value)
+        )
+    if isinstance(value, (list, tuple)) or hasattr(value, "__len__") and not isinstance(value, str):
         return "(" + ", ".join(f"{float(v):g}" for v in value) + ")"
     if isinstance(value, bool) or name == "caps":
         return "on" if value else "off"
@@ -234,8 +244,16 @@ def values_in_force(props):
                 current = sorted(definition.parameter_pairs(current))
                 used = sorted(definition.parameter_pairs(used))
                 same = current == used
-                differing += [] if same else [(properties.parameter_label(name), ", ".join(
-                    f"{key} = {value:g}" for key, value in used) or "none")]
+                differing += (
+                    []
+                    if same
+                    else [
+                        (
+                            properties.parameter_label(name),
+                            ", ".join(f"{key} = {value:g}" for key, value in used) or "none",
+                        )
+                    ]
+                )
                 continue
             if name in definition.VECTOR_PARAMETERS:
                 same = tuple(float(v) for v in current) == tuple(float(v) for v in used)
@@ -278,13 +296,18 @@ def draw_figures(layout, context, props):
     deviation = float(props.max_deviation)
     allowed = stored_number(props, preview.ALLOWED_DEVIATION_KEY) or 0.0
     tolerance = stored_in_force(props).get("tolerance")
-    if isinstance(tolerance, bool) or not isinstance(tolerance, (int, float)) \
-            or not tolerance > 0.0:
+    if (
+        isinstance(tolerance, bool)
+        or not isinstance(tolerance, (int, float))
+        or not tolerance > 0.0
+    ):
         tolerance = float(props.tolerance)
     if allowed > 0.0 and tolerance > 0.0 and np.isfinite(deviation):
         size = allowed / tolerance
-        info.label(text=f"Deviation {format_length(context, deviation)} of "
-                        f"{format_length(context, allowed)} allowed")
+        info.label(
+            text=f"Deviation {format_length(context, deviation)} of "
+            f"{format_length(context, allowed)} allowed"
+        )
         info.label(text=f"Relative {deviation / size:.3g} of tolerance {tolerance:g}")
     else:  # a file from before the allowed deviation was stored
         info.label(text=f"Deviation {format_length(context, deviation)}")
@@ -323,24 +346,45 @@ class OBJECT_PT_analytic_surface(bpy.types.Panel):
             draw_message(layout, linked, "LIBRARY_DATA_DIRECT", width)
         layout.prop(props, "family")
         if props.family not in definition.FAMILIES:
-            draw_message(layout, (f"This file stores an unknown Family (value "
-                                  f"{props.get('family')!r}): choose one above. The mesh is "
-                                  f"kept as it is until then."), "ERROR", width)
+            draw_message(
+                layout,
+                (
+                    f"This file stores an unknown Family (value "
+                    f"{props.get('family')!r}): choose one above. The mesh is "
+                    f"kept as it is until then."
+                ),
+                "ERROR",
+                width,
+            )
             return
         if props.family == "QUADRIC" and props.quadric_kind not in dict(
-                (ident, None) for ident, _, _ in definition.QUADRIC_KINDS):
-            draw_message(layout, (f"This file stores an unknown quadric Kind (value "
-                                  f"{props.get('quadric_kind')!r}): choose one below."),
-                         "ERROR", width)
+            (ident, None) for ident, _, _ in definition.QUADRIC_KINDS
+        ):
+            draw_message(
+                layout,
+                (
+                    f"This file stores an unknown quadric Kind (value "
+                    f"{props.get('quadric_kind')!r}): choose one below."
+                ),
+                "ERROR",
+                width,
+            )
         draw_parameters(layout, props, props.family)
         layout.prop(props, "tolerance")
         draw_figures(layout, context, props)
         sharing = preview.linked_duplicates(obj)
         if sharing:
-            draw_message(layout, (f"Linked duplicate: the mesh and this definition are shared "
-                                  f"with {len(sharing)} other object(s); an edit applies to all. "
-                                  f"Object > Relations > Make Single User > Object & Data "
-                                  f"separates them"), "LINKED", width)
+            draw_message(
+                layout,
+                (
+                    f"Linked duplicate: the mesh and this definition are shared "
+                    f"with {len(sharing)} other object(s); an edit applies to all. "
+                    f"Object > Relations > Make Single User > Object & Data "
+                    f"separates them"
+                ),
+                "LINKED",
+                width,
+            )
         if obj.mode == "EDIT" and not props.status:
             draw_message(layout, preview.EDIT_MODE_STATUS, "INFO", width)
         if props.status:
@@ -365,7 +409,7 @@ def _new_parameter_name(used):
     for name in "abcdfghkmnpqrstw":
         if name not in taken:
             return name
-    return next(f"p{n}" for n in range(1, 10 ** 4) if f"p{n}" not in taken)
+    return next(f"p{n}" for n in range(1, 10**4) if f"p{n}" not in taken)
 
 
 class OBJECT_OT_analytic_formula_parameter_add(bpy.types.Operator):
@@ -392,8 +436,7 @@ class OBJECT_OT_analytic_formula_parameter_add(bpy.types.Operator):
             return {"CANCELLED"}
         with properties.suspended_updates():
             item = collection.add()
-            item.name = _new_parameter_name(entry.name for entry in collection
-                                            if entry != item)
+            item.name = _new_parameter_name(entry.name for entry in collection if entry != item)
             item.value = 1.0
             props.formula_parameter_index = len(collection) - 1
         properties.refresh(obj)
@@ -408,8 +451,12 @@ class OBJECT_OT_analytic_formula_parameter_remove(bpy.types.Operator):
     bl_label = "Remove Parameter"
     bl_options = {"REGISTER", "UNDO", "INTERNAL"}
 
-    index: IntProperty(name="Index", description="Which parameter (0-based)", min=0,
-                       options={"HIDDEN", "SKIP_SAVE"})
+    index: IntProperty(
+        name="Index",
+        description="Which parameter (0-based)",
+        min=0,
+        options={"HIDDEN", "SKIP_SAVE"},
+    )
 
     @classmethod
     def poll(cls, context):
@@ -423,14 +470,18 @@ class OBJECT_OT_analytic_formula_parameter_remove(bpy.types.Operator):
             return {"CANCELLED"}
         with properties.suspended_updates():
             props.formula_parameters.remove(self.index)
-            props.formula_parameter_index = max(0, min(props.formula_parameter_index,
-                                                       len(props.formula_parameters) - 1))
+            props.formula_parameter_index = max(
+                0, min(props.formula_parameter_index, len(props.formula_parameters) - 1)
+            )
         properties.refresh(obj)
         return {"FINISHED"}
 
 
-classes = (OBJECT_OT_analytic_formula_parameter_add, OBJECT_OT_analytic_formula_parameter_remove,
-           OBJECT_PT_analytic_surface)
+classes = (
+    OBJECT_OT_analytic_formula_parameter_add,
+    OBJECT_OT_analytic_formula_parameter_remove,
+    OBJECT_PT_analytic_surface,
+)
 
 
 #: Blender's own helper: registers ``classes`` in order, unregisters them in reverse.

@@ -41,8 +41,10 @@ def library_reason(obj):
     """
     if obj.library is not None or not obj.is_editable:
         where = obj.library.filepath if obj.library is not None else "a library"
-        return (f"'{obj.name}' is linked from {where}: make it local "
-                f"(Object > Relations > Make Local) to edit it")
+        return (
+            f"'{obj.name}' is linked from {where}: make it local "
+            f"(Object > Relations > Make Local) to edit it"
+        )
     return ""
 
 
@@ -54,9 +56,11 @@ def override_reason(obj):
     stayed, so the edit is refused (the update callback restores the library's values).
     """
     if obj.override_library is not None:
-        return (f"'{obj.name}' is a library override: its analytic definition comes from the "
-                f"library and cannot be overridden; make it local (Object > Relations > Make "
-                f"Local) to edit it")
+        return (
+            f"'{obj.name}' is a library override: its analytic definition comes from the "
+            f"library and cannot be overridden; make it local (Object > Relations > Make "
+            f"Local) to edit it"
+        )
     return ""
 
 
@@ -81,8 +85,9 @@ def own_mesh(obj):
     """
     mesh = obj.data
     users = mesh.users - (1 if mesh.use_fake_user else 0)
-    library_data = (mesh.library is not None or mesh.override_library is not None
-                    or not mesh.is_editable)
+    library_data = (
+        mesh.library is not None or mesh.override_library is not None or not mesh.is_editable
+    )
     if users > 1 or library_data:
         mesh = mesh.copy()
         obj.data = mesh
@@ -114,8 +119,14 @@ def record(props, built):
 
 
 #: Keys of the display values a linked duplicate shares with the object it was edited through.
-SHARED_KEYS = (FACE_COUNT_KEY, MAX_DEVIATION_KEY, ALLOWED_DEVIATION_KEY, IN_FORCE_KEY, NOTE_KEY,
-               STATUS_KEY)
+SHARED_KEYS = (
+    FACE_COUNT_KEY,
+    MAX_DEVIATION_KEY,
+    ALLOWED_DEVIATION_KEY,
+    IN_FORCE_KEY,
+    NOTE_KEY,
+    STATUS_KEY,
+)
 
 
 def _is_library_data(mesh):
@@ -146,8 +157,11 @@ def linked_duplicates(obj):
         if other == obj or library_reason(other) or override_reason(other):
             continue
         theirs = other.analytic_surface.get(IN_FORCE_KEY)
-        if other.analytic_surface.is_analytic and hasattr(theirs, "to_dict") \
-                and theirs.to_dict() == mine:
+        if (
+            other.analytic_surface.is_analytic
+            and hasattr(theirs, "to_dict")
+            and theirs.to_dict() == mine
+        ):
             others.append(other)
     return others
 
@@ -160,9 +174,12 @@ def _users_of(mesh):
 def shared_mesh_note(obj, others):
     """The note left when an edit gave ``obj`` its own copy of a mesh other objects use."""
     names = ", ".join(f"'{other.name}'" for other in others[:3]) + (
-        f" and {len(others) - 3} more" if len(others) > 3 else "")
-    return (f"The mesh was shared with {names}, whose definition differs: '{obj.name}' now has "
-            f"its own mesh; the others keep theirs")
+        f" and {len(others) - 3} more" if len(others) > 3 else ""
+    )
+    return (
+        f"The mesh was shared with {names}, whose definition differs: '{obj.name}' now has "
+        f"its own mesh; the others keep theirs"
+    )
 
 
 def write_preview(obj, built, sharing=()):

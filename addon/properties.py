@@ -120,11 +120,14 @@ def valid_values_for(family, values):
             return values, replaced
         except ValueError as error:
             message = str(error)
-        named = [name for name in record.parameters
-                 if re.match(rf"{re.escape(name)}\b", message)
-                 and values[name] != record.default(name)]
-        todo = named[:1] or [name for name in record.parameters
-                             if values[name] != record.default(name)]
+        named = [
+            name
+            for name in record.parameters
+            if re.match(rf"{re.escape(name)}\b", message) and values[name] != record.default(name)
+        ]
+        todo = named[:1] or [
+            name for name in record.parameters if values[name] != record.default(name)
+        ]
         if not todo:
             break
         for name in todo:
@@ -146,8 +149,7 @@ def _on_family_edit(self, context):
     if preview.library_reason(obj) or preview.override_reason(obj):
         _on_definition_edit(self, context)
         return
-    values, replaced = valid_values_for(self.family,
-                                        definition.family_values(self.family, self))
+    values, replaced = valid_values_for(self.family, definition.family_values(self.family, self))
     with suspended_updates():
         for name, _old, default in replaced:
             set_value(self, name, default)
@@ -156,7 +158,9 @@ def _on_family_edit(self, context):
         label = definition.FAMILIES[self.family].label
         self[preview.NOTE_KEY] = "; ".join(
             f"{parameter_label(name)} {_plain(old)} is not valid for a {label}: its default "
-            f"{_plain(default)} is used" for name, old, default in replaced)
+            f"{_plain(default)} is used"
+            for name, old, default in replaced
+        )
 
 
 def _plain(value):
@@ -198,8 +202,10 @@ def parameter_property(name, update=None, family=None, animatable=False, remembe
         (``'SKIP_SAVE'``) instead of the last value used: the formula fields, which the
         Formula menu's preset entries fill.
     """
-    extra = {"options": ({"ANIMATABLE"} if animatable else set())
-             | (set() if remember else {"SKIP_SAVE"})}
+    extra = {
+        "options": ({"ANIMATABLE"} if animatable else set())
+        | (set() if remember else {"SKIP_SAVE"})
+    }
     if name == definition.FORMULA_PARAMETERS:
         return formula_parameters_property(extra["options"] - {"ANIMATABLE"})
     if update is not None:
@@ -222,52 +228,91 @@ def parameter_property(name, update=None, family=None, animatable=False, remembe
             **extra,
         )
     if name == "caps":
-        return BoolProperty(name="Caps", description="Close the ends with flat disks",
-                            default=default, **extra)
+        return BoolProperty(
+            name="Caps", description="Close the ends with flat disks", default=default, **extra
+        )
     if name == "quadric_kind":
-        return EnumProperty(name="Kind",
-                            description="Which quadric surface, or Coefficients of a general one",
-                            items=definition.QUADRIC_KINDS, default=default, **extra)
+        return EnumProperty(
+            name="Kind",
+            description="Which quadric surface, or Coefficients of a general one",
+            items=definition.QUADRIC_KINDS,
+            default=default,
+            **extra,
+        )
     if name in ("semi_axes", "clip_box"):
         label, description = {
-            "semi_axes": ("Semi Axes", "Semi-axes a, b, c of the quadric or superellipsoid "
-                          "along local X, Y, Z"),
-            "clip_box": ("Clip Box", (
-                "Half-extents of the box the quadric is clipped to: the local box for a named "
-                "kind; for Coefficients, a box along the quadric's principal axes centred on its "
-                "centre (a paraboloid's vertex), Z along a hyperboloid's or paraboloid's axis, X "
-                "along the longer transverse semi-axis (for a saddle, the one curving toward its "
-                "normal). An ellipsoid is not clipped")),
+            "semi_axes": (
+                "Semi Axes",
+                "Semi-axes a, b, c of the quadric or superellipsoid along local X, Y, Z",
+            ),
+            "clip_box": (
+                "Clip Box",
+                (
+                    "Half-extents of the box the quadric is clipped to: the local box for a named "
+                    "kind; for Coefficients, a box along the quadric's principal axes centred "
+                    "on its centre (a paraboloid's vertex), Z along a hyperboloid's or "
+                    "paraboloid's axis, X along the longer transverse semi-axis (for a saddle, "
+                    "the one curving toward its normal). An ellipsoid is not clipped"
+                ),
+            ),
         }[name]
-        return FloatVectorProperty(name=label, description=description, size=3, default=default,
-                                   subtype="XYZ_LENGTH", unit="LENGTH", soft_min=0.0, **extra)
+        return FloatVectorProperty(
+            name=label,
+            description=description,
+            size=3,
+            default=default,
+            subtype="XYZ_LENGTH",
+            unit="LENGTH",
+            soft_min=0.0,
+            **extra,
+        )
     if name in definition.COEFFICIENT_PARAMETERS:
         # Coefficients, not lengths: any sign, no unit. Blender stores them as float32.
         label, description = {
-            "quadric_diagonal": ("Quadratic A", (
-                "Diagonal entries A_xx, A_yy, A_zz of the symmetric matrix A in "
-                "F = xᵀAx + b·x + c (the coefficients of x², y², z²)")),
-            "quadric_off_diagonal": ("Quadratic A (Mixed)", (
-                "Off-diagonal entries A_xy, A_xz, A_yz of the symmetric matrix A in "
-                "F = xᵀAx + b·x + c; each appears twice, so the x·y term of F is 2·A_xy·x·y")),
+            "quadric_diagonal": (
+                "Quadratic A",
+                (
+                    "Diagonal entries A_xx, A_yy, A_zz of the symmetric matrix A in "
+                    "F = xᵀAx + b·x + c (the coefficients of x², y², z²)"
+                ),
+            ),
+            "quadric_off_diagonal": (
+                "Quadratic A (Mixed)",
+                (
+                    "Off-diagonal entries A_xy, A_xz, A_yz of the symmetric matrix A in "
+                    "F = xᵀAx + b·x + c; each appears twice, so the x·y term of F is 2·A_xy·x·y"
+                ),
+            ),
             "quadric_linear": ("Linear b", "Linear coefficients b in F = xᵀAx + b·x + c"),
             "quadric_constant": ("Constant c", "Constant c in F = xᵀAx + b·x + c"),
         }[name]
         if name == "quadric_constant":
-            return FloatProperty(name=label, description=description, default=default,
-                                 step=10, precision=4, **extra)
-        return FloatVectorProperty(name=label, description=description, size=3, default=default,
-                                   subtype="XYZ" if name == "quadric_linear" else "NONE",
-                                   step=10, precision=4, **extra)
+            return FloatProperty(
+                name=label, description=description, default=default, step=10, precision=4, **extra
+            )
+        return FloatVectorProperty(
+            name=label,
+            description=description,
+            size=3,
+            default=default,
+            subtype="XYZ" if name == "quadric_linear" else "NONE",
+            step=10,
+            precision=4,
+            **extra,
+        )
     if name in definition.FORMULA_TEXTS:
         # No maxlen: Blender would cut a longer text silently (another formula); the formula
         # language refuses a text over its length limit with a message instead.
         label, description = {
-            "formula": ("Formula", (
-                "F(x, y, z) in the formula language: the surface is F = 0 inside the box, "
-                "F < 0 inside. Functions: sin cos tan asin acos atan atan2 sinh cosh tanh exp "
-                "log log2 log10 sqrt cbrt abs sign min max clamp hypot floor ceil mod pow "
-                "select; constants pi e tau; ^ or ** for powers; the parameters below by name")),
+            "formula": (
+                "Formula",
+                (
+                    "F(x, y, z) in the formula language: the surface is F = 0 inside the box, "
+                    "F < 0 inside. Functions: sin cos tan asin acos atan atan2 sinh cosh tanh exp "
+                    "log log2 log10 sqrt cbrt abs sign min max clamp hypot floor ceil mod pow "
+                    "select; constants pi e tau; ^ or ** for powers; the parameters below by name"
+                ),
+            ),
             "formula_x": ("X(u, v)", "X coordinate of P(u, v) in the formula language"),
             "formula_y": ("Y(u, v)", "Y coordinate of P(u, v) in the formula language"),
             "formula_z": ("Z(u, v)", "Z coordinate of P(u, v) in the formula language"),
@@ -280,76 +325,143 @@ def parameter_property(name, update=None, family=None, animatable=False, remembe
             "box_min": ("Box Min", "Lowest corner of the box the surface F = 0 is cut to"),
             "box_max": ("Box Max", "Highest corner of the box the surface F = 0 is cut to"),
         }[name]
-        return FloatVectorProperty(name=label, description=description, size=3,
-                                   default=default, subtype="XYZ_LENGTH", unit="LENGTH",
-                                   **extra)
+        return FloatVectorProperty(
+            name=label,
+            description=description,
+            size=3,
+            default=default,
+            subtype="XYZ_LENGTH",
+            unit="LENGTH",
+            **extra,
+        )
     if name in ("domain_u", "domain_v"):
         letter = name[-1]
         return FloatVectorProperty(
             name=f"{letter.upper()} Range",
-            description=f"Smallest and largest {letter} of P(u, v)", size=2, default=default,
-            subtype="NONE", **extra)
+            description=f"Smallest and largest {letter} of P(u, v)",
+            size=2,
+            default=default,
+            subtype="NONE",
+            **extra,
+        )
     if name in ("periodic_u", "periodic_v"):
         letter = name[-1]
         return BoolProperty(
             name=f"Periodic {letter.upper()}",
-            description=(f"The sides at the smallest and largest {letter} are glued (a closed "
-                         f"surface there); checked by evaluating P along them"
-                         + ("; glued with v reversed, as in a Möbius strip, is recognised"
-                            if letter == "u" else "")),
-            default=default, **extra)
+            description=(
+                f"The sides at the smallest and largest {letter} are glued (a closed "
+                f"surface there); checked by evaluating P along them"
+                + (
+                    "; glued with v reversed, as in a Möbius strip, is recognised"
+                    if letter == "u"
+                    else ""
+                )
+            ),
+            default=default,
+            **extra,
+        )
     if name == "profile_points":
         return IntProperty(
             name="Profile Points",
-            description=(f"Number of profile points (ρ, z) used, 2 to "
-                         f"{definition.MAX_PROFILE_POINTS}; the others are kept"),
-            default=default, soft_min=2, soft_max=definition.MAX_PROFILE_POINTS, **extra)
+            description=(
+                f"Number of profile points (ρ, z) used, 2 to "
+                f"{definition.MAX_PROFILE_POINTS}; the others are kept"
+            ),
+            default=default,
+            soft_min=2,
+            soft_max=definition.MAX_PROFILE_POINTS,
+            **extra,
+        )
     if name == "profile":
         return FloatVectorProperty(
             name="Profile",
             description=(
                 "Profile points (ρ, z), bottom to top: distance from the Z axis and height. A "
                 "smooth (Catmull-Rom) curve through them is revolved about Z; ρ = 0 at an end "
-                "closes the surface there"),
-            size=2 * definition.MAX_PROFILE_POINTS, default=default, subtype="NONE",
-            unit="LENGTH", **extra)
+                "closes the surface there"
+            ),
+            size=2 * definition.MAX_PROFILE_POINTS,
+            default=default,
+            subtype="NONE",
+            unit="LENGTH",
+            **extra,
+        )
     if name == "dimensions":
         return FloatVectorProperty(
-            name="Dimensions", description="Full size of the box along local X, Y, Z (Blender's "
-            "default cube is 2 × 2 × 2)", size=3, default=default, subtype="XYZ_LENGTH",
-            unit="LENGTH", soft_min=0.0, **extra)
+            name="Dimensions",
+            description="Full size of the box along local X, Y, Z (Blender's "
+            "default cube is 2 × 2 × 2)",
+            size=3,
+            default=default,
+            subtype="XYZ_LENGTH",
+            unit="LENGTH",
+            soft_min=0.0,
+            **extra,
+        )
     if name in ("exponent_e", "exponent_n"):
         low, high = SUPERELLIPSOID_EXPONENT_RANGE
         label, description = {
-            "exponent_e": ("Exponent E", "East-west exponent e (the section in local XY): 1 "
-                           "round, toward 0 square, 2 a diamond, above 2 pinched"),
-            "exponent_n": ("Exponent N", "North-south exponent n (the section along local Z): "
-                           "1 round, toward 0 square, 2 a diamond, above 2 pinched"),
+            "exponent_e": (
+                "Exponent E",
+                "East-west exponent e (the section in local XY): 1 "
+                "round, toward 0 square, 2 a diamond, above 2 pinched",
+            ),
+            "exponent_n": (
+                "Exponent N",
+                "North-south exponent n (the section along local Z): "
+                "1 round, toward 0 square, 2 a diamond, above 2 pinched",
+            ),
         }[name]
-        return FloatProperty(name=label, description=f"{description} ({low:g} to {high:g})",
-                             default=default, soft_min=low, soft_max=high, step=10,
-                             precision=3, **extra)
+        return FloatProperty(
+            name=label,
+            description=f"{description} ({low:g} to {high:g})",
+            default=default,
+            soft_min=low,
+            soft_max=high,
+            step=10,
+            precision=3,
+            **extra,
+        )
     if name == "sweep_angle":
         return FloatProperty(
-            name="Sweep", description="Azimuth kept, from local +X toward +Y (360° keeps the "
-            "whole shape; less leaves an open sector, as PBRT's phimax)", default=default,
-            soft_min=0.0, soft_max=definition.FULL_TURN, subtype="ANGLE", unit="ROTATION",
-            **extra)
+            name="Sweep",
+            description="Azimuth kept, from local +X toward +Y (360° keeps the "
+            "whole shape; less leaves an open sector, as PBRT's phimax)",
+            default=default,
+            soft_min=0.0,
+            soft_max=definition.FULL_TURN,
+            subtype="ANGLE",
+            unit="ROTATION",
+            **extra,
+        )
     if name == "height_range":
         return FloatVectorProperty(
-            name="Height Range", description="Band of height kept, as fractions from the "
-            "bottom (0) to the top (1) of the shape; (0, 1) keeps all of it", size=2,
-            default=default, soft_min=0.0, soft_max=1.0, subtype="NONE", step=5,
-            precision=3, **extra)
+            name="Height Range",
+            description="Band of height kept, as fractions from the "
+            "bottom (0) to the top (1) of the shape; (0, 1) keeps all of it",
+            size=2,
+            default=default,
+            soft_min=0.0,
+            soft_max=1.0,
+            subtype="NONE",
+            step=5,
+            precision=3,
+            **extra,
+        )
     label, description = {
         "radius": ("Radius", "Radius"),
         "inner_radius": ("Inner Radius", "Radius of the hole in the disc (0: a full disc)"),
-        "half_width": ("Half Width", (
-            "Half the width of the Möbius strip, across its centre circle (less than the "
-            "radius)")),
-        "height": ("Height", (
-            f"Height of the teapot along local Z (Newell's Utah teapot, {definition.TEAPOT_HEIGHT}"
-            " tall as given, scaled uniformly; it stands on z = 0)")),
+        "half_width": (
+            "Half Width",
+            ("Half the width of the Möbius strip, across its centre circle (less than the radius)"),
+        ),
+        "height": (
+            "Height",
+            (
+                f"Height of the teapot along local Z (Newell's Utah teapot, "
+                f"{definition.TEAPOT_HEIGHT} tall as given, scaled uniformly; it stands on z = 0)"
+            ),
+        ),
         "size": ("Size", "Edge length of the square plane"),
         "depth": ("Depth", "Height along local Z"),
         "radius1": ("Radius 1", "Radius of the base circle (bottom, z = -depth/2)"),
@@ -357,8 +469,15 @@ def parameter_property(name, update=None, family=None, animatable=False, remembe
         "major_radius": ("Major Radius", "Distance from the torus center to the tube center"),
         "minor_radius": ("Minor Radius", "Radius of the torus tube"),
     }[name]
-    return FloatProperty(name=label, description=description, default=default, soft_min=0.0,
-                         subtype="DISTANCE", unit="LENGTH", **extra)
+    return FloatProperty(
+        name=label,
+        description=description,
+        default=default,
+        soft_min=0.0,
+        subtype="DISTANCE",
+        unit="LENGTH",
+        **extra,
+    )
 
 
 def _stored(key, default):
@@ -374,6 +493,7 @@ def _stored(key, default):
         if kind is float and isinstance(value, int) and not isinstance(value, bool):
             return float(value)
         return value if isinstance(value, kind) and not isinstance(value, bool) else default
+
     return getter
 
 
@@ -401,11 +521,19 @@ class AnalyticFormulaParameter(bpy.types.PropertyGroup):
     """
 
     name: StringProperty(
-        name="Name", description="Name by which the formulas use this parameter",
-        default="a", options=set(), update=_on_formula_parameter_edit)
+        name="Name",
+        description="Name by which the formulas use this parameter",
+        default="a",
+        options=set(),
+        update=_on_formula_parameter_edit,
+    )
     value: FloatProperty(
-        name="Value", description="Value of the parameter", default=1.0,
-        options={"ANIMATABLE"}, update=_on_formula_parameter_edit)
+        name="Value",
+        description="Value of the parameter",
+        default=1.0,
+        options={"ANIMATABLE"},
+        update=_on_formula_parameter_edit,
+    )
 
 
 def formula_parameters_property(options=frozenset()):
@@ -414,9 +542,11 @@ def formula_parameters_property(options=frozenset()):
     The collection itself is not animatable; each item's ``value`` is.
     """
     return CollectionProperty(
-        type=AnalyticFormulaParameter, name="Parameters",
+        type=AnalyticFormulaParameter,
+        name="Parameters",
         description="Named parameters the formulas use, each with a value that can be keyed",
-        options=set(options))
+        options=set(options),
+    )
 
 
 class AnalyticSurfaceProperties(bpy.types.PropertyGroup):
@@ -431,8 +561,10 @@ class AnalyticSurfaceProperties(bpy.types.PropertyGroup):
     family: EnumProperty(
         name="Family",
         description="Kind of analytic surface",
-        items=[(f.identifier, f.label, f"Analytic {f.label.lower()}", f.icon, index)
-               for index, f in enumerate(definition.FAMILIES.values())],
+        items=[
+            (f.identifier, f.label, f"Analytic {f.label.lower()}", f.icon, index)
+            for index, f in enumerate(definition.FAMILIES.values())
+        ],
         default="SPHERE",
         # Not animatable, deliberately: a family switch carries over the values valid for the
         # new family and gives the others its defaults (_on_family_edit), and animation never
@@ -478,26 +610,31 @@ class AnalyticSurfaceProperties(bpy.types.PropertyGroup):
     sweep_angle: _parameter("sweep_angle")
     height_range: _parameter("height_range")
     #: Active row of the parameter list in the panel (not part of the definition).
-    formula_parameter_index: IntProperty(name="Active Parameter", default=0, min=0,
-                                         options=set())
+    formula_parameter_index: IntProperty(name="Active Parameter", default=0, min=0, options=set())
     tolerance: _parameter("tolerance")
 
     # Read-only display values (getter only), written by preview.regenerate; not animatable
     # (no keyframe on a measured figure).
     face_count: IntProperty(
-        name="Faces", description="Number of faces of the preview mesh",
-        get=_stored(preview.FACE_COUNT_KEY, 0), options=set(),
+        name="Faces",
+        description="Number of faces of the preview mesh",
+        get=_stored(preview.FACE_COUNT_KEY, 0),
+        options=set(),
     )
     max_deviation: FloatProperty(
         name="Largest Deviation",
         description="Measured largest distance from the preview mesh to the surface (local units)",
-        get=_stored(preview.MAX_DEVIATION_KEY, 0.0), subtype="DISTANCE", unit="LENGTH", precision=6,
+        get=_stored(preview.MAX_DEVIATION_KEY, 0.0),
+        subtype="DISTANCE",
+        unit="LENGTH",
+        precision=6,
         options=set(),
     )
     status: StringProperty(
         name="Status",
         description="Why the last edit was not applied; empty when the preview is up to date",
-        get=_stored(preview.STATUS_KEY, ""), options=set(),
+        get=_stored(preview.STATUS_KEY, ""),
+        options=set(),
     )
 
 
@@ -521,10 +658,16 @@ def ui_text(message):
     special = [n for n in names if "_" in n or any(c.isdigit() for c in n)]
     plain = [n for n in names if n not in special]
     if special:
-        message = re.sub(r"\b(" + "|".join(map(re.escape, special)) + r")\b",
-                         lambda match: parameter_label(match.group(1)), message)
-    message = re.sub(r"(^|: |; |than )(" + "|".join(map(re.escape, plain)) + r")\b",
-                     lambda match: match.group(1) + parameter_label(match.group(2)), message)
+        message = re.sub(
+            r"\b(" + "|".join(map(re.escape, special)) + r")\b",
+            lambda match: parameter_label(match.group(1)),
+            message,
+        )
+    message = re.sub(
+        r"(^|: |; |than )(" + "|".join(map(re.escape, plain)) + r")\b",
+        lambda match: match.group(1) + parameter_label(match.group(2)),
+        message,
+    )
     return message
 
 
@@ -555,8 +698,7 @@ def copy_definition(source, target):
     with suspended_updates():
         for name in definition_names():
             value = getattr(source, name)
-            set_value(target, name,
-                      tuple(value) if name in definition.VECTOR_PARAMETERS else value)
+            set_value(target, name, tuple(value) if name in definition.VECTOR_PARAMETERS else value)
 
 
 def restore_from_library(obj):
@@ -601,7 +743,8 @@ def register():
     for cls in classes:
         bpy.utils.register_class(cls)
     bpy.types.Object.analytic_surface = PointerProperty(
-        type=AnalyticSurfaceProperties, name="Analytic Surface",
+        type=AnalyticSurfaceProperties,
+        name="Analytic Surface",
         description="Analytic definition this object's mesh previews",
     )
 

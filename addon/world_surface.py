@@ -69,13 +69,19 @@ def simple_deforms(obj, depsgraph, vertices):
         origin = None
         if modifier.origin is not None and modifier.origin != obj:
             target = matrix_array(modifier.origin.evaluated_get(depsgraph).matrix_world)
-            origin = np.linalg.solve(target, own)       # origin⁻¹ · object
+            origin = np.linalg.solve(target, own)  # origin⁻¹ · object
         limit_axis = SimpleDeform.limit_axis_of(mode, axis)
         extent = SimpleDeform.extent_of(vertices, limit_axis, origin)
         try:
-            deformation = SimpleDeform(mode, axis, factor, extent, tuple(modifier.limits),
-                                       (modifier.lock_x, modifier.lock_y, modifier.lock_z),
-                                       origin)
+            deformation = SimpleDeform(
+                mode,
+                axis,
+                factor,
+                extent,
+                tuple(modifier.limits),
+                (modifier.lock_x, modifier.lock_y, modifier.lock_z),
+                origin,
+            )
         except ValueError as error:
             # The core names its argument; the report names the modifier and the field by
             # its UI label (a bend or twist past the core's turn limit, core.tolerances).
@@ -108,6 +114,7 @@ def world_surface(obj, depsgraph):
         range; the message names the object.
     """
     from . import boolean  # it imports this module for its operands' surfaces
+
     if boolean.is_boolean(obj):
         return boolean.world_solid(obj, depsgraph)
     props = obj.analytic_surface
@@ -118,7 +125,8 @@ def world_surface(obj, depsgraph):
         raise UnsupportedDeformation(f"'{obj.name}': " + "; ".join(problems))
     try:
         surface = definition.surface_from_values(
-            props.family, definition.family_values(props.family, props))
+            props.family, definition.family_values(props.family, props)
+        )
         matrix = matrix_array(obj.evaluated_get(depsgraph).matrix_world)
         placement = core.Affine(matrix)
         deformations = simple_deforms(obj, depsgraph, mesh_vertices(obj.data))

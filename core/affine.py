@@ -62,6 +62,7 @@ class Affine:
 
     def __init__(self, matrix, _inverse=None):
         from .validation import _float_array
+
         matrix = _float_array("matrix", matrix, "a 4x4 array")
         if matrix.shape != (4, 4):
             raise ValueError(f"matrix must have shape (4, 4), got {matrix.shape}")
@@ -76,7 +77,8 @@ class Affine:
                 raise ValueError(
                     f"matrix is singular or nearly so (condition number {condition:.3g} of its "
                     f"3x3 part exceeds {AFFINE_MAX_CONDITION:.3g}): a zero or degenerate scale "
-                    f"cannot be inverted")
+                    f"cannot be inverted"
+                )
             _inverse = np.linalg.inv(matrix)
         self.matrix = matrix
         self._inverse_matrix = _inverse
@@ -106,8 +108,9 @@ class Affine:
 
     def __matmul__(self, other):
         """Composition: ``(a @ b).apply_points(p) == a.apply_points(b.apply_points(p))``."""
-        return Affine(self.matrix @ other.matrix,
-                      _inverse=other._inverse_matrix @ self._inverse_matrix)
+        return Affine(
+            self.matrix @ other.matrix, _inverse=other._inverse_matrix @ self._inverse_matrix
+        )
 
     def apply_points(self, points):
         """Map (N, 3) points: M·p + translation."""

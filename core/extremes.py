@@ -53,7 +53,7 @@ def length_range(lengths):
     values = values[(values > 0.0) & np.isfinite(values)]
     if values.size == 0:
         return True, 0
-    limit = 2.0 ** RANGE_EXPONENT
+    limit = 2.0**RANGE_EXPONENT
     if values.min() >= 1.0 / limit and values.max() <= limit:
         return True, 0
     return False, int(np.frexp(values.max())[1])
@@ -118,7 +118,7 @@ class Rescaled:
             t_min = np.ldexp(rays.t_min[rows], -self.m)
             t_max = np.ldexp(rays.t_max[rows], -self.m)
         # Far origins: moved exactly to the ray's closest approach to the frame origin.
-        self.far = np.flatnonzero(np.abs(origins).max(axis=1) > 2.0 ** RANGE_EXPONENT)
+        self.far = np.flatnonzero(np.abs(origins).max(axis=1) > 2.0**RANGE_EXPONENT)
         self.tau = []
         for row in self.far:
             tau, moved = _closest_approach(origins[row], directions[row])
@@ -195,8 +195,13 @@ def solve(surface, rays, query, *args):
     rest = np.ones(len(rays), dtype=bool)
     rest[rows] = False
     rest_rows = np.flatnonzero(rest)
-    rest_rays = Rays._trusted(rays.origins[rest_rows], rays.directions[rest_rows],
-                              rays.t_min[rest_rows], rays.t_max[rest_rows], True)
+    rest_rays = Rays._trusted(
+        rays.origins[rest_rows],
+        rays.directions[rest_rows],
+        rays.t_min[rest_rows],
+        rays.t_max[rest_rows],
+        True,
+    )
     if query == "intersect":
         result = Hits.misses(len(rays))
         if rest_rows.size:

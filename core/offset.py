@@ -50,8 +50,9 @@ def offset_origins(hits, directions):
     if directions.shape[0] == 1 and count != 1:
         directions = np.broadcast_to(directions, (count, 3))
     if directions.shape[0] != count:
-        raise ValueError(f"directions must have {count} rows (one per hit), "
-                         f"got {directions.shape[0]}")
+        raise ValueError(
+            f"directions must have {count} rows (one per hit), got {directions.shape[0]}"
+        )
     points, normals = hits.point, hits.normal
     side = np.where(np.einsum("ij,ij->i", normals, directions) < 0.0, -1.0, 1.0)
     with np.errstate(invalid="ignore"):

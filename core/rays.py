@@ -24,9 +24,13 @@ def in_range(origins, directions, direction_scale=None):
         return True
     if direction_scale is None:
         direction_scale = np.abs(directions).max(axis=1)
-    limit = 2.0 ** RANGE_EXPONENT
-    return bool(direction_scale.max() <= limit and direction_scale.min() >= 1.0 / limit
-                and origins.max() <= limit and -origins.min() <= limit)
+    limit = 2.0**RANGE_EXPONENT
+    return bool(
+        direction_scale.max() <= limit
+        and direction_scale.min() >= 1.0 / limit
+        and origins.max() <= limit
+        and -origins.min() <= limit
+    )
 
 
 class Rays:
@@ -57,7 +61,8 @@ class Rays:
         if self.directions.shape[0] != count:
             raise ValueError(
                 f"origins and directions must have the same number of rows, "
-                f"got {count} and {self.directions.shape[0]}")
+                f"got {count} and {self.directions.shape[0]}"
+            )
         scale = np.abs(self.directions).max(axis=1) if count else np.zeros(0)
         zero = scale == 0.0
         if zero.any():
@@ -85,8 +90,13 @@ class Rays:
 
     def subset(self, mask):
         """The rays selected by a boolean (N,) mask or an index array."""
-        return Rays._trusted(self.origins[mask], self.directions[mask],
-                             self.t_min[mask], self.t_max[mask], self.in_range)
+        return Rays._trusted(
+            self.origins[mask],
+            self.directions[mask],
+            self.t_min[mask],
+            self.t_max[mask],
+            self.in_range,
+        )
 
     def at(self, t):
         """Points o + t·d for an (N,) array of ray parameters, shape (N, 3)."""
@@ -94,8 +104,9 @@ class Rays:
 
     def limited(self, t_max):
         """The same rays with the range end ``min(self.t_max, t_max)`` (a nearer hit found)."""
-        return Rays._trusted(self.origins, self.directions, self.t_min,
-                             np.minimum(self.t_max, t_max), self.in_range)
+        return Rays._trusted(
+            self.origins, self.directions, self.t_min, np.minimum(self.t_max, t_max), self.in_range
+        )
 
 
 @dataclass

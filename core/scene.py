@@ -22,12 +22,14 @@ def _as_affine(matrix):
 
 
 def _box_corners(lo, hi):
-    return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-                     for z in (lo[2], hi[2])])
+    return np.array(
+        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    )
 
 
-def _world_hits(local, origins, directions, normal_matrix, stretch, inverse_stretch,
-                local_offset, fields):
+def _world_hits(
+    local, origins, directions, normal_matrix, stretch, inverse_stretch, local_offset, fields
+):
     """World-space hits of M local hits found on rays mapped into local frames.
 
     Parameters
@@ -54,10 +56,15 @@ def _world_hits(local, origins, directions, normal_matrix, stretch, inverse_stre
     miss = ~np.isfinite(local.t)
     any_miss = bool(miss.any())
     t = local.t
-    hits = Hits(t=t, point=np.full((count, 3), np.nan), normal=np.full((count, 3), np.nan),
-                uv=local.uv if "uv" in fields else np.full((count, 2), np.nan),
-                error=np.full(count, np.inf),
-                instance=np.where(miss, -1, 0).astype(np.int64), part=local.part)
+    hits = Hits(
+        t=t,
+        point=np.full((count, 3), np.nan),
+        normal=np.full((count, 3), np.nan),
+        uv=local.uv if "uv" in fields else np.full((count, 2), np.nan),
+        error=np.full(count, np.inf),
+        instance=np.where(miss, -1, 0).astype(np.int64),
+        part=local.part,
+    )
     if count == 0 or (any_miss and miss.all()):
         return hits
     with np.errstate(invalid="ignore", over="ignore"):
@@ -95,10 +102,12 @@ def _world_hits(local, origins, directions, normal_matrix, stretch, inverse_stre
 def _well_scaled(world_from_local, local_from_world):
     """Whether a placement keeps in-range rays in the kernels' range (``core.extremes``):
     ‖M‖, ‖M⁻¹‖ ≤ 2^RANGE_PLACEMENT_EXPONENT and |M⁻¹'s translation|∞ ≤ 2^RANGE_EXPONENT."""
-    limit = 2.0 ** RANGE_PLACEMENT_EXPONENT
-    return bool(np.abs(world_from_local.linear).max() <= limit
-                and np.abs(local_from_world.linear).max() <= limit
-                and np.abs(local_from_world.translation).max() <= 2.0 ** RANGE_EXPONENT)
+    limit = 2.0**RANGE_PLACEMENT_EXPONENT
+    return bool(
+        np.abs(world_from_local.linear).max() <= limit
+        and np.abs(local_from_world.linear).max() <= limit
+        and np.abs(local_from_world.translation).max() <= 2.0**RANGE_EXPONENT
+    )
 
 
 def _abs_sum(rows):
@@ -133,8 +142,9 @@ class Instance(Surface):
 
     def __init__(self, surface, matrix=None, name=""):
         if not isinstance(surface, Surface):
-            raise ValueError(f"surface must be a core surface (a Surface), got "
-                             f"{type(surface).__name__}")
+            raise ValueError(
+                f"surface must be a core surface (a Surface), got {type(surface).__name__}"
+            )
         self.surface = surface
         self.world_from_local = Affine.identity() if matrix is None else _as_affine(matrix)
         self.local_from_world = self.world_from_local.inverse()
@@ -153,10 +163,13 @@ class Instance(Surface):
         return self.surface.cheap_nearest_t
 
     def _local_rays(self, rays):
-        return Rays._trusted(self.local_from_world.apply_points(rays.origins),
-                             self.local_from_world.apply_vectors(rays.directions),
-                             rays.t_min, rays.t_max,
-                             True if rays.in_range and self._well_scaled else None)
+        return Rays._trusted(
+            self.local_from_world.apply_points(rays.origins),
+            self.local_from_world.apply_vectors(rays.directions),
+            rays.t_min,
+            rays.t_max,
+            True if rays.in_range and self._well_scaled else None,
+        )
 
     def occluded(self, rays):
         """(N,) bool: any hit in [t_min, t_max)."""
@@ -191,23 +204,37 @@ class Instance(Surface):
         normals (inverse transpose) and error bounds are mapped as ``intersect``'s.
         """
         from .csg.crossings import check_solid
+
         check_solid(self)
         fields = frozenset(fields) | {"error"}
-        local = self.surface.intervals(self._local_rays(rays), max_crossings,
-                                       fields - {"point"})
+        local = self.surface.intervals(self._local_rays(rays), max_crossings, fields - {"point"})
         width = local.width
         rows = np.repeat(np.arange(len(rays)), width)
-        world = _world_hits(local.flat_hits(), rays.origins[rows], rays.directions[rows],
-                            self.world_from_local.normal_matrix, self._stretch,
-                            self._inverse_stretch, self._local_offset, fields)
+        world = _world_hits(
+            local.flat_hits(),
+            rays.origins[rows],
+            rays.directions[rows],
+            self.world_from_local.normal_matrix,
+            self._stretch,
+            self._inverse_stretch,
+            self._local_offset,
+            fields,
+        )
         return local.with_geometry(world)
 
     def _intersect(self, rays, fields, stats):
         """Nearest hits of world-space ``rays``, in world space (see ``Hits``)."""
         local = self.surface._intersect(self._local_rays(rays), fields - {"point"}, stats)
-        return _world_hits(local, rays.origins, rays.directions,
-                           self.world_from_local.normal_matrix, self._stretch,
-                           self._inverse_stretch, self._local_offset, fields)
+        return _world_hits(
+            local,
+            rays.origins,
+            rays.directions,
+            self.world_from_local.normal_matrix,
+            self._stretch,
+            self._inverse_stretch,
+            self._local_offset,
+            fields,
+        )
 
     def bounds(self):
         """World-space axis-aligned bounds (the 8 mapped corners of the local bounds)."""
@@ -286,6 +313,7 @@ def _batch_key(surface):
     times. Every other surface batches only with itself (its identity).
     """
     from .implicit import ImplicitSurface
+
     if not isinstance(surface, ImplicitSurface):
         return ("identity", id(surface))
     items = []
@@ -302,8 +330,13 @@ def _batch_key(surface):
 
 def _every_row(rows, count):
     """Whether ``rows`` is 0, 1, …, count − 1 (every ray once, in order)."""
-    return (rows.size == count and count > 0 and rows[0] == 0 and rows[-1] == count - 1
-            and bool(np.all(rows[1:] > rows[:-1])))
+    return (
+        rows.size == count
+        and count > 0
+        and rows[0] == 0
+        and rows[-1] == count - 1
+        and bool(np.all(rows[1:] > rows[:-1]))
+    )
 
 
 def _single(instances):
@@ -344,22 +377,27 @@ class _Index:
                 self.surfaces.append(surface)
             self.group[index] = keys[key]
         # The placements stacked (their inverses and norms were computed once per Instance).
-        self.local_linear = np.array([p.local_from_world.linear for p in placements]
-                                     ).reshape(count, 3, 3)
-        self.local_translation = np.array([p.local_from_world.translation for p in placements]
-                                          ).reshape(count, 3)
-        self.normal_matrix = np.array([p.world_from_local.normal_matrix for p in placements]
-                                      ).reshape(count, 3, 3)
+        self.local_linear = np.array([p.local_from_world.linear for p in placements]).reshape(
+            count, 3, 3
+        )
+        self.local_translation = np.array(
+            [p.local_from_world.translation for p in placements]
+        ).reshape(count, 3)
+        self.normal_matrix = np.array(
+            [p.world_from_local.normal_matrix for p in placements]
+        ).reshape(count, 3, 3)
         self.stretch = np.array([p._stretch for p in placements])
         self.inverse_stretch = np.array([p._inverse_stretch for p in placements])
         self.local_offset = np.array([p._local_offset for p in placements])
         self.well_scaled = np.array([p._well_scaled for p in placements], dtype=bool)
         self.all_well_scaled = bool(self.well_scaled.all())
         # World boxes: each surface's local box once, its 8 corners mapped by every placement.
-        world_linear = np.array([p.world_from_local.linear for p in placements]
-                                ).reshape(count, 3, 3)
-        world_translation = np.array([p.world_from_local.translation for p in placements]
-                                     ).reshape(count, 3)
+        world_linear = np.array([p.world_from_local.linear for p in placements]).reshape(
+            count, 3, 3
+        )
+        world_translation = np.array([p.world_from_local.translation for p in placements]).reshape(
+            count, 3
+        )
         lo = np.full((count, 3), -np.inf)
         hi = np.full((count, 3), np.inf)
         for group, surface in enumerate(self.surfaces):
@@ -367,9 +405,11 @@ class _Index:
             local_lo, local_hi = (np.asarray(v, dtype=np.float64) for v in surface.bounds())
             if not (np.isfinite(local_lo).all() and np.isfinite(local_hi).all()):
                 continue
-            corners = _box_corners(local_lo, local_hi)                       # (8, 3)
-            mapped = (np.einsum("kij,cj->kci", world_linear[members], corners)
-                      + world_translation[members][:, None, :])
+            corners = _box_corners(local_lo, local_hi)  # (8, 3)
+            mapped = (
+                np.einsum("kij,cj->kci", world_linear[members], corners)
+                + world_translation[members][:, None, :]
+            )
             lo[members], hi[members] = mapped.min(axis=1), mapped.max(axis=1)
         bounded = np.isfinite(lo).all(axis=1) & np.isfinite(hi).all(axis=1)
         self.unbounded = np.flatnonzero(~bounded)
@@ -390,12 +430,22 @@ class _Index:
         if single is not None:
             linear = self.local_linear[single]
             flag = True if in_range and self.well_scaled[single] else None
-            return Rays._trusted(map_rows(linear, origins, self.local_translation[single]),
-                                 map_rows(linear, directions), t_min, t_max, flag)
+            return Rays._trusted(
+                map_rows(linear, origins, self.local_translation[single]),
+                map_rows(linear, directions),
+                t_min,
+                t_max,
+                flag,
+            )
         linear = self.local_linear[instances]
         flag = True if in_range and self.all_well_scaled else None
-        return Rays._trusted(map_rows(linear, origins, self.local_translation[instances]),
-                             map_rows(linear, directions), t_min, t_max, flag)
+        return Rays._trusted(
+            map_rows(linear, origins, self.local_translation[instances]),
+            map_rows(linear, directions),
+            t_min,
+            t_max,
+            flag,
+        )
 
 
 class Scene(Surface):
@@ -430,8 +480,9 @@ class Scene(Surface):
         self.instances = list(instances)
         for index, instance in enumerate(self.instances):
             if not isinstance(instance, Instance):
-                raise ValueError(f"instances[{index}] must be an Instance, got "
-                                 f"{type(instance).__name__}")
+                raise ValueError(
+                    f"instances[{index}] must be an Instance, got {type(instance).__name__}"
+                )
         self._index_cache = None
 
     def add(self, instance):
@@ -464,8 +515,9 @@ class Scene(Surface):
         return all(surface.cheap_nearest_t for surface in self._index.surfaces)
 
     def _new_stats(self, rays):
-        return TraversalStats(rays=len(rays),
-                              instance_tests_per_instance=np.zeros(len(self.instances), int))
+        return TraversalStats(
+            rays=len(rays), instance_tests_per_instance=np.zeros(len(self.instances), int)
+        )
 
     # -- queries -------------------------------------------------------------------------------
     def _groups(self, instance):
@@ -493,8 +545,9 @@ class Scene(Surface):
             rows = np.flatnonzero(t_limit > rays.t_min)
             yield rows, np.full(rows.size, instance), np.zeros(rows.size, dtype=bool)
         counts = TraversalCounts()
-        for ray, prim, _, last in index.bvh.nearest_first(rays.origins, rays.directions,
-                                                          rays.t_min, t_limit, counts):
+        for ray, prim, _, last in index.bvh.nearest_first(
+            rays.origins, rays.directions, rays.t_min, t_limit, counts
+        ):
             if stats is not None:
                 stats.rounds += 1
             yield ray, prim if index.all_bounded else index.bounded[prim], last
@@ -518,14 +571,20 @@ class Scene(Surface):
             race = by_t[group] and not (fields and last.all())
             # Every ray once, in order (a scene of a few instances): views, not gathers.
             gather = slice(None) if _every_row(pair_rows, len(rays)) else pair_rows
-            local = index.local_rays(pair_instances, rays.origins[gather],
-                                     rays.directions[gather], rays.t_min[gather],
-                                     t_limit[gather], rays.in_range)
+            local = index.local_rays(
+                pair_instances,
+                rays.origins[gather],
+                rays.directions[gather],
+                rays.t_min[gather],
+                t_limit[gather],
+                rays.in_range,
+            )
             if stats is not None:
                 stats.instance_tests += pair_rows.size
                 # bincount, not np.add.at (an unbuffered scatter, many times slower)
                 stats.instance_tests_per_instance += np.bincount(
-                    pair_instances, minlength=len(self.instances))
+                    pair_instances, minlength=len(self.instances)
+                )
             surface = index.surfaces[group]
             if race:
                 taken = _merge_t(best, pair_rows, surface.nearest_t(local), pair_instances)
@@ -545,13 +604,19 @@ class Scene(Surface):
         # instance over the ray's own range, which returns that same nearest root.
         pending = np.flatnonzero(winner_by_t & np.isfinite(best.t))
         if stats is not None:
-            stats.geometry_evaluations += (int(np.isfinite(best.t).sum()) if fields else 0)
+            stats.geometry_evaluations += int(np.isfinite(best.t).sum()) if fields else 0
         if fields and pending.size:
             for group, positions in self._groups(best.instance[pending]):
                 rows = pending[positions]
                 instances = best.instance[rows]
-                local = index.local_rays(instances, rays.origins[rows], rays.directions[rows],
-                                         rays.t_min[rows], rays.t_max[rows], rays.in_range)
+                local = index.local_rays(
+                    instances,
+                    rays.origins[rows],
+                    rays.directions[rows],
+                    rays.t_min[rows],
+                    rays.t_max[rows],
+                    rays.in_range,
+                )
                 local_hits = index.surfaces[group]._intersect(local, fields - {"point"}, None)
                 best.put(rows, self._to_world(local_hits, rays, rows, instances, fields))
         return best
@@ -560,9 +625,16 @@ class Scene(Surface):
         index = self._index
         single = _single(instances)
         which = instances if single is None else single
-        world = _world_hits(local_hits, rays.origins[rows], rays.directions[rows],
-                            index.normal_matrix[which], index.stretch[which],
-                            index.inverse_stretch[which], index.local_offset[which], fields)
+        world = _world_hits(
+            local_hits,
+            rays.origins[rows],
+            rays.directions[rows],
+            index.normal_matrix[which],
+            index.stretch[which],
+            index.inverse_stretch[which],
+            index.local_offset[which],
+            fields,
+        )
         world.instance[world.hit] = instances[world.hit]
         return world
 
@@ -583,9 +655,14 @@ class Scene(Surface):
             rows, instances = rows[open_pairs], instances[open_pairs]
             for group, positions in self._groups(instances) if rows.size else ():
                 pair_rows, pair_instances = rows[positions], instances[positions]
-                local = index.local_rays(pair_instances, rays.origins[pair_rows],
-                                         rays.directions[pair_rows], rays.t_min[pair_rows],
-                                         rays.t_max[pair_rows], rays.in_range)
+                local = index.local_rays(
+                    pair_instances,
+                    rays.origins[pair_rows],
+                    rays.directions[pair_rows],
+                    rays.t_min[pair_rows],
+                    rays.t_max[pair_rows],
+                    rays.in_range,
+                )
                 hit_rows = pair_rows[index.surfaces[group].occluded(local)]
                 blocked[hit_rows] = True
                 t_limit[hit_rows] = -np.inf

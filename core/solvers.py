@@ -98,13 +98,13 @@ def solve_quadratic(a, half_b, c, discriminant=None, sort=True):
     if discriminant is None:
         discriminant = difference_of_products(half_b, half_b, a, c)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        root_disc = np.sqrt(discriminant)            # NaN where Δ' < 0
+        root_disc = np.sqrt(discriminant)  # NaN where Δ' < 0
         q = -(half_b + np.copysign(root_disc, half_b))
         t0 = q / a
         t1 = c / q
     roots = np.stack([t0, t1], axis=-1)
     roots[~np.isfinite(roots)] = np.nan
-    return np.sort(roots, axis=-1) if sort else roots       # NaN sorts last
+    return np.sort(roots, axis=-1) if sort else roots  # NaN sorts last
 
 
 def solve_quadratic_textbook(a, half_b, c):
@@ -176,7 +176,7 @@ def largest_cubic_root(a, b, c):
     """
     shift = a / 3.0
     p = b - a * shift
-    q = (2.0 * shift * shift - b) * shift + c        # 2a³/27 − ab/3 + c
+    q = (2.0 * shift * shift - b) * shift + c  # 2a³/27 − ab/3 + c
     half_q = 0.5 * q
     third_p = p / 3.0
     discriminant = half_q * half_q + third_p * third_p * third_p
@@ -241,6 +241,7 @@ def solve_quartic(c3, c2, c1, c0, newton_steps, sort=True):
 
 # -- certified real roots: Sturm sequence, bisection and regula falsi ---------------------------
 
+
 def _polynomial_values(coefficients, x):
     """Values of polynomials at x: coefficients (M, ..., k) highest degree first, x (M,)."""
     value = np.zeros(coefficients.shape[:-1])
@@ -272,7 +273,7 @@ def _negated_remainder(numerator, denominator):
     width = numerator.shape[1]
     nonzero = denominator != 0.0
     lead_index = np.where(nonzero.any(axis=1), np.argmax(nonzero, axis=1), width)
-    degree_den = width - 1 - lead_index                   # −1 for the zero polynomial
+    degree_den = width - 1 - lead_index  # −1 for the zero polynomial
     rows = np.arange(numerator.shape[0])
     lead = denominator[rows, np.minimum(lead_index, width - 1)]
     for shift in range(width - 1, -1, -1):
@@ -286,12 +287,12 @@ def _negated_remainder(numerator, denominator):
             factor = np.where(active, numerator[rows, col] / lead, 0.0)
         # numerator −= factor · x^shift · denominator
         for j in range(width):
-            source = j + shift                            # denominator column moved left
+            source = j + shift  # denominator column moved left
             if source < width:
                 numerator[:, j] -= factor * denominator[:, source]
-        numerator[rows[active], col[active]] = 0.0        # exactly eliminated
+        numerator[rows[active], col[active]] = 0.0  # exactly eliminated
     remainder = np.where((degree_den >= 0)[:, None], numerator, 0.0)
-    remainder[degree_den == 0] = 0.0                      # division by a constant: exact
+    remainder[degree_den == 0] = 0.0  # division by a constant: exact
     return -remainder
 
 
@@ -333,7 +334,7 @@ def sign_changes(chain, x):
     last = np.zeros(x.shape)
     for k in range(signs.shape[1]):
         current = signs[:, k]
-        changes += (current * last < 0.0)
+        changes += current * last < 0.0
         last = np.where(current != 0.0, current, last)
     return changes
 
@@ -374,13 +375,13 @@ def solve_polynomial_sturm(coefficients, lo, hi):
         return roots
     members = chain[ray]
     a, b = lo[ray].copy(), hi[ray].copy()
-    target = index + 1                                    # root k is where the count reaches k+1
+    target = index + 1  # root k is where the count reaches k+1
     base = v_lo[ray]
 
     # Bisection on the count until the bracket (a, b] holds root k and no other, with a sign
     # change of p across it (a simple root). Counts and values at the ends are carried along.
-    count_a = base - sign_changes(members, a)             # roots in (lo, a]: < target
-    count_b = base - sign_changes(members, b)             # roots in (lo, b]: ≥ target
+    count_a = base - sign_changes(members, a)  # roots in (lo, a]: < target
+    count_b = base - sign_changes(members, b)  # roots in (lo, b]: ≥ target
     f_a = _polynomial_values(members[:, 0], a)
     f_b = _polynomial_values(members[:, 0], b)
     isolated = np.zeros(ray.size, dtype=bool)
@@ -390,11 +391,14 @@ def solve_polynomial_sturm(coefficients, lo, hi):
     widest = float(np.max(hi[ray] - lo[ray]))
     extra = int(np.ceil(np.log2(widest))) if np.isfinite(widest) and widest > 1.0 else 0
     for _ in range(STURM_MAX_BISECTIONS + extra):
-        simple = ((count_a[rows] == target[rows] - 1) & (count_b[rows] == target[rows])
-                  & (f_a[rows] * f_b[rows] < 0.0))
+        simple = (
+            (count_a[rows] == target[rows] - 1)
+            & (count_b[rows] == target[rows])
+            & (f_a[rows] * f_b[rows] < 0.0)
+        )
         isolated[rows[simple]] = True
         mid = 0.5 * (a[rows] + b[rows])
-        tiny = ~((mid > a[rows]) & (mid < b[rows]))       # bracket at the rounding level
+        tiny = ~((mid > a[rows]) & (mid < b[rows]))  # bracket at the rounding level
         go = ~(simple | tiny)
         rows, mid = rows[go], mid[go]
         if rows.size == 0:
@@ -421,8 +425,8 @@ def solve_polynomial_sturm(coefficients, lo, hi):
             c = (la * lfb - lb * lfa) / (lfb - lfa)
         c = np.where((c > la) & (c < lb), c, 0.5 * (la + lb))
         fc = _polynomial_values(p[live], c)
-        move_a = np.sign(fc) == np.sign(lfa)              # root in (c, b]
-        lfb = np.where(move_a & (side[live] == 1), 0.5 * lfb, lfb)    # Illinois halving
+        move_a = np.sign(fc) == np.sign(lfa)  # root in (c, b]
+        lfb = np.where(move_a & (side[live] == 1), 0.5 * lfb, lfb)  # Illinois halving
         lfa = np.where(~move_a & (side[live] == -1), 0.5 * lfa, lfa)
         la, lfa = np.where(move_a, c, la), np.where(move_a, fc, lfa)
         lb, lfb = np.where(move_a, lb, c), np.where(move_a, lfb, fc)

@@ -52,12 +52,15 @@ def as_fields(fields):
     try:
         asked = frozenset(fields)
     except TypeError:
-        raise ValueError(f"fields must be an iterable of names from {sorted(HIT_FIELDS)}, "
-                         f"got {fields!r}") from None
+        raise ValueError(
+            f"fields must be an iterable of names from {sorted(HIT_FIELDS)}, got {fields!r}"
+        ) from None
     unknown = asked - HIT_FIELDS
     if unknown:
-        raise ValueError(f"fields has unknown names {sorted(map(str, unknown))}; "
-                         f"choose from {sorted(HIT_FIELDS)}")
+        raise ValueError(
+            f"fields has unknown names {sorted(map(str, unknown))}; "
+            f"choose from {sorted(HIT_FIELDS)}"
+        )
     return asked
 
 
@@ -132,13 +135,19 @@ class Surface:
         """
         from .csg.crossings import check_solid, search
         from .tolerances import CSG_MAX_CROSSINGS
+
         check_solid(self)
-        return search(self, rays, CSG_MAX_CROSSINGS if max_crossings is None else max_crossings,
-                      as_fields(fields) | {"error"})
+        return search(
+            self,
+            rays,
+            CSG_MAX_CROSSINGS if max_crossings is None else max_crossings,
+            as_fields(fields) | {"error"},
+        )
 
     def transformed(self, matrix):
         """This surface placed by a world-from-local ``matrix`` (4×4 or ``Affine``)."""
         from .scene import Instance
+
         return Instance(self, matrix)
 
     # -- what subclasses supply ----------------------------------------------------------------
@@ -171,6 +180,7 @@ class Surface:
         cached = self.__dict__.get("_range_cache")
         if cached is None:
             from .extremes import length_range
+
             cached = length_range(self._lengths()) if self._can_scale() else (True, 0)
             self.__dict__["_range_cache"] = cached
         return cached

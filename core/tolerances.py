@@ -190,11 +190,11 @@ PARAMETRIC_SEED_RESOLUTION = {
     "torus": (96, 48),
     "cylinder": (32, 2),
     "cone": (32, 2),
-    "revolution": (32, 4),          # v segments per profile span
-    "bezier": (8, 8),               # per patch
+    "revolution": (32, 4),  # v segments per profile span
+    "bezier": (8, 8),  # per patch
     "mobius": (64, 4),
     "klein": (64, 32),
-    "formula": (64, 32),            # user formulas (core.formula.parametric): as sphere, klein
+    "formula": (64, 32),  # user formulas (core.formula.parametric): as sphere, klein
 }
 
 #: A converged root's non-periodic parameter may lie outside the domain by this fraction of
@@ -227,7 +227,7 @@ PARAMETRIC_FORMULA_BOUNDS_SAMPLES = 9
 #: Constants of Blender's Simple Deform modifier (MOD_simpledeform.cc), reproduced, not chosen:
 #: the limit range is divided by at least FLT_EPSILON (2**-23), and a bend whose normalised
 #: factor is below 1e-6 in magnitude leaves the mesh unchanged.
-BLENDER_FLT_EPSILON = 2.0 ** -23
+BLENDER_FLT_EPSILON = 2.0**-23
 BLENDER_BEND_EPS = 1e-6
 
 #: Simple Deform inverse: a 2×2 cross-section map (twist/taper/stretch) or a stretch slope whose
@@ -396,8 +396,7 @@ BVH_BOX_ROUNDINGS = 16
 #: RENDER_BLENDER_IMAGE_BYTES_PER_PIXEL: Blender's own float RGBA Image (4 float32).
 RENDER_MEMORY_FRACTION = 0.8
 RENDER_MEMORY_FALLBACK = 2 << 30
-RENDER_RAY_BYTES = {"implicit": (1536, 1536), "parametric": (2560, 1024),
-                    "deformed": (4096, 2048)}
+RENDER_RAY_BYTES = {"implicit": (1536, 1536), "parametric": (2560, 1024), "deformed": (4096, 2048)}
 RENDER_PARAMETRIC_SURFACE_BYTES = 1 << 20
 RENDER_WRITE_BYTES_PER_PIXEL = 80
 RENDER_PNG_WRITE_BYTES_PER_PIXEL = 192
@@ -496,7 +495,7 @@ FORMULA_FUNCTION_ULPS = 8
 #: Above this magnitude the interval of sin, cos and tan is taken as their whole range: the
 #: spacing of float64 there (2^-22 at 2^30) makes locating extrema by period arithmetic
 #: unreliable, and a formula this far from the origin has no resolvable period anyway.
-FORMULA_PERIODIC_ARGUMENT_LIMIT = 2.0 ** 30
+FORMULA_PERIODIC_ARGUMENT_LIMIT = 2.0**30
 
 #: Relative margin, in units of float64 epsilon, by which a periodic extremum or pole test is
 #: widened so that rounding in ``(x − p) / period`` cannot hide an extremum inside the interval.

@@ -51,13 +51,15 @@ class TriangleMesh(Surface):
             raise ValueError("vertices must be finite")
         if triangles.size and (triangles.min() < 0 or triangles.max() >= len(vertices)):
             raise ValueError("triangles must index vertices")
-        self.corners = vertices[triangles]                           # (m, 3, 3)
-        self.face_normal = np.cross(self.corners[:, 1] - self.corners[:, 0],
-                                    self.corners[:, 2] - self.corners[:, 0])
+        self.corners = vertices[triangles]  # (m, 3, 3)
+        self.face_normal = np.cross(
+            self.corners[:, 1] - self.corners[:, 0], self.corners[:, 2] - self.corners[:, 0]
+        )
         # Degenerate triangles (no area) are never hit.
         self.keep = np.flatnonzero(np.linalg.norm(self.face_normal, axis=1) > 0.0)
-        lo, hi = widen_boxes(self.corners.min(axis=1)[self.keep],
-                             self.corners.max(axis=1)[self.keep])
+        lo, hi = widen_boxes(
+            self.corners.min(axis=1)[self.keep], self.corners.max(axis=1)[self.keep]
+        )
         self.bvh = BVH(lo, hi) if self.keep.size else None
         self._lo = vertices.min(axis=0) if len(vertices) else np.zeros(3)
         self._hi = vertices.max(axis=0) if len(vertices) else np.zeros(3)
@@ -78,7 +80,7 @@ class TriangleMesh(Surface):
         kx[flip], ky[flip] = ky[flip], kx[flip].copy()
         shear_x = directions[rows, kx] / d
         shear_y = directions[rows, ky] / d
-        relative = self.corners[triangle] - rays.origins[ray][:, None, :]   # (P, 3 corners, 3)
+        relative = self.corners[triangle] - rays.origins[ray][:, None, :]  # (P, 3 corners, 3)
         px = np.take_along_axis(relative, kx[:, None, None], axis=2)[..., 0]
         py = np.take_along_axis(relative, ky[:, None, None], axis=2)[..., 0]
         pz = np.take_along_axis(relative, kz[:, None, None], axis=2)[..., 0]
@@ -91,13 +93,12 @@ class TriangleMesh(Surface):
         u = cx * by - cy * bx
         v = ax * cy - ay * cx
         w = bx * ay - by * ax
-        same_sign = (((u >= 0.0) & (v >= 0.0) & (w >= 0.0))
-                     | ((u <= 0.0) & (v <= 0.0) & (w <= 0.0)))
+        same_sign = ((u >= 0.0) & (v >= 0.0) & (w >= 0.0)) | ((u <= 0.0) & (v <= 0.0) & (w <= 0.0))
         det = u + v + w
         with np.errstate(divide="ignore", invalid="ignore"):
             # Scaled hit distance over the determinant: z of the sheared frame is t·d_z.
             t = (u * pz[:, 0] + v * pz[:, 1] + w * pz[:, 2]) / (det * d)
-        inside = (same_sign & (det != 0.0) & (t >= rays.t_min[ray]) & (t < rays.t_max[ray]))
+        inside = same_sign & (det != 0.0) & (t >= rays.t_min[ray]) & (t < rays.t_max[ray])
         return inside, t
 
     def _intersect(self, rays, fields, stats):
@@ -105,8 +106,7 @@ class TriangleMesh(Surface):
         best = Hits.misses(count)
         if self.bvh is None or count == 0:
             return best
-        ray, slot, _ = self.bvh.candidates(rays.origins, rays.directions, rays.t_min,
-                                           rays.t_max)
+        ray, slot, _ = self.bvh.candidates(rays.origins, rays.directions, rays.t_min, rays.t_max)
         triangle = self.keep[slot]
         inside, t = self._pairs(rays, ray, triangle)
         ray, triangle, t = ray[inside], triangle[inside], t[inside]
@@ -132,10 +132,14 @@ class TriangleMesh(Surface):
                 v0 = self.corners[triangle, 0]
                 residual = np.abs(np.einsum("ij,ij->i", unit, point - v0))
                 size = np.abs(point).max(axis=1)
-                plane = (residual + gamma(VALUE_ROUNDINGS) * (size + np.abs(v0).max(axis=1))
-                         + gamma(POINT_ROUNDINGS) * size)
+                plane = (
+                    residual
+                    + gamma(VALUE_ROUNDINGS) * (size + np.abs(v0).max(axis=1))
+                    + gamma(POINT_ROUNDINGS) * size
+                )
                 direction = rays.directions[rows]
                 cosine = np.abs(np.einsum("ij,ij->i", unit, direction)) / np.linalg.norm(
-                    direction, axis=1)
+                    direction, axis=1
+                )
                 best.error[rows] = ERROR_SAFETY * plane / cosine
         return best

@@ -23,9 +23,10 @@ def _float_array(name, values, what):
         try:
             probe = np.asarray(values)
         except (TypeError, ValueError):
-            probe = values                     # ragged: refused below
-    if isinstance(probe, (str, bytes)) or (isinstance(probe, np.ndarray)
-                                           and probe.dtype.kind in "US"):
+            probe = values  # ragged: refused below
+    if isinstance(probe, (str, bytes)) or (
+        isinstance(probe, np.ndarray) and probe.dtype.kind in "US"
+    ):
         raise ValueError(f"{name} must be {what}, got text {_short(values)}")
     try:
         # Complex input first: converting it to float would drop the imaginary part.
@@ -41,7 +42,7 @@ def _float_array(name, values, what):
 
 def _short(value, limit=60):
     text = repr(value)
-    return text if len(text) <= limit else text[:limit - 3] + "..."
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _real(name, value, what):

@@ -61,6 +61,7 @@ except ImportError:  # pragma: no cover
 
 # -- ray sets -----------------------------------------------------------------------------------
 
+
 def _unit(v):
     return v / np.linalg.norm(v, axis=1)[:, None]
 
@@ -85,8 +86,9 @@ def grazing_sphere_rays(rng, count, radius, distance):
 def grazing_torus_rays(rng, count, R, r):
     u, v = rng.uniform(0, 2 * np.pi, (2, count))
     normal = np.stack([np.cos(v) * np.cos(u), np.cos(v) * np.sin(u), np.sin(v)], axis=1)
-    point = np.stack([(R + r * np.cos(v)) * np.cos(u), (R + r * np.cos(v)) * np.sin(u),
-                      r * np.sin(v)], axis=1)
+    point = np.stack(
+        [(R + r * np.cos(v)) * np.cos(u), (R + r * np.cos(v)) * np.sin(u), r * np.sin(v)], axis=1
+    )
     along = _unit(np.cross(normal, rng.normal(size=(count, 3))))
     delta = 10.0 ** rng.uniform(-12, -2, count) * rng.choice([-1, 1], count)
     return point + (delta * r)[:, None] * normal - 3.0 * (R + r) * along, along
@@ -111,12 +113,15 @@ def mixed(rng, count, lo, hi, hard):
 
 # -- the cases ------------------------------------------------------------------------------------
 
+
 def build_cases():
     """Each case: the exact surface (for mpmath), its ray set, the methods and Blender's mesh."""
     ellipsoid_axes = (1.5, 1.0, 0.5)
     cases = [
         {
-            "name": "sphere", "family": "implicit", "exact": Sphere(1.0),
+            "name": "sphere",
+            "family": "implicit",
+            "exact": Sphere(1.0),
             "hard": lambda rng, n: grazing_sphere_rays(rng, n, 1.0, 3.0),
             "methods": {
                 "stable float64 (default)": Sphere(1.0),
@@ -127,7 +132,9 @@ def build_cases():
             "mesh": ("uv_sphere", [(32, 16), (128, 64), (512, 256)]),
         },
         {
-            "name": "sphere r=1e-3 at 1e6 (hard)", "family": "implicit", "exact": Sphere(1e-3),
+            "name": "sphere r=1e-3 at 1e6 (hard)",
+            "family": "implicit",
+            "exact": Sphere(1e-3),
             "rays": lambda rng, n: _far_tiny(rng, n),
             "methods": {
                 "stable float64 (default)": Sphere(1e-3),
@@ -136,34 +143,48 @@ def build_cases():
             },
         },
         {
-            "name": "ellipsoid (quadric)", "family": "implicit",
+            "name": "ellipsoid (quadric)",
+            "family": "implicit",
             "exact": Quadric.from_kind("ELLIPSOID", ellipsoid_axes, None),
             "hard": lambda rng, n: _scaled(grazing_sphere_rays(rng, n, 1.0, 3.0), ellipsoid_axes),
             "methods": {
                 "stable float64 (default)": Quadric.from_kind("ELLIPSOID", ellipsoid_axes, None),
-                "textbook float64": Quadric.from_kind("ELLIPSOID", ellipsoid_axes, None,
-                                                      formula="textbook"),
-                "stable float32": Quadric.from_kind("ELLIPSOID", ellipsoid_axes, None,
-                                                    precision="float32"),
+                "textbook float64": Quadric.from_kind(
+                    "ELLIPSOID", ellipsoid_axes, None, formula="textbook"
+                ),
+                "stable float32": Quadric.from_kind(
+                    "ELLIPSOID", ellipsoid_axes, None, precision="float32"
+                ),
             },
-            "mesh": ("uv_sphere", [(32, 16), (128, 64), (512, 256)]), "scale": ellipsoid_axes,
+            "mesh": ("uv_sphere", [(32, 16), (128, 64), (512, 256)]),
+            "scale": ellipsoid_axes,
         },
         {
-            "name": "cylinder", "family": "implicit", "exact": Cylinder(1.0, 2.0),
+            "name": "cylinder",
+            "family": "implicit",
+            "exact": Cylinder(1.0, 2.0),
             "hard": lambda rng, n: _cylinder_grazing(rng, n),
-            "methods": {"stable (default)": Cylinder(1.0, 2.0),
-                        "textbook": Cylinder(1.0, 2.0, formula="textbook")},
+            "methods": {
+                "stable (default)": Cylinder(1.0, 2.0),
+                "textbook": Cylinder(1.0, 2.0, formula="textbook"),
+            },
             "mesh": ("cylinder", [32, 128, 512]),
         },
         {
-            "name": "cone", "family": "implicit", "exact": Cone(1.0, 0.0, 2.0),
+            "name": "cone",
+            "family": "implicit",
+            "exact": Cone(1.0, 0.0, 2.0),
             "hard": generator_cone_rays,
-            "methods": {"stable (default)": Cone(1.0, 0.0, 2.0),
-                        "textbook": Cone(1.0, 0.0, 2.0, formula="textbook")},
+            "methods": {
+                "stable (default)": Cone(1.0, 0.0, 2.0),
+                "textbook": Cone(1.0, 0.0, 2.0, formula="textbook"),
+            },
             "mesh": ("cone", [32, 128, 512]),
         },
         {
-            "name": "torus", "family": "implicit", "exact": Torus(1.0, 0.25),
+            "name": "torus",
+            "family": "implicit",
+            "exact": Torus(1.0, 0.25),
             "hard": lambda rng, n: grazing_torus_rays(rng, n, 1.0, 0.25),
             "methods": {
                 "closed form + Newton (default)": Torus(1.0, 0.25),
@@ -173,9 +194,12 @@ def build_cases():
             "mesh": ("torus", [(48, 12), (192, 48), (768, 192)]),
         },
         {
-            "name": "torus at 1e5 (hard)", "family": "implicit", "exact": Torus(1.0, 0.25),
-            "rays": lambda rng, n: general_rays(rng, n, np.array([-1.25, -1.25, -0.25]),
-                                                np.array([1.25, 1.25, 0.25]), 1e5),
+            "name": "torus at 1e5 (hard)",
+            "family": "implicit",
+            "exact": Torus(1.0, 0.25),
+            "rays": lambda rng, n: general_rays(
+                rng, n, np.array([-1.25, -1.25, -0.25]), np.array([1.25, 1.25, 0.25]), 1e5
+            ),
             "methods": {
                 "closed form + Newton (default)": Torus(1.0, 0.25),
                 "closed form": Torus(1.0, 0.25, solver="closed_form"),
@@ -183,7 +207,9 @@ def build_cases():
             },
         },
         {
-            "name": "thin torus r/R=1e-3 (hard)", "family": "implicit", "exact": Torus(1.0, 1e-3),
+            "name": "thin torus r/R=1e-3 (hard)",
+            "family": "implicit",
+            "exact": Torus(1.0, 1e-3),
             "rays": lambda rng, n: _thin_torus_rays(rng, n),
             "methods": {
                 "closed form + Newton (default)": Torus(1.0, 1e-3),
@@ -192,7 +218,9 @@ def build_cases():
             },
         },
         {
-            "name": "parametric sphere", "family": "parametric", "exact": Sphere(1.0),
+            "name": "parametric sphere",
+            "family": "parametric",
+            "exact": Sphere(1.0),
             "hard": lambda rng, n: grazing_sphere_rays(rng, n, 1.0, 3.0),
             "methods": {
                 "Newton, residual 1e-13 (default)": ParametricSphere(1.0),
@@ -201,7 +229,9 @@ def build_cases():
             "slow": True,
         },
         {
-            "name": "parametric torus", "family": "parametric", "exact": Torus(1.0, 0.25),
+            "name": "parametric torus",
+            "family": "parametric",
+            "exact": Torus(1.0, 0.25),
             "hard": lambda rng, n: grazing_torus_rays(rng, n, 1.0, 0.25),
             "methods": {
                 "Newton, residual 1e-13 (default)": ParametricTorus(1.0, 0.25),
@@ -212,12 +242,17 @@ def build_cases():
         {
             # A twist about the sphere's own axis maps the sphere onto itself: the exact answer
             # is the sphere's, while the intersector still follows the curved ray D⁻¹(o + t·d).
-            "name": "twisted sphere (deformed)", "family": "deformed", "exact": Sphere(1.0),
+            "name": "twisted sphere (deformed)",
+            "family": "deformed",
+            "exact": Sphere(1.0),
             "hard": lambda rng, n: grazing_sphere_rays(rng, n, 1.0, 3.0),
             "methods": _curved_ray_settings(
                 lambda **choice: DeformedSurface(
-                    Sphere(1.0), [SimpleDeform("TWIST", "Z", 1.0, (-1.0, 1.0))], **choice)),
-            "slow": True, "very_slow": True,
+                    Sphere(1.0), [SimpleDeform("TWIST", "Z", 1.0, (-1.0, 1.0))], **choice
+                )
+            ),
+            "slow": True,
+            "very_slow": True,
         },
         _bent_torus_case(),
     ]
@@ -244,14 +279,19 @@ def _bent_torus_case():
     lo, hi = surface.bounds()
     axis = SimpleDeform.limit_axis_of("BEND", "Z")
     bend = [SimpleDeform("BEND", "Z", 0.8, (lo[axis], hi[axis]), (0.1, 0.8))]
-    reference = DeformedSurface(surface, bend, step_fraction=1 / 512, relative_tolerance=1e-13,
-                                method="march")
+    reference = DeformedSurface(
+        surface, bend, step_fraction=1 / 512, relative_tolerance=1e-13, method="march"
+    )
     return {
-        "name": "bent torus (deformed)", "family": "deformed", "exact": None,
-        "reference_surface": reference, "bounds": reference.bounds(),
+        "name": "bent torus (deformed)",
+        "family": "deformed",
+        "exact": None,
+        "reference_surface": reference,
+        "bounds": reference.bounds(),
         "hard": lambda rng, n: _grazing_deformed(rng, n, reference, 1.0, 0.3),
         "methods": _curved_ray_settings(lambda **choice: DeformedSurface(surface, bend, **choice)),
-        "slow": True, "very_slow": True,
+        "slow": True,
+        "very_slow": True,
     }
 
 
@@ -259,8 +299,9 @@ def _grazing_deformed(rng, count, deformed, R, r):
     """Rays tangent to D(S) at mapped torus points, moved 1e-12…1e-2 of r off along the normal."""
     u, v = rng.uniform(0, 2 * np.pi, (2, count))
     normal = np.stack([np.cos(v) * np.cos(u), np.cos(v) * np.sin(u), np.sin(v)], axis=1)
-    point = np.stack([(R + r * np.cos(v)) * np.cos(u), (R + r * np.cos(v)) * np.sin(u),
-                      r * np.sin(v)], axis=1)
+    point = np.stack(
+        [(R + r * np.cos(v)) * np.cos(u), (R + r * np.cos(v)) * np.sin(u), r * np.sin(v)], axis=1
+    )
     world, world_n = deformed.apply(point), deformed.map_normals(point, normal)
     along = _unit(np.cross(world_n, rng.normal(size=(count, 3))))
     delta = 10.0 ** rng.uniform(-12, -2, count) * rng.choice([-1, 1], count)
@@ -295,6 +336,7 @@ def _cylinder_grazing(rng, count):
 
 
 # -- measuring ------------------------------------------------------------------------------------
+
 
 def exact_normals(surface, points, parts):
     """Unit normals of the exact surface at the (float64-rounded) exact hit points."""
@@ -337,7 +379,7 @@ def measure_analytic(case, args, rng_seed):
     make = case.get("rays") or (lambda r, n: mixed(r, n, lo, hi, case["hard"]))
     ref_count = args.reference // (4 if case.get("very_slow") else 1)
     ref_origins, ref_directions = make(rng, ref_count)
-    if case.get("exact") is None:           # no closed form: a much finer setting's answer
+    if case.get("exact") is None:  # no closed form: a much finer setting's answer
         ref_hits = case["reference_surface"].intersect(Rays(ref_origins, ref_directions))
         t_ref = np.where(ref_hits.hit, ref_hits.t, np.inf)
         p_ref, n_ref = ref_hits.point, ref_hits.normal
@@ -347,8 +389,7 @@ def measure_analytic(case, args, rng_seed):
         ok = np.isfinite(t_ref)
         n_ref[ok] = exact_normals(case["exact"], p_ref[ok], part_ref[ok])
     ok = np.isfinite(t_ref)
-    batch = max(args.rays // (1000 if case.get("very_slow") else 10 if case.get("slow") else 1),
-                20)
+    batch = max(args.rays // (1000 if case.get("very_slow") else 10 if case.get("slow") else 1), 20)
     repeats = 1 if case.get("very_slow") else args.repeats
     time_origins, time_directions = make(rng, batch)
     time_rays = Rays(time_origins, time_directions)
@@ -357,20 +398,34 @@ def measure_analytic(case, args, rng_seed):
         hits = surface.intersect(Rays(ref_origins, ref_directions))
         row = errors(hits.point, hits.normal, hits.hit, t_ref, p_ref, n_ref)
         bound_ok = hits.hit & ok
-        row["bound_holds"] = bool(np.all(np.linalg.norm(hits.point[bound_ok] - p_ref[bound_ok],
-                                                        axis=1) <= hits.error[bound_ok]))
+        row["bound_holds"] = bool(
+            np.all(
+                np.linalg.norm(hits.point[bound_ok] - p_ref[bound_ok], axis=1)
+                <= hits.error[bound_ok]
+            )
+        )
         seconds = best_time(lambda: surface.intersect(time_rays), repeats)
-        row.update(case=case["name"], family=case["family"], method=method,
-                   kind="analytic", seconds_per_million=seconds / batch * 1e6, batch=batch)
+        row.update(
+            case=case["name"],
+            family=case["family"],
+            method=method,
+            kind="analytic",
+            seconds_per_million=seconds / batch * 1e6,
+            batch=batch,
+        )
         rows.append(row)
-        print(f"  {case['name']:30s} {method:34s} max {row['max_distance']:.2e}  "
-              f"median {row['median_distance']:.2e}  {row['max_angle']:.1e}°  "
-              f"disagree {row['disagree']}/{row['compared']}  "
-              f"{row['seconds_per_million']:.3g} s/M", flush=True)
+        print(
+            f"  {case['name']:30s} {method:34s} max {row['max_distance']:.2e}  "
+            f"median {row['median_distance']:.2e}  {row['max_angle']:.1e}°  "
+            f"disagree {row['disagree']}/{row['compared']}  "
+            f"{row['seconds_per_million']:.3g} s/M",
+            flush=True,
+        )
     return rows, (ref_origins, ref_directions, t_ref, p_ref, n_ref), (time_origins, time_directions)
 
 
 # -- Blender's comparators ------------------------------------------------------------------------
+
 
 def blender_mesh(kind, level, scale=None):
     """A Blender primitive at the origin, the same surface as the core's defaults."""
@@ -378,8 +433,9 @@ def blender_mesh(kind, level, scale=None):
     if kind == "uv_sphere":
         bpy.ops.mesh.primitive_uv_sphere_add(segments=level[0], ring_count=level[1], radius=1.0)
     elif kind == "torus":
-        bpy.ops.mesh.primitive_torus_add(major_segments=level[0], minor_segments=level[1],
-                                         major_radius=1.0, minor_radius=0.25)
+        bpy.ops.mesh.primitive_torus_add(
+            major_segments=level[0], minor_segments=level[1], major_radius=1.0, minor_radius=0.25
+        )
     elif kind == "cylinder":
         bpy.ops.mesh.primitive_cylinder_add(vertices=level, radius=1.0, depth=2.0)
     elif kind == "cone":
@@ -440,9 +496,17 @@ def bvh_row(tree, case, method, kind, level, faces, reference, timing):
     row = errors(points, normals, hit, t_ref, p_ref, n_ref)
     count = len(timing[0])
     seconds = best_time(lambda: bvh_loop(tree, *timing), 1)
-    row.update(case=case["name"], family=case["family"], method=method, kind=kind,
-               level=str(level), faces=faces, seconds_per_million=seconds / count * 1e6,
-               batch=count, bound_holds=None)
+    row.update(
+        case=case["name"],
+        family=case["family"],
+        method=method,
+        kind=kind,
+        level=str(level),
+        faces=faces,
+        seconds_per_million=seconds / count * 1e6,
+        batch=count,
+        bound_holds=None,
+    )
     return row
 
 
@@ -457,23 +521,36 @@ def measure_tessellation(case, reference, timing, args):
     if bpy is None or "mesh" not in case or case.get("exact") is None:
         return rows
     from core.tessellation import tessellate
+
     count = min(args.blender_rays, len(timing[0]))
     for tolerance in TESSELLATION_TOLERANCES:
         mesh = tessellate(case["exact"], tolerance)
         polygons = np.split(mesh.corner_verts, mesh.loop_starts[1:])
         tree = BVHTree.FromPolygons(mesh.vertices.tolist(), [p.tolist() for p in polygons])
-        rows.append(bvh_row(tree, case, f"BVHTree on tessellate(tol={tolerance:g})",
-                            "tessellation", tolerance, mesh.face_count, reference,
-                            (timing[0][:count], timing[1][:count])))
+        rows.append(
+            bvh_row(
+                tree,
+                case,
+                f"BVHTree on tessellate(tol={tolerance:g})",
+                "tessellation",
+                tolerance,
+                mesh.face_count,
+                reference,
+                (timing[0][:count], timing[1][:count]),
+            )
+        )
         _print_row(case, rows[-1])
     return rows
 
 
 def _print_row(case, r):
-    print(f"  {case['name']:30s} {r['method']:34s} max {r['max_distance']:.2e}  "
-          f"median {r['median_distance']:.2e}  {r['max_angle']:.1e}°  "
-          f"disagree {r['disagree']}/{r['compared']}  "
-          f"{r['seconds_per_million']:.3g} s/M", flush=True)
+    print(
+        f"  {case['name']:30s} {r['method']:34s} max {r['max_distance']:.2e}  "
+        f"median {r['median_distance']:.2e}  {r['max_angle']:.1e}°  "
+        f"disagree {r['disagree']}/{r['compared']}  "
+        f"{r['seconds_per_million']:.3g} s/M",
+        flush=True,
+    )
 
 
 def measure_blender(case, reference, timing, args):
@@ -490,17 +567,34 @@ def measure_blender(case, reference, timing, args):
         tree = BVHTree.FromObject(obj, depsgraph)
         faces = len(obj.data.polygons)
         label = f"{kind} {level if isinstance(level, int) else '×'.join(map(str, level))}"
-        rows.append(bvh_row(tree, case, f"BVHTree.ray_cast {label}", "bvh", level, faces,
-                            reference, (time_origins, time_directions)))
+        rows.append(
+            bvh_row(
+                tree,
+                case,
+                f"BVHTree.ray_cast {label}",
+                "bvh",
+                level,
+                faces,
+                reference,
+                (time_origins, time_directions),
+            )
+        )
         scene = bpy.context.scene
         points, normals = scene_loop(scene, depsgraph, ref_origins, ref_directions)
         hit = np.isfinite(points[:, 0])
         row = errors(points, normals, hit, t_ref, p_ref, n_ref)
-        seconds = best_time(lambda: scene_loop(scene, depsgraph, time_origins, time_directions),
-                            1)
-        row.update(case=case["name"], family=case["family"], method=f"Scene.ray_cast {label}",
-                   kind="scene", level=str(level), faces=faces,
-                   seconds_per_million=seconds / count * 1e6, batch=count, bound_holds=None)
+        seconds = best_time(lambda: scene_loop(scene, depsgraph, time_origins, time_directions), 1)
+        row.update(
+            case=case["name"],
+            family=case["family"],
+            method=f"Scene.ray_cast {label}",
+            kind="scene",
+            level=str(level),
+            faces=faces,
+            seconds_per_million=seconds / count * 1e6,
+            batch=count,
+            bound_holds=None,
+        )
         rows.append(row)
         if embree_scene is not None:
             mesh = obj.data
@@ -510,22 +604,31 @@ def measure_blender(case, reference, timing, args):
             triangles = vertices[tris]
             face_normals = np.array([t.normal[:] for t in mesh.loop_triangles])
             embree = embree_build(triangles)
-            hit, points, normals = embree_cast(embree, face_normals, ref_origins,
-                                               ref_directions)
+            hit, points, normals = embree_cast(embree, face_normals, ref_origins, ref_directions)
             row = errors(points, normals, hit, t_ref, p_ref, n_ref)
             big = len(timing[0])
-            seconds = best_time(lambda: embree_cast(embree, face_normals, timing[0], timing[1]),
-                                args.repeats)
-            row.update(case=case["name"], family=case["family"], method=f"Embree {label}",
-                       kind="embree", level=str(level), faces=faces,
-                       seconds_per_million=seconds / big * 1e6, batch=big, bound_holds=None)
+            seconds = best_time(
+                lambda: embree_cast(embree, face_normals, timing[0], timing[1]), args.repeats
+            )
+            row.update(
+                case=case["name"],
+                family=case["family"],
+                method=f"Embree {label}",
+                kind="embree",
+                level=str(level),
+                faces=faces,
+                seconds_per_million=seconds / big * 1e6,
+                batch=big,
+                bound_holds=None,
+            )
             rows.append(row)
-        for r in rows[-(3 if embree_scene is not None else 2):]:
+        for r in rows[-(3 if embree_scene is not None else 2) :]:
             _print_row(case, r)
     return rows
 
 
 # -- output ---------------------------------------------------------------------------------------
+
 
 def ratio_to_bvh(rows):
     """Each row's time over the BVHTree loop's on the same case's middle tessellation."""
@@ -535,10 +638,15 @@ def ratio_to_bvh(rows):
             baseline.setdefault(row["case"], []).append(row["seconds_per_million"])
     reference = {case: sorted(values)[len(values) // 2] for case, values in baseline.items()}
     # Hard cases and families without a mesh use the matching plain case's BVH loop.
-    fallback = {"sphere r=1e-3 at 1e6 (hard)": "sphere", "torus at 1e5 (hard)": "torus",
-                "thin torus r/R=1e-3 (hard)": "torus", "parametric sphere": "sphere",
-                "parametric torus": "torus", "twisted sphere (deformed)": "sphere",
-                "bent torus (deformed)": "torus"}
+    fallback = {
+        "sphere r=1e-3 at 1e6 (hard)": "sphere",
+        "torus at 1e5 (hard)": "torus",
+        "thin torus r/R=1e-3 (hard)": "torus",
+        "parametric sphere": "sphere",
+        "parametric torus": "torus",
+        "twisted sphere (deformed)": "sphere",
+        "bent torus (deformed)": "torus",
+    }
     for row in rows:
         base = reference.get(row["case"]) or reference.get(fallback.get(row["case"], ""))
         row["vs_bvh"] = row["seconds_per_million"] / base if base else np.nan
@@ -546,28 +654,51 @@ def ratio_to_bvh(rows):
 
 def chart(rows, path):
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     colors = {"implicit": "tab:blue", "parametric": "tab:green", "deformed": "tab:purple"}
     markers = {"analytic": "o", "bvh": "s", "scene": "D", "embree": "^", "tessellation": "P"}
     fig, axes = plt.subplots(1, 2, figsize=(17, 7.5), sharex=True)
-    for ax, key, title in ((axes[0], "max_distance", "largest distance error"),
-                           (axes[1], "median_distance", "median distance error")):
+    for ax, key, title in (
+        (axes[0], "max_distance", "largest distance error"),
+        (axes[1], "median_distance", "median distance error"),
+    ):
         for row in rows:
             value = row[key]
             if not np.isfinite(value):
                 continue
-            value = max(value, 1e-18)            # exact answers drawn on the floor
-            color = colors[row["family"]] if row["kind"] == "analytic" else {
-                "bvh": "tab:red", "scene": "tab:orange", "embree": "tab:gray",
-                "tessellation": "tab:brown"}[row["kind"]]
+            value = max(value, 1e-18)  # exact answers drawn on the floor
+            color = (
+                colors[row["family"]]
+                if row["kind"] == "analytic"
+                else {
+                    "bvh": "tab:red",
+                    "scene": "tab:orange",
+                    "embree": "tab:gray",
+                    "tessellation": "tab:brown",
+                }[row["kind"]]
+            )
             hollow = "default" not in row["method"] and row["kind"] == "analytic"
-            ax.scatter(row["seconds_per_million"], value, marker=markers[row["kind"]], s=46,
-                       facecolors="none" if hollow else color, edgecolors=color, linewidths=1.4)
+            ax.scatter(
+                row["seconds_per_million"],
+                value,
+                marker=markers[row["kind"]],
+                s=46,
+                facecolors="none" if hollow else color,
+                edgecolors=color,
+                linewidths=1.4,
+            )
             if row["kind"] == "analytic" and key == "max_distance":
-                ax.annotate(f"{row['case']}: {row['method'].replace(' (default)', '*')}",
-                            (row["seconds_per_million"], value), fontsize=5.5,
-                            xytext=(3, 2), textcoords="offset points", color=color)
+                ax.annotate(
+                    f"{row['case']}: {row['method'].replace(' (default)', '*')}",
+                    (row["seconds_per_million"], value),
+                    fontsize=5.5,
+                    xytext=(3, 2),
+                    textcoords="offset points",
+                    color=color,
+                )
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("seconds per million rays (this machine)")
@@ -575,18 +706,39 @@ def chart(rows, path):
         ax.set_title(title)
         ax.grid(True, which="both", alpha=0.25)
     from matplotlib.lines import Line2D
-    legend = [Line2D([], [], marker="o", ls="", color=c, label=f"core, {f}")
-              for f, c in colors.items()]
-    legend += [Line2D([], [], marker="o", ls="", markerfacecolor="none", color="black",
-                      label="core, non-default choice")]
-    legend += [Line2D([], [], marker="s", ls="", color="tab:red", label="BVHTree.ray_cast loop"),
-               Line2D([], [], marker="D", ls="", color="tab:orange", label="Scene.ray_cast loop"),
-               Line2D([], [], marker="^", ls="", color="tab:gray", label="Embree (embreex)"),
-               Line2D([], [], marker="P", ls="", color="tab:brown",
-                      label="BVHTree.ray_cast loop on core.tessellation meshes")]
+
+    legend = [
+        Line2D([], [], marker="o", ls="", color=c, label=f"core, {f}") for f, c in colors.items()
+    ]
+    legend += [
+        Line2D(
+            [],
+            [],
+            marker="o",
+            ls="",
+            markerfacecolor="none",
+            color="black",
+            label="core, non-default choice",
+        )
+    ]
+    legend += [
+        Line2D([], [], marker="s", ls="", color="tab:red", label="BVHTree.ray_cast loop"),
+        Line2D([], [], marker="D", ls="", color="tab:orange", label="Scene.ray_cast loop"),
+        Line2D([], [], marker="^", ls="", color="tab:gray", label="Embree (embreex)"),
+        Line2D(
+            [],
+            [],
+            marker="P",
+            ls="",
+            color="tab:brown",
+            label="BVHTree.ray_cast loop on core.tessellation meshes",
+        ),
+    ]
     axes[1].legend(handles=legend, fontsize=8, loc="lower right")
-    fig.suptitle("Accuracy versus time: exact surfaces (core) and Blender's meshes "
-                 "(errors of 0 drawn at 1e-18)")
+    fig.suptitle(
+        "Accuracy versus time: exact surfaces (core) and Blender's meshes "
+        "(errors of 0 drawn at 1e-18)"
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=130)
 
@@ -651,17 +803,21 @@ def write_markdown(rows, path, args, notes):
     for note in notes:
         lines.append(f"> {note}")
         lines.append("")
-    lines += ["## Results", "",
-              "| case | method | largest distance | median distance | largest angle (°) | "
-              "median angle (°) | disagree | bound holds | s / M rays | × BVH |",
-              "|---|---|---|---|---|---|---|---|---|---|"]
+    lines += [
+        "## Results",
+        "",
+        "| case | method | largest distance | median distance | largest angle (°) | "
+        "median angle (°) | disagree | bound holds | s / M rays | × BVH |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for row in rows:
         lines.append(
             f"| {row['case']} | {row['method']} | {_fmt(row['max_distance'])} | "
             f"{_fmt(row['median_distance'])} | {_fmt(row['max_angle'])} | "
             f"{_fmt(row['median_angle'])} | {row['disagree']}/{row['compared']} | "
             f"{_fmt(row.get('bound_holds'))} | {row['seconds_per_million']:.3g} | "
-            f"{_fmt(row['vs_bvh'], 2) if np.isfinite(row['vs_bvh']) else '—'} |")
+            f"{_fmt(row['vs_bvh'], 2) if np.isfinite(row['vs_bvh']) else '—'} |"
+        )
     lines += ["", "## Reading it", ""]
     lines += [deformed_reading(rows) if item is DEFORMED_READING else item for item in READING]
     path.write_text("\n".join(lines) + "\n")
@@ -695,24 +851,30 @@ def deformed_reading(rows):
         "and a ray that skips a dip takes a farther crossing, which its bound (the accuracy "
         "of the crossing found) does not cover: the bound holds for "
         + ("; ".join(kept) if kept else "no setting")
-        + (f" and not for {'; '.join(broken)}" if broken else "") + ". "
-        + ("The twisted sphere maps onto itself, which the solver recognises and intersects "
-           "as S itself, so its rows measure that shortcut (the same digits at every "
-           "setting). " if same else "")
+        + (f" and not for {'; '.join(broken)}" if broken else "")
+        + ". "
+        + (
+            "The twisted sphere maps onto itself, which the solver recognises and intersects "
+            "as S itself, so its rows measure that shortcut (the same digits at every "
+            "setting). "
+            if same
+            else ""
+        )
         + "The refinement tolerance sets the bound; the error is second order in the bracket. "
         "Defaults stay: step 1/32, tolerance 1e-10 (`DEFORM_STEP_FRACTION`, "
-        "`DEFORM_RELATIVE_TOLERANCE`).")
+        "`DEFORM_RELATIVE_TOLERANCE`)."
+    )
 
 
 READING = [
     "- **Defaults.** Each default is the choice that keeps the error bound true and the digits "
-    "on the hard cases at a moderate cost. `formula=\"stable\"`: the textbook formula loses "
+    'on the hard cases at a moderate cost. `formula="stable"`: the textbook formula loses '
     "hit/miss decisions on the far tiny sphere (see its *disagree* column) and has no root "
-    "at all for a ray along a cone generator. `precision=\"float64\"`: float32 keeps ~7 digits "
+    'at all for a ray along a cone generator. `precision="float64"`: float32 keeps ~7 digits '
     "and, in NumPy, is not faster here (the casts cost what the narrower arithmetic saves: see "
     "the *s / M rays* column); secondary rays from float32 hits re-hit their own surface "
     "(the offset covers the hit's error, not the next float32 solve's). It is kept as a "
-    "measured option, not a recommendation. Torus `solver=\"closed_form_newton\"`: Sturm gives "
+    'measured option, not a recommendation. Torus `solver="closed_form_newton"`: Sturm gives '
     "the same digits on these rays at several times the cost (its value is certainty about root "
     "counts); closed form alone loses digits on thin tori.",
     "- **Where the bound itself fails** (*bound holds* = no): float32 roots seen from 1e6 "
@@ -762,21 +924,29 @@ def main(argv=None):
     parser.add_argument("--out", type=pathlib.Path, default=ROOT / "docs")
     parser.add_argument("--cases", nargs="*", help="only the cases whose name starts so")
     parser.add_argument("--no-blender", action="store_true", help="skip Blender and Embree")
-    parser.add_argument("--render-only", action="store_true",
-                        help="redraw accuracy.md/.png from the last run's accuracy.json")
+    parser.add_argument(
+        "--render-only",
+        action="store_true",
+        help="redraw accuracy.md/.png from the last run's accuracy.json",
+    )
     args = parser.parse_args(argv)
     if args.quick:
         args.rays, args.reference, args.blender_rays, args.repeats = 4000, 60, 2000, 1
     notes = []
     if bpy is None:
-        notes.append("bpy is not importable here: Blender's comparators were skipped. Run the "
-                     "script with the bpy venv's Python.")
+        notes.append(
+            "bpy is not importable here: Blender's comparators were skipped. Run the "
+            "script with the bpy venv's Python."
+        )
     if embree_scene is None:
-        message = ("embreex is not installed: the Embree comparator was skipped "
-                   "(`pip install embreex` adds it; it installs cleanly for Python 3.13).")
+        message = (
+            "embreex is not installed: the Embree comparator was skipped "
+            "(`pip install embreex` adds it; it installs cleanly for Python 3.13)."
+        )
         print("note: " + message)
         notes.append(message)
     import json
+
     if args.render_only:
         saved = json.loads((args.out / "accuracy.json").read_text())
         rows, notes = saved["rows"], saved["notes"]
@@ -797,10 +967,20 @@ def main(argv=None):
             rows += measure_tessellation(case, reference, timing, args)
     ratio_to_bvh(rows)
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "accuracy.json").write_text(json.dumps({
-        "rows": rows, "notes": notes,
-        "args": {key: getattr(args, key) for key in ("rays", "reference", "blender_rays",
-                                                     "repeats")}}, indent=1, default=float))
+    (args.out / "accuracy.json").write_text(
+        json.dumps(
+            {
+                "rows": rows,
+                "notes": notes,
+                "args": {
+                    key: getattr(args, key)
+                    for key in ("rays", "reference", "blender_rays", "repeats")
+                },
+            },
+            indent=1,
+            default=float,
+        )
+    )
     chart(rows, args.out / "accuracy.png")
     write_markdown(rows, args.out / "accuracy.md", args, notes)
     print(f"wrote {args.out / 'accuracy.md'} and {args.out / 'accuracy.png'}")

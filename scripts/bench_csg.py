@@ -92,27 +92,53 @@ def _node(kind, matrix, *operands):
 #: (name, tree, albedo): the objects; a tree is nested _node/_leaf tuples.
 SCENE = [
     ("floor", _leaf("plane", _placed((0.0, 0.0, -1.0))), (0.8, 0.8, 0.8)),
-    ("lens", _node("intersection", _placed((-2.4, 0.3, 0.0), ("y", 0.4)),
-                   _leaf("sphere", _placed((0.55, 0.0, 0.0)), radius=1.0),
-                   _leaf("sphere", _placed((-0.55, 0.0, 0.0)), radius=1.0)),
-     (0.55, 0.75, 0.95)),
-    ("drilled block", _node("difference", _placed((0.0, 0.6, -0.4), ("z", 0.5)),
-                            _leaf("box", size=(0.8, 0.8, 0.6)),
-                            _leaf("cylinder", radius=0.35, depth=2.0),
-                            _leaf("cylinder", _placed((0.0, 0.0, 0.0), ("x", np.pi / 2)),
-                                  radius=0.2, depth=2.0)),
-     (0.9, 0.55, 0.3)),
-    ("cut torus", _node("difference", _placed((2.3, -0.2, -0.55), ("x", 0.3)),
-                        _leaf("torus", major_radius=0.8, minor_radius=0.3),
-                        _leaf("box", _placed((0.0, 0.0, 0.6)), size=(1.5, 1.5, 0.55))),
-     (0.35, 0.8, 0.45)),
-    ("capsule", _node("difference", _placed((0.3, 2.8, -0.2), ("y", 0.7)),
-                      _node("union", np.eye(4),
-                            _leaf("sphere", _placed((0.0, 0.0, 0.6)), radius=0.5),
-                            _leaf("cylinder", radius=0.5, depth=1.2),
-                            _leaf("sphere", _placed((0.0, 0.0, -0.6)), radius=0.5)),
-                      _leaf("sphere", _placed((0.4, 0.0, 0.6)), radius=0.35)),
-     (0.85, 0.4, 0.75)),
+    (
+        "lens",
+        _node(
+            "intersection",
+            _placed((-2.4, 0.3, 0.0), ("y", 0.4)),
+            _leaf("sphere", _placed((0.55, 0.0, 0.0)), radius=1.0),
+            _leaf("sphere", _placed((-0.55, 0.0, 0.0)), radius=1.0),
+        ),
+        (0.55, 0.75, 0.95),
+    ),
+    (
+        "drilled block",
+        _node(
+            "difference",
+            _placed((0.0, 0.6, -0.4), ("z", 0.5)),
+            _leaf("box", size=(0.8, 0.8, 0.6)),
+            _leaf("cylinder", radius=0.35, depth=2.0),
+            _leaf("cylinder", _placed((0.0, 0.0, 0.0), ("x", np.pi / 2)), radius=0.2, depth=2.0),
+        ),
+        (0.9, 0.55, 0.3),
+    ),
+    (
+        "cut torus",
+        _node(
+            "difference",
+            _placed((2.3, -0.2, -0.55), ("x", 0.3)),
+            _leaf("torus", major_radius=0.8, minor_radius=0.3),
+            _leaf("box", _placed((0.0, 0.0, 0.6)), size=(1.5, 1.5, 0.55)),
+        ),
+        (0.35, 0.8, 0.45),
+    ),
+    (
+        "capsule",
+        _node(
+            "difference",
+            _placed((0.3, 2.8, -0.2), ("y", 0.7)),
+            _node(
+                "union",
+                np.eye(4),
+                _leaf("sphere", _placed((0.0, 0.0, 0.6)), radius=0.5),
+                _leaf("cylinder", radius=0.5, depth=1.2),
+                _leaf("sphere", _placed((0.0, 0.0, -0.6)), radius=0.5),
+            ),
+            _leaf("sphere", _placed((0.4, 0.0, 0.6)), radius=0.35),
+        ),
+        (0.85, 0.4, 0.75),
+    ),
 ]
 
 _PRIMITIVES = {
@@ -122,8 +148,7 @@ _PRIMITIVES = {
     "cylinder": lambda p: core.Cylinder(p["radius"], p["depth"]),
     "torus": lambda p: core.Torus(p["major_radius"], p["minor_radius"]),
 }
-_NODES = {"union": core.Union, "intersection": core.Intersection,
-          "difference": core.Difference}
+_NODES = {"union": core.Union, "intersection": core.Intersection, "difference": core.Difference}
 
 
 def surface_of(tree):
@@ -161,27 +186,38 @@ def pov_of(tree):
 
 def build(width, height):
     """(scene, camera, lights, albedo) in our core."""
-    scene = core.Scene([core.Instance(surface_of(tree), np.eye(4), name)
-                        for name, tree, _ in SCENE])
-    camera = Camera(matrix_world=tuple(map(tuple, look_at(CAMERA_LOCATION, CAMERA_TARGET))),
-                    lens=CAMERA_LENS, resolution_x=width, resolution_y=height,
-                    clip_start=0.01, clip_end=1e9)
-    lights = [Light("POINT", watts, location=location, name=name)
-              for name, location, watts in LIGHTS]
+    scene = core.Scene(
+        [core.Instance(surface_of(tree), np.eye(4), name) for name, tree, _ in SCENE]
+    )
+    camera = Camera(
+        matrix_world=tuple(map(tuple, look_at(CAMERA_LOCATION, CAMERA_TARGET))),
+        lens=CAMERA_LENS,
+        resolution_x=width,
+        resolution_y=height,
+        clip_start=0.01,
+        clip_end=1e9,
+    )
+    lights = [
+        Light("POINT", watts, location=location, name=name) for name, location, watts in LIGHTS
+    ]
     return scene, camera, lights, [albedo for *_, albedo in SCENE]
 
 
 def write_pov(path, camera):
     """The scene as a POV-Ray 3.7 file: shaded, or flat object ids with ``INDEX=1``."""
-    lines = pov_header(camera, LIGHTS, [
-        "Written by scripts/bench_csg.py: the same CSG, camera rays and lights as our render."])
+    lines = pov_header(
+        camera,
+        LIGHTS,
+        ["Written by scripts/bench_csg.py: the same CSG, camera rays and lights as our render."],
+    )
     for index, (name, tree, albedo) in enumerate(SCENE):
         flat = (index + 1) / 16.0
         lines.append(
             f"object {{ {pov_of(tree)}\n"
             f"  #if (INDEX) pigment {{ rgb <{flat!r}, 0, 0> }} finish {{ ambient 1 diffuse 0 }}\n"
             f"  #else pigment {{ rgb {_vector(albedo)} }} finish {{ ambient 0.05 diffuse 0.8 }}"
-            f" #end\n}}  // {name}")
+            f" #end\n}}  // {name}"
+        )
     with open(path, "w") as handle:
         handle.write("\n".join(lines) + "\n")
     return path
@@ -203,14 +239,18 @@ def time_ours(scene, camera, lights, albedo, passes, repeat):
 def side_by_side(path, ours_shaded, pov_rgba, mismatch):
     """Write ours | POV-Ray | where coverage differs, as one PNG (matplotlib)."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     ours = np.clip(ours_shaded[..., :3], 0.0, 1.0) ** (1 / 2.2)
     theirs = (pov_rgba[..., :3] / 255.0) ** (1 / 2.2)
     figure, axes = plt.subplots(1, 3, figsize=(15, 3.4), dpi=100)
-    for axis, image, title in ((axes[0], ours, "ours (core.csg)"),
-                               (axes[1], theirs, "POV-Ray 3.7"),
-                               (axes[2], mismatch, "object ids differ")):
+    for axis, image, title in (
+        (axes[0], ours, "ours (core.csg)"),
+        (axes[1], theirs, "POV-Ray 3.7"),
+        (axes[2], mismatch, "object ids differ"),
+    ):
         axis.imshow(image, cmap="gray_r" if image.ndim == 2 else None, interpolation="nearest")
         axis.set_title(title)
         axis.axis("off")
@@ -233,12 +273,18 @@ def accuracy(count, rng):
         hits = solid.intersect(rays)
         exact = exact_first(solid, rays.origins, rays.directions)
         both = hits.hit & np.isfinite(exact)
-        distance = np.abs(hits.t[both] - exact[both])          # unit directions
-        rows.append(dict(object=name, rays=count, hits=int(hits.hit.sum()),
-                         hit_disagreements=int((hits.hit != np.isfinite(exact)).sum()),
-                         max_distance=float(distance.max()) if distance.size else 0.0,
-                         max_bound=float(hits.error[both].max()) if distance.size else 0.0,
-                         covered=bool(np.all(distance <= hits.error[both]))))
+        distance = np.abs(hits.t[both] - exact[both])  # unit directions
+        rows.append(
+            dict(
+                object=name,
+                rays=count,
+                hits=int(hits.hit.sum()),
+                hit_disagreements=int((hits.hit != np.isfinite(exact)).sum()),
+                max_distance=float(distance.max()) if distance.size else 0.0,
+                max_bound=float(hits.error[both].max()) if distance.size else 0.0,
+                covered=bool(np.all(distance <= hits.error[both])),
+            )
+        )
     return rows
 
 
@@ -253,8 +299,9 @@ def mesh_quality(mesh):
     face = np.repeat(np.arange(mesh.face_count), mesh.face_sizes)
     corner = np.arange(mesh.corner_verts.size)
     ends = np.repeat(mesh.loop_starts + mesh.face_sizes, mesh.face_sizes)
-    following = np.where(corner + 1 == ends, np.repeat(mesh.loop_starts, mesh.face_sizes),
-                         corner + 1)
+    following = np.where(
+        corner + 1 == ends, np.repeat(mesh.loop_starts, mesh.face_sizes), corner + 1
+    )
     count = len(mesh.vertices)
     directed = mesh.corner_verts * count + mesh.corner_verts[following]
     reverse = mesh.corner_verts[following] * count + mesh.corner_verts
@@ -271,6 +318,7 @@ def mesh_rows(names=None, tolerances=MESH_TOLERANCES, modes=(True, False)):
     """Preview meshes of the scene's CSG objects: one row per object, tolerance and mode."""
     from core.csg.formula import csg_formula
     from core.tessellation import tessellate
+
     rows = []
     for name, tree, _ in SCENE[1:]:
         if names is not None and name not in names:
@@ -285,11 +333,19 @@ def mesh_rows(names=None, tolerances=MESH_TOLERANCES, modes=(True, False)):
                 mesh = tessellate(formula, tolerance, sharp=sharp)
                 seconds = time.process_time() - began
                 closed, against, against_area = mesh_quality(mesh)
-                rows.append(dict(object=name, relative=relative, sharp=sharp,
-                                 faces=int(mesh.face_count),
-                                 ratio=float(mesh.max_deviation / tolerance), closed=closed,
-                                 against=against, against_area=against_area,
-                                 seconds=seconds))
+                rows.append(
+                    dict(
+                        object=name,
+                        relative=relative,
+                        sharp=sharp,
+                        faces=int(mesh.face_count),
+                        ratio=float(mesh.max_deviation / tolerance),
+                        closed=closed,
+                        against=against,
+                        against_area=against_area,
+                        seconds=seconds,
+                    )
+                )
                 print(f"[bench_csg] mesh {rows[-1]}", flush=True)
     return rows
 
@@ -304,7 +360,7 @@ def mesh_markdown(rows, command):
         "and negation of its primitives' defining functions) by the interval octree, at "
         "tolerance = rel × half the largest side of its box; one process, CPU seconds. "
         "*Sharp*: vertices at creases and corners placed by the QEF of their edge crossings "
-        "and exact normals (Ju et al., \"Dual contouring of Hermite data\", 2002), then moved "
+        'and exact normals (Ju et al., "Dual contouring of Hermite data", 2002), then moved '
         "onto the crease by local QEFs; *before*: the same octree with `sharp=False`, each "
         "vertex Newton-projected from the mean of its crossings (it cuts across the creases, "
         "and the refinement there explodes). Deviation: the octree's certified measurement "
@@ -317,11 +373,13 @@ def mesh_markdown(rows, command):
         "| --- | ---: | --- | ---: | ---: | --- | ---: | ---: | ---: |",
     ]
     for row in rows:
-        lines.append(f"| {row['object']} | {row['relative']:g} | "
-                     f"{'sharp' if row['sharp'] else 'before'} | {row['faces']:,} | "
-                     f"{row['ratio']:.3f} | {'yes' if row['closed'] else 'NO'} | "
-                     f"{row['against']:,} | {100 * row['against_area']:.2f} % | "
-                     f"{row['seconds']:.2f} |")
+        lines.append(
+            f"| {row['object']} | {row['relative']:g} | "
+            f"{'sharp' if row['sharp'] else 'before'} | {row['faces']:,} | "
+            f"{row['ratio']:.3f} | {'yes' if row['closed'] else 'NO'} | "
+            f"{row['against']:,} | {100 * row['against_area']:.2f} % | "
+            f"{row['seconds']:.2f} |"
+        )
     lines += [
         "",
         "Corner normals are exact: ∇F at a vertex off the creases; at a crease vertex (and on "
@@ -353,7 +411,8 @@ def markdown(report):
         "`core.Union`, `core.Intersection` and `core.Difference` combine closed solids by "
         "interval logic along each ray (see `core/csg/`). Measured by "
         f"`.venv/bpy-5.2.3/bin/python {report['command'].strip()}` on this machine; the scene: "
-        + ", ".join(report["objects"]) + " (a lens of two spheres, a block drilled by two "
+        + ", ".join(report["objects"])
+        + " (a lens of two spheres, a block drilled by two "
         "cylinders, a torus cut by a box, a capsule minus a sphere), two point lights with "
         "shadows.",
         "",
@@ -368,14 +427,18 @@ def markdown(report):
         "| --- | ---: | ---: | ---: | ---: | ---: | --- |",
     ]
     for row in report.get("accuracy", []):
-        lines.append(f"| {row['object']} | {row['rays']} | {row['hits']} | "
-                     f"{row['hit_disagreements']} | {row['max_distance']:.2e} | "
-                     f"{row['max_bound']:.2e} | {'yes' if row['covered'] else 'NO'} |")
+        lines.append(
+            f"| {row['object']} | {row['rays']} | {row['hits']} | "
+            f"{row['hit_disagreements']} | {row['max_distance']:.2e} | "
+            f"{row['max_bound']:.2e} | {'yes' if row['covered'] else 'NO'} |"
+        )
     lines += ["", "## Speed and coverage against POV-Ray 3.7", ""]
     pov = report["povray"]
     if pov is None:
-        lines.append(f"POV-Ray was not installed: ours alone took {report['ours_seconds']:.2f} s "
-                     f"for the shaded {report['width']}×{report['height']} frame on one thread.")
+        lines.append(
+            f"POV-Ray was not installed: ours alone took {report['ours_seconds']:.2f} s "
+            f"for the shaded {report['width']}×{report['height']} frame on one thread."
+        )
     else:
         comparison = pov["comparison"]
         lines += [
@@ -396,8 +459,9 @@ def markdown(report):
             "watts.)",
         ]
     if report.get("meshes"):
-        lines += [""] + mesh_markdown(report["meshes"],
-                                      report.get("mesh_command", report["command"]))
+        lines += [""] + mesh_markdown(
+            report["meshes"], report.get("mesh_command", report["command"])
+        )
     lines += [
         "",
         "## How",
@@ -422,12 +486,19 @@ def main(argv):
     parser.add_argument("--repeat", type=int, default=2)
     parser.add_argument("--povray", default=shutil.which("povray"))
     parser.add_argument("--out", default=os.path.join(REPO, "docs", "benchmarks"))
-    parser.add_argument("--reference", type=int, default=200,
-                        help="random rays per object for the mpmath accuracy check")
+    parser.add_argument(
+        "--reference",
+        type=int,
+        default=200,
+        help="random rays per object for the mpmath accuracy check",
+    )
     parser.add_argument("--report", default=os.path.join(REPO, "docs", "csg.md"))
-    parser.add_argument("--mesh-only", action="store_true",
-                        help="measure the preview meshes only; keep the render and accuracy "
-                             "results of csg_render.json")
+    parser.add_argument(
+        "--mesh-only",
+        action="store_true",
+        help="measure the preview meshes only; keep the render and accuracy "
+        "results of csg_render.json",
+    )
     args = parser.parse_args(argv)
     if args.mesh_only:
         path = os.path.join(args.out, "csg_render.json")
@@ -436,8 +507,7 @@ def main(argv):
         with open(path) as handle:
             report = json.load(handle)
         report["meshes"] = mesh_rows()
-        report["mesh_command"] = "scripts/bench_csg.py " + " ".join(
-            a for a in argv if a != "--out")
+        report["mesh_command"] = "scripts/bench_csg.py " + " ".join(a for a in argv if a != "--out")
         with open(path, "w") as handle:
             json.dump(report, handle, indent=1)
         with open(args.report, "w") as handle:
@@ -450,9 +520,14 @@ def main(argv):
     _, indexed = time_ours(scene, camera, lights, albedo, ["index"], 1)
     index_image = indexed.passes["index"]
     print(f"[bench_csg] ours shaded, 1 thread: {ours_seconds:.2f} s", flush=True)
-    report = dict(command="scripts/bench_csg.py " + " ".join(a for a in argv if a != "--out"),
-                  width=args.width, height=args.height, ours_seconds=ours_seconds,
-                  objects=[name for name, *_ in SCENE], povray=None)
+    report = dict(
+        command="scripts/bench_csg.py " + " ".join(a for a in argv if a != "--out"),
+        width=args.width,
+        height=args.height,
+        ours_seconds=ours_seconds,
+        objects=[name for name, *_ in SCENE],
+        povray=None,
+    )
     os.makedirs(args.out, exist_ok=True)
     if args.povray and os.path.exists(args.povray):
         folder = tempfile.mkdtemp(prefix="bench-csg-")
@@ -464,19 +539,33 @@ def main(argv):
         _, pov_index, _ = run_povray(args.povray, pov_path, args.width, args.height, index=True)
         comparison = coverage(index_image, pov_shaded, pov_index)
         # Object ids as ``coverage`` reads them: where they differ (misses are id −1).
-        pov_ids = np.where(pov_index[..., 3] > 127, np.rint(
-            pov_index[..., 0].astype(float) / 255.0 * 16.0).astype(int) - 1, -1)
+        pov_ids = np.where(
+            pov_index[..., 3] > 127,
+            np.rint(pov_index[..., 0].astype(float) / 255.0 * 16.0).astype(int) - 1,
+            -1,
+        )
         mismatch = pov_ids != index_image
-        side_by_side(os.path.join(args.out, "csg_render.png"), shaded.passes["shaded"],
-                     pov_shaded, mismatch)
-        report["povray"] = dict(seconds=min(times), rounds=times, comparison=comparison,
-                                ratio=ours_seconds / min(times),
-                                pov_file=pathlib.Path(pov_path).read_text())
-        print(f"[bench_csg] povray +WT1: {min(times):.2f} s; ours / POV-Ray "
-              f"{ours_seconds / min(times):.2f}; {comparison}", flush=True)
+        side_by_side(
+            os.path.join(args.out, "csg_render.png"), shaded.passes["shaded"], pov_shaded, mismatch
+        )
+        report["povray"] = dict(
+            seconds=min(times),
+            rounds=times,
+            comparison=comparison,
+            ratio=ours_seconds / min(times),
+            pov_file=pathlib.Path(pov_path).read_text(),
+        )
+        print(
+            f"[bench_csg] povray +WT1: {min(times):.2f} s; ours / POV-Ray "
+            f"{ours_seconds / min(times):.2f}; {comparison}",
+            flush=True,
+        )
     else:
-        print("[bench_csg] povray is not installed (apt-get install povray): only our render "
-              "was timed", flush=True)
+        print(
+            "[bench_csg] povray is not installed (apt-get install povray): only our render "
+            "was timed",
+            flush=True,
+        )
     report["accuracy"] = accuracy(args.reference, np.random.default_rng(13))
     for row in report["accuracy"]:
         print(f"[bench_csg] {row}", flush=True)

@@ -41,7 +41,7 @@ try:
     import bpy  # noqa: F401  (gives mathutils)
     from mathutils import Vector
     from mathutils.bvhtree import BVHTree
-except ImportError:                                      # pragma: no cover - needs bpy
+except ImportError:  # pragma: no cover - needs bpy
     BVHTree = None
 
 GOAL = 0.5
@@ -53,10 +53,16 @@ MESH_TOLERANCE = 1e-3
 #: onto itself by a twist about any axis through its centre, which ``DeformedSurface`` then
 #: intersects as S directly (D(S) = S) — a shortcut, not the deformed intersector this measures.
 #: So the round solid is an ellipsoid, and no row is such a case.
-DEFORMATIONS = [("TWIST", "X", np.pi / 2, (0.0, 1.0)), ("BEND", "Z", np.pi / 3, (0.0, 1.0)),
-                ("TAPER", "Z", 0.6, (0.0, 1.0)), ("STRETCH", "Z", 0.4, (0.0, 1.0))]
-SURFACES = [("ellipsoid", lambda: Quadric.from_kind("ELLIPSOID", (1.0, 0.75, 0.5), None)),
-            ("torus", lambda: Torus(1.0, 0.25))]
+DEFORMATIONS = [
+    ("TWIST", "X", np.pi / 2, (0.0, 1.0)),
+    ("BEND", "Z", np.pi / 3, (0.0, 1.0)),
+    ("TAPER", "Z", 0.6, (0.0, 1.0)),
+    ("STRETCH", "Z", 0.4, (0.0, 1.0)),
+]
+SURFACES = [
+    ("ellipsoid", lambda: Quadric.from_kind("ELLIPSOID", (1.0, 0.75, 0.5), None)),
+    ("torus", lambda: Torus(1.0, 0.25)),
+]
 
 
 def deformed_surface(surface, mode, axis, factor, limits, **options):
@@ -80,8 +86,9 @@ def mesh_tree(surface, deformed):
     mesh = tessellate(surface, MESH_TOLERANCE)
     vertices = deformed.deform(mesh.vertices)
     starts = np.concatenate([[0], np.cumsum(mesh.face_sizes)[:-1]])
-    polygons = [mesh.corner_verts[s:s + n].tolist()
-                for s, n in zip(starts, mesh.face_sizes, strict=True)]
+    polygons = [
+        mesh.corner_verts[s : s + n].tolist() for s, n in zip(starts, mesh.face_sizes, strict=True)
+    ]
     return BVHTree.FromPolygons(vertices.tolist(), polygons), len(polygons)
 
 
@@ -113,19 +120,21 @@ def measure(name, make_surface, deformation, args, seed):
     rng = np.random.default_rng(seed)
     origins, directions = aimed_rays(rng, args.rays, lo, hi)
     rays = Rays(origins, directions)
-    ours.pieces()                                  # the pieces' BVH, built once per surface
+    ours.pieces()  # the pieces' BVH, built once per surface
     tree, faces = mesh_tree(surface, ours)
     loop_seconds, t_mesh = best_time(lambda: bvh_loop(tree, origins, directions), args.repeats)
-    our_seconds, (hits, stats) = best_time(lambda: ours.intersect_with_stats(rays),
-                                           args.repeats)
+    our_seconds, (hits, stats) = best_time(lambda: ours.intersect_with_stats(rays), args.repeats)
     subset = slice(0, args.march_rays)
     sub_rays = Rays(origins[subset], directions[subset])
     march_seconds, old = best_time(lambda: march.intersect(sub_rays), 1)
     new = hits.take(np.arange(args.march_rays))
     both = old.hit & new.hit
     row = {
-        "case": f"{mode.lower()} {name}", "rays": args.rays, "faces": faces,
-        "loop_us": 1e6 * loop_seconds / args.rays, "ours_us": 1e6 * our_seconds / args.rays,
+        "case": f"{mode.lower()} {name}",
+        "rays": args.rays,
+        "faces": faces,
+        "loop_us": 1e6 * loop_seconds / args.rays,
+        "ours_us": 1e6 * our_seconds / args.rays,
         "march_us": 1e6 * march_seconds / args.march_rays,
         "ratio": loop_seconds / our_seconds,
         "march_ratio": (loop_seconds / args.rays) / (march_seconds / args.march_rays),
@@ -138,11 +147,14 @@ def measure(name, make_surface, deformation, args, seed):
         "evaluations_per_ray": stats.evaluations / args.rays,
         "march_ranges": stats.march_ranges,
     }
-    print(f"  {row['case']:16s} loop {row['loop_us']:6.2f} µs/ray  ours {row['ours_us']:7.2f} "
-          f"µs/ray  ratio {row['ratio']:.3f}  march {row['march_us']:9.1f} µs/ray "
-          f"(ratio {row['march_ratio']:.2e})  disagree mesh {row['mesh_disagree']}, "
-          f"march {row['march_disagree']}/{args.march_rays} (max |Δt| "
-          f"{row['march_max_dt']:.1e})", flush=True)
+    print(
+        f"  {row['case']:16s} loop {row['loop_us']:6.2f} µs/ray  ours {row['ours_us']:7.2f} "
+        f"µs/ray  ratio {row['ratio']:.3f}  march {row['march_us']:9.1f} µs/ray "
+        f"(ratio {row['march_ratio']:.2e})  disagree mesh {row['mesh_disagree']}, "
+        f"march {row['march_disagree']}/{args.march_rays} (max |Δt| "
+        f"{row['march_max_dt']:.1e})",
+        flush=True,
+    )
     return row
 
 
@@ -159,7 +171,7 @@ def markdown(rows, args, command):
         "by D; BVH built once, not timed); *ours* is `DeformedSurface.intersect` on the same rays "
         "(points, normals, uv, error bounds; the pieces' BVH built once, not timed). *ratio* = "
         "our rays/s ÷ the loop's (goal ≥ 0.5). *march*: the original whole-ray chord march "
-        f"(`method=\"march\"`) on the first {args.march_rays} rays, timed once; *disagree* counts "
+        f'(`method="march"`) on the first {args.march_rays} rays, timed once; *disagree* counts '
         "hit/miss differences (against the mesh: its silhouettes; against the march: both "
         "follow the same curves).",
         "",
@@ -174,7 +186,8 @@ def markdown(rows, args, command):
             f"{'yes' if r['ratio'] >= GOAL else 'no'} | {r['march_us']:.0f} | "
             f"{r['march_ratio']:.1e} | {r['march_us'] / r['ours_us']:.0f}× | "
             f"{r['mesh_disagree']}/{r['rays']} | {r['march_disagree']}/{r['march_rays']} | "
-            f"{r['march_max_dt']:.1e} | {r['samples_per_ray']:.1f} |")
+            f"{r['march_max_dt']:.1e} | {r['samples_per_ray']:.1f} |"
+        )
     ratios = np.array([r["ratio"] for r in rows])
     samples = np.array([r["samples_per_ray"] for r in rows])
     evaluations = np.array([r["evaluations_per_ray"] for r in rows])
@@ -212,20 +225,33 @@ def main(argv=None):
     rows = []
     for s_index, (name, make_surface) in enumerate(SURFACES):
         for d_index, deformation in enumerate(DEFORMATIONS):
-            rows.append(measure(name, make_surface, deformation, args,
-                                seed=9000 + 10 * s_index + d_index))
-    targets = [{
-        "name": f"deformed {r['case']}: intersect vs BVHTree.ray_cast loop",
-        "ratio": round(r["ratio"], 4), "goal": GOAL, "better": "higher",
-        "met": bool(r["ratio"] >= GOAL),
-        "note": (f"{r['ours_us']:.1f} µs/ray vs the loop's {r['loop_us']:.2f} µs/ray on a "
-                 f"{r['faces']}-face mesh; the old march {r['march_us']:.0f} µs/ray "
-                 f"(ratio {r['march_ratio']:.1e}); {r['samples_per_ray']:.1f} samples of "
-                 f"F(D⁻¹(o + t·d)) per ray"),
-    } for r in rows]
+            rows.append(
+                measure(name, make_surface, deformation, args, seed=9000 + 10 * s_index + d_index)
+            )
+    targets = [
+        {
+            "name": f"deformed {r['case']}: intersect vs BVHTree.ray_cast loop",
+            "ratio": round(r["ratio"], 4),
+            "goal": GOAL,
+            "better": "higher",
+            "met": bool(r["ratio"] >= GOAL),
+            "note": (
+                f"{r['ours_us']:.1f} µs/ray vs the loop's {r['loop_us']:.2f} µs/ray on a "
+                f"{r['faces']}-face mesh; the old march {r['march_us']:.0f} µs/ray "
+                f"(ratio {r['march_ratio']:.1e}); {r['samples_per_ray']:.1f} samples of "
+                f"F(D⁻¹(o + t·d)) per ray"
+            ),
+        }
+        for r in rows
+    ]
     text = markdown(rows, args, command)
-    report = {"title": "Deformed surfaces vs BVHTree.ray_cast", "command": command,
-              "targets": targets, "markdown": text, "rows": rows}
+    report = {
+        "title": "Deformed surfaces vs BVHTree.ray_cast",
+        "command": command,
+        "targets": targets,
+        "markdown": text,
+        "rows": rows,
+    }
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "scale_deformed.json").write_text(json.dumps(report, indent=1))
     print(text)

@@ -34,16 +34,22 @@ MODULE = "bl_ext.user_default.analytic_surfaces"
 
 
 def _bench_render():
-    spec = importlib.util.spec_from_file_location("_bench_render",
-                                                  os.path.join(HERE, "bench_render.py"))
+    spec = importlib.util.spec_from_file_location(
+        "_bench_render", os.path.join(HERE, "bench_render.py")
+    )
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
 
 
 def set_passes(view_layer, **on):
-    for name in ("use_pass_combined", "use_pass_z", "use_pass_normal", "use_pass_object_index",
-                 "use_pass_uv"):
+    for name in (
+        "use_pass_combined",
+        "use_pass_z",
+        "use_pass_normal",
+        "use_pass_object_index",
+        "use_pass_uv",
+    ):
         setattr(view_layer, name, bool(on.get(name, False)))
 
 
@@ -64,6 +70,7 @@ def main(argv):
     bench = _bench_render()
     import bpy
     import addon_utils
+
     try:
         bench.install(bpy)
         bench.build_scene(bpy, args.width, args.height)
@@ -90,15 +97,26 @@ def main(argv):
         depth_seconds = timed(bpy.ops.render.render)
         depth = engine.last_report()
         row = dict(
-            bpy=bpy.app.version_string, size=[args.width, args.height], repeat=args.repeat,
-            f12_wall=best["f12"][0], f12_cpu=best["f12"][1],
-            operator_wall=best["operator"][0], operator_cpu=best["operator"][1],
+            bpy=bpy.app.version_string,
+            size=[args.width, args.height],
+            repeat=args.repeat,
+            f12_wall=best["f12"][0],
+            f12_cpu=best["f12"][1],
+            operator_wall=best["operator"][0],
+            operator_cpu=best["operator"][1],
             operator_over_f12_cpu=best["operator"][1] / best["f12"][1],
-            depth_only_wall=depth_seconds[0], depth_only_line=depth["line"],
-            depth_only_computed=depth["computed"], depth_only_skipped=depth["skipped"],
-            depth_only_stats={key: depth["stats"][key] for key in (
-                "camera_rays", "shadow_rays", "geometry_evaluations")},
-            depth_only_plan=depth["plan"], runs=runs, load=os.getloadavg()[0])
+            depth_only_wall=depth_seconds[0],
+            depth_only_line=depth["line"],
+            depth_only_computed=depth["computed"],
+            depth_only_skipped=depth["skipped"],
+            depth_only_stats={
+                key: depth["stats"][key]
+                for key in ("camera_rays", "shadow_rays", "geometry_evaluations")
+            },
+            depth_only_plan=depth["plan"],
+            runs=runs,
+            load=os.getloadavg()[0],
+        )
         print(json.dumps(row, indent=1), flush=True)
         if args.json:
             with open(args.json, "w") as handle:

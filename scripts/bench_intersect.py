@@ -30,8 +30,9 @@ PRIMITIVES = {
     "Cone(1, 0, 2)": Cone(1.0, 0.0, 2.0),
     "Torus(1, 0.25)": Torus(1.0, 0.25),
     "Quadric ellipsoid (3, 1, 0.5)": Quadric.from_kind("ELLIPSOID", (3.0, 1.0, 0.5), None),
-    "Quadric hyperboloid, clipped": Quadric.from_kind("HYPERBOLOID_ONE_SHEET", (1, 1, 1),
-                                                      (2, 2, 2)),
+    "Quadric hyperboloid, clipped": Quadric.from_kind(
+        "HYPERBOLOID_ONE_SHEET", (1, 1, 1), (2, 2, 2)
+    ),
 }
 
 
@@ -57,8 +58,9 @@ def best_time(function, repeats):
 def textbook_sphere(rays):
     """Baseline kernel: textbook quadratic of the unit sphere, no geometry."""
     o, d = rays.origins, rays.directions
-    return solve_quadratic_textbook(np.einsum("ij,ij->i", d, d), np.einsum("ij,ij->i", o, d),
-                                    np.einsum("ij,ij->i", o, o) - 1.0)
+    return solve_quadratic_textbook(
+        np.einsum("ij,ij->i", d, d), np.einsum("ij,ij->i", o, d), np.einsum("ij,ij->i", o, o) - 1.0
+    )
 
 
 def main(argv=None):
@@ -78,11 +80,22 @@ def main(argv=None):
         hits = surface.intersect(rays)
         t_intersect = best_time(lambda: surface.intersect(rays), args.repeats)
         t_occluded = best_time(lambda: surface.occluded(rays), args.repeats)
-        rows.append((name, hits.hit.mean(), count / t_intersect, count / t_occluded,
-                     t_intersect / baseline, t_occluded / baseline))
-        print(f"{name:32s} hit {hits.hit.mean():5.1%}  intersect {count / t_intersect / 1e6:6.2f} "
-              f"M rays/s ({t_intersect / baseline:5.1f}x baseline)  occluded "
-              f"{count / t_occluded / 1e6:6.2f} M rays/s", flush=True)
+        rows.append(
+            (
+                name,
+                hits.hit.mean(),
+                count / t_intersect,
+                count / t_occluded,
+                t_intersect / baseline,
+                t_occluded / baseline,
+            )
+        )
+        print(
+            f"{name:32s} hit {hits.hit.mean():5.1%}  intersect {count / t_intersect / 1e6:6.2f} "
+            f"M rays/s ({t_intersect / baseline:5.1f}x baseline)  occluded "
+            f"{count / t_occluded / 1e6:6.2f} M rays/s",
+            flush=True,
+        )
 
     args.out.mkdir(parents=True, exist_ok=True)
     lines = [
@@ -103,8 +116,10 @@ def main(argv=None):
         "|---|---:|---:|---:|---:|---:|",
     ]
     for name, rate, speed_i, speed_o, ratio_i, ratio_o in rows:
-        lines.append(f"| {name} | {rate:.1%} | {speed_i / 1e6:.2f} | {ratio_i:.1f} | "
-                     f"{speed_o / 1e6:.2f} | {ratio_o:.1f} |")
+        lines.append(
+            f"| {name} | {rate:.1%} | {speed_i / 1e6:.2f} | {ratio_i:.1f} | "
+            f"{speed_o / 1e6:.2f} | {ratio_o:.1f} |"
+        )
     lines += ["", "![intersection speed](intersect.png)", ""]
     (args.out / "intersect.md").write_text("\n".join(lines))
     _chart(rows, count / baseline, args.out / "intersect.png")
@@ -113,20 +128,28 @@ def main(argv=None):
 
 def _cores():
     import os
+
     return os.cpu_count()
 
 
 def _chart(rows, baseline_speed, path):
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     names = [row[0] for row in rows]
     positions = np.arange(len(rows))
     figure, axes = plt.subplots(figsize=(8, 4), dpi=120)
     axes.barh(positions - 0.2, [row[2] / 1e6 for row in rows], height=0.4, label="intersect")
     axes.barh(positions + 0.2, [row[3] / 1e6 for row in rows], height=0.4, label="occluded")
-    axes.axvline(baseline_speed / 1e6, color="k", linestyle="--", linewidth=1,
-                 label="baseline: textbook sphere kernel")
+    axes.axvline(
+        baseline_speed / 1e6,
+        color="k",
+        linestyle="--",
+        linewidth=1,
+        label="baseline: textbook sphere kernel",
+    )
     axes.set_yticks(positions, names)
     axes.invert_yaxis()
     axes.set_xscale("log")

@@ -57,8 +57,9 @@ OTHERS = {
     "Cone(1, 0, 2)": Cone(1.0, 0.0, 2.0),
     "Torus(1, 0.25)": Torus(1.0, 0.25),
     "Quadric ellipsoid (3, 1, 0.5)": Quadric.from_kind("ELLIPSOID", (3.0, 1.0, 0.5), None),
-    "Quadric hyperboloid, clipped": Quadric.from_kind("HYPERBOLOID_ONE_SHEET", (1, 1, 1),
-                                                      (2, 2, 2)),
+    "Quadric hyperboloid, clipped": Quadric.from_kind(
+        "HYPERBOLOID_ONE_SHEET", (1, 1, 1), (2, 2, 2)
+    ),
 }
 
 
@@ -70,16 +71,21 @@ def uv_sphere(segments, rings, radius=1.0):
     """
     phi = np.arange(segments) * (2.0 * np.pi / segments)
     theta = np.arange(1, rings) * (np.pi / rings)
-    loops = np.stack([np.outer(np.sin(theta), np.cos(phi)), np.outer(np.sin(theta), np.sin(phi)),
-                      np.repeat(np.cos(theta)[:, None], segments, axis=1)], axis=-1)
+    loops = np.stack(
+        [
+            np.outer(np.sin(theta), np.cos(phi)),
+            np.outer(np.sin(theta), np.sin(phi)),
+            np.repeat(np.cos(theta)[:, None], segments, axis=1),
+        ],
+        axis=-1,
+    )
     vertices = np.vstack([[0.0, 0.0, 1.0], loops.reshape(-1, 3), [0.0, 0.0, -1.0]]) * radius
     j = np.arange(segments)
     j_next = (j + 1) % segments
     faces = np.stack([np.zeros(segments, dtype=np.int64), 1 + j, 1 + j_next], axis=1).tolist()
     for ring in range(rings - 2):
         upper, lower = 1 + ring * segments, 1 + (ring + 1) * segments
-        faces += np.stack([upper + j, lower + j, lower + j_next, upper + j_next],
-                          axis=1).tolist()
+        faces += np.stack([upper + j, lower + j, lower + j_next, upper + j_next], axis=1).tolist()
     south, last = len(vertices) - 1, 1 + (rings - 2) * segments
     faces += np.stack([last + j, np.full(segments, south), last + j_next], axis=1).tolist()
     return vertices, faces
@@ -94,8 +100,7 @@ def aimed_at_sphere(rng, count, inner=0.9, distance=5.0):
     directions = rng.normal(size=(count, 3))
     directions /= np.linalg.norm(directions, axis=1)[:, None]
     targets = rng.normal(size=(count, 3))
-    targets *= (inner * rng.random(count) ** (1.0 / 3.0)
-                / np.linalg.norm(targets, axis=1))[:, None]
+    targets *= (inner * rng.random(count) ** (1.0 / 3.0) / np.linalg.norm(targets, axis=1))[:, None]
     return targets - distance * directions, directions
 
 
@@ -133,20 +138,31 @@ def timed(function, repeats=1):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true",
-                        help="CI-sized batches (20k loop rays, 100k kernel rays, 1 repeat)")
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="CI-sized batches (20k loop rays, 100k kernel rays, 1 repeat)",
+    )
     parser.add_argument("--loop-rays", type=int, default=None)
     parser.add_argument("--rays", type=int, default=None)
     parser.add_argument("--repeats", type=int, default=None)
-    parser.add_argument("--rounds", type=int, default=None,
-                        help="rounds of (loop, full-hit call) for the target (5; 3 with --quick)")
-    parser.add_argument("--out", type=pathlib.Path,
-                        default=ROOT / "docs" / "benchmarks" / "scale_kernels.json")
+    parser.add_argument(
+        "--rounds",
+        type=int,
+        default=None,
+        help="rounds of (loop, full-hit call) for the target (5; 3 with --quick)",
+    )
+    parser.add_argument(
+        "--out", type=pathlib.Path, default=ROOT / "docs" / "benchmarks" / "scale_kernels.json"
+    )
     args = parser.parse_args(argv)
     if BVHTree is None:
-        raise SystemExit("bench_kernels.py needs Blender's bpy module (mathutils.bvhtree): run "
-                         "it with .venv/bpy-5.2.3/bin/python")
+        raise SystemExit(
+            "bench_kernels.py needs Blender's bpy module (mathutils.bvhtree): run "
+            "it with .venv/bpy-5.2.3/bin/python"
+        )
     from accuracy_report import bvh_loop  # the loop docs/accuracy.md times, reused
+
     loop_count = args.loop_rays or (20_000 if args.quick else 200_000)
     count = args.rays or (100_000 if args.quick else 1_000_000)
     repeats = args.repeats or (1 if args.quick else 3)
@@ -176,10 +192,14 @@ def main(argv=None):
         full_times.append(timed(lambda: sphere.intersect(rays), 2))
     loop_seconds = [cpu for _, cpu in loop_times]
     full_seconds = [cpu for _, cpu in full_times]
-    round_ratios = [(count / full) / (loop_count / loop)
-                    for loop, full in zip(loop_seconds, full_seconds, strict=True)]
-    wall_ratios = [(count / full) / (loop_count / loop)
-                   for (loop, _), (full, _) in zip(loop_times, full_times, strict=True)]
+    round_ratios = [
+        (count / full) / (loop_count / loop)
+        for loop, full in zip(loop_seconds, full_seconds, strict=True)
+    ]
+    wall_ratios = [
+        (count / full) / (loop_count / loop)
+        for (loop, _), (full, _) in zip(loop_times, full_times, strict=True)
+    ]
     ratio = float(np.median(round_ratios))
     wall_ratio = float(np.median(wall_ratios))
     loop_speed = loop_count / float(np.median(loop_seconds))
@@ -195,8 +215,11 @@ def main(argv=None):
     ]
     sphere_rows = []
     for name, function in steps:
-        seconds = (float(np.median(full_seconds)) if function is None
-                   else min(timed(function)[1] for _ in range(repeats)))
+        seconds = (
+            float(np.median(full_seconds))
+            if function is None
+            else min(timed(function)[1] for _ in range(repeats))
+        )
         sphere_rows.append((name, count / seconds))
         print(f"  Sphere(1) {name:38s} {count / seconds / 1e6:7.2f} M rays/s", flush=True)
 
@@ -204,39 +227,71 @@ def main(argv=None):
     for name, surface in OTHERS.items():
         other = Rays(*aimed_at_bounds(surface, rng, count))
         rate = float(np.isfinite(surface.nearest_t(other)).mean())
-        speeds = [count / min(timed(function)[1] for _ in range(repeats))
-                  for function in (lambda: surface.intersect(other),
-                                   lambda: surface.intersect(other, fields=("normal",)),
-                                   lambda: surface.nearest_t(other))]
+        speeds = [
+            count / min(timed(function)[1] for _ in range(repeats))
+            for function in (
+                lambda: surface.intersect(other),
+                lambda: surface.intersect(other, fields=("normal",)),
+                lambda: surface.nearest_t(other),
+            )
+        ]
         other_rows.append((name, rate, *speeds))
-        print(f"  {name:32s} hit {rate:5.1%}  full {speeds[0] / 1e6:6.2f}  t+normal "
-              f"{speeds[1] / 1e6:6.2f}  t {speeds[2] / 1e6:6.2f} M rays/s", flush=True)
+        print(
+            f"  {name:32s} hit {rate:5.1%}  full {speeds[0] / 1e6:6.2f}  t+normal "
+            f"{speeds[1] / 1e6:6.2f}  t {speeds[2] / 1e6:6.2f} M rays/s",
+            flush=True,
+        )
 
-    print(f"  BVHTree.ray_cast loop: {loop_speed / 1e6:.3f} M rays/s per CPU second (median; "
-          f"runs {', '.join(f'{loop_count / s / 1e6:.3f}' for s in loop_seconds)}); full-hit "
-          f"sphere ÷ loop per round: CPU {', '.join(f'{r:.1f}' for r in round_ratios)}, median "
-          f"{ratio:.1f}; wall-clock {', '.join(f'{r:.1f}' for r in wall_ratios)}, median "
-          f"{wall_ratio:.1f}", flush=True)
+    print(
+        f"  BVHTree.ray_cast loop: {loop_speed / 1e6:.3f} M rays/s per CPU second (median; "
+        f"runs {', '.join(f'{loop_count / s / 1e6:.3f}' for s in loop_seconds)}); full-hit "
+        f"sphere ÷ loop per round: CPU {', '.join(f'{r:.1f}' for r in round_ratios)}, median "
+        f"{ratio:.1f}; wall-clock {', '.join(f'{r:.1f}' for r in wall_ratios)}, median "
+        f"{wall_ratio:.1f}",
+        flush=True,
+    )
 
-    command = ".venv/bpy-5.2.3/bin/python scripts/bench_kernels.py" + (" --quick" if args.quick
-                                                                      else "")
-    markdown = _markdown(command, count, loop_count, repeats, loop_speed, loop_times,
-                         full_times, round_ratios, ratio, wall_ratios, wall_ratio, loop_hits,
-                         sphere_rows, other_rows, len(faces))
-    note = (f"median over {rounds} rounds (BVHTree.ray_cast Python loop on {loop_count:,} rays, "
-            f"then full-hit Sphere(1).intersect with all fields on {count:,} rays; 128×64 UV "
-            f"sphere via FromPolygons; one process, one thread) of the per-round speed ratio in "
-            f"CPU seconds: {', '.join(f'{r:.1f}' for r in round_ratios)}; in wall-clock seconds "
-            f"on the shared machine: {', '.join(f'{r:.1f}' for r in wall_ratios)} (median "
-            f"{wall_ratio:.1f})")
+    command = ".venv/bpy-5.2.3/bin/python scripts/bench_kernels.py" + (
+        " --quick" if args.quick else ""
+    )
+    markdown = _markdown(
+        command,
+        count,
+        loop_count,
+        repeats,
+        loop_speed,
+        loop_times,
+        full_times,
+        round_ratios,
+        ratio,
+        wall_ratios,
+        wall_ratio,
+        loop_hits,
+        sphere_rows,
+        other_rows,
+        len(faces),
+    )
+    note = (
+        f"median over {rounds} rounds (BVHTree.ray_cast Python loop on {loop_count:,} rays, "
+        f"then full-hit Sphere(1).intersect with all fields on {count:,} rays; 128×64 UV "
+        f"sphere via FromPolygons; one process, one thread) of the per-round speed ratio in "
+        f"CPU seconds: {', '.join(f'{r:.1f}' for r in round_ratios)}; in wall-clock seconds "
+        f"on the shared machine: {', '.join(f'{r:.1f}' for r in wall_ratios)} (median "
+        f"{wall_ratio:.1f})"
+    )
     report = {
         "title": "Implicit kernels against Blender's BVHTree.ray_cast loop",
         "command": command,
-        "targets": [{
-            "name": "Full-hit Sphere.intersect vs BVHTree.ray_cast loop (128×64 UV sphere)",
-            "ratio": round(ratio, 2), "goal": GOAL, "better": "higher", "met": bool(ratio >= GOAL),
-            "note": note,
-        }],
+        "targets": [
+            {
+                "name": "Full-hit Sphere.intersect vs BVHTree.ray_cast loop (128×64 UV sphere)",
+                "ratio": round(ratio, 2),
+                "goal": GOAL,
+                "better": "higher",
+                "met": bool(ratio >= GOAL),
+                "note": note,
+            }
+        ],
         "markdown": markdown,
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
@@ -245,9 +300,23 @@ def main(argv=None):
     print(f"wrote {args.out}")
 
 
-def _markdown(command, count, loop_count, repeats, loop_speed, loop_times, full_times,
-              round_ratios, ratio, wall_ratios, wall_ratio, loop_hits, sphere_rows, other_rows,
-              faces):
+def _markdown(
+    command,
+    count,
+    loop_count,
+    repeats,
+    loop_speed,
+    loop_times,
+    full_times,
+    round_ratios,
+    ratio,
+    wall_ratios,
+    wall_ratio,
+    loop_hits,
+    sphere_rows,
+    other_rows,
+    faces,
+):
     lines = [
         "### Full-hit sphere against Blender's BVHTree loop, and the other implicit kernels",
         "",
@@ -273,9 +342,13 @@ def _markdown(command, count, loop_count, repeats, loop_speed, loop_times, full_
         "| round | loop, M rays/CPU s | full-hit intersect, M rays/CPU s | ratio (CPU) "
         "| ratio (wall-clock) |",
         "|---:|---:|---:|---:|---:|",
-        *(f"| {index + 1} | {loop_count / loop[1] / 1e6:.3f} | {count / full[1] / 1e6:.2f} | "
-          f"{round_ratio:.1f} | {wall:.1f} |" for index, (loop, full, round_ratio, wall)
-          in enumerate(zip(loop_times, full_times, round_ratios, wall_ratios, strict=True))),
+        *(
+            f"| {index + 1} | {loop_count / loop[1] / 1e6:.3f} | {count / full[1] / 1e6:.2f} | "
+            f"{round_ratio:.1f} | {wall:.1f} |"
+            for index, (loop, full, round_ratio, wall) in enumerate(
+                zip(loop_times, full_times, round_ratios, wall_ratios, strict=True)
+            )
+        ),
         "",
         f"The rows below give the full call's median speed and, for the other queries, the best "
         f"of {repeats} runs, in rays per CPU second, each over the loop's median "
@@ -308,18 +381,26 @@ def _markdown(command, count, loop_count, repeats, loop_speed, loop_times, full_
         "|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for name, rate, full, normal, t_only in other_rows:
-        lines.append(f"| {name} | {rate:.1%} | {full / 1e6:.2f} | {full / loop_speed:.1f} | "
-                     f"{normal / 1e6:.2f} | {normal / loop_speed:.1f} | {t_only / 1e6:.2f} | "
-                     f"{t_only / loop_speed:.1f} |")
+        lines.append(
+            f"| {name} | {rate:.1%} | {full / 1e6:.2f} | {full / loop_speed:.1f} | "
+            f"{normal / 1e6:.2f} | {normal / loop_speed:.1f} | {t_only / 1e6:.2f} | "
+            f"{t_only / loop_speed:.1f} |"
+        )
     lines.append("")
     return "\n".join(lines)
 
 
 def _commit():
     import subprocess
+
     try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, text=True,
-                              capture_output=True, check=True).stdout.strip()
+        return subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"],
+            cwd=ROOT,
+            text=True,
+            capture_output=True,
+            check=True,
+        ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
 
@@ -332,16 +413,25 @@ def _time_split(speeds):
     full = ns["intersect, all fields (the target)"]
     bare = ns["intersect, fields=() (t, part)"]
     root = ns["nearest_t (t alone)"]
-    parts = [("root finding (nearest_t)", root),
-             ("Hits output: t, part, instance, and NaN fills of the fields not asked",
-              bare - root)]
+    parts = [
+        ("root finding (nearest_t)", root),
+        ("Hits output: t, part, instance, and NaN fills of the fields not asked", bare - root),
+    ]
     for field in ("point", "normal", "uv", "error"):
-        parts.append((f"{field} (t + {field} over t alone; includes forming the point)",
-                      ns[f"intersect, t + {field}"] - bare))
-    lines = [f"Where the full call's {full:.0f} ns per ray go (differences of the rows above; "
-             "each field's row also pays for the hit point and for NaN fills of the fields it "
-             "does not ask, so the parts need not add up):", "",
-             "| part | ns per ray |", "|---|---:|"]
+        parts.append(
+            (
+                f"{field} (t + {field} over t alone; includes forming the point)",
+                ns[f"intersect, t + {field}"] - bare,
+            )
+        )
+    lines = [
+        f"Where the full call's {full:.0f} ns per ray go (differences of the rows above; "
+        "each field's row also pays for the hit point and for NaN fills of the fields it "
+        "does not ask, so the parts need not add up):",
+        "",
+        "| part | ns per ray |",
+        "|---|---:|",
+    ]
     lines += [f"| {name} | {value:.0f} |" for name, value in parts]
     return lines
 

@@ -42,12 +42,18 @@ TOLERANCES = (1e-6, 1e-9, 1e-12, 1e-13)
 
 SURFACES = {
     "ParametricSphere(1)": (lambda **kw: ParametricSphere(1.0, **kw), lambda: Sphere(1.0)),
-    "ParametricTorus(1, 0.25)": (lambda **kw: ParametricTorus(1.0, 0.25, **kw),
-                                 lambda: Torus(1.0, 0.25)),
+    "ParametricTorus(1, 0.25)": (
+        lambda **kw: ParametricTorus(1.0, 0.25, **kw),
+        lambda: Torus(1.0, 0.25),
+    ),
     "ParametricCylinder(1, 2)": (lambda **kw: ParametricCylinder(1.0, 2.0, **kw), None),
     "ParametricCone(1, 0, 2)": (lambda **kw: ParametricCone(1.0, 0.0, 2.0, **kw), None),
-    "Revolution (vase, 5 points)": (lambda **kw: Revolution(
-        [(0.0, -1.0), (0.8, -0.7), (1.0, 0.0), (0.5, 0.6), (0.0, 1.0)], **kw), None),
+    "Revolution (vase, 5 points)": (
+        lambda **kw: Revolution(
+            [(0.0, -1.0), (0.8, -0.7), (1.0, 0.0), (0.5, 0.6), (0.0, 1.0)], **kw
+        ),
+        None,
+    ),
     "BezierPatches.teapot() (32)": (lambda **kw: BezierPatches.teapot(**kw), None),
     "Mobius(1, 0.4)": (lambda **kw: Mobius(1.0, 0.4, **kw), None),
     "KleinBottle(2)": (lambda **kw: KleinBottle(2.0, **kw), None),
@@ -76,8 +82,9 @@ def best_time(function, repeats=3):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rays", type=int, default=20_000)
-    parser.add_argument("--out",
-                        default=str(ROOT / "docs" / "benchmarks" / "parametric_intersect.md"))
+    parser.add_argument(
+        "--out", default=str(ROOT / "docs" / "benchmarks" / "parametric_intersect.md")
+    )
     args = parser.parse_args()
     count = args.rays
 
@@ -92,19 +99,30 @@ def main():
         for tolerance in TOLERANCES:
             # Accuracy is the surface's own choice (core.Surface), not a per-call option.
             surface = make(residual_tolerance=tolerance)
-            elapsed, (hits, stats) = best_time(lambda: surface.intersect_with_stats(rays),
-                                               repeats=2)
+            elapsed, (hits, stats) = best_time(
+                lambda: surface.intersect_with_stats(rays), repeats=2
+            )
             agreement = ""
             if reference is not None:
                 both = hits.hit & reference.hit
                 relative = np.abs(hits.t[both] - reference.t[both]) / np.abs(reference.t[both])
-                agreement = (f"{int((hits.hit != reference.hit).sum())} / "
-                             f"{relative.max():.1e}")
-            rows.append((name, tolerance, count / elapsed, count / elapsed / baseline_rate,
-                         stats, agreement))
-            print(f"{name:30s} tol {tolerance:.0e} {count / elapsed:9.0f} rays/s "
-                  f"runs/ray {stats.seeds / stats.rays:.2f} it/run {stats.mean_iterations:.2f} "
-                  f"failures {stats.failures} {agreement}", flush=True)
+                agreement = f"{int((hits.hit != reference.hit).sum())} / {relative.max():.1e}"
+            rows.append(
+                (
+                    name,
+                    tolerance,
+                    count / elapsed,
+                    count / elapsed / baseline_rate,
+                    stats,
+                    agreement,
+                )
+            )
+            print(
+                f"{name:30s} tol {tolerance:.0e} {count / elapsed:9.0f} rays/s "
+                f"runs/ray {stats.seeds / stats.rays:.2f} it/run {stats.mean_iterations:.2f} "
+                f"failures {stats.failures} {agreement}",
+                flush=True,
+            )
 
     lines = [
         "# Parametric intersection: speed, Newton iterations and failures",
@@ -137,10 +155,12 @@ def main():
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, tolerance, rate, ratio, stats, agreement in rows:
-        lines.append(f"| {name} | {tolerance:.0e} | {rate:,.0f} | {ratio:.4f} | "
-                     f"{stats.pairs / stats.rays:.2f} | {stats.seeds / stats.rays:.2f} | "
-                     f"{stats.mean_iterations:.2f} | {stats.subdivided / stats.rays:.2f} | "
-                     f"{stats.hits} | {stats.failures} | {agreement or '–'} |")
+        lines.append(
+            f"| {name} | {tolerance:.0e} | {rate:,.0f} | {ratio:.4f} | "
+            f"{stats.pairs / stats.rays:.2f} | {stats.seeds / stats.rays:.2f} | "
+            f"{stats.mean_iterations:.2f} | {stats.subdivided / stats.rays:.2f} | "
+            f"{stats.hits} | {stats.failures} | {agreement or '–'} |"
+        )
     out = pathlib.Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines) + "\n", encoding="utf-8")

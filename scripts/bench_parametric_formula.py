@@ -24,21 +24,40 @@ from core.formula.parametric import ParametricFormula  # noqa: E402
 PI = np.pi
 
 TWINS = [
-    ("sphere r=1.3",
-     lambda: ParametricFormula(("r*sin(v)*cos(u)", "r*sin(v)*sin(u)", "-r*cos(v)"),
-                               domain=((0.0, 2 * PI), (0.0, PI)), parameters={"r": 1.3},
-                               periodic_u=True),
-     lambda: ParametricSphere(1.3), 1.3),
-    ("torus R=1, r=0.25",
-     lambda: ParametricFormula(("(R + r*cos(v))*cos(u)", "(R + r*cos(v))*sin(u)", "r*sin(v)"),
-                               domain=((0.0, 2 * PI), (0.0, 2 * PI)),
-                               parameters={"R": 1.0, "r": 0.25}, periodic_u=True,
-                               periodic_v=True),
-     lambda: ParametricTorus(1.0, 0.25), 1.25),
-    ("cylinder r=0.7, depth 2",
-     lambda: ParametricFormula(("r*cos(u)", "r*sin(u)", "v"), domain=((0.0, 2 * PI), (-1.0, 1.0)),
-                               parameters={"r": 0.7}, periodic_u=True),
-     lambda: ParametricCylinder(0.7, 2.0), 1.0),
+    (
+        "sphere r=1.3",
+        lambda: ParametricFormula(
+            ("r*sin(v)*cos(u)", "r*sin(v)*sin(u)", "-r*cos(v)"),
+            domain=((0.0, 2 * PI), (0.0, PI)),
+            parameters={"r": 1.3},
+            periodic_u=True,
+        ),
+        lambda: ParametricSphere(1.3),
+        1.3,
+    ),
+    (
+        "torus R=1, r=0.25",
+        lambda: ParametricFormula(
+            ("(R + r*cos(v))*cos(u)", "(R + r*cos(v))*sin(u)", "r*sin(v)"),
+            domain=((0.0, 2 * PI), (0.0, 2 * PI)),
+            parameters={"R": 1.0, "r": 0.25},
+            periodic_u=True,
+            periodic_v=True,
+        ),
+        lambda: ParametricTorus(1.0, 0.25),
+        1.25,
+    ),
+    (
+        "cylinder r=0.7, depth 2",
+        lambda: ParametricFormula(
+            ("r*cos(u)", "r*sin(u)", "v"),
+            domain=((0.0, 2 * PI), (-1.0, 1.0)),
+            parameters={"r": 0.7},
+            periodic_u=True,
+        ),
+        lambda: ParametricCylinder(0.7, 2.0),
+        1.0,
+    ),
 ]
 
 
@@ -58,8 +77,10 @@ def main():
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     rng = np.random.default_rng(1)
-    print("| surface | formula rays/s | built-in rays/s | ratio | hits | hit/miss differ | "
-          "max Δt | max Δpoint | max Δnormal |")
+    print(
+        "| surface | formula rays/s | built-in rays/s | ratio | hits | hit/miss differ | "
+        "max Δt | max Δpoint | max Δnormal |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
     for name, make_formula, make_builtin, reach in TWINS:
         formula, builtin = make_formula(), make_builtin()
@@ -76,9 +97,11 @@ def main():
         dt = np.abs(mine.t[both] - theirs.t[both]).max(initial=0.0)
         dp = np.abs(mine.point[both] - theirs.point[both]).max(initial=0.0)
         dn = np.abs(mine.normal[both] - theirs.normal[both]).max(initial=0.0)
-        print(f"| {name} | {args.rays / time_formula:,.0f} | {args.rays / time_builtin:,.0f} | "
-              f"{time_formula / time_builtin:.2f} | {int(both.sum())} | {differ} | {dt:.1e} | "
-              f"{dp:.1e} | {dn:.1e} |")
+        print(
+            f"| {name} | {args.rays / time_formula:,.0f} | {args.rays / time_builtin:,.0f} | "
+            f"{time_formula / time_builtin:.2f} | {int(both.sum())} | {differ} | {dt:.1e} | "
+            f"{dp:.1e} | {dn:.1e} |"
+        )
 
 
 if __name__ == "__main__":

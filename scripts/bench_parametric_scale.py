@@ -91,32 +91,44 @@ def measure(name, make, count, repeats):
     tree = BVHTree.FromPolygons(mesh.vertices.tolist(), [p.tolist() for p in polygons])
     origins, directions = aimed_rays(surface, count, 7)
     rays = Rays(origins, directions)
-    loop_seconds, (mesh_points, _) = best_time(lambda: bvh_loop(tree, origins, directions),
-                                               repeats)
+    loop_seconds, (mesh_points, _) = best_time(lambda: bvh_loop(tree, origins, directions), repeats)
     start = time.perf_counter()
     surface._cell_grid()
     cells_seconds = time.perf_counter() - start
     full_seconds, (hits, stats) = best_time(lambda: surface.intersect_with_stats(rays), repeats)
-    light_seconds, _ = best_time(lambda: surface.intersect(rays, fields=("point", "normal")),
-                                 repeats)
+    light_seconds, _ = best_time(
+        lambda: surface.intersect(rays, fields=("point", "normal")), repeats
+    )
     mesh_hit = np.isfinite(mesh_points[:, 0])
     both = mesh_hit & hits.hit
     distance = np.linalg.norm(mesh_points[both] - hits.point[both], axis=1)
     row = {
-        "name": name, "faces": int(mesh.face_count), "tessellate_s": tessellate_seconds,
-        "cells": len(surface._cell_grid().cells), "cells_s": cells_seconds, "rays": count,
-        "loop_rate": count / loop_seconds, "full_rate": count / full_seconds,
-        "light_rate": count / light_seconds, "hits": int(hits.hit.sum()),
-        "mesh_hits": int(mesh_hit.sum()), "disagree": int((mesh_hit != hits.hit).sum()),
+        "name": name,
+        "faces": int(mesh.face_count),
+        "tessellate_s": tessellate_seconds,
+        "cells": len(surface._cell_grid().cells),
+        "cells_s": cells_seconds,
+        "rays": count,
+        "loop_rate": count / loop_seconds,
+        "full_rate": count / full_seconds,
+        "light_rate": count / light_seconds,
+        "hits": int(hits.hit.sum()),
+        "mesh_hits": int(mesh_hit.sum()),
+        "disagree": int((mesh_hit != hits.hit).sum()),
         "max_distance": float(distance.max()) if distance.size else float("nan"),
-        "seeds_per_ray": stats.seeds / count, "iterations_per_seed": stats.mean_iterations,
-        "subdivided_per_ray": stats.subdivided / count, "rounds": stats.rounds,
-        "failures": stats.failures, "unresolved": stats.unresolved,
+        "seeds_per_ray": stats.seeds / count,
+        "iterations_per_seed": stats.mean_iterations,
+        "subdivided_per_ray": stats.subdivided / count,
+        "rounds": stats.rounds,
+        "failures": stats.failures,
+        "unresolved": stats.unresolved,
     }
-    print(f"{name}: loop {row['loop_rate']:,.0f} rays/s, ours {row['full_rate']:,.0f} "
-          f"(t+point+normal {row['light_rate']:,.0f}), "
-          f"ratio {row['full_rate'] / row['loop_rate']:.3f}",
-          flush=True)
+    print(
+        f"{name}: loop {row['loop_rate']:,.0f} rays/s, ours {row['full_rate']:,.0f} "
+        f"(t+point+normal {row['light_rate']:,.0f}), "
+        f"ratio {row['full_rate'] / row['loop_rate']:.3f}",
+        flush=True,
+    )
     return row
 
 
@@ -125,12 +137,15 @@ def main():
     parser.add_argument("--quick", action="store_true", help="4,000 rays, one repeat")
     parser.add_argument("--rays", type=int, default=None)
     parser.add_argument("--repeats", type=int, default=None)
-    parser.add_argument("--out", default=str(ROOT / "docs" / "benchmarks"
-                                             / "scale_parametric.json"))
+    parser.add_argument(
+        "--out", default=str(ROOT / "docs" / "benchmarks" / "scale_parametric.json")
+    )
     args = parser.parse_args()
     if BVHTree is None:
-        raise SystemExit("bench_parametric_scale needs Blender's module (bpy, for mathutils): "
-                         "run it with .venv/bpy-5.2.3/bin/python")
+        raise SystemExit(
+            "bench_parametric_scale needs Blender's module (bpy, for mathutils): "
+            "run it with .venv/bpy-5.2.3/bin/python"
+        )
     count = args.rays or (4_000 if args.quick else 20_000)
     repeats = args.repeats or (1 if args.quick else 2)
     rows = [measure(name, make, count, repeats) for name, make in CASES.items()]
@@ -138,12 +153,20 @@ def main():
     targets = []
     for r in rows:
         ratio = r["full_rate"] / r["loop_rate"]
-        targets.append({
-            "name": f"{r['name']} intersect vs BVHTree.ray_cast loop (1e-3 mesh)",
-            "ratio": round(ratio, 4), "goal": 1.0, "better": "higher", "met": bool(ratio >= 1.0),
-            "note": (f"{r['full_rate']:,.0f} vs {r['loop_rate']:,.0f} rays/s, residual "
-                     f"{RESIDUAL:g}, all fields; {r['seeds_per_ray']:.2f} Newton runs and "
-                     f"{r['subdivided_per_ray']:.2f} cell splits per ray")})
+        targets.append(
+            {
+                "name": f"{r['name']} intersect vs BVHTree.ray_cast loop (1e-3 mesh)",
+                "ratio": round(ratio, 4),
+                "goal": 1.0,
+                "better": "higher",
+                "met": bool(ratio >= 1.0),
+                "note": (
+                    f"{r['full_rate']:,.0f} vs {r['loop_rate']:,.0f} rays/s, residual "
+                    f"{RESIDUAL:g}, all fields; {r['seeds_per_ray']:.2f} Newton runs and "
+                    f"{r['subdivided_per_ray']:.2f} cell splits per ray"
+                ),
+            }
+        )
     lines = [
         "## Parametric intersection vs Blender's BVHTree loop",
         "",
@@ -167,11 +190,16 @@ def main():
             f"{r['full_rate'] / r['loop_rate']:.3f} | {r['light_rate']:,.0f} | "
             f"{r['light_rate'] / r['loop_rate']:.3f} | {r['seeds_per_ray']:.2f} | "
             f"{r['iterations_per_seed']:.2f} | {r['subdivided_per_ray']:.2f} | {r['rounds']} | "
-            f"{r['failures']} | {r['disagree']} | {r['max_distance']:.1e} |")
+            f"{r['failures']} | {r['disagree']} | {r['max_distance']:.1e} |"
+        )
     lines += [
         "",
-        "Cells: " + "; ".join(f"{r['name']} {r['cells']} cells built in {r['cells_s']:.3f} s, "
-                             f"mesh tessellated in {r['tessellate_s']:.2f} s" for r in rows)
+        "Cells: "
+        + "; ".join(
+            f"{r['name']} {r['cells']} cells built in {r['cells_s']:.3f} s, "
+            f"mesh tessellated in {r['tessellate_s']:.2f} s"
+            for r in rows
+        )
         + ". The mesh answers the tessellation's question (hits within its chord error, "
         "silhouette rays may differ); ours are exact roots, and "
         "`tests/core/parametric/test_no_lost_hits.py` checks them against a dense-seeded "
@@ -189,8 +217,12 @@ def main():
         "the Python loop); our per-ray budget at 1× is that, for the whole batch pipeline.",
     ]
     markdown = "\n".join(lines) + "\n"
-    report = {"title": "Parametric intersect vs Blender BVHTree loop", "command": command,
-              "targets": targets, "markdown": markdown}
+    report = {
+        "title": "Parametric intersect vs Blender BVHTree loop",
+        "command": command,
+        "targets": targets,
+        "markdown": markdown,
+    }
     out = pathlib.Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")

@@ -90,18 +90,48 @@ def _placed(location, *rotations):
 SCENE = [
     ("floor", "plane", {}, _placed((0.0, 0.0, -1.0)), (0.8, 0.8, 0.8)),
     ("sphere", "sphere", dict(radius=0.8), _placed((-2.6, 0.4, -0.2)), (0.9, 0.3, 0.25)),
-    ("torus", "torus", dict(major_radius=0.9, minor_radius=0.3),
-     _placed((0.0, 0.0, -0.4), ("x", 0.6)), (0.3, 0.65, 0.9)),
-    ("torus.001", "torus", dict(major_radius=0.55, minor_radius=0.18),
-     _placed((1.9, 2.2, -0.45), ("y", 0.9), ("z", 0.4)), (0.4, 0.8, 0.35)),
-    ("cone", "cone", dict(radius1=0.6, radius2=0.0, depth=1.4),
-     _placed((-1.2, 2.4, -0.3)), (0.95, 0.75, 0.2)),
-    ("cylinder", "cylinder", dict(radius=0.45, depth=1.6), _placed((2.4, 0.6, -0.2)),
-     (0.7, 0.4, 0.85)),
-    ("cylinder.001", "cylinder", dict(radius=0.25, depth=2.2),
-     _placed((-0.9, -1.9, -0.75), ("y", np.pi / 2), ("z", 0.5)), (0.2, 0.8, 0.75)),
-    ("ellipsoid", "ellipsoid", dict(semi_axes=(0.9, 0.5, 0.4)),
-     _placed((2.9, -1.4, -0.6), ("z", 0.7)), (0.95, 0.55, 0.7)),
+    (
+        "torus",
+        "torus",
+        dict(major_radius=0.9, minor_radius=0.3),
+        _placed((0.0, 0.0, -0.4), ("x", 0.6)),
+        (0.3, 0.65, 0.9),
+    ),
+    (
+        "torus.001",
+        "torus",
+        dict(major_radius=0.55, minor_radius=0.18),
+        _placed((1.9, 2.2, -0.45), ("y", 0.9), ("z", 0.4)),
+        (0.4, 0.8, 0.35),
+    ),
+    (
+        "cone",
+        "cone",
+        dict(radius1=0.6, radius2=0.0, depth=1.4),
+        _placed((-1.2, 2.4, -0.3)),
+        (0.95, 0.75, 0.2),
+    ),
+    (
+        "cylinder",
+        "cylinder",
+        dict(radius=0.45, depth=1.6),
+        _placed((2.4, 0.6, -0.2)),
+        (0.7, 0.4, 0.85),
+    ),
+    (
+        "cylinder.001",
+        "cylinder",
+        dict(radius=0.25, depth=2.2),
+        _placed((-0.9, -1.9, -0.75), ("y", np.pi / 2), ("z", 0.5)),
+        (0.2, 0.8, 0.75),
+    ),
+    (
+        "ellipsoid",
+        "ellipsoid",
+        dict(semi_axes=(0.9, 0.5, 0.4)),
+        _placed((2.9, -1.4, -0.6), ("z", 0.7)),
+        (0.95, 0.55, 0.7),
+    ),
 ]
 
 #: (name, location, watts): two point lights, both casting shadows.
@@ -144,13 +174,23 @@ def surface_of(kind, parameters):
 
 def build(width, height):
     """(scene, camera, lights, albedo) of ``SCENE`` in our core."""
-    scene = core.Scene([core.Instance(surface_of(kind, parameters), matrix, name)
-                        for name, kind, parameters, matrix, _ in SCENE])
-    camera = Camera(matrix_world=tuple(map(tuple, look_at(CAMERA_LOCATION, CAMERA_TARGET))),
-                    lens=CAMERA_LENS, resolution_x=width, resolution_y=height,
-                    clip_start=0.01, clip_end=1e9)
-    lights = [Light("POINT", watts, location=location, name=name)
-              for name, location, watts in LIGHTS]
+    scene = core.Scene(
+        [
+            core.Instance(surface_of(kind, parameters), matrix, name)
+            for name, kind, parameters, matrix, _ in SCENE
+        ]
+    )
+    camera = Camera(
+        matrix_world=tuple(map(tuple, look_at(CAMERA_LOCATION, CAMERA_TARGET))),
+        lens=CAMERA_LENS,
+        resolution_x=width,
+        resolution_y=height,
+        clip_start=0.01,
+        clip_end=1e9,
+    )
+    lights = [
+        Light("POINT", watts, location=location, name=name) for name, location, watts in LIGHTS
+    ]
     albedo = [colour for *_, colour in SCENE]
     return scene, camera, lights, albedo
 
@@ -179,8 +219,10 @@ def _pov_primitive(kind, parameters):
         return f"torus {{ {parameters['major_radius']!r}, {parameters['minor_radius']!r}"
     if kind == "cone":
         half = 0.5 * parameters["depth"]
-        return (f"cone {{ <0, {-half!r}, 0>, {parameters['radius1']!r}, <0, {half!r}, 0>, "
-                f"{parameters['radius2']!r}")
+        return (
+            f"cone {{ <0, {-half!r}, 0>, {parameters['radius1']!r}, <0, {half!r}, 0>, "
+            f"{parameters['radius2']!r}"
+        )
     if kind == "cylinder":
         half = 0.5 * parameters["depth"]
         return f"cylinder {{ <0, {-half!r}, 0>, <0, {half!r}, 0>, {parameters['radius']!r}"
@@ -188,8 +230,7 @@ def _pov_primitive(kind, parameters):
         # POV-Ray's quadric A x² + B y² + C z² + ... + J = 0 of P(ellipsoid): the Y and Z
         # semi-axes swap (POV-Ray bounds an ellipsoid quadric itself).
         a, b, c = parameters["semi_axes"]
-        return (f"quadric {{ {_vector((1 / a ** 2, 1 / c ** 2, 1 / b ** 2))}, <0, 0, 0>, "
-                f"<0, 0, 0>, -1")
+        return f"quadric {{ {_vector((1 / a**2, 1 / c**2, 1 / b**2))}, <0, 0, 0>, <0, 0, 0>, -1"
     raise ValueError(f"kind must be a primitive of SCENE, got {kind!r}")
 
 
@@ -212,8 +253,7 @@ def pov_header(camera, lights, comment):
     lines = [f"// {line}" for line in comment] + [
         "#version 3.7;",
         "#ifndef (INDEX) #declare INDEX = 0; #end",
-        "global_settings { assumed_gamma 1.0 max_trace_level 1 "
-        "#if (INDEX) ambient_light 1 #end }",
+        "global_settings { assumed_gamma 1.0 max_trace_level 1 #if (INDEX) ambient_light 1 #end }",
         f"camera {{ perspective location {_vector(location)} direction {_vector(direction)} "
         f"right {_vector(right)} up {_vector(up)} }}",
         "background { rgbt <0, 0, 0, 1> }",
@@ -221,17 +261,24 @@ def pov_header(camera, lights, comment):
     ]
     for name, location, watts in lights:
         # Inverse-square fall-off like ours (POV-Ray's fade: 2/(1 + (d/fade_distance)^2)).
-        lines.append(f"light_source {{ {_vector(P @ np.asarray(location))} rgb 1 "
-                     f"fade_distance 1 fade_power 2 }}  // {name}, {watts} W")
+        lines.append(
+            f"light_source {{ {_vector(P @ np.asarray(location))} rgb 1 "
+            f"fade_distance 1 fade_power 2 }}  // {name}, {watts} W"
+        )
     lines.append("#end")
     return lines
 
 
 def write_pov(path, camera):
     """Write ``SCENE`` as a POV-Ray 3.7 file: shaded, or flat object ids with ``INDEX=1``."""
-    lines = pov_header(camera, LIGHTS, [
-        "Written by scripts/bench_povray.py: the same scene, camera rays and lights as our",
-        "render (Y and Z swapped: POV-Ray is left-handed, Y up)."])
+    lines = pov_header(
+        camera,
+        LIGHTS,
+        [
+            "Written by scripts/bench_povray.py: the same scene, camera rays and lights as our",
+            "render (Y and Z swapped: POV-Ray is left-handed, Y up).",
+        ],
+    )
     for index, (name, kind, parameters, matrix, albedo) in enumerate(SCENE):
         flat = (index + 1) / 16.0
         lines.append(
@@ -239,7 +286,8 @@ def write_pov(path, camera):
             f"  #if (INDEX) pigment {{ rgb <{flat!r}, 0, 0> }} "
             f"finish {{ ambient 1 diffuse 0 }}\n"
             f"  #else pigment {{ rgb {_vector(albedo)} }} finish {{ ambient 0.05 diffuse 0.8 }}"
-            f" #end\n}}  // {name}")
+            f" #end\n}}  // {name}"
+        )
     with open(path, "w") as handle:
         handle.write("\n".join(lines) + "\n")
     return path
@@ -249,13 +297,25 @@ def run_povray(povray, pov_path, width, height, index=False):
     """Render the file with one thread; returns (wall seconds, (H, W, 4) uint8 RGBA, log)."""
     folder = os.path.dirname(pov_path)
     output = os.path.join(folder, "index.tga" if index else "shaded.tga")
-    command = [povray, f"+I{pov_path}", f"+O{output}", f"+W{width}", f"+H{height}", "-D", "-A",
-               "+UA", "+FT", "+WT1", "File_Gamma=1.0"]
+    command = [
+        povray,
+        f"+I{pov_path}",
+        f"+O{output}",
+        f"+W{width}",
+        f"+H{height}",
+        "-D",
+        "-A",
+        "+UA",
+        "+FT",
+        "+WT1",
+        "File_Gamma=1.0",
+    ]
     if index:
         command.append("Declare=INDEX=1")
     began = time.perf_counter()
-    done = subprocess.run(command, capture_output=True, text=True, cwd=folder,
-                          env=dict(os.environ, HOME=folder))
+    done = subprocess.run(
+        command, capture_output=True, text=True, cwd=folder, env=dict(os.environ, HOME=folder)
+    )
     seconds = time.perf_counter() - began
     if done.returncode != 0:
         raise RuntimeError(f"povray failed ({done.returncode}):\n{done.stderr[-3000:]}")
@@ -311,8 +371,10 @@ def others_cores(before, after, our_cpu, seconds):
 
 def _page_faults():
     """Minor page faults of this process and its joined children so far."""
-    return sum(resource.getrusage(who).ru_minflt
-               for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
+    return sum(
+        resource.getrusage(who).ru_minflt
+        for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)
+    )
 
 
 def time_ours(scene, camera, lights, albedo, passes, threads, repeat, processes=False):
@@ -327,22 +389,33 @@ def time_ours(scene, camera, lights, albedo, passes, threads, repeat, processes=
         seconds, cpu = time.perf_counter() - began, time.process_time() - began_cpu
         done = os.times()
         # Forked workers' CPU time reaches os.times() once they are joined.
-        cpu += (done.children_user - children.children_user
-                + done.children_system - children.children_system)
-        system = (done.system - children.system
-                  + done.children_system - children.children_system)
-        row = dict(passes=",".join(passes), threads=threads, processes=processes,
-                   seconds=seconds, cpu_seconds=cpu, system_seconds=system,
-                   page_faults=_page_faults() - faults, cores_used=cpu / seconds,
-                   others_cores=others_cores(busy, machine_busy(), cpu, seconds),
-                   load_before=before, load_after=load(), stats=result.stats)
+        cpu += (
+            done.children_user
+            - children.children_user
+            + done.children_system
+            - children.children_system
+        )
+        system = done.system - children.system + done.children_system - children.children_system
+        row = dict(
+            passes=",".join(passes),
+            threads=threads,
+            processes=processes,
+            seconds=seconds,
+            cpu_seconds=cpu,
+            system_seconds=system,
+            page_faults=_page_faults() - faults,
+            cores_used=cpu / seconds,
+            others_cores=others_cores(busy, machine_busy(), cpu, seconds),
+            load_before=before,
+            load_after=load(),
+            stats=result.stats,
+        )
         if best is None or seconds < best[0]["seconds"]:
             best = (row, result)
     return best
 
 
-def time_thread_pair(scene, camera, lights, albedo, passes, repeat, max_load, retries,
-                     povray=None):
+def time_thread_pair(scene, camera, lights, albedo, passes, repeat, max_load, retries, povray=None):
     """1 thread, 2 threads and 2 forked processes, interleaved, until each has been timed
     while other processes kept at most ``max_load`` cores busy (at least ``repeat`` rounds, at
     most ``retries``); ``povray()`` (returning its wall seconds), where given, is timed in every
@@ -360,39 +433,55 @@ def time_thread_pair(scene, camera, lights, albedo, passes, repeat, max_load, re
             # POV-Ray runs in a child process: its CPU time counts as "others" here, so the
             # others' cores are those beyond POV-Ray's one.
             others = others_cores(busy, machine_busy(), 0.0, seconds)
-            povray_times.append(dict(seconds=seconds, load_before=before, load_after=load(),
-                                     others_cores=None if others is None
-                                     else max(0.0, others - 1.0)))
+            povray_times.append(
+                dict(
+                    seconds=seconds,
+                    load_before=before,
+                    load_after=load(),
+                    others_cores=None if others is None else max(0.0, others - 1.0),
+                )
+            )
         runs = {}
-        for name, threads, processes in (("one", 1, False), ("two", 2, False),
-                                          ("forked", 2, True)):
+        for name, threads, processes in (("one", 1, False), ("two", 2, False), ("forked", 2, True)):
             row, _ = time_ours(scene, camera, lights, albedo, passes, threads, 1, processes)
             runs[name] = row
             if name not in best or row["seconds"] < best[name]["seconds"]:
                 best[name] = row
         others = [row["others_cores"] for row in runs.values()]
-        attempts.append(dict(
-            one=runs["one"]["seconds"], two=runs["two"]["seconds"],
-            forked=runs["forked"]["seconds"],
-            ratio=runs["one"]["seconds"] / runs["two"]["seconds"],
-            process_ratio=runs["one"]["seconds"] / runs["forked"]["seconds"],
-            worst_load=max(max(r["load_before"], r["load_after"]) for r in runs.values()),
-            others_cores=None if None in others else max(others)))
-        print(f"[bench] {','.join(passes)} round {attempt + 1}: 1 thread "
-              f"{attempts[-1]['one']:.2f} s, 2 threads {attempts[-1]['two']:.2f} s, 2 processes "
-              f"{attempts[-1]['forked']:.2f} s; other processes ≤ "
-              f"{_cores(attempts[-1]['others_cores'])} cores", flush=True)
-        quiet = all(row["others_cores"] is not None and row["others_cores"] <= max_load
-                    for row in best.values())
+        attempts.append(
+            dict(
+                one=runs["one"]["seconds"],
+                two=runs["two"]["seconds"],
+                forked=runs["forked"]["seconds"],
+                ratio=runs["one"]["seconds"] / runs["two"]["seconds"],
+                process_ratio=runs["one"]["seconds"] / runs["forked"]["seconds"],
+                worst_load=max(max(r["load_before"], r["load_after"]) for r in runs.values()),
+                others_cores=None if None in others else max(others),
+            )
+        )
+        print(
+            f"[bench] {','.join(passes)} round {attempt + 1}: 1 thread "
+            f"{attempts[-1]['one']:.2f} s, 2 threads {attempts[-1]['two']:.2f} s, 2 processes "
+            f"{attempts[-1]['forked']:.2f} s; other processes ≤ "
+            f"{_cores(attempts[-1]['others_cores'])} cores",
+            flush=True,
+        )
+        quiet = all(
+            row["others_cores"] is not None and row["others_cores"] <= max_load
+            for row in best.values()
+        )
         if quiet and attempt + 1 >= repeat:
             break
     others = [row["others_cores"] for row in best.values()]
-    summary = dict(one=best["one"]["seconds"], two=best["two"]["seconds"],
-                   forked=best["forked"]["seconds"],
-                   ratio=best["one"]["seconds"] / best["two"]["seconds"],
-                   process_ratio=best["one"]["seconds"] / best["forked"]["seconds"],
-                   worst_load=max(max(r["load_before"], r["load_after"]) for r in best.values()),
-                   others_cores=None if None in others else max(others))
+    summary = dict(
+        one=best["one"]["seconds"],
+        two=best["two"]["seconds"],
+        forked=best["forked"]["seconds"],
+        ratio=best["one"]["seconds"] / best["two"]["seconds"],
+        process_ratio=best["one"]["seconds"] / best["forked"]["seconds"],
+        worst_load=max(max(r["load_before"], r["load_after"]) for r in best.values()),
+        others_cores=None if None in others else max(others),
+    )
     return (best["one"], best["two"], best["forked"]), attempts, summary, povray_times
 
 
@@ -411,23 +500,34 @@ def time_ticks(scene, camera, lights, albedo, passes, threads, interval=0.02):
         ticks.append(time.perf_counter() - tick)
         time.sleep(interval)
     seconds = time.perf_counter() - began
-    return dict(ticks=len(ticks), tick_max=max(ticks), tick_mean=float(np.mean(ticks)),
-                tile_mean=job.stats["seconds_tiles"] / len(job.tiles), seconds=seconds,
-                threads=threads)
+    return dict(
+        ticks=len(ticks),
+        tick_max=max(ticks),
+        tick_mean=float(np.mean(ticks)),
+        tile_mean=job.stats["seconds_tiles"] / len(job.tiles),
+        seconds=seconds,
+        threads=threads,
+    )
 
 
 def coverage(ours_index, pov_shaded, pov_index):
     """Pixel agreement of our index pass with POV-Ray's alpha and flat object ids."""
     covered = pov_shaded[..., 3] > 127
     ours = ours_index >= 0
-    ids = np.where(pov_index[..., 3] > 127,
-                   np.rint(pov_index[..., 0].astype(float) / 255.0 * 16.0).astype(int) - 1, -1)
+    ids = np.where(
+        pov_index[..., 3] > 127,
+        np.rint(pov_index[..., 0].astype(float) / 255.0 * 16.0).astype(int) - 1,
+        -1,
+    )
     edges = silhouette_mask(ours_index)
-    return dict(pixels=int(ours_index.size), covered_ours=int(ours.sum()),
-                covered_povray=int(covered.sum()),
-                coverage_mismatch=int((covered != ours).sum()),
-                id_mismatch=int((ids != ours_index).sum()),
-                id_mismatch_off_silhouette=int(((ids != ours_index) & ~edges).sum()))
+    return dict(
+        pixels=int(ours_index.size),
+        covered_ours=int(ours.sum()),
+        covered_povray=int(covered.sum()),
+        coverage_mismatch=int((covered != ours).sum()),
+        id_mismatch=int((ids != ours_index).sum()),
+        id_mismatch_off_silhouette=int(((ids != ours_index) & ~edges).sum()),
+    )
 
 
 def main(argv):
@@ -436,13 +536,20 @@ def main(argv):
     parser.add_argument("--width", type=int, default=1920)
     parser.add_argument("--height", type=int, default=1080)
     parser.add_argument("--repeat", type=int, default=2, help="best of N for each timing")
-    parser.add_argument("--retries", type=int, default=8,
-                        help="most interleaved rounds of the thread ratio while the machine is "
-                             "loaded")
-    parser.add_argument("--max-load", type=float, default=0.3,
-                        help="cores kept busy by other processes (from /proc/stat; the 1-minute "
-                             "load average where unavailable) above which the thread ratio is "
-                             "measured again")
+    parser.add_argument(
+        "--retries",
+        type=int,
+        default=8,
+        help="most interleaved rounds of the thread ratio while the machine is loaded",
+    )
+    parser.add_argument(
+        "--max-load",
+        type=float,
+        default=0.3,
+        help="cores kept busy by other processes (from /proc/stat; the 1-minute "
+        "load average where unavailable) above which the thread ratio is "
+        "measured again",
+    )
     parser.add_argument("--povray", default=shutil.which("povray"))
     parser.add_argument("--out", default=os.path.join(REPO, "docs", "benchmarks"))
     args = parser.parse_args(argv)
@@ -468,19 +575,31 @@ def main(argv):
         pov_path = write_pov(os.path.join(folder, "scene.pov"), camera)
 
         def povray_run():
-            seconds, last["image"], last["log"] = run_povray(args.povray, pov_path, args.width,
-                                                             args.height)
+            seconds, last["image"], last["log"] = run_povray(
+                args.povray, pov_path, args.width, args.height
+            )
             return seconds
     else:
         povray_run = None
-        print("[bench] povray is not installed (apt-get install povray): the POV-Ray column is "
-              "skipped", flush=True)
+        print(
+            "[bench] povray is not installed (apt-get install povray): the POV-Ray column is "
+            "skipped",
+            flush=True,
+        )
 
     # 1. Ours: shaded on one thread and two (the thread ratio), index and depth alike; POV-Ray
     #    on one thread in the same rounds.
     shaded_rows, attempts, thread_best, povray_times = time_thread_pair(
-        scene, camera, lights, albedo, ["shaded"], args.repeat, args.max_load, args.retries,
-        povray_run)
+        scene,
+        camera,
+        lights,
+        albedo,
+        ["shaded"],
+        args.repeat,
+        args.max_load,
+        args.retries,
+        povray_run,
+    )
     rows += list(shaded_rows)
     for passes in (["index"], ["depth"]):
         for threads in (1, 2):
@@ -490,30 +609,50 @@ def main(argv):
             if passes == ["index"]:
                 index_image = result.passes["index"]
     ticks = time_ticks(scene, camera, lights, albedo, ["shaded"], 2)
-    print(f"[bench] modal ticks: {ticks['ticks']} ticks, longest {ticks['tick_max'] * 1e3:.1f} ms",
-          flush=True)
+    print(
+        f"[bench] modal ticks: {ticks['ticks']} ticks, longest {ticks['tick_max'] * 1e3:.1f} ms",
+        flush=True,
+    )
 
     # 2. POV-Ray: its fastest round, and the same scene (coverage and object ids).
     if povray_run is not None:
-        version = subprocess.run([args.povray, "--version"], capture_output=True,
-                                 text=True).stderr.strip().splitlines()
+        version = (
+            subprocess.run([args.povray, "--version"], capture_output=True, text=True)
+            .stderr.strip()
+            .splitlines()
+        )
         best = min(povray_times, key=lambda row: row["seconds"])
         shaded_image, log = last["image"], last["log"]
         _, index_pov, _ = run_povray(args.povray, pov_path, args.width, args.height, index=True)
         shadow_tests = re.search(r"Shadow Ray Tests:\s+(\d+)", log)
-        own = dict(re.findall(r"^\s*(Parse|Bounding|Photon|Radiosity|Trace|Elapsed) Time:?\s+"
-                              r".*?(\d+\.\d+) seconds", log, re.MULTILINE))
+        own = dict(
+            re.findall(
+                r"^\s*(Parse|Bounding|Photon|Radiosity|Trace|Elapsed) Time:?\s+"
+                r".*?(\d+\.\d+) seconds",
+                log,
+                re.MULTILINE,
+            )
+        )
         with open(pov_path) as handle:
             pov_text = handle.read()
-        povray = dict(binary=args.povray, version=next((v for v in version if "POV-Ray" in v), ""),
-                      seconds=best["seconds"], load_before=best["load_before"],
-                      load_after=best["load_after"], others_cores=best["others_cores"],
-                      rounds=[row["seconds"] for row in povray_times], reported=own,
-                      shadow_ray_tests=int(shadow_tests.group(1)) if shadow_tests else None,
-                      comparison=coverage(index_image, shaded_image, index_pov),
-                      pov_file=pov_text)
-        print(f"[bench] povray +WT1: {best['seconds']:.2f} s (fastest of {len(povray_times)}); "
-              f"coverage {povray['comparison']}", flush=True)
+        povray = dict(
+            binary=args.povray,
+            version=next((v for v in version if "POV-Ray" in v), ""),
+            seconds=best["seconds"],
+            load_before=best["load_before"],
+            load_after=best["load_after"],
+            others_cores=best["others_cores"],
+            rounds=[row["seconds"] for row in povray_times],
+            reported=own,
+            shadow_ray_tests=int(shadow_tests.group(1)) if shadow_tests else None,
+            comparison=coverage(index_image, shaded_image, index_pov),
+            pov_file=pov_text,
+        )
+        print(
+            f"[bench] povray +WT1: {best['seconds']:.2f} s (fastest of {len(povray_times)}); "
+            f"coverage {povray['comparison']}",
+            flush=True,
+        )
 
     report = make_report(args, command, rows, attempts, thread_best, povray, start_load, ticks)
     os.makedirs(args.out, exist_ok=True)
@@ -529,8 +668,11 @@ def _cores(value):
 
 def make_report(args, command, rows, attempts, best, povray, start_load, ticks):
     def row_of(passes, threads):
-        return next(r for r in rows if r["passes"] == passes and r["threads"] == threads
-                    and not r["processes"])
+        return next(
+            r
+            for r in rows
+            if r["passes"] == passes and r["threads"] == threads and not r["processes"]
+        )
 
     shaded_one = row_of("shaded", 1)
     best_attempt = best
@@ -540,27 +682,51 @@ def make_report(args, command, rows, attempts, best, povray, start_load, ticks):
     size = f"{args.width}×{args.height}"
     if povray is not None:
         ratio = shaded_one["seconds"] / povray["seconds"]
-        targets.append(dict(
-            name=f"shaded {size}, 1 thread: ours / POV-Ray 3.7 +WT1", ratio=ratio, goal=1.0,
-            better="lower", met=bool(ratio <= 1.0),
-            note=(f"ours {shaded_one['seconds']:.2f} s (two point lights, shadow rays), POV-Ray "
-                  f"{povray['seconds']:.2f} s wall (start-up and parse included), each the "
-                  f"fastest of {len(povray['rounds'])} interleaved rounds; coverage "
-                  f"mismatch {povray['comparison']['coverage_mismatch']} of "
-                  f"{povray['comparison']['pixels']} pixels")))
-    targets.append(dict(
-        name=f"shaded {size}: 1 thread / 2 threads", ratio=thread_ratio, goal=1.7,
-        better="higher", met=bool(thread_ratio >= 1.7),
-        note=(f"{best_attempt['one']:.2f} s / {best_attempt['two']:.2f} s at 1-minute load ≤ "
-              f"{best_attempt['worst_load']:.2f}, other processes using ≤ "
-              f"{_cores(best_attempt['others_cores'])} cores (each the fastest of "
-              f"{len(attempts)} interleaved rounds; 2 cores shared with other work); threads, "
-              "as the add-on runs it")))
-    targets.append(dict(
-        name=f"shaded {size}: 1 process / 2 forked processes (scripts only)",
-        ratio=process_ratio, goal=1.7, better="higher", met=bool(process_ratio >= 1.7),
-        note=(f"{best_attempt['one']:.2f} s / {best_attempt['forked']:.2f} s, fastest runs; "
-              "Render(processes=True), never used inside Blender")))
+        targets.append(
+            dict(
+                name=f"shaded {size}, 1 thread: ours / POV-Ray 3.7 +WT1",
+                ratio=ratio,
+                goal=1.0,
+                better="lower",
+                met=bool(ratio <= 1.0),
+                note=(
+                    f"ours {shaded_one['seconds']:.2f} s (two point lights, shadow rays), POV-Ray "
+                    f"{povray['seconds']:.2f} s wall (start-up and parse included), each the "
+                    f"fastest of {len(povray['rounds'])} interleaved rounds; coverage "
+                    f"mismatch {povray['comparison']['coverage_mismatch']} of "
+                    f"{povray['comparison']['pixels']} pixels"
+                ),
+            )
+        )
+    targets.append(
+        dict(
+            name=f"shaded {size}: 1 thread / 2 threads",
+            ratio=thread_ratio,
+            goal=1.7,
+            better="higher",
+            met=bool(thread_ratio >= 1.7),
+            note=(
+                f"{best_attempt['one']:.2f} s / {best_attempt['two']:.2f} s at 1-minute load ≤ "
+                f"{best_attempt['worst_load']:.2f}, other processes using ≤ "
+                f"{_cores(best_attempt['others_cores'])} cores (each the fastest of "
+                f"{len(attempts)} interleaved rounds; 2 cores shared with other work); threads, "
+                "as the add-on runs it"
+            ),
+        )
+    )
+    targets.append(
+        dict(
+            name=f"shaded {size}: 1 process / 2 forked processes (scripts only)",
+            ratio=process_ratio,
+            goal=1.7,
+            better="higher",
+            met=bool(process_ratio >= 1.7),
+            note=(
+                f"{best_attempt['one']:.2f} s / {best_attempt['forked']:.2f} s, fastest runs; "
+                "Render(processes=True), never used inside Blender"
+            ),
+        )
+    )
 
     lines = [
         "## Camera render: POV-Ray 3.7 and two cores",
@@ -579,22 +745,28 @@ def make_report(args, command, rows, attempts, best, povray, start_load, ticks):
     for row in rows:
         stats = row["stats"]
         workers = f"{row['threads']}" + (" processes" if row["processes"] else "")
-        lines.append(f"| ours | {row['passes']} | {workers} | {row['seconds']:.2f} | "
-                     f"{row['cpu_seconds']:.2f} ({row['system_seconds']:.2f}) | "
-                     f"{row['page_faults']:,} | {row['cores_used']:.2f} | "
-                     f"{_cores(row['others_cores'])} | {stats['camera_rays']:,} | "
-                     f"{stats['shadow_rays']:,} | {row['load_before']:.2f}/"
-                     f"{row['load_after']:.2f} |")
+        lines.append(
+            f"| ours | {row['passes']} | {workers} | {row['seconds']:.2f} | "
+            f"{row['cpu_seconds']:.2f} ({row['system_seconds']:.2f}) | "
+            f"{row['page_faults']:,} | {row['cores_used']:.2f} | "
+            f"{_cores(row['others_cores'])} | {stats['camera_rays']:,} | "
+            f"{stats['shadow_rays']:,} | {row['load_before']:.2f}/"
+            f"{row['load_after']:.2f} |"
+        )
     if povray is not None:
-        lines.append(f"| POV-Ray ({povray['version']}) | shaded | 1 | {povray['seconds']:.2f} | "
-                     f"– | – | – | {_cores(povray['others_cores'])} | – | "
-                     f"{povray['shadow_ray_tests'] or 0:,} | "
-                     f"{povray['load_before']:.2f}/{povray['load_after']:.2f} |")
+        lines.append(
+            f"| POV-Ray ({povray['version']}) | shaded | 1 | {povray['seconds']:.2f} | "
+            f"– | – | – | {_cores(povray['others_cores'])} | – | "
+            f"{povray['shadow_ray_tests'] or 0:,} | "
+            f"{povray['load_before']:.2f}/{povray['load_after']:.2f} |"
+        )
     lines += ["", "| target | ratio | goal | met |", "| --- | ---: | ---: | --- |"]
     for target in targets:
-        lines.append(f"| {target['name']} | {target['ratio']:.2f} | "
-                     f"{'≤' if target['better'] == 'lower' else '≥'} {target['goal']} | "
-                     f"{'yes' if target['met'] else 'no'} |")
+        lines.append(
+            f"| {target['name']} | {target['ratio']:.2f} | "
+            f"{'≤' if target['better'] == 'lower' else '≥'} {target['goal']} | "
+            f"{'yes' if target['met'] else 'no'} |"
+        )
     lines.append("")
     if povray is not None:
         c = povray["comparison"]
@@ -603,42 +775,56 @@ def make_report(args, command, rows, attempts, best, povray, start_load, ticks):
             f"{c['covered_ours']:,}; they differ on {c['coverage_mismatch']} pixels, and POV-Ray's "
             f"flat object ids (a second, untimed render) differ from our index on "
             f"{c['id_mismatch']} pixels ({c['id_mismatch_off_silhouette']} off silhouettes). "
-            "POV-Ray's own timers: " + ", ".join(f"{k} {v} s" for k, v in
-                                                   povray["reported"].items())
+            "POV-Ray's own timers: "
+            + ", ".join(f"{k} {v} s" for k, v in povray["reported"].items())
             + f"; its shadow ray tests: {povray['shadow_ray_tests']:,} (ours "
-            f"{shaded_one['stats']['shadow_rays']:,}).")
+            f"{shaded_one['stats']['shadow_rays']:,})."
+        )
     else:
-        lines.append("POV-Ray was not installed (`apt-get install povray`): its column is "
-                     "skipped.")
+        lines.append("POV-Ray was not installed (`apt-get install povray`): its column is skipped.")
     lines.append("")
-    lines.append("Rounds (1 thread s / 2 threads s / 2 processes s; worst 1-minute load, "
-                 "most cores other processes used); the shaded rows above are each "
-                 "configuration's fastest run: "
-                 + "; ".join(f"{a['one']:.2f}/{a['two']:.2f}/{a['forked']:.2f} = "
-                             f"{a['ratio']:.2f}×/{a['process_ratio']:.2f}× at "
-                             f"{a['worst_load']:.2f}, {_cores(a['others_cores'])}"
-                             for a in attempts)
-                 + ". \"Cores used\" is our CPU time (threads, and forked workers) over wall "
-                 "time; \"others' cores\" the machine's busy time (/proc/stat) less ours over "
-                 "wall time; page faults are minor faults (getrusage) of this process and its "
-                 "joined workers.")
+    lines.append(
+        "Rounds (1 thread s / 2 threads s / 2 processes s; worst 1-minute load, "
+        "most cores other processes used); the shaded rows above are each "
+        "configuration's fastest run: "
+        + "; ".join(
+            f"{a['one']:.2f}/{a['two']:.2f}/{a['forked']:.2f} = "
+            f"{a['ratio']:.2f}×/{a['process_ratio']:.2f}× at "
+            f"{a['worst_load']:.2f}, {_cores(a['others_cores'])}"
+            for a in attempts
+        )
+        + '. "Cores used" is our CPU time (threads, and forked workers) over wall '
+        "time; \"others' cores\" the machine's busy time (/proc/stat) less ours over "
+        "wall time; page faults are minor faults (getrusage) of this process and its "
+        "joined workers."
+    )
     lines.append(
         f"UI responsiveness (what the add-on's modal operator does): the shaded render on 2 "
         f"threads driven by `Render.advance(0)` every 20 ms took {ticks['ticks']} ticks; the "
         f"longest tick blocked for {ticks['tick_max'] * 1e3:.1f} ms (mean "
         f"{ticks['tick_mean'] * 1e3:.2f} ms) while a tile took {ticks['tile_mean'] * 1e3:.0f} ms "
-        "on its worker.")
+        "on its worker."
+    )
     stats = shaded_one["stats"]
     lines.append(
         f"Where the 1-thread shaded time goes (thread seconds): camera rays "
         f"{stats['seconds_camera']:.2f} s ({stats['instance_tests']:,} instance tests, "
         f"{stats['node_tests']:,} BVH box tests), shading and shadow rays "
-        f"{stats['seconds_shading']:.2f} s.")
+        f"{stats['seconds_shading']:.2f} s."
+    )
     for attempt in attempts:
         attempt.pop("rows", None)
-    return dict(title="Camera render against POV-Ray 3.7, and on two cores", command=command,
-                targets=targets, markdown="\n".join(lines), rows=rows, attempts=attempts,
-                povray=povray, size=[args.width, args.height], ticks=ticks)
+    return dict(
+        title="Camera render against POV-Ray 3.7, and on two cores",
+        command=command,
+        targets=targets,
+        markdown="\n".join(lines),
+        rows=rows,
+        attempts=attempts,
+        povray=povray,
+        size=[args.width, args.height],
+        ticks=ticks,
+    )
 
 
 if __name__ == "__main__":

@@ -37,17 +37,42 @@ LOAD = [0.0]  # load average when the run started
 OBJECTS = [
     ("plane", dict(size=14.0, location=(0, 0, -1.0))),
     ("sphere", dict(radius=0.8, location=(-2.6, 0.4, -0.2))),
-    ("torus", dict(major_radius=0.9, minor_radius=0.3, location=(0.0, 0.0, -0.4),
-                   rotation=(0.6, 0.0, 0.0))),
+    (
+        "torus",
+        dict(
+            major_radius=0.9, minor_radius=0.3, location=(0.0, 0.0, -0.4), rotation=(0.6, 0.0, 0.0)
+        ),
+    ),
     ("cylinder", dict(radius=0.45, depth=1.6, location=(2.4, 0.8, -0.2))),
     ("cone", dict(radius1=0.6, radius2=0.0, depth=1.4, location=(-1.2, 2.4, -0.3))),
     ("cone", dict(radius1=0.5, radius2=0.25, depth=0.8, location=(1.2, -1.9, -0.6))),
-    ("quadric", dict(quadric_kind="ELLIPSOID", semi_axes=(0.9, 0.5, 0.4),
-                     location=(2.9, -1.2, -0.55), rotation=(0.0, 0.0, 0.7))),
-    ("quadric", dict(quadric_kind="ELLIPTIC_PARABOLOID", semi_axes=(0.5, 0.5, 0.5),
-                     clip_box=(1.0, 1.0, 1.0), location=(0.6, 2.8, -1.0))),
-    ("quadric", dict(quadric_kind="HYPERBOLOID_ONE_SHEET", semi_axes=(0.35, 0.35, 0.6),
-                     clip_box=(1.0, 1.0, 0.7), location=(-3.0, -1.6, -0.3))),
+    (
+        "quadric",
+        dict(
+            quadric_kind="ELLIPSOID",
+            semi_axes=(0.9, 0.5, 0.4),
+            location=(2.9, -1.2, -0.55),
+            rotation=(0.0, 0.0, 0.7),
+        ),
+    ),
+    (
+        "quadric",
+        dict(
+            quadric_kind="ELLIPTIC_PARABOLOID",
+            semi_axes=(0.5, 0.5, 0.5),
+            clip_box=(1.0, 1.0, 1.0),
+            location=(0.6, 2.8, -1.0),
+        ),
+    ),
+    (
+        "quadric",
+        dict(
+            quadric_kind="HYPERBOLOID_ONE_SHEET",
+            semi_axes=(0.35, 0.35, 0.6),
+            clip_box=(1.0, 1.0, 0.7),
+            location=(-3.0, -1.6, -0.3),
+        ),
+    ),
     ("sphere", dict(radius=0.35, location=(0.4, -0.6, 0.9))),
 ]
 
@@ -58,26 +83,34 @@ def parse_args(argv):
     parser.add_argument("--height", type=int, default=1080)
     parser.add_argument("--out", default=os.path.join(REPO, "docs", "benchmarks"))
     parser.add_argument("--repeat", type=int, default=1, help="analytic timings: best of N")
-    parser.add_argument("--threads", type=int, default=1,
-                        help="render worker threads (default 1: CPU time is the render's cost; "
-                             "scripts/bench_povray.py measures 1 against 2 threads)")
+    parser.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="render worker threads (default 1: CPU time is the render's cost; "
+        "scripts/bench_povray.py measures 1 against 2 threads)",
+    )
     return parser.parse_args(argv)
 
 
 def install(bpy):
     spec = importlib.util.spec_from_file_location(
-        "_extension_build", os.path.join(REPO, "scripts", "extension_build.py"))
+        "_extension_build", os.path.join(REPO, "scripts", "extension_build.py")
+    )
     build = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(build)
     blender_ext = build.find_blender_ext(None)
-    zip_path = build.build(REPO, tempfile.mkdtemp(prefix="bench-render-dist-"), blender_ext,
-                           sys.executable)
+    zip_path = build.build(
+        REPO, tempfile.mkdtemp(prefix="bench-render-dist-"), blender_ext, sys.executable
+    )
     assert bpy.ops.extensions.package_install_files(
-        filepath=zip_path, repo="user_default", enable_on_install=True) == {"FINISHED"}
+        filepath=zip_path, repo="user_default", enable_on_install=True
+    ) == {"FINISHED"}
 
 
 def build_scene(bpy, width, height):
     from mathutils import Vector
+
     bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=False)
     for family, kwargs in OBJECTS:
         getattr(bpy.ops.mesh, f"analytic_{family}_add")(**kwargs)
@@ -85,8 +118,9 @@ def build_scene(bpy, width, height):
     camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
     scene.collection.objects.link(camera)
     camera.location = (0.0, -9.0, 4.5)
-    camera.rotation_euler = (Vector((0, 0, -0.3)) - camera.location).to_track_quat(
-        "-Z", "Y").to_euler()
+    camera.rotation_euler = (
+        (Vector((0, 0, -0.3)) - camera.location).to_track_quat("-Z", "Y").to_euler()
+    )
     camera.data.lens = 32.0
     scene.camera = camera
     sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", "SUN"))
@@ -112,17 +146,21 @@ def time_analytic(bpy, passes, everything, repeat, threads=1):
     best = None
     for _ in range(repeat):
         began, began_cpu = time.perf_counter(), time.process_time()
-        result, frame, _ = operators.render_passes(bpy.context, passes, everything,
-                                                   threads=threads)
+        result, frame, _ = operators.render_passes(bpy.context, passes, everything, threads=threads)
         done, done_cpu = time.perf_counter(), time.process_time()
         plan = frame.plan
         # CPU time of this process (all its threads): what the render costs, and far less
         # disturbed than wall time by other work on a shared machine. "plan" is the rest of
         # the wall time beside the tiles: the scene, the plan and Blender's render pipeline.
-        row = dict(passes=",".join(plan.passes), everything=everything,
-                   plan_seconds=(done - began) - result.stats["seconds"],
-                   wall_seconds=done - began, seconds=done_cpu - began_cpu,
-                   stats=result.stats, plan=plan.describe())
+        row = dict(
+            passes=",".join(plan.passes),
+            everything=everything,
+            plan_seconds=(done - began) - result.stats["seconds"],
+            wall_seconds=done - began,
+            seconds=done_cpu - began_cpu,
+            stats=result.stats,
+            plan=plan.describe(),
+        )
         if best is None or row["seconds"] < best["seconds"]:
             best = row
     stats = best["stats"]
@@ -144,20 +182,27 @@ def time_cycles(bpy, width, height):
     bpy.ops.render.render(write_still=True)
     seconds, cpu = time.perf_counter() - began, time.process_time() - began_cpu
     faces = sum(len(obj.data.polygons) for obj in scene.objects if obj.type == "MESH")
-    return dict(seconds=seconds, cpu_seconds=cpu, rays_per_second=width * height / seconds,
-                faces=faces,
-                threads=scene.render.threads)
+    return dict(
+        seconds=seconds,
+        cpu_seconds=cpu,
+        rays_per_second=width * height / seconds,
+        faces=faces,
+        threads=scene.render.threads,
+    )
 
 
 def write_report(out, rows, cycles, args, bpy, full_result):
     os.makedirs(out, exist_ok=True)
     render = importlib.import_module(MODULE + ".core.render")
-    render.write_png(os.path.join(out, "render_shaded.png"),
-                     render.visualize("shaded", full_result.passes["shaded"][::2, ::2]))
+    render.write_png(
+        os.path.join(out, "render_shaded.png"),
+        render.visualize("shaded", full_result.passes["shaded"][::2, ::2]),
+    )
     with open(os.path.join(out, "render.json"), "w") as handle:
         json.dump(dict(rows=rows, cycles=cycles), handle, indent=1)
-    planned_all = next(r for r in rows if r["passes"] == "depth,normal,index,uv,shaded"
-                       and not r["everything"])
+    planned_all = next(
+        r for r in rows if r["passes"] == "depth,normal,index,uv,shaded" and not r["everything"]
+    )
     naive = next(r for r in rows if r["everything"])
     shaded = next(r for r in rows if r["passes"] == "shaded" and not r["everything"])
     depth = next(r for r in rows if r["passes"] == "depth" and not r["everything"])
@@ -191,7 +236,8 @@ def write_report(out, rows, cycles, args, bpy, full_result):
             f"{s['shadow_rays']:,} | "
             f"{s['shadow_rays_skipped']:,} | {s['instance_tests']:,} "
             f"({s['instance_tests_without_culling']:,}) | {s['geometry_evaluations']:,} | "
-            f"{row['rays_per_second']:,.0f} |")
+            f"{row['rays_per_second']:,.0f} |"
+        )
     lines += [
         "",
         f"- Time saved by the plan for all five passes: {naive['seconds']:.2f} s → "
@@ -227,12 +273,19 @@ def main(argv):
     os.environ["BLENDER_USER_RESOURCES"] = tempfile.mkdtemp(prefix="bench-render-user-")
     import bpy
     import addon_utils
+
     try:
         install(bpy)
         build_scene(bpy, args.width, args.height)
         rows = []
-        for passes in (["depth"], ["index"], ["normal"], ["uv"], ["shaded"],
-                       ["depth", "normal", "index", "uv", "shaded"]):
+        for passes in (
+            ["depth"],
+            ["index"],
+            ["normal"],
+            ["uv"],
+            ["shaded"],
+            ["depth", "normal", "index", "uv", "shaded"],
+        ):
             row, result = time_analytic(bpy, passes, False, args.repeat, args.threads)
             rows.append(row)
             print(f"[bench] {row['passes']}: {row['seconds']:.2f} s", flush=True)

@@ -43,8 +43,11 @@ def grid_instances(count, surfaces="shared"):
     for k in range(count):
         matrix = np.eye(4)
         matrix[:3, 3] = SPACING * np.array([k % side, (k // side) % side, k // (side * side)])
-        surface = {"shared": lambda: sphere, "separate": lambda: Sphere(1.0),
-                   "distinct": lambda: Sphere(0.9 + 0.1 * k / max(count - 1, 1))}[surfaces]()
+        surface = {
+            "shared": lambda: sphere,
+            "separate": lambda: Sphere(1.0),
+            "distinct": lambda: Sphere(0.9 + 0.1 * k / max(count - 1, 1)),
+        }[surfaces]()
         instances.append(Instance(surface, matrix, f"sphere{k}"))
     return instances
 
@@ -85,23 +88,38 @@ def profile_stages(scene, rays):
     """
     import cProfile
     import pstats
+
     profiler = cProfile.Profile()
     profiler.enable()
     scene.intersect_with_stats(rays)
     profiler.disable()
     stats = pstats.Stats(profiler).stats
+
     def cumulative(function_name, file_part):
-        return sum(value[3] for (file, _, name), value in stats.items()
-                   if name == function_name and file_part in file)
+        return sum(
+            value[3]
+            for (file, _, name), value in stats.items()
+            if name == function_name and file_part in file
+        )
+
     def own(function_name, file_part):
-        return sum(value[2] for (file, _, name), value in stats.items()
-                   if name == function_name and file_part in file)
+        return sum(
+            value[2]
+            for (file, _, name), value in stats.items()
+            if name == function_name and file_part in file
+        )
+
     total = cumulative("intersect_with_stats", "surface.py")
     walk = cumulative("nearest_first", "bvh.py")
     box = own("_slab_gathered", "bvh.py") + own("_slab", "bvh.py")
     pairs = cumulative("evaluate", "scene.py")
-    return {"total": total, "walk": walk / total, "box_tests": box / total,
-            "pairs": pairs / total, "rest": 1.0 - (walk + pairs) / total}
+    return {
+        "total": total,
+        "walk": walk / total,
+        "box_tests": box / total,
+        "pairs": pairs / total,
+        "rest": 1.0 - (walk + pairs) / total,
+    }
 
 
 def best_of(function, repeats):
@@ -117,8 +135,9 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="20k rays, one repeat (CI)")
     parser.add_argument("--rays", type=int, default=None)
-    parser.add_argument("--output", default=str(ROOT / "docs" / "benchmarks"
-                                                 / "scale_instances.json"))
+    parser.add_argument(
+        "--output", default=str(ROOT / "docs" / "benchmarks" / "scale_instances.json")
+    )
     args = parser.parse_args()
     count = args.rays or (20_000 if args.quick else 100_000)
     repeats = 2 if args.quick else 5
@@ -130,7 +149,8 @@ def main():
     for instances_count in COUNTS:
         instances = grid_instances(instances_count)
         build_seconds[instances_count], scenes[instances_count] = best_of(
-            lambda: Scene(instances).build(), repeats)
+            lambda: Scene(instances).build(), repeats
+        )
         ray_sets[instances_count] = camera_rays(scenes[instances_count], count, rng)
     seconds = {n: np.inf for n in COUNTS}
     results = {}
@@ -153,20 +173,30 @@ def main():
             instances = scene.instances
             subset = rays.subset(np.arange(min(count, 200_000 // instances_count)))
             linear_seconds, t_linear = best_of(lambda: linear_scan(instances, subset), 1)
-            assert np.array_equal(np.isfinite(t_linear), hits.hit[:len(subset)])
+            assert np.array_equal(np.isfinite(t_linear), hits.hit[: len(subset)])
             linear = linear_seconds / len(subset)
         elapsed = seconds[instances_count]
-        rows.append({"instances": instances_count, "rays": count, "seconds": elapsed,
-                     "per_ray": elapsed / count, "build_seconds": build_seconds[instances_count],
-                     "hit_fraction": float(hits.hit.mean()),
-                     "instance_tests_per_ray": stats.instance_tests / count,
-                     "node_tests_per_ray": stats.node_tests / count,
-                     "linear_per_ray": linear})
-        print(f"{instances_count:6d} instances: {count / elapsed / 1e6:7.3f} M rays/s, "
-              f"build {build_seconds[instances_count] * 1e3:7.1f} ms, "
-              f"{stats.instance_tests / count:5.2f} instance tests/ray, "
-              f"{stats.node_tests / count:6.1f} box tests/ray"
-              + (f", linear scan {1e-6 / linear:7.3f} M rays/s" if linear else ""), flush=True)
+        rows.append(
+            {
+                "instances": instances_count,
+                "rays": count,
+                "seconds": elapsed,
+                "per_ray": elapsed / count,
+                "build_seconds": build_seconds[instances_count],
+                "hit_fraction": float(hits.hit.mean()),
+                "instance_tests_per_ray": stats.instance_tests / count,
+                "node_tests_per_ray": stats.node_tests / count,
+                "linear_per_ray": linear,
+            }
+        )
+        print(
+            f"{instances_count:6d} instances: {count / elapsed / 1e6:7.3f} M rays/s, "
+            f"build {build_seconds[instances_count] * 1e3:7.1f} ms, "
+            f"{stats.instance_tests / count:5.2f} instance tests/ray, "
+            f"{stats.node_tests / count:6.1f} box tests/ray"
+            + (f", linear scan {1e-6 / linear:7.3f} M rays/s" if linear else ""),
+            flush=True,
+        )
 
     # 1,000 spheres made one by one (equal: batched by value), and of 1,000 different radii
     # (nothing to batch: one intersection call per surface met per step).
@@ -180,23 +210,37 @@ def main():
     one = rows[0]["per_ray"]
     by_count = {row["instances"]: row for row in rows}
     targets = [
-        {"name": "1,000 instances: per-ray time / one instance", "better": "lower", "goal": 5.0,
-         "ratio": by_count[1000]["per_ray"] / one},
-        {"name": "10,000 instances: per-ray time / one instance", "better": "lower",
-         "goal": 10.0, "ratio": by_count[10000]["per_ray"] / one},
-        {"name": "hierarchy build for 10,000 instances (s)", "better": "lower", "goal": 1.0,
-         "ratio": by_count[10000]["build_seconds"]},
+        {
+            "name": "1,000 instances: per-ray time / one instance",
+            "better": "lower",
+            "goal": 5.0,
+            "ratio": by_count[1000]["per_ray"] / one,
+        },
+        {
+            "name": "10,000 instances: per-ray time / one instance",
+            "better": "lower",
+            "goal": 10.0,
+            "ratio": by_count[10000]["per_ray"] / one,
+        },
+        {
+            "name": "hierarchy build for 10,000 instances (s)",
+            "better": "lower",
+            "goal": 1.0,
+            "ratio": by_count[10000]["build_seconds"],
+        },
     ]
     for target in targets:
         target["met"] = bool(target["ratio"] <= target["goal"])
         target["note"] = ""
     targets[2]["note"] = "seconds, not a ratio: Scene(instances).build() incl. stacking placements"
     for target, n in zip(targets[:2], (1000, 10000), strict=True):
-        target["note"] = (f"{1e-6 / by_count[n]['per_ray']:.3f} M rays/s against "
-                          f"{1e-6 / one:.2f} M rays/s for one instance; the ratio of each of "
-                          f"the {repeats} rounds ranged {min(round_ratios[n]):.2f}–"
-                          f"{max(round_ratios[n]):.2f} (issue 9 measured 0.001 at 1,000 and "
-                          f"0.67 for one before the hierarchy)")
+        target["note"] = (
+            f"{1e-6 / by_count[n]['per_ray']:.3f} M rays/s against "
+            f"{1e-6 / one:.2f} M rays/s for one instance; the ratio of each of "
+            f"the {repeats} rounds ranged {min(round_ratios[n]):.2f}–"
+            f"{max(round_ratios[n]):.2f} (issue 9 measured 0.001 at 1,000 and "
+            f"0.67 for one before the hierarchy)"
+        )
 
     lines = [
         "### Instances: one scene, 1 to 10,000 unit spheres",
@@ -217,7 +261,8 @@ def main():
             f"| {row['instances']:,} | {1e-6 / row['per_ray']:.3f} | {row['per_ray'] / one:.2f} "
             f"| {row['build_seconds'] * 1e3:.1f} | {row['instance_tests_per_ray']:.2f} "
             f"| {row['node_tests_per_ray']:.1f} | {row['hit_fraction']:.2f} | "
-            + (f"{1e-6 / linear:.4f} | {linear / row['per_ray']:.1f}× |" if linear else "— | — |"))
+            + (f"{1e-6 / linear:.4f} | {linear / row['per_ray']:.1f}× |" if linear else "— | — |")
+        )
     lines += [
         "",
         "The rows above place one `Sphere(1.0)` object 1 to 10,000 times (as linked duplicates "
@@ -247,16 +292,24 @@ def main():
         f"{by_count[1000]['node_tests_per_ray']:.0f} box tests per ray: one instance needs one "
         "box test and one intersection, so the ratio is set by the walk's passes.",
     ]
-    report = {"title": "Instances", "command": "scripts/bench_scale.py" + (
-        " --quick" if args.quick else ""), "rows": rows, "targets": targets,
+    report = {
+        "title": "Instances",
+        "command": "scripts/bench_scale.py" + (" --quick" if args.quick else ""),
+        "rows": rows,
+        "targets": targets,
         "separate_1000_per_ray": other["separate"] / count,
-        "distinct_1000_per_ray": other["distinct"] / count, "round_ratios": round_ratios,
-        "profile_1000": stages, "markdown": "\n".join(lines)}
+        "distinct_1000_per_ray": other["distinct"] / count,
+        "round_ratios": round_ratios,
+        "profile_1000": stages,
+        "markdown": "\n".join(lines),
+    }
     pathlib.Path(args.output).write_text(json.dumps(report, indent=1) + "\n")
     print("\n".join(lines))
     for target in targets:
-        print(f"target {target['name']}: {target['ratio']:.2f} (goal {target['goal']}) "
-              f"{'met' if target['met'] else 'MISSED'}")
+        print(
+            f"target {target['name']}: {target['ratio']:.2f} (goal {target['goal']}) "
+            f"{'met' if target['met'] else 'MISSED'}"
+        )
 
 
 if __name__ == "__main__":

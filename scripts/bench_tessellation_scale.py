@@ -55,7 +55,10 @@ def load_baseline():
     try:
         source = subprocess.run(
             ["git", "-C", str(ROOT), "show", f"{BASELINE_COMMIT}:core/tessellation/adaptive.py"],
-            check=True, capture_output=True, text=True).stdout
+            check=True,
+            capture_output=True,
+            text=True,
+        ).stdout
     except (OSError, subprocess.CalledProcessError) as error:
         return None, f"git show {BASELINE_COMMIT} failed: {error}"
     name = f"{PACKAGE}.core.tessellation._adaptive_{BASELINE_COMMIT}"
@@ -85,9 +88,11 @@ def same_mesh(a, b):
         return False
     sort_a = a.vertices[np.lexsort(a.vertices.T[::-1])]
     sort_b = b.vertices[np.lexsort(b.vertices.T[::-1])]
-    return bool(np.array_equal(sort_a, sort_b)
-                and np.array_equal(np.sort(a.face_sizes), np.sort(b.face_sizes))
-                and abs(a.max_deviation - b.max_deviation) <= 1e-12 * max(a.max_deviation, 1e-300))
+    return bool(
+        np.array_equal(sort_a, sort_b)
+        and np.array_equal(np.sort(a.face_sizes), np.sort(b.face_sizes))
+        and abs(a.max_deviation - b.max_deviation) <= 1e-12 * max(a.max_deviation, 1e-300)
+    )
 
 
 def cases(definition, core, quick):
@@ -102,17 +107,35 @@ def cases(definition, core, quick):
             options["angle_tolerance"] = definition.ANGLE_TOLERANCES[family.identifier]
 
         def now(family=family, values=values):
-            return definition.build_preview(family.identifier, values,
-                                            family.default_tolerance).mesh
+            return definition.build_preview(
+                family.identifier, values, family.default_tolerance
+            ).mesh
+
         before = None
         if family.parametric:
             before = (surface, absolute, options)
-        rows.append((f"{family.label} (add-on default)", "parametric" if family.parametric
-                     else "implicit", now, before, absolute, options.get("angle_tolerance")))
+        rows.append(
+            (
+                f"{family.label} (add-on default)",
+                "parametric" if family.parametric else "implicit",
+                now,
+                before,
+                absolute,
+                options.get("angle_tolerance"),
+            )
+        )
     if not quick:
         teapot = core.BezierPatches.teapot()
-        rows.append(("Teapot at the core's defaults (0.2 rad), tolerance 1e-2", "parametric",
-                     lambda: core.tessellate(teapot, 1e-2), (teapot, 1e-2, {}), 1e-2, None))
+        rows.append(
+            (
+                "Teapot at the core's defaults (0.2 rad), tolerance 1e-2",
+                "parametric",
+                lambda: core.tessellate(teapot, 1e-2),
+                (teapot, 1e-2, {}),
+                1e-2,
+                None,
+            )
+        )
     return rows
 
 
@@ -127,8 +150,9 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="one repeat, add-on defaults only")
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--out", type=pathlib.Path,
-                        default=ROOT / "docs" / "benchmarks" / "scale_tessellation.json")
+    parser.add_argument(
+        "--out", type=pathlib.Path, default=ROOT / "docs" / "benchmarks" / "scale_tessellation.json"
+    )
     args = parser.parse_args(argv)
     repeats = 1 if args.quick else args.repeats
     if repeats < 1:
@@ -151,47 +175,79 @@ def main(argv=None):
             elapsed, mesh_now = timed(now)
             times_now.append(elapsed)
             cpu_now.append(timed.cpu)
-        row = dict(label=label, kind=kind, tolerance=tolerance, angle=angle,
-                   faces=mesh_now.face_count, deviation=mesh_now.max_deviation,
-                   now=min(times_now), cpu=min(cpu_now),
-                   before=min(times_before) if times_before else None,
-                   same=same_mesh(mesh_now, mesh_before) if mesh_before is not None else None)
+        row = dict(
+            label=label,
+            kind=kind,
+            tolerance=tolerance,
+            angle=angle,
+            faces=mesh_now.face_count,
+            deviation=mesh_now.max_deviation,
+            now=min(times_now),
+            cpu=min(cpu_now),
+            before=min(times_before) if times_before else None,
+            same=same_mesh(mesh_now, mesh_before) if mesh_before is not None else None,
+        )
         assert row["deviation"] <= tolerance, row
         results.append(row)
-        print(f"{label}: {row['now']:.3f} s" + (f", before {row['before']:.3f} s, same mesh "
-                                                f"{row['same']}" if row["before"] else ""),
-              flush=True)
+        print(
+            f"{label}: {row['now']:.3f} s"
+            + (f", before {row['before']:.3f} s, same mesh {row['same']}" if row["before"] else ""),
+            flush=True,
+        )
     load_after = os.getloadavg()
     yardstick_s = min(yardstick)
 
     teapot = next(r for r in results if r["label"].startswith("Teapot (add-on"))
-    parametric = [r for r in results if r["before"] is not None
-                  and r["label"].endswith("(add-on default)")]
-    targets = [{
-        "name": "teapot at the add-on default: seconds ≤ 1",
-        "ratio": round(teapot["now"], 3), "goal": TARGET_SECONDS, "better": "lower",
-        "met": bool(teapot["now"] <= TARGET_SECONDS),
-        "note": (f"{teapot['faces']:,} faces, tolerance {teapot['tolerance']:.3g} (2e-3 of the "
-                 f"size), angle tolerance {teapot['angle']} rad; best of {repeats}"
-                 + (f"; {BASELINE_COMMIT} took {teapot['before']:.3f} s in the same process "
-                    f"(×{teapot['before'] / teapot['now']:.1f})" if teapot["before"] else "")
-                 + f"; {teapot['cpu']:.3f} CPU s; {teapot['now'] / yardstick_s:.1f}× the "
-                   "yardstick Sphere(1) at 1e-3"),
-    }]
+    parametric = [
+        r for r in results if r["before"] is not None and r["label"].endswith("(add-on default)")
+    ]
+    targets = [
+        {
+            "name": "teapot at the add-on default: seconds ≤ 1",
+            "ratio": round(teapot["now"], 3),
+            "goal": TARGET_SECONDS,
+            "better": "lower",
+            "met": bool(teapot["now"] <= TARGET_SECONDS),
+            "note": (
+                f"{teapot['faces']:,} faces, tolerance {teapot['tolerance']:.3g} (2e-3 of the "
+                f"size), angle tolerance {teapot['angle']} rad; best of {repeats}"
+                + (
+                    f"; {BASELINE_COMMIT} took {teapot['before']:.3f} s in the same process "
+                    f"(×{teapot['before'] / teapot['now']:.1f})"
+                    if teapot["before"]
+                    else ""
+                )
+                + f"; {teapot['cpu']:.3f} CPU s; {teapot['now'] / yardstick_s:.1f}× the "
+                "yardstick Sphere(1) at 1e-3"
+            ),
+        }
+    ]
     if parametric:
         slowest = min(parametric, key=lambda r: r["before"] / r["now"])
         ratio = slowest["before"] / slowest["now"]
-        targets.append({
-            "name": "every parametric family at its add-on default no slower than before "
-                    f"(time at {BASELINE_COMMIT} / now, same process; smallest)",
-            "ratio": round(ratio, 2), "goal": 1.0, "better": "higher", "met": bool(ratio >= 1.0),
-            "note": f"smallest for {slowest['label']}; all meshes identical to "
-                    f"{BASELINE_COMMIT}'s: {all(r['same'] for r in parametric)}",
-        })
+        targets.append(
+            {
+                "name": "every parametric family at its add-on default no slower than before "
+                f"(time at {BASELINE_COMMIT} / now, same process; smallest)",
+                "ratio": round(ratio, 2),
+                "goal": 1.0,
+                "better": "higher",
+                "met": bool(ratio >= 1.0),
+                "note": f"smallest for {slowest['label']}; all meshes identical to "
+                f"{BASELINE_COMMIT}'s: {all(r['same'] for r in parametric)}",
+            }
+        )
     else:
-        targets.append({"name": "every parametric family no slower than before", "ratio": 0.0,
-                        "goal": 1.0, "better": "higher", "met": False,
-                        "note": f"not measured: {missing}"})
+        targets.append(
+            {
+                "name": "every parametric family no slower than before",
+                "ratio": 0.0,
+                "goal": 1.0,
+                "better": "higher",
+                "met": False,
+                "note": f"not measured: {missing}",
+            }
+        )
 
     lines = [
         "## Tessellation at the add-on's defaults",
@@ -215,19 +271,30 @@ def main(argv=None):
         before = f"{r['before']:.3f}" if r["before"] is not None else "–"
         speedup = f"×{r['before'] / r['now']:.1f}" if r["before"] is not None else "–"
         same = {True: "yes", False: "**no**", None: "–"}[r["same"]]
-        angle = f"{r['angle']:g}" if r["angle"] is not None else ("0.2" if r["kind"] ==
-                                                                  "parametric" else "–")
-        lines.append(f"| {r['label']} | {r['kind']} | {r['tolerance']:.3g} | {angle} | "
-                     f"{r['faces']:,} | {r['deviation']:.3g} | {before} | {r['now']:.3f} | "
-                     f"{r['cpu']:.3f} | {speedup} | {same} |")
+        angle = (
+            f"{r['angle']:g}"
+            if r["angle"] is not None
+            else ("0.2" if r["kind"] == "parametric" else "–")
+        )
+        lines.append(
+            f"| {r['label']} | {r['kind']} | {r['tolerance']:.3g} | {angle} | "
+            f"{r['faces']:,} | {r['deviation']:.3g} | {before} | {r['now']:.3f} | "
+            f"{r['cpu']:.3f} | {speedup} | {same} |"
+        )
     lines += ["", "| target | value | goal | met |", "|---|---:|---:|---|"]
     for t in targets:
-        lines.append(f"| {t['name']} | {t['ratio']} | {'≤' if t['better'] == 'lower' else '≥'} "
-                     f"{t['goal']} | {'yes' if t['met'] else 'no'} |")
+        lines.append(
+            f"| {t['name']} | {t['ratio']} | {'≤' if t['better'] == 'lower' else '≥'} "
+            f"{t['goal']} | {'yes' if t['met'] else 'no'} |"
+        )
     markdown = "\n".join(lines) + "\n"
     command = "python scripts/bench_tessellation_scale.py" + (" --quick" if args.quick else "")
-    report = {"title": "Tessellation at the add-on's defaults", "command": command,
-              "targets": targets, "markdown": markdown}
+    report = {
+        "title": "Tessellation at the add-on's defaults",
+        "command": command,
+        "targets": targets,
+        "markdown": markdown,
+    }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(report, indent=2, ensure_ascii=False) + "\n")
     print(markdown)

@@ -37,14 +37,15 @@ REPO = os.path.dirname(SCRIPTS)
 
 
 def _load(name):
-    spec = importlib.util.spec_from_file_location("_check_normals_" + name,
-                                                  os.path.join(SCRIPTS, name + ".py"))
+    spec = importlib.util.spec_from_file_location(
+        "_check_normals_" + name, os.path.join(SCRIPTS, name + ".py")
+    )
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
 
 
-demo = _load("demo")                 # isolate_user_folders, install_extension, disable_extension
+demo = _load("demo")  # isolate_user_folders, install_extension, disable_extension
 
 
 class CheckError(Exception):
@@ -54,12 +55,18 @@ class CheckError(Exception):
 def parse_args(argv):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("blend", help="the .blend file to check")
-    parser.add_argument("--all", action="store_true",
-                        help="check every analytic object, not only the selected ones")
-    parser.add_argument("--zip", help="the extension zip to install (default: build one from "
-                                      "this checkout)")
-    parser.add_argument("--samples", type=int, default=None,
-                        help="sample points per object (default: the operator's)")
+    parser.add_argument(
+        "--all", action="store_true", help="check every analytic object, not only the selected ones"
+    )
+    parser.add_argument(
+        "--zip", help="the extension zip to install (default: build one from this checkout)"
+    )
+    parser.add_argument(
+        "--samples",
+        type=int,
+        default=None,
+        help="sample points per object (default: the operator's)",
+    )
     args = parser.parse_args(argv)
     if args.samples is not None and args.samples < 1:
         parser.error("--samples must be at least 1")
@@ -84,8 +91,9 @@ def run(args, tmp):
         raise CheckError("no .blend file at " + blend)
     zip_path = os.path.abspath(args.zip) if args.zip else build_zip(tmp)
     if not os.path.isfile(zip_path):
-        raise CheckError(f"no extension zip at {zip_path} (build it with "
-                         "`python3 scripts/dev.py build`)")
+        raise CheckError(
+            f"no extension zip at {zip_path} (build it with `python3 scripts/dev.py build`)"
+        )
     try:
         demo.isolate_user_folders(tmp)
     except demo.DemoError as exc:
@@ -104,20 +112,22 @@ def run(args, tmp):
 
     bpy.ops.wm.open_mainfile(filepath=blend)
     context = bpy.context
-    context.view_layer.update()                    # matrix_world is stale until then
+    context.view_layer.update()  # matrix_world is stale until then
     objects = check.analytic_objects(context, selected_only=not args.all)
     if not objects:
         raise CheckError("no analytic objects in " + blend)
     samples = check.DEFAULT_SAMPLES if args.samples is None else args.samples
     say(f"checking {os.path.basename(blend)} ({len(objects)} object(s), {samples} samples each)")
-    results = check.check_objects(objects, context.evaluated_depsgraph_get(), context.scene,
-                                  samples)
+    results = check.check_objects(
+        objects, context.evaluated_depsgraph_get(), context.scene, samples
+    )
     for result in results:
         print("\n".join(result.lines()), flush=True)
     flagged = [result.name for result in results if result.flagged]
     if flagged:
-        say("FLAGGED: {} of {} object(s): {}".format(len(flagged), len(results),
-                                                    ", ".join(flagged)))
+        say(
+            "FLAGGED: {} of {} object(s): {}".format(len(flagged), len(results), ", ".join(flagged))
+        )
         return 1
     say(f"ok: {len(results)} object(s) agree within the tessellation error")
     return 0
@@ -133,15 +143,22 @@ def main(argv):
         status = 2
     except Exception:
         import traceback
+
         traceback.print_exc()
-        print("check_normals.py: error: unexpected failure (traceback above)", file=sys.stderr,
-              flush=True)
+        print(
+            "check_normals.py: error: unexpected failure (traceback above)",
+            file=sys.stderr,
+            flush=True,
+        )
         status = 2
     try:
         demo.disable_extension(demo.state["bpy"])  # Blender 4.2 can crash at exit otherwise
     except Exception as exc:
-        print(f"check_normals.py: error: disabling {demo.MODULE} failed: {exc}",
-              file=sys.stderr, flush=True)
+        print(
+            f"check_normals.py: error: disabling {demo.MODULE} failed: {exc}",
+            file=sys.stderr,
+            flush=True,
+        )
         status = 2
     shutil.rmtree(tmp, ignore_errors=True)
     return status

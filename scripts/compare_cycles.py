@@ -38,8 +38,9 @@ SCRIPTS = os.path.dirname(os.path.abspath(__file__))
 
 
 def _load(name):
-    spec = importlib.util.spec_from_file_location("_compare_cycles_" + name,
-                                                  os.path.join(SCRIPTS, name + ".py"))
+    spec = importlib.util.spec_from_file_location(
+        "_compare_cycles_" + name, os.path.join(SCRIPTS, name + ".py")
+    )
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -54,8 +55,13 @@ def parse_args(argv):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("blend", nargs="?", help="the .blend file (inside Blender: the open one)")
     parser.add_argument("--out", required=True, help="folder for the pictures and the report")
-    parser.add_argument("--tolerance", type=float, nargs="+", default=None,
-                        help="preview tolerances to compare at (default: the file's previews)")
+    parser.add_argument(
+        "--tolerance",
+        type=float,
+        nargs="+",
+        default=None,
+        help="preview tolerances to compare at (default: the file's previews)",
+    )
     parser.add_argument("--zip", help="extension zip to install (default: build this checkout)")
     args = parser.parse_args(argv)
     if args.tolerance is not None and any(not (value > 0.0) for value in args.tolerance):
@@ -93,6 +99,7 @@ def main(argv):
             return 1
         render_camera.isolate_user_folder()
     import bpy
+
     try:
         render_camera.open_scene(bpy, args.blend, args.zip, inside_blender)
         compare = render_camera.extension("core.render.compare")
@@ -105,24 +112,34 @@ def main(argv):
         for tolerance in tolerances:
             if tolerance is not None:
                 for obj in render_camera.extension("addon.analytic_scene").analytic_objects(
-                        bpy.context, for_render=True):
+                    bpy.context, for_render=True
+                ):
                     obj.analytic_surface.tolerance = tolerance  # regenerates the preview
                 bpy.context.view_layer.update()
             label = "file previews" if tolerance is None else f"tolerance {tolerance:g}"
             result, analytic, cycles, objects = compare_once(
-                bpy, work, "file" if tolerance is None else f"{tolerance:g}")
-            counts = dict(label=label, tolerance=tolerance, objects=[o.name for o in objects],
-                          **result["counts"])
+                bpy, work, "file" if tolerance is None else f"{tolerance:g}"
+            )
+            counts = dict(
+                label=label,
+                tolerance=tolerance,
+                objects=[o.name for o in objects],
+                **result["counts"],
+            )
             rows.append(counts)
-            say(f"{label}: {counts['mismatches']} coverage mismatches of {counts['pixels']} "
+            say(
+                f"{label}: {counts['mismatches']} coverage mismatches of {counts['pixels']} "
                 f"pixels ({counts['at_silhouette']} at silhouettes, {counts['off_silhouette']} "
                 f"off); |Δdepth| max {counts['depth_max']:.3g}, median "
                 f"{counts['depth_median']:.3g}; normal max {counts['normal_max_deg']:.3g}°, "
-                f"median {counts['normal_median_deg']:.3g}°")
+                f"median {counts['normal_median_deg']:.3g}°"
+            )
             pictures = dict(
                 coverage_diff=compare.coverage_image(analytic["index"], cycles["index"]),
-                depth_diff=compare.depth_image(result["depth_error"],
-                                               covered=analytic["index"] >= 0))
+                depth_diff=compare.depth_image(
+                    result["depth_error"], covered=analytic["index"] >= 0
+                ),
+            )
             low, high = compare.depth_scale_range(result["depth_error"])
             counts["depth_scale"] = [low, high]
             for name, rgba in pictures.items():
@@ -130,10 +147,12 @@ def main(argv):
                     core_render.write_png(os.path.join(out, f"{name}_{tolerance:g}.png"), rgba)
                 core_render.write_png(os.path.join(out, f"{name}.png"), rgba)
         text = compare.markdown(rows)
-        text += ("\nPictures (the last row): `coverage_diff.png` — red: only the analytic render "
-                 "covers, blue: only Cycles, yellow: different objects, grey: agreeing coverage; "
-                 f"`depth_diff.png` — |Δdepth| from {rows[-1]['depth_scale'][0]:.3g} (dark blue) "
-                 f"to {rows[-1]['depth_scale'][1]:.3g} (red), log scale.\n")
+        text += (
+            "\nPictures (the last row): `coverage_diff.png` — red: only the analytic render "
+            "covers, blue: only Cycles, yellow: different objects, grey: agreeing coverage; "
+            f"`depth_diff.png` — |Δdepth| from {rows[-1]['depth_scale'][0]:.3g} (dark blue) "
+            f"to {rows[-1]['depth_scale'][1]:.3g} (red), log scale.\n"
+        )
         with open(os.path.join(out, "compare.md"), "w") as handle:
             handle.write(text)
         with open(os.path.join(out, "compare.json"), "w") as handle:
@@ -142,6 +161,7 @@ def main(argv):
         return 0
     except Exception as error:  # say what failed, exit 1
         import traceback
+
         traceback.print_exc()
         print(f"compare_cycles.py: error: {error}", file=sys.stderr, flush=True)
         return 1

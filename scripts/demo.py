@@ -44,39 +44,114 @@ REPO_MODULE = "user_default"
 MODULE = f"bl_ext.{REPO_MODULE}.{EXTENSION_ID}"
 
 # Variables that would win over BLENDER_USER_RESOURCES or add other extension repositories.
-OVERRIDING_VARS = ("BLENDER_USER_CONFIG", "BLENDER_USER_SCRIPTS", "BLENDER_USER_EXTENSIONS",
-                   "BLENDER_USER_DATAFILES", "BLENDER_SYSTEM_SCRIPTS", "BLENDER_SYSTEM_EXTENSIONS")
+OVERRIDING_VARS = (
+    "BLENDER_USER_CONFIG",
+    "BLENDER_USER_SCRIPTS",
+    "BLENDER_USER_EXTENSIONS",
+    "BLENDER_USER_DATAFILES",
+    "BLENDER_SYSTEM_SCRIPTS",
+    "BLENDER_SYSTEM_EXTENSIONS",
+)
 
 #: The demo scene: (object name, operator, operator arguments, object scale or None).
 #: Front row y = -2.5, back row y = +2.5; angles in radians.
 PRIMITIVES = [
-    ("Sphere", "analytic_sphere_add",
-     dict(radius=1.0, location=(-6.0, -2.5, 0.6), rotation=(0.0, 0.0, 0.6)), (1.4, 0.8, 0.6)),
-    ("Plane", "analytic_plane_add",
-     dict(size=2.2, location=(-3.0, -2.5, 0.0), rotation=(0.35, 0.0, 0.4)), None),
-    ("Cylinder", "analytic_cylinder_add",
-     dict(radius=0.7, depth=1.8, location=(0.0, -2.5, 0.5), rotation=(1.1, 0.0, 0.5)), None),
-    ("Cone", "analytic_cone_add",
-     dict(radius1=0.9, radius2=0.0, depth=2.0, location=(3.0, -2.5, 0.8),
-          rotation=(-0.3, 0.2, 0.0)), None),
-    ("Torus", "analytic_torus_add",
-     dict(major_radius=1.0, minor_radius=0.3, location=(6.0, -2.5, 0.5),
-          rotation=(0.9, 0.0, 0.3)), None),
-    ("Ellipsoid", "analytic_quadric_add",
-     dict(quadric_kind="ELLIPSOID", semi_axes=(1.2, 0.6, 0.8), clip_box=(2.0, 2.0, 2.0),
-          location=(-6.0, 2.5, 0.8), rotation=(0.0, 0.4, 0.8)), None),
-    ("Hyperboloid One Sheet", "analytic_quadric_add",
-     dict(quadric_kind="HYPERBOLOID_ONE_SHEET", semi_axes=(0.5, 0.5, 0.8),
-          clip_box=(1.2, 1.2, 1.0), location=(-3.0, 2.5, 1.0)), None),
-    ("Hyperboloid Two Sheets", "analytic_quadric_add",
-     dict(quadric_kind="HYPERBOLOID_TWO_SHEETS", semi_axes=(0.6, 0.6, 0.4),
-          clip_box=(1.0, 1.0, 1.2), location=(0.0, 2.5, 1.2), rotation=(0.3, 0.0, 0.0)), None),
-    ("Elliptic Paraboloid", "analytic_quadric_add",
-     dict(quadric_kind="ELLIPTIC_PARABOLOID", semi_axes=(0.7, 0.7, 1.0),
-          clip_box=(1.0, 1.0, 1.5), location=(3.0, 2.5, 0.0)), None),
-    ("Hyperbolic Paraboloid", "analytic_quadric_add",
-     dict(quadric_kind="HYPERBOLIC_PARABOLOID", semi_axes=(1.0, 1.0, 1.0),
-          clip_box=(1.0, 1.0, 1.0), location=(6.0, 2.5, 0.5), rotation=(0.0, 0.0, 0.5)), None),
+    (
+        "Sphere",
+        "analytic_sphere_add",
+        dict(radius=1.0, location=(-6.0, -2.5, 0.6), rotation=(0.0, 0.0, 0.6)),
+        (1.4, 0.8, 0.6),
+    ),
+    (
+        "Plane",
+        "analytic_plane_add",
+        dict(size=2.2, location=(-3.0, -2.5, 0.0), rotation=(0.35, 0.0, 0.4)),
+        None,
+    ),
+    (
+        "Cylinder",
+        "analytic_cylinder_add",
+        dict(radius=0.7, depth=1.8, location=(0.0, -2.5, 0.5), rotation=(1.1, 0.0, 0.5)),
+        None,
+    ),
+    (
+        "Cone",
+        "analytic_cone_add",
+        dict(
+            radius1=0.9,
+            radius2=0.0,
+            depth=2.0,
+            location=(3.0, -2.5, 0.8),
+            rotation=(-0.3, 0.2, 0.0),
+        ),
+        None,
+    ),
+    (
+        "Torus",
+        "analytic_torus_add",
+        dict(
+            major_radius=1.0, minor_radius=0.3, location=(6.0, -2.5, 0.5), rotation=(0.9, 0.0, 0.3)
+        ),
+        None,
+    ),
+    (
+        "Ellipsoid",
+        "analytic_quadric_add",
+        dict(
+            quadric_kind="ELLIPSOID",
+            semi_axes=(1.2, 0.6, 0.8),
+            clip_box=(2.0, 2.0, 2.0),
+            location=(-6.0, 2.5, 0.8),
+            rotation=(0.0, 0.4, 0.8),
+        ),
+        None,
+    ),
+    (
+        "Hyperboloid One Sheet",
+        "analytic_quadric_add",
+        dict(
+            quadric_kind="HYPERBOLOID_ONE_SHEET",
+            semi_axes=(0.5, 0.5, 0.8),
+            clip_box=(1.2, 1.2, 1.0),
+            location=(-3.0, 2.5, 1.0),
+        ),
+        None,
+    ),
+    (
+        "Hyperboloid Two Sheets",
+        "analytic_quadric_add",
+        dict(
+            quadric_kind="HYPERBOLOID_TWO_SHEETS",
+            semi_axes=(0.6, 0.6, 0.4),
+            clip_box=(1.0, 1.0, 1.2),
+            location=(0.0, 2.5, 1.2),
+            rotation=(0.3, 0.0, 0.0),
+        ),
+        None,
+    ),
+    (
+        "Elliptic Paraboloid",
+        "analytic_quadric_add",
+        dict(
+            quadric_kind="ELLIPTIC_PARABOLOID",
+            semi_axes=(0.7, 0.7, 1.0),
+            clip_box=(1.0, 1.0, 1.5),
+            location=(3.0, 2.5, 0.0),
+        ),
+        None,
+    ),
+    (
+        "Hyperbolic Paraboloid",
+        "analytic_quadric_add",
+        dict(
+            quadric_kind="HYPERBOLIC_PARABOLOID",
+            semi_axes=(1.0, 1.0, 1.0),
+            clip_box=(1.0, 1.0, 1.0),
+            location=(6.0, 2.5, 0.5),
+            rotation=(0.0, 0.0, 0.5),
+        ),
+        None,
+    ),
 ]
 
 CAMERA_LOCATION = (0.0, -10.5, 10.0)
@@ -140,14 +215,17 @@ def install_extension(bpy, zip_path):
     """Install and enable the zip like a user; return (core, definition) of the installed copy."""
     try:
         result = bpy.ops.extensions.package_install_files(
-            filepath=zip_path, repo=REPO_MODULE, enable_on_install=True)
+            filepath=zip_path, repo=REPO_MODULE, enable_on_install=True
+        )
     except Exception as exc:
         raise DemoError(f"installing {zip_path} failed: {exc}") from exc
     if result != {"FINISHED"}:
         raise DemoError(f"installing {zip_path} returned {sorted(result)}")
     if not is_enabled(bpy):
-        raise DemoError(f"{MODULE} was installed from {zip_path} but is not enabled (see "
-                        "Blender's messages above)")
+        raise DemoError(
+            f"{MODULE} was installed from {zip_path} but is not enabled (see "
+            "Blender's messages above)"
+        )
     core = importlib.import_module(MODULE + ".core")
     definition = importlib.import_module(MODULE + ".addon.definition")
     return core, definition
@@ -156,6 +234,7 @@ def install_extension(bpy, zip_path):
 def disable_extension(bpy):
     if bpy is not None and MODULE in bpy.context.preferences.addons:
         import addon_utils
+
         addon_utils.disable(MODULE, default_set=True)
 
 
@@ -167,8 +246,10 @@ def add_primitives(bpy):
         result = getattr(bpy.ops.mesh, operator)("EXEC_DEFAULT", **arguments)
         added = [obj for obj in bpy.data.objects if obj not in before]
         if result != {"FINISHED"} or len(added) != 1:
-            raise DemoError(f"bpy.ops.mesh.{operator}({arguments}) returned {sorted(result)} "
-                            f"and added {len(added)} objects")
+            raise DemoError(
+                f"bpy.ops.mesh.{operator}({arguments}) returned {sorted(result)} "
+                f"and added {len(added)} objects"
+            )
         obj = added[0]
         if not obj.analytic_surface.is_analytic:
             raise DemoError(f"{obj.name} has no analytic definition after bpy.ops.mesh.{operator}")
@@ -242,15 +323,18 @@ def stored_normal_errors(bpy, definition, objects):
     for obj in objects:
         props = obj.analytic_surface
         built = definition.build_preview(
-            props.family, definition.family_values(props.family, props), props.tolerance)
+            props.family, definition.family_values(props.family, props), props.tolerance
+        )
         mesh = obj.evaluated_get(depsgraph).data
         stored = np.empty(len(mesh.corner_normals) * 3, dtype=np.float64)
         mesh.corner_normals.foreach_get("vector", stored)
         stored = stored.reshape(-1, 3)
         exact = built.mesh.corner_normals
         if stored.shape != exact.shape:
-            raise DemoError(f"{obj.name}: the preview has {len(stored)} corners, its definition "
-                            f"tessellates to {len(exact)}")
+            raise DemoError(
+                f"{obj.name}: the preview has {len(stored)} corners, its definition "
+                f"tessellates to {len(exact)}"
+            )
         cross = np.linalg.norm(np.cross(stored, exact), axis=1)
         errors.append(float(np.arctan2(cross, np.einsum("ij,ij->i", stored, exact)).max()))
     return errors
@@ -270,7 +354,8 @@ def blender_ray_cast(bpy, objects, origins, directions):
     start = time.perf_counter()
     for row in range(count):
         hit, location, hit_normal, _face, obj, _matrix = scene.ray_cast(
-            depsgraph, origin_list[row], direction_list[row])
+            depsgraph, origin_list[row], direction_list[row]
+        )
         if hit:
             instance[row] = index_of.get(obj.name, -2)  # -2: some other object (none expected)
             point[row] = location
@@ -298,8 +383,9 @@ def local_face_normals(bpy, objects, instance, origins, directions):
         local_origins = origins[rows] @ local_from_world[:3, :3].T + local_from_world[:3, 3]
         local_directions = directions[rows] @ local_from_world[:3, :3].T
         local_normals = np.full((rows.size, 3), np.nan)
-        for i, (origin, direction) in enumerate(zip(local_origins.tolist(),
-                                                    local_directions.tolist(), strict=True)):
+        for i, (origin, direction) in enumerate(
+            zip(local_origins.tolist(), local_directions.tolist(), strict=True)
+        ):
             hit, _location, normal, _face = obj.ray_cast(origin, direction, depsgraph=depsgraph)
             if hit:
                 local_normals[i] = normal
@@ -310,8 +396,9 @@ def local_face_normals(bpy, objects, instance, origins, directions):
 
 def angles_degrees(a, b):
     """Angle between rows in degrees, accurate near 0 (atan2 of |a×b| and a·b)."""
-    return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=1),
-                                 np.einsum("ij,ij->i", a, b)))
+    return np.degrees(
+        np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.einsum("ij,ij->i", a, b))
+    )
 
 
 #: A pixel is on an *edge* of the core's image when a pixel of its 3×3 neighbourhood shows another
@@ -332,7 +419,7 @@ def _neighbours(image):
     for dy in (0, 1, 2):
         for dx in (0, 1, 2):
             if dy != 1 or dx != 1:
-                yield padded[dy:dy + height, dx:dx + width]
+                yield padded[dy : dy + height, dx : dx + width]
 
 
 def edge_mask(core_hits, blender_instance, width, height):
@@ -360,7 +447,7 @@ def edge_mask(core_hits, blender_instance, width, height):
 #: (the preview's measured deviation + Blender's float32 rounding of the hit point) apart; grazing
 #: rays stretch the deviation along the ray, and one may pass a rim that the other hits.
 FAR_FACTOR = 10.0
-FLOAT32_EPS = 2.0 ** -23
+FLOAT32_EPS = 2.0**-23
 
 
 def _stat(values, reducer):
@@ -390,32 +477,34 @@ def compare(objects, core_hits, blender, width, height):
         inner = ~edge[both]
         far_total += int(far.sum())
         far_off_total += int((far & ~edge).sum())
-        rows.append({
-            "name": obj.name,
-            "family": props.family,
-            "kind": props.quadric_kind if props.family == "QUADRIC" else "",
-            "scale": [round(float(s), 6) for s in obj.scale],
-            "faces": len(obj.data.polygons),
-            "preview_deviation": deviation,
-            "core_hits": int(core_k.sum()),
-            "blender_hits": int(bl_k.sum()),
-            "both_hit": int(both.sum()),
-            "disagreements": int(disagree.sum()),
-            "disagreements_off_edges": int((disagree & ~edge).sum()),
-            "far_hits": int(far.sum()),
-            "far_hits_off_edges": int((far & ~edge).sum()),
-            "distance_median": _stat(distance, np.median),
-            "distance_max": _stat(distance, np.max),
-            "normal_angle_median_deg": _stat(angle, np.median),
-            "normal_angle_max_deg": _stat(angle, np.max),
-            "face_normal_angle_median_deg": _stat(angle_it, np.median),
-            "face_normal_angle_max_deg": _stat(angle_it, np.max),
-            "distance_max_off_edges": _stat(distance[inner], np.max),
-            "normal_angle_max_off_edges_deg": _stat(angle[inner], np.max),
-            "face_normal_angle_max_off_edges_deg": _stat(angle_it[inner], np.max),
-            "core_error_median": _stat(core_hits.error[core_k], np.median),
-            "core_error_max": _stat(core_hits.error[core_k], np.max),
-        })
+        rows.append(
+            {
+                "name": obj.name,
+                "family": props.family,
+                "kind": props.quadric_kind if props.family == "QUADRIC" else "",
+                "scale": [round(float(s), 6) for s in obj.scale],
+                "faces": len(obj.data.polygons),
+                "preview_deviation": deviation,
+                "core_hits": int(core_k.sum()),
+                "blender_hits": int(bl_k.sum()),
+                "both_hit": int(both.sum()),
+                "disagreements": int(disagree.sum()),
+                "disagreements_off_edges": int((disagree & ~edge).sum()),
+                "far_hits": int(far.sum()),
+                "far_hits_off_edges": int((far & ~edge).sum()),
+                "distance_median": _stat(distance, np.median),
+                "distance_max": _stat(distance, np.max),
+                "normal_angle_median_deg": _stat(angle, np.median),
+                "normal_angle_max_deg": _stat(angle, np.max),
+                "face_normal_angle_median_deg": _stat(angle_it, np.median),
+                "face_normal_angle_max_deg": _stat(angle_it, np.max),
+                "distance_max_off_edges": _stat(distance[inner], np.max),
+                "normal_angle_max_off_edges_deg": _stat(angle[inner], np.max),
+                "face_normal_angle_max_off_edges_deg": _stat(angle_it[inner], np.max),
+                "core_error_median": _stat(core_hits.error[core_k], np.median),
+                "core_error_max": _stat(core_hits.error[core_k], np.max),
+            }
+        )
     disagree = core_instance != bl_instance
     total = {
         "rays": int(core_instance.size),
@@ -455,8 +544,11 @@ def _g(value, digits=2):
         return "–"
     if value == 0:
         return "0"
-    return "{:.{}g}".format(value, digits) if abs(value) < 1e-3 or abs(value) >= 1e4 \
+    return (
+        "{:.{}g}".format(value, digits)
+        if abs(value) < 1e-3 or abs(value) >= 1e4
         else "{:.{}f}".format(value, max(0, digits - 1 - int(math.floor(math.log10(abs(value))))))
+    )
 
 
 def report_markdown(info, rows, total):
@@ -464,10 +556,14 @@ def report_markdown(info, rows, total):
         "# Analytic Surfaces demo: core versus Blender ray casts",
         "",
         "- Blender {} (bpy module, background mode), Python {}, NumPy {}".format(
-            info["blender_version"], info["python_version"], info["numpy_version"]),
+            info["blender_version"], info["python_version"], info["numpy_version"]
+        ),
         "- Command: `{}`{}".format(
-            info["command"], " (run by `python3 scripts/dev.py demo --bpy {}`)".format(
-                info["dev_py_bpy"]) if info["dev_py_bpy"] else ""),
+            info["command"],
+            " (run by `python3 scripts/dev.py demo --bpy {}`)".format(info["dev_py_bpy"])
+            if info["dev_py_bpy"]
+            else "",
+        ),
         "- Rays: {} × {} = {} camera rays, one per pixel centre of the scene camera, against {} "
         "analytic objects".format(info["width"], info["height"], total["rays"], len(rows)),
         "- Core: `Scene([Instance(surface, matrix_world), ...]).intersect(rays)` on the stored "
@@ -484,73 +580,108 @@ def report_markdown(info, rows, total):
         family = row["family"].title() + (" " + row["kind"] if row["kind"] else "")
         if row["scale"] != [1.0, 1.0, 1.0]:
             family += ", scale ({})".format(", ".join(f"{s:g}" for s in row["scale"]))
-        lines.append("| {} | {} | {} | {} | {} | {} ({}) | {} ({}) | {} | {} | {} | {} | {} | {} "
-                     "| {} |".format(
-                         row["name"], family, row["faces"], row["core_hits"], row["blender_hits"],
-                         row["disagreements"], row["disagreements_off_edges"],
-                         row["far_hits"], row["far_hits_off_edges"],
-                         _g(row["distance_median"]), _g(row["distance_max"]),
-                         _g(row["normal_angle_median_deg"]), _g(row["normal_angle_max_deg"]),
-                         _g(row["face_normal_angle_median_deg"]),
-                         _g(row["face_normal_angle_max_deg"]), _g(row["core_error_median"])))
-    lines += [
-        "| **all** | | | {} | {} | {} ({}) | {} ({}) | | | | | | | |".format(
-            total["core_hits"], total["blender_hits"], total["disagreements"],
-            total["disagreements_off_edges"], total["far_hits"], total["far_hits_off_edges"]),
-        "",
-        "The core and Blender agree on hit/miss, and on which object, for {:.2%} of the rays."
-        .format(total["agreement"]),
-        "",
-        "- *Edges*: a ray's pixel is on an edge when its 3×3 neighbourhood shows another object "
-        "(or background) in either result, the core's normal turns by more than {:g}° (cap rims) "
-        "or the core's depth jumps by more than {:g}% (open rims, occlusion); {} of the {} rays "
-        "are. The preview mesh moves silhouettes, rims and creases by up to its tolerance, so "
-        "rays there may disagree; a disagreement *off* an edge would be a bug.".format(
-            EDGE_NORMAL_DEG, 100 * EDGE_DEPTH_JUMP, total["edge_rays"], total["rays"]),
-        "- *Distance*: between the core's hit point and Blender's, in world units, where both hit "
-        f"the same object. *Far hits* are those more than {FAR_FACTOR:g}× the preview's measured "
-        "deviation apart: grazing rays at rims, where one of the two passes the rim and hits the "
-        "far side.",
-        "- *Normal*: angle between the core's exact normal and the normal `Scene.ray_cast` "
-        "returns (the flat face normal of the preview). *Face normal*: the local face normal "
-        "that `Object.ray_cast` returns for the same ray, mapped to world space by the inverse "
-        "transpose of `matrix_world`. The two differ only under non-uniform scale on Blender 4.2, "
-        "which maps normals by the plain matrix (5.2 uses the inverse transpose). Maxima far "
-        "above the median are rays on edges: cap rims (up to 90°) and far hits.",
-        "- *Core error*: median of the core's bound `Hits.error` on |point − exact hit|.",
-        "",
-        "## Stored normals",
-        "",
-        "Largest angle between each preview mesh's evaluated corner normals (`mesh.corner_normals`)"
-        " and the exact analytic corner normals of its tessellation: float `custom_normal` "
-        "attributes on Blender 4.5+, int16 split normals on 4.2–4.4.",
-        "",
-        "| object | largest angle, rad |",
-        "| --- | ---: |",
-    ] + ["| {} | {:.2g} |".format(row["name"], row["stored_normal_error_rad"]) for row in rows] + [
-        "",
-        "## Speed",
-        "",
-        "| method | rays | seconds | rays per second |",
-        "| --- | ---: | ---: | ---: |",
-        "| core `Scene.intersect` (one NumPy batch over {} instances) | {} | {:.4f} | {:,.0f} |"
-        .format(len(rows), total["rays"], info["core_seconds"],
-                total["rays"] / info["core_seconds"]),
-        "| Blender `Scene.ray_cast` (Python loop) | {} | {:.4f} | {:,.0f} |".format(
-            total["rays"], info["blender_seconds"], total["rays"] / info["blender_seconds"]),
-        "",
-        "Core: best of {} runs. Blender: one loop after a first call that builds its BVH trees; "
-        "the loop includes the calls and copying their results.".format(info["core_repeats"]),
-        "",
-        "## Files",
-        "",
-        "- `normals.png`: the core's world normals as colours (0.5 + 0.5·n), {} × {}, grey where "
-        "its rays miss.".format(info["width"], info["height"]),
-        "- `demo.blend`: the scene; every object keeps its definition in `analytic_surface`, and "
-        "the camera is the scene camera the rays came from.",
-        "- `report.json`: the numbers of this report.",
-        "",
-    ]
+        lines.append(
+            "| {} | {} | {} | {} | {} | {} ({}) | {} ({}) | {} | {} | {} | {} | {} | {} "
+            "| {} |".format(
+                row["name"],
+                family,
+                row["faces"],
+                row["core_hits"],
+                row["blender_hits"],
+                row["disagreements"],
+                row["disagreements_off_edges"],
+                row["far_hits"],
+                row["far_hits_off_edges"],
+                _g(row["distance_median"]),
+                _g(row["distance_max"]),
+                _g(row["normal_angle_median_deg"]),
+                _g(row["normal_angle_max_deg"]),
+                _g(row["face_normal_angle_median_deg"]),
+                _g(row["face_normal_angle_max_deg"]),
+                _g(row["core_error_median"]),
+            )
+        )
+    lines += (
+        [
+            "| **all** | | | {} | {} | {} ({}) | {} ({}) | | | | | | | |".format(
+                total["core_hits"],
+                total["blender_hits"],
+                total["disagreements"],
+                total["disagreements_off_edges"],
+                total["far_hits"],
+                total["far_hits_off_edges"],
+            ),
+            "",
+            "The core and Blender agree on hit/miss, and on which object, for {:.2%} of the "
+            "rays.".format(total["agreement"]),
+            "",
+            "- *Edges*: a ray's pixel is on an edge when its 3×3 neighbourhood shows "
+            "another object "
+            "(or background) in either result, the core's normal turns by more than {:g}° "
+            "(cap rims) "
+            "or the core's depth jumps by more than {:g}% (open rims, occlusion); {} of the "
+            "{} rays "
+            "are. The preview mesh moves silhouettes, rims and creases by up to its tolerance, so "
+            "rays there may disagree; a disagreement *off* an edge would be a bug.".format(
+                EDGE_NORMAL_DEG, 100 * EDGE_DEPTH_JUMP, total["edge_rays"], total["rays"]
+            ),
+            "- *Distance*: between the core's hit point and Blender's, in world units, "
+            "where both hit "
+            f"the same object. *Far hits* are those more than {FAR_FACTOR:g}× the preview's "
+            "measured "
+            "deviation apart: grazing rays at rims, where one of the two passes the rim and "
+            "hits the "
+            "far side.",
+            "- *Normal*: angle between the core's exact normal and the normal `Scene.ray_cast` "
+            "returns (the flat face normal of the preview). *Face normal*: the local face normal "
+            "that `Object.ray_cast` returns for the same ray, mapped to world space by the inverse "
+            "transpose of `matrix_world`. The two differ only under non-uniform scale on "
+            "Blender 4.2, "
+            "which maps normals by the plain matrix (5.2 uses the inverse transpose). Maxima far "
+            "above the median are rays on edges: cap rims (up to 90°) and far hits.",
+            "- *Core error*: median of the core's bound `Hits.error` on |point − exact hit|.",
+            "",
+            "## Stored normals",
+            "",
+            "Largest angle between each preview mesh's evaluated corner normals "
+            "(`mesh.corner_normals`)"
+            " and the exact analytic corner normals of its tessellation: float `custom_normal` "
+            "attributes on Blender 4.5+, int16 split normals on 4.2–4.4.",
+            "",
+            "| object | largest angle, rad |",
+            "| --- | ---: |",
+        ]
+        + ["| {} | {:.2g} |".format(row["name"], row["stored_normal_error_rad"]) for row in rows]
+        + [
+            "",
+            "## Speed",
+            "",
+            "| method | rays | seconds | rays per second |",
+            "| --- | ---: | ---: | ---: |",
+            "| core `Scene.intersect` (one NumPy batch over {} instances) | {} | {:.4f} | "
+            "{:,.0f} |".format(
+                len(rows), total["rays"], info["core_seconds"], total["rays"] / info["core_seconds"]
+            ),
+            "| Blender `Scene.ray_cast` (Python loop) | {} | {:.4f} | {:,.0f} |".format(
+                total["rays"], info["blender_seconds"], total["rays"] / info["blender_seconds"]
+            ),
+            "",
+            "Core: best of {} runs. Blender: one loop after a first call that builds its "
+            "BVH trees; "
+            "the loop includes the calls and copying their results.".format(info["core_repeats"]),
+            "",
+            "## Files",
+            "",
+            "- `normals.png`: the core's world normals as colours (0.5 + 0.5·n), {} × {}, "
+            "grey where "
+            "its rays miss.".format(info["width"], info["height"]),
+            "- `demo.blend`: the scene; every object keeps its definition in "
+            "`analytic_surface`, and "
+            "the camera is the scene camera the rays came from.",
+            "- `report.json`: the numbers of this report.",
+            "",
+        ]
+    )
     return "\n".join(lines)
 
 
@@ -574,8 +705,9 @@ def run(args, argv):
     out = os.path.abspath(args.out)
     zip_path = os.path.abspath(args.zip)
     if not os.path.isfile(zip_path):
-        raise DemoError(f"no extension zip at {zip_path} (build it with "
-                        "`python3 scripts/dev.py build`)")
+        raise DemoError(
+            f"no extension zip at {zip_path} (build it with `python3 scripts/dev.py build`)"
+        )
     os.makedirs(out, exist_ok=True)
     for name in OUTPUTS + ("demo.blend1",):  # no stale results after a failure, no .blend1 backup
         path = os.path.join(out, name)
@@ -606,10 +738,16 @@ def run(args, argv):
         core_hits = scene.intersect(rays)
         core_seconds = min(core_seconds, time.perf_counter() - start)
     bl_instance, bl_point, bl_normal, blender_seconds = blender_ray_cast(
-        bpy, objects, origins, directions)
+        bpy, objects, origins, directions
+    )
     bl_normal_it = local_face_normals(bpy, objects, bl_instance, origins, directions)
-    rows, total = compare(objects, core_hits, (bl_instance, bl_point, bl_normal, bl_normal_it),
-                          args.width, args.height)
+    rows, total = compare(
+        objects,
+        core_hits,
+        (bl_instance, bl_point, bl_normal, bl_normal_it),
+        args.width,
+        args.height,
+    )
     for row, error in zip(rows, stored_normal_errors(bpy, definition, objects), strict=True):
         row["stored_normal_error_rad"] = error
     total["stored_normal_error_rad"] = max(row["stored_normal_error_rad"] for row in rows)
@@ -645,16 +783,29 @@ def run(args, argv):
 
     width = max(len(row["name"]) for row in rows)
     for row in rows:
-        say("{:<{}}  core {:>5}  Blender {:>5}  disagree {:>3} ({} off edges)  "
+        say(
+            "{:<{}}  core {:>5}  Blender {:>5}  disagree {:>3} ({} off edges)  "
             "distance median {}  normal median {}°".format(
-                row["name"], width, row["core_hits"], row["blender_hits"], row["disagreements"],
-                row["disagreements_off_edges"], _g(row["distance_median"]),
-                _g(row["normal_angle_median_deg"])))
+                row["name"],
+                width,
+                row["core_hits"],
+                row["blender_hits"],
+                row["disagreements"],
+                row["disagreements_off_edges"],
+                _g(row["distance_median"]),
+                _g(row["normal_angle_median_deg"]),
+            )
+        )
     say("agreement on hit/miss: {:.2%} of {} rays".format(total["agreement"], total["rays"]))
-    say("stored preview normals vs exact: largest angle {:.2g} rad".format(
-        total["stored_normal_error_rad"]))
-    say("speed: core {:,.0f} rays/s (batch), Blender Scene.ray_cast {:,.0f} rays/s (Python loop)"
-        .format(total["rays"] / core_seconds, total["rays"] / blender_seconds))
+    say(
+        "stored preview normals vs exact: largest angle {:.2g} rad".format(
+            total["stored_normal_error_rad"]
+        )
+    )
+    say(
+        "speed: core {:,.0f} rays/s (batch), Blender Scene.ray_cast {:,.0f} rays/s (Python "
+        "loop)".format(total["rays"] / core_seconds, total["rays"] / blender_seconds)
+    )
     for path in (report_path, json_path, png_path, blend_path):
         say("wrote " + path)
 
@@ -669,14 +820,14 @@ def main(argv):
         status = 1
     except Exception:
         import traceback
+
         traceback.print_exc()
         print("demo.py: error: unexpected failure (traceback above)", file=sys.stderr, flush=True)
         status = 1
     try:
         disable_extension(state["bpy"])
     except Exception as exc:
-        print(f"demo.py: error: disabling {MODULE} failed: {exc}", file=sys.stderr,
-              flush=True)
+        print(f"demo.py: error: disabling {MODULE} failed: {exc}", file=sys.stderr, flush=True)
         status = 1
     return status
 

@@ -6,7 +6,7 @@
     python3 scripts/dev.py build [--bpy VERSION]        validate + build dist/<id>-<version>.zip
     python3 scripts/dev.py setup [--bpy VERSION]        only make .venv/bpy-<VERSION>/
     python3 scripts/dev.py bench [--bpy VERSION]        regenerate docs/benchmarks/, docs/accuracy.*
-    python3 scripts/dev.py lint [ruff check args...]    ruff check . (pyproject.toml's rules)
+    python3 scripts/dev.py lint [ruff check args...]    ruff check . and ruff format --check .
 
 Each bpy version needs its own Python (the wheels are built for exactly one): bpy 5.2.3 needs
 Python 3.13 (the default, the main target), bpy 4.2.23 needs Python 3.11 (the oldest Blender the
@@ -42,10 +42,20 @@ DIST = os.path.join(REPO, "dist")
 STAMP_NAME = ".dev-py-stamp"
 # Report generators run by `dev.py bench`, each writing into docs/benchmarks/ (except
 # accuracy_report.py: docs/accuracy.md and docs/accuracy.png).
-BENCHMARKS = ("bench_intersect.py", "report_tessellation.py", "bench_parametric.py",
-              "accuracy_report.py", "bench_render.py", "bench_scale.py", "bench_kernels.py",
-              "bench_parametric_scale.py", "bench_deformed_scale.py", "bench_povray.py",
-              "bench_tessellation_scale.py", "report_scale.py")
+BENCHMARKS = (
+    "bench_intersect.py",
+    "report_tessellation.py",
+    "bench_parametric.py",
+    "accuracy_report.py",
+    "bench_render.py",
+    "bench_scale.py",
+    "bench_kernels.py",
+    "bench_parametric_scale.py",
+    "bench_deformed_scale.py",
+    "bench_povray.py",
+    "bench_tessellation_scale.py",
+    "report_scale.py",
+)
 
 
 class DevError(Exception):
@@ -66,11 +76,15 @@ def run(cmd, **kw):
 
 def _probe(exe, want):
     """The real executable path of ``exe`` if it is Python ``want`` with venv, else None."""
-    code = ("import sys, venv; "
-            "print('%d.%d' % sys.version_info[:2]); print(sys.executable)")
+    code = "import sys, venv; print('%d.%d' % sys.version_info[:2]); print(sys.executable)"
     try:
-        out = subprocess.run([exe, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                             text=True, timeout=30)
+        out = subprocess.run(
+            [exe, "-c", code],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            text=True,
+            timeout=30,
+        )
     except (OSError, subprocess.SubprocessError):
         return None
     lines = out.stdout.split()
@@ -82,8 +96,13 @@ def _probe(exe, want):
 def _pyenv_roots():
     roots = []
     try:
-        out = subprocess.run(["pyenv", "root"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                             text=True, timeout=30)
+        out = subprocess.run(
+            ["pyenv", "root"],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            text=True,
+            timeout=30,
+        )
         if out.returncode == 0 and out.stdout.strip():
             roots.append(out.stdout.strip())
     except (OSError, subprocess.SubprocessError):
@@ -123,24 +142,30 @@ def choose_bpy(requested):
     """(bpy version, base python) for an explicit --bpy or the default with its fallback."""
     if requested is not None:
         if requested not in BPY_PYTHON:
-            raise DevError("unknown --bpy {!r}: choose one of {}".format(
-                requested, ", ".join(sorted(BPY_PYTHON))))
+            raise DevError(
+                "unknown --bpy {!r}: choose one of {}".format(
+                    requested, ", ".join(sorted(BPY_PYTHON))
+                )
+            )
         exe = find_python(BPY_PYTHON[requested])
         if exe is None:
             raise DevError(
                 f"bpy {requested} needs Python {BPY_PYTHON[requested]} (its wheel is built for "
                 "that version only), and none was found on PATH, in pyenv's versions or in "
                 f"/usr/bin, /usr/local/bin. Install Python {BPY_PYTHON[requested]} (for example "
-                f"`pyenv install {BPY_PYTHON[requested]}`).")
+                f"`pyenv install {BPY_PYTHON[requested]}`)."
+            )
         return requested, exe
     exe = find_python(BPY_PYTHON[DEFAULT_BPY])
     if exe is not None:
         return DEFAULT_BPY, exe
     exe = find_python(BPY_PYTHON[FALLBACK_BPY])
     if exe is not None:
-        say(f"note: no Python {BPY_PYTHON[DEFAULT_BPY]} found, so using bpy {FALLBACK_BPY} on "
+        say(
+            f"note: no Python {BPY_PYTHON[DEFAULT_BPY]} found, so using bpy {FALLBACK_BPY} on "
             f"Python {BPY_PYTHON[FALLBACK_BPY]} (the oldest supported Blender) instead of the main "
-            f"target bpy {DEFAULT_BPY}.")
+            f"target bpy {DEFAULT_BPY}."
+        )
         return FALLBACK_BPY, exe
     raise DevError(
         "no suitable Python found. The headless Blender module is a wheel for one Python version: "
@@ -148,7 +173,8 @@ def choose_bpy(requested):
         f"{BPY_PYTHON[DEFAULT_BPY]}; bpy {FALLBACK_BPY} (Blender 4.2, the oldest supported) needs "
         f"Python {BPY_PYTHON[FALLBACK_BPY]}. Searched PATH, pyenv's versions, /usr/bin and "
         f"/usr/local/bin. Install one of them (for example `pyenv install "
-        f"{BPY_PYTHON[DEFAULT_BPY]}`).")
+        f"{BPY_PYTHON[DEFAULT_BPY]}`)."
+    )
 
 
 # --------------------------------------------------------------------------- the venv
@@ -187,8 +213,10 @@ def ensure_venv(version, base_python):
     if not os.path.isdir(venv):
         say(f"creating {os.path.relpath(venv, REPO)} with {base_python}")
         if run([base_python, "-m", "venv", venv]) != 0:
-            raise DevError(f"could not create the venv with {base_python} (on Debian/Ubuntu "
-                           f"install python{pyver}-venv)")
+            raise DevError(
+                f"could not create the venv with {base_python} (on Debian/Ubuntu "
+                f"install python{pyver}-venv)"
+            )
         py = venv_python(venv)
 
     stamp = os.path.join(venv, STAMP_NAME)
@@ -210,8 +238,11 @@ def ensure_venv(version, base_python):
     say(f"installing {os.path.relpath(requirements, REPO)} into {os.path.relpath(venv, REPO)}")
     # bpy first, from the cache only: with --find-links alone pip prefers the index's copy of
     # the same version and downloads the 400 MB wheel again.
-    cmd = pip + ["install", "--no-deps", "--no-index", "--find-links", WHEEL_CACHE,
-                 "bpy==" + version] + quiet
+    cmd = (
+        pip
+        + ["install", "--no-deps", "--no-index", "--find-links", WHEEL_CACHE, "bpy==" + version]
+        + quiet
+    )
     if run(cmd) != 0:
         raise DevError(f"pip could not install bpy=={version} from .cache/wheels/")
     cmd = pip + ["install", "--find-links", WHEEL_CACHE, "-r", requirements] + quiet
@@ -237,8 +268,10 @@ def ensure_tools_venv():
     if not os.path.isdir(TOOLS_VENV):
         say(f"creating {os.path.relpath(TOOLS_VENV, REPO)} with {base_python}")
         if run([base_python, "-m", "venv", TOOLS_VENV]) != 0:
-            raise DevError(f"could not create the venv with {base_python} (on Debian/Ubuntu "
-                           "install python3-venv)")
+            raise DevError(
+                f"could not create the venv with {base_python} (on Debian/Ubuntu "
+                "install python3-venv)"
+            )
         py = venv_python(TOOLS_VENV)
     stamp = os.path.join(TOOLS_VENV, STAMP_NAME)
     want = _stamp_text(TOOLS_REQUIREMENTS, base_python)
@@ -248,11 +281,20 @@ def ensure_tools_venv():
                 return TOOLS_VENV
     except OSError:
         pass
-    say(f"installing {os.path.relpath(TOOLS_REQUIREMENTS, REPO)} into "
-        f"{os.path.relpath(TOOLS_VENV, REPO)}")
+    say(
+        f"installing {os.path.relpath(TOOLS_REQUIREMENTS, REPO)} into "
+        f"{os.path.relpath(TOOLS_VENV, REPO)}"
+    )
     quiet = [] if sys.stdout.isatty() else ["--progress-bar", "off"]
-    cmd = [py, "-m", "pip", "--disable-pip-version-check", "install", "-r",
-           TOOLS_REQUIREMENTS] + quiet
+    cmd = [
+        py,
+        "-m",
+        "pip",
+        "--disable-pip-version-check",
+        "install",
+        "-r",
+        TOOLS_REQUIREMENTS,
+    ] + quiet
     if run(cmd) != 0:
         raise DevError(f"pip install -r {os.path.relpath(TOOLS_REQUIREMENTS, REPO)} failed")
     with open(stamp, "w", encoding="utf-8") as fh:
@@ -322,9 +364,13 @@ def main(argv):
     if command not in ("demo", "test", "build", "setup", "bench", "lint"):
         raise DevError(f"unknown command {command!r}: use demo, test, build, setup, bench or lint")
     if command == "lint":
-        # No bpy: ruff from .venv/tools/, over the whole tree unless told which paths.
+        # No bpy: ruff from .venv/tools/, over the whole tree unless told which paths: the lint
+        # rules, then the formatting (both must pass; both run, so one log shows both).
         ruff = tool_path(ensure_tools_venv(), "ruff")
-        return run([ruff, "check"] + (args or ["."]), cwd=REPO)
+        checked = run([ruff, "check"] + (args or ["."]), cwd=REPO)
+        # (arguments are ruff check's: with them, only the check runs)
+        formatted = 0 if args else run([ruff, "format", "--check", "."], cwd=REPO)
+        return checked or formatted
     requested, rest = split_bpy_arg(args)
     if command in ("build", "setup", "bench") and rest:
         raise DevError("{} takes only --bpy VERSION, not {}".format(command, " ".join(rest)))
@@ -351,8 +397,9 @@ def main(argv):
     zip_path = do_build(py)
     out = os.path.join(REPO, "build", "demo")
     os.makedirs(out, exist_ok=True)
-    return run([py, demo, "--zip", zip_path, "--out", out] + rest, cwd=REPO,
-               env=env_for_tests(version))
+    return run(
+        [py, demo, "--zip", zip_path, "--out", out] + rest, cwd=REPO, env=env_for_tests(version)
+    )
 
 
 if __name__ == "__main__":

@@ -20,8 +20,9 @@ import re
 import subprocess
 import sys
 
-_CLI_GLOB = os.path.join("bpy", "[0-9]*.[0-9]*", "scripts", "addons_core", "bl_pkg", "cli",
-                         "blender_ext.py")
+_CLI_GLOB = os.path.join(
+    "bpy", "[0-9]*.[0-9]*", "scripts", "addons_core", "bl_pkg", "cli", "blender_ext.py"
+)
 
 
 class ExtensionBuildError(RuntimeError):
@@ -30,10 +31,13 @@ class ExtensionBuildError(RuntimeError):
 
 def _site_packages_of(python_exe):
     """The purelib/platlib folders of another interpreter (for example a venv's python)."""
-    code = ("import sysconfig, json; p = sysconfig.get_paths(); "
-            "print(json.dumps(sorted({p['purelib'], p['platlib']})))")
+    code = (
+        "import sysconfig, json; p = sysconfig.get_paths(); "
+        "print(json.dumps(sorted({p['purelib'], p['platlib']})))"
+    )
     out = subprocess.check_output([python_exe, "-c", code], universal_newlines=True)
     import json
+
     return json.loads(out)
 
 
@@ -46,8 +50,9 @@ def _search_dirs(where):
         return [where]
     if os.path.isfile(where):
         return _site_packages_of(where)
-    raise FileNotFoundError(f"find_blender_ext: {where!r} is neither a Python executable nor a "
-                            "site-packages folder")
+    raise FileNotFoundError(
+        f"find_blender_ext: {where!r} is neither a Python executable nor a site-packages folder"
+    )
 
 
 def find_blender_ext(where=None):
@@ -67,7 +72,9 @@ def find_blender_ext(where=None):
             return hits[-1]
     raise FileNotFoundError(
         "blender_ext.py not found: no bpy wheel with bpy/<X.Y>/scripts/addons_core/bl_pkg/cli/ in "
-        + ", ".join(dirs) + " (run `python3 scripts/dev.py setup` to make the venv)")
+        + ", ".join(dirs)
+        + " (run `python3 scripts/dev.py setup` to make the venv)"
+    )
 
 
 def _python_for(blender_ext, python):
@@ -77,7 +84,7 @@ def _python_for(blender_ext, python):
     # <prefix>/lib/pythonX.Y/site-packages/bpy/X.Y/scripts/... -> the venv's bin/python if any.
     parts = os.path.abspath(blender_ext).split(os.sep)
     if "lib" in parts:
-        prefix = os.sep.join(parts[:len(parts) - 1 - parts[::-1].index("lib")])
+        prefix = os.sep.join(parts[: len(parts) - 1 - parts[::-1].index("lib")])
         for name in ("bin/python3", "bin/python", "Scripts/python.exe"):
             candidate = os.path.join(prefix, name)
             if os.path.isfile(candidate):
@@ -98,11 +105,11 @@ def _run(args, blender_ext, python):
     tags = _tags_file(blender_ext)
     if tags:
         cmd[3:3] = ["--valid-tags", tags]  # after the sub-command name
-    proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                          text=True)
+    proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     if proc.returncode != 0:
-        raise ExtensionBuildError("{} failed (exit {}):\n{}".format(
-            " ".join(cmd[1:3]), proc.returncode, proc.stdout))
+        raise ExtensionBuildError(
+            "{} failed (exit {}):\n{}".format(" ".join(cmd[1:3]), proc.returncode, proc.stdout)
+        )
     return proc.stdout
 
 
@@ -115,7 +122,7 @@ def read_manifest_id_version(src):
     for key in ("id", "version"):
         m = re.search(rf'^\s*{key}\s*=\s*"([^"]*)"', text, re.MULTILINE)
         if not m:
-            raise ExtensionBuildError(f"{path}: no top-level {key} = \"...\"")
+            raise ExtensionBuildError(f'{path}: no top-level {key} = "..."')
         found[key] = m.group(1)
     return found["id"], found["version"]
 
@@ -151,10 +158,12 @@ if __name__ == "__main__":
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--python", help="interpreter with bpy installed (default: this one)")
-    parser.add_argument("--src",
-                        default=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    parser.add_argument("--out", default=None,
-                        help="build into this folder (default: validate only)")
+    parser.add_argument(
+        "--src", default=os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    )
+    parser.add_argument(
+        "--out", default=None, help="build into this folder (default: validate only)"
+    )
     ns = parser.parse_args()
     ext = find_blender_ext(ns.python)
     print(validate(ns.src, ext, ns.python), end="")

@@ -57,19 +57,22 @@ def _reset_peak():
 def _trim():
     """Hand freed heap memory back to the system, so that the next peak is a new one."""
     import ctypes
+
     with contextlib.suppress(OSError, AttributeError):
         ctypes.CDLL("libc.so.6").malloc_trim(0)
 
 
 def build_scene(bpy, kind):
     from mathutils import Vector
+
     bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=False)
     if kind == "heavy":
         # Parametric patches, a twisted (curved-ray) torus, a ground plane, two lights.
         bpy.ops.mesh.analytic_teapot_add(location=(-0.8, 0.0, -0.5))
         bpy.ops.mesh.analytic_mobius_add(location=(1.4, 0.6, 0.2))
-        bpy.ops.mesh.analytic_torus_add(major_radius=0.8, minor_radius=0.3,
-                                        location=(0.4, -1.2, -0.3))
+        bpy.ops.mesh.analytic_torus_add(
+            major_radius=0.8, minor_radius=0.3, location=(0.4, -1.2, -0.3)
+        )
         twist = bpy.context.active_object.modifiers.new("Twist", "SIMPLE_DEFORM")
         twist.deform_method, twist.deform_axis, twist.angle = "TWIST", "X", 0.8
         bpy.ops.mesh.analytic_plane_add(size=20.0, location=(0.0, 0.0, -1.0))
@@ -77,11 +80,13 @@ def build_scene(bpy, kind):
         bpy.context.scene.collection.objects.link(lamp)
         lamp.location = (2.0, -3.0, 4.0)
     else:
-        bpy.ops.mesh.analytic_torus_add(major_radius=1.0, minor_radius=0.35,
-                                        location=(-0.6, 0, 0), rotation=(0.5, 0.0, 0.0))
+        bpy.ops.mesh.analytic_torus_add(
+            major_radius=1.0, minor_radius=0.35, location=(-0.6, 0, 0), rotation=(0.5, 0.0, 0.0)
+        )
         bpy.ops.mesh.analytic_sphere_add(radius=0.7, location=(1.4, 0.6, 0.2))
-        bpy.ops.mesh.analytic_cylinder_add(radius=0.4, depth=1.2, location=(0.4, -1.2, -0.3),
-                                           rotation=(0.0, 1.2, 0.3))
+        bpy.ops.mesh.analytic_cylinder_add(
+            radius=0.4, depth=1.2, location=(0.4, -1.2, -0.3), rotation=(0.0, 1.2, 0.3)
+        )
     scene = bpy.context.scene
     camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
     scene.collection.objects.link(camera)
@@ -106,8 +111,9 @@ def measure(bpy, width, height, passes, threads, out):
         bpy.data.images.remove(image)
     # The trace alone (tracemalloc), then the whole render (tracemalloc and peak RSS).
     engine = render_camera.extension("addon.engine")
-    plan = engine.prepare(bpy.context.evaluated_depsgraph_get(), passes=list(passes),
-                          check_memory=False).plan
+    plan = engine.prepare(
+        bpy.context.evaluated_depsgraph_get(), passes=list(passes), check_memory=False
+    ).plan
     tracemalloc.start()
     start = tracemalloc.get_traced_memory()[0]
     core_render.Render(plan, threads).run()
@@ -131,15 +137,27 @@ def measure(bpy, width, height, passes, threads, out):
     # tracemalloc does not see Blender's own Image buffers (float RGBA, one per pass), nor the
     # Render Result of the render.render the operator runs (float32 channels of Combined, always
     # there, and of each other pass).
-    channels = 4 + sum(spec.channels for spec in engine.PASSES
-                       if spec.core in passes and spec.core != "shaded")
+    channels = 4 + sum(
+        spec.channels for spec in engine.PASSES if spec.core in passes and spec.core != "shaded"
+    )
     blender = width * height * (16 * len(passes) + 4 * channels)
     measured = max(rss, python + blender)
-    return dict(width=width, height=height, passes=list(passes), threads=threads, png=bool(out),
-                seconds=round(seconds, 2), trace=trace, python=python, rss=rss,
-                measured=measured, estimate=estimate.total, trace_estimate=estimate.trace,
-                ratio=round(estimate.total / measured, 3),
-                trace_ratio=round(estimate.trace / trace, 3))
+    return dict(
+        width=width,
+        height=height,
+        passes=list(passes),
+        threads=threads,
+        png=bool(out),
+        seconds=round(seconds, 2),
+        trace=trace,
+        python=python,
+        rss=rss,
+        measured=measured,
+        estimate=estimate.total,
+        trace_estimate=estimate.trace,
+        ratio=round(estimate.total / measured, 3),
+        trace_ratio=round(estimate.trace / trace, 3),
+    )
 
 
 def main(argv):
@@ -153,6 +171,7 @@ def main(argv):
     args = parser.parse_args(argv)
     render_camera.isolate_user_folder()
     import bpy
+
     render_camera._install(bpy, args.zip)
     rows = []
     try:
@@ -170,8 +189,11 @@ def main(argv):
     if args.json:
         with open(args.json, "w") as handle:
             json.dump(rows, handle, indent=1)
-    bad = [row for row in rows if row["estimate"] < row["measured"]
-           or row["trace_estimate"] < row["trace"]]
+    bad = [
+        row
+        for row in rows
+        if row["estimate"] < row["measured"] or row["trace_estimate"] < row["trace"]
+    ]
     print(f"{len(rows)} renders, {len(bad)} above the estimate", flush=True)
     return 1 if bad else 0
 

@@ -38,12 +38,18 @@ PASSES = ("depth", "normal", "index", "uv", "shaded")
 def parse_args(argv):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("blend", nargs="?", help="the .blend file (inside Blender: the open one)")
-    parser.add_argument("--passes", default="shaded",
-                        help=f"comma-separated, of {','.join(PASSES)} (default shaded)")
+    parser.add_argument(
+        "--passes",
+        default="shaded",
+        help=f"comma-separated, of {','.join(PASSES)} (default shaded)",
+    )
     parser.add_argument("--out", required=True, help="folder for the PNGs and report.json")
     parser.add_argument("--zip", help="extension zip to install (default: build this checkout)")
-    parser.add_argument("--everything", action="store_true",
-                        help="compute every pass and effect, no culling (benchmark baseline)")
+    parser.add_argument(
+        "--everything",
+        action="store_true",
+        help="compute every pass and effect, no culling (benchmark baseline)",
+    )
     parser.add_argument("--save", action="store_true", help="also save OUT/render.blend")
     args = parser.parse_args(argv)
     args.passes = [name.strip() for name in args.passes.split(",") if name.strip()]
@@ -56,14 +62,17 @@ def parse_args(argv):
 def _install(bpy, zip_path):
     if zip_path is None:
         spec = importlib.util.spec_from_file_location(
-            "_extension_build", os.path.join(REPO, "scripts", "extension_build.py"))
+            "_extension_build", os.path.join(REPO, "scripts", "extension_build.py")
+        )
         build = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(build)
         blender_ext = build.find_blender_ext(None)
-        zip_path = build.build(REPO, tempfile.mkdtemp(prefix="analytic-render-dist-"),
-                               blender_ext, sys.executable)
-    result = bpy.ops.extensions.package_install_files(filepath=zip_path, repo="user_default",
-                                                      enable_on_install=True)
+        zip_path = build.build(
+            REPO, tempfile.mkdtemp(prefix="analytic-render-dist-"), blender_ext, sys.executable
+        )
+    result = bpy.ops.extensions.package_install_files(
+        filepath=zip_path, repo="user_default", enable_on_install=True
+    )
     if result != {"FINISHED"} or MODULE not in sys.modules:
         raise RuntimeError(f"installing {zip_path} failed ({result})")
 
@@ -72,7 +81,7 @@ def script_argv(argv):
     """(inside_blender, argv): inside Blender only the arguments after ``--`` are the script's."""
     inside_blender = "bpy" in sys.modules
     if inside_blender:
-        argv = argv[argv.index("--") + 1:] if "--" in argv else []
+        argv = argv[argv.index("--") + 1 :] if "--" in argv else []
     return inside_blender, argv
 
 
@@ -87,6 +96,7 @@ def open_scene(bpy, blend, zip_path, inside_blender):
     Inside Blender the open file is used. Either way the extension ends enabled.
     """
     import addon_utils
+
     if not inside_blender:
         _install(bpy, zip_path)
         bpy.ops.wm.open_mainfile(filepath=os.path.abspath(blend), load_ui=False)
@@ -102,6 +112,7 @@ def extension(name):
 def close(bpy, inside_blender):
     """Outside Blender: disable the extension again (bpy 4.2 crashes at exit otherwise)."""
     import addon_utils
+
     if not inside_blender and MODULE in bpy.context.preferences.addons:
         addon_utils.disable(MODULE, default_set=True)
 
@@ -115,12 +126,14 @@ def main(argv):
             return 1
         isolate_user_folder()
     import bpy
+
     try:
         open_scene(bpy, args.blend, args.zip, inside_blender)
         operators = extension("addon.operators_render")
         os.makedirs(args.out, exist_ok=True)
-        report = operators.render_camera(bpy.context, args.passes, os.path.abspath(args.out),
-                                         everything=args.everything)
+        report = operators.render_camera(
+            bpy.context, args.passes, os.path.abspath(args.out), everything=args.everything
+        )
         for line in report["plan"]:
             print("[render] plan: " + line, flush=True)
         for problem in report["problems"]:
@@ -134,11 +147,13 @@ def main(argv):
             for image in bpy.data.images:
                 if image.name.startswith("Analytic "):
                     image.pack()
-            bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(
-                os.path.join(args.out, "render.blend")), copy=True)
+            bpy.ops.wm.save_as_mainfile(
+                filepath=os.path.abspath(os.path.join(args.out, "render.blend")), copy=True
+            )
         return 0
     except Exception as error:  # say what failed, exit 1
         import traceback
+
         traceback.print_exc()
         print(f"render_camera.py: error: {error}", file=sys.stderr, flush=True)
         return 1

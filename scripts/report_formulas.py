@@ -111,18 +111,30 @@ def frame_camera(lo, hi, width, height, view=(1.0, -1.9, 1.1), lens=50.0):
     # Half of the short side's field of view (sensor 36 mm across the long side).
     half = np.arctan(0.5 * 36.0 * min(width, height) / max(width, height) / lens)
     eye = centre + view * radius / np.sin(half) * 1.02
-    return Camera(matrix_world=tuple(map(tuple, bench_povray.look_at(eye, centre))), lens=lens,
-                  resolution_x=width, resolution_y=height, clip_start=1e-3, clip_end=1e9)
+    return Camera(
+        matrix_world=tuple(map(tuple, bench_povray.look_at(eye, centre))),
+        lens=lens,
+        resolution_x=width,
+        resolution_y=height,
+        clip_start=1e-3,
+        clip_end=1e9,
+    )
 
 
 def key_light(camera, radius):
     """One point light above and to the right of the camera, casting no shadows."""
     world_from_camera = camera.world_from_camera()
-    position = world_from_camera[:3, 3] + radius * (1.5 * world_from_camera[:3, 0]
-                                                    + 2.0 * world_from_camera[:3, 1])
+    position = world_from_camera[:3, 3] + radius * (
+        1.5 * world_from_camera[:3, 0] + 2.0 * world_from_camera[:3, 1]
+    )
     distance = np.linalg.norm(position - np.asarray(camera.world_from_camera())[:3, 3]) + radius
-    return Light("POINT", 4.0 * np.pi * distance ** 2 * 1.2, location=tuple(position),
-                 cast_shadow=False, name="key")
+    return Light(
+        "POINT",
+        4.0 * np.pi * distance**2 * 1.2,
+        location=tuple(position),
+        cast_shadow=False,
+        name="key",
+    )
 
 
 def render_core(surface, camera, passes=("shaded", "index"), light=None):
@@ -147,9 +159,29 @@ def render_core(surface, camera, passes=("shaded", "index"), light=None):
 
 # ------------------------------------------------------------------------------ POV-Ray text
 #: Our function names → POV-Ray 3.7's (``log`` is base 10 there, ``ln`` natural).
-_POV_FUNCTIONS = {name: name for name in ("sin", "cos", "tan", "asin", "acos", "atan", "atan2",
-                                          "sinh", "cosh", "tanh", "exp", "sqrt", "abs",
-                                          "floor", "ceil", "pow", "min", "max")}
+_POV_FUNCTIONS = {
+    name: name
+    for name in (
+        "sin",
+        "cos",
+        "tan",
+        "asin",
+        "acos",
+        "atan",
+        "atan2",
+        "sinh",
+        "cosh",
+        "tanh",
+        "exp",
+        "sqrt",
+        "abs",
+        "floor",
+        "ceil",
+        "pow",
+        "min",
+        "max",
+    )
+}
 _POV_FUNCTIONS.update(log="ln", log10="log")
 
 #: Our variables (x, y, z) in POV-Ray's left-handed Y-up frame: POV (X, Y, Z) = (x, z, y)
@@ -183,8 +215,11 @@ def pov_function(formula):
         elif isinstance(node, Negate):
             out = f"(-{args[0]})"
         elif isinstance(node, Binary):
-            out = (f"pow({args[0]}, {args[1]})" if node.op == "^"
-                   else f"({args[0]} {node.op} {args[1]})")
+            out = (
+                f"pow({args[0]}, {args[1]})"
+                if node.op == "^"
+                else f"({args[0]} {node.op} {args[1]})"
+            )
         elif isinstance(node, Call) and node.name in _POV_FUNCTIONS:
             out = f"{_POV_FUNCTIONS[node.name]}({', '.join(args)})"
         elif isinstance(node, Call) and node.name == "log2":
@@ -225,9 +260,14 @@ def write_isosurface_pov(path, surface, camera, light, accuracy, max_gradient):
 
 def povray_times(log):
     """POV-Ray's own timers from its log: {'Parse': s, 'Trace': s, ...} (seconds)."""
-    return {k: float(v) for k, v in re.findall(
-        r"^\s*(Parse|Bounding|Photon|Radiosity|Trace|Elapsed) Time:?\s+.*?(\d+\.\d+) seconds",
-        log, re.MULTILINE)}
+    return {
+        k: float(v)
+        for k, v in re.findall(
+            r"^\s*(Parse|Bounding|Photon|Radiosity|Trace|Elapsed) Time:?\s+.*?(\d+\.\d+) seconds",
+            log,
+            re.MULTILINE,
+        )
+    }
 
 
 def povray_gradient_warning(log):
@@ -269,12 +309,17 @@ def coverage_counts(ours_hit, pov_hit, edges=None):
     """
     ours_hit, pov_hit = np.asarray(ours_hit, bool), np.asarray(pov_hit, bool)
     if ours_hit.shape != pov_hit.shape:
-        raise ValueError(f"ours_hit and pov_hit must have the same shape, got {ours_hit.shape} "
-                         f"and {pov_hit.shape}")
-    counts = dict(pixels=int(ours_hit.size), both=int((ours_hit & pov_hit).sum()),
-                  ours_only=int((ours_hit & ~pov_hit).sum()),
-                  pov_only=int((pov_hit & ~ours_hit).sum()),
-                  neither=int((~ours_hit & ~pov_hit).sum()))
+        raise ValueError(
+            f"ours_hit and pov_hit must have the same shape, got {ours_hit.shape} "
+            f"and {pov_hit.shape}"
+        )
+    counts = dict(
+        pixels=int(ours_hit.size),
+        both=int((ours_hit & pov_hit).sum()),
+        ours_only=int((ours_hit & ~pov_hit).sum()),
+        pov_only=int((pov_hit & ~ours_hit).sum()),
+        neither=int((~ours_hit & ~pov_hit).sum()),
+    )
     counts["agreement"] = (counts["both"] + counts["neither"]) / max(1, counts["pixels"])
     if edges is not None:
         counts["mismatch_off_silhouette"] = int(((ours_hit != pov_hit) & ~edges).sum())
@@ -302,7 +347,7 @@ def coverage_picture(panels, gap=4):
         rgb[hit & reference] = BOTH_GREY
         rgb[~hit & reference] = OURS_ONLY
         rgb[hit & ~reference] = POV_ONLY
-        out[:, k * (width + gap):k * (width + gap) + width, :3] = rgb
+        out[:, k * (width + gap) : k * (width + gap) + width, :3] = rgb
     return out
 
 
@@ -311,19 +356,22 @@ def _povray_round(povray, pov_path, width, height):
     return seconds, image[..., 3] > 127, log
 
 
-def speed_case(name, surface, width, height, repeat, povray, folder,
-               accuracy=POV_DEFAULT_ACCURACY, samples=10):
+def speed_case(
+    name, surface, width, height, repeat, povray, folder, accuracy=POV_DEFAULT_ACCURACY, samples=10
+):
     """One function: ours and POV-Ray at the same accuracy, interleaved rounds, best of each."""
     diagonal = float(np.linalg.norm(surface.hi - surface.lo))
-    ours_surface = ImplicitFormula(surface.formula, (surface.lo, surface.hi),
-                                   relative_tolerance=accuracy / diagonal)
+    ours_surface = ImplicitFormula(
+        surface.formula, (surface.lo, surface.hi), relative_tolerance=accuracy / diagonal
+    )
     camera = frame_camera(surface.lo, surface.hi, width, height)
     light = key_light(camera, 0.5 * diagonal)
     gradient = largest_gradient(surface)
     max_gradient = float(f"{POV_GRADIENT_MARGIN * gradient:.4g}")
     slug = re.sub(r"[^a-z0-9]+", "_", name.lower())
-    pov_path = write_isosurface_pov(os.path.join(folder, f"{slug}.pov"), ours_surface, camera,
-                                    light, accuracy, max_gradient)
+    pov_path = write_isosurface_pov(
+        os.path.join(folder, f"{slug}.pov"), ours_surface, camera, light, accuracy, max_gradient
+    )
     ours_times, default_times, pov_walls, pov_traces = [], [], [], []
     passes, default_passes, pov_hit, log = None, None, None, ""
     for _ in range(repeat):
@@ -338,29 +386,41 @@ def speed_case(name, surface, width, height, repeat, povray, folder,
     ours_hit = passes["index"] >= 0
     default_hit = default_passes["index"] >= 0
     counts = coverage_counts(ours_hit, pov_hit, silhouette_mask(passes["index"]))
-    default_counts = coverage_counts(default_hit, pov_hit,
-                                     silhouette_mask(default_passes["index"]))
+    default_counts = coverage_counts(default_hit, pov_hit, silhouette_mask(default_passes["index"]))
     # Pixels only we hit (silhouettes): a sample is checked by mpmath for a root at our hit,
     # with the root isolation's status of each, and traced again at the default accuracy.
     statuses = {}
-    checked, verified = verify_pixels(ours_surface, camera, ours_hit & ~pov_hit, samples,
-                                      statuses=statuses)
-    default_checked, default_verified = verify_pixels(surface, camera, ours_hit & ~pov_hit,
-                                                      samples)
-    row = dict(case=name, formula=surface.expression, box=[surface.lo.tolist(),
-                                                            surface.hi.tolist()],
-               size=[width, height], accuracy=accuracy,
-               relative_tolerance=accuracy / diagonal, largest_sampled_gradient=gradient,
-               max_gradient=max_gradient, ours_seconds=min(ours_times),
-               ours_rounds=ours_times, povray_wall=min(pov_walls), povray_rounds=pov_walls,
-               povray_trace=min(pov_traces), povray_trace_rounds=pov_traces,
-               povray_warning_gradient=povray_gradient_warning(log), coverage=counts,
-               ours_only_checked=checked, ours_only_verified=verified,
-               ours_only_statuses=statuses, ours_only_sampled=sum(statuses.values()),
-               ours_only_default_hits=default_checked,
-               ours_only_default_verified=default_verified,
-               ours_default_seconds=min(default_times), ours_default_rounds=default_times,
-               default_coverage=default_counts)
+    checked, verified = verify_pixels(
+        ours_surface, camera, ours_hit & ~pov_hit, samples, statuses=statuses
+    )
+    default_checked, default_verified = verify_pixels(surface, camera, ours_hit & ~pov_hit, samples)
+    row = dict(
+        case=name,
+        formula=surface.expression,
+        box=[surface.lo.tolist(), surface.hi.tolist()],
+        size=[width, height],
+        accuracy=accuracy,
+        relative_tolerance=accuracy / diagonal,
+        largest_sampled_gradient=gradient,
+        max_gradient=max_gradient,
+        ours_seconds=min(ours_times),
+        ours_rounds=ours_times,
+        povray_wall=min(pov_walls),
+        povray_rounds=pov_walls,
+        povray_trace=min(pov_traces),
+        povray_trace_rounds=pov_traces,
+        povray_warning_gradient=povray_gradient_warning(log),
+        coverage=counts,
+        ours_only_checked=checked,
+        ours_only_verified=verified,
+        ours_only_statuses=statuses,
+        ours_only_sampled=sum(statuses.values()),
+        ours_only_default_hits=default_checked,
+        ours_only_default_verified=default_verified,
+        ours_default_seconds=min(default_times),
+        ours_default_rounds=default_times,
+        default_coverage=default_counts,
+    )
     row["ratio_default_trace"] = row["ours_default_seconds"] / row["povray_trace"]
     row["ratio_wall"] = row["ours_seconds"] / row["povray_wall"]
     row["ratio_trace"] = row["ours_seconds"] / row["povray_trace"]
@@ -404,6 +464,7 @@ def verify_pixels(surface, camera, mask, samples, seed=12, statuses=None):
         the sign change of a root.
     """
     from core.formula.implicit import STATUS_NAMES
+
     pixels = np.argwhere(mask)
     if not len(pixels) or samples <= 0:
         return 0, 0
@@ -416,15 +477,21 @@ def verify_pixels(surface, camera, mask, samples, seed=12, statuses=None):
     if statuses is not None:
         for code in stats.status:
             statuses[STATUS_NAMES[code]] = statuses.get(STATUS_NAMES[code], 0) + 1
-    verified = sum(verify_root(surface, sample_rays.origins[i], sample_rays.directions[i],
-                               hits.t[i]) for i in range(len(flat)) if hits.hit[i])
+    verified = sum(
+        verify_root(surface, sample_rays.origins[i], sample_rays.directions[i], hits.t[i])
+        for i in range(len(flat))
+        if hits.hit[i]
+    )
     return int(hits.hit.sum()), int(verified)
 
 
 def lost_pieces(width, height, povray, folder, samples, out_dir, k=12.0):
     """POV-Ray's default max_gradient against ours on a gyroid of frequency k."""
-    surface = ImplicitFormula("sin(k*x)*cos(k*y) + sin(k*y)*cos(k*z) + sin(k*z)*cos(k*x)",
-                              bounds=((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0)), parameters={"k": k})
+    surface = ImplicitFormula(
+        "sin(k*x)*cos(k*y) + sin(k*y)*cos(k*z) + sin(k*z)*cos(k*x)",
+        bounds=((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0)),
+        parameters={"k": k},
+    )
     camera = frame_camera(surface.lo, surface.hi, width, height)
     diagonal = float(np.linalg.norm(surface.hi - surface.lo))
     light = key_light(camera, 0.5 * diagonal)
@@ -434,28 +501,47 @@ def lost_pieces(width, height, povray, folder, samples, out_dir, k=12.0):
     ours_hit = passes["index"] >= 0
     runs = {}
     for label, max_gradient in (("default", POV_DEFAULT_MAX_GRADIENT), ("enough", enough)):
-        path = write_isosurface_pov(os.path.join(folder, f"lost_{label}.pov"), surface, camera,
-                                    light, POV_DEFAULT_ACCURACY, max_gradient)
+        path = write_isosurface_pov(
+            os.path.join(folder, f"lost_{label}.pov"),
+            surface,
+            camera,
+            light,
+            POV_DEFAULT_ACCURACY,
+            max_gradient,
+        )
         wall, hit, log = _povray_round(povray, path, width, height)
-        runs[label] = dict(max_gradient=max_gradient, seconds=wall, hit=hit,
-                           warning_gradient=povray_gradient_warning(log),
-                           coverage=coverage_counts(ours_hit, hit,
-                                                    silhouette_mask(passes["index"])))
+        runs[label] = dict(
+            max_gradient=max_gradient,
+            seconds=wall,
+            hit=hit,
+            warning_gradient=povray_gradient_warning(log),
+            coverage=coverage_counts(ours_hit, hit, silhouette_mask(passes["index"])),
+        )
     # Pixels POV-Ray's default misses and we hit: verify a sample by mpmath.
     lost_mask = ours_hit & ~runs["default"]["hit"]
     hit_again, verified = verify_pixels(surface, camera, lost_mask, samples)
-    picture = coverage_picture([(runs["default"]["hit"], ours_hit),
-                                (runs["enough"]["hit"], ours_hit), (ours_hit, None)])
+    picture = coverage_picture(
+        [(runs["default"]["hit"], ours_hit), (runs["enough"]["hit"], ours_hit), (ours_hit, None)]
+    )
     write_png(os.path.join(out_dir, "lost_pieces.png"), picture)
     write_png(os.path.join(out_dir, "lost_pieces_ours.png"), visualize("shaded", passes["shaded"]))
-    return dict(formula=surface.expression, parameters=dict(surface.parameters),
-                box=[surface.lo.tolist(), surface.hi.tolist()], size=[width, height],
-                largest_sampled_gradient=gradient, ours_seconds=ours_seconds,
-                ours_pixels=int(ours_hit.sum()),
-                povray={label: {key: value for key, value in run.items() if key != "hit"}
-                        for label, run in runs.items()},
-                lost_by_default=int(lost_mask.sum()), sampled=min(samples, int(lost_mask.sum())),
-                sampled_hit_again=hit_again, verified=verified)
+    return dict(
+        formula=surface.expression,
+        parameters=dict(surface.parameters),
+        box=[surface.lo.tolist(), surface.hi.tolist()],
+        size=[width, height],
+        largest_sampled_gradient=gradient,
+        ours_seconds=ours_seconds,
+        ours_pixels=int(ours_hit.sum()),
+        povray={
+            label: {key: value for key, value in run.items() if key != "hit"}
+            for label, run in runs.items()
+        },
+        lost_by_default=int(lost_mask.sum()),
+        sampled=min(samples, int(lost_mask.sum())),
+        sampled_hit_again=hit_again,
+        verified=verified,
+    )
 
 
 # ------------------------------------------------------------------------------ accuracy
@@ -471,26 +557,74 @@ def twin_cases():
     hyperboloid = Quadric.from_kind("HYPERBOLOID_ONE_SHEET", (0.5, 0.5, 1.0), (1.25, 1.25, 1.0))
     torus_text = "(x^2 + y^2 + z^2 + R^2 - r^2)^2 - 4*R^2*(x^2 + y^2)"
     return [
-        ("sphere r=0.9", ImplicitFormula("x^2 + y^2 + z^2 - r^2", ((-1, -1, -1), (1, 1, 1)),
-                                         {"r": 0.9}), sphere, IMPLICIT),
-        ("sphere r=0.9", ParametricFormula(("r*sin(v)*cos(u)", "r*sin(v)*sin(u)", "-r*cos(v)"),
-                                           ((0.0, 2 * PI), (0.0, PI)), {"r": 0.9},
-                                           periodic_u=True), sphere, PARAMETRIC),
-        ("torus R=1, r=0.25", ImplicitFormula(torus_text, ((-1.3, -1.3, -0.3), (1.3, 1.3, 0.3)),
-                                              {"R": 1.0, "r": 0.25}), torus, IMPLICIT),
-        ("torus R=1, r=0.25", ParametricFormula(
-            ("(R + r*cos(v))*cos(u)", "(R + r*cos(v))*sin(u)", "r*sin(v)"),
-            ((0.0, 2 * PI), (0.0, 2 * PI)), {"R": 1.0, "r": 0.25}, periodic_u=True,
-            periodic_v=True), torus, PARAMETRIC),
-        ("ellipsoid (1, 0.5, 0.25)", ImplicitFormula(
-            "x^2/a^2 + y^2/b^2 + z^2/c^2 - 1", ((-1.1, -0.6, -0.3), (1.1, 0.6, 0.3)),
-            {"a": 1.0, "b": 0.5, "c": 0.25}), ellipsoid, IMPLICIT),
-        ("ellipsoid (1, 0.5, 0.25)", ParametricFormula(
-            ("a*sin(v)*cos(u)", "b*sin(v)*sin(u)", "-c*cos(v)"), ((0.0, 2 * PI), (0.0, PI)),
-            {"a": 1.0, "b": 0.5, "c": 0.25}, periodic_u=True), ellipsoid, PARAMETRIC),
-        ("hyperboloid (0.5, 0.5, 1) in a box", ImplicitFormula(
-            "x^2/a^2 + y^2/b^2 - z^2/c^2 - 1", ((-1.25, -1.25, -1.0), (1.25, 1.25, 1.0)),
-            {"a": 0.5, "b": 0.5, "c": 1.0}), hyperboloid, IMPLICIT),
+        (
+            "sphere r=0.9",
+            ImplicitFormula("x^2 + y^2 + z^2 - r^2", ((-1, -1, -1), (1, 1, 1)), {"r": 0.9}),
+            sphere,
+            IMPLICIT,
+        ),
+        (
+            "sphere r=0.9",
+            ParametricFormula(
+                ("r*sin(v)*cos(u)", "r*sin(v)*sin(u)", "-r*cos(v)"),
+                ((0.0, 2 * PI), (0.0, PI)),
+                {"r": 0.9},
+                periodic_u=True,
+            ),
+            sphere,
+            PARAMETRIC,
+        ),
+        (
+            "torus R=1, r=0.25",
+            ImplicitFormula(
+                torus_text, ((-1.3, -1.3, -0.3), (1.3, 1.3, 0.3)), {"R": 1.0, "r": 0.25}
+            ),
+            torus,
+            IMPLICIT,
+        ),
+        (
+            "torus R=1, r=0.25",
+            ParametricFormula(
+                ("(R + r*cos(v))*cos(u)", "(R + r*cos(v))*sin(u)", "r*sin(v)"),
+                ((0.0, 2 * PI), (0.0, 2 * PI)),
+                {"R": 1.0, "r": 0.25},
+                periodic_u=True,
+                periodic_v=True,
+            ),
+            torus,
+            PARAMETRIC,
+        ),
+        (
+            "ellipsoid (1, 0.5, 0.25)",
+            ImplicitFormula(
+                "x^2/a^2 + y^2/b^2 + z^2/c^2 - 1",
+                ((-1.1, -0.6, -0.3), (1.1, 0.6, 0.3)),
+                {"a": 1.0, "b": 0.5, "c": 0.25},
+            ),
+            ellipsoid,
+            IMPLICIT,
+        ),
+        (
+            "ellipsoid (1, 0.5, 0.25)",
+            ParametricFormula(
+                ("a*sin(v)*cos(u)", "b*sin(v)*sin(u)", "-c*cos(v)"),
+                ((0.0, 2 * PI), (0.0, PI)),
+                {"a": 1.0, "b": 0.5, "c": 0.25},
+                periodic_u=True,
+            ),
+            ellipsoid,
+            PARAMETRIC,
+        ),
+        (
+            "hyperboloid (0.5, 0.5, 1) in a box",
+            ImplicitFormula(
+                "x^2/a^2 + y^2/b^2 - z^2/c^2 - 1",
+                ((-1.25, -1.25, -1.0), (1.25, 1.25, 1.0)),
+                {"a": 0.5, "b": 0.5, "c": 1.0},
+            ),
+            hyperboloid,
+            IMPLICIT,
+        ),
     ]
 
 
@@ -507,8 +641,11 @@ def twin_rays(surface, count, seed):
 
 
 def _angles(normals, exact, unsigned):
-    cos = np.abs(np.einsum("ij,ij->i", normals, exact)) if unsigned else \
-        np.einsum("ij,ij->i", normals, exact)
+    cos = (
+        np.abs(np.einsum("ij,ij->i", normals, exact))
+        if unsigned
+        else np.einsum("ij,ij->i", normals, exact)
+    )
     cross = np.linalg.norm(np.cross(normals, exact), axis=1)
     return np.degrees(np.arctan2(cross, cos))
 
@@ -519,15 +656,18 @@ def _errors(hits, rays, exact_t, exact_point, exact_normal, unsigned):
     distance = np.linalg.norm(hits.point[both] - exact_point[both], axis=1)
     angle = _angles(hits.normal[both], exact_normal[both], unsigned)
     outward = np.einsum("ij,ij->i", hits.normal[both], exact_normal[both]) > 0
-    return dict(hits=int(both.sum()), disagree=int((hits.hit != exact_hit).sum()),
-                max_distance=float(distance.max(initial=0.0)),
-                median_distance=float(np.median(distance)) if distance.size else float("nan"),
-                max_angle_deg=float(angle.max(initial=0.0)),
-                median_angle_deg=float(np.median(angle)) if angle.size else float("nan"),
-                bound_holds=bool((distance <= hits.error[both]).all()),
-                bound_misses=int((distance > hits.error[both]).sum()),
-                median_bound=float(np.median(hits.error[both])) if both.any() else float("nan"),
-                outward=int(outward.sum()))
+    return dict(
+        hits=int(both.sum()),
+        disagree=int((hits.hit != exact_hit).sum()),
+        max_distance=float(distance.max(initial=0.0)),
+        median_distance=float(np.median(distance)) if distance.size else float("nan"),
+        max_angle_deg=float(angle.max(initial=0.0)),
+        median_angle_deg=float(np.median(angle)) if angle.size else float("nan"),
+        bound_holds=bool((distance <= hits.error[both]).all()),
+        bound_misses=int((distance > hits.error[both]).sum()),
+        median_bound=float(np.median(hits.error[both])) if both.any() else float("nan"),
+        outward=int(outward.sum()),
+    )
 
 
 def accuracy_rows(count, seed=3, cases=None):
@@ -552,16 +692,25 @@ def accuracy_rows(count, seed=3, cases=None):
         twin_hits = twin.intersect(rays)
         twin_seconds = time.perf_counter() - began
         both = hits.hit & twin_hits.hit
-        row = dict(case=name, kind=kind, rays=count,
-                   text=(surface.expression if kind == IMPLICIT else list(surface.formulas)),
-                   twin=type(twin).__name__, seconds=seconds, twin_seconds=twin_seconds,
-                   formula=_errors(hits, rays, exact_t, exact_point, exact_normal,
-                                   kind == PARAMETRIC),
-                   builtin=_errors(twin_hits, rays, exact_t, exact_point, exact_normal, False),
-                   against_builtin=dict(
-                       disagree=int((hits.hit != twin_hits.hit).sum()),
-                       max_distance=float(np.linalg.norm(hits.point[both] - twin_hits.point[both],
-                                                         axis=1).max(initial=0.0))))
+        row = dict(
+            case=name,
+            kind=kind,
+            rays=count,
+            text=(surface.expression if kind == IMPLICIT else list(surface.formulas)),
+            twin=type(twin).__name__,
+            seconds=seconds,
+            twin_seconds=twin_seconds,
+            formula=_errors(hits, rays, exact_t, exact_point, exact_normal, kind == PARAMETRIC),
+            builtin=_errors(twin_hits, rays, exact_t, exact_point, exact_normal, False),
+            against_builtin=dict(
+                disagree=int((hits.hit != twin_hits.hit).sum()),
+                max_distance=float(
+                    np.linalg.norm(hits.point[both] - twin_hits.point[both], axis=1).max(
+                        initial=0.0
+                    )
+                ),
+            ),
+        )
         rows.append(row)
     return rows
 
@@ -593,42 +742,64 @@ def preset_picture(preset, out_dir, budget, sizes=PICTURE_SIZES):
         per_pixel = max(seconds - pilot_seconds, 0.0) / (larger[0] * larger[1] - small)
         overhead = max(pilot_seconds - per_pixel * small, 0.0)
     path = os.path.join(out_dir, f"preset_{preset.name.lower()}.png")
-    row = dict(name=preset.name, label=preset.label, kind=preset.kind,
-               formulas=list(preset.formulas), region=[list(r) for r in preset.region],
-               parameters=dict(preset.parameters), pilot_seconds_per_pixel=per_pixel,
-               picture=os.path.relpath(path, out_dir))
+    row = dict(
+        name=preset.name,
+        label=preset.label,
+        kind=preset.kind,
+        formulas=list(preset.formulas),
+        region=[list(r) for r in preset.region],
+        parameters=dict(preset.parameters),
+        pilot_seconds_per_pixel=per_pixel,
+        picture=os.path.relpath(path, out_dir),
+    )
     for width, height in sizes:
         if overhead + per_pixel * width * height <= budget:
             seconds, passes = render_core(surface, frame_camera(lo, hi, width, height))
             write_png(path, visualize("shaded", passes["shaded"]))
-            row.update(method="core render", size=[width, height], seconds=seconds,
-                       pixels_hit=int((passes["index"] >= 0).sum()))
+            row.update(
+                method="core render",
+                size=[width, height],
+                seconds=seconds,
+                pixels_hit=int((passes["index"] >= 0).sum()),
+            )
             return row
     if preset.kind == PARAMETRIC:
-        row.update(method="tessellation (ray tracing over budget)", size=list(sizes[-1]),
-                   seconds=None, pixels_hit=None)
+        row.update(
+            method="tessellation (ray tracing over budget)",
+            size=list(sizes[-1]),
+            seconds=None,
+            pixels_hit=None,
+        )
         draw_mesh(surface, path, sizes[-1], float(np.linalg.norm(hi - lo)) * 3e-3)
         return row
     # An implicit preset has no tessellation to draw yet: the smallest size, over budget.
     seconds, passes = render_core(surface, frame_camera(lo, hi, *sizes[-1]))
     write_png(path, visualize("shaded", passes["shaded"]))
-    row.update(method="core render (over budget)", size=list(sizes[-1]), seconds=seconds,
-               pixels_hit=int((passes["index"] >= 0).sum()))
+    row.update(
+        method="core render (over budget)",
+        size=list(sizes[-1]),
+        seconds=seconds,
+        pixels_hit=int((passes["index"] >= 0).sum()),
+    )
     return row
 
 
 def draw_mesh(surface, path, size, tolerance):
     """A picture of ``tessellate(surface, tolerance)`` through matplotlib (Lambert by normals)."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     from core.tessellation import tessellate
+
     mesh = tessellate(surface, tolerance)
     starts = mesh.loop_starts
-    polygons = [mesh.vertices[mesh.corner_verts[s:s + n]]
-                for s, n in zip(starts, mesh.face_sizes, strict=True)]
+    polygons = [
+        mesh.vertices[mesh.corner_verts[s : s + n]]
+        for s, n in zip(starts, mesh.face_sizes, strict=True)
+    ]
     normals = np.add.reduceat(mesh.corner_normals, starts, axis=0)
     normals /= np.linalg.norm(normals, axis=1)[:, None] + 1e-300
     light = np.array([0.4, -0.6, 0.7]) / np.linalg.norm([0.4, -0.6, 0.7])
@@ -642,6 +813,7 @@ def draw_mesh(surface, path, size, tolerance):
         setter(a, b)
     axes.set_box_aspect(hi - lo)
     from core.render.images import linear_to_srgb
+
     background = tuple(float(v) for v in linear_to_srgb(np.array(WORLD)))
     axes.set_axis_off()
     axes.set_facecolor(background)
@@ -667,6 +839,7 @@ def tessellation_rows(fractions=TESSELLATION_FRACTIONS, names=None):
     so an empty mesh lost it (``empty``), whatever deviation it reports.
     """
     from core.tessellation import tessellate
+
     if not isinstance(fractions, dict):
         fractions = {IMPLICIT: tuple(fractions), PARAMETRIC: tuple(fractions)}
     rows = []
@@ -678,25 +851,44 @@ def tessellation_rows(fractions=TESSELLATION_FRACTIONS, names=None):
         size = float(np.linalg.norm(np.asarray(hi) - np.asarray(lo)))
         for fraction in fractions[preset.kind]:
             tolerance = fraction * size
-            row = dict(name=name, label=preset.label, kind=preset.kind, fraction=fraction,
-                       tolerance=tolerance, size=size)
+            row = dict(
+                name=name,
+                label=preset.label,
+                kind=preset.kind,
+                fraction=fraction,
+                tolerance=tolerance,
+                size=size,
+            )
             began = time.perf_counter()
             try:
                 mesh = tessellate(surface, tolerance)
             except ValueError as error:
-                row.update(faces=None, max_deviation=None, seconds=None,
-                           reason=("not measured: octree tessellation not merged"
-                                   if preset.kind == IMPLICIT else "not measured"),
-                           error=str(error)[:200])
+                row.update(
+                    faces=None,
+                    max_deviation=None,
+                    seconds=None,
+                    reason=(
+                        "not measured: octree tessellation not merged"
+                        if preset.kind == IMPLICIT
+                        else "not measured"
+                    ),
+                    error=str(error)[:200],
+                )
             else:
-                extra = {key: value for key, value in mesh.segments.items()
-                         if isinstance(value, (int, float, np.integer, np.floating))}
-                row.update(faces=mesh.face_count, vertices=int(mesh.vertices.shape[0]),
-                           max_deviation=float(mesh.max_deviation),
-                           seconds=time.perf_counter() - began, empty=mesh.face_count == 0,
-                           within=bool(mesh.face_count > 0
-                                       and mesh.max_deviation <= tolerance),
-                           segments={key: float(value) for key, value in extra.items()})
+                extra = {
+                    key: value
+                    for key, value in mesh.segments.items()
+                    if isinstance(value, (int, float, np.integer, np.floating))
+                }
+                row.update(
+                    faces=mesh.face_count,
+                    vertices=int(mesh.vertices.shape[0]),
+                    max_deviation=float(mesh.max_deviation),
+                    seconds=time.perf_counter() - began,
+                    empty=mesh.face_count == 0,
+                    within=bool(mesh.face_count > 0 and mesh.max_deviation <= tolerance),
+                    segments={key: float(value) for key, value in extra.items()},
+                )
             rows.append(row)
     return rows
 
@@ -704,8 +896,10 @@ def tessellation_rows(fractions=TESSELLATION_FRACTIONS, names=None):
 def tessellation_chart(rows, path):
     """Faces and deviation/tolerance against tolerance (fraction of the diagonal), log-log."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     figure, (left, right) = plt.subplots(1, 2, figsize=(9.6, 3.8), dpi=100)
     colours = plt.get_cmap("tab20").colors
     highest = 1.0
@@ -714,8 +908,12 @@ def tessellation_chart(rows, path):
         if not mine:
             continue
         # Implicit presets solid (octree), parametric dashed (quadtree).
-        style = dict(color=colours[index % len(colours)], marker="o",
-                     ls="-" if mine[0]["kind"] == IMPLICIT else "--", label=mine[0]["label"])
+        style = dict(
+            color=colours[index % len(colours)],
+            marker="o",
+            ls="-" if mine[0]["kind"] == IMPLICIT else "--",
+            label=mine[0]["label"],
+        )
         x = [row["fraction"] for row in mine]
         ratio = [row["max_deviation"] / row["tolerance"] for row in mine]
         highest = max(highest, max(ratio))
@@ -741,6 +939,7 @@ def tessellation_chart(rows, path):
 def payload_counts():
     """The hostile formulas of tests/core/formula/test_security.py: how many, how many refused."""
     from tests.core.formula.test_security import payloads
+
     listed = payloads(os.path.join(tempfile.gettempdir(), "report_formulas_sentinel"))
     refused = 0
     for _, text in listed:
@@ -754,10 +953,18 @@ def payload_counts():
 # ------------------------------------------------------------------------------ the report
 SPEED_CASES = (
     ("sphere", "x^2 + y^2 + z^2 - 0.81", ((-1, -1, -1), (1, 1, 1)), None),
-    ("torus", "(x^2 + y^2 + z^2 + 0.49 - 0.04)^2 - 1.96*(x^2 + y^2)",
-     ((-0.9, -0.9, -0.2), (0.9, 0.9, 0.2)), None),
-    ("gyroid k=6", "sin(6*x)*cos(6*y) + sin(6*y)*cos(6*z) + sin(6*z)*cos(6*x)",
-     ((-1, -1, -1), (1, 1, 1)), None),
+    (
+        "torus",
+        "(x^2 + y^2 + z^2 + 0.49 - 0.04)^2 - 1.96*(x^2 + y^2)",
+        ((-0.9, -0.9, -0.2), (0.9, 0.9, 0.2)),
+        None,
+    ),
+    (
+        "gyroid k=6",
+        "sin(6*x)*cos(6*y) + sin(6*y)*cos(6*z) + sin(6*z)*cos(6*x)",
+        ((-1, -1, -1), (1, 1, 1)),
+        None,
+    ),
     ("preset tanglecube", None, None, "TANGLECUBE"),
     ("preset genus 2", None, None, "GENUS2"),
 )
@@ -824,19 +1031,27 @@ def markdown(report):
     ]
     for row in report["accuracy"]:
         for label, errors, seconds in (
-                (f"{'ImplicitFormula' if row['kind'] == IMPLICIT else 'ParametricFormula'}",
-                 row["formula"], row["seconds"]),
-                (f"built-in {row['twin']}", row["builtin"], row["twin_seconds"])):
-            against = (f"{row['against_builtin']['disagree']} differ, "
-                       f"{row['against_builtin']['max_distance']:.1e}"
-                       if label[0] != "b" else "")
+            (
+                f"{'ImplicitFormula' if row['kind'] == IMPLICIT else 'ParametricFormula'}",
+                row["formula"],
+                row["seconds"],
+            ),
+            (f"built-in {row['twin']}", row["builtin"], row["twin_seconds"]),
+        ):
+            against = (
+                f"{row['against_builtin']['disagree']} differ, "
+                f"{row['against_builtin']['max_distance']:.1e}"
+                if label[0] != "b"
+                else ""
+            )
             holds = "yes" if errors["bound_holds"] else f"**no** ({errors['bound_misses']})"
             lines.append(
                 f"| {row['case']} | {label} | {errors['hits']:,} | {errors['disagree']} | "
                 f"{errors['max_distance']:.2e} | {errors['median_distance']:.1e} | "
                 f"{errors['max_angle_deg']:.1e} | {holds}"
                 f" | {errors['median_bound']:.1e} | {errors['outward']:,} | {against} | "
-                f"{seconds:.3f} |")
+                f"{seconds:.3f} |"
+            )
     lines.append("")
     # -- speed
     lines += ["## Speed against POV-Ray 3.7's isosurface", ""]
@@ -856,8 +1071,8 @@ def markdown(report):
             f"`max_gradient` is {POV_GRADIENT_MARGIN} × the largest |∇F| at the nodes of a "
             f"{GRADIENT_SAMPLES}³ grid over the box, so that it finds the whole surface (the "
             "coverage columns check it; *POV-Ray warns* quotes its own max_gradient warning: "
-            "\"slow\" when the largest difference quotient it met along its rays was well "
-            "below the max_gradient given, \"holes\" when above; – when it gave none). "
+            '"slow" when the largest difference quotient it met along its rays was well '
+            'below the max_gradient given, "holes" when above; – when it gave none). '
             "*ours-only*: up to 10 random pixels that we hit and POV-Ray does not, traced "
             "again: the root isolation's status of each (`ImplicitFormulaStats.status`) and "
             "at how many mpmath finds F changing sign across our hit (as in the next "
@@ -883,10 +1098,10 @@ def markdown(report):
                 f"{row['ours_only_sampled']}: {status or '–'}; {row['ours_only_verified']} "
                 f"proven | {row['ours_default_seconds']:.2f}, {row['ratio_default_trace']:.1f}, "
                 f"{cd['ours_only'] + cd['pov_only']} ({cd['mismatch_off_silhouette']}) | "
-                f"{_warning(row['povray_warning_gradient'])} |")
+                f"{_warning(row['povray_warning_gradient'])} |"
+            )
         lines.append("")
-        unresolved = sum(row["ours_only_statuses"].get("unresolved", 0)
-                         for row in report["speed"])
+        unresolved = sum(row["ours_only_statuses"].get("unresolved", 0) for row in report["speed"])
         sampled = sum(row["ours_only_sampled"] for row in report["speed"])
         proven = sum(row["ours_only_verified"] for row in report["speed"])
         again = sum(row["ours_only_default_hits"] for row in report["speed"])
@@ -898,7 +1113,8 @@ def markdown(report):
                 "cut a wide segment to a narrow sliver that was taken as a leaf without its own "
                 "enclosure; fixed in `core/formula/implicit.py` with a regression test.) The "
                 "*ours at 1e-12* column is our default accuracy in the same rounds, with its "
-                "own coverage difference against POV-Ray.")
+                "own coverage difference against POV-Ray."
+            )
         else:
             lines.append(
                 f"**The pixels only we hit.** Of {sampled} sampled silhouette pixels that ours "
@@ -906,10 +1122,14 @@ def markdown(report):
                 f"*unresolved* leaves of the root isolation and mpmath proves a root at "
                 f"{proven}; traced again at our default accuracy (`relative_tolerance` 1e-12), "
                 f"{again} of them hit. The *ours at 1e-12* column is our default accuracy in "
-                "the same rounds, with its own coverage difference against POV-Ray.")
+                "the same rounds, with its own coverage difference against POV-Ray."
+            )
         lines.append("")
-        lines.append("Formulas: " + "; ".join(f"{row['case']}: `{row['formula']}`"
-                                              for row in report["speed"]) + ".")
+        lines.append(
+            "Formulas: "
+            + "; ".join(f"{row['case']}: `{row['formula']}`" for row in report["speed"])
+            + "."
+        )
         lines.append("")
     # -- lost pieces
     lines += ["## Where POV-Ray's default max_gradient loses pieces", ""]
@@ -940,13 +1160,16 @@ def markdown(report):
         ]
         for label, run in (("POV-Ray, default", default), ("POV-Ray, enough", enough)):
             c = run["coverage"]
-            lines.append(f"| {label} | {run['max_gradient']:.4g} | {c['both'] + c['pov_only']:,}"
-                         f" | {c['ours_only']:,} | {c['pov_only']:,} | "
-                         f"{c['mismatch_off_silhouette']:,} | "
-                         f"{_warning(run['warning_gradient'])} | "
-                         f"{run['seconds']:.2f} |")
-        lines.append(f"| ours | – | {lost['ours_pixels']:,} | – | – | – | – | "
-                     f"{lost['ours_seconds']:.2f} |")
+            lines.append(
+                f"| {label} | {run['max_gradient']:.4g} | {c['both'] + c['pov_only']:,}"
+                f" | {c['ours_only']:,} | {c['pov_only']:,} | "
+                f"{c['mismatch_off_silhouette']:,} | "
+                f"{_warning(run['warning_gradient'])} | "
+                f"{run['seconds']:.2f} |"
+            )
+        lines.append(
+            f"| ours | – | {lost['ours_pixels']:,} | – | – | – | – | {lost['ours_seconds']:.2f} |"
+        )
         lines += [
             "",
             f"Verification: of the {lost['lost_by_default']:,} pixels POV-Ray's default misses "
@@ -959,73 +1182,98 @@ def markdown(report):
             "",
         ]
     # -- presets
-    lines += ["## Presets", "",
-              "Every preset of `core.formula.PRESETS`, rendered through `core.render` (shaded "
-              "pass, one light without shadows, one thread) at the largest size whose cost, "
-              "predicted by pilot renders of 8×6 and 32×24 pixels, fits the per-picture budget "
-              f"({report['picture_budget']:g} s); a preset over budget at every size is drawn "
-              "from its tessellation by matplotlib instead, and says so.", ""]
+    lines += [
+        "## Presets",
+        "",
+        "Every preset of `core.formula.PRESETS`, rendered through `core.render` (shaded "
+        "pass, one light without shadows, one thread) at the largest size whose cost, "
+        "predicted by pilot renders of 8×6 and 32×24 pixels, fits the per-picture budget "
+        f"({report['picture_budget']:g} s); a preset over budget at every size is drawn "
+        "from its tessellation by matplotlib instead, and says so.",
+        "",
+    ]
     cells = []
     for row in report["presets"]:
         cells.append(f"![{row['label']}](formulas/{row['picture']})<br>{row['label']}")
     for start in range(0, len(cells), 4):
-        chunk = cells[start:start + 4]
+        chunk = cells[start : start + 4]
         if start == 0:
             lines.append("| " + " | ".join([""] * len(chunk)) + " |")
             lines.append("|" + "---|" * len(chunk))
         lines.append("| " + " | ".join(chunk) + " |")
-    lines += ["", "| preset | kind | picture | size | render s | predicted s per pixel | "
-              "pixels hit |", "|---|---|---|---|---:|---:|---:|"]
+    lines += [
+        "",
+        "| preset | kind | picture | size | render s | predicted s per pixel | pixels hit |",
+        "|---|---|---|---|---:|---:|---:|",
+    ]
     for row in report["presets"]:
-        lines.append(f"| {row['label']} | {row['kind'].lower()} | {row['method']} | "
-                     f"{row['size'][0]}×{row['size'][1]} | {_g(row['seconds'])} | "
-                     f"{row['pilot_seconds_per_pixel']:.2e} | {_g(row['pixels_hit'])} |")
+        lines.append(
+            f"| {row['label']} | {row['kind'].lower()} | {row['method']} | "
+            f"{row['size'][0]}×{row['size'][1]} | {_g(row['seconds'])} | "
+            f"{row['pilot_seconds_per_pixel']:.2e} | {_g(row['pixels_hit'])} |"
+        )
     lines.append("")
     # -- tessellation
-    lines += ["## Tessellation", "",
-              "`core.tessellation.tessellate(preset.surface(), tolerance)` at tolerances of "
-              + "; ".join(f"{', '.join(f'{f:g}' for f in fractions)} ({kind.lower()})"
-                          for kind, fractions in report["tessellation_fractions"].items())
-              + " times each preset's box diagonal (the parametric tessellator's normal-angle "
-              "criterion alone decides above about 1e-3). Parametric presets go through the "
-              "adaptive quadtree "
-              "(`core/tessellation/adaptive.py`), implicit ones through the interval octree "
-              "(`core/tessellation/octree.py`). *deviation*: the largest mesh-to-surface "
-              "distance the tessellator itself measured (parametric: edge midpoints, face "
-              "centroids and quad diagonal midpoints projected on the exact surface; octree: "
-              "its certified foot-point bounds, see `core/tessellation/octree.py`). *hidden*: "
-              "octree leaves whose enclosure holds 0 but whose lattice corners show no sign "
-              "change (where a thin piece may be lost). A mesh is *within* tolerance only "
-              "if it has faces: every preset has a surface in its box.", "",
-              "![faces and deviation versus tolerance](formulas/tessellation.png)", "",
-              "| preset | kind | tolerance | faces | deviation | deviation / tolerance | "
-              "within | hidden | seconds |", "|---|---|---:|---:|---:|---:|---|---:|---:|"]
+    lines += [
+        "## Tessellation",
+        "",
+        "`core.tessellation.tessellate(preset.surface(), tolerance)` at tolerances of "
+        + "; ".join(
+            f"{', '.join(f'{f:g}' for f in fractions)} ({kind.lower()})"
+            for kind, fractions in report["tessellation_fractions"].items()
+        )
+        + " times each preset's box diagonal (the parametric tessellator's normal-angle "
+        "criterion alone decides above about 1e-3). Parametric presets go through the "
+        "adaptive quadtree "
+        "(`core/tessellation/adaptive.py`), implicit ones through the interval octree "
+        "(`core/tessellation/octree.py`). *deviation*: the largest mesh-to-surface "
+        "distance the tessellator itself measured (parametric: edge midpoints, face "
+        "centroids and quad diagonal midpoints projected on the exact surface; octree: "
+        "its certified foot-point bounds, see `core/tessellation/octree.py`). *hidden*: "
+        "octree leaves whose enclosure holds 0 but whose lattice corners show no sign "
+        "change (where a thin piece may be lost). A mesh is *within* tolerance only "
+        "if it has faces: every preset has a surface in its box.",
+        "",
+        "![faces and deviation versus tolerance](formulas/tessellation.png)",
+        "",
+        "| preset | kind | tolerance | faces | deviation | deviation / tolerance | "
+        "within | hidden | seconds |",
+        "|---|---|---:|---:|---:|---:|---|---:|---:|",
+    ]
     for row in report["tessellation"]:
         if row["faces"] is None:
-            lines.append(f"| {row['label']} | {row['kind'].lower()} | {row['tolerance']:.2e} | "
-                         f"{row['reason']} | – | – | – | – | – |")
+            lines.append(
+                f"| {row['label']} | {row['kind'].lower()} | {row['tolerance']:.2e} | "
+                f"{row['reason']} | – | – | – | – | – |"
+            )
         else:
             hidden = row["segments"].get("hidden")
-            within = "yes" if row["within"] else ("**no: empty mesh**" if row["empty"]
-                                                  else "**no**")
-            lines.append(f"| {row['label']} | {row['kind'].lower()} | {row['tolerance']:.2e} | "
-                         f"{row['faces']:,} | {row['max_deviation']:.2e} | "
-                         f"{row['max_deviation'] / row['tolerance']:.2f} | {within} | "
-                         f"{'–' if hidden is None else f'{hidden:,.0f}'} | "
-                         f"{row['seconds']:.2f} |")
+            within = (
+                "yes" if row["within"] else ("**no: empty mesh**" if row["empty"] else "**no**")
+            )
+            lines.append(
+                f"| {row['label']} | {row['kind'].lower()} | {row['tolerance']:.2e} | "
+                f"{row['faces']:,} | {row['max_deviation']:.2e} | "
+                f"{row['max_deviation'] / row['tolerance']:.2f} | {within} | "
+                f"{'–' if hidden is None else f'{hidden:,.0f}'} | "
+                f"{row['seconds']:.2f} |"
+            )
     lines.append("")
     # -- payloads
     p = report["payloads"]
-    lines += ["## Hostile formulas", "",
-              f"{p['payloads']} hostile formulas are listed in "
-              "`tests/core/formula/test_security.py` (escapes through dunder attributes, "
-              "`__import__`, lambda, comprehensions, f-strings, walrus, subscripts, keyword "
-              "arguments, `open`/`eval`/`exec`, bytes, full-width and Cyrillic look-alikes, "
-              "10,000 nested parentheses, a 1 MB formula, deep unary chains, ...); parsed again "
-              f"by this report, {p['refused']} of {p['payloads']} are refused with a "
-              "`FormulaError`. The test proves that nothing ran for each (no sentinel file, "
-              "no new module, tripwires on eval/exec/compile/open/__import__ never called).",
-              ""]
+    lines += [
+        "## Hostile formulas",
+        "",
+        f"{p['payloads']} hostile formulas are listed in "
+        "`tests/core/formula/test_security.py` (escapes through dunder attributes, "
+        "`__import__`, lambda, comprehensions, f-strings, walrus, subscripts, keyword "
+        "arguments, `open`/`eval`/`exec`, bytes, full-width and Cyrillic look-alikes, "
+        "10,000 nested parentheses, a 1 MB formula, deep unary chains, ...); parsed again "
+        f"by this report, {p['refused']} of {p['payloads']} are refused with a "
+        "`FormulaError`. The test proves that nothing ran for each (no sentinel file, "
+        "no new module, tripwires on eval/exec/compile/open/__import__ never called).",
+        "",
+    ]
     return "\n".join(lines)
 
 
@@ -1040,7 +1288,8 @@ def summarise(report):
         f"distance error {max(e['max_distance'] for e in formulas):.1e}, largest normal error "
         f"{max(e['max_angle_deg'] for e in formulas):.1e}°; error bounds cover the true error "
         f"on {'every' if all(e['bound_holds'] for e in formulas) else 'NOT every'} hit; "
-        f"{sum(e['disagree'] for e in formulas)} hit/miss disagreements with mpmath.")
+        f"{sum(e['disagree'] for e in formulas)} hit/miss disagreements with mpmath."
+    )
     if report["speed"]:
         walls = [row["ratio_wall"] for row in report["speed"]]
         traces = [row["ratio_trace"] for row in report["speed"]]
@@ -1054,13 +1303,15 @@ def summarise(report):
             f"agreement {min(row['coverage']['agreement'] for row in report['speed']) * 100:.2f}"
             " % of pixels or better at the matched accuracy (see the section), "
             f"{min(r['default_coverage']['agreement'] for r in report['speed']) * 100:.2f} % "
-            "at our default accuracy.")
+            "at our default accuracy."
+        )
     lost = report["lost_pieces"]
     if lost:
         items.append(
             f"POV-Ray's default max_gradient misses {lost['lost_by_default']:,} pixels of a "
             f"gyroid (k = {lost['parameters']['k']:g}) that ours hits; {lost['verified']} of "
-            f"{lost['sampled']} sampled are proven roots by mpmath.")
+            f"{lost['sampled']} sampled are proven roots by mpmath."
+        )
     tess = [row for row in report["tessellation"] if row["faces"] is not None]
     missing = sorted({row["label"] for row in report["tessellation"] if row["faces"] is None})
     empty = sorted({row["label"] for row in tess if row["empty"]})
@@ -1071,7 +1322,9 @@ def summarise(report):
             f"measured deviation within the tolerance in {sum(row['within'] for row in tess)} "
             f"of {len(tess)} meshes"
             + (f"; empty meshes (surface lost): {', '.join(empty)}" if empty else "")
-            + (f"; not measured: {', '.join(missing)}" if missing else "") + ".")
+            + (f"; not measured: {', '.join(missing)}" if missing else "")
+            + "."
+        )
     p = report["payloads"]
     items.append(f"Payloads: {p['refused']} of {p['payloads']} hostile formulas refused.")
     return items
@@ -1085,16 +1338,23 @@ def main(argv=None):
     parser.add_argument("--speed-size", type=int, nargs=2, default=(320, 240))
     parser.add_argument("--lost-size", type=int, nargs=2, default=(320, 240))
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--picture-budget", type=float, default=15.0,
-                        help="seconds allowed for each preset picture (predicted by a pilot)")
-    parser.add_argument("--samples", type=int, default=40,
-                        help="lost pixels verified by mpmath")
+    parser.add_argument(
+        "--picture-budget",
+        type=float,
+        default=15.0,
+        help="seconds allowed for each preset picture (predicted by a pilot)",
+    )
+    parser.add_argument("--samples", type=int, default=40, help="lost pixels verified by mpmath")
     parser.add_argument("--povray", default=shutil.which("povray"))
-    parser.add_argument("--from-json", action="store_true",
-                        help="rewrite formulas.md, the summary and the tessellation chart "
-                             "from --out's formulas.json without measuring anything")
-    parser.add_argument("--parts", nargs="*",
-                        default=["accuracy", "speed", "lost", "presets", "tessellation"])
+    parser.add_argument(
+        "--from-json",
+        action="store_true",
+        help="rewrite formulas.md, the summary and the tessellation chart "
+        "from --out's formulas.json without measuring anything",
+    )
+    parser.add_argument(
+        "--parts", nargs="*", default=["accuracy", "speed", "lost", "presets", "tessellation"]
+    )
     args = parser.parse_args(argv)
     if args.from_json:
         out = pathlib.Path(args.out)
@@ -1123,33 +1383,53 @@ def main(argv=None):
     pictures.mkdir(parents=True, exist_ok=True)
     povray = args.povray if args.povray and os.path.exists(args.povray) else None
     if povray is None:
-        print("[formulas] povray is not installed (apt-get install povray): the POV-Ray parts "
-              "are skipped", flush=True)
+        print(
+            "[formulas] povray is not installed (apt-get install povray): the POV-Ray parts "
+            "are skipped",
+            flush=True,
+        )
     # The command as run, the output folder aside.
     shown, skip = [], False
-    for word in (argv if argv is not None else sys.argv[1:]):
+    for word in argv if argv is not None else sys.argv[1:]:
         if skip:
             skip = False
         elif word == "--out":
             skip = True
         elif not word.startswith("--out="):
             shown.append(word)
-    report = dict(command=" ".join([".venv/bpy-5.2.3/bin/python scripts/report_formulas.py",
-                                    *shown]),
-                  machine=platform.machine(), cpus=os.cpu_count(),
-                  python=platform.python_version(), numpy=np.__version__, repeat=args.repeat,
-                  picture_budget=args.picture_budget,
-                  tessellation_fractions={kind: list(f) for kind, f in fractions.items()},
-                  povray_version=None, speed=None, lost_pieces=None, accuracy=[], presets=[],
-                  tessellation=[])
-    report["skipped"] = ("POV-Ray is not installed (`apt-get install povray`)" if povray is None
-                         else "not requested in this run (`--parts`)")
+    report = dict(
+        command=" ".join([".venv/bpy-5.2.3/bin/python scripts/report_formulas.py", *shown]),
+        machine=platform.machine(),
+        cpus=os.cpu_count(),
+        python=platform.python_version(),
+        numpy=np.__version__,
+        repeat=args.repeat,
+        picture_budget=args.picture_budget,
+        tessellation_fractions={kind: list(f) for kind, f in fractions.items()},
+        povray_version=None,
+        speed=None,
+        lost_pieces=None,
+        accuracy=[],
+        presets=[],
+        tessellation=[],
+    )
+    report["skipped"] = (
+        "POV-Ray is not installed (`apt-get install povray`)"
+        if povray is None
+        else "not requested in this run (`--parts`)"
+    )
     if povray:
         import subprocess
+
         version = subprocess.run([povray, "--version"], capture_output=True, text=True)
-        report["povray_version"] = next((line.strip() for line in
-                                         (version.stderr + version.stdout).splitlines()
-                                         if "POV-Ray" in line), "POV-Ray")
+        report["povray_version"] = next(
+            (
+                line.strip()
+                for line in (version.stderr + version.stdout).splitlines()
+                if "POV-Ray" in line
+            ),
+            "POV-Ray",
+        )
     if "accuracy" in args.parts:
         report["accuracy"] = accuracy_rows(args.rays)
         print(f"[formulas] accuracy: {len(report['accuracy'])} cases", flush=True)
@@ -1159,21 +1439,30 @@ def main(argv=None):
         for name, surface in speed_surfaces():
             row, passes = speed_case(name, surface, *args.speed_size, args.repeat, povray, folder)
             report["speed"].append(row)
-            print(f"[formulas] speed {name}: ours {row['ours_seconds']:.2f} s, POV-Ray "
-                  f"{row['povray_wall']:.2f} s wall / {row['povray_trace']:.3f} s trace, "
-                  f"coverage {row['coverage']}", flush=True)
+            print(
+                f"[formulas] speed {name}: ours {row['ours_seconds']:.2f} s, POV-Ray "
+                f"{row['povray_wall']:.2f} s wall / {row['povray_trace']:.3f} s trace, "
+                f"coverage {row['coverage']}",
+                flush=True,
+            )
     if povray and "lost" in args.parts:
-        report["lost_pieces"] = lost_pieces(*args.lost_size, povray, folder, args.samples,
-                                            str(pictures))
-        print(f"[formulas] lost pieces: {report['lost_pieces']['lost_by_default']} pixels, "
-              f"{report['lost_pieces']['verified']}/{report['lost_pieces']['sampled']} verified",
-              flush=True)
+        report["lost_pieces"] = lost_pieces(
+            *args.lost_size, povray, folder, args.samples, str(pictures)
+        )
+        print(
+            f"[formulas] lost pieces: {report['lost_pieces']['lost_by_default']} pixels, "
+            f"{report['lost_pieces']['verified']}/{report['lost_pieces']['sampled']} verified",
+            flush=True,
+        )
     if "presets" in args.parts:
         for preset in PRESETS.values():
             row = preset_picture(preset, str(pictures), args.picture_budget, sizes)
             report["presets"].append(row)
-            print(f"[formulas] picture {preset.name}: {row['method']} {row['size']} "
-                  f"{_g(row['seconds'])} s", flush=True)
+            print(
+                f"[formulas] picture {preset.name}: {row['method']} {row['size']} "
+                f"{_g(row['seconds'])} s",
+                flush=True,
+            )
     if "tessellation" in args.parts:
         report["tessellation"] = tessellation_rows(fractions)
         tessellation_chart(report["tessellation"], str(pictures / "tessellation.png"))

@@ -23,7 +23,7 @@ ORDER = ("instances", "parametric", "deformed", "kernels", "render", "tessellati
 
 
 def load_sections():
-    found = {path.stem[len("scale_"):]: path for path in BENCH.glob("scale_*.json")}
+    found = {path.stem[len("scale_") :]: path for path in BENCH.glob("scale_*.json")}
     names = [name for name in ORDER if name in found]
     names += sorted(set(found) - set(ORDER))
     return [(name, json.loads(found[name].read_text())) for name in names]
@@ -32,8 +32,10 @@ def load_sections():
 def chart(sections, path):
     """Horizontal bars: each target's measured ratio over its goal (≤ 1 on the good side)."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     labels, values, colours = [], [], []
     for _, section in sections:
         for target in section["targets"]:
@@ -63,8 +65,10 @@ def chart(sections, path):
 def main():
     sections = load_sections()
     if not sections:
-        print("report_scale: no docs/benchmarks/scale_*.json yet: run the scale benchmarks first",
-              file=sys.stderr)
+        print(
+            "report_scale: no docs/benchmarks/scale_*.json yet: run the scale benchmarks first",
+            file=sys.stderr,
+        )
         return 2
     lines = [
         "# Exact and fast at scale",
@@ -83,12 +87,20 @@ def main():
     for _, section in sections:
         for target in section["targets"]:
             sign = "≤" if target["better"] == "lower" else "≥"
-            lines.append(f"| {target['name']} | {float(target['ratio']):.3g} | {sign} "
-                         f"{float(target['goal']):g} | {'yes' if target['met'] else '**no**'} "
-                         f"| `{section['command']}` | {target.get('note', '')} |")
+            lines.append(
+                f"| {target['name']} | {float(target['ratio']):.3g} | {sign} "
+                f"{float(target['goal']):g} | {'yes' if target['met'] else '**no**'} "
+                f"| `{section['command']}` | {target.get('note', '')} |"
+            )
     for _, section in sections:
-        lines += ["", f"## {section['title']}", "", f"Command: `{section['command']}`", "",
-                  section["markdown"].strip()]
+        lines += [
+            "",
+            f"## {section['title']}",
+            "",
+            f"Command: `{section['command']}`",
+            "",
+            section["markdown"].strip(),
+        ]
     (BENCH / "scale.md").write_text("\n".join(lines) + "\n")
     drawn = chart(sections, BENCH / "scale.png")
     print(f"wrote {BENCH / 'scale.md'}" + (f" and {BENCH / 'scale.png'}" if drawn else ""))

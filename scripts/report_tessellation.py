@@ -46,8 +46,9 @@ TOLERANCES = [1e-1, 3e-2, 1e-2, 3e-3, 1e-3, 3e-4, 1e-4]
 PARAMETRIC = {
     "ParametricSphere(1)": ParametricSphere(1.0),
     "ParametricTorus(1, 0.25)": ParametricTorus(1.0, 0.25),
-    "Revolution (vase profile)": Revolution([(0.0, 0.0), (0.6, 0.05), (0.8, 0.5), (0.35, 1.2),
-                                             (0.5, 1.6), (0.45, 1.7)]),
+    "Revolution (vase profile)": Revolution(
+        [(0.0, 0.0), (0.6, 0.05), (0.8, 0.5), (0.35, 1.2), (0.5, 1.6), (0.45, 1.7)]
+    ),
     "Mobius(1, 0.4)": Mobius(1.0, 0.4),
     "KleinBottle(2)": KleinBottle(2.0),
     "Teapot (32 Bezier patches)": BezierPatches.teapot(),
@@ -62,12 +63,14 @@ def blender_defaults():
     and cone with 32 vertices and n-gon caps), measured exactly as our tessellations are.
     """
     from core.tessellation import _build, implicit as builders
+
     defaults = {}
     for name, surface, builder, segments, label in (
-            ("Sphere(1)", Sphere(1.0), builders.sphere, (32, 16), "32×16"),
-            ("Torus(1, 0.25)", Torus(1.0, 0.25), builders.torus, (48, 12), "48×12"),
-            ("Cylinder(1, 2)", Cylinder(1.0, 2.0), builders.cylinder, (32, 1), "32 vertices"),
-            ("Cone(1, 0, 2)", Cone(1.0, 0.0, 2.0), builders.cone, (32, 1), "32 vertices")):
+        ("Sphere(1)", Sphere(1.0), builders.sphere, (32, 16), "32×16"),
+        ("Torus(1, 0.25)", Torus(1.0, 0.25), builders.torus, (48, 12), "48×12"),
+        ("Cylinder(1, 2)", Cylinder(1.0, 2.0), builders.cylinder, (32, 1), "32 vertices"),
+        ("Cone(1, 0, 2)", Cone(1.0, 0.0, 2.0), builders.cone, (32, 1), "32 vertices"),
+    ):
         patches, add_caps, _, _ = builder(surface, 1.0)
         mesh = _build(patches, add_caps, segments)
         defaults[name] = (mesh.face_count, measure_deviation(surface, mesh), label)
@@ -123,16 +126,24 @@ def main(argv=None):
     ]
     for name, rows in results.items():
         for tolerance, faces, deviation, elapsed, segments in rows:
-            lines.append(f"| {name} | {tolerance:g} | {faces:,} "
-                         f"| {segments['u']} × {segments['v']} | {deviation:.3g} "
-                         f"| {deviation / tolerance:.2f} | {elapsed * 1e3:.1f} |")
-    lines += ["",
-              "Blender's own primitives at their default segment counts, measured the same way:",
-              "", "| primitive | segments | faces | measured deviation |", "|---|---|---:|---:|"]
+            lines.append(
+                f"| {name} | {tolerance:g} | {faces:,} "
+                f"| {segments['u']} × {segments['v']} | {deviation:.3g} "
+                f"| {deviation / tolerance:.2f} | {elapsed * 1e3:.1f} |"
+            )
+    lines += [
+        "",
+        "Blender's own primitives at their default segment counts, measured the same way:",
+        "",
+        "| primitive | segments | faces | measured deviation |",
+        "|---|---|---:|---:|",
+    ]
     for name, (faces, deviation, label) in defaults.items():
         lines.append(f"| {name} | {label} | {faces} | {deviation:.3g} |")
     lines += [
-        "", "## Parametric surfaces (adaptive quadtree)", "",
+        "",
+        "## Parametric surfaces (adaptive quadtree)",
+        "",
         "Cells split where the chord error exceeds the tolerance or the normal turns by more than "
         "the angle tolerance (default 0.2 rad), 2:1 balanced and fanned at hanging vertices, so "
         "the meshes are watertight; patch sets conform their shared sides. The deviation is "
@@ -148,9 +159,11 @@ def main(argv=None):
     ]
     for name, rows in parametric.items():
         for tolerance, faces, deviation, elapsed, segments in rows:
-            lines.append(f"| {name} | {tolerance:g} | {faces:,} | {segments['leaves']:,} | "
-                         f"{segments['max_level']} | {deviation:.3g} | {deviation / tolerance:.2f} "
-                         f"| {segments['max_normal_turn']:.3f} | {elapsed:.2f} |")
+            lines.append(
+                f"| {name} | {tolerance:g} | {faces:,} | {segments['leaves']:,} | "
+                f"{segments['max_level']} | {deviation:.3g} | {deviation / tolerance:.2f} "
+                f"| {segments['max_normal_turn']:.3f} | {elapsed:.2f} |"
+            )
     lines += ["", "![faces versus tolerance](tessellation.png)", ""]
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "tessellation.md").write_text("\n".join(lines))
@@ -161,10 +174,18 @@ def main(argv=None):
 def _commit():
     """The checked-out commit (short hash, '+' when the tree has changes), or 'unknown'."""
     try:
-        head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
-                              check=True, capture_output=True, text=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--", "core",
-                                "scripts"], check=True, capture_output=True, text=True).stdout
+        head = subprocess.run(
+            ["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
+            check=True,
+            capture_output=True,
+            text=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(ROOT), "status", "--porcelain", "--", "core", "scripts"],
+            check=True,
+            capture_output=True,
+            text=True,
+        ).stdout
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
     return head + ("+" if dirty.strip() else "")
@@ -172,22 +193,26 @@ def _commit():
 
 def _chart(results, defaults, parametric, path):
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     figure, (left, right) = plt.subplots(1, 2, figsize=(12, 5), dpi=120)
     for name, rows in results.items():
         tolerance = [r[0] for r in rows]
-        line, = left.loglog(tolerance, [r[1] for r in rows], marker="o", label=name)
+        (line,) = left.loglog(tolerance, [r[1] for r in rows], marker="o", label=name)
         right.loglog(tolerance, [r[2] for r in rows], marker="o", color=line.get_color())
         if name in defaults:
             faces, deviation, _ = defaults[name]
             left.scatter([deviation], [faces], marker="x", s=60, color=line.get_color())
     for name, rows in parametric.items():
         tolerance = [r[0] for r in rows]
-        line, = left.loglog(tolerance, [r[1] for r in rows], marker="s", linestyle=":",
-                            label=name + " (adaptive)")
-        right.loglog(tolerance, [r[2] for r in rows], marker="s", linestyle=":",
-                     color=line.get_color())
+        (line,) = left.loglog(
+            tolerance, [r[1] for r in rows], marker="s", linestyle=":", label=name + " (adaptive)"
+        )
+        right.loglog(
+            tolerance, [r[2] for r in rows], marker="s", linestyle=":", color=line.get_color()
+        )
     span = [TOLERANCES[-1], TOLERANCES[0]]
     right.loglog(span, span, "k--", linewidth=1, label="deviation = tolerance")
     left.set_xlabel("tolerance (largest allowed distance)")

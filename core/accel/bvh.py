@@ -50,8 +50,11 @@ def widen_boxes(lo, hi, roundings=BVH_BOX_ROUNDINGS):
 
 def _surface_area(lo, hi):
     extent = np.maximum(hi - lo, 0.0)
-    return 2.0 * (extent[..., 0] * extent[..., 1] + extent[..., 1] * extent[..., 2]
-                  + extent[..., 2] * extent[..., 0])
+    return 2.0 * (
+        extent[..., 0] * extent[..., 1]
+        + extent[..., 1] * extent[..., 2]
+        + extent[..., 2] * extent[..., 0]
+    )
 
 
 def _segments(starts, counts):
@@ -101,8 +104,10 @@ class BVH:
         self.prim_lo, self.prim_hi = lo, hi
         self._build(lo, hi)
         # Component rows (3, ·) for the traversal's gathers.
-        self._node_lo, self._node_hi = (np.ascontiguousarray(self.node_lo.T),
-                                        np.ascontiguousarray(self.node_hi.T))
+        self._node_lo, self._node_hi = (
+            np.ascontiguousarray(self.node_lo.T),
+            np.ascontiguousarray(self.node_hi.T),
+        )
         self._prim_lo, self._prim_hi = np.ascontiguousarray(lo.T), np.ascontiguousarray(hi.T)
 
     def __len__(self):
@@ -143,13 +148,15 @@ class BVH:
             split_nodes = np.flatnonzero(split)
             positions, segment = _segments(level_start[split_nodes], level_count[split_nodes])
             members = order[positions]
-            goes_right, sort_value = self._partition(centroid[members], lo[members], hi[members],
-                                                     segment, level_count[split_nodes])
+            goes_right, sort_value = self._partition(
+                centroid[members], lo[members], hi[members], segment, level_count[split_nodes]
+            )
             permutation = np.lexsort((sort_value, goes_right, segment))
             order[positions] = members[permutation]
             goes_right = goes_right[permutation]
             left_count = level_count[split_nodes] - np.bincount(
-                segment, weights=goes_right, minlength=split_nodes.size).astype(np.int64)
+                segment, weights=goes_right, minlength=split_nodes.size
+            ).astype(np.int64)
             # Median fallback (no SAH split separated the centroids): halve the sorted range.
             stuck = (left_count == 0) | (left_count == level_count[split_nodes])
             left_count = np.where(stuck, level_count[split_nodes] // 2, left_count)
@@ -159,8 +166,9 @@ class BVH:
             level_ids = np.stack([children, children + 1], axis=1).ravel()
             starts = level_start[split_nodes]
             level_start = np.stack([starts, starts + left_count], axis=1).ravel()
-            level_count = np.stack([left_count, level_count[split_nodes] - left_count],
-                                   axis=1).ravel()
+            level_count = np.stack(
+                [left_count, level_count[split_nodes] - left_count], axis=1
+            ).ravel()
         used = max(next_id, 1)
         self.node_lo, self.node_hi = node_lo[:used], node_hi[:used]
         self.node_left = node_left[:used]
@@ -183,9 +191,10 @@ class BVH:
         with np.errstate(divide="ignore", invalid="ignore"):
             scaled = (centroid - c_lo[segment]) / extent[segment] * bins
         bin_index = np.clip(np.nan_to_num(scaled, nan=0.0, posinf=0.0), 0, bins - 1).astype(
-            np.int64)                                                      # (k, 3)
+            np.int64
+        )  # (k, 3)
         # Per (node, axis, bin): count and box of the primitives whose centroid falls in it.
-        key = (segment[:, None] * 3 + np.arange(3)) * bins + bin_index    # (k, 3)
+        key = (segment[:, None] * 3 + np.arange(3)) * bins + bin_index  # (k, 3)
         cells = nodes * 3 * bins
         bin_count = np.bincount(key.ravel(), minlength=cells).reshape(nodes, 3, bins)
         bin_lo = np.full((cells, 3), np.inf)
@@ -197,11 +206,13 @@ class BVH:
         # Sweep from both sides: planes s = 1..bins−1 put bins [0, s) left and [s, bins) right.
         left_count = np.cumsum(bin_count, axis=2)[..., :-1]
         right_count = np.cumsum(bin_count[..., ::-1], axis=2)[..., ::-1][..., 1:]
-        left_area = _surface_area(np.minimum.accumulate(bin_lo, axis=2),
-                                  np.maximum.accumulate(bin_hi, axis=2))[..., :-1]
-        right_area = _surface_area(np.minimum.accumulate(bin_lo[:, :, ::-1], axis=2)[:, :, ::-1],
-                                   np.maximum.accumulate(bin_hi[:, :, ::-1], axis=2)[:, :, ::-1]
-                                   )[..., 1:]
+        left_area = _surface_area(
+            np.minimum.accumulate(bin_lo, axis=2), np.maximum.accumulate(bin_hi, axis=2)
+        )[..., :-1]
+        right_area = _surface_area(
+            np.minimum.accumulate(bin_lo[:, :, ::-1], axis=2)[:, :, ::-1],
+            np.maximum.accumulate(bin_hi[:, :, ::-1], axis=2)[:, :, ::-1],
+        )[..., 1:]
         with np.errstate(invalid="ignore"):
             cost = left_count * left_area + right_count * right_area
         cost = np.where((left_count > 0) & (right_count > 0), cost, np.inf)
@@ -209,8 +220,9 @@ class BVH:
         best_axis, best_plane = best // (bins - 1), best % (bins - 1) + 1
         valid = np.isfinite(cost.reshape(nodes, -1)[np.arange(nodes), best])
         axis = best_axis[segment]
-        goes_right = valid[segment] & (bin_index[np.arange(segment.size), axis]
-                                       >= best_plane[segment])
+        goes_right = valid[segment] & (
+            bin_index[np.arange(segment.size), axis] >= best_plane[segment]
+        )
         widest = np.argmax(extent, axis=1)[segment]
         sort_value = centroid[np.arange(segment.size), np.where(valid[segment], axis, widest)]
         return goes_right, sort_value
@@ -242,8 +254,14 @@ class BVH:
         if self.order.size == 0:
             ray = ray[:0]
         while ray.size:
-            keep, near, _ = _slab(components, ray, self._node_lo[:, node], self._node_hi[:, node],
-                               t_min[ray], t_max[ray])
+            keep, near, _ = _slab(
+                components,
+                ray,
+                self._node_lo[:, node],
+                self._node_hi[:, node],
+                t_min[ray],
+                t_max[ray],
+            )
             if counts is not None:
                 counts.node_tests += int(ray.size)
             ray, node, near = ray[keep], node[keep], near[keep]
@@ -254,9 +272,14 @@ class BVH:
                 leaf_ray, leaf_node = ray[leaf], node[leaf]
                 slots, pair = _segments(self.node_start[leaf_node], self.node_count[leaf_node])
                 pair_ray, prim = leaf_ray[pair], self.order[slots]
-                crossing, enter, _ = _slab(components, pair_ray, self._prim_lo[:, prim],
-                                        self._prim_hi[:, prim], t_min[pair_ray],
-                                        t_max[pair_ray])
+                crossing, enter, _ = _slab(
+                    components,
+                    pair_ray,
+                    self._prim_lo[:, prim],
+                    self._prim_hi[:, prim],
+                    t_min[pair_ray],
+                    t_max[pair_ray],
+                )
                 if counts is not None:
                     counts.node_tests += int(pair_ray.size)
                 out_ray.append(pair_ray[crossing])
@@ -268,12 +291,14 @@ class BVH:
         if not out_ray:
             empty = np.zeros(0, dtype=np.int64)
             return empty, empty, np.zeros(0)
-        ray, prim, t_enter = (np.concatenate(out_ray), np.concatenate(out_prim),
-                              np.concatenate(out_t))
+        ray, prim, t_enter = (
+            np.concatenate(out_ray),
+            np.concatenate(out_prim),
+            np.concatenate(out_t),
+        )
         if counts is not None:
             counts.leaf_pairs += int(ray.size)
         return ray, prim, t_enter
-
 
     def nearest_first(self, origins, directions, t_min, t_limit, counts=None):
         """Walk the tree for every ray at once, nearest child first, pruned by ``t_limit``.
@@ -308,11 +333,17 @@ class BVH:
         if self.node_left[0] < 0:
             # The root is a leaf (a scene of a few instances): every ray against each of its
             # primitives' boxes, nothing left to walk after them.
-            prims = self.order[:self.node_count[0]]
+            prims = self.order[: self.node_count[0]]
             ray = np.tile(np.arange(count), prims.size)
             prim = np.repeat(prims, count)
-            hit, enter, _ = _slab(components, ray, self._prim_lo[:, prim], self._prim_hi[:, prim],
-                               t_min[ray], t_limit[ray])
+            hit, enter, _ = _slab(
+                components,
+                ray,
+                self._prim_lo[:, prim],
+                self._prim_hi[:, prim],
+                t_min[ray],
+                t_limit[ray],
+            )
             if counts is not None:
                 counts.node_tests += int(ray.size)
                 counts.leaf_pairs += int(hit.sum())
@@ -334,8 +365,14 @@ class BVH:
         current = np.full(count, -1, dtype=np.int64)
         current_t = np.zeros(count)
         everyone = np.arange(count)
-        crosses, enter, _ = _slab(components, everyone, self._node_lo[:, np.zeros(count, int)],
-                               self._node_hi[:, np.zeros(count, int)], t_min, t_limit)
+        crosses, enter, _ = _slab(
+            components,
+            everyone,
+            self._node_lo[:, np.zeros(count, int)],
+            self._node_hi[:, np.zeros(count, int)],
+            t_min,
+            t_limit,
+        )
         if counts is not None:
             counts.node_tests += count
         active = np.flatnonzero(crosses)
@@ -366,20 +403,30 @@ class BVH:
             leaf = left < 0
             if leaf.any():
                 leaf_ray, leaf_node = compress(leaf, ray), compress(leaf, node)
-                slots, pair = _segments(take(self.node_start, leaf_node),
-                                        take(self.node_count, leaf_node))
+                slots, pair = _segments(
+                    take(self.node_start, leaf_node), take(self.node_count, leaf_node)
+                )
                 pair_ray, prim = take(leaf_ray, pair), take(self.order, slots)
-                hit, enter, _ = _slab(components, pair_ray, take(self._prim_lo, prim, axis=1),
-                                   take(self._prim_hi, prim, axis=1), take(t_min, pair_ray),
-                                   take(t_limit, pair_ray))
+                hit, enter, _ = _slab(
+                    components,
+                    pair_ray,
+                    take(self._prim_lo, prim, axis=1),
+                    take(self._prim_hi, prim, axis=1),
+                    take(t_min, pair_ray),
+                    take(t_limit, pair_ray),
+                )
                 if counts is not None:
                     counts.node_tests += int(pair_ray.size)
                     counts.leaf_pairs += int(hit.sum())
                 if hit.any():
                     # A ray whose stack is empty meets nothing after this leaf.
                     hit_ray = compress(hit, pair_ray)
-                    yield (hit_ray, compress(hit, prim), compress(hit, enter),
-                           take(pointer, hit_ray) == 0)
+                    yield (
+                        hit_ray,
+                        compress(hit, prim),
+                        compress(hit, enter),
+                        take(pointer, hit_ray) == 0,
+                    )
                 inner = ~leaf
                 ray, left = compress(inner, ray), compress(inner, left)
             if ray.size:
@@ -389,10 +436,24 @@ class BVH:
                 fix = components.any_parallel and bool(take(components.parallel, ray).any())
                 lo_t, hi_t = take(t_min, ray), take(t_limit, ray)
                 right = left + 1
-                hit_a, t_a, _ = _slab_gathered(o, inv, take(self._node_lo, left, axis=1),
-                                            take(self._node_hi, left, axis=1), lo_t, hi_t, fix)
-                hit_b, t_b, _ = _slab_gathered(o, inv, take(self._node_lo, right, axis=1),
-                                            take(self._node_hi, right, axis=1), lo_t, hi_t, fix)
+                hit_a, t_a, _ = _slab_gathered(
+                    o,
+                    inv,
+                    take(self._node_lo, left, axis=1),
+                    take(self._node_hi, left, axis=1),
+                    lo_t,
+                    hi_t,
+                    fix,
+                )
+                hit_b, t_b, _ = _slab_gathered(
+                    o,
+                    inv,
+                    take(self._node_lo, right, axis=1),
+                    take(self._node_hi, right, axis=1),
+                    lo_t,
+                    hi_t,
+                    fix,
+                )
                 if counts is not None:
                     counts.node_tests += 2 * int(ray.size)
                 # The nearer child hit becomes the current node; the farther, if both hit,
@@ -416,6 +477,7 @@ class BVH:
                     pointer[rows] = row_pointer + 1
             # Rays go on while they have a current node or a stacked one.
             active = compress((take(current, active) >= 0) | (take(pointer, active) > 0), active)
+
 
 class _RayComponents:
     """Origins and inverse directions as contiguous component arrays (x, y, z rows), and which
@@ -450,8 +512,14 @@ def slab_crossings(origins, directions, lo, hi, t_min, t_max):
         not limited by t_max) the box.
     """
     components = _RayComponents(origins, directions)
-    return _slab(components, np.arange(origins.shape[0]), np.ascontiguousarray(lo.T),
-                 np.ascontiguousarray(hi.T), t_min, t_max)
+    return _slab(
+        components,
+        np.arange(origins.shape[0]),
+        np.ascontiguousarray(lo.T),
+        np.ascontiguousarray(hi.T),
+        t_min,
+        t_max,
+    )
 
 
 def _slab(rays, ray, lo, hi, t_min, t_max):
@@ -459,8 +527,15 @@ def _slab(rays, ray, lo, hi, t_min, t_max):
     K boxes ``lo``/``hi`` given as (3, K) component rows: (crosses (K,) bool, t_enter (K,),
     t_exit (K,))."""
     fix = rays.any_parallel and bool(np.take(rays.parallel, ray).any())
-    return _slab_gathered([np.take(row, ray) for row in rays.origin],
-                          [np.take(row, ray) for row in rays.inverse], lo, hi, t_min, t_max, fix)
+    return _slab_gathered(
+        [np.take(row, ray) for row in rays.origin],
+        [np.take(row, ray) for row in rays.inverse],
+        lo,
+        hi,
+        t_min,
+        t_max,
+        fix,
+    )
 
 
 def _slab_gathered(origin, inverse, lo, hi, t_min, t_max, fix):

@@ -69,39 +69,43 @@ class Crossings:
     @property
     def entering(self):
         """(N, K) bool: crossings where the ray goes from outside to inside."""
-        before = np.concatenate([self.start[:, None], self.after], axis=1)[:, :self.width]
+        before = np.concatenate([self.start[:, None], self.after], axis=1)[:, : self.width]
         return self.after & ~before & np.isfinite(self.t)
 
     @classmethod
     def empty(cls, count, width=0, start=None):
         """``count`` rows of ``width`` padding crossings (inside at the start where ``start``)."""
-        return cls(t=np.full((count, width), np.inf),
-                   point=np.full((count, width, 3), np.nan),
-                   normal=np.full((count, width, 3), np.nan),
-                   uv=np.full((count, width, 2), np.nan),
-                   error=np.full((count, width), np.inf),
-                   part=np.full((count, width), -1, dtype=np.int64),
-                   after=np.zeros((count, width), dtype=bool),
-                   start=(np.zeros(count, dtype=bool) if start is None
-                          else np.asarray(start, dtype=bool)),
-                   incomplete=np.zeros(count, dtype=bool))
+        return cls(
+            t=np.full((count, width), np.inf),
+            point=np.full((count, width, 3), np.nan),
+            normal=np.full((count, width, 3), np.nan),
+            uv=np.full((count, width, 2), np.nan),
+            error=np.full((count, width), np.inf),
+            part=np.full((count, width), -1, dtype=np.int64),
+            after=np.zeros((count, width), dtype=bool),
+            start=(np.zeros(count, dtype=bool) if start is None else np.asarray(start, dtype=bool)),
+            incomplete=np.zeros(count, dtype=bool),
+        )
 
     def expanded(self, rows, count):
         """These crossings of ``len(rows)`` rays placed at ``rows`` among ``count`` rays; the
         other rays get none and start outside."""
         full = Crossings.empty(count, self.width)
-        for name in ("t", "point", "normal", "uv", "error", "part", "after", "start",
-                     "incomplete"):
+        for name in ("t", "point", "normal", "uv", "error", "part", "after", "start", "incomplete"):
             getattr(full, name)[rows] = getattr(self, name)
         return full
 
     def column(self, k):
         """The k-th crossing of every ray as ``Hits`` (misses where a ray has fewer)."""
-        return Hits(t=self.t[:, k].copy(), point=self.point[:, k].copy(),
-                    normal=self.normal[:, k].copy(), uv=self.uv[:, k].copy(),
-                    error=self.error[:, k].copy(),
-                    instance=np.where(np.isfinite(self.t[:, k]), 0, -1).astype(np.int64),
-                    part=self.part[:, k].copy())
+        return Hits(
+            t=self.t[:, k].copy(),
+            point=self.point[:, k].copy(),
+            normal=self.normal[:, k].copy(),
+            uv=self.uv[:, k].copy(),
+            error=self.error[:, k].copy(),
+            instance=np.where(np.isfinite(self.t[:, k]), 0, -1).astype(np.int64),
+            part=self.part[:, k].copy(),
+        )
 
     def first(self):
         """The nearest crossing of every ray as ``Hits`` (the solid's ``intersect``)."""
@@ -112,33 +116,45 @@ class Crossings:
     def flat_hits(self):
         """All N·K crossings as one ``Hits`` (row-major: ray r's crossing k at r·K + k)."""
         count = self.t.size
-        return Hits(t=self.t.reshape(count), point=self.point.reshape(count, 3),
-                    normal=self.normal.reshape(count, 3), uv=self.uv.reshape(count, 2),
-                    error=self.error.reshape(count),
-                    instance=np.where(np.isfinite(self.t.reshape(count)), 0, -1),
-                    part=self.part.reshape(count))
+        return Hits(
+            t=self.t.reshape(count),
+            point=self.point.reshape(count, 3),
+            normal=self.normal.reshape(count, 3),
+            uv=self.uv.reshape(count, 2),
+            error=self.error.reshape(count),
+            instance=np.where(np.isfinite(self.t.reshape(count)), 0, -1),
+            part=self.part.reshape(count),
+        )
 
     def with_geometry(self, hits):
         """The same crossings with the geometry of ``hits`` (N·K rows, as ``flat_hits``)."""
         shape = self.t.shape
-        return Crossings(t=self.t, point=hits.point.reshape(*shape, 3),
-                         normal=hits.normal.reshape(*shape, 3), uv=hits.uv.reshape(*shape, 2),
-                         error=hits.error.reshape(shape), part=self.part, after=self.after,
-                         start=self.start, incomplete=self.incomplete)
+        return Crossings(
+            t=self.t,
+            point=hits.point.reshape(*shape, 3),
+            normal=hits.normal.reshape(*shape, 3),
+            uv=hits.uv.reshape(*shape, 2),
+            error=hits.error.reshape(shape),
+            part=self.part,
+            after=self.after,
+            start=self.start,
+            incomplete=self.incomplete,
+        )
 
 
 def check_solid(surface, what="surface"):
     """Raise ValueError unless ``surface`` is a closed solid (``surface.closed``)."""
     from ..surface import Surface
+
     if not isinstance(surface, Surface):
-        raise ValueError(f"{what} must be a core surface (a Surface), got "
-                         f"{type(surface).__name__}")
+        raise ValueError(f"{what} must be a core surface (a Surface), got {type(surface).__name__}")
     if not getattr(surface, "closed", False):
         raise ValueError(
             f"{what} ({surface!r}) is not a closed solid: CSG needs solids with an inside, such "
             f"as a Sphere, a Torus, a Cylinder or Cone with caps=True, an ellipsoid Quadric, a "
             f"Box, an infinite Plane (size=None, the half-space z ≤ 0), an Instance of one, or "
-            f"another CSG tree")
+            f"another CSG tree"
+        )
 
 
 def _probe(rays, t):
@@ -177,9 +193,11 @@ def states(solid, rays, t):
     # Where each state is read: at t_min (or before the first crossing when t_min is −inf) ...
     first = t[:, 0] if width else np.full(count, np.inf)
     with np.errstate(invalid="ignore"):
-        start_t = np.where(np.isfinite(rays.t_min), rays.t_min,
-                           np.where(np.isfinite(first), first - np.maximum(np.abs(first), 1.0),
-                                    0.0))
+        start_t = np.where(
+            np.isfinite(rays.t_min),
+            rays.t_min,
+            np.where(np.isfinite(first), first - np.maximum(np.abs(first), 1.0), 0.0),
+        )
     # ... and after crossing k: halfway to crossing k + 1, or to t_max, or beyond the last one.
     following = np.concatenate([t[:, 1:], np.full((count, 1), np.inf)], axis=1)
     t_max = np.broadcast_to(rays.t_max[:, None], t.shape)
@@ -217,8 +235,11 @@ def search(solid, rays, max_crossings=CSG_MAX_CROSSINGS, fields=None):
     -------
     Crossings
     """
-    if isinstance(max_crossings, bool) or not isinstance(max_crossings, (int, np.integer)) \
-            or max_crossings < 1:
+    if (
+        isinstance(max_crossings, bool)
+        or not isinstance(max_crossings, (int, np.integer))
+        or max_crossings < 1
+    ):
         raise ValueError(f"max_crossings must be a positive integer, got {max_crossings!r}")
     count = len(rays)
     speed = np.linalg.norm(rays.directions, axis=1)
@@ -226,8 +247,13 @@ def search(solid, rays, max_crossings=CSG_MAX_CROSSINGS, fields=None):
     active = np.arange(count)
     columns = []
     while active.size and len(columns) < max_crossings:
-        sub = Rays._trusted(rays.origins[active], rays.directions[active], t_from[active],
-                            rays.t_max[active], rays.in_range)
+        sub = Rays._trusted(
+            rays.origins[active],
+            rays.directions[active],
+            t_from[active],
+            rays.t_max[active],
+            rays.in_range,
+        )
         found = solid.intersect(sub) if fields is None else solid.intersect(sub, fields)
         columns.append((active, found))
         hit = found.hit
@@ -240,8 +266,13 @@ def search(solid, rays, max_crossings=CSG_MAX_CROSSINGS, fields=None):
     incomplete = np.zeros(count, dtype=bool)
     if active.size:
         # The limit stopped the search: do these rays have more crossings?
-        sub = Rays._trusted(rays.origins[active], rays.directions[active], t_from[active],
-                            rays.t_max[active], rays.in_range)
+        sub = Rays._trusted(
+            rays.origins[active],
+            rays.directions[active],
+            t_from[active],
+            rays.t_max[active],
+            rays.in_range,
+        )
         incomplete[active] = solid.occluded(sub)
     width = len(columns)
     crossings = Crossings.empty(count, width)

@@ -33,39 +33,52 @@ def _leaf(surface):
     """The defining text of a primitive in the placeholders {x}, {y}, {z}, negative inside."""
     n = _number
     if isinstance(surface, Sphere):
-        return f"{{x}}^2 + {{y}}^2 + {{z}}^2 - {n(surface.radius ** 2)}"
+        return f"{{x}}^2 + {{y}}^2 + {{z}}^2 - {n(surface.radius**2)}"
     if isinstance(surface, Box):
         a, b, c = surface.size
         return f"max(abs({{x}}) - {n(a)}, abs({{y}}) - {n(b)}, abs({{z}}) - {n(c)})"
     if isinstance(surface, Cylinder):
-        return (f"max({{x}}^2 + {{y}}^2 - {n(surface.radius ** 2)}, "
-                f"abs({{z}}) - {n(surface.half_depth)})")
+        return (
+            f"max({{x}}^2 + {{y}}^2 - {n(surface.radius**2)}, abs({{z}}) - {n(surface.half_depth)})"
+        )
     if isinstance(surface, Cone):
         width = f"({n(surface.slope)}*{{z}} + {n(surface.mid_radius)})"
-        return (f"max({{x}}^2 + {{y}}^2 - {width}^2, abs({{z}}) - {n(surface.half_depth)})")
+        return f"max({{x}}^2 + {{y}}^2 - {width}^2, abs({{z}}) - {n(surface.half_depth)})"
     if isinstance(surface, Torus):
         big, small = surface.major_radius, surface.minor_radius
-        return (f"({{x}}^2 + {{y}}^2 + {{z}}^2 + {n(big * big - small * small)})^2 - "
-                f"{n(4.0 * big * big)}*({{x}}^2 + {{y}}^2)")
+        return (
+            f"({{x}}^2 + {{y}}^2 + {{z}}^2 + {n(big * big - small * small)})^2 - "
+            f"{n(4.0 * big * big)}*({{x}}^2 + {{y}}^2)"
+        )
     if isinstance(surface, Plane):
         return "{z}"
     if isinstance(surface, Quadric):
         names = ("{x}", "{y}", "{z}")
-        terms = [f"{n(surface.A[i, j] * (1.0 if i == j else 2.0))}*{names[i]}*{names[j]}"
-                 for i in range(3) for j in range(i, 3) if surface.A[i, j] != 0.0]
+        terms = [
+            f"{n(surface.A[i, j] * (1.0 if i == j else 2.0))}*{names[i]}*{names[j]}"
+            for i in range(3)
+            for j in range(i, 3)
+            if surface.A[i, j] != 0.0
+        ]
         terms += [f"{n(surface.b[i])}*{names[i]}" for i in range(3) if surface.b[i] != 0.0]
         return " + ".join(terms + [n(surface.c)])
     if isinstance(surface, Superellipsoid):
-        return (f"(abs({{x}})^{n(2 / surface.e)} + abs({{y}})^{n(2 / surface.e)})"
-                f"^{n(surface.e / surface.n)} + abs({{z}})^{n(2 / surface.n)} - 1")
+        return (
+            f"(abs({{x}})^{n(2 / surface.e)} + abs({{y}})^{n(2 / surface.e)})"
+            f"^{n(surface.e / surface.n)} + abs({{z}})^{n(2 / surface.n)} - 1"
+        )
     if isinstance(surface, Supertoroid):
         e, s = surface.e, surface.n
-        return (f"abs((abs({{x}})^{n(2 / e)} + abs({{y}})^{n(2 / e)})^{n(e / 2)} - "
-                f"{n(surface.major_radius)})^{n(2 / s)} + abs({{z}})^{n(2 / s)} - "
-                f"{n(surface.minor_radius ** (2 / s))}")
-    raise ValueError(f"{surface!r} has no formula: a CSG tree is meshed through one formula of "
-                     f"its primitives (Sphere, Box, capped Cylinder and Cone, Torus, an infinite "
-                     f"Plane, an ellipsoid Quadric, Superellipsoid, Supertoroid)")
+        return (
+            f"abs((abs({{x}})^{n(2 / e)} + abs({{y}})^{n(2 / e)})^{n(e / 2)} - "
+            f"{n(surface.major_radius)})^{n(2 / s)} + abs({{z}})^{n(2 / s)} - "
+            f"{n(surface.minor_radius ** (2 / s))}"
+        )
+    raise ValueError(
+        f"{surface!r} has no formula: a CSG tree is meshed through one formula of "
+        f"its primitives (Sphere, Box, capped Cylinder and Cone, Torus, an infinite "
+        f"Plane, an ellipsoid Quadric, Superellipsoid, Supertoroid)"
+    )
 
 
 def _coordinates(local_from_world):
@@ -75,8 +88,11 @@ def _coordinates(local_from_world):
     matrix = local_from_world.matrix
     texts = {}
     for row, name in enumerate("xyz"):
-        terms = [f"{_number(matrix[row, column])}*{axis}"
-                 for column, axis in enumerate("xyz") if matrix[row, column] != 0.0]
+        terms = [
+            f"{_number(matrix[row, column])}*{axis}"
+            for column, axis in enumerate("xyz")
+            if matrix[row, column] != 0.0
+        ]
         if matrix[row, 3] != 0.0:
             terms.append(_number(matrix[row, 3]))
         texts[name] = "(" + (" + ".join(terms) if terms else "0") + ")"
@@ -87,13 +103,16 @@ def _text(surface, local_from_world):
     """F of ``surface`` in world coordinates, with ``local_from_world`` (Affine or None)."""
     if isinstance(surface, Instance):
         inner = surface.world_from_local.inverse()
-        combined = inner if local_from_world is None else Affine(
-            inner.matrix @ local_from_world.matrix)
+        combined = (
+            inner if local_from_world is None else Affine(inner.matrix @ local_from_world.matrix)
+        )
         return _text(surface.surface, combined)
     if isinstance(surface, CSG):
         parts = [_text(operand, local_from_world) for operand in surface.operands]
-        parts = [f"-({text})" if out else f"({text})"
-                 for text, out in zip(parts, surface.complemented, strict=True)]
+        parts = [
+            f"-({text})" if out else f"({text})"
+            for text, out in zip(parts, surface.complemented, strict=True)
+        ]
         if len(parts) == 1:
             return parts[0]
         return f"{'max' if surface.everywhere else 'min'}({', '.join(parts)})"
@@ -122,6 +141,7 @@ def csg_formula(solid):
         language's limits.
     """
     from .crossings import check_solid
+
     check_solid(solid, "solid")
     lo, hi = solid.bounds()
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi >= lo)):
@@ -131,5 +151,7 @@ def csg_formula(solid):
     try:
         return ImplicitFormula(text, bounds=(lo - margin, hi + margin))
     except ValueError as error:
-        raise ValueError(f"{solid!r} is too large to mesh through one formula "
-                         f"({len(text):,} characters): {error}") from None
+        raise ValueError(
+            f"{solid!r} is too large to mesh through one formula "
+            f"({len(text):,} characters): {error}"
+        ) from None

@@ -73,8 +73,7 @@ class CSG(Surface):
             raise ValueError(f"{type(self).__name__} needs at least one operand")
         for index, operand in enumerate(operands):
             check_solid(operand, f"operand {index}")
-        whole = isinstance(max_crossings, (int, np.integer)) and not isinstance(max_crossings,
-                                                                                 bool)
+        whole = isinstance(max_crossings, (int, np.integer)) and not isinstance(max_crossings, bool)
         if not whole or max_crossings < 2:
             raise ValueError(f"max_crossings must be an integer ≥ 2, got {max_crossings!r}")
         self.operands = operands
@@ -135,15 +134,19 @@ class CSG(Surface):
             lo, hi = operand.bounds()
             if np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and count:
                 lo, hi = widen_boxes(lo[None], hi[None])
-                meets[index] = slab_crossings(rays.origins, rays.directions,
-                                              np.broadcast_to(lo, (count, 3)),
-                                              np.broadcast_to(hi, (count, 3)),
-                                              rays.t_min, rays.t_max)[0]
+                meets[index] = slab_crossings(
+                    rays.origins,
+                    rays.directions,
+                    np.broadcast_to(lo, (count, 3)),
+                    np.broadcast_to(hi, (count, 3)),
+                    rays.t_min,
+                    rays.t_max,
+                )[0]
         # Rays that can be inside the combination somewhere: inside every non-complemented
         # operand's box (intersection, difference) or any operand's (union). The others have
         # no crossing and are outside all along.
         kept = ~self.complemented
-        relevant = (meets[kept].all(axis=0) if self.everywhere else meets.any(axis=0))
+        relevant = meets[kept].all(axis=0) if self.everywhere else meets.any(axis=0)
         if self.everywhere and not kept.any():
             relevant = np.ones(count, dtype=bool)
         rows = np.flatnonzero(relevant)
@@ -161,8 +164,9 @@ class CSG(Surface):
                 children.append(operand.intervals(rays, limit, fields))
             else:
                 rows = np.flatnonzero(hits_box)
-                children.append(operand.intervals(rays.subset(rows), limit, fields)
-                                .expanded(rows, len(rays)))
+                children.append(
+                    operand.intervals(rays.subset(rows), limit, fields).expanded(rows, len(rays))
+                )
         return self._merge(children, rays)
 
     def _merge(self, children, rays):
@@ -170,8 +174,11 @@ class CSG(Surface):
         count, m = len(rays), len(children)
         widths = [child.width for child in children]
         width = sum(widths)
-        starts = np.stack([child.start for child in children], axis=1) if m else np.zeros(
-            (count, 0), bool)
+        starts = (
+            np.stack([child.start for child in children], axis=1)
+            if m
+            else np.zeros((count, 0), bool)
+        )
         result = Crossings.empty(count, width, self._combine(starts))
         result.incomplete = np.any([child.incomplete for child in children], axis=0)
         if width == 0:
@@ -181,8 +188,13 @@ class CSG(Surface):
         t = np.concatenate([child.t for child in children], axis=1)
         # A crossing that leaves its operand's state as it was (a tangent touch, a double root
         # found once) cannot change the combination: it takes no part in the merge.
-        before = np.concatenate([np.concatenate([child.start[:, None], child.after], axis=1)
-                                 [:, :child.width] for child in children], axis=1)
+        before = np.concatenate(
+            [
+                np.concatenate([child.start[:, None], child.after], axis=1)[:, : child.width]
+                for child in children
+            ],
+            axis=1,
+        )
         after = np.concatenate([child.after for child in children], axis=1)
         t[after == before] = np.inf
         error = np.concatenate([child.error for child in children], axis=1)
@@ -196,12 +208,12 @@ class CSG(Surface):
         with np.errstate(divide="ignore", invalid="ignore"):
             error_sorted = error_sorted / np.linalg.norm(rays.directions, axis=1)[:, None]
         rows = np.arange(count)
-        state = starts.copy()                          # each operand's own inside state
-        before_event = result.start.copy()             # the combination's, before the event
-        rise = np.full(count, -1, dtype=np.int64)      # first column of the event moving in
-        fall = np.full(count, -1, dtype=np.int64)      # ... and out
+        state = starts.copy()  # each operand's own inside state
+        before_event = result.start.copy()  # the combination's, before the event
+        rise = np.full(count, -1, dtype=np.int64)  # first column of the event moving in
+        fall = np.full(count, -1, dtype=np.int64)  # ... and out
         emitted = np.zeros(count, dtype=np.int64)
-        source = np.full((count, width), -1, dtype=np.int64)   # column in t of each output
+        source = np.full((count, width), -1, dtype=np.int64)  # column in t of each output
         for j in range(width):
             valid = np.isfinite(t_sorted[:, j])
             if not valid.any():
@@ -247,15 +259,18 @@ class CSG(Surface):
         child = operand_of[column]
         for name in ("t", "point", "normal", "uv", "error", "part"):
             stacked = np.concatenate([getattr(c, name) for c in children], axis=1)
-            target = np.full((count, kept) + stacked.shape[2:],
-                             -1 if name == "part" else (np.inf if name in ("t", "error")
-                                                        else np.nan),
-                             dtype=stacked.dtype)
+            target = np.full(
+                (count, kept) + stacked.shape[2:],
+                -1 if name == "part" else (np.inf if name in ("t", "error") else np.nan),
+                dtype=stacked.dtype,
+            )
             target[out_rows, out_cols] = stacked[out_rows, column]
             setattr(result, name, target)
         # Leaf indices for the tree; reversed normals on complemented operands' crossings.
-        result.part[out_rows, out_cols] = np.where(
-            self._is_tree[child], result.part[out_rows, out_cols], 0) + self._leaf_offset[child]
+        result.part[out_rows, out_cols] = (
+            np.where(self._is_tree[child], result.part[out_rows, out_cols], 0)
+            + self._leaf_offset[child]
+        )
         flip = self.complemented[child]
         result.normal[out_rows[flip], out_cols[flip]] *= -1.0
         return result
@@ -271,8 +286,11 @@ class CSG(Surface):
 
     def bounds(self):
         """Axis-aligned bounds: of the union of the operands, their overlap, or the minuend."""
-        boxes = [operand.bounds()
-                 for operand, out in zip(self.operands, self.complemented, strict=True) if not out]
+        boxes = [
+            operand.bounds()
+            for operand, out in zip(self.operands, self.complemented, strict=True)
+            if not out
+        ]
         if not boxes:
             return np.full(3, -np.inf), np.full(3, np.inf)
         return _box_intersection(boxes) if self.everywhere else _box_union(boxes)
@@ -290,8 +308,9 @@ class Union(CSG):
     """
 
     def __init__(self, *solids, max_crossings=CSG_MAX_CROSSINGS):
-        super().__init__(solids, [False] * len(solids), everywhere=False,
-                         max_crossings=max_crossings)
+        super().__init__(
+            solids, [False] * len(solids), everywhere=False, max_crossings=max_crossings
+        )
 
 
 class Intersection(CSG):
@@ -306,8 +325,9 @@ class Intersection(CSG):
     """
 
     def __init__(self, *solids, max_crossings=CSG_MAX_CROSSINGS):
-        super().__init__(solids, [False] * len(solids), everywhere=True,
-                         max_crossings=max_crossings)
+        super().__init__(
+            solids, [False] * len(solids), everywhere=True, max_crossings=max_crossings
+        )
 
 
 class Difference(CSG):
@@ -324,5 +344,9 @@ class Difference(CSG):
     """
 
     def __init__(self, solid, *subtracted, max_crossings=CSG_MAX_CROSSINGS):
-        super().__init__((solid,) + subtracted, [False] + [True] * len(subtracted),
-                         everywhere=True, max_crossings=max_crossings)
+        super().__init__(
+            (solid,) + subtracted,
+            [False] + [True] * len(subtracted),
+            everywhere=True,
+            max_crossings=max_crossings,
+        )

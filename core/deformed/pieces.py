@@ -29,14 +29,25 @@ def _corner_reduce(values, reduce):
     for i in (0, 1):
         for j in (0, 1):
             for k in (0, 1):
-                shifted = values[i:values.shape[0] - 1 + i, j:values.shape[1] - 1 + j,
-                                 k:values.shape[2] - 1 + k]
+                shifted = values[
+                    i : values.shape[0] - 1 + i,
+                    j : values.shape[1] - 1 + j,
+                    k : values.shape[2] - 1 + k,
+                ]
                 out = shifted if out is None else reduce(out, shifted)
     return out
 
 
-def piece_boxes(local_lo, local_hi, deform, jacobian, value=None, gradient=None,
-                cells=DEFORM_PIECES_PER_AXIS, lattice=DEFORM_PIECE_LATTICE):
+def piece_boxes(
+    local_lo,
+    local_hi,
+    deform,
+    jacobian,
+    value=None,
+    gradient=None,
+    cells=DEFORM_PIECES_PER_AXIS,
+    lattice=DEFORM_PIECE_LATTICE,
+):
     """Deformed boxes of the pieces of S that S may meet.
 
     Parameters
@@ -62,7 +73,7 @@ def piece_boxes(local_lo, local_hi, deform, jacobian, value=None, gradient=None,
     """
     count = cells * lattice + 1
     axes = [np.linspace(local_lo[i], local_hi[i], count) for i in range(3)]
-    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)          # (c, c, c, 3)
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)  # (c, c, c, 3)
     flat = grid.reshape(-1, 3)
     images = deform(flat).reshape(grid.shape)
     stretch = np.sqrt(np.einsum("nij,nij->n", *(jacobian(flat),) * 2)).reshape(grid.shape[:3])
@@ -81,19 +92,32 @@ def piece_boxes(local_lo, local_hi, deform, jacobian, value=None, gradient=None,
         grad = gradient(flat)
         top = np.max(np.abs(grad), axis=1, keepdims=True)
         with np.errstate(invalid="ignore", divide="ignore"):
-            slope = top[:, 0] * np.linalg.norm(np.where(top > 0, grad / np.where(top > 0, top, 1),
-                                                        0.0), axis=1)
+            slope = top[:, 0] * np.linalg.norm(
+                np.where(top > 0, grad / np.where(top > 0, top, 1), 0.0), axis=1
+            )
         slope = slope.reshape(grid.shape[:3])
-        keep = (_corner_reduce(magnitude, np.minimum)
-                <= DEFORM_LIPSCHITZ_SAFETY * _corner_reduce(slope, np.maximum) * half_diagonal)
+        keep = (
+            _corner_reduce(magnitude, np.minimum)
+            <= DEFORM_LIPSCHITZ_SAFETY * _corner_reduce(slope, np.maximum) * half_diagonal
+        )
     # 3. A piece per cell with kept cubes: the union of their boxes.
     shape = (cells, lattice, cells, lattice, cells, lattice)
     order = (0, 2, 4, 1, 3, 5)
-    keep_cells = keep.reshape(shape).transpose(order).reshape(cells ** 3, -1)
-    box_lo = np.where(keep[..., None], cube_lo, np.inf).reshape(shape + (3,)).transpose(
-        order + (6,)).reshape(cells ** 3, -1, 3).min(axis=1)
-    box_hi = np.where(keep[..., None], cube_hi, -np.inf).reshape(shape + (3,)).transpose(
-        order + (6,)).reshape(cells ** 3, -1, 3).max(axis=1)
+    keep_cells = keep.reshape(shape).transpose(order).reshape(cells**3, -1)
+    box_lo = (
+        np.where(keep[..., None], cube_lo, np.inf)
+        .reshape(shape + (3,))
+        .transpose(order + (6,))
+        .reshape(cells**3, -1, 3)
+        .min(axis=1)
+    )
+    box_hi = (
+        np.where(keep[..., None], cube_hi, -np.inf)
+        .reshape(shape + (3,))
+        .transpose(order + (6,))
+        .reshape(cells**3, -1, 3)
+        .max(axis=1)
+    )
     used = keep_cells.any(axis=1)
     index = np.stack(np.meshgrid(*(np.arange(cells),) * 3, indexing="ij"), axis=-1).reshape(-1, 3)
     cell_size = (np.asarray(local_hi) - np.asarray(local_lo)) / cells

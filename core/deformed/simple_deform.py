@@ -47,8 +47,10 @@ _BEND_AXES = {0: (2, 1, 0), 1: (2, 0, 1), 2: (0, 1, 2)}
 
 def _box_corners(lo, hi):
     """The 8 corners (8, 3) of the box [lo, hi]."""
-    return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-                     for z in (lo[2], hi[2])], dtype=np.float64)
+    return np.array(
+        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])],
+        dtype=np.float64,
+    )
 
 
 def _quarter_turns(theta_lo, theta_hi, phase=0.0):
@@ -96,14 +98,16 @@ class SimpleDeform:
         family's tolerance); see ``core.tolerances``.
     """
 
-    def __init__(self, mode, axis, factor, extent, limits=(0.0, 1.0), lock=(False, False, False),
-                 origin=None):
+    def __init__(
+        self, mode, axis, factor, extent, limits=(0.0, 1.0), lock=(False, False, False), origin=None
+    ):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
         if axis not in AXES:
             raise ValueError(f"axis must be one of X, Y, Z, got {axis!r}")
         self.mode, self.axis = mode, axis
         from ..validation import _real
+
         self.factor = _real("factor", factor, "a finite number")
         if not np.isfinite(self.factor):
             raise ValueError(f"factor must be finite, got {factor!r}")
@@ -113,9 +117,11 @@ class SimpleDeform:
         # refused rather than evaluated as noise.
         turns = {"BEND": DEFORM_BEND_MAX_TURNS, "TWIST": DEFORM_TWIST_MAX_TURNS}.get(mode)
         if turns is not None and abs(self.factor) > 2.0 * np.pi * turns:
-            raise ValueError(f"factor (the {mode.lower()} angle) must be at most {turns} turns "
-                             f"({2.0 * np.pi * turns:.6g} rad) in magnitude, "
-                             f"got {self.factor!r}")
+            raise ValueError(
+                f"factor (the {mode.lower()} angle) must be at most {turns} turns "
+                f"({2.0 * np.pi * turns:.6g} rad) in magnitude, "
+                f"got {self.factor!r}"
+            )
         lower, upper = (float(value) for value in extent)
         if not (np.isfinite(lower) and np.isfinite(upper)) or lower > upper:
             raise ValueError(f"extent must be finite with lower <= upper, got {extent!r}")
@@ -129,8 +135,9 @@ class SimpleDeform:
         self.lock = tuple(bool(flag) for flag in lock)
         if len(self.lock) != 3:
             raise ValueError(f"lock must have 3 flags, got {lock!r}")
-        self.frame = (None if origin is None
-                      else origin if isinstance(origin, Affine) else Affine(origin))
+        self.frame = (
+            None if origin is None else origin if isinstance(origin, Affine) else Affine(origin)
+        )
 
         axis_index = AXES.index(axis)
         if mode == "BEND":
@@ -149,8 +156,10 @@ class SimpleDeform:
         self.is_identity = mode == "BEND" and abs(self.k) < BLENDER_BEND_EPS
 
     def __repr__(self):
-        return (f"SimpleDeform({self.mode!r}, {self.axis!r}, factor={self.factor!r}, "
-                f"extent={self.extent!r}, limits={self.limits!r}, lock={self.lock!r})")
+        return (
+            f"SimpleDeform({self.mode!r}, {self.axis!r}, factor={self.factor!r}, "
+            f"extent={self.extent!r}, limits={self.limits!r}, lock={self.lock!r})"
+        )
 
     # -- frames --------------------------------------------------------------------------------
     @staticmethod
@@ -269,8 +278,9 @@ class SimpleDeform:
             for x_value in values[perm[0]]:
                 for y_value in values[perm[1]]:
                     # (a locked coordinate is not rotated: its part of the corner is 0)
-                    phase = np.arctan2(0.0 if self._locked[1] else y_value,
-                                       0.0 if self._locked[0] else x_value)
+                    phase = np.arctan2(
+                        0.0 if self._locked[1] else y_value, 0.0 if self._locked[0] else x_value
+                    )
                     for theta in _quarter_turns(theta_lo, theta_hi, phase):
                         point = np.empty(3)
                         point[perm[0]], point[perm[1]], point[perm[2]] = x_value, y_value, theta / k
@@ -363,11 +373,12 @@ class SimpleDeform:
         lo, hi, s = self.bounds_lo, self.bounds_hi, self._z_scale()
         z = r[:, 2].copy()
         if s <= DEFORM_SINGULAR:
-            z[:] = np.nan                                        # stretch folds z: no inverse
+            z[:] = np.nan  # stretch folds z: no inverse
         elif s != 1.0:
             below, above = r[:, 2] < lo * s, r[:, 2] > hi * s
-            z = np.where(below, r[:, 2] - lo * s + lo,
-                         np.where(above, r[:, 2] - hi * s + hi, r[:, 2] / s))
+            z = np.where(
+                below, r[:, 2] - lo * s + lo, np.where(above, r[:, 2] - hi * s + hi, r[:, 2] / s)
+            )
         cz = np.clip(z, lo, hi)
         a, _ = self._cross_section(cz)
         m = a.copy()
@@ -415,7 +426,7 @@ class SimpleDeform:
         k, lo, hi = self.k, self.bounds_lo, self.bounds_hi
         centre = 1.0 / k
         xa, xr = x[:, ia], x[:, ir]
-        va, vr = xa, xr - centre                               # relative to the bend centre
+        va, vr = xa, xr - centre  # relative to the bend centre
         cands = []
 
         def candidate(a_value, r_value, valid):

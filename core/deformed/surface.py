@@ -143,6 +143,7 @@ def _distance_below(surface, points, slope):
     bound of |∇F| (``_bounds_for_steps``).
     """
     from ..implicit import Sphere, Torus
+
     if isinstance(surface, Sphere):
         distance = np.abs(_norm(points) - surface.radius)
     elif isinstance(surface, Torus):
@@ -159,8 +160,7 @@ def _safe_norm(vectors):
     scale = np.max(np.abs(vectors), axis=1)
     positive = scale > 0.0
     with np.errstate(all="ignore"):
-        scaled = np.where(positive[:, None], vectors / np.where(positive, scale, 1.0)[:, None],
-                          0.0)
+        scaled = np.where(positive[:, None], vectors / np.where(positive, scale, 1.0)[:, None], 0.0)
         return scale * _norm(scaled)
 
 
@@ -211,17 +211,22 @@ def _leaves_invariant(deformation, surface):
     cross-section z' = const about that axis, so D(S) = S exactly, whatever the angle."""
     from ..implicit import Sphere, Torus
     from .simple_deform import SimpleDeform
-    if not (isinstance(deformation, SimpleDeform) and deformation.mode == "TWIST"
-            and deformation.frame is None and not deformation._locked[:2].any()):
+
+    if not (
+        isinstance(deformation, SimpleDeform)
+        and deformation.mode == "TWIST"
+        and deformation.frame is None
+        and not deformation._locked[:2].any()
+    ):
         return False
-    return isinstance(surface, Sphere) or (isinstance(surface, Torus)
-                                           and deformation.axis == "Z")
+    return isinstance(surface, Sphere) or (isinstance(surface, Torus) and deformation.axis == "Z")
 
 
 def _has_distance(surface):
     """Whether ``_distance_below`` is S's exact distance (valid everywhere, not only where the
     gradient bound was sampled)."""
     from ..implicit import Sphere, Torus
+
     return isinstance(surface, (Sphere, Torus))
 
 
@@ -230,11 +235,17 @@ def _empty_result(n):
     in t, S's own hit error (in S's frame, stretched by J to the world), and an error and a
     normal already in the deformed local frame (``_invariant_hits``; NaN normal elsewhere),
     all misses."""
-    return {"t": np.full(n, np.inf), "point": np.full((n, 3), np.nan),
-            "normal": np.full((n, 3), np.nan), "uv": np.full((n, 2), np.nan),
-            "part": np.full(n, -1, dtype=np.int64), "width": np.full(n, np.inf),
-            "local_error": np.zeros(n), "deformed_error": np.zeros(n),
-            "deformed_normal": np.full((n, 3), np.nan)}
+    return {
+        "t": np.full(n, np.inf),
+        "point": np.full((n, 3), np.nan),
+        "normal": np.full((n, 3), np.nan),
+        "uv": np.full((n, 2), np.nan),
+        "part": np.full(n, -1, dtype=np.int64),
+        "width": np.full(n, np.inf),
+        "local_error": np.zeros(n),
+        "deformed_error": np.zeros(n),
+        "deformed_normal": np.full((n, 3), np.nan),
+    }
 
 
 def _merge_ranges(ray, t_enter, t_exit):
@@ -258,8 +269,8 @@ def _merge_ranges(ray, t_enter, t_exit):
     # key = ray·M + rank is increasing across rays, so one cumulative maximum serves them all.
     _, dense = np.unique(np.concatenate([t_enter, t_exit]), return_inverse=True)
     span = int(dense.max()) + 1
-    enter_key = ray * span + dense[:ray.size]
-    reach = np.maximum.accumulate(ray * span + dense[ray.size:])
+    enter_key = ray * span + dense[: ray.size]
+    reach = np.maximum.accumulate(ray * span + dense[ray.size :])
     start = np.ones(ray.size, dtype=bool)
     start[1:] = (ray[1:] != ray[:-1]) | (enter_key[1:] > reach[:-1])
     first = np.flatnonzero(start)
@@ -326,30 +337,51 @@ class DeformedSurface(Surface):
         ``method`` is unknown.
     """
 
-    def __init__(self, surface, deformations=(), matrix=None, name="", *, step_fraction=None,
-                 relative_tolerance=None, method=None):
+    def __init__(
+        self,
+        surface,
+        deformations=(),
+        matrix=None,
+        name="",
+        *,
+        step_fraction=None,
+        relative_tolerance=None,
+        method=None,
+    ):
         self.method = DEFORM_METHODS[0] if method is None else method
         if self.method not in DEFORM_METHODS:
-            raise ValueError(f"method must be one of {', '.join(map(repr, DEFORM_METHODS))}, "
-                             f"got {method!r}")
+            raise ValueError(
+                f"method must be one of {', '.join(map(repr, DEFORM_METHODS))}, got {method!r}"
+            )
         self.step_fraction = positive(
-            "step_fraction", DEFORM_STEP_FRACTION if step_fraction is None else step_fraction)
+            "step_fraction", DEFORM_STEP_FRACTION if step_fraction is None else step_fraction
+        )
         if self.step_fraction > 1.0:
-            raise ValueError(f"step_fraction must be at most 1 (a chord no longer than the "
-                             f"surface's size), got {self.step_fraction!r}")
+            raise ValueError(
+                f"step_fraction must be at most 1 (a chord no longer than the "
+                f"surface's size), got {self.step_fraction!r}"
+            )
         self.relative_tolerance = positive(
             "relative_tolerance",
-            DEFORM_RELATIVE_TOLERANCE if relative_tolerance is None else relative_tolerance)
+            DEFORM_RELATIVE_TOLERANCE if relative_tolerance is None else relative_tolerance,
+        )
         self.surface = surface
         self.deformations = [d for d in deformations if not getattr(d, "is_identity", False)]
-        self.world_from_local = (Affine.identity() if matrix is None
-                                 else matrix if isinstance(matrix, Affine) else Affine(matrix))
+        self.world_from_local = (
+            Affine.identity()
+            if matrix is None
+            else matrix
+            if isinstance(matrix, Affine)
+            else Affine(matrix)
+        )
         self.local_from_world = self.world_from_local.inverse()
         self.name = str(name)
         lo, hi = (np.asarray(v, dtype=np.float64) for v in surface.bounds())
         if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
-            raise ValueError("surface must be bounded to be deformed (an infinite plane or an "
-                             "unclipped quadric has no finite extent along the deform axis)")
+            raise ValueError(
+                "surface must be bounded to be deformed (an infinite plane or an "
+                "unclipped quadric has no finite extent along the deform axis)"
+            )
         self._local_lo, self._local_hi = lo, hi
         #: Size of S: its largest half-extent, the scale of the step and the tolerance.
         self.size = 0.5 * float(np.max(hi - lo))
@@ -357,8 +389,11 @@ class DeformedSurface(Surface):
         #: torus about Z): then D(S) = S and the default method intersects rays with S
         #: directly (``_invariant_hits``), however fast the twist turns the preimage curve;
         #: ``method="march"`` still follows the curve (the measured baseline).
-        self._invariant = self.method == DEFORM_METHODS[0] and bool(self.deformations) and all(
-            _leaves_invariant(deformation, surface) for deformation in self.deformations)
+        self._invariant = (
+            self.method == DEFORM_METHODS[0]
+            and bool(self.deformations)
+            and all(_leaves_invariant(deformation, surface) for deformation in self.deformations)
+        )
         # The solvers square local coordinates (S's F, distances of preimages): S and its
         # image must lie in the range where that neither underflows nor overflows (not where
         # the rays meet S itself).
@@ -366,32 +401,41 @@ class DeformedSurface(Surface):
         if self._invariant:
             pass
         elif not self.size >= DEFORM_MIN_SIZE:
-            raise ValueError(f"surface must have a size (largest half-extent) of at least "
-                             f"{DEFORM_MIN_SIZE:g} to be deformed, got {self.size!r}")
+            raise ValueError(
+                f"surface must have a size (largest half-extent) of at least "
+                f"{DEFORM_MIN_SIZE:g} to be deformed, got {self.size!r}"
+            )
         elif not reach <= DEFORM_MAX_EXTENT:
-            raise ValueError(f"surface must lie within {DEFORM_MAX_EXTENT:g} of its origin to "
-                             f"be deformed, got bounds reaching {reach!r}")
+            raise ValueError(
+                f"surface must lie within {DEFORM_MAX_EXTENT:g} of its origin to "
+                f"be deformed, got bounds reaching {reach!r}"
+            )
         with np.errstate(all="ignore"):
             self._deformed_lo, self._deformed_hi = self._deformed_bounds()
-        image_reach = float(np.max(np.abs(np.concatenate([self._deformed_lo,
-                                                          self._deformed_hi]))))
+        image_reach = float(np.max(np.abs(np.concatenate([self._deformed_lo, self._deformed_hi]))))
         if not (image_reach <= DEFORM_MAX_EXTENT or self._invariant):
-            raise ValueError(f"deformations must keep the surface within {DEFORM_MAX_EXTENT:g} "
-                             f"of its origin, got a deformed extent of {image_reach!r}")
+            raise ValueError(
+                f"deformations must keep the surface within {DEFORM_MAX_EXTENT:g} "
+                f"of its origin, got a deformed extent of {image_reach!r}"
+            )
         #: Whether S is exactly the zero set of its ``value`` inside its bounds (a single-part,
         #: unclipped implicit surface): then the first root of F(D⁻¹(o + t·d)) is solved for
         #: directly; other surfaces are followed by chords inside the pieces' ranges.
-        self._zero_set = (isinstance(surface, ImplicitSurface)
-                          and tuple(surface.parts) == ("surface",)
-                          and getattr(surface, "clip_box", None) is None)
+        self._zero_set = (
+            isinstance(surface, ImplicitSurface)
+            and tuple(surface.parts) == ("surface",)
+            and getattr(surface, "clip_box", None) is None
+        )
         self._bvh = None
         self._step_bounds = None
         self._candidates = None
 
     def __repr__(self):
-        return (f"DeformedSurface({self.surface!r}, {self.deformations!r}, name={self.name!r}, "
-                f"step_fraction={self.step_fraction!r}, "
-                f"relative_tolerance={self.relative_tolerance!r}, method={self.method!r})")
+        return (
+            f"DeformedSurface({self.surface!r}, {self.deformations!r}, name={self.name!r}, "
+            f"step_fraction={self.step_fraction!r}, "
+            f"relative_tolerance={self.relative_tolerance!r}, method={self.method!r})"
+        )
 
     # -- the map -------------------------------------------------------------------------------
     def deform(self, points):
@@ -496,7 +540,7 @@ class DeformedSurface(Surface):
     def _sampled_box(self, lo, hi, deformation):
         """The box of a deformation without ``image_bounds`` and those after it, from the
         Lipschitz-padded lattice of ``core.deformed.pieces`` (sampled ‖J‖)."""
-        rest = self.deformations[self.deformations.index(deformation):]
+        rest = self.deformations[self.deformations.index(deformation) :]
 
         def deform(points):
             for step in rest:
@@ -509,6 +553,7 @@ class DeformedSurface(Surface):
                 jac = step.jacobian(points) @ jac
                 points = step.apply(points)
             return jac
+
         box_lo, box_hi, _, _ = piece_boxes(lo, hi, deform, jacobian)
         return box_lo.min(axis=0), box_hi.max(axis=0)
 
@@ -516,8 +561,9 @@ class DeformedSurface(Surface):
         """World axis-aligned bounds containing D(S): the exact local box of ``_deformed_bounds``
         mapped by the placement (the box of its mapped corners)."""
         lo, hi = self._deformed_lo, self._deformed_hi
-        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-                            for z in (lo[2], hi[2])])
+        corners = np.array(
+            [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+        )
         mapped = self.world_from_local.apply_points(corners)
         return mapped.min(axis=0), mapped.max(axis=0)
 
@@ -559,8 +605,13 @@ class DeformedSurface(Surface):
         parts = []
         for first in range(0, rows.size, chunk):
             part = slice(first, first + chunk)
-            solve = (self._invariant_hits if self._invariant else
-                     self._march if self.method == "march" else self._find)
+            solve = (
+                self._invariant_hits
+                if self._invariant
+                else self._march
+                if self.method == "march"
+                else self._find
+            )
             extra = () if self.method == "march" or self._invariant else (stats,)
             parts.append(solve(base[part], unit[part], start[part], span[part], *extra))
         found = {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
@@ -592,15 +643,18 @@ class DeformedSurface(Surface):
             hits.uv[rows] = sub["uv"]
         if "error" not in fields:
             return hits
-        world_size = (np.abs(world_o).sum(axis=1) + np.abs(t) * np.abs(world_d).sum(axis=1))
+        world_size = np.abs(world_o).sum(axis=1) + np.abs(t) * np.abs(world_d).sum(axis=1)
         # The last chord's own hit error (S's bound, in S's frame: a grazing chord's double
         # root) carried to the world by the largest stretch of the whole map there, bounded
         # by ‖J‖_F ≥ ‖J‖₂.
         stretch = np.sqrt(np.einsum("nij,nij->n", jac, jac))
-        placement = float(np.sqrt(np.sum(self.world_from_local.linear ** 2)))
-        hits.error[rows] = (sub["width"] * _safe_norm(world_d) + stretch * sub["local_error"]
-                            + placement * sub["deformed_error"]
-                            + gamma(POINT_ROUNDINGS) * world_size)
+        placement = float(np.sqrt(np.sum(self.world_from_local.linear**2)))
+        hits.error[rows] = (
+            sub["width"] * _safe_norm(world_d)
+            + stretch * sub["local_error"]
+            + placement * sub["deformed_error"]
+            + gamma(POINT_ROUNDINGS) * world_size
+        )
         return hits
 
     def _invariant_hits(self, origins, directions, t_lo, t_hi):
@@ -629,8 +683,9 @@ class DeformedSurface(Surface):
         result["uv"][rows] = self.surface._uv(points, part)
         result["part"][rows] = part
         result["width"][rows] = 0.0
-        result["deformed_error"][rows] = (hits.error[rows] + gamma(POINT_ROUNDINGS)
-                                          * np.abs(hits.point[rows]).sum(axis=1))
+        result["deformed_error"][rows] = hits.error[rows] + gamma(POINT_ROUNDINGS) * np.abs(
+            hits.point[rows]
+        ).sum(axis=1)
         return result
 
     # -- pieces: a BVH over deformed boxes of pieces of S --------------------------------------
@@ -649,9 +704,13 @@ class DeformedSurface(Surface):
         if self._bvh is None:
             implicit = self._zero_set
             lo, hi, cell_lo, cell_hi = piece_boxes(
-                self._local_lo, self._local_hi, self.deform, self.local_jacobian,
+                self._local_lo,
+                self._local_hi,
+                self.deform,
+                self.local_jacobian,
                 self.surface.value if implicit else None,
-                self.surface.gradient if implicit else None)
+                self.surface.gradient if implicit else None,
+            )
             # Each piece's padded box is cut down to the exact box of its cell's image (both
             # contain D(piece); the padding grows with ‖J‖, which a bend or twist of many
             # turns makes large: ±76,548 for a unit sphere twisted by 1e6 rad).
@@ -678,8 +737,13 @@ class DeformedSurface(Surface):
         else:
             ray, piece, _ = bvh.candidates(origins, directions, t_lo, t_hi)
         crosses, t_enter, t_exit = slab_crossings(
-            origins[ray], directions[ray], self._piece_lo[piece], self._piece_hi[piece],
-            t_lo[ray], t_hi[ray])
+            origins[ray],
+            directions[ray],
+            self._piece_lo[piece],
+            self._piece_hi[piece],
+            t_lo[ray],
+            t_hi[ray],
+        )
         ray, t_enter = ray[crosses], t_enter[crosses]
         t_exit = np.minimum(t_exit[crosses], t_hi[ray])
         if ray.size == 0:
@@ -697,8 +761,9 @@ class DeformedSurface(Surface):
             if stats is not None:
                 stats.rounds += 1
                 stats.segments += int(rows.size)
-            found = self._solve_zero_set(origins[rows], directions[rows], first[rows],
-                                         last[rows], stats)
+            found = self._solve_zero_set(
+                origins[rows], directions[rows], first[rows], last[rows], stats
+            )
             for key in result:
                 result[key][rows] = found[key]
             return result
@@ -747,17 +812,26 @@ class DeformedSurface(Surface):
         if self._step_bounds is None:
             centre = 0.5 * (self._local_lo + self._local_hi)
             half = 0.625 * (self._local_hi - self._local_lo)
-            axes = [np.linspace(centre[i] - half[i], centre[i] + half[i], DEFORM_STEP_LATTICE)
-                    for i in range(3)]
+            axes = [
+                np.linspace(centre[i] - half[i], centre[i] + half[i], DEFORM_STEP_LATTICE)
+                for i in range(3)
+            ]
             flat = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
             slope = float(np.max(_safe_norm(self.surface.gradient(flat))))
             jac = self.local_jacobian(flat)
             with np.errstate(all="ignore"):
                 singular = np.abs(np.linalg.det(jac)) <= DEFORM_SINGULAR
-                inverse_norm = np.inf if singular.any() else float(
-                    np.max(1.0 / np.linalg.svd(jac, compute_uv=False)[:, -1]))
-            self._step_bounds = (DEFORM_STEP_SAFETY * slope, DEFORM_STEP_SAFETY * inverse_norm,
-                                 centre - half, centre + half)
+                inverse_norm = (
+                    np.inf
+                    if singular.any()
+                    else float(np.max(1.0 / np.linalg.svd(jac, compute_uv=False)[:, -1]))
+                )
+            self._step_bounds = (
+                DEFORM_STEP_SAFETY * slope,
+                DEFORM_STEP_SAFETY * inverse_norm,
+                centre - half,
+                centre + half,
+            )
         return self._step_bounds
 
     def _solve_zero_set(self, o, d, a, b, stats):
@@ -793,8 +867,9 @@ class DeformedSurface(Surface):
         # sets the sampling step, the continuity slack and the tolerance in t.
         h = DEFORM_PROBE_STEP * np.maximum(b - a, np.abs(a) + np.abs(b))
         probe_t = np.stack([a, b, a + h, b + h], axis=1)
-        probes = self.preimages((o[:, None, :] + probe_t[:, :, None] * d[:, None, :])
-                                .reshape(-1, 3)).reshape(m, 4, -1, 3)
+        probes = self.preimages(
+            (o[:, None, :] + probe_t[:, :, None] * d[:, None, :]).reshape(-1, 3)
+        ).reshape(m, 4, -1, 3)
         with np.errstate(invalid="ignore"):
             speed = _norm(probes[:, 2:] - probes[:, :2]) / h[:, None, None]
         best = np.max(np.where(np.isfinite(speed), speed, 0.0), axis=(1, 2))
@@ -808,6 +883,7 @@ class DeformedSurface(Surface):
             # sampled bound where none was measured); it is only a proposal: a step is kept
             # where the chord between its ends lies in their root-free balls (below).
             return length, np.where(moving, DEFORM_STEP_SAFETY * best[rows], speed_d[rows])
+
         # 2. Front-to-back samples of every branch; events are collected until a sign change.
         t_prev = a.copy()
         p_prev = probes[:, 0].copy()
@@ -823,7 +899,7 @@ class DeformedSurface(Surface):
             near = np.zeros(valid.shape)
             if valid.any():
                 near[valid] = _distance_below(self.surface, points[valid], slope)
-            if not exact_distance:                # |F|/L_F holds where L_F was sampled
+            if not exact_distance:  # |F|/L_F holds where L_F was sampled
                 near = np.where(inside, near, 0.0)
             return np.where(valid, np.maximum(near, away), 0.0)
 
@@ -835,15 +911,20 @@ class DeformedSurface(Surface):
         brackets, dips, rough_rows, rough_a, rough_b = [], [], [], [], []
         active = np.arange(m)
         samples = m
-        cap = np.full(m, np.inf)        # the step after a rejected one (a rough long interval)
-        last = np.zeros(m)              # the last accepted step
-        beyond = np.full(m, np.inf)     # a halved step's discarded end: not stepped past
+        cap = np.full(m, np.inf)  # the step after a rejected one (a rough long interval)
+        last = np.zeros(m)  # the last accepted step
+        beyond = np.full(m, np.inf)  # a halved step's discarded end: not stepped past
         for _ in range(DEFORM_MAX_STEPS):
             if active.size == 0:
                 break
             rows = active
-            tp, pp, vp, gp, clear = (t_prev[rows], p_prev[rows], v_prev[rows], g_prev[rows],
-                                     c_prev[rows])
+            tp, pp, vp, gp, clear = (
+                t_prev[rows],
+                p_prev[rows],
+                v_prev[rows],
+                g_prev[rows],
+                c_prev[rows],
+            )
             length, speed_r = scale(rows)
             fine = self.step_fraction * length
             # The root-free step of every valid branch (sphere tracing on g); the sampling step
@@ -854,13 +935,16 @@ class DeformedSurface(Surface):
             # Where no branch has a preimage (a bend does not cover all of space) there is no S:
             # the step doubles (a branch born inside it makes the interval rough, and a rough
             # interval longer than the sampling step is retried shorter).
-            free = np.where(vp.any(axis=1), np.min(np.where(vp, free, np.inf), axis=1),
-                            2.0 * last[rows])
+            free = np.where(
+                vp.any(axis=1), np.min(np.where(vp, free, np.inf), axis=1), 2.0 * last[rows]
+            )
             # Over-relaxed (Keinert et al. 2014, "Enhanced sphere tracing"): the step is
             # DEFORM_OVER_RELAXATION × the root-free one, kept where the root-free balls of its
             # two ends still cover it, else retried at the root-free length.
-            t_new = np.minimum(tp + np.minimum(np.maximum(fine, DEFORM_OVER_RELAXATION * free),
-                                               cap[rows]), np.minimum(b[rows], beyond[rows]))
+            t_new = np.minimum(
+                tp + np.minimum(np.maximum(fine, DEFORM_OVER_RELAXATION * free), cap[rows]),
+                np.minimum(b[rows], beyond[rows]),
+            )
             pn = self.preimages(o[rows] + t_new[:, None] * d[rows])
             vn = np.isfinite(pn).all(axis=2)
             gn = self._values(pn, vn)
@@ -876,8 +960,9 @@ class DeformedSurface(Surface):
             # (not for a step that will be retried anyway: a branch born or dying in it, and no
             # sign change)
             with np.errstate(invalid="ignore"):
-                slack = DEFORM_CONTINUITY * best[rows] * (t_new - tp) + \
-                    DEFORM_RELATIVE_TOLERANCE * size
+                slack = (
+                    DEFORM_CONTINUITY * best[rows] * (t_new - tp) + DEFORM_RELATIVE_TOLERANCE * size
+                )
                 linked = vp & vn & (_norm(pn - pp) <= slack[:, None])
                 flipped = np.any(linked & ((gp == 0.0) | (np.sign(gp) != np.sign(gn))), axis=1)
             doomed = np.any((vp | vn) & ~linked, axis=1) & ~flipped
@@ -904,15 +989,20 @@ class DeformedSurface(Surface):
                     # The next step ends at the latest at the end just measured (its sample may
                     # show what the first half's end does not).
                     beyond[rows[h_rows]] = t_new[h_rows]
-                    t_new[h_rows], pn[h_rows], vn[h_rows], cn[h_rows] = \
-                        t_mid[halve], pm[halve], vm[halve], cm[halve]
+                    t_new[h_rows], pn[h_rows], vn[h_rows], cn[h_rows] = (
+                        t_mid[halve],
+                        pm[halve],
+                        vm[halve],
+                        cm[halve],
+                    )
                     gn[h_rows] = self._values(pm[halve], vm[halve])
                 uncovered[long] = first < 1.0
                 cover[long] = first
             with np.errstate(invalid="ignore"):
                 move = _norm(pn - pp)
-                allowed = DEFORM_CONTINUITY * best[rows] * (t_new - tp) + \
-                    DEFORM_RELATIVE_TOLERANCE * size
+                allowed = (
+                    DEFORM_CONTINUITY * best[rows] * (t_new - tp) + DEFORM_RELATIVE_TOLERANCE * size
+                )
                 smooth = vp & vn & (move <= allowed[:, None])
                 change = smooth & ((gp == 0.0) | (np.sign(gp) != np.sign(gn)))
             rough = np.any((vp | vn) & ~smooth, axis=1)
@@ -946,8 +1036,9 @@ class DeformedSurface(Surface):
                     switch = died & short[:, None] & (gap <= allowed[r][:, None])
                     # How many switching branches claim each born one, (rows, K).
                     si, sk = np.nonzero(switch)
-                    claims = np.bincount(si * k + partner[si, sk], minlength=r.size * k
-                                         ).reshape(r.size, k)
+                    claims = np.bincount(si * k + partner[si, sk], minlength=r.size * k).reshape(
+                        r.size, k
+                    )
                     switch &= np.take_along_axis(claims, partner, 1) == 1
                     g_switch = np.take_along_axis(gn[r], partner, 1)
                     with np.errstate(invalid="ignore"):
@@ -955,8 +1046,17 @@ class DeformedSurface(Surface):
                     si, sk = np.nonzero(flips)
                     if si.size:
                         sj = partner[si, sk]
-                        brackets.append((rows[r[si]], tp[r[si]], t_new[r[si]], gp[r[si], sk],
-                                         gn[r[si], sj], pp[r[si], sk], pn[r[si], sj]))
+                        brackets.append(
+                            (
+                                rows[r[si]],
+                                tp[r[si]],
+                                t_new[r[si]],
+                                gp[r[si], sk],
+                                gn[r[si], sj],
+                                pp[r[si], sk],
+                                pn[r[si], sj],
+                            )
+                        )
                         crossed[r[si]] = True
                     died &= ~switch
                     born &= ~(claims == 1)
@@ -968,8 +1068,11 @@ class DeformedSurface(Surface):
                 died &= ~(clear[r] > reach)
                 if born.any():
                     points = pn[r][born]
-                    below = np.where(np.all((points >= box_lo) & (points <= box_hi), axis=1),
-                                     _distance_below(self.surface, points, slope), 0.0)
+                    below = np.where(
+                        np.all((points >= box_lo) & (points <= box_hi), axis=1),
+                        _distance_below(self.surface, points, slope),
+                        0.0,
+                    )
                     away_n = _norm(np.maximum(np.maximum(s_lo - points, points - s_hi), 0.0))
                     far = np.zeros(born.shape, dtype=bool)
                     far[born] = np.maximum(below, away_n) > reach[np.nonzero(born)[0], 0]
@@ -980,16 +1083,51 @@ class DeformedSurface(Surface):
             shorter = rough & ~crossed & (t_new - tp > fine * (1.0 + 1e-9))
             retry = shorter | (uncovered & ~crossed)
             if retry.any():
-                cap[rows[retry]] = np.maximum(np.where(
-                    shorter[retry], 0.25, 0.5 * np.minimum(cover[retry], 1.0))
-                    * (t_new - tp)[retry], fine[retry])
+                cap[rows[retry]] = np.maximum(
+                    np.where(shorter[retry], 0.25, 0.5 * np.minimum(cover[retry], 1.0))
+                    * (t_new - tp)[retry],
+                    fine[retry],
+                )
                 # Later steps land on the discarded end (its sample may show a sign change).
                 beyond[rows[retry]] = np.minimum(beyond[rows[retry]], t_new[retry])
                 take = ~retry
                 keep_rows = rows[retry]
-                (rows, tp, pp, vp, gp, t_new, pn, vn, gn, cn, smooth, change, rough, crossed,
-                 move) = (v[take] for v in (rows, tp, pp, vp, gp, t_new, pn, vn, gn, cn, smooth,
-                                            change, rough, crossed, move))
+                (
+                    rows,
+                    tp,
+                    pp,
+                    vp,
+                    gp,
+                    t_new,
+                    pn,
+                    vn,
+                    gn,
+                    cn,
+                    smooth,
+                    change,
+                    rough,
+                    crossed,
+                    move,
+                ) = (
+                    v[take]
+                    for v in (
+                        rows,
+                        tp,
+                        pp,
+                        vp,
+                        gp,
+                        t_new,
+                        pn,
+                        vn,
+                        gn,
+                        cn,
+                        smooth,
+                        change,
+                        rough,
+                        crossed,
+                        move,
+                    )
+                )
             else:
                 keep_rows = rows[:0]
             cap[rows] = np.inf
@@ -1002,16 +1140,35 @@ class DeformedSurface(Surface):
             sign = np.sign(gp)
             with np.errstate(invalid="ignore"):
                 fm, fl, fr = sign * gp, sign * g_old[rows], sign * gn
-                dip = (smooth & smooth_old[rows] & ~change & (sign != 0.0) & (fm <= fl)
-                       & (fm <= fr) & (fm < np.maximum(fl, fr)))
+                dip = (
+                    smooth
+                    & smooth_old[rows]
+                    & ~change
+                    & (sign != 0.0)
+                    & (fm <= fl)
+                    & (fm <= fr)
+                    & (fm < np.maximum(fl, fr))
+                )
             di, dk = np.nonzero(dip)
             if di.size:
-                dips.append((rows[di], dk, sign[di, dk], t_old[rows][di], tp[di], t_new[di],
-                             fl[di, dk], fm[di, dk], fr[di, dk]))
+                dips.append(
+                    (
+                        rows[di],
+                        dk,
+                        sign[di, dk],
+                        t_old[rows][di],
+                        tp[di],
+                        t_new[di],
+                        fl[di, dk],
+                        fm[di, dk],
+                        fr[di, dk],
+                    )
+                )
             ci, ck = np.nonzero(change)
             if ci.size:
-                brackets.append((rows[ci], tp[ci], t_new[ci], gp[ci, ck], gn[ci, ck],
-                                 pp[ci, ck], pn[ci, ck]))
+                brackets.append(
+                    (rows[ci], tp[ci], t_new[ci], gp[ci, ck], gn[ci, ck], pp[ci, ck], pn[ci, ck])
+                )
             if rough.any():
                 rough_rows.append(rows[rough])
                 rough_a.append(tp[rough])
@@ -1026,31 +1183,47 @@ class DeformedSurface(Surface):
         tolerance = self.relative_tolerance * scale(np.arange(m))[0]
         # 3. Dips searched for a crossing; brackets refined; rough intervals marched.
         if dips:
-            rows, dk, sign, t0, t1, t2, f0, f1, f2 = (np.concatenate(c)
-                                                      for c in zip(*dips, strict=True))
-            found, ta, tb, fa, fb = self._dip(o[rows], d[rows], dk, sign, t0, t1, t2, f0, f1, f2,
-                                              tolerance[rows], stats)
+            rows, dk, sign, t0, t1, t2, f0, f1, f2 = (
+                np.concatenate(c) for c in zip(*dips, strict=True)
+            )
+            found, ta, tb, fa, fb = self._dip(
+                o[rows], d[rows], dk, sign, t0, t1, t2, f0, f1, f2, tolerance[rows], stats
+            )
             rows, dk, ta, tb, fa, fb = (v[found] for v in (rows, dk, ta, tb, fa, fb))
-            ends = self.preimages(np.concatenate([o[rows] + ta[:, None] * d[rows],
-                                                  o[rows] + tb[:, None] * d[rows]]))
+            ends = self.preimages(
+                np.concatenate([o[rows] + ta[:, None] * d[rows], o[rows] + tb[:, None] * d[rows]])
+            )
             ends = ends[np.arange(2 * rows.size), np.concatenate([dk, dk])]
-            brackets.append((rows, ta, tb, fa, fb, ends[:rows.size], ends[rows.size:]))
+            brackets.append((rows, ta, tb, fa, fb, ends[: rows.size], ends[rows.size :]))
         if brackets:
-            bseg, ta, tb, fa, fb, pa, pb = (np.concatenate(column)
-                                            for column in zip(*brackets, strict=True))
-            ta, tb, fa, fb, pa, pb = self._first_subinterval(o[bseg], d[bseg], ta, tb, fa, fb,
-                                                             pa, pb, stats)
-            ta, tb, pa, pb, closed = self._illinois(o[bseg], d[bseg], ta, tb, fa, fb, pa, pb,
-                                                    tolerance[bseg], stats)
+            bseg, ta, tb, fa, fb, pa, pb = (
+                np.concatenate(column) for column in zip(*brackets, strict=True)
+            )
+            ta, tb, fa, fb, pa, pb = self._first_subinterval(
+                o[bseg], d[bseg], ta, tb, fa, fb, pa, pb, stats
+            )
+            ta, tb, pa, pb, closed = self._illinois(
+                o[bseg], d[bseg], ta, tb, fa, fb, pa, pb, tolerance[bseg], stats
+            )
             c = closed
-            self._store_roots(result, bseg[c], o[bseg[c]], d[bseg[c]], ta[c], tb[c], pa[c],
-                              pb[c], tolerance[bseg[c]])
+            self._store_roots(
+                result,
+                bseg[c],
+                o[bseg[c]],
+                d[bseg[c]],
+                ta[c],
+                tb[c],
+                pa[c],
+                pb[c],
+                tolerance[bseg[c]],
+            )
         if rough_rows:
             rows = np.concatenate(rough_rows)
             if stats is not None:
                 stats.march_ranges += int(rows.size)
-            marched = self._march(o[rows], d[rows], np.concatenate(rough_a),
-                                  np.concatenate(rough_b))
+            marched = self._march(
+                o[rows], d[rows], np.concatenate(rough_a), np.concatenate(rough_b)
+            )
             order = np.lexsort((marched["t"], rows))
             first = np.ones(order.size, dtype=bool)
             first[1:] = rows[order][1:] != rows[order][:-1]
@@ -1099,16 +1272,26 @@ class DeformedSurface(Surface):
                 curvature = ((FB - FX) / (B - X) - slope_ax) / (B - A)
                 u = 0.5 * (A + X) - slope_ax / (2.0 * curvature)
                 promised = FA + slope_ax * (u - A) + curvature * (u - A) * (u - X)
-            settled = (curvature > 0.0) & (promised > 0.0) & \
-                (FX - promised <= DEFORM_EXTREMUM_SETTLED * FX)
+            settled = (
+                (curvature > 0.0)
+                & (promised > 0.0)
+                & (FX - promised <= DEFORM_EXTREMUM_SETTLED * FX)
+            )
             narrow = (B - A) <= tolerance[rows]
             stop = settled | narrow
             open_[rows[stop]] = False
             rows, keep = rows[~stop], ~stop
             if rows.size == 0:
                 break
-            A, X, B, FA, FX, FB, u = A[keep], X[keep], B[keep], FA[keep], FX[keep], FB[keep], \
-                u[keep]
+            A, X, B, FA, FX, FB, u = (
+                A[keep],
+                X[keep],
+                B[keep],
+                FA[keep],
+                FX[keep],
+                FB[keep],
+                u[keep],
+            )
             width = B - A
             bad = ~np.isfinite(u) | (u <= A) | (u >= B) | (np.abs(u - X) < 1e-3 * width)
             wider_left = (X - A) > (B - X)
@@ -1189,8 +1372,11 @@ class DeformedSurface(Surface):
         first = np.full(ta.size, -1)
         candidates = np.flatnonzero(flips)
         order = candidates[np.lexsort((j[candidates], row[candidates]))]
-        firsts = order[np.concatenate([[True], row[order][1:] != row[order][:-1]])] \
-            if order.size else order
+        firsts = (
+            order[np.concatenate([[True], row[order][1:] != row[order][:-1]])]
+            if order.size
+            else order
+        )
         first[row[firsts]] = firsts
         ta, tb, fa, fb, pa, pb = ta.copy(), tb.copy(), fa.copy(), fb.copy(), pa.copy(), pb.copy()
         # The new bracket: from the sample before the first flip to the flip.
@@ -1215,7 +1401,7 @@ class DeformedSurface(Surface):
         """
         ta, tb, fa, fb, pa, pb = ta.copy(), tb.copy(), fa.copy(), fb.copy(), pa.copy(), pb.copy()
         closed = np.ones(ta.size, dtype=bool)
-        kept = np.zeros(ta.size, dtype=np.int64)          # −1: a kept last step, +1: b kept
+        kept = np.zeros(ta.size, dtype=np.int64)  # −1: a kept last step, +1: b kept
         floor = 8.0 * np.finfo(float).eps * np.maximum(np.abs(ta), np.abs(tb))
         tolerance = np.maximum(tolerance, floor)
         reach = self.relative_tolerance * self.size
@@ -1234,8 +1420,9 @@ class DeformedSurface(Surface):
             # The t-length of the tolerance at the bracket's own speed.
             with np.errstate(divide="ignore", invalid="ignore"):
                 local = (B - A) * reach / preimage[rows]
-            local = np.where(np.isfinite(local), np.minimum(local, tolerance[rows]),
-                             tolerance[rows])
+            local = np.where(
+                np.isfinite(local), np.minimum(local, tolerance[rows]), tolerance[rows]
+            )
             margin = np.minimum(0.5 * local, 0.25 * (B - A))
             with np.errstate(divide="ignore", invalid="ignore"):
                 x = (A * FB - B * FA) / (FB - FA)
@@ -1281,16 +1468,22 @@ class DeformedSurface(Surface):
         t_hit = np.full(count, np.inf)
         width = np.full(count, np.inf)
         local_error = np.zeros(count)
-        fields = {"point": np.full((count, 3), np.nan), "normal": np.full((count, 3), np.nan),
-                  "uv": np.full((count, 2), np.nan), "part": np.full(count, -1, dtype=np.int64)}
+        fields = {
+            "point": np.full((count, 3), np.nan),
+            "normal": np.full((count, 3), np.nan),
+            "uv": np.full((count, 2), np.nan),
+            "part": np.full(count, -1, dtype=np.int64),
+        }
         todo = np.arange(count)
         for _ in range(DEFORM_CHORD_WIDENINGS + 1):
             if todo.size == 0:
                 break
-            _, start = self._follow(o[todo], d[todo], lo[todo], ta[todo], tb[todo], pa[todo],
-                                    pb[todo])
-            _, end = self._follow(o[todo], d[todo], hi[todo], ta[todo], tb[todo], pa[todo],
-                                  pb[todo])
+            _, start = self._follow(
+                o[todo], d[todo], lo[todo], ta[todo], tb[todo], pa[todo], pb[todo]
+            )
+            _, end = self._follow(
+                o[todo], d[todo], hi[todo], ta[todo], tb[todo], pa[todo], pb[todo]
+            )
             tau, local = self._chords(start, end)
             got = np.isfinite(tau)
             rows = todo[got]
@@ -1345,21 +1538,26 @@ class DeformedSurface(Surface):
                 try:
                     moved = np.linalg.solve(jac, d[:, :, None])[:, :, 0]
                 except np.linalg.LinAlgError:
-                    moved = np.stack([np.linalg.lstsq(j, v, rcond=None)[0]
-                                      for j, v in zip(jac, d, strict=True)])
+                    moved = np.stack(
+                        [np.linalg.lstsq(j, v, rcond=None)[0] for j, v in zip(jac, d, strict=True)]
+                    )
             speed[valid] = np.where(np.isfinite(_norm(moved)), _norm(moved), np.inf)
         return speed
 
     def _chords(self, starts, ends):
         """Exact hits of S on chords starts → ends (M, 3): (τ in [0, 1), local Hits)."""
         directions = ends - starts
-        ok = np.isfinite(starts).all(axis=1) & np.isfinite(ends).all(axis=1) & \
-            np.any(directions != 0.0, axis=1)
+        ok = (
+            np.isfinite(starts).all(axis=1)
+            & np.isfinite(ends).all(axis=1)
+            & np.any(directions != 0.0, axis=1)
+        )
         tau = np.full(starts.shape[0], np.inf)
         local = Hits.misses(starts.shape[0])
         if ok.any():
-            sub = self.surface.intersect(Rays._trusted(starts[ok], directions[ok],
-                                                       np.zeros(ok.sum()), np.ones(ok.sum())))
+            sub = self.surface.intersect(
+                Rays._trusted(starts[ok], directions[ok], np.zeros(ok.sum()), np.ones(ok.sum()))
+            )
             tau[ok] = sub.t
             for field in ("t", "point", "normal", "uv", "part", "error"):
                 getattr(local, field)[ok] = getattr(sub, field)
@@ -1381,8 +1579,9 @@ class DeformedSurface(Surface):
             o, d = origins[active], directions[active]
             speed = self._speed(cur, d)
             best = speed.max(axis=1, where=np.isfinite(speed), initial=0.0)
-            step = np.where(best > 0.0, fraction * size / np.where(best > 0, best, 1),
-                            fallback / _norm(d))
+            step = np.where(
+                best > 0.0, fraction * size / np.where(best > 0, best, 1), fallback / _norm(d)
+            )
             t_next = np.minimum(t_cur + step, t_hi[active])
             nxt = self.preimages(o + t_next[:, None] * d)
             speed_next = self._speed(nxt, d)
@@ -1393,7 +1592,8 @@ class DeformedSurface(Surface):
             rows = np.arange(m)[:, None]
             predicted = (t_next - t_cur)[:, None] * np.maximum(
                 np.where(np.isfinite(speed), speed, 0.0),
-                np.where(np.isfinite(speed_next), speed_next, 0.0)[rows, partner])
+                np.where(np.isfinite(speed_next), speed_next, 0.0)[rows, partner],
+            )
             # The slack for a zero predicted move is the fixed DEFORM_RELATIVE_TOLERANCE, not the
             # chosen refinement tolerance: branch continuity is not an accuracy choice.
             linked = distance <= DEFORM_CONTINUITY * predicted + DEFORM_RELATIVE_TOLERANCE * size
@@ -1406,9 +1606,11 @@ class DeformedSurface(Surface):
             own_distance = np.where(np.isnan(own_distance), np.inf, own_distance)
             own_predicted = (t_next - t_cur)[:, None] * np.maximum(
                 np.where(np.isfinite(speed), speed, 0.0),
-                np.where(np.isfinite(speed_next), speed_next, 0.0))
-            keep_own = own_distance <= (DEFORM_CONTINUITY * own_predicted
-                                        + DEFORM_RELATIVE_TOLERANCE * size)
+                np.where(np.isfinite(speed_next), speed_next, 0.0),
+            )
+            keep_own = own_distance <= (
+                DEFORM_CONTINUITY * own_predicted + DEFORM_RELATIVE_TOLERANCE * size
+            )
             partner = np.where(keep_own, own, partner)
             linked = linked | keep_own
             ends = np.where(linked[:, :, None], nxt[rows, partner], np.nan)
@@ -1417,12 +1619,14 @@ class DeformedSurface(Surface):
             t0 = np.broadcast_to(t_cur[:, None], (m, k)).copy()
             t1 = np.broadcast_to(t_next[:, None], (m, k)).copy()
             tk, pk = t1.copy(), ends.copy()
-            straddle = linked & np.any(self.region(cur.reshape(-1, 3)) !=
-                                       self.region(ends.reshape(-1, 3)), axis=1).reshape(m, k)
+            straddle = linked & np.any(
+                self.region(cur.reshape(-1, 3)) != self.region(ends.reshape(-1, 3)), axis=1
+            ).reshape(m, k)
             if straddle.any():
                 i, j = np.nonzero(straddle)
-                tk[i, j], pk[i, j] = self._kink(o[i], d[i], t0[i, j], t1[i, j], cur[i, j],
-                                                ends[i, j])
+                tk[i, j], pk[i, j] = self._kink(
+                    o[i], d[i], t0[i, j], t1[i, j], cur[i, j], ends[i, j]
+                )
                 # Between the two sides the ray may pass points with no preimage at all (a bend
                 # does not cover all of space): then the branch ends inside this step and another
                 # begins, and the kink search finds no point. Treat them as a death and a birth
@@ -1436,8 +1640,9 @@ class DeformedSurface(Surface):
                     pk = np.where(lost[:, :, None], np.nan, pk)
                     tk = np.where(lost, t1, tk)
             tau_a, _ = self._chords(cur.reshape(-1, 3), pk.reshape(-1, 3))
-            tau_b, _ = self._chords(pk.reshape(-1, 3), np.where(straddle[:, :, None], ends,
-                                                                 np.nan).reshape(-1, 3))
+            tau_b, _ = self._chords(
+                pk.reshape(-1, 3), np.where(straddle[:, :, None], ends, np.nan).reshape(-1, 3)
+            )
             tau_a, tau_b = tau_a.reshape(m, k), tau_b.reshape(m, k)
             with np.errstate(invalid="ignore"):
                 t_a = np.where(np.isfinite(tau_a), t0 + tau_a * (tk - t0), np.inf)
@@ -1449,8 +1654,21 @@ class DeformedSurface(Surface):
             t_right = np.stack([tk, t1, t1, t1], 2)
             p_left = np.stack([cur, pk, cur, cur], 2)
             p_right = np.stack([pk, ends, nxt, nxt], 2)
-            self._born_and_dying(o, d, t_cur, t_next, cur, nxt, partner, linked,
-                                 t_all, t_left, t_right, p_left, p_right)
+            self._born_and_dying(
+                o,
+                d,
+                t_cur,
+                t_next,
+                cur,
+                nxt,
+                partner,
+                linked,
+                t_all,
+                t_left,
+                t_right,
+                p_left,
+                p_right,
+            )
             flat = t_all.reshape(m, -1)
             first = np.argmin(flat, axis=1)
             r = np.arange(m)
@@ -1458,16 +1676,37 @@ class DeformedSurface(Surface):
             if hit.any():
                 h = np.flatnonzero(hit)
                 b, c = np.divmod(first[h], 4)
-                brackets.append((active[h], t_left[h, b, c], t_right[h, b, c],
-                                 p_left[h, b, c], p_right[h, b, c]))
+                brackets.append(
+                    (
+                        active[h],
+                        t_left[h, b, c],
+                        t_right[h, b, c],
+                        p_left[h, b, c],
+                        p_right[h, b, c],
+                    )
+                )
             keep = ~hit & (t_next < t_hi[active])
             active, t_cur, cur = active[keep], t_next[keep], nxt[keep]
         for index, tl, tr, pl, pr in brackets:
             self._refine(result, index, origins[index], directions[index], tl, tr, pl, pr)
         return result
 
-    def _born_and_dying(self, origins, directions, t_cur, t_next, cur, nxt, partner, linked,
-                        t_all, t_left, t_right, p_left, p_right):
+    def _born_and_dying(
+        self,
+        origins,
+        directions,
+        t_cur,
+        t_next,
+        cur,
+        nxt,
+        partner,
+        linked,
+        t_all,
+        t_left,
+        t_right,
+        p_left,
+        p_right,
+    ):
         """Chords of preimage branches that begin or end inside a step (written in place).
 
         Where D folds (a bend's points beyond its centre, k·r > 1, or its tails overlapping the
@@ -1482,8 +1721,10 @@ class DeformedSurface(Surface):
         partnered = np.zeros((m, k), dtype=bool)
         i, j = np.nonzero(linked)
         partnered[i, partner[i, j]] = True
-        for column, events in ((2, valid_nxt & ~partnered & ~valid_cur),
-                               (3, valid_cur & ~linked & ~valid_nxt)):
+        for column, events in (
+            (2, valid_nxt & ~partnered & ~valid_cur),
+            (3, valid_cur & ~linked & ~valid_nxt),
+        ):
             i, j = np.nonzero(events)
             if i.size == 0:
                 continue
@@ -1498,8 +1739,10 @@ class DeformedSurface(Surface):
                 ok = np.isfinite(pm).all(axis=1)
                 t_good, p_good = np.where(ok, tm, t_good), np.where(ok[:, None], pm, p_good)
                 t_bad = np.where(ok, t_bad, tm)
-                if np.all(np.abs(t_good - t_bad) <= self.relative_tolerance *
-                          np.maximum(np.abs(t_good), 1.0)):
+                if np.all(
+                    np.abs(t_good - t_bad)
+                    <= self.relative_tolerance * np.maximum(np.abs(t_good), 1.0)
+                ):
                     break
             if born:
                 starts, ends, tl, tr = p_good, nxt[i, j], t_good, t_next[i]
@@ -1561,7 +1804,7 @@ class DeformedSurface(Surface):
             for field in ("point", "normal", "uv", "part", "error"):
                 getattr(local, field)[a_rows] = getattr(hits_a, field)[in_a]
                 getattr(local, field)[b_rows] = getattr(hits_b, field)[in_b]
-            open_[rows[~(in_a | in_b)]] = False           # the curve grazes: keep the last hit
+            open_[rows[~(in_a | in_b)]] = False  # the curve grazes: keep the last hit
         result["t"][index] = tl + tau * (tr - tl)
         result["width"][index] = tr - tl
         result["local_error"][index] = local.error

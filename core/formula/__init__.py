@@ -105,7 +105,20 @@ from .parametric import ParametricFormula
 from .presets import PRESETS, Preset
 from .solids import Superellipsoid, Supertoroid
 
-__all__ = ["parse", "Formula", "FormulaError", "ImplicitFormula", "ImplicitFormulaStats",
-           "ParametricFormula", "PRESETS", "Preset", "Superellipsoid", "Supertoroid", "Enclosure",
-           "GradientEnclosure", "FUNCTIONS", "CONSTANTS",
-           "limits"]
+__all__ = [
+    "parse",
+    "Formula",
+    "FormulaError",
+    "ImplicitFormula",
+    "ImplicitFormulaStats",
+    "ParametricFormula",
+    "PRESETS",
+    "Preset",
+    "Superellipsoid",
+    "Supertoroid",
+    "Enclosure",
+    "GradientEnclosure",
+    "FUNCTIONS",
+    "CONSTANTS",
+    "limits",
+]

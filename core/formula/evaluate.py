@@ -48,6 +48,7 @@ def _log(function):
     def log(a):
         # log of 0 is NaN by the language's convention (NumPy gives -inf).
         return _nan_where(a == 0.0, function(a))
+
     return log
 
 
@@ -62,24 +63,50 @@ def _reduce(function):
         for arg in args[1:]:
             out = function(out, arg)
         return out
+
     return reduce
 
 
 #: Point implementation of every table function (NaN propagates through all of them).
 POINT_FUNCTIONS = {
-    "sin": np.sin, "cos": np.cos, "tan": np.tan, "asin": np.arcsin, "acos": np.arccos,
-    "atan": np.arctan, "atan2": np.arctan2, "sinh": np.sinh, "cosh": np.cosh, "tanh": np.tanh,
-    "exp": np.exp, "log": _log(np.log), "log2": _log(np.log2), "log10": _log(np.log10),
-    "sqrt": np.sqrt, "cbrt": np.cbrt, "abs": np.abs, "sign": np.sign,
-    "min": _reduce(np.minimum), "max": _reduce(np.maximum),
+    "sin": np.sin,
+    "cos": np.cos,
+    "tan": np.tan,
+    "asin": np.arcsin,
+    "acos": np.arccos,
+    "atan": np.arctan,
+    "atan2": np.arctan2,
+    "sinh": np.sinh,
+    "cosh": np.cosh,
+    "tanh": np.tanh,
+    "exp": np.exp,
+    "log": _log(np.log),
+    "log2": _log(np.log2),
+    "log10": _log(np.log10),
+    "sqrt": np.sqrt,
+    "cbrt": np.cbrt,
+    "abs": np.abs,
+    "sign": np.sign,
+    "min": _reduce(np.minimum),
+    "max": _reduce(np.maximum),
     "clamp": lambda a, lo, hi: np.minimum(np.maximum(a, lo), hi),
-    "hypot": _hypot, "floor": np.floor, "ceil": np.ceil, "mod": np.mod, "pow": power,
+    "hypot": _hypot,
+    "floor": np.floor,
+    "ceil": np.ceil,
+    "mod": np.mod,
+    "pow": power,
 }
 
 _BINARY = {"+": np.add, "-": np.subtract, "*": np.multiply, "/": np.divide, "^": power}
 
-_COMPARE = {"<": np.less, "<=": np.less_equal, ">": np.greater, ">=": np.greater_equal,
-            "==": np.equal, "!=": np.not_equal}
+_COMPARE = {
+    "<": np.less,
+    "<=": np.less_equal,
+    ">": np.greater,
+    ">=": np.greater_equal,
+    "==": np.equal,
+    "!=": np.not_equal,
+}
 
 
 def compare(op, a, b):
@@ -151,8 +178,24 @@ def values(program, coordinates, parameters):
 _INPLACE_BINARY = {"+": np.add, "-": np.subtract, "*": np.multiply, "/": np.divide}
 
 #: Table functions that are plain NumPy ufuncs of one argument (safe to write in place).
-_INPLACE_UNARY = {"sin", "cos", "tan", "asin", "acos", "atan", "sinh", "cosh", "tanh", "exp",
-                  "sqrt", "cbrt", "abs", "sign", "floor", "ceil"}
+_INPLACE_UNARY = {
+    "sin",
+    "cos",
+    "tan",
+    "asin",
+    "acos",
+    "atan",
+    "sinh",
+    "cosh",
+    "tanh",
+    "exp",
+    "sqrt",
+    "cbrt",
+    "abs",
+    "sign",
+    "floor",
+    "ceil",
+}
 
 
 def _apply(ufunc, args):
@@ -160,8 +203,12 @@ def _apply(ufunc, args):
     values = [a[0] for a in args]
     shape = np.broadcast_shapes(*[np.shape(v) for v in values])
     for value, owned in args:
-        if owned and isinstance(value, np.ndarray) and value.shape == shape \
-                and value.dtype == np.float64:
+        if (
+            owned
+            and isinstance(value, np.ndarray)
+            and value.shape == shape
+            and value.dtype == np.float64
+        ):
             return ufunc(*values, out=value), True
     return ufunc(*values), True
 
@@ -233,15 +280,19 @@ class _Rules:
 
     def binary(self, a, b, v, ga, gb, gaa, gab, gbb):
         """g(a, b) from its partials; terms of a structurally constant argument vanish."""
-        d = _sum(_scale(ga, a.d) if a.d is not None else None,
-                 _scale(gb, b.d) if b.d is not None else None)
+        d = _sum(
+            _scale(ga, a.d) if a.d is not None else None,
+            _scale(gb, b.d) if b.d is not None else None,
+        )
         h = None
         if self.second:
-            h = _sum(_scale(ga, a.h) if a.d is not None else None,
-                     _scale(gb, b.h) if b.d is not None else None,
-                     _scale(gaa, _outer(a.d, a.d)) if a.d is not None else None,
-                     _scale(gab, _symmetric_outer(a.d, b.d)),
-                     _scale(gbb, _outer(b.d, b.d)) if b.d is not None else None)
+            h = _sum(
+                _scale(ga, a.h) if a.d is not None else None,
+                _scale(gb, b.h) if b.d is not None else None,
+                _scale(gaa, _outer(a.d, a.d)) if a.d is not None else None,
+                _scale(gab, _symmetric_outer(a.d, b.d)),
+                _scale(gbb, _outer(b.d, b.d)) if b.d is not None else None,
+            )
         return Jet(v, d, h)
 
     # --- arithmetic ------------------------------------------------------------------------
@@ -267,8 +318,9 @@ class _Rules:
         d = _scale(1.0 / b.v, _sum(a.d, _scale(-q, b.d)))
         h = None
         if self.second:
-            h = _scale(1.0 / b.v, _sum(a.h, _scale(-q, b.h),
-                                       _scale(-1.0, _symmetric_outer(d, b.d))))
+            h = _scale(
+                1.0 / b.v, _sum(a.h, _scale(-q, b.h), _scale(-1.0, _symmetric_outer(d, b.d)))
+            )
         return Jet(q, d, h)
 
     def pow(self, a, b):
@@ -309,12 +361,15 @@ class _Rules:
     # --- choices ---------------------------------------------------------------------------
     def where(self, mask, a, b, v):
         """Jet of ``a`` where mask holds, else ``b``, with value ``v``."""
+
         def pick(x, y):
             if x is None and y is None:
                 return None
             x, y = x or {}, y or {}
-            return {key: np.where(mask, x.get(key, 0.0), y.get(key, 0.0))
-                    for key in set(x) | set(y)}
+            return {
+                key: np.where(mask, x.get(key, 0.0), y.get(key, 0.0)) for key in set(x) | set(y)
+            }
+
         return Jet(v, pick(a.d, b.d), pick(a.h, b.h))
 
     def minimum(self, a, b):
@@ -354,8 +409,16 @@ class _Rules:
             # atan2(y=a, x=b): ∂/∂a = b/r², ∂/∂b = −a/r².
             r2 = x * x + y * y
             r4 = r2 * r2
-            return self.binary(a, b, np.arctan2(x, y), y / r2, -x / r2,
-                               -2.0 * x * y / r4, (x * x - y * y) / r4, 2.0 * x * y / r4)
+            return self.binary(
+                a,
+                b,
+                np.arctan2(x, y),
+                y / r2,
+                -x / r2,
+                -2.0 * x * y / r4,
+                (x * x - y * y) / r4,
+                2.0 * x * y / r4,
+            )
         if name == "hypot":
             r = _hypot(x, y)
             r3 = r * r * r
@@ -382,7 +445,7 @@ _UNARY_RULES = {
     "log2": lambda x: (1.0 / (x * LN2), -1.0 / (x * x * LN2)),
     "log10": lambda x: (1.0 / (x * LN10), -1.0 / (x * x * LN10)),
     "sqrt": lambda x: (lambda s: (0.5 / s, -0.25 / (x * s)))(np.sqrt(x)),
-    "cbrt": lambda x: (lambda c: (1.0 / (3.0 * c * c), -2.0 / (9.0 * c ** 5)))(np.cbrt(x)),
+    "cbrt": lambda x: (lambda c: (1.0 / (3.0 * c * c), -2.0 / (9.0 * c**5)))(np.cbrt(x)),
     "abs": lambda x: (np.sign(x), 0.0 * x),
 }
 
@@ -422,9 +485,17 @@ def jets(program, coordinates, parameters, order):
                 b = stack.pop()
                 a = stack.pop()
                 op = node.op
-                stack.append(rules.add(a, b) if op == "+" else rules.sub(a, b) if op == "-"
-                             else rules.mul(a, b) if op == "*" else rules.div(a, b)
-                             if op == "/" else rules.pow(a, b))
+                stack.append(
+                    rules.add(a, b)
+                    if op == "+"
+                    else rules.sub(a, b)
+                    if op == "-"
+                    else rules.mul(a, b)
+                    if op == "*"
+                    else rules.div(a, b)
+                    if op == "/"
+                    else rules.pow(a, b)
+                )
             elif isinstance(node, Compare):
                 b = stack.pop()
                 stack.append(Jet(compare(node.op, stack.pop().v, b.v)))

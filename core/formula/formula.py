@@ -23,8 +23,11 @@ GradientEnclosure = namedtuple("GradientEnclosure", ["value", "lo", "hi"])
 
 def _check_parameter(name, value):
     check_name(name, "parameter name")
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or \
-            not math.isfinite(float(value)):
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, numbers.Real)
+        or not math.isfinite(float(value))
+    ):
         raise ValueError(f"parameters[{name!r}] must be a finite real number, got {value!r}")
     return float(value)
 
@@ -68,15 +71,18 @@ class Formula:
         object.__setattr__(self, "parameters", types.MappingProxyType(dict(parameters)))
         program = tuple(postorder(tree))
         object.__setattr__(self, "_program", program)
-        object.__setattr__(self, "uses", frozenset(node.name for node in program
-                                                   if isinstance(node, Variable)))
+        object.__setattr__(
+            self, "uses", frozenset(node.name for node in program if isinstance(node, Variable))
+        )
 
     def __setattr__(self, name, value):
         raise AttributeError("Formula is immutable; use with_parameters")
 
     def __repr__(self):
-        return f"Formula({self.text!r}, variables={self.variables}, " \
-               f"parameters={dict(self.parameters)})"
+        return (
+            f"Formula({self.text!r}, variables={self.variables}, "
+            f"parameters={dict(self.parameters)})"
+        )
 
     def with_parameters(self, **values):
         """The same formula with some parameter values replaced.
@@ -98,30 +104,41 @@ class Formula:
         updated = dict(self.parameters)
         for name, value in values.items():
             if name not in updated:
-                raise ValueError(f"parameters: {name!r} is not a parameter of this formula "
-                                 f"(its parameters are {', '.join(updated) or 'none'})")
+                raise ValueError(
+                    f"parameters: {name!r} is not a parameter of this formula "
+                    f"(its parameters are {', '.join(updated) or 'none'})"
+                )
             updated[name] = _check_parameter(name, value)
         return Formula(self.text, self.tree, self.node_count, self.variables, updated)
 
     # --- inputs ----------------------------------------------------------------------------
     def _coordinates(self, coordinates):
         if len(coordinates) != len(self.variables):
-            raise ValueError(f"expected {len(self.variables)} coordinate arrays "
-                             f"({', '.join(self.variables)}), got {len(coordinates)}")
-        arrays = [_as_float_array(c, name)
-                  for c, name in zip(coordinates, self.variables, strict=True)]
+            raise ValueError(
+                f"expected {len(self.variables)} coordinate arrays "
+                f"({', '.join(self.variables)}), got {len(coordinates)}"
+            )
+        arrays = [
+            _as_float_array(c, name) for c, name in zip(coordinates, self.variables, strict=True)
+        ]
         try:
             shape = np.broadcast_shapes(*[a.shape for a in arrays])
         except ValueError:
-            raise ValueError("coordinate arrays " + ", ".join(
-                f"{name} {a.shape}" for name, a in zip(self.variables, arrays, strict=True))
-                + " do not broadcast together") from None
+            raise ValueError(
+                "coordinate arrays "
+                + ", ".join(
+                    f"{name} {a.shape}" for name, a in zip(self.variables, arrays, strict=True)
+                )
+                + " do not broadcast together"
+            ) from None
         return [np.broadcast_to(a, shape) for a in arrays], shape
 
     def _boxes(self, boxes):
         if len(boxes) != len(self.variables):
-            raise ValueError(f"expected {len(self.variables)} (lo, hi) boxes "
-                             f"({', '.join(self.variables)}), got {len(boxes)}")
+            raise ValueError(
+                f"expected {len(self.variables)} (lo, hi) boxes "
+                f"({', '.join(self.variables)}), got {len(boxes)}"
+            )
         arrays = []
         for box, name in zip(boxes, self.variables, strict=True):
             if len(box) != 2:
@@ -139,8 +156,10 @@ class Formula:
             bad = np.isnan(lo) | np.isnan(hi) | (lo > hi) | (lo == np.inf) | (hi == -np.inf)
             if bad.any():
                 rows = np.argwhere(bad)[:5].tolist()
-                raise ValueError(f"the box of {name} must have lo <= hi, no NaN, and contain "
-                                 f"a real number; bad at index {rows}")
+                raise ValueError(
+                    f"the box of {name} must have lo <= hi, no NaN, and contain "
+                    f"a real number; bad at index {rows}"
+                )
             pairs.append((lo, hi))
         return pairs, shape
 
@@ -160,9 +179,14 @@ class Formula:
         """
         arrays, shape = self._coordinates(coordinates)
         out = evaluate.values(self._program, arrays, self.parameters)
-        if isinstance(out, np.ndarray) and out.shape == shape and out.dtype == np.float64 \
-                and out.flags.owndata and not any(out is a for a in arrays):
-            return out                      # a fresh result array: no copy needed
+        if (
+            isinstance(out, np.ndarray)
+            and out.shape == shape
+            and out.dtype == np.float64
+            and out.flags.owndata
+            and not any(out is a for a in arrays)
+        ):
+            return out  # a fresh result array: no copy needed
         return np.array(np.broadcast_to(out, shape), dtype=np.float64)
 
     __call__ = values
@@ -241,7 +265,6 @@ class Formula:
         hi = np.array(np.broadcast_to(result.hi, shape), dtype=np.float64)
         undefined = np.array(np.broadcast_to(result.undefined, shape), dtype=bool)
         return Enclosure(lo, hi, undefined | np.isnan(lo))
-
 
     def interval_gradient(self, *boxes):
         """Guaranteed enclosures of F and of its first partials over boxes.

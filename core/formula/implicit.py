@@ -94,15 +94,22 @@ from .formula import Formula, parse
 VARIABLES = ("x", "y", "z")
 
 #: Per-ray outcomes in ``ImplicitFormulaStats.status``.
-MISS = 0              #: every part of the ray in the box was proven free of roots
-CERTIFIED = 1         #: hit at a root proven unique in its leaf by interval Newton
-SIGN_CHANGE = 2       #: hit at a proven crossing: F defined, of opposite signs at the leaf's ends
-UNRESOLVED = 3        #: hit at a leaf holding 0 without proof (double root, NaN edge)
-LIMITED_HIT = 4       #: round limit reached; hit at a proven root, nearer segments unresolved
-LIMITED_MISS = 5      #: round limit reached with no proven root: reported as a miss
-DISMISSED = 6         #: no root proven; the last leaf holding 0 was dismissed (see _resolve)
-STATUS_NAMES = ("miss", "certified", "sign_change", "unresolved", "limited_hit", "limited_miss",
-                "dismissed")
+MISS = 0  #: every part of the ray in the box was proven free of roots
+CERTIFIED = 1  #: hit at a root proven unique in its leaf by interval Newton
+SIGN_CHANGE = 2  #: hit at a proven crossing: F defined, of opposite signs at the leaf's ends
+UNRESOLVED = 3  #: hit at a leaf holding 0 without proof (double root, NaN edge)
+LIMITED_HIT = 4  #: round limit reached; hit at a proven root, nearer segments unresolved
+LIMITED_MISS = 5  #: round limit reached with no proven root: reported as a miss
+DISMISSED = 6  #: no root proven; the last leaf holding 0 was dismissed (see _resolve)
+STATUS_NAMES = (
+    "miss",
+    "certified",
+    "sign_change",
+    "unresolved",
+    "limited_hit",
+    "limited_miss",
+    "dismissed",
+)
 
 
 @dataclass
@@ -146,14 +153,17 @@ class ImplicitFormulaStats:
 def _as_formula(expression, parameters):
     if isinstance(expression, Formula):
         if expression.variables != VARIABLES:
-            raise ValueError(f"expression must be a formula of the variables x, y, z, got one "
-                             f"of {', '.join(expression.variables)}")
+            raise ValueError(
+                f"expression must be a formula of the variables x, y, z, got one "
+                f"of {', '.join(expression.variables)}"
+            )
         if parameters:
             expression = expression.with_parameters(**dict(parameters))
         return expression
     if not isinstance(expression, str):
-        raise ValueError(f"expression must be a formula text or a Formula, "
-                         f"got {type(expression).__name__}")
+        raise ValueError(
+            f"expression must be a formula text or a Formula, got {type(expression).__name__}"
+        )
     if parameters is not None and not hasattr(parameters, "items"):
         raise ValueError(f"parameters must be a mapping of names to numbers, got {parameters!r}")
     return parse(expression, VARIABLES, parameters)
@@ -167,13 +177,15 @@ def _as_bounds(bounds):
     except (TypeError, ValueError):
         raise ValueError(f"bounds must be a pair (lo, hi) of 3-vectors, got {bounds!r}") from None
     if lo.shape != (3,) or hi.shape != (3,):
-        raise ValueError(f"bounds must be a pair (lo, hi) of 3-vectors, got shapes "
-                         f"{lo.shape} and {hi.shape}")
+        raise ValueError(
+            f"bounds must be a pair (lo, hi) of 3-vectors, got shapes {lo.shape} and {hi.shape}"
+        )
     if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
         raise ValueError(f"bounds must be finite, got lo={lo.tolist()}, hi={hi.tolist()}")
     if not (lo < hi).all():
-        raise ValueError(f"bounds must have lo < hi on every axis, got lo={lo.tolist()}, "
-                         f"hi={hi.tolist()}")
+        raise ValueError(
+            f"bounds must have lo < hi on every axis, got lo={lo.tolist()}, hi={hi.tolist()}"
+        )
     with np.errstate(over="ignore"):
         diagonal = float(np.linalg.norm(hi - lo))
     if not np.isfinite(diagonal):
@@ -211,30 +223,47 @@ class ImplicitFormula(Surface):
     parts = ("surface",)
     cheap_nearest_t = False
 
-    def __init__(self, expression, bounds=((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0)), parameters=None,
-                 *, relative_tolerance=IMPLICIT_FORMULA_RELATIVE_TOLERANCE,
-                 max_rounds=IMPLICIT_FORMULA_MAX_ROUNDS):
+    def __init__(
+        self,
+        expression,
+        bounds=((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0)),
+        parameters=None,
+        *,
+        relative_tolerance=IMPLICIT_FORMULA_RELATIVE_TOLERANCE,
+        max_rounds=IMPLICIT_FORMULA_MAX_ROUNDS,
+    ):
         self.formula = _as_formula(expression, parameters)
         self.lo, self.hi = _as_bounds(bounds)
         self.diagonal = float(np.linalg.norm(self.hi - self.lo))
-        if isinstance(relative_tolerance, bool) or not isinstance(
-                relative_tolerance, (int, float, np.integer, np.floating)) or not (
-                IMPLICIT_FORMULA_MIN_RELATIVE_TOLERANCE <= relative_tolerance
-                <= IMPLICIT_FORMULA_MAX_RELATIVE_TOLERANCE):
-            raise ValueError(f"relative_tolerance must be a number from "
-                             f"{IMPLICIT_FORMULA_MIN_RELATIVE_TOLERANCE} to "
-                             f"{IMPLICIT_FORMULA_MAX_RELATIVE_TOLERANCE}, "
-                             f"got {relative_tolerance!r}")
+        if (
+            isinstance(relative_tolerance, bool)
+            or not isinstance(relative_tolerance, (int, float, np.integer, np.floating))
+            or not (
+                IMPLICIT_FORMULA_MIN_RELATIVE_TOLERANCE
+                <= relative_tolerance
+                <= IMPLICIT_FORMULA_MAX_RELATIVE_TOLERANCE
+            )
+        ):
+            raise ValueError(
+                f"relative_tolerance must be a number from "
+                f"{IMPLICIT_FORMULA_MIN_RELATIVE_TOLERANCE} to "
+                f"{IMPLICIT_FORMULA_MAX_RELATIVE_TOLERANCE}, "
+                f"got {relative_tolerance!r}"
+            )
         self.relative_tolerance = float(relative_tolerance)
-        whole = (isinstance(max_rounds, (int, np.integer)) and not isinstance(max_rounds, bool))
+        whole = isinstance(max_rounds, (int, np.integer)) and not isinstance(max_rounds, bool)
         if not whole or not 1 <= max_rounds <= IMPLICIT_FORMULA_MAX_ROUNDS_LIMIT:
-            raise ValueError(f"max_rounds must be an integer from 1 to "
-                             f"{IMPLICIT_FORMULA_MAX_ROUNDS_LIMIT}, got {max_rounds!r}")
+            raise ValueError(
+                f"max_rounds must be an integer from 1 to "
+                f"{IMPLICIT_FORMULA_MAX_ROUNDS_LIMIT}, got {max_rounds!r}"
+            )
         self.max_rounds = int(max_rounds)
 
     def __repr__(self):
-        return (f"ImplicitFormula({self.formula.text!r}, bounds=({self.lo.tolist()}, "
-                f"{self.hi.tolist()}), parameters={dict(self.formula.parameters)})")
+        return (
+            f"ImplicitFormula({self.formula.text!r}, bounds=({self.lo.tolist()}, "
+            f"{self.hi.tolist()}), parameters={dict(self.formula.parameters)})"
+        )
 
     @property
     def expression(self):
@@ -248,9 +277,12 @@ class ImplicitFormula(Surface):
 
     def with_parameters(self, **values):
         """The same surface with some parameter values replaced (no re-parse)."""
-        return ImplicitFormula(self.formula.with_parameters(**values), (self.lo, self.hi),
-                               relative_tolerance=self.relative_tolerance,
-                               max_rounds=self.max_rounds)
+        return ImplicitFormula(
+            self.formula.with_parameters(**values),
+            (self.lo, self.hi),
+            relative_tolerance=self.relative_tolerance,
+            max_rounds=self.max_rounds,
+        )
 
     # -- the interface -------------------------------------------------------------------------
     def bounds(self):
@@ -317,8 +349,13 @@ class ImplicitFormula(Surface):
         with np.errstate(all="ignore"):
             for start in range(0, len(rays), IMPLICIT_FORMULA_BLOCK_RAYS):
                 stop = min(start + IMPLICIT_FORMULA_BLOCK_RAYS, len(rays))
-                result = self._resolve(rays.origins[start:stop], rays.directions[start:stop],
-                                       rays.t_min[start:stop], rays.t_max[start:stop], True)
+                result = self._resolve(
+                    rays.origins[start:stop],
+                    rays.directions[start:stop],
+                    rays.t_min[start:stop],
+                    rays.t_max[start:stop],
+                    True,
+                )
                 out[start:stop] = result[5]
         return out
 
@@ -328,19 +365,24 @@ class ImplicitFormula(Surface):
         if rows is not None:
             rest = np.setdiff1d(np.arange(count), rows)
             hits = Hits.misses(count)
-            for subset, sub_rays, back in ((rest, rays.subset(rest), None),
-                                           (rows, rescaled.rays, rescaled)):
+            for subset, sub_rays, back in (
+                (rest, rays.subset(rest), None),
+                (rows, rescaled.rays, rescaled),
+            ):
                 sub_stats = None if stats is None else self._new_stats(sub_rays)
-                found = self._intersect(Rays._trusted(sub_rays.origins, sub_rays.directions,
-                                                      sub_rays.t_min, sub_rays.t_max, True),
-                                        fields, sub_stats)
+                found = self._intersect(
+                    Rays._trusted(
+                        sub_rays.origins, sub_rays.directions, sub_rays.t_min, sub_rays.t_max, True
+                    ),
+                    fields,
+                    sub_stats,
+                )
                 hits.put(subset, found if back is None else back.hits(found))
                 if stats is not None:
                     _merge_stats(stats, sub_stats, subset)
                     if back is not None:
                         # A hit lost in mapping back (t beyond float64) is no hit.
-                        lost = np.isin(stats.status[subset], _HIT_STATUSES) & \
-                            ~hits.hit[subset]
+                        lost = np.isin(stats.status[subset], _HIT_STATUSES) & ~hits.hit[subset]
                         stats.status[subset[lost]] = MISS
             return hits
         hits = Hits.misses(count)
@@ -356,7 +398,8 @@ class ImplicitFormula(Surface):
         d = rays.directions[start:stop]
         t_max = rays.t_max[start:stop]
         lo, hi, certified, status, rounds, _, counts = self._resolve(
-            o, d, rays.t_min[start:stop], t_max, False)
+            o, d, rays.t_min[start:stop], t_max, False
+        )
         rows = np.flatnonzero(np.isin(status, _HIT_STATUSES))
         if stats is not None:
             stats.rounds += rounds
@@ -375,10 +418,12 @@ class ImplicitFormula(Surface):
         widened = status == UNRESOLVED
         if widened.any():
             # An unproven leaf: widen it over the band where F cannot be told from 0.
-            clip_lo, clip_hi = self._clip(o[widened], d[widened], rays.t_min[start:stop][rows][
-                widened], t_max[rows][widened])
-            band_hi, proven = self._band(o[widened], d[widened], lo[widened], hi[widened],
-                                         clip_lo, clip_hi)
+            clip_lo, clip_hi = self._clip(
+                o[widened], d[widened], rays.t_min[start:stop][rows][widened], t_max[rows][widened]
+            )
+            band_hi, proven = self._band(
+                o[widened], d[widened], lo[widened], hi[widened], clip_lo, clip_hi
+            )
             hi[widened] = band_hi
             # A crossing proven across the band is a sign-change hit (bracket [lo, band_hi]).
             changed = np.flatnonzero(widened)[proven]
@@ -392,16 +437,24 @@ class ImplicitFormula(Surface):
         keep = t < t_max[rows]
         if stats is not None and not keep.all():
             # A polished root at t_max exactly is outside [t_min, t_max): no hit.
-            for code, name in ((CERTIFIED, "certified"), (SIGN_CHANGE, "sign_changes"),
-                               (UNRESOLVED, "unresolved"), (LIMITED_HIT, None)):
+            for code, name in (
+                (CERTIFIED, "certified"),
+                (SIGN_CHANGE, "sign_changes"),
+                (UNRESOLVED, "unresolved"),
+                (LIMITED_HIT, None),
+            ):
                 if name is not None:
-                    setattr(stats, name, getattr(stats, name)
-                            - int((status[~keep] == code).sum()))
-            stats.status[start + rows[~keep]] = np.where(status[~keep] == LIMITED_HIT,
-                                                         LIMITED_MISS, MISS)
+                    setattr(stats, name, getattr(stats, name) - int((status[~keep] == code).sum()))
+            stats.status[start + rows[~keep]] = np.where(
+                status[~keep] == LIMITED_HIT, LIMITED_MISS, MISS
+            )
         rows, o, d, t = rows[keep], o[keep], d[keep], t[keep]
-        bracket_lo, bracket_hi, grad, crossing = (bracket_lo[keep], bracket_hi[keep],
-                                                  grad[keep], crossing[keep])
+        bracket_lo, bracket_hi, grad, crossing = (
+            bracket_lo[keep],
+            bracket_hi[keep],
+            grad[keep],
+            crossing[keep],
+        )
         out = start + rows
         hits.t[out] = t
         hits.part[out] = 0
@@ -413,8 +466,9 @@ class ImplicitFormula(Surface):
             # Across a possible jump of F (floor, sign, a switch of select: the partials of
             # the bracket are unbounded) ∇F is not the normal of the crossing: use ±d̂.
             box_lo, box_hi = self._boxes(o, d, bracket_lo, bracket_hi)
-            slopes = self.formula.interval_gradient(*((box_lo[:, i], box_hi[:, i])
-                                                      for i in range(3)))
+            slopes = self.formula.interval_gradient(
+                *((box_lo[:, i], box_hi[:, i]) for i in range(3))
+            )
             jump = ~(np.isfinite(slopes.lo) & np.isfinite(slopes.hi)).all(axis=1)
             grad = np.where(jump[:, None], np.nan, grad)
             hits.normal[out] = _normals(grad, d, crossing)
@@ -422,7 +476,8 @@ class ImplicitFormula(Surface):
             speed = np.linalg.norm(d, axis=1)
             reach = np.maximum(t - bracket_lo, bracket_hi - t) * speed
             rounding = gamma(POINT_ROUNDINGS) * np.linalg.norm(
-                np.abs(o) + np.abs(t)[:, None] * np.abs(d), axis=1)
+                np.abs(o) + np.abs(t)[:, None] * np.abs(d), axis=1
+            )
             hits.error[out] = reach + rounding
 
     # -- root isolation ------------------------------------------------------------------------
@@ -456,7 +511,8 @@ class ImplicitFormula(Surface):
         a = o + t0[:, None] * d
         b = o + t1[:, None] * d
         slack = gamma(POINT_ROUNDINGS) * (
-            np.abs(o) + np.maximum(np.abs(t0), np.abs(t1))[:, None] * np.abs(d))
+            np.abs(o) + np.maximum(np.abs(t0), np.abs(t1))[:, None] * np.abs(d)
+        )
         return np.minimum(a, b) - slack, np.maximum(a, b) + slack
 
     def _point_enclosure(self, o, d, t):
@@ -488,18 +544,21 @@ class ImplicitFormula(Surface):
         As ``_isolate``, with ``counts = (segments, newton_steps, dismissed)``.
         """
         lo, hi, certified, status, rounds, occluded, counts = self._isolate(
-            o, d, t_min, t_max, any_hit)
+            o, d, t_min, t_max, any_hit
+        )
         segments, newton_steps = counts
         dismissed_count = 0
         for _ in range(IMPLICIT_FORMULA_MAX_RESTARTS):
             rows = np.flatnonzero((status == UNRESOLVED) & occluded)
             if rows.size == 0:
                 break
-            samples = lo[rows, None] + (hi - lo)[rows, None] * np.linspace(
-                0.0, 1.0, IMPLICIT_FORMULA_DISMISS_SAMPLES)[None, :]
+            samples = (
+                lo[rows, None]
+                + (hi - lo)[rows, None]
+                * np.linspace(0.0, 1.0, IMPLICIT_FORMULA_DISMISS_SAMPLES)[None, :]
+            )
             repeat = np.repeat(rows, IMPLICIT_FORMULA_DISMISS_SAMPLES)
-            signs = self._signs(o[repeat], d[repeat], samples.reshape(-1))[0].reshape(
-                rows.size, -1)
+            signs = self._signs(o[repeat], d[repeat], samples.reshape(-1))[0].reshape(rows.size, -1)
             box_lo, box_hi = self._boxes(o[rows], d[rows], lo[rows], hi[rows])
             leaf = self.formula.interval(*((box_lo[:, i], box_hi[:, i]) for i in range(3)))
             unbounded = ~(np.isfinite(leaf.lo) & np.isfinite(leaf.hi))
@@ -507,13 +566,13 @@ class ImplicitFormula(Surface):
             # one more may stay unproven; every proven sample must agree.
             proven = (signs != 0).sum(axis=1)
             agree = (signs >= 0).all(axis=1) | (signs <= 0).all(axis=1)
-            dismiss = rows[unbounded & agree
-                           & (proven >= IMPLICIT_FORMULA_DISMISS_SAMPLES - 2)]
+            dismiss = rows[unbounded & agree & (proven >= IMPLICIT_FORMULA_DISMISS_SAMPLES - 2)]
             if dismiss.size == 0:
                 break
             dismissed_count += dismiss.size
-            again = self._isolate(o[dismiss], d[dismiss], np.nextafter(hi[dismiss], np.inf),
-                                  t_max[dismiss], any_hit)
+            again = self._isolate(
+                o[dismiss], d[dismiss], np.nextafter(hi[dismiss], np.inf), t_max[dismiss], any_hit
+            )
             lo[dismiss], hi[dismiss], certified[dismiss], status[dismiss] = again[:4]
             occluded[dismiss] = again[5]
             rounds += again[4]
@@ -521,8 +580,15 @@ class ImplicitFormula(Surface):
             newton_steps += again[6][1]
             status[dismiss[status[dismiss] == MISS]] = DISMISSED
         # Out of restarts, what is still an unresolved leaf stays one (reported, flagged).
-        return lo, hi, certified, status, rounds, occluded, (segments, newton_steps,
-                                                             dismissed_count)
+        return (
+            lo,
+            hi,
+            certified,
+            status,
+            rounds,
+            occluded,
+            (segments, newton_steps, dismissed_count),
+        )
 
     def _isolate(self, o, d, t_min, t_max, any_hit):
         """Isolate the nearest root of each ray of a block.
@@ -561,9 +627,9 @@ class ImplicitFormula(Surface):
         s_t0, s_t1 = t0[alive], t1[alive]
         s0, _ = self._signs(o[alive], d[alive], s_t0)
         s1, _ = self._signs(o[alive], d[alive], s_t1)
-        defined = np.zeros(alive.size, dtype=bool)     # F proven defined on the segment
-        certified = np.zeros(alive.size, dtype=bool)   # a unique root proven in the segment
-        leaf = np.zeros(alive.size, dtype=bool)        # narrower than the target, holds 0
+        defined = np.zeros(alive.size, dtype=bool)  # F proven defined on the segment
+        certified = np.zeros(alive.size, dtype=bool)  # a unique root proven in the segment
+        leaf = np.zeros(alive.size, dtype=bool)  # narrower than the target, holds 0
         segments = newton_steps = 0
         rounds = 0
         del speed
@@ -572,7 +638,8 @@ class ImplicitFormula(Surface):
             # Step 1: order the frontier by ray, then t0; rank segments within their ray.
             order = np.lexsort((s_t0, ray))
             ray, s_t0, s_t1, s0, s1, defined, certified, leaf = (
-                a[order] for a in (ray, s_t0, s_t1, s0, s1, defined, certified, leaf))
+                a[order] for a in (ray, s_t0, s_t1, s0, s1, defined, certified, leaf)
+            )
             first = np.r_[True, ray[1:] != ray[:-1]]
             group_start = np.maximum.accumulate(np.where(first, np.arange(ray.size), 0))
             rank = np.arange(ray.size) - group_start
@@ -585,15 +652,19 @@ class ImplicitFormula(Surface):
             r = ray[done_here]
             result_lo[r], result_hi[r] = s_t0[done_here], s_t1[done_here]
             result_certified[r] = certified[done_here]
-            status[r] = np.where(certified[done_here], CERTIFIED,
-                                 np.where(proven[done_here], SIGN_CHANGE, UNRESOLVED))
+            status[r] = np.where(
+                certified[done_here],
+                CERTIFIED,
+                np.where(proven[done_here], SIGN_CHANGE, UNRESOLVED),
+            )
             occluded[r] = True
             if any_hit:
                 occluded[ray[proven]] = True
                 finished[ray[proven]] = True
             keep = ~finished[ray]
             ray, s_t0, s_t1, s0, s1, defined, certified, leaf, rank = (
-                a[keep] for a in (ray, s_t0, s_t1, s0, s1, defined, certified, leaf, rank))
+                a[keep] for a in (ray, s_t0, s_t1, s0, s1, defined, certified, leaf, rank)
+            )
             # Step 3: evaluate the nearest few open segments of every ray.
             active = ~leaf & (rank < IMPLICIT_FORMULA_SEGMENTS_PER_RAY)
             idle = ~active
@@ -607,7 +678,8 @@ class ImplicitFormula(Surface):
             segments += a_ray.size
             box_lo, box_hi = self._boxes(oo, dd, a_t0, a_t1)
             enclosure = self.formula.interval_gradient(
-                *((box_lo[:, i], box_hi[:, i]) for i in range(3)))
+                *((box_lo[:, i], box_hi[:, i]) for i in range(3))
+            )
             value = enclosure.value
             empty = (value.lo > 0.0) | (value.hi < 0.0) | np.isnan(value.lo)
             a_defined = ~value.undefined
@@ -634,23 +706,33 @@ class ImplicitFormula(Surface):
             # is defined: second order in the width, where the natural enclosure over the
             # segment's axis box overestimates to first order (a ray near tangency).
             centred = ~g_m.undefined & np.isfinite(d_lo) & np.isfinite(d_hi)
-            spread = np.stack([d_lo * (a_t0 - m), d_lo * (a_t1 - m),
-                               d_hi * (a_t0 - m), d_hi * (a_t1 - m)])
+            spread = np.stack(
+                [d_lo * (a_t0 - m), d_lo * (a_t1 - m), d_hi * (a_t0 - m), d_hi * (a_t1 - m)]
+            )
             spread_lo, spread_hi = spread.min(axis=0), spread.max(axis=0)
             rounding = gamma(IMPLICIT_FORMULA_NEWTON_ROUNDINGS) * (
-                np.abs(spread_lo) + np.abs(spread_hi) + np.abs(g_m.lo) + np.abs(g_m.hi))
+                np.abs(spread_lo) + np.abs(spread_hi) + np.abs(g_m.lo) + np.abs(g_m.hi)
+            )
             mv_lo = g_m.lo + spread_lo - rounding
             mv_hi = g_m.hi + spread_hi + rounding
             empty |= centred & ((mv_lo > 0.0) | (mv_hi < 0.0))
-            newton = (~empty & a_defined & ~g_m.undefined & np.isfinite(g_m.lo)
-                      & np.isfinite(g_m.hi) & np.isfinite(d_lo) & np.isfinite(d_hi)
-                      & ((d_lo > 0.0) | (d_hi < 0.0)))
+            newton = (
+                ~empty
+                & a_defined
+                & ~g_m.undefined
+                & np.isfinite(g_m.lo)
+                & np.isfinite(g_m.hi)
+                & np.isfinite(d_lo)
+                & np.isfinite(d_hi)
+                & ((d_lo > 0.0) | (d_hi < 0.0))
+            )
             newton_steps += int(newton.sum())
             # Step 4: interval Newton N = m − G(m)/D on the monotone segments.
             quotients = np.stack([g_m.lo / d_lo, g_m.lo / d_hi, g_m.hi / d_lo, g_m.hi / d_hi])
             q_lo, q_hi = quotients.min(axis=0), quotients.max(axis=0)
             slack = gamma(IMPLICIT_FORMULA_NEWTON_ROUNDINGS) * (
-                np.abs(m) + np.maximum(np.abs(q_lo), np.abs(q_hi)))
+                np.abs(m) + np.maximum(np.abs(q_lo), np.abs(q_hi))
+            )
             n_lo = m - q_hi - slack
             n_hi = m - q_lo + slack
             c_lo = np.where(newton, np.maximum(a_t0, n_lo), a_t0)
@@ -670,8 +752,11 @@ class ImplicitFormula(Surface):
             leaf_now = narrow & ((a_t1 - a_t0) <= np.maximum(target[a_ray], floor))
             # Step 5: split what is still wide: Newton's kept part where it contracted too
             # little, the whole segment where there was no Newton step.
-            split = ~empty & ~narrow & (~newton | (width > IMPLICIT_FORMULA_NEWTON_CONTRACTION
-                                                   * (a_t1 - a_t0)))
+            split = (
+                ~empty
+                & ~narrow
+                & (~newton | (width > IMPLICIT_FORMULA_NEWTON_CONTRACTION * (a_t1 - a_t0)))
+            )
             whole = ~empty & ~split
             mid = np.where(newton, 0.5 * (c_lo + c_hi), m)
             mid = np.where((mid > c_lo) & (mid < c_hi), mid, c_lo + 0.5 * width)
@@ -685,27 +770,49 @@ class ImplicitFormula(Surface):
                 (split, c_lo, mid, c_s0, s_mid, np.zeros_like(split), None),
                 (split, mid, c_hi, s_mid, c_s1, np.zeros_like(split), None),
             ]
-            pieces = [(ray[idle], s_t0[idle], s_t1[idle], s0[idle], s1[idle], defined[idle],
-                       certified[idle], leaf[idle])]
+            pieces = [
+                (
+                    ray[idle],
+                    s_t0[idle],
+                    s_t1[idle],
+                    s0[idle],
+                    s1[idle],
+                    defined[idle],
+                    certified[idle],
+                    leaf[idle],
+                )
+            ]
             for select, c0, c1, e0, e1, cert, is_leaf in parts:
                 if not select.any():
                     continue
                 if is_leaf is None:
                     # A narrow half of a split is left open: its own enclosure decides it.
                     is_leaf = np.zeros(select.size, dtype=bool)
-                pieces.append((a_ray[select], c0[select], c1[select], e0[select], e1[select],
-                               a_defined[select], cert[select], is_leaf[select]))
+                pieces.append(
+                    (
+                        a_ray[select],
+                        c0[select],
+                        c1[select],
+                        e0[select],
+                        e1[select],
+                        a_defined[select],
+                        cert[select],
+                        is_leaf[select],
+                    )
+                )
             ray, s_t0, s_t1, s0, s1, defined, certified, leaf = (
-                np.concatenate(column) for column in zip(*pieces, strict=True))
+                np.concatenate(column) for column in zip(*pieces, strict=True)
+            )
             # Step 6: prune every segment beyond a proven one or a leaf of the same ray.
             proven = certified | (defined & (s0 * s1 < 0)) | leaf
             if proven.any():
                 reach = np.full(count, np.inf)
                 np.minimum.at(reach, ray[proven], s_t1[proven])
                 keep = s_t0 < reach[ray]
-                keep |= proven & (s_t0 == reach[ray])      # a zero-width proven leaf stays
+                keep |= proven & (s_t0 == reach[ray])  # a zero-width proven leaf stays
                 ray, s_t0, s_t1, s0, s1, defined, certified, leaf = (
-                    a[keep] for a in (ray, s_t0, s_t1, s0, s1, defined, certified, leaf))
+                    a[keep] for a in (ray, s_t0, s_t1, s0, s1, defined, certified, leaf)
+                )
         # Rays still undecided at the round limit: a hit only at a proven root, with the range
         # reaching back over the nearer unresolved segments.
         if ray.size:
@@ -723,8 +830,15 @@ class ImplicitFormula(Surface):
             status[hit_rays] = LIMITED_HIT
             occluded[hit_rays] = True
             status[undecided[~has]] = LIMITED_MISS
-        return (result_lo, result_hi, result_certified, status, rounds, occluded,
-                (segments, newton_steps))
+        return (
+            result_lo,
+            result_hi,
+            result_certified,
+            status,
+            rounds,
+            occluded,
+            (segments, newton_steps),
+        )
 
     # -- hit geometry --------------------------------------------------------------------------
     def _band(self, o, d, lo, hi, clip_lo, clip_hi):
@@ -763,14 +877,17 @@ class ImplicitFormula(Surface):
         start = left[np.arange(count), k_left]
         proven = np.zeros(count, dtype=bool)
         if has_opposite.any():
-            box_lo, box_hi = self._boxes(o, d, np.where(has_opposite, start, lo),
-                                         np.where(has_opposite, end, hi))
-            defined = ~self.formula.interval(*((box_lo[:, i], box_hi[:, i])
-                                               for i in range(3))).undefined
+            box_lo, box_hi = self._boxes(
+                o, d, np.where(has_opposite, start, lo), np.where(has_opposite, end, hi)
+            )
+            defined = ~self.formula.interval(
+                *((box_lo[:, i], box_hi[:, i]) for i in range(3))
+            ).undefined
             proven = has_opposite & defined
         any_sign = sr != 0
-        band_end = np.where(any_sign.any(axis=1),
-                            right[np.arange(count), np.argmax(any_sign, axis=1)], clip_hi)
+        band_end = np.where(
+            any_sign.any(axis=1), right[np.arange(count), np.argmax(any_sign, axis=1)], clip_hi
+        )
         return np.where(proven, end, np.maximum(band_end, hi)), proven
 
     def _polish(self, o, d, lo, hi, certified, status):
@@ -823,8 +940,16 @@ _HIT_STATUSES = (CERTIFIED, SIGN_CHANGE, UNRESOLVED, LIMITED_HIT)
 
 def _merge_stats(stats, part, rows):
     """Add the statistics ``part`` of the rays ``rows`` of a call into ``stats``."""
-    for name in ("rounds", "segments", "newton_steps", "certified", "sign_changes",
-                 "unresolved", "limited", "dismissed"):
+    for name in (
+        "rounds",
+        "segments",
+        "newton_steps",
+        "certified",
+        "sign_changes",
+        "unresolved",
+        "limited",
+        "dismissed",
+    ):
         setattr(stats, name, getattr(stats, name) + getattr(part, name))
     stats.status[rows] = part.status
 
@@ -892,10 +1017,20 @@ def positive_on_box_faces(formula, lo, hi, levels=IMPLICIT_FORMULA_CLOSED_LEVELS
                 quarters = []
                 for low_u in (True, False):
                     for low_v in (True, False):
-                        q_lo = np.stack([np.where(low_u, cell_lo[:, 0], middle[:, 0]),
-                                         np.where(low_v, cell_lo[:, 1], middle[:, 1])], axis=1)
-                        q_hi = np.stack([np.where(low_u, middle[:, 0], cell_hi[:, 0]),
-                                         np.where(low_v, middle[:, 1], cell_hi[:, 1])], axis=1)
+                        q_lo = np.stack(
+                            [
+                                np.where(low_u, cell_lo[:, 0], middle[:, 0]),
+                                np.where(low_v, cell_lo[:, 1], middle[:, 1]),
+                            ],
+                            axis=1,
+                        )
+                        q_hi = np.stack(
+                            [
+                                np.where(low_u, middle[:, 0], cell_hi[:, 0]),
+                                np.where(low_v, middle[:, 1], cell_hi[:, 1]),
+                            ],
+                            axis=1,
+                        )
                         quarters.append((q_lo, q_hi))
                 cell_lo = np.concatenate([q[0] for q in quarters])
                 cell_hi = np.concatenate([q[1] for q in quarters])

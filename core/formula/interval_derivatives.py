@@ -57,9 +57,11 @@ def _jump(v, d, may_jump):
     """Partials [−∞, ∞] where the box may hold a jump."""
     out = {}
     for key, value in d.items():
-        out[key] = I.Interval(np.where(may_jump, -np.inf, value.lo),
-                              np.where(may_jump, np.inf, value.hi),
-                              np.asarray(value.undefined, dtype=bool))
+        out[key] = I.Interval(
+            np.where(may_jump, -np.inf, value.lo),
+            np.where(may_jump, np.inf, value.hi),
+            np.asarray(value.undefined, dtype=bool),
+        )
     return IJet(v, out)
 
 
@@ -101,14 +103,16 @@ def _power(a, b):
         # An integer exponent c − 1 is exact: keep it a point, so that power() folds the sign
         # of a negative base (widened, it is a fractional exponent and 2z over z < 0 becomes
         # [−2|z|, 2|z|]).
-        integer = (c_lo == c_hi) & (np.floor(c_lo) == c_lo) & (np.abs(c_lo) < 2.0 ** 52)
-        c_minus_1 = I.Interval(np.where(integer, c_lo - 1.0, c_minus_1.lo),
-                               np.where(integer, c_lo - 1.0, c_minus_1.hi), c_minus_1.undefined)
+        integer = (c_lo == c_hi) & (np.floor(c_lo) == c_lo) & (np.abs(c_lo) < 2.0**52)
+        c_minus_1 = I.Interval(
+            np.where(integer, c_lo - 1.0, c_minus_1.lo),
+            np.where(integer, c_lo - 1.0, c_minus_1.hi),
+            c_minus_1.undefined,
+        )
         return _chain(v, I.mul(b.v, I.power(a.v, c_minus_1)), a)
     # Variable exponent: d(a^b) = a^b·(db·ln a + b·da/a).
     ln_a = I.call("log", [a.v])
-    terms = _merge(_scale(I.div(b.v, a.v), a.d), _scale(ln_a, b.d), I.add,
-                   lambda x: x, lambda y: y)
+    terms = _merge(_scale(I.div(b.v, a.v), a.d), _scale(ln_a, b.d), I.add, lambda x: x, lambda y: y)
     return IJet(v, _scale(v, terms))
 
 
@@ -218,8 +222,13 @@ def _call(name, args):
         y, x = args
         v = I.call("atan2", [y.v, x.v])
         r2 = I.add(I.power(y.v, I.point(2.0)), I.power(x.v, I.point(2.0)))
-        d = _merge(_scale(I.div(x.v, r2), y.d), _scale(I.neg(I.div(y.v, r2)), x.d), I.add,
-                   lambda p: p, lambda q: q)
+        d = _merge(
+            _scale(I.div(x.v, r2), y.d),
+            _scale(I.neg(I.div(y.v, r2)), x.d),
+            I.add,
+            lambda p: p,
+            lambda q: q,
+        )
         cut = I._contains_zero(y.v) & (x.v.lo <= 0.0)
         return _jump(v, d, cut)
     if name == "mod":
@@ -234,8 +243,11 @@ def _call(name, args):
 
 
 def _clip_unit(x):
-    return I.Interval(np.where(np.isnan(x.lo), -1.0, np.clip(x.lo, -1.0, 1.0)),
-                      np.where(np.isnan(x.hi), 1.0, np.clip(x.hi, -1.0, 1.0)), x.undefined)
+    return I.Interval(
+        np.where(np.isnan(x.lo), -1.0, np.clip(x.lo, -1.0, 1.0)),
+        np.where(np.isnan(x.hi), 1.0, np.clip(x.hi, -1.0, 1.0)),
+        x.undefined,
+    )
 
 
 _BINARY = {"+": _add, "-": lambda a, b: _add(a, _neg(b)), "*": _mul, "/": _div, "^": _power}
@@ -283,8 +295,13 @@ def interval_jets(program, boxes, parameters):
                 # No derivative, but the variables it depends on: a switch of select jumps.
                 value = I.compare(node.op, a.v, b.v)
                 everywhere = np.ones(np.shape(value.lo), dtype=bool)
-                stack.append(_jump(value, _merge(a.d, b.d, lambda p, q: p, lambda p: p,
-                                                 lambda q: q), everywhere))
+                stack.append(
+                    _jump(
+                        value,
+                        _merge(a.d, b.d, lambda p, q: p, lambda p: p, lambda q: q),
+                        everywhere,
+                    )
+                )
             else:
                 count = len(node.children)
                 args = stack[-count:]

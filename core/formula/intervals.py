@@ -27,7 +27,7 @@ from .syntax import Binary, Compare, Negate, Number, Parameter, Variable
 
 INF = np.inf
 MAX_FLOAT = float(np.finfo(np.float64).max)
-TOP_ULP = 2.0 ** 971
+TOP_ULP = 2.0**971
 EPS = float(np.finfo(np.float64).eps)
 PI_UP = math.nextafter(math.pi, INF)
 HALF_PI_UP = math.nextafter(math.pi / 2.0, INF)
@@ -53,10 +53,16 @@ def widen(lo, hi, ulps):
     lo = np.asarray(lo, dtype=np.float64)
     hi = np.asarray(hi, dtype=np.float64)
     # np.spacing of the largest float overflows to inf; its true ulp is 2^971.
-    lo_out = np.where(np.isfinite(lo), lo - ulps * np.minimum(np.spacing(np.abs(lo)), TOP_ULP),
-                      np.where(lo == INF, MAX_FLOAT, lo))
-    hi_out = np.where(np.isfinite(hi), hi + ulps * np.minimum(np.spacing(np.abs(hi)), TOP_ULP),
-                      np.where(hi == -INF, -MAX_FLOAT, hi))
+    lo_out = np.where(
+        np.isfinite(lo),
+        lo - ulps * np.minimum(np.spacing(np.abs(lo)), TOP_ULP),
+        np.where(lo == INF, MAX_FLOAT, lo),
+    )
+    hi_out = np.where(
+        np.isfinite(hi),
+        hi + ulps * np.minimum(np.spacing(np.abs(hi)), TOP_ULP),
+        np.where(hi == -INF, -MAX_FLOAT, hi),
+    )
     return lo_out, hi_out
 
 
@@ -108,8 +114,9 @@ def point(value, exact=True):
     value = float(value)
     if exact:
         return Interval(np.float64(value), np.float64(value), np.False_)
-    return Interval(np.float64(math.nextafter(value, -INF)), np.float64(math.nextafter(value, INF)),
-                    np.False_)
+    return Interval(
+        np.float64(math.nextafter(value, -INF)), np.float64(math.nextafter(value, INF)), np.False_
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -131,10 +138,13 @@ def neg(a):
 
 def add(a, b):
     # ∞ − ∞ can form at a point where a reaches +∞ and b −∞ (or the reverse).
-    undefined = _undefined(a, b) | ((a.hi == INF) & (b.lo == -INF)) | \
-        ((a.lo == -INF) & (b.hi == INF))
-    return _at_least_zero(_make(a.lo + b.lo, a.hi + b.hi, undefined, _empty(a, b),
-                                ARITHMETIC_ULPS), (a.lo >= 0.0) & (b.lo >= 0.0))
+    undefined = (
+        _undefined(a, b) | ((a.hi == INF) & (b.lo == -INF)) | ((a.lo == -INF) & (b.hi == INF))
+    )
+    return _at_least_zero(
+        _make(a.lo + b.lo, a.hi + b.hi, undefined, _empty(a, b), ARITHMETIC_ULPS),
+        (a.lo >= 0.0) & (b.lo >= 0.0),
+    )
 
 
 def sub(a, b):
@@ -148,8 +158,11 @@ def mul(a, b):
     products = [np.where(np.isnan(p), 0.0, p) for p in products]
     lo = np.minimum(np.minimum(products[0], products[1]), np.minimum(products[2], products[3]))
     hi = np.maximum(np.maximum(products[0], products[1]), np.maximum(products[2], products[3]))
-    undefined = _undefined(a, b) | (_contains_zero(a) & _has_infinity(b)) | \
-        (_contains_zero(b) & _has_infinity(a))
+    undefined = (
+        _undefined(a, b)
+        | (_contains_zero(a) & _has_infinity(b))
+        | (_contains_zero(b) & _has_infinity(a))
+    )
     same_sign = ((a.lo >= 0.0) & (b.lo >= 0.0)) | ((a.hi <= 0.0) & (b.hi <= 0.0))
     return _at_least_zero(_make(lo, hi, undefined, _empty(a, b), ARITHMETIC_ULPS), same_sign)
 
@@ -163,8 +176,11 @@ def div(a, b):
     hi = np.fmax(np.fmax(quotients[0], quotients[1]), np.fmax(quotients[2], quotients[3]))
     lo = np.where(through_zero, -INF, lo)
     hi = np.where(through_zero, INF, hi)
-    undefined = _undefined(a, b) | (through_zero & _contains_zero(a)) | \
-        (_has_infinity(a) & _has_infinity(b))
+    undefined = (
+        _undefined(a, b)
+        | (through_zero & _contains_zero(a))
+        | (_has_infinity(a) & _has_infinity(b))
+    )
     return _make(lo, hi, undefined, _empty(a, b), ARITHMETIC_ULPS)
 
 
@@ -177,8 +193,12 @@ def _magnitudes(a):
 
 def _corners_power(base_lo, base_hi, exp_lo, exp_hi):
     """min and max of base^exp over the four corners (bases ≥ 0, NumPy's power)."""
-    corners = [np.power(base_lo, exp_lo), np.power(base_lo, exp_hi),
-               np.power(base_hi, exp_lo), np.power(base_hi, exp_hi)]
+    corners = [
+        np.power(base_lo, exp_lo),
+        np.power(base_lo, exp_hi),
+        np.power(base_hi, exp_lo),
+        np.power(base_hi, exp_hi),
+    ]
     lo = np.fmin(np.fmin(corners[0], corners[1]), np.fmin(corners[2], corners[3]))
     hi = np.fmax(np.fmax(corners[0], corners[1]), np.fmax(corners[2], corners[3]))
     return lo, hi
@@ -210,10 +230,12 @@ def power(a, b):
     has_integer = np.floor(b.hi) >= np.ceil(b.lo)
     _, neg_bound = _corners_power(np.maximum(-np.minimum(a.hi, 0.0), 0.0), -a.lo, b.lo, b.hi)
     neg_values = has_negative & has_integer
-    gen_lo = np.fmin(np.where(has_positive, pos_lo, np.nan),
-                     np.where(neg_values, -neg_bound, np.nan))
-    gen_hi = np.fmax(np.where(has_positive, pos_hi, np.nan),
-                     np.where(neg_values, neg_bound, np.nan))
+    gen_lo = np.fmin(
+        np.where(has_positive, pos_lo, np.nan), np.where(neg_values, -neg_bound, np.nan)
+    )
+    gen_hi = np.fmax(
+        np.where(has_positive, pos_hi, np.nan), np.where(neg_values, neg_bound, np.nan)
+    )
     # A base reaching −∞ with a fractional exponent gives ±∞ or 0 at that point (C99 pow).
     gen_lo = np.where(a.lo == -INF, -INF, gen_lo)
     gen_hi = np.where(a.lo == -INF, INF, gen_hi)
@@ -243,8 +265,11 @@ def _decreasing(function, a, ulps=FUNCTION_ULPS):
 
 def _clip(x, low, high):
     """Intersect a (non-empty) result with a range the function provably stays in."""
-    return Interval(np.where(np.isnan(x.lo), x.lo, np.clip(x.lo, low, high)),
-                    np.where(np.isnan(x.hi), x.hi, np.clip(x.hi, low, high)), x.undefined)
+    return Interval(
+        np.where(np.isnan(x.lo), x.lo, np.clip(x.lo, low, high)),
+        np.where(np.isnan(x.hi), x.hi, np.clip(x.hi, low, high)),
+        x.undefined,
+    )
 
 
 def _contains_periodic(lo, hi, offset, period):
@@ -256,8 +281,11 @@ def _contains_periodic(lo, hi, offset, period):
 def _sin_cos(a, function, maximum_at, minimum_at):
     lo, hi = a.lo, a.hi
     unbounded = ~np.isfinite(lo) | ~np.isfinite(hi)
-    full = unbounded | (hi - lo >= 2.0 * math.pi) | \
-        (np.maximum(np.abs(lo), np.abs(hi)) > PERIODIC_ARGUMENT_LIMIT)
+    full = (
+        unbounded
+        | (hi - lo >= 2.0 * math.pi)
+        | (np.maximum(np.abs(lo), np.abs(hi)) > PERIODIC_ARGUMENT_LIMIT)
+    )
     f_lo, f_hi = function(lo), function(hi)
     low, high = widen(np.minimum(f_lo, f_hi), np.maximum(f_lo, f_hi), FUNCTION_ULPS)
     low = np.where(full | _contains_periodic(lo, hi, minimum_at, 2.0 * math.pi), -1.0, low)
@@ -269,12 +297,16 @@ def _sin_cos(a, function, maximum_at, minimum_at):
 def _tan(a):
     lo, hi = a.lo, a.hi
     unbounded = ~np.isfinite(lo) | ~np.isfinite(hi)
-    full = unbounded | (hi - lo >= math.pi) | \
-        (np.maximum(np.abs(lo), np.abs(hi)) > PERIODIC_ARGUMENT_LIMIT) | \
-        _contains_periodic(lo, hi, math.pi / 2.0, math.pi)
+    full = (
+        unbounded
+        | (hi - lo >= math.pi)
+        | (np.maximum(np.abs(lo), np.abs(hi)) > PERIODIC_ARGUMENT_LIMIT)
+        | _contains_periodic(lo, hi, math.pi / 2.0, math.pi)
+    )
     low, high = widen(np.tan(lo), np.tan(hi), FUNCTION_ULPS)
-    return _make(np.where(full, -INF, low), np.where(full, INF, high), a.undefined | unbounded,
-                 _empty(a))
+    return _make(
+        np.where(full, -INF, low), np.where(full, INF, high), a.undefined | unbounded, _empty(a)
+    )
 
 
 def _domain(a, low, high, function, increasing, open_low=False):
@@ -300,8 +332,7 @@ def _domain(a, low, high, function, increasing, open_low=False):
 
 def _cosh(a):
     mig, mag = _magnitudes(a)
-    return _clip(_make(np.cosh(mig), np.cosh(mag), a.undefined, _empty(a), FUNCTION_ULPS),
-                 1.0, INF)
+    return _clip(_make(np.cosh(mig), np.cosh(mag), a.undefined, _empty(a), FUNCTION_ULPS), 1.0, INF)
 
 
 def _abs(a):
@@ -320,8 +351,13 @@ def _maximum(a, b):
 def _hypot(a, b):
     a_mig, a_mag = _magnitudes(a)
     b_mig, b_mag = _magnitudes(b)
-    out = _make(np.hypot(a_mig, b_mig), np.hypot(a_mag, b_mag), _undefined(a, b), _empty(a, b),
-                FUNCTION_ULPS)
+    out = _make(
+        np.hypot(a_mig, b_mig),
+        np.hypot(a_mag, b_mag),
+        _undefined(a, b),
+        _empty(a, b),
+        FUNCTION_ULPS,
+    )
     return _clip(out, 0.0, INF)
 
 
@@ -329,13 +365,18 @@ def _atan2(y, x):
     # The angle is continuous on a box that avoids the origin and the cut along x < 0, y = 0;
     # there its extremes are at the corners. Otherwise it spans [−π, π].
     full = _contains_zero(y) & (x.lo <= 0.0)
-    corners = [np.arctan2(y.lo, x.lo), np.arctan2(y.lo, x.hi), np.arctan2(y.hi, x.lo),
-               np.arctan2(y.hi, x.hi)]
+    corners = [
+        np.arctan2(y.lo, x.lo),
+        np.arctan2(y.lo, x.hi),
+        np.arctan2(y.hi, x.lo),
+        np.arctan2(y.hi, x.hi),
+    ]
     lo = np.minimum(np.minimum(corners[0], corners[1]), np.minimum(corners[2], corners[3]))
     hi = np.maximum(np.maximum(corners[0], corners[1]), np.maximum(corners[2], corners[3]))
     lo, hi = widen(lo, hi, FUNCTION_ULPS)
-    out = _make(np.where(full, -PI_UP, lo), np.where(full, PI_UP, hi), _undefined(y, x),
-                _empty(y, x))
+    out = _make(
+        np.where(full, -PI_UP, lo), np.where(full, PI_UP, hi), _undefined(y, x), _empty(y, x)
+    )
     return _clip(out, -PI_UP, PI_UP)
 
 
@@ -349,8 +390,9 @@ def mod_one_cell(a, b):
     r_lo, r_hi : ndarray
         mod at the two ends of a (meaningful where ``one_cell``).
     """
-    constant = (b.lo == b.hi) & (b.lo != 0.0) & np.isfinite(b.lo) & np.isfinite(a.lo) & \
-        np.isfinite(a.hi)
+    constant = (
+        (b.lo == b.hi) & (b.lo != 0.0) & np.isfinite(b.lo) & np.isfinite(a.lo) & np.isfinite(a.hi)
+    )
     width = np.nextafter(a.hi - a.lo, INF)
     r_lo, r_hi = np.mod(a.lo, b.lo), np.mod(a.hi, b.lo)
     return constant & (width <= 0.5 * np.abs(b.lo)) & (r_lo <= r_hi), r_lo, r_hi
@@ -454,8 +496,7 @@ _BINARY = {"+": add, "-": sub, "*": mul, "/": div, "^": power}
 
 def _same_variable(left, right):
     """Whether both nodes are the same variable (so their product is a square)."""
-    return isinstance(left, Variable) and isinstance(right, Variable) and \
-        left.index == right.index
+    return isinstance(left, Variable) and isinstance(right, Variable) and left.index == right.index
 
 
 def intervals(program, boxes, parameters):
@@ -505,5 +546,18 @@ def intervals(program, boxes, parameters):
     return stack.pop()
 
 
-__all__ = ["Interval", "intervals", "widen", "point", "neg", "add", "sub", "mul", "div",
-           "power", "call", "compare", "mod_one_cell"]
+__all__ = [
+    "Interval",
+    "intervals",
+    "widen",
+    "point",
+    "neg",
+    "add",
+    "sub",
+    "mul",
+    "div",
+    "power",
+    "call",
+    "compare",
+    "mod_one_cell",
+]

@@ -67,8 +67,11 @@ def _check_domain(domain):
     for name, pair in zip(VARIABLES, pairs, strict=True):
         values = []
         for value in pair:
-            if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real) \
-                    or not np.isfinite(float(value)):
+            if (
+                isinstance(value, (bool, np.bool_))
+                or not isinstance(value, numbers.Real)
+                or not np.isfinite(float(value))
+            ):
                 raise ValueError(f"domain of {name} must hold finite numbers, got {pair!r}")
             values.append(float(value))
         if not values[0] < values[1]:
@@ -86,12 +89,10 @@ def _check_flag(name, value):
 def _parse_formulas(formulas, parameters):
     """The three coordinate texts parsed in (u, v) with ``parameters``: a tuple of Formula."""
     if isinstance(formulas, (str, bytes)) or not hasattr(formulas, "__len__"):
-        raise ValueError(f"formulas must be three formula texts (fx, fy, fz), got "
-                         f"{formulas!r}")
+        raise ValueError(f"formulas must be three formula texts (fx, fy, fz), got {formulas!r}")
     formulas = tuple(formulas)
     if len(formulas) != 3:
-        raise ValueError(f"formulas must be three formula texts (fx, fy, fz), got "
-                         f"{len(formulas)}")
+        raise ValueError(f"formulas must be three formula texts (fx, fy, fz), got {len(formulas)}")
     parsed = []
     for i, (text, coordinate) in enumerate(zip(formulas, _COORDINATES, strict=True)):
         label = f"formulas[{i}] ({coordinate})"
@@ -101,8 +102,9 @@ def _parse_formulas(formulas, parameters):
             parsed.append(parse(text, variables=VARIABLES, parameters=parameters))
         except FormulaError as error:
             # The same error (position, text, hint kept), naming the coordinate it came from.
-            raise FormulaError(f"{label}: {error.reason}", error.position, error.text,
-                               error.hint) from None
+            raise FormulaError(
+                f"{label}: {error.reason}", error.position, error.text, error.hint
+            ) from None
     return tuple(parsed)
 
 
@@ -162,9 +164,18 @@ class ParametricFormula(ParametricSurface):
     seed_kind = "formula"
     twisted = (False, False)
 
-    def __init__(self, formulas, domain=((0.0, 1.0), (0.0, 1.0)), parameters=None, *,
-                 periodic_u=False, periodic_v=False, residual_tolerance=None,
-                 max_iterations=None, seed_resolution=None):
+    def __init__(
+        self,
+        formulas,
+        domain=((0.0, 1.0), (0.0, 1.0)),
+        parameters=None,
+        *,
+        periodic_u=False,
+        periodic_v=False,
+        residual_tolerance=None,
+        max_iterations=None,
+        seed_resolution=None,
+    ):
         domain = _check_domain(domain)
         periodic = (_check_flag("periodic_u", periodic_u), _check_flag("periodic_v", periodic_v))
         self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
@@ -201,9 +212,11 @@ class ParametricFormula(ParametricSurface):
         return copy
 
     def __repr__(self):
-        return (f"ParametricFormula({self.formulas!r}, domain={self.domain!r}, "
-                f"parameters={dict(self.parameters)!r}, periodic_u={self._declared_periodic[0]},"
-                f" periodic_v={self._declared_periodic[1]})")
+        return (
+            f"ParametricFormula({self.formulas!r}, domain={self.domain!r}, "
+            f"parameters={dict(self.parameters)!r}, periodic_u={self._declared_periodic[0]},"
+            f" periodic_v={self._declared_periodic[1]})"
+        )
 
     # -- evaluation ----------------------------------------------------------------------------
     def _values(self, u, v):
@@ -215,8 +228,7 @@ class ParametricFormula(ParametricSurface):
 
     def _evaluate(self, u, v, part=None):
         """(P, ∂P/∂u, ∂P/∂v), each (..., 3), by forward-mode jets; NaN rows in holes."""
-        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64),
-                                   np.asarray(v, dtype=np.float64))
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         jets = [f.gradient(u, v) for f in self._formulas]
         point = np.stack([value for value, _ in jets], axis=-1)
         p_u = np.stack([gradient[..., 0] for _, gradient in jets], axis=-1)
@@ -228,11 +240,11 @@ class ParametricFormula(ParametricSurface):
 
     def second_partials(self, u, v):
         """(P_uu, P_uv, P_vv), each (..., 3): exact second partials (``Formula.hessian``)."""
-        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64),
-                                   np.asarray(v, dtype=np.float64))
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         hessians = [f.hessian(u, v)[2] for f in self._formulas]
-        return tuple(np.stack([h[..., i, j] for h in hessians], axis=-1)
-                     for i, j in ((0, 0), (0, 1), (1, 1)))
+        return tuple(
+            np.stack([h[..., i, j] for h in hessians], axis=-1) for i, j in ((0, 0), (0, 1), (1, 1))
+        )
 
     def mixed_partial(self, u, v):
         """∂²P/∂u∂v, (..., 3), exact (the limit normal on collapsed edges uses it)."""
@@ -310,7 +322,7 @@ class ParametricFormula(ParametricSurface):
             # Sample what interval evaluation could not bound.
             s = np.linspace(0.0, 1.0, PARAMETRIC_FORMULA_BOUNDS_SAMPLES)
             uu = (u0[:, None, None] + (u1 - u0)[:, None, None] * s[None, :, None]).ravel()
-            vv = (v0[:, None, None] + (v1 - v0)[:, None, None] * s[None, None, :])
+            vv = v0[:, None, None] + (v1 - v0)[:, None, None] * s[None, None, :]
             uu, vv = np.broadcast_arrays(uu.reshape(-1, s.size, 1), vv)
             points = self._values(uu.ravel(), vv.ravel())
             points = points[np.isfinite(points).all(axis=1)]
@@ -318,11 +330,15 @@ class ParametricFormula(ParametricSurface):
                 total_lo = np.minimum(total_lo, points.min(axis=0))
                 total_hi = np.maximum(total_hi, points.max(axis=0))
         if not (np.isfinite(total_lo).all() and np.isfinite(total_hi).all()):
-            raise ValueError(f"formulas: P(u, v) is undefined (NaN or infinite) over the whole "
-                             f"domain {self.domain!r}; there is no surface to show")
+            raise ValueError(
+                f"formulas: P(u, v) is undefined (NaN or infinite) over the whole "
+                f"domain {self.domain!r}; there is no surface to show"
+            )
         if (total_lo == total_hi).all():
-            raise ValueError(f"formulas: P(u, v) is the single point {total_lo.tolist()} over "
-                             f"the whole domain; there is no surface to show")
+            raise ValueError(
+                f"formulas: P(u, v) is the single point {total_lo.tolist()} over "
+                f"the whole domain; there is no surface to show"
+            )
         return (total_lo, total_hi), proven
 
     def bounds(self):
@@ -359,8 +375,12 @@ class ParametricFormula(ParametricSurface):
             bounds = f.interval_gradient((u0, u1), (v0, v1))
             pu_lo[..., k], pu_hi[..., k] = bounds.lo[..., 0], bounds.hi[..., 0]
             pv_lo[..., k], pv_hi[..., k] = bounds.lo[..., 1], bounds.hi[..., 1]
-        loose = ~(np.isfinite(pu_lo).all(axis=-1) & np.isfinite(pu_hi).all(axis=-1)
-                  & np.isfinite(pv_lo).all(axis=-1) & np.isfinite(pv_hi).all(axis=-1))
+        loose = ~(
+            np.isfinite(pu_lo).all(axis=-1)
+            & np.isfinite(pu_hi).all(axis=-1)
+            & np.isfinite(pv_lo).all(axis=-1)
+            & np.isfinite(pv_hi).all(axis=-1)
+        )
         if loose.any():
             a0, a1, b0, b1 = u0[loose], u1[loose], v0[loose], v1[loose]
             lo, hi, _ = self._enclosures(a0, a1, b0, b1)
@@ -380,8 +400,7 @@ class ParametricFormula(ParametricSurface):
         periodic_u, periodic_v = declared
         (u0, u1), (v0, v1) = self.domain
         lo, hi = self._bounds
-        same = SEAM_RELATIVE_DISTANCE * max(float(np.max(np.abs(np.concatenate([lo, hi])))),
-                                            1e-300)
+        same = SEAM_RELATIVE_DISTANCE * max(float(np.max(np.abs(np.concatenate([lo, hi])))), 1e-300)
         s = np.linspace(0.0, 1.0, _SEAM_PROBES)
         u, v = u0 + (u1 - u0) * s, v0 + (v1 - v0) * s
 
@@ -397,16 +416,20 @@ class ParametricFormula(ParametricSurface):
             low, high = self._values(u0, v), self._values(u1, v)
             if not close(high, low):
                 if not close(high, low[::-1]):
-                    raise ValueError(f"periodic_u is True but P(u_max, v) matches P(u_min, v) "
-                                     f"neither plainly nor with v reversed (domain of u "
-                                     f"{self.domain[0]!r})")
+                    raise ValueError(
+                        f"periodic_u is True but P(u_max, v) matches P(u_min, v) "
+                        f"neither plainly nor with v reversed (domain of u "
+                        f"{self.domain[0]!r})"
+                    )
                 twisted_u, periodic_u = True, False
         if periodic_v:
             low, high = self._values(u, v0), self._values(u, v1)
             if not close(high, low):
-                raise ValueError(f"periodic_v is True but P(u, v_max) does not match "
-                                 f"P(u, v_min) (domain of v {self.domain[1]!r}); a twisted "
-                                 f"seam is supported in u only: exchange u and v")
+                raise ValueError(
+                    f"periodic_v is True but P(u, v_max) does not match "
+                    f"P(u, v_min) (domain of v {self.domain[1]!r}); a twisted "
+                    f"seam is supported in u only: exchange u and v"
+                )
         return (periodic_u, periodic_v), (twisted_u, False)
 
     def wrap(self, u, v):

@@ -76,15 +76,29 @@ class Preset:
         values = {**self.parameters, **parameters}
         if self.kind == IMPLICIT:
             return ImplicitFormula(self.formulas[0], bounds=self.region, parameters=values)
-        return ParametricFormula(self.formulas, domain=self.region, parameters=values,
-                                 periodic_u=self.periodic[0], periodic_v=self.periodic[1])
+        return ParametricFormula(
+            self.formulas,
+            domain=self.region,
+            parameters=values,
+            periodic_u=self.periodic[0],
+            periodic_v=self.periodic[1],
+        )
 
 
-def _preset(name, label, kind, formulas, region, parameters=None, periodic=(False, False),
-            description=""):
+def _preset(
+    name, label, kind, formulas, region, parameters=None, periodic=(False, False), description=""
+):
     formulas = (formulas,) if isinstance(formulas, str) else tuple(formulas)
-    return Preset(name, label, kind, formulas, region,
-                  MappingProxyType(dict(parameters or {})), tuple(periodic), description)
+    return Preset(
+        name,
+        label,
+        kind,
+        formulas,
+        region,
+        MappingProxyType(dict(parameters or {})),
+        tuple(periodic),
+        description,
+    )
 
 
 _PI = 3.141592653589793
@@ -129,70 +143,131 @@ _BOY = (
 
 _ALL = (
     # implicit: F(x, y, z) = 0 inside the box, F < 0 inside
-    _preset("HEART", "Heart", IMPLICIT,
-            "(x^2 + 9/4*y^2 + z^2 - 1)^3 - x^2*z^3 - 9/80*y^2*z^3",
-            ((-1.3, -0.9, -1.3), (1.3, 0.9, 1.4)),
-            description="Taubin's heart, a sextic with two cusps"),
-    _preset("BARTH_SEXTIC", "Barth Sextic", IMPLICIT,
-            "4*(phi^2*x^2 - y^2)*(phi^2*y^2 - z^2)*(phi^2*z^2 - x^2)"
-            " - (1 + 2*phi)*(x^2 + y^2 + z^2 - w^2)^2",
-            ((-1.8, -1.8, -1.8), (1.8, 1.8, 1.8)),
-            {"phi": 1.618033988749895, "w": 1.0},
-            description="Barth's sextic with 65 double points (w = 1), cut by its box"),
-    _preset("GYROID", "Gyroid", IMPLICIT,
-            "sin(k*x)*cos(k*y) + sin(k*y)*cos(k*z) + sin(k*z)*cos(k*x) - level",
-            ((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0)),
-            {"k": _PI, "level": 0.0},
-            description="Schoen's gyroid, one period per unit of 2/k·π, in a box"),
-    _preset("TANGLECUBE", "Tanglecube", IMPLICIT,
-            "x^4 - 5*x^2 + y^4 - 5*y^2 + z^4 - 5*z^2 + c",
-            ((-2.6, -2.6, -2.6), (2.6, 2.6, 2.6)),
-            {"c": 11.8},
-            description="A quartic of genus 5: a cube with tubes"),
-    _preset("CHMUTOV", "Chmutov Sextic", IMPLICIT,
-            " + ".join(_T6.format(s=s) for s in "xyz") + " + c",
-            ((-1.05, -1.05, -1.05), (1.05, 1.05, 1.05)),
-            {"c": 0.0},
-            description="T6(x) + T6(y) + T6(z) = 0, a Chebyshev surface with many nodes"),
-    _preset("GENUS2", "Genus 2", IMPLICIT,
-            "(x^2*(1 - x^2) - y^2)^2 + z^2 - rho^2",
-            ((-1.2, -0.7, -0.3), (1.2, 0.7, 0.3)),
-            {"rho": 0.1},
-            description="A tube around a figure-eight: a closed surface with two holes"),
+    _preset(
+        "HEART",
+        "Heart",
+        IMPLICIT,
+        "(x^2 + 9/4*y^2 + z^2 - 1)^3 - x^2*z^3 - 9/80*y^2*z^3",
+        ((-1.3, -0.9, -1.3), (1.3, 0.9, 1.4)),
+        description="Taubin's heart, a sextic with two cusps",
+    ),
+    _preset(
+        "BARTH_SEXTIC",
+        "Barth Sextic",
+        IMPLICIT,
+        "4*(phi^2*x^2 - y^2)*(phi^2*y^2 - z^2)*(phi^2*z^2 - x^2)"
+        " - (1 + 2*phi)*(x^2 + y^2 + z^2 - w^2)^2",
+        ((-1.8, -1.8, -1.8), (1.8, 1.8, 1.8)),
+        {"phi": 1.618033988749895, "w": 1.0},
+        description="Barth's sextic with 65 double points (w = 1), cut by its box",
+    ),
+    _preset(
+        "GYROID",
+        "Gyroid",
+        IMPLICIT,
+        "sin(k*x)*cos(k*y) + sin(k*y)*cos(k*z) + sin(k*z)*cos(k*x) - level",
+        ((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0)),
+        {"k": _PI, "level": 0.0},
+        description="Schoen's gyroid, one period per unit of 2/k·π, in a box",
+    ),
+    _preset(
+        "TANGLECUBE",
+        "Tanglecube",
+        IMPLICIT,
+        "x^4 - 5*x^2 + y^4 - 5*y^2 + z^4 - 5*z^2 + c",
+        ((-2.6, -2.6, -2.6), (2.6, 2.6, 2.6)),
+        {"c": 11.8},
+        description="A quartic of genus 5: a cube with tubes",
+    ),
+    _preset(
+        "CHMUTOV",
+        "Chmutov Sextic",
+        IMPLICIT,
+        " + ".join(_T6.format(s=s) for s in "xyz") + " + c",
+        ((-1.05, -1.05, -1.05), (1.05, 1.05, 1.05)),
+        {"c": 0.0},
+        description="T6(x) + T6(y) + T6(z) = 0, a Chebyshev surface with many nodes",
+    ),
+    _preset(
+        "GENUS2",
+        "Genus 2",
+        IMPLICIT,
+        "(x^2*(1 - x^2) - y^2)^2 + z^2 - rho^2",
+        ((-1.2, -0.7, -0.3), (1.2, 0.7, 0.3)),
+        {"rho": 0.1},
+        description="A tube around a figure-eight: a closed surface with two holes",
+    ),
     # parametric: P(u, v) over the domain
-    _preset("ENNEPER", "Enneper", PARAMETRIC,
-            ("u - u^3/3 + u*v^2", "v - v^3/3 + v*u^2", "u^2 - v^2"),
-            ((-1.5, 1.5), (-1.5, 1.5)),
-            description="Enneper's minimal surface, which passes through itself"),
-    _preset("DINI", "Dini", PARAMETRIC,
-            ("a*cos(u)*sin(v)", "a*sin(u)*sin(v)", "a*(cos(v) + log(tan(v/2))) + b*u"),
-            ((0.0, 4.0 * _PI), (0.1, 2.0)),
-            {"a": 1.0, "b": 0.2},
-            description="Dini's twisted pseudosphere of constant negative curvature"),
-    _preset("BOY", "Boy's Surface", PARAMETRIC, _BOY,
-            ((0.0, _PI), (0.0, _PI)),
-            description="An immersion of the projective plane (Apéry's parametrisation)"),
-    _preset("BREATHER", "Breather", PARAMETRIC, _BREATHER,
-            ((-13.2, 13.2), (-37.4, 37.4)),
-            {"a": 0.4},
-            description="The sine-Gordon breather of constant negative curvature"),
-    _preset("SEASHELL", "Seashell", PARAMETRIC,
-            ("2*(1 - exp(v/(6*pi)))*cos(v)*cos(u/2)^2",
-             "2*(-1 + exp(v/(6*pi)))*sin(v)*cos(u/2)^2",
-             "1 - exp(v/(3*pi)) - sin(u) + exp(v/(6*pi))*sin(u)"),
-            ((0.0, _TAU), (0.0, 6.0 * _PI)),
-            description="A logarithmic spiral shell"),
-    _preset("KLEIN_FIGURE8", "Figure-8 Klein Bottle", PARAMETRIC,
-            ("(R + cos(u/2)*sin(v) - sin(u/2)*sin(2*v))*cos(u)",
-             "(R + cos(u/2)*sin(v) - sin(u/2)*sin(2*v))*sin(u)",
-             "sin(u/2)*sin(v) + cos(u/2)*sin(2*v)"),
-            ((0.0, _TAU), (0.0, _TAU)),
-            {"R": 2.0}, periodic=(True, True),
-            description="The figure-8 immersion of the Klein bottle"),
-    _preset("TORUS_KNOT", "Torus Knot", PARAMETRIC, _KNOT,
-            ((0.0, _TAU), (0.0, _TAU)),
-            {"R": 1.0, "r": 0.4, "rho": 0.12, "p": 2.0, "q": 3.0}, periodic=(True, True),
-            description="A tube around the (p, q) torus knot (a trefoil for 2, 3)"),
+    _preset(
+        "ENNEPER",
+        "Enneper",
+        PARAMETRIC,
+        ("u - u^3/3 + u*v^2", "v - v^3/3 + v*u^2", "u^2 - v^2"),
+        ((-1.5, 1.5), (-1.5, 1.5)),
+        description="Enneper's minimal surface, which passes through itself",
+    ),
+    _preset(
+        "DINI",
+        "Dini",
+        PARAMETRIC,
+        ("a*cos(u)*sin(v)", "a*sin(u)*sin(v)", "a*(cos(v) + log(tan(v/2))) + b*u"),
+        ((0.0, 4.0 * _PI), (0.1, 2.0)),
+        {"a": 1.0, "b": 0.2},
+        description="Dini's twisted pseudosphere of constant negative curvature",
+    ),
+    _preset(
+        "BOY",
+        "Boy's Surface",
+        PARAMETRIC,
+        _BOY,
+        ((0.0, _PI), (0.0, _PI)),
+        description="An immersion of the projective plane (Apéry's parametrisation)",
+    ),
+    _preset(
+        "BREATHER",
+        "Breather",
+        PARAMETRIC,
+        _BREATHER,
+        ((-13.2, 13.2), (-37.4, 37.4)),
+        {"a": 0.4},
+        description="The sine-Gordon breather of constant negative curvature",
+    ),
+    _preset(
+        "SEASHELL",
+        "Seashell",
+        PARAMETRIC,
+        (
+            "2*(1 - exp(v/(6*pi)))*cos(v)*cos(u/2)^2",
+            "2*(-1 + exp(v/(6*pi)))*sin(v)*cos(u/2)^2",
+            "1 - exp(v/(3*pi)) - sin(u) + exp(v/(6*pi))*sin(u)",
+        ),
+        ((0.0, _TAU), (0.0, 6.0 * _PI)),
+        description="A logarithmic spiral shell",
+    ),
+    _preset(
+        "KLEIN_FIGURE8",
+        "Figure-8 Klein Bottle",
+        PARAMETRIC,
+        (
+            "(R + cos(u/2)*sin(v) - sin(u/2)*sin(2*v))*cos(u)",
+            "(R + cos(u/2)*sin(v) - sin(u/2)*sin(2*v))*sin(u)",
+            "sin(u/2)*sin(v) + cos(u/2)*sin(2*v)",
+        ),
+        ((0.0, _TAU), (0.0, _TAU)),
+        {"R": 2.0},
+        periodic=(True, True),
+        description="The figure-8 immersion of the Klein bottle",
+    ),
+    _preset(
+        "TORUS_KNOT",
+        "Torus Knot",
+        PARAMETRIC,
+        _KNOT,
+        ((0.0, _TAU), (0.0, _TAU)),
+        {"R": 1.0, "r": 0.4, "rho": 0.12, "p": 2.0, "q": 3.0},
+        periodic=(True, True),
+        description="A tube around the (p, q) torus knot (a trefoil for 2, 3)",
+    ),
 )
 
 #: Every preset by name, implicit ones first, in menu order.
@@ -204,5 +279,6 @@ def preset(name):
     try:
         return PRESETS[name]
     except KeyError:
-        raise ValueError(f"unknown formula preset {name!r}; expected one of "
-                         f"{', '.join(PRESETS)}") from None
+        raise ValueError(
+            f"unknown formula preset {name!r}; expected one of {', '.join(PRESETS)}"
+        ) from None

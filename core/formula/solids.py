@@ -18,8 +18,7 @@ _HALF = 1.0625
 
 def _exponent(name, value):
     low, high = SUPERELLIPSOID_EXPONENT_RANGE
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (
-            low <= value <= high):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (low <= value <= high):
         raise ValueError(f"{name} must be a number from {low} to {high}, got {value!r}")
     return float(value)
 
@@ -47,9 +46,12 @@ class Superellipsoid(ImplicitFormula):
         self.e = _exponent("e", e)
         self.n = _exponent("n", n)
         # ``e`` is the formula language's constant: the exponents are called ew and ns there.
-        super().__init__("(abs(x)^(2/ew) + abs(y)^(2/ew))^(ew/ns) + abs(z)^(2/ns) - 1",
-                         bounds=((-_HALF,) * 3, (_HALF,) * 3),
-                         parameters={"ew": self.e, "ns": self.n}, **options)
+        super().__init__(
+            "(abs(x)^(2/ew) + abs(y)^(2/ew))^(ew/ns) + abs(z)^(2/ns) - 1",
+            bounds=((-_HALF,) * 3, (_HALF,) * 3),
+            parameters={"ew": self.e, "ns": self.n},
+            **options,
+        )
 
     def __repr__(self):
         return f"Superellipsoid(e={self.e!r}, n={self.n!r})"
@@ -74,11 +76,14 @@ class Supertoroid(ImplicitFormula):
 
     def __init__(self, major_radius=1.0, minor_radius=0.25, e=1.0, n=1.0, **options):
         from ..validation import positive
+
         self.major_radius = positive("major_radius", major_radius)
         self.minor_radius = positive("minor_radius", minor_radius)
         if not self.minor_radius < self.major_radius:
-            raise ValueError(f"minor_radius must be less than major_radius, got "
-                             f"{minor_radius!r} >= {major_radius!r}")
+            raise ValueError(
+                f"minor_radius must be less than major_radius, got "
+                f"{minor_radius!r} >= {major_radius!r}"
+            )
         self.e = _exponent("e", e)
         self.n = _exponent("n", n)
         outer = _HALF * (self.major_radius + self.minor_radius)
@@ -86,9 +91,12 @@ class Supertoroid(ImplicitFormula):
         super().__init__(
             "abs((abs(x)^(2/ew) + abs(y)^(2/ew))^(ew/2) - R)^(2/ns) + abs(z)^(2/ns) - r^(2/ns)",
             bounds=((-outer, -outer, -tube), (outer, outer, tube)),
-            parameters={"R": self.major_radius, "r": self.minor_radius, "ew": self.e,
-                        "ns": self.n}, **options)
+            parameters={"R": self.major_radius, "r": self.minor_radius, "ew": self.e, "ns": self.n},
+            **options,
+        )
 
     def __repr__(self):
-        return (f"Supertoroid(major_radius={self.major_radius!r}, "
-                f"minor_radius={self.minor_radius!r}, e={self.e!r}, n={self.n!r})")
+        return (
+            f"Supertoroid(major_radius={self.major_radius!r}, "
+            f"minor_radius={self.minor_radius!r}, e={self.e!r}, n={self.n!r})"
+        )

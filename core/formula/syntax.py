@@ -103,8 +103,12 @@ def tokenize(text):
         # Refuse anything outside printable ASCII before looking at it further.
         if not (" " <= c <= "~"):
             shown = repr(c)[1:-1] if not c.isprintable() else c
-            raise FormulaError(f"character '{shown}' (U+{ord(c):04X}) is not allowed", i, text,
-                               "formulas are written in plain ASCII")
+            raise FormulaError(
+                f"character '{shown}' (U+{ord(c):04X}) is not allowed",
+                i,
+                text,
+                "formulas are written in plain ASCII",
+            )
         # Numbers: digits, one optional fraction, one optional exponent.
         if c in _DIGITS or (c == "." and i + 1 < n and text[i + 1] in _DIGITS):
             j = i
@@ -123,11 +127,19 @@ def tokenize(text):
                         k += 1
                     j = k
                 else:
-                    raise FormulaError(f"malformed number '{text[i:k]}'", i, text,
-                                       "an exponent needs digits, as in 1e-3")
+                    raise FormulaError(
+                        f"malformed number '{text[i:k]}'",
+                        i,
+                        text,
+                        "an exponent needs digits, as in 1e-3",
+                    )
             if j < n and (text[j] in _NAME_PART or text[j] == "."):
-                raise FormulaError(f"malformed number '{text[i:j + 1]}'", i, text,
-                                   "write * between a number and a name")
+                raise FormulaError(
+                    f"malformed number '{text[i : j + 1]}'",
+                    i,
+                    text,
+                    "write * between a number and a name",
+                )
             tokens.append(Token(NUMBER, text[i:j], i))
             i = j
             continue
@@ -273,9 +285,20 @@ def postorder(root):
 #: Binding powers (higher binds tighter). Unary minus sits between * and ^, as in Python:
 #: -x^2 is -(x^2) and 2^-x is 2^(-x). ^ is right-associative. Comparisons do not chain.
 _COMPARE_BP, _ADD_BP, _MUL_BP, _UNARY_BP, _POW_BP = 10, 20, 30, 40, 50
-_INFIX = {"<": _COMPARE_BP, "<=": _COMPARE_BP, ">": _COMPARE_BP, ">=": _COMPARE_BP,
-          "==": _COMPARE_BP, "!=": _COMPARE_BP, "+": _ADD_BP, "-": _ADD_BP, "*": _MUL_BP,
-          "/": _MUL_BP, "^": _POW_BP, "**": _POW_BP}
+_INFIX = {
+    "<": _COMPARE_BP,
+    "<=": _COMPARE_BP,
+    ">": _COMPARE_BP,
+    ">=": _COMPARE_BP,
+    "==": _COMPARE_BP,
+    "!=": _COMPARE_BP,
+    "+": _ADD_BP,
+    "-": _ADD_BP,
+    "*": _MUL_BP,
+    "/": _MUL_BP,
+    "^": _POW_BP,
+    "**": _POW_BP,
+}
 
 _CONSTANT_TEXT = {"pi": "π", "e": "e", "tau": "τ = 2π"}
 
@@ -338,8 +361,9 @@ class _Parser:
 
     def unexpected(self, token):
         if token.kind in (NAME, NUMBER) or (token.kind == OP and token.text == "("):
-            return self.error(f"unexpected {token.describe()}", token.position,
-                              "write * for multiplication")
+            return self.error(
+                f"unexpected {token.describe()}", token.position, "write * for multiplication"
+            )
         return self.error(f"unexpected {token.describe()}", token.position)
 
     def expression(self, min_bp):
@@ -347,8 +371,9 @@ class _Parser:
         start = self.peek()
         self.depth += 1
         if self.depth > MAX_NESTING_DEPTH:
-            raise self.error(f"formula nests deeper than {MAX_NESTING_DEPTH} levels",
-                             start.position)
+            raise self.error(
+                f"formula nests deeper than {MAX_NESTING_DEPTH} levels", start.position
+            )
         left = self.prefix()
         while True:
             token = self.peek()
@@ -367,8 +392,11 @@ class _Parser:
                 left = self.node(Compare, token.text, left, right, token.position)
                 following = self.peek()
                 if following.kind == OP and _INFIX.get(following.text) == _COMPARE_BP:
-                    raise self.error("comparisons cannot be chained", following.position,
-                                     "nest select(...) instead")
+                    raise self.error(
+                        "comparisons cannot be chained",
+                        following.position,
+                        "nest select(...) instead",
+                    )
             else:
                 right = self.expression(bp)
                 left = self.node(Binary, token.text, left, right, token.position)
@@ -392,15 +420,21 @@ class _Parser:
             if not (closing.kind == OP and closing.text == ")"):
                 if closing.kind == END:
                     raise self.error("unclosed '('", token.position)
-                raise self.error(f"expected ')' to close '(' at column {token.position + 1}, "
-                                 f"found {closing.describe()}", closing.position)
+                raise self.error(
+                    f"expected ')' to close '(' at column {token.position + 1}, "
+                    f"found {closing.describe()}",
+                    closing.position,
+                )
             self.advance()
             return inner
         if token.kind == END:
             raise self.error("formula ends too early", token.position)
         if token.kind == OP and token.text in ("*", "**"):
-            raise self.error(f"unexpected '{token.text}'", token.position,
-                             "starred and keyword arguments are not part of the language")
+            raise self.error(
+                f"unexpected '{token.text}'",
+                token.position,
+                "starred and keyword arguments are not part of the language",
+            )
         raise self.error(f"unexpected {token.describe()}", token.position)
 
     def number(self, token):
@@ -428,12 +462,16 @@ class _Parser:
             value, exact_value = CONSTANTS[name], False
             return self.node(Number, value, exact_value, position)
         if name in FUNCTIONS or name == "select":
-            raise self.error(f"function '{name}' must be called", position,
-                             f"write {name}(...)")
-        raise self.error(f"unknown name '{name}'", position,
-                         self.suggest(name, list(self.variables) + sorted(self.parameters)
-                                      + list(CONSTANTS), "the names are "
-                                      + self.names_in_scope()))
+            raise self.error(f"function '{name}' must be called", position, f"write {name}(...)")
+        raise self.error(
+            f"unknown name '{name}'",
+            position,
+            self.suggest(
+                name,
+                list(self.variables) + sorted(self.parameters) + list(CONSTANTS),
+                "the names are " + self.names_in_scope(),
+            ),
+        )
 
     def suggest(self, name, candidates, fallback):
         close = difflib.get_close_matches(name, candidates, n=1, cutoff=0.75)
@@ -445,12 +483,18 @@ class _Parser:
         name, position = token.text, token.position
         if name not in FUNCTIONS and name != "select":
             if name in self.variables or name in self.parameters or name in CONSTANTS:
-                raise self.error(f"'{name}' is not a function", position,
-                                 "write * for multiplication")
-            raise self.error(f"unknown function '{name}'", position,
-                             self.suggest(name, list(FUNCTIONS) + ["select"],
-                                          "the functions are " + ", ".join(FUNCTIONS)
-                                          + ", select"))
+                raise self.error(
+                    f"'{name}' is not a function", position, "write * for multiplication"
+                )
+            raise self.error(
+                f"unknown function '{name}'",
+                position,
+                self.suggest(
+                    name,
+                    list(FUNCTIONS) + ["select"],
+                    "the functions are " + ", ".join(FUNCTIONS) + ", select",
+                ),
+            )
         self.advance()  # the '('
         args = []
         closing = self.peek()
@@ -465,8 +509,10 @@ class _Parser:
                     break
                 if separator.kind == END:
                     raise self.error(f"unclosed '(' of {name}", position + len(name))
-                raise self.error(f"expected ',' or ')' in the arguments of {name}, found "
-                                 f"{separator.describe()}", separator.position)
+                raise self.error(
+                    f"expected ',' or ')' in the arguments of {name}, found {separator.describe()}",
+                    separator.position,
+                )
         self.advance()  # the ')'
         low, high = (3, 3) if name == "select" else FUNCTIONS[name].arity
         if not (low <= len(args) <= (high if high is not None else len(args))):
@@ -480,11 +526,19 @@ def _check_types(tree, text):
     while stack:
         node, is_condition = stack.pop()
         if isinstance(node, Compare) and not is_condition:
-            raise FormulaError("a comparison can only be the condition of select(...)",
-                               node.position, text, "write select(a < b, value, otherwise)")
+            raise FormulaError(
+                "a comparison can only be the condition of select(...)",
+                node.position,
+                text,
+                "write select(a < b, value, otherwise)",
+            )
         if is_condition and not isinstance(node, Compare):
-            raise FormulaError("the condition of select must be a comparison",
-                               node.position, text, "such as select(x < 0, -x, x)")
+            raise FormulaError(
+                "the condition of select must be a comparison",
+                node.position,
+                text,
+                "such as select(x < 0, -x, x)",
+            )
         for i, child in enumerate(node.children):
             stack.append((child, isinstance(node, Call) and node.name == "select" and i == 0))
 
@@ -513,8 +567,9 @@ def parse_tree(text, variables, parameters):
     if not isinstance(text, str):
         raise FormulaError(f"a formula must be a str, got {type(text).__name__}")
     if len(text) > MAX_FORMULA_LENGTH:
-        raise FormulaError(f"formula is longer than {MAX_FORMULA_LENGTH} characters",
-                           MAX_FORMULA_LENGTH, None)
+        raise FormulaError(
+            f"formula is longer than {MAX_FORMULA_LENGTH} characters", MAX_FORMULA_LENGTH, None
+        )
     parser = _Parser(text, variables, parameters)
     tree = parser.parse()
     _check_types(tree, text)
@@ -536,15 +591,33 @@ def check_name(name, what):
         When ``name`` is not an ASCII identifier, starts with '_', is a Python keyword, a
         constant, a function or ``select``.
     """
-    if not isinstance(name, str) or not name or name[0] not in _NAME_START \
-            or any(c not in _NAME_PART for c in name):
-        raise ValueError(f"{what} must be an ASCII name of letters, digits and '_' starting "
-                         f"with a letter, got {name!r}")
+    if (
+        not isinstance(name, str)
+        or not name
+        or name[0] not in _NAME_START
+        or any(c not in _NAME_PART for c in name)
+    ):
+        raise ValueError(
+            f"{what} must be an ASCII name of letters, digits and '_' starting "
+            f"with a letter, got {name!r}"
+        )
     if keyword.iskeyword(name):
         raise ValueError(f"{what} {name!r} is a reserved word")
     if name in CONSTANTS or name in FUNCTIONS or name == "select":
         raise ValueError(f"{what} {name!r} is the name of a constant or function")
 
 
-__all__ = ["tokenize", "parse_tree", "postorder", "check_name", "Node", "Number", "Variable",
-           "Parameter", "Negate", "Binary", "Compare", "Call"]
+__all__ = [
+    "tokenize",
+    "parse_tree",
+    "postorder",
+    "check_name",
+    "Node",
+    "Number",
+    "Variable",
+    "Parameter",
+    "Negate",
+    "Binary",
+    "Compare",
+    "Call",
+]

@@ -11,5 +11,16 @@ from .quadric import KINDS as QUADRIC_KINDS, Quadric
 from .sphere import Sphere
 from .torus import Torus
 
-__all__ = ["ImplicitSurface", "Box", "Disc", "Partial", "Sphere", "Plane", "Cylinder", "Cone",
-           "Torus", "Quadric", "QUADRIC_KINDS"]
+__all__ = [
+    "ImplicitSurface",
+    "Box",
+    "Disc",
+    "Partial",
+    "Sphere",
+    "Plane",
+    "Cylinder",
+    "Cone",
+    "Torus",
+    "Quadric",
+    "QUADRIC_KINDS",
+]

@@ -96,8 +96,12 @@ def nearest_candidate(t, part, t_min, t_max):
 def _block_rays(rays, start, stop):
     if start == 0 and stop == len(rays):
         return rays
-    return Rays._trusted(rays.origins[start:stop], rays.directions[start:stop],
-                         rays.t_min[start:stop], rays.t_max[start:stop])
+    return Rays._trusted(
+        rays.origins[start:stop],
+        rays.directions[start:stop],
+        rays.t_min[start:stop],
+        rays.t_max[start:stop],
+    )
 
 
 def _blocks(count):
@@ -207,7 +211,7 @@ class ImplicitSurface(Surface):
         t = np.empty(len(rays))
         for start, stop in _blocks(len(rays)):
             t[start:stop] = self._nearest(_block_rays(rays, start, stop))[0]
-        t[~np.isfinite(t)] = np.inf                  # a candidate at t_min = −inf is no hit
+        t[~np.isfinite(t)] = np.inf  # a candidate at t_min = −inf is no hit
         return t
 
     def occluded(self, rays):
@@ -218,8 +222,9 @@ class ImplicitSurface(Surface):
         occluded = np.empty(len(rays), dtype=bool)
         for start, stop in _blocks(len(rays)):
             # Candidates in range are < t_max ≤ inf: the nearest is below inf iff there is one.
-            np.less(self._nearest(_block_rays(rays, start, stop))[0], np.inf,
-                    out=occluded[start:stop])
+            np.less(
+                self._nearest(_block_rays(rays, start, stop))[0], np.inf, out=occluded[start:stop]
+            )
         return occluded
 
     def _intersect(self, rays, fields, stats):
@@ -261,16 +266,23 @@ class ImplicitSurface(Surface):
                 t_hit[~hit] = np.inf
                 part[~hit] = -1
                 hits.part[start:stop] = part
-                hits.instance[start:stop] = hit.astype(np.int64) - 1     # 0 hit, −1 miss
+                hits.instance[start:stop] = hit.astype(np.int64) - 1  # 0 hit, −1 miss
                 _fill_misses(hits, fields, slice(start, stop))
             hits.t[start:stop] = t_hit
             if fields and t_kept.size:
                 if state is not None and isinstance(kept, np.ndarray):
                     state = tuple(array[kept] for array in state)
-                with np.errstate(divide="ignore", invalid="ignore", over="ignore",
-                                 under="ignore"):
-                    self._block_geometry(block.origins[kept], block.directions[kept], t_kept,
-                                         part[kept], fields, hits, rows, state)
+                with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+                    self._block_geometry(
+                        block.origins[kept],
+                        block.directions[kept],
+                        t_kept,
+                        part[kept],
+                        fields,
+                        hits,
+                        rows,
+                        state,
+                    )
         return hits
 
     # -- error bound ---------------------------------------------------------------------------
@@ -365,15 +377,19 @@ class ImplicitSurface(Surface):
 def _output_hits(count, fields):
     """Hits for ``count`` rays: t, part, instance and the asked geometry uninitialised (every
     block writes all of its rows), the geometry not asked at its miss values."""
+
     def geometry(name, shape, miss):
         return np.empty(shape) if name in fields else np.full(shape, miss)
-    return Hits(t=np.empty(count),
-                point=geometry("point", (count, 3), np.nan),
-                normal=geometry("normal", (count, 3), np.nan),
-                uv=geometry("uv", (count, 2), np.nan),
-                error=geometry("error", count, np.inf),
-                instance=np.empty(count, dtype=np.int64),
-                part=np.empty(count, dtype=np.int64))
+
+    return Hits(
+        t=np.empty(count),
+        point=geometry("point", (count, 3), np.nan),
+        normal=geometry("normal", (count, 3), np.nan),
+        uv=geometry("uv", (count, 2), np.nan),
+        error=geometry("error", count, np.inf),
+        instance=np.empty(count, dtype=np.int64),
+        part=np.empty(count, dtype=np.int64),
+    )
 
 
 def _fill_misses(hits, fields, rows):
@@ -383,6 +399,7 @@ def _fill_misses(hits, fields, rows):
 
 
 # -- helpers of the fused kernels: component arrays ------------------------------------------
+
 
 def _columns(vectors):
     """The x, y, z columns of (M, 3) ``vectors`` as three (M,) arrays."""

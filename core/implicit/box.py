@@ -99,7 +99,7 @@ class Box(ImplicitSurface):
         return np.stack([u, v], axis=1)
 
     def _ray_curvature(self, points, unit_directions, part):
-        return np.zeros(points.shape[0])                                   # faces are planes
+        return np.zeros(points.shape[0])  # faces are planes
 
     def _part_residual(self, points, part):
         axis = part // 2

@@ -34,8 +34,9 @@ class Cone(ImplicitSurface):
 
     parts = ("side", "bottom cap", "top cap")
 
-    def __init__(self, radius1=1.0, radius2=0.0, depth=2.0, caps=True, *,
-                 formula=QUADRATIC_FORMULAS[0]):
+    def __init__(
+        self, radius1=1.0, radius2=0.0, depth=2.0, caps=True, *, formula=QUADRATIC_FORMULAS[0]
+    ):
         self.formula = choice("formula", formula, QUADRATIC_FORMULAS)
         self.radius1 = non_negative("radius1", radius1)
         self.radius2 = non_negative("radius2", radius2)
@@ -52,8 +53,10 @@ class Cone(ImplicitSurface):
         return self.caps
 
     def __repr__(self):
-        return (f"Cone(radius1={self.radius1!r}, radius2={self.radius2!r}, "
-                f"depth={self.depth!r}, caps={self.caps!r})")
+        return (
+            f"Cone(radius1={self.radius1!r}, radius2={self.radius2!r}, "
+            f"depth={self.depth!r}, caps={self.caps!r})"
+        )
 
     @property
     def half_depth(self):
@@ -82,8 +85,13 @@ class Cone(ImplicitSurface):
         return (self.radius1, self.radius2, self.depth)
 
     def _scaled(self, exponent):
-        return Cone(np.ldexp(self.radius1, exponent), np.ldexp(self.radius2, exponent),
-                    np.ldexp(self.depth, exponent), self.caps, formula=self.formula)
+        return Cone(
+            np.ldexp(self.radius1, exponent),
+            np.ldexp(self.radius2, exponent),
+            np.ldexp(self.depth, exponent),
+            self.caps,
+            formula=self.formula,
+        )
 
     def bounds(self):
         r, h = max(self.radius1, self.radius2), self.half_depth
@@ -135,7 +143,7 @@ class Cone(ImplicitSurface):
         t_min, t_max = rays.t_min, rays.t_max
         w_origin = self._radius_at(oz)
         k_dz = k * dz
-        a = dx ** 2 + dy ** 2 - k_dz ** 2
+        a = dx**2 + dy**2 - k_dz**2
         half_b = ox * dx + oy * dy - k_dz * w_origin
         # c = x² + y² − w² in doubled precision (Dot2), as in ``_candidates``; Δ' = b'² − a·c
         # as an exact difference of products (``solve_quadratic``'s default).
@@ -152,8 +160,10 @@ class Cone(ImplicitSurface):
             take &= side < t_max
             _take_nearer(t_hit, part_hit, side, take, SIDE)
         if self.caps:
-            for part, z_cap, radius in ((BOTTOM, -half_depth, self.radius1),
-                                        (TOP, half_depth, self.radius2)):
+            for part, z_cap, radius in (
+                (BOTTOM, -half_depth, self.radius1),
+                (TOP, half_depth, self.radius2),
+            ):
                 t = _cap_t(ox, oy, oz, dx, dy, dz, z_cap, radius, take)
                 take &= t >= t_min
                 take &= t < t_max
@@ -195,8 +205,11 @@ class Cone(ImplicitSurface):
         return uv
 
     def _ray_curvature(self, points, unit_directions, part):
-        h = (unit_directions[:, 0] ** 2 + unit_directions[:, 1] ** 2
-             - (self.slope * unit_directions[:, 2]) ** 2)                # x² + y² − w(z)²
+        h = (
+            unit_directions[:, 0] ** 2
+            + unit_directions[:, 1] ** 2
+            - (self.slope * unit_directions[:, 2]) ** 2
+        )  # x² + y² − w(z)²
         return np.where(part == SIDE, h, 0.0)
 
     def _part_residual(self, points, part):
@@ -208,5 +221,6 @@ class Cone(ImplicitSurface):
         for cap, sign in ((BOTTOM, -1.0), (TOP, 1.0)):
             rows = part == cap
             value[rows], scale[rows], gradient[rows] = cap_residual(
-                points[rows], sign * self.half_depth, sign)
+                points[rows], sign * self.half_depth, sign
+            )
         return value, scale, gradient

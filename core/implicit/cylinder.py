@@ -49,7 +49,7 @@ class Cylinder(ImplicitSurface):
     def value(self, points):
         """F = x² + y² − r² (the side's quadric; caps bound it), shape (N,)."""
         points = np.asarray(points, dtype=np.float64)
-        return points[:, 0] ** 2 + points[:, 1] ** 2 - self.radius ** 2
+        return points[:, 0] ** 2 + points[:, 1] ** 2 - self.radius**2
 
     def gradient(self, points):
         """∇F = (2x, 2y, 0), shape (N, 3)."""
@@ -66,8 +66,12 @@ class Cylinder(ImplicitSurface):
         return (self.radius, self.depth)
 
     def _scaled(self, exponent):
-        return Cylinder(np.ldexp(self.radius, exponent), np.ldexp(self.depth, exponent),
-                        self.caps, formula=self.formula)
+        return Cylinder(
+            np.ldexp(self.radius, exponent),
+            np.ldexp(self.depth, exponent),
+            self.caps,
+            formula=self.formula,
+        )
 
     def bounds(self):
         r, h = self.radius, self.half_depth
@@ -123,7 +127,7 @@ class Cylinder(ImplicitSurface):
         a += dy * dy
         half_b = ox * dx
         half_b += oy * dy
-        half_b += 0.0                                  # einsum's +0.0 (the sign is used)
+        half_b += 0.0  # einsum's +0.0 (the sign is used)
         rho = np.hypot(ox, oy)
         c = rho - r
         rho += r
@@ -159,7 +163,7 @@ class Cylinder(ImplicitSurface):
 
     def _normal(self, points, part):
         normal = np.zeros_like(points)
-        side = part == SIDE                       # ρ = r > 0 there; caps may have ρ = 0
+        side = part == SIDE  # ρ = r > 0 there; caps may have ρ = 0
         x, y = points[:, 0], points[:, 1]
         rho = np.hypot(x, y)
         np.divide(x, rho, out=normal[:, 0], where=side)
@@ -177,16 +181,17 @@ class Cylinder(ImplicitSurface):
         return uv
 
     def _ray_curvature(self, points, unit_directions, part):
-        h = unit_directions[:, 0] ** 2 + unit_directions[:, 1] ** 2      # side: x² + y² − r²
-        return np.where(part == SIDE, h, 0.0)                            # caps are planes
+        h = unit_directions[:, 0] ** 2 + unit_directions[:, 1] ** 2  # side: x² + y² − r²
+        return np.where(part == SIDE, h, 0.0)  # caps are planes
 
     def _part_residual(self, points, part):
         squared = points[:, 0] ** 2 + points[:, 1] ** 2
-        value = squared - self.radius ** 2
-        scale = squared + self.radius ** 2
+        value = squared - self.radius**2
+        scale = squared + self.radius**2
         gradient = self.gradient(points)
         for cap, sign in ((BOTTOM, -1.0), (TOP, 1.0)):
             rows = part == cap
             value[rows], scale[rows], gradient[rows] = cap_residual(
-                points[rows], sign * self.half_depth, sign)
+                points[rows], sign * self.half_depth, sign
+            )
         return value, scale, gradient

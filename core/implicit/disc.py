@@ -25,8 +25,9 @@ class Disc(ImplicitSurface):
         self.radius = positive("radius", radius)
         self.inner_radius = non_negative("inner_radius", inner_radius)
         if not self.inner_radius < self.radius:
-            raise ValueError(f"inner_radius must be below radius ({self.radius!r}), got "
-                             f"{self.inner_radius!r}")
+            raise ValueError(
+                f"inner_radius must be below radius ({self.radius!r}), got {self.inner_radius!r}"
+            )
 
     def __repr__(self):
         return f"Disc(radius={self.radius!r}, inner_radius={self.inner_radius!r})"
@@ -53,12 +54,11 @@ class Disc(ImplicitSurface):
 
     def _candidates(self, rays):
         o, d = rays.origins, rays.directions
-        t = -o[:, 2] / d[:, 2]                          # d_z = 0: ±inf or NaN, never kept
+        t = -o[:, 2] / d[:, 2]  # d_z = 0: ±inf or NaN, never kept
         x = o[:, 0] + t * d[:, 0]
         y = o[:, 1] + t * d[:, 1]
         squared = x * x + y * y
-        on = np.isfinite(t) & (squared <= self.radius ** 2) & (
-            squared >= self.inner_radius ** 2)
+        on = np.isfinite(t) & (squared <= self.radius**2) & (squared >= self.inner_radius**2)
         return np.where(on, t, np.nan)[:, None], np.zeros(1, dtype=np.int64)
 
     def _normal(self, points, part):

@@ -29,26 +29,35 @@ class Partial(ImplicitSurface):
 
     def __init__(self, surface, phi_max=2.0 * np.pi, z_range=(-np.inf, np.inf)):
         if not isinstance(surface, ImplicitSurface) or isinstance(surface, Partial):
-            raise ValueError(f"surface must be a whole implicit primitive, got "
-                             f"{type(surface).__name__}")
+            raise ValueError(
+                f"surface must be a whole implicit primitive, got {type(surface).__name__}"
+            )
         self.surface = surface
         self.parts = surface.parts
-        phi = float(phi_max) if isinstance(phi_max, (int, float, np.floating)) and not \
-            isinstance(phi_max, bool) else np.nan
+        phi = (
+            float(phi_max)
+            if isinstance(phi_max, (int, float, np.floating)) and not isinstance(phi_max, bool)
+            else np.nan
+        )
         if not 0.0 < phi <= 2.0 * np.pi:
             raise ValueError(f"phi_max must be an angle in (0, 2π] radians, got {phi_max!r}")
         self.phi_max = phi
         z_range = np.asarray(z_range, dtype=np.float64) if np.ndim(z_range) == 1 else None
-        if z_range is None or z_range.shape != (2,) or np.isnan(z_range).any() or not (
-                z_range[0] < z_range[1]):
-            raise ValueError(f"z_range must be (z_min, z_max) with z_min < z_max, got "
-                             f"{z_range!r}")
+        if (
+            z_range is None
+            or z_range.shape != (2,)
+            or np.isnan(z_range).any()
+            or not (z_range[0] < z_range[1])
+        ):
+            raise ValueError(f"z_range must be (z_min, z_max) with z_min < z_max, got {z_range!r}")
         self.z_min, self.z_max = float(z_range[0]), float(z_range[1])
         finite_array("z_range", z_range[np.isfinite(z_range)], (int(np.isfinite(z_range).sum()),))
 
     def __repr__(self):
-        return (f"Partial({self.surface!r}, phi_max={self.phi_max!r}, "
-                f"z_range=({self.z_min!r}, {self.z_max!r}))")
+        return (
+            f"Partial({self.surface!r}, phi_max={self.phi_max!r}, "
+            f"z_range=({self.z_min!r}, {self.z_max!r}))"
+        )
 
     # -- the primitive's own queries -----------------------------------------------------------
     def value(self, points):

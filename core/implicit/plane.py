@@ -60,7 +60,7 @@ class Plane(ImplicitSurface):
     def _candidates(self, rays):
         o, d = rays.origins, rays.directions
         with np.errstate(divide="ignore", invalid="ignore"):
-            t = -o[:, 2] / d[:, 2]                     # d_z = 0: ±inf or NaN, never kept
+            t = -o[:, 2] / d[:, 2]  # d_z = 0: ±inf or NaN, never kept
         t = np.where(np.isfinite(t), t, np.nan)
         with np.errstate(invalid="ignore"):
             points = o + t[:, None] * d
@@ -85,7 +85,7 @@ class Plane(ImplicitSurface):
         t_min, t_max = rays.t_min, rays.t_max
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             t = np.negative(oz)
-            t /= dz                                    # d_z = 0: ±inf or NaN, never kept
+            t /= dz  # d_z = 0: ±inf or NaN, never kept
             take = t >= t_min
             take &= t < t_max
             if self.size is None or bool((t_min == -np.inf).any()):
@@ -143,7 +143,7 @@ class Plane(ImplicitSurface):
         slope = np.abs(dz)
         slope /= speed
         discriminant = slope * slope
-        discriminant -= 0.0 * value_error                # 4·h·V with h = 0 (NaN stays NaN)
+        discriminant -= 0.0 * value_error  # 4·h·V with h = 0 (NaN stays NaN)
         along_ray = np.maximum(discriminant, 0.0)
         np.sqrt(along_ray, out=along_ray)
         along_ray += slope
@@ -155,8 +155,11 @@ class Plane(ImplicitSurface):
             # The cap: |p − bounds| + the bounds' diagonal; outside [−h, h] is |x| − h exactly.
             lo, hi = self.bounds()
             half = 0.5 * self.size
-            outside = [np.maximum(np.abs(px) - half, 0.0), np.maximum(np.abs(py) - half, 0.0),
-                       np.abs(pz)]
+            outside = [
+                np.maximum(np.abs(px) - half, 0.0),
+                np.maximum(np.abs(py) - half, 0.0),
+                np.abs(pz),
+            ]
             cap = dot3(*outside, *outside)
             np.sqrt(cap, out=cap)
             cap += float(np.linalg.norm(hi - lo))

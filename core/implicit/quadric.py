@@ -51,8 +51,16 @@ class Quadric(ImplicitSurface):
     form. The normal is ∇F/|∇F| = (2Ap + b)/|2Ap + b|.
     """
 
-    def __init__(self, A, b=(0.0, 0.0, 0.0), c=0.0, clip_box=None, *,
-                 formula=QUADRATIC_FORMULAS[0], precision=KERNEL_PRECISIONS[0]):
+    def __init__(
+        self,
+        A,
+        b=(0.0, 0.0, 0.0),
+        c=0.0,
+        clip_box=None,
+        *,
+        formula=QUADRATIC_FORMULAS[0],
+        precision=KERNEL_PRECISIONS[0],
+    ):
         self.formula = choice("formula", formula, QUADRATIC_FORMULAS)
         self.precision = choice("precision", precision, KERNEL_PRECISIONS)
         A = finite_array("A", A, (3, 3))
@@ -82,8 +90,9 @@ class Quadric(ImplicitSurface):
                 level = float(centre @ self.A @ centre - self.c)
                 if level > 0.0:
                     half = np.sqrt(level * np.diag(np.linalg.inv(self.A)))
-                    cached = bool(self.clip_box is None or np.all(
-                        np.abs(centre) + half < self.clip_box))
+                    cached = bool(
+                        self.clip_box is None or np.all(np.abs(centre) + half < self.clip_box)
+                    )
             self.__dict__["_closed"] = cached
         return cached
 
@@ -91,8 +100,9 @@ class Quadric(ImplicitSurface):
         if self.kind is not None:
             semi_axes = tuple(map(float, self.semi_axes))
             clip_box = None if self.clip_box is None else tuple(map(float, self.clip_box))
-            return (f"Quadric.from_kind({self.kind!r}, semi_axes={semi_axes!r}, "
-                    f"clip_box={clip_box!r})")
+            return (
+                f"Quadric.from_kind({self.kind!r}, semi_axes={semi_axes!r}, clip_box={clip_box!r})"
+            )
         return f"Quadric(A={self.A.tolist()!r}, b={self.b.tolist()!r}, c={self.c!r})"
 
     @classmethod
@@ -111,8 +121,10 @@ class Quadric(ImplicitSurface):
         with np.errstate(over="ignore", divide="ignore", under="ignore"):
             inv2 = 1.0 / np.array([a, b, c]) ** 2
         if not (np.isfinite(inv2).all() and (inv2 > 0.0).all()):
-            raise ValueError(f"semi_axes {semi_axes!r} give coefficients 1/a² beyond float64's "
-                             f"range: make a unit quadric and scale it with an Instance")
+            raise ValueError(
+                f"semi_axes {semi_axes!r} give coefficients 1/a² beyond float64's "
+                f"range: make a unit quadric and scale it with an Instance"
+            )
         linear = np.zeros(3)
         constant = 0.0
         if kind == "ELLIPSOID":
@@ -134,8 +146,9 @@ class Quadric(ImplicitSurface):
         return quadric
 
     @classmethod
-    def from_coefficients(cls, A, b=(0.0, 0.0, 0.0), c=0.0, clip_box=(1.0, 1.0, 1.0),
-                          relative_zero=None):
+    def from_coefficients(
+        cls, A, b=(0.0, 0.0, 0.0), c=0.0, clip_box=(1.0, 1.0, 1.0), relative_zero=None
+    ):
         """A general quadric, classified and placed: an ``Instance`` of a canonical kind.
 
         The quadric is named by ``classify_quadric``; its clip box (half-extents) is aligned with
@@ -145,6 +158,7 @@ class Quadric(ImplicitSurface):
         ``ValueError`` for empty or degenerate quadrics.
         """
         from ..scene import Instance
+
         kind, semi_axes, local_from_canonical = classify_quadric(A, b, c, relative_zero)
         canonical = cls.from_kind(kind, semi_axes, None if kind == "ELLIPSOID" else clip_box)
         return Instance(canonical, local_from_canonical, name=kind.lower())
@@ -185,10 +199,14 @@ class Quadric(ImplicitSurface):
         # quadratic a·t² + 2b·t + c cannot overflow where F's own coefficients would.
         lead = np.abs(self.A).max() or np.abs(self.b).max()
         m = int(np.frexp(lead)[1])
-        quadric = Quadric(np.ldexp(self.A, -m), np.ldexp(self.b, exponent - m),
-                          np.ldexp(self.c, 2 * exponent - m),
-                          None if self.clip_box is None else np.ldexp(self.clip_box, exponent),
-                          formula=self.formula, precision=self.precision)
+        quadric = Quadric(
+            np.ldexp(self.A, -m),
+            np.ldexp(self.b, exponent - m),
+            np.ldexp(self.c, 2 * exponent - m),
+            None if self.clip_box is None else np.ldexp(self.clip_box, exponent),
+            formula=self.formula,
+            precision=self.precision,
+        )
         quadric.kind = self.kind
         quadric.semi_axes = None if self.semi_axes is None else np.ldexp(self.semi_axes, exponent)
         return quadric
@@ -258,12 +276,15 @@ class Quadric(ImplicitSurface):
         return np.full((points.shape[0], 2), np.nan)
 
     def _ray_curvature(self, points, unit_directions, part):
-        return np.einsum("ij,ij->i", unit_directions @ self.A, unit_directions)   # d̂ᵀAd̂
+        return np.einsum("ij,ij->i", unit_directions @ self.A, unit_directions)  # d̂ᵀAd̂
 
     def _part_residual(self, points, part):
         magnitude = np.abs(points)
-        scale = (np.einsum("ij,ij->i", magnitude @ np.abs(self.A), magnitude)
-                 + magnitude @ np.abs(self.b) + abs(self.c))
+        scale = (
+            np.einsum("ij,ij->i", magnitude @ np.abs(self.A), magnitude)
+            + magnitude @ np.abs(self.b)
+            + abs(self.c)
+        )
         A_points = points @ self.A
         value = np.einsum("ij,ij->i", A_points, points) + points @ self.b + self.c
         return value, scale, 2.0 * A_points + self.b
@@ -304,14 +325,18 @@ def classify_quadric(A, b=(0.0, 0.0, 0.0), c=0.0, relative_zero=None):
         For empty, degenerate (cones, cylinders, plane pairs) or planar quadrics, naming which.
     """
     from ..tolerances import QUADRIC_RELATIVE_ZERO
+
     if relative_zero is None:
         zero = QUADRIC_RELATIVE_ZERO
     else:
         from ..validation import positive
+
         zero = positive("relative_zero", relative_zero)
         if not zero < 1.0:
-            raise ValueError(f"relative_zero must be below 1 (a fraction of the largest "
-                             f"eigenvalue), got {relative_zero!r}")
+            raise ValueError(
+                f"relative_zero must be below 1 (a fraction of the largest "
+                f"eigenvalue), got {relative_zero!r}"
+            )
     A = finite_array("A", A, (3, 3))
     A = 0.5 * (A + A.T)
     b = finite_array("b", b, (3,))
@@ -330,9 +355,10 @@ def classify_quadric(A, b=(0.0, 0.0, 0.0), c=0.0, relative_zero=None):
     size = max(1.0, float(np.abs(centre_eigen).max()))
     if count == 3:
         if abs(constant) <= zero * scale * size * size:
-            raise ValueError("the quadric is a cone (degenerate, F has a singular point): "
-                             "use the Cone primitive")
-        ratios = eigenvalues / -constant                      # Σ ratios_i · y_i² = 1
+            raise ValueError(
+                "the quadric is a cone (degenerate, F has a singular point): use the Cone primitive"
+            )
+        ratios = eigenvalues / -constant  # Σ ratios_i · y_i² = 1
         positive_axes = np.flatnonzero(ratios > 0)
         negative_axes = np.flatnonzero(ratios < 0)
         semi = 1.0 / np.sqrt(np.abs(ratios))
@@ -345,13 +371,16 @@ def classify_quadric(A, b=(0.0, 0.0, 0.0), c=0.0, relative_zero=None):
         else:
             raise ValueError("the quadric has no real points (an imaginary ellipsoid)")
         flip_z = False
-    elif count == 2 and abs(linear).max() > zero * float(np.linalg.norm(b_eigen)) and \
-            abs(linear).max() > 0.0:
+    elif (
+        count == 2
+        and abs(linear).max() > zero * float(np.linalg.norm(b_eigen))
+        and abs(linear).max() > 0.0
+    ):
         axis = int(np.flatnonzero(~nonzero)[0])
-        slope = linear[axis]                                  # λ₁y₁² + λ₂y₂² + slope·y₃ + k = 0
+        slope = linear[axis]  # λ₁y₁² + λ₂y₂² + slope·y₃ + k = 0
         centre_eigen[axis] = -constant / slope
         others = [i for i in range(3) if i != axis]
-        curvature = -eigenvalues[others] / slope              # y₃ = Σ curvature_i · y_i²
+        curvature = -eigenvalues[others] / slope  # y₃ = Σ curvature_i · y_i²
         if curvature[0] * curvature[1] > 0:
             kind = "ELLIPTIC_PARABOLOID"
             flip_z = curvature[0] < 0
@@ -362,16 +391,19 @@ def classify_quadric(A, b=(0.0, 0.0, 0.0), c=0.0, relative_zero=None):
         else:
             kind = "HYPERBOLIC_PARABOLOID"
             # Canonical z/c = x²/a² − y²/b²: x on the positive-curvature axis.
-            pos, neg = (others if curvature[0] > 0 else others[::-1])
+            pos, neg = others if curvature[0] > 0 else others[::-1]
             semi = np.empty(3)
             semi[[pos, neg]] = 1.0 / np.sqrt(
-                np.abs(curvature[[others.index(pos), others.index(neg)]]))
+                np.abs(curvature[[others.index(pos), others.index(neg)]])
+            )
             semi[axis] = 1.0
             order = [pos, neg, axis]
             flip_z = False
     else:
-        raise ValueError("the quadric is degenerate (a cylinder, a plane pair or a parabolic "
-                         "cylinder): only ellipsoids, hyperboloids and paraboloids are supported")
+        raise ValueError(
+            "the quadric is degenerate (a cylinder, a plane pair or a parabolic "
+            "cylinder): only ellipsoids, hyperboloids and paraboloids are supported"
+        )
     # Canonical axes (x, y, z) are the eigenvectors in ``order``; make the frame right-handed.
     rotation = Q[:, order]
     if flip_z:

@@ -62,22 +62,27 @@ class Sphere(ImplicitSurface):
 
     closed = True
 
-    def __init__(self, radius=1.0, *, formula=QUADRATIC_FORMULAS[0],
-                 precision=KERNEL_PRECISIONS[0]):
+    def __init__(
+        self, radius=1.0, *, formula=QUADRATIC_FORMULAS[0], precision=KERNEL_PRECISIONS[0]
+    ):
         self.radius = positive("radius", radius)
         self.formula = choice("formula", formula, QUADRATIC_FORMULAS)
         self.precision = choice("precision", precision, KERNEL_PRECISIONS)
 
     def __repr__(self):
-        options = "".join(f", {name}={getattr(self, name)!r}"
-                          for name, default in (("formula", QUADRATIC_FORMULAS[0]),
-                                                ("precision", KERNEL_PRECISIONS[0]))
-                          if getattr(self, name) != default)
+        options = "".join(
+            f", {name}={getattr(self, name)!r}"
+            for name, default in (
+                ("formula", QUADRATIC_FORMULAS[0]),
+                ("precision", KERNEL_PRECISIONS[0]),
+            )
+            if getattr(self, name) != default
+        )
         return f"Sphere(radius={self.radius!r}{options})"
 
     def value(self, points):
         """F = |p|² − r² at (N, 3) points, shape (N,)."""
-        return np.einsum("ij,ij->i", points, points) - self.radius ** 2
+        return np.einsum("ij,ij->i", points, points) - self.radius**2
 
     def gradient(self, points):
         """∇F = 2p, shape (N, 3)."""
@@ -91,8 +96,9 @@ class Sphere(ImplicitSurface):
         return (self.radius,)
 
     def _scaled(self, exponent):
-        return Sphere(np.ldexp(self.radius, exponent), formula=self.formula,
-                      precision=self.precision)
+        return Sphere(
+            np.ldexp(self.radius, exponent), formula=self.formula, precision=self.precision
+        )
 
     def bounds(self):
         r = self.radius
@@ -110,7 +116,7 @@ class Sphere(ImplicitSurface):
             roots = solve_quadratic_textbook(a, half_b, c)
             return roots.astype(np.float64), np.zeros(2, dtype=np.int64)
         distance = _norm(o)
-        c = (distance - r) * (distance + r)            # |o|² − r² without cancellation
+        c = (distance - r) * (distance + r)  # |o|² − r² without cancellation
         # Geometric discriminant (Hearn and Baker; Ray Tracing Gems ch. 7): b'² − a·c equals
         # a·(r² − |l|²) with l the foot of the perpendicular from the centre to the ray line.
         foot = o - (half_b / a)[:, None] * d
@@ -127,10 +133,10 @@ class Sphere(ImplicitSurface):
 
     def _part_residual(self, points, part):
         squared = np.einsum("ij,ij->i", points, points)
-        return squared - self.radius ** 2, squared + self.radius ** 2, 2.0 * points
+        return squared - self.radius**2, squared + self.radius**2, 2.0 * points
 
     def _ray_curvature(self, points, unit_directions, part):
-        return np.ones(points.shape[0])                 # F = |p|² − r²: h = |d̂|² = 1
+        return np.ones(points.shape[0])  # F = |p|² − r²: h = |d̂|² = 1
 
     # -- fused kernels: the root (stable float64 choice) and the geometry (every choice) -------
     def _nearest(self, rays):
@@ -151,7 +157,7 @@ class Sphere(ImplicitSurface):
         dx, dy, dz = _columns(rays.directions)
         a = dot3(dx, dy, dz, dx, dy, dz)
         half_b = dot3(ox, oy, oz, dx, dy, dz)
-        half_b += 0.0                           # einsum's +0.0 for a zero b' (its sign is used)
+        half_b += 0.0  # einsum's +0.0 for a zero b' (its sign is used)
         # c = |o|² − r² as (|o| − r)(|o| + r), without cancellation.
         distance = dot3(ox, oy, oz, ox, oy, oz)
         np.sqrt(distance, out=distance)
@@ -211,8 +217,9 @@ class Sphere(ImplicitSurface):
             _store(hits.uv, rows, *_sphere_uv(px, py, pz))
         if "error" in fields:
             speed_squared = dot3(dx, dy, dz, dx, dy, dz) if state is None else state[0]
-            hits.error[rows] = self._stable_error(ox, oy, oz, dx, dy, dz, speed_squared, t_hit,
-                                                  px, py, pz, squared)
+            hits.error[rows] = self._stable_error(
+                ox, oy, oz, dx, dy, dz, speed_squared, t_hit, px, py, pz, squared
+            )
 
     def _stable_error(self, ox, oy, oz, dx, dy, dz, speed_squared, t_hit, px, py, pz, squared):
         """``ImplicitSurface._hit_error`` for the sphere on component arrays, (M,).
@@ -228,9 +235,9 @@ class Sphere(ImplicitSurface):
         rounding += reach
         rounding *= gamma(POINT_ROUNDINGS)
         # 2. The residual V = |F(p)| + γ₁₂·(|p|² + r²) + |∇F|·rounding at the exact ray point.
-        value_error = squared - r ** 2
+        value_error = squared - r**2
         np.abs(value_error, out=value_error)
-        scale = squared + r ** 2
+        scale = squared + r**2
         scale *= gamma(VALUE_ROUNDINGS)
         value_error += scale
         gx, gy, gz = 2.0 * px, 2.0 * py, 2.0 * pz
@@ -243,7 +250,7 @@ class Sphere(ImplicitSurface):
         np.abs(slope, out=slope)
         slope /= np.sqrt(speed_squared, out=gx)
         discriminant = slope * slope
-        discriminant -= 4.0 * value_error           # 4·h·V with h = 1
+        discriminant -= 4.0 * value_error  # 4·h·V with h = 1
         along_ray = np.maximum(discriminant, 0.0)
         np.sqrt(along_ray, out=along_ray)
         along_ray += slope
@@ -264,8 +271,7 @@ class Sphere(ImplicitSurface):
             along_ray[discriminant < 0.0] = cap
         else:
             # max(−r − p, p − r) = |p| − r exactly (negation is exact), clamped at 0.
-            outside = [np.maximum(np.subtract(a, r, out=a), 0.0, out=a)
-                       for a in (gy, gz, slope)]
+            outside = [np.maximum(np.subtract(a, r, out=a), 0.0, out=a) for a in (gy, gz, slope)]
             cap_rows = dot3(*outside, *outside)
             np.sqrt(cap_rows, out=cap_rows)
             cap_rows += cap

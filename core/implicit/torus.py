@@ -39,17 +39,29 @@ class Torus(ImplicitSurface):
 
     closed = True
 
-    def __init__(self, major_radius=1.0, minor_radius=0.25, newton_steps=TORUS_NEWTON_STEPS,
-                 *, solver=TORUS_SOLVERS[0]):
+    def __init__(
+        self,
+        major_radius=1.0,
+        minor_radius=0.25,
+        newton_steps=TORUS_NEWTON_STEPS,
+        *,
+        solver=TORUS_SOLVERS[0],
+    ):
         self.major_radius = positive("major_radius", major_radius)
         self.minor_radius = positive("minor_radius", minor_radius)
         from ..tolerances import TORUS_MAX_NEWTON_STEPS
-        whole = (isinstance(newton_steps, (int, float, np.integer, np.floating))
-                 and not isinstance(newton_steps, (bool, np.bool_))
-                 and bool(np.isfinite(newton_steps)) and float(newton_steps).is_integer())
+
+        whole = (
+            isinstance(newton_steps, (int, float, np.integer, np.floating))
+            and not isinstance(newton_steps, (bool, np.bool_))
+            and bool(np.isfinite(newton_steps))
+            and float(newton_steps).is_integer()
+        )
         if not whole or not 0 <= newton_steps <= TORUS_MAX_NEWTON_STEPS:
-            raise ValueError(f"newton_steps must be an integer from 0 to "
-                             f"{TORUS_MAX_NEWTON_STEPS}, got {newton_steps!r}")
+            raise ValueError(
+                f"newton_steps must be an integer from 0 to "
+                f"{TORUS_MAX_NEWTON_STEPS}, got {newton_steps!r}"
+            )
         self.newton_steps = int(newton_steps)
         if solver not in TORUS_SOLVERS:
             raise ValueError(f"solver must be one of {', '.join(TORUS_SOLVERS)}, got {solver!r}")
@@ -57,16 +69,19 @@ class Torus(ImplicitSurface):
 
     def __repr__(self):
         options = "" if self.solver == TORUS_SOLVERS[0] else f", solver={self.solver!r}"
-        return (f"Torus(major_radius={self.major_radius!r}, "
-                f"minor_radius={self.minor_radius!r}{options})")
+        return (
+            f"Torus(major_radius={self.major_radius!r}, "
+            f"minor_radius={self.minor_radius!r}{options})"
+        )
 
     def value(self, points):
         """F at (N, 3) points, shape (N,)."""
         points = np.asarray(points, dtype=np.float64)
         R, r = self.major_radius, self.minor_radius
         squared = np.einsum("ij,ij->i", points, points)
-        return ((squared + R * R - r * r) ** 2
-                - 4.0 * R * R * (points[:, 0] ** 2 + points[:, 1] ** 2))
+        return (squared + R * R - r * r) ** 2 - 4.0 * R * R * (
+            points[:, 0] ** 2 + points[:, 1] ** 2
+        )
 
     def gradient(self, points):
         """∇F = 4(|p|² + R² − r²)·p − 8R²·(x, y, 0), shape (N, 3)."""
@@ -85,13 +100,19 @@ class Torus(ImplicitSurface):
         return (self.major_radius, self.minor_radius)
 
     def _scaled(self, exponent):
-        return Torus(np.ldexp(self.major_radius, exponent), np.ldexp(self.minor_radius, exponent),
-                     self.newton_steps, solver=self.solver)
+        return Torus(
+            np.ldexp(self.major_radius, exponent),
+            np.ldexp(self.minor_radius, exponent),
+            self.newton_steps,
+            solver=self.solver,
+        )
 
     def bounds(self):
         extent = self.major_radius + self.minor_radius
-        return (np.array([-extent, -extent, -self.minor_radius]),
-                np.array([extent, extent, self.minor_radius]))
+        return (
+            np.array([-extent, -extent, -self.minor_radius]),
+            np.array([extent, extent, self.minor_radius]),
+        )
 
     def _candidates(self, rays):
         return self._roots(rays, sort=True)
@@ -119,8 +140,9 @@ class Torus(ImplicitSurface):
         c = (distance - scale) * (distance + scale)
         fx, fy, fz = ox - half_b * ux, oy - half_b * uy, oz - half_b * uz
         foot = np.sqrt(dot3(fx, fy, fz, fx, fy, fz))
-        entry = solve_quadratic(np.ones_like(speed), half_b, c,
-                                discriminant=(scale - foot) * (scale + foot))
+        entry = solve_quadratic(
+            np.ones_like(speed), half_b, c, discriminant=(scale - foot) * (scale + foot)
+        )
         t = np.full((len(rays), 4), np.nan)
         # Rays that miss the bounding sphere cannot hit: no quartic is formed for them.
         finite = np.isfinite(entry[:, 0])
@@ -138,7 +160,7 @@ class Torus(ImplicitSurface):
         h += 0.0
         K = dot3(px, py, pz, px, py, pz) + R_s * R_s - r_s * r_s
         rho = np.hypot(px, py)
-        planar_speed = ux ** 2 + uy ** 2
+        planar_speed = ux**2 + uy**2
         planar_dot = px * ux + py * uy
         # c0 = K² − 4R²ρ² = (K − 2Rρ)(K + 2Rρ), and K − 2Rρ = (ρ − R)² + z² − r² factors again
         # as (tube distance − r)(tube distance + r): exact near the surface.

@@ -11,6 +11,16 @@ from .revolution import Revolution
 from .sphere import ParametricSphere
 from .torus import ParametricTorus
 
-__all__ = ["ParametricSurface", "ParametricSphere", "ParametricTorus", "ParametricCylinder",
-           "ParametricCone", "Revolution", "BezierPatch", "BezierPatches", "Mobius",
-           "KleinBottle", "NewtonStats"]
+__all__ = [
+    "ParametricSurface",
+    "ParametricSphere",
+    "ParametricTorus",
+    "ParametricCylinder",
+    "ParametricCone",
+    "Revolution",
+    "BezierPatch",
+    "BezierPatches",
+    "Mobius",
+    "KleinBottle",
+    "NewtonStats",
+]

@@ -24,8 +24,9 @@ from ..tolerances import (
 
 def _is_integer(value):
     """Whether ``value`` is a whole number (an int, or a float like 32.0; not a bool)."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
-                                                                      np.floating)):
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+        value, (int, float, np.integer, np.floating)
+    ):
         return False
     return bool(np.isfinite(value)) and float(value).is_integer()
 
@@ -51,12 +52,14 @@ def singular_mask(p_u, p_v, cross_length=None):
     the sphere's pole at v = π, where sin v ≈ 1.2e-16.
     """
     from ..tolerances import PARAMETRIC_SINGULAR
+
     size_u = np.linalg.norm(p_u, axis=-1)
     size_v = np.linalg.norm(p_v, axis=-1)
     if cross_length is None:
         cross_length = np.linalg.norm(np.cross(p_u, p_v), axis=-1)
-    return (~(cross_length > PARAMETRIC_SINGULAR * size_u * size_v)
-            | ~(np.minimum(size_u, size_v) > PARAMETRIC_SINGULAR * np.maximum(size_u, size_v)))
+    return ~(cross_length > PARAMETRIC_SINGULAR * size_u * size_v) | ~(
+        np.minimum(size_u, size_v) > PARAMETRIC_SINGULAR * np.maximum(size_u, size_v)
+    )
 
 
 #: Step of the central difference of the partials giving the ray's curvature in the hit error
@@ -102,35 +105,46 @@ class ParametricSurface(Surface):
             (``cells``); changing it rebuilds the cached grid.
         """
         from ..validation import positive
+
         self.residual_tolerance = positive(
             "residual_tolerance",
-            PARAMETRIC_RESIDUAL if residual_tolerance is None else residual_tolerance)
+            PARAMETRIC_RESIDUAL if residual_tolerance is None else residual_tolerance,
+        )
         from ..tolerances import PARAMETRIC_MAX_ITERATIONS_LIMIT, PARAMETRIC_MAX_SEED_CELLS
+
         iterations = PARAMETRIC_MAX_ITERATIONS if max_iterations is None else max_iterations
-        if (not _is_integer(iterations) or not 1 <= iterations
-                <= PARAMETRIC_MAX_ITERATIONS_LIMIT):
-            raise ValueError(f"max_iterations must be an integer from 1 to "
-                             f"{PARAMETRIC_MAX_ITERATIONS_LIMIT}, got {max_iterations!r}")
+        if not _is_integer(iterations) or not 1 <= iterations <= PARAMETRIC_MAX_ITERATIONS_LIMIT:
+            raise ValueError(
+                f"max_iterations must be an integer from 1 to "
+                f"{PARAMETRIC_MAX_ITERATIONS_LIMIT}, got {max_iterations!r}"
+            )
         self.max_iterations = int(iterations)
-        resolution = (PARAMETRIC_SEED_RESOLUTION[self.seed_kind] if seed_resolution is None
-                      else seed_resolution)
+        resolution = (
+            PARAMETRIC_SEED_RESOLUTION[self.seed_kind]
+            if seed_resolution is None
+            else seed_resolution
+        )
         try:
             resolution = tuple(resolution)
         except TypeError:
             resolution = ()
-        if (len(resolution) != 2 or not all(_is_integer(n) and n >= 1 for n in resolution)):
-            raise ValueError(f"seed_resolution must be two positive integers, got "
-                             f"{seed_resolution!r}")
+        if len(resolution) != 2 or not all(_is_integer(n) and n >= 1 for n in resolution):
+            raise ValueError(
+                f"seed_resolution must be two positive integers, got {seed_resolution!r}"
+            )
         if resolution[0] * resolution[1] > PARAMETRIC_MAX_SEED_CELLS:
-            raise ValueError(f"seed_resolution {tuple(resolution)!r} asks for "
-                             f"{resolution[0] * resolution[1]:,} cells per patch, more than the "
-                             f"{PARAMETRIC_MAX_SEED_CELLS:,} allowed")
+            raise ValueError(
+                f"seed_resolution {tuple(resolution)!r} asks for "
+                f"{resolution[0] * resolution[1]:,} cells per patch, more than the "
+                f"{PARAMETRIC_MAX_SEED_CELLS:,} allowed"
+            )
         self.seed_resolution = (int(resolution[0]), int(resolution[1]))
         self._seed_cache = None
 
     def _cell_grid(self):
         """The cached ``cells.CellGrid`` of the current ``seed_resolution`` (built on demand)."""
         from .cells import CellGrid
+
         if not hasattr(self, "seed_resolution"):
             self._set_accuracy()
         if self._seed_cache is None or self._seed_cache.resolution != self.seed_resolution:
@@ -163,8 +177,7 @@ class ParametricSurface(Surface):
         uu = u0[:, None, None] + (u1 - u0)[:, None, None] * s[None, :, None]
         vv = v0[:, None, None] + (v1 - v0)[:, None, None] * s[None, None, :]
         uu, vv = np.broadcast_arrays(uu, vv)
-        pp = None if part is None else np.broadcast_to(np.asarray(part)[:, None, None],
-                                                       uu.shape)
+        pp = None if part is None else np.broadcast_to(np.asarray(part)[:, None, None], uu.shape)
         _, p_u, p_v = self._evaluate(uu, vv, pp)
         out = []
         for partial in (p_u, p_v):
@@ -222,8 +235,7 @@ class ParametricSurface(Surface):
         return self._normal_at(u, v, None)
 
     def _normal_at(self, u, v, part):
-        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64),
-                                   np.asarray(v, dtype=np.float64))
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         p_u, p_v = self._partials_at(u, v, part)
         cross = np.cross(p_u, p_v)
         length = np.linalg.norm(cross, axis=-1)
@@ -235,8 +247,9 @@ class ParametricSurface(Surface):
                 normal[singular] = self._singular_normal(u[singular], v[singular])
             else:
                 part = np.broadcast_to(part, u.shape)
-                normal[singular] = self._singular_normal_at(u[singular], v[singular],
-                                                            part[singular])
+                normal[singular] = self._singular_normal_at(
+                    u[singular], v[singular], part[singular]
+                )
         return normal
 
     def _singular_normal(self, u, v):
@@ -264,19 +277,25 @@ class ParametricSurface(Surface):
         side_v = np.where(v > 0.5 * (v_lo + v_hi), -1.0, 1.0)
         side_u = np.where(u > 0.5 * (u_lo + u_hi), -1.0, 1.0)
         u_vanishes = (np.linalg.norm(p_u, axis=-1) <= np.linalg.norm(p_v, axis=-1))[..., None]
-        limit = np.where(u_vanishes, side_v[..., None] * np.cross(p_uv, p_v),
-                         side_u[..., None] * np.cross(p_u, p_uv))
+        limit = np.where(
+            u_vanishes,
+            side_v[..., None] * np.cross(p_uv, p_v),
+            side_u[..., None] * np.cross(p_u, p_uv),
+        )
         normal, length = _unit_rows(limit)
-        scale = np.linalg.norm(p_uv, axis=-1) * np.maximum(np.linalg.norm(p_u, axis=-1),
-                                                          np.linalg.norm(p_v, axis=-1))
+        scale = np.linalg.norm(p_uv, axis=-1) * np.maximum(
+            np.linalg.norm(p_u, axis=-1), np.linalg.norm(p_v, axis=-1)
+        )
         from ..tolerances import PARAMETRIC_CUSP_STEP, PARAMETRIC_SINGULAR
+
         cusp = ~(length > PARAMETRIC_SINGULAR * scale)
         if np.any(cusp):
             step = PARAMETRIC_CUSP_STEP
             u_in = np.where(u_vanishes[..., 0], u, u + side_u * step * (u_hi - u_lo))
             v_in = np.where(u_vanishes[..., 0], v + side_v * step * (v_hi - v_lo), v)
-            q_u, q_v = self._partials_at(u_in[cusp], v_in[cusp],
-                                         None if part is None else np.asarray(part)[cusp])
+            q_u, q_v = self._partials_at(
+                u_in[cusp], v_in[cusp], None if part is None else np.asarray(part)[cusp]
+            )
             normal[cusp] = _unit_rows(np.cross(q_u, q_v))[0]
         return normal
 
@@ -292,8 +311,12 @@ class ParametricSurface(Surface):
     def _scaled(self, exponent):
         """A copy scaled by 2^exponent (exact), with the same accuracy choices."""
         residual, iterations = self._accuracy()
-        return type(self)(*self._scaled_args(exponent), residual_tolerance=residual,
-                          max_iterations=iterations, seed_resolution=self.seed_resolution)
+        return type(self)(
+            *self._scaled_args(exponent),
+            residual_tolerance=residual,
+            max_iterations=iterations,
+            seed_resolution=self.seed_resolution,
+        )
 
     # -- queries -------------------------------------------------------------------------------
     def _accuracy(self):
@@ -303,6 +326,7 @@ class ParametricSurface(Surface):
 
     def _new_stats(self, rays):
         from .newton import NewtonStats
+
         return NewtonStats()
 
     def occluded(self, rays):
@@ -311,6 +335,7 @@ class ParametricSurface(Surface):
         if solved is not None:
             return solved
         from .newton import find_roots
+
         found, _ = find_roots(self, rays, *self._accuracy(), nearest=False)
         blocked = np.zeros(len(rays), dtype=bool)
         blocked[found["ray"]] = True
@@ -339,6 +364,7 @@ class ParametricSurface(Surface):
         if solved is not None:
             return solved
         from .newton import find_roots
+
         found, call_stats = find_roots(self, rays, *self._accuracy())
         if stats is not None:
             stats.__dict__.update(call_stats.__dict__)
@@ -357,14 +383,23 @@ class ParametricSurface(Surface):
                 if "point" in fields:
                     hits.point[rows] = points
                 if "normal" in fields or "error" in fields:
-                    normal = self._normal_at(found["u"], found["v"],
-                                             None if self._part_count == 1 else found["part"])
+                    normal = self._normal_at(
+                        found["u"], found["v"], None if self._part_count == 1 else found["part"]
+                    )
                     if "normal" in fields:
                         hits.normal[rows] = normal
                     if "error" in fields:
-                        hits.error[rows] = self._hit_error(origins, directions, t, points,
-                                                           normal, found["u"], found["v"],
-                                                           found["part"], rays.t_min[rows])
+                        hits.error[rows] = self._hit_error(
+                            origins,
+                            directions,
+                            t,
+                            points,
+                            normal,
+                            found["u"],
+                            found["v"],
+                            found["part"],
+                            rays.t_min[rows],
+                        )
         return hits
 
     def _hit_error(self, origins, directions, t, points, normal, u, v, part, t_min):
@@ -402,12 +437,11 @@ class ParametricSurface(Surface):
         part_arg = None if self._part_count == 1 else part
         surface_point, p_u, p_v = self._evaluate(*_broadcast(u, v), part_arg)
         residual = np.linalg.norm(surface_point - (origins + t[:, None] * directions), axis=1)
-        value_error = (residual + gamma(PARAMETRIC_EVAL_ROUNDINGS) * (size + extent)
-                       + rounding)
+        value_error = residual + gamma(PARAMETRIC_EVAL_ROUNDINGS) * (size + extent) + rounding
         signed_slope = np.einsum("ij,ij->i", normal, unit)
         slope = np.abs(signed_slope)
         bend = self._ray_curvature(u, v, part_arg, p_u, p_v, normal, unit)
-        curvature = np.abs(bend)           # 2|h|: twice the model's |h| = ½|n·∂²P[w, w]|
+        curvature = np.abs(bend)  # 2|h|: twice the model's |h| = ½|n·∂²P[w, w]|
         discriminant = slope * slope - 4.0 * curvature * value_error
         with np.errstate(divide="ignore", invalid="ignore"):
             second_order = 2.0 * value_error / (slope + np.sqrt(np.maximum(discriminant, 0.0)))
@@ -424,8 +458,14 @@ class ParametricSurface(Surface):
             # beyond that the quadratic's far root is extrapolation, and distinct seeds find a
             # real root there).
             reach = (t - t_min) * speed
-            behind = np.where(np.isfinite(other) & (other < 0.0) & (-other * np.abs(bend) <= 0.1)
-                              & (-other <= ERROR_SAFETY * reach), -other, 0.0)
+            behind = np.where(
+                np.isfinite(other)
+                & (other < 0.0)
+                & (-other * np.abs(bend) <= 0.1)
+                & (-other <= ERROR_SAFETY * reach),
+                -other,
+                0.0,
+            )
             along_ray = np.maximum(along_ray, ERROR_SAFETY * (behind + second_order))
         along_ray = np.where(np.isfinite(along_ray), along_ray, np.inf)
         lo, hi = self.bounds()
@@ -465,8 +505,9 @@ class ParametricSurface(Surface):
         sub_part = None if part is None else np.asarray(part)[ok]
         _, pu_plus, pv_plus = self._evaluate(uu + lam * a, vv + lam * b, sub_part)
         _, pu_minus, pv_minus = self._evaluate(uu - lam * a, vv - lam * b, sub_part)
-        second = ((pu_plus - pu_minus) * a[:, None] + (pv_plus - pv_minus) * b[:, None]) / \
-            (2.0 * lam[:, None])
+        second = ((pu_plus - pu_minus) * a[:, None] + (pv_plus - pv_minus) * b[:, None]) / (
+            2.0 * lam[:, None]
+        )
         value = np.einsum("ij,ij->i", normal[ok], second)
         h[ok] = np.where(np.isfinite(value), value, np.inf)
         return h

@@ -29,8 +29,12 @@ def _patch_sums(control, u, v):
         along_u = np.matmul(bu[:, None, :], flat).reshape(-1, 4, 3)
         along_du = np.matmul(du[:, None, :], flat).reshape(-1, 4, 3)
     bv, dv = bv[:, None, :], dv[:, None, :]
-    return (np.matmul(bv, along_u)[:, 0], np.matmul(bv, along_du)[:, 0],
-            np.matmul(dv, along_u)[:, 0], np.matmul(dv, along_du)[:, 0])
+    return (
+        np.matmul(bv, along_u)[:, 0],
+        np.matmul(bv, along_du)[:, 0],
+        np.matmul(dv, along_u)[:, 0],
+        np.matmul(dv, along_du)[:, 0],
+    )
 
 
 def grouped_patch_sums(controls, part, u, v):
@@ -54,8 +58,12 @@ def grouped_patch_sums(controls, part, u, v):
     along_u = along_u.reshape(-1, 4, 3)
     along_du = along_du.reshape(-1, 4, 3)
     bv, dv = bv[:, None, :], dv[:, None, :]
-    sums = (np.matmul(bv, along_u)[:, 0], np.matmul(bv, along_du)[:, 0],
-            np.matmul(dv, along_u)[:, 0], np.matmul(dv, along_du)[:, 0])
+    sums = (
+        np.matmul(bv, along_u)[:, 0],
+        np.matmul(bv, along_du)[:, 0],
+        np.matmul(dv, along_u)[:, 0],
+        np.matmul(dv, along_du)[:, 0],
+    )
     out = []
     for value in sums:
         target = np.empty_like(value)
@@ -91,8 +99,8 @@ def sub_patches(control, u0, u1, v0, v1):
     mu, mv = restriction_matrix(u0, u1), restriction_matrix(v0, v1)
     m = mu.shape[0]
     flat = np.broadcast_to(control.reshape(-1, 4, 12), (m, 4, 12))
-    along_u = np.matmul(mu, flat).reshape(m, 4, 4, 3)          # rows restricted in u
-    return np.matmul(mv[:, None], along_u)                       # then columns in v
+    along_u = np.matmul(mu, flat).reshape(m, 4, 4, 3)  # rows restricted in u
+    return np.matmul(mv[:, None], along_u)  # then columns in v
 
 
 def sampled_partials(pieces, u0, u1, v0, v1, samples):
@@ -100,7 +108,7 @@ def sampled_partials(pieces, u0, u1, v0, v1, samples):
     basis, slope = bernstein(np.linspace(0.0, 1.0, samples))
     m = pieces.shape[0]
     flat = pieces.reshape(m, 4, 12)
-    d_u = np.matmul(slope, flat).reshape(m, samples, 4, 3)       # (M, S, 4, 3) over v's index
+    d_u = np.matmul(slope, flat).reshape(m, samples, 4, 3)  # (M, S, 4, 3) over v's index
     p_u = np.matmul(basis[None, None], d_u) / (u1 - u0)[:, None, None, None]
     along = np.matmul(basis, flat).reshape(m, samples, 4, 3)
     p_v = np.matmul(slope[None, None], along) / (v1 - v0)[:, None, None, None]
@@ -137,8 +145,9 @@ class BezierPatch(ParametricSurface):
 
     seed_kind = "bezier"
 
-    def __init__(self, control_points, *, residual_tolerance=None, max_iterations=None,
-                 seed_resolution=None):
+    def __init__(
+        self, control_points, *, residual_tolerance=None, max_iterations=None, seed_resolution=None
+    ):
         self.control_points = finite_array("control_points", control_points, (4, 4, 3))
         self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
 
@@ -151,8 +160,7 @@ class BezierPatch(ParametricSurface):
     def _evaluate(self, u, v, part=None):
         shape, u, v = _flat(u, v)
         point, p_u, p_v, _ = _patch_sums(self.control_points, u, v)
-        return (point.reshape(shape + (3,)), p_u.reshape(shape + (3,)),
-                p_v.reshape(shape + (3,)))
+        return (point.reshape(shape + (3,)), p_u.reshape(shape + (3,)), p_v.reshape(shape + (3,)))
 
     def mixed_partial(self, u, v):
         shape, u, v = _flat(u, v)
@@ -162,8 +170,9 @@ class BezierPatch(ParametricSurface):
         return sub_patches(self.control_points, u0, u1, v0, v1)
 
     def _partial_bounds(self, u0, u1, v0, v1, part=None):
-        return _hull_partial_bounds(sub_patches(self.control_points, u0, u1, v0, v1),
-                                    u0, u1, v0, v1)
+        return _hull_partial_bounds(
+            sub_patches(self.control_points, u0, u1, v0, v1), u0, u1, v0, v1
+        )
 
     def bounds(self):
         flat = self.control_points.reshape(-1, 3)
@@ -187,12 +196,15 @@ class BezierPatches(ParametricSurface):
 
     seed_kind = "bezier"
 
-    def __init__(self, control_points, *, residual_tolerance=None, max_iterations=None,
-                 seed_resolution=None):
+    def __init__(
+        self, control_points, *, residual_tolerance=None, max_iterations=None, seed_resolution=None
+    ):
         array = np.asarray(control_points, dtype=np.float64)
         if array.ndim != 4 or array.shape[1:] != (4, 4, 3) or array.shape[0] < 1:
-            raise ValueError(f"control_points must have shape (n, 4, 4, 3) with n >= 1, "
-                             f"got {np.shape(control_points)}")
+            raise ValueError(
+                f"control_points must have shape (n, 4, 4, 3) with n >= 1, "
+                f"got {np.shape(control_points)}"
+            )
         self.control_points = finite_array("control_points", array, array.shape)
         self._part_count = array.shape[0]
         self.parts = tuple(f"patch {i}" for i in range(array.shape[0]))
@@ -202,6 +214,7 @@ class BezierPatches(ParametricSurface):
     def teapot(cls, **accuracy):
         """Newell's Utah teapot, 32 patches (``core.parametric.teapot``), Z up, 3.15 tall."""
         from .teapot import teapot_control_points
+
         return cls(teapot_control_points(), **accuracy)
 
     def _scaled_args(self, exponent):
@@ -215,13 +228,17 @@ class BezierPatches(ParametricSurface):
         return [BezierPatch(c) for c in self.control_points]
 
     def _sums(self, u, v, part):
-        u, v, part = np.broadcast_arrays(np.asarray(u, dtype=np.float64),
-                                         np.asarray(v, dtype=np.float64),
-                                         np.asarray(0 if part is None else part))
+        u, v, part = np.broadcast_arrays(
+            np.asarray(u, dtype=np.float64),
+            np.asarray(v, dtype=np.float64),
+            np.asarray(0 if part is None else part),
+        )
         index = part.ravel().astype(np.int64)
         if index.size and (index.min() < 0 or index.max() >= self._part_count):
-            raise ValueError(f"part must be a patch index in [0, {self._part_count}), "
-                             f"got values in [{index.min()}, {index.max()}]")
+            raise ValueError(
+                f"part must be a patch index in [0, {self._part_count}), "
+                f"got values in [{index.min()}, {index.max()}]"
+            )
         sums = self._grouped_sums(index, u.ravel(), v.ravel())
         return [s.reshape(u.shape + (3,)) for s in sums]
 
@@ -230,8 +247,7 @@ class BezierPatches(ParametricSurface):
         own control points (gathering 48 control values per point costs more than the sums)."""
         if index.size < 4 * self._part_count:
             return _patch_sums(self.control_points[index], u, v)
-        return grouped_patch_sums(self.control_points.reshape(self._part_count, 4, 12), index,
-                                  u, v)
+        return grouped_patch_sums(self.control_points.reshape(self._part_count, 4, 12), index, u, v)
 
     def _evaluate(self, u, v, part):
         return tuple(self._sums(u, v, part)[:3])

@@ -29,11 +29,13 @@ class CappedSide:
     def _set_caps(self, caps, bottom_radius, top_radius):
         """Store ``caps`` and the cap parts (a radius of 0 has no cap)."""
         self.caps = bool(caps)
-        self._caps = []                    # (part, sign of z, radius)
+        self._caps = []  # (part, sign of z, radius)
         names = ["side"]
         if self.caps:
-            for sign, radius, name in ((-1.0, bottom_radius, "bottom cap"),
-                                       (1.0, top_radius, "top cap")):
+            for sign, radius, name in (
+                (-1.0, bottom_radius, "bottom cap"),
+                (1.0, top_radius, "top cap"),
+            ):
                 if radius > 0.0:
                     self._caps.append((len(names), sign, radius))
                     names.append(name)
@@ -60,8 +62,9 @@ class CappedSide:
         point, p_u, p_v = self._side_evaluate(u, v)
         if part is None or not self._caps:
             return point, p_u, p_v
-        u, v, part = np.broadcast_arrays(np.asarray(u, dtype=np.float64),
-                                         np.asarray(v, dtype=np.float64), np.asarray(part))
+        u, v, part = np.broadcast_arrays(
+            np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64), np.asarray(part)
+        )
         cos_u, sin_u, zero = np.cos(u), np.sin(u), np.zeros_like(u)
         for cap, sign, radius in self._caps:
             on = (part == cap)[..., None]
@@ -89,8 +92,11 @@ class CappedSide:
             if not on.any():
                 continue
             slope = radius / (d1 - d0)
-            rho = (iv.scale(slope, iv.offset(-d0, (v0, v1))) if sign < 0.0
-                   else iv.scale(-slope, iv.offset(-d1, (v0, v1))))
+            rho = (
+                iv.scale(slope, iv.offset(-d0, (v0, v1)))
+                if sign < 0.0
+                else iv.scale(-slope, iv.offset(-d1, (v0, v1)))
+            )
             d_rho = slope if sign < 0.0 else -slope
             cap_u = iv.stack([iv.neg(iv.mul(rho, su)), iv.mul(rho, cu), zero])
             cap_v = iv.stack([iv.scale(d_rho, cu), iv.scale(d_rho, su), zero])
@@ -105,8 +111,9 @@ class CappedSide:
         mixed = self._side_mixed(u, v)
         if part is None or not self._caps:
             return mixed
-        u, v, part = np.broadcast_arrays(np.asarray(u, dtype=np.float64),
-                                         np.asarray(v, dtype=np.float64), np.asarray(part))
+        u, v, part = np.broadcast_arrays(
+            np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64), np.asarray(part)
+        )
         for cap, sign, radius in self._caps:
             on = (part == cap)[..., None]
             _, d_rho = self._cap_profile(sign, radius, v)
@@ -143,16 +150,14 @@ class CapPatch(ParametricSurface):
         return np.full(np.shape(u), self.part)
 
     def _evaluate(self, u, v, _=None):
-        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64),
-                                   np.asarray(v, dtype=np.float64))
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         return self.whole._evaluate(u, v, self._parts(u))
 
     def _partial_bounds(self, u0, u1, v0, v1, _=None):
         return self.whole._partial_bounds(u0, u1, v0, v1, self._parts(u0))
 
     def mixed_partial(self, u, v):
-        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64),
-                                   np.asarray(v, dtype=np.float64))
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         return self.whole._mixed_at(u, v, self._parts(u))
 
     def _singular_normal(self, u, v):

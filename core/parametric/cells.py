@@ -57,7 +57,6 @@ CELL_ROUNDINGS = 64
 _CONE_SAMPLES = 3
 
 
-
 def _unit(vectors):
     length = np.sqrt(np.einsum("...i,...i->...", vectors, vectors))
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -77,8 +76,9 @@ def _sampled_cone(surface, normal, u0, u1, v0, v1, part):
     vv = v0[:, None, None] + (v1 - v0)[:, None, None] * s[None, None, :]
     uu, vv = np.broadcast_arrays(uu, vv)
     pp = None if part is None else np.broadcast_to(np.asarray(part)[:, None, None], uu.shape)
-    _, p_u, p_v = surface._evaluate(uu.reshape(-1), vv.reshape(-1),
-                                    None if pp is None else pp.reshape(-1))
+    _, p_u, p_v = surface._evaluate(
+        uu.reshape(-1), vv.reshape(-1), None if pp is None else pp.reshape(-1)
+    )
     samples = _CONE_SAMPLES * _CONE_SAMPLES
     return _cone_of(normal, p_u.reshape(u0.size, samples, 3), p_v.reshape(u0.size, samples, 3))
 
@@ -117,10 +117,17 @@ def _cone(a, b, n, pu_box, pv_box, margin):
         return np.maximum(np.abs(low), np.abs(high))
 
     n_cross_a, b_cross_n = np.cross(n, a), np.cross(b, n)
-    along = (np.linalg.norm(np.cross(a, b), axis=1) - most(n_cross_a, e_v) - most(b_cross_n, e_u)
-             - size_eu * size_ev)
-    across = (np.linalg.norm(a, axis=1) * most(n, e_v) + np.linalg.norm(b, axis=1) * most(n, e_u)
-              + size_eu * size_ev)
+    along = (
+        np.linalg.norm(np.cross(a, b), axis=1)
+        - most(n_cross_a, e_v)
+        - most(b_cross_n, e_u)
+        - size_eu * size_ev
+    )
+    across = (
+        np.linalg.norm(a, axis=1) * most(n, e_v)
+        + np.linalg.norm(b, axis=1) * most(n, e_u)
+        + size_eu * size_ev
+    )
     # Rounding of these sums, relative to the terms' magnitude.
     scale = (np.linalg.norm(a, axis=1) + size_eu) * (np.linalg.norm(b, axis=1) + size_ev)
     along = along - gamma(CELL_ROUNDINGS) * scale
@@ -180,8 +187,9 @@ class Cells:
         if not hole.any() or enclosure is None:
             hole = np.zeros(hole.shape, dtype=bool)
         else:
-            box_lo, box_hi = enclosure(u0[hole], u1[hole], v0[hole], v1[hole],
-                                       None if part_arg is None else part_arg[hole])
+            box_lo, box_hi = enclosure(
+                u0[hole], u1[hole], v0[hole], v1[hole], None if part_arg is None else part_arg[hole]
+            )
             centre[hole] = 0.5 * (box_lo + box_hi)
         normal, _ = _unit(np.cross(p_u, p_v))
         hu, hv = 0.5 * (u1 - u0), 0.5 * (v1 - v0)
@@ -196,11 +204,15 @@ class Cells:
         margin = gamma(CELL_ROUNDINGS) * (size + np.abs(centre).max(axis=1))
         if pieces is None:
             lo, hi = centre - extent, centre + extent
-            rho = np.minimum(np.linalg.norm(extent, axis=1),
-                             np.linalg.norm(mu, axis=1) * hu + np.linalg.norm(mv, axis=1) * hv)
+            rho = np.minimum(
+                np.linalg.norm(extent, axis=1),
+                np.linalg.norm(mu, axis=1) * hu + np.linalg.norm(mv, axis=1) * hv,
+            )
             su, sv = _box_dot(normal, pu_lo, pu_hi), _box_dot(normal, pv_lo, pv_hi)
-            delta = (np.maximum(np.abs(su[0]), np.abs(su[1])) * hu
-                     + np.maximum(np.abs(sv[0]), np.abs(sv[1])) * hv)
+            delta = (
+                np.maximum(np.abs(su[0]), np.abs(su[1])) * hu
+                + np.maximum(np.abs(sv[0]), np.abs(sv[1])) * hv
+            )
         else:
             # Convex hull of the piece's control points (K per cell): box, sphere and slab.
             hull = pieces.reshape(-1, 16, 3)
@@ -223,8 +235,21 @@ class Cells:
             # Only the cells that ``select`` keeps (by their bounds) get normal cones.
             rows = select(self)
             self.kept = rows
-            for name in ("part", "u0", "u1", "v0", "v1", "level", "centre", "normal", "lo",
-                         "hi", "rho", "delta", "hole"):
+            for name in (
+                "part",
+                "u0",
+                "u1",
+                "v0",
+                "v1",
+                "level",
+                "centre",
+                "normal",
+                "lo",
+                "hi",
+                "rho",
+                "delta",
+                "hole",
+            ):
                 setattr(self, name, getattr(self, name)[rows])
             part, u0, u1, v0, v1 = self.part, self.u0, self.u1, self.v0, self.v1
             part_arg = None if surface._part_count == 1 else part
@@ -255,8 +280,9 @@ class Cells:
             wide_cone = _sampled_cone(surface, normal, w_u0, w_u1, w_v0, w_v1, part_arg)
         else:
             wide_pieces = surface._cell_hull(w_u0, w_u1, w_v0, w_v1, part_arg)
-            wide_cone = _cone_of(normal, *sampled_partials(wide_pieces, w_u0, w_u1, w_v0, w_v1,
-                                                           _CONE_SAMPLES))
+            wide_cone = _cone_of(
+                normal, *sampled_partials(wide_pieces, w_u0, w_u1, w_v0, w_v1, _CONE_SAMPLES)
+            )
         self.sin_wide = np.maximum(wide_cone, self.sin_cone)
         self.sin_cone[self.hole] = self.sin_wide[self.hole] = 1.0
 
@@ -307,8 +333,9 @@ def pair_test(o, d, speed, centre, normal, rho, delta, sin_cone, sin_wide, t_min
     t_lo = np.maximum(np.maximum(t_lo, slab_lo), t_min)
     t_hi = np.minimum(np.minimum(t_hi, slab_hi), t_max)
     keep = (perp <= rho * rho) & (t_lo <= t_hi)
-    t_seed = np.where(np.isfinite(t_plane), np.minimum(np.maximum(t_plane, t_lo), t_hi),
-                      0.5 * (t_lo + t_hi))
+    t_seed = np.where(
+        np.isfinite(t_plane), np.minimum(np.maximum(t_plane, t_lo), t_hi), 0.5 * (t_lo + t_hi)
+    )
     slope = np.abs(nd)
     return keep, t_lo, t_hi, t_seed, slope <= sin_cone * speed, slope <= sin_wide * speed
 
@@ -337,10 +364,20 @@ class CellGrid:
         self.size = float(np.linalg.norm(np.maximum(np.abs(lo), np.abs(hi))))
         u = np.linspace(u_lo, u_hi, nu + 1)
         v = np.linspace(v_lo, v_hi, nv + 1)
-        part, ci, cj = (a.ravel() for a in np.meshgrid(np.arange(parts), np.arange(nu),
-                                                        np.arange(nv), indexing="ij"))
-        self.cells = Cells(surface, part, u[ci], u[ci + 1], v[cj], v[cj + 1],
-                           np.zeros(part.size, dtype=np.int64), self.size)
+        part, ci, cj = (
+            a.ravel()
+            for a in np.meshgrid(np.arange(parts), np.arange(nu), np.arange(nv), indexing="ij")
+        )
+        self.cells = Cells(
+            surface,
+            part,
+            u[ci],
+            u[ci + 1],
+            v[cj],
+            v[cj + 1],
+            np.zeros(part.size, dtype=np.int64),
+            self.size,
+        )
         # The cells' boxes in a BVH (core.accel): a ray is tested against the cells along its
         # path. A cell whose box is empty (a hole: no surface) is left out; one with an
         # unbounded box (never made by the families) is a candidate of every ray.
@@ -374,8 +411,17 @@ class CellGrid:
         ray, cell = ray[order], cell[order]
         c = self.cells
         keep, t_lo, t_hi, t_seed, grazing, grazing_wide = pair_test(
-            origins[ray], directions[ray], speed[ray], c.centre[cell], c.normal[cell],
-            c.rho[cell], c.delta[cell], c.sin_cone[cell], c.sin_wide[cell], t_min[ray],
-            t_max[ray])
+            origins[ray],
+            directions[ray],
+            speed[ray],
+            c.centre[cell],
+            c.normal[cell],
+            c.rho[cell],
+            c.delta[cell],
+            c.sin_cone[cell],
+            c.sin_wide[cell],
+            t_min[ray],
+            t_max[ray],
+        )
         k = np.flatnonzero(keep)
         return (ray[k], cell[k], t_lo[k], t_hi[k], t_seed[k], grazing[k], grazing_wide[k])

@@ -25,8 +25,17 @@ class ParametricCone(CappedSide, ParametricSurface):
     periodic = (True, False)
     seed_kind = "cone"
 
-    def __init__(self, radius1=1.0, radius2=0.0, depth=2.0, caps=False, *,
-                 residual_tolerance=None, max_iterations=None, seed_resolution=None):
+    def __init__(
+        self,
+        radius1=1.0,
+        radius2=0.0,
+        depth=2.0,
+        caps=False,
+        *,
+        residual_tolerance=None,
+        max_iterations=None,
+        seed_resolution=None,
+    ):
         self.radius1 = non_negative("radius1", radius1)
         self.radius2 = non_negative("radius2", radius2)
         if self.radius1 == 0.0 and self.radius2 == 0.0:
@@ -40,12 +49,15 @@ class ParametricCone(CappedSide, ParametricSurface):
         self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
 
     def _scaled_args(self, exponent):
-        return tuple(np.ldexp(length, exponent)
-                     for length in (self.radius1, self.radius2, self.depth)) + (self.caps,)
+        return tuple(
+            np.ldexp(length, exponent) for length in (self.radius1, self.radius2, self.depth)
+        ) + (self.caps,)
 
     def __repr__(self):
-        return (f"ParametricCone(radius1={self.radius1!r}, radius2={self.radius2!r}, "
-                f"depth={self.depth!r}, caps={self.caps!r})")
+        return (
+            f"ParametricCone(radius1={self.radius1!r}, radius2={self.radius2!r}, "
+            f"depth={self.depth!r}, caps={self.caps!r})"
+        )
 
     def _side_evaluate(self, u, v):
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
@@ -64,8 +76,10 @@ class ParametricCone(CappedSide, ParametricSurface):
         su, cu = iv.sin((u0, u1)), iv.cos((u0, u1))
         w = iv.offset(self.mid_radius, iv.scale(k, (v0, v1)))
         zero, one = iv.point(np.zeros_like(u0)), iv.point(np.ones_like(u0))
-        return (iv.stack([iv.neg(iv.mul(w, su)), iv.mul(w, cu), zero]),
-                iv.stack([iv.scale(k, cu), iv.scale(k, su), one]))
+        return (
+            iv.stack([iv.neg(iv.mul(w, su)), iv.mul(w, cu), zero]),
+            iv.stack([iv.scale(k, cu), iv.scale(k, su), one]),
+        )
 
     def _side_mixed(self, u, v):
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))

@@ -21,8 +21,16 @@ class ParametricCylinder(CappedSide, ParametricSurface):
     periodic = (True, False)
     seed_kind = "cylinder"
 
-    def __init__(self, radius=1.0, depth=2.0, caps=False, *, residual_tolerance=None,
-                 max_iterations=None, seed_resolution=None):
+    def __init__(
+        self,
+        radius=1.0,
+        depth=2.0,
+        caps=False,
+        *,
+        residual_tolerance=None,
+        max_iterations=None,
+        seed_resolution=None,
+    ):
         self.radius = positive("radius", radius)
         self.depth = positive("depth", depth)
         half = 0.5 * self.depth
@@ -34,8 +42,9 @@ class ParametricCylinder(CappedSide, ParametricSurface):
         return (np.ldexp(self.radius, exponent), np.ldexp(self.depth, exponent), self.caps)
 
     def __repr__(self):
-        return (f"ParametricCylinder(radius={self.radius!r}, depth={self.depth!r}, "
-                f"caps={self.caps!r})")
+        return (
+            f"ParametricCylinder(radius={self.radius!r}, depth={self.depth!r}, caps={self.caps!r})"
+        )
 
     def _side_evaluate(self, u, v):
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
@@ -52,8 +61,7 @@ class ParametricCylinder(CappedSide, ParametricSurface):
         r = self.radius
         su, cu = iv.sin((u0, u1)), iv.cos((u0, u1))
         zero, one = iv.point(np.zeros_like(u0)), iv.point(np.ones_like(u0))
-        return (iv.stack([iv.scale(-r, su), iv.scale(r, cu), zero]),
-                iv.stack([zero, zero, one]))
+        return (iv.stack([iv.scale(-r, su), iv.scale(r, cu), zero]), iv.stack([zero, zero, one]))
 
     def _side_mixed(self, u, v):
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))

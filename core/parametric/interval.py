@@ -37,8 +37,10 @@ def offset(k, a):
 def mul(a, b):
     """[a]·[b]: the extremes of the four endpoint products."""
     p1, p2, p3, p4 = a[0] * b[0], a[0] * b[1], a[1] * b[0], a[1] * b[1]
-    return (np.minimum(np.minimum(p1, p2), np.minimum(p3, p4)),
-            np.maximum(np.maximum(p1, p2), np.maximum(p3, p4)))
+    return (
+        np.minimum(np.minimum(p1, p2), np.minimum(p3, p4)),
+        np.maximum(np.maximum(p1, p2), np.maximum(p3, p4)),
+    )
 
 
 def neg(a):
@@ -75,7 +77,12 @@ def magnitude(a):
 
 def stack(components):
     """Three intervals (one per coordinate) as (lo (..., 3), hi (..., 3))."""
-    lo = np.stack([np.broadcast_to(c[0], np.broadcast(*[x[0] for x in components]).shape)
-                   for c in components], axis=-1)
+    lo = np.stack(
+        [
+            np.broadcast_to(c[0], np.broadcast(*[x[0] for x in components]).shape)
+            for c in components
+        ],
+        axis=-1,
+    )
     hi = np.stack([np.broadcast_to(c[1], lo.shape[:-1]) for c in components], axis=-1)
     return lo, hi

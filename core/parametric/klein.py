@@ -32,12 +32,14 @@ class KleinBottle(ParametricSurface):
     twisted = (True, False)
     seed_kind = "klein"
 
-    def __init__(self, radius=2.0, *, residual_tolerance=None, max_iterations=None,
-                 seed_resolution=None):
+    def __init__(
+        self, radius=2.0, *, residual_tolerance=None, max_iterations=None, seed_resolution=None
+    ):
         self.radius = positive("radius", radius)
         if not self.radius > FIGURE8_REACH:
-            raise ValueError(f"radius must exceed {FIGURE8_REACH} (the figure-8's reach), "
-                             f"got {radius!r}")
+            raise ValueError(
+                f"radius must exceed {FIGURE8_REACH} (the figure-8's reach), got {radius!r}"
+            )
         self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
 
     def __repr__(self):
@@ -77,8 +79,13 @@ class KleinBottle(ParametricSurface):
         z_v = iv.add(iv.mul(s, cv), iv.scale(2.0, iv.mul(c, c2v)))
         rho = iv.offset(self.radius, q)
         q_u, z_u = iv.scale(-0.5, z), iv.scale(0.5, q)
-        p_u = iv.stack([iv.sub(iv.mul(q_u, cu), iv.mul(rho, su)),
-                        iv.add(iv.mul(q_u, su), iv.mul(rho, cu)), z_u])
+        p_u = iv.stack(
+            [
+                iv.sub(iv.mul(q_u, cu), iv.mul(rho, su)),
+                iv.add(iv.mul(q_u, su), iv.mul(rho, cu)),
+                z_u,
+            ]
+        )
         p_v = iv.stack([iv.mul(q_v, cu), iv.mul(q_v, su), z_v])
         return p_u, p_v
 
@@ -94,5 +101,7 @@ class KleinBottle(ParametricSurface):
 
     def bounds(self):
         extent = self.radius + FIGURE8_REACH
-        return (np.array([-extent, -extent, -FIGURE8_REACH]),
-                np.array([extent, extent, FIGURE8_REACH]))
+        return (
+            np.array([-extent, -extent, -FIGURE8_REACH]),
+            np.array([extent, extent, FIGURE8_REACH]),
+        )

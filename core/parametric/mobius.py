@@ -37,13 +37,21 @@ class Mobius(ParametricSurface):
     twisted = (True, False)
     seed_kind = "mobius"
 
-    def __init__(self, radius=1.0, half_width=0.4, *, residual_tolerance=None,
-                 max_iterations=None, seed_resolution=None):
+    def __init__(
+        self,
+        radius=1.0,
+        half_width=0.4,
+        *,
+        residual_tolerance=None,
+        max_iterations=None,
+        seed_resolution=None,
+    ):
         self.radius = positive("radius", radius)
         self.half_width = positive("half_width", half_width)
         if not self.half_width < self.radius:
-            raise ValueError(f"half_width must be less than radius, got {half_width!r} >= "
-                             f"{radius!r}")
+            raise ValueError(
+                f"half_width must be less than radius, got {half_width!r} >= {radius!r}"
+            )
         self.domain = ((0.0, TWO_PI), (-self.half_width, self.half_width))
         self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
 
@@ -60,8 +68,9 @@ class Mobius(ParametricSurface):
         rho = self.radius + v * cos_h
         rho_u = -0.5 * v * sin_h
         point = np.stack([rho * cos_u, rho * sin_u, v * sin_h], axis=-1)
-        p_u = np.stack([rho_u * cos_u - rho * sin_u, rho_u * sin_u + rho * cos_u,
-                        0.5 * v * cos_h], axis=-1)
+        p_u = np.stack(
+            [rho_u * cos_u - rho * sin_u, rho_u * sin_u + rho * cos_u, 0.5 * v * cos_h], axis=-1
+        )
         p_v = np.stack([cos_h * cos_u, cos_h * sin_u, sin_h], axis=-1)
         return point, p_u, p_v
 
@@ -74,9 +83,13 @@ class Mobius(ParametricSurface):
         v = (v0, v1)
         rho = iv.offset(self.radius, iv.mul(v, ch))
         rho_u = iv.scale(-0.5, iv.mul(v, sh))
-        p_u = iv.stack([iv.sub(iv.mul(rho_u, cu), iv.mul(rho, su)),
-                        iv.add(iv.mul(rho_u, su), iv.mul(rho, cu)),
-                        iv.scale(0.5, iv.mul(v, ch))])
+        p_u = iv.stack(
+            [
+                iv.sub(iv.mul(rho_u, cu), iv.mul(rho, su)),
+                iv.add(iv.mul(rho_u, su), iv.mul(rho, cu)),
+                iv.scale(0.5, iv.mul(v, ch)),
+            ]
+        )
         p_v = iv.stack([iv.mul(ch, cu), iv.mul(ch, su), sh])
         return p_u, p_v
 
@@ -84,8 +97,14 @@ class Mobius(ParametricSurface):
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         cos_u, sin_u = np.cos(u), np.sin(u)
         cos_h, sin_h = np.cos(0.5 * u), np.sin(0.5 * u)
-        return np.stack([-0.5 * sin_h * cos_u - cos_h * sin_u,
-                         -0.5 * sin_h * sin_u + cos_h * cos_u, 0.5 * cos_h], axis=-1)
+        return np.stack(
+            [
+                -0.5 * sin_h * cos_u - cos_h * sin_u,
+                -0.5 * sin_h * sin_u + cos_h * cos_u,
+                0.5 * cos_h,
+            ],
+            axis=-1,
+        )
 
     def wrap(self, u, v):
         return twisted_wrap(u, v, np.negative)

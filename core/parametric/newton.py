@@ -111,8 +111,9 @@ def _dot(a, b):
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
 
-def _newton(surface, part, u, v, t, o, d, scale, speed, escape, residual_tolerance,
-            max_iterations, stats):
+def _newton(
+    surface, part, u, v, t, o, d, scale, speed, escape, residual_tolerance, max_iterations, stats
+):
     """Newton runs from (u, v, t), all at once; arrays are updated in place.
 
     Parameters
@@ -173,7 +174,7 @@ def _newton(surface, part, u, v, t, o, d, scale, speed, escape, residual_toleran
             residual[rows] = norm_f[done]
             u[rows], v[rows], t[rows] = ua[done], va[done], ta[done]
         # Runs that stepped out of their cell's neighbourhood stop (the cell is subdivided).
-        inside = ((ua >= ea[0]) & (ua <= ea[1]) & (va >= ea[2]) & (va <= ea[3]))
+        inside = (ua >= ea[0]) & (ua <= ea[1]) & (va >= ea[2]) & (va <= ea[3])
         go_on = ~done & ok & inside
         if not go_on.all():
             active = active[go_on]
@@ -192,8 +193,19 @@ _BATCH_LATER = 8
 class _Pending:
     """Pending (ray, cell) pairs as parallel arrays."""
 
-    names = ("ray", "part", "u0", "u1", "v0", "v1", "level", "t_lo", "t_seed", "grazing",
-             "grazing_wide")
+    names = (
+        "ray",
+        "part",
+        "u0",
+        "u1",
+        "v0",
+        "v1",
+        "level",
+        "t_lo",
+        "t_seed",
+        "grazing",
+        "grazing_wide",
+    )
 
     def __init__(self, **arrays):
         for name in self.names:
@@ -204,8 +216,12 @@ class _Pending:
 
     @staticmethod
     def join(a, b):
-        return _Pending(**{name: np.concatenate([getattr(a, name), getattr(b, name)])
-                           for name in _Pending.names})
+        return _Pending(
+            **{
+                name: np.concatenate([getattr(a, name), getattr(b, name)])
+                for name in _Pending.names
+            }
+        )
 
     @property
     def size(self):
@@ -228,15 +244,27 @@ def find_roots(surface, rays, residual_tolerance, max_iterations, nearest=True):
     count = len(rays)
     speed = np.sqrt(_dot(directions, directions))
     scale_all = grid.size + np.sqrt(_dot(origins, origins))
-    stats = NewtonStats(rays=count, residual_tolerance=float(residual_tolerance),
-                        max_iterations=int(max_iterations))
+    stats = NewtonStats(
+        rays=count, residual_tolerance=float(residual_tolerance), max_iterations=int(max_iterations)
+    )
     ray, cell, t_lo, _, t_seed, grazing, grazing_wide = grid.candidates(
-        origins, directions, speed, t_min, t_max)
+        origins, directions, speed, t_min, t_max
+    )
     stats.pairs = int(ray.size)
     base = grid.cells
-    pending = _Pending(ray=ray, part=base.part[cell], u0=base.u0[cell], u1=base.u1[cell],
-                       v0=base.v0[cell], v1=base.v1[cell], level=base.level[cell], t_lo=t_lo,
-                       t_seed=t_seed, grazing=grazing, grazing_wide=grazing_wide)
+    pending = _Pending(
+        ray=ray,
+        part=base.part[cell],
+        u0=base.u0[cell],
+        u1=base.u1[cell],
+        v0=base.v0[cell],
+        v1=base.v1[cell],
+        level=base.level[cell],
+        t_lo=t_lo,
+        t_seed=t_seed,
+        grazing=grazing,
+        grazing_wide=grazing_wide,
+    )
     (u_lo, u_hi), (v_lo, v_hi) = surface.domain
     multi = surface._part_count > 1
     best_t = np.full(count, np.inf)
@@ -248,12 +276,16 @@ def find_roots(surface, rays, residual_tolerance, max_iterations, nearest=True):
     max_level = int(PARAMETRIC_CELL_LEVELS)
     # Per ray, a parameter rectangle (part, u0, u1, v0, v1) that the ray crosses at most once,
     # at a root already found: no pending cell inside it can hold another.
-    cert = (np.full(count, -1, dtype=np.int64), np.zeros(count), np.zeros(count),
-            np.zeros(count), np.zeros(count))
+    cert = (
+        np.full(count, -1, dtype=np.int64),
+        np.zeros(count),
+        np.zeros(count),
+        np.zeros(count),
+        np.zeros(count),
+    )
     while pending.size:
         # Drop pairs behind the best root (or of rays already blocked, for occlusion).
-        alive = pending.t_lo < best_t[pending.ray] if nearest else ~np.isfinite(
-            best_t[pending.ray])
+        alive = pending.t_lo < best_t[pending.ray] if nearest else ~np.isfinite(best_t[pending.ray])
         # ... and pairs whose cell lies in a region certified to hold no other crossing.
         alive &= ~_covered(surface, pending, cert)
         if not alive.all():
@@ -281,25 +313,53 @@ def find_roots(surface, rays, residual_tolerance, max_iterations, nearest=True):
         # Deepest-level runs are not stopped (they take whatever root they reach: at a pole
         # or apex the free parameter wanders far before the run converges).
         reach = np.where(now.level >= max_level, np.inf, PARAMETRIC_CELL_ESCAPE)
-        escape = np.stack([now.u0 - reach * width_u, now.u1 + reach * width_u,
-                           now.v0 - reach * width_v, now.v1 + reach * width_v])
+        escape = np.stack(
+            [
+                now.u0 - reach * width_u,
+                now.u1 + reach * width_u,
+                now.v0 - reach * width_v,
+                now.v1 + reach * width_v,
+            ]
+        )
         stats.seeds += int(r.size)
-        converged, residual = _newton(surface, now.part if multi else None, u, v, t,
-                                      origins[r], directions[r], scale_all[r], speed[r],
-                                      escape, residual_tolerance, max_iterations, stats)
+        converged, residual = _newton(
+            surface,
+            now.part if multi else None,
+            u,
+            v,
+            t,
+            origins[r],
+            directions[r],
+            scale_all[r],
+            speed[r],
+            escape,
+            residual_tolerance,
+            max_iterations,
+            stats,
+        )
         stats.converged_seeds += int(converged.sum())
         # A converged root inside the cell (raw parameters, before wrapping).
         slack_u, slack_v = PARAMETRIC_CELL_SLACK * width_u, PARAMETRIC_CELL_SLACK * width_v
-        in_cell = ((u >= now.u0 - slack_u) & (u <= now.u1 + slack_u)
-                   & (v >= now.v0 - slack_v) & (v <= now.v1 + slack_v))
+        in_cell = (
+            (u >= now.u0 - slack_u)
+            & (u <= now.u1 + slack_u)
+            & (v >= now.v0 - slack_v)
+            & (v <= now.v1 + slack_v)
+        )
         wide_u, wide_v = PARAMETRIC_CELL_WIDE * width_u, PARAMETRIC_CELL_WIDE * width_v
-        in_wide = ((u >= now.u0 - wide_u) & (u <= now.u1 + wide_u)
-                   & (v >= now.v0 - wide_v) & (v <= now.v1 + wide_v))
+        in_wide = (
+            (u >= now.u0 - wide_u)
+            & (u <= now.u1 + wide_u)
+            & (v >= now.v0 - wide_v)
+            & (v <= now.v1 + wide_v)
+        )
         # Genuine roots: in the domain (after wrapping periodic and twisted seams) and in range.
         u_w, v_w = surface.wrap(u, v)
         genuine = converged.copy()
-        for value, (lo, hi), periodic in ((u_w, (u_lo, u_hi), surface.periodic[0]),
-                                          (v_w, (v_lo, v_hi), surface.periodic[1])):
+        for value, (lo, hi), periodic in (
+            (u_w, (u_lo, u_hi), surface.periodic[0]),
+            (v_w, (v_lo, v_hi), surface.periodic[1]),
+        ):
             if not periodic:
                 slack = PARAMETRIC_DOMAIN_SLACK * (hi - lo)
                 genuine &= (value >= lo - slack) & (value <= hi + slack)
@@ -328,8 +388,7 @@ def find_roots(surface, rays, residual_tolerance, max_iterations, nearest=True):
         # Resolved: the piece's only crossing was found (inside the cell, or inside the
         # widened cell with the ray steeper than its cone, so the cell itself has none) —
         # whether or not it lies in [t_min, t_max).
-        resolved = (genuine & ((in_cell & ~now.grazing) | (in_wide & ~now.grazing_wide))
-                    | deepest)
+        resolved = genuine & ((in_cell & ~now.grazing) | (in_wide & ~now.grazing_wide)) | deepest
         lost = deepest & ~(genuine & in_wide)
         stats.unresolved += int(lost.sum())
         unresolved_ray[r[lost]] = True
@@ -338,16 +397,31 @@ def find_roots(surface, rays, residual_tolerance, max_iterations, nearest=True):
             split = split[~np.isfinite(best_t[r[split]])]
         if split.size:
             stats.subdivided += int(split.size)
-            children = _split(surface, grid, now, split, origins, directions, speed, t_min,
-                              np.minimum(t_max, best_t))
+            children = _split(
+                surface,
+                grid,
+                now,
+                split,
+                origins,
+                directions,
+                speed,
+                t_min,
+                np.minimum(t_max, best_t),
+            )
             pending = _Pending.join(pending, children)
     stats.failed_seeds = stats.seeds - stats.converged_seeds
     hit = np.isfinite(best_t)
     stats.failures = int((unresolved_ray & ~hit).sum())
     rows = np.flatnonzero(hit)
     stats.hits = int(rows.size)
-    found = {"ray": rows, "t": best_t[rows], "u": best_u[rows], "v": best_v[rows],
-             "part": best_part[rows], "residual": best_residual[rows]}
+    found = {
+        "ray": rows,
+        "t": best_t[rows],
+        "u": best_u[rows],
+        "v": best_v[rows],
+        "part": best_part[rows],
+        "residual": best_residual[rows],
+    }
     return found, stats
 
 
@@ -357,8 +431,9 @@ def _covered(surface, pending, cert):
     part, u0, u1, v0, v1 = (c[pending.ray] for c in cert)
     inside = part == pending.part
     for lo, hi, c_lo, c_hi, (d_lo, d_hi), periodic in (
-            (pending.u0, pending.u1, u0, u1, surface.domain[0], surface.periodic[0]),
-            (pending.v0, pending.v1, v0, v1, surface.domain[1], surface.periodic[1])):
+        (pending.u0, pending.u1, u0, u1, surface.domain[0], surface.periodic[0]),
+        (pending.v0, pending.v1, v0, v1, surface.domain[1], surface.periodic[1]),
+    ):
         if periodic:
             period = d_hi - d_lo
             shift = np.floor((lo - c_lo) / period) * period
@@ -375,25 +450,60 @@ def _split(surface, grid, now, rows, origins, directions, speed, t_min, t_max):
     def meets(cells):
         # The quarters the ray may meet (bounds only; the cones do not change ``keep``).
         none = np.zeros(len(cells))
-        keep = pair_test(origins[ray], directions[ray], speed[ray], cells.centre,
-                         cells.normal, cells.rho, cells.delta, none, none, t_min[ray],
-                         t_max[ray])[0]
+        keep = pair_test(
+            origins[ray],
+            directions[ray],
+            speed[ray],
+            cells.centre,
+            cells.normal,
+            cells.rho,
+            cells.delta,
+            none,
+            none,
+            t_min[ray],
+            t_max[ray],
+        )[0]
         return np.flatnonzero(keep)
 
     cells = Cells(surface, part, u0, u1, v0, v1, level, grid.size, select=meets)
     k = cells.kept
     ray = ray[k]
     _, t_lo, _, t_seed, grazing, grazing_wide = pair_test(
-        origins[ray], directions[ray], speed[ray], cells.centre, cells.normal, cells.rho,
-        cells.delta, cells.sin_cone, cells.sin_wide, t_min[ray], t_max[ray])
-    return _Pending(ray=ray, part=part[k], u0=u0[k], u1=u1[k], v0=v0[k], v1=v1[k],
-                    level=level[k], t_lo=t_lo, t_seed=t_seed, grazing=grazing,
-                    grazing_wide=grazing_wide)
+        origins[ray],
+        directions[ray],
+        speed[ray],
+        cells.centre,
+        cells.normal,
+        cells.rho,
+        cells.delta,
+        cells.sin_cone,
+        cells.sin_wide,
+        t_min[ray],
+        t_max[ray],
+    )
+    return _Pending(
+        ray=ray,
+        part=part[k],
+        u0=u0[k],
+        u1=u1[k],
+        v0=v0[k],
+        v1=v1[k],
+        level=level[k],
+        t_lo=t_lo,
+        t_seed=t_seed,
+        grazing=grazing,
+        grazing_wide=grazing_wide,
+    )
 
 
 def _quarters(now, rows):
     u0, u1, v0, v1 = now.u0[rows], now.u1[rows], now.v0[rows], now.v1[rows]
     um, vm = 0.5 * (u0 + u1), 0.5 * (v0 + v1)
-    return (np.tile(now.part[rows], 4), np.concatenate([u0, um, u0, um]),
-            np.concatenate([um, u1, um, u1]), np.concatenate([v0, v0, vm, vm]),
-            np.concatenate([vm, vm, v1, v1]), np.tile(now.level[rows] + 1, 4))
+    return (
+        np.tile(now.part[rows], 4),
+        np.concatenate([u0, um, u0, um]),
+        np.concatenate([um, u1, um, u1]),
+        np.concatenate([v0, v0, vm, vm]),
+        np.concatenate([vm, vm, v1, v1]),
+        np.tile(now.level[rows] + 1, 4),
+    )

@@ -34,9 +34,11 @@ class Revolution(ParametricSurface):
     seed_kind = "revolution"
     periodic = (True, False)
 
-    def __init__(self, profile, *, residual_tolerance=None, max_iterations=None,
-                 seed_resolution=None):
+    def __init__(
+        self, profile, *, residual_tolerance=None, max_iterations=None, seed_resolution=None
+    ):
         from ..validation import _float_array
+
         points = _float_array("profile", profile, "an (n, 2) array of (rho, z) points")
         if points.ndim != 2 or points.shape[1] != 2 or points.shape[0] < 2:
             raise ValueError(f"profile must have shape (n, 2) with n >= 2, got {np.shape(profile)}")
@@ -46,8 +48,10 @@ class Revolution(ParametricSurface):
             raise ValueError(f"profile has negative radii (rho) in row(s) {rows.tolist()}")
         repeated = ~np.any(np.diff(points, axis=0) != 0.0, axis=1)
         if repeated.any():
-            raise ValueError(f"profile has repeated consecutive points at row(s) "
-                             f"{(np.flatnonzero(repeated) + 1).tolist()}")
+            raise ValueError(
+                f"profile has repeated consecutive points at row(s) "
+                f"{(np.flatnonzero(repeated) + 1).tolist()}"
+            )
         self.profile = points
         count = points.shape[0]
         tangents = np.empty_like(points)
@@ -57,9 +61,10 @@ class Revolution(ParametricSurface):
         # Per span: Bézier control points b0..b3 and the power-basis coefficients of the cubic.
         b0, b3 = points[:-1], points[1:]
         b1, b2 = b0 + tangents[:-1] / 3.0, b3 - tangents[1:] / 3.0
-        self._bezier = np.stack([b0, b1, b2, b3], axis=1)                # (spans, 4, 2)
-        self._power = np.stack([b0, 3.0 * (b1 - b0), 3.0 * (b2 - 2.0 * b1 + b0),
-                                b3 - 3.0 * b2 + 3.0 * b1 - b0], axis=1)  # c0 + c1 τ + c2 τ² + c3 τ³
+        self._bezier = np.stack([b0, b1, b2, b3], axis=1)  # (spans, 4, 2)
+        self._power = np.stack(
+            [b0, 3.0 * (b1 - b0), 3.0 * (b2 - 2.0 * b1 + b0), b3 - 3.0 * b2 + 3.0 * b1 - b0], axis=1
+        )  # c0 + c1 τ + c2 τ² + c3 τ³
         self.domain = ((0.0, 2.0 * np.pi), (0.0, float(count - 1)))
         u_cells, per_span = PARAMETRIC_SEED_RESOLUTION["revolution"]
         if seed_resolution is None:
@@ -108,8 +113,9 @@ class Revolution(ParametricSurface):
             tau0 = np.clip(v0 - span, 0.0, 1.0)
             tau1 = np.clip(v1 - span, 0.0, 1.0)
             tau1 = np.maximum(tau1, tau0)
-            pieces = np.einsum("mki,mic->mkc", restriction_matrix(tau0, tau1),
-                               self._bezier[span])                       # (M, 4, 2)
+            pieces = np.einsum(
+                "mki,mic->mkc", restriction_matrix(tau0, tau1), self._bezier[span]
+            )  # (M, 4, 2)
             with np.errstate(divide="ignore", invalid="ignore"):
                 slopes = 3.0 * (pieces[:, 1:] - pieces[:, :-1]) / (tau1 - tau0)[:, None, None]
             # A piece of zero length (the cell only touches this span) bounds by its value's
@@ -118,8 +124,11 @@ class Revolution(ParametricSurface):
             if degenerate.any():
                 _, first_derivative, _ = self.profile_at(span[degenerate] + tau0[degenerate])
                 slopes[degenerate] = first_derivative[:, None, :]
-            for target, values in ((rho, pieces[..., 0]), (rho_s, slopes[..., 0]),
-                                   (z_s, slopes[..., 1])):
+            for target, values in (
+                (rho, pieces[..., 0]),
+                (rho_s, slopes[..., 0]),
+                (z_s, slopes[..., 1]),
+            ):
                 target[0][use] = np.minimum(target[0], values.min(axis=1))[use]
                 target[1][use] = np.maximum(target[1], values.max(axis=1))[use]
         return rho, rho_s, z_s
@@ -130,8 +139,10 @@ class Revolution(ParametricSurface):
         su, cu = iv.sin((u0, u1)), iv.cos((u0, u1))
         rho, rho_s, z_s = self._profile_bounds(v0, v1)
         zero = iv.point(np.zeros_like(u0))
-        return (iv.stack([iv.neg(iv.mul(rho, su)), iv.mul(rho, cu), zero]),
-                iv.stack([iv.mul(rho_s, cu), iv.mul(rho_s, su), z_s]))
+        return (
+            iv.stack([iv.neg(iv.mul(rho, su)), iv.mul(rho, cu), zero]),
+            iv.stack([iv.mul(rho_s, cu), iv.mul(rho_s, su), z_s]),
+        )
 
     def _evaluate(self, u, v, part=None):
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))

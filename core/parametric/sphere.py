@@ -22,8 +22,9 @@ class ParametricSphere(ParametricSurface):
     periodic = (True, False)
     seed_kind = "sphere"
 
-    def __init__(self, radius=1.0, *, residual_tolerance=None, max_iterations=None,
-                 seed_resolution=None):
+    def __init__(
+        self, radius=1.0, *, residual_tolerance=None, max_iterations=None, seed_resolution=None
+    ):
         self.radius = positive("radius", radius)
         self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
 
@@ -36,8 +37,9 @@ class ParametricSphere(ParametricSurface):
     def mixed_partial(self, u, v):
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         cos_v = np.cos(v)
-        return self.radius * np.stack([-cos_v * np.sin(u), cos_v * np.cos(u), np.zeros_like(u)],
-                                      axis=-1)
+        return self.radius * np.stack(
+            [-cos_v * np.sin(u), cos_v * np.cos(u), np.zeros_like(u)], axis=-1
+        )
 
     def _partial_bounds(self, u0, u1, v0, v1, part=None):
         """Interval bounds of P_u = r(−sin v sin u, sin v cos u, 0), P_v = r(cos v cos u,
@@ -47,8 +49,7 @@ class ParametricSphere(ParametricSurface):
         sv, cv = iv.sin((v0, v1)), iv.cos((v0, v1))
         zero = iv.point(np.zeros_like(u0))
         p_u = iv.stack([iv.scale(-r, iv.mul(sv, su)), iv.scale(r, iv.mul(sv, cu)), zero])
-        p_v = iv.stack([iv.scale(r, iv.mul(cv, cu)), iv.scale(r, iv.mul(cv, su)),
-                        iv.scale(r, sv)])
+        p_v = iv.stack([iv.scale(r, iv.mul(cv, cu)), iv.scale(r, iv.mul(cv, su)), iv.scale(r, sv)])
         return p_u, p_v
 
     def _evaluate(self, u, v, part):

@@ -28,8 +28,15 @@ class ParametricTorus(ParametricSurface):
     periodic = (True, True)
     seed_kind = "torus"
 
-    def __init__(self, major_radius=1.0, minor_radius=0.25, *, residual_tolerance=None,
-                 max_iterations=None, seed_resolution=None):
+    def __init__(
+        self,
+        major_radius=1.0,
+        minor_radius=0.25,
+        *,
+        residual_tolerance=None,
+        max_iterations=None,
+        seed_resolution=None,
+    ):
         self.major_radius = positive("major_radius", major_radius)
         self.minor_radius = positive("minor_radius", minor_radius)
         if self.minor_radius >= self.major_radius:
@@ -43,8 +50,10 @@ class ParametricTorus(ParametricSurface):
         return (np.ldexp(self.major_radius, exponent), np.ldexp(self.minor_radius, exponent))
 
     def __repr__(self):
-        return (f"ParametricTorus(major_radius={self.major_radius!r}, "
-                f"minor_radius={self.minor_radius!r})")
+        return (
+            f"ParametricTorus(major_radius={self.major_radius!r}, "
+            f"minor_radius={self.minor_radius!r})"
+        )
 
     def _evaluate(self, u, v, part=None):
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
@@ -65,8 +74,9 @@ class ParametricTorus(ParametricSurface):
         rho = iv.offset(R, iv.scale(r, cv))
         zero = iv.point(np.zeros_like(u0))
         p_u = iv.stack([iv.neg(iv.mul(rho, su)), iv.mul(rho, cu), zero])
-        p_v = iv.stack([iv.scale(-r, iv.mul(sv, cu)), iv.scale(-r, iv.mul(sv, su)),
-                        iv.scale(r, cv)])
+        p_v = iv.stack(
+            [iv.scale(-r, iv.mul(sv, cu)), iv.scale(-r, iv.mul(sv, su)), iv.scale(r, cv)]
+        )
         return p_u, p_v
 
     def _singular_normal(self, u, v):
@@ -80,5 +90,7 @@ class ParametricTorus(ParametricSurface):
 
     def bounds(self):
         extent = self.major_radius + self.minor_radius
-        return (np.array([-extent, -extent, -self.minor_radius]),
-                np.array([extent, extent, self.minor_radius]))
+        return (
+            np.array([-extent, -extent, -self.minor_radius]),
+            np.array([extent, extent, self.minor_radius]),
+        )

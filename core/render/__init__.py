@@ -21,6 +21,19 @@ from .plan import (
     render,
 )
 
-__all__ = ["Camera", "CroppedCamera", "Light", "PASSES", "Render", "RenderCancelled", "RenderPlan",
-           "RenderResult", "make_plan", "nearest_t", "render", "spot_attenuation", "visualize",
-           "write_png"]
+__all__ = [
+    "Camera",
+    "CroppedCamera",
+    "Light",
+    "PASSES",
+    "Render",
+    "RenderCancelled",
+    "RenderPlan",
+    "RenderResult",
+    "make_plan",
+    "nearest_t",
+    "render",
+    "spot_attenuation",
+    "visualize",
+    "write_png",
+]

@@ -53,8 +53,10 @@ class RenderTooLarge(ValueError):
 
 def frame_size(resolution_x, resolution_y, resolution_percentage):
     """(width, height) in pixels: ``resolution · percentage // 100`` (Blender's integer rule)."""
-    return (int(resolution_x) * int(resolution_percentage) // 100,
-            int(resolution_y) * int(resolution_percentage) // 100)
+    return (
+        int(resolution_x) * int(resolution_percentage) // 100,
+        int(resolution_y) * int(resolution_percentage) // 100,
+    )
 
 
 def pass_bytes_per_pixel(name):
@@ -67,6 +69,7 @@ def pass_bytes_per_pixel(name):
 
 def _itemsize(dtype):
     import numpy as np
+
     return np.dtype(dtype).itemsize
 
 
@@ -83,6 +86,7 @@ def surface_kind(surface):
     """``'implicit'``, ``'parametric'`` or ``'deformed'``: which ``RENDER_RAY_BYTES`` applies."""
     from ..deformed import DeformedSurface
     from ..parametric import ParametricSurface
+
     if isinstance(surface, DeformedSurface):
         return "deformed"
     if isinstance(surface, ParametricSurface):
@@ -143,14 +147,24 @@ class MemoryEstimate:
         return self.frame + max(self.tiles, self.images)
 
     def describe(self):
-        return (f"{_format(self.total)} (pass arrays {_format(self.frame)}, tiles in flight "
-                f"{_format(self.tiles)} on {self.threads} thread"
-                f"{'' if self.threads == 1 else 's'}, Blender Images and files "
-                f"{_format(self.images)})")
+        return (
+            f"{_format(self.total)} (pass arrays {_format(self.frame)}, tiles in flight "
+            f"{_format(self.tiles)} on {self.threads} thread"
+            f"{'' if self.threads == 1 else 's'}, Blender Images and files "
+            f"{_format(self.images)})"
+        )
 
 
-def estimate(width, height, passes, threads=None, tile_rows=DEFAULT_TILE_ROWS, surfaces=(),
-             shadowed_lights=0, png=False):
+def estimate(
+    width,
+    height,
+    passes,
+    threads=None,
+    tile_rows=DEFAULT_TILE_ROWS,
+    surfaces=(),
+    shadowed_lights=0,
+    png=False,
+):
     """Upper bound of the memory a render of ``width``×``height`` pixels takes.
 
     Parameters
@@ -191,14 +205,23 @@ def estimate(width, height, passes, threads=None, tile_rows=DEFAULT_TILE_ROWS, s
     waiting_rows = min(waiting * tile_rows, height - traced_rows)
     lights = int(shadowed_lights) if "shaded" in passes else 0
     surfaces = list(surfaces)
-    caches = RENDER_PARAMETRIC_SURFACE_BYTES * len({
-        id(part) for surface in surfaces for part in _surfaces_below(surface)
-        if surface_kind(part) == "parametric"})
-    tiles = (traced_rows * width * ray_bytes(surfaces, lights)
-             + waiting_rows * width * pass_bytes + caches)
-    images = pixels * (RENDER_BLENDER_IMAGE_BYTES_PER_PIXEL * len(passes)
-                       + (RENDER_PNG_WRITE_BYTES_PER_PIXEL if png else
-                          RENDER_WRITE_BYTES_PER_PIXEL))
+    caches = RENDER_PARAMETRIC_SURFACE_BYTES * len(
+        {
+            id(part)
+            for surface in surfaces
+            for part in _surfaces_below(surface)
+            if surface_kind(part) == "parametric"
+        }
+    )
+    tiles = (
+        traced_rows * width * ray_bytes(surfaces, lights)
+        + waiting_rows * width * pass_bytes
+        + caches
+    )
+    images = pixels * (
+        RENDER_BLENDER_IMAGE_BYTES_PER_PIXEL * len(passes)
+        + (RENDER_PNG_WRITE_BYTES_PER_PIXEL if png else RENDER_WRITE_BYTES_PER_PIXEL)
+    )
     return MemoryEstimate(width, height, passes, threads, frame, tiles, images)
 
 
@@ -206,9 +229,16 @@ def plan_estimate(plan, threads=None, png=False):
     """:func:`estimate` of a ``core.render.RenderPlan``: its size, passes, surfaces, lights."""
     width, height = plan.size
     instances = plan.scene.instances
-    return estimate(width, height, plan.passes, threads, plan.tile_rows,
-                    surfaces=[instances[index].surface for index in plan.order],
-                    shadowed_lights=len(plan.shadowed), png=png)
+    return estimate(
+        width,
+        height,
+        plan.passes,
+        threads,
+        plan.tile_rows,
+        surfaces=[instances[index].surface for index in plan.order],
+        shadowed_lights=len(plan.shadowed),
+        png=png,
+    )
 
 
 def available_memory():
@@ -237,8 +267,9 @@ def memory_limit(available=None):
     """(bytes, text): the most a render may take, ``RENDER_MEMORY_FRACTION`` of available."""
     amount, source = available_memory() if available is None else (available, "given")
     limit = int(amount * RENDER_MEMORY_FRACTION)
-    return limit, (f"{_format(limit)} ({RENDER_MEMORY_FRACTION:.0%} of {_format(amount)} "
-                   f"available, {source})")
+    return limit, (
+        f"{_format(limit)} ({RENDER_MEMORY_FRACTION:.0%} of {_format(amount)} available, {source})"
+    )
 
 
 def _refuse_image_size(width, height, label):
@@ -246,15 +277,18 @@ def _refuse_image_size(width, height, label):
         raise RenderTooLarge(
             f"{label} is {width * height:,} pixels: a Blender Image holds at most "
             f"{BLENDER_IMAGE_MAX_VALUES // 4:,} (its pixels array of 4 values a pixel has a "
-            f"C int length); lower the resolution or its percentage")
+            f"C int length); lower the resolution or its percentage"
+        )
 
 
 def _refuse_memory(needed, label, available):
     limit, text = memory_limit(available)
     if needed.total > limit:
-        raise RenderTooLarge(f"{label} needs an estimated {needed.describe()}, more than the "
-                             f"limit of {text}; lower the resolution or its percentage, "
-                             f"render fewer passes or use fewer threads")
+        raise RenderTooLarge(
+            f"{label} needs an estimated {needed.describe()}, more than the "
+            f"limit of {text}; lower the resolution or its percentage, "
+            f"render fewer passes or use fewer threads"
+        )
     return needed
 
 

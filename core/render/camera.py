@@ -66,13 +66,22 @@ class Camera:
 
     def __post_init__(self):
         if self.kind not in CAMERA_TYPES:
-            raise ValueError(f"kind must be one of {CAMERA_TYPES} (panoramic cameras are not "
-                             f"supported), got {self.kind!r}")
+            raise ValueError(
+                f"kind must be one of {CAMERA_TYPES} (panoramic cameras are not "
+                f"supported), got {self.kind!r}"
+            )
         if self.sensor_fit not in SENSOR_FITS:
             raise ValueError(f"sensor_fit must be one of {SENSOR_FITS}, got {self.sensor_fit!r}")
         from ..validation import _float_array, _real, non_negative, positive
-        for name in ("lens", "sensor_width", "sensor_height", "ortho_scale", "pixel_aspect_x",
-                     "pixel_aspect_y"):
+
+        for name in (
+            "lens",
+            "sensor_width",
+            "sensor_height",
+            "ortho_scale",
+            "pixel_aspect_x",
+            "pixel_aspect_y",
+        ):
             positive(name, getattr(self, name))
         for name in ("shift_x", "shift_y"):
             if not np.isfinite(_real(name, getattr(self, name), "a finite number")):
@@ -80,22 +89,31 @@ class Camera:
         non_negative("clip_start", self.clip_start)
         positive("clip_end", self.clip_end)
         # Blender's own limits of RenderSettings: resolution 4..65536 (we allow 1), 1..32767 %.
-        for name, limit in (("resolution_x", RESOLUTION_LIMIT), ("resolution_y", RESOLUTION_LIMIT),
-                            ("resolution_percentage", PERCENTAGE_LIMIT)):
+        for name, limit in (
+            ("resolution_x", RESOLUTION_LIMIT),
+            ("resolution_y", RESOLUTION_LIMIT),
+            ("resolution_percentage", PERCENTAGE_LIMIT),
+        ):
             value = getattr(self, name)
             whole = (isinstance(value, (int, np.integer)) and not isinstance(value, bool)) or (
-                isinstance(value, (float, np.floating)) and np.isfinite(value)
-                and float(value).is_integer())
+                isinstance(value, (float, np.floating))
+                and np.isfinite(value)
+                and float(value).is_integer()
+            )
             if not whole or not 1 <= value <= limit:
                 raise ValueError(f"{name} must be an integer from 1 to {limit}, got {value!r}")
         if not (0.0 <= self.clip_start < self.clip_end):
-            raise ValueError(f"clip_start and clip_end must satisfy 0 <= clip_start < clip_end, "
-                             f"got {self.clip_start!r}, {self.clip_end!r}")
+            raise ValueError(
+                f"clip_start and clip_end must satisfy 0 <= clip_start < clip_end, "
+                f"got {self.clip_start!r}, {self.clip_end!r}"
+            )
         width, height = self.size
         if width < 1 or height < 1:
-            raise ValueError(f"the frame must have at least one pixel, got {width}×{height} "
-                             f"(resolution {self.resolution_x}×{self.resolution_y} at "
-                             f"{self.resolution_percentage}%)")
+            raise ValueError(
+                f"the frame must have at least one pixel, got {width}×{height} "
+                f"(resolution {self.resolution_x}×{self.resolution_y} at "
+                f"{self.resolution_percentage}%)"
+            )
         matrix = _float_array("matrix_world", self.matrix_world, "a 4×4 matrix")
         if matrix.shape != (4, 4) or not np.isfinite(matrix).all():
             raise ValueError(f"matrix_world must be a finite 4×4 matrix, got shape {matrix.shape}")
@@ -104,8 +122,10 @@ class Camera:
     @property
     def size(self):
         """(width, height) in pixels: ``resolution · percentage // 100`` (Blender's rule)."""
-        return (int(self.resolution_x) * int(self.resolution_percentage) // 100,
-                int(self.resolution_y) * int(self.resolution_percentage) // 100)
+        return (
+            int(self.resolution_x) * int(self.resolution_percentage) // 100,
+            int(self.resolution_y) * int(self.resolution_percentage) // 100,
+        )
 
     @property
     def is_perspective(self):
@@ -115,8 +135,11 @@ class Camera:
         """``'HORIZONTAL'`` or ``'VERTICAL'``: which frame dimension the sensor spans."""
         width, height = self.size
         if self.sensor_fit == "AUTO":
-            return ("HORIZONTAL" if self.pixel_aspect_x * width >= self.pixel_aspect_y * height
-                    else "VERTICAL")
+            return (
+                "HORIZONTAL"
+                if self.pixel_aspect_x * width >= self.pixel_aspect_y * height
+                else "VERTICAL"
+            )
         return self.sensor_fit
 
     def view_plane(self):
@@ -135,8 +158,12 @@ class Camera:
         fitted = width if self.fit() == "HORIZONTAL" else y_scale * height
         pixel = span / fitted
         dx, dy = self.shift_x * fitted, self.shift_y * fitted
-        return ((-0.5 * width + dx) * pixel, (0.5 * width + dx) * pixel,
-                (-0.5 * y_scale * height + dy) * pixel, (0.5 * y_scale * height + dy) * pixel)
+        return (
+            (-0.5 * width + dx) * pixel,
+            (0.5 * width + dx) * pixel,
+            (-0.5 * y_scale * height + dy) * pixel,
+            (0.5 * y_scale * height + dy) * pixel,
+        )
 
     def world_from_camera(self):
         """The camera's matrix_world with the scale removed from its columns, (4, 4)."""
@@ -192,34 +219,48 @@ class Camera:
         # per-column term plus a per-row term, broadcast over the frame (no (N, 3) product).
         # Column-major (N, 3) arrays: each world axis is one contiguous array, as the scene's
         # frame maps and box tests read them.
-        along_rows = y[:, None] * rotation[:, 1]                         # (R, 3)
+        along_rows = y[:, None] * rotation[:, 1]  # (R, 3)
         if self.is_perspective:
             along_columns = x[:, None] * rotation[:, 0] - rotation[:, 2]  # (C, 3)
             directions = np.empty((count, 3), order="F")
             for axis in range(3):
-                np.add(along_rows[:, None, axis], along_columns[None, :, axis],
-                       out=directions[:, axis].reshape(rows.size, x.size))
+                np.add(
+                    along_rows[:, None, axis],
+                    along_columns[None, :, axis],
+                    out=directions[:, axis].reshape(rows.size, x.size),
+                )
             origins = np.empty((count, 3), order="F")
             origins[:] = position
         else:
             along_columns = x[:, None] * rotation[:, 0] + position
             origins = np.empty((count, 3), order="F")
             for axis in range(3):
-                np.add(along_rows[:, None, axis], along_columns[None, :, axis],
-                       out=origins[:, axis].reshape(rows.size, x.size))
+                np.add(
+                    along_rows[:, None, axis],
+                    along_columns[None, :, axis],
+                    out=origins[:, axis].reshape(rows.size, x.size),
+                )
             directions = np.empty((count, 3), order="F")
             directions[:] = -rotation[:, 2]
         # Finite by construction (the camera's parameters are checked): no validation pass. In
         # float64's comfortable range (``core.rays.in_range``) when the camera's position and
         # view plane are: |d|∞ ≥ 1/√3 (a unit −Z plus a view-plane offset), bounded by the
         # plane's extent.
-        limit = 2.0 ** RANGE_EXPONENT
+        limit = 2.0**RANGE_EXPONENT
         reach = float(np.abs(every_x).max() + np.abs(every_y).max())
         place = float(np.abs(position).max())
-        in_range = (place <= limit and reach + 1.0 <= limit if self.is_perspective
-                    else place + reach <= limit)
-        return Rays._trusted(origins, directions, np.full(count, float(self.clip_start)),
-                             np.full(count, float(self.clip_end)), in_range)
+        in_range = (
+            place <= limit and reach + 1.0 <= limit
+            if self.is_perspective
+            else place + reach <= limit
+        )
+        return Rays._trusted(
+            origins,
+            directions,
+            np.full(count, float(self.clip_start)),
+            np.full(count, float(self.clip_end)),
+            in_range,
+        )
 
 
 @functools.lru_cache(maxsize=16)
@@ -266,8 +307,9 @@ class CroppedCamera:
         width, height = camera.size
         (c0, c1), (r0, r1) = columns, rows
         if not (0 <= c0 < c1 <= width and 0 <= r0 < r1 <= height):
-            raise ValueError(f"columns {columns} and rows {rows} must lie in the "
-                             f"{width}×{height} frame")
+            raise ValueError(
+                f"columns {columns} and rows {rows} must lie in the {width}×{height} frame"
+            )
         self.camera = camera
         self.columns = (int(c0), int(c1))
         self.rows = (int(r0), int(r1))
@@ -298,8 +340,12 @@ class CroppedCamera:
         x_min, x_max, y_min, y_max = self.camera.view_plane()
         width, height = self.camera.size
         column, row = (x_max - x_min) / width, (y_max - y_min) / height
-        return (x_min + self.columns[0] * column, x_min + self.columns[1] * column,
-                y_max - self.rows[1] * row, y_max - self.rows[0] * row)
+        return (
+            x_min + self.columns[0] * column,
+            x_min + self.columns[1] * column,
+            y_max - self.rows[1] * row,
+            y_max - self.rows[0] * row,
+        )
 
     def rays(self, rows=None, columns=None):
         """The full camera's rays of the cropped pixels of ``rows`` and ``columns`` (cropped

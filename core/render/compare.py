@@ -20,14 +20,15 @@ import numpy as np
 
 #: Colours of :func:`coverage_image` (display RGB).
 BACKGROUND = (0.0, 0.0, 0.0)
-SILHOUETTE_GREY = (0.45, 0.45, 0.45)      # covered by the analytic render, agreeing
-ANALYTIC_ONLY = (1.0, 0.25, 0.2)          # the analytic render covers, the reference does not
-REFERENCE_ONLY = (0.2, 0.55, 1.0)         # the reference covers, the analytic render does not
-DIFFERENT_OBJECT = (1.0, 0.9, 0.1)        # both cover, different instances
+SILHOUETTE_GREY = (0.45, 0.45, 0.45)  # covered by the analytic render, agreeing
+ANALYTIC_ONLY = (1.0, 0.25, 0.2)  # the analytic render covers, the reference does not
+REFERENCE_ONLY = (0.2, 0.55, 1.0)  # the reference covers, the analytic render does not
+DIFFERENT_OBJECT = (1.0, 0.9, 0.1)  # both cover, different instances
 
 #: Colour scale of :func:`depth_image`, low to high (dark blue, blue, green, yellow, red).
-DEPTH_SCALE = np.array([[0.05, 0.05, 0.35], [0.1, 0.35, 0.95], [0.2, 0.8, 0.3],
-                        [0.95, 0.85, 0.1], [0.9, 0.1, 0.1]])
+DEPTH_SCALE = np.array(
+    [[0.05, 0.05, 0.35], [0.1, 0.35, 0.95], [0.2, 0.8, 0.3], [0.95, 0.85, 0.1], [0.9, 0.1, 0.1]]
+)
 
 #: Decades of |Δdepth| shown by :func:`depth_image` below its largest value (log scale).
 DEPTH_DECADES = 3.0
@@ -39,7 +40,7 @@ def silhouette_mask(index):
     padded = np.pad(index, 1, mode="edge")
     edge = np.zeros(index.shape, bool)
     for dy, dx in ((0, 1), (2, 1), (1, 0), (1, 2)):
-        edge |= padded[dy:dy + index.shape[0], dx:dx + index.shape[1]] != index
+        edge |= padded[dy : dy + index.shape[0], dx : dx + index.shape[1]] != index
     return edge
 
 
@@ -64,18 +65,27 @@ def compare(analytic, reference):
     """
     index_a, index_r = np.asarray(analytic["index"]), np.asarray(reference["index"])
     if index_a.shape != index_r.shape:
-        raise ValueError(f"reference index has shape {index_r.shape}, the analytic render "
-                         f"{index_a.shape}")
+        raise ValueError(
+            f"reference index has shape {index_r.shape}, the analytic render {index_a.shape}"
+        )
     covered_a, covered_r = index_a >= 0, index_r >= 0
     mismatch = index_a != index_r
     edges = silhouette_mask(index_a)
     both = ~mismatch & covered_a
     same = both & ~edges
     with np.errstate(invalid="ignore"):
-        depth_error = np.where(both, np.abs(np.asarray(reference["depth"], float)
-                                            - np.asarray(analytic["depth"], float)), np.nan)
-        cosine = np.abs(np.einsum("ijk,ijk->ij", np.asarray(reference["normal"], float),
-                                  np.asarray(analytic["normal"], float)))
+        depth_error = np.where(
+            both,
+            np.abs(np.asarray(reference["depth"], float) - np.asarray(analytic["depth"], float)),
+            np.nan,
+        )
+        cosine = np.abs(
+            np.einsum(
+                "ijk,ijk->ij",
+                np.asarray(reference["normal"], float),
+                np.asarray(analytic["normal"], float),
+            )
+        )
     angle = np.where(both, np.degrees(np.arccos(np.clip(cosine, 0.0, 1.0))), np.nan)
 
     def stat(values, reducer):
@@ -83,17 +93,30 @@ def compare(analytic, reference):
 
     depth_same, angle_same = depth_error[same], angle[same]
     counts = dict(
-        pixels=int(index_a.size), covered_analytic=int(covered_a.sum()),
-        covered_reference=int(covered_r.sum()), mismatches=int(mismatch.sum()),
-        at_silhouette=int((mismatch & edges).sum()), off_silhouette=int((mismatch & ~edges).sum()),
+        pixels=int(index_a.size),
+        covered_analytic=int(covered_a.sum()),
+        covered_reference=int(covered_r.sum()),
+        mismatches=int(mismatch.sum()),
+        at_silhouette=int((mismatch & edges).sum()),
+        off_silhouette=int((mismatch & ~edges).sum()),
         analytic_only=int((covered_a & ~covered_r).sum()),
         reference_only=int((covered_r & ~covered_a).sum()),
-        different_object=int((mismatch & covered_a & covered_r).sum()), compared=int(same.sum()),
-        depth_max=stat(depth_same, np.max), depth_median=stat(depth_same, np.median),
-        normal_max_deg=stat(angle_same, np.max), normal_median_deg=stat(angle_same, np.median),
-        normal_mean_deg=stat(angle_same, np.mean))
-    return dict(counts=counts, mismatch=mismatch, edges=edges, same=same,
-                depth_error=depth_error, angle_deg=angle)
+        different_object=int((mismatch & covered_a & covered_r).sum()),
+        compared=int(same.sum()),
+        depth_max=stat(depth_same, np.max),
+        depth_median=stat(depth_same, np.median),
+        normal_max_deg=stat(angle_same, np.max),
+        normal_median_deg=stat(angle_same, np.median),
+        normal_mean_deg=stat(angle_same, np.mean),
+    )
+    return dict(
+        counts=counts,
+        mismatch=mismatch,
+        edges=edges,
+        same=same,
+        depth_error=depth_error,
+        angle_deg=angle,
+    )
 
 
 def coverage_image(analytic_index, reference_index):
@@ -119,7 +142,7 @@ def depth_scale_range(depth_error):
     high = float(finite.max()) if finite.size else 0.0
     if high <= 0.0:
         return 0.0, 0.0
-    return high * 10.0 ** -DEPTH_DECADES, high
+    return high * 10.0**-DEPTH_DECADES, high
 
 
 def depth_image(depth_error, covered=None):
@@ -139,13 +162,15 @@ def depth_image(depth_error, covered=None):
     if shown.any():
         if high > 0.0:
             with np.errstate(divide="ignore"):
-                level = (np.log10(np.maximum(depth_error[shown], low)) - np.log10(low)) \
-                    / (np.log10(high) - np.log10(low))
+                level = (np.log10(np.maximum(depth_error[shown], low)) - np.log10(low)) / (
+                    np.log10(high) - np.log10(low)
+                )
         else:
             level = np.zeros(int(shown.sum()))
         stops = np.linspace(0.0, 1.0, len(DEPTH_SCALE))
-        rgba[shown, :3] = np.stack([np.interp(level, stops, DEPTH_SCALE[:, channel])
-                                    for channel in range(3)], axis=1)
+        rgba[shown, :3] = np.stack(
+            [np.interp(level, stops, DEPTH_SCALE[:, channel]) for channel in range(3)], axis=1
+        )
     return rgba
 
 
@@ -157,21 +182,26 @@ def _number(value, digits=3):
 
 def markdown(rows, title="Analytic render versus Cycles"):
     """A Markdown report of comparison rows: dicts with ``label`` and :func:`compare` counts."""
-    lines = [f"# {title}", "",
-             "Coverage: pixels where the instance hit differs (either side alone, or different "
-             "instances), at silhouettes of the analytic render and off them. Depth and normal: "
-             "over the pixels both cover with the same instance, off silhouettes (normal angle "
-             "up to sign).", "",
-             "| preview | pixels | coverage mismatches | at silhouettes | off silhouettes "
-             "| analytic only | Cycles only | different object | compared | max \\|Δdepth\\| "
-             "| median \\|Δdepth\\| | max normal ° | median normal ° | mean normal ° |",
-             "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: "
-             "| ---: | ---: |"]
+    lines = [
+        f"# {title}",
+        "",
+        "Coverage: pixels where the instance hit differs (either side alone, or different "
+        "instances), at silhouettes of the analytic render and off them. Depth and normal: "
+        "over the pixels both cover with the same instance, off silhouettes (normal angle "
+        "up to sign).",
+        "",
+        "| preview | pixels | coverage mismatches | at silhouettes | off silhouettes "
+        "| analytic only | Cycles only | different object | compared | max \\|Δdepth\\| "
+        "| median \\|Δdepth\\| | max normal ° | median normal ° | mean normal ° |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: "
+        "| ---: | ---: |",
+    ]
     for row in rows:
         lines.append(
             f"| {row['label']} | {row['pixels']} | {row['mismatches']} | {row['at_silhouette']} "
             f"| {row['off_silhouette']} | {row['analytic_only']} | {row['reference_only']} "
             f"| {row['different_object']} | {row['compared']} | {_number(row['depth_max'])} "
             f"| {_number(row['depth_median'])} | {_number(row['normal_max_deg'])} "
-            f"| {_number(row['normal_median_deg'])} | {_number(row['normal_mean_deg'])} |")
+            f"| {_number(row['normal_median_deg'])} | {_number(row['normal_mean_deg'])} |"
+        )
     return "\n".join(lines) + "\n"

@@ -13,18 +13,28 @@ import zlib
 import numpy as np
 
 #: Distinct colours for the object-index pass (cycled), display values.
-INDEX_PALETTE = np.array([
-    [0.90, 0.30, 0.25], [0.30, 0.65, 0.90], [0.40, 0.80, 0.35], [0.95, 0.75, 0.20],
-    [0.70, 0.40, 0.85], [0.20, 0.80, 0.75], [0.95, 0.55, 0.70], [0.60, 0.60, 0.60],
-    [0.55, 0.35, 0.20], [0.10, 0.45, 0.30],
-])
+INDEX_PALETTE = np.array(
+    [
+        [0.90, 0.30, 0.25],
+        [0.30, 0.65, 0.90],
+        [0.40, 0.80, 0.35],
+        [0.95, 0.75, 0.20],
+        [0.70, 0.40, 0.85],
+        [0.20, 0.80, 0.75],
+        [0.95, 0.55, 0.70],
+        [0.60, 0.60, 0.60],
+        [0.55, 0.35, 0.20],
+        [0.10, 0.45, 0.30],
+    ]
+)
 
 
 def linear_to_srgb(linear):
     """The sRGB transfer function (IEC 61966-2-1) of linear values, clipped to [0, 1]."""
     linear = np.clip(linear, 0.0, 1.0)
-    return np.where(linear <= 0.0031308, 12.92 * linear,
-                    1.055 * np.power(linear, 1.0 / 2.4) - 0.055)
+    return np.where(
+        linear <= 0.0031308, 12.92 * linear, 1.055 * np.power(linear, 1.0 / 2.4) - 0.055
+    )
 
 
 def visualize(name, image, background=(0.0, 0.0, 0.0)):
@@ -79,9 +89,12 @@ def write_png(path, rgba):
         body = kind + payload
         return struct.pack(">I", len(payload)) + body + struct.pack(">I", zlib.crc32(body))
 
-    png = (b"\x89PNG\r\n\x1a\n"
-           + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 6, 0, 0, 0))
-           + chunk(b"IDAT", zlib.compress(raw.tobytes(), 6)) + chunk(b"IEND", b""))
+    png = (
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 6, 0, 0, 0))
+        + chunk(b"IDAT", zlib.compress(raw.tobytes(), 6))
+        + chunk(b"IEND", b"")
+    )
     temporary = f"{path}.partial"
     with open(temporary, "wb") as handle:
         handle.write(png)
@@ -97,9 +110,9 @@ def read_png(path):
         raise ValueError(f"{path} is not a PNG file")
     position, width, height, idat = 8, 0, 0, b""
     while position < len(data):
-        (length,) = struct.unpack(">I", data[position:position + 4])
-        kind = data[position + 4:position + 8]
-        payload = data[position + 8:position + 8 + length]
+        (length,) = struct.unpack(">I", data[position : position + 4])
+        kind = data[position + 4 : position + 8]
+        payload = data[position + 8 : position + 8 + length]
         if kind == b"IHDR":
             width, height, depth, colour = struct.unpack(">IIBB", payload[:10])
             if (depth, colour) != (8, 6):

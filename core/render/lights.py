@@ -64,6 +64,7 @@ class Light:
         if self.kind not in LIGHT_KINDS:
             raise ValueError(f"kind must be one of {LIGHT_KINDS}, got {self.kind!r}")
         from ..validation import _float_array, _real
+
         for name in ("energy", "spot_size", "spot_blend"):
             if not np.isfinite(_real(name, getattr(self, name), "a finite number")):
                 raise ValueError(f"{name} must be finite, got {getattr(self, name)!r}")
@@ -147,8 +148,9 @@ class Light:
                     else:
                         intensity = np.full(points.shape[0], self.energy / (4.0 * np.pi))
                     if self.kind == "SPOT":
-                        intensity = intensity * spot_attenuation(-_dot(unit, direction),
-                                                                 self.spot_size, self.spot_blend)
+                        intensity = intensity * spot_attenuation(
+                            -_dot(unit, direction), self.spot_size, self.spot_blend
+                        )
                     strength = intensity * cosine / distance2
             # Reached where the surface faces the light and the light is positive and finite.
             lit = cosine > 0.0

@@ -63,8 +63,13 @@ from .lights import Light
 PASSES = ("depth", "normal", "index", "uv", "shaded")
 
 #: The hit fields each pass needs (``core.Surface.intersect``); depth and index need t alone.
-PASS_FIELDS = {"depth": frozenset(), "index": frozenset(), "normal": frozenset({"normal"}),
-               "uv": frozenset({"uv"}), "shaded": frozenset({"point", "normal", "error"})}
+PASS_FIELDS = {
+    "depth": frozenset(),
+    "index": frozenset(),
+    "normal": frozenset({"normal"}),
+    "uv": frozenset({"uv"}),
+    "shaded": frozenset({"point", "normal", "error"}),
+}
 
 #: Passes whose values need the hit's geometry, not only its t.
 GEOMETRY_PASSES = frozenset(name for name, fields in PASS_FIELDS.items() if fields)
@@ -121,8 +126,10 @@ def keep_freed_memory():
     if _HEAP_KEPT:
         return _HEAP_KEPT[0]
     kept = False
-    tuned = any(name == "GLIBC_TUNABLES" or (name.startswith("MALLOC_") and name.endswith("_"))
-                for name in os.environ)
+    tuned = any(
+        name == "GLIBC_TUNABLES" or (name.startswith("MALLOC_") and name.endswith("_"))
+        for name in os.environ
+    )
     if not tuned and sys.platform.startswith("linux"):
         try:
             mallopt = ctypes.CDLL(None).mallopt
@@ -131,8 +138,10 @@ def keep_freed_memory():
         if mallopt is not None:
             mallopt.argtypes, mallopt.restype = (ctypes.c_int, ctypes.c_int), ctypes.c_int
             m_top_pad, m_mmap_threshold = -2, -3  # glibc's <malloc.h>
-            kept = (mallopt(m_mmap_threshold, HEAP_BLOCK_LIMIT) == 1
-                    and mallopt(m_top_pad, HEAP_KEEP) == 1)
+            kept = (
+                mallopt(m_mmap_threshold, HEAP_BLOCK_LIMIT) == 1
+                and mallopt(m_top_pad, HEAP_KEEP) == 1
+            )
     _HEAP_KEPT.append(kept)
     return kept
 
@@ -190,53 +199,82 @@ class RenderPlan:
     def describe(self):
         """Human-readable lines: what will be traced and what is skipped, and why."""
         width, height = self.size
-        names = [instance.name or f"#{index}"
-                 for index, instance in enumerate(self.scene.instances)]
-        lines = [f"passes: {', '.join(self.passes) or 'none'} at {width}×{height}"
-                 + (" (everything: no culling, every effect)" if self.everything else "")]
+        names = [
+            instance.name or f"#{index}" for index, instance in enumerate(self.scene.instances)
+        ]
+        lines = [
+            f"passes: {', '.join(self.passes) or 'none'} at {width}×{height}"
+            + (" (everything: no culling, every effect)" if self.everything else "")
+        ]
         if not self.passes:
             lines.append("no pass requested: no rays")
             return lines
         lines.append(f"camera rays: {width * height}")
-        lines.append(f"instances tested: {len(self.order)} of {len(names)}"
-                     + (f"; culled by the view volume: {', '.join(names[i] for i in self.culled)}"
-                        if self.culled else ""))
+        lines.append(
+            f"instances tested: {len(self.order)} of {len(names)}"
+            + (
+                f"; culled by the view volume: {', '.join(names[i] for i in self.culled)}"
+                if self.culled
+                else ""
+            )
+        )
         if self.everything:
             lines.append("traversal: every instance against every ray (no hierarchy)")
         else:
-            tested = [instances.size for groups in self.tile_groups
-                      for instances, _ in groups]
-            empty = sum(columns.size for groups, (start, stop) in zip(self.tile_groups,
-                                                                       self.tiles, strict=True)
-                        for instances, columns in groups if instances.size == 0)
-            lines.append(f"traversal: {len(self.tiles)} tiles of {self.tile_rows} rows, each "
-                         "split by columns into groups of pixels inside the projected boxes of "
-                         "the same instances, each group through the bounding volume hierarchy "
-                         f"of those ({min(tested, default=0)} to {max(tested, default=0)} "
-                         f"instances per group; {empty} tile columns meet no box and are not "
-                         "traced)")
-        lines.append(f"deformation inversion: {len(self.deformed)} of {len(names)} instances"
-                     + (f" ({', '.join(names[i] for i in self.deformed)})" if self.deformed
-                        else "")
-                     + f"; skipped for {len(self.rigid)} rigid one"
-                     + ("" if len(self.rigid) == 1 else "s"))
-        lines.append("geometry (normal, uv, error) at hits: "
-                     + (", ".join(sorted(self.fields)) if self.fields
-                        else "no (depth/index need only t)"))
+            tested = [instances.size for groups in self.tile_groups for instances, _ in groups]
+            empty = sum(
+                columns.size
+                for groups, (start, stop) in zip(self.tile_groups, self.tiles, strict=True)
+                for instances, columns in groups
+                if instances.size == 0
+            )
+            lines.append(
+                f"traversal: {len(self.tiles)} tiles of {self.tile_rows} rows, each "
+                "split by columns into groups of pixels inside the projected boxes of "
+                "the same instances, each group through the bounding volume hierarchy "
+                f"of those ({min(tested, default=0)} to {max(tested, default=0)} "
+                f"instances per group; {empty} tile columns meet no box and are not "
+                "traced)"
+            )
+        lines.append(
+            f"deformation inversion: {len(self.deformed)} of {len(names)} instances"
+            + (f" ({', '.join(names[i] for i in self.deformed)})" if self.deformed else "")
+            + f"; skipped for {len(self.rigid)} rigid one"
+            + ("" if len(self.rigid) == 1 else "s")
+        )
+        lines.append(
+            "geometry (normal, uv, error) at hits: "
+            + (", ".join(sorted(self.fields)) if self.fields else "no (depth/index need only t)")
+        )
         if "shaded" in self.passes:
-            lines.append("shadow rays toward: " + (", ".join(
-                self.lights[i].name or self.lights[i].kind for i in self.shadowed) or "none")
-                + ("" if self.everything else
-                   " (any-hit, bounding volume hierarchy over "
-                   + ("the instances whose box meets the box of a chunk's shadow segments, of "
-                      "all "
-                      if self.shadow_culling else "all ") + f"{len(names)} instances)"))
+            lines.append(
+                "shadow rays toward: "
+                + (
+                    ", ".join(self.lights[i].name or self.lights[i].kind for i in self.shadowed)
+                    or "none"
+                )
+                + (
+                    ""
+                    if self.everything
+                    else " (any-hit, bounding volume hierarchy over "
+                    + (
+                        "the instances whose box meets the box of a chunk's shadow segments, of "
+                        "all "
+                        if self.shadow_culling
+                        else "all "
+                    )
+                    + f"{len(names)} instances)"
+                )
+            )
             if self.unshadowed:
-                lines.append("lit without shadows (cast_shadow off): " + ", ".join(
-                    self.lights[i].name or self.lights[i].kind for i in self.unshadowed))
+                lines.append(
+                    "lit without shadows (cast_shadow off): "
+                    + ", ".join(self.lights[i].name or self.lights[i].kind for i in self.unshadowed)
+                )
             for index, reason in self.skipped_lights:
-                lines.append(f"light {self.lights[index].name or self.lights[index].kind} "
-                             f"skipped: {reason}")
+                lines.append(
+                    f"light {self.lights[index].name or self.lights[index].kind} skipped: {reason}"
+                )
             if any(light.kind == "AREA" for light in self.lights):
                 lines.append("area lights approximated as points")
         else:
@@ -244,8 +282,16 @@ class RenderPlan:
         return lines
 
 
-def make_plan(scene, camera, passes, lights=(), world_color=(0.05, 0.05, 0.05), albedo=None,
-              everything=False, tile_rows=DEFAULT_TILE_ROWS):
+def make_plan(
+    scene,
+    camera,
+    passes,
+    lights=(),
+    world_color=(0.05, 0.05, 0.05),
+    albedo=None,
+    everything=False,
+    tile_rows=DEFAULT_TILE_ROWS,
+):
     """Plan a camera render.
 
     Parameters
@@ -285,8 +331,11 @@ def make_plan(scene, camera, passes, lights=(), world_color=(0.05, 0.05, 0.05), 
     if isinstance(tile_rows, bool) or int(tile_rows) != tile_rows or tile_rows < 1:
         raise ValueError(f"tile_rows must be a positive integer, got {tile_rows!r}")
     count = len(scene.instances)
-    albedo = (np.full((count, 3), 0.8) if albedo is None
-              else np.asarray(albedo, dtype=np.float64).reshape(-1, 3))
+    albedo = (
+        np.full((count, 3), 0.8)
+        if albedo is None
+        else np.asarray(albedo, dtype=np.float64).reshape(-1, 3)
+    )
     if albedo.shape != (count, 3):
         raise ValueError(f"albedo must have shape ({count}, 3), got {albedo.shape}")
     world_color = np.asarray(world_color, dtype=np.float64)
@@ -294,11 +343,15 @@ def make_plan(scene, camera, passes, lights=(), world_color=(0.05, 0.05, 0.05), 
         raise ValueError(f"world_color must be 3 finite numbers, got {world_color!r}")
 
     boxes = [_widened(instance.bounds()) for instance in scene.instances]
-    deformed = [index for index, instance in enumerate(scene.instances)
-                if needs_inversion(instance)]
+    deformed = [
+        index for index, instance in enumerate(scene.instances) if needs_inversion(instance)
+    ]
     height = camera.size[1]
-    tiles = ([(start, min(start + int(tile_rows), height))
-              for start in range(0, height, int(tile_rows))] if passes else [])
+    tiles = (
+        [(start, min(start + int(tile_rows), height)) for start in range(0, height, int(tile_rows))]
+        if passes
+        else []
+    )
     order, culled = list(range(count)), []
     width = camera.size[0]
     tile_instances = [np.arange(count) for _ in tiles]
@@ -316,8 +369,10 @@ def make_plan(scene, camera, passes, lights=(), world_color=(0.05, 0.05, 0.05), 
             tile_groups = [_column_groups(rects, visible, rows, width) for rows in tiles]
         else:
             tile_groups = [[(visible, np.arange(width))] for _ in tiles]
-        tile_instances = [np.unique(np.concatenate([instances for instances, _ in groups]))
-                          .astype(np.int64) for groups in tile_groups]
+        tile_instances = [
+            np.unique(np.concatenate([instances for instances, _ in groups])).astype(np.int64)
+            for groups in tile_groups
+        ]
 
     shadowed, unshadowed, skipped = [], [], []
     if "shaded" in passes:
@@ -330,25 +385,44 @@ def make_plan(scene, camera, passes, lights=(), world_color=(0.05, 0.05, 0.05), 
                 shadowed.append(index)
             else:
                 unshadowed.append(index)
-    fields = (HIT_FIELDS if everything
-              else frozenset().union(*(PASS_FIELDS[name] for name in passes)))
+    fields = (
+        HIT_FIELDS if everything else frozenset().union(*(PASS_FIELDS[name] for name in passes))
+    )
     scenes = SubScenes(scene)
     if passes and not everything:
         # Build the hierarchies now, before any worker thread asks for them.
-        for indices in {tuple(instances.tolist()) for groups in tile_groups
-                        for instances, _ in groups}:
+        for indices in {
+            tuple(instances.tolist()) for groups in tile_groups for instances, _ in groups
+        }:
             scenes.of(np.array(indices, dtype=np.int64))
         if shadowed:
             scenes.of(np.arange(count))
-    return RenderPlan(scene=scene, camera=camera, passes=passes, lights=lights,
-                      world_color=world_color, albedo=albedo, everything=everything,
-                      needs_geometry=bool(fields), order=order, culled=culled, boxes=boxes,
-                      shadowed=shadowed, unshadowed=unshadowed, skipped_lights=skipped,
-                      deformed=deformed, rigid=[i for i in range(count) if i not in deformed],
-                      tile_rows=int(tile_rows), fields=fields, tiles=tiles,
-                      tile_instances=tile_instances, tile_groups=tile_groups,
-                      shadow_culling=count <= TILE_CULLING_MAX_INSTANCES, scenes=scenes,
-                      corners=_box_corners(boxes))
+    return RenderPlan(
+        scene=scene,
+        camera=camera,
+        passes=passes,
+        lights=lights,
+        world_color=world_color,
+        albedo=albedo,
+        everything=everything,
+        needs_geometry=bool(fields),
+        order=order,
+        culled=culled,
+        boxes=boxes,
+        shadowed=shadowed,
+        unshadowed=unshadowed,
+        skipped_lights=skipped,
+        deformed=deformed,
+        rigid=[i for i in range(count) if i not in deformed],
+        tile_rows=int(tile_rows),
+        fields=fields,
+        tiles=tiles,
+        tile_instances=tile_instances,
+        tile_groups=tile_groups,
+        shadow_culling=count <= TILE_CULLING_MAX_INSTANCES,
+        scenes=scenes,
+        corners=_box_corners(boxes),
+    )
 
 
 class SubScenes:
@@ -403,9 +477,19 @@ class RenderResult:
 
 
 def _tile_stats():
-    return dict(camera_rays=0, instance_tests=0, instance_tests_without_culling=0, node_tests=0,
-                geometry_evaluations=0, inversion_tests=0, pixels_hit=0, shadow_rays=0,
-                shadow_rays_skipped=0, seconds_camera=0.0, seconds_shading=0.0)
+    return dict(
+        camera_rays=0,
+        instance_tests=0,
+        instance_tests_without_culling=0,
+        node_tests=0,
+        geometry_evaluations=0,
+        inversion_tests=0,
+        pixels_hit=0,
+        shadow_rays=0,
+        shadow_rays_skipped=0,
+        seconds_camera=0.0,
+        seconds_shading=0.0,
+    )
 
 
 class _TileHits:
@@ -533,12 +617,18 @@ class Render:
         self._began = None
         self._ended = None
         self._deformed = frozenset(plan.deformed)
-        self._planes = [index for index, instance in enumerate(plan.scene.instances)
-                        if _is_plane(instance)]
+        self._planes = [
+            index for index, instance in enumerate(plan.scene.instances) if _is_plane(instance)
+        ]
         self._box_lo = np.array([box[0] for box in plan.boxes]).reshape(-1, 3)
         self._box_hi = np.array([box[1] for box in plan.boxes]).reshape(-1, 3)
-        self.stats = dict(_tile_stats(), seconds=0.0, seconds_tiles=0.0, threads=self.threads,
-                          processes=self.processes)
+        self.stats = dict(
+            _tile_stats(),
+            seconds=0.0,
+            seconds_tiles=0.0,
+            threads=self.threads,
+            processes=self.processes,
+        )
         # Every tile writes every row of its own for every pass, so the images need no fill.
         # Forked workers write theirs into memory shared with this process (an anonymous
         # shared map made before the fork): a tile then sends back only its counts.
@@ -548,8 +638,9 @@ class Render:
             shape = (height, width, *shape)
             if self.processes:
                 size = int(np.prod(shape)) * np.dtype(dtype).itemsize
-                self._images[name] = np.frombuffer(mmap.mmap(-1, max(size, 1)), dtype=dtype,
-                                                   count=int(np.prod(shape))).reshape(shape)
+                self._images[name] = np.frombuffer(
+                    mmap.mmap(-1, max(size, 1)), dtype=dtype, count=int(np.prod(shape))
+                ).reshape(shape)
             else:
                 self._images[name] = np.empty(shape, dtype=dtype)
 
@@ -686,13 +777,15 @@ class Render:
 
     def _new_pool(self):
         if not self.processes:
-            return ThreadPoolExecutor(max_workers=self._workers,
-                                      thread_name_prefix="analytic-render")
+            return ThreadPoolExecutor(
+                max_workers=self._workers, thread_name_prefix="analytic-render"
+            )
         # Forked workers inherit this render (the plan, its scenes and hierarchies) through
         # _FORKED; each writes its tiles into the shared images and returns their counts.
         _FORKED[id(self)] = self
-        return ProcessPoolExecutor(max_workers=self._workers,
-                                   mp_context=multiprocessing.get_context("fork"))
+        return ProcessPoolExecutor(
+            max_workers=self._workers, mp_context=multiprocessing.get_context("fork")
+        )
 
     def _close(self, wait_for_tiles=True):
         if self._pool is not None:
@@ -726,8 +819,12 @@ class Render:
         stats["instance_tests_without_culling"] += count * len(plan.scene.instances)
         # The tile's groups partition its columns: where each has instances to trace, every
         # pixel is written once.
-        frame = _TileHits(plan.passes, count, covered=plan.everything or all(
-            instances.size for instances, _ in plan.tile_groups[tile]))
+        frame = _TileHits(
+            plan.passes,
+            count,
+            covered=plan.everything
+            or all(instances.size for instances, _ in plan.tile_groups[tile]),
+        )
         if plan.everything:
             rays = plan.camera.rays(image_rows)
             frame.take(slice(None), rays, self._camera_every_instance(rays, stats))
@@ -739,8 +836,11 @@ class Render:
                 # the fields the passes read are written into the tile's arrays.
                 whole = columns.size == width
                 rays = plan.camera.rays(image_rows, None if whole else columns)
-                pixels = (slice(None) if whole
-                          else (np.arange(stop - start)[:, None] * width + columns).ravel())
+                pixels = (
+                    slice(None)
+                    if whole
+                    else (np.arange(stop - start)[:, None] * width + columns).ravel()
+                )
                 frame.take(pixels, rays, self._camera_scene(rays, instances, stats))
         hit = np.isfinite(frame.t)
         stats["pixels_hit"] += int(hit.sum())
@@ -762,8 +862,9 @@ class Render:
         if "shaded" in plan.passes:
             shading = time.perf_counter()
             # Rows of a C-contiguous image: the reshape is a view, never a copy.
-            self._shade(frame, hit, stop - start, stats,
-                        images["shaded"][start:stop].reshape(count, 3))
+            self._shade(
+                frame, hit, stop - start, stats, images["shaded"][start:stop].reshape(count, 3)
+            )
             stats["seconds_shading"] += time.perf_counter() - shading
         return tile, began, time.perf_counter(), stats, {}
 
@@ -791,8 +892,7 @@ class Render:
         stats["geometry_evaluations"] += traversal.geometry_evaluations
         if self._deformed:
             deformed = np.isin(instances, plan.deformed)
-            stats["inversion_tests"] += int(
-                traversal.instance_tests_per_instance[deformed].sum())
+            stats["inversion_tests"] += int(traversal.instance_tests_per_instance[deformed].sum())
         # The tile scene's instance k is the plan's scene instance instances[k].
         hit = best.instance >= 0
         best.instance[hit] = instances[best.instance[hit]]
@@ -811,9 +911,15 @@ class Render:
             stats["instance_tests"] += rows.size
             if index in self._deformed:
                 stats["inversion_tests"] += rows.size
-            hits = instance.intersect(Rays._trusted(rays.origins[rows], rays.directions[rows],
-                                                    rays.t_min[rows], t_max[rows],
-                                                    rays.in_range))
+            hits = instance.intersect(
+                Rays._trusted(
+                    rays.origins[rows],
+                    rays.directions[rows],
+                    rays.t_min[rows],
+                    t_max[rows],
+                    rays.in_range,
+                )
+            )
             stats["geometry_evaluations"] += int(hits.hit.sum())
             hits.instance[hits.hit] = index
             best.merge_closer(rows, hits)
@@ -833,12 +939,10 @@ class Render:
         every = rows.size == count
         # (M, 3) column-major views of the (3, M) component rows.
         origins = (frame.origin if every else np.take(frame.origin, rows, axis=1)).T
-        normals = (frame.shading_normal if every
-                   else np.take(frame.shading_normal, rows, axis=1)).T
+        normals = (frame.shading_normal if every else np.take(frame.shading_normal, rows, axis=1)).T
         # The naive baseline traces a shadow ray from every hit pixel toward every light and only
         # then decides what it needs; the plan traces only where the light reaches.
-        considered = (range(len(plan.lights)) if plan.everything
-                      else plan.shadowed + plan.unshadowed)
+        considered = range(len(plan.lights)) if plan.everything else plan.shadowed + plan.unshadowed
         lighting = []
         for index in considered:
             strength, _, lit = plan.lights[index].irradiance(origins, normals)
@@ -887,8 +991,11 @@ class Render:
         else:
             every = np.arange(origins.shape[0])
             # A gather of each component: column-major (k, 3) rays.
-            points = np.take(origins.T, np.concatenate([every if rows is None else rows
-                                                        for _, rows in traced]), axis=1).T
+            points = np.take(
+                origins.T,
+                np.concatenate([every if rows is None else rows for _, rows in traced]),
+                axis=1,
+            ).T
         size = points.shape[0]
         directions = np.empty((size, 3), order="F")
         t_max = np.empty(size)
@@ -901,13 +1008,17 @@ class Render:
                 directions[offset:end] = -(direction / np.linalg.norm(direction))
                 t_max[offset:end] = np.inf
             else:
-                np.subtract(np.asarray(light.location, dtype=np.float64), points[offset:end],
-                            out=directions[offset:end])
+                np.subtract(
+                    np.asarray(light.location, dtype=np.float64),
+                    points[offset:end],
+                    out=directions[offset:end],
+                )
                 t_max[offset:end] = 1.0
             offset = end
         # Checked once here (core.rays.in_range), so that no surface checks them again.
-        return Rays._trusted(points, directions, np.zeros(size), t_max,
-                             in_range(points, directions))
+        return Rays._trusted(
+            points, directions, np.zeros(size), t_max, in_range(points, directions)
+        )
 
     def _blocked_every_instance(self, origins, shadowed, stats):
         """The naive baseline: a shadow ray from every hit pixel to every light, tested
@@ -962,22 +1073,27 @@ class Render:
             width = plan.size[0]
             chunk_starts, chunk_of_column = self._chunk_columns()
             by_column = frame.origin.reshape(3, tile_height, width)
-            chunk_lo = np.fmin.reduceat(np.fmin.reduce(by_column, axis=1), chunk_starts,
-                                        axis=1).T
-            chunk_hi = np.fmax.reduceat(np.fmax.reduce(by_column, axis=1), chunk_starts,
-                                        axis=1).T
-            present = np.flatnonzero(np.isfinite(chunk_lo).all(axis=1)
-                                     & np.isfinite(chunk_hi).all(axis=1))
-            pixel_chunk = (np.tile(chunk_of_column, tile_height) if every
-                           else chunk_of_column[rows % width])
+            chunk_lo = np.fmin.reduceat(np.fmin.reduce(by_column, axis=1), chunk_starts, axis=1).T
+            chunk_hi = np.fmax.reduceat(np.fmax.reduce(by_column, axis=1), chunk_starts, axis=1).T
+            present = np.flatnonzero(
+                np.isfinite(chunk_lo).all(axis=1) & np.isfinite(chunk_hi).all(axis=1)
+            )
+            pixel_chunk = (
+                np.tile(chunk_of_column, tile_height) if every else chunk_of_column[rows % width]
+            )
         for index, lit in shadowed:
             light = plan.lights[index]
             if not plan.shadow_culling or light.kind == "SUN":
                 groups.setdefault(everyone.tobytes(), (everyone, []))[1].append((index, lit))
                 continue
-            blockers = _chunk_blockers(chunk_lo[present], chunk_hi[present],
-                                       np.asarray(light.location, dtype=np.float64),
-                                       self._box_lo, self._box_hi, plan.corners)
+            blockers = _chunk_blockers(
+                chunk_lo[present],
+                chunk_hi[present],
+                np.asarray(light.location, dtype=np.float64),
+                self._box_lo,
+                self._box_hi,
+                plan.corners,
+            )
             by_blockers = {}
             for chunk, instances in zip(present, blockers, strict=True):
                 key = instances.tobytes()
@@ -999,11 +1115,11 @@ class Render:
                     if from_plane.any():
                         others = instances.copy()
                         others[plane] = False
-                        groups.setdefault(others.tobytes(), (np.flatnonzero(others), []))[1] \
-                            .append((index, from_plane))
+                        groups.setdefault(others.tobytes(), (np.flatnonzero(others), []))[1].append(
+                            (index, from_plane)
+                        )
                         selected = selected & ~own[plane]
-                groups.setdefault(key, (np.flatnonzero(instances), []))[1].append(
-                    (index, selected))
+                groups.setdefault(key, (np.flatnonzero(instances), []))[1].append((index, selected))
         blocked = {index: [] for index, _ in shadowed}
         for instances, members in groups.values():
             if instances.size == 0:
@@ -1012,19 +1128,25 @@ class Render:
             traced = [(index, light_rows) for index, light_rows in traced if light_rows.size]
             if not traced:
                 continue
-            shadow = self._shadow_rays(origins, [
-                (index, None if light_rows.size == origins.shape[0] else light_rows)
-                for index, light_rows in traced])
+            shadow = self._shadow_rays(
+                origins,
+                [
+                    (index, None if light_rows.size == origins.shape[0] else light_rows)
+                    for index, light_rows in traced
+                ],
+            )
             if instances.size == 1:  # no hierarchy to walk
                 hits = plan.scene.instances[int(instances[0])].occluded(shadow)
             else:
                 hits = plan.scenes.of(instances).occluded(shadow)
             offset = 0
             for index, light_rows in traced:
-                blocked[index].append(light_rows[hits[offset:offset + light_rows.size]])
+                blocked[index].append(light_rows[hits[offset : offset + light_rows.size]])
                 offset += light_rows.size
-        return {index: np.concatenate(parts) if parts else np.zeros(0, np.int64)
-                for index, parts in blocked.items()}
+        return {
+            index: np.concatenate(parts) if parts else np.zeros(0, np.int64)
+            for index, parts in blocked.items()
+        }
 
     def _chunk_columns(self):
         """(chunk starts (K,) int, chunk of each image column (width,) int) of the frame."""
@@ -1158,7 +1280,7 @@ def _chunk_blockers(lo, hi, light, box_lo, box_hi, corners):
     meets = np.all((box_lo[None] <= far[:, None]) & (box_hi[None] >= near[:, None]), axis=2)
     if lo.shape[0] == 0:
         return meets
-    origin_corners = _box_corners(list(zip(lo, hi, strict=True))) - light            # (K, 8, 3)
+    origin_corners = _box_corners(list(zip(lo, hi, strict=True))) - light  # (K, 8, 3)
     centre = 0.5 * (lo + hi) - light
     axes = np.argmax(np.abs(centre), axis=1)
     rounding = gamma(BOUNDS_ROUNDINGS)
@@ -1166,38 +1288,41 @@ def _chunk_blockers(lo, hi, light, box_lo, box_hi, corners):
     bounded = np.flatnonzero(np.isfinite(corners).all(axis=(1, 2)))
     if bounded.size == 0:
         return meets
-    corner_relative = corners[bounded] - light                                  # (b, 8, 3)
+    corner_relative = corners[bounded] - light  # (b, 8, 3)
     corner_pad = rounding * (np.abs(corner_relative).max(axis=(1, 2)) + scale)  # (b,)
 
     def rectangle(points, depths, others):
         # Images x/depth of points relative to the light, padded for rounding (see above).
         image = points[..., others] / depths[..., None]
         size = np.abs(image).max(axis=-2)
-        pad = rounding * ((np.abs(points).max(axis=(-2, -1)) + scale)[..., None]
-                          / depths.min(axis=-1)[..., None] * (1.0 + size) + size)
+        pad = rounding * (
+            (np.abs(points).max(axis=(-2, -1)) + scale)[..., None]
+            / depths.min(axis=-1)[..., None]
+            * (1.0 + size)
+            + size
+        )
         return image.min(axis=-2) - pad, image.max(axis=-2) + pad
 
     # The chunks seen along the same axis together (usually all of them).
     for axis in np.unique(axes):
         chunks = np.flatnonzero(axes == axis)
-        sign = np.where(centre[chunks, axis] > 0.0, 1.0, -1.0)                  # (k,)
-        depth = sign[:, None] * origin_corners[chunks, :, axis]                 # (k, 8)
-        chunks, sign, depth = (values[depth.min(axis=1) > 0.0]
-                               for values in (chunks, sign, depth))
+        sign = np.where(centre[chunks, axis] > 0.0, 1.0, -1.0)  # (k,)
+        depth = sign[:, None] * origin_corners[chunks, :, axis]  # (k, 8)
+        chunks, sign, depth = (values[depth.min(axis=1) > 0.0] for values in (chunks, sign, depth))
         if chunks.size == 0:
             continue
         others = [i for i in range(3) if i != axis]
         chunk_lo, chunk_hi = rectangle(origin_corners[chunks], depth, others)  # (k, 2)
         corner_depth = sign[:, None, None] * corner_relative[None, :, :, axis]  # (k, b, 8)
-        ahead = (corner_depth > 0.0).all(axis=2)                                # (k, b)
+        ahead = (corner_depth > 0.0).all(axis=2)  # (k, b)
         with np.errstate(divide="ignore", invalid="ignore"):
             box_image_lo, box_image_hi = rectangle(corner_relative[None], corner_depth, others)
-        overlap = np.all((box_image_lo <= chunk_hi[:, None]) & (box_image_hi >= chunk_lo[:, None]),
-                         axis=2)
+        overlap = np.all(
+            (box_image_lo <= chunk_hi[:, None]) & (box_image_hi >= chunk_lo[:, None]), axis=2
+        )
         # Depths carry the rounding of x − L: γₙ of the coordinates' size on either side.
         origin_pad = rounding * (np.abs(origin_corners[chunks]).max(axis=(1, 2)) + scale)
-        nearer = (corner_depth.min(axis=2) - corner_pad
-                  <= (depth.max(axis=1) + origin_pad)[:, None])
+        nearer = corner_depth.min(axis=2) - corner_pad <= (depth.max(axis=1) + origin_pad)[:, None]
         # Instances ahead of the light keep the projection's verdict, the others test 1's.
         kept = meets[chunks[:, None], bounded]
         meets[chunks[:, None], bounded] = kept & (~ahead | (overlap & nearer))
@@ -1225,8 +1350,14 @@ def _pixel_rects(corners, camera):
         # Pixel c's centre is at u = c + ½ (and row r's at v = r + ½, from the top).
         u = (x - x_min) * (width / (x_max - x_min))
         v = (y_max - y) * (height / (y_max - y_min))
-        rects = np.column_stack([np.floor(u.min(axis=1) - 1.5), np.floor(u.max(axis=1) + 1.5),
-                                 np.floor(v.min(axis=1) - 1.5), np.floor(v.max(axis=1) + 1.5)])
+        rects = np.column_stack(
+            [
+                np.floor(u.min(axis=1) - 1.5),
+                np.floor(u.max(axis=1) + 1.5),
+                np.floor(v.min(axis=1) - 1.5),
+                np.floor(v.max(axis=1) + 1.5),
+            ]
+        )
     rects[~ok] = (0, width, 0, height)
     rects[:, :2] = np.clip(rects[:, :2], 0, width)
     rects[:, 2:] = np.clip(rects[:, 2:], 0, height)
@@ -1272,8 +1403,12 @@ def _in_view(corners, camera, rows=None):
     with np.errstate(invalid="ignore"):
         # Each bounding plane: all corners beyond it → outside. (A perspective plane through the
         # eye is x = x_max·depth; points behind the eye satisfy the same linear inequalities.)
-        outside = ((depth < camera.clip_start).all(axis=1)
-                   | (depth >= camera.clip_end).all(axis=1)
-                   | (x > x_max * scale).all(axis=1) | (x < x_min * scale).all(axis=1)
-                   | (y > y_max * scale).all(axis=1) | (y < y_min * scale).all(axis=1))
+        outside = (
+            (depth < camera.clip_start).all(axis=1)
+            | (depth >= camera.clip_end).all(axis=1)
+            | (x > x_max * scale).all(axis=1)
+            | (x < x_min * scale).all(axis=1)
+            | (y > y_max * scale).all(axis=1)
+            | (y < y_min * scale).all(axis=1)
+        )
     return ~outside

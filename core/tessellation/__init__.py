@@ -96,7 +96,7 @@ def tessellate(surface, tolerance, progress=None, **options):
         # Box, Disc and partial primitives: parameter grids cut on their edges (solids.py).
         return tessellate_solid(surface, tolerance, progress=progress)
     if isinstance(surface, ParametricSurface):
-        patches = getattr(surface, "patches", None)       # a patch set, e.g. BezierPatches
+        patches = getattr(surface, "patches", None)  # a patch set, e.g. BezierPatches
         if patches is not None:
             return tessellate_patches(patches, tolerance, progress=progress, **options)
         return tessellate_parametric(surface, tolerance, progress=progress, **options)
@@ -111,7 +111,8 @@ def tessellate(surface, tolerance, progress=None, **options):
         if max(segments) > TESSELLATION_MAX_SEGMENTS:
             raise ValueError(
                 f"tolerance {tolerance:g} is too small for this surface: it needs more than "
-                f"{TESSELLATION_MAX_SEGMENTS} segments per direction")
+                f"{TESSELLATION_MAX_SEGMENTS} segments per direction"
+            )
         mesh = _build(patches, add_caps, segments)
         deviation = measure_deviation(surface, mesh)
         # Chord sag scales as 1/n²: the ratio deviation/tolerance says how far off n is.
@@ -120,8 +121,10 @@ def tessellate(surface, tolerance, progress=None, **options):
             accepted = (mesh, deviation, segments)
             # A starting guess well below the tolerance (the quadrics' is generic) is coarsened
             # once toward it; the finer mesh stays if the coarser one fails.
-            smaller = [max(3, int(np.ceil(n * factor * 1.05))) if bent else n
-                       for n, bent in zip(segments, curved, strict=True)]
+            smaller = [
+                max(3, int(np.ceil(n * factor * 1.05))) if bent else n
+                for n, bent in zip(segments, curved, strict=True)
+            ]
             if factor > 0.7 or smaller == segments or accepted_coarsened:
                 break
             accepted_coarsened = True
@@ -130,11 +133,15 @@ def tessellate(surface, tolerance, progress=None, **options):
         if accepted is not None:
             break
         factor = max(TESSELLATION_GROWTH, factor * 1.05)
-        segments = [int(np.ceil(n * factor)) if bent else n
-                    for n, bent in zip(segments, curved, strict=True)]
+        segments = [
+            int(np.ceil(n * factor)) if bent else n
+            for n, bent in zip(segments, curved, strict=True)
+        ]
     if accepted is None:
-        raise ValueError(f"tessellation did not reach tolerance {tolerance:g} in "
-                         f"{TESSELLATION_MAX_PASSES} refinements (last deviation {deviation:g})")
+        raise ValueError(
+            f"tessellation did not reach tolerance {tolerance:g} in "
+            f"{TESSELLATION_MAX_PASSES} refinements (last deviation {deviation:g})"
+        )
     mesh, deviation, segments = accepted
     mesh.tolerance = tolerance
     mesh.max_deviation = deviation
@@ -161,8 +168,13 @@ def _tessellate_instance(instance, tolerance, progress=None, **options):
         sizes = np.repeat(mesh.face_sizes, mesh.face_sizes)
         corners = starts + (sizes - 1 - (corners - starts))
     return PolyMesh(
-        vertices=world_from_local.apply_points(mesh.vertices), face_sizes=mesh.face_sizes,
+        vertices=world_from_local.apply_points(mesh.vertices),
+        face_sizes=mesh.face_sizes,
         corner_verts=mesh.corner_verts[corners],
         corner_normals=world_from_local.apply_normals(mesh.corner_normals[corners]),
-        corner_uvs=mesh.corner_uvs[corners], face_parts=mesh.face_parts, tolerance=tolerance,
-        max_deviation=mesh.max_deviation * stretch, segments=mesh.segments)
+        corner_uvs=mesh.corner_uvs[corners],
+        face_parts=mesh.face_parts,
+        tolerance=tolerance,
+        max_deviation=mesh.max_deviation * stretch,
+        segments=mesh.segments,
+    )

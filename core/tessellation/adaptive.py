@@ -62,8 +62,10 @@ class _Topology:
         if twisted_v:
             raise ValueError(f"{type(surface).__name__}: a twisted v seam is not supported")
         periodic_u = periodic_u or twisted_u
-        self.base = (ADAPTIVE_BASE_PERIODIC if periodic_u else ADAPTIVE_BASE_OPEN,
-                     ADAPTIVE_BASE_PERIODIC if periodic_v else ADAPTIVE_BASE_OPEN)
+        self.base = (
+            ADAPTIVE_BASE_PERIODIC if periodic_u else ADAPTIVE_BASE_OPEN,
+            ADAPTIVE_BASE_PERIODIC if periodic_v else ADAPTIVE_BASE_OPEN,
+        )
         self.level = level
         self.nu, self.nv = self.base[0] << level, self.base[1] << level
         lo, hi = surface.bounds()
@@ -79,8 +81,14 @@ class _Topology:
         # The four domain sides at the probes (u = u0, u = u1, v = v0, v = v1), (4, _PROBES, 3),
         # unless given (evaluated for many patches at once).
         if sides is None:
-            sides = np.stack([surface.point(self.u0, v), surface.point(self.u1, v),
-                              surface.point(u, self.v0), surface.point(u, self.v1)])
+            sides = np.stack(
+                [
+                    surface.point(self.u0, v),
+                    surface.point(self.u1, v),
+                    surface.point(u, self.v0),
+                    surface.point(u, self.v1),
+                ]
+            )
         self.sides = sides
         at_u0, at_u1, at_v0, at_v1 = sides
         self.wrap_u = self.twist_u = False
@@ -90,8 +98,10 @@ class _Topology:
             twisted = close(at_u1, at_u0[::-1])
             self.twist_u = twisted and not straight
             if not (straight or twisted):
-                raise ValueError(f"{type(surface).__name__} says u is periodic, but P(u_max, v) "
-                                 f"matches P(u_min, v) neither plainly nor twisted")
+                raise ValueError(
+                    f"{type(surface).__name__} says u is periodic, but P(u_max, v) "
+                    f"matches P(u_min, v) neither plainly nor twisted"
+                )
         self.wrap_v = bool(periodic_v)
         # Poles: a whole domain edge mapped to one point.
         self.pole_v0 = close(at_v0, at_v0[:1])
@@ -101,8 +111,10 @@ class _Topology:
 
     def params(self, iu, iv):
         """Surface parameters of integer grid coordinates (half-integers allowed)."""
-        return (self.u0 + (self.u1 - self.u0) * (iu / self.nu),
-                self.v0 + (self.v1 - self.v0) * (iv / self.nv))
+        return (
+            self.u0 + (self.u1 - self.u0) * (iu / self.nu),
+            self.v0 + (self.v1 - self.v0) * (iv / self.nv),
+        )
 
     def canonical(self, iu, iv):
         """Integer keys identifying glued grid points: seams, twists and poles, (M,) int64."""
@@ -115,8 +127,12 @@ class _Topology:
         if self.wrap_v:
             iv[iv >= self.nv] -= self.nv
         key = iu * (self.nv + 1) + iv
-        poles = ((self.pole_v0, iv == 0), (self.pole_v1, iv == self.nv),
-                 (self.pole_u0, iu == 0), (self.pole_u1, iu == self.nu))
+        poles = (
+            (self.pole_v0, iv == 0),
+            (self.pole_v1, iv == self.nv),
+            (self.pole_u0, iu == 0),
+            (self.pole_u1, iu == self.nu),
+        )
         for index, (is_pole, on_edge) in enumerate(poles):
             if is_pole:
                 key = np.where(on_edge, -1 - index, key)
@@ -125,14 +141,19 @@ class _Topology:
 
 # -- the forest: every patch's quadtree in flat arrays ---------------------------------------------
 #: Cell samples in cell units: corners (counter-clockwise), edge midpoints, centre.
-_OFFSETS = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0.5, 0], [1, 0.5], [0.5, 1], [0, 0.5],
-                     [0.5, 0.5]])
+_OFFSETS = np.array(
+    [[0, 0], [1, 0], [1, 1], [0, 1], [0.5, 0], [1, 0.5], [0.5, 1], [0, 0.5], [0.5, 0.5]]
+)
 #: Children in the order ``_split`` makes them: (i, j) offsets within the parent.
 _CHILDREN = ((0, 0), (1, 0), (0, 1), (1, 1))
 #: For each child, the parent samples that are its four corners.
 _SAMPLE_AT = {(int(2 * a), int(2 * b)): k for k, (a, b) in enumerate(_OFFSETS)}
-_CHILD_CORNERS = np.array([[_SAMPLE_AT[(a + x, b + y)] for x, y in ((0, 0), (1, 0), (1, 1), (0, 1))]
-                           for a, b in _CHILDREN])
+_CHILD_CORNERS = np.array(
+    [
+        [_SAMPLE_AT[(a + x, b + y)] for x, y in ((0, 0), (1, 0), (1, 1), (0, 1))]
+        for a, b in _CHILDREN
+    ]
+)
 #: Cell edges and diagonals as pairs of corners (what a mesh edge of the cell spans).
 _ENDS = np.array([[0, 1], [1, 2], [2, 3], [3, 0], [0, 2], [1, 3]])
 
@@ -141,8 +162,11 @@ def _fused_evaluation(patch):
     """Whether ``patch._evaluate`` gives P and both partials in one call (``point`` and
     ``partials`` not overridden)."""
     kind = type(patch)
-    return (kind.point is ParametricSurface.point and kind.partials is ParametricSurface.partials
-            and kind._evaluate is not ParametricSurface._evaluate)
+    return (
+        kind.point is ParametricSurface.point
+        and kind.partials is ParametricSurface.partials
+        and kind._evaluate is not ParametricSurface._evaluate
+    )
 
 
 def _ranges(starts, counts):
@@ -227,9 +251,11 @@ class _Forest:
             self.groups.append((signature, members))
         self.fused = [_fused_evaluation(p) for p in self.patches]
         # Normals from the partials (as ``ParametricSurface.normal`` does) where not overridden.
-        self.plain_normal = all(type(p).normal is ParametricSurface.normal
-                                and type(p)._normal_at is ParametricSurface._normal_at
-                                for p in self.patches)
+        self.plain_normal = all(
+            type(p).normal is ParametricSurface.normal
+            and type(p)._normal_at is ParametricSurface._normal_at
+            for p in self.patches
+        )
         # A set of Bézier patches is evaluated in one pass: the Bernstein bases of all points at
         # once, then one (n, 4) @ (4, 12) product per patch, as ``BezierPatch`` contracts them.
         self.bezier = _bezier_controls(self.patches)
@@ -316,8 +342,10 @@ class _Forest:
     # -- the integer grid ----------------------------------------------------------------------
     def params(self, part, iu, iv):
         """Surface parameters of integer grid coordinates (half-integers allowed)."""
-        return (self.u0[part] + (self.u1 - self.u0)[part] * (iu / self.nu[part]),
-                self.v0[part] + (self.v1 - self.v0)[part] * (iv / self.nv[part]))
+        return (
+            self.u0[part] + (self.u1 - self.u0)[part] * (iu / self.nu[part]),
+            self.v0[part] + (self.v1 - self.v0)[part] * (iv / self.nv[part]),
+        )
 
     def canonical(self, part, iu, iv):
         """Per-patch keys of glued grid points (``_Topology.canonical`` for every patch), int64."""
@@ -345,10 +373,12 @@ def _split(part, level, i, j, mask):
     keep = ~mask
     child_i = (2 * i[mask])[:, None] + np.array([a for a, _ in _CHILDREN])
     child_j = (2 * j[mask])[:, None] + np.array([b for _, b in _CHILDREN])
-    return (np.concatenate([part[keep], np.repeat(part[mask], 4)]),
-            np.concatenate([level[keep], np.repeat(level[mask] + 1, 4)]),
-            np.concatenate([i[keep], child_i.ravel()]),
-            np.concatenate([j[keep], child_j.ravel()]))
+    return (
+        np.concatenate([part[keep], np.repeat(part[mask], 4)]),
+        np.concatenate([level[keep], np.repeat(level[mask] + 1, 4)]),
+        np.concatenate([i[keep], child_i.ravel()]),
+        np.concatenate([j[keep], child_j.ravel()]),
+    )
 
 
 def _sample_params(forest, part, level, i, j, offsets):
@@ -410,8 +440,9 @@ def _initial_leaves(forest, tolerance, angle_tolerance, max_level):
     active = part.size
     while active:
         rows = slice(part.size - active, part.size)
-        inner, inner_normals = _evaluate_samples(forest, part[rows], level[rows], i[rows],
-                                                 j[rows], np.arange(4, 9), True)
+        inner, inner_normals = _evaluate_samples(
+            forest, part[rows], level[rows], i[rows], j[rows], np.arange(4, 9), True
+        )
         points = np.concatenate([corners, inner], axis=1)
         sag, turn = _cell_error(points, corner_normals)
         split_rows = ((sag > tolerance) | (turn > angle_tolerance)) & (level[rows] < max_level)
@@ -444,8 +475,9 @@ def _neighbour_max(image, signature):
     if wrap_v:
         padded_v[:, :, 0] = image[:, :, -1]
         padded_v[:, :, -1] = image[:, :, 0]
-    return np.maximum.reduce([padded_u[:, :-2], padded_u[:, 2:], padded_v[:, :, :-2],
-                              padded_v[:, :, 2:]])
+    return np.maximum.reduce(
+        [padded_u[:, :-2], padded_u[:, 2:], padded_v[:, :, :-2], padded_v[:, :, 2:]]
+    )
 
 
 def _balance_split(forest, part, level, i, j):
@@ -478,8 +510,10 @@ def _balance_split(forest, part, level, i, j):
         pooled = {depth: _neighbour_max(image, signature)}
         for lv in range(depth - 1, int(level[rows].min()) - 1, -1):
             finer = pooled[lv + 1]
-            pooled[lv] = np.maximum(np.maximum(finer[:, 0::2, 0::2], finer[:, 1::2, 0::2]),
-                                    np.maximum(finer[:, 0::2, 1::2], finer[:, 1::2, 1::2]))
+            pooled[lv] = np.maximum(
+                np.maximum(finer[:, 0::2, 0::2], finer[:, 1::2, 0::2]),
+                np.maximum(finer[:, 0::2, 1::2], finer[:, 1::2, 1::2]),
+            )
         for lv, _size, sel, g_sel in by_level:
             split[sel] = pooled[lv][g_sel, i[sel], j[sel]] > lv + 1
     return split
@@ -517,11 +551,11 @@ def _shared_sides(patches, topologies):
             periodic = topology.wrap_u if fixed == 0 else topology.wrap_v
             probes = getattr(topology, "sides", None)
             if probes is not None and (_PROBES - 1) % (t.size - 1) == 0:
-                points = probes[side][::(_PROBES - 1) // (t.size - 1)]   # the same parameters
+                points = probes[side][:: (_PROBES - 1) // (t.size - 1)]  # the same parameters
             else:
                 points = _side_curve(patch, topology, side, t)
             if periodic or np.all(np.linalg.norm(points - points[0], axis=1) <= same):
-                continue                                       # a seam or a collapsed side
+                continue  # a seam or a collapsed side
             owners.append(index)
             sides.append(side)
             curves.append(points)
@@ -529,22 +563,28 @@ def _shared_sides(patches, topologies):
     if not curves:
         return []
     owners, sides, sames = np.array(owners), np.array(sides), np.array(sames)
-    curves = np.array(curves)                                  # (K, 5, 3)
+    curves = np.array(curves)  # (K, 5, 3)
     links = []
-    block = 256                                                # rows of the pair matrix at once
+    block = 256  # rows of the pair matrix at once
     for start in range(0, len(curves), block):
         x = np.arange(start, min(start + block, len(curves)))
-        forward = np.linalg.norm(curves[x, None] - curves[None], axis=-1)      # (b, K, 5)
+        forward = np.linalg.norm(curves[x, None] - curves[None], axis=-1)  # (b, K, 5)
         backward = np.linalg.norm(curves[x, None] - curves[None, :, ::-1], axis=-1)
         same = sames[x, None, None]
         plain = np.all(forward <= same, axis=2)
         flipped = np.all(backward <= same, axis=2) & ~plain
-        candidate = (x[:, None] < np.arange(len(curves))[None]) & \
-            (owners[x, None] != owners[None])
+        candidate = (x[:, None] < np.arange(len(curves))[None]) & (owners[x, None] != owners[None])
         for a, b in zip(*np.nonzero(candidate & (plain | flipped)), strict=True):
             xa = x[a]
-            links.append((int(owners[xa]), int(sides[xa]), int(owners[b]), int(sides[b]),
-                          bool(flipped[a, b])))
+            links.append(
+                (
+                    int(owners[xa]),
+                    int(sides[xa]),
+                    int(owners[b]),
+                    int(sides[b]),
+                    bool(flipped[a, b]),
+                )
+            )
     return links
 
 
@@ -584,10 +624,12 @@ def _conform_split(forest, cells, links):
     points = np.concatenate([k0[rows], k1[rows]])
     link, length = np.tile(link, 2), np.tile(length, 2)
     points = np.where(reverse[link], length - points, points)
-    span = int(forest.stride)                                  # > every side length
+    span = int(forest.stride)  # > every side length
     required = np.unique(target[link] * span + points)
-    inside = (np.searchsorted(required, key * span + k1, "left")
-              - np.searchsorted(required, key * span + k0, "right")) > 0
+    inside = (
+        np.searchsorted(required, key * span + k1, "left")
+        - np.searchsorted(required, key * span + k0, "right")
+    ) > 0
     split = np.zeros(cells[0].size, dtype=bool)
     split[leaf[inside]] = True
     return split
@@ -600,9 +642,11 @@ def _directed_links(forest, links):
     a, side_a, b, side_b, reverse = (np.array(column) for column in zip(*links, strict=True))
     if np.any(_side_lengths(forest, a, side_a) != _side_lengths(forest, b, side_b)):
         raise ValueError("patches sharing a side must have the same base grid")
-    return (np.concatenate([a * 4 + side_a, b * 4 + side_b]),
-            np.concatenate([b * 4 + side_b, a * 4 + side_a]),
-            np.concatenate([reverse, reverse]))
+    return (
+        np.concatenate([a * 4 + side_a, b * 4 + side_b]),
+        np.concatenate([b * 4 + side_b, a * 4 + side_a]),
+        np.concatenate([reverse, reverse]),
+    )
 
 
 def _conform(forest, cells, links):
@@ -642,8 +686,9 @@ def _build_mesh(forest, part, level, i, j):
     ring_v = np.stack([iv, iv, iv, iv + half, iv + size, iv + size, iv + size, iv + half], 1)
     corner_slots = np.array([True, False, True, False, True, False, True, False])
     ring_part = np.repeat(part, 8)
-    ring_key = (forest.canonical(ring_part, ring_u.ravel(), ring_v.ravel())
-                + ring_part * forest.stride + 4).reshape(ring_u.shape)
+    ring_key = (
+        forest.canonical(ring_part, ring_u.ravel(), ring_v.ravel()) + ring_part * forest.stride + 4
+    ).reshape(ring_u.shape)
     corner_keys = np.unique(ring_key[:, corner_slots])
     present = corner_slots[None, :] | (np.isin(ring_key, corner_keys) & (size[:, None] > 1))
     hanging = (present & ~corner_slots[None, :]).any(axis=1)
@@ -700,8 +745,13 @@ def _build_mesh(forest, part, level, i, j):
     keep &= good_face[face_of]
     sizes = sizes[good_face]
     corner_u, corner_v, keys, local, corner_cell, corner_part = (
-        corner_u[keep], corner_v[keep], keys[keep], local[keep], corner_cell[keep],
-        corner_part[keep])
+        corner_u[keep],
+        corner_v[keep],
+        keys[keep],
+        local[keep],
+        corner_cell[keep],
+        corner_part[keep],
+    )
     unique_keys, corner_verts = np.unique(keys, return_inverse=True)
     first = np.zeros(unique_keys.size, dtype=np.int64)
     first[corner_verts[::-1]] = np.arange(corner_verts.size)[::-1]
@@ -727,13 +777,19 @@ def _build_mesh(forest, part, level, i, j):
     pole = on_v_pole | on_u_pole
     grid = np.where(pole, -1 - np.arange(grid.size), grid)
     _, distinct, again = np.unique(grid, return_index=True, return_inverse=True)
-    corner_normals = forest.normal(corner_part[distinct], normal_u[distinct],
-                                   normal_v[distinct])[again.reshape(-1)]
+    corner_normals = forest.normal(corner_part[distinct], normal_u[distinct], normal_v[distinct])[
+        again.reshape(-1)
+    ]
     uvs = np.stack([corner_u / forest.nu[corner_part], corner_v / forest.nv[corner_part]], axis=1)
     face_cell_index = corner_cell[starts]
-    mesh = PolyMesh(vertices=vertices, face_sizes=sizes, corner_verts=corner_verts,
-                    corner_normals=corner_normals, corner_uvs=uvs,
-                    face_parts=part[face_cell_index])
+    mesh = PolyMesh(
+        vertices=vertices,
+        face_sizes=sizes,
+        corner_verts=corner_verts,
+        corner_normals=corner_normals,
+        corner_uvs=uvs,
+        face_parts=part[face_cell_index],
+    )
     return mesh, face_cell_index, np.stack([u, v], axis=1), corner_part
 
 
@@ -769,13 +825,11 @@ def _foot_point_distance(forest, part, points, u, v):
         determinant = a * c - b * b
         new_u = ua - (c * g_u - b * g_v) / determinant
         new_v = va - (a * g_v - b * g_u) / determinant
-        new_u = np.where(forest.wrap_u[pa], new_u,
-                         np.clip(new_u, forest.u0[pa], forest.u1[pa]))
-        new_v = np.where(forest.wrap_v[pa], new_v,
-                         np.clip(new_v, forest.v0[pa], forest.v1[pa]))
+        new_u = np.where(forest.wrap_u[pa], new_u, np.clip(new_u, forest.u0[pa], forest.u1[pa]))
+        new_v = np.where(forest.wrap_v[pa], new_v, np.clip(new_v, forest.v0[pa], forest.v1[pa]))
         u[active], v[active] = new_u, new_v
         move = np.linalg.norm(p_u * (new_u - ua)[:, None] + p_v * (new_v - va)[:, None], axis=1)
-        active = active[~(move <= converged)]                  # NaN moves stay (and fail)
+        active = active[~(move <= converged)]  # NaN moves stay (and fail)
     if start is None:
         start = np.linalg.norm(forest.point(part, u, v) - points, axis=1)
     projected = np.linalg.norm(forest.point(part, u, v) - points, axis=1)
@@ -790,8 +844,13 @@ def foot_point_distance(surface, points, u, v, topology):
     """
     points = np.asarray(points, dtype=np.float64)
     forest = _Forest([surface], [topology])
-    return _foot_point_distance(forest, np.zeros(points.shape[0], dtype=np.int64), points,
-                                np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
+    return _foot_point_distance(
+        forest,
+        np.zeros(points.shape[0], dtype=np.int64),
+        points,
+        np.asarray(u, dtype=np.float64),
+        np.asarray(v, dtype=np.float64),
+    )
 
 
 def _sample_distances(forest, part, points, u, v, tolerance):
@@ -808,10 +867,10 @@ def _sample_distances(forest, part, points, u, v, tolerance):
     bound = np.linalg.norm(forest.point(part, u, v) - points, axis=1)
     distance = bound.copy()
     projected = np.zeros(bound.size, dtype=bool)
-    todo = ~(bound <= tolerance)                                # NaN bounds are projected too
+    todo = ~(bound <= tolerance)  # NaN bounds are projected too
     if not todo.any() and bound.size:
         # Nothing fails: start the search for the largest from the largest bounds.
-        todo[np.argsort(bound)[-min(64, bound.size):]] = True
+        todo[np.argsort(bound)[-min(64, bound.size) :]] = True
     while todo.any():
         rows = np.flatnonzero(todo)
         distance[rows] = _foot_point_distance(forest, part[rows], points[rows], u[rows], v[rows])
@@ -848,10 +907,11 @@ def _measure(forest, mesh, corner_params, corner_part, tolerance):
     # Samples in patch order, so that every evaluation slices them without sorting.
     order = np.argsort(sample_part, kind="stable")
     distance = np.empty(sample_part.size)
-    distance[order] = _sample_distances(forest, sample_part[order], points[order],
-                                        params[order, 0], params[order, 1], tolerance)
-    per_face = np.maximum.reduceat(distance[:first.size][inverse.reshape(-1)], starts)
-    return np.maximum(per_face, distance[first.size:])
+    distance[order] = _sample_distances(
+        forest, sample_part[order], points[order], params[order, 0], params[order, 1], tolerance
+    )
+    per_face = np.maximum.reduceat(distance[: first.size][inverse.reshape(-1)], starts)
+    return np.maximum(per_face, distance[first.size :])
 
 
 def _normal_turn(mesh):
@@ -866,6 +926,7 @@ def _normal_turn(mesh):
 
 def _tessellate_forest(forest, tolerance, angle_tolerance, max_level, links, names, progress):
     """Refine, conform, mesh, measure and repair; returns (mesh, deviation, leaves)."""
+
     def report(fraction, stage):
         if progress is not None:
             progress(fraction, stage)
@@ -876,7 +937,7 @@ def _tessellate_forest(forest, tolerance, angle_tolerance, max_level, links, nam
     # Balance (and conform), mesh, measure; split the cells under failing samples and repeat.
     for repair in range(ADAPTIVE_MAX_REPAIRS + 1):
         # Round r spans [0.3 + 0.6·(1 − 2⁻ʳ), 0.3 + 0.6·(1 − 2⁻ʳ⁻¹)): fractions only grow.
-        fraction, share = 0.3 + 0.6 * (1.0 - 0.5 ** repair), 0.3 * 0.5 ** repair
+        fraction, share = 0.3 + 0.6 * (1.0 - 0.5**repair), 0.3 * 0.5**repair
         report(fraction, "conforming" if directed is not None else "balancing")
         cells = _conform(forest, cells, directed)
         report(fraction + share / 3.0, "meshing")
@@ -893,46 +954,62 @@ def _tessellate_forest(forest, tolerance, angle_tolerance, max_level, links, nam
     # honest mesh of this kind (no trimming at the hole's rim): refused, never NaN vertices.
     undefined = ~np.isfinite(mesh.vertices).all(axis=1)
     if undefined.any():
-        raise ValueError(f"{names[0]} is undefined "
-                         f"(NaN) at {int(undefined.sum())} of {undefined.size} mesh vertices: "
-                         f"surfaces with holes cannot be tessellated; restrict the domain to "
-                         f"where the surface is defined")
+        raise ValueError(
+            f"{names[0]} is undefined "
+            f"(NaN) at {int(undefined.sum())} of {undefined.size} mesh vertices: "
+            f"surfaces with holes cannot be tessellated; restrict the domain to "
+            f"where the surface is defined"
+        )
     # The deviation of each patch; the first one still above the tolerance fails.
     per_part = np.zeros(len(forest.patches))
     np.maximum.at(per_part, mesh.face_parts, deviation)
     too_far = np.flatnonzero(per_part > tolerance)
     if too_far.size:
-        raise ValueError(f"tolerance {tolerance:g} is too small for {names[too_far[0]]}: "
-                         f"the deepest level ({max_level}) reaches {per_part[too_far[0]]:g}")
+        raise ValueError(
+            f"tolerance {tolerance:g} is too small for {names[too_far[0]]}: "
+            f"the deepest level ({max_level}) reaches {per_part[too_far[0]]:g}"
+        )
     mesh.tolerance = tolerance
     mesh.max_deviation = float(deviation.max(initial=0.0))
-    mesh.segments = {"leaves": int(cells[1].size), "max_level": int(cells[1].max()),
-                     "max_normal_turn": _normal_turn(mesh)}
+    mesh.segments = {
+        "leaves": int(cells[1].size),
+        "max_level": int(cells[1].max()),
+        "max_normal_turn": _normal_turn(mesh),
+    }
     return mesh
-
-
 
 
 def _check_options(angle_tolerance, max_level):
     """Refuse angle tolerances outside (0, π] and levels beyond ``ADAPTIVE_MAX_LEVEL_LIMIT``
     (each level quadruples the cells), naming the argument."""
     from ..tolerances import ADAPTIVE_MAX_LEVEL_LIMIT
+
     try:
         angle = float(angle_tolerance)
     except (TypeError, ValueError):
         angle = np.nan
     if isinstance(angle_tolerance, (bool, str, bytes)) or not (0.0 < angle <= np.pi):
-        raise ValueError(f"angle_tolerance must be an angle in (0, π] radians, got "
-                         f"{angle_tolerance!r}")
-    if (isinstance(max_level, bool) or not isinstance(max_level, (int, np.integer))
-            or not 0 <= max_level <= ADAPTIVE_MAX_LEVEL_LIMIT):
-        raise ValueError(f"max_level must be an integer from 0 to {ADAPTIVE_MAX_LEVEL_LIMIT}, "
-                         f"got {max_level!r}")
+        raise ValueError(
+            f"angle_tolerance must be an angle in (0, π] radians, got {angle_tolerance!r}"
+        )
+    if (
+        isinstance(max_level, bool)
+        or not isinstance(max_level, (int, np.integer))
+        or not 0 <= max_level <= ADAPTIVE_MAX_LEVEL_LIMIT
+    ):
+        raise ValueError(
+            f"max_level must be an integer from 0 to {ADAPTIVE_MAX_LEVEL_LIMIT}, got {max_level!r}"
+        )
     return angle, int(max_level)
 
 
-def tessellate_parametric(surface, tolerance, angle_tolerance=ADAPTIVE_ANGLE_TOLERANCE,
-                          max_level=ADAPTIVE_MAX_LEVEL, progress=None):
+def tessellate_parametric(
+    surface,
+    tolerance,
+    angle_tolerance=ADAPTIVE_ANGLE_TOLERANCE,
+    max_level=ADAPTIVE_MAX_LEVEL,
+    progress=None,
+):
     """Adaptive watertight mesh of a parametric surface within ``tolerance``.
 
     Parameters
@@ -964,15 +1041,21 @@ def tessellate_parametric(surface, tolerance, angle_tolerance=ADAPTIVE_ANGLE_TOL
     """
     angle_tolerance, max_level = _check_options(angle_tolerance, max_level)
     forest = _Forest([surface], [_Topology(surface, max_level)])
-    mesh = _tessellate_forest(forest, tolerance, angle_tolerance, max_level, [],
-                              [type(surface).__name__], progress)
+    mesh = _tessellate_forest(
+        forest, tolerance, angle_tolerance, max_level, [], [type(surface).__name__], progress
+    )
     if progress is not None:
         progress(1.0, "done")
     return mesh
 
 
-def tessellate_patches(patches, tolerance, angle_tolerance=ADAPTIVE_ANGLE_TOLERANCE,
-                       max_level=ADAPTIVE_MAX_LEVEL, progress=None):
+def tessellate_patches(
+    patches,
+    tolerance,
+    angle_tolerance=ADAPTIVE_ANGLE_TOLERANCE,
+    max_level=ADAPTIVE_MAX_LEVEL,
+    progress=None,
+):
     """One watertight mesh of several patches that share border curves (e.g. the teapot).
 
     Each patch gets its own adaptive quadtree (all refined together). Sides lying on the same
@@ -997,8 +1080,15 @@ def tessellate_patches(patches, tolerance, angle_tolerance=ADAPTIVE_ANGLE_TOLERA
     topologies = _topologies(patches, max_level)
     forest = _Forest(patches, topologies)
     links = _shared_sides(patches, topologies)
-    merged = _tessellate_forest(forest, tolerance, angle_tolerance, max_level, links,
-                                [f"patch {index}" for index in range(len(patches))], progress)
+    merged = _tessellate_forest(
+        forest,
+        tolerance,
+        angle_tolerance,
+        max_level,
+        links,
+        [f"patch {index}" for index in range(len(patches))],
+        progress,
+    )
     # Weld the shared sides' vertices, which are the same points evaluated on both patches.
     size = float(np.abs(merged.vertices).max(initial=1.0))
     quantum = SEAM_RELATIVE_DISTANCE * size

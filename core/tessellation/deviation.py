@@ -38,7 +38,7 @@ def sample_points(mesh):
     """
     starts = mesh.loop_starts
     sizes = mesh.face_sizes
-    corners = mesh.vertices[mesh.corner_verts]                    # (L, 3)
+    corners = mesh.vertices[mesh.corner_verts]  # (L, 3)
     face_of_corner = np.repeat(np.arange(mesh.face_count), sizes)
     # The next corner of the same face, cyclically.
     local = np.arange(corners.shape[0]) - starts[face_of_corner]
@@ -47,11 +47,13 @@ def sample_points(mesh):
     centroid = np.add.reduceat(corners, starts, axis=0) / sizes[:, None]
     quads = np.flatnonzero(sizes == 4)
     q = starts[quads]
-    diagonals = np.concatenate([0.5 * (corners[q] + corners[q + 2]),
-                                0.5 * (corners[q + 1] + corners[q + 3])])
+    diagonals = np.concatenate(
+        [0.5 * (corners[q] + corners[q + 2]), 0.5 * (corners[q + 1] + corners[q + 3])]
+    )
     points = np.concatenate([edge_mid, centroid, diagonals])
-    parts = np.concatenate([mesh.face_parts[face_of_corner], mesh.face_parts,
-                            np.tile(mesh.face_parts[quads], 2)])
+    parts = np.concatenate(
+        [mesh.face_parts[face_of_corner], mesh.face_parts, np.tile(mesh.face_parts[quads], 2)]
+    )
     return points, parts
 
 

@@ -32,6 +32,7 @@ def _ellipsoid_patch(a, b, c):
         points = np.stack([a * cos_lat * np.cos(phi), b * cos_lat * np.sin(phi), c * sin_lat], -1)
         gradient = points / np.array([a * a, b * b, c * c])
         return points, gradient / np.linalg.norm(gradient, axis=-1, keepdims=True)
+
     return Patch(evaluate, periodic_u=True, pole_v0=True, pole_v1=True)
 
 
@@ -54,6 +55,7 @@ def plane(surface, tolerance):
         normals = np.zeros_like(points)
         normals[..., 2] = 1.0
         return points, normals
+
     return [Patch(evaluate)], None, (1, 1), (False, False)
 
 
@@ -70,8 +72,8 @@ def _frustum_patch(radius_bottom, radius_top, depth):
         points = np.stack([w * np.cos(phi), w * np.sin(phi), -half + depth * v], -1)
         normals = np.stack([np.cos(phi), np.sin(phi), np.full_like(phi, -slope)], -1) / norm
         return points, normals
-    return Patch(evaluate, periodic_u=True, pole_v0=radius_bottom == 0.0,
-                 pole_v1=radius_top == 0.0)
+
+    return Patch(evaluate, periodic_u=True, pole_v0=radius_bottom == 0.0, pole_v1=radius_top == 0.0)
 
 
 def _frustum(radius_bottom, radius_top, depth, caps, tolerance):
@@ -89,6 +91,7 @@ def _frustum(radius_bottom, radius_top, depth, caps, tolerance):
             ring = bottom_count + np.arange(segments_u)
             mesh = mesh.with_faces(disk_cap(ring, mesh.vertices[ring], 1.0, 2, radius_top))
         return mesh
+
     return [patch], add_caps, (segments, 1), (True, False)
 
 
@@ -106,12 +109,20 @@ def torus(surface, tolerance):
 
     def evaluate(u, v):
         phi, theta = 2.0 * np.pi * u, 2.0 * np.pi * v
-        normals = np.stack([np.cos(theta) * np.cos(phi), np.cos(theta) * np.sin(phi),
-                            np.sin(theta) * np.ones_like(phi)], -1)
+        normals = np.stack(
+            [
+                np.cos(theta) * np.cos(phi),
+                np.cos(theta) * np.sin(phi),
+                np.sin(theta) * np.ones_like(phi),
+            ],
+            -1,
+        )
         ring = R + r * np.cos(theta)
-        points = np.stack([ring * np.cos(phi), ring * np.sin(phi),
-                           r * np.sin(theta) * np.ones_like(phi)], -1)
+        points = np.stack(
+            [ring * np.cos(phi), ring * np.sin(phi), r * np.sin(theta) * np.ones_like(phi)], -1
+        )
         return points, normals
+
     segments = (circle_segments(R + r, 0.5 * tolerance), circle_segments(r, 0.5 * tolerance))
     return [Patch(evaluate, periodic_u=True, periodic_v=True)], None, segments, (True, True)
 
@@ -131,8 +142,10 @@ def _unit_gradient(quadric, points):
 
 def quadric(surface, tolerance):
     if surface.kind is None:
-        raise ValueError("only quadrics made by Quadric.from_kind can be tessellated "
-                         "(a general coefficient quadric has no parameterisation here)")
+        raise ValueError(
+            "only quadrics made by Quadric.from_kind can be tessellated "
+            "(a general coefficient quadric has no parameterisation here)"
+        )
     a, b, c = surface.semi_axes
     kind = surface.kind
     size = float(max(a, b, c) if surface.clip_box is None else np.max(surface.clip_box))
@@ -143,8 +156,10 @@ def quadric(surface, tolerance):
     X, Y, Z = surface.clip_box
     if kind == "HYPERBOLOID_ONE_SHEET":
         if X < a or Y < b:
-            raise ValueError(f"clip_box ({X:g}, {Y:g}) must contain the waist ellipse with "
-                             f"semi-axes ({a:g}, {b:g}) of the hyperboloid")
+            raise ValueError(
+                f"clip_box ({X:g}, {Y:g}) must contain the waist ellipse with "
+                f"semi-axes ({a:g}, {b:g}) of the hyperboloid"
+            )
 
         def evaluate(u, v):
             u, v = np.broadcast_arrays(u, v)
@@ -156,13 +171,16 @@ def quadric(surface, tolerance):
             s = np.sqrt(1.0 + (z / c) ** 2)
             points = np.stack([a * s * np.cos(phi), b * s * np.sin(phi), z], -1)
             return points, _unit_gradient(surface, points)
+
         return [Patch(evaluate, periodic_u=True)], None, (start, start), (True, True)
 
     if kind in ("HYPERBOLOID_TWO_SHEETS", "ELLIPTIC_PARABOLOID"):
         two_sheets = kind == "HYPERBOLOID_TWO_SHEETS"
         if two_sheets and Z <= c:
-            raise ValueError(f"clip_box Z = {Z:g} must exceed the vertex distance c = {c:g}: "
-                             f"the two-sheet hyperboloid lies in |z| ≥ c")
+            raise ValueError(
+                f"clip_box Z = {Z:g} must exceed the vertex distance c = {c:g}: "
+                f"the two-sheet hyperboloid lies in |z| ≥ c"
+            )
         rho_z = np.sqrt((Z / c) ** 2 - 1.0) if two_sheets else np.sqrt(Z / c)
 
         def sheet(sign):
@@ -173,21 +191,26 @@ def quadric(surface, tolerance):
                 z = sign * c * np.sqrt(1.0 + rho * rho) if two_sheets else c * rho * rho
                 points = np.stack([a * rho * np.cos(phi), b * rho * np.sin(phi), z], -1)
                 return points, _unit_gradient(surface, points)
+
             return Patch(evaluate, periodic_u=True, pole_v0=True, flip=sign < 0)
+
         patches = [sheet(1.0), sheet(-1.0)] if two_sheets else [sheet(1.0)]
         return patches, None, (start, start), (True, True)
 
     # HYPERBOLIC_PARABOLOID: z = c(x²/a² − y²/b²) over the box's x-y rectangle.
     z_needed = c * max(X * X / (a * a), Y * Y / (b * b))
     if Z < z_needed:
-        raise ValueError(f"clip_box Z = {Z:g} must be at least c·max(X²/a², Y²/b²) = "
-                         f"{z_needed:g}: the saddle is trimmed in x and y only")
+        raise ValueError(
+            f"clip_box Z = {Z:g} must be at least c·max(X²/a², Y²/b²) = "
+            f"{z_needed:g}: the saddle is trimmed in x and y only"
+        )
 
     def evaluate(u, v):
         u, v = np.broadcast_arrays(u, v)
         x, y = X * (2.0 * u - 1.0), Y * (2.0 * v - 1.0)
         points = np.stack([x, y, c * (x * x / (a * a) - y * y / (b * b))], -1)
         return points, _unit_gradient(surface, points)
+
     return [Patch(evaluate)], None, (start, start), (True, True)
 
 

@@ -141,13 +141,19 @@ def grid_mesh(patch, segments_u, segments_v):
     # Faces: cell (row, col) has corners (r,c) (r,c+1) (r+1,c+1) (r+1,c), counter-clockwise
     # seen from the side ∂P/∂u × ∂P/∂v points to.
     rows, cols = np.meshgrid(np.arange(nv), np.arange(nu), indexing="ij")
-    corner_rc = np.stack([
-        np.stack([rows, cols], -1), np.stack([rows, cols + 1], -1),
-        np.stack([rows + 1, cols + 1], -1), np.stack([rows + 1, cols], -1)], axis=2)
-    corner_rc = corner_rc.reshape(-1, 4, 2)                      # (cells, 4, [row, col])
+    corner_rc = np.stack(
+        [
+            np.stack([rows, cols], -1),
+            np.stack([rows, cols + 1], -1),
+            np.stack([rows + 1, cols + 1], -1),
+            np.stack([rows + 1, cols], -1),
+        ],
+        axis=2,
+    )
+    corner_rc = corner_rc.reshape(-1, 4, 2)  # (cells, 4, [row, col])
     if patch.flip:
         corner_rc = corner_rc[:, ::-1]
-    corner_ids = ids[corner_rc[..., 0], corner_rc[..., 1]]       # (cells, 4)
+    corner_ids = ids[corner_rc[..., 0], corner_rc[..., 1]]  # (cells, 4)
     corner_u = u[corner_rc[..., 1]]
     corner_v = v[corner_rc[..., 0]]
     # Pole corners take the middle u of their face.
@@ -165,12 +171,17 @@ def grid_mesh(patch, segments_u, segments_v):
     corner_verts = corner_ids[keep]
     corner_u, corner_v = corner_u[keep], corner_v[keep]
     _, corner_normals = patch.evaluate(corner_u, corner_v)
-    corner_uvs = (np.stack([corner_u, corner_v], axis=1) * np.asarray(patch.uv_scale)
-                  + np.asarray(patch.uv_offset))
+    corner_uvs = np.stack([corner_u, corner_v], axis=1) * np.asarray(patch.uv_scale) + np.asarray(
+        patch.uv_offset
+    )
     return PolyMesh(
-        vertices=vertices, face_sizes=face_sizes, corner_verts=corner_verts,
-        corner_normals=corner_normals, corner_uvs=corner_uvs,
-        face_parts=np.full(face_sizes.shape[0], patch.part, dtype=np.int64))
+        vertices=vertices,
+        face_sizes=face_sizes,
+        corner_verts=corner_verts,
+        corner_normals=corner_normals,
+        corner_uvs=corner_uvs,
+        face_parts=np.full(face_sizes.shape[0], patch.part, dtype=np.int64),
+    )
 
 
 def disk_cap(ring_ids, ring_points, z_normal, part, radius):
@@ -185,6 +196,10 @@ def disk_cap(ring_ids, ring_points, z_normal, part, radius):
     normals = np.zeros((count, 3))
     normals[:, 2] = z_normal
     return PolyMesh(
-        vertices=np.zeros((0, 3)), face_sizes=np.array([count]), corner_verts=order.copy(),
-        corner_normals=normals, corner_uvs=points[:, :2] / (2.0 * radius) + 0.5,
-        face_parts=np.array([part]))
+        vertices=np.zeros((0, 3)),
+        face_sizes=np.array([count]),
+        corner_verts=order.copy(),
+        corner_normals=normals,
+        corner_uvs=points[:, :2] / (2.0 * radius) + 0.5,
+        face_parts=np.array([part]),
+    )

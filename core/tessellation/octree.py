@@ -92,15 +92,22 @@ from .mesh import PolyMesh
 _CORNERS = np.array([[c & 1, (c >> 1) & 1, (c >> 2) & 1] for c in range(8)], dtype=np.int64)
 
 #: The 12 cube edges as (lower corner code, axis); the upper corner is lower | 2**axis.
-_EDGES = np.array([(c, a) for a in range(3) for c in range(8) if not c >> a & 1],
-                  dtype=np.int64)
+_EDGES = np.array([(c, a) for a in range(3) for c in range(8) if not c >> a & 1], dtype=np.int64)
 _EDGE_LOWER = _EDGES[:, 0]
 _EDGE_UPPER = _EDGES[:, 0] | (1 << _EDGES[:, 1])
 _EDGE_INDEX = {(int(c), int(a)): i for i, (c, a) in enumerate(_EDGES)}
 
 #: The 26 neighbour offsets of a cell.
-_NEIGHBOURS = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
-                        if (i, j, k) != (0, 0, 0)], dtype=np.int64)
+_NEIGHBOURS = np.array(
+    [
+        (i, j, k)
+        for i in (-1, 0, 1)
+        for j in (-1, 0, 1)
+        for k in (-1, 0, 1)
+        if (i, j, k) != (0, 0, 0)
+    ],
+    dtype=np.int64,
+)
 
 #: The same 26 directions as unit vectors (axes, face diagonals, cube diagonals).
 _BALL = _NEIGHBOURS / np.linalg.norm(_NEIGHBOURS, axis=1)[:, None]
@@ -115,8 +122,13 @@ def _lateral(axis):
 #: offsets (ob, oc) to subtract along (b, c) from the edge's lower node, and the edge's local
 #: index in each of those cells. (4, 2) and (3, 4).
 _AROUND = np.array([(1, 1), (0, 1), (0, 0), (1, 0)], dtype=np.int64)
-_AROUND_EDGE = np.array([[_EDGE_INDEX[((ob << _lateral(a)[0]) | (oc << _lateral(a)[1]), a)]
-                          for ob, oc in _AROUND] for a in range(3)], dtype=np.int64)
+_AROUND_EDGE = np.array(
+    [
+        [_EDGE_INDEX[((ob << _lateral(a)[0]) | (oc << _lateral(a)[1]), a)] for ob, oc in _AROUND]
+        for a in range(3)
+    ],
+    dtype=np.int64,
+)
 
 
 def _component_table():
@@ -141,17 +153,21 @@ def _component_table():
     for a in range(3):
         b, c = _lateral(a)
         for side in (0, 1):
-            ring = [(side << a) | (ob << b) | (oc << c) for ob, oc in ((0, 0), (1, 0), (1, 1),
-                                                                        (0, 1))]
-            edges = [_EDGE_INDEX[(min(p, q), int(np.log2(p ^ q)))]
-                     for p, q in zip(ring, ring[1:] + ring[:1], strict=True)]
-            faces.append((ring, edges))       # edges[k] joins ring[k] and ring[k + 1]
+            ring = [
+                (side << a) | (ob << b) | (oc << c) for ob, oc in ((0, 0), (1, 0), (1, 1), (0, 1))
+            ]
+            edges = [
+                _EDGE_INDEX[(min(p, q), int(np.log2(p ^ q)))]
+                for p, q in zip(ring, ring[1:] + ring[:1], strict=True)
+            ]
+            faces.append((ring, edges))  # edges[k] joins ring[k] and ring[k + 1]
     component = np.full((256, 12), -1, dtype=np.int64)
     count = np.zeros(256, dtype=np.int64)
     for config in range(256):
         negative = [config >> corner & 1 for corner in range(8)]
-        crossing = [negative[lo] != negative[hi] for lo, hi in zip(_EDGE_LOWER, _EDGE_UPPER,
-                                                                         strict=True)]
+        crossing = [
+            negative[lo] != negative[hi] for lo, hi in zip(_EDGE_LOWER, _EDGE_UPPER, strict=True)
+        ]
         parent = list(range(12))
 
         def find(e, parent=parent):  # this configuration's union-find forest
@@ -211,7 +227,7 @@ def _lattice_for(lo, hi, leaf_size):
     """The lattice whose leaves are at most ``leaf_size`` on every axis, near-cubic."""
     extent = hi - lo
     depth = max(0, int(np.floor(np.log2(extent.min() / leaf_size))) - 1)
-    root = np.maximum(1, np.ceil(extent / (leaf_size * 2.0 ** depth))).astype(np.int64)
+    root = np.maximum(1, np.ceil(extent / (leaf_size * 2.0**depth))).astype(np.int64)
     return _Lattice(lo, hi, root, depth)
 
 
@@ -228,7 +244,7 @@ def _enclosure_holds_zero(formula, lattice, cells, level):
     shift = lattice.depth - level
     keep = np.empty(cells.shape[0], dtype=bool)
     for start in range(0, cells.shape[0], OCTREE_BLOCK_CELLS):
-        block = cells[start:start + OCTREE_BLOCK_CELLS]
+        block = cells[start : start + OCTREE_BLOCK_CELLS]
         box_lo = lattice.coordinates(block << shift)
         box_hi = lattice.coordinates((block + 1) << shift)
         # The natural enclosure first (cheaper); the mean-value form only where it holds 0.
@@ -238,7 +254,7 @@ def _enclosure_holds_zero(formula, lattice, cells, level):
         if level >= OCTREE_MEAN_VALUE_LEVEL and holds.any():
             rows = np.flatnonzero(holds)
             holds[rows] = _mean_value_holds_zero(formula, box_lo[rows], box_hi[rows])
-        keep[start:start + block.shape[0]] = holds
+        keep[start : start + block.shape[0]] = holds
     return keep
 
 
@@ -282,7 +298,8 @@ def _cull(formula, lattice, max_leaves):
         if cells.shape[0] * 8 > max_leaves:
             raise ValueError(
                 f"tolerance is too small for this formula surface: its octree would keep more "
-                f"than {max_leaves} leaves (OCTREE_MAX_LEAVES)")
+                f"than {max_leaves} leaves (OCTREE_MAX_LEAVES)"
+            )
         cells = ((cells[:, None, :] << 1) + _CORNERS[None, :, :]).reshape(-1, 3)
     return cells
 
@@ -319,8 +336,11 @@ def _brackets(formula, points, direction, delta):
     """
     below = _values(formula, points - delta[:, None] * direction)
     above = _values(formula, points + delta[:, None] * direction)
-    return ((below < 0.0) & (above > 0.0)) | ((below > 0.0) & (above < 0.0)) | \
-        (_values(formula, points) == 0.0)
+    return (
+        ((below < 0.0) & (above > 0.0))
+        | ((below > 0.0) & (above < 0.0))
+        | (_values(formula, points) == 0.0)
+    )
 
 
 def _brackets_ball(formula, points, delta):
@@ -335,8 +355,13 @@ def _brackets_ball(formula, points, delta):
     """
     count = points.shape[0]
     probes = points[:, None, :] + delta[:, None, None] * _BALL[None, :, :]
-    value = np.concatenate([_values(formula, points)[:, None],
-                            _values(formula, probes.reshape(-1, 3)).reshape(count, -1)], axis=1)
+    value = np.concatenate(
+        [
+            _values(formula, points)[:, None],
+            _values(formula, probes.reshape(-1, 3)).reshape(count, -1),
+        ],
+        axis=1,
+    )
     return ((value < 0.0).any(axis=1) & (value > 0.0).any(axis=1)) | (value == 0.0).any(axis=1)
 
 
@@ -384,8 +409,9 @@ def _newton(formula, points, free, steps, lo, hi, reach=None, settled=0.0):
         path[taken] += length[good]
         last[taken] = length[good]
         # Stop points whose step reached the rounding level of their coordinates.
-        still = length[good] > np.maximum(4.0 * np.spacing(np.abs(moved[good]).max(axis=1)),
-                                          settled)
+        still = length[good] > np.maximum(
+            4.0 * np.spacing(np.abs(moved[good]).max(axis=1)), settled
+        )
         active = taken[still]
     return points, path, last, ok
 
@@ -409,23 +435,31 @@ def _witnesses(formula, lattice, cells, negative, scale=1):
     centre = 0.5 * (box_lo + box_hi)
     diagonal = np.linalg.norm(box_hi - box_lo, axis=1)
     free = np.ones(centre.shape, dtype=bool)
-    foot, _, _, _ = _newton(formula, centre, free, OCTREE_NEWTON_STEPS, lattice.lo - diagonal.max(),
-                            lattice.hi + diagonal.max(), diagonal)
+    foot, _, _, _ = _newton(
+        formula,
+        centre,
+        free,
+        OCTREE_NEWTON_STEPS,
+        lattice.lo - diagonal.max(),
+        lattice.hi + diagonal.max(),
+        diagonal,
+    )
     _, gradient = _gradient(formula, foot)
     direction, regular = _unit(gradient)
     # Toward the other sign: F decreases along −∇F (from positive corners), rises along +∇F.
     direction = np.where(negative[:, None], direction, -direction)
     found = np.zeros(cells.shape[0], dtype=bool)
     for k in range(OCTREE_WITNESS_PROBES):
-        probe = foot + (diagonal * 2.0 ** -k)[:, None] * direction
+        probe = foot + (diagonal * 2.0**-k)[:, None] * direction
         inside = ((probe >= box_lo) & (probe <= box_hi)).all(axis=1)
         value = _values(formula, probe)
         found |= regular & inside & np.where(negative, value > 0.0, value < 0.0)
     return found
 
 
-def _sharp_starts(formula, lattice, cell_box, vertex_of, crossing, real, p0, p1, f0, mean,
-                  eligible):
+def _sharp_starts(
+    formula, lattice, cell_box, vertex_of, crossing, real, p0, p1, f0, mean, eligible
+):
     """Starting points of the vertices at sharp features: the minimisers of their QEFs.
 
     Each vertex's component has edge crossings pᵢ with exact unit normals nᵢ = ∇F/|∇F| (at a
@@ -479,8 +513,8 @@ def _sharp_starts(formula, lattice, cell_box, vertex_of, crossing, real, p0, p1,
     if rows.size == 0:
         return start, sharp
     matrix, _, _ = normal_matrix(rows, crossing[rows])
-    spread = np.linalg.eigvalsh(matrix)                                   # ascending, (V, 3)
-    squared = OCTREE_QEF_TRUNCATION ** 2
+    spread = np.linalg.eigvalsh(matrix)  # ascending, (V, 3)
+    squared = OCTREE_QEF_TRUNCATION**2
     candidate = eligible & (spread[:, 1] > squared * spread[:, 2])
     if not candidate.any():
         return start, sharp
@@ -490,16 +524,18 @@ def _sharp_starts(formula, lattice, cell_box, vertex_of, crossing, real, p0, p1,
     points = _bisect(formula, p0[rows], p1[rows], f0[rows])
     matrix, normal, _ = normal_matrix(rows, points)
     members = np.bincount(owner, minlength=vertex_count).astype(np.float64)
-    mass = np.stack([np.bincount(owner, points[:, k], vertex_count) for k in range(3)],
-                    axis=1) / np.maximum(members, 1.0)[:, None]
+    mass = (
+        np.stack([np.bincount(owner, points[:, k], vertex_count) for k in range(3)], axis=1)
+        / np.maximum(members, 1.0)[:, None]
+    )
     offset = np.einsum("ij,ij->i", normal, points - mass[owner])
     moment = np.zeros((vertex_count, 3))
     np.add.at(moment, owner, normal * offset[:, None])
     # Step c: the truncated pseudo-inverse, full rank and rank 2, about the mass point.
     ids = np.flatnonzero(candidate)
-    value, vector = np.linalg.eigh(matrix[ids])                            # ascending
+    value, vector = np.linalg.eigh(matrix[ids])  # ascending
     keep = value > squared * value[:, 2:3]
-    projected = np.einsum("mji,mj->mi", vector, moment[ids])               # Qᵀ r
+    projected = np.einsum("mji,mj->mi", vector, moment[ids])  # Qᵀ r
     with np.errstate(all="ignore"):
         scaled = np.where(keep, projected / np.where(keep, value, 1.0), 0.0)
     full = mass[ids] + np.einsum("mij,mj->mi", vector, scaled)
@@ -535,8 +571,8 @@ def _qef_step(normal, level, weight, points):
     matrix = np.einsum("mki,mkj->mij", weighted, normal)
     residual = level - np.einsum("mki,mi->mk", normal, points)
     moment = np.einsum("mki,mk->mi", weighted, residual)
-    value, vector = np.linalg.eigh(matrix)                                 # ascending
-    keep = value > OCTREE_QEF_TRUNCATION ** 2 * value[:, 2:3]
+    value, vector = np.linalg.eigh(matrix)  # ascending
+    keep = value > OCTREE_QEF_TRUNCATION**2 * value[:, 2:3]
     projected = np.einsum("mji,mj->mi", vector, moment)
     with np.errstate(all="ignore"):
         scaled = np.where(keep, projected / np.where(keep, value, 1.0), 0.0)
@@ -559,7 +595,7 @@ def _crease_points(formula, points, radius, box_lo, box_hi):
     points = points.copy()
     rank = np.zeros(points.shape[0], dtype=np.int64)
     for k in range(OCTREE_NEWTON_STEPS):
-        step = (radius * 2.0 ** -k)[:, None, None]
+        step = (radius * 2.0**-k)[:, None, None]
         probe = points[:, None, :] + step * _BALL[None, :, :]
         value, gradient = _gradient(formula, probe.reshape(-1, 3))
         value = value.reshape(probe.shape[:2])
@@ -572,8 +608,7 @@ def _crease_points(formula, points, radius, box_lo, box_hi):
         normal = np.where(usable[..., None], normal, 0.0)
         level = np.where(usable, level, 0.0)
         moved, rank = _qef_step(normal, level, usable.astype(np.float64), points)
-        good = np.isfinite(moved).all(axis=1) & ((moved >= box_lo) & (moved <= box_hi)).all(
-            axis=1)
+        good = np.isfinite(moved).all(axis=1) & ((moved >= box_lo) & (moved <= box_hi)).all(axis=1)
         points[good] = moved[good]
     return points, rank
 
@@ -654,16 +689,18 @@ def _polygonise(surface, lattice, leaves, forced=None, sharp=True):
         found = np.zeros(parents.size, dtype=bool)
         scale = 2 if lattice.depth > 0 else 1
         if hidden_parent.size:
-            found[hidden_parent] = _witnesses(formula, lattice, parent_cells[hidden_parent],
-                                              parent_negative[hidden_parent], scale)
+            found[hidden_parent] = _witnesses(
+                formula, lattice, parent_cells[hidden_parent], parent_negative[hidden_parent], scale
+            )
         # Then one per leaf of the parents where one was found: the band is the leaves'.
         candidate = np.zeros(cells.shape[0], dtype=bool)
         candidate[np.flatnonzero(in_box)] = found[parent_of]
         candidate = np.flatnonzero(candidate & member & uniform)
         witness = np.zeros(cells.shape[0], dtype=bool)
         if candidate.size:
-            witness[candidate] = _witnesses(formula, lattice, cells[candidate],
-                                            code[candidate] == 255)
+            witness[candidate] = _witnesses(
+                formula, lattice, cells[candidate], code[candidate] == 255
+            )
         near_surface = np.zeros(nodes.shape[0], dtype=bool)
         near_surface[corner_node[valid & ~((code == 0) | (code == 255))]] = True
         flip = witness & ~near_surface[corner_node].any(axis=1)
@@ -674,15 +711,15 @@ def _polygonise(surface, lattice, leaves, forced=None, sharp=True):
             near = (flipped[:, None, :] + _NEIGHBOURS[None, :, :]).reshape(-1, 3)
             near = near[((near >= 0) & (near < lattice.cells)).all(axis=1)]
             grown = np.unique(np.concatenate([leaves, near]), axis=0)
-            forced_nodes, first_at = np.unique(nodes[corner_node[flip]].reshape(-1),
-                                               return_index=True)
+            forced_nodes, first_at = np.unique(
+                nodes[corner_node[flip]].reshape(-1), return_index=True
+            )
             labels = np.repeat(code[flip] == 0, 8)[first_at]
-            mesh, _, crease = _polygonise(surface, lattice, grown, (forced_nodes, labels),
-                                          sharp)
+            mesh, _, crease = _polygonise(surface, lattice, grown, (forced_nodes, labels), sharp)
             return mesh, hidden, crease
 
     # Step 1: one vertex per (cell, component), first at the mean of its edge crossings.
-    component = _COMPONENT[code]                                          # (C, 12)
+    component = _COMPONENT[code]  # (C, 12)
     start = np.zeros(cells.shape[0] + 1, dtype=np.int64)
     np.cumsum(_COMPONENT_COUNT[code], out=start[1:])
     vertex_count = int(start[-1])
@@ -693,15 +730,20 @@ def _polygonise(surface, lattice, leaves, forced=None, sharp=True):
     with np.errstate(all="ignore"):
         t = np.clip(f0 / (f0 - f1), 0.0, 1.0)
     # An edge whose signs were set by a witness (step 0) starts at its middle.
-    real = (((f0 < 0.0) == negative[cell_of, _EDGE_LOWER[edge_of]])
-            & ((f1 < 0.0) == negative[cell_of, _EDGE_UPPER[edge_of]]) & np.isfinite(t))
+    real = (
+        ((f0 < 0.0) == negative[cell_of, _EDGE_LOWER[edge_of]])
+        & ((f1 < 0.0) == negative[cell_of, _EDGE_UPPER[edge_of]])
+        & np.isfinite(t)
+    )
     t = np.where(real, t, 0.5)
     p0 = lattice.coordinates(cells[cell_of] + _CORNERS[_EDGE_LOWER[edge_of]])
     p1 = lattice.coordinates(cells[cell_of] + _CORNERS[_EDGE_UPPER[edge_of]])
     crossing = p0 + t[:, None] * (p1 - p0)
     members = np.bincount(vertex_of, minlength=vertex_count).astype(np.float64)
-    mean = np.stack([np.bincount(vertex_of, crossing[:, k], vertex_count) for k in range(3)],
-                    axis=1) / np.maximum(members, 1.0)[:, None]
+    mean = (
+        np.stack([np.bincount(vertex_of, crossing[:, k], vertex_count) for k in range(3)], axis=1)
+        / np.maximum(members, 1.0)[:, None]
+    )
     vertex_cell = np.repeat(np.arange(cells.shape[0]), _COMPONENT_COUNT[code])
     # Vertices of ghost cells are pinned to the walls they lie beyond.
     outside = (cells[vertex_cell] < 0) | (cells[vertex_cell] >= lattice.cells)
@@ -711,45 +753,63 @@ def _polygonise(surface, lattice, leaves, forced=None, sharp=True):
         # Step 1b: vertices at creases and corners start at their QEF minimisers.
         witnessed = np.zeros(vertex_count, dtype=bool)
         witnessed[vertex_of[~real]] = True
-        cell_box = (lattice.coordinates(cells[vertex_cell]),
-                    lattice.coordinates(cells[vertex_cell] + 1))
-        mean, crease = _sharp_starts(formula, lattice, cell_box, vertex_of, crossing, real,
-                                     p0, p1, f0, mean, free.all(axis=1) & ~witnessed)
+        cell_box = (
+            lattice.coordinates(cells[vertex_cell]),
+            lattice.coordinates(cells[vertex_cell] + 1),
+        )
+        mean, crease = _sharp_starts(
+            formula,
+            lattice,
+            cell_box,
+            vertex_of,
+            crossing,
+            real,
+            p0,
+            p1,
+            f0,
+            mean,
+            free.all(axis=1) & ~witnessed,
+        )
     start_points = np.clip(mean, lo, hi)
 
     # Step 2: Newton onto F = 0, certified by a sign change within OCTREE_VERTEX_CERTIFY·size;
     # else the root on one of the vertex's lattice edges, by bisection.
     size = 0.5 * float(np.max(hi - lo))
     reach = np.full(vertex_count, OCTREE_MAX_MOVE * float(np.linalg.norm(lattice.spacing)))
-    vertices, _, _, ok = _newton(formula, start_points, free, OCTREE_NEWTON_STEPS, lo, hi,
-                                 reach)
+    vertices, _, _, ok = _newton(formula, start_points, free, OCTREE_NEWTON_STEPS, lo, hi, reach)
     value, gradient = _gradient(formula, vertices)
     direction, regular = _unit(np.where(free, gradient, 0.0))
     whole, whole_regular = _unit(gradient)
     direction = np.where(regular[:, None], direction, whole)
     good = ok & (regular | whole_regular)
     if good.any():
-        good[good] = _brackets(formula, vertices[good], direction[good],
-                               np.full(int(good.sum()), OCTREE_VERTEX_CERTIFY * size))
+        good[good] = _brackets(
+            formula,
+            vertices[good],
+            direction[good],
+            np.full(int(good.sum()), OCTREE_VERTEX_CERTIFY * size),
+        )
     # A vertex on a crease or corner keeps one sign along the gradient through it: certify it
     # in the ball about it instead.
     again = np.flatnonzero(crease & ok & ~good)
     if again.size:
-        good[again] = _brackets_ball(formula, vertices[again],
-                                     np.full(again.size, OCTREE_VERTEX_CERTIFY * size))
+        good[again] = _brackets_ball(
+            formula, vertices[again], np.full(again.size, OCTREE_VERTEX_CERTIFY * size)
+        )
     if not good.all():
         edge_pick = np.full(vertex_count, -1, dtype=np.int64)
-        edge_pick[vertex_of] = np.arange(vertex_of.size)       # any one crossing per vertex
+        edge_pick[vertex_of] = np.arange(vertex_of.size)  # any one crossing per vertex
         bad = np.flatnonzero(~good)
         pick = edge_pick[bad]
-        real = (f0[pick] < 0.0) != (f1[pick] < 0.0)       # not an edge set by a witness
+        real = (f0[pick] < 0.0) != (f1[pick] < 0.0)  # not an edge set by a witness
         root = _bisect(formula, p0[pick[real]], p1[pick[real]], f0[pick[real]])
         vertices[bad[real]] = np.clip(root, lo, hi)
         # A vertex of a witnessed band (no real crossing on its edges): the nearest root on
         # lines along ∇F and the axes from its start, within two leaf diagonals.
         if (~real).any():
-            vertices[bad[~real]] = _project_new(formula, start_points[bad[~real]],
-                                                2.0 * reach[bad[~real]], lo, hi, size)
+            vertices[bad[~real]] = _project_new(
+                formula, start_points[bad[~real]], 2.0 * reach[bad[~real]], lo, hi, size
+            )
         gradient[bad] = _gradient(formula, vertices[bad])[1]
 
     # Step 3: a quad per crossing lattice edge of the kept leaves (all inside the box; NaN at
@@ -757,12 +817,14 @@ def _polygonise(surface, lattice, leaves, forced=None, sharp=True):
     offsets = lattice.node_id(_CORNERS[_EDGE_LOWER]) - lattice.node_id(_CORNERS[:1])
     # Only leaves with a sign change at their corners hold crossing edges.
     crossing_leaves = cells[in_box & valid & ~((code == 0) | (code == 255))]
-    edge_keys = np.unique((lattice.node_id(crossing_leaves)[:, None] + offsets[None, :]) * 3
-                          + _EDGES[None, :, 1])
+    edge_keys = np.unique(
+        (lattice.node_id(crossing_leaves)[:, None] + offsets[None, :]) * 3 + _EDGES[None, :, 1]
+    )
     edge_lower, axis = edge_keys // 3, edge_keys % 3
     lower_at = np.searchsorted(nodes, edge_lower)
-    step = lattice.node_id(np.eye(3, dtype=np.int64)) - lattice.node_id(np.zeros((1, 3),
-                                                                             dtype=np.int64))
+    step = lattice.node_id(np.eye(3, dtype=np.int64)) - lattice.node_id(
+        np.zeros((1, 3), dtype=np.int64)
+    )
     upper_at = np.searchsorted(nodes, edge_lower + step[axis])
     flat_values = np.empty(nodes.shape[0])
     flat_values[inverse] = values.reshape(-1)
@@ -807,9 +869,13 @@ def _polygonise(surface, lattice, leaves, forced=None, sharp=True):
     corner_normals = _corner_normals(formula, vertices, faces, normals, crease)[mask]
     uv = (vertices[:, :2] - lo[:2]) / (hi - lo)[:2]
     mesh = PolyMesh(
-        vertices=vertices, face_sizes=mask.sum(axis=1).astype(np.int64),
-        corner_verts=corner_verts, corner_normals=corner_normals,
-        corner_uvs=uv[corner_verts], face_parts=np.zeros(faces.shape[0], dtype=np.int64))
+        vertices=vertices,
+        face_sizes=mask.sum(axis=1).astype(np.int64),
+        corner_verts=corner_verts,
+        corner_normals=corner_normals,
+        corner_uvs=uv[corner_verts],
+        face_parts=np.zeros(faces.shape[0], dtype=np.int64),
+    )
     return mesh, hidden, crease
 
 
@@ -828,7 +894,7 @@ def _split_across_creases(quads, crease):
     count = mark.sum(axis=1)
     # The corner k (0 or 1) from which the diagonal k — k + 2 is cut.
     along = [(count == 2) & mark[:, d] & mark[:, d + 2] for d in (0, 1)]
-    lone = np.argmin(mark, axis=1)                       # the one corner off the crease
+    lone = np.argmin(mark, axis=1)  # the one corner off the crease
     along = [along[d] | ((count == 3) & (lone % 2 == d)) for d in (0, 1)]
     split = along[0] | along[1]
     if not split.any():
@@ -836,9 +902,13 @@ def _split_across_creases(quads, crease):
     # Rotate so that the diagonal runs from corner 0 to corner 2, then fan: (0, 1, 2), (0, 2, 3).
     rolled = np.where(along[1][:, None], np.roll(quads, -1, axis=1), quads)[split]
     minus = np.full(rolled.shape[0], -1)
-    return np.concatenate([quads[~split],
-                           np.stack([rolled[:, 0], rolled[:, 1], rolled[:, 2], minus], axis=1),
-                           np.stack([rolled[:, 0], rolled[:, 2], rolled[:, 3], minus], axis=1)])
+    return np.concatenate(
+        [
+            quads[~split],
+            np.stack([rolled[:, 0], rolled[:, 1], rolled[:, 2], minus], axis=1),
+            np.stack([rolled[:, 0], rolled[:, 2], rolled[:, 3], minus], axis=1),
+        ]
+    )
 
 
 # -- measurement --------------------------------------------------------------------------------
@@ -858,8 +928,9 @@ def foot_distance(formula, points, lo, hi, settled=0.0):
     """
     size = 0.5 * float(np.max(hi - lo))
     free = _free_axes(points, lo, hi)
-    feet, path, last, ok = _newton(formula, points, free, OCTREE_FOOT_STEPS, lo, hi,
-                                   settled=settled)
+    feet, path, last, ok = _newton(
+        formula, points, free, OCTREE_FOOT_STEPS, lo, hi, settled=settled
+    )
     _, gradient = _gradient(formula, feet)
     direction, regular = _unit(np.where(free, gradient, 0.0))
     # A point pinned on all axes (a box corner) or at a zero of the wall-tangent gradient is
@@ -895,8 +966,8 @@ def face_deviation(surface, mesh, tolerance=0.0):
     local = np.arange(width)[None, :]
     # Corner k of face f, wrapping for faces with fewer than ``width`` corners.
     corner_at = starts[:, None] + local % sizes[:, None]
-    faces = mesh.corner_verts[corner_at]                                # (F, W)
-    corners = mesh.vertices[faces]                                      # (F, W, 3)
+    faces = mesh.corner_verts[corner_at]  # (F, W)
+    corners = mesh.vertices[faces]  # (F, W, 3)
     following = np.roll(faces, -1, axis=1)
     following = np.where(local == (sizes[:, None] - 1), faces[:, :1], following)
     # Unique undirected edges, measured once each.
@@ -904,40 +975,46 @@ def face_deviation(surface, mesh, tolerance=0.0):
     edge_key = lower * mesh.vertices.shape[0] + upper
     keys, edge_of = np.unique(edge_key, return_inverse=True)
     edge_of = edge_of.reshape(faces.shape)
-    edge_points = 0.5 * (mesh.vertices[keys // mesh.vertices.shape[0]]
-                         + mesh.vertices[keys % mesh.vertices.shape[0]])
+    edge_points = 0.5 * (
+        mesh.vertices[keys // mesh.vertices.shape[0]] + mesh.vertices[keys % mesh.vertices.shape[0]]
+    )
     centroid = corners.sum(axis=1) / width
     quads = sizes == 4
     diagonals = np.zeros((faces.shape[0], 2, 3))
     if width == 4:
-        diagonals = np.stack([0.5 * (corners[:, 0] + corners[:, 2]),
-                              0.5 * (corners[:, 1] + corners[:, 3])], axis=1)
+        diagonals = np.stack(
+            [0.5 * (corners[:, 0] + corners[:, 2]), 0.5 * (corners[:, 1] + corners[:, 3])], axis=1
+        )
     used, vertex_of = np.unique(faces, return_inverse=True)
     vertex_of = vertex_of.reshape(faces.shape)
-    samples = np.concatenate([mesh.vertices[used], edge_points, centroid,
-                              diagonals.reshape(-1, 3)])
+    samples = np.concatenate([mesh.vertices[used], edge_points, centroid, diagonals.reshape(-1, 3)])
     # Newton may stop once its step is far below the tolerance: the bound adds 4× that step.
-    distance = foot_distance(surface.formula, samples, lo, hi,
-                             OCTREE_FOOT_SETTLED * tolerance)
+    distance = foot_distance(surface.formula, samples, lo, hi, OCTREE_FOOT_SETTLED * tolerance)
     n_v, n_e, n_f = used.shape[0], keys.shape[0], faces.shape[0]
-    d_vertex = distance[:n_v][vertex_of]                                 # (F, W)
-    d_edge = distance[n_v:n_v + n_e][edge_of]                            # (F, W)
-    d_centroid = distance[n_v + n_e:n_v + n_e + n_f]
-    d_diagonal = distance[n_v + n_e + n_f:].reshape(-1, 2)
+    d_vertex = distance[:n_v][vertex_of]  # (F, W)
+    d_edge = distance[n_v : n_v + n_e][edge_of]  # (F, W)
+    d_centroid = distance[n_v + n_e : n_v + n_e + n_f]
+    d_diagonal = distance[n_v + n_e + n_f :].reshape(-1, 2)
     # Each sample's distance to its face's nearest corner bounds it too.
     slack = OCTREE_VERTEX_CERTIFY * size
     half_edge = 0.5 * np.linalg.norm(corners - mesh.vertices[following], axis=2)
     d_edge = np.minimum(d_edge, half_edge + slack)
-    d_centroid = np.minimum(d_centroid, np.linalg.norm(
-        corners - centroid[:, None, :], axis=2).min(axis=1) + slack)
+    d_centroid = np.minimum(
+        d_centroid, np.linalg.norm(corners - centroid[:, None, :], axis=2).min(axis=1) + slack
+    )
     if width == 4:
-        half_diagonal = 0.5 * np.stack([np.linalg.norm(corners[:, 0] - corners[:, 2], axis=1),
-                                        np.linalg.norm(corners[:, 1] - corners[:, 3], axis=1)],
-                                       axis=1)
+        half_diagonal = 0.5 * np.stack(
+            [
+                np.linalg.norm(corners[:, 0] - corners[:, 2], axis=1),
+                np.linalg.norm(corners[:, 1] - corners[:, 3], axis=1),
+            ],
+            axis=1,
+        )
         d_diagonal = np.minimum(d_diagonal, half_diagonal + slack)
     d_diagonal = np.where(quads[:, None], d_diagonal, 0.0)
-    return np.maximum.reduce([d_vertex.max(axis=1), d_edge.max(axis=1), d_centroid,
-                              d_diagonal.max(axis=1)])
+    return np.maximum.reduce(
+        [d_vertex.max(axis=1), d_edge.max(axis=1), d_centroid, d_diagonal.max(axis=1)]
+    )
 
 
 # -- local refinement ---------------------------------------------------------------------------
@@ -959,7 +1036,7 @@ def _line_root(formula, points, direction, reach):
     Returns the roots (M, 3) and whether one was found (M,).
     """
     count = points.shape[0]
-    ladder = reach[:, None] * np.exp2(-np.arange(OCTREE_EDGE_BISECTIONS))[None, :]   # (M, K)
+    ladder = reach[:, None] * np.exp2(-np.arange(OCTREE_EDGE_BISECTIONS))[None, :]  # (M, K)
     here = _values(formula, points) < 0.0
     best = np.full(count, np.inf)
     end = points.copy()
@@ -994,8 +1071,9 @@ def _project_new(formula, points, reach, lo, hi, size):
     moved = np.where(ok[:, None], moved, points)
     _, gradient = _gradient(formula, moved)
     direction, regular = _unit(np.where(free, gradient, 0.0))
-    certified = regular & _brackets(formula, moved, direction,
-                                    np.full(points.shape[0], OCTREE_VERTEX_CERTIFY * size))
+    certified = regular & _brackets(
+        formula, moved, direction, np.full(points.shape[0], OCTREE_VERTEX_CERTIFY * size)
+    )
     if not certified.all():
         # Lines along ∇F, then along the free axes (on a symmetry axis of F, ∇F may run along
         # a line that never meets the surface: the heart's cusp); the nearest root wins.
@@ -1008,8 +1086,9 @@ def _project_new(formula, points, reach, lo, hi, size):
             line, line_regular = _unit(line)
             roots, found = _line_root(formula, points[bad], line, reach[bad])
             roots = np.clip(roots, lo, hi)
-            distance = np.where(found & line_regular,
-                                np.linalg.norm(roots - points[bad], axis=1), np.inf)
+            distance = np.where(
+                found & line_regular, np.linalg.norm(roots - points[bad], axis=1), np.inf
+            )
             closer = distance < nearest
             nearest[closer] = distance[closer]
             moved[bad[closer]] = roots[closer]
@@ -1030,8 +1109,10 @@ def _vertex_normals(formula, vertices, faces):
         following = np.where(k + 1 < sizes, faces[:, (k + 1) % 4], faces[:, 0])
         previous = faces[:, k - 1] if k > 0 else faces[np.arange(len(faces)), sizes - 1]
         has = here >= 0
-        cross = np.cross(vertices[following[has]] - vertices[here[has]],
-                         vertices[previous[has]] - vertices[here[has]])
+        cross = np.cross(
+            vertices[following[has]] - vertices[here[has]],
+            vertices[previous[has]] - vertices[here[has]],
+        )
         np.add.at(accumulated, here[has], cross)
     fallback, fallback_good = _unit(accumulated)
     normals = np.where(regular[:, None], normals, fallback)
@@ -1073,14 +1154,15 @@ def _corner_normals(formula, vertices, faces, normals, crease):
     others = np.where(rows >= 0, np.linalg.norm(ring - v[:, None, :], axis=2), np.inf)
     others[others == 0.0] = np.inf
     radius = OCTREE_CREASE_NORMAL_PROBE * others.min(axis=1)
-    sized = np.isfinite(radius)                # a face collapsed onto v keeps ∇F there
+    sized = np.isfinite(radius)  # a face collapsed onto v keeps ∇F there
     radius = np.where(sized, radius, 0.0)
     count = v.shape[0]
     probe = (v[:, None, :] + radius[:, None, None] * _BALL[None, :, :]).reshape(-1, 3)
     with np.errstate(all="ignore"):
         value, gradient, hessian = formula.hessian(probe[:, 0], probe[:, 1], probe[:, 2])
-        carried = gradient + np.einsum("mij,mj->mi", hessian, np.repeat(v, len(_BALL), axis=0)
-                                       - probe)
+        carried = gradient + np.einsum(
+            "mij,mj->mi", hessian, np.repeat(v, len(_BALL), axis=0) - probe
+        )
         centre = np.repeat(centroid, len(_BALL), axis=0)
         d = centre - probe
         hd = np.einsum("mij,mj->mi", hessian, d)
@@ -1101,8 +1183,11 @@ def _corner_normals(formula, vertices, faces, normals, crease):
     pick = np.argmin(away, axis=1)
     best = estimate[np.arange(count), pick]
     at_vertex = corner[face_at, slot_at]
-    differs = (sized & np.isfinite(away[np.arange(count), pick])
-               & (np.einsum("ij,ij->i", best, at_vertex) < OCTREE_CREASE_NORMAL_COS))
+    differs = (
+        sized
+        & np.isfinite(away[np.arange(count), pick])
+        & (np.einsum("ij,ij->i", best, at_vertex) < OCTREE_CREASE_NORMAL_COS)
+    )
     corner[face_at[differs], slot_at[differs]] = best[differs]
     return corner
 
@@ -1115,15 +1200,20 @@ def _mesh_from_faces(surface, vertices, faces, crease=None):
     corner_verts = faces[faces >= 0]
     normals = _vertex_normals(surface.formula, vertices, faces)
     if crease is not None and crease.any():
-        corner_normals = _corner_normals(surface.formula, vertices, faces, normals,
-                                         crease)[faces >= 0]
+        corner_normals = _corner_normals(surface.formula, vertices, faces, normals, crease)[
+            faces >= 0
+        ]
     else:
         corner_normals = normals[corner_verts]
     uv = (vertices[:, :2] - lo[:2]) / (hi - lo)[:2]
     return PolyMesh(
-        vertices=vertices, face_sizes=sizes.astype(np.int64), corner_verts=corner_verts,
-        corner_normals=corner_normals, corner_uvs=uv[corner_verts],
-        face_parts=np.zeros(sizes.shape[0], dtype=np.int64))
+        vertices=vertices,
+        face_sizes=sizes.astype(np.int64),
+        corner_verts=corner_verts,
+        corner_normals=corner_normals,
+        corner_uvs=uv[corner_verts],
+        face_parts=np.zeros(sizes.shape[0], dtype=np.int64),
+    )
 
 
 def _refine(surface, vertices, faces, bad, crease):
@@ -1152,14 +1242,15 @@ def _refine(surface, vertices, faces, bad, crease):
     size = 0.5 * float(np.max(hi - lo))
     count = vertices.shape[0]
     sizes = (faces >= 0).sum(axis=1)
-    following = np.where(np.arange(4)[None, :] + 1 < sizes[:, None], np.roll(faces, -1, axis=1),
-                         faces[:, :1])
+    following = np.where(
+        np.arange(4)[None, :] + 1 < sizes[:, None], np.roll(faces, -1, axis=1), faces[:, :1]
+    )
     edge_key = np.minimum(faces, following) * count + np.maximum(faces, following)
     edge_key = np.where(faces >= 0, edge_key, -1)
     split_keys = np.unique(edge_key[bad][faces[bad] >= 0])
     at = np.minimum(np.searchsorted(split_keys, edge_key), max(split_keys.size - 1, 0))
     split = (faces >= 0) & (split_keys.size > 0) & (split_keys[at] == edge_key)
-    midpoint_of = np.where(split, count + at, -1)                        # (F, 4)
+    midpoint_of = np.where(split, count + at, -1)  # (F, 4)
     a, b = split_keys // count, split_keys % count
     reach = np.linalg.norm(vertices[a] - vertices[b], axis=1)
     middle = 0.5 * (vertices[a] + vertices[b])
@@ -1174,11 +1265,17 @@ def _refine(surface, vertices, faces, bad, crease):
     if along.size:
         middle = middle.copy()
         half = 0.5 * reach[along][:, None]
-        moved, rank = _crease_points(formula, middle[along], 0.5 * reach[along],
-                                     np.maximum(middle[along] - half, lo),
-                                     np.minimum(middle[along] + half, hi))
-        inner = np.minimum(np.linalg.norm(moved - vertices[a[along]], axis=1),
-                           np.linalg.norm(moved - vertices[b[along]], axis=1))
+        moved, rank = _crease_points(
+            formula,
+            middle[along],
+            0.5 * reach[along],
+            np.maximum(middle[along] - half, lo),
+            np.minimum(middle[along] + half, hi),
+        )
+        inner = np.minimum(
+            np.linalg.norm(moved - vertices[a[along]], axis=1),
+            np.linalg.norm(moved - vertices[b[along]], axis=1),
+        )
         take = (rank >= 2) & (inner >= 0.25 * reach[along])
         middle[along[take]] = moved[take]
         on_crease[along[take]] = True
@@ -1187,17 +1284,26 @@ def _refine(surface, vertices, faces, bad, crease):
     # nearest root of an edge bridging a notch (the heart's top: the edge joins the two lobes)
     # lies sideways on a lobe, at an end. Take the root along ∇F at the middle instead, which
     # falls into the notch, where there is one away from the ends.
-    at_end = (np.minimum(np.linalg.norm(midpoints - vertices[a], axis=1),
-                         np.linalg.norm(midpoints - vertices[b], axis=1)) < 0.25 * reach)
+    at_end = (
+        np.minimum(
+            np.linalg.norm(midpoints - vertices[a], axis=1),
+            np.linalg.norm(midpoints - vertices[b], axis=1),
+        )
+        < 0.25 * reach
+    )
     if at_end.any():
         rows = np.flatnonzero(at_end)
         _, gradient = _gradient(formula, middle[rows])
         line, regular = _unit(np.where(_free_axes(middle[rows], lo, hi), gradient, 0.0))
         roots, found = _line_root(formula, middle[rows], line, reach[rows])
         roots = np.clip(roots, lo, hi)
-        away = (np.minimum(np.linalg.norm(roots - vertices[a[rows]], axis=1),
-                           np.linalg.norm(roots - vertices[b[rows]], axis=1))
-                >= 0.25 * reach[rows])
+        away = (
+            np.minimum(
+                np.linalg.norm(roots - vertices[a[rows]], axis=1),
+                np.linalg.norm(roots - vertices[b[rows]], axis=1),
+            )
+            >= 0.25 * reach[rows]
+        )
         use = found & regular & away
         midpoints[rows[use]] = roots[use]
     touched = split.any(axis=1)
@@ -1216,10 +1322,12 @@ def _refine(surface, vertices, faces, bad, crease):
     red = np.flatnonzero(bad & (sizes == 3))
     v, m = faces[red], midpoint_of[red]
     minus = np.full(red.size, -1)
-    pieces += [np.stack([v[:, 0], m[:, 0], m[:, 2], minus], axis=1),
-               np.stack([m[:, 0], v[:, 1], m[:, 1], minus], axis=1),
-               np.stack([m[:, 2], m[:, 1], v[:, 2], minus], axis=1),
-               np.stack([m[:, 0], m[:, 1], m[:, 2], minus], axis=1)]
+    pieces += [
+        np.stack([v[:, 0], m[:, 0], m[:, 2], minus], axis=1),
+        np.stack([m[:, 0], v[:, 1], m[:, 1], minus], axis=1),
+        np.stack([m[:, 2], m[:, 1], v[:, 2], minus], axis=1),
+        np.stack([m[:, 0], m[:, 1], m[:, 2], minus], axis=1),
+    ]
     # Bad quads: four quads around the centre.
     quad = np.flatnonzero(bad & (sizes == 4))
     v, m, o = faces[quad], midpoint_of[quad], centre_of[quad]
@@ -1238,13 +1346,14 @@ def _refine(surface, vertices, faces, bad, crease):
         pieces.append(np.stack([o[cut], mk[cut], v1[cut], minus[cut]], axis=1))
     new_faces = np.concatenate(pieces)
     new = np.zeros(new_faces.shape[0], dtype=bool)
-    new[int((~touched).sum()):] = True
+    new[int((~touched).sum()) :] = True
     crease = np.concatenate([crease, on_crease, np.zeros(centres.shape[0], bool)])
     return np.concatenate([vertices, midpoints, centres]), new_faces, new, ~touched, crease
 
 
-def _refine_rounds(surface, vertices, faces, deviation, tolerance, report, done, crease,
-                   stall=False):
+def _refine_rounds(
+    surface, vertices, faces, deviation, tolerance, report, done, crease, stall=False
+):
     """Up to ``OCTREE_MAX_REFINEMENTS`` rounds of ``_refine`` on the faces over the tolerance,
     measuring only the new faces. With ``stall`` (a formula with sharp features) the rounds
     also stop once two of them have not lowered the largest deviation by the fraction
@@ -1255,8 +1364,7 @@ def _refine_rounds(surface, vertices, faces, deviation, tolerance, report, done,
     rounds = 0
     history = [float(deviation.max(initial=0.0))]
     while bad.any() and rounds < OCTREE_MAX_REFINEMENTS:
-        if stall and len(history) >= 3 and history[-1] > (1.0 - OCTREE_REFINE_STALL) * \
-                history[-3]:
+        if stall and len(history) >= 3 and history[-1] > (1.0 - OCTREE_REFINE_STALL) * history[-3]:
             break
         rounds += 1
         report(min(0.95, 0.5 + 0.04 * (done + rounds)), "refining")
@@ -1295,8 +1403,7 @@ def _snap_to_singular(surface, vertices, faces, bad):
             singular = np.abs(np.linalg.det(hessian)) <= 0.0
             hessian[singular] = np.eye(3)
             step = np.linalg.solve(hessian, gradient[..., None])[..., 0]
-            p = np.where(np.isfinite(step).all(axis=1)[:, None] & ~singular[:, None],
-                         p - step, p)
+            p = np.where(np.isfinite(step).all(axis=1)[:, None] & ~singular[:, None], p - step, p)
     near = np.linalg.norm(p - centroid, axis=1) <= 2.0 * diameter
     inside = ((p >= lo) & (p <= hi)).all(axis=1)
     on_surface = np.zeros(rows.size, dtype=bool)
@@ -1306,8 +1413,9 @@ def _snap_to_singular(surface, vertices, faces, bad):
     found = near & inside & on_surface
     if not found.any():
         return None
-    distance = np.where(corners[found] >= 0,
-                        np.linalg.norm(points[found] - p[found][:, None, :], axis=2), np.inf)
+    distance = np.where(
+        corners[found] >= 0, np.linalg.norm(points[found] - p[found][:, None, :], axis=2), np.inf
+    )
     nearest = corners[found][np.arange(int(found.sum())), np.argmin(distance, axis=1)]
     moved = vertices.copy()
     moved[nearest] = p[found]
@@ -1323,13 +1431,10 @@ _KINKED = frozenset({"abs", "sign", "min", "max", "clamp", "floor", "ceil", "mod
 def _has_kinks(formula):
     """Whether the formula calls a function of ``_KINKED`` (else F is smooth where defined and
     the surface's only sharp points are nodes, ∇F = 0, which ``_snap_to_singular`` handles)."""
-    return any(isinstance(node, Call) and node.name in _KINKED
-               for node in postorder(formula.tree))
+    return any(isinstance(node, Call) and node.name in _KINKED for node in postorder(formula.tree))
 
 
-
-def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_LEAVES,
-                       sharp=True):
+def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_LEAVES, sharp=True):
     """A watertight mesh of an ``ImplicitFormula``'s zero set inside its box.
 
     Parameters
@@ -1382,15 +1487,17 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
         lattice = _lattice_for(lo, hi, leaf_size)
         try:
             if lattice.depth > OCTREE_MAX_DEPTH or np.prod(lattice.root) > max_leaves:
-                raise ValueError(f"tolerance {tolerance:g} is too small for this formula "
-                                 f"surface: leaves of {leaf_size:.3g} need an octree deeper "
-                                 f"than OCTREE_MAX_DEPTH = {OCTREE_MAX_DEPTH} levels")
+                raise ValueError(
+                    f"tolerance {tolerance:g} is too small for this formula "
+                    f"surface: leaves of {leaf_size:.3g} need an octree deeper "
+                    f"than OCTREE_MAX_DEPTH = {OCTREE_MAX_DEPTH} levels"
+                )
             report(0.1 * (passes - 1), "culling")
             leaves = _cull(surface.formula, lattice, max_leaves)
         except ValueError:
             if best is None:
                 raise
-            break           # a refinement beyond the limits: keep the last mesh, as measured
+            break  # a refinement beyond the limits: keep the last mesh, as measured
         report(0.1 * (passes - 1) + 0.05, "meshing")
         mesh, hidden, crease = _polygonise(surface, lattice, leaves, sharp=sharp)
         vertices, faces = mesh.vertices, _face_arrays(mesh)
@@ -1409,8 +1516,9 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
         widespread = bad.mean() > OCTREE_LOCAL_FRACTION if bad.size else False
         if widespread and passes < OCTREE_MAX_PASSES:
             finite = deviation[np.isfinite(deviation)]
-            typical = float(np.quantile(finite, 1.0 - OCTREE_LOCAL_FRACTION)) if finite.size \
-                else np.inf
+            typical = (
+                float(np.quantile(finite, 1.0 - OCTREE_LOCAL_FRACTION)) if finite.size else np.inf
+            )
             shrink = np.clip(np.sqrt(tolerance / typical), OCTREE_MAX_SHRINK, OCTREE_MIN_SHRINK)
             leaf_size = float(lattice.spacing.max()) * shrink
             continue
@@ -1418,7 +1526,8 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
         # locally until they measure within the tolerance.
         refinements = 0
         vertices, faces, deviation, rounds, crease = _refine_rounds(
-            surface, vertices, faces, deviation, tolerance, report, 0, crease, sharp)
+            surface, vertices, faces, deviation, tolerance, report, 0, crease, sharp
+        )
         refinements += rounds
         if (deviation > tolerance).any():
             # Step 3: faces still over the tolerance may span a singular point of F (a node's
@@ -1426,10 +1535,10 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
             # onto it, refine again, and keep that only if the measured deviation improves.
             moved = _snap_to_singular(surface, vertices, faces, deviation > tolerance)
             if moved is not None:
-                trial = face_deviation(surface, _mesh_from_faces(surface, moved, faces),
-                                       tolerance)
-                snapped = _refine_rounds(surface, moved, faces, trial, tolerance, report,
-                                         refinements, crease, sharp)
+                trial = face_deviation(surface, _mesh_from_faces(surface, moved, faces), tolerance)
+                snapped = _refine_rounds(
+                    surface, moved, faces, trial, tolerance, report, refinements, crease, sharp
+                )
                 if snapped[2].max(initial=0.0) < deviation.max(initial=0.0):
                     vertices, faces, deviation = snapped[:3]
                     refinements += snapped[3]
@@ -1450,7 +1559,11 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
     mesh, worst, lattice, leaf_count, hidden, passes, refinements = best
     mesh.tolerance = float(tolerance)
     mesh.max_deviation = worst
-    mesh.segments = {"leaf_size": float(lattice.spacing.max()), "leaves": int(leaf_count),
-                     "hidden": int(hidden), "passes": int(passes),
-                     "refinements": int(refinements)}
+    mesh.segments = {
+        "leaf_size": float(lattice.spacing.max()),
+        "leaves": int(leaf_count),
+        "hidden": int(hidden),
+        "passes": int(passes),
+        "refinements": int(refinements),
+    }
     return mesh

@@ -57,8 +57,9 @@ def _box_faces(box):
         b, c = (axis + 1) % 3, (axis + 2) % 3
 
         def evaluate(u, v, axis=axis, sign=sign, b=b, c=c):
-            u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64),
-                                       np.asarray(v, dtype=np.float64))
+            u, v = np.broadcast_arrays(
+                np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64)
+            )
             points = np.empty(u.shape + (3,))
             points[..., axis] = sign * size[axis]
             points[..., b] = size[b] * (2.0 * u - 1.0)
@@ -66,6 +67,7 @@ def _box_faces(box):
             normals = np.zeros_like(points)
             normals[..., axis] = sign
             return points, normals
+
         patches.append(Patch(evaluate, part=part, flip=sign < 0))
     return patches
 
@@ -76,17 +78,23 @@ def _sector_patch(radius, inner_radius, z, phi_max, normal_z, part):
     u is φ / phi_max, v runs from the outer rim (0) to the inner one (1), as PBRT's disk's v
     does: ∂P/∂u × ∂P/∂v is then +Z, and a downward cap is the same grid flipped.
     """
+
     def evaluate(u, v):
-        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64),
-                                   np.asarray(v, dtype=np.float64))
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         phi = phi_max * u
         rho = np.where(v == 1.0, inner_radius, radius + (inner_radius - radius) * v)
         points = np.stack([rho * np.cos(phi), rho * np.sin(phi), np.full_like(u, z)], -1)
         normals = np.zeros_like(points)
         normals[..., 2] = normal_z
         return points, normals
-    return Patch(evaluate, part=part, periodic_u=phi_max == 2.0 * np.pi,
-                 pole_v1=inner_radius == 0.0, flip=normal_z < 0)
+
+    return Patch(
+        evaluate,
+        part=part,
+        periodic_u=phi_max == 2.0 * np.pi,
+        pole_v1=inner_radius == 0.0,
+        flip=normal_z < 0,
+    )
 
 
 def _end_value(v, low, high, inside):
@@ -102,42 +110,50 @@ def _sphere_patch(radius, sin_low, sin_high, phi_max):
     low, high = np.arcsin(sin_low), np.arcsin(sin_high)
 
     def evaluate(u, v):
-        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64),
-                                   np.asarray(v, dtype=np.float64))
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         phi = phi_max * u
         s = _end_value(v, sin_low, sin_high, np.sin(low + (high - low) * v))
-        c = np.sqrt(np.maximum((1.0 - s) * (1.0 + s), 0.0))   # (1 − s)(1 + s): no cancellation
+        c = np.sqrt(np.maximum((1.0 - s) * (1.0 + s), 0.0))  # (1 − s)(1 + s): no cancellation
         normals = np.stack([c * np.cos(phi), c * np.sin(phi), s], -1)
         return radius * normals, normals
-    return Patch(evaluate, periodic_u=phi_max == 2.0 * np.pi, pole_v0=sin_low == -1.0,
-                 pole_v1=sin_high == 1.0)
+
+    return Patch(
+        evaluate,
+        periodic_u=phi_max == 2.0 * np.pi,
+        pole_v0=sin_low == -1.0,
+        pole_v1=sin_high == 1.0,
+    )
 
 
 def _frustum_patch(radius1, radius2, depth, z_low, z_high, phi_max):
     """The side of a cylinder or cone (radius1 at z = −depth/2, radius2 at +depth/2) over
     0 ≤ φ ≤ phi_max and z_low ≤ z ≤ z_high, with z exactly the limits on the end rows."""
     half = 0.5 * depth
-    slope = (radius2 - radius1) / depth                       # dρ/dz
+    slope = (radius2 - radius1) / depth  # dρ/dz
     norm = np.sqrt(1.0 + slope * slope)
 
     def rho_at(z):
         return radius1 + slope * (z + half) if radius1 != radius2 else np.full_like(z, radius1)
 
     def evaluate(u, v):
-        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64),
-                                   np.asarray(v, dtype=np.float64))
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         phi = phi_max * u
         z = _end_value(v, z_low, z_high, z_low + (z_high - z_low) * v)
         rho = rho_at(z)
         # The apex's radius is exactly 0 (rounding of the slope formula could leave ~1e-17).
-        rho = np.where((z == -half) & (radius1 == 0.0), 0.0,
-                       np.where((z == half) & (radius2 == 0.0), 0.0, rho))
+        rho = np.where(
+            (z == -half) & (radius1 == 0.0), 0.0, np.where((z == half) & (radius2 == 0.0), 0.0, rho)
+        )
         points = np.stack([rho * np.cos(phi), rho * np.sin(phi), z], -1)
         normals = np.stack([np.cos(phi), np.sin(phi), np.full_like(phi, -slope)], -1) / norm
         return points, normals
-    return Patch(evaluate, periodic_u=phi_max == 2.0 * np.pi,
-                 pole_v0=z_low == -half and radius1 == 0.0,
-                 pole_v1=z_high == half and radius2 == 0.0)
+
+    return Patch(
+        evaluate,
+        periodic_u=phi_max == 2.0 * np.pi,
+        pole_v0=z_low == -half and radius1 == 0.0,
+        pole_v1=z_high == half and radius2 == 0.0,
+    )
 
 
 def _torus_patch(major, minor, theta_low, theta_high, phi_max, sin_low=None, sin_high=None):
@@ -149,8 +165,7 @@ def _torus_patch(major, minor, theta_low, theta_high, phi_max, sin_low=None, sin
     whole = theta_high - theta_low == 2.0 * np.pi
 
     def evaluate(u, v):
-        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64),
-                                   np.asarray(v, dtype=np.float64))
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         phi = phi_max * u
         theta = theta_low + (theta_high - theta_low) * v
         s, c = np.sin(theta), np.cos(theta)
@@ -158,12 +173,16 @@ def _torus_patch(major, minor, theta_low, theta_high, phi_max, sin_low=None, sin
             if exact is not None:
                 angle = theta_low if end == 0.0 else theta_high
                 s = np.where(v == end, exact, s)
-                c = np.where(v == end, np.copysign(np.sqrt(max((1.0 - exact) * (1.0 + exact),
-                                                               0.0)), np.cos(angle)), c)
+                c = np.where(
+                    v == end,
+                    np.copysign(np.sqrt(max((1.0 - exact) * (1.0 + exact), 0.0)), np.cos(angle)),
+                    c,
+                )
         ring = major + minor * c
         normals = np.stack([c * np.cos(phi), c * np.sin(phi), s], -1)
         points = np.stack([ring * np.cos(phi), ring * np.sin(phi), minor * s], -1)
         return points, normals
+
     return Patch(evaluate, periodic_u=phi_max == 2.0 * np.pi, periodic_v=whole)
 
 
@@ -174,13 +193,15 @@ def _tube_arcs(minor, z_min, z_max):
     high = min(z_max / minor, 1.0)
     if low <= -1.0 and high >= 1.0:
         return [(0.0, 2.0 * np.pi, None, None)]
-    if high >= 1.0:                               # one arc over the top: θ from asin(low) to π − it
+    if high >= 1.0:  # one arc over the top: θ from asin(low) to π − it
         return [(np.arcsin(low), np.pi - np.arcsin(low), low, low)]
-    if low <= -1.0:                               # one arc under the bottom
+    if low <= -1.0:  # one arc under the bottom
         return [(np.pi - np.arcsin(high), 2.0 * np.pi + np.arcsin(high), high, high)]
     # Two arcs: the outer one (−π/2 < θ < π/2) and the inner one (π/2 < θ < 3π/2).
-    return [(np.arcsin(low), np.arcsin(high), low, high),
-            (np.pi - np.arcsin(high), np.pi - np.arcsin(low), high, low)]
+    return [
+        (np.arcsin(low), np.arcsin(high), low, high),
+        (np.pi - np.arcsin(high), np.pi - np.arcsin(low), high, low),
+    ]
 
 
 # -- per-shape plans: (patches, base segments (u, v) per patch, curved (u, v)) --------------------
@@ -196,8 +217,13 @@ def _plan(surface, tolerance):
         return [(patch, [1, 1], (False, False)) for patch in _box_faces(surface)]
     if isinstance(surface, Disc):
         n = circle_segments(surface.radius, tolerance)
-        return [(_sector_patch(surface.radius, surface.inner_radius, 0.0, 2.0 * np.pi, 1.0, 0),
-                 [n, 1], (True, False))]
+        return [
+            (
+                _sector_patch(surface.radius, surface.inner_radius, 0.0, 2.0 * np.pi, 1.0, 0),
+                [n, 1],
+                (True, False),
+            )
+        ]
     whole = surface.surface
     phi_max = surface.phi_max
     fraction = phi_max / (2.0 * np.pi)
@@ -206,13 +232,19 @@ def _plan(surface, tolerance):
         sin_low = max(surface.z_min / r, -1.0)
         sin_high = min(surface.z_max / r, 1.0)
         if not sin_low < sin_high:
-            raise ValueError(f"z_range ({surface.z_min:g}, {surface.z_max:g}) leaves nothing of "
-                             f"the sphere of radius {r:g}")
+            raise ValueError(
+                f"z_range ({surface.z_min:g}, {surface.z_max:g}) leaves nothing of "
+                f"the sphere of radius {r:g}"
+            )
         n = circle_segments(r, 0.5 * tolerance)
         span = (np.arcsin(sin_high) - np.arcsin(sin_low)) / np.pi
-        return [(_sphere_patch(r, sin_low, sin_high, phi_max),
-                 [max(1, int(np.ceil(n * fraction))), max(1, int(np.ceil(0.5 * n * span)))],
-                 (True, True))]
+        return [
+            (
+                _sphere_patch(r, sin_low, sin_high, phi_max),
+                [max(1, int(np.ceil(n * fraction))), max(1, int(np.ceil(0.5 * n * span)))],
+                (True, True),
+            )
+        ]
     if isinstance(whole, (Cylinder, Cone)):
         if isinstance(whole, Cylinder):
             r1 = r2 = whole.radius
@@ -221,33 +253,50 @@ def _plan(surface, tolerance):
         half = 0.5 * whole.depth
         z_low, z_high = max(surface.z_min, -half), min(surface.z_max, half)
         if not z_low < z_high:
-            raise ValueError(f"z_range ({surface.z_min:g}, {surface.z_max:g}) leaves nothing of "
-                             f"the {type(whole).__name__.lower()} of depth {whole.depth:g}")
+            raise ValueError(
+                f"z_range ({surface.z_min:g}, {surface.z_max:g}) leaves nothing of "
+                f"the {type(whole).__name__.lower()} of depth {whole.depth:g}"
+            )
         u = max(1, int(np.ceil(circle_segments(max(r1, r2), tolerance) * fraction)))
-        plan = [(_frustum_patch(r1, r2, whole.depth, z_low, z_high, phi_max), [u, 1],
-                 (True, False))]
+        plan = [
+            (_frustum_patch(r1, r2, whole.depth, z_low, z_high, phi_max), [u, 1], (True, False))
+        ]
         # The primitive's own caps, where the (closed) z range keeps their plane.
         if whole.caps and r1 > 0.0 and z_low == -half:
-            plan.append((_sector_patch(r1, 0.0, -half, phi_max, -1.0, _BOTTOM_CAP), [u, 1],
-                         (True, False)))
+            plan.append(
+                (_sector_patch(r1, 0.0, -half, phi_max, -1.0, _BOTTOM_CAP), [u, 1], (True, False))
+            )
         if whole.caps and r2 > 0.0 and z_high == half:
-            plan.append((_sector_patch(r2, 0.0, half, phi_max, 1.0, _TOP_CAP), [u, 1],
-                         (True, False)))
+            plan.append(
+                (_sector_patch(r2, 0.0, half, phi_max, 1.0, _TOP_CAP), [u, 1], (True, False))
+            )
         return plan
     if isinstance(whole, Torus):
         R, r = whole.major_radius, whole.minor_radius
-        arcs = _tube_arcs(r, surface.z_min, surface.z_max) if surface.z_min < r and \
-            surface.z_max > -r else []
+        arcs = (
+            _tube_arcs(r, surface.z_min, surface.z_max)
+            if surface.z_min < r and surface.z_max > -r
+            else []
+        )
         if not arcs:
-            raise ValueError(f"z_range ({surface.z_min:g}, {surface.z_max:g}) leaves nothing of "
-                             f"the torus of minor radius {r:g}")
+            raise ValueError(
+                f"z_range ({surface.z_min:g}, {surface.z_max:g}) leaves nothing of "
+                f"the torus of minor radius {r:g}"
+            )
         u = max(1, int(np.ceil(circle_segments(R + r, 0.5 * tolerance) * fraction)))
         n = circle_segments(r, 0.5 * tolerance)
-        return [(_torus_patch(R, r, low, high, phi_max, s_low, s_high),
-                 [u, max(1, int(np.ceil(n * (high - low) / (2.0 * np.pi))))], (True, True))
-                for low, high, s_low, s_high in arcs]
-    raise ValueError(f"cannot tessellate a partial {type(whole).__name__}: only partial spheres, "
-                     f"cylinders, cones and tori have a parameterisation here")
+        return [
+            (
+                _torus_patch(R, r, low, high, phi_max, s_low, s_high),
+                [u, max(1, int(np.ceil(n * (high - low) / (2.0 * np.pi))))],
+                (True, True),
+            )
+            for low, high, s_low, s_high in arcs
+        ]
+    raise ValueError(
+        f"cannot tessellate a partial {type(whole).__name__}: only partial spheres, "
+        f"cylinders, cones and tori have a parameterisation here"
+    )
 
 
 #: The types :func:`tessellate_solid` meshes (``core.tessellation.tessellate`` dispatches them).
@@ -298,7 +347,7 @@ def rim_deviation(mesh):
     a, b = mesh.vertices[edges[:, 0]], mesh.vertices[edges[:, 1]]
     rho_a, rho_b = np.hypot(a[:, 0], a[:, 1]), np.hypot(b[:, 0], b[:, 1])
     scale = np.maximum(np.abs(a).max(axis=1), np.abs(b).max(axis=1))
-    same = RIM_SAME_CIRCLE * scale                               # rounding of the end points
+    same = RIM_SAME_CIRCLE * scale  # rounding of the end points
     on_circle = (np.abs(a[:, 2] - b[:, 2]) <= same) & (np.abs(rho_a - rho_b) <= same)
     middle = 0.5 * (a + b)
     sag = np.abs(0.5 * (rho_a + rho_b) - np.hypot(middle[:, 0], middle[:, 1]))
@@ -306,8 +355,9 @@ def rim_deviation(mesh):
 
 
 def _build(plan, segments):
-    meshes = [grid_mesh(patch, *counts)
-              for (patch, _, _), counts in zip(plan, segments, strict=True)]
+    meshes = [
+        grid_mesh(patch, *counts) for (patch, _, _), counts in zip(plan, segments, strict=True)
+    ]
     mesh = meshes[0] if len(meshes) == 1 else PolyMesh.concatenate(meshes)
     return _welded(mesh)
 
@@ -353,9 +403,15 @@ def tessellate_solid(surface, tolerance, progress=None):
             return mesh
         # Chord sag scales as 1/n²: grow every curved direction by √(deviation / tolerance).
         factor = max(TESSELLATION_GROWTH, 1.05 * float(np.sqrt(deviation / tolerance)))
-        segments = [[int(np.ceil(n * factor)) if bent else n
-                     for n, bent in zip(counts, curved, strict=True)]
-                    for counts, (_, _, curved) in zip(segments, plan, strict=True)]
-    raise ValueError(f"tessellation did not reach tolerance {tolerance:g} within "
-                     f"{TESSELLATION_MAX_SEGMENTS} segments per direction (last deviation "
-                     f"{deviation:g})")
+        segments = [
+            [
+                int(np.ceil(n * factor)) if bent else n
+                for n, bent in zip(counts, curved, strict=True)
+            ]
+            for counts, (_, _, curved) in zip(segments, plan, strict=True)
+        ]
+    raise ValueError(
+        f"tessellation did not reach tolerance {tolerance:g} within "
+        f"{TESSELLATION_MAX_SEGMENTS} segments per direction (last deviation "
+        f"{deviation:g})"
+    )

@@ -51,6 +51,7 @@ SUPERQUADRIC_TYPES = (Superellipsoid, Supertoroid)
 
 __all__ = ["tessellate_superquadric", "SUPERQUADRIC_TYPES"]
 
+
 def _spow(base, power):
     """sign(base)·|base|^power, elementwise (0 for base 0 and a positive power)."""
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -116,9 +117,15 @@ class _Shape:
                 return np.where(power == 0.0, 0.0, power * logs)
 
         ring = log_power(ce, 2.0 - n)
-        with np.errstate(invalid="ignore"):     # +inf + −inf: a crease meets a zero, NaN
-            logs = np.stack([ring + log_power(cw, 2.0 - e), ring + log_power(sw, 2.0 - e),
-                             log_power(se, 2.0 - n)], -1)
+        with np.errstate(invalid="ignore"):  # +inf + −inf: a crease meets a zero, NaN
+            logs = np.stack(
+                [
+                    ring + log_power(cw, 2.0 - e),
+                    ring + log_power(sw, 2.0 - e),
+                    log_power(se, 2.0 - n),
+                ],
+                -1,
+            )
         signs = np.stack([np.sign(ce) * np.sign(cw), np.sign(ce) * np.sign(sw), np.sign(se)], -1)
         with np.errstate(invalid="ignore"):
             largest = np.max(logs, axis=-1, keepdims=True)
@@ -128,8 +135,7 @@ class _Shape:
             return np.where(defined & (length > 0.0), scaled / length, np.nan)
 
     def evaluate(self, u, v):
-        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64),
-                                   np.asarray(v, dtype=np.float64))
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         return self.points(u, v), self.raw_normals(u, v)
 
     def value_gradient(self, points):
@@ -205,8 +211,11 @@ def _deviation(shape, mesh):
     value, gradient = shape.value_gradient(foot)
     with np.errstate(divide="ignore", invalid="ignore"):
         residual = np.abs(value) / np.linalg.norm(gradient, axis=1)
-    landed = np.isfinite(foot).all(axis=1) & (np.abs(value) <= SUPERQUADRIC_ON_SURFACE) & \
-        np.isfinite(residual)
+    landed = (
+        np.isfinite(foot).all(axis=1)
+        & (np.abs(value) <= SUPERQUADRIC_ON_SURFACE)
+        & np.isfinite(residual)
+    )
     newton = np.where(landed, np.linalg.norm(samples - foot, axis=1) + residual, np.inf)
     return float(np.max(np.minimum(bound, newton), initial=0.0))
 
@@ -236,8 +245,10 @@ def tessellate_superquadric(surface, tolerance, progress=None):
     shape = _Shape(surface)
     if shape.torus:
         patch = Patch(shape.evaluate, periodic_u=True, periodic_v=True)
-        segments = [circle_segments(shape.R + shape.r, 0.5 * tolerance),
-                    circle_segments(shape.r, 0.5 * tolerance)]
+        segments = [
+            circle_segments(shape.R + shape.r, 0.5 * tolerance),
+            circle_segments(shape.r, 0.5 * tolerance),
+        ]
     else:
         patch = Patch(shape.evaluate, periodic_u=True, pole_v0=True, pole_v1=True)
         around = circle_segments(1.0, 0.5 * tolerance)
@@ -256,9 +267,11 @@ def tessellate_superquadric(surface, tolerance, progress=None):
             # region faster than any grid here resolves (a boxy section on a knife-edge
             # profile), and finer grids would only cost memory. (One miss is allowed: at a
             # crease the bound need not shrink at every step.)
-            raise ValueError(f"tessellation cannot reach tolerance {tolerance:g}: two finer "
-                             f"grids (the last {segments[0]} × {segments[1]}) came no closer than "
-                             f"deviation {best:g}; try other exponents")
+            raise ValueError(
+                f"tessellation cannot reach tolerance {tolerance:g}: two finer "
+                f"grids (the last {segments[0]} × {segments[1]}) came no closer than "
+                f"deviation {best:g}; try other exponents"
+            )
         best = min(best, deviation)
         if deviation <= tolerance:
             mesh.tolerance = tolerance
@@ -269,9 +282,14 @@ def tessellate_superquadric(surface, tolerance, progress=None):
             return mesh
         # Chord sag scales as 1/n²: grow both directions by √(deviation / tolerance); once a
         # grid missed, that law does not hold here, so by the least growth only from then on.
-        factor = TESSELLATION_GROWTH if misses else max(
-            TESSELLATION_GROWTH, 1.05 * float(np.sqrt(deviation / tolerance)))
+        factor = (
+            TESSELLATION_GROWTH
+            if misses
+            else max(TESSELLATION_GROWTH, 1.05 * float(np.sqrt(deviation / tolerance)))
+        )
         segments = [int(np.ceil(count * factor)) for count in segments]
-    raise ValueError(f"tessellation did not reach tolerance {tolerance:g} within "
-                     f"{TESSELLATION_MAX_SEGMENTS} segments per direction (last deviation "
-                     f"{deviation:g})")
+    raise ValueError(
+        f"tessellation did not reach tolerance {tolerance:g} within "
+        f"{TESSELLATION_MAX_SEGMENTS} segments per direction (last deviation "
+        f"{deviation:g})"
+    )

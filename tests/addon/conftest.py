@@ -38,8 +38,14 @@ _REQUIRE_BPY = os.environ.get("ANALYTIC_SURFACES_REQUIRE_BPY") == "1"
 _HOW_TO = "run `python3 scripts/dev.py test` (it makes a venv with bpy)"
 
 # Variables that would win over BLENDER_USER_RESOURCES or add other extension repositories.
-_OVERRIDING_VARS = ("BLENDER_USER_CONFIG", "BLENDER_USER_SCRIPTS", "BLENDER_USER_EXTENSIONS",
-                    "BLENDER_USER_DATAFILES", "BLENDER_SYSTEM_SCRIPTS", "BLENDER_SYSTEM_EXTENSIONS")
+_OVERRIDING_VARS = (
+    "BLENDER_USER_CONFIG",
+    "BLENDER_USER_SCRIPTS",
+    "BLENDER_USER_EXTENSIONS",
+    "BLENDER_USER_DATAFILES",
+    "BLENDER_SYSTEM_SCRIPTS",
+    "BLENDER_SYSTEM_EXTENSIONS",
+)
 
 
 def _load_extension_build():
@@ -51,10 +57,10 @@ def _load_extension_build():
 
 
 class _State:
-    tmp = None            # session folder: Blender user resources + the built zip
+    tmp = None  # session folder: Blender user resources + the built zip
     bpy = None
-    skip_reason = None    # bpy not importable in a plain Python run
-    error = None          # build or install failed: every add-on test fails with this
+    skip_reason = None  # bpy not importable in a plain Python run
+    error = None  # build or install failed: every add-on test fails with this
     zip_path = None
 
 
@@ -81,10 +87,12 @@ def _bootstrap():
         extension_build = _load_extension_build()
         blender_ext = extension_build.find_blender_ext(None)  # in this interpreter's sys.path
         extension_build.validate(REPO, blender_ext, sys.executable)
-        _State.zip_path = extension_build.build(REPO, os.path.join(_State.tmp, "dist"),
-                                                blender_ext, sys.executable)
+        _State.zip_path = extension_build.build(
+            REPO, os.path.join(_State.tmp, "dist"), blender_ext, sys.executable
+        )
         result = bpy.ops.extensions.package_install_files(
-            filepath=_State.zip_path, repo=REPO_MODULE, enable_on_install=True)
+            filepath=_State.zip_path, repo=REPO_MODULE, enable_on_install=True
+        )
         if result != {"FINISHED"}:
             raise RuntimeError(f"package_install_files returned {result}")
         if not _is_enabled():
@@ -101,6 +109,7 @@ def _is_enabled():
 def _ensure_enabled():
     if not _is_enabled():
         import addon_utils
+
         addon_utils.enable(MODULE, default_set=True, handle_error=None)
         if not _is_enabled():
             raise RuntimeError("could not re-enable " + MODULE)
@@ -124,8 +133,10 @@ def pytest_pycollect_makemodule(module_path, parent):
 
 def pytest_report_header(config):
     if _State.bpy is not None:
-        return (f"bpy {_State.bpy.app.version_string} ({os.path.dirname(_State.bpy.__file__)});"
-                f" extension {MODULE} from {_State.zip_path}")
+        return (
+            f"bpy {_State.bpy.app.version_string} ({os.path.dirname(_State.bpy.__file__)});"
+            f" extension {MODULE} from {_State.zip_path}"
+        )
     return "bpy: " + (_State.skip_reason or _State.error or "?").splitlines()[0]
 
 
@@ -133,6 +144,7 @@ def pytest_unconfigure(config):
     bpy = _State.bpy
     if bpy is not None and MODULE in bpy.context.preferences.addons:
         import addon_utils
+
         addon_utils.disable(MODULE, default_set=True)
     if _State.tmp is not None:
         shutil.rmtree(_State.tmp, ignore_errors=True)

@@ -44,7 +44,8 @@ def draw_panel(bpy, obj):
     log = []
     bpy.types.OBJECT_PT_analytic_surface.draw(
         SimpleNamespace(layout=Layout(log)),
-        SimpleNamespace(object=obj, region=None, scene=bpy.context.scene))
+        SimpleNamespace(object=obj, region=None, scene=bpy.context.scene),
+    )
     return log
 
 

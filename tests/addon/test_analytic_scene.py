@@ -62,29 +62,35 @@ def instanced_sphere(bpy, location=(3.0, 0.0, 0.0), modifier=False):
 
 
 @pytest.mark.parametrize("for_render", [False, True])
-def test_collection_instances_are_in_the_scene(bpy_module, addon_module, scene_module, engine,
-                                               for_render):
+def test_collection_instances_are_in_the_scene(
+    bpy_module, addon_module, scene_module, engine, for_render
+):
     bpy = bpy_module
     sphere, empty = instanced_sphere(bpy)
     assert sphere.name not in bpy.context.view_layer.objects
     depsgraph = bpy.context.evaluated_depsgraph_get()
-    core_scene, objects, problems = (engine.build_scene(depsgraph) if for_render
-                                     else scene_module.build_scene(bpy.context, False))
+    core_scene, objects, problems = (
+        engine.build_scene(depsgraph)
+        if for_render
+        else scene_module.build_scene(bpy.context, False)
+    )
     assert objects == [sphere] and not problems
     assert core_scene.instances[0].name == f"{sphere.name} in {empty.name}"
     # A ray straight down onto the instance hits the exact sphere placed by the instance.
     core = addon_module.core
     hits = core_scene.intersect(core.Rays(np.array([3.2, 0.1, 5.0]), np.array([0.0, 0.0, -1.0])))
-    expected_z = np.sqrt(1.0 - 0.2 ** 2 - 0.1 ** 2)
+    expected_z = np.sqrt(1.0 - 0.2**2 - 0.1**2)
     assert hits.hit[0] and hits.point[0] == pytest.approx([3.2, 0.1, expected_z], abs=1e-12)
     # Blender's own ray cast on the drawn mesh agrees (within the tessellation tolerance).
-    found, location, *_ = bpy.context.scene.ray_cast(bpy.context.evaluated_depsgraph_get(),
-                                                     (3.2, 0.1, 5.0), (0.0, 0.0, -1.0))
+    found, location, *_ = bpy.context.scene.ray_cast(
+        bpy.context.evaluated_depsgraph_get(), (3.2, 0.1, 5.0), (0.0, 0.0, -1.0)
+    )
     assert found and abs(location[2] - expected_z) < 2e-3
 
 
-def test_instances_disabled_for_render_are_left_out_of_a_render(bpy_module, addon_module,
-                                                                scene_module):
+def test_instances_disabled_for_render_are_left_out_of_a_render(
+    bpy_module, addon_module, scene_module
+):
     bpy = bpy_module
     sphere, empty = instanced_sphere(bpy, location=(0.0, 0.0, 0.0))
     add_camera(bpy)
@@ -102,14 +108,14 @@ def test_a_deformed_instance_keeps_its_deformation(bpy_module, addon_module, sce
     core = addon_module.core
     ray = core.Rays(np.array([3.0, -5.0, 0.5]), np.array([0.0, 1.0, 0.0]))
     hits = core_scene.intersect(ray)
-    found, location, *_ = bpy.context.scene.ray_cast(bpy.context.evaluated_depsgraph_get(),
-                                                     (3.0, -5.0, 0.5), (0.0, 1.0, 0.0))
+    found, location, *_ = bpy.context.scene.ray_cast(
+        bpy.context.evaluated_depsgraph_get(), (3.0, -5.0, 0.5), (0.0, 1.0, 0.0)
+    )
     assert hits.hit[0] and found
     assert np.linalg.norm(hits.point[0] - np.array(location)) < 5e-3
 
 
-def test_a_nan_material_colour_is_reported_and_the_default_used(bpy_module, addon_module,
-                                                                engine):
+def test_a_nan_material_colour_is_reported_and_the_default_used(bpy_module, addon_module, engine):
     """Issue 10: a NaN material colour gave NaN pixels without a warning."""
     bpy = bpy_module
     assert bpy.ops.mesh.analytic_sphere_add() == {"FINISHED"}
@@ -117,7 +123,7 @@ def test_a_nan_material_colour_is_reported_and_the_default_used(bpy_module, addo
     material = bpy.data.materials.new("Odd")
     material.diffuse_color = (float("nan"), 0.5, 0.5, 1.0)
     if bpy.app.version < (5, 0, 0):
-        material.use_nodes = False           # the viewport colour is the albedo
+        material.use_nodes = False  # the viewport colour is the albedo
     sphere.data.materials.append(material)
     add_camera(bpy)
     assert engine.viewport_albedo(sphere) == engine.DEFAULT_ALBEDO

@@ -33,8 +33,9 @@ def vertex_positions(mesh):
 
 
 def add_torus(bpy, name="Torus", location=(0.0, 0.0, 0.0)):
-    assert bpy.ops.mesh.analytic_torus_add(major_radius=MAJOR, minor_radius=START,
-                                           tolerance=TOLERANCE, location=location) == {"FINISHED"}
+    assert bpy.ops.mesh.analytic_torus_add(
+        major_radius=MAJOR, minor_radius=START, tolerance=TOLERANCE, location=location
+    ) == {"FINISHED"}
     obj = bpy.context.object
     obj.name = name
     return obj
@@ -56,8 +57,10 @@ def fcurve(obj, data_path):
     action = data.action
     if hasattr(action, "layers") and len(action.layers):
         from bpy_extras import anim_utils
+
         return anim_utils.action_get_channelbag_for_slot(action, data.action_slot).fcurves.find(
-            data_path)
+            data_path
+        )
     return action.fcurves.find(data_path)
 
 
@@ -70,8 +73,9 @@ def torus_distance(points, major, minor):
 def assert_preview_is(addon_module, obj, minor):
     """The mesh is the add-on's own tessellation of the torus (MAJOR, minor), within tolerance."""
     definition = _module(addon_module, "definition")
-    built = definition.build_preview("TORUS", {"major_radius": MAJOR, "minor_radius": minor},
-                                     TOLERANCE)
+    built = definition.build_preview(
+        "TORUS", {"major_radius": MAJOR, "minor_radius": minor}, TOLERANCE
+    )
     vertices = vertex_positions(obj.data)
     assert vertices.shape == built.mesh.vertices.shape
     # Positions are stored as float32: equal to the build up to that rounding.
@@ -104,8 +108,11 @@ def test_every_parameter_takes_a_keyframe_and_a_driver(clean_scene, addon_module
     obj = add_torus(bpy)
     props = obj.analytic_surface
     definition = _module(addon_module, "definition")
-    names = [name for name in _module(addon_module, "properties").definition_names()
-             if name not in {"family", definition.FORMULA_PARAMETERS, *definition.FORMULA_TEXTS}]
+    names = [
+        name
+        for name in _module(addon_module, "properties").definition_names()
+        if name not in {"family", definition.FORMULA_PARAMETERS, *definition.FORMULA_TEXTS}
+    ]
     for name in names:
         assert props.keyframe_insert(name, frame=1), name
         assert fcurve(obj, f"analytic_surface.{name}") is not None, name
@@ -115,8 +122,9 @@ def test_every_parameter_takes_a_keyframe_and_a_driver(clean_scene, addon_module
     assert driven.data_path == "analytic_surface.radius1"
 
 
-def test_keyframed_radius_is_interpolated_and_previewed_at_frame_11(clean_scene, addon_module,
-                                                                      animation):
+def test_keyframed_radius_is_interpolated_and_previewed_at_frame_11(
+    clean_scene, addon_module, animation
+):
     bpy = clean_scene
     obj = add_torus(bpy)
     key_minor_radius(bpy, obj)
@@ -129,8 +137,10 @@ def test_keyframed_radius_is_interpolated_and_previewed_at_frame_11(clean_scene,
     assert obj.analytic_surface.minor_radius == pytest.approx(expected, abs=1e-7)
     assert_preview_is(addon_module, obj, obj.analytic_surface.minor_radius)
     assert animation.stats.regenerated["Torus"] == 1
-    assert vertex_positions(obj.data).shape != before.shape or \
-        np.abs(vertex_positions(obj.data) - before).max() > 0.05
+    assert (
+        vertex_positions(obj.data).shape != before.shape
+        or np.abs(vertex_positions(obj.data) - before).max() > 0.05
+    )
 
 
 def test_scrubbing_regenerates_only_when_the_values_change(clean_scene, addon_module, animation):
@@ -143,23 +153,25 @@ def test_scrubbing_regenerates_only_when_the_values_change(clean_scene, addon_mo
     seen = []
     for frame in (11, 1, 11, 1, 11, 11, 25, 30):
         scene.frame_set(frame)
-        seen.append((animation.stats.regenerations, animation.stats.tessellated,
-                     animation.stats.cache_hits))
+        seen.append(
+            (animation.stats.regenerations, animation.stats.tessellated, animation.stats.cache_hits)
+        )
     assert seen == [
-        (1, 1, 0),   # 11: new values, tessellated
-        (2, 2, 0),   # 1: tessellated (the cache was cleared after the setup)
-        (3, 2, 1),   # 11 again: from the cache
-        (4, 2, 2),   # 1 again: from the cache
-        (5, 2, 3),   # 11
-        (5, 2, 3),   # 11 once more: nothing changed, nothing done
-        (6, 3, 3),   # 25: past the last key, END
-        (6, 3, 3),   # 30: a new frame, the same value: nothing done
+        (1, 1, 0),  # 11: new values, tessellated
+        (2, 2, 0),  # 1: tessellated (the cache was cleared after the setup)
+        (3, 2, 1),  # 11 again: from the cache
+        (4, 2, 2),  # 1 again: from the cache
+        (5, 2, 3),  # 11
+        (5, 2, 3),  # 11 once more: nothing changed, nothing done
+        (6, 3, 3),  # 25: past the last key, END
+        (6, 3, 3),  # 30: a new frame, the same value: nothing done
     ]
     assert_preview_is(addon_module, obj, END)
 
 
-def test_a_driver_on_a_parameter_follows_the_frame_and_its_inputs(clean_scene, addon_module,
-                                                                  animation):
+def test_a_driver_on_a_parameter_follows_the_frame_and_its_inputs(
+    clean_scene, addon_module, animation
+):
     bpy = clean_scene
     scene = bpy.context.scene
     obj = add_torus(bpy)
@@ -192,8 +204,9 @@ def test_a_driver_on_a_parameter_follows_the_frame_and_its_inputs(clean_scene, a
     assert_preview_is(addon_module, other, 0.45)
 
 
-def test_an_unanimated_object_is_never_regenerated_on_frame_change(clean_scene, addon_module,
-                                                                   animation):
+def test_an_unanimated_object_is_never_regenerated_on_frame_change(
+    clean_scene, addon_module, animation
+):
     bpy = clean_scene
     scene = bpy.context.scene
     static = add_torus(bpy, "Static", location=(4.0, 0.0, 0.0))
@@ -216,8 +229,9 @@ def test_an_unanimated_object_is_never_regenerated_on_frame_change(clean_scene, 
 
 
 @pytest.mark.parametrize("duplicate_animated", [True, False])
-def test_linked_duplicates_share_the_animated_preview(clean_scene, addon_module, animation,
-                                                      duplicate_animated):
+def test_linked_duplicates_share_the_animated_preview(
+    clean_scene, addon_module, animation, duplicate_animated
+):
     """Alt+D shares the definition: with its animation (copied by Alt+D) or without it."""
     bpy = clean_scene
     obj = add_torus(bpy)
@@ -251,8 +265,9 @@ def test_edit_mode_is_respected_on_frame_change(clean_scene, addon_module, anima
     assert np.array_equal(vertex_positions(obj.data), before)
 
 
-def test_the_camera_render_of_frames_1_11_21_sees_each_frames_radius(clean_scene, addon_module,
-                                                                       animation):
+def test_the_camera_render_of_frames_1_11_21_sees_each_frames_radius(
+    clean_scene, addon_module, animation
+):
     bpy = clean_scene
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y = 40, 30
@@ -268,15 +283,18 @@ def test_the_camera_render_of_frames_1_11_21_sees_each_frames_radius(clean_scene
     depths = {}
     for frame in (1, 11, 21):
         scene.frame_set(frame)
-        minor = obj.analytic_surface.minor_radius   # float32, as stored
+        minor = obj.analytic_surface.minor_radius  # float32, as stored
         assert minor == pytest.approx(curve.evaluate(frame), abs=1e-7)
         assert_preview_is(addon_module, obj, minor)
         assert bpy.ops.render.analytic_camera(passes={"DEPTH"}) == {"FINISHED"}
         pixels = np.empty(40 * 30 * 4, np.float32)
         bpy.data.images["Analytic Depth"].pixels.foreach_get(pixels)
-        depth = pixels.reshape(30, 40, 4)[::-1, :, 0].ravel()   # top row first, as the rays
-        rays = _module(addon_module, "analytic_scene").camera_model(
-            scene, camera, bpy.context.evaluated_depsgraph_get()).rays()
+        depth = pixels.reshape(30, 40, 4)[::-1, :, 0].ravel()  # top row first, as the rays
+        rays = (
+            _module(addon_module, "analytic_scene")
+            .camera_model(scene, camera, bpy.context.evaluated_depsgraph_get())
+            .rays()
+        )
         exact = core.Torus(major_radius=MAJOR, minor_radius=minor).intersect(rays).t
         hit = np.isfinite(exact)
         assert hit.sum() > 100
@@ -305,11 +323,12 @@ def test_a_keyed_boolean_switches_at_its_key(clean_scene, addon_module, animatio
         faces.setdefault(frame, []).append((props.caps, len(obj.data.polygons)))
     assert faces[1][0] == faces[1][1] == faces[9][0] and faces[1][0][0] is True
     assert faces[10][0][0] is False and faces[10][0][1] < faces[1][0][1]
-    assert animation.stats.regenerations == 3   # 1 (from the uncapped edit), 10, 1
+    assert animation.stats.regenerations == 3  # 1 (from the uncapped edit), 10, 1
 
 
-def test_save_and_reload_keep_the_animation_and_the_handler(clean_scene, addon_module,
-                                                            animation, tmp_path):
+def test_save_and_reload_keep_the_animation_and_the_handler(
+    clean_scene, addon_module, animation, tmp_path
+):
     bpy = clean_scene
     obj = add_torus(bpy)
     key_minor_radius(bpy, obj)
@@ -323,7 +342,9 @@ def test_save_and_reload_keep_the_animation_and_the_handler(clean_scene, addon_m
     obj = bpy.data.objects["Torus"]
     curve = fcurve(obj, "analytic_surface.minor_radius")
     assert [tuple(point.co) for point in curve.keyframe_points] == [
-        (1.0, pytest.approx(START)), (21.0, pytest.approx(END))]
+        (1.0, pytest.approx(START)),
+        (21.0, pytest.approx(END)),
+    ]
     assert_preview_is(addon_module, obj, curve.evaluate(11))
     animation.stats.reset()
     bpy.context.scene.frame_set(11)  # what the file shows is already in force
@@ -334,14 +355,15 @@ def test_save_and_reload_keep_the_animation_and_the_handler(clean_scene, addon_m
     assert os.path.isfile(path)
 
 
-def test_an_invalid_keyed_value_keeps_the_mesh_and_is_not_retried(clean_scene, addon_module,
-                                                                  animation):
+def test_an_invalid_keyed_value_keeps_the_mesh_and_is_not_retried(
+    clean_scene, addon_module, animation
+):
     bpy = clean_scene
     scene = bpy.context.scene
     obj = add_torus(bpy)
     props = obj.analytic_surface
     assert props.keyframe_insert("minor_radius", frame=1)
-    props.minor_radius = -0.1   # refused by the torus check, which names it
+    props.minor_radius = -0.1  # refused by the torus check, which names it
     assert props.status != ""
     assert props.keyframe_insert("minor_radius", frame=21)
     scene.frame_set(1)
@@ -358,8 +380,7 @@ def test_an_invalid_keyed_value_keeps_the_mesh_and_is_not_retried(clean_scene, a
     assert_preview_is(addon_module, obj, START)
 
 
-def test_a_linked_animated_object_is_never_written(clean_scene, addon_module, animation,
-                                                   tmp_path):
+def test_a_linked_animated_object_is_never_written(clean_scene, addon_module, animation, tmp_path):
     bpy = clean_scene
     obj = add_torus(bpy)
     key_minor_radius(bpy, obj)
@@ -374,14 +395,17 @@ def test_a_linked_animated_object_is_never_written(clean_scene, addon_module, an
     before = vertex_positions(linked.data)
     animation.stats.reset()
     bpy.context.scene.frame_set(11)
-    assert linked.evaluated_get(bpy.context.evaluated_depsgraph_get()).analytic_surface \
-        .minor_radius > START  # its animation runs
+    assert (
+        linked.evaluated_get(bpy.context.evaluated_depsgraph_get()).analytic_surface.minor_radius
+        > START
+    )  # its animation runs
     assert animation.stats.regenerations == 0 and animation.stats.refused == 0
     assert np.array_equal(vertex_positions(linked.data), before)
 
 
-def test_an_animation_render_shows_each_frames_preview(clean_scene, addon_module, animation,
-                                                       tmp_path):
+def test_an_animation_render_shows_each_frames_preview(
+    clean_scene, addon_module, animation, tmp_path
+):
     """Cycles renders the preview mesh: its coverage of a top view follows the keyed radius."""
     bpy = clean_scene
     scene = bpy.context.scene
@@ -417,15 +441,16 @@ def test_an_animation_render_shows_each_frames_preview(clean_scene, addon_module
         assert abs(covered - expected) < 0.06 * expected, (frame, covered, expected)
 
 
-def test_a_keyed_value_edited_by_hand_stays_until_the_frame_changes(clean_scene, addon_module,
-                                                                    animation):
+def test_a_keyed_value_edited_by_hand_stays_until_the_frame_changes(
+    clean_scene, addon_module, animation
+):
     """As in Blender: an edit of an animated field shows until the next frame change."""
     bpy = clean_scene
     obj = add_torus(bpy)
     key_minor_radius(bpy, obj)
-    obj.analytic_surface.minor_radius = 0.4   # the update callback regenerates
+    obj.analytic_surface.minor_radius = 0.4  # the update callback regenerates
     animation.stats.reset()
-    bpy.context.view_layer.update()           # a depsgraph update runs the handler
+    bpy.context.view_layer.update()  # a depsgraph update runs the handler
     assert obj.analytic_surface.minor_radius == pytest.approx(0.4)
     assert animation.stats.regenerations == 0
     assert_preview_is(addon_module, obj, 0.4)
@@ -433,8 +458,9 @@ def test_a_keyed_value_edited_by_hand_stays_until_the_frame_changes(clean_scene,
     assert_preview_is(addon_module, obj, fcurve(obj, "analytic_surface.minor_radius").evaluate(11))
 
 
-def test_writes_during_an_unlocked_render_in_a_window_are_refused(clean_scene, addon_module,
-                                                                  animation, monkeypatch, capsys):
+def test_writes_during_an_unlocked_render_in_a_window_are_refused(
+    clean_scene, addon_module, animation, monkeypatch, capsys
+):
     bpy = clean_scene
     scene = bpy.context.scene
     scene.render.use_lock_interface = False
@@ -464,8 +490,9 @@ def test_writes_during_an_unlocked_render_in_a_window_are_refused(clean_scene, a
 WHOLE_CUTS = {"sweep_angle": 2.0 * np.pi, "height_range": (0.0, 1.0)}
 
 
-def test_the_cache_keeps_within_its_budget_dropping_the_oldest(clean_scene, addon_module,
-                                                               animation, monkeypatch):
+def test_the_cache_keeps_within_its_budget_dropping_the_oldest(
+    clean_scene, addon_module, animation, monkeypatch
+):
     def values(minor):
         # With the Torus's cuts at "whole" (issue 13 added them to its parameters).
         return {"major_radius": MAJOR, "minor_radius": minor, **WHOLE_CUTS}
@@ -474,31 +501,42 @@ def test_the_cache_keeps_within_its_budget_dropping_the_oldest(clean_scene, addo
     animation.clear_cache()
     animation.stats.reset()
     monkeypatch.setattr(animation, "CACHE_BYTES", int(2.5 * one))
-    for minor in (0.2, 0.21, 0.22):           # the same face count: the same size each
+    for minor in (0.2, 0.21, 0.22):  # the same face count: the same size each
         animation.cached_build("TORUS", values(minor), TOLERANCE)
     assert animation.stats.tessellated == 3 and len(animation._cache) == 2
     assert animation._cache_bytes <= animation.CACHE_BYTES
     animation.cached_build("TORUS", values(0.22), TOLERANCE)  # kept
-    animation.cached_build("TORUS", values(0.2), TOLERANCE)   # dropped first: built again
+    animation.cached_build("TORUS", values(0.2), TOLERANCE)  # dropped first: built again
     assert (animation.stats.tessellated, animation.stats.cache_hits) == (4, 1)
     with pytest.raises(ValueError, match="minor_radius"):
         animation.cached_build("TORUS", values(-1.0), TOLERANCE)
     assert animation.stats.tessellated == 4 and len(animation._cache) == 2
 
 
-def test_definition_keys_compare_equal_for_equal_definitions_nan_included(addon_module,
-                                                                          animation):
+def test_definition_keys_compare_equal_for_equal_definitions_nan_included(addon_module, animation):
     """NaN ≠ NaN: a refused NaN definition must still match its key, or it is retried each frame
     (Blender's drivers give 0 for NaN, so a NaN comes only from a stored value)."""
     nan = float("nan")
-    key = animation.definition_key("TORUS", {"major_radius": 1.0, "minor_radius": nan,
-                                             **WHOLE_CUTS}, nan)
-    assert key == animation.definition_key("TORUS", {"major_radius": 1.0, "minor_radius": nan,
-                                                     **WHOLE_CUTS}, nan)
-    assert key != animation.definition_key("TORUS", {"major_radius": 1.0, "minor_radius": 0.5,
-                                                     **WHOLE_CUTS}, nan)
-    vector = animation.definition_key("QUADRIC", dict(
-        quadric_kind="ELLIPSOID", semi_axes=(1.0, nan, 2.0), quadric_diagonal=(1.0, 1.0, 1.0),
-        quadric_off_diagonal=(0.0, 0.0, 0.0), quadric_linear=(0.0, 0.0, 0.0),
-        quadric_constant=-1.0, clip_box=(1.0, 1.0, 1.0)), 1e-3)
+    key = animation.definition_key(
+        "TORUS", {"major_radius": 1.0, "minor_radius": nan, **WHOLE_CUTS}, nan
+    )
+    assert key == animation.definition_key(
+        "TORUS", {"major_radius": 1.0, "minor_radius": nan, **WHOLE_CUTS}, nan
+    )
+    assert key != animation.definition_key(
+        "TORUS", {"major_radius": 1.0, "minor_radius": 0.5, **WHOLE_CUTS}, nan
+    )
+    vector = animation.definition_key(
+        "QUADRIC",
+        dict(
+            quadric_kind="ELLIPSOID",
+            semi_axes=(1.0, nan, 2.0),
+            quadric_diagonal=(1.0, 1.0, 1.0),
+            quadric_off_diagonal=(0.0, 0.0, 0.0),
+            quadric_linear=(0.0, 0.0, 0.0),
+            quadric_constant=-1.0,
+            clip_box=(1.0, 1.0, 1.0),
+        ),
+        1e-3,
+    )
     assert vector[1][1] == ("semi_axes", (1.0, "nan", 2.0))

@@ -62,8 +62,10 @@ def lens(bpy):
 def core_of(bpy):
     """The core shipped in the installed zip."""
     import sys
-    return next(module for name, module in sys.modules.items()
-                if name.endswith("analytic_surfaces.core"))
+
+    return next(
+        module for name, module in sys.modules.items() if name.endswith("analytic_surfaces.core")
+    )
 
 
 def first_hit(bpy, scene_module, origin, direction, for_render=False):
@@ -98,7 +100,7 @@ def test_lens_is_exact_and_its_preview_within_tolerance(bpy_module, boolean, sce
         assert operand.matrix_world.translation.x == pytest.approx(x, abs=1e-6)
     # Exact: from +X the lens is entered on the left sphere's surface, at x = −0.55 + 1.
     name, t = first_hit(bpy, scene_module, (5.0, 0.0, 0.0), (-1.0, 0.0, 0.0))
-    x_left = left.matrix_world.translation.x        # −0.55 as stored (float32)
+    x_left = left.matrix_world.translation.x  # −0.55 as stored (float32)
     assert name == obj.name and t == pytest.approx(5.0 - (x_left + 1.0), abs=1e-12)
     # Beside the lens (inside one sphere only) nothing is hit: the operands are not in the pick.
     name, _ = first_hit(bpy, scene_module, (1.2, 0.0, 5.0), (0.0, 0.0, -1.0))
@@ -106,7 +108,8 @@ def test_lens_is_exact_and_its_preview_within_tolerance(bpy_module, boolean, sce
 
 
 def test_difference_drills_a_hole_and_the_render_scene_holds_the_boolean(
-        bpy_module, addon_module, boolean, scene_module):
+    bpy_module, addon_module, boolean, scene_module
+):
     bpy = bpy_module
     ball = add_sphere(bpy, (0.0, 0.0, 0.0), name="Ball")
     drill = add_cylinder(bpy, (0.0, 0.0, 0.0))
@@ -133,14 +136,14 @@ def test_an_operand_edit_and_move_update_the_result(bpy_module, boolean):
     obj, right, left = lens(bpy)
     before = obj.analytic_boolean.get(boolean.BUILT_KEY)
     vertices_before = len(obj.data.vertices)
-    right.analytic_surface.radius = 1.2          # an edit of an operand's definition
-    bpy.context.view_layer.update()              # the depsgraph handler follows it
+    right.analytic_surface.radius = 1.2  # an edit of an operand's definition
+    bpy.context.view_layer.update()  # the depsgraph handler follows it
     assert obj.analytic_boolean.get(boolean.BUILT_KEY) != before
     assert not boolean.stale(obj, bpy.context.evaluated_depsgraph_get())
     far = max(v.co.x for v in obj.data.vertices) + obj.location.x
-    assert far == pytest.approx(-0.55 + 1.0, abs=2e-2)   # still bounded by the left sphere
+    assert far == pytest.approx(-0.55 + 1.0, abs=2e-2)  # still bounded by the left sphere
     near = min(v.co.x for v in obj.data.vertices) + obj.location.x
-    assert near == pytest.approx(0.55 - 1.2, abs=2e-2)   # the larger right sphere reaches further
+    assert near == pytest.approx(0.55 - 1.2, abs=2e-2)  # the larger right sphere reaches further
     assert len(obj.data.vertices) != vertices_before
     # Moving the Boolean moves its parented operands with it: the local preview is unchanged.
     key = obj.analytic_boolean.get(boolean.BUILT_KEY)
@@ -177,8 +180,8 @@ def test_booleans_nest_and_cycles_are_refused(bpy_module, boolean, scene_module)
     mesh_before = [v.co[:] for v in inner.data.vertices]
     props.operand = outer
     assert "cannot contain itself" in props.status and outer.name in props.status
-    assert [v.co[:] for v in inner.data.vertices] == mesh_before    # the old mesh stays
-    bpy.context.view_layer.update()                                  # handlers do not loop
+    assert [v.co[:] for v in inner.data.vertices] == mesh_before  # the old mesh stays
+    bpy.context.view_layer.update()  # handlers do not loop
 
 
 def test_open_surfaces_and_plain_meshes_are_refused_and_nothing_is_left(bpy_module):
@@ -210,8 +213,9 @@ def test_a_collection_operand_and_the_normal_check(bpy_module, addon_module, boo
     assert props.operand_type == "COLLECTION" and set(props.collection.objects) == set(bites)
     assert not props.status and props[boolean.OPEN_EDGES_KEY] == 0
     check = importlib.import_module(addon_module.__name__ + ".addon.normal_check")
-    result = check.check_object(obj, bpy.context.evaluated_depsgraph_get(), bpy.context.scene,
-                                samples=100)
+    result = check.check_object(
+        obj, bpy.context.evaluated_depsgraph_get(), bpy.context.scene, samples=100
+    )
     assert not result.error and not result.mismatch, result.lines()
     assert result.methods["mesh"].count > 50
 
@@ -249,7 +253,7 @@ def test_f12_with_the_analytic_engine_renders_the_hole(bpy_module, addon_module,
     scene = bpy.context.scene
     camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
     scene.collection.objects.link(camera)
-    camera.location = (0.0, 0.0, 6.0)               # looking down −Z, the drill's axis
+    camera.location = (0.0, 0.0, 6.0)  # looking down −Z, the drill's axis
     camera.data.type, camera.data.ortho_scale = "ORTHO", 2.5
     scene.camera = camera
     scene.render.engine = "ANALYTIC"
@@ -270,21 +274,22 @@ def test_f12_with_the_analytic_engine_renders_the_hole(bpy_module, addon_module,
     bpy.ops.render.render()
     depth = np.full((33, 33), np.nan, np.float32)
     for x, y, values in bands:
-        depth[y:y + values.shape[0], x:x + values.shape[1]] = values
+        depth[y : y + values.shape[0], x : x + values.shape[1]] = values
     assert not np.isnan(depth).any()
-    pixel = 2.5 / 33                                 # pixel centres at (i − 16) · pixel
-    assert depth[16, 16] == 1e10                     # the hole: nothing, not the drill
-    for i in (16 + 6, 16 - 6, 16 + 10):              # on the ring, 0.45 .. 0.76 from the axis
+    pixel = 2.5 / 33  # pixel centres at (i − 16) · pixel
+    assert depth[16, 16] == 1e10  # the hole: nothing, not the drill
+    for i in (16 + 6, 16 - 6, 16 + 10):  # on the ring, 0.45 .. 0.76 from the axis
         x = (i - 16) * pixel
         assert depth[16, i] == pytest.approx(6.0 - math.sqrt(1.0 - x * x), abs=1e-5)
-    assert depth[0, 0] == 1e10                        # outside the ball
+    assert depth[0, 0] == 1e10  # outside the ball
 
 
 def draw_boolean_panel(bpy, obj):
     log = []
     bpy.types.OBJECT_PT_analytic_boolean.draw(
         SimpleNamespace(layout=Layout(log)),
-        SimpleNamespace(object=obj, region=None, scene=bpy.context.scene))
+        SimpleNamespace(object=obj, region=None, scene=bpy.context.scene),
+    )
     return log
 
 
@@ -299,14 +304,13 @@ def test_the_panel_shows_fields_figures_and_the_reason_of_a_refusal(bpy_module, 
     labels = [entry[1] for entry in log if entry[0] == "label"]
     assert any(text.startswith("Deviation") and "within" in text for text in labels), labels
     assert "Watertight (every edge on two faces)" in labels and not error_labels(log)
-    obj.analytic_boolean.operand_type = "COLLECTION"      # no collection chosen: refused
+    obj.analytic_boolean.operand_type = "COLLECTION"  # no collection chosen: refused
     log = draw_boolean_panel(bpy, obj)
     assert "collection" in [entry[1] for entry in log if entry[0] == "prop"]
     assert any("choose a base" in text.lower() for text in error_labels(log)), log
 
 
-def test_a_deformed_operand_is_exact_but_not_meshed_and_says_so(bpy_module, boolean,
-                                                                 scene_module):
+def test_a_deformed_operand_is_exact_but_not_meshed_and_says_so(bpy_module, boolean, scene_module):
     bpy = bpy_module
     obj, right, left = lens(bpy)
     faces = obj.analytic_boolean.face_count
@@ -341,16 +345,16 @@ def test_a_keyframed_operand_moves_the_result_on_frame_change(bpy_module, boolea
 
 
 def test_a_file_with_a_cycle_and_a_non_analytic_operand_opens_and_says_why(
-        bpy_module, boolean, tmp_path):
+    bpy_module, boolean, tmp_path
+):
     """Fields set behind the pointers' polls (a script, a damaged file): nothing raises on save,
     load, depsgraph updates or panel drawing; each Boolean names what is wrong."""
     bpy = bpy_module
     first, right, left = lens(bpy)
-    second = make(bpy, [first, add_cylinder(bpy, (0.0, 0.0, 0.0), radius=0.1)], first,
-                  "DIFFERENCE")
+    second = make(bpy, [first, add_cylinder(bpy, (0.0, 0.0, 0.0), radius=0.1)], first, "DIFFERENCE")
     empty = bpy.data.objects.new("Empty", None)
     bpy.context.collection.objects.link(empty)
-    first.analytic_boolean.operand = second            # first → second → first
+    first.analytic_boolean.operand = second  # first → second → first
     names = first.name, second.name
     path = str(tmp_path / "hostile.blend")
     bpy.ops.wm.save_as_mainfile(filepath=path)

@@ -22,16 +22,22 @@ SCRIPT = os.path.join(REPO, "scripts", "check_normals.py")
 
 
 def _run(*args):
-    completed = subprocess.run([sys.executable, SCRIPT] + [str(a) for a in args], cwd=REPO,
-                               capture_output=True, text=True, timeout=300)
+    completed = subprocess.run(
+        [sys.executable, SCRIPT] + [str(a) for a in args],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     return completed.returncode, completed.stdout + completed.stderr
 
 
 def _save(bpy, path, kind):
     """Build the case's scene with the Add operators and save it; returns the object names."""
     if kind == "clean":
-        bpy.ops.mesh.analytic_sphere_add(radius=1.0, location=(0.5, -1.0, 2.0),
-                                         rotation=(0.3, 0.2, 0.1))
+        bpy.ops.mesh.analytic_sphere_add(
+            radius=1.0, location=(0.5, -1.0, 2.0), rotation=(0.3, 0.2, 0.1)
+        )
         bpy.context.object.scale = (2.0, 2.0, 2.0)
         bpy.ops.mesh.analytic_torus_add(major_radius=1.0, minor_radius=0.3, location=(4, 0, 0))
     elif kind == "non_uniform":
@@ -52,9 +58,10 @@ def _save(bpy, path, kind):
 def test_script_verdicts(bpy_module, extension_zip, blender_version, tmp_path, kind):
     path = tmp_path / (kind + ".blend")
     names = _save(bpy_module, path, kind)
-    float_normals = blender_version >= (4, 5, 0)   # Blender stores float custom normals
-    expected_flag = {"clean": False, "non_uniform": not float_normals,
-                     "twisted": float_normals}[kind]
+    float_normals = blender_version >= (4, 5, 0)  # Blender stores float custom normals
+    expected_flag = {"clean": False, "non_uniform": not float_normals, "twisted": float_normals}[
+        kind
+    ]
     code, output = _run(path, "--all", "--zip", extension_zip, "--samples", 120)
     print(output)
     assert code == (1 if expected_flag else 0), output
@@ -75,7 +82,7 @@ def test_selected_objects_only_unless_all(bpy_module, extension_zip, tmp_path):
     bpy.ops.mesh.analytic_sphere_add(radius=1.0, location=(-3, 0, 0))
     flagged_on_4_2 = bpy.context.object
     flagged_on_4_2.scale = (3.0, 1.0, 0.5)
-    bpy.ops.mesh.analytic_torus_add(location=(3, 0, 0))   # the active, selected one
+    bpy.ops.mesh.analytic_torus_add(location=(3, 0, 0))  # the active, selected one
     flagged_on_4_2.select_set(False)
     path = tmp_path / "selection.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(path), check_existing=False)

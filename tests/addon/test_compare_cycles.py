@@ -21,10 +21,12 @@ SCRIPT = os.path.join(os.path.dirname(__file__), "..", "..", "scripts", "compare
 
 def _tiny_scene(bpy):
     from mathutils import Vector
+
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y = WIDTH, HEIGHT
-    bpy.ops.mesh.analytic_torus_add(major_radius=1.0, minor_radius=0.35, location=(-0.6, 0, 0),
-                                    rotation=(0.5, 0.0, 0.0))
+    bpy.ops.mesh.analytic_torus_add(
+        major_radius=1.0, minor_radius=0.35, location=(-0.6, 0, 0), rotation=(0.5, 0.0, 0.0)
+    )
     bpy.ops.mesh.analytic_sphere_add(radius=0.7, location=(1.4, 0.6, 0.2))
     camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
     scene.collection.objects.link(camera)
@@ -46,10 +48,12 @@ def _own_counts(bpy, addon_module, folder):
     frame = engine.prepare(bpy.context.evaluated_depsgraph_get(), passes=["index"])
     objects = frame.objects
     index = addon_module.core.render.render(frame.plan).passes["index"]
-    colour = reference.cycles_image(bpy, bpy.context.scene, objects, "color",
-                                    os.path.join(folder, "own.exr"))
-    cycles = np.where(colour[..., 3] > 0.5,
-                      np.rint(colour[..., 0] * reference.INDEX_LEVELS).astype(int) - 1, -1)
+    colour = reference.cycles_image(
+        bpy, bpy.context.scene, objects, "color", os.path.join(folder, "own.exr")
+    )
+    cycles = np.where(
+        colour[..., 3] > 0.5, np.rint(colour[..., 0] * reference.INDEX_LEVELS).astype(int) - 1, -1
+    )
     mismatch = cycles != index
     # A pixel is at a silhouette when one of its 4 neighbours shows something else.
     edge = np.zeros_like(mismatch)
@@ -57,23 +61,42 @@ def _own_counts(bpy, addon_module, folder):
     edge[:, 1:] |= index[:, 1:] != index[:, :-1]
     edge[:-1] |= index[:-1] != index[1:]
     edge[1:] |= index[1:] != index[:-1]
-    return dict(mismatches=int(mismatch.sum()), at_silhouette=int((mismatch & edge).sum()),
-                off_silhouette=int((mismatch & ~edge).sum()), covered=int((index >= 0).sum()))
+    return dict(
+        mismatches=int(mismatch.sum()),
+        at_silhouette=int((mismatch & edge).sum()),
+        off_silhouette=int((mismatch & ~edge).sum()),
+        covered=int((index >= 0).sum()),
+    )
 
 
-def test_compare_cycles_writes_difference_images_and_counts(clean_scene, addon_module,
-                                                            extension_zip, tmp_path):
+def test_compare_cycles_writes_difference_images_and_counts(
+    clean_scene, addon_module, extension_zip, tmp_path
+):
     bpy = clean_scene
     _tiny_scene(bpy)
     blend = str(tmp_path / "tiny.blend")
     bpy.ops.wm.save_as_mainfile(filepath=blend, copy=True)
     out = tmp_path / "out"
-    done = subprocess.run([sys.executable, SCRIPT, blend, "--out", str(out), "--tolerance",
-                           str(TOLERANCE), "--zip", extension_zip],
-                          capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [
+            sys.executable,
+            SCRIPT,
+            blend,
+            "--out",
+            str(out),
+            "--tolerance",
+            str(TOLERANCE),
+            "--zip",
+            extension_zip,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stdout + done.stderr
     assert {"coverage_diff.png", "depth_diff.png", "compare.md", "compare.json"} <= set(
-        os.listdir(out))
+        os.listdir(out)
+    )
 
     # The pictures are PNGs Blender reads, of the render's size.
     for name in ("coverage_diff.png", "depth_diff.png"):
@@ -89,7 +112,7 @@ def test_compare_cycles_writes_difference_images_and_counts(clean_scene, addon_m
     for key in ("mismatches", "at_silhouette", "off_silhouette"):
         assert row[key] == own[key], (key, row, own)
     assert row["covered_analytic"] == own["covered"]
-    assert own["off_silhouette"] == 0, own                      # mismatches only at silhouettes
+    assert own["off_silhouette"] == 0, own  # mismatches only at silhouettes
     assert own["mismatches"] <= 0.02 * own["covered"]
     assert row["compared"] > 0 and row["depth_max"] < 1e-2 and row["normal_median_deg"] < 3.0
 
@@ -97,8 +120,12 @@ def test_compare_cycles_writes_difference_images_and_counts(clean_scene, addon_m
     text = (out / "compare.md").read_text()
     cells = [line for line in text.splitlines() if line.startswith("| tolerance")][0]
     numbers = [cell.strip() for cell in cells.strip("|").split("|")]
-    assert numbers[1:5] == [str(WIDTH * HEIGHT), str(own["mismatches"]),
-                            str(own["at_silhouette"]), str(own["off_silhouette"])], cells
+    assert numbers[1:5] == [
+        str(WIDTH * HEIGHT),
+        str(own["mismatches"]),
+        str(own["at_silhouette"]),
+        str(own["off_silhouette"]),
+    ], cells
 
     # The coverage picture colours exactly the mismatching pixels (not grey, not black).
     pixels = addon_module.core.render.images.read_png(str(out / "coverage_diff.png"))[..., :3]

@@ -35,9 +35,14 @@ BLENDER_42_SCALED_NORMAL_MEDIAN_DEG = 10.0
 def demo(extension_zip, tmp_path_factory):
     """(completed process, output folder) of one demo run on the session's zip."""
     out = str(tmp_path_factory.mktemp("demo"))
-    proc = subprocess.run([sys.executable, DEMO, "--zip", extension_zip, "--out", out], cwd=REPO,
-                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                          text=True, timeout=TIMEOUT_S)
+    proc = subprocess.run(
+        [sys.executable, DEMO, "--zip", extension_zip, "--out", out],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        timeout=TIMEOUT_S,
+    )
     return proc, out
 
 
@@ -57,9 +62,14 @@ def expected_families(addon_module):
     column. (The demo adds the implicit primitives; the parametric and formula families and the
     solids of issue 13 are not in it yet.)"""
     definition = addon_module.addon.definition
-    families = [identifier.title() for identifier, family in definition.FAMILIES.items()
-                if identifier != "QUADRIC" and not family.parametric and not family.formula
-                and identifier not in definition.SOLID_FAMILIES]
+    families = [
+        identifier.title()
+        for identifier, family in definition.FAMILIES.items()
+        if identifier != "QUADRIC"
+        and not family.parametric
+        and not family.formula
+        and identifier not in definition.SOLID_FAMILIES
+    ]
     return families + ["Quadric " + kind for kind in addon_module.core.QUADRIC_KINDS]
 
 
@@ -97,9 +107,11 @@ def test_report_lists_every_primitive_with_core_hits(report, addon_module, blend
     assert "rays per second" in markdown
     # The JSON holds the same numbers as the table.
     assert {row["name"]: str(row["core_hits"]) for row in data["objects"]} == {
-        name: cells[3] for name, cells in rows.items()}
-    assert any(row["scale"] != [1.0, 1.0, 1.0] and len(set(row["scale"])) > 1
-               for row in data["objects"]), "no object with non-uniform scale"
+        name: cells[3] for name, cells in rows.items()
+    }
+    assert any(
+        row["scale"] != [1.0, 1.0, 1.0] and len(set(row["scale"])) > 1 for row in data["objects"]
+    ), "no object with non-uniform scale"
 
 
 def test_core_and_blender_agree_on_hits_except_at_edges(report):
@@ -134,8 +146,9 @@ def test_hit_points_normals_and_error_bounds(report, blender_version):
             assert row["normal_angle_median_deg"] > BLENDER_42_SCALED_NORMAL_MEDIAN_DEG, name
         else:
             assert row["normal_angle_max_off_edges_deg"] <= FACE_NORMAL_BOUND_DEG, name
-            assert math.isclose(row["normal_angle_median_deg"],
-                                row["face_normal_angle_median_deg"], abs_tol=1e-3), name
+            assert math.isclose(
+                row["normal_angle_median_deg"], row["face_normal_angle_median_deg"], abs_tol=1e-3
+            ), name
 
 
 def test_normals_png_shows_the_core_hits(report, demo, bpy_module):
@@ -197,10 +210,15 @@ def test_demo_blend_holds_the_definitions(report, demo):
     _, out = demo
     env = dict(os.environ)
     env["BLENDER_USER_RESOURCES"] = os.path.join(out, "blender_user")  # where the demo installed
-    proc = subprocess.run([sys.executable, "-c", _READ_BLEND, MODULE,
-                           os.path.join(out, "demo.blend")], cwd=REPO, env=env,
-                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                          text=True, timeout=TIMEOUT_S)
+    proc = subprocess.run(
+        [sys.executable, "-c", _READ_BLEND, MODULE, os.path.join(out, "demo.blend")],
+        cwd=REPO,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        timeout=TIMEOUT_S,
+    )
     assert proc.returncode == 0, proc.stdout
     result = json.loads(proc.stdout.split("RESULT ", 1)[1].splitlines()[0])
     assert result["camera"] == "Camera"
@@ -215,9 +233,14 @@ def test_demo_blend_holds_the_definitions(report, demo):
 
 def test_demo_fails_clearly_without_a_zip(tmp_path):
     missing = str(tmp_path / "missing.zip")
-    proc = subprocess.run([sys.executable, DEMO, "--zip", missing, "--out", str(tmp_path / "out")],
-                          cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                          text=True, timeout=TIMEOUT_S)
+    proc = subprocess.run(
+        [sys.executable, DEMO, "--zip", missing, "--out", str(tmp_path / "out")],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        timeout=TIMEOUT_S,
+    )
     assert proc.returncode == 1
     assert "demo.py: error: no extension zip at " + missing in proc.stdout
 

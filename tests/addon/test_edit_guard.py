@@ -45,8 +45,10 @@ def test_edit_mode_is_left_and_edits_are_undone(bpy_module, guard):
     # The preview is the definition again: what pick and render use is what is on screen.
     np.testing.assert_allclose(radii(obj.data), 1.0, rtol=1e-6)
     assert len(obj.data.polygons) == faces and obj.analytic_surface.status == ""
-    assert "edited through its parameters, not as a mesh: Edit Mode was left" in \
-        obj.analytic_surface["_note"]
+    assert (
+        "edited through its parameters, not as a mesh: Edit Mode was left"
+        in obj.analytic_surface["_note"]
+    )
     assert "Object > Convert > Analytic Surface to Mesh" in obj.analytic_surface["_note"]
 
 

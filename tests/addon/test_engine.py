@@ -14,13 +14,19 @@ import types
 import numpy as np
 import pytest
 
-PASS_TOGGLES = ("use_pass_combined", "use_pass_z", "use_pass_normal", "use_pass_object_index",
-                "use_pass_uv")
+PASS_TOGGLES = (
+    "use_pass_combined",
+    "use_pass_z",
+    "use_pass_normal",
+    "use_pass_object_index",
+    "use_pass_uv",
+)
 
 
 def add_camera(bpy, location=(0.0, -7.0, 3.0)):
     """A camera at ``location`` looking at the origin, made the scene camera."""
     from mathutils import Vector
+
     camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
     bpy.context.scene.collection.objects.link(camera)
     camera.location = location
@@ -45,7 +51,7 @@ class Captured:
     """The Render Result's passes as the engine wrote them, assembled per frame."""
 
     def __init__(self):
-        self.bands = []        # (frame, x, y, w, h, {pass name: (h, w, channels) bottom row first})
+        self.bands = []  # (frame, x, y, w, h, {pass name: (h, w, channels) bottom row first})
 
     def frames(self):
         return sorted({band[0] for band in self.bands})
@@ -58,7 +64,7 @@ class Captured:
         channels = bands[0][5][name].shape[2]
         image = np.full((height, width, channels), np.nan, np.float32)
         for _, x, y, w, h, passes in bands:
-            image[y:y + h, x:x + w] = passes[name]
+            image[y : y + h, x : x + w] = passes[name]
         return image[::-1]
 
 
@@ -87,11 +93,13 @@ def build_scene(bpy, width=64, height=70):
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y = width, height
     scene.render.resolution_percentage = 100
-    bpy.ops.mesh.analytic_torus_add(major_radius=1.0, minor_radius=0.35, location=(-0.6, 0, 0),
-                                    rotation=(0.5, 0.0, 0.0))
+    bpy.ops.mesh.analytic_torus_add(
+        major_radius=1.0, minor_radius=0.35, location=(-0.6, 0, 0), rotation=(0.5, 0.0, 0.0)
+    )
     bpy.ops.mesh.analytic_sphere_add(radius=0.7, location=(1.4, 0.6, 0.2))
-    bpy.ops.mesh.analytic_cylinder_add(radius=0.4, depth=1.2, location=(0.4, -1.2, -0.3),
-                                       rotation=(0.0, 1.2, 0.3))
+    bpy.ops.mesh.analytic_cylinder_add(
+        radius=0.4, depth=1.2, location=(0.4, -1.2, -0.3), rotation=(0.0, 1.2, 0.3)
+    )
     objects = [obj for obj in scene.objects if obj.type == "MESH"]
     for index, obj in enumerate(objects, start=1):
         obj.pass_index = index
@@ -116,8 +124,9 @@ def set_passes(view_layer, **toggles):
 def core_reference(bpy, addon_module, passes):
     """The engine's plan of the same scene (the viewport's depsgraph, ``passes`` given), traced
     by the core directly: no Render Result, no bands."""
-    frame = _module(addon_module, "engine").prepare(bpy.context.evaluated_depsgraph_get(),
-                                                     passes=passes)
+    frame = _module(addon_module, "engine").prepare(
+        bpy.context.evaluated_depsgraph_get(), passes=passes
+    )
     result = addon_module.core.render.Render(frame.plan, 1).run()
     return result, frame.objects
 
@@ -125,19 +134,23 @@ def core_reference(bpy, addon_module, passes):
 # -- registration ------------------------------------------------------------------------------
 def _engines(bpy):
     """bl_idname → bl_label of the registered Python render engines (Render Engine's list)."""
-    return {cls.bl_idname: cls.bl_label for cls in bpy.types.RenderEngine.__subclasses__()
-            if getattr(cls, "is_registered", False) and hasattr(cls, "bl_idname")}
+    return {
+        cls.bl_idname: cls.bl_label
+        for cls in bpy.types.RenderEngine.__subclasses__()
+        if getattr(cls, "is_registered", False) and hasattr(cls, "bl_idname")
+    }
 
 
 def test_engine_is_registered_and_listed(clean_scene, addon_module, engine):
     bpy = clean_scene
     assert _engines(bpy).get("ANALYTIC") == "Analytic"
     scene = bpy.context.scene
-    scene.render.engine = "ANALYTIC"           # a TypeError unless Blender lists it
+    scene.render.engine = "ANALYTIC"  # a TypeError unless Blender lists it
     assert scene.render.engine == "ANALYTIC"
     assert engine.AnalyticRenderEngine.bl_use_preview is False
     assert hasattr(bpy.types, "VIEWLAYER_PT_analytic_passes")
     import addon_utils
+
     try:
         addon_utils.disable(addon_module.__name__, default_set=True)
         assert "ANALYTIC" not in _engines(bpy)
@@ -156,26 +169,26 @@ def test_enabled_passes_are_registered_for_the_compositor(clean_scene, engine):
     scene.render.engine = "ANALYTIC"
     view_layer = bpy.context.view_layer
     set_passes(view_layer, use_pass_combined=True, use_pass_z=True, use_pass_uv=True)
-    if hasattr(scene, "compositing_node_group"):            # Blender 5
+    if hasattr(scene, "compositing_node_group"):  # Blender 5
         tree = bpy.data.node_groups.new("Compositor", "CompositorNodeTree")
         scene.compositing_node_group = tree
-    else:                                                    # Blender 4.2
+    else:  # Blender 4.2
         scene.use_nodes = True
         tree = scene.node_tree
     node = tree.nodes.new("CompositorNodeRLayers")
     view_layer.update_render_passes()
     shown = {socket.name for socket in node.outputs if socket.enabled}
     assert {"Depth", "UV"} <= shown and "Normal" not in shown and "IndexOB" not in shown
-    set_passes(view_layer, use_pass_combined=True, use_pass_normal=True,
-               use_pass_object_index=True)
+    set_passes(view_layer, use_pass_combined=True, use_pass_normal=True, use_pass_object_index=True)
     view_layer.update_render_passes()
     shown = {socket.name for socket in node.outputs if socket.enabled}
     assert {"Normal", "IndexOB"} <= shown and "Depth" not in shown and "UV" not in shown
 
 
 # -- a full render -------------------------------------------------------------------------------
-def test_render_writes_combined_and_every_enabled_pass_like_the_core(clean_scene, addon_module,
-                                                                     engine, capture, tmp_path):
+def test_render_writes_combined_and_every_enabled_pass_like_the_core(
+    clean_scene, addon_module, engine, capture, tmp_path
+):
     bpy = clean_scene
     objects = build_scene(bpy)
     scene = bpy.context.scene
@@ -191,15 +204,16 @@ def test_render_writes_combined_and_every_enabled_pass_like_the_core(clean_scene
     for name, count in channels.items():
         image = capture.image(name)
         assert image.shape == (height, width, count), name
-        assert np.isfinite(image).all(), name   # every pixel written
+        assert np.isfinite(image).all(), name  # every pixel written
 
-    reference, built = core_reference(bpy, addon_module, ["depth", "normal", "index", "uv",
-                                                          "shaded"])
+    reference, built = core_reference(
+        bpy, addon_module, ["depth", "normal", "index", "uv", "shaded"]
+    )
     passes = reference.passes
     hit = np.isfinite(passes["depth"])
     assert 500 < hit.sum() < width * height - 500
     depth = capture.image("Depth")[..., 0]
-    assert np.array_equal(depth < 1e9, hit)           # coverage, pixel for pixel
+    assert np.array_equal(depth < 1e9, hit)  # coverage, pixel for pixel
     assert np.all(depth[~hit] == 1e10)
     assert np.abs(depth[hit] - passes["depth"][hit]).max() <= 1e-6 * passes["depth"][hit].max()
     by_name = {obj.name: obj.pass_index for obj in objects}
@@ -231,9 +245,9 @@ def test_render_writes_combined_and_every_enabled_pass_like_the_core(clean_scene
     assert np.abs(pixels.reshape(height, width, 4)[::-1] - combined).max() < 2e-3  # half float
 
 
-def test_transparent_film_has_coverage_alpha_and_hidden_objects_stay_out(clean_scene,
-                                                                         addon_module, engine,
-                                                                         capture):
+def test_transparent_film_has_coverage_alpha_and_hidden_objects_stay_out(
+    clean_scene, addon_module, engine, capture
+):
     bpy = clean_scene
     objects = build_scene(bpy, 40, 30)
     hidden = objects[1]
@@ -262,7 +276,7 @@ def test_transparent_film_has_coverage_alpha_and_hidden_objects_stay_out(clean_s
     ).passes["index"]
     assert np.all(alpha[kept[index]] == 1.0)
     assert np.all(combined[~hit] == 0.0)
-    assert (alpha[hit] == 0.0).sum() > 0       # the hidden object's pixels show what is behind
+    assert (alpha[hit] == 0.0).sum() > 0  # the hidden object's pixels show what is behind
 
 
 def test_only_the_enabled_passes_are_computed(clean_scene, addon_module, engine, capture):
@@ -280,7 +294,7 @@ def test_only_the_enabled_passes_are_computed(clean_scene, addon_module, engine,
     assert stats["geometry_evaluations"] == 0 and stats["shadow_rays"] == 0
     assert "no shading: no shadow rays, lights ignored" in report["plan"]
     assert "geometry (normal, uv, error) at hits: no (depth/index need only t)" in report["plan"]
-    assert set(capture.bands[0][5]) == {"Combined", "Depth"}   # Blender always has Combined
+    assert set(capture.bands[0][5]) == {"Combined", "Depth"}  # Blender always has Combined
 
     set_passes(view_layer, use_pass_combined=True, use_pass_object_index=True)
     bpy.ops.render.render()
@@ -290,7 +304,7 @@ def test_only_the_enabled_passes_are_computed(clean_scene, addon_module, engine,
     assert "normal" not in report["plan"][4] and "uv" not in report["plan"][4]
     assert set(capture.bands[-1][5]) == {"Combined", "IndexOB"}
 
-    set_passes(view_layer)             # every pass off: nothing is traced, nothing written
+    set_passes(view_layer)  # every pass off: nothing is traced, nothing written
     bands = len(capture.bands)
     bpy.ops.render.render()
     report = engine.last_report()
@@ -315,8 +329,9 @@ def test_a_mesh_in_front_hides_an_analytic_object(clean_scene, addon_module, eng
     sphere = bpy.context.object
     sphere.pass_index = 1
     camera = add_camera(bpy, location=(0.0, -6.0, 0.0))
-    bpy.ops.mesh.primitive_plane_add(size=1.0, location=(0.3, -2.0, 0.1),
-                                     rotation=(np.pi / 2, 0.0, 0.2))
+    bpy.ops.mesh.primitive_plane_add(
+        size=1.0, location=(0.3, -2.0, 0.1), rotation=(np.pi / 2, 0.0, 0.2)
+    )
     plane = bpy.context.object
     plane.pass_index = 2
     bpy.context.view_layer.update()
@@ -324,18 +339,26 @@ def test_a_mesh_in_front_hides_an_analytic_object(clean_scene, addon_module, eng
     light.location, light.data.energy = (0.0, -5.0, 2.0), 300.0
     scene.collection.objects.link(light)
     scene.render.engine = "ANALYTIC"
-    set_passes(bpy.context.view_layer, use_pass_combined=True, use_pass_z=True,
-               use_pass_object_index=True)
+    set_passes(
+        bpy.context.view_layer, use_pass_combined=True, use_pass_z=True, use_pass_object_index=True
+    )
     bpy.ops.render.render()
     report = engine.last_report()
     assert report["objects"] == [sphere.name, plane.name]
     assert report["stats"]["shadow_rays"] > 0
     core = addon_module.core
-    rays = _module(addon_module, "analytic_scene").camera_model(
-        scene, camera, bpy.context.evaluated_depsgraph_get()).rays()
+    rays = (
+        _module(addon_module, "analytic_scene")
+        .camera_model(scene, camera, bpy.context.evaluated_depsgraph_get())
+        .rays()
+    )
     sphere_t = core.Sphere(radius=1.0).intersect(rays).t.reshape(36, 48)
-    plane_t = core.Plane(size=1.0).transformed(np.array(plane.matrix_world)).intersect(
-        rays).t.reshape(36, 48)
+    plane_t = (
+        core.Plane(size=1.0)
+        .transformed(np.array(plane.matrix_world))
+        .intersect(rays)
+        .t.reshape(36, 48)
+    )
     in_front = np.isfinite(plane_t) & (plane_t < sphere_t)
     assert in_front.sum() > 30 and (np.isfinite(sphere_t) & ~in_front).sum() > 100
     depth = capture.image("Depth")[..., 0]
@@ -374,7 +397,7 @@ def test_albedo_is_the_materials_shader_colour_else_its_viewport_colour(clean_sc
         material = bpy.data.materials.new(name)
         material.diffuse_color = (1.0, 0.0, 0.0, 1.0)
         if bpy.app.version < (5, 0, 0):
-            material.use_nodes = name != "Plain"    # Blender 5 materials always have nodes
+            material.use_nodes = name != "Plain"  # Blender 5 materials always have nodes
         obj.data.materials.append(material)
     shader = principled.active_material.node_tree.nodes["Principled BSDF"]
     shader.inputs["Base Color"].default_value = (0.2, 0.5, 0.9, 1.0)
@@ -382,12 +405,13 @@ def test_albedo_is_the_materials_shader_colour_else_its_viewport_colour(clean_sc
     texture = tree.nodes.new("ShaderNodeTexChecker")
     tree.links.new(texture.outputs["Color"], tree.nodes["Principled BSDF"].inputs["Base Color"])
     if bpy.app.version >= (5, 0, 0):
-        plain.active_material.node_tree.nodes.clear()   # no shader: the viewport colour
+        plain.active_material.node_tree.nodes.clear()  # no shader: the viewport colour
     frame = engine.prepare(bpy.context.evaluated_depsgraph_get())
-    by_name = dict(zip([obj.name for obj in frame.objects], frame.plan.albedo.tolist(),
-                       strict=True))
+    by_name = dict(
+        zip([obj.name for obj in frame.objects], frame.plan.albedo.tolist(), strict=True)
+    )
     assert by_name[principled.name] == pytest.approx([0.2, 0.5, 0.9])
-    assert by_name[textured.name] == pytest.approx([1.0, 0.0, 0.0])    # linked: viewport colour
+    assert by_name[textured.name] == pytest.approx([1.0, 0.0, 0.0])  # linked: viewport colour
     assert by_name[plain.name] == pytest.approx([1.0, 0.0, 0.0])
 
 
@@ -395,9 +419,13 @@ def test_albedo_is_the_materials_shader_colour_else_its_viewport_colour(clean_sc
 def test_border_pixels_follow_blenders_rounding(engine):
     """Measured with Blender's uncropped Render Result (4.2.23 and 5.2.3): truncation in float32."""
     f32 = np.float32
-    settings = types.SimpleNamespace(use_border=True, border_min_x=f32(0.2371),
-                                     border_max_x=f32(0.7752), border_min_y=f32(0.1361),
-                                     border_max_y=f32(0.6659))
+    settings = types.SimpleNamespace(
+        use_border=True,
+        border_min_x=f32(0.2371),
+        border_max_x=f32(0.7752),
+        border_min_y=f32(0.1361),
+        border_max_y=f32(0.6659),
+    )
     assert engine.border_pixels(settings, 37, 23) == (8, 28, 3, 15)
     settings.use_border = False
     assert engine.border_pixels(settings, 37, 23) == (0, 37, 0, 23)
@@ -421,8 +449,13 @@ def test_border_render_equals_the_region_of_a_full_render(clean_scene, engine, c
     bpy = clean_scene
     build_scene(bpy, 60, 50)
     scene = bpy.context.scene
-    set_passes(bpy.context.view_layer, use_pass_combined=True, use_pass_z=True,
-               use_pass_object_index=True, use_pass_normal=True)
+    set_passes(
+        bpy.context.view_layer,
+        use_pass_combined=True,
+        use_pass_z=True,
+        use_pass_object_index=True,
+        use_pass_normal=True,
+    )
     bpy.ops.render.render()
     full = {name: capture.image(name) for name in ("Combined", "Depth", "IndexOB", "Normal")}
     full_report = engine.last_report()
@@ -438,7 +471,7 @@ def test_border_render_equals_the_region_of_a_full_render(clean_scene, engine, c
     report = engine.last_report()
     assert report["size"] == [33, 25] and report["full_size"] == [60, 50]
     assert report["stats"]["camera_rays"] == 33 * 25
-    top, bottom = 50 - y1, 50 - y0       # reading-order rows of the border
+    top, bottom = 50 - y1, 50 - y0  # reading-order rows of the border
     for name, image in full.items():
         region = image[top:bottom, x0:x1]
         got = capture.image(name)
@@ -446,7 +479,7 @@ def test_border_render_equals_the_region_of_a_full_render(clean_scene, engine, c
         if name in ("Depth", "IndexOB"):
             assert np.array_equal(got >= 1e9, region >= 1e9), name
         assert np.allclose(got, region, rtol=1e-6, atol=1e-6), name
-    assert (full["Depth"][top:bottom, x0:x1] < 1e9).sum() > 100   # the region shows objects
+    assert (full["Depth"][top:bottom, x0:x1] < 1e9).sum() > 100  # the region shows objects
     assert report["stats"]["camera_rays"] < full_report["stats"]["camera_rays"] / 3
     # Blender's Render Result is the border's size when cropped, the frame's size otherwise,
     # with the border's pixels in place and nothing elsewhere.
@@ -467,8 +500,10 @@ def _fcurve(obj, data_path):
     action = data.action
     if hasattr(action, "layers") and len(action.layers):
         from bpy_extras import anim_utils
+
         return anim_utils.action_get_channelbag_for_slot(action, data.action_slot).fcurves.find(
-            data_path)
+            data_path
+        )
     return action.fcurves.find(data_path)
 
 
@@ -476,8 +511,9 @@ def _keyed_torus(bpy):
     """A torus whose minor radius is keyed 0.25 at frame 1 → 0.5 at frame 3, seen by a camera."""
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y = 40, 30
-    assert bpy.ops.mesh.analytic_torus_add(major_radius=1.0, minor_radius=0.25,
-                                           tolerance=1e-2) == {"FINISHED"}
+    assert bpy.ops.mesh.analytic_torus_add(major_radius=1.0, minor_radius=0.25, tolerance=1e-2) == {
+        "FINISHED"
+    }
     obj = bpy.context.object
     props = obj.analytic_surface
     assert props.keyframe_insert("minor_radius", frame=1)
@@ -491,14 +527,18 @@ def _keyed_torus(bpy):
 
 
 def _exact_depth(bpy, addon_module, camera, minor):
-    rays = _module(addon_module, "analytic_scene").camera_model(
-        bpy.context.scene, camera, bpy.context.evaluated_depsgraph_get()).rays()
+    rays = (
+        _module(addon_module, "analytic_scene")
+        .camera_model(bpy.context.scene, camera, bpy.context.evaluated_depsgraph_get())
+        .rays()
+    )
     t = addon_module.core.Torus(major_radius=1.0, minor_radius=minor).intersect(rays).t
     return t.reshape(30, 40)
 
 
-def test_animation_render_writes_each_frame_with_its_keyed_radius(clean_scene, addon_module,
-                                                                  engine, capture, tmp_path):
+def test_animation_render_writes_each_frame_with_its_keyed_radius(
+    clean_scene, addon_module, engine, capture, tmp_path
+):
     bpy = clean_scene
     scene = bpy.context.scene
     obj, camera = _keyed_torus(bpy)
@@ -515,7 +555,7 @@ def test_animation_render_writes_each_frame_with_its_keyed_radius(clean_scene, a
     curve = _fcurve(obj, "analytic_surface.minor_radius")
     depths = {}
     for frame in (1, 2, 3):
-        minor = float(np.float32(curve.evaluate(frame)))   # stored as float32
+        minor = float(np.float32(curve.evaluate(frame)))  # stored as float32
         exact = _exact_depth(bpy, addon_module, camera, minor)
         depth = capture.image("Depth", frame)[..., 0]
         hit = np.isfinite(exact)
@@ -552,23 +592,29 @@ addon_utils.disable(module, default_set=True)         # bpy 4.2 can crash at exi
 """
 
 
-def test_a_render_farm_worker_renders_the_saved_file(clean_scene, addon_module, extension_zip,
-                                                     tmp_path):
+def test_a_render_farm_worker_renders_the_saved_file(
+    clean_scene, addon_module, extension_zip, tmp_path
+):
     import subprocess
     import sys
+
     bpy = clean_scene
     obj, camera = _keyed_torus(bpy)
     scene = bpy.context.scene
-    scene.render.engine = "CYCLES"                      # the worker's -E chooses the engine
+    scene.render.engine = "CYCLES"  # the worker's -E chooses the engine
     scene.render.film_transparent = True
     scene.render.image_settings.file_format = "PNG"
     scene.render.image_settings.color_mode = "RGBA"
     blend = tmp_path / "scene.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(blend), copy=True)
     env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path / "worker-user"))
-    done = subprocess.run([sys.executable, "-c", WORKER, extension_zip, str(blend),
-                           addon_module.__name__], capture_output=True, text=True, timeout=300,
-                          env=env)
+    done = subprocess.run(
+        [sys.executable, "-c", WORKER, extension_zip, str(blend), addon_module.__name__],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=env,
+    )
     assert done.returncode == 0, done.stdout + done.stderr
     assert "frames [1, 2, 3]" in done.stdout
     out = tmp_path / "out"
@@ -580,34 +626,39 @@ def test_a_render_farm_worker_renders_the_saved_file(clean_scene, addon_module, 
         pixels = np.empty(40 * 30 * 4, np.float32)
         image.pixels.foreach_get(pixels)
         coverage.append(int((pixels.reshape(-1, 4)[:, 3] > 0.5).sum()))
-    assert coverage[0] < coverage[1] < coverage[2], coverage   # the tube grows with its radius
+    assert coverage[0] < coverage[1] < coverage[2], coverage  # the tube grows with its radius
 
 
-def test_an_openexr_multilayer_animation_holds_every_enabled_pass(clean_scene, engine,
-                                                                   tmp_path):
+def test_an_openexr_multilayer_animation_holds_every_enabled_pass(clean_scene, engine, tmp_path):
     bpy = clean_scene
     build_scene(bpy, 24, 16)
     scene = bpy.context.scene
-    set_passes(bpy.context.view_layer, use_pass_combined=True, use_pass_z=True,
-               use_pass_normal=True, use_pass_uv=True)
+    set_passes(
+        bpy.context.view_layer,
+        use_pass_combined=True,
+        use_pass_z=True,
+        use_pass_normal=True,
+        use_pass_uv=True,
+    )
     scene.frame_start, scene.frame_end = 1, 2
     settings = scene.render.image_settings
-    if hasattr(settings, "media_type"):        # Blender 5: multilayer is a media type
+    if hasattr(settings, "media_type"):  # Blender 5: multilayer is a media type
         settings.media_type = "MULTI_LAYER_IMAGE"
     settings.file_format = "OPEN_EXR_MULTILAYER"
     scene.render.filepath = str(tmp_path / "frame_####")
     bpy.ops.render.render(animation=True)
     for frame in (1, 2):
         path = tmp_path / f"frame_{frame:04d}.exr"
-        header = path.read_bytes()[:4096]      # the channel list is in the plain-text header
+        header = path.read_bytes()[:4096]  # the channel list is in the plain-text header
         layer = bpy.context.view_layer.name.encode()
         for channel in (b"Combined.R", b"Combined.A", b"Depth.Z", b"Normal.X", b"UV.U"):
             assert layer + b"." + channel + b"\0" in header, (frame, channel)
-        assert b"IndexOB" not in header        # off: not registered, not written
+        assert b"IndexOB" not in header  # off: not registered, not written
 
 
-def test_the_plan_reads_the_evaluated_definition_not_the_original(clean_scene, addon_module,
-                                                                   engine):
+def test_the_plan_reads_the_evaluated_definition_not_the_original(
+    clean_scene, addon_module, engine
+):
     """The engine builds each surface from the depsgraph's evaluated copy.
 
     Blender writes animated values back to the original object for the viewport's depsgraph
@@ -631,28 +682,31 @@ def test_the_plan_reads_the_evaluated_definition_not_the_original(clean_scene, a
     assert original.surface.minor_radius == pytest.approx(0.3)
 
 
-def test_a_render_too_large_for_the_memory_is_refused_before_any_work(clean_scene, addon_module,
-                                                                       engine, capture,
-                                                                       monkeypatch):
+def test_a_render_too_large_for_the_memory_is_refused_before_any_work(
+    clean_scene, addon_module, engine, capture, monkeypatch
+):
     bpy = clean_scene
     build_scene(bpy, 1920, 1080)
     set_passes(bpy.context.view_layer, **{name: True for name in PASS_TOGGLES})
     budget = importlib.import_module(addon_module.__name__ + ".core.render.budget")
-    monkeypatch.setattr(budget, "available_memory", lambda: (100 * 2 ** 20, "the test"))
+    monkeypatch.setattr(budget, "available_memory", lambda: (100 * 2**20, "the test"))
     built = []
     monkeypatch.setattr(engine, "build_scene", lambda depsgraph: built.append(1))
-    with pytest.raises(RuntimeError, match=r"Resolution 1920×1080 at 100% \(1920×1080 pixels "
-                                           r"traced\) needs an estimated .* more than the limit "
-                                           r"of 80.0 MiB"):
+    with pytest.raises(
+        RuntimeError,
+        match=r"Resolution 1920×1080 at 100% \(1920×1080 pixels "
+        r"traced\) needs an estimated .* more than the limit "
+        r"of 80.0 MiB",
+    ):
         bpy.ops.render.render()
-    assert built == [] and capture.bands == []       # refused before the scene is built
+    assert built == [] and capture.bands == []  # refused before the scene is built
     monkeypatch.undo()
     # A Render Region of a tenth of each side fits.
     settings = bpy.context.scene.render
     settings.use_border = True
     settings.border_min_x, settings.border_max_x = 0.4, 0.5
     settings.border_min_y, settings.border_max_y = 0.4, 0.5
-    monkeypatch.setattr(budget, "available_memory", lambda: (100 * 2 ** 20, "the test"))
+    monkeypatch.setattr(budget, "available_memory", lambda: (100 * 2**20, "the test"))
     bpy.ops.render.render()
     report = engine.last_report()
     assert report["error"] == "" and report["size"] == [192, 108]
@@ -661,15 +715,15 @@ def test_a_render_too_large_for_the_memory_is_refused_before_any_work(clean_scen
 # -- Esc and errors ------------------------------------------------------------------------------
 def test_test_break_stops_after_the_first_band(clean_scene, engine, capture, monkeypatch):
     bpy = clean_scene
-    build_scene(bpy, 40, 100)          # 4 bands of 32 rows
+    build_scene(bpy, 40, 100)  # 4 bands of 32 rows
     scene = bpy.context.scene
     scene.render.threads = 1
     set_passes(bpy.context.view_layer, use_pass_combined=True, use_pass_z=True)
     asked = []
 
     def escape_pressed(self):
-        asked.append(self.test_break())    # Blender's own answer: no Esc in a headless render
-        return len(asked) > 1              # Esc pressed while the first band was traced
+        asked.append(self.test_break())  # Blender's own answer: no Esc in a headless render
+        return len(asked) > 1  # Esc pressed while the first band was traced
 
     monkeypatch.setattr(engine.AnalyticRenderEngine, "_escape_pressed", escape_pressed)
     bpy.ops.render.render()
@@ -679,17 +733,16 @@ def test_test_break_stops_after_the_first_band(clean_scene, engine, capture, mon
     assert "cancelled" in report["line"] and asked == [False, False]
     assert len(capture.bands) == 1
     _, x, y, w, h, passes = capture.bands[0]
-    assert (x, y, w, h) == (0, 100 - 32, 40, 32)     # the top band, in Blender's rows
+    assert (x, y, w, h) == (0, 100 - 32, 40, 32)  # the top band, in Blender's rows
     assert passes["Depth"].shape == (32, 40, 1)
 
 
-def test_a_panoramic_camera_is_an_error_report_and_nothing_is_written(clean_scene, engine,
-                                                                       capture):
+def test_a_panoramic_camera_is_an_error_report_and_nothing_is_written(clean_scene, engine, capture):
     bpy = clean_scene
     build_scene(bpy, 32, 24)
     bpy.context.scene.camera.data.type = "PANO"
     with pytest.raises(RuntimeError, match="only perspective and orthographic cameras"):
-        bpy.ops.render.render()       # the engine's ERROR report, as Blender passes it on
+        bpy.ops.render.render()  # the engine's ERROR report, as Blender passes it on
     report = engine.last_report()
     assert report["error"].startswith("Analytic render: camera 'Camera' is PANO")
     assert capture.bands == []

@@ -26,8 +26,12 @@ def timings():
     found = {}
     yield found
     if found:
-        print("\npreset Add times (s): " + ", ".join(f"{name} {seconds:.2f} ({faces} faces)"
-                                                    for name, (seconds, faces) in found.items()))
+        print(
+            "\npreset Add times (s): "
+            + ", ".join(
+                f"{name} {seconds:.2f} ({faces} faces)" for name, (seconds, faces) in found.items()
+            )
+        )
 
 
 def implicit_tessellation_missing(addon_module):
@@ -51,8 +55,7 @@ def test_the_presets_are_issue_12s_list(addon_module):
 
 
 @pytest.mark.parametrize("name", IMPLICIT + PARAMETRIC)
-def test_each_preset_is_added_as_its_menu_entry_adds_it(clean_scene, addon_module, name,
-                                                         timings):
+def test_each_preset_is_added_as_its_menu_entry_adds_it(clean_scene, addon_module, name, timings):
     bpy = clean_scene
     core = addon_module.core
     definition = addon_module.addon.definition
@@ -63,8 +66,11 @@ def test_each_preset_is_added_as_its_menu_entry_adds_it(clean_scene, addon_modul
         if missing:
             pytest.skip(f"no implicit tessellation in the core yet: {missing}")
     family = "IMPLICIT_FORMULA" if implicit else "PARAMETRIC_FORMULA"
-    operator = (bpy.ops.mesh.analytic_implicit_formula_add if implicit
-                else bpy.ops.mesh.analytic_parametric_formula_add)
+    operator = (
+        bpy.ops.mesh.analytic_implicit_formula_add
+        if implicit
+        else bpy.ops.mesh.analytic_parametric_formula_add
+    )
     start = time.perf_counter()
     assert operator(preset=name) == {"FINISHED"}
     seconds = time.perf_counter() - start

@@ -47,7 +47,7 @@ CASES = [
     ("analytic_revolution_add", "profile", [NAN] * 16),
     ("analytic_revolution_add", "profile", [0.0] * 16),
     ("analytic_revolution_add", "profile_points", -5),
-    ("analytic_revolution_add", "profile_points", 10 ** 9),
+    ("analytic_revolution_add", "profile_points", 10**9),
     ("analytic_revolution_add", "profile_points", 2.5),
     ("analytic_teapot_add", "height", -1.0),
     ("analytic_klein_bottle_add", "radius", 0.5),
@@ -63,14 +63,20 @@ CASES = [
     ("analytic_parametric_formula_add", "formula_parameters", "abc"),
     ("analytic_parametric_formula_add", "formula_parameters", [1, 2]),
     ("analytic_parametric_formula_add", "formula_parameters", [{"name": 5, "value": "abc"}]),
-    ("analytic_parametric_formula_add", "formula_parameters",
-     [{"name": "r", "value": NAN}, {"name": "r", "value": 1.0}]),
+    (
+        "analytic_parametric_formula_add",
+        "formula_parameters",
+        [{"name": "r", "value": NAN}, {"name": "r", "value": 1.0}],
+    ),
     ("analytic_parametric_formula_add", "domain_u", [1.0]),
     ("analytic_parametric_formula_add", "domain_u", [NAN, 1.0]),
     ("analytic_parametric_formula_add", "domain_v", [3.0, 1.0]),
     ("analytic_parametric_formula_add", "periodic_u", "yes"),
-    ("analytic_parametric_formula_add", "_in_force",
-     {"family": "PARAMETRIC_FORMULA", "formula_parameters": "x"}),
+    (
+        "analytic_parametric_formula_add",
+        "_in_force",
+        {"family": "PARAMETRIC_FORMULA", "formula_parameters": "x"},
+    ),
     ("analytic_sphere_add", "_face_count", "x"),
     ("analytic_sphere_add", "_max_deviation", "x"),
     ("analytic_sphere_add", "_max_deviation", NAN),
@@ -83,12 +89,14 @@ CASES = [
     ("analytic_sphere_add", "_in_force", {"tolerance": 0.0}),
 ]
 
-ARGUMENTS = {"analytic_revolution_add": dict(tolerance=1e-2),
-             "analytic_teapot_add": dict(tolerance=2e-2),
-             "analytic_klein_bottle_add": dict(tolerance=1e-2),
-             "analytic_mobius_add": dict(tolerance=1e-2),
-             "analytic_parametric_formula_add": dict(tolerance=1e-2),
-             "analytic_implicit_formula_add": dict(tolerance=2e-2)}
+ARGUMENTS = {
+    "analytic_revolution_add": dict(tolerance=1e-2),
+    "analytic_teapot_add": dict(tolerance=2e-2),
+    "analytic_klein_bottle_add": dict(tolerance=1e-2),
+    "analytic_mobius_add": dict(tolerance=1e-2),
+    "analytic_parametric_formula_add": dict(tolerance=1e-2),
+    "analytic_implicit_formula_add": dict(tolerance=2e-2),
+}
 
 
 def corrupt(props, name, value):
@@ -111,11 +119,12 @@ def run_everything(bpy, addon, obj):
     return [m for m in messages if m]
 
 
-@pytest.mark.parametrize("operator, name, value", CASES,
-                         ids=[f"{n}={v!r}"[:40] for _, n, v in CASES])
-def test_corrupted_definition_is_refused_or_repaired_never_raised(bpy_module, addon_module,
-                                                                  tmp_path, operator, name,
-                                                                  value, outcomes):
+@pytest.mark.parametrize(
+    "operator, name, value", CASES, ids=[f"{n}={v!r}"[:40] for _, n, v in CASES]
+)
+def test_corrupted_definition_is_refused_or_repaired_never_raised(
+    bpy_module, addon_module, tmp_path, operator, name, value, outcomes
+):
     bpy = bpy_module
     addon = addon_module.addon
     assert getattr(bpy.ops.mesh, operator)(**ARGUMENTS.get(operator, {})) == {"FINISHED"}
@@ -162,5 +171,4 @@ def outcomes():
         counts = {}
         for _name, _value, outcome in found:
             counts[outcome] = counts.get(outcome, 0) + 1
-        print(f"\nhostile files: {len(found)} corrupted definitions reopened; {counts}; "
-              f"0 raised")
+        print(f"\nhostile files: {len(found)} corrupted definitions reopened; {counts}; 0 raised")

@@ -29,8 +29,7 @@ def library(bpy_module, tmp_path):
 
 def link(bpy, library):
     path, name = library
-    bpy.ops.wm.link(filepath=f"{path}/Object/{name}", directory=f"{path}/Object/",
-                    filename=name)
+    bpy.ops.wm.link(filepath=f"{path}/Object/{name}", directory=f"{path}/Object/", filename=name)
     obj = bpy.data.objects[name]
     assert obj.library is not None and obj.data.library is not None
     return obj
@@ -66,8 +65,9 @@ def test_edit_after_make_local_gives_the_object_a_local_mesh(bpy_module, library
     np.testing.assert_allclose(radii(reopened.data), 2.0, rtol=1e-6)
 
 
-def test_regenerate_after_make_local_gives_the_object_a_local_mesh(bpy_module, addon_module,
-                                                                   library):
+def test_regenerate_after_make_local_gives_the_object_a_local_mesh(
+    bpy_module, addon_module, library
+):
     obj = make_local_object_only(bpy_module, link(bpy_module, library))
     library_mesh = obj.data
     assert addon_module.addon.preview.regenerate(obj) is True
@@ -110,19 +110,22 @@ def test_library_override_refuses_the_edit_and_keeps_the_library_values(bpy_modu
     assert "library override" in override.analytic_surface.status
 
 
-def test_a_linked_object_is_picked_rendered_and_checked_read_only(bpy_module, addon_module,
-                                                                  library):
+def test_a_linked_object_is_picked_rendered_and_checked_read_only(
+    bpy_module, addon_module, library
+):
     addon = addon_module.addon
     obj = link(bpy_module, library)
     if obj.name not in bpy_module.context.scene.collection.objects:
         bpy_module.context.scene.collection.objects.link(obj)
     bpy_module.context.view_layer.update()
-    _scene, objects, problems = addon.analytic_scene.build_scene(bpy_module.context,
-                                                                  for_render=True)
+    _scene, objects, problems = addon.analytic_scene.build_scene(
+        bpy_module.context, for_render=True
+    )
     assert objects == [obj] and not problems
     faces = len(obj.data.polygons)
-    result = addon.normal_check.check_object(obj, bpy_module.context.evaluated_depsgraph_get(),
-                                             bpy_module.context.scene, samples=30)
+    result = addon.normal_check.check_object(
+        obj, bpy_module.context.evaluated_depsgraph_get(), bpy_module.context.scene, samples=30
+    )
     assert not result.flagged, result.lines()
     assert len(obj.data.polygons) == faces and obj.data.library is not None
     # The panel says why it cannot be edited.

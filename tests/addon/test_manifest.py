@@ -12,10 +12,25 @@ MODULE = "bl_ext.user_default.analytic_surfaces"
 
 # What a user's zip may hold at its top level; everything else is development material.
 ALLOWED_TOP_LEVEL = {"__init__.py", "blender_manifest.toml", "LICENSE", "addon", "core"}
-REQUIRED = ("__init__.py", "blender_manifest.toml", "LICENSE", "core/__init__.py",
-            "addon/__init__.py")
-FORBIDDEN_PREFIXES = ("tests/", "scripts/", "docs/", ".venv/", ".cache/", ".ci/", ".git/",
-                      "requirements/", "build/", "dist/")
+REQUIRED = (
+    "__init__.py",
+    "blender_manifest.toml",
+    "LICENSE",
+    "core/__init__.py",
+    "addon/__init__.py",
+)
+FORBIDDEN_PREFIXES = (
+    "tests/",
+    "scripts/",
+    "docs/",
+    ".venv/",
+    ".cache/",
+    ".ci/",
+    ".git/",
+    "requirements/",
+    "build/",
+    "dist/",
+)
 
 
 def _extension_build():
@@ -55,9 +70,14 @@ def test_zip_contains(zip_names, name):
 
 
 def test_zip_holds_no_development_files(zip_names):
-    bad = [n for n in zip_names if n.startswith(FORBIDDEN_PREFIXES)
-           or "__pycache__/" in n or n.endswith(".pyc")
-           or any(part.startswith(".") for part in n.split("/"))]
+    bad = [
+        n
+        for n in zip_names
+        if n.startswith(FORBIDDEN_PREFIXES)
+        or "__pycache__/" in n
+        or n.endswith(".pyc")
+        or any(part.startswith(".") for part in n.split("/"))
+    ]
     assert bad == []
 
 
@@ -69,8 +89,7 @@ def test_zip_top_level_is_only_the_extension(zip_names):
 def test_no_python_file_mentions_bl_info(extension_zip):
     # Any .py containing `bl_info` makes Blender treat the package as a legacy add-on.
     with zipfile.ZipFile(extension_zip) as zf:
-        offenders = [n for n in zf.namelist()
-                     if n.endswith(".py") and b"bl_info" in zf.read(n)]
+        offenders = [n for n in zf.namelist() if n.endswith(".py") and b"bl_info" in zf.read(n)]
     assert offenders == []
 
 

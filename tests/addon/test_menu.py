@@ -12,8 +12,8 @@ import pytest
 EXPECTED_ENTRIES = [
     ("mesh.analytic_sphere_add", "Sphere"),
     ("mesh.analytic_plane_add", "Plane"),
-    ("mesh.analytic_box_add", "Box"),          # issue 13: Box after Plane, Disc after it,
-    ("mesh.analytic_disc_add", "Disc"),        # as Blender lists Plane, Cube, Circle
+    ("mesh.analytic_box_add", "Box"),  # issue 13: Box after Plane, Disc after it,
+    ("mesh.analytic_disc_add", "Disc"),  # as Blender lists Plane, Cube, Circle
     ("mesh.analytic_cylinder_add", "Cylinder"),
     ("mesh.analytic_cone_add", "Cone"),
     ("mesh.analytic_torus_add", "Torus"),
@@ -38,8 +38,10 @@ BOOLEAN_ENTRY = ("object.analytic_boolean_add", "Boolean")
 #: Issue 10: pick and the camera render add nothing, so they left the Add menu: the pick is in
 #: Object › Snap (it places the 3D cursor), the render in the top bar's Render menu (issue 11:
 #: Render with Analytic, through the engine as Render Image).
-ELSEWHERE = [("VIEW3D_MT_snap", "draw_snap_menu_entry", "view3d.analytic_pick"),
-             ("TOPBAR_MT_render", "draw_render_menu_entry", "render.analytic_render")]
+ELSEWHERE = [
+    ("VIEW3D_MT_snap", "draw_snap_menu_entry", "view3d.analytic_pick"),
+    ("TOPBAR_MT_render", "draw_render_menu_entry", "render.analytic_render"),
+]
 
 
 class RecordingLayout:
@@ -80,22 +82,27 @@ def test_submenu_lists_the_operators(bpy_module, addon_module):
     layout = RecordingLayout()
     menu_class.draw(SimpleNamespace(layout=layout), bpy_module.context)
     assert [(idname, text) for idname, text, _ in layout.operators] == (
-        EXPECTED_ENTRIES + PARAMETRIC_ENTRIES + [BOOLEAN_ENTRY])
+        EXPECTED_ENTRIES + PARAMETRIC_ENTRIES + [BOOLEAN_ENTRY]
+    )
     # Implicit entries, separator, "Parametric" heading, parametric entries, then the Formula
     # submenu after a separator, then the Boolean after another; nothing else.
     operator = lambda entries: [("operator", idname) for idname, _ in entries]  # noqa: E731
-    assert layout.items == (operator(EXPECTED_ENTRIES) + [("separator",), ("label", "Parametric")]
-                            + operator(PARAMETRIC_ENTRIES)
-                            + [("separator",), ("menu", "VIEW3D_MT_analytic_formula_add")]
-                            + [("separator",), ("operator", BOOLEAN_ENTRY[0])])
+    assert layout.items == (
+        operator(EXPECTED_ENTRIES)
+        + [("separator",), ("label", "Parametric")]
+        + operator(PARAMETRIC_ENTRIES)
+        + [("separator",), ("menu", "VIEW3D_MT_analytic_formula_add")]
+        + [("separator",), ("operator", BOOLEAN_ENTRY[0])]
+    )
     assert all(icon != "NONE" for _, _, icon in layout.operators)
     # Entries open the redo panel like Blender's own primitives.
     assert layout.operator_context == "INVOKE_REGION_WIN"
 
 
 @pytest.mark.parametrize("menu_name, function_name, idname", ELSEWHERE)
-def test_pick_and_render_sit_where_they_belong(bpy_module, addon_module, menu_name,
-                                               function_name, idname):
+def test_pick_and_render_sit_where_they_belong(
+    bpy_module, addon_module, menu_name, function_name, idname
+):
     function = getattr(addon_module.addon.menu, function_name)
     draw_funcs = getattr(bpy_module.types, menu_name).draw._draw_funcs
     assert sum(f is function for f in draw_funcs) == 1
@@ -127,8 +134,15 @@ def test_add_menu_opens_the_submenu(bpy_module, addon_module):
 
 #: The Formula submenu's presets, by heading (issue 12's list).
 IMPLICIT_PRESETS = ["Heart", "Barth Sextic", "Gyroid", "Tanglecube", "Chmutov Sextic", "Genus 2"]
-PARAMETRIC_PRESETS = ["Enneper", "Dini", "Boy's Surface", "Breather", "Seashell",
-                      "Figure-8 Klein Bottle", "Torus Knot"]
+PARAMETRIC_PRESETS = [
+    "Enneper",
+    "Dini",
+    "Boy's Surface",
+    "Breather",
+    "Seashell",
+    "Figure-8 Klein Bottle",
+    "Torus Knot",
+]
 
 
 def test_formula_submenu_lists_the_formula_operators_and_every_preset(bpy_module, addon_module):
@@ -136,18 +150,24 @@ def test_formula_submenu_lists_the_formula_operators_and_every_preset(bpy_module
     assert menu_class.bl_label == "Formula"
     layout = RecordingLayout()
     menu_class.draw(SimpleNamespace(layout=layout), bpy_module.context)
-    implicit, parametric = ("mesh.analytic_implicit_formula_add",
-                            "mesh.analytic_parametric_formula_add")
-    assert layout.operators[:2] == [(implicit, "Implicit Formula", "META_BALL"),
-                                    (parametric, "Parametric Formula", "SURFACE_NSURFACE")]
+    implicit, parametric = (
+        "mesh.analytic_implicit_formula_add",
+        "mesh.analytic_parametric_formula_add",
+    )
+    assert layout.operators[:2] == [
+        (implicit, "Implicit Formula", "META_BALL"),
+        (parametric, "Parametric Formula", "SURFACE_NSURFACE"),
+    ]
     assert [(idname, text) for idname, text, _ in layout.operators[2:]] == (
         [(implicit, label) for label in IMPLICIT_PRESETS]
-        + [(parametric, label) for label in PARAMETRIC_PRESETS])
+        + [(parametric, label) for label in PARAMETRIC_PRESETS]
+    )
     # The two plain entries set no preset (Custom); every preset entry sets its own.
     presets = addon_module.core.formula.PRESETS
     assert [vars(entry) for entry in layout.entries[:2]] == [{}, {}]
     assert [presets[entry.preset].label for entry in layout.entries[2:]] == (
-        IMPLICIT_PRESETS + PARAMETRIC_PRESETS)
+        IMPLICIT_PRESETS + PARAMETRIC_PRESETS
+    )
     headings = [item for item in layout.items if item[0] == "label"]
     assert headings == [("label", "Implicit Presets"), ("label", "Parametric Presets")]
     assert layout.operator_context == "INVOKE_REGION_WIN"

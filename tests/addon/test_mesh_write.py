@@ -40,8 +40,14 @@ def corner_normals():
 
 def write_pyramid(bpy, mesh_write, normals, uvs=None):
     mesh = bpy.data.meshes.new("pyramid")
-    mesh_write.write_mesh(mesh, PYRAMID_VERTICES, PYRAMID_FACE_SIZES, PYRAMID_CORNER_VERTS,
-                          corner_normals=normals, corner_uvs=uvs)
+    mesh_write.write_mesh(
+        mesh,
+        PYRAMID_VERTICES,
+        PYRAMID_FACE_SIZES,
+        PYRAMID_CORNER_VERTS,
+        corner_normals=normals,
+        corner_uvs=uvs,
+    )
     return mesh
 
 
@@ -49,12 +55,15 @@ def test_topology_and_positions_round_trip(bpy_module, mesh_write, corner_normal
     mesh = write_pyramid(bpy_module, mesh_write, corner_normals)
     assert (len(mesh.vertices), len(mesh.loops), len(mesh.polygons)) == (5, 16, 5)
     np.testing.assert_array_equal(read(mesh.vertices, "co", 5, 3), PYRAMID_VERTICES)
-    np.testing.assert_array_equal(read(mesh.loops, "vertex_index", 16, 1, np.int32),
-                                  PYRAMID_CORNER_VERTS)
-    np.testing.assert_array_equal(read(mesh.polygons, "loop_total", 5, 1, np.int32),
-                                  PYRAMID_FACE_SIZES)
-    np.testing.assert_array_equal(read(mesh.polygons, "loop_start", 5, 1, np.int32),
-                                  [0, 4, 7, 10, 13])
+    np.testing.assert_array_equal(
+        read(mesh.loops, "vertex_index", 16, 1, np.int32), PYRAMID_CORNER_VERTS
+    )
+    np.testing.assert_array_equal(
+        read(mesh.polygons, "loop_total", 5, 1, np.int32), PYRAMID_FACE_SIZES
+    )
+    np.testing.assert_array_equal(
+        read(mesh.polygons, "loop_start", 5, 1, np.int32), [0, 4, 7, 10, 13]
+    )
     assert len(mesh.edges) == 8  # update(calc_edges=True) made the 4 base + 4 slanted edges
     assert mesh.validate() is False  # validate() returns True when it had to fix something
 
@@ -64,8 +73,7 @@ def test_faces_are_smooth_shaded(bpy_module, mesh_write, corner_normals):
     assert all(polygon.use_smooth for polygon in mesh.polygons)
 
 
-def test_custom_normals_are_the_given_ones(bpy_module, mesh_write, corner_normals,
-                                           blender_version):
+def test_custom_normals_are_the_given_ones(bpy_module, mesh_write, corner_normals, blender_version):
     mesh = write_pyramid(bpy_module, mesh_write, corner_normals)
     assert mesh.has_custom_normals
     stored = np.array([corner.vector for corner in mesh.corner_normals])
@@ -94,8 +102,9 @@ def test_rewriting_replaces_everything(bpy_module, mesh_write, corner_normals):
     mesh = write_pyramid(bpy_module, mesh_write, corner_normals, np.zeros((16, 2)))
     triangle = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
     up = np.tile([0.0, 0.0, 1.0], (3, 1))
-    mesh_write.write_mesh(mesh, triangle, [3], [0, 1, 2], corner_normals=up,
-                          corner_uvs=triangle[:, :2])
+    mesh_write.write_mesh(
+        mesh, triangle, [3], [0, 1, 2], corner_normals=up, corner_uvs=triangle[:, :2]
+    )
     assert (len(mesh.vertices), len(mesh.loops), len(mesh.polygons)) == (3, 3, 1)
     assert len(mesh.uv_layers) == 1
     stored = np.array([corner.vector for corner in mesh.corner_normals])
@@ -113,8 +122,9 @@ def test_n_gons_are_kept(bpy_module, mesh_write):
     angles = np.linspace(0.0, 2.0 * np.pi, 6, endpoint=False)
     hexagon = np.stack([np.cos(angles), np.sin(angles), np.zeros(6)], axis=1)
     mesh = bpy_module.data.meshes.new("hexagon")
-    mesh_write.write_mesh(mesh, hexagon, [6], np.arange(6),
-                          corner_normals=np.tile([0, 0, 1.0], (6, 1)))
+    mesh_write.write_mesh(
+        mesh, hexagon, [6], np.arange(6), corner_normals=np.tile([0, 0, 1.0], (6, 1))
+    )
     assert [len(polygon.vertices) for polygon in mesh.polygons] == [6]
 
 
@@ -122,22 +132,31 @@ def test_n_gons_are_kept(bpy_module, mesh_write):
     "change, message",
     [
         (dict(corner_verts=PYRAMID_CORNER_VERTS[:-1]), "face_sizes sums to"),
-        (dict(corner_verts=np.where(PYRAMID_CORNER_VERTS == 4, 9, PYRAMID_CORNER_VERTS)),
-         "corner_verts must index"),
+        (
+            dict(corner_verts=np.where(PYRAMID_CORNER_VERTS == 4, 9, PYRAMID_CORNER_VERTS)),
+            "corner_verts must index",
+        ),
         (dict(face_sizes=[4, 3, 3, 3, 2, 1]), "face_sizes must be >= 3"),
         (dict(vertices=PYRAMID_VERTICES[:, :2]), "vertices must have shape"),
-        (dict(vertices=np.where(PYRAMID_VERTICES == 1.5, np.nan, PYRAMID_VERTICES)),
-         "vertices has non-finite values in rows \\[4\\]"),
+        (
+            dict(vertices=np.where(PYRAMID_VERTICES == 1.5, np.nan, PYRAMID_VERTICES)),
+            "vertices has non-finite values in rows \\[4\\]",
+        ),
         (dict(corner_normals=np.ones((15, 3))), "corner_normals needs 16 rows"),
         (dict(corner_uvs=np.ones((16, 3))), "corner_uvs must have shape"),
     ],
 )
-def test_bad_arrays_raise_and_leave_the_mesh_untouched(bpy_module, mesh_write, corner_normals,
-                                                      change, message):
+def test_bad_arrays_raise_and_leave_the_mesh_untouched(
+    bpy_module, mesh_write, corner_normals, change, message
+):
     mesh = write_pyramid(bpy_module, mesh_write, corner_normals)
-    arguments = dict(vertices=PYRAMID_VERTICES, face_sizes=PYRAMID_FACE_SIZES,
-                     corner_verts=PYRAMID_CORNER_VERTS, corner_normals=corner_normals,
-                     corner_uvs=None)
+    arguments = dict(
+        vertices=PYRAMID_VERTICES,
+        face_sizes=PYRAMID_FACE_SIZES,
+        corner_verts=PYRAMID_CORNER_VERTS,
+        corner_normals=corner_normals,
+        corner_uvs=None,
+    )
     arguments.update(change)
     with pytest.raises(ValueError, match=message):
         mesh_write.write_mesh(mesh, **arguments)

@@ -20,8 +20,9 @@ def operator_module(addon_module):
 
 
 def _sphere(bpy, scale=(1.0, 1.0, 1.0), tolerance=1e-4):
-    bpy.ops.mesh.analytic_sphere_add(radius=1.0, location=(0.5, -1.0, 2.0),
-                                     rotation=(0.3, 0.2, 0.1))
+    bpy.ops.mesh.analytic_sphere_add(
+        radius=1.0, location=(0.5, -1.0, 2.0), rotation=(0.3, 0.2, 0.1)
+    )
     obj = bpy.context.object
     obj.analytic_surface.tolerance = tolerance
     obj.scale = scale
@@ -38,7 +39,7 @@ def test_uniform_scale_agrees_everywhere(bpy_module, check):
     result = _run(bpy_module, check, _sphere(bpy_module))
     assert not result.error and not result.flagged, result.lines()
     assert result.methods["mesh"].count > 100 and result.methods["ray_cast"].count > 100
-    assert result.methods["naive"].max < 1e-3          # the naive map is right when uniform
+    assert result.methods["naive"].max < 1e-3  # the naive map is right when uniform
 
 
 def test_non_uniform_scale_flags_ray_cast_on_4_2_only(bpy_module, check, blender_version):
@@ -46,15 +47,17 @@ def test_non_uniform_scale_flags_ray_cast_on_4_2_only(bpy_module, check, blender
     print("\n".join(result.lines()))
     assert not result.error
     assert not result.methods["mesh"].flagged
-    assert result.methods["naive"].max > 10.0            # what the inverse transpose avoids
+    assert result.methods["naive"].max > 10.0  # what the inverse transpose avoids
     if blender_version < (4, 5, 0):
         assert result.methods["ray_cast"].flagged and result.methods["ray_cast"].max > 10.0
     else:
         assert not result.methods["ray_cast"].flagged
 
 
-@pytest.mark.parametrize("mode, axis, factor", [("TWIST", "Z", 1.0), ("BEND", "Z", 0.8),
-                                                 ("TAPER", "Z", 0.5), ("STRETCH", "Z", 0.3)])
+@pytest.mark.parametrize(
+    "mode, axis, factor",
+    [("TWIST", "Z", 1.0), ("BEND", "Z", 0.8), ("TAPER", "Z", 0.5), ("STRETCH", "Z", 0.3)],
+)
 def test_simple_deform_normals(bpy_module, check, mode, axis, factor, blender_version):
     bpy = bpy_module
     bpy.ops.mesh.analytic_torus_add(major_radius=1.0, minor_radius=0.3)
@@ -78,8 +81,11 @@ def test_simple_deform_normals(bpy_module, check, mode, axis, factor, blender_ve
         # Known finding (4.5+): Simple Deform leaves the float custom normals as stored, so the
         # evaluated normals are the undeformed ones; flagged, with the cause named.
         assert mesh.flagged and mesh.max > 5.0
-        assert len(result.notes) == 1 and "kept the preview's float custom normals" in \
-            result.notes[0] and "note:" in "\n".join(result.lines())
+        assert (
+            len(result.notes) == 1
+            and "kept the preview's float custom normals" in result.notes[0]
+            and "note:" in "\n".join(result.lines())
+        )
         assert check.shading_warning(obj) == check.SHADING_WARNING
     else:
         # 4.2: int16 custom normals are stored per corner frame and follow the deformation.
@@ -164,6 +170,7 @@ def test_a_mesh_left_from_a_refused_edit_is_a_mismatch(bpy_module, check):
 
 def check_suspended(bpy, obj):
     import importlib
+
     module = importlib.import_module(type(obj.analytic_surface).__module__)
     return module.suspended_updates()
 

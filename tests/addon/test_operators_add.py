@@ -43,7 +43,7 @@ FAN_SPREAD = math.radians(1.0)
 def fan_corners(corner_verts, corner_normals):
     """(L,) bool: corners whose vertex has corners with exact normals over FAN_SPREAD apart."""
     reference = np.zeros((corner_verts.max() + 1, 3))
-    reference[corner_verts] = corner_normals            # one corner's normal per vertex
+    reference[corner_verts] = corner_normals  # one corner's normal per vertex
     spread = angles_rad(corner_normals, reference[corner_verts])
     worst = np.zeros(corner_verts.max() + 1)
     np.maximum.at(worst, corner_verts, spread)
@@ -58,20 +58,49 @@ def normal_bound(blender_version):
 CASES = [
     ("sphere", "analytic_sphere_add", dict(radius=1.5), "SPHERE", ("Sphere", dict(radius=1.5))),
     ("plane", "analytic_plane_add", dict(size=3.0), "PLANE", ("Plane", dict(size=3.0))),
-    ("cylinder", "analytic_cylinder_add", dict(radius=0.7, depth=2.5), "CYLINDER",
-     ("Cylinder", dict(radius=0.7, depth=2.5, caps=True))),
-    ("open-cylinder", "analytic_cylinder_add", dict(radius=1.0, depth=1.0, caps=False),
-     "CYLINDER", ("Cylinder", dict(radius=1.0, depth=1.0, caps=False))),
-    ("cone", "analytic_cone_add", dict(radius1=1.2, radius2=0.0, depth=2.0), "CONE",
-     ("Cone", dict(radius1=1.2, radius2=0.0, depth=2.0, caps=True))),
-    ("frustum", "analytic_cone_add", dict(radius1=0.5, radius2=1.0, depth=1.0), "CONE",
-     ("Cone", dict(radius1=0.5, radius2=1.0, depth=1.0, caps=True))),
-    ("torus", "analytic_torus_add", dict(major_radius=1.0, minor_radius=0.3), "TORUS",
-     ("Torus", dict(major_radius=1.0, minor_radius=0.3))),
+    (
+        "cylinder",
+        "analytic_cylinder_add",
+        dict(radius=0.7, depth=2.5),
+        "CYLINDER",
+        ("Cylinder", dict(radius=0.7, depth=2.5, caps=True)),
+    ),
+    (
+        "open-cylinder",
+        "analytic_cylinder_add",
+        dict(radius=1.0, depth=1.0, caps=False),
+        "CYLINDER",
+        ("Cylinder", dict(radius=1.0, depth=1.0, caps=False)),
+    ),
+    (
+        "cone",
+        "analytic_cone_add",
+        dict(radius1=1.2, radius2=0.0, depth=2.0),
+        "CONE",
+        ("Cone", dict(radius1=1.2, radius2=0.0, depth=2.0, caps=True)),
+    ),
+    (
+        "frustum",
+        "analytic_cone_add",
+        dict(radius1=0.5, radius2=1.0, depth=1.0),
+        "CONE",
+        ("Cone", dict(radius1=0.5, radius2=1.0, depth=1.0, caps=True)),
+    ),
+    (
+        "torus",
+        "analytic_torus_add",
+        dict(major_radius=1.0, minor_radius=0.3),
+        "TORUS",
+        ("Torus", dict(major_radius=1.0, minor_radius=0.3)),
+    ),
 ] + [
-    (f"quadric-{kind.lower()}", "analytic_quadric_add",
-     dict(quadric_kind=kind, semi_axes=axes, clip_box=box), "QUADRIC",
-     ("from_kind", dict(kind=kind, semi_axes=axes, clip_box=box)))
+    (
+        f"quadric-{kind.lower()}",
+        "analytic_quadric_add",
+        dict(quadric_kind=kind, semi_axes=axes, clip_box=box),
+        "QUADRIC",
+        ("from_kind", dict(kind=kind, semi_axes=axes, clip_box=box)),
+    )
     for kind, axes, box in [
         ("ELLIPSOID", (1.0, 2.0, 0.5), (2.0, 2.0, 2.0)),
         ("HYPERBOLOID_ONE_SHEET", (0.5, 0.8, 1.0), (2.0, 2.0, 1.5)),
@@ -91,7 +120,7 @@ def rotation_matrix(axis, angle):
 
 def canonical_coefficients(kind, semi_axes):
     """(A, b, c) of the canonical kinds, written out from their formulas (not from the core)."""
-    a, b, c = (1.0 / np.asarray(semi_axes, dtype=np.float64) ** 2)
+    a, b, c = 1.0 / np.asarray(semi_axes, dtype=np.float64) ** 2
     linear_z = 1.0 / semi_axes[2]
     return {
         "ELLIPSOID": (np.diag([a, b, c]), np.zeros(3), -1.0),
@@ -108,15 +137,22 @@ def placed_coefficients(kind, semi_axes, rotation, shift, factor):
     shift = np.asarray(shift, dtype=np.float64)
     A_placed = rotation @ A @ rotation.T
     b_rotated = rotation @ b
-    return (factor * A_placed, factor * (b_rotated - 2.0 * A_placed @ shift),
-            factor * (shift @ A_placed @ shift - b_rotated @ shift + c))
+    return (
+        factor * A_placed,
+        factor * (b_rotated - 2.0 * A_placed @ shift),
+        factor * (shift @ A_placed @ shift - b_rotated @ shift + c),
+    )
 
 
 def coefficient_arguments(A, b, c):
     """Operator arguments of the coefficients (A symmetric)."""
-    return dict(quadric_kind="COEFFICIENTS", quadric_diagonal=tuple(np.diag(A)),
-                quadric_off_diagonal=(A[0, 1], A[0, 2], A[1, 2]), quadric_linear=tuple(b),
-                quadric_constant=float(c))
+    return dict(
+        quadric_kind="COEFFICIENTS",
+        quadric_diagonal=tuple(np.diag(A)),
+        quadric_off_diagonal=(A[0, 1], A[0, 2], A[1, 2]),
+        quadric_linear=tuple(b),
+        quadric_constant=float(c),
+    )
 
 
 ROTATIONS = (rotation_matrix((1.0, 2.0, 3.0), 0.7), rotation_matrix((-2.0, 0.5, 1.0), 2.2))
@@ -131,11 +167,28 @@ COEFFICIENT_CASES = [
     ("ELLIPSOID", (1.0, 2.0, 0.5), (2.0, 2.0, 2.0), 0, (-0.5, 1.5, 1.0), 3.0),
 ]
 CASES += [
-    (f"coefficients-{kind.lower()}{'-negated' if factor < 0 else ''}", "analytic_quadric_add",
-     dict(**coefficient_arguments(*placed_coefficients(kind, axes, ROTATIONS[rotation], shift,
-                                                       factor)), clip_box=box), "QUADRIC",
-     ("coefficients", dict(kind=kind, semi_axes=axes, clip_box=box, rotation=ROTATIONS[rotation],
-                           shift=shift, factor=factor)))
+    (
+        f"coefficients-{kind.lower()}{'-negated' if factor < 0 else ''}",
+        "analytic_quadric_add",
+        dict(
+            **coefficient_arguments(
+                *placed_coefficients(kind, axes, ROTATIONS[rotation], shift, factor)
+            ),
+            clip_box=box,
+        ),
+        "QUADRIC",
+        (
+            "coefficients",
+            dict(
+                kind=kind,
+                semi_axes=axes,
+                clip_box=box,
+                rotation=ROTATIONS[rotation],
+                shift=shift,
+                factor=factor,
+            ),
+        ),
+    )
     for kind, axes, box, rotation, shift, factor in COEFFICIENT_CASES
 ]
 CASE_IDS = [case[0] for case in CASES]
@@ -145,23 +198,55 @@ VASE = (0.0, 0.0, 0.5, 0.0, 0.6, 0.4, 0.35, 1.1, 0.3, 1.5, 0.45, 1.8, 0.5, 1.9, 
 # Parametric families: (case id, operator name, operator arguments, family, core constructor).
 # The tolerances keep the slow surfaces (teapot, Klein bottle) to about a second per Add.
 PARAMETRIC_CASES = [
-    ("parametric-sphere", "analytic_parametric_sphere_add", dict(radius=1.5),
-     "PARAMETRIC_SPHERE", ("ParametricSphere", dict(radius=1.5))),
-    ("parametric-torus", "analytic_parametric_torus_add",
-     dict(major_radius=1.0, minor_radius=0.3), "PARAMETRIC_TORUS",
-     ("ParametricTorus", dict(major_radius=1.0, minor_radius=0.3))),
-    ("revolution-vase", "analytic_revolution_add", dict(profile_points=6, profile=VASE),
-     "REVOLUTION", ("Revolution", dict(profile=np.reshape(VASE[:12], (6, 2))))),
-    ("revolution-capsule", "analytic_revolution_add",
-     dict(profile_points=4, profile=(0.0, -1.0, 0.8, -0.5, 0.8, 0.5, 0.0, 1.0) + VASE[8:]),
-     "REVOLUTION", ("Revolution", dict(profile=[[0.0, -1.0], [0.8, -0.5], [0.8, 0.5],
-                                                [0.0, 1.0]]))),
-    ("teapot", "analytic_teapot_add", dict(height=1.5, tolerance=5e-3), "TEAPOT",
-     ("teapot", dict(height=1.5))),
-    ("mobius", "analytic_mobius_add", dict(radius=1.2, half_width=0.5), "MOBIUS",
-     ("Mobius", dict(radius=1.2, half_width=0.5))),
-    ("klein-bottle", "analytic_klein_bottle_add", dict(radius=2.5, tolerance=5e-3),
-     "KLEIN_BOTTLE", ("KleinBottle", dict(radius=2.5))),
+    (
+        "parametric-sphere",
+        "analytic_parametric_sphere_add",
+        dict(radius=1.5),
+        "PARAMETRIC_SPHERE",
+        ("ParametricSphere", dict(radius=1.5)),
+    ),
+    (
+        "parametric-torus",
+        "analytic_parametric_torus_add",
+        dict(major_radius=1.0, minor_radius=0.3),
+        "PARAMETRIC_TORUS",
+        ("ParametricTorus", dict(major_radius=1.0, minor_radius=0.3)),
+    ),
+    (
+        "revolution-vase",
+        "analytic_revolution_add",
+        dict(profile_points=6, profile=VASE),
+        "REVOLUTION",
+        ("Revolution", dict(profile=np.reshape(VASE[:12], (6, 2)))),
+    ),
+    (
+        "revolution-capsule",
+        "analytic_revolution_add",
+        dict(profile_points=4, profile=(0.0, -1.0, 0.8, -0.5, 0.8, 0.5, 0.0, 1.0) + VASE[8:]),
+        "REVOLUTION",
+        ("Revolution", dict(profile=[[0.0, -1.0], [0.8, -0.5], [0.8, 0.5], [0.0, 1.0]])),
+    ),
+    (
+        "teapot",
+        "analytic_teapot_add",
+        dict(height=1.5, tolerance=5e-3),
+        "TEAPOT",
+        ("teapot", dict(height=1.5)),
+    ),
+    (
+        "mobius",
+        "analytic_mobius_add",
+        dict(radius=1.2, half_width=0.5),
+        "MOBIUS",
+        ("Mobius", dict(radius=1.2, half_width=0.5)),
+    ),
+    (
+        "klein-bottle",
+        "analytic_klein_bottle_add",
+        dict(radius=2.5, tolerance=5e-3),
+        "KLEIN_BOTTLE",
+        ("KleinBottle", dict(radius=2.5)),
+    ),
 ]
 PARAMETRIC_IDS = [case[0] for case in PARAMETRIC_CASES]
 ALL_CASES = CASES + PARAMETRIC_CASES
@@ -182,12 +267,14 @@ class PlacedQuadric:
         stored = lambda v: np.asarray(v, dtype=np.float32).astype(np.float64)  # noqa: E731
         xx, yy, zz = stored(np.diag(A))
         xy, xz, yz = stored([A[0, 1], A[0, 2], A[1, 2]])
-        self.general = core.Quadric(np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]),
-                                    stored(b), float(stored(c)))
+        self.general = core.Quadric(
+            np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]), stored(b), float(stored(c))
+        )
         local_from_canonical = np.eye(4)
         local_from_canonical[:3, :3], local_from_canonical[:3, 3] = rotation, shift
-        canonical = core.Quadric.from_kind(kind, semi_axes,
-                                           None if kind == "ELLIPSOID" else clip_box)
+        canonical = core.Quadric.from_kind(
+            kind, semi_axes, None if kind == "ELLIPSOID" else clip_box
+        )
         self.placed = core.Instance(canonical, local_from_canonical)
         self.orientation = 1.0 if kind == "HYPERBOLIC_PARABOLOID" else float(np.sign(factor))
 
@@ -234,8 +321,12 @@ def mesh_arrays(mesh):
     mesh.loops.foreach_get("vertex_index", corner_verts)
     normals = np.zeros(len(mesh.loops) * 3, dtype=np.float32)
     mesh.corner_normals.foreach_get("vector", normals)
-    return (vertices.reshape(-1, 3).astype(np.float64), face_sizes, corner_verts,
-            normals.reshape(-1, 3).astype(np.float64))
+    return (
+        vertices.reshape(-1, 3).astype(np.float64),
+        face_sizes,
+        corner_verts,
+        normals.reshape(-1, 3).astype(np.float64),
+    )
 
 
 def surface_distance(surface, points):
@@ -249,8 +340,11 @@ def project_to_surface(surface, points, steps=6):
     """Newton steps along the gradient onto F = 0."""
     for _ in range(steps):
         gradient = surface.gradient(points)
-        points = points - (surface.value(points) / np.einsum("ij,ij->i", gradient, gradient)
-                           )[:, None] * gradient
+        points = (
+            points
+            - (surface.value(points) / np.einsum("ij,ij->i", gradient, gradient))[:, None]
+            * gradient
+        )
     return points
 
 
@@ -329,8 +423,9 @@ def test_object_carries_its_definition(bpy_module, case):
 def test_vertices_lie_on_the_surface(bpy_module, core, case):
     _, operator_name, arguments, _, constructor = case
     surface = core_surface(core, constructor)
-    vertices = mesh_arrays(evaluated_mesh(bpy_module, add(bpy_module, operator_name,
-                                                          **arguments)))[0]
+    vertices = mesh_arrays(evaluated_mesh(bpy_module, add(bpy_module, operator_name, **arguments)))[
+        0
+    ]
     size = float(np.max(np.abs(np.concatenate(surface.bounds()))))
     # Positions are float32: a few units in the last place of the largest coordinate.
     assert surface_distance(surface, vertices).max() < 8 * FLOAT32_EPS * size
@@ -342,8 +437,9 @@ def test_corner_normals_are_the_analytic_normals(bpy_module, core, blender_versi
     surface = core_surface(core, constructor)
     obj = add(bpy_module, operator_name, **arguments)
     vertices, face_sizes, corner_verts, normals = mesh_arrays(evaluated_mesh(bpy_module, obj))
-    expected = analytic_corner_normals(surface, family, arguments, vertices, face_sizes,
-                                       corner_verts)
+    expected = analytic_corner_normals(
+        surface, family, arguments, vertices, face_sizes, corner_verts
+    )
     # Coefficient quadrics keep the canonical orientation: sign(k)·∇F/|∇F| (module docstring).
     orientation = getattr(surface, "orientation", 1.0)
     error = angles_rad(normals, orientation * expected)
@@ -390,19 +486,29 @@ def test_smaller_tolerance_gives_more_faces(bpy_module):
 BLENDER_PRIMITIVES = [
     ("primitive_uv_sphere_add", dict(radius=1.7), ("Sphere", dict(radius=1.7))),
     ("primitive_plane_add", dict(size=3.0), ("Plane", dict(size=3.0))),
-    ("primitive_cylinder_add", dict(radius=0.8, depth=2.4), ("Cylinder",
-                                                             dict(radius=0.8, depth=2.4))),
-    ("primitive_cone_add", dict(radius1=1.1, radius2=0.3, depth=1.6),
-     ("Cone", dict(radius1=1.1, radius2=0.3, depth=1.6))),
+    (
+        "primitive_cylinder_add",
+        dict(radius=0.8, depth=2.4),
+        ("Cylinder", dict(radius=0.8, depth=2.4)),
+    ),
+    (
+        "primitive_cone_add",
+        dict(radius1=1.1, radius2=0.3, depth=1.6),
+        ("Cone", dict(radius1=1.1, radius2=0.3, depth=1.6)),
+    ),
     ("primitive_cone_add", dict(), ("Cone", dict())),  # both defaults
-    ("primitive_torus_add", dict(major_radius=1.2, minor_radius=0.4),
-     ("Torus", dict(major_radius=1.2, minor_radius=0.4))),
+    (
+        "primitive_torus_add",
+        dict(major_radius=1.2, minor_radius=0.4),
+        ("Torus", dict(major_radius=1.2, minor_radius=0.4)),
+    ),
     ("primitive_torus_add", dict(), ("Torus", dict())),  # both defaults
 ]
 
 
-@pytest.mark.parametrize("primitive", BLENDER_PRIMITIVES,
-                         ids=[f"{p[0]}-{i}" for i, p in enumerate(BLENDER_PRIMITIVES)])
+@pytest.mark.parametrize(
+    "primitive", BLENDER_PRIMITIVES, ids=[f"{p[0]}-{i}" for i, p in enumerate(BLENDER_PRIMITIVES)]
+)
 def test_blender_primitive_lies_on_the_same_surface(bpy_module, core, primitive):
     operator_name, arguments, constructor = primitive
     getattr(bpy_module.ops.mesh, operator_name)(**arguments)
@@ -426,6 +532,7 @@ def test_blender_primitive_lies_on_the_same_surface(bpy_module, core, primitive)
 def test_defaults_give_the_bounding_box_of_blenders_primitive(bpy_module, ours, theirs):
     """Called with no arguments, ours and Blender's fill the same box, up to where either
     tessellation happens to place its vertices (Blender's 32 segments are the coarser)."""
+
     def box(obj):
         corners = np.array([tuple(corner) for corner in obj.bound_box])
         return corners.min(axis=0), corners.max(axis=0)
@@ -446,8 +553,9 @@ SHARED_PARAMETERS = [
 ]
 
 
-@pytest.mark.parametrize("ours, theirs, names", SHARED_PARAMETERS,
-                         ids=[p[0] for p in SHARED_PARAMETERS])
+@pytest.mark.parametrize(
+    "ours, theirs, names", SHARED_PARAMETERS, ids=[p[0] for p in SHARED_PARAMETERS]
+)
 def test_parameter_names_and_defaults_are_blenders(bpy_module, ours, theirs, names):
     our_rna = getattr(bpy_module.ops.mesh, ours).get_rna_type().properties
     their_rna = getattr(bpy_module.ops.mesh, theirs).get_rna_type().properties
@@ -466,8 +574,9 @@ def test_operators_register_undo_and_redo_panel(bpy_module, operator_name):
 
 
 def test_torus_lies_in_xy_around_z(bpy_module):
-    vertices = mesh_arrays(add(bpy_module, "analytic_torus_add", major_radius=1.0,
-                               minor_radius=0.25).data)[0]
+    vertices = mesh_arrays(
+        add(bpy_module, "analytic_torus_add", major_radius=1.0, minor_radius=0.25).data
+    )[0]
     radial = np.linalg.norm(vertices[:, :2], axis=1)
     within = 1e-3 * 1.25  # default relative tolerance × size (major + minor radius)
     assert np.abs(vertices[:, 2]).max() == pytest.approx(0.25, abs=within)
@@ -479,16 +588,16 @@ def test_torus_lies_in_xy_around_z(bpy_module):
 
 
 def test_location_and_rotation_place_the_object(bpy_module):
-    obj = add(bpy_module, "analytic_cylinder_add", location=(1.0, -2.0, 3.0),
-              rotation=(0.1, 0.2, 0.3))
+    obj = add(
+        bpy_module, "analytic_cylinder_add", location=(1.0, -2.0, 3.0), rotation=(0.1, 0.2, 0.3)
+    )
     assert tuple(obj.location) == pytest.approx((1.0, -2.0, 3.0))
     assert tuple(obj.rotation_euler) == pytest.approx((0.1, 0.2, 0.3))
 
 
 def test_default_location_is_the_3d_cursor(bpy_module):
     bpy_module.context.scene.cursor.location = (0.5, 1.5, -1.0)
-    assert tuple(add(bpy_module, "analytic_sphere_add").location) == pytest.approx(
-        (0.5, 1.5, -1.0))
+    assert tuple(add(bpy_module, "analytic_sphere_add").location) == pytest.approx((0.5, 1.5, -1.0))
 
 
 def test_align_to_3d_cursor(bpy_module):
@@ -542,28 +651,70 @@ BAD_VALUES = [
     ("analytic_torus_add", dict(minor_radius=NAN), "minor_radius"),
     ("analytic_quadric_add", dict(semi_axes=(1.0, 0.0, 1.0)), "semi_axes"),
     ("analytic_quadric_add", dict(semi_axes=(1.0, 1.0, NAN)), "semi_axes"),
-    ("analytic_quadric_add", dict(quadric_kind="ELLIPTIC_PARABOLOID", clip_box=(1.0, -1.0, 1.0)),
-     "clip_box"),
-    ("analytic_quadric_add", dict(quadric_kind="HYPERBOLOID_TWO_SHEETS", semi_axes=(1, 1, 1),
-                                  clip_box=(1.0, 1.0, 1.0)), "clip_box"),
+    (
+        "analytic_quadric_add",
+        dict(quadric_kind="ELLIPTIC_PARABOLOID", clip_box=(1.0, -1.0, 1.0)),
+        "clip_box",
+    ),
+    (
+        "analytic_quadric_add",
+        dict(quadric_kind="HYPERBOLOID_TWO_SHEETS", semi_axes=(1, 1, 1), clip_box=(1.0, 1.0, 1.0)),
+        "clip_box",
+    ),
     # Coefficients that are not an ellipsoid, hyperboloid or paraboloid, named in the report.
-    ("analytic_quadric_add", dict(quadric_kind="COEFFICIENTS", quadric_diagonal=(1, 1, -1),
-                                  quadric_constant=0.0), "is a cone"),
-    ("analytic_quadric_add", dict(quadric_kind="COEFFICIENTS", quadric_diagonal=(1, 1, 0),
-                                  quadric_constant=-1.0), "cylinder"),
-    ("analytic_quadric_add", dict(quadric_kind="COEFFICIENTS", quadric_diagonal=(1, 1, 1),
-                                  quadric_constant=1.0), "imaginary ellipsoid"),
+    (
+        "analytic_quadric_add",
+        dict(quadric_kind="COEFFICIENTS", quadric_diagonal=(1, 1, -1), quadric_constant=0.0),
+        "is a cone",
+    ),
+    (
+        "analytic_quadric_add",
+        dict(quadric_kind="COEFFICIENTS", quadric_diagonal=(1, 1, 0), quadric_constant=-1.0),
+        "cylinder",
+    ),
+    (
+        "analytic_quadric_add",
+        dict(quadric_kind="COEFFICIENTS", quadric_diagonal=(1, 1, 1), quadric_constant=1.0),
+        "imaginary ellipsoid",
+    ),
     # The cone x² + y² = z² rotated and shifted: float32 rounding must not make it a hyperboloid.
-    ("analytic_quadric_add",
-     dict(**coefficient_arguments(*(lambda A, b, c: (A, b, c + 1.0))(*placed_coefficients(
-         "HYPERBOLOID_ONE_SHEET", (1.0, 1.0, 1.0), ROTATIONS[0], (0.5, -1.0, 2.0), 1.0)))),
-     "is a cone"),
-    ("analytic_quadric_add", dict(quadric_kind="COEFFICIENTS", quadric_linear=(0, NAN, 0)),
-     "quadric_linear must be finite"),
-    ("analytic_quadric_add", dict(quadric_kind="COEFFICIENTS", quadric_off_diagonal=(INF, 0, 0)),
-     "quadric_off_diagonal must be finite"),
-    ("analytic_quadric_add", dict(quadric_kind="COEFFICIENTS", quadric_diagonal=(1, 1, -1),
-                                  quadric_constant=-1.0, clip_box=(1.0, 0.0, 1.0)), "clip_box"),
+    (
+        "analytic_quadric_add",
+        dict(
+            **coefficient_arguments(
+                *(lambda A, b, c: (A, b, c + 1.0))(
+                    *placed_coefficients(
+                        "HYPERBOLOID_ONE_SHEET",
+                        (1.0, 1.0, 1.0),
+                        ROTATIONS[0],
+                        (0.5, -1.0, 2.0),
+                        1.0,
+                    )
+                )
+            )
+        ),
+        "is a cone",
+    ),
+    (
+        "analytic_quadric_add",
+        dict(quadric_kind="COEFFICIENTS", quadric_linear=(0, NAN, 0)),
+        "quadric_linear must be finite",
+    ),
+    (
+        "analytic_quadric_add",
+        dict(quadric_kind="COEFFICIENTS", quadric_off_diagonal=(INF, 0, 0)),
+        "quadric_off_diagonal must be finite",
+    ),
+    (
+        "analytic_quadric_add",
+        dict(
+            quadric_kind="COEFFICIENTS",
+            quadric_diagonal=(1, 1, -1),
+            quadric_constant=-1.0,
+            clip_box=(1.0, 0.0, 1.0),
+        ),
+        "clip_box",
+    ),
     # Parametric families.
     ("analytic_parametric_sphere_add", dict(radius=0.0), "radius"),
     ("analytic_parametric_sphere_add", dict(radius=NAN), "radius"),
@@ -572,13 +723,22 @@ BAD_VALUES = [
     ("analytic_revolution_add", dict(profile_points=1), "profile_points"),
     ("analytic_revolution_add", dict(profile_points=9), "profile_points"),
     ("analytic_revolution_add", dict(profile=(0.0, 0.0, -0.5) + VASE[3:]), "profile point 2"),
-    ("analytic_revolution_add", dict(profile=(0.0, 0.0, 0.0, 0.0) + VASE[4:]),
-     "profile points 1 and 2 are the same"),
+    (
+        "analytic_revolution_add",
+        dict(profile=(0.0, 0.0, 0.0, 0.0) + VASE[4:]),
+        "profile points 1 and 2 are the same",
+    ),
     # Issue 10: a profile on the axis gave NaN normals and the operator raised a traceback.
-    ("analytic_revolution_add", dict(profile_points=2, profile=(0.0, 0.0, 0.0, 1.0) + VASE[4:]),
-     "every point lies on the Z axis"),
-    ("analytic_revolution_add", dict(profile_points=3, profile=(0.0, 0.0, 0.0, 1.0, 0.0, 2.0)
-                                     + VASE[6:]), "every point lies on the Z axis"),
+    (
+        "analytic_revolution_add",
+        dict(profile_points=2, profile=(0.0, 0.0, 0.0, 1.0) + VASE[4:]),
+        "every point lies on the Z axis",
+    ),
+    (
+        "analytic_revolution_add",
+        dict(profile_points=3, profile=(0.0, 0.0, 0.0, 1.0, 0.0, 2.0) + VASE[6:]),
+        "every point lies on the Z axis",
+    ),
     ("analytic_teapot_add", dict(height=0.0), "height"),
     ("analytic_teapot_add", dict(height=-1.0), "height"),
     ("analytic_mobius_add", dict(radius=1.0, half_width=1.0), "half_width"),
@@ -587,18 +747,25 @@ BAD_VALUES = [
 ]
 
 
-@pytest.mark.parametrize("operator_name, arguments, named", BAD_VALUES,
-                         ids=[f"{o[9:-4]}-{'-'.join(f'{k}={v}' for k, v in a.items())}"
-                              for o, a, _ in BAD_VALUES])
-def test_bad_values_are_refused_and_nothing_is_created(bpy_module, operator_name, arguments,
-                                                       named):
+@pytest.mark.parametrize(
+    "operator_name, arguments, named",
+    BAD_VALUES,
+    ids=[f"{o[9:-4]}-{'-'.join(f'{k}={v}' for k, v in a.items())}" for o, a, _ in BAD_VALUES],
+)
+def test_bad_values_are_refused_and_nothing_is_created(bpy_module, operator_name, arguments, named):
     add(bpy_module, "analytic_sphere_add")  # something already there stays as it is
-    before = (len(bpy_module.data.objects), len(bpy_module.data.meshes),
-              bpy_module.context.object.name)
+    before = (
+        len(bpy_module.data.objects),
+        len(bpy_module.data.meshes),
+        bpy_module.context.object.name,
+    )
     with pytest.raises(RuntimeError, match=named):
         getattr(bpy_module.ops.mesh, operator_name)(**arguments)
-    after = (len(bpy_module.data.objects), len(bpy_module.data.meshes),
-             bpy_module.context.object.name)
+    after = (
+        len(bpy_module.data.objects),
+        len(bpy_module.data.meshes),
+        bpy_module.context.object.name,
+    )
     assert after == before
 
 
@@ -640,8 +807,9 @@ def test_enter_edit_mode_preference_keeps_mesh_and_normals(bpy_module, core, ble
         preferences.use_enter_edit_mode = False
     vertices, face_sizes, corner_verts, normals = mesh_arrays(evaluated_mesh(bpy_module, obj))
     assert len(face_sizes) == obj.analytic_surface.face_count
-    expected = analytic_corner_normals(core.Sphere(radius=1.5), "SPHERE", {}, vertices,
-                                       face_sizes, corner_verts)
+    expected = analytic_corner_normals(
+        core.Sphere(radius=1.5), "SPHERE", {}, vertices, face_sizes, corner_verts
+    )
     assert angles_rad(normals, expected).max() < normal_bound(blender_version)
 
 
@@ -690,8 +858,9 @@ def exact_corner_normals(surface, mesh, u, v, part, size):
     face_of = np.repeat(np.arange(mesh.face_count), mesh.face_sizes)
     mean_u = (np.add.reduceat(u, starts) / mesh.face_sizes)[face_of]
     mean_v = (np.add.reduceat(v, starts) / mesh.face_sizes)[face_of]
-    return evaluate(surface, "normal", np.where(on_v_pole, mean_u, u),
-                    np.where(on_u_pole, mean_v, v), part)
+    return evaluate(
+        surface, "normal", np.where(on_v_pole, mean_u, u), np.where(on_u_pole, mean_v, v), part
+    )
 
 
 def blender_uvs(mesh):
@@ -716,8 +885,9 @@ def core_tessellation(bpy, addon_module, surface, family, obj):
 
 
 @pytest.mark.parametrize("case", PARAMETRIC_CASES, ids=PARAMETRIC_IDS)
-def test_parametric_mesh_lies_on_the_surface_with_exact_normals(bpy_module, addon_module, core,
-                                                                blender_version, case):
+def test_parametric_mesh_lies_on_the_surface_with_exact_normals(
+    bpy_module, addon_module, core, blender_version, case
+):
     _, operator_name, arguments, family, constructor = case
     surface = core_surface(core, constructor)
     obj = add(bpy_module, operator_name, **arguments)
@@ -738,8 +908,9 @@ def test_parametric_mesh_lies_on_the_surface_with_exact_normals(bpy_module, addo
     # Every corner normal is the exact ∂P/∂u × ∂P/∂v normal there (or its limit at a pole).
     exact = exact_corner_normals(surface, expected, u, v, part, size)
     fan = fan_corners(corner_verts, expected.corner_normals)
-    bound = np.where(fan & (blender_version < (4, 5, 0)), INT16_FAN_NORMAL_BOUND,
-                     normal_bound(blender_version))
+    bound = np.where(
+        fan & (blender_version < (4, 5, 0)), INT16_FAN_NORMAL_BOUND, normal_bound(blender_version)
+    )
     assert np.all(angles_rad(normals, exact) < bound)
     assert np.all(angles_rad(normals, expected.corner_normals) < bound)
     assert all(polygon.use_smooth for polygon in obj.data.polygons)
@@ -755,19 +926,29 @@ def edge_use_counts(face_sizes, corner_verts):
     starts = np.zeros(len(face_sizes), dtype=np.int64)
     np.cumsum(face_sizes[:-1], out=starts[1:])
     face_of = np.repeat(np.arange(len(face_sizes)), face_sizes)
-    following = starts[face_of] + (np.arange(len(corner_verts)) - starts[face_of] + 1) % (
-        face_sizes[face_of])
+    following = (
+        starts[face_of]
+        + (np.arange(len(corner_verts)) - starts[face_of] + 1) % (face_sizes[face_of])
+    )
     edges = np.sort(np.stack([corner_verts, corner_verts[following]], axis=1), axis=1)
     return np.unique(edges, axis=0, return_counts=True)[1]
 
 
-@pytest.mark.parametrize("operator_name, arguments, implicit", [
-    ("analytic_parametric_sphere_add", dict(radius=1.5), ("Sphere", dict(radius=1.5))),
-    ("analytic_parametric_torus_add", dict(major_radius=1.0, minor_radius=0.3),
-     ("Torus", dict(major_radius=1.0, minor_radius=0.3))),
-], ids=["sphere", "torus"])
+@pytest.mark.parametrize(
+    "operator_name, arguments, implicit",
+    [
+        ("analytic_parametric_sphere_add", dict(radius=1.5), ("Sphere", dict(radius=1.5))),
+        (
+            "analytic_parametric_torus_add",
+            dict(major_radius=1.0, minor_radius=0.3),
+            ("Torus", dict(major_radius=1.0, minor_radius=0.3)),
+        ),
+    ],
+    ids=["sphere", "torus"],
+)
 def test_parametric_sphere_and_torus_are_the_implicit_ones_closed_and_outward(
-        bpy_module, core, blender_version, operator_name, arguments, implicit):
+    bpy_module, core, blender_version, operator_name, arguments, implicit
+):
     """The same shapes as the implicit primitives: vertices on F = 0, normals ∇F/|∇F| (outward),
     and a closed mesh (every edge shared by two faces: seams welded, poles collapsed)."""
     surface = core_surface(core, implicit)
@@ -780,8 +961,10 @@ def test_parametric_sphere_and_torus_are_the_implicit_ones_closed_and_outward(
     assert (edge_use_counts(face_sizes, corner_verts) == 2).all()
 
 
-@pytest.mark.parametrize("family", ["PARAMETRIC_SPHERE", "PARAMETRIC_TORUS", "REVOLUTION",
-                                    "TEAPOT", "MOBIUS", "KLEIN_BOTTLE"])
+@pytest.mark.parametrize(
+    "family",
+    ["PARAMETRIC_SPHERE", "PARAMETRIC_TORUS", "REVOLUTION", "TEAPOT", "MOBIUS", "KLEIN_BOTTLE"],
+)
 def test_parametric_defaults_are_the_familys_own_and_add(bpy_module, addon_module, family):
     """Called with no arguments every parametric Add works; its defaults are the family's
     (the Klein bottle's radius 2, the teapot's and bottle's larger tolerance)."""
@@ -813,8 +996,9 @@ def test_mobius_normals_flip_across_the_twisted_seam(bpy_module, core):
     start = np.flatnonzero(uvs[:, 0] == 0.0)
     end = np.flatnonzero(uvs[:, 0] == 1.0)
     assert start.size > 2 and end.size > 2
-    gap = np.linalg.norm(vertices[corner_verts[start]][:, None]
-                         - vertices[corner_verts[end]][None], axis=2)
+    gap = np.linalg.norm(
+        vertices[corner_verts[start]][:, None] - vertices[corner_verts[end]][None], axis=2
+    )
     nearest = gap.argmin(axis=1)
     assert gap[np.arange(start.size), nearest].max() < 1e-6
     np.testing.assert_allclose(uvs[end[nearest], 1], 1.0 - uvs[start, 1], atol=1e-6)

@@ -51,8 +51,9 @@ class RecordingLayout:
 
 def draw_panel(bpy, obj):
     layout = RecordingLayout()
-    bpy.types.OBJECT_PT_analytic_surface.draw(SimpleNamespace(layout=layout),
-                                              SimpleNamespace(object=obj))
+    bpy.types.OBJECT_PT_analytic_surface.draw(
+        SimpleNamespace(layout=layout), SimpleNamespace(object=obj)
+    )
     return layout.log
 
 
@@ -69,8 +70,11 @@ def labels(log, icon=None):
 @pytest.fixture
 def panel(bpy_module, addon_module):
     cls = bpy_module.types.OBJECT_PT_analytic_surface
-    assert (cls.bl_space_type, cls.bl_region_type, cls.bl_context) == ("PROPERTIES", "WINDOW",
-                                                                       "object")
+    assert (cls.bl_space_type, cls.bl_region_type, cls.bl_context) == (
+        "PROPERTIES",
+        "WINDOW",
+        "object",
+    )
     return cls
 
 
@@ -87,23 +91,38 @@ def test_panel_polls_only_for_analytic_objects(bpy_module, panel):
 CUTS = ["sweep_angle", "height_range"]
 
 
-@pytest.mark.parametrize("operator_name, arguments, parameters", [
-    # Sphere, Cylinder, Cone and Torus end with their cuts (issue 13, partial shapes).
-    ("analytic_sphere_add", {}, ["radius", *CUTS]),
-    ("analytic_plane_add", {}, ["size"]),
-    ("analytic_cylinder_add", {}, ["radius", "depth", "caps", *CUTS]),
-    ("analytic_cone_add", {}, ["radius1", "radius2", "depth", "caps", *CUTS]),
-    ("analytic_torus_add", {}, ["major_radius", "minor_radius", *CUTS]),
-    ("analytic_quadric_add", dict(quadric_kind="HYPERBOLOID_ONE_SHEET"),
-     ["quadric_kind", "semi_axes", "clip_box"]),
-    ("analytic_quadric_add", dict(quadric_kind="ELLIPSOID"), ["quadric_kind", "semi_axes"]),
-    ("analytic_quadric_add", dict(quadric_kind="COEFFICIENTS"),
-     ["quadric_kind", "quadric_diagonal", "quadric_off_diagonal", "quadric_linear",
-      "quadric_constant", "clip_box"]),
-])
-def test_panel_shows_the_family_parameters_and_the_preview_figures(bpy_module, panel,
-                                                                   operator_name, arguments,
-                                                                   parameters):
+@pytest.mark.parametrize(
+    "operator_name, arguments, parameters",
+    [
+        # Sphere, Cylinder, Cone and Torus end with their cuts (issue 13, partial shapes).
+        ("analytic_sphere_add", {}, ["radius", *CUTS]),
+        ("analytic_plane_add", {}, ["size"]),
+        ("analytic_cylinder_add", {}, ["radius", "depth", "caps", *CUTS]),
+        ("analytic_cone_add", {}, ["radius1", "radius2", "depth", "caps", *CUTS]),
+        ("analytic_torus_add", {}, ["major_radius", "minor_radius", *CUTS]),
+        (
+            "analytic_quadric_add",
+            dict(quadric_kind="HYPERBOLOID_ONE_SHEET"),
+            ["quadric_kind", "semi_axes", "clip_box"],
+        ),
+        ("analytic_quadric_add", dict(quadric_kind="ELLIPSOID"), ["quadric_kind", "semi_axes"]),
+        (
+            "analytic_quadric_add",
+            dict(quadric_kind="COEFFICIENTS"),
+            [
+                "quadric_kind",
+                "quadric_diagonal",
+                "quadric_off_diagonal",
+                "quadric_linear",
+                "quadric_constant",
+                "clip_box",
+            ],
+        ),
+    ],
+)
+def test_panel_shows_the_family_parameters_and_the_preview_figures(
+    bpy_module, panel, operator_name, arguments, parameters
+):
     getattr(bpy_module.ops.mesh, operator_name)(**arguments)
     obj = bpy_module.context.object
     log = draw_panel(bpy_module, obj)
@@ -120,8 +139,9 @@ def assert_figures_in_the_same_terms(log, obj):
     """Issue 10: the deviation (metres) sat beside a relative tolerance, so it looked exceeded.
     Now both in metres, then both relative, and the deviation within what is allowed."""
     props = obj.analytic_surface
-    deviation, allowed = [text for text in labels(log)
-                          if text.startswith(("Deviation ", "Relative "))]
+    deviation, allowed = [
+        text for text in labels(log) if text.startswith(("Deviation ", "Relative "))
+    ]
     assert deviation.startswith("Deviation ") and " allowed" in deviation
     assert allowed.startswith("Relative ") and f"of tolerance {props.tolerance:g}" in allowed
     relative = float(allowed.split()[1])
@@ -155,8 +175,9 @@ def test_panel_shows_the_status_of_an_invalid_edit(bpy_module, panel):
     lines = message_lines(log)
     assert len(lines) >= 2 and all(len(line) <= 48 for line in lines)  # wrapped, not cut
     text = " ".join(lines)
-    assert text == " ".join(obj.analytic_surface.status.replace("minor_radius",
-                                                                "Minor Radius").split())
+    assert text == " ".join(
+        obj.analytic_surface.status.replace("minor_radius", "Minor Radius").split()
+    )
     assert "minor_radius" not in text
     assert "The mesh shows the values in force:" in labels(log, "INFO")
     assert "Minor Radius: 0.25" in labels(log, "BLANK1")
@@ -164,14 +185,19 @@ def test_panel_shows_the_status_of_an_invalid_edit(bpy_module, panel):
 
 def test_status_labels_replace_identifiers_not_words(addon_module):
     ui_text = addon_module.addon.properties.ui_text
-    assert ui_text("half_width must be less than radius, got 1.0") == \
-        "Half Width must be less than Radius, got 1.0"
+    assert (
+        ui_text("half_width must be less than radius, got 1.0")
+        == "Half Width must be less than Radius, got 1.0"
+    )
     assert ui_text("radius must exceed 1.25") == "Radius must exceed 1.25"
-    assert ui_text("profile point 3: the radius (ρ) must not be negative") == \
-        "Profile point 3: the radius (ρ) must not be negative"
+    assert (
+        ui_text("profile point 3: the radius (ρ) must not be negative")
+        == "Profile point 3: the radius (ρ) must not be negative"
+    )
     assert ui_text("semi_axes: a must be positive") == "Semi Axes: a must be positive"
-    assert ui_text("radius1 and radius2 cannot both be 0") == \
-        "Radius 1 and Radius 2 cannot both be 0"
+    assert (
+        ui_text("radius1 and radius2 cannot both be 0") == "Radius 1 and Radius 2 cannot both be 0"
+    )
 
 
 def test_unknown_family_in_a_file_is_said_not_raised(bpy_module, panel, tmp_path):
@@ -226,31 +252,43 @@ def test_panel_warns_when_simple_deform_keeps_float_normals(bpy_module, panel, b
         assert len(warnings) == 1 and "Simple Deform" in warnings[0]
     else:
         assert warnings == []
-    modifier.show_viewport = False                        # hidden: the preview is not deformed
+    modifier.show_viewport = False  # hidden: the preview is not deformed
     assert labels(draw_panel(bpy_module, obj), "ERROR") == []
 
 
 # -- Coefficient quadrics -------------------------------------------------------------------------
 
 # z = x² − y² turned 30° about z and raised by 0.5: a hyperbolic paraboloid.
-SADDLE = dict(quadric_kind="COEFFICIENTS", quadric_diagonal=(0.5, -0.5, 0.0),
-              quadric_off_diagonal=(-0.8660254, 0.0, 0.0), quadric_linear=(0.0, 0.0, -1.0),
-              quadric_constant=0.5, clip_box=(1.0, 1.0, 1.0))
+SADDLE = dict(
+    quadric_kind="COEFFICIENTS",
+    quadric_diagonal=(0.5, -0.5, 0.0),
+    quadric_off_diagonal=(-0.8660254, 0.0, 0.0),
+    quadric_linear=(0.0, 0.0, -1.0),
+    quadric_constant=0.5,
+    clip_box=(1.0, 1.0, 1.0),
+)
 
 
 def coefficient_rows(log):
     """(name, index, text) of the coefficient fields drawn one by one."""
-    return [(entry[1], entry[3].get("index"), entry[3].get("text")) for entry in log
-            if entry[0] == "prop" and "index" in entry[3]]
+    return [
+        (entry[1], entry[3].get("index"), entry[3].get("text"))
+        for entry in log
+        if entry[0] == "prop" and "index" in entry[3]
+    ]
 
 
 def test_coefficients_are_drawn_by_name_with_their_classification(bpy_module, panel):
     assert bpy_module.ops.mesh.analytic_quadric_add(**SADDLE) == {"FINISHED"}
     log = draw_panel(bpy_module, bpy_module.context.object)
     assert coefficient_rows(log) == [
-        ("quadric_diagonal", 0, "Quadratic A xx"), ("quadric_diagonal", 1, "yy"),
-        ("quadric_diagonal", 2, "zz"), ("quadric_off_diagonal", 0, "xy"),
-        ("quadric_off_diagonal", 1, "xz"), ("quadric_off_diagonal", 2, "yz")]
+        ("quadric_diagonal", 0, "Quadratic A xx"),
+        ("quadric_diagonal", 1, "yy"),
+        ("quadric_diagonal", 2, "zz"),
+        ("quadric_off_diagonal", 0, "xy"),
+        ("quadric_off_diagonal", 1, "xz"),
+        ("quadric_off_diagonal", 2, "yz"),
+    ]
     # The six entries of A share one aligned column.
     assert len({id(entry[2]) for entry in log if entry[0] == "prop" and "index" in entry[3]}) == 1
     assert labels(log, "INFO") == ["Classified as: Hyperbolic Paraboloid"]
@@ -288,21 +326,39 @@ def test_redo_panel_draws_like_the_object_panel(bpy_module, addon_module):
     tolerance and placement; the parameters of other kinds are left out."""
     operator = bpy_module.types.MESH_OT_analytic_quadric_add
     definition = addon_module.addon.definition
-    stand_in = SimpleNamespace(layout=RecordingLayout(), surface_family="QUADRIC",
-                               **{name: definition.DEFAULTS[name]
-                                  for name in definition.FAMILIES["QUADRIC"].parameters})
+    stand_in = SimpleNamespace(
+        layout=RecordingLayout(),
+        surface_family="QUADRIC",
+        **{name: definition.DEFAULTS[name] for name in definition.FAMILIES["QUADRIC"].parameters},
+    )
     stand_in.__dict__.update(SADDLE)
     operator.draw(stand_in, SimpleNamespace())
     log = stand_in.layout.log
     assert shown_properties(log) == [
-        "quadric_kind", "quadric_diagonal", "quadric_off_diagonal", "quadric_linear",
-        "quadric_constant", "clip_box", "tolerance", "align", "location", "rotation"]
+        "quadric_kind",
+        "quadric_diagonal",
+        "quadric_off_diagonal",
+        "quadric_linear",
+        "quadric_constant",
+        "clip_box",
+        "tolerance",
+        "align",
+        "location",
+        "rotation",
+    ]
     assert labels(log) == ["Classified as: Hyperbolic Paraboloid"]
     stand_in.layout = RecordingLayout()
     stand_in.quadric_kind = "HYPERBOLOID_TWO_SHEETS"
     operator.draw(stand_in, SimpleNamespace())
     assert shown_properties(stand_in.layout.log) == [
-        "quadric_kind", "semi_axes", "clip_box", "tolerance", "align", "location", "rotation"]
+        "quadric_kind",
+        "semi_axes",
+        "clip_box",
+        "tolerance",
+        "align",
+        "location",
+        "rotation",
+    ]
     assert not labels(stand_in.layout.log)
 
 
@@ -310,33 +366,39 @@ def test_redo_panel_draws_like_the_object_panel(bpy_module, addon_module):
 def test_redo_panel_of_the_other_families(bpy_module, addon_module, operator_name):
     operator = getattr(bpy_module.types, "MESH_OT_" + operator_name)
     definition = addon_module.addon.definition
-    stand_in = SimpleNamespace(layout=RecordingLayout(), surface_family=operator.surface_family,
-                               **definition.DEFAULTS)
+    stand_in = SimpleNamespace(
+        layout=RecordingLayout(), surface_family=operator.surface_family, **definition.DEFAULTS
+    )
     operator.draw(stand_in, SimpleNamespace())
     assert shown_properties(stand_in.layout.log) == (
         list(definition.FAMILIES[operator.surface_family].parameters)
-        + ["tolerance", "align", "location", "rotation"])
+        + ["tolerance", "align", "location", "rotation"]
+    )
 
 
 # -- Parametric families --------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("operator_name, arguments, parameters", [
-    ("analytic_parametric_sphere_add", dict(tolerance=1e-2), ["radius"]),
-    ("analytic_parametric_torus_add", dict(tolerance=1e-2), ["major_radius", "minor_radius"]),
-    ("analytic_revolution_add", dict(tolerance=1e-2), ["profile_points", "profile"]),
-    ("analytic_teapot_add", dict(tolerance=2e-2), ["height"]),
-    ("analytic_mobius_add", dict(tolerance=1e-2), ["radius", "half_width"]),
-    ("analytic_klein_bottle_add", dict(tolerance=1e-2), ["radius"]),
-])
+@pytest.mark.parametrize(
+    "operator_name, arguments, parameters",
+    [
+        ("analytic_parametric_sphere_add", dict(tolerance=1e-2), ["radius"]),
+        ("analytic_parametric_torus_add", dict(tolerance=1e-2), ["major_radius", "minor_radius"]),
+        ("analytic_revolution_add", dict(tolerance=1e-2), ["profile_points", "profile"]),
+        ("analytic_teapot_add", dict(tolerance=2e-2), ["height"]),
+        ("analytic_mobius_add", dict(tolerance=1e-2), ["radius", "half_width"]),
+        ("analytic_klein_bottle_add", dict(tolerance=1e-2), ["radius"]),
+    ],
+)
 def test_panel_shows_the_parametric_parameters_and_the_preview_figures(
-        bpy_module, panel, operator_name, arguments, parameters):
+    bpy_module, panel, operator_name, arguments, parameters
+):
     getattr(bpy_module.ops.mesh, operator_name)(**arguments)
     obj = bpy_module.context.object
     log = draw_panel(bpy_module, obj)
     known = obj.analytic_surface.bl_rna.properties
     shown = [name for name in shown_properties(log) if name in known]
-    assert shown[:len(parameters) + 3] == (["family"] + parameters + ["tolerance", "face_count"])
+    assert shown[: len(parameters) + 3] == (["family"] + parameters + ["tolerance", "face_count"])
     assert obj.analytic_surface.face_count > 0 and obj.analytic_surface.max_deviation > 0.0
     assert not labels(log, "ERROR")
     assert_figures_in_the_same_terms(log, obj)
@@ -345,13 +407,30 @@ def test_panel_shows_the_parametric_parameters_and_the_preview_figures(
 def test_profile_shows_only_the_used_points_as_rho_and_z(bpy_module, panel):
     bpy_module.ops.mesh.analytic_revolution_add(profile_points=3, tolerance=1e-2)
     obj = bpy_module.context.object
-    fields = [(entry[3]["index"], entry[3]["text"]) for entry in draw_panel(bpy_module, obj)
-              if entry[0] == "prop" and entry[1] == "profile"]
-    assert fields == [(0, "Point 1 ρ"), (1, "z"), (2, "Point 2 ρ"), (3, "z"), (4, "Point 3 ρ"),
-                      (5, "z")]
+    fields = [
+        (entry[3]["index"], entry[3]["text"])
+        for entry in draw_panel(bpy_module, obj)
+        if entry[0] == "prop" and entry[1] == "profile"
+    ]
+    assert fields == [
+        (0, "Point 1 ρ"),
+        (1, "z"),
+        (2, "Point 2 ρ"),
+        (3, "z"),
+        (4, "Point 3 ρ"),
+        (5, "z"),
+    ]
     obj.analytic_surface.profile_points = 5
-    assert len([entry for entry in draw_panel(bpy_module, obj)
-                if entry[0] == "prop" and entry[1] == "profile"]) == 10
+    assert (
+        len(
+            [
+                entry
+                for entry in draw_panel(bpy_module, obj)
+                if entry[0] == "prop" and entry[1] == "profile"
+            ]
+        )
+        == 10
+    )
 
 
 def test_panel_says_a_linked_duplicate_shares_its_definition(bpy_module, panel):

@@ -16,27 +16,48 @@ def _pick_module(addon_module):
     return importlib.import_module(addon_module.__name__ + ".addon.operators_pick")
 
 
-def view(location, target=(0.0, 0.0, 0.0), perspective=True, width=200, height=150,
-         lens=50.0, ortho_scale=6.0):
+def view(
+    location,
+    target=(0.0, 0.0, 0.0),
+    perspective=True,
+    width=200,
+    height=150,
+    lens=50.0,
+    ortho_scale=6.0,
+):
     """A stand-in RegionView3D and region looking from ``location`` at ``target``."""
     from mathutils import Matrix, Vector
+
     rotation = (Vector(target) - Vector(location)).to_track_quat("-Z", "Y").to_matrix().to_4x4()
     view_matrix = (Matrix.Translation(location) @ rotation).inverted()
     aspect = width / height
     near, far = 0.1, 100.0
     if perspective:
         half = 0.5 * 36.0 / lens * near
-        projection = Matrix(((near / half, 0, 0, 0), (0, near * aspect / half, 0, 0),
-                             (0, 0, -(far + near) / (far - near), -2 * far * near / (far - near)),
-                             (0, 0, -1, 0)))
+        projection = Matrix(
+            (
+                (near / half, 0, 0, 0),
+                (0, near * aspect / half, 0, 0),
+                (0, 0, -(far + near) / (far - near), -2 * far * near / (far - near)),
+                (0, 0, -1, 0),
+            )
+        )
     else:
         half = ortho_scale / 2
-        projection = Matrix(((1 / half, 0, 0, 0), (0, aspect / half, 0, 0),
-                             (0, 0, -2 / (far - near), -(far + near) / (far - near)),
-                             (0, 0, 0, 1)))
-    rv3d = SimpleNamespace(view_matrix=view_matrix, perspective_matrix=projection @ view_matrix,
-                           is_perspective=perspective, view_perspective="PERSP" if perspective
-                           else "ORTHO")
+        projection = Matrix(
+            (
+                (1 / half, 0, 0, 0),
+                (0, aspect / half, 0, 0),
+                (0, 0, -2 / (far - near), -(far + near) / (far - near)),
+                (0, 0, 0, 1),
+            )
+        )
+    rv3d = SimpleNamespace(
+        view_matrix=view_matrix,
+        perspective_matrix=projection @ view_matrix,
+        is_perspective=perspective,
+        view_perspective="PERSP" if perspective else "ORTHO",
+    )
     return SimpleNamespace(width=width, height=height), rv3d
 
 
@@ -45,17 +66,20 @@ def event(kind, x=100, y=75, value="NOTHING"):
 
 
 def add_torus(bpy):
-    bpy.ops.mesh.analytic_torus_add(major_radius=1.0, minor_radius=0.3, location=(0.2, 0.1, 0),
-                                    rotation=(0.4, 0.0, 0.2))
+    bpy.ops.mesh.analytic_torus_add(
+        major_radius=1.0, minor_radius=0.3, location=(0.2, 0.1, 0), rotation=(0.4, 0.0, 0.2)
+    )
     bpy.context.view_layer.update()
     return bpy.context.active_object
 
 
 @pytest.mark.parametrize("perspective", [True, False])
-def test_hover_reports_the_exact_hit_of_the_view3d_utils_ray(clean_scene, addon_module,
-                                                             perspective):
+def test_hover_reports_the_exact_hit_of_the_view3d_utils_ray(
+    clean_scene, addon_module, perspective
+):
     bpy = clean_scene
     from bpy_extras import view3d_utils
+
     torus = add_torus(bpy)
     pick = _pick_module(addon_module)
     region, rv3d = view((0.5, -6.0, 3.0), target=(1.1, 0.1, 0.0), perspective=perspective)
@@ -87,8 +111,9 @@ def test_click_places_the_cursor_aligned_and_escape_cancels(clean_scene, addon_m
     assert tuple(cursor.location) == start
     session = pick.PickSession(bpy.context, align_to_normal=True)
     assert session.modal(bpy.context, event("WHEELUPMOUSE"), region, rv3d) == {"PASS_THROUGH"}
-    assert session.modal(bpy.context, event("LEFTMOUSE", value="PRESS"), region,
-                         rv3d) == {"FINISHED"}
+    assert session.modal(bpy.context, event("LEFTMOUSE", value="PRESS"), region, rv3d) == {
+        "FINISHED"
+    }
     assert np.allclose(cursor.location, session.hit.point, atol=1e-6)
     z_axis = np.array(cursor.matrix.to_3x3().col[2])
     assert np.allclose(z_axis, session.hit.normal, atol=1e-6)
@@ -102,11 +127,13 @@ def test_click_on_nothing_keeps_running_right_click_cancels(clean_scene, addon_m
     pick = _pick_module(addon_module)
     region, rv3d = view((0.0, -6.0, 0.0), target=(0.0, 0.0, 40.0))  # looking above it
     session = pick.PickSession(bpy.context)
-    assert session.modal(bpy.context, event("LEFTMOUSE", value="PRESS"), region,
-                         rv3d) == {"RUNNING_MODAL"}
+    assert session.modal(bpy.context, event("LEFTMOUSE", value="PRESS"), region, rv3d) == {
+        "RUNNING_MODAL"
+    }
     assert session.hit is None and "no analytic surface" in session.text
-    assert session.modal(bpy.context, event("RIGHTMOUSE", value="PRESS"), region,
-                         rv3d) == {"CANCELLED"}
+    assert session.modal(bpy.context, event("RIGHTMOUSE", value="PRESS"), region, rv3d) == {
+        "CANCELLED"
+    }
 
 
 def test_empty_action_adds_an_empty_at_the_hit(clean_scene, addon_module):
@@ -115,8 +142,9 @@ def test_empty_action_adds_an_empty_at_the_hit(clean_scene, addon_module):
     pick = _pick_module(addon_module)
     region, rv3d = view((0.5, -6.0, 3.0), target=(1.1, 0.1, 0.0), perspective=False)
     session = pick.PickSession(bpy.context, action="EMPTY")
-    assert session.modal(bpy.context, event("LEFTMOUSE", value="PRESS"), region,
-                         rv3d) == {"FINISHED"}
+    assert session.modal(bpy.context, event("LEFTMOUSE", value="PRESS"), region, rv3d) == {
+        "FINISHED"
+    }
     empties = [obj for obj in bpy.context.scene.objects if obj.type == "EMPTY"]
     assert len(empties) == 1 and np.allclose(empties[0].location, session.hit.point, atol=1e-6)
 
@@ -137,6 +165,7 @@ def test_pick_operator_needs_a_viewport_and_is_in_the_menu(clean_scene, addon_mo
     assert not bpy.ops.view3d.analytic_pick.poll()  # no area in background mode
     menu = importlib.import_module(addon_module.__name__ + ".addon.menu")
     import inspect
+
     # Issue 10: in Object › Snap (it places the 3D cursor), no longer in Add.
     assert "view3d.analytic_pick" in inspect.getsource(menu.draw_snap_menu_entry)
     assert "view3d.analytic_pick" not in inspect.getsource(menu.VIEW3D_MT_analytic_surface_add)
@@ -152,18 +181,23 @@ def camera_view(bpy, camera, width, height):
     depsgraph = bpy.context.evaluated_depsgraph_get()
     view_matrix = camera.matrix_world.inverted()
     projection = camera.calc_matrix_camera(depsgraph, x=width, y=height)
-    rv3d = SimpleNamespace(view_matrix=view_matrix, perspective_matrix=projection @ view_matrix,
-                           is_perspective=camera.data.type == "PERSP",
-                           view_perspective="CAMERA")
+    rv3d = SimpleNamespace(
+        view_matrix=view_matrix,
+        perspective_matrix=projection @ view_matrix,
+        is_perspective=camera.data.type == "PERSP",
+        view_perspective="CAMERA",
+    )
     return SimpleNamespace(width=width, height=height), rv3d
 
 
 @pytest.mark.parametrize("kind", ["PERSP", "ORTHO"])
 def test_camera_view_ray_is_the_render_cameras_pixel_ray_and_hits_exactly(
-        clean_scene, addon_module, kind):
+    clean_scene, addon_module, kind
+):
     bpy = clean_scene
     from bpy_extras import view3d_utils
     from mathutils import Vector
+
     torus = add_torus(bpy)
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y = 40, 30
@@ -175,14 +209,15 @@ def test_camera_view_ray_is_the_render_cameras_pixel_ray_and_hits_exactly(
     # depth 0), not at the camera: keep that in front of the torus.
     camera.data.clip_start, camera.data.clip_end = 0.1, 10.0
     camera.location = (0.5, -6.0, 3.0)
-    camera.rotation_euler = (Vector((0.2, 0.1, 0.0)) - camera.location).to_track_quat(
-        "-Z", "Y").to_euler()
+    camera.rotation_euler = (
+        (Vector((0.2, 0.1, 0.0)) - camera.location).to_track_quat("-Z", "Y").to_euler()
+    )
     scene.camera = camera
     bpy.context.view_layer.update()
 
     scene_module = importlib.import_module(addon_module.__name__ + ".addon.analytic_scene")
     model = scene_module.camera_model(scene, camera, bpy.context.evaluated_depsgraph_get())
-    region, rv3d = camera_view(bpy, camera, 80, 60)   # twice the render: pixel centres are ints
+    region, rv3d = camera_view(bpy, camera, 80, 60)  # twice the render: pixel centres are ints
     pick = _pick_module(addon_module)
     core = addon_module.core
     engine = importlib.import_module(addon_module.__name__ + ".addon.engine")
@@ -191,17 +226,19 @@ def test_camera_view_ray_is_the_render_cameras_pixel_ray_and_hits_exactly(
     rows, columns = np.nonzero(passes["index"] >= 0)
     assert rows.size > 20
     pixels = [(rows[i], columns[i]) for i in np.linspace(0, rows.size - 1, 5).astype(int)]
-    pixels.append((0, 0))                                   # a corner: nothing there
+    pixels.append((0, 0))  # a corner: nothing there
     assert passes["index"][0, 0] == -1
     camera_from_world = np.array(camera.matrix_world.inverted())
     checked = 0
     for row, column in pixels:
-        coord = (2 * column + 1, 2 * (30 - 1 - row) + 1)   # region y runs up from the bottom
+        coord = (2 * column + 1, 2 * (30 - 1 - row) + 1)  # region y runs up from the bottom
         origin, direction = pick.view_ray(region, rv3d, coord)
-        assert np.array_equal(origin, np.array(view3d_utils.region_2d_to_origin_3d(
-            region, rv3d, coord)))
-        assert np.array_equal(direction, np.array(view3d_utils.region_2d_to_vector_3d(
-            region, rv3d, coord)))
+        assert np.array_equal(
+            origin, np.array(view3d_utils.region_2d_to_origin_3d(region, rv3d, coord))
+        )
+        assert np.array_equal(
+            direction, np.array(view3d_utils.region_2d_to_vector_3d(region, rv3d, coord))
+        )
         # The same line as the render camera's ray through that pixel's centre (to float32:
         # view3d_utils inverts mathutils' single-precision perspective matrix).
         rays = model.rays(np.array([row]))
@@ -214,7 +251,8 @@ def test_camera_view_ray_is_the_render_cameras_pixel_ray_and_hits_exactly(
         session = pick.PickSession(bpy.context)
         session.modal(bpy.context, event("MOUSEMOVE", *coord), region, rv3d)
         expected = core.Instance(core.Torus(1.0, 0.3), np.array(torus.matrix_world)).intersect(
-            core.Rays(origin, direction))
+            core.Rays(origin, direction)
+        )
         if not expected.hit[0]:
             assert session.hit is None
             continue
@@ -247,8 +285,9 @@ def test_an_ordinary_mesh_in_front_hides_the_surface(clean_scene, addon_module):
     assert session.hover(bpy.context, region, rv3d, (100, 75)) is None
     assert f"'{cube.name}' (not an analytic surface) is in front of '{torus.name}'" in session.text
     start = tuple(bpy.context.scene.cursor.location)
-    assert session.modal(bpy.context, event("LEFTMOUSE", value="PRESS"), region,
-                         rv3d) == {"RUNNING_MODAL"}
+    assert session.modal(bpy.context, event("LEFTMOUSE", value="PRESS"), region, rv3d) == {
+        "RUNNING_MODAL"
+    }
     assert tuple(bpy.context.scene.cursor.location) == start
 
 
@@ -271,8 +310,9 @@ def test_redo_places_the_last_pick_again_with_the_new_options(clean_scene, addon
     session.modal(bpy.context, event("LEFTMOUSE", value="PRESS"), region, rv3d)
     point, normal = session.hit.point, session.hit.normal
     with view3d_override(bpy):
-        assert bpy.ops.view3d.analytic_pick("EXEC_DEFAULT", action="EMPTY",
-                                            align_to_normal=True) == {"FINISHED"}
+        assert bpy.ops.view3d.analytic_pick(
+            "EXEC_DEFAULT", action="EMPTY", align_to_normal=True
+        ) == {"FINISHED"}
     (empty,) = [obj for obj in bpy.context.scene.objects if obj.type == "EMPTY"]
     assert np.allclose(empty.location, point, atol=1e-6)
     bpy.context.view_layer.update()

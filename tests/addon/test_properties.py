@@ -80,12 +80,15 @@ def test_vector_parameters_regenerate(bpy_module):
     np.testing.assert_allclose(extent, [2.0, 1.0, 0.5], atol=2e-3)
 
 
-@pytest.mark.parametrize("name, bad_value, named", [
-    ("radius", 0.0, "radius"),
-    ("radius", -1.0, "radius"),
-    ("radius", float("nan"), "radius"),
-    ("tolerance", 0.0, "tolerance"),
-])
+@pytest.mark.parametrize(
+    "name, bad_value, named",
+    [
+        ("radius", 0.0, "radius"),
+        ("radius", -1.0, "radius"),
+        ("radius", float("nan"), "radius"),
+        ("tolerance", 0.0, "tolerance"),
+    ],
+)
 def test_invalid_edit_keeps_the_mesh_and_shows_the_error(bpy_module, name, bad_value, named):
     obj = add_sphere(bpy_module, radius=1.0)
     props = obj.analytic_surface
@@ -101,11 +104,15 @@ def test_invalid_edit_keeps_the_mesh_and_shows_the_error(bpy_module, name, bad_v
     assert props.face_count == len(obj.data.polygons)
 
 
-@pytest.mark.parametrize("edits, named", [
-    ([("quadric_constant", 1.0)], "imaginary ellipsoid"),
-    ([("quadric_diagonal", (1.0, 1.0, 0.0))], "cylinder"),
-    ([("quadric_diagonal", (1.0, 1.0, -1.0)), ("quadric_constant", 0.0)], "is a cone"),
-], ids=["imaginary", "cylinder", "cone"])
+@pytest.mark.parametrize(
+    "edits, named",
+    [
+        ([("quadric_constant", 1.0)], "imaginary ellipsoid"),
+        ([("quadric_diagonal", (1.0, 1.0, 0.0))], "cylinder"),
+        ([("quadric_diagonal", (1.0, 1.0, -1.0)), ("quadric_constant", 0.0)], "is a cone"),
+    ],
+    ids=["imaginary", "cylinder", "cone"],
+)
 def test_degenerate_coefficient_edit_keeps_the_mesh_and_names_it(bpy_module, edits, named):
     """Editing coefficients (from the unit sphere) into a degenerate quadric is refused like
     any invalid value: the previous mesh stays and the status says what the quadric is."""
@@ -123,8 +130,9 @@ def test_degenerate_coefficient_edit_keeps_the_mesh_and_names_it(bpy_module, edi
     assert props.face_count == faces_before == len(obj.data.polygons)
 
 
-def test_unexpected_failure_in_a_callback_is_shown_not_raised(bpy_module, addon_module,
-                                                              monkeypatch):
+def test_unexpected_failure_in_a_callback_is_shown_not_raised(
+    bpy_module, addon_module, monkeypatch
+):
     obj = add_sphere(bpy_module)
 
     def broken(_obj, sharing=()):
@@ -239,9 +247,18 @@ def test_definition_and_normals_survive_save_and_reload(bpy_module, tmp_path):
     bpy_module.ops.mesh.analytic_torus_add(major_radius=1.5, minor_radius=0.4, tolerance=2e-3)
     obj = bpy_module.context.object
     name = obj.name
-    stored = {key: getattr(obj.analytic_surface, key)
-              for key in ("family", "major_radius", "minor_radius", "tolerance", "face_count",
-                          "max_deviation", "status")}
+    stored = {
+        key: getattr(obj.analytic_surface, key)
+        for key in (
+            "family",
+            "major_radius",
+            "minor_radius",
+            "tolerance",
+            "face_count",
+            "max_deviation",
+            "status",
+        )
+    }
     normals = corner_normals(obj.data)
     path = str(tmp_path / "saved.blend")
     bpy_module.ops.wm.save_as_mainfile(filepath=path)
@@ -263,13 +280,19 @@ def test_append_from_another_file_keeps_the_definition(bpy_module, tmp_path):
     path = str(tmp_path / "library.blend")
     bpy_module.ops.wm.save_as_mainfile(filepath=path)
     bpy_module.ops.wm.read_homefile(use_empty=True, use_factory_startup=False)
-    bpy_module.ops.wm.append(filepath=f"{path}/Object/{name}", directory=f"{path}/Object/",
-                             filename=name)
+    bpy_module.ops.wm.append(
+        filepath=f"{path}/Object/{name}", directory=f"{path}/Object/", filename=name
+    )
     appended = bpy_module.data.objects[name]
     assert appended.library is None and appended.name in bpy_module.context.scene.objects
     props = appended.analytic_surface
     assert (props.is_analytic, props.family, props.radius, props.depth, props.caps) == (
-        True, "CYLINDER", pytest.approx(0.6), pytest.approx(1.8), False)
+        True,
+        "CYLINDER",
+        pytest.approx(0.6),
+        pytest.approx(1.8),
+        False,
+    )
     props.radius = 1.0
     radial = np.linalg.norm(vertex_positions(appended.data)[:, :2], axis=1)
     np.testing.assert_allclose(radial, 1.0, rtol=1e-6)
@@ -303,43 +326,100 @@ def test_undo_restores_definition_and_mesh_and_redo_reapplies(bpy_module):
 LIFECYCLE = [
     ("analytic_sphere_add", dict(radius=1.2), ("radius", 0.8), ("Sphere", dict(radius=0.8))),
     ("analytic_plane_add", dict(size=1.0), ("size", 4.0), ("Plane", dict(size=4.0))),
-    ("analytic_cylinder_add", dict(radius=0.5), ("depth", 3.0),
-     ("Cylinder", dict(radius=0.5, depth=3.0))),
-    ("analytic_cone_add", dict(radius2=0.25), ("radius1", 2.0),
-     ("Cone", dict(radius1=2.0, radius2=0.25))),
-    ("analytic_torus_add", dict(minor_radius=0.3), ("major_radius", 2.0),
-     ("Torus", dict(major_radius=2.0, minor_radius=0.3))),
-    ("analytic_quadric_add", dict(quadric_kind="ELLIPTIC_PARABOLOID", clip_box=(1.0, 1.0, 1.0)),
-     ("semi_axes", (0.5, 1.0, 2.0)),
-     ("from_kind", dict(kind="ELLIPTIC_PARABOLOID", semi_axes=(0.5, 1.0, 2.0),
-                        clip_box=(1.0, 1.0, 1.0)))),
+    (
+        "analytic_cylinder_add",
+        dict(radius=0.5),
+        ("depth", 3.0),
+        ("Cylinder", dict(radius=0.5, depth=3.0)),
+    ),
+    (
+        "analytic_cone_add",
+        dict(radius2=0.25),
+        ("radius1", 2.0),
+        ("Cone", dict(radius1=2.0, radius2=0.25)),
+    ),
+    (
+        "analytic_torus_add",
+        dict(minor_radius=0.3),
+        ("major_radius", 2.0),
+        ("Torus", dict(major_radius=2.0, minor_radius=0.3)),
+    ),
+    (
+        "analytic_quadric_add",
+        dict(quadric_kind="ELLIPTIC_PARABOLOID", clip_box=(1.0, 1.0, 1.0)),
+        ("semi_axes", (0.5, 1.0, 2.0)),
+        (
+            "from_kind",
+            dict(kind="ELLIPTIC_PARABOLOID", semi_axes=(0.5, 1.0, 2.0), clip_box=(1.0, 1.0, 1.0)),
+        ),
+    ),
     # z = x² + y², then A_xy = 0.5: an elliptic paraboloid turned 45° about z.
-    ("analytic_quadric_add",
-     dict(quadric_kind="COEFFICIENTS", quadric_diagonal=(1.0, 1.0, 0.0),
-          quadric_linear=(0.0, 0.0, -1.0), quadric_constant=0.0, clip_box=(1.0, 1.0, 1.0)),
-     ("quadric_off_diagonal", (0.5, 0.0, 0.0)),
-     ("coefficients", dict(A=[[1.0, 0.5, 0.0], [0.5, 1.0, 0.0], [0.0, 0.0, 0.0]],
-                           b=(0.0, 0.0, -1.0), c=0.0, clip_box=(1.0, 1.0, 1.0)))),
+    (
+        "analytic_quadric_add",
+        dict(
+            quadric_kind="COEFFICIENTS",
+            quadric_diagonal=(1.0, 1.0, 0.0),
+            quadric_linear=(0.0, 0.0, -1.0),
+            quadric_constant=0.0,
+            clip_box=(1.0, 1.0, 1.0),
+        ),
+        ("quadric_off_diagonal", (0.5, 0.0, 0.0)),
+        (
+            "coefficients",
+            dict(
+                A=[[1.0, 0.5, 0.0], [0.5, 1.0, 0.0], [0.0, 0.0, 0.0]],
+                b=(0.0, 0.0, -1.0),
+                c=0.0,
+                clip_box=(1.0, 1.0, 1.0),
+            ),
+        ),
+    ),
 ]
 VASE = (0.0, 0.0, 0.5, 0.0, 0.6, 0.4, 0.35, 1.1, 0.3, 1.5, 0.45, 1.8, 0.5, 1.9, 0.55, 2.0)
 # The parametric families, at tolerances that keep each Add to a fraction of a second.
 LIFECYCLE += [
-    ("analytic_parametric_sphere_add", dict(radius=1.2, tolerance=5e-3), ("radius", 0.8),
-     ("ParametricSphere", dict(radius=0.8))),
-    ("analytic_parametric_torus_add", dict(minor_radius=0.3, tolerance=5e-3),
-     ("major_radius", 2.0), ("ParametricTorus", dict(major_radius=2.0, minor_radius=0.3))),
+    (
+        "analytic_parametric_sphere_add",
+        dict(radius=1.2, tolerance=5e-3),
+        ("radius", 0.8),
+        ("ParametricSphere", dict(radius=0.8)),
+    ),
+    (
+        "analytic_parametric_torus_add",
+        dict(minor_radius=0.3, tolerance=5e-3),
+        ("major_radius", 2.0),
+        ("ParametricTorus", dict(major_radius=2.0, minor_radius=0.3)),
+    ),
     # Raising the count brings back the stored seventh point.
-    ("analytic_revolution_add", dict(profile_points=6, profile=VASE, tolerance=5e-3),
-     ("profile_points", 7), ("Revolution", dict(profile=np.reshape(VASE[:14], (7, 2))))),
-    ("analytic_teapot_add", dict(height=2.0, tolerance=2e-2), ("height", 3.0),
-     ("teapot", dict(height=3.0))),
-    ("analytic_mobius_add", dict(radius=1.0, tolerance=5e-3), ("half_width", 0.2),
-     ("Mobius", dict(radius=1.0, half_width=0.2))),
-    ("analytic_klein_bottle_add", dict(radius=2.0, tolerance=1e-2), ("radius", 3.0),
-     ("KleinBottle", dict(radius=3.0))),
+    (
+        "analytic_revolution_add",
+        dict(profile_points=6, profile=VASE, tolerance=5e-3),
+        ("profile_points", 7),
+        ("Revolution", dict(profile=np.reshape(VASE[:14], (7, 2)))),
+    ),
+    (
+        "analytic_teapot_add",
+        dict(height=2.0, tolerance=2e-2),
+        ("height", 3.0),
+        ("teapot", dict(height=3.0)),
+    ),
+    (
+        "analytic_mobius_add",
+        dict(radius=1.0, tolerance=5e-3),
+        ("half_width", 0.2),
+        ("Mobius", dict(radius=1.0, half_width=0.2)),
+    ),
+    (
+        "analytic_klein_bottle_add",
+        dict(radius=2.0, tolerance=1e-2),
+        ("radius", 3.0),
+        ("KleinBottle", dict(radius=3.0)),
+    ),
 ]
-LIFECYCLE_IDS = [case[0][9:-4] + ("-" + case[1]["quadric_kind"].lower()
-                                  if "quadric_kind" in case[1] else "") for case in LIFECYCLE]
+LIFECYCLE_IDS = [
+    case[0][9:-4] + ("-" + case[1]["quadric_kind"].lower() if "quadric_kind" in case[1] else "")
+    for case in LIFECYCLE
+]
 
 
 def stored_definition(addon_module, obj):
@@ -395,13 +475,15 @@ def matches_surface(addon_module, constructor, obj):
         else:
             points = surface.point(u, v)
         distance = np.linalg.norm(vertices[expected.corner_verts] - points, axis=1)
-        return (distance.max() < 1e-6 * size
-                and np.allclose(vertices, expected.vertices, rtol=0.0, atol=1e-6 * size))
+        return distance.max() < 1e-6 * size and np.allclose(
+            vertices, expected.vertices, rtol=0.0, atol=1e-6 * size
+        )
     value = np.abs(surface.value(vertices))
     slope = np.linalg.norm(surface.gradient(vertices), axis=1)
     distance = np.divide(value, slope, out=np.zeros_like(value), where=value > 0)
-    return (distance.max() < 1e-6 * size
-            and np.allclose(vertices, expected.vertices, rtol=0.0, atol=1e-6 * size))
+    return distance.max() < 1e-6 * size and np.allclose(
+        vertices, expected.vertices, rtol=0.0, atol=1e-6 * size
+    )
 
 
 def add_case(bpy, case):
@@ -430,8 +512,9 @@ def test_every_family_survives_save_reload_and_append(bpy_module, addon_module, 
     bpy_module.ops.wm.open_mainfile(filepath=path)
     assert stored_definition(addon_module, bpy_module.data.objects[name]) == definition
     bpy_module.ops.wm.read_homefile(use_empty=True, use_factory_startup=False)
-    bpy_module.ops.wm.append(filepath=f"{path}/Object/{name}", directory=f"{path}/Object/",
-                             filename=name)
+    bpy_module.ops.wm.append(
+        filepath=f"{path}/Object/{name}", directory=f"{path}/Object/", filename=name
+    )
     assert stored_definition(addon_module, bpy_module.data.objects[name]) == definition
 
 
@@ -459,13 +542,19 @@ def test_every_family_edit_is_undone(bpy_module, addon_module, case):
     np.testing.assert_array_equal(vertex_positions(restored.data), positions)
 
 
-@pytest.mark.parametrize("edits, named", [
-    (dict(profile=(0.0, 0.0, 0.5, 0.0, -0.6) + VASE[5:]), "profile point 3"),
-    (dict(profile_points=9), "profile_points must be between 2 and 8"),
-    # Issue 10: NaN normals reached the mesh write ("Internal error").
-    (dict(profile=(0.0, 0.0, 0.0, 1.0) + VASE[4:], profile_points=2),
-     "every point lies on the Z axis"),
-], ids=["negative-rho", "too-many-points", "on-the-axis"])
+@pytest.mark.parametrize(
+    "edits, named",
+    [
+        (dict(profile=(0.0, 0.0, 0.5, 0.0, -0.6) + VASE[5:]), "profile point 3"),
+        (dict(profile_points=9), "profile_points must be between 2 and 8"),
+        # Issue 10: NaN normals reached the mesh write ("Internal error").
+        (
+            dict(profile=(0.0, 0.0, 0.0, 1.0) + VASE[4:], profile_points=2),
+            "every point lies on the Z axis",
+        ),
+    ],
+    ids=["negative-rho", "too-many-points", "on-the-axis"],
+)
 def test_invalid_profile_edit_keeps_the_mesh_and_names_the_point(bpy_module, edits, named):
     assert bpy_module.ops.mesh.analytic_revolution_add(tolerance=1e-2) == {"FINISHED"}
     obj = bpy_module.context.object

@@ -11,16 +11,19 @@ import pytest
 
 def _core_render(addon_module):
     import importlib
+
     return importlib.import_module(addon_module.__name__ + ".core.render")
 
 
 def _scene_module(addon_module):
     import importlib
+
     return importlib.import_module(addon_module.__name__ + ".addon.analytic_scene")
 
 
 def add_camera(bpy, location=(0.0, -7.0, 3.0), target=(0.0, 0.0, 0.0), **data):
     from mathutils import Vector
+
     cam_data = bpy.data.cameras.new("Camera")
     for name, value in data.items():
         setattr(cam_data, name, value)
@@ -51,15 +54,18 @@ def frame_rays(bpy, scene, camera):
     return world, matrix[:3, 3]
 
 
-@pytest.mark.parametrize("settings", [
-    dict(resolution_x=64, resolution_y=36),
-    dict(resolution_x=36, resolution_y=64, shift_x=0.2, shift_y=-0.1),
-    dict(resolution_x=50, resolution_y=40, sensor_fit="VERTICAL", lens=35.0),
-    dict(resolution_x=50, resolution_y=40, sensor_fit="HORIZONTAL", resolution_percentage=50),
-    dict(resolution_x=40, resolution_y=40, pixel_aspect_x=1.0, pixel_aspect_y=2.0),
-    dict(resolution_x=48, resolution_y=30, type="ORTHO", ortho_scale=5.0, shift_x=0.1),
-    dict(resolution_x=30, resolution_y=48, type="ORTHO", ortho_scale=3.0, pixel_aspect_x=2.0),
-])
+@pytest.mark.parametrize(
+    "settings",
+    [
+        dict(resolution_x=64, resolution_y=36),
+        dict(resolution_x=36, resolution_y=64, shift_x=0.2, shift_y=-0.1),
+        dict(resolution_x=50, resolution_y=40, sensor_fit="VERTICAL", lens=35.0),
+        dict(resolution_x=50, resolution_y=40, sensor_fit="HORIZONTAL", resolution_percentage=50),
+        dict(resolution_x=40, resolution_y=40, pixel_aspect_x=1.0, pixel_aspect_y=2.0),
+        dict(resolution_x=48, resolution_y=30, type="ORTHO", ortho_scale=5.0, shift_x=0.1),
+        dict(resolution_x=30, resolution_y=48, type="ORTHO", ortho_scale=3.0, pixel_aspect_x=2.0),
+    ],
+)
 def test_camera_rays_match_view_frame(clean_scene, addon_module, settings):
     bpy = clean_scene
     scene = bpy.context.scene
@@ -68,8 +74,9 @@ def test_camera_rays_match_view_frame(clean_scene, addon_module, settings):
     for key, value in settings.items():
         if key not in camera_keys:
             setattr(scene.render, key, value)
-    model = _scene_module(addon_module).camera_model(scene, camera,
-                                                     bpy.context.evaluated_depsgraph_get())
+    model = _scene_module(addon_module).camera_model(
+        scene, camera, bpy.context.evaluated_depsgraph_get()
+    )
     rays = model.rays()
     points, position = frame_rays(bpy, scene, camera)
     if camera.data.type == "PERSP":
@@ -87,20 +94,24 @@ def test_camera_rays_match_view_frame(clean_scene, addon_module, settings):
 
 def _operators(addon_module):
     import importlib
+
     return importlib.import_module(addon_module.__name__ + ".addon.operators_render")
 
 
 def _engine(addon_module):
     import importlib
+
     return importlib.import_module(addon_module.__name__ + ".addon.engine")
 
 
 def _analytic_scene(bpy, segments_scale=1.0):
-    bpy.ops.mesh.analytic_torus_add(major_radius=1.0, minor_radius=0.35, location=(-0.6, 0, 0),
-                                    rotation=(0.5, 0.0, 0.0))
+    bpy.ops.mesh.analytic_torus_add(
+        major_radius=1.0, minor_radius=0.35, location=(-0.6, 0, 0), rotation=(0.5, 0.0, 0.0)
+    )
     bpy.ops.mesh.analytic_sphere_add(radius=0.7, location=(1.4, 0.6, 0.2))
-    bpy.ops.mesh.analytic_cylinder_add(radius=0.4, depth=1.2, location=(0.4, -1.2, -0.3),
-                                       rotation=(0.0, 1.2, 0.3))
+    bpy.ops.mesh.analytic_cylinder_add(
+        radius=0.4, depth=1.2, location=(0.4, -1.2, -0.3), rotation=(0.0, 1.2, 0.3)
+    )
     return [obj for obj in bpy.context.scene.objects if obj.type == "MESH"]
 
 
@@ -111,11 +122,13 @@ def _set_tolerance(objects, tolerance):
 
 def _reference(addon_module):
     import importlib
+
     return importlib.import_module(addon_module.__name__ + ".addon.cycles_reference")
 
 
 def _compare(addon_module):
     import importlib
+
     return importlib.import_module(addon_module.__name__ + ".core.render.compare")
 
 
@@ -125,8 +138,9 @@ def test_coverage_depth_and_normals_converge_to_cycles(clean_scene, addon_module
     scene.render.resolution_x, scene.render.resolution_y = 96, 72
     objects = _analytic_scene(bpy)
     add_camera(bpy)
-    result, frame, _ = _operators(addon_module).render_passes(bpy.context,
-                                                              ["index", "depth", "normal"])
+    result, frame, _ = _operators(addon_module).render_passes(
+        bpy.context, ["index", "depth", "normal"]
+    )
     analytic, built = result.passes, frame.objects
     reference, compare = _reference(addon_module), _compare(addon_module)
     rows = []
@@ -134,17 +148,21 @@ def test_coverage_depth_and_normals_converge_to_cycles(clean_scene, addon_module
         _set_tolerance(objects, tolerance)
         bpy.context.view_layer.update()
         # Cycles renders `built` in instance order: its index is the analytic index.
-        colour = reference.cycles_image(bpy, scene, built, "color",
-                                        str(tmp_path / f"c{tolerance}.exr"))
+        colour = reference.cycles_image(
+            bpy, scene, built, "color", str(tmp_path / f"c{tolerance}.exr")
+        )
         covered = colour[..., 3] > 0.5
         cycles_index = np.where(
-            covered, np.rint(colour[..., 0] * reference.INDEX_LEVELS).astype(int) - 1, -1)
+            covered, np.rint(colour[..., 0] * reference.INDEX_LEVELS).astype(int) - 1, -1
+        )
         mismatch = cycles_index != analytic["index"]
         edges = compare.silhouette_mask(analytic["index"])
-        depth = reference.cycles_image(bpy, scene, built, "depth",
-                                       str(tmp_path / f"d{tolerance}.exr"))
-        normal = reference.cycles_image(bpy, scene, built, "normal",
-                                        str(tmp_path / f"n{tolerance}.exr"))
+        depth = reference.cycles_image(
+            bpy, scene, built, "depth", str(tmp_path / f"d{tolerance}.exr")
+        )
+        normal = reference.cycles_image(
+            bpy, scene, built, "normal", str(tmp_path / f"n{tolerance}.exr")
+        )
         same = ~mismatch & (analytic["index"] >= 0) & ~edges
         depth_error = np.abs(depth[..., 0] - analytic["depth"])[same]
         cycles_normal = normal[..., :3] * 2.0 - 1.0
@@ -152,9 +170,15 @@ def test_coverage_depth_and_normals_converge_to_cycles(clean_scene, addon_module
         # Cycles' true normal faces the camera; compare up to sign (two-sided shading).
         cosine = np.abs(np.einsum("ijk,ijk->ij", cycles_normal, analytic["normal"]))[same]
         angle = np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0)))
-        rows.append(dict(tolerance=tolerance, mismatches=int(mismatch.sum()),
-                         off_silhouette=int((mismatch & ~edges).sum()),
-                         depth_max=float(depth_error.max()), normal_mean=float(angle.mean())))
+        rows.append(
+            dict(
+                tolerance=tolerance,
+                mismatches=int(mismatch.sum()),
+                off_silhouette=int((mismatch & ~edges).sum()),
+                depth_max=float(depth_error.max()),
+                normal_mean=float(angle.mean()),
+            )
+        )
     print(json.dumps(rows, indent=1))
     assert all(row["off_silhouette"] == 0 for row in rows), rows
     assert rows[-1]["mismatches"] <= rows[0]["mismatches"]
@@ -174,8 +198,9 @@ def test_render_operator_writes_images_pngs_and_a_report(clean_scene, addon_modu
     hidden = bpy.data.objects.new("Hidden", bpy.data.lights.new("Hidden", "POINT"))
     scene.collection.objects.link(hidden)
     hidden.hide_render = True
-    result = bpy.ops.render.analytic_camera(passes={"DEPTH", "NORMAL", "INDEX", "UV", "SHADED"},
-                                            output_dir=str(tmp_path))
+    result = bpy.ops.render.analytic_camera(
+        passes={"DEPTH", "NORMAL", "INDEX", "UV", "SHADED"}, output_dir=str(tmp_path)
+    )
     assert result == {"FINISHED"}
     report = _scene_module(addon_module).last_report(bpy.context.window_manager)
     assert report["size"] == [40, 30] and len(report["objects"]) == 3
@@ -186,8 +211,9 @@ def test_render_operator_writes_images_pngs_and_a_report(clean_scene, addon_modu
     assert report["line"].startswith("Analytic 40×30 done: computed Combined (shaded), ")
     for name in ("depth", "normal", "index", "uv", "shaded"):
         assert os.path.isfile(tmp_path / f"analytic_{name}.png")
-        labels = dict(depth="Depth", normal="Normal", index="Object Index", uv="UV",
-                      shaded="Shaded")
+        labels = dict(
+            depth="Depth", normal="Normal", index="Object Index", uv="UV", shaded="Shaded"
+        )
         image = bpy.data.images[f"Analytic {labels[name]}"]
         assert tuple(image.size) == (40, 30)
     pixels = np.empty(40 * 30 * 4, np.float32)
@@ -234,10 +260,12 @@ def test_cancelled_render_writes_nothing(clean_scene, addon_module, tmp_path):
     assert report["cancelled"] and report["bands_written"] == 4
 
 
-def test_render_camera_script_renders_a_saved_file(clean_scene, addon_module, extension_zip,
-                                                   tmp_path):
+def test_render_camera_script_renders_a_saved_file(
+    clean_scene, addon_module, extension_zip, tmp_path
+):
     import subprocess
     import sys
+
     bpy = clean_scene
     bpy.context.scene.render.resolution_x, bpy.context.scene.render.resolution_y = 32, 24
     _analytic_scene(bpy)
@@ -246,13 +274,28 @@ def test_render_camera_script_renders_a_saved_file(clean_scene, addon_module, ex
     bpy.ops.wm.save_as_mainfile(filepath=blend, copy=True)
     script = os.path.join(os.path.dirname(__file__), "..", "..", "scripts", "render_camera.py")
     out = tmp_path / "out"
-    done = subprocess.run([sys.executable, script, blend, "--passes", "depth,index",
-                           "--out", str(out), "--zip", extension_zip],
-                          capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [
+            sys.executable,
+            script,
+            blend,
+            "--passes",
+            "depth,index",
+            "--out",
+            str(out),
+            "--zip",
+            extension_zip,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stdout + done.stderr
     assert "[render] plan: geometry (normal, uv, error) at hits: no" in done.stdout
-    assert ("[render] engine: Analytic 32×24 done: computed Depth (depth), IndexOB (index); "
-            "skipped Combined, Normal, UV") in done.stdout
+    assert (
+        "[render] engine: Analytic 32×24 done: computed Depth (depth), IndexOB (index); "
+        "skipped Combined, Normal, UV"
+    ) in done.stdout
     assert sorted(os.listdir(out)) == ["analytic_depth.png", "analytic_index.png", "report.json"]
     report = json.loads((out / "report.json").read_text())
     assert report["stats"]["camera_rays"] == 32 * 24 and len(report["objects"]) == 3
@@ -268,13 +311,14 @@ def test_plan_inverts_deformation_only_for_the_deformed_object(clean_scene, addo
     bpy.ops.mesh.analytic_sphere_add(radius=0.7, location=(1.4, 0.6, 0.2))
     rigid = bpy.context.active_object
     add_camera(bpy)
-    frame = _engine(addon_module).prepare(bpy.context.evaluated_depsgraph_get(),
-                                          passes=["depth"])
+    frame = _engine(addon_module).prepare(bpy.context.evaluated_depsgraph_get(), passes=["depth"])
     plan, names = frame.plan, [obj.name for obj in frame.objects]
     assert plan.deformed == [names.index(twisted.name)]
     assert plan.rigid == [names.index(rigid.name)]
-    assert (f"deformation inversion: 1 of 2 instances ({twisted.name}); skipped for 1 rigid one"
-            in plan.describe())
+    assert (
+        f"deformation inversion: 1 of 2 instances ({twisted.name}); skipped for 1 rigid one"
+        in plan.describe()
+    )
     stats = _core_render(addon_module).render(plan).stats
     assert 0 < stats["inversion_tests"] < stats["instance_tests"]
 
@@ -283,15 +327,27 @@ def test_plan_inverts_deformation_only_for_the_deformed_object(clean_scene, addo
 def _settings(bpy):
     scene, view_layer = bpy.context.scene, bpy.context.view_layer
     render = scene.render
-    return dict(engine=render.engine, threads=(render.threads_mode, render.threads),
-                compositing=render.use_compositing, sequencer=render.use_sequencer,
-                toggles=tuple(getattr(view_layer, name) for name in (
-                    "use_pass_combined", "use_pass_z", "use_pass_normal",
-                    "use_pass_object_index", "use_pass_uv")))
+    return dict(
+        engine=render.engine,
+        threads=(render.threads_mode, render.threads),
+        compositing=render.use_compositing,
+        sequencer=render.use_sequencer,
+        toggles=tuple(
+            getattr(view_layer, name)
+            for name in (
+                "use_pass_combined",
+                "use_pass_z",
+                "use_pass_normal",
+                "use_pass_object_index",
+                "use_pass_uv",
+            )
+        ),
+    )
 
 
-def test_the_operator_renders_what_f12_renders_and_puts_the_settings_back(clean_scene,
-                                                                         addon_module):
+def test_the_operator_renders_what_f12_renders_and_puts_the_settings_back(
+    clean_scene, addon_module
+):
     """An object hidden only in the viewport renders (F12 renders it), one disabled for
     renders does not; the engine, pass toggles, threads and compositing are restored."""
     bpy = clean_scene
@@ -299,8 +355,8 @@ def test_the_operator_renders_what_f12_renders_and_puts_the_settings_back(clean_
     scene.render.resolution_x, scene.render.resolution_y = 32, 24
     objects = _analytic_scene(bpy)
     torus, sphere, cylinder = objects
-    torus.hide_set(True)                    # the eye in the Outliner: viewport only
-    sphere.hide_render = True               # the camera in the Outliner: renders
+    torus.hide_set(True)  # the eye in the Outliner: viewport only
+    sphere.hide_render = True  # the camera in the Outliner: renders
     add_camera(bpy)
     scene.render.engine = "CYCLES"
     scene.render.threads_mode, scene.render.threads = "FIXED", 3
@@ -334,14 +390,14 @@ def test_render_with_analytic_sets_the_engine_and_renders_like_f12(clean_scene, 
     engine = _engine(addon_module)
     engine.reports.clear()
     assert bpy.ops.render.analytic_render() == {"FINISHED"}
-    assert scene.render.engine == "ANALYTIC"          # kept, as choosing it in the panel
+    assert scene.render.engine == "ANALYTIC"  # kept, as choosing it in the panel
     (report,) = engine.reports
     assert report["error"] == "" and report["size"] == [24, 16] and len(report["objects"]) == 3
-    assert report["written"] == ["Combined"]          # the View Layer's passes, as F12
+    assert report["written"] == ["Combined"]  # the View Layer's passes, as F12
     assert bpy.data.images["Render Result"].type == "RENDER_RESULT"
     assert bpy.ops.render.analytic_render("INVOKE_DEFAULT") == {"FINISHED"}  # no window: exec
     assert len(engine.reports) == 2
-    scene.camera.data.type = "PANO"                    # the engine's error is the report
+    scene.camera.data.type = "PANO"  # the engine's error is the report
     with pytest.raises(RuntimeError, match="only perspective and orthographic cameras"):
         bpy.ops.render.analytic_render()
 
@@ -382,5 +438,5 @@ def test_the_operator_renders_the_render_region_as_f12_does(clean_scene, addon_m
     assert bpy.ops.render.analytic_camera(passes={"DEPTH"}) == {"FINISHED"}
     region = depth()
     assert region.shape == (y1 - y0, x1 - x0) == (12, 20)
-    assert np.array_equal(region, full[30 - y1:30 - y0, x0:x1])
+    assert np.array_equal(region, full[30 - y1 : 30 - y0, x0:x1])
     assert (region < 1e9).sum() > 20

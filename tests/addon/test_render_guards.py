@@ -22,11 +22,13 @@ import pytest
 
 def _module(addon_module, name):
     import importlib
+
     return importlib.import_module(f"{addon_module.__name__}.{name}")
 
 
 def _scene(bpy, width=48, height=36, percentage=100):
     from mathutils import Vector
+
     bpy.ops.mesh.analytic_torus_add(major_radius=1.0, minor_radius=0.35, location=(-0.6, 0, 0))
     bpy.ops.mesh.analytic_sphere_add(radius=0.7, location=(1.4, 0.6, 0.2))
     scene = bpy.context.scene
@@ -48,18 +50,26 @@ def _scene(bpy, width=48, height=36, percentage=100):
 def _state(bpy, addon_module):
     """What a refusal must leave as it was: objects, data, images, settings, the last report."""
     scene = bpy.context.scene
-    report = _module(addon_module, "addon.analytic_scene").last_report(
-        bpy.context.window_manager)
+    report = _module(addon_module, "addon.analytic_scene").last_report(bpy.context.window_manager)
     return dict(
         objects=sorted((obj.name, tuple(obj.location)) for obj in bpy.data.objects),
         meshes=sorted(mesh.name for mesh in bpy.data.meshes),
-        images=sorted((image.name, tuple(image.size)) for image in bpy.data.images
-                      if image.type != "RENDER_RESULT"),
+        images=sorted(
+            (image.name, tuple(image.size))
+            for image in bpy.data.images
+            if image.type != "RENDER_RESULT"
+        ),
         engine=scene.render.engine,
         toggles=(bpy.context.view_layer.use_pass_combined, bpy.context.view_layer.use_pass_z),
-        resolution=(scene.render.resolution_x, scene.render.resolution_y,
-                    scene.render.resolution_percentage),
-        camera=scene.camera.name, frame=scene.frame_current, report=report)
+        resolution=(
+            scene.render.resolution_x,
+            scene.render.resolution_y,
+            scene.render.resolution_percentage,
+        ),
+        camera=scene.camera.name,
+        frame=scene.frame_current,
+        report=report,
+    )
 
 
 def _refused(bpy, addon_module, match, **arguments):
@@ -105,8 +115,7 @@ def test_a_frame_larger_than_a_blender_image_is_refused_at_once(clean_scene, add
     assert peak < 4 << 20  # nothing of the frame was allocated
 
 
-def test_the_largest_blender_image_is_refused_on_this_machines_memory(clean_scene,
-                                                                      addon_module):
+def test_the_largest_blender_image_is_refused_on_this_machines_memory(clean_scene, addon_module):
     """23170² fits one Blender Image; every pass of it needs about 190 GB: the real limit says
     no."""
     bpy = clean_scene
@@ -115,8 +124,9 @@ def test_the_largest_blender_image_is_refused_on_this_machines_memory(clean_scen
     if budget.estimate(23170, 23170, passes).total <= budget.memory_limit()[0]:
         pytest.skip("this machine has the memory for every pass at 23170²")
     _scene(bpy, 23170, 23170)
-    message, peak = _refused(bpy, addon_module, "needs an estimated",
-                             passes={name.upper() for name in passes})
+    message, peak = _refused(
+        bpy, addon_module, "needs an estimated", passes={name.upper() for name in passes}
+    )
     assert "Resolution 23170×23170 at 100% (23170×23170 pixels) needs an estimated" in message
     assert "more than the limit of" in message and "iB available" in message
     assert peak < 4 << 20
@@ -130,8 +140,9 @@ def eight_gib(addon_module, monkeypatch):
     return budget
 
 
-def test_a_resolution_needing_more_memory_than_the_limit_is_refused(clean_scene, addon_module,
-                                                                      eight_gib):
+def test_a_resolution_needing_more_memory_than_the_limit_is_refused(
+    clean_scene, addon_module, eight_gib
+):
     bpy = clean_scene
     _scene(bpy, 16384, 16384)
     message, peak = _refused(bpy, addon_module, "needs an estimated", passes={"SHADED"})
@@ -141,8 +152,9 @@ def test_a_resolution_needing_more_memory_than_the_limit_is_refused(clean_scene,
     assert peak < 4 << 20
 
 
-def test_the_plans_surfaces_and_lights_count_before_tracing(clean_scene, addon_module,
-                                                            eight_gib, monkeypatch):
+def test_the_plans_surfaces_and_lights_count_before_tracing(
+    clean_scene, addon_module, eight_gib, monkeypatch
+):
     """A frame that passes the first check is refused on its plan (parametric, shadows)."""
     bpy = clean_scene
     _scene(bpy, 3000, 2000)
@@ -152,13 +164,11 @@ def test_the_plans_surfaces_and_lights_count_before_tracing(clean_scene, addon_m
     # Between the first check's estimate and the plan's (the Möbius band's rays, the sun).
     available = int(first.total / 0.8) + (1 << 20)
     monkeypatch.setattr(budget, "available_memory", lambda: (available, "test figure"))
-    message, _ = _refused(bpy, addon_module, "needs an estimated", passes={"SHADED"},
-                          threads=64)
+    message, _ = _refused(bpy, addon_module, "needs an estimated", passes={"SHADED"}, threads=64)
     assert "Resolution 3000×2000 at 100% (3000×2000 pixels)" in message
 
 
-def test_normal_sizes_still_render_under_the_limit(clean_scene, addon_module, eight_gib,
-                                                   tmp_path):
+def test_normal_sizes_still_render_under_the_limit(clean_scene, addon_module, eight_gib, tmp_path):
     bpy = clean_scene
     _scene(bpy, 64, 48)
     result = bpy.ops.render.analytic_camera(passes={"SHADED", "DEPTH"}, output_dir=str(tmp_path))
@@ -167,14 +177,18 @@ def test_normal_sizes_still_render_under_the_limit(clean_scene, addon_module, ei
     assert sorted(os.listdir(tmp_path)) == ["analytic_depth.png", "analytic_shaded.png"]
 
 
-@pytest.mark.parametrize("passes, threads, png", [
-    ({"SHADED"}, 1, True),
-    ({"DEPTH", "NORMAL", "INDEX", "UV", "SHADED"}, 2, True),
-    ({"NORMAL"}, 1, False),
-    ({"DEPTH", "NORMAL", "INDEX", "UV", "SHADED"}, 2, False),
-])
-def test_the_estimate_bounds_a_real_renders_peak(clean_scene, addon_module, tmp_path, passes,
-                                                 threads, png):
+@pytest.mark.parametrize(
+    "passes, threads, png",
+    [
+        ({"SHADED"}, 1, True),
+        ({"DEPTH", "NORMAL", "INDEX", "UV", "SHADED"}, 2, True),
+        ({"NORMAL"}, 1, False),
+        ({"DEPTH", "NORMAL", "INDEX", "UV", "SHADED"}, 2, False),
+    ],
+)
+def test_the_estimate_bounds_a_real_renders_peak(
+    clean_scene, addon_module, tmp_path, passes, threads, png
+):
     """The whole operator (plan, trace, Images, PNGs): tracemalloc's peak plus Blender's own
     float RGBA Images (16 bytes a pixel and pass, unseen by tracemalloc) and Render Result
     within the estimate."""
@@ -187,22 +201,25 @@ def test_the_estimate_bounds_a_real_renders_peak(clean_scene, addon_module, tmp_
     names = sorted(name.lower() for name in passes)
     folder = str(tmp_path) if png else ""
     # The plan the operator's render will make (the same objects: all shown and rendered).
-    plan = engine.prepare(bpy.context.evaluated_depsgraph_get(), passes=names,
-                          check_memory=False).plan
+    plan = engine.prepare(
+        bpy.context.evaluated_depsgraph_get(), passes=names, check_memory=False
+    ).plan
     estimate = budget.plan_estimate(plan, threads, png)
     del plan
     tracemalloc.start()
     try:
         start = tracemalloc.get_traced_memory()[0]
-        assert bpy.ops.render.analytic_camera(passes=passes, output_dir=folder,
-                                              threads=threads) == {"FINISHED"}
+        assert bpy.ops.render.analytic_camera(
+            passes=passes, output_dir=folder, threads=threads
+        ) == {"FINISHED"}
         measured = tracemalloc.get_traced_memory()[1] - start + 512 * 384 * 16 * len(passes)
     finally:
         tracemalloc.stop()
     # Blender's Render Result too (the render goes through render.render): float32 channels
     # of Combined (always there) and of each other enabled pass, also unseen by tracemalloc.
-    channels = 4 + sum(spec.channels for spec in engine.PASSES
-                       if spec.core in names and spec.core != "shaded")
+    channels = 4 + sum(
+        spec.channels for spec in engine.PASSES if spec.core in names and spec.core != "shaded"
+    )
     measured += 512 * 384 * 4 * channels
     print(f"{names} on {threads}: measured {measured:,} B, estimate {estimate.total:,} B")
     assert measured <= estimate.total <= 4 * measured
@@ -212,8 +229,9 @@ def test_the_estimate_bounds_a_real_renders_peak(clean_scene, addon_module, tmp_
 # -- Output Folder ------------------------------------------------------------------------------
 
 
-def test_a_folder_that_fails_during_the_render_is_reported(clean_scene, addon_module, tmp_path,
-                                                          monkeypatch):
+def test_a_folder_that_fails_during_the_render_is_reported(
+    clean_scene, addon_module, tmp_path, monkeypatch
+):
     """Checked before tracing, the folder can still fail later (removed, disk full): a report."""
     bpy = clean_scene
     _scene(bpy)
@@ -230,17 +248,20 @@ def test_a_folder_that_fails_during_the_render_is_reported(clean_scene, addon_mo
     assert os.listdir(tmp_path) == []
 
 
-def test_an_output_folder_that_is_a_file_is_refused_before_tracing(clean_scene, addon_module,
-                                                                    tmp_path):
+def test_an_output_folder_that_is_a_file_is_refused_before_tracing(
+    clean_scene, addon_module, tmp_path
+):
     bpy = clean_scene
     _scene(bpy)
     blocker = tmp_path / "notes.txt"
     blocker.write_text("mine")
-    message, _ = _refused(bpy, addon_module, "Output Folder", passes={"DEPTH"},
-                          output_dir=str(blocker))
+    message, _ = _refused(
+        bpy, addon_module, "Output Folder", passes={"DEPTH"}, output_dir=str(blocker)
+    )
     assert f"Output Folder '{blocker}' is a file, not a folder" in message
-    message, _ = _refused(bpy, addon_module, "Output Folder", passes={"DEPTH"},
-                          output_dir=str(blocker / "renders"))
+    message, _ = _refused(
+        bpy, addon_module, "Output Folder", passes={"DEPTH"}, output_dir=str(blocker / "renders")
+    )
     assert f"lies under the file '{blocker}'" in message
     assert blocker.read_text() == "mine" and os.listdir(tmp_path) == ["notes.txt"]
 
@@ -249,42 +270,45 @@ def test_an_output_folder_that_cannot_be_written_is_refused(clean_scene, addon_m
     bpy = clean_scene
     _scene(bpy)
     # /proc takes no new entry, even for root (whom permission bits do not stop).
-    message, _ = _refused(bpy, addon_module, "cannot be written", passes={"DEPTH"},
-                          output_dir="/proc/analytic-renders")
+    message, _ = _refused(
+        bpy,
+        addon_module,
+        "cannot be written",
+        passes={"DEPTH"},
+        output_dir="/proc/analytic-renders",
+    )
     assert "Output Folder '/proc/analytic-renders' cannot be written" in message
     assert not os.path.exists("/proc/analytic-renders")
 
 
-def test_a_blend_relative_folder_needs_a_saved_file(clean_scene, addon_module, tmp_path,
-                                                    monkeypatch):
+def test_a_blend_relative_folder_needs_a_saved_file(
+    clean_scene, addon_module, tmp_path, monkeypatch
+):
     bpy = clean_scene
     _scene(bpy)
     working = tmp_path / "working"
     working.mkdir()
     monkeypatch.chdir(working)
     assert bpy.data.filepath == ""
-    message, _ = _refused(bpy, addon_module, "not saved", passes={"DEPTH"},
-                          output_dir="//renders")
+    message, _ = _refused(bpy, addon_module, "not saved", passes={"DEPTH"}, output_dir="//renders")
     assert "Output Folder '//renders' is relative to the .blend file (//)" in message
     assert "save the file or choose an absolute folder" in message
     assert os.listdir(working) == []  # nothing written into the current directory
     # Saved, // is the .blend file's folder (Blender's rule).
     bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "scene.blend"))
-    assert bpy.ops.render.analytic_camera(passes={"DEPTH"}, output_dir="//renders") == {
-        "FINISHED"}
+    assert bpy.ops.render.analytic_camera(passes={"DEPTH"}, output_dir="//renders") == {"FINISHED"}
     assert os.listdir(tmp_path / "renders") == ["analytic_depth.png"]
     assert os.listdir(working) == []
 
 
-def test_a_missing_output_folder_is_made_only_when_the_render_is_written(clean_scene,
-                                                                         addon_module,
-                                                                         tmp_path):
+def test_a_missing_output_folder_is_made_only_when_the_render_is_written(
+    clean_scene, addon_module, tmp_path
+):
     bpy = clean_scene
     _scene(bpy)
     operators = _module(addon_module, "addon.operators_render")
     folder = tmp_path / "new" / "renders"
     assert operators.output_folder_problem(str(folder)) == ""
     assert not (tmp_path / "new").exists() and os.listdir(tmp_path) == []  # probe removed
-    assert bpy.ops.render.analytic_camera(passes={"INDEX"}, output_dir=str(folder)) == {
-        "FINISHED"}
+    assert bpy.ops.render.analytic_camera(passes={"INDEX"}, output_dir=str(folder)) == {"FINISHED"}
     assert os.listdir(folder) == ["analytic_index.png"]

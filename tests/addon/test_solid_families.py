@@ -12,30 +12,63 @@ from panel_layout import Layout
 
 # (case id, operator, arguments, family, core surface built here from the core's constructors)
 SOLID_CASES = [
-    ("box", "analytic_box_add", dict(dimensions=(2.0, 1.0, 0.5)), "BOX",
-     lambda core: core.Box((1.0, 0.5, 0.25))),
+    (
+        "box",
+        "analytic_box_add",
+        dict(dimensions=(2.0, 1.0, 0.5)),
+        "BOX",
+        lambda core: core.Box((1.0, 0.5, 0.25)),
+    ),
     ("disc", "analytic_disc_add", dict(radius=1.5), "DISC", lambda core: core.Disc(1.5, 0.0)),
-    ("annulus", "analytic_disc_add", dict(radius=2.0, inner_radius=0.5), "DISC",
-     lambda core: core.Disc(2.0, 0.5)),
-    ("superellipsoid", "analytic_superellipsoid_add",
-     dict(semi_axes=(1.0, 1.0, 1.0), exponent_e=0.5, exponent_n=0.5, tolerance=1e-2),
-     "SUPERELLIPSOID", lambda core: core.Superellipsoid(0.5, 0.5)),
-    ("supertoroid", "analytic_supertoroid_add",
-     dict(major_radius=1.0, minor_radius=0.25, exponent_e=1.0, exponent_n=0.5, tolerance=1e-2),
-     "SUPERTOROID", lambda core: core.Supertoroid(1.0, 0.25, 1.0, 0.5)),
-    ("partial-sphere", "analytic_sphere_add",
-     dict(radius=1.0, sweep_angle=np.pi, height_range=(0.25, 1.0)), "SPHERE",
-     lambda core: core.Partial(core.Sphere(1.0), np.pi, (-0.5, 1.0))),
-    ("partial-cylinder", "analytic_cylinder_add",
-     dict(radius=1.0, depth=2.0, sweep_angle=1.5 * np.pi, height_range=(0.0, 0.75)),
-     "CYLINDER", lambda core: core.Partial(core.Cylinder(1.0, 2.0, True), 1.5 * np.pi,
-                                           (-1.0, 0.5))),
-    ("partial-cone", "analytic_cone_add",
-     dict(radius1=1.0, radius2=0.0, depth=2.0, sweep_angle=np.pi / 2), "CONE",
-     lambda core: core.Partial(core.Cone(1.0, 0.0, 2.0, True), np.pi / 2, (-1.0, 1.0))),
-    ("partial-torus", "analytic_torus_add",
-     dict(major_radius=1.0, minor_radius=0.25, height_range=(0.5, 1.0)), "TORUS",
-     lambda core: core.Partial(core.Torus(1.0, 0.25), 2.0 * np.pi, (0.0, 0.25))),
+    (
+        "annulus",
+        "analytic_disc_add",
+        dict(radius=2.0, inner_radius=0.5),
+        "DISC",
+        lambda core: core.Disc(2.0, 0.5),
+    ),
+    (
+        "superellipsoid",
+        "analytic_superellipsoid_add",
+        dict(semi_axes=(1.0, 1.0, 1.0), exponent_e=0.5, exponent_n=0.5, tolerance=1e-2),
+        "SUPERELLIPSOID",
+        lambda core: core.Superellipsoid(0.5, 0.5),
+    ),
+    (
+        "supertoroid",
+        "analytic_supertoroid_add",
+        dict(major_radius=1.0, minor_radius=0.25, exponent_e=1.0, exponent_n=0.5, tolerance=1e-2),
+        "SUPERTOROID",
+        lambda core: core.Supertoroid(1.0, 0.25, 1.0, 0.5),
+    ),
+    (
+        "partial-sphere",
+        "analytic_sphere_add",
+        dict(radius=1.0, sweep_angle=np.pi, height_range=(0.25, 1.0)),
+        "SPHERE",
+        lambda core: core.Partial(core.Sphere(1.0), np.pi, (-0.5, 1.0)),
+    ),
+    (
+        "partial-cylinder",
+        "analytic_cylinder_add",
+        dict(radius=1.0, depth=2.0, sweep_angle=1.5 * np.pi, height_range=(0.0, 0.75)),
+        "CYLINDER",
+        lambda core: core.Partial(core.Cylinder(1.0, 2.0, True), 1.5 * np.pi, (-1.0, 0.5)),
+    ),
+    (
+        "partial-cone",
+        "analytic_cone_add",
+        dict(radius1=1.0, radius2=0.0, depth=2.0, sweep_angle=np.pi / 2),
+        "CONE",
+        lambda core: core.Partial(core.Cone(1.0, 0.0, 2.0, True), np.pi / 2, (-1.0, 1.0)),
+    ),
+    (
+        "partial-torus",
+        "analytic_torus_add",
+        dict(major_radius=1.0, minor_radius=0.25, height_range=(0.5, 1.0)),
+        "TORUS",
+        lambda core: core.Partial(core.Torus(1.0, 0.25), 2.0 * np.pi, (0.0, 0.25)),
+    ),
 ]
 IDS = [case[0] for case in SOLID_CASES]
 
@@ -81,7 +114,7 @@ def test_box_dimensions_are_full_sizes_like_blenders_cube(clean_scene, addon_mod
     corners = {tuple(v.co) for v in obj.data.vertices}
     assert corners == {(x, y, z) for x in (-1.0, 1.0) for y in (-1.0, 1.0) for z in (-1.0, 1.0)}
     assert len(obj.data.polygons) == 6
-    assert tuple(obj.dimensions) == (2.0, 2.0, 2.0)   # Blender's own measure agrees
+    assert tuple(obj.dimensions) == (2.0, 2.0, 2.0)  # Blender's own measure agrees
 
 
 def test_whole_defaults_keep_the_existing_meshes_identical(clean_scene, addon_module):
@@ -93,8 +126,10 @@ def test_whole_defaults_keep_the_existing_meshes_identical(clean_scene, addon_mo
     wholes = {
         "SPHERE": (dict(radius=1.0), core.Sphere(1.0)),
         "CYLINDER": (dict(radius=1.0, depth=2.0, caps=True), core.Cylinder(1.0, 2.0, True)),
-        "CONE": (dict(radius1=1.0, radius2=0.0, depth=2.0, caps=True),
-                 core.Cone(1.0, 0.0, 2.0, True)),
+        "CONE": (
+            dict(radius1=1.0, radius2=0.0, depth=2.0, caps=True),
+            core.Cone(1.0, 0.0, 2.0, True),
+        ),
         "TORUS": (dict(major_radius=1.0, minor_radius=0.25), core.Torus(1.0, 0.25)),
     }
     for family, (values, whole) in wholes.items():
@@ -117,13 +152,21 @@ def test_redo_panel_shows_each_solids_fields(bpy_module, addon_module):
     for name in ("box", "disc", "superellipsoid", "supertoroid", "sphere", "torus"):
         operator = getattr(bpy_module.types, f"MESH_OT_analytic_{name}_add")
         log = []
-        stand_in = SimpleNamespace(layout=Layout(log), surface_family=operator.surface_family,
-                                   tolerance=1e-3, align="WORLD", location=(0, 0, 0),
-                                   rotation=(0, 0, 0), **definition.DEFAULTS)
+        stand_in = SimpleNamespace(
+            layout=Layout(log),
+            surface_family=operator.surface_family,
+            tolerance=1e-3,
+            align="WORLD",
+            location=(0, 0, 0),
+            rotation=(0, 0, 0),
+            **definition.DEFAULTS,
+        )
         operator.draw(stand_in, SimpleNamespace())
         shown = [entry[1] for entry in log if entry[0] == "prop"]
-        assert shown == (list(definition.FAMILIES[operator.surface_family].parameters)
-                         + ["tolerance", "align", "location", "rotation"])
+        assert shown == (
+            list(definition.FAMILIES[operator.surface_family].parameters)
+            + ["tolerance", "align", "location", "rotation"]
+        )
 
 
 def test_redo_with_new_values_rebuilds_the_object(clean_scene, addon_module):
@@ -144,20 +187,24 @@ def test_redo_with_new_values_rebuilds_the_object(clean_scene, addon_module):
     assert rho.max() == pytest.approx(1.0, abs=1e-6)
 
 
-@pytest.mark.parametrize("operator_name, arguments, label", [
-    ("analytic_box_add", dict(dimensions=(1.0, 0.0, 1.0)), "Dimensions"),
-    ("analytic_disc_add", dict(radius=1.0, inner_radius=1.5), "Inner Radius"),
-    ("analytic_disc_add", dict(radius=-1.0), "Radius"),
-    ("analytic_superellipsoid_add", dict(exponent_e=9.0), "Exponent E"),
-    ("analytic_superellipsoid_add", dict(exponent_n=0.0), "Exponent N"),
-    ("analytic_superellipsoid_add", dict(semi_axes=(1.0, -1.0, 1.0)), "Semi Axes"),
-    ("analytic_supertoroid_add", dict(major_radius=0.2, minor_radius=0.3), "Minor Radius"),
-    ("analytic_sphere_add", dict(sweep_angle=0.0), "Sweep"),
-    ("analytic_torus_add", dict(height_range=(0.6, 0.4)), "Height Range"),
-    ("analytic_cylinder_add", dict(height_range=(-0.5, 1.0)), "Height Range"),
-])
+@pytest.mark.parametrize(
+    "operator_name, arguments, label",
+    [
+        ("analytic_box_add", dict(dimensions=(1.0, 0.0, 1.0)), "Dimensions"),
+        ("analytic_disc_add", dict(radius=1.0, inner_radius=1.5), "Inner Radius"),
+        ("analytic_disc_add", dict(radius=-1.0), "Radius"),
+        ("analytic_superellipsoid_add", dict(exponent_e=9.0), "Exponent E"),
+        ("analytic_superellipsoid_add", dict(exponent_n=0.0), "Exponent N"),
+        ("analytic_superellipsoid_add", dict(semi_axes=(1.0, -1.0, 1.0)), "Semi Axes"),
+        ("analytic_supertoroid_add", dict(major_radius=0.2, minor_radius=0.3), "Minor Radius"),
+        ("analytic_sphere_add", dict(sweep_angle=0.0), "Sweep"),
+        ("analytic_torus_add", dict(height_range=(0.6, 0.4)), "Height Range"),
+        ("analytic_cylinder_add", dict(height_range=(-0.5, 1.0)), "Height Range"),
+    ],
+)
 def test_bad_values_are_refused_by_their_label_and_the_scene_is_unchanged(
-        clean_scene, addon_module, operator_name, arguments, label):
+    clean_scene, addon_module, operator_name, arguments, label
+):
     bpy = clean_scene
     objects, meshes = len(bpy.data.objects), len(bpy.data.meshes)
     with pytest.raises(RuntimeError) as raised:
@@ -187,8 +234,10 @@ def test_the_pick_and_the_engine_scene_hit_the_exact_box(clean_scene, addon_modu
         hits = scene.intersect(rays)
         # The same rays against core.Box itself, mapped into its local frame here.
         local_from_world = np.linalg.inv(world_from_local)
-        local = core.Rays(origins @ local_from_world[:3, :3].T + local_from_world[:3, 3],
-                          directions @ local_from_world[:3, :3].T)
+        local = core.Rays(
+            origins @ local_from_world[:3, :3].T + local_from_world[:3, 3],
+            directions @ local_from_world[:3, :3].T,
+        )
         expected = core.Box((1.0, 0.5, 0.25)).intersect(local)
         assert hits.hit.all() and expected.hit.all()
         assert np.allclose(hits.t, expected.t, rtol=1e-12, atol=0)
@@ -198,22 +247,23 @@ def test_the_pick_and_the_engine_scene_hit_the_exact_box(clean_scene, addon_modu
 
 
 def test_the_engine_scene_sees_the_cut_away_part_of_a_partial_sphere_as_empty(
-        clean_scene, addon_module):
+    clean_scene, addon_module
+):
     bpy = clean_scene
     core = addon_module.core
-    add(bpy, "analytic_sphere_add", radius=1.0, sweep_angle=np.pi)   # the half with y ≥ 0
+    add(bpy, "analytic_sphere_add", radius=1.0, sweep_angle=np.pi)  # the half with y ≥ 0
     analytic_scene = importlib.import_module(addon_module.__name__ + ".addon.analytic_scene")
     scene, _, _ = analytic_scene.build_scene(bpy.context, True)
-    rays = core.Rays(np.array([[0.0, 5.0, 0.0], [0.0, -5.0, 0.0]]),
-                     np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]]))
+    rays = core.Rays(
+        np.array([[0.0, 5.0, 0.0], [0.0, -5.0, 0.0]]), np.array([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]])
+    )
     hits = scene.intersect(rays)
     # From +Y the near side is kept (t = 4); from −Y the near side is cut away and the ray
     # meets the inside of the kept half (t = 6), as PBRT's partial sphere does.
     assert np.allclose(hits.t, [4.0, 6.0], rtol=1e-12)
 
 
-def test_the_solids_are_in_the_add_menu_in_blenders_order_with_its_icons(bpy_module,
-                                                                           addon_module):
+def test_the_solids_are_in_the_add_menu_in_blenders_order_with_its_icons(bpy_module, addon_module):
     menu_class = bpy_module.types.VIEW3D_MT_analytic_surface_add
     operators = []
 
@@ -232,12 +282,22 @@ def test_the_solids_are_in_the_add_menu_in_blenders_order_with_its_icons(bpy_mod
 
         def menu(self, *_, **__):
             pass
+
     menu_class.draw(SimpleNamespace(layout=Recording()), bpy_module.context)
     names = [idname.split(".")[1] for idname, _, _ in operators]
-    order = ["analytic_sphere_add", "analytic_plane_add", "analytic_box_add", "analytic_disc_add",
-             "analytic_cylinder_add", "analytic_cone_add", "analytic_torus_add",
-             "analytic_quadric_add", "analytic_superellipsoid_add", "analytic_supertoroid_add"]
-    assert names[:len(order)] == order
+    order = [
+        "analytic_sphere_add",
+        "analytic_plane_add",
+        "analytic_box_add",
+        "analytic_disc_add",
+        "analytic_cylinder_add",
+        "analytic_cone_add",
+        "analytic_torus_add",
+        "analytic_quadric_add",
+        "analytic_superellipsoid_add",
+        "analytic_supertoroid_add",
+    ]
+    assert names[: len(order)] == order
     icons = {idname: icon for idname, _, icon in operators}
     assert icons["mesh.analytic_box_add"] == "MESH_CUBE"
     assert icons["mesh.analytic_disc_add"] == "MESH_CIRCLE"
@@ -249,15 +309,35 @@ def test_the_solids_are_in_the_add_menu_in_blenders_order_with_its_icons(bpy_mod
 def test_the_earlier_families_keep_their_stored_enum_numbers(bpy_module, addon_module):
     """A .blend stores the family enum's number: the solids are appended, so a file saved before
     them still reads as the same family (Sphere 0, ..., Parametric Formula 13)."""
-    items = bpy_module.types.Object.bl_rna.properties["analytic_surface"].fixed_type.bl_rna \
-        .properties["family"].enum_items
+    items = (
+        bpy_module.types.Object.bl_rna.properties["analytic_surface"]
+        .fixed_type.bl_rna.properties["family"]
+        .enum_items
+    )
     numbers = {item.identifier: item.value for item in items}
-    earlier = ["SPHERE", "PLANE", "CYLINDER", "CONE", "TORUS", "QUADRIC", "PARAMETRIC_SPHERE",
-               "PARAMETRIC_TORUS", "REVOLUTION", "TEAPOT", "MOBIUS", "KLEIN_BOTTLE",
-               "IMPLICIT_FORMULA", "PARAMETRIC_FORMULA"]
+    earlier = [
+        "SPHERE",
+        "PLANE",
+        "CYLINDER",
+        "CONE",
+        "TORUS",
+        "QUADRIC",
+        "PARAMETRIC_SPHERE",
+        "PARAMETRIC_TORUS",
+        "REVOLUTION",
+        "TEAPOT",
+        "MOBIUS",
+        "KLEIN_BOTTLE",
+        "IMPLICIT_FORMULA",
+        "PARAMETRIC_FORMULA",
+    ]
     assert [numbers[name] for name in earlier] == list(range(14))
-    assert sorted(numbers[name] for name in ("BOX", "DISC", "SUPERELLIPSOID", "SUPERTOROID")) \
-        == [14, 15, 16, 17]
+    assert sorted(numbers[name] for name in ("BOX", "DISC", "SUPERELLIPSOID", "SUPERTOROID")) == [
+        14,
+        15,
+        16,
+        17,
+    ]
 
 
 def test_a_pinched_superellipsoid_adds_without_freezing(clean_scene, addon_module):
@@ -269,6 +349,7 @@ def test_a_pinched_superellipsoid_adds_without_freezing(clean_scene, addon_modul
     assert props.status == "" and 0 < props.face_count < 50_000
     assert props.max_deviation <= np.float32(props.tolerance * 1.0625) * (1 + 1e-6)
     definition = definition_of(addon_module)
-    built = definition.build_preview("SUPERELLIPSOID", definition.family_values(
-        "SUPERELLIPSOID", props), props.tolerance)
+    built = definition.build_preview(
+        "SUPERELLIPSOID", definition.family_values("SUPERELLIPSOID", props), props.tolerance
+    )
     assert np.isfinite(built.mesh.corner_normals).all()

@@ -16,8 +16,9 @@ FLOAT32_ULPS = 16
 
 
 def _add_cylinder(bpy, location=(1.0, 2.0, 3.0)):
-    bpy.ops.mesh.analytic_cylinder_add(radius=0.4, depth=2.0, location=location,
-                                       rotation=(0.1, -0.4, 0.2))
+    bpy.ops.mesh.analytic_cylinder_add(
+        radius=0.4, depth=2.0, location=location, rotation=(0.1, -0.4, 0.2)
+    )
     return bpy.context.object
 
 
@@ -31,6 +32,7 @@ def _evaluated_vertices(bpy, obj, addon):
 def addon(addon_module):
     """The installed add-on package (``addon.world_surface`` imported)."""
     import importlib
+
     importlib.import_module(addon_module.__name__ + ".addon.world_surface")
     return addon_module.addon
 
@@ -85,15 +87,16 @@ def test_stacked_modifiers_measure_limits_on_the_deformed_input(bpy_module, addo
     assert np.abs(ours - blender).max() <= FLOAT32_ULPS * FLOAT32_EPS * np.abs(blender).max()
 
 
-def test_no_modifier_gives_an_affine_instance_with_the_evaluated_matrix(bpy_module, addon,
-                                                                       addon_module):
+def test_no_modifier_gives_an_affine_instance_with_the_evaluated_matrix(
+    bpy_module, addon, addon_module
+):
     bpy = bpy_module
     parent = bpy.data.objects.new("Parent", None)
     bpy.context.collection.objects.link(parent)
     parent.scale = (2.0, 1.0, 1.0)
     parent.rotation_euler = (0.0, 0.0, 0.7)
     obj = _add_cylinder(bpy)
-    obj.parent = parent                                   # shear through parenting
+    obj.parent = parent  # shear through parenting
     obj.rotation_euler = (0.5, 0.3, 0.0)
     bpy.context.view_layer.update()
     depsgraph = bpy.context.evaluated_depsgraph_get()
@@ -102,10 +105,13 @@ def test_no_modifier_gives_an_affine_instance_with_the_evaluated_matrix(bpy_modu
     assert np.allclose(surface.world_from_local.matrix, np.array(obj.matrix_world), atol=1e-6)
 
 
-@pytest.mark.parametrize("kind, message", [
-    ("SUBSURF", r"'Subdivision' \(SUBSURF\) is not supported"),
-    ("VGROUP", "vertex group weights are not supported"),
-])
+@pytest.mark.parametrize(
+    "kind, message",
+    [
+        ("SUBSURF", r"'Subdivision' \(SUBSURF\) is not supported"),
+        ("VGROUP", "vertex group weights are not supported"),
+    ],
+)
 def test_unsupported_modifiers_are_named(bpy_module, addon, kind, message):
     bpy = bpy_module
     obj = _add_cylinder(bpy)
@@ -178,26 +184,36 @@ def _deformed_hits_versus_blender(bpy, addon, obj, rng, count=160):
         blender_point = np.full((count, 3), np.nan)
         for i in range(count):
             found, location, _n, _i, _o, _m = bpy.context.scene.ray_cast(
-                depsgraph, tuple(origins[i]), tuple(directions[i]))
+                depsgraph, tuple(origins[i]), tuple(directions[i])
+            )
             blender_hit[i] = found
             if found:
                 blender_point[i] = location
         both = hits.hit & blender_hit
         facing = both & (np.abs(np.einsum("ij,ij->i", hits.normal, directions)) > 0.3)
         distance = np.linalg.norm(hits.point - blender_point, axis=1)[facing] / size
-        results.append((float(np.mean(hits.hit == blender_hit)), float(distance.max()),
-                        float(np.median(distance)), int(facing.sum()),
-                        float(np.sort(distance)[-2]),                 # all but the largest
-                        int(np.sum(distance > OUTLIER_TOLERANCES * tolerance))))
+        results.append(
+            (
+                float(np.mean(hits.hit == blender_hit)),
+                float(distance.max()),
+                float(np.median(distance)),
+                int(facing.sum()),
+                float(np.sort(distance)[-2]),  # all but the largest
+                int(np.sum(distance > OUTLIER_TOLERANCES * tolerance)),
+            )
+        )
     return results
 
 
-@pytest.mark.parametrize("mode, axis, factor", [("TWIST", "Z", 1.2), ("BEND", "X", 0.9),
-                                                 ("TAPER", "Z", 0.6), ("STRETCH", "Y", 0.4)])
+@pytest.mark.parametrize(
+    "mode, axis, factor",
+    [("TWIST", "Z", 1.2), ("BEND", "X", 0.9), ("TAPER", "Z", 0.6), ("STRETCH", "Y", 0.4)],
+)
 def test_deformed_hits_converge_to_blenders_ray_casts(bpy_module, addon, mode, axis, factor):
     bpy = bpy_module
-    bpy.ops.mesh.analytic_torus_add(major_radius=1.0, minor_radius=0.35, location=(1.0, -2.0, 0.5),
-                                    rotation=(0.4, 0.1, 0.3))
+    bpy.ops.mesh.analytic_torus_add(
+        major_radius=1.0, minor_radius=0.35, location=(1.0, -2.0, 0.5), rotation=(0.4, 0.1, 0.3)
+    )
     obj = bpy.context.object
     obj.scale = (1.5, 1.0, 0.8)
     modifier = obj.modifiers.new("SD", "SIMPLE_DEFORM")
@@ -208,8 +224,13 @@ def test_deformed_hits_converge_to_blenders_ray_casts(bpy_module, addon, mode, a
         modifier.factor = factor
     bpy.context.view_layer.update()
     results = _deformed_hits_versus_blender(bpy, addon, obj, np.random.default_rng(7))
-    print(mode, [f"tol {t:g}: agree {a:.4f} max {m:.2e} 2nd {s:.2e} median {md:.2e} ({n})"
-                 for t, (a, m, md, n, s, _) in zip(CONVERGENCE_TOLERANCES, results, strict=True)])
+    print(
+        mode,
+        [
+            f"tol {t:g}: agree {a:.4f} max {m:.2e} 2nd {s:.2e} median {md:.2e} ({n})"
+            for t, (a, m, md, n, s, _) in zip(CONVERGENCE_TOLERANCES, results, strict=True)
+        ],
+    )
     agreement, largest, median, typical = ([r[i] for r in results] for i in (0, 1, 2, 4))
     assert all(r[3] > 80 for r in results)
     # The difference shrinks as the tessellation grows and stays within a few tolerances, for all
@@ -223,13 +244,16 @@ def test_deformed_hits_converge_to_blenders_ray_casts(bpy_module, addon, mode, a
 
 # -- Simple Deform at legal extremes (issue 10) ---------------------------------------------------
 
+
 def _add_camera(bpy, location=(0.0, -7.0, 0.0)):
     from mathutils import Vector
+
     camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
     bpy.context.scene.collection.objects.link(camera)
     camera.location = location
-    camera.rotation_euler = (Vector((0.0, 0.0, 0.0)) - Vector(location)).to_track_quat(
-        "-Z", "Y").to_euler()
+    camera.rotation_euler = (
+        (Vector((0.0, 0.0, 0.0)) - Vector(location)).to_track_quat("-Z", "Y").to_euler()
+    )
     bpy.context.scene.camera = camera
     bpy.context.view_layer.update()
     return camera
@@ -238,6 +262,7 @@ def _add_camera(bpy, location=(0.0, -7.0, 0.0)):
 def _depth_pass(bpy, addon):
     """The depth of a real render (render.render with the engine) and its objects, problems."""
     import importlib
+
     operators = importlib.import_module(addon.__name__ + ".operators_render")
     result, frame, _report = operators.render_passes(bpy.context, ["depth"])
     return result.passes["depth"], frame.objects, frame.problems
@@ -261,17 +286,19 @@ def test_a_sphere_twisted_about_its_axis_keeps_every_pixel(bpy_module, addon, an
     twisted, objects, problems = _depth_pass(bpy, addon)
     assert objects == [sphere] and not problems
     covered = np.isfinite(plain)
-    assert covered.sum() >= 100                     # 124 of the 216 pixels
+    assert covered.sum() >= 100  # 124 of the 216 pixels
     assert np.array_equal(np.isfinite(twisted), covered)
     assert np.allclose(twisted[covered], plain[covered], rtol=0.0, atol=1e-8)
 
 
 @pytest.mark.parametrize("mode, angle", [("BEND", 1e4), ("BEND", -1e6), ("TWIST", 3.4e38)])
 def test_a_deform_past_the_core_limit_is_left_out_of_pick_and_render_by_name(
-        bpy_module, addon, tmp_path, mode, angle):
+    bpy_module, addon, tmp_path, mode, angle
+):
     """Pick and the camera render report the object's modifier and its Angle and leave the
     scene unchanged; the other objects are still picked and rendered."""
     import importlib
+
     bpy = bpy_module
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y = 16, 12
@@ -282,26 +309,39 @@ def test_a_deform_past_the_core_limit_is_left_out_of_pick_and_render_by_name(
     bpy.ops.mesh.analytic_torus_add(major_radius=0.6, minor_radius=0.2, location=(1.2, 0.0, 0.0))
     torus = bpy.context.object
     _add_camera(bpy)
+
     def images():  # Blender's viewer image "Render Result" aside (render.render makes it)
         return len([image for image in bpy.data.images if image.type != "RENDER_RESULT"])
 
-    before = (sorted(obj.name for obj in bpy.data.objects), len(sphere.data.vertices),
-              modifier.angle, tuple(sphere.matrix_world.translation), images())
-    expected = (f"'{sphere.name}': modifier 'Huge Deform': Angle must be at most "
-                f"{256 if mode == 'BEND' else 1 << 20} turns")
+    before = (
+        sorted(obj.name for obj in bpy.data.objects),
+        len(sphere.data.vertices),
+        modifier.angle,
+        tuple(sphere.matrix_world.translation),
+        images(),
+    )
+    expected = (
+        f"'{sphere.name}': modifier 'Huge Deform': Angle must be at most "
+        f"{256 if mode == 'BEND' else 1 << 20} turns"
+    )
     # Pick: the session's problems become the operator's "Left out: …" warnings.
     pick = importlib.import_module(addon.__name__ + ".operators_pick")
     session = pick.PickSession(bpy.context)
     assert len(session.problems) == 1 and session.problems[0].startswith(expected)
     assert session.objects == [torus]
     # The camera render: the same report, in the operator's stored report.
-    assert bpy.ops.render.analytic_camera(passes={"DEPTH"}, output_dir=str(tmp_path)) == \
-        {"FINISHED"}
+    assert bpy.ops.render.analytic_camera(passes={"DEPTH"}, output_dir=str(tmp_path)) == {
+        "FINISHED"
+    }
     scene_module = importlib.import_module(addon.__name__ + ".analytic_scene")
     report = scene_module.last_report(bpy.context.window_manager)
     assert report["objects"] == [torus.name]
     assert any(problem.startswith(expected) for problem in report["problems"])
-    after = (sorted(obj.name for obj in bpy.data.objects), len(sphere.data.vertices),
-             modifier.angle, tuple(sphere.matrix_world.translation),
-             images() - 1)                                    # the render's own Depth image
+    after = (
+        sorted(obj.name for obj in bpy.data.objects),
+        len(sphere.data.vertices),
+        modifier.angle,
+        tuple(sphere.matrix_world.translation),
+        images() - 1,
+    )  # the render's own Depth image
     assert after == before

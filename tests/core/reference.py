@@ -42,8 +42,10 @@ def _quadratic_roots(a, b, c):
 
 def _candidates(surface, o, d):
     """(t, part, point) candidates of the exact surface along o + t d (mpf)."""
+
     def at(t):
         return [o[i] + t * d[i] for i in range(3)]
+
     found = []
     if isinstance(surface, Sphere):
         r2 = mp.mpf(surface.radius) ** 2
@@ -69,7 +71,7 @@ def _candidates(surface, o, d):
         w0 = k * o[2] + m
         a = d[0] ** 2 + d[1] ** 2 - (k * d[2]) ** 2
         b = 2 * (o[0] * d[0] + o[1] * d[1] - k * d[2] * w0)
-        c = o[0] ** 2 + o[1] ** 2 - w0 ** 2
+        c = o[0] ** 2 + o[1] ** 2 - w0**2
         for t in _quadratic_roots(a, b, c):
             if abs(at(t)[2]) <= h:
                 found.append((t, 0))
@@ -77,7 +79,7 @@ def _candidates(surface, o, d):
             for part, z, radius in ((1, -h, r1), (2, h, r2)):
                 t = (z - o[2]) / d[2]
                 p = at(t)
-                if radius > 0 and p[0] ** 2 + p[1] ** 2 <= radius ** 2:
+                if radius > 0 and p[0] ** 2 + p[1] ** 2 <= radius**2:
                     found.append((t, part))
     elif isinstance(surface, Torus):
         R, r = mp.mpf(surface.major_radius), mp.mpf(surface.minor_radius)
@@ -89,8 +91,13 @@ def _candidates(surface, o, d):
         planar_od = o[0] * d[0] + o[1] * d[1]
         planar_oo = o[0] ** 2 + o[1] ** 2
         # (dd t² + 2 hh t + K)² − 4R²(planar_dd t² + 2 planar_od t + planar_oo)
-        coefficients = [dd * dd, 4 * dd * hh, 4 * hh * hh + 2 * dd * K - 4 * R * R * planar_dd,
-                        4 * hh * K - 8 * R * R * planar_od, K * K - 4 * R * R * planar_oo]
+        coefficients = [
+            dd * dd,
+            4 * dd * hh,
+            4 * hh * hh + 2 * dd * K - 4 * R * R * planar_dd,
+            4 * hh * K - 8 * R * R * planar_od,
+            K * K - 4 * R * R * planar_oo,
+        ]
         found = [(t, 0) for t in _real_polynomial_roots(coefficients)]
     elif isinstance(surface, Quadric):
         A = [[mp.mpf(float(x)) for x in row] for row in surface.A]
@@ -155,7 +162,7 @@ def exact_nearest_placed(surface, world_from_local, origins, directions, t_min=0
     with mp.workdps(DIGITS):
         matrix = mp.matrix([[mp.mpf(float(x)) for x in row[:3]] for row in world_from_local[:3]])
         translation = [mp.mpf(float(x)) for x in world_from_local[:3, 3]]
-        inverse = matrix ** -1
+        inverse = matrix**-1
         lo = mp.mpf(float(t_min))
         for i in range(count):
             o, d = _mpf_vector(origins[i]), _mpf_vector(directions[i])

@@ -9,7 +9,7 @@ def rays_toward(rng, count, box_lo, box_hi, distance):
     directions = rng.normal(size=(count, 3))
     directions /= np.linalg.norm(directions, axis=1)[:, None]
     origins = targets - distance * directions
-    directions *= rng.uniform(0.3, 3.0, size=(count, 1))      # t is a ray parameter, not length
+    directions *= rng.uniform(0.3, 3.0, size=(count, 1))  # t is a ray parameter, not length
     return origins, directions
 
 
@@ -17,6 +17,7 @@ def full_run():
     """Whether the full stability suite is requested (ANALYTIC_SURFACES_FULL=1), else the fast
     subset: the same cases with fewer seeded variants and rays."""
     import os
+
     return os.environ.get("ANALYTIC_SURFACES_FULL", "") not in ("", "0")
 
 
@@ -34,16 +35,24 @@ def random_directions(rng, count):
 def perpendicular(vectors, rng):
     """A unit vector perpendicular to each row of ``vectors`` (random about it), (N, 3)."""
     other = rng.normal(size=vectors.shape)
-    other -= np.einsum("ij,ij->i", other, vectors)[:, None] * vectors / \
-        np.einsum("ij,ij->i", vectors, vectors)[:, None]
+    other -= (
+        np.einsum("ij,ij->i", other, vectors)[:, None]
+        * vectors
+        / np.einsum("ij,ij->i", vectors, vectors)[:, None]
+    )
     return other / np.linalg.norm(other, axis=1)[:, None]
 
 
 def hit_rows(hits, rows):
     """The ``Hits`` of the given rows only (a boolean mask or index array)."""
     from core import Hits
-    return Hits(*(getattr(hits, name)[rows] for name in
-                  ("t", "point", "normal", "uv", "error", "instance", "part")))
+
+    return Hits(
+        *(
+            getattr(hits, name)[rows]
+            for name in ("t", "point", "normal", "uv", "error", "instance", "part")
+        )
+    )
 
 
 def leaving_directions(rng, normals, min_cosine=1e-6):
@@ -51,8 +60,9 @@ def leaving_directions(rng, normals, min_cosine=1e-6):
     directions = random_directions(rng, normals.shape[0])
     cosine = np.einsum("ij,ij->i", directions, normals)
     directions -= np.minimum(cosine - min_cosine, 0.0)[:, None] * normals * 2.0
-    directions = np.where((np.einsum("ij,ij->i", directions, normals) >= min_cosine)[:, None],
-                          directions, normals)
+    directions = np.where(
+        (np.einsum("ij,ij->i", directions, normals) >= min_cosine)[:, None], directions, normals
+    )
     return directions / np.linalg.norm(directions, axis=1)[:, None]
 
 
@@ -74,5 +84,7 @@ def random_affine(rng, scale_range=(0.2, 5.0), mirror=False, translation=3.0):
 def full_only(test):
     """Mark a test as part of the full stability set only (ANALYTIC_SURFACES_FULL=1)."""
     import pytest
-    return pytest.mark.skipif(not full_run(),
-                              reason="full stability set: run with ANALYTIC_SURFACES_FULL=1")(test)
+
+    return pytest.mark.skipif(
+        not full_run(), reason="full stability set: run with ANALYTIC_SURFACES_FULL=1"
+    )(test)

@@ -24,8 +24,10 @@ def test_normals_stay_orthogonal_to_mapped_tangents_and_keep_their_side(rng, mir
     outward = normals + 0.0
     mapped_normals = affine.apply_normals(normals)
     mapped_tangents = affine.apply_vectors(tangents)
-    assert np.abs(np.einsum("ij,ij->i", mapped_normals, mapped_tangents)).max() < 1e-10 * \
-        np.linalg.norm(mapped_tangents, axis=1).max()
+    assert (
+        np.abs(np.einsum("ij,ij->i", mapped_normals, mapped_tangents)).max()
+        < 1e-10 * np.linalg.norm(mapped_tangents, axis=1).max()
+    )
     # A vector on the outward side stays on it.
     probe = outward * 0.5 + tangents * 0.1
     assert np.all(np.einsum("ij,ij->i", mapped_normals, affine.apply_vectors(probe)) > 0)
@@ -41,13 +43,16 @@ def test_inverse_and_composition(rng):
     assert np.allclose((a @ b).apply_points(points), a.apply_points(b.apply_points(points)))
 
 
-@pytest.mark.parametrize("matrix, message", [
-    (np.diag([1.0, 0.0, 1.0, 1.0]), "singular"),
-    (np.diag([1.0, 1e-17, 1.0, 1.0]), "singular"),
-    (np.eye(3), r"shape \(4, 4\)"),
-    (np.full((4, 4), np.nan), "NaN"),
-    (np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 1, 1.0]]), "last row"),
-])
+@pytest.mark.parametrize(
+    "matrix, message",
+    [
+        (np.diag([1.0, 0.0, 1.0, 1.0]), "singular"),
+        (np.diag([1.0, 1e-17, 1.0, 1.0]), "singular"),
+        (np.eye(3), r"shape \(4, 4\)"),
+        (np.full((4, 4), np.nan), "NaN"),
+        (np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 1, 1.0]]), "last row"),
+    ],
+)
 def test_bad_matrices_are_refused(matrix, message):
     with pytest.raises(ValueError, match=message):
         Affine(matrix)

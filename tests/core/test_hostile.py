@@ -22,10 +22,29 @@ EXTREMES = extreme_cases()
 def test_the_catalogue_is_large_and_covers_every_family():
     assert len(BAD) >= 300 and len(EXTREMES) >= 250
     labels = " ".join(case.label for case in BAD + EXTREMES)
-    for name in ("Sphere", "Plane", "Cylinder", "Cone", "Torus", "Quadric", "Ellipsoid",
-                 "ParametricSphere", "ParametricTorus", "BezierPatch", "Revolution", "Mobius",
-                 "KleinBottle", "SimpleDeform", "DeformedSurface", "Twisted sphere", "Affine",
-                 "Instance", "Scene", "Rays", "intersect"):
+    for name in (
+        "Sphere",
+        "Plane",
+        "Cylinder",
+        "Cone",
+        "Torus",
+        "Quadric",
+        "Ellipsoid",
+        "ParametricSphere",
+        "ParametricTorus",
+        "BezierPatch",
+        "Revolution",
+        "Mobius",
+        "KleinBottle",
+        "SimpleDeform",
+        "DeformedSurface",
+        "Twisted sphere",
+        "Affine",
+        "Instance",
+        "Scene",
+        "Rays",
+        "intersect",
+    ):
         assert name in labels, name
 
 
@@ -48,14 +67,20 @@ def test_the_classification_can_fail():
 
     def unnamed():
         raise ValueError("something was wrong")
+
     assert run_bad(BadCase("unnamed", unnamed, "radius")) == "unnamed"
     assert run_bad(BadCase("accepted", lambda: Sphere(1.0), "radius")) == "accepted"
-    wrong = ExtremeCase("sphere of radius 1 against a reference of radius 2",
-                        lambda: Sphere(1.0), lambda: _ray((-3.0, 0.0, 0.0), (1.0, 0.0, 0.0)),
-                        lambda: (True, np.array([-2.0, 0.0, 0.0]), np.array([-1.0, 0.0, 0.0]),
-                                 0.0))
+    wrong = ExtremeCase(
+        "sphere of radius 1 against a reference of radius 2",
+        lambda: Sphere(1.0),
+        lambda: _ray((-3.0, 0.0, 0.0), (1.0, 0.0, 0.0)),
+        lambda: (True, np.array([-2.0, 0.0, 0.0]), np.array([-1.0, 0.0, 0.0]), 0.0),
+    )
     assert run_extreme(wrong).startswith("point off")
-    miss = ExtremeCase("a miss where the reference hits", lambda: Sphere(1.0),
-                       lambda: _ray((-3.0, 5.0, 0.0), (1.0, 0.0, 0.0)),
-                       lambda: (True, np.zeros(3), np.array([1.0, 0.0, 0.0]), 0.0))
+    miss = ExtremeCase(
+        "a miss where the reference hits",
+        lambda: Sphere(1.0),
+        lambda: _ray((-3.0, 5.0, 0.0), (1.0, 0.0, 0.0)),
+        lambda: (True, np.zeros(3), np.array([1.0, 0.0, 0.0]), 0.0),
+    )
     assert run_extreme(miss) == "false miss"

@@ -40,7 +40,12 @@ def _import_core_in_fresh_interpreter():
     env.pop("PYTHONSTARTUP", None)
     proc = subprocess.run(
         [sys.executable, "-c", CHILD.format(repo=REPO, banned=BLENDER_MODULES)],
-        cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, "importing core failed:\n" + proc.stderr
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
@@ -49,13 +54,22 @@ def test_importing_every_core_module_loads_no_blender_module():
     report = _import_core_in_fresh_interpreter()
     # The walk really went through the tree: every package's modules, down to the leaves.
     walked = set(report["walked"])
-    for name in ("core.rays", "core.implicit.torus", "core.parametric", "core.deformed.surface",
-                 "core.render.plan", "core.tessellation", "core.formula.syntax"):
+    for name in (
+        "core.rays",
+        "core.implicit.torus",
+        "core.parametric",
+        "core.deformed.surface",
+        "core.render.plan",
+        "core.tessellation",
+        "core.formula.syntax",
+    ):
         assert name in walked, name + " was not imported by the walk"
     on_disk = {
         os.path.relpath(os.path.join(root, f), REPO)[:-3].replace(os.sep, ".")
         for root, _dirs, files in os.walk(os.path.join(REPO, "core"))
-        for f in files if f.endswith(".py")}
+        for f in files
+        if f.endswith(".py")
+    }
     on_disk = {m[: -len(".__init__")] if m.endswith(".__init__") else m for m in on_disk}
     assert on_disk <= walked, f"modules missed by the walk: {sorted(on_disk - walked)}"
     assert report["blender"] == [], f"importing core loaded {report['blender']}"

@@ -18,8 +18,9 @@ from core.tolerances import (
 )
 
 
-@pytest.mark.parametrize("steps", [10**9, TORUS_MAX_NEWTON_STEPS + 1, -1, 2.5, True, None,
-                                   "2", np.nan])
+@pytest.mark.parametrize(
+    "steps", [10**9, TORUS_MAX_NEWTON_STEPS + 1, -1, 2.5, True, None, "2", np.nan]
+)
 def test_torus_newton_steps_out_of_range_are_refused(steps):
     with pytest.raises(ValueError, match=r"^newton_steps must be an integer from 0 to 16"):
         Torus(1.0, 0.25, newton_steps=steps)
@@ -42,8 +43,7 @@ def test_seed_grids_that_are_not_two_positive_integers_are_refused(resolution):
         ParametricSphere(1.0, seed_resolution=resolution)
 
 
-@pytest.mark.parametrize("iterations", [10**9, PARAMETRIC_MAX_ITERATIONS_LIMIT + 1, 0, 1.5,
-                                        False])
+@pytest.mark.parametrize("iterations", [10**9, PARAMETRIC_MAX_ITERATIONS_LIMIT + 1, 0, 1.5, False])
 def test_newton_iterations_out_of_range_are_refused(iterations):
     with pytest.raises(ValueError, match=r"^max_iterations must be an integer from 1 to 1000"):
         ParametricSphere(1.0, max_iterations=iterations)

@@ -17,16 +17,23 @@ def test_bounds_broadcast_or_match_rows():
     assert rays.t_min.tolist() == [0.0, 1.0, 2.0] and rays.t_max.tolist() == [5.0] * 3
 
 
-@pytest.mark.parametrize("origins, directions, kwargs, message", [
-    ([[0, 0, np.nan], [0, 0, 0]], [[0, 0, 1]] * 2, {}, r"origins has NaN.*row\(s\) 0"),
-    ([[0, 0, 0]] * 3, [[0, 0, 1], [0, 0, 0], [0, 0, 0]], {}, r"zero-length.*row\(s\) 1, 2"),
-    ([[0, 0, 0]], [[np.inf, 0, 1]], {}, "directions has NaN or infinite"),
-    ([[0, 0]], [[0, 0, 1]], {}, r"origins must have shape \(3,\) or \(N, 3\)"),
-    ([[0, 0, 0]] * 2, [[0, 0, 1]], {}, "same number of rows"),
-    ([[0, 0, 0]], [[0, 0, 1]], {"t_min": [0.0, 1.0]},
-     r"t_min must be a scalar or have shape \(1,\)"),
-    ([[0, 0, 0]], [[0, 0, 1]], {"t_max": np.nan}, "t_max is NaN"),
-])
+@pytest.mark.parametrize(
+    "origins, directions, kwargs, message",
+    [
+        ([[0, 0, np.nan], [0, 0, 0]], [[0, 0, 1]] * 2, {}, r"origins has NaN.*row\(s\) 0"),
+        ([[0, 0, 0]] * 3, [[0, 0, 1], [0, 0, 0], [0, 0, 0]], {}, r"zero-length.*row\(s\) 1, 2"),
+        ([[0, 0, 0]], [[np.inf, 0, 1]], {}, "directions has NaN or infinite"),
+        ([[0, 0]], [[0, 0, 1]], {}, r"origins must have shape \(3,\) or \(N, 3\)"),
+        ([[0, 0, 0]] * 2, [[0, 0, 1]], {}, "same number of rows"),
+        (
+            [[0, 0, 0]],
+            [[0, 0, 1]],
+            {"t_min": [0.0, 1.0]},
+            r"t_min must be a scalar or have shape \(1,\)",
+        ),
+        ([[0, 0, 0]], [[0, 0, 1]], {"t_max": np.nan}, "t_max is NaN"),
+    ],
+)
 def test_bad_rays_raise_naming_argument_and_rows(origins, directions, kwargs, message):
     with pytest.raises(ValueError, match=message):
         Rays(origins, directions, **kwargs)

@@ -20,8 +20,9 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 @pytest.fixture(scope="module")
 def report():
-    spec = importlib.util.spec_from_file_location("report_formulas",
-                                                  ROOT / "scripts" / "report_formulas.py")
+    spec = importlib.util.spec_from_file_location(
+        "report_formulas", ROOT / "scripts" / "report_formulas.py"
+    )
     module = importlib.util.module_from_spec(spec)
     sys.modules.setdefault("report_formulas", module)
     spec.loader.exec_module(module)
@@ -29,22 +30,31 @@ def report():
 
 
 POVRAY = shutil.which("povray")
-needs_povray = pytest.mark.skipif(POVRAY is None, reason="povray is not installed "
-                                  "(apt-get install povray): the POV-Ray comparison is skipped")
+needs_povray = pytest.mark.skipif(
+    POVRAY is None,
+    reason="povray is not installed (apt-get install povray): the POV-Ray comparison is skipped",
+)
 
 
 def test_coverage_counts_on_a_synthetic_image(report):
     ours = np.zeros((4, 5), bool)
     pov = np.zeros((4, 5), bool)
-    ours[0, :3] = True          # 3 pixels both
+    ours[0, :3] = True  # 3 pixels both
     pov[0, :3] = True
-    ours[1, :2] = True          # 2 ours only
-    pov[2, 4] = True            # 1 POV-Ray only
+    ours[1, :2] = True  # 2 ours only
+    pov[2, 4] = True  # 1 POV-Ray only
     edges = np.zeros((4, 5), bool)
-    edges[1, 0] = True          # one of the differing pixels is on a silhouette
+    edges[1, 0] = True  # one of the differing pixels is on a silhouette
     counts = report.coverage_counts(ours, pov, edges)
-    assert counts == dict(pixels=20, both=3, ours_only=2, pov_only=1, neither=14,
-                          agreement=17 / 20, mismatch_off_silhouette=2)
+    assert counts == dict(
+        pixels=20,
+        both=3,
+        ours_only=2,
+        pov_only=1,
+        neither=14,
+        agreement=17 / 20,
+        mismatch_off_silhouette=2,
+    )
     with pytest.raises(ValueError, match="same shape"):
         report.coverage_counts(ours, pov[:3])
 
@@ -55,15 +65,17 @@ def test_coverage_picture_colours_lost_pixels_blue(report):
     picture = report.coverage_picture([(theirs, ours), (ours, None)], gap=1)
     assert picture.shape == (1, 7, 4)
     np.testing.assert_allclose(picture[0, 0, :3], report.BOTH_GREY)
-    np.testing.assert_allclose(picture[0, 1, :3], report.OURS_ONLY)     # lost by "theirs"
+    np.testing.assert_allclose(picture[0, 1, :3], report.OURS_ONLY)  # lost by "theirs"
     np.testing.assert_allclose(picture[0, 2, :3], report.POV_ONLY)
-    np.testing.assert_allclose(picture[0, 4, :3], report.BOTH_GREY)     # ours alone: grey
+    np.testing.assert_allclose(picture[0, 4, :3], report.BOTH_GREY)  # ours alone: grey
 
 
 def test_pov_function_is_the_same_function_with_y_and_z_swapped(report):
     from core.formula import parse
-    formula = parse("x^2 - 3*y*z^3 + sin(k*x)*cos(y) - exp(-z)/2 + atan2(y, x)",
-                    parameters={"k": 1.7})
+
+    formula = parse(
+        "x^2 - 3*y*z^3 + sin(k*x)*cos(y) - exp(-z)/2 + atan2(y, x)", parameters={"k": 1.7}
+    )
     text = report.pov_function(formula)
     # The POV-Ray text of these operators is also our language: read it back and compare.
     again = parse(text)
@@ -77,6 +89,7 @@ def test_pov_function_is_the_same_function_with_y_and_z_swapped(report):
 
 def test_largest_gradient_of_a_sphere_is_at_the_corners(report):
     from core import ImplicitFormula
+
     surface = ImplicitFormula("x^2 + y^2 + z^2 - 0.81", ((-1, -1, -1), (1, 1, 1)))
     assert report.largest_gradient(surface, samples=5) == pytest.approx(2.0 * np.sqrt(3.0))
 
@@ -98,6 +111,7 @@ def test_accuracy_rows_errors_lie_below_their_bounds(report):
 
 def test_verify_root_proves_a_root_and_refuses_a_point_without_one(report):
     from core import ImplicitFormula, Rays
+
     surface = ImplicitFormula("x^2 + y^2 + z^2 - 0.81", ((-1, -1, -1), (1, 1, 1)))
     origin, direction = np.array([0.1, -3.0, 0.2]), np.array([0.0, 1.0, 0.0])
     hits = surface.intersect(Rays(origin[None], direction[None]))
@@ -123,12 +137,13 @@ def test_tessellation_rows_are_within_tolerance(report):
         else:
             assert row["faces"] > 10
             assert 0.0 < row["max_deviation"] <= row["tolerance"] and row["within"]
-    assert rows[-1]["faces"] > 10                       # the parametric one is always measured
+    assert rows[-1]["faces"] > 10  # the parametric one is always measured
 
 
 def test_preset_picture_falls_back_to_the_tessellation_over_budget(report, tmp_path):
     from core.formula import PRESETS
     from core.render.images import read_png
+
     rendered = report.preset_picture(PRESETS["GENUS2"], str(tmp_path), 60.0, ((24, 18),))
     assert rendered["method"] == "core render" and rendered["pixels_hit"] > 0
     assert read_png(tmp_path / rendered["picture"]).shape == (18, 24, 4)
@@ -139,14 +154,16 @@ def test_preset_picture_falls_back_to_the_tessellation_over_budget(report, tmp_p
 
 def test_payload_count_is_the_security_tests_list(report):
     from tests.core.formula.test_security import payloads
+
     counts = report.payload_counts()
     assert counts["payloads"] == len(payloads("/tmp/x")) >= 30
     assert counts["refused"] == counts["payloads"]
 
 
 def test_accuracy_part_writes_markdown_and_json(report, tmp_path):
-    assert report.main(["--quick", "--rays", "30", "--parts", "accuracy",
-                        "--out", str(tmp_path)]) == 0
+    assert (
+        report.main(["--quick", "--rays", "30", "--parts", "accuracy", "--out", str(tmp_path)]) == 0
+    )
     text = (tmp_path / "formulas.md").read_text()
     assert "| sphere r=0.9 | ImplicitFormula |" in text
     assert "Not measured: not requested in this run" in text

@@ -18,9 +18,16 @@ def _transform(rng, scale, mirror=False):
     return matrix
 
 
-@pytest.mark.parametrize("scale, mirror", [((1, 1, 1), False), ((3, 1, 0.5), False),
-                                           ((2, 0.5, 1), True), ((1e-3, 2e-3, 1e-3), False),
-                                           ((1e3, 1e3, 5e2), False)])
+@pytest.mark.parametrize(
+    "scale, mirror",
+    [
+        ((1, 1, 1), False),
+        ((3, 1, 0.5), False),
+        ((2, 0.5, 1), True),
+        ((1e-3, 2e-3, 1e-3), False),
+        ((1e3, 1e3, 5e2), False),
+    ],
+)
 def test_instance_hits_equal_local_hits_of_mapped_rays(rng, scale, mirror):
     torus = Torus(1.0, 0.3)
     matrix = _transform(rng, scale, mirror)
@@ -65,8 +72,12 @@ def test_scene_returns_nearest_instance_and_its_index():
     near_matrix[:3, 3] = [0.0, 0.0, 5.0]
     far_matrix = np.eye(4)
     far_matrix[:3, 3] = [0.0, 0.0, 10.0]
-    scene = Scene([Instance(Sphere(1.0), far_matrix, "far"),
-                   Instance(Cylinder(1.0, 1.0), near_matrix, "near")])
+    scene = Scene(
+        [
+            Instance(Sphere(1.0), far_matrix, "far"),
+            Instance(Cylinder(1.0, 1.0), near_matrix, "near"),
+        ]
+    )
     rays = Rays([[0, 0, 0], [0, 0, 0], [5, 5, 0]], [[0, 0, 1], [0, 0.01, 1], [0, 0, 1]])
     hits = scene.intersect(rays)
     assert hits.instance.tolist() == [1, 1, -1]
@@ -113,7 +124,7 @@ def _mixed_scene(rng, count):
         matrix = _transform(rng, rng.uniform(0.3, 2.0, size=3), mirror=bool(k % 2))
         matrix[:3, 3] = rng.uniform(-12, 12, size=3)
         instance = Instance(surface, matrix, f"i{k}")
-        if k % 11 == 5:                       # a nested placement of an instance
+        if k % 11 == 5:  # a nested placement of an instance
             instance = Instance(instance, _transform(rng, (1.0, 1.0, 1.0)), f"n{k}")
         instances.append(instance)
     return instances
@@ -124,7 +135,7 @@ def test_scene_equals_testing_every_instance(rng, count):
     instances = _mixed_scene(rng, count)
     scene = Scene(instances)
     # Rays aimed at points of the instances' boxes, from 30 away; a quarter end at their target.
-    boxes = np.array([instance.bounds() for instance in instances])       # (n, 2, 3)
+    boxes = np.array([instance.bounds() for instance in instances])  # (n, 2, 3)
     pick = rng.integers(0, count, size=1500)
     targets = rng.uniform(boxes[pick, 0], boxes[pick, 1])
     directions = rng.normal(size=(1500, 3))
@@ -215,6 +226,7 @@ def test_instance_refuses_what_is_not_a_surface():
 
 def test_merge_closer_keeps_the_nearest_of_repeated_rows():
     from core import Hits
+
     best = Hits.misses(3)
     best.t[:] = [5.0, np.inf, 1.0]
     other = Hits.misses(4)
@@ -227,9 +239,12 @@ def test_merge_closer_keeps_the_nearest_of_repeated_rows():
 
 def test_equal_implicit_surfaces_batch_together_and_unequal_ones_do_not(rng):
     instances = [Instance(Sphere(1.0), _transform(rng, (1, 1, 1))) for _ in range(20)]
-    instances += [Instance(Sphere(2.0), _transform(rng, (1, 1, 1))),
-                  Instance(Sphere(1.0, formula="textbook"), _transform(rng, (1, 1, 1))),
-                  Instance(ParametricTorus(1.0, 0.3)), Instance(ParametricTorus(1.0, 0.3))]
+    instances += [
+        Instance(Sphere(2.0), _transform(rng, (1, 1, 1))),
+        Instance(Sphere(1.0, formula="textbook"), _transform(rng, (1, 1, 1))),
+        Instance(ParametricTorus(1.0, 0.3)),
+        Instance(ParametricTorus(1.0, 0.3)),
+    ]
     scene = Scene(instances)
     # Twenty separately made Sphere(1.0) form one group; radius, formula and every parametric
     # surface (which keeps caches) stay apart.

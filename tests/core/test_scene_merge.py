@@ -35,8 +35,7 @@ def test_sorted_repeated_rows_race_as_the_stable_sort_does(rng):
     best = Hits.misses(count)
     taken = _merge_t(best, rows, t, instances)
     assert np.array_equal(np.sort(taken), np.sort(expected_taken))
-    assert np.array_equal(best.t, expected.t) and np.array_equal(best.instance,
-                                                                 expected.instance)
+    assert np.array_equal(best.t, expected.t) and np.array_equal(best.instance, expected.instance)
     # A row already holding a nearer hit keeps it.
     best = Hits.misses(count)
     best.t[:] = 1.5

@@ -35,7 +35,7 @@ def test_stable_quadratic_matches_mpmath_on_random_coefficients():
     rng = np.random.default_rng(3)
     a = 10.0 ** rng.uniform(-6, 6, 300)
     half_b = rng.choice([-1, 1], 300) * 10.0 ** rng.uniform(-6, 6, 300)
-    c = -np.abs(rng.normal(size=300)) * 10.0 ** rng.uniform(-6, 6, 300)   # real roots
+    c = -np.abs(rng.normal(size=300)) * 10.0 ** rng.uniform(-6, 6, 300)  # real roots
     roots = solve_quadratic(a, half_b, c)
     for i in range(300):
         exact = _exact_quadratic(a[i], half_b[i], c[i])
@@ -52,7 +52,7 @@ def test_no_real_roots_is_nan():
 
 
 def test_difference_of_products_is_correctly_rounded_where_plain_cancels():
-    a, b = np.array([1.0 + 2 ** -30]), np.array([1.0 - 2 ** -30])
+    a, b = np.array([1.0 + 2**-30]), np.array([1.0 - 2**-30])
     c = d = np.array([1.0])
     with mp.workdps(50):
         exact = float(mp.mpf(float(a[0])) * mp.mpf(float(b[0])) - 1)  # −2^−60
@@ -61,7 +61,7 @@ def test_difference_of_products_is_correctly_rounded_where_plain_cancels():
 
 
 def test_largest_cubic_root_in_all_root_configurations():
-    cases = [(1, 2, 3), (-1, -1, 5), (0, 0, 0.5), (2, 2, 2)]             # three real, double…
+    cases = [(1, 2, 3), (-1, -1, 5), (0, 0, 0.5), (2, 2, 2)]  # three real, double…
     for roots in cases:
         a, b, c = np.poly(roots)[1:]
         found = largest_cubic_root(np.array([a]), np.array([b]), np.array([c]))[0]
@@ -85,8 +85,9 @@ def test_quartic_with_complex_pairs_reports_only_real_roots():
     rng = np.random.default_rng(5)
     real = rng.uniform(-2, 2, (500, 2))
     pair = rng.uniform(-2, 2, 500) + 1j * rng.uniform(0.2, 2, 500)
-    coefficients = np.array([np.poly([r[0], r[1], p, np.conj(p)]).real
-                             for r, p in zip(real, pair, strict=True)])[:, 1:]
+    coefficients = np.array(
+        [np.poly([r[0], r[1], p, np.conj(p)]).real for r, p in zip(real, pair, strict=True)]
+    )[:, 1:]
     found = solve_quartic(*coefficients.T, newton_steps=2)
     assert np.isfinite(found).sum(axis=1).tolist() == [2] * 500
     assert np.abs(found[:, :2] - np.sort(real, axis=1)).max() < 1e-10

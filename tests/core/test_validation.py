@@ -24,11 +24,14 @@ def test_scalars_that_are_not_real_numbers_are_refused_by_name(value):
         non_negative("depth", value)
 
 
-@pytest.mark.parametrize("value", [None, "abc", [[0, 0], [0, 0, 0]], np.array([[0, 0, 1j]]),
-                                   [[0, 0, 1 + 0j]], object()], ids=repr)
+@pytest.mark.parametrize(
+    "value",
+    [None, "abc", [[0, 0], [0, 0, 0]], np.array([[0, 0, 1j]]), [[0, 0, 1 + 0j]], object()],
+    ids=repr,
+)
 def test_vectors_that_are_not_real_arrays_are_refused_by_name(value):
     with warnings.catch_warnings():
-        warnings.simplefilter("error")          # no ComplexWarning: nothing is cut silently
+        warnings.simplefilter("error")  # no ComplexWarning: nothing is cut silently
         with pytest.raises(ValueError, match=r"^origins must be "):
             as_vectors("origins", value)
 
@@ -42,11 +45,18 @@ def test_bounds_and_fixed_shapes_name_the_argument():
         finite_array("A", None, (3, 3))
 
 
-@pytest.mark.parametrize("make, name", [
-    (lambda: Sphere(None), "radius"), (lambda: Torus(1.0, "0.25"), "minor_radius"),
-    (lambda: Cone(1.0, 1j, 2.0), "radius2"), (lambda: Quadric(None, [0, 0, 0], 1.0), "A"),
-    (lambda: Rays(None, [0, 0, 1]), "origins"), (lambda: Rays([0, 0, 0], "up"), "directions"),
-    (lambda: Rays([0, 0, 0], [0, 0, 1], t_max=None), "t_max")])
+@pytest.mark.parametrize(
+    "make, name",
+    [
+        (lambda: Sphere(None), "radius"),
+        (lambda: Torus(1.0, "0.25"), "minor_radius"),
+        (lambda: Cone(1.0, 1j, 2.0), "radius2"),
+        (lambda: Quadric(None, [0, 0, 0], 1.0), "A"),
+        (lambda: Rays(None, [0, 0, 1]), "origins"),
+        (lambda: Rays([0, 0, 0], "up"), "directions"),
+        (lambda: Rays([0, 0, 0], [0, 0, 1], t_max=None), "t_max"),
+    ],
+)
 def test_public_constructors_name_the_bad_argument(make, name):
     with pytest.raises(ValueError, match=rf"^{name} must be"):
         make()

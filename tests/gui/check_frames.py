@@ -19,7 +19,7 @@ import sys
 import bpy
 import numpy as np
 
-folder, result_path, session_path = sys.argv[sys.argv.index("--") + 1:][:3]
+folder, result_path, session_path = sys.argv[sys.argv.index("--") + 1 :][:3]
 names = sorted(os.listdir(folder)) if os.path.isdir(folder) else []
 result = {"files": names, "frames": {}}
 problems = []
@@ -34,8 +34,11 @@ for name in names:
     width, height = image.size
     alpha = np.array(image.pixels[:], dtype=np.float32).reshape(height, width, 4)[..., 3]
     bpy.data.images.remove(image)
-    result["frames"][name] = {"size": [width, height], "bytes": len(contents[name]),
-                              "covered_pixels": int((alpha > 0).sum())}
+    result["frames"][name] = {
+        "size": [width, height],
+        "bytes": len(contents[name]),
+        "covered_pixels": int((alpha > 0).sum()),
+    }
 frames = [result["frames"][n] for n in names]
 if len({tuple(f["size"]) for f in frames}) > 1:
     problems.append("the frames differ in size")
@@ -48,10 +51,16 @@ with open(session_path) as handle:
     f12 = json.load(handle)["checks"].get("f12", {})
 result["f12"] = {k: f12.get(k) for k in ("frame", "saved_size", "covered_pixels")}
 last = result["frames"].get("frame_0003.png")
-if last is None or f12.get("frame") != 3 or last["size"] != f12.get("saved_size") \
-        or last["covered_pixels"] != f12.get("covered_pixels"):
-    problems.append(f"frame 3 of the command line ({last}) is not the window's F12 render of "
-                    f"frame 3 ({result['f12']})")
+if (
+    last is None
+    or f12.get("frame") != 3
+    or last["size"] != f12.get("saved_size")
+    or last["covered_pixels"] != f12.get("covered_pixels")
+):
+    problems.append(
+        f"frame 3 of the command line ({last}) is not the window's F12 render of "
+        f"frame 3 ({result['f12']})"
+    )
 result["passed"] = not problems
 result["problems"] = problems
 with open(result_path, "w") as handle:

@@ -98,8 +98,17 @@ def fail(message):
 
 def _write_result(passed, message=""):
     with open(os.path.join(OUT, "result.json"), "w") as handle:
-        json.dump({"passed": passed, "message": message, "checks": checks,
-                   "blender": bpy.app.version_string}, handle, indent=1, default=str)
+        json.dump(
+            {
+                "passed": passed,
+                "message": message,
+                "checks": checks,
+                "blender": bpy.app.version_string,
+            },
+            handle,
+            indent=1,
+            default=str,
+        )
 
 
 def xdotool(*args):
@@ -112,8 +121,9 @@ def shot(name):
 
 def viewport():
     window = bpy.context.window_manager.windows[0]
-    area = max((a for a in window.screen.areas if a.type == "VIEW_3D"),
-               key=lambda a: a.width * a.height)
+    area = max(
+        (a for a in window.screen.areas if a.type == "VIEW_3D"), key=lambda a: a.width * a.height
+    )
     region = next(r for r in area.regions if r.type == "WINDOW")
     return window, area, region, area.spaces.active.region_3d
 
@@ -124,8 +134,9 @@ def screen_xy(window, region, x, y):
 
 
 def analytic_objects():
-    return [o for o in bpy.context.scene.objects
-            if o.type == "MESH" and o.analytic_surface.is_analytic]
+    return [
+        o for o in bpy.context.scene.objects if o.type == "MESH" and o.analytic_surface.is_analytic
+    ]
 
 
 def properties_area():
@@ -163,8 +174,12 @@ def mesh_matches_definition(obj):
     mesh.vertices.foreach_get("co", positions)
     positions = positions.reshape(-1, 3)
     expected = np.asarray(built.mesh.vertices, dtype=np.float32)
-    detail = {"vertices": len(positions), "expected_vertices": len(expected),
-              "faces": len(mesh.polygons), "expected_faces": len(built.mesh.face_sizes)}
+    detail = {
+        "vertices": len(positions),
+        "expected_vertices": len(expected),
+        "faces": len(mesh.polygons),
+        "expected_faces": len(built.mesh.face_sizes),
+    }
     ok = positions.shape == expected.shape and detail["faces"] == detail["expected_faces"]
     if ok:
         detail["largest_difference"] = float(np.max(np.abs(positions - expected)))
@@ -175,14 +190,20 @@ def mesh_matches_definition(obj):
 def scan_step(path, then_delay=0.3):
     """A repeated step: walk the pointer up the maximized Properties region, Ctrl+Shift+C at each
     stop, until the clipboard holds ``path``; the pointer is then left over that field."""
+
     def step_scan():
         wm = bpy.context.window_manager
         scan = state.get("scan")
         if scan is None or scan["path"] != path:
             window, area = properties_area()
             region = next(r for r in area.regions if r.type == "WINDOW")
-            scan = state["scan"] = {"path": path, "y": region.y + 5, "stops": 0,
-                                    "window": window, "region": region}
+            scan = state["scan"] = {
+                "path": path,
+                "y": region.y + 5,
+                "stops": 0,
+                "window": window,
+                "region": region,
+            }
         elif wm.clipboard == path:  # the last stop's Ctrl+Shift+C copied the wanted path
             say(f"found {path} at screen {scan['at']} after {scan['stops']} stops")
             checks.setdefault("panel_fields", {})[path] = scan["at"]
@@ -198,6 +219,7 @@ def scan_step(path, then_delay=0.3):
         scan.update(at=at, y=scan["y"] + 10, stops=scan["stops"] + 1)
         state["next"] -= 1  # run this step again
         return 0.12
+
     step_scan.__name__ = f"step_scan_{path.rsplit('.', 1)[-1]}"
     return step_scan
 
@@ -213,6 +235,7 @@ def step_setup():
             bpy.data.objects.remove(obj)
     window, area, region, rv3d = viewport()
     from mathutils import Euler, Vector
+
     rv3d.view_perspective = "PERSP"
     rv3d.view_location = Vector((0.0, 0.0, 0.0))
     rv3d.view_rotation = Euler((1.05, 0.0, 0.5)).to_quaternion()
@@ -220,8 +243,10 @@ def step_setup():
     bpy.context.scene.render.resolution_percentage = 25
     # The pick's redo undoes to the last undo step: make it one without the cube.
     bpy.ops.ed.undo_push(message="GUI test setup")
-    say(f"window {window.width}x{window.height} at ({window.x},{window.y}); viewport region "
-        f"{region.width}x{region.height} at ({region.x},{region.y})")
+    say(
+        f"window {window.width}x{window.height} at ({window.x},{window.y}); viewport region "
+        f"{region.width}x{region.height} at ({region.x},{region.y})"
+    )
     cx, cy = screen_xy(window, region, region.width // 2, region.height // 2)
     state["centre"] = (cx, cy)
     xdotool("mousemove", str(cx), str(cy))
@@ -248,8 +273,10 @@ def step_check_torus():
     objects = analytic_objects()
     checks["torus_added_from_menu"] = [(o.name, o.analytic_surface.family) for o in objects]
     if len(objects) != 1 or objects[0].analytic_surface.family != "TORUS":
-        fail(f"expected one analytic torus after the Add menu, found "
-             f"{checks['torus_added_from_menu']}")
+        fail(
+            f"expected one analytic torus after the Add menu, found "
+            f"{checks['torus_added_from_menu']}"
+        )
     state["torus"] = objects[0].name
     say(f"added {objects[0].name} through Shift+A › search › Enter")
     cx, cy = state["centre"]
@@ -277,6 +304,7 @@ def step_move_to_torus():
     window, area, region, rv3d = viewport()
     from bpy_extras import view3d_utils
     from mathutils import Vector
+
     torus = bpy.data.objects[state["torus"]]
     # The front of the tube's centre circle, nearest the viewer.
     target = torus.matrix_world @ Vector((0.0, -1.0, 0.0))
@@ -302,12 +330,15 @@ def step_check_pick():
     last = wm.get(pick.LAST_PICK_KEY)
     if last is None:
         fail("the click did not place anything (no pick recorded)")
-    last = {key: (list(value) if hasattr(value, "__len__") and not isinstance(value, str)
-                  else value) for key, value in last.items()}
+    last = {
+        key: (list(value) if hasattr(value, "__len__") and not isinstance(value, str) else value)
+        for key, value in last.items()
+    }
     checks["reported_pick"] = last
     core = importlib_module("core")
     import numpy as np
     from bpy_extras import view3d_utils
+
     coord = tuple(last["coord"])
     checks["clicked_pixel"] = list(state["pixel"])
     if coord != tuple(state["pixel"]):
@@ -316,20 +347,22 @@ def step_check_pick():
     direction = np.array(view3d_utils.region_2d_to_vector_3d(region, rv3d, coord))
     torus = bpy.data.objects[state["torus"]]
     props = torus.analytic_surface
-    surface = core.Instance(core.Torus(props.major_radius, props.minor_radius),
-                            np.array(torus.matrix_world), torus.name)
+    surface = core.Instance(
+        core.Torus(props.major_radius, props.minor_radius), np.array(torus.matrix_world), torus.name
+    )
     hits = core.Scene([surface]).intersect(core.Rays(origin, direction))
     if not hits.hit[0]:
         fail("the core's ray through the clicked pixel misses the torus")
     gap = float(np.linalg.norm(hits.point[0] - np.array(last["point"])))
-    cursor_gap = float(np.linalg.norm(np.array(bpy.context.scene.cursor.location)
-                                      - hits.point[0]))
+    cursor_gap = float(np.linalg.norm(np.array(bpy.context.scene.cursor.location) - hits.point[0]))
     checks["core_hit"] = [float(c) for c in hits.point[0]]
     checks["reported_vs_core_distance"] = gap
     checks["cursor_vs_core_distance"] = cursor_gap
     checks["mesh_ray_cast_gap"] = last.get("blender_gap")
-    say(f"pick: reported {last['point']} core {checks['core_hit']} |diff| {gap:.3g}, "
-        f"cursor {cursor_gap:.3g}, gap to mesh ray cast {last.get('blender_gap')}")
+    say(
+        f"pick: reported {last['point']} core {checks['core_hit']} |diff| {gap:.3g}, "
+        f"cursor {cursor_gap:.3g}, gap to mesh ray cast {last.get('blender_gap')}"
+    )
     if last["object"] != torus.name or gap > 1e-12 or cursor_gap > 1e-6:
         fail("the reported hit is not the core's hit for the clicked pixel's ray")
     return 0.5
@@ -344,14 +377,22 @@ def step_check_f9():
     shot("pick_f9.png")
     wm = bpy.context.window_manager
     last = wm.operators[-1] if len(wm.operators) else None
-    names = ([p.identifier for p in last.properties.bl_rna.properties if p.identifier != "rna_type"]
-             if last is not None else [])
+    names = (
+        [p.identifier for p in last.properties.bl_rna.properties if p.identifier != "rna_type"]
+        if last is not None
+        else []
+    )
     checks["f9_last_operator"] = last.bl_idname if last is not None else None
     checks["f9_properties"] = names
-    if last is None or last.bl_idname != "VIEW3D_OT_analytic_pick" \
-            or names != ["action", "align_to_normal"]:
-        fail(f"after the pick, the last operator is {checks['f9_last_operator']} with "
-             f"properties {names}, not the pick's Action and Align to Normal")
+    if (
+        last is None
+        or last.bl_idname != "VIEW3D_OT_analytic_pick"
+        or names != ["action", "align_to_normal"]
+    ):
+        fail(
+            f"after the pick, the last operator is {checks['f9_last_operator']} with "
+            f"properties {names}, not the pick's Action and Align to Normal"
+        )
     if (last.properties.action, last.properties.align_to_normal) != ("CURSOR", False):
         fail(f"the pick ran with {last.properties.action}, {last.properties.align_to_normal}")
     say(f"F9: {last.bl_idname} exposes {names}")
@@ -369,8 +410,10 @@ def hud_region():
 
 def hud_xy(window, hud, above_bottom):
     """Screen point in the redo panel's right column, ``above_bottom`` pixels over its bottom."""
-    return (str(window.x + hud.x + int(0.55 * hud.width)),
-            str(window.height - 1 - (hud.y + above_bottom)))
+    return (
+        str(window.x + hud.x + int(0.55 * hud.width)),
+        str(window.height - 1 - (hud.y + above_bottom)),
+    )
 
 
 #: Rows of the expanded redo panel, in pixels above its bottom edge (Blender 4.3.2, UI scale 1,
@@ -382,8 +425,11 @@ def step_hud_expand():
     window, hud = hud_region()
     checks["hud_collapsed"] = [hud.x, hud.y, hud.width, hud.height]
     if hud.height < 2 * HUD_ACTION_ROW:  # collapsed to its header: click it open
-        xdotool("mousemove", str(window.x + hud.x + hud.width // 2),
-                str(window.height - 1 - (hud.y + hud.height // 2)))
+        xdotool(
+            "mousemove",
+            str(window.x + hud.x + hud.width // 2),
+            str(window.height - 1 - (hud.y + hud.height // 2)),
+        )
         xdotool("click", "1")
     return 0.8
 
@@ -392,7 +438,8 @@ def step_hud_align():
     window, hud = hud_region()
     checks["hud_expanded"] = [hud.x, hud.y, hud.width, hud.height]
     state["pick_before_redo"] = bpy.context.window_manager[
-        importlib_module("addon.operators_pick").LAST_PICK_KEY].to_dict()
+        importlib_module("addon.operators_pick").LAST_PICK_KEY
+    ].to_dict()
     xdotool("mousemove", *hud_xy(window, hud, HUD_ALIGN_ROW))
     xdotool("click", "1")  # Align to Normal: the pick is undone and run again (execute)
     return 1.0
@@ -410,13 +457,19 @@ def step_check_align():
     cursor = bpy.context.scene.cursor
     location_gap = float(np.linalg.norm(np.array(cursor.location) - point))
     alignment = float(_z_axis(cursor.rotation_euler) @ normal)
-    checks["redo_align"] = {"operator": last.bl_idname, "action": last.properties.action,
-                            "align_to_normal": last.properties.align_to_normal,
-                            "cursor_vs_hit": location_gap, "cursor_z_dot_normal": alignment}
+    checks["redo_align"] = {
+        "operator": last.bl_idname,
+        "action": last.properties.action,
+        "align_to_normal": last.properties.align_to_normal,
+        "cursor_vs_hit": location_gap,
+        "cursor_z_dot_normal": alignment,
+    }
     shot("pick_redo_align.png")
     if last.bl_idname != "VIEW3D_OT_analytic_pick" or not last.properties.align_to_normal:
-        fail(f"the click on Align to Normal in the redo panel did not re-run the pick: "
-             f"{checks['redo_align']}")
+        fail(
+            f"the click on Align to Normal in the redo panel did not re-run the pick: "
+            f"{checks['redo_align']}"
+        )
     if location_gap > 1e-6 or alignment < 1.0 - 1e-6:
         fail(f"the re-run pick did not turn the cursor along the normal: {checks['redo_align']}")
     say(f"redo panel: Align to Normal re-ran the pick, cursor Z . normal = {alignment:.9f}")
@@ -438,15 +491,25 @@ def step_check_empty():
     empty = bpy.data.objects.get(f"Hit {state['torus']}")
     empties = [o.name for o in bpy.data.objects if o.type == "EMPTY"]
     picks = [o.bl_idname for o in wm.operators if o.bl_idname == "VIEW3D_OT_analytic_pick"]
-    checks["redo_empty"] = {"operator": last.bl_idname, "action": last.properties.action,
-                            "align_to_normal": last.properties.align_to_normal,
-                            "empty": empty.name if empty is not None else None,
-                            "empties": empties, "pick_operators": len(picks)}
+    checks["redo_empty"] = {
+        "operator": last.bl_idname,
+        "action": last.properties.action,
+        "align_to_normal": last.properties.align_to_normal,
+        "empty": empty.name if empty is not None else None,
+        "empties": empties,
+        "pick_operators": len(picks),
+    }
     shot("pick_redo_empty.png")
-    if last.bl_idname != "VIEW3D_OT_analytic_pick" or last.properties.action != "EMPTY" \
-            or empty is None or empty.type != "EMPTY":
-        fail(f"Ctrl+Wheel on Action in the redo panel did not re-run the pick as Add Empty: "
-             f"{checks['redo_empty']}")
+    if (
+        last.bl_idname != "VIEW3D_OT_analytic_pick"
+        or last.properties.action != "EMPTY"
+        or empty is None
+        or empty.type != "EMPTY"
+    ):
+        fail(
+            f"Ctrl+Wheel on Action in the redo panel did not re-run the pick as Add Empty: "
+            f"{checks['redo_empty']}"
+        )
     empty_gap = float(np.linalg.norm(np.array(empty.location) - point))
     alignment = float(_z_axis(empty.rotation_euler) @ normal)
     checks["redo_empty"].update(empty_vs_hit=empty_gap, empty_z_dot_normal=alignment)
@@ -479,8 +542,10 @@ def step_check_tab():
     checks["tab_timer_pending"] = bpy.app.timers.is_registered(guard.leave_refused_modes)
     shot("tab_refused.png")
     if torus.mode != "OBJECT" or "Edit Mode was left" not in note:
-        fail(f"Tab on the analytic torus: mode {torus.mode}, note {note!r}, timer pending "
-             f"{checks['tab_timer_pending']}")
+        fail(
+            f"Tab on the analytic torus: mode {torus.mode}, note {note!r}, timer pending "
+            f"{checks['tab_timer_pending']}"
+        )
     say("Tab refused: back in Object Mode with the note")
     xdotool("key", "Escape")  # close the popup
     return 0.5
@@ -512,14 +577,22 @@ def step_check_alt_d():
     torus = bpy.data.objects[state["torus"]]
     duplicate = bpy.context.view_layer.objects.active
     preview = importlib_module("addon.preview")
-    checks["alt_d"] = {"objects": [o.name for o in analytic_objects()],
-                       "active": duplicate.name if duplicate else None}
+    checks["alt_d"] = {
+        "objects": [o.name for o in analytic_objects()],
+        "active": duplicate.name if duplicate else None,
+    }
     if duplicate is None or duplicate == torus or not duplicate.analytic_surface.is_analytic:
         fail(f"Alt+D gave no new analytic object: {checks['alt_d']}")
-    checks["alt_d"].update(shared_mesh=duplicate.data == torus.data, mesh_users=torus.data.users,
-                           linked_duplicates=[o.name for o in preview.linked_duplicates(duplicate)])
-    if duplicate.data != torus.data or definition_of(duplicate) != definition_of(torus) \
-            or checks["alt_d"]["linked_duplicates"] != [torus.name]:
+    checks["alt_d"].update(
+        shared_mesh=duplicate.data == torus.data,
+        mesh_users=torus.data.users,
+        linked_duplicates=[o.name for o in preview.linked_duplicates(duplicate)],
+    )
+    if (
+        duplicate.data != torus.data
+        or definition_of(duplicate) != definition_of(torus)
+        or checks["alt_d"]["linked_duplicates"] != [torus.name]
+    ):
         fail(f"Alt+D: the duplicate does not share the mesh and definition: {checks['alt_d']}")
     state["duplicate"] = duplicate.name
     say(f"Alt+D: {duplicate.name} shares {torus.data.name} and the definition with {torus.name}")
@@ -553,16 +626,22 @@ def step_check_linked_edit():
         "shared_mesh": duplicate.data == torus.data,
         "status": [torus.analytic_surface.status, duplicate.analytic_surface.status],
         "face_counts": [torus.analytic_surface.face_count, duplicate.analytic_surface.face_count],
-        "mesh_vs_definition": detail}
+        "mesh_vs_definition": detail,
+    }
     if abs(duplicate.analytic_surface.minor_radius - 0.35) > 1e-6:
         fail(f"typing 0.35 into Minor Radius did not set it: {checks['alt_d_edit']}")
-    if definition_of(torus) != definition_of(duplicate) or duplicate.data != torus.data \
-            or any(checks["alt_d_edit"]["status"]):
+    if (
+        definition_of(torus) != definition_of(duplicate)
+        or duplicate.data != torus.data
+        or any(checks["alt_d_edit"]["status"])
+    ):
         fail(f"the edit of the linked duplicate was not shared: {checks['alt_d_edit']}")
     if not ok or checks["alt_d_edit"]["face_counts"] != [len(torus.data.polygons)] * 2:
         fail(f"the shared mesh is not the new definition's tessellation: {checks['alt_d_edit']}")
-    say(f"Alt+D edit: minor radius 0.35 on {duplicate.name} is {torus.name}'s too; the shared "
-        f"mesh is its tessellation ({detail['vertices']} vertices)")
+    say(
+        f"Alt+D edit: minor radius 0.35 on {duplicate.name} is {torus.name}'s too; the shared "
+        f"mesh is its tessellation ({detail['vertices']} vertices)"
+    )
     xdotool("click", "--repeat", "8", "--delay", "30", "5")  # scroll to the panel's message
     return 0.6
 
@@ -601,8 +680,10 @@ def step_check_sphere():
     props = sphere.analytic_surface if sphere is not None else None
     checks["sphere_added_from_menu"] = (sphere.name, props.family, props.radius) if sphere else None
     if sphere is None or not props.is_analytic or props.family != "SPHERE" or props.radius != 1.0:
-        fail(f"Shift+A 'analytic sphere' did not add a sphere of radius 1: "
-             f"{checks['sphere_added_from_menu']}")
+        fail(
+            f"Shift+A 'analytic sphere' did not add a sphere of radius 1: "
+            f"{checks['sphere_added_from_menu']}"
+        )
     state["sphere"] = sphere.name
     toggle_maximized_properties()
     return 0.8
@@ -616,8 +697,9 @@ def step_wheel_family():
     items = [item.identifier for item in props.bl_rna.properties["family"].enum_items]
     steps = (items.index("SPHERE") - items.index("KLEIN_BOTTLE")) % len(items)
     state["family_wheel_steps"] = steps
-    xdotool("keydown", "ctrl", "click", "--repeat", str(steps), "--delay", "1500", "4",
-            "keyup", "ctrl")
+    xdotool(
+        "keydown", "ctrl", "click", "--repeat", str(steps), "--delay", "1500", "4", "keyup", "ctrl"
+    )
     return 1.0 + 2.0 * steps
 
 
@@ -627,21 +709,36 @@ def step_check_family():
     klein = importlib_module("addon.definition").FAMILIES["KLEIN_BOTTLE"]
     note = props.get(importlib_module("addon.preview").NOTE_KEY, "")
     ok, detail = mesh_matches_definition(obj)
-    checks["family_switch"] = {"family": props.family, "radius": props.radius,
-                               "status": props.status, "note": note,
-                               "face_count": props.face_count, "mesh_vs_definition": detail}
+    checks["family_switch"] = {
+        "family": props.family,
+        "radius": props.radius,
+        "status": props.status,
+        "note": note,
+        "face_count": props.face_count,
+        "mesh_vs_definition": detail,
+    }
     if props.family != "KLEIN_BOTTLE":
-        fail(f"Ctrl+Wheel over Family did not switch to the Klein Bottle: "
-             f"{checks['family_switch']}")
-    if props.status or props.radius != klein.default("radius") \
-            or "is not valid for a Klein Bottle" not in note:
-        fail(f"switching a radius-1 sphere to a Klein Bottle did not use its default radius "
-             f"without error: {checks['family_switch']}")
+        fail(
+            f"Ctrl+Wheel over Family did not switch to the Klein Bottle: {checks['family_switch']}"
+        )
+    if (
+        props.status
+        or props.radius != klein.default("radius")
+        or "is not valid for a Klein Bottle" not in note
+    ):
+        fail(
+            f"switching a radius-1 sphere to a Klein Bottle did not use its default radius "
+            f"without error: {checks['family_switch']}"
+        )
     if not ok or props.face_count != len(obj.data.polygons):
-        fail(f"the mesh was not rebuilt as the Klein bottle's tessellation: "
-             f"{checks['family_switch']}")
-    say(f"family switch: Klein Bottle with radius {props.radius:g}, note {note!r}, "
-        f"mesh rebuilt ({detail['vertices']} vertices)")
+        fail(
+            f"the mesh was not rebuilt as the Klein bottle's tessellation: "
+            f"{checks['family_switch']}"
+        )
+    say(
+        f"family switch: Klein Bottle with radius {props.radius:g}, note {note!r}, "
+        f"mesh rebuilt ({detail['vertices']} vertices)"
+    )
     # Scroll the panel down so that the note shows in the screenshot.
     xdotool("click", "--repeat", "8", "--delay", "30", "5")
     return 0.6
@@ -738,24 +835,37 @@ def step_check_keyframes():
         bpy.context.scene.frame_set(frame)
         ok, detail = mesh_matches_definition(torus)
         positions, faces = mesh_positions(torus)
-        frames[frame] = {"minor_radius": props.minor_radius, "faces": faces,
-                         "vertices": len(positions), "mesh_is_tessellation": ok,
-                         "largest_abs_coordinate": float(np.abs(positions).max()),
-                         "positions": positions}
-    checks["keyframes"]["frames"] = {f: {k: v for k, v in d.items() if k != "positions"}
-                                     for f, d in frames.items()}
+        frames[frame] = {
+            "minor_radius": props.minor_radius,
+            "faces": faces,
+            "vertices": len(positions),
+            "mesh_is_tessellation": ok,
+            "largest_abs_coordinate": float(np.abs(positions).max()),
+            "positions": positions,
+        }
+    checks["keyframes"]["frames"] = {
+        f: {k: v for k, v in d.items() if k != "positions"} for f, d in frames.items()
+    }
     radii = [frames[f]["minor_radius"] for f in (1, 2, 3)]
-    if abs(radii[0] - 0.35) > 1e-6 or abs(radii[2] - 0.6) > 1e-6 \
-            or not radii[0] < radii[1] < radii[2]:
+    if (
+        abs(radii[0] - 0.35) > 1e-6
+        or abs(radii[2] - 0.6) > 1e-6
+        or not radii[0] < radii[1] < radii[2]
+    ):
         fail(f"frame changes did not evaluate the keyed minor radius: {checks['keyframes']}")
     if not all(frames[f]["mesh_is_tessellation"] for f in frames):
         fail(f"a frame's preview mesh is not its definition's tessellation: {checks['keyframes']}")
     one, three = frames[1]["positions"], frames[3]["positions"]
-    if one.shape == three.shape and frames[1]["faces"] == frames[3]["faces"] \
-            and np.array_equal(one, three):
+    if (
+        one.shape == three.shape
+        and frames[1]["faces"] == frames[3]["faces"]
+        and np.array_equal(one, three)
+    ):
         fail(f"the preview mesh did not change between frames 1 and 3: {checks['keyframes']}")
-    say(f"keyframes: minor radius {radii} at frames 1, 2, 3; preview extents "
-        f"{[round(frames[f]['largest_abs_coordinate'], 4) for f in (1, 2, 3)]}")
+    say(
+        f"keyframes: minor radius {radii} at frames 1, 2, 3; preview extents "
+        f"{[round(frames[f]['largest_abs_coordinate'], 4) for f in (1, 2, 3)]}"
+    )
     return 0.5
 
 
@@ -766,14 +876,20 @@ def step_keyframe_shot():
     # and RGBA PNGs, so that each frame's coverage is its alpha.
     scene = bpy.context.scene
     render = scene.render
-    saved = (render.film_transparent, render.image_settings.file_format,
-             render.image_settings.color_mode)
+    saved = (
+        render.film_transparent,
+        render.image_settings.file_format,
+        render.image_settings.color_mode,
+    )
     render.film_transparent = True
     render.image_settings.file_format = "PNG"
     render.image_settings.color_mode = "RGBA"
     bpy.ops.wm.save_as_mainfile(filepath=os.path.join(OUT, "scene.blend"), copy=True)
-    (render.film_transparent, render.image_settings.file_format,
-     render.image_settings.color_mode) = saved
+    (
+        render.film_transparent,
+        render.image_settings.file_format,
+        render.image_settings.color_mode,
+    ) = saved
     checks["scene_blend"] = os.path.join(OUT, "scene.blend")
     toggle_maximized_properties()  # back to the layout, for the viewport
     return 0.8
@@ -785,8 +901,10 @@ def step_boolean_prepare():
     Base); then Shift+A over the viewport."""
     window, area, region, _ = viewport()
     layer = bpy.context.view_layer
-    state["before_boolean"] = (layer.objects.active.name if layer.objects.active else None,
-                               [obj.name for obj in bpy.context.selected_objects])
+    state["before_boolean"] = (
+        layer.objects.active.name if layer.objects.active else None,
+        [obj.name for obj in bpy.context.selected_objects],
+    )
     spheres = []
     with bpy.context.temp_override(window=window, area=area, region=region):
         bpy.ops.object.select_all(action="DESELECT")
@@ -822,20 +940,40 @@ def step_check_boolean():
     props = obj.analytic_boolean if obj is not None else None
     operands = [bpy.data.objects.get(name) for name in state["boolean_operands"]]
     allowed = props.get("_allowed_deviation") if props is not None else None
-    checks["boolean_from_menu"] = None if props is None else {
-        "name": obj.name, "is_boolean": props.is_boolean, "operation": props.operation,
-        "base": getattr(props.base, "name", None), "operand": getattr(props.operand, "name", None),
-        "faces": props.face_count, "deviation": props.max_deviation, "allowed": allowed,
-        "open_edges": props.get("_open_edges"), "status": props.status,
-        "operands_hidden_wire": [(o.hide_render, o.display_type) for o in operands]}
-    ok = (props is not None and props.is_boolean and props.operation == "DIFFERENCE"
-          and [props.base, props.operand] == operands and props.face_count > 0
-          and not props.status and isinstance(allowed, float)
-          and props.max_deviation <= allowed and props.get("_open_edges") == 0
-          and all(o.hide_render and o.display_type == "WIRE" for o in operands))
+    checks["boolean_from_menu"] = (
+        None
+        if props is None
+        else {
+            "name": obj.name,
+            "is_boolean": props.is_boolean,
+            "operation": props.operation,
+            "base": getattr(props.base, "name", None),
+            "operand": getattr(props.operand, "name", None),
+            "faces": props.face_count,
+            "deviation": props.max_deviation,
+            "allowed": allowed,
+            "open_edges": props.get("_open_edges"),
+            "status": props.status,
+            "operands_hidden_wire": [(o.hide_render, o.display_type) for o in operands],
+        }
+    )
+    ok = (
+        props is not None
+        and props.is_boolean
+        and props.operation == "DIFFERENCE"
+        and [props.base, props.operand] == operands
+        and props.face_count > 0
+        and not props.status
+        and isinstance(allowed, float)
+        and props.max_deviation <= allowed
+        and props.get("_open_edges") == 0
+        and all(o.hide_render and o.display_type == "WIRE" for o in operands)
+    )
     if not ok:
-        fail(f"Shift+A 'analytic boolean' did not make the Boolean of the two spheres: "
-             f"{checks['boolean_from_menu']}")
+        fail(
+            f"Shift+A 'analytic boolean' did not make the Boolean of the two spheres: "
+            f"{checks['boolean_from_menu']}"
+        )
     say(f"Analytic Boolean from the Add menu: {checks['boolean_from_menu']}")
     state["boolean_objects"] = [obj.name] + state["boolean_operands"]
     return 1.0
@@ -847,7 +985,7 @@ def step_boolean_shot():
     shot("boolean.png")
     for other in [bpy.data.objects[name] for name in state["boolean_objects"]]:
         bpy.data.objects.remove(other)
-    active, selected = state["before_boolean"]      # as the later steps expect it
+    active, selected = state["before_boolean"]  # as the later steps expect it
     for name in selected:
         bpy.data.objects[name].select_set(True)
     bpy.context.view_layer.objects.active = bpy.data.objects.get(active) if active else None
@@ -869,8 +1007,10 @@ def step_engine_wheel():
     wheels = state.setdefault("engine_wheels", [])
     if scene.render.engine == "ANALYTIC":
         checks["engine_by_ctrl_wheel"] = {"before": checks["engine_before"], "steps": wheels}
-        say(f"Render Engine: Ctrl+Wheel over the field went {checks['engine_before']} -> "
-            f"{' -> '.join(wheels)}")
+        say(
+            f"Render Engine: Ctrl+Wheel over the field went {checks['engine_before']} -> "
+            f"{' -> '.join(wheels)}"
+        )
         shot("engine_choice.png")
         return 0.3
     if len(wheels) >= 6:
@@ -880,6 +1020,7 @@ def step_engine_wheel():
 
     def record():
         wheels.append(scene.render.engine)
+
     bpy.app.timers.register(record, first_interval=0.3)
     return 0.5
 
@@ -911,13 +1052,15 @@ def step_enter_render():
 
 def step_wait_render():
     """Repeat until the menu's render job has finished and the engine stored its report."""
-    reports = list(importlib_module("addon.engine").reports)[state["menu_reports"]:]
+    reports = list(importlib_module("addon.engine").reports)[state["menu_reports"] :]
     running = bpy.app.is_job_running("RENDER")
     if running or not reports or "line" not in reports[-1]:
         waited = time.time() - state["render_started"]
         if waited > 60 or (not running and not reports and waited > 5):
-            fail(f"Render with Analytic gave no finished render after {waited:.1f} s (job "
-                 f"running {running}, reports {reports})")
+            fail(
+                f"Render with Analytic gave no finished render after {waited:.1f} s (job "
+                f"running {running}, reports {reports})"
+            )
         state["next"] -= 1  # run this step again
         return 0.5
     state["report"] = reports[-1]
@@ -931,18 +1074,31 @@ def step_render():
     checks["render_plan"] = report.get("plan")
     checks["render_stats"] = report.get("stats")
     checks["render_from_menu_line"] = report.get("line")
-    shown = [a.type for w in bpy.context.window_manager.windows for a in w.screen.areas
-             if a.type == "IMAGE_EDITOR" and a.spaces.active.image is not None
-             and a.spaces.active.image.name == "Render Result"]
-    if report.get("error") or report.get("cancelled") or "Combined" not in report.get(
-            "written", []) or report["stats"]["camera_rays"] == 0 or not shown \
-            or bpy.context.scene.render.engine != "ANALYTIC":
-        fail(f"unexpected render from the menu: report {report}, Render Result shown in "
-             f"{shown}, engine {bpy.context.scene.render.engine}")
+    shown = [
+        a.type
+        for w in bpy.context.window_manager.windows
+        for a in w.screen.areas
+        if a.type == "IMAGE_EDITOR"
+        and a.spaces.active.image is not None
+        and a.spaces.active.image.name == "Render Result"
+    ]
+    if (
+        report.get("error")
+        or report.get("cancelled")
+        or "Combined" not in report.get("written", [])
+        or report["stats"]["camera_rays"] == 0
+        or not shown
+        or bpy.context.scene.render.engine != "ANALYTIC"
+    ):
+        fail(
+            f"unexpected render from the menu: report {report}, Render Result shown in "
+            f"{shown}, engine {bpy.context.scene.render.engine}"
+        )
     say("render from the menu: " + report["line"])
     area.header_text_set(
         f"Analytic pick: {state['torus']} at ({', '.join(f'{c:.4f}' for c in checks['core_hit'])})"
-        f" = core hit of pixel {state['pixel']} (|diff| {checks['reported_vs_core_distance']:.1e})")
+        f" = core hit of pixel {state['pixel']} (|diff| {checks['reported_vs_core_distance']:.1e})"
+    )
     return 2.0
 
 
@@ -972,13 +1128,15 @@ def step_f12():
 
 def step_wait_f12():
     """Repeat until the F12 render job has finished and the engine stored its report."""
-    reports = list(importlib_module("addon.engine").reports)[state["f12_reports"]:]
+    reports = list(importlib_module("addon.engine").reports)[state["f12_reports"] :]
     running = bpy.app.is_job_running("RENDER")
     if running or not reports or "line" not in reports[-1]:
         waited = time.time() - state["f12_started"]
         if waited > 60 or (not running and not reports and waited > 5):
-            fail(f"F12 gave no finished Analytic render after {waited:.1f} s (engine "
-                 f"{bpy.context.scene.render.engine}, job running {running}, reports {reports})")
+            fail(
+                f"F12 gave no finished Analytic render after {waited:.1f} s (engine "
+                f"{bpy.context.scene.render.engine}, job running {running}, reports {reports})"
+            )
         state["next"] -= 1  # run this step again
         return 0.5
     state["f12_report"] = reports[-1]
@@ -990,24 +1148,41 @@ def step_check_f12():
     scene = bpy.context.scene
     report = state["f12_report"]
     result = bpy.data.images.get("Render Result")
-    shown = [(w.screen.name, a.type) for w in bpy.context.window_manager.windows
-             for a in w.screen.areas if a.type == "IMAGE_EDITOR"
-             and a.spaces.active.image is not None
-             and a.spaces.active.image.name == "Render Result"]
-    expected = [scene.render.resolution_x * scene.render.resolution_percentage // 100,
-                scene.render.resolution_y * scene.render.resolution_percentage // 100]
-    checks["f12"] = {"report_line": report.get("line"), "error": report.get("error"),
-                     "objects": report.get("objects"), "frame": report.get("frame"),
-                     "size": report.get("size"), "expected_size": expected,
-                     "windows": len(bpy.context.window_manager.windows),
-                     "render_result_shown_in": shown,
-                     "pixels_hit": report.get("stats", {}).get("pixels_hit")}
+    shown = [
+        (w.screen.name, a.type)
+        for w in bpy.context.window_manager.windows
+        for a in w.screen.areas
+        if a.type == "IMAGE_EDITOR"
+        and a.spaces.active.image is not None
+        and a.spaces.active.image.name == "Render Result"
+    ]
+    expected = [
+        scene.render.resolution_x * scene.render.resolution_percentage // 100,
+        scene.render.resolution_y * scene.render.resolution_percentage // 100,
+    ]
+    checks["f12"] = {
+        "report_line": report.get("line"),
+        "error": report.get("error"),
+        "objects": report.get("objects"),
+        "frame": report.get("frame"),
+        "size": report.get("size"),
+        "expected_size": expected,
+        "windows": len(bpy.context.window_manager.windows),
+        "render_result_shown_in": shown,
+        "pixels_hit": report.get("stats", {}).get("pixels_hit"),
+    }
     if result is None or result.type != "RENDER_RESULT" or not shown:
         fail(f"after F12 no Image Editor shows the Render Result: {checks['f12']}")
-    if report.get("error") or report.get("cancelled") or report.get("size") != expected \
-            or report.get("objects") != [state["torus"]] or report.get("frame") != 3:
-        fail(f"F12's Analytic render report is not the torus at frame 3, full size: "
-             f"{checks['f12']}")
+    if (
+        report.get("error")
+        or report.get("cancelled")
+        or report.get("size") != expected
+        or report.get("objects") != [state["torus"]]
+        or report.get("frame") != 3
+    ):
+        fail(
+            f"F12's Analytic render report is not the torus at frame 3, full size: {checks['f12']}"
+        )
     # Render Result pixels cannot be read in Python: save it and read the file back.
     path = os.path.join(OUT, "f12_render_result.png")
     result.save_render(filepath=path)
@@ -1016,14 +1191,17 @@ def step_check_f12():
     pixels = np.array(image.pixels[:], dtype=np.float32).reshape(size[1], size[0], 4)
     bpy.data.images.remove(image)
     covered = int((pixels[..., 3] > 0).sum())
-    checks["f12"].update(saved_size=size, covered_pixels=covered,
-                         coverage=round(covered / (size[0] * size[1]), 4))
+    checks["f12"].update(
+        saved_size=size, covered_pixels=covered, coverage=round(covered / (size[0] * size[1]), 4)
+    )
     if size != expected:
         fail(f"the saved Render Result is {size}, not {expected}: {checks['f12']}")
     if covered == 0 or covered != checks["f12"]["pixels_hit"]:
         fail(f"the Render Result's covered pixels are not the torus's hits: {checks['f12']}")
-    say(f"F12: {report['line']}; Render Result {size[0]}x{size[1]}, {covered} covered pixels "
-        f"= the engine's hits")
+    say(
+        f"F12: {report['line']}; Render Result {size[0]}x{size[1]}, {covered} covered pixels "
+        f"= the engine's hits"
+    )
     return 1.0
 
 
@@ -1041,31 +1219,78 @@ def step_quit():
 
 def importlib_module(name):
     import importlib
+
     return importlib.import_module(f"{MODULE}.{name}")
 
 
-STEPS = [step_setup, step_add_menu, step_type_torus, step_enter_torus, step_check_torus,
-         step_pick_menu, step_type_pick, step_enter_pick, step_move_to_torus, step_hover_shot,
-         step_check_pick,
-         step_f9, step_check_f9, step_hud_expand, step_hud_align, step_check_align,
-         step_wheel_action, step_check_empty,
-         step_tab, step_check_tab,
-         step_alt_d, step_alt_d_confirm, step_check_alt_d,
-         scan_step("analytic_surface.minor_radius"), step_edit_minor_radius,
-         step_type_minor_radius, step_enter_minor_radius, step_check_linked_edit,
-         step_linked_edit_shot,
-         step_add_sphere_menu, step_type_sphere, step_enter_sphere, step_check_sphere,
-         scan_step("analytic_surface.family"), step_wheel_family, step_check_family,
-         step_family_shot,
-         step_keyframe_prepare, scan_step("analytic_surface.minor_radius"), step_key_frame_1,
-         step_check_key_frame_1, step_type_keyed_value, step_enter_keyed_value,
-         step_key_frame_3, step_check_keyframes, step_keyframe_shot,
-         step_boolean_prepare, step_type_boolean, step_enter_boolean, step_check_boolean,
-         step_boolean_shot,
-         step_engine_prepare, scan_step("render.engine"), step_engine_wheel, step_engine_back,
-         step_render_menu, step_type_render, step_enter_render,
-         step_wait_render, step_render, step_screenshot,
-         step_f12, step_wait_f12, step_check_f12, step_f12_shot, step_quit]
+STEPS = [
+    step_setup,
+    step_add_menu,
+    step_type_torus,
+    step_enter_torus,
+    step_check_torus,
+    step_pick_menu,
+    step_type_pick,
+    step_enter_pick,
+    step_move_to_torus,
+    step_hover_shot,
+    step_check_pick,
+    step_f9,
+    step_check_f9,
+    step_hud_expand,
+    step_hud_align,
+    step_check_align,
+    step_wheel_action,
+    step_check_empty,
+    step_tab,
+    step_check_tab,
+    step_alt_d,
+    step_alt_d_confirm,
+    step_check_alt_d,
+    scan_step("analytic_surface.minor_radius"),
+    step_edit_minor_radius,
+    step_type_minor_radius,
+    step_enter_minor_radius,
+    step_check_linked_edit,
+    step_linked_edit_shot,
+    step_add_sphere_menu,
+    step_type_sphere,
+    step_enter_sphere,
+    step_check_sphere,
+    scan_step("analytic_surface.family"),
+    step_wheel_family,
+    step_check_family,
+    step_family_shot,
+    step_keyframe_prepare,
+    scan_step("analytic_surface.minor_radius"),
+    step_key_frame_1,
+    step_check_key_frame_1,
+    step_type_keyed_value,
+    step_enter_keyed_value,
+    step_key_frame_3,
+    step_check_keyframes,
+    step_keyframe_shot,
+    step_boolean_prepare,
+    step_type_boolean,
+    step_enter_boolean,
+    step_check_boolean,
+    step_boolean_shot,
+    step_engine_prepare,
+    scan_step("render.engine"),
+    step_engine_wheel,
+    step_engine_back,
+    step_render_menu,
+    step_type_render,
+    step_enter_render,
+    step_wait_render,
+    step_render,
+    step_screenshot,
+    step_f12,
+    step_wait_f12,
+    step_check_f12,
+    step_f12_shot,
+    step_quit,
+]
 
 
 def run_next():

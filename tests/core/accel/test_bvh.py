@@ -44,13 +44,16 @@ def test_every_primitive_lies_in_exactly_one_leaf_and_boxes_nest(rng, count):
     lo, hi = _boxes(rng, count)
     bvh = BVH(lo, hi)
     leaves = np.flatnonzero(bvh.node_left < 0)
-    members = np.concatenate([bvh.order[s:s + c]
-                              for s, c in zip(bvh.node_start[leaves], bvh.node_count[leaves],
-                                              strict=True)])
+    members = np.concatenate(
+        [
+            bvh.order[s : s + c]
+            for s, c in zip(bvh.node_start[leaves], bvh.node_count[leaves], strict=True)
+        ]
+    )
     assert np.array_equal(np.sort(members), np.arange(count))
     assert bvh.node_count[leaves].max() <= bvh.leaf_size
     for node in range(bvh.node_left.size):
-        prims = bvh.order[bvh.node_start[node]:bvh.node_start[node] + bvh.node_count[node]]
+        prims = bvh.order[bvh.node_start[node] : bvh.node_start[node] + bvh.node_count[node]]
         assert np.all(bvh.node_lo[node] <= lo[prims]) and np.all(hi[prims] <= bvh.node_hi[node])
         if bvh.node_left[node] >= 0:
             left = bvh.node_left[node]
@@ -102,8 +105,9 @@ def test_lowering_the_limit_prunes_the_walk(rng):
     list(bvh.nearest_first(origins, directions, np.zeros(500), np.full(500, np.inf), full))
     limit = np.full(500, np.inf)
     seen = 0
-    for ray, _prim, enter, _ in bvh.nearest_first(origins, directions, np.zeros(500), limit,
-                                                 pruned):
+    for ray, _prim, enter, _ in bvh.nearest_first(
+        origins, directions, np.zeros(500), limit, pruned
+    ):
         # Pretend each first pair is a hit at its entry: nothing farther may come back.
         assert np.all(enter <= limit[ray])
         np.minimum.at(limit, ray, enter)
@@ -129,8 +133,11 @@ def test_bad_boxes_are_refused():
 
 def test_empty_hierarchy_returns_nothing():
     bvh = BVH(np.zeros((0, 3)), np.zeros((0, 3)))
-    ray, prim, t = bvh.candidates(np.zeros((3, 3)), np.ones((3, 3)), np.zeros(3),
-                                  np.full(3, np.inf))
+    ray, prim, t = bvh.candidates(
+        np.zeros((3, 3)), np.ones((3, 3)), np.zeros(3), np.full(3, np.inf)
+    )
     assert ray.size == prim.size == t.size == 0
-    assert list(bvh.nearest_first(np.zeros((3, 3)), np.ones((3, 3)), np.zeros(3),
-                                  np.full(3, np.inf))) == []
+    assert (
+        list(bvh.nearest_first(np.zeros((3, 3)), np.ones((3, 3)), np.zeros(3), np.full(3, np.inf)))
+        == []
+    )

@@ -24,8 +24,7 @@ def _leaf_inside(surface, p):
     if isinstance(surface, Box):
         return all(abs(c) <= mp.mpf(float(s)) for c, s in zip(p, surface.size, strict=True))
     if isinstance(surface, Cylinder):
-        return (x * x + y * y <= mp.mpf(surface.radius) ** 2
-                and abs(z) <= mp.mpf(surface.depth) / 2)
+        return x * x + y * y <= mp.mpf(surface.radius) ** 2 and abs(z) <= mp.mpf(surface.depth) / 2
     if isinstance(surface, Torus):
         R, r = mp.mpf(surface.major_radius), mp.mpf(surface.minor_radius)
         s = x * x + y * y + z * z + R * R - r * r
@@ -57,7 +56,7 @@ class _Leaf:
     def __init__(self, surface, matrix):
         self.surface = surface
         m = mp.matrix([[mp.mpf(float(v)) for v in row[:3]] for row in matrix[:3]])
-        self.inverse = m ** -1
+        self.inverse = m**-1
         self.translation = mp.matrix([mp.mpf(float(v)) for v in matrix[:3, 3]])
 
     def local(self, o, d):
@@ -82,8 +81,12 @@ def _compile(surface, matrix=None):
     if isinstance(surface, Instance):
         return _compile(surface.surface, matrix @ surface.world_from_local.matrix)
     if isinstance(surface, CSG):
-        return ("node", surface.everywhere, list(surface.complemented),
-                [_compile(child, matrix) for child in surface.operands])
+        return (
+            "node",
+            surface.everywhere,
+            list(surface.complemented),
+            [_compile(child, matrix) for child in surface.operands],
+        )
     return ("leaf", _Leaf(surface, matrix))
 
 
@@ -91,8 +94,9 @@ def _inside(node, point):
     if node[0] == "leaf":
         return node[1].inside(point)
     _, everywhere, complemented, children = node
-    states = [_inside(child, point) != flip
-              for child, flip in zip(children, complemented, strict=True)]
+    states = [
+        _inside(child, point) != flip for child, flip in zip(children, complemented, strict=True)
+    ]
     return all(states) if everywhere else any(states)
 
 
@@ -112,6 +116,7 @@ def exact_crossings(solid, origin, direction, t_min=0.0):
 
         def state(t):
             return _inside(tree, [o[i] + t * d[i] for i in range(3)])
+
         crossings = []
         previous = state(lo)
         for k, t in enumerate(roots):

@@ -24,8 +24,10 @@ def test_pov_text_is_the_same_tree(bench):
         text = bench.pov_of(tree)
         assert text.count("{") == text.count("}"), name
         leaves = str(tree).count("'leaf'")
-        assert sum(text.count(kind + " {") for kind in ("sphere", "box", "cylinder", "torus",
-                                                          "plane")) == leaves
+        assert (
+            sum(text.count(kind + " {") for kind in ("sphere", "box", "cylinder", "torus", "plane"))
+            == leaves
+        )
 
 
 def test_accuracy_rows_cover_their_errors(bench):
@@ -35,9 +37,10 @@ def test_accuracy_rows_cover_their_errors(bench):
     assert sum(row["hits"] for row in rows) > 0
 
 
-@pytest.mark.skipif(shutil.which("povray") is None,
-                    reason="povray is not installed (apt-get install povray): the POV-Ray "
-                           "comparison cannot run")
+@pytest.mark.skipif(
+    shutil.which("povray") is None,
+    reason="povray is not installed (apt-get install povray): the POV-Ray comparison cannot run",
+)
 def test_povray_sees_the_same_objects(bench, tmp_path):
     scene, camera, lights, albedo = bench.build(96, 54)
     plan = bench.make_plan(scene, camera, ["index"], lights, bench.WORLD, albedo)
@@ -48,4 +51,4 @@ def test_povray_sees_the_same_objects(bench, tmp_path):
     comparison = bench.coverage(ours, shaded, index)
     assert comparison["id_mismatch_off_silhouette"] == 0
     assert comparison["id_mismatch"] <= 0.01 * comparison["pixels"]
-    assert len(np.unique(ours)) == len(bench.SCENE)       # every object is in view
+    assert len(np.unique(ours)) == len(bench.SCENE)  # every object is in view

@@ -31,19 +31,31 @@ def test_mesh_rows_measure_the_lens_both_ways(bench):
 def test_mesh_quality_sees_an_open_or_turned_face(bench):
     from core import Instance, Intersection, Sphere
     from core.tessellation import PolyMesh, tessellate
-    lens = Intersection(Sphere(1.0), Instance(Sphere(1.0), [[1, 0, 0, 0.5], [0, 1, 0, 0],
-                                                            [0, 0, 1, 0], [0, 0, 0, 1]]))
+
+    lens = Intersection(
+        Sphere(1.0),
+        Instance(Sphere(1.0), [[1, 0, 0, 0.5], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]),
+    )
     mesh = tessellate(lens, 2e-2)
     assert bench.mesh_quality(mesh) == (True, 0, 0.0)
     # One face fewer: open. Its corner normals reversed: against their faces.
     keep = mesh.face_count - 1
     corners = int(mesh.face_sizes[:keep].sum())
-    opened = PolyMesh(vertices=mesh.vertices, face_sizes=mesh.face_sizes[:keep],
-                      corner_verts=mesh.corner_verts[:corners],
-                      corner_normals=mesh.corner_normals[:corners],
-                      corner_uvs=mesh.corner_uvs[:corners], face_parts=mesh.face_parts[:keep])
+    opened = PolyMesh(
+        vertices=mesh.vertices,
+        face_sizes=mesh.face_sizes[:keep],
+        corner_verts=mesh.corner_verts[:corners],
+        corner_normals=mesh.corner_normals[:corners],
+        corner_uvs=mesh.corner_uvs[:corners],
+        face_parts=mesh.face_parts[:keep],
+    )
     assert bench.mesh_quality(opened)[0] is False
-    turned = PolyMesh(vertices=mesh.vertices, face_sizes=mesh.face_sizes,
-                      corner_verts=mesh.corner_verts, corner_normals=-mesh.corner_normals,
-                      corner_uvs=mesh.corner_uvs, face_parts=mesh.face_parts)
+    turned = PolyMesh(
+        vertices=mesh.vertices,
+        face_sizes=mesh.face_sizes,
+        corner_verts=mesh.corner_verts,
+        corner_normals=-mesh.corner_normals,
+        corner_uvs=mesh.corner_uvs,
+        face_parts=mesh.face_parts,
+    )
     assert bench.mesh_quality(turned)[1:] == (mesh.corner_verts.size, pytest.approx(1.0))

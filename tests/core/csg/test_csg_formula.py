@@ -32,17 +32,21 @@ def _moved(x=0.0, y=0.0, z=0.0, angle=0.0, scale=1.0):
 
 
 TREES = {
-    "lens": lambda: Intersection(Sphere(1.0).transformed(_moved(x=0.5)),
-                                 Sphere(1.0).transformed(_moved(x=-0.5))),
-    "drilled block": lambda: Difference(Box((0.8, 0.8, 0.5)), Cylinder(0.3, 2.0),
-                                        Cylinder(0.2, 2.0).transformed(_moved(angle=np.pi / 2))),
-    "torus minus cone": lambda: Difference(Torus(1.0, 0.35),
-                                           Cone(0.9, 0.2, 1.0).transformed(_moved(z=0.3))),
+    "lens": lambda: Intersection(
+        Sphere(1.0).transformed(_moved(x=0.5)), Sphere(1.0).transformed(_moved(x=-0.5))
+    ),
+    "drilled block": lambda: Difference(
+        Box((0.8, 0.8, 0.5)),
+        Cylinder(0.3, 2.0),
+        Cylinder(0.2, 2.0).transformed(_moved(angle=np.pi / 2)),
+    ),
+    "torus minus cone": lambda: Difference(
+        Torus(1.0, 0.35), Cone(0.9, 0.2, 1.0).transformed(_moved(z=0.3))
+    ),
     "rounded cube and egg": lambda: Union(
-        Intersection(Box((0.6, 0.6, 0.6)), Superellipsoid(1.0, 1.0).transformed(
-            _moved(scale=0.8))),
-        Quadric.from_kind("ELLIPSOID", (0.3, 0.3, 0.6), None).transformed(
-            _moved(x=1.0, angle=0.4))),
+        Intersection(Box((0.6, 0.6, 0.6)), Superellipsoid(1.0, 1.0).transformed(_moved(scale=0.8))),
+        Quadric.from_kind("ELLIPSOID", (0.3, 0.3, 0.6), None).transformed(_moved(x=1.0, angle=0.4)),
+    ),
 }
 
 
@@ -55,8 +59,10 @@ def test_formula_has_the_trees_hits_and_inside(name, rng):
     centre, size = 0.5 * (lo + hi), float(np.linalg.norm(hi - lo))
     direction = rng.normal(size=(150, 3))
     direction /= np.linalg.norm(direction, axis=1, keepdims=True)
-    rays = Rays(centre + 0.45 * (hi - lo) * rng.uniform(-1.0, 1.0, size=(150, 3))
-                - 2.0 * size * direction, direction)
+    rays = Rays(
+        centre + 0.45 * (hi - lo) * rng.uniform(-1.0, 1.0, size=(150, 3)) - 2.0 * size * direction,
+        direction,
+    )
     exact, ours = tree.intersect(rays), formula.intersect(rays)
     assert np.array_equal(exact.hit, ours.hit) and exact.hit.sum() > 40
     rows = exact.hit
@@ -66,8 +72,9 @@ def test_formula_has_the_trees_hits_and_inside(name, rng):
 
 
 def test_what_has_no_formula_is_refused_by_name():
-    twisted = DeformedSurface(Box((0.5, 0.5, 1.0)),
-                              [SimpleDeform("TWIST", "Z", 1.0, extent=(-1.0, 1.0))])
+    twisted = DeformedSurface(
+        Box((0.5, 0.5, 1.0)), [SimpleDeform("TWIST", "Z", 1.0, extent=(-1.0, 1.0))]
+    )
     with pytest.raises(ValueError, match="has no formula"):
         csg_formula(Union(Sphere(1.0), twisted))
     with pytest.raises(ValueError, match="unbounded"):
@@ -77,4 +84,4 @@ def test_what_has_no_formula_is_refused_by_name():
     many = Union(*[Sphere(0.1).transformed(_moved(x=0.3 * k)) for k in range(200)])
     with pytest.raises(ValueError, match="too large to mesh through one formula"):
         csg_formula(many)
-    assert csg_formula(Instance(Sphere(1.0))).closed         # a placed primitive alone
+    assert csg_formula(Instance(Sphere(1.0))).closed  # a placed primitive alone

@@ -52,8 +52,11 @@ def _aimed_rays(solid, count, rng, spread=0.6):
     return Rays(target - 2.0 * size * direction, direction)
 
 
-@pytest.mark.parametrize("make", [_lens, _drilled_block, _torus_minus_box],
-                         ids=["lens", "drilled block", "torus minus box"])
+@pytest.mark.parametrize(
+    "make",
+    [_lens, _drilled_block, _torus_minus_box],
+    ids=["lens", "drilled block", "torus minus box"],
+)
 def test_first_crossing_matches_mpmath_within_its_bound(make, rng):
     solid = make()
     rays = _aimed_rays(solid, 150, rng)
@@ -73,8 +76,10 @@ def test_first_crossing_matches_mpmath_within_its_bound(make, rng):
 
 def test_lens_is_where_both_spheres_are():
     lens = _lens()
-    rays = Rays(np.array([[-5.0, 0.0, 0.0], [-5.0, 0.5, 0.0], [-5.0, 0.0, 0.9]]),
-                np.array([[1.0, 0.0, 0.0]] * 3))
+    rays = Rays(
+        np.array([[-5.0, 0.0, 0.0], [-5.0, 0.5, 0.0], [-5.0, 0.0, 0.9]]),
+        np.array([[1.0, 0.0, 0.0]] * 3),
+    )
     hits = lens.intersect(rays)
     # Along the axis the lens spans x in [-0.4, 0.4]; off axis at y = 0.5 it starts where
     # the sphere centred at +0.6 begins: x = 0.6 − sqrt(1 − 0.25).
@@ -82,7 +87,7 @@ def test_lens_is_where_both_spheres_are():
     assert hits.t[1] == pytest.approx(5.0 + 0.6 - np.sqrt(0.75), abs=1e-14)
     assert not hits.hit[2]
     assert np.allclose(hits.normal[0], [-1.0, 0.0, 0.0])
-    assert list(hits.part[:2]) == [0, 0]          # the sphere at +0.6 bounds the lens' left side
+    assert list(hits.part[:2]) == [0, 0]  # the sphere at +0.6 bounds the lens' left side
     assert lens.bounds()[0][0] == pytest.approx(-0.4)
     assert lens.bounds()[1][0] == pytest.approx(0.4)
 
@@ -90,8 +95,10 @@ def test_lens_is_where_both_spheres_are():
 def test_drilled_hole_faces_into_the_removed_part():
     block = _drilled_block()
     # Down through the hole: nothing is left on the axis, so the ray passes.
-    down = Rays(np.array([[0.0, 0.0, 5.0], [0.2, 0.0, 5.0], [0.7, 0.0, 5.0]]),
-                np.array([[0.0, 0.0, -1.0]] * 3))
+    down = Rays(
+        np.array([[0.0, 0.0, 5.0], [0.2, 0.0, 5.0], [0.7, 0.0, 5.0]]),
+        np.array([[0.0, 0.0, -1.0]] * 3),
+    )
     hits = block.intersect(down)
     assert not hits.hit[0] and not hits.hit[1]
     assert hits.t[2] == pytest.approx(4.5) and np.allclose(hits.normal[2], [0.0, 0.0, 1.0])
@@ -109,8 +116,9 @@ def test_drilled_hole_faces_into_the_removed_part():
 def test_coincident_faces_make_no_spurious_surface():
     # Two unit boxes sharing the face x = 1: the union's crossings are only its outer faces.
     pair = Union(Box((1.0, 1.0, 1.0)), Box((1.0, 1.0, 1.0)).transformed(_moved(x=2.0)))
-    rays = Rays(np.array([[-5.0, 0.3, 0.2], [5.0, 0.1, 0.0]]),
-                np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]]))
+    rays = Rays(
+        np.array([[-5.0, 0.3, 0.2], [5.0, 0.1, 0.0]]), np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
+    )
     crossings = pair.intervals(rays)
     assert crossings.t[0].tolist() == pytest.approx([4.0, 8.0])
     assert crossings.t[1][:2].tolist() == pytest.approx([2.0, 6.0])
@@ -118,8 +126,10 @@ def test_coincident_faces_make_no_spurious_surface():
     # block's faces), on every ray straight down the hole, wherever it enters.
     block = Difference(Box((1.0, 1.0, 0.5)), Cylinder(0.4, 1.0))
     xs = np.linspace(-0.39, 0.39, 41)
-    down = Rays(np.stack([xs, 0.1 * xs, np.full_like(xs, 3.0)], axis=1),
-                np.tile([0.0, 0.0, -1.0], (xs.size, 1)))
+    down = Rays(
+        np.stack([xs, 0.1 * xs, np.full_like(xs, 3.0)], axis=1),
+        np.tile([0.0, 0.0, -1.0], (xs.size, 1)),
+    )
     assert not block.occluded(down).any()
     # Deterministic: the same answer each time and in either operand order of a union.
     again = Union(Box((1.0, 1.0, 1.0)).transformed(_moved(x=2.0)), Box((1.0, 1.0, 1.0)))
@@ -129,8 +139,9 @@ def test_coincident_faces_make_no_spurious_surface():
 def test_tangent_operands_and_grazing_rays():
     # Two spheres touching at the origin: a ray through the touching point crosses four times
     # (out of one and into the other at the same point merges into no crossing there).
-    touching = Union(Sphere(1.0).transformed(_moved(x=-1.0)),
-                     Sphere(1.0).transformed(_moved(x=1.0)))
+    touching = Union(
+        Sphere(1.0).transformed(_moved(x=-1.0)), Sphere(1.0).transformed(_moved(x=1.0))
+    )
     rays = Rays(np.array([[-5.0, 0.0, 0.0]]), np.array([[1.0, 0.0, 0.0]]))
     crossings = touching.intervals(rays)
     assert crossings.t[0][np.isfinite(crossings.t[0])].tolist() == pytest.approx([3.0, 7.0])
@@ -142,11 +153,16 @@ def test_tangent_operands_and_grazing_rays():
 
 
 def test_contains_matches_the_operands_predicates(rng):
-    solid = Union(_lens(), Difference(Box((0.5, 0.5, 0.5)).transformed(_moved(z=1.5)),
-                                      Sphere(0.4).transformed(_moved(z=1.5))))
+    solid = Union(
+        _lens(),
+        Difference(
+            Box((0.5, 0.5, 0.5)).transformed(_moved(z=1.5)), Sphere(0.4).transformed(_moved(z=1.5))
+        ),
+    )
     points = rng.uniform(-1.5, 2.5, size=(4000, 3))
-    lens = ((np.linalg.norm(points - [0.6, 0, 0], axis=1) <= 1.0)
-            & (np.linalg.norm(points + [0.6, 0, 0], axis=1) <= 1.0))
+    lens = (np.linalg.norm(points - [0.6, 0, 0], axis=1) <= 1.0) & (
+        np.linalg.norm(points + [0.6, 0, 0], axis=1) <= 1.0
+    )
     cube = np.all(np.abs(points - [0, 0, 1.5]) <= 0.5, axis=1)
     ball = np.linalg.norm(points - [0, 0, 1.5], axis=1) <= 0.4
     assert np.array_equal(solid.contains(points), lens | (cube & ~ball))
@@ -164,13 +180,16 @@ def test_open_surfaces_are_refused_by_name():
         Union()
     with pytest.raises(ValueError, match="not a closed solid"):
         Cylinder(1.0, 2.0, caps=False).intervals(
-            Rays(np.zeros((1, 3)), np.array([[1.0, 0.0, 0.0]])))
+            Rays(np.zeros((1, 3)), np.array([[1.0, 0.0, 0.0]]))
+        )
 
 
 def test_half_space_cuts_a_hemisphere():
-    hemisphere = Difference(Sphere(2.0), Plane(None))           # z > 0 of the ball
-    rays = Rays(np.array([[0.0, 0.0, -5.0], [0.0, 0.0, 5.0], [1.0, 0.0, -5.0]]),
-                np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0], [0.0, 0.0, 1.0]]))
+    hemisphere = Difference(Sphere(2.0), Plane(None))  # z > 0 of the ball
+    rays = Rays(
+        np.array([[0.0, 0.0, -5.0], [0.0, 0.0, 5.0], [1.0, 0.0, -5.0]]),
+        np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0], [0.0, 0.0, 1.0]]),
+    )
     hits = hemisphere.intersect(rays)
     assert hits.t.tolist() == pytest.approx([5.0, 3.0, 5.0])
     # From below the ray meets the cut face first, whose outward normal is +... −z (the plane's
@@ -184,13 +203,14 @@ def test_nested_and_placed_trees():
     placed = Instance(_lens(), _moved(z=2.0, scale=(1.0, 2.0, 1.0), angle=0.3))
     tree = Union(placed, _torus_minus_box())
     assert len(tree.leaves) == 4
-    rays = Rays(np.array([[0.0, 0.0, 8.0], [1.0, 0.0, -5.0]]), np.array([[0.0, 0.0, -1.0],
-                                                                         [0.0, 0.0, 1.0]]))
+    rays = Rays(
+        np.array([[0.0, 0.0, 8.0], [1.0, 0.0, -5.0]]), np.array([[0.0, 0.0, -1.0], [0.0, 0.0, 1.0]])
+    )
     hits = tree.intersect(rays)
     t_exact = exact_first(tree, rays.origins, rays.directions)
     assert np.allclose(hits.t, t_exact, rtol=0, atol=1e-12)
-    assert hits.part[1] == 2                        # the torus, third leaf
-    assert hits.t[1] == pytest.approx(4.7)          # the torus' underside at z = −0.3
+    assert hits.part[1] == 2  # the torus, third leaf
+    assert hits.t[1] == pytest.approx(4.7)  # the torus' underside at z = −0.3
 
 
 def _random_solid(rng, depth=0):
@@ -200,8 +220,9 @@ def _random_solid(rng, depth=0):
     kind = kinds[rng.integers(len(kinds))]
     if kind in ("union", "intersection", "difference"):
         operands = [_random_solid(rng, depth + 1) for _ in range(rng.integers(2, 4))]
-        return {"union": Union, "intersection": Intersection,
-                "difference": Difference}[kind](*operands)
+        return {"union": Union, "intersection": Intersection, "difference": Difference}[kind](
+            *operands
+        )
     surface = {
         "sphere": lambda: Sphere(rng.uniform(0.3, 1.0)),
         "box": lambda: Box(rng.uniform(0.2, 0.9, size=3)),
@@ -223,8 +244,11 @@ def test_random_trees_are_consistent(rng):
         solid = _random_solid(rng)
         if not isinstance(solid, CSG):
             solid = Union(solid)
-        rays = _aimed_rays(solid, 300, rng, spread=0.8) if np.all(
-            np.isfinite(solid.bounds()[0])) else None
+        rays = (
+            _aimed_rays(solid, 300, rng, spread=0.8)
+            if np.all(np.isfinite(solid.bounds()[0]))
+            else None
+        )
         if rays is None:
             continue
         hits = solid.intersect(rays)
@@ -244,12 +268,16 @@ def test_random_trees_are_consistent(rng):
         inside = solid.contains(hits.point[rows] - step * hits.normal[rows])
         assert (~outside & inside).mean() > 0.97
         # A ray spawned from the hit away from the solid never re-hits the same point.
-        leaving = np.where((np.einsum("ij,ij->i", hits.normal[rows], rays.directions[rows])
-                            > 0.0)[:, None], rays.directions[rows], -rays.directions[rows])
+        leaving = np.where(
+            (np.einsum("ij,ij->i", hits.normal[rows], rays.directions[rows]) > 0.0)[:, None],
+            rays.directions[rows],
+            -rays.directions[rows],
+        )
         spawned = Rays(offset_origins(hits.take(rows), leaving), leaving)
         again = solid.intersect(spawned)
-        near = again.hit & (np.linalg.norm(again.point - hits.point[rows], axis=1)
-                            <= 10.0 * hits.error[rows])
+        near = again.hit & (
+            np.linalg.norm(again.point - hits.point[rows], axis=1) <= 10.0 * hits.error[rows]
+        )
         assert not near.any()
     assert checked > 500
 

@@ -35,8 +35,9 @@ class _Counted:
 
 def _twisted(**choices):
     counted = _Counted(Sphere(1.0))
-    return counted, DeformedSurface(counted, [SimpleDeform("TWIST", "Z", 2.5, (-1.0, 1.0))],
-                                    **choices)
+    return counted, DeformedSurface(
+        counted, [SimpleDeform("TWIST", "Z", 2.5, (-1.0, 1.0))], **choices
+    )
 
 
 def _rays(rng, general, grazing):
@@ -46,14 +47,16 @@ def _rays(rng, general, grazing):
     normal = random_directions(rng, grazing)
     along = perpendicular(normal, rng)
     depth = 10.0 ** rng.uniform(-3, -2, grazing)
-    return (np.concatenate([o1, normal * (1.0 - depth)[:, None] - 3.0 * along]),
-            np.concatenate([d1, along]))
+    return (
+        np.concatenate([o1, normal * (1.0 - depth)[:, None] - 3.0 * along]),
+        np.concatenate([d1, along]),
+    )
 
 
 def _errors(hits, t_ref, p_ref):
     both = hits.hit & np.isfinite(t_ref)
     distance = np.linalg.norm(hits.point[both] - p_ref[both], axis=1)
-    assert np.all(distance <= hits.error[both])           # every choice keeps its bound
+    assert np.all(distance <= hits.error[both])  # every choice keeps its bound
     return distance, int(np.sum(hits.hit != np.isfinite(t_ref)))
 
 
@@ -61,10 +64,13 @@ def test_defaults_are_the_tolerance_constants_and_match_mpmath(rng):
     origins, directions = _rays(rng, 20, 20)
     t_ref, p_ref, _ = exact_nearest(Sphere(1.0), origins, directions)
     _, implicit = _twisted()
-    _, explicit = _twisted(step_fraction=DEFORM_STEP_FRACTION,
-                           relative_tolerance=DEFORM_RELATIVE_TOLERANCE)
-    assert (implicit.step_fraction, implicit.relative_tolerance) == \
-        (DEFORM_STEP_FRACTION, DEFORM_RELATIVE_TOLERANCE)
+    _, explicit = _twisted(
+        step_fraction=DEFORM_STEP_FRACTION, relative_tolerance=DEFORM_RELATIVE_TOLERANCE
+    )
+    assert (implicit.step_fraction, implicit.relative_tolerance) == (
+        DEFORM_STEP_FRACTION,
+        DEFORM_RELATIVE_TOLERANCE,
+    )
     a = implicit.intersect(Rays(origins, directions))
     b = explicit.intersect(Rays(origins, directions))
     for field in ("t", "point", "normal", "error", "hit"):
@@ -105,14 +111,16 @@ def test_coarser_refinement_tolerance_costs_fewer_chords_and_loses_digits(rng):
     # The last chord's exact hit makes the error second order in the bracket (~1e-8 of the size
     # for a 1e-4 bracket), while the bound states the bracket itself.
     assert d_coarse.max() > 100.0 * max(d_fine.max(), 1e-16)
-    assert np.median(hits_coarse.error[hits_coarse.hit]) > \
-        1e4 * np.median(hits_fine.error[hits_fine.hit])
+    assert np.median(hits_coarse.error[hits_coarse.hit]) > 1e4 * np.median(
+        hits_fine.error[hits_fine.hit]
+    )
 
 
 def test_a_bend_hits_its_known_points_and_a_coarser_tolerance_loses_digits(rng):
     surface, default = _deformed("BEND", "Z", 0.8)
-    coarse = DeformedSurface(surface, default.deformations, default.world_from_local,
-                             relative_tolerance=1e-4)
+    coarse = DeformedSurface(
+        surface, default.deformations, default.world_from_local, relative_tolerance=1e-4
+    )
     points, normals = _surface_points(rng, surface, 40)
     world, world_n = default.apply(points), default.map_normals(points, normals)
     rays = Rays(world + 3.0 * world_n, -world_n)
@@ -121,8 +129,10 @@ def test_a_bend_hits_its_known_points_and_a_coarser_tolerance_loses_digits(rng):
     assert at_target.sum() > 20 and np.all(hits.t[hits.hit & ~at_target] < 3.0)
     coarse_hits = coarse.intersect(rays)
     assert np.array_equal(coarse_hits.hit, hits.hit)
-    point_error = {name: np.linalg.norm(h.point[at_target] - world[at_target], axis=1)
-                   for name, h in (("default", hits), ("coarse", coarse_hits))}
+    point_error = {
+        name: np.linalg.norm(h.point[at_target] - world[at_target], axis=1)
+        for name, h in (("default", hits), ("coarse", coarse_hits))
+    }
     assert point_error["coarse"].max() > 100.0 * max(point_error["default"].max(), 1e-16)
     assert np.all(point_error["coarse"] <= coarse_hits.error[at_target] + 1e-12)
 

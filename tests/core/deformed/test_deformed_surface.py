@@ -6,8 +6,14 @@ import pytest
 from core import Cylinder, Rays, Torus
 from core.deformed import DeformedSurface, SimpleDeform
 
-CASES = [("TWIST", "Z", 1.5), ("BEND", "Z", 0.8), ("TAPER", "Z", 0.8), ("STRETCH", "Y", 0.5),
-         ("TWIST", "X", -1.0), ("BEND", "Y", 1.0)]
+CASES = [
+    ("TWIST", "Z", 1.5),
+    ("BEND", "Z", 0.8),
+    ("TAPER", "Z", 0.8),
+    ("STRETCH", "Y", 0.5),
+    ("TWIST", "X", -1.0),
+    ("BEND", "Y", 1.0),
+]
 
 
 def _deformed(mode, axis, factor, limits=(0.1, 0.8)):
@@ -54,11 +60,12 @@ def test_rays_along_the_normal_hit_the_deformed_point(rng, mode, axis, factor):
     hits = deformed.intersect(Rays(world + 3.0 * world_n, -world_n))
     assert hits.hit.all()
     at_target = np.abs(hits.t - 3.0) < 1e-8
-    assert at_target.mean() > 0.9                      # the rest hit something nearer, t < 3
+    assert at_target.mean() > 0.9  # the rest hit something nearer, t < 3
     assert np.all(hits.t[~at_target] < 3.0)
     assert np.allclose(hits.normal[at_target], world_n[at_target], atol=1e-7)
-    assert np.all(np.linalg.norm(hits.point - world, axis=1)[at_target] <= hits.error[at_target]
-                  + 1e-9)
+    assert np.all(
+        np.linalg.norm(hits.point - world, axis=1)[at_target] <= hits.error[at_target] + 1e-9
+    )
 
 
 def test_forward_and_preimage_round_trip(rng):
@@ -82,6 +89,7 @@ def test_bad_input():
     with pytest.raises(ValueError, match="singular"):
         DeformedSurface(Torus(1.0, 0.3), [deformation], np.diag([1.0, 0.0, 1.0, 1.0]))
     from core import Plane
+
     with pytest.raises(ValueError, match="bounded"):
         DeformedSurface(Plane(None), [deformation])
 
@@ -93,7 +101,7 @@ def test_folded_bend_finds_the_nearest_of_several_branches(rng):
     reference is a dense scan of F along every preimage candidate."""
     surface = Torus(1.0, 0.35)
     deformation = SimpleDeform("BEND", "X", 0.9, (-0.35, 0.35), (0.1, 0.8))
-    assert deformation.k * 1.35 > 1.0                      # the outer rim passes the centre
+    assert deformation.k * 1.35 > 1.0  # the outer rim passes the centre
     deformed = DeformedSurface(surface, [deformation])
     lo, hi = deformed.bounds()
     directions = rng.normal(size=(150, 3))
@@ -123,18 +131,34 @@ def test_folded_bend_hit_does_not_depend_on_the_batch():
     which other rays share its batch. (With NumPy 1.26 the batched step points differed in the
     last ulps and the second ray's march met the bend's preimage gap at a limit plane inside a
     step, where the kink search found no point; fixed with the death-and-birth fallback.)"""
-    matrix = np.array([[1.4258456230163574, -0.23505155742168427, 0.1623414009809494, 1.0],
-                       [0.4410657584667206, 0.891412079334259, -0.2758813798427582, -2.0],
-                       [-0.14975014328956604, 0.38747289776802063, 0.7331675887107849, 0.5],
-                       [0.0, 0.0, 0.0, 1.0]])
-    deformation = SimpleDeform("BEND", "X", 0.8999999761581421,
-                               (-0.3499999940395355, 0.3499999940395355),
-                               (0.10000000149011612, 0.8999999761581421))
+    matrix = np.array(
+        [
+            [1.4258456230163574, -0.23505155742168427, 0.1623414009809494, 1.0],
+            [0.4410657584667206, 0.891412079334259, -0.2758813798427582, -2.0],
+            [-0.14975014328956604, 0.38747289776802063, 0.7331675887107849, 0.5],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+    deformation = SimpleDeform(
+        "BEND",
+        "X",
+        0.8999999761581421,
+        (-0.3499999940395355, 0.3499999940395355),
+        (0.10000000149011612, 0.8999999761581421),
+    )
     deformed = DeformedSurface(Torus(1.0, 0.35), [deformation], matrix)
-    origins = np.array([[0.14821211559102096, -10.265926415070785, 9.060138937359936],
-                        [-4.599816429272822, -8.661659381873296, -7.0833788466576735]])
-    directions = np.array([[0.003033931306655539, 0.736797110260639, -0.676107102146101],
-                           [0.5908535472965943, 0.5645776229755983, 0.5763195235997599]])
+    origins = np.array(
+        [
+            [0.14821211559102096, -10.265926415070785, 9.060138937359936],
+            [-4.599816429272822, -8.661659381873296, -7.0833788466576735],
+        ]
+    )
+    directions = np.array(
+        [
+            [0.003033931306655539, 0.736797110260639, -0.676107102146101],
+            [0.5908535472965943, 0.5645776229755983, 0.5763195235997599],
+        ]
+    )
     alone = deformed.intersect(Rays(origins[1:], directions[1:])).t[0]
     together = deformed.intersect(Rays(origins, directions)).t[1]
     assert abs(alone - 11.63496357) < 1e-6

@@ -35,8 +35,9 @@ def _issue_rays(scale=1.0, direction_length=1.0, count=COUNT):
 
 
 def _bent_sphere(angle, radius=1.0, mode="BEND"):
-    return DeformedSurface(Sphere(radius), [SimpleDeform(mode, "Z", angle,
-                                                         extent=(-radius, radius))])
+    return DeformedSurface(
+        Sphere(radius), [SimpleDeform(mode, "Z", angle, extent=(-radius, radius))]
+    )
 
 
 def _brute_first_inside(deformation, surface, origins, directions, t_grid):
@@ -65,14 +66,16 @@ def _peak_bytes(call):
 
 # -- huge bends: refused past the limit, bounded memory and work below it ---------------------
 
+
 @pytest.mark.parametrize("angle", [1e4, -1e4, 1e6, 3.4e38])
 def test_a_bend_past_the_limit_is_refused_by_name_at_once(angle):
     # Before: 1e4 rad took 102 s and a 5.4 GB peak for 64 rays, 1e6 did not finish in 10 min.
     def build():
         with pytest.raises(ValueError, match=rf"factor.*{DEFORM_BEND_MAX_TURNS} turns"):
             SimpleDeform("BEND", "Z", angle, extent=(-1.0, 1.0))
+
     _, peak = _peak_bytes(build)
-    assert peak < 1 << 20                                   # refused before any work: < 1 MB
+    assert peak < 1 << 20  # refused before any work: < 1 MB
 
 
 @pytest.mark.parametrize("angle", [1e7, -1e12, 3.4e38])
@@ -93,8 +96,9 @@ def test_a_bend_at_the_limit_hits_what_the_brute_force_scan_finds_in_bounded_mem
     angle = 2.0 * np.pi * DEFORM_BEND_MAX_TURNS
     deformed = _bent_sphere(angle)
     origins, directions = _issue_rays()
-    (hits, stats), peak = _peak_bytes(lambda: deformed.intersect_with_stats(
-        Rays(origins, directions)))
+    (hits, stats), peak = _peak_bytes(
+        lambda: deformed.intersect_with_stats(Rays(origins, directions))
+    )
     # Memory: (rays, K, 3) candidates and their pairings stay within the budgets (measured:
     # 31 MB; 155 MB before the rays were chunked, 5.4 GB at 1e4 rad before the pairings were).
     assert peak < 64 << 20
@@ -106,8 +110,9 @@ def test_a_bend_at_the_limit_hits_what_the_brute_force_scan_finds_in_bounded_mem
     assert (stats.samples + stats.evaluations) * count <= 3e5 * COUNT
     # Accuracy: the same hits as the brute-force scan, to its grid step.
     step = 2e-3
-    reference = _brute_first_inside(deformed.deformations[0], deformed.surface, origins,
-                                    directions, np.arange(3.0, 7.0, step))
+    reference = _brute_first_inside(
+        deformed.deformations[0], deformed.surface, origins, directions, np.arange(3.0, 7.0, step)
+    )
     assert np.array_equal(hits.hit, np.isfinite(reference)) and hits.hit.all()
     assert np.all(np.abs(hits.t - reference) <= step)
 
@@ -118,8 +123,7 @@ def test_chunked_rays_give_the_same_hits_with_less_memory(monkeypatch):
     rays = Rays(origins, directions)
     whole, peak_whole = _peak_bytes(lambda: deformed.intersect(rays))
     # A budget of a few rays' candidates: the rays go in chunks of 4.
-    monkeypatch.setattr(deformed_module, "DEFORM_CANDIDATE_BUDGET",
-                        4 * deformed.candidate_count())
+    monkeypatch.setattr(deformed_module, "DEFORM_CANDIDATE_BUDGET", 4 * deformed.candidate_count())
     chunked, peak_chunked = _peak_bytes(lambda: deformed.intersect(rays))
     for field in ("t", "point", "normal", "error"):
         assert np.array_equal(getattr(whole, field), getattr(chunked, field), equal_nan=True)
@@ -136,7 +140,7 @@ def test_nearest_candidates_in_chunks_equal_one_argmin(rng, monkeypatch):
         gap = deformed_module._norm(starts[:, :, None, :] - ends[:, None, :, :])
     gap = np.where(np.isnan(gap) | ~start_mask[:, :, None] | ~end_mask[:, None, :], np.inf, gap)
     expected = np.argmin(gap, axis=2)
-    monkeypatch.setattr(deformed_module, "DEFORM_PAIR_BUDGET", k * k)       # a row at a time
+    monkeypatch.setattr(deformed_module, "DEFORM_PAIR_BUDGET", k * k)  # a row at a time
     partner, distance = deformed_module._nearest_candidates(starts, ends, start_mask, end_mask)
     assert np.array_equal(partner, expected)
     assert np.array_equal(distance, np.take_along_axis(gap, expected[:, :, None], 2)[:, :, 0])
@@ -149,8 +153,9 @@ def test_a_bend_of_100_rad_keeps_the_hits_its_sampled_bounds_cut_off():
     origins, directions = _issue_rays()
     hits = deformed.intersect(Rays(origins, directions))
     step = 2e-3
-    reference = _brute_first_inside(deformed.deformations[0], deformed.surface, origins,
-                                    directions, np.arange(3.0, 7.0, step))
+    reference = _brute_first_inside(
+        deformed.deformations[0], deformed.surface, origins, directions, np.arange(3.0, 7.0, step)
+    )
     assert np.isfinite(reference).all() and hits.hit.all()
     assert np.all(np.abs(hits.t - reference) <= step)
     lo, hi = deformed.bounds()
@@ -160,17 +165,22 @@ def test_a_bend_of_100_rad_keeps_the_hits_its_sampled_bounds_cut_off():
 @pytest.mark.parametrize("mode", ["TWIST", "BEND", "TAPER", "STRETCH"])
 def test_image_bounds_contain_every_image_of_the_box(rng, mode):
     for trial in range(24):
-        factor = (rng.choice([0.3, -1.3, 7.0, 100.0, 1600.0, 1e6]) if mode == "TWIST" else
-                  rng.choice([0.3, -1.3, 7.0, 100.0, 1600.0]) if mode == "BEND" else
-                  rng.uniform(-2.0, 2.0))
+        factor = (
+            rng.choice([0.3, -1.3, 7.0, 100.0, 1600.0, 1e6])
+            if mode == "TWIST"
+            else rng.choice([0.3, -1.3, 7.0, 100.0, 1600.0])
+            if mode == "BEND"
+            else rng.uniform(-2.0, 2.0)
+        )
         limits = tuple(np.sort(rng.uniform(0.0, 1.0, 2))) if trial % 3 == 0 else (0.0, 1.0)
         origin = None
         if trial % 4 == 0:
             origin = np.eye(4)
             origin[:3, :3] = np.linalg.qr(rng.normal(size=(3, 3)))[0] * rng.uniform(0.5, 2.0)
             origin[:3, 3] = 0.3 * rng.normal(size=3)
-        deformation = SimpleDeform(mode, "XYZ"[trial % 3], factor, (-1.0, 1.2), limits,
-                                   tuple(rng.random(3) < 0.3), origin)
+        deformation = SimpleDeform(
+            mode, "XYZ"[trial % 3], factor, (-1.0, 1.2), limits, tuple(rng.random(3) < 0.3), origin
+        )
         lo = rng.uniform(-1.5, 0.0, 3)
         hi = lo + rng.uniform(0.1, 2.0, 3)
         box_lo, box_hi = deformation.image_bounds(lo, hi)
@@ -179,6 +189,7 @@ def test_image_bounds_contain_every_image_of_the_box(rng, mode):
 
 
 # -- huge twists -------------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("angle", [1e2, 1e3, 1e4, 1e6])
 def test_a_sphere_twisted_about_its_axis_keeps_every_hit(angle):
@@ -198,11 +209,13 @@ def test_a_torus_twisted_or_bent_by_a_huge_angle_costs_bounded_work(mode, angle)
     axis = "X" if mode == "TWIST" else "Z"
     limit_axis = SimpleDeform.limit_axis_of(mode, axis)
     lo, hi = torus.bounds()
-    deformed = DeformedSurface(torus, [SimpleDeform(mode, axis, angle,
-                                                    (lo[limit_axis], hi[limit_axis]))])
+    deformed = DeformedSurface(
+        torus, [SimpleDeform(mode, axis, angle, (lo[limit_axis], hi[limit_axis]))]
+    )
     count = 4
-    origins = np.stack([np.linspace(-2.7, -0.3, count), np.full(count, -5.0),
-                        np.full(count, 0.1)], axis=1)
+    origins = np.stack(
+        [np.linspace(-2.7, -0.3, count), np.full(count, -5.0), np.full(count, 0.1)], axis=1
+    )
     directions = np.tile([0.3, 1.0, 0.05], (count, 1))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -220,8 +233,10 @@ def test_a_torus_twisted_or_bent_by_a_huge_angle_costs_bounded_work(mode, angle)
 
 # -- tiny and huge rays, far origins -------------------------------------------------------------
 
-@pytest.mark.parametrize("mode, factor", [("TWIST", 1.3), ("BEND", 1.3), ("TAPER", 0.5),
-                                          ("STRETCH", 0.4)])
+
+@pytest.mark.parametrize(
+    "mode, factor", [("TWIST", 1.3), ("BEND", 1.3), ("TAPER", 0.5), ("STRETCH", 0.4)]
+)
 @pytest.mark.parametrize("length", [1e-200, 1e-100, 1e100, 1e200, 1e300])
 def test_direction_lengths_change_only_t(mode, factor, length):
     # Before: 1e-200 raised "divide by zero" warnings and 1e200 gave infinite error bounds
@@ -240,8 +255,9 @@ def test_direction_lengths_change_only_t(mode, factor, length):
     assert np.all(scaled.error[hit] <= 1e-9)
 
 
-@pytest.mark.parametrize("mode, factor", [("TWIST", 1.3), ("BEND", 1.3), ("TAPER", 0.5),
-                                          ("STRETCH", 0.4)])
+@pytest.mark.parametrize(
+    "mode, factor", [("TWIST", 1.3), ("BEND", 1.3), ("TAPER", 0.5), ("STRETCH", 0.4)]
+)
 @pytest.mark.parametrize("length", [1.0, 1e-200])
 def test_origins_1e15_away_hit_within_their_error_bound(mode, factor, length):
     # Before: a miss after 3.6 s (t ≈ 1e15 entered the solver's steps and tolerances).
@@ -262,6 +278,7 @@ def test_origins_1e15_away_hit_within_their_error_bound(mode, factor, length):
 
 
 # -- tiny and huge surfaces ----------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("radius", [DEFORM_MIN_SIZE / 10, 1e-100, 1e-170])
 def test_a_surface_below_the_size_range_is_refused_by_name(radius):
@@ -293,13 +310,17 @@ def test_a_twist_that_leaves_s_unchanged_has_s_own_size_range(radius):
 
 def test_a_deformation_stretching_the_image_beyond_the_range_is_refused_by_name():
     with pytest.raises(ValueError, match=r"deformations must keep the surface within 1e\+50"):
-        _bent_sphere(0.4, radius=1e30, mode="STRETCH")             # image ≈ 3.5e59
+        _bent_sphere(0.4, radius=1e30, mode="STRETCH")  # image ≈ 3.5e59
 
 
 #: Stretch widens the cross-section by k·z² − k + 1 with k = factor / extent: an object of
 #: size L grows to about factor·L²/2, beyond the range for L = 1e30 (refused, above).
-SIZES = [(mode, size) for mode in ("TWIST", "BEND", "TAPER", "STRETCH")
-         for size in (1e-50, 1e-30, 1e30, 1e45) if mode != "STRETCH" or size < 1.0]
+SIZES = [
+    (mode, size)
+    for mode in ("TWIST", "BEND", "TAPER", "STRETCH")
+    for size in (1e-50, 1e-30, 1e30, 1e45)
+    if mode != "STRETCH" or size < 1.0
+]
 
 
 @pytest.mark.parametrize("mode, size", SIZES)
@@ -315,17 +336,23 @@ def test_surfaces_across_the_size_range_hit_like_the_brute_force_scan(mode, name
     deformed = DeformedSurface(surface, [deformation])
     box_lo, box_hi = deformed.bounds()
     count = 12
-    origins = np.stack([np.linspace(-0.9, 0.9, count) * box_hi[0],
-                        np.full(count, box_lo[1] - 4.0 * (box_hi[1] - box_lo[1])),
-                        np.full(count, 0.1 * box_hi[2])], axis=1)
+    origins = np.stack(
+        [
+            np.linspace(-0.9, 0.9, count) * box_hi[0],
+            np.full(count, box_lo[1] - 4.0 * (box_hi[1] - box_lo[1])),
+            np.full(count, 0.1 * box_hi[2]),
+        ],
+        axis=1,
+    )
     directions = np.tile([0.0, 1.0, 0.0], (count, 1))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         hits = deformed.intersect(Rays(origins, directions))
     span = 6.0 * (box_hi[1] - box_lo[1])
     step = span / 20000
-    reference = _brute_first_inside(deformation, surface, origins, directions,
-                                    np.arange(0.0, span, step))
+    reference = _brute_first_inside(
+        deformation, surface, origins, directions, np.arange(0.0, span, step)
+    )
     assert hits.hit.sum() >= count // 2
     assert np.array_equal(hits.hit, np.isfinite(reference))
     assert np.all(np.abs(hits.t[hits.hit] - reference[hits.hit]) <= step)
@@ -334,8 +361,9 @@ def test_surfaces_across_the_size_range_hit_like_the_brute_force_scan(mode, name
     assert np.all(hits.error[hits.hit] <= 1e-8 * extent)
 
 
-@pytest.mark.parametrize("surface, axis", [(Sphere(0.8), "X"), (Sphere(0.8), "Z"),
-                                           (Torus(1.0, 0.3), "Z")])
+@pytest.mark.parametrize(
+    "surface, axis", [(Sphere(0.8), "X"), (Sphere(0.8), "Z"), (Torus(1.0, 0.3), "Z")]
+)
 def test_a_twist_that_leaves_s_unchanged_gives_the_general_solvers_hits(rng, surface, axis):
     # D(S) = S for a sphere twisted about any axis and a torus about Z: rays meet S itself
     # (before: a twist of 1e4 rad made the preimage spin 5,000 times per unit and the step cap
@@ -343,8 +371,9 @@ def test_a_twist_that_leaves_s_unchanged_gives_the_general_solvers_hits(rng, sur
     # must agree, fields included (uv of the preimage: a texture twists with the surface).
     lo, hi = surface.bounds()
     axis_index = "XYZ".index(axis)
-    deformation = SimpleDeform("TWIST", axis, 1.3, (lo[axis_index], hi[axis_index]),
-                               limits=(0.2, 0.9))
+    deformation = SimpleDeform(
+        "TWIST", axis, 1.3, (lo[axis_index], hi[axis_index]), limits=(0.2, 0.9)
+    )
     fast = DeformedSurface(surface, [deformation])
     general = DeformedSurface(surface, [deformation])
     assert fast._invariant
@@ -355,8 +384,10 @@ def test_a_twist_that_leaves_s_unchanged_gives_the_general_solvers_hits(rng, sur
     a, b = fast.intersect(rays), general.intersect(rays)
     assert a.hit.sum() > 50 and np.array_equal(a.hit, b.hit)
     hit = a.hit
-    assert np.all(np.abs(a.t[hit] - b.t[hit]) * np.linalg.norm(directions[hit], axis=1)
-                  <= a.error[hit] + b.error[hit])
+    assert np.all(
+        np.abs(a.t[hit] - b.t[hit]) * np.linalg.norm(directions[hit], axis=1)
+        <= a.error[hit] + b.error[hit]
+    )
     assert np.allclose(a.normal[hit], b.normal[hit], atol=1e-8)
     assert np.allclose(a.uv[hit], b.uv[hit], atol=1e-8)
     assert np.all(a.error[hit] <= 1e-12)

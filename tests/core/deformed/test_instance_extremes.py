@@ -25,13 +25,13 @@ SURFACES = {
 def _matrix(rng, scale, mirror):
     q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
     shear = np.eye(3)
-    shear[0, 1], shear[0, 2], shear[1, 2] = rng.uniform(-1.5, 1.5, 3)   # strong shear
+    shear[0, 1], shear[0, 2], shear[1, 2] = rng.uniform(-1.5, 1.5, 3)  # strong shear
     linear = scale * (q @ shear @ np.diag(rng.uniform(0.5, 2.0, 3)))
     if mirror:
         linear[:, 0] *= -1.0
     matrix = np.eye(4)
     matrix[:3, :3] = linear
-    matrix[:3, 3] = scale * 1e5 * rng.uniform(-1.0, 1.0, 3)            # far from the origin
+    matrix[:3, 3] = scale * 1e5 * rng.uniform(-1.0, 1.0, 3)  # far from the origin
     return matrix
 
 

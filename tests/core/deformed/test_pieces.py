@@ -15,16 +15,21 @@ from core.deformed.pieces import piece_boxes
 from core.deformed.surface import DeformedStats
 from tests.core.deformed.test_deformed_surface import _deformed, _surface_points
 
-CASES = [("TWIST", "Z", 2.5), ("BEND", "Z", 0.8), ("TAPER", "X", 0.7), ("STRETCH", "Y", -0.4),
-         ("BEND", "X", 1.4)]
+CASES = [
+    ("TWIST", "Z", 2.5),
+    ("BEND", "Z", 0.8),
+    ("TAPER", "X", 0.7),
+    ("STRETCH", "Y", -0.4),
+    ("BEND", "X", 1.4),
+]
 
 
 def _case(mode, axis, factor, surface):
     lo, hi = surface.bounds()
     limit_axis = SimpleDeform.limit_axis_of(mode, axis)
-    deformed = DeformedSurface(surface, [SimpleDeform(mode, axis, factor,
-                                                      (lo[limit_axis], hi[limit_axis]),
-                                                      (0.1, 0.8))])
+    deformed = DeformedSurface(
+        surface, [SimpleDeform(mode, axis, factor, (lo[limit_axis], hi[limit_axis]), (0.1, 0.8))]
+    )
     # A twist of the sphere, or of the torus about Z, leaves S unchanged and is intersected
     # as S itself (tests/core/deformed/test_extremes.py); here the general solvers are
     # tested, as they run for every other twist.
@@ -37,14 +42,15 @@ def _case(mode, axis, factor, surface):
 def test_points_of_s_map_into_their_cells_box(rng, mode, axis, factor, surface):
     deformed = _case(mode, axis, factor, surface)
     lo, hi = surface.bounds()
-    box_lo, box_hi, cell_lo, cell_hi = piece_boxes(lo, hi, deformed.deform,
-                                                   deformed.local_jacobian, surface.value,
-                                                   surface.gradient)
-    assert 0 < box_lo.shape[0] <= 8 ** 3
+    box_lo, box_hi, cell_lo, cell_hi = piece_boxes(
+        lo, hi, deformed.deform, deformed.local_jacobian, surface.value, surface.gradient
+    )
+    assert 0 < box_lo.shape[0] <= 8**3
     points, _ = _surface_points(rng, surface, 3000)
     images = deformed.deform(points)
-    inside_cell = np.all((points[:, None, :] >= cell_lo[None]) &
-                         (points[:, None, :] <= cell_hi[None]), axis=2)       # (n, P)
+    inside_cell = np.all(
+        (points[:, None, :] >= cell_lo[None]) & (points[:, None, :] <= cell_hi[None]), axis=2
+    )  # (n, P)
     # Every point of S lies in some kept cell (culling keeps the cells S meets) ...
     assert inside_cell.any(axis=1).all()
     # ... and its image in the box of every kept cell it lies in.
@@ -68,9 +74,10 @@ def test_cells_without_culling_cover_the_whole_box(rng):
     surface = Cylinder(0.5, 1.5)
     deformed = _case("TWIST", "Z", 2.0, surface)
     lo, hi = surface.bounds()
-    box_lo, box_hi, cell_lo, cell_hi = piece_boxes(lo, hi, deformed.deform,
-                                                   deformed.local_jacobian, cells=4, lattice=4)
-    assert box_lo.shape[0] == 4 ** 3
+    box_lo, box_hi, cell_lo, cell_hi = piece_boxes(
+        lo, hi, deformed.deform, deformed.local_jacobian, cells=4, lattice=4
+    )
+    assert box_lo.shape[0] == 4**3
     points = rng.uniform(lo, hi, size=(2000, 3))
     images = deformed.deform(points)
     cell = np.minimum(((points - lo) / (hi - lo) * 4).astype(int), 3)
@@ -86,8 +93,11 @@ def _rays_at(rng, deformed, count):
 
 
 @pytest.mark.parametrize("mode, axis, factor", CASES)
-@pytest.mark.parametrize("surface", [Sphere(1.0), Torus(1.0, 0.3), Cylinder(0.4, 1.5)],
-                         ids=["sphere", "torus", "cylinder"])
+@pytest.mark.parametrize(
+    "surface",
+    [Sphere(1.0), Torus(1.0, 0.3), Cylinder(0.4, 1.5)],
+    ids=["sphere", "torus", "cylinder"],
+)
 def test_pieces_solver_agrees_with_the_march(rng, mode, axis, factor, surface):
     pieces = _case(mode, axis, factor, surface)
     march = DeformedSurface(pieces.surface, pieces.deformations, method="march")
@@ -100,23 +110,29 @@ def test_pieces_solver_agrees_with_the_march(rng, mode, axis, factor, surface):
     both = a.hit & b.hit
     close = np.abs(a.t[both] - b.t[both]) <= 1e-8
     assert close.mean() > 0.97
-    assert np.all(np.abs(a.point[both][close] - b.point[both][close]).max(axis=1)
-                  <= a.error[both][close] + b.error[both][close])
+    assert np.all(
+        np.abs(a.point[both][close] - b.point[both][close]).max(axis=1)
+        <= a.error[both][close] + b.error[both][close]
+    )
     assert np.allclose(a.normal[both][close], b.normal[both][close], atol=1e-6)
 
 
-@pytest.mark.parametrize("mode, axis, factor", [("TWIST", "Z", 1.5), ("BEND", "Z", 0.8),
-                                                ("TAPER", "Z", 0.8), ("STRETCH", "Y", 0.5)])
+@pytest.mark.parametrize(
+    "mode, axis, factor",
+    [("TWIST", "Z", 1.5), ("BEND", "Z", 0.8), ("TAPER", "Z", 0.8), ("STRETCH", "Y", 0.5)],
+)
 def test_instance_of_a_deformed_surface_gives_the_same_hits(rng, mode, axis, factor):
     """``Instance(DeformedSurface(S, D), M)`` places D(S) like ``DeformedSurface(S, D, M)``."""
-    surface, placed = _deformed(mode, axis, factor)            # matrix given to the surface
+    surface, placed = _deformed(mode, axis, factor)  # matrix given to the surface
     matrix = placed.world_from_local.matrix
     instance = Instance(DeformedSurface(surface, placed.deformations), matrix)
     points, normals = _surface_points(rng, surface, 150)
     world, world_n = placed.apply(points), placed.map_normals(points, normals)
     directions = np.cross(world_n, rng.normal(size=world_n.shape))
-    rays = Rays(np.concatenate([world + 3.0 * world_n, world - 2.0 * directions]),
-                np.concatenate([-world_n, directions]))
+    rays = Rays(
+        np.concatenate([world + 3.0 * world_n, world - 2.0 * directions]),
+        np.concatenate([-world_n, directions]),
+    )
     a, b = placed.intersect(rays), instance.intersect(rays)
     assert a.hit.sum() > 150
     assert np.array_equal(a.hit, b.hit)
@@ -124,10 +140,10 @@ def test_instance_of_a_deformed_surface_gives_the_same_hits(rng, mode, axis, fac
     assert np.allclose(a.point[a.hit], b.point[a.hit], atol=1e-12)
     assert np.allclose(a.normal[a.hit], b.normal[a.hit], atol=1e-9)
     exact = np.abs(a.t - 3.0) < 1e-8
-    exact[points.shape[0]:] = False
+    exact[points.shape[0] :] = False
     assert exact.sum() > 0.6 * points.shape[0]
-    distance = np.linalg.norm(b.point[:points.shape[0]] - world, axis=1)[exact[:points.shape[0]]]
-    assert np.all(distance <= b.error[:points.shape[0]][exact[:points.shape[0]]])
+    distance = np.linalg.norm(b.point[: points.shape[0]] - world, axis=1)[exact[: points.shape[0]]]
+    assert np.all(distance <= b.error[: points.shape[0]][exact[: points.shape[0]]])
 
 
 def test_statistics_are_returned_not_stored(rng):
@@ -140,8 +156,9 @@ def test_statistics_are_returned_not_stored(rng):
     assert not hasattr(deformed, "last_stats")
     assert np.array_equal(deformed.nearest_t(rays), hits.t)
     assert np.array_equal(deformed.occluded(rays), hits.hit)
-    _, march_stats = DeformedSurface(deformed.surface, deformed.deformations,
-                                     method="march").intersect_with_stats(rays)
+    _, march_stats = DeformedSurface(
+        deformed.surface, deformed.deformations, method="march"
+    ).intersect_with_stats(rays)
     assert march_stats.rays == 60 and march_stats.pairs == 0
 
 

@@ -16,8 +16,10 @@ def _untwisted(block, points):
     probe = block.deform(np.stack([np.ones_like(z), np.zeros_like(z), z], axis=1))
     theta = -np.arctan2(probe[:, 1], probe[:, 0])
     c, s = np.cos(theta), np.sin(theta)
-    return np.stack([c * points[:, 0] - s * points[:, 1], s * points[:, 0] + c * points[:, 1],
-                     points[:, 2]], axis=1)
+    return np.stack(
+        [c * points[:, 0] - s * points[:, 1], s * points[:, 0] + c * points[:, 1], points[:, 2]],
+        axis=1,
+    )
 
 
 def test_inside_is_the_preimage_inside(rng):
@@ -44,7 +46,8 @@ def test_sphere_minus_a_twisted_block(rng):
     on_sphere = np.abs(np.linalg.norm(point, axis=1) - 1.0) <= 1e-9
     back = np.abs(_untwisted(block, point))
     on_block = np.any(np.abs(back - [0.5, 0.5, 1.0]) <= 1e-7, axis=1) & np.all(
-        back <= np.array([0.5, 0.5, 1.0]) + 1e-7, axis=1)
+        back <= np.array([0.5, 0.5, 1.0]) + 1e-7, axis=1
+    )
     assert np.all(on_sphere | on_block) and on_block.any() and on_sphere.any()
     # Outward normals: a step along +n leaves the solid, along −n enters it.
     step = 1e-6

@@ -13,6 +13,7 @@ NAN = mpmath.mpf("nan")
 
 def _real(function):
     """mpmath's function, NaN where it would leave the reals."""
+
     def f(*args):
         if any(mpmath.isnan(a) for a in args):
             return NAN
@@ -20,6 +21,7 @@ def _real(function):
         if isinstance(value, mpmath.mpc):
             return NAN
         return value
+
     return f
 
 
@@ -28,6 +30,7 @@ def _log(base):
         if mpmath.isnan(a) or a <= 0:
             return NAN
         return mpmath.log(a) if base is None else mpmath.log(a, base)
+
     return f
 
 
@@ -61,26 +64,47 @@ def _domain(function, low, high):
         if mpmath.isnan(a) or a < low or a > high:
             return NAN
         return function(a)
+
     return f
 
 
 FUNCTIONS = {
-    "sin": _real(mpmath.sin), "cos": _real(mpmath.cos), "tan": _real(mpmath.tan),
-    "asin": _domain(mpmath.asin, -1, 1), "acos": _domain(mpmath.acos, -1, 1),
-    "atan": _real(mpmath.atan), "atan2": _real(mpmath.atan2),
-    "sinh": _real(mpmath.sinh), "cosh": _real(mpmath.cosh), "tanh": _real(mpmath.tanh),
-    "exp": _real(mpmath.exp), "log": _log(None), "log2": _log(2), "log10": _log(10),
+    "sin": _real(mpmath.sin),
+    "cos": _real(mpmath.cos),
+    "tan": _real(mpmath.tan),
+    "asin": _domain(mpmath.asin, -1, 1),
+    "acos": _domain(mpmath.acos, -1, 1),
+    "atan": _real(mpmath.atan),
+    "atan2": _real(mpmath.atan2),
+    "sinh": _real(mpmath.sinh),
+    "cosh": _real(mpmath.cosh),
+    "tanh": _real(mpmath.tanh),
+    "exp": _real(mpmath.exp),
+    "log": _log(None),
+    "log2": _log(2),
+    "log10": _log(10),
     "sqrt": _domain(mpmath.sqrt, 0, mpmath.inf),
     "cbrt": _real(lambda a: mpmath.sign(a) * mpmath.cbrt(abs(a))),
-    "abs": _real(abs), "sign": _real(_sign),
-    "min": _real(lambda *a: min(a)), "max": _real(lambda *a: max(a)),
+    "abs": _real(abs),
+    "sign": _real(_sign),
+    "min": _real(lambda *a: min(a)),
+    "max": _real(lambda *a: max(a)),
     "clamp": _real(lambda a, lo, hi: min(max(a, lo), hi)),
-    "hypot": _real(mpmath.hypot), "floor": _real(mpmath.floor), "ceil": _real(mpmath.ceil),
-    "mod": _real(_mod), "pow": _power,
+    "hypot": _real(mpmath.hypot),
+    "floor": _real(mpmath.floor),
+    "ceil": _real(mpmath.ceil),
+    "mod": _real(_mod),
+    "pow": _power,
 }
 
-_COMPARE = {"<": lambda a, b: a < b, "<=": lambda a, b: a <= b, ">": lambda a, b: a > b,
-            ">=": lambda a, b: a >= b, "==": lambda a, b: a == b, "!=": lambda a, b: a != b}
+_COMPARE = {
+    "<": lambda a, b: a < b,
+    "<=": lambda a, b: a <= b,
+    ">": lambda a, b: a > b,
+    ">=": lambda a, b: a >= b,
+    "==": lambda a, b: a == b,
+    "!=": lambda a, b: a != b,
+}
 
 
 def evaluate(node, point, parameters):

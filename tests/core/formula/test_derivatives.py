@@ -21,8 +21,10 @@ POINTS = 40
 def _reference(f, point, orders):
     """mpmath.diff of the tree at one point, for each multi-order in ``orders``."""
     with mpmath.workdps(40):
+
         def g(*args):
             return mp_reference.evaluate(f.tree, args, f.parameters)
+
         at = [mpmath.mpf(float(c)) for c in point]
         return [float(mpmath.diff(g, at, order)) for order in orders]
 

@@ -32,6 +32,7 @@ BOX = ((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0))
 
 # -- references ---------------------------------------------------------------------------------
 
+
 def _mp_ray(o, d):
     return [mpmath.mpf(float(v)) for v in o], [mpmath.mpf(float(v)) for v in d]
 
@@ -63,8 +64,8 @@ def polynomial_root(surface, o, d, degree):
             return np.inf
         nodes = [mpmath.mpf(k) for k in range(degree + 1)]
         values = [_mp_g(surface, mp_o, mp_d, t) for t in nodes]
-        matrix = mpmath.matrix([[t ** j for j in range(degree + 1)] for t in nodes])
-        coefficients = list(mpmath.lu_solve(matrix, mpmath.matrix(values)))   # ascending
+        matrix = mpmath.matrix([[t**j for j in range(degree + 1)] for t in nodes])
+        coefficients = list(mpmath.lu_solve(matrix, mpmath.matrix(values)))  # ascending
         while coefficients and abs(coefficients[-1]) < mpmath.mpf(10) ** (-DPS + 10):
             coefficients.pop()
         roots = mpmath.polyroots(coefficients, maxsteps=400, extraprec=400, asc=True)
@@ -124,25 +125,47 @@ def assert_matches_reference(surface, o, d, hits, t_ref, label):
     np.testing.assert_array_equal(hits.hit, np.isfinite(t_ref), err_msg=label)
     both = hits.hit
     distance = np.abs(hits.t[both] - t_ref[both]) * speed[both]
-    assert (distance <= hits.error[both]).all(), (label, distance.max(),
-                                                  hits.error[both][np.argmax(distance)])
+    assert (distance <= hits.error[both]).all(), (
+        label,
+        distance.max(),
+        hits.error[both][np.argmax(distance)],
+    )
     return distance
 
 
 # -- formulas with closed twins ------------------------------------------------------------------
 
 TWINS = [
-    ("sphere", "x^2 + y^2 + z^2 - r^2", {"r": 0.9}, ((-1.0,) * 3, (1.0,) * 3),
-     lambda: Sphere(0.9), 2),
-    ("torus", "(x^2 + y^2 + z^2 + R^2 - r^2)^2 - 4*R^2*(x^2 + y^2)", {"R": 0.7, "r": 0.2},
-     ((-0.9, -0.9, -0.2), (0.9, 0.9, 0.2)), lambda: Torus(0.7, 0.2), 4),
-    ("hyperboloid", "x^2/a^2 + y^2/b^2 - z^2/c^2 - 1", {"a": 0.5, "b": 0.7, "c": 0.6}, BOX,
-     lambda: Quadric.from_kind("HYPERBOLOID_ONE_SHEET", (0.5, 0.7, 0.6), (1.0, 1.0, 1.0)), 2),
+    (
+        "sphere",
+        "x^2 + y^2 + z^2 - r^2",
+        {"r": 0.9},
+        ((-1.0,) * 3, (1.0,) * 3),
+        lambda: Sphere(0.9),
+        2,
+    ),
+    (
+        "torus",
+        "(x^2 + y^2 + z^2 + R^2 - r^2)^2 - 4*R^2*(x^2 + y^2)",
+        {"R": 0.7, "r": 0.2},
+        ((-0.9, -0.9, -0.2), (0.9, 0.9, 0.2)),
+        lambda: Torus(0.7, 0.2),
+        4,
+    ),
+    (
+        "hyperboloid",
+        "x^2/a^2 + y^2/b^2 - z^2/c^2 - 1",
+        {"a": 0.5, "b": 0.7, "c": 0.6},
+        BOX,
+        lambda: Quadric.from_kind("HYPERBOLOID_ONE_SHEET", (0.5, 0.7, 0.6), (1.0, 1.0, 1.0)),
+        2,
+    ),
 ]
 
 
-@pytest.mark.parametrize("name, text, parameters, bounds, twin, degree", TWINS,
-                         ids=[case[0] for case in TWINS])
+@pytest.mark.parametrize(
+    "name, text, parameters, bounds, twin, degree", TWINS, ids=[case[0] for case in TWINS]
+)
 def test_twins_match_builtin_and_mpmath(name, text, parameters, bounds, twin, degree, rng):
     surface = ImplicitFormula(text, bounds=bounds, parameters=parameters)
     o, d = random_rays(rng, 400)
@@ -309,6 +332,7 @@ def test_thin_features_lose_no_piece(name, text, rng):
 
 # -- the Surface interface -----------------------------------------------------------------------
 
+
 def test_queries_agree_and_respect_the_ray_range(rng):
     surface = ImplicitFormula("x^2 + y^2 + z^2 - 0.81", bounds=BOX)
     o, d = random_rays(rng, 200)
@@ -338,18 +362,28 @@ def test_extreme_rays_are_solved_rescaled():
     # Directions of length 1e±200 and an origin at 1e200 (found: t was off by 5e199 with an
     # error bound of 2e-15 before these rows took core.extremes' exact rescaling).
     surface = ImplicitFormula("x^2 + y^2 + z^2 - 0.25", bounds=BOX)
-    o = np.array([[1e200, 0.1, 0.0], [3.0, 0.1, 0.0], [3.0, 0.1, 0.0], [3.0, 0.0, 0.0],
-                  [1e200, 0.6, 0.0]])
-    d = np.array([[-1.0, 0.0, 0.0], [-1e-200, 0.0, 0.0], [-1e200, 0.0, 0.0], [-1.0, 0.0, 0.0],
-                  [-1.0, 0.0, 0.0]])
+    o = np.array(
+        [[1e200, 0.1, 0.0], [3.0, 0.1, 0.0], [3.0, 0.1, 0.0], [3.0, 0.0, 0.0], [1e200, 0.6, 0.0]]
+    )
+    d = np.array(
+        [
+            [-1.0, 0.0, 0.0],
+            [-1e-200, 0.0, 0.0],
+            [-1e200, 0.0, 0.0],
+            [-1.0, 0.0, 0.0],
+            [-1.0, 0.0, 0.0],
+        ]
+    )
     rays = Rays(o, d)
     hits, stats = intersect_quietly(surface, rays)
     reference = Sphere(0.5).intersect(rays)
     np.testing.assert_array_equal(hits.hit, [True, True, True, True, False])
     np.testing.assert_allclose(hits.t[:4], reference.t[:4], rtol=1e-14)
     np.testing.assert_allclose(hits.point[:4], reference.point[:4], atol=1e-14)
-    assert (np.linalg.norm(hits.point[:4] - reference.point[:4], axis=1)
-            <= hits.error[:4] + reference.error[:4]).all()
+    assert (
+        np.linalg.norm(hits.point[:4] - reference.point[:4], axis=1)
+        <= hits.error[:4] + reference.error[:4]
+    ).all()
     assert stats.status.tolist() == [CERTIFIED] * 4 + [MISS]
     np.testing.assert_array_equal(surface.nearest_t(rays), hits.t)
     np.testing.assert_array_equal(surface.occluded(rays), hits.hit)
@@ -366,8 +400,9 @@ def test_a_root_at_t_max_is_no_hit_in_hits_or_stats():
 
 def test_normals_point_toward_increasing_f():
     surface = ImplicitFormula("x^2 + y^2 + z^2 - 0.25", bounds=BOX)
-    hits = surface.intersect(Rays([[-3.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
-                                  [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]))
+    hits = surface.intersect(
+        Rays([[-3.0, 0.0, 0.0], [0.0, 0.0, 0.0]], [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    )
     np.testing.assert_allclose(hits.normal, [[-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]], atol=1e-15)
     assert surface.contains([[0.0, 0.0, 0.0]])[0] and not surface.contains([[0.6, 0.0, 0.0]])[0]
 
@@ -439,15 +474,21 @@ def test_in_a_scene_with_a_builtin(rng):
 
 # -- bad input -----------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("bounds", [
-    ((0.0, 0.0, 0.0), (1.0, 0.0, 1.0)),              # empty along y
-    ((1.0, 0.0, 0.0), (0.0, 1.0, 1.0)),              # lo > hi
-    ((0.0, 0.0), (1.0, 1.0)),                        # not 3-vectors
-    ((0.0, 0.0, np.nan), (1.0, 1.0, 1.0)),
-    ((0.0, 0.0, -np.inf), (1.0, 1.0, 1.0)),
-    ((-1e308, 0.0, 0.0), (1e308, 1.0, 1.0)),         # diagonal overflows
-    "box", None, 3.0,
-])
+
+@pytest.mark.parametrize(
+    "bounds",
+    [
+        ((0.0, 0.0, 0.0), (1.0, 0.0, 1.0)),  # empty along y
+        ((1.0, 0.0, 0.0), (0.0, 1.0, 1.0)),  # lo > hi
+        ((0.0, 0.0), (1.0, 1.0)),  # not 3-vectors
+        ((0.0, 0.0, np.nan), (1.0, 1.0, 1.0)),
+        ((0.0, 0.0, -np.inf), (1.0, 1.0, 1.0)),
+        ((-1e308, 0.0, 0.0), (1e308, 1.0, 1.0)),  # diagonal overflows
+        "box",
+        None,
+        3.0,
+    ],
+)
 def test_bad_bounds_are_refused(bounds):
     with pytest.raises(ValueError, match="bounds"):
         ImplicitFormula("x", bounds=bounds)
@@ -474,12 +515,13 @@ def test_other_variables_and_options_are_refused():
     for bad in (0.0, 1.0, np.nan, -1e-12, True, "1e-12"):
         with pytest.raises(ValueError, match="relative_tolerance"):
             ImplicitFormula("x", relative_tolerance=bad)
-    for bad in (0, -1, 10 ** 9, 2.5, True, None):
+    for bad in (0, -1, 10**9, 2.5, True, None):
         with pytest.raises(ValueError, match="max_rounds"):
             ImplicitFormula("x", max_rounds=bad)
 
 
 # -- a defect found on the way -------------------------------------------------------------------
+
 
 def test_interval_derivative_of_an_integer_power_keeps_its_sign():
     # d(z²)/dz = 2z over z ∈ [−0.6, −0.5] lies in [−1.2, −1.0]; the exponent c − 1 used to be
@@ -500,9 +542,13 @@ def test_a_newton_sliver_without_a_root_is_not_a_hit():
     import numpy as np
 
     from core import ImplicitFormula, Rays
-    surface = ImplicitFormula("x^2 + y^2 + z^2 - 0.81", ((-1, -1, -1), (1, 1, 1)),
-                              relative_tolerance=1e-3 / np.sqrt(12))
-    rays = Rays(np.array([[2.809410267414758, -5.337879508088041, 3.0903512941562346]]),
-                np.array([[-0.5392718101299385, 0.7758222632072299, -0.3628486419448077]]))
+
+    surface = ImplicitFormula(
+        "x^2 + y^2 + z^2 - 0.81", ((-1, -1, -1), (1, 1, 1)), relative_tolerance=1e-3 / np.sqrt(12)
+    )
+    rays = Rays(
+        np.array([[2.809410267414758, -5.337879508088041, 3.0903512941562346]]),
+        np.array([[-0.5392718101299385, 0.7758222632072299, -0.3628486419448077]]),
+    )
     hits, stats = surface.intersect_with_stats(rays)
     assert not hits.hit[0] and stats.unresolved == 0

@@ -28,9 +28,11 @@ def _check(f, boxes, points, rng):
     outside = known & ~((lo <= gradient) & (gradient <= hi))
     if outside.any():
         b, k, i = np.argwhere(outside)[0]
-        raise AssertionError(f"{f.text}: box {[(bl[b], bh[b]) for bl, bh in boxes]} point "
-                             f"{[p[b, k] for p in points]} ∂{i} = {gradient[b, k, i]!r} not in "
-                             f"[{lo[b, k, i]!r}, {hi[b, k, i]!r}]")
+        raise AssertionError(
+            f"{f.text}: box {[(bl[b], bh[b]) for bl, bh in boxes]} point "
+            f"{[p[b, k] for p in points]} ∂{i} = {gradient[b, k, i]!r} not in "
+            f"[{lo[b, k, i]!r}, {hi[b, k, i]!r}]"
+        )
     # Mean-value bound between sampled pairs, on exact values (mpmath) where F is defined at
     # both points: F(p) − F(q) ∈ Σ (pᵢ − qᵢ)·[∂ᵢF]. 2,200 bits hold the sum of any two
     # float64 values exactly, so the reference does not cancel where float64 would.
@@ -49,8 +51,10 @@ def _check(f, boxes, points, rng):
                     step = p[i] - q[i]
                     if step == 0:
                         continue
-                    ends = [step * mpmath.mpf(float(enclosure.lo[b, 0, i])),
-                            step * mpmath.mpf(float(enclosure.hi[b, 0, i]))]
+                    ends = [
+                        step * mpmath.mpf(float(enclosure.lo[b, 0, i])),
+                        step * mpmath.mpf(float(enclosure.hi[b, 0, i])),
+                    ]
                     low, high = low + min(ends), high + max(ends)
                 assert low <= fp - fq <= high, (f.text, b, p, q, fp - fq, low, high)
     return int(known.sum())
@@ -73,24 +77,27 @@ def test_partials_are_enclosed_3d(text, rng):
     assert _check(f, boxes, points, rng) > 0
 
 
-@pytest.mark.parametrize("text, box, expected", [
-    ("x^2", (1.0, 2.0), (2.0, 4.0)),
-    ("sin(x)", (0.0, 1.0), (np.cos(1.0), 1.0)),
-    ("1/x", (-1.0, 1.0), (-np.inf, np.inf)),            # a pole: F jumps from -inf to inf
-    ("1/x", (1.0, 2.0), (-1.0, -0.25)),
-    ("tan(x)", (1.0, 2.0), (-np.inf, np.inf)),
-    ("select(x < 0.5, 1, 0)", (0.0, 1.0), (-np.inf, np.inf)),
-    ("floor(x) + x", (0.25, 0.75), (1.0, 1.0)),        # no jump inside: floor contributes 0
-    ("floor(x) + x", (0.5, 1.5), (-np.inf, np.inf)),   # a jump at 1
-    ("sign(x)", (-1.0, 1.0), (-np.inf, np.inf)),
-    ("abs(x)", (-1.0, 1.0), (-1.0, 1.0)),              # a kink: hull of the slopes
-    ("mod(x, 1)", (0.25, 0.5), (1.0, 1.0)),
-    ("mod(x, 1)", (0.75, 1.25), (-np.inf, np.inf)),
-    ("select(x < 0, -x, 2*x)", (-1.0, 1.0), (-np.inf, np.inf)),
-    ("select(x < 0, -x, 2*x)", (0.5, 1.0), (2.0, 2.0)),
-    ("max(x, 0)", (-1.0, 1.0), (0.0, 1.0)),
-    ("hypot(x, 0)", (-1.0, 1.0), (-1.0, 1.0)),
-])
+@pytest.mark.parametrize(
+    "text, box, expected",
+    [
+        ("x^2", (1.0, 2.0), (2.0, 4.0)),
+        ("sin(x)", (0.0, 1.0), (np.cos(1.0), 1.0)),
+        ("1/x", (-1.0, 1.0), (-np.inf, np.inf)),  # a pole: F jumps from -inf to inf
+        ("1/x", (1.0, 2.0), (-1.0, -0.25)),
+        ("tan(x)", (1.0, 2.0), (-np.inf, np.inf)),
+        ("select(x < 0.5, 1, 0)", (0.0, 1.0), (-np.inf, np.inf)),
+        ("floor(x) + x", (0.25, 0.75), (1.0, 1.0)),  # no jump inside: floor contributes 0
+        ("floor(x) + x", (0.5, 1.5), (-np.inf, np.inf)),  # a jump at 1
+        ("sign(x)", (-1.0, 1.0), (-np.inf, np.inf)),
+        ("abs(x)", (-1.0, 1.0), (-1.0, 1.0)),  # a kink: hull of the slopes
+        ("mod(x, 1)", (0.25, 0.5), (1.0, 1.0)),
+        ("mod(x, 1)", (0.75, 1.25), (-np.inf, np.inf)),
+        ("select(x < 0, -x, 2*x)", (-1.0, 1.0), (-np.inf, np.inf)),
+        ("select(x < 0, -x, 2*x)", (0.5, 1.0), (2.0, 2.0)),
+        ("max(x, 0)", (-1.0, 1.0), (0.0, 1.0)),
+        ("hypot(x, 0)", (-1.0, 1.0), (-1.0, 1.0)),
+    ],
+)
 def test_partial_bounds_are_tight_or_infinite_across_jumps(text, box, expected):
     enclosure = parse(text, ("x",)).interval_gradient(box)
     lo, hi = float(enclosure.lo[0]), float(enclosure.hi[0])
@@ -101,8 +108,9 @@ def test_partial_bounds_are_tight_or_infinite_across_jumps(text, box, expected):
 
 def test_shapes_and_structural_zeros():
     f = parse("x*y + 2", ("x", "y", "z"))
-    out = f.interval_gradient((np.zeros((4, 1)), np.ones((4, 1))), (np.zeros(3), np.ones(3)),
-                              (0.0, 1.0))
+    out = f.interval_gradient(
+        (np.zeros((4, 1)), np.ones((4, 1))), (np.zeros(3), np.ones(3)), (0.0, 1.0)
+    )
     assert out.value.lo.shape == (4, 3) and out.lo.shape == out.hi.shape == (4, 3, 3)
     assert np.all(out.lo[..., 2] == 0.0) and np.all(out.hi[..., 2] == 0.0)
     assert np.all(out.lo[..., 0] <= 0.0) and np.all(out.hi[..., 0] >= 1.0)

@@ -18,21 +18,84 @@ from core.formula import parse
 from tests.core.formula import mp_reference
 
 CASES_2D = [
-    "x + y", "x - y", "x * y", "x / y", "1 / (x * y)", "x*y - y/x", "-x", "x*1e308*y",
-    "sin(3*x + y)", "cos(x*y)", "sin(x)", "cos(x)", "tan(x + 0.5*y)", "tan(x)",
-    "asin(x*y)", "acos(x - y)", "asin(x)", "atan(x/y)", "atan2(y, x)", "atan2(x*y - 1, x + y)",
-    "sinh(2*x)", "cosh(x + y)", "tanh(3*x*y)", "exp(x*y)", "exp(800*x) - exp(800*y)",
-    "log(x)", "log2(x*y)", "log10(x + y)", "sqrt(x - y)", "sqrt(x)", "cbrt(x*y - 1)",
-    "abs(x - y)", "sign(x*y)", "sign(x)", "min(x, y, x*y)", "max(x^2, y - 1)",
-    "clamp(x, -0.5, y)", "hypot(x, y)", "floor(2*x)", "ceil(x - y)", "floor(x)*ceil(y)",
-    "mod(x, 0.7)", "mod(x, y)", "mod(x, -1.5)", "mod(3*x, 1)", "pow(x, y)", "x^y", "x^2",
-    "x^3", "x^-1", "x^-2", "x^-3", "x^0", "x^0.5", "x^-0.5", "(x - y)^1.5", "y^(1/3)",
-    "2^x", "(-2)^x", "x^(2*y)", "e^x", "pi*x - tau*y",
-    "select(x < y, sqrt(x), log(y))", "select(x*y >= 0.5, floor(x), -ceil(y))",
-    "select(x == y, 1, 0)", "select(x != 0, sin(x)/x, 1)", "select(x <= 0.1, x, 1/x)",
-    "select(x > y, x^2, -y^2)", "select(sqrt(x) < y, 1, 2)",
-    "sin(1/x)", "x*sin(1/x)", "log(abs(x)) * y", "exp(1/x)", "tan(1/(x - y))",
-    "mod(1/x, 2)", "(1/x)^y", "0.1*x + 0.2*y - 0.3", "x*x - y*y*y",
+    "x + y",
+    "x - y",
+    "x * y",
+    "x / y",
+    "1 / (x * y)",
+    "x*y - y/x",
+    "-x",
+    "x*1e308*y",
+    "sin(3*x + y)",
+    "cos(x*y)",
+    "sin(x)",
+    "cos(x)",
+    "tan(x + 0.5*y)",
+    "tan(x)",
+    "asin(x*y)",
+    "acos(x - y)",
+    "asin(x)",
+    "atan(x/y)",
+    "atan2(y, x)",
+    "atan2(x*y - 1, x + y)",
+    "sinh(2*x)",
+    "cosh(x + y)",
+    "tanh(3*x*y)",
+    "exp(x*y)",
+    "exp(800*x) - exp(800*y)",
+    "log(x)",
+    "log2(x*y)",
+    "log10(x + y)",
+    "sqrt(x - y)",
+    "sqrt(x)",
+    "cbrt(x*y - 1)",
+    "abs(x - y)",
+    "sign(x*y)",
+    "sign(x)",
+    "min(x, y, x*y)",
+    "max(x^2, y - 1)",
+    "clamp(x, -0.5, y)",
+    "hypot(x, y)",
+    "floor(2*x)",
+    "ceil(x - y)",
+    "floor(x)*ceil(y)",
+    "mod(x, 0.7)",
+    "mod(x, y)",
+    "mod(x, -1.5)",
+    "mod(3*x, 1)",
+    "pow(x, y)",
+    "x^y",
+    "x^2",
+    "x^3",
+    "x^-1",
+    "x^-2",
+    "x^-3",
+    "x^0",
+    "x^0.5",
+    "x^-0.5",
+    "(x - y)^1.5",
+    "y^(1/3)",
+    "2^x",
+    "(-2)^x",
+    "x^(2*y)",
+    "e^x",
+    "pi*x - tau*y",
+    "select(x < y, sqrt(x), log(y))",
+    "select(x*y >= 0.5, floor(x), -ceil(y))",
+    "select(x == y, 1, 0)",
+    "select(x != 0, sin(x)/x, 1)",
+    "select(x <= 0.1, x, 1/x)",
+    "select(x > y, x^2, -y^2)",
+    "select(sqrt(x) < y, 1, 2)",
+    "sin(1/x)",
+    "x*sin(1/x)",
+    "log(abs(x)) * y",
+    "exp(1/x)",
+    "tan(1/(x - y))",
+    "mod(1/x, 2)",
+    "(1/x)^y",
+    "0.1*x + 0.2*y - 0.3",
+    "x*x - y*y*y",
 ]
 
 CASES_3D = [
@@ -44,19 +107,41 @@ CASES_3D = [
     "hypot(hypot(x, y), z) - 1 + 0.1*floor(4*z)",
 ]
 
-SPECIAL = np.array([0.0, 1.0, -1.0, 0.5, -0.5, 2.0, np.pi / 2, -np.pi / 2, np.pi, 0.7,
-                    -0.7, 1.5, -1.5, 1e-300, -1e-300])
+SPECIAL = np.array(
+    [
+        0.0,
+        1.0,
+        -1.0,
+        0.5,
+        -0.5,
+        2.0,
+        np.pi / 2,
+        -np.pi / 2,
+        np.pi,
+        0.7,
+        -0.7,
+        1.5,
+        -1.5,
+        1e-300,
+        -1e-300,
+    ]
+)
 
 
 def random_boxes(rng, count):
     """(lo, hi) of ``count`` intervals of many sizes, places and kinds."""
     kind = rng.integers(0, 8, count)
-    centre = np.where(kind == 0, rng.uniform(-3, 3, count),
-                      np.where(kind == 1, rng.uniform(-1e3, 1e3, count),
-                               rng.choice(SPECIAL, count)
-                               + rng.choice([0.0, 1e-15, -1e-15, 1e-8, -1e-8], count)))
+    centre = np.where(
+        kind == 0,
+        rng.uniform(-3, 3, count),
+        np.where(
+            kind == 1,
+            rng.uniform(-1e3, 1e3, count),
+            rng.choice(SPECIAL, count) + rng.choice([0.0, 1e-15, -1e-15, 1e-8, -1e-8], count),
+        ),
+    )
     width = 10.0 ** rng.uniform(-15, 1.3, count)
-    width = np.where(kind == 4, 0.0, width)                  # degenerate boxes
+    width = np.where(kind == 4, 0.0, width)  # degenerate boxes
     lo = centre - width * rng.uniform(0, 1, count)
     hi = lo + width
     # Boxes that start or end exactly at a special value (0, ±1, ±π/2, ...).
@@ -81,7 +166,7 @@ def samples(rng, lo, hi, count):
     out[:, 0], out[:, 1], out[:, 2] = lo, hi, lo + 0.5 * (hi - lo)
     inside = (SPECIAL[None, :] >= lo[:, None]) & (SPECIAL[None, :] <= hi[:, None])
     special = np.where(inside, SPECIAL[None, :], out[:, 2:3])
-    out[:, 3:3 + SPECIAL.size] = special
+    out[:, 3 : 3 + SPECIAL.size] = special
     k = np.floor(lo)[:, None] + np.arange(1, 4)[None, :]
     out[:, -3:] = np.where(k <= hi[:, None], k, lo[:, None])
     return np.clip(out, lo[:, None], hi[:, None])
@@ -111,10 +196,14 @@ def check_enclosure(f, boxes, points):
 def _report(f, boxes, points, values, enclosure, mask):
     index = tuple(np.argwhere(mask)[0])
     row = index[0]
-    return (f"{f.text}: box " + ", ".join(f"[{lo[row]!r}, {hi[row]!r}]" for lo, hi in boxes)
-            + " point " + ", ".join(repr(p[index]) for p in points)
-            + f" value {values[index]!r} enclosure [{enclosure.lo[index]!r}, "
-            f"{enclosure.hi[index]!r}] undefined {enclosure.undefined[index]}")
+    return (
+        f"{f.text}: box "
+        + ", ".join(f"[{lo[row]!r}, {hi[row]!r}]" for lo, hi in boxes)
+        + " point "
+        + ", ".join(repr(p[index]) for p in points)
+        + f" value {values[index]!r} enclosure [{enclosure.lo[index]!r}, "
+        f"{enclosure.hi[index]!r}] undefined {enclosure.undefined[index]}"
+    )
 
 
 @pytest.mark.parametrize("text", CASES_2D)
@@ -154,22 +243,25 @@ def test_exact_values_lie_in_the_enclosure(text, rng):
             assert mpmath.mpf(lo) <= exact <= mpmath.mpf(hi), (text, index, lo, hi, exact)
 
 
-@pytest.mark.parametrize("text, box, lo, hi", [
-    ("x^2", (1.0, 2.0), 1.0, 4.0),
-    ("x^2", (-1.0, 2.0), 0.0, 4.0),
-    ("x*x", (-1.0, 2.0), 0.0, 4.0),          # seen as the square it is
-    ("x*(x + 0)", (-1.0, 2.0), -2.0, 4.0),   # other dependencies are not
-    ("sin(x)", (0.0, np.pi), 0.0, 1.0),
-    ("cos(x)", (-0.5, 0.5), np.cos(0.5), 1.0),
-    ("exp(x)", (0.0, 1.0), 1.0, np.e),
-    ("sqrt(x)", (4.0, 9.0), 2.0, 3.0),
-    ("floor(x)", (0.5, 2.5), 0.0, 2.0),
-    ("mod(x, 1)", (0.25, 0.5), 0.25, 0.5),
-    ("abs(x) - 1", (-3.0, 2.0), -1.0, 2.0),
-    ("atan2(1, x)", (1.0, 2.0), np.arctan2(1, 2), np.pi / 4),
-    ("x^0.5", (0.0, 4.0), 0.0, 2.0),
-    ("select(x < 0, -x, x^2)", (-1.0, 2.0), -2.0, 4.0),   # hull of both branches' ranges
-])
+@pytest.mark.parametrize(
+    "text, box, lo, hi",
+    [
+        ("x^2", (1.0, 2.0), 1.0, 4.0),
+        ("x^2", (-1.0, 2.0), 0.0, 4.0),
+        ("x*x", (-1.0, 2.0), 0.0, 4.0),  # seen as the square it is
+        ("x*(x + 0)", (-1.0, 2.0), -2.0, 4.0),  # other dependencies are not
+        ("sin(x)", (0.0, np.pi), 0.0, 1.0),
+        ("cos(x)", (-0.5, 0.5), np.cos(0.5), 1.0),
+        ("exp(x)", (0.0, 1.0), 1.0, np.e),
+        ("sqrt(x)", (4.0, 9.0), 2.0, 3.0),
+        ("floor(x)", (0.5, 2.5), 0.0, 2.0),
+        ("mod(x, 1)", (0.25, 0.5), 0.25, 0.5),
+        ("abs(x) - 1", (-3.0, 2.0), -1.0, 2.0),
+        ("atan2(1, x)", (1.0, 2.0), np.arctan2(1, 2), np.pi / 4),
+        ("x^0.5", (0.0, 4.0), 0.0, 2.0),
+        ("select(x < 0, -x, x^2)", (-1.0, 2.0), -2.0, 4.0),  # hull of both branches' ranges
+    ],
+)
 def test_enclosures_are_tight(text, box, lo, hi):
     enclosure = parse(text, ("x",)).interval(box)
     assert not enclosure.undefined
@@ -179,25 +271,28 @@ def test_enclosures_are_tight(text, box, lo, hi):
     assert enclosure.hi - hi <= 1e-14 * max(1.0, abs(hi))
 
 
-@pytest.mark.parametrize("text, box, lo, hi, undefined", [
-    ("sqrt(x)", (-1.0, 4.0), 0.0, 2.0, True),
-    ("sqrt(x)", (-2.0, -1.0), np.nan, np.nan, True),
-    ("log(x)", (0.0, 1.0), -np.inf, 0.0, True),
-    ("log(x)", (-1.0, 0.0), np.nan, np.nan, True),
-    ("asin(x)", (0.5, 2.0), np.arcsin(0.5), np.pi / 2, True),
-    ("1/x", (-1.0, 1.0), -np.inf, np.inf, False),
-    ("x/x", (-1.0, 1.0), -np.inf, np.inf, True),
-    ("tan(x)", (1.0, 2.0), -np.inf, np.inf, False),
-    ("mod(1, x)", (0.0, 0.0), np.nan, np.nan, True),
-    ("(-8)^x", (0.2, 0.4), np.nan, np.nan, True),
-    ("x^(1/3)", (-8.0, 8.0), 0.0, 2.0, True),
-    # An infinite endpoint may be reached by a sub-expression (sin(1/x) at 0): flagged.
-    ("sin(x)", (-np.inf, np.inf), -1.0, 1.0, True),
-    ("atan(x)", (-np.inf, np.inf), -np.pi / 2, np.pi / 2, False),
-    ("exp(x)", (-np.inf, 0.0), 0.0, 1.0, False),
-    ("select(x < 0, sqrt(-1), 1)", (1.0, 2.0), 1.0, 1.0, False),
-    ("select(x < 0, sqrt(-1), 1)", (-1.0, 2.0), 1.0, 1.0, True),
-])
+@pytest.mark.parametrize(
+    "text, box, lo, hi, undefined",
+    [
+        ("sqrt(x)", (-1.0, 4.0), 0.0, 2.0, True),
+        ("sqrt(x)", (-2.0, -1.0), np.nan, np.nan, True),
+        ("log(x)", (0.0, 1.0), -np.inf, 0.0, True),
+        ("log(x)", (-1.0, 0.0), np.nan, np.nan, True),
+        ("asin(x)", (0.5, 2.0), np.arcsin(0.5), np.pi / 2, True),
+        ("1/x", (-1.0, 1.0), -np.inf, np.inf, False),
+        ("x/x", (-1.0, 1.0), -np.inf, np.inf, True),
+        ("tan(x)", (1.0, 2.0), -np.inf, np.inf, False),
+        ("mod(1, x)", (0.0, 0.0), np.nan, np.nan, True),
+        ("(-8)^x", (0.2, 0.4), np.nan, np.nan, True),
+        ("x^(1/3)", (-8.0, 8.0), 0.0, 2.0, True),
+        # An infinite endpoint may be reached by a sub-expression (sin(1/x) at 0): flagged.
+        ("sin(x)", (-np.inf, np.inf), -1.0, 1.0, True),
+        ("atan(x)", (-np.inf, np.inf), -np.pi / 2, np.pi / 2, False),
+        ("exp(x)", (-np.inf, 0.0), 0.0, 1.0, False),
+        ("select(x < 0, sqrt(-1), 1)", (1.0, 2.0), 1.0, 1.0, False),
+        ("select(x < 0, sqrt(-1), 1)", (-1.0, 2.0), 1.0, 1.0, True),
+    ],
+)
 def test_domain_edges_are_flagged(text, box, lo, hi, undefined):
     enclosure = parse(text, ("x",)).interval(box)
     assert bool(enclosure.undefined) == undefined
@@ -217,11 +312,13 @@ def test_shapes_parameters_and_bad_boxes():
     assert np.all(enclosure.lo <= 0.0) and np.all(enclosure.hi >= 3.0)
     assert enclosure.undefined.dtype == bool
     assert float(f.with_parameters(a=-1.0).interval((0.0, 1.0), (0.0, 0.0)).lo) <= -1.0
-    for boxes, match in [(((1.0, 0.0), (0.0, 1.0)), "box of x must have lo <= hi"),
-                         (((0.0, np.nan), (0.0, 1.0)), "box of x"),
-                         (((0.0, 1.0), (np.inf, np.inf)), "box of y"),
-                         (((0.0, 1.0),), "expected 2"),
-                         (((0.0, 1.0, 2.0), (0.0, 1.0)), r"\(lo, hi\) pair")]:
+    for boxes, match in [
+        (((1.0, 0.0), (0.0, 1.0)), "box of x must have lo <= hi"),
+        (((0.0, np.nan), (0.0, 1.0)), "box of x"),
+        (((0.0, 1.0), (np.inf, np.inf)), "box of y"),
+        (((0.0, 1.0),), "expected 2"),
+        (((0.0, 1.0, 2.0), (0.0, 1.0)), r"\(lo, hi\) pair"),
+    ]:
         with pytest.raises(ValueError, match=match):
             f.interval(*boxes)
 
@@ -243,12 +340,15 @@ def test_values_known_to_be_non_negative_keep_a_zero_lower_bound():
     # then read as "may be undefined" (a negative base): the superellipsoid's faces could not
     # be proven outside it.
     from core.formula import parse
+
     squares = parse("abs(x)^2 + y*y", variables=("x", "y", "z"))
     enclosure = squares.interval((-1.0, 1.0), (-0.5, 0.5), (0.0, 0.0))
     assert enclosure.lo == 0.0 and not enclosure.undefined
     root = parse("(x^2 + y^2)^0.75", variables=("x", "y", "z"))
     enclosure = root.interval((-1.0, 1.0), (-1.0, 1.0), (0.0, 0.0))
-    assert enclosure.lo == 0.0 and not enclosure.undefined and enclosure.hi >= 2.0 ** 0.75
+    assert enclosure.lo == 0.0 and not enclosure.undefined and enclosure.hi >= 2.0**0.75
     # A product of opposite signs may still be negative: no clamp there.
-    assert parse("x*y", variables=("x", "y", "z")).interval(
-        (-1.0, 1.0), (0.5, 1.0), (0.0, 0.0)).lo <= -1.0
+    assert (
+        parse("x*y", variables=("x", "y", "z")).interval((-1.0, 1.0), (0.5, 1.0), (0.0, 0.0)).lo
+        <= -1.0
+    )

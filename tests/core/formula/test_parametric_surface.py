@@ -36,33 +36,55 @@ PI = np.pi
 SPHERE = ("r*sin(v)*cos(u)", "r*sin(v)*sin(u)", "-r*cos(v)")
 TORUS = ("(R + r*cos(v))*cos(u)", "(R + r*cos(v))*sin(u)", "r*sin(v)")
 CYLINDER = ("r*cos(u)", "r*sin(u)", "v")
-KLEIN = ("(r + cos(u/2)*sin(v) - sin(u/2)*sin(2*v))*cos(u)",
-         "(r + cos(u/2)*sin(v) - sin(u/2)*sin(2*v))*sin(u)",
-         "sin(u/2)*sin(v) + cos(u/2)*sin(2*v)")
+KLEIN = (
+    "(r + cos(u/2)*sin(v) - sin(u/2)*sin(2*v))*cos(u)",
+    "(r + cos(u/2)*sin(v) - sin(u/2)*sin(2*v))*sin(u)",
+    "sin(u/2)*sin(v) + cos(u/2)*sin(2*v)",
+)
 ENNEPER = ("u - u^3/3 + u*v^2", "v - v^3/3 + v*u^2", "u^2 - v^2")
 DINI = ("a*cos(u)*sin(v)", "a*sin(u)*sin(v)", "a*(cos(v) + log(tan(v/2))) + b*u")
 
 
 def sphere_formula(**options):
-    return ParametricFormula(SPHERE, domain=((0.0, 2.0 * PI), (0.0, PI)),
-                             parameters={"r": 1.3}, periodic_u=True, **options)
+    return ParametricFormula(
+        SPHERE,
+        domain=((0.0, 2.0 * PI), (0.0, PI)),
+        parameters={"r": 1.3},
+        periodic_u=True,
+        **options,
+    )
 
 
 def torus_formula(**options):
-    return ParametricFormula(TORUS, domain=((0.0, 2.0 * PI), (0.0, 2.0 * PI)),
-                             parameters={"R": 1.0, "r": 0.25}, periodic_u=True,
-                             periodic_v=True, **options)
+    return ParametricFormula(
+        TORUS,
+        domain=((0.0, 2.0 * PI), (0.0, 2.0 * PI)),
+        parameters={"R": 1.0, "r": 0.25},
+        periodic_u=True,
+        periodic_v=True,
+        **options,
+    )
 
 
 def cylinder_formula(**options):
-    return ParametricFormula(CYLINDER, domain=((0.0, 2.0 * PI), (-1.0, 1.0)),
-                             parameters={"r": 0.7}, periodic_u=True, **options)
+    return ParametricFormula(
+        CYLINDER,
+        domain=((0.0, 2.0 * PI), (-1.0, 1.0)),
+        parameters={"r": 0.7},
+        periodic_u=True,
+        **options,
+    )
 
 
 def klein_formula(**options):
-    return ParametricFormula(KLEIN, domain=((0.0, 2.0 * PI), (0.0, 2.0 * PI)),
-                             parameters={"r": 2.0}, periodic_u=True, periodic_v=True,
-                             **options)
+    return ParametricFormula(
+        KLEIN,
+        domain=((0.0, 2.0 * PI), (0.0, 2.0 * PI)),
+        parameters={"r": 2.0},
+        periodic_u=True,
+        periodic_v=True,
+        **options,
+    )
 
 
 def enneper_formula(**options):
@@ -70,8 +92,9 @@ def enneper_formula(**options):
 
 
 def dini_formula(**options):
-    return ParametricFormula(DINI, domain=((0.0, 4.0 * PI), (0.1, 2.0)),
-                             parameters={"a": 1.0, "b": 0.2}, **options)
+    return ParametricFormula(
+        DINI, domain=((0.0, 4.0 * PI), (0.1, 2.0)), parameters={"a": 1.0, "b": 0.2}, **options
+    )
 
 
 TWINS = {
@@ -80,8 +103,14 @@ TWINS = {
     "cylinder": (cylinder_formula, lambda: ParametricCylinder(0.7, 2.0)),
 }
 
-NAMED = {"sphere": sphere_formula, "torus": torus_formula, "cylinder": cylinder_formula,
-         "klein": klein_formula, "enneper": enneper_formula, "dini": dini_formula}
+NAMED = {
+    "sphere": sphere_formula,
+    "torus": torus_formula,
+    "cylinder": cylinder_formula,
+    "klein": klein_formula,
+    "enneper": enneper_formula,
+    "dini": dini_formula,
+}
 
 
 def _random_rays(rng, count, reach):
@@ -124,6 +153,7 @@ def _assert_same_hits(formula, builtin, origins, directions):
 
 # -- 1. twins ---------------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("name", sorted(TWINS))
 def test_twin_agrees_with_builtin_on_random_rays(name, rng):
     make_formula, make_builtin = TWINS[name]
@@ -151,22 +181,33 @@ def test_twins_evaluate_as_builtins(rng):
         formula, builtin = make_formula(), make_builtin()
         (u_lo, u_hi), (v_lo, v_hi) = builtin.domain
         vv = v_lo + (v_hi - v_lo) * v / PI
-        for mine, theirs in zip(formula._evaluate(u, vv), builtin._evaluate(u, vv, None),
-                                strict=True):
+        for mine, theirs in zip(
+            formula._evaluate(u, vv), builtin._evaluate(u, vv, None), strict=True
+        ):
             np.testing.assert_allclose(mine, theirs, rtol=0, atol=1e-14, err_msg=name)
-        np.testing.assert_allclose(formula.mixed_partial(u, vv), builtin.mixed_partial(u, vv),
-                                   rtol=0, atol=1e-14, err_msg=name)
-        np.testing.assert_allclose(formula.normal(u, vv), builtin.normal(u, vv), rtol=0,
-                                   atol=1e-13, err_msg=name)
+        np.testing.assert_allclose(
+            formula.mixed_partial(u, vv),
+            builtin.mixed_partial(u, vv),
+            rtol=0,
+            atol=1e-14,
+            err_msg=name,
+        )
+        np.testing.assert_allclose(
+            formula.normal(u, vv), builtin.normal(u, vv), rtol=0, atol=1e-13, err_msg=name
+        )
     # The torus's second partials, by hand: P_uu = −ρ(cos u, sin u, 0), P_vv = −r(cos v cos u,
     # cos v sin u, sin v), ρ = R + r cos v.
     torus = torus_formula()
     p_uu, _, p_vv = torus.second_partials(u, v)
     rho = 1.0 + 0.25 * np.cos(v)
-    np.testing.assert_allclose(p_uu, -rho[:, None] * np.stack(
-        [np.cos(u), np.sin(u), 0 * u], axis=1), atol=1e-14)
-    np.testing.assert_allclose(p_vv, -0.25 * np.stack(
-        [np.cos(v) * np.cos(u), np.cos(v) * np.sin(u), np.sin(v)], axis=1), atol=1e-14)
+    np.testing.assert_allclose(
+        p_uu, -rho[:, None] * np.stack([np.cos(u), np.sin(u), 0 * u], axis=1), atol=1e-14
+    )
+    np.testing.assert_allclose(
+        p_vv,
+        -0.25 * np.stack([np.cos(v) * np.cos(u), np.cos(v) * np.sin(u), np.sin(v)], axis=1),
+        atol=1e-14,
+    )
 
 
 def test_pole_normal_is_the_limit():
@@ -195,6 +236,7 @@ def test_accuracy_options_are_passed_through(rng):
 
 
 # -- 2. guaranteed cells and no lost hits ----------------------------------------------------
+
 
 @pytest.mark.parametrize("name", sorted(NAMED))
 def test_cell_bounds_contain_their_piece(name):
@@ -230,12 +272,14 @@ def test_klein_formula_is_the_builtin_klein_bottle(rng):
     hits = _assert_same_hits(formula, builtin, origins, directions)
     # Across the twisted seam the wrapped parameters name the same point.
     u, v = formula.wrap(np.array([2.0 * PI + 0.4]), np.array([1.0]))
-    np.testing.assert_allclose(formula.point(u, v), formula.point([2.0 * PI + 0.4], [1.0]),
-                               atol=1e-14)
+    np.testing.assert_allclose(
+        formula.point(u, v), formula.point([2.0 * PI + 0.4], [1.0]), atol=1e-14
+    )
     assert 0.0 <= u[0] < 2.0 * PI and hits.hit.any()
 
 
 # -- 3. tessellation -------------------------------------------------------------------------
+
 
 def _mesh_samples(mesh):
     """Edge midpoints and face centroids of a mesh, (S, 3), with the (normalised) uv of the
@@ -248,8 +292,10 @@ def _mesh_samples(mesh):
     points = mesh.vertices[mesh.corner_verts]
     midpoints = 0.5 * (points[corners] + points[following])
     centroids = np.add.reduceat(points, starts) / sizes[:, None]
-    return (np.concatenate([midpoints, centroids]),
-            np.concatenate([mesh.corner_uvs, mesh.corner_uvs[starts]]))
+    return (
+        np.concatenate([midpoints, centroids]),
+        np.concatenate([mesh.corner_uvs, mesh.corner_uvs[starts]]),
+    )
 
 
 def _twin_distance(name, surface, mesh):
@@ -263,15 +309,18 @@ def _twin_distance(name, surface, mesh):
         ring = np.hypot(samples[:, 0], samples[:, 1]) - 1.0
         return np.abs(np.hypot(ring, samples[:, 2]) - 0.25)
     from core.tessellation.adaptive import _Topology, foot_point_distance
+
     target = KleinBottle(2.0) if name == "klein" else surface
     (u0, u1), (v0, v1) = surface.domain
-    return foot_point_distance(target, samples, u0 + (u1 - u0) * uv[:, 0],
-                               v0 + (v1 - v0) * uv[:, 1], _Topology(target, 0))
+    return foot_point_distance(
+        target, samples, u0 + (u1 - u0) * uv[:, 0], v0 + (v1 - v0) * uv[:, 1], _Topology(target, 0)
+    )
 
 
-@pytest.mark.parametrize("name, tolerance", [("enneper", 1e-3), ("dini", 1e-3),
-                                             ("klein", 1e-3), ("sphere", 1e-3),
-                                             ("torus", 1e-2)])
+@pytest.mark.parametrize(
+    "name, tolerance",
+    [("enneper", 1e-3), ("dini", 1e-3), ("klein", 1e-3), ("sphere", 1e-3), ("torus", 1e-2)],
+)
 def test_tessellation_within_tolerance(name, tolerance):
     surface = NAMED[name]()
     with warnings.catch_warnings():
@@ -285,10 +334,11 @@ def test_tessellation_within_tolerance(name, tolerance):
     np.testing.assert_allclose(mesh.vertices[mesh.corner_verts], points, atol=1e-12)
     distance = _twin_distance(name, surface, mesh)
     assert np.isfinite(distance).all() and distance.max() <= tolerance
-    assert distance.max() > 0.05 * tolerance             # the samples are off the vertices
+    assert distance.max() > 0.05 * tolerance  # the samples are off the vertices
 
 
 # -- 4. holes and jumps ----------------------------------------------------------------------
+
 
 def _down_rays(rng, count, half):
     xy = rng.uniform(-half, half, size=(count, 2))
@@ -298,8 +348,11 @@ def _down_rays(rng, count, half):
 
 def test_hole_is_no_surface_and_raises_nothing(rng):
     # z = sqrt(1 − u² − v²) over a square wider than the disc: NaN outside it.
-    dome = ParametricFormula(("u", "v", "sqrt(1 - u^2 - v^2)"), domain=((-1.2, 1.2), (-1.2, 1.2)),
-                             seed_resolution=(24, 24))
+    dome = ParametricFormula(
+        ("u", "v", "sqrt(1 - u^2 - v^2)"),
+        domain=((-1.2, 1.2), (-1.2, 1.2)),
+        seed_resolution=(24, 24),
+    )
     xy, origins, directions = _down_rays(rng, 1500, 1.2)
     radius = np.hypot(xy[:, 0], xy[:, 1])
     with warnings.catch_warnings():
@@ -313,7 +366,7 @@ def test_hole_is_no_surface_and_raises_nothing(rng):
     z = np.sqrt(1.0 - radius[inside] ** 2)
     assert np.abs(hits.t[inside] - (3.0 - z)).max() <= 1e-12
     np.testing.assert_allclose(normals[0], [0.0, 0.0, 1.0])
-    assert np.isnan(normals[1]).all()              # no surface there: no normal either
+    assert np.isnan(normals[1]).all()  # no surface there: no normal either
     assert dome.bounds()[1][2] >= 1.0 and dome.bounds()[0][2] <= 0.0
 
 
@@ -341,10 +394,11 @@ def test_rim_of_a_hole_is_found_from_every_side(rng):
     # (``_cell_enclosure``) and split until their defined part is reached.
     dome = ParametricFormula(("u", "v", "sqrt(1 - u^2 - v^2)"), domain=((-1.2, 1.2), (-1.2, 1.2)))
     count = 2000
-    radius = np.sqrt(rng.uniform(0.9 ** 2, 1.0, count))
+    radius = np.sqrt(rng.uniform(0.9**2, 1.0, count))
     angle = rng.uniform(0.0, 2.0 * PI, count)
-    targets = np.column_stack([radius * np.cos(angle), radius * np.sin(angle),
-                               np.sqrt(1.0 - radius * radius)])
+    targets = np.column_stack(
+        [radius * np.cos(angle), radius * np.sin(angle), np.sqrt(1.0 - radius * radius)]
+    )
     directions = rng.normal(size=(count, 3))
     directions /= np.linalg.norm(directions, axis=1)[:, None]
     origins = targets - 3.0 * directions
@@ -365,8 +419,9 @@ def test_rim_of_a_hole_is_found_from_every_side(rng):
 def test_tessellating_a_hole_is_refused_not_a_nan_mesh():
     # Regression: the adaptive tessellator returned vertices at NaN and max_deviation NaN.
     dome = ParametricFormula(("u", "v", "sqrt(1 - u^2 - v^2)"), domain=((-1.2, 1.2), (-1.2, 1.2)))
-    with pytest.raises(ValueError, match="ParametricFormula is undefined .NaN. at .* mesh "
-                                         "vertices"):
+    with pytest.raises(
+        ValueError, match="ParametricFormula is undefined .NaN. at .* mesh vertices"
+    ):
         tessellate(dome, 1e-2)
     # Restricted to where it is defined (a square inside the disc), it tessellates.
     inner = ParametricFormula(("u", "v", "sqrt(1 - u^2 - v^2)"), domain=((-0.6, 0.6), (-0.6, 0.6)))
@@ -375,8 +430,11 @@ def test_tessellating_a_hole_is_refused_not_a_nan_mesh():
 
 
 def test_cells_at_a_hole_contain_their_defined_piece():
-    dome = ParametricFormula(("u", "v", "sqrt(1 - u^2 - v^2)"), domain=((-1.2, 1.2), (-1.2, 1.2)),
-                             seed_resolution=(16, 16))
+    dome = ParametricFormula(
+        ("u", "v", "sqrt(1 - u^2 - v^2)"),
+        domain=((-1.2, 1.2), (-1.2, 1.2)),
+        seed_resolution=(16, 16),
+    )
     cells = dome._cell_grid().cells
     s = np.linspace(0.0, 1.0, 33)
     u = cells.u0[:, None, None] + (cells.u1 - cells.u0)[:, None, None] * s[None, :, None]
@@ -399,8 +457,9 @@ def test_cells_at_a_hole_contain_their_defined_piece():
 
 
 def test_jump_gives_the_steps(rng):
-    stairs = ParametricFormula(("u", "v", "floor(4*u)/4"), domain=((-1.0, 1.0), (-1.0, 1.0)),
-                               seed_resolution=(16, 16))
+    stairs = ParametricFormula(
+        ("u", "v", "floor(4*u)/4"), domain=((-1.0, 1.0), (-1.0, 1.0)), seed_resolution=(16, 16)
+    )
     xy, origins, directions = _down_rays(rng, 300, 1.1)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -420,29 +479,36 @@ def test_unbounded_formula_gets_sampled_bounds():
 
 # -- 5. bad input ----------------------------------------------------------------------------
 
-@pytest.mark.parametrize("formulas, match", [
-    (("u", "v"), "formulas must be three"),
-    (("u", "v", "0", "1"), "formulas must be three"),
-    ("u, v, 0", "formulas must be three"),
-    (None, "formulas must be three"),
-    (("u", 2.0, "0"), r"formulas\[1\] \(fy\) must be a formula text"),
-])
+
+@pytest.mark.parametrize(
+    "formulas, match",
+    [
+        (("u", "v"), "formulas must be three"),
+        (("u", "v", "0", "1"), "formulas must be three"),
+        ("u, v, 0", "formulas must be three"),
+        (None, "formulas must be three"),
+        (("u", 2.0, "0"), r"formulas\[1\] \(fy\) must be a formula text"),
+    ],
+)
 def test_formulas_must_be_three_texts(formulas, match):
     with pytest.raises(ValueError, match=match):
         ParametricFormula(formulas)
 
 
-@pytest.mark.parametrize("domain, match", [
-    (((0.0, 1.0),), "domain must be"),
-    ("0, 1", "domain must be"),
-    (5.0, "domain must be"),
-    (((1.0, 0.0), (0.0, 1.0)), "domain of u must have u_min < u_max"),
-    (((0.0, 1.0), (2.0, 2.0)), "domain of v must have v_min < v_max"),
-    (((0.0, np.inf), (0.0, 1.0)), "domain of u must hold finite numbers"),
-    (((0.0, 1.0), (np.nan, 1.0)), "domain of v must hold finite numbers"),
-    (((False, 1.0), (0.0, 1.0)), "domain of u must hold finite numbers"),
-    (((0.0, 1.0, 2.0), (0.0, 1.0)), "domain must be"),
-])
+@pytest.mark.parametrize(
+    "domain, match",
+    [
+        (((0.0, 1.0),), "domain must be"),
+        ("0, 1", "domain must be"),
+        (5.0, "domain must be"),
+        (((1.0, 0.0), (0.0, 1.0)), "domain of u must have u_min < u_max"),
+        (((0.0, 1.0), (2.0, 2.0)), "domain of v must have v_min < v_max"),
+        (((0.0, np.inf), (0.0, 1.0)), "domain of u must hold finite numbers"),
+        (((0.0, 1.0), (np.nan, 1.0)), "domain of v must hold finite numbers"),
+        (((False, 1.0), (0.0, 1.0)), "domain of u must hold finite numbers"),
+        (((0.0, 1.0, 2.0), (0.0, 1.0)), "domain must be"),
+    ],
+)
 def test_bad_domain(domain, match):
     with pytest.raises(ValueError, match=match):
         ParametricFormula(("u", "v", "0"), domain=domain)
@@ -452,25 +518,31 @@ def test_formula_errors_name_the_coordinate_and_keep_the_position():
     with pytest.raises(FormulaError, match=r"formulas\[0\] \(fx\): unknown name 'x'") as caught:
         ParametricFormula(("x + u", "v", "0"))
     assert caught.value.position == 0 and caught.value.text == "x + u"
-    with pytest.raises(FormulaError, match=r"formulas\[2\] \(fz\): unknown function 'sinn' "
-                                           r"at column 5") as caught:
+    with pytest.raises(
+        FormulaError,
+        match=r"formulas\[2\] \(fz\): unknown function 'sinn' "
+        r"at column 5",
+    ) as caught:
         ParametricFormula(("u", "v", "u + sinn(v)"))
     assert caught.value.position == 4 and isinstance(caught.value, ValueError)
     with pytest.raises(FormulaError, match=r"formulas\[1\] \(fy\)"):
         ParametricFormula(("u", "__import__('os')", "0"))
 
 
-@pytest.mark.parametrize("options, match", [
-    ({"parameters": {"r": float("nan")}}, r"parameters\['r'\]"),
-    ({"parameters": {"u": 1.0}}, r"parameters\['u'\]"),
-    ({"periodic_u": 1}, "periodic_u must be True or False"),
-    ({"periodic_v": "yes"}, "periodic_v must be True or False"),
-    ({"periodic_u": True}, "periodic_u is True but"),
-    ({"periodic_v": True}, "periodic_v is True but"),
-    ({"residual_tolerance": -1.0}, "residual_tolerance"),
-    ({"max_iterations": 0}, "max_iterations"),
-    ({"seed_resolution": (0, 4)}, "seed_resolution"),
-])
+@pytest.mark.parametrize(
+    "options, match",
+    [
+        ({"parameters": {"r": float("nan")}}, r"parameters\['r'\]"),
+        ({"parameters": {"u": 1.0}}, r"parameters\['u'\]"),
+        ({"periodic_u": 1}, "periodic_u must be True or False"),
+        ({"periodic_v": "yes"}, "periodic_v must be True or False"),
+        ({"periodic_u": True}, "periodic_u is True but"),
+        ({"periodic_v": True}, "periodic_v is True but"),
+        ({"residual_tolerance": -1.0}, "residual_tolerance"),
+        ({"max_iterations": 0}, "max_iterations"),
+        ({"seed_resolution": (0, 4)}, "seed_resolution"),
+    ],
+)
 def test_bad_options(options, match):
     with pytest.raises(ValueError, match=match):
         ParametricFormula(("u", "v", "r*u*v" if "parameters" in options else "u*v"), **options)

@@ -6,8 +6,21 @@ import pytest
 from core import Rays
 from core.formula.presets import IMPLICIT, PARAMETRIC, PRESETS, preset
 
-REQUIRED = {"HEART", "BARTH_SEXTIC", "GYROID", "TANGLECUBE", "CHMUTOV", "GENUS2", "ENNEPER",
-            "DINI", "BOY", "BREATHER", "SEASHELL", "KLEIN_FIGURE8", "TORUS_KNOT"}
+REQUIRED = {
+    "HEART",
+    "BARTH_SEXTIC",
+    "GYROID",
+    "TANGLECUBE",
+    "CHMUTOV",
+    "GENUS2",
+    "ENNEPER",
+    "DINI",
+    "BOY",
+    "BREATHER",
+    "SEASHELL",
+    "KLEIN_FIGURE8",
+    "TORUS_KNOT",
+}
 
 
 def _rays_at(surface, count=12, seed=3):

@@ -23,8 +23,11 @@ def payloads(sentinel):
     touch = f"touch {sentinel}"
     return [
         ("extra-objects escape", "().__class__.__base__.__subclasses__()"),
-        ("escape to importer", "().__class__.__bases__[0].__subclasses__()[140].__init__"
-                               ".__globals__['sys'].modules['os'].system('" + touch + "')"),
+        (
+            "escape to importer",
+            "().__class__.__bases__[0].__subclasses__()[140].__init__"
+            ".__globals__['sys'].modules['os'].system('" + touch + "')",
+        ),
         ("__import__ system", f"__import__('os').system('{touch}')"),
         ("__import__ bare", "__import__"),
         ("dunder name", "__builtins__"),
@@ -36,7 +39,7 @@ def payloads(sentinel):
         ("lambda keyword", "lambda x: x"),
         ("list comprehension", "[c for c in ().__class__.__base__.__subclasses__()]"),
         ("generator", "sum(i for i in (1, 2))"),
-        ("f-string", "f'{__import__(\"os\").system(\"" + touch + "\")}'"),
+        ("f-string", 'f\'{__import__("os").system("' + touch + "\")}'"),
         ("walrus", "(y := 2) + y"),
         ("starred", "max(*x)"),
         ("double starred", "max(**x)"),
@@ -57,7 +60,7 @@ def payloads(sentinel):
         ("fullwidth import", "__ｉｍｐｏｒｔ__('os')"),
         ("fullwidth x", "ｘ + 1"),
         ("mathematical italic", "𝑥 + 1"),
-        ("cyrillic look-alike", "ехр(x)"),   # Cyrillic е, х, р
+        ("cyrillic look-alike", "ехр(x)"),  # Cyrillic е, х, р
         ("zero-width joiner", "s\u200bin(x)"),
         ("right-to-left override", "x\u202e + 1"),
         ("import statement", "import os"),
@@ -122,6 +125,7 @@ class Tripwires:
                     return _original(*args, **kwargs)
                 self.calls.append(_name)
                 raise AssertionError(f"{_name} called during a formula parse")
+
             setattr(builtins, name, tripwire)
         return self
 
@@ -148,8 +152,9 @@ def test_hostile_formula_refused_and_nothing_runs(index, tmp_path):
     # A clear refusal: a ValueError with a position (or the length limit) and a reason.
     assert isinstance(error, ValueError)
     assert error.reason and len(str(error)) < 400, str(error)
-    assert error.position is None or 0 <= error.position <= max(len(text),
-                                                                limits.MAX_FORMULA_LENGTH)
+    assert error.position is None or 0 <= error.position <= max(
+        len(text), limits.MAX_FORMULA_LENGTH
+    )
     # Nothing ran: no file, no new module, no code-running builtin called.
     assert not sentinel.exists()
     assert set(sys.modules) == modules_before
@@ -186,8 +191,10 @@ def test_valid_formulas_evaluate_without_code_running_builtins(tmp_path):
     # The evaluators are walked under the same tripwires: values, derivatives, intervals.
     x = np.linspace(-2.0, 2.0, 11)
     with Tripwires() as tripwires:
-        f = parse("select(x < 0, sqrt(-x), log(x + 1)) + atan2(y, z) ^ 2 + mod(x, 0.3)",
-                  variables=("x", "y", "z"))
+        f = parse(
+            "select(x < 0, sqrt(-x), log(x + 1)) + atan2(y, z) ^ 2 + mod(x, 0.3)",
+            variables=("x", "y", "z"),
+        )
         f(x, 1.0, 2.0)
         f.gradient(x, 1.0, 2.0)
         f.hessian(x, 1.0, 2.0)

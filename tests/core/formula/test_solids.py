@@ -31,12 +31,11 @@ def test_squarish_superellipsoid_hits_lie_on_it(rng):
     rows = hits.hit
     assert rows.sum() > 200
     x, y, z = np.abs(hits.point[rows]).T
-    value = (x ** 8 + y ** 8) ** 0.5 + z ** 4 - 1.0
+    value = (x**8 + y**8) ** 0.5 + z**4 - 1.0
     slope = np.linalg.norm(solid.gradient(hits.point[rows]), axis=1)
     assert np.all(np.abs(value) <= slope * hits.error[rows] + 1e-12)
     # Fuller than the sphere: the point (0.8, 0.8, 0) is inside it (0.8⁸·2)^(1/2) < 1.
-    assert solid.contains(np.array([[0.8, 0.8, 0.0], [0.99, 0.99, 0.9]])).tolist() == [True,
-                                                                                        False]
+    assert solid.contains(np.array([[0.8, 0.8, 0.0], [0.99, 0.99, 0.9]])).tolist() == [True, False]
 
 
 def test_superellipsoid_is_a_csg_operand():
@@ -44,7 +43,7 @@ def test_superellipsoid_is_a_csg_operand():
     rounded_cube = Intersection(Box((0.8, 0.8, 0.8)), Superellipsoid(1.0, 1.0))
     rays = Rays(np.array([[-5.0, 0.0, 0.0], [-5.0, 0.7, 0.7]]), np.array([[1.0, 0.0, 0.0]] * 2))
     hits = rounded_cube.intersect(rays)
-    assert hits.t[0] == pytest.approx(4.2, abs=1e-12)                      # the cube's face
+    assert hits.t[0] == pytest.approx(4.2, abs=1e-12)  # the cube's face
     assert hits.t[1] == pytest.approx(5.0 - np.sqrt(1.0 - 0.98), abs=1e-9)  # the sphere
     assert hits.part.tolist() == [0, 1]
 
@@ -52,7 +51,7 @@ def test_superellipsoid_is_a_csg_operand():
 def test_formula_surfaces_are_closed_only_when_proven():
     assert ImplicitFormula("x^2 + y^2 + z^2 - 1", bounds=((-1.1,) * 3, (1.1,) * 3)).closed
     touching = ImplicitFormula("x^2 + y^2 + z^2 - 1", bounds=((-1.0,) * 3, (1.0,) * 3))
-    assert not touching.closed                       # F = 0 at the face centres
+    assert not touching.closed  # F = 0 at the face centres
     gyroid = ImplicitFormula("sin(4*x)*cos(4*y) + sin(4*y)*cos(4*z) + sin(4*z)*cos(4*x)")
     assert not gyroid.closed
     with pytest.raises(ValueError, match="operand 1 .*not a closed solid"):
@@ -67,6 +66,7 @@ def test_bad_exponents_are_refused_by_name(e, n):
 
 def test_round_supertoroid_is_the_torus(rng):
     from core import Supertoroid, Torus
+
     rays = _rays(rng)
     ours = Supertoroid(0.7, 0.25).intersect(rays)
     exact = Torus(0.7, 0.25).intersect(rays)

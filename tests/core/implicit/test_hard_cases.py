@@ -90,25 +90,28 @@ def test_far_away_torus_keeps_its_hits_and_digits(distance, rng):
 
 def test_thin_torus_keeps_digits_of_the_tube(rng):
     torus = Torus(1.0, 1e-3)
-    targets = np.stack([np.cos(a := rng.uniform(0, 2 * np.pi, 120)),
-                        np.sin(a), np.zeros(120)], axis=1) + rng.uniform(-8e-4, 8e-4, (120, 3))
+    targets = np.stack(
+        [np.cos(a := rng.uniform(0, 2 * np.pi, 120)), np.sin(a), np.zeros(120)], axis=1
+    ) + rng.uniform(-8e-4, 8e-4, (120, 3))
     directions = rng.normal(size=(120, 3))
     origins = targets - 5.0 * directions / np.linalg.norm(directions, axis=1)[:, None]
     hits, relative = _relative_t_error(torus, origins, directions)
     assert hits.hit.sum() > 50
     tube = np.hypot(np.hypot(*hits.point[hits.hit][:, :2].T) - 1.0, hits.point[hits.hit][:, 2])
-    assert np.abs(tube - 1e-3).max() < 1e-12          # 1e-9 of the minor radius
+    assert np.abs(tube - 1e-3).max() < 1e-12  # 1e-9 of the minor radius
     assert relative.max() < 1e-12
 
 
 def test_rays_along_the_torus_axis_pass_through_the_hole():
-    hits = Torus(1.0, 0.25).intersect(Rays([[0.0, 0.0, 5.0], [0.0, 0.0, -7.0]],
-                                           [[0.0, 0.0, -1.0], [0.0, 0.0, 2.0]]))
+    hits = Torus(1.0, 0.25).intersect(
+        Rays([[0.0, 0.0, 5.0], [0.0, 0.0, -7.0]], [[0.0, 0.0, -1.0], [0.0, 0.0, 2.0]])
+    )
     assert not hits.hit.any()
 
 
 def test_ellipsoid_quadric_equals_scaled_sphere(rng):
     from core import Instance
+
     ellipsoid = Quadric.from_kind("ELLIPSOID", (3.0, 1.0, 0.5), None)
     scaled = Instance(Sphere(1.0), np.diag([3.0, 1.0, 0.5, 1.0]))
     origins, directions = rays_toward(rng, 400, -3.0, 3.0, 10.0)

@@ -17,15 +17,23 @@ from core.surface import HIT_FIELDS
 from tests.core.implicit.test_primitives import PRIMITIVES
 from tests.core.support import perpendicular, random_directions, rays_toward
 
-FIELD_SETS = [HIT_FIELDS, frozenset(), frozenset({"normal"}), frozenset({"uv"}),
-              frozenset({"error"}), frozenset({"point", "error"})]
+FIELD_SETS = [
+    HIT_FIELDS,
+    frozenset(),
+    frozenset({"normal"}),
+    frozenset({"uv"}),
+    frozenset({"error"}),
+    frozenset({"point", "error"}),
+]
 
 
 def generic(surface_class):
     """``surface_class`` through the generic steps of ``ImplicitSurface`` only (the reference)."""
-    return type(f"Generic{surface_class.__name__}", (surface_class,),
-                {"_nearest": ImplicitSurface._nearest,
-                 "_block_geometry": ImplicitSurface._block_geometry})
+    return type(
+        f"Generic{surface_class.__name__}",
+        (surface_class,),
+        {"_nearest": ImplicitSurface._nearest, "_block_geometry": ImplicitSurface._block_geometry},
+    )
 
 
 GenericSphere, GenericPlane = generic(Sphere), generic(Plane)
@@ -41,8 +49,9 @@ def _ray_sets(rng, radius, count=1500):
     inside = rng.uniform(-0.9 * radius, 0.9 * radius, (count, 3)) / np.sqrt(3.0)
     sets.append(("inside", Rays(inside, rng.normal(size=(count, 3)))))
     t_min = np.where(rng.random(count) < 0.5, 0.0, rng.uniform(0.0, 12.0 * radius, count))
-    t_max = np.where(rng.random(count) < 0.3, np.inf,
-                     t_min + rng.uniform(0.0, 12.0 * radius, count))
+    t_max = np.where(
+        rng.random(count) < 0.3, np.inf, t_min + rng.uniform(0.0, 12.0 * radius, count)
+    )
     o, d = rays_toward(rng, count, -size, size, 6.0 * radius)
     sets.append(("windows", Rays(o, d, t_min, t_max)))
     sets.append(("unbounded below", Rays(o, d, -np.inf, np.inf)))
@@ -92,10 +101,19 @@ def test_fused_plane_equals_the_generic_steps_bit_for_bit(size, rng):
         np.testing.assert_array_equal(fused.occluded(rays), generic_plane.occluded(rays))
 
 
-@pytest.mark.parametrize("arguments", [
-    ("Cylinder", (1.0, 2.0)), ("Cylinder", (0.5, 3.0, False)), ("Cylinder", (1e-3, 5e-3)),
-    ("Cone", (1.0, 0.0, 2.0)), ("Cone", (0.0, 0.8, 1.0)), ("Cone", (1.0, 0.4, 1.5)),
-    ("Cone", (1.0, 0.5, 2.0, False)), ("Cone", (2e3, 1e3, 1e3))])
+@pytest.mark.parametrize(
+    "arguments",
+    [
+        ("Cylinder", (1.0, 2.0)),
+        ("Cylinder", (0.5, 3.0, False)),
+        ("Cylinder", (1e-3, 5e-3)),
+        ("Cone", (1.0, 0.0, 2.0)),
+        ("Cone", (0.0, 0.8, 1.0)),
+        ("Cone", (1.0, 0.4, 1.5)),
+        ("Cone", (1.0, 0.5, 2.0, False)),
+        ("Cone", (2e3, 1e3, 1e3)),
+    ],
+)
 def test_fused_cylinders_and_cones_equal_the_generic_steps_bit_for_bit(arguments, rng):
     kind, values = arguments
     fused = {"Cylinder": Cylinder, "Cone": Cone}[kind](*values)
@@ -109,16 +127,33 @@ def test_fused_cylinders_and_cones_equal_the_generic_steps_bit_for_bit(arguments
     if kind == "Cone" and fused.radius2 == 0.0:
         apex = np.array([0.0, 0.0, fused.half_depth])
         angle = rng.uniform(0.0, 2.0 * np.pi, 500)
-        rim = np.stack([np.cos(angle) * fused.radius1, np.sin(angle) * fused.radius1,
-                        np.full(500, -fused.half_depth)], axis=1)
+        rim = np.stack(
+            [
+                np.cos(angle) * fused.radius1,
+                np.sin(angle) * fused.radius1,
+                np.full(500, -fused.half_depth),
+            ],
+            axis=1,
+        )
         along = apex - rim
         rays = Rays(rim - rng.uniform(0.5, 2.0, (500, 1)) * along, along)
         _assert_same_hits(fused.intersect(rays), reference.intersect(rays))
 
 
-@pytest.mark.parametrize("name", ["torus", "torus closed form", "torus sturm", "thin torus",
-                                  "spindle torus", "ellipsoid", "hyperboloid", "saddle",
-                                  "ellipsoid float32"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "torus",
+        "torus closed form",
+        "torus sturm",
+        "thin torus",
+        "spindle torus",
+        "ellipsoid",
+        "hyperboloid",
+        "saddle",
+        "ellipsoid float32",
+    ],
+)
 def test_unsorted_nearest_roots_equal_the_sorted_candidates(name, rng):
     # Torus and quadric find the nearest root without sorting; the generic step takes it from
     # the sorted ``_candidates``.
@@ -129,12 +164,15 @@ def test_unsorted_nearest_roots_equal_the_sorted_candidates(name, rng):
         "thin torus": lambda cls: cls(1.0, 1e-3),
         "spindle torus": lambda cls: cls(0.5, 0.8),
         "ellipsoid": lambda cls: cls.from_kind("ELLIPSOID", (3.0, 1.0, 0.5), None),
-        "hyperboloid": lambda cls: cls.from_kind("HYPERBOLOID_ONE_SHEET", (1.0, 0.7, 1.2),
-                                                 (2.0, 2.0, 1.5)),
-        "saddle": lambda cls: cls.from_kind("HYPERBOLIC_PARABOLOID", (1.0, 1.0, 1.0),
-                                            (1.0, 1.0, 1.0)),
-        "ellipsoid float32": lambda cls: cls.from_kind("ELLIPSOID", (3.0, 1.0, 0.5), None,
-                                                       precision="float32"),
+        "hyperboloid": lambda cls: cls.from_kind(
+            "HYPERBOLOID_ONE_SHEET", (1.0, 0.7, 1.2), (2.0, 2.0, 1.5)
+        ),
+        "saddle": lambda cls: cls.from_kind(
+            "HYPERBOLIC_PARABOLOID", (1.0, 1.0, 1.0), (1.0, 1.0, 1.0)
+        ),
+        "ellipsoid float32": lambda cls: cls.from_kind(
+            "ELLIPSOID", (3.0, 1.0, 0.5), None, precision="float32"
+        ),
     }[name]
     kind = Torus if "torus" in name else Quadric
     fused, reference = make(kind), make(generic(kind))
@@ -156,8 +194,7 @@ def test_the_ray_sets_reach_both_branches_of_the_sphere_error_cap(rng):
 
 
 @pytest.mark.parametrize("block", [1, 7, 256, 1000])
-@pytest.mark.parametrize("name", ["sphere", "cylinder", "cone", "torus", "hyperboloid 1",
-                                  "plane"])
+@pytest.mark.parametrize("name", ["sphere", "cylinder", "cone", "torus", "hyperboloid 1", "plane"])
 def test_results_do_not_depend_on_the_block_size(name, block, rng, monkeypatch):
     surface = PRIMITIVES[name]
     lo, hi = surface.bounds()
@@ -171,14 +208,14 @@ def test_results_do_not_depend_on_the_block_size(name, block, rng, monkeypatch):
     _assert_same_hits(surface.intersect(rays, fields=("normal", "error")), partial)
     np.testing.assert_array_equal(surface.nearest_t(rays), t_only)
     np.testing.assert_array_equal(surface.nearest_t(rays), whole.t)
-    assert 0 < whole.hit.sum() < len(rays)                   # hits and misses in the batch
+    assert 0 < whole.hit.sum() < len(rays)  # hits and misses in the batch
 
 
 def test_nearest_candidate_is_argmin_over_the_valid_candidates(rng):
     t = rng.uniform(-2.0, 6.0, (4000, 4))
     t[rng.random(t.shape) < 0.3] = np.nan
     t[rng.random(t.shape) < 0.05] = np.inf
-    t[:, 3] = np.where(rng.random(4000) < 0.2, t[:, 1], t[:, 3])     # ties: the first column
+    t[:, 3] = np.where(rng.random(4000) < 0.2, t[:, 1], t[:, 3])  # ties: the first column
     part = np.array([0, 1, 2, 3])
     t_min = np.where(rng.random(4000) < 0.5, 0.0, rng.uniform(-1.0, 2.0, 4000))
     t_max = np.where(rng.random(4000) < 0.3, np.inf, t_min + rng.uniform(0.0, 4.0, 4000))
@@ -196,8 +233,7 @@ def test_nearest_candidate_is_argmin_over_the_valid_candidates(rng):
 def test_azimuth_equals_mod_of_arctan2(rng):
     x, y = rng.normal(size=(2, 20000))
     x[:6] = [1.0, -1.0, -1.0, 0.0, -0.0, -1.0]
-    y[:6] = [0.0, 0.0, -0.0, -0.0, -0.0, -1e-300]           # ±0 and the wrap at u = 1
+    y[:6] = [0.0, 0.0, -0.0, -0.0, -0.0, -1e-300]  # ±0 and the wrap at u = 1
     u = azimuth(x, y)
-    np.testing.assert_array_equal(u, np.mod(np.arctan2(y, x) / (2.0 * np.pi), 1.0),
-                                  strict=True)
+    np.testing.assert_array_equal(u, np.mod(np.arctan2(y, x) / (2.0 * np.pi), 1.0), strict=True)
     assert not np.signbit(u).any()

@@ -28,8 +28,9 @@ def test_nearest_t_equals_intersect_t(name, rng):
 
 
 def test_instance_nearest_t_maps_the_rays_once_and_equals_intersect_t(rng):
-    matrix = np.array([[2.0, 0.3, 0.0, 1.0], [0.0, 0.7, -0.4, -2.0], [0.1, 0.0, 1.5, 0.5],
-                       [0.0, 0.0, 0.0, 1.0]])
+    matrix = np.array(
+        [[2.0, 0.3, 0.0, 1.0], [0.0, 0.7, -0.4, -2.0], [0.1, 0.0, 1.5, 0.5], [0.0, 0.0, 0.0, 1.0]]
+    )
     instance = Instance(Torus(1.0, 0.3), matrix, "torus")
     lo, hi = instance.bounds()
     rays = _ranged(rays_toward(rng, 400, lo, hi, 8.0), rng)

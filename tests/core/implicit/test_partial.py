@@ -16,12 +16,17 @@ def _exact_partial(partial, origins, directions):
     with mp.workdps(DIGITS):
         for i in range(origins.shape[0]):
             best = None
-            for t, _, p in _candidates(partial.surface, _mpf_vector(origins[i]),
-                                       _mpf_vector(directions[i])):
+            for t, _, p in _candidates(
+                partial.surface, _mpf_vector(origins[i]), _mpf_vector(directions[i])
+            ):
                 phi = mp.atan2(p[1], p[0])
                 phi = phi + 2 * mp.pi if phi < 0 else phi
-                if (t >= 0 and partial.z_min <= p[2] <= partial.z_max
-                        and phi <= partial.phi_max and (best is None or t < best)):
+                if (
+                    t >= 0
+                    and partial.z_min <= p[2] <= partial.z_max
+                    and phi <= partial.phi_max
+                    and (best is None or t < best)
+                ):
                     best = t
             if best is not None:
                 out[i] = float(best)
@@ -35,12 +40,16 @@ def _rays(rng, count=250, reach=1.2):
     return Rays(target - 5.0 * direction, direction)
 
 
-@pytest.mark.parametrize("partial", [
-    Partial(Sphere(1.0), 1.5 * np.pi, (-0.6, 0.8)),
-    Partial(Cylinder(0.8, 2.0), 0.75 * np.pi),
-    Partial(Cone(1.0, 0.2, 1.5), np.pi, (-0.5, 0.7)),
-    Partial(Torus(1.0, 0.3), 1.2 * np.pi),
-], ids=["sphere", "cylinder", "cone", "torus"])
+@pytest.mark.parametrize(
+    "partial",
+    [
+        Partial(Sphere(1.0), 1.5 * np.pi, (-0.6, 0.8)),
+        Partial(Cylinder(0.8, 2.0), 0.75 * np.pi),
+        Partial(Cone(1.0, 0.2, 1.5), np.pi, (-0.5, 0.7)),
+        Partial(Torus(1.0, 0.3), 1.2 * np.pi),
+    ],
+    ids=["sphere", "cylinder", "cone", "torus"],
+)
 def test_partial_hits_match_mpmath(partial, rng):
     rays = _rays(rng)
     hits = partial.intersect(rays)
@@ -77,9 +86,18 @@ def test_partial_bounds_and_bad_options():
 
 def test_annulus_rims_belong_to_it_and_uv_runs_outer_to_inner():
     disc = Disc(1.0, 0.5)
-    rays = Rays(np.array([[0.0, 0.0, 3.0], [0.5, 0.0, 3.0], [1.0, 0.0, 3.0], [0.75, 0.0, -3.0],
-                          [1.0 + 1e-12, 0.0, 3.0]]),
-                np.array([[0.0, 0.0, -1.0]] * 3 + [[0.0, 0.0, 1.0], [0.0, 0.0, -1.0]]))
+    rays = Rays(
+        np.array(
+            [
+                [0.0, 0.0, 3.0],
+                [0.5, 0.0, 3.0],
+                [1.0, 0.0, 3.0],
+                [0.75, 0.0, -3.0],
+                [1.0 + 1e-12, 0.0, 3.0],
+            ]
+        ),
+        np.array([[0.0, 0.0, -1.0]] * 3 + [[0.0, 0.0, 1.0], [0.0, 0.0, -1.0]]),
+    )
     hits = disc.intersect(rays)
     assert hits.hit.tolist() == [False, True, True, True, False]
     assert hits.uv[1].tolist() == pytest.approx([0.0, 1.0])

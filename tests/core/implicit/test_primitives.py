@@ -76,8 +76,13 @@ def test_gradient_matches_finite_differences(name, rng):
     surface = PRIMITIVES[name]
     points = rng.uniform(-1.0, 1.0, size=(50, 3)) + 0.05
     step = 1e-6
-    numeric = np.stack([(surface.value(points + step * e) - surface.value(points - step * e))
-                        / (2 * step) for e in np.eye(3)], axis=1)
+    numeric = np.stack(
+        [
+            (surface.value(points + step * e) - surface.value(points - step * e)) / (2 * step)
+            for e in np.eye(3)
+        ],
+        axis=1,
+    )
     assert np.allclose(surface.gradient(points), numeric, rtol=1e-6, atol=1e-6)
 
 
@@ -122,7 +127,7 @@ def test_misses_hold_inf_nan_and_minus_one(name):
 
 def test_t_range_is_half_open_and_t_min_exact():
     sphere = Sphere(1.0)
-    ray = ([0.0, 0.0, -3.0], [0.0, 0.0, 1.0])                # hits at exactly t = 2 and t = 4
+    ray = ([0.0, 0.0, -3.0], [0.0, 0.0, 1.0])  # hits at exactly t = 2 and t = 4
     assert sphere.intersect(Rays(*ray, t_min=2.0)).t[0] == 2.0
     assert sphere.intersect(Rays(*ray, t_min=np.nextafter(2.0, 3.0))).t[0] == 4.0
     assert not sphere.intersect(Rays(*ray, t_max=2.0)).hit[0]
@@ -135,20 +140,23 @@ def test_intersect_is_vectorised_over_a_million_rays(rng):
     assert hits.hit.all()
 
 
-@pytest.mark.parametrize("bad, message", [
-    (lambda: Sphere(-1.0), "radius"),
-    (lambda: Sphere(float("nan")), "radius"),
-    (lambda: Plane(0.0), "size"),
-    (lambda: Cylinder(1.0, 0.0), "depth"),
-    (lambda: Cone(-1.0, 0.0, 1.0), "radius1"),
-    (lambda: Cone(0.0, 0.0, 1.0), "both be zero"),
-    (lambda: Torus(1.0, float("inf")), "minor_radius"),
-    (lambda: Quadric.from_kind("CUBE"), "kind"),
-    (lambda: Quadric.from_kind("ELLIPSOID", (1.0, 0.0, 1.0), None), "b"),
-    (lambda: Quadric(np.zeros((3, 3))), "no surface"),
-    (lambda: Quadric(np.eye(2)), "A must have shape"),
-    (lambda: Quadric(np.eye(3), clip_box=(1.0, -1.0, 1.0)), r"clip_box\[1\]"),
-])
+@pytest.mark.parametrize(
+    "bad, message",
+    [
+        (lambda: Sphere(-1.0), "radius"),
+        (lambda: Sphere(float("nan")), "radius"),
+        (lambda: Plane(0.0), "size"),
+        (lambda: Cylinder(1.0, 0.0), "depth"),
+        (lambda: Cone(-1.0, 0.0, 1.0), "radius1"),
+        (lambda: Cone(0.0, 0.0, 1.0), "both be zero"),
+        (lambda: Torus(1.0, float("inf")), "minor_radius"),
+        (lambda: Quadric.from_kind("CUBE"), "kind"),
+        (lambda: Quadric.from_kind("ELLIPSOID", (1.0, 0.0, 1.0), None), "b"),
+        (lambda: Quadric(np.zeros((3, 3))), "no surface"),
+        (lambda: Quadric(np.eye(2)), "A must have shape"),
+        (lambda: Quadric(np.eye(3), clip_box=(1.0, -1.0, 1.0)), r"clip_box\[1\]"),
+    ],
+)
 def test_bad_parameters_raise_naming_them(bad, message):
     with pytest.raises(ValueError, match=message):
         bad()

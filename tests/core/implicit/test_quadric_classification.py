@@ -46,24 +46,36 @@ def test_classification_recovers_kind_and_surface(kind, sign, rng):
     hits = placed.intersect(Rays(origins, -origins + rng.normal(size=(200, 3))))
     assert hits.hit.sum() > 10
     p = hits.point[hits.hit]
-    assert np.all(np.abs(general.value(p)) / np.linalg.norm(general.gradient(p), axis=1)
-                  <= hits.error[hits.hit])
+    assert np.all(
+        np.abs(general.value(p)) / np.linalg.norm(general.gradient(p), axis=1)
+        <= hits.error[hits.hit]
+    )
 
 
-@pytest.mark.parametrize("A, b, c, message", [
-    (np.diag([1.0, 1.0, -1.0]), (0, 0, 0), 0.0, "cone"),
-    (np.diag([1.0, 1.0, 0.0]), (0, 0, 0), -1.0, "degenerate"),
-    (np.diag([1.0, 1.0, 1.0]), (0, 0, 0), 1.0, "no real points"),
-    (np.zeros((3, 3)), (0, 0, 1), 0.0, "plane"),
-    (np.full((3, 3), np.nan), (0, 0, 0), 0.0, "A has NaN"),
-])
+@pytest.mark.parametrize(
+    "A, b, c, message",
+    [
+        (np.diag([1.0, 1.0, -1.0]), (0, 0, 0), 0.0, "cone"),
+        (np.diag([1.0, 1.0, 0.0]), (0, 0, 0), -1.0, "degenerate"),
+        (np.diag([1.0, 1.0, 1.0]), (0, 0, 0), 1.0, "no real points"),
+        (np.zeros((3, 3)), (0, 0, 1), 0.0, "plane"),
+        (np.full((3, 3), np.nan), (0, 0, 0), 0.0, "A has NaN"),
+    ],
+)
 def test_degenerate_and_empty_quadrics_are_named(A, b, c, message):
     with pytest.raises(ValueError, match=message):
         classify_quadric(A, b, c)
 
 
-@pytest.mark.parametrize("kind", ["HYPERBOLOID_ONE_SHEET", "HYPERBOLOID_TWO_SHEETS",
-                                  "ELLIPTIC_PARABOLOID", "HYPERBOLIC_PARABOLOID"])
+@pytest.mark.parametrize(
+    "kind",
+    [
+        "HYPERBOLOID_ONE_SHEET",
+        "HYPERBOLOID_TWO_SHEETS",
+        "ELLIPTIC_PARABOLOID",
+        "HYPERBOLIC_PARABOLOID",
+    ],
+)
 def test_frame_does_not_depend_on_the_sign_of_the_coefficients(kind, rng):
     canonical = Quadric.from_kind(kind, (0.6, 1.4, 0.9), (2.0, 2.0, 2.0))
     A, b, c = _placed_coefficients(canonical, rng, 1.0)
@@ -84,9 +96,12 @@ def test_frame_does_not_depend_on_the_sign_of_the_coefficients(kind, rng):
 
 def test_float32_rounded_paraboloid_needs_the_raised_zero_threshold(rng):
     canonical = Quadric.from_kind("ELLIPTIC_PARABOLOID", (1.0, 0.7, 1.0), (2.0, 2.0, 2.0))
-    A, b, c = (np.float32(x).astype(np.float64) if np.ndim(x) == 0 else
-               np.asarray(x, np.float32).astype(np.float64)
-               for x in _placed_coefficients(canonical, rng, 1.0))
+    A, b, c = (
+        np.float32(x).astype(np.float64)
+        if np.ndim(x) == 0
+        else np.asarray(x, np.float32).astype(np.float64)
+        for x in _placed_coefficients(canonical, rng, 1.0)
+    )
     assert classify_quadric(A, b, c, relative_zero=2e-6)[0] == "ELLIPTIC_PARABOLOID"
     placed = Quadric.from_coefficients(A, b, c, relative_zero=2e-6)
     assert placed.surface.kind == "ELLIPTIC_PARABOLOID"

@@ -15,6 +15,7 @@ def test_grouped_sums_are_the_patches_own(rng):
     grouped = patches._grouped_sums(index, u, v)
     for patch in range(patches._part_count):
         rows = np.flatnonzero(index == patch)
-        for value, own in zip(grouped, _patch_sums(patches.control_points[patch], u[rows],
-                                                   v[rows]), strict=True):
+        for value, own in zip(
+            grouped, _patch_sums(patches.control_points[patch], u[rows], v[rows]), strict=True
+        ):
             assert np.array_equal(value[rows], own)

@@ -13,11 +13,15 @@ def _rays(rng, count=300):
     return Rays(rng.uniform(-0.8, 0.8, size=(count, 3)) - 5.0 * direction, direction)
 
 
-@pytest.mark.parametrize("parametric, implicit", [
-    (ParametricCylinder(0.7, 1.6, caps=True), Cylinder(0.7, 1.6)),
-    (ParametricCone(0.8, 0.3, 1.5, caps=True), Cone(0.8, 0.3, 1.5)),
-    (ParametricCone(0.0, 0.6, 1.2, caps=True), Cone(0.0, 0.6, 1.2)),
-], ids=["cylinder", "frustum", "cone apex down"])
+@pytest.mark.parametrize(
+    "parametric, implicit",
+    [
+        (ParametricCylinder(0.7, 1.6, caps=True), Cylinder(0.7, 1.6)),
+        (ParametricCone(0.8, 0.3, 1.5, caps=True), Cone(0.8, 0.3, 1.5)),
+        (ParametricCone(0.0, 0.6, 1.2, caps=True), Cone(0.0, 0.6, 1.2)),
+    ],
+    ids=["cylinder", "frustum", "cone apex down"],
+)
 def test_capped_sides_hit_like_the_implicit_solids(parametric, implicit, rng):
     rays = _rays(rng)
     ours, exact = parametric.intersect(rays), implicit.intersect(rays)

@@ -31,8 +31,9 @@ FAMILIES = {
     "thick torus": lambda: ParametricTorus(1.0, 0.6),
     "cylinder": lambda: ParametricCylinder(0.7, 2.0),
     "cone": lambda: ParametricCone(1.0, 0.2, 1.5),
-    "revolution": lambda: Revolution([(0.0, -1.0), (0.8, -0.7), (1.0, 0.0), (0.5, 0.6),
-                                      (0.0, 1.0)]),
+    "revolution": lambda: Revolution(
+        [(0.0, -1.0), (0.8, -0.7), (1.0, 0.0), (0.5, 0.6), (0.0, 1.0)]
+    ),
     "mobius": lambda: Mobius(1.0, 0.4),
     "klein": lambda: KleinBottle(2.0),
     "teapot": lambda: BezierPatches.teapot(),
@@ -73,26 +74,37 @@ def test_cell_bounds_contain_their_piece(name):
     for _ in range(2):
         u0, u1, v0, v1 = c.u0[rows], c.u1[rows], c.v0[rows], c.v1[rows]
         um, vm = 0.5 * (u0 + u1), 0.5 * (v0 + v1)
-        c = Cells(surface, np.tile(c.part[rows], 4), np.concatenate([u0, um, u0, um]),
-                  np.concatenate([um, u1, um, u1]), np.concatenate([v0, v0, vm, vm]),
-                  np.concatenate([vm, vm, v1, v1]), np.tile(c.level[rows] + 1, 4), grid.size)
+        c = Cells(
+            surface,
+            np.tile(c.part[rows], 4),
+            np.concatenate([u0, um, u0, um]),
+            np.concatenate([um, u1, um, u1]),
+            np.concatenate([v0, v0, vm, vm]),
+            np.concatenate([vm, vm, v1, v1]),
+            np.tile(c.level[rows] + 1, 4),
+            grid.size,
+        )
         _check_cells(surface, c)
         rows = np.arange(len(c))
     # Every cell with a box is in the BVH that finds the rays' cells, under its own box.
     c = grid.cells
     empty = np.any(c.lo > c.hi, axis=1)
-    assert np.array_equal(np.sort(np.concatenate([grid._bvh_cells, grid._every_ray_cells])),
-                          np.flatnonzero(~empty))
+    assert np.array_equal(
+        np.sort(np.concatenate([grid._bvh_cells, grid._every_ray_cells])), np.flatnonzero(~empty)
+    )
     leaf = grid.bvh.node_left < 0
     for node in np.flatnonzero(leaf):
-        members = grid._bvh_cells[grid.bvh.order[grid.bvh.node_start[node]:
-                                                 grid.bvh.node_start[node]
-                                                 + grid.bvh.node_count[node]]]
+        members = grid._bvh_cells[
+            grid.bvh.order[
+                grid.bvh.node_start[node] : grid.bvh.node_start[node] + grid.bvh.node_count[node]
+            ]
+        ]
         assert (c.lo[members] >= grid.bvh.node_lo[node]).all()
         assert (c.hi[members] <= grid.bvh.node_hi[node]).all()
 
 
 # -- rays at cell interiors against a dense-seeded reference -----------------------------------
+
 
 def _rays_at_cells(surface, rng, count):
     """Rays from outside the bounds aimed at random interior points of random base cells."""
@@ -126,8 +138,11 @@ def dense_reference(surface, origins, directions, per_patch=200, residual=1e-12)
     domain and at t ≥ 0. Returns t (inf for a miss).
     """
     (u_lo, u_hi), (v_lo, v_hi) = surface.domain
-    u, v = np.meshgrid(np.linspace(u_lo, u_hi, per_patch + 1),
-                       np.linspace(v_lo, v_hi, per_patch + 1), indexing="ij")
+    u, v = np.meshgrid(
+        np.linspace(u_lo, u_hi, per_patch + 1),
+        np.linspace(v_lo, v_hi, per_patch + 1),
+        indexing="ij",
+    )
     u, v = u.ravel(), v.ravel()
     parts = surface._part_count
     part = np.repeat(np.arange(parts), u.size)
@@ -136,8 +151,10 @@ def dense_reference(surface, origins, directions, per_patch=200, residual=1e-12)
     # The hit point of a ray lies within half a grid cell's diagonal of a grid point: seeds
     # within two of the largest grid steps of the ray line cover every crossing.
     grid = points.reshape(parts, per_patch + 1, per_patch + 1, 3)
-    step = 2.0 * max(np.linalg.norm(np.diff(grid, axis=1), axis=-1).max(),
-                     np.linalg.norm(np.diff(grid, axis=2), axis=-1).max())
+    step = 2.0 * max(
+        np.linalg.norm(np.diff(grid, axis=1), axis=-1).max(),
+        np.linalg.norm(np.diff(grid, axis=2), axis=-1).max(),
+    )
     lo, hi = surface.bounds()
     size = float(np.linalg.norm(np.maximum(np.abs(lo), np.abs(hi))))
     best = np.full(len(origins), np.inf)
@@ -153,27 +170,36 @@ def dense_reference(surface, origins, directions, per_patch=200, residual=1e-12)
         for _ in range(40):
             p, p_u, p_v = surface._evaluate(uu, vv, pp)
             f = p - o - tt[:, None] * d
-            converged = np.linalg.norm(f, axis=1) <= residual * (size + np.linalg.norm(o)
-                                                               + np.abs(tt) * np.linalg.norm(d))
+            converged = np.linalg.norm(f, axis=1) <= residual * (
+                size + np.linalg.norm(o) + np.abs(tt) * np.linalg.norm(d)
+            )
             # Cramer's rule on [P_u, P_v, −d]·Δ = −F (inf where singular: that seed stops).
             minus_d = np.broadcast_to(-d, p_u.shape)
             with np.errstate(all="ignore"):
                 det = np.einsum("ij,ij->i", p_u, np.cross(p_v, minus_d))
-                delta = np.stack([np.einsum("ij,ij->i", -f, np.cross(p_v, minus_d)),
-                                  np.einsum("ij,ij->i", p_u, np.cross(-f, minus_d)),
-                                  np.einsum("ij,ij->i", p_u, np.cross(p_v, -f))], axis=1)
+                delta = np.stack(
+                    [
+                        np.einsum("ij,ij->i", -f, np.cross(p_v, minus_d)),
+                        np.einsum("ij,ij->i", p_u, np.cross(-f, minus_d)),
+                        np.einsum("ij,ij->i", p_u, np.cross(p_v, -f)),
+                    ],
+                    axis=1,
+                )
                 delta /= det[:, None]
             delta = np.where(np.isfinite(delta), delta, 0.0)
             scale = np.minimum(1.0, (u_hi - u_lo) / 16.0 / np.maximum(np.abs(delta[:, 0]), 1e-300))
-            scale = np.minimum(scale, (v_hi - v_lo) / 16.0 / np.maximum(np.abs(delta[:, 1]),
-                                                                         1e-300))
+            scale = np.minimum(
+                scale, (v_hi - v_lo) / 16.0 / np.maximum(np.abs(delta[:, 1]), 1e-300)
+            )
             uu += scale * delta[:, 0]
             vv += scale * delta[:, 1]
             tt += scale * delta[:, 2]
         uw, vw = surface.wrap(uu, vv)
         ok = converged & (tt >= 0.0)
-        for value, (a, b), periodic in ((uw, (u_lo, u_hi), surface.periodic[0]),
-                                        (vw, (v_lo, v_hi), surface.periodic[1])):
+        for value, (a, b), periodic in (
+            (uw, (u_lo, u_hi), surface.periodic[0]),
+            (vw, (v_lo, v_hi), surface.periodic[1]),
+        ):
             if not periodic:
                 ok &= (value >= a - 1e-10 * (b - a)) & (value <= b + 1e-10 * (b - a))
         if ok.any():
@@ -181,10 +207,13 @@ def dense_reference(surface, origins, directions, per_patch=200, residual=1e-12)
     return best
 
 
-@pytest.mark.parametrize("name, make, count", [
-    ("torus", lambda: ParametricTorus(1.0, 0.25, residual_tolerance=1e-12), 300),
-    ("teapot", lambda: BezierPatches.teapot(residual_tolerance=1e-12), 120),
-])
+@pytest.mark.parametrize(
+    "name, make, count",
+    [
+        ("torus", lambda: ParametricTorus(1.0, 0.25, residual_tolerance=1e-12), 300),
+        ("teapot", lambda: BezierPatches.teapot(residual_tolerance=1e-12), 120),
+    ],
+)
 def test_no_lost_hits_on_rays_at_cell_interiors(name, make, count, rng):
     surface = make()
     origins, directions = _rays_at_cells(surface, rng, count)

@@ -36,8 +36,11 @@ def dense_crossings(surface, origins, directions, resolution=(720, 360), part=No
     chord error (~1e-5 of the size at this resolution) of the exact ones.
     """
     (u_lo, u_hi), (v_lo, v_hi) = surface.domain
-    u, v = np.meshgrid(np.linspace(u_lo, u_hi, resolution[0] + 1),
-                       np.linspace(v_lo, v_hi, resolution[1] + 1), indexing="ij")
+    u, v = np.meshgrid(
+        np.linspace(u_lo, u_hi, resolution[0] + 1),
+        np.linspace(v_lo, v_hi, resolution[1] + 1),
+        indexing="ij",
+    )
     parts = [None] if part is None else list(part)
     triangles = []
     for p in parts:
@@ -104,8 +107,10 @@ def test_agrees_with_implicit_on_seeded_rays(name, make_parametric, make_implici
 
 
 def test_error_bound_covers_the_exact_hit(rng):
-    for parametric, implicit in ((ParametricSphere(1.3), Sphere(1.3)),
-                                 (ParametricTorus(1.0, 0.25), Torus(1.0, 0.25))):
+    for parametric, implicit in (
+        (ParametricSphere(1.3), Sphere(1.3)),
+        (ParametricTorus(1.0, 0.25), Torus(1.0, 0.25)),
+    ):
         lo, hi = implicit.bounds()
         origins, directions = rays_toward(rng, 60, lo, hi, 5.0)
         hits = parametric.intersect(Rays(origins, directions))
@@ -117,12 +122,18 @@ def test_error_bound_covers_the_exact_hit(rng):
 
 
 def test_scene_instances_of_parametric_and_implicit_agree(rng):
-    matrix = np.array([[1.5, 0.2, 0.0, 0.3], [0.0, 0.7, 0.4, -0.2], [0.1, 0.0, 1.1, 0.5],
-                       [0.0, 0.0, 0.0, 1.0]])
-    scene = Scene([Instance(ParametricTorus(1.0, 0.3), matrix, "p"),
-                   Instance(ParametricSphere(0.5), Affine.identity(), "s")])
-    reference = Scene([Instance(Torus(1.0, 0.3), matrix, "p"),
-                       Instance(Sphere(0.5), Affine.identity(), "s")])
+    matrix = np.array(
+        [[1.5, 0.2, 0.0, 0.3], [0.0, 0.7, 0.4, -0.2], [0.1, 0.0, 1.1, 0.5], [0.0, 0.0, 0.0, 1.0]]
+    )
+    scene = Scene(
+        [
+            Instance(ParametricTorus(1.0, 0.3), matrix, "p"),
+            Instance(ParametricSphere(0.5), Affine.identity(), "s"),
+        ]
+    )
+    reference = Scene(
+        [Instance(Torus(1.0, 0.3), matrix, "p"), Instance(Sphere(0.5), Affine.identity(), "s")]
+    )
     origins, directions = rays_toward(rng, 2000, [-2, -2, -1], [2, 2, 2], 6.0)
     rays = Rays(origins, directions)
     hits, expected = scene.intersect(rays), reference.intersect(rays)
@@ -135,6 +146,7 @@ def test_scene_instances_of_parametric_and_implicit_agree(rng):
 
 
 # -- silhouettes, grazing rays, seams, poles ----------------------------------------------------
+
 
 @pytest.mark.parametrize("gap", [1e-2, 1e-4, 1e-6, 1e-8])
 def test_sphere_silhouette_rays_inside_hit_and_outside_miss(gap, rng):
@@ -198,8 +210,9 @@ def test_rays_at_and_near_the_poles_agree_with_implicit(rng):
     targets[:, 2] = np.where(rng.random(count) < 0.5, 1.0, -1.0)
     targets[:, :2] = rng.normal(scale=1e-7, size=(count, 2)) * (rng.random((count, 1)) < 0.5)
     directions = rng.normal(size=(count, 3))
-    directions[:, 2] = (-np.sign(targets[:, 2]) * np.abs(directions[:, 2])
-                        - 0.3 * np.sign(targets[:, 2]))
+    directions[:, 2] = -np.sign(targets[:, 2]) * np.abs(directions[:, 2]) - 0.3 * np.sign(
+        targets[:, 2]
+    )
     rays = Rays(targets - 3.0 * directions, directions)
     hits, expected = sphere.intersect(rays), implicit.intersect(rays)
     assert hits.hit.all() and expected.hit.all()
@@ -210,8 +223,10 @@ def test_rays_at_and_near_the_poles_agree_with_implicit(rng):
 def test_cone_apex_and_rim_are_part_of_the_surface():
     cone = ParametricCone(1.0, 0.0, 2.0)
     # Straight down the axis: the apex at z = 1. Horizontally at the base rim z = −1.
-    rays = Rays([[0.0, 0.0, 3.0], [3.0, 0.0, -1.0], [0.0, 3.0, -1.0]],
-                [[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+    rays = Rays(
+        [[0.0, 0.0, 3.0], [3.0, 0.0, -1.0], [0.0, 3.0, -1.0]],
+        [[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]],
+    )
     hits = cone.intersect(rays)
     assert hits.hit.all()
     assert np.allclose(hits.t, [2.0, 2.0, 2.0], rtol=1e-9)
@@ -219,39 +234,44 @@ def test_cone_apex_and_rim_are_part_of_the_surface():
 
 # -- folded surfaces: several preimages along one ray -------------------------------------------
 
+
 def _fold_rays(surface, rng, count):
     lo, hi = surface.bounds()
     targets = rng.uniform(lo * 0.6, hi * 0.6, size=(count, 3))
     directions = rng.normal(size=(count, 3))
-    directions[:, 2] *= 0.3                                  # mostly sideways: many crossings
+    directions[:, 2] *= 0.3  # mostly sideways: many crossings
     directions /= np.linalg.norm(directions, axis=1)[:, None]
     return targets - 2.0 * np.linalg.norm(hi - lo) * directions, directions
 
 
-@pytest.mark.parametrize("make", [lambda: Mobius(1.0, 0.45), lambda: KleinBottle(2.0),
-                                  lambda: BezierPatches.teapot()],
-                         ids=["mobius", "klein", "teapot"])
+@pytest.mark.parametrize(
+    "make",
+    [lambda: Mobius(1.0, 0.45), lambda: KleinBottle(2.0), lambda: BezierPatches.teapot()],
+    ids=["mobius", "klein", "teapot"],
+)
 def test_nearest_of_several_crossings_wins(make, rng):
     surface = make()
     origins, directions = _fold_rays(surface, rng, 60)
     part = range(32) if isinstance(surface, BezierPatches) else None
-    resolution = {"BezierPatches": (48, 48), "Mobius": (720, 24)}.get(type(surface).__name__,
-                                                                    (480, 240))
+    resolution = {"BezierPatches": (48, 48), "Mobius": (720, 24)}.get(
+        type(surface).__name__, (480, 240)
+    )
     crossings = dense_crossings(surface, origins, directions, resolution, part)
     hits = surface.intersect(Rays(origins, directions))
     size = np.linalg.norm(np.subtract(*surface.bounds()))
     several = 0
     for i, found in enumerate(crossings):
         # Distinct crossings (shared mesh edges report one crossing twice).
-        distinct = (found[np.concatenate([[True], np.diff(found) > 1e-6 * size])]
-                    if found.size else found)
+        distinct = (
+            found[np.concatenate([[True], np.diff(found) > 1e-6 * size])] if found.size else found
+        )
         several += distinct.size >= 2
         if distinct.size == 0:
             assert not hits.hit[i]
             continue
         assert hits.hit[i], (i, distinct)
         assert abs(hits.t[i] - distinct[0]) < 2e-3 * size, (i, hits.t[i], distinct)
-    assert several >= 10                         # the test really exercises folds
+    assert several >= 10  # the test really exercises folds
     # The reported roots are genuine: P(u, v) is the hit point.
     rows = hits.hit
     extra = {"part": hits.part[rows]} if part is not None else {}
@@ -269,11 +289,13 @@ def test_teapot_parts_are_patch_indices(rng):
     rows = hits.hit
     points = teapot.point(hits.uv[rows, 0], hits.uv[rows, 1], part=hits.part[rows])
     assert np.abs(points - hits.point[rows]).max() < 1e-11
-    assert np.allclose(teapot.normal(hits.uv[rows, 0], hits.uv[rows, 1], part=hits.part[rows]),
-                       hits.normal[rows])
+    assert np.allclose(
+        teapot.normal(hits.uv[rows, 0], hits.uv[rows, 1], part=hits.part[rows]), hits.normal[rows]
+    )
 
 
 # -- ranges, occlusion and honest failures -------------------------------------------------------
+
 
 def test_t_range_selects_the_far_root_and_occluded_matches(rng):
     sphere = ParametricSphere(1.0)
@@ -303,16 +325,20 @@ def test_failures_are_misses_and_counted():
     assert not hasattr(sphere, "last_stats")
 
 
-@pytest.mark.parametrize("make", [lambda: ParametricCylinder(1.0, 2.0),
-                                  lambda: ParametricCone(1.0, 0.3, 2.0),
-                                  lambda: Revolution([(0.0, -1.0), (1.0, -0.5), (0.7, 0.5),
-                                                      (0.0, 1.0)])],
-                         ids=["cylinder", "cone", "revolution"])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: ParametricCylinder(1.0, 2.0),
+        lambda: ParametricCone(1.0, 0.3, 2.0),
+        lambda: Revolution([(0.0, -1.0), (1.0, -0.5), (0.7, 0.5), (0.0, 1.0)]),
+    ],
+    ids=["cylinder", "cone", "revolution"],
+)
 def test_open_and_revolved_surfaces_against_brute_force(make, rng):
     surface = make()
     lo, hi = surface.bounds()
     origins, directions = rays_toward(rng, 40, lo, hi, 4.0)
-    ruled = isinstance(surface, (ParametricCylinder, ParametricCone))   # straight in v
+    ruled = isinstance(surface, (ParametricCylinder, ParametricCone))  # straight in v
     crossings = dense_crossings(surface, origins, directions, (720, 4 if ruled else 96))
     hits = surface.intersect(Rays(origins, directions))
     for i, found in enumerate(crossings):

@@ -55,7 +55,7 @@ def test_revolution_poles():
         at = np.full_like(U, v)
         assert _is_singular(vase.partials, U, at).all()
         _check_limit(vase.normal, U, at, 0.0, direction)
-    assert (vase.normal(U, np.zeros_like(U))[:, 2] < 0).all()      # bottom faces down
+    assert (vase.normal(U, np.zeros_like(U))[:, 2] < 0).all()  # bottom faces down
     assert (vase.normal(U, np.full_like(U, 4.0))[:, 2] > 0).all()  # top faces up
 
 
@@ -64,6 +64,7 @@ def test_teapot_collapsed_edges(part):
     teapot = BezierPatches.teapot()
     u = np.linspace(0.0, 1.0, 11)
     v = np.zeros_like(u)
+
     def partials(a, b):
         return teapot.partials(a, b, part=part)
 
@@ -77,6 +78,7 @@ def test_teapot_collapsed_edges(part):
 def test_singular_points_inside_intersection_give_limit_normals():
     # Rays straight down the axis hit the sphere's poles and the cone's apex exactly.
     from core import Rays
+
     rays = Rays([[0.0, 0.0, 5.0], [0.0, 0.0, -5.0]], [[0.0, 0.0, -1.0], [0.0, 0.0, 1.0]])
     hits = ParametricSphere(1.0).intersect(rays)
     assert hits.hit.all() and np.allclose(hits.t, 4.0, rtol=1e-12)

@@ -55,8 +55,9 @@ def test_partials_match_central_differences(name, rng):
     f_u = (surface.point(u + h, v, **extra) - surface.point(u - h, v, **extra)) / (2 * h)
     f_v = (surface.point(u, v + h, **extra) - surface.point(u, v - h, **extra)) / (2 * h)
     p_uv = surface.mixed_partial(u, v, **extra)
-    f_uv = ((surface.partials(u, v + h, **extra)[0] - surface.partials(u, v - h, **extra)[0])
-            / (2 * h))
+    f_uv = (surface.partials(u, v + h, **extra)[0] - surface.partials(u, v - h, **extra)[0]) / (
+        2 * h
+    )
     scale = 1.0 + np.abs(surface.point(u, v, **extra)).max()
     # Central differences are O(h²) ≈ 1e-12 plus rounding ε/h ≈ 1e-10 of the scale.
     assert np.abs(p_u - f_u).max() < 1e-8 * scale
@@ -130,6 +131,7 @@ def test_teapot_has_the_published_shape():
     for part in (20, 21, 22, 23, 28, 29, 30, 31):
         column = control[part, :, 0]
         assert np.all(column == column[0])
+
     # Outward: the body's normals point away from the axis, the bottom's down, the lid's up.
     def radial(p):
         return teapot.point(0.5, 0.5, part=p) * np.array([1.0, 1.0, 0.0])
@@ -143,27 +145,30 @@ def test_teapot_has_the_published_shape():
     assert len(teapot.patches) == 32 and teapot.parts[31] == "patch 31"
 
 
-@pytest.mark.parametrize("make, message", [
-    (lambda: ParametricSphere(-1.0), "radius"),
-    (lambda: ParametricTorus(1.0, 0.0), "minor_radius"),
-    (lambda: ParametricTorus(0.2, -0.5), "minor_radius"),
-    (lambda: ParametricTorus(float("nan"), 0.1), "major_radius"),
-    (lambda: ParametricCylinder(1.0, -2.0), "depth"),
-    (lambda: ParametricCylinder(0.0, 2.0), "radius"),
-    (lambda: ParametricCone(0.0, 0.0, 1.0), "radius1 and radius2"),
-    (lambda: ParametricCone(-1.0, 0.0, 1.0), "radius1"),
-    (lambda: Revolution([(1.0, 0.0)]), "profile"),
-    (lambda: Revolution([(1.0, 0.0), (-0.5, 1.0)]), "profile"),
-    (lambda: Revolution([(1.0, 0.0), (1.0, 0.0), (0.5, 1.0)]), "profile"),
-    (lambda: Revolution([(1.0, 0.0), (np.inf, 1.0)]), "profile"),
-    (lambda: BezierPatch(np.zeros((3, 4, 3))), "control_points"),
-    (lambda: BezierPatches(np.full((2, 4, 4, 3), np.nan)), "control_points"),
-    (lambda: Mobius(1.0, 1.5), "half_width"),
-    (lambda: KleinBottle(1.0), "radius"),
-    (lambda: ParametricSphere(1.0, residual_tolerance=0.0), "residual_tolerance"),
-    (lambda: ParametricSphere(1.0, max_iterations=0), "max_iterations"),
-    (lambda: ParametricSphere(1.0, seed_resolution=(0, 4)), "seed_resolution"),
-])
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (lambda: ParametricSphere(-1.0), "radius"),
+        (lambda: ParametricTorus(1.0, 0.0), "minor_radius"),
+        (lambda: ParametricTorus(0.2, -0.5), "minor_radius"),
+        (lambda: ParametricTorus(float("nan"), 0.1), "major_radius"),
+        (lambda: ParametricCylinder(1.0, -2.0), "depth"),
+        (lambda: ParametricCylinder(0.0, 2.0), "radius"),
+        (lambda: ParametricCone(0.0, 0.0, 1.0), "radius1 and radius2"),
+        (lambda: ParametricCone(-1.0, 0.0, 1.0), "radius1"),
+        (lambda: Revolution([(1.0, 0.0)]), "profile"),
+        (lambda: Revolution([(1.0, 0.0), (-0.5, 1.0)]), "profile"),
+        (lambda: Revolution([(1.0, 0.0), (1.0, 0.0), (0.5, 1.0)]), "profile"),
+        (lambda: Revolution([(1.0, 0.0), (np.inf, 1.0)]), "profile"),
+        (lambda: BezierPatch(np.zeros((3, 4, 3))), "control_points"),
+        (lambda: BezierPatches(np.full((2, 4, 4, 3), np.nan)), "control_points"),
+        (lambda: Mobius(1.0, 1.5), "half_width"),
+        (lambda: KleinBottle(1.0), "radius"),
+        (lambda: ParametricSphere(1.0, residual_tolerance=0.0), "residual_tolerance"),
+        (lambda: ParametricSphere(1.0, max_iterations=0), "max_iterations"),
+        (lambda: ParametricSphere(1.0, seed_resolution=(0, 4)), "seed_resolution"),
+    ],
+)
 def test_bad_arguments_are_refused_by_name(make, message):
     with pytest.raises(ValueError, match=message):
         make()

@@ -8,8 +8,9 @@ from core.tessellation import tessellate
 from tests.core.reference import exact_nearest
 
 
-@pytest.mark.parametrize("major, minor", [(1.0, 1.0), (0.6, 1.0), (0.2, 1.0)],
-                         ids=["horn", "spindle", "thin spindle"])
+@pytest.mark.parametrize(
+    "major, minor", [(1.0, 1.0), (0.6, 1.0), (0.2, 1.0)], ids=["horn", "spindle", "thin spindle"]
+)
 def test_apple_hits_match_the_exact_torus(major, minor, rng):
     surface = ParametricTorus(major, minor)
     v_max = np.arccos(-major / minor)

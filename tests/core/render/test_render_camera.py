@@ -69,8 +69,9 @@ def test_pixel_centres_row_zero_is_the_top():
 
 def test_t_is_camera_depth_and_clipping_is_in_depth():
     matrix = look_at((3.0, -4.0, 2.0))
-    camera = Camera(matrix_world=matrix, resolution_x=16, resolution_y=9, clip_start=0.5,
-                    clip_end=40.0)
+    camera = Camera(
+        matrix_world=matrix, resolution_x=16, resolution_y=9, clip_start=0.5, clip_end=40.0
+    )
     rays = camera.rays()
     t = 7.0
     points = rays.at(np.full(len(rays), t))
@@ -89,12 +90,17 @@ def test_camera_scale_is_ignored_as_in_cycles():
     assert np.allclose(a.directions, b.directions) and np.allclose(a.origins, b.origins)
 
 
-@pytest.mark.parametrize("kwargs, word", [
-    (dict(kind="PANO"), "kind"), (dict(sensor_fit="FILL"), "sensor_fit"), (dict(lens=0.0), "lens"),
-    (dict(clip_start=2.0, clip_end=1.0), "clip_start"),
-    (dict(resolution_percentage=0), "resolution_percentage"),
-    (dict(ortho_scale=float("nan")), "ortho_scale"),
-])
+@pytest.mark.parametrize(
+    "kwargs, word",
+    [
+        (dict(kind="PANO"), "kind"),
+        (dict(sensor_fit="FILL"), "sensor_fit"),
+        (dict(lens=0.0), "lens"),
+        (dict(clip_start=2.0, clip_end=1.0), "clip_start"),
+        (dict(resolution_percentage=0), "resolution_percentage"),
+        (dict(ortho_scale=float("nan")), "ortho_scale"),
+    ],
+)
 def test_bad_parameters_are_named(kwargs, word):
     with pytest.raises(ValueError, match=word):
         Camera(**kwargs)
@@ -103,6 +109,7 @@ def test_bad_parameters_are_named(kwargs, word):
 # -- CroppedCamera (a border's pixels) ------------------------------------------------------------
 def test_cropped_camera_rays_are_the_full_cameras_rays():
     from core.render import CroppedCamera
+
     camera = Camera(resolution_x=20, resolution_y=10, shift_x=0.1)
     cropped = CroppedCamera(camera, (3, 11), (2, 7))
     assert cropped.size == (8, 5)
@@ -117,17 +124,29 @@ def test_cropped_camera_rays_are_the_full_cameras_rays():
     assert np.array_equal(columns.directions, full.directions[[2 * 20 + 5, 2 * 20 + 8]])
     x_min, x_max, y_min, y_max = camera.view_plane()
     sub = cropped.view_plane()
-    assert np.allclose(sub, (x_min + 3 * (x_max - x_min) / 20, x_min + 11 * (x_max - x_min) / 20,
-                             y_max - 7 * (y_max - y_min) / 10, y_max - 2 * (y_max - y_min) / 10))
+    assert np.allclose(
+        sub,
+        (
+            x_min + 3 * (x_max - x_min) / 20,
+            x_min + 11 * (x_max - x_min) / 20,
+            y_max - 7 * (y_max - y_min) / 10,
+            y_max - 2 * (y_max - y_min) / 10,
+        ),
+    )
     assert np.array_equal(cropped.world_from_camera(), camera.world_from_camera())
     assert (cropped.clip_start, cropped.clip_end, cropped.is_perspective) == (
-        camera.clip_start, camera.clip_end, True)
+        camera.clip_start,
+        camera.clip_end,
+        True,
+    )
 
 
-@pytest.mark.parametrize("columns, rows", [((3, 21), (0, 1)), ((5, 5), (0, 1)),
-                                           ((0, 1), (-1, 4)), ((0, 1), (4, 11))])
+@pytest.mark.parametrize(
+    "columns, rows", [((3, 21), (0, 1)), ((5, 5), (0, 1)), ((0, 1), (-1, 4)), ((0, 1), (4, 11))]
+)
 def test_a_crop_outside_the_frame_or_empty_is_refused(columns, rows):
     from core.render import CroppedCamera
+
     with pytest.raises(ValueError, match="columns .* and rows .* must lie in the 20×10 frame"):
         CroppedCamera(Camera(resolution_x=20, resolution_y=10), columns, rows)
 
@@ -135,11 +154,13 @@ def test_a_crop_outside_the_frame_or_empty_is_refused(columns, rows):
 def test_a_cropped_plan_traces_the_region_of_the_full_render():
     from core import Instance, Scene, Sphere
     from core.render import CroppedCamera, make_plan, render
+
     camera = Camera(resolution_x=24, resolution_y=16, matrix_world=look_at((0.0, -5.0, 1.0)))
     scene = Scene([Instance(Sphere(radius=1.2), None, "sphere")])
     full = render(make_plan(scene, camera, ["depth", "index"])).passes
-    cropped = render(make_plan(scene, CroppedCamera(camera, (5, 17), (3, 12)),
-                               ["depth", "index"])).passes
+    cropped = render(
+        make_plan(scene, CroppedCamera(camera, (5, 17), (3, 12)), ["depth", "index"])
+    ).passes
     assert np.array_equal(cropped["index"], full["index"][3:12, 5:17])
     assert np.array_equal(cropped["depth"], full["depth"][3:12, 5:17])
     assert np.isfinite(cropped["depth"]).sum() > 20

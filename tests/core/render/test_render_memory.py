@@ -13,13 +13,22 @@ from tests.core.render.test_render_plan import look_at, translation
 
 
 def _plan(width, height):
-    scene = core.Scene([core.Instance(core.Plane(size=None), translation(0, 0, -1.0), "floor"),
-                        core.Instance(core.Torus(0.9, 0.3), translation(0, 0, -0.4), "torus"),
-                        core.Instance(core.Sphere(0.7), translation(-2.0, 0.6, -0.3), "sphere")])
-    camera = Camera(matrix_world=look_at((0.5, -8.0, 3.0), target=(0.0, 0.5, -0.5)),
-                    resolution_x=width, resolution_y=height)
-    lights = [Light("POINT", 600.0, location=(3.0, -3.0, 4.0)),
-              Light("POINT", 350.0, location=(-4.0, -2.5, 5.0))]
+    scene = core.Scene(
+        [
+            core.Instance(core.Plane(size=None), translation(0, 0, -1.0), "floor"),
+            core.Instance(core.Torus(0.9, 0.3), translation(0, 0, -0.4), "torus"),
+            core.Instance(core.Sphere(0.7), translation(-2.0, 0.6, -0.3), "sphere"),
+        ]
+    )
+    camera = Camera(
+        matrix_world=look_at((0.5, -8.0, 3.0), target=(0.0, 0.5, -0.5)),
+        resolution_x=width,
+        resolution_y=height,
+    )
+    lights = [
+        Light("POINT", 600.0, location=(3.0, -3.0, 4.0)),
+        Light("POINT", 350.0, location=(-4.0, -2.5, 5.0)),
+    ]
     return make_plan(scene, camera, ["shaded", "depth"], lights)
 
 

@@ -45,8 +45,9 @@ def _surface_points(surface, rng, count):
     directions = rng.normal(size=(count * 4, 3))
     directions /= np.linalg.norm(directions, axis=1)[:, None]
     from core import Rays
+
     hits = surface.intersect(Rays(np.broadcast_to(centre, directions.shape) + 0.0, directions))
-    if isinstance(surface, Torus):                         # the centre is in the hole
+    if isinstance(surface, Torus):  # the centre is in the hole
         origins = centre + 3.0 * directions
         hits = surface.intersect(Rays(origins, -directions))
     keep = np.flatnonzero(hits.hit)[:count]
@@ -73,7 +74,7 @@ def _targets(surface, deformation, limit_axis, rng):
     others = [i for i in range(3) if i != limit_axis]
     near_axis = np.hypot(*points[:, others].T) < 0.2 * size
     chosen = np.flatnonzero(near_plane)[:60].tolist() + np.flatnonzero(near_axis)[:30].tolist()
-    chosen += list(range(20))                                # and some anywhere
+    chosen += list(range(20))  # and some anywhere
     return points[chosen], normals[chosen], size
 
 
@@ -88,27 +89,30 @@ def test_known_crossings_across_limits_and_near_the_axis(name, rng):
     tangent = np.cross(normal, rng.normal(size=normal.shape))
     tangent /= np.linalg.norm(tangent, axis=1)[:, None]
     direction = -normal + rng.uniform(0.0, 1.2, (len(q), 1)) * tangent
-    direction *= rng.uniform(0.5, 2.0, (len(q), 1))          # t is a parameter, not a length
+    direction *= rng.uniform(0.5, 2.0, (len(q), 1))  # t is a parameter, not a length
     delta = 0.05 * size
     t_known = delta / np.linalg.norm(direction, axis=1)
     origins = target - t_known[:, None] * direction
     from core import Rays
+
     hits = deformed.intersect(Rays(origins, direction))
     speed = np.linalg.norm(direction, axis=1)
     assert hits.hit.all(), f"{np.count_nonzero(~hits.hit)} rays missed their known crossing"
     slack = (hits.error + 1e-9 * size) / speed
     assert np.all(hits.t <= t_known + slack), np.max(hits.t - t_known - slack)
     # On D(S): one of the hit point's preimages lies on S.
-    candidates = deformed.preimages(hits.point)              # (N, K, 3), NaN where none
+    candidates = deformed.preimages(hits.point)  # (N, K, 3), NaN where none
     flat = candidates.reshape(-1, 3)
-    parts = np.repeat(hits.part, candidates.shape[1])        # the part of S that was hit
+    parts = np.repeat(hits.part, candidates.shape[1])  # the part of S that was hit
     valid = np.isfinite(flat).all(axis=1)
     distance = np.full(flat.shape[0], np.inf)
     value, _, gradient = surface._part_residual(flat[valid], parts[valid])
     distance[valid] = np.abs(value) / np.maximum(np.linalg.norm(gradient, axis=1), 1e-300)
     on_surface = distance.reshape(candidates.shape[:2]).min(axis=1)
-    assert np.all(on_surface <= 1e-8 * size), (np.flatnonzero(on_surface > 1e-8 * size),
-                                                on_surface.max())
+    assert np.all(on_surface <= 1e-8 * size), (
+        np.flatnonzero(on_surface > 1e-8 * size),
+        on_surface.max(),
+    )
     # Where the hit is the known crossing, its normal is J⁻ᵀ n.
     # (Slanted rays may legitimately meet another sheet first: a bend curls the surface.)
     known = np.abs(hits.t - t_known) * speed <= hits.error + 1e-9 * size

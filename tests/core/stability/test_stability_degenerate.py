@@ -69,8 +69,7 @@ def test_rays_through_the_cone_apex(rng):
     assert np.allclose(np.linalg.norm(hits.normal[hits.hit], axis=1), 1.0)
 
 
-@pytest.mark.parametrize("where, expected", [("inside", True), ("outside", False),
-                                             ("wall", True)])
+@pytest.mark.parametrize("where, expected", [("inside", True), ("outside", False), ("wall", True)])
 def test_cylinder_rays_parallel_to_the_axis(where, expected, rng):
     # a = 0 exactly: the side has no root (a line on the wall meets it everywhere — the
     # surface is closed, so the cap rim (ρ = r exactly) is the nearest hit). t is exact:
@@ -78,8 +77,7 @@ def test_cylinder_rays_parallel_to_the_axis(where, expected, rng):
     count = sized(40, 200)
     cylinder = Cylinder(5.0, 2.0)
     angle = rng.uniform(0, 2 * np.pi, count)
-    rho = {"inside": rng.uniform(0, 4.9, count), "outside": rng.uniform(5.1, 9, count)}.get(
-        where)
+    rho = {"inside": rng.uniform(0, 4.9, count), "outside": rng.uniform(5.1, 9, count)}.get(where)
     if where == "wall":
         # Exactly on the wall in float64: (3, 4), (5, 0), (0, −5), (−4, 3) scaled by 1.
         on_wall = np.array([[3.0, 4.0], [5.0, 0.0], [0.0, -5.0], [-4.0, 3.0]])
@@ -103,8 +101,8 @@ def test_plane_nearly_parallel_rays(exponent, rng):
     plane = Plane(None)
     origins = rng.uniform(-10, 10, (count, 3))
     directions = random_directions(rng, count)
-    directions[:, 2] = -np.sign(origins[:, 2]) * 10.0 ** exponent * rng.uniform(0.5, 2, count)
+    directions[:, 2] = -np.sign(origins[:, 2]) * 10.0**exponent * rng.uniform(0.5, 2, count)
     hits, _ = _check(plane, origins, directions, U)
     assert hits.hit.all()
     finite = Plane(2.0)
-    _check(finite, origins * [0.1, 0.1, 1e-3] , directions, U)
+    _check(finite, origins * [0.1, 0.1, 1e-3], directions, U)

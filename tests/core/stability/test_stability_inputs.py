@@ -7,10 +7,16 @@ import pytest
 from core import Cone, Cylinder, Instance, Plane, Quadric, Rays, Sphere, Torus, offset_origins
 from tests.core.reference import exact_nearest
 
-SURFACES = [Sphere(1.0), Plane(2.0), Cylinder(1.0, 2.0), Cone(1.0, 0.0, 2.0), Torus(1.0, 0.25),
-            Quadric.from_kind("ELLIPSOID", (2.0, 1.0, 0.5), None)]
-DENORMAL = 5e-324                      # the smallest subnormal float64
-SMALL = 2.2250738585072014e-308 / 4    # a subnormal
+SURFACES = [
+    Sphere(1.0),
+    Plane(2.0),
+    Cylinder(1.0, 2.0),
+    Cone(1.0, 0.0, 2.0),
+    Torus(1.0, 0.25),
+    Quadric.from_kind("ELLIPSOID", (2.0, 1.0, 0.5), None),
+]
+DENORMAL = 5e-324  # the smallest subnormal float64
+SMALL = 2.2250738585072014e-308 / 4  # a subnormal
 
 
 @pytest.mark.parametrize("surface", SURFACES, ids=lambda s: type(s).__name__)

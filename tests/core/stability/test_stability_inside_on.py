@@ -22,7 +22,7 @@ CLOSED = {
 
 
 def _inside_points(surface, rng, count):
-    if isinstance(surface, Torus):              # sample the tube itself: a thin one is tiny
+    if isinstance(surface, Torus):  # sample the tube itself: a thin one is tiny
         R, r = surface.major_radius, surface.minor_radius
         u, v = rng.uniform(0, 2 * np.pi, (2, count))
         s = r * np.sqrt(rng.uniform(0, 1, count)) * 0.999
@@ -74,7 +74,7 @@ def test_rays_starting_exactly_on_a_surface(index, rng):
     surface, points = ON_SURFACE[index]
     points = np.asarray(points, dtype=float)
     side = points if not isinstance(surface, Cylinder) else points[np.abs(points[:, 2]) < 2.0]
-    assert np.all(surface.value(side) == 0.0)          # caps: |z| = depth/2 exactly
+    assert np.all(surface.value(side) == 0.0)  # caps: |z| = depth/2 exactly
     count = sized(40, 200)
     origins = np.repeat(points, count, axis=0)
     directions = random_directions(rng, len(origins))

@@ -45,16 +45,20 @@ def _compare(surface, twin, origins, directions, grazing_band=None):
 
 # -- category 9: parametric --------------------------------------------------------------------
 
+
 def test_parametric_sphere_poles_seam_and_silhouette(rng):
     sphere, twin = ParametricSphere(1.0), Sphere(1.0)
     count = sized(30, 150)
     # Through the poles: along the axis (the Jacobian ∂P/∂u vanishes there).
     z = rng.uniform(2, 9, count) * rng.choice([-1, 1], count)
-    poles = (np.column_stack([rng.uniform(-1e-9, 1e-9, (count, 2)), z]),
-             np.column_stack([np.zeros((count, 2)), -np.sign(z)]))
+    poles = (
+        np.column_stack([rng.uniform(-1e-9, 1e-9, (count, 2)), z]),
+        np.column_stack([np.zeros((count, 2)), -np.sign(z)]),
+    )
     # Onto the seam u = 0 (the half-plane y = 0, x > 0), from both sides.
-    targets = np.column_stack([np.cos(a := rng.uniform(-1.4, 1.4, count)), np.zeros(count),
-                               np.sin(a)])
+    targets = np.column_stack(
+        [np.cos(a := rng.uniform(-1.4, 1.4, count)), np.zeros(count), np.sin(a)]
+    )
     d = random_directions(rng, count)
     seam = (targets - 3.0 * d, d)
     for origins, directions in (poles, seam):

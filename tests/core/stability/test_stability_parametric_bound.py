@@ -22,8 +22,9 @@ def _grazing_torus_rays(rng, count, R, r, exponents=(-12, -2), sides=(-1, 1)):
     log-uniform in 10^exponents, on the given sides (+1: near misses, −1: near-tangent hits)."""
     u, v = rng.uniform(0, 2 * np.pi, (2, count))
     normal = np.stack([np.cos(v) * np.cos(u), np.cos(v) * np.sin(u), np.sin(v)], axis=1)
-    point = np.stack([(R + r * np.cos(v)) * np.cos(u), (R + r * np.cos(v)) * np.sin(u),
-                      r * np.sin(v)], axis=1)
+    point = np.stack(
+        [(R + r * np.cos(v)) * np.cos(u), (R + r * np.cos(v)) * np.sin(u), r * np.sin(v)], axis=1
+    )
     along = perpendicular(normal, rng)
     delta = 10.0 ** rng.uniform(*exponents, count) * rng.choice(sides, count)
     return point + (delta * r)[:, None] * normal - 3.0 * (R + r) * along, along
@@ -58,17 +59,25 @@ def test_parametric_torus_bound_holds_on_near_misses_within_tolerance(tolerance)
     torus behind. Before the fix 1e-9 gave true/bound up to 6e3 here, 1e-6 up to 6e2."""
     rng = np.random.default_rng(5)
     origins, directions = _grazing_torus_rays(rng, sized(60, 600), 1.0, 0.25, (-12, -8), (1,))
-    _bound_holds(ParametricTorus(1.0, 0.25, residual_tolerance=tolerance), Torus(1.0, 0.25),
-                 origins, directions)
+    _bound_holds(
+        ParametricTorus(1.0, 0.25, residual_tolerance=tolerance),
+        Torus(1.0, 0.25),
+        origins,
+        directions,
+    )
 
 
 @full_only
 @pytest.mark.parametrize("tolerance", [1e-13, 1e-9, 1e-6])
 def test_parametric_torus_bound_holds_on_grazing_rays(tolerance):
-    rng = np.random.default_rng(0)       # the accuracy report's seed: 4 failures at 1e-9 before
+    rng = np.random.default_rng(0)  # the accuracy report's seed: 4 failures at 1e-9 before
     origins, directions = _grazing_torus_rays(rng, 2000, 1.0, 0.25)
-    _bound_holds(ParametricTorus(1.0, 0.25, residual_tolerance=tolerance), Torus(1.0, 0.25),
-                 origins, directions)
+    _bound_holds(
+        ParametricTorus(1.0, 0.25, residual_tolerance=tolerance),
+        Torus(1.0, 0.25),
+        origins,
+        directions,
+    )
 
 
 @pytest.mark.parametrize("tolerance", [1e-13, 1e-9])
@@ -88,8 +97,9 @@ def test_bound_stays_tight_off_tangency(rng):
     u, v = rng.uniform(0, 2 * np.pi, (2, count))
     R, r = 1.0, 0.25
     normal = np.stack([np.cos(v) * np.cos(u), np.cos(v) * np.sin(u), np.sin(v)], axis=1)
-    point = np.stack([(R + r * np.cos(v)) * np.cos(u), (R + r * np.cos(v)) * np.sin(u),
-                      r * np.sin(v)], axis=1)
+    point = np.stack(
+        [(R + r * np.cos(v)) * np.cos(u), (R + r * np.cos(v)) * np.sin(u), r * np.sin(v)], axis=1
+    )
     side = perpendicular(normal, rng)
     directions = -normal + rng.uniform(-3, 3, (count, 1)) * side
     directions /= np.linalg.norm(directions, axis=1)[:, None]

@@ -26,16 +26,23 @@ CLEAR_SLOPE = 1e-3
 def _dense_roots(surface, origin, direction, dense):
     """All refined crossings (t, u, v, part, |n·d̂|) of one ray with the dense chord mesh."""
     (u_lo, u_hi), (v_lo, v_hi) = surface.domain
-    uu, vv = np.meshgrid(np.linspace(u_lo, u_hi, dense + 1), np.linspace(v_lo, v_hi, dense + 1),
-                         indexing="ij")
+    uu, vv = np.meshgrid(
+        np.linspace(u_lo, u_hi, dense + 1), np.linspace(v_lo, v_hi, dense + 1), indexing="ij"
+    )
     found = []
     size = float(np.linalg.norm(np.maximum(*(np.abs(b) for b in surface.bounds()))))
     for part in range(surface._part_count):
         grid, _, _ = surface._evaluate(uu, vv, np.full(uu.shape, part))
         a, b, c, d = grid[:-1, :-1], grid[1:, :-1], grid[1:, 1:], grid[:-1, 1:]
-        pa, pb, pc, pd = (np.stack([uu, vv], -1)[s] for s in
-                          ((slice(None, -1), slice(None, -1)), (slice(1, None), slice(None, -1)),
-                           (slice(1, None), slice(1, None)), (slice(None, -1), slice(1, None))))
+        pa, pb, pc, pd = (
+            np.stack([uu, vv], -1)[s]
+            for s in (
+                (slice(None, -1), slice(None, -1)),
+                (slice(1, None), slice(None, -1)),
+                (slice(1, None), slice(1, None)),
+                (slice(None, -1), slice(1, None)),
+            )
+        )
         v0 = np.concatenate([a, a]).reshape(-1, 3)
         e1 = np.concatenate([b - a, c - a]).reshape(-1, 3)
         e2 = np.concatenate([c - a, d - a]).reshape(-1, 3)
@@ -59,8 +66,11 @@ def _dense_roots(surface, origin, direction, dense):
             f = point - origin - tt[:, None] * direction
             jac = np.stack([p_u, p_v, np.broadcast_to(-direction, p_u.shape)], axis=-1)
             with np.errstate(all="ignore"):
-                step = np.linalg.solve(jac + 0.0, -f[..., None])[..., 0] \
-                    if len(u) else np.zeros((0, 3))
+                step = (
+                    np.linalg.solve(jac + 0.0, -f[..., None])[..., 0]
+                    if len(u)
+                    else np.zeros((0, 3))
+                )
             step = np.where(np.isfinite(step), step, 0.0)
             u, v, tt = u + step[:, 0], v + step[:, 1], tt + step[:, 2]
         point, p_u, p_v = surface._evaluate(u, v, pp)
@@ -96,8 +106,9 @@ def _check(surface, origins, directions, dense, min_roots=None):
                 slope = abs(hits.normal[i] @ directions[i]) / speed[i]
                 (u_lo, u_hi), (v_lo, v_hi) = surface.domain
                 u, v = hits.uv[i]
-                on_rim = (min(abs(v - v_lo), abs(v - v_hi)) <= 1e-9 * (v_hi - v_lo)
-                          or min(abs(u - u_lo), abs(u - u_hi)) <= 1e-9 * (u_hi - u_lo))
+                on_rim = min(abs(v - v_lo), abs(v - v_hi)) <= 1e-9 * (v_hi - v_lo) or min(
+                    abs(u - u_lo), abs(u - u_hi)
+                ) <= 1e-9 * (u_hi - u_lo)
                 assert slope < CLEAR_SLOPE or on_rim, (i, slope, hits.uv[i])
             continue
         t_ref, slope_ref = min(roots)
@@ -108,7 +119,7 @@ def _check(surface, origins, directions, dense, min_roots=None):
             error = abs(hits.t[i] - t_ref) * speed[i]
             assert error <= hits.error[i] + REFERENCE_SLACK * size, (i, error, hits.error[i])
     if min_roots is not None:
-        assert max(counts) >= min_roots      # the case really has several preimages per ray
+        assert max(counts) >= min_roots  # the case really has several preimages per ray
     return counts
 
 
@@ -118,6 +129,7 @@ def _towards(rng, count, targets, distance):
 
 
 # -- Bézier: collapsed edges ------------------------------------------------------------------
+
 
 def _dome_patch():
     """A bicubic patch whose v = 1 edge collapses to the apex (0, 0, 1): four equal controls."""
@@ -140,8 +152,9 @@ def test_bezier_collapsed_edge_apex_and_silhouette(rng):
     directions = np.column_stack([rng.uniform(-1e-3, 1e-3, (count, 2)), -np.ones(count)])
     _check(patch, origins, directions, sized(128, 256))
     # Slanted rays at the apex and across the open rims (silhouettes of the patch's boundary).
-    origins, directions = _towards(rng, count, np.array([0.0, 0.0, 1.0]) +
-                                   rng.uniform(-0.05, 0.05, (count, 3)), 3.0)
+    origins, directions = _towards(
+        rng, count, np.array([0.0, 0.0, 1.0]) + rng.uniform(-0.05, 0.05, (count, 3)), 3.0
+    )
     _check(patch, origins, directions, sized(128, 256))
 
 
@@ -167,26 +180,31 @@ def test_teapot_random_rays_nearest_of_many_sheets(rng):
 
 # -- Möbius strip: the twisted seam, the rim, several sheets ------------------------------------
 
+
 def test_mobius_twisted_seam_rim_and_nearest_sheet(rng):
     strip = Mobius(1.0, 0.4)
     count = sized(12, 60)
     # Onto the twisted seam u = 0 (the half-plane y = 0, x > 0), where P(2π, v) = P(0, −v).
-    targets = np.column_stack([1.0 + rng.uniform(-0.35, 0.35, count), np.zeros(count),
-                               np.zeros(count)])
+    targets = np.column_stack(
+        [1.0 + rng.uniform(-0.35, 0.35, count), np.zeros(count), np.zeros(count)]
+    )
     _check(strip, *_towards(rng, count, targets, 3.0), sized(96, 256))
     # Through the rim |v| = w (silhouette of the boundary) at random u.
     u = rng.uniform(0, 2 * np.pi, count)
     rim = strip.point(u, 0.4 * rng.choice([-1, 1], count))
     _check(strip, *_towards(rng, count, rim, 3.0), sized(96, 256))
     # Along the axis and nearly horizontal through the hole: rays meeting several sheets.
-    origins = np.column_stack([rng.uniform(-2, 2, count), np.full(count, -3.0),
-                               rng.uniform(-0.1, 0.1, count)])
-    directions = np.column_stack([rng.uniform(-0.2, 0.2, count), np.ones(count),
-                                  rng.uniform(-0.05, 0.05, count)])
+    origins = np.column_stack(
+        [rng.uniform(-2, 2, count), np.full(count, -3.0), rng.uniform(-0.1, 0.1, count)]
+    )
+    directions = np.column_stack(
+        [rng.uniform(-0.2, 0.2, count), np.ones(count), rng.uniform(-0.05, 0.05, count)]
+    )
     _check(strip, origins, directions, sized(96, 256), min_roots=2)
 
 
 # -- Klein bottle: self-intersection (folds with several preimages), twisted seam --------------
+
 
 def test_klein_bottle_self_intersection_and_twisted_seam(rng):
     bottle = KleinBottle(2.0)
@@ -195,13 +213,18 @@ def test_klein_bottle_self_intersection_and_twisted_seam(rng):
     # plane), where two sheets cross and Newton's Jacobian turns ill-conditioned between them.
     angle = rng.uniform(0, 2 * np.pi, count)
     on_fold = np.column_stack([2.0 * np.cos(angle), 2.0 * np.sin(angle), np.zeros(count)])
-    _check(bottle, *_towards(rng, count, on_fold + rng.uniform(-1e-6, 1e-6, (count, 3)), 6.0),
-           sized(96, 192))
+    _check(
+        bottle,
+        *_towards(rng, count, on_fold + rng.uniform(-1e-6, 1e-6, (count, 3)), 6.0),
+        sized(96, 192),
+    )
     # Onto the twisted seam u = 0 (y = 0, x > 0), and horizontal rays crossing many sheets.
-    seam = np.column_stack([2.0 + rng.uniform(-1, 1, count), np.zeros(count),
-                            rng.uniform(-1, 1, count)])
+    seam = np.column_stack(
+        [2.0 + rng.uniform(-1, 1, count), np.zeros(count), rng.uniform(-1, 1, count)]
+    )
     _check(bottle, *_towards(rng, count, seam, 6.0), sized(96, 192))
-    origins = np.column_stack([np.full(count, -6.0), rng.uniform(-2.5, 2.5, count),
-                               rng.uniform(-0.8, 0.8, count)])
+    origins = np.column_stack(
+        [np.full(count, -6.0), rng.uniform(-2.5, 2.5, count), rng.uniform(-0.8, 0.8, count)]
+    )
     directions = np.column_stack([np.ones(count), rng.uniform(-0.1, 0.1, (count, 2))])
     _check(bottle, origins, directions, sized(96, 192), min_roots=4)

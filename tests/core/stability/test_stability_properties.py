@@ -45,11 +45,13 @@ IMPLICIT = {
     "torus": lambda: Torus(1.0, 0.3),
     "torus sturm": lambda: Torus(1.0, 0.3, solver="sturm"),
     "ellipsoid": lambda: Quadric.from_kind("ELLIPSOID", (2.0, 1.0, 0.5), None),
-    "ellipsoid float32": lambda: Quadric.from_kind("ELLIPSOID", (2.0, 1.0, 0.5), None,
-                                                   precision="float32"),
+    "ellipsoid float32": lambda: Quadric.from_kind(
+        "ELLIPSOID", (2.0, 1.0, 0.5), None, precision="float32"
+    ),
     "sphere float32": lambda: Sphere(1.0, precision="float32"),
-    "hyperboloid": lambda: Quadric.from_kind("HYPERBOLOID_ONE_SHEET", (1.0, 0.7, 1.2),
-                                             (2.0, 2.0, 1.5)),
+    "hyperboloid": lambda: Quadric.from_kind(
+        "HYPERBOLOID_ONE_SHEET", (1.0, 0.7, 1.2), (2.0, 2.0, 1.5)
+    ),
 }
 PARAMETRIC = {
     "parametric sphere": lambda: ParametricSphere(1.0),
@@ -62,12 +64,16 @@ PARAMETRIC = {
     "klein": lambda: KleinBottle(2.0),
 }
 DEFORMED = {
-    f"{mode.lower()} sphere": (lambda mode=mode, factor=factor: DeformedSurface(
-        Sphere(1.0), [SimpleDeform(mode, "Z", factor, (-1.0, 1.0))]))
+    f"{mode.lower()} sphere": (
+        lambda mode=mode, factor=factor: DeformedSurface(
+            Sphere(1.0), [SimpleDeform(mode, "Z", factor, (-1.0, 1.0))]
+        )
+    )
     for mode, factor in (("TWIST", 1.0), ("BEND", 1.0), ("TAPER", 0.5), ("STRETCH", 0.3))
 }
 DEFORMED["twisted cylinder"] = lambda: DeformedSurface(
-    Cylinder(0.5, 2.0), [SimpleDeform("TWIST", "X", 2.0, (-0.5, 0.5))])
+    Cylinder(0.5, 2.0), [SimpleDeform("TWIST", "X", 2.0, (-0.5, 0.5))]
+)
 # float32 kernels are left out of the re-hit property on purpose: the offset covers the error
 # of the hit, but the next ray is solved in float32 again, whose own rounding (~1e-7 of the
 # size) is far larger than the float64 offset: they do re-hit (docs/accuracy.md).
@@ -94,8 +100,7 @@ def _placed(name, rng):
 def _on_surface_distance(surface, target, hits):
     """An upper estimate of each hit point's distance to the exact surface, (M,)."""
     points = hits.point
-    local_points = points if target is surface else \
-        target.local_from_world.apply_points(points)
+    local_points = points if target is surface else target.local_from_world.apply_points(points)
     stretch = 1.0 if target is surface else target.world_from_local.scale_bound()
     if hasattr(surface, "_part_residual"):
         # First-order distance |F|/|∇F| of the hit's own part (side or cap); the hits are far
@@ -119,8 +124,9 @@ def _on_surface_distance(surface, target, hits):
     # Parametric: the reported (u, v) gives a surface point; its distance bounds the gap.
     uv = hits.uv
     if surface._part_count > 1:
-        exact = np.array([surface.point(u, v, part)
-                          for (u, v), part in zip(uv, hits.part, strict=True)])
+        exact = np.array(
+            [surface.point(u, v, part) for (u, v), part in zip(uv, hits.part, strict=True)]
+        )
     else:
         exact = surface.point(uv[:, 0], uv[:, 1])
     return stretch * np.linalg.norm(local_points - exact, axis=1)
@@ -133,8 +139,9 @@ def test_no_nan_hits_on_surface_within_bound_unit_normals(name, seed):
     surface, target = _placed(name, rng)
     lo, hi = target.bounds()
     centre, half = 0.5 * (lo + hi), 0.6 * (hi - lo) + 1e-3
-    origins, directions = rays_toward(rng, _count(name), centre - half, centre + half,
-                                      3.0 * float(np.max(hi - lo)))
+    origins, directions = rays_toward(
+        rng, _count(name), centre - half, centre + half, 3.0 * float(np.max(hi - lo))
+    )
     hits = target.intersect(Rays(origins, directions))
     assert not np.isnan(hits.t).any()
     assert hits.hit.any()
@@ -145,8 +152,11 @@ def test_no_nan_hits_on_surface_within_bound_unit_normals(name, seed):
     # Within the bound (a first-order distance estimate: 1 % slack on the estimate itself).
     distance = _on_surface_distance(surface, target, found)
     assert np.all(distance <= 1.01 * found.error + 1e-300)
-    assert np.array_equal(target.occluded(Rays(origins, directions)), hits.hit) or \
-        name in DEFORMED or name in PARAMETRIC
+    assert (
+        np.array_equal(target.occluded(Rays(origins, directions)), hits.hit)
+        or name in DEFORMED
+        or name in PARAMETRIC
+    )
 
 
 @pytest.mark.parametrize("seed", range(sized(2, 6)))
@@ -156,8 +166,9 @@ def test_rays_leaving_convex_surfaces_never_rehit(name, seed):
     surface, target = _placed(name, rng)
     lo, hi = target.bounds()
     centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-    origins, directions = rays_toward(rng, _count(name), centre - half, centre + half,
-                                      3.0 * float(np.max(hi - lo)))
+    origins, directions = rays_toward(
+        rng, _count(name), centre - half, centre + half, 3.0 * float(np.max(hi - lo))
+    )
     hits = target.intersect(Rays(origins, directions))
     found = hit_rows(hits, hits.hit)
     leaving = leaving_directions(rng, found.normal, 1e-6)

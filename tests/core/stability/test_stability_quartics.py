@@ -87,12 +87,15 @@ def _coefficients(case):
         if case == 24:
             S = mp.mpf("1e30")
             return [1.0, float(-(1 + 1 / S)), float(1 / S - S * S), float(S * S + S), float(-S)]
-        roots = [mp.mpc(*r) if isinstance(r, tuple) else
-                 mp.mpc(mp.mpf(2) ** -48 if r == "2**-48" else r) for r in CASES[case]]
+        roots = [
+            mp.mpc(*r) if isinstance(r, tuple) else mp.mpc(mp.mpf(2) ** -48 if r == "2**-48" else r)
+            for r in CASES[case]
+        ]
         poly = [mp.mpc(1)]
         for root in roots:
-            poly = [a - root * b
-                    for a, b in zip(poly + [mp.mpc(0)], [mp.mpc(0)] + poly, strict=True)]
+            poly = [
+                a - root * b for a, b in zip(poly + [mp.mpc(0)], [mp.mpc(0)] + poly, strict=True)
+            ]
         return [float(mp.re(c)) for c in poly]
 
 
@@ -129,11 +132,15 @@ def _compute_reference(coefficients):
         for root, multiplicity in groups:
             derivative = c
             for _ in range(multiplicity):
-                derivative = [derivative[i] * (len(derivative) - 1 - i)
-                              for i in range(len(derivative) - 1)]
+                derivative = [
+                    derivative[i] * (len(derivative) - 1 - i) for i in range(len(derivative) - 1)
+                ]
             size = sum(abs(ci) * abs(root) ** (4 - i) for i, ci in enumerate(c))
-            height = abs(_horner(derivative, root)) / mp.factorial(multiplicity) \
+            height = (
+                abs(_horner(derivative, root))
+                / mp.factorial(multiplicity)
                 * abs(root) ** multiplicity
+            )
             kappa = size / height
             bound = 8 * (kappa * U) ** (mp.mpf(1) / multiplicity) * abs(root)
             result.append((root, float(bound)))
@@ -153,10 +160,18 @@ def _solve(solver, coefficients):
 
 
 SOLVERS = ["closed_form", "sturm"]
-PARAMS = [pytest.param(case, solver, id=f"case{case}-{solver}",
-                       marks=[pytest.mark.xfail(strict=True, reason=LOST[(case, solver)])]
-                       if (case, solver) in LOST else [])
-          for case in range(1, 25) for solver in SOLVERS]
+PARAMS = [
+    pytest.param(
+        case,
+        solver,
+        id=f"case{case}-{solver}",
+        marks=[pytest.mark.xfail(strict=True, reason=LOST[(case, solver)])]
+        if (case, solver) in LOST
+        else [],
+    )
+    for case in range(1, 25)
+    for solver in SOLVERS
+]
 
 
 @pytest.mark.parametrize("case, solver", PARAMS)
@@ -167,8 +182,10 @@ def test_published_quartic_case(case, solver):
     found = _solve("closed_form_newton" if solver == "closed_form" else solver, coefficients)
     with mp.workdps(80):
         for root, bound in reference:
-            assert any(abs(mp.mpf(float(x)) - root) <= bound for x in found), \
+            assert any(abs(mp.mpf(float(x)) - root) <= bound for x in found), (
                 f"root {mp.nstr(root, 17)} not found within {bound:.2g}: {found}"
+            )
         for x in found:
-            assert any(abs(mp.mpf(float(x)) - root) <= bound for root, bound in reference), \
+            assert any(abs(mp.mpf(float(x)) - root) <= bound for root, bound in reference), (
                 f"spurious root {x!r}"
+            )

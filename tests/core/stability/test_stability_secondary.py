@@ -48,8 +48,9 @@ def test_rays_leaving_a_convex_surface_never_rehit_it(name, scale, placed, rng):
     target = surface
     if placed:
         # Anisotropic, possibly mirrored, far from the origin: the bound is then a world bound.
-        target = Instance(surface, random_affine(rng, (0.1, 10.0), bool(rng.integers(2)),
-                                                 translation=1e3 * scale))
+        target = Instance(
+            surface, random_affine(rng, (0.1, 10.0), bool(rng.integers(2)), translation=1e3 * scale)
+        )
     hits = _primary_hits(target, rng, sized(400, 3000), scale)
     assert len(hits) > 50
     # n·d ≥ 1e-6: the computed normal is off the exact one by ~1e-16 plus error × curvature;

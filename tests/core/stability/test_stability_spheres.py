@@ -74,8 +74,10 @@ def test_grazing_sphere_rays(radius, distance, rng):
     # plus a 4× safety factor, and never better than √(u·D·r) (the double-root limit).
     half_chord = radius * np.sqrt(2.0 * np.abs(delta[both]))
     foot_rounding = 4 * U * (distance + radius)
-    allowed = 4 * (foot_rounding * radius / half_chord + np.sqrt(foot_rounding * radius)) \
+    allowed = (
+        4 * (foot_rounding * radius / half_chord + np.sqrt(foot_rounding * radius))
         + 8 * U * t_ref[both]
+    )
     speed = np.linalg.norm(directions[both], axis=1)
     assert np.all(np.abs(hits.t[both] - t_ref[both]) * speed <= allowed)
     # The contract: every point within its own error bound of the exact hit.

@@ -41,8 +41,9 @@ def test_far_torus(solver, distance):
     # the point: 64·u·D + 1e-12·(R + r) (the quartic's own floor at order-one scale, measured
     # 4e-14 with Newton, 2e-12 without: closed form alone is allowed 1e-10).
     torus = Torus(1.0, 0.25, solver=solver)
-    origins, directions = rays_toward(rng, sized(40, 160), [-1.2, -1.2, -0.3], [1.2, 1.2, 0.3],
-                                      distance)
+    origins, directions = rays_toward(
+        rng, sized(40, 160), [-1.2, -1.2, -0.3], [1.2, 1.2, 0.3], distance
+    )
     hits, t_ref, p_ref = _run(torus, origins, directions)
     assert np.array_equal(hits.hit, np.isfinite(t_ref))
     assert hits.hit.sum() > 8
@@ -54,8 +55,11 @@ def test_far_torus(solver, distance):
 
 
 @pytest.mark.parametrize("solver", TORUS_SOLVERS)
-@pytest.mark.parametrize("major, minor", [(1.0, 1e-3), (1.0, 1.0), (0.5, 0.8), (1.0, 3.0)],
-                         ids=["thin", "horn", "spindle", "fat spindle"])
+@pytest.mark.parametrize(
+    "major, minor",
+    [(1.0, 1e-3), (1.0, 1.0), (0.5, 0.8), (1.0, 3.0)],
+    ids=["thin", "horn", "spindle", "fat spindle"],
+)
 def test_thin_spindle_and_horn_tori(solver, major, minor):
     rng = _rng("thin", major, minor)
     # Bound on the point, relative to the tube radius r: 4e-9 (notes: Newton brings a thin
@@ -110,8 +114,9 @@ def test_rays_grazing_the_tube(solver):
     count = sized(60, 600)
     u, v = rng.uniform(0, 2 * np.pi, (2, count))
     normal = np.stack([np.cos(v) * np.cos(u), np.cos(v) * np.sin(u), np.sin(v)], axis=1)
-    surface = np.stack([(R + r * np.cos(v)) * np.cos(u), (R + r * np.cos(v)) * np.sin(u),
-                        r * np.sin(v)], axis=1)
+    surface = np.stack(
+        [(R + r * np.cos(v)) * np.cos(u), (R + r * np.cos(v)) * np.sin(u), r * np.sin(v)], axis=1
+    )
     delta = rng.choice([1e-2, 1e-4, 1e-6, 1e-9, 1e-12], count) * rng.choice([-1, 1], count)
     along = perpendicular(normal, rng)
     origins = surface + (delta * r)[:, None] * normal - 3.0 * along

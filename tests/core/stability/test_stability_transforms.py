@@ -45,8 +45,15 @@ def _placed_case(surface, matrix, rng, count):
     t_ref, p_ref, _ = exact_nearest_placed(surface, matrix, origins, directions)
     local = instance.local_from_world.apply_points(origins)
     local_distance = np.linalg.norm(local, axis=1) / float(np.max(hi - lo))
-    return (hits, origins, directions, t_ref, p_ref, float(np.linalg.cond(matrix[:3, :3])),
-            local_distance)
+    return (
+        hits,
+        origins,
+        directions,
+        t_ref,
+        p_ref,
+        float(np.linalg.cond(matrix[:3, :3])),
+        local_distance,
+    )
 
 
 def _check(hits, origins, directions, t_ref, p_ref, condition, local_distance):

@@ -41,8 +41,12 @@ def test_batched_topologies_match_one_by_one():
     for batched, patch in zip(_topologies(patches, 8), patches, strict=True):
         alone = _Topology(patch, 8)
         assert np.array_equal(batched.sides, alone.sides)
-        assert (batched.pole_u0, batched.pole_u1, batched.pole_v0, batched.pole_v1) == \
-            (alone.pole_u0, alone.pole_u1, alone.pole_v0, alone.pole_v1)
+        assert (batched.pole_u0, batched.pole_u1, batched.pole_v0, batched.pole_v1) == (
+            alone.pole_u0,
+            alone.pole_u1,
+            alone.pole_v0,
+            alone.pole_v1,
+        )
 
 
 def _leaf_boxes(forest, cells):
@@ -82,11 +86,14 @@ def _edge_neighbours(forest, cells):
 VASE = [(0.0, 0.0), (0.6, 0.05), (0.8, 0.5), (0.35, 1.2), (0.5, 1.6), (0.45, 1.7)]
 
 
-@pytest.mark.parametrize("surface, tolerance, angle", [
-    (Revolution(VASE), 1e-2, 0.5),                            # u periodic
-    (Mobius(1.0, 0.4), 1e-2, ADAPTIVE_ANGLE_TOLERANCE),       # u twisted
-    (KleinBottle(2.0), 3e-2, 0.6),                            # u twisted, v periodic
-])
+@pytest.mark.parametrize(
+    "surface, tolerance, angle",
+    [
+        (Revolution(VASE), 1e-2, 0.5),  # u periodic
+        (Mobius(1.0, 0.4), 1e-2, ADAPTIVE_ANGLE_TOLERANCE),  # u twisted
+        (KleinBottle(2.0), 3e-2, 0.6),  # u twisted, v periodic
+    ],
+)
 def test_balanced_neighbours_differ_by_at_most_one_level(surface, tolerance, angle):
     forest = _Forest([surface], [_Topology(surface, 8)])
     cells = _initial_leaves(forest, tolerance, angle, 8)
@@ -95,12 +102,12 @@ def test_balanced_neighbours_differ_by_at_most_one_level(surface, tolerance, ang
     level = cells[1]
     assert level.max() > level.min() and level.size >= unbalanced
     pairs = _edge_neighbours(forest, cells)
-    assert len(pairs) >= level.size                            # u wraps: every leaf has a right
+    assert len(pairs) >= level.size  # u wraps: every leaf has a right
     assert np.abs(level[pairs[:, 0]] - level[pairs[:, 1]]).max() <= 1
 
 
 def test_conformed_teapot_sides_carry_the_same_vertices_from_both_patches():
-    patches = BezierPatches.teapot().patches[:12]             # rim and body: many shared sides
+    patches = BezierPatches.teapot().patches[:12]  # rim and body: many shared sides
     topologies = _topologies(patches, 8)
     forest = _Forest(patches, topologies)
     links = _shared_sides(patches, topologies)
@@ -137,8 +144,9 @@ def test_foot_points_stop_early_but_only_ever_overestimate(rng):
     # Start where a mesh sample would: a little off in the parameters.
     start_u = u + rng.uniform(-0.02, 0.02, 2000)
     start_v = v + rng.uniform(-0.02, 0.02, 2000)
-    measured = _foot_point_distance(forest, np.zeros(2000, dtype=np.int64), points, start_u,
-                                    start_v)
+    measured = _foot_point_distance(
+        forest, np.zeros(2000, dtype=np.int64), points, start_u, start_v
+    )
     rho = np.hypot(points[:, 0], points[:, 1])
     exact = np.abs(np.hypot(rho - major, points[:, 2]) - minor)
     assert np.all(measured >= exact - 1e-15)

@@ -8,8 +8,9 @@ from core.formula.presets import PRESETS
 from core.tessellation import PolyMesh, tessellate
 
 SPHERE = ImplicitFormula("x^2 + y^2 + z^2 - 1", bounds=((-1.2,) * 3, (1.2,) * 3))
-TORUS = ImplicitFormula("(sqrt(x^2 + y^2) - 1)^2 + z^2 - 0.0625",
-                        bounds=((-1.4, -1.4, -0.4), (1.4, 1.4, 0.4)))
+TORUS = ImplicitFormula(
+    "(sqrt(x^2 + y^2) - 1)^2 + z^2 - 0.0625", bounds=((-1.4, -1.4, -0.4), (1.4, 1.4, 0.4))
+)
 
 
 def _directed_edges(mesh):
@@ -40,7 +41,8 @@ def _faces_agree_with_gradient(mesh, formula):
     centroid = np.add.reduceat(a, mesh.loop_starts, axis=0) / mesh.face_sizes[:, None]
     _, gradient = formula.gradient(centroid[:, 0], centroid[:, 1], centroid[:, 2])
     return np.einsum("ij,ij->i", newell, gradient) / (
-        np.linalg.norm(newell, axis=1) * np.linalg.norm(gradient, axis=1))
+        np.linalg.norm(newell, axis=1) * np.linalg.norm(gradient, axis=1)
+    )
 
 
 def _check_watertight(mesh, lo, hi):
@@ -52,7 +54,7 @@ def _check_watertight(mesh, lo, hi):
     assert np.unique(keys).size == keys.size, "an edge is used twice in the same direction"
     reverse = edges[:, 1] * count + edges[:, 0]
     lonely = ~np.isin(keys, reverse)
-    ends = mesh.vertices[edges[lonely]]                                  # (B, 2, 3)
+    ends = mesh.vertices[edges[lonely]]  # (B, 2, 3)
     on_wall = ((ends == lo) | (ends == hi)).all(axis=1).any(axis=1)
     assert on_wall.all(), f"{int((~on_wall).sum())} boundary edges off the box's walls"
     return int(lonely.sum())
@@ -113,7 +115,7 @@ def test_gyroid_in_its_box_is_watertight_inside_the_box_and_within_tolerance():
     lo, hi = surface.bounds()
     tolerance = 5e-3
     mesh = tessellate(surface, tolerance)
-    assert _check_watertight(mesh, lo, hi) > 0          # the box cuts the gyroid
+    assert _check_watertight(mesh, lo, hi) > 0  # the box cuts the gyroid
     assert mesh.max_deviation <= tolerance
     assert _newton_distance(surface.formula, _samples(mesh)).max() <= tolerance
     assert _faces_agree_with_gradient(mesh, surface.formula).min() > 0.9
@@ -126,8 +128,9 @@ def test_gyroid_in_its_box_is_watertight_inside_the_box_and_within_tolerance():
 
 def test_formula_undefined_over_half_the_box_meshes_the_defined_half():
     # sqrt(x) is NaN for x < 0: "no surface there".
-    surface = ImplicitFormula("x^2 + y^2 + z^2 - 0.64 + 0*sqrt(x)",
-                              bounds=((-1.0,) * 3, (1.0,) * 3))
+    surface = ImplicitFormula(
+        "x^2 + y^2 + z^2 - 0.64 + 0*sqrt(x)", bounds=((-1.0,) * 3, (1.0,) * 3)
+    )
     mesh = tessellate(surface, 5e-3)
     assert mesh.face_count > 0
     assert mesh.vertices[:, 0].min() >= 0.0
@@ -140,8 +143,7 @@ def test_formula_undefined_over_half_the_box_meshes_the_defined_half():
     keys = edges[:, 0] * count + edges[:, 1]
     lonely = ~np.isin(keys, edges[:, 1] * count + edges[:, 0])
     # Open only along the edge of the domain.
-    assert mesh.vertices[edges[lonely]].max(axis=1)[:, 0].max() <= 2.0 * mesh.segments[
-        "leaf_size"]
+    assert mesh.vertices[edges[lonely]].max(axis=1)[:, 0].max() <= 2.0 * mesh.segments["leaf_size"]
 
 
 @pytest.mark.parametrize("expression", ["x^2 + y^2 + z^2 + 1", "(x - 5)^2 + y^2 + z^2 - 1"])
@@ -186,8 +188,9 @@ def test_thin_shell_is_found_whole():
     assert sheets.max() <= tolerance
     # No piece lost: every vertex of the exact sphere twin's mesh has a shell vertex near it.
     twin = tessellate(Sphere(0.8), tolerance)
-    nearest = np.linalg.norm(twin.vertices[:, None, :] - mesh.vertices[None, :, :],
-                             axis=2).min(axis=1)
+    nearest = np.linalg.norm(twin.vertices[:, None, :] - mesh.vertices[None, :, :], axis=2).min(
+        axis=1
+    )
     assert nearest.max() <= mesh.segments["leaf_size"]
 
 
@@ -198,12 +201,13 @@ def test_a_face_across_a_node_gets_a_vertex_on_the_node():
     from core.tessellation.octree import _snap_to_singular
 
     cone = ImplicitFormula("x^2 + y^2 - z^2", bounds=((-1.0,) * 3, (1.0,) * 3))
-    vertices = np.array([[0.011, 0.0, 0.011], [0.0, 0.012, -0.012], [-0.013, 0.0, 0.013],
-                         [0.0, -0.01, 0.01]])
+    vertices = np.array(
+        [[0.011, 0.0, 0.011], [0.0, 0.012, -0.012], [-0.013, 0.0, 0.013], [0.0, -0.01, 0.01]]
+    )
     faces = np.array([[0, 1, 2, 3]])
     moved = _snap_to_singular(cone, vertices, faces, np.array([True]))
     assert moved is not None
-    assert np.linalg.norm(moved[3]) < 1e-12                     # the nearest vertex, on the apex
+    assert np.linalg.norm(moved[3]) < 1e-12  # the nearest vertex, on the apex
     assert np.array_equal(moved[:3], vertices[:3])
 
 
@@ -211,6 +215,7 @@ def test_a_tube_thinner_than_the_first_leaves_is_not_an_empty_mesh():
     # Found by the formulas report: the genus-2 preset (a tube of radius 0.1) at a coarse
     # tolerance gave leaves of 0.22, no sign change anywhere, and an empty mesh measured 0.
     from core.formula.presets import PRESETS
+
     surface = PRESETS["GENUS2"].surface()
     lo, hi = surface.bounds()
     tolerance = 1e-2 * float(np.linalg.norm(hi - lo))

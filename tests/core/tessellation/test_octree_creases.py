@@ -39,6 +39,7 @@ def _sphere(centre, radius):
         length = np.linalg.norm(offset, axis=1)
         unit = offset / length[:, None]
         return length - radius, unit, centre + radius * unit
+
     return measure
 
 
@@ -47,7 +48,8 @@ def _box(half, matrix):
         q = _local(matrix, points)
         excess = np.abs(q) - half
         distance = np.linalg.norm(np.maximum(excess, 0.0), axis=1) + np.minimum(
-            excess.max(axis=1), 0.0)
+            excess.max(axis=1), 0.0
+        )
         a = _local(matrix, at)
         rows = np.arange(len(q))
         axis = np.argmax(np.abs(a) - half, axis=1)
@@ -56,16 +58,18 @@ def _box(half, matrix):
         foot = q.copy()
         foot[rows, axis] = normal[rows, axis] * half[axis]
         return distance, normal @ matrix[:3, :3].T, foot @ matrix[:3, :3].T + matrix[:3, 3]
+
     return measure
 
 
-def _z_cylinder(radius, matrix):           # infinite: the holes go through the whole block
+def _z_cylinder(radius, matrix):  # infinite: the holes go through the whole block
     def measure(points, at):
         q = _local(matrix, points)
         rho = np.hypot(q[:, 0], q[:, 1])
         normal = np.stack([q[:, 0] / rho, q[:, 1] / rho, np.zeros_like(rho)], axis=1)
         foot = q + (radius - rho)[:, None] * normal
         return rho - radius, normal @ matrix[:3, :3].T, foot @ matrix[:3, :3].T + matrix[:3, 3]
+
     return measure
 
 
@@ -74,11 +78,18 @@ def _torus(major, minor):
         rho = np.hypot(points[:, 0], points[:, 1])
         tube = np.stack([rho - major, points[:, 2]], axis=1)
         length = np.linalg.norm(tube, axis=1)
-        normal = np.stack([tube[:, 0] * points[:, 0] / rho, tube[:, 0] * points[:, 1] / rho,
-                           tube[:, 1]], axis=1) / length[:, None]
-        ring = np.stack([major * points[:, 0] / rho, major * points[:, 1] / rho,
-                         np.zeros_like(rho)], axis=1)
+        normal = (
+            np.stack(
+                [tube[:, 0] * points[:, 0] / rho, tube[:, 0] * points[:, 1] / rho, tube[:, 1]],
+                axis=1,
+            )
+            / length[:, None]
+        )
+        ring = np.stack(
+            [major * points[:, 0] / rho, major * points[:, 1] / rho, np.zeros_like(rho)], axis=1
+        )
         return length - minor, normal, ring + minor * normal
+
     return measure
 
 
@@ -87,18 +98,29 @@ def _cases():
     cut = _placed((0.0, 0.0, 0.6))
     return {
         # name: (solid, [(operand distance, +1 kept / −1 subtracted)], normal angle limit)
-        "lens": (Intersection(Instance(Sphere(1.0), _placed((0.55, 0.0, 0.0))),
-                              Instance(Sphere(1.0), _placed((-0.55, 0.0, 0.0)))),
-                 [(_sphere(np.array([0.55, 0.0, 0.0]), 1.0), 1),
-                  (_sphere(np.array([-0.55, 0.0, 0.0]), 1.0), 1)], 1e-6),
-        "drilled block": (Instance(Difference(Box((0.8, 0.8, 0.6)), Cylinder(0.35, 2.0)), turn),
-                          [(_box(np.array([0.8, 0.8, 0.6]), turn), 1),
-                           (_z_cylinder(0.35, turn), -1)], 1e-6),
+        "lens": (
+            Intersection(
+                Instance(Sphere(1.0), _placed((0.55, 0.0, 0.0))),
+                Instance(Sphere(1.0), _placed((-0.55, 0.0, 0.0))),
+            ),
+            [
+                (_sphere(np.array([0.55, 0.0, 0.0]), 1.0), 1),
+                (_sphere(np.array([-0.55, 0.0, 0.0]), 1.0), 1),
+            ],
+            1e-6,
+        ),
+        "drilled block": (
+            Instance(Difference(Box((0.8, 0.8, 0.6)), Cylinder(0.35, 2.0)), turn),
+            [(_box(np.array([0.8, 0.8, 0.6]), turn), 1), (_z_cylinder(0.35, turn), -1)],
+            1e-6,
+        ),
         # The torus is quartic: its corner normals at the crease are second order (see
         # octree._corner_normals); the quadrics' are exact.
-        "torus minus box": (Difference(Torus(0.8, 0.3), Instance(Box((1.5, 1.5, 0.55)), cut)),
-                            [(_torus(0.8, 0.3), 1), (_box(np.array([1.5, 1.5, 0.55]), cut), -1)],
-                            1e-3),
+        "torus minus box": (
+            Difference(Torus(0.8, 0.3), Instance(Box((1.5, 1.5, 0.55)), cut)),
+            [(_torus(0.8, 0.3), 1), (_box(np.array([1.5, 1.5, 0.55]), cut), -1)],
+            1e-3,
+        ),
     }
 
 
@@ -110,8 +132,9 @@ def _corner_faces(mesh):
     face = np.repeat(np.arange(mesh.face_count), mesh.face_sizes)
     corner = np.arange(mesh.corner_verts.size)
     ends = np.repeat(mesh.loop_starts + mesh.face_sizes, mesh.face_sizes)
-    following = np.where(corner + 1 == ends, np.repeat(mesh.loop_starts, mesh.face_sizes),
-                         corner + 1)
+    following = np.where(
+        corner + 1 == ends, np.repeat(mesh.loop_starts, mesh.face_sizes), corner + 1
+    )
     return face, following
 
 
@@ -170,15 +193,17 @@ def test_corner_normals_are_the_exact_normals_of_each_faces_own_operand(meshes, 
     at_centroid = np.abs([sign * measure(centroid, centroid)[0] for measure, sign in operands])
     clear = np.sort(at_centroid, axis=0)[1] > 0.1 * tolerance
     feet = [measure(centroid, centroid)[2] for measure, _ in operands]
-    bounds = [np.max([sign * measure(foot, centroid)[0] for measure, sign in operands], axis=0)
-              for foot in feet]
+    bounds = [
+        np.max([sign * measure(foot, centroid)[0] for measure, sign in operands], axis=0)
+        for foot in feet
+    ]
     bounding = np.abs(bounds) <= 1e-3 * tolerance
     own = np.argmin(np.where(bounding | ~bounding.any(axis=0), at_centroid, np.inf), axis=0)
     exact = np.stack([sign * measure(corners, centroid)[1] for measure, sign in operands])
     exact = exact[own, np.arange(own.size)]
     cosine = np.einsum("ij,ij->i", exact, mesh.corner_normals)
     angle = np.arccos(np.clip(cosine, -1.0, 1.0))
-    assert clear.mean() > 0.8                # most corners are checked
+    assert clear.mean() > 0.8  # most corners are checked
     assert angle[clear].max() <= limit
     # At the crease: vertices on both operands' surfaces (to 1e-3 of the tolerance) with
     # corners of both operands' faces — their corner normals differ by the crease's angle, not
@@ -252,15 +277,16 @@ def test_features_closer_than_a_leaf_are_meshed_finer_and_measured_honestly():
 
     def turned(axis, angle, offset=(0.0, 0.0, 0.0)):
         axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
-        cross = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]],
-                          [-axis[1], axis[0], 0]])
+        cross = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
         matrix = np.eye(4)
         matrix[:3, :3] = np.eye(3) + np.sin(angle) * cross + (1 - np.cos(angle)) * cross @ cross
         matrix[:3, 3] = offset
         return matrix
 
-    solid = Union(Instance(Box((0.5, 0.5, 0.5)), turned((1, 1, 0), 0.3)),
-                  Instance(Box((0.3, 0.7, 0.3)), turned((0, 1, 1), 0.8, (0.4, 0.2, 0.1))))
+    solid = Union(
+        Instance(Box((0.5, 0.5, 0.5)), turned((1, 1, 0), 0.3)),
+        Instance(Box((0.3, 0.7, 0.3)), turned((0, 1, 1), 0.8, (0.4, 0.2, 0.1))),
+    )
     formula = csg_formula(solid)
     lo, hi = solid.bounds()
     tolerance = 5e-3 * 0.5 * float(np.max(hi - lo))
@@ -268,7 +294,8 @@ def test_features_closer_than_a_leaf_are_meshed_finer_and_measured_honestly():
     _assert_closed_manifold(mesh)
     assert mesh.segments["passes"] == 2
     assert mesh.max_deviation == pytest.approx(
-        face_deviation(formula, mesh, tolerance).max(), rel=1e-12)
+        face_deviation(formula, mesh, tolerance).max(), rel=1e-12
+    )
     assert mesh.max_deviation < 1.2 * tolerance
     assert mesh.face_count < 30_000
 
@@ -279,6 +306,7 @@ def test_walls_thinner_than_a_leaf_do_not_multiply_the_faces():
     # rounds no longer lower the measured deviation (the smooth placement, refining all its ten
     # rounds, made 5,115,720 faces in 167 s here); the deviation is reported as measured.
     from core.tessellation.octree import face_deviation
+
     solid = Difference(Sphere(0.8), Box((0.55, 0.55, 0.55)))
     formula = csg_formula(solid)
     lo, hi = solid.bounds()
@@ -288,4 +316,5 @@ def test_walls_thinner_than_a_leaf_do_not_multiply_the_faces():
     assert mesh.face_count < 100_000
     assert mesh.max_deviation > tolerance
     assert mesh.max_deviation == pytest.approx(
-        face_deviation(formula, mesh, tolerance).max(), rel=1e-12)
+        face_deviation(formula, mesh, tolerance).max(), rel=1e-12
+    )

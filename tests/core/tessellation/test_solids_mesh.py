@@ -42,7 +42,8 @@ def test_box_is_six_planar_quads_on_its_eight_corners_with_split_exact_normals()
     assert list(mesh.face_sizes) == [4] * 6
     # Welded: the eight corners of the box, each exactly.
     assert {tuple(v) for v in mesh.vertices} == {
-        (x, y, z) for x in (-1.0, 1.0) for y in (-2.0, 2.0) for z in (-0.5, 0.5)}
+        (x, y, z) for x in (-1.0, 1.0) for y in (-2.0, 2.0) for z in (-0.5, 0.5)
+    }
     corners = corner_points(mesh)
     normals = mesh.corner_normals
     for face in range(6):
@@ -133,11 +134,17 @@ def distance(surface, kind, points, parts):
         return sphere_distance(points, whole.radius)
     if kind == "torus":
         return torus_distance(points, whole.major_radius, whole.minor_radius)
-    r1, r2 = (whole.radius, whole.radius) if isinstance(whole, Cylinder) else (
-        whole.radius1, whole.radius2)
+    r1, r2 = (
+        (whole.radius, whole.radius)
+        if isinstance(whole, Cylinder)
+        else (whole.radius1, whole.radius2)
+    )
     half = 0.5 * whole.depth
-    return np.where(parts == 0, frustum_side_distance(points, r1, r2, whole.depth),
-                    np.abs(np.abs(points[:, 2]) - half))
+    return np.where(
+        parts == 0,
+        frustum_side_distance(points, r1, r2, whole.depth),
+        np.abs(np.abs(points[:, 2]) - half),
+    )
 
 
 @pytest.mark.parametrize("name", PARTIALS)
@@ -183,8 +190,9 @@ def test_partial_mesh_agrees_with_the_core_intersection():
     of the mesh, and rays aimed into the cut-away sector miss it (the mesh has nothing there)."""
     surface = Partial(Sphere(1.0), 1.5 * np.pi, (-0.5, 0.8))
     mesh = tessellate(surface, TOLERANCE)
-    centres = np.add.reduceat(corner_points(mesh), mesh.loop_starts, axis=0) / \
-        mesh.face_sizes[:, None]
+    centres = (
+        np.add.reduceat(corner_points(mesh), mesh.loop_starts, axis=0) / mesh.face_sizes[:, None]
+    )
     origins = 3.0 * centres / np.linalg.norm(centres, axis=1, keepdims=True)
     hits = surface.intersect(Rays(origins, centres - origins))
     assert hits.hit.all()
@@ -193,13 +201,14 @@ def test_partial_mesh_agrees_with_the_core_intersection():
     # along rays that meet the whole sphere only there.
     phi = np.linspace(1.55 * np.pi, 1.95 * np.pi, 16)
     inward = -np.stack([np.cos(phi), np.sin(phi), np.zeros_like(phi)], 1)
-    rays = Rays(-3.0 * inward, inward, t_max=3.0)        # stop at the axis: the near side only
+    rays = Rays(-3.0 * inward, inward, t_max=3.0)  # stop at the axis: the near side only
     assert not surface.intersect(rays).hit.any()
 
 
 def test_whole_range_partial_meshes_the_whole_primitive():
     """phi_max = 2π and the whole height: a closed periodic grid (no boundary at all)."""
     from core.tessellation.solids import _boundary_edges
+
     mesh = tessellate(Partial(Torus(1.0, 0.25)), TOLERANCE)
     assert _boundary_edges(mesh).shape[0] == 0
     mesh = tessellate(Partial(Sphere(1.0)), TOLERANCE)

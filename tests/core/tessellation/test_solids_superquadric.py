@@ -27,8 +27,11 @@ def dense_cloud(surface, count_u, count_v):
     for each angle ω a superellipse point of the section, for each η one of the profile."""
     e, n = surface.e, surface.n
     omega = np.linspace(0.0, 2 * np.pi, count_u)
-    eta = np.linspace(0.0, 2 * np.pi, count_v) if isinstance(surface, Supertoroid) else \
-        np.linspace(-np.pi / 2, np.pi / 2, count_v)
+    eta = (
+        np.linspace(0.0, 2 * np.pi, count_v)
+        if isinstance(surface, Supertoroid)
+        else np.linspace(-np.pi / 2, np.pi / 2, count_v)
+    )
     W, H = np.meshgrid(omega, eta)
     spow = lambda c, p: np.sign(c) * np.abs(c) ** p  # noqa: E731
     if isinstance(surface, Supertoroid):
@@ -105,12 +108,15 @@ def edge_thirds(mesh):
     starts = mesh.loop_starts
     face = np.repeat(np.arange(mesh.face_count), mesh.face_sizes)
     following = starts[face] + (np.arange(len(corners)) - starts[face] + 1) % mesh.face_sizes[face]
-    return np.concatenate([corners + (corners[following] - corners) / 3.0,
-                           corners + 2.0 * (corners[following] - corners) / 3.0])
+    return np.concatenate(
+        [
+            corners + (corners[following] - corners) / 3.0,
+            corners + 2.0 * (corners[following] - corners) / 3.0,
+        ]
+    )
 
 
-@pytest.mark.parametrize("name", ["rounded box", "boxy", "cylinder-like", "pinched",
-                                  "octahedron"])
+@pytest.mark.parametrize("name", ["rounded box", "boxy", "cylinder-like", "pinched", "octahedron"])
 def test_superellipsoid_mesh_is_within_tolerance_along_radial_rays(name):
     """Points a third of the way along the edges (not the measure's samples) are within the
     tolerance of their radial foot on the surface, a surface point (so an upper bound of the
@@ -135,8 +141,11 @@ def test_pinched_supertoroid_mesh_is_within_tolerance_of_a_dense_surface_sample(
     # |a − b|² = |a|² + |b|² − 2a·b, block by block.
     nearest = np.full(len(chosen), np.inf)
     for block in np.array_split(cloud, 10):
-        squared = (np.einsum("ij,ij->i", chosen, chosen)[:, None]
-                   + np.einsum("ij,ij->i", block, block)[None, :] - 2.0 * chosen @ block.T)
+        squared = (
+            np.einsum("ij,ij->i", chosen, chosen)[:, None]
+            + np.einsum("ij,ij->i", block, block)[None, :]
+            - 2.0 * chosen @ block.T
+        )
         nearest = np.minimum(nearest, squared.min(axis=1))
     assert np.sqrt(np.maximum(nearest, 0.0)).max() <= TOLERANCE
 

@@ -23,8 +23,16 @@ SURFACES = {
     "paraboloid": Quadric.from_kind("ELLIPTIC_PARABOLOID", (1.0, 0.5, 1.0), (1.0, 1.0, 1.0)),
     "saddle": Quadric.from_kind("HYPERBOLIC_PARABOLOID", (1.0, 1.0, 1.0), (1.0, 1.0, 1.0)),
 }
-CLOSED = ["sphere", "cylinder", "cone", "frustum", "inverted cone", "torus", "thin torus",
-          "ellipsoid"]
+CLOSED = [
+    "sphere",
+    "cylinder",
+    "cone",
+    "frustum",
+    "inverted cone",
+    "torus",
+    "thin torus",
+    "ellipsoid",
+]
 
 
 @pytest.fixture(scope="module", params=[1e-2, 1e-3])
@@ -61,8 +69,9 @@ def test_vertices_lie_on_the_surface_and_normals_are_exact(name):
     assert np.all(np.abs(value[regular]) / gradient_norm[regular] < 1e-13 * scale)
     # Corner normals: unit, and equal to the normalised gradient where it is defined.
     assert np.allclose(np.linalg.norm(mesh.corner_normals, axis=1), 1.0, atol=1e-14)
-    cosine = np.einsum("ij,ij->i", mesh.corner_normals[regular],
-                       gradient[regular] / gradient_norm[regular, None])
+    cosine = np.einsum(
+        "ij,ij->i", mesh.corner_normals[regular], gradient[regular] / gradient_norm[regular, None]
+    )
     assert np.arccos(np.clip(cosine, -1, 1)).max() < 1e-7
 
 
@@ -109,19 +118,22 @@ def test_face_count_grows_as_the_tolerance_shrinks():
 def test_sample_points_cover_edges_centroids_and_diagonals():
     mesh = tessellate(Plane(2.0), 1.0)
     points, _ = sample_points(mesh)
-    assert len(points) == 4 + 1 + 2                   # one quad: 4 edges, 1 centroid, 2 diagonals
+    assert len(points) == 4 + 1 + 2  # one quad: 4 edges, 1 centroid, 2 diagonals
 
 
-@pytest.mark.parametrize("surface, tolerance, message", [
-    (Sphere(1.0), 0.0, "tolerance"),
-    (Sphere(1.0), float("nan"), "tolerance"),
-    (Sphere(1e3), 1e-9, "too small"),
-    (Plane(None), 1e-3, "infinite plane"),
-    (Quadric(np.eye(3), c=-1.0), 1e-3, "from_kind"),
-    (Quadric.from_kind("HYPERBOLOID_ONE_SHEET", (1, 1, 1), (0.5, 2, 2)), 1e-3, "waist"),
-    (Quadric.from_kind("HYPERBOLOID_TWO_SHEETS", (1, 1, 1), (2, 2, 0.5)), 1e-3, "vertex"),
-    (Quadric.from_kind("HYPERBOLIC_PARABOLOID", (1, 1, 1), (2, 2, 1)), 1e-3, "saddle"),
-])
+@pytest.mark.parametrize(
+    "surface, tolerance, message",
+    [
+        (Sphere(1.0), 0.0, "tolerance"),
+        (Sphere(1.0), float("nan"), "tolerance"),
+        (Sphere(1e3), 1e-9, "too small"),
+        (Plane(None), 1e-3, "infinite plane"),
+        (Quadric(np.eye(3), c=-1.0), 1e-3, "from_kind"),
+        (Quadric.from_kind("HYPERBOLOID_ONE_SHEET", (1, 1, 1), (0.5, 2, 2)), 1e-3, "waist"),
+        (Quadric.from_kind("HYPERBOLOID_TWO_SHEETS", (1, 1, 1), (2, 2, 0.5)), 1e-3, "vertex"),
+        (Quadric.from_kind("HYPERBOLIC_PARABOLOID", (1, 1, 1), (2, 2, 1)), 1e-3, "saddle"),
+    ],
+)
 def test_untessellable_requests_fail_clearly(surface, tolerance, message):
     with pytest.raises(ValueError, match=message):
         tessellate(surface, tolerance)
@@ -130,6 +142,7 @@ def test_untessellable_requests_fail_clearly(surface, tolerance, message):
 @pytest.mark.parametrize("mirror", [False, True])
 def test_placed_surfaces_tessellate_within_tolerance_and_wind_outward(mirror):
     from core import Instance
+
     matrix = np.diag([2.0, 0.5, 1.0, 1.0])
     matrix[:3, 3] = [5.0, -3.0, 1.0]
     if mirror:
