@@ -4,51 +4,21 @@ Turns Blender data into plain core inputs, the thin layer between bpy and the pu
 
 - the pick's scene (:func:`build_scene`): the analytic objects the viewport shows, each
   object's world-space surface from :func:`world_surface.world_surface` (its definition,
-  evaluated ``matrix_world`` and Simple Deform modifiers) when that module is present,
-  otherwise from its definition placed by its evaluated ``matrix_world``; instances of them
+  evaluated ``matrix_world`` and Simple Deform modifiers); instances of them
   (:func:`depsgraph_instances`, :func:`placed_at`, also used by the engine);
 - the camera (:func:`camera_model`) and the world colour (:func:`world_color`) that the render
-  engine reads;
-- the camera operator's pass list, Blender Image pixels and stored report.
+  engine reads.
+
+What a render hands back to Blender (pass list, Image pixels, stored report) is in
+:mod:`.render_output`.
 
 Renders build their scene, lights and albedo in ``engine`` only (``engine.prepare``), from
 the depsgraph Blender renders.
 """
 
-import json
-
-import numpy as np
-
 from .. import core
 from ..core import render as core_render
-from . import boolean, definition
-
-#: Passes as Blender enum items (identifier, label, description).
-PASS_ITEMS = (
-    ("DEPTH", "Depth", "Camera-space depth (Cycles' Z pass)"),
-    ("NORMAL", "Normal", "World-space geometric normal"),
-    ("INDEX", "Object Index", "Index of the analytic object hit (−1: none)"),
-    ("UV", "UV", "Surface parameters"),
-    ("SHADED", "Shaded", "Lambert shading from the scene's lights, with shadows, over the world"),
-)
-
-#: Depth written to Blender Images where nothing is hit (Cycles' Z pass writes 1e10 there).
-DEPTH_BACKGROUND = 1.0e10
-
-#: Window-manager ID property holding the last render's report (JSON), read by tests and the UI.
-REPORT_KEY = "analytic_surfaces_last_render"
-
-
-def _matrix(matrix):
-    return np.array([list(row) for row in matrix], dtype=np.float64)
-
-
-def _world_surface_module():
-    try:
-        from . import world_surface
-    except ImportError:
-        return None
-    return world_surface
+from . import boolean, world_surface
 
 
 def analytic_objects(context, for_render):
@@ -78,20 +48,10 @@ def instance_of(obj, depsgraph):
     ValueError
         If its definition is invalid or cannot be reproduced; the message names the object.
     """
-    module = _world_surface_module()
-    if module is not None:
-        surface = module.world_surface(obj, depsgraph)
-        if isinstance(surface, core.Instance):
-            return surface
-        return core.Instance(surface, None, obj.name)
-    props = obj.analytic_surface
-    try:
-        surface = definition.surface_from_values(
-            props.family, definition.family_values(props.family, props)
-        )
-        return core.Instance(surface, _matrix(obj.evaluated_get(depsgraph).matrix_world), obj.name)
-    except ValueError as error:
-        raise ValueError(f"'{obj.name}': {error}") from None
+    surface = world_surface.world_surface(obj, depsgraph)
+    if isinstance(surface, core.Instance):
+        return surface
+    return core.Instance(surface, None, obj.name)
 
 
 def placed_at(instance, matrix, name):
@@ -136,7 +96,9 @@ def depsgraph_instances(depsgraph, for_render):
         if for_render and (obj.hide_render or (parent is not None and parent.hide_render)):
             continue
         # Copy now: the iterator's matrices are only valid during the step.
-        found.append((obj, _matrix(entry.matrix_world), parent.name if parent else "?"))
+        found.append(
+            (obj, world_surface.matrix_array(entry.matrix_world), parent.name if parent else "?")
+        )
     return found
 
 
@@ -202,7 +164,10 @@ def camera_model(scene, camera_object, depsgraph):
         pixel_aspect_x=settings.pixel_aspect_x,
         pixel_aspect_y=settings.pixel_aspect_y,
         matrix_world=tuple(
-            map(tuple, _matrix(camera_object.evaluated_get(depsgraph).matrix_world))
+            map(
+                tuple,
+                world_surface.matrix_array(camera_object.evaluated_get(depsgraph).matrix_world),
+            )
         ),
     )
 
@@ -219,43 +184,3 @@ def world_color(scene):
                 strength = node.inputs["Strength"].default_value
                 return tuple(float(c) * strength for c in node.inputs["Color"].default_value[:3])
     return tuple(float(c) for c in world.color)
-
-
-def pass_pixels(name, image):
-    """Blender Image pixels (bottom row first, RGBA float, flat) of a pass's raw values."""
-    height, width = image.shape[:2]
-    rgba = np.zeros((height, width, 4), dtype=np.float32)
-    rgba[..., 3] = 1.0
-    if name == "depth":
-        rgba[..., :3] = np.where(np.isfinite(image), image, DEPTH_BACKGROUND)[..., None]
-    elif name == "index":
-        rgba[..., :3] = image[..., None]
-    elif name in ("normal", "uv"):
-        channels = image.shape[2]
-        rgba[..., :channels] = np.nan_to_num(image, nan=0.0)
-    else:
-        rgba[..., :3] = image
-    return rgba[::-1].ravel()
-
-
-def report_dict(plan, result, objects, problems, files):
-    """JSON-friendly summary of a render: plan lines, ray counts, objects and files written."""
-    return {
-        "plan": plan.describe(),
-        "stats": result.stats,
-        "size": list(plan.size),
-        "passes": list(plan.passes),
-        "objects": [obj.name for obj in objects],
-        "problems": problems,
-        "files": files,
-    }
-
-
-def store_report(window_manager, report):
-    window_manager[REPORT_KEY] = json.dumps(report)
-
-
-def last_report(window_manager):
-    """The last render's report (dict), or None."""
-    text = window_manager.get(REPORT_KEY)
-    return None if text is None else json.loads(text)

@@ -54,7 +54,7 @@ from ..core import render as core_render
 from ..core.render import budget
 from ..core.render.camera import CroppedCamera
 from ..core.triangles import TriangleMesh
-from . import analytic_scene, boolean, definition, world_surface
+from . import analytic_scene, boolean, definition, render_output, world_surface
 
 
 @dataclass(frozen=True)
@@ -166,7 +166,7 @@ def band_pixels(spec, images, pass_values, transparent):
             rgba[~hit] = 0.0
     elif spec.core == "depth":
         depth = images["depth"]
-        rgba = np.where(np.isfinite(depth), depth, analytic_scene.DEPTH_BACKGROUND)[..., None]
+        rgba = np.where(np.isfinite(depth), depth, render_output.DEPTH_BACKGROUND)[..., None]
     elif spec.core == "normal":
         rgba = np.nan_to_num(images["normal"], nan=0.0)
     elif spec.core == "index":
@@ -222,10 +222,6 @@ def mesh_triangles(evaluated):
 
 
 # -- the scene, from the engine's depsgraph ----------------------------------------------------
-def _matrix(matrix):
-    return np.array([list(row) for row in matrix], dtype=np.float64)
-
-
 def evaluated_instance(obj, depsgraph):
     """The world ``core.Instance`` of an analytic object with its definition *as evaluated*.
 
@@ -251,7 +247,7 @@ def evaluated_instance(obj, depsgraph):
         surface = definition.surface_from_values(
             props.family, definition.family_values(props.family, props)
         )
-        placement = core.Affine(_matrix(evaluated.matrix_world))
+        placement = core.Affine(world_surface.matrix_array(evaluated.matrix_world))
         deformations = world_surface.simple_deforms(
             obj, depsgraph, world_surface.mesh_vertices(obj.data)
         )
@@ -326,7 +322,11 @@ def build_scene(depsgraph):
             continue
         name = obj.name if parent is None else f"{obj.name} in {parent.name}"
         try:
-            instances.append(core.Instance(meshes[obj.name], _matrix(entry.matrix_world), name))
+            instances.append(
+                core.Instance(
+                    meshes[obj.name], world_surface.matrix_array(entry.matrix_world), name
+                )
+            )
             objects.append(obj)
         except ValueError as error:  # a zero scale
             problems.append(f"mesh '{name}': {error}")
@@ -338,7 +338,7 @@ def light_of(obj, depsgraph):
     evaluated ``matrix_world``); ``visible`` is False when it is disabled for renders."""
     evaluated = obj.evaluated_get(depsgraph)
     data = evaluated.data
-    matrix = _matrix(evaluated.matrix_world)
+    matrix = world_surface.matrix_array(evaluated.matrix_world)
     axis = -matrix[:3, 2]
     return core_render.Light(
         kind=data.type,
@@ -346,8 +346,8 @@ def light_of(obj, depsgraph):
         color=tuple(data.color),
         location=tuple(matrix[:3, 3]),
         direction=tuple(axis / np.linalg.norm(axis)) if np.any(axis) else (0.0, 0.0, -1.0),
-        spot_size=float(getattr(data, "spot_size", np.pi / 4)),
-        spot_blend=float(getattr(data, "spot_blend", 0.15)),
+        spot_size=float(getattr(data, "spot_size", core_render.Light.spot_size)),
+        spot_blend=float(getattr(data, "spot_blend", core_render.Light.spot_blend)),
         cast_shadow=bool(data.use_shadow),
         visible=not obj.original.hide_render,
         name=obj.original.name,

@@ -30,11 +30,11 @@ from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 from ..core import render as core_render
 from ..core.render import budget
 from ..core.tolerances import RENDER_MEMORY_FRACTION
-from . import analytic_scene, engine
+from . import engine, render_output
 
 #: Image names per pass.
 IMAGE_NAMES = {
-    identifier.lower(): f"Analytic {label}" for identifier, label, _ in analytic_scene.PASS_ITEMS
+    identifier.lower(): f"Analytic {label}" for identifier, label, _ in render_output.PASS_ITEMS
 }
 
 #: The Output Folder resolves ``//`` against the .blend file (``bpy.path.abspath``). Blender
@@ -87,7 +87,7 @@ def write_images(result, output_dir="", names=None):
             image = bpy.data.images.new(title, width, height, alpha=True, float_buffer=True)
         # The colour space first: changing it later wipes the pixels.
         _set_colorspace(image, _LINEAR_SPACES if name == "shaded" else _RAW_SPACES)
-        image.pixels.foreach_set(analytic_scene.pass_pixels(name, array))
+        image.pixels.foreach_set(render_output.pass_pixels(name, array))
         image.update()
         images[name] = image
         if folder:
@@ -314,7 +314,7 @@ def render_camera(context, passes, output_dir="", everything=False, progress=Non
     Returns
     -------
     dict
-        The report (see ``analytic_scene.report_dict``, with the engine's ``line``), also
+        The report (see ``render_output.report_dict``, with the engine's ``line``), also
         stored on the window manager.
 
     Raises
@@ -340,9 +340,9 @@ def render_camera(context, passes, output_dir="", everything=False, progress=Non
     )
     # Film › Transparent plans the depth with the shading (Combined's alpha): not asked for.
     _, files = write_images(result, output_dir, None if everything else passes)
-    report = analytic_scene.report_dict(result.plan, result, frame.objects, frame.problems, files)
+    report = render_output.report_dict(result.plan, result, frame.objects, frame.problems, files)
     report["line"] = engine_report["line"]
-    analytic_scene.store_report(context.window_manager, report)
+    render_output.store_report(context.window_manager, report)
     return report
 
 
@@ -435,7 +435,7 @@ class RENDER_OT_analytic_camera(bpy.types.Operator):
     passes: EnumProperty(
         name="Passes",
         description="Images to compute; nothing else is traced",
-        items=analytic_scene.PASS_ITEMS,
+        items=render_output.PASS_ITEMS,
         options={"ENUM_FLAG"},
         default={"SHADED"},
     )
@@ -470,7 +470,7 @@ class RENDER_OT_analytic_camera(bpy.types.Operator):
     def _passes(self):
         return [
             identifier.lower()
-            for identifier, _, _ in analytic_scene.PASS_ITEMS
+            for identifier, _, _ in render_output.PASS_ITEMS
             if identifier in self.passes
         ]
 

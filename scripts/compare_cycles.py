@@ -11,7 +11,7 @@ The extension is installed and the file opened as ``scripts/render_camera.py`` d
 a throw-away Blender user folder, the zip from ``--zip`` or built from this checkout). For each
 ``--tolerance`` (every analytic object's preview tolerance; none given: the file's own previews)
 it renders the analytic passes index, depth and normal from the scene camera, and a one-sample
-Cycles render of the preview meshes through pixel centres (``addon/cycles_reference.py``), and
+Cycles render of the preview meshes through pixel centres (``harness/cycles_reference.py``), and
 compares them (``core/render/compare.py``). It writes to ``--out``:
 
 - ``coverage_diff.png``: pixels where object coverage differs, red where only the analytic render
@@ -46,6 +46,9 @@ def _load(name):
     return module
 
 
+sys.path.insert(0, os.path.dirname(SCRIPTS))  # the repo root, for harness/
+from harness import cycles_reference  # noqa: E402  (takes bpy as an argument)
+
 render_camera = _load("render_camera")  # script_argv, isolate_user_folder, open_scene, extension
 
 PASSES = ("index", "depth", "normal")
@@ -79,14 +82,13 @@ def compare_once(bpy, folder, label):
     The analytic passes are a real render with the Analytic engine (Blender's render.render,
     as the camera operator renders: ``operators_render.render_passes``)."""
     operators = render_camera.extension("addon.operators_render")
-    reference = render_camera.extension("addon.cycles_reference")
     compare = render_camera.extension("core.render.compare")
     result, frame, _report = operators.render_passes(bpy.context, list(PASSES))
     objects = frame.objects
     for problem in frame.problems:
         say("left out: " + problem)
     analytic = result.passes
-    cycles = reference.cycles_passes(bpy, bpy.context.scene, objects, folder, tag=label)
+    cycles = cycles_reference.cycles_passes(bpy, bpy.context.scene, objects, folder, tag=label)
     return compare.compare(analytic, cycles), analytic, cycles, objects
 
 

@@ -14,6 +14,8 @@ import sys
 
 import numpy as np
 
+from harness import cycles_reference
+
 WIDTH, HEIGHT = 48, 36
 TOLERANCE = 3e-3
 SCRIPT = os.path.join(os.path.dirname(__file__), "..", "..", "scripts", "compare_cycles.py")
@@ -39,7 +41,6 @@ def _tiny_scene(bpy):
 def _own_counts(bpy, addon_module, folder):
     """Mismatch counts computed here: analytic index vs the Cycles colour-coded index."""
     scene_module = importlib.import_module(addon_module.__name__ + ".addon.analytic_scene")
-    reference = importlib.import_module(addon_module.__name__ + ".addon.cycles_reference")
     for obj in scene_module.analytic_objects(bpy.context, for_render=True):
         obj.analytic_surface.tolerance = TOLERANCE
     bpy.context.view_layer.update()
@@ -48,11 +49,13 @@ def _own_counts(bpy, addon_module, folder):
     frame = engine.prepare(bpy.context.evaluated_depsgraph_get(), passes=["index"])
     objects = frame.objects
     index = addon_module.core.render.render(frame.plan).passes["index"]
-    colour = reference.cycles_image(
+    colour = cycles_reference.cycles_image(
         bpy, bpy.context.scene, objects, "color", os.path.join(folder, "own.exr")
     )
     cycles = np.where(
-        colour[..., 3] > 0.5, np.rint(colour[..., 0] * reference.INDEX_LEVELS).astype(int) - 1, -1
+        colour[..., 3] > 0.5,
+        np.rint(colour[..., 0] * cycles_reference.INDEX_LEVELS).astype(int) - 1,
+        -1,
     )
     mismatch = cycles != index
     # A pixel is at a silhouette when one of its 4 neighbours shows something else.

@@ -22,6 +22,7 @@ REQUIRED = (
 FORBIDDEN_PREFIXES = (
     "tests/",
     "scripts/",
+    "harness/",
     "docs/",
     ".venv/",
     ".cache/",

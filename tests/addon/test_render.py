@@ -21,6 +21,12 @@ def _scene_module(addon_module):
     return importlib.import_module(addon_module.__name__ + ".addon.analytic_scene")
 
 
+def _output_module(addon_module):
+    import importlib
+
+    return importlib.import_module(addon_module.__name__ + ".addon.render_output")
+
+
 def add_camera(bpy, location=(0.0, -7.0, 3.0), target=(0.0, 0.0, 0.0), **data):
     from mathutils import Vector
 
@@ -121,9 +127,10 @@ def _set_tolerance(objects, tolerance):
 
 
 def _reference(addon_module):
-    import importlib
+    """harness/cycles_reference.py: development material, not in the zip (takes bpy as given)."""
+    from harness import cycles_reference
 
-    return importlib.import_module(addon_module.__name__ + ".addon.cycles_reference")
+    return cycles_reference
 
 
 def _compare(addon_module):
@@ -202,7 +209,7 @@ def test_render_operator_writes_images_pngs_and_a_report(clean_scene, addon_modu
         passes={"DEPTH", "NORMAL", "INDEX", "UV", "SHADED"}, output_dir=str(tmp_path)
     )
     assert result == {"FINISHED"}
-    report = _scene_module(addon_module).last_report(bpy.context.window_manager)
+    report = _output_module(addon_module).last_report(bpy.context.window_manager)
     assert report["size"] == [40, 30] and len(report["objects"]) == 3
     # The render depsgraph holds only what renders: the hidden light is not even planned.
     shadows = next(line for line in report["plan"] if line.startswith("shadow rays toward"))
@@ -235,7 +242,7 @@ def test_depth_only_plan_skips_geometry_and_lights(clean_scene, addon_module):
     sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", "SUN"))
     bpy.context.scene.collection.objects.link(sun)
     assert bpy.ops.render.analytic_camera(passes={"DEPTH"}) == {"FINISHED"}
-    stats = _scene_module(addon_module).last_report(bpy.context.window_manager)["stats"]
+    stats = _output_module(addon_module).last_report(bpy.context.window_manager)["stats"]
     assert stats["geometry_evaluations"] == 0 and stats["shadow_rays"] == 0
 
 
@@ -363,7 +370,7 @@ def test_the_operator_renders_what_f12_renders_and_puts_the_settings_back(
     bpy.context.view_layer.use_pass_normal = True
     before = _settings(bpy)
     assert bpy.ops.render.analytic_camera(passes={"DEPTH", "INDEX"}, threads=1) == {"FINISHED"}
-    report = _scene_module(addon_module).last_report(bpy.context.window_manager)
+    report = _output_module(addon_module).last_report(bpy.context.window_manager)
     assert report["objects"] == [torus.name, cylinder.name]
     assert report["passes"] == ["depth", "index"] and report["stats"]["threads"] == 1
     engine_report = _engine(addon_module).last_report()

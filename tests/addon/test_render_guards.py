@@ -50,7 +50,7 @@ def _scene(bpy, width=48, height=36, percentage=100):
 def _state(bpy, addon_module):
     """What a refusal must leave as it was: objects, data, images, settings, the last report."""
     scene = bpy.context.scene
-    report = _module(addon_module, "addon.analytic_scene").last_report(bpy.context.window_manager)
+    report = _module(addon_module, "addon.render_output").last_report(bpy.context.window_manager)
     return dict(
         objects=sorted((obj.name, tuple(obj.location)) for obj in bpy.data.objects),
         meshes=sorted(mesh.name for mesh in bpy.data.meshes),

@@ -333,8 +333,8 @@ def test_a_deform_past_the_core_limit_is_left_out_of_pick_and_render_by_name(
     assert bpy.ops.render.analytic_camera(passes={"DEPTH"}, output_dir=str(tmp_path)) == {
         "FINISHED"
     }
-    scene_module = importlib.import_module(addon.__name__ + ".analytic_scene")
-    report = scene_module.last_report(bpy.context.window_manager)
+    output_module = importlib.import_module(addon.__name__ + ".render_output")
+    report = output_module.last_report(bpy.context.window_manager)
     assert report["objects"] == [torus.name]
     assert any(problem.startswith(expected) for problem in report["problems"])
     after = (

@@ -4,7 +4,8 @@ Three one-sample CPU Cycles renders of emission-only materials (no lighting, no 
 filter 0.01 pixels wide, so each pixel's one ray goes through its centre as the analytic camera's
 does) give the passes of ``core.render.compare``: an object-index colour, the depth
 (Camera Data › View Z Depth, Cycles' Z) and the true normal (n/2 + 1/2). Used by
-``scripts/compare_cycles.py`` and the add-on tests; it changes the scene's render settings and
+``scripts/compare_cycles.py`` and the add-on tests only, so it lives in the development harness,
+not in the extension's zip; it changes the scene's render settings and
 the objects' materials (object-linked slots), so run it on a scene you can throw away.
 """
 
