@@ -119,22 +119,18 @@ from ..core.formula.presets import PRESETS
 from ..core.implicit.quadric import classify_quadric
 from ..core.parametric.teapot import teapot_control_points
 from ..core.tessellation import tessellate
-
-#: Default relative tolerance (fraction of the surface's size, see the module docstring).
-DEFAULT_TOLERANCE = 1e-3
-
-#: Accepted range of the relative tolerance. Below the minimum the mesh gets needlessly large
-#: (a sphere at 1e-5 has about 250k faces); above the maximum it no longer looks like the surface.
-MIN_TOLERANCE = 1e-5
-MAX_TOLERANCE = 0.1
-
-#: Largest accepted length parameter (local units). Blender clamps an infinite property value to
-#: FLT_MAX ≈ 3.4e38, which the core would accept as finite; mesh positions are float32, whose
-#: spacing at 1e6 is already 0.06, so anything larger cannot be previewed meaningfully.
-MAX_LENGTH = 1e6
-
-#: Largest float32, to which Blender clamps an infinite property value.
-_FLOAT32_MAX = float(np.finfo(np.float32).max)
+from .limits import (  # re-exported: importers read them as definition.<NAME>
+    ANGLE_TOLERANCES as ANGLE_TOLERANCES,
+    COEFFICIENT_RELATIVE_ZERO as COEFFICIENT_RELATIVE_ZERO,
+    DEFAULT_TOLERANCE as DEFAULT_TOLERANCE,
+    FLOAT32_MAX as FLOAT32_MAX,
+    MAX_LENGTH as MAX_LENGTH,
+    MAX_LEVELS as MAX_LEVELS,
+    MAX_PROFILE_POINTS as MAX_PROFILE_POINTS,
+    MAX_TOLERANCE as MAX_TOLERANCE,
+    MIN_TOLERANCE as MIN_TOLERANCE,
+    PRESET_TOLERANCES as PRESET_TOLERANCES,
+)
 
 #: Quadric kind whose surface is given by its coefficients (see the module docstring).
 COEFFICIENTS = "COEFFICIENTS"
@@ -162,14 +158,6 @@ COEFFICIENT_PARAMETERS = (
     "quadric_linear",
     "quadric_constant",
 )
-
-#: Eigenvalues of A below this fraction of the largest count as zero when a coefficient quadric
-#: is classified (and a completed-square constant below it makes a cone). Blender stores the
-#: coefficients as float32 (unit roundoff u = 2⁻²⁴ ≈ 6e-8), which moves the eigenvalues by up to
-#: about √3·u·‖A‖ (measured: 1e-8..1e-7·‖A‖ for rotated paraboloids); 32·u ≈ 1.9e-6 stays above
-#: that rounding. An eigenvalue ratio below it (a semi-axis ratio above about 700) cannot be told
-#: from rounding in float32 input anyway. The core's own default (1e-12) is meant for float64.
-COEFFICIENT_RELATIVE_ZERO = 32.0 * 2.0**-24
 
 
 @dataclass(frozen=True)
@@ -213,41 +201,8 @@ class Family:
         return self.defaults.get(name, DEFAULTS.get(name))
 
 
-#: Largest number of profile points of a surface of revolution (``profile`` holds twice as many
-#: values).
-MAX_PROFILE_POINTS = 8
-
 #: Height of Newell's teapot as given (z from 0 to 3.15): ``height`` scales it by height / this.
 TEAPOT_HEIGHT = 3.15
-
-#: Angle tolerance (radians of normal turn across one quadtree cell) passed to the core's
-#: adaptive tessellation, where it differs from the core's default (0.2). The teapot's collapsed
-#: patch edges (lid knob, bottom centre) turn the normal through a full circle around a point, so
-#: 0.2 rad refines them to level 6: 41k faces and about 3.5 s of CPU at the default tolerance.
-#: 0.5 rad gives 13k faces in about 1.4 s; the chord tolerance still holds (the deviation is
-#: measured), and the corner normals are exact either way, so the angle criterion only decides
-#: how far apart the exact normals that shading interpolates between may be.
-ANGLE_TOLERANCES = {"TEAPOT": 0.5}
-
-#: Deepest quadtree level (``max_level`` of ``core.tessellation.tessellate``) where it differs
-#: from the core's default (8). A formula surface often has singular curves (the breather's
-#: cuspidal edges, a pole of a seashell) along which the normal is undefined, so the angle
-#: criterion refines every cell they cross down to the deepest level: the breather preset gave
-#: 369k faces in 5.8 s at level 8 and the default tolerance; at level 6, 64k faces in 1.1 s,
-#: within the tolerance (the deviation is measured). A tolerance this level cannot reach is
-#: tried again at the core's full depth, so a fine tolerance stays possible, only slower.
-#: Timed for every preset in tests/addon/test_formula_presets.py.
-MAX_LEVELS = {"PARAMETRIC_FORMULA": 6}
-
-#: Relative tolerance a preset's Add starts from where it differs from its family's default
-#: (``Family.default_tolerance``), to keep the Add under about 2 s. None is needed with the
-#: core's octree of commit 2bef2ae: at the implicit default 5e-3 every implicit preset is meshed
-#: within its tolerance in at most 1.34 s (Chmutov; Barth sextic 1.01 s, tanglecube 0.64 s,
-#: heart 0.25 s, genus 2 0.25 s, gyroid 0.10 s; bpy 5.2.3's Python, one process per case), while
-#: its first version took 19 s for the Barth sextic and 22 s for the Chmutov sextic at 2e-2.
-#: (At 1e-2 that octree measured the heart at 3.1 times its tolerance, so coarser is not
-#: always closer to the tolerance: the deviation is shown beside what is allowed.)
-PRESET_TOLERANCES = {}
 
 #: Families of the user's formulas.
 IMPLICIT_FORMULA = "IMPLICIT_FORMULA"
@@ -524,7 +479,7 @@ def intended_float(value):
     float
     """
     value = float(value)
-    if not abs(value) <= _FLOAT32_MAX:  # NaN, inf, beyond float32: not a float32 value
+    if not abs(value) <= FLOAT32_MAX:  # NaN, inf, beyond float32: not a float32 value
         return value
     stored = np.float32(value)
     if float(stored) != value:
@@ -826,7 +781,7 @@ def quadric_coefficients(values):
     """
     for name in COEFFICIENT_PARAMETERS:
         components = np.atleast_1d(np.asarray(values[name], dtype=np.float64))
-        if not (np.abs(components) < _FLOAT32_MAX).all():  # NaN fails the comparison
+        if not (np.abs(components) < FLOAT32_MAX).all():  # NaN fails the comparison
             shown = values[name] if components.size > 1 else float(components[0])
             raise ValueError(f"{name} must be finite, got {shown!r}")
     xx, yy, zz = values["quadric_diagonal"]
@@ -931,7 +886,7 @@ def formula_parameters(values):
         where = f"{FORMULA_PARAMETERS}: parameter {number} ({name!r})"
         if name in checked:
             raise ValueError(f"{where} has the same name as an earlier one")
-        if not abs(value) < _FLOAT32_MAX:  # NaN fails the comparison
+        if not abs(value) < FLOAT32_MAX:  # NaN fails the comparison
             raise ValueError(f"{where} must be finite, got {value:g}")
         checked[name] = value
     return checked

@@ -27,218 +27,43 @@ angle between the exact normals at the sample and at the corners it is interpola
 expected error plus ``ANGLE_FLOOR_DEGREES`` (float32 storage and int16 custom normals). The
 report shows the largest expected error beside each method's mean and largest angle.
 
-Known finding, measured (see :data:`KEPT_NORMALS_NOTE`): on Blender 4.5+ the preview stores exact
-float custom normals (``custom_normal``, FLOAT_VECTOR), and Simple Deform leaves them as stored:
-the evaluated corner normals are the undeformed ones, so the shading of a deformed preview is
-wrong and ``mesh`` is flagged. Blender 4.2's int16 custom normals are stored relative to each
-corner's frame and follow the deformation. The check adds a note naming the cause when it
+Known finding, measured (see :data:`.normal_report.KEPT_NORMALS_NOTE`): on Blender 4.5+ the preview
+stores exact float custom normals (``custom_normal``, FLOAT_VECTOR), and Simple Deform leaves them
+as stored: the evaluated corner normals are the undeformed ones, so the shading of a deformed
+preview is wrong and ``mesh`` is flagged. Blender 4.2's int16 custom normals are stored relative to
+each corner's frame and follow the deformation. The check adds a note naming the cause when it
 measures it (evaluated corner normals equal to the undeformed preview's); the panel warns from the
 data alone (:func:`shading_warning`).
-"""
 
-from dataclasses import dataclass, field
+This module reads Blender data (meshes, matrices, ``Scene.ray_cast``); the pure geometry is in
+:mod:`.normal_geometry`, the results and their text in :mod:`.normal_report`, the limits in
+:mod:`.limits`.
+"""
 
 import numpy as np
 
 from .. import core
-from . import boolean, world_surface
-
-#: Added to the expected tessellation error before flagging: float32 positions and Blender
-#: 4.2's int16 custom normals (about 0.02°) stay below it.
-ANGLE_FLOOR_DEGREES = 0.05
-
-#: Sample projection: the local ray through a face's interior point starts this fraction of the
-#: surface's size off the preview and runs twice as far (the preview is within its tolerance
-#: of the surface, 1e-3 of the size by default). Ray casts start RAY_OFFSET of the (world-scaled)
-#: size off the exact point.
-SAMPLE_OFFSET = 0.05
-RAY_OFFSET = 1e-2
-
-#: A sample farther from the analytic surface than this many times the preview's allowed
-#: deviation (tolerance × size, or the recorded largest deviation if larger) means the mesh is
-#: not a tessellation of the definition (e.g. a sphere definition on a cube mesh, or a mesh left
-#: from before a refused edit). The distance is measured along the interpolated normal through
-#: the sample, which exceeds the nearest distance only by the small angle between the two.
-MISMATCH_FACTOR = 4.0
-
-#: Float32 vertex positions: relative slack added to the mismatch distance (2⁻²⁰ of the size).
-FLOAT32_SLACK = 2.0**-20
-
-#: A corner vertex whose projected exact normal is farther than this from the normal the preview
-#: wrote for it lies where two parts of the surface meet (see :func:`check_object`).
-JUNCTION_DEGREES = 10.0
-
-#: Default number of sample points per object.
-DEFAULT_SAMPLES = 200
-
-#: Why ``mesh`` is flagged on a Simple Deform object whose float custom normals Blender kept.
-KEPT_NORMALS_NOTE = (
-    "Blender kept the preview's float custom normals through Simple Deform "
-    "(evaluated corner normals = undeformed ones, largest difference {:.3f}°): "
-    "the viewport shading of this deformed preview is not the deformed surface's"
+from . import boolean, normal_geometry, normal_report, world_surface
+from .limits import (
+    ANGLE_FLOOR_DEGREES,
+    DEFAULT_SAMPLES,
+    FLOAT32_SLACK,
+    JUNCTION_DEGREES,
+    MISMATCH_FACTOR,
+    RAY_OFFSET,
+    SAMPLE_OFFSET,
 )
+from .normal_geometry import angles_degrees
+from .normal_report import ObjectResult, verdict
 
-#: The panel's warning for the same case (shown without measuring).
-SHADING_WARNING = "Simple Deform leaves the float normals undeformed: shading is off"
-
-#: Methods in report order; the last is informational.
-METHODS = ("mesh", "ray_cast", "naive")
-FLAGGED_METHODS = ("mesh", "ray_cast")
-
-
-@dataclass
-class MethodResult:
-    """Angles (degrees) between one method's normals and the exact ones."""
-
-    count: int
-    mean: float
-    max: float
-    flagged: bool
-    expected: float = float("nan")  # largest expected error of its samples (degrees)
-
-
-@dataclass
-class ObjectResult:
-    """Outcome of one object's check.
-
-    ``error``: why nothing could be compared (flagged). ``mismatch``: why the mesh is not a
-    tessellation of the definition (flagged; the normals are then compared on the samples that
-    do lie on the surface, if any).
-    """
-
-    name: str
-    expected: float = float("nan")
-    methods: dict = field(default_factory=dict)
-    error: str = ""
-    mismatch: str = ""
-    notes: list = field(default_factory=list)
-
-    @property
-    def flagged(self):
-        return (
-            bool(self.error) or bool(self.mismatch) or any(r.flagged for r in self.methods.values())
-        )
-
-    def lines(self):
-        if self.error:
-            return [f"{self.name}: not checked: {self.error}"]
-        out = []
-        if self.mismatch:
-            out.append(f"{self.name}: FLAGGED: {self.mismatch}")
-        if not any(r.count for r in self.methods.values()):
-            return out or [f"{self.name}: no samples"]
-        out.append(f"{self.name}: expected tessellation error {self.expected:.3f}°")
-        for method in METHODS:
-            r = self.methods.get(method)
-            if r is None:
-                continue
-            if r.count == 0:
-                out.append(f"  {method:8s} no samples")
-                continue
-            verdict = (
-                ("FLAGGED" if r.flagged else "ok") if method in FLAGGED_METHODS else "reference"
-            )
-            out.append(
-                f"  {method:8s} mean {r.mean:8.3f}°  max {r.max:8.3f}°  (expected up to "
-                f"{r.expected:.3f}°, {r.count} samples)  {verdict}"
-            )
-        out.extend(f"  note: {note}" for note in self.notes)
-        return out
-
-
-def _angles(a, b):
-    a = a / np.linalg.norm(a, axis=1, keepdims=True)
-    b = b / np.linalg.norm(b, axis=1, keepdims=True)
-    cross = np.linalg.norm(np.cross(a, b), axis=1)
-    return np.degrees(np.arctan2(cross, np.einsum("ij,ij->i", a, b)))
+#: Re-exported for the panel and tests, which read it as normal_check.SHADING_WARNING.
+SHADING_WARNING = normal_report.SHADING_WARNING
 
 
 def _array(collection, attribute, width, dtype):
     flat = np.empty(len(collection) * width, dtype=dtype)
     collection.foreach_get(attribute, flat)
     return flat.reshape(-1, width) if width > 1 else flat
-
-
-def _maps(surface):
-    """(points, normals, naive) maps local → world for an Instance or a DeformedSurface."""
-    if isinstance(surface, core.Instance):
-        affine = surface.world_from_local
-        return (
-            affine.apply_points,
-            lambda p, n: affine.apply_normals(n),
-            lambda p, n: affine.apply_vectors(n),
-        )
-    return (
-        surface.apply,
-        surface.map_normals,
-        lambda p, n: np.einsum("nij,nj->ni", surface.jacobian(p), n),
-    )
-
-
-def _face_normals(positions, corner_vert, loop_start, loop_total, faces):
-    """Newell normals (unnormalised) of the given faces from (V, 3) positions, (F, 3)."""
-    normals = np.zeros((faces.size, 3))
-    for total in np.unique(loop_total[faces]):
-        rows = np.flatnonzero(loop_total[faces] == total)
-        corners = loop_start[faces[rows]][:, None] + np.arange(total)[None, :]
-        p = positions[corner_vert[corners]]
-        q = np.roll(p, -1, axis=1)
-        normals[rows] = np.stack(
-            [
-                ((p[..., 1] - q[..., 1]) * (p[..., 2] + q[..., 2])).sum(1),
-                ((p[..., 2] - q[..., 2]) * (p[..., 0] + q[..., 0])).sum(1),
-                ((p[..., 0] - q[..., 0]) * (p[..., 1] + q[..., 1])).sum(1),
-            ],
-            1,
-        )
-    return normals
-
-
-def _triangle_error(positions, corner_vert, loop_start, loop_total, faces, exact):
-    """Largest angle to ``exact`` of the triangles (i, i+1, i+2) of each face, (F,) degrees.
-
-    Blender ray casts triangles, so a non-planar quad answers with one of its two triangle
-    splits' normals, not the face normal; these triangles cover both splits.
-    """
-    worst = np.zeros(faces.size)
-    for total in np.unique(loop_total[faces]):
-        rows = np.flatnonzero(loop_total[faces] == total)
-        corners = loop_start[faces[rows]][:, None] + np.arange(total)[None, :]
-        p = positions[corner_vert[corners]]
-        a, b, c = p, np.roll(p, -1, axis=1), np.roll(p, -2, axis=1)
-        normals = np.cross(b - a, c - b)
-        for i in range(total):
-            worst[rows] = np.maximum(worst[rows], _angles(normals[:, i], exact[rows]))
-    return worst
-
-
-def _project(surface, points, normals, reach):
-    """Nearest surface point along each normal line within ``reach``, in the surface's frame.
-
-    The nearer of the first hits going out (along ``normals``) and going in (against them).
-
-    Parameters
-    ----------
-    surface : core surface
-    points, normals : (n, 3) float
-        Start points and unit directions.
-    reach : float
-        Largest distance searched each way.
-
-    Returns
-    -------
-    distance : (n,) float, inf where nothing is within reach
-    point, normal : (n, 3) float, the hit's point and exact normal (NaN where none)
-    """
-    outward = surface.intersect(core.Rays(points, normals, t_max=reach))
-    inward = surface.intersect(core.Rays(points, -normals, t_max=reach))
-    take_out = (outward.t <= inward.t)[:, None]
-    distance = np.minimum(outward.t, inward.t)  # unit directions: t is the distance
-    return (
-        distance,
-        np.where(take_out, outward.point, inward.point),
-        np.where(take_out, outward.normal, inward.normal),
-    )
 
 
 def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
@@ -272,11 +97,11 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
         result.error = str(error)
         return result
     local_surface = surface.surface
-    to_world, normals_to_world, naive_to_world = _maps(surface)
+    to_world, normals_to_world, naive_to_world = normal_geometry.world_maps(surface)
     evaluated = obj.evaluated_get(depsgraph)
     mesh = evaluated.to_mesh()
     try:
-        world = np.array([list(row) for row in evaluated.matrix_world], dtype=np.float64)
+        world_from_local = core.Affine(world_surface.matrix_array(evaluated.matrix_world))
         positions = _array(mesh.vertices, "co", 3, np.float32).astype(np.float64)
         corner_vert = _array(mesh.loops, "vertex_index", 1, np.int32)
         corner_normals = _array(mesh.corner_normals, "vector", 3, np.float32).astype(np.float64)
@@ -284,7 +109,6 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
         loop_total = _array(mesh.polygons, "loop_total", 1, np.int32)
     finally:
         evaluated.to_mesh_clear()
-    normal_matrix = np.linalg.inv(world[:3, :3]).T
     preview = world_surface.mesh_vertices(obj.data)
     preview_normals = _array(obj.data.corner_normals, "vector", 3, np.float32).astype(np.float64)
     lo, hi = (np.asarray(v) for v in local_surface.bounds())
@@ -310,7 +134,9 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
     # first hit along it, which on the teapot can be another part lying in front: the lid over
     # the body's rim, 178° off.)
     offset_local = SAMPLE_OFFSET * size
-    distance, hit_point, hit_normal = _project(local_surface, guess_p, guess_n, offset_local)
+    distance, hit_point, hit_normal = normal_geometry.project_along_normals(
+        local_surface, guess_p, guess_n, offset_local
+    )
 
     # The mesh must be a tessellation of the definition: every sample within a few allowed
     # deviations of the surface.
@@ -338,9 +164,11 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
 
     # Expected error per sample: the angle of its own facet (world normal computed here from
     # the evaluated positions) to the exact normal.
-    world_positions = positions @ world[:3, :3].T + world[:3, 3]
-    facet = _face_normals(world_positions, corner_vert, loop_start, loop_total, faces)
-    expected = _angles(facet, exact)
+    world_positions = world_from_local.apply_points(positions)
+    facet = normal_geometry.face_normals(
+        world_positions, corner_vert, loop_start, loop_total, faces
+    )
+    expected = angles_degrees(facet, exact)
     # Interpolated corner normals (the mesh method) are within the largest angle between the
     # exact normal at the sample and the exact normals at the three corners it is interpolated
     # from (a normalised convex combination of unit vectors within 90° of a direction is no
@@ -351,7 +179,7 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
     corner_p = preview[corner_vert[corners]].reshape(-1, 3)
     corner_n = preview_normals[corners].reshape(-1, 3)
     corner_n = corner_n / np.linalg.norm(corner_n, axis=1, keepdims=True)
-    corner_distance, corner_hit, corner_normal = _project(
+    corner_distance, corner_hit, corner_normal = normal_geometry.project_along_normals(
         local_surface, corner_p, corner_n, offset_local
     )
     found = corner_distance <= limit
@@ -359,13 +187,13 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
     # the exact normal found is not the one the preview wrote for that corner's own face (more
     # than JUNCTION_DEGREES apart), the written one, mapped exactly, is that face's limit.
     junction = found & (
-        _angles(np.where(found[:, None], corner_normal, 1.0), corner_n) > JUNCTION_DEGREES
+        angles_degrees(np.where(found[:, None], corner_normal, 1.0), corner_n) > JUNCTION_DEGREES
     )
     corner_normal = np.where(junction[:, None], corner_n, corner_normal)
     corner_exact = np.full((corner_p.shape[0], 3), np.nan)
     if found.any():
         corner_exact[found] = normals_to_world(corner_hit[found], corner_normal[found])
-    spread = _angles(
+    spread = angles_degrees(
         np.where(found[:, None], corner_exact, 1.0), np.repeat(exact, 3, axis=0)
     ).reshape(count, 3)
     spread = np.where(found.reshape(count, 3), spread, 0.0).max(axis=1) if count else spread[:, 0]
@@ -373,22 +201,24 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
     result.expected = float(expected.max()) if expected.size else float("nan")
 
     # 1. Blender's evaluated corner normals interpolated in the face, to world by M⁻ᵀ.
-    mesh_normals = np.einsum("fk,fki->fi", weights, corner_normals[corners]) @ normal_matrix.T
-    angles = _angles(mesh_normals, exact)
-    result.methods["mesh"] = _verdict(angles, expected_mesh)
+    mesh_normals = world_from_local.apply_normals(
+        np.einsum("fk,fki->fi", weights, corner_normals[corners])
+    )
+    angles = angles_degrees(mesh_normals, exact)
+    result.methods["mesh"] = verdict(angles, expected_mesh)
     if result.methods["mesh"].flagged and not isinstance(surface, core.Instance):
         # Diagnose the known cause: the evaluated corner normals are the preview's own, as
         # written before the modifiers (both in the object's local frame, same corners).
-        kept = _angles(
+        kept = angles_degrees(
             np.einsum("fk,fki->fi", weights, corner_normals[corners]),
             np.einsum("fk,fki->fi", weights, preview_normals[corners]),
         )
         if kept.size and kept.max() <= ANGLE_FLOOR_DEGREES:
-            result.notes.append(KEPT_NORMALS_NOTE.format(float(kept.max())))
+            result.notes.append(normal_report.KEPT_NORMALS_NOTE.format(float(kept.max())))
 
     # 2. Scene.ray_cast aimed at the exact points along the exact normal; its expected error is
     # that of the facet it hit.
-    offset = RAY_OFFSET * size * float(np.linalg.norm(world[:3, :3], 2))
+    offset = RAY_OFFSET * size * world_from_local.scale_bound()
     got, want, hit_faces = [], [], []
     for point, normal in zip(exact_points, exact, strict=True):
         found, _location, hit_normal, index, hit_object, _m = scene.ray_cast(
@@ -400,36 +230,24 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
             hit_faces.append(index)
     if got:
         got, want = np.array(got, dtype=np.float64), np.array(want)
-        hit_facet = _face_normals(
+        hit_facet = normal_geometry.face_normals(
             world_positions, corner_vert, loop_start, loop_total, np.array(hit_faces)
         )
         hit_faces = np.array(hit_faces)
         facet_error = np.maximum(
-            _angles(hit_facet, want),
-            _triangle_error(world_positions, corner_vert, loop_start, loop_total, hit_faces, want),
+            angles_degrees(hit_facet, want),
+            normal_geometry.triangle_error(
+                world_positions, corner_vert, loop_start, loop_total, hit_faces, want
+            ),
         )
-        result.methods["ray_cast"] = _verdict(_angles(got, want), facet_error)
+        result.methods["ray_cast"] = verdict(angles_degrees(got, want), facet_error)
     else:
-        result.methods["ray_cast"] = _verdict(np.array([]), np.array([]))
+        result.methods["ray_cast"] = verdict(np.array([]), np.array([]))
 
     # 3. The naive map J·n (reference).
-    naive = _angles(naive_to_world(local_p, local_n), exact)
-    result.methods["naive"] = _verdict(naive, expected, flag=False)
+    naive = angles_degrees(naive_to_world(local_p, local_n), exact)
+    result.methods["naive"] = verdict(naive, expected, flag=False)
     return result
-
-
-def _verdict(angles, expected, flag=True):
-    """Mean/max of the angles; flagged where one exceeds its own expected error + the floor."""
-    if angles.size == 0:
-        return MethodResult(0, float("nan"), float("nan"), False)
-    beyond = angles > np.maximum(expected, 0.0) + ANGLE_FLOOR_DEGREES
-    return MethodResult(
-        int(angles.size),
-        float(angles.mean()),
-        float(angles.max()),
-        bool(flag and beyond.any()),
-        float(np.max(expected)),
-    )
 
 
 def check_objects(objects, depsgraph, scene, samples=DEFAULT_SAMPLES):
@@ -452,7 +270,7 @@ def shading_warning(obj):
     if obj is None or obj.type != "MESH" or not obj.analytic_surface.is_analytic:
         return ""
     deformed = any(m.show_viewport and m.type == "SIMPLE_DEFORM" for m in obj.modifiers)
-    return SHADING_WARNING if deformed and has_float_custom_normals(obj.data) else ""
+    return normal_report.SHADING_WARNING if deformed and has_float_custom_normals(obj.data) else ""
 
 
 def analytic_objects(context, selected_only=True):
