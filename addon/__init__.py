@@ -2,18 +2,38 @@
 
 Modules
 -------
-definition     property values ⇄ core surfaces (no bpy)
-mesh_write     NumPy arrays → Blender mesh, exact custom normals, UVs
-preview        keep an object's preview mesh in step with its definition
-properties     ``Object.analytic_surface`` property group
-operators_add  Add operators (``mesh.analytic_<family>_add``)
-panel          Object properties panel
-menu           Add › Analytic Surface submenu
-operators_pick / operators_render  pick on the exact surfaces, camera render (analytic_scene)
-edit_guard     Edit Mode refused on analytic objects; Object › Convert › Analytic Surface to Mesh
-animation      frame and depsgraph handlers: previews follow keyframed and driven parameters
-engine         the "Analytic" render engine (F12, passes, border, animation renders)
-boolean        Analytic Boolean objects: exact CSG of analytic objects, their panel and handlers
+Pure layer, no bpy (plain values and arrays in, core surfaces and arrays out):
+
+limits                  every limit and tolerance of the add-on, in one documented place
+definition              property values ⇄ core surfaces
+normal_geometry         the normal check's geometry: angles, face normals, projections
+normal_report           the normal check's results and the text shown for them
+render_output           a camera render's pass list, Blender Image pixels and stored report
+
+Blender data → core inputs (read Blender data, write nothing):
+
+world_surface           an object's world-space core surface (definition, Simple Deform, matrix)
+analytic_scene          the shown analytic objects as a core.Scene, the camera, the world colour
+normal_check            exact normals against Blender's (mesh, Scene.ray_cast), on sample points
+
+Blender data writers and handlers:
+
+mesh_write              NumPy arrays → Blender mesh, exact custom normals, UVs
+preview                 keep an object's preview mesh in step with its definition
+animation               frame and depsgraph handlers: previews follow keyframed and driven values
+edit_guard              Edit Mode refused; Object › Convert › Analytic Surface to Mesh
+boolean                 Analytic Boolean objects: exact CSG of analytic objects, panel, handlers
+
+Registered classes (UI):
+
+properties              ``Object.analytic_surface`` property group
+operators_add           Add operators (``mesh.analytic_<family>_add``)
+operators_pick          ``view3d.analytic_pick``: pick on the exact surfaces
+operators_render        Render with Analytic, and the camera operator (``render.analytic_camera``)
+operators_normal_check  Object › Check Analytic Normals
+engine                  the "Analytic" render engine (F12, passes, border, animation renders)
+panel                   Object properties panel
+menu                    Add › Analytic Surface submenu, Snap and Render menu entries
 
 :func:`register` and :func:`unregister` install and fully remove everything (Blender 4.2 crashes
 at exit if a class or menu entry outlives the add-on).
