@@ -27,10 +27,11 @@ boolean                 Analytic Boolean objects: exact CSG of analytic objects,
 Registered classes (UI):
 
 properties              ``Object.analytic_surface`` property group
-operators_add           Add operators (``mesh.analytic_<family>_add``)
-operators_pick          ``view3d.analytic_pick``: pick on the exact surfaces
-operators_render        Render with Analytic, and the camera operator (``render.analytic_camera``)
-operators_normal_check  Object › Check Analytic Normals
+operators               the operators' package (its modules below)
+operators.add           Add operators (``mesh.analytic_<family>_add``)
+operators.pick          ``view3d.analytic_pick``: pick on the exact surfaces
+operators.render        Render with Analytic, and the camera operator (``render.analytic_camera``)
+operators.normal_check  Object › Check Analytic Normals
 engine                  the "Analytic" render engine (F12, passes, border, animation renders)
 panel                   Object properties panel
 menu                    Add › Analytic Surface submenu, Snap and Render menu entries
@@ -39,27 +40,18 @@ menu                    Add › Analytic Surface submenu, Snap and Render menu e
 at exit if a class or menu entry outlives the add-on).
 """
 
-from . import (
-    animation,
-    boolean,
-    edit_guard,
-    engine,
-    menu,
-    operators_add,
-    operators_normal_check,
-    operators_pick,
-    operators_render,
-    panel,
-    properties,
-)
+from . import animation, boolean, edit_guard, engine, menu, panel, properties
+
+# Private names: ``addon.normal_check`` is the check itself, not its operator.
+from .operators import add as _add, normal_check as _normal_check, pick as _pick, render as _render
 
 #: Modules in registration order; unregistered in reverse.
 _modules = (
     properties,
-    operators_add,
-    operators_pick,
-    operators_render,
-    operators_normal_check,
+    _add,
+    _pick,
+    _render,
+    _normal_check,
     edit_guard,
     animation,
     engine,

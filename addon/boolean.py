@@ -675,7 +675,8 @@ class OBJECT_PT_analytic_boolean(bpy.types.Panel):
 
     def draw(self, context):
         """The fields as the Boolean modifier lays them out, then the preview's figures."""
-        from . import operators_normal_check, panel
+        from . import panel
+        from .operators import normal_check as operators_normal_check
 
         layout = self.layout
         layout.use_property_split = True

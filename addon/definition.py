@@ -229,7 +229,7 @@ MAX_PARAMETER_NAME = 64
 
 #: The families: the implicit ones, then the parametric ones, then the formula ones, then the
 #: solids of issue 13. This is the order of the family enum's stored numbers, so a family is
-#: only ever appended; the Add menu's order is ``operators_add.classes``.
+#: only ever appended; the Add menu's order is ``operators.add.classes``.
 FAMILIES = {
     family.identifier: family
     for family in (
@@ -327,7 +327,7 @@ FAMILIES = {
         # Solids and shapes of issue 13 (see "Solids and shapes" in the module docstring).
         # Appended, not inserted in menu order: the family enum stores each family's index,
         # so an earlier family keeps its number in saved files; the Add menu orders them
-        # (``operators_add.classes``).
+        # (``operators.add.classes``).
         Family("BOX", "Box", "MESH_CUBE", ("dimensions",)),
         Family("DISC", "Disc", "MESH_CIRCLE", ("radius", "inner_radius")),
         Family(

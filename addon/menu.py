@@ -11,14 +11,15 @@
 - *Render › Render with Analytic* (``TOPBAR_MT_render``, beside Render Image): renders the
   scene with the Analytic engine as Render Image (F12) does (``render.analytic_render``).
 - *Object › Convert › Analytic Surface to Mesh* (``VIEW3D_MT_object_convert``): turns the preview
-  into a plain, editable mesh (see ``operators_convert``).
+  into a plain, editable mesh (see ``edit_guard``).
 
-The check of normals adds itself to the Object menu (``operators_normal_check``).
+The check of normals adds itself to the Object menu (``operators.normal_check``).
 """
 
 import bpy
 
-from . import definition, operators_add
+from . import definition
+from .operators import add as operators_add
 
 
 class VIEW3D_MT_analytic_surface_add(bpy.types.Menu):

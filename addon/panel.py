@@ -11,7 +11,8 @@ import bpy
 import numpy as np
 from bpy.props import IntProperty
 
-from . import definition, operators_normal_check, preview, properties
+from . import definition, preview, properties
+from .operators import normal_check as operators_normal_check
 
 #: Component labels of the coefficient vectors, drawn one field per row (Blender's own vectors
 #: label their rows "Location X", "Y", "Z"; A's entries need two letters).

@@ -142,7 +142,7 @@ def build_scene(bpy, width, height):
 def time_analytic(bpy, passes, everything, repeat, threads=1):
     """Best of ``repeat`` renders of ``passes`` through the Analytic engine (the camera
     operator's path: Blender's render.render, the engine's plan, the Render Result)."""
-    operators = importlib.import_module(MODULE + ".addon.operators_render")
+    operators = importlib.import_module(MODULE + ".addon.operators.render")
     best = None
     for _ in range(repeat):
         began, began_cpu = time.perf_counter(), time.process_time()

@@ -81,7 +81,7 @@ def compare_once(bpy, folder, label):
 
     The analytic passes are a real render with the Analytic engine (Blender's render.render,
     as the camera operator renders: ``operators_render.render_passes``)."""
-    operators = render_camera.extension("addon.operators_render")
+    operators = render_camera.extension("addon.operators.render")
     compare = render_camera.extension("core.render.compare")
     result, frame, _report = operators.render_passes(bpy.context, list(PASSES))
     objects = frame.objects

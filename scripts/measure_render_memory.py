@@ -101,7 +101,7 @@ def build_scene(bpy, kind):
 
 def measure(bpy, width, height, passes, threads, out):
     """One render's measured peaks and its estimate (``out`` empty: no PNG files)."""
-    operators = render_camera.extension("addon.operators_render")
+    operators = render_camera.extension("addon.operators.render")
     budget = render_camera.extension("core.render.budget")
     core_render = render_camera.extension("core.render")
     scene = bpy.context.scene

@@ -129,7 +129,7 @@ def main(argv):
 
     try:
         open_scene(bpy, args.blend, args.zip, inside_blender)
-        operators = extension("addon.operators_render")
+        operators = extension("addon.operators.render")
         os.makedirs(args.out, exist_ok=True)
         report = operators.render_camera(
             bpy.context, args.passes, os.path.abspath(args.out), everything=args.everything

@@ -25,7 +25,7 @@ def engine(addon_module):
 def render_objects(bpy, addon_module, passes=("depth",)):
     """The objects (and problems) of a real render of the scene: the camera operator, which
     renders through render.render and the engine."""
-    operators = importlib.import_module(addon_module.__name__ + ".addon.operators_render")
+    operators = importlib.import_module(addon_module.__name__ + ".addon.operators.render")
     _result, frame, _report = operators.render_passes(bpy.context, list(passes))
     return frame.objects, frame.problems
 

@@ -88,7 +88,7 @@ def test_a_bad_text_in_the_add_operator_is_refused_with_its_position(clean_scene
 
 def test_the_redo_panel_shows_the_preset_and_the_formula_fields(clean_scene, addon_module):
     bpy = clean_scene
-    operators = _module(addon_module, "operators_add")
+    operators = _module(addon_module, "operators.add")
     data = add_torus(bpy).analytic_surface
     # The redo panel's draw, with the values an operator would hold (same property names).
     operator = SimpleNamespace(
@@ -139,7 +139,7 @@ def test_a_preset_fills_the_fields_once_and_redo_keeps_later_edits(
     """Choosing a preset (menu entry or redo panel) fills the fields and its tolerance; edits
     made afterwards in the redo panel survive the next redo; "Custom" fills nothing."""
     monkeypatch.setitem(_module(addon_module, "definition").PRESET_TOLERANCES, "TANGLECUBE", 0.1)
-    operators = _module(addon_module, "operators_add")
+    operators = _module(addon_module, "operators.add")
     presets = addon_module.core.formula.PRESETS
 
     class Stand(SimpleNamespace):

@@ -213,3 +213,12 @@ def test_verdict_flags_only_past_the_expected_error_plus_the_floor(pure):
     assert (within.flagged, beyond.flagged, reference.flagged) == (False, True, False)
     assert beyond.max == pytest.approx(2.0 + 2.0 * floor) and beyond.expected == 2.0
     assert report.verdict(np.array([]), np.array([])).count == 0
+
+
+def test_package_attributes_name_the_modules_themselves(addon_module):
+    """Importing the operators' package must not rebind ``addon.normal_check`` (the check) to its
+    operator module, as ``from .operators import normal_check`` in addon/__init__.py once did."""
+    addon = addon_module.addon
+    assert hasattr(addon.normal_check, "check_object")
+    assert addon.operators.normal_check.__name__.endswith(".addon.operators.normal_check")
+    assert hasattr(addon.operators.normal_check, "OBJECT_OT_analytic_check_normals")

@@ -16,7 +16,7 @@ def check(addon_module):
 
 @pytest.fixture
 def operator_module(addon_module):
-    return importlib.import_module(addon_module.__name__ + ".addon.operators_normal_check")
+    return importlib.import_module(addon_module.__name__ + ".addon.operators.normal_check")
 
 
 def _sphere(bpy, scale=(1.0, 1.0, 1.0), tolerance=1e-4):

@@ -1,4 +1,4 @@
-"""addon/operators_add.py: the Add operators, end to end in headless Blender.
+"""addon/operators/add.py: the Add operators, end to end in headless Blender.
 
 The parametric families (``PARAMETRIC_CASES``, at the end of the case lists) are checked against
 ``surface.point`` / ``surface.normal`` at each corner's (u, v) instead of an implicit F; see

@@ -13,7 +13,7 @@ import pytest
 
 
 def _pick_module(addon_module):
-    return importlib.import_module(addon_module.__name__ + ".addon.operators_pick")
+    return importlib.import_module(addon_module.__name__ + ".addon.operators.pick")
 
 
 def view(

@@ -101,7 +101,7 @@ def test_camera_rays_match_view_frame(clean_scene, addon_module, settings):
 def _operators(addon_module):
     import importlib
 
-    return importlib.import_module(addon_module.__name__ + ".addon.operators_render")
+    return importlib.import_module(addon_module.__name__ + ".addon.operators.render")
 
 
 def _engine(addon_module):

@@ -235,7 +235,7 @@ def test_a_folder_that_fails_during_the_render_is_reported(
     """Checked before tracing, the folder can still fail later (removed, disk full): a report."""
     bpy = clean_scene
     _scene(bpy)
-    operators = _module(addon_module, "addon.operators_render")
+    operators = _module(addon_module, "addon.operators.render")
 
     def full_disk(path, rgba):
         raise OSError(28, "No space left on device", path)
@@ -306,7 +306,7 @@ def test_a_missing_output_folder_is_made_only_when_the_render_is_written(
 ):
     bpy = clean_scene
     _scene(bpy)
-    operators = _module(addon_module, "addon.operators_render")
+    operators = _module(addon_module, "addon.operators.render")
     folder = tmp_path / "new" / "renders"
     assert operators.output_folder_problem(str(folder)) == ""
     assert not (tmp_path / "new").exists() and os.listdir(tmp_path) == []  # probe removed

@@ -263,7 +263,7 @@ def _depth_pass(bpy, addon):
     """The depth of a real render (render.render with the engine) and its objects, problems."""
     import importlib
 
-    operators = importlib.import_module(addon.__name__ + ".operators_render")
+    operators = importlib.import_module(addon.__name__ + ".operators.render")
     result, frame, _report = operators.render_passes(bpy.context, ["depth"])
     return result.passes["depth"], frame.objects, frame.problems
 
@@ -325,7 +325,7 @@ def test_a_deform_past_the_core_limit_is_left_out_of_pick_and_render_by_name(
         f"{256 if mode == 'BEND' else 1 << 20} turns"
     )
     # Pick: the session's problems become the operator's "Left out: …" warnings.
-    pick = importlib.import_module(addon.__name__ + ".operators_pick")
+    pick = importlib.import_module(addon.__name__ + ".operators.pick")
     session = pick.PickSession(bpy.context)
     assert len(session.problems) == 1 and session.problems[0].startswith(expected)
     assert session.objects == [torus]

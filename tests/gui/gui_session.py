@@ -326,7 +326,7 @@ def step_hover_shot():
 def step_check_pick():
     window, area, region, rv3d = viewport()
     wm = bpy.context.window_manager
-    pick = importlib_module("addon.operators_pick")
+    pick = importlib_module("addon.operators.pick")
     last = wm.get(pick.LAST_PICK_KEY)
     if last is None:
         fail("the click did not place anything (no pick recorded)")
@@ -438,7 +438,7 @@ def step_hud_align():
     window, hud = hud_region()
     checks["hud_expanded"] = [hud.x, hud.y, hud.width, hud.height]
     state["pick_before_redo"] = bpy.context.window_manager[
-        importlib_module("addon.operators_pick").LAST_PICK_KEY
+        importlib_module("addon.operators.pick").LAST_PICK_KEY
     ].to_dict()
     xdotool("mousemove", *hud_xy(window, hud, HUD_ALIGN_ROW))
     xdotool("click", "1")  # Align to Normal: the pick is undone and run again (execute)

@@ -29,8 +29,8 @@ import numpy as np
 from bpy.props import EnumProperty, StringProperty
 from bpy_extras.object_utils import AddObjectHelper, object_data_add
 
-from . import definition, mesh_write, panel, preview, properties
-from .properties import parameter_property, set_value, store_definition
+from .. import definition, mesh_write, panel, preview, properties
+from ..properties import parameter_property, set_value, store_definition
 
 
 class AnalyticAddBase(AddObjectHelper):

@@ -27,10 +27,10 @@ import tempfile
 import bpy
 from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 
-from ..core import render as core_render
-from ..core.render import budget
-from ..core.tolerances import RENDER_MEMORY_FRACTION
-from . import engine, render_output
+from ...core import render as core_render
+from ...core.render import budget
+from ...core.tolerances import RENDER_MEMORY_FRACTION
+from .. import engine, render_output
 
 #: Image names per pass.
 IMAGE_NAMES = {

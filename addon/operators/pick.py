@@ -21,8 +21,8 @@ from bpy.props import BoolProperty, EnumProperty
 from bpy_extras import view3d_utils
 from mathutils import Vector
 
-from .. import core
-from . import analytic_scene, boolean
+from ... import core
+from .. import analytic_scene, boolean
 
 #: Window-manager ID property with the last hit placed (a dict), read by tests.
 LAST_PICK_KEY = "analytic_surfaces_last_pick"

@@ -2,7 +2,7 @@
 
 import bpy
 
-from . import normal_check
+from .. import normal_check
 
 #: The results of the last run, for scripts and tests (the operator itself changes nothing).
 last_results = []
