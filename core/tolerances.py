@@ -670,3 +670,51 @@ OCTREE_CREASE_NORMAL_COS = 0.996
 #: Local refinement of a formula with sharp features (``octree._refine_rounds``) stops once two
 #: rounds have lowered the largest measured deviation by less than this fraction.
 OCTREE_REFINE_STALL = 0.05
+
+#: Ray curvature in the parametric hit error bound (``ParametricSurface._ray_curvature``): step
+#: of the central difference of the analytic partials, as a fraction of the domain span. Small
+#: enough that the O(step²) truncation is far below ``ERROR_SAFETY``, large enough that the
+#: rounding of the partials' difference (u/step relative, 1e-11 here) stays below it too (the
+#: usual balance of a central difference's truncation against its rounding, step ≈ u^(1/3);
+#: Press et al., *Numerical Recipes*, 3rd ed., §5.7).
+PARAMETRIC_CURVATURE_STEP = 1e-5
+
+#: Reach of the quadratic model in the parametric hit error bound (``ParametricSurface``): the
+#: model's other root s behind a hit counts toward its bound only where |κ·s| is at most this
+#: (a near-tangent pair closer than a seed cell, which the seeds cannot separate; beyond it the
+#: model's far root is extrapolation and distinct seeds find a real root there). Found by the
+#: stability suite (a sphere grazed at 6e-12 reported its exit 7e-6 past the entry).
+PARAMETRIC_GRAZING_REACH = 0.1
+
+#: Segment-count tessellation (``core.tessellation.tessellate``): chord sag scales as 1/n², so
+#: n·√(deviation/tolerance) segments would meet the tolerance exactly; the new count is that
+#: estimate times this margin (5 %), so a pass lands inside the tolerance rather than on it.
+TESSELLATION_COUNT_MARGIN = 1.05
+
+#: A first mesh accepted with √(deviation/tolerance) at most this (deviation ≤ 0.49·tolerance)
+#: is coarsened once toward the tolerance; above it, the saving (≤ 30 % of the segments per
+#: direction) is not worth another build and measure.
+TESSELLATION_COARSEN_BELOW = 0.7
+
+#: Smallest positive float64 added to (or taken as the floor of) a quantity that is then a
+#: divisor or a scale, so that zero stays finite: a zero-size surface's seam distance
+#: (``tessellation.adaptive``, ``formula.parametric``), a CSG box margin (``csg.formula``), the
+#: damping of the foot-point iteration's 2×2 system at a degenerate Jacobian
+#: (``tessellation.adaptive``). It is a normal float64 (about 4.5e7 times the smallest,
+#: 2.2e-308), and a sum with it leaves every operand above 1e-284 unchanged.
+TINY_POSITIVE = 1e-300
+
+#: Roundings allowed for in the view-volume test of an instance's box (``core.render``): each
+#: box is widened by γₙ times its coordinates' magnitude, so rounding never culls an instance
+#: the camera sees.
+BOUNDS_ROUNDINGS = 8
+
+#: Deformed march (``deformed.surface``): a step counts as longer than the sampling step only
+#: where it exceeds it by more than this fraction, so a step that equals the sampling step up to
+#: the roundings of t_new − t_prev (a few ulps of t) is not retried as too long.
+DEFORM_STEP_LENGTH_SLACK = 1e-9
+
+#: Deformed march: the closed-form distances from a point to a sphere or torus (``deformed.
+#: surface._distance_below``) are shrunk by this fraction, which covers their few roundings
+#: (norm, hypot, difference) many times over, so that they stay lower bounds.
+DEFORM_DISTANCE_SHRINK = 1e-8

@@ -21,7 +21,7 @@ from ..formula.implicit import ImplicitFormula
 from ..formula.solids import Superellipsoid, Supertoroid
 from ..implicit import Box, Cone, Cylinder, Plane, Quadric, Sphere, Torus
 from ..scene import Instance
-from ..tolerances import CSG_FORMULA_BOX_MARGIN
+from ..tolerances import CSG_FORMULA_BOX_MARGIN, TINY_POSITIVE
 from .tree import CSG
 
 
@@ -146,7 +146,7 @@ def csg_formula(solid):
     lo, hi = solid.bounds()
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi >= lo)):
         raise ValueError(f"{solid!r} is unbounded or empty: it cannot be meshed in a box")
-    margin = CSG_FORMULA_BOX_MARGIN * max(float(np.max(hi - lo)), 1e-300)
+    margin = CSG_FORMULA_BOX_MARGIN * max(float(np.max(hi - lo)), TINY_POSITIVE)
     text = _text(solid, None)
     try:
         return ImplicitFormula(text, bounds=(lo - margin, hi + margin))

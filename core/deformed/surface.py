@@ -73,6 +73,7 @@ from ..tolerances import (
     DEFORM_CHORD_WIDENINGS,
     DEFORM_CONTINUITY,
     DEFORM_DENSE_PIECES,
+    DEFORM_DISTANCE_SHRINK,
     DEFORM_EXTREMUM_SETTLED,
     DEFORM_MAX_EXTENT,
     DEFORM_MAX_REFINEMENTS,
@@ -86,6 +87,7 @@ from ..tolerances import (
     DEFORM_SINGULAR,
     DEFORM_STEP_FRACTION,
     DEFORM_STEP_LATTICE,
+    DEFORM_STEP_LENGTH_SLACK,
     DEFORM_STEP_SAFETY,
     POINT_ROUNDINGS,
     gamma,
@@ -151,7 +153,7 @@ def _distance_below(surface, points, slope):
         distance = np.abs(np.hypot(ring, points[:, 2]) - surface.minor_radius)
     else:
         return np.abs(surface.value(points)) / slope
-    return distance * (1.0 - 1e-8)
+    return distance * (1.0 - DEFORM_DISTANCE_SHRINK)
 
 
 def _safe_norm(vectors):
@@ -956,7 +958,7 @@ class DeformedSurface(Surface):
             # (the middle sample catches a curve that bends away from a single chord); where
             # only the first half is covered the step ends at its middle; else it is retried
             # shorter.
-            long = t_new - tp > fine * (1.0 + 1e-9)
+            long = t_new - tp > fine * (1.0 + DEFORM_STEP_LENGTH_SLACK)
             # (not for a step that will be retried anyway: a branch born or dying in it, and no
             # sign change)
             with np.errstate(invalid="ignore"):
@@ -1025,7 +1027,7 @@ class DeformedSurface(Surface):
             if rough.any():
                 r = np.flatnonzero(rough)
                 died, born = vp[r] & ~smooth[r], vn[r] & ~smooth[r]
-                short = (t_new - tp)[r] <= fine[r] * (1.0 + 1e-9)
+                short = (t_new - tp)[r] <= fine[r] * (1.0 + DEFORM_STEP_LENGTH_SLACK)
                 if k > 1 and short.any():
                     # A branch that ends where another begins, continuously (a bend's tail and
                     # its bent part meet at a limit plane; arctan2's turn changes index): one
@@ -1080,7 +1082,7 @@ class DeformedSurface(Surface):
                 rough[r] = died.any(axis=1) | born.any(axis=1)
             # A rough interval longer than the sampling step is not accepted: the step from the
             # same sample is retried at a quarter of its length (down to the sampling step).
-            shorter = rough & ~crossed & (t_new - tp > fine * (1.0 + 1e-9))
+            shorter = rough & ~crossed & (t_new - tp > fine * (1.0 + DEFORM_STEP_LENGTH_SLACK))
             retry = shorter | (uncovered & ~crossed)
             if retry.any():
                 cap[rows[retry]] = np.maximum(

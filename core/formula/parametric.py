@@ -40,6 +40,7 @@ from ..tolerances import (
     PARAMETRIC_FORMULA_BOUNDS_LEVELS,
     PARAMETRIC_FORMULA_BOUNDS_SAMPLES,
     SEAM_RELATIVE_DISTANCE,
+    TINY_POSITIVE,
 )
 from .errors import FormulaError
 from .formula import parse
@@ -400,7 +401,9 @@ class ParametricFormula(ParametricSurface):
         periodic_u, periodic_v = declared
         (u0, u1), (v0, v1) = self.domain
         lo, hi = self._bounds
-        same = SEAM_RELATIVE_DISTANCE * max(float(np.max(np.abs(np.concatenate([lo, hi])))), 1e-300)
+        same = SEAM_RELATIVE_DISTANCE * max(
+            float(np.max(np.abs(np.concatenate([lo, hi])))), TINY_POSITIVE
+        )
         s = np.linspace(0.0, 1.0, _SEAM_PROBES)
         u, v = u0 + (u1 - u0) * s, v0 + (v1 - v0) * s
 
@@ -458,6 +461,7 @@ class ParametricFormula(ParametricSurface):
             return super()._intersect(rays, fields, stats)
 
     def occluded(self, rays):
+        """(N,) bool: any hit in range (``Surface.occluded``), with floating-point warnings off."""
         with np.errstate(all="ignore"):
             return super().occluded(rays)
 

@@ -13,7 +13,9 @@ from ..rays import Hits
 from ..surface import Surface
 from ..tolerances import (
     ERROR_SAFETY,
+    PARAMETRIC_CURVATURE_STEP,
     PARAMETRIC_EVAL_ROUNDINGS,
+    PARAMETRIC_GRAZING_REACH,
     PARAMETRIC_MAX_ITERATIONS,
     PARAMETRIC_RESIDUAL,
     PARAMETRIC_SEED_RESOLUTION,
@@ -60,13 +62,6 @@ def singular_mask(p_u, p_v, cross_length=None):
     return ~(cross_length > PARAMETRIC_SINGULAR * size_u * size_v) | ~(
         np.minimum(size_u, size_v) > PARAMETRIC_SINGULAR * np.maximum(size_u, size_v)
     )
-
-
-#: Step of the central difference of the partials giving the ray's curvature in the hit error
-#: bound (``ParametricSurface._ray_curvature``), as a fraction of the domain span: small enough
-#: that the O(step²) truncation is far below ``ERROR_SAFETY``, large enough that the rounding
-#: of the partials' difference (ε/step relative) stays below it too.
-PARAMETRIC_CURVATURE_STEP = 1e-5
 
 
 class ParametricSurface(Surface):
@@ -453,15 +448,15 @@ class ParametricSurface(Surface):
             # entry, with a bound of 2.5e-8).
             other = 2.0 * signed_slope / bend
             # Only where that root could lie in the ray's range (the model's root, with the
-            # safety factor, after t_min) and within the model's reach, |κ·s| ≤ 0.1 (a
-            # near-tangent pair closer than a seed cell, which the seeds cannot separate;
-            # beyond that the quadratic's far root is extrapolation, and distinct seeds find a
-            # real root there).
+            # safety factor, after t_min) and within the model's reach,
+            # |κ·s| ≤ PARAMETRIC_GRAZING_REACH (a near-tangent pair closer than a seed cell,
+            # which the seeds cannot separate; beyond that the quadratic's far root is
+            # extrapolation, and distinct seeds find a real root there).
             reach = (t - t_min) * speed
             behind = np.where(
                 np.isfinite(other)
                 & (other < 0.0)
-                & (-other * np.abs(bend) <= 0.1)
+                & (-other * np.abs(bend) <= PARAMETRIC_GRAZING_REACH)
                 & (-other <= ERROR_SAFETY * reach),
                 -other,
                 0.0,
