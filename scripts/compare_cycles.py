@@ -46,6 +46,9 @@ def _load(name):
     return module
 
 
+sys.path.insert(0, os.path.dirname(SCRIPTS))  # the repo root: harness/
+from harness.compare_report import markdown  # noqa: E402
+
 render_camera = _load("render_camera")  # script_argv, isolate_user_folder, open_scene, extension
 
 PASSES = ("index", "depth", "normal")
@@ -146,7 +149,7 @@ def main(argv):
                 if len(tolerances) > 1:
                     core_render.write_png(os.path.join(out, f"{name}_{tolerance:g}.png"), rgba)
                 core_render.write_png(os.path.join(out, f"{name}.png"), rgba)
-        text = compare.markdown(rows)
+        text = markdown(rows)
         text += (
             "\nPictures (the last row): `coverage_diff.png` — red: only the analytic render "
             "covers, blue: only Cycles, yellow: different objects, grey: agreeing coverage; "

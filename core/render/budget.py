@@ -3,7 +3,7 @@
 A render of W×H pixels holds, at its peak (measured with tracemalloc and the peak resident set
 size; ``scripts/measure_render_memory.py``, ``tests/core/render/test_budget.py``):
 
-- **frame**: one full-frame array per pass for the whole render (``core.render.plan``'s pass
+- **frame**: one full-frame array per pass for the whole render (``core.render.trace``'s pass
   layouts: depth 8, normal 24, object index 8, uv 16, shaded 24 bytes a pixel);
 - **tiles**: while tracing, the working memory of the tiles being traced (one per worker
   thread, ``tile_rows`` rows of W camera rays each): per ray, the costliest kind of surface the
@@ -44,7 +44,8 @@ from ..tolerances import (
     RENDER_RAY_BYTES,
     RENDER_WRITE_BYTES_PER_PIXEL,
 )
-from .plan import _PASS_LAYOUT, DEFAULT_TILE_ROWS, PASSES, thread_count
+from .plan import _PASS_LAYOUT, DEFAULT_TILE_ROWS, PASSES
+from .trace import thread_count
 
 
 class RenderTooLarge(ValueError):
@@ -148,6 +149,7 @@ class MemoryEstimate:
 
     def describe(self):
         return (
+            """One line: the total and its parts (pass arrays, tiles in flight, Blender Images)."""
             f"{_format(self.total)} (pass arrays {_format(self.frame)}, tiles in flight "
             f"{_format(self.tiles)} on {self.threads} thread"
             f"{'' if self.threads == 1 else 's'}, Blender Images and files "

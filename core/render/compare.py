@@ -12,8 +12,8 @@ whose 4-neighbourhood holds another instance or the background, :func:`silhouett
 rest; then it measures |Δdepth| and the normal angle on the pixels both cover with the same
 instance away from silhouettes (a silhouette pixel mixes two surfaces within its footprint). The
 normal angle is taken up to sign: a mesh renderer's "true normal" faces the camera, the core's
-geometric normal never flips. :func:`coverage_image` and :func:`depth_image` draw the differences;
-:func:`markdown` formats rows of counts. Pure NumPy.
+geometric normal never flips. :func:`coverage_image` and :func:`depth_image` draw the
+differences. Pure NumPy; the report's text is ``harness/compare_report.py``'s.
 """
 
 import numpy as np
@@ -172,36 +172,3 @@ def depth_image(depth_error, covered=None):
             [np.interp(level, stops, DEPTH_SCALE[:, channel]) for channel in range(3)], axis=1
         )
     return rgba
-
-
-def _number(value, digits=3):
-    if value != value:  # NaN
-        return "–"
-    return f"{value:.{digits}g}"
-
-
-def markdown(rows, title="Analytic render versus Cycles"):
-    """A Markdown report of comparison rows: dicts with ``label`` and :func:`compare` counts."""
-    lines = [
-        f"# {title}",
-        "",
-        "Coverage: pixels where the instance hit differs (either side alone, or different "
-        "instances), at silhouettes of the analytic render and off them. Depth and normal: "
-        "over the pixels both cover with the same instance, off silhouettes (normal angle "
-        "up to sign).",
-        "",
-        "| preview | pixels | coverage mismatches | at silhouettes | off silhouettes "
-        "| analytic only | Cycles only | different object | compared | max \\|Δdepth\\| "
-        "| median \\|Δdepth\\| | max normal ° | median normal ° | mean normal ° |",
-        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: "
-        "| ---: | ---: |",
-    ]
-    for row in rows:
-        lines.append(
-            f"| {row['label']} | {row['pixels']} | {row['mismatches']} | {row['at_silhouette']} "
-            f"| {row['off_silhouette']} | {row['analytic_only']} | {row['reference_only']} "
-            f"| {row['different_object']} | {row['compared']} | {_number(row['depth_max'])} "
-            f"| {_number(row['depth_median'])} | {_number(row['normal_max_deg'])} "
-            f"| {_number(row['normal_median_deg'])} | {_number(row['normal_mean_deg'])} |"
-        )
-    return "\n".join(lines) + "\n"

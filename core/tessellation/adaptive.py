@@ -38,13 +38,12 @@ from ..tolerances import (
     ADAPTIVE_ANGLE_TOLERANCE,
     ADAPTIVE_BASE_OPEN,
     ADAPTIVE_BASE_PERIODIC,
-    ADAPTIVE_FOOT_POINT_CONVERGED,
     ADAPTIVE_MAX_LEVEL,
     ADAPTIVE_MAX_REPAIRS,
-    FOOT_POINT_DAMPING,
-    FOOT_POINT_STEPS,
     SEAM_RELATIVE_DISTANCE,
+    TINY_POSITIVE,
 )
+from .deviation import foot_point_distances, measure_cells
 from .mesh import PolyMesh
 
 _PROBES = 17
@@ -70,7 +69,7 @@ class _Topology:
         self.nu, self.nv = self.base[0] << level, self.base[1] << level
         lo, hi = surface.bounds()
         size = float(np.max(np.abs(np.concatenate([lo, hi]))))
-        same = SEAM_RELATIVE_DISTANCE * max(size, 1e-300)
+        same = SEAM_RELATIVE_DISTANCE * max(size, TINY_POSITIVE)
         s = np.linspace(0.0, 1.0, _PROBES)
         u = self.u0 + (self.u1 - self.u0) * s
         v = self.v0 + (self.v1 - self.v0) * s
@@ -793,49 +792,6 @@ def _build_mesh(forest, part, level, i, j):
     return mesh, face_cell_index, np.stack([u, v], axis=1), corner_part
 
 
-# -- deviation ------------------------------------------------------------------------------------
-def _foot_point_distance(forest, part, points, u, v):
-    """Distance from (M, 3) points to patches ``part`` by Gauss–Newton from parameters (u, v).
-
-    At most ``FOOT_POINT_STEPS`` steps; a sample stops once its last step moved its surface
-    point by no more than ``ADAPTIVE_FOOT_POINT_CONVERGED`` of the surface's size (see there:
-    the distance then errs by far less than any tolerance, and only upward). The projected
-    point lies on the surface, so the distance to it bounds the true distance from above; the
-    better of the start and the projection is returned.
-    """
-    u, v = np.array(u, dtype=np.float64), np.array(v, dtype=np.float64)
-    start = None
-    active = np.arange(points.shape[0])
-    converged = ADAPTIVE_FOOT_POINT_CONVERGED * forest.size
-    for _ in range(FOOT_POINT_STEPS):
-        if active.size == 0:
-            break
-        pa, ua, va = part[active], u[active], v[active]
-        point, p_u, p_v = forest.evaluate(pa, ua, va)
-        residual = point - points[active]
-        if start is None:
-            start = np.linalg.norm(residual, axis=1)
-        a = np.einsum("ij,ij->i", p_u, p_u)
-        b = np.einsum("ij,ij->i", p_u, p_v)
-        c = np.einsum("ij,ij->i", p_v, p_v)
-        damping = FOOT_POINT_DAMPING * (a + c) + 1e-300
-        a, c = a + damping, c + damping
-        g_u = np.einsum("ij,ij->i", p_u, residual)
-        g_v = np.einsum("ij,ij->i", p_v, residual)
-        determinant = a * c - b * b
-        new_u = ua - (c * g_u - b * g_v) / determinant
-        new_v = va - (a * g_v - b * g_u) / determinant
-        new_u = np.where(forest.wrap_u[pa], new_u, np.clip(new_u, forest.u0[pa], forest.u1[pa]))
-        new_v = np.where(forest.wrap_v[pa], new_v, np.clip(new_v, forest.v0[pa], forest.v1[pa]))
-        u[active], v[active] = new_u, new_v
-        move = np.linalg.norm(p_u * (new_u - ua)[:, None] + p_v * (new_v - va)[:, None], axis=1)
-        active = active[~(move <= converged)]  # NaN moves stay (and fail)
-    if start is None:
-        start = np.linalg.norm(forest.point(part, u, v) - points, axis=1)
-    projected = np.linalg.norm(forest.point(part, u, v) - points, axis=1)
-    return np.minimum(start, np.where(np.isfinite(projected), projected, np.inf))
-
-
 def foot_point_distance(surface, points, u, v, topology):
     """Distance from (M, 3) points to the surface by Gauss–Newton from parameters (u, v).
 
@@ -844,74 +800,13 @@ def foot_point_distance(surface, points, u, v, topology):
     """
     points = np.asarray(points, dtype=np.float64)
     forest = _Forest([surface], [topology])
-    return _foot_point_distance(
+    return foot_point_distances(
         forest,
         np.zeros(points.shape[0], dtype=np.int64),
         points,
         np.asarray(u, dtype=np.float64),
         np.asarray(v, dtype=np.float64),
     )
-
-
-def _sample_distances(forest, part, points, u, v, tolerance):
-    """Deviation of (M, 3) samples from parameters (u, v), projected only where it matters.
-
-    The distance from a sample to the surface point at its own parameters, |P(u, v) − x|, is
-    already an upper bound on its distance to the surface. Samples whose bound exceeds the
-    tolerance are projected (``_foot_point_distance``: they decide which cells split), and so
-    are, in rounds, all samples whose bound exceeds the largest projected distance so far —
-    so the largest value returned is the largest foot-point distance over all samples, as if
-    every sample had been projected. The rest keep their bound (≤ both the tolerance and that
-    largest distance). Returns (M,).
-    """
-    bound = np.linalg.norm(forest.point(part, u, v) - points, axis=1)
-    distance = bound.copy()
-    projected = np.zeros(bound.size, dtype=bool)
-    todo = ~(bound <= tolerance)  # NaN bounds are projected too
-    if not todo.any() and bound.size:
-        # Nothing fails: start the search for the largest from the largest bounds.
-        todo[np.argsort(bound)[-min(64, bound.size) :]] = True
-    while todo.any():
-        rows = np.flatnonzero(todo)
-        distance[rows] = _foot_point_distance(forest, part[rows], points[rows], u[rows], v[rows])
-        projected[rows] = True
-        finite = distance[projected]
-        largest = float(np.max(finite[np.isfinite(finite)], initial=-np.inf))
-        todo = ~projected & (bound > largest)
-    return distance
-
-
-def _measure(forest, mesh, corner_params, corner_part, tolerance):
-    """Per-face deviation at edge midpoints and the centroid, (F,).
-
-    An edge shared by two faces (same two vertices) is measured once, from the parameters of
-    the first face that has it. A face's value is its largest foot-point distance where that
-    exceeds the tolerance or is the mesh's largest; otherwise it may be an upper bound of it
-    that is itself within the tolerance (``_sample_distances``).
-    """
-    starts = mesh.loop_starts
-    sizes = mesh.face_sizes
-    face_of = np.repeat(np.arange(mesh.face_count), sizes)
-    following = starts[face_of] + (np.arange(face_of.size) - starts[face_of] + 1) % sizes[face_of]
-    a, b = mesh.corner_verts, mesh.corner_verts[following]
-    edge_key = np.minimum(a, b) * mesh.vertices.shape[0] + np.maximum(a, b)
-    _, first, inverse = np.unique(edge_key, return_index=True, return_inverse=True)
-    corners = mesh.vertices[mesh.corner_verts]
-    edge_points = 0.5 * (corners[first] + corners[following[first]])
-    edge_params = 0.5 * (corner_params[first] + corner_params[following[first]])
-    centroid = np.add.reduceat(corners, starts, axis=0) / sizes[:, None]
-    centroid_params = np.add.reduceat(corner_params, starts, axis=0) / sizes[:, None]
-    points = np.concatenate([edge_points, centroid])
-    params = np.concatenate([edge_params, centroid_params])
-    sample_part = np.concatenate([corner_part[first], corner_part[starts]])
-    # Samples in patch order, so that every evaluation slices them without sorting.
-    order = np.argsort(sample_part, kind="stable")
-    distance = np.empty(sample_part.size)
-    distance[order] = _sample_distances(
-        forest, sample_part[order], points[order], params[order, 0], params[order, 1], tolerance
-    )
-    per_face = np.maximum.reduceat(distance[: first.size][inverse.reshape(-1)], starts)
-    return np.maximum(per_face, distance[first.size :])
 
 
 def _normal_turn(mesh):
@@ -943,7 +838,7 @@ def _tessellate_forest(forest, tolerance, angle_tolerance, max_level, links, nam
         report(fraction + share / 3.0, "meshing")
         mesh, face_cell, corner_params, corner_part = _build_mesh(forest, *cells)
         report(fraction + 2.0 * share / 3.0, "measuring")
-        deviation = _measure(forest, mesh, corner_params, corner_part, tolerance)
+        deviation = measure_cells(forest, mesh, corner_params, corner_part, tolerance)
         failing = np.zeros(cells[0].size, dtype=bool)
         failing[face_cell[deviation > tolerance]] = True
         failing &= cells[1] < max_level

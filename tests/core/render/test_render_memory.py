@@ -8,7 +8,7 @@ import pytest
 
 import core
 from core.render import Camera, Light, Render, make_plan
-from core.render.plan import keep_freed_memory
+from core.render.trace import keep_freed_memory
 from tests.core.render.test_render_plan import look_at, translation
 
 

@@ -12,13 +12,13 @@ from core.tessellation.adaptive import (
     _bezier_sums,
     _conform,
     _directed_links,
-    _foot_point_distance,
     _Forest,
     _initial_leaves,
     _shared_sides,
     _topologies,
     _Topology,
 )
+from core.tessellation.deviation import foot_point_distances
 from core.tolerances import ADAPTIVE_ANGLE_TOLERANCE
 
 
@@ -144,7 +144,7 @@ def test_foot_points_stop_early_but_only_ever_overestimate(rng):
     # Start where a mesh sample would: a little off in the parameters.
     start_u = u + rng.uniform(-0.02, 0.02, 2000)
     start_v = v + rng.uniform(-0.02, 0.02, 2000)
-    measured = _foot_point_distance(
+    measured = foot_point_distances(
         forest, np.zeros(2000, dtype=np.int64), points, start_u, start_v
     )
     rho = np.hypot(points[:, 0], points[:, 1])
