@@ -374,21 +374,53 @@ def solve_polynomial_sturm(coefficients, lo, hi):
     if ray.size == 0:
         return roots
     members = chain[ray]
-    a, b = lo[ray].copy(), hi[ray].copy()
-    target = index + 1  # root k is where the count reaches k+1
-    base = v_lo[ray]
+    a, b, f_a, f_b, isolated = _isolate_by_count(members, lo[ray], hi[ray], index + 1, v_lo[ray])
+    x = 0.5 * (a + b)
+    rows = np.flatnonzero(isolated)
+    x[rows] = _illinois(members[rows, 0], a[rows], b[rows], f_a[rows], f_b[rows])
+    roots[ray, index] = x
+    # A multiple root counted once; clustered roots bisected to one point appear once each.
+    return np.sort(roots, axis=1)
 
-    # Bisection on the count until the bracket (a, b] holds root k and no other, with a sign
-    # change of p across it (a simple root). Counts and values at the ends are carried along.
+
+def _isolate_by_count(members, lo, hi, target, base):
+    """Bisect each bracket on the Sturm count until it holds one simple root.
+
+    Bisection on the count until the bracket (a, b] holds root ``target − 1`` (0-based) and no
+    other, with a sign change of p across it (a simple root). Counts and values at the ends are
+    carried along.
+
+    Parameters
+    ----------
+    members : (K, n + 1, n + 1) float
+        The Sturm chain of each root's polynomial (``sturm_sequence``), p itself first.
+    lo, hi : (K,) float
+        The search interval of each root's polynomial.
+    target : (K,) int
+        The count, over (lo, x], at which each root is reached (root k: k + 1).
+    base : (K,) int
+        Sign changes of the chain at ``lo``.
+
+    Returns
+    -------
+    a, b : (K,) float
+        The final brackets.
+    f_a, f_b : (K,) float
+        p at their ends.
+    isolated : (K,) bool
+        Where the bracket isolates a simple root (else a multiple or clustered root, bisected
+        to the rounding level).
+    """
+    a, b = lo.copy(), hi.copy()
     count_a = base - sign_changes(members, a)  # roots in (lo, a]: < target
     count_b = base - sign_changes(members, b)  # roots in (lo, b]: ≥ target
     f_a = _polynomial_values(members[:, 0], a)
     f_b = _polynomial_values(members[:, 0], b)
-    isolated = np.zeros(ray.size, dtype=bool)
-    rows = np.arange(ray.size)
+    isolated = np.zeros(a.size, dtype=bool)
+    rows = np.arange(a.size)
     # Each bisection halves the bracket: STURM_MAX_BISECTIONS for a bracket of order one, and
     # one more per doubling of the widest bracket beyond that (a wide Cauchy bound).
-    widest = float(np.max(hi[ray] - lo[ray]))
+    widest = float(np.max(hi - lo))
     extra = int(np.ceil(np.log2(widest))) if np.isfinite(widest) and widest > 1.0 else 0
     for _ in range(STURM_MAX_BISECTIONS + extra):
         simple = (
@@ -409,14 +441,28 @@ def solve_polynomial_sturm(coefficients, lo, hi):
         right, left = rows[reached], rows[~reached]
         b[right], count_b[right], f_b[right] = mid[reached], count_mid[reached], f_mid[reached]
         a[left], count_a[left], f_a[left] = mid[~reached], count_mid[~reached], f_mid[~reached]
-    x = 0.5 * (a + b)
-    # Illinois regula falsi in each isolating bracket: it keeps the bracket, converges
-    # superlinearly (order 1.44) and stops once its estimate stops moving.
-    rows = np.flatnonzero(isolated)
-    p, ra, rb, fa, fb = members[rows, 0], a[rows], b[rows], f_a[rows], f_b[rows]
-    side = np.zeros(rows.size, dtype=np.int64)
-    previous = np.full(rows.size, np.nan)
-    live = np.arange(rows.size)
+    return a, b, f_a, f_b, isolated
+
+
+def _illinois(p, ra, rb, fa, fb):
+    """The root of each p in its isolating bracket [ra, rb] by Illinois regula falsi, (K,).
+
+    It keeps the bracket, converges superlinearly (order 1.44; Dowell and Jarratt 1971) and
+    stops once its estimate stops moving; the root is the end of the final bracket with the
+    smaller |p|.
+
+    Parameters
+    ----------
+    p : (K, n + 1) float
+        Coefficients, highest degree first.
+    ra, rb : (K,) float
+        Brackets with a sign change of p across them (updated in place).
+    fa, fb : (K,) float
+        p at ``ra`` and ``rb`` (updated in place).
+    """
+    side = np.zeros(ra.size, dtype=np.int64)
+    previous = np.full(ra.size, np.nan)
+    live = np.arange(ra.size)
     for _ in range(STURM_MAX_REGULA_FALSI):
         if live.size == 0:
             break
@@ -441,8 +487,4 @@ def solve_polynomial_sturm(coefficients, lo, hi):
         ra[live], rb[live], fa[live], fb[live] = la, lb, lfa, lfb
         mid = 0.5 * (la + lb)
         live = live[(mid > la) & (mid < lb)]
-    # The root is the end of the final bracket with the smaller |p|.
-    x[rows] = np.where(np.abs(fa) <= np.abs(fb), ra, rb)
-    roots[ray, index] = x
-    # A multiple root counted once; clustered roots bisected to one point appear once each.
-    return np.sort(roots, axis=1)
+    return np.where(np.abs(fa) <= np.abs(fb), ra, rb)

@@ -324,19 +324,7 @@ def classify_quadric(A, b=(0.0, 0.0, 0.0), c=0.0, relative_zero=None):
     ValueError
         For empty, degenerate (cones, cylinders, plane pairs) or planar quadrics, naming which.
     """
-    from ..tolerances import QUADRIC_RELATIVE_ZERO
-
-    if relative_zero is None:
-        zero = QUADRIC_RELATIVE_ZERO
-    else:
-        from ..validation import positive
-
-        zero = positive("relative_zero", relative_zero)
-        if not zero < 1.0:
-            raise ValueError(
-                f"relative_zero must be below 1 (a fraction of the largest "
-                f"eigenvalue), got {relative_zero!r}"
-            )
+    zero = _relative_zero(relative_zero)
     A = finite_array("A", A, (3, 3))
     A = 0.5 * (A + A.T)
     b = finite_array("b", b, (3,))
@@ -358,52 +346,101 @@ def classify_quadric(A, b=(0.0, 0.0, 0.0), c=0.0, relative_zero=None):
             raise ValueError(
                 "the quadric is a cone (degenerate, F has a singular point): use the Cone primitive"
             )
-        ratios = eigenvalues / -constant  # Σ ratios_i · y_i² = 1
-        positive_axes = np.flatnonzero(ratios > 0)
-        negative_axes = np.flatnonzero(ratios < 0)
-        semi = 1.0 / np.sqrt(np.abs(ratios))
-        if len(positive_axes) == 3:
-            kind, order = "ELLIPSOID", [0, 1, 2]
-        elif len(positive_axes) == 2:
-            kind, order = "HYPERBOLOID_ONE_SHEET", [*positive_axes, *negative_axes]
-        elif len(positive_axes) == 1:
-            kind, order = "HYPERBOLOID_TWO_SHEETS", [*negative_axes, *positive_axes]
-        else:
-            raise ValueError("the quadric has no real points (an imaginary ellipsoid)")
-        flip_z = False
+        kind, order, semi, flip_z = _central_kind(eigenvalues, constant)
     elif (
         count == 2
         and abs(linear).max() > zero * float(np.linalg.norm(b_eigen))
         and abs(linear).max() > 0.0
     ):
-        axis = int(np.flatnonzero(~nonzero)[0])
-        slope = linear[axis]  # λ₁y₁² + λ₂y₂² + slope·y₃ + k = 0
-        centre_eigen[axis] = -constant / slope
-        others = [i for i in range(3) if i != axis]
-        curvature = -eigenvalues[others] / slope  # y₃ = Σ curvature_i · y_i²
-        if curvature[0] * curvature[1] > 0:
-            kind = "ELLIPTIC_PARABOLOID"
-            flip_z = curvature[0] < 0
-            semi = np.empty(3)
-            semi[others] = 1.0 / np.sqrt(np.abs(curvature))
-            semi[axis] = 1.0
-            order = [*others, axis]
-        else:
-            kind = "HYPERBOLIC_PARABOLOID"
-            # Canonical z/c = x²/a² − y²/b²: x on the positive-curvature axis.
-            pos, neg = others if curvature[0] > 0 else others[::-1]
-            semi = np.empty(3)
-            semi[[pos, neg]] = 1.0 / np.sqrt(
-                np.abs(curvature[[others.index(pos), others.index(neg)]])
-            )
-            semi[axis] = 1.0
-            order = [pos, neg, axis]
-            flip_z = False
+        kind, order, semi, flip_z = _paraboloid_kind(
+            eigenvalues, nonzero, linear, constant, centre_eigen
+        )
     else:
         raise ValueError(
             "the quadric is degenerate (a cylinder, a plane pair or a parabolic "
             "cylinder): only ellipsoids, hyperboloids and paraboloids are supported"
         )
+    semi, local_from_canonical = _canonical_frame(
+        kind, Q, order, flip_z, semi, Q @ centre_eigen, A, b
+    )
+    return kind, semi, local_from_canonical
+
+
+def _relative_zero(relative_zero):
+    """``classify_quadric``'s eigenvalue threshold: the option, checked, or the default."""
+    from ..tolerances import QUADRIC_RELATIVE_ZERO
+
+    if relative_zero is None:
+        return QUADRIC_RELATIVE_ZERO
+    from ..validation import positive
+
+    zero = positive("relative_zero", relative_zero)
+    if not zero < 1.0:
+        raise ValueError(
+            f"relative_zero must be below 1 (a fraction of the largest "
+            f"eigenvalue), got {relative_zero!r}"
+        )
+    return zero
+
+
+def _central_kind(eigenvalues, constant):
+    """Kind of a central quadric Σ λ_i y_i² + k = 0 (k ≠ 0) from the signs of λ_i / −k.
+
+    Returns
+    -------
+    kind : str
+    order : list of int
+        The eigen axes that become canonical x, y, z (z the axis of a hyperboloid).
+    semi : (3,) float
+        Semi-axes per eigen axis (not yet in ``order``).
+    flip_z : bool
+        Always False (the canonical z keeps the eigenvector's sign).
+    """
+    ratios = eigenvalues / -constant  # Σ ratios_i · y_i² = 1
+    positive_axes = np.flatnonzero(ratios > 0)
+    negative_axes = np.flatnonzero(ratios < 0)
+    semi = 1.0 / np.sqrt(np.abs(ratios))
+    if len(positive_axes) == 3:
+        kind, order = "ELLIPSOID", [0, 1, 2]
+    elif len(positive_axes) == 2:
+        kind, order = "HYPERBOLOID_ONE_SHEET", [*positive_axes, *negative_axes]
+    elif len(positive_axes) == 1:
+        kind, order = "HYPERBOLOID_TWO_SHEETS", [*negative_axes, *positive_axes]
+    else:
+        raise ValueError("the quadric has no real points (an imaginary ellipsoid)")
+    return kind, order, semi, False
+
+
+def _paraboloid_kind(eigenvalues, nonzero, linear, constant, centre_eigen):
+    """Kind of λ₁y₁² + λ₂y₂² + slope·y₃ + k = 0 (one zero eigenvalue, slope ≠ 0).
+
+    Moves ``centre_eigen`` (3,) along the zero eigenvalue's axis to the vertex (in place), and
+    returns (kind, order, semi, flip_z) as :func:`_central_kind` does; ``flip_z`` turns an
+    elliptic paraboloid opening toward −y₃ so that canonical z is its axis.
+    """
+    axis = int(np.flatnonzero(~nonzero)[0])
+    slope = linear[axis]  # λ₁y₁² + λ₂y₂² + slope·y₃ + k = 0
+    centre_eigen[axis] = -constant / slope
+    others = [i for i in range(3) if i != axis]
+    curvature = -eigenvalues[others] / slope  # y₃ = Σ curvature_i · y_i²
+    semi = np.empty(3)
+    semi[axis] = 1.0
+    if curvature[0] * curvature[1] > 0:
+        semi[others] = 1.0 / np.sqrt(np.abs(curvature))
+        return "ELLIPTIC_PARABOLOID", [*others, axis], semi, bool(curvature[0] < 0)
+    # Canonical z/c = x²/a² − y²/b²: x on the positive-curvature axis.
+    pos, neg = others if curvature[0] > 0 else others[::-1]
+    semi[[pos, neg]] = 1.0 / np.sqrt(np.abs(curvature[[others.index(pos), others.index(neg)]]))
+    return "HYPERBOLIC_PARABOLOID", [pos, neg, axis], semi, False
+
+
+def _canonical_frame(kind, Q, order, flip_z, semi, centre, A, b):
+    """(semi_axes (3,), local_from_canonical (4, 4)): the right-handed frame of a classified kind.
+
+    Canonical axes (x, y, z) are the eigenvectors ``Q[:, order]``; the choices the
+    eigen-decomposition leaves to chance (eigenvector order and signs, the overall sign of F)
+    are fixed so that the clip box and the normals depend on the surface alone.
+    """
     # Canonical axes (x, y, z) are the eigenvectors in ``order``; make the frame right-handed.
     rotation = Q[:, order]
     if flip_z:
@@ -412,7 +449,6 @@ def classify_quadric(A, b=(0.0, 0.0, 0.0), c=0.0, relative_zero=None):
     if np.linalg.det(rotation) < 0:
         rotation[:, 0] *= -1.0
     semi = semi[order]
-    centre = Q @ centre_eigen
     # Fix the choices the eigen-decomposition leaves to chance (eigenvector order and signs,
     # the overall sign of F), so the clip box and the normals depend on the surface alone:
     if kind in ("HYPERBOLOID_ONE_SHEET", "HYPERBOLOID_TWO_SHEETS", "ELLIPTIC_PARABOLOID"):
@@ -428,4 +464,4 @@ def classify_quadric(A, b=(0.0, 0.0, 0.0), c=0.0, relative_zero=None):
     local_from_canonical = np.eye(4)
     local_from_canonical[:3, :3] = rotation
     local_from_canonical[:3, 3] = centre
-    return kind, semi, local_from_canonical
+    return semi, local_from_canonical

@@ -13,7 +13,13 @@ from ..formula.implicit import ImplicitFormula
 from ..implicit import Cone, Cylinder, Plane, Quadric, Sphere, Torus
 from ..parametric import ParametricSurface
 from ..scene import Instance
-from ..tolerances import TESSELLATION_GROWTH, TESSELLATION_MAX_PASSES, TESSELLATION_MAX_SEGMENTS
+from ..tolerances import (
+    TESSELLATION_COARSEN_BELOW,
+    TESSELLATION_COUNT_MARGIN,
+    TESSELLATION_GROWTH,
+    TESSELLATION_MAX_PASSES,
+    TESSELLATION_MAX_SEGMENTS,
+)
 from ..validation import positive
 from . import implicit
 from .adaptive import tessellate_parametric, tessellate_patches
@@ -104,7 +110,43 @@ def tessellate(surface, tolerance, progress=None, **options):
     if builder is None:
         raise ValueError(f"cannot tessellate a {type(surface).__name__}")
     patches, add_caps, segments, curved = builder(surface, tolerance)
-    segments = list(segments)
+    mesh, deviation, segments = _refine_segments(
+        surface, tolerance, patches, add_caps, list(segments), curved
+    )
+    mesh.tolerance = tolerance
+    mesh.max_deviation = deviation
+    mesh.segments = {"u": segments[0], "v": segments[1]}
+    if progress is not None:
+        progress(1.0, "done")
+    return mesh
+
+
+def _refine_segments(surface, tolerance, patches, add_caps, segments, curved):
+    """Segment counts refined until the measured deviation meets ``tolerance``.
+
+    Chord sag scales as 1/n²: each pass scales the curved directions' counts by
+    √(deviation/tolerance) (at least ``TESSELLATION_GROWTH``), and a first mesh well within the
+    tolerance is coarsened once toward it (kept only if the coarser one passes too).
+
+    Parameters
+    ----------
+    surface : Surface
+        The surface measured against (``measure_deviation``).
+    tolerance : float
+    patches : list of ParametricSurface
+        The grids' patches (a ``_BUILDERS`` entry's).
+    add_caps : callable(mesh, segments_u) or None
+    segments : list of int
+        Starting (u, v) counts.
+    curved : (bool, bool)
+        Which directions bend (only those are refined).
+
+    Returns
+    -------
+    mesh : PolyMesh
+    deviation : float
+    segments : list of int
+    """
     accepted = None
     accepted_coarsened = False
     for _ in range(TESSELLATION_MAX_PASSES):
@@ -122,17 +164,17 @@ def tessellate(surface, tolerance, progress=None, **options):
             # A starting guess well below the tolerance (the quadrics' is generic) is coarsened
             # once toward it; the finer mesh stays if the coarser one fails.
             smaller = [
-                max(3, int(np.ceil(n * factor * 1.05))) if bent else n
+                max(3, int(np.ceil(n * factor * TESSELLATION_COUNT_MARGIN))) if bent else n
                 for n, bent in zip(segments, curved, strict=True)
             ]
-            if factor > 0.7 or smaller == segments or accepted_coarsened:
+            if factor > TESSELLATION_COARSEN_BELOW or smaller == segments or accepted_coarsened:
                 break
             accepted_coarsened = True
             segments = smaller
             continue
         if accepted is not None:
             break
-        factor = max(TESSELLATION_GROWTH, factor * 1.05)
+        factor = max(TESSELLATION_GROWTH, factor * TESSELLATION_COUNT_MARGIN)
         segments = [
             int(np.ceil(n * factor)) if bent else n
             for n, bent in zip(segments, curved, strict=True)
@@ -142,13 +184,7 @@ def tessellate(surface, tolerance, progress=None, **options):
             f"tessellation did not reach tolerance {tolerance:g} in "
             f"{TESSELLATION_MAX_PASSES} refinements (last deviation {deviation:g})"
         )
-    mesh, deviation, segments = accepted
-    mesh.tolerance = tolerance
-    mesh.max_deviation = deviation
-    mesh.segments = {"u": segments[0], "v": segments[1]}
-    if progress is not None:
-        progress(1.0, "done")
-    return mesh
+    return accepted
 
 
 def _tessellate_instance(instance, tolerance, progress=None, **options):
