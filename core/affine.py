@@ -1,6 +1,9 @@
 """Affine maps between frames: points, vectors and normals (covectors)."""
 
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .tolerances import AFFINE_MAX_CONDITION
 
@@ -60,7 +63,7 @@ class Affine:
         On a wrong shape, NaN/inf entries, a projective last row or a singular linear part.
     """
 
-    def __init__(self, matrix, _inverse=None):
+    def __init__(self, matrix: ArrayLike, _inverse: np.ndarray | None = None) -> None:
         from .validation import _float_array
 
         matrix = _float_array("matrix", matrix, "a 4x4 array")
@@ -99,28 +102,29 @@ class Affine:
             self.determinant = float(sign * np.exp(log_scaled + 3 * exponent * np.log(2.0)))
 
     @classmethod
-    def identity(cls):
+    def identity(cls) -> Affine:
+        """The identity map, (4, 4) ``np.eye(4)``, with its inverse known exactly."""
         return cls(np.eye(4), _inverse=np.eye(4))
 
-    def inverse(self):
+    def inverse(self) -> Affine:
         """The inverse map (``local_from_world`` for a ``world_from_local``)."""
         return Affine(self._inverse_matrix, _inverse=self.matrix)
 
-    def __matmul__(self, other):
+    def __matmul__(self, other: Affine) -> Affine:
         """Composition: ``(a @ b).apply_points(p) == a.apply_points(b.apply_points(p))``."""
         return Affine(
             self.matrix @ other.matrix, _inverse=other._inverse_matrix @ self._inverse_matrix
         )
 
-    def apply_points(self, points):
+    def apply_points(self, points: ArrayLike) -> np.ndarray:
         """Map (N, 3) points: M·p + translation."""
         return map_rows(self.linear, points, self.translation)
 
-    def apply_vectors(self, vectors):
+    def apply_vectors(self, vectors: ArrayLike) -> np.ndarray:
         """Map (N, 3) vectors (directions, tangents): M·v, lengths not renormalised."""
         return map_rows(self.linear, vectors)
 
-    def apply_normals(self, normals):
+    def apply_normals(self, normals: ArrayLike) -> np.ndarray:
         """Map (N, 3) normals by M⁻ᵀ and renormalise to unit length.
 
         Outward normals stay outward, also under mirrors (det < 0): the covector map preserves
@@ -129,6 +133,6 @@ class Affine:
         mapped = map_rows(self.normal_matrix, normals)
         return mapped / np.linalg.norm(mapped, axis=1, keepdims=True)
 
-    def scale_bound(self):
+    def scale_bound(self) -> float:
         """Largest stretch factor ‖M‖₂ of the linear part (bounds how far errors grow)."""
         return float(np.linalg.norm(self.linear, 2))

@@ -7,13 +7,17 @@ second surface) but moving the origin off the surface by the hit's own bound, al
 to the side the new ray leaves on (PBRT-v4 §6.8.6, ``OffsetRayOrigin``).
 """
 
-import numpy as np
+from __future__ import annotations
 
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .rays import Hits
 from .tolerances import OFFSET_ROUNDINGS, OFFSET_SAFETY, gamma
 from .validation import as_vectors
 
 
-def offset_origins(hits, directions):
+def offset_origins(hits: Hits, directions: ArrayLike) -> np.ndarray:
     """Origins for rays leaving the hits of ``hits`` along ``directions``, shape (N, 3).
 
     Each hit point p moves to p + s·δ·n with n the hit's unit normal, s = +1 where the new

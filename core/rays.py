@@ -1,14 +1,19 @@
 """Batches of rays and the hits found along them."""
 
+from __future__ import annotations
+
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .tolerances import RANGE_EXPONENT
 from .validation import _rows, as_ray_bounds, as_vectors
 
 
-def in_range(origins, directions, direction_scale=None):
+def in_range(
+    origins: np.ndarray, directions: np.ndarray, direction_scale: np.ndarray | None = None
+) -> np.ndarray:
     """Whether every ray lies in float64's comfortable range: |o|∞ ≤ 2^E, |d|∞ ∈ [2^−E, 2^E].
 
     E is ``core.tolerances.RANGE_EXPONENT``. Rays outside it (an origin at 1e200, a direction of
@@ -54,7 +59,13 @@ class Rays:
         message names the argument and the offending rows.
     """
 
-    def __init__(self, origins, directions, t_min=0.0, t_max=np.inf):
+    def __init__(
+        self,
+        origins: ArrayLike,
+        directions: ArrayLike,
+        t_min: ArrayLike = 0.0,
+        t_max: ArrayLike = np.inf,
+    ) -> None:
         self.origins = as_vectors("origins", origins)
         self.directions = as_vectors("directions", directions)
         count = self.origins.shape[0]
@@ -73,7 +84,7 @@ class Rays:
         #: where unknown (derived rays: the surface checks).
         self.in_range = in_range(self.origins, self.directions, scale)
 
-    def __len__(self):
+    def __len__(self) -> int:
         return self.origins.shape[0]
 
     @classmethod
@@ -88,7 +99,7 @@ class Rays:
         rays.in_range = in_range
         return rays
 
-    def subset(self, mask):
+    def subset(self, mask: np.ndarray) -> Rays:
         """The rays selected by a boolean (N,) mask or an index array."""
         return Rays._trusted(
             self.origins[mask],
@@ -98,11 +109,11 @@ class Rays:
             self.in_range,
         )
 
-    def at(self, t):
+    def at(self, t: np.ndarray) -> np.ndarray:
         """Points o + t·d for an (N,) array of ray parameters, shape (N, 3)."""
         return self.origins + t[:, None] * self.directions
 
-    def limited(self, t_max):
+    def limited(self, t_max: np.ndarray) -> Rays:
         """The same rays with the range end ``min(self.t_max, t_max)`` (a nearer hit found)."""
         return Rays._trusted(
             self.origins, self.directions, self.t_min, np.minimum(self.t_max, t_max), self.in_range
@@ -145,11 +156,11 @@ class Hits:
         """(N,) bool: whether the ray hit anything in range."""
         return np.isfinite(self.t)
 
-    def __len__(self):
+    def __len__(self) -> int:
         return self.t.shape[0]
 
     @classmethod
-    def misses(cls, count):
+    def misses(cls, count: int) -> Hits:
         """N rays that hit nothing."""
         return cls(
             t=np.full(count, np.inf),
@@ -164,16 +175,16 @@ class Hits:
     # -- row helpers: what hand-copied field loops used to do ---------------------------------
     _FIELDS = ("t", "point", "normal", "uv", "error", "instance", "part")
 
-    def take(self, rows):
+    def take(self, rows: np.ndarray) -> Hits:
         """The hits of the selected rows (a boolean (N,) mask or an index array), a new Hits."""
         return Hits(*(getattr(self, name)[rows] for name in Hits._FIELDS))
 
-    def put(self, rows, other):
+    def put(self, rows: np.ndarray, other: Hits) -> None:
         """Write every field of ``other`` (M rows) into the rows ``rows`` (M indices) in place."""
         for name in Hits._FIELDS:
             getattr(self, name)[rows] = getattr(other, name)
 
-    def merge_closer(self, rows, other):
+    def merge_closer(self, rows: np.ndarray, other: Hits) -> None:
         """Keep, for each row, the closer of its hit and ``other``'s hits for it, in place.
 
         Parameters

@@ -1,8 +1,12 @@
 """Surfaces placed in the world, and scenes of them behind a bounding volume hierarchy."""
 
+from __future__ import annotations
+
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .accel import BVH, TraversalCounts, widen_boxes
 from .affine import Affine, map_rows
@@ -140,7 +144,9 @@ class Instance(Surface):
         If ``surface`` is not a core surface or the matrix is not an invertible affine map.
     """
 
-    def __init__(self, surface, matrix=None, name=""):
+    def __init__(
+        self, surface: Surface, matrix: ArrayLike | Affine | None = None, name: str = ""
+    ) -> None:
         if not isinstance(surface, Surface):
             raise ValueError(
                 f"surface must be a core surface (a Surface), got {type(surface).__name__}"
@@ -160,6 +166,7 @@ class Instance(Surface):
 
     @property
     def cheap_nearest_t(self):
+        """Whether the placed surface finds t without geometry (``Surface.cheap_nearest_t``)."""
         return self.surface.cheap_nearest_t
 
     def _local_rays(self, rays):
@@ -476,7 +483,7 @@ class Scene(Surface):
         If an element is not an ``Instance``.
     """
 
-    def __init__(self, instances=()):
+    def __init__(self, instances: Iterable[Instance] = ()) -> None:
         self.instances = list(instances)
         for index, instance in enumerate(self.instances):
             if not isinstance(instance, Instance):
@@ -505,13 +512,14 @@ class Scene(Surface):
             self._index_cache = _Index(self.instances)
         return self._index_cache
 
-    def build(self):
+    def build(self) -> Scene:
         """Build the hierarchy now (queries build it when needed); returns the scene."""
         self._index_cache = _Index(self.instances)
         return self
 
     @property
     def cheap_nearest_t(self):
+        """Whether every instance finds t without geometry (``Surface.cheap_nearest_t``)."""
         return all(surface.cheap_nearest_t for surface in self._index.surfaces)
 
     def _new_stats(self, rays):

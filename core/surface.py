@@ -31,13 +31,25 @@ returned by ``_new_stats(rays)``, to be filled in place), ``bounds`` and, where 
 cheaper than a full intersection, ``nearest_t`` and ``occluded``.
 """
 
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
+from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:  # names of the hints only: importing them here would be circular
+    from .affine import Affine
+    from .csg.crossings import Crossings
+    from .rays import Hits, Rays
+    from .scene import Instance
 
 #: The optional, costly fields of ``Hits`` a caller may ask ``intersect`` for.
 HIT_FIELDS = frozenset(("point", "normal", "uv", "error"))
 
 
-def as_fields(fields):
+def as_fields(fields: Iterable[str]) -> frozenset[str]:
     """``fields`` as a frozenset of names from ``HIT_FIELDS``; raises ``ValueError`` naming it.
 
     Parameters
@@ -68,7 +80,7 @@ class Surface:
     """Base of every core surface: the shared queries and their defaults (see the module)."""
 
     # -- the interface -------------------------------------------------------------------------
-    def intersect(self, rays, fields=HIT_FIELDS):
+    def intersect(self, rays: Rays, fields: Iterable[str] = HIT_FIELDS) -> Hits:
         """The nearest hit of each ray in [t_min, t_max).
 
         Parameters
@@ -86,7 +98,9 @@ class Surface:
         """
         return self._intersect(rays, as_fields(fields), None)
 
-    def intersect_with_stats(self, rays, fields=HIT_FIELDS):
+    def intersect_with_stats(
+        self, rays: Rays, fields: Iterable[str] = HIT_FIELDS
+    ) -> tuple[Hits, Any]:
         """``(intersect(rays, fields), stats)``: the hits and this call's statistics.
 
         ``stats`` is the family's statistics object (``None`` where the family keeps none).
@@ -95,22 +109,24 @@ class Surface:
         hits = self._intersect(rays, as_fields(fields), stats)
         return hits, stats
 
-    def nearest_t(self, rays):
+    def nearest_t(self, rays: Rays) -> np.ndarray:
         """(N,) ray parameter of the nearest hit, ``inf`` where none: ``intersect(rays).t``."""
         return self._intersect(rays, frozenset(), None).t
 
-    def occluded(self, rays):
+    def occluded(self, rays: Rays) -> np.ndarray:
         """(N,) bool: whether any hit lies in [t_min, t_max)."""
         return np.isfinite(self.nearest_t(rays))
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         raise NotImplementedError(f"{type(self).__name__} does not give its bounds")
 
     #: Whether the surface bounds a solid with an inside (``contains``): a CSG operand.
     closed = False
 
-    def intervals(self, rays, max_crossings=None, fields=HIT_FIELDS):
+    def intervals(
+        self, rays: Rays, max_crossings: int | None = None, fields: Iterable[str] = HIT_FIELDS
+    ) -> Crossings:
         """Every crossing of each ray with this closed solid's boundary, in order.
 
         Parameters
@@ -144,7 +160,7 @@ class Surface:
             as_fields(fields) | {"error"},
         )
 
-    def transformed(self, matrix):
+    def transformed(self, matrix: ArrayLike | Affine) -> Instance:
         """This surface placed by a world-from-local ``matrix`` (4×4 or ``Affine``)."""
         from .scene import Instance
 

@@ -65,6 +65,7 @@ class TriangleMesh(Surface):
         self._hi = vertices.max(axis=0) if len(vertices) else np.zeros(3)
 
     def bounds(self):
+        """(lo (3,), hi (3,)): the vertices' axis-aligned box (zeros for an empty mesh)."""
         return self._lo.copy(), self._hi.copy()
 
     def _pairs(self, rays, ray, triangle):

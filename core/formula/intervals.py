@@ -133,10 +133,12 @@ def _at_least_zero(result, holds):
 
 
 def neg(a):
+    """−a of an ``Interval`` (each box of the batch): [−hi, −lo]."""
     return Interval(-a.hi, -a.lo, a.undefined)
 
 
 def add(a, b):
+    """a + b of two ``Interval`` s, widened outward by ``ARITHMETIC_ULPS``; undefined at ∞ − ∞."""
     # ∞ − ∞ can form at a point where a reaches +∞ and b −∞ (or the reverse).
     undefined = (
         _undefined(a, b) | ((a.hi == INF) & (b.lo == -INF)) | ((a.lo == -INF) & (b.hi == INF))
@@ -148,10 +150,15 @@ def add(a, b):
 
 
 def sub(a, b):
+    """a − b of two ``Interval`` s: ``add(a, neg(b))``."""
     return add(a, neg(b))
 
 
 def mul(a, b):
+    """a · b of two ``Interval`` s: the hull of the endpoint products, widened outward.
+
+    Undefined where one factor contains 0 and the other reaches ±∞ (a point can meet 0·∞).
+    """
     # Endpoint products; 0·∞ is 0 for the sets of reals the intervals stand for, but a point
     # evaluation can meet 0·∞ = NaN, which marks the result undefined.
     products = [a.lo * b.lo, a.lo * b.hi, a.hi * b.lo, a.hi * b.hi]
@@ -168,6 +175,11 @@ def mul(a, b):
 
 
 def div(a, b):
+    """a / b of two ``Interval`` s: the hull of the endpoint quotients, widened outward.
+
+    A divisor containing 0 gives the whole line; undefined where the dividend contains 0 too
+    (0/0) or both reach ±∞ (∞/∞).
+    """
     # A divisor touching 0 (of either sign) reaches ±∞; 0/0 is NaN.
     through_zero = _contains_zero(b)
     quotients = [a.lo / b.lo, a.lo / b.hi, a.hi / b.lo, a.hi / b.hi]

@@ -60,6 +60,7 @@ class Cone(ImplicitSurface):
 
     @property
     def half_depth(self):
+        """Half the depth: the cone spans z in [−half_depth, half_depth]."""
         return 0.5 * self.depth
 
     def _radius_at(self, z):

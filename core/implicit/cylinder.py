@@ -44,6 +44,7 @@ class Cylinder(ImplicitSurface):
 
     @property
     def half_depth(self):
+        """Half the depth: the cylinder spans z in [−half_depth, half_depth]."""
         return 0.5 * self.depth
 
     def value(self, points):

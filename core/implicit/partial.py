@@ -61,9 +61,11 @@ class Partial(ImplicitSurface):
 
     # -- the primitive's own queries -----------------------------------------------------------
     def value(self, points):
+        """F of the whole primitive at (N, 3) points, (N,) (the cut does not change F)."""
         return self.surface.value(points)
 
     def gradient(self, points):
+        """∇F of the whole primitive at (N, 3) points, (N, 3)."""
         return self.surface.gradient(points)
 
     def _lengths(self):

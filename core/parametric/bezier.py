@@ -225,6 +225,7 @@ class BezierPatches(ParametricSurface):
 
     @property
     def patches(self):
+        """One ``BezierPatch`` per patch of the set, a list (what the tessellation meshes)."""
         return [BezierPatch(c) for c in self.control_points]
 
     def _sums(self, u, v, part):

@@ -95,6 +95,7 @@ class KleinBottle(ParametricSurface):
         return np.stack([q_uv * cos_u - q_v * sin_u, q_uv * sin_u + q_v * cos_u, z_uv], axis=-1)
 
     def wrap(self, u, v):
+        """(u, v) arrays mapped into the domain: u across the twisted seam, v modulo 2π."""
         u, v = twisted_wrap(u, v, np.negative)
         v = np.mod(v, TWO_PI)
         return u, np.where(v >= TWO_PI, 0.0, v)

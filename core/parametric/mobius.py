@@ -107,6 +107,7 @@ class Mobius(ParametricSurface):
         )
 
     def wrap(self, u, v):
+        """(u, v) arrays mapped into the domain across the twisted seam (v mirrored)."""
         return twisted_wrap(u, v, np.negative)
 
     def bounds(self):

@@ -129,6 +129,7 @@ class Camera:
 
     @property
     def is_perspective(self):
+        """Whether the camera is perspective (``kind`` ``'PERSP'``); else orthographic."""
         return self.kind == "PERSP"
 
     def fit(self):

@@ -1,8 +1,11 @@
 """Parameterisations of the implicit primitives for tessellation, and their starting resolutions.
 
-Each builder returns ``(patches, caps, curved)``: the grid patches, a function adding cap faces,
-and which of (u, v) are curved directions. Vertex positions follow Blender's own primitives
-(UV sphere, cylinder, cone, torus, plane with the same parameters), so the two can be compared.
+Each builder, ``builder(surface, tolerance)``, returns ``(patches, add_caps, segments, curved)``:
+the grid patches (list of ``mesh.Patch``), a function ``add_caps(mesh, segments_u)`` adding cap
+faces or None, the starting (u, v) segment counts (int, int) for ``tolerance``, and which of
+(u, v) are curved directions (bool, bool), the ones ``core.tessellation`` refines. Vertex
+positions follow Blender's own primitives (UV sphere, cylinder, cone, torus, plane with the
+same parameters), so the two can be compared.
 """
 
 import numpy as np
@@ -37,6 +40,7 @@ def _ellipsoid_patch(a, b, c):
 
 
 def sphere(surface, tolerance):
+    """Builder of a ``core.Sphere``: one UV patch, pole to pole (see the module's builders)."""
     r = surface.radius
     segments = circle_segments(r, 0.5 * tolerance)
     rings = max(2, circle_segments(r, 0.5 * tolerance) // 2)
@@ -45,6 +49,7 @@ def sphere(surface, tolerance):
 
 # -- plane -----------------------------------------------------------------------------------------
 def plane(surface, tolerance):
+    """Builder of a finite ``core.Plane``: one flat patch, 1 × 1 segments, nothing curved."""
     if surface.size is None:
         raise ValueError("an infinite plane (size=None) cannot be tessellated: give it a size")
     half = 0.5 * surface.size
@@ -96,15 +101,18 @@ def _frustum(radius_bottom, radius_top, depth, caps, tolerance):
 
 
 def cylinder(surface, tolerance):
+    """Builder of a ``core.Cylinder``: its side as a frustum, with caps if it has them."""
     return _frustum(surface.radius, surface.radius, surface.depth, surface.caps, tolerance)
 
 
 def cone(surface, tolerance):
+    """Builder of a ``core.Cone``: its side as a frustum, with caps if it has them."""
     return _frustum(surface.radius1, surface.radius2, surface.depth, surface.caps, tolerance)
 
 
 # -- torus -----------------------------------------------------------------------------------
 def torus(surface, tolerance):
+    """Builder of a ``core.Torus``: one doubly periodic patch, both directions curved."""
     R, r = surface.major_radius, surface.minor_radius
 
     def evaluate(u, v):
@@ -141,6 +149,13 @@ def _unit_gradient(quadric, points):
 
 
 def quadric(surface, tolerance):
+    """Builder of a ``core.Quadric`` made by ``Quadric.from_kind``: its kind's patch.
+
+    Raises
+    ------
+    ValueError
+        For a quadric not made by ``from_kind`` (no kind to parameterise).
+    """
     if surface.kind is None:
         raise ValueError(
             "only quadrics made by Quadric.from_kind can be tessellated "

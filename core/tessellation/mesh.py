@@ -40,6 +40,7 @@ class PolyMesh:
 
     @property
     def face_count(self):
+        """Number of faces F, an int."""
         return int(self.face_sizes.shape[0])
 
     @property
