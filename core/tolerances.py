@@ -718,3 +718,27 @@ DEFORM_STEP_LENGTH_SLACK = 1e-9
 #: surface._distance_below``) are shrunk by this fraction, which covers their few roundings
 #: (norm, hypot, difference) many times over, so that they stay lower bounds.
 DEFORM_DISTANCE_SHRINK = 1e-8
+
+#: Deformed dips (``DeformedSurface._dip``, safeguarded parabolic interpolation; Brent,
+#: *Algorithms for Minimization without Derivatives*, 1973, ch. 5): a parabola's step that lands
+#: closer to the current best point than this fraction of the bracket is rejected, and the
+#: larger side is bisected instead, so that the bracket keeps shrinking.
+DEFORM_PARABOLA_MIN_STEP = 1e-3
+
+#: Fallback bounds of a parametric surface's partials (``ParametricSurface._partial_bounds``,
+#: for surfaces without interval or hull bounds): the 5 × 5 sampled range is widened by half its
+#: width and by this fraction of the largest partial. A heuristic, not a proof (every family of
+#: the core overrides it).
+PARAMETRIC_FALLBACK_PARTIAL_PAD = 1e-3
+
+#: Sampled normal cones of parametric cells (``cells._cone_of``): a sample whose
+#: |∂P/∂u × ∂P/∂v| is below this fraction of |∂P/∂u|·|∂P/∂v| (a pole, where the cross product
+#: is rounding residue pointing anywhere) is skipped. Far above that residue (1e-16 relative),
+#: far below the sine of any angle between the partials at a regular sample.
+PARAMETRIC_CONE_SINGULAR = 1e-9
+
+#: Crease corner normals (``octree._corner_normals``): the test "F at an operand's foot is within
+#: half the centroid's distance from that operand" is granted this fraction of the distance to
+#: the face's nearest other corner on top, so that a centroid lying on the operand (both sides
+#: zero up to rounding) still passes.
+OCTREE_FOOT_SLACK = 1e-6

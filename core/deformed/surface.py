@@ -82,6 +82,7 @@ from ..tolerances import (
     DEFORM_MIN_SIZE,
     DEFORM_OVER_RELAXATION,
     DEFORM_PAIR_BUDGET,
+    DEFORM_PARABOLA_MIN_STEP,
     DEFORM_PROBE_STEP,
     DEFORM_RELATIVE_TOLERANCE,
     DEFORM_SINGULAR,
@@ -1295,7 +1296,12 @@ class DeformedSurface(Surface):
                 u[keep],
             )
             width = B - A
-            bad = ~np.isfinite(u) | (u <= A) | (u >= B) | (np.abs(u - X) < 1e-3 * width)
+            bad = (
+                ~np.isfinite(u)
+                | (u <= A)
+                | (u >= B)
+                | (np.abs(u - X) < DEFORM_PARABOLA_MIN_STEP * width)
+            )
             wider_left = (X - A) > (B - X)
             u = np.where(bad, np.where(wider_left, 0.5 * (A + X), 0.5 * (X + B)), u)
             value, _ = self._branch_values(o[rows], d[rows], u, branch[rows])

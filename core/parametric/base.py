@@ -15,6 +15,7 @@ from ..tolerances import (
     ERROR_SAFETY,
     PARAMETRIC_CURVATURE_STEP,
     PARAMETRIC_EVAL_ROUNDINGS,
+    PARAMETRIC_FALLBACK_PARTIAL_PAD,
     PARAMETRIC_GRAZING_REACH,
     PARAMETRIC_MAX_ITERATIONS,
     PARAMETRIC_RESIDUAL,
@@ -166,7 +167,7 @@ class ParametricSurface(Surface):
         ``cells``). Every family of the core implements it by interval evaluation
         (``interval``) or a convex hull. This fallback, for surfaces that do not, samples the
         partials on a 5 × 5 grid of the cell and widens their range by half its width and by
-        1e-3 of the largest partial: a heuristic, not a proof.
+        ``PARAMETRIC_FALLBACK_PARTIAL_PAD`` of the largest partial: a heuristic, not a proof.
         """
         s = np.linspace(0.0, 1.0, 5)
         uu = u0[:, None, None] + (u1 - u0)[:, None, None] * s[None, :, None]
@@ -178,7 +179,10 @@ class ParametricSurface(Surface):
         for partial in (p_u, p_v):
             flat = partial.reshape(partial.shape[0], -1, 3)
             lo, hi = flat.min(axis=1), flat.max(axis=1)
-            pad = 0.5 * (hi - lo) + 1e-3 * np.abs(flat).max(axis=(1, 2))[:, None]
+            pad = (
+                0.5 * (hi - lo)
+                + PARAMETRIC_FALLBACK_PARTIAL_PAD * np.abs(flat).max(axis=(1, 2))[:, None]
+            )
             out.append((lo - pad, hi + pad))
         return tuple(out)
 

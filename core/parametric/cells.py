@@ -46,7 +46,12 @@ the blocks, and 6.3 s → 2.9 s (50k torus rays) for the blocks' BVH against the
 import numpy as np
 
 from ..accel.bvh import BVH
-from ..tolerances import PARAMETRIC_CELL_WIDE, PARAMETRIC_CONE_SAFETY, gamma
+from ..tolerances import (
+    PARAMETRIC_CELL_WIDE,
+    PARAMETRIC_CONE_SAFETY,
+    PARAMETRIC_CONE_SINGULAR,
+    gamma,
+)
 from .bezier import _hull_partial_bounds, sampled_partials
 
 #: Roundings covered by the widening of every cell bound (box, sphere, slab): the interval
@@ -90,7 +95,7 @@ def _cone_of(normal, p_u, p_v):
     scale = np.linalg.norm(p_u, axis=2) * np.linalg.norm(p_v, axis=2)
     with np.errstate(invalid="ignore", divide="ignore"):
         cosine = np.einsum("mki,mi->mk", cross, normal) / length
-    cosine = np.where(length > 1e-9 * scale, cosine, 1.0)
+    cosine = np.where(length > PARAMETRIC_CONE_SINGULAR * scale, cosine, 1.0)
     angle = np.arccos(np.clip(cosine.min(axis=1), -1.0, 1.0)) * PARAMETRIC_CONE_SAFETY
     return np.where(angle < 0.5 * np.pi, np.sin(np.minimum(angle, 0.5 * np.pi)), 1.0)
 

@@ -65,6 +65,7 @@ from ..tolerances import (
     OCTREE_EDGE_BISECTIONS,
     OCTREE_FOOT_CONVERGED,
     OCTREE_FOOT_SETTLED,
+    OCTREE_FOOT_SLACK,
     OCTREE_FOOT_STEPS,
     OCTREE_LEAF_FACTOR,
     OCTREE_LOCAL_FRACTION,
@@ -1176,7 +1177,7 @@ def _corner_normals(formula, vertices, faces, normals, crease):
     estimate, good = _unit(carried)
     estimate, good = estimate.reshape(count, -1, 3), good.reshape(count, -1)
     away = np.where(good & np.isfinite(away.reshape(count, -1)), away.reshape(count, -1), np.inf)
-    slack = 1e-6 * np.where(sized, others.min(axis=1), 0.0)[:, None]
+    slack = OCTREE_FOOT_SLACK * np.where(sized, others.min(axis=1), 0.0)[:, None]
     bounding = off.reshape(count, -1) <= 0.5 * away + slack
     # Among the operands whose foot bounds the solid; where none does, the nearest.
     away = np.where(bounding.any(axis=1)[:, None], np.where(bounding, away, np.inf), away)
