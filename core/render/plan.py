@@ -249,26 +249,10 @@ def make_plan(
     unknown = sorted(set(passes) - set(PASSES))
     if unknown:
         raise ValueError(f"passes has unknown names {unknown}; known: {', '.join(PASSES)}")
-    if everything:
-        passes = PASSES
-    passes = tuple(name for name in PASSES if name in passes)
-    lights = tuple(lights)
-    for index, light in enumerate(lights):
-        if not isinstance(light, Light):
-            raise ValueError(f"lights[{index}] must be a Light, got {type(light).__name__}")
-    if isinstance(tile_rows, bool) or int(tile_rows) != tile_rows or tile_rows < 1:
-        raise ValueError(f"tile_rows must be a positive integer, got {tile_rows!r}")
     count = len(scene.instances)
-    albedo = (
-        np.full((count, 3), 0.8)
-        if albedo is None
-        else np.asarray(albedo, dtype=np.float64).reshape(-1, 3)
+    passes, lights, albedo, world_color = _checked_options(
+        count, passes, lights, world_color, albedo, everything, tile_rows
     )
-    if albedo.shape != (count, 3):
-        raise ValueError(f"albedo must have shape ({count}, 3), got {albedo.shape}")
-    world_color = np.asarray(world_color, dtype=np.float64)
-    if world_color.shape != (3,) or not np.isfinite(world_color).all():
-        raise ValueError(f"world_color must be 3 finite numbers, got {world_color!r}")
 
     boxes = [_widened(instance.bounds()) for instance in scene.instances]
     deformed = [
@@ -280,39 +264,12 @@ def make_plan(
         if passes
         else []
     )
-    order, culled = list(range(count)), []
     width = camera.size[0]
-    tile_instances = [np.arange(count) for _ in tiles]
-    tile_groups = [[(np.arange(count), np.arange(width))] for _ in tiles]
-    if not everything and passes:
-        corners = _camera_corners(boxes, camera)
-        visible = np.flatnonzero(_in_view(corners, camera))
-        culled = sorted(set(range(count)) - set(visible.tolist()))
-        order = visible.tolist()
-        # Per tile, the pixels each instance's projected box covers: a few box projections
-        # per tile instead of hierarchy walks per ray (skipped for large scenes, whose
-        # hierarchy culls as well and whose sub-hierarchies would cost more to build).
-        if count <= TILE_CULLING_MAX_INSTANCES:
-            rects = _pixel_rects(corners, camera)
-            tile_groups = [_column_groups(rects, visible, rows, width) for rows in tiles]
-        else:
-            tile_groups = [[(visible, np.arange(width))] for _ in tiles]
-        tile_instances = [
-            np.unique(np.concatenate([instances for instances, _ in groups])).astype(np.int64)
-            for groups in tile_groups
-        ]
+    order, culled, tile_instances, tile_groups = _cull(
+        boxes, camera, tiles, width, culls=not everything and bool(passes)
+    )
 
-    shadowed, unshadowed, skipped = [], [], []
-    if "shaded" in passes:
-        for index, light in enumerate(lights):
-            if not light.visible:
-                skipped.append((index, "hidden from the render"))
-            elif not light.contributes:
-                skipped.append((index, "no energy or black colour"))
-            elif light.cast_shadow:
-                shadowed.append(index)
-            else:
-                unshadowed.append(index)
+    shadowed, unshadowed, skipped = _sorted_lights(lights) if "shaded" in passes else ([], [], [])
     fields = (
         HIT_FIELDS if everything else frozenset().union(*(PASS_FIELDS[name] for name in passes))
     )
@@ -351,6 +308,101 @@ def make_plan(
         scenes=scenes,
         corners=_box_corners(boxes),
     )
+
+
+def _checked_options(count, passes, lights, world_color, albedo, everything, tile_rows):
+    """``make_plan``'s options checked: (passes, lights, albedo (count, 3), world_color (3,)).
+
+    Raises
+    ------
+    ValueError
+        Naming the option: a light that is not a ``Light``, a tile height that is not a
+        positive integer, an albedo of the wrong shape, a world colour not 3 finite numbers.
+    """
+    if everything:
+        passes = PASSES
+    passes = tuple(name for name in PASSES if name in passes)
+    lights = tuple(lights)
+    for index, light in enumerate(lights):
+        if not isinstance(light, Light):
+            raise ValueError(f"lights[{index}] must be a Light, got {type(light).__name__}")
+    if isinstance(tile_rows, bool) or int(tile_rows) != tile_rows or tile_rows < 1:
+        raise ValueError(f"tile_rows must be a positive integer, got {tile_rows!r}")
+    albedo = (
+        np.full((count, 3), 0.8)
+        if albedo is None
+        else np.asarray(albedo, dtype=np.float64).reshape(-1, 3)
+    )
+    if albedo.shape != (count, 3):
+        raise ValueError(f"albedo must have shape ({count}, 3), got {albedo.shape}")
+    world_color = np.asarray(world_color, dtype=np.float64)
+    if world_color.shape != (3,) or not np.isfinite(world_color).all():
+        raise ValueError(f"world_color must be 3 finite numbers, got {world_color!r}")
+    return passes, lights, albedo, world_color
+
+
+def _cull(boxes, camera, tiles, width, culls):
+    """The view-volume culling of ``make_plan``: what each tile's camera rays are traced against.
+
+    Parameters
+    ----------
+    boxes : list of (lo (3,), hi (3,))
+        Widened world bounds of the instances.
+    camera : Camera
+    tiles : list of (row_start, row_end)
+    width : int
+        Image columns.
+    culls : bool
+        False traces every instance for every pixel (the baseline, or nothing requested).
+
+    Returns
+    -------
+    order : list of int
+        Instances the camera may see.
+    culled : list of int
+        Instances outside the view volume.
+    tile_instances : list of (k,) int
+        Per tile, the instances any of its pixels may meet.
+    tile_groups : list of list of ((k,) int, (c,) int)
+        Per tile, groups of (instances, image columns) traced together.
+    """
+    count = len(boxes)
+    order, culled = list(range(count)), []
+    tile_instances = [np.arange(count) for _ in tiles]
+    tile_groups = [[(np.arange(count), np.arange(width))] for _ in tiles]
+    if culls:
+        corners = _camera_corners(boxes, camera)
+        visible = np.flatnonzero(_in_view(corners, camera))
+        culled = sorted(set(range(count)) - set(visible.tolist()))
+        order = visible.tolist()
+        # Per tile, the pixels each instance's projected box covers: a few box projections
+        # per tile instead of hierarchy walks per ray (skipped for large scenes, whose
+        # hierarchy culls as well and whose sub-hierarchies would cost more to build).
+        if count <= TILE_CULLING_MAX_INSTANCES:
+            rects = _pixel_rects(corners, camera)
+            tile_groups = [_column_groups(rects, visible, rows, width) for rows in tiles]
+        else:
+            tile_groups = [[(visible, np.arange(width))] for _ in tiles]
+        tile_instances = [
+            np.unique(np.concatenate([instances for instances, _ in groups])).astype(np.int64)
+            for groups in tile_groups
+        ]
+    return order, culled, tile_instances, tile_groups
+
+
+def _sorted_lights(lights):
+    """(shadowed, unshadowed, skipped) light indices; ``skipped`` pairs each with its reason."""
+    shadowed, unshadowed, skipped = [], [], []
+    for index, light in enumerate(lights):
+        if not light.visible:
+            skipped.append((index, "hidden from the render"))
+        elif not light.contributes:
+            skipped.append((index, "no energy or black colour"))
+        elif light.cast_shadow:
+            shadowed.append(index)
+        else:
+            unshadowed.append(index)
+    return shadowed, unshadowed, skipped
 
 
 class SubScenes:

@@ -21,8 +21,9 @@ SHADOW_CHUNKS = 8
 class Shading:
     """Lambert shading and shadow rays of a :class:`core.render.trace.Render`'s tiles.
 
-    Uses the render's ``plan``, its ``_scenes`` and planes; see ``core.render.plan`` for what
-    the shadow rays skip.
+    Reads the render's ``plan``, ``_planes`` (the instances that are planes) and ``_box_lo`` /
+    ``_box_hi`` (the instances' widened world boxes); see ``core.render.plan`` for what the
+    shadow rays skip.
     """
 
     def _shade(self, frame, hit, tile_height, stats, out):
