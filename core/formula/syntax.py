@@ -111,35 +111,7 @@ def tokenize(text):
             )
         # Numbers: digits, one optional fraction, one optional exponent.
         if c in _DIGITS or (c == "." and i + 1 < n and text[i + 1] in _DIGITS):
-            j = i
-            while j < n and text[j] in _DIGITS:
-                j += 1
-            if j < n and text[j] == ".":
-                j += 1
-                while j < n and text[j] in _DIGITS:
-                    j += 1
-            if j < n and text[j] in "eE":
-                k = j + 1
-                if k < n and text[k] in "+-":
-                    k += 1
-                if k < n and text[k] in _DIGITS:
-                    while k < n and text[k] in _DIGITS:
-                        k += 1
-                    j = k
-                else:
-                    raise FormulaError(
-                        f"malformed number '{text[i:k]}'",
-                        i,
-                        text,
-                        "an exponent needs digits, as in 1e-3",
-                    )
-            if j < n and (text[j] in _NAME_PART or text[j] == "."):
-                raise FormulaError(
-                    f"malformed number '{text[i : j + 1]}'",
-                    i,
-                    text,
-                    "write * between a number and a name",
-                )
+            j = _number_end(text, i)
             tokens.append(Token(NUMBER, text[i:j], i))
             i = j
             continue
@@ -163,6 +135,48 @@ def tokenize(text):
             raise FormulaError(f"unexpected character '{c}'", i, text, _FORBIDDEN_HINTS.get(c))
     tokens.append(Token(END, "", n))
     return tokens
+
+
+def _number_end(text, i):
+    """End (exclusive) of the number starting at ``text[i]``: digits, one optional fraction, one
+    optional exponent.
+
+    Raises
+    ------
+    FormulaError
+        For an exponent without digits, or a number run into a name or a second point.
+    """
+    n = len(text)
+    j = i
+    while j < n and text[j] in _DIGITS:
+        j += 1
+    if j < n and text[j] == ".":
+        j += 1
+        while j < n and text[j] in _DIGITS:
+            j += 1
+    if j < n and text[j] in "eE":
+        k = j + 1
+        if k < n and text[k] in "+-":
+            k += 1
+        if k < n and text[k] in _DIGITS:
+            while k < n and text[k] in _DIGITS:
+                k += 1
+            j = k
+        else:
+            raise FormulaError(
+                f"malformed number '{text[i:k]}'",
+                i,
+                text,
+                "an exponent needs digits, as in 1e-3",
+            )
+    if j < n and (text[j] in _NAME_PART or text[j] == "."):
+        raise FormulaError(
+            f"malformed number '{text[i : j + 1]}'",
+            i,
+            text,
+            "write * between a number and a name",
+        )
+    return j
 
 
 # ---------------------------------------------------------------------------------------------
