@@ -13,7 +13,10 @@ from ..rays import Hits
 from ..surface import Surface
 from ..tolerances import (
     ERROR_SAFETY,
+    PARAMETRIC_CURVATURE_STEP,
     PARAMETRIC_EVAL_ROUNDINGS,
+    PARAMETRIC_FALLBACK_PARTIAL_PAD,
+    PARAMETRIC_GRAZING_REACH,
     PARAMETRIC_MAX_ITERATIONS,
     PARAMETRIC_RESIDUAL,
     PARAMETRIC_SEED_RESOLUTION,
@@ -60,13 +63,6 @@ def singular_mask(p_u, p_v, cross_length=None):
     return ~(cross_length > PARAMETRIC_SINGULAR * size_u * size_v) | ~(
         np.minimum(size_u, size_v) > PARAMETRIC_SINGULAR * np.maximum(size_u, size_v)
     )
-
-
-#: Step of the central difference of the partials giving the ray's curvature in the hit error
-#: bound (``ParametricSurface._ray_curvature``), as a fraction of the domain span: small enough
-#: that the O(step²) truncation is far below ``ERROR_SAFETY``, large enough that the rounding
-#: of the partials' difference (ε/step relative) stays below it too.
-PARAMETRIC_CURVATURE_STEP = 1e-5
 
 
 class ParametricSurface(Surface):
@@ -171,7 +167,7 @@ class ParametricSurface(Surface):
         ``cells``). Every family of the core implements it by interval evaluation
         (``interval``) or a convex hull. This fallback, for surfaces that do not, samples the
         partials on a 5 × 5 grid of the cell and widens their range by half its width and by
-        1e-3 of the largest partial: a heuristic, not a proof.
+        ``PARAMETRIC_FALLBACK_PARTIAL_PAD`` of the largest partial: a heuristic, not a proof.
         """
         s = np.linspace(0.0, 1.0, 5)
         uu = u0[:, None, None] + (u1 - u0)[:, None, None] * s[None, :, None]
@@ -183,7 +179,10 @@ class ParametricSurface(Surface):
         for partial in (p_u, p_v):
             flat = partial.reshape(partial.shape[0], -1, 3)
             lo, hi = flat.min(axis=1), flat.max(axis=1)
-            pad = 0.5 * (hi - lo) + 1e-3 * np.abs(flat).max(axis=(1, 2))[:, None]
+            pad = (
+                0.5 * (hi - lo)
+                + PARAMETRIC_FALLBACK_PARTIAL_PAD * np.abs(flat).max(axis=(1, 2))[:, None]
+            )
             out.append((lo - pad, hi + pad))
         return tuple(out)
 
@@ -453,15 +452,15 @@ class ParametricSurface(Surface):
             # entry, with a bound of 2.5e-8).
             other = 2.0 * signed_slope / bend
             # Only where that root could lie in the ray's range (the model's root, with the
-            # safety factor, after t_min) and within the model's reach, |κ·s| ≤ 0.1 (a
-            # near-tangent pair closer than a seed cell, which the seeds cannot separate;
-            # beyond that the quadratic's far root is extrapolation, and distinct seeds find a
-            # real root there).
+            # safety factor, after t_min) and within the model's reach,
+            # |κ·s| ≤ PARAMETRIC_GRAZING_REACH (a near-tangent pair closer than a seed cell,
+            # which the seeds cannot separate; beyond that the quadratic's far root is
+            # extrapolation, and distinct seeds find a real root there).
             reach = (t - t_min) * speed
             behind = np.where(
                 np.isfinite(other)
                 & (other < 0.0)
-                & (-other * np.abs(bend) <= 0.1)
+                & (-other * np.abs(bend) <= PARAMETRIC_GRAZING_REACH)
                 & (-other <= ERROR_SAFETY * reach),
                 -other,
                 0.0,
