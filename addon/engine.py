@@ -370,8 +370,8 @@ def depsgraph_lights(depsgraph):
 _ALBEDO_INPUTS = {"BSDF_PRINCIPLED": "Base Color", "BSDF_DIFFUSE": "Color"}
 
 
-#: Albedo of objects whose material gives none (and of objects without a material).
-DEFAULT_ALBEDO = (0.8, 0.8, 0.8)
+#: Albedo of objects whose material gives none (and of objects without a material): the core's.
+DEFAULT_ALBEDO = core_render.plan.DEFAULT_ALBEDO
 
 
 def viewport_albedo(obj):

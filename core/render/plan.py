@@ -71,6 +71,9 @@ GEOMETRY_PASSES = frozenset(name for name, fields in PASS_FIELDS.items() if fiel
 #: scripts/bench_povray.py: one thread's CPU time is the same within noise for 16 to 128 rows.
 DEFAULT_TILE_ROWS = 32
 
+#: Albedo (linear RGB) of an object whose colour is not given: Blender's default material grey.
+DEFAULT_ALBEDO = (0.8, 0.8, 0.8)
+
 #: Scenes up to this many instances are culled per tile (each tile's camera rays meet only the
 #: hierarchy of the instances in its slice of the view volume, each tile's shadow rays only
 #: those whose box meets the rays' bounds); larger ones use one hierarchy for every tile.
@@ -329,7 +332,7 @@ def _checked_options(count, passes, lights, world_color, albedo, everything, til
     if isinstance(tile_rows, bool) or int(tile_rows) != tile_rows or tile_rows < 1:
         raise ValueError(f"tile_rows must be a positive integer, got {tile_rows!r}")
     albedo = (
-        np.full((count, 3), 0.8)
+        np.tile(np.asarray(DEFAULT_ALBEDO), (count, 1))
         if albedo is None
         else np.asarray(albedo, dtype=np.float64).reshape(-1, 3)
     )
