@@ -7,7 +7,7 @@ hard cases (grazing rays, tiny far spheres, far and thin tori, cone generators):
 * for each family (implicit, parametric, deformed) and each accuracy choice: the largest and
   median distance between the computed hit and the exact one, the largest and median angle
   between the computed normal and the exact normal, the hit/miss disagreements, all against
-  60-digit mpmath references from the exact float64 inputs (``tests/core/reference.py``), on a
+  60-digit mpmath references from the exact float64 inputs (``harness/reference.py``), on a
   reference subsample; and the time per million rays on a larger batch;
 * Blender's own way of answering the same rays: ``BVHTree.ray_cast`` (``mathutils.bvhtree``, a
   Python loop) and ``Scene.ray_cast`` on Blender's primitive meshes
@@ -25,7 +25,6 @@ import argparse
 import pathlib
 import platform
 import sys
-import time
 
 import numpy as np
 
@@ -44,7 +43,8 @@ from core import (  # noqa: E402
     Torus,
 )
 from core.deformed import SimpleDeform  # noqa: E402
-from tests.core.reference import exact_nearest  # noqa: E402
+from harness.reference import exact_nearest  # noqa: E402
+from harness.timing import best_seconds  # noqa: E402
 
 try:  # Blender's module: the comparators need it, the analytic measurements do not.
     import bpy
@@ -364,15 +364,6 @@ def errors(hits_point, hits_normal, hit, t_ref, p_ref, n_ref):
     }
 
 
-def best_time(function, repeats):
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - start)
-    return min(times)
-
-
 def measure_analytic(case, args, rng_seed):
     rng = np.random.default_rng(rng_seed)
     lo, hi = case["bounds"] if "bounds" in case else case["exact"].bounds()
@@ -404,7 +395,7 @@ def measure_analytic(case, args, rng_seed):
                 <= hits.error[bound_ok]
             )
         )
-        seconds = best_time(lambda: surface.intersect(time_rays), repeats)
+        seconds = best_seconds(lambda: surface.intersect(time_rays), repeats)
         row.update(
             case=case["name"],
             family=case["family"],
@@ -495,7 +486,7 @@ def bvh_row(tree, case, method, kind, level, faces, reference, timing):
     hit = np.isfinite(points[:, 0])
     row = errors(points, normals, hit, t_ref, p_ref, n_ref)
     count = len(timing[0])
-    seconds = best_time(lambda: bvh_loop(tree, *timing), 1)
+    seconds = best_seconds(lambda: bvh_loop(tree, *timing), 1)
     row.update(
         case=case["name"],
         family=case["family"],
@@ -583,7 +574,9 @@ def measure_blender(case, reference, timing, args):
         points, normals = scene_loop(scene, depsgraph, ref_origins, ref_directions)
         hit = np.isfinite(points[:, 0])
         row = errors(points, normals, hit, t_ref, p_ref, n_ref)
-        seconds = best_time(lambda: scene_loop(scene, depsgraph, time_origins, time_directions), 1)
+        seconds = best_seconds(
+            lambda: scene_loop(scene, depsgraph, time_origins, time_directions), 1
+        )
         row.update(
             case=case["name"],
             family=case["family"],
@@ -607,7 +600,7 @@ def measure_blender(case, reference, timing, args):
             hit, points, normals = embree_cast(embree, face_normals, ref_origins, ref_directions)
             row = errors(points, normals, hit, t_ref, p_ref, n_ref)
             big = len(timing[0])
-            seconds = best_time(
+            seconds = best_seconds(
                 lambda: embree_cast(embree, face_normals, timing[0], timing[1]), args.repeats
             )
             row.update(
@@ -773,7 +766,7 @@ def write_markdown(rows, path, args, notes):
         "parallel to a cone generator. The *(hard)* cases are hard throughout: a sphere of "
         "radius 1e-3 seen from 1e6, a torus seen from 1e5, a torus with r/R = 1e-3.",
         f"- Errors: against 60-digit mpmath nearest hits from the exact float64 inputs "
-        f"(`tests/core/reference.py`) on {args.reference} rays per case (a quarter of that for "
+        f"(`harness/reference.py`) on {args.reference} rays per case (a quarter of that for "
         "the deformed family). *distance*: |computed point − exact point| where both hit; "
         "*angle*: between the computed normal and the exact surface normal at the exact point; "
         "*disagree*: rays where one answer hits and the other misses (for meshes these lie "

@@ -20,8 +20,8 @@ helpers this script imports). In one run it
    brightness: POV-Ray's lights are not given in watts; only geometry is compared.)
 
 4. measures the accuracy of the scene's CSG objects against a 60-digit mpmath reference (each
-   leaf's exact roots, then the interval logic with exact inside tests: ``tests/core/csg/
-   mp_csg.py``) on ``--reference`` random rays per object: the largest distance between our
+   leaf's exact roots, then the interval logic with exact inside tests: ``harness/mp_csg.py``)
+   on ``--reference`` random rays per object: the largest distance between our
    hit and the exact one, the largest reported error bound, and whether every bound covers
    its error.
 
@@ -71,7 +71,7 @@ from bench_povray import (  # noqa: E402
 
 import core  # noqa: E402
 from core.render import Camera, Light, Render, make_plan  # noqa: E402
-from tests.core.csg.mp_csg import exact_first  # noqa: E402
+from harness.mp_csg import exact_first  # noqa: E402
 
 LIGHTS = [("key", (3.0, -3.0, 4.0), 600.0), ("fill", (-4.0, -2.5, 5.0), 350.0)]
 CAMERA_LOCATION = (0.0, -9.0, 3.0)
@@ -419,7 +419,7 @@ def markdown(report):
         "## Accuracy against mpmath",
         "",
         "Each leaf's exact roots at 60 digits from the float64 inputs, then the interval logic "
-        "with exact inside tests (`tests/core/csg/mp_csg.py`), on random rays aimed at each "
+        "with exact inside tests (`harness/mp_csg.py`), on random rays aimed at each "
         "object:",
         "",
         "| object | rays | hits | hit/miss disagreements | max distance error | "

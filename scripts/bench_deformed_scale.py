@@ -26,7 +26,6 @@ import json
 import pathlib
 import platform
 import sys
-import time
 
 import numpy as np
 
@@ -36,6 +35,7 @@ sys.path.insert(0, str(ROOT))
 from core import Quadric, Rays, Torus  # noqa: E402
 from core.deformed import DeformedSurface, SimpleDeform  # noqa: E402
 from core.tessellation import tessellate  # noqa: E402
+from harness.timing import best_time  # noqa: E402
 
 try:
     import bpy  # noqa: F401  (gives mathutils)
@@ -99,15 +99,6 @@ def bvh_loop(tree, origins, directions):
         if location is not None:
             t[i] = distance
     return t
-
-
-def best_time(function, repeats):
-    best, result = np.inf, None
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = function()
-        best = min(best, time.perf_counter() - start)
-    return best, result
 
 
 def measure(name, make_surface, deformation, args, seed):

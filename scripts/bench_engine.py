@@ -21,25 +21,16 @@ this checkout and installed into a temporary Blender user folder. A script, not 
 """
 
 import argparse
-import importlib
-import importlib.util
 import json
 import os
 import sys
-import tempfile
 import time
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-MODULE = "bl_ext.user_default.analytic_surfaces"
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, REPO)
 
-
-def _bench_render():
-    spec = importlib.util.spec_from_file_location(
-        "_bench_render", os.path.join(HERE, "bench_render.py")
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from harness import blender  # noqa: E402  (stdlib only: bpy is not imported by it)
+from harness.bench_scene import build_scene  # noqa: E402
 
 
 def set_passes(view_layer, **on):
@@ -66,15 +57,13 @@ def main(argv):
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--json")
     args = parser.parse_args(argv)
-    os.environ["BLENDER_USER_RESOURCES"] = tempfile.mkdtemp(prefix="bench-engine-user-")
-    bench = _bench_render()
+    blender.isolate_user_folder(prefix="bench-engine-user-")
     import bpy
-    import addon_utils
 
     try:
-        bench.install(bpy)
-        bench.build_scene(bpy, args.width, args.height)
-        engine = importlib.import_module(MODULE + ".addon.engine")
+        blender.install_zip(bpy, blender.build_zip(validate=False))
+        build_scene(bpy, args.width, args.height)
+        engine = blender.extension("addon.engine")
         scene, view_layer = bpy.context.scene, bpy.context.view_layer
         scene.render.engine = "ANALYTIC"
         scene.render.threads_mode, scene.render.threads = "FIXED", 1
@@ -123,8 +112,7 @@ def main(argv):
                 json.dump(row, handle, indent=1)
         return 0
     finally:
-        if MODULE in bpy.context.preferences.addons:
-            addon_utils.disable(MODULE, default_set=True)
+        blender.disable_extension(bpy)
 
 
 if __name__ == "__main__":

@@ -13,7 +13,6 @@ import argparse
 import pathlib
 import platform
 import sys
-import time
 
 import numpy as np
 
@@ -22,6 +21,7 @@ sys.path.insert(0, str(ROOT))
 
 from core import Cone, Cylinder, Plane, Quadric, Rays, Sphere, Torus  # noqa: E402
 from core.solvers import solve_quadratic_textbook  # noqa: E402
+from harness.timing import best_seconds  # noqa: E402
 
 PRIMITIVES = {
     "Sphere(1)": Sphere(1.0),
@@ -46,15 +46,6 @@ def make_rays(surface, count, rng):
     return Rays(targets - 5.0 * directions, directions)
 
 
-def best_time(function, repeats):
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - start)
-    return min(times)
-
-
 def textbook_sphere(rays):
     """Baseline kernel: textbook quadratic of the unit sphere, no geometry."""
     o, d = rays.origins, rays.directions
@@ -73,13 +64,13 @@ def main(argv=None):
     count = args.rays
 
     baseline_rays = make_rays(Sphere(1.0), count, rng)
-    baseline = best_time(lambda: textbook_sphere(baseline_rays), args.repeats)
+    baseline = best_seconds(lambda: textbook_sphere(baseline_rays), args.repeats)
     rows = []
     for name, surface in PRIMITIVES.items():
         rays = make_rays(surface, count, rng)
         hits = surface.intersect(rays)
-        t_intersect = best_time(lambda: surface.intersect(rays), args.repeats)
-        t_occluded = best_time(lambda: surface.occluded(rays), args.repeats)
+        t_intersect = best_seconds(lambda: surface.intersect(rays), args.repeats)
+        t_occluded = best_seconds(lambda: surface.occluded(rays), args.repeats)
         rows.append(
             (
                 name,

@@ -115,15 +115,6 @@ def aimed_at_bounds(surface, rng, count, distance=5.0):
     return targets - distance * directions, directions
 
 
-def best_time(function, repeats):
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - start)
-    return min(times)
-
-
 def timed(function, repeats=1):
     """(wall-clock seconds, CPU seconds of this process) of the best of ``repeats`` calls (by
     CPU seconds)."""

@@ -16,7 +16,6 @@ import argparse
 import pathlib
 import platform
 import sys
-import time
 
 import numpy as np
 
@@ -37,6 +36,7 @@ from core import (  # noqa: E402
     Torus,
 )
 from core.tolerances import PARAMETRIC_MAX_ITERATIONS  # noqa: E402
+from harness.timing import best_time  # noqa: E402
 
 TOLERANCES = (1e-6, 1e-9, 1e-12, 1e-13)
 
@@ -68,15 +68,6 @@ def make_rays(surface, count, seed):
     directions /= np.linalg.norm(directions, axis=1)[:, None]
     origins = targets - 3.0 * np.linalg.norm(hi - lo) * directions
     return Rays(origins, directions)
-
-
-def best_time(function, repeats=3):
-    best = np.inf
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = function()
-        best = min(best, time.perf_counter() - start)
-    return best, result
 
 
 def main():

@@ -32,6 +32,7 @@ sys.path.insert(0, str(ROOT))
 
 from core import BezierPatches, ParametricTorus, Rays  # noqa: E402
 from core.tessellation import tessellate  # noqa: E402
+from harness.timing import best_time  # noqa: E402
 
 try:  # Blender's module gives mathutils; the comparison needs it.
     import bpy  # noqa: F401
@@ -71,15 +72,6 @@ def bvh_loop(tree, origins, directions):
             points[i] = location
             normals[i] = normal
     return points, normals
-
-
-def best_time(function, repeats):
-    best, result = np.inf, None
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = function()
-        best = min(best, time.perf_counter() - start)
-    return best, result
 
 
 def measure(name, make, count, repeats):

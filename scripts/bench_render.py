@@ -31,50 +31,13 @@ import tempfile
 import time
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-MODULE = "bl_ext.user_default.analytic_surfaces"
-LOAD = [0.0]  # load average when the run started
+sys.path.insert(0, REPO)
 
-OBJECTS = [
-    ("plane", dict(size=14.0, location=(0, 0, -1.0))),
-    ("sphere", dict(radius=0.8, location=(-2.6, 0.4, -0.2))),
-    (
-        "torus",
-        dict(
-            major_radius=0.9, minor_radius=0.3, location=(0.0, 0.0, -0.4), rotation=(0.6, 0.0, 0.0)
-        ),
-    ),
-    ("cylinder", dict(radius=0.45, depth=1.6, location=(2.4, 0.8, -0.2))),
-    ("cone", dict(radius1=0.6, radius2=0.0, depth=1.4, location=(-1.2, 2.4, -0.3))),
-    ("cone", dict(radius1=0.5, radius2=0.25, depth=0.8, location=(1.2, -1.9, -0.6))),
-    (
-        "quadric",
-        dict(
-            quadric_kind="ELLIPSOID",
-            semi_axes=(0.9, 0.5, 0.4),
-            location=(2.9, -1.2, -0.55),
-            rotation=(0.0, 0.0, 0.7),
-        ),
-    ),
-    (
-        "quadric",
-        dict(
-            quadric_kind="ELLIPTIC_PARABOLOID",
-            semi_axes=(0.5, 0.5, 0.5),
-            clip_box=(1.0, 1.0, 1.0),
-            location=(0.6, 2.8, -1.0),
-        ),
-    ),
-    (
-        "quadric",
-        dict(
-            quadric_kind="HYPERBOLOID_ONE_SHEET",
-            semi_axes=(0.35, 0.35, 0.6),
-            clip_box=(1.0, 1.0, 0.7),
-            location=(-3.0, -1.6, -0.3),
-        ),
-    ),
-    ("sphere", dict(radius=0.35, location=(0.4, -0.6, 0.9))),
-]
+from harness import blender  # noqa: E402  (stdlib only: bpy is not imported by it)
+from harness.bench_scene import build_scene  # noqa: E402
+
+MODULE = blender.MODULE
+LOAD = [0.0]  # load average when the run started
 
 
 def parse_args(argv):
@@ -91,52 +54,6 @@ def parse_args(argv):
         "scripts/bench_povray.py measures 1 against 2 threads)",
     )
     return parser.parse_args(argv)
-
-
-def install(bpy):
-    spec = importlib.util.spec_from_file_location(
-        "_extension_build", os.path.join(REPO, "scripts", "extension_build.py")
-    )
-    build = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(build)
-    blender_ext = build.find_blender_ext(None)
-    zip_path = build.build(
-        REPO, tempfile.mkdtemp(prefix="bench-render-dist-"), blender_ext, sys.executable
-    )
-    assert bpy.ops.extensions.package_install_files(
-        filepath=zip_path, repo="user_default", enable_on_install=True
-    ) == {"FINISHED"}
-
-
-def build_scene(bpy, width, height):
-    from mathutils import Vector
-
-    bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=False)
-    for family, kwargs in OBJECTS:
-        getattr(bpy.ops.mesh, f"analytic_{family}_add")(**kwargs)
-    scene = bpy.context.scene
-    camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
-    scene.collection.objects.link(camera)
-    camera.location = (0.0, -9.0, 4.5)
-    camera.rotation_euler = (
-        (Vector((0, 0, -0.3)) - camera.location).to_track_quat("-Z", "Y").to_euler()
-    )
-    camera.data.lens = 32.0
-    scene.camera = camera
-    sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", "SUN"))
-    sun.data.energy = 1.5
-    sun.rotation_euler = (0.6, 0.3, 0.4)
-    point = bpy.data.objects.new("Point", bpy.data.lights.new("Point", "POINT"))
-    point.data.energy = 400.0
-    point.location = (3.0, -3.0, 4.0)
-    for light in (sun, point):
-        scene.collection.objects.link(light)
-    world = bpy.data.worlds.new("World")
-    world.color = (0.05, 0.05, 0.06)
-    scene.world = world
-    scene.render.resolution_x, scene.render.resolution_y = width, height
-    scene.render.resolution_percentage = 100
-    bpy.context.view_layer.update()
 
 
 def time_analytic(bpy, passes, everything, repeat, threads=1):
@@ -270,12 +187,11 @@ def write_report(out, rows, cycles, args, bpy, full_result):
 def main(argv):
     args = parse_args(argv)
     LOAD[0] = os.getloadavg()[0]
-    os.environ["BLENDER_USER_RESOURCES"] = tempfile.mkdtemp(prefix="bench-render-user-")
+    blender.isolate_user_folder(prefix="bench-render-user-")
     import bpy
-    import addon_utils
 
     try:
-        install(bpy)
+        blender.install_zip(bpy, blender.build_zip(validate=False))
         build_scene(bpy, args.width, args.height)
         rows = []
         for passes in (
@@ -298,8 +214,7 @@ def main(argv):
         write_report(args.out, rows, cycles, args, bpy, full_result)
         return 0
     finally:
-        if MODULE in bpy.context.preferences.addons:
-            addon_utils.disable(MODULE, default_set=True)
+        blender.disable_extension(bpy)
 
 
 if __name__ == "__main__":

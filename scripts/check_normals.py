@@ -10,8 +10,8 @@ repeated), run headless so that it can guard a pipeline:
 
 1. Blender's user folders are pointed at a fresh temporary folder before bpy is imported (your
    own Blender configuration is never read or written), and the extension zip is installed there
-   as a user installs it (the helpers of ``scripts/demo.py``). Without ``--zip`` the zip is built
-   from this checkout with Blender's own builder (``scripts/extension_build.py``).
+   as a user installs it (``harness/blender.py``). Without ``--zip`` the zip is built from this
+   checkout with Blender's own builder (``harness/extension_build.py``).
 2. The .blend is opened; the selected analytic objects are checked, or all of them with
    ``--all`` (or when none is selected).
 3. Per object and method (``mesh``: evaluated corner normals; ``ray_cast``: ``Scene.ray_cast``;
@@ -25,27 +25,19 @@ analytic object, the extension did not install).
 """
 
 import argparse
-import importlib
-import importlib.util
 import os
 import shutil
 import sys
 import tempfile
 
-SCRIPTS = os.path.dirname(os.path.abspath(__file__))
-REPO = os.path.dirname(SCRIPTS)
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, REPO)
 
+from harness import blender  # noqa: E402  (stdlib only: bpy is not imported by it)
 
-def _load(name):
-    spec = importlib.util.spec_from_file_location(
-        "_check_normals_" + name, os.path.join(SCRIPTS, name + ".py")
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-demo = _load("demo")  # isolate_user_folders, install_extension, disable_extension
+#: The imported bpy module once ``run`` has imported it, so ``main`` can disable the extension
+#: whatever happened.
+state = {"bpy": None}
 
 
 class CheckError(Exception):
@@ -77,38 +69,32 @@ def say(message):
     print("[check_normals] " + message, flush=True)
 
 
-def build_zip(out):
-    """Build the extension zip from this checkout into ``out`` with Blender's own builder."""
-    extension_build = _load("extension_build")
-    blender_ext = extension_build.find_blender_ext(None)  # this interpreter's bpy wheel
-    extension_build.validate(REPO, blender_ext, sys.executable)
-    return extension_build.build(REPO, os.path.join(out, "dist"), blender_ext, sys.executable)
-
-
 def run(args, tmp):
     blend = os.path.abspath(args.blend)
     if not os.path.isfile(blend):
         raise CheckError("no .blend file at " + blend)
-    zip_path = os.path.abspath(args.zip) if args.zip else build_zip(tmp)
+    zip_path = (
+        os.path.abspath(args.zip) if args.zip else blender.build_zip(os.path.join(tmp, "dist"))
+    )
     if not os.path.isfile(zip_path):
         raise CheckError(
             f"no extension zip at {zip_path} (build it with `python3 scripts/dev.py build`)"
         )
     try:
-        demo.isolate_user_folders(tmp)
-    except demo.DemoError as exc:
+        blender.isolate_user_folder(os.path.join(tmp, "blender_user"))
+    except blender.HarnessError as exc:
         raise CheckError(str(exc)) from None
 
     import bpy
 
-    demo.state["bpy"] = bpy
+    state["bpy"] = bpy
     say(f"Blender {bpy.app.version_string}; extension from {zip_path}")
     bpy.ops.wm.read_factory_settings(use_empty=True)
     try:
-        demo.install_extension(bpy, zip_path)
-    except demo.DemoError as exc:
+        blender.install_zip(bpy, zip_path)
+    except blender.HarnessError as exc:
         raise CheckError(str(exc)) from None
-    check = importlib.import_module(demo.MODULE + ".addon.normal_check")
+    check = blender.extension("addon.normal_check")
 
     bpy.ops.wm.open_mainfile(filepath=blend)
     context = bpy.context
@@ -152,10 +138,10 @@ def main(argv):
         )
         status = 2
     try:
-        demo.disable_extension(demo.state["bpy"])  # Blender 4.2 can crash at exit otherwise
+        blender.disable_extension(state["bpy"])  # Blender 4.2 can crash at exit otherwise
     except Exception as exc:
         print(
-            f"check_normals.py: error: disabling {demo.MODULE} failed: {exc}",
+            f"check_normals.py: error: disabling {blender.MODULE} failed: {exc}",
             file=sys.stderr,
             flush=True,
         )

@@ -7,8 +7,9 @@ With the headless Blender module (the venv of ``scripts/dev.py``)::
 
 or inside Blender: ``blender -b scene.blend --python scripts/compare_cycles.py -- --out DIR``.
 
-The extension is installed and the file opened as ``scripts/render_camera.py`` does (its helpers:
-a throw-away Blender user folder, the zip from ``--zip`` or built from this checkout). For each
+The extension is installed and the file opened as ``scripts/render_camera.py`` does (the
+helpers of ``harness/blender.py``: a throw-away Blender user folder, the zip from ``--zip`` or
+built from this checkout). For each
 ``--tolerance`` (every analytic object's preview tolerance; none given: the file's own previews)
 it renders the analytic passes index, depth and normal from the scene camera, and a one-sample
 Cycles render of the preview meshes through pixel centres (``addon/cycles_reference.py``), and
@@ -28,25 +29,15 @@ in memory only; the .blend is not saved. Exit status 0 on success, 1 on an error
 """
 
 import argparse
-import importlib.util
 import json
 import os
 import sys
 import tempfile
 
-SCRIPTS = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, REPO)
 
-
-def _load(name):
-    spec = importlib.util.spec_from_file_location(
-        "_compare_cycles_" + name, os.path.join(SCRIPTS, name + ".py")
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-render_camera = _load("render_camera")  # script_argv, isolate_user_folder, open_scene, extension
+from harness import blender  # noqa: E402  (stdlib only: bpy is not imported by it)
 
 PASSES = ("index", "depth", "normal")
 
@@ -78,9 +69,9 @@ def compare_once(bpy, folder, label):
 
     The analytic passes are a real render with the Analytic engine (Blender's render.render,
     as the camera operator renders: ``operators_render.render_passes``)."""
-    operators = render_camera.extension("addon.operators_render")
-    reference = render_camera.extension("addon.cycles_reference")
-    compare = render_camera.extension("core.render.compare")
+    operators = blender.extension("addon.operators_render")
+    reference = blender.extension("addon.cycles_reference")
+    compare = blender.extension("core.render.compare")
     result, frame, _report = operators.render_passes(bpy.context, list(PASSES))
     objects = frame.objects
     for problem in frame.problems:
@@ -91,19 +82,19 @@ def compare_once(bpy, folder, label):
 
 
 def main(argv):
-    inside_blender, argv = render_camera.script_argv(argv)
+    inside_blender, argv = blender.script_argv(argv)
     args = parse_args(argv)
     if not inside_blender:
         if not args.blend:
             print("compare_cycles.py: error: give the .blend file", file=sys.stderr)
             return 1
-        render_camera.isolate_user_folder()
+        blender.isolate_user_folder(prefix="analytic-render-user-")
     import bpy
 
     try:
-        render_camera.open_scene(bpy, args.blend, args.zip, inside_blender)
-        compare = render_camera.extension("core.render.compare")
-        core_render = render_camera.extension("core.render")
+        blender.open_scene(bpy, args.blend, args.zip, inside_blender)
+        compare = blender.extension("core.render.compare")
+        core_render = blender.extension("core.render")
         out = os.path.abspath(args.out)
         os.makedirs(out, exist_ok=True)
         work = tempfile.mkdtemp(prefix="analytic-compare-")
@@ -111,7 +102,7 @@ def main(argv):
         rows = []
         for tolerance in tolerances:
             if tolerance is not None:
-                for obj in render_camera.extension("addon.analytic_scene").analytic_objects(
+                for obj in blender.extension("addon.analytic_scene").analytic_objects(
                     bpy.context, for_render=True
                 ):
                     obj.analytic_surface.tolerance = tolerance  # regenerates the preview
@@ -166,7 +157,7 @@ def main(argv):
         print(f"compare_cycles.py: error: {error}", file=sys.stderr, flush=True)
         return 1
     finally:
-        render_camera.close(bpy, inside_blender)
+        blender.close(bpy, inside_blender)
 
 
 if __name__ == "__main__":

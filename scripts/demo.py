@@ -29,29 +29,21 @@ normal mapped by the inverse transpose here, so that difference is visible, not 
 """
 
 import argparse
-import importlib
 import json
 import math
 import os
-import shutil
 import sys
 import time
 
 import numpy as np  # before bpy is fine: only bpy reads BLENDER_USER_RESOURCES
 
-EXTENSION_ID = "analytic_surfaces"
-REPO_MODULE = "user_default"
-MODULE = f"bl_ext.{REPO_MODULE}.{EXTENSION_ID}"
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, REPO)
 
-# Variables that would win over BLENDER_USER_RESOURCES or add other extension repositories.
-OVERRIDING_VARS = (
-    "BLENDER_USER_CONFIG",
-    "BLENDER_USER_SCRIPTS",
-    "BLENDER_USER_EXTENSIONS",
-    "BLENDER_USER_DATAFILES",
-    "BLENDER_SYSTEM_SCRIPTS",
-    "BLENDER_SYSTEM_EXTENSIONS",
-)
+from harness import blender  # noqa: E402  (stdlib only: bpy is not imported by it)
+from harness.geometry import angles_degrees  # noqa: E402
+
+MODULE = blender.MODULE
 
 #: The demo scene: (object name, operator, operator arguments, object scale or None).
 #: Front row y = -2.5, back row y = +2.5; angles in radians.
@@ -195,47 +187,19 @@ def say(message):
 
 def isolate_user_folders(out):
     """Point Blender's user folders at a fresh OUT/blender_user; must run before ``import bpy``."""
-    if "bpy" in sys.modules:
-        raise DemoError("bpy was imported before the user folders could be isolated")
-    resources = os.path.join(out, "blender_user")
-    if os.path.isdir(resources):
-        shutil.rmtree(resources)
-    os.makedirs(resources)
-    for name in OVERRIDING_VARS:
-        os.environ.pop(name, None)
-    os.environ["BLENDER_USER_RESOURCES"] = resources
-    return resources
-
-
-def is_enabled(bpy):
-    return MODULE in bpy.context.preferences.addons and MODULE in sys.modules
+    try:
+        return blender.isolate_user_folder(os.path.join(out, "blender_user"))
+    except blender.HarnessError as exc:
+        raise DemoError(str(exc)) from None
 
 
 def install_extension(bpy, zip_path):
     """Install and enable the zip like a user; return (core, definition) of the installed copy."""
     try:
-        result = bpy.ops.extensions.package_install_files(
-            filepath=zip_path, repo=REPO_MODULE, enable_on_install=True
-        )
-    except Exception as exc:
-        raise DemoError(f"installing {zip_path} failed: {exc}") from exc
-    if result != {"FINISHED"}:
-        raise DemoError(f"installing {zip_path} returned {sorted(result)}")
-    if not is_enabled(bpy):
-        raise DemoError(
-            f"{MODULE} was installed from {zip_path} but is not enabled (see "
-            "Blender's messages above)"
-        )
-    core = importlib.import_module(MODULE + ".core")
-    definition = importlib.import_module(MODULE + ".addon.definition")
-    return core, definition
-
-
-def disable_extension(bpy):
-    if bpy is not None and MODULE in bpy.context.preferences.addons:
-        import addon_utils
-
-        addon_utils.disable(MODULE, default_set=True)
+        blender.install_zip(bpy, zip_path)
+    except blender.HarnessError as exc:
+        raise DemoError(str(exc)) from None
+    return blender.extension("core"), blender.extension("addon.definition")
 
 
 def add_primitives(bpy):
@@ -364,13 +328,14 @@ def blender_ray_cast(bpy, objects, origins, directions):
     return instance, point, normal, seconds
 
 
-def local_face_normals(bpy, objects, instance, origins, directions):
+def local_face_normals(bpy, core, objects, instance, origins, directions):
     """Blender's face normals in world space by the inverse transpose, for rays that hit.
 
     ``Object.ray_cast`` works in the object's local frame in every Blender version: the same ray,
     mapped by ``matrix_world``⁻¹, gives the local normal of the face hit, which is mapped back by
-    the inverse transpose here. Compared with what ``Scene.ray_cast`` returns, this shows how
-    Blender maps normals (the plain matrix in 4.2) apart from the tessellation.
+    the inverse transpose here (``core.Affine.apply_normals``). Compared with what
+    ``Scene.ray_cast`` returns, this shows how Blender maps normals (the plain matrix in 4.2)
+    apart from the tessellation.
     """
     depsgraph = bpy.context.evaluated_depsgraph_get()
     result = np.full((len(instance), 3), np.nan)
@@ -378,10 +343,10 @@ def local_face_normals(bpy, objects, instance, origins, directions):
         rows = np.flatnonzero(instance == k)
         if rows.size == 0:
             continue
-        matrix = np.array(obj.matrix_world)
-        local_from_world = np.linalg.inv(matrix)
-        local_origins = origins[rows] @ local_from_world[:3, :3].T + local_from_world[:3, 3]
-        local_directions = directions[rows] @ local_from_world[:3, :3].T
+        world_from_local = core.Affine(np.array(obj.matrix_world))
+        local_from_world = world_from_local.inverse()
+        local_origins = local_from_world.apply_points(origins[rows])
+        local_directions = local_from_world.apply_vectors(directions[rows])
         local_normals = np.full((rows.size, 3), np.nan)
         for i, (origin, direction) in enumerate(
             zip(local_origins.tolist(), local_directions.tolist(), strict=True)
@@ -389,16 +354,8 @@ def local_face_normals(bpy, objects, instance, origins, directions):
             hit, _location, normal, _face = obj.ray_cast(origin, direction, depsgraph=depsgraph)
             if hit:
                 local_normals[i] = normal
-        world = local_normals @ local_from_world[:3, :3]  # (M⁻ᵀ n)ᵀ = nᵀ M⁻¹
-        result[rows] = world / np.linalg.norm(world, axis=1, keepdims=True)
+        result[rows] = world_from_local.apply_normals(local_normals)
     return result
-
-
-def angles_degrees(a, b):
-    """Angle between rows in degrees, accurate near 0 (atan2 of |a×b| and a·b)."""
-    return np.degrees(
-        np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.einsum("ij,ij->i", a, b))
-    )
 
 
 #: A pixel is on an *edge* of the core's image when a pixel of its 3×3 neighbourhood shows another
@@ -740,7 +697,7 @@ def run(args, argv):
     bl_instance, bl_point, bl_normal, blender_seconds = blender_ray_cast(
         bpy, objects, origins, directions
     )
-    bl_normal_it = local_face_normals(bpy, objects, bl_instance, origins, directions)
+    bl_normal_it = local_face_normals(bpy, core, objects, bl_instance, origins, directions)
     rows, total = compare(
         objects,
         core_hits,
@@ -825,7 +782,7 @@ def main(argv):
         print("demo.py: error: unexpected failure (traceback above)", file=sys.stderr, flush=True)
         status = 1
     try:
-        disable_extension(state["bpy"])
+        blender.disable_extension(state["bpy"])
     except Exception as exc:
         print(f"demo.py: error: disabling {MODULE} failed: {exc}", file=sys.stderr, flush=True)
         status = 1

@@ -26,8 +26,8 @@ import subprocess
 import sys
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(REPO, "scripts"))
-import extension_build  # noqa: E402  (stdlib only, next to this file)
+sys.path.insert(0, REPO)
+from harness import extension_build  # noqa: E402  (stdlib only; harness/__init__.py imports nothing)
 
 # bpy version -> the one Python minor version its wheel is built for.
 BPY_PYTHON = {"5.2.3": "3.13", "4.2.23": "3.11"}

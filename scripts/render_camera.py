@@ -22,16 +22,15 @@ values) as ``--out/render.blend``. Exit status 0 on success, 1 on an error (said
 """
 
 import argparse
-import importlib
-import importlib.util
 import json
 import os
 import sys
-import tempfile
 
-EXTENSION_ID = "analytic_surfaces"
-MODULE = f"bl_ext.user_default.{EXTENSION_ID}"
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, REPO)
+
+from harness import blender  # noqa: E402  (stdlib only: bpy is not imported by it)
+
 PASSES = ("depth", "normal", "index", "uv", "shaded")
 
 
@@ -59,77 +58,19 @@ def parse_args(argv):
     return args
 
 
-def _install(bpy, zip_path):
-    if zip_path is None:
-        spec = importlib.util.spec_from_file_location(
-            "_extension_build", os.path.join(REPO, "scripts", "extension_build.py")
-        )
-        build = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(build)
-        blender_ext = build.find_blender_ext(None)
-        zip_path = build.build(
-            REPO, tempfile.mkdtemp(prefix="analytic-render-dist-"), blender_ext, sys.executable
-        )
-    result = bpy.ops.extensions.package_install_files(
-        filepath=zip_path, repo="user_default", enable_on_install=True
-    )
-    if result != {"FINISHED"} or MODULE not in sys.modules:
-        raise RuntimeError(f"installing {zip_path} failed ({result})")
-
-
-def script_argv(argv):
-    """(inside_blender, argv): inside Blender only the arguments after ``--`` are the script's."""
-    inside_blender = "bpy" in sys.modules
-    if inside_blender:
-        argv = argv[argv.index("--") + 1 :] if "--" in argv else []
-    return inside_blender, argv
-
-
-def isolate_user_folder():
-    """Point Blender's user folders at a fresh temporary folder (before bpy is imported)."""
-    os.environ["BLENDER_USER_RESOURCES"] = tempfile.mkdtemp(prefix="analytic-render-user-")
-
-
-def open_scene(bpy, blend, zip_path, inside_blender):
-    """Outside Blender: install the extension (``zip_path`` or built) and open ``blend``.
-
-    Inside Blender the open file is used. Either way the extension ends enabled.
-    """
-    import addon_utils
-
-    if not inside_blender:
-        _install(bpy, zip_path)
-        bpy.ops.wm.open_mainfile(filepath=os.path.abspath(blend), load_ui=False)
-    if MODULE not in bpy.context.preferences.addons:
-        addon_utils.enable(MODULE, default_set=True)
-
-
-def extension(name):
-    """A module of the installed extension, e.g. ``extension("addon.analytic_scene")``."""
-    return importlib.import_module(f"{MODULE}.{name}")
-
-
-def close(bpy, inside_blender):
-    """Outside Blender: disable the extension again (bpy 4.2 crashes at exit otherwise)."""
-    import addon_utils
-
-    if not inside_blender and MODULE in bpy.context.preferences.addons:
-        addon_utils.disable(MODULE, default_set=True)
-
-
 def main(argv):
-    inside_blender, argv = script_argv(argv)
+    inside_blender, argv = blender.script_argv(argv)
     args = parse_args(argv)
     if not inside_blender:
         if not args.blend:
             print("render_camera.py: error: give the .blend file", file=sys.stderr)
             return 1
-        isolate_user_folder()
+        blender.isolate_user_folder(prefix="analytic-render-user-")
     import bpy
 
     try:
-        open_scene(bpy, args.blend, args.zip, inside_blender)
-        operators = extension("addon.operators_render")
+        blender.open_scene(bpy, args.blend, args.zip, inside_blender)
+        operators = blender.extension("addon.operators_render")
         os.makedirs(args.out, exist_ok=True)
         report = operators.render_camera(
             bpy.context, args.passes, os.path.abspath(args.out), everything=args.everything
@@ -158,7 +99,7 @@ def main(argv):
         print(f"render_camera.py: error: {error}", file=sys.stderr, flush=True)
         return 1
     finally:
-        close(bpy, inside_blender)
+        blender.close(bpy, inside_blender)
 
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@ Writes ``formulas.md``, ``formulas.json`` and pictures under ``formulas/`` into 
 1. **Accuracy** of formula surfaces that have closed twins: a sphere, a torus, an ellipsoid and
    a hyperboloid of one sheet in a box, typed as ``ImplicitFormula`` (and the first three as
    ``ParametricFormula``), against 60-digit mpmath nearest hits of the twin primitive from the
-   exact float64 rays (``tests/core/reference.py``; each formula is the same mathematical
+   exact float64 rays (``harness/reference.py``; each formula is the same mathematical
    surface as its twin: coefficients are powers of two or the same named floats), and against
    the built-in ``core.Sphere``/``core.Torus``/``core.Quadric`` on the same rays: largest
    distance and normal-angle errors, hit/miss disagreements, and whether every hit's reported
@@ -84,8 +84,8 @@ from core.formula.syntax import (  # noqa: E402
 )
 from core.render import Camera, Light, Render, make_plan, visualize, write_png  # noqa: E402
 from core.render.compare import silhouette_mask  # noqa: E402
-from tests.core.formula import mp_reference  # noqa: E402
-from tests.core.reference import exact_nearest  # noqa: E402
+from harness import mp_formula  # noqa: E402
+from harness.reference import exact_nearest  # noqa: E402
 
 #: POV-Ray 3.7's isosurface defaults (``IsoSurface::IsoSurface`` in isosurf.cpp).
 POV_DEFAULT_ACCURACY = 0.001
@@ -430,7 +430,7 @@ def speed_case(
 def verify_root(surface, origin, direction, t, relative=1e-7, digits=50):
     """mpmath check that F changes sign across o + t·d inside the box: a root lies there.
 
-    F (the formula tree, ``tests/core/formula/mp_reference.py``) is evaluated at ``digits``
+    F (the formula tree, ``harness/mp_formula.py``) is evaluated at ``digits``
     digits at t ∓ δ, δ = ``relative`` times the box diagonal over |d|, from the exact float64
     ray; both points must lie in the box. Returns True where the signs are opposite.
     """
@@ -444,7 +444,7 @@ def verify_root(surface, origin, direction, t, relative=1e-7, digits=50):
             point = [o[i] + tt * d[i] for i in range(3)]
             if any(point[i] < surface.lo[i] or point[i] > surface.hi[i] for i in range(3)):
                 return False
-            value = mp_reference.evaluate(surface.formula.tree, point, surface.formula.parameters)
+            value = mp_formula.evaluate(surface.formula.tree, point, surface.formula.parameters)
             signs.append(mpmath.sign(value))
     return bool(signs[0] * signs[1] < 0)
 
@@ -938,7 +938,7 @@ def tessellation_chart(rows, path):
 # ------------------------------------------------------------------------------ payloads
 def payload_counts():
     """The hostile formulas of tests/core/formula/test_security.py: how many, how many refused."""
-    from tests.core.formula.test_security import payloads
+    from harness.formula_payloads import payloads
 
     listed = payloads(os.path.join(tempfile.gettempdir(), "report_formulas_sentinel"))
     refused = 0
@@ -1016,7 +1016,7 @@ def markdown(report):
         f"Each formula is the same mathematical surface as a built-in primitive. Rays: "
         f"{report['accuracy'][0]['rays']:,} per case, from 1.5 box diagonals away aimed at "
         "uniform points of the box widened by 10 % (fixed seeds). Reference: 60-digit mpmath "
-        "nearest hits of the twin from the exact float64 rays (`tests/core/reference.py`); the "
+        "nearest hits of the twin from the exact float64 rays (`harness/reference.py`); the "
         "exact normal is the twin's gradient at that point. *distance*: |point − exact point|; "
         "*angle*: between the normal and the exact normal (up to sign for the parametric "
         "formulas, whose ∂P/∂u × ∂P/∂v may face inward: *outward* counts hits facing "
@@ -1176,7 +1176,7 @@ def markdown(report):
             f"and we hit, {lost['sampled']} chosen at random were traced again "
             f"({lost['sampled_hit_again']} hit) and at {lost['verified']} of them the formula, "
             "evaluated by mpmath at 50 digits from the exact float64 ray "
-            "(`tests/core/formula/mp_reference.py`), has opposite signs at t ∓ 1e-7 box "
+            "(`harness/mp_formula.py`), has opposite signs at t ∓ 1e-7 box "
             "diagonals, both points inside the box: a root of F lies there, and POV-Ray's "
             "default lost it.",
             "",

@@ -2,12 +2,13 @@
 
 At import time (before any test module imports bpy) this conftest:
 
-1. points Blender's user folders (``BLENDER_USER_RESOURCES``) at a fresh temporary folder, so the
+1. points Blender's user folders (``BLENDER_USER_RESOURCES``) at a fresh temporary folder
+   (``harness.blender.isolate_user_folder``, which clears the ``BLENDER_USER_*`` overrides), so the
    run never reads or writes the developer's own Blender configuration, whatever HOME is;
 2. imports bpy (when that fails, every test module in tests/addon is reported as skipped with the
    reason, unless ``ANALYTIC_SURFACES_REQUIRE_BPY=1`` is set, as ``scripts/dev.py test`` does,
    in which case it is an error);
-3. builds the zip with Blender's own builder (scripts/extension_build.py) into that folder;
+3. builds the zip with Blender's own builder (``harness.blender.build_zip``) into that folder;
 4. installs it with ``bpy.ops.extensions.package_install_files(..., repo="user_default",
    enable_on_install=True)`` and checks that ``bl_ext.user_default.analytic_surfaces`` is enabled.
 
@@ -20,40 +21,20 @@ operators, timers or handlers are left registered.
 """
 
 import importlib
-import importlib.util
 import os
 import shutil
-import sys
 import tempfile
 import traceback
 
 import pytest
 
+from harness import blender
+
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-EXTENSION_ID = "analytic_surfaces"
-REPO_MODULE = "user_default"
-MODULE = f"bl_ext.{REPO_MODULE}.{EXTENSION_ID}"
+MODULE = blender.MODULE
 
 _REQUIRE_BPY = os.environ.get("ANALYTIC_SURFACES_REQUIRE_BPY") == "1"
 _HOW_TO = "run `python3 scripts/dev.py test` (it makes a venv with bpy)"
-
-# Variables that would win over BLENDER_USER_RESOURCES or add other extension repositories.
-_OVERRIDING_VARS = (
-    "BLENDER_USER_CONFIG",
-    "BLENDER_USER_SCRIPTS",
-    "BLENDER_USER_EXTENSIONS",
-    "BLENDER_USER_DATAFILES",
-    "BLENDER_SYSTEM_SCRIPTS",
-    "BLENDER_SYSTEM_EXTENSIONS",
-)
-
-
-def _load_extension_build():
-    path = os.path.join(REPO, "scripts", "extension_build.py")
-    spec = importlib.util.spec_from_file_location("_analytic_surfaces_extension_build", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 class _State:
@@ -66,11 +47,11 @@ class _State:
 
 def _bootstrap():
     _State.tmp = tempfile.mkdtemp(prefix="analytic-surfaces-bpy-")
-    resources = os.path.join(_State.tmp, "blender-user")
-    os.makedirs(resources)
-    for name in _OVERRIDING_VARS:
-        os.environ.pop(name, None)
-    os.environ["BLENDER_USER_RESOURCES"] = resources
+    try:
+        blender.isolate_user_folder(os.path.join(_State.tmp, "blender-user"))
+    except blender.HarnessError as exc:  # bpy imported already: isolation would be a lie
+        _State.error = str(exc)
+        return
 
     try:
         import bpy
@@ -84,26 +65,14 @@ def _bootstrap():
     _State.bpy = bpy
 
     try:
-        extension_build = _load_extension_build()
-        blender_ext = extension_build.find_blender_ext(None)  # in this interpreter's sys.path
-        extension_build.validate(REPO, blender_ext, sys.executable)
-        _State.zip_path = extension_build.build(
-            REPO, os.path.join(_State.tmp, "dist"), blender_ext, sys.executable
-        )
-        result = bpy.ops.extensions.package_install_files(
-            filepath=_State.zip_path, repo=REPO_MODULE, enable_on_install=True
-        )
-        if result != {"FINISHED"}:
-            raise RuntimeError(f"package_install_files returned {result}")
-        if not _is_enabled():
-            raise RuntimeError(f"{MODULE} was installed but is not enabled")
+        _State.zip_path = blender.build_zip(os.path.join(_State.tmp, "dist"))
+        blender.install_zip(bpy, _State.zip_path)
     except Exception:
         _State.error = "building/installing the extension failed:\n" + traceback.format_exc()
 
 
 def _is_enabled():
-    bpy = _State.bpy
-    return MODULE in bpy.context.preferences.addons and MODULE in sys.modules
+    return blender.is_enabled(_State.bpy)
 
 
 def _ensure_enabled():

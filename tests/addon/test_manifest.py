@@ -1,11 +1,12 @@
 """The manifest passes Blender's validator and the built zip holds exactly the extension."""
 
-import importlib.util
 import os
 import sys
 import zipfile
 
 import pytest
+
+from harness import extension_build
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 MODULE = "bl_ext.user_default.analytic_surfaces"
@@ -22,6 +23,7 @@ REQUIRED = (
 FORBIDDEN_PREFIXES = (
     "tests/",
     "scripts/",
+    "harness/",
     "docs/",
     ".venv/",
     ".cache/",
@@ -33,14 +35,6 @@ FORBIDDEN_PREFIXES = (
 )
 
 
-def _extension_build():
-    path = os.path.join(REPO, "scripts", "extension_build.py")
-    spec = importlib.util.spec_from_file_location("_test_manifest_extension_build", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 @pytest.fixture(scope="module")
 def zip_names(extension_zip):
     with zipfile.ZipFile(extension_zip) as zf:
@@ -48,14 +42,14 @@ def zip_names(extension_zip):
 
 
 def test_blender_validate_passes_on_the_repo(bpy_module):
-    eb = _extension_build()
+    eb = extension_build
     ext = eb.find_blender_ext(None)
     out = eb.validate(REPO, ext, sys.executable)  # raises ExtensionBuildError on failure
     assert "Success" in out
 
 
 def test_blender_validate_passes_on_the_built_zip(bpy_module, extension_zip):
-    eb = _extension_build()
+    eb = extension_build
     ext = eb.find_blender_ext(None)
     eb.validate(extension_zip, ext, sys.executable)
 

@@ -153,7 +153,7 @@ def test_preset_picture_falls_back_to_the_tessellation_over_budget(report, tmp_p
 
 
 def test_payload_count_is_the_security_tests_list(report):
-    from tests.core.formula.test_security import payloads
+    from harness.formula_payloads import payloads
 
     counts = report.payload_counts()
     assert counts["payloads"] == len(payloads("/tmp/x")) >= 30

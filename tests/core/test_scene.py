@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from core import Cylinder, Instance, Rays, Scene, Sphere, Torus
-from tests.core.reference import exact_nearest
+from harness.reference import exact_nearest
 from tests.core.support import rays_toward
 
 

@@ -19,7 +19,7 @@ from core import (
     offset_origins,
 )
 from core.csg import CSG
-from tests.core.csg.mp_csg import exact_first
+from harness.mp_csg import exact_first
 
 
 def _moved(x=0.0, y=0.0, z=0.0, scale=(1.0, 1.0, 1.0), angle=0.0):

@@ -14,8 +14,8 @@ import pytest
 from core import Rays, Sphere
 from core.deformed import DeformedSurface, SimpleDeform
 from core.tolerances import DEFORM_RELATIVE_TOLERANCE, DEFORM_STEP_FRACTION
+from harness.reference import exact_nearest
 from tests.core.deformed.test_deformed_surface import _deformed, _surface_points
-from tests.core.reference import exact_nearest
 from tests.core.support import perpendicular, random_directions, rays_toward
 
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from core import Cone, Cylinder, Instance, Rays, Torus
-from tests.core.reference import exact_nearest
+from harness.reference import exact_nearest
 from tests.core.support import rays_toward
 
 SURFACES = {

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from core.formula import parse
-from tests.core.formula import mp_reference
+from harness import mp_formula
 from tests.core.formula.cases import GRADIENT_CASES, PARAMETERS, PARTIAL_CASES
 
 POINTS = 40
@@ -23,7 +23,7 @@ def _reference(f, point, orders):
     with mpmath.workdps(40):
 
         def g(*args):
-            return mp_reference.evaluate(f.tree, args, f.parameters)
+            return mp_formula.evaluate(f.tree, args, f.parameters)
 
         at = [mpmath.mpf(float(c)) for c in point]
         return [float(mpmath.diff(g, at, order)) for order in orders]

@@ -24,7 +24,7 @@ from core.formula.implicit import (
     ImplicitFormula,
     ImplicitFormulaStats,
 )
-from tests.core.formula import mp_reference
+from harness import mp_formula
 
 DPS = 50
 BOX = ((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0))
@@ -39,7 +39,7 @@ def _mp_ray(o, d):
 
 def _mp_g(surface, mp_o, mp_d, t):
     point = [a + t * b for a, b in zip(mp_o, mp_d, strict=True)]
-    return mp_reference.evaluate(surface.formula.tree, point, surface.formula.parameters)
+    return mp_formula.evaluate(surface.formula.tree, point, surface.formula.parameters)
 
 
 def _mp_clip(surface, mp_o, mp_d):

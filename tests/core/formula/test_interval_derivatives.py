@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from core.formula import parse
-from tests.core.formula import mp_reference
+from harness import mp_formula
 from tests.core.formula.test_intervals import CASES_2D, CASES_3D, random_boxes, samples
 
 
@@ -42,8 +42,8 @@ def _check(f, boxes, points, rng):
             for k in range(3):
                 p = [mpmath.mpf(float(c[b, 2 * k + 3])) for c in points]
                 q = [mpmath.mpf(float(c[b, 2 * k + 4])) for c in points]
-                fp = mp_reference.evaluate(f.tree, p, {})
-                fq = mp_reference.evaluate(f.tree, q, {})
+                fp = mp_formula.evaluate(f.tree, p, {})
+                fq = mp_formula.evaluate(f.tree, q, {})
                 if mpmath.isnan(fp) or mpmath.isnan(fq) or mpmath.isinf(fp) or mpmath.isinf(fq):
                     continue
                 low = high = mpmath.mpf(0)

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from core.formula import parse
-from tests.core.formula import mp_reference
+from harness import mp_formula
 
 CASES_2D = [
     "x + y",
@@ -235,7 +235,7 @@ def test_exact_values_lie_in_the_enclosure(text, rng):
     enclosure = f.interval(*[(lo[:, None], hi[:, None]) for lo, hi in boxes])
     with mpmath.workdps(40):
         for index in np.ndindex(points[0].shape):
-            exact = mp_reference.evaluate(f.tree, [mpmath.mpf(p[index]) for p in points], {})
+            exact = mp_formula.evaluate(f.tree, [mpmath.mpf(p[index]) for p in points], {})
             if mpmath.isnan(exact):
                 continue
             lo, hi = enclosure.lo[index[0], 0], enclosure.hi[index[0], 0]

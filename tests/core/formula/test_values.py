@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from core.formula import parse
-from tests.core.formula import mp_reference
+from harness import mp_formula
 from tests.core.formula.cases import GRADIENT_CASES, PARAMETERS, PARTIAL_CASES
 
 XYZ = ("x", "y", "z")
@@ -17,7 +17,7 @@ def _mp_values(f, points):
     with mpmath.workdps(40):
         return np.array(
             [
-                float(mp_reference.evaluate(f.tree, [mpmath.mpf(c) for c in p], f.parameters))
+                float(mp_formula.evaluate(f.tree, [mpmath.mpf(c) for c in p], f.parameters))
                 for p in points
             ]
         )

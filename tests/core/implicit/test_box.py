@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from core import Box, Rays
-from tests.core.csg.mp_csg import _box_candidates
-from tests.core.reference import DIGITS, _mpf_vector
+from harness.mp_csg import _box_candidates
+from harness.reference import DIGITS, _mpf_vector
 
 
 def _exact_nearest(box, origins, directions):

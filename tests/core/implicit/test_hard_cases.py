@@ -5,7 +5,7 @@ import pytest
 
 from core import Cone, Cylinder, Plane, Quadric, Rays, Sphere, Torus
 from core.solvers import solve_quadratic_textbook
-from tests.core.reference import exact_nearest
+from harness.reference import exact_nearest
 from tests.core.support import rays_toward
 
 

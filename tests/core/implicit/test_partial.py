@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from core import Cone, Cylinder, Disc, Partial, Rays, Sphere, Torus
-from tests.core.reference import DIGITS, _candidates, _mpf_vector
+from harness.reference import DIGITS, _candidates, _mpf_vector
 
 mp = mpmath.mp
 

@@ -21,7 +21,7 @@ from core import (
     Sphere,
     Torus,
 )
-from tests.core.reference import exact_nearest
+from harness.reference import exact_nearest
 from tests.core.support import rays_toward
 
 

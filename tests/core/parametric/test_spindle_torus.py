@@ -5,7 +5,7 @@ import pytest
 
 from core import ParametricTorus, Rays, Torus
 from core.tessellation import tessellate
-from tests.core.reference import exact_nearest
+from harness.reference import exact_nearest
 
 
 @pytest.mark.parametrize(

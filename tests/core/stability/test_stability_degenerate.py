@@ -5,7 +5,7 @@ import pytest
 
 from core import Cone, Cylinder, Plane, Rays
 from core.tolerances import MACHINE_EPSILON as U
-from tests.core.reference import exact_nearest
+from harness.reference import exact_nearest
 from tests.core.support import random_directions, sized
 
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from core import Cone, Cylinder, Instance, Plane, Quadric, Rays, Sphere, Torus, offset_origins
-from tests.core.reference import exact_nearest
+from harness.reference import exact_nearest
 
 SURFACES = [
     Sphere(1.0),

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from core import Cone, Cylinder, Instance, Plane, Quadric, Rays, Sphere, Torus
-from tests.core.reference import exact_nearest
+from harness.reference import exact_nearest
 from tests.core.support import random_affine, random_directions, sized
 
 CLOSED = {

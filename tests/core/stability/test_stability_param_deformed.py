@@ -24,7 +24,7 @@ from core import (
     Torus,
 )
 from core.deformed import SimpleDeform
-from tests.core.reference import exact_nearest
+from harness.reference import exact_nearest
 from tests.core.support import perpendicular, random_directions, rays_toward, sized
 
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from core import ParametricSphere, ParametricTorus, Rays, Sphere, Torus
-from tests.core.reference import exact_nearest
+from harness.reference import exact_nearest
 from tests.core.support import full_only, perpendicular, random_directions, sized
 
 

@@ -10,7 +10,7 @@ import pytest
 
 from core import Cylinder, Rays, Sphere
 from core.tolerances import MACHINE_EPSILON as U
-from tests.core.reference import exact_nearest
+from harness.reference import exact_nearest
 from tests.core.support import perpendicular, random_directions, rays_toward, sized
 
 

@@ -11,7 +11,7 @@ import pytest
 
 from core import Rays, Torus
 from core.tolerances import MACHINE_EPSILON as U, TORUS_SOLVERS
-from tests.core.reference import exact_nearest
+from harness.reference import exact_nearest
 from tests.core.support import perpendicular, rays_toward, sized
 
 _REFERENCES = {}

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from core import Cone, Cylinder, Instance, Quadric, Rays, Sphere, Torus
-from tests.core.reference import exact_nearest_placed
+from harness.reference import exact_nearest_placed
 from tests.core.support import random_affine, rays_toward, sized
 
 SURFACES = {

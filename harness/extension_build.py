@@ -7,9 +7,10 @@ real Blender: like Blender, we pass the tag list Blender ships
 (``_bpy_internal/extensions/tags.py``) so unknown tags fail here too.
 
 Used by ``scripts/dev.py`` (which may run under any python3, so this module imports only the
-standard library and keeps to old syntax) and by ``tests/addon/conftest.py``::
+standard library and keeps to old syntax) and by ``harness.blender.build_zip`` (the tests' and
+scripts' build)::
 
-    import extension_build
+    from harness import extension_build
     extension_build.validate(repo_root)
     zip_path = extension_build.build(repo_root, out_dir)
 """

@@ -1,6 +1,6 @@
 """High-precision reference for CSG: each operand's exact crossings, then the interval logic.
 
-Every leaf's candidate roots come from ``tests.core.reference`` (mpmath at 60 digits, from the
+Every leaf's candidate roots come from ``harness.reference`` (mpmath at 60 digits, from the
 exact float64 inputs), with the world ray taken into the leaf's frame by the exact inverse of its
 placement. The tree's inside state is evaluated with exact predicates at the midpoints between
 consecutive candidates (of all leaves), so the reference's crossings are the t where that state
@@ -12,7 +12,7 @@ import numpy as np
 
 from core import Box, Cylinder, Instance, Quadric, Sphere, Torus
 from core.csg import CSG
-from tests.core.reference import DIGITS, _candidates, _mpf_vector
+from harness.reference import DIGITS, _candidates, _mpf_vector
 
 mp = mpmath.mp
 
