@@ -65,6 +65,7 @@ sys.path.insert(0, REPO)
 import core  # noqa: E402
 from core.render import Camera, Light, Render, make_plan  # noqa: E402
 from core.render.compare import silhouette_mask  # noqa: E402
+from harness.geometry import look_at  # noqa: E402
 
 #: Our right-handed Z-up world to POV-Ray's left-handed Y-up one (a reflection, its own inverse).
 P = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
@@ -143,19 +144,6 @@ CAMERA_LENS = 28.0
 WORLD = (0.05, 0.05, 0.06)
 
 
-def look_at(position, target, up=(0.0, 0.0, 1.0)):
-    """Camera matrix_world (right, up, back, position columns) looking from position to target."""
-    position = np.asarray(position, float)
-    forward = np.asarray(target, float) - position
-    forward /= np.linalg.norm(forward)
-    right = np.cross(forward, up)
-    right /= np.linalg.norm(right)
-    matrix = np.eye(4)
-    matrix[:3, 0], matrix[:3, 1], matrix[:3, 2] = right, np.cross(right, forward), -forward
-    matrix[:3, 3] = position
-    return matrix
-
-
 def surface_of(kind, parameters):
     if kind == "plane":
         return core.Plane(size=None)
@@ -181,7 +169,7 @@ def build(width, height):
         ]
     )
     camera = Camera(
-        matrix_world=tuple(map(tuple, look_at(CAMERA_LOCATION, CAMERA_TARGET))),
+        matrix_world=look_at(CAMERA_LOCATION, CAMERA_TARGET),
         lens=CAMERA_LENS,
         resolution_x=width,
         resolution_y=height,

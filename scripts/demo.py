@@ -41,7 +41,7 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, REPO)
 
 from harness import blender  # noqa: E402  (stdlib only: bpy is not imported by it)
-from harness.geometry import angles_degrees  # noqa: E402
+from harness.geometry import angles_degrees, angles_rad  # noqa: E402
 
 MODULE = blender.MODULE
 
@@ -299,8 +299,7 @@ def stored_normal_errors(bpy, definition, objects):
                 f"{obj.name}: the preview has {len(stored)} corners, its definition "
                 f"tessellates to {len(exact)}"
             )
-        cross = np.linalg.norm(np.cross(stored, exact), axis=1)
-        errors.append(float(np.arctan2(cross, np.einsum("ij,ij->i", stored, exact)).max()))
+        errors.append(float(angles_rad(stored, exact).max()))
     return errors
 
 

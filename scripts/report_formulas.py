@@ -85,6 +85,7 @@ from core.formula.syntax import (  # noqa: E402
 from core.render import Camera, Light, Render, make_plan, visualize, write_png  # noqa: E402
 from core.render.compare import silhouette_mask  # noqa: E402
 from harness import mp_formula  # noqa: E402
+from harness.geometry import angles_degrees  # noqa: E402
 from harness.reference import exact_nearest  # noqa: E402
 
 #: POV-Ray 3.7's isosurface defaults (``IsoSurface::IsoSurface`` in isosurf.cpp).
@@ -640,21 +641,11 @@ def twin_rays(surface, count, seed):
     return Rays(origins, targets - origins)
 
 
-def _angles(normals, exact, unsigned):
-    cos = (
-        np.abs(np.einsum("ij,ij->i", normals, exact))
-        if unsigned
-        else np.einsum("ij,ij->i", normals, exact)
-    )
-    cross = np.linalg.norm(np.cross(normals, exact), axis=1)
-    return np.degrees(np.arctan2(cross, cos))
-
-
 def _errors(hits, rays, exact_t, exact_point, exact_normal, unsigned):
     exact_hit = np.isfinite(exact_t)
     both = hits.hit & exact_hit
     distance = np.linalg.norm(hits.point[both] - exact_point[both], axis=1)
-    angle = _angles(hits.normal[both], exact_normal[both], unsigned)
+    angle = angles_degrees(hits.normal[both], exact_normal[both], unsigned)
     outward = np.einsum("ij,ij->i", hits.normal[both], exact_normal[both]) > 0
     return dict(
         hits=int(both.sum()),

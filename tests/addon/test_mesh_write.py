@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 
+from harness.geometry import angles_rad
+
 # A square pyramid: one quad base (facing -Z) and four triangles, 5 vertices, 16 corners.
 PYRAMID_VERTICES = np.array(
     [[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0], [0.0, 0.0, 1.5]]
@@ -13,11 +15,6 @@ PYRAMID_CORNER_VERTS = np.array([0, 3, 2, 1, 0, 1, 4, 1, 2, 4, 2, 3, 4, 3, 0, 4]
 
 def unit_rows(vectors):
     return vectors / np.linalg.norm(vectors, axis=1, keepdims=True)
-
-
-def angles_rad(a, b):
-    """Angle between rows, accurate near 0 (atan2 of |a×b| and a·b, not arccos)."""
-    return np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.einsum("ij,ij->i", a, b))
 
 
 def read(collection, name, count, width, dtype=np.float64):

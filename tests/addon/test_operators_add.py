@@ -23,6 +23,8 @@ import math
 import numpy as np
 import pytest
 
+from harness.geometry import angles_rad
+
 FLOAT32_EPS = float(np.finfo(np.float32).eps)
 
 #: Largest corner-normal error accepted, in radians. Blender 4.5+ stores float custom normals, so
@@ -304,11 +306,6 @@ def core_surface(core, constructor):
 
 def unit_rows(vectors):
     return vectors / np.linalg.norm(vectors, axis=1, keepdims=True)
-
-
-def angles_rad(a, b):
-    """Angle between rows, accurate near 0 (atan2 of |a×b| and a·b; arccos loses ~3e-4 rad)."""
-    return np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.einsum("ij,ij->i", a, b))
 
 
 def mesh_arrays(mesh):

@@ -21,12 +21,9 @@ from core import (
     Sphere,
     Torus,
 )
+from harness.geometry import angles_rad
 from harness.reference import exact_nearest
 from tests.core.support import rays_toward
-
-
-def _angle(a, b):
-    return np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.einsum("ij,ij->i", a, b))
 
 
 def dense_crossings(surface, origins, directions, resolution=(720, 360), part=None):
@@ -98,7 +95,7 @@ def test_agrees_with_implicit_on_seeded_rays(name, make_parametric, make_implici
     assert differ.sum() <= 2
     relative = np.abs(hits.t[both] - expected.t[both]) / np.abs(expected.t[both])
     assert relative.max() < 1e-10
-    assert _angle(hits.normal[both], expected.normal[both]).max() < 1e-9
+    assert angles_rad(hits.normal[both], expected.normal[both]).max() < 1e-9
     assert np.allclose(hits.point[both], origins[both] + hits.t[both, None] * directions[both])
     # Failures (rays crossing the seed mesh whose seeds did not converge) happen where the
     # chord mesh pokes out of the torus's saddle-shaped inner side and the exact surface is
@@ -141,7 +138,7 @@ def test_scene_instances_of_parametric_and_implicit_agree(rng):
     assert (hits.hit != expected.hit).sum() <= 2
     assert (hits.instance[both] == expected.instance[both]).all()
     assert np.abs(hits.t[both] / expected.t[both] - 1.0).max() < 1e-10
-    assert _angle(hits.normal[both], expected.normal[both]).max() < 1e-9
+    assert angles_rad(hits.normal[both], expected.normal[both]).max() < 1e-9
     assert (scene.occluded(rays) == hits.hit).all()
 
 
@@ -217,7 +214,7 @@ def test_rays_at_and_near_the_poles_agree_with_implicit(rng):
     hits, expected = sphere.intersect(rays), implicit.intersect(rays)
     assert hits.hit.all() and expected.hit.all()
     assert np.abs(hits.t / expected.t - 1.0).max() < 1e-10
-    assert _angle(hits.normal, expected.normal).max() < 1e-9
+    assert angles_rad(hits.normal, expected.normal).max() < 1e-9
 
 
 def test_cone_apex_and_rim_are_part_of_the_surface():

@@ -6,10 +6,7 @@ import pytest
 
 from core import BezierPatches, ParametricCone, ParametricSphere, Revolution
 from core.parametric.base import singular_mask
-
-
-def _angle(a, b):
-    return np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.einsum("...i,...i", a, b))
+from harness.geometry import angles_rad
 
 
 def _check_limit(normal_at, u, v, du, dv, step=1e-7):
@@ -19,7 +16,7 @@ def _check_limit(normal_at, u, v, du, dv, step=1e-7):
     assert np.isfinite(exact).all()
     assert np.allclose(np.linalg.norm(exact, axis=-1), 1.0, atol=1e-14)
     # The interior normal converges to the limit linearly in the step.
-    assert _angle(exact, inside).max() < 1e-5
+    assert angles_rad(exact, inside).max() < 1e-5
 
 
 def _is_singular(partials, u, v):

@@ -10,19 +10,9 @@ import core
 from core import tolerances
 from core.render import Camera, Light, Render, budget, make_plan
 from core.render.images import visualize, write_png
+from harness.geometry import look_at
 
 ALL = ("depth", "normal", "index", "uv", "shaded")
-
-
-def _look_at(position):
-    position = np.asarray(position, float)
-    forward = -position / np.linalg.norm(position)
-    right = np.cross(forward, (0.0, 0.0, 1.0))
-    right /= np.linalg.norm(right)
-    matrix = np.eye(4)
-    matrix[:3, 0], matrix[:3, 1], matrix[:3, 2] = right, np.cross(right, forward), -forward
-    matrix[:3, 3] = position
-    return tuple(map(tuple, matrix))
 
 
 def _placed(x, y, z):
@@ -64,9 +54,7 @@ def _instances(kind):
 
 
 def _plan(width, height, passes, kind="implicit", lights=(SUN, POINT)):
-    camera = Camera(
-        matrix_world=_look_at((0.0, -7.0, 3.0)), resolution_x=width, resolution_y=height
-    )
+    camera = Camera(matrix_world=look_at((0.0, -7.0, 3.0)), resolution_x=width, resolution_y=height)
     return make_plan(core.Scene(_instances(kind)), camera, passes, lights)
 
 

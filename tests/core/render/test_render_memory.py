@@ -9,7 +9,8 @@ import pytest
 import core
 from core.render import Camera, Light, Render, make_plan
 from core.render.plan import keep_freed_memory
-from tests.core.render.test_render_plan import look_at, translation
+from harness.geometry import look_at
+from tests.core.render.test_render_plan import translation
 
 
 def _plan(width, height):

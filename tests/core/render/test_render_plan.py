@@ -17,18 +17,7 @@ from core.render import (
     write_png,
 )
 from core.render.images import read_png
-
-
-def look_at(position, target=(0.0, 0.0, 0.0), up=(0.0, 0.0, 1.0)):
-    position = np.asarray(position, float)
-    forward = np.asarray(target, float) - position
-    forward /= np.linalg.norm(forward)
-    right = np.cross(forward, up)
-    right /= np.linalg.norm(right)
-    matrix = np.eye(4)
-    matrix[:3, 0], matrix[:3, 1], matrix[:3, 2] = right, np.cross(right, forward), -forward
-    matrix[:3, 3] = position
-    return tuple(map(tuple, matrix))
+from harness.geometry import look_at
 
 
 def translation(x, y, z):

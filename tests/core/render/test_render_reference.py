@@ -12,7 +12,8 @@ import pytest
 
 import core
 from core.render import Camera, Light, Render, make_plan
-from tests.core.render.test_render_plan import look_at, translation
+from harness.geometry import look_at
+from tests.core.render.test_render_plan import translation
 
 #: Largest difference allowed between the render and the reference, in linear radiance (the
 #: pixels here are below 2). The two compute the same formulas with sums grouped differently
