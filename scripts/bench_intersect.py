@@ -19,21 +19,24 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from core import Cone, Cylinder, Plane, Quadric, Rays, Sphere, Torus  # noqa: E402
+from core import Quadric, Rays, Sphere  # noqa: E402
 from core.solvers import solve_quadratic_textbook  # noqa: E402
+from harness.catalogue import labelled  # noqa: E402
 from harness.timing import best_seconds  # noqa: E402
 
-PRIMITIVES = {
-    "Sphere(1)": Sphere(1.0),
-    "Plane(2)": Plane(2.0),
-    "Cylinder(1, 2)": Cylinder(1.0, 2.0),
-    "Cone(1, 0, 2)": Cone(1.0, 0.0, 2.0),
-    "Torus(1, 0.25)": Torus(1.0, 0.25),
-    "Quadric ellipsoid (3, 1, 0.5)": Quadric.from_kind("ELLIPSOID", (3.0, 1.0, 0.5), None),
-    "Quadric hyperboloid, clipped": Quadric.from_kind(
-        "HYPERBOLOID_ONE_SHEET", (1, 1, 1), (2, 2, 2)
-    ),
-}
+PRIMITIVES = labelled(
+    [
+        ("Sphere(1)", "sphere"),
+        ("Plane(2)", "plane"),
+        ("Cylinder(1, 2)", "cylinder"),
+        ("Cone(1, 0, 2)", "cone"),
+        ("Torus(1, 0.25)", "torus"),
+        ("Quadric ellipsoid (3, 1, 0.5)", "ellipsoid"),
+    ]
+)
+PRIMITIVES["Quadric hyperboloid, clipped"] = Quadric.from_kind(
+    "HYPERBOLOID_ONE_SHEET", (1, 1, 1), (2, 2, 2)
+)
 
 
 def make_rays(surface, count, rng):

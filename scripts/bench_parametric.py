@@ -23,40 +23,26 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from core import (  # noqa: E402
-    BezierPatches,
-    KleinBottle,
-    Mobius,
     ParametricCone,
     ParametricCylinder,
-    ParametricSphere,
-    ParametricTorus,
     Rays,
-    Revolution,
     Sphere,
-    Torus,
 )
 from core.tolerances import PARAMETRIC_MAX_ITERATIONS  # noqa: E402
+from harness.catalogue import IMPLICIT, PARAMETRIC  # noqa: E402
 from harness.timing import best_time  # noqa: E402
 
 TOLERANCES = (1e-6, 1e-9, 1e-12, 1e-13)
 
 SURFACES = {
-    "ParametricSphere(1)": (lambda **kw: ParametricSphere(1.0, **kw), lambda: Sphere(1.0)),
-    "ParametricTorus(1, 0.25)": (
-        lambda **kw: ParametricTorus(1.0, 0.25, **kw),
-        lambda: Torus(1.0, 0.25),
-    ),
+    "ParametricSphere(1)": (PARAMETRIC["parametric sphere"], IMPLICIT["sphere"]),
+    "ParametricTorus(1, 0.25)": (PARAMETRIC["parametric torus"], IMPLICIT["torus"]),
     "ParametricCylinder(1, 2)": (lambda **kw: ParametricCylinder(1.0, 2.0, **kw), None),
     "ParametricCone(1, 0, 2)": (lambda **kw: ParametricCone(1.0, 0.0, 2.0, **kw), None),
-    "Revolution (vase, 5 points)": (
-        lambda **kw: Revolution(
-            [(0.0, -1.0), (0.8, -0.7), (1.0, 0.0), (0.5, 0.6), (0.0, 1.0)], **kw
-        ),
-        None,
-    ),
-    "BezierPatches.teapot() (32)": (lambda **kw: BezierPatches.teapot(**kw), None),
-    "Mobius(1, 0.4)": (lambda **kw: Mobius(1.0, 0.4, **kw), None),
-    "KleinBottle(2)": (lambda **kw: KleinBottle(2.0, **kw), None),
+    "Revolution (vase, 5 points)": (PARAMETRIC["revolution"], None),
+    "BezierPatches.teapot() (32)": (PARAMETRIC["teapot"], None),
+    "Mobius(1, 0.4)": (PARAMETRIC["mobius"], None),
+    "KleinBottle(2)": (PARAMETRIC["klein"], None),
 }
 
 

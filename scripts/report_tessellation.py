@@ -19,40 +19,44 @@ import time
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from core import Cone, Cylinder, Plane, Quadric, Sphere, Torus  # noqa: E402
+from core import Cone, Cylinder, Quadric, Sphere, Torus  # noqa: E402
 from core.parametric import (  # noqa: E402
-    BezierPatches,
-    KleinBottle,
-    Mobius,
-    ParametricSphere,
-    ParametricTorus,
     Revolution,
 )
 from core.tessellation import tessellate  # noqa: E402
 from core.tessellation.deviation import measure_deviation  # noqa: E402
+from harness.catalogue import labelled  # noqa: E402
 
-SURFACES = {
-    "Sphere(1)": Sphere(1.0),
-    "Plane(2)": Plane(2.0),
-    "Cylinder(1, 2)": Cylinder(1.0, 2.0),
-    "Cone(1, 0, 2)": Cone(1.0, 0.0, 2.0),
-    "Torus(1, 0.25)": Torus(1.0, 0.25),
-    "Ellipsoid (3, 1, 0.5)": Quadric.from_kind("ELLIPSOID", (3.0, 1.0, 0.5), None),
-    "Hyperboloid, 1 sheet": Quadric.from_kind("HYPERBOLOID_ONE_SHEET", (1, 1, 1), (2, 2, 1)),
-}
+SURFACES = labelled(
+    [
+        ("Sphere(1)", "sphere"),
+        ("Plane(2)", "plane"),
+        ("Cylinder(1, 2)", "cylinder"),
+        ("Cone(1, 0, 2)", "cone"),
+        ("Torus(1, 0.25)", "torus"),
+        ("Ellipsoid (3, 1, 0.5)", "ellipsoid"),
+    ]
+)
+SURFACES["Hyperboloid, 1 sheet"] = Quadric.from_kind("HYPERBOLOID_ONE_SHEET", (1, 1, 1), (2, 2, 1))
 TOLERANCES = [1e-1, 3e-2, 1e-2, 3e-3, 1e-3, 3e-4, 1e-4]
 
 #: The parametric family, tessellated adaptively (core/tessellation/adaptive.py).
-PARAMETRIC = {
-    "ParametricSphere(1)": ParametricSphere(1.0),
-    "ParametricTorus(1, 0.25)": ParametricTorus(1.0, 0.25),
-    "Revolution (vase profile)": Revolution(
-        [(0.0, 0.0), (0.6, 0.05), (0.8, 0.5), (0.35, 1.2), (0.5, 1.6), (0.45, 1.7)]
-    ),
-    "Mobius(1, 0.4)": Mobius(1.0, 0.4),
-    "KleinBottle(2)": KleinBottle(2.0),
-    "Teapot (32 Bezier patches)": BezierPatches.teapot(),
-}
+PARAMETRIC = labelled(
+    [("ParametricSphere(1)", "parametric sphere"), ("ParametricTorus(1, 0.25)", "parametric torus")]
+)
+# Its own profile (open at the bottom, a lip at the top), not the catalogue's closed vase.
+PARAMETRIC["Revolution (vase profile)"] = Revolution(
+    [(0.0, 0.0), (0.6, 0.05), (0.8, 0.5), (0.35, 1.2), (0.5, 1.6), (0.45, 1.7)]
+)
+PARAMETRIC.update(
+    labelled(
+        [
+            ("Mobius(1, 0.4)", "mobius"),
+            ("KleinBottle(2)", "klein"),
+            ("Teapot (32 Bezier patches)", "teapot"),
+        ]
+    )
+)
 PARAMETRIC_TOLERANCES = [1e-1, 3e-2, 1e-2, 3e-3, 1e-3]
 
 

@@ -4,24 +4,23 @@ import numpy as np
 import pytest
 
 from core import Cone, Cylinder, Plane, Quadric, Rays, Sphere, Torus
+from harness.catalogue import surfaces
 from harness.reference import exact_nearest
 from tests.core.support import rays_toward
 
+# The catalogue's primitives, and this file's own sizes and variants.
 PRIMITIVES = {
     "sphere": Sphere(1.5),
-    "plane": Plane(2.0),
-    "cylinder": Cylinder(1.0, 2.0),
+    **surfaces("plane", "cylinder"),
     "open cylinder": Cylinder(0.5, 3.0, caps=False),
-    "cone": Cone(1.0, 0.0, 2.0),
+    **surfaces("cone"),
     "frustum": Cone(1.0, 0.4, 1.5),
     "inverted cone": Cone(0.0, 0.8, 1.0),
-    "torus": Torus(1.0, 0.25),
+    **surfaces("torus"),
     "spindle torus": Torus(0.5, 0.8),
-    "ellipsoid": Quadric.from_kind("ELLIPSOID", (3.0, 1.0, 0.5), None),
+    **surfaces("ellipsoid"),
     "hyperboloid 1": Quadric.from_kind("HYPERBOLOID_ONE_SHEET", (1.0, 0.7, 1.2), (2.0, 2.0, 1.5)),
-    "hyperboloid 2": Quadric.from_kind("HYPERBOLOID_TWO_SHEETS", (1.0, 1.0, 0.5), (2.0, 2.0, 2.0)),
-    "paraboloid": Quadric.from_kind("ELLIPTIC_PARABOLOID", (1.0, 0.5, 1.0), (1.0, 1.0, 1.0)),
-    "saddle": Quadric.from_kind("HYPERBOLIC_PARABOLOID", (1.0, 1.0, 1.0), (1.0, 1.0, 1.0)),
+    **surfaces("hyperboloid 2", "paraboloid", "saddle"),
 }
 CLOSED = ["sphere", "cylinder", "cone", "frustum", "inverted cone", "torus", "ellipsoid"]
 

@@ -14,29 +14,25 @@ import pytest
 
 from core import (
     BezierPatches,
-    KleinBottle,
-    Mobius,
     ParametricCone,
     ParametricCylinder,
     ParametricSphere,
     ParametricTorus,
     Rays,
-    Revolution,
 )
 from core.parametric.cells import Cells
+from harness.catalogue import PARAMETRIC
 
 FAMILIES = {
     "sphere": lambda: ParametricSphere(1.3),
-    "torus": lambda: ParametricTorus(1.0, 0.25),
+    "torus": PARAMETRIC["parametric torus"],
     "thick torus": lambda: ParametricTorus(1.0, 0.6),
     "cylinder": lambda: ParametricCylinder(0.7, 2.0),
     "cone": lambda: ParametricCone(1.0, 0.2, 1.5),
-    "revolution": lambda: Revolution(
-        [(0.0, -1.0), (0.8, -0.7), (1.0, 0.0), (0.5, 0.6), (0.0, 1.0)]
-    ),
-    "mobius": lambda: Mobius(1.0, 0.4),
-    "klein": lambda: KleinBottle(2.0),
-    "teapot": lambda: BezierPatches.teapot(),
+    "revolution": PARAMETRIC["revolution"],
+    "mobius": PARAMETRIC["mobius"],
+    "klein": PARAMETRIC["klein"],
+    "teapot": PARAMETRIC["teapot"],
 }
 
 

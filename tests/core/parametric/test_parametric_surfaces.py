@@ -16,6 +16,7 @@ from core import (
     Revolution,
 )
 from core.parametric.teapot import teapot_control_points
+from harness.catalogue import PARAMETRIC
 
 VASE = [(0.0, -1.0), (0.8, -0.7), (1.0, 0.0), (0.5, 0.5), (0.7, 1.0), (0.0, 1.2)]
 
@@ -23,15 +24,15 @@ VASE = [(0.0, -1.0), (0.8, -0.7), (1.0, 0.0), (0.5, 0.5), (0.7, 1.0), (0.0, 1.2)
 def surfaces():
     return {
         "sphere": ParametricSphere(1.5),
-        "torus": ParametricTorus(1.0, 0.25),
+        "torus": PARAMETRIC["parametric torus"](),
         "cylinder": ParametricCylinder(0.7, 3.0),
         "cone": ParametricCone(1.0, 0.0, 2.0),
         "frustum": ParametricCone(0.4, 1.1, 1.5),
         "revolution": Revolution(VASE),
         "patch": BezierPatch(teapot_control_points()[5]),
-        "teapot": BezierPatches.teapot(),
-        "mobius": Mobius(1.0, 0.4),
-        "klein": KleinBottle(2.0),
+        "teapot": PARAMETRIC["teapot"](),
+        "mobius": PARAMETRIC["mobius"](),
+        "klein": PARAMETRIC["klein"](),
     }
 
 

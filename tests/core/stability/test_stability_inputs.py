@@ -4,15 +4,12 @@ rejected clearly (a ValueError naming the argument and the rows)."""
 import numpy as np
 import pytest
 
-from core import Cone, Cylinder, Instance, Plane, Quadric, Rays, Sphere, Torus, offset_origins
+from core import Instance, Quadric, Rays, Sphere, Torus, offset_origins
+from harness.catalogue import surfaces
 from harness.reference import exact_nearest
 
 SURFACES = [
-    Sphere(1.0),
-    Plane(2.0),
-    Cylinder(1.0, 2.0),
-    Cone(1.0, 0.0, 2.0),
-    Torus(1.0, 0.25),
+    *surfaces("sphere", "plane", "cylinder", "cone", "torus").values(),
     Quadric.from_kind("ELLIPSOID", (2.0, 1.0, 0.5), None),
 ]
 DENORMAL = 5e-324  # the smallest subnormal float64

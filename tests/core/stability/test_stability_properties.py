@@ -10,15 +10,12 @@ import numpy as np
 import pytest
 
 from core import (
-    Cone,
     Cylinder,
     DeformedSurface,
     Instance,
     ParametricCone,
     ParametricCylinder,
-    ParametricSphere,
     ParametricTorus,
-    Plane,
     Quadric,
     Rays,
     Revolution,
@@ -27,8 +24,9 @@ from core import (
     offset_origins,
 )
 from core.deformed import SimpleDeform
-from core.parametric import BezierPatches, KleinBottle, Mobius
+from core.parametric import BezierPatches
 from core.parametric.teapot import teapot_control_points
+from harness.catalogue import IMPLICIT, PARAMETRIC
 from tests.core.support import (
     hit_rows,
     leaving_directions,
@@ -38,10 +36,10 @@ from tests.core.support import (
 )
 
 IMPLICIT = {
-    "sphere": lambda: Sphere(1.0),
-    "plane": lambda: Plane(2.0),
-    "cylinder": lambda: Cylinder(1.0, 2.0),
-    "cone": lambda: Cone(1.0, 0.0, 2.0),
+    "sphere": IMPLICIT["sphere"],
+    "plane": IMPLICIT["plane"],
+    "cylinder": IMPLICIT["cylinder"],
+    "cone": IMPLICIT["cone"],
     "torus": lambda: Torus(1.0, 0.3),
     "torus sturm": lambda: Torus(1.0, 0.3, solver="sturm"),
     "ellipsoid": lambda: Quadric.from_kind("ELLIPSOID", (2.0, 1.0, 0.5), None),
@@ -54,14 +52,14 @@ IMPLICIT = {
     ),
 }
 PARAMETRIC = {
-    "parametric sphere": lambda: ParametricSphere(1.0),
+    "parametric sphere": PARAMETRIC["parametric sphere"],
     "parametric torus": lambda: ParametricTorus(1.0, 0.3),
     "parametric cylinder": lambda: ParametricCylinder(1.0, 2.0),
     "parametric cone": lambda: ParametricCone(1.0, 0.0, 2.0),
     "revolution": lambda: Revolution([[0.2, -1.0], [0.8, -0.4], [0.5, 0.3], [0.9, 1.0]]),
     "teapot": lambda: BezierPatches(teapot_control_points()),
-    "mobius": lambda: Mobius(1.0, 0.4),
-    "klein": lambda: KleinBottle(2.0),
+    "mobius": PARAMETRIC["mobius"],
+    "klein": PARAMETRIC["klein"],
 }
 DEFORMED = {
     f"{mode.lower()} sphere": (

@@ -6,22 +6,20 @@ import pytest
 from core import Cone, Cylinder, Plane, Quadric, Sphere, Torus
 from core.tessellation import tessellate
 from core.tessellation.deviation import project_to_surface, sample_points
+from harness.catalogue import surfaces
 
+# The catalogue's primitives, and this file's own sizes and variants.
 SURFACES = {
-    "sphere": Sphere(1.0),
-    "plane": Plane(2.0),
-    "cylinder": Cylinder(1.0, 2.0),
+    **surfaces("sphere", "plane", "cylinder"),
     "open cylinder": Cylinder(0.5, 1.0, caps=False),
-    "cone": Cone(1.0, 0.0, 2.0),
+    **surfaces("cone"),
     "frustum": Cone(1.0, 0.5, 2.0),
     "inverted cone": Cone(0.0, 1.0, 1.0),
-    "torus": Torus(1.0, 0.25),
+    **surfaces("torus"),
     "thin torus": Torus(1.0, 0.02),
-    "ellipsoid": Quadric.from_kind("ELLIPSOID", (3.0, 1.0, 0.5), None),
+    **surfaces("ellipsoid"),
     "hyperboloid 1": Quadric.from_kind("HYPERBOLOID_ONE_SHEET", (1.0, 0.7, 1.0), (2.0, 2.0, 1.5)),
-    "hyperboloid 2": Quadric.from_kind("HYPERBOLOID_TWO_SHEETS", (1.0, 1.0, 0.5), (2.0, 2.0, 2.0)),
-    "paraboloid": Quadric.from_kind("ELLIPTIC_PARABOLOID", (1.0, 0.5, 1.0), (1.0, 1.0, 1.0)),
-    "saddle": Quadric.from_kind("HYPERBOLIC_PARABOLOID", (1.0, 1.0, 1.0), (1.0, 1.0, 1.0)),
+    **surfaces("hyperboloid 2", "paraboloid", "saddle"),
 }
 CLOSED = [
     "sphere",
