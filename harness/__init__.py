@@ -21,11 +21,22 @@ Blender (stdlib only)
     :mod:`harness.bench_scene`
         The benchmark scene of bench_render.py and bench_engine.py (needs the installed
         extension).
+    :mod:`harness.ray_loops`
+        ``bvh_loop``, ``scene_loop``: Blender's ray casts one ray at a time, the baselines of
+        accuracy_report.py and bench_kernels.py (mathutils, imported when they run).
 Shared helpers (numpy)
     :mod:`harness.timing`
         ``best_time`` (best of N calls and the last result), ``best_seconds``.
     :mod:`harness.geometry`
-        ``angles_rad``, ``angles_degrees``: angle between rows of normals, accurate near 0.
+        ``angles_rad``, ``angles_degrees``: angle between rows of normals, accurate near 0;
+        ``look_at``: a camera's ``matrix_world``.
+    :mod:`harness.catalogue`
+        The shared test surfaces by name (``surfaces``, ``labelled``, ``IMPLICIT``,
+        ``PARAMETRIC``, ``VASE_PROFILE``).
+    :mod:`harness.povray`
+        POV-Ray as a reference renderer: camera, lights and placements in its format, its run,
+        its Targa output, coverage against ours (bench_povray.py, bench_csg.py,
+        report_formulas.py).
 Reference implementation (mpmath)
     :mod:`harness.reference`
         60-digit nearest hits of the built-in surfaces from the exact float64 rays
@@ -37,4 +48,7 @@ Reference implementation (mpmath)
     :mod:`harness.formula_payloads`
         The hostile formulas (test_security.py proves them refused; report_formulas.py counts
         them).
+    :mod:`harness.hostile_cases`
+        The core's hostile-input cases (tests/core/test_hostile.py asserts them,
+        hostile_report.py counts them).
 """

@@ -43,12 +43,13 @@ from core import (  # noqa: E402
     Torus,
 )
 from core.deformed import SimpleDeform  # noqa: E402
+from harness.ray_loops import bvh_loop, scene_loop  # noqa: E402
 from harness.reference import exact_nearest  # noqa: E402
 from harness.timing import best_seconds  # noqa: E402
 
 try:  # Blender's module: the comparators need it, the analytic measurements do not.
     import bpy
-    from mathutils import Matrix, Vector
+    from mathutils import Matrix
     from mathutils.bvhtree import BVHTree
 except ImportError:  # pragma: no cover - depends on the environment
     bpy = None
@@ -437,28 +438,6 @@ def blender_mesh(kind, level, scale=None):
         obj.data.update()
     bpy.context.view_layer.update()
     return obj
-
-
-def bvh_loop(tree, origins, directions):
-    points = np.full((len(origins), 3), np.nan)
-    normals = np.full((len(origins), 3), np.nan)
-    for i, (o, d) in enumerate(zip(origins.tolist(), directions.tolist(), strict=True)):
-        location, normal, _, _ = tree.ray_cast(Vector(o), Vector(d))
-        if location is not None:
-            points[i] = location
-            normals[i] = normal
-    return points, normals
-
-
-def scene_loop(scene, depsgraph, origins, directions):
-    points = np.full((len(origins), 3), np.nan)
-    normals = np.full((len(origins), 3), np.nan)
-    for i, (o, d) in enumerate(zip(origins.tolist(), directions.tolist(), strict=True)):
-        found, location, normal, _, _, _ = scene.ray_cast(depsgraph, Vector(o), Vector(d))
-        if found:
-            points[i] = location
-            normals[i] = normal
-    return points, normals
 
 
 def embree_build(triangles):

@@ -56,22 +56,21 @@ import numpy as np  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, REPO)
-sys.path.insert(0, os.path.join(REPO, "scripts"))
 
-from bench_povray import (  # noqa: E402
-    P,
-    _placed,
-    _pov_matrix,
-    _vector,
-    coverage,
-    look_at,
-    pov_header,
-    run_povray,
-)
 
 import core  # noqa: E402
 from core.render import Camera, Light, Render, make_plan  # noqa: E402
+from harness.geometry import look_at  # noqa: E402
 from harness.mp_csg import exact_first  # noqa: E402
+from harness.povray import (  # noqa: E402
+    P,
+    coverage,
+    placed,
+    pov_header,
+    pov_matrix,
+    pov_vector,
+    run_povray,
+)
 
 LIGHTS = [("key", (3.0, -3.0, 4.0), 600.0), ("fill", (-4.0, -2.5, 5.0), 350.0)]
 CAMERA_LOCATION = (0.0, -9.0, 3.0)
@@ -91,14 +90,14 @@ def _node(kind, matrix, *operands):
 
 #: (name, tree, albedo): the objects; a tree is nested _node/_leaf tuples.
 SCENE = [
-    ("floor", _leaf("plane", _placed((0.0, 0.0, -1.0))), (0.8, 0.8, 0.8)),
+    ("floor", _leaf("plane", placed((0.0, 0.0, -1.0))), (0.8, 0.8, 0.8)),
     (
         "lens",
         _node(
             "intersection",
-            _placed((-2.4, 0.3, 0.0), ("y", 0.4)),
-            _leaf("sphere", _placed((0.55, 0.0, 0.0)), radius=1.0),
-            _leaf("sphere", _placed((-0.55, 0.0, 0.0)), radius=1.0),
+            placed((-2.4, 0.3, 0.0), ("y", 0.4)),
+            _leaf("sphere", placed((0.55, 0.0, 0.0)), radius=1.0),
+            _leaf("sphere", placed((-0.55, 0.0, 0.0)), radius=1.0),
         ),
         (0.55, 0.75, 0.95),
     ),
@@ -106,10 +105,10 @@ SCENE = [
         "drilled block",
         _node(
             "difference",
-            _placed((0.0, 0.6, -0.4), ("z", 0.5)),
+            placed((0.0, 0.6, -0.4), ("z", 0.5)),
             _leaf("box", size=(0.8, 0.8, 0.6)),
             _leaf("cylinder", radius=0.35, depth=2.0),
-            _leaf("cylinder", _placed((0.0, 0.0, 0.0), ("x", np.pi / 2)), radius=0.2, depth=2.0),
+            _leaf("cylinder", placed((0.0, 0.0, 0.0), ("x", np.pi / 2)), radius=0.2, depth=2.0),
         ),
         (0.9, 0.55, 0.3),
     ),
@@ -117,9 +116,9 @@ SCENE = [
         "cut torus",
         _node(
             "difference",
-            _placed((2.3, -0.2, -0.55), ("x", 0.3)),
+            placed((2.3, -0.2, -0.55), ("x", 0.3)),
             _leaf("torus", major_radius=0.8, minor_radius=0.3),
-            _leaf("box", _placed((0.0, 0.0, 0.6)), size=(1.5, 1.5, 0.55)),
+            _leaf("box", placed((0.0, 0.0, 0.6)), size=(1.5, 1.5, 0.55)),
         ),
         (0.35, 0.8, 0.45),
     ),
@@ -127,15 +126,15 @@ SCENE = [
         "capsule",
         _node(
             "difference",
-            _placed((0.3, 2.8, -0.2), ("y", 0.7)),
+            placed((0.3, 2.8, -0.2), ("y", 0.7)),
             _node(
                 "union",
                 np.eye(4),
-                _leaf("sphere", _placed((0.0, 0.0, 0.6)), radius=0.5),
+                _leaf("sphere", placed((0.0, 0.0, 0.6)), radius=0.5),
                 _leaf("cylinder", radius=0.5, depth=1.2),
-                _leaf("sphere", _placed((0.0, 0.0, -0.6)), radius=0.5),
+                _leaf("sphere", placed((0.0, 0.0, -0.6)), radius=0.5),
             ),
-            _leaf("sphere", _placed((0.4, 0.0, 0.6)), radius=0.35),
+            _leaf("sphere", placed((0.4, 0.0, 0.6)), radius=0.35),
         ),
         (0.85, 0.4, 0.75),
     ),
@@ -170,7 +169,7 @@ def pov_of(tree):
             body = f"sphere {{ <0, 0, 0>, {p['radius']!r}"
         elif kind == "box":
             half = P @ np.asarray(p["size"], float)
-            body = f"box {{ {_vector(-half)}, {_vector(half)}"
+            body = f"box {{ {pov_vector(-half)}, {pov_vector(half)}"
         elif kind == "cylinder":
             half = 0.5 * p["depth"]
             body = f"cylinder {{ <0, {-half!r}, 0>, <0, {half!r}, 0>, {p['radius']!r}"
@@ -178,10 +177,10 @@ def pov_of(tree):
             body = f"torus {{ {p['major_radius']!r}, {p['minor_radius']!r}"
         else:
             raise ValueError(f"unknown primitive {kind!r}")
-        return f"{body} {_pov_matrix(matrix)} }}"
+        return f"{body} {pov_matrix(matrix)} }}"
     _, kind, operands, matrix = tree
     inner = "\n  ".join(pov_of(operand) for operand in operands)
-    return f"{kind} {{\n  {inner}\n  {_pov_matrix(matrix)}\n}}"
+    return f"{kind} {{\n  {inner}\n  {pov_matrix(matrix)}\n}}"
 
 
 def build(width, height):
@@ -215,7 +214,7 @@ def write_pov(path, camera):
         lines.append(
             f"object {{ {pov_of(tree)}\n"
             f"  #if (INDEX) pigment {{ rgb <{flat!r}, 0, 0> }} finish {{ ambient 1 diffuse 0 }}\n"
-            f"  #else pigment {{ rgb {_vector(albedo)} }} finish {{ ambient 0.05 diffuse 0.8 }}"
+            f"  #else pigment {{ rgb {pov_vector(albedo)} }} finish {{ ambient 0.05 diffuse 0.8 }}"
             f" #end\n}}  // {name}"
         )
     with open(path, "w") as handle:

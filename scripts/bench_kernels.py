@@ -37,10 +37,10 @@ import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "scripts"))
 
 from core import Cone, Cylinder, Plane, Quadric, Rays, Sphere, Torus  # noqa: E402
 from core.implicit.base import BLOCK_RAYS  # noqa: E402
+from harness.ray_loops import bvh_loop  # noqa: E402  (the loop docs/accuracy.md times)
 
 try:  # Blender's module gives mathutils; without it there is no baseline to compare with.
     import bpy  # noqa: F401
@@ -152,8 +152,6 @@ def main(argv=None):
             "bench_kernels.py needs Blender's bpy module (mathutils.bvhtree): run "
             "it with .venv/bpy-5.2.3/bin/python"
         )
-    from accuracy_report import bvh_loop  # the loop docs/accuracy.md times, reused
-
     loop_count = args.loop_rays or (20_000 if args.quick else 200_000)
     count = args.rays or (100_000 if args.quick else 1_000_000)
     repeats = args.repeats or (1 if args.quick else 3)

@@ -64,73 +64,60 @@ sys.path.insert(0, REPO)
 
 import core  # noqa: E402
 from core.render import Camera, Light, Render, make_plan  # noqa: E402
-from core.render.compare import silhouette_mask  # noqa: E402
 from harness.geometry import look_at  # noqa: E402
-
-#: Our right-handed Z-up world to POV-Ray's left-handed Y-up one (a reflection, its own inverse).
-P = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
-
-
-def _rotation(axis, angle):
-    c, s = np.cos(angle), np.sin(angle)
-    i, j = {"x": (1, 2), "y": (2, 0), "z": (0, 1)}[axis]
-    matrix = np.eye(4)
-    matrix[i, i], matrix[i, j], matrix[j, i], matrix[j, j] = c, -s, s, c
-    return matrix
-
-
-def _placed(location, *rotations):
-    matrix = np.eye(4)
-    for axis, angle in rotations:
-        matrix = _rotation(axis, angle) @ matrix
-    matrix[:3, 3] = location
-    return matrix
-
+from harness.povray import (  # noqa: E402
+    coverage,
+    placed,
+    pov_header,
+    pov_matrix,
+    pov_vector,
+    run_povray,
+)
 
 #: (name, kind, parameters, world_from_local, albedo): the eight primitives.
 SCENE = [
-    ("floor", "plane", {}, _placed((0.0, 0.0, -1.0)), (0.8, 0.8, 0.8)),
-    ("sphere", "sphere", dict(radius=0.8), _placed((-2.6, 0.4, -0.2)), (0.9, 0.3, 0.25)),
+    ("floor", "plane", {}, placed((0.0, 0.0, -1.0)), (0.8, 0.8, 0.8)),
+    ("sphere", "sphere", dict(radius=0.8), placed((-2.6, 0.4, -0.2)), (0.9, 0.3, 0.25)),
     (
         "torus",
         "torus",
         dict(major_radius=0.9, minor_radius=0.3),
-        _placed((0.0, 0.0, -0.4), ("x", 0.6)),
+        placed((0.0, 0.0, -0.4), ("x", 0.6)),
         (0.3, 0.65, 0.9),
     ),
     (
         "torus.001",
         "torus",
         dict(major_radius=0.55, minor_radius=0.18),
-        _placed((1.9, 2.2, -0.45), ("y", 0.9), ("z", 0.4)),
+        placed((1.9, 2.2, -0.45), ("y", 0.9), ("z", 0.4)),
         (0.4, 0.8, 0.35),
     ),
     (
         "cone",
         "cone",
         dict(radius1=0.6, radius2=0.0, depth=1.4),
-        _placed((-1.2, 2.4, -0.3)),
+        placed((-1.2, 2.4, -0.3)),
         (0.95, 0.75, 0.2),
     ),
     (
         "cylinder",
         "cylinder",
         dict(radius=0.45, depth=1.6),
-        _placed((2.4, 0.6, -0.2)),
+        placed((2.4, 0.6, -0.2)),
         (0.7, 0.4, 0.85),
     ),
     (
         "cylinder.001",
         "cylinder",
         dict(radius=0.25, depth=2.2),
-        _placed((-0.9, -1.9, -0.75), ("y", np.pi / 2), ("z", 0.5)),
+        placed((-0.9, -1.9, -0.75), ("y", np.pi / 2), ("z", 0.5)),
         (0.2, 0.8, 0.75),
     ),
     (
         "ellipsoid",
         "ellipsoid",
         dict(semi_axes=(0.9, 0.5, 0.4)),
-        _placed((2.9, -1.4, -0.6), ("z", 0.7)),
+        placed((2.9, -1.4, -0.6), ("z", 0.7)),
         (0.95, 0.55, 0.7),
     ),
 ]
@@ -184,19 +171,6 @@ def build(width, height):
 
 
 # ------------------------------------------------------------------------------ POV-Ray file
-def _vector(v):
-    return "<" + ", ".join(f"{float(x):.17g}" for x in v) + ">"
-
-
-def _pov_matrix(world_from_local):
-    """POV-Ray's ``matrix <...>`` of the placement P·M·P (row-vector convention: 4 rows of 3)."""
-    matrix = np.asarray(world_from_local, float)
-    linear = P @ matrix[:3, :3] @ P
-    translation = P @ matrix[:3, 3]
-    rows = list(linear.T) + [translation]
-    return "matrix <" + ", ".join(f"{float(x):.17g}" for row in rows for x in row) + ">"
-
-
 def _pov_primitive(kind, parameters):
     """POV-Ray's primitive P(S) of our local primitive S (Z axis → Y axis)."""
     if kind == "plane":
@@ -218,43 +192,8 @@ def _pov_primitive(kind, parameters):
         # POV-Ray's quadric A x² + B y² + C z² + ... + J = 0 of P(ellipsoid): the Y and Z
         # semi-axes swap (POV-Ray bounds an ellipsoid quadric itself).
         a, b, c = parameters["semi_axes"]
-        return f"quadric {{ {_vector((1 / a**2, 1 / c**2, 1 / b**2))}, <0, 0, 0>, <0, 0, 0>, -1"
+        return f"quadric {{ {pov_vector((1 / a**2, 1 / c**2, 1 / b**2))}, <0, 0, 0>, <0, 0, 0>, -1"
     raise ValueError(f"kind must be a primitive of SCENE, got {kind!r}")
-
-
-def pov_camera(camera):
-    """POV-Ray's (location, direction, right, up) giving our camera's rays, in POV space."""
-    world_from_camera = camera.world_from_camera()
-    axes, position = world_from_camera[:3, :3], world_from_camera[:3, 3]
-    x_min, x_max, y_min, y_max = camera.view_plane()
-    direction = axes @ np.array([0.5 * (x_min + x_max), 0.5 * (y_min + y_max), -1.0])
-    right = axes[:, 0] * (x_max - x_min)
-    up = axes[:, 1] * (y_max - y_min)
-    return P @ position, P @ direction, P @ right, P @ up
-
-
-def pov_header(camera, lights, comment):
-    """The lines of a POV-Ray 3.7 file before its objects: version, the ``INDEX`` switch (flat
-    object ids), our camera's rays, a transparent background and the point ``lights`` ((name,
-    location, watts) with inverse-square fall-off like ours), after the ``comment`` lines."""
-    location, direction, right, up = pov_camera(camera)
-    lines = [f"// {line}" for line in comment] + [
-        "#version 3.7;",
-        "#ifndef (INDEX) #declare INDEX = 0; #end",
-        "global_settings { assumed_gamma 1.0 max_trace_level 1 #if (INDEX) ambient_light 1 #end }",
-        f"camera {{ perspective location {_vector(location)} direction {_vector(direction)} "
-        f"right {_vector(right)} up {_vector(up)} }}",
-        "background { rgbt <0, 0, 0, 1> }",
-        "#if (!INDEX)",
-    ]
-    for name, location, watts in lights:
-        # Inverse-square fall-off like ours (POV-Ray's fade: 2/(1 + (d/fade_distance)^2)).
-        lines.append(
-            f"light_source {{ {_vector(P @ np.asarray(location))} rgb 1 "
-            f"fade_distance 1 fade_power 2 }}  // {name}, {watts} W"
-        )
-    lines.append("#end")
-    return lines
 
 
 def write_pov(path, camera):
@@ -270,66 +209,15 @@ def write_pov(path, camera):
     for index, (name, kind, parameters, matrix, albedo) in enumerate(SCENE):
         flat = (index + 1) / 16.0
         lines.append(
-            f"{_pov_primitive(kind, parameters)} {_pov_matrix(matrix)}\n"
+            f"{_pov_primitive(kind, parameters)} {pov_matrix(matrix)}\n"
             f"  #if (INDEX) pigment {{ rgb <{flat!r}, 0, 0> }} "
             f"finish {{ ambient 1 diffuse 0 }}\n"
-            f"  #else pigment {{ rgb {_vector(albedo)} }} finish {{ ambient 0.05 diffuse 0.8 }}"
+            f"  #else pigment {{ rgb {pov_vector(albedo)} }} finish {{ ambient 0.05 diffuse 0.8 }}"
             f" #end\n}}  // {name}"
         )
     with open(path, "w") as handle:
         handle.write("\n".join(lines) + "\n")
     return path
-
-
-def run_povray(povray, pov_path, width, height, index=False):
-    """Render the file with one thread; returns (wall seconds, (H, W, 4) uint8 RGBA, log)."""
-    folder = os.path.dirname(pov_path)
-    output = os.path.join(folder, "index.tga" if index else "shaded.tga")
-    command = [
-        povray,
-        f"+I{pov_path}",
-        f"+O{output}",
-        f"+W{width}",
-        f"+H{height}",
-        "-D",
-        "-A",
-        "+UA",
-        "+FT",
-        "+WT1",
-        "File_Gamma=1.0",
-    ]
-    if index:
-        command.append("Declare=INDEX=1")
-    began = time.perf_counter()
-    done = subprocess.run(
-        command, capture_output=True, text=True, cwd=folder, env=dict(os.environ, HOME=folder)
-    )
-    seconds = time.perf_counter() - began
-    if done.returncode != 0:
-        raise RuntimeError(f"povray failed ({done.returncode}):\n{done.stderr[-3000:]}")
-    return seconds, read_tga(output), done.stderr
-
-
-def read_tga(path):
-    """(H, W, 4) uint8 RGBA, row 0 at the top, of an uncompressed true-colour Targa (``+FT``)."""
-    with open(path, "rb") as handle:
-        data = handle.read()
-    id_length, colour_map, kind = data[0], data[1], data[2]
-    width = int.from_bytes(data[12:14], "little")
-    height = int.from_bytes(data[14:16], "little")
-    bits, descriptor = data[16], data[17]
-    if colour_map or kind != 2 or bits not in (24, 32):
-        raise ValueError(f"{path}: only uncompressed 24/32-bit true-colour Targa files are read")
-    channels = bits // 8
-    start = 18 + id_length
-    pixels = np.frombuffer(data, np.uint8, width * height * channels, start)
-    pixels = pixels.reshape(height, width, channels)
-    rgba = np.full((height, width, 4), 255, np.uint8)
-    rgba[..., :3] = pixels[..., 2::-1]  # stored as BGR(A)
-    if channels == 4:
-        rgba[..., 3] = pixels[..., 3]
-    # Descriptor bit 5: origin at the top; otherwise the first stored row is the bottom one.
-    return rgba if descriptor & 0x20 else rgba[::-1].copy()
 
 
 # ------------------------------------------------------------------------------ measurements
@@ -495,26 +383,6 @@ def time_ticks(scene, camera, lights, albedo, passes, threads, interval=0.02):
         tile_mean=job.stats["seconds_tiles"] / len(job.tiles),
         seconds=seconds,
         threads=threads,
-    )
-
-
-def coverage(ours_index, pov_shaded, pov_index):
-    """Pixel agreement of our index pass with POV-Ray's alpha and flat object ids."""
-    covered = pov_shaded[..., 3] > 127
-    ours = ours_index >= 0
-    ids = np.where(
-        pov_index[..., 3] > 127,
-        np.rint(pov_index[..., 0].astype(float) / 255.0 * 16.0).astype(int) - 1,
-        -1,
-    )
-    edges = silhouette_mask(ours_index)
-    return dict(
-        pixels=int(ours_index.size),
-        covered_ours=int(ours.sum()),
-        covered_povray=int(covered.sum()),
-        coverage_mismatch=int((covered != ours).sum()),
-        id_mismatch=int((ids != ours_index).sum()),
-        id_mismatch_off_silhouette=int(((ids != ours_index) & ~edges).sum()),
     )
 
 

@@ -3,7 +3,8 @@
     python scripts/hostile_report.py            (any interpreter with numpy; the venvs of
                                                  scripts/dev.py give both Blender versions')
 
-Runs every case of tests/core/hostile_cases.py and prints how many were tried and each outcome:
+Runs every case of harness/hostile_cases.py (those tests/core/test_hostile.py asserts) and prints
+how many were tried and each outcome:
 the numbers quoted for issue 10. Exit 1 when a case breaks the contract.
 """
 
@@ -12,10 +13,11 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT), str(ROOT / "tests" / "core")]
+sys.path.insert(0, str(ROOT))
 
-import hostile_cases  # noqa: E402
 import numpy as np  # noqa: E402
+
+from harness import hostile_cases  # noqa: E402
 
 
 def main():

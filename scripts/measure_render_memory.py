@@ -33,10 +33,10 @@ import tempfile
 import time
 import tracemalloc
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, REPO)
 
-import render_camera  # noqa: E402  (the script beside this one: install, extension lookup)
+from harness import blender as harness_blender  # noqa: E402  (stdlib only: bpy is not imported by it)
 
 ALL = ("depth", "normal", "index", "uv", "shaded")
 
@@ -101,16 +101,16 @@ def build_scene(bpy, kind):
 
 def measure(bpy, width, height, passes, threads, out):
     """One render's measured peaks and its estimate (``out`` empty: no PNG files)."""
-    operators = render_camera.extension("addon.operators_render")
-    budget = render_camera.extension("core.render.budget")
-    core_render = render_camera.extension("core.render")
+    operators = harness_blender.extension("addon.operators_render")
+    budget = harness_blender.extension("core.render.budget")
+    core_render = harness_blender.extension("core.render")
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y = width, height
     scene.render.resolution_percentage = 100
     for image in list(bpy.data.images):
         bpy.data.images.remove(image)
     # The trace alone (tracemalloc), then the whole render (tracemalloc and peak RSS).
-    engine = render_camera.extension("addon.engine")
+    engine = harness_blender.extension("addon.engine")
     plan = engine.prepare(
         bpy.context.evaluated_depsgraph_get(), passes=list(passes), check_memory=False
     ).plan
@@ -169,10 +169,10 @@ def main(argv):
     parser.add_argument("--zip")
     parser.add_argument("--json")
     args = parser.parse_args(argv)
-    render_camera.isolate_user_folder()
+    harness_blender.isolate_user_folder(prefix="analytic-render-user-")
     import bpy
 
-    render_camera._install(bpy, args.zip)
+    harness_blender.install_zip(bpy, args.zip or harness_blender.build_zip(validate=False))
     rows = []
     try:
         build_scene(bpy, args.scene)
@@ -185,7 +185,7 @@ def main(argv):
                     rows.append(row)
                     print(json.dumps(row), flush=True)
     finally:
-        render_camera.close(bpy, False)
+        harness_blender.disable_extension(bpy)
     if args.json:
         with open(args.json, "w") as handle:
             json.dump(rows, handle, indent=1)

@@ -4,7 +4,7 @@
 
 Writes ``formulas.md``, ``formulas.json`` and pictures under ``formulas/`` into ``--out``
 (default ``docs``). In one run, on one thread (BLAS pinned to one thread, as in
-``scripts/bench_povray.py``, whose camera, POV-Ray runner and Targa reader it imports):
+``harness/povray.py``, whose camera, POV-Ray runner and Targa reader it imports):
 
 1. **Accuracy** of formula surfaces that have closed twins: a sphere, a torus, an ellipsoid and
    a hyperboloid of one sheet in a box, typed as ``ImplicitFormula`` (and the first three as
@@ -16,7 +16,7 @@ Writes ``formulas.md``, ``formulas.json`` and pictures under ``formulas/`` into 
    ``error`` bound covers its true distance error.
 2. **Speed against POV-Ray 3.7's isosurface** on the same functions (a sphere, a torus, a gyroid
    and two presets), the same box (``contained_by { box }``, ``open`` since our box faces are
-   not surface), the same camera rays (``bench_povray.pov_camera``) and resolution, one thread
+   not surface), the same camera rays (``harness.povray.pov_camera``) and resolution, one thread
    each (``+WT1``), at the same accuracy: POV-Ray's ``accuracy`` a stops its bisection when the
    t-interval along its unit-length ray is shorter than a; ours is given
    ``relative_tolerance = a / box diagonal``, whose leaves are at most a long along the ray
@@ -63,9 +63,7 @@ import numpy as np  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "scripts"))
 
-import bench_povray  # noqa: E402  (camera mapping, POV-Ray runner, Targa reader)
 import mpmath  # noqa: E402
 
 import core  # noqa: E402
@@ -84,8 +82,8 @@ from core.formula.syntax import (  # noqa: E402
 )
 from core.render import Camera, Light, Render, make_plan, visualize, write_png  # noqa: E402
 from core.render.compare import silhouette_mask  # noqa: E402
-from harness import mp_formula  # noqa: E402
-from harness.geometry import angles_degrees  # noqa: E402
+from harness import mp_formula, povray as pov  # noqa: E402  (pov: camera mapping, runner, Targa)
+from harness.geometry import angles_degrees, look_at  # noqa: E402
 from harness.reference import exact_nearest  # noqa: E402
 
 #: POV-Ray 3.7's isosurface defaults (``IsoSurface::IsoSurface`` in isosurf.cpp).
@@ -113,7 +111,7 @@ def frame_camera(lo, hi, width, height, view=(1.0, -1.9, 1.1), lens=50.0):
     half = np.arctan(0.5 * 36.0 * min(width, height) / max(width, height) / lens)
     eye = centre + view * radius / np.sin(half) * 1.02
     return Camera(
-        matrix_world=tuple(map(tuple, bench_povray.look_at(eye, centre))),
+        matrix_world=look_at(eye, centre),
         lens=lens,
         resolution_x=width,
         resolution_y=height,
@@ -186,7 +184,7 @@ _POV_FUNCTIONS = {
 _POV_FUNCTIONS.update(log="ln", log10="log")
 
 #: Our variables (x, y, z) in POV-Ray's left-handed Y-up frame: POV (X, Y, Z) = (x, z, y)
-#: (``bench_povray.P``), so F(x, y, z) is written F(X, Z, Y).
+#: (``harness.povray.P``), so F(x, y, z) is written F(X, Z, Y).
 _POV_VARIABLES = {"x": "x", "y": "z", "z": "y"}
 
 
@@ -235,9 +233,9 @@ def pov_function(formula):
 
 def write_isosurface_pov(path, surface, camera, light, accuracy, max_gradient):
     """A POV-Ray 3.7 scene of one open isosurface: the same box, camera rays and light."""
-    P = bench_povray.P
-    vector = bench_povray._vector
-    location, direction, right, up = bench_povray.pov_camera(camera)
+    P = pov.P
+    vector = pov.pov_vector
+    location, direction, right, up = pov.pov_camera(camera)
     lo, hi = P @ surface.lo, P @ surface.hi
     lines = [
         "// Written by scripts/report_formulas.py (Y and Z swapped: POV-Ray is left-handed).",
@@ -353,7 +351,7 @@ def coverage_picture(panels, gap=4):
 
 
 def _povray_round(povray, pov_path, width, height):
-    seconds, image, log = bench_povray.run_povray(povray, pov_path, width, height)
+    seconds, image, log = pov.run_povray(povray, pov_path, width, height)
     return seconds, image[..., 3] > 127, log
 
 
@@ -1052,7 +1050,7 @@ def markdown(report):
         lines += [
             "Same function (translated from our tree by `pov_function`, Y and Z swapped for "
             "POV-Ray's frame), same box (`contained_by { box } open`: our box faces are not "
-            "surface), same camera rays (`scripts/bench_povray.py`'s `pov_camera`), same "
+            "surface), same camera rays (`harness/povray.py`'s `pov_camera`), same "
             "resolution, one point light without shadows, one thread each (`+WT1`, no "
             "antialiasing). **Same accuracy**: POV-Ray's `accuracy` a = "
             f"{report['speed'][0]['accuracy']} (its default) stops its bisection once the "

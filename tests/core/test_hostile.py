@@ -1,4 +1,4 @@
-"""The core's hostile-input suite (tests/core/hostile_cases.py): every case meets the contract.
+"""The core's hostile-input suite (harness/hostile_cases.py): every case meets the contract.
 
 Bad inputs must raise a ValueError naming the argument; legal extremes must give a correct
 answer or an honest miss with no warning escaping. Each case is its own test, so a failure
@@ -6,7 +6,8 @@ names the case and its outcome.
 """
 
 import pytest
-from hostile_cases import (
+
+from harness.hostile_cases import (
     BAD_CONTRACT,
     EXTREME_CONTRACT,
     bad_cases,
@@ -61,9 +62,9 @@ def test_legal_extreme_is_a_correct_answer_or_an_honest_miss(case):
 def test_the_classification_can_fail():
     """The classifier is not a rubber stamp: a wrong answer and an unnamed error are caught."""
     import numpy as np
-    from hostile_cases import BadCase, ExtremeCase, _ray
 
     from core import Sphere
+    from harness.hostile_cases import BadCase, ExtremeCase, _ray
 
     def unnamed():
         raise ValueError("something was wrong")

@@ -48,14 +48,21 @@ def test_isolation_refuses_after_bpy(monkeypatch):
 
 def test_no_script_isolates_or_builds_by_hand():
     # The copies issue 14 removed: BLENDER_USER_RESOURCES set by hand, extension_build loaded by
-    # file path, a script loaded as a library, `tests.` imported from a script.
+    # file path, a script loaded or imported as a library, `tests.` imported from a script.
     patterns = {
         "sets BLENDER_USER_RESOURCES": re.compile(r"environ\[\"BLENDER_USER_RESOURCES\"\]\s*="),
         "loads a file as a module": re.compile(r"spec_from_file_location"),
         "imports the tests": re.compile(r"^\s*(from|import) tests\.", re.M),
     }
+    scripts = sorted((REPO / "scripts").glob("*.py"))
+    # A script imported by another as a library (render_camera.py by measure_render_memory.py).
+    names = "|".join(path.stem for path in scripts)
+    patterns["imports another script"] = re.compile(
+        rf"^\s*(from ({names}) import|import ({names})\b)", re.M
+    )
+    patterns["puts tests/ on sys.path"] = re.compile(r"\"tests\"\s*[/,]\s*\"core\"")
     offenders = []
-    for path in [*sorted((REPO / "scripts").glob("*.py")), REPO / "tests/addon/conftest.py"]:
+    for path in [*scripts, REPO / "tests/addon/conftest.py"]:
         text = path.read_text()
         offenders += [f"{path.name}: {what}" for what, rx in patterns.items() if rx.search(text)]
     assert offenders == []
