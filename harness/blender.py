@@ -112,13 +112,6 @@ def extension(name):
     return importlib.import_module(f"{MODULE}.{name}")
 
 
-def ensure_enabled():
-    """Enable the installed extension again when it is not (e.g. after ``open_mainfile``)."""
-    import addon_utils
-
-    addon_utils.enable(MODULE, default_set=True, handle_error=None)
-
-
 def disable_extension(bpy):
     """Disable the extension (bpy 4.2 can segfault at exit with its classes registered)."""
     if bpy is not None and MODULE in bpy.context.preferences.addons:
