@@ -7,7 +7,7 @@ hard cases (grazing rays, tiny far spheres, far and thin tori, cone generators):
 * for each family (implicit, parametric, deformed) and each accuracy choice: the largest and
   median distance between the computed hit and the exact one, the largest and median angle
   between the computed normal and the exact normal, the hit/miss disagreements, all against
-  60-digit mpmath references from the exact float64 inputs (``tests/core/reference.py``), on a
+  60-digit mpmath references from the exact float64 inputs (``harness/reference.py``), on a
   reference subsample; and the time per million rays on a larger batch;
 * Blender's own way of answering the same rays: ``BVHTree.ray_cast`` (``mathutils.bvhtree``, a
   Python loop) and ``Scene.ray_cast`` on Blender's primitive meshes
@@ -25,7 +25,6 @@ import argparse
 import pathlib
 import platform
 import sys
-import time
 
 import numpy as np
 
@@ -44,11 +43,13 @@ from core import (  # noqa: E402
     Torus,
 )
 from core.deformed import SimpleDeform  # noqa: E402
-from tests.core.reference import exact_nearest  # noqa: E402
+from harness.ray_loops import bvh_loop, scene_loop  # noqa: E402
+from harness.reference import exact_nearest  # noqa: E402
+from harness.timing import best_seconds  # noqa: E402
 
 try:  # Blender's module: the comparators need it, the analytic measurements do not.
     import bpy
-    from mathutils import Matrix, Vector
+    from mathutils import Matrix
     from mathutils.bvhtree import BVHTree
 except ImportError:  # pragma: no cover - depends on the environment
     bpy = None
@@ -364,15 +365,6 @@ def errors(hits_point, hits_normal, hit, t_ref, p_ref, n_ref):
     }
 
 
-def best_time(function, repeats):
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - start)
-    return min(times)
-
-
 def measure_analytic(case, args, rng_seed):
     rng = np.random.default_rng(rng_seed)
     lo, hi = case["bounds"] if "bounds" in case else case["exact"].bounds()
@@ -404,7 +396,7 @@ def measure_analytic(case, args, rng_seed):
                 <= hits.error[bound_ok]
             )
         )
-        seconds = best_time(lambda: surface.intersect(time_rays), repeats)
+        seconds = best_seconds(lambda: surface.intersect(time_rays), repeats)
         row.update(
             case=case["name"],
             family=case["family"],
@@ -448,28 +440,6 @@ def blender_mesh(kind, level, scale=None):
     return obj
 
 
-def bvh_loop(tree, origins, directions):
-    points = np.full((len(origins), 3), np.nan)
-    normals = np.full((len(origins), 3), np.nan)
-    for i, (o, d) in enumerate(zip(origins.tolist(), directions.tolist(), strict=True)):
-        location, normal, _, _ = tree.ray_cast(Vector(o), Vector(d))
-        if location is not None:
-            points[i] = location
-            normals[i] = normal
-    return points, normals
-
-
-def scene_loop(scene, depsgraph, origins, directions):
-    points = np.full((len(origins), 3), np.nan)
-    normals = np.full((len(origins), 3), np.nan)
-    for i, (o, d) in enumerate(zip(origins.tolist(), directions.tolist(), strict=True)):
-        found, location, normal, _, _, _ = scene.ray_cast(depsgraph, Vector(o), Vector(d))
-        if found:
-            points[i] = location
-            normals[i] = normal
-    return points, normals
-
-
 def embree_build(triangles):
     """Embree's scene (its BVH) over float32 triangles; built once, not timed."""
     scene = embree_scene.EmbreeScene()
@@ -495,7 +465,7 @@ def bvh_row(tree, case, method, kind, level, faces, reference, timing):
     hit = np.isfinite(points[:, 0])
     row = errors(points, normals, hit, t_ref, p_ref, n_ref)
     count = len(timing[0])
-    seconds = best_time(lambda: bvh_loop(tree, *timing), 1)
+    seconds = best_seconds(lambda: bvh_loop(tree, *timing), 1)
     row.update(
         case=case["name"],
         family=case["family"],
@@ -583,7 +553,9 @@ def measure_blender(case, reference, timing, args):
         points, normals = scene_loop(scene, depsgraph, ref_origins, ref_directions)
         hit = np.isfinite(points[:, 0])
         row = errors(points, normals, hit, t_ref, p_ref, n_ref)
-        seconds = best_time(lambda: scene_loop(scene, depsgraph, time_origins, time_directions), 1)
+        seconds = best_seconds(
+            lambda: scene_loop(scene, depsgraph, time_origins, time_directions), 1
+        )
         row.update(
             case=case["name"],
             family=case["family"],
@@ -607,7 +579,7 @@ def measure_blender(case, reference, timing, args):
             hit, points, normals = embree_cast(embree, face_normals, ref_origins, ref_directions)
             row = errors(points, normals, hit, t_ref, p_ref, n_ref)
             big = len(timing[0])
-            seconds = best_time(
+            seconds = best_seconds(
                 lambda: embree_cast(embree, face_normals, timing[0], timing[1]), args.repeats
             )
             row.update(
@@ -773,7 +745,7 @@ def write_markdown(rows, path, args, notes):
         "parallel to a cone generator. The *(hard)* cases are hard throughout: a sphere of "
         "radius 1e-3 seen from 1e6, a torus seen from 1e5, a torus with r/R = 1e-3.",
         f"- Errors: against 60-digit mpmath nearest hits from the exact float64 inputs "
-        f"(`tests/core/reference.py`) on {args.reference} rays per case (a quarter of that for "
+        f"(`harness/reference.py`) on {args.reference} rays per case (a quarter of that for "
         "the deformed family). *distance*: |computed point − exact point| where both hit; "
         "*angle*: between the computed normal and the exact surface normal at the exact point; "
         "*disagree*: rays where one answer hits and the other misses (for meshes these lie "

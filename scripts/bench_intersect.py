@@ -13,27 +13,30 @@ import argparse
 import pathlib
 import platform
 import sys
-import time
 
 import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from core import Cone, Cylinder, Plane, Quadric, Rays, Sphere, Torus  # noqa: E402
+from core import Quadric, Rays, Sphere  # noqa: E402
 from core.solvers import solve_quadratic_textbook  # noqa: E402
+from harness.catalogue import labelled  # noqa: E402
+from harness.timing import best_seconds  # noqa: E402
 
-PRIMITIVES = {
-    "Sphere(1)": Sphere(1.0),
-    "Plane(2)": Plane(2.0),
-    "Cylinder(1, 2)": Cylinder(1.0, 2.0),
-    "Cone(1, 0, 2)": Cone(1.0, 0.0, 2.0),
-    "Torus(1, 0.25)": Torus(1.0, 0.25),
-    "Quadric ellipsoid (3, 1, 0.5)": Quadric.from_kind("ELLIPSOID", (3.0, 1.0, 0.5), None),
-    "Quadric hyperboloid, clipped": Quadric.from_kind(
-        "HYPERBOLOID_ONE_SHEET", (1, 1, 1), (2, 2, 2)
-    ),
-}
+PRIMITIVES = labelled(
+    [
+        ("Sphere(1)", "sphere"),
+        ("Plane(2)", "plane"),
+        ("Cylinder(1, 2)", "cylinder"),
+        ("Cone(1, 0, 2)", "cone"),
+        ("Torus(1, 0.25)", "torus"),
+        ("Quadric ellipsoid (3, 1, 0.5)", "ellipsoid"),
+    ]
+)
+PRIMITIVES["Quadric hyperboloid, clipped"] = Quadric.from_kind(
+    "HYPERBOLOID_ONE_SHEET", (1, 1, 1), (2, 2, 2)
+)
 
 
 def make_rays(surface, count, rng):
@@ -44,15 +47,6 @@ def make_rays(surface, count, rng):
     directions = rng.normal(size=(count, 3))
     directions /= np.linalg.norm(directions, axis=1)[:, None]
     return Rays(targets - 5.0 * directions, directions)
-
-
-def best_time(function, repeats):
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def textbook_sphere(rays):
@@ -73,13 +67,13 @@ def main(argv=None):
     count = args.rays
 
     baseline_rays = make_rays(Sphere(1.0), count, rng)
-    baseline = best_time(lambda: textbook_sphere(baseline_rays), args.repeats)
+    baseline = best_seconds(lambda: textbook_sphere(baseline_rays), args.repeats)
     rows = []
     for name, surface in PRIMITIVES.items():
         rays = make_rays(surface, count, rng)
         hits = surface.intersect(rays)
-        t_intersect = best_time(lambda: surface.intersect(rays), args.repeats)
-        t_occluded = best_time(lambda: surface.occluded(rays), args.repeats)
+        t_intersect = best_seconds(lambda: surface.intersect(rays), args.repeats)
+        t_occluded = best_seconds(lambda: surface.occluded(rays), args.repeats)
         rows.append(
             (
                 name,

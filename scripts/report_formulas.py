@@ -4,19 +4,19 @@
 
 Writes ``formulas.md``, ``formulas.json`` and pictures under ``formulas/`` into ``--out``
 (default ``docs``). In one run, on one thread (BLAS pinned to one thread, as in
-``scripts/bench_povray.py``, whose camera, POV-Ray runner and Targa reader it imports):
+``harness/povray.py``, whose camera, POV-Ray runner and Targa reader it imports):
 
 1. **Accuracy** of formula surfaces that have closed twins: a sphere, a torus, an ellipsoid and
    a hyperboloid of one sheet in a box, typed as ``ImplicitFormula`` (and the first three as
    ``ParametricFormula``), against 60-digit mpmath nearest hits of the twin primitive from the
-   exact float64 rays (``tests/core/reference.py``; each formula is the same mathematical
+   exact float64 rays (``harness/reference.py``; each formula is the same mathematical
    surface as its twin: coefficients are powers of two or the same named floats), and against
    the built-in ``core.Sphere``/``core.Torus``/``core.Quadric`` on the same rays: largest
    distance and normal-angle errors, hit/miss disagreements, and whether every hit's reported
    ``error`` bound covers its true distance error.
 2. **Speed against POV-Ray 3.7's isosurface** on the same functions (a sphere, a torus, a gyroid
    and two presets), the same box (``contained_by { box }``, ``open`` since our box faces are
-   not surface), the same camera rays (``bench_povray.pov_camera``) and resolution, one thread
+   not surface), the same camera rays (``harness.povray.pov_camera``) and resolution, one thread
    each (``+WT1``), at the same accuracy: POV-Ray's ``accuracy`` a stops its bisection when the
    t-interval along its unit-length ray is shorter than a; ours is given
    ``relative_tolerance = a / box diagonal``, whose leaves are at most a long along the ray
@@ -63,9 +63,7 @@ import numpy as np  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "scripts"))
 
-import bench_povray  # noqa: E402  (camera mapping, POV-Ray runner, Targa reader)
 import mpmath  # noqa: E402
 
 import core  # noqa: E402
@@ -84,8 +82,9 @@ from core.formula.syntax import (  # noqa: E402
 )
 from core.render import Camera, Light, Render, make_plan, visualize, write_png  # noqa: E402
 from core.render.compare import silhouette_mask  # noqa: E402
-from tests.core.formula import mp_reference  # noqa: E402
-from tests.core.reference import exact_nearest  # noqa: E402
+from harness import mp_formula, povray as pov  # noqa: E402  (pov: camera mapping, runner, Targa)
+from harness.geometry import angles_degrees, look_at  # noqa: E402
+from harness.reference import exact_nearest  # noqa: E402
 
 #: POV-Ray 3.7's isosurface defaults (``IsoSurface::IsoSurface`` in isosurf.cpp).
 POV_DEFAULT_ACCURACY = 0.001
@@ -112,7 +111,7 @@ def frame_camera(lo, hi, width, height, view=(1.0, -1.9, 1.1), lens=50.0):
     half = np.arctan(0.5 * 36.0 * min(width, height) / max(width, height) / lens)
     eye = centre + view * radius / np.sin(half) * 1.02
     return Camera(
-        matrix_world=tuple(map(tuple, bench_povray.look_at(eye, centre))),
+        matrix_world=look_at(eye, centre),
         lens=lens,
         resolution_x=width,
         resolution_y=height,
@@ -185,7 +184,7 @@ _POV_FUNCTIONS = {
 _POV_FUNCTIONS.update(log="ln", log10="log")
 
 #: Our variables (x, y, z) in POV-Ray's left-handed Y-up frame: POV (X, Y, Z) = (x, z, y)
-#: (``bench_povray.P``), so F(x, y, z) is written F(X, Z, Y).
+#: (``harness.povray.P``), so F(x, y, z) is written F(X, Z, Y).
 _POV_VARIABLES = {"x": "x", "y": "z", "z": "y"}
 
 
@@ -234,9 +233,9 @@ def pov_function(formula):
 
 def write_isosurface_pov(path, surface, camera, light, accuracy, max_gradient):
     """A POV-Ray 3.7 scene of one open isosurface: the same box, camera rays and light."""
-    P = bench_povray.P
-    vector = bench_povray._vector
-    location, direction, right, up = bench_povray.pov_camera(camera)
+    P = pov.P
+    vector = pov.pov_vector
+    location, direction, right, up = pov.pov_camera(camera)
     lo, hi = P @ surface.lo, P @ surface.hi
     lines = [
         "// Written by scripts/report_formulas.py (Y and Z swapped: POV-Ray is left-handed).",
@@ -352,7 +351,7 @@ def coverage_picture(panels, gap=4):
 
 
 def _povray_round(povray, pov_path, width, height):
-    seconds, image, log = bench_povray.run_povray(povray, pov_path, width, height)
+    seconds, image, log = pov.run_povray(povray, pov_path, width, height)
     return seconds, image[..., 3] > 127, log
 
 
@@ -430,7 +429,7 @@ def speed_case(
 def verify_root(surface, origin, direction, t, relative=1e-7, digits=50):
     """mpmath check that F changes sign across o + t·d inside the box: a root lies there.
 
-    F (the formula tree, ``tests/core/formula/mp_reference.py``) is evaluated at ``digits``
+    F (the formula tree, ``harness/mp_formula.py``) is evaluated at ``digits``
     digits at t ∓ δ, δ = ``relative`` times the box diagonal over |d|, from the exact float64
     ray; both points must lie in the box. Returns True where the signs are opposite.
     """
@@ -444,7 +443,7 @@ def verify_root(surface, origin, direction, t, relative=1e-7, digits=50):
             point = [o[i] + tt * d[i] for i in range(3)]
             if any(point[i] < surface.lo[i] or point[i] > surface.hi[i] for i in range(3)):
                 return False
-            value = mp_reference.evaluate(surface.formula.tree, point, surface.formula.parameters)
+            value = mp_formula.evaluate(surface.formula.tree, point, surface.formula.parameters)
             signs.append(mpmath.sign(value))
     return bool(signs[0] * signs[1] < 0)
 
@@ -640,21 +639,11 @@ def twin_rays(surface, count, seed):
     return Rays(origins, targets - origins)
 
 
-def _angles(normals, exact, unsigned):
-    cos = (
-        np.abs(np.einsum("ij,ij->i", normals, exact))
-        if unsigned
-        else np.einsum("ij,ij->i", normals, exact)
-    )
-    cross = np.linalg.norm(np.cross(normals, exact), axis=1)
-    return np.degrees(np.arctan2(cross, cos))
-
-
 def _errors(hits, rays, exact_t, exact_point, exact_normal, unsigned):
     exact_hit = np.isfinite(exact_t)
     both = hits.hit & exact_hit
     distance = np.linalg.norm(hits.point[both] - exact_point[both], axis=1)
-    angle = _angles(hits.normal[both], exact_normal[both], unsigned)
+    angle = angles_degrees(hits.normal[both], exact_normal[both], unsigned)
     outward = np.einsum("ij,ij->i", hits.normal[both], exact_normal[both]) > 0
     return dict(
         hits=int(both.sum()),
@@ -938,7 +927,7 @@ def tessellation_chart(rows, path):
 # ------------------------------------------------------------------------------ payloads
 def payload_counts():
     """The hostile formulas of tests/core/formula/test_security.py: how many, how many refused."""
-    from tests.core.formula.test_security import payloads
+    from harness.formula_payloads import payloads
 
     listed = payloads(os.path.join(tempfile.gettempdir(), "report_formulas_sentinel"))
     refused = 0
@@ -1016,7 +1005,7 @@ def markdown(report):
         f"Each formula is the same mathematical surface as a built-in primitive. Rays: "
         f"{report['accuracy'][0]['rays']:,} per case, from 1.5 box diagonals away aimed at "
         "uniform points of the box widened by 10 % (fixed seeds). Reference: 60-digit mpmath "
-        "nearest hits of the twin from the exact float64 rays (`tests/core/reference.py`); the "
+        "nearest hits of the twin from the exact float64 rays (`harness/reference.py`); the "
         "exact normal is the twin's gradient at that point. *distance*: |point − exact point|; "
         "*angle*: between the normal and the exact normal (up to sign for the parametric "
         "formulas, whose ∂P/∂u × ∂P/∂v may face inward: *outward* counts hits facing "
@@ -1061,7 +1050,7 @@ def markdown(report):
         lines += [
             "Same function (translated from our tree by `pov_function`, Y and Z swapped for "
             "POV-Ray's frame), same box (`contained_by { box } open`: our box faces are not "
-            "surface), same camera rays (`scripts/bench_povray.py`'s `pov_camera`), same "
+            "surface), same camera rays (`harness/povray.py`'s `pov_camera`), same "
             "resolution, one point light without shadows, one thread each (`+WT1`, no "
             "antialiasing). **Same accuracy**: POV-Ray's `accuracy` a = "
             f"{report['speed'][0]['accuracy']} (its default) stops its bisection once the "
@@ -1176,7 +1165,7 @@ def markdown(report):
             f"and we hit, {lost['sampled']} chosen at random were traced again "
             f"({lost['sampled_hit_again']} hit) and at {lost['verified']} of them the formula, "
             "evaluated by mpmath at 50 digits from the exact float64 ray "
-            "(`tests/core/formula/mp_reference.py`), has opposite signs at t ∓ 1e-7 box "
+            "(`harness/mp_formula.py`), has opposite signs at t ∓ 1e-7 box "
             "diagonals, both points inside the box: a root of F lies there, and POV-Ray's "
             "default lost it.",
             "",

@@ -6,14 +6,14 @@ miss — 0.66 from the exact hit behind it — with a first-order bound |F|/|n·
 the residual Newton stopped at (before its polish step) and blind to curvature. The bound is now
 second order at the reported point (nearest root of φ₀ + g·s + h·s², the cap where none is
 certain), so it must hold on every grazing ray at every tolerance. The allowed error is the hit's
-own ``error``: that is the contract under test, checked against mpmath (tests.core.reference).
+own ``error``: that is the contract under test, checked against mpmath (harness.reference).
 """
 
 import numpy as np
 import pytest
 
 from core import ParametricSphere, ParametricTorus, Rays, Sphere, Torus
-from tests.core.reference import exact_nearest
+from harness.reference import exact_nearest
 from tests.core.support import full_only, perpendicular, random_directions, sized
 
 
