@@ -9,7 +9,7 @@ camera. In one run it times:
 
 - the analytic render of each pass alone, and of every pass together, as planned
   (``core.render.make_plan``: only what the passes need), through the Analytic engine as the
-  camera operator renders (``operators_render.render_passes``: Blender's ``render.render``);
+  camera operator renders (``addon.operators.render.render_passes``: Blender's ``render.render``);
 - the same with ``everything=True`` (every pass, no culling, a shadow ray from every hit pixel
   to every light) — the time the plan saves;
 - a one-sample CPU Cycles render of the preview meshes at the same resolution (its default

@@ -6,7 +6,7 @@ With the headless Blender module::
         [--threads 1,2] [--scene simple|heavy] [--no-png] [--zip ZIP] [--json out.json]
 
 For each size, thread count and pass set it renders a fixed scene (torus, sphere, cylinder, a
-sun with shadows) through ``operators_render.render_camera`` (the camera operator: Blender's
+sun with shadows) through ``addon.operators.render.render_camera`` (the camera operator: Blender's
 ``render.render`` with the Analytic engine) with an output folder (none with ``--no-png``) and
 prints:
 

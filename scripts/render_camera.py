@@ -12,7 +12,7 @@ or inside Blender, with the extension installed::
 Outside Blender the extension zip is installed like a user would (``--zip``, or built from this
 checkout with Blender's builder) into a temporary Blender user folder, so the user's own
 configuration is never touched. A thin wrapper over the render path F12 takes: the camera
-operator's function (``operators_render.render_camera``) sets Render Engine to Analytic and
+operator's function (``addon.operators.render.render_camera``) sets Render Engine to Analytic and
 the View Layer's pass toggles of ``--passes`` for one ``bpy.ops.render.render`` (the render
 depsgraph, the engine's plan, its Render Result) and puts them back. It prints the plan (what
 is traced and what is skipped), the engine's log line and the ray counts, writes
