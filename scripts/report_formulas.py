@@ -36,7 +36,8 @@ Writes ``formulas.md``, ``formulas.json`` and pictures under ``formulas/`` into 
    tolerances relative to its size: faces, the measured largest deviation, seconds. Where
    ``tessellate`` refuses an ``ImplicitFormula`` (a tree without the octree), the implicit
    rows say "not measured: octree tessellation not merged".
-5. **Payloads**: the hostile formulas of ``tests/core/formula/test_security.py``, each parsed
+5. **Payloads**: the hostile formulas of ``harness/formula_payloads.py`` (proved refused by
+   ``tests/core/formula/test_security.py``), each parsed
    again here and counted as refused (that test proves nothing ran).
 
 Without ``povray`` on the PATH (``apt-get install povray``) the POV-Ray parts are skipped with a
@@ -926,7 +927,7 @@ def tessellation_chart(rows, path):
 
 # ------------------------------------------------------------------------------ payloads
 def payload_counts():
-    """The hostile formulas of tests/core/formula/test_security.py: how many, how many refused."""
+    """The hostile formulas of harness/formula_payloads.py: how many, how many refused."""
     from harness.formula_payloads import payloads
 
     listed = payloads(os.path.join(tempfile.gettempdir(), "report_formulas_sentinel"))
@@ -1254,7 +1255,7 @@ def markdown(report):
         "## Hostile formulas",
         "",
         f"{p['payloads']} hostile formulas are listed in "
-        "`tests/core/formula/test_security.py` (escapes through dunder attributes, "
+        "`harness/formula_payloads.py` (escapes through dunder attributes, "
         "`__import__`, lambda, comprehensions, f-strings, walrus, subscripts, keyword "
         "arguments, `open`/`eval`/`exec`, bytes, full-width and Cyrillic look-alikes, "
         "10,000 nested parentheses, a 1 MB formula, deep unary chains, ...); parsed again "
