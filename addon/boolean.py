@@ -49,7 +49,7 @@ from bpy.props import (
 from .. import core
 from ..core.csg.crossings import check_solid
 from ..core.tessellation import tessellate
-from . import definition, mesh_write, preview, world_surface
+from . import animation, definition, mesh_write, preview, world_surface
 
 #: Operations as enum items, in the order and with the names of Blender's Boolean modifier.
 OPERATIONS = (
@@ -209,7 +209,6 @@ def world_solid(obj, depsgraph, chain=()):
 
 def _operand_key(operand, depsgraph, chain, local_from_world):
     """What an operand's surface depends on, as plain values (see :func:`solid_key`)."""
-    from . import animation
 
     placement = local_from_world @ _world_matrix(operand, depsgraph)
     matrix = tuple(round(float(value), 12) for value in placement.flat)
@@ -372,7 +371,10 @@ _running = False
 
 
 def follow_all(scene, depsgraph=None):
-    """Regenerate every Boolean of ``scene`` whose key changed, operands before their users.
+    """Regenerate every Boolean of ``scene`` whose key changed.
+
+    The order does not matter: a Boolean's solid and key are built from its operands'
+    definitions (a nested Boolean's recursively), never from another Boolean's preview mesh.
 
     Returns
     -------
@@ -389,8 +391,6 @@ def follow_all(scene, depsgraph=None):
         booleans = [
             obj for obj in scene.objects if is_boolean(obj) and not preview.library_reason(obj)
         ]
-        # Inner Booleans first: an outer one's key holds theirs.
-        booleans.sort(key=lambda obj: sum(uses(obj, other) for other in booleans))
         for obj in booleans:
             try:
                 if stale(obj, depsgraph):
