@@ -26,8 +26,12 @@ core's render plan (``core.render.make_plan`` / ``core.render.Render``):
    camera's own rays of those pixels, so a border render equals that region of a full render.
    Blender makes the Render Result the border's size; without ``use_crop_to_border`` Blender
    itself puts it back into the full frame.
-4. **Tiles.** The plan's tiles (bands of whole rows) are traced on worker threads (Performance ›
-   Threads) by :class:`BandRender`; each finished band is written into the Render Result at once
+4. **Tiles.** The plan's tiles (bands of whole rows) are traced by :class:`BandRender` on as many
+   workers as Performance › Threads says: worker *processes* (``core.render.workers``: fresh
+   Python interpreters that import only the core, started once and kept for later renders, so
+   that every core works without sharing one GIL), or threads where the plan cannot be sent to
+   them (a user formula's surface) or they cannot start; the render's line says which. Each
+   finished band is written into the Render Result at once
    (``begin_result`` / ``end_result`` of that band, so it shows as it finishes), then
    ``update_progress``. ``test_break()`` (Esc) is asked before every band: the render stops, the
    workers are joined, and the bands already written stay.
@@ -51,7 +55,7 @@ import numpy as np
 
 from .. import core
 from ..core import render as core_render
-from ..core.render import budget
+from ..core.render import budget, workers as render_workers
 from ..core.render.camera import CroppedCamera
 from ..core.triangles import TriangleMesh
 from . import analytic_scene, boolean, definition, render_output, world_surface
@@ -641,7 +645,9 @@ class BandRender(core_render.Render):
     """
 
     def __init__(self, plan, threads=None):
-        super().__init__(plan, threads)
+        # Worker processes on several cores (the plan pickled to them), threads otherwise
+        # (core.render.Render falls back by itself and says why in stats["workers"]).
+        super().__init__(plan, threads, processes="spawn")
         self._bands = []
 
     def _collected(self, traced):
@@ -657,6 +663,16 @@ class BandRender(core_render.Render):
         """The (start row, stop row, images) of the tiles collected since the last call."""
         bands, self._bands = self._bands, []
         return bands
+
+
+def _workers_label(job):
+    """What traced the tiles, for the render's line: "worker processes", "threads (why)"."""
+    workers = job.stats["workers"]
+    if job.threads == 1:
+        return "thread"
+    if workers.startswith("threads: "):
+        return f"threads ({workers.removeprefix('threads: ')})"
+    return workers
 
 
 def _threads(settings):
@@ -758,6 +774,15 @@ class AnalyticRenderEngine(bpy.types.RenderEngine):
                 )
                 if report["cancelled"]:
                     break
+        except render_workers.WorkerError as error:
+            # A worker process failed (its traceback or exit status is in the message): no
+            # result, the bands written so far stay, and Blender goes on.
+            job.cancel()
+            message = f"Analytic render: {error}"
+            report["error"] = message
+            self.error_set(message)
+            self.report({"ERROR"}, message)
+            return
         finally:
             if not job.done or report["cancelled"]:
                 job.cancel()
@@ -768,7 +793,7 @@ class AnalyticRenderEngine(bpy.types.RenderEngine):
         line = (
             f"Analytic {plan.size[0]}×{plan.size[1]} {state}: {summary}; "
             f"{job.stats['camera_rays']} camera rays, {job.stats['shadow_rays']} shadow rays, "
-            f"{job.stats['seconds']:.2f} s"
+            f"{job.stats['seconds']:.2f} s on {job.threads} {_workers_label(job)}"
         )
         report["line"] = line
         self.update_stats("", line)
@@ -850,3 +875,5 @@ def unregister():
     for panel in _compatible_panels():
         panel.COMPAT_ENGINES.discard(AnalyticRenderEngine.bl_idname)
     _unregister_classes()
+    # The worker processes belong to this copy of the core: a re-enabled add-on starts its own.
+    render_workers.shutdown()

@@ -422,6 +422,14 @@ class SubScenes:
         self._built = {}
         self._lock = threading.Lock()
 
+    def __getstate__(self):
+        # Sent to a worker process (core.render.workers) without the lock or the built
+        # subsets: each worker builds the subsets its tiles ask for.
+        return {"scene": self.scene}
+
+    def __setstate__(self, state):
+        self.__init__(state["scene"])
+
     def of(self, indices):
         """The scene of the instances ``indices`` ((k,) int, ascending), built."""
         key = indices.tobytes() if indices.size != len(self.scene.instances) else None

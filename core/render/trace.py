@@ -9,6 +9,7 @@ in from the kernel.
 """
 
 import ctypes
+import itertools
 import mmap
 import multiprocessing
 import os
@@ -20,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..rays import Hits, Rays
+from . import workers as workers_module
 from .plan import _PASS_LAYOUT, RenderPlan, _is_plane
 from .shade import Shading
 
@@ -197,12 +199,20 @@ class Render(Shading):
     plan : RenderPlan
     threads : int or None
         Workers (default ``os.cpu_count()``); 1 traces in the calling thread.
-    processes : bool
-        Forked worker processes instead of threads (``ProcessPoolExecutor``, ``fork`` start
-        method): no GIL at all; the images are then memory shared with the workers (an
-        anonymous shared map), so a tile sends back only its counts, and :meth:`run` traces
-        tiles in this process too, beside ``threads − 1`` forked workers. For scripts only:
-        forking Blender, or any process whose other threads hold locks, is unsafe.
+    processes : bool or {"fork", "spawn"}
+        Worker processes instead of threads: no shared GIL.
+
+        - ``"spawn"``: ``threads`` fresh interpreters that import only the core
+          (``core.render.workers``, shared by every render of this process and kept alive
+          between renders); a tile sends back its rows of the images. Safe inside Blender, and
+          what the add-on uses. Where the plan cannot be pickled (a user formula's surface) or
+          the workers cannot start, the render runs on threads instead and says why in
+          ``stats["workers"]``.
+        - ``"fork"`` (or True): forked workers (``ProcessPoolExecutor``, ``fork`` start
+          method); the images are then memory shared with the workers (an anonymous shared
+          map), so a tile sends back only its counts, and :meth:`run` traces tiles in this
+          process too, beside ``threads − 1`` forked workers. For scripts only: forking
+          Blender, or any process whose other threads hold locks, is unsafe.
 
     ``stats`` (counts of each ray kind):
 
@@ -217,19 +227,34 @@ class Render(Shading):
       lights not traced because the light cannot reach them);
     - ``seconds``: wall time from the first tile's start to the last tile's end;
       ``seconds_tiles``: the tiles' own times summed over the workers (thread seconds), of
-      which ``seconds_camera`` / ``seconds_shading``; ``threads``.
+      which ``seconds_camera`` / ``seconds_shading``; ``threads``;
+    - ``workers``: what traced the tiles ("threads", "forked processes", "worker processes"
+      or "threads: " and why worker processes were not used); ``worker_start_seconds``: time
+      spent starting worker processes for this render (0 when they were already running).
     """
 
     def __init__(self, plan, threads=None, processes=False):
         keep_freed_memory()
         self.plan = plan
         self.threads = thread_count(threads)
-        self.processes = bool(processes)
+        if processes not in (False, True, "fork", "spawn"):
+            raise ValueError(f"processes must be False, 'fork' or 'spawn', got {processes!r}")
+        #: Forked workers (shared images; scripts only) and spawned ones (core.render.workers).
+        self.processes = processes is True or processes == "fork"
+        self._spawn = processes == "spawn" and self.threads > 1
+        workers = "forked processes" if self.processes else "threads"
         #: Workers in the pool: ``threads``, or one fewer when :meth:`run` traces tiles in
         #: this process beside forked ones.
         self._workers = self.threads
         if self.processes and "fork" not in multiprocessing.get_all_start_methods():
             raise ValueError("processes=True needs the 'fork' start method (Linux, macOS)")
+        self._plan_bytes, self._spawned = None, None
+        # Names this render's plan in the workers (never id(self): ids are reused).
+        self._render_key = next(_RENDER_KEYS)
+        if self._spawn:
+            self._plan_bytes, why = workers_module.plan_bytes(plan)
+            self._spawn = self._plan_bytes is not None
+            workers = "worker processes" if self._spawn else f"threads: {why}"
         width, height = plan.size
         self.tiles = list(plan.tiles)
         self.next_tile = 0
@@ -251,6 +276,8 @@ class Render(Shading):
             seconds_tiles=0.0,
             threads=self.threads,
             processes=self.processes,
+            workers=workers,
+            worker_start_seconds=0.0,
         )
         # Every tile writes every row of its own for every pass, so the images need no fill.
         # Forked workers write theirs into memory shared with this process (an anonymous
@@ -403,11 +430,24 @@ class Render(Shading):
             self.next_tile += 1
             if self.processes:
                 future = self._pool.submit(_forked_tile, id(self), tile)
+            elif self._spawned is not None:
+                future = self._pool.submit(
+                    self._spawned.trace, self._render_key, self._plan_bytes, tile
+                )
             else:
                 future = self._pool.submit(self._trace_tile, tile)
             self._running[future] = tile
 
     def _new_pool(self):
+        if self._spawn and self._spawned is None:
+            # Spawned workers, each driven by one pool thread that waits on its pipe. If they
+            # cannot start, the tiles run on the threads themselves, and the stats say why.
+            try:
+                self._spawned = workers_module.shared_pool(self._workers)
+                self.stats["worker_start_seconds"] = self._spawned.start_seconds
+            except workers_module.WorkerError as error:
+                self._spawn = False
+                self.stats["workers"] = f"threads: worker processes did not start ({error})"
         if not self.processes:
             return ThreadPoolExecutor(
                 max_workers=self._workers, thread_name_prefix="analytic-render"
@@ -557,6 +597,9 @@ class Render(Shading):
             best.merge_closer(rows, hits)
         return best
 
+
+#: Keys of renders whose tiles run in spawned workers (core.render.workers).
+_RENDER_KEYS = itertools.count()
 
 #: Renders whose tiles run in forked processes, by id (a forked worker finds its render here).
 _FORKED = {}

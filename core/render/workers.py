@@ -1,0 +1,338 @@
+"""Tile workers in fresh Python processes: every core, no shared GIL, safe inside Blender.
+
+Why processes: worker *threads* share one GIL, and a tile runs a few thousand NumPy calls
+whose Python between the array loops holds it; on two cores the 1080p shaded render of
+``scripts/bench_povray.py`` ran 0.9–1.3× faster on two threads than on one, while forked
+processes ran 1.7–1.9× faster. Forking is not safe in Blender (a fork of a process whose
+other threads may hold locks), so these workers are new interpreters instead:
+
+1. **Start.** ``sys.executable`` (Blender's own Python since 2.91, ``/usr/bin/python3`` for a
+   distribution's Blender, the virtual environment's with the ``bpy`` module) runs
+   :data:`_BOOT` with ``-I`` (no user site, no environment variables). It imports only this
+   ``core`` package — never ``bpy`` or the add-on — under the *same module name* the parent
+   uses (``core`` in scripts, ``bl_ext.<repo>.analytic_surfaces.core`` inside Blender: the
+   parents are made empty package modules), so what the parent pickles unpickles there.
+2. **Plan.** The parent pickles the render plan once per render; each worker receives it
+   before its first tile of that render and keeps the last one (its subsets' hierarchies are
+   built in the worker as its tiles ask for them).
+3. **Tiles.** The parent sends a tile number; the worker traces it with the same code as a
+   thread (``Render._trace_tile``) and sends back its rows of every pass image and its counts.
+   Each worker is driven by one thread of the parent's pool, which waits on the pipe (a
+   blocking read releases the GIL), so progress, cancellation and the UI timer's
+   ``Render.advance(0)`` work exactly as with threads.
+4. **Stop.** Workers stay alive between renders (starting one costs an interpreter and NumPy's
+   import, some 0.1–0.3 s) until :func:`shutdown` (at interpreter exit, and when the add-on is
+   unregistered). A worker whose pipe closes exits, so none outlives its parent.
+
+Messages are length-prefixed pickles (:func:`_send`, :func:`_receive`) between the parent and
+the children it started; nothing else is read. A worker that fails raises
+:class:`WorkerError` in the parent with the worker's traceback or exit status and the end of
+its error output: a render never returns half a frame.
+"""
+
+import atexit
+import os
+import pickle
+import queue
+import struct
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import traceback
+
+#: Seconds a new worker may take to import NumPy and the core and say it is ready.
+WORKER_START_TIMEOUT = 60.0
+
+#: Seconds :func:`shutdown` waits for a worker to exit after asking it to, before killing it.
+WORKER_EXIT_TIMEOUT = 2.0
+
+#: Bytes of a worker's error output quoted in a :class:`WorkerError`.
+ERROR_TAIL_BYTES = 2000
+
+# The package this module belongs to (``core`` or ``bl_ext.<repo>.<extension>.core``) and its
+# folder: the worker imports the same package, from the same files, under the same name.
+_CORE_NAME = __name__.rsplit(".", 2)[0]
+_CORE_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+#: What a worker interpreter runs (``python -I -c _BOOT core_name core_dir``): make the core's
+#: parent packages importable without running their ``__init__`` (the extension's imports
+#: ``bpy``), then serve.
+_BOOT = """\
+import importlib, os, sys, types
+core_name, core_dir = sys.argv[1], sys.argv[2]
+parents = core_name.split(".")[:-1]
+if not parents:
+    sys.path.insert(0, os.path.dirname(core_dir))
+for depth in range(1, len(parents) + 1):
+    name = ".".join(parents[:depth])
+    package = types.ModuleType(name)
+    package.__path__ = [os.path.dirname(core_dir)] if depth == len(parents) else []
+    sys.modules[name] = package
+importlib.import_module(core_name + ".render.workers").serve()
+"""
+
+_HEADER = struct.Struct("<Q")
+
+
+class WorkerError(RuntimeError):
+    """A worker process failed: it raised (its traceback is quoted), exited or never started."""
+
+
+def _send(stream, message):
+    """Write one message: its pickle's length (8 bytes, little-endian), then the pickle."""
+    data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+    stream.write(_HEADER.pack(len(data)))
+    stream.write(data)
+    stream.flush()
+
+
+def _read_exactly(stream, size):
+    chunks, left = [], size
+    while left:
+        chunk = stream.read(left)
+        if not chunk:
+            raise EOFError("the pipe closed")
+        chunks.append(chunk)
+        left -= len(chunk)
+    return b"".join(chunks)
+
+
+def _receive(stream):
+    """Read one message written by :func:`_send`; EOFError when the other end has closed."""
+    (size,) = _HEADER.unpack(_read_exactly(stream, _HEADER.size))
+    return pickle.loads(_read_exactly(stream, size))
+
+
+# ------------------------------------------------------------------------------ worker side
+def serve(inbox=None, outbox=None):
+    """Run a worker: answer the parent's messages until it says ``exit`` or its pipe closes.
+
+    Messages: ``("plan", key, plan_bytes)`` keeps a plan (no answer); ``("tile", key, tile)``
+    answers ``("tile", (tile, began, ended, counts, images))`` with the tile's rows of each pass
+    image, or ``("error", traceback_text)``; ``("exit",)`` ends the loop.
+    """
+    if inbox is None:
+        # The protocol owns the original stdout; anything printed goes to stderr instead.
+        inbox = sys.stdin.buffer
+        outbox = os.fdopen(os.dup(1), "wb")
+        os.dup2(2, 1)
+    from .trace import Render
+
+    render, render_key = None, None
+    _send(outbox, ("ready", os.getpid()))
+    while True:
+        try:
+            message = _receive(inbox)
+        except EOFError:
+            return
+        kind = message[0]
+        if kind == "exit":
+            return
+        try:
+            if kind == "plan":
+                _, render_key, plan_bytes = message
+                render = Render(pickle.loads(plan_bytes), threads=1)
+                continue
+            _, key, tile = message
+            if key != render_key:
+                raise RuntimeError(f"tile {tile} of render {key} arrived before its plan")
+            traced = render._trace_tile(tile)
+            start, stop = render.tiles[tile]
+            images = {name: image[start:stop] for name, image in render._images.items()}
+            _send(outbox, ("tile", traced[:4] + (images,)))
+        except Exception:  # every failure goes back to the parent, quoted
+            _send(outbox, ("error", traceback.format_exc()))
+
+
+# ------------------------------------------------------------------------------ parent side
+class _Worker:
+    """One worker process, its pipes and the render plan it holds."""
+
+    def __init__(self, executable):
+        # Closed in close(): the file outlives this call, as long as the process.
+        self.errors = tempfile.TemporaryFile()  # noqa: SIM115
+        self.process = subprocess.Popen(
+            [executable, "-I", "-c", _BOOT, _CORE_NAME, _CORE_DIR],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=self.errors,
+            close_fds=True,
+        )
+        self.render_key = None
+        self.started = time.perf_counter()
+
+    def wait_ready(self):
+        """Wait for the worker's ``ready`` (it has imported NumPy and the core)."""
+        reply = self._reply()
+        if reply[0] != "ready":
+            raise self._failure(f"started with {reply!r} instead of 'ready'")
+
+    def trace(self, key, plan_bytes, tile):
+        """Trace ``tile`` of render ``key`` (sending its plan first if this worker lacks it)."""
+        try:
+            if self.render_key != key:
+                self.render_key = None
+                _send(self.process.stdin, ("plan", key, plan_bytes))
+                self.render_key = key
+            _send(self.process.stdin, ("tile", key, tile))
+        except OSError as error:
+            raise self._failure(f"could not be sent tile {tile} ({error})") from None
+        kind, value = self._reply()
+        if kind == "error":
+            raise WorkerError(f"render worker {self.process.pid} failed on tile {tile}:\n{value}")
+        return value
+
+    def _reply(self):
+        try:
+            return _receive(self.process.stdout)
+        except (EOFError, OSError, pickle.UnpicklingError) as error:
+            raise self._failure(f"stopped answering ({error})") from None
+
+    def _failure(self, what):
+        try:
+            status = self.process.wait(timeout=WORKER_EXIT_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            status = "killed"
+        self.errors.seek(0, os.SEEK_END)
+        size = self.errors.tell()
+        self.errors.seek(max(0, size - ERROR_TAIL_BYTES))
+        tail = self.errors.read().decode("utf-8", "replace").strip()
+        return WorkerError(
+            f"render worker {self.process.pid} {what}; exit status {status}"
+            + (f"; its error output ends:\n{tail}" if tail else "")
+        )
+
+    @property
+    def alive(self):
+        return self.process.poll() is None
+
+    def close(self):
+        """Ask the worker to exit; kill it if it has not within the timeout."""
+        if self.alive:
+            try:
+                _send(self.process.stdin, ("exit",))
+                self.process.stdin.close()
+                self.process.wait(timeout=WORKER_EXIT_TIMEOUT)
+            except (OSError, subprocess.TimeoutExpired):
+                self.process.kill()
+                self.process.wait()
+        self.errors.close()
+
+
+class WorkerPool:
+    """Worker processes shared by every render of this interpreter (see the module docstring).
+
+    :meth:`trace` runs in the parent's pool threads: it takes an idle worker, traces one tile
+    on it and gives it back; a worker that failed is dropped and replaced on the next call.
+    """
+
+    def __init__(self, executable=None):
+        self.executable = executable or sys.executable
+        self._idle = queue.LifoQueue()
+        self._workers = []
+        self._lock = threading.Lock()
+        #: Seconds the last :meth:`ensure` spent starting workers (0 when none was started).
+        self.start_seconds = 0.0
+
+    def ensure(self, count):
+        """Have ``count`` live workers (start the missing ones, in parallel); returns self."""
+        with self._lock:
+            self._workers = [worker for worker in self._workers if worker.alive]
+            missing = count - len(self._workers)
+            if missing <= 0:
+                self.start_seconds = 0.0
+                return self
+            began = time.perf_counter()
+            if not self.executable:
+                raise WorkerError("no Python executable to start render workers with")
+            try:
+                started = [_Worker(self.executable) for _ in range(missing)]
+            except OSError as error:
+                raise WorkerError(f"could not start {self.executable}: {error}") from None
+            try:
+                for worker in started:
+                    worker.wait_ready()
+            except WorkerError:
+                for worker in started:
+                    worker.close()
+                raise
+            self._workers.extend(started)
+            for worker in started:
+                self._idle.put(worker)
+            self.start_seconds = time.perf_counter() - began
+            return self
+
+    def trace(self, key, plan_bytes, tile):
+        """Trace ``tile`` of the render ``key`` on an idle worker (blocks until one is free)."""
+        while True:
+            try:
+                worker = self._idle.get(timeout=0.5)
+                break
+            except queue.Empty:
+                if self.size == 0:
+                    raise WorkerError("no render worker is left (each one failed)") from None
+        try:
+            traced = worker.trace(key, plan_bytes, tile)
+        except WorkerError:
+            worker.close()
+            with self._lock:
+                self._workers = [other for other in self._workers if other is not worker]
+            raise
+        self._idle.put(worker)
+        return traced
+
+    @property
+    def size(self):
+        """The number of live workers."""
+        with self._lock:
+            return sum(worker.alive for worker in self._workers)
+
+    def close(self):
+        """Stop every worker."""
+        with self._lock:
+            workers, self._workers = self._workers, []
+        while not self._idle.empty():
+            self._idle.get_nowait()
+        for worker in workers:
+            worker.close()
+
+
+_SHARED = []
+_SHARED_LOCK = threading.Lock()
+
+
+def shared_pool(count):
+    """The interpreter's :class:`WorkerPool` with at least ``count`` live workers."""
+    with _SHARED_LOCK:
+        if not _SHARED:
+            _SHARED.append(WorkerPool())
+        return _SHARED[0].ensure(count)
+
+
+def shutdown():
+    """Stop the shared workers (at exit; the add-on calls it when it is unregistered)."""
+    with _SHARED_LOCK:
+        pools, _SHARED[:] = list(_SHARED), []
+    for pool in pools:
+        pool.close()
+
+
+def plan_bytes(plan):
+    """The plan pickled for the workers, or (None, reason) where it cannot be.
+
+    Returns
+    -------
+    (bytes or None, str)
+        The pickle and "", or None and why (a surface holding something that cannot be
+        pickled, such as a user formula's compiled form).
+    """
+    try:
+        return pickle.dumps(plan, protocol=pickle.HIGHEST_PROTOCOL), ""
+    except (pickle.PicklingError, TypeError, AttributeError) as error:
+        return None, f"the plan cannot be sent to worker processes ({error})"
+
+
+atexit.register(shutdown)
