@@ -1,4 +1,4 @@
-"""Our camera render against POV-Ray 3.7 on one scene of eight primitives, and on 1 vs 2 threads.
+"""Our camera render against POV-Ray 3.7 on one scene of eight primitives, and on one core vs two.
 
     .venv/bpy-5.2.3/bin/python scripts/bench_povray.py [--quick] [--width 1920 --height 1080]
         [--repeat 2] [--out docs/benchmarks]
@@ -9,8 +9,9 @@ In one run the script
 
 1. renders it with ``core.render`` at the requested size, the ``shaded`` pass (Lambert, two
    lights, shadow rays) and the ``index`` and ``depth`` passes, on one thread and on two
-   (``Render(plan, threads=n)``), best of ``--repeat``; BLAS threads are pinned to one so that
-   "one thread" means one core;
+   worker processes (``Render(plan, threads=2, processes="spawn")``, the add-on's render), the
+   shaded pass also on two threads and two forked processes, best of ``--repeat``; BLAS threads
+   are pinned to one so that "one thread" means one core;
 2. writes the same scene as a ``.pov`` file and times ``povray +W.. +H.. -D +WT1 -A +UA`` (one
    render thread, no antialiasing, alpha output) by wall clock, start-up and parsing included
    (what a user waits for);
@@ -33,8 +34,8 @@ matrix P·M·P. Rays and surfaces are mapped by the same P, so every ray meets t
 at the same t.
 
 Without ``povray`` on the PATH (``apt-get install povray``) the POV-Ray column is skipped with
-a message; the thread ratio is still measured. Writes ``scale_render.json`` into ``--out``.
-The machine is shared: the 1-vs-2-thread ratio is only meaningful on a quiet machine, so the
+a message; the two-core ratio is still measured. Writes ``scale_render.json`` into ``--out``.
+The machine is shared: the one-vs-two-core ratio is only meaningful on a quiet machine, so the
 load average is recorded before and after each timing and the timing repeated (up to
 ``--retries``) while the 1-minute load is above ``--max-load``.
 """
@@ -63,7 +64,7 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, REPO)
 
 import core  # noqa: E402
-from core.render import Camera, Light, Render, make_plan  # noqa: E402
+from core.render import Camera, Light, Render, make_plan, workers  # noqa: E402
 from harness.geometry import look_at  # noqa: E402
 from harness.povray import (  # noqa: E402
     coverage,
@@ -253,17 +254,38 @@ def _page_faults():
     )
 
 
+def _workers_cpu():
+    """(CPU seconds, of which system) of the shared spawned workers so far (/proc/PID/stat)."""
+    total = system = 0.0
+    tick = os.sysconf("SC_CLK_TCK")
+    for worker in workers.shared_pool(0)._workers:
+        try:
+            with open(f"/proc/{worker.process.pid}/stat") as handle:
+                fields = handle.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        user, kernel = int(fields[11]) / tick, int(fields[12]) / tick
+        total += user + kernel
+        system += kernel
+    return total, system
+
+
 def time_ours(scene, camera, lights, albedo, passes, threads, repeat, processes=False):
     """Best wall time of ``repeat`` renders (plan included) on ``threads`` threads/processes."""
     best = None
     for _ in range(repeat):
         before, busy = load(), machine_busy()
         children, faults = os.times(), _page_faults()
+        workers_before = _workers_cpu() if processes == "spawn" else (0.0, 0.0)
         began, began_cpu = time.perf_counter(), time.process_time()
         plan = make_plan(scene, camera, passes, lights, WORLD, albedo)
         result = Render(plan, threads=threads, processes=processes).run()
         seconds, cpu = time.perf_counter() - began, time.process_time() - began_cpu
         done = os.times()
+        # Spawned workers outlive the render (they are never joined): their CPU time is read
+        # from /proc instead.
+        workers_after = _workers_cpu() if processes == "spawn" else (0.0, 0.0)
+        cpu += workers_after[0] - workers_before[0]
         # Forked workers' CPU time reaches os.times() once they are joined.
         cpu += (
             done.children_user
@@ -272,6 +294,7 @@ def time_ours(scene, camera, lights, albedo, passes, threads, repeat, processes=
             - children.children_system
         )
         system = done.system - children.system + done.children_system - children.children_system
+        system += workers_after[1] - workers_before[1]
         row = dict(
             passes=",".join(passes),
             threads=threads,
@@ -318,7 +341,12 @@ def time_thread_pair(scene, camera, lights, albedo, passes, repeat, max_load, re
                 )
             )
         runs = {}
-        for name, threads, processes in (("one", 1, False), ("two", 2, False), ("forked", 2, True)):
+        for name, threads, processes in (
+            ("one", 1, False),
+            ("spawned", 2, "spawn"),
+            ("two", 2, False),
+            ("forked", 2, True),
+        ):
             row, _ = time_ours(scene, camera, lights, albedo, passes, threads, 1, processes)
             runs[name] = row
             if name not in best or row["seconds"] < best[name]["seconds"]:
@@ -327,8 +355,10 @@ def time_thread_pair(scene, camera, lights, albedo, passes, repeat, max_load, re
         attempts.append(
             dict(
                 one=runs["one"]["seconds"],
+                spawned=runs["spawned"]["seconds"],
                 two=runs["two"]["seconds"],
                 forked=runs["forked"]["seconds"],
+                spawn_ratio=runs["one"]["seconds"] / runs["spawned"]["seconds"],
                 ratio=runs["one"]["seconds"] / runs["two"]["seconds"],
                 process_ratio=runs["one"]["seconds"] / runs["forked"]["seconds"],
                 worst_load=max(max(r["load_before"], r["load_after"]) for r in runs.values()),
@@ -337,7 +367,8 @@ def time_thread_pair(scene, camera, lights, albedo, passes, repeat, max_load, re
         )
         print(
             f"[bench] {','.join(passes)} round {attempt + 1}: 1 thread "
-            f"{attempts[-1]['one']:.2f} s, 2 threads {attempts[-1]['two']:.2f} s, 2 processes "
+            f"{attempts[-1]['one']:.2f} s, 2 worker processes {attempts[-1]['spawned']:.2f} s, "
+            f"2 threads {attempts[-1]['two']:.2f} s, 2 forked processes "
             f"{attempts[-1]['forked']:.2f} s; other processes ≤ "
             f"{_cores(attempts[-1]['others_cores'])} cores",
             flush=True,
@@ -351,14 +382,21 @@ def time_thread_pair(scene, camera, lights, albedo, passes, repeat, max_load, re
     others = [row["others_cores"] for row in best.values()]
     summary = dict(
         one=best["one"]["seconds"],
+        spawned=best["spawned"]["seconds"],
         two=best["two"]["seconds"],
         forked=best["forked"]["seconds"],
+        spawn_ratio=best["one"]["seconds"] / best["spawned"]["seconds"],
         ratio=best["one"]["seconds"] / best["two"]["seconds"],
         process_ratio=best["one"]["seconds"] / best["forked"]["seconds"],
         worst_load=max(max(r["load_before"], r["load_after"]) for r in best.values()),
         others_cores=None if None in others else max(others),
     )
-    return (best["one"], best["two"], best["forked"]), attempts, summary, povray_times
+    return (
+        (best["one"], best["spawned"], best["two"], best["forked"]),
+        attempts,
+        summary,
+        povray_times,
+    )
 
 
 def time_ticks(scene, camera, lights, albedo, passes, threads, interval=0.02):
@@ -368,7 +406,7 @@ def time_ticks(scene, camera, lights, albedo, passes, threads, interval=0.02):
     for), the tile time for comparison, and the wall time of the whole render.
     """
     plan = make_plan(scene, camera, passes, lights, WORLD, albedo)
-    job = Render(plan, threads=threads)
+    job = Render(plan, threads=threads, processes="spawn")
     ticks, began = [], time.perf_counter()
     while not job.done:
         tick = time.perf_counter()
@@ -443,8 +481,11 @@ def main(argv):
             flush=True,
         )
 
-    # 1. Ours: shaded on one thread and two (the thread ratio), index and depth alike; POV-Ray
-    #    on one thread in the same rounds.
+    # 1. Ours: shaded on one thread, two worker processes (the add-on's render), two threads
+    #    and two forked processes, index and depth alike; POV-Ray on one thread in the same
+    #    rounds. The workers start once, before any timing (as the add-on's first render
+    #    starts them and later ones reuse them); their start-up is reported apart.
+    worker_start = workers.shared_pool(2).start_seconds
     shaded_rows, attempts, thread_best, povray_times = time_thread_pair(
         scene,
         camera,
@@ -459,12 +500,22 @@ def main(argv):
     rows += list(shaded_rows)
     for passes in (["index"], ["depth"]):
         for threads in (1, 2):
-            row, result = time_ours(scene, camera, lights, albedo, passes, threads, args.repeat)
+            row, result = time_ours(
+                scene,
+                camera,
+                lights,
+                albedo,
+                passes,
+                threads,
+                args.repeat,
+                "spawn" if threads > 1 else False,
+            )
             rows.append(row)
-            print(f"[bench] {passes[0]} {threads} thread(s): {row['seconds']:.2f} s", flush=True)
+            print(f"[bench] {passes[0]} {threads} worker(s): {row['seconds']:.2f} s", flush=True)
             if passes == ["index"]:
                 index_image = result.passes["index"]
     ticks = time_ticks(scene, camera, lights, albedo, ["shaded"], 2)
+    ticks["worker_start_seconds"] = worker_start
     print(
         f"[bench] modal ticks: {ticks['ticks']} ticks, longest {ticks['tick_max'] * 1e3:.1f} ms",
         flush=True,
@@ -554,32 +605,23 @@ def make_report(args, command, rows, attempts, best, povray, start_load, ticks):
                 ),
             )
         )
+    spawn_ratio = best_attempt["spawn_ratio"]
     targets.append(
         dict(
-            name=f"shaded {size}: 1 thread / 2 threads",
-            ratio=thread_ratio,
+            name=f"shaded {size}: 1 thread / 2 worker processes (the add-on's render)",
+            ratio=spawn_ratio,
             goal=1.7,
             better="higher",
-            met=bool(thread_ratio >= 1.7),
+            met=bool(spawn_ratio >= 1.7),
             note=(
-                f"{best_attempt['one']:.2f} s / {best_attempt['two']:.2f} s at 1-minute load ≤ "
-                f"{best_attempt['worst_load']:.2f}, other processes using ≤ "
+                f"{best_attempt['one']:.2f} s / {best_attempt['spawned']:.2f} s at 1-minute load "
+                f"≤ {best_attempt['worst_load']:.2f}, other processes using ≤ "
                 f"{_cores(best_attempt['others_cores'])} cores (each the fastest of "
-                f"{len(attempts)} interleaved rounds; 2 cores shared with other work); threads, "
-                "as the add-on runs it"
-            ),
-        )
-    )
-    targets.append(
-        dict(
-            name=f"shaded {size}: 1 process / 2 forked processes (scripts only)",
-            ratio=process_ratio,
-            goal=1.7,
-            better="higher",
-            met=bool(process_ratio >= 1.7),
-            note=(
-                f"{best_attempt['one']:.2f} s / {best_attempt['forked']:.2f} s, fastest runs; "
-                "Render(processes=True), never used inside Blender"
+                f"{len(attempts)} interleaved rounds); Render(processes='spawn'), as the "
+                f"add-on's engine runs it, workers started once before ("
+                f"{ticks['worker_start_seconds']:.2f} s). For comparison, 2 threads "
+                f"{best_attempt['two']:.2f} s ({thread_ratio:.2f}×: one GIL) and 2 forked "
+                f"processes {best_attempt['forked']:.2f} s ({process_ratio:.2f}×, scripts only)"
             ),
         )
     )
@@ -600,7 +642,14 @@ def make_report(args, command, rows, attempts, best, povray, start_load, ticks):
     ]
     for row in rows:
         stats = row["stats"]
-        workers = f"{row['threads']}" + (" processes" if row["processes"] else "")
+        workers = (
+            f"{row['threads']}"
+            + {
+                "spawn": " worker processes",
+                True: " forked processes",
+                False: " threads" if row["threads"] > 1 else "",
+            }[row["processes"]]
+        )
         lines.append(
             f"| ours | {row['passes']} | {workers} | {row['seconds']:.2f} | "
             f"{row['cpu_seconds']:.2f} ({row['system_seconds']:.2f}) | "
@@ -640,23 +689,25 @@ def make_report(args, command, rows, attempts, best, povray, start_load, ticks):
         lines.append("POV-Ray was not installed (`apt-get install povray`): its column is skipped.")
     lines.append("")
     lines.append(
-        "Rounds (1 thread s / 2 threads s / 2 processes s; worst 1-minute load, "
-        "most cores other processes used); the shaded rows above are each "
+        "Rounds (1 thread s / 2 worker processes s / 2 threads s / 2 forked processes s; "
+        "worst 1-minute load, most cores other processes used); the shaded rows above are each "
         "configuration's fastest run: "
         + "; ".join(
-            f"{a['one']:.2f}/{a['two']:.2f}/{a['forked']:.2f} = "
-            f"{a['ratio']:.2f}×/{a['process_ratio']:.2f}× at "
+            f"{a['one']:.2f}/{a['spawned']:.2f}/{a['two']:.2f}/{a['forked']:.2f} = "
+            f"{a['spawn_ratio']:.2f}×/{a['ratio']:.2f}×/{a['process_ratio']:.2f}× at "
             f"{a['worst_load']:.2f}, {_cores(a['others_cores'])}"
             for a in attempts
         )
-        + '. "Cores used" is our CPU time (threads, and forked workers) over wall '
-        "time; \"others' cores\" the machine's busy time (/proc/stat) less ours over "
+        + '. "Cores used" is our CPU time (threads, forked workers, and the spawned workers\' '
+        "from /proc) over wall time; \"others' cores\" the machine's busy time (/proc/stat) "
+        "less ours over "
         "wall time; page faults are minor faults (getrusage) of this process and its "
         "joined workers."
     )
     lines.append(
         f"UI responsiveness (what the add-on's modal operator does): the shaded render on 2 "
-        f"threads driven by `Render.advance(0)` every 20 ms took {ticks['ticks']} ticks; the "
+        f"worker processes driven by `Render.advance(0)` every 20 ms took {ticks['ticks']} "
+        "ticks; the "
         f"longest tick blocked for {ticks['tick_max'] * 1e3:.1f} ms (mean "
         f"{ticks['tick_mean'] * 1e3:.2f} ms) while a tile took {ticks['tile_mean'] * 1e3:.0f} ms "
         "on its worker."
