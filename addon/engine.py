@@ -338,8 +338,11 @@ def build_scene(depsgraph):
 
 
 def light_of(obj, depsgraph):
-    """``core.render.Light`` of a light object as ``depsgraph`` evaluates it (animated energy,
-    evaluated ``matrix_world``); ``visible`` is False when it is disabled for renders."""
+    """``core.render.Light`` of a light object as ``depsgraph`` evaluates it.
+
+    The energy is the animated one and the placement the evaluated ``matrix_world``;
+    ``visible`` is False when the light is disabled for renders.
+    """
     evaluated = obj.evaluated_get(depsgraph)
     data = evaluated.data
     matrix = world_surface.matrix_array(evaluated.matrix_world)
@@ -833,9 +836,11 @@ class VIEWLAYER_PT_analytic_passes(bpy.types.Panel):
 
     @classmethod
     def poll(cls, context):
+        """Shown only while the Analytic engine is the scene's renderer."""
         return context.engine in cls.COMPAT_ENGINES
 
     def draw(self, context):
+        """The view layer's pass toggles the engine can write."""
         layout = self.layout
         layout.use_property_split = True
         layout.use_property_decorate = False
@@ -866,12 +871,14 @@ def _compatible_panels():
 
 
 def register():
+    """Register the engine and its panel, and show Blender's output panels for it."""
     _register_classes()
     for panel in _compatible_panels():
         panel.COMPAT_ENGINES.add(AnalyticRenderEngine.bl_idname)
 
 
 def unregister():
+    """Undo :func:`register` and stop the render worker processes."""
     for panel in _compatible_panels():
         panel.COMPAT_ENGINES.discard(AnalyticRenderEngine.bl_idname)
     _unregister_classes()

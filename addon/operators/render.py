@@ -352,6 +352,7 @@ def _threads(value):
 
 
 def summary(report):
+    """The one-line INFO report of a finished render: size, passes, rays and time."""
     stats = report["stats"]
     rays = stats["camera_rays"] + stats["shadow_rays"]
     return (
@@ -384,6 +385,7 @@ class RENDER_OT_analytic_render(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
+        """Available where the scene has a camera (the reason is the tooltip otherwise)."""
         return _has_camera(cls, context)
 
     def _use_engine(self, context):
@@ -404,9 +406,11 @@ class RENDER_OT_analytic_render(bpy.types.Operator):
         return {"FINISHED"} if result & {"FINISHED", "RUNNING_MODAL"} else {"CANCELLED"}
 
     def invoke(self, context, event):
+        """From a window: Blender's render job, the Render window showing the bands."""
         return self._render(context, "INVOKE_DEFAULT")
 
     def execute(self, context):
+        """From a script: the render runs to the end before this returns."""
         return self._render(context)
 
 
@@ -465,6 +469,7 @@ class RENDER_OT_analytic_camera(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
+        """Available where the scene has a camera (the reason is the tooltip otherwise)."""
         return _has_camera(cls, context)
 
     def _passes(self):
@@ -475,6 +480,7 @@ class RENDER_OT_analytic_camera(bpy.types.Operator):
         ]
 
     def execute(self, context):
+        """Render the chosen passes, store the Images (and PNGs), and report what was done."""
         window_manager = context.window_manager
         window_manager.progress_begin(0.0, 1.0)
         try:
