@@ -1183,6 +1183,12 @@ def step_check_f12():
         fail(
             f"F12's Analytic render report is not the torus at frame 3, full size: {checks['f12']}"
         )
+    # With Blender's Auto threads on a machine of several cores the tiles run on worker
+    # processes (core.render.workers: this Blender's Python, importing the installed core).
+    workers = report.get("stats", {}).get("workers")
+    checks["f12"]["workers"] = workers
+    if (os.cpu_count() or 1) > 1 and workers != "worker processes":
+        fail(f"F12's tiles did not run on worker processes: {workers!r}")
     # Render Result pixels cannot be read in Python: save it and read the file back.
     path = os.path.join(OUT, "f12_render_result.png")
     result.save_render(filepath=path)
