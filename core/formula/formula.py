@@ -78,6 +78,15 @@ class Formula:
     def __setattr__(self, name, value):
         raise AttributeError("Formula is immutable; use with_parameters")
 
+    def __reduce__(self):
+        # Pickled for the render's worker processes (core.render.workers): the parsed tree and
+        # the parameters as a plain dict (a mappingproxy cannot be pickled); __init__ rebuilds
+        # the rest. The text is never parsed again.
+        return (
+            Formula,
+            (self.text, self.tree, self.node_count, self.variables, dict(self.parameters)),
+        )
+
     def __repr__(self):
         return (
             f"Formula({self.text!r}, variables={self.variables}, "

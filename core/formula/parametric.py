@@ -31,6 +31,7 @@ gluing is checked by evaluating P along the sides, and a u seam glued with v rev
 """
 
 import numbers
+import types
 
 import numpy as np
 
@@ -211,6 +212,16 @@ class ParametricFormula(ParametricSurface):
         copy._set_accuracy(self.residual_tolerance, self.max_iterations, self.seed_resolution)
         copy._setup(parsed, self.domain, self._declared_periodic)
         return copy
+
+    def __getstate__(self):
+        # Pickled for the render's worker processes (core.render.workers): the read-only
+        # parameters travel as a plain dict (a mappingproxy cannot be pickled).
+        state = dict(self.__dict__)
+        state["parameters"] = dict(self.parameters)
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state, parameters=types.MappingProxyType(state["parameters"]))
 
     def __repr__(self):
         return (

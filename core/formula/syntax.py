@@ -201,8 +201,25 @@ class Node:
         for name, value in fields.items():
             object.__setattr__(self, name, value)
 
+    def __reduce__(self):
+        # Pickled for the render's worker processes (core.render.workers): rebuilt from its
+        # fields past the immutability (pickle's default would set them one by one).
+        fields = {
+            name: getattr(self, name)
+            for cls in type(self).__mro__
+            for name in getattr(cls, "__slots__", ())
+        }
+        return (_rebuilt_node, (type(self), fields))
+
     def __repr__(self):
         return f"<{type(self).__name__} at {self.position}>"
+
+
+def _rebuilt_node(cls, fields):
+    """A node of class ``cls`` with ``fields`` (what :meth:`Node.__reduce__` pickles)."""
+    node = cls.__new__(cls)
+    node._init(**fields)
+    return node
 
 
 class Number(Node):

@@ -331,7 +331,7 @@ def plan_bytes(plan):
     """
     try:
         return pickle.dumps(plan, protocol=pickle.HIGHEST_PROTOCOL), ""
-    except (pickle.PicklingError, TypeError, AttributeError) as error:
+    except (pickle.PicklingError, TypeError, AttributeError, RecursionError) as error:
         return None, f"the plan cannot be sent to worker processes ({error})"
 
 

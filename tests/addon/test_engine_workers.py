@@ -8,7 +8,6 @@ tests/addon/test_engine.py (whose scene renders on two threads); here, what ran 
 
 import importlib
 
-import numpy as np
 import pytest
 from test_engine import build_scene, core_reference
 
@@ -35,7 +34,7 @@ def test_a_two_thread_render_runs_on_worker_processes(clean_scene, addon_module,
     assert workers.shared_pool(2).size == 2
 
 
-def test_a_formula_object_renders_on_threads_and_the_line_says_why(
+def test_a_formula_object_renders_on_the_workers_as_on_one_thread(
     clean_scene, addon_module, engine
 ):
     bpy = clean_scene
@@ -45,10 +44,10 @@ def test_a_formula_object_renders_on_threads_and_the_line_says_why(
     bpy.ops.render.render()
     report = engine.last_report()
     assert report["error"] == ""
-    assert report["stats"]["workers"].startswith("threads: the plan cannot be sent")
-    assert "on 2 threads (the plan cannot be sent to worker processes" in report["line"]
-    reference, _ = core_reference(bpy, addon_module, ["depth"])
-    assert np.isfinite(reference.passes["depth"]).any()
+    assert report["stats"]["workers"] == "worker processes"
+    reference, objects = core_reference(bpy, addon_module, ["depth"])
+    assert any("Formula" in obj.name for obj in objects)
+    assert report["stats"]["pixels_hit"] == reference.stats["pixels_hit"] > 0
 
 
 def test_unregistering_the_engine_stops_the_workers(clean_scene, addon_module, engine):

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import core
+from core.formula.presets import preset
 from core.render import Camera, Light, Render, make_plan, workers
 from harness.geometry import look_at
 
@@ -88,9 +89,39 @@ def test_the_shared_pool_is_what_processes_spawn_uses():
     assert np.array_equal(result.passes["depth"], Render(plan, threads=1).run().passes["depth"])
 
 
+def test_formula_surfaces_travel_to_the_workers_and_render_the_same():
+    implicit = core.ImplicitFormula(
+        "x^4 + y^4 + z^4 - a", bounds=((-1, -1, -1), (1, 1, 1)), parameters={"a": 0.2}
+    )
+    parametric = preset("ENNEPER").surface()
+    scene, camera = small_scene(
+        [
+            core.Instance(implicit, translation(0, 0, 1.2), "implicit formula"),
+            core.Instance(parametric, translation(0.0, 1.5, 0.0) @ np.diag([0.3] * 3 + [1]), "p"),
+        ]
+    )
+    plan = make_plan(scene, camera, ["index", "depth", "normal"], tile_rows=6)
+    job = Render(plan, threads=2, processes="spawn")
+    result = job.run()
+    assert result.stats["workers"] == "worker processes"
+    serial = Render(plan, threads=1).run()
+    names = [instance.name for instance in scene.instances]
+    seen = set(np.unique(serial.passes["index"]).tolist())
+    assert {names.index("implicit formula"), names.index("p")} <= seen
+    for name in plan.passes:
+        assert np.array_equal(result.passes[name], serial.passes[name], equal_nan=True), name
+
+
+class Unpicklable(core.Sphere):
+    """A sphere holding a lambda: its plan cannot be pickled for the workers."""
+
+    def __init__(self, radius):
+        super().__init__(radius)
+        self.note = lambda: "not picklable"
+
+
 def test_an_unpicklable_plan_runs_on_threads_and_says_why():
-    formula = core.ImplicitFormula("x^2 + y^2 + z^2 - 0.25", bounds=((-1, -1, -1), (1, 1, 1)))
-    scene, camera = small_scene([core.Instance(formula, translation(0, 0, 1.2), "formula")])
+    scene, camera = small_scene([core.Instance(Unpicklable(0.3), translation(0, 0, 1.5), "odd")])
     plan = make_plan(scene, camera, ["index", "depth"], tile_rows=6)
     job = Render(plan, threads=2, processes="spawn")
     assert job.stats["workers"].startswith("threads: the plan cannot be sent to worker processes")
