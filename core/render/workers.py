@@ -163,11 +163,33 @@ class _Worker:
         self.render_key = None
         self.started = time.perf_counter()
 
-    def wait_ready(self):
-        """Wait for the worker's ``ready`` (it has imported NumPy and the core)."""
-        reply = self._reply()
+    def wait_ready(self, timeout=None):
+        """Wait for the worker's ``ready`` (it has imported NumPy and the core).
+
+        The reply is read on a helper thread so that a worker that never answers (an
+        interpreter that is not what it seemed) is killed after ``timeout`` seconds instead of
+        blocking the render (None: :data:`WORKER_START_TIMEOUT`).
+        """
+        timeout = WORKER_START_TIMEOUT if timeout is None else timeout
+        replies = []
+        reader = threading.Thread(target=lambda: replies.append(self._reply_or_error()))
+        reader.start()
+        reader.join(timeout)
+        if reader.is_alive():
+            self.process.kill()
+            reader.join()
+            raise self._failure(f"did not say it was ready within {timeout:g} s")
+        reply = replies[0]
+        if isinstance(reply, WorkerError):
+            raise reply
         if reply[0] != "ready":
             raise self._failure(f"started with {reply!r} instead of 'ready'")
+
+    def _reply_or_error(self):
+        try:
+            return self._reply()
+        except WorkerError as error:
+            return error
 
     def trace(self, key, plan_bytes, tile):
         """Trace ``tile`` of render ``key`` (sending its plan first if this worker lacks it)."""
@@ -246,8 +268,13 @@ class WorkerPool:
                 self.start_seconds = 0.0
                 return self
             began = time.perf_counter()
-            if not self.executable:
-                raise WorkerError("no Python executable to start render workers with")
+            # Blender's sys.executable is its Python (since 2.91); never start anything else
+            # (a Blender binary given the worker's arguments would open a window).
+            name = os.path.basename(self.executable or "").lower()
+            if not name.startswith("python"):
+                raise WorkerError(
+                    f"sys.executable is not a Python interpreter ({self.executable!r})"
+                )
             try:
                 started = [_Worker(self.executable) for _ in range(missing)]
             except OSError as error:

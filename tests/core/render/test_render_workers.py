@@ -179,3 +179,35 @@ def test_processes_must_be_a_known_kind():
     plan = make_plan(scene, camera, ["depth"])
     with pytest.raises(ValueError, match="processes must be"):
         Render(plan, threads=2, processes="threads")
+
+
+def test_a_program_that_is_not_python_is_never_started(tmp_path):
+    pool = workers.WorkerPool(executable=str(tmp_path / "blender"))
+    with pytest.raises(workers.WorkerError, match="not a Python interpreter"):
+        pool.ensure(1)
+
+
+def test_a_worker_that_never_says_ready_is_killed(tmp_path, monkeypatch):
+    # A "python" that swallows its input and never answers: the start times out.
+    silent = tmp_path / "python-silent"
+    silent.write_text("#!/bin/sh\nexec sleep 30\n")
+    silent.chmod(0o755)
+    monkeypatch.setattr(workers, "WORKER_START_TIMEOUT", 0.5)
+    pool = workers.WorkerPool(executable=str(silent))
+    with pytest.raises(workers.WorkerError, match="did not say it was ready within 0.5 s"):
+        pool.ensure(1)
+    assert pool.size == 0
+
+
+def test_render_falls_back_to_threads_when_workers_cannot_start(monkeypatch):
+    def refuse(count):
+        raise workers.WorkerError("no interpreter here")
+
+    monkeypatch.setattr(workers, "shared_pool", refuse)
+    scene, camera = small_scene()
+    plan = make_plan(scene, camera, ["depth"], tile_rows=6)
+    result = Render(plan, threads=2, processes="spawn").run()
+    assert result.stats["workers"] == (
+        "threads: worker processes did not start (no interpreter here)"
+    )
+    assert np.array_equal(result.passes["depth"], Render(plan, threads=1).run().passes["depth"])
