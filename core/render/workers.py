@@ -75,6 +75,9 @@ importlib.import_module(core_name + ".render.workers").serve()
 
 _HEADER = struct.Struct("<Q")
 
+#: Thread-pool sizes of NumPy's BLAS and of OpenMP, set to 1 in the workers' environment.
+_ONE_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
 
 class WorkerError(RuntimeError):
     """A worker process failed: it raised (its traceback is quoted), exited or never started."""
@@ -153,12 +156,16 @@ class _Worker:
     def __init__(self, executable):
         # Closed in close(): the file outlives this call, as long as the process.
         self.errors = tempfile.TemporaryFile()  # noqa: SIM115
+        # One worker is one core's work: its BLAS and OpenMP pools get one thread each (the
+        # workers together would otherwise start one pool per core each).
+        environment = dict(os.environ, **dict.fromkeys(_ONE_THREAD_VARIABLES, "1"))
         self.process = subprocess.Popen(
             [executable, "-I", "-c", _BOOT, _CORE_NAME, _CORE_DIR],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             stderr=self.errors,
             close_fds=True,
+            env=environment,
         )
         self.render_key = None
         self.started = time.perf_counter()
