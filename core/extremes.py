@@ -164,7 +164,7 @@ class Rescaled:
 
 
 def _shifted(bound, tau):
-    """bound − τ rounded once (infinite bounds stay infinite)."""
+    """The float nearest to bound − τ (rounded once); infinite bounds stay infinite."""
     if not np.isfinite(bound):
         return bound
     return float(Fraction(float(bound)) - tau)

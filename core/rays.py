@@ -93,7 +93,8 @@ class Rays:
 
         ``in_range`` is True only where the caller knows the rays lie in ``in_range``'s window
         (a subset of such rays, or their image under a well-scaled placement); None lets the
-        surface check."""
+        surface check.
+        """
         rays = cls.__new__(cls)
         rays.origins, rays.directions, rays.t_min, rays.t_max = origins, directions, t_min, t_max
         rays.in_range = in_range

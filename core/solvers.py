@@ -45,8 +45,10 @@ def two_sum(a, b):
 
 
 def dot2(*pairs):
-    """Σ aᵢ·bᵢ as accurately as if computed in twice the working precision (Ogita, Rump and
-    Oishi 2005, ``Dot2``): every product and partial sum is kept as value plus error term.
+    """Σ aᵢ·bᵢ as accurately as if computed in twice the working precision.
+
+    Ogita, Rump and Oishi 2005, ``Dot2``: every product and partial sum is kept as value plus
+    error term.
 
     ``pairs`` are (a, b) array pairs of one shape; returns that shape.
     """
@@ -252,9 +254,11 @@ def _polynomial_values(coefficients, x):
 
 
 def _normalised(polynomial, drop_small=True):
-    """Rows scaled by their largest |coefficient| (a positive factor: signs are unchanged),
-    with coefficients below ``STURM_RELATIVE_ZERO`` of it set to zero when ``drop_small``;
-    all-zero rows stay zero."""
+    """Rows scaled by their largest |coefficient| (a positive factor: signs are unchanged).
+
+    Coefficients below ``STURM_RELATIVE_ZERO`` of it set to zero when ``drop_small``;
+    all-zero rows stay zero.
+    """
     scale = np.abs(polynomial).max(axis=1, keepdims=True)
     with np.errstate(invalid="ignore", divide="ignore"):
         scaled = np.where(scale > 0.0, polynomial / scale, 0.0)

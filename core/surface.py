@@ -161,7 +161,7 @@ class Surface:
         )
 
     def transformed(self, matrix: ArrayLike | Affine) -> Instance:
-        """This surface placed by a world-from-local ``matrix`` (4×4 or ``Affine``)."""
+        """The surface placed by a world-from-local ``matrix`` (4×4 or ``Affine``)."""
         from .scene import Instance
 
         return Instance(self, matrix)
@@ -176,8 +176,11 @@ class Surface:
 
     # -- float64's range (core.extremes) -------------------------------------------------------
     def _lengths(self):
-        """The surface's defining lengths, to place it in float64's range: by default the
-        magnitudes of its finite bounds; families with radii and depths name those."""
+        """The surface's defining lengths, to place it in float64's range.
+
+        By default the magnitudes of its finite bounds; families with radii and depths name
+        those.
+        """
         lo, hi = self.bounds()
         bounds = np.concatenate([lo, hi])
         return np.abs(bounds[np.isfinite(bounds)])
@@ -191,8 +194,10 @@ class Surface:
         raise NotImplementedError(f"{type(self).__name__} has no scaled copy")
 
     def _range(self):
-        """``(ordinary, exponent)`` of ``core.extremes.length_range``, computed once; always
-        ordinary for a surface without a scaled copy."""
+        """``(ordinary, exponent)`` of ``core.extremes.length_range``, computed once.
+
+        Always ordinary for a surface without a scaled copy.
+        """
         cached = self.__dict__.get("_range_cache")
         if cached is None:
             from .extremes import length_range

@@ -12,8 +12,10 @@ def _rows(mask, limit=5):
 
 
 def _float_array(name, values, what):
-    """``values`` as a float64 array, or a ValueError naming ``name`` (None, text, complex,
-    ragged lists and other things that are not real numbers)."""
+    """``values`` as a float64 array, or a ValueError naming ``name``.
+
+    Refused: None, text, complex, ragged lists and other things that are not real numbers.
+    """
     if values is None:
         raise ValueError(f"{name} must be {what}, got None")
     # Text is not a number, even where NumPy would parse it ("1" → 1.0). Sequences are made an
@@ -96,8 +98,10 @@ def positive(name, value):
 
 
 def non_negative(name, value):
-    """Return ``value`` as a float, refusing NaN, infinity, negatives and non-numbers (zero is
-    allowed)."""
+    """Return ``value`` as a float, refusing NaN, infinity, negatives and non-numbers.
+
+    Zero is allowed.
+    """
     value = _real(name, value, "a non-negative finite number")
     if not np.isfinite(value) or value < 0.0:
         raise ValueError(f"{name} must be a non-negative finite number, got {value!r}")

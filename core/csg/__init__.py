@@ -1,9 +1,9 @@
-"""Constructive solid geometry: exact union, intersection and difference of closed solids.
+r"""Constructive solid geometry: exact union, intersection and difference of closed solids.
 
 ``Union(*solids)``, ``Intersection(*solids)`` and ``Difference(solid, *subtracted)`` are core
 surfaces like any other (``intersect``, ``occluded``, ``nearest_t``, ``bounds``, ``contains``,
 ``intervals``), built from closed solids: ``Sphere``, ``Torus``, ``Box``, ``Cylinder`` and
-``Cone`` with caps, ellipsoid ``Quadric``\\ s, the half-space of an infinite ``Plane``, an
+``Cone`` with caps, ellipsoid ``Quadric``\ s, the half-space of an infinite ``Plane``, an
 ``Instance`` of any of them (each operand placed by its own affine map) and other trees.
 
 - :mod:`crossings` — every crossing of a ray with a solid, in order, with the inside state after

@@ -88,8 +88,10 @@ class Crossings:
         )
 
     def expanded(self, rows, count):
-        """These crossings of ``len(rows)`` rays placed at ``rows`` among ``count`` rays; the
-        other rays get none and start outside."""
+        """These crossings placed at ``rows`` among ``count`` rays, a new ``Crossings``.
+
+        ``rows`` is (len(self),) int; the other rays get no crossing and start outside.
+        """
         full = Crossings.empty(count, self.width)
         for name in ("t", "point", "normal", "uv", "error", "part", "after", "start", "incomplete"):
             getattr(full, name)[rows] = getattr(self, name)

@@ -41,20 +41,21 @@ def _box_intersection(boxes):
 
 
 def _tree_of(operand):
-    """The CSG tree an operand is or places (through ``Instance``\\ s), else None."""
+    r"""The CSG tree an operand is or places (through ``Instance``\ s), else None."""
     while not isinstance(operand, CSG) and hasattr(operand, "world_from_local"):
         operand = operand.surface
     return operand if isinstance(operand, CSG) else None
 
 
 class CSG(Surface):
-    """A boolean combination of closed solids (base of :class:`Union`, :class:`Intersection`,
-    :class:`Difference`).
+    r"""A boolean combination of closed solids.
+
+    The base of :class:`Union`, :class:`Intersection` and :class:`Difference`.
 
     Parameters
     ----------
     operands : sequence of Surface
-        Closed solids (``closed`` true): primitives, ``Instance``\\ s of them, other trees.
+        Closed solids (``closed`` true): primitives, ``Instance``\ s of them, other trees.
     complemented : sequence of bool
         Which operands take part complemented (the subtracted ones of a difference).
     everywhere : bool

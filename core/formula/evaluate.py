@@ -248,19 +248,19 @@ def _sum(*terms):
 
 
 def _scale(k, x):
-    """k times every partial of x (None stays None)."""
+    """The partials of x each times k (None stays None)."""
     return None if x is None else {key: k * value for key, value in x.items()}
 
 
 def _outer(x, y):
-    """x ⊗ y: the map (i, j) → x_i · y_j (None if either is)."""
+    """The outer product x ⊗ y: the map (i, j) → x_i · y_j (None if either is)."""
     if x is None or y is None:
         return None
     return {(i, j): xi * yj for i, xi in x.items() for j, yj in y.items()}
 
 
 def _symmetric_outer(x, y):
-    """x ⊗ y + y ⊗ x."""
+    """The symmetric outer product x ⊗ y + y ⊗ x."""
     return _sum(_outer(x, y), _outer(y, x))
 
 

@@ -3,22 +3,48 @@
 import math
 import numbers
 import types
-from collections import namedtuple
+from typing import NamedTuple
 
 import numpy as np
 
 from . import evaluate, interval_derivatives, intervals
 from .syntax import Variable, check_name, parse_tree, postorder
 
-#: An enclosure of F over boxes: every non-NaN value of F at a point of a box lies in
-#: [lo, hi]; ``undefined`` is True where F may be NaN somewhere in the box; lo = hi = NaN where
-#: F is NaN at every point of the box. All three have the boxes' broadcast shape.
-Enclosure = namedtuple("Enclosure", ["lo", "hi", "undefined"])
 
-#: An enclosure of F and of its first partials over boxes: ``value`` is an Enclosure of F;
-#: ``lo`` and ``hi`` (*S, n) bound ∂F/∂(variable i) in the last axis at every point of the box
-#: where it exists, as a mean-value bound (±inf across a possible jump of F in the box).
-GradientEnclosure = namedtuple("GradientEnclosure", ["value", "lo", "hi"])
+class Enclosure(NamedTuple):
+    """An enclosure of F over boxes.
+
+    Every non-NaN value of F at a point of a box lies in [lo, hi]. All three fields have the
+    boxes' broadcast shape S.
+
+    Attributes
+    ----------
+    lo, hi : (*S,) float
+        Bounds of F over each box; NaN where F is NaN at every point of the box.
+    undefined : (*S,) bool
+        True where F may be NaN somewhere in the box.
+    """
+
+    lo: np.ndarray
+    hi: np.ndarray
+    undefined: np.ndarray
+
+
+class GradientEnclosure(NamedTuple):
+    """An enclosure of F and of its first partials over boxes.
+
+    Attributes
+    ----------
+    value : Enclosure
+        The enclosure of F.
+    lo, hi : (*S, n) float
+        Bounds of ∂F/∂(variable i), in the last axis, at every point of the box where it
+        exists, as a mean-value bound (±inf across a possible jump of F in the box).
+    """
+
+    value: Enclosure
+    lo: np.ndarray
+    hi: np.ndarray
 
 
 def _check_parameter(name, value):

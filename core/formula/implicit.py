@@ -303,9 +303,11 @@ class ImplicitFormula(Surface):
 
     @property
     def closed(self):
-        """Whether {F < 0} is a solid the box leaves whole (a CSG operand): proven by
-        interval evaluation that F > 0, and defined, on all six faces of the box (see
-        :func:`positive_on_box_faces`); computed once."""
+        """Whether {F < 0} is a solid the box leaves whole (a CSG operand).
+
+        Proven by interval evaluation that F > 0, and defined, on all six faces of the box
+        (see :func:`positive_on_box_faces`); computed once.
+        """
         cached = self.__dict__.get("_closed")
         if cached is None:
             cached = positive_on_box_faces(self.formula, self.lo, self.hi)
@@ -337,7 +339,8 @@ class ImplicitFormula(Surface):
     def occluded(self, rays):
         """(N,) bool: whether a root of F lies on the ray in [t_min, t_max) inside the box.
 
-        Stops at the first proven root of each ray (not necessarily the nearest)."""
+        Stops at the first proven root of each ray (not necessarily the nearest).
+        """
         rows, rescaled = self._extreme(rays)
         if rows is not None:
             out = np.zeros(len(rays), dtype=bool)
@@ -842,8 +845,9 @@ class ImplicitFormula(Surface):
 
     # -- hit geometry --------------------------------------------------------------------------
     def _band(self, o, d, lo, hi, clip_lo, clip_hi):
-        """The far end of the zero band after an unproven leaf [lo, hi], and whether a crossing
-        is proven in [lo, end].
+        """The far end of the zero band after an unproven leaf [lo, hi], and a proof flag.
+
+        The flag says whether a crossing is proven in [lo, end].
 
         Proven signs are sought on geometric ladders lo − w·2^k and hi + w·2^k (w the leaf
         width, inside the ray's clipped range). With s the nearest proven sign before the leaf,
@@ -955,8 +959,11 @@ def _merge_stats(stats, part, rows):
 
 
 def _normals(grad, d, crossing):
-    """Unit ∇F, (M, 3); where it is zero or not finite (a jump of F, a NaN edge) ±d̂ by the
-    crossing (g rising through 0: +d̂, falling or unknown: −d̂, facing the ray)."""
+    """Unit ∇F, (M, 3), or ±d̂ where ∇F is zero or not finite.
+
+    ∇F fails at a jump of F or a NaN edge; there the sign follows the crossing (g rising
+    through 0: +d̂, falling or unknown: −d̂, facing the ray).
+    """
     length = np.linalg.norm(grad, axis=1)
     good = np.isfinite(length) & (length > 0.0) & np.isfinite(grad).all(axis=1)
     unit_d = d / np.linalg.norm(d, axis=1)[:, None]

@@ -125,9 +125,11 @@ def point(value, exact=True):
 
 
 def _at_least_zero(result, holds):
-    """``result`` with its lower bound raised to 0 where the exact value is known to be ≥ 0
-    (``holds``): outward rounding of an exact 0 must not make it negative — a sum of squares
-    that dips below 0 would make a fractional power of it undefined."""
+    """``result`` with its lower bound raised to 0 where ``holds`` says the value is ≥ 0.
+
+    Outward rounding of an exact 0 must not make it negative — a sum of squares
+    that dips below 0 would make a fractional power of it undefined.
+    """
     result.lo = np.where(holds, np.maximum(result.lo, 0.0), result.lo)
     return result
 
@@ -138,7 +140,7 @@ def neg(a):
 
 
 def add(a, b):
-    """a + b of two ``Interval`` s, widened outward by ``ARITHMETIC_ULPS``; undefined at ∞ − ∞."""
+    """The sum a + b of two ``Interval`` s, widened by ``ARITHMETIC_ULPS``; undefined at ∞ − ∞."""
     # ∞ − ∞ can form at a point where a reaches +∞ and b −∞ (or the reverse).
     undefined = (
         _undefined(a, b) | ((a.hi == INF) & (b.lo == -INF)) | ((a.lo == -INF) & (b.hi == INF))
@@ -150,12 +152,12 @@ def add(a, b):
 
 
 def sub(a, b):
-    """a − b of two ``Interval`` s: ``add(a, neg(b))``."""
+    """The difference a − b of two ``Interval`` s: ``add(a, neg(b))``."""
     return add(a, neg(b))
 
 
 def mul(a, b):
-    """a · b of two ``Interval`` s: the hull of the endpoint products, widened outward.
+    """The product a · b of two ``Interval`` s: the endpoint products' hull, widened outward.
 
     Undefined where one factor contains 0 and the other reaches ±∞ (a point can meet 0·∞).
     """
@@ -175,7 +177,7 @@ def mul(a, b):
 
 
 def div(a, b):
-    """a / b of two ``Interval`` s: the hull of the endpoint quotients, widened outward.
+    """The quotient a / b of two ``Interval`` s: the endpoint quotients' hull, widened outward.
 
     A divisor containing 0 gives the whole line; undefined where the dividend contains 0 too
     (0/0) or both reach ±∞ (∞/∞).
@@ -204,7 +206,7 @@ def _magnitudes(a):
 
 
 def _corners_power(base_lo, base_hi, exp_lo, exp_hi):
-    """min and max of base^exp over the four corners (bases ≥ 0, NumPy's power)."""
+    """The least and greatest base^exp over the four corners (bases ≥ 0, NumPy's power)."""
     corners = [
         np.power(base_lo, exp_lo),
         np.power(base_lo, exp_hi),
@@ -393,8 +395,10 @@ def _atan2(y, x):
 
 
 def mod_one_cell(a, b):
-    """Where mod(a, b) is continuous over the box: a constant divisor and a dividend within
-    half a period of one cell, where mod is a − k·b, increasing, so its endpoint values bound it.
+    """Where mod(a, b) is continuous over the box, and its values at the two ends of a.
+
+    Continuous means a constant divisor and a dividend within half a period of one cell, where
+    mod is a − k·b, increasing, so its endpoint values bound it.
 
     Returns
     -------

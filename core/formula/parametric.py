@@ -252,8 +252,10 @@ class ParametricFormula(ParametricSurface):
         return self.second_partials(u, v)[1]
 
     def _ray_curvature(self, u, v, part, p_u, p_v, normal, unit):
-        """n·∂²P[w, w] per hit, (M,): ``ParametricSurface._ray_curvature`` with the exact
-        second partials instead of a difference of the first ones.
+        """n·∂²P[w, w] per hit, (M,), from the exact second partials.
+
+        ``ParametricSurface._ray_curvature`` with the exact second partials instead of a
+        difference of the first ones.
 
         w = (a, b) solves P_u·a + P_v·b = d̂ − (n·d̂)n in least squares, and
         ∂²P[w, w] = P_uu a² + 2 P_uv ab + P_vv b². Where the Gram matrix of the partials is
@@ -282,8 +284,10 @@ class ParametricFormula(ParametricSurface):
 
     # -- guaranteed bounds ----------------------------------------------------------------------
     def _enclosures(self, u0, u1, v0, v1):
-        """Interval enclosure of P over cells, (lo (M, 3), hi (M, 3)), and (M,) bool: P is NaN
-        throughout the cell (some coordinate's enclosure is empty)."""
+        """Interval enclosure of P over cells, (lo (M, 3), hi (M, 3)), and an (M,) bool.
+
+        The bool says that P is NaN throughout the cell (some coordinate's enclosure is empty).
+        """
         lo, hi, empty = [], [], False
         for f in self._formulas:
             box = f.interval((u0, u1), (v0, v1))
@@ -343,15 +347,19 @@ class ParametricFormula(ParametricSurface):
         return (total_lo, total_hi), proven
 
     def bounds(self):
-        """Axis-aligned (lo (3,), hi (3,)) containing every defined point of the surface
-        (interval enclosures; see ``bounds_proven``)."""
+        """Axis-aligned (lo (3,), hi (3,)) containing every defined point of the surface.
+
+        Made of interval enclosures; see ``bounds_proven``.
+        """
         lo, hi = self._bounds
         return lo.copy(), hi.copy()
 
     def _cell_enclosure(self, u0, u1, v0, v1, part=None):
-        """Enclosure (lo (M, 3), hi (M, 3)) of the defined points of P over cells, clipped to
-        ``bounds()``; NaN rows where P is NaN throughout a cell (``cells`` bounds the cells
-        whose centre lies in a hole by it)."""
+        """Enclosure (lo (M, 3), hi (M, 3)) of the defined points of P over cells.
+
+        Clipped to ``bounds()``; NaN rows where P is NaN throughout a cell (``cells`` bounds the
+        cells whose centre lies in a hole by it).
+        """
         lo, hi, empty = self._enclosures(u0, u1, v0, v1)
         total_lo, total_hi = self._bounds
         lo, hi = np.fmax(lo, total_lo), np.fmin(hi, total_hi)
@@ -436,8 +444,10 @@ class ParametricFormula(ParametricSurface):
         return (periodic_u, periodic_v), (twisted_u, False)
 
     def wrap(self, u, v):
-        """Canonical parameters of the same points: periodic parameters into [lo, hi); across
-        a twisted u seam each turn of u reflects v ↦ v_min + v_max − v."""
+        """Canonical parameters of the same points: periodic parameters into [lo, hi).
+
+        Across a twisted u seam each turn of u reflects v ↦ v_min + v_max − v.
+        """
         if not self.twisted[0]:
             return super().wrap(u, v)
         (u_lo, u_hi), (v_lo, v_hi) = self.domain

@@ -1,10 +1,9 @@
-"""Solids without a closed-form intersection, defined by formulas: POV-Ray's superellipsoid
-and the supertoroid.
+r"""Solids without a closed-form intersection, defined by formulas.
 
-They are ``ImplicitFormula``\\ s with fixed text and named parameters, so their rays are
-intersected by the same guaranteed root isolation (interval Newton on t, see
-``core.formula.implicit``), their normals are the exact gradient, and they are closed solids
-(``closed`` is proven for their box) that CSG takes as operands.
+POV-Ray's superellipsoid and the supertoroid. They are ``ImplicitFormula``\ s with fixed text and
+named parameters, so their rays are intersected by the same guaranteed root isolation (interval
+Newton on t, see ``core.formula.implicit``), their normals are the exact gradient, and they are
+closed solids (``closed`` is proven for their box) that CSG takes as operands.
 """
 
 import numbers

@@ -138,8 +138,9 @@ def tokenize(text):
 
 
 def _number_end(text, i):
-    """End (exclusive) of the number starting at ``text[i]``: digits, one optional fraction, one
-    optional exponent.
+    """End (exclusive) of the number starting at ``text[i]``.
+
+    A number is digits, one optional fraction and one optional exponent.
 
     Raises
     ------

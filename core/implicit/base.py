@@ -367,16 +367,20 @@ class ImplicitSurface(Surface):
         return True
 
     def _ray_curvature(self, points, unit_directions, part):
-        """h with F(p + s·d̂) = F(p) + (∇F·d̂)·s + h·s² (+ higher orders), per hit, (M,).
+        """The second-order term h of F(p + s·d̂) = F(p) + (∇F·d̂)·s + h·s² + …, (M,).
 
         Quadrics override it with their exact d̂ᵀAd̂; the default 0 keeps the first-order
-        estimate (the torus, whose quartic's higher terms this does not model)."""
+        estimate (the torus, whose quartic's higher terms this does not model).
+        """
         return np.zeros(points.shape[0])
 
 
 def _output_hits(count, fields):
-    """Hits for ``count`` rays: t, part, instance and the asked geometry uninitialised (every
-    block writes all of its rows), the geometry not asked at its miss values."""
+    """Hits for ``count`` rays, to be filled block by block.
+
+    t, part, instance and the asked geometry are left uninitialised (every block writes all of
+    its rows); the geometry not asked holds its miss values.
+    """
 
     def geometry(name, shape, miss):
         return np.empty(shape) if name in fields else np.full(shape, miss)
@@ -433,7 +437,7 @@ def _abs_sum(x, y, z):
 
 
 def azimuth(x, y):
-    """u = atan2(y, x)/2π wrapped into [0, 1), (M,).
+    """The turn u = atan2(y, x)/2π wrapped into [0, 1), (M,).
 
     Equal to ``np.mod(np.arctan2(y, x) / (2π), 1.0)`` bit for bit (the quotient lies in
     [−½, ½], where ``mod`` adds 1 to negative values, −0 included as +0), at an eighth of

@@ -61,6 +61,7 @@ class Box(ImplicitSurface):
         return np.all(np.abs(points) <= self.size, axis=1)
 
     def bounds(self):
+        """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         return -self.size.copy(), self.size.copy()
 
     def _lengths(self):

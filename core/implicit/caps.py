@@ -30,10 +30,11 @@ def cap_residual(points, z_cap, outward_sign):
 
 
 def _cap_t(ox, oy, oz, dx, dy, dz, z_cap, radius, inside):
-    """``cap_candidates`` on component arrays: t of the plane z = z_cap, (M,), and in
-    ``inside`` (an (M,) bool array, overwritten) whether it lies on the disk.
+    """``cap_candidates`` on component arrays: t of the plane z = z_cap, (M,).
 
-    The same operations; a non-finite t gives a non-finite or NaN (x, y), which is not inside.
+    Writes into ``inside`` (an (M,) bool array, overwritten) whether it lies on the disk. The same
+    operations as ``cap_candidates``; a non-finite t gives a non-finite or NaN (x, y), which is not
+    inside.
     """
     t = np.subtract(z_cap, oz)
     t /= dz

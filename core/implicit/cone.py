@@ -95,6 +95,7 @@ class Cone(ImplicitSurface):
         )
 
     def bounds(self):
+        """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         r, h = max(self.radius1, self.radius2), self.half_depth
         return np.array([-r, -r, -h]), np.array([r, r, h])
 

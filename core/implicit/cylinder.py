@@ -75,6 +75,7 @@ class Cylinder(ImplicitSurface):
         )
 
     def bounds(self):
+        """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         r, h = self.radius, self.half_depth
         return np.array([-r, -r, -h]), np.array([r, r, h])
 

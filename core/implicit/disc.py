@@ -49,6 +49,7 @@ class Disc(ImplicitSurface):
         return Disc(np.ldexp(self.radius, exponent), np.ldexp(self.inner_radius, exponent))
 
     def bounds(self):
+        """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         r = self.radius
         return np.array([-r, -r, 0.0]), np.array([r, r, 0.0])
 

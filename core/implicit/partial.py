@@ -76,6 +76,7 @@ class Partial(ImplicitSurface):
         return Partial(self.surface._scaled(exponent), self.phi_max, tuple(z))
 
     def bounds(self):
+        """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         lo, hi = self.surface.bounds()
         lo, hi = lo.copy(), hi.copy()
         lo[2], hi[2] = max(lo[2], self.z_min), min(hi[2], self.z_max)

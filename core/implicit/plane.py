@@ -48,6 +48,7 @@ class Plane(ImplicitSurface):
         return Plane(None if self.size is None else np.ldexp(self.size, exponent))
 
     def bounds(self):
+        """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         half = np.inf if self.size is None else 0.5 * self.size
         return np.array([-half, -half, 0.0]), np.array([half, half, 0.0])
 

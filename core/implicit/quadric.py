@@ -79,8 +79,11 @@ class Quadric(ImplicitSurface):
 
     @property
     def closed(self):
-        """Whether the quadric bounds a solid (a CSG operand): a non-empty ellipsoid that its
-        clip box, if any, leaves whole. Other quadrics are open surfaces cut by the box."""
+        """Whether the quadric bounds a solid (a CSG operand).
+
+        True for a non-empty ellipsoid that its clip box, if any, leaves whole. Other quadrics
+        are open surfaces cut by the box.
+        """
         cached = self.__dict__.get("_closed")
         if cached is None:
             eigenvalues = np.linalg.eigvalsh(self.A)
@@ -212,6 +215,7 @@ class Quadric(ImplicitSurface):
         return quadric
 
     def bounds(self):
+        """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         if self.clip_box is not None:
             return -self.clip_box, self.clip_box.copy()
         # A positive- (or negative-) definite A with a non-empty set is an ellipsoid:

@@ -101,6 +101,7 @@ class Sphere(ImplicitSurface):
         )
 
     def bounds(self):
+        """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         r = self.radius
         return np.full(3, -r), np.full(3, r)
 

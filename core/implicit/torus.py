@@ -108,6 +108,7 @@ class Torus(ImplicitSurface):
         )
 
     def bounds(self):
+        """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         extent = self.major_radius + self.minor_radius
         return (
             np.array([-extent, -extent, -self.minor_radius]),

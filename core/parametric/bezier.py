@@ -73,8 +73,9 @@ def grouped_patch_sums(controls, part, u, v):
 
 
 def restriction_matrix(a, b):
-    """(M, 4, 4) matrices taking a cubic's Bézier control points on [0, 1] to those of its
-    restriction to [a, b] (each (M,)).
+    """(M, 4, 4) matrices from a cubic's control points on [0, 1] to those on [a, b].
+
+    ``a`` and ``b`` are (M,); each matrix gives the control points of the restriction.
 
     Row k is the blossom f(a, …, a, b, …, b) with 3 − k a's and k b's (Ramshaw's polar form;
     de Casteljau's algorithm with a different parameter per level): the coefficient of cᵢ in
@@ -94,8 +95,10 @@ def restriction_matrix(a, b):
 
 
 def sub_patches(control, u0, u1, v0, v1):
-    """Control points (M, 4, 4, 3) of the pieces [u0, u1] × [v0, v1] of patches ``control``
-    ((4, 4, 3) or (M, 4, 4, 3)); the convex hull of each contains its piece."""
+    """Control points (M, 4, 4, 3) of the pieces [u0, u1] × [v0, v1] of patches ``control``.
+
+    ``control`` is (4, 4, 3) or (M, 4, 4, 3); the convex hull of each result contains its piece.
+    """
     mu, mv = restriction_matrix(u0, u1), restriction_matrix(v0, v1)
     m = mu.shape[0]
     flat = np.broadcast_to(control.reshape(-1, 4, 12), (m, 4, 12))
@@ -116,9 +119,11 @@ def sampled_partials(pieces, u0, u1, v0, v1, samples):
 
 
 def _hull_partial_bounds(pieces, u0, u1, v0, v1):
-    """Boxes of ∂P/∂u and ∂P/∂v over pieces from their control points (the derivative of a
-    Bézier patch is a Bézier patch of the differences, 3(Cᵢ₊₁ⱼ − Cᵢⱼ), in the piece's own
-    parameter; divided by the piece's span for the patch's parameter)."""
+    """Boxes of ∂P/∂u and ∂P/∂v over pieces from their control points.
+
+    The derivative of a Bézier patch is a Bézier patch of the differences, 3(Cᵢ₊₁ⱼ − Cᵢⱼ), in the
+    piece's own parameter; divided by the piece's span for the patch's parameter.
+    """
     d_u = 3.0 * (pieces[:, 1:] - pieces[:, :-1]) / (u1 - u0)[:, None, None, None]
     d_v = 3.0 * (pieces[:, :, 1:] - pieces[:, :, :-1]) / (v1 - v0)[:, None, None, None]
     flat_u, flat_v = d_u.reshape(d_u.shape[0], 12, 3), d_v.reshape(d_v.shape[0], 12, 3)
@@ -163,6 +168,7 @@ class BezierPatch(ParametricSurface):
         return (point.reshape(shape + (3,)), p_u.reshape(shape + (3,)), p_v.reshape(shape + (3,)))
 
     def mixed_partial(self, u, v):
+        """∂²P/∂u∂v, shape (..., 3), analytic: for the limit normal on collapsed edges."""
         shape, u, v = _flat(u, v)
         return _patch_sums(self.control_points, u, v)[3].reshape(shape + (3,))
 
@@ -175,6 +181,7 @@ class BezierPatch(ParametricSurface):
         )
 
     def bounds(self):
+        """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         flat = self.control_points.reshape(-1, 3)
         return flat.min(axis=0), flat.max(axis=0)
 
@@ -244,8 +251,10 @@ class BezierPatches(ParametricSurface):
         return [s.reshape(u.shape + (3,)) for s in sums]
 
     def _grouped_sums(self, index, u, v, mixed=True):
-        """``_patch_sums`` per patch: the points of each patch in one matrix product with its
-        own control points (gathering 48 control values per point costs more than the sums)."""
+        """``_patch_sums`` per patch, each patch in one matrix product with its own controls.
+
+        Gathering 48 control values per point would cost more than the sums.
+        """
         if index.size < 4 * self._part_count:
             return _patch_sums(self.control_points[index], u, v)
         return grouped_patch_sums(self.control_points.reshape(self._part_count, 4, 12), index, u, v)
@@ -271,17 +280,22 @@ class BezierPatches(ParametricSurface):
         return _hull_partial_bounds(sub_patches(control, u0, u1, v0, v1), u0, u1, v0, v1)
 
     def point(self, u, v, part=0):
+        """P(u, v) on patch ``part`` (broadcastable index arrays), shape (..., 3)."""
         return self._sums(u, v, part)[0]
 
     def partials(self, u, v, part=0):
+        """(∂P/∂u, ∂P/∂v) on patch ``part``, each of shape (..., 3), analytic."""
         return tuple(self._sums(u, v, part)[1:3])
 
     def mixed_partial(self, u, v, part=0):
+        """∂²P/∂u∂v on patch ``part``, shape (..., 3): for the limit normal on collapsed edges."""
         return self._sums(u, v, part)[3]
 
     def normal(self, u, v, part=0):
+        """Unit normal on patch ``part``, shape (..., 3); the limit where the partials vanish."""
         return self._normal_at(u, v, part)
 
     def bounds(self):
+        """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         flat = self.control_points.reshape(-1, 3)
         return flat.min(axis=0), flat.max(axis=0)

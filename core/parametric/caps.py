@@ -23,8 +23,11 @@ SIDE = 0
 
 
 class CappedSide:
-    """Mixin of ``ParametricCylinder`` and ``ParametricCone``: the side P(u, v) from
-    ``_side_evaluate``/``_side_bounds``/``_side_mixed`` and its caps as extra parts."""
+    """Mixin of ``ParametricCylinder`` and ``ParametricCone``: a side with caps as parts.
+
+    The side P(u, v) comes from ``_side_evaluate``/``_side_bounds``/``_side_mixed``; its caps
+    are extra parts.
+    """
 
     def _set_caps(self, caps, bottom_radius, top_radius):
         """Store ``caps`` and the cap parts (a radius of 0 has no cap)."""
@@ -44,8 +47,10 @@ class CappedSide:
 
     @property
     def patches(self):
-        """The parts as single-part surfaces (side first), tessellated as a patch set; None
-        without caps (the side alone)."""
+        """The parts as single-part surfaces (side first), tessellated as a patch set.
+
+        None without caps (the side alone).
+        """
         if not self._caps:
             return None
         return [CapPatch(self, part) for part in range(self._part_count)]
@@ -105,6 +110,7 @@ class CappedSide:
         return p_u, p_v
 
     def mixed_partial(self, u, v):
+        """∂²P/∂u∂v, shape (..., 3), analytic: for the limit normal on collapsed edges."""
         return self._side_mixed(u, v)
 
     def _mixed_at(self, u, v, part):
@@ -157,6 +163,7 @@ class CapPatch(ParametricSurface):
         return self.whole._partial_bounds(u0, u1, v0, v1, self._parts(u0))
 
     def mixed_partial(self, u, v):
+        """∂²P/∂u∂v, shape (..., 3), analytic: for the limit normal on collapsed edges."""
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         return self.whole._mixed_at(u, v, self._parts(u))
 
@@ -164,4 +171,5 @@ class CapPatch(ParametricSurface):
         return self.whole._singular_normal_at(u, v, self._parts(u))
 
     def bounds(self):
+        """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         return self.whole.bounds()

@@ -20,6 +20,17 @@ class ParametricCone(CappedSide, ParametricSurface):
     azimuth); the parametric one knows the azimuth of the generator hit.
 
     ``caps=True`` adds the discs of non-zero radius as further parts (``caps``).
+
+    Parameters
+    ----------
+    radius1, radius2 : float
+        Radii (≥ 0, not both 0) at z = −depth/2 and z = +depth/2.
+    depth : float
+        Positive height along Z, centred on the origin.
+    caps : bool
+        Whether the end discs of non-zero radius are parts of the surface.
+    residual_tolerance, max_iterations, seed_resolution : optional
+        The intersection's accuracy choices (``ParametricSurface._set_accuracy``).
     """
 
     periodic = (True, False)
@@ -70,8 +81,10 @@ class ParametricCone(CappedSide, ParametricSurface):
         return point, p_u, p_v
 
     def _side_bounds(self, u0, u1, v0, v1):
-        """Interval bounds of P_u = w(−sin u, cos u, 0), P_v = (k cos u, k sin u, 1),
-        w = k·v + m, over each cell (``interval``)."""
+        """Interval bounds of the partials P_u and P_v over each cell (``interval``).
+
+        P_u = w(−sin u, cos u, 0), P_v = (k cos u, k sin u, 1), w = k·v + m.
+        """
         k = self.slope
         su, cu = iv.sin((u0, u1)), iv.cos((u0, u1))
         w = iv.offset(self.mid_radius, iv.scale(k, (v0, v1)))
@@ -87,5 +100,6 @@ class ParametricCone(CappedSide, ParametricSurface):
         return np.stack([-k * np.sin(u), k * np.cos(u), np.zeros_like(u)], axis=-1)
 
     def bounds(self):
+        """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         r, h = max(self.radius1, self.radius2), 0.5 * self.depth
         return np.array([-r, -r, -h]), np.array([r, r, h])

@@ -16,6 +16,17 @@ class ParametricCylinder(CappedSide, ParametricSurface):
     r·(cos u, sin u, 0) is outward and never vanishes.
 
     ``caps=True`` adds the two discs as parts 1 and 2 of the same surface (``caps``).
+
+    Parameters
+    ----------
+    radius : float
+        Positive radius.
+    depth : float
+        Positive height along Z, centred on the origin.
+    caps : bool
+        Whether the end discs are parts of the surface.
+    residual_tolerance, max_iterations, seed_resolution : optional
+        The intersection's accuracy choices (``ParametricSurface._set_accuracy``).
     """
 
     periodic = (True, False)
@@ -68,5 +79,6 @@ class ParametricCylinder(CappedSide, ParametricSurface):
         return np.zeros(u.shape + (3,))
 
     def bounds(self):
+        """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         r, h = self.radius, 0.5 * self.depth
         return np.array([-r, -r, -h]), np.array([r, r, h])

@@ -30,7 +30,7 @@ def scale(k, a):
 
 
 def offset(k, a):
-    """k + [a]."""
+    """The interval [a] shifted by k."""
     return k + a[0], k + a[1]
 
 
@@ -55,7 +55,7 @@ def point(x):
 
 
 def cos(a):
-    """cos over [lo, hi]: endpoint values, 1 where 2πk lies inside, −1 where π + 2πk does."""
+    """The range of cos over [lo, hi]: endpoint values, 1 at 2πk inside, −1 at π + 2πk."""
     lo, hi = a
     c_lo, c_hi = np.cos(lo), np.cos(hi)
     low, high = np.minimum(c_lo, c_hi), np.maximum(c_lo, c_hi)
@@ -66,12 +66,12 @@ def cos(a):
 
 
 def sin(a):
-    """sin over [lo, hi] as cos(x − π/2)."""
+    """The range of sin over [lo, hi], as cos(x − π/2)."""
     return cos((a[0] - 0.5 * np.pi, a[1] - 0.5 * np.pi))
 
 
 def magnitude(a):
-    """max |x| over [lo, hi]."""
+    """The largest |x| over [lo, hi]."""
     return np.maximum(np.abs(a[0]), np.abs(a[1]))
 
 

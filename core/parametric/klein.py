@@ -25,6 +25,13 @@ class KleinBottle(ParametricSurface):
     non-orientable, so ``normal(u, v)`` is that of the parameters found. ``radius`` must exceed
     the figure-8's reach 5/4 so the tube stays off the axis (then ∂P/∂u × ∂P/∂v never
     vanishes).
+
+    Parameters
+    ----------
+    radius : float
+        Ring radius r, above the figure-8's reach 5/4.
+    residual_tolerance, max_iterations, seed_resolution : optional
+        The intersection's accuracy choices (``ParametricSurface._set_accuracy``).
     """
 
     domain = ((0.0, TWO_PI), (0.0, TWO_PI))
@@ -66,9 +73,11 @@ class KleinBottle(ParametricSurface):
         return point, p_u, p_v
 
     def _partial_bounds(self, u0, u1, v0, v1, part=None):
-        """Interval bounds over each cell of the partials of ``_evaluate`` (``interval``):
+        """Interval bounds over each cell of the partials of ``_evaluate`` (``interval``).
+
         P_u = (q_u cos u − ρ sin u, q_u sin u + ρ cos u, z_u), P_v = (q_v cos u, q_v sin u, z_v),
-        ρ = r + q, q_u = −z/2, z_u = q/2."""
+        ρ = r + q, q_u = −z/2, z_u = q/2.
+        """
         su, cu = iv.sin((u0, u1)), iv.cos((u0, u1))
         s, c = iv.sin((0.5 * u0, 0.5 * u1)), iv.cos((0.5 * u0, 0.5 * u1))
         sv, cv = iv.sin((v0, v1)), iv.cos((v0, v1))
@@ -90,6 +99,7 @@ class KleinBottle(ParametricSurface):
         return p_u, p_v
 
     def mixed_partial(self, u, v):
+        """∂²P/∂u∂v, shape (..., 3), analytic: for the limit normal on collapsed edges."""
         u, cos_u, sin_u, q, z, q_v, z_v = self._terms(u, v)
         q_uv, z_uv = -0.5 * z_v, 0.5 * q_v
         return np.stack([q_uv * cos_u - q_v * sin_u, q_uv * sin_u + q_v * cos_u, z_uv], axis=-1)
@@ -101,6 +111,7 @@ class KleinBottle(ParametricSurface):
         return u, np.where(v >= TWO_PI, 0.0, v)
 
     def bounds(self):
+        """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         extent = self.radius + FIGURE8_REACH
         return (
             np.array([-extent, -extent, -FIGURE8_REACH]),

@@ -30,6 +30,15 @@ class Mobius(ParametricSurface):
     maps any u into [0, 2π) with v ↦ −v per turn, and ``twisted = (True, False)`` records it.
     The strip is non-orientable: ``normal(u, v)`` is ∂P/∂u × ∂P/∂v of these parameters, and
     the two sides of the seam carry opposite normals. Regular for w < R.
+
+    Parameters
+    ----------
+    radius : float
+        Positive radius R of the centre circle.
+    half_width : float
+        Positive half width w of the strip, below R.
+    residual_tolerance, max_iterations, seed_resolution : optional
+        The intersection's accuracy choices (``ParametricSurface._set_accuracy``).
     """
 
     domain = ((0.0, TWO_PI), (-1.0, 1.0))
@@ -75,9 +84,11 @@ class Mobius(ParametricSurface):
         return point, p_u, p_v
 
     def _partial_bounds(self, u0, u1, v0, v1, part=None):
-        """Interval bounds over each cell of P_u = (ρ_u cos u − ρ sin u, ρ_u sin u + ρ cos u,
-        ½ v cos ½u) and P_v = (cos ½u cos u, cos ½u sin u, sin ½u), ρ = R + v cos ½u,
-        ρ_u = −½ v sin ½u (``interval``)."""
+        """Interval bounds of the partials P_u and P_v over each cell (``interval``).
+
+        P_u = (ρ_u cos u − ρ sin u, ρ_u sin u + ρ cos u, ½ v cos ½u) and
+        P_v = (cos ½u cos u, cos ½u sin u, sin ½u), ρ = R + v cos ½u, ρ_u = −½ v sin ½u.
+        """
         su, cu = iv.sin((u0, u1)), iv.cos((u0, u1))
         sh, ch = iv.sin((0.5 * u0, 0.5 * u1)), iv.cos((0.5 * u0, 0.5 * u1))
         v = (v0, v1)
@@ -94,6 +105,7 @@ class Mobius(ParametricSurface):
         return p_u, p_v
 
     def mixed_partial(self, u, v):
+        """∂²P/∂u∂v, shape (..., 3), analytic: for the limit normal on collapsed edges."""
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         cos_u, sin_u = np.cos(u), np.sin(u)
         cos_h, sin_h = np.cos(0.5 * u), np.sin(0.5 * u)
@@ -111,5 +123,6 @@ class Mobius(ParametricSurface):
         return twisted_wrap(u, v, np.negative)
 
     def bounds(self):
+        """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         extent, w = self.radius + self.half_width, self.half_width
         return np.array([-extent, -extent, -w]), np.array([extent, extent, w])

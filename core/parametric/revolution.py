@@ -134,8 +134,11 @@ class Revolution(ParametricSurface):
         return rho, rho_s, z_s
 
     def _partial_bounds(self, u0, u1, v0, v1, part=None):
-        """Interval bounds of P_u = ρ(−sin u, cos u, 0), P_v = (ρ′ cos u, ρ′ sin u, z′) over
-        each cell (``interval``; the profile's from its Bézier spans, ``_profile_bounds``)."""
+        """Interval bounds of the partials P_u and P_v over each cell (``interval``).
+
+        P_u = ρ(−sin u, cos u, 0), P_v = (ρ′ cos u, ρ′ sin u, z′); the profile's bounds come
+        from its Bézier spans (``_profile_bounds``).
+        """
         su, cu = iv.sin((u0, u1)), iv.cos((u0, u1))
         rho, rho_s, z_s = self._profile_bounds(v0, v1)
         zero = iv.point(np.zeros_like(u0))
@@ -154,11 +157,13 @@ class Revolution(ParametricSurface):
         return point, p_u, p_v
 
     def mixed_partial(self, u, v):
+        """∂²P/∂u∂v, shape (..., 3), analytic: for the limit normal on collapsed edges."""
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         rho_s = self.profile_at(v)[1][..., 0]
         return np.stack([-rho_s * np.sin(u), rho_s * np.cos(u), np.zeros_like(u)], axis=-1)
 
     def bounds(self):
+        """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         # Convex hull of each span's Bézier control points contains the span.
         rho = np.abs(self._bezier[..., 0]).max()
         z = self._bezier[..., 1]

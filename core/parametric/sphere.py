@@ -16,6 +16,13 @@ class ParametricSphere(ParametricSurface):
 
     ``residual_tolerance``, ``max_iterations`` and ``seed_resolution`` are the intersection's
     accuracy choices (see ``ParametricSurface._set_accuracy``; defaults in ``core.tolerances``).
+
+    Parameters
+    ----------
+    radius : float
+        Positive radius.
+    residual_tolerance, max_iterations, seed_resolution : optional
+        The intersection's accuracy choices (``ParametricSurface._set_accuracy``).
     """
 
     domain = ((0.0, 2.0 * np.pi), (0.0, np.pi))
@@ -35,6 +42,7 @@ class ParametricSphere(ParametricSurface):
         return f"ParametricSphere(radius={self.radius!r})"
 
     def mixed_partial(self, u, v):
+        """∂²P/∂u∂v, shape (..., 3), analytic: for the limit normal on collapsed edges."""
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         cos_v = np.cos(v)
         return self.radius * np.stack(
@@ -42,8 +50,10 @@ class ParametricSphere(ParametricSurface):
         )
 
     def _partial_bounds(self, u0, u1, v0, v1, part=None):
-        """Interval bounds of P_u = r(−sin v sin u, sin v cos u, 0), P_v = r(cos v cos u,
-        cos v sin u, sin v) over each cell (``interval``)."""
+        """Interval bounds of the partials P_u and P_v over each cell (``interval``).
+
+        P_u = r(−sin v sin u, sin v cos u, 0), P_v = r(cos v cos u, cos v sin u, sin v).
+        """
         r = self.radius
         su, cu = iv.sin((u0, u1)), iv.cos((u0, u1))
         sv, cv = iv.sin((v0, v1)), iv.cos((v0, v1))
@@ -67,5 +77,6 @@ class ParametricSphere(ParametricSurface):
         return normal
 
     def bounds(self):
+        """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         r = self.radius
         return np.full(3, -r), np.full(3, r)

@@ -22,6 +22,15 @@ class ParametricTorus(ParametricSurface):
     and the surface has a conical point (a pinch at the origin for the horn torus), whose normal
     is taken as the limit along the meridian, (cos v cos u, cos v sin u, sin v). v is then not
     periodic; ``domain`` and ``periodic`` are the instance's.
+
+    Parameters
+    ----------
+    major_radius : float
+        Positive radius R of the centre circle of the tube.
+    minor_radius : float
+        Positive radius r of the tube.
+    residual_tolerance, max_iterations, seed_resolution : optional
+        The intersection's accuracy choices (``ParametricSurface._set_accuracy``).
     """
 
     domain = ((0.0, 2.0 * np.pi), (0.0, 2.0 * np.pi))
@@ -66,8 +75,11 @@ class ParametricTorus(ParametricSurface):
         return point, p_u, p_v
 
     def _partial_bounds(self, u0, u1, v0, v1, part=None):
-        """Interval bounds of P_u = (−ρ sin u, ρ cos u, 0), P_v = r(−sin v cos u, −sin v sin u,
-        cos v), ρ = R + r cos v, over each cell (``interval``)."""
+        """Interval bounds of the partials P_u and P_v over each cell (``interval``).
+
+        P_u = (−ρ sin u, ρ cos u, 0), P_v = r(−sin v cos u, −sin v sin u, cos v),
+        ρ = R + r cos v.
+        """
         R, r = self.major_radius, self.minor_radius
         su, cu = iv.sin((u0, u1)), iv.cos((u0, u1))
         sv, cv = iv.sin((v0, v1)), iv.cos((v0, v1))
@@ -84,11 +96,13 @@ class ParametricTorus(ParametricSurface):
         return np.stack([np.cos(v) * np.cos(u), np.cos(v) * np.sin(u), np.sin(v)], axis=-1)
 
     def mixed_partial(self, u, v):
+        """∂²P/∂u∂v, shape (..., 3), analytic: for the limit normal on collapsed edges."""
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         scale = -self.minor_radius * np.sin(v)
         return np.stack([-scale * np.sin(u), scale * np.cos(u), np.zeros_like(u)], axis=-1)
 
     def bounds(self):
+        """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         extent = self.major_radius + self.minor_radius
         return (
             np.array([-extent, -extent, -self.minor_radius]),

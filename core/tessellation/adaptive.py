@@ -158,8 +158,10 @@ _ENDS = np.array([[0, 1], [1, 2], [2, 3], [3, 0], [0, 2], [1, 3]])
 
 
 def _fused_evaluation(patch):
-    """Whether ``patch._evaluate`` gives P and both partials in one call (``point`` and
-    ``partials`` not overridden)."""
+    """Whether ``patch._evaluate`` gives P and both partials in one call.
+
+    True when ``point`` and ``partials`` are not overridden.
+    """
     kind = type(patch)
     return (
         kind.point is ParametricSurface.point
@@ -313,8 +315,10 @@ class _Forest:
         return self._grouped(part, lambda p, a, b: (self.patches[p].normal(a, b),), u, v)[0]
 
     def _normal_from_partials(self, part, u, v, p_u, p_v):
-        """Unit normals as ``ParametricSurface._normal_at`` makes them from the partials; the
-        patches' own ``normal`` (its limit) where the partials are singular."""
+        """Unit normals as ``ParametricSurface._normal_at`` makes them from the partials.
+
+        Where the partials are singular, the patches' own ``normal`` (its limit).
+        """
         cross = np.cross(p_u, p_v)
         length = np.linalg.norm(cross, axis=-1)
         singular = singular_mask(p_u, p_v, length)
@@ -875,8 +879,11 @@ def _tessellate_forest(forest, tolerance, angle_tolerance, max_level, links, nam
 
 
 def _check_options(angle_tolerance, max_level):
-    """Refuse angle tolerances outside (0, π] and levels beyond ``ADAPTIVE_MAX_LEVEL_LIMIT``
-    (each level quadruples the cells), naming the argument."""
+    """Refuse bad angle tolerances and levels with a ValueError naming the argument.
+
+    Angles must lie in (0, π] and levels at most ``ADAPTIVE_MAX_LEVEL_LIMIT`` (each level
+    quadruples the cells).
+    """
     from ..tolerances import ADAPTIVE_MAX_LEVEL_LIMIT
 
     try:

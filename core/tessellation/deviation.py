@@ -80,6 +80,18 @@ def measure_deviation(surface, mesh):
 
     Vertices lie on the surface by construction, so the samples between them (edge midpoints,
     face centroids, quad diagonal midpoints) are where the mesh strays farthest.
+
+    Parameters
+    ----------
+    surface : Surface
+        The surface the mesh approximates, in the mesh's frame.
+    mesh : PolyMesh
+        Its mesh.
+
+    Returns
+    -------
+    float
+        The largest distance, 0.0 for a mesh without faces.
     """
     points, parts = sample_points(mesh)
     projected = project_to_surface(surface, points, parts)

@@ -51,7 +51,7 @@ class PolyMesh:
         return starts
 
     def with_faces(self, faces):
-        """This mesh plus the faces of ``faces``, a mesh whose corners index this one's vertices."""
+        """A mesh of these vertices with the faces of both, ``faces`` indexing these vertices."""
         return PolyMesh(
             vertices=self.vertices,
             face_sizes=np.concatenate([self.face_sizes, faces.face_sizes]),

@@ -345,8 +345,9 @@ def _brackets(formula, points, direction, delta):
 
 
 def _brackets_ball(formula, points, delta):
-    """(M,) bool: whether F takes both signs (or is 0) among p and p + δ·d, d the 26 unit
-    directions of ``_BALL``.
+    """(M,) bool: whether F takes both signs (or is 0) among p and p + δ·d.
+
+    Here d runs over the 26 unit directions of ``_BALL``.
 
     All probes lie in the ball of radius δ about p, which is convex: F, continuous on the
     segment joining two probes of opposite sign, vanishes on it, so a zero of F lies within δ of
@@ -564,10 +565,12 @@ def _sharp_starts(
 
 
 def _qef_step(normal, level, weight, points):
-    """One truncated-pseudo-inverse QEF step about ``points`` (M, 3): the minimiser of
-    Σ wᵢ (nᵢ·x − cᵢ)² nearest to each point, singular values of the normals below
+    """One truncated-pseudo-inverse QEF step about ``points`` (M, 3).
+
+    The minimiser of Σ wᵢ (nᵢ·x − cᵢ)² nearest to each point, singular values of the normals below
     ``OCTREE_QEF_TRUNCATION`` of the largest dropped. ``normal`` (M, K, 3) unit, ``level``
-    (M, K) cᵢ, ``weight`` (M, K). Returns the minimisers (M, 3) and the kept rank (M,)."""
+    (M, K) cᵢ, ``weight`` (M, K). Returns the minimisers (M, 3) and the kept rank (M,).
+    """
     weighted = normal * weight[..., None]
     matrix = np.einsum("mki,mkj->mij", weighted, normal)
     residual = level - np.einsum("mki,mi->mk", normal, points)
@@ -881,8 +884,9 @@ def _polygonise(surface, lattice, leaves, forced=None, sharp=True):
 
 
 def _split_across_creases(quads, crease):
-    """(F, 4) faces: the (Q, 4) quads that fold at a crease split into two triangles along a
-    diagonal (−1 in the 4th slot).
+    """(F, 4) faces: the (Q, 4) quads that fold at a crease split into two triangles.
+
+    Each is split along a diagonal (−1 in the 4th slot of a triangle).
 
     A quad with crease vertices at two opposite corners only folds along that diagonal, its
     two other corners one on each side; kept whole, its other diagonal (and Blender's choice of
@@ -1097,8 +1101,11 @@ def _project_new(formula, points, reach, lo, hi, size):
 
 
 def _vertex_normals(formula, vertices, faces):
-    """Unit ∇F at the vertices, or, where it vanishes or is undefined (a node, a cusp), the
-    area-weighted normal of the vertex's faces (which wind outward). (V, 3)."""
+    """Unit ∇F at the vertices, (V, 3), or the faces' normal where ∇F fails.
+
+    Where ∇F vanishes or is undefined (a node, a cusp), the area-weighted normal of the
+    vertex's faces (which wind outward).
+    """
     _, gradient = _gradient(formula, vertices)
     normals, regular = _unit(gradient)
     if regular.all():
@@ -1122,10 +1129,11 @@ def _vertex_normals(formula, vertices, faces):
 
 
 def _corner_normals(formula, vertices, faces, normals, crease):
-    """Corner normals (F, 4, 3) of (F, 4) faces (−1 slots get any value): ``normals`` (V, 3) of
-    each corner's vertex, except on the faces with a ``crease`` (V,) vertex, whose corners take
-    their own face's operand normal (a vertex next to a crease vertex may lie a hair off the
-    crease, on the other operand).
+    """Corner normals (F, 4, 3) of (F, 4) faces (−1 slots get any value).
+
+    Each corner takes ``normals`` (V, 3) of its vertex, except on the faces with a ``crease`` (V,)
+    vertex, whose corners take their own face's operand normal (a vertex next to a crease vertex may
+    lie a hair off the crease, on the other operand).
 
     At a vertex v on a crease ∇F is the gradient of whichever operand rounding makes active,
     the wrong one for the faces on the other side. Around each corner at a crease vertex, F's
@@ -1194,8 +1202,11 @@ def _corner_normals(formula, vertices, faces, normals, crease):
 
 
 def _mesh_from_faces(surface, vertices, faces, crease=None):
-    """PolyMesh of (F, 4) faces (−1 in the 4th slot for a triangle) with exact normals; corners
-    at ``crease`` (V,) vertices take their own face's operand normal (``_corner_normals``)."""
+    """PolyMesh of (F, 4) faces (−1 in the 4th slot for a triangle) with exact normals.
+
+    Corners at ``crease`` (V,) vertices take their own face's operand normal
+    (``_corner_normals``).
+    """
     lo, hi = surface.lo, surface.hi
     sizes = (faces >= 0).sum(axis=1)
     corner_verts = faces[faces >= 0]
@@ -1355,12 +1366,14 @@ def _refine(surface, vertices, faces, bad, crease):
 def _refine_rounds(
     surface, vertices, faces, deviation, tolerance, report, done, crease, stall=False
 ):
-    """Up to ``OCTREE_MAX_REFINEMENTS`` rounds of ``_refine`` on the faces over the tolerance,
-    measuring only the new faces. With ``stall`` (a formula with sharp features) the rounds
-    also stop once two of them have not lowered the largest deviation by the fraction
-    ``OCTREE_REFINE_STALL`` (features the splits cannot resolve, such as a wall thinner than a
-    leaf: each round would only multiply the faces). Returns vertices, faces, deviation, the
-    rounds made and the crease vertices (``_refine``)."""
+    """Up to ``OCTREE_MAX_REFINEMENTS`` rounds of ``_refine`` on the faces over the tolerance.
+
+    Each round measures only the new faces. With ``stall`` (a formula with sharp features) the
+    rounds also stop once two of them have not lowered the largest deviation by the fraction
+    ``OCTREE_REFINE_STALL`` (features the splits cannot resolve, such as a wall thinner than a leaf:
+    each round would only multiply the faces). Returns vertices, faces, deviation, the rounds made
+    and the crease vertices (``_refine``).
+    """
     bad = deviation > tolerance
     rounds = 0
     history = [float(deviation.max(initial=0.0))]
@@ -1380,8 +1393,10 @@ def _refine_rounds(
 
 
 def _snap_to_singular(surface, vertices, faces, bad):
-    """Vertices with, for each ``bad`` face near a singular point of F, its nearest vertex moved
-    onto that point; None where none is found.
+    """Vertices with each ``bad`` face's nearest vertex moved onto a singular point of F.
+
+    A face with no singular point of F found near it keeps its vertices; the result is None
+    when no face finds one.
 
     Newton on ∇F = 0 with the exact Hessian (``Formula.hessian``) from the face's centroid,
     ``OCTREE_NEWTON_STEPS`` steps; a limit within twice the face's diameter where F changes
@@ -1430,8 +1445,11 @@ _KINKED = frozenset({"abs", "sign", "min", "max", "clamp", "floor", "ceil", "mod
 
 
 def _has_kinks(formula):
-    """Whether the formula calls a function of ``_KINKED`` (else F is smooth where defined and
-    the surface's only sharp points are nodes, ∇F = 0, which ``_snap_to_singular`` handles)."""
+    """Whether the formula calls a function of ``_KINKED`` (min, max, abs …).
+
+    Else F is smooth where defined and the surface's only sharp points are nodes, ∇F = 0,
+    which ``_snap_to_singular`` handles.
+    """
     return any(isinstance(node, Call) and node.name in _KINKED for node in postorder(formula.tree))
 
 

@@ -1,5 +1,7 @@
-"""Meshes of the solids and shapes without a builder in ``implicit``: the box, the disc (annulus)
-and the partial primitives (``core.Partial``: a sweep angle and z-limits, like PBRT-v4's shapes).
+"""Meshes of the solids and shapes without a builder in ``implicit``.
+
+These are the box, the disc (annulus) and the partial primitives (``core.Partial``: a sweep
+angle and z-limits, like PBRT-v4's shapes).
 
 Every mesh is made of parameter grids (``mesh.grid_mesh``) whose iso-lines fall exactly on the
 shape's edges: the box's faces are six planar quads; the disc is a polar grid (azimuth × radius);
@@ -126,8 +128,10 @@ def _sphere_patch(radius, sin_low, sin_high, phi_max):
 
 
 def _frustum_patch(radius1, radius2, depth, z_low, z_high, phi_max):
-    """The side of a cylinder or cone (radius1 at z = −depth/2, radius2 at +depth/2) over
-    0 ≤ φ ≤ phi_max and z_low ≤ z ≤ z_high, with z exactly the limits on the end rows."""
+    """The side of a cylinder or cone over 0 ≤ φ ≤ phi_max and z_low ≤ z ≤ z_high.
+
+    radius1 is at z = −depth/2, radius2 at +depth/2; z is exactly the limits on the end rows.
+    """
     half = 0.5 * depth
     slope = (radius2 - radius1) / depth  # dρ/dz
     norm = np.sqrt(1.0 + slope * slope)
@@ -187,8 +191,11 @@ def _torus_patch(major, minor, theta_low, theta_high, phi_max, sin_low=None, sin
 
 
 def _tube_arcs(minor, z_min, z_max):
-    """The ranges of tube angle θ with z = minor·sin θ in [z_min, z_max], as
-    (θ_low, θ_high, sin_low or None, sin_high or None), θ measured from the outer equator."""
+    """The ranges of tube angle θ with z = minor·sin θ in [z_min, z_max].
+
+    Each is (θ_low, θ_high, sin_low or None, sin_high or None), θ measured from the outer
+    equator.
+    """
     low = max(z_min / minor, -1.0)
     high = min(z_max / minor, 1.0)
     if low <= -1.0 and high >= 1.0:
@@ -363,8 +370,9 @@ def _build(plan, segments):
 
 
 def tessellate_solid(surface, tolerance, progress=None):
-    """A mesh of a ``Box``, ``Disc`` or ``Partial`` within ``tolerance`` of it (see the module
-    docstring).
+    """A mesh of a ``Box``, ``Disc`` or ``Partial`` within ``tolerance`` of it.
+
+    See the module docstring for how each is gridded.
 
     Parameters
     ----------

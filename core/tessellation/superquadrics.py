@@ -1,6 +1,6 @@
-"""Meshes of the superellipsoid and the supertoroid from their explicit parameterisations.
+r"""Meshes of the superellipsoid and the supertoroid from their explicit parameterisations.
 
-Both are ``ImplicitFormula``\\ s (core/formula/solids.py), which the interval octree can mesh;
+Both are ``ImplicitFormula``\ s (core/formula/solids.py), which the interval octree can mesh;
 but their pinched (exponent above 2) and boxy (exponent toward 0) shapes are where an octree
 needs the most cells and its deviation is hardest to certify, while both have a classic explicit
 parameterisation (A. H. Barr, "Superquadrics and angle-preserving transformations", IEEE CG&A
@@ -59,8 +59,11 @@ def _spow(base, power):
 
 
 def _cos_sin(turns):
-    """cos and sin of 2π·turns, exactly 0 and ±1 at the quarter turns (cos(π/2) is 6e-17 in
-    float64, which spow(·, 2 − e) would blow up into a wrong, finite normal at a crease)."""
+    """The cosine and sine of 2π·turns, exactly 0 and ±1 at the quarter turns.
+
+    cos(π/2) is 6e-17 in float64, which spow(·, 2 − e) would blow up into a wrong, finite
+    normal at a crease.
+    """
     angle = 2.0 * np.pi * turns
     quarters = 4.0 * turns
     exact = quarters == np.round(quarters)
@@ -81,7 +84,7 @@ class _Shape:
             self.R, self.r = surface.major_radius, surface.minor_radius
 
     def angles(self, u, v):
-        """cos ω, sin ω, cos η, sin η at (u, v), exact at the quarter turns."""
+        """The tuple (cos ω, sin ω, cos η, sin η) at (u, v), exact at the quarter turns."""
         cos_omega, sin_omega = _cos_sin(u)
         if self.torus:
             cos_eta, sin_eta = _cos_sin(v)
