@@ -153,7 +153,7 @@ class Hits:
     part: np.ndarray
 
     @property
-    def hit(self):
+    def hit(self) -> np.ndarray:
         """(N,) bool: whether the ray hit anything in range."""
         return np.isfinite(self.t)
 

@@ -16,9 +16,12 @@ perpendicular to it, and two roots closer than their error bounds may be found a
 crossing), so a tangent touch or a merged double root changes nothing, as it should.
 """
 
+from __future__ import annotations
+
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..rays import Hits, Rays
 from ..tolerances import CSG_MAX_CROSSINGS
@@ -62,18 +65,18 @@ class Crossings:
         return self.t.shape[0]
 
     @property
-    def width(self):
+    def width(self) -> int:
         """K, the most crossings of any ray."""
         return self.t.shape[1]
 
     @property
-    def entering(self):
+    def entering(self) -> np.ndarray:
         """(N, K) bool: crossings where the ray goes from outside to inside."""
         before = np.concatenate([self.start[:, None], self.after], axis=1)[:, : self.width]
         return self.after & ~before & np.isfinite(self.t)
 
     @classmethod
-    def empty(cls, count, width=0, start=None):
+    def empty(cls, count: int, width: int = 0, start: ArrayLike | None = None) -> Crossings:
         """``count`` rows of ``width`` padding crossings (inside at the start where ``start``)."""
         return cls(
             t=np.full((count, width), np.inf),
@@ -87,7 +90,7 @@ class Crossings:
             incomplete=np.zeros(count, dtype=bool),
         )
 
-    def expanded(self, rows, count):
+    def expanded(self, rows: ArrayLike, count: int) -> Crossings:
         """These crossings placed at ``rows`` among ``count`` rays, a new ``Crossings``.
 
         ``rows`` is (len(self),) int; the other rays get no crossing and start outside.
@@ -97,7 +100,7 @@ class Crossings:
             getattr(full, name)[rows] = getattr(self, name)
         return full
 
-    def column(self, k):
+    def column(self, k: int) -> Hits:
         """The k-th crossing of every ray as ``Hits`` (misses where a ray has fewer)."""
         return Hits(
             t=self.t[:, k].copy(),
@@ -109,13 +112,13 @@ class Crossings:
             part=self.part[:, k].copy(),
         )
 
-    def first(self):
+    def first(self) -> Hits:
         """The nearest crossing of every ray as ``Hits`` (the solid's ``intersect``)."""
         if self.width == 0:
             return Hits.misses(len(self))
         return self.column(0)
 
-    def flat_hits(self):
+    def flat_hits(self) -> Hits:
         """All N·K crossings as one ``Hits`` (row-major: ray r's crossing k at r·K + k)."""
         count = self.t.size
         return Hits(
@@ -128,7 +131,7 @@ class Crossings:
             part=self.part.reshape(count),
         )
 
-    def with_geometry(self, hits):
+    def with_geometry(self, hits: Hits) -> Crossings:
         """The same crossings with the geometry of ``hits`` (N·K rows, as ``flat_hits``)."""
         shape = self.t.shape
         return Crossings(

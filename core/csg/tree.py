@@ -23,13 +23,22 @@ Every node is itself a closed solid (``closed``, ``contains``, ``intervals``), s
 operand hit in ``leaves`` (depth first, left to right).
 """
 
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..accel.bvh import slab_crossings, widen_boxes
 from ..rays import Hits
 from ..surface import HIT_FIELDS, Surface
 from ..tolerances import CSG_MAX_CROSSINGS
 from .crossings import Crossings, check_solid
+
+if TYPE_CHECKING:
+    from ..rays import Rays
 
 
 def _box_union(boxes):
@@ -68,7 +77,13 @@ class CSG(Surface):
     closed = True
     cheap_nearest_t = False
 
-    def __init__(self, operands, complemented, everywhere, max_crossings=CSG_MAX_CROSSINGS):
+    def __init__(
+        self,
+        operands: Sequence[Surface],
+        complemented: Sequence[bool],
+        everywhere: bool,
+        max_crossings: int = CSG_MAX_CROSSINGS,
+    ) -> None:
         operands = tuple(operands)
         if len(operands) < 1:
             raise ValueError(f"{type(self).__name__} needs at least one operand")
@@ -99,14 +114,16 @@ class CSG(Surface):
         effective = inside ^ self.complemented
         return effective.all(axis=1) if self.everywhere else effective.any(axis=1)
 
-    def contains(self, points):
+    def contains(self, points: ArrayLike) -> np.ndarray:
         """(N,) bool: inside or on the combination (each operand's ``contains``, combined)."""
         points = np.asarray(points, dtype=np.float64)
         inside = np.stack([operand.contains(points) for operand in self.operands], axis=1)
         return self._combine(inside)
 
     # -- ray queries -----------------------------------------------------------------------------
-    def intervals(self, rays, max_crossings=None, fields=HIT_FIELDS):
+    def intervals(
+        self, rays: Rays, max_crossings: int | None = None, fields: Iterable[str] = HIT_FIELDS
+    ) -> Crossings:
         """Every crossing of each ray with the combination's boundary (see the module).
 
         Parameters
@@ -285,7 +302,7 @@ class CSG(Surface):
             setattr(keep, name, getattr(hits, name))
         return keep
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounds: of the union of the operands, their overlap, or the minuend."""
         boxes = [
             operand.bounds()
@@ -308,7 +325,7 @@ class Union(CSG):
         See :class:`CSG`.
     """
 
-    def __init__(self, *solids, max_crossings=CSG_MAX_CROSSINGS):
+    def __init__(self, *solids: Surface, max_crossings: int = CSG_MAX_CROSSINGS) -> None:
         super().__init__(
             solids, [False] * len(solids), everywhere=False, max_crossings=max_crossings
         )
@@ -325,7 +342,7 @@ class Intersection(CSG):
         See :class:`CSG`.
     """
 
-    def __init__(self, *solids, max_crossings=CSG_MAX_CROSSINGS):
+    def __init__(self, *solids: Surface, max_crossings: int = CSG_MAX_CROSSINGS) -> None:
         super().__init__(
             solids, [False] * len(solids), everywhere=True, max_crossings=max_crossings
         )
@@ -344,7 +361,9 @@ class Difference(CSG):
         See :class:`CSG`.
     """
 
-    def __init__(self, solid, *subtracted, max_crossings=CSG_MAX_CROSSINGS):
+    def __init__(
+        self, solid: Surface, *subtracted: Surface, max_crossings: int = CSG_MAX_CROSSINGS
+    ) -> None:
         super().__init__(
             (solid,) + subtracted,
             [False] + [True] * len(subtracted),

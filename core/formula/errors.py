@@ -1,5 +1,7 @@
 """The one exception of the formula language."""
 
+from __future__ import annotations
+
 
 class FormulaError(ValueError):
     """A formula text that cannot be accepted.
@@ -26,7 +28,13 @@ class FormulaError(ValueError):
         The message without the position and the hint.
     """
 
-    def __init__(self, message, position=None, text=None, hint=None):
+    def __init__(
+        self,
+        message: str,
+        position: int | None = None,
+        text: str | None = None,
+        hint: str | None = None,
+    ) -> None:
         self.reason = message
         self.hint = hint
         self.position = position

@@ -1,14 +1,18 @@
 """``Formula``: one parsed formula with its parameter values and its evaluation modes."""
 
+from __future__ import annotations
+
 import math
 import numbers
 import types
+from collections.abc import Mapping, Sequence
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import evaluate, interval_derivatives, intervals
-from .syntax import Variable, check_name, parse_tree, postorder
+from .syntax import Node, Variable, check_name, parse_tree, postorder
 
 
 class Enclosure(NamedTuple):
@@ -89,7 +93,14 @@ class Formula:
 
     __slots__ = ("text", "variables", "parameters", "node_count", "uses", "tree", "_program")
 
-    def __init__(self, text, tree, node_count, variables, parameters):
+    def __init__(
+        self,
+        text: str,
+        tree: Node,
+        node_count: int,
+        variables: tuple[str, ...],
+        parameters: Mapping[str, float],
+    ) -> None:
         object.__setattr__(self, "text", text)
         object.__setattr__(self, "tree", tree)
         object.__setattr__(self, "node_count", node_count)
@@ -110,7 +121,7 @@ class Formula:
             f"parameters={dict(self.parameters)})"
         )
 
-    def with_parameters(self, **values):
+    def with_parameters(self, **values: float) -> Formula:
         """The same formula with some parameter values replaced.
 
         Parameters
@@ -190,7 +201,7 @@ class Formula:
         return pairs, shape
 
     # --- evaluation modes ------------------------------------------------------------------
-    def values(self, *coordinates):
+    def values(self, *coordinates: ArrayLike) -> np.ndarray:
         """F at points.
 
         Parameters
@@ -217,7 +228,7 @@ class Formula:
 
     __call__ = values
 
-    def gradient(self, *coordinates):
+    def gradient(self, *coordinates: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """F and its exact first partials at points (forward-mode derivatives).
 
         Parameters
@@ -234,7 +245,7 @@ class Formula:
         values, gradient, _ = self._jets(coordinates, 1)
         return values, gradient
 
-    def hessian(self, *coordinates):
+    def hessian(self, *coordinates: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """F with its exact first and second partials at points.
 
         Parameters
@@ -269,7 +280,7 @@ class Formula:
             hessian[undefined] = np.nan
         return values, gradient, hessian
 
-    def interval(self, *boxes):
+    def interval(self, *boxes: tuple[ArrayLike, ArrayLike]) -> Enclosure:
         """A guaranteed enclosure of F over boxes (interval arithmetic, outward rounded).
 
         Parameters
@@ -292,7 +303,7 @@ class Formula:
         undefined = np.array(np.broadcast_to(result.undefined, shape), dtype=bool)
         return Enclosure(lo, hi, undefined | np.isnan(lo))
 
-    def interval_gradient(self, *boxes):
+    def interval_gradient(self, *boxes: tuple[ArrayLike, ArrayLike]) -> GradientEnclosure:
         """Guaranteed enclosures of F and of its first partials over boxes.
 
         Parameters
@@ -327,7 +338,11 @@ class Formula:
         return GradientEnclosure(Enclosure(lo, hi, undefined | np.isnan(lo)), grad_lo, grad_hi)
 
 
-def parse(text, variables=("x", "y", "z"), parameters=None):
+def parse(
+    text: str,
+    variables: Sequence[str] = ("x", "y", "z"),
+    parameters: Mapping[str, float] | None = None,
+) -> Formula:
     """Parse a formula of the given variables and parameters.
 
     Parameters

@@ -62,9 +62,13 @@ divisor touching 0 gives [−∞, ∞] (``exp(-1/(x*x))`` near x = 0), so such f
 unresolved leaves (flagged, never silent) where a tighter enclosure would prove or discard.
 """
 
+from __future__ import annotations
+
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import extremes
 from ..rays import Hits, Rays
@@ -225,13 +229,13 @@ class ImplicitFormula(Surface):
 
     def __init__(
         self,
-        expression,
-        bounds=((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0)),
-        parameters=None,
+        expression: str,
+        bounds: tuple[ArrayLike, ArrayLike] = ((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0)),
+        parameters: Mapping[str, float] | None = None,
         *,
-        relative_tolerance=IMPLICIT_FORMULA_RELATIVE_TOLERANCE,
-        max_rounds=IMPLICIT_FORMULA_MAX_ROUNDS,
-    ):
+        relative_tolerance: float = IMPLICIT_FORMULA_RELATIVE_TOLERANCE,
+        max_rounds: int = IMPLICIT_FORMULA_MAX_ROUNDS,
+    ) -> None:
         self.formula = _as_formula(expression, parameters)
         self.lo, self.hi = _as_bounds(bounds)
         self.diagonal = float(np.linalg.norm(self.hi - self.lo))
@@ -266,16 +270,16 @@ class ImplicitFormula(Surface):
         )
 
     @property
-    def expression(self):
+    def expression(self) -> str:
         """The formula text."""
         return self.formula.text
 
     @property
-    def parameters(self):
+    def parameters(self) -> Mapping[str, float]:
         """Read-only parameter values."""
         return self.formula.parameters
 
-    def with_parameters(self, **values):
+    def with_parameters(self, **values: float) -> ImplicitFormula:
         """The same surface with some parameter values replaced (no re-parse)."""
         return ImplicitFormula(
             self.formula.with_parameters(**values),
@@ -285,24 +289,24 @@ class ImplicitFormula(Surface):
         )
 
     # -- the interface -------------------------------------------------------------------------
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """The box ``(lo, hi)``, each (3,)."""
         return self.lo.copy(), self.hi.copy()
 
-    def value(self, points):
+    def value(self, points: ArrayLike) -> np.ndarray:
         """F at (M, 3) points, shape (M,); NaN where F is undefined."""
         points = np.asarray(points, dtype=np.float64)
         with np.errstate(all="ignore"):
             return self.formula(points[..., 0], points[..., 1], points[..., 2])
 
-    def gradient(self, points):
+    def gradient(self, points: ArrayLike) -> np.ndarray:
         """∇F at (M, 3) points, shape (M, 3) (exact forward-mode derivatives)."""
         points = np.asarray(points, dtype=np.float64)
         with np.errstate(all="ignore"):
             return self.formula.gradient(points[..., 0], points[..., 1], points[..., 2])[1]
 
     @property
-    def closed(self):
+    def closed(self) -> bool:
         """Whether {F < 0} is a solid the box leaves whole (a CSG operand).
 
         Proven by interval evaluation that F > 0, and defined, on all six faces of the box
@@ -314,7 +318,7 @@ class ImplicitFormula(Surface):
             self.__dict__["_closed"] = cached
         return cached
 
-    def contains(self, points):
+    def contains(self, points: ArrayLike) -> np.ndarray:
         """(M,) bool: F < 0 inside the box."""
         points = np.asarray(points, dtype=np.float64)
         inside = ((points >= self.lo) & (points <= self.hi)).all(axis=-1)
@@ -336,7 +340,7 @@ class ImplicitFormula(Surface):
             return None, None
         return rows, extremes.Rescaled(rays, rows, 0)
 
-    def occluded(self, rays):
+    def occluded(self, rays: Rays) -> np.ndarray:
         """(N,) bool: whether a root of F lies on the ray in [t_min, t_max) inside the box.
 
         Stops at the first proven root of each ray (not necessarily the nearest).

@@ -30,9 +30,14 @@ gluing is checked by evaluating P along the sides, and a u seam glued with v rev
 (``twisted = (True, False)``, as ``core.parametric.Mobius`` and ``KleinBottle`` declare it).
 """
 
+from __future__ import annotations
+
 import numbers
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..parametric.base import ParametricSurface, singular_mask
 from ..tolerances import (
@@ -44,6 +49,9 @@ from ..tolerances import (
 )
 from .errors import FormulaError
 from .formula import parse
+
+if TYPE_CHECKING:
+    from ..rays import Rays
 
 #: The parameter names of a parametric formula, in the order the evaluators take them.
 VARIABLES = ("u", "v")
@@ -167,16 +175,16 @@ class ParametricFormula(ParametricSurface):
 
     def __init__(
         self,
-        formulas,
-        domain=((0.0, 1.0), (0.0, 1.0)),
-        parameters=None,
+        formulas: Sequence[str],
+        domain: tuple[tuple[float, float], tuple[float, float]] = ((0.0, 1.0), (0.0, 1.0)),
+        parameters: Mapping[str, float] | None = None,
         *,
-        periodic_u=False,
-        periodic_v=False,
-        residual_tolerance=None,
-        max_iterations=None,
-        seed_resolution=None,
-    ):
+        periodic_u: bool = False,
+        periodic_v: bool = False,
+        residual_tolerance: float | None = None,
+        max_iterations: int | None = None,
+        seed_resolution: tuple[int, int] | None = None,
+    ) -> None:
         domain = _check_domain(domain)
         periodic = (_check_flag("periodic_u", periodic_u), _check_flag("periodic_v", periodic_v))
         self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
@@ -193,7 +201,7 @@ class ParametricFormula(ParametricSurface):
         self.periodic, self.twisted = self._seams(periodic)
         self._seed_cache = None
 
-    def with_parameters(self, **values):
+    def with_parameters(self, **values: float) -> ParametricFormula:
         """The same surface with some parameter values replaced (no re-parse).
 
         Parameters
@@ -239,7 +247,9 @@ class ParametricFormula(ParametricSurface):
             point[hole] = p_u[hole] = p_v[hole] = np.nan
         return point, p_u, p_v
 
-    def second_partials(self, u, v):
+    def second_partials(
+        self, u: ArrayLike, v: ArrayLike
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(P_uu, P_uv, P_vv), each (..., 3): exact second partials (``Formula.hessian``)."""
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         hessians = [f.hessian(u, v)[2] for f in self._formulas]
@@ -247,7 +257,7 @@ class ParametricFormula(ParametricSurface):
             np.stack([h[..., i, j] for h in hessians], axis=-1) for i, j in ((0, 0), (0, 1), (1, 1))
         )
 
-    def mixed_partial(self, u, v):
+    def mixed_partial(self, u: ArrayLike, v: ArrayLike) -> np.ndarray:
         """∂²P/∂u∂v, (..., 3), exact (the limit normal on collapsed edges uses it)."""
         return self.second_partials(u, v)[1]
 
@@ -346,7 +356,7 @@ class ParametricFormula(ParametricSurface):
             )
         return (total_lo, total_hi), proven
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned (lo (3,), hi (3,)) containing every defined point of the surface.
 
         Made of interval enclosures; see ``bounds_proven``.
@@ -443,7 +453,7 @@ class ParametricFormula(ParametricSurface):
                 )
         return (periodic_u, periodic_v), (twisted_u, False)
 
-    def wrap(self, u, v):
+    def wrap(self, u: ArrayLike, v: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Canonical parameters of the same points: periodic parameters into [lo, hi).
 
         Across a twisted u seam each turn of u reflects v ↦ v_min + v_max − v.
@@ -470,7 +480,7 @@ class ParametricFormula(ParametricSurface):
         with np.errstate(all="ignore"):
             return super()._intersect(rays, fields, stats)
 
-    def occluded(self, rays):
+    def occluded(self, rays: Rays) -> np.ndarray:
         """(N,) bool: any hit in range (``Surface.occluded``), with floating-point warnings off."""
         with np.errstate(all="ignore"):
             return super().occluded(rays)

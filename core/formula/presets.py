@@ -22,6 +22,8 @@ Sources of the formulas (the shapes are classical; the texts are written for thi
   the tangent of the torus perpendicular to the knot (both exact, so the tube never twists).
 """
 
+from __future__ import annotations
+
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
@@ -66,7 +68,7 @@ class Preset:
     periodic: tuple = (False, False)
     description: str = ""
 
-    def surface(self, **parameters):
+    def surface(self, **parameters: float) -> ImplicitFormula | ParametricFormula:
         """The core surface, with some parameter values replaced.
 
         Returns

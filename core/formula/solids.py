@@ -6,7 +6,10 @@ Newton on t, see ``core.formula.implicit``), their normals are the exact gradien
 closed solids (``closed`` is proven for their box) that CSG takes as operands.
 """
 
+from __future__ import annotations
+
 import numbers
+from typing import Any
 
 from ..tolerances import SUPERELLIPSOID_EXPONENT_RANGE
 from .implicit import ImplicitFormula
@@ -41,7 +44,7 @@ class Superellipsoid(ImplicitFormula):
         For exponents outside ``SUPERELLIPSOID_EXPONENT_RANGE``, naming them.
     """
 
-    def __init__(self, e=1.0, n=1.0, **options):
+    def __init__(self, e: float = 1.0, n: float = 1.0, **options: Any) -> None:
         self.e = _exponent("e", e)
         self.n = _exponent("n", n)
         # ``e`` is the formula language's constant: the exponents are called ew and ns there.
@@ -73,7 +76,14 @@ class Supertoroid(ImplicitFormula):
         ``relative_tolerance`` and ``max_rounds`` of ``ImplicitFormula``.
     """
 
-    def __init__(self, major_radius=1.0, minor_radius=0.25, e=1.0, n=1.0, **options):
+    def __init__(
+        self,
+        major_radius: float = 1.0,
+        minor_radius: float = 0.25,
+        e: float = 1.0,
+        n: float = 1.0,
+        **options: Any,
+    ) -> None:
         from ..validation import positive
 
         self.major_radius = positive("major_radius", major_radius)

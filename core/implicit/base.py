@@ -14,6 +14,8 @@ steps of a block with a fused kernel on x, y, z component arrays (the sphere doe
 generic steps, bit for bit (tests/core/implicit/test_kernels.py checks it).
 """
 
+from __future__ import annotations
+
 import numpy as np
 
 from .. import extremes
@@ -189,7 +191,7 @@ class ImplicitSurface(Surface):
             hits.error[rows] = self._hit_error(origins, directions, t_hit, points, part)
 
     # -- queries -------------------------------------------------------------------------------
-    def nearest_t(self, rays):
+    def nearest_t(self, rays: Rays) -> np.ndarray:
         """Ray parameter of the nearest hit in [t_min, t_max), no geometry: the cheap query.
 
         The root finding of :meth:`intersect` without its normals, uv or error bounds (PBRT's
@@ -214,7 +216,7 @@ class ImplicitSurface(Surface):
         t[~np.isfinite(t)] = np.inf  # a candidate at t_min = −inf is no hit
         return t
 
-    def occluded(self, rays):
+    def occluded(self, rays: Rays) -> np.ndarray:
         """(N,) bool: whether any hit lies in [t_min, t_max); no normals or errors are computed."""
         solved = extremes.solve(self, rays, "occluded")
         if solved is not None:

@@ -6,7 +6,10 @@ the root of its plane, kept where the other two coordinates lie in the face (edg
 included, so no ray slips between two faces).
 """
 
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..validation import finite_array
 from .base import ImplicitSurface
@@ -32,7 +35,7 @@ class Box(ImplicitSurface):
     parts = ("-X face", "+X face", "-Y face", "+Y face", "-Z face", "+Z face")
     closed = True
 
-    def __init__(self, size=(1.0, 1.0, 1.0)):
+    def __init__(self, size: ArrayLike = (1.0, 1.0, 1.0)) -> None:
         size = finite_array("size", size, (3,))
         if not np.all(size > 0.0):
             raise ValueError(f"size must be three positive half-extents, got {size.tolist()}")
@@ -41,12 +44,12 @@ class Box(ImplicitSurface):
     def __repr__(self):
         return f"Box(size={self.size.tolist()})"
 
-    def value(self, points):
+    def value(self, points: ArrayLike) -> np.ndarray:
         """F = max_i (|p_i| − size_i), shape (N,)."""
         points = np.asarray(points, dtype=np.float64)
         return np.max(np.abs(points) - self.size, axis=1)
 
-    def gradient(self, points):
+    def gradient(self, points: ArrayLike) -> np.ndarray:
         """∇F: the outward unit normal of the nearest face's plane, shape (N, 3)."""
         points = np.asarray(points, dtype=np.float64)
         axis = np.argmax(np.abs(points) - self.size, axis=1)
@@ -55,12 +58,12 @@ class Box(ImplicitSurface):
         gradient[rows, axis] = np.where(points[rows, axis] < 0.0, -1.0, 1.0)
         return gradient
 
-    def contains(self, points):
+    def contains(self, points: ArrayLike) -> np.ndarray:
         """(N,) bool: inside or on the box (closed)."""
         points = np.asarray(points, dtype=np.float64)
         return np.all(np.abs(points) <= self.size, axis=1)
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         return -self.size.copy(), self.size.copy()
 

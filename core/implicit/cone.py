@@ -1,6 +1,9 @@
 """The cone (or frustum) ρ = r(z), linear from radius1 at z = −depth/2 to radius2 at +depth/2."""
 
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..solvers import difference_of_products, dot2, solve_quadratic, solve_quadratic_textbook
 from ..tolerances import QUADRATIC_FORMULAS
@@ -35,8 +38,14 @@ class Cone(ImplicitSurface):
     parts = ("side", "bottom cap", "top cap")
 
     def __init__(
-        self, radius1=1.0, radius2=0.0, depth=2.0, caps=True, *, formula=QUADRATIC_FORMULAS[0]
-    ):
+        self,
+        radius1: float = 1.0,
+        radius2: float = 0.0,
+        depth: float = 2.0,
+        caps: bool = True,
+        *,
+        formula: str = QUADRATIC_FORMULAS[0],
+    ) -> None:
         self.formula = choice("formula", formula, QUADRATIC_FORMULAS)
         self.radius1 = non_negative("radius1", radius1)
         self.radius2 = non_negative("radius2", radius2)
@@ -48,7 +57,7 @@ class Cone(ImplicitSurface):
         self.mid_radius = 0.5 * (self.radius1 + self.radius2)
 
     @property
-    def closed(self):
+    def closed(self) -> bool:
         """A solid (a CSG operand) with its caps."""
         return self.caps
 
@@ -59,25 +68,25 @@ class Cone(ImplicitSurface):
         )
 
     @property
-    def half_depth(self):
+    def half_depth(self) -> float:
         """Half the depth: the cone spans z in [−half_depth, half_depth]."""
         return 0.5 * self.depth
 
     def _radius_at(self, z):
         return self.slope * z + self.mid_radius
 
-    def value(self, points):
+    def value(self, points: ArrayLike) -> np.ndarray:
         """F = x² + y² − w(z)², shape (N,)."""
         points = np.asarray(points, dtype=np.float64)
         return points[:, 0] ** 2 + points[:, 1] ** 2 - self._radius_at(points[:, 2]) ** 2
 
-    def gradient(self, points):
+    def gradient(self, points: ArrayLike) -> np.ndarray:
         """∇F = (2x, 2y, −2k·w(z)), shape (N, 3)."""
         gradient = 2.0 * np.asarray(points, dtype=np.float64)
         gradient[:, 2] = -2.0 * self.slope * self._radius_at(gradient[:, 2] / 2.0)
         return gradient
 
-    def contains(self, points):
+    def contains(self, points: ArrayLike) -> np.ndarray:
         """(N,) bool: inside or on the solid cone."""
         points = np.asarray(points, dtype=np.float64)
         return (self.value(points) <= 0.0) & (np.abs(points[:, 2]) <= self.half_depth)
@@ -94,7 +103,7 @@ class Cone(ImplicitSurface):
             formula=self.formula,
         )
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         r, h = max(self.radius1, self.radius2), self.half_depth
         return np.array([-r, -r, -h]), np.array([r, r, h])
@@ -172,7 +181,7 @@ class Cone(ImplicitSurface):
                 _take_nearer(t_hit, part_hit, t, take, part)
         return t_hit, part_hit, None
 
-    def side_normal(self, points):
+    def side_normal(self, points: ArrayLike) -> np.ndarray:
         """Unit outward side normal (cos φ, sin φ, −k)/√(1 + k²), (M, 3).
 
         It depends only on the azimuth φ, so it stays exact arbitrarily close to the apex; at

@@ -1,6 +1,9 @@
 """The cylinder x² + y² = r², |z| ≤ depth/2, with optional flat caps."""
 
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..solvers import solve_quadratic, solve_quadratic_textbook
 from ..tolerances import QUADRATIC_FORMULAS
@@ -28,7 +31,14 @@ class Cylinder(ImplicitSurface):
 
     parts = ("side", "bottom cap", "top cap")
 
-    def __init__(self, radius=1.0, depth=2.0, caps=True, *, formula=QUADRATIC_FORMULAS[0]):
+    def __init__(
+        self,
+        radius: float = 1.0,
+        depth: float = 2.0,
+        caps: bool = True,
+        *,
+        formula: str = QUADRATIC_FORMULAS[0],
+    ) -> None:
         self.formula = choice("formula", formula, QUADRATIC_FORMULAS)
         self.radius = positive("radius", radius)
         self.depth = positive("depth", depth)
@@ -38,27 +48,27 @@ class Cylinder(ImplicitSurface):
         return f"Cylinder(radius={self.radius!r}, depth={self.depth!r}, caps={self.caps!r})"
 
     @property
-    def closed(self):
+    def closed(self) -> bool:
         """A solid (a CSG operand) with its caps."""
         return self.caps
 
     @property
-    def half_depth(self):
+    def half_depth(self) -> float:
         """Half the depth: the cylinder spans z in [−half_depth, half_depth]."""
         return 0.5 * self.depth
 
-    def value(self, points):
+    def value(self, points: ArrayLike) -> np.ndarray:
         """F = x² + y² − r² (the side's quadric; caps bound it), shape (N,)."""
         points = np.asarray(points, dtype=np.float64)
         return points[:, 0] ** 2 + points[:, 1] ** 2 - self.radius**2
 
-    def gradient(self, points):
+    def gradient(self, points: ArrayLike) -> np.ndarray:
         """∇F = (2x, 2y, 0), shape (N, 3)."""
         gradient = 2.0 * np.asarray(points, dtype=np.float64)
         gradient[:, 2] = 0.0
         return gradient
 
-    def contains(self, points):
+    def contains(self, points: ArrayLike) -> np.ndarray:
         """(N,) bool: inside or on the solid ρ ≤ r, |z| ≤ depth/2."""
         points = np.asarray(points, dtype=np.float64)
         return (self.value(points) <= 0.0) & (np.abs(points[:, 2]) <= self.half_depth)
@@ -74,7 +84,7 @@ class Cylinder(ImplicitSurface):
             formula=self.formula,
         )
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         r, h = self.radius, self.half_depth
         return np.array([-r, -r, -h]), np.array([r, r, h])

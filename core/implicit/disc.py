@@ -4,7 +4,10 @@ An open surface (it bounds no solid) with normal +Z; ``inner_radius`` > 0 makes 
 rims belong to it, as the edges of a finite plane do.
 """
 
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..validation import non_negative, positive
 from .base import ImplicitSurface, azimuth
@@ -21,7 +24,7 @@ class Disc(ImplicitSurface):
         Inner radius, 0 ≤ inner_radius < radius (0: a full disc).
     """
 
-    def __init__(self, radius=1.0, inner_radius=0.0):
+    def __init__(self, radius: float = 1.0, inner_radius: float = 0.0) -> None:
         self.radius = positive("radius", radius)
         self.inner_radius = non_negative("inner_radius", inner_radius)
         if not self.inner_radius < self.radius:
@@ -32,11 +35,11 @@ class Disc(ImplicitSurface):
     def __repr__(self):
         return f"Disc(radius={self.radius!r}, inner_radius={self.inner_radius!r})"
 
-    def value(self, points):
+    def value(self, points: ArrayLike) -> np.ndarray:
         """F = z (the plane; the radii bound it), shape (N,)."""
         return np.asarray(points, dtype=np.float64)[:, 2].copy()
 
-    def gradient(self, points):
+    def gradient(self, points: ArrayLike) -> np.ndarray:
         """∇F = (0, 0, 1), shape (N, 3)."""
         gradient = np.zeros_like(np.asarray(points, dtype=np.float64))
         gradient[:, 2] = 1.0
@@ -48,7 +51,7 @@ class Disc(ImplicitSurface):
     def _scaled(self, exponent):
         return Disc(np.ldexp(self.radius, exponent), np.ldexp(self.inner_radius, exponent))
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         r = self.radius
         return np.array([-r, -r, 0.0]), np.array([r, r, 0.0])

@@ -8,10 +8,18 @@ goes on to the next root where the nearer one is cut away. Normals, uv and error
 primitive's own. A partial shape is open: it bounds no solid (not a CSG operand).
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..validation import finite_array
 from .base import ImplicitSurface
+
+if TYPE_CHECKING:
+    from ..surface import Surface
 
 
 class Partial(ImplicitSurface):
@@ -27,7 +35,12 @@ class Partial(ImplicitSurface):
         ``(z_min, z_max)``, z_min < z_max (infinite ends allowed); the whole height by default.
     """
 
-    def __init__(self, surface, phi_max=2.0 * np.pi, z_range=(-np.inf, np.inf)):
+    def __init__(
+        self,
+        surface: Surface,
+        phi_max: float = 2.0 * np.pi,
+        z_range: tuple[float, float] = (-np.inf, np.inf),
+    ) -> None:
         if not isinstance(surface, ImplicitSurface) or isinstance(surface, Partial):
             raise ValueError(
                 f"surface must be a whole implicit primitive, got {type(surface).__name__}"
@@ -60,11 +73,11 @@ class Partial(ImplicitSurface):
         )
 
     # -- the primitive's own queries -----------------------------------------------------------
-    def value(self, points):
+    def value(self, points: ArrayLike) -> np.ndarray:
         """F of the whole primitive at (N, 3) points, (N,) (the cut does not change F)."""
         return self.surface.value(points)
 
-    def gradient(self, points):
+    def gradient(self, points: ArrayLike) -> np.ndarray:
         """∇F of the whole primitive at (N, 3) points, (N, 3)."""
         return self.surface.gradient(points)
 
@@ -75,7 +88,7 @@ class Partial(ImplicitSurface):
         z = np.ldexp(np.array([self.z_min, self.z_max]), exponent)
         return Partial(self.surface._scaled(exponent), self.phi_max, tuple(z))
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         lo, hi = self.surface.bounds()
         lo, hi = lo.copy(), hi.copy()

@@ -1,6 +1,9 @@
 """The plane z = 0: a square of side ``size`` in XY, or the whole plane for ``size=None``."""
 
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..tolerances import ERROR_SAFETY, POINT_ROUNDINGS, VALUE_ROUNDINGS, gamma
 from ..validation import positive
@@ -16,28 +19,28 @@ class Plane(ImplicitSurface):
         Side of the square |x|, |y| ≤ size/2 (edges included); ``None`` is the infinite plane.
     """
 
-    def __init__(self, size=2.0):
+    def __init__(self, size: float | None = 2.0) -> None:
         self.size = None if size is None else positive("size", size)
 
     @property
-    def closed(self):
+    def closed(self) -> bool:
         """The infinite plane bounds the half-space z ≤ 0 (a CSG operand); a square does not."""
         return self.size is None
 
     def __repr__(self):
         return f"Plane(size={self.size!r})"
 
-    def value(self, points):
+    def value(self, points: ArrayLike) -> np.ndarray:
         """F = z, shape (N,)."""
         return np.asarray(points, dtype=np.float64)[:, 2].copy()
 
-    def gradient(self, points):
+    def gradient(self, points: ArrayLike) -> np.ndarray:
         """∇F = (0, 0, 1), shape (N, 3)."""
         gradient = np.zeros_like(np.asarray(points, dtype=np.float64))
         gradient[:, 2] = 1.0
         return gradient
 
-    def contains(self, points):
+    def contains(self, points: ArrayLike) -> np.ndarray:
         """(N,) bool: on or below the plane (the half-space z ≤ 0)."""
         return self.value(points) <= 0.0
 
@@ -47,7 +50,7 @@ class Plane(ImplicitSurface):
     def _scaled(self, exponent):
         return Plane(None if self.size is None else np.ldexp(self.size, exponent))
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         half = np.inf if self.size is None else 0.5 * self.size
         return np.array([-half, -half, 0.0]), np.array([half, half, 0.0])

@@ -1,6 +1,11 @@
 """General quadrics xᵀAx + b·x + c = 0, optionally clipped to a box; named canonical kinds."""
 
+from __future__ import annotations
+
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..solvers import difference_of_products, solve_quadratic, solve_quadratic_textbook
 from ..tolerances import KERNEL_PRECISIONS, QUADRATIC_FORMULAS
@@ -53,14 +58,14 @@ class Quadric(ImplicitSurface):
 
     def __init__(
         self,
-        A,
-        b=(0.0, 0.0, 0.0),
-        c=0.0,
-        clip_box=None,
+        A: ArrayLike,
+        b: ArrayLike = (0.0, 0.0, 0.0),
+        c: float = 0.0,
+        clip_box: ArrayLike | None = None,
         *,
-        formula=QUADRATIC_FORMULAS[0],
-        precision=KERNEL_PRECISIONS[0],
-    ):
+        formula: str = QUADRATIC_FORMULAS[0],
+        precision: str = KERNEL_PRECISIONS[0],
+    ) -> None:
         self.formula = choice("formula", formula, QUADRATIC_FORMULAS)
         self.precision = choice("precision", precision, KERNEL_PRECISIONS)
         A = finite_array("A", A, (3, 3))
@@ -78,7 +83,7 @@ class Quadric(ImplicitSurface):
         self.semi_axes = None
 
     @property
-    def closed(self):
+    def closed(self) -> bool:
         """Whether the quadric bounds a solid (a CSG operand).
 
         True for a non-empty ellipsoid that its clip box, if any, leaves whole. Other quadrics
@@ -109,7 +114,13 @@ class Quadric(ImplicitSurface):
         return f"Quadric(A={self.A.tolist()!r}, b={self.b.tolist()!r}, c={self.c!r})"
 
     @classmethod
-    def from_kind(cls, kind, semi_axes=(1.0, 1.0, 1.0), clip_box=(1.0, 1.0, 1.0), **options):
+    def from_kind(
+        cls,
+        kind: str,
+        semi_axes: ArrayLike = (1.0, 1.0, 1.0),
+        clip_box: ArrayLike = (1.0, 1.0, 1.0),
+        **options: Any,
+    ) -> Quadric:
         """A canonical quadric (see ``KINDS``) with positive semi-axes (a, b, c).
 
         The ellipsoid is bounded and ignores ``clip_box`` (pass None); the other kinds are
@@ -150,8 +161,13 @@ class Quadric(ImplicitSurface):
 
     @classmethod
     def from_coefficients(
-        cls, A, b=(0.0, 0.0, 0.0), c=0.0, clip_box=(1.0, 1.0, 1.0), relative_zero=None
-    ):
+        cls,
+        A: ArrayLike,
+        b: ArrayLike = (0.0, 0.0, 0.0),
+        c: float = 0.0,
+        clip_box: ArrayLike = (1.0, 1.0, 1.0),
+        relative_zero: float | None = None,
+    ) -> Quadric:
         """A general quadric, classified and placed: an ``Instance`` of a canonical kind.
 
         The quadric is named by ``classify_quadric``; its clip box (half-extents) is aligned with
@@ -166,12 +182,12 @@ class Quadric(ImplicitSurface):
         canonical = cls.from_kind(kind, semi_axes, None if kind == "ELLIPSOID" else clip_box)
         return Instance(canonical, local_from_canonical, name=kind.lower())
 
-    def value(self, points):
+    def value(self, points: ArrayLike) -> np.ndarray:
         """F = pᵀAp + b·p + c, shape (N,)."""
         points = np.asarray(points, dtype=np.float64)
         return np.einsum("ij,ij->i", points @ self.A, points) + points @ self.b + self.c
 
-    def gradient(self, points):
+    def gradient(self, points: ArrayLike) -> np.ndarray:
         """∇F = 2Ap + b, shape (N, 3)."""
         return 2.0 * np.asarray(points, dtype=np.float64) @ self.A + self.b
 
@@ -180,7 +196,7 @@ class Quadric(ImplicitSurface):
             return np.ones(points.shape[0], dtype=bool)
         return (np.abs(points) <= self.clip_box).all(axis=1)
 
-    def contains(self, points):
+    def contains(self, points: ArrayLike) -> np.ndarray:
         """(N,) bool: F ≤ 0 and inside the clip box (both closed)."""
         points = np.asarray(points, dtype=np.float64)
         return (self.value(points) <= 0.0) & self._in_box(points)
@@ -214,7 +230,7 @@ class Quadric(ImplicitSurface):
         quadric.semi_axes = None if self.semi_axes is None else np.ldexp(self.semi_axes, exponent)
         return quadric
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         if self.clip_box is not None:
             return -self.clip_box, self.clip_box.copy()

@@ -1,6 +1,9 @@
 """The sphere |p|² = r², centred at the local origin."""
 
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..solvers import solve_quadratic, solve_quadratic_textbook
 from ..tolerances import (
@@ -63,8 +66,12 @@ class Sphere(ImplicitSurface):
     closed = True
 
     def __init__(
-        self, radius=1.0, *, formula=QUADRATIC_FORMULAS[0], precision=KERNEL_PRECISIONS[0]
-    ):
+        self,
+        radius: float = 1.0,
+        *,
+        formula: str = QUADRATIC_FORMULAS[0],
+        precision: str = KERNEL_PRECISIONS[0],
+    ) -> None:
         self.radius = positive("radius", radius)
         self.formula = choice("formula", formula, QUADRATIC_FORMULAS)
         self.precision = choice("precision", precision, KERNEL_PRECISIONS)
@@ -80,15 +87,15 @@ class Sphere(ImplicitSurface):
         )
         return f"Sphere(radius={self.radius!r}{options})"
 
-    def value(self, points):
+    def value(self, points: ArrayLike) -> np.ndarray:
         """F = |p|² − r² at (N, 3) points, shape (N,)."""
         return np.einsum("ij,ij->i", points, points) - self.radius**2
 
-    def gradient(self, points):
+    def gradient(self, points: ArrayLike) -> np.ndarray:
         """∇F = 2p, shape (N, 3)."""
         return 2.0 * np.asarray(points, dtype=np.float64)
 
-    def contains(self, points):
+    def contains(self, points: ArrayLike) -> np.ndarray:
         """(N,) bool: inside or on the sphere (a closed set)."""
         return self.value(points) <= 0.0
 
@@ -100,7 +107,7 @@ class Sphere(ImplicitSurface):
             np.ldexp(self.radius, exponent), formula=self.formula, precision=self.precision
         )
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         r = self.radius
         return np.full(3, -r), np.full(3, r)

@@ -1,6 +1,9 @@
 """The torus (ρ − R)² + z² = r² in XY around Z, solved as a quartic in a shifted, scaled frame."""
 
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..solvers import solve_polynomial_sturm, solve_quadratic, solve_quartic
 from ..tolerances import STURM_BRACKET_MARGIN, TORUS_NEWTON_STEPS, TORUS_SOLVERS
@@ -41,12 +44,12 @@ class Torus(ImplicitSurface):
 
     def __init__(
         self,
-        major_radius=1.0,
-        minor_radius=0.25,
-        newton_steps=TORUS_NEWTON_STEPS,
+        major_radius: float = 1.0,
+        minor_radius: float = 0.25,
+        newton_steps: int = TORUS_NEWTON_STEPS,
         *,
-        solver=TORUS_SOLVERS[0],
-    ):
+        solver: str = TORUS_SOLVERS[0],
+    ) -> None:
         self.major_radius = positive("major_radius", major_radius)
         self.minor_radius = positive("minor_radius", minor_radius)
         from ..tolerances import TORUS_MAX_NEWTON_STEPS
@@ -74,7 +77,7 @@ class Torus(ImplicitSurface):
             f"minor_radius={self.minor_radius!r}{options})"
         )
 
-    def value(self, points):
+    def value(self, points: ArrayLike) -> np.ndarray:
         """F at (N, 3) points, shape (N,)."""
         points = np.asarray(points, dtype=np.float64)
         R, r = self.major_radius, self.minor_radius
@@ -83,7 +86,7 @@ class Torus(ImplicitSurface):
             points[:, 0] ** 2 + points[:, 1] ** 2
         )
 
-    def gradient(self, points):
+    def gradient(self, points: ArrayLike) -> np.ndarray:
         """∇F = 4(|p|² + R² − r²)·p − 8R²·(x, y, 0), shape (N, 3)."""
         points = np.asarray(points, dtype=np.float64)
         R, r = self.major_radius, self.minor_radius
@@ -92,7 +95,7 @@ class Torus(ImplicitSurface):
         gradient[:, :2] -= 8.0 * R * R * points[:, :2]
         return gradient
 
-    def contains(self, points):
+    def contains(self, points: ArrayLike) -> np.ndarray:
         """(N,) bool: inside or on the solid torus (F ≤ 0)."""
         return self.value(points) <= 0.0
 
@@ -107,7 +110,7 @@ class Torus(ImplicitSurface):
             solver=self.solver,
         )
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         extent = self.major_radius + self.minor_radius
         return (

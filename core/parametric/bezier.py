@@ -1,6 +1,11 @@
 """Bicubic Bézier patches P(u, v) = Σᵢ Σⱼ Bᵢ(u) Bⱼ(v) Cᵢⱼ, one or a set (the Utah teapot)."""
 
+from __future__ import annotations
+
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..validation import finite_array
 from .base import ParametricSurface
@@ -151,8 +156,13 @@ class BezierPatch(ParametricSurface):
     seed_kind = "bezier"
 
     def __init__(
-        self, control_points, *, residual_tolerance=None, max_iterations=None, seed_resolution=None
-    ):
+        self,
+        control_points: ArrayLike,
+        *,
+        residual_tolerance: float | None = None,
+        max_iterations: int | None = None,
+        seed_resolution: tuple[int, int] | None = None,
+    ) -> None:
         self.control_points = finite_array("control_points", control_points, (4, 4, 3))
         self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
 
@@ -167,7 +177,7 @@ class BezierPatch(ParametricSurface):
         point, p_u, p_v, _ = _patch_sums(self.control_points, u, v)
         return (point.reshape(shape + (3,)), p_u.reshape(shape + (3,)), p_v.reshape(shape + (3,)))
 
-    def mixed_partial(self, u, v):
+    def mixed_partial(self, u: ArrayLike, v: ArrayLike) -> np.ndarray:
         """∂²P/∂u∂v, shape (..., 3), analytic: for the limit normal on collapsed edges."""
         shape, u, v = _flat(u, v)
         return _patch_sums(self.control_points, u, v)[3].reshape(shape + (3,))
@@ -180,7 +190,7 @@ class BezierPatch(ParametricSurface):
             sub_patches(self.control_points, u0, u1, v0, v1), u0, u1, v0, v1
         )
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         flat = self.control_points.reshape(-1, 3)
         return flat.min(axis=0), flat.max(axis=0)
@@ -204,8 +214,13 @@ class BezierPatches(ParametricSurface):
     seed_kind = "bezier"
 
     def __init__(
-        self, control_points, *, residual_tolerance=None, max_iterations=None, seed_resolution=None
-    ):
+        self,
+        control_points: ArrayLike,
+        *,
+        residual_tolerance: float | None = None,
+        max_iterations: int | None = None,
+        seed_resolution: tuple[int, int] | None = None,
+    ) -> None:
         array = np.asarray(control_points, dtype=np.float64)
         if array.ndim != 4 or array.shape[1:] != (4, 4, 3) or array.shape[0] < 1:
             raise ValueError(
@@ -218,7 +233,7 @@ class BezierPatches(ParametricSurface):
         self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
 
     @classmethod
-    def teapot(cls, **accuracy):
+    def teapot(cls, **accuracy: Any) -> BezierPatches:
         """Newell's Utah teapot, 32 patches (``core.parametric.teapot``), Z up, 3.15 tall."""
         from .teapot import teapot_control_points
 
@@ -231,7 +246,7 @@ class BezierPatches(ParametricSurface):
         return f"BezierPatches(<{self._part_count} patches>)"
 
     @property
-    def patches(self):
+    def patches(self) -> list[BezierPatch]:
         """One ``BezierPatch`` per patch of the set, a list (what the tessellation meshes)."""
         return [BezierPatch(c) for c in self.control_points]
 
@@ -279,23 +294,25 @@ class BezierPatches(ParametricSurface):
         control = self.control_points[np.asarray(part, dtype=np.int64)]
         return _hull_partial_bounds(sub_patches(control, u0, u1, v0, v1), u0, u1, v0, v1)
 
-    def point(self, u, v, part=0):
+    def point(self, u: ArrayLike, v: ArrayLike, part: ArrayLike = 0) -> np.ndarray:
         """P(u, v) on patch ``part`` (broadcastable index arrays), shape (..., 3)."""
         return self._sums(u, v, part)[0]
 
-    def partials(self, u, v, part=0):
+    def partials(
+        self, u: ArrayLike, v: ArrayLike, part: ArrayLike = 0
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(∂P/∂u, ∂P/∂v) on patch ``part``, each of shape (..., 3), analytic."""
         return tuple(self._sums(u, v, part)[1:3])
 
-    def mixed_partial(self, u, v, part=0):
+    def mixed_partial(self, u: ArrayLike, v: ArrayLike, part: ArrayLike = 0) -> np.ndarray:
         """∂²P/∂u∂v on patch ``part``, shape (..., 3): for the limit normal on collapsed edges."""
         return self._sums(u, v, part)[3]
 
-    def normal(self, u, v, part=0):
+    def normal(self, u: ArrayLike, v: ArrayLike, part: ArrayLike = 0) -> np.ndarray:
         """Unit normal on patch ``part``, shape (..., 3); the limit where the partials vanish."""
         return self._normal_at(u, v, part)
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         flat = self.control_points.reshape(-1, 3)
         return flat.min(axis=0), flat.max(axis=0)

@@ -14,7 +14,10 @@ is ∓Z. With its caps the side bounds a solid, but the parametric family has no
 it is not a CSG operand (the implicit ``Cylinder``/``Cone`` are).
 """
 
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import interval as iv
 from .base import ParametricSurface
@@ -46,7 +49,7 @@ class CappedSide:
         self._part_count = len(names)
 
     @property
-    def patches(self):
+    def patches(self) -> list[CapPatch] | None:
         """The parts as single-part surfaces (side first), tessellated as a patch set.
 
         None without caps (the side alone).
@@ -109,7 +112,7 @@ class CappedSide:
             p_v = (np.where(on, cap_v[0], p_v[0]), np.where(on, cap_v[1], p_v[1]))
         return p_u, p_v
 
-    def mixed_partial(self, u, v):
+    def mixed_partial(self, u: ArrayLike, v: ArrayLike) -> np.ndarray:
         """∂²P/∂u∂v, shape (..., 3), analytic: for the limit normal on collapsed edges."""
         return self._side_mixed(u, v)
 

@@ -1,5 +1,7 @@
 """The parametric cone side P(u, v) = (w(v) cos u, w(v) sin u, v), w linear in the height v."""
 
+from __future__ import annotations
+
 import numpy as np
 
 from ..validation import non_negative, positive
@@ -38,15 +40,15 @@ class ParametricCone(CappedSide, ParametricSurface):
 
     def __init__(
         self,
-        radius1=1.0,
-        radius2=0.0,
-        depth=2.0,
-        caps=False,
+        radius1: float = 1.0,
+        radius2: float = 0.0,
+        depth: float = 2.0,
+        caps: bool = False,
         *,
-        residual_tolerance=None,
-        max_iterations=None,
-        seed_resolution=None,
-    ):
+        residual_tolerance: float | None = None,
+        max_iterations: int | None = None,
+        seed_resolution: tuple[int, int] | None = None,
+    ) -> None:
         self.radius1 = non_negative("radius1", radius1)
         self.radius2 = non_negative("radius2", radius2)
         if self.radius1 == 0.0 and self.radius2 == 0.0:
@@ -99,7 +101,7 @@ class ParametricCone(CappedSide, ParametricSurface):
         k = self.slope
         return np.stack([-k * np.sin(u), k * np.cos(u), np.zeros_like(u)], axis=-1)
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         r, h = max(self.radius1, self.radius2), 0.5 * self.depth
         return np.array([-r, -r, -h]), np.array([r, r, h])

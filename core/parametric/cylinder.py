@@ -1,5 +1,7 @@
 """The parametric cylinder side P(u, v) = (r cos u, r sin u, v), |v| ≤ depth/2."""
 
+from __future__ import annotations
+
 import numpy as np
 
 from ..validation import positive
@@ -34,14 +36,14 @@ class ParametricCylinder(CappedSide, ParametricSurface):
 
     def __init__(
         self,
-        radius=1.0,
-        depth=2.0,
-        caps=False,
+        radius: float = 1.0,
+        depth: float = 2.0,
+        caps: bool = False,
         *,
-        residual_tolerance=None,
-        max_iterations=None,
-        seed_resolution=None,
-    ):
+        residual_tolerance: float | None = None,
+        max_iterations: int | None = None,
+        seed_resolution: tuple[int, int] | None = None,
+    ) -> None:
         self.radius = positive("radius", radius)
         self.depth = positive("depth", depth)
         half = 0.5 * self.depth
@@ -78,7 +80,7 @@ class ParametricCylinder(CappedSide, ParametricSurface):
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         return np.zeros(u.shape + (3,))
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         r, h = self.radius, 0.5 * self.depth
         return np.array([-r, -r, -h]), np.array([r, r, h])

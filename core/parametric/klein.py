@@ -1,6 +1,9 @@
 """The figure-8 Klein bottle: a figure-8 tube swept around Z, turning half a turn per sweep."""
 
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..validation import positive
 from . import interval as iv
@@ -40,8 +43,13 @@ class KleinBottle(ParametricSurface):
     seed_kind = "klein"
 
     def __init__(
-        self, radius=2.0, *, residual_tolerance=None, max_iterations=None, seed_resolution=None
-    ):
+        self,
+        radius: float = 2.0,
+        *,
+        residual_tolerance: float | None = None,
+        max_iterations: int | None = None,
+        seed_resolution: tuple[int, int] | None = None,
+    ) -> None:
         self.radius = positive("radius", radius)
         if not self.radius > FIGURE8_REACH:
             raise ValueError(
@@ -98,19 +106,19 @@ class KleinBottle(ParametricSurface):
         p_v = iv.stack([iv.mul(q_v, cu), iv.mul(q_v, su), z_v])
         return p_u, p_v
 
-    def mixed_partial(self, u, v):
+    def mixed_partial(self, u: ArrayLike, v: ArrayLike) -> np.ndarray:
         """∂²P/∂u∂v, shape (..., 3), analytic: for the limit normal on collapsed edges."""
         u, cos_u, sin_u, q, z, q_v, z_v = self._terms(u, v)
         q_uv, z_uv = -0.5 * z_v, 0.5 * q_v
         return np.stack([q_uv * cos_u - q_v * sin_u, q_uv * sin_u + q_v * cos_u, z_uv], axis=-1)
 
-    def wrap(self, u, v):
+    def wrap(self, u: ArrayLike, v: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """(u, v) arrays mapped into the domain: u across the twisted seam, v modulo 2π."""
         u, v = twisted_wrap(u, v, np.negative)
         v = np.mod(v, TWO_PI)
         return u, np.where(v >= TWO_PI, 0.0, v)
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         extent = self.radius + FIGURE8_REACH
         return (

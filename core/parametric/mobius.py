@@ -1,6 +1,9 @@
 """The Möbius strip P(u, v) = ((R + v cos ½u) cos u, (R + v cos ½u) sin u, v sin ½u)."""
 
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..validation import positive
 from . import interval as iv
@@ -48,13 +51,13 @@ class Mobius(ParametricSurface):
 
     def __init__(
         self,
-        radius=1.0,
-        half_width=0.4,
+        radius: float = 1.0,
+        half_width: float = 0.4,
         *,
-        residual_tolerance=None,
-        max_iterations=None,
-        seed_resolution=None,
-    ):
+        residual_tolerance: float | None = None,
+        max_iterations: int | None = None,
+        seed_resolution: tuple[int, int] | None = None,
+    ) -> None:
         self.radius = positive("radius", radius)
         self.half_width = positive("half_width", half_width)
         if not self.half_width < self.radius:
@@ -104,7 +107,7 @@ class Mobius(ParametricSurface):
         p_v = iv.stack([iv.mul(ch, cu), iv.mul(ch, su), sh])
         return p_u, p_v
 
-    def mixed_partial(self, u, v):
+    def mixed_partial(self, u: ArrayLike, v: ArrayLike) -> np.ndarray:
         """∂²P/∂u∂v, shape (..., 3), analytic: for the limit normal on collapsed edges."""
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         cos_u, sin_u = np.cos(u), np.sin(u)
@@ -118,11 +121,11 @@ class Mobius(ParametricSurface):
             axis=-1,
         )
 
-    def wrap(self, u, v):
+    def wrap(self, u: ArrayLike, v: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """(u, v) arrays mapped into the domain across the twisted seam (v mirrored)."""
         return twisted_wrap(u, v, np.negative)
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         extent, w = self.radius + self.half_width, self.half_width
         return np.array([-extent, -extent, -w]), np.array([extent, extent, w])

@@ -1,6 +1,9 @@
 """Surfaces of revolution: a Catmull–Rom profile (ρ(s), z(s)) revolved about Z."""
 
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..tolerances import PARAMETRIC_SEED_RESOLUTION
 from ..validation import finite_array
@@ -35,8 +38,13 @@ class Revolution(ParametricSurface):
     periodic = (True, False)
 
     def __init__(
-        self, profile, *, residual_tolerance=None, max_iterations=None, seed_resolution=None
-    ):
+        self,
+        profile: ArrayLike,
+        *,
+        residual_tolerance: float | None = None,
+        max_iterations: int | None = None,
+        seed_resolution: tuple[int, int] | None = None,
+    ) -> None:
         from ..validation import _float_array
 
         points = _float_array("profile", profile, "an (n, 2) array of (rho, z) points")
@@ -77,7 +85,7 @@ class Revolution(ParametricSurface):
     def __repr__(self):
         return f"Revolution(profile={self.profile.tolist()!r})"
 
-    def profile_at(self, s):
+    def profile_at(self, s: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(ρ, z), (ρ′, z′) and (ρ″, z″) of the profile at parameters s, each (..., 2).
 
         Outside [0, n − 1] the end spans' cubics are extended (Newton may step there; roots
@@ -156,13 +164,13 @@ class Revolution(ParametricSurface):
         p_v = np.stack([rho_s * cos_u, rho_s * sin_u, z_s], axis=-1)
         return point, p_u, p_v
 
-    def mixed_partial(self, u, v):
+    def mixed_partial(self, u: ArrayLike, v: ArrayLike) -> np.ndarray:
         """∂²P/∂u∂v, shape (..., 3), analytic: for the limit normal on collapsed edges."""
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         rho_s = self.profile_at(v)[1][..., 0]
         return np.stack([-rho_s * np.sin(u), rho_s * np.cos(u), np.zeros_like(u)], axis=-1)
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         # Convex hull of each span's Bézier control points contains the span.
         rho = np.abs(self._bezier[..., 0]).max()

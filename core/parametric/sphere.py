@@ -1,6 +1,9 @@
 """The parametric sphere P(u, v) = r (sin v cos u, sin v sin u, −cos v): the example to follow."""
 
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..validation import positive
 from . import interval as iv
@@ -30,8 +33,13 @@ class ParametricSphere(ParametricSurface):
     seed_kind = "sphere"
 
     def __init__(
-        self, radius=1.0, *, residual_tolerance=None, max_iterations=None, seed_resolution=None
-    ):
+        self,
+        radius: float = 1.0,
+        *,
+        residual_tolerance: float | None = None,
+        max_iterations: int | None = None,
+        seed_resolution: tuple[int, int] | None = None,
+    ) -> None:
         self.radius = positive("radius", radius)
         self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
 
@@ -41,7 +49,7 @@ class ParametricSphere(ParametricSurface):
     def __repr__(self):
         return f"ParametricSphere(radius={self.radius!r})"
 
-    def mixed_partial(self, u, v):
+    def mixed_partial(self, u: ArrayLike, v: ArrayLike) -> np.ndarray:
         """∂²P/∂u∂v, shape (..., 3), analytic: for the limit normal on collapsed edges."""
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         cos_v = np.cos(v)
@@ -76,7 +84,7 @@ class ParametricSphere(ParametricSurface):
         normal[..., 2] = np.where(v > 0.5 * np.pi, 1.0, -1.0)
         return normal
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         r = self.radius
         return np.full(3, -r), np.full(3, r)

@@ -1,6 +1,9 @@
 """The parametric torus P(u, v) = ((R + r cos v) cos u, (R + r cos v) sin u, r sin v)."""
 
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..validation import positive
 from . import interval as iv
@@ -39,13 +42,13 @@ class ParametricTorus(ParametricSurface):
 
     def __init__(
         self,
-        major_radius=1.0,
-        minor_radius=0.25,
+        major_radius: float = 1.0,
+        minor_radius: float = 0.25,
         *,
-        residual_tolerance=None,
-        max_iterations=None,
-        seed_resolution=None,
-    ):
+        residual_tolerance: float | None = None,
+        max_iterations: int | None = None,
+        seed_resolution: tuple[int, int] | None = None,
+    ) -> None:
         self.major_radius = positive("major_radius", major_radius)
         self.minor_radius = positive("minor_radius", minor_radius)
         if self.minor_radius >= self.major_radius:
@@ -95,13 +98,13 @@ class ParametricTorus(ParametricSurface):
         # ρ = 0 only at the apple's two axis points: the meridian's limit direction.
         return np.stack([np.cos(v) * np.cos(u), np.cos(v) * np.sin(u), np.sin(v)], axis=-1)
 
-    def mixed_partial(self, u, v):
+    def mixed_partial(self, u: ArrayLike, v: ArrayLike) -> np.ndarray:
         """∂²P/∂u∂v, shape (..., 3), analytic: for the limit normal on collapsed edges."""
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         scale = -self.minor_radius * np.sin(v)
         return np.stack([-scale * np.sin(u), scale * np.cos(u), np.zeros_like(u)], axis=-1)
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         extent = self.major_radius + self.minor_radius
         return (

@@ -5,6 +5,11 @@ distance between mesh and surface) instead of raw counts, measures the result an
 the measured deviation is within the tolerance.
 """
 
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
 from ..csg.formula import csg_formula
@@ -29,6 +34,9 @@ from .octree import tessellate_formula
 from .solids import SOLID_TYPES, tessellate_solid
 from .superquadrics import SUPERQUADRIC_TYPES, tessellate_superquadric
 
+if TYPE_CHECKING:
+    from ..surface import Surface
+
 _BUILDERS = {
     Sphere: implicit.sphere,
     Plane: implicit.plane,
@@ -49,7 +57,12 @@ def _build(patches, add_caps, segments):
     return mesh
 
 
-def tessellate(surface, tolerance, progress=None, **options):
+def tessellate(
+    surface: Surface,
+    tolerance: float,
+    progress: Callable[[float, str], object] | None = None,
+    **options: Any,
+) -> PolyMesh:
     """A polygon mesh of ``surface`` whose largest distance to it is at most ``tolerance``.
 
     Parameters

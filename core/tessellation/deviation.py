@@ -11,6 +11,10 @@ Two measures, one per way a mesh knows its surface:
   its ``evaluate``/``point`` methods, parameter ranges and ``size``.
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..tolerances import (
@@ -21,6 +25,10 @@ from ..tolerances import (
     PROJECTION_STEPS,
     TINY_POSITIVE,
 )
+
+if TYPE_CHECKING:
+    from ..surface import Surface
+    from .mesh import PolyMesh
 
 
 def project_to_surface(surface, points, parts):
@@ -75,7 +83,7 @@ def sample_points(mesh):
     return points, parts
 
 
-def measure_deviation(surface, mesh):
+def measure_deviation(surface: Surface, mesh: PolyMesh) -> float:
     """Largest distance from the mesh's sample points to the surface, a float.
 
     Vertices lie on the surface by construction, so the samples between them (edge midpoints,

@@ -1,8 +1,15 @@
 """Polygon meshes as flat arrays, and the grid builder every parameterised patch goes through."""
 
+from __future__ import annotations
+
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .mesh import PolyMesh
 
 
 @dataclass
@@ -39,18 +46,18 @@ class PolyMesh:
     segments: dict = field(default_factory=dict)
 
     @property
-    def face_count(self):
+    def face_count(self) -> int:
         """Number of faces F, an int."""
         return int(self.face_sizes.shape[0])
 
     @property
-    def loop_starts(self):
+    def loop_starts(self) -> np.ndarray:
         """(F,) index of each face's first corner."""
         starts = np.zeros(self.face_count, dtype=np.int64)
         np.cumsum(self.face_sizes[:-1], out=starts[1:])
         return starts
 
-    def with_faces(self, faces):
+    def with_faces(self, faces: PolyMesh) -> PolyMesh:
         """A mesh of these vertices with the faces of both, ``faces`` indexing these vertices."""
         return PolyMesh(
             vertices=self.vertices,
@@ -62,7 +69,7 @@ class PolyMesh:
         )
 
     @staticmethod
-    def concatenate(meshes):
+    def concatenate(meshes: Sequence[PolyMesh]) -> PolyMesh:
         """One mesh made of several (vertex indices re-based), shape-checked."""
         offset = 0
         corner_verts = []
