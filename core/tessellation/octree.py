@@ -633,154 +633,234 @@ def _dual_cells(lattice, leaves):
     return cells[first], ids
 
 
-def _polygonise(surface, lattice, leaves, forced=None, sharp=True):
-    """The quad mesh of the zero set over the kept leaves (manifold dual contouring).
+class _DualCells:
+    """The dual cells of the kept leaves with the signs of F at their corners.
 
-    One vertex per surface component of each cell (``_component_table``), one quad per lattice
-    edge with a sign change inside the box, joining the vertices of the four cells around it:
-    a face-adjacent pair of cells pairs a lattice face's crossing edges alike, so every mesh
-    edge off the box's walls lies on exactly two quads. Quads wind counter-clockwise about the
-    edge's direction from F < 0 to F ≥ 0, so their normals point outward. A cell with a corner
-    where F is NaN has no vertex and the quads around it are left out.
+    Attributes
+    ----------
+    cells : (C, 3) int
+        Lattice indices of the kept leaves and their ghost cells (``_dual_cells``), by id.
+    ids : (C,) int
+        Their lattice node ids, ascending.
+    nodes : (P,) int
+        The distinct lattice nodes at their corners, ascending.
+    inverse : (C·8,) int
+        Index into ``nodes`` of each corner, cell by cell.
+    corner_node : (C, 8) int
+        ``inverse`` by cell.
+    values : (C, 8) float
+        F at each cell's corners.
+    valid : (C,) bool
+        Cells with no corner where F is NaN.
+    in_box : (C,) bool
+        Cells inside the box (not ghosts).
+    node_negative : (P,) bool
+        Whether F < 0 at each node (or the sign a witness forced on it).
+    negative : (C, 8) bool
+        ``node_negative`` at each cell's corners.
+    code : (C,) int
+        The 8-bit sign code of each cell (bit k: corner k negative); 0 for an invalid cell.
+    """
 
-    With ``sharp``, vertices at creases and corners start at their QEF minimisers
-    (``_sharp_starts``) instead of the mean of their crossings, and their corners take the
-    normal of their own face's operand (``_corner_normals``).
+    def __init__(self, formula, lattice, leaves):
+        self.cells, self.ids = _dual_cells(lattice, leaves)
+        corner_index = (self.cells[:, None, :] + _CORNERS[None, :, :]).reshape(-1, 3)
+        corner_id = lattice.node_id(corner_index)
+        self.nodes, first, self.inverse = np.unique(
+            corner_id, return_index=True, return_inverse=True
+        )
+        self.values = _values(formula, lattice.coordinates(corner_index[first]))[
+            self.inverse
+        ].reshape(-1, 8)
+        self.valid = ~np.isnan(self.values).any(axis=1)
+        node_negative = np.zeros(self.nodes.shape[0], dtype=bool)
+        node_negative[self.inverse] = (self.values < 0.0).reshape(-1)
+        self.corner_node = self.inverse.reshape(-1, 8)
+        self.set_signs(node_negative)
+        self.in_box = ((self.cells >= 0) & (self.cells < lattice.cells)).all(axis=1)
+
+    def set_signs(self, node_negative):
+        """Take ``node_negative`` (P,) bool as the nodes' signs; recompute corners and codes."""
+        self.node_negative = node_negative
+        self.negative = node_negative[self.corner_node]
+        self.code = np.where(self.valid, (self.negative * (1 << np.arange(8))).sum(axis=1), 0)
+
+    def changing(self):
+        """(C,) bool: valid cells whose corners show a sign change."""
+        return self.valid & ~((self.code == 0) | (self.code == 255))
+
+
+def _culled_parents(lattice, dual):
+    """The cells kept by the culling (the leaves' parents) and which of them hide the surface.
 
     Returns
     -------
-    PolyMesh, the number of kept leaves whose corners show no sign change, and (V,) bool: the
-    mesh's vertices placed at sharp features.
+    uniform : (C,) bool
+        Valid leaves inside the box whose corners all share one sign.
+    parents : (Q,) int
+        Node ids of the leaves' parents, ascending.
+    parent_of : (C_in,) int
+        Index into ``parents`` of each leaf inside the box.
+    changing : (Q,) bool
+        Parents with at least one leaf showing a sign change.
     """
-    formula = surface.formula
-    lo, hi = surface.lo, surface.hi
-    cells, cell_ids = _dual_cells(lattice, leaves)
-    corner_index = (cells[:, None, :] + _CORNERS[None, :, :]).reshape(-1, 3)
-    corner_id = lattice.node_id(corner_index)
-    nodes, first, inverse = np.unique(corner_id, return_index=True, return_inverse=True)
-    values = _values(formula, lattice.coordinates(corner_index[first]))[inverse].reshape(-1, 8)
-    valid = ~np.isnan(values).any(axis=1)
-    node_negative = np.zeros(nodes.shape[0], dtype=bool)
-    node_negative[inverse] = (values < 0.0).reshape(-1)
-    corner_node = inverse.reshape(-1, 8)
-    negative = node_negative[corner_node]
-    code = np.where(valid, (negative * (1 << np.arange(8))).sum(axis=1), 0)
-    in_box = ((cells >= 0) & (cells < lattice.cells)).all(axis=1)
-    # Cells kept by the culling (the leaves' parents) whose leaves show no sign change.
-    uniform = in_box & valid & ((code == 0) | (code == 255))
-    parents, parent_of = np.unique(lattice.node_id(cells[in_box] >> 1), return_inverse=True)
+    code, in_box = dual.code, dual.in_box
+    uniform = in_box & dual.valid & ((code == 0) | (code == 255))
+    parents, parent_of = np.unique(lattice.node_id(dual.cells[in_box] >> 1), return_inverse=True)
     changing = np.zeros(parents.size, dtype=bool)
     changing[parent_of[~uniform[in_box]]] = True
-    hidden = int((~changing).sum())
-    # Step 0: a piece thinner than the lattice (a thin shell) inside leaves whose corners all
-    # have one sign s: where a point of sign −s is found in the leaf (``_witnesses``) and no
-    # corner of it belongs to a cell with a sign change (the piece is apart from the resolved
-    # surface), its corners take the sign −s, so the piece is meshed as the boundary of the
-    # band of such leaves, whose vertices Newton then moves onto F = 0.
-    if forced is not None:
-        node_negative[np.searchsorted(nodes, forced[0])] = forced[1]
-        negative = node_negative[corner_node]
-        code = np.where(valid, (negative * (1 << np.arange(8))).sum(axis=1), 0)
-    elif uniform.any():
-        # One search per culled cell above the leaves whose leaves all share one sign.
-        hidden_parent = np.flatnonzero(~changing)
-        member = np.zeros(cells.shape[0], dtype=bool)
-        member[np.flatnonzero(in_box)] = ~changing[parent_of]
-        parent_cells = np.zeros((parents.size, 3), dtype=np.int64)
-        parent_cells[parent_of] = cells[in_box] >> 1
-        parent_negative = np.zeros(parents.size, dtype=bool)
-        parent_negative[parent_of] = code[in_box] == 255
-        found = np.zeros(parents.size, dtype=bool)
-        scale = 2 if lattice.depth > 0 else 1
-        if hidden_parent.size:
-            found[hidden_parent] = _witnesses(
-                formula, lattice, parent_cells[hidden_parent], parent_negative[hidden_parent], scale
-            )
-        # Then one per leaf of the parents where one was found: the band is the leaves'.
-        candidate = np.zeros(cells.shape[0], dtype=bool)
-        candidate[np.flatnonzero(in_box)] = found[parent_of]
-        candidate = np.flatnonzero(candidate & member & uniform)
-        witness = np.zeros(cells.shape[0], dtype=bool)
-        if candidate.size:
-            witness[candidate] = _witnesses(
-                formula, lattice, cells[candidate], code[candidate] == 255
-            )
-        near_surface = np.zeros(nodes.shape[0], dtype=bool)
-        near_surface[corner_node[valid & ~((code == 0) | (code == 255))]] = True
-        flip = witness & ~near_surface[corner_node].any(axis=1)
-        if flip.any():
-            # Mesh again with the band's neighbours among the leaves (the band's boundary lies
-            # on their faces), the witnessed corners' signs forced.
-            flipped = cells[flip]
-            near = (flipped[:, None, :] + _NEIGHBOURS[None, :, :]).reshape(-1, 3)
-            near = near[((near >= 0) & (near < lattice.cells)).all(axis=1)]
-            grown = np.unique(np.concatenate([leaves, near]), axis=0)
-            forced_nodes, first_at = np.unique(
-                nodes[corner_node[flip]].reshape(-1), return_index=True
-            )
-            labels = np.repeat(code[flip] == 0, 8)[first_at]
-            mesh, _, crease = _polygonise(surface, lattice, grown, (forced_nodes, labels), sharp)
-            return mesh, hidden, crease
+    return uniform, parents, parent_of, changing
 
-    # Step 1: one vertex per (cell, component), first at the mean of its edge crossings.
-    component = _COMPONENT[code]  # (C, 12)
-    start = np.zeros(cells.shape[0] + 1, dtype=np.int64)
-    np.cumsum(_COMPONENT_COUNT[code], out=start[1:])
-    vertex_count = int(start[-1])
-    cell_of, edge_of = np.nonzero(component >= 0)
-    vertex_of = start[cell_of] + component[cell_of, edge_of]
-    f0 = values[cell_of, _EDGE_LOWER[edge_of]]
-    f1 = values[cell_of, _EDGE_UPPER[edge_of]]
-    with np.errstate(all="ignore"):
-        t = np.clip(f0 / (f0 - f1), 0.0, 1.0)
-    # An edge whose signs were set by a witness (step 0) starts at its middle.
-    real = (
-        ((f0 < 0.0) == negative[cell_of, _EDGE_LOWER[edge_of]])
-        & ((f1 < 0.0) == negative[cell_of, _EDGE_UPPER[edge_of]])
-        & np.isfinite(t)
-    )
-    t = np.where(real, t, 0.5)
-    p0 = lattice.coordinates(cells[cell_of] + _CORNERS[_EDGE_LOWER[edge_of]])
-    p1 = lattice.coordinates(cells[cell_of] + _CORNERS[_EDGE_UPPER[edge_of]])
-    crossing = p0 + t[:, None] * (p1 - p0)
-    members = np.bincount(vertex_of, minlength=vertex_count).astype(np.float64)
-    mean = (
-        np.stack([np.bincount(vertex_of, crossing[:, k], vertex_count) for k in range(3)], axis=1)
-        / np.maximum(members, 1.0)[:, None]
-    )
-    vertex_cell = np.repeat(np.arange(cells.shape[0]), _COMPONENT_COUNT[code])
-    # Vertices of ghost cells are pinned to the walls they lie beyond.
-    outside = (cells[vertex_cell] < 0) | (cells[vertex_cell] >= lattice.cells)
-    free = ~outside
-    crease = np.zeros(vertex_count, dtype=bool)
-    if sharp:
-        # Step 1b: vertices at creases and corners start at their QEF minimisers.
-        witnessed = np.zeros(vertex_count, dtype=bool)
-        witnessed[vertex_of[~real]] = True
-        cell_box = (
-            lattice.coordinates(cells[vertex_cell]),
-            lattice.coordinates(cells[vertex_cell] + 1),
-        )
-        mean, crease = _sharp_starts(
-            formula,
-            lattice,
-            cell_box,
-            vertex_of,
-            crossing,
-            real,
-            p0,
-            p1,
-            f0,
-            mean,
-            free.all(axis=1) & ~witnessed,
-        )
-    start_points = np.clip(mean, lo, hi)
 
-    # Step 2: Newton onto F = 0, certified by a sign change within OCTREE_VERTEX_CERTIFY·size;
-    # else the root on one of the vertex's lattice edges, by bisection.
+def _thin_shell_band(formula, lattice, leaves, dual, uniform, parents, parent_of, changing):
+    """Step 0: the leaves and forced signs that mesh a piece thinner than the lattice, or None.
+
+    A piece thinner than the lattice (a thin shell) may lie inside leaves whose corners all
+    have one sign s: where a point of sign −s is found in the leaf (``_witnesses``) and no
+    corner of it belongs to a cell with a sign change (the piece is apart from the resolved
+    surface), its corners take the sign −s, so the piece is meshed as the boundary of the band
+    of such leaves, whose vertices Newton then moves onto F = 0.
+
+    Returns
+    -------
+    None, or (grown, (forced_nodes, labels)): the leaves to mesh again, (L, 3) int, and the
+    node ids (K,) with their forced signs (K,) bool (True: negative).
+    """
+    cells, code, in_box = dual.cells, dual.code, dual.in_box
+    # One search per culled cell above the leaves whose leaves all share one sign.
+    hidden_parent = np.flatnonzero(~changing)
+    member = np.zeros(cells.shape[0], dtype=bool)
+    member[np.flatnonzero(in_box)] = ~changing[parent_of]
+    parent_cells = np.zeros((parents.size, 3), dtype=np.int64)
+    parent_cells[parent_of] = cells[in_box] >> 1
+    parent_negative = np.zeros(parents.size, dtype=bool)
+    parent_negative[parent_of] = code[in_box] == 255
+    found = np.zeros(parents.size, dtype=bool)
+    scale = 2 if lattice.depth > 0 else 1
+    if hidden_parent.size:
+        found[hidden_parent] = _witnesses(
+            formula, lattice, parent_cells[hidden_parent], parent_negative[hidden_parent], scale
+        )
+    # Then one per leaf of the parents where one was found: the band is the leaves'.
+    candidate = np.zeros(cells.shape[0], dtype=bool)
+    candidate[np.flatnonzero(in_box)] = found[parent_of]
+    candidate = np.flatnonzero(candidate & member & uniform)
+    witness = np.zeros(cells.shape[0], dtype=bool)
+    if candidate.size:
+        witness[candidate] = _witnesses(formula, lattice, cells[candidate], code[candidate] == 255)
+    near_surface = np.zeros(dual.nodes.shape[0], dtype=bool)
+    near_surface[dual.corner_node[dual.changing()]] = True
+    flip = witness & ~near_surface[dual.corner_node].any(axis=1)
+    if not flip.any():
+        return None
+    # Mesh again with the band's neighbours among the leaves (the band's boundary lies on their
+    # faces), the witnessed corners' signs forced.
+    flipped = cells[flip]
+    near = (flipped[:, None, :] + _NEIGHBOURS[None, :, :]).reshape(-1, 3)
+    near = near[((near >= 0) & (near < lattice.cells)).all(axis=1)]
+    grown = np.unique(np.concatenate([leaves, near]), axis=0)
+    forced_nodes, first_at = np.unique(
+        dual.nodes[dual.corner_node[flip]].reshape(-1), return_index=True
+    )
+    labels = np.repeat(code[flip] == 0, 8)[first_at]
+    return grown, (forced_nodes, labels)
+
+
+class _VertexStarts:
+    """Step 1: one vertex per (cell, component), first at the mean of its edge crossings.
+
+    With ``sharp`` (step 1b), vertices at creases and corners start at their QEF minimisers
+    (``_sharp_starts``) instead.
+
+    Attributes
+    ----------
+    first : (C + 1,) int
+        Index of each cell's first vertex (vertices are numbered cell by cell).
+    count : int
+        V, the number of vertices.
+    vertex_of : (X,) int
+        The vertex of each (cell, crossing edge) pair.
+    f0, f1 : (X,) float
+        F at the lower and upper end of each pair's edge.
+    p0, p1 : (X, 3) float
+        The edge's ends.
+    free : (V, 3) bool
+        The axes along which a vertex may move (a ghost cell's vertex is pinned to its wall).
+    crease : (V,) bool
+        Vertices placed at sharp features.
+    points : (V, 3) float
+        The start points, clipped to the box.
+    """
+
+    def __init__(self, formula, lattice, dual, lo, hi, sharp):
+        cells, code, values, negative = dual.cells, dual.code, dual.values, dual.negative
+        component = _COMPONENT[code]  # (C, 12)
+        self.first = np.zeros(cells.shape[0] + 1, dtype=np.int64)
+        np.cumsum(_COMPONENT_COUNT[code], out=self.first[1:])
+        vertex_count = self.count = int(self.first[-1])
+        cell_of, edge_of = np.nonzero(component >= 0)
+        vertex_of = self.vertex_of = self.first[cell_of] + component[cell_of, edge_of]
+        f0 = self.f0 = values[cell_of, _EDGE_LOWER[edge_of]]
+        f1 = self.f1 = values[cell_of, _EDGE_UPPER[edge_of]]
+        with np.errstate(all="ignore"):
+            t = np.clip(f0 / (f0 - f1), 0.0, 1.0)
+        # An edge whose signs were set by a witness (step 0) starts at its middle.
+        real = (
+            ((f0 < 0.0) == negative[cell_of, _EDGE_LOWER[edge_of]])
+            & ((f1 < 0.0) == negative[cell_of, _EDGE_UPPER[edge_of]])
+            & np.isfinite(t)
+        )
+        t = np.where(real, t, 0.5)
+        p0 = self.p0 = lattice.coordinates(cells[cell_of] + _CORNERS[_EDGE_LOWER[edge_of]])
+        p1 = self.p1 = lattice.coordinates(cells[cell_of] + _CORNERS[_EDGE_UPPER[edge_of]])
+        crossing = p0 + t[:, None] * (p1 - p0)
+        members = np.bincount(vertex_of, minlength=vertex_count).astype(np.float64)
+        mean = (
+            np.stack(
+                [np.bincount(vertex_of, crossing[:, k], vertex_count) for k in range(3)], axis=1
+            )
+            / np.maximum(members, 1.0)[:, None]
+        )
+        vertex_cell = np.repeat(np.arange(cells.shape[0]), _COMPONENT_COUNT[code])
+        # Vertices of ghost cells are pinned to the walls they lie beyond.
+        outside = (cells[vertex_cell] < 0) | (cells[vertex_cell] >= lattice.cells)
+        self.free = ~outside
+        self.crease = np.zeros(vertex_count, dtype=bool)
+        if sharp:
+            # Step 1b: vertices at creases and corners start at their QEF minimisers.
+            witnessed = np.zeros(vertex_count, dtype=bool)
+            witnessed[vertex_of[~real]] = True
+            cell_box = (
+                lattice.coordinates(cells[vertex_cell]),
+                lattice.coordinates(cells[vertex_cell] + 1),
+            )
+            mean, self.crease = _sharp_starts(
+                formula,
+                lattice,
+                cell_box,
+                vertex_of,
+                crossing,
+                real,
+                p0,
+                p1,
+                f0,
+                mean,
+                self.free.all(axis=1) & ~witnessed,
+            )
+        self.points = np.clip(mean, lo, hi)
+
+
+def _place_vertices(formula, lattice, lo, hi, starts):
+    """Step 2: the vertices (V, 3) moved onto F = 0, and ∇F there (V, 3).
+
+    Newton onto F = 0, certified by a sign change within OCTREE_VERTEX_CERTIFY·size; else the
+    root on one of the vertex's lattice edges, by bisection.
+    """
+    vertex_count, free, crease = starts.count, starts.free, starts.crease
+    f0, f1, p0, p1 = starts.f0, starts.f1, starts.p0, starts.p1
     size = 0.5 * float(np.max(hi - lo))
     reach = np.full(vertex_count, OCTREE_MAX_MOVE * float(np.linalg.norm(lattice.spacing)))
-    vertices, _, _, ok = _newton(formula, start_points, free, OCTREE_NEWTON_STEPS, lo, hi, reach)
+    vertices, _, _, ok = _newton(formula, starts.points, free, OCTREE_NEWTON_STEPS, lo, hi, reach)
     value, gradient = _gradient(formula, vertices)
     direction, regular = _unit(np.where(free, gradient, 0.0))
     whole, whole_regular = _unit(gradient)
@@ -802,7 +882,7 @@ def _polygonise(surface, lattice, leaves, forced=None, sharp=True):
         )
     if not good.all():
         edge_pick = np.full(vertex_count, -1, dtype=np.int64)
-        edge_pick[vertex_of] = np.arange(vertex_of.size)  # any one crossing per vertex
+        edge_pick[starts.vertex_of] = np.arange(starts.vertex_of.size)  # any one crossing
         bad = np.flatnonzero(~good)
         pick = edge_pick[bad]
         real = (f0[pick] < 0.0) != (f1[pick] < 0.0)  # not an edge set by a witness
@@ -812,15 +892,22 @@ def _polygonise(surface, lattice, leaves, forced=None, sharp=True):
         # lines along ∇F and the axes from its start, within two leaf diagonals.
         if (~real).any():
             vertices[bad[~real]] = _project_new(
-                formula, start_points[bad[~real]], 2.0 * reach[bad[~real]], lo, hi, size
+                formula, starts.points[bad[~real]], 2.0 * reach[bad[~real]], lo, hi, size
             )
         gradient[bad] = _gradient(formula, vertices[bad])[1]
+    return vertices, gradient
 
-    # Step 3: a quad per crossing lattice edge of the kept leaves (all inside the box; NaN at
-    # an end means no crossing).
+
+def _edge_quads(lattice, dual, first):
+    """Step 3: a quad (Q, 4) per crossing lattice edge of the kept leaves, wound outward.
+
+    All such edges lie inside the box; NaN at an end means no crossing. ``first`` (C + 1,) is
+    each cell's first vertex (``_VertexStarts.first``).
+    """
+    nodes, code, valid = dual.nodes, dual.code, dual.valid
     offsets = lattice.node_id(_CORNERS[_EDGE_LOWER]) - lattice.node_id(_CORNERS[:1])
     # Only leaves with a sign change at their corners hold crossing edges.
-    crossing_leaves = cells[in_box & valid & ~((code == 0) | (code == 255))]
+    crossing_leaves = dual.cells[dual.in_box & dual.changing()]
     edge_keys = np.unique(
         (lattice.node_id(crossing_leaves)[:, None] + offsets[None, :]) * 3 + _EDGES[None, :, 1]
     )
@@ -831,25 +918,34 @@ def _polygonise(surface, lattice, leaves, forced=None, sharp=True):
     )
     upper_at = np.searchsorted(nodes, edge_lower + step[axis])
     flat_values = np.empty(nodes.shape[0])
-    flat_values[inverse] = values.reshape(-1)
+    flat_values[dual.inverse] = dual.values.reshape(-1)
     fa, fb = flat_values[lower_at], flat_values[upper_at]
-    na, nb = node_negative[lower_at], node_negative[upper_at]
+    na, nb = dual.node_negative[lower_at], dual.node_negative[upper_at]
     cut = ~np.isnan(fa) & ~np.isnan(fb) & (na != nb)
     edge_lower, axis, rising = edge_lower[cut], axis[cut], na[cut]
     b_step = step[(axis + 1) % 3]
     c_step = step[(axis + 2) % 3]
     quads = np.empty((edge_lower.size, 4), dtype=np.int64)
     present = np.ones(edge_lower.size, dtype=bool)
+    cell_ids = dual.ids
     for k, (ob, oc) in enumerate(_AROUND):
         cell_id = edge_lower - ob * b_step - oc * c_step
         at = np.minimum(np.searchsorted(cell_ids, cell_id), cell_ids.size - 1)
         found = cell_ids[at] == cell_id
         comp = _COMPONENT[code[at], _AROUND_EDGE[axis, k]]
         present &= found & valid[at] & (comp >= 0)
-        quads[:, k] = start[at] + np.maximum(comp, 0)
+        quads[:, k] = first[at] + np.maximum(comp, 0)
     quads = quads[present]
-    quads = np.where(rising[present][:, None], quads, quads[:, ::-1])
+    return np.where(rising[present][:, None], quads, quads[:, ::-1])
 
+
+def _quad_mesh(formula, lo, hi, vertices, gradient, quads, crease):
+    """The PolyMesh of the quads, with the crease flags (V′,) of the vertices it keeps.
+
+    Vertex normals are the unit ∇F, or where it vanishes or is undefined the area-weighted
+    normal of the vertex's quads; vertices no quad uses are dropped and the rest renumbered;
+    quads that fold at a crease are split (``_split_across_creases``).
+    """
     normals, regular = _unit(gradient)
     if not regular.all():
         # Where ∇F vanishes or is undefined (a node, a cusp, a jump) the vertex takes the
@@ -863,7 +959,7 @@ def _polygonise(surface, lattice, leaves, forced=None, sharp=True):
         normals = np.where(regular[:, None], normals, fallback)
         normals[~regular & ~fallback_good] = (0.0, 0.0, 1.0)
     # Drop vertices no quad uses (components whose quads were left out) and renumber.
-    used = np.zeros(vertex_count, dtype=bool)
+    used = np.zeros(vertices.shape[0], dtype=bool)
     used[quads] = True
     renumber = np.cumsum(used) - 1
     vertices, normals, crease = vertices[used], normals[used], crease[used]
@@ -880,6 +976,49 @@ def _polygonise(surface, lattice, leaves, forced=None, sharp=True):
         corner_uvs=uv[corner_verts],
         face_parts=np.zeros(faces.shape[0], dtype=np.int64),
     )
+    return mesh, crease
+
+
+def _polygonise(surface, lattice, leaves, forced=None, sharp=True):
+    """The quad mesh of the zero set over the kept leaves (manifold dual contouring).
+
+    One vertex per surface component of each cell (``_component_table``), one quad per lattice
+    edge with a sign change inside the box, joining the vertices of the four cells around it:
+    a face-adjacent pair of cells pairs a lattice face's crossing edges alike, so every mesh
+    edge off the box's walls lies on exactly two quads. Quads wind counter-clockwise about the
+    edge's direction from F < 0 to F ≥ 0, so their normals point outward. A cell with a corner
+    where F is NaN has no vertex and the quads around it are left out.
+
+    With ``sharp``, vertices at creases and corners start at their QEF minimisers
+    (``_sharp_starts``) instead of the mean of their crossings, and their corners take the
+    normal of their own face's operand (``_corner_normals``).
+
+    Returns
+    -------
+    PolyMesh, the number of kept leaves whose corners show no sign change, and (V,) bool: the
+    mesh's vertices placed at sharp features.
+    """
+    formula = surface.formula
+    lo, hi = surface.lo, surface.hi
+    dual = _DualCells(formula, lattice, leaves)
+    uniform, parents, parent_of, changing = _culled_parents(lattice, dual)
+    hidden = int((~changing).sum())
+    # Step 0: a piece thinner than the lattice, witnessed inside leaves of one sign.
+    if forced is not None:
+        node_negative = dual.node_negative
+        node_negative[np.searchsorted(dual.nodes, forced[0])] = forced[1]
+        dual.set_signs(node_negative)
+    elif uniform.any():
+        band = _thin_shell_band(
+            formula, lattice, leaves, dual, uniform, parents, parent_of, changing
+        )
+        if band is not None:
+            mesh, _, crease = _polygonise(surface, lattice, band[0], band[1], sharp)
+            return mesh, hidden, crease
+    starts = _VertexStarts(formula, lattice, dual, lo, hi, sharp)  # steps 1 and 1b
+    vertices, gradient = _place_vertices(formula, lattice, lo, hi, starts)  # step 2
+    quads = _edge_quads(lattice, dual, starts.first)  # step 3
+    mesh, crease = _quad_mesh(formula, lo, hi, vertices, gradient, quads, starts.crease)
     return mesh, hidden, crease
 
 
@@ -1228,31 +1367,29 @@ def _mesh_from_faces(surface, vertices, faces, crease=None):
     )
 
 
-def _refine(surface, vertices, faces, bad, crease):
-    """Split the ``bad`` faces and close the split conformingly; new vertices on F = 0.
+def _edges_to_split(faces, bad, count):
+    """The edges of the ``bad`` faces, to be split at their midpoints.
 
-    Every edge of a bad face is split at its midpoint, projected onto the surface; the split is
-    decided per edge, so both faces of an edge share its midpoint and the mesh stays watertight.
-    A bad triangle becomes four (its corners and midpoints), a bad quad four quads around its
-    projected centre; a face with only some edges split is fanned into triangles from its
-    projected centre. Children keep their parent's winding.
-
-    ``crease`` (V,) bool marks the vertices at sharp features; the midpoint of an edge between
-    two of them is one too where it is moved onto a crease between them.
+    Parameters
+    ----------
+    faces : (F, 4) int
+        −1 in the 4th slot for a triangle.
+    bad : (F,) bool
+    count : int
+        V, the number of vertices (edge keys are ``min·V + max`` of their ends).
 
     Returns
     -------
-    vertices : (V', 3) float
-    faces : (F', 4) int
-    new : (F',) bool
-        The faces made here (to be measured); the others come first, in their old order.
-    kept : (F,) bool
-        The old faces left as they were.
-    crease : (V',) bool
+    sizes : (F,) int
+        Corners per face.
+    following : (F, 4) int
+        The corner after each corner (the first after the last).
+    split_keys : (E,) int
+        Keys of the edges to split, ascending.
+    midpoint_of : (F, 4) int
+        The new vertex on each face's edge from corner k to the next, V + its index in
+        ``split_keys``; −1 where the edge is not split.
     """
-    formula, lo, hi = surface.formula, surface.lo, surface.hi
-    size = 0.5 * float(np.max(hi - lo))
-    count = vertices.shape[0]
     sizes = (faces >= 0).sum(axis=1)
     following = np.where(
         np.arange(4)[None, :] + 1 < sizes[:, None], np.roll(faces, -1, axis=1), faces[:, :1]
@@ -1263,16 +1400,20 @@ def _refine(surface, vertices, faces, bad, crease):
     at = np.minimum(np.searchsorted(split_keys, edge_key), max(split_keys.size - 1, 0))
     split = (faces >= 0) & (split_keys.size > 0) & (split_keys[at] == edge_key)
     midpoint_of = np.where(split, count + at, -1)  # (F, 4)
-    a, b = split_keys // count, split_keys % count
-    reach = np.linalg.norm(vertices[a] - vertices[b], axis=1)
+    return sizes, following, split_keys, midpoint_of
+
+
+def _crease_midpoints(formula, vertices, a, b, reach, crease, lo, hi):
+    """The middles (E, 3) of edges (a, b), those along a crease moved onto it, and which (E,).
+
+    The midpoint of an edge along a crease (both ends crease vertices) is moved onto the crease
+    by local QEFs first (``_crease_points``): Newton alone would drop it onto one side, and the
+    split faces would cut the crease again. Only a point that stays in the middle half of its
+    edge and still sees a crease is taken: two crease vertices on different features (two
+    edges of a box where it pokes through another) have no crease between them.
+    """
     middle = 0.5 * (vertices[a] + vertices[b])
-    # The midpoint of an edge along a crease (both ends crease vertices) is moved onto the
-    # crease by local QEFs first (``_crease_points``): Newton alone would drop it onto one side,
-    # and the split faces would cut the crease again.
-    # Only a point that stays in the middle half of its edge and still sees a crease is taken:
-    # two crease vertices on different features (two edges of a box where it pokes through
-    # another) have no crease between them.
-    on_crease = np.zeros(split_keys.size, dtype=bool)
+    on_crease = np.zeros(a.size, dtype=bool)
     along = np.flatnonzero(crease[a] & crease[b])
     if along.size:
         middle = middle.copy()
@@ -1291,11 +1432,17 @@ def _refine(surface, vertices, faces, bad, crease):
         take = (rank >= 2) & (inner >= 0.25 * reach[along])
         middle[along[take]] = moved[take]
         on_crease[along[take]] = True
-    midpoints = _project_new(formula, middle, reach, lo, hi, size)
-    # A midpoint projected onto (next to) one of its own edge's ends splits nothing: the
-    # nearest root of an edge bridging a notch (the heart's top: the edge joins the two lobes)
-    # lies sideways on a lobe, at an end. Take the root along ∇F at the middle instead, which
-    # falls into the notch, where there is one away from the ends.
+    return middle, on_crease
+
+
+def _notch_roots(formula, vertices, a, b, middle, midpoints, reach, lo, hi):
+    """``midpoints`` (E, 3) of edges (a, b) with those projected onto an end replaced, in place.
+
+    A midpoint projected onto (next to) one of its own edge's ends splits nothing: the nearest
+    root of an edge bridging a notch (the heart's top: the edge joins the two lobes) lies
+    sideways on a lobe, at an end. Take the root along ∇F at the middle instead, which falls
+    into the notch, where there is one away from the ends.
+    """
     at_end = (
         np.minimum(
             np.linalg.norm(midpoints - vertices[a], axis=1),
@@ -1318,17 +1465,15 @@ def _refine(surface, vertices, faces, bad, crease):
         )
         use = found & regular & away
         midpoints[rows[use]] = roots[use]
-    touched = split.any(axis=1)
-    # Centres of bad quads and of closure faces.
-    centred = touched & ~(bad & (sizes == 3))
-    centre_faces = np.flatnonzero(centred)
-    corner_points = vertices[np.maximum(faces[centre_faces], 0)]
-    weight = (faces[centre_faces] >= 0)[..., None]
-    centroid = (corner_points * weight).sum(axis=1) / weight.sum(axis=1)
-    spread = np.linalg.norm(corner_points - centroid[:, None, :], axis=2).max(axis=1)
-    centres = _project_new(formula, centroid, spread, lo, hi, size)
-    centre_of = np.full(faces.shape[0], -1, dtype=np.int64)
-    centre_of[centre_faces] = count + split_keys.size + np.arange(centre_faces.size)
+    return midpoints
+
+
+def _split_faces(faces, following, sizes, bad, touched, midpoint_of, centre_of):
+    """The faces after the split, (F', 4): the untouched ones first, then the children.
+
+    A bad triangle becomes four red triangles, a bad quad four quads around its centre, and a
+    face with only some edges split is fanned from its centre over each edge.
+    """
     pieces = [faces[~touched]]
     # Red triangles.
     red = np.flatnonzero(bad & (sizes == 3))
@@ -1356,7 +1501,54 @@ def _refine(surface, vertices, faces, bad, crease):
         minus = np.full(here.size, -1)
         pieces.append(np.stack([o, v0, np.where(cut, mk, v1), minus], axis=1))
         pieces.append(np.stack([o[cut], mk[cut], v1[cut], minus[cut]], axis=1))
-    new_faces = np.concatenate(pieces)
+    return np.concatenate(pieces)
+
+
+def _refine(surface, vertices, faces, bad, crease):
+    """Split the ``bad`` faces and close the split conformingly; new vertices on F = 0.
+
+    Every edge of a bad face is split at its midpoint, projected onto the surface; the split is
+    decided per edge, so both faces of an edge share its midpoint and the mesh stays watertight.
+    A bad triangle becomes four (its corners and midpoints), a bad quad four quads around its
+    projected centre; a face with only some edges split is fanned into triangles from its
+    projected centre. Children keep their parent's winding.
+
+    ``crease`` (V,) bool marks the vertices at sharp features; the midpoint of an edge between
+    two of them is one too where it is moved onto a crease between them.
+
+    Returns
+    -------
+    vertices : (V', 3) float
+    faces : (F', 4) int
+    new : (F',) bool
+        The faces made here (to be measured); the others come first, in their old order.
+    kept : (F,) bool
+        The old faces left as they were.
+    crease : (V',) bool
+    """
+    formula, lo, hi = surface.formula, surface.lo, surface.hi
+    size = 0.5 * float(np.max(hi - lo))
+    count = vertices.shape[0]
+    # Step 1: the edges to split and their midpoints, projected onto the surface.
+    sizes, following, split_keys, midpoint_of = _edges_to_split(faces, bad, count)
+    a, b = split_keys // count, split_keys % count
+    reach = np.linalg.norm(vertices[a] - vertices[b], axis=1)
+    middle, on_crease = _crease_midpoints(formula, vertices, a, b, reach, crease, lo, hi)
+    midpoints = _project_new(formula, middle, reach, lo, hi, size)
+    midpoints = _notch_roots(formula, vertices, a, b, middle, midpoints, reach, lo, hi)
+    # Step 2: centres of bad quads and of closure faces.
+    touched = (midpoint_of >= 0).any(axis=1)
+    centred = touched & ~(bad & (sizes == 3))
+    centre_faces = np.flatnonzero(centred)
+    corner_points = vertices[np.maximum(faces[centre_faces], 0)]
+    weight = (faces[centre_faces] >= 0)[..., None]
+    centroid = (corner_points * weight).sum(axis=1) / weight.sum(axis=1)
+    spread = np.linalg.norm(corner_points - centroid[:, None, :], axis=2).max(axis=1)
+    centres = _project_new(formula, centroid, spread, lo, hi, size)
+    centre_of = np.full(faces.shape[0], -1, dtype=np.int64)
+    centre_of[centre_faces] = count + split_keys.size + np.arange(centre_faces.size)
+    # Step 3: the children.
+    new_faces = _split_faces(faces, following, sizes, bad, touched, midpoint_of, centre_of)
     new = np.zeros(new_faces.shape[0], dtype=bool)
     new[int((~touched).sum()) :] = True
     crease = np.concatenate([crease, on_crease, np.zeros(centres.shape[0], bool)])
@@ -1453,6 +1645,90 @@ def _has_kinks(formula):
     return any(isinstance(node, Call) and node.name in _KINKED for node in postorder(formula.tree))
 
 
+def _check_lattice(lattice, tolerance, leaf_size, max_leaves):
+    """Refuse a lattice deeper than ``OCTREE_MAX_DEPTH`` or with more roots than ``max_leaves``.
+
+    Raises
+    ------
+    ValueError
+        Naming the tolerance, for a lattice beyond either limit.
+    """
+    if lattice.depth > OCTREE_MAX_DEPTH or np.prod(lattice.root) > max_leaves:
+        raise ValueError(
+            f"tolerance {tolerance:g} is too small for this formula "
+            f"surface: leaves of {leaf_size:.3g} need an octree deeper "
+            f"than OCTREE_MAX_DEPTH = {OCTREE_MAX_DEPTH} levels"
+        )
+
+
+def _widespread_shrink(deviation, tolerance):
+    """The factor to shrink every leaf by where bad faces are everywhere, else None.
+
+    Bad faces everywhere (more than ``OCTREE_LOCAL_FRACTION`` of them) mean leaves too large
+    for the surface's curvature: shrink them all (chord sag ∝ h²) from a high quantile of the
+    (F,) ``deviation``, within [``OCTREE_MAX_SHRINK``, ``OCTREE_MIN_SHRINK``].
+    """
+    bad = deviation > tolerance
+    widespread = bad.mean() > OCTREE_LOCAL_FRACTION if bad.size else False
+    if not widespread:
+        return None
+    finite = deviation[np.isfinite(deviation)]
+    typical = float(np.quantile(finite, 1.0 - OCTREE_LOCAL_FRACTION)) if finite.size else np.inf
+    return np.clip(np.sqrt(tolerance / typical), OCTREE_MAX_SHRINK, OCTREE_MIN_SHRINK)
+
+
+def _refine_locally(surface, mesh, deviation, tolerance, report, crease, sharp):
+    """Steps 2 and 3 of ``tessellate_formula``: the few bad faces split until within tolerance.
+
+    Bad faces near a singular point, a cusp or a tight fold are split locally
+    (``_refine_rounds``). Faces still over the tolerance may span a singular point of F (a
+    node's apex, a cusp), which no projected midpoint reaches: their nearest vertex is moved
+    onto it (``_snap_to_singular``) and refined again, kept only if the measured deviation
+    improves.
+
+    Returns
+    -------
+    mesh : PolyMesh
+    worst : float
+        The largest measured deviation of its faces.
+    refinements : int
+        The rounds of ``_refine`` made.
+    """
+    vertices, faces = mesh.vertices, _face_arrays(mesh)
+    vertices, faces, deviation, refinements, crease = _refine_rounds(
+        surface, vertices, faces, deviation, tolerance, report, 0, crease, sharp
+    )
+    if (deviation > tolerance).any():
+        moved = _snap_to_singular(surface, vertices, faces, deviation > tolerance)
+        if moved is not None:
+            trial = face_deviation(surface, _mesh_from_faces(surface, moved, faces), tolerance)
+            snapped = _refine_rounds(
+                surface, moved, faces, trial, tolerance, report, refinements, crease, sharp
+            )
+            if snapped[2].max(initial=0.0) < deviation.max(initial=0.0):
+                vertices, faces, deviation = snapped[:3]
+                refinements += snapped[3]
+                crease = snapped[4]
+    if vertices is not mesh.vertices:
+        mesh = _mesh_from_faces(surface, vertices, faces, crease)
+    return mesh, float(deviation.max(initial=0.0)), refinements
+
+
+def _reported(best, tolerance):
+    """The best pass's mesh with its tolerance, measured deviation and ``segments`` record."""
+    mesh, worst, lattice, leaf_count, hidden, passes, refinements = best
+    mesh.tolerance = float(tolerance)
+    mesh.max_deviation = worst
+    mesh.segments = {
+        "leaf_size": float(lattice.spacing.max()),
+        "leaves": int(leaf_count),
+        "hidden": int(hidden),
+        "passes": int(passes),
+        "refinements": int(refinements),
+    }
+    return mesh
+
+
 def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_LEAVES, sharp=True):
     """A watertight mesh of an ``ImplicitFormula``'s zero set inside its box.
 
@@ -1504,13 +1780,9 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
 
     for passes in range(1, OCTREE_MAX_PASSES + 1):
         lattice = _lattice_for(lo, hi, leaf_size)
+        last = passes == OCTREE_MAX_PASSES
         try:
-            if lattice.depth > OCTREE_MAX_DEPTH or np.prod(lattice.root) > max_leaves:
-                raise ValueError(
-                    f"tolerance {tolerance:g} is too small for this formula "
-                    f"surface: leaves of {leaf_size:.3g} need an octree deeper "
-                    f"than OCTREE_MAX_DEPTH = {OCTREE_MAX_DEPTH} levels"
-                )
+            _check_lattice(lattice, tolerance, leaf_size, max_leaves)
             report(0.1 * (passes - 1), "culling")
             leaves = _cull(surface.formula, lattice, max_leaves)
         except ValueError:
@@ -1519,8 +1791,7 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
             break  # a refinement beyond the limits: keep the last mesh, as measured
         report(0.1 * (passes - 1) + 0.05, "meshing")
         mesh, hidden, crease = _polygonise(surface, lattice, leaves, sharp=sharp)
-        vertices, faces = mesh.vertices, _face_arrays(mesh)
-        if len(mesh.face_sizes) == 0 and hidden and passes < OCTREE_MAX_PASSES:
+        if len(mesh.face_sizes) == 0 and hidden and not last:
             # Cells whose enclosure holds 0 but no sign change at all: the surface may be a
             # piece thinner than the leaves (a tube of radius 0.1 in leaves of 0.22 at a
             # coarse tolerance gave an empty mesh measured 0). Halve the leaves and look again
@@ -1529,45 +1800,18 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
             continue
         report(0.1 * (passes - 1) + 0.08, "measuring")
         deviation = face_deviation(surface, mesh, tolerance)
-        bad = deviation > tolerance
-        # Step 1: bad faces everywhere mean leaves too large for the surface's curvature:
-        # shrink them all (chord sag ∝ h²) from a high quantile of the deviation.
-        widespread = bad.mean() > OCTREE_LOCAL_FRACTION if bad.size else False
-        if widespread and passes < OCTREE_MAX_PASSES:
-            finite = deviation[np.isfinite(deviation)]
-            typical = (
-                float(np.quantile(finite, 1.0 - OCTREE_LOCAL_FRACTION)) if finite.size else np.inf
-            )
-            shrink = np.clip(np.sqrt(tolerance / typical), OCTREE_MAX_SHRINK, OCTREE_MIN_SHRINK)
+        # Step 1: bad faces everywhere: shrink every leaf and mesh again.
+        shrink = None if last else _widespread_shrink(deviation, tolerance)
+        if shrink is not None:
             leaf_size = float(lattice.spacing.max()) * shrink
             continue
-        # Step 2: the few bad faces (near a singular point, a cusp, a tight fold) are split
-        # locally until they measure within the tolerance.
-        refinements = 0
-        vertices, faces, deviation, rounds, crease = _refine_rounds(
-            surface, vertices, faces, deviation, tolerance, report, 0, crease, sharp
+        # Steps 2 and 3: the few bad faces are split locally until within the tolerance.
+        mesh, worst, refinements = _refine_locally(
+            surface, mesh, deviation, tolerance, report, crease, sharp
         )
-        refinements += rounds
-        if (deviation > tolerance).any():
-            # Step 3: faces still over the tolerance may span a singular point of F (a node's
-            # apex, a cusp), which no projected midpoint reaches: move their nearest vertex
-            # onto it, refine again, and keep that only if the measured deviation improves.
-            moved = _snap_to_singular(surface, vertices, faces, deviation > tolerance)
-            if moved is not None:
-                trial = face_deviation(surface, _mesh_from_faces(surface, moved, faces), tolerance)
-                snapped = _refine_rounds(
-                    surface, moved, faces, trial, tolerance, report, refinements, crease, sharp
-                )
-                if snapped[2].max(initial=0.0) < deviation.max(initial=0.0):
-                    vertices, faces, deviation = snapped[:3]
-                    refinements += snapped[3]
-                    crease = snapped[4]
-        if vertices is not mesh.vertices:
-            mesh = _mesh_from_faces(surface, vertices, faces, crease)
-        worst = float(deviation.max(initial=0.0))
         if best is None or worst < best[1]:
             best = (mesh, worst, lattice, leaves.shape[0], hidden, passes, refinements)
-        if sharp and worst > tolerance and not retried and passes < OCTREE_MAX_PASSES:
+        if sharp and worst > tolerance and not retried and not last:
             # Step 4: sharp features closer together than a leaf (two boxes, one poking
             # through the other) leave faces across several of them that local splits do not
             # resolve: mesh once more with leaves half as large, and keep the better measured.
@@ -1575,14 +1819,4 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
             leaf_size = 0.5 * float(lattice.spacing.max())
             continue
         break
-    mesh, worst, lattice, leaf_count, hidden, passes, refinements = best
-    mesh.tolerance = float(tolerance)
-    mesh.max_deviation = worst
-    mesh.segments = {
-        "leaf_size": float(lattice.spacing.max()),
-        "leaves": int(leaf_count),
-        "hidden": int(hidden),
-        "passes": int(passes),
-        "refinements": int(refinements),
-    }
-    return mesh
+    return _reported(best, tolerance)
