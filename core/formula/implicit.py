@@ -66,6 +66,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -621,231 +622,166 @@ class ImplicitFormula(Surface):
         """
         count = len(o)
         t0, t1 = self._clip(o, d, t_min, t_max)
-        speed = np.abs(d).max(axis=1)
         target = self.relative_tolerance * self.diagonal / np.linalg.norm(d, axis=1)
-        result_lo = np.full(count, np.nan)
-        result_hi = np.full(count, np.nan)
-        result_certified = np.zeros(count, dtype=bool)
-        status = np.zeros(count, dtype=np.int8)
-        occluded = np.zeros(count, dtype=bool)
-        # The frontier: one entry per pending segment.
-        alive = np.flatnonzero(~np.isnan(t0))
-        ray = alive
-        s_t0, s_t1 = t0[alive], t1[alive]
-        s0, _ = self._signs(o[alive], d[alive], s_t0)
-        s1, _ = self._signs(o[alive], d[alive], s_t1)
-        defined = np.zeros(alive.size, dtype=bool)  # F proven defined on the segment
-        certified = np.zeros(alive.size, dtype=bool)  # a unique root proven in the segment
-        leaf = np.zeros(alive.size, dtype=bool)  # narrower than the target, holds 0
+        roots = _Roots.empty(count)
+        front = self._first_segments(o, d, t0, t1)
         segments = newton_steps = 0
         rounds = 0
-        del speed
-        while ray.size and rounds < self.max_rounds:
+        while front.ray.size and rounds < self.max_rounds:
             rounds += 1
-            # Step 1: order the frontier by ray, then t0; rank segments within their ray.
-            order = np.lexsort((s_t0, ray))
-            ray, s_t0, s_t1, s0, s1, defined, certified, leaf = (
-                a[order] for a in (ray, s_t0, s_t1, s0, s1, defined, certified, leaf)
-            )
-            first = np.r_[True, ray[1:] != ray[:-1]]
-            group_start = np.maximum.accumulate(np.where(first, np.arange(ray.size), 0))
-            rank = np.arange(ray.size) - group_start
-            proven = certified | (defined & (s0 * s1 < 0))
-            # Step 2: a ray whose nearest pending segment is a leaf is done (every nearer part
-            # was discarded); in any-hit mode so is a ray with any proven segment.
-            done_here = first & leaf
-            finished = np.zeros(count, dtype=bool)
-            finished[ray[done_here]] = True
-            r = ray[done_here]
-            result_lo[r], result_hi[r] = s_t0[done_here], s_t1[done_here]
-            result_certified[r] = certified[done_here]
-            status[r] = np.where(
-                certified[done_here],
-                CERTIFIED,
-                np.where(proven[done_here], SIGN_CHANGE, UNRESOLVED),
-            )
-            occluded[r] = True
-            if any_hit:
-                occluded[ray[proven]] = True
-                finished[ray[proven]] = True
-            keep = ~finished[ray]
-            ray, s_t0, s_t1, s0, s1, defined, certified, leaf, rank = (
-                a[keep] for a in (ray, s_t0, s_t1, s0, s1, defined, certified, leaf, rank)
-            )
+            front, rank = _finish_nearest(front, roots, any_hit, count)  # steps 1 and 2
             # Step 3: evaluate the nearest few open segments of every ray.
-            active = ~leaf & (rank < IMPLICIT_FORMULA_SEGMENTS_PER_RAY)
+            active = ~front.leaf & (rank < IMPLICIT_FORMULA_SEGMENTS_PER_RAY)
             idle = ~active
             if not active.any():
                 break
-            a_ray = ray[active]
-            a_t0, a_t1 = s_t0[active], s_t1[active]
-            a_s0, a_s1 = s0[active], s1[active]
-            a_cert = certified[active]
-            oo, dd = o[a_ray], d[a_ray]
-            segments += a_ray.size
-            box_lo, box_hi = self._boxes(oo, dd, a_t0, a_t1)
-            enclosure = self.formula.interval_gradient(
-                *((box_lo[:, i], box_hi[:, i]) for i in range(3))
-            )
-            value = enclosure.value
-            empty = (value.lo > 0.0) | (value.hi < 0.0) | np.isnan(value.lo)
-            a_defined = ~value.undefined
-            # The slope bound D ⊇ ∇F(T)·d, outward rounded (a zero direction component adds
-            # nothing, even against an infinite partial).
-            d_lo = np.zeros(a_ray.size)
-            d_hi = np.zeros(a_ray.size)
-            magnitude = np.zeros(a_ray.size)
-            for i in range(3):
-                di = dd[:, i]
-                p, q = di * enclosure.lo[:, i], di * enclosure.hi[:, i]
-                term_lo = np.where(di == 0.0, 0.0, np.minimum(p, q))
-                term_hi = np.where(di == 0.0, 0.0, np.maximum(p, q))
-                d_lo += term_lo
-                d_hi += term_hi
-                magnitude += np.maximum(np.abs(term_lo), np.abs(term_hi))
-            widen = gamma(IMPLICIT_FORMULA_SLOPE_ROUNDINGS) * magnitude
-            d_lo -= widen
-            d_hi += widen
-            m = 0.5 * (a_t0 + a_t1)
-            m = np.where((m > a_t0) & (m < a_t1), m, a_t0 + 0.5 * (a_t1 - a_t0))
-            sm, g_m = self._signs(oo, dd, m)
-            # The centred (mean-value) form g(T) ⊆ G(m) + D·(T − m) at every point of T where F
-            # is defined: second order in the width, where the natural enclosure over the
-            # segment's axis box overestimates to first order (a ray near tangency).
-            centred = ~g_m.undefined & np.isfinite(d_lo) & np.isfinite(d_hi)
-            spread = np.stack(
-                [d_lo * (a_t0 - m), d_lo * (a_t1 - m), d_hi * (a_t0 - m), d_hi * (a_t1 - m)]
-            )
-            spread_lo, spread_hi = spread.min(axis=0), spread.max(axis=0)
-            rounding = gamma(IMPLICIT_FORMULA_NEWTON_ROUNDINGS) * (
-                np.abs(spread_lo) + np.abs(spread_hi) + np.abs(g_m.lo) + np.abs(g_m.hi)
-            )
-            mv_lo = g_m.lo + spread_lo - rounding
-            mv_hi = g_m.hi + spread_hi + rounding
-            empty |= centred & ((mv_lo > 0.0) | (mv_hi < 0.0))
-            newton = (
-                ~empty
-                & a_defined
-                & ~g_m.undefined
-                & np.isfinite(g_m.lo)
-                & np.isfinite(g_m.hi)
-                & np.isfinite(d_lo)
-                & np.isfinite(d_hi)
-                & ((d_lo > 0.0) | (d_hi < 0.0))
-            )
-            newton_steps += int(newton.sum())
-            # Step 4: interval Newton N = m − G(m)/D on the monotone segments.
-            quotients = np.stack([g_m.lo / d_lo, g_m.lo / d_hi, g_m.hi / d_lo, g_m.hi / d_hi])
-            q_lo, q_hi = quotients.min(axis=0), quotients.max(axis=0)
-            slack = gamma(IMPLICIT_FORMULA_NEWTON_ROUNDINGS) * (
-                np.abs(m) + np.maximum(np.abs(q_lo), np.abs(q_hi))
-            )
-            n_lo = m - q_hi - slack
-            n_hi = m - q_lo + slack
-            c_lo = np.where(newton, np.maximum(a_t0, n_lo), a_t0)
-            c_hi = np.where(newton, np.minimum(a_t1, n_hi), a_t1)
-            empty |= newton & ~(c_lo <= c_hi)
-            new_cert = a_cert | (newton & (n_lo > a_t0) & (n_hi < a_t1))
-            # Signs at the contracted ends are known only where an end did not move.
-            c_s0 = np.where(c_lo == a_t0, a_s0, 0).astype(np.int8)
-            c_s1 = np.where(c_hi == a_t1, a_s1, 0).astype(np.int8)
-            width = c_hi - c_lo
-            floor = self._floor(oo, dd, np.maximum(np.abs(c_lo), np.abs(c_hi)))
-            narrow = width <= np.maximum(target[a_ray], floor)
-            # A leaf is a narrow segment whose own enclosure holds 0. A wide segment that
-            # Newton contracted to a narrow one has not had its enclosure taken: N(T) ∩ T may
-            # be non-empty without a root (only a root-free N(T) ∩ T = ∅ is a proof), so it
-            # stays open and the next round evaluates it.
-            leaf_now = narrow & ((a_t1 - a_t0) <= np.maximum(target[a_ray], floor))
-            # Step 5: split what is still wide: Newton's kept part where it contracted too
-            # little, the whole segment where there was no Newton step.
-            split = (
-                ~empty
-                & ~narrow
-                & (~newton | (width > IMPLICIT_FORMULA_NEWTON_CONTRACTION * (a_t1 - a_t0)))
-            )
-            whole = ~empty & ~split
-            mid = np.where(newton, 0.5 * (c_lo + c_hi), m)
-            mid = np.where((mid > c_lo) & (mid < c_hi), mid, c_lo + 0.5 * width)
-            s_mid = np.where(newton, 0, sm).astype(np.int8)
-            if (split & newton).any():
-                pick = split & newton
-                s_mid[pick] = self._signs(oo[pick], dd[pick], mid[pick])[0]
-            # Children: [c_lo, mid] and [mid, c_hi] of split segments, [c_lo, c_hi] of the rest.
-            parts = [
-                (whole, c_lo, c_hi, c_s0, c_s1, new_cert, leaf_now),
-                (split, c_lo, mid, c_s0, s_mid, np.zeros_like(split), None),
-                (split, mid, c_hi, s_mid, c_s1, np.zeros_like(split), None),
-            ]
-            pieces = [
-                (
-                    ray[idle],
-                    s_t0[idle],
-                    s_t1[idle],
-                    s0[idle],
-                    s1[idle],
-                    defined[idle],
-                    certified[idle],
-                    leaf[idle],
+            segments += int(active.sum())
+            children, steps = self._narrow(o, d, front.take(active), target)  # steps 3 to 5
+            newton_steps += steps
+            front = _Segments(
+                *(
+                    np.concatenate(column)
+                    for column in zip(front.take(idle), *children, strict=True)
                 )
-            ]
-            for select, c0, c1, e0, e1, cert, is_leaf in parts:
-                if not select.any():
-                    continue
-                if is_leaf is None:
-                    # A narrow half of a split is left open: its own enclosure decides it.
-                    is_leaf = np.zeros(select.size, dtype=bool)
-                pieces.append(
-                    (
-                        a_ray[select],
-                        c0[select],
-                        c1[select],
-                        e0[select],
-                        e1[select],
-                        a_defined[select],
-                        cert[select],
-                        is_leaf[select],
-                    )
-                )
-            ray, s_t0, s_t1, s0, s1, defined, certified, leaf = (
-                np.concatenate(column) for column in zip(*pieces, strict=True)
             )
-            # Step 6: prune every segment beyond a proven one or a leaf of the same ray.
-            proven = certified | (defined & (s0 * s1 < 0)) | leaf
-            if proven.any():
-                reach = np.full(count, np.inf)
-                np.minimum.at(reach, ray[proven], s_t1[proven])
-                keep = s_t0 < reach[ray]
-                keep |= proven & (s_t0 == reach[ray])  # a zero-width proven leaf stays
-                ray, s_t0, s_t1, s0, s1, defined, certified, leaf = (
-                    a[keep] for a in (ray, s_t0, s_t1, s0, s1, defined, certified, leaf)
-                )
-        # Rays still undecided at the round limit: a hit only at a proven root, with the range
-        # reaching back over the nearer unresolved segments.
-        if ray.size:
-            proven = certified | (defined & (s0 * s1 < 0)) | leaf
-            undecided = np.unique(ray)
-            nearest = np.full(count, np.inf)
-            np.minimum.at(nearest, ray, s_t0)
-            reach = np.full(count, np.inf)
-            if proven.any():
-                np.minimum.at(reach, ray[proven], s_t1[proven])
-            has = np.isfinite(reach[undecided])
-            hit_rays = undecided[has]
-            result_lo[hit_rays] = nearest[hit_rays]
-            result_hi[hit_rays] = reach[hit_rays]
-            status[hit_rays] = LIMITED_HIT
-            occluded[hit_rays] = True
-            status[undecided[~has]] = LIMITED_MISS
+            front = _prune_beyond_proven(front, count)  # step 6
+        if front.ray.size:
+            _settle_at_round_limit(front, roots, count)
         return (
-            result_lo,
-            result_hi,
-            result_certified,
-            status,
+            roots.lo,
+            roots.hi,
+            roots.certified,
+            roots.status,
             rounds,
-            occluded,
+            roots.occluded,
             (segments, newton_steps),
         )
+
+    def _first_segments(self, o, d, t0, t1):
+        """The first frontier of ``_isolate``: each ray's clipped range [t0, t1] (NaN: none)."""
+        alive = np.flatnonzero(~np.isnan(t0))
+        s_t0, s_t1 = t0[alive], t1[alive]
+        s0, _ = self._signs(o[alive], d[alive], s_t0)
+        s1, _ = self._signs(o[alive], d[alive], s_t1)
+        return _Segments(
+            alive,
+            s_t0,
+            s_t1,
+            s0,
+            s1,
+            np.zeros(alive.size, dtype=bool),  # F proven defined on the segment
+            np.zeros(alive.size, dtype=bool),  # a unique root proven in the segment
+            np.zeros(alive.size, dtype=bool),  # narrower than the target, holds 0
+        )
+
+    def _narrow(self, o, d, active, target):
+        """Steps 3 to 5 of ``_isolate`` on its ``active`` segments (``_Segments``).
+
+        The segments' enclosures discard root-free ones, interval Newton contracts the
+        monotone ones, and what is still wide is split.
+
+        Returns
+        -------
+        children : list of _Segments
+            The kept, contracted and split segments, in the frontier's layout.
+        newton_steps : int
+            Interval Newton contractions applied.
+        """
+        a_ray, a_t0, a_t1 = active.ray, active.t0, active.t1
+        oo, dd = o[a_ray], d[a_ray]
+        empty, a_defined, d_lo, d_hi, m, sm, g_m = self._enclose_segments(oo, dd, a_t0, a_t1)
+        newton = (
+            ~empty
+            & a_defined
+            & ~g_m.undefined
+            & np.isfinite(g_m.lo)
+            & np.isfinite(g_m.hi)
+            & np.isfinite(d_lo)
+            & np.isfinite(d_hi)
+            & ((d_lo > 0.0) | (d_hi < 0.0))
+        )
+        # Step 4: interval Newton N = m − G(m)/D on the monotone segments.
+        n_lo, n_hi = _newton_image(m, g_m, d_lo, d_hi)
+        c_lo = np.where(newton, np.maximum(a_t0, n_lo), a_t0)
+        c_hi = np.where(newton, np.minimum(a_t1, n_hi), a_t1)
+        empty |= newton & ~(c_lo <= c_hi)
+        new_cert = active.certified | (newton & (n_lo > a_t0) & (n_hi < a_t1))
+        # Signs at the contracted ends are known only where an end did not move.
+        c_s0 = np.where(c_lo == a_t0, active.s0, 0).astype(np.int8)
+        c_s1 = np.where(c_hi == a_t1, active.s1, 0).astype(np.int8)
+        width = c_hi - c_lo
+        floor = self._floor(oo, dd, np.maximum(np.abs(c_lo), np.abs(c_hi)))
+        narrow = width <= np.maximum(target[a_ray], floor)
+        # A leaf is a narrow segment whose own enclosure holds 0. A wide segment that Newton
+        # contracted to a narrow one has not had its enclosure taken: N(T) ∩ T may be
+        # non-empty without a root (only a root-free N(T) ∩ T = ∅ is a proof), so it stays
+        # open and the next round evaluates it.
+        leaf_now = narrow & ((a_t1 - a_t0) <= np.maximum(target[a_ray], floor))
+        # Step 5: split what is still wide: Newton's kept part where it contracted too little,
+        # the whole segment where there was no Newton step.
+        split = (
+            ~empty
+            & ~narrow
+            & (~newton | (width > IMPLICIT_FORMULA_NEWTON_CONTRACTION * (a_t1 - a_t0)))
+        )
+        whole = ~empty & ~split
+        mid = np.where(newton, 0.5 * (c_lo + c_hi), m)
+        mid = np.where((mid > c_lo) & (mid < c_hi), mid, c_lo + 0.5 * width)
+        s_mid = np.where(newton, 0, sm).astype(np.int8)
+        if (split & newton).any():
+            pick = split & newton
+            s_mid[pick] = self._signs(oo[pick], dd[pick], mid[pick])[0]
+        # Children: [c_lo, mid] and [mid, c_hi] of split segments, [c_lo, c_hi] of the rest.
+        parts = [
+            (whole, c_lo, c_hi, c_s0, c_s1, new_cert, leaf_now),
+            (split, c_lo, mid, c_s0, s_mid, np.zeros_like(split), None),
+            (split, mid, c_hi, s_mid, c_s1, np.zeros_like(split), None),
+        ]
+        return _children(a_ray, a_defined, parts), int(newton.sum())
+
+    def _enclose_segments(self, oo, dd, a_t0, a_t1):
+        """Step 3 of ``_isolate``: enclosures of g(t) = F(o + t·d) over segments [a_t0, a_t1].
+
+        Returns
+        -------
+        empty : (A,) bool
+            Segments proven free of roots (natural or mean-value enclosure excludes 0).
+        defined : (A,) bool
+            F proven defined over the segment.
+        d_lo, d_hi : (A,) float
+            The slope bound D ⊇ ∇F(T)·d, outward rounded.
+        m : (A,) float
+            The segment's midpoint.
+        sign_m : (A,) int8
+            The proven sign of g at m (``_signs``).
+        g_m : Enclosure
+            g's enclosure at m.
+        """
+        box_lo, box_hi = self._boxes(oo, dd, a_t0, a_t1)
+        enclosure = self.formula.interval_gradient(
+            *((box_lo[:, i], box_hi[:, i]) for i in range(3))
+        )
+        value = enclosure.value
+        empty = (value.lo > 0.0) | (value.hi < 0.0) | np.isnan(value.lo)
+        d_lo, d_hi = _slope_bound(enclosure, dd)
+        m = 0.5 * (a_t0 + a_t1)
+        m = np.where((m > a_t0) & (m < a_t1), m, a_t0 + 0.5 * (a_t1 - a_t0))
+        sign_m, g_m = self._signs(oo, dd, m)
+        # The centred (mean-value) form g(T) ⊆ G(m) + D·(T − m) at every point of T where F is
+        # defined: second order in the width, where the natural enclosure over the segment's
+        # axis box overestimates to first order (a ray near tangency).
+        centred = ~g_m.undefined & np.isfinite(d_lo) & np.isfinite(d_hi)
+        spread = np.stack(
+            [d_lo * (a_t0 - m), d_lo * (a_t1 - m), d_hi * (a_t0 - m), d_hi * (a_t1 - m)]
+        )
+        spread_lo, spread_hi = spread.min(axis=0), spread.max(axis=0)
+        rounding = gamma(IMPLICIT_FORMULA_NEWTON_ROUNDINGS) * (
+            np.abs(spread_lo) + np.abs(spread_hi) + np.abs(g_m.lo) + np.abs(g_m.hi)
+        )
+        mv_lo = g_m.lo + spread_lo - rounding
+        mv_hi = g_m.hi + spread_hi + rounding
+        empty |= centred & ((mv_lo > 0.0) | (mv_hi < 0.0))
+        return empty, ~value.undefined, d_lo, d_hi, m, sign_m, g_m
 
     # -- hit geometry --------------------------------------------------------------------------
     def _band(self, o, d, lo, hi, clip_lo, clip_hi):
@@ -944,6 +880,210 @@ class ImplicitFormula(Surface):
 
 
 _HIT_STATUSES = (CERTIFIED, SIGN_CHANGE, UNRESOLVED, LIMITED_HIT)
+
+
+class _Segments(NamedTuple):
+    """The frontier of ``ImplicitFormula._isolate``: one entry per pending segment of a ray.
+
+    Attributes
+    ----------
+    ray : (S,) int
+        The ray (row of the block) the segment lies on.
+    t0, t1 : (S,) float
+        The segment [t0, t1] of the ray's parameter.
+    s0, s1 : (S,) int8
+        Proven signs of g at t0 and t1: +1, −1, or 0 where unknown.
+    defined : (S,) bool
+        F proven defined on the segment.
+    certified : (S,) bool
+        A unique root proven in the segment.
+    leaf : (S,) bool
+        Narrower than the target and holding 0.
+    """
+
+    ray: np.ndarray
+    t0: np.ndarray
+    t1: np.ndarray
+    s0: np.ndarray
+    s1: np.ndarray
+    defined: np.ndarray
+    certified: np.ndarray
+    leaf: np.ndarray
+
+    def take(self, index):
+        """The segments at ``index`` (an (S,) bool mask or an index array)."""
+        return _Segments(*(column[index] for column in self))
+
+    def proven(self):
+        """(S,) bool: segments holding a proven root (unique, or a proven sign change)."""
+        return self.certified | (self.defined & (self.s0 * self.s1 < 0))
+
+
+class _Roots(NamedTuple):
+    """The results of ``ImplicitFormula._isolate`` for the B rays of a block, filled in place.
+
+    Attributes
+    ----------
+    lo, hi : (B,) float
+        The leaf holding each hit's root; NaN for misses.
+    certified : (B,) bool
+    status : (B,) int8
+    occluded : (B,) bool
+    """
+
+    lo: np.ndarray
+    hi: np.ndarray
+    certified: np.ndarray
+    status: np.ndarray
+    occluded: np.ndarray
+
+    @classmethod
+    def empty(cls, count):
+        """``count`` rays, none decided: NaN leaves, status ``MISS``."""
+        return cls(
+            np.full(count, np.nan),
+            np.full(count, np.nan),
+            np.zeros(count, dtype=bool),
+            np.zeros(count, dtype=np.int8),
+            np.zeros(count, dtype=bool),
+        )
+
+
+def _finish_nearest(front, roots, any_hit, count):
+    """Steps 1 and 2 of ``_isolate``: the rays whose nearest pending segment decides them.
+
+    Step 1 orders the frontier by ray, then t0, and ranks segments within their ray. Step 2:
+    a ray whose nearest pending segment is a leaf is done (every nearer part was discarded),
+    and is written to ``roots``; in any-hit mode so is a ray with any proven segment.
+
+    Returns
+    -------
+    front : _Segments
+        The segments of the rays still undecided, in that order.
+    rank : (S,) int
+        Each segment's rank within its ray (0 the nearest).
+    """
+    order = np.lexsort((front.t0, front.ray))
+    front = front.take(order)
+    ray, leaf, certified = front.ray, front.leaf, front.certified
+    first = np.r_[True, ray[1:] != ray[:-1]]
+    group_start = np.maximum.accumulate(np.where(first, np.arange(ray.size), 0))
+    rank = np.arange(ray.size) - group_start
+    proven = front.proven()
+    done_here = first & leaf
+    finished = np.zeros(count, dtype=bool)
+    finished[ray[done_here]] = True
+    r = ray[done_here]
+    roots.lo[r], roots.hi[r] = front.t0[done_here], front.t1[done_here]
+    roots.certified[r] = certified[done_here]
+    roots.status[r] = np.where(
+        certified[done_here],
+        CERTIFIED,
+        np.where(proven[done_here], SIGN_CHANGE, UNRESOLVED),
+    )
+    roots.occluded[r] = True
+    if any_hit:
+        roots.occluded[ray[proven]] = True
+        finished[ray[proven]] = True
+    keep = ~finished[ray]
+    return front.take(keep), rank[keep]
+
+
+def _slope_bound(enclosure, dd):
+    """The slope bound D ⊇ ∇F(T)·d, (d_lo, d_hi) each (A,), outward rounded.
+
+    ``enclosure`` is the ``GradientEnclosure`` over the segments' boxes, ``dd`` (A, 3) their
+    directions; a zero direction component adds nothing, even against an infinite partial.
+    """
+    d_lo = np.zeros(dd.shape[0])
+    d_hi = np.zeros(dd.shape[0])
+    magnitude = np.zeros(dd.shape[0])
+    for i in range(3):
+        di = dd[:, i]
+        p, q = di * enclosure.lo[:, i], di * enclosure.hi[:, i]
+        term_lo = np.where(di == 0.0, 0.0, np.minimum(p, q))
+        term_hi = np.where(di == 0.0, 0.0, np.maximum(p, q))
+        d_lo += term_lo
+        d_hi += term_hi
+        magnitude += np.maximum(np.abs(term_lo), np.abs(term_hi))
+    widen = gamma(IMPLICIT_FORMULA_SLOPE_ROUNDINGS) * magnitude
+    d_lo -= widen
+    d_hi += widen
+    return d_lo, d_hi
+
+
+def _newton_image(m, g_m, d_lo, d_hi):
+    """The interval Newton image N = m − G(m)/D, (n_lo, n_hi) each (A,), outward rounded."""
+    quotients = np.stack([g_m.lo / d_lo, g_m.lo / d_hi, g_m.hi / d_lo, g_m.hi / d_hi])
+    q_lo, q_hi = quotients.min(axis=0), quotients.max(axis=0)
+    slack = gamma(IMPLICIT_FORMULA_NEWTON_ROUNDINGS) * (
+        np.abs(m) + np.maximum(np.abs(q_lo), np.abs(q_hi))
+    )
+    return m - q_hi - slack, m - q_lo + slack
+
+
+def _children(a_ray, a_defined, parts):
+    """Step 5's children of the active segments as frontier pieces, a list of ``_Segments``.
+
+    ``parts`` holds (select, t0, t1, s0, s1, certified, leaf) per kind of child, each (A,) over
+    the active segments on rays ``a_ray`` (A,), whose enclosures gave ``a_defined`` (A,); a
+    ``leaf`` of None makes no child a leaf.
+    """
+    children = []
+    for select, c0, c1, e0, e1, cert, is_leaf in parts:
+        if not select.any():
+            continue
+        if is_leaf is None:
+            # A narrow half of a split is left open: its own enclosure decides it.
+            is_leaf = np.zeros(select.size, dtype=bool)
+        children.append(
+            _Segments(
+                a_ray[select],
+                c0[select],
+                c1[select],
+                e0[select],
+                e1[select],
+                a_defined[select],
+                cert[select],
+                is_leaf[select],
+            )
+        )
+    return children
+
+
+def _prune_beyond_proven(front, count):
+    """Step 6 of ``_isolate``: drop every segment beyond a proven one or a leaf of its ray."""
+    proven = front.proven() | front.leaf
+    if not proven.any():
+        return front
+    reach = np.full(count, np.inf)
+    np.minimum.at(reach, front.ray[proven], front.t1[proven])
+    keep = front.t0 < reach[front.ray]
+    keep |= proven & (front.t0 == reach[front.ray])  # a zero-width proven leaf stays
+    return front.take(keep)
+
+
+def _settle_at_round_limit(front, roots, count):
+    """Rays still undecided at the round limit, written to ``roots``.
+
+    A ray is a hit only at a proven root, with the range reaching back over the nearer
+    unresolved segments (``LIMITED_HIT``); else ``LIMITED_MISS``.
+    """
+    ray = front.ray
+    proven = front.proven() | front.leaf
+    undecided = np.unique(ray)
+    nearest = np.full(count, np.inf)
+    np.minimum.at(nearest, ray, front.t0)
+    reach = np.full(count, np.inf)
+    if proven.any():
+        np.minimum.at(reach, ray[proven], front.t1[proven])
+    has = np.isfinite(reach[undecided])
+    hit_rays = undecided[has]
+    roots.lo[hit_rays] = nearest[hit_rays]
+    roots.hi[hit_rays] = reach[hit_rays]
+    roots.status[hit_rays] = LIMITED_HIT
+    roots.occluded[hit_rays] = True
+    roots.status[undecided[~has]] = LIMITED_MISS
 
 
 def _merge_stats(stats, part, rows):
