@@ -668,45 +668,68 @@ def _conform(forest, cells, links):
 
 
 # -- meshing --------------------------------------------------------------------------------------
-def _build_mesh(forest, part, level, i, j):
-    """Faces of the balanced leaves, welded through each patch's topology.
+#: The corner slots of a cell's boundary ring (corner, edge midpoint, corner, ...).
+_RING_CORNERS = np.array([True, False, True, False, True, False, True, False])
+
+
+def _cell_rings(forest, part, size, iu, iv):
+    """Each leaf's boundary ring of 8 lattice points, counter-clockwise in (u, v).
+
+    Parameters
+    ----------
+    forest : _Forest
+    part, size, iu, iv : (C,) int
+        Each leaf's patch, edge length and lower corner in lattice units.
 
     Returns
     -------
-    mesh : PolyMesh
-        Faces grouped by patch (``face_parts``), each patch's faces in leaf order.
-    face_cell : (F,) int
-        The leaf each face belongs to.
-    corner_params : (L, 2) float
-        Each corner's (u, v) in its face's own, unwrapped parameters.
-    corner_part : (L,) int
+    ring_u, ring_v : (C, 8) int
+        Corner, edge midpoint, corner, … of each leaf's boundary.
+    present : (C, 8) bool
+        The ring's points that are mesh vertices: the corners, and the midpoints where a
+        smaller neighbour has a corner (a hanging vertex).
+    hanging : (C,) bool
+        Leaves with a hanging vertex.
     """
-    size = forest.cell_size(level)
-    iu, iv = i * size, j * size
     half = size // 2
-    # Boundary of each cell counter-clockwise in (u, v): corner, edge midpoint, corner, ...
     ring_u = np.stack([iu, iu + half, iu + size, iu + size, iu + size, iu + half, iu, iu], 1)
     ring_v = np.stack([iv, iv, iv, iv + half, iv + size, iv + size, iv + size, iv + half], 1)
-    corner_slots = np.array([True, False, True, False, True, False, True, False])
     ring_part = np.repeat(part, 8)
     ring_key = (
         forest.canonical(ring_part, ring_u.ravel(), ring_v.ravel()) + ring_part * forest.stride + 4
     ).reshape(ring_u.shape)
-    corner_keys = np.unique(ring_key[:, corner_slots])
-    present = corner_slots[None, :] | (np.isin(ring_key, corner_keys) & (size[:, None] > 1))
-    hanging = (present & ~corner_slots[None, :]).any(axis=1)
+    corner_keys = np.unique(ring_key[:, _RING_CORNERS])
+    present = _RING_CORNERS[None, :] | (np.isin(ring_key, corner_keys) & (size[:, None] > 1))
+    hanging = (present & ~_RING_CORNERS[None, :]).any(axis=1)
+    return ring_u, ring_v, present, hanging
 
+
+def _leaf_faces(ring_u, ring_v, present, hanging, centre_u, centre_v):
+    """The faces of the leaves as runs of lattice corners, leaf by leaf kind.
+
+    A leaf without hanging vertices is one quad (poles may collapse it to a triangle later);
+    one with hanging vertices is a fan of triangles from its centre (``centre_u``,
+    ``centre_v``, (C,) int) through every present boundary vertex.
+
+    Returns
+    -------
+    corner_u, corner_v : (L,) int
+        The corners' lattice parameters.
+    corner_cell : (L,) int
+        The leaf of each corner.
+    sizes : (F,) int
+        Corners per face.
+    """
     face_u, face_v, face_cell, face_sizes = [], [], [], []
-    # Plain cells: one quad (poles may collapse it to a triangle below).
+    # Plain cells: one quad.
     plain = np.flatnonzero(~hanging)
-    face_u.append(ring_u[plain][:, corner_slots].ravel())
-    face_v.append(ring_v[plain][:, corner_slots].ravel())
+    face_u.append(ring_u[plain][:, _RING_CORNERS].ravel())
+    face_v.append(ring_v[plain][:, _RING_CORNERS].ravel())
     face_cell.append(np.repeat(plain, 4))
     face_sizes.append(np.full(plain.size, 4))
-    # Cells with hanging vertices: a fan of triangles from the centre through every present
-    # boundary vertex.
+    # Cells with hanging vertices: the fans.
     fanned = np.flatnonzero(hanging)
-    centre_u, centre_v = iu[fanned] + half[fanned], iv[fanned] + half[fanned]
+    centre_u, centre_v = centre_u[fanned], centre_v[fanned]
     for slot in range(8):
         nxt = np.array([(slot + k) % 8 for k in range(1, 8)])
         here = present[fanned, slot]
@@ -720,25 +743,28 @@ def _build_mesh(forest, part, level, i, j):
         face_v.append(tri_v.ravel())
         face_cell.append(np.repeat(rows, 3))
         face_sizes.append(np.full(rows.size, 3))
-    corner_u = np.concatenate(face_u)
-    corner_v = np.concatenate(face_v)
-    corner_cell = np.concatenate(face_cell)
-    sizes = np.concatenate(face_sizes)
-    starts = np.zeros(sizes.size, dtype=np.int64)
-    np.cumsum(sizes[:-1], out=starts[1:])
-    if len(forest.patches) > 1:
-        # Group the faces by patch, keeping each patch's own order.
-        order = np.argsort(part[corner_cell[starts]], kind="stable")
-        corners = _ranges(starts[order], sizes[order])
-        corner_u, corner_v, corner_cell = corner_u[corners], corner_v[corners], corner_cell[corners]
-        sizes = sizes[order]
-    corner_part = part[corner_cell]
-    local = forest.canonical(corner_part, corner_u, corner_v)
-    keys = local + corner_part * forest.stride + 4
+    return (
+        np.concatenate(face_u),
+        np.concatenate(face_v),
+        np.concatenate(face_cell),
+        np.concatenate(face_sizes),
+    )
 
-    # Drop corners repeated by a pole collapse, then faces left with fewer than 3 corners.
+
+def _face_starts(sizes):
+    """(F,) int: the index of each face's first corner, for (F,) corner counts ``sizes``."""
     starts = np.zeros(sizes.size, dtype=np.int64)
     np.cumsum(sizes[:-1], out=starts[1:])
+    return starts
+
+
+def _collapsed_corners(keys, sizes):
+    """Corners to keep, (L,) bool, and the faces' new sizes (F′,) after a pole collapse.
+
+    A corner repeating the one before it (the same vertex key, at a pole) is dropped, then the
+    faces left with fewer than 3 corners.
+    """
+    starts = _face_starts(sizes)
     face_of = np.repeat(np.arange(sizes.size), sizes)
     previous = np.roll(np.arange(keys.size), 1)
     previous[starts] = starts + sizes - 1
@@ -746,7 +772,74 @@ def _build_mesh(forest, part, level, i, j):
     sizes = np.bincount(face_of[keep], minlength=sizes.size)
     good_face = sizes >= 3
     keep &= good_face[face_of]
-    sizes = sizes[good_face]
+    return keep, sizes[good_face]
+
+
+def _face_normals_at_corners(forest, corner_part, corner_u, corner_v, local, sizes):
+    """Corner parameters and exact normals from each face's own (unwrapped) parameters.
+
+    A corner on a pole takes its face's centre u (v) so that the limit normal belongs to that
+    face. One evaluation is made per distinct (patch, u, v): corners of one vertex off the
+    poles and seams share their parameters exactly; every pole corner has its own.
+
+    Returns
+    -------
+    u, v : (L,) float
+        The corners' parameters.
+    corner_normals : (L, 3) float
+    """
+    u, v = forest.params(corner_part, corner_u.astype(np.float64), corner_v.astype(np.float64))
+    starts = _face_starts(sizes)
+    face_mean_u = np.add.reduceat(u, starts) / sizes
+    face_mean_v = np.add.reduceat(v, starts) / sizes
+    face_of = np.repeat(np.arange(sizes.size), sizes)
+    on_v_pole = (local <= -1) & (local >= -2)
+    on_u_pole = local <= -3
+    normal_u = np.where(on_v_pole, face_mean_u[face_of], u)
+    normal_v = np.where(on_u_pole, face_mean_v[face_of], v)
+    grid = (corner_part * (forest.nu.max() + 1) + corner_u) * (forest.nv.max() + 1) + corner_v
+    pole = on_v_pole | on_u_pole
+    grid = np.where(pole, -1 - np.arange(grid.size), grid)
+    _, distinct, again = np.unique(grid, return_index=True, return_inverse=True)
+    corner_normals = forest.normal(corner_part[distinct], normal_u[distinct], normal_v[distinct])[
+        again.reshape(-1)
+    ]
+    return u, v, corner_normals
+
+
+def _build_mesh(forest, part, level, i, j):
+    """Faces of the balanced leaves, welded through each patch's topology.
+
+    Returns
+    -------
+    mesh : PolyMesh
+        Faces grouped by patch (``face_parts``), each patch's faces in leaf order.
+    face_cell : (F,) int
+        The leaf each face belongs to.
+    corner_params : (L, 2) float
+        Each corner's (u, v) in its face's own, unwrapped parameters.
+    corner_part : (L,) int
+    """
+    # Step 1: the faces of the leaves, as runs of lattice corners.
+    size = forest.cell_size(level)
+    iu, iv = i * size, j * size
+    half = size // 2
+    ring_u, ring_v, present, hanging = _cell_rings(forest, part, size, iu, iv)
+    corner_u, corner_v, corner_cell, sizes = _leaf_faces(
+        ring_u, ring_v, present, hanging, iu + half, iv + half
+    )
+    if len(forest.patches) > 1:
+        # Group the faces by patch, keeping each patch's own order.
+        starts = _face_starts(sizes)
+        order = np.argsort(part[corner_cell[starts]], kind="stable")
+        corners = _ranges(starts[order], sizes[order])
+        corner_u, corner_v, corner_cell = corner_u[corners], corner_v[corners], corner_cell[corners]
+        sizes = sizes[order]
+    corner_part = part[corner_cell]
+    local = forest.canonical(corner_part, corner_u, corner_v)
+    keys = local + corner_part * forest.stride + 4
+    # Step 2: drop corners repeated by a pole collapse, then faces left with fewer than 3.
+    keep, sizes = _collapsed_corners(keys, sizes)
     corner_u, corner_v, keys, local, corner_cell, corner_part = (
         corner_u[keep],
         corner_v[keep],
@@ -755,36 +848,19 @@ def _build_mesh(forest, part, level, i, j):
         corner_cell[keep],
         corner_part[keep],
     )
+    # Step 3: weld corners of one key into one vertex, evaluated at its first corner.
     unique_keys, corner_verts = np.unique(keys, return_inverse=True)
     first = np.zeros(unique_keys.size, dtype=np.int64)
     first[corner_verts[::-1]] = np.arange(corner_verts.size)[::-1]
     vertex_part = corner_part[first]
     vertex_u, vertex_v = forest.params(vertex_part, corner_u[first], corner_v[first])
     vertices = forest.point(vertex_part, vertex_u, vertex_v)
-
-    # Corner parameters and normals from each face's own (unwrapped) parameters; a corner on a
-    # pole takes its face's centre u (v) so that the limit normal belongs to that face.
-    u, v = forest.params(corner_part, corner_u.astype(np.float64), corner_v.astype(np.float64))
-    starts = np.zeros(sizes.size, dtype=np.int64)
-    np.cumsum(sizes[:-1], out=starts[1:])
-    face_mean_u = np.add.reduceat(u, starts) / sizes
-    face_mean_v = np.add.reduceat(v, starts) / sizes
-    face_of = np.repeat(np.arange(sizes.size), sizes)
-    on_v_pole = (local <= -1) & (local >= -2)
-    on_u_pole = local <= -3
-    normal_u = np.where(on_v_pole, face_mean_u[face_of], u)
-    normal_v = np.where(on_u_pole, face_mean_v[face_of], v)
-    # One evaluation per distinct (patch, u, v): corners of one vertex off the poles and seams
-    # share their parameters exactly; every pole corner has its own.
-    grid = (corner_part * (forest.nu.max() + 1) + corner_u) * (forest.nv.max() + 1) + corner_v
-    pole = on_v_pole | on_u_pole
-    grid = np.where(pole, -1 - np.arange(grid.size), grid)
-    _, distinct, again = np.unique(grid, return_index=True, return_inverse=True)
-    corner_normals = forest.normal(corner_part[distinct], normal_u[distinct], normal_v[distinct])[
-        again.reshape(-1)
-    ]
+    # Step 4: corner parameters, normals and uvs.
+    u, v, corner_normals = _face_normals_at_corners(
+        forest, corner_part, corner_u, corner_v, local, sizes
+    )
     uvs = np.stack([corner_u / forest.nu[corner_part], corner_v / forest.nv[corner_part]], axis=1)
-    face_cell_index = corner_cell[starts]
+    face_cell_index = corner_cell[_face_starts(sizes)]
     mesh = PolyMesh(
         vertices=vertices,
         face_sizes=sizes,
