@@ -56,6 +56,43 @@ def _tree_of(operand):
     return operand if isinstance(operand, CSG) else None
 
 
+def _sorted_crossings(children, operand_of, rays):
+    """All operands' crossings side by side, each row sorted by (t, operand).
+
+    A crossing that leaves its operand's state as it was (a tangent touch, a double root found
+    once) cannot change the combination: it takes no part in the merge (its t becomes inf).
+
+    Returns
+    -------
+    order : (N, W) int
+        The sorting permutation of each row's columns.
+    t_sorted : (N, W) float
+    after_sorted : (N, W) bool
+        The operand's inside state after each crossing.
+    error_sorted : (N, W) float
+        Error bounds along the ray, in t units (length over the ray's speed): they decide
+        which crossings are one event.
+    """
+    t = np.concatenate([child.t for child in children], axis=1)
+    before = np.concatenate(
+        [
+            np.concatenate([child.start[:, None], child.after], axis=1)[:, : child.width]
+            for child in children
+        ],
+        axis=1,
+    )
+    after = np.concatenate([child.after for child in children], axis=1)
+    t[after == before] = np.inf
+    error = np.concatenate([child.error for child in children], axis=1)
+    order = np.lexsort((np.broadcast_to(operand_of, t.shape), t), axis=-1)
+    t_sorted = np.take_along_axis(t, order, axis=1)
+    after_sorted = np.take_along_axis(after, order, axis=1)
+    error_sorted = np.take_along_axis(error, order, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        error_sorted = error_sorted / np.linalg.norm(rays.directions, axis=1)[:, None]
+    return order, t_sorted, after_sorted, error_sorted
+
+
 class CSG(Surface):
     r"""A boolean combination of closed solids.
 
@@ -201,30 +238,31 @@ class CSG(Surface):
         result.incomplete = np.any([child.incomplete for child in children], axis=0)
         if width == 0:
             return result
-        # All operands' crossings side by side, then each row sorted by (t, operand).
         operand_of = np.repeat(np.arange(m), widths)
-        t = np.concatenate([child.t for child in children], axis=1)
-        # A crossing that leaves its operand's state as it was (a tangent touch, a double root
-        # found once) cannot change the combination: it takes no part in the merge.
-        before = np.concatenate(
-            [
-                np.concatenate([child.start[:, None], child.after], axis=1)[:, : child.width]
-                for child in children
-            ],
-            axis=1,
+        order, t_sorted, after_sorted, error_sorted = _sorted_crossings(children, operand_of, rays)
+        source, emitted = self._events(
+            result, starts, order, t_sorted, operand_of[order], after_sorted, error_sorted
         )
-        after = np.concatenate([child.after for child in children], axis=1)
-        t[after == before] = np.inf
-        error = np.concatenate([child.error for child in children], axis=1)
-        order = np.lexsort((np.broadcast_to(operand_of, t.shape), t), axis=-1)
-        t_sorted = np.take_along_axis(t, order, axis=1)
-        operand_sorted = operand_of[order]
-        after_sorted = np.take_along_axis(after, order, axis=1)
-        error_sorted = np.take_along_axis(error, order, axis=1)
-        # Error bounds along the ray (t units: length over the ray's speed) decide which
-        # crossings are one event.
-        with np.errstate(divide="ignore", invalid="ignore"):
-            error_sorted = error_sorted / np.linalg.norm(rays.directions, axis=1)[:, None]
+        self._gather(result, children, operand_of, source, emitted)
+        return result
+
+    def _events(self, result, starts, order, t_sorted, operand_sorted, after_sorted, error_sorted):
+        """Walk the sorted crossings (N, W) event by event; the combination's changes.
+
+        Crossings whose t lie within each other's error bounds are one event (see the module):
+        every operand's state is updated, and where the combination's state changes the first
+        crossing of the event that moved the combination's way is emitted, with its new state
+        written to ``result.after``.
+
+        Returns
+        -------
+        source : (N, W) int
+            The column (in the operands' side-by-side crossings) of each emitted crossing; −1
+            after the last.
+        emitted : (N,) int
+            Crossings emitted per ray.
+        """
+        count, width = t_sorted.shape
         rows = np.arange(count)
         state = starts.copy()  # each operand's own inside state
         before_event = result.start.copy()  # the combination's, before the event
@@ -268,7 +306,15 @@ class CSG(Surface):
             before_event[closing] = now_combined
             rise[closing] = -1
             fall[closing] = -1
-        # Gather the emitted crossings' geometry from their operands.
+        return source, emitted
+
+    def _gather(self, result, children, operand_of, source, emitted):
+        """Fill ``result`` with the emitted crossings' geometry, gathered from their operands.
+
+        The parts become leaf indices of the tree, and the normals of complemented operands'
+        crossings are reversed.
+        """
+        count = source.shape[0]
         kept = int(emitted.max()) if count else 0
         source = source[:, :kept]
         result.after = result.after[:, :kept]
@@ -291,7 +337,6 @@ class CSG(Surface):
         )
         flip = self.complemented[child]
         result.normal[out_rows[flip], out_cols[flip]] *= -1.0
-        return result
 
     def _intersect(self, rays, fields, stats):
         crossings = self.intervals(rays, fields=fields)
