@@ -212,6 +212,79 @@ def _tube_arcs(minor, z_min, z_max):
 
 
 # -- per-shape plans: (patches, base segments (u, v) per patch, curved (u, v)) --------------------
+def _plan_partial_sphere(surface, whole, tolerance, fraction):
+    """The plan of a partial sphere: one latitude-longitude patch over its z band."""
+    phi_max = surface.phi_max
+    r = whole.radius
+    sin_low = max(surface.z_min / r, -1.0)
+    sin_high = min(surface.z_max / r, 1.0)
+    if not sin_low < sin_high:
+        raise ValueError(
+            f"z_range ({surface.z_min:g}, {surface.z_max:g}) leaves nothing of "
+            f"the sphere of radius {r:g}"
+        )
+    n = circle_segments(r, 0.5 * tolerance)
+    span = (np.arcsin(sin_high) - np.arcsin(sin_low)) / np.pi
+    return [
+        (
+            _sphere_patch(r, sin_low, sin_high, phi_max),
+            [max(1, int(np.ceil(n * fraction))), max(1, int(np.ceil(0.5 * n * span)))],
+            (True, True),
+        )
+    ]
+
+
+def _plan_partial_frustum(surface, whole, tolerance, fraction):
+    """The plan of a partial cylinder or cone: its side, and the caps the z range keeps."""
+    phi_max = surface.phi_max
+    if isinstance(whole, Cylinder):
+        r1 = r2 = whole.radius
+    else:
+        r1, r2 = whole.radius1, whole.radius2
+    half = 0.5 * whole.depth
+    z_low, z_high = max(surface.z_min, -half), min(surface.z_max, half)
+    if not z_low < z_high:
+        raise ValueError(
+            f"z_range ({surface.z_min:g}, {surface.z_max:g}) leaves nothing of "
+            f"the {type(whole).__name__.lower()} of depth {whole.depth:g}"
+        )
+    u = max(1, int(np.ceil(circle_segments(max(r1, r2), tolerance) * fraction)))
+    plan = [(_frustum_patch(r1, r2, whole.depth, z_low, z_high, phi_max), [u, 1], (True, False))]
+    # The primitive's own caps, where the (closed) z range keeps their plane.
+    if whole.caps and r1 > 0.0 and z_low == -half:
+        plan.append(
+            (_sector_patch(r1, 0.0, -half, phi_max, -1.0, _BOTTOM_CAP), [u, 1], (True, False))
+        )
+    if whole.caps and r2 > 0.0 and z_high == half:
+        plan.append((_sector_patch(r2, 0.0, half, phi_max, 1.0, _TOP_CAP), [u, 1], (True, False)))
+    return plan
+
+
+def _plan_partial_torus(surface, whole, tolerance, fraction):
+    """The plan of a partial torus: one patch per range of tube angle the z range keeps."""
+    R, r = whole.major_radius, whole.minor_radius
+    arcs = (
+        _tube_arcs(r, surface.z_min, surface.z_max)
+        if surface.z_min < r and surface.z_max > -r
+        else []
+    )
+    if not arcs:
+        raise ValueError(
+            f"z_range ({surface.z_min:g}, {surface.z_max:g}) leaves nothing of "
+            f"the torus of minor radius {r:g}"
+        )
+    u = max(1, int(np.ceil(circle_segments(R + r, 0.5 * tolerance) * fraction)))
+    n = circle_segments(r, 0.5 * tolerance)
+    return [
+        (
+            _torus_patch(R, r, low, high, surface.phi_max, s_low, s_high),
+            [u, max(1, int(np.ceil(n * (high - low) / (2.0 * np.pi))))],
+            (True, True),
+        )
+        for low, high, s_low, s_high in arcs
+    ]
+
+
 def _plan(surface, tolerance):
     """The patches of ``surface`` and each one's starting (u, v) segments and curved directions.
 
@@ -232,74 +305,13 @@ def _plan(surface, tolerance):
             )
         ]
     whole = surface.surface
-    phi_max = surface.phi_max
-    fraction = phi_max / (2.0 * np.pi)
+    fraction = surface.phi_max / (2.0 * np.pi)
     if isinstance(whole, Sphere):
-        r = whole.radius
-        sin_low = max(surface.z_min / r, -1.0)
-        sin_high = min(surface.z_max / r, 1.0)
-        if not sin_low < sin_high:
-            raise ValueError(
-                f"z_range ({surface.z_min:g}, {surface.z_max:g}) leaves nothing of "
-                f"the sphere of radius {r:g}"
-            )
-        n = circle_segments(r, 0.5 * tolerance)
-        span = (np.arcsin(sin_high) - np.arcsin(sin_low)) / np.pi
-        return [
-            (
-                _sphere_patch(r, sin_low, sin_high, phi_max),
-                [max(1, int(np.ceil(n * fraction))), max(1, int(np.ceil(0.5 * n * span)))],
-                (True, True),
-            )
-        ]
+        return _plan_partial_sphere(surface, whole, tolerance, fraction)
     if isinstance(whole, (Cylinder, Cone)):
-        if isinstance(whole, Cylinder):
-            r1 = r2 = whole.radius
-        else:
-            r1, r2 = whole.radius1, whole.radius2
-        half = 0.5 * whole.depth
-        z_low, z_high = max(surface.z_min, -half), min(surface.z_max, half)
-        if not z_low < z_high:
-            raise ValueError(
-                f"z_range ({surface.z_min:g}, {surface.z_max:g}) leaves nothing of "
-                f"the {type(whole).__name__.lower()} of depth {whole.depth:g}"
-            )
-        u = max(1, int(np.ceil(circle_segments(max(r1, r2), tolerance) * fraction)))
-        plan = [
-            (_frustum_patch(r1, r2, whole.depth, z_low, z_high, phi_max), [u, 1], (True, False))
-        ]
-        # The primitive's own caps, where the (closed) z range keeps their plane.
-        if whole.caps and r1 > 0.0 and z_low == -half:
-            plan.append(
-                (_sector_patch(r1, 0.0, -half, phi_max, -1.0, _BOTTOM_CAP), [u, 1], (True, False))
-            )
-        if whole.caps and r2 > 0.0 and z_high == half:
-            plan.append(
-                (_sector_patch(r2, 0.0, half, phi_max, 1.0, _TOP_CAP), [u, 1], (True, False))
-            )
-        return plan
+        return _plan_partial_frustum(surface, whole, tolerance, fraction)
     if isinstance(whole, Torus):
-        R, r = whole.major_radius, whole.minor_radius
-        arcs = (
-            _tube_arcs(r, surface.z_min, surface.z_max)
-            if surface.z_min < r and surface.z_max > -r
-            else []
-        )
-        if not arcs:
-            raise ValueError(
-                f"z_range ({surface.z_min:g}, {surface.z_max:g}) leaves nothing of "
-                f"the torus of minor radius {r:g}"
-            )
-        u = max(1, int(np.ceil(circle_segments(R + r, 0.5 * tolerance) * fraction)))
-        n = circle_segments(r, 0.5 * tolerance)
-        return [
-            (
-                _torus_patch(R, r, low, high, phi_max, s_low, s_high),
-                [u, max(1, int(np.ceil(n * (high - low) / (2.0 * np.pi))))],
-                (True, True),
-            )
-            for low, high, s_low, s_high in arcs
-        ]
+        return _plan_partial_torus(surface, whole, tolerance, fraction)
     raise ValueError(
         f"cannot tessellate a partial {type(whole).__name__}: only partial spheres, "
         f"cylinders, cones and tori have a parameterisation here"
