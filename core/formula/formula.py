@@ -1,24 +1,54 @@
 """``Formula``: one parsed formula with its parameter values and its evaluation modes."""
 
+from __future__ import annotations
+
 import math
 import numbers
 import types
-from collections import namedtuple
+from collections.abc import Mapping, Sequence
+from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import evaluate, interval_derivatives, intervals
-from .syntax import Variable, check_name, parse_tree, postorder
+from .syntax import Node, Variable, check_name, parse_tree, postorder
 
-#: An enclosure of F over boxes: every non-NaN value of F at a point of a box lies in
-#: [lo, hi]; ``undefined`` is True where F may be NaN somewhere in the box; lo = hi = NaN where
-#: F is NaN at every point of the box. All three have the boxes' broadcast shape.
-Enclosure = namedtuple("Enclosure", ["lo", "hi", "undefined"])
 
-#: An enclosure of F and of its first partials over boxes: ``value`` is an Enclosure of F;
-#: ``lo`` and ``hi`` (*S, n) bound ∂F/∂(variable i) in the last axis at every point of the box
-#: where it exists, as a mean-value bound (±inf across a possible jump of F in the box).
-GradientEnclosure = namedtuple("GradientEnclosure", ["value", "lo", "hi"])
+class Enclosure(NamedTuple):
+    """An enclosure of F over boxes.
+
+    Every non-NaN value of F at a point of a box lies in [lo, hi]. All three fields have the
+    boxes' broadcast shape S.
+
+    Attributes
+    ----------
+    lo, hi : (*S,) float
+        Bounds of F over each box; NaN where F is NaN at every point of the box.
+    undefined : (*S,) bool
+        True where F may be NaN somewhere in the box.
+    """
+
+    lo: np.ndarray
+    hi: np.ndarray
+    undefined: np.ndarray
+
+
+class GradientEnclosure(NamedTuple):
+    """An enclosure of F and of its first partials over boxes.
+
+    Attributes
+    ----------
+    value : Enclosure
+        The enclosure of F.
+    lo, hi : (*S, n) float
+        Bounds of ∂F/∂(variable i), in the last axis, at every point of the box where it
+        exists, as a mean-value bound (±inf across a possible jump of F in the box).
+    """
+
+    value: Enclosure
+    lo: np.ndarray
+    hi: np.ndarray
 
 
 def _check_parameter(name, value):
@@ -63,7 +93,14 @@ class Formula:
 
     __slots__ = ("text", "variables", "parameters", "node_count", "uses", "tree", "_program")
 
-    def __init__(self, text, tree, node_count, variables, parameters):
+    def __init__(
+        self,
+        text: str,
+        tree: Node,
+        node_count: int,
+        variables: tuple[str, ...],
+        parameters: Mapping[str, float],
+    ) -> None:
         object.__setattr__(self, "text", text)
         object.__setattr__(self, "tree", tree)
         object.__setattr__(self, "node_count", node_count)
@@ -93,7 +130,7 @@ class Formula:
             f"parameters={dict(self.parameters)})"
         )
 
-    def with_parameters(self, **values):
+    def with_parameters(self, **values: float) -> Formula:
         """The same formula with some parameter values replaced.
 
         Parameters
@@ -173,7 +210,7 @@ class Formula:
         return pairs, shape
 
     # --- evaluation modes ------------------------------------------------------------------
-    def values(self, *coordinates):
+    def values(self, *coordinates: ArrayLike) -> np.ndarray:
         """F at points.
 
         Parameters
@@ -200,7 +237,7 @@ class Formula:
 
     __call__ = values
 
-    def gradient(self, *coordinates):
+    def gradient(self, *coordinates: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """F and its exact first partials at points (forward-mode derivatives).
 
         Parameters
@@ -217,7 +254,7 @@ class Formula:
         values, gradient, _ = self._jets(coordinates, 1)
         return values, gradient
 
-    def hessian(self, *coordinates):
+    def hessian(self, *coordinates: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """F with its exact first and second partials at points.
 
         Parameters
@@ -252,7 +289,7 @@ class Formula:
             hessian[undefined] = np.nan
         return values, gradient, hessian
 
-    def interval(self, *boxes):
+    def interval(self, *boxes: tuple[ArrayLike, ArrayLike]) -> Enclosure:
         """A guaranteed enclosure of F over boxes (interval arithmetic, outward rounded).
 
         Parameters
@@ -275,7 +312,7 @@ class Formula:
         undefined = np.array(np.broadcast_to(result.undefined, shape), dtype=bool)
         return Enclosure(lo, hi, undefined | np.isnan(lo))
 
-    def interval_gradient(self, *boxes):
+    def interval_gradient(self, *boxes: tuple[ArrayLike, ArrayLike]) -> GradientEnclosure:
         """Guaranteed enclosures of F and of its first partials over boxes.
 
         Parameters
@@ -310,7 +347,11 @@ class Formula:
         return GradientEnclosure(Enclosure(lo, hi, undefined | np.isnan(lo)), grad_lo, grad_hi)
 
 
-def parse(text, variables=("x", "y", "z"), parameters=None):
+def parse(
+    text: str,
+    variables: Sequence[str] = ("x", "y", "z"),
+    parameters: Mapping[str, float] | None = None,
+) -> Formula:
     """Parse a formula of the given variables and parameters.
 
     Parameters

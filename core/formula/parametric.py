@@ -30,10 +30,15 @@ gluing is checked by evaluating P along the sides, and a u seam glued with v rev
 (``twisted = (True, False)``, as ``core.parametric.Mobius`` and ``KleinBottle`` declare it).
 """
 
+from __future__ import annotations
+
 import numbers
 import types
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..parametric.base import ParametricSurface, singular_mask
 from ..tolerances import (
@@ -45,6 +50,9 @@ from ..tolerances import (
 )
 from .errors import FormulaError
 from .formula import parse
+
+if TYPE_CHECKING:
+    from ..rays import Rays
 
 #: The parameter names of a parametric formula, in the order the evaluators take them.
 VARIABLES = ("u", "v")
@@ -168,16 +176,16 @@ class ParametricFormula(ParametricSurface):
 
     def __init__(
         self,
-        formulas,
-        domain=((0.0, 1.0), (0.0, 1.0)),
-        parameters=None,
+        formulas: Sequence[str],
+        domain: tuple[tuple[float, float], tuple[float, float]] = ((0.0, 1.0), (0.0, 1.0)),
+        parameters: Mapping[str, float] | None = None,
         *,
-        periodic_u=False,
-        periodic_v=False,
-        residual_tolerance=None,
-        max_iterations=None,
-        seed_resolution=None,
-    ):
+        periodic_u: bool = False,
+        periodic_v: bool = False,
+        residual_tolerance: float | None = None,
+        max_iterations: int | None = None,
+        seed_resolution: tuple[int, int] | None = None,
+    ) -> None:
         domain = _check_domain(domain)
         periodic = (_check_flag("periodic_u", periodic_u), _check_flag("periodic_v", periodic_v))
         self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
@@ -194,7 +202,7 @@ class ParametricFormula(ParametricSurface):
         self.periodic, self.twisted = self._seams(periodic)
         self._seed_cache = None
 
-    def with_parameters(self, **values):
+    def with_parameters(self, **values: float) -> ParametricFormula:
         """The same surface with some parameter values replaced (no re-parse).
 
         Parameters
@@ -250,7 +258,9 @@ class ParametricFormula(ParametricSurface):
             point[hole] = p_u[hole] = p_v[hole] = np.nan
         return point, p_u, p_v
 
-    def second_partials(self, u, v):
+    def second_partials(
+        self, u: ArrayLike, v: ArrayLike
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(P_uu, P_uv, P_vv), each (..., 3): exact second partials (``Formula.hessian``)."""
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         hessians = [f.hessian(u, v)[2] for f in self._formulas]
@@ -258,13 +268,15 @@ class ParametricFormula(ParametricSurface):
             np.stack([h[..., i, j] for h in hessians], axis=-1) for i, j in ((0, 0), (0, 1), (1, 1))
         )
 
-    def mixed_partial(self, u, v):
+    def mixed_partial(self, u: ArrayLike, v: ArrayLike) -> np.ndarray:
         """∂²P/∂u∂v, (..., 3), exact (the limit normal on collapsed edges uses it)."""
         return self.second_partials(u, v)[1]
 
     def _ray_curvature(self, u, v, part, p_u, p_v, normal, unit):
-        """n·∂²P[w, w] per hit, (M,): ``ParametricSurface._ray_curvature`` with the exact
-        second partials instead of a difference of the first ones.
+        """n·∂²P[w, w] per hit, (M,), from the exact second partials.
+
+        ``ParametricSurface._ray_curvature`` with the exact second partials instead of a
+        difference of the first ones.
 
         w = (a, b) solves P_u·a + P_v·b = d̂ − (n·d̂)n in least squares, and
         ∂²P[w, w] = P_uu a² + 2 P_uv ab + P_vv b². Where the Gram matrix of the partials is
@@ -293,8 +305,10 @@ class ParametricFormula(ParametricSurface):
 
     # -- guaranteed bounds ----------------------------------------------------------------------
     def _enclosures(self, u0, u1, v0, v1):
-        """Interval enclosure of P over cells, (lo (M, 3), hi (M, 3)), and (M,) bool: P is NaN
-        throughout the cell (some coordinate's enclosure is empty)."""
+        """Interval enclosure of P over cells, (lo (M, 3), hi (M, 3)), and an (M,) bool.
+
+        The bool says that P is NaN throughout the cell (some coordinate's enclosure is empty).
+        """
         lo, hi, empty = [], [], False
         for f in self._formulas:
             box = f.interval((u0, u1), (v0, v1))
@@ -353,16 +367,20 @@ class ParametricFormula(ParametricSurface):
             )
         return (total_lo, total_hi), proven
 
-    def bounds(self):
-        """Axis-aligned (lo (3,), hi (3,)) containing every defined point of the surface
-        (interval enclosures; see ``bounds_proven``)."""
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Axis-aligned (lo (3,), hi (3,)) containing every defined point of the surface.
+
+        Made of interval enclosures; see ``bounds_proven``.
+        """
         lo, hi = self._bounds
         return lo.copy(), hi.copy()
 
     def _cell_enclosure(self, u0, u1, v0, v1, part=None):
-        """Enclosure (lo (M, 3), hi (M, 3)) of the defined points of P over cells, clipped to
-        ``bounds()``; NaN rows where P is NaN throughout a cell (``cells`` bounds the cells
-        whose centre lies in a hole by it)."""
+        """Enclosure (lo (M, 3), hi (M, 3)) of the defined points of P over cells.
+
+        Clipped to ``bounds()``; NaN rows where P is NaN throughout a cell (``cells`` bounds the
+        cells whose centre lies in a hole by it).
+        """
         lo, hi, empty = self._enclosures(u0, u1, v0, v1)
         total_lo, total_hi = self._bounds
         lo, hi = np.fmax(lo, total_lo), np.fmin(hi, total_hi)
@@ -446,9 +464,11 @@ class ParametricFormula(ParametricSurface):
                 )
         return (periodic_u, periodic_v), (twisted_u, False)
 
-    def wrap(self, u, v):
-        """Canonical parameters of the same points: periodic parameters into [lo, hi); across
-        a twisted u seam each turn of u reflects v ↦ v_min + v_max − v."""
+    def wrap(self, u: ArrayLike, v: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """Canonical parameters of the same points: periodic parameters into [lo, hi).
+
+        Across a twisted u seam each turn of u reflects v ↦ v_min + v_max − v.
+        """
         if not self.twisted[0]:
             return super().wrap(u, v)
         (u_lo, u_hi), (v_lo, v_hi) = self.domain
@@ -471,7 +491,7 @@ class ParametricFormula(ParametricSurface):
         with np.errstate(all="ignore"):
             return super()._intersect(rays, fields, stats)
 
-    def occluded(self, rays):
+    def occluded(self, rays: Rays) -> np.ndarray:
         """(N,) bool: any hit in range (``Surface.occluded``), with floating-point warnings off."""
         with np.errstate(all="ignore"):
             return super().occluded(rays)

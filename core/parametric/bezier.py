@@ -1,6 +1,11 @@
 """Bicubic Bézier patches P(u, v) = Σᵢ Σⱼ Bᵢ(u) Bⱼ(v) Cᵢⱼ, one or a set (the Utah teapot)."""
 
+from __future__ import annotations
+
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..validation import finite_array
 from .base import ParametricSurface
@@ -73,8 +78,9 @@ def grouped_patch_sums(controls, part, u, v):
 
 
 def restriction_matrix(a, b):
-    """(M, 4, 4) matrices taking a cubic's Bézier control points on [0, 1] to those of its
-    restriction to [a, b] (each (M,)).
+    """(M, 4, 4) matrices from a cubic's control points on [0, 1] to those on [a, b].
+
+    ``a`` and ``b`` are (M,); each matrix gives the control points of the restriction.
 
     Row k is the blossom f(a, …, a, b, …, b) with 3 − k a's and k b's (Ramshaw's polar form;
     de Casteljau's algorithm with a different parameter per level): the coefficient of cᵢ in
@@ -94,8 +100,10 @@ def restriction_matrix(a, b):
 
 
 def sub_patches(control, u0, u1, v0, v1):
-    """Control points (M, 4, 4, 3) of the pieces [u0, u1] × [v0, v1] of patches ``control``
-    ((4, 4, 3) or (M, 4, 4, 3)); the convex hull of each contains its piece."""
+    """Control points (M, 4, 4, 3) of the pieces [u0, u1] × [v0, v1] of patches ``control``.
+
+    ``control`` is (4, 4, 3) or (M, 4, 4, 3); the convex hull of each result contains its piece.
+    """
     mu, mv = restriction_matrix(u0, u1), restriction_matrix(v0, v1)
     m = mu.shape[0]
     flat = np.broadcast_to(control.reshape(-1, 4, 12), (m, 4, 12))
@@ -116,9 +124,11 @@ def sampled_partials(pieces, u0, u1, v0, v1, samples):
 
 
 def _hull_partial_bounds(pieces, u0, u1, v0, v1):
-    """Boxes of ∂P/∂u and ∂P/∂v over pieces from their control points (the derivative of a
-    Bézier patch is a Bézier patch of the differences, 3(Cᵢ₊₁ⱼ − Cᵢⱼ), in the piece's own
-    parameter; divided by the piece's span for the patch's parameter)."""
+    """Boxes of ∂P/∂u and ∂P/∂v over pieces from their control points.
+
+    The derivative of a Bézier patch is a Bézier patch of the differences, 3(Cᵢ₊₁ⱼ − Cᵢⱼ), in the
+    piece's own parameter; divided by the piece's span for the patch's parameter.
+    """
     d_u = 3.0 * (pieces[:, 1:] - pieces[:, :-1]) / (u1 - u0)[:, None, None, None]
     d_v = 3.0 * (pieces[:, :, 1:] - pieces[:, :, :-1]) / (v1 - v0)[:, None, None, None]
     flat_u, flat_v = d_u.reshape(d_u.shape[0], 12, 3), d_v.reshape(d_v.shape[0], 12, 3)
@@ -146,8 +156,13 @@ class BezierPatch(ParametricSurface):
     seed_kind = "bezier"
 
     def __init__(
-        self, control_points, *, residual_tolerance=None, max_iterations=None, seed_resolution=None
-    ):
+        self,
+        control_points: ArrayLike,
+        *,
+        residual_tolerance: float | None = None,
+        max_iterations: int | None = None,
+        seed_resolution: tuple[int, int] | None = None,
+    ) -> None:
         self.control_points = finite_array("control_points", control_points, (4, 4, 3))
         self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
 
@@ -162,7 +177,8 @@ class BezierPatch(ParametricSurface):
         point, p_u, p_v, _ = _patch_sums(self.control_points, u, v)
         return (point.reshape(shape + (3,)), p_u.reshape(shape + (3,)), p_v.reshape(shape + (3,)))
 
-    def mixed_partial(self, u, v):
+    def mixed_partial(self, u: ArrayLike, v: ArrayLike) -> np.ndarray:
+        """∂²P/∂u∂v, shape (..., 3), analytic: for the limit normal on collapsed edges."""
         shape, u, v = _flat(u, v)
         return _patch_sums(self.control_points, u, v)[3].reshape(shape + (3,))
 
@@ -174,7 +190,8 @@ class BezierPatch(ParametricSurface):
             sub_patches(self.control_points, u0, u1, v0, v1), u0, u1, v0, v1
         )
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         flat = self.control_points.reshape(-1, 3)
         return flat.min(axis=0), flat.max(axis=0)
 
@@ -197,8 +214,13 @@ class BezierPatches(ParametricSurface):
     seed_kind = "bezier"
 
     def __init__(
-        self, control_points, *, residual_tolerance=None, max_iterations=None, seed_resolution=None
-    ):
+        self,
+        control_points: ArrayLike,
+        *,
+        residual_tolerance: float | None = None,
+        max_iterations: int | None = None,
+        seed_resolution: tuple[int, int] | None = None,
+    ) -> None:
         array = np.asarray(control_points, dtype=np.float64)
         if array.ndim != 4 or array.shape[1:] != (4, 4, 3) or array.shape[0] < 1:
             raise ValueError(
@@ -211,7 +233,7 @@ class BezierPatches(ParametricSurface):
         self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
 
     @classmethod
-    def teapot(cls, **accuracy):
+    def teapot(cls, **accuracy: Any) -> BezierPatches:
         """Newell's Utah teapot, 32 patches (``core.parametric.teapot``), Z up, 3.15 tall."""
         from .teapot import teapot_control_points
 
@@ -224,7 +246,7 @@ class BezierPatches(ParametricSurface):
         return f"BezierPatches(<{self._part_count} patches>)"
 
     @property
-    def patches(self):
+    def patches(self) -> list[BezierPatch]:
         """One ``BezierPatch`` per patch of the set, a list (what the tessellation meshes)."""
         return [BezierPatch(c) for c in self.control_points]
 
@@ -244,8 +266,10 @@ class BezierPatches(ParametricSurface):
         return [s.reshape(u.shape + (3,)) for s in sums]
 
     def _grouped_sums(self, index, u, v, mixed=True):
-        """``_patch_sums`` per patch: the points of each patch in one matrix product with its
-        own control points (gathering 48 control values per point costs more than the sums)."""
+        """``_patch_sums`` per patch, each patch in one matrix product with its own controls.
+
+        Gathering 48 control values per point would cost more than the sums.
+        """
         if index.size < 4 * self._part_count:
             return _patch_sums(self.control_points[index], u, v)
         return grouped_patch_sums(self.control_points.reshape(self._part_count, 4, 12), index, u, v)
@@ -270,18 +294,25 @@ class BezierPatches(ParametricSurface):
         control = self.control_points[np.asarray(part, dtype=np.int64)]
         return _hull_partial_bounds(sub_patches(control, u0, u1, v0, v1), u0, u1, v0, v1)
 
-    def point(self, u, v, part=0):
+    def point(self, u: ArrayLike, v: ArrayLike, part: ArrayLike = 0) -> np.ndarray:
+        """P(u, v) on patch ``part`` (broadcastable index arrays), shape (..., 3)."""
         return self._sums(u, v, part)[0]
 
-    def partials(self, u, v, part=0):
+    def partials(
+        self, u: ArrayLike, v: ArrayLike, part: ArrayLike = 0
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(∂P/∂u, ∂P/∂v) on patch ``part``, each of shape (..., 3), analytic."""
         return tuple(self._sums(u, v, part)[1:3])
 
-    def mixed_partial(self, u, v, part=0):
+    def mixed_partial(self, u: ArrayLike, v: ArrayLike, part: ArrayLike = 0) -> np.ndarray:
+        """∂²P/∂u∂v on patch ``part``, shape (..., 3): for the limit normal on collapsed edges."""
         return self._sums(u, v, part)[3]
 
-    def normal(self, u, v, part=0):
+    def normal(self, u: ArrayLike, v: ArrayLike, part: ArrayLike = 0) -> np.ndarray:
+        """Unit normal on patch ``part``, shape (..., 3); the limit where the partials vanish."""
         return self._normal_at(u, v, part)
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         flat = self.control_points.reshape(-1, 3)
         return flat.min(axis=0), flat.max(axis=0)

@@ -14,7 +14,10 @@ is ∓Z. With its caps the side bounds a solid, but the parametric family has no
 it is not a CSG operand (the implicit ``Cylinder``/``Cone`` are).
 """
 
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import interval as iv
 from .base import ParametricSurface
@@ -23,8 +26,11 @@ SIDE = 0
 
 
 class CappedSide:
-    """Mixin of ``ParametricCylinder`` and ``ParametricCone``: the side P(u, v) from
-    ``_side_evaluate``/``_side_bounds``/``_side_mixed`` and its caps as extra parts."""
+    """Mixin of ``ParametricCylinder`` and ``ParametricCone``: a side with caps as parts.
+
+    The side P(u, v) comes from ``_side_evaluate``/``_side_bounds``/``_side_mixed``; its caps
+    are extra parts.
+    """
 
     def _set_caps(self, caps, bottom_radius, top_radius):
         """Store ``caps`` and the cap parts (a radius of 0 has no cap)."""
@@ -43,9 +49,11 @@ class CappedSide:
         self._part_count = len(names)
 
     @property
-    def patches(self):
-        """The parts as single-part surfaces (side first), tessellated as a patch set; None
-        without caps (the side alone)."""
+    def patches(self) -> list[CapPatch] | None:
+        """The parts as single-part surfaces (side first), tessellated as a patch set.
+
+        None without caps (the side alone).
+        """
         if not self._caps:
             return None
         return [CapPatch(self, part) for part in range(self._part_count)]
@@ -104,7 +112,8 @@ class CappedSide:
             p_v = (np.where(on, cap_v[0], p_v[0]), np.where(on, cap_v[1], p_v[1]))
         return p_u, p_v
 
-    def mixed_partial(self, u, v):
+    def mixed_partial(self, u: ArrayLike, v: ArrayLike) -> np.ndarray:
+        """∂²P/∂u∂v, shape (..., 3), analytic: for the limit normal on collapsed edges."""
         return self._side_mixed(u, v)
 
     def _mixed_at(self, u, v, part):
@@ -157,6 +166,7 @@ class CapPatch(ParametricSurface):
         return self.whole._partial_bounds(u0, u1, v0, v1, self._parts(u0))
 
     def mixed_partial(self, u, v):
+        """∂²P/∂u∂v, shape (..., 3), analytic: for the limit normal on collapsed edges."""
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         return self.whole._mixed_at(u, v, self._parts(u))
 
@@ -164,4 +174,5 @@ class CapPatch(ParametricSurface):
         return self.whole._singular_normal_at(u, v, self._parts(u))
 
     def bounds(self):
+        """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         return self.whole.bounds()

@@ -1,5 +1,7 @@
 """The parametric cone side P(u, v) = (w(v) cos u, w(v) sin u, v), w linear in the height v."""
 
+from __future__ import annotations
+
 import numpy as np
 
 from ..validation import non_negative, positive
@@ -20,6 +22,17 @@ class ParametricCone(CappedSide, ParametricSurface):
     azimuth); the parametric one knows the azimuth of the generator hit.
 
     ``caps=True`` adds the discs of non-zero radius as further parts (``caps``).
+
+    Parameters
+    ----------
+    radius1, radius2 : float
+        Radii (≥ 0, not both 0) at z = −depth/2 and z = +depth/2.
+    depth : float
+        Positive height along Z, centred on the origin.
+    caps : bool
+        Whether the end discs of non-zero radius are parts of the surface.
+    residual_tolerance, max_iterations, seed_resolution : optional
+        The intersection's accuracy choices (``ParametricSurface._set_accuracy``).
     """
 
     periodic = (True, False)
@@ -27,15 +40,15 @@ class ParametricCone(CappedSide, ParametricSurface):
 
     def __init__(
         self,
-        radius1=1.0,
-        radius2=0.0,
-        depth=2.0,
-        caps=False,
+        radius1: float = 1.0,
+        radius2: float = 0.0,
+        depth: float = 2.0,
+        caps: bool = False,
         *,
-        residual_tolerance=None,
-        max_iterations=None,
-        seed_resolution=None,
-    ):
+        residual_tolerance: float | None = None,
+        max_iterations: int | None = None,
+        seed_resolution: tuple[int, int] | None = None,
+    ) -> None:
         self.radius1 = non_negative("radius1", radius1)
         self.radius2 = non_negative("radius2", radius2)
         if self.radius1 == 0.0 and self.radius2 == 0.0:
@@ -70,8 +83,10 @@ class ParametricCone(CappedSide, ParametricSurface):
         return point, p_u, p_v
 
     def _side_bounds(self, u0, u1, v0, v1):
-        """Interval bounds of P_u = w(−sin u, cos u, 0), P_v = (k cos u, k sin u, 1),
-        w = k·v + m, over each cell (``interval``)."""
+        """Interval bounds of the partials P_u and P_v over each cell (``interval``).
+
+        P_u = w(−sin u, cos u, 0), P_v = (k cos u, k sin u, 1), w = k·v + m.
+        """
         k = self.slope
         su, cu = iv.sin((u0, u1)), iv.cos((u0, u1))
         w = iv.offset(self.mid_radius, iv.scale(k, (v0, v1)))
@@ -86,6 +101,7 @@ class ParametricCone(CappedSide, ParametricSurface):
         k = self.slope
         return np.stack([-k * np.sin(u), k * np.cos(u), np.zeros_like(u)], axis=-1)
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         r, h = max(self.radius1, self.radius2), 0.5 * self.depth
         return np.array([-r, -r, -h]), np.array([r, r, h])

@@ -1,6 +1,9 @@
 """The Möbius strip P(u, v) = ((R + v cos ½u) cos u, (R + v cos ½u) sin u, v sin ½u)."""
 
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..validation import positive
 from . import interval as iv
@@ -30,6 +33,15 @@ class Mobius(ParametricSurface):
     maps any u into [0, 2π) with v ↦ −v per turn, and ``twisted = (True, False)`` records it.
     The strip is non-orientable: ``normal(u, v)`` is ∂P/∂u × ∂P/∂v of these parameters, and
     the two sides of the seam carry opposite normals. Regular for w < R.
+
+    Parameters
+    ----------
+    radius : float
+        Positive radius R of the centre circle.
+    half_width : float
+        Positive half width w of the strip, below R.
+    residual_tolerance, max_iterations, seed_resolution : optional
+        The intersection's accuracy choices (``ParametricSurface._set_accuracy``).
     """
 
     domain = ((0.0, TWO_PI), (-1.0, 1.0))
@@ -39,13 +51,13 @@ class Mobius(ParametricSurface):
 
     def __init__(
         self,
-        radius=1.0,
-        half_width=0.4,
+        radius: float = 1.0,
+        half_width: float = 0.4,
         *,
-        residual_tolerance=None,
-        max_iterations=None,
-        seed_resolution=None,
-    ):
+        residual_tolerance: float | None = None,
+        max_iterations: int | None = None,
+        seed_resolution: tuple[int, int] | None = None,
+    ) -> None:
         self.radius = positive("radius", radius)
         self.half_width = positive("half_width", half_width)
         if not self.half_width < self.radius:
@@ -75,9 +87,11 @@ class Mobius(ParametricSurface):
         return point, p_u, p_v
 
     def _partial_bounds(self, u0, u1, v0, v1, part=None):
-        """Interval bounds over each cell of P_u = (ρ_u cos u − ρ sin u, ρ_u sin u + ρ cos u,
-        ½ v cos ½u) and P_v = (cos ½u cos u, cos ½u sin u, sin ½u), ρ = R + v cos ½u,
-        ρ_u = −½ v sin ½u (``interval``)."""
+        """Interval bounds of the partials P_u and P_v over each cell (``interval``).
+
+        P_u = (ρ_u cos u − ρ sin u, ρ_u sin u + ρ cos u, ½ v cos ½u) and
+        P_v = (cos ½u cos u, cos ½u sin u, sin ½u), ρ = R + v cos ½u, ρ_u = −½ v sin ½u.
+        """
         su, cu = iv.sin((u0, u1)), iv.cos((u0, u1))
         sh, ch = iv.sin((0.5 * u0, 0.5 * u1)), iv.cos((0.5 * u0, 0.5 * u1))
         v = (v0, v1)
@@ -93,7 +107,8 @@ class Mobius(ParametricSurface):
         p_v = iv.stack([iv.mul(ch, cu), iv.mul(ch, su), sh])
         return p_u, p_v
 
-    def mixed_partial(self, u, v):
+    def mixed_partial(self, u: ArrayLike, v: ArrayLike) -> np.ndarray:
+        """∂²P/∂u∂v, shape (..., 3), analytic: for the limit normal on collapsed edges."""
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         cos_u, sin_u = np.cos(u), np.sin(u)
         cos_h, sin_h = np.cos(0.5 * u), np.sin(0.5 * u)
@@ -106,10 +121,11 @@ class Mobius(ParametricSurface):
             axis=-1,
         )
 
-    def wrap(self, u, v):
+    def wrap(self, u: ArrayLike, v: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """(u, v) arrays mapped into the domain across the twisted seam (v mirrored)."""
         return twisted_wrap(u, v, np.negative)
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         extent, w = self.radius + self.half_width, self.half_width
         return np.array([-extent, -extent, -w]), np.array([extent, extent, w])

@@ -1,6 +1,9 @@
 """The parametric sphere P(u, v) = r (sin v cos u, sin v sin u, −cos v): the example to follow."""
 
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..validation import positive
 from . import interval as iv
@@ -16,6 +19,13 @@ class ParametricSphere(ParametricSurface):
 
     ``residual_tolerance``, ``max_iterations`` and ``seed_resolution`` are the intersection's
     accuracy choices (see ``ParametricSurface._set_accuracy``; defaults in ``core.tolerances``).
+
+    Parameters
+    ----------
+    radius : float
+        Positive radius.
+    residual_tolerance, max_iterations, seed_resolution : optional
+        The intersection's accuracy choices (``ParametricSurface._set_accuracy``).
     """
 
     domain = ((0.0, 2.0 * np.pi), (0.0, np.pi))
@@ -23,8 +33,13 @@ class ParametricSphere(ParametricSurface):
     seed_kind = "sphere"
 
     def __init__(
-        self, radius=1.0, *, residual_tolerance=None, max_iterations=None, seed_resolution=None
-    ):
+        self,
+        radius: float = 1.0,
+        *,
+        residual_tolerance: float | None = None,
+        max_iterations: int | None = None,
+        seed_resolution: tuple[int, int] | None = None,
+    ) -> None:
         self.radius = positive("radius", radius)
         self._set_accuracy(residual_tolerance, max_iterations, seed_resolution)
 
@@ -34,7 +49,8 @@ class ParametricSphere(ParametricSurface):
     def __repr__(self):
         return f"ParametricSphere(radius={self.radius!r})"
 
-    def mixed_partial(self, u, v):
+    def mixed_partial(self, u: ArrayLike, v: ArrayLike) -> np.ndarray:
+        """∂²P/∂u∂v, shape (..., 3), analytic: for the limit normal on collapsed edges."""
         u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
         cos_v = np.cos(v)
         return self.radius * np.stack(
@@ -42,8 +58,10 @@ class ParametricSphere(ParametricSurface):
         )
 
     def _partial_bounds(self, u0, u1, v0, v1, part=None):
-        """Interval bounds of P_u = r(−sin v sin u, sin v cos u, 0), P_v = r(cos v cos u,
-        cos v sin u, sin v) over each cell (``interval``)."""
+        """Interval bounds of the partials P_u and P_v over each cell (``interval``).
+
+        P_u = r(−sin v sin u, sin v cos u, 0), P_v = r(cos v cos u, cos v sin u, sin v).
+        """
         r = self.radius
         su, cu = iv.sin((u0, u1)), iv.cos((u0, u1))
         sv, cv = iv.sin((v0, v1)), iv.cos((v0, v1))
@@ -66,6 +84,7 @@ class ParametricSphere(ParametricSurface):
         normal[..., 2] = np.where(v > 0.5 * np.pi, 1.0, -1.0)
         return normal
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Axis-aligned bounds ``(lo, hi)``, each (3,), in the surface's frame."""
         r = self.radius
         return np.full(3, -r), np.full(3, r)

@@ -1,5 +1,7 @@
-"""Meshes of the solids and shapes without a builder in ``implicit``: the box, the disc (annulus)
-and the partial primitives (``core.Partial``: a sweep angle and z-limits, like PBRT-v4's shapes).
+"""Meshes of the solids and shapes without a builder in ``implicit``.
+
+These are the box, the disc (annulus) and the partial primitives (``core.Partial``: a sweep
+angle and z-limits, like PBRT-v4's shapes).
 
 Every mesh is made of parameter grids (``mesh.grid_mesh``) whose iso-lines fall exactly on the
 shape's edges: the box's faces are six planar quads; the disc is a polar grid (azimuth × radius);
@@ -126,8 +128,10 @@ def _sphere_patch(radius, sin_low, sin_high, phi_max):
 
 
 def _frustum_patch(radius1, radius2, depth, z_low, z_high, phi_max):
-    """The side of a cylinder or cone (radius1 at z = −depth/2, radius2 at +depth/2) over
-    0 ≤ φ ≤ phi_max and z_low ≤ z ≤ z_high, with z exactly the limits on the end rows."""
+    """The side of a cylinder or cone over 0 ≤ φ ≤ phi_max and z_low ≤ z ≤ z_high.
+
+    radius1 is at z = −depth/2, radius2 at +depth/2; z is exactly the limits on the end rows.
+    """
     half = 0.5 * depth
     slope = (radius2 - radius1) / depth  # dρ/dz
     norm = np.sqrt(1.0 + slope * slope)
@@ -187,8 +191,11 @@ def _torus_patch(major, minor, theta_low, theta_high, phi_max, sin_low=None, sin
 
 
 def _tube_arcs(minor, z_min, z_max):
-    """The ranges of tube angle θ with z = minor·sin θ in [z_min, z_max], as
-    (θ_low, θ_high, sin_low or None, sin_high or None), θ measured from the outer equator."""
+    """The ranges of tube angle θ with z = minor·sin θ in [z_min, z_max].
+
+    Each is (θ_low, θ_high, sin_low or None, sin_high or None), θ measured from the outer
+    equator.
+    """
     low = max(z_min / minor, -1.0)
     high = min(z_max / minor, 1.0)
     if low <= -1.0 and high >= 1.0:
@@ -205,6 +212,79 @@ def _tube_arcs(minor, z_min, z_max):
 
 
 # -- per-shape plans: (patches, base segments (u, v) per patch, curved (u, v)) --------------------
+def _plan_partial_sphere(surface, whole, tolerance, fraction):
+    """The plan of a partial sphere: one latitude-longitude patch over its z band."""
+    phi_max = surface.phi_max
+    r = whole.radius
+    sin_low = max(surface.z_min / r, -1.0)
+    sin_high = min(surface.z_max / r, 1.0)
+    if not sin_low < sin_high:
+        raise ValueError(
+            f"z_range ({surface.z_min:g}, {surface.z_max:g}) leaves nothing of "
+            f"the sphere of radius {r:g}"
+        )
+    n = circle_segments(r, 0.5 * tolerance)
+    span = (np.arcsin(sin_high) - np.arcsin(sin_low)) / np.pi
+    return [
+        (
+            _sphere_patch(r, sin_low, sin_high, phi_max),
+            [max(1, int(np.ceil(n * fraction))), max(1, int(np.ceil(0.5 * n * span)))],
+            (True, True),
+        )
+    ]
+
+
+def _plan_partial_frustum(surface, whole, tolerance, fraction):
+    """The plan of a partial cylinder or cone: its side, and the caps the z range keeps."""
+    phi_max = surface.phi_max
+    if isinstance(whole, Cylinder):
+        r1 = r2 = whole.radius
+    else:
+        r1, r2 = whole.radius1, whole.radius2
+    half = 0.5 * whole.depth
+    z_low, z_high = max(surface.z_min, -half), min(surface.z_max, half)
+    if not z_low < z_high:
+        raise ValueError(
+            f"z_range ({surface.z_min:g}, {surface.z_max:g}) leaves nothing of "
+            f"the {type(whole).__name__.lower()} of depth {whole.depth:g}"
+        )
+    u = max(1, int(np.ceil(circle_segments(max(r1, r2), tolerance) * fraction)))
+    plan = [(_frustum_patch(r1, r2, whole.depth, z_low, z_high, phi_max), [u, 1], (True, False))]
+    # The primitive's own caps, where the (closed) z range keeps their plane.
+    if whole.caps and r1 > 0.0 and z_low == -half:
+        plan.append(
+            (_sector_patch(r1, 0.0, -half, phi_max, -1.0, _BOTTOM_CAP), [u, 1], (True, False))
+        )
+    if whole.caps and r2 > 0.0 and z_high == half:
+        plan.append((_sector_patch(r2, 0.0, half, phi_max, 1.0, _TOP_CAP), [u, 1], (True, False)))
+    return plan
+
+
+def _plan_partial_torus(surface, whole, tolerance, fraction):
+    """The plan of a partial torus: one patch per range of tube angle the z range keeps."""
+    R, r = whole.major_radius, whole.minor_radius
+    arcs = (
+        _tube_arcs(r, surface.z_min, surface.z_max)
+        if surface.z_min < r and surface.z_max > -r
+        else []
+    )
+    if not arcs:
+        raise ValueError(
+            f"z_range ({surface.z_min:g}, {surface.z_max:g}) leaves nothing of "
+            f"the torus of minor radius {r:g}"
+        )
+    u = max(1, int(np.ceil(circle_segments(R + r, 0.5 * tolerance) * fraction)))
+    n = circle_segments(r, 0.5 * tolerance)
+    return [
+        (
+            _torus_patch(R, r, low, high, surface.phi_max, s_low, s_high),
+            [u, max(1, int(np.ceil(n * (high - low) / (2.0 * np.pi))))],
+            (True, True),
+        )
+        for low, high, s_low, s_high in arcs
+    ]
+
+
 def _plan(surface, tolerance):
     """The patches of ``surface`` and each one's starting (u, v) segments and curved directions.
 
@@ -225,74 +305,13 @@ def _plan(surface, tolerance):
             )
         ]
     whole = surface.surface
-    phi_max = surface.phi_max
-    fraction = phi_max / (2.0 * np.pi)
+    fraction = surface.phi_max / (2.0 * np.pi)
     if isinstance(whole, Sphere):
-        r = whole.radius
-        sin_low = max(surface.z_min / r, -1.0)
-        sin_high = min(surface.z_max / r, 1.0)
-        if not sin_low < sin_high:
-            raise ValueError(
-                f"z_range ({surface.z_min:g}, {surface.z_max:g}) leaves nothing of "
-                f"the sphere of radius {r:g}"
-            )
-        n = circle_segments(r, 0.5 * tolerance)
-        span = (np.arcsin(sin_high) - np.arcsin(sin_low)) / np.pi
-        return [
-            (
-                _sphere_patch(r, sin_low, sin_high, phi_max),
-                [max(1, int(np.ceil(n * fraction))), max(1, int(np.ceil(0.5 * n * span)))],
-                (True, True),
-            )
-        ]
+        return _plan_partial_sphere(surface, whole, tolerance, fraction)
     if isinstance(whole, (Cylinder, Cone)):
-        if isinstance(whole, Cylinder):
-            r1 = r2 = whole.radius
-        else:
-            r1, r2 = whole.radius1, whole.radius2
-        half = 0.5 * whole.depth
-        z_low, z_high = max(surface.z_min, -half), min(surface.z_max, half)
-        if not z_low < z_high:
-            raise ValueError(
-                f"z_range ({surface.z_min:g}, {surface.z_max:g}) leaves nothing of "
-                f"the {type(whole).__name__.lower()} of depth {whole.depth:g}"
-            )
-        u = max(1, int(np.ceil(circle_segments(max(r1, r2), tolerance) * fraction)))
-        plan = [
-            (_frustum_patch(r1, r2, whole.depth, z_low, z_high, phi_max), [u, 1], (True, False))
-        ]
-        # The primitive's own caps, where the (closed) z range keeps their plane.
-        if whole.caps and r1 > 0.0 and z_low == -half:
-            plan.append(
-                (_sector_patch(r1, 0.0, -half, phi_max, -1.0, _BOTTOM_CAP), [u, 1], (True, False))
-            )
-        if whole.caps and r2 > 0.0 and z_high == half:
-            plan.append(
-                (_sector_patch(r2, 0.0, half, phi_max, 1.0, _TOP_CAP), [u, 1], (True, False))
-            )
-        return plan
+        return _plan_partial_frustum(surface, whole, tolerance, fraction)
     if isinstance(whole, Torus):
-        R, r = whole.major_radius, whole.minor_radius
-        arcs = (
-            _tube_arcs(r, surface.z_min, surface.z_max)
-            if surface.z_min < r and surface.z_max > -r
-            else []
-        )
-        if not arcs:
-            raise ValueError(
-                f"z_range ({surface.z_min:g}, {surface.z_max:g}) leaves nothing of "
-                f"the torus of minor radius {r:g}"
-            )
-        u = max(1, int(np.ceil(circle_segments(R + r, 0.5 * tolerance) * fraction)))
-        n = circle_segments(r, 0.5 * tolerance)
-        return [
-            (
-                _torus_patch(R, r, low, high, phi_max, s_low, s_high),
-                [u, max(1, int(np.ceil(n * (high - low) / (2.0 * np.pi))))],
-                (True, True),
-            )
-            for low, high, s_low, s_high in arcs
-        ]
+        return _plan_partial_torus(surface, whole, tolerance, fraction)
     raise ValueError(
         f"cannot tessellate a partial {type(whole).__name__}: only partial spheres, "
         f"cylinders, cones and tori have a parameterisation here"
@@ -363,8 +382,9 @@ def _build(plan, segments):
 
 
 def tessellate_solid(surface, tolerance, progress=None):
-    """A mesh of a ``Box``, ``Disc`` or ``Partial`` within ``tolerance`` of it (see the module
-    docstring).
+    """A mesh of a ``Box``, ``Disc`` or ``Partial`` within ``tolerance`` of it.
+
+    See the module docstring for how each is gridded.
 
     Parameters
     ----------
