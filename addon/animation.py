@@ -72,6 +72,7 @@ class Stats:
     refused_while_rendering: int = 0
 
     def reset(self):
+        """Set every count back to zero (the start of a measured stretch)."""
         self.regenerated.clear()
         self.tessellated = self.cache_hits = self.refused = self.refused_while_rendering = 0
 
@@ -349,9 +350,11 @@ def on_depsgraph_update(scene, depsgraph=None):
 
 
 def check_loaded_formulas():
-    """Bring the formula objects of a loaded file whose stored definition is not the one their
-    mesh was built from (the "in force" record) in step: regenerate them, so that an invalid
-    text shows its error in the panel at once and a valid one its surface.
+    """Regenerate the loaded formula objects whose mesh is not built from their definition.
+
+    A formula object is out of step when its stored definition is not the one its mesh was built
+    from (the "in force" record). Regenerating it makes an invalid text show its error in the
+    panel at once and a valid one its surface.
 
     Update callbacks do not run on load, so a text written into the file directly (a damaged,
     hand-edited or hostile file: a payload such as ``__import__('os').system(...)`` in
@@ -386,8 +389,11 @@ def check_loaded_formulas():
 
 @persistent
 def on_load_post(*_args):
-    """After a file load the objects are new: forget the refusals (the cache by value stays),
-    and check the formula objects (:func:`check_loaded_formulas`)."""
+    """Forget the refusals and check the formula objects after a file load.
+
+    The loaded objects are new, so the refusals kept by object no longer apply (the cache by
+    value stays); the formula objects are checked by :func:`check_loaded_formulas`.
+    """
     _unbuilt.clear()
     check_loaded_formulas()
 

@@ -142,8 +142,11 @@ def consumed_operands(objects):
 
 
 def _world_matrix(obj, depsgraph):
-    """The evaluated world matrix (an operand hidden from a render is not in a render's
-    depsgraph: its own, kept up to date by the view layer, is used then)."""
+    """The evaluated world matrix of ``obj``, as a (4, 4) float array.
+
+    An operand hidden from a render is not in a render's depsgraph; its own matrix, kept up to
+    date by the view layer, is used then.
+    """
     try:
         return world_surface.matrix_array(obj.evaluated_get(depsgraph).matrix_world)
     except (ReferenceError, RuntimeError):
@@ -151,8 +154,10 @@ def _world_matrix(obj, depsgraph):
 
 
 def world_solid(obj, depsgraph, chain=()):
-    """The exact world-space solid of a Boolean: a named ``core.Instance`` placing the CSG
-    solid by the Boolean's world matrix; its ``surface`` is the solid in the Boolean's own frame.
+    """The exact world-space solid of a Boolean, as a named ``core.Instance``.
+
+    The instance places the CSG solid by the Boolean's world matrix; its ``surface`` is the
+    solid in the Boolean's own frame.
 
     Parameters
     ----------
@@ -209,7 +214,6 @@ def world_solid(obj, depsgraph, chain=()):
 
 def _operand_key(operand, depsgraph, chain, local_from_world):
     """What an operand's surface depends on, as plain values (see :func:`solid_key`)."""
-
     placement = local_from_world @ _world_matrix(operand, depsgraph)
     matrix = tuple(round(float(value), 12) for value in placement.flat)
     if is_boolean(operand):
@@ -534,8 +538,7 @@ def _hide_operand(operand):
 
 
 class OBJECT_OT_analytic_boolean_add(bpy.types.Operator):
-    """Combine the selected analytic objects exactly: the active one is the Base, the others are
-    subtracted from it, joined to it or intersected with it"""
+    """Subtract the selected analytic objects from the active one, join or intersect them."""
 
     bl_idname = "object.analytic_boolean_add"
     bl_label = "Analytic Boolean"
@@ -560,6 +563,7 @@ class OBJECT_OT_analytic_boolean_add(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
+        """Object Mode only, as for the Add operators."""
         if context.mode != "OBJECT":
             cls.poll_message_set("Switch to Object Mode to add an Analytic Boolean")
             return False

@@ -602,8 +602,10 @@ def is_whole(values):
 
 
 def partial_surface(whole, values):
-    """``whole`` cut to its ``sweep_angle`` and ``height_range`` (``core.Partial``), or ``whole``
-    itself when they keep all of it, so an uncut primitive is exactly what it was before.
+    """``whole`` cut to its ``sweep_angle`` and ``height_range`` (``core.Partial``).
+
+    When they keep all of it, ``whole`` itself is returned, so an uncut primitive is exactly
+    what it was before.
 
     Parameters
     ----------
@@ -1030,8 +1032,18 @@ def preset_values(name):
 
 
 def preset_tolerance(name):
-    """The relative tolerance a preset's Add starts from (:data:`PRESET_TOLERANCES`, else its
-    family's default)."""
+    """The relative tolerance a preset's Add starts from.
+
+    Parameters
+    ----------
+    name : str
+        A preset's name (see :func:`preset_values`).
+
+    Returns
+    -------
+    float
+        Its entry in :data:`PRESET_TOLERANCES`, else its family's default tolerance.
+    """
     family, _values = preset_values(name)
     return PRESET_TOLERANCES.get(name, FAMILIES[family].default_tolerance)
 

@@ -59,8 +59,11 @@ _MSGBUS_OWNER = object()
 
 
 def on_mode_change(*_args):
-    """Message-bus notification of a change of any object's mode (Tab, the mode menu): entering
-    Edit Mode does not always trigger a depsgraph update in a window, this always comes."""
+    """Message-bus notification of a change of any object's mode (Tab, the mode menu).
+
+    Entering Edit Mode does not always trigger a depsgraph update in a window; this always
+    comes, and runs the same guard.
+    """
     on_depsgraph_update(bpy.context.scene)
 
 
@@ -136,8 +139,10 @@ def _wrap(text, width=70):
 
 
 class OBJECT_OT_analytic_convert_to_mesh(bpy.types.Operator):
-    """Turn the selected analytic surfaces into plain meshes: the mesh stays, the analytic
-    definition is removed (then Edit Mode, pick and render treat them as ordinary meshes)"""
+    """Turn the selected analytic surfaces into plain meshes, keeping the mesh."""
+
+    # The analytic definition is removed: then Edit Mode, pick and render treat the objects as
+    # ordinary meshes. Undo restores it.
 
     bl_idname = "object.analytic_convert_to_mesh"
     bl_label = "Analytic Surface to Mesh"
@@ -145,12 +150,14 @@ class OBJECT_OT_analytic_convert_to_mesh(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
+        """At least one analytic object (surface or Boolean) selected."""
         if not [obj for obj in context.selected_objects if boolean.is_analytic_object(obj)]:
             cls.poll_message_set("Select an analytic surface object")
             return False
         return True
 
     def execute(self, context):
+        """Remove the definitions of the selected analytic objects, library data excepted."""
         converted, refused = [], []
         for obj in context.selected_objects:
             if not boolean.is_analytic_object(obj):

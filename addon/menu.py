@@ -23,8 +23,10 @@ from .operators import add as operators_add
 
 
 class VIEW3D_MT_analytic_surface_add(bpy.types.Menu):
-    """Add › Analytic Surface: one entry per family, the parametric ones under a "Parametric"
-    heading after a separator, then the Formula submenu."""
+    """Add an analytic surface: a primitive, a parametric surface, a formula or a Boolean."""
+
+    # Add › Analytic Surface: one entry per family, the parametric ones under a "Parametric"
+    # heading after a separator, then the Formula submenu and the Boolean.
 
     bl_idname = "VIEW3D_MT_analytic_surface_add"
     bl_label = "Analytic Surface"
@@ -56,9 +58,11 @@ def formula_operator(family):
 
 
 class VIEW3D_MT_analytic_formula_add(bpy.types.Menu):
-    """Add › Analytic Surface › Formula: Implicit Formula and Parametric Formula, then each
-    family's presets under a heading (as Blender's Add › Mesh lists primitives: one entry per
-    surface, the redo panel's Preset field switches between them afterwards)."""
+    """Add a surface given by a formula, or one of the formula presets."""
+
+    # Add › Analytic Surface › Formula: Implicit Formula and Parametric Formula, then each
+    # family's presets under a heading (as Blender's Add › Mesh lists primitives: one entry per
+    # surface; the redo panel's Preset field switches between them afterwards).
 
     bl_idname = "VIEW3D_MT_analytic_formula_add"
     bl_label = "Formula"
@@ -90,8 +94,10 @@ def draw_add_menu_entry(self, context):
 
 
 def draw_snap_menu_entry(self, context):
-    """Appended to ``VIEW3D_MT_snap`` (Object › Snap): the pick, run in the viewport's main
-    region (it needs the region's view to build the ray under the mouse)."""
+    """Appended to ``VIEW3D_MT_snap`` (Object › Snap): the pick.
+
+    It runs in the viewport's main region, whose view builds the ray under the mouse.
+    """
     layout = self.layout
     layout.separator()
     layout.operator_context = "INVOKE_REGION_WIN"
@@ -99,8 +105,10 @@ def draw_snap_menu_entry(self, context):
 
 
 def draw_render_menu_entry(self, context):
-    """Appended to ``TOPBAR_MT_render``: Render with Analytic (a render job in the Render
-    window, as Render Image runs one)."""
+    """Appended to ``TOPBAR_MT_render``: Render with Analytic.
+
+    It runs a render job in the Render window, as Render Image runs one.
+    """
     layout = self.layout
     layout.separator()
     layout.operator_context = "INVOKE_DEFAULT"

@@ -55,11 +55,20 @@ class ObjectResult:
 
     @property
     def flagged(self):
+        """Whether the object failed the check: an error, a mismatch or a flagged method."""
         return (
             bool(self.error) or bool(self.mismatch) or any(r.flagged for r in self.methods.values())
         )
 
     def lines(self):
+        """The report lines of this object, as the operator and ``check_normals.py`` print them.
+
+        Returns
+        -------
+        list of str
+            One line for an error or no samples; otherwise the mismatch (if any), the expected
+            tessellation error, one line per method in :data:`METHODS` order, then the notes.
+        """
         if self.error:
             return [f"{self.name}: not checked: {self.error}"]
         out = []

@@ -157,8 +157,10 @@ CHARACTER_PIXELS = 7.0
 
 
 def wrap_width(context):
-    """Characters per line that fit the panel's region (:data:`DEFAULT_WRAP_CHARACTERS` if
-    there is no region, as in background mode)."""
+    """Characters per line that fit the panel's region.
+
+    Without a region (as in background mode) it is :data:`DEFAULT_WRAP_CHARACTERS`.
+    """
     region = getattr(context, "region", None)
     if region is None or not getattr(region, "width", 0):
         return DEFAULT_WRAP_CHARACTERS
@@ -207,8 +209,10 @@ def _shown_value(props, name, value):
 
 
 def stored_in_force(props):
-    """The stored definition in force as a dict, or ``{}`` if absent or not a dict (a damaged
-    file)."""
+    """The stored definition in force as a dict.
+
+    It is ``{}`` if absent or not a dict (a damaged file).
+    """
     stored = props.get(preview.IN_FORCE_KEY)
     if not hasattr(stored, "to_dict"):
         return {}
@@ -231,9 +235,20 @@ def stored_text(props, key):
 
 
 def values_in_force(props):
-    """(label, shown value) of every definition value that differs from the one the mesh was
-    built from, as stored by ``preview.record``; empty if nothing is stored or nothing differs.
-    Stored entries that do not compare (a damaged file) are left out."""
+    """The definition values that differ from the ones the mesh was built from.
+
+    Parameters
+    ----------
+    props : AnalyticSurfaceProperties
+        An object's ``analytic_surface``, with the values in force stored by
+        ``preview.record``.
+
+    Returns
+    -------
+    list of (str, str)
+        (UI label, value in force as shown) per differing value; empty if nothing is stored or
+        nothing differs. Stored entries that do not compare (a damaged file) are left out.
+    """
     stored = stored_in_force(props)
     differing = []
     for name in properties.definition_names():
@@ -271,8 +286,10 @@ def values_in_force(props):
 
 
 def draw_status(layout, context, props):
-    """A refused edit: the whole reason in UI terms, where in a formula text it is, then the
-    values still in force."""
+    """Draw a refused edit: the whole reason in UI terms, then the values still in force.
+
+    For a formula the place of the error in its text is shown between the two.
+    """
     column = draw_message(layout, properties.ui_text(props.status), "ERROR", wrap_width(context))
     place = formula_error_excerpt(props, props.status)
     if place is not None:
@@ -289,8 +306,11 @@ def draw_status(layout, context, props):
 
 
 def draw_figures(layout, context, props):
-    """Face count, and the deviation and the tolerance in the same terms (absolute and
-    relative), so a deviation within the tolerance never looks like it exceeds it."""
+    """Draw the face count, then the deviation and the tolerance in the same terms.
+
+    Both are shown absolute and relative, so a deviation within the tolerance never looks like
+    it exceeds it.
+    """
     info = layout.column(align=True)
     info.enabled = False  # display only
     info.prop(props, "face_count")
@@ -414,7 +434,7 @@ def _new_parameter_name(used):
 
 
 class OBJECT_OT_analytic_formula_parameter_add(bpy.types.Operator):
-    """Add a named parameter to the formulas (value 1); use it in a formula by its name"""
+    """Add a named parameter to the formulas (value 1); use it in a formula by its name."""
 
     bl_idname = "object.analytic_formula_parameter_add"
     bl_label = "Add Parameter"
@@ -422,6 +442,7 @@ class OBJECT_OT_analytic_formula_parameter_add(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
+        """An editable analytic formula surface is active (not linked, not an override)."""
         obj = _parameter_owner(context)
         if obj is None or preview.library_reason(obj) or preview.override_reason(obj):
             cls.poll_message_set("Select an editable analytic formula surface")
@@ -429,6 +450,7 @@ class OBJECT_OT_analytic_formula_parameter_add(bpy.types.Operator):
         return True
 
     def execute(self, context):
+        """Append a parameter with a free name and value 1, then regenerate the surface once."""
         obj = context.object
         props = obj.analytic_surface
         collection = props.formula_parameters
@@ -445,8 +467,9 @@ class OBJECT_OT_analytic_formula_parameter_add(bpy.types.Operator):
 
 
 class OBJECT_OT_analytic_formula_parameter_remove(bpy.types.Operator):
-    """Remove this parameter (a formula that still uses it shows an error, and the surface
-    stays as it is until the formula no longer does)"""
+    """Remove this parameter; a formula that still uses it shows an error."""
+
+    # The surface stays as it is until the formula no longer uses the removed name.
 
     bl_idname = "object.analytic_formula_parameter_remove"
     bl_label = "Remove Parameter"
@@ -461,9 +484,11 @@ class OBJECT_OT_analytic_formula_parameter_remove(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
+        """As for adding a parameter."""
         return OBJECT_OT_analytic_formula_parameter_add.poll(context)
 
     def execute(self, context):
+        """Remove the parameter at ``index``, then regenerate the surface once."""
         obj = context.object
         props = obj.analytic_surface
         if not 0 <= self.index < len(props.formula_parameters):

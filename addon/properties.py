@@ -85,8 +85,10 @@ def _on_definition_edit(self, context):
 
 
 def refresh(obj):
-    """Regenerate ``obj`` as an edit of its definition would (after changes made with updates
-    suspended, such as adding or removing a formula parameter)."""
+    """Regenerate ``obj`` as an edit of its definition would.
+
+    For changes made with updates suspended, such as adding or removing a formula parameter.
+    """
     _on_definition_edit(obj.analytic_surface, bpy.context)
 
 
@@ -137,8 +139,9 @@ def valid_values_for(family, values):
 
 
 def _on_family_edit(self, context):
-    """Update callback of ``family``: carry over the values valid for the new family, use its
-    defaults for the others (a sphere's radius 1 is no Klein bottle's), then regenerate.
+    """Update callback of ``family``: keep the values valid for the new family, then regenerate.
+
+    The others take the new family's defaults (a sphere's radius 1 is no Klein bottle's).
 
     Which values were replaced is kept as the note the panel shows until the next edit.
     """
@@ -164,8 +167,10 @@ def _on_family_edit(self, context):
 
 
 def _plain(value):
-    """A parameter value in a note: numbers with %g, vectors in brackets, formula parameters
-    as ``(a = 1, b = 2)``."""
+    """A parameter value as a note shows it.
+
+    Numbers with %g, vectors in brackets, formula parameters as ``(a = 1, b = 2)``.
+    """
     if isinstance(value, (tuple, list)) and all(isinstance(v, (tuple, list)) for v in value):
         return "(" + ", ".join(f"{name} = {float(v):g}" for name, v in value) + ")"
     if isinstance(value, (tuple, list)):
@@ -677,9 +682,20 @@ def definition_names():
 
 
 def set_value(props, name, value):
-    """Set one definition value of a property group or Add operator (no update while
-    :func:`suspended_updates` is active). The formula parameters take (name, value) pairs (or
-    the items of another collection) and replace the whole collection."""
+    """Set one definition value of a property group or Add operator.
+
+    No update runs while :func:`suspended_updates` is active.
+
+    Parameters
+    ----------
+    props : AnalyticSurfaceProperties or bpy.types.Operator
+        Where the value is set.
+    name : str
+        A definition name (see :func:`definition_names`).
+    value : object
+        The value; the formula parameters take (name, value) pairs (or the items of another
+        collection) and replace the whole collection, keeping it when the pairs are equal.
+    """
     if name == definition.FORMULA_PARAMETERS:
         pairs = definition.parameter_pairs(value)
         collection = getattr(props, name)

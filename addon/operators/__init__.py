@@ -1,5 +1,7 @@
-"""The add-on's operators: thin layers that turn properties into plain values, call the pure
-layer and the Blender readers and writers, and report.
+"""The add-on's operators, thin layers over the pure layer.
+
+Each turns properties into plain values, calls the pure layer and the Blender readers and
+writers, and reports.
 
 Modules
 -------

@@ -34,8 +34,11 @@ from ..properties import parameter_property, set_value, store_definition
 
 
 class AnalyticAddBase(AddObjectHelper):
-    """Shared ``poll`` and ``execute`` of the Add operators (subclasses set
-    :attr:`surface_family`)."""
+    """Shared ``poll`` and ``execute`` of the Add operators.
+
+    Subclasses set :attr:`surface_family`; this mixin is never registered itself, so its
+    docstring is no tooltip.
+    """
 
     bl_options = {"REGISTER", "UNDO"}
 
@@ -44,8 +47,10 @@ class AnalyticAddBase(AddObjectHelper):
 
     @classmethod
     def poll(cls, context):
-        """Object Mode only: in Edit Mode ``object_data_add`` would join the mesh into the edited
-        one."""
+        """Object Mode only.
+
+        In Edit Mode ``object_data_add`` would join the mesh into the edited one.
+        """
         if not super().poll(context):
             return False
         if context.mode != "OBJECT":
@@ -126,9 +131,11 @@ class AnalyticAddBase(AddObjectHelper):
         return {"FINISHED"}
 
     def apply_preset(self):
-        """Fill the formula fields from ``preset`` when it was just chosen (Formula menu entry,
-        redo panel), then remember it in ``applied_preset``, so the fields edited afterwards in
-        the redo panel are kept on the next redo. "Custom" fills nothing.
+        """Fill the formula fields from ``preset`` when it was just chosen.
+
+        A preset is chosen from a Formula menu entry or in the redo panel. It is then
+        remembered in ``applied_preset``, so the fields edited afterwards in the redo panel are
+        kept on the next redo. "Custom" fills nothing.
         """
         if self.preset == CUSTOM or self.preset == self.applied_preset:
             return

@@ -9,8 +9,10 @@ last_results = []
 
 
 class OBJECT_OT_analytic_check_normals(bpy.types.Operator):
-    """Compare the exact world normals of the selected (or all) analytic objects with Blender's
-    evaluated mesh normals, Scene.ray_cast normals and the naive transform"""
+    """Compare the exact normals of the selected (or all) analytic objects with Blender's."""
+
+    # Blender's: the evaluated mesh normals and Scene.ray_cast normals; the naive transform
+    # (plain 3×3 matrix) is reported for reference.
 
     bl_idname = "object.analytic_check_normals"
     bl_label = "Check Analytic Normals"
@@ -26,9 +28,11 @@ class OBJECT_OT_analytic_check_normals(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
+        """Any context with a scene."""
         return context.scene is not None
 
     def execute(self, context):
+        """Check the objects, report each one's lines and a summary, keep the results."""
         objects = normal_check.analytic_objects(context)
         if not objects:
             self.report({"WARNING"}, "No analytic objects to check")
@@ -68,12 +72,14 @@ classes = (OBJECT_OT_analytic_check_normals,)
 
 
 def register():
+    """Register the operator and its Object menu entry."""
     for cls in classes:
         bpy.utils.register_class(cls)
     bpy.types.VIEW3D_MT_object.append(draw_object_menu_entry)
 
 
 def unregister():
+    """Remove the menu entry and unregister the operator, in reverse order."""
     bpy.types.VIEW3D_MT_object.remove(draw_object_menu_entry)
     for cls in reversed(classes):
         bpy.utils.unregister_class(cls)

@@ -62,6 +62,19 @@ def pick(scene, origin, direction):
 
 
 def format_hit(hit):
+    """The status-bar text for the hit under the mouse.
+
+    Parameters
+    ----------
+    hit : PickHit or None
+        The exact hit, or None where no analytic surface is under the mouse.
+
+    Returns
+    -------
+    str
+        The object's name, point, normal, distance and gap to Blender's mesh ray cast, with
+        the keys that place or cancel; or the no-surface message.
+    """
     if hit is None:
         return "Analytic pick: no analytic surface under the mouse (Esc/right click: cancel)"
     p, n = hit.point, hit.normal
@@ -177,8 +190,20 @@ class PickSession:
 
 
 def place_hit(context, hit, action, align_to_normal):
-    """Put the 3D cursor (or a new Empty) at ``hit`` (a :class:`PickHit`), optionally Z along
-    its normal, and store it under :data:`LAST_PICK_KEY` (what redo re-applies)."""
+    """Put the 3D cursor (or a new Empty) at ``hit``, optionally Z along its normal.
+
+    The hit is stored under :data:`LAST_PICK_KEY`, which redo re-applies.
+
+    Parameters
+    ----------
+    context : bpy.types.Context
+    hit : PickHit
+        The exact hit to place at.
+    action : {"CURSOR", "EMPTY"}
+        Move the 3D cursor, or add an Empty named after the hit object.
+    align_to_normal : bool
+        Point the cursor's (or Empty's) Z axis along the hit's normal.
+    """
     rotation = Vector(hit.normal).to_track_quat("Z", "Y").to_euler() if align_to_normal else None
     if action == "EMPTY":
         empty = bpy.data.objects.new(f"Hit {hit.name}", None)
@@ -287,7 +312,7 @@ def _status(context, text):
 
 
 class VIEW3D_OT_analytic_pick(bpy.types.Operator):
-    """Pick a point on the exact analytic surfaces under the mouse; click to place the 3D cursor"""
+    """Pick a point on the exact analytic surfaces under the mouse; click to place the cursor."""
 
     bl_idname = "view3d.analytic_pick"
     bl_label = "Pick on Analytic Surface"
@@ -312,12 +337,14 @@ class VIEW3D_OT_analytic_pick(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
+        """A 3D Viewport only: the ray is built from its view."""
         if context.area is None or context.area.type != "VIEW_3D":
             cls.poll_message_set("Run it from a 3D Viewport")
             return False
         return True
 
     def invoke(self, context, event):
+        """Start the pick: build the scene once, show the hit under the mouse, go modal."""
         if context.region is None or context.region_data is None:
             self.report({"ERROR"}, "Analytic pick needs the 3D Viewport's main region")
             return {"CANCELLED"}
@@ -346,9 +373,12 @@ class VIEW3D_OT_analytic_pick(bpy.types.Operator):
             context.area.tag_redraw()
 
     def execute(self, context):
-        """Place the last picked hit again with the current options: what redo and F9 (Adjust
-        Last Operation) run, so *Action* and *Align to Normal* can be changed afterwards. The
-        hit itself is picked by :meth:`invoke`; without one there is nothing to place."""
+        """Place the last picked hit again with the current options.
+
+        This is what redo and F9 (Adjust Last Operation) run, so *Action* and *Align to Normal*
+        can be changed afterwards. The hit itself is picked by :meth:`invoke`; without one
+        there is nothing to place.
+        """
         last = context.window_manager.get(LAST_PICK_KEY)
         if last is None:
             self.report(
@@ -370,6 +400,7 @@ class VIEW3D_OT_analytic_pick(bpy.types.Operator):
         return {"FINISHED"}
 
     def modal(self, context, event):
+        """Follow the mouse until a click places the hit or Esc/right click cancels."""
         result = self._session.modal(context, event, context.region, context.region_data)
         if context.area is not None:
             context.area.tag_redraw()  # the marker follows the mouse
