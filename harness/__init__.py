@@ -31,8 +31,8 @@ Shared helpers (numpy)
         ``angles_rad``, ``angles_degrees``: angle between rows of normals, accurate near 0;
         ``look_at``: a camera's ``matrix_world``.
     :mod:`harness.catalogue`
-        The shared test surfaces by name (``surfaces``, ``labelled``, ``IMPLICIT``,
-        ``PARAMETRIC``, ``VASE_PROFILE``).
+        The shared test surfaces by name (``surfaces``, ``surface`` with constructor options,
+        ``labelled``, ``CATALOGUE``, ``IMPLICIT``, ``PARAMETRIC``, ``VASE_PROFILE``).
     :mod:`harness.povray`
         POV-Ray as a reference renderer: camera, lights and placements in its format, its run,
         its Targa output, coverage against ours (bench_povray.py, bench_csg.py,

@@ -32,17 +32,14 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from core import (  # noqa: E402
-    Cone,
-    Cylinder,
     DeformedSurface,
-    ParametricSphere,
-    ParametricTorus,
     Quadric,
     Rays,
     Sphere,
     Torus,
 )
 from core.deformed import SimpleDeform  # noqa: E402
+from harness import catalogue  # noqa: E402
 from harness.ray_loops import bvh_loop, scene_loop  # noqa: E402
 from harness.reference import exact_nearest  # noqa: E402
 from harness.timing import best_seconds  # noqa: E402
@@ -117,18 +114,21 @@ def mixed(rng, count, lo, hi, hard):
 
 def build_cases():
     """Each case: the exact surface (for mpmath), its ray set, the methods and Blender's mesh."""
+    # The shared test surfaces (harness.catalogue), each method's options passed on; the tiny
+    # sphere, the thin torus and this ellipsoid are the report's own hard cases.
+    shape = catalogue.surface
     ellipsoid_axes = (1.5, 1.0, 0.5)
     cases = [
         {
             "name": "sphere",
             "family": "implicit",
-            "exact": Sphere(1.0),
+            "exact": shape("sphere"),
             "hard": lambda rng, n: grazing_sphere_rays(rng, n, 1.0, 3.0),
             "methods": {
-                "stable float64 (default)": Sphere(1.0),
-                "textbook float64": Sphere(1.0, formula="textbook"),
-                "stable float32": Sphere(1.0, precision="float32"),
-                "textbook float32": Sphere(1.0, formula="textbook", precision="float32"),
+                "stable float64 (default)": shape("sphere"),
+                "textbook float64": shape("sphere", formula="textbook"),
+                "stable float32": shape("sphere", precision="float32"),
+                "textbook float32": shape("sphere", formula="textbook", precision="float32"),
             },
             "mesh": ("uv_sphere", [(32, 16), (128, 64), (512, 256)]),
         },
@@ -163,48 +163,48 @@ def build_cases():
         {
             "name": "cylinder",
             "family": "implicit",
-            "exact": Cylinder(1.0, 2.0),
+            "exact": shape("cylinder"),
             "hard": lambda rng, n: _cylinder_grazing(rng, n),
             "methods": {
-                "stable (default)": Cylinder(1.0, 2.0),
-                "textbook": Cylinder(1.0, 2.0, formula="textbook"),
+                "stable (default)": shape("cylinder"),
+                "textbook": shape("cylinder", formula="textbook"),
             },
             "mesh": ("cylinder", [32, 128, 512]),
         },
         {
             "name": "cone",
             "family": "implicit",
-            "exact": Cone(1.0, 0.0, 2.0),
+            "exact": shape("cone"),
             "hard": generator_cone_rays,
             "methods": {
-                "stable (default)": Cone(1.0, 0.0, 2.0),
-                "textbook": Cone(1.0, 0.0, 2.0, formula="textbook"),
+                "stable (default)": shape("cone"),
+                "textbook": shape("cone", formula="textbook"),
             },
             "mesh": ("cone", [32, 128, 512]),
         },
         {
             "name": "torus",
             "family": "implicit",
-            "exact": Torus(1.0, 0.25),
+            "exact": shape("torus"),
             "hard": lambda rng, n: grazing_torus_rays(rng, n, 1.0, 0.25),
             "methods": {
-                "closed form + Newton (default)": Torus(1.0, 0.25),
-                "closed form": Torus(1.0, 0.25, solver="closed_form"),
-                "Sturm": Torus(1.0, 0.25, solver="sturm"),
+                "closed form + Newton (default)": shape("torus"),
+                "closed form": shape("torus", solver="closed_form"),
+                "Sturm": shape("torus", solver="sturm"),
             },
             "mesh": ("torus", [(48, 12), (192, 48), (768, 192)]),
         },
         {
             "name": "torus at 1e5 (hard)",
             "family": "implicit",
-            "exact": Torus(1.0, 0.25),
+            "exact": shape("torus"),
             "rays": lambda rng, n: general_rays(
                 rng, n, np.array([-1.25, -1.25, -0.25]), np.array([1.25, 1.25, 0.25]), 1e5
             ),
             "methods": {
-                "closed form + Newton (default)": Torus(1.0, 0.25),
-                "closed form": Torus(1.0, 0.25, solver="closed_form"),
-                "Sturm": Torus(1.0, 0.25, solver="sturm"),
+                "closed form + Newton (default)": shape("torus"),
+                "closed form": shape("torus", solver="closed_form"),
+                "Sturm": shape("torus", solver="sturm"),
             },
         },
         {
@@ -221,22 +221,22 @@ def build_cases():
         {
             "name": "parametric sphere",
             "family": "parametric",
-            "exact": Sphere(1.0),
+            "exact": shape("sphere"),
             "hard": lambda rng, n: grazing_sphere_rays(rng, n, 1.0, 3.0),
             "methods": {
-                "Newton, residual 1e-13 (default)": ParametricSphere(1.0),
-                "Newton, residual 1e-9": ParametricSphere(1.0, residual_tolerance=1e-9),
+                "Newton, residual 1e-13 (default)": shape("parametric sphere"),
+                "Newton, residual 1e-9": shape("parametric sphere", residual_tolerance=1e-9),
             },
             "slow": True,
         },
         {
             "name": "parametric torus",
             "family": "parametric",
-            "exact": Torus(1.0, 0.25),
+            "exact": shape("torus"),
             "hard": lambda rng, n: grazing_torus_rays(rng, n, 1.0, 0.25),
             "methods": {
-                "Newton, residual 1e-13 (default)": ParametricTorus(1.0, 0.25),
-                "Newton, residual 1e-9": ParametricTorus(1.0, 0.25, residual_tolerance=1e-9),
+                "Newton, residual 1e-13 (default)": shape("parametric torus"),
+                "Newton, residual 1e-9": shape("parametric torus", residual_tolerance=1e-9),
             },
             "slow": True,
         },
@@ -245,11 +245,11 @@ def build_cases():
             # is the sphere's, while the intersector still follows the curved ray D⁻¹(o + t·d).
             "name": "twisted sphere (deformed)",
             "family": "deformed",
-            "exact": Sphere(1.0),
+            "exact": shape("sphere"),
             "hard": lambda rng, n: grazing_sphere_rays(rng, n, 1.0, 3.0),
             "methods": _curved_ray_settings(
                 lambda **choice: DeformedSurface(
-                    Sphere(1.0), [SimpleDeform("TWIST", "Z", 1.0, (-1.0, 1.0))], **choice
+                    shape("sphere"), [SimpleDeform("TWIST", "Z", 1.0, (-1.0, 1.0))], **choice
                 )
             ),
             "slow": True,
@@ -276,7 +276,7 @@ def _curved_ray_settings(make):
 def _bent_torus_case():
     """A Bend of a torus across its limits: no closed form, so the reference is the same march
     with a much finer setting (step 1/512 of the size, brackets refined to 1e-13)."""
-    surface = Torus(1.0, 0.3)
+    surface = catalogue.surface("torus (1, 0.3)")
     lo, hi = surface.bounds()
     axis = SimpleDeform.limit_axis_of("BEND", "Z")
     bend = [SimpleDeform("BEND", "Z", 0.8, (lo[axis], hi[axis]), (0.1, 0.8))]

@@ -100,3 +100,15 @@ def test_catalogue_gives_fresh_surfaces_and_names_unknown_ones():
     assert first is not second and first.radius == second.radius == 1.0
     with pytest.raises(ValueError, match="not in the catalogue"):
         catalogue.surfaces("sphere", "no such shape")
+
+
+def test_catalogue_surface_passes_its_options_to_the_constructor():
+    # A variant of a shared shape is the shape with an option (the accuracy report's methods,
+    # the stability suite's float32 and Sturm cases): same sizes, the option applied.
+    plain = catalogue.surface("torus (1, 0.3)")
+    sturm = catalogue.surface("torus (1, 0.3)", solver="sturm")
+    assert (sturm.major_radius, sturm.minor_radius) == (plain.major_radius, plain.minor_radius)
+    assert sturm.solver == "sturm" and plain.solver != "sturm"
+    assert catalogue.surface("sphere", precision="float32").precision == "float32"
+    with pytest.raises(ValueError, match="not in the catalogue"):
+        catalogue.surface("no such shape", precision="float32")

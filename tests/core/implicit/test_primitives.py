@@ -8,19 +8,19 @@ from harness.catalogue import surfaces
 from harness.reference import exact_nearest
 from tests.core.support import rays_toward
 
-# The catalogue's primitives, and this file's own sizes and variants.
+# The catalogue's primitives, and this file's own variants: a sphere of radius 1.5 (the
+# reference check is not tied to the unit radius), an uncapped cylinder (the open case), a cone
+# with its apex at the bottom (radius1 = 0) and a spindle torus (minor radius > major radius,
+# the self-intersecting case), which no other file uses.
 PRIMITIVES = {
     "sphere": Sphere(1.5),
     **surfaces("plane", "cylinder"),
     "open cylinder": Cylinder(0.5, 3.0, caps=False),
-    **surfaces("cone"),
-    "frustum": Cone(1.0, 0.4, 1.5),
+    **surfaces("cone", "frustum"),
     "inverted cone": Cone(0.0, 0.8, 1.0),
     **surfaces("torus"),
     "spindle torus": Torus(0.5, 0.8),
-    **surfaces("ellipsoid"),
-    "hyperboloid 1": Quadric.from_kind("HYPERBOLOID_ONE_SHEET", (1.0, 0.7, 1.2), (2.0, 2.0, 1.5)),
-    **surfaces("hyperboloid 2", "paraboloid", "saddle"),
+    **surfaces("ellipsoid", "hyperboloid 1", "hyperboloid 2", "paraboloid", "saddle"),
 }
 CLOSED = ["sphere", "cylinder", "cone", "frustum", "inverted cone", "torus", "ellipsoid"]
 

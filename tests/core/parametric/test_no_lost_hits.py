@@ -16,23 +16,21 @@ from core import (
     BezierPatches,
     ParametricCone,
     ParametricCylinder,
-    ParametricSphere,
     ParametricTorus,
     Rays,
 )
 from core.parametric.cells import Cells
 from harness.catalogue import PARAMETRIC
 
+# The catalogue's parametric shapes under this file's names (the test ids), and this file's own
+# open cylinder and frustum sizes.
 FAMILIES = {
-    "sphere": lambda: ParametricSphere(1.3),
+    "sphere": PARAMETRIC["parametric sphere (1.3)"],
     "torus": PARAMETRIC["parametric torus"],
-    "thick torus": lambda: ParametricTorus(1.0, 0.6),
+    "thick torus": PARAMETRIC["parametric torus (1, 0.6)"],
     "cylinder": lambda: ParametricCylinder(0.7, 2.0),
     "cone": lambda: ParametricCone(1.0, 0.2, 1.5),
-    "revolution": PARAMETRIC["revolution"],
-    "mobius": PARAMETRIC["mobius"],
-    "klein": PARAMETRIC["klein"],
-    "teapot": PARAMETRIC["teapot"],
+    **{name: PARAMETRIC[name] for name in ("revolution", "mobius", "klein", "teapot")},
 }
 
 

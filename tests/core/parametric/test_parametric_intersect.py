@@ -9,7 +9,6 @@ from core import (
     Affine,
     BezierPatches,
     Instance,
-    KleinBottle,
     Mobius,
     ParametricCone,
     ParametricCylinder,
@@ -21,6 +20,7 @@ from core import (
     Sphere,
     Torus,
 )
+from harness.catalogue import CATALOGUE
 from harness.geometry import angles_rad
 from harness.reference import exact_nearest
 from tests.core.support import rays_toward
@@ -65,10 +65,14 @@ def dense_crossings(surface, origins, directions, resolution=(720, 360), part=No
 
 # -- agreement with the implicit family ----------------------------------------------------------
 
+# (name, parametric factory, implicit factory of the same shape), from the catalogue.
 PAIRS = [
-    ("sphere", lambda: ParametricSphere(1.3), lambda: Sphere(1.3)),
-    ("torus", lambda: ParametricTorus(1.0, 0.25), lambda: Torus(1.0, 0.25)),
-    ("thick torus", lambda: ParametricTorus(1.0, 0.6), lambda: Torus(1.0, 0.6)),
+    (name, CATALOGUE[f"parametric {shape}"], CATALOGUE[shape])
+    for name, shape in (
+        ("sphere", "sphere (1.3)"),
+        ("torus", "torus"),
+        ("thick torus", "torus (1, 0.6)"),
+    )
 ]
 
 
@@ -104,10 +108,8 @@ def test_agrees_with_implicit_on_seeded_rays(name, make_parametric, make_implici
 
 
 def test_error_bound_covers_the_exact_hit(rng):
-    for parametric, implicit in (
-        (ParametricSphere(1.3), Sphere(1.3)),
-        (ParametricTorus(1.0, 0.25), Torus(1.0, 0.25)),
-    ):
+    for _name, make_parametric, make_implicit in PAIRS[:2]:  # the sphere and the torus
+        parametric, implicit = make_parametric(), make_implicit()
         lo, hi = implicit.bounds()
         origins, directions = rays_toward(rng, 60, lo, hi, 5.0)
         hits = parametric.intersect(Rays(origins, directions))
@@ -243,7 +245,8 @@ def _fold_rays(surface, rng, count):
 
 @pytest.mark.parametrize(
     "make",
-    [lambda: Mobius(1.0, 0.45), lambda: KleinBottle(2.0), lambda: BezierPatches.teapot()],
+    # This file's Möbius strip is a little wider than the catalogue's (half width 0.45).
+    [lambda: Mobius(1.0, 0.45), CATALOGUE["klein"], CATALOGUE["teapot"]],
     ids=["mobius", "klein", "teapot"],
 )
 def test_nearest_of_several_crossings_wins(make, rng):
@@ -325,7 +328,9 @@ def test_failures_are_misses_and_counted():
 @pytest.mark.parametrize(
     "make",
     [
-        lambda: ParametricCylinder(1.0, 2.0),
+        # The catalogue's cylinder; a frustum (radius2 0.3) and a four-point profile of this
+        # file's own.
+        CATALOGUE["parametric cylinder"],
         lambda: ParametricCone(1.0, 0.3, 2.0),
         lambda: Revolution([(0.0, -1.0), (1.0, -0.5), (0.7, 0.5), (0.0, 1.0)]),
     ],

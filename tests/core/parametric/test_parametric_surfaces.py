@@ -18,21 +18,26 @@ from core import (
 from core.parametric.teapot import teapot_control_points
 from harness.catalogue import PARAMETRIC
 
+# This file's own vase: six points, with a waist and a lip (the catalogue's has five), so the
+# spline's partials are checked on a profile that turns twice.
 VASE = [(0.0, -1.0), (0.8, -0.7), (1.0, 0.0), (0.5, 0.5), (0.7, 1.0), (0.0, 1.2)]
 
 
 def surfaces():
+    """The catalogue's parametric shapes, with this file's own sizes and variants.
+
+    Its own: a sphere of radius 1.5, a long thin cylinder, a widening frustum, its vase and one
+    teapot patch.
+    """
     return {
         "sphere": ParametricSphere(1.5),
         "torus": PARAMETRIC["parametric torus"](),
         "cylinder": ParametricCylinder(0.7, 3.0),
-        "cone": ParametricCone(1.0, 0.0, 2.0),
+        "cone": PARAMETRIC["parametric cone"](),
         "frustum": ParametricCone(0.4, 1.1, 1.5),
         "revolution": Revolution(VASE),
         "patch": BezierPatch(teapot_control_points()[5]),
-        "teapot": PARAMETRIC["teapot"](),
-        "mobius": PARAMETRIC["mobius"](),
-        "klein": PARAMETRIC["klein"](),
+        **{name: PARAMETRIC[name]() for name in ("teapot", "mobius", "klein")},
     }
 
 

@@ -8,10 +8,9 @@ from core import Instance, Quadric, Rays, Sphere, Torus, offset_origins
 from harness.catalogue import surfaces
 from harness.reference import exact_nearest
 
-SURFACES = [
-    *surfaces("sphere", "plane", "cylinder", "cone", "torus").values(),
-    Quadric.from_kind("ELLIPSOID", (2.0, 1.0, 0.5), None),
-]
+SURFACES = list(
+    surfaces("sphere", "plane", "cylinder", "cone", "torus", "ellipsoid (2, 1, 0.5)").values()
+)
 DENORMAL = 5e-324  # the smallest subnormal float64
 SMALL = 2.2250738585072014e-308 / 4  # a subnormal
 

@@ -4,18 +4,19 @@ import numpy as np
 import pytest
 
 from core import Cone, Cylinder, Instance, Plane, Quadric, Rays, Sphere, Torus
+from harness.catalogue import surfaces
 from harness.reference import exact_nearest
 from tests.core.support import random_affine, random_directions, sized
 
+# The catalogue's closed primitives, each beside this file's extreme sizes of it (the stability
+# cases: tiny, huge, flat and thin solids; the ellipsoid's third semi-axis 0.01).
 CLOSED = {
-    "sphere": Sphere(1.0),
+    **surfaces("sphere"),
     "small sphere": Sphere(1e-3),
     "big sphere": Sphere(1e3),
-    "cylinder": Cylinder(1.0, 2.0),
+    **surfaces("cylinder"),
     "flat cylinder": Cylinder(10.0, 1e-2),
-    "cone": Cone(1.0, 0.0, 2.0),
-    "frustum": Cone(1.0, 0.4, 1.5),
-    "torus": Torus(1.0, 0.25),
+    **surfaces("cone", "frustum", "torus"),
     "thin torus": Torus(1.0, 1e-3),
     "ellipsoid": Quadric.from_kind("ELLIPSOID", (3.0, 1.0, 0.01), None),
 }

@@ -13,20 +13,13 @@ from core import (
     Cylinder,
     DeformedSurface,
     Instance,
-    ParametricCone,
-    ParametricCylinder,
-    ParametricTorus,
-    Quadric,
     Rays,
     Revolution,
     Sphere,
-    Torus,
     offset_origins,
 )
 from core.deformed import SimpleDeform
-from core.parametric import BezierPatches
-from core.parametric.teapot import teapot_control_points
-from harness.catalogue import IMPLICIT, PARAMETRIC
+from harness import catalogue
 from tests.core.support import (
     hit_rows,
     leaving_directions,
@@ -35,31 +28,30 @@ from tests.core.support import (
     sized,
 )
 
+# The catalogue's shapes under this file's names (the test ids), with the options measured.
 IMPLICIT = {
-    "sphere": IMPLICIT["sphere"],
-    "plane": IMPLICIT["plane"],
-    "cylinder": IMPLICIT["cylinder"],
-    "cone": IMPLICIT["cone"],
-    "torus": lambda: Torus(1.0, 0.3),
-    "torus sturm": lambda: Torus(1.0, 0.3, solver="sturm"),
-    "ellipsoid": lambda: Quadric.from_kind("ELLIPSOID", (2.0, 1.0, 0.5), None),
-    "ellipsoid float32": lambda: Quadric.from_kind(
-        "ELLIPSOID", (2.0, 1.0, 0.5), None, precision="float32"
-    ),
-    "sphere float32": lambda: Sphere(1.0, precision="float32"),
-    "hyperboloid": lambda: Quadric.from_kind(
-        "HYPERBOLOID_ONE_SHEET", (1.0, 0.7, 1.2), (2.0, 2.0, 1.5)
-    ),
+    **{name: catalogue.CATALOGUE[name] for name in ("sphere", "plane", "cylinder", "cone")},
+    "torus": catalogue.CATALOGUE["torus (1, 0.3)"],
+    "torus sturm": lambda: catalogue.surface("torus (1, 0.3)", solver="sturm"),
+    "ellipsoid": catalogue.CATALOGUE["ellipsoid (2, 1, 0.5)"],
+    "ellipsoid float32": lambda: catalogue.surface("ellipsoid (2, 1, 0.5)", precision="float32"),
+    "sphere float32": lambda: catalogue.surface("sphere", precision="float32"),
+    "hyperboloid": catalogue.CATALOGUE["hyperboloid 1"],
 }
 PARAMETRIC = {
-    "parametric sphere": PARAMETRIC["parametric sphere"],
-    "parametric torus": lambda: ParametricTorus(1.0, 0.3),
-    "parametric cylinder": lambda: ParametricCylinder(1.0, 2.0),
-    "parametric cone": lambda: ParametricCone(1.0, 0.0, 2.0),
+    **{
+        name: catalogue.CATALOGUE[shared]
+        for name, shared in (
+            ("parametric sphere", "parametric sphere"),
+            ("parametric torus", "parametric torus (1, 0.3)"),
+            ("parametric cylinder", "parametric cylinder"),
+            ("parametric cone", "parametric cone"),
+        )
+    },
+    # This file's own profile: its ends leave the axis (r = 0.2 and 0.9), so the surface is
+    # open at both rims, unlike the catalogue's closed vase.
     "revolution": lambda: Revolution([[0.2, -1.0], [0.8, -0.4], [0.5, 0.3], [0.9, 1.0]]),
-    "teapot": lambda: BezierPatches(teapot_control_points()),
-    "mobius": PARAMETRIC["mobius"],
-    "klein": PARAMETRIC["klein"],
+    **{name: catalogue.CATALOGUE[name] for name in ("teapot", "mobius", "klein")},
 }
 DEFORMED = {
     f"{mode.lower()} sphere": (

@@ -8,7 +8,10 @@ from core.tessellation import tessellate
 from core.tessellation.deviation import project_to_surface, sample_points
 from harness.catalogue import surfaces
 
-# The catalogue's primitives, and this file's own sizes and variants.
+# The catalogue's primitives, and this file's own variants: an uncapped cylinder (the open
+# case), a cone with its apex at the bottom and a thin torus (minor/major 0.02, the sag test),
+# plus a frustum and a one-sheet hyperboloid at sizes of their own, not the catalogue's (kept
+# as the tests were written: the same parameters, the same cases).
 SURFACES = {
     **surfaces("sphere", "plane", "cylinder"),
     "open cylinder": Cylinder(0.5, 1.0, caps=False),
