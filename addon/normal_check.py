@@ -40,6 +40,8 @@ This module reads Blender data (meshes, matrices, ``Scene.ray_cast``); the pure 
 :mod:`.limits`.
 """
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .. import core
@@ -66,38 +68,55 @@ def _array(collection, attribute, width, dtype):
     return flat.reshape(-1, width) if width > 1 else flat
 
 
-def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
-    """Check one analytic object; never changes anything in Blender.
+@dataclass
+class _Meshes:
+    """What the check reads from Blender: the evaluated mesh and the preview mesh.
 
-    Samples are points inside random faces of the preview (barycentric weights of the face's
-    first, middle and last corner), projected exactly onto the analytic surface by a short
-    local ray along the interpolated preview normal.
-
-    Returns
-    -------
-    ObjectResult
-        With ``error`` set (and nothing compared) when the surface cannot be built.
+    Attributes
+    ----------
+    world_from_local : core.Affine
+        The evaluated ``matrix_world``.
+    positions : (V, 3) float64
+        Evaluated vertex positions, local frame.
+    corner_vert : (L,) int32
+        Vertex of each corner (loop) of the evaluated mesh.
+    corner_normals : (L, 3) float64
+        Blender's evaluated corner normals, local frame.
+    loop_start, loop_total : (F,) int32
+        First corner and corner count of each face.
+    preview : (V, 3) float64
+        The preview mesh's own vertex positions (before modifiers).
+    preview_normals : (L, 3) float64
+        The preview mesh's own corner normals (as written, before modifiers).
     """
-    result = ObjectResult(obj.name)
+
+    world_from_local: core.Affine
+    positions: np.ndarray
+    corner_vert: np.ndarray
+    corner_normals: np.ndarray
+    loop_start: np.ndarray
+    loop_total: np.ndarray
+    preview: np.ndarray
+    preview_normals: np.ndarray
+
+
+def _not_checkable(obj):
+    """Why ``obj`` cannot be checked (not a mesh, an empty mesh), or ``''``."""
     if obj.type != "MESH":
-        result.error = (
+        return (
             f"'{obj.name}' is a {obj.type.title()} object: only mesh objects "
             f"preview an analytic surface"
         )
-        return result
     if len(obj.data.polygons) == 0:
-        result.error = (
+        return (
             f"'{obj.name}' has an empty mesh: there are no preview faces to compare "
             f"(edit a parameter to regenerate the preview)"
         )
-        return result
-    try:
-        surface = world_surface.world_surface(obj, depsgraph)
-    except ValueError as error:
-        result.error = str(error)
-        return result
-    local_surface = surface.surface
-    to_world, normals_to_world, naive_to_world = normal_geometry.world_maps(surface)
+    return ""
+
+
+def _read_meshes(obj, depsgraph):
+    """Read the evaluated mesh (freed again at once) and the preview mesh of ``obj``."""
     evaluated = obj.evaluated_get(depsgraph)
     mesh = evaluated.to_mesh()
     try:
@@ -109,14 +128,35 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
         loop_total = _array(mesh.polygons, "loop_total", 1, np.int32)
     finally:
         evaluated.to_mesh_clear()
-    preview = world_surface.mesh_vertices(obj.data)
-    preview_normals = _array(obj.data.corner_normals, "vector", 3, np.float32).astype(np.float64)
-    lo, hi = (np.asarray(v) for v in local_surface.bounds())
-    size = 0.5 * float(np.max(hi - lo))
+    return _Meshes(
+        world_from_local,
+        positions,
+        corner_vert,
+        corner_normals,
+        loop_start,
+        loop_total,
+        world_surface.mesh_vertices(obj.data),
+        _array(obj.data.corner_normals, "vector", 3, np.float32).astype(np.float64),
+    )
 
+
+def _sample_faces(meshes, samples, seed):
+    """Random preview faces, three corners of each and interior barycentric weights.
+
+    Returns
+    -------
+    faces : (S,) int
+        Distinct faces, ``S = min(samples, face count)``.
+    corners : (S, 3) int
+        Each face's first, middle and last corner.
+    weights : (S, 3) float64
+        Barycentric weights of those corners (Dirichlet(4, 4, 4): inside the face).
+    guess_p, guess_n : (S, 3) float64
+        The sample points on the preview and their interpolated unit preview normals.
+    """
     rng = np.random.default_rng(seed)
+    loop_start, loop_total = meshes.loop_start, meshes.loop_total
     faces = rng.choice(len(loop_start), size=min(samples, len(loop_start)), replace=False)
-    # Three corners per face (first, middle, last) and random interior barycentric weights.
     corners = np.stack(
         [
             loop_start[faces],
@@ -126,58 +166,74 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
         axis=1,
     )
     weights = rng.dirichlet(np.full(3, 4.0), size=faces.size)
-    guess_p = np.einsum("fk,fki->fi", weights, preview[corner_vert[corners]])
-    guess_n = np.einsum("fk,fki->fi", weights, preview_normals[corners])
+    guess_p = np.einsum("fk,fki->fi", weights, meshes.preview[meshes.corner_vert[corners]])
+    guess_n = np.einsum("fk,fki->fi", weights, meshes.preview_normals[corners])
     guess_n /= np.linalg.norm(guess_n, axis=1, keepdims=True)
-    # Project each sample onto the surface point nearest to it along its normal line: the
-    # nearer of the first hits going out and going in. (A single ray from outside takes the
-    # first hit along it, which on the teapot can be another part lying in front: the lid over
-    # the body's rim, 178° off.)
-    offset_local = SAMPLE_OFFSET * size
-    distance, hit_point, hit_normal = normal_geometry.project_along_normals(
-        local_surface, guess_p, guess_n, offset_local
-    )
+    return faces, corners, weights, guess_p, guess_n
 
-    # The mesh must be a tessellation of the definition: every sample within a few allowed
-    # deviations of the surface.
+
+def _mismatch(obj, distance, size, offset_local):
+    """Whether the preview is a tessellation of the definition: the limit, who keeps it, why not.
+
+    Parameters
+    ----------
+    obj : bpy.types.Object
+        The analytic object (surface or Boolean), for its tolerance and measured deviation.
+    distance : (S,) float64
+        Each sample's distance to the surface along its normal line (inf where none was found).
+    size : float
+        Half the largest extent of the local bounds.
+    offset_local : float
+        How far along the normal line the surface was searched.
+
+    Returns
+    -------
+    limit : float
+        ``MISMATCH_FACTOR`` allowed deviations plus the float32 slack.
+    keep : (S,) bool
+        Samples within the limit.
+    mismatch : str
+        The report text when some sample is not (``''`` when all are).
+    """
     props = obj.analytic_boolean if boolean.is_boolean(obj) else obj.analytic_surface
     kind = "Boolean" if boolean.is_boolean(obj) else props.family.replace("_", " ").title()
     allowed = max(float(props.tolerance) * size, float(props.max_deviation))
     limit = MISMATCH_FACTOR * allowed + FLOAT32_SLACK * size
     keep = distance <= limit
-    if not keep.all():
-        far = distance[~keep]
-        largest = (
-            f"the largest {float(far.max()):.3g}"
-            if np.isfinite(far).all()
-            else f"{int((~np.isfinite(far)).sum())} with no surface within {offset_local:.3g}"
-        )
-        result.mismatch = (
-            f"the mesh does not match the definition ({kind}):"
-            f" {int((~keep).sum())} of {keep.size} sample points lie farther than {limit:.3g} "
-            f"from the surface ({largest}); edit a parameter to regenerate the preview"
-        )
-    faces, corners, weights = faces[keep], corners[keep], weights[keep]
-    local_p, local_n = hit_point[keep], hit_normal[keep]
-    exact_points = to_world(local_p)
-    exact = normals_to_world(local_p, local_n)
-
-    # Expected error per sample: the angle of its own facet (world normal computed here from
-    # the evaluated positions) to the exact normal.
-    world_positions = world_from_local.apply_points(positions)
-    facet = normal_geometry.face_normals(
-        world_positions, corner_vert, loop_start, loop_total, faces
+    if keep.all():
+        return limit, keep, ""
+    far = distance[~keep]
+    largest = (
+        f"the largest {float(far.max()):.3g}"
+        if np.isfinite(far).all()
+        else f"{int((~np.isfinite(far)).sum())} with no surface within {offset_local:.3g}"
     )
-    expected = angles_degrees(facet, exact)
-    # Interpolated corner normals (the mesh method) are within the largest angle between the
-    # exact normal at the sample and the exact normals at the three corners it is interpolated
-    # from (a normalised convex combination of unit vectors within 90° of a direction is no
-    # farther from it than the farthest of them). Those exact corner normals are computed here,
-    # independently of Blender, by projecting the preview's corner vertices onto the surface;
-    # with the teapot's 0.5 rad angle tolerance the spread reaches a few degrees.
-    count = faces.size
-    corner_p = preview[corner_vert[corners]].reshape(-1, 3)
-    corner_n = preview_normals[corners].reshape(-1, 3)
+    mismatch = (
+        f"the mesh does not match the definition ({kind}):"
+        f" {int((~keep).sum())} of {keep.size} sample points lie farther than {limit:.3g} "
+        f"from the surface ({largest}); edit a parameter to regenerate the preview"
+    )
+    return limit, keep, mismatch
+
+
+def _corner_spread(meshes, local_surface, normals_to_world, corners, exact, offset_local, limit):
+    """Largest angle (degrees) between each sample's exact normal and its corners' exact ones.
+
+    Interpolated corner normals (the mesh method) are within the largest angle between the
+    exact normal at the sample and the exact normals at the three corners it is interpolated
+    from (a normalised convex combination of unit vectors within 90° of a direction is no
+    farther from it than the farthest of them). Those exact corner normals are computed here,
+    independently of Blender, by projecting the preview's corner vertices onto the surface;
+    with the teapot's 0.5 rad angle tolerance the spread reaches a few degrees.
+
+    Returns
+    -------
+    (S,) float64
+        0 where no corner of the sample was found on the surface within ``limit``.
+    """
+    count = corners.shape[0]
+    corner_p = meshes.preview[meshes.corner_vert[corners]].reshape(-1, 3)
+    corner_n = meshes.preview_normals[corners].reshape(-1, 3)
     corner_n = corner_n / np.linalg.norm(corner_n, axis=1, keepdims=True)
     corner_distance, corner_hit, corner_normal = normal_geometry.project_along_normals(
         local_surface, corner_p, corner_n, offset_local
@@ -196,29 +252,43 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
     spread = angles_degrees(
         np.where(found[:, None], corner_exact, 1.0), np.repeat(exact, 3, axis=0)
     ).reshape(count, 3)
-    spread = np.where(found.reshape(count, 3), spread, 0.0).max(axis=1) if count else spread[:, 0]
-    expected_mesh = np.maximum(expected, spread)
-    result.expected = float(expected.max()) if expected.size else float("nan")
+    return np.where(found.reshape(count, 3), spread, 0.0).max(axis=1) if count else spread[:, 0]
 
-    # 1. Blender's evaluated corner normals interpolated in the face, to world by M⁻ᵀ.
-    mesh_normals = world_from_local.apply_normals(
-        np.einsum("fk,fki->fi", weights, corner_normals[corners])
+
+def _mesh_method(result, meshes, corners, weights, exact, expected_mesh, deformed):
+    """Method 1: Blender's evaluated corner normals interpolated in the face, to world by M⁻ᵀ.
+
+    Sets ``result.methods["mesh"]``; when it is flagged on a deformed surface (``deformed``: the
+    world surface is not a plain ``core.Instance``), adds the note naming the known cause if it
+    is measured.
+    """
+    mesh_normals = meshes.world_from_local.apply_normals(
+        np.einsum("fk,fki->fi", weights, meshes.corner_normals[corners])
     )
     angles = angles_degrees(mesh_normals, exact)
     result.methods["mesh"] = verdict(angles, expected_mesh)
-    if result.methods["mesh"].flagged and not isinstance(surface, core.Instance):
+    if result.methods["mesh"].flagged and deformed:
         # Diagnose the known cause: the evaluated corner normals are the preview's own, as
         # written before the modifiers (both in the object's local frame, same corners).
         kept = angles_degrees(
-            np.einsum("fk,fki->fi", weights, corner_normals[corners]),
-            np.einsum("fk,fki->fi", weights, preview_normals[corners]),
+            np.einsum("fk,fki->fi", weights, meshes.corner_normals[corners]),
+            np.einsum("fk,fki->fi", weights, meshes.preview_normals[corners]),
         )
         if kept.size and kept.max() <= ANGLE_FLOOR_DEGREES:
             result.notes.append(normal_report.KEPT_NORMALS_NOTE.format(float(kept.max())))
 
-    # 2. Scene.ray_cast aimed at the exact points along the exact normal; its expected error is
-    # that of the facet it hit.
-    offset = RAY_OFFSET * size * world_from_local.scale_bound()
+
+def _ray_cast_method(obj, depsgraph, scene, meshes, world_positions, exact_points, exact, size):
+    """Method 2: ``Scene.ray_cast`` aimed at the exact points along the exact normal.
+
+    Its expected error is that of the facet it hit (and of that facet's triangles). Rays that
+    hit another object, or nothing, are left out.
+
+    Returns
+    -------
+    MethodResult
+    """
+    offset = RAY_OFFSET * size * meshes.world_from_local.scale_bound()
     got, want, hit_faces = [], [], []
     for point, normal in zip(exact_points, exact, strict=True):
         found, _location, hit_normal, index, hit_object, _m = scene.ray_cast(
@@ -228,23 +298,97 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
             got.append(hit_normal)
             want.append(normal)
             hit_faces.append(index)
-    if got:
-        got, want = np.array(got, dtype=np.float64), np.array(want)
-        hit_facet = normal_geometry.face_normals(
-            world_positions, corner_vert, loop_start, loop_total, np.array(hit_faces)
-        )
-        hit_faces = np.array(hit_faces)
-        facet_error = np.maximum(
-            angles_degrees(hit_facet, want),
-            normal_geometry.triangle_error(
-                world_positions, corner_vert, loop_start, loop_total, hit_faces, want
-            ),
-        )
-        result.methods["ray_cast"] = verdict(angles_degrees(got, want), facet_error)
-    else:
-        result.methods["ray_cast"] = verdict(np.array([]), np.array([]))
+    if not got:
+        return verdict(np.array([]), np.array([]))
+    got, want = np.array(got, dtype=np.float64), np.array(want)
+    hit_faces = np.array(hit_faces)
+    topology = (meshes.corner_vert, meshes.loop_start, meshes.loop_total)
+    hit_facet = normal_geometry.face_normals(world_positions, *topology, hit_faces)
+    facet_error = np.maximum(
+        angles_degrees(hit_facet, want),
+        normal_geometry.triangle_error(world_positions, *topology, hit_faces, want),
+    )
+    return verdict(angles_degrees(got, want), facet_error)
 
-    # 3. The naive map J·n (reference).
+
+def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
+    """Check one analytic object; never changes anything in Blender.
+
+    Samples are points inside random faces of the preview (barycentric weights of the face's
+    first, middle and last corner), projected exactly onto the analytic surface by a short
+    local ray along the interpolated preview normal.
+
+    Parameters
+    ----------
+    obj : bpy.types.Object
+        An analytic surface or Boolean object.
+    depsgraph : bpy.types.Depsgraph
+        For the evaluated mesh, matrix and modifiers.
+    scene : bpy.types.Scene
+        Whose ``ray_cast`` is compared.
+    samples : int
+        Sample faces (at most the face count).
+    seed : int
+        Seed of the sample faces and weights.
+
+    Returns
+    -------
+    ObjectResult
+        With ``error`` set (and nothing compared) when the surface cannot be built.
+    """
+    result = ObjectResult(obj.name)
+    result.error = _not_checkable(obj)
+    if result.error:
+        return result
+    try:
+        surface = world_surface.world_surface(obj, depsgraph)
+    except ValueError as error:
+        result.error = str(error)
+        return result
+    local_surface = surface.surface
+    to_world, normals_to_world, naive_to_world = normal_geometry.world_maps(surface)
+    meshes = _read_meshes(obj, depsgraph)
+    lo, hi = (np.asarray(v) for v in local_surface.bounds())
+    size = 0.5 * float(np.max(hi - lo))
+
+    faces, corners, weights, guess_p, guess_n = _sample_faces(meshes, samples, seed)
+    # Project each sample onto the surface point nearest to it along its normal line: the
+    # nearer of the first hits going out and going in. (A single ray from outside takes the
+    # first hit along it, which on the teapot can be another part lying in front: the lid over
+    # the body's rim, 178° off.)
+    offset_local = SAMPLE_OFFSET * size
+    distance, hit_point, hit_normal = normal_geometry.project_along_normals(
+        local_surface, guess_p, guess_n, offset_local
+    )
+
+    # The mesh must be a tessellation of the definition: every sample within a few allowed
+    # deviations of the surface.
+    limit, keep, result.mismatch = _mismatch(obj, distance, size, offset_local)
+    faces, corners, weights = faces[keep], corners[keep], weights[keep]
+    local_p, local_n = hit_point[keep], hit_normal[keep]
+    exact_points = to_world(local_p)
+    exact = normals_to_world(local_p, local_n)
+
+    # Expected error per sample: the angle of its own facet (world normal computed here from
+    # the evaluated positions) to the exact normal; for the mesh method also the spread of the
+    # exact normals at the corners it interpolates.
+    world_positions = meshes.world_from_local.apply_points(meshes.positions)
+    facet = normal_geometry.face_normals(
+        world_positions, meshes.corner_vert, meshes.loop_start, meshes.loop_total, faces
+    )
+    expected = angles_degrees(facet, exact)
+    spread = _corner_spread(
+        meshes, local_surface, normals_to_world, corners, exact, offset_local, limit
+    )
+    expected_mesh = np.maximum(expected, spread)
+    result.expected = float(expected.max()) if expected.size else float("nan")
+
+    # 1. Blender's evaluated corner normals; 2. Scene.ray_cast; 3. the naive map J·n (reference).
+    deformed = not isinstance(surface, core.Instance)
+    _mesh_method(result, meshes, corners, weights, exact, expected_mesh, deformed)
+    result.methods["ray_cast"] = _ray_cast_method(
+        obj, depsgraph, scene, meshes, world_positions, exact_points, exact, size
+    )
     naive = angles_degrees(naive_to_world(local_p, local_n), exact)
     result.methods["naive"] = verdict(naive, expected, flag=False)
     return result
