@@ -100,6 +100,37 @@ class _Meshes:
     preview_normals: np.ndarray
 
 
+@dataclass
+class _Projection:
+    """How points of the preview are put onto the exact surface.
+
+    Attributes
+    ----------
+    local_surface : core surface
+        The analytic surface in the object's local frame.
+    normals_to_world : callable
+        ``(points (S, 3), normals (S, 3)) -> (S, 3)``: exact local normals to unit world
+        normals (J⁻ᵀ·n, :func:`.normal_geometry.world_maps`).
+    offset : float
+        How far along each normal line the surface is searched, local units.
+    """
+
+    local_surface: object
+    normals_to_world: object
+    offset: float
+
+    def project(self, points, normals):
+        """The surface point nearest each point along its normal line (distance, point, normal).
+
+        The nearer of the first hits going out and going in. (A single ray from outside takes
+        the first hit along it, which on the teapot can be another part lying in front: the lid
+        over the body's rim, 178° off.)
+        """
+        return normal_geometry.project_along_normals(
+            self.local_surface, points, normals, self.offset
+        )
+
+
 def _not_checkable(obj):
     """Why ``obj`` cannot be checked (not a mesh, an empty mesh), or ``''``."""
     if obj.type != "MESH":
@@ -216,7 +247,31 @@ def _mismatch(obj, distance, size, offset_local):
     return limit, keep, mismatch
 
 
-def _corner_spread(meshes, local_surface, normals_to_world, corners, exact, offset_local, limit):
+def _surface_samples(obj, meshes, projection, size, samples, seed):
+    """Sample the preview's faces, put the samples on the exact surface, keep those near it.
+
+    The mesh must be a tessellation of the definition: every sample within a few allowed
+    deviations of the surface (:func:`_mismatch`); the others are left out of the comparison.
+
+    Returns
+    -------
+    faces, corners, weights
+        Those of :func:`_sample_faces`, for the samples kept.
+    local_p, local_n : (S, 3) float64
+        The kept samples' exact points and unit normals on the surface, local frame.
+    limit : float
+        The distance limit of the mismatch test.
+    mismatch : str
+        Why the mesh is not a tessellation of the definition, or ``''``.
+    """
+    faces, corners, weights, guess_p, guess_n = _sample_faces(meshes, samples, seed)
+    distance, hit_point, hit_normal = projection.project(guess_p, guess_n)
+    limit, keep, mismatch = _mismatch(obj, distance, size, projection.offset)
+    kept = (faces[keep], corners[keep], weights[keep], hit_point[keep], hit_normal[keep])
+    return (*kept, limit, mismatch)
+
+
+def _corner_spread(meshes, projection, limit, corners, exact):
     """Largest angle (degrees) between each sample's exact normal and its corners' exact ones.
 
     Interpolated corner normals (the mesh method) are within the largest angle between the
@@ -235,9 +290,7 @@ def _corner_spread(meshes, local_surface, normals_to_world, corners, exact, offs
     corner_p = meshes.preview[meshes.corner_vert[corners]].reshape(-1, 3)
     corner_n = meshes.preview_normals[corners].reshape(-1, 3)
     corner_n = corner_n / np.linalg.norm(corner_n, axis=1, keepdims=True)
-    corner_distance, corner_hit, corner_normal = normal_geometry.project_along_normals(
-        local_surface, corner_p, corner_n, offset_local
-    )
+    corner_distance, corner_hit, corner_normal = projection.project(corner_p, corner_n)
     found = corner_distance <= limit
     # A corner where two parts meet (the teapot's handle on its body) projects onto either; where
     # the exact normal found is not the one the preview wrote for that corner's own face (more
@@ -248,11 +301,30 @@ def _corner_spread(meshes, local_surface, normals_to_world, corners, exact, offs
     corner_normal = np.where(junction[:, None], corner_n, corner_normal)
     corner_exact = np.full((corner_p.shape[0], 3), np.nan)
     if found.any():
-        corner_exact[found] = normals_to_world(corner_hit[found], corner_normal[found])
+        corner_exact[found] = projection.normals_to_world(corner_hit[found], corner_normal[found])
     spread = angles_degrees(
         np.where(found[:, None], corner_exact, 1.0), np.repeat(exact, 3, axis=0)
     ).reshape(count, 3)
     return np.where(found.reshape(count, 3), spread, 0.0).max(axis=1) if count else spread[:, 0]
+
+
+def _expected_errors(meshes, world_positions, projection, limit, faces, corners, exact):
+    """The error each sample may show, in degrees: of its facet, and for the mesh method.
+
+    Per sample, the angle of its own facet (world normal computed here from the evaluated
+    positions) to the exact normal; for the mesh method, which interpolates corner normals, the
+    larger of that and the spread of the exact normals at its corners (:func:`_corner_spread`).
+
+    Returns
+    -------
+    expected, expected_mesh : (S,) float64
+    """
+    facet = normal_geometry.face_normals(
+        world_positions, meshes.corner_vert, meshes.loop_start, meshes.loop_total, faces
+    )
+    expected = angles_degrees(facet, exact)
+    spread = _corner_spread(meshes, projection, limit, corners, exact)
+    return expected, np.maximum(expected, spread)
 
 
 def _mesh_method(result, meshes, corners, weights, exact, expected_mesh, deformed):
@@ -314,9 +386,8 @@ def _ray_cast_method(obj, depsgraph, scene, meshes, world_positions, exact_point
 def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
     """Check one analytic object; never changes anything in Blender.
 
-    Samples are points inside random faces of the preview (barycentric weights of the face's
-    first, middle and last corner), projected exactly onto the analytic surface by a short
-    local ray along the interpolated preview normal.
+    Samples are points inside random faces of the preview, projected exactly onto the analytic
+    surface along the interpolated preview normal (:func:`_surface_samples`).
 
     Parameters
     ----------
@@ -336,8 +407,7 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
     ObjectResult
         With ``error`` set (and nothing compared) when the surface cannot be built.
     """
-    result = ObjectResult(obj.name)
-    result.error = _not_checkable(obj)
+    result = ObjectResult(obj.name, error=_not_checkable(obj))
     if result.error:
         return result
     try:
@@ -351,36 +421,17 @@ def check_object(obj, depsgraph, scene, samples=DEFAULT_SAMPLES, seed=0):
     lo, hi = (np.asarray(v) for v in local_surface.bounds())
     size = 0.5 * float(np.max(hi - lo))
 
-    faces, corners, weights, guess_p, guess_n = _sample_faces(meshes, samples, seed)
-    # Project each sample onto the surface point nearest to it along its normal line: the
-    # nearer of the first hits going out and going in. (A single ray from outside takes the
-    # first hit along it, which on the teapot can be another part lying in front: the lid over
-    # the body's rim, 178° off.)
-    offset_local = SAMPLE_OFFSET * size
-    distance, hit_point, hit_normal = normal_geometry.project_along_normals(
-        local_surface, guess_p, guess_n, offset_local
+    projection = _Projection(local_surface, normals_to_world, SAMPLE_OFFSET * size)
+    faces, corners, weights, local_p, local_n, limit, result.mismatch = _surface_samples(
+        obj, meshes, projection, size, samples, seed
     )
-
-    # The mesh must be a tessellation of the definition: every sample within a few allowed
-    # deviations of the surface.
-    limit, keep, result.mismatch = _mismatch(obj, distance, size, offset_local)
-    faces, corners, weights = faces[keep], corners[keep], weights[keep]
-    local_p, local_n = hit_point[keep], hit_normal[keep]
     exact_points = to_world(local_p)
     exact = normals_to_world(local_p, local_n)
 
-    # Expected error per sample: the angle of its own facet (world normal computed here from
-    # the evaluated positions) to the exact normal; for the mesh method also the spread of the
-    # exact normals at the corners it interpolates.
     world_positions = meshes.world_from_local.apply_points(meshes.positions)
-    facet = normal_geometry.face_normals(
-        world_positions, meshes.corner_vert, meshes.loop_start, meshes.loop_total, faces
+    expected, expected_mesh = _expected_errors(
+        meshes, world_positions, projection, limit, faces, corners, exact
     )
-    expected = angles_degrees(facet, exact)
-    spread = _corner_spread(
-        meshes, local_surface, normals_to_world, corners, exact, offset_local, limit
-    )
-    expected_mesh = np.maximum(expected, spread)
     result.expected = float(expected.max()) if expected.size else float("nan")
 
     # 1. Blender's evaluated corner normals; 2. Scene.ray_cast; 3. the naive map J·n (reference).
