@@ -92,11 +92,35 @@ def write_mesh(mesh, vertices, face_sizes, corner_verts, corner_normals=None, co
     positions_local = _as_array("vertices", vertices, np.float32, 3)
     face_sizes = _as_array("face_sizes", face_sizes, np.int32)
     corner_verts = _as_array("corner_verts", corner_verts, np.int32)
-    vertex_count, face_count = len(positions_local), len(face_sizes)
-    corner_count = len(corner_verts)
+    # Check everything before touching the mesh.
+    _check_topology(face_sizes, corner_verts, len(positions_local))
+    corner_normals = _corner_layer("corner_normals", corner_normals, 3, len(corner_verts))
+    corner_uvs = _corner_layer("corner_uvs", corner_uvs, 2, len(corner_verts))
 
-    # Check the topology before touching the mesh.
-    if face_count and face_sizes.min() < 3:
+    _build_faces(mesh, positions_local, face_sizes, corner_verts)
+    # Smooth shading: faces without a "sharp_face" attribute are smooth.
+    sharp_face = mesh.attributes.get("sharp_face")
+    if sharp_face is not None:
+        mesh.attributes.remove(sharp_face)
+    _write_corner_layers(mesh, corner_normals, corner_uvs)
+    # Refresh cached normals and bounds; without it the shaded normals can stay stale.
+    mesh.update()
+
+
+def _check_topology(face_sizes, corner_verts, vertex_count):
+    """Raise ValueError, naming the argument, unless the faces are a valid corner list.
+
+    Parameters
+    ----------
+    face_sizes : (F,) int32
+        Corners per face; each at least 3, summing to ``L``.
+    corner_verts : (L,) int32
+        Vertex of each corner; each in ``[0, vertex_count)``.
+    vertex_count : int
+        Number of vertices.
+    """
+    corner_count = len(corner_verts)
+    if len(face_sizes) and face_sizes.min() < 3:
         bad = np.flatnonzero(face_sizes < 3)
         raise ValueError(f"face_sizes must be >= 3, faces {bad[:10].tolist()} are smaller")
     if int(face_sizes.sum(dtype=np.int64)) != corner_count:
@@ -109,19 +133,30 @@ def write_mesh(mesh, vertices, face_sizes, corner_verts, corner_normals=None, co
             f"corner_verts must index the {vertex_count} vertices, corners {bad[:10].tolist()} "
             f"do not"
         )
-    if corner_normals is not None:
-        corner_normals = _as_array("corner_normals", corner_normals, np.float32, 3)
-        if len(corner_normals) != corner_count:
-            raise ValueError(f"corner_normals needs {corner_count} rows, got {len(corner_normals)}")
-    if corner_uvs is not None:
-        corner_uvs = _as_array("corner_uvs", corner_uvs, np.float32, 2)
-        if len(corner_uvs) != corner_count:
-            raise ValueError(f"corner_uvs needs {corner_count} rows, got {len(corner_uvs)}")
 
-    # Build the geometry in bulk.
+
+def _corner_layer(name, values, columns, corner_count):
+    """``values`` as a checked (L, columns) float32 array, one row per corner, or None.
+
+    Raises
+    ------
+    ValueError
+        Naming ``name`` when the shape, the values or the row count are wrong.
+    """
+    if values is None:
+        return None
+    values = _as_array(name, values, np.float32, columns)
+    if len(values) != corner_count:
+        raise ValueError(f"{name} needs {corner_count} rows, got {len(values)}")
+    return values
+
+
+def _build_faces(mesh, positions_local, face_sizes, corner_verts):
+    """Replace ``mesh``'s geometry by these vertices and faces, in bulk (``foreach_set``)."""
+    face_count = len(face_sizes)
     mesh.clear_geometry()
-    mesh.vertices.add(vertex_count)
-    mesh.loops.add(corner_count)
+    mesh.vertices.add(len(positions_local))
+    mesh.loops.add(len(corner_verts))
     mesh.polygons.add(face_count)
     mesh.vertices.foreach_set("co", positions_local.ravel())
     mesh.loops.foreach_set("vertex_index", corner_verts)
@@ -130,23 +165,18 @@ def write_mesh(mesh, vertices, face_sizes, corner_verts, corner_normals=None, co
     mesh.polygons.foreach_set("loop_start", loop_starts)
     mesh.update(calc_edges=True)
 
-    # Smooth shading: faces without a "sharp_face" attribute are smooth.
-    sharp_face = mesh.attributes.get("sharp_face")
-    if sharp_face is not None:
-        mesh.attributes.remove(sharp_face)
 
+def _write_corner_layers(mesh, corner_normals, corner_uvs):
+    """Write the UV map and the custom normals (float on Blender 4.5+, int16 before)."""
     if corner_uvs is not None:
         uv_layer = mesh.uv_layers.new(name=UV_MAP_NAME)
         uv_layer.data.foreach_set("uv", corner_uvs.ravel())
-
     if corner_normals is not None:
         if HAS_FLOAT_CUSTOM_NORMALS:
             attribute = mesh.attributes.new(CUSTOM_NORMAL_ATTRIBUTE, "FLOAT_VECTOR", "CORNER")
             attribute.data.foreach_set("vector", corner_normals.ravel())
         else:
             mesh.normals_split_custom_set(corner_normals)
-    # Refresh cached normals and bounds; without it the shaded normals can stay stale.
-    mesh.update()
 
 
 def write_tessellation(mesh, tessellation):

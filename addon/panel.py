@@ -366,53 +366,72 @@ class OBJECT_PT_analytic_surface(bpy.types.Panel):
         if linked:
             draw_message(layout, linked, "LIBRARY_DATA_DIRECT", width)
         layout.prop(props, "family")
-        if props.family not in definition.FAMILIES:
-            draw_message(
-                layout,
-                (
-                    f"This file stores an unknown Family (value "
-                    f"{props.get('family')!r}): choose one above. The mesh is "
-                    f"kept as it is until then."
-                ),
-                "ERROR",
-                width,
-            )
+        if not draw_unknown_values(layout, props, width):
             return
-        if props.family == "QUADRIC" and props.quadric_kind not in dict(
-            (ident, None) for ident, _, _ in definition.QUADRIC_KINDS
-        ):
-            draw_message(
-                layout,
-                (
-                    f"This file stores an unknown quadric Kind (value "
-                    f"{props.get('quadric_kind')!r}): choose one below."
-                ),
-                "ERROR",
-                width,
-            )
         draw_parameters(layout, props, props.family)
         layout.prop(props, "tolerance")
         draw_figures(layout, context, props)
-        sharing = preview.linked_duplicates(obj)
-        if sharing:
-            draw_message(
-                layout,
-                (
-                    f"Linked duplicate: the mesh and this definition are shared "
-                    f"with {len(sharing)} other object(s); an edit applies to all. "
-                    f"Object > Relations > Make Single User > Object & Data "
-                    f"separates them"
-                ),
-                "LINKED",
-                width,
-            )
-        if obj.mode == "EDIT" and not props.status:
-            draw_message(layout, preview.EDIT_MODE_STATUS, "INFO", width)
-        if props.status:
-            draw_status(layout, context, props)
-        elif stored_text(props, preview.NOTE_KEY):
-            draw_message(layout, stored_text(props, preview.NOTE_KEY), "INFO", width)
+        draw_object_state(layout, context, obj, width)
         operators_normal_check.draw_panel_entry(layout, obj)
+
+
+def draw_unknown_values(layout, props, width):
+    """Say which stored family or quadric kind is unknown (a damaged or newer file).
+
+    Returns
+    -------
+    bool
+        False when the family is unknown: there are no parameters to draw then.
+    """
+    if props.family not in definition.FAMILIES:
+        draw_message(
+            layout,
+            (
+                f"This file stores an unknown Family (value "
+                f"{props.get('family')!r}): choose one above. The mesh is "
+                f"kept as it is until then."
+            ),
+            "ERROR",
+            width,
+        )
+        return False
+    if props.family == "QUADRIC" and props.quadric_kind not in dict(
+        (ident, None) for ident, _, _ in definition.QUADRIC_KINDS
+    ):
+        draw_message(
+            layout,
+            (
+                f"This file stores an unknown quadric Kind (value "
+                f"{props.get('quadric_kind')!r}): choose one below."
+            ),
+            "ERROR",
+            width,
+        )
+    return True
+
+
+def draw_object_state(layout, context, obj, width):
+    """Draw what holds for the object now: shared mesh, Edit Mode, a refused edit or a note."""
+    props = obj.analytic_surface
+    sharing = preview.linked_duplicates(obj)
+    if sharing:
+        draw_message(
+            layout,
+            (
+                f"Linked duplicate: the mesh and this definition are shared "
+                f"with {len(sharing)} other object(s); an edit applies to all. "
+                f"Object > Relations > Make Single User > Object & Data "
+                f"separates them"
+            ),
+            "LINKED",
+            width,
+        )
+    if obj.mode == "EDIT" and not props.status:
+        draw_message(layout, preview.EDIT_MODE_STATUS, "INFO", width)
+    if props.status:
+        draw_status(layout, context, props)
+    elif stored_text(props, preview.NOTE_KEY):
+        draw_message(layout, stored_text(props, preview.NOTE_KEY), "INFO", width)
 
 
 def _parameter_owner(context):

@@ -217,25 +217,47 @@ def parameter_property(name, update=None, family=None, animatable=False, remembe
         extra["update"] = update
     default = definition.DEFAULTS.get(name) if family is None else family.default(name)
     if name == "tolerance":
-        return FloatProperty(
-            name="Tolerance",
-            description=(
-                "Largest allowed distance from the preview mesh to the surface, as a fraction of "
-                "the surface's size (its largest half-extent, e.g. the radius of a sphere). "
-                "Smaller values cost time and faces: each halving roughly doubles them (a teapot "
-                "or Klein bottle at 1e-4 takes many seconds)"
-            ),
-            default=definition.DEFAULT_TOLERANCE if family is None else default,
-            soft_min=definition.MIN_TOLERANCE,
-            soft_max=definition.MAX_TOLERANCE,
-            step=0.01,
-            precision=5,
-            **extra,
+        return _tolerance_property(
+            definition.DEFAULT_TOLERANCE if family is None else default, extra
         )
-    if name == "caps":
-        return BoolProperty(
-            name="Caps", description="Close the ends with flat disks", default=default, **extra
-        )
+    return _BUILDERS.get(name, _length_property)(name, default, extra)
+
+
+def _tolerance_property(default, extra):
+    """The ``tolerance`` property (a relative tolerance, no unit)."""
+    return FloatProperty(
+        name="Tolerance",
+        description=(
+            "Largest allowed distance from the preview mesh to the surface, as a fraction of "
+            "the surface's size (its largest half-extent, e.g. the radius of a sphere). "
+            "Smaller values cost time and faces: each halving roughly doubles them (a teapot "
+            "or Klein bottle at 1e-4 takes many seconds)"
+        ),
+        default=default,
+        soft_min=definition.MIN_TOLERANCE,
+        soft_max=definition.MAX_TOLERANCE,
+        step=0.01,
+        precision=5,
+        **extra,
+    )
+
+
+def _length_vector(label, description, default, extra, **limits):
+    """A vector of three lengths along local X, Y, Z (``XYZ_LENGTH``), with optional ``limits``."""
+    return FloatVectorProperty(
+        name=label,
+        description=description,
+        size=3,
+        default=default,
+        subtype="XYZ_LENGTH",
+        unit="LENGTH",
+        **limits,
+        **extra,
+    )
+
+
+def _quadric_property(name, default, extra):
+    """``quadric_kind``, and the ``semi_axes`` and ``clip_box`` lengths."""
     if name == "quadric_kind":
         return EnumProperty(
             name="Kind",
@@ -244,67 +266,64 @@ def parameter_property(name, update=None, family=None, animatable=False, remembe
             default=default,
             **extra,
         )
-    if name in ("semi_axes", "clip_box"):
-        label, description = {
-            "semi_axes": (
-                "Semi Axes",
-                "Semi-axes a, b, c of the quadric or superellipsoid along local X, Y, Z",
+    label, description = {
+        "semi_axes": (
+            "Semi Axes",
+            "Semi-axes a, b, c of the quadric or superellipsoid along local X, Y, Z",
+        ),
+        "clip_box": (
+            "Clip Box",
+            (
+                "Half-extents of the box the quadric is clipped to: the local box for a named "
+                "kind; for Coefficients, a box along the quadric's principal axes centred "
+                "on its centre (a paraboloid's vertex), Z along a hyperboloid's or "
+                "paraboloid's axis, X along the longer transverse semi-axis (for a saddle, "
+                "the one curving toward its normal). An ellipsoid is not clipped"
             ),
-            "clip_box": (
-                "Clip Box",
-                (
-                    "Half-extents of the box the quadric is clipped to: the local box for a named "
-                    "kind; for Coefficients, a box along the quadric's principal axes centred "
-                    "on its centre (a paraboloid's vertex), Z along a hyperboloid's or "
-                    "paraboloid's axis, X along the longer transverse semi-axis (for a saddle, "
-                    "the one curving toward its normal). An ellipsoid is not clipped"
-                ),
+        ),
+    }[name]
+    return _length_vector(label, description, default, extra, soft_min=0.0)
+
+
+def _coefficient_property(name, default, extra):
+    """A quadric coefficient of F = xᵀAx + b·x + c (``definition.COEFFICIENT_PARAMETERS``)."""
+    # Coefficients, not lengths: any sign, no unit. Blender stores them as float32.
+    label, description = {
+        "quadric_diagonal": (
+            "Quadratic A",
+            (
+                "Diagonal entries A_xx, A_yy, A_zz of the symmetric matrix A in "
+                "F = xᵀAx + b·x + c (the coefficients of x², y², z²)"
             ),
-        }[name]
-        return FloatVectorProperty(
-            name=label,
-            description=description,
-            size=3,
-            default=default,
-            subtype="XYZ_LENGTH",
-            unit="LENGTH",
-            soft_min=0.0,
-            **extra,
+        ),
+        "quadric_off_diagonal": (
+            "Quadratic A (Mixed)",
+            (
+                "Off-diagonal entries A_xy, A_xz, A_yz of the symmetric matrix A in "
+                "F = xᵀAx + b·x + c; each appears twice, so the x·y term of F is 2·A_xy·x·y"
+            ),
+        ),
+        "quadric_linear": ("Linear b", "Linear coefficients b in F = xᵀAx + b·x + c"),
+        "quadric_constant": ("Constant c", "Constant c in F = xᵀAx + b·x + c"),
+    }[name]
+    if name == "quadric_constant":
+        return FloatProperty(
+            name=label, description=description, default=default, step=10, precision=4, **extra
         )
-    if name in definition.COEFFICIENT_PARAMETERS:
-        # Coefficients, not lengths: any sign, no unit. Blender stores them as float32.
-        label, description = {
-            "quadric_diagonal": (
-                "Quadratic A",
-                (
-                    "Diagonal entries A_xx, A_yy, A_zz of the symmetric matrix A in "
-                    "F = xᵀAx + b·x + c (the coefficients of x², y², z²)"
-                ),
-            ),
-            "quadric_off_diagonal": (
-                "Quadratic A (Mixed)",
-                (
-                    "Off-diagonal entries A_xy, A_xz, A_yz of the symmetric matrix A in "
-                    "F = xᵀAx + b·x + c; each appears twice, so the x·y term of F is 2·A_xy·x·y"
-                ),
-            ),
-            "quadric_linear": ("Linear b", "Linear coefficients b in F = xᵀAx + b·x + c"),
-            "quadric_constant": ("Constant c", "Constant c in F = xᵀAx + b·x + c"),
-        }[name]
-        if name == "quadric_constant":
-            return FloatProperty(
-                name=label, description=description, default=default, step=10, precision=4, **extra
-            )
-        return FloatVectorProperty(
-            name=label,
-            description=description,
-            size=3,
-            default=default,
-            subtype="XYZ" if name == "quadric_linear" else "NONE",
-            step=10,
-            precision=4,
-            **extra,
-        )
+    return FloatVectorProperty(
+        name=label,
+        description=description,
+        size=3,
+        default=default,
+        subtype="XYZ" if name == "quadric_linear" else "NONE",
+        step=10,
+        precision=4,
+        **extra,
+    )
+
+
+def _formula_property(name, default, extra):
+    """A formula text, or a corner of the implicit formula's box."""
     if name in definition.FORMULA_TEXTS:
         # No maxlen: Blender would cut a longer text silently (another formula); the formula
         # language refuses a text over its length limit with a message instead.
@@ -325,20 +344,15 @@ def parameter_property(name, update=None, family=None, animatable=False, remembe
         # Not animatable whatever is asked: Blender has no F-Curves for text.
         extra["options"] = extra["options"] - {"ANIMATABLE"}
         return StringProperty(name=label, description=description, default=default, **extra)
-    if name in ("box_min", "box_max"):
-        label, description = {
-            "box_min": ("Box Min", "Lowest corner of the box the surface F = 0 is cut to"),
-            "box_max": ("Box Max", "Highest corner of the box the surface F = 0 is cut to"),
-        }[name]
-        return FloatVectorProperty(
-            name=label,
-            description=description,
-            size=3,
-            default=default,
-            subtype="XYZ_LENGTH",
-            unit="LENGTH",
-            **extra,
-        )
+    label, description = {
+        "box_min": ("Box Min", "Lowest corner of the box the surface F = 0 is cut to"),
+        "box_max": ("Box Max", "Highest corner of the box the surface F = 0 is cut to"),
+    }[name]
+    return _length_vector(label, description, default, extra)
+
+
+def _domain_property(name, default, extra):
+    """A parametric formula's ``domain_u``/``domain_v`` range or ``periodic_u``/``periodic_v``."""
     if name in ("domain_u", "domain_v"):
         letter = name[-1]
         return FloatVectorProperty(
@@ -349,22 +363,25 @@ def parameter_property(name, update=None, family=None, animatable=False, remembe
             subtype="NONE",
             **extra,
         )
-    if name in ("periodic_u", "periodic_v"):
-        letter = name[-1]
-        return BoolProperty(
-            name=f"Periodic {letter.upper()}",
-            description=(
-                f"The sides at the smallest and largest {letter} are glued (a closed "
-                f"surface there); checked by evaluating P along them"
-                + (
-                    "; glued with v reversed, as in a Möbius strip, is recognised"
-                    if letter == "u"
-                    else ""
-                )
-            ),
-            default=default,
-            **extra,
-        )
+    letter = name[-1]
+    return BoolProperty(
+        name=f"Periodic {letter.upper()}",
+        description=(
+            f"The sides at the smallest and largest {letter} are glued (a closed "
+            f"surface there); checked by evaluating P along them"
+            + (
+                "; glued with v reversed, as in a Möbius strip, is recognised"
+                if letter == "u"
+                else ""
+            )
+        ),
+        default=default,
+        **extra,
+    )
+
+
+def _revolution_property(name, default, extra):
+    """The surface of revolution's ``profile_points`` count and ``profile``."""
     if name == "profile_points":
         return IntProperty(
             name="Profile Points",
@@ -377,56 +394,59 @@ def parameter_property(name, update=None, family=None, animatable=False, remembe
             soft_max=definition.MAX_PROFILE_POINTS,
             **extra,
         )
-    if name == "profile":
-        return FloatVectorProperty(
-            name="Profile",
-            description=(
-                "Profile points (ρ, z), bottom to top: distance from the Z axis and height. A "
-                "smooth (Catmull-Rom) curve through them is revolved about Z; ρ = 0 at an end "
-                "closes the surface there"
-            ),
-            size=2 * definition.MAX_PROFILE_POINTS,
-            default=default,
-            subtype="NONE",
-            unit="LENGTH",
-            **extra,
+    return FloatVectorProperty(
+        name="Profile",
+        description=(
+            "Profile points (ρ, z), bottom to top: distance from the Z axis and height. A "
+            "smooth (Catmull-Rom) curve through them is revolved about Z; ρ = 0 at an end "
+            "closes the surface there"
+        ),
+        size=2 * definition.MAX_PROFILE_POINTS,
+        default=default,
+        subtype="NONE",
+        unit="LENGTH",
+        **extra,
+    )
+
+
+def _solid_property(name, default, extra):
+    """The solids' ``caps``, the box's ``dimensions``, the superquadric exponents."""
+    if name == "caps":
+        return BoolProperty(
+            name="Caps", description="Close the ends with flat disks", default=default, **extra
         )
     if name == "dimensions":
-        return FloatVectorProperty(
-            name="Dimensions",
-            description="Full size of the box along local X, Y, Z (Blender's "
-            "default cube is 2 × 2 × 2)",
-            size=3,
-            default=default,
-            subtype="XYZ_LENGTH",
-            unit="LENGTH",
-            soft_min=0.0,
-            **extra,
+        description = (
+            "Full size of the box along local X, Y, Z (Blender's default cube is 2 × 2 × 2)"
         )
-    if name in ("exponent_e", "exponent_n"):
-        low, high = SUPERELLIPSOID_EXPONENT_RANGE
-        label, description = {
-            "exponent_e": (
-                "Exponent E",
-                "East-west exponent e (the section in local XY): 1 "
-                "round, toward 0 square, 2 a diamond, above 2 pinched",
-            ),
-            "exponent_n": (
-                "Exponent N",
-                "North-south exponent n (the section along local Z): "
-                "1 round, toward 0 square, 2 a diamond, above 2 pinched",
-            ),
-        }[name]
-        return FloatProperty(
-            name=label,
-            description=f"{description} ({low:g} to {high:g})",
-            default=default,
-            soft_min=low,
-            soft_max=high,
-            step=10,
-            precision=3,
-            **extra,
-        )
+        return _length_vector("Dimensions", description, default, extra, soft_min=0.0)
+    low, high = SUPERELLIPSOID_EXPONENT_RANGE
+    label, description = {
+        "exponent_e": (
+            "Exponent E",
+            "East-west exponent e (the section in local XY): 1 "
+            "round, toward 0 square, 2 a diamond, above 2 pinched",
+        ),
+        "exponent_n": (
+            "Exponent N",
+            "North-south exponent n (the section along local Z): "
+            "1 round, toward 0 square, 2 a diamond, above 2 pinched",
+        ),
+    }[name]
+    return FloatProperty(
+        name=label,
+        description=f"{description} ({low:g} to {high:g})",
+        default=default,
+        soft_min=low,
+        soft_max=high,
+        step=10,
+        precision=3,
+        **extra,
+    )
+
+
+def _partial_property(name, default, extra):
+    """The partial shapes' ``sweep_angle`` and ``height_range``."""
     if name == "sweep_angle":
         return FloatProperty(
             name="Sweep",
@@ -439,20 +459,23 @@ def parameter_property(name, update=None, family=None, animatable=False, remembe
             unit="ROTATION",
             **extra,
         )
-    if name == "height_range":
-        return FloatVectorProperty(
-            name="Height Range",
-            description="Band of height kept, as fractions from the "
-            "bottom (0) to the top (1) of the shape; (0, 1) keeps all of it",
-            size=2,
-            default=default,
-            soft_min=0.0,
-            soft_max=1.0,
-            subtype="NONE",
-            step=5,
-            precision=3,
-            **extra,
-        )
+    return FloatVectorProperty(
+        name="Height Range",
+        description="Band of height kept, as fractions from the "
+        "bottom (0) to the top (1) of the shape; (0, 1) keeps all of it",
+        size=2,
+        default=default,
+        soft_min=0.0,
+        soft_max=1.0,
+        subtype="NONE",
+        step=5,
+        precision=3,
+        **extra,
+    )
+
+
+def _length_property(name, default, extra):
+    """A length (radius, size, depth ...): soft minimum 0, unit LENGTH."""
     label, description = {
         "radius": ("Radius", "Radius"),
         "inner_radius": ("Inner Radius", "Radius of the hole in the disc (0: a full disc)"),
@@ -483,6 +506,18 @@ def parameter_property(name, update=None, family=None, animatable=False, remembe
         unit="LENGTH",
         **extra,
     )
+
+
+#: The builder of each definition parameter's property; any other name is a length.
+_BUILDERS = {
+    **dict.fromkeys(("quadric_kind", "semi_axes", "clip_box"), _quadric_property),
+    **dict.fromkeys(definition.COEFFICIENT_PARAMETERS, _coefficient_property),
+    **dict.fromkeys((*definition.FORMULA_TEXTS, "box_min", "box_max"), _formula_property),
+    **dict.fromkeys(("domain_u", "domain_v", "periodic_u", "periodic_v"), _domain_property),
+    **dict.fromkeys(("profile_points", "profile"), _revolution_property),
+    **dict.fromkeys(("caps", "dimensions", "exponent_e", "exponent_n"), _solid_property),
+    **dict.fromkeys(("sweep_angle", "height_range"), _partial_property),
+}
 
 
 def _stored(key, default):
