@@ -48,6 +48,7 @@ from core import (
     Sphere,
     Torus,
 )
+from harness.geometry import angles_rad
 
 # -- bad inputs ------------------------------------------------------------------------------
 
@@ -708,7 +709,7 @@ def run_extreme(case):
     allowed = (hits.error[0] + error + 8.0 * np.finfo(float).eps * np.abs(point).max()) * 1.001
     if np.abs(hits.point[0] - point).max() > allowed:
         return f"point off by {np.abs(hits.point[0] - point).max():.3g} > bound {allowed:.3g}"
-    if np.arccos(np.clip(float(np.dot(hits.normal[0], normal)), -1.0, 1.0)) > 1e-6:
+    if angles_rad(hits.normal[0], normal) > 1e-6:
         return "normal off"
     # t: o + t·d is the point, to the rounding of t (evaluated exactly in rationals).
     from fractions import Fraction

@@ -8,6 +8,8 @@ import os
 import numpy as np
 import pytest
 
+from harness.geometry import angles_degrees
+
 
 def _core_render(addon_module):
     import importlib
@@ -175,8 +177,7 @@ def test_coverage_depth_and_normals_converge_to_cycles(clean_scene, addon_module
         cycles_normal = normal[..., :3] * 2.0 - 1.0
         cycles_normal /= np.linalg.norm(cycles_normal, axis=-1, keepdims=True)
         # Cycles' true normal faces the camera; compare up to sign (two-sided shading).
-        cosine = np.abs(np.einsum("ijk,ijk->ij", cycles_normal, analytic["normal"]))[same]
-        angle = np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0)))
+        angle = angles_degrees(cycles_normal[same], analytic["normal"][same], unsigned=True)
         rows.append(
             dict(
                 tolerance=tolerance,

@@ -227,22 +227,20 @@ def test_the_pick_and_the_engine_scene_hit_the_exact_box(clean_scene, addon_modu
         scene, objects, problems = analytic_scene.build_scene(bpy.context, for_render)
         assert (objects, problems) == ([obj], [])
         # The object's placement is Blender's (float32) matrix_world, read in float64.
-        world_from_local = np.array([list(row) for row in obj.matrix_world], dtype=np.float64)
+        world_from_local = core.Affine(np.array(obj.matrix_world, dtype=np.float64))
         origins = np.array([[1.0, 2.0, 10.0], [1.2, 1.9, -10.0], [6.0, 2.1, 3.0]])
         directions = np.array([1.0, 2.0, 3.0]) - origins
         rays = core.Rays(origins, directions)
         hits = scene.intersect(rays)
         # The same rays against core.Box itself, mapped into its local frame here.
-        local_from_world = np.linalg.inv(world_from_local)
+        local_from_world = world_from_local.inverse()
         local = core.Rays(
-            origins @ local_from_world[:3, :3].T + local_from_world[:3, 3],
-            directions @ local_from_world[:3, :3].T,
+            local_from_world.apply_points(origins), local_from_world.apply_vectors(directions)
         )
         expected = core.Box((1.0, 0.5, 0.25)).intersect(local)
         assert hits.hit.all() and expected.hit.all()
         assert np.allclose(hits.t, expected.t, rtol=1e-12, atol=0)
-        normals = expected.normal @ np.linalg.inv(world_from_local[:3, :3])
-        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+        normals = world_from_local.apply_normals(expected.normal)
         assert np.allclose(hits.normal, normals, atol=1e-12)
 
 

@@ -5,6 +5,7 @@ import pytest
 
 from core import Cone, Cylinder, Plane, Quadric, Rays, Sphere, Torus
 from core.solvers import solve_quadratic_textbook
+from harness.geometry import angles_rad
 from harness.reference import exact_nearest
 from tests.core.support import rays_toward
 
@@ -119,5 +120,4 @@ def test_ellipsoid_quadric_equals_scaled_sphere(rng):
     b = scaled.intersect(Rays(origins, directions))
     assert np.array_equal(a.hit, b.hit)
     assert np.allclose(a.t[a.hit], b.t[b.hit], rtol=1e-13, atol=0)
-    cosine = np.einsum("ij,ij->i", a.normal[a.hit], b.normal[b.hit])
-    assert np.arccos(np.clip(cosine, -1, 1)).max() < 1e-7
+    assert angles_rad(a.normal[a.hit], b.normal[b.hit]).max() < 1e-7

@@ -5,6 +5,7 @@ import pytest
 
 from core import Cone, Cylinder, Plane, Quadric, Rays, Sphere, Torus
 from harness.catalogue import surfaces
+from harness.geometry import angles_rad
 from harness.reference import exact_nearest
 from tests.core.support import rays_toward
 
@@ -58,9 +59,7 @@ def test_normals_are_unit_outward_gradients(name, rng):
     assert np.allclose(np.linalg.norm(normals, axis=1), 1.0, atol=1e-15, rtol=0)
     side = hits.part[hits.hit] == 0
     gradient = surface.gradient(hits.point[hits.hit][side])
-    gradient /= np.linalg.norm(gradient, axis=1)[:, None]
-    angle = np.arccos(np.clip(np.einsum("ij,ij->i", gradient, normals[side]), -1, 1))
-    assert angle.max() < 1e-7
+    assert angles_rad(gradient, normals[side]).max() < 1e-7
 
 
 @pytest.mark.parametrize("name", PRIMITIVES)

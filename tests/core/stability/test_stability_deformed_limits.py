@@ -26,6 +26,7 @@ import pytest
 
 from core import Cylinder, DeformedSurface, Sphere, Torus
 from core.deformed import SimpleDeform
+from harness.geometry import angles_rad
 
 CASES = {
     "bend X, sphere": ("BEND", "X", 0.8, Sphere(1.0)),
@@ -117,5 +118,4 @@ def test_known_crossings_across_limits_and_near_the_axis(name, rng):
     # (Slanted rays may legitimately meet another sheet first: a bend curls the surface.)
     known = np.abs(hits.t - t_known) * speed <= hits.error + 1e-9 * size
     assert known.mean() > 0.5
-    cosine = np.clip(np.einsum("ij,ij->i", hits.normal[known], normal[known]), -1.0, 1.0)
-    assert np.arccos(cosine).max() < 1e-6
+    assert angles_rad(hits.normal[known], normal[known]).max() < 1e-6

@@ -7,6 +7,7 @@ from core import ParametricSphere
 from core.parametric.base import ParametricSurface
 from core.tessellation import tessellate
 from core.tessellation.adaptive import _Topology, foot_point_distance
+from harness.geometry import angles_rad
 
 
 class Bump(ParametricSurface):
@@ -162,8 +163,7 @@ def test_corner_normals_are_exact_and_uvs_normalised():
     mesh = tessellate(ParametricSphere(1.0), 1e-3)
     positions = mesh.vertices[mesh.corner_verts]
     regular = np.abs(positions[:, 2]) < 1.0 - 1e-9
-    cosine = np.einsum("ij,ij->i", mesh.corner_normals[regular], positions[regular])
-    assert np.arccos(np.clip(cosine, -1, 1)).max() < 1e-7
+    assert angles_rad(mesh.corner_normals[regular], positions[regular]).max() < 1e-7
     assert mesh.corner_uvs.min() >= 0.0 and mesh.corner_uvs.max() <= 1.0
 
 

@@ -14,6 +14,7 @@ from core.csg.formula import csg_formula
 from core.formula.implicit import ImplicitFormula
 from core.tessellation import tessellate
 from core.tessellation.octree import _has_kinks, foot_distance
+from harness.geometry import angles_rad
 
 
 def _placed(offset=(0.0, 0.0, 0.0), turn_z=0.0):
@@ -201,8 +202,7 @@ def test_corner_normals_are_the_exact_normals_of_each_faces_own_operand(meshes, 
     own = np.argmin(np.where(bounding | ~bounding.any(axis=0), at_centroid, np.inf), axis=0)
     exact = np.stack([sign * measure(corners, centroid)[1] for measure, sign in operands])
     exact = exact[own, np.arange(own.size)]
-    cosine = np.einsum("ij,ij->i", exact, mesh.corner_normals)
-    angle = np.arccos(np.clip(cosine, -1.0, 1.0))
+    angle = angles_rad(exact, mesh.corner_normals)
     assert clear.mean() > 0.8  # most corners are checked
     assert angle[clear].max() <= limit
     # At the crease: vertices on both operands' surfaces (to 1e-3 of the tolerance) with

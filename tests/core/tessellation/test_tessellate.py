@@ -7,6 +7,7 @@ from core import Cone, Cylinder, Plane, Quadric, Sphere, Torus
 from core.tessellation import tessellate
 from core.tessellation.deviation import project_to_surface, sample_points
 from harness.catalogue import surfaces
+from harness.geometry import angles_rad
 
 # The catalogue's primitives, and this file's own variants: an uncapped cylinder (the open
 # case), a cone with its apex at the bottom and a thin torus (minor/major 0.02, the sag test),
@@ -70,10 +71,7 @@ def test_vertices_lie_on_the_surface_and_normals_are_exact(name):
     assert np.all(np.abs(value[regular]) / gradient_norm[regular] < 1e-13 * scale)
     # Corner normals: unit, and equal to the normalised gradient where it is defined.
     assert np.allclose(np.linalg.norm(mesh.corner_normals, axis=1), 1.0, atol=1e-14)
-    cosine = np.einsum(
-        "ij,ij->i", mesh.corner_normals[regular], gradient[regular] / gradient_norm[regular, None]
-    )
-    assert np.arccos(np.clip(cosine, -1, 1)).max() < 1e-7
+    assert angles_rad(mesh.corner_normals[regular], gradient[regular]).max() < 1e-7
 
 
 @pytest.mark.parametrize("name", CLOSED)
