@@ -19,6 +19,7 @@ normal_check            exact normals against Blender's (mesh, Scene.ray_cast), 
 Blender data writers and handlers:
 
 mesh_write              NumPy arrays → Blender mesh, exact custom normals, UVs
+handlers                app handlers added once on register, removed on unregister
 preview                 keep an object's preview mesh in step with its definition
 animation               frame and depsgraph handlers: previews follow keyframed and driven values
 edit_guard              Edit Mode refused; Object › Convert › Analytic Surface to Mesh

@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 import bpy
 from bpy.app.handlers import persistent
 
-from . import definition, preview, properties
+from . import definition, handlers, preview, properties
 
 #: Largest total size of the cached tessellations (bytes of their arrays). Measured at the
 #: default tolerances: torus 1.0 MB (4,500 faces), sphere 1.1 MB, parametric torus 2.6 MB; so
@@ -407,14 +407,10 @@ _HANDLERS = (
 
 def register():
     """Add the handlers (persistent: they survive file loads)."""
-    for handlers, handler in _HANDLERS:
-        if handler not in handlers:
-            handlers.append(handler)
+    handlers.add_handlers(_HANDLERS)
 
 
 def unregister():
     """Remove the handlers and forget the cache (Blender 4.2 crashes at exit if one is left)."""
-    for handlers, handler in _HANDLERS:
-        if handler in handlers:
-            handlers.remove(handler)
+    handlers.remove_handlers(_HANDLERS)
     clear_cache()

@@ -49,7 +49,7 @@ from bpy.props import (
 from .. import core
 from ..core.csg.crossings import check_solid
 from ..core.tessellation import tessellate
-from . import animation, definition, mesh_write, preview, world_surface
+from . import animation, definition, handlers, mesh_write, preview, world_surface
 
 #: Operations as enum items, in the order and with the names of Blender's Boolean modifier.
 OPERATIONS = (
@@ -452,6 +452,27 @@ def _stored(key, default):
     return getter
 
 
+def tolerance_property(**update):
+    """The Boolean's Tolerance field, shared by its property group and its Add operator.
+
+    Parameters
+    ----------
+    **update
+        ``update=callback`` for the property group; nothing for the operator.
+    """
+    return FloatProperty(
+        name="Tolerance",
+        default=DEFAULT_TOLERANCE,
+        min=definition.MIN_TOLERANCE,
+        max=definition.MAX_TOLERANCE,
+        precision=5,
+        step=0.01,
+        description="Largest allowed distance of the preview mesh from the exact solid, as a "
+        "fraction of the solid's size (half its largest side)",
+        **update,
+    )
+
+
 class AnalyticBooleanProperties(bpy.types.PropertyGroup):
     """``Object.analytic_boolean``: the operation and operands of an Analytic Boolean."""
 
@@ -497,17 +518,7 @@ class AnalyticBooleanProperties(bpy.types.PropertyGroup):
         update=_on_edit,
         description="Collection whose analytic objects are combined with the Base",
     )
-    tolerance: FloatProperty(
-        name="Tolerance",
-        default=DEFAULT_TOLERANCE,
-        min=definition.MIN_TOLERANCE,
-        max=definition.MAX_TOLERANCE,
-        precision=5,
-        step=0.01,
-        update=_on_edit,
-        description="Largest allowed distance of the preview mesh from the exact solid, as a "
-        "fraction of the solid's size (half its largest side)",
-    )
+    tolerance: tolerance_property(update=_on_edit)
     face_count: IntProperty(
         name="Faces",
         get=_stored(preview.FACE_COUNT_KEY, 0),
@@ -550,16 +561,7 @@ class OBJECT_OT_analytic_boolean_add(bpy.types.Operator):
         default="DIFFERENCE",
         description="How the Base and the operands are combined",
     )
-    tolerance: FloatProperty(
-        name="Tolerance",
-        default=DEFAULT_TOLERANCE,
-        min=definition.MIN_TOLERANCE,
-        max=definition.MAX_TOLERANCE,
-        precision=5,
-        step=0.01,
-        description="Largest allowed distance of the preview mesh from the exact solid, as a "
-        "fraction of the solid's size",
-    )
+    tolerance: tolerance_property()
 
     @classmethod
     def poll(cls, context):
@@ -731,16 +733,12 @@ def register():
     for cls in classes:
         bpy.utils.register_class(cls)
     bpy.types.Object.analytic_boolean = PointerProperty(type=AnalyticBooleanProperties)
-    for handlers, handler in _HANDLERS:
-        if handler not in handlers:
-            handlers.append(handler)
+    handlers.add_handlers(_HANDLERS)
 
 
 def unregister():
     """Remove what :func:`register` added."""
-    for handlers, handler in _HANDLERS:
-        if handler in handlers:
-            handlers.remove(handler)
+    handlers.remove_handlers(_HANDLERS)
     del bpy.types.Object.analytic_boolean
     for cls in reversed(classes):
         bpy.utils.unregister_class(cls)

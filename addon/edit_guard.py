@@ -20,7 +20,7 @@ So, as Blender refuses Edit Mode on data it cannot edit (linked data), the add-o
 import bpy
 from bpy.app.handlers import persistent
 
-from . import boolean, preview
+from . import boolean, handlers, preview
 
 #: Modes in which the mesh can be changed, refused for analytic objects.
 REFUSED_MODES = frozenset({"EDIT", "SCULPT"})
@@ -199,23 +199,26 @@ def draw_convert_menu_entry(self, context):
 classes = (OBJECT_OT_analytic_convert_to_mesh,)
 
 
+#: The guard's ``(handler list, function)`` pairs.
+_HANDLERS = (
+    (bpy.app.handlers.depsgraph_update_post, on_depsgraph_update),
+    (bpy.app.handlers.load_post, on_load_post),
+)
+
+
 def register():
     """Register the operator, its menu entry and the handler."""
     for cls in classes:
         bpy.utils.register_class(cls)
     bpy.types.VIEW3D_MT_object_convert.append(draw_convert_menu_entry)
-    bpy.app.handlers.depsgraph_update_post.append(on_depsgraph_update)
-    bpy.app.handlers.load_post.append(on_load_post)
+    handlers.add_handlers(_HANDLERS)
     subscribe_to_mode_changes()
 
 
 def unregister():
     """Remove everything :func:`register` added (and a pending timer)."""
     bpy.msgbus.clear_by_owner(_MSGBUS_OWNER)
-    if on_load_post in bpy.app.handlers.load_post:
-        bpy.app.handlers.load_post.remove(on_load_post)
-    if on_depsgraph_update in bpy.app.handlers.depsgraph_update_post:
-        bpy.app.handlers.depsgraph_update_post.remove(on_depsgraph_update)
+    handlers.remove_handlers(_HANDLERS)
     if bpy.app.timers.is_registered(leave_refused_modes):
         bpy.app.timers.unregister(leave_refused_modes)
     bpy.types.VIEW3D_MT_object_convert.remove(draw_convert_menu_entry)

@@ -109,6 +109,13 @@ def test_one_matrix_conversion_and_one_angle_helper():
     assert (matrix, angles, inverse) == (["world_surface"], ["normal_geometry"], [])
 
 
+def test_app_handlers_are_added_and_removed_in_one_place():
+    """The copies of the add-once/remove-if-there loop (animation, boolean, edit_guard) stay in
+    handlers.py: no other module appends to or removes from a handler list itself."""
+    by_hand = re.compile(r"handlers(\.\w+)?\.(append|remove)\(")
+    assert [name for name, text in _sources() if by_hand.search(text)] == ["handlers"]
+
+
 def test_limits_are_defined_only_in_limits():
     """Upper-case names holding numbers are assigned in addon/limits.py and nowhere else among
     the modules that used to hold them (definition, normal_check)."""
@@ -156,6 +163,15 @@ def pure(addon_module):
         return importlib.import_module(f"{addon_module.__name__}.addon.{name}")
 
     return load
+
+
+def test_handlers_are_added_once_and_removed_where_they_are(pure):
+    handlers = pure("handlers")
+    first, second = [], [print]
+    handlers.add_handlers([(first, len), (first, len), (second, print)])
+    assert first == [len] and second == [print]
+    handlers.remove_handlers([(first, len), (second, len)])
+    assert first == [] and second == [print]
 
 
 def test_re_exported_limits_are_the_limits(pure):
