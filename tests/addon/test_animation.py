@@ -10,6 +10,8 @@ import os
 import numpy as np
 import pytest
 
+from tests.addon.fcurves import fcurve
+
 MAJOR, START, END = 1.0, 0.25, 0.5
 TOLERANCE = 1e-2
 
@@ -49,19 +51,6 @@ def key_minor_radius(bpy, obj):
     props.minor_radius = END
     assert props.keyframe_insert("minor_radius", frame=21)
     bpy.context.scene.frame_set(1)
-
-
-def fcurve(obj, data_path):
-    """The F-curve of ``data_path`` (4.2: ``action.fcurves``; 4.4+: the slot's channelbag)."""
-    data = obj.animation_data
-    action = data.action
-    if hasattr(action, "layers") and len(action.layers):
-        from bpy_extras import anim_utils
-
-        return anim_utils.action_get_channelbag_for_slot(action, data.action_slot).fcurves.find(
-            data_path
-        )
-    return action.fcurves.find(data_path)
 
 
 def torus_distance(points, major, minor):

@@ -14,6 +14,8 @@ import types
 import numpy as np
 import pytest
 
+from tests.addon.fcurves import fcurve
+
 PASS_TOGGLES = (
     "use_pass_combined",
     "use_pass_z",
@@ -495,16 +497,6 @@ def test_border_render_equals_the_region_of_a_full_render(clean_scene, engine, c
 
 
 # -- animation -----------------------------------------------------------------------------------
-def _fcurve(obj, data_path):
-    data = obj.animation_data
-    action = data.action
-    if hasattr(action, "layers") and len(action.layers):
-        from bpy_extras import anim_utils
-
-        return anim_utils.action_get_channelbag_for_slot(action, data.action_slot).fcurves.find(
-            data_path
-        )
-    return action.fcurves.find(data_path)
 
 
 def _keyed_torus(bpy):
@@ -552,7 +544,7 @@ def test_animation_render_writes_each_frame_with_its_keyed_radius(
         assert tuple(bpy.data.images.load(str(path)).size) == (40, 30)
     assert capture.frames() == [1, 2, 3]
     assert [report["frame"] for report in engine.reports] == [1, 2, 3]
-    curve = _fcurve(obj, "analytic_surface.minor_radius")
+    curve = fcurve(obj, "analytic_surface.minor_radius")
     depths = {}
     for frame in (1, 2, 3):
         minor = float(np.float32(curve.evaluate(frame)))  # stored as float32

@@ -11,6 +11,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from tests.addon.fcurves import fcurve
 from tests.addon.panel_layout import Layout, draw_panel
 
 #: A torus of major radius R and minor radius r written as P(u, v).
@@ -89,23 +90,11 @@ def test_a_bad_text_in_the_add_operator_is_refused_with_its_position(clean_scene
 def test_the_redo_panel_shows_the_preset_and_the_formula_fields(clean_scene, addon_module):
     bpy = clean_scene
     operators = _module(addon_module, "operators.add")
+    family = _module(addon_module, "definition").FAMILIES["PARAMETRIC_FORMULA"]
     data = add_torus(bpy).analytic_surface
     # The redo panel's draw, with the values an operator would hold (same property names).
     operator = SimpleNamespace(
-        **{
-            name: getattr(data, name)
-            for name in (
-                "formula_x",
-                "formula_y",
-                "formula_z",
-                "domain_u",
-                "domain_v",
-                "periodic_u",
-                "periodic_v",
-                "formula_parameters",
-                "tolerance",
-            )
-        },
+        **{name: getattr(data, name) for name in (*family.parameters, "tolerance")},
         preset="CUSTOM",
         align="WORLD",
         location=(0, 0, 0),
@@ -296,16 +285,6 @@ def test_a_family_switch_to_a_formula_family_uses_its_defaults(clean_scene):
 
 
 # -- animation -------------------------------------------------------------------------------
-def _fcurve(obj, data_path):
-    data = obj.animation_data
-    action = data.action
-    if hasattr(action, "layers") and len(action.layers):
-        from bpy_extras import anim_utils
-
-        return anim_utils.action_get_channelbag_for_slot(action, data.action_slot).fcurves.find(
-            data_path
-        )
-    return action.fcurves.find(data_path)
 
 
 def test_a_keyed_parameter_moves_the_preview_on_frame_changes(clean_scene, addon_module):
@@ -325,7 +304,7 @@ def test_a_keyed_parameter_moves_the_preview_on_frame_changes(clean_scene, addon
     scene.frame_set(1)
     assert tube_radius(obj) == pytest.approx(0.25, abs=3e-3)
     scene.frame_set(3)
-    middle = float(np.float32(_fcurve(obj, path).evaluate(3)))
+    middle = float(np.float32(fcurve(obj, path).evaluate(3)))
     assert 0.26 < middle < 0.39 and tube_radius(obj) == pytest.approx(middle, abs=3e-3)
     scene.frame_set(1)  # from the cache
     assert tube_radius(obj) == pytest.approx(0.25, abs=3e-3)
