@@ -132,6 +132,37 @@ def script_argv(argv):
     return inside_blender, argv
 
 
+def start_scene_script(script, argv, parse_args):
+    """Parse a scene script's arguments and, outside Blender, isolate the user folder.
+
+    The start of the scripts that open a ``.blend`` (render_camera.py, compare_cycles.py); runs
+    before ``import bpy``. Outside Blender the file must be named.
+
+    Parameters
+    ----------
+    script : str
+        The script's file name, for the error message.
+    argv : list of str
+        ``sys.argv[1:]`` (inside Blender, the whole command line: see :func:`script_argv`).
+    parse_args : callable
+        The script's parser: the argument list → a namespace with ``blend``.
+
+    Returns
+    -------
+    tuple (bool, argparse.Namespace) or None
+        ``(inside_blender, args)``; None when no ``.blend`` was given outside Blender (the error
+        is printed on stderr).
+    """
+    inside_blender, argv = script_argv(argv)
+    args = parse_args(argv)
+    if not inside_blender:
+        if not args.blend:
+            print(f"{script}: error: give the .blend file", file=sys.stderr)
+            return None
+        isolate_user_folder(prefix="analytic-render-user-")
+    return inside_blender, args
+
+
 def open_scene(bpy, blend, zip_path, inside_blender):
     """Outside Blender: install the extension (``zip_path``, or built) and open ``blend``.
 

@@ -83,13 +83,10 @@ def compare_once(bpy, folder, label):
 
 
 def main(argv):
-    inside_blender, argv = blender.script_argv(argv)
-    args = parse_args(argv)
-    if not inside_blender:
-        if not args.blend:
-            print("compare_cycles.py: error: give the .blend file", file=sys.stderr)
-            return 1
-        blender.isolate_user_folder(prefix="analytic-render-user-")
+    started = blender.start_scene_script("compare_cycles.py", argv, parse_args)
+    if started is None:
+        return 1
+    inside_blender, args = started
     import bpy
 
     try:

@@ -59,13 +59,10 @@ def parse_args(argv):
 
 
 def main(argv):
-    inside_blender, argv = blender.script_argv(argv)
-    args = parse_args(argv)
-    if not inside_blender:
-        if not args.blend:
-            print("render_camera.py: error: give the .blend file", file=sys.stderr)
-            return 1
-        blender.isolate_user_folder(prefix="analytic-render-user-")
+    started = blender.start_scene_script("render_camera.py", argv, parse_args)
+    if started is None:
+        return 1
+    inside_blender, args = started
     import bpy
 
     try:

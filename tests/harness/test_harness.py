@@ -6,6 +6,7 @@ import pathlib
 import re
 import subprocess
 import sys
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -38,6 +39,20 @@ def test_isolation_clears_every_user_override(tmp_path):
     assert folder == resources == str(tmp_path / "user")
     assert left == []
     assert made
+
+
+def test_scene_scripts_start_alike(monkeypatch, capsys):
+    # render_camera.py and compare_cycles.py began with the same eight lines (issue 14).
+    def parse_args(argv):
+        return SimpleNamespace(blend=argv[0] if argv else None, rest=argv)
+
+    monkeypatch.delitem(sys.modules, "bpy", raising=False)
+    assert blender.start_scene_script("x.py", [], parse_args) is None
+    assert "x.py: error: give the .blend file" in capsys.readouterr().err
+    # Inside Blender only the arguments after -- are the script's, and nothing is isolated.
+    monkeypatch.setitem(sys.modules, "bpy", object())
+    inside, args = blender.start_scene_script("x.py", ["blender", "--", "a.blend"], parse_args)
+    assert inside and args.rest == ["a.blend"]
 
 
 def test_isolation_refuses_after_bpy(monkeypatch):
