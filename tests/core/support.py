@@ -1,6 +1,26 @@
 """Helpers shared by the core tests (import as tests.core.support)."""
 
+import importlib.util
+import pathlib
+import sys
+
 import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+def script_module(name):
+    """A fresh module of ``scripts/<name>.py``, for the tests of a report or benchmark script.
+
+    The scripts are programs, not a package, so each is loaded from its file; the module is
+    also entered in ``sys.modules`` under ``name`` (unless one is there already), as
+    dataclasses and pickling need.
+    """
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault(name, module)
+    spec.loader.exec_module(module)
+    return module
 
 
 def rays_toward(rng, count, box_lo, box_hi, distance):

@@ -7,26 +7,17 @@ no root), tessellation rows within tolerance, and the payload count. The POV-Ray
 with the reason, where ``povray`` is not installed.
 """
 
-import importlib.util
-import pathlib
 import shutil
-import sys
 
 import numpy as np
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
+from tests.core.support import script_module
 
 
 @pytest.fixture(scope="module")
 def report():
-    spec = importlib.util.spec_from_file_location(
-        "report_formulas", ROOT / "scripts" / "report_formulas.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("report_formulas", module)
-    spec.loader.exec_module(module)
-    return module
+    return script_module("report_formulas")
 
 
 POVRAY = shutil.which("povray")

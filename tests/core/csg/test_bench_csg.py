@@ -1,22 +1,17 @@
 """scripts/bench_csg.py: the POV-Ray scene it writes is the same CSG, and its accuracy rows."""
 
-import importlib.util
 import os
-import pathlib
 import shutil
 
 import numpy as np
 import pytest
 
-SCRIPT = pathlib.Path(__file__).resolve().parents[3] / "scripts" / "bench_csg.py"
+from tests.core.support import script_module
 
 
 @pytest.fixture(scope="module")
 def bench():
-    spec = importlib.util.spec_from_file_location("bench_csg", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return script_module("bench_csg")
 
 
 def test_pov_text_is_the_same_tree(bench):

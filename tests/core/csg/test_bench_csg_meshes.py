@@ -1,19 +1,13 @@
 """scripts/bench_csg.py's preview-mesh rows: measured honestly, and the report section they make."""
 
-import importlib.util
-import pathlib
-
 import pytest
 
-SCRIPT = pathlib.Path(__file__).resolve().parents[3] / "scripts" / "bench_csg.py"
+from tests.core.support import script_module
 
 
 @pytest.fixture(scope="module")
 def bench():
-    spec = importlib.util.spec_from_file_location("bench_csg", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return script_module("bench_csg")
 
 
 def test_mesh_rows_measure_the_lens_both_ways(bench):
