@@ -49,7 +49,7 @@ from bpy.props import (
 from .. import core
 from ..core.csg.crossings import check_solid
 from ..core.tessellation import tessellate
-from . import animation, definition, mesh_write, preview, world_surface
+from . import animation, definition, handlers, mesh_write, preview, world_surface
 
 #: Operations as enum items, in the order and with the names of Blender's Boolean modifier.
 OPERATIONS = (
@@ -142,8 +142,11 @@ def consumed_operands(objects):
 
 
 def _world_matrix(obj, depsgraph):
-    """The evaluated world matrix (an operand hidden from a render is not in a render's
-    depsgraph: its own, kept up to date by the view layer, is used then)."""
+    """The evaluated world matrix of ``obj``, as a (4, 4) float array.
+
+    An operand hidden from a render is not in a render's depsgraph; its own matrix, kept up to
+    date by the view layer, is used then.
+    """
     try:
         return world_surface.matrix_array(obj.evaluated_get(depsgraph).matrix_world)
     except (ReferenceError, RuntimeError):
@@ -151,8 +154,10 @@ def _world_matrix(obj, depsgraph):
 
 
 def world_solid(obj, depsgraph, chain=()):
-    """The exact world-space solid of a Boolean: a named ``core.Instance`` placing the CSG
-    solid by the Boolean's world matrix; its ``surface`` is the solid in the Boolean's own frame.
+    """The exact world-space solid of a Boolean, as a named ``core.Instance``.
+
+    The instance places the CSG solid by the Boolean's world matrix; its ``surface`` is the
+    solid in the Boolean's own frame.
 
     Parameters
     ----------
@@ -209,7 +214,6 @@ def world_solid(obj, depsgraph, chain=()):
 
 def _operand_key(operand, depsgraph, chain, local_from_world):
     """What an operand's surface depends on, as plain values (see :func:`solid_key`)."""
-
     placement = local_from_world @ _world_matrix(operand, depsgraph)
     matrix = tuple(round(float(value), 12) for value in placement.flat)
     if is_boolean(operand):
@@ -448,6 +452,27 @@ def _stored(key, default):
     return getter
 
 
+def tolerance_property(**update):
+    """The Boolean's Tolerance field, shared by its property group and its Add operator.
+
+    Parameters
+    ----------
+    **update
+        ``update=callback`` for the property group; nothing for the operator.
+    """
+    return FloatProperty(
+        name="Tolerance",
+        default=DEFAULT_TOLERANCE,
+        min=definition.MIN_TOLERANCE,
+        max=definition.MAX_TOLERANCE,
+        precision=5,
+        step=0.01,
+        description="Largest allowed distance of the preview mesh from the exact solid, as a "
+        "fraction of the solid's size (half its largest side)",
+        **update,
+    )
+
+
 class AnalyticBooleanProperties(bpy.types.PropertyGroup):
     """``Object.analytic_boolean``: the operation and operands of an Analytic Boolean."""
 
@@ -493,17 +518,7 @@ class AnalyticBooleanProperties(bpy.types.PropertyGroup):
         update=_on_edit,
         description="Collection whose analytic objects are combined with the Base",
     )
-    tolerance: FloatProperty(
-        name="Tolerance",
-        default=DEFAULT_TOLERANCE,
-        min=definition.MIN_TOLERANCE,
-        max=definition.MAX_TOLERANCE,
-        precision=5,
-        step=0.01,
-        update=_on_edit,
-        description="Largest allowed distance of the preview mesh from the exact solid, as a "
-        "fraction of the solid's size (half its largest side)",
-    )
+    tolerance: tolerance_property(update=_on_edit)
     face_count: IntProperty(
         name="Faces",
         get=_stored(preview.FACE_COUNT_KEY, 0),
@@ -534,8 +549,7 @@ def _hide_operand(operand):
 
 
 class OBJECT_OT_analytic_boolean_add(bpy.types.Operator):
-    """Combine the selected analytic objects exactly: the active one is the Base, the others are
-    subtracted from it, joined to it or intersected with it"""
+    """Subtract the selected analytic objects from the active one, join or intersect them."""
 
     bl_idname = "object.analytic_boolean_add"
     bl_label = "Analytic Boolean"
@@ -547,19 +561,11 @@ class OBJECT_OT_analytic_boolean_add(bpy.types.Operator):
         default="DIFFERENCE",
         description="How the Base and the operands are combined",
     )
-    tolerance: FloatProperty(
-        name="Tolerance",
-        default=DEFAULT_TOLERANCE,
-        min=definition.MIN_TOLERANCE,
-        max=definition.MAX_TOLERANCE,
-        precision=5,
-        step=0.01,
-        description="Largest allowed distance of the preview mesh from the exact solid, as a "
-        "fraction of the solid's size",
-    )
+    tolerance: tolerance_property()
 
     @classmethod
     def poll(cls, context):
+        """Object Mode only, as for the Add operators."""
         if context.mode != "OBJECT":
             cls.poll_message_set("Switch to Object Mode to add an Analytic Boolean")
             return False
@@ -727,16 +733,12 @@ def register():
     for cls in classes:
         bpy.utils.register_class(cls)
     bpy.types.Object.analytic_boolean = PointerProperty(type=AnalyticBooleanProperties)
-    for handlers, handler in _HANDLERS:
-        if handler not in handlers:
-            handlers.append(handler)
+    handlers.add_handlers(_HANDLERS)
 
 
 def unregister():
     """Remove what :func:`register` added."""
-    for handlers, handler in _HANDLERS:
-        if handler in handlers:
-            handlers.remove(handler)
+    handlers.remove_handlers(_HANDLERS)
     del bpy.types.Object.analytic_boolean
     for cls in reversed(classes):
         bpy.utils.unregister_class(cls)

@@ -20,7 +20,7 @@ So, as Blender refuses Edit Mode on data it cannot edit (linked data), the add-o
 import bpy
 from bpy.app.handlers import persistent
 
-from . import boolean, preview
+from . import boolean, handlers, preview
 
 #: Modes in which the mesh can be changed, refused for analytic objects.
 REFUSED_MODES = frozenset({"EDIT", "SCULPT"})
@@ -59,8 +59,11 @@ _MSGBUS_OWNER = object()
 
 
 def on_mode_change(*_args):
-    """Message-bus notification of a change of any object's mode (Tab, the mode menu): entering
-    Edit Mode does not always trigger a depsgraph update in a window, this always comes."""
+    """Message-bus notification of a change of any object's mode (Tab, the mode menu).
+
+    Entering Edit Mode does not always trigger a depsgraph update in a window; this always
+    comes, and runs the same guard.
+    """
     on_depsgraph_update(bpy.context.scene)
 
 
@@ -136,8 +139,10 @@ def _wrap(text, width=70):
 
 
 class OBJECT_OT_analytic_convert_to_mesh(bpy.types.Operator):
-    """Turn the selected analytic surfaces into plain meshes: the mesh stays, the analytic
-    definition is removed (then Edit Mode, pick and render treat them as ordinary meshes)"""
+    """Turn the selected analytic surfaces into plain meshes, keeping the mesh."""
+
+    # The analytic definition is removed: then Edit Mode, pick and render treat the objects as
+    # ordinary meshes. Undo restores it.
 
     bl_idname = "object.analytic_convert_to_mesh"
     bl_label = "Analytic Surface to Mesh"
@@ -145,12 +150,14 @@ class OBJECT_OT_analytic_convert_to_mesh(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
+        """At least one analytic object (surface or Boolean) selected."""
         if not [obj for obj in context.selected_objects if boolean.is_analytic_object(obj)]:
             cls.poll_message_set("Select an analytic surface object")
             return False
         return True
 
     def execute(self, context):
+        """Remove the definitions of the selected analytic objects, library data excepted."""
         converted, refused = [], []
         for obj in context.selected_objects:
             if not boolean.is_analytic_object(obj):
@@ -192,23 +199,26 @@ def draw_convert_menu_entry(self, context):
 classes = (OBJECT_OT_analytic_convert_to_mesh,)
 
 
+#: The guard's ``(handler list, function)`` pairs.
+_HANDLERS = (
+    (bpy.app.handlers.depsgraph_update_post, on_depsgraph_update),
+    (bpy.app.handlers.load_post, on_load_post),
+)
+
+
 def register():
     """Register the operator, its menu entry and the handler."""
     for cls in classes:
         bpy.utils.register_class(cls)
     bpy.types.VIEW3D_MT_object_convert.append(draw_convert_menu_entry)
-    bpy.app.handlers.depsgraph_update_post.append(on_depsgraph_update)
-    bpy.app.handlers.load_post.append(on_load_post)
+    handlers.add_handlers(_HANDLERS)
     subscribe_to_mode_changes()
 
 
 def unregister():
     """Remove everything :func:`register` added (and a pending timer)."""
     bpy.msgbus.clear_by_owner(_MSGBUS_OWNER)
-    if on_load_post in bpy.app.handlers.load_post:
-        bpy.app.handlers.load_post.remove(on_load_post)
-    if on_depsgraph_update in bpy.app.handlers.depsgraph_update_post:
-        bpy.app.handlers.depsgraph_update_post.remove(on_depsgraph_update)
+    handlers.remove_handlers(_HANDLERS)
     if bpy.app.timers.is_registered(leave_refused_modes):
         bpy.app.timers.unregister(leave_refused_modes)
     bpy.types.VIEW3D_MT_object_convert.remove(draw_convert_menu_entry)

@@ -5,22 +5,23 @@ import pytest
 
 from core import Cone, Cylinder, Plane, Quadric, Rays, Sphere, Torus
 from harness.catalogue import surfaces
+from harness.geometry import angles_rad
 from harness.reference import exact_nearest
 from tests.core.support import rays_toward
 
-# The catalogue's primitives, and this file's own sizes and variants.
+# The catalogue's primitives, and this file's own variants: a sphere of radius 1.5 (the
+# reference check is not tied to the unit radius), an uncapped cylinder (the open case), a cone
+# with its apex at the bottom (radius1 = 0) and a spindle torus (minor radius > major radius,
+# the self-intersecting case), which no other file uses.
 PRIMITIVES = {
     "sphere": Sphere(1.5),
     **surfaces("plane", "cylinder"),
     "open cylinder": Cylinder(0.5, 3.0, caps=False),
-    **surfaces("cone"),
-    "frustum": Cone(1.0, 0.4, 1.5),
+    **surfaces("cone", "frustum"),
     "inverted cone": Cone(0.0, 0.8, 1.0),
     **surfaces("torus"),
     "spindle torus": Torus(0.5, 0.8),
-    **surfaces("ellipsoid"),
-    "hyperboloid 1": Quadric.from_kind("HYPERBOLOID_ONE_SHEET", (1.0, 0.7, 1.2), (2.0, 2.0, 1.5)),
-    **surfaces("hyperboloid 2", "paraboloid", "saddle"),
+    **surfaces("ellipsoid", "hyperboloid 1", "hyperboloid 2", "paraboloid", "saddle"),
 }
 CLOSED = ["sphere", "cylinder", "cone", "frustum", "inverted cone", "torus", "ellipsoid"]
 
@@ -58,9 +59,7 @@ def test_normals_are_unit_outward_gradients(name, rng):
     assert np.allclose(np.linalg.norm(normals, axis=1), 1.0, atol=1e-15, rtol=0)
     side = hits.part[hits.hit] == 0
     gradient = surface.gradient(hits.point[hits.hit][side])
-    gradient /= np.linalg.norm(gradient, axis=1)[:, None]
-    angle = np.arccos(np.clip(np.einsum("ij,ij->i", gradient, normals[side]), -1, 1))
-    assert angle.max() < 1e-7
+    assert angles_rad(gradient, normals[side]).max() < 1e-7
 
 
 @pytest.mark.parametrize("name", PRIMITIVES)
