@@ -104,8 +104,10 @@ def _world_hits(
 
 
 def _well_scaled(world_from_local, local_from_world):
-    """Whether a placement keeps in-range rays in the kernels' range (``core.extremes``):
-    ‖M‖, ‖M⁻¹‖ ≤ 2^RANGE_PLACEMENT_EXPONENT and |M⁻¹'s translation|∞ ≤ 2^RANGE_EXPONENT."""
+    """Whether a placement keeps in-range rays in the kernels' range (``core.extremes``).
+
+    That is ‖M‖, ‖M⁻¹‖ ≤ 2^RANGE_PLACEMENT_EXPONENT and |M⁻¹'s translation|∞ ≤ 2^RANGE_EXPONENT.
+    """
     limit = 2.0**RANGE_PLACEMENT_EXPONENT
     return bool(
         np.abs(world_from_local.linear).max() <= limit
@@ -179,14 +181,34 @@ class Instance(Surface):
         )
 
     def occluded(self, rays):
-        """(N,) bool: any hit in [t_min, t_max)."""
+        """Whether any hit lies in [t_min, t_max).
+
+        Parameters
+        ----------
+        rays : Rays
+            N world-space rays.
+
+        Returns
+        -------
+        (N,) bool
+        """
         return self.surface.occluded(self._local_rays(rays))
 
     def nearest_t(self, rays):
-        """(N,) ray parameter of the nearest hit of world-space ``rays``, ``inf`` where none.
+        """The ray parameter of the nearest hit of world-space rays.
 
         The rays are mapped into the local frame once and t is unchanged by the map, so this is
         the surface's own ``nearest_t`` of the mapped rays: no geometry.
+
+        Parameters
+        ----------
+        rays : Rays
+            N world-space rays.
+
+        Returns
+        -------
+        (N,) float
+            t of the nearest hit, ``inf`` where none.
         """
         return self.surface.nearest_t(self._local_rays(rays))
 
@@ -200,7 +222,17 @@ class Instance(Surface):
         return getattr(self.surface, "closed", False)
 
     def contains(self, points):
-        """(N,) bool: the local solid's ``contains`` at the points mapped into its frame."""
+        """The local solid's ``contains`` at the points mapped into its frame.
+
+        Parameters
+        ----------
+        points : (N, 3) float
+            World points.
+
+        Returns
+        -------
+        (N,) bool
+        """
         local = self.local_from_world.apply_points(np.asarray(points, dtype=np.float64))
         return self.surface.contains(local)
 
@@ -209,6 +241,20 @@ class Instance(Surface):
 
         t is the same in both frames, so the order and the inside states carry over; points,
         normals (inverse transpose) and error bounds are mapped as ``intersect``'s.
+
+        Parameters
+        ----------
+        rays : Rays
+            N world-space rays.
+        max_crossings : int, optional
+            Most crossings per ray (``CSG_MAX_CROSSINGS``).
+        fields : iterable of str
+            Hit fields to compute (``HIT_FIELDS``); ``error`` is always computed.
+
+        Returns
+        -------
+        Crossings
+            Up to K crossings per ray, ordered by t, with world-space geometry.
         """
         from .csg.crossings import check_solid
 
@@ -244,7 +290,13 @@ class Instance(Surface):
         )
 
     def bounds(self):
-        """World-space axis-aligned bounds (the 8 mapped corners of the local bounds)."""
+        """World-space axis-aligned bounds: the box of the 8 mapped corners of the local bounds.
+
+        Returns
+        -------
+        lo, hi : (3,) float
+            Infinite where the surface is unbounded.
+        """
         lo, hi = self.surface.bounds()
         if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
             return np.full(3, -np.inf), np.full(3, np.inf)
@@ -283,7 +335,8 @@ def _merge_t(best, rows, t, instances):
     """Race by t alone: where ``t`` beats ``best.t`` of its row, take t and the instance.
 
     Returns the rows taken (a row repeated in ``rows`` takes its nearest t, the first of
-    equal ones)."""
+    equal ones).
+    """
     if rows.size > 1 and np.all(rows[1:] >= rows[:-1]) and not np.all(rows[1:] > rows[:-1]):
         # Sorted rows with repeats (the hierarchy's leaf batches list each ray's pairs
         # together): the nearest t of each run of equal rows by one segmented minimum instead
@@ -432,7 +485,8 @@ class _Index:
         """Rays of K (ray, instance) pairs mapped into their instances' local frames.
 
         ``in_range``: the world rays' ``Rays.in_range``; the local rays keep it where every
-        placement involved is well scaled (else their surface checks them)."""
+        placement involved is well scaled (else their surface checks them).
+        """
         single = _single(instances)
         if single is not None:
             linear = self.local_linear[single]
@@ -493,7 +547,17 @@ class Scene(Surface):
         self._index_cache = None
 
     def add(self, instance):
-        """Append an instance (the hierarchy is rebuilt on the next query)."""
+        """Append an instance (the hierarchy is rebuilt on the next query).
+
+        Parameters
+        ----------
+        instance : Instance
+
+        Returns
+        -------
+        Instance
+            ``instance`` itself.
+        """
         if not isinstance(instance, Instance):
             raise ValueError(f"instance must be an Instance, got {type(instance).__name__}")
         self.instances.append(instance)
@@ -513,7 +577,13 @@ class Scene(Surface):
         return self._index_cache
 
     def build(self) -> Scene:
-        """Build the hierarchy now (queries build it when needed); returns the scene."""
+        """Build the hierarchy now (queries build it when needed).
+
+        Returns
+        -------
+        Scene
+            The scene itself.
+        """
         self._index_cache = _Index(self.instances)
         return self
 
@@ -545,9 +615,12 @@ class Scene(Surface):
             yield int(group[positions[0]]), positions
 
     def _batches(self, rays, t_limit, stats):
-        """Pair batches: every unbounded instance with every ray, then the hierarchy's leaves
-        nearest first (``BVH.nearest_first``, pruned by ``t_limit``), as (rows, instances,
-        last): ``last`` where the ray has nothing left to test after the batch."""
+        """The pair batches of a traversal, as (rows, instances, last).
+
+        Every unbounded instance with every ray, then the hierarchy's leaves nearest first
+        (``BVH.nearest_first``, pruned by ``t_limit``); ``last`` marks where the ray has nothing
+        left to test after the batch.
+        """
         index = self._index
         for instance in index.unbounded:
             rows = np.flatnonzero(t_limit > rays.t_min)
@@ -647,11 +720,32 @@ class Scene(Surface):
         return world
 
     def nearest_t(self, rays):
-        """(N,) nearest t over all instances, ``inf`` where none; no geometry."""
+        """The nearest t over all instances; no geometry.
+
+        Parameters
+        ----------
+        rays : Rays
+            N world-space rays.
+
+        Returns
+        -------
+        (N,) float
+            ``inf`` where none.
+        """
         return self._intersect(rays, frozenset(), None).t
 
     def occluded(self, rays):
-        """(N,) bool: any instance hit in range (a ray stops being tested once blocked)."""
+        """Whether any instance is hit in range (a ray stops being tested once blocked).
+
+        Parameters
+        ----------
+        rays : Rays
+            N world-space rays.
+
+        Returns
+        -------
+        (N,) bool
+        """
         index = self._index
         blocked = np.zeros(len(rays), dtype=bool)
         if not self.instances or len(rays) == 0:
@@ -677,7 +771,12 @@ class Scene(Surface):
         return blocked
 
     def bounds(self):
-        """World bounds of all instances; empty (inf, −inf) for an empty scene."""
+        """The world bounds of all instances; empty (inf, −inf) for an empty scene.
+
+        Returns
+        -------
+        lo, hi : (3,) float
+        """
         if not self.instances:
             return np.full(3, np.inf), np.full(3, -np.inf)
         boxes = [instance.bounds() for instance in self.instances]

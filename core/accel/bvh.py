@@ -480,9 +480,11 @@ class BVH:
 
 
 class _RayComponents:
-    """Origins and inverse directions as contiguous component arrays (x, y, z rows), and which
-    rays have an infinite inverse component (a zero or subnormal direction component), the only
-    rays for which the slab test can meet 0·∞."""
+    """Origins and inverse directions as contiguous component arrays (x, y, z rows).
+
+    Also which rays have an infinite inverse component (a zero or subnormal direction
+    component), the only rays for which the slab test can meet 0·∞.
+    """
 
     def __init__(self, origins, directions):
         self.origin = np.ascontiguousarray(origins.T)
@@ -493,8 +495,9 @@ class _RayComponents:
 
 
 def slab_crossings(origins, directions, lo, hi, t_min, t_max):
-    """The hierarchy's robust slab test for K (ray, box) pairs, for callers with boxes of their
-    own (a deformed surface's pieces).
+    """The hierarchy's robust slab test for K (ray, box) pairs.
+
+    For callers with boxes of their own (a deformed surface's pieces).
 
     Parameters
     ----------
@@ -523,9 +526,22 @@ def slab_crossings(origins, directions, lo, hi, t_min, t_max):
 
 
 def _slab(rays, ray, lo, hi, t_min, t_max):
-    """Robust slab test of K rays (indices ``ray`` into ``rays``, a ``_RayComponents``) against
-    K boxes ``lo``/``hi`` given as (3, K) component rows: (crosses (K,) bool, t_enter (K,),
-    t_exit (K,))."""
+    """The robust slab test of K rays against K boxes.
+
+    Parameters
+    ----------
+    rays : _RayComponents
+    ray : (K,) int
+        Indices into ``rays``.
+    lo, hi : (3, K) float
+        The boxes as component rows.
+    t_min, t_max : (K,) float
+
+    Returns
+    -------
+    crosses : (K,) bool
+    t_enter, t_exit : (K,) float
+    """
     fix = rays.any_parallel and bool(np.take(rays.parallel, ray).any())
     return _slab_gathered(
         [np.take(row, ray) for row in rays.origin],

@@ -54,8 +54,10 @@ def _box_corners(lo, hi):
 
 
 def _quarter_turns(theta_lo, theta_hi, phase=0.0):
-    """Angles θ in [θ_lo, θ_hi] with θ + phase a multiple of π/2: the first four at most
-    (four consecutive ones already give every direction ±x, ±y), (n,) float."""
+    """The angles θ in [θ_lo, θ_hi] with θ + phase a multiple of π/2, (n,) float.
+
+    The first four at most: four consecutive ones already give every direction ±x, ±y.
+    """
     quarter = 0.5 * np.pi
     first = np.ceil((theta_lo + phase) / quarter)
     count = int(min(4.0, np.floor((theta_hi + phase) / quarter) - first + 1.0))
@@ -164,7 +166,22 @@ class SimpleDeform:
     # -- frames --------------------------------------------------------------------------------
     @staticmethod
     def extent_of(vertices, limit_axis, origin=None):
-        """(lower, upper) of input ``vertices`` (N, 3) along ``limit_axis`` in the deform frame."""
+        """The extent of input vertices along the limit axis, in the deform frame.
+
+        Parameters
+        ----------
+        vertices : (N, 3) float
+            The modifier's input vertices, object-local.
+        limit_axis : int
+            Index of the limit axis (:meth:`limit_axis_of`).
+        origin : (4, 4) float or Affine, optional
+            deform_frame_from_local (see the class); None: the object's local frame.
+
+        Returns
+        -------
+        lower, upper : float
+            The smallest and largest coordinate along ``limit_axis``.
+        """
         vertices = np.asarray(vertices, dtype=np.float64)
         if origin is not None:
             origin = origin if isinstance(origin, Affine) else Affine(origin)
@@ -174,7 +191,19 @@ class SimpleDeform:
 
     @staticmethod
     def limit_axis_of(mode, axis):
-        """Index of the axis Blender measures the limits along."""
+        """The index of the axis Blender measures the limits along.
+
+        Parameters
+        ----------
+        mode : {'TWIST', 'BEND', 'TAPER', 'STRETCH'}
+        axis : {'X', 'Y', 'Z'}
+            Blender's ``deform_axis``.
+
+        Returns
+        -------
+        int
+            The deform axis, except for Bend: Z for deform axis X and Y, X for Z.
+        """
         index = AXES.index(axis)
         if mode == "BEND":
             return _BEND_AXES[index][0]
@@ -191,7 +220,18 @@ class SimpleDeform:
 
     # -- the map -------------------------------------------------------------------------------
     def apply(self, points):
-        """D(p) for (N, 3) object-local points, shape (N, 3)."""
+        """The deformed points D(p).
+
+        Parameters
+        ----------
+        points : (N, 3) float
+            Object-local points.
+
+        Returns
+        -------
+        (N, 3) float
+            Their images, object-local.
+        """
         points = np.asarray(points, dtype=np.float64)
         if self.is_identity:
             return points.copy()
@@ -200,7 +240,18 @@ class SimpleDeform:
         return self._from_frame(out)
 
     def jacobian(self, points):
-        """∂D/∂p at (N, 3) object-local points, shape (N, 3, 3) (one-sided at the limits)."""
+        """The Jacobian ∂D/∂p (one-sided at the limits).
+
+        Parameters
+        ----------
+        points : (N, 3) float
+            Object-local points.
+
+        Returns
+        -------
+        (N, 3, 3) float
+            ∂D/∂p at each point, object-local.
+        """
         points = np.asarray(points, dtype=np.float64)
         if self.is_identity:
             return np.broadcast_to(np.eye(3), (points.shape[0], 3, 3)).copy()
@@ -210,9 +261,18 @@ class SimpleDeform:
         return np.linalg.inv(linear) @ jac @ linear
 
     def preimages(self, points):
-        """Every p with D(p) = x for (N, 3) points x.
+        """Every p with D(p) = x.
 
-        Returns (N, K, 3), NaN rows where a candidate fails.
+        Parameters
+        ----------
+        points : (N, 3) float
+            Deformed object-local points x.
+
+        Returns
+        -------
+        (N, K, 3) float
+            The K candidates of each point (K = 1 except for Bend), NaN rows where a candidate
+            fails.
         """
         points = np.asarray(points, dtype=np.float64)
         if self.is_identity:
@@ -305,10 +365,20 @@ class SimpleDeform:
         return back.min(axis=0), back.max(axis=0)
 
     def region(self, points):
-        """Which side of the limits (N, 3) local points lie: −1 below, 0 within, 1 above, (N,).
+        """Which side of the limits local points lie on.
 
         D is smooth inside each region; its Jacobian jumps across the limit planes, so a chord of
         the curved ray must not straddle them (the march inserts the crossing point).
+
+        Parameters
+        ----------
+        points : (N, 3) float
+            Object-local points.
+
+        Returns
+        -------
+        (N,) int
+            −1 below the lower limit, 0 within, 1 above the upper limit.
         """
         points = np.asarray(points, dtype=np.float64)
         if self.is_identity:

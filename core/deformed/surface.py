@@ -158,8 +158,11 @@ def _distance_below(surface, points, slope):
 
 
 def _safe_norm(vectors):
-    """|v| of (n, 3) vectors, (n,), without the under- or overflow of squaring a component
-    below 1e-154 or above 1e154 (scaled by the largest component; inf only where |v| is)."""
+    """The lengths |v| of (n, 3) vectors, (n,), without under- or overflow.
+
+    Squaring a component below 1e-154 or above 1e154 would under- or overflow: the vectors are
+    scaled by their largest component first (inf only where |v| is).
+    """
     scale = np.max(np.abs(vectors), axis=1)
     positive = scale > 0.0
     with np.errstate(all="ignore"):
@@ -208,10 +211,13 @@ def _nearest_candidates(starts, ends, start_mask=None, end_mask=None):
 
 
 def _leaves_invariant(deformation, surface):
-    """Whether ``deformation`` maps ``surface`` onto itself: a Twist about an axis S is
-    rotationally symmetric about (the sphere: any axis through its centre; the torus: Z),
-    in the object's own frame and with no locked coordinate. A twist only rotates each
-    cross-section z' = const about that axis, so D(S) = S exactly, whatever the angle."""
+    """Whether ``deformation`` maps ``surface`` onto itself.
+
+    True for a Twist about an axis S is rotationally symmetric about (the sphere: any axis
+    through its centre; the torus: Z), in the object's own frame and with no locked coordinate.
+    A twist only rotates each cross-section z' = const about that axis, so D(S) = S exactly,
+    whatever the angle.
+    """
     from ..implicit import Sphere, Torus
     from .simple_deform import SimpleDeform
 
@@ -226,18 +232,22 @@ def _leaves_invariant(deformation, surface):
 
 
 def _has_distance(surface):
-    """Whether ``_distance_below`` is S's exact distance (valid everywhere, not only where the
-    gradient bound was sampled)."""
+    """Whether ``_distance_below`` is S's exact distance.
+
+    Exact means valid everywhere, not only where the gradient bound was sampled.
+    """
     from ..implicit import Sphere, Torus
 
     return isinstance(surface, (Sphere, Torus))
 
 
 def _empty_result(n):
-    """The solvers' per-row result: t, S's local hit (point, normal, uv, part), bracket width
-    in t, S's own hit error (in S's frame, stretched by J to the world), and an error and a
-    normal already in the deformed local frame (``_invariant_hits``; NaN normal elsewhere),
-    all misses."""
+    """The solvers' per-row result for ``n`` rows, all misses.
+
+    The fields: t, S's local hit (point, normal, uv, part), bracket width in t, S's own hit
+    error (in S's frame, stretched by J to the world), and an error and a normal already in the
+    deformed local frame (``_invariant_hits``; NaN normal elsewhere).
+    """
     return {
         "t": np.full(n, np.inf),
         "point": np.full((n, 3), np.nan),
@@ -442,18 +452,51 @@ class DeformedSurface(Surface):
 
     # -- the map -------------------------------------------------------------------------------
     def deform(self, points):
-        """The deformations alone (object-local to deformed object-local), (N, 3)."""
+        """The deformations alone, object-local to deformed object-local.
+
+        Parameters
+        ----------
+        points : (N, 3) float
+            Undeformed local points p.
+
+        Returns
+        -------
+        (N, 3) float
+            D(p), the deformations applied in stack order.
+        """
         points = np.asarray(points, dtype=np.float64)
         for deformation in self.deformations:
             points = deformation.apply(points)
         return points
 
     def apply(self, points):
-        """World image of (N, 3) undeformed local points: M · D(p)."""
+        """The world images M · D(p) of undeformed local points.
+
+        Parameters
+        ----------
+        points : (N, 3) float
+            Undeformed local points p.
+
+        Returns
+        -------
+        (N, 3) float
+            World points.
+        """
         return self.world_from_local.apply_points(self.deform(points))
 
     def local_jacobian(self, points):
-        """∂D/∂p of the deformations at (N, 3) undeformed points, (N, 3, 3)."""
+        """The Jacobian ∂D/∂p of the deformations alone.
+
+        Parameters
+        ----------
+        points : (N, 3) float
+            Undeformed local points.
+
+        Returns
+        -------
+        (N, 3, 3) float
+            The product of the deformations' Jacobians, in stack order.
+        """
         points = np.asarray(points, dtype=np.float64)
         jac = np.broadcast_to(np.eye(3), (points.shape[0], 3, 3)).copy()
         for deformation in self.deformations:
@@ -462,14 +505,37 @@ class DeformedSurface(Surface):
         return jac
 
     def jacobian(self, points):
-        """∂(M·D)/∂p at (N, 3) undeformed points, (N, 3, 3)."""
+        """The Jacobian ∂(M·D)/∂p of the placed deformation.
+
+        Parameters
+        ----------
+        points : (N, 3) float
+            Undeformed local points.
+
+        Returns
+        -------
+        (N, 3, 3) float
+            The placement's linear part times :meth:`local_jacobian`.
+        """
         return self.world_from_local.linear @ self.local_jacobian(points)
 
     def map_normals(self, points, normals):
-        """World unit normals of D(S) from S's normals at undeformed points: J⁻ᵀ·n, (N, 3).
+        """The world unit normals of D(S) from S's normals at undeformed points: J⁻ᵀ·n.
 
         Outward stays outward, also where det J < 0: the covector map keeps the sign of n·v for
         every tangent-or-not vector v carried by J.
+
+        Parameters
+        ----------
+        points : (N, 3) float
+            Undeformed local points on S.
+        normals : (N, 3) float
+            S's normals there.
+
+        Returns
+        -------
+        (N, 3) float
+            Unit world normals.
         """
         jac = self.jacobian(points)
         mapped = np.linalg.solve(np.swapaxes(jac, 1, 2), np.asarray(normals)[:, :, None])[:, :, 0]
@@ -482,11 +548,21 @@ class DeformedSurface(Surface):
         return bool(getattr(self.surface, "closed", False))
 
     def contains(self, points):
-        """(N,) bool: world points whose preimage under M·D lies in S's solid.
+        """Which world points lie in the solid D(S).
 
         A point is inside when one of its preimages (``preimages``, which D maps back onto the
         point to within ``DEFORM_RELATIVE_TOLERANCE`` of S's size) is inside S; where D folds
         (a bend past a half turn) the parts that overlap count once.
+
+        Parameters
+        ----------
+        points : (N, 3) float
+            World points.
+
+        Returns
+        -------
+        (N,) bool
+            Whether the preimage of each point under M·D lies in S's solid.
         """
         points = np.asarray(points, dtype=np.float64)
         local = self.local_from_world.apply_points(points)
@@ -504,14 +580,31 @@ class DeformedSurface(Surface):
         return inside.reshape(count, k).any(axis=1)
 
     def candidate_count(self):
-        """K, the number of preimage candidates ``preimages`` gives every point (fixed by the
-        deformations' parameters: 1 for twist, taper and stretch, about angle/π for a bend)."""
+        """The number K of preimage candidates ``preimages`` gives every point.
+
+        Returns
+        -------
+        int
+            Fixed by the deformations' parameters: 1 for twist, taper and stretch, about angle/π
+            for a bend.
+        """
         if self._candidates is None:
             self._candidates = int(self.preimages(np.zeros((1, 3))).shape[1])
         return self._candidates
 
     def preimages(self, points):
-        """All preimages under the deformations of (N, 3) deformed local points: (N, K, 3)."""
+        """All preimages under the deformations of deformed local points.
+
+        Parameters
+        ----------
+        points : (N, 3) float
+            Deformed local points.
+
+        Returns
+        -------
+        (N, K, 3) float
+            Every candidate p with D(p) = x (:meth:`candidate_count`), NaN rows where one fails.
+        """
         cands = np.asarray(points, dtype=np.float64)[:, None, :]
         for deformation in reversed(self.deformations):
             count, k = cands.shape[:2]
@@ -521,8 +614,10 @@ class DeformedSurface(Surface):
 
     # -- bounds --------------------------------------------------------------------------------
     def _deformed_bounds(self):
-        """Local box containing D(S): S's box carried through each deformation's exact
-        ``image_bounds`` (a box containing the image of a box), in stack order.
+        """A local box containing D(S).
+
+        S's box carried through each deformation's exact ``image_bounds`` (a box containing the
+        image of a box), in stack order.
 
         (Sampling D on a grid and padding by the distance between neighbouring images, as
         before, is not a bound where D turns fast: a bend of 100 rad turns 12.5 rad between
@@ -541,8 +636,10 @@ class DeformedSurface(Surface):
         return lo, hi
 
     def _sampled_box(self, lo, hi, deformation):
-        """The box of a deformation without ``image_bounds`` and those after it, from the
-        Lipschitz-padded lattice of ``core.deformed.pieces`` (sampled ‖J‖)."""
+        """The box of a deformation without ``image_bounds`` and of those after it.
+
+        Built from the Lipschitz-padded lattice of ``core.deformed.pieces`` (sampled ‖J‖).
+        """
         rest = self.deformations[self.deformations.index(deformation) :]
 
         def deform(points):
@@ -561,8 +658,15 @@ class DeformedSurface(Surface):
         return box_lo.min(axis=0), box_hi.max(axis=0)
 
     def bounds(self):
-        """World axis-aligned bounds containing D(S): the exact local box of ``_deformed_bounds``
-        mapped by the placement (the box of its mapped corners)."""
+        """World axis-aligned bounds containing D(S).
+
+        The exact local box of ``_deformed_bounds`` mapped by the placement (the box of its mapped
+        corners).
+
+        Returns
+        -------
+        lo, hi : (3,) float
+        """
         lo, hi = self._deformed_lo, self._deformed_hi
         corners = np.array(
             [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
@@ -696,9 +800,13 @@ class DeformedSurface(Surface):
         return DeformedStats()
 
     def pieces(self):
-        """The pieces' deformed boxes ``(lo, hi)``, each (P, 3), in the deformed local frame.
+        """The pieces' deformed boxes, in the deformed local frame.
 
         Built once (``core.deformed.pieces.piece_boxes``) and cached with their BVH.
+
+        Returns
+        -------
+        lo, hi : (P, 3) float
         """
         self._pieces_bvh()
         return self._piece_lo, self._piece_hi
@@ -802,10 +910,10 @@ class DeformedSurface(Surface):
         return value, points
 
     def _bounds_for_steps(self):
-        """(L_F, L_v, box_lo, box_hi): bounds of |∇F| and ‖J⁻¹‖₂ over S's box widened by a
-        quarter (that box's corners).
+        """The bounds (L_F, L_v, box_lo, box_hi) of |∇F| and ‖J⁻¹‖₂ over S's widened box.
 
-        Each is its largest value on a lattice times ``DEFORM_STEP_SAFETY``. L_F turns |F| into
+        The box is S's widened by a quarter (L_F, L_v are sampled up to its corners). Each is its
+        largest value on a lattice times ``DEFORM_STEP_SAFETY``. L_F turns |F| into
         a distance to S (|F|/L_F, inside the widened box) for surfaces without an exact
         distance; L_v·|d| is the curve's speed where none was measured, and the speed that
         decides whether a branch born or dying in an interval is too far from S to meet it
@@ -1764,7 +1872,19 @@ class DeformedSurface(Surface):
             p_left[i, j, column], p_right[i, j, column] = starts[found], ends[found]
 
     def region(self, points):
-        """Region signature of (N, 3) undeformed points: one limit side per deformation, (N, L)."""
+        """The region signature of undeformed points: one limit side per deformation.
+
+        Parameters
+        ----------
+        points : (N, 3) float
+            Undeformed local points.
+
+        Returns
+        -------
+        (N, L) int
+            A column of zeros, then each deformation's :meth:`SimpleDeform.region` of the point it
+            receives.
+        """
         points = np.asarray(points, dtype=np.float64)
         columns = [np.zeros(points.shape[0], dtype=np.int64)]
         for deformation in self.deformations:

@@ -45,7 +45,7 @@ def _unit_rows(vectors):
 
 
 def singular_mask(p_u, p_v, cross_length=None):
-    """(...,) bool: where ∂P/∂u × ∂P/∂v is too small to give a direction.
+    """Where ∂P/∂u × ∂P/∂v is too small to give a direction.
 
     Two tests, both relative (``PARAMETRIC_SINGULAR``): the sine of the angle between the
     partials, |P_u × P_v| / (|P_u|·|P_v|), is tiny (parallel partials, or an exact zero); or one
@@ -53,6 +53,18 @@ def singular_mask(p_u, p_v, cross_length=None):
     the rounding residue of Σ Bᵢ′(u)·C with four equal C — about 1e-16 long and pointing anywhere,
     so its cross product with ∂P/∂v has a random direction although its sine is not small — and
     the sphere's pole at v = π, where sin v ≈ 1.2e-16.
+
+    Parameters
+    ----------
+    p_u, p_v : (..., 3) float
+        The partials ∂P/∂u and ∂P/∂v.
+    cross_length : (...,) float, optional
+        |p_u × p_v| when the caller has it already.
+
+    Returns
+    -------
+    (...,) bool
+        True where the normal is singular.
     """
     from ..tolerances import PARAMETRIC_SINGULAR
 
@@ -187,26 +199,46 @@ class ParametricSurface(Surface):
         return tuple(out)
 
     def _cell_hull(self, u0, u1, v0, v1, part):
-        """Control points (M, 4, 4, 3) of each cell's Bézier piece (their convex hull contains
-        it), or None.
+        """The control points (M, 4, 4, 3) of each cell's Bézier piece, or None.
 
-        Bézier pieces have them (the subdivided control points); analytic families return None
-        and their cells' boxes come from the partials' bounds.
+        Their convex hull contains the piece. Bézier pieces have them (the subdivided control
+        points); analytic families return None and their cells' boxes come from the partials'
+        bounds.
         """
         return None
 
     def mixed_partial(self, u, v):
-        """∂²P/∂u∂v, shape (..., 3): used for the limit normal on collapsed edges."""
+        """The mixed partial ∂²P/∂u∂v: used for the limit normal on collapsed edges.
+
+        Parameters
+        ----------
+        u, v : (...,) float
+            Broadcastable parameter arrays.
+
+        Returns
+        -------
+        (..., 3) float
+        """
         raise NotImplementedError(f"{type(self).__name__} has no mixed partial")
 
     def _mixed_at(self, u, v, part):
         return self.mixed_partial(u, v)
 
     def wrap(self, u, v):
-        """Canonical parameters of the same points: periodic parameters into [lo, hi).
+        """The canonical parameters of the same points: periodic parameters into [lo, hi).
 
         Surfaces with a twisted seam (Möbius strip, Klein bottle), where P(u + period, v) is
         P(u, σ(v)) for a reflection σ, override this. Non-periodic parameters pass unchanged.
+
+        Parameters
+        ----------
+        u, v : (...,) float
+            Parameters of the same shape.
+
+        Returns
+        -------
+        u, v : (...,) float
+            New arrays, wrapped.
         """
         u = np.array(u, dtype=np.float64, copy=True)
         v = np.array(v, dtype=np.float64, copy=True)
@@ -218,18 +250,47 @@ class ParametricSurface(Surface):
         return u, v
 
     def point(self, u, v):
-        """P(u, v) for broadcastable parameter arrays, shape (..., 3)."""
+        """The surface point P(u, v).
+
+        Parameters
+        ----------
+        u, v : (...,) float
+            Broadcastable parameter arrays.
+
+        Returns
+        -------
+        (..., 3) float
+        """
         return self._evaluate(*_broadcast(u, v), None)[0]
 
     def partials(self, u, v):
-        """(∂P/∂u, ∂P/∂v), each of shape (..., 3), analytic."""
+        """The analytic partials (∂P/∂u, ∂P/∂v).
+
+        Parameters
+        ----------
+        u, v : (...,) float
+            Broadcastable parameter arrays.
+
+        Returns
+        -------
+        p_u, p_v : (..., 3) float
+        """
         return self._evaluate(*_broadcast(u, v), None)[1:]
 
     def normal(self, u, v):
-        """Unit normal ∂P/∂u × ∂P/∂v / |…|, shape (..., 3); the limit where it vanishes.
+        """The unit normal ∂P/∂u × ∂P/∂v / |…|; the limit where it vanishes.
 
         Never NaN and never a zero vector: where the cross product is zero or below the
         rounding level of the partials, ``_singular_normal`` gives the limit.
+
+        Parameters
+        ----------
+        u, v : (...,) float
+            Broadcastable parameter arrays.
+
+        Returns
+        -------
+        (..., 3) float
         """
         return self._normal_at(u, v, None)
 
@@ -300,8 +361,10 @@ class ParametricSurface(Surface):
 
     # -- extreme ranges (core.extremes) -------------------------------------------------------
     def _scaled_args(self, exponent):
-        """The constructor's arguments for a copy scaled by 2^exponent, or None (no copy:
-        such a surface is solved unscaled, only its rays rescaled)."""
+        """The constructor's arguments for a copy scaled by 2^exponent, or None.
+
+        None means no copy: such a surface is solved unscaled, only its rays rescaled.
+        """
         return None
 
     def _can_scale(self):
@@ -329,7 +392,17 @@ class ParametricSurface(Surface):
         return NewtonStats()
 
     def occluded(self, rays):
-        """(N,) bool: whether a converged root lies in [t_min, t_max); no normals or errors."""
+        """Whether a converged root lies in [t_min, t_max); no normals or errors.
+
+        Parameters
+        ----------
+        rays : Rays
+            N rays, in the surface's frame.
+
+        Returns
+        -------
+        (N,) bool
+        """
         solved = extremes.solve(self, rays, "occluded")
         if solved is not None:
             return solved
@@ -512,5 +585,10 @@ class ParametricSurface(Surface):
         return h
 
     def bounds(self):
-        """Axis-aligned (lo (3,), hi (3,)) containing the whole surface."""
+        """An axis-aligned box containing the whole surface.
+
+        Returns
+        -------
+        lo, hi : (3,) float
+        """
         raise NotImplementedError

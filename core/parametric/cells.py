@@ -73,9 +73,12 @@ def _unit(vectors):
 
 
 def _sampled_cone(surface, normal, u0, u1, v0, v1, part):
-    """Sine of PARAMETRIC_CONE_SAFETY × the largest angle between n and the unit normals
-    sampled on a 3 × 3 grid of each cell [u0, u1] × [v0, v1], (M,); 1 where a sampled normal
-    is 90° or more away. Samples where ∂P/∂u × ∂P/∂v vanishes (poles) are skipped."""
+    """The sine of PARAMETRIC_CONE_SAFETY × the largest sampled angle to the normal, (M,).
+
+    The angle is between n and the unit normals sampled on a 3 × 3 grid of each cell
+    [u0, u1] × [v0, v1]; 1 where a sampled normal is 90° or more away. Samples where
+    ∂P/∂u × ∂P/∂v vanishes (poles) are skipped.
+    """
     s = np.linspace(0.0, 1.0, _CONE_SAMPLES)
     uu = u0[:, None, None] + (u1 - u0)[:, None, None] * s[None, :, None]
     vv = v0[:, None, None] + (v1 - v0)[:, None, None] * s[None, None, :]
@@ -101,8 +104,10 @@ def _cone_of(normal, p_u, p_v):
 
 
 def _cone(a, b, n, pu_box, pv_box, margin):
-    """Sine of a bound on the angle between n and every ∂P/∂u × ∂P/∂v with the partials in
-    the given boxes, (M,); 1 where the bound reaches 90°.
+    """The sine of a bound on the angle between n and every normal of the cell, (M,).
+
+    The normals are ∂P/∂u × ∂P/∂v with the partials in the given boxes; 1 where the bound
+    reaches 90°.
 
     With a = P_u(c), b = P_v(c) (so n ∝ a × b) and E_u = P_u − a, E_v = P_v − b over the cell,
     N = a × b + a × E_v + E_u × b + E_u × E_v. Its part along n is at least
@@ -170,6 +175,15 @@ class Cells:
 
     Parameters
     ----------
+    surface : ParametricSurface
+    part : (M,) int
+        Part (patch) of each cell.
+    u0, u1, v0, v1 : (M,) float
+        The cells' parameter rectangles.
+    level : (M,) int
+        Subdivisions below the base grid.
+    size : float
+        Magnitude of the surface's coordinates (scale of the rounding terms).
     select : callable, optional
         Given the cells with their bounds (no cones yet), the rows to keep: only those get
         normal cones (the costly part), and the object describes only them (``kept``).
@@ -298,18 +312,31 @@ class Cells:
 def pair_test(o, d, speed, centre, normal, rho, delta, sin_cone, sin_wide, t_min, t_max):
     """Which rays may meet which cells' pieces, and where along the ray.
 
-    All arguments broadcast: ray quantities o, d (..., 3), speed = |d| (...,), t_min, t_max;
-    cell quantities centre, normal (..., 3), rho, delta, sin_cone, sin_wide.
+    All arguments broadcast against each other (shapes written ``...`` below).
+
+    Parameters
+    ----------
+    o, d : (..., 3) float
+        Ray origins and directions.
+    speed : (...,) float
+        |d|.
+    centre, normal : (..., 3) float
+        The cells' centre points and unit normals there.
+    rho, delta, sin_cone, sin_wide : (...,) float
+        Sphere radius, slab half-thickness, sines of the normal cone's and the widened cell's
+        cone's half-angles.
+    t_min, t_max : (...,) float
+        The rays' segments.
 
     Returns
     -------
-    keep : bool
+    keep : (...,) bool
         The ray's segment [t_min, t_max] meets the sphere and the slab together.
-    t_lo, t_hi : float
+    t_lo, t_hi : (...,) float
         The t-range of that meeting, widened for rounding: every root in the piece is inside.
-    t_seed : float
+    t_seed : (...,) float
         Where the ray crosses the tangent plane (clipped into [t_lo, t_hi]): Newton's start.
-    grazing, grazing_wide : bool
+    grazing, grazing_wide : (...,) bool
         |n·d̂| ≤ sin θ: the ray may cross the piece more than once; likewise for the widened
         cell's cone.
     """
@@ -346,8 +373,15 @@ def pair_test(o, d, speed, centre, normal, rho, delta, sin_cone, sin_wide, t_min
 
 
 class CellGrid:
-    """The base cells of a surface and the BVH over their boxes, built once per surface and
-    resolution.
+    """The base cells of a surface and the BVH over their boxes.
+
+    Built once per surface and resolution.
+
+    Parameters
+    ----------
+    surface : ParametricSurface
+    resolution : (int, int)
+        Cells in u and v per part.
 
     Attributes
     ----------
@@ -394,7 +428,14 @@ class CellGrid:
         self.bvh = BVH(c.lo[self._bvh_cells], c.hi[self._bvh_cells])
 
     def candidates(self, origins, directions, speed, t_min, t_max):
-        """(ray, base cell) pairs whose ray may meet the cell's piece, with their t-ranges.
+        """The (ray, base cell) pairs whose ray may meet the cell's piece, with their t-ranges.
+
+        Parameters
+        ----------
+        origins, directions : (N, 3) float
+        speed : (N,) float
+            |directions|.
+        t_min, t_max : (N,) float
 
         Returns
         -------

@@ -229,7 +229,20 @@ class _Pending:
 
 
 def find_roots(surface, rays, residual_tolerance, max_iterations, nearest=True):
-    """Nearest accepted Newton root of each ray (any accepted root when ``nearest`` is False).
+    """The nearest accepted Newton root of each ray (any accepted root when ``nearest`` is False).
+
+    Parameters
+    ----------
+    surface : ParametricSurface
+        Its cell grid (``_cell_grid``) seeds Newton.
+    rays : Rays
+        N rays in the surface's frame.
+    residual_tolerance : float
+        Newton accepts a root when |P(u, v) − (o + t·d)| ≤ it × (size + |o| + |t|·|d|).
+    max_iterations : int
+        Most Newton iterations per run (one run per processed (ray, cell) pair).
+    nearest : bool
+        False: stop at the first accepted root of each ray (``occluded``).
 
     Returns
     -------
@@ -426,8 +439,10 @@ def find_roots(surface, rays, residual_tolerance, max_iterations, nearest=True):
 
 
 def _covered(surface, pending, cert):
-    """(P,) bool: pending cells inside their ray's certificate rectangle (same part; periodic
-    parameters compared modulo the period)."""
+    """Which pending cells lie inside their ray's certificate rectangle, (P,) bool.
+
+    Same part; periodic parameters compared modulo the period.
+    """
     part, u0, u1, v0, v1 = (c[pending.ray] for c in cert)
     inside = part == pending.part
     for lo, hi, c_lo, c_hi, (d_lo, d_hi), periodic in (

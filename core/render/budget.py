@@ -53,7 +53,19 @@ class RenderTooLarge(ValueError):
 
 
 def frame_size(resolution_x, resolution_y, resolution_percentage):
-    """(width, height) in pixels: ``resolution · percentage // 100`` (Blender's integer rule)."""
+    """The frame size in pixels: ``resolution · percentage // 100`` (Blender's integer rule).
+
+    Parameters
+    ----------
+    resolution_x, resolution_y : int
+        The render resolution.
+    resolution_percentage : int
+        Blender's percentage scale of it.
+
+    Returns
+    -------
+    width, height : int
+    """
     return (
         int(resolution_x) * int(resolution_percentage) // 100,
         int(resolution_y) * int(resolution_percentage) // 100,
@@ -61,7 +73,22 @@ def frame_size(resolution_x, resolution_y, resolution_percentage):
 
 
 def pass_bytes_per_pixel(name):
-    """Bytes a pixel of the full-frame array of pass ``name`` (``core.render.PASSES``)."""
+    """The bytes a pixel takes in the full-frame array of a pass.
+
+    Parameters
+    ----------
+    name : str
+        A pass of ``core.render.PASSES``.
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    ValueError
+        For an unknown pass.
+    """
     if name not in _PASS_LAYOUT:
         raise ValueError(f"passes must be of {PASSES}, got {name!r}")
     shape, fill, dtype = _PASS_LAYOUT[name]
@@ -84,7 +111,16 @@ def _format(count):
 
 
 def surface_kind(surface):
-    """``'implicit'``, ``'parametric'`` or ``'deformed'``: which ``RENDER_RAY_BYTES`` applies."""
+    """Which ``RENDER_RAY_BYTES`` entry applies to a surface.
+
+    Parameters
+    ----------
+    surface : core.Surface
+
+    Returns
+    -------
+    {'implicit', 'parametric', 'deformed'}
+    """
     from ..deformed import DeformedSurface
     from ..parametric import ParametricSurface
 
@@ -148,6 +184,12 @@ class MemoryEstimate:
         return self.frame + max(self.tiles, self.images)
 
     def describe(self):
+        """One line: the total and its parts (pass arrays, tiles in flight, Blender Images).
+
+        Returns
+        -------
+        str
+        """
         return (
             """One line: the total and its parts (pass arrays, tiles in flight, Blender Images)."""
             f"{_format(self.total)} (pass arrays {_format(self.frame)}, tiles in flight "
@@ -228,7 +270,20 @@ def estimate(
 
 
 def plan_estimate(plan, threads=None, png=False):
-    """:func:`estimate` of a ``core.render.RenderPlan``: its size, passes, surfaces, lights."""
+    """The :func:`estimate` of a render plan: its size, passes, surfaces and lights.
+
+    Parameters
+    ----------
+    plan : core.render.RenderPlan
+    threads : int, optional
+        Worker threads (None: one per CPU core, as ``Render``).
+    png : bool
+        Whether each pass is also written as a PNG file.
+
+    Returns
+    -------
+    MemoryEstimate
+    """
     width, height = plan.size
     instances = plan.scene.instances
     return estimate(
@@ -244,10 +299,16 @@ def plan_estimate(plan, threads=None, png=False):
 
 
 def available_memory():
-    """(bytes, source): memory the system says a new allocation can take without swapping.
+    """The memory the system says a new allocation can take without swapping.
 
     ``MemAvailable`` of ``/proc/meminfo`` (Linux), else ``os.sysconf`` available physical pages
     times the page size, else ``RENDER_MEMORY_FALLBACK`` (source ``'fallback'``).
+
+    Returns
+    -------
+    bytes : int
+    source : str
+        Where the number comes from.
     """
     try:
         with open("/proc/meminfo") as handle:
@@ -266,7 +327,19 @@ def available_memory():
 
 
 def memory_limit(available=None):
-    """(bytes, text): the most a render may take, ``RENDER_MEMORY_FRACTION`` of available."""
+    """The most a render may take: ``RENDER_MEMORY_FRACTION`` of the available memory.
+
+    Parameters
+    ----------
+    available : int, optional
+        Available bytes (default: :func:`available_memory`).
+
+    Returns
+    -------
+    bytes : int
+    text : str
+        The limit and how it was found, for messages.
+    """
     amount, source = available_memory() if available is None else (available, "given")
     limit = int(amount * RENDER_MEMORY_FRACTION)
     return limit, (
@@ -323,7 +396,29 @@ def check(width, height, passes, threads=None, available=None, label=None, **sce
 
 
 def check_plan(plan, threads=None, available=None, label=None, png=False):
-    """:func:`check` of a ``core.render.RenderPlan`` (its surfaces and lights counted)."""
+    """The :func:`check` of a render plan (its surfaces and lights counted).
+
+    Parameters
+    ----------
+    plan : core.render.RenderPlan
+    threads : int, optional
+        Worker threads (None: one per CPU core).
+    available : int, optional
+        Available bytes (default: :func:`available_memory`).
+    label : str, optional
+        What the refusal calls the render (default ``"W×H"``).
+    png : bool
+        Whether each pass is also written as a PNG file.
+
+    Returns
+    -------
+    MemoryEstimate
+
+    Raises
+    ------
+    RenderTooLarge
+        When the frame exceeds Blender's image limit or the estimate exceeds the memory limit.
+    """
     width, height = plan.size
     label = label or f"{width}×{height}"
     _refuse_image_size(width, height, label)

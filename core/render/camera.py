@@ -133,7 +133,12 @@ class Camera:
         return self.kind == "PERSP"
 
     def fit(self):
-        """``'HORIZONTAL'`` or ``'VERTICAL'``: which frame dimension the sensor spans."""
+        """Which frame dimension the sensor spans.
+
+        Returns
+        -------
+        {'HORIZONTAL', 'VERTICAL'}
+        """
         width, height = self.size
         if self.sensor_fit == "AUTO":
             return (
@@ -144,10 +149,14 @@ class Camera:
         return self.sensor_fit
 
     def view_plane(self):
-        """(x_min, x_max, y_min, y_max) of the frame in camera space.
+        """The frame's extent in camera space.
 
         At distance 1 in front of a perspective camera (z = −1), or in the camera's own plane
         (z = 0) for an orthographic one.
+
+        Returns
+        -------
+        x_min, x_max, y_min, y_max : float
         """
         width, height = self.size
         y_scale = self.pixel_aspect_y / self.pixel_aspect_x
@@ -167,7 +176,17 @@ class Camera:
         )
 
     def world_from_camera(self):
-        """The camera's matrix_world with the scale removed from its columns, (4, 4)."""
+        """The camera's matrix_world with the scale removed from its columns.
+
+        Returns
+        -------
+        (4, 4) float
+
+        Raises
+        ------
+        ValueError
+            Where a column of matrix_world has zero length.
+        """
         matrix = np.array(self.matrix_world, dtype=np.float64)
         linear = matrix[:3, :3]
         lengths = np.linalg.norm(linear, axis=0)
@@ -177,11 +196,16 @@ class Camera:
         return matrix
 
     def pixel_coordinates(self, rows=None):
-        """Camera-space (x, y) of the pixel centres of ``rows`` (image rows, 0 = top).
+        """The camera-space (x, y) of the pixel centres of image rows.
+
+        Parameters
+        ----------
+        rows : (R,) int, optional
+            Image rows (0 = top); every row by default.
 
         Returns
         -------
-        x, y : (len(rows) · width,) float
+        x, y : (R · width,) float
             Row-major: pixel (r, c) is entry ``r_index · width + c``.
         """
         width, height = self.size
@@ -266,8 +290,11 @@ class Camera:
 
 @functools.lru_cache(maxsize=16)
 def _ray_basis(camera):
-    """Camera-space x of every column's and y of every row's pixel centre, and the camera's
-    rotation (3, 3) and position (3,): what every tile's rays are made of (computed once)."""
+    """What every tile's rays are made of, computed once per camera.
+
+    The camera-space x of every column's and y of every row's pixel centre, and the camera's
+    rotation (3, 3) and position (3,).
+    """
     width, height = camera.size
     x_min, x_max, y_min, y_max = camera.view_plane()
     x = x_min + (np.arange(width) + 0.5) * ((x_max - x_min) / width)
@@ -322,22 +349,35 @@ class CroppedCamera:
 
     @property
     def is_perspective(self):
+        """Whether the full camera is perspective."""
         return self.camera.is_perspective
 
     @property
     def clip_start(self):
+        """The full camera's clip start (nearest depth traced)."""
         return self.camera.clip_start
 
     @property
     def clip_end(self):
+        """The full camera's clip end (depth where the rays stop)."""
         return self.camera.clip_end
 
     def world_from_camera(self):
-        """The full camera's (4, 4) world-from-camera matrix (scale removed)."""
+        """The full camera's world-from-camera matrix (scale removed).
+
+        Returns
+        -------
+        (4, 4) float
+        """
         return self.camera.world_from_camera()
 
     def view_plane(self):
-        """(x_min, x_max, y_min, y_max) of the cropped pixels in camera space."""
+        """The cropped pixels' extent in camera space.
+
+        Returns
+        -------
+        x_min, x_max, y_min, y_max : float
+        """
         x_min, x_max, y_min, y_max = self.camera.view_plane()
         width, height = self.camera.size
         column, row = (x_max - x_min) / width, (y_max - y_min) / height
@@ -349,8 +389,22 @@ class CroppedCamera:
         )
 
     def rays(self, rows=None, columns=None):
-        """The full camera's rays of the cropped pixels of ``rows`` and ``columns`` (cropped
-        indices, 0 = top left), bit for bit (``Camera.rays`` of a subset gives the same sums)."""
+        """The full camera's rays of the cropped pixels, bit for bit.
+
+        ``Camera.rays`` of a subset gives the same sums as of the whole frame.
+
+        Parameters
+        ----------
+        rows : (R,) int, optional
+            Cropped image rows (0 = top of the crop); every row by default.
+        columns : (C,) int, optional
+            Cropped columns (0 = left of the crop); every column by default.
+
+        Returns
+        -------
+        Rays
+            ``R · C`` rays, row-major.
+        """
         rows = np.arange(self.size[1]) if rows is None else np.asarray(rows)
         columns = np.arange(self.size[0]) if columns is None else np.asarray(columns)
         return self.camera.rays(rows + self.rows[0], columns + self.columns[0])

@@ -35,7 +35,17 @@ DEPTH_DECADES = 3.0
 
 
 def silhouette_mask(index):
-    """(H, W) bool: pixels whose 4-neighbourhood holds another instance or the background."""
+    """The pixels whose 4-neighbourhood holds another instance or the background.
+
+    Parameters
+    ----------
+    index : (H, W) int
+        An index pass (−1: background).
+
+    Returns
+    -------
+    (H, W) bool
+    """
     index = np.asarray(index)
     padded = np.pad(index, 1, mode="edge")
     edge = np.zeros(index.shape, bool)
@@ -120,10 +130,19 @@ def compare(analytic, reference):
 
 
 def coverage_image(analytic_index, reference_index):
-    """(H, W, 4) display RGBA: coverage differences coloured by side over a grey silhouette.
+    """The display RGBA of coverage differences, coloured by side over a grey silhouette.
 
     Grey: both cover the same instance; red: only the analytic render covers; blue: only the
     reference; yellow: both cover, different instances; black: neither.
+
+    Parameters
+    ----------
+    analytic_index, reference_index : (H, W) int
+        The two renders' index passes (−1: background).
+
+    Returns
+    -------
+    (H, W, 4) float
     """
     index_a, index_r = np.asarray(analytic_index), np.asarray(reference_index)
     rgba = np.ones((*index_a.shape, 4))
@@ -137,7 +156,18 @@ def coverage_image(analytic_index, reference_index):
 
 
 def depth_scale_range(depth_error):
-    """(low, high) of :func:`depth_image`'s log colour scale for a |Δdepth| image."""
+    """The range of :func:`depth_image`'s log colour scale for a |Δdepth| image.
+
+    Parameters
+    ----------
+    depth_error : (H, W) float
+        NaN where nothing is compared.
+
+    Returns
+    -------
+    low, high : float
+        Both 0 where no difference is positive.
+    """
     finite = depth_error[np.isfinite(depth_error)]
     high = float(finite.max()) if finite.size else 0.0
     if high <= 0.0:
@@ -146,11 +176,22 @@ def depth_scale_range(depth_error):
 
 
 def depth_image(depth_error, covered=None):
-    """(H, W, 4) display RGBA of |Δdepth| on a log colour scale (:data:`DEPTH_SCALE`).
+    """The display RGBA of |Δdepth| on a log colour scale (:data:`DEPTH_SCALE`).
 
     The scale runs from ``DEPTH_DECADES`` decades below the largest difference (and anything
     smaller, zero included) to the largest; pixels without a difference (NaN) are grey where
     ``covered`` (coverage differs there) and black elsewhere.
+
+    Parameters
+    ----------
+    depth_error : (H, W) float
+        |Δdepth|, NaN where nothing is compared.
+    covered : (H, W) bool, optional
+        Pixels drawn grey where they have no difference.
+
+    Returns
+    -------
+    (H, W, 4) float
     """
     depth_error = np.asarray(depth_error, float)
     rgba = np.ones((*depth_error.shape, 4))

@@ -30,7 +30,16 @@ INDEX_PALETTE = np.array(
 
 
 def linear_to_srgb(linear):
-    """The sRGB transfer function (IEC 61966-2-1) of linear values, clipped to [0, 1]."""
+    """The sRGB transfer function (IEC 61966-2-1) of linear values, clipped to [0, 1].
+
+    Parameters
+    ----------
+    linear : (...) float
+
+    Returns
+    -------
+    (...) float
+    """
     linear = np.clip(linear, 0.0, 1.0)
     return np.where(
         linear <= 0.0031308, 12.92 * linear, 1.055 * np.power(linear, 1.0 / 2.4) - 0.055
@@ -38,13 +47,26 @@ def linear_to_srgb(linear):
 
 
 def visualize(name, image, background=(0.0, 0.0, 0.0)):
-    """Display RGBA (H, W, 4) in [0, 1] of a pass (see ``RenderResult`` for the layouts).
+    """The display RGBA in [0, 1] of a pass (see ``RenderResult`` for the layouts).
 
     - depth: white (near) to dark (far) over the range of depths hit;
     - normal: n·0.5 + 0.5;
     - index: a colour per instance (:data:`INDEX_PALETTE`);
     - uv: (frac(u), frac(v), 0);
     - shaded: linear radiance through the sRGB transfer function (clipped, no tone mapping).
+
+    Parameters
+    ----------
+    name : str
+        The pass (``core.render.PASSES``).
+    image : (H, W) or (H, W, k) array
+        The pass image.
+    background : (3,) float
+        RGB where nothing is hit.
+
+    Returns
+    -------
+    (H, W, 4) float
     """
     height, width = image.shape[:2]
     rgba = np.zeros((height, width, 4))
@@ -77,6 +99,16 @@ def write_png(path, rgba):
     """Write (H, W, 4) values in [0, 1] (row 0 at the top) as an 8-bit RGBA PNG.
 
     The file is written beside ``path`` and renamed into place only when complete.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    rgba : (H, W, 4) float
+
+    Returns
+    -------
+    str or os.PathLike
+        ``path``.
     """
     rgba = np.asarray(rgba, dtype=np.float64)
     if rgba.ndim != 3 or rgba.shape[2] != 4:
@@ -103,7 +135,16 @@ def write_png(path, rgba):
 
 
 def read_png(path):
-    """Read back an 8-bit RGBA PNG written by :func:`write_png` as (H, W, 4) uint8 (for tests)."""
+    """Read back an 8-bit RGBA PNG written by :func:`write_png` (for tests).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+
+    Returns
+    -------
+    (H, W, 4) uint8
+    """
     with open(path, "rb") as handle:
         data = handle.read()
     if data[:8] != b"\x89PNG\r\n\x1a\n":

@@ -102,7 +102,13 @@ class Light:
         return strength[:, None] * np.asarray(self.color, dtype=np.float64), to_light, lit
 
     def irradiance(self, points, normals):
-        """E (W/m²) at ``points`` for white light: :meth:`illumination` before the colour.
+        """The irradiance E (W/m²) at points for white light: the colourless illumination.
+
+        :meth:`illumination` before the colour is applied.
+
+        Parameters
+        ----------
+        points, normals : (N, 3) float
 
         Returns
         -------
@@ -171,7 +177,18 @@ def _dot(rows, vector):
 def spot_attenuation(cos_angle, spot_size, spot_blend):
     """Blender's spot cone: 0 outside, smoothstep over the blend band, 1 inside.
 
-    ``cos_angle`` is the cosine between the spot's axis and the direction to the point.
+    Parameters
+    ----------
+    cos_angle : (N,) float
+        The cosine between the spot's axis and the direction to the point.
+    spot_size : float
+        The cone's full angle, radians.
+    spot_blend : float
+        Blender's blend fraction of the cone.
+
+    Returns
+    -------
+    (N,) float
     """
     cos_half = np.cos(0.5 * spot_size)
     smooth = (1.0 - cos_half) * spot_blend

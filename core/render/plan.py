@@ -128,7 +128,12 @@ class RenderPlan:
         return self.camera.size
 
     def describe(self):
-        """Human-readable lines: what will be traced and what is skipped, and why."""
+        """Human-readable lines: what will be traced and what is skipped, and why.
+
+        Returns
+        -------
+        list of str
+        """
         width, height = self.size
         names = [
             instance.name or f"#{index}" for index, instance in enumerate(self.scene.instances)
@@ -431,7 +436,17 @@ class SubScenes:
         self.__init__(state["scene"])
 
     def of(self, indices):
-        """The scene of the instances ``indices`` ((k,) int, ascending), built."""
+        """The scene of some instances, built.
+
+        Parameters
+        ----------
+        indices : (k,) int
+            Ascending instance indices.
+
+        Returns
+        -------
+        core.Scene
+        """
         key = indices.tobytes() if indices.size != len(self.scene.instances) else None
         with self._lock:
             scene = self._built.get(key)
@@ -463,10 +478,18 @@ def _is_plane(surface):
 
 
 def needs_inversion(surface):
-    """Whether ``surface`` (an instance, possibly nested) is deformed: a curved-ray march.
+    """Whether a surface is deformed: a curved-ray march.
 
     True for a ``core.DeformedSurface`` with at least one deformation, also when placed by
     (nested) ``Instance`` s; False for rigid (affine) placements of any surface.
+
+    Parameters
+    ----------
+    surface : core.Surface
+
+    Returns
+    -------
+    bool
     """
     while isinstance(surface, Instance):
         surface = surface.surface

@@ -27,8 +27,10 @@ class Shading:
     """
 
     def _shade(self, frame, hit, tile_height, stats, out):
-        """Write the Lambert radiance of a tile's pixels into ``out`` (count, 3): the world's
-        colour where nothing is hit."""
+        """Write the Lambert radiance of a tile's pixels into ``out`` (count, 3).
+
+        The world's colour where nothing is hit.
+        """
         plan = self.plan
         count = frame.t.size
         rows = np.flatnonzero(hit)
@@ -122,8 +124,11 @@ class Shading:
         )
 
     def _blocked_every_instance(self, origins, shadowed, stats):
-        """The naive baseline: a shadow ray from every hit pixel to every light, tested
-        against every instance in turn, without bounds. Returns {light: (k,) rows blocked}."""
+        """The naive baseline: every shadow ray tested against every instance in turn.
+
+        A shadow ray from every hit pixel to every light, tested against every instance, without
+        bounds. Returns {light: (k,) rows blocked}.
+        """
         plan = self.plan
         blocked = {}
         for index, _ in shadowed:

@@ -174,7 +174,21 @@ class _TileHits:
 
 
 def thread_count(threads):
-    """The number of tile workers: ``threads``, or ``os.cpu_count()`` for None; at least 1."""
+    """The number of tile workers: ``threads``, or ``os.cpu_count()`` for None; at least 1.
+
+    Parameters
+    ----------
+    threads : int or None
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    ValueError
+        When ``threads`` is not a positive integer or None.
+    """
     if threads is None:
         return max(1, os.cpu_count() or 1)
     if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
@@ -305,7 +319,13 @@ class Render(Shading):
         return 1.0 if not self.tiles else self.finished / len(self.tiles)
 
     def step(self):
-        """Trace the next tile in the calling thread; returns the fraction done afterwards."""
+        """Trace the next tile in the calling thread.
+
+        Returns
+        -------
+        float
+            The fraction done afterwards.
+        """
         if self._running:
             raise RuntimeError("step() cannot run while tiles are in flight on the pool")
         if self.cancelled:
@@ -317,13 +337,18 @@ class Render(Shading):
         return self.progress
 
     def advance(self, timeout=0.0):
-        """Keep the pool busy and collect the tiles that have finished; returns their count.
+        """Keep the pool busy and collect the tiles that have finished.
 
         Parameters
         ----------
         timeout : float or None
             Longest wait for at least one tile to finish: 0 never blocks (a UI timer tick),
             None waits for one.
+
+        Returns
+        -------
+        int
+            The number of tiles collected.
         """
         if self.cancelled:
             raise RenderCancelled("the render was cancelled")
@@ -337,9 +362,11 @@ class Render(Shading):
         return finished
 
     def _trace_beside_workers(self):
-        """One step of a forked render's :meth:`run`: this process traces the next tile itself
-        while ``threads − 1`` forked workers trace theirs (one fork fewer, and no core waits
-        for results), then collects what the workers finished."""
+        """One step of a forked render's :meth:`run`.
+
+        This process traces the next tile itself while ``threads − 1`` forked workers trace theirs
+        (one fork fewer, and no core waits for results), then collects what the workers finished.
+        """
         if self.cancelled:
             raise RenderCancelled("the render was cancelled")
         self._submit()
@@ -370,8 +397,12 @@ class Render(Shading):
     def cancel(self, wait_for_tiles=True):
         """Stop: no tile is started any more and the result is refused.
 
-        Tiles already running finish in their threads (a tile cannot be interrupted);
-        ``wait_for_tiles=False`` returns at once and lets them end in the background.
+        Tiles already running finish in their threads (a tile cannot be interrupted).
+
+        Parameters
+        ----------
+        wait_for_tiles : bool
+            False returns at once and lets the running tiles end in the background.
         """
         self.cancelled = True
         for future in self._running:
@@ -382,8 +413,15 @@ class Render(Shading):
     def run(self, progress=None):
         """Trace every tile and return the :class:`RenderResult`.
 
-        ``progress(fraction)`` is called after each tile; when it returns False the render stops
-        with :class:`RenderCancelled` and no result (so nothing half-done can be written).
+        Parameters
+        ----------
+        progress : callable, optional
+            ``progress(fraction)`` is called after each tile; when it returns False the render stops
+            with :class:`RenderCancelled` and no result (so nothing half-done can be written).
+
+        Returns
+        -------
+        RenderResult
         """
         # Forked workers: this process traces tiles too, beside threads − 1 of them.
         beside = self.processes and self.threads > 1 and self._pool is None
@@ -410,6 +448,10 @@ class Render(Shading):
 
     def result(self):
         """The finished :class:`RenderResult`.
+
+        Returns
+        -------
+        RenderResult
 
         Raises
         ------
@@ -615,16 +657,42 @@ def _forked_tile(key, tile):
 
 
 def render(plan, progress=None, threads=None, processes=False):
-    """Run a plan to the end (see :meth:`Render.run`)."""
+    """Run a plan to the end (see :meth:`Render.run`).
+
+    Parameters
+    ----------
+    plan : RenderPlan
+    progress : callable, optional
+        Called with the fraction done after each tile; False cancels.
+    threads : int, optional
+        Tile workers (None: one per CPU core).
+    processes : {False, True, 'fork', 'spawn'}
+        Where the workers run (see :class:`Render`).
+
+    Returns
+    -------
+    RenderResult
+    """
     return Render(plan, threads, processes).run(progress)
 
 
 def nearest_t(surface, rays):
-    """Ray parameter of the nearest hit in range, (N,), ``inf`` where none — no geometry.
+    """The ray parameter of the nearest hit in range — no geometry.
 
     The surface's public ``nearest_t(rays)`` where it has one (implicit surfaces, and
     ``Instance``, which maps the rays once and asks its surface the same); otherwise
     ``intersect(rays).t`` (parametric, deformed).
+
+    Parameters
+    ----------
+    surface : core.Surface
+    rays : Rays
+        N rays in the surface's frame.
+
+    Returns
+    -------
+    (N,) float
+        ``inf`` where none.
     """
     query = getattr(surface, "nearest_t", None)
     return query(rays) if query is not None else surface.intersect(rays).t

@@ -112,6 +112,12 @@ def serve(inbox=None, outbox=None):
     Messages: ``("plan", key, plan_bytes)`` keeps a plan (no answer); ``("tile", key, tile)``
     answers ``("tile", (tile, began, ended, counts, images))`` with the tile's rows of each pass
     image, or ``("error", traceback_text)``; ``("exit",)`` ends the loop.
+
+    Parameters
+    ----------
+    inbox, outbox : binary file, optional
+        The message streams (default: this process's stdin, and a copy of its stdout, whose
+        descriptor is then pointed at stderr).
     """
     if inbox is None:
         # The protocol owns the original stdout; anything printed goes to stderr instead.
@@ -238,7 +244,22 @@ class WorkerPool:
         self.start_seconds = 0.0
 
     def ensure(self, count):
-        """Have ``count`` live workers (start the missing ones, in parallel); returns self."""
+        """Have ``count`` live workers (start the missing ones, in parallel).
+
+        Parameters
+        ----------
+        count : int
+
+        Returns
+        -------
+        WorkerPool
+            The pool itself.
+
+        Raises
+        ------
+        WorkerError
+            When a worker cannot be started.
+        """
         with self._lock:
             self._workers = [worker for worker in self._workers if worker.alive]
             missing = count - len(self._workers)
@@ -266,7 +287,22 @@ class WorkerPool:
             return self
 
     def trace(self, key, plan_bytes, tile):
-        """Trace ``tile`` of the render ``key`` on an idle worker (blocks until one is free)."""
+        """Trace a tile of a render on an idle worker (blocks until one is free).
+
+        Parameters
+        ----------
+        key : object
+            The render's key (a worker keeps the last plan it received).
+        plan_bytes : bytes
+            The pickled plan (:func:`plan_bytes`).
+        tile : int
+            The tile's index.
+
+        Returns
+        -------
+        tuple
+            ``(tile, began, ended, counts, images)`` as the worker sent it (see :func:`serve`).
+        """
         while True:
             try:
                 worker = self._idle.get(timeout=0.5)
@@ -305,7 +341,16 @@ _SHARED_LOCK = threading.Lock()
 
 
 def shared_pool(count):
-    """The interpreter's :class:`WorkerPool` with at least ``count`` live workers."""
+    """The interpreter's :class:`WorkerPool` with at least ``count`` live workers.
+
+    Parameters
+    ----------
+    count : int
+
+    Returns
+    -------
+    WorkerPool
+    """
     with _SHARED_LOCK:
         if not _SHARED:
             _SHARED.append(WorkerPool())
@@ -321,7 +366,11 @@ def shutdown():
 
 
 def plan_bytes(plan):
-    """The plan pickled for the workers, or (None, reason) where it cannot be.
+    """The plan pickled for the workers, or None and the reason where it cannot be.
+
+    Parameters
+    ----------
+    plan : RenderPlan
 
     Returns
     -------
