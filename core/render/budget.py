@@ -191,7 +191,6 @@ class MemoryEstimate:
         str
         """
         return (
-            """One line: the total and its parts (pass arrays, tiles in flight, Blender Images)."""
             f"{_format(self.total)} (pass arrays {_format(self.frame)}, tiles in flight "
             f"{_format(self.tiles)} on {self.threads} thread"
             f"{'' if self.threads == 1 else 's'}, Blender Images and files "
