@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -19,6 +20,9 @@ from .tolerances import (
     TRANSFORM_ROUNDINGS,
     gamma,
 )
+
+if TYPE_CHECKING:
+    from .csg import Crossings
 
 
 def _as_affine(matrix):
@@ -167,7 +171,7 @@ class Instance(Surface):
         return f"Instance({self.surface!r}, name={self.name!r})"
 
     @property
-    def cheap_nearest_t(self):
+    def cheap_nearest_t(self) -> bool:
         """Whether the placed surface finds t without geometry (``Surface.cheap_nearest_t``)."""
         return self.surface.cheap_nearest_t
 
@@ -180,7 +184,7 @@ class Instance(Surface):
             True if rays.in_range and self._well_scaled else None,
         )
 
-    def occluded(self, rays):
+    def occluded(self, rays: Rays) -> np.ndarray:
         """Whether any hit lies in [t_min, t_max).
 
         Parameters
@@ -194,7 +198,7 @@ class Instance(Surface):
         """
         return self.surface.occluded(self._local_rays(rays))
 
-    def nearest_t(self, rays):
+    def nearest_t(self, rays: Rays) -> np.ndarray:
         """The ray parameter of the nearest hit of world-space rays.
 
         The rays are mapped into the local frame once and t is unchanged by the map, so this is
@@ -217,11 +221,11 @@ class Instance(Surface):
 
     # -- as a solid (a CSG operand) --------------------------------------------------------------
     @property
-    def closed(self):
+    def closed(self) -> bool:
         """An instance of a closed solid is one."""
         return getattr(self.surface, "closed", False)
 
-    def contains(self, points):
+    def contains(self, points: ArrayLike) -> np.ndarray:
         """The local solid's ``contains`` at the points mapped into its frame.
 
         Parameters
@@ -236,7 +240,9 @@ class Instance(Surface):
         local = self.local_from_world.apply_points(np.asarray(points, dtype=np.float64))
         return self.surface.contains(local)
 
-    def intervals(self, rays, max_crossings=None, fields=HIT_FIELDS):
+    def intervals(
+        self, rays: Rays, max_crossings: int | None = None, fields: Iterable[str] = HIT_FIELDS
+    ) -> Crossings:
         """The local solid's crossings of the mapped rays, their geometry mapped to the world.
 
         t is the same in both frames, so the order and the inside states carry over; points,
@@ -289,7 +295,7 @@ class Instance(Surface):
             fields,
         )
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """World-space axis-aligned bounds: the box of the 8 mapped corners of the local bounds.
 
         Returns
@@ -546,7 +552,7 @@ class Scene(Surface):
                 )
         self._index_cache = None
 
-    def add(self, instance):
+    def add(self, instance: Instance) -> Instance:
         """Append an instance (the hierarchy is rebuilt on the next query).
 
         Parameters
@@ -588,7 +594,7 @@ class Scene(Surface):
         return self
 
     @property
-    def cheap_nearest_t(self):
+    def cheap_nearest_t(self) -> bool:
         """Whether every instance finds t without geometry (``Surface.cheap_nearest_t``)."""
         return all(surface.cheap_nearest_t for surface in self._index.surfaces)
 
@@ -719,7 +725,7 @@ class Scene(Surface):
         world.instance[world.hit] = instances[world.hit]
         return world
 
-    def nearest_t(self, rays):
+    def nearest_t(self, rays: Rays) -> np.ndarray:
         """The nearest t over all instances; no geometry.
 
         Parameters
@@ -734,7 +740,7 @@ class Scene(Surface):
         """
         return self._intersect(rays, frozenset(), None).t
 
-    def occluded(self, rays):
+    def occluded(self, rays: Rays) -> np.ndarray:
         """Whether any instance is hit in range (a ray stops being tested once blocked).
 
         Parameters
@@ -770,7 +776,7 @@ class Scene(Surface):
                 t_limit[hit_rows] = -np.inf
         return blocked
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """The world bounds of all instances; empty (inf, −inf) for an empty scene.
 
         Returns

@@ -15,9 +15,13 @@ Conservative by construction: boxes are widened by their own rounding when built
 lying in a slab's boundary plane (0·∞ in the slab test) keeps that slab unbounded.
 """
 
+from __future__ import annotations
+
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..tolerances import BVH_BINS, BVH_BOX_ROUNDINGS, BVH_LEAF_SIZE, gamma
 
@@ -30,7 +34,9 @@ class TraversalCounts:
     leaf_pairs: int = 0
 
 
-def widen_boxes(lo, hi, roundings=BVH_BOX_ROUNDINGS):
+def widen_boxes(
+    lo: ArrayLike, hi: ArrayLike, roundings: int = BVH_BOX_ROUNDINGS
+) -> tuple[np.ndarray, np.ndarray]:
     """Boxes grown by the rounding of their own corners: γₙ·max(|lo|, |hi|) on every side.
 
     Parameters
@@ -91,7 +97,9 @@ class BVH:
         Levels of the tree.
     """
 
-    def __init__(self, lo, hi, leaf_size=BVH_LEAF_SIZE, bins=BVH_BINS):
+    def __init__(
+        self, lo: ArrayLike, hi: ArrayLike, leaf_size: int = BVH_LEAF_SIZE, bins: int = BVH_BINS
+    ) -> None:
         lo = np.asarray(lo, dtype=np.float64).reshape(-1, 3)
         hi = np.asarray(hi, dtype=np.float64).reshape(-1, 3)
         if lo.shape != hi.shape:
@@ -228,7 +236,14 @@ class BVH:
         return goes_right, sort_value
 
     # -- traversal -----------------------------------------------------------------------------
-    def candidates(self, origins, directions, t_min, t_max, counts=None):
+    def candidates(
+        self,
+        origins: np.ndarray,
+        directions: np.ndarray,
+        t_min: np.ndarray,
+        t_max: np.ndarray,
+        counts: TraversalCounts | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every (ray, primitive) pair whose ray segment crosses the primitive's leaf box.
 
         Parameters
@@ -300,7 +315,14 @@ class BVH:
             counts.leaf_pairs += int(ray.size)
         return ray, prim, t_enter
 
-    def nearest_first(self, origins, directions, t_min, t_limit, counts=None):
+    def nearest_first(
+        self,
+        origins: np.ndarray,
+        directions: np.ndarray,
+        t_min: np.ndarray,
+        t_limit: np.ndarray,
+        counts: TraversalCounts | None = None,
+    ) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
         """Walk the tree for every ray at once, nearest child first, pruned by ``t_limit``.
 
         A generator of leaf batches for nearest-hit queries: each ray keeps its own stack (the
@@ -494,7 +516,14 @@ class _RayComponents:
         self.any_parallel = bool(self.parallel.any())
 
 
-def slab_crossings(origins, directions, lo, hi, t_min, t_max):
+def slab_crossings(
+    origins: np.ndarray,
+    directions: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    t_min: np.ndarray,
+    t_max: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The hierarchy's robust slab test for K (ray, box) pairs.
 
     For callers with boxes of their own (a deformed surface's pieces).

@@ -24,7 +24,10 @@ D is not injective where a bend's tails overlap or its angle exceeds 2π, or whe
 scale the cross-section through zero; there the candidates list every preimage.
 """
 
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..affine import Affine
 from ..tolerances import (
@@ -101,8 +104,15 @@ class SimpleDeform:
     """
 
     def __init__(
-        self, mode, axis, factor, extent, limits=(0.0, 1.0), lock=(False, False, False), origin=None
-    ):
+        self,
+        mode: str,
+        axis: str,
+        factor: float,
+        extent: tuple[float, float],
+        limits: tuple[float, float] = (0.0, 1.0),
+        lock: tuple[bool, bool, bool] = (False, False, False),
+        origin: ArrayLike | Affine | None = None,
+    ) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
         if axis not in AXES:
@@ -165,7 +175,9 @@ class SimpleDeform:
 
     # -- frames --------------------------------------------------------------------------------
     @staticmethod
-    def extent_of(vertices, limit_axis, origin=None):
+    def extent_of(
+        vertices: ArrayLike, limit_axis: int, origin: ArrayLike | Affine | None = None
+    ) -> tuple[float, float]:
         """The extent of input vertices along the limit axis, in the deform frame.
 
         Parameters
@@ -190,7 +202,7 @@ class SimpleDeform:
         return float(values.min()), float(values.max())
 
     @staticmethod
-    def limit_axis_of(mode, axis):
+    def limit_axis_of(mode: str, axis: str) -> int:
         """The index of the axis Blender measures the limits along.
 
         Parameters
@@ -219,7 +231,7 @@ class SimpleDeform:
         return np.eye(3) if self.frame is None else self.frame.linear
 
     # -- the map -------------------------------------------------------------------------------
-    def apply(self, points):
+    def apply(self, points: ArrayLike) -> np.ndarray:
         """The deformed points D(p).
 
         Parameters
@@ -239,7 +251,7 @@ class SimpleDeform:
         out = self._bend(q)[0] if self.mode == "BEND" else self._cyclic_map(q)[0]
         return self._from_frame(out)
 
-    def jacobian(self, points):
+    def jacobian(self, points: ArrayLike) -> np.ndarray:
         """The Jacobian ∂D/∂p (one-sided at the limits).
 
         Parameters
@@ -260,7 +272,7 @@ class SimpleDeform:
         linear = self._frame_linear()
         return np.linalg.inv(linear) @ jac @ linear
 
-    def preimages(self, points):
+    def preimages(self, points: ArrayLike) -> np.ndarray:
         """Every p with D(p) = x.
 
         Parameters
@@ -283,7 +295,7 @@ class SimpleDeform:
         flat = self._from_frame(cands.reshape(-1, 3))
         return flat.reshape(count, k, 3)
 
-    def image_bounds(self, lo, hi):
+    def image_bounds(self, lo: ArrayLike, hi: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """A box containing D(B) for the box B = [lo, hi] of object-local points.
 
         Exact up to rounding (not sampled): each mode's image of a box is extreme at the
@@ -364,7 +376,7 @@ class SimpleDeform:
         back = self._from_frame(_box_corners(box_lo, box_hi))
         return back.min(axis=0), back.max(axis=0)
 
-    def region(self, points):
+    def region(self, points: ArrayLike) -> np.ndarray:
         """Which side of the limits local points lie on.
 
         D is smooth inside each region; its Jacobian jumps across the limit planes, so a chord of

@@ -58,9 +58,14 @@ grazing chord) stretched by ‖J‖_F ≥ ‖J‖₂, plus rounding. A surface p
 argument, kept for compatibility.
 """
 
+from __future__ import annotations
+
+from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import extremes
 from ..accel import BVH, slab_crossings, widen_boxes
@@ -95,6 +100,9 @@ from ..tolerances import (
 )
 from ..validation import positive
 from .pieces import piece_boxes
+
+if TYPE_CHECKING:
+    from .simple_deform import SimpleDeform
 
 
 def _norm(vectors):
@@ -352,15 +360,15 @@ class DeformedSurface(Surface):
 
     def __init__(
         self,
-        surface,
-        deformations=(),
-        matrix=None,
-        name="",
+        surface: Surface,
+        deformations: Iterable[SimpleDeform] = (),
+        matrix: ArrayLike | Affine | None = None,
+        name: str = "",
         *,
-        step_fraction=None,
-        relative_tolerance=None,
-        method=None,
-    ):
+        step_fraction: float | None = None,
+        relative_tolerance: float | None = None,
+        method: str | None = None,
+    ) -> None:
         self.method = DEFORM_METHODS[0] if method is None else method
         if self.method not in DEFORM_METHODS:
             raise ValueError(
@@ -451,7 +459,7 @@ class DeformedSurface(Surface):
         )
 
     # -- the map -------------------------------------------------------------------------------
-    def deform(self, points):
+    def deform(self, points: ArrayLike) -> np.ndarray:
         """The deformations alone, object-local to deformed object-local.
 
         Parameters
@@ -469,7 +477,7 @@ class DeformedSurface(Surface):
             points = deformation.apply(points)
         return points
 
-    def apply(self, points):
+    def apply(self, points: ArrayLike) -> np.ndarray:
         """The world images M · D(p) of undeformed local points.
 
         Parameters
@@ -484,7 +492,7 @@ class DeformedSurface(Surface):
         """
         return self.world_from_local.apply_points(self.deform(points))
 
-    def local_jacobian(self, points):
+    def local_jacobian(self, points: ArrayLike) -> np.ndarray:
         """The Jacobian ∂D/∂p of the deformations alone.
 
         Parameters
@@ -504,7 +512,7 @@ class DeformedSurface(Surface):
             points = deformation.apply(points)
         return jac
 
-    def jacobian(self, points):
+    def jacobian(self, points: ArrayLike) -> np.ndarray:
         """The Jacobian ∂(M·D)/∂p of the placed deformation.
 
         Parameters
@@ -519,7 +527,7 @@ class DeformedSurface(Surface):
         """
         return self.world_from_local.linear @ self.local_jacobian(points)
 
-    def map_normals(self, points, normals):
+    def map_normals(self, points: ArrayLike, normals: ArrayLike) -> np.ndarray:
         """The world unit normals of D(S) from S's normals at undeformed points: J⁻ᵀ·n.
 
         Outward stays outward, also where det J < 0: the covector map keeps the sign of n·v for
@@ -543,11 +551,11 @@ class DeformedSurface(Surface):
 
     # -- as a solid (a CSG operand) --------------------------------------------------------------
     @property
-    def closed(self):
+    def closed(self) -> bool:
         """D(S) bounds a solid when S does: the image of S's inside (a CSG operand)."""
         return bool(getattr(self.surface, "closed", False))
 
-    def contains(self, points):
+    def contains(self, points: ArrayLike) -> np.ndarray:
         """Which world points lie in the solid D(S).
 
         A point is inside when one of its preimages (``preimages``, which D maps back onto the
@@ -579,7 +587,7 @@ class DeformedSurface(Surface):
             inside[np.flatnonzero(finite)[back]] = self.surface.contains(flat[finite][back])
         return inside.reshape(count, k).any(axis=1)
 
-    def candidate_count(self):
+    def candidate_count(self) -> int:
         """The number K of preimage candidates ``preimages`` gives every point.
 
         Returns
@@ -592,7 +600,7 @@ class DeformedSurface(Surface):
             self._candidates = int(self.preimages(np.zeros((1, 3))).shape[1])
         return self._candidates
 
-    def preimages(self, points):
+    def preimages(self, points: ArrayLike) -> np.ndarray:
         """All preimages under the deformations of deformed local points.
 
         Parameters
@@ -657,7 +665,7 @@ class DeformedSurface(Surface):
         box_lo, box_hi, _, _ = piece_boxes(lo, hi, deform, jacobian)
         return box_lo.min(axis=0), box_hi.max(axis=0)
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """World axis-aligned bounds containing D(S).
 
         The exact local box of ``_deformed_bounds`` mapped by the placement (the box of its mapped
@@ -799,7 +807,7 @@ class DeformedSurface(Surface):
     def _new_stats(self, rays):
         return DeformedStats()
 
-    def pieces(self):
+    def pieces(self) -> tuple[np.ndarray, np.ndarray]:
         """The pieces' deformed boxes, in the deformed local frame.
 
         Built once (``core.deformed.pieces.piece_boxes``) and cached with their BVH.
@@ -1871,7 +1879,7 @@ class DeformedSurface(Surface):
             t_left[i, j, column], t_right[i, j, column] = tl, tr
             p_left[i, j, column], p_right[i, j, column] = starts[found], ends[found]
 
-    def region(self, points):
+    def region(self, points: ArrayLike) -> np.ndarray:
         """The region signature of undeformed points: one limit side per deformation.
 
         Parameters

@@ -6,7 +6,12 @@ differences — (``point`` and ``partials`` read it), its ``domain`` and which p
 cross product vanishes (poles, apexes, collapsed patch edges), supplied by ``_singular_normal``.
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import extremes
 from ..rays import Hits
@@ -23,6 +28,9 @@ from ..tolerances import (
     POINT_ROUNDINGS,
     gamma,
 )
+
+if TYPE_CHECKING:
+    from ..rays import Rays
 
 
 def _is_integer(value):
@@ -207,7 +215,7 @@ class ParametricSurface(Surface):
         """
         return None
 
-    def mixed_partial(self, u, v):
+    def mixed_partial(self, u: ArrayLike, v: ArrayLike) -> np.ndarray:
         """The mixed partial ∂²P/∂u∂v: used for the limit normal on collapsed edges.
 
         Parameters
@@ -224,7 +232,7 @@ class ParametricSurface(Surface):
     def _mixed_at(self, u, v, part):
         return self.mixed_partial(u, v)
 
-    def wrap(self, u, v):
+    def wrap(self, u: ArrayLike, v: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """The canonical parameters of the same points: periodic parameters into [lo, hi).
 
         Surfaces with a twisted seam (Möbius strip, Klein bottle), where P(u + period, v) is
@@ -249,7 +257,7 @@ class ParametricSurface(Surface):
                 value[...] = np.where(wrapped >= hi, lo, wrapped)
         return u, v
 
-    def point(self, u, v):
+    def point(self, u: ArrayLike, v: ArrayLike) -> np.ndarray:
         """The surface point P(u, v).
 
         Parameters
@@ -263,7 +271,7 @@ class ParametricSurface(Surface):
         """
         return self._evaluate(*_broadcast(u, v), None)[0]
 
-    def partials(self, u, v):
+    def partials(self, u: ArrayLike, v: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """The analytic partials (∂P/∂u, ∂P/∂v).
 
         Parameters
@@ -277,7 +285,7 @@ class ParametricSurface(Surface):
         """
         return self._evaluate(*_broadcast(u, v), None)[1:]
 
-    def normal(self, u, v):
+    def normal(self, u: ArrayLike, v: ArrayLike) -> np.ndarray:
         """The unit normal ∂P/∂u × ∂P/∂v / |…|; the limit where it vanishes.
 
         Never NaN and never a zero vector: where the cross product is zero or below the
@@ -391,7 +399,7 @@ class ParametricSurface(Surface):
 
         return NewtonStats()
 
-    def occluded(self, rays):
+    def occluded(self, rays: Rays) -> np.ndarray:
         """Whether a converged root lies in [t_min, t_max); no normals or errors.
 
         Parameters
@@ -584,7 +592,7 @@ class ParametricSurface(Surface):
         h[ok] = np.where(np.isfinite(value), value, np.inf)
         return h
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """An axis-aligned box containing the whole surface.
 
         Returns

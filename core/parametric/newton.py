@@ -94,7 +94,7 @@ class NewtonStats:
     max_iterations: int = 0
 
     @property
-    def mean_iterations(self):
+    def mean_iterations(self) -> float:
         """Newton iterations per run (NaN when there were none)."""
         return self.iterations / self.seeds if self.seeds else float("nan")
 

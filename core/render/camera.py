@@ -22,10 +22,13 @@ Images are (height, width) arrays in reading order: row 0 is the *top* row (Blen
 buffers start at the bottom; the add-on flips when it writes them).
 """
 
+from __future__ import annotations
+
 import functools
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..rays import Rays
 from ..tolerances import RANGE_EXPONENT
@@ -120,7 +123,7 @@ class Camera:
 
     # -- frame ---------------------------------------------------------------------------------
     @property
-    def size(self):
+    def size(self) -> tuple[int, int]:
         """(width, height) in pixels: ``resolution · percentage // 100`` (Blender's rule)."""
         return (
             int(self.resolution_x) * int(self.resolution_percentage) // 100,
@@ -128,11 +131,11 @@ class Camera:
         )
 
     @property
-    def is_perspective(self):
+    def is_perspective(self) -> bool:
         """Whether the camera is perspective (``kind`` ``'PERSP'``); else orthographic."""
         return self.kind == "PERSP"
 
-    def fit(self):
+    def fit(self) -> str:
         """Which frame dimension the sensor spans.
 
         Returns
@@ -148,7 +151,7 @@ class Camera:
             )
         return self.sensor_fit
 
-    def view_plane(self):
+    def view_plane(self) -> tuple[float, float, float, float]:
         """The frame's extent in camera space.
 
         At distance 1 in front of a perspective camera (z = −1), or in the camera's own plane
@@ -175,7 +178,7 @@ class Camera:
             (0.5 * y_scale * height + dy) * pixel,
         )
 
-    def world_from_camera(self):
+    def world_from_camera(self) -> np.ndarray:
         """The camera's matrix_world with the scale removed from its columns.
 
         Returns
@@ -195,7 +198,7 @@ class Camera:
         matrix[:3, :3] = linear / lengths
         return matrix
 
-    def pixel_coordinates(self, rows=None):
+    def pixel_coordinates(self, rows: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The camera-space (x, y) of the pixel centres of image rows.
 
         Parameters
@@ -216,7 +219,7 @@ class Camera:
         xx, yy = np.meshgrid(x, y)
         return xx.ravel(), yy.ravel()
 
-    def rays(self, rows=None, columns=None):
+    def rays(self, rows: ArrayLike | None = None, columns: ArrayLike | None = None) -> Rays:
         """World-space camera rays through the pixel centres of ``rows`` (default: all).
 
         t is the camera-space depth of a point (see the module docstring); rays are clipped to
@@ -331,7 +334,7 @@ class CroppedCamera:
         If the columns or rows do not lie in the camera's frame or hold no pixel.
     """
 
-    def __init__(self, camera, columns, rows):
+    def __init__(self, camera: Camera, columns: tuple[int, int], rows: tuple[int, int]) -> None:
         width, height = camera.size
         (c0, c1), (r0, r1) = columns, rows
         if not (0 <= c0 < c1 <= width and 0 <= r0 < r1 <= height):
@@ -343,26 +346,26 @@ class CroppedCamera:
         self.rows = (int(r0), int(r1))
 
     @property
-    def size(self):
+    def size(self) -> tuple[int, int]:
         """(width, height) of the cropped region in pixels."""
         return self.columns[1] - self.columns[0], self.rows[1] - self.rows[0]
 
     @property
-    def is_perspective(self):
+    def is_perspective(self) -> bool:
         """Whether the full camera is perspective."""
         return self.camera.is_perspective
 
     @property
-    def clip_start(self):
+    def clip_start(self) -> float:
         """The full camera's clip start (nearest depth traced)."""
         return self.camera.clip_start
 
     @property
-    def clip_end(self):
+    def clip_end(self) -> float:
         """The full camera's clip end (depth where the rays stop)."""
         return self.camera.clip_end
 
-    def world_from_camera(self):
+    def world_from_camera(self) -> np.ndarray:
         """The full camera's world-from-camera matrix (scale removed).
 
         Returns
@@ -371,7 +374,7 @@ class CroppedCamera:
         """
         return self.camera.world_from_camera()
 
-    def view_plane(self):
+    def view_plane(self) -> tuple[float, float, float, float]:
         """The cropped pixels' extent in camera space.
 
         Returns
@@ -388,7 +391,7 @@ class CroppedCamera:
             y_max - self.rows[0] * row,
         )
 
-    def rays(self, rows=None, columns=None):
+    def rays(self, rows: ArrayLike | None = None, columns: ArrayLike | None = None) -> Rays:
         """The full camera's rays of the cropped pixels, bit for bit.
 
         ``Camera.rays`` of a subset gives the same sums as of the whole frame.

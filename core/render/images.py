@@ -6,11 +6,14 @@ temporary file first and then renamed, so a failed or cancelled render never lea
 file behind.
 """
 
+from __future__ import annotations
+
 import os
 import struct
 import zlib
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 #: Distinct colours for the object-index pass (cycled), display values.
 INDEX_PALETTE = np.array(
@@ -46,7 +49,7 @@ def linear_to_srgb(linear):
     )
 
 
-def visualize(name, image, background=(0.0, 0.0, 0.0)):
+def visualize(name: str, image: ArrayLike, background: ArrayLike = (0.0, 0.0, 0.0)) -> np.ndarray:
     """The display RGBA in [0, 1] of a pass (see ``RenderResult`` for the layouts).
 
     - depth: white (near) to dark (far) over the range of depths hit;
@@ -95,7 +98,7 @@ def visualize(name, image, background=(0.0, 0.0, 0.0)):
     return rgba
 
 
-def write_png(path, rgba):
+def write_png(path: str | os.PathLike, rgba: ArrayLike) -> str | os.PathLike:
     """Write (H, W, 4) values in [0, 1] (row 0 at the top) as an 8-bit RGBA PNG.
 
     The file is written beside ``path`` and renamed into place only when complete.

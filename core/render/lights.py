@@ -17,9 +17,12 @@ colour W, *unoccluded* (no ambient occlusion): the radiance a diffuse surface re
 uniform, unobstructed environment. Pixels that hit nothing show W.
 """
 
+from __future__ import annotations
+
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 LIGHT_KINDS = ("POINT", "SUN", "SPOT", "AREA")
 
@@ -76,11 +79,13 @@ class Light:
             raise ValueError("direction must not be zero")
 
     @property
-    def contributes(self):
+    def contributes(self) -> bool:
         """Whether the light can add any light at all (visible, positive energy and colour)."""
         return bool(self.visible and self.energy > 0.0 and np.max(self.color) > 0.0)
 
-    def illumination(self, points, normals):
+    def illumination(
+        self, points: ArrayLike, normals: ArrayLike
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Unshadowed irradiance at ``points`` with unit shading ``normals``, and shadow rays.
 
         Parameters
@@ -101,7 +106,9 @@ class Light:
         strength, to_light, lit = self.irradiance(points, normals)
         return strength[:, None] * np.asarray(self.color, dtype=np.float64), to_light, lit
 
-    def irradiance(self, points, normals):
+    def irradiance(
+        self, points: ArrayLike, normals: ArrayLike
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The irradiance E (W/m²) at points for white light: the colourless illumination.
 
         :meth:`illumination` before the colour is applied.
@@ -174,7 +181,7 @@ def _dot(rows, vector):
     return total
 
 
-def spot_attenuation(cos_angle, spot_size, spot_blend):
+def spot_attenuation(cos_angle: ArrayLike, spot_size: float, spot_blend: float) -> np.ndarray:
     """Blender's spot cone: 0 outside, smoothstep over the blend band, 1 inside.
 
     Parameters

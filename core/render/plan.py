@@ -38,10 +38,15 @@ The plan is traced by ``core.render.trace`` (:class:`Render`) and shaded by
 ``core.render.shade``.
 """
 
+from __future__ import annotations
+
 import threading
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..deformed import DeformedSurface
 from ..implicit import Plane
@@ -49,6 +54,9 @@ from ..scene import Instance, Scene
 from ..surface import HIT_FIELDS
 from ..tolerances import BOUNDS_ROUNDINGS, gamma
 from .lights import Light
+
+if TYPE_CHECKING:
+    from .camera import Camera, CroppedCamera
 
 #: Passes a render can produce, in output order.
 PASSES = ("depth", "normal", "index", "uv", "shaded")
@@ -123,11 +131,11 @@ class RenderPlan:
     corners: np.ndarray = None
 
     @property
-    def size(self):
+    def size(self) -> tuple[int, int]:
         """(width, height) in pixels: the camera's (a cropped camera's border)."""
         return self.camera.size
 
-    def describe(self):
+    def describe(self) -> list[str]:
         """Human-readable lines: what will be traced and what is skipped, and why.
 
         Returns
@@ -219,15 +227,15 @@ class RenderPlan:
 
 
 def make_plan(
-    scene,
-    camera,
-    passes,
-    lights=(),
-    world_color=(0.05, 0.05, 0.05),
-    albedo=None,
-    everything=False,
-    tile_rows=DEFAULT_TILE_ROWS,
-):
+    scene: Scene,
+    camera: Camera | CroppedCamera,
+    passes: Iterable[str],
+    lights: Sequence[Light] = (),
+    world_color: ArrayLike = (0.05, 0.05, 0.05),
+    albedo: ArrayLike | None = None,
+    everything: bool = False,
+    tile_rows: int = DEFAULT_TILE_ROWS,
+) -> RenderPlan:
     """Plan a camera render.
 
     Parameters

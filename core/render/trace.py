@@ -8,6 +8,8 @@ every tile is done; the shaded pass's Lambert radiance and shadow rays are
 in from the kernel.
 """
 
+from __future__ import annotations
+
 import ctypes
 import itertools
 import mmap
@@ -15,8 +17,10 @@ import multiprocessing
 import os
 import sys
 import time
+from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, ThreadPoolExecutor, wait
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -24,6 +28,9 @@ from ..rays import Hits, Rays
 from . import workers as workers_module
 from .plan import _PASS_LAYOUT, RenderPlan, _is_plane
 from .shade import Shading
+
+if TYPE_CHECKING:
+    from ..surface import Surface
 
 #: What the render asks of glibc's allocator once per process (``keep_freed_memory``): blocks up
 #: to this size come from the heap (``M_MMAP_THRESHOLD``, glibc's own ceiling for it) ...
@@ -247,7 +254,9 @@ class Render(Shading):
       spent starting worker processes for this render (0 when they were already running).
     """
 
-    def __init__(self, plan, threads=None, processes=False):
+    def __init__(
+        self, plan: RenderPlan, threads: int | None = None, processes: bool | str = False
+    ) -> None:
         keep_freed_memory()
         self.plan = plan
         self.threads = thread_count(threads)
@@ -309,16 +318,16 @@ class Render(Shading):
                 self._images[name] = np.empty(shape, dtype=dtype)
 
     @property
-    def done(self):
+    def done(self) -> bool:
         """Whether every tile has been traced and collected."""
         return self.finished >= len(self.tiles)
 
     @property
-    def progress(self):
+    def progress(self) -> float:
         """Fraction of tiles collected, a float in [0, 1] (1 for a render without tiles)."""
         return 1.0 if not self.tiles else self.finished / len(self.tiles)
 
-    def step(self):
+    def step(self) -> float:
         """Trace the next tile in the calling thread.
 
         Returns
@@ -336,7 +345,7 @@ class Render(Shading):
             self._collected(self._trace_tile(tile))
         return self.progress
 
-    def advance(self, timeout=0.0):
+    def advance(self, timeout: float | None = 0.0) -> int:
         """Keep the pool busy and collect the tiles that have finished.
 
         Parameters
@@ -394,7 +403,7 @@ class Render(Shading):
                 raise
         return len(finished)
 
-    def cancel(self, wait_for_tiles=True):
+    def cancel(self, wait_for_tiles: bool = True) -> None:
         """Stop: no tile is started any more and the result is refused.
 
         Tiles already running finish in their threads (a tile cannot be interrupted).
@@ -410,7 +419,7 @@ class Render(Shading):
         self._running.clear()
         self._close(wait_for_tiles)
 
-    def run(self, progress=None):
+    def run(self, progress: Callable[[float], object] | None = None) -> RenderResult:
         """Trace every tile and return the :class:`RenderResult`.
 
         Parameters
@@ -446,7 +455,7 @@ class Render(Shading):
                 self.cancel()
         return self.result()
 
-    def result(self):
+    def result(self) -> RenderResult:
         """The finished :class:`RenderResult`.
 
         Returns
@@ -656,7 +665,12 @@ def _forked_tile(key, tile):
     return _FORKED[key]._trace_tile(tile)
 
 
-def render(plan, progress=None, threads=None, processes=False):
+def render(
+    plan: RenderPlan,
+    progress: Callable[[float], object] | None = None,
+    threads: int | None = None,
+    processes: bool | str = False,
+) -> RenderResult:
     """Run a plan to the end (see :meth:`Render.run`).
 
     Parameters
@@ -676,7 +690,7 @@ def render(plan, progress=None, threads=None, processes=False):
     return Render(plan, threads, processes).run(progress)
 
 
-def nearest_t(surface, rays):
+def nearest_t(surface: Surface, rays: Rays) -> np.ndarray:
     """The ray parameter of the nearest hit in range — no geometry.
 
     The surface's public ``nearest_t(rays)`` where it has one (implicit surfaces, and
