@@ -218,6 +218,29 @@ def _nearest_candidates(starts, ends, start_mask=None, end_mask=None):
     return partner, distance
 
 
+def _ball_cover(p0, v0, c0, p1, v1, c1):
+    """How well two samples' root-free balls cover the chord between them, per row.
+
+    Parameters
+    ----------
+    p0, p1 : (n, K, 3) float
+        The preimages at the chord's ends.
+    v0, v1 : (n, K) bool
+        Where they are valid.
+    c0, c1 : (n, K) float
+        Their clearances (radii of their root-free balls).
+
+    Returns
+    -------
+    (n,) float
+        The smallest (c0 + c1) / |p1 − p0| over the branches valid at both ends (inf where
+        none is): the chord lies in the union of the two balls where it is ≥ 1.
+    """
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.where(v0 & v1, (c0 + c1) / _norm(p1 - p0), np.inf)
+    return np.min(np.where(np.isnan(ratio), np.inf, ratio), axis=1)
+
+
 def _leaves_invariant(deformation, surface):
     """Whether ``deformation`` maps ``surface`` onto itself.
 
@@ -973,12 +996,39 @@ class DeformedSurface(Surface):
            ``relative_tolerance``·size; the last bracket's chord is intersected exactly with S
            (its point, normal, uv, part and error bound, as in the march).
         """
+        result = _empty_result(o.shape[0])
+        # 1. The speed of every branch at the segments' ends: the first sampling step.
+        probes, best = self._probe_speeds(o, d, a, b)
+        # 2. Front-to-back samples of every branch, collecting brackets, dips and rough
+        # intervals until a sign change.
+        brackets, dips, rough, tolerance = self._sample_branches(o, d, a, b, probes, best, stats)
+        # 3. Dips searched for a crossing; brackets refined; rough intervals marched.
+        if dips:
+            brackets.append(self._dip_bracket(o, d, dips, tolerance, stats))
+        if brackets:
+            self._close_brackets(result, o, d, brackets, tolerance, stats)
+        if rough:
+            self._march_rough(result, o, d, rough, stats)
+        return result
+
+    def _probe_speeds(self, o, d, a, b):
+        """The speed |dc/dt| of every preimage branch at the ends of the segments [a, b].
+
+        Parameters
+        ----------
+        o, d : (M, 3) float
+            The rays in the deformed local frame.
+        a, b : (M,) float
+            The segments' ends in t.
+
+        Returns
+        -------
+        probes : (M, 4, K, 3) float
+            The K preimages at a, b, a + h and b + h (NaN where a branch has none).
+        best : (M,) float
+            The largest finite speed of each row, 0 where none was measured.
+        """
         m = o.shape[0]
-        size = self.size
-        result = _empty_result(m)
-        slope, inverse_norm, box_lo, box_hi = self._bounds_for_steps()
-        s_lo, s_hi = self._local_lo, self._local_hi
-        speed_d = inverse_norm * _norm(d)
         # 1. The speed |dc/dt| of every branch at the segment's ends, by a forward difference
         # of the closed-form preimages (cheaper than a Jacobian solve, and the same number to
         # DEFORM_PROBE_STEP's relative size); replaced along the way by the speed measured
@@ -992,6 +1042,44 @@ class DeformedSurface(Surface):
         with np.errstate(invalid="ignore"):
             speed = _norm(probes[:, 2:] - probes[:, :2]) / h[:, None, None]
         best = np.max(np.where(np.isfinite(speed), speed, 0.0), axis=(1, 2))
+        return probes, best
+
+    def _sample_branches(self, o, d, a, b, probes, best, stats):
+        """Step 2 of ``_solve_zero_set``: the front-to-back samples of every branch.
+
+        Each row is sampled from a toward b until a sign change brackets a root (see
+        ``_solve_zero_set``); the events are collected for step 3.
+
+        Parameters
+        ----------
+        o, d : (M, 3) float
+            The rays in the deformed local frame.
+        a, b : (M,) float
+            The segments' ends in t.
+        probes : (M, 4, K, 3) float
+            ``_probe_speeds``' preimages (the first sample is ``probes[:, 0]``).
+        best : (M,) float
+            ``_probe_speeds``' speeds, updated in place by the speed measured over each
+            accepted interval.
+        stats : DeformedStats or None
+            Counts samples and chords.
+
+        Returns
+        -------
+        brackets : list of tuple
+            (rows, t_a, t_b, g_a, g_b, p_a, p_b) batches of sign changes.
+        dips : list of tuple
+            (rows, branch, sign, t0, t1, t2, f0, f1, f2) batches of sampled extrema of |g|.
+        rough : tuple of (P,) arrays, or None
+            (rows, t_a, t_b) of the intervals the chord march settles; None if there are none.
+        tolerance : (M,) float
+            The bracket tolerance in t of each row (``relative_tolerance``·size / speed).
+        """
+        m = o.shape[0]
+        size = self.size
+        slope, inverse_norm, box_lo, box_hi = self._bounds_for_steps()
+        s_lo, s_hi = self._local_lo, self._local_hi
+        speed_d = inverse_norm * _norm(d)
         still = float(np.max(self._deformed_hi - self._deformed_lo)) / _norm(d)
 
         def scale(rows):
@@ -1095,13 +1183,8 @@ class DeformedSurface(Surface):
                 cm = clearance(pm, vm)
                 samples += long.size
 
-                def covered(p0, v0, c0, p1, v1, c1):
-                    with np.errstate(invalid="ignore", divide="ignore"):
-                        ratio = np.where(v0 & v1, (c0 + c1) / _norm(p1 - p0), np.inf)
-                    return np.min(np.where(np.isnan(ratio), np.inf, ratio), axis=1)
-
-                first = covered(pp[long], vp[long], clear[long], pm, vm, cm)
-                second = covered(pm, vm, cm, pn[long], vn[long], cn[long])
+                first = _ball_cover(pp[long], vp[long], clear[long], pm, vm, cm)
+                second = _ball_cover(pm, vm, cm, pn[long], vn[long], cn[long])
                 halve = (first >= 1.0) & (second < 1.0)
                 if halve.any():
                     h_rows = long[halve]
@@ -1300,57 +1383,100 @@ class DeformedSurface(Surface):
         if stats is not None:
             stats.samples += int(samples)
         tolerance = self.relative_tolerance * scale(np.arange(m))[0]
-        # 3. Dips searched for a crossing; brackets refined; rough intervals marched.
-        if dips:
-            rows, dk, sign, t0, t1, t2, f0, f1, f2 = (
-                np.concatenate(c) for c in zip(*dips, strict=True)
-            )
-            found, ta, tb, fa, fb = self._dip(
-                o[rows], d[rows], dk, sign, t0, t1, t2, f0, f1, f2, tolerance[rows], stats
-            )
-            rows, dk, ta, tb, fa, fb = (v[found] for v in (rows, dk, ta, tb, fa, fb))
-            ends = self.preimages(
-                np.concatenate([o[rows] + ta[:, None] * d[rows], o[rows] + tb[:, None] * d[rows]])
-            )
-            ends = ends[np.arange(2 * rows.size), np.concatenate([dk, dk])]
-            brackets.append((rows, ta, tb, fa, fb, ends[: rows.size], ends[rows.size :]))
-        if brackets:
-            bseg, ta, tb, fa, fb, pa, pb = (
-                np.concatenate(column) for column in zip(*brackets, strict=True)
-            )
-            ta, tb, fa, fb, pa, pb = self._first_subinterval(
-                o[bseg], d[bseg], ta, tb, fa, fb, pa, pb, stats
-            )
-            ta, tb, pa, pb, closed = self._illinois(
-                o[bseg], d[bseg], ta, tb, fa, fb, pa, pb, tolerance[bseg], stats
-            )
-            c = closed
-            self._store_roots(
-                result,
-                bseg[c],
-                o[bseg[c]],
-                d[bseg[c]],
-                ta[c],
-                tb[c],
-                pa[c],
-                pb[c],
-                tolerance[bseg[c]],
-            )
-        if rough_rows:
-            rows = np.concatenate(rough_rows)
-            if stats is not None:
-                stats.march_ranges += int(rows.size)
-            marched = self._march(
-                o[rows], d[rows], np.concatenate(rough_a), np.concatenate(rough_b)
-            )
-            order = np.lexsort((marched["t"], rows))
-            first = np.ones(order.size, dtype=bool)
-            first[1:] = rows[order][1:] != rows[order][:-1]
-            pick = order[first]
-            closer = pick[marched["t"][pick] < result["t"][rows[pick]]]
-            for key in result:
-                result[key][rows[closer]] = marched[key][closer]
-        return result
+        rough = (
+            (np.concatenate(rough_rows), np.concatenate(rough_a), np.concatenate(rough_b))
+            if rough_rows
+            else None
+        )
+        return brackets, dips, rough, tolerance
+
+    def _dip_bracket(self, o, d, dips, tolerance, stats):
+        """The brackets of the sampled dips of |g| that cross zero (``_dip``).
+
+        Parameters
+        ----------
+        o, d : (M, 3) float
+        dips : list of tuple
+            ``_sample_branches``' dip batches.
+        tolerance : (M,) float
+        stats : DeformedStats or None
+
+        Returns
+        -------
+        tuple
+            One bracket batch (rows, t_a, t_b, g_a, g_b, p_a, p_b), possibly empty.
+        """
+        rows, dk, sign, t0, t1, t2, f0, f1, f2 = (
+            np.concatenate(c) for c in zip(*dips, strict=True)
+        )
+        found, ta, tb, fa, fb = self._dip(
+            o[rows], d[rows], dk, sign, t0, t1, t2, f0, f1, f2, tolerance[rows], stats
+        )
+        rows, dk, ta, tb, fa, fb = (v[found] for v in (rows, dk, ta, tb, fa, fb))
+        ends = self.preimages(
+            np.concatenate([o[rows] + ta[:, None] * d[rows], o[rows] + tb[:, None] * d[rows]])
+        )
+        ends = ends[np.arange(2 * rows.size), np.concatenate([dk, dk])]
+        return (rows, ta, tb, fa, fb, ends[: rows.size], ends[rows.size :])
+
+    def _close_brackets(self, result, o, d, brackets, tolerance, stats):
+        """Refine the brackets by Illinois regula falsi and store their roots in ``result``.
+
+        Parameters
+        ----------
+        result : dict
+            The per-row result (``_empty_result``), written where a bracket closes.
+        o, d : (M, 3) float
+        brackets : list of tuple
+            Bracket batches (rows, t_a, t_b, g_a, g_b, p_a, p_b).
+        tolerance : (M,) float
+        stats : DeformedStats or None
+        """
+        bseg, ta, tb, fa, fb, pa, pb = (
+            np.concatenate(column) for column in zip(*brackets, strict=True)
+        )
+        ta, tb, fa, fb, pa, pb = self._first_subinterval(
+            o[bseg], d[bseg], ta, tb, fa, fb, pa, pb, stats
+        )
+        ta, tb, pa, pb, closed = self._illinois(
+            o[bseg], d[bseg], ta, tb, fa, fb, pa, pb, tolerance[bseg], stats
+        )
+        c = closed
+        self._store_roots(
+            result,
+            bseg[c],
+            o[bseg[c]],
+            d[bseg[c]],
+            ta[c],
+            tb[c],
+            pa[c],
+            pb[c],
+            tolerance[bseg[c]],
+        )
+
+    def _march_rough(self, result, o, d, rough, stats):
+        """March the rough intervals and keep each row's nearest marched hit where it is closer.
+
+        Parameters
+        ----------
+        result : dict
+            The per-row result, overwritten where a marched hit is nearer.
+        o, d : (M, 3) float
+        rough : tuple of (P,) arrays
+            (rows, t_a, t_b) of the rough intervals.
+        stats : DeformedStats or None
+        """
+        rows, rough_a, rough_b = rough
+        if stats is not None:
+            stats.march_ranges += int(rows.size)
+        marched = self._march(o[rows], d[rows], rough_a, rough_b)
+        order = np.lexsort((marched["t"], rows))
+        first = np.ones(order.size, dtype=bool)
+        first[1:] = rows[order][1:] != rows[order][:-1]
+        pick = order[first]
+        closer = pick[marched["t"][pick] < result["t"][rows[pick]]]
+        for key in result:
+            result[key][rows[closer]] = marched[key][closer]
 
     def _values(self, points, valid):
         """F at (n, K, 3) preimages where ``valid`` (n, K), NaN elsewhere."""
