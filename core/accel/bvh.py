@@ -353,53 +353,14 @@ class BVH:
             return
         components = _RayComponents(origins, directions)
         if self.node_left[0] < 0:
-            # The root is a leaf (a scene of a few instances): every ray against each of its
-            # primitives' boxes, nothing left to walk after them.
-            prims = self.order[: self.node_count[0]]
-            ray = np.tile(np.arange(count), prims.size)
-            prim = np.repeat(prims, count)
-            hit, enter, _ = _slab(
-                components,
-                ray,
-                self._prim_lo[:, prim],
-                self._prim_hi[:, prim],
-                t_min[ray],
-                t_limit[ray],
-            )
-            if counts is not None:
-                counts.node_tests += int(ray.size)
-                counts.leaf_pairs += int(hit.sum())
-            if prims.size > 1:
-                order = np.argsort(ray[hit], kind="stable")
-                ray, prim, enter = ray[hit][order], prim[hit][order], enter[hit][order]
-            else:
-                ray, prim, enter = ray[hit], prim[hit], enter[hit]
-            if ray.size:
-                yield ray, prim, enter, np.ones(ray.size, dtype=bool)
+            # The root is a leaf (a scene of a few instances): one batch, nothing after it.
+            yield from self._root_leaf_pairs(components, count, t_min, t_limit, counts)
             return
+        # Each ray's walk state: its current node and the stack of far children it left.
         depth = self.depth + 2
-        # Each ray holds its current node (−1: take the next from its stack) and a stack of the
-        # far children it left for later, as one flat array: entry k of ray r at r·depth + k.
-        # The near child becomes the current node directly (no push and pop for it).
-        stack = np.zeros(count * depth, dtype=np.int64)
-        stack_t = np.zeros(count * depth)
-        pointer = np.zeros(count, dtype=np.int64)
-        current = np.full(count, -1, dtype=np.int64)
-        current_t = np.zeros(count)
-        everyone = np.arange(count)
-        crosses, enter, _ = _slab(
-            components,
-            everyone,
-            self._node_lo[:, np.zeros(count, int)],
-            self._node_hi[:, np.zeros(count, int)],
-            t_min,
-            t_limit,
+        stack, stack_t, pointer, current, current_t, active = self._start_walk(
+            components, count, depth, t_min, t_limit, counts
         )
-        if counts is not None:
-            counts.node_tests += count
-        active = np.flatnonzero(crosses)
-        current[active] = 0
-        current_t[active] = enter[active]
         # NumPy note: np.take and np.compress are used below instead of fancy and boolean
         # indexing, measured 3.7x (take along an axis of (3, m) rows) and 5x (compress) faster
         # for these array sizes; the results are the same elements.
@@ -499,6 +460,103 @@ class BVH:
                     pointer[rows] = row_pointer + 1
             # Rays go on while they have a current node or a stacked one.
             active = compress((take(current, active) >= 0) | (take(pointer, active) > 0), active)
+
+    def _root_leaf_pairs(self, components, count, t_min, t_limit, counts):
+        """The one batch of a tree whose root is a leaf: every ray against each primitive.
+
+        Every ray's segment is tested against each of the root's primitives' boxes; nothing is
+        left to walk after them, so every pair is its ray's last.
+
+        Parameters
+        ----------
+        components : _RayComponents
+            The rays.
+        count : int
+            N, their number.
+        t_min, t_limit : (N,) float
+        counts : TraversalCounts or None
+
+        Yields
+        ------
+        ray, primitive : (P,) int
+        t_enter : (P,) float
+        last : (P,) bool
+            All True.
+        """
+        prims = self.order[: self.node_count[0]]
+        ray = np.tile(np.arange(count), prims.size)
+        prim = np.repeat(prims, count)
+        hit, enter, _ = _slab(
+            components,
+            ray,
+            self._prim_lo[:, prim],
+            self._prim_hi[:, prim],
+            t_min[ray],
+            t_limit[ray],
+        )
+        if counts is not None:
+            counts.node_tests += int(ray.size)
+            counts.leaf_pairs += int(hit.sum())
+        if prims.size > 1:
+            order = np.argsort(ray[hit], kind="stable")
+            ray, prim, enter = ray[hit][order], prim[hit][order], enter[hit][order]
+        else:
+            ray, prim, enter = ray[hit], prim[hit], enter[hit]
+        if ray.size:
+            yield ray, prim, enter, np.ones(ray.size, dtype=bool)
+
+    def _start_walk(self, components, count, depth, t_min, t_limit, counts):
+        """The walk's state before its first step: the rays that cross the root's box.
+
+        Each ray holds its current node (−1: take the next from its stack) and a stack of the
+        far children it left for later, as one flat array: entry k of ray r at r·depth + k.
+        The near child becomes the current node directly (no push and pop for it).
+
+        Parameters
+        ----------
+        components : _RayComponents
+            The rays.
+        count : int
+            N, their number.
+        depth : int
+            Stack entries per ray (the tree's depth and a margin).
+        t_min, t_limit : (N,) float
+        counts : TraversalCounts or None
+
+        Returns
+        -------
+        stack : (N · depth,) int
+        stack_t : (N · depth,) float
+            The stacked nodes and the t where their ray enters them.
+        pointer : (N,) int
+            Each ray's stack size.
+        current : (N,) int
+            Each ray's current node: the root where the ray crosses its box, else −1.
+        current_t : (N,) float
+            Where the ray enters its current node.
+        active : (A,) int
+            The rays with a node to visit.
+        """
+        stack = np.zeros(count * depth, dtype=np.int64)
+        stack_t = np.zeros(count * depth)
+        pointer = np.zeros(count, dtype=np.int64)
+        current = np.full(count, -1, dtype=np.int64)
+        current_t = np.zeros(count)
+        everyone = np.arange(count)
+        crosses, enter, _ = _slab(
+            components,
+            everyone,
+            self._node_lo[:, np.zeros(count, int)],
+            self._node_hi[:, np.zeros(count, int)],
+            t_min,
+            t_limit,
+        )
+        if counts is not None:
+            counts.node_tests += count
+        active = np.flatnonzero(crosses)
+        current[active] = 0
+        current_t[active] = enter[active]
+        return stack, stack_t, pointer, current, current_t, active
 
 
 class _RayComponents:
