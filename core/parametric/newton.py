@@ -231,6 +231,13 @@ class _Pending:
 def find_roots(surface, rays, residual_tolerance, max_iterations, nearest=True):
     """The nearest accepted Newton root of each ray (any accepted root when ``nearest`` is False).
 
+    1. The (ray, base cell) pairs whose ray may meet the cell's piece (``CellGrid.candidates``).
+    2. Rounds until no pair is pending: pairs that can no longer give a nearer root are
+       dropped, each ray's nearest pending pairs run Newton from their seeds, the genuine
+       roots are kept, and the cells whose piece may hold another crossing are split into
+       quarters that become pending pairs.
+    3. Each hit ray's best root.
+
     Parameters
     ----------
     surface : ParametricSurface
@@ -260,12 +267,130 @@ def find_roots(surface, rays, residual_tolerance, max_iterations, nearest=True):
     stats = NewtonStats(
         rays=count, residual_tolerance=float(residual_tolerance), max_iterations=int(max_iterations)
     )
+    # 1. The base pairs.
+    pending = _base_pairs(grid, origins, directions, speed, t_min, t_max, stats)
+    roots = _Roots(count)
+    # 2. Rounds (a few: most rays finish in the first two).
+    while pending.size:
+        pending = _drop_settled(surface, pending, roots, nearest)
+        if not pending.size:
+            break
+        stats.rounds += 1
+        now, pending = _next_batch(pending, stats.rounds)
+        u, v, t, converged, residual = _run_seeds(
+            surface,
+            now,
+            origins,
+            directions,
+            scale_all,
+            speed,
+            residual_tolerance,
+            max_iterations,
+            stats,
+        )
+        split = _keep_roots(
+            surface, now, u, v, t, converged, residual, t_min, t_max, roots, nearest, stats
+        )
+        if split.size:
+            stats.subdivided += int(split.size)
+            children = _split(
+                surface,
+                grid,
+                now,
+                split,
+                origins,
+                directions,
+                speed,
+                t_min,
+                np.minimum(t_max, roots.t),
+            )
+            pending = _Pending.join(pending, children)
+    # 3. The best roots.
+    return roots.found(stats), stats
+
+
+class _Roots:
+    """Each ray's best root so far, and the region certified to hold no other (``find_roots``).
+
+    Attributes
+    ----------
+    t, u, v, residual : (N,) float
+        The best root (t = inf: none yet) and its residual before the polish step.
+    part : (N,) int
+    unresolved : (N,) bool
+        Rays with a deepest-level cell whose piece may hold a crossing that was not found.
+    cert : tuple of (N,) arrays
+        Per ray, a parameter rectangle (part, u0, u1, v0, v1) that the ray crosses at most
+        once, at a root already found: no pending cell inside it can hold another (part −1:
+        none yet).
+    """
+
+    def __init__(self, count):
+        self.t = np.full(count, np.inf)
+        self.u = np.zeros(count)
+        self.v = np.zeros(count)
+        self.part = np.zeros(count, dtype=np.int64)
+        self.residual = np.full(count, np.inf)
+        self.unresolved = np.zeros(count, dtype=bool)
+        self.cert = (
+            np.full(count, -1, dtype=np.int64),
+            np.zeros(count),
+            np.zeros(count),
+            np.zeros(count),
+            np.zeros(count),
+        )
+
+    def found(self, stats):
+        """The roots of the rays hit, as ``find_roots`` returns them; completes ``stats``.
+
+        Parameters
+        ----------
+        stats : NewtonStats
+            Given its failed seeds, failures and hits.
+
+        Returns
+        -------
+        dict of (M,) arrays
+            ``ray``, ``t``, ``u``, ``v``, ``part``, ``residual`` of the M rays hit.
+        """
+        stats.failed_seeds = stats.seeds - stats.converged_seeds
+        hit = np.isfinite(self.t)
+        stats.failures = int((self.unresolved & ~hit).sum())
+        rows = np.flatnonzero(hit)
+        stats.hits = int(rows.size)
+        return {
+            "ray": rows,
+            "t": self.t[rows],
+            "u": self.u[rows],
+            "v": self.v[rows],
+            "part": self.part[rows],
+            "residual": self.residual[rows],
+        }
+
+
+def _base_pairs(grid, origins, directions, speed, t_min, t_max, stats):
+    """The (ray, base cell) pairs whose ray may meet the cell's piece, as pending pairs.
+
+    Parameters
+    ----------
+    grid : CellGrid
+    origins, directions : (N, 3) float
+    speed : (N,) float
+        |directions|.
+    t_min, t_max : (N,) float
+    stats : NewtonStats
+        Given the number of pairs.
+
+    Returns
+    -------
+    _Pending
+    """
     ray, cell, t_lo, _, t_seed, grazing, grazing_wide = grid.candidates(
         origins, directions, speed, t_min, t_max
     )
     stats.pairs = int(ray.size)
     base = grid.cells
-    pending = _Pending(
+    return _Pending(
         ray=ray,
         part=base.part[cell],
         u0=base.u0[cell],
@@ -278,164 +403,222 @@ def find_roots(surface, rays, residual_tolerance, max_iterations, nearest=True):
         grazing=grazing,
         grazing_wide=grazing_wide,
     )
-    (u_lo, u_hi), (v_lo, v_hi) = surface.domain
-    multi = surface._part_count > 1
-    best_t = np.full(count, np.inf)
-    best_u = np.zeros(count)
-    best_v = np.zeros(count)
-    best_part = np.zeros(count, dtype=np.int64)
-    best_residual = np.full(count, np.inf)
-    unresolved_ray = np.zeros(count, dtype=bool)
-    max_level = int(PARAMETRIC_CELL_LEVELS)
-    # Per ray, a parameter rectangle (part, u0, u1, v0, v1) that the ray crosses at most once,
-    # at a root already found: no pending cell inside it can hold another.
-    cert = (
-        np.full(count, -1, dtype=np.int64),
-        np.zeros(count),
-        np.zeros(count),
-        np.zeros(count),
-        np.zeros(count),
+
+
+def _drop_settled(surface, pending, roots, nearest):
+    """The pending pairs that may still give a ray's root.
+
+    Dropped: pairs behind the ray's best root (or of rays already blocked, for occlusion), and
+    pairs whose cell lies in a region certified to hold no other crossing.
+
+    Parameters
+    ----------
+    surface : ParametricSurface
+    pending : _Pending
+    roots : _Roots
+    nearest : bool
+        As for ``find_roots``.
+
+    Returns
+    -------
+    _Pending
+        ``pending`` itself where no pair is dropped.
+    """
+    best_t = roots.t[pending.ray]
+    alive = pending.t_lo < best_t if nearest else ~np.isfinite(best_t)
+    alive &= ~_covered(surface, pending, roots.cert)
+    if not alive.all():
+        pending = pending.take(np.flatnonzero(alive))
+    return pending
+
+
+def _next_batch(pending, round_number):
+    """Split the pending pairs into those that run in this round and those that wait.
+
+    Each ray's nearest pending pairs (by t_lo) run now: one per ray in the first two rounds
+    (most rays finish there), then up to ``_BATCH_LATER`` at a time, so that the few rays with
+    many pairs (near poles, grazing) need few rounds.
+
+    Parameters
+    ----------
+    pending : _Pending
+        At least one pair.
+    round_number : int
+        The round, counted from 1.
+
+    Returns
+    -------
+    now, waiting : _Pending
+    """
+    order = np.lexsort((pending.t_lo, pending.ray))
+    ray_sorted = pending.ray[order]
+    starts = np.empty(order.size, dtype=bool)
+    starts[0] = True
+    np.not_equal(ray_sorted[1:], ray_sorted[:-1], out=starts[1:])
+    group_start = np.maximum.accumulate(np.where(starts, np.arange(order.size), 0))
+    rank = np.arange(order.size) - group_start
+    first = rank < (1 if round_number <= 2 else _BATCH_LATER)
+    return pending.take(order[first]), pending.take(order[~first])
+
+
+def _run_seeds(
+    surface, now, origins, directions, scale_all, speed, residual_tolerance, max_iterations, stats
+):
+    """Newton from the seed of each pair of the round: the cell's centre and ``t_seed``.
+
+    Runs of cells above the deepest level stop once they leave the cell widened by
+    ``PARAMETRIC_CELL_ESCAPE`` cell sizes; deepest-level runs are not stopped (they take
+    whatever root they reach: at a pole or apex the free parameter wanders far before the run
+    converges).
+
+    Parameters
+    ----------
+    surface : ParametricSurface
+    now : _Pending
+        The P pairs of the round.
+    origins, directions : (N, 3) float
+    scale_all, speed : (N,) float
+        size + |o| and |d| of every ray.
+    residual_tolerance : float
+    max_iterations : int
+    stats : NewtonStats
+        Given the seeds, iterations and converged seeds.
+
+    Returns
+    -------
+    u, v, t : (P,) float
+        The last iterates (the root where converged).
+    converged : (P,) bool
+    residual : (P,) float
+        As ``_newton`` returns them.
+    """
+    r = now.ray
+    u, v, t = 0.5 * (now.u0 + now.u1), 0.5 * (now.v0 + now.v1), now.t_seed.copy()
+    width_u, width_v = now.u1 - now.u0, now.v1 - now.v0
+    reach = np.where(now.level >= int(PARAMETRIC_CELL_LEVELS), np.inf, PARAMETRIC_CELL_ESCAPE)
+    escape = np.stack(
+        [
+            now.u0 - reach * width_u,
+            now.u1 + reach * width_u,
+            now.v0 - reach * width_v,
+            now.v1 + reach * width_v,
+        ]
     )
-    while pending.size:
-        # Drop pairs behind the best root (or of rays already blocked, for occlusion).
-        alive = pending.t_lo < best_t[pending.ray] if nearest else ~np.isfinite(best_t[pending.ray])
-        # ... and pairs whose cell lies in a region certified to hold no other crossing.
-        alive &= ~_covered(surface, pending, cert)
-        if not alive.all():
-            pending = pending.take(np.flatnonzero(alive))
-            if not pending.size:
-                break
-        stats.rounds += 1
-        # Each ray's nearest pending pairs (by t_lo) run now, the rest wait: one per ray in
-        # the first rounds (most rays finish there), then more at a time, so that the few
-        # rays with many pairs (near poles, grazing) need few rounds.
-        order = np.lexsort((pending.t_lo, pending.ray))
-        ray_sorted = pending.ray[order]
-        starts = np.empty(order.size, dtype=bool)
-        starts[0] = True
-        np.not_equal(ray_sorted[1:], ray_sorted[:-1], out=starts[1:])
-        group_start = np.maximum.accumulate(np.where(starts, np.arange(order.size), 0))
-        rank = np.arange(order.size) - group_start
-        first = rank < (1 if stats.rounds <= 2 else _BATCH_LATER)
-        now = pending.take(order[first])
-        pending = pending.take(order[~first])
+    stats.seeds += int(r.size)
+    converged, residual = _newton(
+        surface,
+        now.part if surface._part_count > 1 else None,
+        u,
+        v,
+        t,
+        origins[r],
+        directions[r],
+        scale_all[r],
+        speed[r],
+        escape,
+        residual_tolerance,
+        max_iterations,
+        stats,
+    )
+    stats.converged_seeds += int(converged.sum())
+    return u, v, t, converged, residual
 
-        r = now.ray
-        u, v, t = 0.5 * (now.u0 + now.u1), 0.5 * (now.v0 + now.v1), now.t_seed.copy()
-        width_u, width_v = now.u1 - now.u0, now.v1 - now.v0
-        # Deepest-level runs are not stopped (they take whatever root they reach: at a pole
-        # or apex the free parameter wanders far before the run converges).
-        reach = np.where(now.level >= max_level, np.inf, PARAMETRIC_CELL_ESCAPE)
-        escape = np.stack(
-            [
-                now.u0 - reach * width_u,
-                now.u1 + reach * width_u,
-                now.v0 - reach * width_v,
-                now.v1 + reach * width_v,
-            ]
-        )
-        stats.seeds += int(r.size)
-        converged, residual = _newton(
-            surface,
-            now.part if multi else None,
-            u,
-            v,
-            t,
-            origins[r],
-            directions[r],
-            scale_all[r],
-            speed[r],
-            escape,
-            residual_tolerance,
-            max_iterations,
-            stats,
-        )
-        stats.converged_seeds += int(converged.sum())
-        # A converged root inside the cell (raw parameters, before wrapping).
-        slack_u, slack_v = PARAMETRIC_CELL_SLACK * width_u, PARAMETRIC_CELL_SLACK * width_v
-        in_cell = (
-            (u >= now.u0 - slack_u)
-            & (u <= now.u1 + slack_u)
-            & (v >= now.v0 - slack_v)
-            & (v <= now.v1 + slack_v)
-        )
-        wide_u, wide_v = PARAMETRIC_CELL_WIDE * width_u, PARAMETRIC_CELL_WIDE * width_v
-        in_wide = (
-            (u >= now.u0 - wide_u)
-            & (u <= now.u1 + wide_u)
-            & (v >= now.v0 - wide_v)
-            & (v <= now.v1 + wide_v)
-        )
-        # Genuine roots: in the domain (after wrapping periodic and twisted seams) and in range.
-        u_w, v_w = surface.wrap(u, v)
-        genuine = converged.copy()
-        for value, (lo, hi), periodic in (
-            (u_w, (u_lo, u_hi), surface.periodic[0]),
-            (v_w, (v_lo, v_hi), surface.periodic[1]),
-        ):
-            if not periodic:
-                slack = PARAMETRIC_DOMAIN_SLACK * (hi - lo)
-                genuine &= (value >= lo - slack) & (value <= hi + slack)
-                np.clip(value, lo, hi, out=value)
-        with np.errstate(invalid="ignore"):
-            valid = genuine & (t >= t_min[r]) & (t < t_max[r])
-        # The round's nearest valid root of each ray, where it beats the ray's best.
-        candidate = np.where(valid, t, np.inf)
-        previous = best_t[r]
-        np.minimum.at(best_t, r, candidate)
-        winners = np.flatnonzero(valid & (candidate < previous) & (candidate == best_t[r]))
-        rows = r[winners]
-        best_u[rows], best_v[rows] = u_w[winners], v_w[winners]
-        best_part[rows], best_residual[rows] = now.part[winners], residual[winners]
 
-        # A root in the widened cell with the ray steeper than the widened cell's cone is
-        # the widened piece's only crossing: the widened cell becomes the ray's certificate.
-        certified = np.flatnonzero(genuine & in_wide & ~now.grazing_wide)
-        rows = r[certified]
-        cert[0][rows] = now.part[certified]
-        cert[1][rows] = now.u0[certified] - wide_u[certified]
-        cert[2][rows] = now.u1[certified] + wide_u[certified]
-        cert[3][rows] = now.v0[certified] - wide_v[certified]
-        cert[4][rows] = now.v1[certified] + wide_v[certified]
-        deepest = now.level >= max_level
-        # Resolved: the piece's only crossing was found (inside the cell, or inside the
-        # widened cell with the ray steeper than its cone, so the cell itself has none) —
-        # whether or not it lies in [t_min, t_max).
-        resolved = genuine & ((in_cell & ~now.grazing) | (in_wide & ~now.grazing_wide)) | deepest
-        lost = deepest & ~(genuine & in_wide)
-        stats.unresolved += int(lost.sum())
-        unresolved_ray[r[lost]] = True
-        split = np.flatnonzero(~resolved)
-        if not nearest:
-            split = split[~np.isfinite(best_t[r[split]])]
-        if split.size:
-            stats.subdivided += int(split.size)
-            children = _split(
-                surface,
-                grid,
-                now,
-                split,
-                origins,
-                directions,
-                speed,
-                t_min,
-                np.minimum(t_max, best_t),
-            )
-            pending = _Pending.join(pending, children)
-    stats.failed_seeds = stats.seeds - stats.converged_seeds
-    hit = np.isfinite(best_t)
-    stats.failures = int((unresolved_ray & ~hit).sum())
-    rows = np.flatnonzero(hit)
-    stats.hits = int(rows.size)
-    found = {
-        "ray": rows,
-        "t": best_t[rows],
-        "u": best_u[rows],
-        "v": best_v[rows],
-        "part": best_part[rows],
-        "residual": best_residual[rows],
-    }
-    return found, stats
+def _keep_roots(surface, now, u, v, t, converged, residual, t_min, t_max, roots, nearest, stats):
+    """Keep the round's genuine roots in ``roots``; the pairs whose cells must be split.
+
+    1. A converged root inside the cell, or inside the widened cell (raw parameters, before
+       wrapping).
+    2. Genuine roots: in the domain (after wrapping periodic and twisted seams); valid ones
+       are also in range, and the round's nearest valid root of each ray replaces the ray's
+       best where it is nearer.
+    3. A root in the widened cell with the ray steeper than the widened cell's cone is the
+       widened piece's only crossing: the widened cell becomes the ray's certificate.
+    4. Resolved pairs: the piece's only crossing was found (inside the cell, or inside the
+       widened cell with the ray steeper than its cone, so the cell itself has none) —
+       whether or not it lies in [t_min, t_max) — or the cell is at the deepest level. The
+       others are split.
+
+    Parameters
+    ----------
+    surface : ParametricSurface
+    now : _Pending
+        The P pairs of the round.
+    u, v, t : (P,) float
+    converged : (P,) bool
+    residual : (P,) float
+        ``_run_seeds``' results.
+    t_min, t_max : (N,) float
+    roots : _Roots
+        Updated in place.
+    nearest : bool
+        As for ``find_roots``: False splits no cell of a ray already blocked.
+    stats : NewtonStats
+        Given the unresolved pairs.
+
+    Returns
+    -------
+    (S,) int
+        The pairs of ``now`` whose cells are split.
+    """
+    (u_lo, u_hi), (v_lo, v_hi) = surface.domain
+    r = now.ray
+    width_u, width_v = now.u1 - now.u0, now.v1 - now.v0
+    # 1. Inside the cell, or the widened cell.
+    slack_u, slack_v = PARAMETRIC_CELL_SLACK * width_u, PARAMETRIC_CELL_SLACK * width_v
+    in_cell = (
+        (u >= now.u0 - slack_u)
+        & (u <= now.u1 + slack_u)
+        & (v >= now.v0 - slack_v)
+        & (v <= now.v1 + slack_v)
+    )
+    wide_u, wide_v = PARAMETRIC_CELL_WIDE * width_u, PARAMETRIC_CELL_WIDE * width_v
+    in_wide = (
+        (u >= now.u0 - wide_u)
+        & (u <= now.u1 + wide_u)
+        & (v >= now.v0 - wide_v)
+        & (v <= now.v1 + wide_v)
+    )
+    # 2. Genuine roots: in the domain (after wrapping periodic and twisted seams) and in range.
+    u_w, v_w = surface.wrap(u, v)
+    genuine = converged.copy()
+    for value, (lo, hi), periodic in (
+        (u_w, (u_lo, u_hi), surface.periodic[0]),
+        (v_w, (v_lo, v_hi), surface.periodic[1]),
+    ):
+        if not periodic:
+            slack = PARAMETRIC_DOMAIN_SLACK * (hi - lo)
+            genuine &= (value >= lo - slack) & (value <= hi + slack)
+            np.clip(value, lo, hi, out=value)
+    with np.errstate(invalid="ignore"):
+        valid = genuine & (t >= t_min[r]) & (t < t_max[r])
+    # The round's nearest valid root of each ray, where it beats the ray's best.
+    candidate = np.where(valid, t, np.inf)
+    previous = roots.t[r]
+    np.minimum.at(roots.t, r, candidate)
+    winners = np.flatnonzero(valid & (candidate < previous) & (candidate == roots.t[r]))
+    rows = r[winners]
+    roots.u[rows], roots.v[rows] = u_w[winners], v_w[winners]
+    roots.part[rows], roots.residual[rows] = now.part[winners], residual[winners]
+    # 3. The certificates.
+    certified = np.flatnonzero(genuine & in_wide & ~now.grazing_wide)
+    rows = r[certified]
+    cert = roots.cert
+    cert[0][rows] = now.part[certified]
+    cert[1][rows] = now.u0[certified] - wide_u[certified]
+    cert[2][rows] = now.u1[certified] + wide_u[certified]
+    cert[3][rows] = now.v0[certified] - wide_v[certified]
+    cert[4][rows] = now.v1[certified] + wide_v[certified]
+    # 4. Resolved pairs; the rest are split.
+    deepest = now.level >= int(PARAMETRIC_CELL_LEVELS)
+    resolved = genuine & ((in_cell & ~now.grazing) | (in_wide & ~now.grazing_wide)) | deepest
+    lost = deepest & ~(genuine & in_wide)
+    stats.unresolved += int(lost.sum())
+    roots.unresolved[r[lost]] = True
+    split = np.flatnonzero(~resolved)
+    if not nearest:
+        split = split[~np.isfinite(roots.t[r[split]])]
+    return split
 
 
 def _covered(surface, pending, cert):
