@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -19,6 +20,9 @@ from .tolerances import (
     TRANSFORM_ROUNDINGS,
     gamma,
 )
+
+if TYPE_CHECKING:
+    from .csg import Crossings
 
 
 def _as_affine(matrix):
@@ -104,8 +108,10 @@ def _world_hits(
 
 
 def _well_scaled(world_from_local, local_from_world):
-    """Whether a placement keeps in-range rays in the kernels' range (``core.extremes``):
-    ‖M‖, ‖M⁻¹‖ ≤ 2^RANGE_PLACEMENT_EXPONENT and |M⁻¹'s translation|∞ ≤ 2^RANGE_EXPONENT."""
+    """Whether a placement keeps in-range rays in the kernels' range (``core.extremes``).
+
+    That is ‖M‖, ‖M⁻¹‖ ≤ 2^RANGE_PLACEMENT_EXPONENT and |M⁻¹'s translation|∞ ≤ 2^RANGE_EXPONENT.
+    """
     limit = 2.0**RANGE_PLACEMENT_EXPONENT
     return bool(
         np.abs(world_from_local.linear).max() <= limit
@@ -165,7 +171,7 @@ class Instance(Surface):
         return f"Instance({self.surface!r}, name={self.name!r})"
 
     @property
-    def cheap_nearest_t(self):
+    def cheap_nearest_t(self) -> bool:
         """Whether the placed surface finds t without geometry (``Surface.cheap_nearest_t``)."""
         return self.surface.cheap_nearest_t
 
@@ -178,15 +184,35 @@ class Instance(Surface):
             True if rays.in_range and self._well_scaled else None,
         )
 
-    def occluded(self, rays):
-        """(N,) bool: any hit in [t_min, t_max)."""
+    def occluded(self, rays: Rays) -> np.ndarray:
+        """Whether any hit lies in [t_min, t_max).
+
+        Parameters
+        ----------
+        rays : Rays
+            N world-space rays.
+
+        Returns
+        -------
+        (N,) bool
+        """
         return self.surface.occluded(self._local_rays(rays))
 
-    def nearest_t(self, rays):
-        """(N,) ray parameter of the nearest hit of world-space ``rays``, ``inf`` where none.
+    def nearest_t(self, rays: Rays) -> np.ndarray:
+        """The ray parameter of the nearest hit of world-space rays.
 
         The rays are mapped into the local frame once and t is unchanged by the map, so this is
         the surface's own ``nearest_t`` of the mapped rays: no geometry.
+
+        Parameters
+        ----------
+        rays : Rays
+            N world-space rays.
+
+        Returns
+        -------
+        (N,) float
+            t of the nearest hit, ``inf`` where none.
         """
         return self.surface.nearest_t(self._local_rays(rays))
 
@@ -195,20 +221,46 @@ class Instance(Surface):
 
     # -- as a solid (a CSG operand) --------------------------------------------------------------
     @property
-    def closed(self):
+    def closed(self) -> bool:
         """An instance of a closed solid is one."""
         return getattr(self.surface, "closed", False)
 
-    def contains(self, points):
-        """(N,) bool: the local solid's ``contains`` at the points mapped into its frame."""
+    def contains(self, points: ArrayLike) -> np.ndarray:
+        """The local solid's ``contains`` at the points mapped into its frame.
+
+        Parameters
+        ----------
+        points : (N, 3) float
+            World points.
+
+        Returns
+        -------
+        (N,) bool
+        """
         local = self.local_from_world.apply_points(np.asarray(points, dtype=np.float64))
         return self.surface.contains(local)
 
-    def intervals(self, rays, max_crossings=None, fields=HIT_FIELDS):
+    def intervals(
+        self, rays: Rays, max_crossings: int | None = None, fields: Iterable[str] = HIT_FIELDS
+    ) -> Crossings:
         """The local solid's crossings of the mapped rays, their geometry mapped to the world.
 
         t is the same in both frames, so the order and the inside states carry over; points,
         normals (inverse transpose) and error bounds are mapped as ``intersect``'s.
+
+        Parameters
+        ----------
+        rays : Rays
+            N world-space rays.
+        max_crossings : int, optional
+            Most crossings per ray (``CSG_MAX_CROSSINGS``).
+        fields : iterable of str
+            Hit fields to compute (``HIT_FIELDS``); ``error`` is always computed.
+
+        Returns
+        -------
+        Crossings
+            Up to K crossings per ray, ordered by t, with world-space geometry.
         """
         from .csg.crossings import check_solid
 
@@ -243,8 +295,14 @@ class Instance(Surface):
             fields,
         )
 
-    def bounds(self):
-        """World-space axis-aligned bounds (the 8 mapped corners of the local bounds)."""
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """World-space axis-aligned bounds: the box of the 8 mapped corners of the local bounds.
+
+        Returns
+        -------
+        lo, hi : (3,) float
+            Infinite where the surface is unbounded.
+        """
         lo, hi = self.surface.bounds()
         if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
             return np.full(3, -np.inf), np.full(3, np.inf)
@@ -283,7 +341,8 @@ def _merge_t(best, rows, t, instances):
     """Race by t alone: where ``t`` beats ``best.t`` of its row, take t and the instance.
 
     Returns the rows taken (a row repeated in ``rows`` takes its nearest t, the first of
-    equal ones)."""
+    equal ones).
+    """
     if rows.size > 1 and np.all(rows[1:] >= rows[:-1]) and not np.all(rows[1:] > rows[:-1]):
         # Sorted rows with repeats (the hierarchy's leaf batches list each ray's pairs
         # together): the nearest t of each run of equal rows by one segmented minimum instead
@@ -432,7 +491,8 @@ class _Index:
         """Rays of K (ray, instance) pairs mapped into their instances' local frames.
 
         ``in_range``: the world rays' ``Rays.in_range``; the local rays keep it where every
-        placement involved is well scaled (else their surface checks them)."""
+        placement involved is well scaled (else their surface checks them).
+        """
         single = _single(instances)
         if single is not None:
             linear = self.local_linear[single]
@@ -492,8 +552,18 @@ class Scene(Surface):
                 )
         self._index_cache = None
 
-    def add(self, instance):
-        """Append an instance (the hierarchy is rebuilt on the next query)."""
+    def add(self, instance: Instance) -> Instance:
+        """Append an instance (the hierarchy is rebuilt on the next query).
+
+        Parameters
+        ----------
+        instance : Instance
+
+        Returns
+        -------
+        Instance
+            ``instance`` itself.
+        """
         if not isinstance(instance, Instance):
             raise ValueError(f"instance must be an Instance, got {type(instance).__name__}")
         self.instances.append(instance)
@@ -513,12 +583,18 @@ class Scene(Surface):
         return self._index_cache
 
     def build(self) -> Scene:
-        """Build the hierarchy now (queries build it when needed); returns the scene."""
+        """Build the hierarchy now (queries build it when needed).
+
+        Returns
+        -------
+        Scene
+            The scene itself.
+        """
         self._index_cache = _Index(self.instances)
         return self
 
     @property
-    def cheap_nearest_t(self):
+    def cheap_nearest_t(self) -> bool:
         """Whether every instance finds t without geometry (``Surface.cheap_nearest_t``)."""
         return all(surface.cheap_nearest_t for surface in self._index.surfaces)
 
@@ -545,9 +621,12 @@ class Scene(Surface):
             yield int(group[positions[0]]), positions
 
     def _batches(self, rays, t_limit, stats):
-        """Pair batches: every unbounded instance with every ray, then the hierarchy's leaves
-        nearest first (``BVH.nearest_first``, pruned by ``t_limit``), as (rows, instances,
-        last): ``last`` where the ray has nothing left to test after the batch."""
+        """The pair batches of a traversal, as (rows, instances, last).
+
+        Every unbounded instance with every ray, then the hierarchy's leaves nearest first
+        (``BVH.nearest_first``, pruned by ``t_limit``); ``last`` marks where the ray has nothing
+        left to test after the batch.
+        """
         index = self._index
         for instance in index.unbounded:
             rows = np.flatnonzero(t_limit > rays.t_min)
@@ -646,12 +725,33 @@ class Scene(Surface):
         world.instance[world.hit] = instances[world.hit]
         return world
 
-    def nearest_t(self, rays):
-        """(N,) nearest t over all instances, ``inf`` where none; no geometry."""
+    def nearest_t(self, rays: Rays) -> np.ndarray:
+        """The nearest t over all instances; no geometry.
+
+        Parameters
+        ----------
+        rays : Rays
+            N world-space rays.
+
+        Returns
+        -------
+        (N,) float
+            ``inf`` where none.
+        """
         return self._intersect(rays, frozenset(), None).t
 
-    def occluded(self, rays):
-        """(N,) bool: any instance hit in range (a ray stops being tested once blocked)."""
+    def occluded(self, rays: Rays) -> np.ndarray:
+        """Whether any instance is hit in range (a ray stops being tested once blocked).
+
+        Parameters
+        ----------
+        rays : Rays
+            N world-space rays.
+
+        Returns
+        -------
+        (N,) bool
+        """
         index = self._index
         blocked = np.zeros(len(rays), dtype=bool)
         if not self.instances or len(rays) == 0:
@@ -676,8 +776,13 @@ class Scene(Surface):
                 t_limit[hit_rows] = -np.inf
         return blocked
 
-    def bounds(self):
-        """World bounds of all instances; empty (inf, −inf) for an empty scene."""
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The world bounds of all instances; empty (inf, −inf) for an empty scene.
+
+        Returns
+        -------
+        lo, hi : (3,) float
+        """
         if not self.instances:
             return np.full(3, np.inf), np.full(3, -np.inf)
         boxes = [instance.bounds() for instance in self.instances]

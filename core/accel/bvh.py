@@ -15,9 +15,13 @@ Conservative by construction: boxes are widened by their own rounding when built
 lying in a slab's boundary plane (0·∞ in the slab test) keeps that slab unbounded.
 """
 
+from __future__ import annotations
+
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..tolerances import BVH_BINS, BVH_BOX_ROUNDINGS, BVH_LEAF_SIZE, gamma
 
@@ -30,7 +34,9 @@ class TraversalCounts:
     leaf_pairs: int = 0
 
 
-def widen_boxes(lo, hi, roundings=BVH_BOX_ROUNDINGS):
+def widen_boxes(
+    lo: ArrayLike, hi: ArrayLike, roundings: int = BVH_BOX_ROUNDINGS
+) -> tuple[np.ndarray, np.ndarray]:
     """Boxes grown by the rounding of their own corners: γₙ·max(|lo|, |hi|) on every side.
 
     Parameters
@@ -91,7 +97,9 @@ class BVH:
         Levels of the tree.
     """
 
-    def __init__(self, lo, hi, leaf_size=BVH_LEAF_SIZE, bins=BVH_BINS):
+    def __init__(
+        self, lo: ArrayLike, hi: ArrayLike, leaf_size: int = BVH_LEAF_SIZE, bins: int = BVH_BINS
+    ) -> None:
         lo = np.asarray(lo, dtype=np.float64).reshape(-1, 3)
         hi = np.asarray(hi, dtype=np.float64).reshape(-1, 3)
         if lo.shape != hi.shape:
@@ -228,7 +236,14 @@ class BVH:
         return goes_right, sort_value
 
     # -- traversal -----------------------------------------------------------------------------
-    def candidates(self, origins, directions, t_min, t_max, counts=None):
+    def candidates(
+        self,
+        origins: np.ndarray,
+        directions: np.ndarray,
+        t_min: np.ndarray,
+        t_max: np.ndarray,
+        counts: TraversalCounts | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every (ray, primitive) pair whose ray segment crosses the primitive's leaf box.
 
         Parameters
@@ -300,7 +315,14 @@ class BVH:
             counts.leaf_pairs += int(ray.size)
         return ray, prim, t_enter
 
-    def nearest_first(self, origins, directions, t_min, t_limit, counts=None):
+    def nearest_first(
+        self,
+        origins: np.ndarray,
+        directions: np.ndarray,
+        t_min: np.ndarray,
+        t_limit: np.ndarray,
+        counts: TraversalCounts | None = None,
+    ) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
         """Walk the tree for every ray at once, nearest child first, pruned by ``t_limit``.
 
         A generator of leaf batches for nearest-hit queries: each ray keeps its own stack (the
@@ -331,53 +353,14 @@ class BVH:
             return
         components = _RayComponents(origins, directions)
         if self.node_left[0] < 0:
-            # The root is a leaf (a scene of a few instances): every ray against each of its
-            # primitives' boxes, nothing left to walk after them.
-            prims = self.order[: self.node_count[0]]
-            ray = np.tile(np.arange(count), prims.size)
-            prim = np.repeat(prims, count)
-            hit, enter, _ = _slab(
-                components,
-                ray,
-                self._prim_lo[:, prim],
-                self._prim_hi[:, prim],
-                t_min[ray],
-                t_limit[ray],
-            )
-            if counts is not None:
-                counts.node_tests += int(ray.size)
-                counts.leaf_pairs += int(hit.sum())
-            if prims.size > 1:
-                order = np.argsort(ray[hit], kind="stable")
-                ray, prim, enter = ray[hit][order], prim[hit][order], enter[hit][order]
-            else:
-                ray, prim, enter = ray[hit], prim[hit], enter[hit]
-            if ray.size:
-                yield ray, prim, enter, np.ones(ray.size, dtype=bool)
+            # The root is a leaf (a scene of a few instances): one batch, nothing after it.
+            yield from self._root_leaf_pairs(components, count, t_min, t_limit, counts)
             return
+        # Each ray's walk state: its current node and the stack of far children it left.
         depth = self.depth + 2
-        # Each ray holds its current node (−1: take the next from its stack) and a stack of the
-        # far children it left for later, as one flat array: entry k of ray r at r·depth + k.
-        # The near child becomes the current node directly (no push and pop for it).
-        stack = np.zeros(count * depth, dtype=np.int64)
-        stack_t = np.zeros(count * depth)
-        pointer = np.zeros(count, dtype=np.int64)
-        current = np.full(count, -1, dtype=np.int64)
-        current_t = np.zeros(count)
-        everyone = np.arange(count)
-        crosses, enter, _ = _slab(
-            components,
-            everyone,
-            self._node_lo[:, np.zeros(count, int)],
-            self._node_hi[:, np.zeros(count, int)],
-            t_min,
-            t_limit,
+        stack, stack_t, pointer, current, current_t, active = self._start_walk(
+            components, count, depth, t_min, t_limit, counts
         )
-        if counts is not None:
-            counts.node_tests += count
-        active = np.flatnonzero(crosses)
-        current[active] = 0
-        current_t[active] = enter[active]
         # NumPy note: np.take and np.compress are used below instead of fancy and boolean
         # indexing, measured 3.7x (take along an axis of (3, m) rows) and 5x (compress) faster
         # for these array sizes; the results are the same elements.
@@ -478,11 +461,110 @@ class BVH:
             # Rays go on while they have a current node or a stacked one.
             active = compress((take(current, active) >= 0) | (take(pointer, active) > 0), active)
 
+    def _root_leaf_pairs(self, components, count, t_min, t_limit, counts):
+        """The one batch of a tree whose root is a leaf: every ray against each primitive.
+
+        Every ray's segment is tested against each of the root's primitives' boxes; nothing is
+        left to walk after them, so every pair is its ray's last.
+
+        Parameters
+        ----------
+        components : _RayComponents
+            The rays.
+        count : int
+            N, their number.
+        t_min, t_limit : (N,) float
+        counts : TraversalCounts or None
+
+        Yields
+        ------
+        ray, primitive : (P,) int
+        t_enter : (P,) float
+        last : (P,) bool
+            All True.
+        """
+        prims = self.order[: self.node_count[0]]
+        ray = np.tile(np.arange(count), prims.size)
+        prim = np.repeat(prims, count)
+        hit, enter, _ = _slab(
+            components,
+            ray,
+            self._prim_lo[:, prim],
+            self._prim_hi[:, prim],
+            t_min[ray],
+            t_limit[ray],
+        )
+        if counts is not None:
+            counts.node_tests += int(ray.size)
+            counts.leaf_pairs += int(hit.sum())
+        if prims.size > 1:
+            order = np.argsort(ray[hit], kind="stable")
+            ray, prim, enter = ray[hit][order], prim[hit][order], enter[hit][order]
+        else:
+            ray, prim, enter = ray[hit], prim[hit], enter[hit]
+        if ray.size:
+            yield ray, prim, enter, np.ones(ray.size, dtype=bool)
+
+    def _start_walk(self, components, count, depth, t_min, t_limit, counts):
+        """The walk's state before its first step: the rays that cross the root's box.
+
+        Each ray holds its current node (−1: take the next from its stack) and a stack of the
+        far children it left for later, as one flat array: entry k of ray r at r·depth + k.
+        The near child becomes the current node directly (no push and pop for it).
+
+        Parameters
+        ----------
+        components : _RayComponents
+            The rays.
+        count : int
+            N, their number.
+        depth : int
+            Stack entries per ray (the tree's depth and a margin).
+        t_min, t_limit : (N,) float
+        counts : TraversalCounts or None
+
+        Returns
+        -------
+        stack : (N · depth,) int
+        stack_t : (N · depth,) float
+            The stacked nodes and the t where their ray enters them.
+        pointer : (N,) int
+            Each ray's stack size.
+        current : (N,) int
+            Each ray's current node: the root where the ray crosses its box, else −1.
+        current_t : (N,) float
+            Where the ray enters its current node.
+        active : (A,) int
+            The rays with a node to visit.
+        """
+        stack = np.zeros(count * depth, dtype=np.int64)
+        stack_t = np.zeros(count * depth)
+        pointer = np.zeros(count, dtype=np.int64)
+        current = np.full(count, -1, dtype=np.int64)
+        current_t = np.zeros(count)
+        everyone = np.arange(count)
+        crosses, enter, _ = _slab(
+            components,
+            everyone,
+            self._node_lo[:, np.zeros(count, int)],
+            self._node_hi[:, np.zeros(count, int)],
+            t_min,
+            t_limit,
+        )
+        if counts is not None:
+            counts.node_tests += count
+        active = np.flatnonzero(crosses)
+        current[active] = 0
+        current_t[active] = enter[active]
+        return stack, stack_t, pointer, current, current_t, active
+
 
 class _RayComponents:
-    """Origins and inverse directions as contiguous component arrays (x, y, z rows), and which
-    rays have an infinite inverse component (a zero or subnormal direction component), the only
-    rays for which the slab test can meet 0·∞."""
+    """Origins and inverse directions as contiguous component arrays (x, y, z rows).
+
+    Also which rays have an infinite inverse component (a zero or subnormal direction
+    component), the only rays for which the slab test can meet 0·∞.
+    """
 
     def __init__(self, origins, directions):
         self.origin = np.ascontiguousarray(origins.T)
@@ -492,9 +574,17 @@ class _RayComponents:
         self.any_parallel = bool(self.parallel.any())
 
 
-def slab_crossings(origins, directions, lo, hi, t_min, t_max):
-    """The hierarchy's robust slab test for K (ray, box) pairs, for callers with boxes of their
-    own (a deformed surface's pieces).
+def slab_crossings(
+    origins: np.ndarray,
+    directions: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    t_min: np.ndarray,
+    t_max: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The hierarchy's robust slab test for K (ray, box) pairs.
+
+    For callers with boxes of their own (a deformed surface's pieces).
 
     Parameters
     ----------
@@ -523,9 +613,22 @@ def slab_crossings(origins, directions, lo, hi, t_min, t_max):
 
 
 def _slab(rays, ray, lo, hi, t_min, t_max):
-    """Robust slab test of K rays (indices ``ray`` into ``rays``, a ``_RayComponents``) against
-    K boxes ``lo``/``hi`` given as (3, K) component rows: (crosses (K,) bool, t_enter (K,),
-    t_exit (K,))."""
+    """The robust slab test of K rays against K boxes.
+
+    Parameters
+    ----------
+    rays : _RayComponents
+    ray : (K,) int
+        Indices into ``rays``.
+    lo, hi : (3, K) float
+        The boxes as component rows.
+    t_min, t_max : (K,) float
+
+    Returns
+    -------
+    crosses : (K,) bool
+    t_enter, t_exit : (K,) float
+    """
     fix = rays.any_parallel and bool(np.take(rays.parallel, ray).any())
     return _slab_gathered(
         [np.take(row, ray) for row in rays.origin],

@@ -58,9 +58,14 @@ grazing chord) stretched by ‖J‖_F ≥ ‖J‖₂, plus rounding. A surface p
 argument, kept for compatibility.
 """
 
+from __future__ import annotations
+
+from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import extremes
 from ..accel import BVH, slab_crossings, widen_boxes
@@ -95,6 +100,9 @@ from ..tolerances import (
 )
 from ..validation import positive
 from .pieces import piece_boxes
+
+if TYPE_CHECKING:
+    from .simple_deform import SimpleDeform
 
 
 def _norm(vectors):
@@ -158,8 +166,11 @@ def _distance_below(surface, points, slope):
 
 
 def _safe_norm(vectors):
-    """|v| of (n, 3) vectors, (n,), without the under- or overflow of squaring a component
-    below 1e-154 or above 1e154 (scaled by the largest component; inf only where |v| is)."""
+    """The lengths |v| of (n, 3) vectors, (n,), without under- or overflow.
+
+    Squaring a component below 1e-154 or above 1e154 would under- or overflow: the vectors are
+    scaled by their largest component first (inf only where |v| is).
+    """
     scale = np.max(np.abs(vectors), axis=1)
     positive = scale > 0.0
     with np.errstate(all="ignore"):
@@ -207,11 +218,37 @@ def _nearest_candidates(starts, ends, start_mask=None, end_mask=None):
     return partner, distance
 
 
+def _ball_cover(p0, v0, c0, p1, v1, c1):
+    """How well two samples' root-free balls cover the chord between them, per row.
+
+    Parameters
+    ----------
+    p0, p1 : (n, K, 3) float
+        The preimages at the chord's ends.
+    v0, v1 : (n, K) bool
+        Where they are valid.
+    c0, c1 : (n, K) float
+        Their clearances (radii of their root-free balls).
+
+    Returns
+    -------
+    (n,) float
+        The smallest (c0 + c1) / |p1 − p0| over the branches valid at both ends (inf where
+        none is): the chord lies in the union of the two balls where it is ≥ 1.
+    """
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.where(v0 & v1, (c0 + c1) / _norm(p1 - p0), np.inf)
+    return np.min(np.where(np.isnan(ratio), np.inf, ratio), axis=1)
+
+
 def _leaves_invariant(deformation, surface):
-    """Whether ``deformation`` maps ``surface`` onto itself: a Twist about an axis S is
-    rotationally symmetric about (the sphere: any axis through its centre; the torus: Z),
-    in the object's own frame and with no locked coordinate. A twist only rotates each
-    cross-section z' = const about that axis, so D(S) = S exactly, whatever the angle."""
+    """Whether ``deformation`` maps ``surface`` onto itself.
+
+    True for a Twist about an axis S is rotationally symmetric about (the sphere: any axis
+    through its centre; the torus: Z), in the object's own frame and with no locked coordinate.
+    A twist only rotates each cross-section z' = const about that axis, so D(S) = S exactly,
+    whatever the angle.
+    """
     from ..implicit import Sphere, Torus
     from .simple_deform import SimpleDeform
 
@@ -226,18 +263,22 @@ def _leaves_invariant(deformation, surface):
 
 
 def _has_distance(surface):
-    """Whether ``_distance_below`` is S's exact distance (valid everywhere, not only where the
-    gradient bound was sampled)."""
+    """Whether ``_distance_below`` is S's exact distance.
+
+    Exact means valid everywhere, not only where the gradient bound was sampled.
+    """
     from ..implicit import Sphere, Torus
 
     return isinstance(surface, (Sphere, Torus))
 
 
 def _empty_result(n):
-    """The solvers' per-row result: t, S's local hit (point, normal, uv, part), bracket width
-    in t, S's own hit error (in S's frame, stretched by J to the world), and an error and a
-    normal already in the deformed local frame (``_invariant_hits``; NaN normal elsewhere),
-    all misses."""
+    """The solvers' per-row result for ``n`` rows, all misses.
+
+    The fields: t, S's local hit (point, normal, uv, part), bracket width in t, S's own hit
+    error (in S's frame, stretched by J to the world), and an error and a normal already in the
+    deformed local frame (``_invariant_hits``; NaN normal elsewhere).
+    """
     return {
         "t": np.full(n, np.inf),
         "point": np.full((n, 3), np.nan),
@@ -342,15 +383,15 @@ class DeformedSurface(Surface):
 
     def __init__(
         self,
-        surface,
-        deformations=(),
-        matrix=None,
-        name="",
+        surface: Surface,
+        deformations: Iterable[SimpleDeform] = (),
+        matrix: ArrayLike | Affine | None = None,
+        name: str = "",
         *,
-        step_fraction=None,
-        relative_tolerance=None,
-        method=None,
-    ):
+        step_fraction: float | None = None,
+        relative_tolerance: float | None = None,
+        method: str | None = None,
+    ) -> None:
         self.method = DEFORM_METHODS[0] if method is None else method
         if self.method not in DEFORM_METHODS:
             raise ValueError(
@@ -441,19 +482,52 @@ class DeformedSurface(Surface):
         )
 
     # -- the map -------------------------------------------------------------------------------
-    def deform(self, points):
-        """The deformations alone (object-local to deformed object-local), (N, 3)."""
+    def deform(self, points: ArrayLike) -> np.ndarray:
+        """The deformations alone, object-local to deformed object-local.
+
+        Parameters
+        ----------
+        points : (N, 3) float
+            Undeformed local points p.
+
+        Returns
+        -------
+        (N, 3) float
+            D(p), the deformations applied in stack order.
+        """
         points = np.asarray(points, dtype=np.float64)
         for deformation in self.deformations:
             points = deformation.apply(points)
         return points
 
-    def apply(self, points):
-        """World image of (N, 3) undeformed local points: M · D(p)."""
+    def apply(self, points: ArrayLike) -> np.ndarray:
+        """The world images M · D(p) of undeformed local points.
+
+        Parameters
+        ----------
+        points : (N, 3) float
+            Undeformed local points p.
+
+        Returns
+        -------
+        (N, 3) float
+            World points.
+        """
         return self.world_from_local.apply_points(self.deform(points))
 
-    def local_jacobian(self, points):
-        """∂D/∂p of the deformations at (N, 3) undeformed points, (N, 3, 3)."""
+    def local_jacobian(self, points: ArrayLike) -> np.ndarray:
+        """The Jacobian ∂D/∂p of the deformations alone.
+
+        Parameters
+        ----------
+        points : (N, 3) float
+            Undeformed local points.
+
+        Returns
+        -------
+        (N, 3, 3) float
+            The product of the deformations' Jacobians, in stack order.
+        """
         points = np.asarray(points, dtype=np.float64)
         jac = np.broadcast_to(np.eye(3), (points.shape[0], 3, 3)).copy()
         for deformation in self.deformations:
@@ -461,15 +535,38 @@ class DeformedSurface(Surface):
             points = deformation.apply(points)
         return jac
 
-    def jacobian(self, points):
-        """∂(M·D)/∂p at (N, 3) undeformed points, (N, 3, 3)."""
+    def jacobian(self, points: ArrayLike) -> np.ndarray:
+        """The Jacobian ∂(M·D)/∂p of the placed deformation.
+
+        Parameters
+        ----------
+        points : (N, 3) float
+            Undeformed local points.
+
+        Returns
+        -------
+        (N, 3, 3) float
+            The placement's linear part times :meth:`local_jacobian`.
+        """
         return self.world_from_local.linear @ self.local_jacobian(points)
 
-    def map_normals(self, points, normals):
-        """World unit normals of D(S) from S's normals at undeformed points: J⁻ᵀ·n, (N, 3).
+    def map_normals(self, points: ArrayLike, normals: ArrayLike) -> np.ndarray:
+        """The world unit normals of D(S) from S's normals at undeformed points: J⁻ᵀ·n.
 
         Outward stays outward, also where det J < 0: the covector map keeps the sign of n·v for
         every tangent-or-not vector v carried by J.
+
+        Parameters
+        ----------
+        points : (N, 3) float
+            Undeformed local points on S.
+        normals : (N, 3) float
+            S's normals there.
+
+        Returns
+        -------
+        (N, 3) float
+            Unit world normals.
         """
         jac = self.jacobian(points)
         mapped = np.linalg.solve(np.swapaxes(jac, 1, 2), np.asarray(normals)[:, :, None])[:, :, 0]
@@ -477,16 +574,26 @@ class DeformedSurface(Surface):
 
     # -- as a solid (a CSG operand) --------------------------------------------------------------
     @property
-    def closed(self):
+    def closed(self) -> bool:
         """D(S) bounds a solid when S does: the image of S's inside (a CSG operand)."""
         return bool(getattr(self.surface, "closed", False))
 
-    def contains(self, points):
-        """(N,) bool: world points whose preimage under M·D lies in S's solid.
+    def contains(self, points: ArrayLike) -> np.ndarray:
+        """Which world points lie in the solid D(S).
 
         A point is inside when one of its preimages (``preimages``, which D maps back onto the
         point to within ``DEFORM_RELATIVE_TOLERANCE`` of S's size) is inside S; where D folds
         (a bend past a half turn) the parts that overlap count once.
+
+        Parameters
+        ----------
+        points : (N, 3) float
+            World points.
+
+        Returns
+        -------
+        (N,) bool
+            Whether the preimage of each point under M·D lies in S's solid.
         """
         points = np.asarray(points, dtype=np.float64)
         local = self.local_from_world.apply_points(points)
@@ -503,15 +610,32 @@ class DeformedSurface(Surface):
             inside[np.flatnonzero(finite)[back]] = self.surface.contains(flat[finite][back])
         return inside.reshape(count, k).any(axis=1)
 
-    def candidate_count(self):
-        """K, the number of preimage candidates ``preimages`` gives every point (fixed by the
-        deformations' parameters: 1 for twist, taper and stretch, about angle/π for a bend)."""
+    def candidate_count(self) -> int:
+        """The number K of preimage candidates ``preimages`` gives every point.
+
+        Returns
+        -------
+        int
+            Fixed by the deformations' parameters: 1 for twist, taper and stretch, about angle/π
+            for a bend.
+        """
         if self._candidates is None:
             self._candidates = int(self.preimages(np.zeros((1, 3))).shape[1])
         return self._candidates
 
-    def preimages(self, points):
-        """All preimages under the deformations of (N, 3) deformed local points: (N, K, 3)."""
+    def preimages(self, points: ArrayLike) -> np.ndarray:
+        """All preimages under the deformations of deformed local points.
+
+        Parameters
+        ----------
+        points : (N, 3) float
+            Deformed local points.
+
+        Returns
+        -------
+        (N, K, 3) float
+            Every candidate p with D(p) = x (:meth:`candidate_count`), NaN rows where one fails.
+        """
         cands = np.asarray(points, dtype=np.float64)[:, None, :]
         for deformation in reversed(self.deformations):
             count, k = cands.shape[:2]
@@ -521,8 +645,10 @@ class DeformedSurface(Surface):
 
     # -- bounds --------------------------------------------------------------------------------
     def _deformed_bounds(self):
-        """Local box containing D(S): S's box carried through each deformation's exact
-        ``image_bounds`` (a box containing the image of a box), in stack order.
+        """A local box containing D(S).
+
+        S's box carried through each deformation's exact ``image_bounds`` (a box containing the
+        image of a box), in stack order.
 
         (Sampling D on a grid and padding by the distance between neighbouring images, as
         before, is not a bound where D turns fast: a bend of 100 rad turns 12.5 rad between
@@ -541,8 +667,10 @@ class DeformedSurface(Surface):
         return lo, hi
 
     def _sampled_box(self, lo, hi, deformation):
-        """The box of a deformation without ``image_bounds`` and those after it, from the
-        Lipschitz-padded lattice of ``core.deformed.pieces`` (sampled ‖J‖)."""
+        """The box of a deformation without ``image_bounds`` and of those after it.
+
+        Built from the Lipschitz-padded lattice of ``core.deformed.pieces`` (sampled ‖J‖).
+        """
         rest = self.deformations[self.deformations.index(deformation) :]
 
         def deform(points):
@@ -560,9 +688,16 @@ class DeformedSurface(Surface):
         box_lo, box_hi, _, _ = piece_boxes(lo, hi, deform, jacobian)
         return box_lo.min(axis=0), box_hi.max(axis=0)
 
-    def bounds(self):
-        """World axis-aligned bounds containing D(S): the exact local box of ``_deformed_bounds``
-        mapped by the placement (the box of its mapped corners)."""
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """World axis-aligned bounds containing D(S).
+
+        The exact local box of ``_deformed_bounds`` mapped by the placement (the box of its mapped
+        corners).
+
+        Returns
+        -------
+        lo, hi : (3,) float
+        """
         lo, hi = self._deformed_lo, self._deformed_hi
         corners = np.array(
             [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
@@ -695,10 +830,14 @@ class DeformedSurface(Surface):
     def _new_stats(self, rays):
         return DeformedStats()
 
-    def pieces(self):
-        """The pieces' deformed boxes ``(lo, hi)``, each (P, 3), in the deformed local frame.
+    def pieces(self) -> tuple[np.ndarray, np.ndarray]:
+        """The pieces' deformed boxes, in the deformed local frame.
 
         Built once (``core.deformed.pieces.piece_boxes``) and cached with their BVH.
+
+        Returns
+        -------
+        lo, hi : (P, 3) float
         """
         self._pieces_bvh()
         return self._piece_lo, self._piece_hi
@@ -802,10 +941,10 @@ class DeformedSurface(Surface):
         return value, points
 
     def _bounds_for_steps(self):
-        """(L_F, L_v, box_lo, box_hi): bounds of |∇F| and ‖J⁻¹‖₂ over S's box widened by a
-        quarter (that box's corners).
+        """The bounds (L_F, L_v, box_lo, box_hi) of |∇F| and ‖J⁻¹‖₂ over S's widened box.
 
-        Each is its largest value on a lattice times ``DEFORM_STEP_SAFETY``. L_F turns |F| into
+        The box is S's widened by a quarter (L_F, L_v are sampled up to its corners). Each is its
+        largest value on a lattice times ``DEFORM_STEP_SAFETY``. L_F turns |F| into
         a distance to S (|F|/L_F, inside the widened box) for surfaces without an exact
         distance; L_v·|d| is the curve's speed where none was measured, and the speed that
         decides whether a branch born or dying in an interval is too far from S to meet it
@@ -857,12 +996,39 @@ class DeformedSurface(Surface):
            ``relative_tolerance``·size; the last bracket's chord is intersected exactly with S
            (its point, normal, uv, part and error bound, as in the march).
         """
+        result = _empty_result(o.shape[0])
+        # 1. The speed of every branch at the segments' ends: the first sampling step.
+        probes, best = self._probe_speeds(o, d, a, b)
+        # 2. Front-to-back samples of every branch, collecting brackets, dips and rough
+        # intervals until a sign change.
+        brackets, dips, rough, tolerance = self._sample_branches(o, d, a, b, probes, best, stats)
+        # 3. Dips searched for a crossing; brackets refined; rough intervals marched.
+        if dips:
+            brackets.append(self._dip_bracket(o, d, dips, tolerance, stats))
+        if brackets:
+            self._close_brackets(result, o, d, brackets, tolerance, stats)
+        if rough:
+            self._march_rough(result, o, d, rough, stats)
+        return result
+
+    def _probe_speeds(self, o, d, a, b):
+        """The speed |dc/dt| of every preimage branch at the ends of the segments [a, b].
+
+        Parameters
+        ----------
+        o, d : (M, 3) float
+            The rays in the deformed local frame.
+        a, b : (M,) float
+            The segments' ends in t.
+
+        Returns
+        -------
+        probes : (M, 4, K, 3) float
+            The K preimages at a, b, a + h and b + h (NaN where a branch has none).
+        best : (M,) float
+            The largest finite speed of each row, 0 where none was measured.
+        """
         m = o.shape[0]
-        size = self.size
-        result = _empty_result(m)
-        slope, inverse_norm, box_lo, box_hi = self._bounds_for_steps()
-        s_lo, s_hi = self._local_lo, self._local_hi
-        speed_d = inverse_norm * _norm(d)
         # 1. The speed |dc/dt| of every branch at the segment's ends, by a forward difference
         # of the closed-form preimages (cheaper than a Jacobian solve, and the same number to
         # DEFORM_PROBE_STEP's relative size); replaced along the way by the speed measured
@@ -876,6 +1042,44 @@ class DeformedSurface(Surface):
         with np.errstate(invalid="ignore"):
             speed = _norm(probes[:, 2:] - probes[:, :2]) / h[:, None, None]
         best = np.max(np.where(np.isfinite(speed), speed, 0.0), axis=(1, 2))
+        return probes, best
+
+    def _sample_branches(self, o, d, a, b, probes, best, stats):
+        """Step 2 of ``_solve_zero_set``: the front-to-back samples of every branch.
+
+        Each row is sampled from a toward b until a sign change brackets a root (see
+        ``_solve_zero_set``); the events are collected for step 3.
+
+        Parameters
+        ----------
+        o, d : (M, 3) float
+            The rays in the deformed local frame.
+        a, b : (M,) float
+            The segments' ends in t.
+        probes : (M, 4, K, 3) float
+            ``_probe_speeds``' preimages (the first sample is ``probes[:, 0]``).
+        best : (M,) float
+            ``_probe_speeds``' speeds, updated in place by the speed measured over each
+            accepted interval.
+        stats : DeformedStats or None
+            Counts samples and chords.
+
+        Returns
+        -------
+        brackets : list of tuple
+            (rows, t_a, t_b, g_a, g_b, p_a, p_b) batches of sign changes.
+        dips : list of tuple
+            (rows, branch, sign, t0, t1, t2, f0, f1, f2) batches of sampled extrema of |g|.
+        rough : tuple of (P,) arrays, or None
+            (rows, t_a, t_b) of the intervals the chord march settles; None if there are none.
+        tolerance : (M,) float
+            The bracket tolerance in t of each row (``relative_tolerance``·size / speed).
+        """
+        m = o.shape[0]
+        size = self.size
+        slope, inverse_norm, box_lo, box_hi = self._bounds_for_steps()
+        s_lo, s_hi = self._local_lo, self._local_hi
+        speed_d = inverse_norm * _norm(d)
         still = float(np.max(self._deformed_hi - self._deformed_lo)) / _norm(d)
 
         def scale(rows):
@@ -979,13 +1183,8 @@ class DeformedSurface(Surface):
                 cm = clearance(pm, vm)
                 samples += long.size
 
-                def covered(p0, v0, c0, p1, v1, c1):
-                    with np.errstate(invalid="ignore", divide="ignore"):
-                        ratio = np.where(v0 & v1, (c0 + c1) / _norm(p1 - p0), np.inf)
-                    return np.min(np.where(np.isnan(ratio), np.inf, ratio), axis=1)
-
-                first = covered(pp[long], vp[long], clear[long], pm, vm, cm)
-                second = covered(pm, vm, cm, pn[long], vn[long], cn[long])
+                first = _ball_cover(pp[long], vp[long], clear[long], pm, vm, cm)
+                second = _ball_cover(pm, vm, cm, pn[long], vn[long], cn[long])
                 halve = (first >= 1.0) & (second < 1.0)
                 if halve.any():
                     h_rows = long[halve]
@@ -1184,57 +1383,100 @@ class DeformedSurface(Surface):
         if stats is not None:
             stats.samples += int(samples)
         tolerance = self.relative_tolerance * scale(np.arange(m))[0]
-        # 3. Dips searched for a crossing; brackets refined; rough intervals marched.
-        if dips:
-            rows, dk, sign, t0, t1, t2, f0, f1, f2 = (
-                np.concatenate(c) for c in zip(*dips, strict=True)
-            )
-            found, ta, tb, fa, fb = self._dip(
-                o[rows], d[rows], dk, sign, t0, t1, t2, f0, f1, f2, tolerance[rows], stats
-            )
-            rows, dk, ta, tb, fa, fb = (v[found] for v in (rows, dk, ta, tb, fa, fb))
-            ends = self.preimages(
-                np.concatenate([o[rows] + ta[:, None] * d[rows], o[rows] + tb[:, None] * d[rows]])
-            )
-            ends = ends[np.arange(2 * rows.size), np.concatenate([dk, dk])]
-            brackets.append((rows, ta, tb, fa, fb, ends[: rows.size], ends[rows.size :]))
-        if brackets:
-            bseg, ta, tb, fa, fb, pa, pb = (
-                np.concatenate(column) for column in zip(*brackets, strict=True)
-            )
-            ta, tb, fa, fb, pa, pb = self._first_subinterval(
-                o[bseg], d[bseg], ta, tb, fa, fb, pa, pb, stats
-            )
-            ta, tb, pa, pb, closed = self._illinois(
-                o[bseg], d[bseg], ta, tb, fa, fb, pa, pb, tolerance[bseg], stats
-            )
-            c = closed
-            self._store_roots(
-                result,
-                bseg[c],
-                o[bseg[c]],
-                d[bseg[c]],
-                ta[c],
-                tb[c],
-                pa[c],
-                pb[c],
-                tolerance[bseg[c]],
-            )
-        if rough_rows:
-            rows = np.concatenate(rough_rows)
-            if stats is not None:
-                stats.march_ranges += int(rows.size)
-            marched = self._march(
-                o[rows], d[rows], np.concatenate(rough_a), np.concatenate(rough_b)
-            )
-            order = np.lexsort((marched["t"], rows))
-            first = np.ones(order.size, dtype=bool)
-            first[1:] = rows[order][1:] != rows[order][:-1]
-            pick = order[first]
-            closer = pick[marched["t"][pick] < result["t"][rows[pick]]]
-            for key in result:
-                result[key][rows[closer]] = marched[key][closer]
-        return result
+        rough = (
+            (np.concatenate(rough_rows), np.concatenate(rough_a), np.concatenate(rough_b))
+            if rough_rows
+            else None
+        )
+        return brackets, dips, rough, tolerance
+
+    def _dip_bracket(self, o, d, dips, tolerance, stats):
+        """The brackets of the sampled dips of |g| that cross zero (``_dip``).
+
+        Parameters
+        ----------
+        o, d : (M, 3) float
+        dips : list of tuple
+            ``_sample_branches``' dip batches.
+        tolerance : (M,) float
+        stats : DeformedStats or None
+
+        Returns
+        -------
+        tuple
+            One bracket batch (rows, t_a, t_b, g_a, g_b, p_a, p_b), possibly empty.
+        """
+        rows, dk, sign, t0, t1, t2, f0, f1, f2 = (
+            np.concatenate(c) for c in zip(*dips, strict=True)
+        )
+        found, ta, tb, fa, fb = self._dip(
+            o[rows], d[rows], dk, sign, t0, t1, t2, f0, f1, f2, tolerance[rows], stats
+        )
+        rows, dk, ta, tb, fa, fb = (v[found] for v in (rows, dk, ta, tb, fa, fb))
+        ends = self.preimages(
+            np.concatenate([o[rows] + ta[:, None] * d[rows], o[rows] + tb[:, None] * d[rows]])
+        )
+        ends = ends[np.arange(2 * rows.size), np.concatenate([dk, dk])]
+        return (rows, ta, tb, fa, fb, ends[: rows.size], ends[rows.size :])
+
+    def _close_brackets(self, result, o, d, brackets, tolerance, stats):
+        """Refine the brackets by Illinois regula falsi and store their roots in ``result``.
+
+        Parameters
+        ----------
+        result : dict
+            The per-row result (``_empty_result``), written where a bracket closes.
+        o, d : (M, 3) float
+        brackets : list of tuple
+            Bracket batches (rows, t_a, t_b, g_a, g_b, p_a, p_b).
+        tolerance : (M,) float
+        stats : DeformedStats or None
+        """
+        bseg, ta, tb, fa, fb, pa, pb = (
+            np.concatenate(column) for column in zip(*brackets, strict=True)
+        )
+        ta, tb, fa, fb, pa, pb = self._first_subinterval(
+            o[bseg], d[bseg], ta, tb, fa, fb, pa, pb, stats
+        )
+        ta, tb, pa, pb, closed = self._illinois(
+            o[bseg], d[bseg], ta, tb, fa, fb, pa, pb, tolerance[bseg], stats
+        )
+        c = closed
+        self._store_roots(
+            result,
+            bseg[c],
+            o[bseg[c]],
+            d[bseg[c]],
+            ta[c],
+            tb[c],
+            pa[c],
+            pb[c],
+            tolerance[bseg[c]],
+        )
+
+    def _march_rough(self, result, o, d, rough, stats):
+        """March the rough intervals and keep each row's nearest marched hit where it is closer.
+
+        Parameters
+        ----------
+        result : dict
+            The per-row result, overwritten where a marched hit is nearer.
+        o, d : (M, 3) float
+        rough : tuple of (P,) arrays
+            (rows, t_a, t_b) of the rough intervals.
+        stats : DeformedStats or None
+        """
+        rows, rough_a, rough_b = rough
+        if stats is not None:
+            stats.march_ranges += int(rows.size)
+        marched = self._march(o[rows], d[rows], rough_a, rough_b)
+        order = np.lexsort((marched["t"], rows))
+        first = np.ones(order.size, dtype=bool)
+        first[1:] = rows[order][1:] != rows[order][:-1]
+        pick = order[first]
+        closer = pick[marched["t"][pick] < result["t"][rows[pick]]]
+        for key in result:
+            result[key][rows[closer]] = marched[key][closer]
 
     def _values(self, points, valid):
         """F at (n, K, 3) preimages where ``valid`` (n, K), NaN elsewhere."""
@@ -1763,8 +2005,20 @@ class DeformedSurface(Surface):
             t_left[i, j, column], t_right[i, j, column] = tl, tr
             p_left[i, j, column], p_right[i, j, column] = starts[found], ends[found]
 
-    def region(self, points):
-        """Region signature of (N, 3) undeformed points: one limit side per deformation, (N, L)."""
+    def region(self, points: ArrayLike) -> np.ndarray:
+        """The region signature of undeformed points: one limit side per deformation.
+
+        Parameters
+        ----------
+        points : (N, 3) float
+            Undeformed local points.
+
+        Returns
+        -------
+        (N, L) int
+            A column of zeros, then each deformation's :meth:`SimpleDeform.region` of the point it
+            receives.
+        """
         points = np.asarray(points, dtype=np.float64)
         columns = [np.zeros(points.shape[0], dtype=np.int64)]
         for deformation in self.deformations:

@@ -22,10 +22,13 @@ Images are (height, width) arrays in reading order: row 0 is the *top* row (Blen
 buffers start at the bottom; the add-on flips when it writes them).
 """
 
+from __future__ import annotations
+
 import functools
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..rays import Rays
 from ..tolerances import RANGE_EXPONENT
@@ -120,7 +123,7 @@ class Camera:
 
     # -- frame ---------------------------------------------------------------------------------
     @property
-    def size(self):
+    def size(self) -> tuple[int, int]:
         """(width, height) in pixels: ``resolution · percentage // 100`` (Blender's rule)."""
         return (
             int(self.resolution_x) * int(self.resolution_percentage) // 100,
@@ -128,12 +131,17 @@ class Camera:
         )
 
     @property
-    def is_perspective(self):
+    def is_perspective(self) -> bool:
         """Whether the camera is perspective (``kind`` ``'PERSP'``); else orthographic."""
         return self.kind == "PERSP"
 
-    def fit(self):
-        """``'HORIZONTAL'`` or ``'VERTICAL'``: which frame dimension the sensor spans."""
+    def fit(self) -> str:
+        """Which frame dimension the sensor spans.
+
+        Returns
+        -------
+        {'HORIZONTAL', 'VERTICAL'}
+        """
         width, height = self.size
         if self.sensor_fit == "AUTO":
             return (
@@ -143,11 +151,15 @@ class Camera:
             )
         return self.sensor_fit
 
-    def view_plane(self):
-        """(x_min, x_max, y_min, y_max) of the frame in camera space.
+    def view_plane(self) -> tuple[float, float, float, float]:
+        """The frame's extent in camera space.
 
         At distance 1 in front of a perspective camera (z = −1), or in the camera's own plane
         (z = 0) for an orthographic one.
+
+        Returns
+        -------
+        x_min, x_max, y_min, y_max : float
         """
         width, height = self.size
         y_scale = self.pixel_aspect_y / self.pixel_aspect_x
@@ -166,8 +178,18 @@ class Camera:
             (0.5 * y_scale * height + dy) * pixel,
         )
 
-    def world_from_camera(self):
-        """The camera's matrix_world with the scale removed from its columns, (4, 4)."""
+    def world_from_camera(self) -> np.ndarray:
+        """The camera's matrix_world with the scale removed from its columns.
+
+        Returns
+        -------
+        (4, 4) float
+
+        Raises
+        ------
+        ValueError
+            Where a column of matrix_world has zero length.
+        """
         matrix = np.array(self.matrix_world, dtype=np.float64)
         linear = matrix[:3, :3]
         lengths = np.linalg.norm(linear, axis=0)
@@ -176,12 +198,17 @@ class Camera:
         matrix[:3, :3] = linear / lengths
         return matrix
 
-    def pixel_coordinates(self, rows=None):
-        """Camera-space (x, y) of the pixel centres of ``rows`` (image rows, 0 = top).
+    def pixel_coordinates(self, rows: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The camera-space (x, y) of the pixel centres of image rows.
+
+        Parameters
+        ----------
+        rows : (R,) int, optional
+            Image rows (0 = top); every row by default.
 
         Returns
         -------
-        x, y : (len(rows) · width,) float
+        x, y : (R · width,) float
             Row-major: pixel (r, c) is entry ``r_index · width + c``.
         """
         width, height = self.size
@@ -192,7 +219,7 @@ class Camera:
         xx, yy = np.meshgrid(x, y)
         return xx.ravel(), yy.ravel()
 
-    def rays(self, rows=None, columns=None):
+    def rays(self, rows: ArrayLike | None = None, columns: ArrayLike | None = None) -> Rays:
         """World-space camera rays through the pixel centres of ``rows`` (default: all).
 
         t is the camera-space depth of a point (see the module docstring); rays are clipped to
@@ -266,8 +293,11 @@ class Camera:
 
 @functools.lru_cache(maxsize=16)
 def _ray_basis(camera):
-    """Camera-space x of every column's and y of every row's pixel centre, and the camera's
-    rotation (3, 3) and position (3,): what every tile's rays are made of (computed once)."""
+    """What every tile's rays are made of, computed once per camera.
+
+    The camera-space x of every column's and y of every row's pixel centre, and the camera's
+    rotation (3, 3) and position (3,).
+    """
     width, height = camera.size
     x_min, x_max, y_min, y_max = camera.view_plane()
     x = x_min + (np.arange(width) + 0.5) * ((x_max - x_min) / width)
@@ -304,7 +334,7 @@ class CroppedCamera:
         If the columns or rows do not lie in the camera's frame or hold no pixel.
     """
 
-    def __init__(self, camera, columns, rows):
+    def __init__(self, camera: Camera, columns: tuple[int, int], rows: tuple[int, int]) -> None:
         width, height = camera.size
         (c0, c1), (r0, r1) = columns, rows
         if not (0 <= c0 < c1 <= width and 0 <= r0 < r1 <= height):
@@ -316,28 +346,41 @@ class CroppedCamera:
         self.rows = (int(r0), int(r1))
 
     @property
-    def size(self):
+    def size(self) -> tuple[int, int]:
         """(width, height) of the cropped region in pixels."""
         return self.columns[1] - self.columns[0], self.rows[1] - self.rows[0]
 
     @property
-    def is_perspective(self):
+    def is_perspective(self) -> bool:
+        """Whether the full camera is perspective."""
         return self.camera.is_perspective
 
     @property
-    def clip_start(self):
+    def clip_start(self) -> float:
+        """The full camera's clip start (nearest depth traced)."""
         return self.camera.clip_start
 
     @property
-    def clip_end(self):
+    def clip_end(self) -> float:
+        """The full camera's clip end (depth where the rays stop)."""
         return self.camera.clip_end
 
-    def world_from_camera(self):
-        """The full camera's (4, 4) world-from-camera matrix (scale removed)."""
+    def world_from_camera(self) -> np.ndarray:
+        """The full camera's world-from-camera matrix (scale removed).
+
+        Returns
+        -------
+        (4, 4) float
+        """
         return self.camera.world_from_camera()
 
-    def view_plane(self):
-        """(x_min, x_max, y_min, y_max) of the cropped pixels in camera space."""
+    def view_plane(self) -> tuple[float, float, float, float]:
+        """The cropped pixels' extent in camera space.
+
+        Returns
+        -------
+        x_min, x_max, y_min, y_max : float
+        """
         x_min, x_max, y_min, y_max = self.camera.view_plane()
         width, height = self.camera.size
         column, row = (x_max - x_min) / width, (y_max - y_min) / height
@@ -348,9 +391,23 @@ class CroppedCamera:
             y_max - self.rows[0] * row,
         )
 
-    def rays(self, rows=None, columns=None):
-        """The full camera's rays of the cropped pixels of ``rows`` and ``columns`` (cropped
-        indices, 0 = top left), bit for bit (``Camera.rays`` of a subset gives the same sums)."""
+    def rays(self, rows: ArrayLike | None = None, columns: ArrayLike | None = None) -> Rays:
+        """The full camera's rays of the cropped pixels, bit for bit.
+
+        ``Camera.rays`` of a subset gives the same sums as of the whole frame.
+
+        Parameters
+        ----------
+        rows : (R,) int, optional
+            Cropped image rows (0 = top of the crop); every row by default.
+        columns : (C,) int, optional
+            Cropped columns (0 = left of the crop); every column by default.
+
+        Returns
+        -------
+        Rays
+            ``R · C`` rays, row-major.
+        """
         rows = np.arange(self.size[1]) if rows is None else np.asarray(rows)
         columns = np.arange(self.size[0]) if columns is None else np.asarray(columns)
         return self.camera.rays(rows + self.rows[0], columns + self.columns[0])

@@ -8,6 +8,8 @@ every tile is done; the shaded pass's Lambert radiance and shadow rays are
 in from the kernel.
 """
 
+from __future__ import annotations
+
 import ctypes
 import itertools
 import mmap
@@ -15,8 +17,10 @@ import multiprocessing
 import os
 import sys
 import time
+from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, ThreadPoolExecutor, wait
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -24,6 +28,9 @@ from ..rays import Hits, Rays
 from . import workers as workers_module
 from .plan import _PASS_LAYOUT, RenderPlan, _is_plane
 from .shade import Shading
+
+if TYPE_CHECKING:
+    from ..surface import Surface
 
 #: What the render asks of glibc's allocator once per process (``keep_freed_memory``): blocks up
 #: to this size come from the heap (``M_MMAP_THRESHOLD``, glibc's own ceiling for it) ...
@@ -174,7 +181,21 @@ class _TileHits:
 
 
 def thread_count(threads):
-    """The number of tile workers: ``threads``, or ``os.cpu_count()`` for None; at least 1."""
+    """The number of tile workers: ``threads``, or ``os.cpu_count()`` for None; at least 1.
+
+    Parameters
+    ----------
+    threads : int or None
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    ValueError
+        When ``threads`` is not a positive integer or None.
+    """
     if threads is None:
         return max(1, os.cpu_count() or 1)
     if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
@@ -233,7 +254,9 @@ class Render(Shading):
       spent starting worker processes for this render (0 when they were already running).
     """
 
-    def __init__(self, plan, threads=None, processes=False):
+    def __init__(
+        self, plan: RenderPlan, threads: int | None = None, processes: bool | str = False
+    ) -> None:
         keep_freed_memory()
         self.plan = plan
         self.threads = thread_count(threads)
@@ -295,17 +318,23 @@ class Render(Shading):
                 self._images[name] = np.empty(shape, dtype=dtype)
 
     @property
-    def done(self):
+    def done(self) -> bool:
         """Whether every tile has been traced and collected."""
         return self.finished >= len(self.tiles)
 
     @property
-    def progress(self):
+    def progress(self) -> float:
         """Fraction of tiles collected, a float in [0, 1] (1 for a render without tiles)."""
         return 1.0 if not self.tiles else self.finished / len(self.tiles)
 
-    def step(self):
-        """Trace the next tile in the calling thread; returns the fraction done afterwards."""
+    def step(self) -> float:
+        """Trace the next tile in the calling thread.
+
+        Returns
+        -------
+        float
+            The fraction done afterwards.
+        """
         if self._running:
             raise RuntimeError("step() cannot run while tiles are in flight on the pool")
         if self.cancelled:
@@ -316,14 +345,19 @@ class Render(Shading):
             self._collected(self._trace_tile(tile))
         return self.progress
 
-    def advance(self, timeout=0.0):
-        """Keep the pool busy and collect the tiles that have finished; returns their count.
+    def advance(self, timeout: float | None = 0.0) -> int:
+        """Keep the pool busy and collect the tiles that have finished.
 
         Parameters
         ----------
         timeout : float or None
             Longest wait for at least one tile to finish: 0 never blocks (a UI timer tick),
             None waits for one.
+
+        Returns
+        -------
+        int
+            The number of tiles collected.
         """
         if self.cancelled:
             raise RenderCancelled("the render was cancelled")
@@ -337,9 +371,11 @@ class Render(Shading):
         return finished
 
     def _trace_beside_workers(self):
-        """One step of a forked render's :meth:`run`: this process traces the next tile itself
-        while ``threads − 1`` forked workers trace theirs (one fork fewer, and no core waits
-        for results), then collects what the workers finished."""
+        """One step of a forked render's :meth:`run`.
+
+        This process traces the next tile itself while ``threads − 1`` forked workers trace theirs
+        (one fork fewer, and no core waits for results), then collects what the workers finished.
+        """
         if self.cancelled:
             raise RenderCancelled("the render was cancelled")
         self._submit()
@@ -367,11 +403,15 @@ class Render(Shading):
                 raise
         return len(finished)
 
-    def cancel(self, wait_for_tiles=True):
+    def cancel(self, wait_for_tiles: bool = True) -> None:
         """Stop: no tile is started any more and the result is refused.
 
-        Tiles already running finish in their threads (a tile cannot be interrupted);
-        ``wait_for_tiles=False`` returns at once and lets them end in the background.
+        Tiles already running finish in their threads (a tile cannot be interrupted).
+
+        Parameters
+        ----------
+        wait_for_tiles : bool
+            False returns at once and lets the running tiles end in the background.
         """
         self.cancelled = True
         for future in self._running:
@@ -379,11 +419,18 @@ class Render(Shading):
         self._running.clear()
         self._close(wait_for_tiles)
 
-    def run(self, progress=None):
+    def run(self, progress: Callable[[float], object] | None = None) -> RenderResult:
         """Trace every tile and return the :class:`RenderResult`.
 
-        ``progress(fraction)`` is called after each tile; when it returns False the render stops
-        with :class:`RenderCancelled` and no result (so nothing half-done can be written).
+        Parameters
+        ----------
+        progress : callable, optional
+            ``progress(fraction)`` is called after each tile; when it returns False the render stops
+            with :class:`RenderCancelled` and no result (so nothing half-done can be written).
+
+        Returns
+        -------
+        RenderResult
         """
         # Forked workers: this process traces tiles too, beside threads − 1 of them.
         beside = self.processes and self.threads > 1 and self._pool is None
@@ -408,8 +455,12 @@ class Render(Shading):
                 self.cancel()
         return self.result()
 
-    def result(self):
+    def result(self) -> RenderResult:
         """The finished :class:`RenderResult`.
+
+        Returns
+        -------
+        RenderResult
 
         Raises
         ------
@@ -614,17 +665,48 @@ def _forked_tile(key, tile):
     return _FORKED[key]._trace_tile(tile)
 
 
-def render(plan, progress=None, threads=None, processes=False):
-    """Run a plan to the end (see :meth:`Render.run`)."""
+def render(
+    plan: RenderPlan,
+    progress: Callable[[float], object] | None = None,
+    threads: int | None = None,
+    processes: bool | str = False,
+) -> RenderResult:
+    """Run a plan to the end (see :meth:`Render.run`).
+
+    Parameters
+    ----------
+    plan : RenderPlan
+    progress : callable, optional
+        Called with the fraction done after each tile; False cancels.
+    threads : int, optional
+        Tile workers (None: one per CPU core).
+    processes : {False, True, 'fork', 'spawn'}
+        Where the workers run (see :class:`Render`).
+
+    Returns
+    -------
+    RenderResult
+    """
     return Render(plan, threads, processes).run(progress)
 
 
-def nearest_t(surface, rays):
-    """Ray parameter of the nearest hit in range, (N,), ``inf`` where none — no geometry.
+def nearest_t(surface: Surface, rays: Rays) -> np.ndarray:
+    """The ray parameter of the nearest hit in range — no geometry.
 
     The surface's public ``nearest_t(rays)`` where it has one (implicit surfaces, and
     ``Instance``, which maps the rays once and asks its surface the same); otherwise
     ``intersect(rays).t`` (parametric, deformed).
+
+    Parameters
+    ----------
+    surface : core.Surface
+    rays : Rays
+        N rays in the surface's frame.
+
+    Returns
+    -------
+    (N,) float
+        ``inf`` where none.
     """
     query = getattr(surface, "nearest_t", None)
     return query(rays) if query is not None else surface.intersect(rays).t
