@@ -31,6 +31,7 @@ its error output: a render never returns half a frame.
 """
 
 import atexit
+import contextlib
 import os
 import pickle
 import queue
@@ -245,15 +246,22 @@ class _Worker:
         return self.process.poll() is None
 
     def close(self):
-        """Ask the worker to exit; kill it if it has not within the timeout."""
+        """Ask the worker to exit; kill it if it has not within the timeout.
+
+        The pipes are closed here, never left to the garbage collector (a dead worker's
+        unflushed input would raise there, unseen).
+        """
         if self.alive:
-            try:
+            with contextlib.suppress(OSError):
                 _send(self.process.stdin, ("exit",))
-                self.process.stdin.close()
-                self.process.wait(timeout=WORKER_EXIT_TIMEOUT)
-            except (OSError, subprocess.TimeoutExpired):
-                self.process.kill()
-                self.process.wait()
+        for stream in (self.process.stdin, self.process.stdout):
+            with contextlib.suppress(OSError):
+                stream.close()
+        try:
+            self.process.wait(timeout=WORKER_EXIT_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            self.process.wait()
         self.errors.close()
 
 
