@@ -277,7 +277,19 @@ def build_scene(depsgraph):
     Objects that cannot be built are left out and described in ``problems``. Curves, text and
     other object types are not rendered.
     """
-    instances, objects, problems, built = [], [], [], {}
+    instances, objects, problems = [], [], []
+    _add_analytic(depsgraph, instances, objects, problems)
+    _add_meshes(depsgraph, instances, objects, problems)
+    return core.Scene(instances), objects, problems
+
+
+def _add_analytic(depsgraph, instances, objects, problems):
+    """Analytic objects drawn directly, then their instances, appended to the lists.
+
+    Each object is built once (:func:`evaluated_instance`), however often it is instanced; an
+    object that cannot be built, or an instance with a singular matrix, is a problem instead.
+    """
+    built = {}
 
     def instance(obj):
         if obj.name not in built:
@@ -307,7 +319,14 @@ def build_scene(depsgraph):
             objects.append(obj)
         except ValueError as error:  # a singular instance matrix
             problems.append(f"'{obj.name}' instanced by '{parent}': {error}")
-    # Ordinary meshes, drawn directly or instanced, as their evaluated triangles.
+
+
+def _add_meshes(depsgraph, instances, objects, problems):
+    """Ordinary meshes, drawn directly or instanced, as their evaluated triangles.
+
+    One :class:`TriangleMesh` per mesh object, placed by each entry's matrix; NaN or infinite
+    vertices, or a zero scale, are problems instead.
+    """
     meshes = {}
     for entry in depsgraph.object_instances:
         obj = entry.object.original
@@ -334,7 +353,6 @@ def build_scene(depsgraph):
             objects.append(obj)
         except ValueError as error:  # a zero scale
             problems.append(f"mesh '{name}': {error}")
-    return core.Scene(instances), objects, problems
 
 
 def light_of(obj, depsgraph):
@@ -544,13 +562,7 @@ def prepare(depsgraph, camera_object=None, passes=None, everything=False, check_
     )
     full = analytic_scene.camera_model(scene, camera, depsgraph)
     width, height = full.size
-    border = border_pixels(settings, width, height)
-    x0, x1, y0, y1 = border
-    cropped = (
-        full
-        if border == (0, width, 0, height)
-        else CroppedCamera(full, (x0, x1), (height - y1, height - y0))
-    )
+    border, cropped = _bordered(full, settings)
     # Memory: refused before the scene is built (cheapest surfaces, no shadows), then on the plan.
     threads = _threads(settings)
     label = (
@@ -585,6 +597,19 @@ def prepare(depsgraph, camera_object=None, passes=None, everything=False, check_
         transparent=bool(settings.film_transparent),
         view_layer=view_layer.name,
     )
+
+
+def _bordered(full, settings):
+    """(border pixels, camera) of the Render Region: the full camera's own rays of its pixels.
+
+    Without ``use_border`` (or a border over the whole frame) the camera is ``full`` itself.
+    """
+    width, height = full.size
+    border = border_pixels(settings, width, height)
+    x0, x1, y0, y1 = border
+    if border == (0, width, 0, height):
+        return border, full
+    return border, CroppedCamera(full, (x0, x1), (height - y1, height - y0))
 
 
 # -- the camera operator's hold on the next render ---------------------------------------------
@@ -702,7 +727,12 @@ class AnalyticRenderEngine(bpy.types.RenderEngine):
             )
 
     def render(self, depsgraph):
-        """Render ``depsgraph``'s frame and view layer into the Render Result, band by band."""
+        """Render ``depsgraph``'s frame and view layer into the Render Result, band by band.
+
+        1. the frame is planned (:func:`prepare`; a refusal is an ERROR report and nothing is
+           written); 2. its tiles are traced and each band written as it finishes
+           (:meth:`_trace_bands`); 3. the render's line is reported (:meth:`_finish`).
+        """
         report = {
             "frame": depsgraph.scene_eval.frame_current,
             "view_layer": depsgraph.view_layer.name,
@@ -715,26 +745,55 @@ class AnalyticRenderEngine(bpy.types.RenderEngine):
         if capture is not None:
             capture.report = report
         try:
-            if capture is None:
-                frame = prepare(depsgraph, self.camera_override)
-            else:
-                frame = prepare(
-                    depsgraph,
-                    self.camera_override,
-                    everything=capture.everything,
-                    check_memory=capture.check_plan is None,
-                )
-                capture.frame = frame
-                if capture.check_plan is not None:
-                    capture.check_plan(frame.plan)
+            frame = self._prepared(depsgraph, capture)
         except ValueError as error:
-            message = f"Analytic render: {error}"
-            report["error"] = message
-            self.error_set(message)
-            self.report({"ERROR"}, message)
+            self._fail(report, error)
             return
-        plan = frame.plan
         summary = pass_summary(frame.written, frame.core_passes, frame.skipped)
+        self._describe(report, frame, summary)
+        job = BandRender(frame.plan, _threads(depsgraph.scene_eval.render))
+        try:
+            self._trace_bands(job, frame, report, capture, summary)
+        except render_workers.WorkerError as error:
+            # A worker process failed (its traceback or exit status is in the message): no
+            # result, the bands written so far stay, and Blender goes on.
+            job.cancel()
+            self._fail(report, error)
+            return
+        finally:
+            if not job.done or report["cancelled"]:
+                job.cancel()
+        self._finish(job, frame, report, capture, summary)
+
+    def _prepared(self, depsgraph, capture):
+        """Step 1: :func:`prepare` of the frame, as a capturing operator asks for it."""
+        if capture is None:
+            return prepare(depsgraph, self.camera_override)
+        frame = prepare(
+            depsgraph,
+            self.camera_override,
+            everything=capture.everything,
+            check_memory=capture.check_plan is None,
+        )
+        capture.frame = frame
+        if capture.check_plan is not None:
+            capture.check_plan(frame.plan)
+        return frame
+
+    def _fail(self, report, error):
+        """An ERROR report (and the Render window's error) for a render that stops."""
+        message = f"Analytic render: {error}"
+        report["error"] = message
+        self.error_set(message)
+        self.report({"ERROR"}, message)
+
+    def _describe(self, report, frame, summary):
+        """What the plan computes and leaves out, in the report.
+
+        Each problem of the scene (a mesh with NaN vertices, an unsupported object) is also a
+        WARNING report.
+        """
+        plan = frame.plan
         report.update(
             size=list(plan.size),
             full_size=list(frame.full_size),
@@ -750,45 +809,39 @@ class AnalyticRenderEngine(bpy.types.RenderEngine):
         )
         for problem in frame.problems:
             self.report({"WARNING"}, f"Left out: {problem}")
+
+    def _trace_bands(self, job, frame, report, capture, summary):
+        """Step 2: trace the tiles and write each finished band, until done or stopped.
+
+        Esc (``test_break``) is asked before every wait and a capturing operator's progress
+        after every band; either sets ``report["cancelled"]``.
+        """
+        tiles = len(frame.plan.tiles)
         pass_values = np.array([float(obj.pass_index) for obj in frame.objects] + [0.0])
-        job = BandRender(plan, _threads(depsgraph.scene_eval.render))
-        try:
-            self.update_stats("", f"Analytic | {summary}")
-            while not job.done:
-                if self._escape_pressed():
+        self.update_stats("", f"Analytic | {summary}")
+        while not job.done:
+            if self._escape_pressed():
+                report["cancelled"] = True
+                return
+            if job.threads == 1:
+                job.step()
+            else:
+                job.advance(timeout=None)
+            for start, stop, images in job.take_bands():
+                self._write_band(frame, start, stop, images, pass_values)
+                report["bands_written"] += 1
+                # The operator's progress is asked after every band (as Render.run asks).
+                if capture is not None and capture.stopped(report["bands_written"] / tiles):
                     report["cancelled"] = True
                     break
-                if job.threads == 1:
-                    job.step()
-                else:
-                    job.advance(timeout=None)
-                for start, stop, images in job.take_bands():
-                    self._write_band(frame, start, stop, images, pass_values)
-                    report["bands_written"] += 1
-                    # The operator's progress is asked after every band (as Render.run asks).
-                    if capture is not None and capture.stopped(
-                        report["bands_written"] / len(plan.tiles)
-                    ):
-                        report["cancelled"] = True
-                        break
-                self.update_progress(job.progress)
-                self.update_stats(
-                    "", f"Analytic | band {report['bands_written']}/{len(plan.tiles)} | {summary}"
-                )
-                if report["cancelled"]:
-                    break
-        except render_workers.WorkerError as error:
-            # A worker process failed (its traceback or exit status is in the message): no
-            # result, the bands written so far stay, and Blender goes on.
-            job.cancel()
-            message = f"Analytic render: {error}"
-            report["error"] = message
-            self.error_set(message)
-            self.report({"ERROR"}, message)
-            return
-        finally:
-            if not job.done or report["cancelled"]:
-                job.cancel()
+            self.update_progress(job.progress)
+            self.update_stats("", f"Analytic | band {report['bands_written']}/{tiles} | {summary}")
+            if report["cancelled"]:
+                return
+
+    def _finish(self, job, frame, report, capture, summary):
+        """Step 3: the render's counts into the report, and its line (stats and INFO)."""
+        plan = frame.plan
         report["stats"] = dict(job.stats)
         if capture is not None and not report["cancelled"]:
             capture.result = job.result()
