@@ -571,7 +571,7 @@ def prepare(depsgraph, camera_object=None, passes=None, everything=False, check_
         f"traced)"
     )
     if check_memory:
-        refuse_memory(budget.estimate(*cropped.size, core_passes, threads), label)
+        refuse_memory(budget.estimate(*cropped.size, core_passes, threads, processes=True), label)
     core_scene, objects, problems = build_scene(depsgraph)
     problems = problems + sorted({albedo_problem(obj) for obj in objects} - {""})
     plan = core_render.make_plan(
@@ -584,7 +584,7 @@ def prepare(depsgraph, camera_object=None, passes=None, everything=False, check_
         everything=everything,
     )
     if check_memory:
-        refuse_memory(budget.plan_estimate(plan, threads), label)
+        refuse_memory(budget.plan_estimate(plan, threads, processes=True), label)
     return Frame(
         plan=plan,
         objects=objects,

@@ -168,7 +168,7 @@ def render_size_problem(scene, passes, threads=None, png=False):
     """
     width, height, label = _resolution_label(scene)
     try:
-        budget.check(width, height, passes, threads, label=label, png=png)
+        budget.check(width, height, passes, threads, label=label, png=png, processes=True)
     except budget.RenderTooLarge as error:
         return str(error)
     return ""
@@ -177,7 +177,7 @@ def render_size_problem(scene, passes, threads=None, png=False):
 def plan_size_problem(scene, plan, threads=None, png=False):
     """As :func:`render_size_problem`, for the plan's own surfaces and shadowed lights."""
     try:
-        budget.check_plan(plan, threads, label=_resolution_label(scene)[2], png=png)
+        budget.check_plan(plan, threads, label=_resolution_label(scene)[2], png=png, processes=True)
     except budget.RenderTooLarge as error:
         return str(error)
     return ""

@@ -207,6 +207,7 @@ def estimate(
     surfaces=(),
     shadowed_lights=0,
     png=False,
+    processes=False,
 ):
     """Upper bound of the memory a render of ``width``×``height`` pixels takes.
 
@@ -224,6 +225,11 @@ def estimate(
         The surfaces the camera rays meet (empty: the cheapest kind is assumed).
     shadowed_lights : int
         Lights traced with shadow rays (counted only with the shaded pass).
+    processes : bool
+        Whether the tiles run on worker processes (``Render(processes="spawn")``, as the
+        add-on renders): each worker writes its tiles' rows into pass arrays of its own before
+        sending them, so the workers together hold one more frame of them (counted in
+        ``frame``), and each builds its own parametric caches.
     png : bool
         Whether each pass is also written as a PNG file (the add-on's Output Folder).
 
@@ -256,6 +262,10 @@ def estimate(
             if surface_kind(part) == "parametric"
         }
     )
+    if processes and threads > 1:
+        # The workers' own pass arrays, together one more frame, kept until their next render.
+        frame *= 2
+        caches *= threads
     tiles = (
         traced_rows * width * ray_bytes(surfaces, lights)
         + waiting_rows * width * pass_bytes
@@ -268,7 +278,7 @@ def estimate(
     return MemoryEstimate(width, height, passes, threads, frame, tiles, images)
 
 
-def plan_estimate(plan, threads=None, png=False):
+def plan_estimate(plan, threads=None, png=False, processes=False):
     """The :func:`estimate` of a render plan: its size, passes, surfaces and lights.
 
     Parameters
@@ -278,6 +288,8 @@ def plan_estimate(plan, threads=None, png=False):
         Worker threads (None: one per CPU core, as ``Render``).
     png : bool
         Whether each pass is also written as a PNG file.
+    processes : bool
+        Whether the tiles run on worker processes (see :func:`estimate`).
 
     Returns
     -------
@@ -294,6 +306,7 @@ def plan_estimate(plan, threads=None, png=False):
         surfaces=[instances[index].surface for index in plan.order],
         shadowed_lights=len(plan.shadowed),
         png=png,
+        processes=processes,
     )
 
 
@@ -372,8 +385,8 @@ def check(width, height, passes, threads=None, available=None, label=None, **sce
     Parameters
     ----------
     width, height, passes, threads
-        As :func:`estimate` (``surfaces``, ``shadowed_lights`` and ``png`` may be given as
-        keywords).
+        As :func:`estimate` (``surfaces``, ``shadowed_lights``, ``png`` and ``processes`` may
+        be given as keywords).
     available : int or None
         Bytes available (None: :func:`available_memory`); tests pass a figure.
     label : str or None
@@ -394,7 +407,7 @@ def check(width, height, passes, threads=None, available=None, label=None, **sce
     return _refuse_memory(estimate(width, height, passes, threads, **scene), label, available)
 
 
-def check_plan(plan, threads=None, available=None, label=None, png=False):
+def check_plan(plan, threads=None, available=None, label=None, png=False, processes=False):
     """The :func:`check` of a render plan (its surfaces and lights counted).
 
     Parameters
@@ -408,6 +421,8 @@ def check_plan(plan, threads=None, available=None, label=None, png=False):
         What the refusal calls the render (default ``"W×H"``).
     png : bool
         Whether each pass is also written as a PNG file.
+    processes : bool
+        Whether the tiles run on worker processes (see :func:`estimate`).
 
     Returns
     -------
@@ -421,4 +436,4 @@ def check_plan(plan, threads=None, available=None, label=None, png=False):
     width, height = plan.size
     label = label or f"{width}×{height}"
     _refuse_image_size(width, height, label)
-    return _refuse_memory(plan_estimate(plan, threads, png), label, available)
+    return _refuse_memory(plan_estimate(plan, threads, png, processes), label, available)

@@ -225,3 +225,16 @@ def test_check_plan_counts_the_plans_surfaces_and_lights():
     )
     with pytest.raises(budget.RenderTooLarge, match="400×300 needs an estimated"):
         budget.check_plan(plan, 1, available=estimate.total)  # 80% of it is not enough
+
+
+def test_worker_processes_count_their_own_pass_arrays_and_caches():
+    threads = budget.estimate(1920, 1080, ALL, 2, surfaces=[core.Mobius()])
+    processes = budget.estimate(1920, 1080, ALL, 2, surfaces=[core.Mobius()], processes=True)
+    # One more frame of pass arrays (the workers' rows, kept until their next render) ...
+    assert processes.frame == 2 * threads.frame
+    # ... and a parametric cache per worker.
+    assert processes.tiles - threads.tiles == tolerances.RENDER_PARAMETRIC_SURFACE_BYTES
+    # One worker is no worker process: the render traces in the calling thread.
+    assert budget.estimate(1920, 1080, ALL, 1, processes=True) == budget.estimate(
+        1920, 1080, ALL, 1
+    )
