@@ -1814,6 +1814,33 @@ class DeformedSurface(Surface):
         return tau, local
 
     def _march(self, origins, directions, t_lo, t_hi):
+        """The first crossing of S by the preimage curves on [t_lo, t_hi], by exact chords.
+
+        Every preimage branch is followed front to back; each step's chord between a branch's
+        two samples is intersected exactly with S (the chord of a smooth curve is within
+        ``step_fraction``·size of it), also across folds and the limit planes:
+
+        1. The step: no branch's preimage moves more than ``step_fraction``·size (its speed
+           |J⁻¹·d| at the step's start).
+        2. Each current candidate is linked to its next one, the same branch (``_link_branches``).
+        3. A chord that straddles a limit plane is split at the crossing (``_split_at_limits``).
+        4. The chord candidates: both halves, and the chords of branches born or dying inside
+           the step (``_chord_candidates``).
+        5. The first chord hit of each row brackets its crossing; the other rows step on.
+        6. The brackets are refined (``_refine``).
+
+        Parameters
+        ----------
+        origins, directions : (n, 3) float
+            The rays in the deformed local frame.
+        t_lo, t_hi : (n,) float
+            The intervals to march.
+
+        Returns
+        -------
+        dict
+            The per-row result (``_empty_result``), misses where no chord meets S.
+        """
         n = origins.shape[0]
         size = self.size
         result = _empty_result(n)
@@ -1827,6 +1854,7 @@ class DeformedSurface(Surface):
             if active.size == 0:
                 break
             o, d = origins[active], directions[active]
+            # 1. The step: no branch's preimage moves more than step_fraction·size.
             speed = self._speed(cur, d)
             best = speed.max(axis=1, where=np.isfinite(speed), initial=0.0)
             step = np.where(
@@ -1835,90 +1863,18 @@ class DeformedSurface(Surface):
             t_next = np.minimum(t_cur + step, t_hi[active])
             nxt = self.preimages(o + t_next[:, None] * d)
             speed_next = self._speed(nxt, d)
-            # Pair each current candidate with its nearest next candidate (same branch).
-            # (the (m, K, K) distances in bounded chunks: a bend has K ≈ angle/π)
-            partner, distance = _nearest_candidates(cur, nxt)
+            # 2. Each current candidate linked to its next one (the same branch).
+            partner, linked, ends = self._link_branches(cur, nxt, speed, speed_next, t_cur, t_next)
             m, k = partner.shape
-            rows = np.arange(m)[:, None]
-            predicted = (t_next - t_cur)[:, None] * np.maximum(
-                np.where(np.isfinite(speed), speed, 0.0),
-                np.where(np.isfinite(speed_next), speed_next, 0.0)[rows, partner],
-            )
-            # The slack for a zero predicted move is the fixed DEFORM_RELATIVE_TOLERANCE, not the
-            # chosen refinement tolerance: branch continuity is not an accuracy choice.
-            linked = distance <= DEFORM_CONTINUITY * predicted + DEFORM_RELATIVE_TOLERANCE * size
-            # A candidate keeps its own index (the same preimage formula, so the same branch)
-            # when that is continuous too: near a fold two branches are closer to each other
-            # than a step, and the nearest partner would jump between them.
-            own = np.broadcast_to(np.arange(k)[None, :], (m, k))
-            with np.errstate(invalid="ignore"):
-                own_distance = _norm(cur - nxt)
-            own_distance = np.where(np.isnan(own_distance), np.inf, own_distance)
-            own_predicted = (t_next - t_cur)[:, None] * np.maximum(
-                np.where(np.isfinite(speed), speed, 0.0),
-                np.where(np.isfinite(speed_next), speed_next, 0.0),
-            )
-            keep_own = own_distance <= (
-                DEFORM_CONTINUITY * own_predicted + DEFORM_RELATIVE_TOLERANCE * size
-            )
-            partner = np.where(keep_own, own, partner)
-            linked = linked | keep_own
-            ends = np.where(linked[:, :, None], nxt[rows, partner], np.nan)
-            # Chords must not straddle a limit plane (D's Jacobian jumps there): split them at
-            # the crossing, found by bisection in t.
+            # 3. Chords split where they straddle a limit plane.
             t0 = np.broadcast_to(t_cur[:, None], (m, k)).copy()
             t1 = np.broadcast_to(t_next[:, None], (m, k)).copy()
-            tk, pk = t1.copy(), ends.copy()
-            straddle = linked & np.any(
-                self.region(cur.reshape(-1, 3)) != self.region(ends.reshape(-1, 3)), axis=1
-            ).reshape(m, k)
-            if straddle.any():
-                i, j = np.nonzero(straddle)
-                tk[i, j], pk[i, j] = self._kink(
-                    o[i], d[i], t0[i, j], t1[i, j], cur[i, j], ends[i, j]
-                )
-                # Between the two sides the ray may pass points with no preimage at all (a bend
-                # does not cover all of space): then the branch ends inside this step and another
-                # begins, and the kink search finds no point. Treat them as a death and a birth
-                # (below), which bisect each branch's own end, so a crossing just before the gap
-                # is not stepped over (found by stability category 10).
-                lost = straddle & ~np.isfinite(pk).all(axis=2)
-                if lost.any():
-                    linked = linked & ~lost
-                    straddle = straddle & ~lost
-                    ends = np.where(lost[:, :, None], np.nan, ends)
-                    pk = np.where(lost[:, :, None], np.nan, pk)
-                    tk = np.where(lost, t1, tk)
-            tau_a, _ = self._chords(cur.reshape(-1, 3), pk.reshape(-1, 3))
-            tau_b, _ = self._chords(
-                pk.reshape(-1, 3), np.where(straddle[:, :, None], ends, np.nan).reshape(-1, 3)
+            tk, pk, linked, straddle, ends = self._split_at_limits(o, d, t0, t1, cur, ends, linked)
+            # 4. The chord candidates of every (row, branch).
+            t_all, t_left, t_right, p_left, p_right = self._chord_candidates(
+                o, d, t_cur, t_next, t0, t1, tk, cur, nxt, pk, ends, straddle, partner, linked
             )
-            tau_a, tau_b = tau_a.reshape(m, k), tau_b.reshape(m, k)
-            with np.errstate(invalid="ignore"):
-                t_a = np.where(np.isfinite(tau_a), t0 + tau_a * (tk - t0), np.inf)
-                t_b = np.where(np.isfinite(tau_b), tk + tau_b * (t1 - tk), np.inf)
-            # Chord candidates per (row, branch): [first half, second half, born, dying], each
-            # with its bracket (t_left, t_right, p_left, p_right).
-            t_all = np.stack([t_a, t_b, np.full((m, k), np.inf), np.full((m, k), np.inf)], 2)
-            t_left = np.stack([t0, tk, t0, t0], 2)
-            t_right = np.stack([tk, t1, t1, t1], 2)
-            p_left = np.stack([cur, pk, cur, cur], 2)
-            p_right = np.stack([pk, ends, nxt, nxt], 2)
-            self._born_and_dying(
-                o,
-                d,
-                t_cur,
-                t_next,
-                cur,
-                nxt,
-                partner,
-                linked,
-                t_all,
-                t_left,
-                t_right,
-                p_left,
-                p_right,
-            )
+            # 5. The first chord hit of each row brackets its crossing; the rest step on.
             flat = t_all.reshape(m, -1)
             first = np.argmin(flat, axis=1)
             r = np.arange(m)
@@ -1937,9 +1893,180 @@ class DeformedSurface(Surface):
                 )
             keep = ~hit & (t_next < t_hi[active])
             active, t_cur, cur = active[keep], t_next[keep], nxt[keep]
+        # 6. The brackets refined.
         for index, tl, tr, pl, pr in brackets:
             self._refine(result, index, origins[index], directions[index], tl, tr, pl, pr)
         return result
+
+    def _link_branches(self, cur, nxt, speed, speed_next, t_cur, t_next):
+        """Link each current candidate to its next one on the same branch.
+
+        Each current candidate is paired with its nearest next candidate, and keeps its own
+        index where that is continuous too (near a fold two branches are closer to each other
+        than a step, and the nearest partner would jump between them).
+
+        Parameters
+        ----------
+        cur, nxt : (m, K, 3) float
+            The candidates at the step's start and end (NaN: invalid).
+        speed, speed_next : (m, K) float
+            Their speeds |J⁻¹·d| (inf where invalid).
+        t_cur, t_next : (m,) float
+            The step's ends.
+
+        Returns
+        -------
+        partner : (m, K) int
+            The next candidate of each current one.
+        linked : (m, K) bool
+            Where the pair is continuous (moved no more than the speeds allow).
+        ends : (m, K, 3) float
+            The linked next candidates, NaN where unlinked.
+        """
+        size = self.size
+        # Pair each current candidate with its nearest next candidate (same branch).
+        # (the (m, K, K) distances in bounded chunks: a bend has K ≈ angle/π)
+        partner, distance = _nearest_candidates(cur, nxt)
+        m, k = partner.shape
+        rows = np.arange(m)[:, None]
+        predicted = (t_next - t_cur)[:, None] * np.maximum(
+            np.where(np.isfinite(speed), speed, 0.0),
+            np.where(np.isfinite(speed_next), speed_next, 0.0)[rows, partner],
+        )
+        # The slack for a zero predicted move is the fixed DEFORM_RELATIVE_TOLERANCE, not the
+        # chosen refinement tolerance: branch continuity is not an accuracy choice.
+        linked = distance <= DEFORM_CONTINUITY * predicted + DEFORM_RELATIVE_TOLERANCE * size
+        # A candidate keeps its own index (the same preimage formula, so the same branch)
+        # when that is continuous too: near a fold two branches are closer to each other
+        # than a step, and the nearest partner would jump between them.
+        own = np.broadcast_to(np.arange(k)[None, :], (m, k))
+        with np.errstate(invalid="ignore"):
+            own_distance = _norm(cur - nxt)
+        own_distance = np.where(np.isnan(own_distance), np.inf, own_distance)
+        own_predicted = (t_next - t_cur)[:, None] * np.maximum(
+            np.where(np.isfinite(speed), speed, 0.0),
+            np.where(np.isfinite(speed_next), speed_next, 0.0),
+        )
+        keep_own = own_distance <= (
+            DEFORM_CONTINUITY * own_predicted + DEFORM_RELATIVE_TOLERANCE * size
+        )
+        partner = np.where(keep_own, own, partner)
+        linked = linked | keep_own
+        ends = np.where(linked[:, :, None], nxt[rows, partner], np.nan)
+        return partner, linked, ends
+
+    def _split_at_limits(self, o, d, t0, t1, cur, ends, linked):
+        """Split the chords that straddle a limit plane at the crossing.
+
+        D's Jacobian jumps at the limit planes, so a chord must not straddle one: the crossing
+        is found by bisection in t (``_kink``).
+
+        Parameters
+        ----------
+        o, d : (m, 3) float
+        t0, t1 : (m, K) float
+            Each chord's ends in t.
+        cur, ends : (m, K, 3) float
+            Its ends' preimages.
+        linked : (m, K) bool
+
+        Returns
+        -------
+        tk : (m, K) float
+            Where each chord is split (t1 where it is not).
+        pk : (m, K, 3) float
+            The preimage there.
+        linked, straddle : (m, K) bool
+            Updated: a branch with no point at the crossing is unlinked (a death and a birth).
+        ends : (m, K, 3) float
+            NaN where unlinked so.
+        """
+        m, k = linked.shape
+        # Chords must not straddle a limit plane (D's Jacobian jumps there): split them at
+        # the crossing, found by bisection in t.
+        tk, pk = t1.copy(), ends.copy()
+        straddle = linked & np.any(
+            self.region(cur.reshape(-1, 3)) != self.region(ends.reshape(-1, 3)), axis=1
+        ).reshape(m, k)
+        if straddle.any():
+            i, j = np.nonzero(straddle)
+            tk[i, j], pk[i, j] = self._kink(o[i], d[i], t0[i, j], t1[i, j], cur[i, j], ends[i, j])
+            # Between the two sides the ray may pass points with no preimage at all (a bend
+            # does not cover all of space): then the branch ends inside this step and another
+            # begins, and the kink search finds no point. Treat them as a death and a birth
+            # (below), which bisect each branch's own end, so a crossing just before the gap
+            # is not stepped over (found by stability category 10).
+            lost = straddle & ~np.isfinite(pk).all(axis=2)
+            if lost.any():
+                linked = linked & ~lost
+                straddle = straddle & ~lost
+                ends = np.where(lost[:, :, None], np.nan, ends)
+                pk = np.where(lost[:, :, None], np.nan, pk)
+                tk = np.where(lost, t1, tk)
+        return tk, pk, linked, straddle, ends
+
+    def _chord_candidates(
+        self, o, d, t_cur, t_next, t0, t1, tk, cur, nxt, pk, ends, straddle, partner, linked
+    ):
+        """The chord hits of every (row, branch) of a step, with their brackets.
+
+        Four candidates per (row, branch): the chord's first half (to the limit crossing or
+        the end), its second half, and the chords of a branch born or dying in the step
+        (``_born_and_dying``).
+
+        Parameters
+        ----------
+        o, d : (m, 3) float
+        t_cur, t_next : (m,) float
+            The step's ends.
+        t0, t1, tk : (m, K) float
+            Each chord's ends and split point (``_split_at_limits``).
+        cur, nxt, pk, ends : (m, K, 3) float
+            The candidates at the step's ends, at the split, and the linked ends.
+        straddle : (m, K) bool
+        partner : (m, K) int
+        linked : (m, K) bool
+
+        Returns
+        -------
+        t_all : (m, K, 4) float
+            The hit's t of each candidate, inf where none.
+        t_left, t_right : (m, K, 4) float
+        p_left, p_right : (m, K, 4, 3) float
+            Each candidate's bracket and its ends' preimages.
+        """
+        m, k = linked.shape
+        tau_a, _ = self._chords(cur.reshape(-1, 3), pk.reshape(-1, 3))
+        tau_b, _ = self._chords(
+            pk.reshape(-1, 3), np.where(straddle[:, :, None], ends, np.nan).reshape(-1, 3)
+        )
+        tau_a, tau_b = tau_a.reshape(m, k), tau_b.reshape(m, k)
+        with np.errstate(invalid="ignore"):
+            t_a = np.where(np.isfinite(tau_a), t0 + tau_a * (tk - t0), np.inf)
+            t_b = np.where(np.isfinite(tau_b), tk + tau_b * (t1 - tk), np.inf)
+        # Chord candidates per (row, branch): [first half, second half, born, dying], each
+        # with its bracket (t_left, t_right, p_left, p_right).
+        t_all = np.stack([t_a, t_b, np.full((m, k), np.inf), np.full((m, k), np.inf)], 2)
+        t_left = np.stack([t0, tk, t0, t0], 2)
+        t_right = np.stack([tk, t1, t1, t1], 2)
+        p_left = np.stack([cur, pk, cur, cur], 2)
+        p_right = np.stack([pk, ends, nxt, nxt], 2)
+        self._born_and_dying(
+            o,
+            d,
+            t_cur,
+            t_next,
+            cur,
+            nxt,
+            partner,
+            linked,
+            t_all,
+            t_left,
+            t_right,
+            p_left,
+            p_right,
+        )
+        return t_all, t_left, t_right, p_left, p_right
 
     def _born_and_dying(
         self,
@@ -1983,17 +2110,7 @@ class DeformedSurface(Surface):
             t_bad = np.where(born, t_cur[i], t_next[i])
             t_good = np.where(born, t_next[i], t_cur[i])
             p_good = nxt[i, j] if born else cur[i, j]
-            for _ in range(DEFORM_MAX_REFINEMENTS):
-                tm = 0.5 * (t_bad + t_good)
-                pm = self.preimages(origins[i] + tm[:, None] * directions[i])[np.arange(i.size), j]
-                ok = np.isfinite(pm).all(axis=1)
-                t_good, p_good = np.where(ok, tm, t_good), np.where(ok[:, None], pm, p_good)
-                t_bad = np.where(ok, t_bad, tm)
-                if np.all(
-                    np.abs(t_good - t_bad)
-                    <= self.relative_tolerance * np.maximum(np.abs(t_good), 1.0)
-                ):
-                    break
+            t_good, p_good = self._bisect_validity(origins, directions, i, j, t_bad, t_good, p_good)
             if born:
                 starts, ends, tl, tr = p_good, nxt[i, j], t_good, t_next[i]
             else:
@@ -2004,6 +2121,39 @@ class DeformedSurface(Surface):
             t_all[i, j, column] = tl + tau * (tr - tl)
             t_left[i, j, column], t_right[i, j, column] = tl, tr
             p_left[i, j, column], p_right[i, j, column] = starts[found], ends[found]
+
+    def _bisect_validity(self, origins, directions, i, j, t_bad, t_good, p_good):
+        """Bisect t between where candidate j of row i is invalid and where it is valid.
+
+        Parameters
+        ----------
+        origins, directions : (m, 3) float
+        i, j : (P,) int
+            The rows and candidate indices.
+        t_bad, t_good : (P,) float
+            Where the candidate is invalid and valid.
+        p_good : (P, 3) float
+            The valid candidate at ``t_good``.
+
+        Returns
+        -------
+        t_good : (P,) float
+            The valid end, within ``relative_tolerance`` of the change (or after
+            ``DEFORM_MAX_REFINEMENTS`` halvings).
+        p_good : (P, 3) float
+            The candidate there.
+        """
+        for _ in range(DEFORM_MAX_REFINEMENTS):
+            tm = 0.5 * (t_bad + t_good)
+            pm = self.preimages(origins[i] + tm[:, None] * directions[i])[np.arange(i.size), j]
+            ok = np.isfinite(pm).all(axis=1)
+            t_good, p_good = np.where(ok, tm, t_good), np.where(ok[:, None], pm, p_good)
+            t_bad = np.where(ok, t_bad, tm)
+            if np.all(
+                np.abs(t_good - t_bad) <= self.relative_tolerance * np.maximum(np.abs(t_good), 1.0)
+            ):
+                break
+        return t_good, p_good
 
     def region(self, points: ArrayLike) -> np.ndarray:
         """The region signature of undeformed points: one limit side per deformation.
