@@ -162,34 +162,47 @@ class RenderPlan:
                 else ""
             )
         )
-        if self.everything:
-            lines.append("traversal: every instance against every ray (no hierarchy)")
-        else:
-            tested = [instances.size for groups in self.tile_groups for instances, _ in groups]
-            empty = sum(
-                columns.size
-                for groups, (start, stop) in zip(self.tile_groups, self.tiles, strict=True)
-                for instances, columns in groups
-                if instances.size == 0
-            )
-            lines.append(
-                f"traversal: {len(self.tiles)} tiles of {self.tile_rows} rows, each "
-                "split by columns into groups of pixels inside the projected boxes of "
-                "the same instances, each group through the bounding volume hierarchy "
-                f"of those ({min(tested, default=0)} to {max(tested, default=0)} "
-                f"instances per group; {empty} tile columns meet no box and are not "
-                "traced)"
-            )
+        lines.append(self._traversal_line())
+        lines.append(self._deformation_line(names))
         lines.append(
+            "geometry (normal, uv, error) at hits: "
+            + (", ".join(sorted(self.fields)) if self.fields else "no (depth/index need only t)")
+        )
+        lines.extend(self._light_lines(names))
+        return lines
+
+    def _traversal_line(self):
+        """The line of ``describe`` that says how the camera rays traverse the instances."""
+        if self.everything:
+            return "traversal: every instance against every ray (no hierarchy)"
+        tested = [instances.size for groups in self.tile_groups for instances, _ in groups]
+        empty = sum(
+            columns.size
+            for groups, (start, stop) in zip(self.tile_groups, self.tiles, strict=True)
+            for instances, columns in groups
+            if instances.size == 0
+        )
+        return (
+            f"traversal: {len(self.tiles)} tiles of {self.tile_rows} rows, each "
+            "split by columns into groups of pixels inside the projected boxes of "
+            "the same instances, each group through the bounding volume hierarchy "
+            f"of those ({min(tested, default=0)} to {max(tested, default=0)} "
+            f"instances per group; {empty} tile columns meet no box and are not "
+            "traced)"
+        )
+
+    def _deformation_line(self, names):
+        """The line of ``describe`` that names the instances whose rays are inverted."""
+        return (
             f"deformation inversion: {len(self.deformed)} of {len(names)} instances"
             + (f" ({', '.join(names[i] for i in self.deformed)})" if self.deformed else "")
             + f"; skipped for {len(self.rigid)} rigid one"
             + ("" if len(self.rigid) == 1 else "s")
         )
-        lines.append(
-            "geometry (normal, uv, error) at hits: "
-            + (", ".join(sorted(self.fields)) if self.fields else "no (depth/index need only t)")
-        )
+
+    def _light_lines(self, names):
+        """The lines of ``describe`` about shading: shadow rays, unshadowed and skipped lights."""
+        lines = []
         if "shaded" in self.passes:
             lines.append(
                 "shadow rays toward: "
@@ -260,6 +273,10 @@ def make_plan(
     ValueError
         Unknown passes, lights that are not :class:`Light`, a wrongly shaped albedo, a
         ``tile_rows`` below 1.
+
+    Returns
+    -------
+    RenderPlan
     """
     passes = tuple(passes)
     unknown = sorted(set(passes) - set(PASSES))
@@ -274,12 +291,7 @@ def make_plan(
     deformed = [
         index for index, instance in enumerate(scene.instances) if needs_inversion(instance)
     ]
-    height = camera.size[1]
-    tiles = (
-        [(start, min(start + int(tile_rows), height)) for start in range(0, height, int(tile_rows))]
-        if passes
-        else []
-    )
+    tiles = _tiles(camera.size[1], tile_rows) if passes else []
     width = camera.size[0]
     order, culled, tile_instances, tile_groups = _cull(
         boxes, camera, tiles, width, culls=not everything and bool(passes)
@@ -291,13 +303,7 @@ def make_plan(
     )
     scenes = SubScenes(scene)
     if passes and not everything:
-        # Build the hierarchies now, before any worker thread asks for them.
-        for indices in {
-            tuple(instances.tolist()) for groups in tile_groups for instances, _ in groups
-        }:
-            scenes.of(np.array(indices, dtype=np.int64))
-        if shadowed:
-            scenes.of(np.arange(count))
+        _build_sub_scenes(scenes, tile_groups, shadowed)
     return RenderPlan(
         scene=scene,
         camera=camera,
@@ -324,6 +330,43 @@ def make_plan(
         scenes=scenes,
         corners=_box_corners(boxes),
     )
+
+
+def _tiles(height, tile_rows):
+    """The row ranges of a render's tiles.
+
+    Parameters
+    ----------
+    height : int
+        The frame's rows.
+    tile_rows : int
+        Rows per tile (the last tile may have fewer).
+
+    Returns
+    -------
+    list of (int, int)
+        (start, stop) of each tile, top to bottom.
+    """
+    return [
+        (start, min(start + int(tile_rows), height)) for start in range(0, height, int(tile_rows))
+    ]
+
+
+def _build_sub_scenes(scenes, tile_groups, shadowed):
+    """Build the hierarchies a render will ask for now, before any worker thread does.
+
+    Parameters
+    ----------
+    scenes : SubScenes
+    tile_groups : list of list of ((k,) int, (c,) int)
+        Each tile's groups of instances and columns (``_cull``).
+    shadowed : list
+        The lights traced with shadow rays: if any, the whole scene's hierarchy is built too.
+    """
+    for indices in {tuple(instances.tolist()) for groups in tile_groups for instances, _ in groups}:
+        scenes.of(np.array(indices, dtype=np.int64))
+    if shadowed:
+        scenes.of(np.arange(len(scenes.scene.instances)))
 
 
 def _checked_options(count, passes, lights, world_color, albedo, everything, tile_rows):
