@@ -167,26 +167,88 @@ class Shading:
         contributes E ∝ cosθ ≈ 0 there. The floor under a scene is most pixels: its shadow
         rays skip the plane that is tested against every ray (it has no box to cull by).
         """
+        # 1. The chunk of each hit pixel, and each chunk's box of hit origins.
+        chunks = (
+            self._chunk_boxes(frame, rows, every, tile_height) if self.plan.shadow_culling else None
+        )
+        # 2. The lights' shadow rays grouped by the instances that may block them.
+        groups = self._shadow_groups(frame, rows, every, shadowed, chunks)
+        # 3. Each group traced in one any-hit query.
+        return self._trace_shadow_groups(groups, origins, shadowed)
+
+    def _chunk_boxes(self, frame, rows, every, tile_height):
+        """The chunk of each hit pixel of a tile, and each chunk's box of hit origins.
+
+        Per-column extremes of the tile's origin array (NaN where nothing is hit), then per
+        chunk of columns (:meth:`_chunk_columns`).
+
+        Parameters
+        ----------
+        frame : _TileHits
+            The tile's hits (``origin`` (3, tile pixels), NaN where nothing is hit).
+        rows : (h,) int
+            The tile's hit pixels.
+        every : bool
+            Whether ``rows`` are all of the tile's pixels.
+        tile_height : int
+
+        Returns
+        -------
+        chunk_starts : (K,) int
+            The first column of each chunk.
+        chunk_lo, chunk_hi : (K, 3) float
+            Each chunk's box of hit origins (NaN for a chunk with no hit).
+        present : (C,) int
+            The chunks with hits.
+        pixel_chunk : (h,) int
+            The chunk of each hit pixel.
+        """
+        width = self.plan.size[0]
+        chunk_starts, chunk_of_column = self._chunk_columns()
+        by_column = frame.origin.reshape(3, tile_height, width)
+        chunk_lo = np.fmin.reduceat(np.fmin.reduce(by_column, axis=1), chunk_starts, axis=1).T
+        chunk_hi = np.fmax.reduceat(np.fmax.reduce(by_column, axis=1), chunk_starts, axis=1).T
+        present = np.flatnonzero(
+            np.isfinite(chunk_lo).all(axis=1) & np.isfinite(chunk_hi).all(axis=1)
+        )
+        pixel_chunk = (
+            np.tile(chunk_of_column, tile_height) if every else chunk_of_column[rows % width]
+        )
+        return chunk_starts, chunk_lo, chunk_hi, present, pixel_chunk
+
+    def _shadow_groups(self, frame, rows, every, shadowed, chunks):
+        """The shadow rays of every light grouped by the instances that may block them.
+
+        Rays toward a sun, and all rays where shadow culling is off, may be blocked by every
+        instance; the others by the instances :func:`_chunk_blockers` keeps for their chunk,
+        less a plane for the rays of its own pixels.
+
+        Parameters
+        ----------
+        frame : _TileHits
+        rows : (h,) int
+            The tile's hit pixels.
+        every : bool
+            Whether ``rows`` are all of the tile's pixels.
+        shadowed : list of (int, (h,) bool)
+            Each shadowing light's index and its lit pixels among ``rows``.
+        chunks : tuple or None
+            :meth:`_chunk_boxes` of the tile (None without shadow culling).
+
+        Returns
+        -------
+        dict
+            Key: the blockers' mask as bytes; value: (instance indices (k,) int, [(light,
+            (h,) bool selected pixels), ...]).
+        """
         plan = self.plan
         count = len(plan.scene.instances)
         everyone = np.arange(count)
-        # Chunk of each hit pixel, and each chunk's box of hit origins: per-column extremes of
-        # the tile's origin array (NaN where nothing is hit), then per chunk of columns.
         groups = {}
         own = {}
         pick_instance = frame.instance if every else frame.instance[rows]
-        if plan.shadow_culling:
-            width = plan.size[0]
-            chunk_starts, chunk_of_column = self._chunk_columns()
-            by_column = frame.origin.reshape(3, tile_height, width)
-            chunk_lo = np.fmin.reduceat(np.fmin.reduce(by_column, axis=1), chunk_starts, axis=1).T
-            chunk_hi = np.fmax.reduceat(np.fmax.reduce(by_column, axis=1), chunk_starts, axis=1).T
-            present = np.flatnonzero(
-                np.isfinite(chunk_lo).all(axis=1) & np.isfinite(chunk_hi).all(axis=1)
-            )
-            pixel_chunk = (
-                np.tile(chunk_of_column, tile_height) if every else chunk_of_column[rows % width]
-            )
+        if chunks is not None:
+            chunk_starts, chunk_lo, chunk_hi, present, pixel_chunk = chunks
         for index, lit in shadowed:
             light = plan.lights[index]
             if not plan.shadow_culling or light.kind == "SUN":
@@ -226,6 +288,25 @@ class Shading:
                         )
                         selected = selected & ~own[plane]
                 groups.setdefault(key, (np.flatnonzero(instances), []))[1].append((index, selected))
+        return groups
+
+    def _trace_shadow_groups(self, groups, origins, shadowed):
+        """Trace each group's shadow rays against its instances (any hit).
+
+        Parameters
+        ----------
+        groups : dict
+            :meth:`_shadow_groups`.
+        origins : (h, 3) float
+            The shadow rays' origins.
+        shadowed : list of (int, (h,) bool)
+
+        Returns
+        -------
+        dict of (k,) int
+            The blocked rows of each shadowing light.
+        """
+        plan = self.plan
         blocked = {index: [] for index, _ in shadowed}
         for instances, members in groups.values():
             if instances.size == 0:
@@ -288,11 +369,34 @@ def _chunk_blockers(lo, hi, light, box_lo, box_hi, corners):
         Widened world boxes of the instances (infinite for unbounded ones).
     corners : (n, 8, 3) float
         Their corners (NaN for unbounded instances).
+
+    Returns
+    -------
+    (K, n) bool
+        True where instance j may block a segment of chunk i.
     """
+    # 1. The instances whose box meets the box around the origins' box and the light.
     near, far = _widened_boxes(np.minimum(lo, light), np.maximum(hi, light))
     meets = np.all((box_lo[None] <= far[:, None]) & (box_hi[None] >= near[:, None]), axis=2)
-    if lo.shape[0] == 0:
-        return meets
+    # 2. Those of them whose projection from the light meets the origins'.
+    if lo.shape[0]:
+        _project_from_light(meets, lo, hi, light, corners)
+    return meets
+
+
+def _project_from_light(meets, lo, hi, light, corners):
+    """Test 2 of :func:`_chunk_blockers`: clear ``meets`` where the projections are apart.
+
+    Parameters
+    ----------
+    meets : (K, n) bool
+        Test 1's verdict, narrowed in place for the instances ahead of the light.
+    lo, hi : (K, 3) float
+        Boxes of the shadow rays' origins (K ≥ 1).
+    light : (3,) float
+    corners : (n, 8, 3) float
+        The instances' box corners (NaN for unbounded instances, which are left alone).
+    """
     origin_corners = _box_corners(list(zip(lo, hi, strict=True))) - light  # (K, 8, 3)
     centre = 0.5 * (lo + hi) - light
     axes = np.argmax(np.abs(centre), axis=1)
@@ -300,21 +404,9 @@ def _chunk_blockers(lo, hi, light, box_lo, box_hi, corners):
     scale = np.abs(light).max()
     bounded = np.flatnonzero(np.isfinite(corners).all(axis=(1, 2)))
     if bounded.size == 0:
-        return meets
+        return
     corner_relative = corners[bounded] - light  # (b, 8, 3)
     corner_pad = rounding * (np.abs(corner_relative).max(axis=(1, 2)) + scale)  # (b,)
-
-    def rectangle(points, depths, others):
-        # Images x/depth of points relative to the light, padded for rounding (see above).
-        image = points[..., others] / depths[..., None]
-        size = np.abs(image).max(axis=-2)
-        pad = rounding * (
-            (np.abs(points).max(axis=(-2, -1)) + scale)[..., None]
-            / depths.min(axis=-1)[..., None]
-            * (1.0 + size)
-            + size
-        )
-        return image.min(axis=-2) - pad, image.max(axis=-2) + pad
 
     # The chunks seen along the same axis together (usually all of them).
     for axis in np.unique(axes):
@@ -325,11 +417,14 @@ def _chunk_blockers(lo, hi, light, box_lo, box_hi, corners):
         if chunks.size == 0:
             continue
         others = [i for i in range(3) if i != axis]
-        chunk_lo, chunk_hi = rectangle(origin_corners[chunks], depth, others)  # (k, 2)
+        # (k, 2) rectangles of the chunks' origin boxes.
+        chunk_lo, chunk_hi = _padded_images(origin_corners[chunks], depth, others, rounding, scale)
         corner_depth = sign[:, None, None] * corner_relative[None, :, :, axis]  # (k, b, 8)
         ahead = (corner_depth > 0.0).all(axis=2)  # (k, b)
         with np.errstate(divide="ignore", invalid="ignore"):
-            box_image_lo, box_image_hi = rectangle(corner_relative[None], corner_depth, others)
+            box_image_lo, box_image_hi = _padded_images(
+                corner_relative[None], corner_depth, others, rounding, scale
+            )
         overlap = np.all(
             (box_image_lo <= chunk_hi[:, None]) & (box_image_hi >= chunk_lo[:, None]), axis=2
         )
@@ -339,4 +434,37 @@ def _chunk_blockers(lo, hi, light, box_lo, box_hi, corners):
         # Instances ahead of the light keep the projection's verdict, the others test 1's.
         kept = meets[chunks[:, None], bounded]
         meets[chunks[:, None], bounded] = kept & (~ahead | (overlap & nearer))
-    return meets
+
+
+def _padded_images(points, depths, others, rounding, scale):
+    """The rectangle around the images x/depth of points relative to the light, padded.
+
+    The padding is the rounding of (x − L)/depth (see :func:`_chunk_blockers`): γₙ of the
+    coordinates' size over the depth.
+
+    Parameters
+    ----------
+    points : (..., 8, 3) float
+        Box corners relative to the light.
+    depths : (..., 8) float
+        Their depths along the projection axis (positive).
+    others : list of int
+        The two axes across the projection axis.
+    rounding : float
+        γₙ (``gamma(BOUNDS_ROUNDINGS)``).
+    scale : float
+        |light|∞, the light's share of the coordinates' size.
+
+    Returns
+    -------
+    lo, hi : (..., 2) float
+    """
+    image = points[..., others] / depths[..., None]
+    size = np.abs(image).max(axis=-2)
+    pad = rounding * (
+        (np.abs(points).max(axis=(-2, -1)) + scale)[..., None]
+        / depths.min(axis=-1)[..., None]
+        * (1.0 + size)
+        + size
+    )
+    return image.min(axis=-2) - pad, image.max(axis=-2) + pad
