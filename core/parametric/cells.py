@@ -192,66 +192,27 @@ class Cells:
     def __init__(self, surface, part, u0, u1, v0, v1, level, size, select=None):
         self.part, self.u0, self.u1, self.v0, self.v1 = part, u0, u1, v0, v1
         self.level = level
-        uc, vc = 0.5 * (u0 + u1), 0.5 * (v0 + v1)
         part_arg = None if surface._part_count == 1 else part
-        centre, p_u, p_v = surface._evaluate(uc, vc, part_arg)
-        # A centre in a hole (P is NaN there: no surface, as user formulas allow) gives no
-        # bounds about it. Such cells take the enclosure of their piece from the surface's
-        # ``_cell_enclosure(u0, u1, v0, v1, part) -> (lo, hi)`` (M, 3) where it has one: the
-        # box, its centre and half-diagonal as the sphere, no slab and a full normal cone, so
-        # a ray that may meet a defined part of the piece reaches it through the quarters.
-        # An empty enclosure (NaN: no surface in the whole cell) keeps no ray.
-        hole = ~np.isfinite(centre).all(axis=1)
-        enclosure = getattr(surface, "_cell_enclosure", None)
-        if not hole.any() or enclosure is None:
-            hole = np.zeros(hole.shape, dtype=bool)
-        else:
-            box_lo, box_hi = enclosure(
-                u0[hole], u1[hole], v0[hole], v1[hole], None if part_arg is None else part_arg[hole]
-            )
-            centre[hole] = 0.5 * (box_lo + box_hi)
+        # 1. P and its partials at each cell's centre (a centre in a hole: its enclosure's).
+        centre, p_u, p_v, hole, box_lo, box_hi = _centres(surface, u0, u1, v0, v1, part_arg)
         normal, _ = _unit(np.cross(p_u, p_v))
-        hu, hv = 0.5 * (u1 - u0), 0.5 * (v1 - v0)
+        # 2. Box, sphere and slab of each cell's piece.
         pieces = surface._cell_hull(u0, u1, v0, v1, part_arg)
         if pieces is None:
             (pu_lo, pu_hi), (pv_lo, pv_hi) = surface._partial_bounds(u0, u1, v0, v1, part_arg)
         else:
             (pu_lo, pu_hi), (pv_lo, pv_hi) = _hull_partial_bounds(pieces, u0, u1, v0, v1)
-        mu = np.maximum(np.abs(pu_lo), np.abs(pu_hi))
-        mv = np.maximum(np.abs(pv_lo), np.abs(pv_hi))
-        extent = mu * hu[:, None] + mv * hv[:, None]
-        margin = gamma(CELL_ROUNDINGS) * (size + np.abs(centre).max(axis=1))
-        if pieces is None:
-            lo, hi = centre - extent, centre + extent
-            rho = np.minimum(
-                np.linalg.norm(extent, axis=1),
-                np.linalg.norm(mu, axis=1) * hu + np.linalg.norm(mv, axis=1) * hv,
-            )
-            su, sv = _box_dot(normal, pu_lo, pu_hi), _box_dot(normal, pv_lo, pv_hi)
-            delta = (
-                np.maximum(np.abs(su[0]), np.abs(su[1])) * hu
-                + np.maximum(np.abs(sv[0]), np.abs(sv[1])) * hv
-            )
-        else:
-            # Convex hull of the piece's control points (K per cell): box, sphere and slab.
-            hull = pieces.reshape(-1, 16, 3)
-            lo, hi = hull.min(axis=1), hull.max(axis=1)
-            offsets = hull - centre[:, None, :]
-            rho = np.sqrt(np.einsum("mki,mki->mk", offsets, offsets)).max(axis=1)
-            delta = np.abs(np.einsum("mki,mi->mk", offsets, normal)).max(axis=1)
+        lo, hi, rho, delta, margin = _piece_bounds(
+            pieces, u0, u1, v0, v1, centre, normal, (pu_lo, pu_hi), (pv_lo, pv_hi), size
+        )
         if hole.any():
-            empty = ~(np.isfinite(box_lo).all(axis=1) & np.isfinite(box_hi).all(axis=1))
-            lo[hole] = np.where(empty[:, None], np.inf, box_lo)
-            hi[hole] = np.where(empty[:, None], -np.inf, box_hi)
-            rho[hole] = np.where(empty, np.nan, 0.5 * np.linalg.norm(box_hi - box_lo, axis=1))
-            delta[hole] = np.inf
-            margin = np.where(hole, np.where(np.isfinite(margin), margin, 0.0), margin)
+            margin = _enclose_holes(hole, box_lo, box_hi, lo, hi, rho, delta, margin)
         self.hole = hole
         self.centre, self.normal = centre, normal
         self.lo, self.hi = lo - margin[:, None], hi + margin[:, None]
         self.rho, self.delta = rho + margin, delta + margin
         if select is not None:
-            # Only the cells that ``select`` keeps (by their bounds) get normal cones.
+            # 3. Only the cells that ``select`` keeps (by their bounds) get normal cones.
             rows = select(self)
             self.kept = rows
             for name in (
@@ -276,37 +237,198 @@ class Cells:
             p_u, p_v = p_u[rows], p_v[rows]
             pu_lo, pu_hi, pv_lo, pv_hi = pu_lo[rows], pu_hi[rows], pv_lo[rows], pv_hi[rows]
             pieces = None if pieces is None else pieces[rows]
-        # Normal cones about n: over the cell, and over the cell widened by
-        # PARAMETRIC_CELL_WIDE cell sizes on every side (clipped to a non-periodic domain).
-        # The interval cone (``_cone``) is a proof but 2–4× too wide (the boxes of rotating
-        # partials); the cone used is the angle to the normals sampled on a grid of the
-        # (widened) cell, times PARAMETRIC_CONE_SAFETY, capped by the interval cone.
-        wide = PARAMETRIC_CELL_WIDE
-        (d_ulo, d_uhi), (d_vlo, d_vhi) = surface.domain
-        w_u0, w_u1 = u0 - wide * (u1 - u0), u1 + wide * (u1 - u0)
-        w_v0, w_v1 = v0 - wide * (v1 - v0), v1 + wide * (v1 - v0)
-        if not surface.periodic[0]:
-            w_u0, w_u1 = np.maximum(w_u0, d_ulo), np.minimum(w_u1, d_uhi)
-        if not surface.periodic[1]:
-            w_v0, w_v1 = np.maximum(w_v0, d_vlo), np.minimum(w_v1, d_vhi)
-        proven = _cone(p_u, p_v, normal, (pu_lo, pu_hi), (pv_lo, pv_hi), margin)
-        if pieces is None:
-            own = _sampled_cone(surface, normal, u0, u1, v0, v1, part_arg)
-        else:
-            own = _cone_of(normal, *sampled_partials(pieces, u0, u1, v0, v1, _CONE_SAMPLES))
-        self.sin_cone = np.minimum(own, proven)
-        if pieces is None:
-            wide_cone = _sampled_cone(surface, normal, w_u0, w_u1, w_v0, w_v1, part_arg)
-        else:
-            wide_pieces = surface._cell_hull(w_u0, w_u1, w_v0, w_v1, part_arg)
-            wide_cone = _cone_of(
-                normal, *sampled_partials(wide_pieces, w_u0, w_u1, w_v0, w_v1, _CONE_SAMPLES)
-            )
-        self.sin_wide = np.maximum(wide_cone, self.sin_cone)
+        # 4. Normal cones about n, over the cell and over the widened cell.
+        self.sin_cone, self.sin_wide = _normal_cones(
+            surface,
+            pieces,
+            u0,
+            u1,
+            v0,
+            v1,
+            part_arg,
+            normal,
+            (p_u, p_v),
+            ((pu_lo, pu_hi), (pv_lo, pv_hi)),
+            margin,
+        )
         self.sin_cone[self.hole] = self.sin_wide[self.hole] = 1.0
 
     def __len__(self):
         return self.part.size
+
+
+def _centres(surface, u0, u1, v0, v1, part):
+    """P and its partials at the centres of M cells; the holes' enclosures.
+
+    A centre in a hole (P is NaN there: no surface, as user formulas allow) gives no
+    bounds about it. Such cells take the enclosure of their piece from the surface's
+    ``_cell_enclosure(u0, u1, v0, v1, part) -> (lo, hi)`` (M, 3) where it has one: the
+    box, its centre and half-diagonal as the sphere, no slab and a full normal cone, so
+    a ray that may meet a defined part of the piece reaches it through the quarters.
+    An empty enclosure (NaN: no surface in the whole cell) keeps no ray.
+
+    Parameters
+    ----------
+    surface : ParametricSurface
+    u0, u1, v0, v1 : (M,) float
+        The cells' parameter rectangles.
+    part : (M,) int or None
+        Their parts (None for a one-part surface).
+
+    Returns
+    -------
+    centre, p_u, p_v : (M, 3) float
+        P and its partials at the centres; a hole's centre is its enclosure's.
+    hole : (M,) bool
+        The cells whose centre lies in a hole (all False without ``_cell_enclosure``).
+    box_lo, box_hi : (H, 3) float or None
+        The holes' enclosures (None where there is no hole).
+    """
+    centre, p_u, p_v = surface._evaluate(0.5 * (u0 + u1), 0.5 * (v0 + v1), part)
+    hole = ~np.isfinite(centre).all(axis=1)
+    enclosure = getattr(surface, "_cell_enclosure", None)
+    if not hole.any() or enclosure is None:
+        return centre, p_u, p_v, np.zeros(hole.shape, dtype=bool), None, None
+    box_lo, box_hi = enclosure(
+        u0[hole], u1[hole], v0[hole], v1[hole], None if part is None else part[hole]
+    )
+    centre[hole] = 0.5 * (box_lo + box_hi)
+    return centre, p_u, p_v, hole, box_lo, box_hi
+
+
+def _piece_bounds(pieces, u0, u1, v0, v1, centre, normal, pu_box, pv_box, size):
+    """The box, sphere and slab of M cells' pieces, before their rounding margin.
+
+    From the partials' bounds where the surface has no control points (a Taylor bound about
+    the centre), else from the convex hull of each piece's control points.
+
+    Parameters
+    ----------
+    pieces : (M, 4, 4, 3) float or None
+        The pieces' control points (``_cell_hull``).
+    u0, u1, v0, v1 : (M,) float
+    centre, normal : (M, 3) float
+        P and the unit normal at each cell's centre.
+    pu_box, pv_box : ((M, 3), (M, 3)) float
+        Bounds (lo, hi) of ∂P/∂u and ∂P/∂v over each cell.
+    size : float
+        Magnitude of the surface's coordinates.
+
+    Returns
+    -------
+    lo, hi : (M, 3) float
+        The box.
+    rho, delta : (M,) float
+        Sphere radius about the centre, slab half-thickness about the tangent plane.
+    margin : (M,) float
+        The rounding margin ``CELL_ROUNDINGS`` roundings of the coordinates, added by the
+        caller.
+    """
+    (pu_lo, pu_hi), (pv_lo, pv_hi) = pu_box, pv_box
+    hu, hv = 0.5 * (u1 - u0), 0.5 * (v1 - v0)
+    mu = np.maximum(np.abs(pu_lo), np.abs(pu_hi))
+    mv = np.maximum(np.abs(pv_lo), np.abs(pv_hi))
+    extent = mu * hu[:, None] + mv * hv[:, None]
+    margin = gamma(CELL_ROUNDINGS) * (size + np.abs(centre).max(axis=1))
+    if pieces is None:
+        lo, hi = centre - extent, centre + extent
+        rho = np.minimum(
+            np.linalg.norm(extent, axis=1),
+            np.linalg.norm(mu, axis=1) * hu + np.linalg.norm(mv, axis=1) * hv,
+        )
+        su, sv = _box_dot(normal, pu_lo, pu_hi), _box_dot(normal, pv_lo, pv_hi)
+        delta = (
+            np.maximum(np.abs(su[0]), np.abs(su[1])) * hu
+            + np.maximum(np.abs(sv[0]), np.abs(sv[1])) * hv
+        )
+    else:
+        # Convex hull of the piece's control points (K per cell): box, sphere and slab.
+        hull = pieces.reshape(-1, 16, 3)
+        lo, hi = hull.min(axis=1), hull.max(axis=1)
+        offsets = hull - centre[:, None, :]
+        rho = np.sqrt(np.einsum("mki,mki->mk", offsets, offsets)).max(axis=1)
+        delta = np.abs(np.einsum("mki,mi->mk", offsets, normal)).max(axis=1)
+    return lo, hi, rho, delta, margin
+
+
+def _enclose_holes(hole, box_lo, box_hi, lo, hi, rho, delta, margin):
+    """Give the hole cells their enclosure's bounds (in place), no slab; the new margins.
+
+    Parameters
+    ----------
+    hole : (M,) bool
+    box_lo, box_hi : (H, 3) float
+        The holes' enclosures (NaN: no surface in the cell, which then keeps no ray).
+    lo, hi : (M, 3) float
+    rho, delta : (M,) float
+        Overwritten at the holes.
+    margin : (M,) float
+
+    Returns
+    -------
+    (M,) float
+        ``margin`` with a hole's non-finite margin made 0.
+    """
+    empty = ~(np.isfinite(box_lo).all(axis=1) & np.isfinite(box_hi).all(axis=1))
+    lo[hole] = np.where(empty[:, None], np.inf, box_lo)
+    hi[hole] = np.where(empty[:, None], -np.inf, box_hi)
+    rho[hole] = np.where(empty, np.nan, 0.5 * np.linalg.norm(box_hi - box_lo, axis=1))
+    delta[hole] = np.inf
+    return np.where(hole, np.where(np.isfinite(margin), margin, 0.0), margin)
+
+
+def _normal_cones(surface, pieces, u0, u1, v0, v1, part, normal, partials, partial_boxes, margin):
+    """The sines of the normal cones about n over each cell and over the widened cell.
+
+    The widened cell is the cell widened by PARAMETRIC_CELL_WIDE cell sizes on every side
+    (clipped to a non-periodic domain). The interval cone (``_cone``) is a proof but 2–4×
+    too wide (the boxes of rotating partials); the cone used is the angle to the normals
+    sampled on a grid of the (widened) cell, times PARAMETRIC_CONE_SAFETY, capped by the
+    interval cone.
+
+    Parameters
+    ----------
+    surface : ParametricSurface
+    pieces : (M, 4, 4, 3) float or None
+        The pieces' control points (``_cell_hull``).
+    u0, u1, v0, v1 : (M,) float
+    part : (M,) int or None
+    normal : (M, 3) float
+    partials : ((M, 3), (M, 3)) float
+        ∂P/∂u and ∂P/∂v at the centres.
+    partial_boxes : (((M, 3), (M, 3)), ((M, 3), (M, 3))) float
+        Their bounds (lo, hi) over the cells.
+    margin : (M,) float
+        The cells' rounding margin.
+
+    Returns
+    -------
+    sin_cone, sin_wide : (M,) float
+        The cell's cone, and the widened cell's (at least the cell's).
+    """
+    p_u, p_v = partials
+    wide = PARAMETRIC_CELL_WIDE
+    (d_ulo, d_uhi), (d_vlo, d_vhi) = surface.domain
+    w_u0, w_u1 = u0 - wide * (u1 - u0), u1 + wide * (u1 - u0)
+    w_v0, w_v1 = v0 - wide * (v1 - v0), v1 + wide * (v1 - v0)
+    if not surface.periodic[0]:
+        w_u0, w_u1 = np.maximum(w_u0, d_ulo), np.minimum(w_u1, d_uhi)
+    if not surface.periodic[1]:
+        w_v0, w_v1 = np.maximum(w_v0, d_vlo), np.minimum(w_v1, d_vhi)
+    proven = _cone(p_u, p_v, normal, *partial_boxes, margin)
+    if pieces is None:
+        own = _sampled_cone(surface, normal, u0, u1, v0, v1, part)
+    else:
+        own = _cone_of(normal, *sampled_partials(pieces, u0, u1, v0, v1, _CONE_SAMPLES))
+    sin_cone = np.minimum(own, proven)
+    if pieces is None:
+        wide_cone = _sampled_cone(surface, normal, w_u0, w_u1, w_v0, w_v1, part)
+    else:
+        wide_pieces = surface._cell_hull(w_u0, w_u1, w_v0, w_v1, part)
+        wide_cone = _cone_of(
+            normal, *sampled_partials(wide_pieces, w_u0, w_u1, w_v0, w_v1, _CONE_SAMPLES)
+        )
+    return sin_cone, np.maximum(wide_cone, sin_cone)
 
 
 def pair_test(o, d, speed, centre, normal, rho, delta, sin_cone, sin_wide, t_min, t_max):
