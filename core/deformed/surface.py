@@ -241,6 +241,71 @@ def _ball_cover(p0, v0, c0, p1, v1, c1):
     return np.min(np.where(np.isnan(ratio), np.inf, ratio), axis=1)
 
 
+def _accuracy_choices(method, step_fraction, relative_tolerance):
+    """A deformed surface's accuracy choices, checked, with their defaults.
+
+    Parameters
+    ----------
+    method : str or None
+        One of ``DEFORM_METHODS`` (None: the first).
+    step_fraction, relative_tolerance : float or None
+        None: ``DEFORM_STEP_FRACTION`` and ``DEFORM_RELATIVE_TOLERANCE``.
+
+    Returns
+    -------
+    method : str
+    step_fraction, relative_tolerance : float
+
+    Raises
+    ------
+    ValueError
+        For an unknown method, a non-positive value or a step fraction above 1.
+    """
+    chosen = DEFORM_METHODS[0] if method is None else method
+    if chosen not in DEFORM_METHODS:
+        raise ValueError(
+            f"method must be one of {', '.join(map(repr, DEFORM_METHODS))}, got {method!r}"
+        )
+    step_fraction = positive(
+        "step_fraction", DEFORM_STEP_FRACTION if step_fraction is None else step_fraction
+    )
+    if step_fraction > 1.0:
+        raise ValueError(
+            f"step_fraction must be at most 1 (a chord no longer than the "
+            f"surface's size), got {step_fraction!r}"
+        )
+    relative_tolerance = positive(
+        "relative_tolerance",
+        DEFORM_RELATIVE_TOLERANCE if relative_tolerance is None else relative_tolerance,
+    )
+    return chosen, step_fraction, relative_tolerance
+
+
+def _finite_bounds(surface):
+    """The local bounds of a surface that is to be deformed.
+
+    Parameters
+    ----------
+    surface : Surface
+
+    Returns
+    -------
+    lo, hi : (3,) float
+
+    Raises
+    ------
+    ValueError
+        Where the surface is unbounded.
+    """
+    lo, hi = (np.asarray(v, dtype=np.float64) for v in surface.bounds())
+    if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+        raise ValueError(
+            "surface must be bounded to be deformed (an infinite plane or an "
+            "unclipped quadric has no finite extent along the deform axis)"
+        )
+    return lo, hi
+
+
 def _leaves_invariant(deformation, surface):
     """Whether ``deformation`` maps ``surface`` onto itself.
 
@@ -392,22 +457,8 @@ class DeformedSurface(Surface):
         relative_tolerance: float | None = None,
         method: str | None = None,
     ) -> None:
-        self.method = DEFORM_METHODS[0] if method is None else method
-        if self.method not in DEFORM_METHODS:
-            raise ValueError(
-                f"method must be one of {', '.join(map(repr, DEFORM_METHODS))}, got {method!r}"
-            )
-        self.step_fraction = positive(
-            "step_fraction", DEFORM_STEP_FRACTION if step_fraction is None else step_fraction
-        )
-        if self.step_fraction > 1.0:
-            raise ValueError(
-                f"step_fraction must be at most 1 (a chord no longer than the "
-                f"surface's size), got {self.step_fraction!r}"
-            )
-        self.relative_tolerance = positive(
-            "relative_tolerance",
-            DEFORM_RELATIVE_TOLERANCE if relative_tolerance is None else relative_tolerance,
+        self.method, self.step_fraction, self.relative_tolerance = _accuracy_choices(
+            method, step_fraction, relative_tolerance
         )
         self.surface = surface
         self.deformations = [d for d in deformations if not getattr(d, "is_identity", False)]
@@ -420,12 +471,7 @@ class DeformedSurface(Surface):
         )
         self.local_from_world = self.world_from_local.inverse()
         self.name = str(name)
-        lo, hi = (np.asarray(v, dtype=np.float64) for v in surface.bounds())
-        if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
-            raise ValueError(
-                "surface must be bounded to be deformed (an infinite plane or an "
-                "unclipped quadric has no finite extent along the deform axis)"
-            )
+        lo, hi = _finite_bounds(surface)
         self._local_lo, self._local_hi = lo, hi
         #: Size of S: its largest half-extent, the scale of the step and the tolerance.
         self.size = 0.5 * float(np.max(hi - lo))
@@ -438,30 +484,8 @@ class DeformedSurface(Surface):
             and bool(self.deformations)
             and all(_leaves_invariant(deformation, surface) for deformation in self.deformations)
         )
-        # The solvers square local coordinates (S's F, distances of preimages): S and its
-        # image must lie in the range where that neither underflows nor overflows (not where
-        # the rays meet S itself).
-        reach = float(np.max(np.abs(np.concatenate([lo, hi]))))
-        if self._invariant:
-            pass
-        elif not self.size >= DEFORM_MIN_SIZE:
-            raise ValueError(
-                f"surface must have a size (largest half-extent) of at least "
-                f"{DEFORM_MIN_SIZE:g} to be deformed, got {self.size!r}"
-            )
-        elif not reach <= DEFORM_MAX_EXTENT:
-            raise ValueError(
-                f"surface must lie within {DEFORM_MAX_EXTENT:g} of its origin to "
-                f"be deformed, got bounds reaching {reach!r}"
-            )
-        with np.errstate(all="ignore"):
-            self._deformed_lo, self._deformed_hi = self._deformed_bounds()
-        image_reach = float(np.max(np.abs(np.concatenate([self._deformed_lo, self._deformed_hi]))))
-        if not (image_reach <= DEFORM_MAX_EXTENT or self._invariant):
-            raise ValueError(
-                f"deformations must keep the surface within {DEFORM_MAX_EXTENT:g} "
-                f"of its origin, got a deformed extent of {image_reach!r}"
-            )
+        # S and its image in the solvers' range; the image's bounds.
+        self._deformed_lo, self._deformed_hi = self._checked_image_bounds()
         #: Whether S is exactly the zero set of its ``value`` inside its bounds (a single-part,
         #: unclipped implicit surface): then the first root of F(D⁻¹(o + t·d)) is solved for
         #: directly; other surfaces are followed by chords inside the pieces' ranges.
@@ -482,6 +506,48 @@ class DeformedSurface(Surface):
         )
 
     # -- the map -------------------------------------------------------------------------------
+    def _checked_image_bounds(self):
+        """The deformed local box of D(S), once S and it are checked to be in range.
+
+        The solvers square local coordinates (S's F, distances of preimages): S and its
+        image must lie in the range where that neither underflows nor overflows (not where
+        the rays meet S itself). An invariant S (D(S) = S) is intersected directly and is
+        not checked.
+
+        Returns
+        -------
+        lo, hi : (3,) float
+
+        Raises
+        ------
+        ValueError
+            For a size below ``DEFORM_MIN_SIZE``, or S or its image reaching beyond
+            ``DEFORM_MAX_EXTENT``.
+        """
+        lo, hi = self._local_lo, self._local_hi
+        reach = float(np.max(np.abs(np.concatenate([lo, hi]))))
+        if self._invariant:
+            pass
+        elif not self.size >= DEFORM_MIN_SIZE:
+            raise ValueError(
+                f"surface must have a size (largest half-extent) of at least "
+                f"{DEFORM_MIN_SIZE:g} to be deformed, got {self.size!r}"
+            )
+        elif not reach <= DEFORM_MAX_EXTENT:
+            raise ValueError(
+                f"surface must lie within {DEFORM_MAX_EXTENT:g} of its origin to "
+                f"be deformed, got bounds reaching {reach!r}"
+            )
+        with np.errstate(all="ignore"):
+            deformed_lo, deformed_hi = self._deformed_bounds()
+        image_reach = float(np.max(np.abs(np.concatenate([deformed_lo, deformed_hi]))))
+        if not (image_reach <= DEFORM_MAX_EXTENT or self._invariant):
+            raise ValueError(
+                f"deformations must keep the surface within {DEFORM_MAX_EXTENT:g} "
+                f"of its origin, got a deformed extent of {image_reach!r}"
+            )
+        return deformed_lo, deformed_hi
+
     def deform(self, points: ArrayLike) -> np.ndarray:
         """The deformations alone, object-local to deformed object-local.
 
@@ -714,18 +780,8 @@ class DeformedSurface(Surface):
             return solved
         count = len(rays)
         hits = Hits.misses(count)
-        origins = self.local_from_world.apply_points(rays.origins)
-        directions = self.local_from_world.apply_vectors(rays.directions)
-        # 1. Unit local directions, s = t·|d|: the solvers' steps and tolerances never see a
-        # direction's length (a length of 1e-200 or 1e200 under- or overflows when squared).
-        length = _safe_norm(directions)
-        usable = np.isfinite(length) & (length > 0.0) & np.isfinite(origins).all(axis=1)
-        with np.errstate(all="ignore"):
-            unit = np.where(usable[:, None], directions / length[:, None], 0.0)
-            s_min = np.where(usable, rays.t_min * length, np.inf)
-            s_max = np.where(usable, rays.t_max * length, -np.inf)
-        s_lo, s_hi = self._clip(origins, unit, s_min, s_max)
-        rows = np.flatnonzero(usable & (s_lo < s_hi))
+        # 1. Unit local directions, s = t·|d|, and each ray's range in the deformed bounds.
+        origins, unit, length, s_lo, s_hi, rows = self._local_segments(rays)
         if stats is not None:
             stats.rays += count
         if rows.size == 0:
@@ -735,13 +791,79 @@ class DeformedSurface(Surface):
         # size (1e15) does not enter their steps and tolerances in t.
         base = origins[rows] + s_lo[rows, None] * unit[rows]
         unit, span = unit[rows], s_hi[rows] - s_lo[rows]
-        start = np.zeros(rows.size)
+        found = self._solve_segments(base, unit, span, stats)
+        # 3. Back to the ray's own parameter: t = (s_lo + s)/|d|, kept in [t_min, t_max).
+        with np.errstate(all="ignore"):
+            t = (s_lo[rows] + found["t"]) / length[rows]
+            found["width"] = found["width"] / length[rows]
+        t = np.maximum(t, rays.t_min[rows])
+        ok = np.isfinite(found["t"]) & (t < rays.t_max[rows])
+        rows, t, sub = rows[ok], t[ok], {key: value[ok] for key, value in found.items()}
+        if rows.size == 0:
+            return hits
+        # 4. The hits' geometry in the world.
+        self._world_geometry(hits, rays, rows, t, sub, fields)
+        return hits
+
+    def _local_segments(self, rays):
+        """The rays in the local frame with unit directions, and their ranges in D(S)'s box.
+
+        The solvers work in s = t·|d| along unit local directions: their steps and tolerances
+        never see a direction's length (a length of 1e-200 or 1e200 under- or overflows when
+        squared).
+
+        Parameters
+        ----------
+        rays : Rays
+            N world-space rays.
+
+        Returns
+        -------
+        origins, unit : (N, 3) float
+            Local origins and unit local directions (0 where unusable).
+        length : (N,) float
+            |local direction|.
+        s_lo, s_hi : (N,) float
+            Each ray's range in s inside the deformed bounds.
+        rows : (R,) int
+            The rays with a usable direction and a non-empty range.
+        """
+        origins = self.local_from_world.apply_points(rays.origins)
+        directions = self.local_from_world.apply_vectors(rays.directions)
+        length = _safe_norm(directions)
+        usable = np.isfinite(length) & (length > 0.0) & np.isfinite(origins).all(axis=1)
+        with np.errstate(all="ignore"):
+            unit = np.where(usable[:, None], directions / length[:, None], 0.0)
+            s_min = np.where(usable, rays.t_min * length, np.inf)
+            s_max = np.where(usable, rays.t_max * length, -np.inf)
+        # The range inside the deformed bounds.
+        s_lo, s_hi = self._clip(origins, unit, s_min, s_max)
+        rows = np.flatnonzero(usable & (s_lo < s_hi))
+        return origins, unit, length, s_lo, s_hi, rows
+
+    def _solve_segments(self, base, unit, span, stats):
+        """The solver's result on the segments s in [0, span) from ``base`` along ``unit``.
+
+        Parameters
+        ----------
+        base, unit : (R, 3) float
+            Local segment starts and unit directions.
+        span : (R,) float
+            The segments' lengths.
+        stats : DeformedStats or None
+
+        Returns
+        -------
+        dict of (R, ...) arrays
+            The per-row result (``_empty_result``), in s.
+        """
+        start = np.zeros(base.shape[0])
         # Rays in chunks of at most DEFORM_CANDIDATE_BUDGET preimage candidates (rows × K):
         # every sample holds K candidates per ray (a bend of θ rad has about θ/π), so memory
         # stays bounded whatever the number of rays and K.
         chunk = max(1, DEFORM_CANDIDATE_BUDGET // self.candidate_count())
         parts = []
-        for first in range(0, rows.size, chunk):
+        for first in range(0, base.shape[0], chunk):
             part = slice(first, first + chunk)
             solve = (
                 self._invariant_hits
@@ -753,15 +875,28 @@ class DeformedSurface(Surface):
             extra = () if self.method == "march" or self._invariant else (stats,)
             parts.append(solve(base[part], unit[part], start[part], span[part], *extra))
         found = {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
-        # 3. Back to the ray's own parameter: t = (s_lo + s)/|d|, kept in [t_min, t_max).
-        with np.errstate(all="ignore"):
-            t = (s_lo[rows] + found["t"]) / length[rows]
-            found["width"] = found["width"] / length[rows]
-        t = np.maximum(t, rays.t_min[rows])
-        ok = np.isfinite(found["t"]) & (t < rays.t_max[rows])
-        rows, t, sub = rows[ok], t[ok], {key: value[ok] for key, value in found.items()}
-        if rows.size == 0:
-            return hits
+        return found
+
+    def _world_geometry(self, hits, rays, rows, t, sub, fields):
+        """Write the world geometry of the hits ``rows`` into ``hits``.
+
+        Points on the world rays; normals by J⁻ᵀ of the whole map (M⁻ᵀ alone for a normal
+        already in the deformed frame); error bounds from the bracket, S's own error carried
+        by the map's stretch, and the rounding of the world point.
+
+        Parameters
+        ----------
+        hits : Hits
+            Written at ``rows``.
+        rays : Rays
+            The world rays.
+        rows : (H,) int
+        t : (H,) float
+            The hits' ray parameters.
+        sub : dict of (H, ...) arrays
+            The solver's result at the hits.
+        fields : frozenset of str
+        """
         world_o, world_d = rays.origins[rows], rays.directions[rows]
         hits.t[rows] = t
         hits.part[rows] = sub["part"]
@@ -780,7 +915,7 @@ class DeformedSurface(Surface):
         if "uv" in fields:
             hits.uv[rows] = sub["uv"]
         if "error" not in fields:
-            return hits
+            return
         world_size = np.abs(world_o).sum(axis=1) + np.abs(t) * np.abs(world_d).sum(axis=1)
         # The last chord's own hit error (S's bound, in S's frame: a grazing chord's double
         # root) carried to the world by the largest stretch of the whole map there, bounded
@@ -793,7 +928,6 @@ class DeformedSurface(Surface):
             + placement * sub["deformed_error"]
             + gamma(POINT_ROUNDINGS) * world_size
         )
-        return hits
 
     def _invariant_hits(self, origins, directions, t_lo, t_hi):
         """Hits where every deformation maps S onto itself (``_leaves_invariant``).
@@ -871,7 +1005,39 @@ class DeformedSurface(Surface):
         bvh = self._pieces_bvh()
         if bvh is False:
             return result
-        # 1. Every (ray, piece) box crossing with its t-range, merged into disjoint segments.
+        # 1. Every (ray, piece) box crossing with its t-range.
+        ray, t_enter, t_exit = self._piece_crossings(bvh, origins, directions, t_lo, t_hi)
+        if ray.size == 0:
+            return result
+        if stats is not None:
+            stats.pairs += int(ray.size)
+        if self._zero_set:
+            # 2. One range per ray, from its first box entry to its last exit: the root-free
+            # steps cross the gaps between boxes in a step or two, cheaper than more rounds.
+            self._solve_ray_ranges(result, origins, directions, ray, t_enter, t_exit, stats)
+            return result
+        # 2. The crossings merged into disjoint segments, each ray's followed front to back.
+        seg_ray, seg_a, seg_b, rank = _merge_ranges(ray, t_enter, t_exit)
+        self._march_segments(result, origins, directions, seg_ray, seg_a, seg_b, rank, stats)
+        return result
+
+    def _piece_crossings(self, bvh, origins, directions, t_lo, t_hi):
+        """Every (ray, piece) pair whose ray segment crosses the piece's deformed box.
+
+        Parameters
+        ----------
+        bvh : BVH
+            The pieces' hierarchy (``_pieces_bvh``).
+        origins, directions : (n, 3) float
+        t_lo, t_hi : (n,) float
+
+        Returns
+        -------
+        ray : (P,) int
+        t_enter, t_exit : (P,) float
+            Where the ray enters and leaves the box (the exit clipped to t_hi).
+        """
+        n = origins.shape[0]
         if len(bvh) <= DEFORM_DENSE_PIECES:
             # Few pieces: every ray against every piece, no walk.
             ray = np.repeat(np.arange(n), len(bvh))
@@ -888,30 +1054,54 @@ class DeformedSurface(Surface):
         )
         ray, t_enter = ray[crosses], t_enter[crosses]
         t_exit = np.minimum(t_exit[crosses], t_hi[ray])
-        if ray.size == 0:
-            return result
+        return ray, t_enter, t_exit
+
+    def _solve_ray_ranges(self, result, origins, directions, ray, t_enter, t_exit, stats):
+        """Solve S's zero set on each ray's range from its first box entry to its last exit.
+
+        Parameters
+        ----------
+        result : dict
+            The per-row result, written at the rays solved.
+        origins, directions : (n, 3) float
+        ray : (P,) int
+        t_enter, t_exit : (P,) float
+            The rays' box crossings (``_piece_crossings``).
+        stats : DeformedStats or None
+        """
+        n = origins.shape[0]
+        first = np.full(n, np.inf)
+        last = np.full(n, -np.inf)
+        np.minimum.at(first, ray, t_enter)
+        np.maximum.at(last, ray, t_exit)
+        rows = np.flatnonzero(first <= last)
         if stats is not None:
-            stats.pairs += int(ray.size)
-        if self._zero_set:
-            # One range per ray, from its first box entry to its last exit: the root-free
-            # steps cross the gaps between boxes in a step or two, cheaper than more rounds.
-            first = np.full(n, np.inf)
-            last = np.full(n, -np.inf)
-            np.minimum.at(first, ray, t_enter)
-            np.maximum.at(last, ray, t_exit)
-            rows = np.flatnonzero(first <= last)
-            if stats is not None:
-                stats.rounds += 1
-                stats.segments += int(rows.size)
-            found = self._solve_zero_set(
-                origins[rows], directions[rows], first[rows], last[rows], stats
-            )
-            for key in result:
-                result[key][rows] = found[key]
-            return result
-        seg_ray, seg_a, seg_b, rank = _merge_ranges(ray, t_enter, t_exit)
-        # 2. Round r follows each unfinished ray's r-th segment: the first hit of the first
-        # segment holding one is the ray's nearest hit (segments are disjoint and ordered).
+            stats.rounds += 1
+            stats.segments += int(rows.size)
+        found = self._solve_zero_set(
+            origins[rows], directions[rows], first[rows], last[rows], stats
+        )
+        for key in result:
+            result[key][rows] = found[key]
+
+    def _march_segments(self, result, origins, directions, seg_ray, seg_a, seg_b, rank, stats):
+        """March each unfinished ray's segments in rounds, front to back.
+
+        Round r follows each unfinished ray's r-th segment: the first hit of the first
+        segment holding one is the ray's nearest hit (segments are disjoint and ordered).
+
+        Parameters
+        ----------
+        result : dict
+            The per-row result, written where a segment holds a hit.
+        origins, directions : (n, 3) float
+        seg_ray : (S,) int
+        seg_a, seg_b : (S,) float
+            The segments (``_merge_ranges``).
+        rank : (S,) int
+            Each segment's position among its ray's.
+        stats : DeformedStats or None
+        """
         for r in range(int(rank.max()) + 1 if rank.size else 0):
             pick = np.flatnonzero(rank == r)
             pick = pick[~np.isfinite(result["t"][seg_ray[pick]])]
@@ -927,7 +1117,6 @@ class DeformedSurface(Surface):
             ok = np.isfinite(found["t"])
             for key in result:
                 result[key][rows[ok]] = found[key][ok]
-        return result
 
     # -- the zero-set solver: first root of g(t) = F(D⁻¹(o + t·d)) ------------------------------
     def _branch_values(self, origins, directions, t, branch):
