@@ -85,22 +85,67 @@ def piece_boxes(
     cube_hi = _corner_reduce(images, np.maximum) + pad[..., None]
     # 2. Keep the cubes S may meet: min |F| over the corners ≤ L_F·h.
     n = cells * lattice
-    keep = np.ones((n, n, n), dtype=bool)
-    if value is not None:
-        magnitude = np.abs(value(flat)).reshape(grid.shape[:3])
-        # (|∇F| scaled by its largest component: a large surface's gradient squared overflows)
-        grad = gradient(flat)
-        top = np.max(np.abs(grad), axis=1, keepdims=True)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            slope = top[:, 0] * np.linalg.norm(
-                np.where(top > 0, grad / np.where(top > 0, top, 1), 0.0), axis=1
-            )
-        slope = slope.reshape(grid.shape[:3])
-        keep = (
-            _corner_reduce(magnitude, np.minimum)
-            <= DEFORM_LIPSCHITZ_SAFETY * _corner_reduce(slope, np.maximum) * half_diagonal
-        )
+    if value is None:
+        keep = np.ones((n, n, n), dtype=bool)
+    else:
+        keep = _cubes_meeting(flat, grid.shape[:3], value, gradient, half_diagonal)
     # 3. A piece per cell with kept cubes: the union of their boxes.
+    return _cell_unions(keep, cube_lo, cube_hi, cells, lattice, local_lo, local_hi)
+
+
+def _cubes_meeting(flat, shape, value, gradient, half_diagonal):
+    """Which lattice cubes S may meet: min |F| over their corners ≤ L_F·h.
+
+    Parameters
+    ----------
+    flat : (c³, 3) float
+        The lattice points, c = cells·lattice + 1 per axis.
+    shape : (int, int, int)
+        (c, c, c).
+    value, gradient : callable
+        F and ∇F of S.
+    half_diagonal : float
+        h, a lattice cube's half-diagonal.
+
+    Returns
+    -------
+    (c − 1, c − 1, c − 1) bool
+    """
+    magnitude = np.abs(value(flat)).reshape(shape)
+    # (|∇F| scaled by its largest component: a large surface's gradient squared overflows)
+    grad = gradient(flat)
+    top = np.max(np.abs(grad), axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        slope = top[:, 0] * np.linalg.norm(
+            np.where(top > 0, grad / np.where(top > 0, top, 1), 0.0), axis=1
+        )
+    slope = slope.reshape(shape)
+    return (
+        _corner_reduce(magnitude, np.minimum)
+        <= DEFORM_LIPSCHITZ_SAFETY * _corner_reduce(slope, np.maximum) * half_diagonal
+    )
+
+
+def _cell_unions(keep, cube_lo, cube_hi, cells, lattice, local_lo, local_hi):
+    """A piece per cell with kept cubes: the union of their boxes, and the cell.
+
+    Parameters
+    ----------
+    keep : (n, n, n) bool
+        The kept lattice cubes, n = cells·lattice.
+    cube_lo, cube_hi : (n, n, n, 3) float
+        Their deformed boxes.
+    cells, lattice : int
+    local_lo, local_hi : (3,) float
+        S's local bounds.
+
+    Returns
+    -------
+    lo, hi : (P, 3) float
+        The pieces' deformed boxes.
+    cell_lo, cell_hi : (P, 3) float
+        The pieces' undeformed cells.
+    """
     shape = (cells, lattice, cells, lattice, cells, lattice)
     order = (0, 2, 4, 1, 3, 5)
     keep_cells = keep.reshape(shape).transpose(order).reshape(cells**3, -1)

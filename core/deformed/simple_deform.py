@@ -344,37 +344,72 @@ class SimpleDeform:
             along.append(0.0)
         grid = np.stack(np.meshgrid(*values, indexing="ij"), axis=-1).reshape(-1, 3)
         if self.mode == "TWIST":
-            # A corner (x', y') at polar angle φ is extreme at θ + φ a multiple of π/2.
-            perm = list(self._perm)
-            extra = []
-            for x_value in values[perm[0]]:
-                for y_value in values[perm[1]]:
-                    # (a locked coordinate is not rotated: its part of the corner is 0)
-                    phase = np.arctan2(
-                        0.0 if self._locked[1] else y_value, 0.0 if self._locked[0] else x_value
-                    )
-                    for theta in _quarter_turns(theta_lo, theta_hi, phase):
-                        point = np.empty(3)
-                        point[perm[0]], point[perm[1]], point[perm[2]] = x_value, y_value, theta / k
-                        extra.append(point)
+            extra = self._twist_extremes(values, theta_lo, theta_hi)
             if extra:
                 grid = np.concatenate([grid, np.array(extra)])
         images = self._bend(grid)[0] if self.mode == "BEND" else self._cyclic_map(grid)[0]
-        # The rounding is relative to the largest term of the map (the points, their images,
-        # and a bend's terms 2·sin²(θ/2)/k and sin θ/k, which are at most 2/|k| but about |a|
-        # for a small θ), not to the bend radius 1/k itself.
-        scale = max(float(np.max(np.abs(images))), float(np.max(np.abs(grid))))
-        if self.mode == "BEND":
-            theta = k * np.clip(grid[:, axis], self.bounds_lo, self.bounds_hi)
-            half = np.sin(0.5 * theta)
-            scale += float(np.max((2.0 * half * half + np.abs(np.sin(theta))) / abs(k)))
-        pad = gamma(DEFORM_BOX_ROUNDINGS) * scale
+        pad = gamma(DEFORM_BOX_ROUNDINGS) * self._map_scale(grid, images)
         box_lo, box_hi = images.min(axis=0) - pad, images.max(axis=0) + pad
         # 3. Back to the object frame.
         if self.frame is None:
             return box_lo, box_hi
         back = self._from_frame(_box_corners(box_lo, box_hi))
         return back.min(axis=0), back.max(axis=0)
+
+    def _twist_extremes(self, values, theta_lo, theta_hi):
+        """The points of a box where a twist's image may be extreme besides its corners.
+
+        A corner (x', y') at polar angle φ is extreme at θ + φ a multiple of π/2.
+
+        Parameters
+        ----------
+        values : list of 3 lists of float
+            The candidate coordinates per axis, in the deform frame.
+        theta_lo, theta_hi : float
+            The range of the twist's angle over the box.
+
+        Returns
+        -------
+        list of (3,) float
+            The corners' positions along the deform axis where θ + φ is a multiple of π/2.
+        """
+        k = self.k
+        perm = list(self._perm)
+        extra = []
+        for x_value in values[perm[0]]:
+            for y_value in values[perm[1]]:
+                # (a locked coordinate is not rotated: its part of the corner is 0)
+                phase = np.arctan2(
+                    0.0 if self._locked[1] else y_value, 0.0 if self._locked[0] else x_value
+                )
+                for theta in _quarter_turns(theta_lo, theta_hi, phase):
+                    point = np.empty(3)
+                    point[perm[0]], point[perm[1]], point[perm[2]] = x_value, y_value, theta / k
+                    extra.append(point)
+        return extra
+
+    def _map_scale(self, grid, images):
+        """The largest term of the map over sampled points: the scale of its rounding.
+
+        The points, their images, and a bend's terms 2·sin²(θ/2)/k and sin θ/k, which are at
+        most 2/|k| but about |a| for a small θ (not the bend radius 1/k itself).
+
+        Parameters
+        ----------
+        grid, images : (n, 3) float
+            Points in the deform frame and their images.
+
+        Returns
+        -------
+        float
+        """
+        scale = max(float(np.max(np.abs(images))), float(np.max(np.abs(grid))))
+        if self.mode == "BEND":
+            k = self.k
+            theta = k * np.clip(grid[:, self.limit_axis], self.bounds_lo, self.bounds_hi)
+            half = np.sin(0.5 * theta)
+            scale += float(np.max((2.0 * half * half + np.abs(np.sin(theta))) / abs(k)))
+        return scale
 
     def region(self, points: ArrayLike) -> np.ndarray:
         """Which side of the limits local points lie on.

@@ -306,6 +306,56 @@ def _finite_bounds(surface):
     return lo, hi
 
 
+def _parabola_vertex(A, X, B, FA, FX, FB):
+    """The vertex of the parabola through (A, FA), (X, FX), (B, FB), and its value.
+
+    Parameters
+    ----------
+    A, X, B : (n,) float
+        The abscissae, A < X < B.
+    FA, FX, FB : (n,) float
+        The values there.
+
+    Returns
+    -------
+    u : (n,) float
+        The vertex (NaN or inf where the points are collinear).
+    curvature : (n,) float
+        The parabola's second divided difference (positive: a minimum).
+    promised : (n,) float
+        The parabola's value at u.
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slope_ax = (FX - FA) / (X - A)
+        curvature = ((FB - FX) / (B - X) - slope_ax) / (B - A)
+        u = 0.5 * (A + X) - slope_ax / (2.0 * curvature)
+        promised = FA + slope_ax * (u - A) + curvature * (u - A) * (u - X)
+    return u, curvature, promised
+
+
+def _safeguarded(u, A, X, B):
+    """A parabolic step made safe: the larger side's bisection where ``u`` is not usable.
+
+    Not usable: not finite, outside (A, B), or closer to X than ``DEFORM_PARABOLA_MIN_STEP``
+    of the bracket.
+
+    Parameters
+    ----------
+    u : (n,) float
+        The proposed point.
+    A, X, B : (n,) float
+        The bracket and its smallest point.
+
+    Returns
+    -------
+    (n,) float
+    """
+    width = B - A
+    bad = ~np.isfinite(u) | (u <= A) | (u >= B) | (np.abs(u - X) < DEFORM_PARABOLA_MIN_STEP * width)
+    wider_left = (X - A) > (B - X)
+    return np.where(bad, np.where(wider_left, 0.5 * (A + X), 0.5 * (X + B)), u)
+
+
 def _leaves_invariant(deformation, surface):
     """Whether ``deformation`` maps ``surface`` onto itself.
 
@@ -1684,6 +1734,23 @@ class DeformedSurface(Surface):
         parabola promises less than DEFORM_EXTREMUM_SETTLED·s·g(tx) of further decrease, the
         bracket is below the tolerance or DEFORM_MAX_REFINEMENTS points were taken.
 
+        Parameters
+        ----------
+        o, d : (m, 3) float
+            The rays in the deformed local frame.
+        branch : (n,) int
+            The preimage branch of each dip.
+        sign : (n,) float
+            s, the sign of g at the samples.
+        ta, tx, tb : (n,) float
+            The samples' t (tx the middle, the smallest s·g); overwritten.
+        fa, fx, fb : (n,) float
+            s·g at them; overwritten.
+        tolerance : (n,) float
+            The bracket width in t that ends a search.
+        stats : DeformedStats or None
+            Counts the evaluations of g.
+
         Returns
         -------
         found : (n,) bool
@@ -1701,11 +1768,8 @@ class DeformedSurface(Surface):
                 break
             A, X, B = ta[rows], tx[rows], tb[rows]
             FA, FX, FB = fa[rows], fx[rows], fb[rows]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                slope_ax = (FX - FA) / (X - A)
-                curvature = ((FB - FX) / (B - X) - slope_ax) / (B - A)
-                u = 0.5 * (A + X) - slope_ax / (2.0 * curvature)
-                promised = FA + slope_ax * (u - A) + curvature * (u - A) * (u - X)
+            # 1. The parabola through the three points, and whether its promise settles it.
+            u, curvature, promised = _parabola_vertex(A, X, B, FA, FX, FB)
             settled = (
                 (curvature > 0.0)
                 & (promised > 0.0)
@@ -1726,15 +1790,9 @@ class DeformedSurface(Surface):
                 FB[keep],
                 u[keep],
             )
-            width = B - A
-            bad = (
-                ~np.isfinite(u)
-                | (u <= A)
-                | (u >= B)
-                | (np.abs(u - X) < DEFORM_PARABOLA_MIN_STEP * width)
-            )
-            wider_left = (X - A) > (B - X)
-            u = np.where(bad, np.where(wider_left, 0.5 * (A + X), 0.5 * (X + B)), u)
+            # 2. The next point: the vertex, or a bisection where it is not safe.
+            u = _safeguarded(u, A, X, B)
+            # 3. s·g there: a crossing, a lost branch, or a new bracket about the smallest.
             value, _ = self._branch_values(o[rows], d[rows], u, branch[rows])
             if stats is not None:
                 stats.evaluations += int(rows.size)
