@@ -89,22 +89,46 @@ def _world_hits(
             mapped /= np.sqrt(x * x + y * y + z * z)[:, None]
             hits.normal = mapped
         if "error" in fields:
-            # Error: the local bound stretched by ‖M‖, plus the rounding of the ray's map into
-            # the local frame (its image is a slightly perturbed ray) and of the world point.
-            # Each size is multiplied by its γ before the sums, so that coordinates near the
-            # float limit (a translation of 1e308) give a finite bound, not an overflow.
-            world_size = _abs_sum(origins * gamma(1))
-            world_size += np.abs(t) * _abs_sum(directions * gamma(1))
-            local_size = inverse_stretch * world_size
-            local_size += local_offset * gamma(1)
-            local_size *= gamma(TRANSFORM_ROUNDINGS) / gamma(1)
-            local_size += local.error
-            error = stretch * local_size
-            error += world_size * (gamma(POINT_ROUNDINGS) / gamma(1))
+            error = _world_error(
+                local.error, t, origins, directions, stretch, inverse_stretch, local_offset
+            )
             if any_miss:
                 error[miss] = np.inf
             hits.error = error
     return hits
+
+
+def _world_error(local_error, t, origins, directions, stretch, inverse_stretch, local_offset):
+    """The world error bound of hits found on rays mapped into local frames.
+
+    The local bound stretched by ‖M‖, plus the rounding of the ray's map into the local
+    frame (its image is a slightly perturbed ray) and of the world point. Each size is
+    multiplied by its γ before the sums, so that coordinates near the float limit (a
+    translation of 1e308) give a finite bound, not an overflow.
+
+    Parameters
+    ----------
+    local_error : (M,) float
+        The local hits' bounds.
+    t : (M,) float
+    origins, directions : (M, 3) float
+        The world rays.
+    stretch, inverse_stretch, local_offset : float or (M,) float
+        ‖M‖₂, ‖M⁻¹‖₂ and |M⁻¹'s translation|₁ of each placement.
+
+    Returns
+    -------
+    (M,) float
+    """
+    world_size = _abs_sum(origins * gamma(1))
+    world_size += np.abs(t) * _abs_sum(directions * gamma(1))
+    local_size = inverse_stretch * world_size
+    local_size += local_offset * gamma(1)
+    local_size *= gamma(TRANSFORM_ROUNDINGS) / gamma(1)
+    local_size += local_error
+    error = stretch * local_size
+    error += world_size * (gamma(POINT_ROUNDINGS) / gamma(1))
+    return error
 
 
 def _well_scaled(world_from_local, local_from_world):
@@ -412,6 +436,34 @@ def _single(instances):
     return None
 
 
+def _flattened(instances):
+    """Each instance's innermost surface, and its placement flattened onto that surface.
+
+    Parameters
+    ----------
+    instances : list of Instance
+
+    Returns
+    -------
+    surfaces : list of Surface
+    placements : list of Instance
+        The instance itself, or a new one whose map is the product of the nested maps.
+    """
+    surfaces, placements = [], []
+    for instance in instances:
+        placement, surface = instance, instance.surface
+        if isinstance(surface, Instance):
+            # Flatten nested placements into one map onto the innermost surface.
+            matrix = instance.world_from_local
+            while isinstance(surface, Instance):
+                matrix = matrix @ surface.world_from_local
+                surface = surface.surface
+            placement = Instance(surface, matrix)
+        surfaces.append(surface)
+        placements.append(placement)
+    return surfaces, placements
+
+
 class _Index:
     """The scene's hierarchy and its instances' placements stacked as arrays (built once).
 
@@ -423,18 +475,8 @@ class _Index:
 
     def __init__(self, instances):
         count = len(instances)
-        surfaces, placements = [], []
-        for instance in instances:
-            placement, surface = instance, instance.surface
-            if isinstance(surface, Instance):
-                # Flatten nested placements into one map onto the innermost surface.
-                matrix = instance.world_from_local
-                while isinstance(surface, Instance):
-                    matrix = matrix @ surface.world_from_local
-                    surface = surface.surface
-                placement = Instance(surface, matrix)
-            surfaces.append(surface)
-            placements.append(placement)
+        # 1. Nested placements flattened; instances grouped by their surface.
+        surfaces, placements = _flattened(instances)
         keys, self.group, self.surfaces = {}, np.zeros(count, dtype=np.int64), []
         for index, surface in enumerate(surfaces):
             key = _batch_key(surface)
@@ -442,7 +484,7 @@ class _Index:
                 keys[key] = len(self.surfaces)
                 self.surfaces.append(surface)
             self.group[index] = keys[key]
-        # The placements stacked (their inverses and norms were computed once per Instance).
+        # 2. The placements stacked (their inverses and norms were computed once per Instance).
         self.local_linear = np.array([p.local_from_world.linear for p in placements]).reshape(
             count, 3, 3
         )
@@ -457,7 +499,32 @@ class _Index:
         self.local_offset = np.array([p._local_offset for p in placements])
         self.well_scaled = np.array([p._well_scaled for p in placements], dtype=bool)
         self.all_well_scaled = bool(self.well_scaled.all())
-        # World boxes: each surface's local box once, its 8 corners mapped by every placement.
+        # 3. World boxes, and the hierarchy over the bounded ones.
+        lo, hi = self._world_boxes(placements)
+        bounded = np.isfinite(lo).all(axis=1) & np.isfinite(hi).all(axis=1)
+        self.unbounded = np.flatnonzero(~bounded)
+        self.bounded = np.flatnonzero(bounded)
+        box_lo, box_hi = widen_boxes(lo[self.bounded], hi[self.bounded])
+        self.bvh = BVH(box_lo, box_hi)
+        # Shortcuts for the common scene: every instance bounded (the tree's primitive k is
+        # instance k), one surface behind all of them.
+        self.all_bounded = self.unbounded.size == 0
+        self.one_group = len(self.surfaces) == 1
+
+    def _world_boxes(self, placements):
+        """The instances' world boxes: each surface's local box once, mapped by every placement.
+
+        Parameters
+        ----------
+        placements : list of Instance
+            The flattened placements, one per instance.
+
+        Returns
+        -------
+        lo, hi : (n, 3) float
+            The box of the 8 mapped corners; (−inf, inf) for an unbounded surface.
+        """
+        count = len(placements)
         world_linear = np.array([p.world_from_local.linear for p in placements]).reshape(
             count, 3, 3
         )
@@ -477,15 +544,7 @@ class _Index:
                 + world_translation[members][:, None, :]
             )
             lo[members], hi[members] = mapped.min(axis=1), mapped.max(axis=1)
-        bounded = np.isfinite(lo).all(axis=1) & np.isfinite(hi).all(axis=1)
-        self.unbounded = np.flatnonzero(~bounded)
-        self.bounded = np.flatnonzero(bounded)
-        box_lo, box_hi = widen_boxes(lo[self.bounded], hi[self.bounded])
-        self.bvh = BVH(box_lo, box_hi)
-        # Shortcuts for the common scene: every instance bounded (the tree's primitive k is
-        # instance k), one surface behind all of them.
-        self.all_bounded = self.unbounded.size == 0
-        self.one_group = len(self.surfaces) == 1
+        return lo, hi
 
     def local_rays(self, instances, origins, directions, t_min, t_max, in_range=None):
         """Rays of K (ray, instance) pairs mapped into their instances' local frames.
@@ -693,20 +752,36 @@ class Scene(Surface):
         if stats is not None:
             stats.geometry_evaluations += int(np.isfinite(best.t).sum()) if fields else 0
         if fields and pending.size:
-            for group, positions in self._groups(best.instance[pending]):
-                rows = pending[positions]
-                instances = best.instance[rows]
-                local = index.local_rays(
-                    instances,
-                    rays.origins[rows],
-                    rays.directions[rows],
-                    rays.t_min[rows],
-                    rays.t_max[rows],
-                    rays.in_range,
-                )
-                local_hits = index.surfaces[group]._intersect(local, fields - {"point"}, None)
-                best.put(rows, self._to_world(local_hits, rays, rows, instances, fields))
+            self._winners_geometry(best, rays, pending, fields)
         return best
+
+    def _winners_geometry(self, best, rays, pending, fields):
+        """Give the hits found by t alone their geometry (written into ``best``).
+
+        Parameters
+        ----------
+        best : Hits
+            The nearest hits; ``t`` and ``instance`` are set at ``pending``.
+        rays : Rays
+            The world rays.
+        pending : (P,) int
+            The rays whose hit was found by t alone.
+        fields : frozenset of str
+        """
+        index = self._index
+        for group, positions in self._groups(best.instance[pending]):
+            rows = pending[positions]
+            instances = best.instance[rows]
+            local = index.local_rays(
+                instances,
+                rays.origins[rows],
+                rays.directions[rows],
+                rays.t_min[rows],
+                rays.t_max[rows],
+                rays.in_range,
+            )
+            local_hits = index.surfaces[group]._intersect(local, fields - {"point"}, None)
+            best.put(rows, self._to_world(local_hits, rays, rows, instances, fields))
 
     def _to_world(self, local_hits, rays, rows, instances, fields):
         index = self._index

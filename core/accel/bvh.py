@@ -284,22 +284,12 @@ class BVH:
             leaf = left < 0
             if leaf.any():
                 # Each primitive of a reached leaf against its own box: pairs are box crossings.
-                leaf_ray, leaf_node = ray[leaf], node[leaf]
-                slots, pair = _segments(self.node_start[leaf_node], self.node_count[leaf_node])
-                pair_ray, prim = leaf_ray[pair], self.order[slots]
-                crossing, enter, _ = _slab(
-                    components,
-                    pair_ray,
-                    self._prim_lo[:, prim],
-                    self._prim_hi[:, prim],
-                    t_min[pair_ray],
-                    t_max[pair_ray],
+                pair_ray, prim, enter = self._leaf_crossings(
+                    components, ray[leaf], node[leaf], t_min, t_max, counts
                 )
-                if counts is not None:
-                    counts.node_tests += int(pair_ray.size)
-                out_ray.append(pair_ray[crossing])
-                out_prim.append(prim[crossing])
-                out_t.append(enter[crossing])
+                out_ray.append(pair_ray)
+                out_prim.append(prim)
+                out_t.append(enter)
             inner = ~leaf
             ray = np.repeat(ray[inner], 2)
             node = (left[inner][:, None] + np.array([0, 1])).ravel()
@@ -314,6 +304,38 @@ class BVH:
         if counts is not None:
             counts.leaf_pairs += int(ray.size)
         return ray, prim, t_enter
+
+    def _leaf_crossings(self, components, leaf_ray, leaf_node, t_min, t_max, counts):
+        """The (ray, primitive) pairs of reached leaves whose primitive box the ray crosses.
+
+        Parameters
+        ----------
+        components : _RayComponents
+            The N rays.
+        leaf_ray, leaf_node : (L,) int
+            The rays that reached a leaf, and the leaf.
+        t_min, t_max : (N,) float
+        counts : TraversalCounts or None
+            Incremented with the box tests made.
+
+        Returns
+        -------
+        ray, primitive : (P,) int
+        t_enter : (P,) float
+        """
+        slots, pair = _segments(self.node_start[leaf_node], self.node_count[leaf_node])
+        pair_ray, prim = leaf_ray[pair], self.order[slots]
+        crossing, enter, _ = _slab(
+            components,
+            pair_ray,
+            self._prim_lo[:, prim],
+            self._prim_hi[:, prim],
+            t_min[pair_ray],
+            t_max[pair_ray],
+        )
+        if counts is not None:
+            counts.node_tests += int(pair_ray.size)
+        return pair_ray[crossing], prim[crossing], enter[crossing]
 
     def nearest_first(
         self,
