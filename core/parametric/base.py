@@ -85,6 +85,43 @@ def singular_mask(p_u, p_v, cross_length=None):
     )
 
 
+def _other_root_behind(signed_slope, bend, reach):
+    """The distance back to the model's other root where the reported root may be its pair.
+
+    The model's other root, s = 2(n·d̂)/(n·∂²P[w, w]): when it lies BEHIND the point the
+    reported root may be the far one of a near-tangent pair (both seeds of a grazing ray can
+    converge to it), and the nearest hit is up to |s| back (found by the stability suite: a
+    sphere grazed at 6e-12 reported the exit, 7e-6 past the entry, with a bound of 2.5e-8).
+    Only where that root could lie in the ray's range (the model's root, with the safety
+    factor, after t_min) and within the model's reach, |κ·s| ≤ PARAMETRIC_GRAZING_REACH (a
+    near-tangent pair closer than a seed cell, which the seeds cannot separate; beyond that
+    the quadratic's far root is extrapolation, and distinct seeds find a real root there).
+
+    Parameters
+    ----------
+    signed_slope : (M,) float
+        n·d̂.
+    bend : (M,) float
+        n·∂²P[w, w] (``_ray_curvature``).
+    reach : (M,) float
+        (t − t_min)·|d|: how far back the ray's range reaches.
+
+    Returns
+    -------
+    (M,) float
+        |s| where the pair is possible, 0 elsewhere.
+    """
+    other = 2.0 * signed_slope / bend
+    return np.where(
+        np.isfinite(other)
+        & (other < 0.0)
+        & (-other * np.abs(bend) <= PARAMETRIC_GRAZING_REACH)
+        & (-other <= ERROR_SAFETY * reach),
+        -other,
+        0.0,
+    )
+
+
 class ParametricSurface(Surface):
     """Base of the parametric family P(u, v), (u, v) in ``domain``.
 
@@ -511,8 +548,10 @@ class ParametricSurface(Surface):
         """
         speed = np.linalg.norm(directions, axis=1)
         unit = directions / speed[:, None]
+        # 1. The rounding of the point.
         extent = np.abs(origins).sum(axis=1) + np.abs(t) * np.abs(directions).sum(axis=1)
         rounding = gamma(POINT_ROUNDINGS) * extent
+        # 2. The second-order model's nearest root about the point.
         size = self._cell_grid().size
         part_arg = None if self._part_count == 1 else part
         surface_point, p_u, p_v = self._evaluate(*_broadcast(u, v), part_arg)
@@ -526,33 +565,30 @@ class ParametricSurface(Surface):
         with np.errstate(divide="ignore", invalid="ignore"):
             second_order = 2.0 * value_error / (slope + np.sqrt(np.maximum(discriminant, 0.0)))
             along_ray = ERROR_SAFETY * second_order
-            # The model's other root, s = 2(n·d̂)/(n·∂²P[w, w]): when it lies BEHIND the point
-            # the reported root may be the far one of a near-tangent pair (both seeds of a
-            # grazing ray can converge to it), and the nearest hit is up to |s| back (found by
-            # the stability suite: a sphere grazed at 6e-12 reported the exit, 7e-6 past the
-            # entry, with a bound of 2.5e-8).
-            other = 2.0 * signed_slope / bend
-            # Only where that root could lie in the ray's range (the model's root, with the
-            # safety factor, after t_min) and within the model's reach,
-            # |κ·s| ≤ PARAMETRIC_GRAZING_REACH (a near-tangent pair closer than a seed cell,
-            # which the seeds cannot separate; beyond that the quadratic's far root is
-            # extrapolation, and distinct seeds find a real root there).
-            reach = (t - t_min) * speed
-            behind = np.where(
-                np.isfinite(other)
-                & (other < 0.0)
-                & (-other * np.abs(bend) <= PARAMETRIC_GRAZING_REACH)
-                & (-other <= ERROR_SAFETY * reach),
-                -other,
-                0.0,
-            )
+            # 3. The model's other root, where it lies behind the point.
+            behind = _other_root_behind(signed_slope, bend, (t - t_min) * speed)
             along_ray = np.maximum(along_ray, ERROR_SAFETY * (behind + second_order))
         along_ray = np.where(np.isfinite(along_ray), along_ray, np.inf)
-        lo, hi = self.bounds()
-        outside = np.maximum(np.maximum(lo - points, points - hi), 0.0)
-        cap = np.linalg.norm(outside, axis=1) + float(np.linalg.norm(hi - lo))
+        # The cap: the exact hit lies in the bounds.
+        cap = self._bounds_cap(points)
         along_ray = np.where(discriminant < 0.0, cap, np.minimum(along_ray, cap))
         return rounding + along_ray
+
+    def _bounds_cap(self, points):
+        """A bound on the distance from points to any point of the surface's bounds, (M,).
+
+        Parameters
+        ----------
+        points : (M, 3) float
+
+        Returns
+        -------
+        (M,) float
+            The distance to the box plus its diagonal.
+        """
+        lo, hi = self.bounds()
+        outside = np.maximum(np.maximum(lo - points, points - hi), 0.0)
+        return np.linalg.norm(outside, axis=1) + float(np.linalg.norm(hi - lo))
 
     def _ray_curvature(self, u, v, part, p_u, p_v, normal, unit):
         """n·∂²P[w, w] per hit, (M,), signed: the normal curvature along d̂'s tangential part.

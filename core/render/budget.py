@@ -239,15 +239,42 @@ def estimate(
         return MemoryEstimate(width, height, passes, threads, 0, 0, 0)
     pass_bytes = sum(pass_bytes_per_pixel(name) for name in passes)
     frame = pixels * pass_bytes
-    # One tile traced per worker; up to two in flight per worker (Render._submit), the others
-    # holding only their tile images until collected.
+    lights = int(shadowed_lights) if "shaded" in passes else 0
+    tiles = _tile_bytes(width, height, tile_rows, threads, pass_bytes, list(surfaces), lights)
+    images = pixels * (
+        RENDER_BLENDER_IMAGE_BYTES_PER_PIXEL * len(passes)
+        + (RENDER_PNG_WRITE_BYTES_PER_PIXEL if png else RENDER_WRITE_BYTES_PER_PIXEL)
+    )
+    return MemoryEstimate(width, height, passes, threads, frame, tiles, images)
+
+
+def _tile_bytes(width, height, tile_rows, threads, pass_bytes, surfaces, lights):
+    """The bytes of the tiles in flight and of the parametric surfaces' caches.
+
+    One tile is traced per worker; up to two are in flight per worker (``Render._submit``),
+    the others holding only their tile images until collected.
+
+    Parameters
+    ----------
+    width, height : int
+    tile_rows : int
+    threads : int
+        Worker threads (at least 1).
+    pass_bytes : int
+        Bytes per pixel of the requested passes' images.
+    surfaces : list of core.Surface
+    lights : int
+        Lights traced with shadow rays.
+
+    Returns
+    -------
+    int
+    """
     tile_count = -(-height // tile_rows)
     traced = min(tile_count, threads)
     waiting = min(tile_count, 1 if threads == 1 else 2 * threads) - traced
     traced_rows = min(traced * tile_rows, height)
     waiting_rows = min(waiting * tile_rows, height - traced_rows)
-    lights = int(shadowed_lights) if "shaded" in passes else 0
-    surfaces = list(surfaces)
     caches = RENDER_PARAMETRIC_SURFACE_BYTES * len(
         {
             id(part)
@@ -256,16 +283,11 @@ def estimate(
             if surface_kind(part) == "parametric"
         }
     )
-    tiles = (
+    return (
         traced_rows * width * ray_bytes(surfaces, lights)
         + waiting_rows * width * pass_bytes
         + caches
     )
-    images = pixels * (
-        RENDER_BLENDER_IMAGE_BYTES_PER_PIXEL * len(passes)
-        + (RENDER_PNG_WRITE_BYTES_PER_PIXEL if png else RENDER_WRITE_BYTES_PER_PIXEL)
-    )
-    return MemoryEstimate(width, height, passes, threads, frame, tiles, images)
 
 
 def plan_estimate(plan, threads=None, png=False):

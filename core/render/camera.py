@@ -250,38 +250,16 @@ class Camera:
         along_rows = y[:, None] * rotation[:, 1]  # (R, 3)
         if self.is_perspective:
             along_columns = x[:, None] * rotation[:, 0] - rotation[:, 2]  # (C, 3)
-            directions = np.empty((count, 3), order="F")
-            for axis in range(3):
-                np.add(
-                    along_rows[:, None, axis],
-                    along_columns[None, :, axis],
-                    out=directions[:, axis].reshape(rows.size, x.size),
-                )
+            directions = _row_column_sums(along_rows, along_columns)
             origins = np.empty((count, 3), order="F")
             origins[:] = position
         else:
             along_columns = x[:, None] * rotation[:, 0] + position
-            origins = np.empty((count, 3), order="F")
-            for axis in range(3):
-                np.add(
-                    along_rows[:, None, axis],
-                    along_columns[None, :, axis],
-                    out=origins[:, axis].reshape(rows.size, x.size),
-                )
+            origins = _row_column_sums(along_rows, along_columns)
             directions = np.empty((count, 3), order="F")
             directions[:] = -rotation[:, 2]
-        # Finite by construction (the camera's parameters are checked): no validation pass. In
-        # float64's comfortable range (``core.rays.in_range``) when the camera's position and
-        # view plane are: |d|∞ ≥ 1/√3 (a unit −Z plus a view-plane offset), bounded by the
-        # plane's extent.
-        limit = 2.0**RANGE_EXPONENT
-        reach = float(np.abs(every_x).max() + np.abs(every_y).max())
-        place = float(np.abs(position).max())
-        in_range = (
-            place <= limit and reach + 1.0 <= limit
-            if self.is_perspective
-            else place + reach <= limit
-        )
+        # Finite by construction (the camera's parameters are checked): no validation pass.
+        in_range = self._rays_in_range(every_x, every_y, position)
         return Rays._trusted(
             origins,
             directions,
@@ -289,6 +267,56 @@ class Camera:
             np.full(count, float(self.clip_end)),
             in_range,
         )
+
+    def _rays_in_range(self, every_x, every_y, position):
+        """Whether the camera's rays lie in float64's comfortable range (``core.rays.in_range``).
+
+        They do when the camera's position and view plane do: |d|∞ ≥ 1/√3 (a unit −Z plus a
+        view-plane offset), bounded by the plane's extent.
+
+        Parameters
+        ----------
+        every_x, every_y : (W,) and (H,) float
+            The pixel centres' camera-space coordinates.
+        position : (3,) float
+            The camera's world position.
+
+        Returns
+        -------
+        bool
+        """
+        limit = 2.0**RANGE_EXPONENT
+        reach = float(np.abs(every_x).max() + np.abs(every_y).max())
+        place = float(np.abs(position).max())
+        if self.is_perspective:
+            return place <= limit and reach + 1.0 <= limit
+        return place + reach <= limit
+
+
+def _row_column_sums(along_rows, along_columns):
+    """The (R·C, 3) column-major array of every row's term plus every column's, row-major.
+
+    Each world axis is one contiguous array, as the scene's frame maps and box tests read them.
+
+    Parameters
+    ----------
+    along_rows : (R, 3) float
+    along_columns : (C, 3) float
+
+    Returns
+    -------
+    (R · C, 3) float, Fortran order
+        Entry i·C + j is along_rows[i] + along_columns[j].
+    """
+    rows, columns = along_rows.shape[0], along_columns.shape[0]
+    out = np.empty((rows * columns, 3), order="F")
+    for axis in range(3):
+        np.add(
+            along_rows[:, None, axis],
+            along_columns[None, :, axis],
+            out=out[:, axis].reshape(rows, columns),
+        )
+    return out
 
 
 @functools.lru_cache(maxsize=16)
