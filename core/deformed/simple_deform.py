@@ -72,6 +72,76 @@ def _cyclic(axis):
     return ((axis + 1) % 3, (axis + 2) % 3, axis)
 
 
+def _checked_factor(mode, factor):
+    """A Simple Deform's factor, checked.
+
+    A bend's preimage count grows with its angle (about angle/π candidates per point):
+    beyond DEFORM_BEND_MAX_TURNS the work is refused, not approximated. A twist's angle
+    is rounded to about |angle|·2⁻⁵³ rad: beyond DEFORM_TWIST_MAX_TURNS the map is
+    refused rather than evaluated as noise.
+
+    Parameters
+    ----------
+    mode : str
+        One of ``MODES``.
+    factor : float
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ValueError
+        For a non-finite factor, or an angle beyond its mode's limit.
+    """
+    from ..validation import _real
+
+    value = _real("factor", factor, "a finite number")
+    if not np.isfinite(value):
+        raise ValueError(f"factor must be finite, got {factor!r}")
+    turns = {"BEND": DEFORM_BEND_MAX_TURNS, "TWIST": DEFORM_TWIST_MAX_TURNS}.get(mode)
+    if turns is not None and abs(value) > 2.0 * np.pi * turns:
+        raise ValueError(
+            f"factor (the {mode.lower()} angle) must be at most {turns} turns "
+            f"({2.0 * np.pi * turns:.6g} rad) in magnitude, "
+            f"got {value!r}"
+        )
+    return value
+
+
+def _checked_range(extent, limits):
+    """A Simple Deform's extent and limits, checked; the lower limit clamped as Blender does.
+
+    Parameters
+    ----------
+    extent : (float, float)
+        (lower, upper) along the limit axis.
+    limits : (float, float)
+        Fractions of the extent.
+
+    Returns
+    -------
+    extent : (float, float)
+    limits : (float, float)
+        The lower limit clamped to [0, 1] and to at most the upper one.
+
+    Raises
+    ------
+    ValueError
+        For non-finite values or an extent with lower > upper.
+    """
+    lower, upper = (float(value) for value in extent)
+    if not (np.isfinite(lower) and np.isfinite(upper)) or lower > upper:
+        raise ValueError(f"extent must be finite with lower <= upper, got {extent!r}")
+    limit_lo, limit_hi = (float(value) for value in limits)
+    if not (np.isfinite(limit_lo) and np.isfinite(limit_hi)):
+        raise ValueError(f"limits must be finite, got {limits!r}")
+    limit_lo = min(max(limit_lo, 0.0), 1.0)
+    limit_lo = min(limit_lo, limit_hi)
+    return (lower, upper), (limit_lo, limit_hi)
+
+
 class SimpleDeform:
     """One Simple Deform modifier, as a map of object-local points.
 
@@ -118,30 +188,8 @@ class SimpleDeform:
         if axis not in AXES:
             raise ValueError(f"axis must be one of X, Y, Z, got {axis!r}")
         self.mode, self.axis = mode, axis
-        from ..validation import _real
-
-        self.factor = _real("factor", factor, "a finite number")
-        if not np.isfinite(self.factor):
-            raise ValueError(f"factor must be finite, got {factor!r}")
-        # A bend's preimage count grows with its angle (about angle/π candidates per point):
-        # beyond DEFORM_BEND_MAX_TURNS the work is refused, not approximated. A twist's angle
-        # is rounded to about |angle|·2⁻⁵³ rad: beyond DEFORM_TWIST_MAX_TURNS the map is
-        # refused rather than evaluated as noise.
-        turns = {"BEND": DEFORM_BEND_MAX_TURNS, "TWIST": DEFORM_TWIST_MAX_TURNS}.get(mode)
-        if turns is not None and abs(self.factor) > 2.0 * np.pi * turns:
-            raise ValueError(
-                f"factor (the {mode.lower()} angle) must be at most {turns} turns "
-                f"({2.0 * np.pi * turns:.6g} rad) in magnitude, "
-                f"got {self.factor!r}"
-            )
-        lower, upper = (float(value) for value in extent)
-        if not (np.isfinite(lower) and np.isfinite(upper)) or lower > upper:
-            raise ValueError(f"extent must be finite with lower <= upper, got {extent!r}")
-        limit_lo, limit_hi = (float(value) for value in limits)
-        if not (np.isfinite(limit_lo) and np.isfinite(limit_hi)):
-            raise ValueError(f"limits must be finite, got {limits!r}")
-        limit_lo = min(max(limit_lo, 0.0), 1.0)
-        limit_lo = min(limit_lo, limit_hi)
+        self.factor = _checked_factor(mode, factor)
+        (lower, upper), (limit_lo, limit_hi) = _checked_range(extent, limits)
         self.limits = (limit_lo, limit_hi)
         self.extent = (lower, upper)
         self.lock = tuple(bool(flag) for flag in lock)

@@ -154,6 +154,24 @@ def _box_dot(n, lo, hi):
     return np.minimum(a, b).sum(axis=-1), np.maximum(a, b).sum(axis=-1)
 
 
+#: The arrays of ``Cells`` made before the normal cones (those ``select`` filters).
+_BOUND_FIELDS = (
+    "part",
+    "u0",
+    "u1",
+    "v0",
+    "v1",
+    "level",
+    "centre",
+    "normal",
+    "lo",
+    "hi",
+    "rho",
+    "delta",
+    "hole",
+)
+
+
 class Cells:
     """Arrays describing M cells: parameters and guaranteed bounds (see the module docstring).
 
@@ -214,23 +232,7 @@ class Cells:
         if select is not None:
             # 3. Only the cells that ``select`` keeps (by their bounds) get normal cones.
             rows = select(self)
-            self.kept = rows
-            for name in (
-                "part",
-                "u0",
-                "u1",
-                "v0",
-                "v1",
-                "level",
-                "centre",
-                "normal",
-                "lo",
-                "hi",
-                "rho",
-                "delta",
-                "hole",
-            ):
-                setattr(self, name, getattr(self, name)[rows])
+            self._keep(rows)
             part, u0, u1, v0, v1 = self.part, self.u0, self.u1, self.v0, self.v1
             part_arg = None if surface._part_count == 1 else part
             normal, margin = self.normal, margin[rows]
@@ -252,6 +254,18 @@ class Cells:
             margin,
         )
         self.sin_cone[self.hole] = self.sin_wide[self.hole] = 1.0
+
+    def _keep(self, rows):
+        """Keep only the cells ``rows`` (before their normal cones are made).
+
+        Parameters
+        ----------
+        rows : (K,) int
+            Remembered as ``kept``.
+        """
+        self.kept = rows
+        for name in _BOUND_FIELDS:
+            setattr(self, name, getattr(self, name)[rows])
 
     def __len__(self):
         return self.part.size

@@ -203,6 +203,38 @@ def thread_count(threads):
     return int(threads)
 
 
+def _pass_images(passes, width, height, shared):
+    """The full-frame image of every pass, unfilled.
+
+    Every tile writes every row of its own for every pass, so the images need no fill.
+    Forked workers write theirs into memory shared with this process (an anonymous shared
+    map made before the fork): a tile then sends back only its counts.
+
+    Parameters
+    ----------
+    passes : tuple of str
+    width, height : int
+    shared : bool
+        Whether the images live in shared anonymous maps (forked workers).
+
+    Returns
+    -------
+    dict of str to (H, W, ...) array
+    """
+    images = {}
+    for name in passes:
+        shape, _, dtype = _PASS_LAYOUT[name]
+        shape = (height, width, *shape)
+        if shared:
+            size = int(np.prod(shape)) * np.dtype(dtype).itemsize
+            images[name] = np.frombuffer(
+                mmap.mmap(-1, max(size, 1)), dtype=dtype, count=int(np.prod(shape))
+            ).reshape(shape)
+        else:
+            images[name] = np.empty(shape, dtype=dtype)
+    return images
+
+
 class Render(Shading):
     """Execute a plan tile by tile, on a pool of threads.
 
@@ -302,20 +334,7 @@ class Render(Shading):
             workers=workers,
             worker_start_seconds=0.0,
         )
-        # Every tile writes every row of its own for every pass, so the images need no fill.
-        # Forked workers write theirs into memory shared with this process (an anonymous
-        # shared map made before the fork): a tile then sends back only its counts.
-        self._images = {}
-        for name in plan.passes:
-            shape, _, dtype = _PASS_LAYOUT[name]
-            shape = (height, width, *shape)
-            if self.processes:
-                size = int(np.prod(shape)) * np.dtype(dtype).itemsize
-                self._images[name] = np.frombuffer(
-                    mmap.mmap(-1, max(size, 1)), dtype=dtype, count=int(np.prod(shape))
-                ).reshape(shape)
-            else:
-                self._images[name] = np.empty(shape, dtype=dtype)
+        self._images = _pass_images(plan.passes, width, height, shared=self.processes)
 
     @property
     def done(self) -> bool:
