@@ -72,6 +72,76 @@ def _cyclic(axis):
     return ((axis + 1) % 3, (axis + 2) % 3, axis)
 
 
+def _checked_factor(mode, factor):
+    """A Simple Deform's factor, checked.
+
+    A bend's preimage count grows with its angle (about angle/π candidates per point):
+    beyond DEFORM_BEND_MAX_TURNS the work is refused, not approximated. A twist's angle
+    is rounded to about |angle|·2⁻⁵³ rad: beyond DEFORM_TWIST_MAX_TURNS the map is
+    refused rather than evaluated as noise.
+
+    Parameters
+    ----------
+    mode : str
+        One of ``MODES``.
+    factor : float
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ValueError
+        For a non-finite factor, or an angle beyond its mode's limit.
+    """
+    from ..validation import _real
+
+    value = _real("factor", factor, "a finite number")
+    if not np.isfinite(value):
+        raise ValueError(f"factor must be finite, got {factor!r}")
+    turns = {"BEND": DEFORM_BEND_MAX_TURNS, "TWIST": DEFORM_TWIST_MAX_TURNS}.get(mode)
+    if turns is not None and abs(value) > 2.0 * np.pi * turns:
+        raise ValueError(
+            f"factor (the {mode.lower()} angle) must be at most {turns} turns "
+            f"({2.0 * np.pi * turns:.6g} rad) in magnitude, "
+            f"got {value!r}"
+        )
+    return value
+
+
+def _checked_range(extent, limits):
+    """A Simple Deform's extent and limits, checked; the lower limit clamped as Blender does.
+
+    Parameters
+    ----------
+    extent : (float, float)
+        (lower, upper) along the limit axis.
+    limits : (float, float)
+        Fractions of the extent.
+
+    Returns
+    -------
+    extent : (float, float)
+    limits : (float, float)
+        The lower limit clamped to [0, 1] and to at most the upper one.
+
+    Raises
+    ------
+    ValueError
+        For non-finite values or an extent with lower > upper.
+    """
+    lower, upper = (float(value) for value in extent)
+    if not (np.isfinite(lower) and np.isfinite(upper)) or lower > upper:
+        raise ValueError(f"extent must be finite with lower <= upper, got {extent!r}")
+    limit_lo, limit_hi = (float(value) for value in limits)
+    if not (np.isfinite(limit_lo) and np.isfinite(limit_hi)):
+        raise ValueError(f"limits must be finite, got {limits!r}")
+    limit_lo = min(max(limit_lo, 0.0), 1.0)
+    limit_lo = min(limit_lo, limit_hi)
+    return (lower, upper), (limit_lo, limit_hi)
+
+
 class SimpleDeform:
     """One Simple Deform modifier, as a map of object-local points.
 
@@ -118,30 +188,8 @@ class SimpleDeform:
         if axis not in AXES:
             raise ValueError(f"axis must be one of X, Y, Z, got {axis!r}")
         self.mode, self.axis = mode, axis
-        from ..validation import _real
-
-        self.factor = _real("factor", factor, "a finite number")
-        if not np.isfinite(self.factor):
-            raise ValueError(f"factor must be finite, got {factor!r}")
-        # A bend's preimage count grows with its angle (about angle/π candidates per point):
-        # beyond DEFORM_BEND_MAX_TURNS the work is refused, not approximated. A twist's angle
-        # is rounded to about |angle|·2⁻⁵³ rad: beyond DEFORM_TWIST_MAX_TURNS the map is
-        # refused rather than evaluated as noise.
-        turns = {"BEND": DEFORM_BEND_MAX_TURNS, "TWIST": DEFORM_TWIST_MAX_TURNS}.get(mode)
-        if turns is not None and abs(self.factor) > 2.0 * np.pi * turns:
-            raise ValueError(
-                f"factor (the {mode.lower()} angle) must be at most {turns} turns "
-                f"({2.0 * np.pi * turns:.6g} rad) in magnitude, "
-                f"got {self.factor!r}"
-            )
-        lower, upper = (float(value) for value in extent)
-        if not (np.isfinite(lower) and np.isfinite(upper)) or lower > upper:
-            raise ValueError(f"extent must be finite with lower <= upper, got {extent!r}")
-        limit_lo, limit_hi = (float(value) for value in limits)
-        if not (np.isfinite(limit_lo) and np.isfinite(limit_hi)):
-            raise ValueError(f"limits must be finite, got {limits!r}")
-        limit_lo = min(max(limit_lo, 0.0), 1.0)
-        limit_lo = min(limit_lo, limit_hi)
+        self.factor = _checked_factor(mode, factor)
+        (lower, upper), (limit_lo, limit_hi) = _checked_range(extent, limits)
         self.limits = (limit_lo, limit_hi)
         self.extent = (lower, upper)
         self.lock = tuple(bool(flag) for flag in lock)
@@ -344,37 +392,72 @@ class SimpleDeform:
             along.append(0.0)
         grid = np.stack(np.meshgrid(*values, indexing="ij"), axis=-1).reshape(-1, 3)
         if self.mode == "TWIST":
-            # A corner (x', y') at polar angle φ is extreme at θ + φ a multiple of π/2.
-            perm = list(self._perm)
-            extra = []
-            for x_value in values[perm[0]]:
-                for y_value in values[perm[1]]:
-                    # (a locked coordinate is not rotated: its part of the corner is 0)
-                    phase = np.arctan2(
-                        0.0 if self._locked[1] else y_value, 0.0 if self._locked[0] else x_value
-                    )
-                    for theta in _quarter_turns(theta_lo, theta_hi, phase):
-                        point = np.empty(3)
-                        point[perm[0]], point[perm[1]], point[perm[2]] = x_value, y_value, theta / k
-                        extra.append(point)
+            extra = self._twist_extremes(values, theta_lo, theta_hi)
             if extra:
                 grid = np.concatenate([grid, np.array(extra)])
         images = self._bend(grid)[0] if self.mode == "BEND" else self._cyclic_map(grid)[0]
-        # The rounding is relative to the largest term of the map (the points, their images,
-        # and a bend's terms 2·sin²(θ/2)/k and sin θ/k, which are at most 2/|k| but about |a|
-        # for a small θ), not to the bend radius 1/k itself.
-        scale = max(float(np.max(np.abs(images))), float(np.max(np.abs(grid))))
-        if self.mode == "BEND":
-            theta = k * np.clip(grid[:, axis], self.bounds_lo, self.bounds_hi)
-            half = np.sin(0.5 * theta)
-            scale += float(np.max((2.0 * half * half + np.abs(np.sin(theta))) / abs(k)))
-        pad = gamma(DEFORM_BOX_ROUNDINGS) * scale
+        pad = gamma(DEFORM_BOX_ROUNDINGS) * self._map_scale(grid, images)
         box_lo, box_hi = images.min(axis=0) - pad, images.max(axis=0) + pad
         # 3. Back to the object frame.
         if self.frame is None:
             return box_lo, box_hi
         back = self._from_frame(_box_corners(box_lo, box_hi))
         return back.min(axis=0), back.max(axis=0)
+
+    def _twist_extremes(self, values, theta_lo, theta_hi):
+        """The points of a box where a twist's image may be extreme besides its corners.
+
+        A corner (x', y') at polar angle φ is extreme at θ + φ a multiple of π/2.
+
+        Parameters
+        ----------
+        values : list of 3 lists of float
+            The candidate coordinates per axis, in the deform frame.
+        theta_lo, theta_hi : float
+            The range of the twist's angle over the box.
+
+        Returns
+        -------
+        list of (3,) float
+            The corners' positions along the deform axis where θ + φ is a multiple of π/2.
+        """
+        k = self.k
+        perm = list(self._perm)
+        extra = []
+        for x_value in values[perm[0]]:
+            for y_value in values[perm[1]]:
+                # (a locked coordinate is not rotated: its part of the corner is 0)
+                phase = np.arctan2(
+                    0.0 if self._locked[1] else y_value, 0.0 if self._locked[0] else x_value
+                )
+                for theta in _quarter_turns(theta_lo, theta_hi, phase):
+                    point = np.empty(3)
+                    point[perm[0]], point[perm[1]], point[perm[2]] = x_value, y_value, theta / k
+                    extra.append(point)
+        return extra
+
+    def _map_scale(self, grid, images):
+        """The largest term of the map over sampled points: the scale of its rounding.
+
+        The points, their images, and a bend's terms 2·sin²(θ/2)/k and sin θ/k, which are at
+        most 2/|k| but about |a| for a small θ (not the bend radius 1/k itself).
+
+        Parameters
+        ----------
+        grid, images : (n, 3) float
+            Points in the deform frame and their images.
+
+        Returns
+        -------
+        float
+        """
+        scale = max(float(np.max(np.abs(images))), float(np.max(np.abs(grid))))
+        if self.mode == "BEND":
+            k = self.k
+            theta = k * np.clip(grid[:, self.limit_axis], self.bounds_lo, self.bounds_hi)
+            half = np.sin(0.5 * theta)
+            scale += float(np.max((2.0 * half * half + np.abs(np.sin(theta))) / abs(k)))
+        return scale
 
     def region(self, points: ArrayLike) -> np.ndarray:
         """Which side of the limits local points lie on.

@@ -241,6 +241,121 @@ def _ball_cover(p0, v0, c0, p1, v1, c1):
     return np.min(np.where(np.isnan(ratio), np.inf, ratio), axis=1)
 
 
+def _accuracy_choices(method, step_fraction, relative_tolerance):
+    """A deformed surface's accuracy choices, checked, with their defaults.
+
+    Parameters
+    ----------
+    method : str or None
+        One of ``DEFORM_METHODS`` (None: the first).
+    step_fraction, relative_tolerance : float or None
+        None: ``DEFORM_STEP_FRACTION`` and ``DEFORM_RELATIVE_TOLERANCE``.
+
+    Returns
+    -------
+    method : str
+    step_fraction, relative_tolerance : float
+
+    Raises
+    ------
+    ValueError
+        For an unknown method, a non-positive value or a step fraction above 1.
+    """
+    chosen = DEFORM_METHODS[0] if method is None else method
+    if chosen not in DEFORM_METHODS:
+        raise ValueError(
+            f"method must be one of {', '.join(map(repr, DEFORM_METHODS))}, got {method!r}"
+        )
+    step_fraction = positive(
+        "step_fraction", DEFORM_STEP_FRACTION if step_fraction is None else step_fraction
+    )
+    if step_fraction > 1.0:
+        raise ValueError(
+            f"step_fraction must be at most 1 (a chord no longer than the "
+            f"surface's size), got {step_fraction!r}"
+        )
+    relative_tolerance = positive(
+        "relative_tolerance",
+        DEFORM_RELATIVE_TOLERANCE if relative_tolerance is None else relative_tolerance,
+    )
+    return chosen, step_fraction, relative_tolerance
+
+
+def _finite_bounds(surface):
+    """The local bounds of a surface that is to be deformed.
+
+    Parameters
+    ----------
+    surface : Surface
+
+    Returns
+    -------
+    lo, hi : (3,) float
+
+    Raises
+    ------
+    ValueError
+        Where the surface is unbounded.
+    """
+    lo, hi = (np.asarray(v, dtype=np.float64) for v in surface.bounds())
+    if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+        raise ValueError(
+            "surface must be bounded to be deformed (an infinite plane or an "
+            "unclipped quadric has no finite extent along the deform axis)"
+        )
+    return lo, hi
+
+
+def _parabola_vertex(A, X, B, FA, FX, FB):
+    """The vertex of the parabola through (A, FA), (X, FX), (B, FB), and its value.
+
+    Parameters
+    ----------
+    A, X, B : (n,) float
+        The abscissae, A < X < B.
+    FA, FX, FB : (n,) float
+        The values there.
+
+    Returns
+    -------
+    u : (n,) float
+        The vertex (NaN or inf where the points are collinear).
+    curvature : (n,) float
+        The parabola's second divided difference (positive: a minimum).
+    promised : (n,) float
+        The parabola's value at u.
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slope_ax = (FX - FA) / (X - A)
+        curvature = ((FB - FX) / (B - X) - slope_ax) / (B - A)
+        u = 0.5 * (A + X) - slope_ax / (2.0 * curvature)
+        promised = FA + slope_ax * (u - A) + curvature * (u - A) * (u - X)
+    return u, curvature, promised
+
+
+def _safeguarded(u, A, X, B):
+    """A parabolic step made safe: the larger side's bisection where ``u`` is not usable.
+
+    Not usable: not finite, outside (A, B), or closer to X than ``DEFORM_PARABOLA_MIN_STEP``
+    of the bracket.
+
+    Parameters
+    ----------
+    u : (n,) float
+        The proposed point.
+    A, X, B : (n,) float
+        The bracket and its smallest point.
+
+    Returns
+    -------
+    (n,) float
+    """
+    width = B - A
+    bad = ~np.isfinite(u) | (u <= A) | (u >= B) | (np.abs(u - X) < DEFORM_PARABOLA_MIN_STEP * width)
+    wider_left = (X - A) > (B - X)
+    return np.where(bad, np.where(wider_left, 0.5 * (A + X), 0.5 * (X + B)), u)
+
+
 def _leaves_invariant(deformation, surface):
     """Whether ``deformation`` maps ``surface`` onto itself.
 
@@ -392,22 +507,8 @@ class DeformedSurface(Surface):
         relative_tolerance: float | None = None,
         method: str | None = None,
     ) -> None:
-        self.method = DEFORM_METHODS[0] if method is None else method
-        if self.method not in DEFORM_METHODS:
-            raise ValueError(
-                f"method must be one of {', '.join(map(repr, DEFORM_METHODS))}, got {method!r}"
-            )
-        self.step_fraction = positive(
-            "step_fraction", DEFORM_STEP_FRACTION if step_fraction is None else step_fraction
-        )
-        if self.step_fraction > 1.0:
-            raise ValueError(
-                f"step_fraction must be at most 1 (a chord no longer than the "
-                f"surface's size), got {self.step_fraction!r}"
-            )
-        self.relative_tolerance = positive(
-            "relative_tolerance",
-            DEFORM_RELATIVE_TOLERANCE if relative_tolerance is None else relative_tolerance,
+        self.method, self.step_fraction, self.relative_tolerance = _accuracy_choices(
+            method, step_fraction, relative_tolerance
         )
         self.surface = surface
         self.deformations = [d for d in deformations if not getattr(d, "is_identity", False)]
@@ -420,12 +521,7 @@ class DeformedSurface(Surface):
         )
         self.local_from_world = self.world_from_local.inverse()
         self.name = str(name)
-        lo, hi = (np.asarray(v, dtype=np.float64) for v in surface.bounds())
-        if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
-            raise ValueError(
-                "surface must be bounded to be deformed (an infinite plane or an "
-                "unclipped quadric has no finite extent along the deform axis)"
-            )
+        lo, hi = _finite_bounds(surface)
         self._local_lo, self._local_hi = lo, hi
         #: Size of S: its largest half-extent, the scale of the step and the tolerance.
         self.size = 0.5 * float(np.max(hi - lo))
@@ -438,30 +534,8 @@ class DeformedSurface(Surface):
             and bool(self.deformations)
             and all(_leaves_invariant(deformation, surface) for deformation in self.deformations)
         )
-        # The solvers square local coordinates (S's F, distances of preimages): S and its
-        # image must lie in the range where that neither underflows nor overflows (not where
-        # the rays meet S itself).
-        reach = float(np.max(np.abs(np.concatenate([lo, hi]))))
-        if self._invariant:
-            pass
-        elif not self.size >= DEFORM_MIN_SIZE:
-            raise ValueError(
-                f"surface must have a size (largest half-extent) of at least "
-                f"{DEFORM_MIN_SIZE:g} to be deformed, got {self.size!r}"
-            )
-        elif not reach <= DEFORM_MAX_EXTENT:
-            raise ValueError(
-                f"surface must lie within {DEFORM_MAX_EXTENT:g} of its origin to "
-                f"be deformed, got bounds reaching {reach!r}"
-            )
-        with np.errstate(all="ignore"):
-            self._deformed_lo, self._deformed_hi = self._deformed_bounds()
-        image_reach = float(np.max(np.abs(np.concatenate([self._deformed_lo, self._deformed_hi]))))
-        if not (image_reach <= DEFORM_MAX_EXTENT or self._invariant):
-            raise ValueError(
-                f"deformations must keep the surface within {DEFORM_MAX_EXTENT:g} "
-                f"of its origin, got a deformed extent of {image_reach!r}"
-            )
+        # S and its image in the solvers' range; the image's bounds.
+        self._deformed_lo, self._deformed_hi = self._checked_image_bounds()
         #: Whether S is exactly the zero set of its ``value`` inside its bounds (a single-part,
         #: unclipped implicit surface): then the first root of F(D⁻¹(o + t·d)) is solved for
         #: directly; other surfaces are followed by chords inside the pieces' ranges.
@@ -482,6 +556,48 @@ class DeformedSurface(Surface):
         )
 
     # -- the map -------------------------------------------------------------------------------
+    def _checked_image_bounds(self):
+        """The deformed local box of D(S), once S and it are checked to be in range.
+
+        The solvers square local coordinates (S's F, distances of preimages): S and its
+        image must lie in the range where that neither underflows nor overflows (not where
+        the rays meet S itself). An invariant S (D(S) = S) is intersected directly and is
+        not checked.
+
+        Returns
+        -------
+        lo, hi : (3,) float
+
+        Raises
+        ------
+        ValueError
+            For a size below ``DEFORM_MIN_SIZE``, or S or its image reaching beyond
+            ``DEFORM_MAX_EXTENT``.
+        """
+        lo, hi = self._local_lo, self._local_hi
+        reach = float(np.max(np.abs(np.concatenate([lo, hi]))))
+        if self._invariant:
+            pass
+        elif not self.size >= DEFORM_MIN_SIZE:
+            raise ValueError(
+                f"surface must have a size (largest half-extent) of at least "
+                f"{DEFORM_MIN_SIZE:g} to be deformed, got {self.size!r}"
+            )
+        elif not reach <= DEFORM_MAX_EXTENT:
+            raise ValueError(
+                f"surface must lie within {DEFORM_MAX_EXTENT:g} of its origin to "
+                f"be deformed, got bounds reaching {reach!r}"
+            )
+        with np.errstate(all="ignore"):
+            deformed_lo, deformed_hi = self._deformed_bounds()
+        image_reach = float(np.max(np.abs(np.concatenate([deformed_lo, deformed_hi]))))
+        if not (image_reach <= DEFORM_MAX_EXTENT or self._invariant):
+            raise ValueError(
+                f"deformations must keep the surface within {DEFORM_MAX_EXTENT:g} "
+                f"of its origin, got a deformed extent of {image_reach!r}"
+            )
+        return deformed_lo, deformed_hi
+
     def deform(self, points: ArrayLike) -> np.ndarray:
         """The deformations alone, object-local to deformed object-local.
 
@@ -714,18 +830,8 @@ class DeformedSurface(Surface):
             return solved
         count = len(rays)
         hits = Hits.misses(count)
-        origins = self.local_from_world.apply_points(rays.origins)
-        directions = self.local_from_world.apply_vectors(rays.directions)
-        # 1. Unit local directions, s = t·|d|: the solvers' steps and tolerances never see a
-        # direction's length (a length of 1e-200 or 1e200 under- or overflows when squared).
-        length = _safe_norm(directions)
-        usable = np.isfinite(length) & (length > 0.0) & np.isfinite(origins).all(axis=1)
-        with np.errstate(all="ignore"):
-            unit = np.where(usable[:, None], directions / length[:, None], 0.0)
-            s_min = np.where(usable, rays.t_min * length, np.inf)
-            s_max = np.where(usable, rays.t_max * length, -np.inf)
-        s_lo, s_hi = self._clip(origins, unit, s_min, s_max)
-        rows = np.flatnonzero(usable & (s_lo < s_hi))
+        # 1. Unit local directions, s = t·|d|, and each ray's range in the deformed bounds.
+        origins, unit, length, s_lo, s_hi, rows = self._local_segments(rays)
         if stats is not None:
             stats.rays += count
         if rows.size == 0:
@@ -735,13 +841,79 @@ class DeformedSurface(Surface):
         # size (1e15) does not enter their steps and tolerances in t.
         base = origins[rows] + s_lo[rows, None] * unit[rows]
         unit, span = unit[rows], s_hi[rows] - s_lo[rows]
-        start = np.zeros(rows.size)
+        found = self._solve_segments(base, unit, span, stats)
+        # 3. Back to the ray's own parameter: t = (s_lo + s)/|d|, kept in [t_min, t_max).
+        with np.errstate(all="ignore"):
+            t = (s_lo[rows] + found["t"]) / length[rows]
+            found["width"] = found["width"] / length[rows]
+        t = np.maximum(t, rays.t_min[rows])
+        ok = np.isfinite(found["t"]) & (t < rays.t_max[rows])
+        rows, t, sub = rows[ok], t[ok], {key: value[ok] for key, value in found.items()}
+        if rows.size == 0:
+            return hits
+        # 4. The hits' geometry in the world.
+        self._world_geometry(hits, rays, rows, t, sub, fields)
+        return hits
+
+    def _local_segments(self, rays):
+        """The rays in the local frame with unit directions, and their ranges in D(S)'s box.
+
+        The solvers work in s = t·|d| along unit local directions: their steps and tolerances
+        never see a direction's length (a length of 1e-200 or 1e200 under- or overflows when
+        squared).
+
+        Parameters
+        ----------
+        rays : Rays
+            N world-space rays.
+
+        Returns
+        -------
+        origins, unit : (N, 3) float
+            Local origins and unit local directions (0 where unusable).
+        length : (N,) float
+            |local direction|.
+        s_lo, s_hi : (N,) float
+            Each ray's range in s inside the deformed bounds.
+        rows : (R,) int
+            The rays with a usable direction and a non-empty range.
+        """
+        origins = self.local_from_world.apply_points(rays.origins)
+        directions = self.local_from_world.apply_vectors(rays.directions)
+        length = _safe_norm(directions)
+        usable = np.isfinite(length) & (length > 0.0) & np.isfinite(origins).all(axis=1)
+        with np.errstate(all="ignore"):
+            unit = np.where(usable[:, None], directions / length[:, None], 0.0)
+            s_min = np.where(usable, rays.t_min * length, np.inf)
+            s_max = np.where(usable, rays.t_max * length, -np.inf)
+        # The range inside the deformed bounds.
+        s_lo, s_hi = self._clip(origins, unit, s_min, s_max)
+        rows = np.flatnonzero(usable & (s_lo < s_hi))
+        return origins, unit, length, s_lo, s_hi, rows
+
+    def _solve_segments(self, base, unit, span, stats):
+        """The solver's result on the segments s in [0, span) from ``base`` along ``unit``.
+
+        Parameters
+        ----------
+        base, unit : (R, 3) float
+            Local segment starts and unit directions.
+        span : (R,) float
+            The segments' lengths.
+        stats : DeformedStats or None
+
+        Returns
+        -------
+        dict of (R, ...) arrays
+            The per-row result (``_empty_result``), in s.
+        """
+        start = np.zeros(base.shape[0])
         # Rays in chunks of at most DEFORM_CANDIDATE_BUDGET preimage candidates (rows × K):
         # every sample holds K candidates per ray (a bend of θ rad has about θ/π), so memory
         # stays bounded whatever the number of rays and K.
         chunk = max(1, DEFORM_CANDIDATE_BUDGET // self.candidate_count())
         parts = []
-        for first in range(0, rows.size, chunk):
+        for first in range(0, base.shape[0], chunk):
             part = slice(first, first + chunk)
             solve = (
                 self._invariant_hits
@@ -753,15 +925,28 @@ class DeformedSurface(Surface):
             extra = () if self.method == "march" or self._invariant else (stats,)
             parts.append(solve(base[part], unit[part], start[part], span[part], *extra))
         found = {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
-        # 3. Back to the ray's own parameter: t = (s_lo + s)/|d|, kept in [t_min, t_max).
-        with np.errstate(all="ignore"):
-            t = (s_lo[rows] + found["t"]) / length[rows]
-            found["width"] = found["width"] / length[rows]
-        t = np.maximum(t, rays.t_min[rows])
-        ok = np.isfinite(found["t"]) & (t < rays.t_max[rows])
-        rows, t, sub = rows[ok], t[ok], {key: value[ok] for key, value in found.items()}
-        if rows.size == 0:
-            return hits
+        return found
+
+    def _world_geometry(self, hits, rays, rows, t, sub, fields):
+        """Write the world geometry of the hits ``rows`` into ``hits``.
+
+        Points on the world rays; normals by J⁻ᵀ of the whole map (M⁻ᵀ alone for a normal
+        already in the deformed frame); error bounds from the bracket, S's own error carried
+        by the map's stretch, and the rounding of the world point.
+
+        Parameters
+        ----------
+        hits : Hits
+            Written at ``rows``.
+        rays : Rays
+            The world rays.
+        rows : (H,) int
+        t : (H,) float
+            The hits' ray parameters.
+        sub : dict of (H, ...) arrays
+            The solver's result at the hits.
+        fields : frozenset of str
+        """
         world_o, world_d = rays.origins[rows], rays.directions[rows]
         hits.t[rows] = t
         hits.part[rows] = sub["part"]
@@ -780,7 +965,7 @@ class DeformedSurface(Surface):
         if "uv" in fields:
             hits.uv[rows] = sub["uv"]
         if "error" not in fields:
-            return hits
+            return
         world_size = np.abs(world_o).sum(axis=1) + np.abs(t) * np.abs(world_d).sum(axis=1)
         # The last chord's own hit error (S's bound, in S's frame: a grazing chord's double
         # root) carried to the world by the largest stretch of the whole map there, bounded
@@ -793,7 +978,6 @@ class DeformedSurface(Surface):
             + placement * sub["deformed_error"]
             + gamma(POINT_ROUNDINGS) * world_size
         )
-        return hits
 
     def _invariant_hits(self, origins, directions, t_lo, t_hi):
         """Hits where every deformation maps S onto itself (``_leaves_invariant``).
@@ -871,7 +1055,39 @@ class DeformedSurface(Surface):
         bvh = self._pieces_bvh()
         if bvh is False:
             return result
-        # 1. Every (ray, piece) box crossing with its t-range, merged into disjoint segments.
+        # 1. Every (ray, piece) box crossing with its t-range.
+        ray, t_enter, t_exit = self._piece_crossings(bvh, origins, directions, t_lo, t_hi)
+        if ray.size == 0:
+            return result
+        if stats is not None:
+            stats.pairs += int(ray.size)
+        if self._zero_set:
+            # 2. One range per ray, from its first box entry to its last exit: the root-free
+            # steps cross the gaps between boxes in a step or two, cheaper than more rounds.
+            self._solve_ray_ranges(result, origins, directions, ray, t_enter, t_exit, stats)
+            return result
+        # 2. The crossings merged into disjoint segments, each ray's followed front to back.
+        seg_ray, seg_a, seg_b, rank = _merge_ranges(ray, t_enter, t_exit)
+        self._march_segments(result, origins, directions, seg_ray, seg_a, seg_b, rank, stats)
+        return result
+
+    def _piece_crossings(self, bvh, origins, directions, t_lo, t_hi):
+        """Every (ray, piece) pair whose ray segment crosses the piece's deformed box.
+
+        Parameters
+        ----------
+        bvh : BVH
+            The pieces' hierarchy (``_pieces_bvh``).
+        origins, directions : (n, 3) float
+        t_lo, t_hi : (n,) float
+
+        Returns
+        -------
+        ray : (P,) int
+        t_enter, t_exit : (P,) float
+            Where the ray enters and leaves the box (the exit clipped to t_hi).
+        """
+        n = origins.shape[0]
         if len(bvh) <= DEFORM_DENSE_PIECES:
             # Few pieces: every ray against every piece, no walk.
             ray = np.repeat(np.arange(n), len(bvh))
@@ -888,30 +1104,54 @@ class DeformedSurface(Surface):
         )
         ray, t_enter = ray[crosses], t_enter[crosses]
         t_exit = np.minimum(t_exit[crosses], t_hi[ray])
-        if ray.size == 0:
-            return result
+        return ray, t_enter, t_exit
+
+    def _solve_ray_ranges(self, result, origins, directions, ray, t_enter, t_exit, stats):
+        """Solve S's zero set on each ray's range from its first box entry to its last exit.
+
+        Parameters
+        ----------
+        result : dict
+            The per-row result, written at the rays solved.
+        origins, directions : (n, 3) float
+        ray : (P,) int
+        t_enter, t_exit : (P,) float
+            The rays' box crossings (``_piece_crossings``).
+        stats : DeformedStats or None
+        """
+        n = origins.shape[0]
+        first = np.full(n, np.inf)
+        last = np.full(n, -np.inf)
+        np.minimum.at(first, ray, t_enter)
+        np.maximum.at(last, ray, t_exit)
+        rows = np.flatnonzero(first <= last)
         if stats is not None:
-            stats.pairs += int(ray.size)
-        if self._zero_set:
-            # One range per ray, from its first box entry to its last exit: the root-free
-            # steps cross the gaps between boxes in a step or two, cheaper than more rounds.
-            first = np.full(n, np.inf)
-            last = np.full(n, -np.inf)
-            np.minimum.at(first, ray, t_enter)
-            np.maximum.at(last, ray, t_exit)
-            rows = np.flatnonzero(first <= last)
-            if stats is not None:
-                stats.rounds += 1
-                stats.segments += int(rows.size)
-            found = self._solve_zero_set(
-                origins[rows], directions[rows], first[rows], last[rows], stats
-            )
-            for key in result:
-                result[key][rows] = found[key]
-            return result
-        seg_ray, seg_a, seg_b, rank = _merge_ranges(ray, t_enter, t_exit)
-        # 2. Round r follows each unfinished ray's r-th segment: the first hit of the first
-        # segment holding one is the ray's nearest hit (segments are disjoint and ordered).
+            stats.rounds += 1
+            stats.segments += int(rows.size)
+        found = self._solve_zero_set(
+            origins[rows], directions[rows], first[rows], last[rows], stats
+        )
+        for key in result:
+            result[key][rows] = found[key]
+
+    def _march_segments(self, result, origins, directions, seg_ray, seg_a, seg_b, rank, stats):
+        """March each unfinished ray's segments in rounds, front to back.
+
+        Round r follows each unfinished ray's r-th segment: the first hit of the first
+        segment holding one is the ray's nearest hit (segments are disjoint and ordered).
+
+        Parameters
+        ----------
+        result : dict
+            The per-row result, written where a segment holds a hit.
+        origins, directions : (n, 3) float
+        seg_ray : (S,) int
+        seg_a, seg_b : (S,) float
+            The segments (``_merge_ranges``).
+        rank : (S,) int
+            Each segment's position among its ray's.
+        stats : DeformedStats or None
+        """
         for r in range(int(rank.max()) + 1 if rank.size else 0):
             pick = np.flatnonzero(rank == r)
             pick = pick[~np.isfinite(result["t"][seg_ray[pick]])]
@@ -927,7 +1167,6 @@ class DeformedSurface(Surface):
             ok = np.isfinite(found["t"])
             for key in result:
                 result[key][rows[ok]] = found[key][ok]
-        return result
 
     # -- the zero-set solver: first root of g(t) = F(D⁻¹(o + t·d)) ------------------------------
     def _branch_values(self, origins, directions, t, branch):
@@ -1495,6 +1734,23 @@ class DeformedSurface(Surface):
         parabola promises less than DEFORM_EXTREMUM_SETTLED·s·g(tx) of further decrease, the
         bracket is below the tolerance or DEFORM_MAX_REFINEMENTS points were taken.
 
+        Parameters
+        ----------
+        o, d : (m, 3) float
+            The rays in the deformed local frame.
+        branch : (n,) int
+            The preimage branch of each dip.
+        sign : (n,) float
+            s, the sign of g at the samples.
+        ta, tx, tb : (n,) float
+            The samples' t (tx the middle, the smallest s·g); overwritten.
+        fa, fx, fb : (n,) float
+            s·g at them; overwritten.
+        tolerance : (n,) float
+            The bracket width in t that ends a search.
+        stats : DeformedStats or None
+            Counts the evaluations of g.
+
         Returns
         -------
         found : (n,) bool
@@ -1512,11 +1768,8 @@ class DeformedSurface(Surface):
                 break
             A, X, B = ta[rows], tx[rows], tb[rows]
             FA, FX, FB = fa[rows], fx[rows], fb[rows]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                slope_ax = (FX - FA) / (X - A)
-                curvature = ((FB - FX) / (B - X) - slope_ax) / (B - A)
-                u = 0.5 * (A + X) - slope_ax / (2.0 * curvature)
-                promised = FA + slope_ax * (u - A) + curvature * (u - A) * (u - X)
+            # 1. The parabola through the three points, and whether its promise settles it.
+            u, curvature, promised = _parabola_vertex(A, X, B, FA, FX, FB)
             settled = (
                 (curvature > 0.0)
                 & (promised > 0.0)
@@ -1537,15 +1790,9 @@ class DeformedSurface(Surface):
                 FB[keep],
                 u[keep],
             )
-            width = B - A
-            bad = (
-                ~np.isfinite(u)
-                | (u <= A)
-                | (u >= B)
-                | (np.abs(u - X) < DEFORM_PARABOLA_MIN_STEP * width)
-            )
-            wider_left = (X - A) > (B - X)
-            u = np.where(bad, np.where(wider_left, 0.5 * (A + X), 0.5 * (X + B)), u)
+            # 2. The next point: the vertex, or a bisection where it is not safe.
+            u = _safeguarded(u, A, X, B)
+            # 3. s·g there: a crossing, a lost branch, or a new bracket about the smallest.
             value, _ = self._branch_values(o[rows], d[rows], u, branch[rows])
             if stats is not None:
                 stats.evaluations += int(rows.size)
@@ -1814,6 +2061,33 @@ class DeformedSurface(Surface):
         return tau, local
 
     def _march(self, origins, directions, t_lo, t_hi):
+        """The first crossing of S by the preimage curves on [t_lo, t_hi], by exact chords.
+
+        Every preimage branch is followed front to back; each step's chord between a branch's
+        two samples is intersected exactly with S (the chord of a smooth curve is within
+        ``step_fraction``·size of it), also across folds and the limit planes:
+
+        1. The step: no branch's preimage moves more than ``step_fraction``·size (its speed
+           |J⁻¹·d| at the step's start).
+        2. Each current candidate is linked to its next one, the same branch (``_link_branches``).
+        3. A chord that straddles a limit plane is split at the crossing (``_split_at_limits``).
+        4. The chord candidates: both halves, and the chords of branches born or dying inside
+           the step (``_chord_candidates``).
+        5. The first chord hit of each row brackets its crossing; the other rows step on.
+        6. The brackets are refined (``_refine``).
+
+        Parameters
+        ----------
+        origins, directions : (n, 3) float
+            The rays in the deformed local frame.
+        t_lo, t_hi : (n,) float
+            The intervals to march.
+
+        Returns
+        -------
+        dict
+            The per-row result (``_empty_result``), misses where no chord meets S.
+        """
         n = origins.shape[0]
         size = self.size
         result = _empty_result(n)
@@ -1827,6 +2101,7 @@ class DeformedSurface(Surface):
             if active.size == 0:
                 break
             o, d = origins[active], directions[active]
+            # 1. The step: no branch's preimage moves more than step_fraction·size.
             speed = self._speed(cur, d)
             best = speed.max(axis=1, where=np.isfinite(speed), initial=0.0)
             step = np.where(
@@ -1835,90 +2110,18 @@ class DeformedSurface(Surface):
             t_next = np.minimum(t_cur + step, t_hi[active])
             nxt = self.preimages(o + t_next[:, None] * d)
             speed_next = self._speed(nxt, d)
-            # Pair each current candidate with its nearest next candidate (same branch).
-            # (the (m, K, K) distances in bounded chunks: a bend has K ≈ angle/π)
-            partner, distance = _nearest_candidates(cur, nxt)
+            # 2. Each current candidate linked to its next one (the same branch).
+            partner, linked, ends = self._link_branches(cur, nxt, speed, speed_next, t_cur, t_next)
             m, k = partner.shape
-            rows = np.arange(m)[:, None]
-            predicted = (t_next - t_cur)[:, None] * np.maximum(
-                np.where(np.isfinite(speed), speed, 0.0),
-                np.where(np.isfinite(speed_next), speed_next, 0.0)[rows, partner],
-            )
-            # The slack for a zero predicted move is the fixed DEFORM_RELATIVE_TOLERANCE, not the
-            # chosen refinement tolerance: branch continuity is not an accuracy choice.
-            linked = distance <= DEFORM_CONTINUITY * predicted + DEFORM_RELATIVE_TOLERANCE * size
-            # A candidate keeps its own index (the same preimage formula, so the same branch)
-            # when that is continuous too: near a fold two branches are closer to each other
-            # than a step, and the nearest partner would jump between them.
-            own = np.broadcast_to(np.arange(k)[None, :], (m, k))
-            with np.errstate(invalid="ignore"):
-                own_distance = _norm(cur - nxt)
-            own_distance = np.where(np.isnan(own_distance), np.inf, own_distance)
-            own_predicted = (t_next - t_cur)[:, None] * np.maximum(
-                np.where(np.isfinite(speed), speed, 0.0),
-                np.where(np.isfinite(speed_next), speed_next, 0.0),
-            )
-            keep_own = own_distance <= (
-                DEFORM_CONTINUITY * own_predicted + DEFORM_RELATIVE_TOLERANCE * size
-            )
-            partner = np.where(keep_own, own, partner)
-            linked = linked | keep_own
-            ends = np.where(linked[:, :, None], nxt[rows, partner], np.nan)
-            # Chords must not straddle a limit plane (D's Jacobian jumps there): split them at
-            # the crossing, found by bisection in t.
+            # 3. Chords split where they straddle a limit plane.
             t0 = np.broadcast_to(t_cur[:, None], (m, k)).copy()
             t1 = np.broadcast_to(t_next[:, None], (m, k)).copy()
-            tk, pk = t1.copy(), ends.copy()
-            straddle = linked & np.any(
-                self.region(cur.reshape(-1, 3)) != self.region(ends.reshape(-1, 3)), axis=1
-            ).reshape(m, k)
-            if straddle.any():
-                i, j = np.nonzero(straddle)
-                tk[i, j], pk[i, j] = self._kink(
-                    o[i], d[i], t0[i, j], t1[i, j], cur[i, j], ends[i, j]
-                )
-                # Between the two sides the ray may pass points with no preimage at all (a bend
-                # does not cover all of space): then the branch ends inside this step and another
-                # begins, and the kink search finds no point. Treat them as a death and a birth
-                # (below), which bisect each branch's own end, so a crossing just before the gap
-                # is not stepped over (found by stability category 10).
-                lost = straddle & ~np.isfinite(pk).all(axis=2)
-                if lost.any():
-                    linked = linked & ~lost
-                    straddle = straddle & ~lost
-                    ends = np.where(lost[:, :, None], np.nan, ends)
-                    pk = np.where(lost[:, :, None], np.nan, pk)
-                    tk = np.where(lost, t1, tk)
-            tau_a, _ = self._chords(cur.reshape(-1, 3), pk.reshape(-1, 3))
-            tau_b, _ = self._chords(
-                pk.reshape(-1, 3), np.where(straddle[:, :, None], ends, np.nan).reshape(-1, 3)
+            tk, pk, linked, straddle, ends = self._split_at_limits(o, d, t0, t1, cur, ends, linked)
+            # 4. The chord candidates of every (row, branch).
+            t_all, t_left, t_right, p_left, p_right = self._chord_candidates(
+                o, d, t_cur, t_next, t0, t1, tk, cur, nxt, pk, ends, straddle, partner, linked
             )
-            tau_a, tau_b = tau_a.reshape(m, k), tau_b.reshape(m, k)
-            with np.errstate(invalid="ignore"):
-                t_a = np.where(np.isfinite(tau_a), t0 + tau_a * (tk - t0), np.inf)
-                t_b = np.where(np.isfinite(tau_b), tk + tau_b * (t1 - tk), np.inf)
-            # Chord candidates per (row, branch): [first half, second half, born, dying], each
-            # with its bracket (t_left, t_right, p_left, p_right).
-            t_all = np.stack([t_a, t_b, np.full((m, k), np.inf), np.full((m, k), np.inf)], 2)
-            t_left = np.stack([t0, tk, t0, t0], 2)
-            t_right = np.stack([tk, t1, t1, t1], 2)
-            p_left = np.stack([cur, pk, cur, cur], 2)
-            p_right = np.stack([pk, ends, nxt, nxt], 2)
-            self._born_and_dying(
-                o,
-                d,
-                t_cur,
-                t_next,
-                cur,
-                nxt,
-                partner,
-                linked,
-                t_all,
-                t_left,
-                t_right,
-                p_left,
-                p_right,
-            )
+            # 5. The first chord hit of each row brackets its crossing; the rest step on.
             flat = t_all.reshape(m, -1)
             first = np.argmin(flat, axis=1)
             r = np.arange(m)
@@ -1937,9 +2140,180 @@ class DeformedSurface(Surface):
                 )
             keep = ~hit & (t_next < t_hi[active])
             active, t_cur, cur = active[keep], t_next[keep], nxt[keep]
+        # 6. The brackets refined.
         for index, tl, tr, pl, pr in brackets:
             self._refine(result, index, origins[index], directions[index], tl, tr, pl, pr)
         return result
+
+    def _link_branches(self, cur, nxt, speed, speed_next, t_cur, t_next):
+        """Link each current candidate to its next one on the same branch.
+
+        Each current candidate is paired with its nearest next candidate, and keeps its own
+        index where that is continuous too (near a fold two branches are closer to each other
+        than a step, and the nearest partner would jump between them).
+
+        Parameters
+        ----------
+        cur, nxt : (m, K, 3) float
+            The candidates at the step's start and end (NaN: invalid).
+        speed, speed_next : (m, K) float
+            Their speeds |J⁻¹·d| (inf where invalid).
+        t_cur, t_next : (m,) float
+            The step's ends.
+
+        Returns
+        -------
+        partner : (m, K) int
+            The next candidate of each current one.
+        linked : (m, K) bool
+            Where the pair is continuous (moved no more than the speeds allow).
+        ends : (m, K, 3) float
+            The linked next candidates, NaN where unlinked.
+        """
+        size = self.size
+        # Pair each current candidate with its nearest next candidate (same branch).
+        # (the (m, K, K) distances in bounded chunks: a bend has K ≈ angle/π)
+        partner, distance = _nearest_candidates(cur, nxt)
+        m, k = partner.shape
+        rows = np.arange(m)[:, None]
+        predicted = (t_next - t_cur)[:, None] * np.maximum(
+            np.where(np.isfinite(speed), speed, 0.0),
+            np.where(np.isfinite(speed_next), speed_next, 0.0)[rows, partner],
+        )
+        # The slack for a zero predicted move is the fixed DEFORM_RELATIVE_TOLERANCE, not the
+        # chosen refinement tolerance: branch continuity is not an accuracy choice.
+        linked = distance <= DEFORM_CONTINUITY * predicted + DEFORM_RELATIVE_TOLERANCE * size
+        # A candidate keeps its own index (the same preimage formula, so the same branch)
+        # when that is continuous too: near a fold two branches are closer to each other
+        # than a step, and the nearest partner would jump between them.
+        own = np.broadcast_to(np.arange(k)[None, :], (m, k))
+        with np.errstate(invalid="ignore"):
+            own_distance = _norm(cur - nxt)
+        own_distance = np.where(np.isnan(own_distance), np.inf, own_distance)
+        own_predicted = (t_next - t_cur)[:, None] * np.maximum(
+            np.where(np.isfinite(speed), speed, 0.0),
+            np.where(np.isfinite(speed_next), speed_next, 0.0),
+        )
+        keep_own = own_distance <= (
+            DEFORM_CONTINUITY * own_predicted + DEFORM_RELATIVE_TOLERANCE * size
+        )
+        partner = np.where(keep_own, own, partner)
+        linked = linked | keep_own
+        ends = np.where(linked[:, :, None], nxt[rows, partner], np.nan)
+        return partner, linked, ends
+
+    def _split_at_limits(self, o, d, t0, t1, cur, ends, linked):
+        """Split the chords that straddle a limit plane at the crossing.
+
+        D's Jacobian jumps at the limit planes, so a chord must not straddle one: the crossing
+        is found by bisection in t (``_kink``).
+
+        Parameters
+        ----------
+        o, d : (m, 3) float
+        t0, t1 : (m, K) float
+            Each chord's ends in t.
+        cur, ends : (m, K, 3) float
+            Its ends' preimages.
+        linked : (m, K) bool
+
+        Returns
+        -------
+        tk : (m, K) float
+            Where each chord is split (t1 where it is not).
+        pk : (m, K, 3) float
+            The preimage there.
+        linked, straddle : (m, K) bool
+            Updated: a branch with no point at the crossing is unlinked (a death and a birth).
+        ends : (m, K, 3) float
+            NaN where unlinked so.
+        """
+        m, k = linked.shape
+        # Chords must not straddle a limit plane (D's Jacobian jumps there): split them at
+        # the crossing, found by bisection in t.
+        tk, pk = t1.copy(), ends.copy()
+        straddle = linked & np.any(
+            self.region(cur.reshape(-1, 3)) != self.region(ends.reshape(-1, 3)), axis=1
+        ).reshape(m, k)
+        if straddle.any():
+            i, j = np.nonzero(straddle)
+            tk[i, j], pk[i, j] = self._kink(o[i], d[i], t0[i, j], t1[i, j], cur[i, j], ends[i, j])
+            # Between the two sides the ray may pass points with no preimage at all (a bend
+            # does not cover all of space): then the branch ends inside this step and another
+            # begins, and the kink search finds no point. Treat them as a death and a birth
+            # (below), which bisect each branch's own end, so a crossing just before the gap
+            # is not stepped over (found by stability category 10).
+            lost = straddle & ~np.isfinite(pk).all(axis=2)
+            if lost.any():
+                linked = linked & ~lost
+                straddle = straddle & ~lost
+                ends = np.where(lost[:, :, None], np.nan, ends)
+                pk = np.where(lost[:, :, None], np.nan, pk)
+                tk = np.where(lost, t1, tk)
+        return tk, pk, linked, straddle, ends
+
+    def _chord_candidates(
+        self, o, d, t_cur, t_next, t0, t1, tk, cur, nxt, pk, ends, straddle, partner, linked
+    ):
+        """The chord hits of every (row, branch) of a step, with their brackets.
+
+        Four candidates per (row, branch): the chord's first half (to the limit crossing or
+        the end), its second half, and the chords of a branch born or dying in the step
+        (``_born_and_dying``).
+
+        Parameters
+        ----------
+        o, d : (m, 3) float
+        t_cur, t_next : (m,) float
+            The step's ends.
+        t0, t1, tk : (m, K) float
+            Each chord's ends and split point (``_split_at_limits``).
+        cur, nxt, pk, ends : (m, K, 3) float
+            The candidates at the step's ends, at the split, and the linked ends.
+        straddle : (m, K) bool
+        partner : (m, K) int
+        linked : (m, K) bool
+
+        Returns
+        -------
+        t_all : (m, K, 4) float
+            The hit's t of each candidate, inf where none.
+        t_left, t_right : (m, K, 4) float
+        p_left, p_right : (m, K, 4, 3) float
+            Each candidate's bracket and its ends' preimages.
+        """
+        m, k = linked.shape
+        tau_a, _ = self._chords(cur.reshape(-1, 3), pk.reshape(-1, 3))
+        tau_b, _ = self._chords(
+            pk.reshape(-1, 3), np.where(straddle[:, :, None], ends, np.nan).reshape(-1, 3)
+        )
+        tau_a, tau_b = tau_a.reshape(m, k), tau_b.reshape(m, k)
+        with np.errstate(invalid="ignore"):
+            t_a = np.where(np.isfinite(tau_a), t0 + tau_a * (tk - t0), np.inf)
+            t_b = np.where(np.isfinite(tau_b), tk + tau_b * (t1 - tk), np.inf)
+        # Chord candidates per (row, branch): [first half, second half, born, dying], each
+        # with its bracket (t_left, t_right, p_left, p_right).
+        t_all = np.stack([t_a, t_b, np.full((m, k), np.inf), np.full((m, k), np.inf)], 2)
+        t_left = np.stack([t0, tk, t0, t0], 2)
+        t_right = np.stack([tk, t1, t1, t1], 2)
+        p_left = np.stack([cur, pk, cur, cur], 2)
+        p_right = np.stack([pk, ends, nxt, nxt], 2)
+        self._born_and_dying(
+            o,
+            d,
+            t_cur,
+            t_next,
+            cur,
+            nxt,
+            partner,
+            linked,
+            t_all,
+            t_left,
+            t_right,
+            p_left,
+            p_right,
+        )
+        return t_all, t_left, t_right, p_left, p_right
 
     def _born_and_dying(
         self,
@@ -1983,17 +2357,7 @@ class DeformedSurface(Surface):
             t_bad = np.where(born, t_cur[i], t_next[i])
             t_good = np.where(born, t_next[i], t_cur[i])
             p_good = nxt[i, j] if born else cur[i, j]
-            for _ in range(DEFORM_MAX_REFINEMENTS):
-                tm = 0.5 * (t_bad + t_good)
-                pm = self.preimages(origins[i] + tm[:, None] * directions[i])[np.arange(i.size), j]
-                ok = np.isfinite(pm).all(axis=1)
-                t_good, p_good = np.where(ok, tm, t_good), np.where(ok[:, None], pm, p_good)
-                t_bad = np.where(ok, t_bad, tm)
-                if np.all(
-                    np.abs(t_good - t_bad)
-                    <= self.relative_tolerance * np.maximum(np.abs(t_good), 1.0)
-                ):
-                    break
+            t_good, p_good = self._bisect_validity(origins, directions, i, j, t_bad, t_good, p_good)
             if born:
                 starts, ends, tl, tr = p_good, nxt[i, j], t_good, t_next[i]
             else:
@@ -2004,6 +2368,39 @@ class DeformedSurface(Surface):
             t_all[i, j, column] = tl + tau * (tr - tl)
             t_left[i, j, column], t_right[i, j, column] = tl, tr
             p_left[i, j, column], p_right[i, j, column] = starts[found], ends[found]
+
+    def _bisect_validity(self, origins, directions, i, j, t_bad, t_good, p_good):
+        """Bisect t between where candidate j of row i is invalid and where it is valid.
+
+        Parameters
+        ----------
+        origins, directions : (m, 3) float
+        i, j : (P,) int
+            The rows and candidate indices.
+        t_bad, t_good : (P,) float
+            Where the candidate is invalid and valid.
+        p_good : (P, 3) float
+            The valid candidate at ``t_good``.
+
+        Returns
+        -------
+        t_good : (P,) float
+            The valid end, within ``relative_tolerance`` of the change (or after
+            ``DEFORM_MAX_REFINEMENTS`` halvings).
+        p_good : (P, 3) float
+            The candidate there.
+        """
+        for _ in range(DEFORM_MAX_REFINEMENTS):
+            tm = 0.5 * (t_bad + t_good)
+            pm = self.preimages(origins[i] + tm[:, None] * directions[i])[np.arange(i.size), j]
+            ok = np.isfinite(pm).all(axis=1)
+            t_good, p_good = np.where(ok, tm, t_good), np.where(ok[:, None], pm, p_good)
+            t_bad = np.where(ok, t_bad, tm)
+            if np.all(
+                np.abs(t_good - t_bad) <= self.relative_tolerance * np.maximum(np.abs(t_good), 1.0)
+            ):
+                break
+        return t_good, p_good
 
     def region(self, points: ArrayLike) -> np.ndarray:
         """The region signature of undeformed points: one limit side per deformation.
