@@ -500,21 +500,11 @@ def _sharp_starts(
     """
     vertex_count = mean.shape[0]
     start, sharp = mean.copy(), np.zeros(vertex_count, dtype=bool)
-
-    def normal_matrix(rows, points):
-        _, gradient = _gradient(formula, points)
-        normal, regular = _unit(gradient)
-        normal = np.where(regular[:, None], normal, 0.0)
-        outer = normal[:, :, None] * normal[:, None, :]
-        matrix = np.zeros((vertex_count, 3, 3))
-        np.add.at(matrix, vertex_of[rows], outer)
-        return matrix, normal, regular
-
     # Step a: the rank of the normals at the interpolated crossings picks the candidates.
     rows = np.flatnonzero(real & eligible[vertex_of])
     if rows.size == 0:
         return start, sharp
-    matrix, _, _ = normal_matrix(rows, crossing[rows])
+    matrix, _ = _normal_matrix(formula, vertex_of[rows], crossing[rows], vertex_count)
     spread = np.linalg.eigvalsh(matrix)  # ascending, (V, 3)
     squared = OCTREE_QEF_TRUNCATION**2
     candidate = eligible & (spread[:, 1] > squared * spread[:, 2])
@@ -522,26 +512,12 @@ def _sharp_starts(
         return start, sharp
     # Step b: Hermite data of the candidates: crossings bisected onto F = 0, normals there.
     rows = rows[candidate[vertex_of[rows]]]
-    owner = vertex_of[rows]
-    points = _bisect(formula, p0[rows], p1[rows], f0[rows])
-    matrix, normal, _ = normal_matrix(rows, points)
-    members = np.bincount(owner, minlength=vertex_count).astype(np.float64)
-    mass = (
-        np.stack([np.bincount(owner, points[:, k], vertex_count) for k in range(3)], axis=1)
-        / np.maximum(members, 1.0)[:, None]
+    matrix, members, mass, moment = _hermite_data(
+        formula, vertex_of[rows], p0[rows], p1[rows], f0[rows], vertex_count
     )
-    offset = np.einsum("ij,ij->i", normal, points - mass[owner])
-    moment = np.zeros((vertex_count, 3))
-    np.add.at(moment, owner, normal * offset[:, None])
     # Step c: the truncated pseudo-inverse, full rank and rank 2, about the mass point.
     ids = np.flatnonzero(candidate)
-    value, vector = np.linalg.eigh(matrix[ids])  # ascending
-    keep = value > squared * value[:, 2:3]
-    projected = np.einsum("mji,mj->mi", vector, moment[ids])  # Qᵀ r
-    with np.errstate(all="ignore"):
-        scaled = np.where(keep, projected / np.where(keep, value, 1.0), 0.0)
-    full = mass[ids] + np.einsum("mij,mj->mi", vector, scaled)
-    two = mass[ids] + np.einsum("mij,mj->mi", vector[:, :, 1:], scaled[:, 1:])
+    full, two, keep = _qef_minimisers(matrix[ids], moment[ids], mass[ids], squared)
     margin = OCTREE_QEF_CELL_MARGIN * lattice.spacing
     box_lo, box_hi = cell_box[0][ids] - margin, cell_box[1][ids] + margin
 
@@ -562,6 +538,78 @@ def _sharp_starts(
     start[ids[found]] = chosen[found]
     sharp[ids[found]] = True
     return start, sharp
+
+
+def _normal_matrix(formula, owner, points, vertex_count):
+    """Σ nᵢ nᵢᵀ per vertex, (V, 3, 3), of the unit normals (E, 3) at ``points`` (E, 3).
+
+    ``owner`` (E,) is the vertex of each point; a point where ∇F vanishes adds nothing.
+    Returns the matrices and the normals (zero where ∇F vanishes).
+    """
+    _, gradient = _gradient(formula, points)
+    normal, regular = _unit(gradient)
+    normal = np.where(regular[:, None], normal, 0.0)
+    outer = normal[:, :, None] * normal[:, None, :]
+    matrix = np.zeros((vertex_count, 3, 3))
+    np.add.at(matrix, owner, outer)
+    return matrix, normal
+
+
+def _hermite_data(formula, owner, p0, p1, f0, vertex_count):
+    """The QEF of each vertex from its crossings bisected onto F = 0 and the normals there.
+
+    Parameters
+    ----------
+    owner : (E,) int
+        The vertex of each crossing.
+    p0, p1 : (E, 3) float
+        The crossing lattice edges' ends; ``f0`` (E,) F at p0.
+
+    Returns
+    -------
+    matrix : (V, 3, 3) float
+        A = Σ nᵢ nᵢᵀ.
+    members : (V,) float
+        Crossings per vertex.
+    mass : (V, 3) float
+        The mass points m, the means of the bisected crossings pᵢ.
+    moment : (V, 3) float
+        Σ nᵢ nᵢ·(pᵢ − m).
+    """
+    points = _bisect(formula, p0, p1, f0)
+    matrix, normal = _normal_matrix(formula, owner, points, vertex_count)
+    members = np.bincount(owner, minlength=vertex_count).astype(np.float64)
+    mass = (
+        np.stack([np.bincount(owner, points[:, k], vertex_count) for k in range(3)], axis=1)
+        / np.maximum(members, 1.0)[:, None]
+    )
+    offset = np.einsum("ij,ij->i", normal, points - mass[owner])
+    moment = np.zeros((vertex_count, 3))
+    np.add.at(moment, owner, normal * offset[:, None])
+    return matrix, members, mass, moment
+
+
+def _qef_minimisers(matrix, moment, mass, squared):
+    """The QEF minimisers x = m + A⁺ r about the mass points, full rank and rank 2.
+
+    The pseudo-inverse of each (M, 3, 3) ``matrix`` drops the eigenvalues below ``squared``
+    times the largest; ``moment`` r and ``mass`` m are (M, 3).
+
+    Returns
+    -------
+    full, two : (M, 3) float
+        The minimisers with every kept eigenvalue, and with the two largest only.
+    keep : (M, 3) bool
+        The kept eigenvalues, ascending.
+    """
+    value, vector = np.linalg.eigh(matrix)  # ascending
+    keep = value > squared * value[:, 2:3]
+    projected = np.einsum("mji,mj->mi", vector, moment)  # Qᵀ r
+    with np.errstate(all="ignore"):
+        scaled = np.where(keep, projected / np.where(keep, value, 1.0), 0.0)
+    full = mass + np.einsum("mij,mj->mi", vector, scaled)
+    two = mass + np.einsum("mij,mj->mi", vector[:, :, 1:], scaled[:, 1:])
+    return full, two, keep
 
 
 def _qef_step(normal, level, weight, points):
@@ -1092,19 +1140,26 @@ def foot_distance(formula, points, lo, hi, settled=0.0):
     return np.where(certified, path + delta, np.inf)
 
 
-def face_deviation(surface, mesh, tolerance=0.0):
-    """Largest distance to the surface per face, (F,) float, from its samples.
+def _face_samples(mesh):
+    """The sample points of ``face_deviation`` and where each face finds its own.
 
-    Samples: each vertex, each edge's midpoint, each face's centroid and, of a quad, both
-    diagonals' midpoints, each bounded from above by ``foot_distance`` and by its distance to
-    the nearest corner of its face (vertices lie on F = 0 to within
-    ``OCTREE_VERTEX_CERTIFY``·size).
+    Returns
+    -------
+    faces : (F, W) int
+        Corner k's vertex of face f, wrapping for faces with fewer than W corners.
+    corners : (F, W, 3) float
+    following : (F, W) int
+        The vertex after each corner.
+    edge_of : (F, W) int
+        Index of each corner's edge (to the next corner) among the distinct edges.
+    vertex_of : (F, W) int
+        Index of each corner's vertex among the used vertices.
+    centroid : (F, 3) float
+    samples : (U + E + F + 2F, 3) float
+        The used vertices, the edges' midpoints, the centroids and the diagonals' midpoints
+        (zero for faces of fewer than 4 corners).
     """
-    lo, hi = surface.lo, surface.hi
-    size = 0.5 * float(np.max(hi - lo))
     sizes = mesh.face_sizes
-    if sizes.size == 0:
-        return np.zeros(0)
     width = int(sizes.max())
     starts = mesh.loop_starts
     local = np.arange(width)[None, :]
@@ -1123,7 +1178,6 @@ def face_deviation(surface, mesh, tolerance=0.0):
         mesh.vertices[keys // mesh.vertices.shape[0]] + mesh.vertices[keys % mesh.vertices.shape[0]]
     )
     centroid = corners.sum(axis=1) / width
-    quads = sizes == 4
     diagonals = np.zeros((faces.shape[0], 2, 3))
     if width == 4:
         diagonals = np.stack(
@@ -1132,9 +1186,29 @@ def face_deviation(surface, mesh, tolerance=0.0):
     used, vertex_of = np.unique(faces, return_inverse=True)
     vertex_of = vertex_of.reshape(faces.shape)
     samples = np.concatenate([mesh.vertices[used], edge_points, centroid, diagonals.reshape(-1, 3)])
+    return faces, corners, following, edge_of, vertex_of, centroid, samples
+
+
+def face_deviation(surface, mesh, tolerance=0.0):
+    """Largest distance to the surface per face, (F,) float, from its samples.
+
+    Samples: each vertex, each edge's midpoint, each face's centroid and, of a quad, both
+    diagonals' midpoints, each bounded from above by ``foot_distance`` and by its distance to
+    the nearest corner of its face (vertices lie on F = 0 to within
+    ``OCTREE_VERTEX_CERTIFY``·size).
+    """
+    lo, hi = surface.lo, surface.hi
+    size = 0.5 * float(np.max(hi - lo))
+    sizes = mesh.face_sizes
+    if sizes.size == 0:
+        return np.zeros(0)
+    faces, corners, following, edge_of, vertex_of, centroid, samples = _face_samples(mesh)
+    width = faces.shape[1]
+    quads = sizes == 4
     # Newton may stop once its step is far below the tolerance: the bound adds 4× that step.
     distance = foot_distance(surface.formula, samples, lo, hi, OCTREE_FOOT_SETTLED * tolerance)
-    n_v, n_e, n_f = used.shape[0], keys.shape[0], faces.shape[0]
+    # Used vertices and distinct edges: np.unique's inverse takes every index up to its count.
+    n_v, n_e, n_f = int(vertex_of.max()) + 1, int(edge_of.max()) + 1, faces.shape[0]
     d_vertex = distance[:n_v][vertex_of]  # (F, W)
     d_edge = distance[n_v : n_v + n_e][edge_of]  # (F, W)
     d_centroid = distance[n_v + n_e : n_v + n_e + n_f]
@@ -1267,6 +1341,43 @@ def _vertex_normals(formula, vertices, faces):
     return normals
 
 
+def _probe_operands(formula, v, centroid, radius):
+    """The operands' normals at crease vertices and their distances from faces' centroids.
+
+    F's gradient g and Hessian H are taken at the 26 probes q = v + radius·``_BALL`` about
+    each vertex v (M, 3), ``radius`` (M,), and carried back to v by one Taylor step
+    g + H·(v − q). Each probe's operand's distance from the face's ``centroid`` c (M, 3) comes
+    from its quadratic model m = F(q) + g·d + ½dᵀHd, d = c − q, as |m| / |g + Hd|, with its
+    foot c − m·(g + Hd)/|g + Hd|² (see ``_corner_normals``).
+
+    Returns
+    -------
+    carried : (M·26, 3) float
+        The normals carried to v, not normalised.
+    away : (M·26,) float
+        The model distances from c.
+    off : (M·26,) float
+        |F| / |∇F| at each foot (how far the foot is from F = 0).
+    """
+    probe = (v[:, None, :] + radius[:, None, None] * _BALL[None, :, :]).reshape(-1, 3)
+    with np.errstate(all="ignore"):
+        value, gradient, hessian = formula.hessian(probe[:, 0], probe[:, 1], probe[:, 2])
+        carried = gradient + np.einsum(
+            "mij,mj->mi", hessian, np.repeat(v, len(_BALL), axis=0) - probe
+        )
+        centre = np.repeat(centroid, len(_BALL), axis=0)
+        d = centre - probe
+        hd = np.einsum("mij,mj->mi", hessian, d)
+        model = value + np.einsum("mi,mi->m", gradient + 0.5 * hd, d)
+        slope = gradient + hd
+        squared = np.einsum("mi,mi->m", slope, slope)
+        away = np.abs(model) / np.sqrt(squared)
+        foot = centre - (model / squared)[:, None] * slope
+        at_foot, foot_gradient = _gradient(formula, foot)
+        off = np.abs(at_foot) / np.linalg.norm(foot_gradient, axis=1)
+    return carried, away, off
+
+
 def _corner_normals(formula, vertices, faces, normals, crease):
     """Corner normals (F, 4, 3) of (F, 4) faces (−1 slots get any value).
 
@@ -1305,22 +1416,7 @@ def _corner_normals(formula, vertices, faces, normals, crease):
     sized = np.isfinite(radius)  # a face collapsed onto v keeps ∇F there
     radius = np.where(sized, radius, 0.0)
     count = v.shape[0]
-    probe = (v[:, None, :] + radius[:, None, None] * _BALL[None, :, :]).reshape(-1, 3)
-    with np.errstate(all="ignore"):
-        value, gradient, hessian = formula.hessian(probe[:, 0], probe[:, 1], probe[:, 2])
-        carried = gradient + np.einsum(
-            "mij,mj->mi", hessian, np.repeat(v, len(_BALL), axis=0) - probe
-        )
-        centre = np.repeat(centroid, len(_BALL), axis=0)
-        d = centre - probe
-        hd = np.einsum("mij,mj->mi", hessian, d)
-        model = value + np.einsum("mi,mi->m", gradient + 0.5 * hd, d)
-        slope = gradient + hd
-        squared = np.einsum("mi,mi->m", slope, slope)
-        away = np.abs(model) / np.sqrt(squared)
-        foot = centre - (model / squared)[:, None] * slope
-        at_foot, foot_gradient = _gradient(formula, foot)
-        off = np.abs(at_foot) / np.linalg.norm(foot_gradient, axis=1)
+    carried, away, off = _probe_operands(formula, v, centroid, radius)
     estimate, good = _unit(carried)
     estimate, good = estimate.reshape(count, -1, 3), good.reshape(count, -1)
     away = np.where(good & np.isfinite(away.reshape(count, -1)), away.reshape(count, -1), np.inf)
