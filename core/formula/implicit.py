@@ -402,40 +402,23 @@ class ImplicitFormula(Surface):
 
     # -- one block -----------------------------------------------------------------------------
     def _intersect_block(self, rays, start, stop, fields, stats, hits):
+        """Intersect rays ``start:stop``, writing their hits into ``hits`` and ``stats``."""
         o = rays.origins[start:stop]
         d = rays.directions[start:stop]
-        t_max = rays.t_max[start:stop]
-        lo, hi, certified, status, rounds, _, counts = self._resolve(
-            o, d, rays.t_min[start:stop], t_max, False
-        )
+        t_min, t_max = rays.t_min[start:stop], rays.t_max[start:stop]
+        lo, hi, certified, status, rounds, _, counts = self._resolve(o, d, t_min, t_max, False)
         rows = np.flatnonzero(np.isin(status, _HIT_STATUSES))
         if stats is not None:
-            stats.rounds += rounds
-            stats.segments += counts[0]
-            stats.newton_steps += counts[1]
-            stats.dismissed += counts[2]
-            stats.status[start:stop] = status
-            stats.certified += int((status == CERTIFIED).sum())
-            stats.sign_changes += int((status == SIGN_CHANGE).sum())
-            stats.unresolved += int((status == UNRESOLVED).sum())
-            stats.limited += int(np.isin(status, (LIMITED_HIT, LIMITED_MISS)).sum())
+            _count_block(stats, start, stop, status, rounds, counts)
         if rows.size == 0:
             return
         o, d = o[rows], d[rows]
         lo, hi, certified, status = lo[rows], hi[rows], certified[rows], status[rows]
         widened = status == UNRESOLVED
         if widened.any():
-            # An unproven leaf: widen it over the band where F cannot be told from 0.
-            clip_lo, clip_hi = self._clip(
-                o[widened], d[widened], rays.t_min[start:stop][rows][widened], t_max[rows][widened]
+            changed = self._widen_unresolved(
+                o, d, t_min[rows], t_max[rows], lo, hi, status, widened
             )
-            band_hi, proven = self._band(
-                o[widened], d[widened], lo[widened], hi[widened], clip_lo, clip_hi
-            )
-            hi[widened] = band_hi
-            # A crossing proven across the band is a sign-change hit (bracket [lo, band_hi]).
-            changed = np.flatnonzero(widened)[proven]
-            status[changed] = SIGN_CHANGE
             if stats is not None:
                 stats.status[start + rows[changed]] = SIGN_CHANGE
                 stats.unresolved -= changed.size
@@ -444,18 +427,7 @@ class ImplicitFormula(Surface):
         # The nearest root lies in [bracket_lo, bracket_hi]; t < t_max by construction.
         keep = t < t_max[rows]
         if stats is not None and not keep.all():
-            # A polished root at t_max exactly is outside [t_min, t_max): no hit.
-            for code, name in (
-                (CERTIFIED, "certified"),
-                (SIGN_CHANGE, "sign_changes"),
-                (UNRESOLVED, "unresolved"),
-                (LIMITED_HIT, None),
-            ):
-                if name is not None:
-                    setattr(stats, name, getattr(stats, name) - int((status[~keep] == code).sum()))
-            stats.status[start + rows[~keep]] = np.where(
-                status[~keep] == LIMITED_HIT, LIMITED_MISS, MISS
-            )
+            _uncount_at_t_max(stats, status[~keep], start + rows[~keep])
         rows, o, d, t = rows[keep], o[keep], d[keep], t[keep]
         bracket_lo, bracket_hi, grad, crossing = (
             bracket_lo[keep],
@@ -463,7 +435,33 @@ class ImplicitFormula(Surface):
             grad[keep],
             crossing[keep],
         )
-        out = start + rows
+        self._write_hits(
+            hits, start + rows, fields, o, d, t, (bracket_lo, bracket_hi), grad, crossing
+        )
+
+    def _widen_unresolved(self, o, d, t_min, t_max, lo, hi, status, widened):
+        """Widen the unproven leaves over the band where F cannot be told from 0, in place.
+
+        ``widened`` (M,) bool marks the rows of ``status`` UNRESOLVED; their ``hi`` becomes
+        the band's far end (``_band``), and a crossing proven across the band makes the row a
+        sign-change hit (bracket [lo, band_hi]). Returns the rows changed, (K,) int.
+        """
+        clip_lo, clip_hi = self._clip(o[widened], d[widened], t_min[widened], t_max[widened])
+        band_hi, proven = self._band(
+            o[widened], d[widened], lo[widened], hi[widened], clip_lo, clip_hi
+        )
+        hi[widened] = band_hi
+        changed = np.flatnonzero(widened)[proven]
+        status[changed] = SIGN_CHANGE
+        return changed
+
+    def _write_hits(self, hits, out, fields, o, d, t, bracket, grad, crossing):
+        """Write hits at ray parameters ``t`` (M,) into rows ``out`` (M,) of ``hits``.
+
+        ``bracket`` (lo, hi), each (M,), holds each root; ``grad`` (M, 3) is ∇F at the root and
+        ``crossing`` (M,) the sign of the slope of g through 0 there, for the normals.
+        """
+        bracket_lo, bracket_hi = bracket
         hits.t[out] = t
         hits.part[out] = 0
         hits.instance[out] = 0
@@ -560,21 +558,7 @@ class ImplicitFormula(Surface):
             rows = np.flatnonzero((status == UNRESOLVED) & occluded)
             if rows.size == 0:
                 break
-            samples = (
-                lo[rows, None]
-                + (hi - lo)[rows, None]
-                * np.linspace(0.0, 1.0, IMPLICIT_FORMULA_DISMISS_SAMPLES)[None, :]
-            )
-            repeat = np.repeat(rows, IMPLICIT_FORMULA_DISMISS_SAMPLES)
-            signs = self._signs(o[repeat], d[repeat], samples.reshape(-1))[0].reshape(rows.size, -1)
-            box_lo, box_hi = self._boxes(o[rows], d[rows], lo[rows], hi[rows])
-            leaf = self.formula.interval(*((box_lo[:, i], box_hi[:, i]) for i in range(3)))
-            unbounded = ~(np.isfinite(leaf.lo) & np.isfinite(leaf.hi))
-            # The singular point itself (where the enclosure breaks) may be a sample: it and
-            # one more may stay unproven; every proven sample must agree.
-            proven = (signs != 0).sum(axis=1)
-            agree = (signs >= 0).all(axis=1) | (signs <= 0).all(axis=1)
-            dismiss = rows[unbounded & agree & (proven >= IMPLICIT_FORMULA_DISMISS_SAMPLES - 2)]
+            dismiss = rows[self._phantoms(o[rows], d[rows], lo[rows], hi[rows])]
             if dismiss.size == 0:
                 break
             dismissed_count += dismiss.size
@@ -597,6 +581,28 @@ class ImplicitFormula(Surface):
             occluded,
             (segments, newton_steps, dismissed_count),
         )
+
+    def _phantoms(self, o, d, lo, hi):
+        """(M,) bool: unresolved leaves [lo, hi] (M,) on rays (o, d) that are phantoms.
+
+        A phantom's enclosure of F is unbounded while all but at most two of its
+        ``IMPLICIT_FORMULA_DISMISS_SAMPLES`` evenly spaced points have one proven sign (see
+        ``_resolve``).
+        """
+        samples = (
+            lo[:, None]
+            + (hi - lo)[:, None] * np.linspace(0.0, 1.0, IMPLICIT_FORMULA_DISMISS_SAMPLES)[None, :]
+        )
+        repeat = np.repeat(np.arange(lo.size), IMPLICIT_FORMULA_DISMISS_SAMPLES)
+        signs = self._signs(o[repeat], d[repeat], samples.reshape(-1))[0].reshape(lo.size, -1)
+        box_lo, box_hi = self._boxes(o, d, lo, hi)
+        leaf = self.formula.interval(*((box_lo[:, i], box_hi[:, i]) for i in range(3)))
+        unbounded = ~(np.isfinite(leaf.lo) & np.isfinite(leaf.hi))
+        # The singular point itself (where the enclosure breaks) may be a sample: it and one
+        # more may stay unproven; every proven sample must agree.
+        proven = (signs != 0).sum(axis=1)
+        agree = (signs >= 0).all(axis=1) | (signs <= 0).all(axis=1)
+        return unbounded & agree & (proven >= IMPLICIT_FORMULA_DISMISS_SAMPLES - 2)
 
     def _isolate(self, o, d, t_min, t_max, any_hit):
         """Isolate the nearest root of each ray of a block.
@@ -1086,6 +1092,36 @@ def _settle_at_round_limit(front, roots, count):
     roots.status[undecided[~has]] = LIMITED_MISS
 
 
+def _count_block(stats, start, stop, status, rounds, counts):
+    """Add one block's isolation to ``stats``: rounds, ``counts`` and the hits by status."""
+    stats.rounds += rounds
+    stats.segments += counts[0]
+    stats.newton_steps += counts[1]
+    stats.dismissed += counts[2]
+    stats.status[start:stop] = status
+    stats.certified += int((status == CERTIFIED).sum())
+    stats.sign_changes += int((status == SIGN_CHANGE).sum())
+    stats.unresolved += int((status == UNRESOLVED).sum())
+    stats.limited += int(np.isin(status, (LIMITED_HIT, LIMITED_MISS)).sum())
+
+
+def _uncount_at_t_max(stats, status, rows):
+    """Take back the hits whose polished root fell on t_max exactly, outside [t_min, t_max).
+
+    ``status`` (K,) is theirs before, ``rows`` (K,) their rays; they become misses
+    (``LIMITED_MISS`` for a ``LIMITED_HIT``).
+    """
+    for code, name in (
+        (CERTIFIED, "certified"),
+        (SIGN_CHANGE, "sign_changes"),
+        (UNRESOLVED, "unresolved"),
+        (LIMITED_HIT, None),
+    ):
+        if name is not None:
+            setattr(stats, name, getattr(stats, name) - int((status == code).sum()))
+    stats.status[rows] = np.where(status == LIMITED_HIT, LIMITED_MISS, MISS)
+
+
 def _merge_stats(stats, part, rows):
     """Add the statistics ``part`` of the rays ``rows`` of a call into ``stats``."""
     for name in (
@@ -1149,40 +1185,54 @@ def positive_on_box_faces(formula, lo, hi, levels=IMPLICIT_FORMULA_CLOSED_LEVELS
     for axis in range(3):
         others = [a for a in range(3) if a != axis]
         for side in (lo[axis], hi[axis]):
-            # Cells of the face as (lo, hi) per remaining axis, one row per cell.
-            cell_lo = np.array([[lo[others[0]], lo[others[1]]]])
-            cell_hi = np.array([[hi[others[0]], hi[others[1]]]])
-            for level in range(levels + 1):
-                boxes = [None, None, None]
-                boxes[axis] = (np.full(len(cell_lo), side), np.full(len(cell_lo), side))
-                boxes[others[0]] = (cell_lo[:, 0], cell_hi[:, 0])
-                boxes[others[1]] = (cell_lo[:, 1], cell_hi[:, 1])
-                enclosure = formula.interval(*boxes)
-                open_cells = enclosure.undefined | ~(enclosure.lo > 0.0)
-                if not open_cells.any():
-                    break
-                if level == levels:
-                    return False
-                cell_lo, cell_hi = cell_lo[open_cells], cell_hi[open_cells]
-                middle = 0.5 * (cell_lo + cell_hi)
-                quarters = []
-                for low_u in (True, False):
-                    for low_v in (True, False):
-                        q_lo = np.stack(
-                            [
-                                np.where(low_u, cell_lo[:, 0], middle[:, 0]),
-                                np.where(low_v, cell_lo[:, 1], middle[:, 1]),
-                            ],
-                            axis=1,
-                        )
-                        q_hi = np.stack(
-                            [
-                                np.where(low_u, middle[:, 0], cell_hi[:, 0]),
-                                np.where(low_v, middle[:, 1], cell_hi[:, 1]),
-                            ],
-                            axis=1,
-                        )
-                        quarters.append((q_lo, q_hi))
-                cell_lo = np.concatenate([q[0] for q in quarters])
-                cell_hi = np.concatenate([q[1] for q in quarters])
+            if not _face_positive(formula, lo, hi, axis, others, side, levels):
+                return False
     return True
+
+
+def _face_positive(formula, lo, hi, axis, others, side, levels):
+    """Whether F > 0 and is defined on the box's face at ``side`` of ``axis`` (a proof).
+
+    The face's cells (lo, hi per remaining axis ``others``, one row per cell) start as the
+    whole face; each round evaluates F's enclosure over them and splits the unproven ones in
+    four (``_quarters``), at most ``levels`` times.
+    """
+    cell_lo = np.array([[lo[others[0]], lo[others[1]]]])
+    cell_hi = np.array([[hi[others[0]], hi[others[1]]]])
+    for level in range(levels + 1):
+        boxes = [None, None, None]
+        boxes[axis] = (np.full(len(cell_lo), side), np.full(len(cell_lo), side))
+        boxes[others[0]] = (cell_lo[:, 0], cell_hi[:, 0])
+        boxes[others[1]] = (cell_lo[:, 1], cell_hi[:, 1])
+        enclosure = formula.interval(*boxes)
+        open_cells = enclosure.undefined | ~(enclosure.lo > 0.0)
+        if not open_cells.any():
+            return True
+        if level == levels:
+            return False
+        cell_lo, cell_hi = _quarters(cell_lo[open_cells], cell_hi[open_cells])
+    return True
+
+
+def _quarters(cell_lo, cell_hi):
+    """The four quarters of each 2-D cell (lo (M, 2), hi (M, 2)), as (lo (4M, 2), hi (4M, 2))."""
+    middle = 0.5 * (cell_lo + cell_hi)
+    quarters = []
+    for low_u in (True, False):
+        for low_v in (True, False):
+            q_lo = np.stack(
+                [
+                    np.where(low_u, cell_lo[:, 0], middle[:, 0]),
+                    np.where(low_v, cell_lo[:, 1], middle[:, 1]),
+                ],
+                axis=1,
+            )
+            q_hi = np.stack(
+                [
+                    np.where(low_u, middle[:, 0], cell_hi[:, 0]),
+                    np.where(low_v, middle[:, 1], cell_hi[:, 1]),
+                ],
+                axis=1,
+            )
+            quarters.append((q_lo, q_hi))
+    return np.concatenate([q[0] for q in quarters]), np.concatenate([q[1] for q in quarters])
