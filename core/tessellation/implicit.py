@@ -148,6 +148,92 @@ def _unit_gradient(quadric, points):
     return gradient / np.linalg.norm(gradient, axis=-1, keepdims=True)
 
 
+def _hyperboloid_one_patch(surface, a, b, c, box):
+    """The one-sheet hyperboloid's patch, u the azimuth, v the height within the clip ``box``.
+
+    Raises
+    ------
+    ValueError
+        For a clip box that does not contain the waist ellipse.
+    """
+    X, Y, Z = box
+    if X < a or Y < b:
+        raise ValueError(
+            f"clip_box ({X:g}, {Y:g}) must contain the waist ellipse with "
+            f"semi-axes ({a:g}, {b:g}) of the hyperboloid"
+        )
+
+    def evaluate(u, v):
+        u, v = np.broadcast_arrays(u, v)
+        phi = 2.0 * np.pi * u
+        # z range of this column: the box's Z, or where the section leaves the box in x, y.
+        rho = _radial_limit(phi, a, b, X, Y)
+        z_max = np.minimum(Z, c * np.sqrt(np.maximum(rho * rho - 1.0, 0.0)))
+        z = z_max * (2.0 * v - 1.0)
+        s = np.sqrt(1.0 + (z / c) ** 2)
+        points = np.stack([a * s * np.cos(phi), b * s * np.sin(phi), z], -1)
+        return points, _unit_gradient(surface, points)
+
+    return Patch(evaluate, periodic_u=True)
+
+
+def _sheet_patches(surface, two_sheets, a, b, c, box):
+    """The patches of a two-sheet hyperboloid (two) or an elliptic paraboloid (one).
+
+    u is the azimuth, v the radius from the pole (the sheet's vertex) to the clip ``box``.
+
+    Raises
+    ------
+    ValueError
+        For a two-sheet hyperboloid whose clip box does not reach past its vertices.
+    """
+    X, Y, Z = box
+    if two_sheets and Z <= c:
+        raise ValueError(
+            f"clip_box Z = {Z:g} must exceed the vertex distance c = {c:g}: "
+            f"the two-sheet hyperboloid lies in |z| ≥ c"
+        )
+    rho_z = np.sqrt((Z / c) ** 2 - 1.0) if two_sheets else np.sqrt(Z / c)
+
+    def sheet(sign):
+        def evaluate(u, v):
+            u, v = np.broadcast_arrays(u, v)
+            phi = 2.0 * np.pi * u
+            rho = np.minimum(_radial_limit(phi, a, b, X, Y), rho_z) * v
+            z = sign * c * np.sqrt(1.0 + rho * rho) if two_sheets else c * rho * rho
+            points = np.stack([a * rho * np.cos(phi), b * rho * np.sin(phi), z], -1)
+            return points, _unit_gradient(surface, points)
+
+        return Patch(evaluate, periodic_u=True, pole_v0=True, flip=sign < 0)
+
+    return [sheet(1.0), sheet(-1.0)] if two_sheets else [sheet(1.0)]
+
+
+def _saddle_patch(surface, a, b, c, box):
+    """The hyperbolic paraboloid z = c(x²/a² − y²/b²) over the clip ``box``'s x-y rectangle.
+
+    Raises
+    ------
+    ValueError
+        For a clip box too low for the saddle (it is trimmed in x and y only).
+    """
+    X, Y, Z = box
+    z_needed = c * max(X * X / (a * a), Y * Y / (b * b))
+    if Z < z_needed:
+        raise ValueError(
+            f"clip_box Z = {Z:g} must be at least c·max(X²/a², Y²/b²) = "
+            f"{z_needed:g}: the saddle is trimmed in x and y only"
+        )
+
+    def evaluate(u, v):
+        u, v = np.broadcast_arrays(u, v)
+        x, y = X * (2.0 * u - 1.0), Y * (2.0 * v - 1.0)
+        points = np.stack([x, y, c * (x * x / (a * a) - y * y / (b * b))], -1)
+        return points, _unit_gradient(surface, points)
+
+    return Patch(evaluate)
+
+
 def quadric(surface, tolerance):
     """Builder of a ``core.Quadric`` made by ``Quadric.from_kind``: its kind's patch.
 
@@ -168,65 +254,14 @@ def quadric(surface, tolerance):
     if kind == "ELLIPSOID":
         start = circle_segments(max(a, b, c), 0.5 * tolerance)
         return [_ellipsoid_patch(a, b, c)], None, (start, max(2, start // 2)), (True, True)
-    X, Y, Z = surface.clip_box
+    box = surface.clip_box
     if kind == "HYPERBOLOID_ONE_SHEET":
-        if X < a or Y < b:
-            raise ValueError(
-                f"clip_box ({X:g}, {Y:g}) must contain the waist ellipse with "
-                f"semi-axes ({a:g}, {b:g}) of the hyperboloid"
-            )
-
-        def evaluate(u, v):
-            u, v = np.broadcast_arrays(u, v)
-            phi = 2.0 * np.pi * u
-            # z range of this column: the box's Z, or where the section leaves the box in x, y.
-            rho = _radial_limit(phi, a, b, X, Y)
-            z_max = np.minimum(Z, c * np.sqrt(np.maximum(rho * rho - 1.0, 0.0)))
-            z = z_max * (2.0 * v - 1.0)
-            s = np.sqrt(1.0 + (z / c) ** 2)
-            points = np.stack([a * s * np.cos(phi), b * s * np.sin(phi), z], -1)
-            return points, _unit_gradient(surface, points)
-
-        return [Patch(evaluate, periodic_u=True)], None, (start, start), (True, True)
-
-    if kind in ("HYPERBOLOID_TWO_SHEETS", "ELLIPTIC_PARABOLOID"):
-        two_sheets = kind == "HYPERBOLOID_TWO_SHEETS"
-        if two_sheets and Z <= c:
-            raise ValueError(
-                f"clip_box Z = {Z:g} must exceed the vertex distance c = {c:g}: "
-                f"the two-sheet hyperboloid lies in |z| ≥ c"
-            )
-        rho_z = np.sqrt((Z / c) ** 2 - 1.0) if two_sheets else np.sqrt(Z / c)
-
-        def sheet(sign):
-            def evaluate(u, v):
-                u, v = np.broadcast_arrays(u, v)
-                phi = 2.0 * np.pi * u
-                rho = np.minimum(_radial_limit(phi, a, b, X, Y), rho_z) * v
-                z = sign * c * np.sqrt(1.0 + rho * rho) if two_sheets else c * rho * rho
-                points = np.stack([a * rho * np.cos(phi), b * rho * np.sin(phi), z], -1)
-                return points, _unit_gradient(surface, points)
-
-            return Patch(evaluate, periodic_u=True, pole_v0=True, flip=sign < 0)
-
-        patches = [sheet(1.0), sheet(-1.0)] if two_sheets else [sheet(1.0)]
-        return patches, None, (start, start), (True, True)
-
-    # HYPERBOLIC_PARABOLOID: z = c(x²/a² − y²/b²) over the box's x-y rectangle.
-    z_needed = c * max(X * X / (a * a), Y * Y / (b * b))
-    if Z < z_needed:
-        raise ValueError(
-            f"clip_box Z = {Z:g} must be at least c·max(X²/a², Y²/b²) = "
-            f"{z_needed:g}: the saddle is trimmed in x and y only"
-        )
-
-    def evaluate(u, v):
-        u, v = np.broadcast_arrays(u, v)
-        x, y = X * (2.0 * u - 1.0), Y * (2.0 * v - 1.0)
-        points = np.stack([x, y, c * (x * x / (a * a) - y * y / (b * b))], -1)
-        return points, _unit_gradient(surface, points)
-
-    return [Patch(evaluate)], None, (start, start), (True, True)
+        patches = [_hyperboloid_one_patch(surface, a, b, c, box)]
+    elif kind in ("HYPERBOLOID_TWO_SHEETS", "ELLIPTIC_PARABOLOID"):
+        patches = _sheet_patches(surface, kind == "HYPERBOLOID_TWO_SHEETS", a, b, c, box)
+    else:  # HYPERBOLIC_PARABOLOID
+        patches = [_saddle_patch(surface, a, b, c, box)]
+    return patches, None, (start, start), (True, True)
 
 
 assert UNBOUNDED_KINDS  # the kinds above cover every unbounded kind of core.implicit.quadric

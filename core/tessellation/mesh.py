@@ -123,44 +123,9 @@ def grid_mesh(patch, segments_u, segments_v):
     nu, nv = int(segments_u), int(segments_v)
     u = np.linspace(0.0, 1.0, nu + 1)
     v = np.linspace(0.0, 1.0, nv + 1)
-    # Vertex ids of the (nv+1, nu+1) grid nodes, welding seams and poles.
-    ids = np.empty((nv + 1, nu + 1), dtype=np.int64)
-    next_id = 0
-    node_u, node_v = [], []
-    for row in range(nv + 1):
-        if patch.periodic_v and row == nv:
-            ids[row] = ids[0]
-            continue
-        if (row == 0 and patch.pole_v0) or (row == nv and patch.pole_v1):
-            ids[row] = next_id
-            node_u.append(0.0)
-            node_v.append(v[row])
-            next_id += 1
-            continue
-        columns = nu if patch.periodic_u else nu + 1
-        ids[row, :columns] = next_id + np.arange(columns)
-        if patch.periodic_u:
-            ids[row, nu] = ids[row, 0]
-        node_u.extend(u[:columns])
-        node_v.extend([v[row]] * columns)
-        next_id += columns
+    ids, node_u, node_v = _grid_vertex_ids(patch, u, v)
     vertices, _ = patch.evaluate(np.array(node_u), np.array(node_v))
-
-    # Faces: cell (row, col) has corners (r,c) (r,c+1) (r+1,c+1) (r+1,c), counter-clockwise
-    # seen from the side ∂P/∂u × ∂P/∂v points to.
-    rows, cols = np.meshgrid(np.arange(nv), np.arange(nu), indexing="ij")
-    corner_rc = np.stack(
-        [
-            np.stack([rows, cols], -1),
-            np.stack([rows, cols + 1], -1),
-            np.stack([rows + 1, cols + 1], -1),
-            np.stack([rows + 1, cols], -1),
-        ],
-        axis=2,
-    )
-    corner_rc = corner_rc.reshape(-1, 4, 2)  # (cells, 4, [row, col])
-    if patch.flip:
-        corner_rc = corner_rc[:, ::-1]
+    corner_rc = _grid_cell_corners(nu, nv, patch.flip)
     corner_ids = ids[corner_rc[..., 0], corner_rc[..., 1]]  # (cells, 4)
     corner_u = u[corner_rc[..., 1]]
     corner_v = v[corner_rc[..., 0]]
@@ -190,6 +155,63 @@ def grid_mesh(patch, segments_u, segments_v):
         corner_uvs=corner_uvs,
         face_parts=np.full(face_sizes.shape[0], patch.part, dtype=np.int64),
     )
+
+
+def _grid_vertex_ids(patch, u, v):
+    """Vertex ids of the (nv + 1, nu + 1) grid nodes at ``u``, ``v``, welding seams and poles.
+
+    A periodic parameter's last row or column repeats its first; a pole row is one vertex.
+
+    Returns
+    -------
+    ids : (nv + 1, nu + 1) int
+    node_u, node_v : list of float
+        The parameters of each vertex, in id order.
+    """
+    nu, nv = u.size - 1, v.size - 1
+    ids = np.empty((nv + 1, nu + 1), dtype=np.int64)
+    next_id = 0
+    node_u, node_v = [], []
+    for row in range(nv + 1):
+        if patch.periodic_v and row == nv:
+            ids[row] = ids[0]
+            continue
+        if (row == 0 and patch.pole_v0) or (row == nv and patch.pole_v1):
+            ids[row] = next_id
+            node_u.append(0.0)
+            node_v.append(v[row])
+            next_id += 1
+            continue
+        columns = nu if patch.periodic_u else nu + 1
+        ids[row, :columns] = next_id + np.arange(columns)
+        if patch.periodic_u:
+            ids[row, nu] = ids[row, 0]
+        node_u.extend(u[:columns])
+        node_v.extend([v[row]] * columns)
+        next_id += columns
+    return ids, node_u, node_v
+
+
+def _grid_cell_corners(nu, nv, flip):
+    """(nv·nu, 4, 2) int: the (row, col) grid nodes at the corners of each cell, row-major.
+
+    Cell (row, col) has corners (r,c) (r,c+1) (r+1,c+1) (r+1,c), counter-clockwise seen from
+    the side ∂P/∂u × ∂P/∂v points to; ``flip`` reverses them.
+    """
+    rows, cols = np.meshgrid(np.arange(nv), np.arange(nu), indexing="ij")
+    corner_rc = np.stack(
+        [
+            np.stack([rows, cols], -1),
+            np.stack([rows, cols + 1], -1),
+            np.stack([rows + 1, cols + 1], -1),
+            np.stack([rows + 1, cols], -1),
+        ],
+        axis=2,
+    )
+    corner_rc = corner_rc.reshape(-1, 4, 2)  # (cells, 4, [row, col])
+    if flip:
+        corner_rc = corner_rc[:, ::-1]
+    return corner_rc
 
 
 def disk_cap(ring_ids, ring_points, z_normal, part, radius):
