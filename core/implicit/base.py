@@ -305,37 +305,55 @@ class ImplicitSurface(Surface):
         them), never reported as a falsely small number.
         """
         # On component arrays (``dot3`` sums as the einsum of the (M, 3) formulas does).
-        ox, oy, oz = _columns(origins)
         dx, dy, dz = _columns(directions)
         speed = np.sqrt(dot3(dx, dy, dz, dx, dy, dz))
-        rounding = _abs_sum(ox, oy, oz)
-        reach = _abs_sum(dx, dy, dz)
-        reach *= np.abs(t_hit)
-        rounding += reach
-        rounding *= gamma(POINT_ROUNDINGS)
+        # Term 1: the rounding of p = o + t·d.
+        rounding = _point_rounding(origins, dx, dy, dz, t_hit)
+        # Term 2: the root's own error along the ray.
+        value_error, (gx, gy, gz) = self._value_error(points, part, rounding)
+        slope = dot3(gx, gy, gz, dx, dy, dz)
+        np.abs(slope, out=slope)
+        slope /= speed
+        along_ray, discriminant = self._root_reach(
+            points, directions / speed[:, None], part, slope, value_error
+        )
+        self._cap_by_bounds(points, along_ray, discriminant)
+        along_ray += rounding
+        return along_ray
+
+    def _value_error(self, points, part, rounding):
+        """Bound V on |F| at the exact ray points, (M,), and ∇F's components there.
+
+        F at the exact ray point o + t·d, not at its rounded image p: they differ by at most
+        |∇F|·``rounding``, which matters for grazing rays, where a tiny residual still means a
+        long way along the ray (found by the stability suite: a 1e-3 sphere grazed at 1e-12
+        reported 3.5e-12 for a true error of 5.5e-12). V adds F's own rounding,
+        ``gamma(VALUE_ROUNDINGS)`` times the part's scale.
+        """
         value, scale, grad = self._part_residual(points, part)
         gx, gy, gz = _columns(grad)
-        # F at the exact ray point o + t·d, not at its rounded image p: they differ by at most
-        # |∇F|·rounding, which matters for grazing rays, where a tiny residual still means a
-        # long way along the ray (found by the stability suite: a 1e-3 sphere grazed at 1e-12
-        # reported 3.5e-12 for a true error of 5.5e-12).
         value_error = np.abs(value)
         value_error += gamma(VALUE_ROUNDINGS) * scale
         gradient_length = dot3(gx, gy, gz, gx, gy, gz)
         np.sqrt(gradient_length, out=gradient_length)
         gradient_length *= rounding
         value_error += gradient_length
-        slope = dot3(gx, gy, gz, dx, dy, dz)
-        np.abs(slope, out=slope)
-        slope /= speed
-        # Second order along the ray: F(p + s·d̂) = F + g·s + h·s² exactly for a quadric
-        # (h = d̂ᵀAd̂). The root nearest p then lies within 2V/(|g| + √(g² − 4|h|V)) for any
-        # |F| ≤ V, which is the first-order V/|g| when h = 0 and grows as the ray turns
-        # tangent; when g² < 4|h|V no root is certain near p at all (a point off by more than
-        # the curvature allows: a float32 root seen from 1e6, a near-tangent ray) and only the
-        # cap below bounds it (found by the accuracy report: first order claimed 2.8e-4 for a
-        # true 2e-3 on a float32 sphere of radius 1e-3 seen from 1e6).
-        curvature = np.abs(self._ray_curvature(points, directions / speed[:, None], part))
+        return value_error, (gx, gy, gz)
+
+    def _root_reach(self, points, unit, part, slope, value_error):
+        """Distance (M,) from p within which the exact root lies, and the discriminant (M,).
+
+        Second order along the ray: F(p + s·d̂) = F + g·s + h·s² exactly for a quadric
+        (h = d̂ᵀAd̂, ``_ray_curvature`` at the unit directions ``unit`` (M, 3)). The root
+        nearest p then lies within 2V/(|g| + √(g² − 4|h|V)) for any |F| ≤ V (``value_error``,
+        g the ``slope`` |∇F·d̂|), which is the first-order V/|g| when h = 0 and grows as the ray
+        turns tangent; when g² < 4|h|V (a negative discriminant) no root is certain near p at
+        all (a point off by more than the curvature allows: a float32 root seen from 1e6, a
+        near-tangent ray) and only the cap by the bounds does (found by the accuracy report:
+        first order claimed 2.8e-4 for a true 2e-3 on a float32 sphere of radius 1e-3 seen
+        from 1e6). Times ``ERROR_SAFETY``; inf where not finite. ``value_error`` is consumed.
+        """
+        curvature = np.abs(self._ray_curvature(points, unit, part))
         curvature *= 4.0
         curvature *= value_error
         discriminant = slope * slope
@@ -347,10 +365,16 @@ class ImplicitSurface(Surface):
         np.divide(value_error, along_ray, out=along_ray)
         along_ray *= ERROR_SAFETY
         along_ray[~np.isfinite(along_ray)] = np.inf
+        return along_ray, discriminant
+
+    def _cap_by_bounds(self, points, along_ray, discriminant):
+        """Cap ``along_ray`` (M,) in place by the bounds, where they are finite.
+
+        The exact hit lies in the bounds, at most |p − bounds| + their diagonal from p; where
+        the ``discriminant`` is negative the cap is the bound.
+        """
         lo, hi = self.bounds()
         if np.isfinite(lo).all() and np.isfinite(hi).all():
-            # The cap: the exact hit lies in the bounds, at most |p − bounds| + their diagonal
-            # from p.
             outside = []
             for low, high, p in zip(lo, hi, _columns(points), strict=True):
                 below = low - p
@@ -361,8 +385,6 @@ class ImplicitSurface(Surface):
             cap += float(np.linalg.norm(hi - lo))
             np.minimum(along_ray, cap, out=along_ray)
             np.copyto(along_ray, cap, where=discriminant < 0.0)
-        along_ray += rounding
-        return along_ray
 
     # -- extreme ranges (core.extremes): every primitive gives a scaled copy ------------------
     def _can_scale(self):
@@ -436,6 +458,17 @@ def _abs_sum(x, y, z):
     total += np.abs(y)
     total += np.abs(z)
     return total
+
+
+def _point_rounding(origins, dx, dy, dz, t_hit):
+    """The rounding of p = o + t·d, (M,): gamma(POINT_ROUNDINGS)·Σ (|o| + |t|·|d|)."""
+    ox, oy, oz = _columns(origins)
+    rounding = _abs_sum(ox, oy, oz)
+    reach = _abs_sum(dx, dy, dz)
+    reach *= np.abs(t_hit)
+    rounding += reach
+    rounding *= gamma(POINT_ROUNDINGS)
+    return rounding
 
 
 def azimuth(x, y):

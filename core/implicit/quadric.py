@@ -358,6 +358,31 @@ def classify_quadric(A, b=(0.0, 0.0, 0.0), c=0.0, relative_zero=None):
     # Complete the squares: y_i → y_i + b_i / (2 λ_i) for the non-zero eigenvalues.
     centre_eigen = np.where(nonzero, -b_eigen / np.where(nonzero, 2.0 * eigenvalues, 1.0), 0.0)
     constant = c + float(np.sum(np.where(nonzero, b_eigen * centre_eigen, 0.0)) / 2.0)
+    kind, order, semi, flip_z = _named_kind(
+        eigenvalues, nonzero, b_eigen, centre_eigen, constant, zero, scale
+    )
+    semi, local_from_canonical = _canonical_frame(
+        kind, Q, order, flip_z, semi, Q @ centre_eigen, A, b
+    )
+    return kind, semi, local_from_canonical
+
+
+def _named_kind(eigenvalues, nonzero, b_eigen, centre_eigen, constant, zero, scale):
+    """The kind of a quadric in its eigenbasis, after completing the squares.
+
+    Three non-zero eigenvalues (above ``zero`` times the largest, ``scale``) make a central quadric
+    (``_central_kind``), two with a remaining linear term a paraboloid (``_paraboloid_kind``).
+
+    Returns
+    -------
+    kind, order, semi, flip_z
+        As ``_central_kind`` and ``_paraboloid_kind`` give them.
+
+    Raises
+    ------
+    ValueError
+        For a cone (a vanishing constant) or a degenerate quadric, naming which.
+    """
     linear = np.where(nonzero, 0.0, b_eigen)
     count = int(nonzero.sum())
     size = max(1.0, float(np.abs(centre_eigen).max()))
@@ -366,24 +391,17 @@ def classify_quadric(A, b=(0.0, 0.0, 0.0), c=0.0, relative_zero=None):
             raise ValueError(
                 "the quadric is a cone (degenerate, F has a singular point): use the Cone primitive"
             )
-        kind, order, semi, flip_z = _central_kind(eigenvalues, constant)
-    elif (
+        return _central_kind(eigenvalues, constant)
+    if (
         count == 2
         and abs(linear).max() > zero * float(np.linalg.norm(b_eigen))
         and abs(linear).max() > 0.0
     ):
-        kind, order, semi, flip_z = _paraboloid_kind(
-            eigenvalues, nonzero, linear, constant, centre_eigen
-        )
-    else:
-        raise ValueError(
-            "the quadric is degenerate (a cylinder, a plane pair or a parabolic "
-            "cylinder): only ellipsoids, hyperboloids and paraboloids are supported"
-        )
-    semi, local_from_canonical = _canonical_frame(
-        kind, Q, order, flip_z, semi, Q @ centre_eigen, A, b
+        return _paraboloid_kind(eigenvalues, nonzero, linear, constant, centre_eigen)
+    raise ValueError(
+        "the quadric is degenerate (a cylinder, a plane pair or a parabolic "
+        "cylinder): only ellipsoids, hyperboloids and paraboloids are supported"
     )
-    return kind, semi, local_from_canonical
 
 
 def _relative_zero(relative_zero):
