@@ -240,25 +240,14 @@ def search(solid, rays, max_crossings=CSG_MAX_CROSSINGS, fields=None):
     -------
     Crossings
     """
-    if (
-        isinstance(max_crossings, bool)
-        or not isinstance(max_crossings, (int, np.integer))
-        or max_crossings < 1
-    ):
-        raise ValueError(f"max_crossings must be a positive integer, got {max_crossings!r}")
+    _check_max_crossings(max_crossings)
     count = len(rays)
     speed = np.linalg.norm(rays.directions, axis=1)
     t_from = rays.t_min.copy()
     active = np.arange(count)
     columns = []
     while active.size and len(columns) < max_crossings:
-        sub = Rays._trusted(
-            rays.origins[active],
-            rays.directions[active],
-            t_from[active],
-            rays.t_max[active],
-            rays.in_range,
-        )
+        sub = _rays_from(rays, active, t_from)
         found = solid.intersect(sub) if fields is None else solid.intersect(sub, fields)
         columns.append((active, found))
         hit = found.hit
@@ -271,16 +260,40 @@ def search(solid, rays, max_crossings=CSG_MAX_CROSSINGS, fields=None):
     incomplete = np.zeros(count, dtype=bool)
     if active.size:
         # The limit stopped the search: do these rays have more crossings?
-        sub = Rays._trusted(
-            rays.origins[active],
-            rays.directions[active],
-            t_from[active],
-            rays.t_max[active],
-            rays.in_range,
-        )
-        incomplete[active] = solid.occluded(sub)
-    width = len(columns)
-    crossings = Crossings.empty(count, width)
+        incomplete[active] = solid.occluded(_rays_from(rays, active, t_from))
+    crossings = _stacked(columns, count)
+    crossings.start, crossings.after = states(solid, rays, crossings.t)
+    crossings.incomplete = incomplete
+    return crossings
+
+
+def _check_max_crossings(max_crossings):
+    """Refuse a ``max_crossings`` that is not a positive integer, naming it."""
+    if (
+        isinstance(max_crossings, bool)
+        or not isinstance(max_crossings, (int, np.integer))
+        or max_crossings < 1
+    ):
+        raise ValueError(f"max_crossings must be a positive integer, got {max_crossings!r}")
+
+
+def _rays_from(rays, active, t_from):
+    """The ``active`` rays (K,) of ``rays`` from ``t_from`` (N,) on, to their own t_max."""
+    return Rays._trusted(
+        rays.origins[active],
+        rays.directions[active],
+        t_from[active],
+        rays.t_max[active],
+        rays.in_range,
+    )
+
+
+def _stacked(columns, count):
+    """``Crossings`` of ``count`` rays, column k the hits of the k-th search round.
+
+    ``columns`` holds (rows, hits) per round: the rays asked and their nearest hits.
+    """
+    crossings = Crossings.empty(count, len(columns))
     for k, (rows, found) in enumerate(columns):
         hit = found.hit
         rows = rows[hit]
@@ -290,6 +303,4 @@ def search(solid, rays, max_crossings=CSG_MAX_CROSSINGS, fields=None):
         crossings.uv[rows, k] = found.uv[hit]
         crossings.error[rows, k] = found.error[hit]
         crossings.part[rows, k] = found.part[hit]
-    crossings.start, crossings.after = states(solid, rays, crossings.t)
-    crossings.incomplete = incomplete
     return crossings
