@@ -33,6 +33,7 @@ import numpy as np
 from ..implicit import Box, Cone, Cylinder, Disc, Partial, Sphere, Torus
 from ..tolerances import (
     RIM_SAME_CIRCLE,
+    TESSELLATION_COUNT_MARGIN,
     TESSELLATION_GROWTH,
     TESSELLATION_MAX_PASSES,
     TESSELLATION_MAX_SEGMENTS,
@@ -422,7 +423,9 @@ def tessellate_solid(surface, tolerance, progress=None):
                 progress(1.0, "done")
             return mesh
         # Chord sag scales as 1/n²: grow every curved direction by √(deviation / tolerance).
-        factor = max(TESSELLATION_GROWTH, 1.05 * float(np.sqrt(deviation / tolerance)))
+        factor = max(
+            TESSELLATION_GROWTH, TESSELLATION_COUNT_MARGIN * float(np.sqrt(deviation / tolerance))
+        )
         segments = [
             [
                 int(np.ceil(n * factor)) if bent else n

@@ -38,6 +38,7 @@ from ..tolerances import (
     PARAMETRIC_CUSP_STEP,
     PROJECTION_STEPS,
     SUPERQUADRIC_ON_SURFACE,
+    TESSELLATION_COUNT_MARGIN,
     TESSELLATION_GROWTH,
     TESSELLATION_MAX_PASSES,
     TESSELLATION_MAX_SEGMENTS,
@@ -246,16 +247,7 @@ def tessellate_superquadric(surface, tolerance, progress=None):
         For a tolerance needing more than ``TESSELLATION_MAX_SEGMENTS`` segments.
     """
     shape = _Shape(surface)
-    if shape.torus:
-        patch = Patch(shape.evaluate, periodic_u=True, periodic_v=True)
-        segments = [
-            circle_segments(shape.R + shape.r, 0.5 * tolerance),
-            circle_segments(shape.r, 0.5 * tolerance),
-        ]
-    else:
-        patch = Patch(shape.evaluate, periodic_u=True, pole_v0=True, pole_v1=True)
-        around = circle_segments(1.0, 0.5 * tolerance)
-        segments = [around, max(2, around // 2)]
+    patch, segments = _first_grid(shape, tolerance)
     deviation = best = np.inf
     misses = 0
     for _ in range(TESSELLATION_MAX_PASSES):
@@ -283,16 +275,46 @@ def tessellate_superquadric(surface, tolerance, progress=None):
             if progress is not None:
                 progress(1.0, "done")
             return mesh
-        # Chord sag scales as 1/n²: grow both directions by √(deviation / tolerance); once a
-        # grid missed, that law does not hold here, so by the least growth only from then on.
-        factor = (
-            TESSELLATION_GROWTH
-            if misses
-            else max(TESSELLATION_GROWTH, 1.05 * float(np.sqrt(deviation / tolerance)))
-        )
-        segments = [int(np.ceil(count * factor)) for count in segments]
+        segments = _grown(segments, deviation, tolerance, misses)
     raise ValueError(
         f"tessellation did not reach tolerance {tolerance:g} within "
         f"{TESSELLATION_MAX_SEGMENTS} segments per direction (last deviation "
         f"{deviation:g})"
     )
+
+
+def _first_grid(shape, tolerance):
+    """The shape's parameter patch and its first (u, v) segment counts, from the chord sag.
+
+    A supertoroid's grid is periodic both ways, its counts those of its major and minor
+    circles; a superellipsoid's has poles at v = 0 and v = 1 and half as many rows.
+    """
+    if shape.torus:
+        patch = Patch(shape.evaluate, periodic_u=True, periodic_v=True)
+        segments = [
+            circle_segments(shape.R + shape.r, 0.5 * tolerance),
+            circle_segments(shape.r, 0.5 * tolerance),
+        ]
+    else:
+        patch = Patch(shape.evaluate, periodic_u=True, pole_v0=True, pole_v1=True)
+        around = circle_segments(1.0, 0.5 * tolerance)
+        segments = [around, max(2, around // 2)]
+    return patch, segments
+
+
+def _grown(segments, deviation, tolerance, misses):
+    """The next pass's (u, v) segment counts.
+
+    Chord sag scales as 1/n²: grow both directions by √(deviation / tolerance), times
+    ``TESSELLATION_COUNT_MARGIN``; once a grid missed, that law does not hold here, so by the
+    least growth ``TESSELLATION_GROWTH`` only from then on.
+    """
+    factor = (
+        TESSELLATION_GROWTH
+        if misses
+        else max(
+            TESSELLATION_GROWTH,
+            TESSELLATION_COUNT_MARGIN * float(np.sqrt(deviation / tolerance)),
+        )
+    )
+    return [int(np.ceil(count * factor)) for count in segments]
