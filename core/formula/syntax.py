@@ -102,13 +102,7 @@ def tokenize(text):
             continue
         # Refuse anything outside printable ASCII before looking at it further.
         if not (" " <= c <= "~"):
-            shown = repr(c)[1:-1] if not c.isprintable() else c
-            raise FormulaError(
-                f"character '{shown}' (U+{ord(c):04X}) is not allowed",
-                i,
-                text,
-                "formulas are written in plain ASCII",
-            )
+            _refuse_non_ascii(text, i)
         # Numbers: digits, one optional fraction, one optional exponent.
         if c in _DIGITS or (c == "." and i + 1 < n and text[i + 1] in _DIGITS):
             j = _number_end(text, i)
@@ -117,9 +111,7 @@ def tokenize(text):
             continue
         # Names: ASCII letters, digits and inner underscores; never a leading underscore.
         if c in _NAME_START:
-            j = i + 1
-            while j < n and text[j] in _NAME_PART:
-                j += 1
+            j = _name_end(text, i)
             tokens.append(Token(NAME, text[i:j], i))
             i = j
             continue
@@ -135,6 +127,26 @@ def tokenize(text):
             raise FormulaError(f"unexpected character '{c}'", i, text, _FORBIDDEN_HINTS.get(c))
     tokens.append(Token(END, "", n))
     return tokens
+
+
+def _refuse_non_ascii(text, i):
+    """Raise the FormulaError for the character ``text[i]`` outside printable ASCII."""
+    c = text[i]
+    shown = repr(c)[1:-1] if not c.isprintable() else c
+    raise FormulaError(
+        f"character '{shown}' (U+{ord(c):04X}) is not allowed",
+        i,
+        text,
+        "formulas are written in plain ASCII",
+    )
+
+
+def _name_end(text, i):
+    """End (exclusive) of the name starting at ``text[i]``: letters, digits, underscores."""
+    j, n = i + 1, len(text)
+    while j < n and text[j] in _NAME_PART:
+        j += 1
+    return j
 
 
 def _number_end(text, i):
