@@ -119,6 +119,20 @@ def tessellate(
         if patches is not None:
             return tessellate_patches(patches, tolerance, progress=progress, **options)
         return tessellate_parametric(surface, tolerance, progress=progress, **options)
+    mesh = _tessellate_primitive(surface, tolerance)
+    if progress is not None:
+        progress(1.0, "done")
+    return mesh
+
+
+def _tessellate_primitive(surface, tolerance):
+    """A grid mesh of a primitive with a ``_BUILDERS`` entry, refined to ``tolerance``.
+
+    Raises
+    ------
+    ValueError
+        For a surface of a type without a builder.
+    """
     builder = _BUILDERS.get(type(surface))
     if builder is None:
         raise ValueError(f"cannot tessellate a {type(surface).__name__}")
@@ -129,8 +143,6 @@ def tessellate(
     mesh.tolerance = tolerance
     mesh.max_deviation = deviation
     mesh.segments = {"u": segments[0], "v": segments[1]}
-    if progress is not None:
-        progress(1.0, "done")
     return mesh
 
 
@@ -176,10 +188,7 @@ def _refine_segments(surface, tolerance, patches, add_caps, segments, curved):
             accepted = (mesh, deviation, segments)
             # A starting guess well below the tolerance (the quadrics' is generic) is coarsened
             # once toward it; the finer mesh stays if the coarser one fails.
-            smaller = [
-                max(3, int(np.ceil(n * factor * TESSELLATION_COUNT_MARGIN))) if bent else n
-                for n, bent in zip(segments, curved, strict=True)
-            ]
+            smaller = _coarser(segments, curved, factor)
             if factor > TESSELLATION_COARSEN_BELOW or smaller == segments or accepted_coarsened:
                 break
             accepted_coarsened = True
@@ -188,16 +197,31 @@ def _refine_segments(surface, tolerance, patches, add_caps, segments, curved):
         if accepted is not None:
             break
         factor = max(TESSELLATION_GROWTH, factor * TESSELLATION_COUNT_MARGIN)
-        segments = [
-            int(np.ceil(n * factor)) if bent else n
-            for n, bent in zip(segments, curved, strict=True)
-        ]
+        segments = _finer(segments, curved, factor)
     if accepted is None:
         raise ValueError(
             f"tessellation did not reach tolerance {tolerance:g} in "
             f"{TESSELLATION_MAX_PASSES} refinements (last deviation {deviation:g})"
         )
     return accepted
+
+
+def _coarser(segments, curved, factor):
+    """Counts for a mesh coarsened toward the tolerance (``factor`` = √(deviation/tolerance) < 1).
+
+    Each curved direction's count n becomes ⌈n·factor·``TESSELLATION_COUNT_MARGIN``⌉, at least 3.
+    """
+    return [
+        max(3, int(np.ceil(n * factor * TESSELLATION_COUNT_MARGIN))) if bent else n
+        for n, bent in zip(segments, curved, strict=True)
+    ]
+
+
+def _finer(segments, curved, factor):
+    """Counts for the next, finer pass: each curved count n times ``factor``, rounded up."""
+    return [
+        int(np.ceil(n * factor)) if bent else n for n, bent in zip(segments, curved, strict=True)
+    ]
 
 
 def _tessellate_instance(instance, tolerance, progress=None, **options):
