@@ -4,12 +4,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import numpy as np
-
-if TYPE_CHECKING:
-    from .mesh import PolyMesh
 
 
 @dataclass
@@ -56,6 +52,39 @@ class PolyMesh:
         starts = np.zeros(self.face_count, dtype=np.int64)
         np.cumsum(self.face_sizes[:-1], out=starts[1:])
         return starts
+
+    def open_edge_count(self, oriented: bool = False) -> int:
+        """Number of edges not on exactly two faces: 0 for a closed (watertight) mesh.
+
+        An edge is a pair of vertices consecutive in some face (the last corner followed by the
+        first); it is open unless exactly two corners of the mesh run along it.
+
+        Parameters
+        ----------
+        oriented : bool
+            Also count as open an edge whose two faces run along it the same way (one of them
+            wound against its neighbour), so that 0 means closed and consistently wound.
+
+        Returns
+        -------
+        int
+        """
+        if self.face_count == 0:
+            return 0
+        corner = np.arange(self.corner_verts.shape[0])
+        starts = np.repeat(self.loop_starts, self.face_sizes)
+        ends = starts + np.repeat(self.face_sizes, self.face_sizes)
+        following = np.where(corner + 1 == ends, starts, corner + 1)
+        a, b = self.corner_verts, self.corner_verts[following]
+        key = np.minimum(a, b) * np.int64(self.vertices.shape[0]) + np.maximum(a, b)
+        keys, edge_of, uses = np.unique(key, return_inverse=True, return_counts=True)
+        open_edges = uses != 2
+        if oriented:
+            # Of the two corners along a closed, consistently wound edge, one runs a → b with
+            # a < b and the other back.
+            rising = np.bincount(edge_of.reshape(-1), weights=a < b, minlength=keys.size)
+            open_edges |= rising != 1
+        return int(np.count_nonzero(open_edges))
 
     def with_faces(self, faces: PolyMesh) -> PolyMesh:
         """A mesh of these vertices with the faces of both, ``faces`` indexing these vertices."""
