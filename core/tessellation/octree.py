@@ -520,14 +520,8 @@ def _sharp_starts(
     full, two, keep = _qef_minimisers(matrix[ids], moment[ids], mass[ids], squared)
     margin = OCTREE_QEF_CELL_MARGIN * lattice.spacing
     box_lo, box_hi = cell_box[0][ids] - margin, cell_box[1][ids] + margin
-
-    def near(point):
-        return np.isfinite(point).all(axis=1) & ((point >= box_lo) & (point <= box_hi)).all(axis=1)
-
     ranked = keep[:, 1] & (members[ids] >= 2)
-    use_full = ranked & near(full)
-    use_two = ranked & ~use_full & keep[:, 2] & near(two)
-    chosen = np.where(use_full[:, None], full, np.where(use_two[:, None], two, mass[ids]))
+    chosen = _nearby_minimiser(full, two, keep, ranked, mass[ids], box_lo, box_hi)
     # Step d: from there (or from the mass point, where the bisected crossings all lie on one
     # piece: the feature passes by the cell at a distance, seen only by the interpolated
     # crossings), local QEFs move the point onto the crease (``_crease_points``); it is a
@@ -538,6 +532,24 @@ def _sharp_starts(
     start[ids[found]] = chosen[found]
     sharp[ids[found]] = True
     return start, sharp
+
+
+def _nearby_minimiser(full, two, keep, ranked, mass, box_lo, box_hi):
+    """Each vertex's start (M, 3): the full-rank minimiser if near its cell, else the rank-2 one.
+
+    A minimiser is near when finite and inside the cell box widened by the margin
+    (``box_lo``, ``box_hi``, (M, 3)). Only ``ranked`` (M,) vertices take one (the caller's
+    test: the middle eigenvalue kept, two crossings or more), the rank-2 one where the largest
+    eigenvalue is kept too (``keep`` (M, 3), ascending); the others stay at their ``mass``
+    points.
+    """
+
+    def near(point):
+        return np.isfinite(point).all(axis=1) & ((point >= box_lo) & (point <= box_hi)).all(axis=1)
+
+    use_full = ranked & near(full)
+    use_two = ranked & ~use_full & keep[:, 2] & near(two)
+    return np.where(use_full[:, None], full, np.where(use_two[:, None], two, mass))
 
 
 def _normal_matrix(formula, owner, points, vertex_count):
@@ -1862,18 +1874,36 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
         If the tolerance needs more than ``max_leaves`` leaves or a deeper octree than
         ``OCTREE_MAX_DEPTH``.
     """
-    lo, hi = surface.lo, surface.hi
-    extent = hi - lo
+    extent = surface.hi - surface.lo
     size = 0.5 * float(extent.max())
     sharp = bool(sharp) and _has_kinks(surface.formula)
-    retried = False
     leaf_size = min(OCTREE_LEAF_FACTOR * np.sqrt(tolerance * size), float(extent.min()))
-    best = None
 
     def report(fraction, stage):
         if progress is not None:
             progress(fraction, stage)
 
+    return _reported(
+        _best_pass(surface, tolerance, report, max_leaves, sharp, leaf_size), tolerance
+    )
+
+
+def _best_pass(surface, tolerance, report, max_leaves, sharp, leaf_size):
+    """The passes of ``tessellate_formula`` from leaves of ``leaf_size``; the best one measured.
+
+    Returns
+    -------
+    (mesh, worst, lattice, leaf count, hidden, passes, refinements)
+        The pass with the smallest largest deviation ``worst`` (``_reported`` records it).
+
+    Raises
+    ------
+    ValueError
+        If even the first lattice is beyond the limits (``_check_lattice``).
+    """
+    lo, hi = surface.lo, surface.hi
+    retried = False
+    best = None
     for passes in range(1, OCTREE_MAX_PASSES + 1):
         lattice = _lattice_for(lo, hi, leaf_size)
         last = passes == OCTREE_MAX_PASSES
@@ -1915,4 +1945,4 @@ def tessellate_formula(surface, tolerance, progress=None, max_leaves=OCTREE_MAX_
             leaf_size = 0.5 * float(lattice.spacing.max())
             continue
         break
-    return _reported(best, tolerance)
+    return best
