@@ -274,17 +274,7 @@ def solid_key(obj, depsgraph, chain=()):
 
 def open_edges(mesh):
     """Number of edges of a ``core`` PolyMesh that do not lie on exactly two faces."""
-    sizes = np.asarray(mesh.face_sizes)
-    corners = np.asarray(mesh.corner_verts)
-    if sizes.size == 0:
-        return 0
-    starts = np.cumsum(sizes) - sizes
-    following = np.arange(corners.size) + 1
-    ends = np.repeat(starts + sizes, sizes)
-    following[following == ends] = np.repeat(starts, sizes)[following == ends]
-    edges = np.sort(np.stack([corners, corners[following]], axis=1), axis=1)
-    _, counts = np.unique(edges, axis=0, return_counts=True)
-    return int(np.count_nonzero(counts != 2))
+    return mesh.open_edge_count()
 
 
 def build(obj, depsgraph):

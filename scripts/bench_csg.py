@@ -301,10 +301,7 @@ def mesh_quality(mesh):
     following = np.where(
         corner + 1 == ends, np.repeat(mesh.loop_starts, mesh.face_sizes), corner + 1
     )
-    count = len(mesh.vertices)
-    directed = mesh.corner_verts * count + mesh.corner_verts[following]
-    reverse = mesh.corner_verts[following] * count + mesh.corner_verts
-    closed = bool(np.unique(directed).size == directed.size and np.isin(directed, reverse).all())
+    closed = mesh.open_edge_count(oriented=True) == 0
     points = mesh.vertices[mesh.corner_verts]
     newell = np.add.reduceat(np.cross(points, points[following]), mesh.loop_starts)
     opposed = np.einsum("ij,ij->i", newell[face], mesh.corner_normals) < 0.0
