@@ -334,7 +334,20 @@ class Render(Shading):
             workers=workers,
             worker_start_seconds=0.0,
         )
-        self._images = _pass_images(plan.passes, width, height, shared=self.processes)
+        # Spawned workers write into a shared frame where the system has one (Linux: an
+        # anonymous memory file), so a tile sends back only its counts; else through the pipe.
+        self._shared_frame = None
+        if self._spawn:
+            self._shared_frame = workers_module.SharedFrame.create(
+                [
+                    (name, (height, width, *_PASS_LAYOUT[name][0]), _PASS_LAYOUT[name][2])
+                    for name in plan.passes
+                ]
+            )
+        if self._shared_frame is not None:
+            self._images = self._shared_frame.images
+        else:
+            self._images = _pass_images(plan.passes, width, height, shared=self.processes)
 
     @property
     def done(self) -> bool:
@@ -502,7 +515,11 @@ class Render(Shading):
                 future = self._pool.submit(_forked_tile, id(self), tile)
             elif self._spawned is not None:
                 future = self._pool.submit(
-                    self._spawned.trace, self._render_key, self._plan_bytes, tile
+                    self._spawned.trace,
+                    self._render_key,
+                    self._plan_bytes,
+                    tile,
+                    None if self._shared_frame is None else self._shared_frame.spec,
                 )
             else:
                 future = self._pool.submit(self._trace_tile, tile)
@@ -534,6 +551,10 @@ class Render(Shading):
             self._pool.shutdown(wait=wait_for_tiles, cancel_futures=True)
             self._pool = None
         _FORKED.pop(id(self), None)
+        if self._shared_frame is not None:
+            # No worker maps the frame any more (the images stay mapped); a cancelled tile
+            # still in flight sends its rows through the pipe.
+            self._shared_frame.close()
 
     def _collected(self, traced):
         tile, began, ended, counts, images = traced

@@ -32,6 +32,7 @@ its error output: a render never returns half a frame.
 
 import atexit
 import contextlib
+import mmap
 import os
 import pickle
 import queue
@@ -42,6 +43,9 @@ import tempfile
 import threading
 import time
 import traceback
+import weakref
+
+import numpy as np
 
 #: Seconds a new worker may take to import NumPy and the core and say it is ready.
 WORKER_START_TIMEOUT = 60.0
@@ -109,13 +113,124 @@ def _receive(stream):
     return pickle.loads(_read_exactly(stream, size))
 
 
+# ------------------------------------------------------------------------------ shared frame
+class SharedFrame:
+    """A render's pass images in memory its worker processes write into directly.
+
+    The memory is an anonymous file (``os.memfd_create``, Linux): the parent maps it and keeps
+    its descriptor open while the render runs; a worker opens the same file through
+    ``/proc/<parent pid>/fd/<descriptor>`` and maps it too. Nothing is ever named in a file
+    system, so nothing can be left behind: the memory goes when the last map of it is closed
+    (the parent's images, when the result is dropped). Without ``memfd_create`` or ``/proc``
+    (macOS, Windows) there is no shared frame, and workers send their rows through the pipe.
+
+    Attributes
+    ----------
+    images : dict of str to ndarray
+        The parent's views of the pass images, (H, W, ...) each.
+    spec : tuple
+        ``(pid, descriptor, size, layout)`` sent to the workers with the plan; ``layout`` is
+        ``[(name, offset, shape, dtype string), ...]``.
+    """
+
+    #: Byte alignment of each pass image in the shared memory.
+    ALIGNMENT = 64
+
+    def __init__(self, descriptor, images, spec):
+        # The descriptor is closed by close(), or when the frame object goes (a render that
+        # never ran).
+        self._closer = weakref.finalize(self, os.close, descriptor)
+        self.images = images
+        self.spec = spec
+
+    @classmethod
+    def create(cls, layout):
+        """A shared frame for ``layout`` [(name, shape, dtype), ...], or None where unsupported.
+
+        Parameters
+        ----------
+        layout : list of (str, tuple of int, numpy dtype)
+
+        Returns
+        -------
+        SharedFrame or None
+        """
+        if not hasattr(os, "memfd_create") or not os.path.isdir(f"/proc/{os.getpid()}/fd"):
+            return None
+        entries, size = [], 0
+        for name, shape, dtype in layout:
+            dtype = np.dtype(dtype)
+            entries.append((name, size, tuple(shape), dtype.str))
+            nbytes = int(np.prod(shape)) * dtype.itemsize
+            size += -(-nbytes // cls.ALIGNMENT) * cls.ALIGNMENT
+        try:
+            descriptor = os.memfd_create("analytic-render", getattr(os, "MFD_CLOEXEC", 0))
+        except OSError:
+            return None
+        try:
+            os.ftruncate(descriptor, max(size, 1))
+            memory = mmap.mmap(descriptor, max(size, 1))
+        except OSError:
+            os.close(descriptor)
+            return None
+        spec = (os.getpid(), descriptor, max(size, 1), entries)
+        return cls(descriptor, _views(memory, entries), spec)
+
+    @staticmethod
+    def attach(spec):
+        """A worker's views of the parent's shared frame ``spec``, or None if it cannot map it.
+
+        Parameters
+        ----------
+        spec : tuple or None
+            :attr:`spec`, as the plan message carries it.
+
+        Returns
+        -------
+        dict of str to ndarray or None
+        """
+        if spec is None:
+            return None
+        pid, descriptor, size, entries = spec
+        try:
+            handle = os.open(f"/proc/{pid}/fd/{descriptor}", os.O_RDWR)
+        except OSError:
+            return None
+        try:
+            memory = mmap.mmap(handle, size)
+        except OSError:
+            return None
+        finally:
+            os.close(handle)
+        return _views(memory, entries)
+
+    def close(self):
+        """Close the descriptor: no worker can map the frame any more (the maps stay).
+
+        A worker that asks later (a tile of a cancelled render still in flight) cannot map it
+        and sends its rows through the pipe instead.
+        """
+        self._closer()
+
+
+def _views(memory, entries):
+    """The pass images of ``entries`` as arrays over ``memory`` (each keeps the map alive)."""
+    views = {}
+    for name, offset, shape, dtype in entries:
+        count = int(np.prod(shape))
+        views[name] = np.frombuffer(memory, dtype=dtype, count=count, offset=offset).reshape(shape)
+    return views
+
+
 # ------------------------------------------------------------------------------ worker side
 def serve(inbox=None, outbox=None):
     """Run a worker: answer the parent's messages until it says ``exit`` or its pipe closes.
 
-    Messages: ``("plan", key, plan_bytes)`` keeps a plan (no answer); ``("tile", key, tile)``
-    answers ``("tile", (tile, began, ended, counts, images))`` with the tile's rows of each pass
-    image, or ``("error", traceback_text)``; ``("exit",)`` ends the loop.
+    Messages: ``("plan", key, plan_bytes, shared)`` keeps a plan (no answer) and, where
+    ``shared`` names the parent's :class:`SharedFrame`, maps its pass images; ``("tile", key,
+    tile)`` answers ``("tile", (tile, began, ended, counts, images))``, ``images`` holding the
+    tile's rows of each pass (empty where they were written into the shared frame), or
+    ``("error", traceback_text)``; ``("exit",)`` ends the loop.
 
     Parameters
     ----------
@@ -130,7 +245,7 @@ def serve(inbox=None, outbox=None):
         os.dup2(2, 1)
     from .trace import Render
 
-    render, render_key = None, None
+    render, render_key, shared = None, None, None
     _send(outbox, ("ready", os.getpid()))
     while True:
         try:
@@ -142,15 +257,23 @@ def serve(inbox=None, outbox=None):
             return
         try:
             if kind == "plan":
-                _, render_key, plan_bytes = message
+                _, render_key, plan_bytes, spec = message
+                render, shared = None, None  # the last render's maps go first
                 render = Render(pickle.loads(plan_bytes), threads=1)
+                shared = SharedFrame.attach(spec)
+                if shared is not None:
+                    render._images = shared
                 continue
             _, key, tile = message
             if key != render_key:
                 raise RuntimeError(f"tile {tile} of render {key} arrived before its plan")
             traced = render._trace_tile(tile)
             start, stop = render.tiles[tile]
-            images = {name: image[start:stop] for name, image in render._images.items()}
+            images = (
+                {}
+                if shared is not None
+                else {name: image[start:stop] for name, image in render._images.items()}
+            )
             _send(outbox, ("tile", traced[:4] + (images,)))
         except Exception:  # every failure goes back to the parent, quoted
             _send(outbox, ("error", traceback.format_exc()))
@@ -205,12 +328,12 @@ class _Worker:
         except WorkerError as error:
             return error
 
-    def trace(self, key, plan_bytes, tile):
+    def trace(self, key, plan_bytes, tile, shared=None):
         """Trace ``tile`` of render ``key`` (sending its plan first if this worker lacks it)."""
         try:
             if self.render_key != key:
                 self.render_key = None
-                _send(self.process.stdin, ("plan", key, plan_bytes))
+                _send(self.process.stdin, ("plan", key, plan_bytes, shared))
                 self.render_key = key
             _send(self.process.stdin, ("tile", key, tile))
         except OSError as error:
@@ -328,7 +451,7 @@ class WorkerPool:
             self.start_seconds = time.perf_counter() - began
             return self
 
-    def trace(self, key, plan_bytes, tile):
+    def trace(self, key, plan_bytes, tile, shared=None):
         """Trace a tile of a render on an idle worker (blocks until one is free).
 
         Parameters
@@ -339,6 +462,8 @@ class WorkerPool:
             The pickled plan (:func:`plan_bytes`).
         tile : int
             The tile's index.
+        shared : tuple, optional
+            The render's :attr:`SharedFrame.spec`: the worker writes its rows there.
 
         Returns
         -------
@@ -353,7 +478,7 @@ class WorkerPool:
                 if self.size == 0:
                     raise WorkerError("no render worker is left (each one failed)") from None
         try:
-            traced = worker.trace(key, plan_bytes, tile)
+            traced = worker.trace(key, plan_bytes, tile, shared)
         except WorkerError:
             worker.close()
             with self._lock:

@@ -211,3 +211,33 @@ def test_render_falls_back_to_threads_when_workers_cannot_start(monkeypatch):
         "threads: worker processes did not start (no interpreter here)"
     )
     assert np.array_equal(result.passes["depth"], Render(plan, threads=1).run().passes["depth"])
+
+
+@pytest.mark.skipif(
+    workers.SharedFrame.create([("depth", (1, 1), np.float64)]) is None,
+    reason="no anonymous shared memory here (os.memfd_create and /proc are Linux's)",
+)
+def test_workers_write_into_the_shared_frame_or_else_send_their_rows(pool):
+    scene, camera = small_scene()
+    plan = make_plan(scene, camera, PASSES, LIGHTS, tile_rows=5)
+    serial = Render(plan, threads=1).run()
+    job = spawned(plan, pool)
+    assert job._shared_frame is not None
+    sent = []
+    collected = job._collected
+    job._collected = lambda traced: (sent.append(traced[4]), collected(traced))
+    result = job.run()
+    assert sent and all(images == {} for images in sent)  # nothing came through the pipe
+    for name in plan.passes:
+        assert np.array_equal(result.passes[name], serial.passes[name], equal_nan=True), name
+    # A worker that cannot map the frame (here: a descriptor that does not exist) sends rows.
+    job = spawned(plan, pool)
+    pid, _, size, layout = job._shared_frame.spec
+    job._shared_frame.spec = (pid, 2**30, size, layout)
+    sent.clear()
+    collected = job._collected
+    job._collected = lambda traced: (sent.append(traced[4]), collected(traced))
+    result = job.run()
+    assert sent and all(set(images) == set(plan.passes) for images in sent)
+    for name in plan.passes:
+        assert np.array_equal(result.passes[name], serial.passes[name], equal_nan=True), name
