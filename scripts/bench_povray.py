@@ -605,7 +605,14 @@ def make_report(args, command, rows, attempts, best, povray, start_load, ticks):
                 ),
             )
         )
-    spawn_ratio = best_attempt["spawn_ratio"]
+    # The two-core ratio is taken per round (the round's 1-thread run and the worker-process
+    # run after it share the machine's speed of the moment) and the median round counts, as
+    # scripts/bench_kernels.py does: on this virtual machine the same 1-thread render varied
+    # 1.2–2.6 s within minutes with no other process busy, so the fastest runs of different
+    # rounds compare different moments.
+    round_ratios = sorted(a["spawn_ratio"] for a in attempts)
+    spawn_ratio = float(np.median(round_ratios))
+    fastest_ratio = best_attempt["spawn_ratio"]
     targets.append(
         dict(
             name=f"shaded {size}: 1 thread / 2 worker processes (the add-on's render)",
@@ -614,10 +621,12 @@ def make_report(args, command, rows, attempts, best, povray, start_load, ticks):
             better="higher",
             met=bool(spawn_ratio >= 1.7),
             note=(
-                f"{best_attempt['one']:.2f} s / {best_attempt['spawned']:.2f} s at 1-minute load "
+                f"median of the {len(attempts)} interleaved rounds' ratios "
+                f"({', '.join(f'{r:.2f}' for r in round_ratios)}); fastest against fastest "
+                f"{best_attempt['one']:.2f} s / {best_attempt['spawned']:.2f} s = "
+                f"{fastest_ratio:.2f}× at 1-minute load "
                 f"≤ {best_attempt['worst_load']:.2f}, other processes using ≤ "
-                f"{_cores(best_attempt['others_cores'])} cores (each the fastest of "
-                f"{len(attempts)} interleaved rounds); Render(processes='spawn'), as the "
+                f"{_cores(best_attempt['others_cores'])} cores; Render(processes='spawn'), as the "
                 f"add-on's engine runs it, workers started once before ("
                 f"{ticks['worker_start_seconds']:.2f} s). For comparison, 2 threads "
                 f"{best_attempt['two']:.2f} s ({thread_ratio:.2f}×: one GIL) and 2 forked "
