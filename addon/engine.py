@@ -756,8 +756,8 @@ class AnalyticRenderEngine(bpy.types.RenderEngine):
             self._trace_bands(job, frame, report, capture, summary)
         except render_workers.WorkerError as error:
             # A worker process failed (its traceback or exit status is in the message): no
-            # result, the bands written so far stay, and Blender goes on.
-            job.cancel()
+            # result, the bands written so far stay (``finally`` stops the job), and Blender
+            # goes on.
             self._fail(report, error)
             return
         finally:

@@ -258,9 +258,9 @@ def _workers_cpu():
     """(CPU seconds, of which system) of the shared spawned workers so far (/proc/PID/stat)."""
     total = system = 0.0
     tick = os.sysconf("SC_CLK_TCK")
-    for worker in workers.shared_pool(0)._workers:
+    for pid in workers.shared_pool(0).pids:
         try:
-            with open(f"/proc/{worker.process.pid}/stat") as handle:
+            with open(f"/proc/{pid}/stat") as handle:
                 fields = handle.read().rsplit(")", 1)[1].split()
         except OSError:
             continue

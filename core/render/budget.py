@@ -245,12 +245,14 @@ def estimate(
         return MemoryEstimate(width, height, passes, threads, 0, 0, 0)
     pass_bytes = sum(pass_bytes_per_pixel(name) for name in passes)
     frame = pixels * pass_bytes
-    if processes and threads > 1:
+    # Worker processes run only where there are several workers (Render(processes="spawn")).
+    spawned = processes and threads > 1
+    if spawned:
         # The workers' own pass arrays, together one more frame, kept until their next render.
         frame *= 2
     lights = int(shadowed_lights) if "shaded" in passes else 0
     tiles = _tile_bytes(
-        width, height, tile_rows, threads, pass_bytes, list(surfaces), lights, processes
+        width, height, tile_rows, threads, pass_bytes, list(surfaces), lights, spawned
     )
     images = pixels * (
         RENDER_BLENDER_IMAGE_BYTES_PER_PIXEL * len(passes)
@@ -259,7 +261,7 @@ def estimate(
     return MemoryEstimate(width, height, passes, threads, frame, tiles, images)
 
 
-def _tile_bytes(width, height, tile_rows, threads, pass_bytes, surfaces, lights, processes):
+def _tile_bytes(width, height, tile_rows, threads, pass_bytes, surfaces, lights, spawned):
     """The bytes of the tiles in flight and of the parametric surfaces' caches.
 
     One tile is traced per worker; up to two are in flight per worker (``Render._submit``),
@@ -276,7 +278,7 @@ def _tile_bytes(width, height, tile_rows, threads, pass_bytes, surfaces, lights,
     surfaces : list of core.Surface
     lights : int
         Lights traced with shadow rays.
-    processes : bool
+    spawned : bool
         Whether the tiles run on worker processes (a cache per worker).
 
     Returns
@@ -296,7 +298,7 @@ def _tile_bytes(width, height, tile_rows, threads, pass_bytes, surfaces, lights,
             if surface_kind(part) == "parametric"
         }
     )
-    if processes and threads > 1:
+    if spawned:
         caches *= threads  # each worker process builds its own
     return (
         traced_rows * width * ray_bytes(surfaces, lights)

@@ -203,6 +203,13 @@ def thread_count(threads):
     return int(threads)
 
 
+def _pass_shapes(passes, width, height):
+    """(name, (H, W, ...) shape, dtype) of every pass's full-frame image."""
+    return [
+        (name, (height, width, *_PASS_LAYOUT[name][0]), _PASS_LAYOUT[name][2]) for name in passes
+    ]
+
+
 def _pass_images(passes, width, height, shared):
     """The full-frame image of every pass, unfilled.
 
@@ -222,9 +229,7 @@ def _pass_images(passes, width, height, shared):
     dict of str to (H, W, ...) array
     """
     images = {}
-    for name in passes:
-        shape, _, dtype = _PASS_LAYOUT[name]
-        shape = (height, width, *shape)
+    for name, shape, dtype in _pass_shapes(passes, width, height):
         if shared:
             size = int(np.prod(shape)) * np.dtype(dtype).itemsize
             images[name] = np.frombuffer(
@@ -339,10 +344,7 @@ class Render(Shading):
         self._shared_frame = None
         if self._spawn:
             self._shared_frame = workers_module.SharedFrame.create(
-                [
-                    (name, (height, width, *_PASS_LAYOUT[name][0]), _PASS_LAYOUT[name][2])
-                    for name in plan.passes
-                ]
+                _pass_shapes(plan.passes, width, height)
             )
         if self._shared_frame is not None:
             self._images = self._shared_frame.images

@@ -488,6 +488,17 @@ class WorkerPool:
         return traced
 
     @property
+    def pids(self):
+        """Process ids of the live workers (for measuring their CPU time).
+
+        Returns
+        -------
+        list of int
+        """
+        with self._lock:
+            return [worker.process.pid for worker in self._workers if worker.alive]
+
+    @property
     def size(self):
         """The number of live workers."""
         with self._lock:
